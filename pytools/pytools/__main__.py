@@ -1,0 +1,262 @@
+"""Command line: python -m pytools SUBCOMMAND … (also the `pytools` console script)."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .io import ToolError
+
+
+def _floats(s):
+    try:
+        return [float(x) for x in s.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {s!r}") from None
+
+
+def _log(*a):
+    print(*a, flush=True)
+
+
+def cmd_info(a):
+    from .probe import load_probe
+    p = load_probe(a.probe, a.layout)
+    d, om, rad = p.texels()
+    lum = 0.2126 * rad[:, 0] + 0.7152 * rad[:, 1] + 0.0722 * rad[:, 2]
+    print(json.dumps({"path": str(a.probe), "layout": p.name, "width": p.layout.W,
+                      "height": p.layout.H, "texels": int(len(om)),
+                      "solid_angle_sum_over_4pi": float(om.sum() / (4 * 3.141592653589793)),
+                      "max_luminance": float(lum.max()),
+                      "mean_radiance": [float(x) for x in (rad * om[:, None]).sum(0) / om.sum()]},
+                     indent=1))
+    return 0
+
+
+def cmd_convert(a):
+    from .probe import convert, load_probe, save_probe_image
+    p = load_probe(a.probe, a.layout)
+    t = time.perf_counter()
+    img, lay = convert(p, a.to, a.size, supersample=a.supersample)
+    save_probe_image(a.out, img, lay.name)
+    _log(f"wrote {a.out}: {p.name} {p.layout.W}x{p.layout.H} -> {lay.name} {lay.W}x{lay.H} "
+         f"({time.perf_counter() - t:.2f} s)")
+    return 0
+
+
+def cmd_lookup(a):
+    import numpy as np
+    from .layouts import normalize
+    from .probe import load_probe
+    p = load_probe(a.probe, a.layout)
+    d = normalize(np.asarray(a.direction, dtype=np.float64))
+    print(json.dumps([float(x) for x in p.lookup(d, a.filter)]))
+    return 0
+
+
+def cmd_sh(a):
+    from . import sh as shm
+    from .probe import load_probe
+    p = load_probe(a.probe, a.layout)
+    c = shm.project_probe(p, a.sh_order)
+    j = shm.sh_json(c, source={"path": str(a.probe), "layout": p.name})
+    text = json.dumps(j, indent=1)
+    if a.out:
+        Path(a.out).write_text(text)
+        _log(f"wrote {a.out}")
+    else:
+        print(text)
+    return 0
+
+
+def cmd_prefilter(a):
+    from .prefilter import run_prefilter
+    from .probe import load_probe
+    p = load_probe(a.probe, a.layout)
+    m = run_prefilter(p, a.out, sh_order=a.sh_order, window=a.window,
+                      irradiance_size=a.irradiance_size, spec_size=a.spec_size,
+                      spec_levels=a.spec_levels, samples=a.samples, base_size=a.base_size,
+                      phong=a.phong, ggx=a.ggx, log=_log)
+    _log(f"wrote {a.out}/manifest.json; timings (s): " +
+         ", ".join(f"{k} {v:.2f}" for k, v in m["timings_s"].items()))
+    return 0
+
+
+def cmd_reference(a):
+    from .reference import run_reference
+    run_reference(a.scene, a.out, method=a.method, aa=a.aa, irradiance=a.irradiance,
+                  spp=a.spp, max_depth=a.max_depth, variant=a.variant, passes=a.passes,
+                  progress=not a.no_progress, log=_log)
+    return 0
+
+
+def cmd_check(a):
+    from .check import run_check
+    th = {"rel_mean": a.max_rel_mean, "rmse": a.max_rmse, "rel_mse": a.max_rel_mse,
+          "smape": a.max_smape, "flip": a.max_flip, "rel_max": a.max_rel_max}
+    _, ok = run_check(a.dump, a.ref, mask=a.mask, erode_px=a.erode, scene=a.scene,
+                      json_out=a.json, png_out=a.png, exposure=a.exposure, thresholds=th,
+                      log=_log)
+    return 0 if ok else 1
+
+
+def cmd_irradiance_error(a):
+    from .prefilter import sh_irradiance_error
+    from .probe import load_probe
+    rows = []
+    print("| probe | SH order | window | MSE R | MSE G | MSE B | mean | relative MSE |")
+    print("|---|---|---|---|---|---|---|---|")
+    for p in a.probes:
+        r = sh_irradiance_error(load_probe(p, a.layout), a.sh_order, a.window,
+                                (2 * a.grid, a.grid))
+        r["probe"] = str(p)
+        rows.append(r)
+        m = r["mse_per_channel"]
+        print(f"| {Path(p).name} | {a.sh_order} | {r['window']} | {m[0]:.3g} | {m[1]:.3g} | "
+              f"{m[2]:.3g} | {r['mse_mean']:.3g} | {r['relative_mse']:.3g} |", flush=True)
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+def build_parser():
+    P = argparse.ArgumentParser(
+        prog="pytools", description="Tools for the ibl renderer: probe conversion, "
+        "prefiltering, references and frame-dump checks. Errors: one line on stderr, exit 2.")
+    sub = P.add_subparsers(dest="cmd", metavar="SUBCOMMAND", required=True)
+    LAY = ("probe layout (latlong, angular, sphere, cube, exr_cube, vcross, hcross, faces); "
+           "guessed from the EXR envmap attribute or the aspect ratio when omitted")
+
+    s = sub.add_parser("info", help="print a probe's layout, size and statistics")
+    s.add_argument("probe")
+    s.add_argument("--layout", help=LAY)
+    s.set_defaults(fn=cmd_info)
+
+    s = sub.add_parser("convert", help="resample a probe to another layout/size "
+                       "(solid-angle-aware: area-weighted box filter when shrinking, "
+                       "supersampled bilinear when enlarging)")
+    s.add_argument("probe", help="input probe (.hdr or .exr)")
+    s.add_argument("--to", required=True, help="output layout")
+    s.add_argument("--size", type=int, required=True,
+                   help="face size N (cube layouts, N x N faces), height (latlong, 2N x N) or "
+                        "edge (angular/sphere, N x N)")
+    s.add_argument("--layout", help=LAY)
+    s.add_argument("--supersample", type=int, default=4,
+                   help="k x k samples per output texel when enlarging (default 4)")
+    s.add_argument("out", help="output file (.exr or .hdr; 'faces': OUT with {face} or "
+                               "OUT_px.ext …)")
+    s.set_defaults(fn=cmd_convert)
+
+    s = sub.add_parser("lookup", help="radiance of a probe in one direction (bilinear)")
+    s.add_argument("probe")
+    s.add_argument("direction", type=float, nargs=3, metavar="XYZ",
+                   help="direction x y z (normalised here)")
+    s.add_argument("--layout", help=LAY)
+    s.add_argument("--filter", choices=("bilinear", "nearest"), default="bilinear")
+    s.set_defaults(fn=cmd_lookup)
+
+    s = sub.add_parser("sh", help="SH projection of a probe's radiance (prints sh.json)")
+    s.add_argument("probe")
+    s.add_argument("--sh-order", type=int, default=2)
+    s.add_argument("--layout", help=LAY)
+    s.add_argument("--out", help="write the JSON here instead of stdout")
+    s.set_defaults(fn=cmd_sh)
+
+    s = sub.add_parser("irradiance-error", help="MSE of E/π per channel of the SH irradiance "
+                       "against the brute-force convolution over a lat-long grid "
+                       "(markdown table)")
+    s.add_argument("probes", nargs="+")
+    s.add_argument("--sh-order", type=int, default=2)
+    s.add_argument("--window", choices=("none", "hann", "lanczos", "auto"), default="none")
+    s.add_argument("--grid", type=int, default=128,
+                   help="grid height H (the grid is 2H x H texel centres; default 128)")
+    s.add_argument("--layout", help=LAY)
+    s.add_argument("--json", help="also write the rows as JSON")
+    s.set_defaults(fn=cmd_irradiance_error)
+
+    s = sub.add_parser("prefilter", help="write a static prefiltered probe folder: sh.json, "
+                       "irradiance.exr (brute force), specular Phong/GGX mips, manifest.json")
+    s.add_argument("probe")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--layout", help=LAY)
+    s.add_argument("--sh-order", type=int, default=2, help="SH order (default 2: 9 coefficients)")
+    s.add_argument("--window", choices=("none", "hann", "lanczos", "auto"), default="none",
+                   help="SH windowing; hann/lanczos use width order+1; auto: the weakest Hann "
+                        "window that keeps the SH irradiance non-negative everywhere")
+    s.add_argument("--irradiance-size", type=int, default=32,
+                   help="face size of the brute-force irradiance cube, 8..64 (default 32)")
+    s.add_argument("--spec-size", type=int, default=128, help="face size of specular mip 0")
+    s.add_argument("--spec-levels", type=int, default=6, help="number of specular mips")
+    s.add_argument("--samples", type=int, default=128,
+                   help="importance samples per texel at mips 0-1 (x4 per further mip, max 4096)")
+    s.add_argument("--base-size", type=int, default=None,
+                   help="face size of the radiance cube the specular filters sample "
+                        "(default: matched to the probe's resolution, max 512)")
+    s.add_argument("--phong", type=_floats, default=None,
+                   help="Phong shininess per mip, comma-separated (default 4^(levels-k))")
+    s.add_argument("--ggx", type=_floats, default=None,
+                   help="GGX roughness per mip, comma-separated (default k/(levels-1))")
+    s.set_defaults(fn=cmd_prefilter)
+
+    s = sub.add_parser("reference", help="reference image of a renderer TOML scene "
+                       "(brute force or Mitsuba 3)")
+    s.add_argument("scene")
+    s.add_argument("--out", required=True, help="output EXR (R, G, B, mask)")
+    s.add_argument("--method", choices=("bruteforce", "mitsuba"), default="bruteforce")
+    s.add_argument("--aa", type=int, default=1,
+                   help="bruteforce: aa x aa stratified samples per pixel (default 1: centre)")
+    s.add_argument("--irradiance", default="exact",
+                   help="bruteforce: 'exact' (E per pixel normal) or 'cube:N'")
+    s.add_argument("--spp", type=int, default=64, help="mitsuba: samples per pixel")
+    s.add_argument("--max-depth", type=int, default=2,
+                   help="mitsuba: path depth (2 = direct lighting, the renderer's model; "
+                        "-1 = unlimited)")
+    s.add_argument("--variant", default=None,
+                   help="mitsuba variant (default: llvm_ad_rgb if it works here, else "
+                        "scalar_rgb)")
+    s.add_argument("--passes", type=int, default=None, help="mitsuba: passes (progress bar)")
+    s.add_argument("--no-progress", action="store_true")
+    s.set_defaults(fn=cmd_reference)
+
+    s = sub.add_parser("check", help="compare a frame dump with a reference over the object "
+                       "pixels; exit 1 when over a threshold")
+    s.add_argument("dump", help="renderer frame (EXR)")
+    s.add_argument("ref", help="reference (EXR)")
+    s.add_argument("--mask", default="auto",
+                   help="auto (the reference's mask channel, else --scene background "
+                        "difference), none, or a file (exr/png/npy/json)")
+    s.add_argument("--erode", type=int, default=2, help="erode the mask by this many pixels")
+    s.add_argument("--scene", help="scene TOML for the auto mask when the reference has no "
+                                   "mask channel")
+    s.add_argument("--json", help="metrics JSON (default DUMP.check.json)")
+    s.add_argument("--png", help="false-colour error PNG (default DUMP.error.png)")
+    s.add_argument("--exposure", type=float, default=None,
+                   help="tone-mapping exposure for FLIP (default: object median -> 0.18)")
+    for k, h in (("rel-mean", "mean relative error"), ("rmse", "RMSE"),
+                 ("rel-mse", "relative MSE"), ("smape", "sMAPE"), ("flip", "mean FLIP"),
+                 ("rel-max", "max relative error")):
+        s.add_argument(f"--max-{k}", type=float, default=None, help=f"threshold on the {h}")
+    s.set_defaults(fn=cmd_check)
+    return P
+
+
+def main(argv=None) -> int:
+    P = build_parser()
+    a = P.parse_args(argv)
+    try:
+        return a.fn(a)
+    except ToolError as exc:
+        print(f"pytools {a.cmd}: error: {exc}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"pytools {a.cmd}: error: out of memory", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"pytools {a.cmd}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

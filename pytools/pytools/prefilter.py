@@ -1,0 +1,424 @@
+"""Probe prefiltering: SH, brute-force irradiance, prefiltered specular mips (Phong and GGX).
+
+The output folder ("static prefiltered probe") is documented in docs/pytools.md.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import io as pio
+from . import sh as shm
+from .io import ToolError
+from .layouts import GpuCube, cube_dir_to_face_uv, cube_face_solid_angles, normalize
+from .probe import Probe, resample
+
+FORMAT_NAME = "ibl-prefiltered-probe"
+FORMAT_VERSION = 1
+STRIP_DESC = ("GPU cube strip: width N, height 6N, faces +X,-X,+Y,-Y,+Z,-Z top to bottom, "
+              "face (u, v) = ((i+0.5)/N, (j+0.5)/N) with v downwards, direction per the GPU "
+              "cube table of docs/conventions.md")
+
+
+# --------------------------------------------------------------------------------------------
+# brute-force cosine convolution (exact to the probe's texels)
+# --------------------------------------------------------------------------------------------
+
+def irradiance_bruteforce(probe_or_texels, normals, chunk_out: int = 1024,
+                          chunk_src: int = 16384) -> np.ndarray:
+    """E(n) = Σ_i L_i Ω_i max(0, n·d_i) over every source texel i (exact solid angles).
+    normals: (..., 3) -> (..., 3) float64."""
+    if isinstance(probe_or_texels, Probe):
+        d, om, rad = probe_or_texels.texels()
+    else:
+        d, om, rad = probe_or_texels
+    D = np.ascontiguousarray(d, dtype=np.float32)
+    Wt = np.ascontiguousarray(rad * om[:, None], dtype=np.float32)
+    normals = np.asarray(normals, dtype=np.float64)
+    shp = normals.shape[:-1]
+    N = normals.reshape(-1, 3).astype(np.float32)
+    E = np.zeros((len(N), 3))
+    for i in range(0, len(N), chunk_out):
+        n = N[i:i + chunk_out]
+        acc = np.zeros((len(n), 3))
+        for j in range(0, len(D), chunk_src):
+            C = n @ D[j:j + chunk_src].T
+            np.maximum(C, 0, out=C)
+            acc += C @ Wt[j:j + chunk_src]
+        E[i:i + chunk_out] = acc
+    return E.reshape(shp + (3,))
+
+
+def irradiance_cube(probe: Probe, size: int) -> np.ndarray:
+    """(6N, N, 3) GPU cube strip of the irradiance E at texel centres."""
+    if not 1 <= size <= 256:
+        raise ToolError(f"irradiance size must be in 1..256, got {size}")
+    d, _ = GpuCube(size).texel_dirs()
+    return irradiance_bruteforce(probe, d).astype(np.float32)
+
+
+# --------------------------------------------------------------------------------------------
+# cube mip chain with trilinear lookup (source of the importance-sampled prefilters)
+# --------------------------------------------------------------------------------------------
+
+class CubeMips:
+    """A GPU-convention cube with a box-filtered (solid-angle weighted) mip chain."""
+
+    def __init__(self, strip: np.ndarray):
+        n = strip.shape[1]
+        faces = strip.reshape(6, n, n, 3).astype(np.float32)
+        self.levels = [faces]
+        self.sizes = [n]
+        while n > 1:
+            om = cube_face_solid_angles(n)[None, :, :, None]
+            w = faces * om
+            m = n // 2
+            num = w.reshape(6, m, 2, m, 2, 3).sum(axis=(2, 4))
+            den = om.reshape(1, m, 2, m, 2, 1).sum(axis=(2, 4))
+            faces = (num / den).astype(np.float32)
+            n = m
+            self.levels.append(faces)
+            self.sizes.append(n)
+        self.base_texel_omega = 4 * math.pi / (6 * self.sizes[0] ** 2)
+
+    @property
+    def max_lod(self):
+        return len(self.levels) - 1
+
+    def _bilinear(self, k, face, u, v):
+        n = self.sizes[k]
+        fl = self.levels[k].reshape(-1, 3)
+        x = u * n - 0.5
+        y = v * n - 0.5
+        x0 = np.floor(x)
+        y0 = np.floor(y)
+        fx = (x - x0)[:, None]
+        fy = (y - y0)[:, None]
+        x0 = x0.astype(np.int64)
+        y0 = y0.astype(np.int64)
+        xa, xb = np.clip(x0, 0, n - 1), np.clip(x0 + 1, 0, n - 1)
+        ya, yb = np.clip(y0, 0, n - 1), np.clip(y0 + 1, 0, n - 1)
+        base = face * n * n
+        return ((fl[base + ya * n + xa] * (1 - fx) + fl[base + ya * n + xb] * fx) * (1 - fy)
+                + (fl[base + yb * n + xa] * (1 - fx) + fl[base + yb * n + xb] * fx) * fy)
+
+    def sample(self, d, lod) -> np.ndarray:
+        """Trilinear lookup (bilinear per face, clamped at face edges). d (M, 3), lod (M,)."""
+        face, u, v = cube_dir_to_face_uv(d)
+        lod = np.clip(np.broadcast_to(np.asarray(lod, np.float64), face.shape), 0, self.max_lod)
+        out = np.zeros(face.shape + (3,), np.float64)
+        l0 = np.floor(lod).astype(np.int64)
+        t = lod - l0
+        for k in np.unique(l0):
+            sel = l0 == k
+            a = self._bilinear(k, face[sel], u[sel], v[sel])
+            if k < self.max_lod:
+                tt = t[sel][:, None]
+                b = self._bilinear(k + 1, face[sel], u[sel], v[sel])
+                a = a * (1 - tt) + b * tt
+            out[sel] = a
+        return out
+
+
+def hammersley(n: int) -> np.ndarray:
+    i = np.arange(n, dtype=np.uint32)
+    b = i.copy()
+    b = ((b << 16) | (b >> 16)) & 0xFFFFFFFF
+    b = ((b & 0x55555555) << 1) | ((b & 0xAAAAAAAA) >> 1)
+    b = ((b & 0x33333333) << 2) | ((b & 0xCCCCCCCC) >> 2)
+    b = ((b & 0x0F0F0F0F) << 4) | ((b & 0xF0F0F0F0) >> 4)
+    b = ((b & 0x00FF00FF) << 8) | ((b & 0xFF00FF00) >> 8)
+    return np.stack([(i + 0.5) / n, b.astype(np.float64) / 4294967296.0], axis=-1)
+
+
+def _frame(n):
+    up = np.where(np.abs(n[:, 2:3]) < 0.999, np.array([[0.0, 0.0, 1.0]]),
+                  np.array([[1.0, 0.0, 0.0]]))
+    t = normalize(np.cross(up, n))
+    b = np.cross(n, t)
+    return t, b
+
+
+LOD_BIAS = 1.0
+
+
+def _lod(pdf, n_samples, mips: CubeMips):
+    """Colbert & Křivánek 2007: lod = ½ log2(Ω_s / Ω_p) + 1, Ω_s = 1 / (N pdf)."""
+    omega_s = 1.0 / (n_samples * np.maximum(pdf, 1e-30))
+    return np.clip(0.5 * np.log2(omega_s / mips.base_texel_omega) + LOD_BIAS, 0, mips.max_lod)
+
+
+def samples_for_level(k: int, samples: int, max_samples: int = 4096) -> int:
+    """Samples per texel at mip k: `samples` at levels 0 and 1, x4 per further level (the
+    texel count falls by 4 per level, so each level costs about the same), capped."""
+    return int(min(max_samples, samples * 4 ** max(0, k - 1)))
+
+
+def _convolve_samples(mips, normals, local, weight, lod, chunk=1 << 19):
+    """Σ_s weight_s L(frame(n) · local_s, lod_s) / Σ_s weight_s for every normal."""
+    ns = len(weight)
+    out = np.zeros((len(normals), 3))
+    wsum = weight.sum()
+    per = max(1, chunk // ns)
+    for i in range(0, len(normals), per):
+        n = normals[i:i + per]
+        t, b = _frame(n)
+        d = (t[:, None, :] * local[None, :, 0:1] + b[:, None, :] * local[None, :, 1:2]
+             + n[:, None, :] * local[None, :, 2:3]).reshape(-1, 3)
+        L = mips.sample(d, np.tile(lod, len(n))).reshape(len(n), ns, 3)
+        out[i:i + per] = (L * weight[None, :, None]).sum(axis=1) / wsum
+    return out
+
+
+def prefilter_ggx(mips: CubeMips, roughness: float, size: int, samples: int = 128):
+    """Split-sum GGX prefilter (N = V = R), weighted by N·L, α = roughness²; importance
+    sampled (Hammersley) with mip-filtered samples. -> (6N, N, 3) strip."""
+    d, _ = GpuCube(size).texel_dirs()
+    d = d.reshape(-1, 3)
+    alpha = max(roughness * roughness, 1e-4)
+    xi = hammersley(samples)
+    phi = 2 * math.pi * xi[:, 0]
+    a2 = alpha * alpha
+    cos_h = np.sqrt((1 - xi[:, 1]) / (1 + (a2 - 1) * xi[:, 1]))
+    sin_h = np.sqrt(np.maximum(0, 1 - cos_h ** 2))
+    h = np.stack([sin_h * np.cos(phi), sin_h * np.sin(phi), cos_h], axis=-1)
+    # l = reflect(-n, h) in the local frame where n = (0, 0, 1)
+    local = 2 * cos_h[:, None] * h - np.array([0.0, 0.0, 1.0])
+    ndotl = local[:, 2]
+    keep = ndotl > 0
+    D = a2 / (math.pi * ((a2 - 1) * cos_h ** 2 + 1) ** 2)
+    pdf = D / 4.0  # D(h) (n·h) / (4 (v·h)) with v = n
+    lod = _lod(pdf, samples, mips)
+    out = _convolve_samples(mips, d, local[keep], ndotl[keep], lod[keep])
+    return out.reshape(6 * size, size, 3).astype(np.float32)
+
+
+def prefilter_phong(mips: CubeMips, shininess: float, size: int, samples: int = 128):
+    """Normalised Phong lobe around the reflection direction r:
+    P(r) = ∫ L(ω) (s+1)/(2π) max(0, r·ω)^s dω; importance sampled with mip-filtered samples."""
+    d, _ = GpuCube(size).texel_dirs()
+    d = d.reshape(-1, 3)
+    s = float(shininess)
+    xi = hammersley(samples)
+    phi = 2 * math.pi * xi[:, 0]
+    cos_t = (1 - xi[:, 1]) ** (1.0 / (s + 1))
+    sin_t = np.sqrt(np.maximum(0, 1 - cos_t ** 2))
+    local = np.stack([sin_t * np.cos(phi), sin_t * np.sin(phi), cos_t], axis=-1)
+    pdf = (s + 1) / (2 * math.pi) * cos_t ** s
+    lod = _lod(pdf, samples, mips)
+    out = _convolve_samples(mips, d, local, np.ones(samples), lod)
+    return out.reshape(6 * size, size, 3).astype(np.float32)
+
+
+def phong_lobe_bruteforce(probe_or_texels, shininess, dirs, chunk=2048):
+    """Exact (to the texels) normalised Phong lobe convolution, for tests."""
+    if isinstance(probe_or_texels, Probe):
+        d, om, rad = probe_or_texels.texels()
+    else:
+        d, om, rad = probe_or_texels
+    s = float(shininess)
+    out = np.zeros((len(dirs), 3))
+    W = rad * om[:, None]
+    for i in range(0, len(dirs), chunk):
+        c = np.maximum(dirs[i:i + chunk] @ d.T, 0) ** s
+        out[i:i + chunk] = (s + 1) / (2 * math.pi) * (c @ W)
+    return out
+
+
+def ggx_bruteforce(probe_or_texels, roughness, dirs, chunk=2048):
+    """Exact (to the texels) N=V=R GGX prefilter: Σ L D(h) (n·l) Ω / Σ D(h)(n·l) Ω, for tests;
+    the weights are the importance-sampling estimator's expectation (D(h)/(4 v·h) · n·l)."""
+    if isinstance(probe_or_texels, Probe):
+        d, om, rad = probe_or_texels.texels()
+    else:
+        d, om, rad = probe_or_texels
+    a2 = max(roughness ** 2, 1e-4) ** 2
+    out = np.zeros((len(dirs), 3))
+    for i in range(0, len(dirs), chunk):
+        nl = dirs[i:i + chunk] @ d.T                     # n·l
+        ok = nl > 0
+        nh2 = np.clip((1 + nl) / 2, 0, 1)                # (n·h)² with h = (n + l)/|n + l|
+        D = a2 / (math.pi * ((a2 - 1) * nh2 + 1) ** 2)
+        vh = np.sqrt(nh2)
+        w = np.where(ok, D * nh2 ** 0.5 / (4 * np.maximum(vh, 1e-9)) * nl, 0) * om[None, :]
+        out[i:i + chunk] = (w @ rad) / np.maximum(w.sum(axis=1), 1e-300)[:, None]
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# the prefilter command
+# --------------------------------------------------------------------------------------------
+
+def _sha256(path):
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for blk in iter(lambda: f.read(1 << 20), b""):
+                h.update(blk)
+    except OSError:
+        return None
+    return h.hexdigest()
+
+
+def _pow2_near(x):
+    return 1 << max(0, int(round(math.log2(max(1.0, x)))))
+
+
+def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none",
+                  irradiance_size: int = 32, spec_size: int = 128, spec_levels: int = 6,
+                  samples: int = 128, base_size: int | None = None, phong=None, ggx=None,
+                  log=print) -> dict:
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ToolError(f"{out}: cannot create folder: {exc.strerror or exc}") from None
+    if not 8 <= irradiance_size <= 64:
+        raise ToolError(f"--irradiance-size must be in 8..64, got {irradiance_size}")
+    if spec_size < 1 or spec_levels < 1 or (spec_size >> (spec_levels - 1)) < 1:
+        raise ToolError(f"--spec-size {spec_size} cannot hold {spec_levels} mip levels")
+    timings = {}
+    source = {"path": str(probe.path) if probe.path else None, "layout": probe.name,
+              "width": probe.layout.W, "height": probe.layout.H}
+    if probe.path and Path(str(probe.path)).is_file():
+        source["sha256"] = _sha256(probe.path)
+
+    # 1. SH
+    t = time.perf_counter()
+    raw = shm.project_probe(probe, sh_order)
+    wdesc = None
+    coeffs = raw
+    if window and window != "none":
+        if window == "auto":
+            kind, width, w = shm.auto_window(raw, "hann")
+        else:
+            kind, width = window, float(sh_order + 1)
+            w = shm.window_weights(kind, sh_order, width)
+        coeffs = raw * w[shm.band_of_index(sh_order)][:, None]
+        wdesc = {"requested": window, "type": kind, "width": width,
+                 "band_weights": [float(v) for v in w],
+                 "definition": "hann: w_l = ½(1+cos(π l/width)); lanczos: w_l = sinc(l/width); "
+                               "coefficients below are already multiplied by w_l"}
+    shj = shm.sh_json(coeffs, window=wdesc, source=source,
+                      unwindowed=raw if wdesc is not None else None)
+    (out / "sh.json").write_text(json.dumps(shj, indent=1))
+    timings["sh"] = time.perf_counter() - t
+    log(f"sh: order {sh_order}{' window ' + str(wdesc['type']) if wdesc else ''} "
+        f"({timings['sh']:.2f} s)")
+
+    # 2. irradiance (brute force)
+    t = time.perf_counter()
+    irr = irradiance_cube(probe, irradiance_size)
+    pio.write_exr(out / "irradiance.exr", irr, attrs={"ibl_layout": "cube"})
+    timings["irradiance"] = time.perf_counter() - t
+    log(f"irradiance: {irradiance_size}² brute force ({timings['irradiance']:.2f} s)")
+
+    # 3. specular: base cube + mips
+    t = time.perf_counter()
+    m = len(probe.layout.solid_angles()[probe.valid])
+    if base_size is None:
+        base_size = min(512, max(spec_size, _pow2_near(math.sqrt(m / 6.0))))
+    base = resample(probe, GpuCube(base_size))
+    mips = CubeMips(base)
+    timings["base_cube"] = time.perf_counter() - t
+    log(f"base cube: {base_size}² ({timings['base_cube']:.2f} s)")
+
+    sizes = [spec_size >> k for k in range(spec_levels)]
+    if phong is None:
+        phong = [float(4 ** (spec_levels - k)) for k in range(spec_levels)]
+    if ggx is None:
+        ggx = [k / max(1, spec_levels - 1) for k in range(spec_levels)]
+    if len(phong) != spec_levels or len(ggx) != spec_levels:
+        raise ToolError(f"--phong/--ggx lists must have {spec_levels} entries (one per mip)")
+
+    t = time.perf_counter()
+    phong_mips = []
+    for k, (n, s) in enumerate(zip(sizes, phong)):
+        ns = samples_for_level(k, samples)
+        img = prefilter_phong(mips, s, n, ns)
+        name = f"specular_phong_{k}.exr"
+        pio.write_exr(out / name, img, attrs={"ibl_layout": "cube"})
+        phong_mips.append({"level": k, "file": name, "size": n, "shininess": s,
+                           "samples": ns})
+    timings["specular_phong"] = time.perf_counter() - t
+    log(f"specular phong: {len(sizes)} mips ({timings['specular_phong']:.2f} s)")
+
+    t = time.perf_counter()
+    ggx_mips = []
+    for k, (n, r) in enumerate(zip(sizes, ggx)):
+        ns = samples_for_level(k, samples)
+        if r <= 0:
+            img = resample(Probe(base, GpuCube(base_size)), GpuCube(n))
+            ns = 0
+        else:
+            img = prefilter_ggx(mips, r, n, ns)
+        name = f"specular_ggx_{k}.exr"
+        pio.write_exr(out / name, img, attrs={"ibl_layout": "cube"})
+        ggx_mips.append({"level": k, "file": name, "size": n, "roughness": r,
+                         "alpha": r * r, "samples": ns})
+    timings["specular_ggx"] = time.perf_counter() - t
+    log(f"specular ggx: {len(sizes)} mips ({timings['specular_ggx']:.2f} s)")
+
+    manifest = {
+        "format": FORMAT_NAME, "version": FORMAT_VERSION,
+        "source": source,
+        "cube_layout": STRIP_DESC,
+        "pixel_format": "OpenEXR, float32 channels R, G, B, linear",
+        "transform_applied": {"intensity": probe.intensity,
+                              "rotation_y_deg": probe.rotation_y_deg},
+        "sh": {"file": "sh.json", "order": sh_order,
+               "window": (wdesc or {}).get("type", "none")},
+        "irradiance": {"file": "irradiance.exr", "size": irradiance_size, "layout": "cube",
+                       "quantity": "irradiance E(n) (not divided by π); diffuse radiance = "
+                                   "albedo · E / π",
+                       "method": "brute-force cosine convolution over every source texel "
+                                 "with its exact solid angle"},
+        "specular_phong": {"layout": "cube", "lobe": "normalised Phong around the reflection "
+                           "vector r: (s+1)/(2π) max(0, r·ω)^s",
+                           "method": "importance sampling (Hammersley), mip-filtered "
+                                     "samples (Colbert & Křivánek 2007, lod bias +1)",
+                           "mips": phong_mips},
+        "specular_ggx": {"layout": "cube", "lobe": "GGX/Trowbridge-Reitz, split-sum with "
+                         "N = V = R, weighted by N·L, α = roughness²",
+                         "method": "importance sampling, mip-filtered samples "
+                                   "(Colbert & Křivánek 2007); roughness 0 is the resampled "
+                                   "radiance", "mips": ggx_mips},
+        "base_cube_size": base_size,
+        "timings_s": {k: round(v, 3) for k, v in timings.items()},
+    }
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    return manifest
+
+
+# --------------------------------------------------------------------------------------------
+# SH irradiance error against the brute force (the table in docs/pytools.md)
+# --------------------------------------------------------------------------------------------
+
+def sh_irradiance_error(probe: Probe, order: int = 2, window: str = "none",
+                        grid=(256, 128)) -> dict:
+    """MSE of E/π per channel between the order-N SH irradiance and the brute-force
+    convolution, over the texel centres of a grid[0] x grid[1] lat-long image."""
+    from .layouts import LatLong
+    d, _ = LatLong(*grid).texel_dirs()
+    d = d.reshape(-1, 3)
+    eb = irradiance_bruteforce(probe, d) / math.pi
+    c = shm.project_probe(probe, order)
+    w = None
+    kind, width = "none", None
+    if window == "auto":
+        kind, width, w = shm.auto_window(c, "hann")
+    elif window not in (None, "none"):
+        kind, width = window, float(order + 1)
+        w = shm.window_weights(window, order, width)
+    es = shm.irradiance_from_sh(c, d, w) / math.pi
+    mse = ((es - eb) ** 2).mean(axis=0)
+    return {"order": order, "window": kind, "window_width": width,
+            "mse_per_channel": [float(x) for x in mse], "mse_mean": float(mse.mean()),
+            "relative_mse": float((mse / (eb ** 2).mean(axis=0)).mean()),
+            "mean_E_over_pi": [float(x) for x in eb.mean(axis=0)],
+            "min_sh_E_over_pi": float(es.min()), "min_bf_E_over_pi": float(eb.min())}

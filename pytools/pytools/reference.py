@@ -1,0 +1,506 @@
+"""References for the renderer's TOML scenes.
+
+brute force: per-pixel analytic ray casting of spheres and planes (and glTF triangles),
+  shading by the renderer's formula
+    (1 − r)·(ambient ⊗ c_amb + Σ_lights Phong + diffuse ⊗ E(n)/π) + r·L_env(reflect(I, n)),
+  with E(n) the exact brute-force cosine convolution of the probe for every pixel's normal,
+  L_env a probe lookup, and the probe in the background.
+mitsuba: the same scene exported to Mitsuba 3 and path traced (CPU).
+Both write an EXR with channels R, G, B (linear radiance) and `mask` (fraction of the pixel's
+samples that hit an object; the brute-force geometry is used for both).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import io as pio
+from .io import ToolError
+from .layouts import normalize, rot_y
+from .prefilter import irradiance_bruteforce, irradiance_cube
+from .probe import Probe
+from .scene import Mesh, Scene, load_glb, load_scene, plane_axes, write_ply
+
+# --------------------------------------------------------------------------------------------
+# ray casting
+# --------------------------------------------------------------------------------------------
+
+MAX_BRUTE_TRIANGLES = 200_000
+
+
+def _hit_sphere(o, d, c, r):
+    oc = o - c
+    b = d @ oc
+    cc = oc @ oc - r * r
+    disc = b * b - cc
+    sq = np.sqrt(np.maximum(disc, 0))
+    t0 = -b - sq
+    t1 = -b + sq
+    t = np.where(t0 > 1e-6, t0, t1)
+    ok = (disc >= 0) & (t > 1e-6)
+    return np.where(ok, t, np.inf)
+
+
+def _hit_plane(o, d, c, n, size):
+    den = d @ n
+    t = ((c - o) @ n) / np.where(np.abs(den) > 1e-12, den, np.nan)
+    p = o + t[..., None] * d
+    t1, t2 = plane_axes(n)
+    q = p - c
+    inside = (np.abs(q @ t1) <= size / 2) & (np.abs(q @ t2) <= size / 2)
+    ok = np.isfinite(t) & (t > 1e-6) & inside
+    return np.where(ok, t, np.inf)
+
+
+def _hit_mesh(o, d, mesh: Mesh, chunk_tris=512, chunk_rays=2048):
+    """Möller–Trumbore over all triangles (chunked): -> t, triangle index, barycentrics."""
+    nr = len(d)
+    tbest = np.full(nr, np.inf)
+    tri = np.full(nr, -1, np.int64)
+    bu = np.zeros(nr)
+    bv = np.zeros(nr)
+    P = mesh.positions
+    F = mesh.faces
+    # cull by the mesh's bounding sphere first
+    cen = P.mean(axis=0)
+    rad = np.linalg.norm(P - cen, axis=1).max()
+    tb = _hit_sphere(o, d, cen, rad * 1.0001)
+    inside = np.linalg.norm(o - cen) <= rad
+    cand = np.nonzero(np.isfinite(tb) | inside)[0]
+    if len(cand) == 0:
+        return tbest, tri, bu, bv
+    v0a = P[F[:, 0]]
+    e1a = P[F[:, 1]] - v0a
+    e2a = P[F[:, 2]] - v0a
+    tva = o - v0a
+    qva = np.cross(tva, e1a)
+    tnum = np.einsum("tk,tk->t", qva, e2a)
+    for r0 in range(0, len(cand), chunk_rays):
+        rc = cand[r0:r0 + chunk_rays]
+        dc = d[rc]
+        tb_c = np.full(len(rc), np.inf)
+        tri_c = np.full(len(rc), -1, np.int64)
+        u_c = np.zeros(len(rc))
+        v_c = np.zeros(len(rc))
+        ar = np.arange(len(rc))
+        for s in range(0, len(F), chunk_tris):
+            e1, e2 = e1a[s:s + chunk_tris], e2a[s:s + chunk_tris]
+            tv, qv = tva[s:s + chunk_tris], qva[s:s + chunk_tris]
+            pv = np.cross(dc[:, None, :], e2[None])
+            det = np.einsum("rtk,tk->rt", pv, e1)
+            inv = 1.0 / np.where(np.abs(det) > 1e-14, det, np.nan)
+            u = np.einsum("rtk,tk->rt", pv, tv) * inv
+            v = (dc @ qv.T) * inv
+            t = tnum[s:s + chunk_tris][None, :] * inv
+            ok = (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-6)
+            t = np.where(ok, t, np.inf)
+            k = np.argmin(t, axis=1)
+            tk = t[ar, k]
+            better = tk < tb_c
+            tb_c = np.where(better, tk, tb_c)
+            tri_c = np.where(better, s + k, tri_c)
+            u_c = np.where(better, u[ar, k], u_c)
+            v_c = np.where(better, v[ar, k], v_c)
+        tbest[rc], tri[rc], bu[rc], bv[rc] = tb_c, tri_c, u_c, v_c
+    return tbest, tri, bu, bv
+
+
+def cast(scene: Scene, o, d, meshes):
+    """-> t (N,), object index (N,) (-1 = background), normals (N, 3) (shading normals,
+    planes and meshes face the viewer)."""
+    n = len(d)
+    tbest = np.full(n, np.inf)
+    oid = np.full(n, -1, np.int64)
+    normal = np.zeros((n, 3))
+    mesh_hits = {}
+    for k, ob in enumerate(scene.objects):
+        if ob.shape == "sphere":
+            t = _hit_sphere(o, d, ob.center, ob.radius)
+        elif ob.shape == "plane":
+            t = _hit_plane(o, d, ob.center, ob.normal, ob.size)
+        else:
+            t, tri, bu, bv = _hit_mesh(o, d, meshes[k])
+            mesh_hits[k] = (tri, bu, bv)
+        better = t < tbest
+        tbest = np.where(better, t, tbest)
+        oid = np.where(better, k, oid)
+    p = o + np.where(np.isfinite(tbest), tbest, 0)[:, None] * d
+    for k, ob in enumerate(scene.objects):
+        sel = oid == k
+        if not np.any(sel):
+            continue
+        if ob.shape == "sphere":
+            normal[sel] = normalize(p[sel] - ob.center)
+        elif ob.shape == "plane":
+            normal[sel] = ob.normal
+        else:
+            tri, bu, bv = mesh_hits[k]
+            m = meshes[k]
+            f = m.faces[tri[sel]]
+            u, v = bu[sel][:, None], bv[sel][:, None]
+            normal[sel] = normalize((1 - u - v) * m.normals[f[:, 0]] + u * m.normals[f[:, 1]]
+                                    + v * m.normals[f[:, 2]])
+        if ob.shape != "sphere":  # two-sided: face the viewer
+            flip = np.einsum("ij,ij->i", normal[sel], d[sel]) > 0
+            nn = normal[sel]
+            nn[flip] *= -1
+            normal[sel] = nn
+    return tbest, oid, normal, p
+
+
+def load_meshes(scene: Scene, limit=None):
+    meshes = {}
+    for k, ob in enumerate(scene.objects):
+        if ob.shape == "gltf":
+            m = load_glb(ob.path, ob.matrix)
+            if limit is not None and len(m.faces) > limit:
+                raise ToolError(f"{ob.path}: {len(m.faces)} triangles is too many for the "
+                                f"brute-force reference (limit {limit}); use --method mitsuba")
+            meshes[k] = m
+    return meshes
+
+
+# --------------------------------------------------------------------------------------------
+# brute force
+# --------------------------------------------------------------------------------------------
+
+def _reflect(i, n):
+    return i - 2 * np.einsum("ij,ij->i", i, n)[:, None] * n
+
+
+def shade_lights(scene: Scene, mat, p, n, v):
+    """Classic Phong light terms (no distance falloff, no shadows): diffuse ⊗ c max(0, n·l) +
+    specular ⊗ c max(0, r·v)^s (lighting = "blinn": max(0, n·h)^s), r = reflect(−l, n)."""
+    out = np.zeros_like(p)
+    for li in scene.lights:
+        if li.kind == "ambient":
+            continue
+        if li.kind == "point":
+            l = normalize(li.position - p)
+        else:
+            l = np.broadcast_to(-li.direction, p.shape)
+        ndl = np.einsum("ij,ij->i", n, l)
+        lit = ndl > 0
+        if mat.lighting == "blinn":
+            h = normalize(l + v)
+            spec = np.maximum(np.einsum("ij,ij->i", n, h), 0) ** mat.shininess
+        else:
+            r = _reflect(-l, n)
+            spec = np.maximum(np.einsum("ij,ij->i", r, v), 0) ** mat.shininess
+        out += np.where(lit[:, None], mat.diffuse * li.color * ndl[:, None]
+                        + mat.specular * li.color * spec[:, None], 0.0)
+    return out
+
+
+def render_bruteforce(scene: Scene, aa: int = 1, irradiance: str = "exact", log=None):
+    """-> (image (H, W, 3), mask (H, W)). irradiance: 'exact' (brute-force E for every pixel
+    normal) or 'cube:N' (bilinear lookup in an N² brute-force irradiance cube)."""
+    cam = scene.camera
+    probe = scene.probe.load()
+    meshes = load_meshes(scene, MAX_BRUTE_TRIANGLES)
+    H, W = cam.height, cam.width
+    d = cam.rays(aa).reshape(-1, 3)
+    o = cam.position
+    t, oid, n, p = cast(scene, o, d, meshes)
+    col = np.zeros((len(d), 3))
+    bg = oid < 0
+    if np.any(bg):
+        col[bg] = probe.lookup(d[bg])
+    hit = ~bg
+    if np.any(hit):
+        E = np.zeros((len(d), 3))
+        nn = n[hit]
+        if irradiance == "exact":
+            q = np.round(nn, 9)
+            uq, inv = np.unique(q, axis=0, return_inverse=True)
+            if log:
+                log(f"brute force: E(n) for {len(uq)} distinct normals")
+            E[hit] = irradiance_bruteforce(probe, normalize(uq))[inv.reshape(-1)]
+        elif irradiance.startswith("cube:"):
+            size = int(irradiance.split(":", 1)[1])
+            cube = irradiance_cube(probe, size)
+            from .layouts import GpuCube, sample_image
+            E[hit] = sample_image(cube, GpuCube(size), nn)
+        else:
+            raise ToolError(f"unknown --irradiance {irradiance!r} (exact or cube:N)")
+        amb = scene.ambient_color()
+        for k, ob in enumerate(scene.objects):
+            sel = oid == k
+            if not np.any(sel):
+                continue
+            m = ob.material
+            v = -d[sel]
+            base = (m.ambient * amb + shade_lights(scene, m, p[sel], n[sel], v)
+                    + m.diffuse * E[sel] / math.pi)
+            c = (1 - m.reflectivity) * base
+            if m.reflectivity != 0:
+                c = c + m.reflectivity * probe.lookup(_reflect(d[sel], n[sel]))
+            col[sel] = c
+    img = col.reshape(H, W, aa * aa, 3).mean(axis=2)
+    mask = hit.reshape(H, W, aa * aa).mean(axis=2)
+    return img.astype(np.float32), mask.astype(np.float32)
+
+
+def object_mask(scene: Scene, aa: int = 2):
+    """Fraction of aa x aa sub-pixel rays that hit an object (H, W)."""
+    meshes = load_meshes(scene)
+    d = scene.camera.rays(aa).reshape(-1, 3)
+    _, oid, _, _ = cast(scene, scene.camera.position, d, meshes)
+    return (oid >= 0).reshape(scene.camera.height, scene.camera.width, aa * aa).mean(axis=2)
+
+
+def background(scene: Scene, aa: int = 1):
+    """The bare background: the probe in every pixel's view direction."""
+    probe = scene.probe.load()
+    d = scene.camera.rays(aa)
+    return probe.lookup(d).mean(axis=2).astype(np.float32)
+
+
+# --------------------------------------------------------------------------------------------
+# Mitsuba 3
+# --------------------------------------------------------------------------------------------
+
+_VARIANT = None
+
+
+def _llvm_libs():
+    out = []
+    for d in ("/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64",
+              "/usr/lib"):
+        try:
+            out += sorted(f for f in os.listdir(d) if f.startswith("libLLVM"))
+        except OSError:
+            pass
+    return out
+
+
+_PROBE_SCRIPT = """
+import mitsuba as mi
+mi.set_variant('llvm_ad_rgb')
+s = mi.load_dict({'type': 'scene', 'integrator': {'type': 'path'},
+  'sensor': {'type': 'perspective', 'film': {'type': 'hdrfilm', 'width': 4, 'height': 4}},
+  'e': {'type': 'envmap', 'bitmap': mi.Bitmap(__import__('numpy').ones((4, 8, 3), 'float32'))},
+  'b': {'type': 'sphere', 'center': [0, 0, 3]}})
+img = mi.render(s, spp=4)
+import numpy as np; assert np.isfinite(np.array(img)).all()
+print('ok')
+"""
+
+
+def choose_variant(requested: str | None = None) -> str:
+    """llvm_ad_rgb when it works on this machine (libLLVM new enough), else scalar_rgb.
+    The check renders a tiny scene in a subprocess (an LLVM too old for Dr.Jit aborts the
+    process), once per process; PYTOOLS_MITSUBA_VARIANT overrides."""
+    global _VARIANT
+    try:
+        import mitsuba as mi
+    except ImportError:
+        raise ToolError("mitsuba is not installed (pip install mitsuba)") from None
+    req = requested or os.environ.get("PYTOOLS_MITSUBA_VARIANT")
+    if req and req != "auto":
+        if req not in mi.variants():
+            raise ToolError(f"mitsuba variant {req!r} not available ({', '.join(mi.variants())})")
+        return req
+    if _VARIANT is None:
+        _VARIANT = "scalar_rgb"
+        if "llvm_ad_rgb" in mi.variants():
+            try:
+                r = subprocess.run([sys.executable, "-c", _PROBE_SCRIPT], capture_output=True,
+                                   text=True, timeout=120)
+                if r.returncode == 0 and "ok" in r.stdout:
+                    _VARIANT = "llvm_ad_rgb"
+            except (OSError, subprocess.TimeoutExpired):
+                pass
+    return _VARIANT
+
+
+def mitsuba_envmap_image(probe: Probe, height: int | None = None) -> np.ndarray:
+    """Resample the probe (in its own frame: no rotation, no intensity) into Mitsuba's lat-long
+    grid. Mitsuba 3's envmap uses our direction formula (u = atan2(x, −z)/2π, v = acos(y)/π)
+    but places column i at u = (i + ½)/W (texel centres, like ours) and row j at
+    v = j/(H − 1) (rows on the poles)."""
+    from .layouts import latlong_uv_to_dir
+    if height is None:
+        if probe.name == "latlong":
+            height = probe.layout.H + 1
+        else:
+            m = int(probe.valid.sum())
+            height = int(max(16, round(math.sqrt(m / 2)))) + 1
+    width = 2 * (height - 1)
+    jj, ii = np.meshgrid(np.arange(height), np.arange(width), indexing="ij")
+    d = latlong_uv_to_dir((ii + 0.5) / width, jj / (height - 1))
+    plain = Probe(probe.image, probe.layout)
+    return plain.lookup(d).astype(np.float32)
+
+
+def _rgb(v):
+    return {"type": "rgb", "value": [float(x) for x in v]}
+
+
+def _bsdf(mat, two_sided: bool):
+    """Lambertian / mirror / Phong-like mapping of a material:
+    diffuse -> 'diffuse'; specular > 0 -> + a Beckmann 'roughconductor' (no Fresnel, reflectance
+    = specular, α = sqrt(2/(s+2))), added by 'blendbsdf' with rescaled reflectances;
+    reflectivity r -> 'blendbsdf' (weight r) with a perfect mirror 'conductor' (material none)."""
+    diff = np.asarray(mat.diffuse, float)
+    spec = np.asarray(mat.specular, float)
+    base = {"type": "diffuse", "reflectance": _rgb(diff)}
+    if spec.max() > 0:
+        wd, ws = diff.mean(), spec.mean()
+        w = ws / max(wd + ws, 1e-9)
+        alpha = math.sqrt(2.0 / (mat.shininess + 2.0))
+        glossy = {"type": "roughconductor", "material": "none", "distribution": "beckmann",
+                  "alpha": alpha, "specular_reflectance": _rgb(spec / max(w, 1e-9))}
+        if wd <= 0:
+            base = glossy
+        else:
+            base = {"type": "blendbsdf", "weight": w,
+                    "bsdf_0": {"type": "diffuse", "reflectance": _rgb(diff / (1 - w))},
+                    "bsdf_1": glossy}
+    if mat.reflectivity > 0:
+        mirror = {"type": "conductor", "material": "none"}
+        base = mirror if mat.reflectivity >= 1 else {
+            "type": "blendbsdf", "weight": float(mat.reflectivity), "bsdf_0": base,
+            "bsdf_1": mirror}
+    if two_sided:
+        base = {"type": "twosided", "bsdf": base}
+    return base
+
+
+def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
+                       probe: Probe | None = None):
+    import mitsuba as mi
+    cam = scene.camera
+    T = mi.ScalarTransform4f
+    d = {"type": "scene",
+         "integrator": {"type": "path", "max_depth": int(max_depth), "hide_emitters": False},
+         "sensor": {"type": "perspective", "fov_axis": "y", "fov": float(cam.fov_y_deg),
+                    "near_clip": 1e-3, "far_clip": 1e5,
+                    "to_world": T().look_at(origin=[float(x) for x in cam.position],
+                                            target=[float(x) for x in cam.look_at],
+                                            up=[float(x) for x in cam.up]),
+                    "sampler": {"type": "independent", "sample_count": int(spp)},
+                    "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height,
+                             "rfilter": {"type": "box"}, "pixel_format": "rgb"}}}
+    ps = scene.probe
+    if ps.color is not None:
+        d["environment"] = {"type": "constant",
+                            "radiance": _rgb(np.asarray(ps.color) * ps.intensity)}
+    else:
+        probe = probe or ps.load()
+        env = mitsuba_envmap_image(probe)
+        d["environment"] = {"type": "envmap", "bitmap": mi.Bitmap(env), "scale": ps.intensity,
+                            "to_world": T().rotate(axis=[0, 1, 0], angle=ps.rotation_y_deg)}
+    centres = []
+    for k, ob in enumerate(scene.objects):
+        if ob.shape == "sphere":
+            d[f"obj{k}"] = {"type": "sphere", "center": [float(x) for x in ob.center],
+                            "radius": float(ob.radius), "bsdf": _bsdf(ob.material, False)}
+            centres.append(ob.center)
+        elif ob.shape == "plane":
+            t1, t2 = plane_axes(ob.normal)
+            M = np.eye(4)
+            M[:3, 0] = t1 * ob.size / 2
+            M[:3, 1] = t2 * ob.size / 2
+            M[:3, 2] = ob.normal
+            M[:3, 3] = ob.center
+            d[f"obj{k}"] = {"type": "rectangle", "to_world": T(M.tolist()),
+                            "bsdf": _bsdf(ob.material, True)}
+            centres.append(ob.center)
+        else:
+            mesh = load_glb(ob.path, ob.matrix)
+            ply = tmpdir / f"obj{k}.ply"
+            write_ply(ply, mesh)
+            d[f"obj{k}"] = {"type": "ply", "filename": str(ply), "face_normals": False,
+                            "bsdf": _bsdf(ob.material, True)}
+            centres.append(mesh.positions.mean(axis=0))
+    for k, li in enumerate(scene.lights):
+        if li.kind == "directional":
+            d[f"light{k}"] = {"type": "directional",
+                              "direction": [float(x) for x in li.direction],
+                              "irradiance": _rgb(math.pi * li.color)}
+        elif li.kind == "point":
+            # the renderer's Phong light has no falloff; match it at the nearest object centre
+            dist = min((np.linalg.norm(li.position - c) for c in centres), default=1.0)
+            d[f"light{k}"] = {"type": "point", "position": [float(x) for x in li.position],
+                              "intensity": _rgb(math.pi * li.color * dist * dist)}
+    return d
+
+
+def _progress(done, total, t0, width=30, stream=sys.stderr):
+    frac = done / total
+    bar = "#" * int(round(frac * width)) + "-" * (width - int(round(frac * width)))
+    el = time.perf_counter() - t0
+    eta = el / frac - el if frac > 0 else 0
+    stream.write(f"\rmitsuba [{bar}] {done}/{total} passes  {el:6.1f} s  eta {eta:5.1f} s")
+    if done == total:
+        stream.write("\n")
+    stream.flush()
+
+
+def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 2, variant: str | None = None,
+                   passes: int | None = None, progress: bool = True, seed: int = 0):
+    """-> image (H, W, 3) float32. The render is split into passes (independent seeds,
+    averaged) so that a progress bar can be shown."""
+    var = choose_variant(variant)
+    import mitsuba as mi
+    mi.set_variant(var)
+    if passes is None:
+        passes = max(1, min(16, spp // 4))
+    passes = max(1, min(passes, spp))
+    per = [spp // passes + (1 if i < spp % passes else 0) for i in range(passes)]
+    with tempfile.TemporaryDirectory(prefix="pytools_mi_") as td:
+        try:
+            sd = mitsuba_scene_dict(scene, spp, max_depth, Path(td))
+            msc = mi.load_dict(sd)
+        except ToolError:
+            raise
+        except Exception as exc:
+            raise ToolError(f"{scene.path}: mitsuba could not load the scene: "
+                            f"{str(exc).strip().splitlines()[-1] if str(exc).strip() else exc}") \
+                from None
+        acc = np.zeros((scene.camera.height, scene.camera.width, 3))
+        t0 = time.perf_counter()
+        if progress:
+            _progress(0, passes, t0)
+        for i, n in enumerate(per):
+            img = np.array(mi.render(msc, spp=n, seed=seed * 1000 + i))
+            acc += img[..., :3] * n
+            if progress:
+                _progress(i + 1, passes, t0)
+    return (acc / spp).astype(np.float32), var
+
+
+# --------------------------------------------------------------------------------------------
+# command
+# --------------------------------------------------------------------------------------------
+
+def run_reference(scene_path, out, method="bruteforce", aa=1, irradiance="exact", spp=64,
+                  max_depth=2, variant=None, passes=None, progress=True, log=print):
+    scene = load_scene(scene_path)
+    t = time.perf_counter()
+    info = {"scene": str(scene_path), "method": method}
+    if method == "bruteforce":
+        img, mask = render_bruteforce(scene, aa=aa, irradiance=irradiance, log=log)
+        info.update(aa=aa, irradiance=irradiance)
+    elif method == "mitsuba":
+        img, var = render_mitsuba(scene, spp=spp, max_depth=max_depth, variant=variant,
+                                  passes=passes, progress=progress)
+        mask = object_mask(scene, aa=2)
+        info.update(spp=spp, max_depth=max_depth, variant=var)
+    else:
+        raise ToolError(f"unknown method {method!r} (bruteforce, mitsuba)")
+    info["seconds"] = round(time.perf_counter() - t, 3)
+    pio.write_exr(out, img, extra={"mask": mask},
+                  attrs={"pytools_reference": json.dumps(info)})
+    log(f"wrote {out} ({scene.camera.width}x{scene.camera.height}, {method}, "
+        f"{info['seconds']:.1f} s)")
+    return img, mask, info

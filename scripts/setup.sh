@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Install whatever is missing to build and run ibl on a fresh Debian machine:
+# Mesa lavapipe (Vulkan on the CPU), the Rust build, and the Python venv at .venv.
+# Idempotent: each step is skipped when its result is already there.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_apt=()
+ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 || need_apt+=(mesa-vulkan-drivers libvulkan1)
+python3 -c 'import ensurepip, venv' >/dev/null 2>&1 || need_apt+=(python3-venv)
+command -v cc >/dev/null 2>&1 || need_apt+=(build-essential)
+if [ ${#need_apt[@]} -gt 0 ]; then
+  echo "setup: installing ${need_apt[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need_apt[@]}"
+fi
+
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "setup: cargo not found; install Rust (rustup) first" >&2
+  exit 2
+fi
+echo "setup: building ibl (first build compiles dependencies: several minutes on 2 cores)"
+cargo build --quiet --bin ibl
+
+if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c 'import pytools, numpy, OpenEXR' >/dev/null 2>&1; then
+  echo "setup: creating the Python venv at .venv"
+  python3 -m venv .venv
+  .venv/bin/python -m pip install --quiet --upgrade pip
+  .venv/bin/python -m pip install --quiet -e "pytools[all]"
+fi
+echo "setup: ready"

@@ -1,0 +1,26 @@
+// background.wgsl — the distant scene: the probe mapped onto an infinitely distant enclosing
+// surface. A full-screen triangle; each pixel looks up the cube map along its view ray.
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) ndc: vec2<f32>,
+}
+
+@vertex
+fn vs_main(@builtin(vertex_index) i: u32) -> VsOut {
+    // one triangle covering the screen: (-1,-1), (3,-1), (-1,3)
+    let p = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u)) * 2.0 - 1.0;
+    var out: VsOut;
+    out.clip = vec4<f32>(p, 0.0, 1.0);
+    out.ndc = p;
+    return out;
+}
+
+@fragment
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    let far = frame.inv_view_proj * vec4<f32>(in.ndc, 1.0, 1.0);
+    let near = frame.inv_view_proj * vec4<f32>(in.ndc, 0.0, 1.0);
+    let dir = normalize(far.xyz / far.w - near.xyz / near.w);
+    let radiance = textureSample(env_cube, env_sampler, dir).rgb;
+    return vec4<f32>(radiance * f32(frame.flags.z), 1.0);
+}

@@ -1,0 +1,101 @@
+// forward.wgsl — the local scene: Phong / Blinn-Phong lights (eq. 5-8), diffuse IBL from SH
+// irradiance, and mirror reflection by environment mapping.
+//
+// Environment mapping is a port of the seed's HLSL (§5.4.1):
+//   vertex shader:  Out.EyeVec = normalize(EyePos - worldPos); Out.Normal = mul(normal, world);
+//   pixel shader:   return texCUBE(illumMap, -reflect(EyeVec, Normal));
+// With v the unit vector towards the eye, -reflect(v, n) == reflect(-v, n) == R = E - 2(E.N)N.
+//
+// Three shading modes are three pipelines over the same lighting function `shade`:
+//   flat     vs_lit + fs_flat:    evaluated once per triangle (at its centroid with its face
+//                                 normal; the mesh carries both per vertex) and not interpolated
+//   gouraud  vs_lit + fs_gouraud: evaluated per vertex, colour interpolated
+//   phong    vs_main + fs_phong:  normal interpolated, evaluated per pixel
+
+struct Vertex {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) shade_pos: vec3<f32>,   // == position, or the face centroid for flat meshes
+}
+
+@group(1) @binding(0) var<uniform> material: Material;
+
+// Everything a point receives: ambient + direct lights + diffuse IBL, blended with the mirror
+// reflection by `reflectivity`. `env` is the environment radiance along reflect(-v, n).
+fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>) -> vec3<f32> {
+    let n = normalize(n_in);
+    let v = normalize(frame.eye.xyz - p);
+    var c = material.ambient.rgb * frame.ambient.rgb;                 // eq. 5-7
+    for (var i = 0u; i < frame.flags.x; i++) {
+        c += phong_direct(lights[i], material, p, n, v);              // eq. 5-8
+    }
+    if (frame.flags.y != 0u) {
+        c += material.diffuse.rgb * sh_irradiance(sh_coeffs, n) / PI; // Lambert under the probe
+    }
+    return mix(c, env, material.params.y);
+}
+
+fn reflect_dir(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    let v = normalize(frame.eye.xyz - p);
+    return reflect(-v, normalize(n));
+}
+
+// ---- per-pixel (Phong shading) ----
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+}
+
+@vertex
+fn vs_main(vin: Vertex) -> VsOut {
+    var out: VsOut;
+    out.clip = frame.view_proj * vec4<f32>(vin.position, 1.0);
+    out.world = vin.position;
+    out.normal = vin.normal;
+    return out;
+}
+
+@fragment
+fn fs_phong(in: VsOut) -> @location(0) vec4<f32> {
+    // textureSample needs uniform control flow: sample before any branch.
+    let env = textureSample(env_cube, env_sampler, reflect_dir(in.world, in.normal)).rgb;
+    return vec4<f32>(shade(in.world, in.normal, env), 1.0);
+}
+
+// ---- per-vertex (Gouraud) and per-face (flat) ----
+struct VsLitOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) color: vec3<f32>,
+}
+struct VsFlatOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) @interpolate(flat) color: vec3<f32>,
+}
+
+fn lit_vertex(vin: Vertex) -> vec3<f32> {
+    let env = textureSampleLevel(env_cube, env_sampler, reflect_dir(vin.shade_pos, vin.normal), 0.0).rgb;
+    return shade(vin.shade_pos, vin.normal, env);
+}
+
+@vertex
+fn vs_gouraud(vin: Vertex) -> VsLitOut {
+    var out: VsLitOut;
+    out.clip = frame.view_proj * vec4<f32>(vin.position, 1.0);
+    out.color = lit_vertex(vin);
+    return out;
+}
+
+@vertex
+fn vs_flat(vin: Vertex) -> VsFlatOut {
+    var out: VsFlatOut;
+    out.clip = frame.view_proj * vec4<f32>(vin.position, 1.0);
+    out.color = lit_vertex(vin);
+    return out;
+}
+
+@fragment
+fn fs_gouraud(in: VsLitOut) -> @location(0) vec4<f32> { return vec4<f32>(in.color, 1.0); }
+
+@fragment
+fn fs_flat(in: VsFlatOut) -> @location(0) vec4<f32> { return vec4<f32>(in.color, 1.0); }

@@ -1,0 +1,52 @@
+// sh_project.wgsl — project the cube map's radiance onto 9 SH coefficients, on the GPU.
+//   L_lm = sum over texels of L(texel) * Y_lm(d) * dOmega(texel), dOmega exact (docs/conventions.md).
+// Pass `partial`: each invocation accumulates a strided subset of texels in registers (barriers
+// are expensive on llvmpipe), writing 9 partial sums. Pass `reduce`: 9 invocations, one per
+// coefficient, add the partials in a fixed order, so the result is deterministic.
+
+struct Params { face_size: u32, level: u32, invocations: u32, _pad: u32 }
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var cube: texture_2d_array<f32>;
+@group(0) @binding(2) var<storage, read_write> partials: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> coeffs: array<vec4<f32>, 9>;
+
+fn area_element(x: f32, y: f32) -> f32 {
+    return atan2(x * y, sqrt(x * x + y * y + 1.0));
+}
+
+fn texel_solid_angle(i: u32, j: u32, n: u32) -> f32 {
+    let inv = 2.0 / f32(n);
+    let x0 = f32(i) * inv - 1.0;
+    let y0 = f32(j) * inv - 1.0;
+    let x1 = x0 + inv;
+    let y1 = y0 + inv;
+    return area_element(x0, y0) - area_element(x0, y1) - area_element(x1, y0) + area_element(x1, y1);
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn partial(@builtin(global_invocation_id) id: vec3<u32>) {
+    let n = params.face_size;
+    let total = 6u * n * n;
+    var acc: array<vec3<f32>, 9>;
+    for (var k = 0u; k < 9u; k++) { acc[k] = vec3<f32>(0.0); }
+    for (var t = id.x; t < total; t += params.invocations) {
+        let face = t / (n * n);
+        let rem = t % (n * n);
+        let i = rem % n;
+        let j = rem / n;
+        let d = normalize(cube_dir(face, (vec2<f32>(f32(i), f32(j)) + 0.5) / f32(n)));
+        let radiance = textureLoad(cube, vec2<u32>(i, j), face, params.level).rgb;
+        let w = texel_solid_angle(i, j, n);
+        let y = sh9(d);
+        for (var k = 0u; k < 9u; k++) { acc[k] += radiance * (y[k] * w); }
+    }
+    for (var k = 0u; k < 9u; k++) { partials[id.x * 9u + k] = vec4<f32>(acc[k], 0.0); }
+}
+
+@compute @workgroup_size(9, 1, 1)
+fn reduce(@builtin(local_invocation_id) id: vec3<u32>) {
+    var sum = vec3<f32>(0.0);
+    for (var p = 0u; p < params.invocations; p++) { sum += partials[p * 9u + id.x].xyz; }
+    coeffs[id.x] = vec4<f32>(sum, 0.0);
+}

@@ -1,0 +1,118 @@
+//! `ibl bench`: render N frames, report the median and spread of every pass and of the frame.
+//! Timings come from GPU timestamp queries where the adapter has them, plus the wall clock of
+//! each frame (submit → GPU idle, no readback).
+
+use crate::gpu::Gpu;
+use crate::session::Session;
+use anyhow::Result;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+#[derive(Debug, Serialize)]
+pub struct Stat {
+    pub median: f64,
+    pub p10: f64,
+    pub p90: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Stat {
+    pub fn of(mut v: Vec<f64>) -> Stat {
+        v.sort_by(|a, b| a.total_cmp(b));
+        let q = |f: f64| v[((v.len() - 1) as f64 * f).round() as usize];
+        Stat {
+            median: q(0.5),
+            p10: q(0.1),
+            p90: q(0.9),
+            min: v[0],
+            max: v[v.len() - 1],
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct BenchReport {
+    pub scene: String,
+    pub width: u32,
+    pub height: u32,
+    pub frames: usize,
+    pub adapter: crate::gpu::AdapterReport,
+    pub timing_source: &'static str,
+    /// Wall clock per frame (submit + wait), milliseconds.
+    pub frame_ms_median: f64,
+    pub frame_ms: Stat,
+    /// GPU time of each pass, milliseconds.
+    pub passes: BTreeMap<String, Stat>,
+    pub setup_passes: Vec<(String, f64)>,
+}
+
+pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> Result<BenchReport> {
+    let frames = frames.max(1);
+    // Warm-up: first use of a pipeline compiles shaders in the driver.
+    for _ in 0..2 {
+        session.render(gpu)?;
+    }
+    let bar = progress.then(|| indicatif::ProgressBar::new(frames as u64));
+    let mut wall = Vec::with_capacity(frames);
+    let mut per_pass: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut source = "cpu-wall-clock";
+    for _ in 0..frames {
+        let start = Instant::now();
+        let times = session.render_timed(gpu)?;
+        wall.push(start.elapsed().as_secs_f64() * 1e3);
+        source = times.source;
+        for (k, v) in times.passes {
+            per_pass.entry(k).or_default().push(v);
+        }
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let frame_ms = Stat::of(wall);
+    Ok(BenchReport {
+        scene: session.scene.source_path.display().to_string(),
+        width: session.renderer.width,
+        height: session.renderer.height,
+        frames,
+        adapter: gpu.adapter.clone(),
+        timing_source: source,
+        frame_ms_median: frame_ms.median,
+        frame_ms,
+        passes: per_pass
+            .into_iter()
+            .map(|(k, v)| (k, Stat::of(v)))
+            .collect(),
+        setup_passes: session.setup_times.passes.clone(),
+    })
+}
+
+impl BenchReport {
+    pub fn print(&self) {
+        println!(
+            "scene {} at {}x{}, {} frames on {} ({})",
+            self.scene,
+            self.width,
+            self.height,
+            self.frames,
+            self.adapter.name,
+            self.adapter.backend
+        );
+        println!("{:<16} {:>9} {:>9} {:>9}", "pass", "median", "p10", "p90");
+        for (k, s) in &self.passes {
+            println!(
+                "{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms",
+                k, s.median, s.p10, s.p90
+            );
+        }
+        let f = &self.frame_ms;
+        println!(
+            "{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms   (wall clock, {})",
+            "frame", f.median, f.p10, f.p90, self.timing_source
+        );
+    }
+}

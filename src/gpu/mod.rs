@@ -1,0 +1,140 @@
+//! GPU plumbing: adapter/device selection, shader composition, timestamp queries and readback.
+//! No rendering logic lives here.
+
+mod shader;
+mod timer;
+
+pub use shader::{shader_module, ShaderSource, SHADERS};
+pub use timer::{PassTimer, PassTimes};
+
+use anyhow::{anyhow, Context, Result};
+use serde::Serialize;
+
+/// Why a GPU could not be had; the CLI maps this to exit code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("no GPU adapter: {0} (on a machine without a GPU install Mesa lavapipe: apt-get install mesa-vulkan-drivers)")]
+pub struct NoAdapter(pub String);
+
+/// What the dump and the logs record about the adapter.
+#[derive(Debug, Clone, Serialize)]
+pub struct AdapterReport {
+    pub name: String,
+    pub driver: String,
+    pub driver_info: String,
+    pub backend: String,
+    pub device_type: String,
+    pub timestamps: bool,
+}
+
+pub struct Gpu {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub adapter: AdapterReport,
+    /// Timestamp queries are available (feeds frame.json, `ibl bench` and the app's graph).
+    pub timestamps: bool,
+}
+
+impl Gpu {
+    /// Vulkan by default (lavapipe where there is no GPU); `WGPU_BACKEND` may override.
+    pub fn new() -> Result<Gpu> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::VULKAN);
+        desc.flags = wgpu::InstanceFlags::empty();
+        let instance = wgpu::Instance::new(desc);
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        }))
+        .map_err(|e| NoAdapter(e.to_string()))?;
+        let info = adapter.get_info();
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let mut features = wgpu::Features::empty();
+        if timestamps {
+            features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        let limits = wgpu::Limits {
+            max_storage_buffer_binding_size: adapter.limits().max_storage_buffer_binding_size,
+            max_buffer_size: adapter.limits().max_buffer_size,
+            ..wgpu::Limits::default()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("ibl"),
+            required_features: features,
+            required_limits: limits,
+            ..Default::default()
+        }))
+        .map_err(|e| NoAdapter(format!("device request failed: {e}")))?;
+        // Validation errors become Rust errors at the points we check (see `check`), never panics.
+        device.on_uncaptured_error(std::sync::Arc::new(|e| {
+            eprintln!("error: GPU: {}", one_line(&e.to_string()));
+        }));
+        let adapter = AdapterReport {
+            name: info.name.clone(),
+            driver: info.driver.clone(),
+            driver_info: info.driver_info.clone(),
+            backend: format!("{:?}", info.backend),
+            device_type: format!("{:?}", info.device_type),
+            timestamps,
+        };
+        Ok(Gpu {
+            device,
+            queue,
+            adapter,
+            timestamps,
+        })
+    }
+
+    /// Run `f` inside a validation error scope and turn any error into a Rust error.
+    pub fn checked<T>(&self, what: &str, f: impl FnOnce() -> T) -> Result<T> {
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let out = f();
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(anyhow!(
+                "GPU validation failed in {what}: {}",
+                one_line(&e.to_string())
+            ));
+        }
+        Ok(out)
+    }
+
+    pub fn wait(&self) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: None,
+            })
+            .map(|_| ())
+            .map_err(|e| anyhow!("GPU wait failed: {e}"))
+    }
+
+    /// Copy a buffer's bytes back to the CPU (blocking). Only used at the end of a frame.
+    pub fn read_buffer(&self, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
+        let slice = buffer.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        rx.recv()
+            .context("GPU map callback lost")?
+            .map_err(|e| anyhow!("GPU buffer map failed: {e}"))?;
+        let bytes = slice
+            .get_mapped_range()
+            .map_err(|e| anyhow!("GPU buffer map failed: {e}"))?
+            .to_vec();
+        buffer.unmap();
+        Ok(bytes)
+    }
+}
+
+/// Collapse a multi-line message into one line.
+pub fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// Bytes per row of a texture readback, padded to wgpu's copy alignment.
+pub fn padded_row_bytes(width: u32, texel_bytes: u32) -> u32 {
+    let unpadded = width * texel_bytes;
+    let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    unpadded.div_ceil(align) * align
+}

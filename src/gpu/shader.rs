@@ -1,0 +1,87 @@
+//! WGSL sources: one file per pass in `shaders/`, with `common.wgsl` (conventions, SH, lighting)
+//! and, for the render passes, `frame.wgsl` (the shared per-frame bind group) prepended.
+
+pub struct ShaderSource {
+    pub name: &'static str,
+    /// Prelude files prepended, in order.
+    pub prelude: &'static [&'static str],
+    pub body: &'static str,
+}
+
+const COMMON: &str = include_str!("../../shaders/common.wgsl");
+const FRAME: &str = include_str!("../../shaders/frame.wgsl");
+
+pub const SHADERS: &[ShaderSource] = &[
+    ShaderSource {
+        name: "probe_to_cube",
+        prelude: &[COMMON],
+        body: include_str!("../../shaders/probe_to_cube.wgsl"),
+    },
+    ShaderSource {
+        name: "cube_mips",
+        prelude: &[COMMON],
+        body: include_str!("../../shaders/cube_mips.wgsl"),
+    },
+    ShaderSource {
+        name: "sh_project",
+        prelude: &[COMMON],
+        body: include_str!("../../shaders/sh_project.wgsl"),
+    },
+    ShaderSource {
+        name: "background",
+        prelude: &[COMMON, FRAME],
+        body: include_str!("../../shaders/background.wgsl"),
+    },
+    ShaderSource {
+        name: "forward",
+        prelude: &[COMMON, FRAME],
+        body: include_str!("../../shaders/forward.wgsl"),
+    },
+];
+
+impl ShaderSource {
+    pub fn composed(&self) -> String {
+        let mut s = String::new();
+        for p in self.prelude {
+            s.push_str(p);
+            s.push('\n');
+        }
+        s.push_str(self.body);
+        s
+    }
+}
+
+pub fn source(name: &str) -> &'static ShaderSource {
+    SHADERS
+        .iter()
+        .find(|s| s.name == name)
+        .unwrap_or_else(|| unreachable!("unknown shader {name}"))
+}
+
+pub fn shader_module(device: &wgpu::Device, name: &str) -> wgpu::ShaderModule {
+    let src = source(name);
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(src.name),
+        source: wgpu::ShaderSource::Wgsl(src.composed().into()),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// naga parses and validates every composed shader (catches WGSL errors without a GPU).
+    #[test]
+    fn every_shader_validates_with_naga() {
+        for s in SHADERS {
+            let module = naga::front::wgsl::parse_str(&s.composed())
+                .unwrap_or_else(|e| panic!("{}: {}", s.name, e.emit_to_string(&s.composed())));
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::empty(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}: {e:?}", s.name));
+        }
+    }
+}

@@ -1,0 +1,115 @@
+//! Layout → cube: resample the decoded probe into mip 0 of the cube (shaders/probe_to_cube.wgsl).
+
+use super::EnvCube;
+use crate::gpu::{shader_module, Gpu, PassTimer};
+use crate::probe::{Image, Layout};
+use wgpu::util::DeviceExt;
+
+/// A decoded probe ready for upload, plus how to orient and scale it.
+pub struct SourceImage<'a> {
+    pub image: &'a Image,
+    pub layout: Layout,
+    pub rotation_y_deg: f32,
+    pub intensity: f32,
+}
+
+pub fn layout_code(layout: Layout) -> u32 {
+    match layout {
+        Layout::LatLong => 0,
+        Layout::Angular => 1,
+        Layout::Sphere => 2,
+        Layout::VerticalCross => 3,
+        Layout::HorizontalCross => 4,
+        Layout::Strip => 5,
+        Layout::Faces => 6,
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Params {
+    layout: u32,
+    src_w: u32,
+    src_h: u32,
+    face_size: u32,
+    rot_cos: f32,
+    rot_sin: f32,
+    intensity: f32,
+    _pad: f32,
+}
+
+pub struct ProbeToCube {
+    pipeline: wgpu::ComputePipeline,
+}
+
+impl ProbeToCube {
+    pub fn new(device: &wgpu::Device) -> ProbeToCube {
+        let module = shader_module(device, "probe_to_cube");
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("probe_to_cube"),
+            layout: None,
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        ProbeToCube { pipeline }
+    }
+
+    pub fn encode(
+        &self,
+        gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
+        src: &SourceImage,
+        cube: &EnvCube,
+        timer: &mut PassTimer,
+    ) {
+        let device = &gpu.device;
+        let angle = src.rotation_y_deg.to_radians();
+        let params = Params {
+            layout: layout_code(src.layout),
+            src_w: src.image.width,
+            src_h: src.image.height,
+            face_size: cube.size,
+            rot_cos: angle.cos(),
+            rot_sin: angle.sin(),
+            intensity: src.intensity,
+            _pad: 0.0,
+        };
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("probe_to_cube params"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let texels = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("probe texels"),
+            contents: bytemuck::cast_slice(&src.image.data),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("probe_to_cube"),
+            layout: &self.pipeline.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: texels.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&cube.level_views[0]),
+                },
+            ],
+        });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("probe_to_cube"),
+            timestamp_writes: timer.compute_pass("probe_to_cube"),
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.dispatch_workgroups(cube.size.div_ceil(8), cube.size.div_ceil(8), 6);
+    }
+}

@@ -1,0 +1,62 @@
+//! The HDR cube map: RGBA16Float, six layers, a full mip chain.
+
+pub struct EnvCube {
+    pub texture: wgpu::Texture,
+    /// All mips, as a cube (for sampling).
+    pub cube_view: wgpu::TextureView,
+    /// One 2D-array view per mip (for compute reads and storage writes).
+    pub level_views: Vec<wgpu::TextureView>,
+    pub size: u32,
+    pub mip_count: u32,
+}
+
+pub const CUBE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
+impl EnvCube {
+    pub fn new(device: &wgpu::Device, size: u32) -> EnvCube {
+        let mip_count = 32 - size.leading_zeros();
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("environment cube"),
+            size: wgpu::Extent3d {
+                width: size,
+                height: size,
+                depth_or_array_layers: 6,
+            },
+            mip_level_count: mip_count,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: CUBE_FORMAT,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::STORAGE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let cube_view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("environment cube view"),
+            dimension: Some(wgpu::TextureViewDimension::Cube),
+            ..Default::default()
+        });
+        let level_views = (0..mip_count)
+            .map(|level| {
+                texture.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some("environment cube level"),
+                    dimension: Some(wgpu::TextureViewDimension::D2Array),
+                    base_mip_level: level,
+                    mip_level_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        EnvCube {
+            texture,
+            cube_view,
+            level_views,
+            size,
+            mip_count,
+        }
+    }
+
+    pub fn level_size(&self, level: u32) -> u32 {
+        (self.size >> level).max(1)
+    }
+}

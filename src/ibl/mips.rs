@@ -1,0 +1,62 @@
+//! Mip chain of the cube on the GPU (shaders/cube_mips.wgsl), one dispatch per level.
+
+use super::EnvCube;
+use crate::gpu::{shader_module, PassTimer};
+
+pub struct CubeMips {
+    pipeline: wgpu::ComputePipeline,
+    /// Bind group for level l+1 from level l; built once per cube.
+    binds: Vec<wgpu::BindGroup>,
+}
+
+impl CubeMips {
+    pub fn new(device: &wgpu::Device, cube: &EnvCube) -> CubeMips {
+        let module = shader_module(device, "cube_mips");
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("cube_mips"),
+            layout: None,
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let layout = pipeline.get_bind_group_layout(0);
+        let binds = (1..cube.mip_count as usize)
+            .map(|l| {
+                device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("cube_mips level"),
+                    layout: &layout,
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: wgpu::BindingResource::TextureView(&cube.level_views[l - 1]),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: wgpu::BindingResource::TextureView(&cube.level_views[l]),
+                        },
+                    ],
+                })
+            })
+            .collect();
+        CubeMips { pipeline, binds }
+    }
+
+    pub fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        cube: &EnvCube,
+        timer: &mut PassTimer,
+    ) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("cube_mips"),
+            timestamp_writes: timer.compute_pass("cube_mips"),
+        });
+        pass.set_pipeline(&self.pipeline);
+        for (i, bind) in self.binds.iter().enumerate() {
+            let size = cube.level_size(i as u32 + 1);
+            pass.set_bind_group(0, bind, &[]);
+            pass.dispatch_workgroups(size.div_ceil(8), size.div_ceil(8), 6);
+        }
+    }
+}

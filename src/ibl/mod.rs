@@ -1,0 +1,106 @@
+//! Probe → cube map → mips → SH: the image-based-lighting precomputation, all on the GPU.
+//! Each stage is a small struct: `new(device)` builds its pipeline once, `encode(...)` records it.
+
+mod convert;
+mod cube;
+mod mips;
+mod sh;
+
+pub use convert::{ProbeToCube, SourceImage};
+pub use cube::EnvCube;
+pub use mips::CubeMips;
+pub use sh::ShProjection;
+
+use crate::gpu::{Gpu, PassTimer};
+
+/// Everything the passes need from the distant scene: the cube (with mips) and its SH.
+pub struct Environment {
+    pub cube: EnvCube,
+    pub sh: ShProjection,
+}
+
+impl Environment {
+    /// Build the environment from a decoded probe: upload, convert, mip, project. The encoder's
+    /// work is submitted by the caller; nothing is read back.
+    pub fn build(
+        gpu: &Gpu,
+        src: &SourceImage,
+        face_size: u32,
+        timer: &mut PassTimer,
+        encoder: &mut wgpu::CommandEncoder,
+    ) -> Environment {
+        let cube = EnvCube::new(&gpu.device, face_size);
+        let convert = ProbeToCube::new(&gpu.device);
+        convert.encode(gpu, encoder, src, &cube, timer);
+        let mips = CubeMips::new(&gpu.device, &cube);
+        mips.encode(encoder, &cube, timer);
+        let sh = ShProjection::new(&gpu.device, &cube);
+        sh.encode(encoder, timer);
+        Environment { cube, sh }
+    }
+}
+
+/// Readbacks for tests and tools (never used inside a frame).
+impl Environment {
+    /// The 9 SH coefficients of the radiance, R&H order, rgb.
+    pub fn read_sh(&self, gpu: &Gpu) -> anyhow::Result<[[f32; 3]; 9]> {
+        let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("sh readback"),
+            size: 9 * 16,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(&self.sh.coeffs, 0, &staging, 0, 9 * 16);
+        gpu.queue.submit([encoder.finish()]);
+        let bytes = gpu.read_buffer(&staging)?;
+        let v: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+        Ok(std::array::from_fn(|i| [v[i][0], v[i][1], v[i][2]]))
+    }
+
+    /// One mip level of the cube as f32 RGBA: faces in order, rows top to bottom.
+    pub fn read_cube_level(&self, gpu: &Gpu, level: u32) -> anyhow::Result<Vec<[f32; 4]>> {
+        let n = self.cube.level_size(level);
+        let row = crate::gpu::padded_row_bytes(n, 8);
+        let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cube readback"),
+            size: row as u64 * n as u64 * 6,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.cube.texture,
+                mip_level: level,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &staging,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: Some(n),
+                },
+            },
+            wgpu::Extent3d {
+                width: n,
+                height: n,
+                depth_or_array_layers: 6,
+            },
+        );
+        gpu.queue.submit([encoder.finish()]);
+        let bytes = gpu.read_buffer(&staging)?;
+        let mut out = Vec::with_capacity((n * n * 6) as usize);
+        for r in 0..(n * 6) as usize {
+            let line: &[half::f16] =
+                bytemuck::cast_slice(&bytes[r * row as usize..r * row as usize + n as usize * 8]);
+            out.extend(
+                line.chunks_exact(4)
+                    .map(|c| [c[0].to_f32(), c[1].to_f32(), c[2].to_f32(), c[3].to_f32()]),
+            );
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,136 @@
+//! `ibl` command line: render, bench. Every failure is one line on stderr and exit code 2.
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use ibl::gpu::Gpu;
+use ibl::session::{Prepared, Session};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "ibl",
+    version,
+    about = "Real-time HDR image-based-lighting renderer"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene and write frame.exr, frame.png and frame.json into a folder.
+    Render {
+        scene: PathBuf,
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Override the camera's image width.
+        #[arg(long)]
+        width: Option<u32>,
+        /// Override the camera's image height.
+        #[arg(long)]
+        height: Option<u32>,
+    },
+    /// Render N frames and report the median and spread of per-pass and frame times.
+    Bench {
+        scene: PathBuf,
+        #[arg(long, default_value_t = 100)]
+        frames: usize,
+        #[arg(long)]
+        json: Option<PathBuf>,
+        #[arg(long)]
+        width: Option<u32>,
+        #[arg(long)]
+        height: Option<u32>,
+    },
+}
+
+fn size(scene_w: Option<u32>, scene_h: Option<u32>) -> Result<Option<(u32, u32)>> {
+    match (scene_w, scene_h) {
+        (None, None) => Ok(None),
+        (Some(w), Some(h)) => Ok(Some((w, h))),
+        _ => anyhow::bail!("--width and --height go together"),
+    }
+}
+
+fn gpu() -> Result<Gpu> {
+    let gpu = Gpu::new()?;
+    let a = &gpu.adapter;
+    println!(
+        "adapter: {} (driver {} {}, {}, {})",
+        a.name, a.driver, a.driver_info, a.backend, a.device_type
+    );
+    Ok(gpu)
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Render {
+            scene,
+            out,
+            width,
+            height,
+        } => {
+            let prepared = Prepared::load(&scene, size(width, height)?)?;
+            let gpu = gpu()?;
+            let mut session = Session::upload(&gpu, prepared)?;
+            let (frame, times) = gpu.checked("frame", || session.render(&gpu))??;
+            let paths = ibl::output::write_dump(&out, &session, &gpu.adapter, &times, &frame)?;
+            println!(
+                "wrote {} ({}x{}), {} and {}",
+                paths.png.display(),
+                frame.width,
+                frame.height,
+                paths.exr.display(),
+                paths.json.display()
+            );
+        }
+        Command::Bench {
+            scene,
+            frames,
+            json,
+            width,
+            height,
+        } => {
+            let prepared = Prepared::load(&scene, size(width, height)?)?;
+            let gpu = gpu()?;
+            let mut session = Session::upload(&gpu, prepared)?;
+            let report = ibl::bench::run(&gpu, &mut session, frames, true)?;
+            report.print();
+            if let Some(path) = json {
+                ibl::output::write_atomic(&path, &serde_json::to_vec_pretty(&report)?)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    // A bug must still end as one line and a non-zero exit, never a backtrace.
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        eprintln!("error: internal error: {}", ibl::gpu::one_line(&msg));
+        std::process::exit(3);
+    }));
+    let cli = Cli::parse();
+    // Headless: keep Mesa's device-select layer from probing for a display (it prints to stderr
+    // when there is none). Set before any thread exists; we choose the adapter ourselves.
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none()
+        && std::env::var_os("NODEVICE_SELECT").is_none()
+    {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", ibl::gpu::one_line(&format!("{e:#}")));
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,458 @@
+//! Light-probe I/O: decode HDR environment images (Radiance RGBE, OpenEXR), identify their
+//! layout, clean up non-finite texels, and look up radiance in a direction on the CPU.
+//!
+//! Every direction ↔ texel mapping follows `docs/conventions.md`; `layout.rs` is the Rust
+//! port of that document (the WGSL and Python ports are tested against it).
+
+pub mod exr_io;
+pub mod hdr;
+pub mod layout;
+pub mod sample;
+pub mod sanitize;
+
+use std::fs::File;
+use std::io::{self, Read};
+use std::path::{Path, PathBuf};
+
+pub use exr_io::{
+    decode_exr, encode_exr_rgb_f32, read_exr, write_exr_rgb_f32, write_exr_rgb_f32_to,
+    ExrCompression,
+};
+pub use hdr::{decode_hdr, encode_hdr, read_hdr, write_hdr};
+pub use layout::{
+    angular_dir, angular_uv, cube_dir, cube_face_uv, cube_texel_solid_angle, detect_layout,
+    hcross_dir, hcross_pixel, latlong_dir, latlong_uv, sphere_dir, sphere_uv, strip_dir,
+    strip_pixel, validate_shape, vcross_dir, vcross_pixel, Layout,
+};
+pub use sample::EnvProbe;
+pub use sanitize::{sanitize, SanitizeReport};
+
+/// Largest width or height we accept from a file header.
+pub const MAX_DIMENSION: u32 = 16384;
+/// Largest pixel count we accept (2^27 = 128 Mi pixels, 1.5 GiB as f32 RGB).
+pub const MAX_PIXELS: u64 = 1 << 27;
+
+/// A decoded image: linear RGB, row-major, row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub data: Vec<[f32; 3]>,
+}
+
+impl Image {
+    /// A black image. Panics on a size that [`check_dimensions`] rejects: callers that take
+    /// sizes from files must check them first.
+    pub fn new(width: u32, height: u32) -> Image {
+        check_dimensions(width as u64, height as u64)
+            .unwrap_or_else(|problem| panic!("Image::new: {problem}"));
+        Image {
+            width,
+            height,
+            data: vec![[0.0; 3]; width as usize * height as usize],
+        }
+    }
+
+    /// An image whose texel (i, j) is `f(i, j)`.
+    pub fn from_fn(width: u32, height: u32, mut f: impl FnMut(u32, u32) -> [f32; 3]) -> Image {
+        let mut image = Image::new(width, height);
+        for j in 0..height {
+            for i in 0..width {
+                image.data[(j * width + i) as usize] = f(i, j);
+            }
+        }
+        image
+    }
+
+    /// Texel (column i, row j).
+    #[inline]
+    pub fn texel(&self, i: u32, j: u32) -> [f32; 3] {
+        self.data[j as usize * self.width as usize + i as usize]
+    }
+
+    /// Largest value of any channel (NaN ignored); 0 for an all-black image.
+    pub fn max_value(&self) -> f32 {
+        self.data
+            .iter()
+            .flatten()
+            .fold(0.0f32, |m, &c| if c > m { c } else { m })
+    }
+}
+
+/// What is wrong with a file's contents (without the path; [`ProbeError`] adds it).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DecodeProblem {
+    #[error("{0}")]
+    BadMagic(String),
+    #[error("image is {width}x{height}, {}", size_problem_text(*.width, *.height))]
+    BadSize { width: u64, height: u64 },
+    /// `scanline` is the 0-based index (in file order) of the first incomplete scanline.
+    #[error("truncated at scanline {scanline} of {height}")]
+    Truncated { scanline: u32, height: u32 },
+    #[error("{0}")]
+    Unsupported(String),
+    #[error("{0}")]
+    Invalid(String),
+    /// The OpenEXR decoder panicked; the payload is kept (first line) for bug reports.
+    #[error("malformed OpenEXR file (decoder panicked: {0})")]
+    MalformedExr(String),
+}
+
+fn size_problem_text(width: u64, height: u64) -> String {
+    if width == 0 || height == 0 {
+        "which is empty".to_string()
+    } else if width > MAX_DIMENSION as u64 || height > MAX_DIMENSION as u64 {
+        format!("larger than the {MAX_DIMENSION} limit")
+    } else {
+        format!(
+            "{} pixels, more than the {MAX_PIXELS} limit",
+            width * height
+        )
+    }
+}
+
+/// Reject sizes before allocating: a header can claim anything.
+pub fn check_dimensions(width: u64, height: u64) -> Result<(), DecodeProblem> {
+    let ok = width > 0
+        && height > 0
+        && width <= MAX_DIMENSION as u64
+        && height <= MAX_DIMENSION as u64
+        && width * height <= MAX_PIXELS;
+    if ok {
+        Ok(())
+    } else {
+        Err(DecodeProblem::BadSize { width, height })
+    }
+}
+
+/// A failure to load a probe. Every message is one line: `"{path}: {problem}"`.
+#[derive(Debug, thiserror::Error)]
+pub enum ProbeError {
+    #[error("{}: no such file", .path.display())]
+    NotFound { path: PathBuf },
+    /// Not marked `#[source]`: the message already contains it, and one line is the rule.
+    #[error("{}: {error}", .path.display())]
+    Io { path: PathBuf, error: io::Error },
+    #[error("{}: {problem}", .path.display())]
+    Decode {
+        path: PathBuf,
+        problem: DecodeProblem,
+    },
+    /// The image does not fit the layout (or six faces do not form a cube).
+    #[error("{}: {problem}", .path.display())]
+    Layout { path: PathBuf, problem: String },
+}
+
+impl ProbeError {
+    /// The file the error is about.
+    pub fn path(&self) -> &Path {
+        match self {
+            ProbeError::NotFound { path }
+            | ProbeError::Io { path, .. }
+            | ProbeError::Decode { path, .. }
+            | ProbeError::Layout { path, .. } => path,
+        }
+    }
+
+    pub(crate) fn io(path: &Path, error: io::Error) -> ProbeError {
+        if error.kind() == io::ErrorKind::NotFound {
+            ProbeError::NotFound {
+                path: path.to_path_buf(),
+            }
+        } else {
+            ProbeError::Io {
+                path: path.to_path_buf(),
+                error,
+            }
+        }
+    }
+
+    pub(crate) fn decode(path: &Path, problem: DecodeProblem) -> ProbeError {
+        ProbeError::Decode {
+            path: path.to_path_buf(),
+            problem,
+        }
+    }
+}
+
+const EXR_MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
+
+/// Load an RGBE (.hdr) or OpenEXR image. The format is chosen by the magic bytes, not the
+/// extension (the extension only words the error for an unknown format).
+pub fn load_image(path: &Path) -> Result<Image, ProbeError> {
+    let mut magic = [0u8; 4];
+    let got = {
+        let mut file = File::open(path).map_err(|e| ProbeError::io(path, e))?;
+        read_up_to(&mut file, &mut magic).map_err(|e| ProbeError::io(path, e))?
+    };
+    let magic = &magic[..got];
+    if magic.starts_with(b"#?") {
+        hdr::read_hdr(path)
+    } else if magic == EXR_MAGIC {
+        exr_io::read_exr(path)
+    } else {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        let text = match (got, ext.as_str()) {
+            (0, _) => "empty file".to_string(),
+            (_, "exr") => "not an OpenEXR file (bad magic)".to_string(),
+            (_, "hdr" | "pic" | "rgbe") => {
+                "not a Radiance HDR file (bad magic, expected #?RADIANCE or #?RGBE)".to_string()
+            }
+            _ => "unknown image format (neither Radiance HDR nor OpenEXR magic bytes)".to_string(),
+        };
+        Err(ProbeError::decode(path, DecodeProblem::BadMagic(text)))
+    }
+}
+
+fn read_up_to(reader: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
+    let mut filled = 0;
+    while filled < buf.len() {
+        match reader.read(&mut buf[filled..]) {
+            Ok(0) => break,
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(filled)
+}
+
+/// A probe ready for the renderer: decoded, layout resolved, non-finite texels cleaned.
+#[derive(Clone, Debug)]
+pub struct LoadedProbe {
+    pub layout: Layout,
+    /// For [`Layout::Faces`]: the six faces stacked vertically (+X, −X, +Y, −Y, +Z, −Z) as an
+    /// N×6N image in the GPU cube convention.
+    pub image: Image,
+    /// What [`sanitize`] replaced (already applied to `image`).
+    pub sanitize: SanitizeReport,
+    /// The file it came from (for six face files: the +X face).
+    pub source: PathBuf,
+}
+
+/// Load a probe from one file. `layout = None` detects it from the shape (see
+/// [`detect_layout`]); an explicit layout is checked against the shape ([`validate_shape`]).
+pub fn load_probe(path: &Path, layout: Option<Layout>) -> Result<LoadedProbe, ProbeError> {
+    let mut image = load_image(path)?;
+    let (w, h) = (image.width, image.height);
+    let layout = match layout {
+        None => detect_layout(w, h),
+        Some(layout) => validate_shape(layout, w, h),
+    }
+    .map_err(|problem| ProbeError::Layout {
+        path: path.to_path_buf(),
+        problem,
+    })?;
+    let sanitize = sanitize(&mut image);
+    Ok(LoadedProbe {
+        layout,
+        image,
+        sanitize,
+        source: path.to_path_buf(),
+    })
+}
+
+/// Face names in the order of `docs/conventions.md` (face index 0…5).
+pub const FACE_NAMES: [&str; 6] = ["+X", "-X", "+Y", "-Y", "+Z", "-Z"];
+
+/// Load a cube from six face files in the order +X, −X, +Y, −Y, +Z, −Z, each in the GPU
+/// cube convention. All must be square and of one size.
+pub fn load_probe_faces(paths: &[PathBuf; 6]) -> Result<LoadedProbe, ProbeError> {
+    let mut faces = Vec::with_capacity(6);
+    for (k, path) in paths.iter().enumerate() {
+        let face = load_image(path)?;
+        let layout_err = |problem: String| ProbeError::Layout {
+            path: path.clone(),
+            problem,
+        };
+        if face.width != face.height {
+            return Err(layout_err(format!(
+                "cube face {} must be square, got {}x{}",
+                FACE_NAMES[k], face.width, face.height
+            )));
+        }
+        if let Some(first) = faces.first() {
+            let first: &Image = first;
+            if face.width != first.width {
+                return Err(layout_err(format!(
+                    "cube face {} is {}x{} but face +X ({}) is {}x{}",
+                    FACE_NAMES[k],
+                    face.width,
+                    face.height,
+                    paths[0].display(),
+                    first.width,
+                    first.height
+                )));
+            }
+        }
+        faces.push(face);
+    }
+    let n = faces[0].width;
+    check_dimensions(n as u64, 6 * n as u64).map_err(|p| ProbeError::decode(&paths[0], p))?;
+    // Stacking is a plain concatenation: each face is N rows of N texels.
+    let mut data = Vec::with_capacity(6 * (n as usize).pow(2));
+    for face in &faces {
+        data.extend_from_slice(&face.data);
+    }
+    let mut image = Image {
+        width: n,
+        height: 6 * n,
+        data,
+    };
+    let sanitize = sanitize(&mut image);
+    Ok(LoadedProbe {
+        layout: Layout::Faces,
+        image,
+        sanitize,
+        source: paths[0].clone(),
+    })
+}
+
+/// Path of a shared test asset. The crate sits next to `shared/` in the repository.
+#[cfg(test)]
+pub(crate) fn shared_asset(rel: &str) -> PathBuf {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/assets")
+        .join(rel);
+    assert!(path.exists(), "missing shared asset {}", path.display());
+    path
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_path(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("ibl-probe-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    #[test]
+    fn load_image_dispatches_on_magic_not_extension() {
+        // An RGBE file named .exr still loads as RGBE.
+        let img = Image::from_fn(4, 2, |i, j| [i as f32, j as f32, 1.0]);
+        let path = temp_path("really_rgbe.exr");
+        write_hdr(&path, &img).unwrap();
+        let back = load_image(&path).unwrap();
+        assert_eq!((back.width, back.height), (4, 2));
+        assert_eq!(back.data, img.data);
+    }
+
+    #[test]
+    fn errors_are_one_line_starting_with_the_path() {
+        let missing = Path::new("p.hdr");
+        let e = load_image(missing).unwrap_err();
+        assert_eq!(e.to_string(), "p.hdr: no such file");
+
+        let garbage = temp_path("x.exr");
+        std::fs::write(&garbage, b"this is not an image at all").unwrap();
+        let e = load_image(&garbage).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("{}: not an OpenEXR file (bad magic)", garbage.display())
+        );
+
+        let empty = temp_path("empty.bin");
+        std::fs::write(&empty, b"").unwrap();
+        let e = load_image(&empty).unwrap_err().to_string();
+        assert!(e.ends_with(": empty file"), "{e}");
+
+        let e = ProbeError::decode(
+            Path::new("p.hdr"),
+            DecodeProblem::BadSize {
+                width: 20000,
+                height: 20000,
+            },
+        );
+        assert_eq!(
+            e.to_string(),
+            "p.hdr: image is 20000x20000, larger than the 16384 limit"
+        );
+        for e in [e, load_image(&garbage).unwrap_err()] {
+            assert!(!e.to_string().contains('\n'));
+        }
+    }
+
+    #[test]
+    fn dimension_limits() {
+        assert!(check_dimensions(16384, 8192).is_ok());
+        assert!(check_dimensions(0, 10).is_err());
+        assert!(check_dimensions(10, 0).is_err());
+        assert!(check_dimensions(16385, 1).is_err());
+        // 16384² = 2^28 pixels: each side is allowed, the product is not.
+        let e = check_dimensions(16384, 16384).unwrap_err().to_string();
+        assert!(e.contains("more than the 134217728 limit"), "{e}");
+    }
+
+    #[test]
+    fn load_probe_detects_and_validates_layout() {
+        let p = load_probe(&shared_asset("probes/latlong/grace.hdr"), None).unwrap();
+        assert_eq!(p.layout, Layout::LatLong);
+        assert_eq!((p.image.width, p.image.height), (256, 128));
+        assert!(p.sanitize.is_clean());
+
+        let e = load_probe(
+            &shared_asset("probes/latlong/grace.hdr"),
+            Some(Layout::VerticalCross),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.ends_with("layout 'cross' needs a 3:4 or 4:3 image, got 256x128"),
+            "{e}"
+        );
+
+        let e = load_probe(&shared_asset("probes/angular/rnl_probe.hdr"), None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("square image is ambiguous"), "{e}");
+        let p = load_probe(
+            &shared_asset("probes/angular/rnl_probe.hdr"),
+            Some(Layout::Angular),
+        )
+        .unwrap();
+        assert_eq!(p.layout, Layout::Angular);
+
+        let p = load_probe(&shared_asset("probes/cube_faces/StageEnvCube.exr"), None).unwrap();
+        assert_eq!(p.layout, Layout::Strip);
+    }
+
+    #[test]
+    fn load_probe_faces_stacks_and_checks_sizes() {
+        let paths: [PathBuf; 6] = std::array::from_fn(|k| {
+            let face = Image::from_fn(4, 4, |i, j| [k as f32, i as f32, j as f32]);
+            let p = temp_path(&format!("face{k}.hdr"));
+            write_hdr(&p, &face).unwrap();
+            p
+        });
+        let cube = load_probe_faces(&paths).unwrap();
+        assert_eq!(cube.layout, Layout::Faces);
+        assert_eq!((cube.image.width, cube.image.height), (4, 24));
+        // Face k occupies rows 4k..4k+3, so the first channel reads back k.
+        for k in 0..6 {
+            assert_eq!(cube.image.texel(1, 4 * k + 2), [k as f32, 1.0, 2.0]);
+        }
+
+        let mut bad = paths.clone();
+        let odd = temp_path("odd_face.hdr");
+        write_hdr(&odd, &Image::new(8, 8)).unwrap();
+        bad[3] = odd.clone();
+        let e = load_probe_faces(&bad).unwrap_err();
+        assert_eq!(e.path(), odd.as_path());
+        assert!(
+            e.to_string().contains("cube face -Y is 8x8 but face +X"),
+            "{e}"
+        );
+
+        let rect = temp_path("rect_face.hdr");
+        write_hdr(&rect, &Image::new(8, 4)).unwrap();
+        bad[3] = rect.clone();
+        let e = load_probe_faces(&bad).unwrap_err().to_string();
+        assert!(e.contains("must be square, got 8x4"), "{e}");
+    }
+}

@@ -1,0 +1,611 @@
+//! glTF 2.0 (`.gltf` / `.glb`) → world-space [`Mesh`]es and Phong-style [`Material`]s.
+//!
+//! We read only geometry (positions, normals, indices of TRIANGLES primitives) and the
+//! metallic-roughness factors; textures, animation and extensions are ignored.
+//!
+//! We do not call `gltf::import`: it refuses files whose `extensionsRequired` lists an
+//! extension the crate doesn't know (IridescenceSuzanne.glb requires
+//! KHR_materials_iridescence) and decodes every image, which we don't use. Instead we parse,
+//! drop required extensions that only change appearance, validate, and load the buffers.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use glam::{Mat3, Mat4, Vec3};
+use gltf::accessor::{DataType, Dimensions};
+use gltf::mesh::Mode;
+
+use super::parse::io_error;
+use super::{LightingModel, Material, Mesh, SceneError, ShadingMode};
+
+/// Deeper node trees than this are taken for a cycle (the gltf crate does not check for them).
+const MAX_NODE_DEPTH: usize = 64;
+
+/// One `shape = "gltf"` object to import.
+pub(super) struct GltfImport<'a> {
+    pub path: &'a Path,
+    /// Object → world, applied after the file's node transforms.
+    pub transform: Mat4,
+    pub material_override: Option<usize>,
+    pub material_overrides: &'a HashMap<String, usize>,
+    /// First half of the names of the materials we create.
+    pub name_prefix: &'a str,
+    /// Index of the object in `Scene::objects`.
+    pub object: usize,
+}
+
+impl GltfImport<'_> {
+    pub fn run(&self, materials: &mut Vec<Material>) -> Result<Vec<Mesh>, SceneError> {
+        let path = self.path;
+        let with_context = |context: &str, e: gltf::Error| {
+            self.error(format!("{context}{}", e.to_string().replace('\n', "; ")))
+        };
+
+        let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
+        let gltf = gltf::Gltf::from_slice_without_validation(&bytes)
+            .map_err(|e| with_context("not a valid glTF 2.0 file: ", e))?;
+        let mut json = gltf.document.into_json();
+        if let Some(ext) = json
+            .extensions_required
+            .iter()
+            .find(|e| !only_changes_appearance(e))
+        {
+            return Err(self.error(format!("requires unsupported extension '{ext}'")));
+        }
+        json.extensions_required.clear();
+        let doc = gltf::Document::from_json(json).map_err(|e| with_context("", e))?; // "invalid glTF: ..."
+        let buffers = gltf::import_buffers(&doc, path.parent(), gltf.blob)
+            .map_err(|e| with_context("cannot load buffer data: ", e))?;
+
+        let scene = doc
+            .default_scene()
+            .or_else(|| doc.scenes().next())
+            .ok_or_else(|| self.error("has no scene".into()))?;
+        let mut walk = Walk {
+            import: self,
+            buffers: &buffers,
+            materials,
+            converted: HashMap::new(),
+            duplicate_names: duplicate_material_names(&doc),
+            meshes: Vec::new(),
+        };
+        for node in scene.nodes() {
+            walk.node(node, self.transform, 0)?;
+        }
+        if walk.meshes.is_empty() {
+            return Err(self.error("has no triangle meshes in its scene".into()));
+        }
+        Ok(walk.meshes)
+    }
+
+    fn error(&self, message: String) -> SceneError {
+        SceneError::Mesh {
+            path: self.path.into(),
+            message,
+        }
+    }
+}
+
+/// Required extensions we can safely ignore: they change how surfaces look, not where they are.
+fn only_changes_appearance(ext: &str) -> bool {
+    ext.starts_with("KHR_materials_")
+        || [
+            "KHR_texture_transform",
+            "KHR_texture_basisu",
+            "EXT_texture_webp",
+            "KHR_lights_punctual",
+        ]
+        .contains(&ext)
+}
+
+fn duplicate_material_names(doc: &gltf::Document) -> Vec<String> {
+    let mut count = HashMap::<&str, usize>::new();
+    for m in doc.materials() {
+        *count.entry(m.name().unwrap_or("")).or_default() += 1;
+    }
+    count
+        .into_iter()
+        .filter(|&(_, n)| n > 1)
+        .map(|(name, _)| name.to_string())
+        .collect()
+}
+
+struct Walk<'a> {
+    import: &'a GltfImport<'a>,
+    buffers: &'a [gltf::buffer::Data],
+    materials: &'a mut Vec<Material>,
+    /// glTF material index (None = the glTF default material) → index in `materials`.
+    converted: HashMap<Option<usize>, usize>,
+    /// glTF material names used more than once; ours get `#index` appended to stay unique.
+    duplicate_names: Vec<String>,
+    meshes: Vec<Mesh>,
+}
+
+impl Walk<'_> {
+    fn node(&mut self, node: gltf::Node, parent: Mat4, depth: usize) -> Result<(), SceneError> {
+        if depth > MAX_NODE_DEPTH {
+            return Err(self.import.error(format!(
+                "node hierarchy deeper than {MAX_NODE_DEPTH} (a cycle?)"
+            )));
+        }
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if let Some(mesh) = node.mesh() {
+            self.mesh(&mesh, world)?;
+        }
+        for child in node.children() {
+            self.node(child, world, depth + 1)?;
+        }
+        Ok(())
+    }
+
+    fn mesh(&mut self, mesh: &gltf::Mesh, world: Mat4) -> Result<(), SceneError> {
+        let name = mesh
+            .name()
+            .map_or_else(|| format!("#{}", mesh.index()), str::to_string);
+        let linear = Mat3::from_mat4(world);
+        let det = linear.determinant();
+        if det == 0.0 || !det.is_finite() {
+            return Ok(()); // scaled to nothing (a common way to hide a node): nothing to draw
+        }
+        // Normals transform by the inverse transpose; a mirroring transform (det < 0) turns
+        // counter-clockwise triangles clockwise, so we swap two indices to restore the winding.
+        let normal_matrix = linear.inverse().transpose();
+        let mirrored = det < 0.0;
+
+        let buffers = self.buffers;
+        let mut triangle_primitives = 0;
+        let mut kept = 0;
+        for prim in mesh.primitives() {
+            if prim.mode() != Mode::Triangles {
+                continue; // points, lines, strips and fans are not drawn
+            }
+            triangle_primitives += 1;
+            let fail = |what: &str| self.import.error(format!("mesh '{name}': {what}"));
+            check_accessors(&prim).map_err(|e| fail(&e))?;
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
+
+            let local: Vec<Vec3> = reader
+                .read_positions()
+                .ok_or_else(|| fail("no POSITION data"))?
+                .map(Vec3::from)
+                .collect();
+            if local.iter().any(|p| !p.is_finite()) {
+                return Err(fail("non-finite (NaN or infinite) vertex position"));
+            }
+            let positions: Vec<Vec3> = local.iter().map(|&p| world.transform_point3(p)).collect();
+            let corners: Vec<u32> = match reader.read_indices() {
+                Some(indices) => indices.into_u32().collect(),
+                None => (0..positions.len() as u32).collect(),
+            };
+            let indices = valid_triangles(&positions, &corners, mirrored);
+            if indices.is_empty() {
+                continue;
+            }
+            let mut normals = area_weighted_normals(&positions, &indices);
+            if let Some(file_normals) = reader.read_normals() {
+                // Keep the file's normals where they are usable, the generated ones elsewhere.
+                for (n, file_n) in normals.iter_mut().zip(file_normals) {
+                    *n = (normal_matrix * Vec3::from(file_n))
+                        .try_normalize()
+                        .unwrap_or(*n);
+                }
+            }
+            let material = self.material(&prim.material());
+            self.meshes.push(Mesh {
+                positions,
+                normals,
+                indices,
+                material,
+                object: self.import.object,
+            });
+            kept += 1;
+        }
+        if triangle_primitives > 0 && kept == 0 {
+            return Err(self
+                .import
+                .error(format!("mesh '{name}' has no valid triangles")));
+        }
+        Ok(())
+    }
+
+    /// Scene material index for a glTF material: the object's override, a per-name override,
+    /// or the glTF material converted (once per object).
+    fn material(&mut self, m: &gltf::Material) -> usize {
+        if let Some(index) = self.import.material_override {
+            return index;
+        }
+        if let Some(&index) = m.name().and_then(|n| self.import.material_overrides.get(n)) {
+            return index;
+        }
+        if let Some(&index) = self.converted.get(&m.index()) {
+            return index;
+        }
+        let label = match (m.name(), m.index()) {
+            (Some(name), Some(i)) if self.duplicate_names.iter().any(|d| d == name) => {
+                format!("{name}#{i}")
+            }
+            (Some(name), _) => name.to_string(),
+            (None, Some(i)) => i.to_string(),
+            (None, None) => "default".to_string(),
+        };
+        self.materials.push(convert_material(
+            m,
+            format!("{}/{label}", self.import.name_prefix),
+        ));
+        self.converted.insert(m.index(), self.materials.len() - 1);
+        self.materials.len() - 1
+    }
+}
+
+/// The gltf crate's readers assume the formats the spec prescribes (it only debug-asserts
+/// them) and a non-zero count; check so that a malformed file is an error, not a panic.
+fn check_accessors(prim: &gltf::Primitive) -> Result<(), String> {
+    let check = |a: gltf::Accessor, what: &str, dims: Dimensions, types: &[DataType]| {
+        let format_ok = a.dimensions() == dims && types.contains(&a.data_type()) && !a.normalized();
+        let count_ok = a.count() > 0 && a.sparse().is_none_or(|s| s.count() > 0);
+        let stride_ok = a
+            .view()
+            .and_then(|v| v.stride())
+            .is_none_or(|s| s >= a.size());
+        if format_ok && count_ok && stride_ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "{what} accessor {} has an unsupported format or layout",
+                a.index()
+            ))
+        }
+    };
+    let position = prim
+        .get(&gltf::Semantic::Positions)
+        .ok_or("no POSITION attribute")?;
+    check(position, "POSITION", Dimensions::Vec3, &[DataType::F32])?;
+    if let Some(normal) = prim.get(&gltf::Semantic::Normals) {
+        check(normal, "NORMAL", Dimensions::Vec3, &[DataType::F32])?;
+    }
+    if let Some(indices) = prim.indices() {
+        check(
+            indices,
+            "index",
+            Dimensions::Scalar,
+            &[DataType::U8, DataType::U16, DataType::U32],
+        )?;
+    }
+    Ok(())
+}
+
+/// The triangles of `corners` whose indices are in range and whose area is not (numerically)
+/// zero, wound counter-clockwise after the transform.
+fn valid_triangles(positions: &[Vec3], corners: &[u32], mirrored: bool) -> Vec<u32> {
+    let mut out = Vec::with_capacity(corners.len());
+    for t in corners.chunks_exact(3) {
+        let [a, b, c] = if mirrored {
+            [t[0], t[2], t[1]]
+        } else {
+            [t[0], t[1], t[2]]
+        };
+        let (Some(&pa), Some(&pb), Some(&pc)) = (
+            positions.get(a as usize),
+            positions.get(b as usize),
+            positions.get(c as usize),
+        ) else {
+            continue;
+        };
+        let (e1, e2) = (pb - pa, pc - pa);
+        // |e1 × e2| = |e1||e2| sin(angle): relative, so it also drops collinear slivers.
+        if e1.cross(e2).length() > 1e-6 * e1.length() * e2.length() {
+            out.extend([a, b, c]);
+        }
+    }
+    out
+}
+
+/// Vertex normals as the area-weighted mean of the adjacent faces (flat for unshared vertices).
+fn area_weighted_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
+    let mut normals = vec![Vec3::ZERO; positions.len()];
+    for t in indices.chunks_exact(3) {
+        let [a, b, c] = [t[0], t[1], t[2]].map(|i| i as usize);
+        let face = (positions[b] - positions[a]).cross(positions[c] - positions[a]); // length = 2·area
+        for i in [a, b, c] {
+            normals[i] += face;
+        }
+    }
+    // Vertices no triangle uses keep an arbitrary unit normal.
+    normals
+        .into_iter()
+        .map(|n| n.normalize_or(Vec3::Y))
+        .collect()
+}
+
+/// Metallic-roughness factors → our Phong parameters.
+fn convert_material(m: &gltf::Material, name: String) -> Material {
+    let pbr = m.pbr_metallic_roughness();
+    let [r, g, b, _alpha] = pbr.base_color_factor();
+    let base = Vec3::new(r, g, b);
+    let metallic = pbr.metallic_factor().clamp(0.0, 1.0);
+    let roughness = pbr.roughness_factor().clamp(0.0, 1.0);
+    // Blinn-Phong exponent matching a GGX/Beckmann lobe of width α = roughness²
+    // (n = 2/α² − 2); α → 0 gives ∞, hence the clamp.
+    let alpha = roughness * roughness;
+    let shininess = (2.0 / (alpha * alpha) - 2.0).clamp(1.0, 10000.0);
+    Material {
+        name,
+        ambient: Vec3::ZERO,
+        diffuse: base * (1.0 - metallic),
+        specular: Vec3::splat(0.04).lerp(base, metallic),
+        shininess,
+        reflectivity: metallic * (1.0 - roughness),
+        lighting: LightingModel::BlinnPhong,
+        shading: ShadingMode::Phong,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    use super::super::mesh::checks::*;
+    use super::*;
+    use crate::scene::{build_meshes, parse_scene, Scene};
+
+    fn model(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/assets/models")
+            .join(name)
+    }
+
+    /// A scene with one glTF object; `extra` goes into its `[[objects]]` table.
+    fn scene_with(path: &Path, extra: &str) -> Scene {
+        let text = format!(
+            "[camera]\nposition = [0, 0, 4]\nlook_at = [0, 0, 0]\nfov_y_deg = 35\nwidth = 8\nheight = 8\n\
+             [[materials]]\nname = \"grey\"\n\
+             [[objects]]\nshape = \"gltf\"\npath = {path:?}\n{extra}\n"
+        );
+        parse_scene(&text, Path::new("test.toml")).unwrap()
+    }
+
+    fn bounds(meshes: &[Mesh]) -> (Vec3, Vec3) {
+        let all = meshes
+            .iter()
+            .flat_map(|m| m.indices.iter().map(|&i| m.positions[i as usize]));
+        all.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p), hi.max(p))
+        })
+    }
+
+    #[test]
+    fn box_has_12_triangles_in_a_unit_cube() {
+        let mut scene = scene_with(&model("Box.glb"), "");
+        let meshes = build_meshes(&mut scene).unwrap();
+        assert_eq!(meshes.len(), 1);
+        let m = &meshes[0];
+        assert_eq!((m.positions.len(), m.indices.len() / 3), (24, 12));
+        well_formed(m);
+        let (lo, hi) = bounds(&meshes);
+        assert!((lo + Vec3::splat(0.5)).abs().max_element() < 1e-5, "{lo}");
+        assert!((hi - Vec3::splat(0.5)).abs().max_element() < 1e-5, "{hi}");
+        assert!((area(m) - 6.0).abs() < 1e-4);
+        // Closed and convex: every face normal points away from the centre.
+        for [a, b, c] in triangles(m) {
+            assert!(
+                (b - a).cross(c - a).dot(a + b + c) > 0.0,
+                "inward-facing triangle"
+            );
+        }
+        // The file's one material ("Red") was converted and appended.
+        assert_eq!(scene.materials.len(), 2);
+        assert_eq!(m.material, 1);
+        let red = &scene.materials[1];
+        assert_eq!(red.name, "Box/Red");
+        assert!(
+            red.diffuse.x > 0.5 && red.diffuse.y < 0.1,
+            "{:?}",
+            red.diffuse
+        );
+        assert_eq!(
+            (red.lighting, red.shading),
+            (LightingModel::BlinnPhong, ShadingMode::Phong)
+        );
+    }
+
+    #[test]
+    fn object_transform_and_overrides_apply() {
+        let extra = "name = \"crate\"\ntranslation = [10, 0, 0]\nrotation_deg = [0, 0, 90]\nscale = [2, 1, 1]";
+        let mut scene = scene_with(&model("Box.glb"), extra);
+        let meshes = build_meshes(&mut scene).unwrap();
+        // Scale x by 2 ([-1, 1]), rotate +90° about Z (x → y), then move by +10 x.
+        let (lo, hi) = bounds(&meshes);
+        assert!(
+            (lo - Vec3::new(9.5, -1.0, -0.5)).abs().max_element() < 1e-5,
+            "{lo}"
+        );
+        assert!(
+            (hi - Vec3::new(10.5, 1.0, 0.5)).abs().max_element() < 1e-5,
+            "{hi}"
+        );
+        assert_eq!(scene.materials[1].name, "crate/Red");
+        well_formed(&meshes[0]);
+
+        let mut scene = scene_with(&model("Box.glb"), "material_overrides = { Red = \"grey\" }");
+        assert_eq!(build_meshes(&mut scene).unwrap()[0].material, 0);
+        assert_eq!(scene.materials.len(), 1, "nothing appended");
+        let mut scene = scene_with(&model("Box.glb"), "material = \"grey\"");
+        assert_eq!(build_meshes(&mut scene).unwrap()[0].material, 0);
+    }
+
+    #[test]
+    fn mirroring_scale_keeps_faces_outward() {
+        let mut scene = scene_with(&model("Box.glb"), "scale = [-1, 1, 1]");
+        let meshes = build_meshes(&mut scene).unwrap();
+        well_formed(&meshes[0]);
+        for [a, b, c] in triangles(&meshes[0]) {
+            assert!(
+                (b - a).cross(c - a).dot(a + b + c) > 0.0,
+                "inward-facing triangle"
+            );
+        }
+    }
+
+    #[test]
+    fn metal_rough_spheres_materials() {
+        let mut scene = scene_with(&model("MetalRoughSpheresNoTextures.glb"), "");
+        let meshes = build_meshes(&mut scene).unwrap();
+        let imported = &scene.materials[1..];
+        // 98 file materials, plus the glTF default for the primitives that name none.
+        let from_file = imported
+            .iter()
+            .filter(|m| !m.name.ends_with("/default"))
+            .count();
+        assert_eq!((from_file, imported.len()), (98, 99));
+        assert!(imported
+            .iter()
+            .all(|m| m.name.starts_with("MetalRoughSpheresNoTextures/")));
+        assert!(meshes
+            .iter()
+            .all(|m| m.material >= 1 && m.material < scene.materials.len()));
+        for m in imported {
+            assert!(
+                (1.0..=10000.0).contains(&m.shininess) && (0.0..=1.0).contains(&m.reflectivity)
+            );
+        }
+        // Both ends of the metallic range are present.
+        assert!(imported.iter().any(|m| m.diffuse == Vec3::ZERO));
+        assert!(imported.iter().any(|m| m.specular == Vec3::splat(0.04)));
+        meshes.iter().for_each(well_formed);
+    }
+
+    #[test]
+    fn suzanne_loads_despite_required_extensions() {
+        let mut scene = scene_with(&model("IridescenceSuzanne.glb"), "");
+        let meshes = build_meshes(&mut scene).unwrap();
+        assert_eq!(meshes.len(), 3);
+        assert!(meshes.iter().all(|m| m.indices.len() > 300));
+        // Three materials all called "Material" stay distinguishable.
+        let names: Vec<&str> = scene.materials[1..]
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect();
+        assert_eq!(names.len(), 3);
+        assert!(
+            names
+                .iter()
+                .all(|n| n.starts_with("IridescenceSuzanne/Material#")),
+            "{names:?}"
+        );
+    }
+
+    #[test]
+    fn conversion_follows_the_formulas() {
+        let json = r#"{"asset":{"version":"2.0"},"materials":[{"name":"m","pbrMetallicRoughness":
+            {"baseColorFactor":[0.5,0.25,1.0,1.0],"metallicFactor":0.5,"roughnessFactor":0.5}}]}"#;
+        let doc = gltf::Gltf::from_slice(json.as_bytes()).unwrap();
+        let m = convert_material(&doc.materials().next().unwrap(), "x".into());
+        assert_eq!(m.diffuse, Vec3::new(0.25, 0.125, 0.5));
+        assert!((m.specular - Vec3::new(0.27, 0.145, 0.52)).length() < 1e-6);
+        assert!((m.shininess - 30.0).abs() < 1e-3); // α = 0.25: 2/0.0625 − 2
+        assert_eq!(m.reflectivity, 0.25);
+    }
+
+    fn temp_file(name: &str, bytes: &[u8]) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("ibl-scene-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        path
+    }
+
+    fn import_error(path: &Path) -> String {
+        let mut scene = scene_with(path, "");
+        let e = build_meshes(&mut scene)
+            .expect_err("should fail")
+            .to_string();
+        assert!(!e.contains('\n'), "not one line: {e}");
+        assert!(
+            e.starts_with(&path.display().to_string()),
+            "does not name the file: {e}"
+        );
+        e
+    }
+
+    /// Writes `<stem>.gltf` and `<stem>.bin`: one mesh 'Foo' drawing `positions` with `indices`.
+    fn write_gltf(stem: &str, positions: &[f32], indices: &[u16]) -> PathBuf {
+        let mut bytes: Vec<u8> = positions.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let index_offset = bytes.len();
+        bytes.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+        temp_file(&format!("{stem}.bin"), &bytes);
+        let count = positions.len() / 3;
+        let json = format!(
+            r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+            "meshes":[{{"name":"Foo","primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+            "accessors":[{{"bufferView":0,"componentType":5126,"count":{count},"type":"VEC3","min":[0,0,0],"max":[1,1,1]}},
+                         {{"bufferView":1,"componentType":5123,"count":{},"type":"SCALAR"}}],
+            "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":{index_offset}}},
+                           {{"buffer":0,"byteOffset":{index_offset},"byteLength":{}}}],
+            "buffers":[{{"byteLength":{},"uri":"{stem}.bin"}}]}}"#,
+            indices.len(),
+            indices.len() * 2,
+            bytes.len()
+        );
+        temp_file(&format!("{stem}.gltf"), json.as_bytes())
+    }
+
+    #[test]
+    fn garbage_and_degenerate_files_are_errors() {
+        let e = import_error(&temp_file(
+            "garbage.glb",
+            b"glTF\x02\0\0\0\xff\xff\0\0not really a model",
+        ));
+        assert!(
+            e.contains("garbage.glb: not a valid glTF 2.0 file: "),
+            "{e}"
+        );
+        import_error(&temp_file(
+            "noise.glb",
+            &(0..=255u8).cycle().take(4096).collect::<Vec<_>>(),
+        ));
+        import_error(&temp_file("empty.gltf", b""));
+
+        // All triangles degenerate or out of range → the mesh is named.
+        let unit = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        let e = import_error(&write_gltf(
+            "degenerate",
+            &unit,
+            &[0, 0, 1, 0, 1, 7, 1, 2, 2],
+        ));
+        assert!(
+            e.ends_with("degenerate.gltf: mesh 'Foo' has no valid triangles"),
+            "{e}"
+        );
+
+        let e = import_error(&write_gltf(
+            "nan",
+            &[0.0, 0.0, 0.0, 1.0, f32::NAN, 0.0, 0.0, 1.0, 0.0],
+            &[0, 1, 2],
+        ));
+        assert!(e.contains("nan.gltf: mesh 'Foo': non-finite"), "{e}");
+
+        let missing = import_error(&model("NoSuchModel.glb"));
+        assert!(
+            missing.ends_with("NoSuchModel.glb: no such file"),
+            "{missing}"
+        );
+    }
+
+    #[test]
+    fn degenerate_triangles_are_dropped_not_fatal() {
+        let unit = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        // One good triangle, one with a repeated index, one out of range; no NORMAL attribute.
+        let mut scene = scene_with(
+            &write_gltf("partly", &unit, &[0, 1, 2, 0, 0, 1, 0, 1, 9]),
+            "",
+        );
+        let meshes = build_meshes(&mut scene).unwrap();
+        assert_eq!(meshes[0].indices, vec![0, 1, 2]);
+        // Generated normals: the triangle is counter-clockwise seen from +Z.
+        assert!(meshes[0]
+            .normals
+            .iter()
+            .all(|&n| (n - Vec3::Z).length() < 1e-6));
+        assert_eq!(scene.materials.last().unwrap().name, "partly/default");
+    }
+}

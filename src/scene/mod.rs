@@ -1,0 +1,283 @@
+//! Scene description: the TOML scene file (see `docs/scene-format.md`), its validated in-memory
+//! form, and the triangle meshes built from it.
+//!
+//! Everything here is in world space: right-handed, +Y up (`docs/conventions.md`).
+
+mod gltf_import;
+mod mesh;
+mod parse;
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+use glam::{Mat4, Vec3};
+use serde::Deserialize;
+
+pub use mesh::{build_meshes, Mesh};
+pub use parse::{load_scene, parse_scene};
+
+/// A fully validated scene. Paths are already resolved against the scene file's folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    pub source_path: PathBuf,
+    /// SHA-256 (lower-case hex) of the scene file's bytes, for provenance in outputs.
+    pub source_hash: String,
+    pub camera: Camera,
+    pub probe: Option<ProbeDesc>,
+    /// `c_amb` in `I_amb = m_amb ⊗ c_amb`.
+    pub ambient: Vec3,
+    pub materials: Vec<Material>,
+    pub objects: Vec<Object>,
+    pub lights: Vec<Light>,
+    pub render: RenderSettings,
+    pub post: PostSettings,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    pub position: Vec3,
+    pub look_at: Vec3,
+    pub up: Vec3,
+    pub fov_y_deg: f32,
+    pub width: u32,
+    pub height: u32,
+    pub near: f32,
+    pub far: f32,
+}
+
+impl Camera {
+    /// World → view matrix (right-handed, the camera looks down its −Z).
+    pub fn view(&self) -> Mat4 {
+        Mat4::look_at_rh(self.position, self.look_at, self.up)
+    }
+
+    /// View → clip matrix with wgpu's depth range 0..1 (glam's `perspective_rh` is 0..1;
+    /// `perspective_rh_gl` would be the GL −1..1 one).
+    pub fn proj(&self) -> Mat4 {
+        Mat4::perspective_rh(
+            self.fov_y_deg.to_radians(),
+            self.aspect(),
+            self.near,
+            self.far,
+        )
+    }
+
+    pub fn aspect(&self) -> f32 {
+        self.width as f32 / self.height as f32
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum ProbeSource {
+    /// One image holding the whole environment in some layout.
+    File(PathBuf),
+    /// Six cube faces in the order +X, −X, +Y, −Y, +Z, −Z.
+    Faces([PathBuf; 6]),
+    /// A uniform environment of this radiance (white-furnace tests).
+    Uniform(Vec3),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProbeDesc {
+    pub source: ProbeSource,
+    /// One of `latlong angular sphere cross vcross hcross strip faces`; `None` = detect from the
+    /// image shape. Always `Some("faces")` for `ProbeSource::Faces`, `None` for `Uniform`.
+    pub layout: Option<String>,
+    pub intensity: f32,
+    pub rotation_y_deg: f32,
+    /// Edge of the cube map the probe is resampled to; `None` = the renderer chooses.
+    pub cube_size: Option<u32>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LightingModel {
+    Lambert,
+    Phong,
+    BlinnPhong,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ShadingMode {
+    Flat,
+    Gouraud,
+    Phong,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Material {
+    pub name: String,
+    pub ambient: Vec3,
+    pub diffuse: Vec3,
+    pub specular: Vec3,
+    pub shininess: f32,
+    /// 0 = no environment reflection, 1 = perfect mirror.
+    pub reflectivity: f32,
+    pub lighting: LightingModel,
+    pub shading: ShadingMode,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Shape {
+    Sphere {
+        center: Vec3,
+        radius: f32,
+        segments: u32,
+        rings: u32,
+    },
+    /// `normal` is unit length.
+    Plane {
+        center: Vec3,
+        normal: Vec3,
+        size: f32,
+        subdivisions: u32,
+    },
+    Gltf {
+        path: PathBuf,
+        /// Object → world: `T · Rz · Ry · Rx · S` (scale first, then rotate about X, Y, Z).
+        transform: Mat4,
+        /// Material used for every primitive, if set.
+        material_override: Option<usize>,
+        /// glTF material name → scene material index.
+        material_overrides: HashMap<String, usize>,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Object {
+    pub name: Option<String>,
+    pub shape: Shape,
+    /// Index into `Scene::materials`. Always set for spheres and planes; for glTF the same as
+    /// `material_override`.
+    pub material: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LightKind {
+    Point {
+        position: Vec3,
+    },
+    /// `direction` is the unit direction the light travels in (from the light to the scene).
+    Directional {
+        direction: Vec3,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Light {
+    pub kind: LightKind,
+    /// Radiant colour: the file's `color × intensity`.
+    pub color: Vec3,
+    /// `[constant, linear, quadratic]`: a point light is divided by `c + l·d + q·d²`.
+    /// Default `[1, 0, 0]` = no attenuation. Unused for directional lights.
+    pub attenuation: Vec3,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DiffuseMethod {
+    /// Irradiance from the probe's order-2 spherical harmonics.
+    Sh,
+    /// No image-based diffuse term.
+    None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderSettings {
+    pub diffuse: DiffuseMethod,
+    /// Draw the environment behind the objects.
+    pub background: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PostSettings {
+    /// Exposure: the PNG is written from `radiance · 2^ev`.
+    pub ev: f32,
+}
+
+/// Every error is one line that names the file (and for scene files the line and key).
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{}: no such file", .path.display())]
+    NotFound { path: PathBuf },
+    /// Any other failure to read a file (permissions, not UTF-8, ...).
+    #[error("{}: {message}", .path.display())]
+    Io { path: PathBuf, message: String },
+    /// A syntax or value error in the scene file. `key` is the dotted path of the offending
+    /// key or table (`objects[1].radius`), empty for syntax errors and the top level.
+    #[error("{}:{line}: {}{message}", .path.display(), key_prefix(.key))]
+    At {
+        path: PathBuf,
+        line: usize,
+        key: String,
+        message: String,
+    },
+    /// A mesh file (glTF) that cannot be used.
+    #[error("{}: {message}", .path.display())]
+    Mesh { path: PathBuf, message: String },
+}
+
+fn key_prefix(key: &str) -> String {
+    if key.is_empty() {
+        String::new()
+    } else {
+        format!("{key}: ")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn camera() -> Camera {
+        Camera {
+            position: Vec3::new(1.0, 2.0, 5.0),
+            look_at: Vec3::new(0.5, 0.0, -1.0),
+            up: Vec3::Y,
+            fov_y_deg: 40.0,
+            width: 320,
+            height: 200,
+            near: 0.05,
+            far: 1000.0,
+        }
+    }
+
+    #[test]
+    fn look_at_projects_to_ndc_centre_and_up_is_positive_y() {
+        let cam = camera();
+        let clip = cam.proj() * cam.view();
+        let centre = clip.project_point3(cam.look_at);
+        assert!(centre.x.abs() < 1e-5 && centre.y.abs() < 1e-5, "{centre}");
+        assert!(
+            centre.z > 0.0 && centre.z < 1.0,
+            "depth in wgpu's 0..1: {}",
+            centre.z
+        );
+
+        let above = clip.project_point3(cam.look_at + Vec3::Y * 0.5);
+        assert!(above.y > 0.0, "{above}");
+        assert!(above.x.abs() < 0.2, "{above}");
+        // +X is to the right when looking down −Z.
+        let straight = Camera {
+            look_at: Vec3::new(1.0, 2.0, 0.0),
+            ..cam
+        };
+        let clip = straight.proj() * straight.view();
+        assert!(clip.project_point3(Vec3::new(1.5, 2.0, 0.0)).x > 0.0);
+    }
+
+    #[test]
+    fn near_and_far_map_to_depth_0_and_1() {
+        let cam = Camera {
+            look_at: Vec3::new(1.0, 2.0, 0.0),
+            ..camera()
+        };
+        let clip = cam.proj() * cam.view();
+        let near = clip.project_point3(cam.position - Vec3::Z * cam.near);
+        let far = clip.project_point3(cam.position - Vec3::Z * cam.far);
+        assert!(near.z.abs() < 1e-4, "{near}");
+        assert!((far.z - 1.0).abs() < 1e-4, "{far}");
+        assert!((cam.aspect() - 1.6).abs() < 1e-6);
+    }
+}

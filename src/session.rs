@@ -1,0 +1,211 @@
+//! One loaded scene on the GPU: scene file → probe → environment (cube, mips, SH) → renderer.
+//! Shared by `ibl render`, `ibl bench` and (later) the app.
+
+use crate::gpu::{Gpu, PassTimer, PassTimes};
+use crate::ibl::{Environment, SourceImage};
+use crate::probe::{self, Image, Layout, LoadedProbe};
+use crate::render::{Frame, Renderer};
+use crate::scene::{self, ProbeSource, Scene};
+use anyhow::Result;
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// What the dump records about the probe.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProbeInfo {
+    pub source: String,
+    pub layout: String,
+    pub width: u32,
+    pub height: u32,
+    pub cube_size: u32,
+    pub intensity: f32,
+    pub rotation_y_deg: f32,
+    /// Texels replaced because they were NaN, ±Inf or negative.
+    pub replaced_nan: u64,
+    pub replaced_pos_inf: u64,
+    pub replaced_neg_inf: u64,
+    pub replaced_negative: u64,
+}
+
+pub struct Session {
+    pub scene: Scene,
+    pub renderer: Renderer,
+    pub probe: ProbeInfo,
+    /// GPU (or CPU) times of the one-off environment build.
+    pub setup_times: PassTimes,
+    timer: PassTimer,
+}
+
+/// Cube face size for a probe: about the source's own texel density, a power of two.
+pub fn default_cube_size(layout: Layout, w: u32) -> u32 {
+    let n = match layout {
+        Layout::LatLong | Layout::Angular | Layout::Sphere | Layout::HorizontalCross => w / 4,
+        Layout::VerticalCross => w / 3,
+        Layout::Strip | Layout::Faces => w,
+    };
+    n.max(1).next_power_of_two().clamp(16, 1024)
+}
+
+fn uniform_probe(color: glam::Vec3) -> LoadedProbe {
+    let (w, h) = (16, 8);
+    LoadedProbe {
+        layout: Layout::LatLong,
+        image: Image {
+            width: w,
+            height: h,
+            data: vec![color.to_array(); (w * h) as usize],
+        },
+        sanitize: Default::default(),
+        source: "uniform".into(),
+    }
+}
+
+/// The CPU half of loading: scene parsed and validated, meshes built, probe decoded. Done before
+/// any GPU work so that bad input fails fast and never depends on the adapter.
+pub struct Prepared {
+    pub scene: Scene,
+    pub meshes: Vec<scene::Mesh>,
+    pub probe: LoadedProbe,
+    pub info: ProbeInfo,
+}
+
+impl Prepared {
+    /// Load a scene; `size` overrides the camera's width and height.
+    pub fn load(scene_path: &Path, size: Option<(u32, u32)>) -> Result<Prepared> {
+        let mut scene = scene::load_scene(scene_path)?;
+        if let Some((w, h)) = size {
+            scene.camera.width = w;
+            scene.camera.height = h;
+        }
+        let meshes = scene::build_meshes(&mut scene)?;
+        let (loaded, intensity, rotation, cube_size) = match &scene.probe {
+            None => (uniform_probe(glam::Vec3::ZERO), 1.0, 0.0, Some(16)),
+            Some(desc) => {
+                let layout = match &desc.layout {
+                    Some(name) => Some(Layout::parse(name).map_err(|e| {
+                        anyhow::anyhow!("{}: probe.layout: {e}", scene_path.display())
+                    })?),
+                    None => None,
+                };
+                let loaded = match &desc.source {
+                    ProbeSource::File(p) => probe::load_probe(p, layout)?,
+                    ProbeSource::Faces(paths) => probe::load_probe_faces(paths)?,
+                    ProbeSource::Uniform(c) => uniform_probe(*c),
+                };
+                let size = if matches!(desc.source, ProbeSource::Uniform(_)) {
+                    Some(desc.cube_size.unwrap_or(16))
+                } else {
+                    desc.cube_size
+                };
+                (loaded, desc.intensity, desc.rotation_y_deg, size)
+            }
+        };
+        let cube_size =
+            cube_size.unwrap_or_else(|| default_cube_size(loaded.layout, loaded.image.width));
+        let s = &loaded.sanitize;
+        if !s.is_clean() {
+            eprintln!("warning: {}: {}", loaded.source.display(), s);
+        }
+        let info = ProbeInfo {
+            source: loaded.source.display().to_string(),
+            layout: format!("{:?}", loaded.layout),
+            width: loaded.image.width,
+            height: loaded.image.height,
+            cube_size,
+            intensity,
+            rotation_y_deg: rotation,
+            replaced_nan: s.nan,
+            replaced_pos_inf: s.pos_inf,
+            replaced_neg_inf: s.neg_inf,
+            replaced_negative: s.negative,
+        };
+        Ok(Prepared {
+            scene,
+            meshes,
+            probe: loaded,
+            info,
+        })
+    }
+}
+
+impl Session {
+    /// Parse, decode and upload in one go.
+    pub fn load(gpu: &Gpu, scene_path: &Path, size: Option<(u32, u32)>) -> Result<Session> {
+        Session::upload(gpu, Prepared::load(scene_path, size)?)
+    }
+
+    /// The GPU half: build the environment (cube, mips, SH) and the renderer.
+    pub fn upload(gpu: &Gpu, prepared: Prepared) -> Result<Session> {
+        let Prepared {
+            scene,
+            meshes,
+            probe: loaded,
+            info,
+        } = prepared;
+        let max = gpu.device.limits().max_texture_dimension_2d;
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        if w == 0 || h == 0 || w > max || h > max {
+            anyhow::bail!(
+                "{}: camera: image size {w}x{h} is outside 1..={max} (this adapter's limit)",
+                scene.source_path.display()
+            );
+        }
+        let mut timer = PassTimer::new(gpu);
+        let start = Instant::now();
+        let (renderer, setup_times) =
+            gpu.checked("environment and pipeline setup", || -> Result<_> {
+                let mut encoder = gpu.device.create_command_encoder(&Default::default());
+                timer.reset();
+                let src = SourceImage {
+                    image: &loaded.image,
+                    layout: loaded.layout,
+                    rotation_y_deg: info.rotation_y_deg,
+                    intensity: info.intensity,
+                };
+                let env = Environment::build(gpu, &src, info.cube_size, &mut timer, &mut encoder);
+                timer.resolve(&mut encoder);
+                gpu.queue.submit([encoder.finish()]);
+                gpu.wait()?;
+                let times = timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;
+                let renderer = Renderer::new(gpu, &scene, &meshes, env)?;
+                Ok((renderer, times))
+            })??;
+        Ok(Session {
+            scene,
+            renderer,
+            probe: info,
+            setup_times,
+            timer,
+        })
+    }
+
+    /// Render one frame and read it back. Returns the frame and its per-pass times.
+    pub fn render(&mut self, gpu: &Gpu) -> Result<(Frame, PassTimes)> {
+        let start = Instant::now();
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        self.timer.reset();
+        self.renderer.encode_frame(&mut encoder, &mut self.timer);
+        self.timer.resolve(&mut encoder);
+        self.renderer.encode_readback(&mut encoder);
+        gpu.queue.submit([encoder.finish()]);
+        gpu.wait()?;
+        let times = self.timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;
+        let frame = self.renderer.read_frame(gpu)?;
+        Ok((frame, times))
+    }
+}
+
+impl Session {
+    /// Render one frame without reading it back (benchmarks).
+    pub fn render_timed(&mut self, gpu: &Gpu) -> Result<PassTimes> {
+        let start = Instant::now();
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        self.timer.reset();
+        self.renderer.encode_frame(&mut encoder, &mut self.timer);
+        self.timer.resolve(&mut encoder);
+        gpu.queue.submit([encoder.finish()]);
+        gpu.wait()?;
+        self.timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)
+    }
+}

@@ -1,0 +1,290 @@
+//! The `ibl` binary: dumps, determinism, and bad input (exit code 2, one line on stderr that
+//! names the file, never a panic).
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::Command;
+
+fn ibl(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ibl"))
+        .args(args)
+        .output()
+        .expect("run ibl")
+}
+
+const SMALL_SCENE: &str = r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+fov_y_deg = 35.0
+width = 96
+height = 64
+[probe]
+path = "PROBE"
+LAYOUT
+[[materials]]
+name = "chalk"
+diffuse = [0.8, 0.8, 0.8]
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = "chalk"
+"#;
+
+fn scene_with_probe(name: &str, probe: &Path, layout: &str) -> std::path::PathBuf {
+    let text = SMALL_SCENE
+        .replace("PROBE", &probe.display().to_string())
+        .replace("LAYOUT", layout);
+    write_scene(name, &text)
+}
+
+/// Exit code 2 and exactly one stderr line that mentions `needle`, no panic text, no output files.
+fn assert_clean_failure(out: &std::process::Output, needle: &str, out_dir: &Path) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "exit code; stderr: {stderr}");
+    let lines: Vec<_> = stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "one line on stderr, got: {stderr:?}");
+    assert!(lines[0].starts_with("error: "), "{stderr}");
+    assert!(
+        lines[0].contains(needle),
+        "'{needle}' not named in: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for f in ["frame.exr", "frame.png", "frame.json"] {
+        assert!(!out_dir.join(f).exists(), "{f} written despite the error");
+    }
+}
+
+#[test]
+fn render_writes_exr_png_json_with_adapter_and_times() {
+    let scene = scene_with_probe("cli-ok", &shared("probes/latlong/pisa.hdr"), "");
+    let out_dir = scene.parent().unwrap().join("out");
+    let out = ibl(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("adapter: "), "adapter is logged: {stdout}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out_dir.join("frame.json")).unwrap()).unwrap();
+    assert!(json["adapter"]["name"]
+        .as_str()
+        .is_some_and(|s| !s.is_empty()));
+    assert_eq!(json["scene_sha256"].as_str().unwrap().len(), 64);
+    assert!(!json["timing"]["frame_passes"]
+        .as_array()
+        .unwrap()
+        .is_empty());
+    assert_eq!(json["settings"]["width"], 96);
+    let png = std::fs::read(out_dir.join("frame.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let exr = ibl::probe::load_image(&out_dir.join("frame.exr")).unwrap();
+    assert_eq!((exr.width, exr.height), (96, 64));
+    // no temporary files left behind
+    let leftovers: Vec<_> = std::fs::read_dir(&out_dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn same_scene_gives_byte_identical_exr() {
+    let scene = write_scene(
+        "cli-det",
+        &std::fs::read_to_string(asset("default.toml"))
+            .unwrap()
+            .replace("probes/", &format!("{}/", asset("probes").display()))
+            .replace("width = 960", "width = 192")
+            .replace("height = 540", "height = 108"),
+    );
+    let dir = scene.parent().unwrap();
+    let a = dir.join("a");
+    let b = dir.join("b");
+    for d in [&a, &b] {
+        let out = ibl(&[
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let fa = std::fs::read(a.join("frame.exr")).unwrap();
+    let fb = std::fs::read(b.join("frame.exr")).unwrap();
+    assert!(
+        fa == fb,
+        "frame.exr differs between two renders of the same scene"
+    );
+    assert_eq!(
+        std::fs::read(a.join("frame.png")).unwrap(),
+        std::fs::read(b.join("frame.png")).unwrap()
+    );
+}
+
+#[test]
+fn missing_scene_file() {
+    let dir = temp_dir("cli-missing");
+    let out = ibl(&[
+        "render",
+        dir.join("nope.toml").to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_clean_failure(&out, "nope.toml", &dir);
+}
+
+#[test]
+fn missing_probe_file() {
+    let scene = scene_with_probe("cli-missing-probe", Path::new("does_not_exist.hdr"), "");
+    let dir = scene.parent().unwrap();
+    let out = ibl(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_clean_failure(&out, "does_not_exist.hdr", dir);
+}
+
+#[test]
+fn truncated_hdr() {
+    let dir = temp_dir("cli-trunc");
+    let bytes = std::fs::read(shared("probes/latlong/pisa.hdr")).unwrap();
+    let probe = dir.join("cut.hdr");
+    std::fs::write(&probe, &bytes[..bytes.len() / 3]).unwrap();
+    let scene = scene_with_probe("cli-trunc-scene", &probe, "");
+    let out = ibl(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_clean_failure(&out, "cut.hdr", &dir);
+}
+
+#[test]
+fn garbage_exr() {
+    let dir = temp_dir("cli-garbage");
+    let probe = dir.join("garbage.exr");
+    let mut bytes = vec![0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
+    bytes.extend((0..4000u32).map(|i| (i.wrapping_mul(2654435761) >> 24) as u8));
+    std::fs::write(&probe, bytes).unwrap();
+    let scene = scene_with_probe("cli-garbage-scene", &probe, "");
+    let out = ibl(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_clean_failure(&out, "garbage.exr", &dir);
+}
+
+#[test]
+fn wrong_layout() {
+    let scene = scene_with_probe(
+        "cli-layout",
+        &shared("probes/latlong/pisa.hdr"),
+        r#"layout = "cross""#,
+    );
+    let dir = scene.parent().unwrap();
+    let out = ibl(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_clean_failure(&out, "pisa.hdr", dir);
+}
+
+#[test]
+fn ambiguous_square_probe_without_layout() {
+    let scene = scene_with_probe("cli-ambiguous", &shared("probes/angular/rnl_probe.hdr"), "");
+    let dir = scene.parent().unwrap();
+    let out = ibl(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_clean_failure(&out, "rnl_probe.hdr", dir);
+}
+
+#[test]
+fn bad_toml_names_file_and_line() {
+    for (name, text, needle) in [
+        ("syntax", "[camera\nposition = [0,0,4]\n", "scene.toml:1"),
+        (
+            "unknown-key",
+            &SMALL_SCENE
+                .replace("radius = 1.0", "radius = 1.0\nradus = 2.0")
+                .replace("PROBE", "x.hdr")
+                .replace("LAYOUT", ""),
+            "radus",
+        ),
+        (
+            "wrong-type",
+            &SMALL_SCENE
+                .replace("radius = 1.0", "radius = \"big\"")
+                .replace("PROBE", "x.hdr")
+                .replace("LAYOUT", ""),
+            "radius",
+        ),
+        (
+            "dangling",
+            &SMALL_SCENE
+                .replace("material = \"chalk\"", "material = \"chlak\"")
+                .replace("PROBE", "x.hdr")
+                .replace("LAYOUT", ""),
+            "chlak",
+        ),
+    ] {
+        let scene = write_scene(&format!("cli-toml-{name}"), text);
+        let dir = scene.parent().unwrap();
+        let out = ibl(&[
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_clean_failure(&out, "scene.toml", dir);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains(needle),
+            "{name}: '{needle}' missing from {stderr}"
+        );
+    }
+}
+
+#[test]
+fn no_adapter_is_exit_code_2() {
+    let scene = scene_with_probe("cli-noadapter", &shared("probes/latlong/pisa.hdr"), "");
+    let dir = scene.parent().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ibl"))
+        .args([
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .output()
+        .unwrap();
+    assert_clean_failure(&out, "no GPU adapter", dir);
+}

@@ -1,0 +1,179 @@
+//! SH projection on the GPU: known functions against their analytic coefficients, and a real
+//! probe against a CPU brute-force projection and cosine integral over its texels.
+
+mod common;
+use common::*;
+use glam::{Vec2, Vec3};
+use ibl::probe::{layout, Image};
+use std::f64::consts::PI;
+
+fn sh9(d: Vec3) -> [f64; 9] {
+    let (x, y, z) = (d.x as f64, d.y as f64, d.z as f64);
+    [
+        0.282095,
+        0.488603 * y,
+        0.488603 * z,
+        0.488603 * x,
+        1.092548 * x * y,
+        1.092548 * y * z,
+        0.315392 * (3.0 * z * z - 1.0),
+        1.092548 * x * z,
+        0.546274 * (x * x - y * y),
+    ]
+}
+
+/// Write a lat-long probe of radiance f(d) as a float EXR and return the GPU's SH of it.
+fn gpu_sh_of(name: &str, w: u32, f: impl Fn(Vec3) -> [f32; 3]) -> [[f32; 3]; 9] {
+    let img = Image::from_fn(w, w / 2, |i, j| {
+        f(layout::latlong_dir(Vec2::new(
+            (i as f32 + 0.5) / w as f32,
+            (j as f32 + 0.5) / (w / 2) as f32,
+        )))
+    });
+    let dir = temp_dir(name);
+    let probe = dir.join("probe.exr");
+    ibl::probe::write_exr_rgb_f32(&probe, img.width, img.height, &img.data).unwrap();
+    let scene = write_scene(name, &format!(
+        "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 35.0\nwidth = 8\nheight = 8\n[probe]\npath = \"{}\"\ncube_size = 128\n",
+        probe.display()
+    ));
+    let gpu = gpu();
+    let session = ibl::session::Session::load(&gpu, &scene, None).unwrap();
+    session.renderer.environment.read_sh(&gpu).unwrap()
+}
+
+#[test]
+fn constant_radiance_projects_to_l00_only() {
+    let sh = gpu_sh_of("sh-const", 256, |_| [1.0, 2.0, 0.5]);
+    let l00 = 0.282095 * 4.0 * PI; // ∫ Y00 dω
+    for (c, scale) in [1.0, 2.0, 0.5].iter().enumerate() {
+        assert!(
+            (sh[0][c] as f64 - l00 * scale).abs() < 1e-3,
+            "L00[{c}] = {} vs {}",
+            sh[0][c],
+            l00 * scale
+        );
+        for k in 1..9 {
+            assert!(
+                sh[k][c].abs() < 1e-3,
+                "L[{k}][{c}] = {} should vanish",
+                sh[k][c]
+            );
+        }
+    }
+}
+
+#[test]
+fn linear_lobe_projects_to_l00_and_l1() {
+    // f(d) = 1 + 0.5 x (red), 1 + 0.5 y (green), 1 + 0.5 z (blue): non-negative, band-limited to l = 1.
+    let sh = gpu_sh_of("sh-linear", 256, |d| {
+        [1.0 + 0.5 * d.x, 1.0 + 0.5 * d.y, 1.0 + 0.5 * d.z]
+    });
+    let l00 = 0.282095 * 4.0 * PI;
+    let l1 = 0.5 * 0.488603 * 4.0 * PI / 3.0; // ∫ 0.5 x · 0.488603 x dω
+                                              // expected[k][channel]: red carries x → L11 (k = 3), green y → L1-1 (k = 1), blue z → L10 (k = 2)
+    let mut expected = [[0.0f64; 3]; 9];
+    expected[0] = [l00; 3];
+    expected[3][0] = l1;
+    expected[1][1] = l1;
+    expected[2][2] = l1;
+    for k in 0..9 {
+        for c in 0..3 {
+            assert!(
+                (sh[k][c] as f64 - expected[k][c]).abs() < 1e-3,
+                "L[{k}][{c}] = {} vs {}",
+                sh[k][c],
+                expected[k][c]
+            );
+        }
+    }
+}
+
+#[test]
+fn real_probe_sh_and_irradiance_match_cpu_brute_force() {
+    let path = shared("probes/latlong/pisa.hdr");
+    let img = ibl::probe::load_image(&path).unwrap();
+    let scene = write_scene("sh-pisa", &format!(
+        "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 35.0\nwidth = 8\nheight = 8\n[probe]\npath = \"{}\"\n",
+        path.display()
+    ));
+    let gpu = gpu();
+    let session = ibl::session::Session::load(&gpu, &scene, None).unwrap();
+    let sh = session.renderer.environment.read_sh(&gpu).unwrap();
+
+    // CPU: every lat-long texel with its exact solid angle Δφ (cos θ0 − cos θ1).
+    let (w, h) = (img.width, img.height);
+    let mut texels = Vec::new();
+    for j in 0..h {
+        let (t0, t1) = (PI * j as f64 / h as f64, PI * (j + 1) as f64 / h as f64);
+        let omega = 2.0 * PI / w as f64 * (t0.cos() - t1.cos());
+        for i in 0..w {
+            let d = layout::latlong_dir(Vec2::new(
+                (i as f32 + 0.5) / w as f32,
+                (j as f32 + 0.5) / h as f32,
+            ));
+            texels.push((d, img.texel(i, j), omega));
+        }
+    }
+    let mut cpu = [[0.0f64; 3]; 9];
+    for (d, l, omega) in &texels {
+        let y = sh9(*d);
+        for k in 0..9 {
+            for c in 0..3 {
+                cpu[k][c] += l[c] as f64 * y[k] * omega;
+            }
+        }
+    }
+    for k in 0..9 {
+        for c in 0..3 {
+            let err = (sh[k][c] as f64 - cpu[k][c]).abs() / cpu[0][c];
+            assert!(
+                err < 0.01,
+                "L[{k}][{c}]: GPU {} vs CPU {} ({:.2}% of L00)",
+                sh[k][c],
+                cpu[k][c],
+                err * 100.0
+            );
+        }
+    }
+
+    // SH irradiance vs the brute-force cosine integral E(n) = Σ L max(0, n·ω) dω.
+    let a = [
+        PI,
+        2.0 * PI / 3.0,
+        2.0 * PI / 3.0,
+        2.0 * PI / 3.0,
+        PI / 4.0,
+        PI / 4.0,
+        PI / 4.0,
+        PI / 4.0,
+        PI / 4.0,
+    ];
+    let normals = [
+        Vec3::X,
+        -Vec3::X,
+        Vec3::Y,
+        -Vec3::Y,
+        Vec3::Z,
+        -Vec3::Z,
+        Vec3::new(1.0, 1.0, 1.0).normalize(),
+        Vec3::new(-0.3, 0.5, -0.8).normalize(),
+    ];
+    for n in normals {
+        let y = sh9(n);
+        for c in 0..3 {
+            let e_sh: f64 = (0..9).map(|k| a[k] * sh[k][c] as f64 * y[k]).sum();
+            let e_bf: f64 = texels
+                .iter()
+                .map(|(d, l, o)| l[c] as f64 * (n.dot(*d) as f64).max(0.0) * o)
+                .sum();
+            let rel = (e_sh - e_bf).abs() / e_bf;
+            // order-2 SH irradiance is an approximation (R&H 2001: a few % on real probes)
+            assert!(
+                rel < 0.05,
+                "n = {n}, channel {c}: SH {e_sh:.4} vs brute force {e_bf:.4} ({:.2}%)",
+                rel * 100.0
+            );
+        }
+    }
+}
