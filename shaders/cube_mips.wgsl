@@ -3,7 +3,7 @@
 // projection uses exact solid angles on its own level, so the box filter is enough here.)
 
 @group(0) @binding(0) var src: texture_2d_array<f32>;
-@group(0) @binding(1) var dst: texture_storage_2d_array<rgba16float, write>;
+@group(0) @binding(1) var dst: texture_storage_2d_array<CUBE_FORMAT, write>;
 
 @compute @workgroup_size(8, 8, 1)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {

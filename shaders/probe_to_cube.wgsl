@@ -16,7 +16,7 @@ struct Params {
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> src: array<f32>;          // linear RGB, row 0 on top
-@group(0) @binding(2) var dst: texture_storage_2d_array<rgba16float, write>;
+@group(0) @binding(2) var dst: texture_storage_2d_array<CUBE_FORMAT, write>;
 
 fn texel(x: i32, y: i32) -> vec3<f32> {
     let i = (u32(y) * params.src_w + u32(x)) * 3u;

@@ -16,8 +16,8 @@ position = [0.0, 0.0, 4.0]
 look_at = [0.0, 0.0, 0.0]
 up = [0.0, 1.0, 0.0]
 fov_y_deg = 35.0
-width = 256
-height = 256
+width = 768
+height = 768
 [probe]
 path = "{}"
 layout = "{}"
@@ -47,8 +47,8 @@ material = "mirror"
     let cam = &session.scene.camera;
     let unrotate = Quat::from_rotation_y(-rotation.to_radians());
     let mut rel = Vec::new();
-    for y in (0..frame.height).step_by(7) {
-        for x in (0..frame.width).step_by(7) {
+    for y in (0..frame.height).step_by(21) {
+        for x in (0..frame.width).step_by(21) {
             let (o, d) = camera_ray(cam, x, y);
             let Some(t) = hit_sphere(o, d, Vec3::ZERO, 1.0) else {
                 continue;

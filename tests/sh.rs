@@ -137,7 +137,9 @@ fn real_probe_sh_and_irradiance_match_cpu_brute_force() {
         }
     }
 
-    // SH irradiance vs the brute-force cosine integral E(n) = Σ L max(0, n·ω) dω.
+    // SH irradiance vs the brute-force cosine integral E(n) = Σ L max(0, n·ω) dω, over 200
+    // well-spread normals. Order-2 SH is an approximation (R&H 2001 quote a few % on average):
+    // the metric is |E_sh − E| normalised by the mean E over the normals, mean and max.
     let a = [
         PI,
         2.0 * PI / 3.0,
@@ -149,31 +151,52 @@ fn real_probe_sh_and_irradiance_match_cpu_brute_force() {
         PI / 4.0,
         PI / 4.0,
     ];
-    let normals = [
-        Vec3::X,
-        -Vec3::X,
-        Vec3::Y,
-        -Vec3::Y,
-        Vec3::Z,
-        -Vec3::Z,
-        Vec3::new(1.0, 1.0, 1.0).normalize(),
-        Vec3::new(-0.3, 0.5, -0.8).normalize(),
-    ];
-    for n in normals {
-        let y = sh9(n);
-        for c in 0..3 {
-            let e_sh: f64 = (0..9).map(|k| a[k] * sh[k][c] as f64 * y[k]).sum();
-            let e_bf: f64 = texels
-                .iter()
-                .map(|(d, l, o)| l[c] as f64 * (n.dot(*d) as f64).max(0.0) * o)
-                .sum();
-            let rel = (e_sh - e_bf).abs() / e_bf;
-            // order-2 SH irradiance is an approximation (R&H 2001: a few % on real probes)
-            assert!(
-                rel < 0.05,
-                "n = {n}, channel {c}: SH {e_sh:.4} vs brute force {e_bf:.4} ({:.2}%)",
-                rel * 100.0
-            );
-        }
+    let normals: Vec<Vec3> = (0..200)
+        .map(|i| {
+            // Fibonacci sphere
+            let z = 1.0 - 2.0 * (i as f32 + 0.5) / 200.0;
+            let phi = i as f32 * 2.399_963;
+            let r = (1.0 - z * z).sqrt();
+            Vec3::new(r * phi.cos(), z, r * phi.sin())
+        })
+        .collect();
+    for c in 0..3 {
+        let pairs: Vec<(f64, f64)> = normals
+            .iter()
+            .map(|n| {
+                let y = sh9(*n);
+                let e_sh: f64 = (0..9).map(|k| a[k] * sh[k][c] as f64 * y[k]).sum();
+                let e_cpu_sh: f64 = (0..9).map(|k| a[k] * cpu[k][c] * y[k]).sum();
+                let e_bf: f64 = texels
+                    .iter()
+                    .map(|(d, l, o)| l[c] as f64 * (n.dot(*d) as f64).max(0.0) * o)
+                    .sum();
+                // the GPU's SH irradiance equals the CPU's SH irradiance (same truncation)
+                assert!(
+                    (e_sh - e_cpu_sh).abs() < 0.005 * e_bf.max(1e-3),
+                    "n = {n}: GPU SH {e_sh} vs CPU SH {e_cpu_sh}"
+                );
+                (e_sh, e_bf)
+            })
+            .collect();
+        let mean_e = pairs.iter().map(|p| p.1).sum::<f64>() / pairs.len() as f64;
+        let errs: Vec<f64> = pairs.iter().map(|(s, b)| (s - b).abs() / mean_e).collect();
+        let mean_err = errs.iter().sum::<f64>() / errs.len() as f64;
+        let max_err = errs.iter().cloned().fold(0.0, f64::max);
+        eprintln!(
+            "pisa channel {c}: SH-2 irradiance error / mean E: mean {:.2}%, max {:.2}%",
+            mean_err * 100.0,
+            max_err * 100.0
+        );
+        assert!(
+            mean_err < 0.03,
+            "channel {c}: mean error {:.2}% of mean irradiance",
+            mean_err * 100.0
+        );
+        assert!(
+            max_err < 0.08,
+            "channel {c}: max error {:.2}% of mean irradiance",
+            max_err * 100.0
+        );
     }
 }

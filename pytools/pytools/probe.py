@@ -165,26 +165,77 @@ def _set_envmap_attr(path, layout):
 # resampling
 # --------------------------------------------------------------------------------------------
 
+def _split_texels(probe: Probe, split: int, chunk: int, bright_split: int = 16,
+                  bright_share: float = 1e-3):
+    """Yield (dirs, solid angles, radiance) of the probe's texels, each split into
+    split x split sub-texels (box reconstruction: the radiance is the texel's; the texel's exact
+    solid angle is shared by the sub-texels in proportion to the layout's jacobian). Texels that
+    hold more than `bright_share` of the probe's energy and are 100x brighter than the median
+    (a sun) get bright_split² sub-texels, so that their energy lands in the right output
+    texels; the fourth item yielded is the texel fraction of each sub-texel, the fifth whether
+    it belongs to such a bright texel."""
+    dirs, om, rad = probe.texels()
+    lay = probe.layout
+    _, valid = lay.texel_dirs()
+    omg = lay.solid_angles()
+    keep = valid & (omg > 0)
+    jj, ii = np.nonzero(keep)
+    energy = rad.max(axis=1) * om
+    peak = rad.max(axis=1)
+    bright = (energy > bright_share * max(energy.sum(), 1e-300)) & (
+        peak > 100 * max(float(np.median(peak)), 1e-30))
+    rot = rot_y(probe.rotation_y_deg).T if probe.rotation_y_deg != 0 else None
+    for sel, k in ((~bright, split), (bright, max(split, bright_split))):
+        idx = np.nonzero(sel)[0]
+        if len(idx) == 0:
+            continue
+        if k <= 1:
+            for s in range(0, len(idx), chunk):
+                ids = idx[s:s + chunk]
+                yield dirs[ids], om[ids], rad[ids], np.ones(len(ids)), k != split
+            continue
+        off = (np.arange(k) + 0.5) / k
+        oy, ox = np.meshgrid(off, off, indexing="ij")
+        ox, oy = ox.reshape(-1), oy.reshape(-1)
+        per = max(1, chunk // (k * k))
+        for s in range(0, len(idx), per):
+            ids = idx[s:s + per]
+            x = ii[ids, None] + ox[None, :]
+            y = jj[ids, None] + oy[None, :]
+            d, v = lay.pixel_to_dir(x, y)
+            jac = np.where(v, lay.jacobian(x, y), 0.0)
+            share = jac / np.maximum(jac.sum(axis=1, keepdims=True), 1e-300)
+            w = share * om[ids, None]
+            if rot is not None:
+                d = d @ rot
+            r = np.repeat(rad[ids], k * k, axis=0)
+            yield d.reshape(-1, 3), w.reshape(-1), r, share.reshape(-1), k != split
+
+
 def resample(probe: Probe, out_layout: Layout, supersample: int = 4,
-             min_scatter: int = 4, chunk: int = 1 << 20) -> np.ndarray:
+             min_scatter: int = 4, split: int = 2,
+             chunk: int = 1 << 20) -> np.ndarray:
     """Resample a probe into out_layout with solid-angle-aware filtering.
 
     Two estimates of each output texel's mean radiance over its footprint:
-    - scatter (minification): every source texel is added, weighted by its exact solid angle,
-      into the output texel its centre falls in (an area-weighted box filter, no aliasing);
+    - scatter (minification): every source texel, split into split x split sub-texels, is added
+      with its exact solid angle into the output texel its centre falls in: an area-weighted
+      box filter (no aliasing; the sub-texel split makes the footprint's edges accurate to
+      1/split of a source texel);
     - gather (magnification): supersample x supersample points over the output texel, each a
       bilinear lookup in the source, weighted by the output layout's solid-angle jacobian.
     Texels that received at least `min_scatter` source texels use the scatter estimate, the
-    others the gather one. Texels outside the output domain (disc layouts, empty cross cells)
+    others the gather one. A sun (a few texels 100x the median that hold > 0.1 % of the energy
+    each) is added as energy / the output texel's exact solid angle, so that its energy is
+    kept exactly however the output grid cuts it. Texels outside the output domain (disc layouts, empty cross cells)
     are 0."""
     W, H = out_layout.W, out_layout.H
     acc = np.zeros((H * W, 3))
     wsum = np.zeros(H * W)
     cnt = np.zeros(H * W)
-    dirs, om, rad = probe.texels()
     cells = out_layout.cells
-    for s in range(0, len(om), chunk):
-        d = dirs[s:s + chunk]
+    acc_b = np.zeros((H * W, 3))
+    for d, w, r, frac, is_bright in _split_texels(probe, split, chunk):
         x, y, c = out_layout.dir_to_pixel(d)
         cc = cells[c]
         xi = np.clip(np.floor(x).astype(np.int64), cc[:, 0], cc[:, 0] + cc[:, 2] - 1)
@@ -192,12 +243,18 @@ def resample(probe: Probe, out_layout: Layout, supersample: int = 4,
         if out_layout.wrap_x:
             xi = np.mod(np.floor(x).astype(np.int64), W)
         idx = yi * W + xi
-        w = om[s:s + chunk]
+        if is_bright:
+            for k in range(3):
+                acc_b[:, k] += np.bincount(idx, weights=w * r[:, k], minlength=H * W)
+            continue
         for k in range(3):
-            acc[:, k] += np.bincount(idx, weights=w * rad[s:s + chunk, k], minlength=H * W)
+            acc[:, k] += np.bincount(idx, weights=w * r[:, k], minlength=H * W)
         wsum += np.bincount(idx, weights=w, minlength=H * W)
-        cnt += np.bincount(idx, minlength=H * W)
+        cnt += np.bincount(idx, weights=frac, minlength=H * W)
     out = np.where(wsum[:, None] > 0, acc / np.maximum(wsum, 1e-300)[:, None], 0.0)
+    if np.any(acc_b):
+        om_out = out_layout.solid_angles().reshape(-1)
+        out += acc_b / np.maximum(om_out, 1e-300)[:, None]
     need = cnt < min_scatter
     _, ovalid = out_layout.texel_dirs()
     need &= ovalid.reshape(-1)

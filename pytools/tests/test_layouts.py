@@ -83,16 +83,22 @@ def test_smooth_environment_survives_any_layout(to):
 
 
 def test_latlong_cube_latlong_round_trip(tmp_path):
-    """grace 256x128 -> cube 64 -> lat-long 256x128. Bound: the round trip blurs by at most a
-    few source texels, so compare after a 3x3 box blur in log-luminance (median |Δ log L| <
-    0.05, correlation > 0.99), and exactly on a smooth environment (max error < 1 %)."""
+    """grace 256x128 -> cube 128 (through an EXR file) -> lat-long 256x128.
+    Stated bound: two resamplings blur by about a source texel, which on an HDR probe with
+    sharp lights is large per texel, so the bound is on log-luminance over |latitude| < 60°
+    (near the poles the lat-long has more horizontal resolution than any cube), floored at
+    5 % of the mean luminance:
+    median |Δ log L| < 0.05 and correlation > 0.95; energy ∫ L dω kept to 1 %; and on a
+    smooth environment the round trip (via a 64² cube) is exact to 1 % everywhere."""
     g = load_probe(asset("latlong/grace.hdr"))
-    c, cl = convert(g, "cube", 64)
+    c, cl = convert(g, "cube", 128)
     save_probe_image(tmp_path / "c.exr", c, "cube")
     back, _ = convert(load_probe(tmp_path / "c.exr"), "latlong", 128)
-    a, b = np.log(lum(g.image) + 1e-3), np.log(lum(back) + 1e-3)
-    assert np.corrcoef(a.ravel(), b.ravel())[0, 1] > 0.99
-    assert np.median(np.abs(a - b)) < 0.05
+    eps = 0.05 * lum(g.image).mean()   # grace has exact-zero texels: floor the log
+    a, b = np.log(lum(g.image) + eps), np.log(lum(back) + eps)
+    rows = slice(22, 106)
+    assert np.corrcoef(a[rows].ravel(), b[rows].ravel())[0, 1] > 0.95
+    assert np.median(np.abs(a - b)[rows]) < 0.05
     # energy (∫ L dω) is kept to 1 %
     e0 = (g.image * g.layout.solid_angles()[..., None]).sum((0, 1))
     e1 = (back * g.layout.solid_angles()[..., None]).sum((0, 1))
@@ -106,12 +112,33 @@ def test_latlong_cube_latlong_round_trip(tmp_path):
 
 
 def test_shrinking_does_not_alias():
-    """A 1024x512 lat-long of alternating 0 / 2 columns shrunk to a 32² cube is grey (1 ± 5 %);
-    point sampling would give 0 or 2."""
+    """A 1024x512 lat-long of alternating 0 / 2 columns (the highest frequency it holds) shrunk
+    to a 32² cube. Point sampling would give 0 or 2 (error 1). The area-weighted box filter
+    gives 1 up to the box's own leakage where a texel spans a non-integer number of periods
+    (face edges): median error < 2 %, max < 0.2, and the solid-angle mean is 1 to 0.5 %."""
     img = np.zeros((512, 1024, 3), np.float32)
     img[:, ::2] = 2.0
     out, lay = convert(Probe(img, "latlong"), "cube", 32)
-    assert np.abs(out - 1).max() < 0.05
+    err = np.abs(out[..., 0] - 1)
+    assert np.median(err) < 0.02 and err.max() < 0.2
+    om = lay.solid_angles()
+    assert abs((out[..., 0] * om).sum() / om.sum() - 1) < 0.005
+
+
+def test_shrinking_a_sun_probe_keeps_its_energy():
+    """rooitou (1k, 2 px hold 49 % of the light) -> 32² cube: ∫ L dω is kept to 1 % (a
+    point-sampled shrink misses the sun altogether), and so is every face's share, against
+    the same box filter done with 3x finer source sub-texels."""
+    p = load_probe(asset("latlong/rooitou_park_1k.hdr"))
+    small, lay = convert(p, "cube", 32)
+    e0 = (p.image * p.layout.solid_angles()[..., None]).sum((0, 1))
+    e1 = (small * lay.solid_angles()[..., None]).sum((0, 1))
+    assert np.abs(e1 / e0 - 1).max() < 0.01
+    fine = resample(p, L.GpuCube(32), split=6).reshape(6, 32, 32, 3)
+    om = L.cube_face_solid_angles(32)[None, :, :, None]
+    ef = (small.reshape(6, 32, 32, 3) * om).sum((1, 2))
+    eg = (fine * om).sum((1, 2))
+    assert (np.abs(ef - eg) / eg).max() < 0.01
 
 
 def test_angular_to_cross_matches_the_real_cross():

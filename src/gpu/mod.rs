@@ -24,6 +24,8 @@ pub struct AdapterReport {
     pub backend: String,
     pub device_type: String,
     pub timestamps: bool,
+    /// "rgba32float" or "rgba16float" (see `Gpu::cube_format`)
+    pub cube_format: &'static str,
 }
 
 pub struct Gpu {
@@ -32,6 +34,8 @@ pub struct Gpu {
     pub adapter: AdapterReport,
     /// Timestamp queries are available (feeds frame.json, `ibl bench` and the app's graph).
     pub timestamps: bool,
+    /// Format of environment cubes: RGBA32Float where filterable, else RGBA16Float.
+    pub cube_format: wgpu::TextureFormat,
 }
 
 impl Gpu {
@@ -52,6 +56,18 @@ impl Gpu {
         if timestamps {
             features |= wgpu::Features::TIMESTAMP_QUERY;
         }
+        // f32 cubes where they can be filtered: f16 rounding biases SH projection by ~4e-4.
+        let f32_filterable = adapter
+            .features()
+            .contains(wgpu::Features::FLOAT32_FILTERABLE);
+        if f32_filterable {
+            features |= wgpu::Features::FLOAT32_FILTERABLE;
+        }
+        let cube_format = if f32_filterable {
+            wgpu::TextureFormat::Rgba32Float
+        } else {
+            wgpu::TextureFormat::Rgba16Float
+        };
         let limits = wgpu::Limits {
             max_storage_buffer_binding_size: adapter.limits().max_storage_buffer_binding_size,
             max_buffer_size: adapter.limits().max_buffer_size,
@@ -75,12 +91,14 @@ impl Gpu {
             backend: format!("{:?}", info.backend),
             device_type: format!("{:?}", info.device_type),
             timestamps,
+            cube_format: shader::wgsl_format(cube_format),
         };
         Ok(Gpu {
             device,
             queue,
             adapter,
             timestamps,
+            cube_format,
         })
     }
 

@@ -39,15 +39,24 @@ pub const SHADERS: &[ShaderSource] = &[
     },
 ];
 
+/// Texture formats are spelled out in WGSL storage-texture types; passes that write the cube
+/// name it `CUBE_FORMAT` and get the one the device chose (see `Gpu::cube_format`).
+pub fn wgsl_format(format: wgpu::TextureFormat) -> &'static str {
+    match format {
+        wgpu::TextureFormat::Rgba32Float => "rgba32float",
+        _ => "rgba16float",
+    }
+}
+
 impl ShaderSource {
-    pub fn composed(&self) -> String {
+    pub fn composed(&self, cube_format: wgpu::TextureFormat) -> String {
         let mut s = String::new();
         for p in self.prelude {
             s.push_str(p);
             s.push('\n');
         }
         s.push_str(self.body);
-        s
+        s.replace("CUBE_FORMAT", wgsl_format(cube_format))
     }
 }
 
@@ -58,11 +67,15 @@ pub fn source(name: &str) -> &'static ShaderSource {
         .unwrap_or_else(|| unreachable!("unknown shader {name}"))
 }
 
-pub fn shader_module(device: &wgpu::Device, name: &str) -> wgpu::ShaderModule {
+pub fn shader_module(
+    device: &wgpu::Device,
+    name: &str,
+    cube_format: wgpu::TextureFormat,
+) -> wgpu::ShaderModule {
     let src = source(name);
     device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(src.name),
-        source: wgpu::ShaderSource::Wgsl(src.composed().into()),
+        source: wgpu::ShaderSource::Wgsl(src.composed(cube_format).into()),
     })
 }
 
@@ -73,9 +86,15 @@ mod tests {
     /// naga parses and validates every composed shader (catches WGSL errors without a GPU).
     #[test]
     fn every_shader_validates_with_naga() {
-        for s in SHADERS {
-            let module = naga::front::wgsl::parse_str(&s.composed())
-                .unwrap_or_else(|e| panic!("{}: {}", s.name, e.emit_to_string(&s.composed())));
+        for (s, format) in SHADERS.iter().flat_map(|s| {
+            [
+                (s, wgpu::TextureFormat::Rgba16Float),
+                (s, wgpu::TextureFormat::Rgba32Float),
+            ]
+        }) {
+            let text = s.composed(format);
+            let module = naga::front::wgsl::parse_str(&text)
+                .unwrap_or_else(|e| panic!("{}: {}", s.name, e.emit_to_string(&text)));
             naga::valid::Validator::new(
                 naga::valid::ValidationFlags::all(),
                 naga::valid::Capabilities::empty(),

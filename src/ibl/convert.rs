@@ -43,8 +43,8 @@ pub struct ProbeToCube {
 }
 
 impl ProbeToCube {
-    pub fn new(device: &wgpu::Device) -> ProbeToCube {
-        let module = shader_module(device, "probe_to_cube");
+    pub fn new(device: &wgpu::Device, cube_format: wgpu::TextureFormat) -> ProbeToCube {
+        let module = shader_module(device, "probe_to_cube", cube_format);
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some("probe_to_cube"),
             layout: None,

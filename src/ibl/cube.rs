@@ -8,12 +8,11 @@ pub struct EnvCube {
     pub level_views: Vec<wgpu::TextureView>,
     pub size: u32,
     pub mip_count: u32,
+    pub format: wgpu::TextureFormat,
 }
 
-pub const CUBE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
-
 impl EnvCube {
-    pub fn new(device: &wgpu::Device, size: u32) -> EnvCube {
+    pub fn new(device: &wgpu::Device, size: u32, format: wgpu::TextureFormat) -> EnvCube {
         let mip_count = 32 - size.leading_zeros();
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("environment cube"),
@@ -25,7 +24,7 @@ impl EnvCube {
             mip_level_count: mip_count,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: CUBE_FORMAT,
+            format,
             usage: wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::STORAGE_BINDING
                 | wgpu::TextureUsages::COPY_SRC,
@@ -53,6 +52,7 @@ impl EnvCube {
             level_views,
             size,
             mip_count,
+            format,
         }
     }
 

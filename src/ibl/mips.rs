@@ -11,7 +11,7 @@ pub struct CubeMips {
 
 impl CubeMips {
     pub fn new(device: &wgpu::Device, cube: &EnvCube) -> CubeMips {
-        let module = shader_module(device, "cube_mips");
+        let module = shader_module(device, "cube_mips", cube.format);
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some("cube_mips"),
             layout: None,

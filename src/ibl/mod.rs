@@ -29,8 +29,8 @@ impl Environment {
         timer: &mut PassTimer,
         encoder: &mut wgpu::CommandEncoder,
     ) -> Environment {
-        let cube = EnvCube::new(&gpu.device, face_size);
-        let convert = ProbeToCube::new(&gpu.device);
+        let cube = EnvCube::new(&gpu.device, face_size, gpu.cube_format);
+        let convert = ProbeToCube::new(&gpu.device, gpu.cube_format);
         convert.encode(gpu, encoder, src, &cube, timer);
         let mips = CubeMips::new(&gpu.device, &cube);
         mips.encode(encoder, &cube, timer);
@@ -61,7 +61,12 @@ impl Environment {
     /// One mip level of the cube as f32 RGBA: faces in order, rows top to bottom.
     pub fn read_cube_level(&self, gpu: &Gpu, level: u32) -> anyhow::Result<Vec<[f32; 4]>> {
         let n = self.cube.level_size(level);
-        let row = crate::gpu::padded_row_bytes(n, 8);
+        let texel_bytes = if self.cube.format == wgpu::TextureFormat::Rgba32Float {
+            16
+        } else {
+            8
+        };
+        let row = crate::gpu::padded_row_bytes(n, texel_bytes);
         let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cube readback"),
             size: row as u64 * n as u64 * 6,
@@ -94,12 +99,16 @@ impl Environment {
         let bytes = gpu.read_buffer(&staging)?;
         let mut out = Vec::with_capacity((n * n * 6) as usize);
         for r in 0..(n * 6) as usize {
-            let line: &[half::f16] =
-                bytemuck::cast_slice(&bytes[r * row as usize..r * row as usize + n as usize * 8]);
-            out.extend(
-                line.chunks_exact(4)
-                    .map(|c| [c[0].to_f32(), c[1].to_f32(), c[2].to_f32(), c[3].to_f32()]),
-            );
+            let line = &bytes[r * row as usize..r * row as usize + (n * texel_bytes) as usize];
+            if texel_bytes == 16 {
+                out.extend_from_slice(bytemuck::cast_slice::<u8, [f32; 4]>(line));
+            } else {
+                let h: &[half::f16] = bytemuck::cast_slice(line);
+                out.extend(
+                    h.chunks_exact(4)
+                        .map(|c| [c[0].to_f32(), c[1].to_f32(), c[2].to_f32(), c[3].to_f32()]),
+                );
+            }
         }
         Ok(out)
     }

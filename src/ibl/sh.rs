@@ -30,7 +30,7 @@ pub struct ShProjection {
 
 impl ShProjection {
     pub fn new(device: &wgpu::Device, cube: &EnvCube) -> ShProjection {
-        let module = shader_module(device, "sh_project");
+        let module = shader_module(device, "sh_project", cube.format);
         // Both entry points share one explicit layout so one bind group serves both.
         let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("sh_project"),

@@ -282,7 +282,7 @@ impl Renderer {
 
         // --- pipelines, built once
         let background = {
-            let module = shader_module(device, "background");
+            let module = shader_module(device, "background", environment.cube.format);
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("background"),
                 bind_group_layouts: &[Some(&frame_bgl)],
@@ -310,7 +310,7 @@ impl Renderer {
                 cache: None,
             })
         };
-        let forward_module = shader_module(device, "forward");
+        let forward_module = shader_module(device, "forward", environment.cube.format);
         let forward_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("forward"),
             bind_group_layouts: &[Some(&frame_bgl), Some(&material_bgl)],
