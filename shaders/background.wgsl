@@ -1,5 +1,6 @@
 // background.wgsl — the distant scene: the probe mapped onto an infinitely distant enclosing
-// surface. A full-screen triangle; each pixel looks up the cube map along its view ray.
+// surface. A full-screen triangle at the far plane (depth 1), drawn after the local scene with
+// depth test <=, so only uncovered pixels look up the cube map along their view ray.
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
@@ -11,7 +12,7 @@ fn vs_main(@builtin(vertex_index) i: u32) -> VsOut {
     // one triangle covering the screen: (-1,-1), (3,-1), (-1,3)
     let p = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u)) * 2.0 - 1.0;
     var out: VsOut;
-    out.clip = vec4<f32>(p, 0.0, 1.0);
+    out.clip = vec4<f32>(p, 1.0, 1.0);
     out.ndc = p;
     return out;
 }

@@ -41,13 +41,17 @@ fn worst_error(name: &str, probe_toml: &str, keep: impl Fn(Vec3) -> bool) -> f32
         for j in 0..n {
             for i in 0..n {
                 let d = layout::cube_dir(face, centre(i, j, n, n)).normalize();
+                let got = texels[((face * n + j) * n + i) as usize];
+                // finite everywhere, singular directions (angular and sphere-map rims) included
+                assert!(
+                    got.iter().all(|c| c.is_finite()),
+                    "{name}: face {face} texel ({i}, {j}) is {got:?}"
+                );
                 if !keep(d) {
                     continue;
                 }
-                let got = texels[((face * n + j) * n + i) as usize];
                 let want = paint(d);
                 for c in 0..3 {
-                    assert!(got[c].is_finite());
                     worst = worst.max((got[c] - want[c]).abs() / want[c]);
                 }
             }

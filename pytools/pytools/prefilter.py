@@ -33,7 +33,11 @@ def irradiance_bruteforce(probe_or_texels, normals, chunk_out: int = 1024,
                           chunk_src: int = 16384) -> np.ndarray:
     """E(n) = Σ_i L_i Ω_i max(0, n·d_i) over every source texel i (exact solid angles).
     normals: (..., 3) -> (..., 3) float64."""
+    normals = np.asarray(normals, dtype=np.float64)
     if isinstance(probe_or_texels, Probe):
+        if probe_or_texels.constant is not None:   # uniform environment: exactly π L
+            return np.broadcast_to(math.pi * probe_or_texels.constant,
+                                   normals.shape[:-1] + (3,)).copy()
         d, om, rad = probe_or_texels.texels()
     else:
         d, om, rad = probe_or_texels

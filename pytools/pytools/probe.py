@@ -29,6 +29,7 @@ class Probe:
         if (self.layout.W, self.layout.H) != (w, h):
             raise ToolError(f"{path or 'probe'}: layout size mismatch")
         self.path = path
+        self.constant = None          # set for a uniform environment (exact irradiance π L)
         self.rotation_y_deg = float(rotation_y_deg)
         self.intensity = float(intensity)
         self._valid = None
@@ -40,7 +41,9 @@ class Probe:
     @classmethod
     def constant(cls, color, intensity: float = 1.0):
         img = np.ones((4, 8, 3), np.float32) * np.asarray(color, np.float32)[None, None, :3]
-        return cls(img, "latlong", path="<constant>", intensity=intensity)
+        p = cls(img, "latlong", path="<constant>", intensity=intensity)
+        p.constant = np.asarray(color, np.float64)[:3] * intensity
+        return p
 
     @property
     def valid(self):

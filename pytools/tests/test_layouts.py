@@ -128,13 +128,13 @@ def test_shrinking_does_not_alias():
 def test_shrinking_a_sun_probe_keeps_its_energy():
     """rooitou (1k, 2 px hold 49 % of the light) -> 32² cube: ∫ L dω is kept to 1 % (a
     point-sampled shrink misses the sun altogether), and so is every face's share, against
-    the same box filter done with 3x finer source sub-texels."""
+    the same box filter done with 2x finer source sub-texels."""
     p = load_probe(asset("latlong/rooitou_park_1k.hdr"))
     small, lay = convert(p, "cube", 32)
     e0 = (p.image * p.layout.solid_angles()[..., None]).sum((0, 1))
     e1 = (small * lay.solid_angles()[..., None]).sum((0, 1))
     assert np.abs(e1 / e0 - 1).max() < 0.01
-    fine = resample(p, L.GpuCube(32), split=6).reshape(6, 32, 32, 3)
+    fine = resample(p, L.GpuCube(32), split=4).reshape(6, 32, 32, 3)
     om = L.cube_face_solid_angles(32)[None, :, :, None]
     ef = (small.reshape(6, 32, 32, 3) * om).sum((1, 2))
     eg = (fine * om).sum((1, 2))

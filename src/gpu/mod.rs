@@ -36,6 +36,8 @@ pub struct Gpu {
     pub timestamps: bool,
     /// Format of environment cubes: RGBA32Float where filterable, else RGBA16Float.
     pub cube_format: wgpu::TextureFormat,
+    /// The first GPU error that no error scope caught.
+    uncaptured: std::sync::Arc<std::sync::Mutex<Option<String>>>,
 }
 
 impl Gpu {
@@ -80,9 +82,13 @@ impl Gpu {
             ..Default::default()
         }))
         .map_err(|e| NoAdapter(format!("device request failed: {e}")))?;
-        // Validation errors become Rust errors at the points we check (see `check`), never panics.
-        device.on_uncaptured_error(std::sync::Arc::new(|e| {
-            eprintln!("error: GPU: {}", one_line(&e.to_string()));
+        // Validation errors become Rust errors (at the next `wait`), never panics or silent
+        // garbage frames.
+        let uncaptured: std::sync::Arc<std::sync::Mutex<Option<String>>> = Default::default();
+        let sink = uncaptured.clone();
+        device.on_uncaptured_error(std::sync::Arc::new(move |e| {
+            let mut first = sink.lock().unwrap_or_else(|p| p.into_inner());
+            first.get_or_insert_with(|| one_line(&e.to_string()));
         }));
         let adapter = AdapterReport {
             name: info.name.clone(),
@@ -99,6 +105,7 @@ impl Gpu {
             adapter,
             timestamps,
             cube_format,
+            uncaptured,
         })
     }
 
@@ -115,14 +122,23 @@ impl Gpu {
         Ok(out)
     }
 
+    /// Block until the GPU is idle; fails if any GPU error was raised since the device was made.
     pub fn wait(&self) -> Result<()> {
         self.device
             .poll(wgpu::PollType::Wait {
                 submission_index: None,
                 timeout: None,
             })
-            .map(|_| ())
-            .map_err(|e| anyhow!("GPU wait failed: {e}"))
+            .map_err(|e| anyhow!("GPU wait failed: {e}"))?;
+        if let Some(e) = self
+            .uncaptured
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .as_ref()
+        {
+            return Err(anyhow!("GPU error: {e}"));
+        }
+        Ok(())
     }
 
     /// Copy a buffer's bytes back to the CPU (blocking). Only used at the end of a frame.

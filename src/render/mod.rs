@@ -298,7 +298,15 @@ impl Renderer {
                     buffers: &[],
                 },
                 primitive: wgpu::PrimitiveState::default(),
-                depth_stencil: None,
+                // Drawn after the local scene at the far plane: only uncovered pixels run the
+                // fragment shader.
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(false),
+                    depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
                 multisample: wgpu::MultisampleState::default(),
                 fragment: Some(wgpu::FragmentState {
                     module: &module,
@@ -448,11 +456,12 @@ impl Renderer {
         queue.write_buffer(&self.frame_uniform, 0, &bytes);
     }
 
-    /// Record the frame's passes: background, then forward.
+    /// Record the frame's passes: the local scene (forward), then the distant scene
+    /// (background) behind it, depth-tested at the far plane.
     pub fn encode_frame(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut PassTimer) {
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("background"),
+                label: Some("forward"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                     view: &self.hdr_view,
                     depth_slice: None,
@@ -462,17 +471,30 @@ impl Renderer {
                         store: wgpu::StoreOp::Store,
                     },
                 })],
-                depth_stencil_attachment: None,
-                timestamp_writes: timer.render_pass("background"),
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &self.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: timer.render_pass("forward"),
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.background);
             pass.set_bind_group(0, &self.frame_bind, &[]);
-            pass.draw(0..3, 0..1);
+            pass.set_vertex_buffer(0, self.vertices.slice(..));
+            pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+            for d in &self.draws {
+                pass.set_pipeline(&self.forward[d.pipeline]);
+                pass.set_bind_group(1, &self.material_bind, &[d.material_offset]);
+                let range = d.batch.first_index..d.batch.first_index + d.batch.index_count;
+                pass.draw_indexed(range, d.batch.base_vertex, 0..1);
+            }
         }
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("forward"),
+            label: Some("background"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                 view: &self.hdr_view,
                 depth_slice: None,
@@ -485,27 +507,18 @@ impl Renderer {
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &self.depth_view,
                 depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
+                    load: wgpu::LoadOp::Load,
                     store: wgpu::StoreOp::Discard,
                 }),
                 stencil_ops: None,
             }),
-            timestamp_writes: timer.render_pass("forward"),
+            timestamp_writes: timer.render_pass("background"),
             occlusion_query_set: None,
             multiview_mask: None,
         });
+        pass.set_pipeline(&self.background);
         pass.set_bind_group(0, &self.frame_bind, &[]);
-        pass.set_vertex_buffer(0, self.vertices.slice(..));
-        pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
-        for d in &self.draws {
-            pass.set_pipeline(&self.forward[d.pipeline]);
-            pass.set_bind_group(1, &self.material_bind, &[d.material_offset]);
-            pass.draw_indexed(
-                d.batch.first_index..d.batch.first_index + d.batch.index_count,
-                d.batch.base_vertex,
-                0..1,
-            );
-        }
+        pass.draw(0..3, 0..1);
     }
 
     /// Record the copy of the HDR frame into the readback buffer.

@@ -1,0 +1,118 @@
+"""Prefiltering: brute-force irradiance, the specular mips and the prefiltered-probe folder."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pytools import io as pio
+from pytools import layouts as L
+from pytools import prefilter as pf
+from pytools import sh as shm
+from pytools.probe import Probe, load_probe, resample
+from conftest import asset, run_cli, smooth_env
+
+RNG = np.random.default_rng(5)
+DIRS = L.normalize(RNG.normal(size=(300, 3)))
+
+
+def test_single_bright_texel_gives_the_cosine_lobe():
+    img = np.zeros((32, 64, 3), np.float32)
+    img[10, 40] = [100.0, 50.0, 25.0]
+    p = Probe(img, "latlong")
+    d, _ = p.layout.texel_dirs()
+    om = p.layout.solid_angles()[10, 40]
+    e = pf.irradiance_bruteforce(p, DIRS)
+    lobe = np.maximum(DIRS @ d[10, 40], 0)[:, None] * img[10, 40] * om
+    peak = img[10, 40].max() * om   # float32 accumulation: 1e-6 of the peak
+    assert np.allclose(e, lobe, rtol=1e-5, atol=1e-6 * peak)
+    # through the cube file as well: texel centres of the GPU cube
+    cube = pf.irradiance_cube(p, 8)
+    cd, _ = L.GpuCube(8).texel_dirs()
+    assert np.allclose(cube, np.maximum(cd @ d[10, 40], 0)[..., None] * img[10, 40] * om,
+                       rtol=1e-5, atol=1e-6 * peak)
+
+
+def test_constant_environment_prefilters_to_constants():
+    L0 = np.array([0.5, 1.0, 2.0], np.float32)
+    p = Probe(np.ones((32, 64, 3), np.float32) * L0, "latlong")
+    assert np.allclose(pf.irradiance_cube(p, 8), math.pi * L0, rtol=1e-3)
+    mips = pf.CubeMips(resample(p, L.GpuCube(16)))
+    assert np.allclose(pf.prefilter_ggx(mips, 0.5, 4, 64), L0, rtol=1e-4)
+    assert np.allclose(pf.prefilter_phong(mips, 16, 4, 64), L0, rtol=1e-4)
+
+
+@pytest.mark.parametrize("kind,param,size,tol", [("phong", 4.0, 8, 0.02), ("phong", 64.0, 12, 0.02),
+                                                 ("ggx", 1.0, 8, 0.03), ("ggx", 0.5, 12, 0.03)])
+def test_specular_prefilter_matches_brute_force_lobes(kind, param, size, tol):
+    """Importance sampling with mip-filtered samples against the exact lobe convolution over
+    every source texel (pisa 256x128): mean relative error below tol."""
+    p = load_probe(asset("latlong/pisa.hdr"))
+    mips = pf.CubeMips(resample(p, L.GpuCube(64)))
+    d, _ = L.GpuCube(size).texel_dirs()
+    d = d.reshape(-1, 3)
+    ns = 512
+    if kind == "phong":
+        got = pf.prefilter_phong(mips, param, size, ns).reshape(-1, 3)
+        ref = pf.phong_lobe_bruteforce(p, param, d)
+    else:
+        got = pf.prefilter_ggx(mips, param, size, ns).reshape(-1, 3)
+        ref = pf.ggx_bruteforce(p, param, d)
+    assert np.abs(got - ref).mean() / ref.mean() < tol
+
+
+def test_prefilter_folder(tmp_path):
+    """The documented folder: manifest.json, sh.json, irradiance.exr and the specular mips,
+    every cube an N x 6N strip in the GPU face convention."""
+    src = L.LatLong(64, 32)
+    d, _ = src.texel_dirs()
+    img = smooth_env(d).astype(np.float32)
+    img[12, 16] = 400.0  # a small sun, so that the SH rings
+    pio.write_hdr(tmp_path / "p.hdr", img)
+    out = tmp_path / "pf"
+    r = run_cli("prefilter", tmp_path / "p.hdr", "--out", out, "--irradiance-size", "8",
+                "--spec-size", "16", "--spec-levels", "3", "--samples", "32", "--window",
+                "auto", "--sh-order", "3")
+    assert r.returncode == 0, r.stderr
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["format"] == "ibl-prefiltered-probe" and m["version"] == 1
+    assert m["sh"]["order"] == 3
+    assert [x["size"] for x in m["specular_ggx"]["mips"]] == [16, 8, 4]
+    assert [x["shininess"] for x in m["specular_phong"]["mips"]] == [64.0, 16.0, 4.0]
+    assert [x["roughness"] for x in m["specular_ggx"]["mips"]] == [0.0, 0.5, 1.0]
+    for k in range(3):
+        for kind in ("phong", "ggx"):
+            e = pio.read_exr(out / f"specular_{kind}_{k}.exr")
+            assert e.shape == (6 * (16 >> k), 16 >> k, 3)
+    sh = json.loads((out / "sh.json").read_text())
+    assert sh["order"] == 3 and len(sh["coefficients"]) == 16
+    assert sh["basis"] == "real-orthonormal"
+    c = np.asarray(sh["coefficients"])
+    w = sh["window"]
+    assert w["requested"] == "auto"
+    assert shm.min_irradiance(c) >= 0          # windowed coefficients: E >= 0 everywhere
+    irr = load_probe(out / "irradiance.exr")    # tagged ibl_layout=cube
+    assert irr.name == "cube" and irr.image.shape == (48, 8, 3)
+    p = load_probe(tmp_path / "p.hdr")
+    cd, _ = L.GpuCube(8).texel_dirs()
+    assert np.allclose(irr.image, pf.irradiance_bruteforce(p, cd), rtol=1e-5)
+
+
+def test_irradiance_strip_uses_the_gpu_face_order():
+    # light only from +X: the first face of the strip (+X) gets the most, -X (second) none
+    src = L.LatLong(64, 32)
+    d, _ = src.texel_dirs()
+    img = np.where(d[..., :1] > 0.9, 10.0, 0.0).astype(np.float32).repeat(3, axis=-1)
+    cube = pf.irradiance_cube(Probe(img, src), 8).reshape(6, 8, 8, 3)
+    means = cube[..., 0].mean(axis=(1, 2))
+    assert np.argmax(means) == 0 and means[1] == 0
+    # the GPU table: face +Y (index 2), u = 1 (right column) is +X, and v = 1 (bottom row) is +Z
+    assert cube[2, :, -1, 0].mean() > cube[2, :, 0, 0].mean()
+
+
+def test_prefilter_timings_are_reported(tmp_path):
+    p = Probe(np.ones((16, 32, 3), np.float32), "latlong")
+    m = pf.run_prefilter(p, tmp_path / "o", irradiance_size=8, spec_size=8, spec_levels=2,
+                         samples=16, log=lambda *a: None)
+    assert set(m["timings_s"]) == {"sh", "irradiance", "base_cube", "specular_phong",
+                                   "specular_ggx"}

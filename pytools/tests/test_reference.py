@@ -1,0 +1,156 @@
+"""References: the brute-force renderer model (analytic cases) and Mitsuba 3 (orientation of its
+environment map, agreement with the brute force)."""
+import math
+
+import numpy as np
+import pytest
+
+from pytools import io as pio
+from pytools import layouts as L
+from pytools import reference as ref
+from pytools.probe import Probe, load_probe
+from pytools.scene import load_scene
+from conftest import ASSETS, asset, lum, run_cli, write_scene
+
+SPHERE = {"shape": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "chalk"}
+
+
+def test_constant_environment_diffuse_and_mirror(tmp_path):
+    L0 = [0.5, 1.0, 1.5]
+    s = write_scene(tmp_path / "s.toml", color=L0, objects=[
+        dict(SPHERE, center=[-1.1, 0.0, 0.0]), dict(SPHERE, center=[1.1, 0.0, 0.0],
+                                                    material="mirror")],
+        camera={"width": 48, "height": 32})
+    img, mask = ref.render_bruteforce(load_scene(s))
+    assert mask.sum() > 200
+    left = mask.astype(bool) & (np.arange(48)[None, :] < 24)
+    right = mask.astype(bool) & (np.arange(48)[None, :] >= 24)
+    assert np.allclose(img[left], 0.8 * np.array(L0), rtol=1e-3)   # diffuse ⊗ E/π = 0.8 L
+    assert np.allclose(img[right], L0, rtol=1e-6)                   # mirror sees L
+    assert np.allclose(img[~mask.astype(bool)], L0)                 # background
+
+
+def test_camera_convention_row0_on_top_x_to_the_right(tmp_path):
+    s = write_scene(tmp_path / "s.toml", color=[1, 1, 1], objects=[
+        dict(SPHERE, center=[1.0, 0.7, 0.0], radius=0.3)])
+    _, mask = ref.render_bruteforce(load_scene(s))
+    j, i = np.nonzero(mask)
+    assert i.mean() > 16 and j.mean() < 16       # +X right, +Y up (row 0 on top)
+
+
+def test_lights_and_reflectivity_mix(tmp_path):
+    extra = ('[[materials]]\nname = "mix"\ndiffuse = [0.5, 0.5, 0.5]\nspecular = [0.0, 0.0, 0.0]'
+             '\nreflectivity = 0.25\n[[lights]]\nkind = "directional"\n'
+             'direction = [0.0, 0.0, -1.0]\ncolor = [2.0, 2.0, 2.0]\n')
+    s = write_scene(tmp_path / "s.toml", color=[1, 1, 1], objects=[dict(SPHERE, material="mix")],
+                    extra=extra, camera={"width": 33, "height": 33})
+    img, _ = ref.render_bruteforce(load_scene(s))
+    c = img[16, 16]   # sphere centre: n = l = +Z
+    # (1 - r) (diffuse ⊗ c (n·l) + diffuse ⊗ E/π) + r L_env = 0.75 (0.5·2 + 0.5·1) + 0.25·1
+    assert np.allclose(c, 0.75 * (1.0 + 0.5) + 0.25, rtol=1e-3)
+
+
+def test_probe_background_and_rotation(tmp_path):
+    p = asset("latlong/pisa.hdr")
+    s = write_scene(tmp_path / "s.toml", probe=str(p), rotation=40.0, intensity=2.0)
+    sc = load_scene(s)
+    img, mask = ref.render_bruteforce(sc)
+    assert mask.sum() == 0
+    probe = load_probe(p)
+    d = sc.camera.rays(1)[:, :, 0]
+    want = 2.0 * probe.lookup(d @ L.rot_y(-40.0).T)
+    assert np.allclose(img, want, rtol=1e-5)
+
+
+def test_glb_box_brute_force(tmp_path):
+    box = ASSETS / "models" / "Box.glb"
+    if not box.is_file():
+        pytest.skip("Box.glb missing")
+    s = write_scene(tmp_path / "s.toml", color=[1, 1, 1], objects=[
+        {"shape": "gltf", "path": str(box), "translation": [0.0, 0.0, 0.0],
+         "rotation_deg": [0.0, 0.0, 0.0], "scale": [1.0, 1.0, 1.0], "material": "chalk"}])
+    img, mask = ref.render_bruteforce(load_scene(s))
+    # a unit cube seen face-on from z = 4: 1 / (2 · 3.5 · tan(17.5°)) of the height
+    side = 32 / (2 * 3.5 * math.tan(math.radians(17.5)))
+    assert abs(mask.sum() - side * side) < 4 * side
+    assert np.allclose(img[mask > 0], 0.8, rtol=1e-3)
+
+
+def _axis_views():
+    return [((1, 0, 0), (0, 1, 0)), ((-1, 0, 0), (0, 1, 0)), ((0, 1, 0), (0, 0, -1)),
+            ((0, -1, 0), (0, 0, 1)), ((0, 0, 1), (0, 1, 0)), ((0, 0, -1), (0, 1, 0))]
+
+
+def test_mitsuba_environment_orientation_equals_ours(tmp_path):
+    """The bare environment rendered by Mitsuba in the six axis views (90° FOV) equals our
+    lookup averaged over each pixel (box filter), for a rotated probe; a mirrored lookup does
+    not."""
+    p = asset("latlong/grace.hdr")
+    rel, rel_mirror = [], []
+    for k, (fwd, up) in enumerate(_axis_views()):
+        s = write_scene(tmp_path / f"v{k}.toml", probe=str(p), rotation=30.0, camera={
+            "position": [0.0, 0.0, 0.0], "look_at": [float(x) for x in fwd],
+            "up": [float(x) for x in up], "fov_y_deg": 90.0, "width": 32, "height": 32})
+        sc = load_scene(s)
+        img, var = ref.render_mitsuba(sc, spp=16, progress=False)
+        probe = sc.probe.load()
+        d = sc.camera.rays(4)
+        ours = probe.lookup(d).mean(axis=2)
+        mirrored = probe.lookup(d * np.array([-1.0, 1.0, 1.0])).mean(axis=2)
+        rel.append(np.abs(lum(img) - lum(ours)).mean() / lum(ours).mean())
+        rel_mirror.append(np.abs(lum(img) - lum(mirrored)).mean() / lum(ours).mean())
+    assert max(rel) < 0.05, rel
+    assert min(rel_mirror) > 4 * max(rel), (rel, rel_mirror)
+
+
+def test_mitsuba_agrees_with_brute_force_on_a_convex_object(tmp_path):
+    """A sphere (diffuse + 25 % mirror) under pisa, rotated: Mitsuba (64 spp) and the brute
+    force (4x4 samples per pixel) agree over the eroded object mask to 3 % on average."""
+    extra = ('[[materials]]\nname = "mix"\ndiffuse = [0.7, 0.5, 0.3]\nreflectivity = 0.25\n')
+    s = write_scene(tmp_path / "s.toml", probe=str(asset("latlong/pisa.hdr")), rotation=60.0,
+                    objects=[dict(SPHERE, center=[0.2, 0.1, 0.0], material="mix")],
+                    extra=extra, camera={"position": [0.5, 0.8, 4.0]})
+    sc = load_scene(s)
+    a, _ = ref.render_mitsuba(sc, spp=64, progress=False)
+    b, mask = ref.render_bruteforce(sc, aa=4)
+    from pytools.check import erode
+    m = erode(mask >= 1, 1)
+    assert m.sum() > 100
+    assert abs(a[m].mean() / b[m].mean() - 1) < 0.03
+    assert np.median(np.abs(a[m] - b[m]) / b[m]) < 0.1
+
+
+def test_reference_cli_writes_rgb_and_mask(tmp_path):
+    s = write_scene(tmp_path / "s.toml", probe=str(asset("latlong/wells.hdr")),
+                    objects=[SPHERE, {"shape": "plane", "center": [0.0, -1.0, 0.0],
+                                      "normal": [0.0, 1.0, 0.0], "size": 4.0,
+                                      "material": "chalk"}],
+                    camera={"width": 24, "height": 16})
+    r = run_cli("reference", s, "--out", tmp_path / "bf.exr")
+    assert r.returncode == 0, r.stderr
+    img, extra = pio.read_exr(tmp_path / "bf.exr", extra_channels=True)
+    assert img.shape == (16, 24, 3) and "mask" in extra and extra["mask"].max() == 1
+    r = run_cli("reference", s, "--out", tmp_path / "mi.exr", "--method", "mitsuba",
+                "--spp", "8", "--passes", "2")
+    assert r.returncode == 0, r.stderr
+    assert "2/2 passes" in r.stderr                       # the progress bar
+    img2 = pio.read_exr(tmp_path / "mi.exr")
+    assert img2.shape == (16, 24, 3) and np.isfinite(img2).all()
+
+
+def test_bad_scene_errors(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[camera]\nposition = [0, 0\n")
+    r = run_cli("reference", bad, "--out", tmp_path / "o.exr")
+    assert r.returncode == 2 and "bad.toml" in r.stderr and "TOML" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    s = write_scene(tmp_path / "s.toml", color=[1, 1, 1],
+                    objects=[{"shape": "torus", "material": "chalk"}])
+    r = run_cli("reference", s, "--out", tmp_path / "o.exr")
+    assert r.returncode == 2 and "torus" in r.stderr
+    big = ASSETS / "models" / "MetalRoughSpheresNoTextures.glb"
+    if big.is_file():
+        s = write_scene(tmp_path / "g.toml", color=[1, 1, 1], objects=[
+            {"shape": "gltf", "path": str(big), "material": "chalk"}])
+        r = run_cli("reference", s, "--out", tmp_path / "o.exr")
+        assert r.returncode == 2 and "mitsuba" in r.stderr

@@ -1,0 +1,110 @@
+//! Whole scenes: glTF meshes in a render, and probes with NaN/Inf texels.
+
+mod common;
+use common::*;
+use glam::Vec3;
+
+#[test]
+fn gltf_box_faces_are_lit_by_their_normals() {
+    let gpu = gpu();
+    let toml = format!(
+        r#"
+[camera]
+position = [2.0, 1.6, 2.4]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+fov_y_deg = 40.0
+width = 160
+height = 120
+[render]
+diffuse = "none"
+background = false
+[ambient]
+color = [0.0, 0.0, 0.0]
+[[materials]]
+name = "white"
+diffuse = [1.0, 1.0, 1.0]
+lighting = "lambert"
+shading = "flat"
+[[objects]]
+shape = "gltf"
+path = "{}"
+material = "white"
+[[lights]]
+kind = "directional"
+direction = [-0.3, -0.8, -0.5]
+color = [1.0, 1.0, 1.0]
+"#,
+        shared("models/Box.glb").display()
+    );
+    let (session, frame) = render_toml(&gpu, "gltf-box", &toml);
+    let l = -Vec3::new(-0.3, -0.8, -0.5).normalize();
+    // the three visible faces of the unit box: +X, +Y, +Z, each lit by max(0, n·l)
+    let expected: Vec<f32> = [Vec3::X, Vec3::Y, Vec3::Z]
+        .iter()
+        .map(|n| n.dot(l).max(0.0))
+        .collect();
+    let mut seen = [0usize; 3];
+    let mut lit = 0;
+    for p in &frame.rgba {
+        let c = rgb(*p);
+        assert!(c.is_finite());
+        if c.max_element() == 0.0 {
+            continue;
+        }
+        lit += 1;
+        if let Some(k) = expected.iter().position(|e| (c.x - e).abs() < 2e-3) {
+            seen[k] += 1;
+        }
+    }
+    assert!(lit > 1500, "box covers {lit} pixels");
+    for (k, n) in seen.iter().enumerate() {
+        assert!(
+            *n > 200,
+            "face {k} (value {}) seen on {n} pixels; camera {:?}",
+            expected[k],
+            session.scene.camera.position
+        );
+    }
+    assert!(
+        seen.iter().sum::<usize>() as f32 > 0.97 * lit as f32,
+        "pixels off the three face values"
+    );
+}
+
+#[test]
+fn suzanne_with_extensions_renders_without_nan() {
+    let gpu = gpu();
+    let toml = format!(
+        "[camera]\nposition = [0.0, 0.5, 9.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 40.0\nwidth = 128\nheight = 64\n[probe]\npath = \"{}\"\n[[objects]]\nshape = \"gltf\"\npath = \"{}\"\n",
+        shared("probes/latlong/pisa.hdr").display(),
+        shared("models/IridescenceSuzanne.glb").display()
+    );
+    let (_, frame) = render_toml(&gpu, "suzanne", &toml);
+    assert!(frame.rgba.iter().all(|p| p.iter().all(|c| c.is_finite())));
+}
+
+#[test]
+fn nan_and_inf_probe_texels_are_replaced_and_reported() {
+    let gpu = gpu();
+    let (w, h) = (64, 32);
+    let mut img = ibl::probe::Image::from_fn(w, h, |_, _| [0.5, 0.5, 0.5]);
+    img.data[5] = [f32::NAN, 0.5, 0.5];
+    img.data[700] = [f32::INFINITY, 0.5, 0.5];
+    img.data[900] = [0.5, -3.0, 0.5];
+    let dir = temp_dir("nan-probe");
+    let probe = dir.join("bad.exr");
+    ibl::probe::write_exr_rgb_f32(&probe, w, h, &img.data).unwrap();
+    let toml = format!(
+        "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 35.0\nwidth = 64\nheight = 64\n[probe]\npath = \"{}\"\n[[materials]]\nname = \"m\"\ndiffuse = [0.5, 0.5, 0.5]\nreflectivity = 0.5\n[[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"m\"\n",
+        probe.display()
+    );
+    let (session, frame) = render_toml(&gpu, "nan-scene", &toml);
+    assert!(
+        frame.rgba.iter().all(|p| p.iter().all(|c| c.is_finite())),
+        "NaN/Inf reached the frame"
+    );
+    assert_eq!(session.probe.replaced_nan, 1);
+    assert_eq!(session.probe.replaced_pos_inf, 1);
+    assert_eq!(session.probe.replaced_negative, 1);
+}
