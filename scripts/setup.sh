@@ -27,6 +27,6 @@ if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c 'import pytools, numpy, Op
   echo "setup: creating the Python venv at .venv"
   python3 -m venv .venv
   .venv/bin/python -m pip install --quiet --upgrade pip
-  .venv/bin/python -m pip install --quiet -e "pytools[all]"
+  .venv/bin/python -m pip install --quiet -e "pytools[test]"
 fi
 echo "setup: ready"

@@ -145,12 +145,16 @@ fn sh9(d: vec3<f32>) -> array<f32, 9> {
 }
 
 // E(n) = sum_lm A_l L_lm Y_lm(n), with A_0 = pi, A_1 = 2pi/3, A_2 = pi/4 (R&H 2001, eq. 8-9).
-fn sh_irradiance(coeffs: array<vec4<f32>, 9>, n: vec3<f32>) -> vec3<f32> {
-    let y = sh9(n);
-    let a = array<f32, 9>(PI, 2.0 * PI / 3.0, 2.0 * PI / 3.0, 2.0 * PI / 3.0,
-                          PI / 4.0, PI / 4.0, PI / 4.0, PI / 4.0, PI / 4.0);
-    var e = vec3<f32>(0.0);
-    for (var i = 0u; i < 9u; i++) { e += a[i] * y[i] * coeffs[i].xyz; }
+// Written out term by term: dynamic indexing of local arrays spills to scratch memory on
+// llvmpipe (a loop over sh9() cost ~60 ms per 640x360 frame; this costs ~1 ms).
+fn sh_irradiance(c: array<vec4<f32>, 9>, n: vec3<f32>) -> vec3<f32> {
+    let a1 = 2.0 * PI / 3.0 * 0.488603;
+    let a2 = PI / 4.0;
+    var e = PI * 0.282095 * c[0].xyz;
+    e += a1 * (n.y * c[1].xyz + n.z * c[2].xyz + n.x * c[3].xyz);
+    e += a2 * (1.092548 * (n.x * n.y * c[4].xyz + n.y * n.z * c[5].xyz + n.x * n.z * c[7].xyz)
+             + 0.315392 * (3.0 * n.z * n.z - 1.0) * c[6].xyz
+             + 0.546274 * (n.x * n.x - n.y * n.y) * c[8].xyz);
     return max(e, vec3<f32>(0.0));
 }
 

@@ -11,7 +11,9 @@ struct Frame {
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var<storage, read> lights: array<Light>;
+// Uniforms, not storage buffers: storage reads in the fragment stage cost ~4x more on llvmpipe.
+const MAX_LIGHTS: u32 = 16u;
+@group(0) @binding(1) var<uniform> lights: array<Light, MAX_LIGHTS>;
 @group(0) @binding(2) var env_cube: texture_cube<f32>;
 @group(0) @binding(3) var env_sampler: sampler;
-@group(0) @binding(4) var<storage, read> sh_coeffs: array<vec4<f32>, 9>;
+@group(0) @binding(4) var<uniform> sh_coeffs: array<vec4<f32>, 9>;

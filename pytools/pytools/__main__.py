@@ -210,9 +210,9 @@ def build_parser():
     s.add_argument("--irradiance", default="exact",
                    help="bruteforce: 'exact' (E per pixel normal) or 'cube:N'")
     s.add_argument("--spp", type=int, default=64, help="mitsuba: samples per pixel")
-    s.add_argument("--max-depth", type=int, default=2,
-                   help="mitsuba: path depth (2 = direct lighting, the renderer's model; "
-                        "-1 = unlimited)")
+    s.add_argument("--max-depth", type=int, default=8,
+                   help="mitsuba: path depth (default 8; 2 = direct lighting only, closest to "
+                        "the renderer's model; -1 = unlimited)")
     s.add_argument("--variant", default=None,
                    help="mitsuba variant (default: llvm_ad_rgb if it works here, else "
                         "scalar_rgb)")

@@ -90,6 +90,9 @@ def flip(dump, ref, mask, exposure):
         import flip_evaluator
     except ImportError:
         return None, None
+    # outside the mask the dump is replaced by the reference, so that FLIP's spatial filters
+    # do not carry background (or silhouette) differences into the object pixels
+    dump = np.where(mask[..., None], dump, ref)
     a = tonemap(ref, exposure).astype(np.float32)
     b = tonemap(dump, exposure).astype(np.float32)
     fmap, _, _ = flip_evaluator.evaluate(a, b, "LDR", inputsRGB=True, applyMagma=False)

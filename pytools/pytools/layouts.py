@@ -640,6 +640,23 @@ def guess_layout(width: int, height: int, header: dict | None = None, path=None)
 # sampling
 # --------------------------------------------------------------------------------------------
 
+def _cube_tap(layout, face, tx, ty, W):
+    """Flat image index of face-local texel (tx, ty) of `face`, taken from the neighbouring
+    face when it lies outside."""
+    n = layout.N
+    out = (tx < 0) | (tx >= n) | (ty < 0) | (ty >= n)
+    tf, tx, ty = face.copy(), tx.copy(), ty.copy()
+    if np.any(out):
+        o = np.nonzero(out)[0]
+        d = layout._inv_local(face[o], tx[o] + 0.5, ty[o] + 0.5)
+        f2, fx, fy = layout._fwd_local(d)
+        tf[o] = f2
+        tx[o] = np.clip(np.floor(fx).astype(np.int64), 0, n - 1)
+        ty[o] = np.clip(np.floor(fy).astype(np.int64), 0, n - 1)
+    org = layout._org[tf]
+    return (org[:, 1] + ty) * W + org[:, 0] + tx
+
+
 def sample_image(img: np.ndarray, layout: Layout, d, filter: str = "bilinear",
                  valid: np.ndarray | None = None):
     """Look up img (H, W, C) in direction(s) d (..., 3) -> (..., C) float64."""
@@ -668,13 +685,19 @@ def sample_image(img: np.ndarray, layout: Layout, d, filter: str = "bilinear",
     y0 = y0.astype(np.int64)
     x1 = x0 + 1
     y1 = y0 + 1
-    if layout.wrap_x:
-        x0, x1 = np.mod(x0, cw), np.mod(x1, cw)
+    if isinstance(layout, _CubeLike):
+        # seamless: a tap outside its face is taken from the neighbouring face (its texel
+        # centre extended on the face plane, turned into a direction and mapped back)
+        idx = [_cube_tap(layout, cell, x0 + a, y0 + b, W) for a, b in ((0, 0), (1, 0), (0, 1),
+                                                                       (1, 1))]
     else:
-        x0, x1 = np.clip(x0, 0, cw - 1), np.clip(x1, 0, cw - 1)
-    y0, y1 = np.clip(y0, 0, ch - 1), np.clip(y1, 0, ch - 1)
-    idx = [(y0 + cy0) * W + x0 + cx0, (y0 + cy0) * W + x1 + cx0,
-           (y1 + cy0) * W + x0 + cx0, (y1 + cy0) * W + x1 + cx0]
+        if layout.wrap_x:
+            x0, x1 = np.mod(x0, cw), np.mod(x1, cw)
+        else:
+            x0, x1 = np.clip(x0, 0, cw - 1), np.clip(x1, 0, cw - 1)
+        y0, y1 = np.clip(y0, 0, ch - 1), np.clip(y1, 0, ch - 1)
+        idx = [(y0 + cy0) * W + x0 + cx0, (y0 + cy0) * W + x1 + cx0,
+               (y1 + cy0) * W + x0 + cx0, (y1 + cy0) * W + x1 + cx0]
     wts = [(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy]
     if valid is not None:
         vf = valid.reshape(-1)

@@ -15,7 +15,8 @@ import numpy as np
 from . import io as pio
 from . import sh as shm
 from .io import ToolError
-from .layouts import GpuCube, cube_dir_to_face_uv, cube_face_solid_angles, normalize
+from .layouts import (GpuCube, cube_dir_to_face_uv, cube_face_solid_angles,
+                      cube_face_uv_to_dir, normalize)
 from .probe import Probe, resample
 
 FORMAT_NAME = "ibl-prefiltered-probe"
@@ -95,6 +96,9 @@ class CubeMips:
         return len(self.levels) - 1
 
     def _bilinear(self, k, face, u, v):
+        """Seamless bilinear lookup in level k: taps that fall outside the face are taken from
+        the neighbouring face (the tap's texel centre is extended on the face plane, turned
+        into a direction and mapped back), so that coarse levels blend across face edges."""
         n = self.sizes[k]
         fl = self.levels[k].reshape(-1, 3)
         x = u * n - 0.5
@@ -105,14 +109,25 @@ class CubeMips:
         fy = (y - y0)[:, None]
         x0 = x0.astype(np.int64)
         y0 = y0.astype(np.int64)
-        xa, xb = np.clip(x0, 0, n - 1), np.clip(x0 + 1, 0, n - 1)
-        ya, yb = np.clip(y0, 0, n - 1), np.clip(y0 + 1, 0, n - 1)
-        base = face * n * n
-        return ((fl[base + ya * n + xa] * (1 - fx) + fl[base + ya * n + xb] * fx) * (1 - fy)
-                + (fl[base + yb * n + xa] * (1 - fx) + fl[base + yb * n + xb] * fx) * fy)
+        out = 0.0
+        for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)),
+                          (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
+            tx, ty = x0 + dx, y0 + dy
+            tf = face
+            outside = (tx < 0) | (tx >= n) | (ty < 0) | (ty >= n)
+            if np.any(outside):
+                tx, ty, tf = tx.copy(), ty.copy(), face.copy()
+                o = np.nonzero(outside)[0]
+                d = cube_face_uv_to_dir(face[o], (tx[o] + 0.5) / n, (ty[o] + 0.5) / n)
+                f2, u2, v2 = cube_dir_to_face_uv(d)
+                tf[o] = f2
+                tx[o] = np.clip(np.floor(u2 * n).astype(np.int64), 0, n - 1)
+                ty[o] = np.clip(np.floor(v2 * n).astype(np.int64), 0, n - 1)
+            out = out + fl[tf * n * n + ty * n + tx] * w
+        return out
 
     def sample(self, d, lod) -> np.ndarray:
-        """Trilinear lookup (bilinear per face, clamped at face edges). d (M, 3), lod (M,)."""
+        """Trilinear lookup (seamless bilinear per level). d (M, 3), lod (M,)."""
         face, u, v = cube_dir_to_face_uv(d)
         lod = np.clip(np.broadcast_to(np.asarray(lod, np.float64), face.shape), 0, self.max_lod)
         out = np.zeros(face.shape + (3,), np.float64)

@@ -322,18 +322,23 @@ def choose_variant(requested: str | None = None) -> str:
     return _VARIANT
 
 
+ENVMAP_UPSAMPLE = 2
+
+
 def mitsuba_envmap_image(probe: Probe, height: int | None = None) -> np.ndarray:
     """Resample the probe (in its own frame: no rotation, no intensity) into Mitsuba's lat-long
     grid. Mitsuba 3's envmap uses our direction formula (u = atan2(x, −z)/2π, v = acos(y)/π)
     but places column i at u = (i + ½)/W (texel centres, like ours) and row j at
-    v = j/(H − 1) (rows on the poles)."""
+    v = j/(H − 1) (rows on the poles). Mitsuba interpolates bilinearly between these samples
+    of our (bilinear) lookup, so the grid is ENVMAP_UPSAMPLE x finer than the probe to keep
+    that second interpolation small."""
     from .layouts import latlong_uv_to_dir
     if height is None:
         if probe.name == "latlong":
-            height = probe.layout.H + 1
+            height = ENVMAP_UPSAMPLE * probe.layout.H + 1
         else:
             m = int(probe.valid.sum())
-            height = int(max(16, round(math.sqrt(m / 2)))) + 1
+            height = ENVMAP_UPSAMPLE * int(max(16, round(math.sqrt(m / 2)))) + 1
     width = 2 * (height - 1)
     jj, ii = np.meshgrid(np.arange(height), np.arange(width), indexing="ij")
     d = latlong_uv_to_dir((ii + 0.5) / width, jj / (height - 1))
@@ -345,38 +350,51 @@ def _rgb(v):
     return {"type": "rgb", "value": [float(x) for x in v]}
 
 
-def _bsdf(mat, two_sided: bool):
-    """Lambertian / mirror / Phong-like mapping of a material:
-    diffuse -> 'diffuse'; specular > 0 -> + a Beckmann 'roughconductor' (no Fresnel, reflectance
-    = specular, α = sqrt(2/(s+2))), added by 'blendbsdf' with rescaled reflectances;
-    reflectivity r -> 'blendbsdf' (weight r) with a perfect mirror 'conductor' (material none)."""
-    diff = np.asarray(mat.diffuse, float)
-    spec = np.asarray(mat.specular, float)
-    base = {"type": "diffuse", "reflectance": _rgb(diff)}
-    if spec.max() > 0:
-        wd, ws = diff.mean(), spec.mean()
-        w = ws / max(wd + ws, 1e-9)
-        alpha = math.sqrt(2.0 / (mat.shininess + 2.0))
-        glossy = {"type": "roughconductor", "material": "none", "distribution": "beckmann",
-                  "alpha": alpha, "specular_reflectance": _rgb(spec / max(w, 1e-9))}
-        if wd <= 0:
-            base = glossy
-        else:
-            base = {"type": "blendbsdf", "weight": w,
-                    "bsdf_0": {"type": "diffuse", "reflectance": _rgb(diff / (1 - w))},
-                    "bsdf_1": glossy}
-    if mat.reflectivity > 0:
-        mirror = {"type": "conductor", "material": "none"}
-        base = mirror if mat.reflectivity >= 1 else {
-            "type": "blendbsdf", "weight": float(mat.reflectivity), "bsdf_0": base,
-            "bsdf_1": mirror}
-    if two_sided:
-        base = {"type": "twosided", "bsdf": base}
-    return base
+def material_components(mat) -> dict:
+    """The renderer's material as pure lobes and their weights:
+    (1 − r)·diffuse (Lambertian, albedo = diffuse), (1 − r)·glossy (Phong-like: a Beckmann
+    'roughconductor', no Fresnel, reflectance = specular, α = sqrt(2/(s+2))), r·mirror."""
+    r = float(np.clip(mat.reflectivity, 0.0, 1.0))
+    out = {}
+    if r < 1 and np.max(mat.diffuse) > 0:
+        out["diffuse"] = 1 - r
+    if r < 1 and np.max(mat.specular) > 0:
+        out["glossy"] = 1 - r
+    if r > 0:
+        out["mirror"] = r
+    return out
+
+
+def _bsdf_component(mat, comp: str, two_sided: bool):
+    if comp == "diffuse":
+        b = {"type": "diffuse", "reflectance": _rgb(mat.diffuse)}
+    elif comp == "glossy":
+        b = {"type": "roughconductor", "material": "none", "distribution": "beckmann",
+             "alpha": math.sqrt(2.0 / (mat.shininess + 2.0)),
+             "specular_reflectance": _rgb(mat.specular)}
+    elif comp == "mirror":
+        b = {"type": "conductor", "material": "none"}
+    else:  # black
+        b = {"type": "diffuse", "reflectance": _rgb([0, 0, 0])}
+    return {"type": "twosided", "bsdf": b} if two_sided else b
+
+
+def _bsdf(mat, two_sided: bool, comp: str | None = None):
+    """Mitsuba BSDF of a material. Mitsuba's 'blendbsdf' is biased under MIS when its two
+    lobes have different pdfs (its sample() reports the chosen lobe's pdf, its pdf() the
+    mixture's), so mixed materials are never blended: with comp=None the material's single
+    lobe is used (black if it has none); otherwise the named lobe (black if absent), and
+    render_mitsuba composites one render per lobe."""
+    comps = material_components(mat)
+    if comp is None:
+        comp = next(iter(comps), "black")   # _needs_lobes: a single lobe of weight 1
+    elif comp not in comps:
+        comp = "black"
+    return _bsdf_component(mat, comp, two_sided)
 
 
 def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
-                       probe: Probe | None = None):
+                       probe: Probe | None = None, comp: str | None = None):
     import mitsuba as mi
     cam = scene.camera
     T = mi.ScalarTransform4f
@@ -403,7 +421,7 @@ def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
     for k, ob in enumerate(scene.objects):
         if ob.shape == "sphere":
             d[f"obj{k}"] = {"type": "sphere", "center": [float(x) for x in ob.center],
-                            "radius": float(ob.radius), "bsdf": _bsdf(ob.material, False)}
+                            "radius": float(ob.radius), "bsdf": _bsdf(ob.material, False, comp)}
             centres.append(ob.center)
         elif ob.shape == "plane":
             t1, t2 = plane_axes(ob.normal)
@@ -413,14 +431,14 @@ def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
             M[:3, 2] = ob.normal
             M[:3, 3] = ob.center
             d[f"obj{k}"] = {"type": "rectangle", "to_world": T(M.tolist()),
-                            "bsdf": _bsdf(ob.material, True)}
+                            "bsdf": _bsdf(ob.material, True, comp)}
             centres.append(ob.center)
         else:
             mesh = load_glb(ob.path, ob.matrix)
             ply = tmpdir / f"obj{k}.ply"
             write_ply(ply, mesh)
             d[f"obj{k}"] = {"type": "ply", "filename": str(ply), "face_normals": False,
-                            "bsdf": _bsdf(ob.material, True)}
+                            "bsdf": _bsdf(ob.material, True, comp)}
             centres.append(mesh.positions.mean(axis=0))
     for k, li in enumerate(scene.lights):
         if li.kind == "directional":
@@ -446,10 +464,45 @@ def _progress(done, total, t0, width=30, stream=sys.stderr):
     stream.flush()
 
 
-def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 2, variant: str | None = None,
+def _needs_lobes(scene: Scene) -> list:
+    """[] when every material is one pure lobe of weight 1 (one render), else the lobes to
+    render separately."""
+    lobes = set()
+    single = True
+    for ob in scene.objects:
+        c = material_components(ob.material)
+        lobes |= set(c)
+        if len(c) > 1 or any(w != 1.0 for w in c.values()):
+            single = False
+    return [] if single else sorted(lobes)
+
+
+def _lobe_weights(scene: Scene, lobes, aa: int = 2):
+    """Per-pixel composite weight of each lobe render: the mean over aa x aa sub-pixel rays of
+    the hit object's lobe weight; background rays count for the first lobe (the background is
+    the same in every lobe render)."""
+    meshes = load_meshes(scene)
+    d = scene.camera.rays(aa).reshape(-1, 3)
+    _, oid, _, _ = cast(scene, scene.camera.position, d, meshes)
+    H, W = scene.camera.height, scene.camera.width
+    out = {}
+    for i, lobe in enumerate(lobes):
+        w = np.zeros(len(d))
+        for k, ob in enumerate(scene.objects):
+            w[oid == k] = material_components(ob.material).get(lobe, 0.0)
+        if i == 0:
+            w[oid < 0] = 1.0
+        out[lobe] = w.reshape(H, W, aa * aa).mean(axis=2)
+    return out
+
+
+def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 8, variant: str | None = None,
                    passes: int | None = None, progress: bool = True, seed: int = 0):
-    """-> image (H, W, 3) float32. The render is split into passes (independent seeds,
-    averaged) so that a progress bar can be shown."""
+    """-> (image (H, W, 3) float32, variant). The render is split into passes (independent
+    seeds, averaged) so that a progress bar can be shown. Materials that mix lobes (diffuse,
+    glossy, mirror with 0 < reflectivity < 1, or diffuse + specular) are rendered once per lobe
+    with pure BSDFs and composited per pixel by the lobe weights of the object each pixel sees
+    (exact for max_depth 2; deeper bounces see other objects through the same lobe)."""
     var = choose_variant(variant)
     import mitsuba as mi
     mi.set_variant(var)
@@ -457,26 +510,39 @@ def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 2, variant: str
         passes = max(1, min(16, spp // 4))
     passes = max(1, min(passes, spp))
     per = [spp // passes + (1 if i < spp % passes else 0) for i in range(passes)]
+    lobes = _needs_lobes(scene)
+    runs = lobes or [None]
+    H, W = scene.camera.height, scene.camera.width
+    total = passes * len(runs)
+    done = 0
+    out = np.zeros((H, W, 3))
+    weights = _lobe_weights(scene, lobes) if lobes else None
+    probe = scene.probe.load() if scene.probe.color is None else None
+    t0 = time.perf_counter()
+    if progress:
+        _progress(0, total, t0)
     with tempfile.TemporaryDirectory(prefix="pytools_mi_") as td:
-        try:
-            sd = mitsuba_scene_dict(scene, spp, max_depth, Path(td))
-            msc = mi.load_dict(sd)
-        except ToolError:
-            raise
-        except Exception as exc:
-            raise ToolError(f"{scene.path}: mitsuba could not load the scene: "
-                            f"{str(exc).strip().splitlines()[-1] if str(exc).strip() else exc}") \
-                from None
-        acc = np.zeros((scene.camera.height, scene.camera.width, 3))
-        t0 = time.perf_counter()
-        if progress:
-            _progress(0, passes, t0)
-        for i, n in enumerate(per):
-            img = np.array(mi.render(msc, spp=n, seed=seed * 1000 + i))
-            acc += img[..., :3] * n
-            if progress:
-                _progress(i + 1, passes, t0)
-    return (acc / spp).astype(np.float32), var
+        for comp in runs:
+            try:
+                sd = mitsuba_scene_dict(scene, spp, max_depth, Path(td), probe=probe,
+                                        comp=comp)
+                msc = mi.load_dict(sd)
+            except ToolError:
+                raise
+            except Exception as exc:
+                msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else repr(exc)
+                raise ToolError(f"{scene.path}: mitsuba could not load the scene: {msg}") \
+                    from None
+            acc = np.zeros((H, W, 3))
+            for i, n in enumerate(per):
+                img = np.array(mi.render(msc, spp=n, seed=seed * 1000 + i))
+                acc += img[..., :3] * n
+                done += 1
+                if progress:
+                    _progress(done, total, t0)
+            acc /= spp
+            out += acc if comp is None else acc * weights[comp][..., None]
+    return out.astype(np.float32), var
 
 
 # --------------------------------------------------------------------------------------------
@@ -484,7 +550,7 @@ def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 2, variant: str
 # --------------------------------------------------------------------------------------------
 
 def run_reference(scene_path, out, method="bruteforce", aa=1, irradiance="exact", spp=64,
-                  max_depth=2, variant=None, passes=None, progress=True, log=print):
+                  max_depth=8, variant=None, passes=None, progress=True, log=print):
     scene = load_scene(scene_path)
     t = time.perf_counter()
     info = {"scene": str(scene_path), "method": method}

@@ -81,12 +81,14 @@ def _axis_views():
             ((0, -1, 0), (0, 0, 1)), ((0, 0, 1), (0, 1, 0)), ((0, 0, -1), (0, 1, 0))]
 
 
-def test_mitsuba_environment_orientation_equals_ours(tmp_path):
-    """The bare environment rendered by Mitsuba in the six axis views (90° FOV) equals our
-    lookup averaged over each pixel (box filter), for a rotated probe; a mirrored lookup does
-    not."""
-    p = asset("latlong/grace.hdr")
-    rel, rel_mirror = [], []
+@pytest.mark.parametrize("name", ["pisa", "grace"])
+def test_mitsuba_environment_orientation_equals_ours(tmp_path, name):
+    """The bare environment rendered by Mitsuba in the six axis views (90° FOV, 32², 16 spp,
+    box pixel filter) equals our lookup averaged over each pixel, for a probe rotated by 30°:
+    median |Δ log L| < 0.03 in every view (pisa: also mean |ΔL|/L < 4 %), while the mirrored
+    (x -> -x) and unrotated lookups are at least 3x further off."""
+    p = asset(f"latlong/{name}.hdr")
+    err, err_mirror, err_unrot = [], [], []
     for k, (fwd, up) in enumerate(_axis_views()):
         s = write_scene(tmp_path / f"v{k}.toml", probe=str(p), rotation=30.0, camera={
             "position": [0.0, 0.0, 0.0], "look_at": [float(x) for x in fwd],
@@ -95,12 +97,19 @@ def test_mitsuba_environment_orientation_equals_ours(tmp_path):
         img, var = ref.render_mitsuba(sc, spp=16, progress=False)
         probe = sc.probe.load()
         d = sc.camera.rays(4)
+
+        def logerr(other):
+            return np.median(np.abs(np.log(lum(img) + 1e-3) - np.log(lum(other) + 1e-3)))
         ours = probe.lookup(d).mean(axis=2)
-        mirrored = probe.lookup(d * np.array([-1.0, 1.0, 1.0])).mean(axis=2)
-        rel.append(np.abs(lum(img) - lum(ours)).mean() / lum(ours).mean())
-        rel_mirror.append(np.abs(lum(img) - lum(mirrored)).mean() / lum(ours).mean())
-    assert max(rel) < 0.05, rel
-    assert min(rel_mirror) > 4 * max(rel), (rel, rel_mirror)
+        err.append(logerr(ours))
+        err_mirror.append(logerr(probe.lookup(d * np.array([-1.0, 1.0, 1.0])).mean(axis=2)))
+        err_unrot.append(logerr(load_probe(p).lookup(d).mean(axis=2)))
+        if name == "pisa":
+            assert np.abs(lum(img) - lum(ours)).mean() / lum(ours).mean() < 0.04
+    assert max(err) < 0.03, err
+    assert min(err_mirror) > 3 * max(err), (err, err_mirror)
+    # the two views along the rotation axis (±Y) only spin: check the other four
+    assert min(e for k, e in enumerate(err_unrot) if k not in (2, 3)) > 3 * max(err)
 
 
 def test_mitsuba_agrees_with_brute_force_on_a_convex_object(tmp_path):

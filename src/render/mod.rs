@@ -16,6 +16,8 @@ pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Uniform slots for materials are 256 bytes apart (minUniformBufferOffsetAlignment).
 const MATERIAL_STRIDE: u64 = 256;
+/// Lights live in a fixed-size uniform array (shaders/frame.wgsl MAX_LIGHTS).
+pub const MAX_LIGHTS: usize = 16;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -104,16 +106,6 @@ impl Renderer {
 
         // --- bind group layouts (explicit: the three forward pipelines and the background share them)
         let vf = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
-        let storage = |binding| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: vf,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only: true },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
         let frame_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("frame"),
             entries: &[
@@ -127,7 +119,16 @@ impl Renderer {
                     },
                     count: None,
                 },
-                storage(1),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: vf,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
                 wgpu::BindGroupLayoutEntry {
                     binding: 2,
                     visibility: vf,
@@ -144,7 +145,16 @@ impl Renderer {
                     ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
                     count: None,
                 },
-                storage(4),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 4,
+                    visibility: vf,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
             ],
         });
         let material_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -179,16 +189,19 @@ impl Renderer {
                 }
             })
             .collect();
-        let empty_light = vec![LightGpu::zeroed_light()];
+        if lights.len() > MAX_LIGHTS {
+            anyhow::bail!(
+                "{}: {} lights, more than the {MAX_LIGHTS} the forward pass supports",
+                scene.source_path.display(),
+                lights.len()
+            );
+        }
+        let mut light_slots = vec![LightGpu::zeroed_light(); MAX_LIGHTS];
+        light_slots[..lights.len()].copy_from_slice(&lights);
         let light_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("lights"),
-            // storage bindings may not be empty
-            contents: bytemuck::cast_slice(if lights.is_empty() {
-                &empty_light
-            } else {
-                &lights
-            }),
-            usage: wgpu::BufferUsages::STORAGE,
+            contents: bytemuck::cast_slice(&light_slots),
+            usage: wgpu::BufferUsages::UNIFORM,
         });
         let mut material_bytes = vec![0u8; MATERIAL_STRIDE as usize * scene.materials.len().max(1)];
         for (i, m) in scene.materials.iter().enumerate() {
