@@ -136,17 +136,9 @@ fn cube_face_uv(d: vec3<f32>) -> FaceHit2 {
 // ---------------------------------------------------------------------------------------------
 // Spherical harmonics (real orthonormal, Ramamoorthi-Hanrahan order) and SH irradiance.
 // ---------------------------------------------------------------------------------------------
-fn sh9(d: vec3<f32>) -> array<f32, 9> {
-    return array<f32, 9>(
-        0.282095,
-        0.488603 * d.y, 0.488603 * d.z, 0.488603 * d.x,
-        1.092548 * d.x * d.y, 1.092548 * d.y * d.z, 0.315392 * (3.0 * d.z * d.z - 1.0),
-        1.092548 * d.x * d.z, 0.546274 * (d.x * d.x - d.y * d.y));
-}
-
 // E(n) = sum_lm A_l L_lm Y_lm(n), with A_0 = pi, A_1 = 2pi/3, A_2 = pi/4 (R&H 2001, eq. 8-9).
-// Written out term by term: dynamic indexing of local arrays spills to scratch memory on
-// llvmpipe (a loop over sh9() cost ~60 ms per 640x360 frame; this costs ~1 ms).
+// Written out term by term (the basis is listed in docs/conventions.md; sh_project.wgsl
+// projects onto the same nine functions).
 fn sh_irradiance(c: array<vec4<f32>, 9>, n: vec3<f32>) -> vec3<f32> {
     let a1 = 2.0 * PI / 3.0 * 0.488603;
     let a2 = PI / 4.0;

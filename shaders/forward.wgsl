@@ -18,21 +18,40 @@ struct Vertex {
     @location(2) shade_pos: vec3<f32>,   // == position, or the face centroid for flat meshes
 }
 
-@group(1) @binding(0) var<uniform> material: Material;
+// group 1: one object — where it is this frame and what it is made of
+struct Object {
+    model: mat4x4<f32>,
+    normal_model: mat4x4<f32>,   // inverse transpose of model (upper 3x3 used)
+    material: Material,
+}
+@group(1) @binding(0) var<uniform> object: Object;
+
+struct World {
+    position: vec3<f32>,
+    normal: vec3<f32>,
+    shade_pos: vec3<f32>,
+}
+
+fn to_world(vin: Vertex) -> World {
+    return World(
+        (object.model * vec4<f32>(vin.position, 1.0)).xyz,
+        (object.normal_model * vec4<f32>(vin.normal, 0.0)).xyz,
+        (object.model * vec4<f32>(vin.shade_pos, 1.0)).xyz);
+}
 
 // Everything a point receives: ambient + direct lights + diffuse IBL, blended with the mirror
 // reflection by `reflectivity`. `env` is the environment radiance along reflect(-v, n).
 fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>) -> vec3<f32> {
     let n = normalize(n_in);
     let v = normalize(frame.eye.xyz - p);
-    var c = material.ambient.rgb * frame.ambient.rgb;                 // eq. 5-7
+    var c = object.material.ambient.rgb * frame.ambient.rgb;                 // eq. 5-7
     for (var i = 0u; i < frame.flags.x; i++) {
-        c += phong_direct(lights[i], material, p, n, v);              // eq. 5-8
+        c += phong_direct(lights[i], object.material, p, n, v);              // eq. 5-8
     }
     if (frame.flags.y != 0u) {
-        c += material.diffuse.rgb * sh_irradiance(sh_coeffs, n) / PI; // Lambert under the probe
+        c += object.material.diffuse.rgb * sh_irradiance(sh_coeffs, n) / PI; // Lambert under the probe
     }
-    return mix(c, env, material.params.y);
+    return mix(c, env, object.material.params.y);
 }
 
 fn reflect_dir(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
@@ -49,10 +68,11 @@ struct VsOut {
 
 @vertex
 fn vs_main(vin: Vertex) -> VsOut {
+    let w = to_world(vin);
     var out: VsOut;
-    out.clip = frame.view_proj * vec4<f32>(vin.position, 1.0);
-    out.world = vin.position;
-    out.normal = vin.normal;
+    out.clip = frame.view_proj * vec4<f32>(w.position, 1.0);
+    out.world = w.position;
+    out.normal = w.normal;
     return out;
 }
 
@@ -73,24 +93,26 @@ struct VsFlatOut {
     @location(0) @interpolate(flat) color: vec3<f32>,
 }
 
-fn lit_vertex(vin: Vertex) -> vec3<f32> {
-    let env = textureSampleLevel(env_cube, env_sampler, reflect_dir(vin.shade_pos, vin.normal), 0.0).rgb;
-    return shade(vin.shade_pos, vin.normal, env);
+fn lit_vertex(w: World) -> vec3<f32> {
+    let env = textureSampleLevel(env_cube, env_sampler, reflect_dir(w.shade_pos, w.normal), 0.0).rgb;
+    return shade(w.shade_pos, w.normal, env);
 }
 
 @vertex
 fn vs_gouraud(vin: Vertex) -> VsLitOut {
+    let w = to_world(vin);
     var out: VsLitOut;
-    out.clip = frame.view_proj * vec4<f32>(vin.position, 1.0);
-    out.color = lit_vertex(vin);
+    out.clip = frame.view_proj * vec4<f32>(w.position, 1.0);
+    out.color = lit_vertex(w);
     return out;
 }
 
 @vertex
 fn vs_flat(vin: Vertex) -> VsFlatOut {
+    let w = to_world(vin);
     var out: VsFlatOut;
-    out.clip = frame.view_proj * vec4<f32>(vin.position, 1.0);
-    out.color = lit_vertex(vin);
+    out.clip = frame.view_proj * vec4<f32>(w.position, 1.0);
+    out.color = lit_vertex(w);
     return out;
 }
 

@@ -28,20 +28,37 @@ fn texel_solid_angle(i: u32, j: u32, n: u32) -> f32 {
 fn partial(@builtin(global_invocation_id) id: vec3<u32>) {
     let n = params.face_size;
     let total = 6u * n * n;
-    var acc: array<vec3<f32>, 9>;
-    for (var k = 0u; k < 9u; k++) { acc[k] = vec3<f32>(0.0); }
+    // Nine named accumulators: a local array indexed in a loop spills to memory on llvmpipe.
+    var a0 = vec3<f32>(0.0); var a1 = vec3<f32>(0.0); var a2 = vec3<f32>(0.0);
+    var a3 = vec3<f32>(0.0); var a4 = vec3<f32>(0.0); var a5 = vec3<f32>(0.0);
+    var a6 = vec3<f32>(0.0); var a7 = vec3<f32>(0.0); var a8 = vec3<f32>(0.0);
     for (var t = id.x; t < total; t += params.invocations) {
         let face = t / (n * n);
         let rem = t % (n * n);
         let i = rem % n;
         let j = rem / n;
         let d = normalize(cube_dir(face, (vec2<f32>(f32(i), f32(j)) + 0.5) / f32(n)));
-        let radiance = textureLoad(cube, vec2<u32>(i, j), face, params.level).rgb;
-        let w = texel_solid_angle(i, j, n);
-        let y = sh9(d);
-        for (var k = 0u; k < 9u; k++) { acc[k] += radiance * (y[k] * w); }
+        let l = textureLoad(cube, vec2<u32>(i, j), face, params.level).rgb * texel_solid_angle(i, j, n);
+        a0 += l * 0.282095;
+        a1 += l * (0.488603 * d.y);
+        a2 += l * (0.488603 * d.z);
+        a3 += l * (0.488603 * d.x);
+        a4 += l * (1.092548 * d.x * d.y);
+        a5 += l * (1.092548 * d.y * d.z);
+        a6 += l * (0.315392 * (3.0 * d.z * d.z - 1.0));
+        a7 += l * (1.092548 * d.x * d.z);
+        a8 += l * (0.546274 * (d.x * d.x - d.y * d.y));
     }
-    for (var k = 0u; k < 9u; k++) { partials[id.x * 9u + k] = vec4<f32>(acc[k], 0.0); }
+    let base = id.x * 9u;
+    partials[base + 0u] = vec4<f32>(a0, 0.0);
+    partials[base + 1u] = vec4<f32>(a1, 0.0);
+    partials[base + 2u] = vec4<f32>(a2, 0.0);
+    partials[base + 3u] = vec4<f32>(a3, 0.0);
+    partials[base + 4u] = vec4<f32>(a4, 0.0);
+    partials[base + 5u] = vec4<f32>(a5, 0.0);
+    partials[base + 6u] = vec4<f32>(a6, 0.0);
+    partials[base + 7u] = vec4<f32>(a7, 0.0);
+    partials[base + 8u] = vec4<f32>(a8, 0.0);
 }
 
 @compute @workgroup_size(9, 1, 1)

@@ -22,13 +22,7 @@ impl Stat {
     pub fn of(mut v: Vec<f64>) -> Stat {
         v.sort_by(|a, b| a.total_cmp(b));
         let q = |f: f64| v[((v.len() - 1) as f64 * f).round() as usize];
-        Stat {
-            median: q(0.5),
-            p10: q(0.1),
-            p90: q(0.9),
-            min: v[0],
-            max: v[v.len() - 1],
-        }
+        Stat { median: q(0.5), p10: q(0.1), p90: q(0.9), min: v[0], max: v[v.len() - 1] }
     }
 }
 
@@ -83,10 +77,7 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
         timing_source: source,
         frame_ms_median: frame_ms.median,
         frame_ms,
-        passes: per_pass
-            .into_iter()
-            .map(|(k, v)| (k, Stat::of(v)))
-            .collect(),
+        passes: per_pass.into_iter().map(|(k, v)| (k, Stat::of(v))).collect(),
         setup_passes: session.setup_times.passes.clone(),
     })
 }
@@ -95,19 +86,11 @@ impl BenchReport {
     pub fn print(&self) {
         println!(
             "scene {} at {}x{}, {} frames on {} ({})",
-            self.scene,
-            self.width,
-            self.height,
-            self.frames,
-            self.adapter.name,
-            self.adapter.backend
+            self.scene, self.width, self.height, self.frames, self.adapter.name, self.adapter.backend
         );
         println!("{:<16} {:>9} {:>9} {:>9}", "pass", "median", "p10", "p90");
         for (k, s) in &self.passes {
-            println!(
-                "{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms",
-                k, s.median, s.p10, s.p90
-            );
+            println!("{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms", k, s.median, s.p10, s.p90);
         }
         let f = &self.frame_ms;
         println!(

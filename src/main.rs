@@ -8,11 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(
-    name = "ibl",
-    version,
-    about = "Real-time HDR image-based-lighting renderer"
-)]
+#[command(name = "ibl", version, about = "Real-time HDR image-based-lighting renderer")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -31,6 +27,12 @@ enum Command {
         /// Override the camera's image height.
         #[arg(long)]
         height: Option<u32>,
+        /// Render a sequence of N frames (frame_0000.exr, …) instead of one frame.exr.
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Frames per second of the sequence (default: the scene's [animation] fps).
+        #[arg(long)]
+        fps: Option<f32>,
     },
     /// Render N frames and report the median and spread of per-pass and frame times.
     Bench {
@@ -57,42 +59,47 @@ fn size(scene_w: Option<u32>, scene_h: Option<u32>) -> Result<Option<(u32, u32)>
 fn gpu() -> Result<Gpu> {
     let gpu = Gpu::new()?;
     let a = &gpu.adapter;
-    println!(
-        "adapter: {} (driver {} {}, {}, {})",
-        a.name, a.driver, a.driver_info, a.backend, a.device_type
-    );
+    println!("adapter: {} (driver {} {}, {}, {})", a.name, a.driver, a.driver_info, a.backend, a.device_type);
     Ok(gpu)
 }
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Render {
-            scene,
-            out,
-            width,
-            height,
-        } => {
+        Command::Render { scene, out, width, height, frames, fps } => {
+            if let Some(f) = fps {
+                anyhow::ensure!(f.is_finite() && f > 0.0, "--fps must be a positive number, got {f}");
+            }
+            anyhow::ensure!(frames != Some(0), "--frames must be at least 1");
             let prepared = Prepared::load(&scene, size(width, height)?)?;
             let gpu = gpu()?;
             let mut session = Session::upload(&gpu, prepared)?;
-            let (frame, times) = gpu.checked("frame", || session.render(&gpu))??;
-            let paths = ibl::output::write_dump(&out, &session, &gpu.adapter, &times, &frame)?;
-            println!(
-                "wrote {} ({}x{}), {} and {}",
-                paths.png.display(),
-                frame.width,
-                frame.height,
-                paths.exr.display(),
-                paths.json.display()
-            );
+            if let Some(f) = fps {
+                session.fps = f;
+            }
+            let count = frames.unwrap_or(1);
+            let bar = (count > 1).then(|| indicatif::ProgressBar::new(count as u64));
+            for i in 0..count {
+                let (frame, times) = gpu.checked("frame", || session.render(&gpu))??;
+                let stem = if frames.is_some() { format!("frame_{i:04}") } else { "frame".to_string() };
+                let paths = ibl::output::write_dump(&out, &stem, &session, &gpu.adapter, &times, &frame)?;
+                match &bar {
+                    Some(b) => b.inc(1),
+                    None => println!(
+                        "wrote {} ({}x{}), {} and {}",
+                        paths.png.display(),
+                        frame.width,
+                        frame.height,
+                        paths.exr.display(),
+                        paths.json.display()
+                    ),
+                }
+            }
+            if let Some(b) = bar {
+                b.finish_and_clear();
+                println!("wrote {count} frames to {}/frame_NNNN.{{exr,png,json}} at {} fps", out.display(), session.fps);
+            }
         }
-        Command::Bench {
-            scene,
-            frames,
-            json,
-            width,
-            height,
-        } => {
+        Command::Bench { scene, frames, json, width, height } => {
             let prepared = Prepared::load(&scene, size(width, height)?)?;
             let gpu = gpu()?;
             let mut session = Session::upload(&gpu, prepared)?;
@@ -121,9 +128,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     // Headless: keep Mesa's device-select layer from probing for a display (it prints to stderr
     // when there is none). Set before any thread exists; we choose the adapter ourselves.
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none()
-        && std::env::var_os("NODEVICE_SELECT").is_none()
-    {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none() {
         std::env::set_var("NODEVICE_SELECT", "1");
     }
     match run(cli) {

@@ -34,6 +34,8 @@ pub struct Session {
     pub probe: ProbeInfo,
     /// GPU (or CPU) times of the one-off environment build.
     pub setup_times: PassTimes,
+    /// Frames per second of a sequence: time of frame f is f / fps.
+    pub fps: f32,
     timer: PassTimer,
 }
 
@@ -51,11 +53,7 @@ fn uniform_probe(color: glam::Vec3) -> LoadedProbe {
     let (w, h) = (16, 8);
     LoadedProbe {
         layout: Layout::LatLong,
-        image: Image {
-            width: w,
-            height: h,
-            data: vec![color.to_array(); (w * h) as usize],
-        },
+        image: Image { width: w, height: h, data: vec![color.to_array(); (w * h) as usize] },
         sanitize: Default::default(),
         source: "uniform".into(),
     }
@@ -83,9 +81,10 @@ impl Prepared {
             None => (uniform_probe(glam::Vec3::ZERO), 1.0, 0.0, Some(16)),
             Some(desc) => {
                 let layout = match &desc.layout {
-                    Some(name) => Some(Layout::parse(name).map_err(|e| {
-                        anyhow::anyhow!("{}: probe.layout: {e}", scene_path.display())
-                    })?),
+                    Some(name) => Some(
+                        Layout::parse(name)
+                            .map_err(|e| anyhow::anyhow!("{}: probe.layout: {e}", scene_path.display()))?,
+                    ),
                     None => None,
                 };
                 let loaded = match &desc.source {
@@ -101,8 +100,7 @@ impl Prepared {
                 (loaded, desc.intensity, desc.rotation_y_deg, size)
             }
         };
-        let cube_size =
-            cube_size.unwrap_or_else(|| default_cube_size(loaded.layout, loaded.image.width));
+        let cube_size = cube_size.unwrap_or_else(|| default_cube_size(loaded.layout, loaded.image.width));
         let s = &loaded.sanitize;
         if !s.is_clean() {
             eprintln!("warning: {}: {}", loaded.source.display(), s);
@@ -120,12 +118,7 @@ impl Prepared {
             replaced_neg_inf: s.neg_inf,
             replaced_negative: s.negative,
         };
-        Ok(Prepared {
-            scene,
-            meshes,
-            probe: loaded,
-            info,
-        })
+        Ok(Prepared { scene, meshes, probe: loaded, info })
     }
 }
 
@@ -137,12 +130,7 @@ impl Session {
 
     /// The GPU half: build the environment (cube, mips, SH) and the renderer.
     pub fn upload(gpu: &Gpu, prepared: Prepared) -> Result<Session> {
-        let Prepared {
-            scene,
-            meshes,
-            probe: loaded,
-            info,
-        } = prepared;
+        let Prepared { scene, meshes, probe: loaded, info } = prepared;
         let max = gpu.device.limits().max_texture_dimension_2d;
         let (w, h) = (scene.camera.width, scene.camera.height);
         if w == 0 || h == 0 || w > max || h > max {
@@ -153,39 +141,39 @@ impl Session {
         }
         let mut timer = PassTimer::new(gpu);
         let start = Instant::now();
-        let (renderer, setup_times) =
-            gpu.checked("environment and pipeline setup", || -> Result<_> {
-                let mut encoder = gpu.device.create_command_encoder(&Default::default());
-                timer.reset();
-                let src = SourceImage {
-                    image: &loaded.image,
-                    layout: loaded.layout,
-                    rotation_y_deg: info.rotation_y_deg,
-                    intensity: info.intensity,
-                };
-                let env = Environment::build(gpu, &src, info.cube_size, &mut timer, &mut encoder);
-                timer.resolve(&mut encoder);
-                gpu.queue.submit([encoder.finish()]);
-                gpu.wait()?;
-                let times = timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;
-                let renderer = Renderer::new(gpu, &scene, &meshes, env)?;
-                Ok((renderer, times))
-            })??;
-        Ok(Session {
-            scene,
-            renderer,
-            probe: info,
-            setup_times,
-            timer,
-        })
+        let (renderer, setup_times) = gpu.checked("environment and pipeline setup", || -> Result<_> {
+            let mut encoder = gpu.device.create_command_encoder(&Default::default());
+            timer.reset();
+            let src = SourceImage {
+                image: &loaded.image,
+                layout: loaded.layout,
+                rotation_y_deg: info.rotation_y_deg,
+                intensity: info.intensity,
+            };
+            let env = Environment::build(gpu, &src, info.cube_size, &mut timer, &mut encoder);
+            timer.resolve(&mut encoder);
+            gpu.queue.submit([encoder.finish()]);
+            gpu.wait()?;
+            let times = timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;
+            let renderer = Renderer::new(gpu, &scene, &meshes, env)?;
+            Ok((renderer, times))
+        })??;
+        let fps = scene.fps;
+        Ok(Session { scene, renderer, probe: info, setup_times, timer, fps })
     }
 
-    /// Render one frame and read it back. Returns the frame and its per-pass times.
+    /// Scene time of the next frame, from its index (never from the wall clock: determinism).
+    pub fn time(&self) -> f32 {
+        self.renderer.frame_index() as f32 / self.fps
+    }
+
+    /// Render the next frame and read it back. Returns the frame and its per-pass times.
     pub fn render(&mut self, gpu: &Gpu) -> Result<(Frame, PassTimes)> {
         let start = Instant::now();
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         self.timer.reset();
-        self.renderer.encode_frame(&mut encoder, &mut self.timer);
+        let t = self.time();
+        self.renderer.encode_frame(&gpu.queue, &self.scene, t, &mut encoder, &mut self.timer);
         self.timer.resolve(&mut encoder);
         self.renderer.encode_readback(&mut encoder);
         gpu.queue.submit([encoder.finish()]);
@@ -202,7 +190,8 @@ impl Session {
         let start = Instant::now();
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         self.timer.reset();
-        self.renderer.encode_frame(&mut encoder, &mut self.timer);
+        let t = self.time();
+        self.renderer.encode_frame(&gpu.queue, &self.scene, t, &mut encoder, &mut self.timer);
         self.timer.resolve(&mut encoder);
         gpu.queue.submit([encoder.finish()]);
         gpu.wait()?;

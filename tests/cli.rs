@@ -7,10 +7,7 @@ use std::path::Path;
 use std::process::Command;
 
 fn ibl(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ibl"))
-        .args(args)
-        .output()
-        .expect("run ibl")
+    Command::new(env!("CARGO_BIN_EXE_ibl")).args(args).output().expect("run ibl")
 }
 
 const SMALL_SCENE: &str = r#"
@@ -35,9 +32,7 @@ material = "chalk"
 "#;
 
 fn scene_with_probe(name: &str, probe: &Path, layout: &str) -> std::path::PathBuf {
-    let text = SMALL_SCENE
-        .replace("PROBE", &probe.display().to_string())
-        .replace("LAYOUT", layout);
+    let text = SMALL_SCENE.replace("PROBE", &probe.display().to_string()).replace("LAYOUT", layout);
     write_scene(name, &text)
 }
 
@@ -48,10 +43,7 @@ fn assert_clean_failure(out: &std::process::Output, needle: &str, out_dir: &Path
     let lines: Vec<_> = stderr.lines().collect();
     assert_eq!(lines.len(), 1, "one line on stderr, got: {stderr:?}");
     assert!(lines[0].starts_with("error: "), "{stderr}");
-    assert!(
-        lines[0].contains(needle),
-        "'{needle}' not named in: {stderr}"
-    );
+    assert!(lines[0].contains(needle), "'{needle}' not named in: {stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
     for f in ["frame.exr", "frame.png", "frame.json"] {
         assert!(!out_dir.join(f).exists(), "{f} written despite the error");
@@ -62,29 +54,14 @@ fn assert_clean_failure(out: &std::process::Output, needle: &str, out_dir: &Path
 fn render_writes_exr_png_json_with_adapter_and_times() {
     let scene = scene_with_probe("cli-ok", &shared("probes/latlong/pisa.hdr"), "");
     let out_dir = scene.parent().unwrap().join("out");
-    let out = ibl(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = ibl(&["render", scene.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("adapter: "), "adapter is logged: {stdout}");
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out_dir.join("frame.json")).unwrap()).unwrap();
-    assert!(json["adapter"]["name"]
-        .as_str()
-        .is_some_and(|s| !s.is_empty()));
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out_dir.join("frame.json")).unwrap()).unwrap();
+    assert!(json["adapter"]["name"].as_str().is_some_and(|s| !s.is_empty()));
     assert_eq!(json["scene_sha256"].as_str().unwrap().len(), 64);
-    assert!(!json["timing"]["frame_passes"]
-        .as_array()
-        .unwrap()
-        .is_empty());
+    assert!(!json["timing"]["frame_passes"].as_array().unwrap().is_empty());
     assert_eq!(json["settings"]["width"], 96);
     let png = std::fs::read(out_dir.join("frame.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
@@ -113,39 +90,19 @@ fn same_scene_gives_byte_identical_exr() {
     let a = dir.join("a");
     let b = dir.join("b");
     for d in [&a, &b] {
-        let out = ibl(&[
-            "render",
-            scene.to_str().unwrap(),
-            "--out",
-            d.to_str().unwrap(),
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = ibl(&["render", scene.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     }
     let fa = std::fs::read(a.join("frame.exr")).unwrap();
     let fb = std::fs::read(b.join("frame.exr")).unwrap();
-    assert!(
-        fa == fb,
-        "frame.exr differs between two renders of the same scene"
-    );
-    assert_eq!(
-        std::fs::read(a.join("frame.png")).unwrap(),
-        std::fs::read(b.join("frame.png")).unwrap()
-    );
+    assert!(fa == fb, "frame.exr differs between two renders of the same scene");
+    assert_eq!(std::fs::read(a.join("frame.png")).unwrap(), std::fs::read(b.join("frame.png")).unwrap());
 }
 
 #[test]
 fn missing_scene_file() {
     let dir = temp_dir("cli-missing");
-    let out = ibl(&[
-        "render",
-        dir.join("nope.toml").to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let out = ibl(&["render", dir.join("nope.toml").to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "nope.toml", &dir);
 }
 
@@ -153,12 +110,7 @@ fn missing_scene_file() {
 fn missing_probe_file() {
     let scene = scene_with_probe("cli-missing-probe", Path::new("does_not_exist.hdr"), "");
     let dir = scene.parent().unwrap();
-    let out = ibl(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "does_not_exist.hdr", dir);
 }
 
@@ -169,12 +121,7 @@ fn truncated_hdr() {
     let probe = dir.join("cut.hdr");
     std::fs::write(&probe, &bytes[..bytes.len() / 3]).unwrap();
     let scene = scene_with_probe("cli-trunc-scene", &probe, "");
-    let out = ibl(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "cut.hdr", &dir);
 }
 
@@ -186,29 +133,15 @@ fn garbage_exr() {
     bytes.extend((0..4000u32).map(|i| (i.wrapping_mul(2654435761) >> 24) as u8));
     std::fs::write(&probe, bytes).unwrap();
     let scene = scene_with_probe("cli-garbage-scene", &probe, "");
-    let out = ibl(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "garbage.exr", &dir);
 }
 
 #[test]
 fn wrong_layout() {
-    let scene = scene_with_probe(
-        "cli-layout",
-        &shared("probes/latlong/pisa.hdr"),
-        r#"layout = "cross""#,
-    );
+    let scene = scene_with_probe("cli-layout", &shared("probes/latlong/pisa.hdr"), r#"layout = "cross""#);
     let dir = scene.parent().unwrap();
-    let out = ibl(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "pisa.hdr", dir);
 }
 
@@ -216,12 +149,7 @@ fn wrong_layout() {
 fn ambiguous_square_probe_without_layout() {
     let scene = scene_with_probe("cli-ambiguous", &shared("probes/angular/rnl_probe.hdr"), "");
     let dir = scene.parent().unwrap();
-    let out = ibl(&[
-        "render",
-        scene.to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "rnl_probe.hdr", dir);
 }
 
@@ -239,10 +167,7 @@ fn bad_toml_names_file_and_line() {
         ),
         (
             "wrong-type",
-            &SMALL_SCENE
-                .replace("radius = 1.0", "radius = \"big\"")
-                .replace("PROBE", "x.hdr")
-                .replace("LAYOUT", ""),
+            &SMALL_SCENE.replace("radius = 1.0", "radius = \"big\"").replace("PROBE", "x.hdr").replace("LAYOUT", ""),
             "radius",
         ),
         (
@@ -256,18 +181,10 @@ fn bad_toml_names_file_and_line() {
     ] {
         let scene = write_scene(&format!("cli-toml-{name}"), text);
         let dir = scene.parent().unwrap();
-        let out = ibl(&[
-            "render",
-            scene.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-        ]);
+        let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
         assert_clean_failure(&out, "scene.toml", dir);
         let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            stderr.contains(needle),
-            "{name}: '{needle}' missing from {stderr}"
-        );
+        assert!(stderr.contains(needle), "{name}: '{needle}' missing from {stderr}");
     }
 }
 
@@ -276,12 +193,7 @@ fn no_adapter_is_exit_code_2() {
     let scene = scene_with_probe("cli-noadapter", &shared("probes/latlong/pisa.hdr"), "");
     let dir = scene.parent().unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_ibl"))
-        .args([
-            "render",
-            scene.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-        ])
+        .args(["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()])
         .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
         .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
         .output()

@@ -30,12 +30,7 @@ material = "m"
 }
 
 fn sphere_pixels(frame: &ibl::render::Frame) -> Vec<glam::Vec3> {
-    frame
-        .rgba
-        .iter()
-        .map(|&p| rgb(p))
-        .filter(|c| c.max_element() > 0.0)
-        .collect()
+    frame.rgba.iter().map(|&p| rgb(p)).filter(|c| c.max_element() > 0.0).collect()
 }
 
 #[test]
@@ -55,11 +50,7 @@ lighting = "lambert""#,
     let expected = glam::Vec3::new(0.6 * 0.5, 0.3 * 1.0, 0.9 * 2.0);
     for c in px {
         let rel = ((c - expected) / expected).abs().max_element();
-        assert!(
-            rel < 0.005,
-            "pixel {c} vs ρL = {expected}: {:.3}% off",
-            rel * 100.0
-        );
+        assert!(rel < 0.005, "pixel {c} vs ρL = {expected}: {:.3}% off", rel * 100.0);
     }
 }
 

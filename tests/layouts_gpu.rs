@@ -10,11 +10,7 @@ use ibl::probe::{layout, Image};
 
 /// Three different smooth functions of direction, one per channel, so swapped axes show.
 fn paint(d: Vec3) -> [f32; 3] {
-    [
-        1.0 + 0.6 * d.x + 0.1 * d.y,
-        1.0 + 0.5 * d.y - 0.1 * d.z,
-        1.0 - 0.5 * d.z + 0.2 * d.x,
-    ]
+    [1.0 + 0.6 * d.x + 0.1 * d.y, 1.0 + 0.5 * d.y - 0.1 * d.z, 1.0 - 0.5 * d.z + 0.2 * d.x]
 }
 
 fn centre(i: u32, j: u32, w: u32, h: u32) -> Vec2 {
@@ -28,13 +24,8 @@ fn worst_error(name: &str, probe_toml: &str, keep: impl Fn(Vec3) -> bool) -> f32
         "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 35.0\nwidth = 8\nheight = 8\n[probe]\n{probe_toml}\ncube_size = 32\n"
     ));
     let gpu = gpu();
-    let session =
-        ibl::session::Session::load(&gpu, &scene, None).unwrap_or_else(|e| panic!("{e:#}"));
-    let texels = session
-        .renderer
-        .environment
-        .read_cube_level(&gpu, 0)
-        .unwrap();
+    let session = ibl::session::Session::load(&gpu, &scene, None).unwrap_or_else(|e| panic!("{e:#}"));
+    let texels = session.renderer.environment.read_cube_level(&gpu, 0).unwrap();
     let n = 32;
     let mut worst = 0.0f32;
     for face in 0..6u32 {
@@ -43,10 +34,7 @@ fn worst_error(name: &str, probe_toml: &str, keep: impl Fn(Vec3) -> bool) -> f32
                 let d = layout::cube_dir(face, centre(i, j, n, n)).normalize();
                 let got = texels[((face * n + j) * n + i) as usize];
                 // finite everywhere, singular directions (angular and sphere-map rims) included
-                assert!(
-                    got.iter().all(|c| c.is_finite()),
-                    "{name}: face {face} texel ({i}, {j}) is {got:?}"
-                );
+                assert!(got.iter().all(|c| c.is_finite()), "{name}: face {face} texel ({i}, {j}) is {got:?}");
                 if !keep(d) {
                     continue;
                 }
@@ -75,11 +63,7 @@ fn latlong_converts_exactly() {
     let (w, h) = (256, 128);
     let img = Image::from_fn(w, h, |i, j| paint(layout::latlong_dir(centre(i, j, w, h))));
     let p = save("ll", &img);
-    let e = worst_error(
-        "ll",
-        &format!("path = \"{}\"\nlayout = \"latlong\"", p.display()),
-        |_| true,
-    );
+    let e = worst_error("ll", &format!("path = \"{}\"\nlayout = \"latlong\"", p.display()), |_| true);
     assert!(e < 0.01, "lat-long: worst relative error {e}");
 }
 
@@ -92,73 +76,41 @@ fn angular_converts_exactly_away_from_the_rim() {
     });
     let p = save("ang", &img);
     // +Z is the rim (the whole circle): bilinear taps there reach outside the disc.
-    let e = worst_error(
-        "ang",
-        &format!("path = \"{}\"\nlayout = \"angular\"", p.display()),
-        |d| d.z < 0.9,
-    );
+    let e = worst_error("ang", &format!("path = \"{}\"\nlayout = \"angular\"", p.display()), |d| d.z < 0.9);
     assert!(e < 0.02, "angular: worst relative error {e}");
 }
 
 #[test]
 fn sphere_map_converts_exactly_away_from_the_rim() {
     let n = 256;
-    let img = Image::from_fn(n, n, |i, j| {
-        or_black(layout::sphere_dir(centre(i, j, n, n)))
-    });
+    let img = Image::from_fn(n, n, |i, j| or_black(layout::sphere_dir(centre(i, j, n, n))));
     let p = save("sph", &img);
     // the sphere map squeezes the back hemisphere into a thin ring: check up to 120° from −Z
-    let e = worst_error(
-        "sph",
-        &format!("path = \"{}\"\nlayout = \"sphere\"", p.display()),
-        |d| d.z < 0.5,
-    );
+    let e = worst_error("sph", &format!("path = \"{}\"\nlayout = \"sphere\"", p.display()), |d| d.z < 0.5);
     assert!(e < 0.02, "sphere map: worst relative error {e}");
 }
 
 #[test]
 fn crosses_convert_exactly() {
     let f = 64;
-    let v = Image::from_fn(3 * f, 4 * f, |i, j| {
-        or_black(layout::vcross_dir(
-            Vec2::new(i as f32 + 0.5, j as f32 + 0.5),
-            f,
-        ))
-    });
+    let v =
+        Image::from_fn(3 * f, 4 * f, |i, j| or_black(layout::vcross_dir(Vec2::new(i as f32 + 0.5, j as f32 + 0.5), f)));
     let p = save("vcross", &v);
-    let e = worst_error(
-        "vcross",
-        &format!("path = \"{}\"\nlayout = \"vcross\"", p.display()),
-        |_| true,
-    );
+    let e = worst_error("vcross", &format!("path = \"{}\"\nlayout = \"vcross\"", p.display()), |_| true);
     assert!(e < 0.02, "vertical cross: worst relative error {e}");
-    let h = Image::from_fn(4 * f, 3 * f, |i, j| {
-        or_black(layout::hcross_dir(
-            Vec2::new(i as f32 + 0.5, j as f32 + 0.5),
-            f,
-        ))
-    });
+    let h =
+        Image::from_fn(4 * f, 3 * f, |i, j| or_black(layout::hcross_dir(Vec2::new(i as f32 + 0.5, j as f32 + 0.5), f)));
     let p = save("hcross", &h);
-    let e = worst_error(
-        "hcross",
-        &format!("path = \"{}\"\nlayout = \"hcross\"", p.display()),
-        |_| true,
-    );
+    let e = worst_error("hcross", &format!("path = \"{}\"\nlayout = \"hcross\"", p.display()), |_| true);
     assert!(e < 0.02, "horizontal cross: worst relative error {e}");
 }
 
 #[test]
 fn openexr_strip_converts_exactly() {
     let f = 64;
-    let img = Image::from_fn(f, 6 * f, |i, j| {
-        paint(layout::strip_dir(Vec2::new(i as f32, j as f32), f).normalize())
-    });
+    let img = Image::from_fn(f, 6 * f, |i, j| paint(layout::strip_dir(Vec2::new(i as f32, j as f32), f).normalize()));
     let p = save("strip", &img);
-    let e = worst_error(
-        "strip",
-        &format!("path = \"{}\"\nlayout = \"strip\"", p.display()),
-        |_| true,
-    );
+    let e = worst_error("strip", &format!("path = \"{}\"\nlayout = \"strip\"", p.display()), |_| true);
     assert!(e < 0.02, "strip: worst relative error {e}");
 }
 
@@ -168,18 +120,12 @@ fn six_face_files_convert_exactly() {
     let dir = temp_dir("faces");
     let mut names = Vec::new();
     for (face, tag) in ["px", "nx", "py", "ny", "pz", "nz"].iter().enumerate() {
-        let img = Image::from_fn(f, f, |i, j| {
-            paint(layout::cube_dir(face as u32, centre(i, j, f, f)).normalize())
-        });
+        let img = Image::from_fn(f, f, |i, j| paint(layout::cube_dir(face as u32, centre(i, j, f, f)).normalize()));
         let p = dir.join(format!("{tag}.exr"));
         ibl::probe::write_exr_rgb_f32(&p, f, f, &img.data).unwrap();
         names.push(format!("\"{}\"", p.display()));
     }
-    let e = worst_error(
-        "faces",
-        &format!("faces = [{}]\nlayout = \"faces\"", names.join(", ")),
-        |_| true,
-    );
+    let e = worst_error("faces", &format!("faces = [{}]\nlayout = \"faces\"", names.join(", ")), |_| true);
     assert!(e < 0.02, "six faces: worst relative error {e}");
 }
 
@@ -189,17 +135,9 @@ fn cube_log_lum(probe_toml: &str, name: &str) -> Vec<f32> {
         "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 35.0\nwidth = 8\nheight = 8\n[probe]\n{probe_toml}\ncube_size = 128\n"
     ));
     let gpu = gpu();
-    let session =
-        ibl::session::Session::load(&gpu, &scene, None).unwrap_or_else(|e| panic!("{e:#}"));
-    let texels = session
-        .renderer
-        .environment
-        .read_cube_level(&gpu, 2)
-        .unwrap();
-    texels
-        .iter()
-        .map(|p| (luminance(rgb(*p)) + 1e-4).ln())
-        .collect()
+    let session = ibl::session::Session::load(&gpu, &scene, None).unwrap_or_else(|e| panic!("{e:#}"));
+    let texels = session.renderer.environment.read_cube_level(&gpu, 2).unwrap();
+    texels.iter().map(|p| (luminance(rgb(*p)) + 1e-4).ln()).collect()
 }
 
 fn correlation(a: &[f32], b: &[f32]) -> f32 {
@@ -213,31 +151,14 @@ fn correlation(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn stage_cube_strip_agrees_with_stage_latlong() {
-    let a = cube_log_lum(
-        &format!(
-            "path = \"{}\"",
-            shared("probes/cube_faces/StageEnvCube.exr").display()
-        ),
-        "stage-cube",
-    );
-    let b = cube_log_lum(
-        &format!(
-            "path = \"{}\"",
-            shared("probes/latlong/StageEnvLatLong.exr").display()
-        ),
-        "stage-ll",
-    );
+    let a =
+        cube_log_lum(&format!("path = \"{}\"", shared("probes/cube_faces/StageEnvCube.exr").display()), "stage-cube");
+    let b = cube_log_lum(&format!("path = \"{}\"", shared("probes/latlong/StageEnvLatLong.exr").display()), "stage-ll");
     let r = correlation(&a, &b);
-    assert!(
-        r > 0.95,
-        "StageEnvCube vs StageEnvLatLong: log-luminance correlation {r}"
-    );
+    assert!(r > 0.95, "StageEnvCube vs StageEnvLatLong: log-luminance correlation {r}");
     // control: the same comparison against a rotated lat-long must be clearly worse
     let c = cube_log_lum(
-        &format!(
-            "path = \"{}\"\nrotation_y_deg = 90.0",
-            shared("probes/latlong/StageEnvLatLong.exr").display()
-        ),
+        &format!("path = \"{}\"\nrotation_y_deg = 90.0", shared("probes/latlong/StageEnvLatLong.exr").display()),
         "stage-ll-rot",
     );
     assert!(correlation(&a, &c) < r - 0.2, "control should disagree");
@@ -246,22 +167,10 @@ fn stage_cube_strip_agrees_with_stage_latlong() {
 #[test]
 fn rnl_angular_agrees_with_rnl_cross() {
     let a = cube_log_lum(
-        &format!(
-            "path = \"{}\"\nlayout = \"angular\"",
-            shared("probes/angular/rnl_probe.hdr").display()
-        ),
+        &format!("path = \"{}\"\nlayout = \"angular\"", shared("probes/angular/rnl_probe.hdr").display()),
         "rnl-ang",
     );
-    let b = cube_log_lum(
-        &format!(
-            "path = \"{}\"",
-            shared("probes/cross/rnl_cross.hdr").display()
-        ),
-        "rnl-cross",
-    );
+    let b = cube_log_lum(&format!("path = \"{}\"", shared("probes/cross/rnl_cross.hdr").display()), "rnl-cross");
     let r = correlation(&a, &b);
-    assert!(
-        r > 0.95,
-        "rnl_probe vs rnl_cross: log-luminance correlation {r}"
-    );
+    assert!(r > 0.95, "rnl_probe vs rnl_cross: log-luminance correlation {r}");
 }

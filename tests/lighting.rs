@@ -52,11 +52,7 @@ color = [0.3, 0.3, 0.5]
 /// finely tessellated, so the interpolated normal is within ~1e-3 rad of the true one).
 fn check_per_pixel(lighting: &str) {
     let gpu = gpu();
-    let (session, frame) = render_toml(
-        &gpu,
-        &format!("lighting-{lighting}"),
-        &scene(lighting, "phong", 256, 128),
-    );
+    let (session, frame) = render_toml(&gpu, &format!("lighting-{lighting}"), &scene(lighting, "phong", 256, 128));
     let s = &session.scene;
     let m = &s.materials[0];
     let mut checked = 0;
@@ -93,10 +89,7 @@ fn blinn_phong_pixels_match_eq_5_5() {
 }
 
 /// For every pixel centre, the mesh triangle it sees and the barycentrics there (CPU ray cast).
-fn triangle_at_pixels(
-    session: &ibl::session::Session,
-    mesh: &ibl::scene::Mesh,
-) -> Vec<(u32, u32, usize, [f32; 3])> {
+fn triangle_at_pixels(session: &ibl::session::Session, mesh: &ibl::scene::Mesh) -> Vec<(u32, u32, usize, [f32; 3])> {
     let cam = &session.scene.camera;
     let mut out = Vec::new();
     for y in 0..cam.height {
@@ -138,18 +131,11 @@ fn flat_shading_is_constant_per_triangle_and_lit_at_the_centroid() {
         per_tri.entry(k).or_default().push(rgb(frame.pixel(x, y)));
     }
     let big: Vec<_> = per_tri.iter().filter(|(_, v)| v.len() >= 5).collect();
-    assert!(
-        big.len() > 20,
-        "only {} triangles cover enough pixels",
-        big.len()
-    );
+    assert!(big.len() > 20, "only {} triangles cover enough pixels", big.len());
     for (&k, colors) in big {
         let first = colors[0];
         for c in colors {
-            assert!(
-                (*c - first).abs().max_element() < 1e-5,
-                "triangle {k}: {c} != {first}"
-            );
+            assert!((*c - first).abs().max_element() < 1e-5, "triangle {k}: {c} != {first}");
         }
         let tri = &mesh.indices[3 * k..3 * k + 3];
         let v = [0, 1, 2].map(|i| mesh.positions[tri[i] as usize]);
@@ -176,14 +162,7 @@ fn gouraud_interpolates_vertex_colours() {
     let mut varies = false;
     for (x, y, k, b) in hits {
         let tri = &mesh.indices[3 * k..3 * k + 3];
-        let vc = [0, 1, 2].map(|i| {
-            shade_direct(
-                s,
-                m,
-                mesh.positions[tri[i] as usize],
-                mesh.normals[tri[i] as usize],
-            )
-        });
+        let vc = [0, 1, 2].map(|i| shade_direct(s, m, mesh.positions[tri[i] as usize], mesh.normals[tri[i] as usize]));
         let expected = vc[0] * b[0] + vc[1] * b[1] + vc[2] * b[2];
         varies |= (vc[0] - vc[1]).abs().max_element() > 0.01;
         let got = rgb(frame.pixel(x, y));

@@ -35,6 +35,7 @@ radius = 1.0
 segments = 256
 rings = 128
 material = "mirror"
+capture = false  # the static probe's environment mapping (captures are tested in dynamic.rs)
 "#,
             probe.display(),
             layout.name()
@@ -67,10 +68,7 @@ material = "mirror"
     rel.sort_by(|a, b| a.total_cmp(b));
     let median = rel[rel.len() / 2];
     let p90 = rel[rel.len() * 9 / 10];
-    eprintln!(
-        "{name}: {} pixels, median rel. error {median:.4}, p90 {p90:.4}",
-        rel.len()
-    );
+    eprintln!("{name}: {} pixels, median rel. error {median:.4}, p90 {p90:.4}", rel.len());
     // The GPU resamples the probe into a cube and filters with mips (hardware LOD), the CPU
     // looks up the source directly: they agree closely but not bit for bit.
     assert!(median < 0.03, "{name}: median relative error {median}");
@@ -79,33 +77,15 @@ material = "mirror"
 
 #[test]
 fn mirror_sphere_matches_cpu_lookup_latlong() {
-    check(
-        "mirror-ll",
-        &shared("probes/latlong/pisa.hdr"),
-        Layout::LatLong,
-        0.0,
-        1.0,
-    );
+    check("mirror-ll", &shared("probes/latlong/pisa.hdr"), Layout::LatLong, 0.0, 1.0);
 }
 
 #[test]
 fn mirror_sphere_matches_cpu_lookup_latlong_rotated_and_scaled() {
-    check(
-        "mirror-ll-rot",
-        &shared("probes/latlong/pisa.hdr"),
-        Layout::LatLong,
-        40.0,
-        2.5,
-    );
+    check("mirror-ll-rot", &shared("probes/latlong/pisa.hdr"), Layout::LatLong, 40.0, 2.5);
 }
 
 #[test]
 fn mirror_sphere_matches_cpu_lookup_angular() {
-    check(
-        "mirror-ang",
-        &shared("probes/angular/rnl_probe.hdr"),
-        Layout::Angular,
-        0.0,
-        1.0,
-    );
+    check("mirror-ang", &shared("probes/angular/rnl_probe.hdr"), Layout::Angular, 0.0, 1.0);
 }

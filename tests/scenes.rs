@@ -40,10 +40,7 @@ color = [1.0, 1.0, 1.0]
     let (session, frame) = render_toml(&gpu, "gltf-box", &toml);
     let l = -Vec3::new(-0.3, -0.8, -0.5).normalize();
     // the three visible faces of the unit box: +X, +Y, +Z, each lit by max(0, n·l)
-    let expected: Vec<f32> = [Vec3::X, Vec3::Y, Vec3::Z]
-        .iter()
-        .map(|n| n.dot(l).max(0.0))
-        .collect();
+    let expected: Vec<f32> = [Vec3::X, Vec3::Y, Vec3::Z].iter().map(|n| n.dot(l).max(0.0)).collect();
     let mut seen = [0usize; 3];
     let mut lit = 0;
     for p in &frame.rgba {
@@ -66,10 +63,7 @@ color = [1.0, 1.0, 1.0]
             session.scene.camera.position
         );
     }
-    assert!(
-        seen.iter().sum::<usize>() as f32 > 0.97 * lit as f32,
-        "pixels off the three face values"
-    );
+    assert!(seen.iter().sum::<usize>() as f32 > 0.97 * lit as f32, "pixels off the three face values");
 }
 
 #[test]
@@ -100,10 +94,7 @@ fn nan_and_inf_probe_texels_are_replaced_and_reported() {
         probe.display()
     );
     let (session, frame) = render_toml(&gpu, "nan-scene", &toml);
-    assert!(
-        frame.rgba.iter().all(|p| p.iter().all(|c| c.is_finite())),
-        "NaN/Inf reached the frame"
-    );
+    assert!(frame.rgba.iter().all(|p| p.iter().all(|c| c.is_finite())), "NaN/Inf reached the frame");
     assert_eq!(session.probe.replaced_nan, 1);
     assert_eq!(session.probe.replaced_pos_inf, 1);
     assert_eq!(session.probe.replaced_negative, 1);

@@ -25,10 +25,7 @@ fn sh9(d: Vec3) -> [f64; 9] {
 /// Write a lat-long probe of radiance f(d) as a float EXR and return the GPU's SH of it.
 fn gpu_sh_of(name: &str, w: u32, f: impl Fn(Vec3) -> [f32; 3]) -> [[f32; 3]; 9] {
     let img = Image::from_fn(w, w / 2, |i, j| {
-        f(layout::latlong_dir(Vec2::new(
-            (i as f32 + 0.5) / w as f32,
-            (j as f32 + 0.5) / (w / 2) as f32,
-        )))
+        f(layout::latlong_dir(Vec2::new((i as f32 + 0.5) / w as f32, (j as f32 + 0.5) / (w / 2) as f32)))
     });
     let dir = temp_dir(name);
     let probe = dir.join("probe.exr");
@@ -47,18 +44,9 @@ fn constant_radiance_projects_to_l00_only() {
     let sh = gpu_sh_of("sh-const", 256, |_| [1.0, 2.0, 0.5]);
     let l00 = 0.282095 * 4.0 * PI; // ∫ Y00 dω
     for (c, scale) in [1.0, 2.0, 0.5].iter().enumerate() {
-        assert!(
-            (sh[0][c] as f64 - l00 * scale).abs() < 1e-3,
-            "L00[{c}] = {} vs {}",
-            sh[0][c],
-            l00 * scale
-        );
+        assert!((sh[0][c] as f64 - l00 * scale).abs() < 1e-3, "L00[{c}] = {} vs {}", sh[0][c], l00 * scale);
         for k in 1..9 {
-            assert!(
-                sh[k][c].abs() < 1e-3,
-                "L[{k}][{c}] = {} should vanish",
-                sh[k][c]
-            );
+            assert!(sh[k][c].abs() < 1e-3, "L[{k}][{c}] = {} should vanish", sh[k][c]);
         }
     }
 }
@@ -66,9 +54,7 @@ fn constant_radiance_projects_to_l00_only() {
 #[test]
 fn linear_lobe_projects_to_l00_and_l1() {
     // f(d) = 1 + 0.5 x (red), 1 + 0.5 y (green), 1 + 0.5 z (blue): non-negative, band-limited to l = 1.
-    let sh = gpu_sh_of("sh-linear", 256, |d| {
-        [1.0 + 0.5 * d.x, 1.0 + 0.5 * d.y, 1.0 + 0.5 * d.z]
-    });
+    let sh = gpu_sh_of("sh-linear", 256, |d| [1.0 + 0.5 * d.x, 1.0 + 0.5 * d.y, 1.0 + 0.5 * d.z]);
     let l00 = 0.282095 * 4.0 * PI;
     let l1 = 0.5 * 0.488603 * 4.0 * PI / 3.0; // ∫ 0.5 x · 0.488603 x dω
                                               // expected[k][channel]: red carries x → L11 (k = 3), green y → L1-1 (k = 1), blue z → L10 (k = 2)
@@ -108,10 +94,7 @@ fn real_probe_sh_and_irradiance_match_cpu_brute_force() {
         let (t0, t1) = (PI * j as f64 / h as f64, PI * (j + 1) as f64 / h as f64);
         let omega = 2.0 * PI / w as f64 * (t0.cos() - t1.cos());
         for i in 0..w {
-            let d = layout::latlong_dir(Vec2::new(
-                (i as f32 + 0.5) / w as f32,
-                (j as f32 + 0.5) / h as f32,
-            ));
+            let d = layout::latlong_dir(Vec2::new((i as f32 + 0.5) / w as f32, (j as f32 + 0.5) / h as f32));
             texels.push((d, img.texel(i, j), omega));
         }
     }
@@ -127,30 +110,14 @@ fn real_probe_sh_and_irradiance_match_cpu_brute_force() {
     for k in 0..9 {
         for c in 0..3 {
             let err = (sh[k][c] as f64 - cpu[k][c]).abs() / cpu[0][c];
-            assert!(
-                err < 0.01,
-                "L[{k}][{c}]: GPU {} vs CPU {} ({:.2}% of L00)",
-                sh[k][c],
-                cpu[k][c],
-                err * 100.0
-            );
+            assert!(err < 0.01, "L[{k}][{c}]: GPU {} vs CPU {} ({:.2}% of L00)", sh[k][c], cpu[k][c], err * 100.0);
         }
     }
 
     // SH irradiance vs the brute-force cosine integral E(n) = Σ L max(0, n·ω) dω, over 200
     // well-spread normals. Order-2 SH is an approximation (R&H 2001 quote a few % on average):
     // the metric is |E_sh − E| normalised by the mean E over the normals, mean and max.
-    let a = [
-        PI,
-        2.0 * PI / 3.0,
-        2.0 * PI / 3.0,
-        2.0 * PI / 3.0,
-        PI / 4.0,
-        PI / 4.0,
-        PI / 4.0,
-        PI / 4.0,
-        PI / 4.0,
-    ];
+    let a = [PI, 2.0 * PI / 3.0, 2.0 * PI / 3.0, 2.0 * PI / 3.0, PI / 4.0, PI / 4.0, PI / 4.0, PI / 4.0, PI / 4.0];
     let normals: Vec<Vec3> = (0..200)
         .map(|i| {
             // Fibonacci sphere
@@ -167,10 +134,7 @@ fn real_probe_sh_and_irradiance_match_cpu_brute_force() {
                 let y = sh9(*n);
                 let e_sh: f64 = (0..9).map(|k| a[k] * sh[k][c] as f64 * y[k]).sum();
                 let e_cpu_sh: f64 = (0..9).map(|k| a[k] * cpu[k][c] * y[k]).sum();
-                let e_bf: f64 = texels
-                    .iter()
-                    .map(|(d, l, o)| l[c] as f64 * (n.dot(*d) as f64).max(0.0) * o)
-                    .sum();
+                let e_bf: f64 = texels.iter().map(|(d, l, o)| l[c] as f64 * (n.dot(*d) as f64).max(0.0) * o).sum();
                 // the GPU's SH irradiance equals the CPU's SH irradiance (same truncation)
                 assert!(
                     (e_sh - e_cpu_sh).abs() < 0.005 * e_bf.max(1e-3),
@@ -188,15 +152,7 @@ fn real_probe_sh_and_irradiance_match_cpu_brute_force() {
             mean_err * 100.0,
             max_err * 100.0
         );
-        assert!(
-            mean_err < 0.03,
-            "channel {c}: mean error {:.2}% of mean irradiance",
-            mean_err * 100.0
-        );
-        assert!(
-            max_err < 0.08,
-            "channel {c}: max error {:.2}% of mean irradiance",
-            max_err * 100.0
-        );
+        assert!(mean_err < 0.03, "channel {c}: mean error {:.2}% of mean irradiance", mean_err * 100.0);
+        assert!(max_err < 0.08, "channel {c}: max error {:.2}% of mean irradiance", max_err * 100.0);
     }
 }

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -207,8 +208,10 @@ def build_parser():
     s.add_argument("--method", choices=("bruteforce", "mitsuba"), default="bruteforce")
     s.add_argument("--aa", type=int, default=1,
                    help="bruteforce: aa x aa stratified samples per pixel (default 1: centre)")
-    s.add_argument("--irradiance", default="exact",
-                   help="bruteforce: 'exact' (E per pixel normal) or 'cube:N'")
+    s.add_argument("--irradiance", default="auto",
+                   help="bruteforce: 'exact' (brute-force E for every distinct pixel normal), "
+                        "'cube:N' (bilinear in an N² brute-force irradiance cube) or 'auto' "
+                        "(exact up to 40000 distinct normals, else cube:64; default)")
     s.add_argument("--spp", type=int, default=64, help="mitsuba: samples per pixel")
     s.add_argument("--max-depth", type=int, default=8,
                    help="mitsuba: path depth (default 8; 2 = direct lighting only, closest to "
@@ -256,6 +259,15 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"pytools {a.cmd}: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # an unexpected failure: still one line, unless debugging
+        if os.environ.get("PYTOOLS_DEBUG"):
+            raise
+        where = getattr(exc, "filename", None)
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        print(f"pytools {a.cmd}: error: {where + ': ' if where else ''}"
+              f"{type(exc).__name__}: {msg} (PYTOOLS_DEBUG=1 shows the traceback)",
+              file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

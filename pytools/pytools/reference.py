@@ -27,7 +27,7 @@ from .io import ToolError
 from .layouts import normalize, rot_y
 from .prefilter import irradiance_bruteforce, irradiance_cube
 from .probe import Probe
-from .scene import Mesh, Scene, load_glb, load_scene, plane_axes, write_ply
+from .scene import Mesh, Scene, load_scene, plane_axes, write_ply
 
 # --------------------------------------------------------------------------------------------
 # ray casting
@@ -157,14 +157,12 @@ def cast(scene: Scene, o, d, meshes):
 
 
 def load_meshes(scene: Scene, limit=None):
-    meshes = {}
-    for k, ob in enumerate(scene.objects):
-        if ob.shape == "gltf":
-            m = load_glb(ob.path, ob.matrix)
-            if limit is not None and len(m.faces) > limit:
-                raise ToolError(f"{ob.path}: {len(m.faces)} triangles is too many for the "
-                                f"brute-force reference (limit {limit}); use --method mitsuba")
-            meshes[k] = m
+    meshes = {k: ob.mesh for k, ob in enumerate(scene.objects) if ob.shape == "gltf"}
+    n = sum(len(m.faces) for m in meshes.values())
+    if limit is not None and n > limit:
+        paths = sorted({str(ob.path) for ob in scene.objects if ob.shape == "gltf"})
+        raise ToolError(f"{', '.join(paths)}: {n} triangles is too many for the brute-force "
+                        f"reference (limit {limit}); use --method mitsuba")
     return meshes
 
 
@@ -177,32 +175,44 @@ def _reflect(i, n):
 
 
 def shade_lights(scene: Scene, mat, p, n, v):
-    """Classic Phong light terms (no distance falloff, no shadows): diffuse ⊗ c max(0, n·l) +
-    specular ⊗ c max(0, r·v)^s (lighting = "blinn": max(0, n·h)^s), r = reflect(−l, n)."""
+    """The renderer's Phong light terms (shaders/common.wgsl phong_direct; no shadows):
+    diffuse ⊗ c max(0, n·l) + specular ⊗ c max(0, r·v)^s with r = reflect(−l, n)
+    (lighting "blinn-phong": max(0, n·h)^s; "lambert": no specular), only where n·l > 0;
+    point lights divided by c + l·d + q·d² (attenuation, default [1, 0, 0])."""
     out = np.zeros_like(p)
     for li in scene.lights:
-        if li.kind == "ambient":
-            continue
         if li.kind == "point":
-            l = normalize(li.position - p)
+            to = li.position - p
+            dist = np.linalg.norm(to, axis=1)
+            l = to / np.maximum(dist, 1e-6)[:, None]
+            k = li.attenuation
+            att = 1.0 / np.maximum(k[0] + k[1] * dist + k[2] * dist * dist, 1e-6)
         else:
             l = np.broadcast_to(-li.direction, p.shape)
+            att = np.ones(len(p))
         ndl = np.einsum("ij,ij->i", n, l)
         lit = ndl > 0
-        if mat.lighting == "blinn":
+        rad = li.color[None, :] * att[:, None]
+        c = mat.diffuse * rad * ndl[:, None]
+        if mat.lighting == "blinn-phong":
             h = normalize(l + v)
-            spec = np.maximum(np.einsum("ij,ij->i", n, h), 0) ** mat.shininess
-        else:
+            c = c + mat.specular * rad * (np.maximum(np.einsum("ij,ij->i", n, h), 0)
+                                          ** mat.shininess)[:, None]
+        elif mat.lighting == "phong":
             r = _reflect(-l, n)
-            spec = np.maximum(np.einsum("ij,ij->i", r, v), 0) ** mat.shininess
-        out += np.where(lit[:, None], mat.diffuse * li.color * ndl[:, None]
-                        + mat.specular * li.color * spec[:, None], 0.0)
+            c = c + mat.specular * rad * (np.maximum(np.einsum("ij,ij->i", r, v), 0)
+                                          ** mat.shininess)[:, None]
+        out += np.where(lit[:, None], c, 0.0)
     return out
 
 
-def render_bruteforce(scene: Scene, aa: int = 1, irradiance: str = "exact", log=None):
-    """-> (image (H, W, 3), mask (H, W)). irradiance: 'exact' (brute-force E for every pixel
-    normal) or 'cube:N' (bilinear lookup in an N² brute-force irradiance cube)."""
+AUTO_EXACT_NORMALS = 40_000
+
+
+def render_bruteforce(scene: Scene, aa: int = 1, irradiance: str = "auto", log=None):
+    """-> (image (H, W, 3), mask (H, W)). irradiance: 'exact' (brute-force E for every distinct
+    pixel normal), 'cube:N' (seamless bilinear lookup in an N² brute-force irradiance cube) or
+    'auto' (exact up to AUTO_EXACT_NORMALS distinct normals, else cube:64)."""
     cam = scene.camera
     probe = scene.probe.load()
     meshes = load_meshes(scene, MAX_BRUTE_TRIANGLES)
@@ -212,25 +222,39 @@ def render_bruteforce(scene: Scene, aa: int = 1, irradiance: str = "exact", log=
     t, oid, n, p = cast(scene, o, d, meshes)
     col = np.zeros((len(d), 3))
     bg = oid < 0
-    if np.any(bg):
+    if np.any(bg) and scene.background:
         col[bg] = probe.lookup(d[bg])
     hit = ~bg
     if np.any(hit):
         E = np.zeros((len(d), 3))
         nn = n[hit]
-        if irradiance == "exact":
-            q = np.round(nn, 9)
-            uq, inv = np.unique(q, axis=0, return_inverse=True)
+        uq, inv = np.unique(np.round(nn, 9), axis=0, return_inverse=True)
+        if not scene.diffuse_ibl:
+            irradiance = "none"
+        if irradiance == "none":
+            pass
+        elif irradiance == "auto":
+            irradiance = "exact" if len(uq) <= AUTO_EXACT_NORMALS else "cube:64"
+        if irradiance == "none":
+            pass
+        elif irradiance == "exact":
             if log:
                 log(f"brute force: E(n) for {len(uq)} distinct normals")
             E[hit] = irradiance_bruteforce(probe, normalize(uq))[inv.reshape(-1)]
         elif irradiance.startswith("cube:"):
-            size = int(irradiance.split(":", 1)[1])
+            try:
+                size = int(irradiance.split(":", 1)[1])
+            except ValueError:
+                raise ToolError(f"bad --irradiance {irradiance!r} (exact, auto or cube:N)") \
+                    from None
+            if log:
+                log(f"brute force: E(n) from a {size}² brute-force irradiance cube "
+                    f"({len(uq)} distinct normals)")
             cube = irradiance_cube(probe, size)
             from .layouts import GpuCube, sample_image
             E[hit] = sample_image(cube, GpuCube(size), nn)
         else:
-            raise ToolError(f"unknown --irradiance {irradiance!r} (exact or cube:N)")
+            raise ToolError(f"unknown --irradiance {irradiance!r} (exact, auto or cube:N)")
         amb = scene.ambient_color()
         for k, ob in enumerate(scene.objects):
             sel = oid == k
@@ -352,26 +376,37 @@ def _rgb(v):
 
 def material_components(mat) -> dict:
     """The renderer's material as pure lobes and their weights:
-    (1 − r)·diffuse (Lambertian, albedo = diffuse), (1 − r)·glossy (Phong-like: a Beckmann
-    'roughconductor', no Fresnel, reflectance = specular, α = sqrt(2/(s+2))), r·mirror."""
+    (1 − r)·diffuse (Lambertian, albedo = diffuse), (1 − r)·glossy (Phong-like, see
+    phong_like; not for lighting = "lambert"), r·mirror (perfect 'conductor', no Fresnel)."""
     r = float(np.clip(mat.reflectivity, 0.0, 1.0))
     out = {}
     if r < 1 and np.max(mat.diffuse) > 0:
         out["diffuse"] = 1 - r
-    if r < 1 and np.max(mat.specular) > 0:
+    if r < 1 and np.max(mat.specular) > 0 and mat.lighting != "lambert":
         out["glossy"] = 1 - r
     if r > 0:
         out["mirror"] = r
     return out
 
 
-def _bsdf_component(mat, comp: str, two_sided: bool):
+def phong_like(mat):
+    """Beckmann α and reflectance scale of the 'Phong-like' lobe. Blinn-Phong (n·h)^s ≈ Beckmann
+    with α² = 2/(s+2); Phong (r·v)^s ≈ (n·h)^(4s) (the angle between r and v is about twice the
+    one between n and h). The scale matches the renderer's highlight peak specular ⊗ c: a
+    no-Fresnel Beckmann lobe lit by irradiance π c peaks at c/(4 α² cos θ_o) = c (s'+2)/8 at
+    normal view, so the reflectance is specular · 8/(s'+2)."""
+    s_eff = mat.shininess * (4.0 if mat.lighting == "phong" else 1.0)
+    return math.sqrt(2.0 / (s_eff + 2.0)), 8.0 / (s_eff + 2.0)
+
+
+def _bsdf_component(mat, comp: str, two_sided: bool, glossy_gain: float = 1.0):
     if comp == "diffuse":
         b = {"type": "diffuse", "reflectance": _rgb(mat.diffuse)}
     elif comp == "glossy":
+        a, scale = phong_like(mat)
         b = {"type": "roughconductor", "material": "none", "distribution": "beckmann",
-             "alpha": math.sqrt(2.0 / (mat.shininess + 2.0)),
-             "specular_reflectance": _rgb(mat.specular)}
+             "alpha": a, "specular_reflectance": _rgb(np.asarray(mat.specular) * scale
+                                                      / glossy_gain)}
     elif comp == "mirror":
         b = {"type": "conductor", "material": "none"}
     else:  # black
@@ -379,7 +414,18 @@ def _bsdf_component(mat, comp: str, two_sided: bool):
     return {"type": "twosided", "bsdf": b} if two_sided else b
 
 
-def _bsdf(mat, two_sided: bool, comp: str | None = None):
+def glossy_gain(scene: Scene) -> float:
+    """Mitsuba accepts reflectances <= 1 only: the glossy pass divides every glossy reflectance
+    by this gain (>= 1) and the composite multiplies the pass by it (the glossy pass is direct
+    light only, max_depth 2, so this is exact)."""
+    g = 1.0
+    for ob in scene.objects:
+        if "glossy" in material_components(ob.material):
+            g = max(g, float(np.max(ob.material.specular)) * phong_like(ob.material)[1])
+    return g
+
+
+def _bsdf(mat, two_sided: bool, comp: str | None = None, gain: float = 1.0):
     """Mitsuba BSDF of a material. Mitsuba's 'blendbsdf' is biased under MIS when its two
     lobes have different pdfs (its sample() reports the chosen lobe's pdf, its pdf() the
     mixture's), so mixed materials are never blended: with comp=None the material's single
@@ -390,16 +436,17 @@ def _bsdf(mat, two_sided: bool, comp: str | None = None):
         comp = next(iter(comps), "black")   # _needs_lobes: a single lobe of weight 1
     elif comp not in comps:
         comp = "black"
-    return _bsdf_component(mat, comp, two_sided)
+    return _bsdf_component(mat, comp, two_sided, gain)
 
 
 def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
-                       probe: Probe | None = None, comp: str | None = None):
+                       probe: Probe | None = None, comp: str | None = None, gain: float = 1.0):
     import mitsuba as mi
     cam = scene.camera
     T = mi.ScalarTransform4f
     d = {"type": "scene",
-         "integrator": {"type": "path", "max_depth": int(max_depth), "hide_emitters": False},
+         "integrator": {"type": "path", "max_depth": int(max_depth),
+                        "hide_emitters": not scene.background},
          "sensor": {"type": "perspective", "fov_axis": "y", "fov": float(cam.fov_y_deg),
                     "near_clip": 1e-3, "far_clip": 1e5,
                     "to_world": T().look_at(origin=[float(x) for x in cam.position],
@@ -421,7 +468,7 @@ def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
     for k, ob in enumerate(scene.objects):
         if ob.shape == "sphere":
             d[f"obj{k}"] = {"type": "sphere", "center": [float(x) for x in ob.center],
-                            "radius": float(ob.radius), "bsdf": _bsdf(ob.material, False, comp)}
+                            "radius": float(ob.radius), "bsdf": _bsdf(ob.material, False, comp, gain)}
             centres.append(ob.center)
         elif ob.shape == "plane":
             t1, t2 = plane_axes(ob.normal)
@@ -431,14 +478,14 @@ def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
             M[:3, 2] = ob.normal
             M[:3, 3] = ob.center
             d[f"obj{k}"] = {"type": "rectangle", "to_world": T(M.tolist()),
-                            "bsdf": _bsdf(ob.material, True, comp)}
+                            "bsdf": _bsdf(ob.material, True, comp, gain)}
             centres.append(ob.center)
         else:
-            mesh = load_glb(ob.path, ob.matrix)
+            mesh = ob.mesh
             ply = tmpdir / f"obj{k}.ply"
             write_ply(ply, mesh)
             d[f"obj{k}"] = {"type": "ply", "filename": str(ply), "face_normals": False,
-                            "bsdf": _bsdf(ob.material, True, comp)}
+                            "bsdf": _bsdf(ob.material, True, comp, gain)}
             centres.append(mesh.positions.mean(axis=0))
     for k, li in enumerate(scene.lights):
         if li.kind == "directional":
@@ -446,10 +493,13 @@ def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
                               "direction": [float(x) for x in li.direction],
                               "irradiance": _rgb(math.pi * li.color)}
         elif li.kind == "point":
-            # the renderer's Phong light has no falloff; match it at the nearest object centre
+            # the renderer's point light falls off as 1/(c + l d + q d²) (default: not at all),
+            # Mitsuba's as 1/d²: match them at the distance of the nearest object centre
             dist = min((np.linalg.norm(li.position - c) for c in centres), default=1.0)
+            k_ = li.attenuation
+            fall = max(k_[0] + k_[1] * dist + k_[2] * dist * dist, 1e-6)
             d[f"light{k}"] = {"type": "point", "position": [float(x) for x in li.position],
-                              "intensity": _rgb(math.pi * li.color * dist * dist)}
+                              "intensity": _rgb(math.pi * li.color * dist * dist / fall)}
     return d
 
 
@@ -465,22 +515,30 @@ def _progress(done, total, t0, width=30, stream=sys.stderr):
 
 
 def _needs_lobes(scene: Scene) -> list:
-    """[] when every material is one pure lobe of weight 1 (one render), else the lobes to
-    render separately."""
+    """[] when every material is one pure diffuse or mirror lobe of weight 1 (one render),
+    else the lobes to render separately. The glossy (Phong-like) lobe is rendered without the
+    environment, lit by the scene's lights only, as the renderer applies specular to lights
+    only; the background then comes from a non-glossy lobe render, or from an extra 'black'
+    pass (every object black, the environment on)."""
     lobes = set()
     single = True
     for ob in scene.objects:
         c = material_components(ob.material)
         lobes |= set(c)
-        if len(c) > 1 or any(w != 1.0 for w in c.values()):
+        if len(c) > 1 or any(w != 1.0 for w in c.values()) or "glossy" in c:
             single = False
-    return [] if single else sorted(lobes)
+    if single:
+        return []
+    out = sorted(lobes - {"glossy"})
+    if not out:
+        out = ["black"]
+    return out + (["glossy"] if "glossy" in lobes else [])
 
 
 def _lobe_weights(scene: Scene, lobes, aa: int = 2):
     """Per-pixel composite weight of each lobe render: the mean over aa x aa sub-pixel rays of
-    the hit object's lobe weight; background rays count for the first lobe (the background is
-    the same in every lobe render)."""
+    the hit object's lobe weight; background rays count for the first lobe (never the glossy
+    one, which is rendered without the environment)."""
     meshes = load_meshes(scene)
     d = scene.camera.rays(aa).reshape(-1, 3)
     _, oid, _, _ = cast(scene, scene.camera.position, d, meshes)
@@ -524,8 +582,12 @@ def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 8, variant: str
     with tempfile.TemporaryDirectory(prefix="pytools_mi_") as td:
         for comp in runs:
             try:
-                sd = mitsuba_scene_dict(scene, spp, max_depth, Path(td), probe=probe,
-                                        comp=comp)
+                gain = glossy_gain(scene) if comp == "glossy" else 1.0
+                sd = mitsuba_scene_dict(scene, spp, 2 if comp == "glossy" else max_depth,
+                                        Path(td), probe=probe, comp=comp, gain=gain)
+                if comp == "glossy":   # lights only: the renderer's specular ignores the probe
+                    sd.pop("environment", None)
+                    sd["integrator"]["hide_emitters"] = True
                 msc = mi.load_dict(sd)
             except ToolError:
                 raise
@@ -541,6 +603,8 @@ def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 8, variant: str
                 if progress:
                     _progress(done, total, t0)
             acc /= spp
+            if comp == "glossy":
+                acc *= gain
             out += acc if comp is None else acc * weights[comp][..., None]
     return out.astype(np.float32), var
 
@@ -549,7 +613,7 @@ def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 8, variant: str
 # command
 # --------------------------------------------------------------------------------------------
 
-def run_reference(scene_path, out, method="bruteforce", aa=1, irradiance="exact", spp=64,
+def run_reference(scene_path, out, method="bruteforce", aa=1, irradiance="auto", spp=64,
                   max_depth=8, variant=None, passes=None, progress=True, log=print):
     scene = load_scene(scene_path)
     t = time.perf_counter()

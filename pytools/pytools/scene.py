@@ -83,6 +83,7 @@ class Light:
     color: np.ndarray
     position: np.ndarray | None = None
     direction: np.ndarray | None = None
+    attenuation: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
 
 
 @dataclass
@@ -92,10 +93,20 @@ class ProbeSpec:
     intensity: float
     rotation_y_deg: float
     color: np.ndarray | None
+    faces: list | None = None
 
     def load(self) -> Probe:
         if self.color is not None:
             return Probe.constant(self.color, intensity=self.intensity)
+        if self.faces is not None:
+            from . import io as pio
+            imgs = [pio.read_image(f) for f in self.faces]
+            n = imgs[0].shape[0]
+            for f, im in zip(self.faces, imgs):
+                if im.shape[:2] != (n, n):
+                    raise ToolError(f"{f}: face must be {n}x{n}, got {im.shape[1]}x{im.shape[0]}")
+            return Probe(np.concatenate(imgs, axis=0), "faces", path=self.faces[0],
+                         rotation_y_deg=self.rotation_y_deg, intensity=self.intensity)
         return load_probe(self.path, self.layout, rotation_y_deg=self.rotation_y_deg,
                           intensity=self.intensity)
 
@@ -108,13 +119,12 @@ class Scene:
     materials: dict
     objects: list
     lights: list = field(default_factory=list)
+    ambient: np.ndarray = field(default_factory=lambda: np.ones(3))   # [ambient] color: c_amb
+    diffuse_ibl: bool = True        # [render] diffuse = "sh" (True) | "none"
+    background: bool = True         # [render] background
 
     def ambient_color(self):
-        c = np.zeros(3)
-        for l in self.lights:
-            if l.kind == "ambient":
-                c += l.color
-        return c
+        return self.ambient
 
 
 def _vec(v, n, what, path, default=None):
@@ -131,6 +141,27 @@ def _vec(v, n, what, path, default=None):
     if a.size != n:
         raise ToolError(f"{path}: {what} must have {n} numbers, got {v!r}")
     return a
+
+
+def _lighting(v, path):
+    v = str(v).lower()
+    v = {"blinn": "blinn-phong", "blinn_phong": "blinn-phong"}.get(v, v)
+    if v not in ("lambert", "phong", "blinn-phong"):
+        raise ToolError(f"{path}: lighting must be lambert, phong or blinn-phong, got {v!r}")
+    return v
+
+
+def gltf_material(g: dict, name: str) -> "Material":
+    """docs/scene-format.md: a glTF metallic-roughness material in our terms."""
+    pbr = g.get("pbrMetallicRoughness", {}) if g else {}
+    b = np.asarray(pbr.get("baseColorFactor", [1, 1, 1, 1]), float)[:3]
+    m = float(pbr.get("metallicFactor", 1.0))
+    r = float(pbr.get("roughnessFactor", 1.0))
+    a = max(r * r, 1e-6)
+    return Material(name=name, ambient=np.zeros(3), diffuse=b * (1 - m),
+                    specular=0.04 * (1 - m) + b * m,
+                    shininess=float(np.clip(2 / (a * a) - 2, 1, 10000)),
+                    reflectivity=m * (1 - r), lighting="blinn-phong", shading="phong")
 
 
 def euler_xyz_deg(r) -> np.ndarray:
@@ -164,17 +195,32 @@ def load_scene(path) -> Scene:
                     width=int(cam.get("width", 256)), height=int(cam.get("height", 256)))
     if camera.width < 1 or camera.height < 1:
         raise ToolError(f"{path}: camera width/height must be positive")
-    pr = data.get("probe", {})
-    if not isinstance(pr, dict):
-        raise ToolError(f"{path}: [probe] must be a table")
-    color = pr.get("color")
-    ppath = pr.get("path")
-    if color is None and ppath is None:
-        raise ToolError(f"{path}: [probe] needs path = \"…\" or color = [r, g, b]")
-    probe = ProbeSpec(path=(base / ppath) if ppath is not None else None,
-                      layout=pr.get("layout"), intensity=float(pr.get("intensity", 1.0)),
-                      rotation_y_deg=float(pr.get("rotation_y_deg", 0.0)),
-                      color=_vec(color, 3, "probe.color", path) if color is not None else None)
+    pr = data.get("probe")
+    if pr is None:   # no probe: a black environment
+        probe = ProbeSpec(None, None, 1.0, 0.0, np.zeros(3))
+    else:
+        if not isinstance(pr, dict):
+            raise ToolError(f"{path}: [probe] must be a table")
+        color = pr.get("color")
+        ppath = pr.get("path")
+        faces = pr.get("faces")
+        if sum(x is not None for x in (color, ppath, faces)) != 1:
+            raise ToolError(f"{path}: [probe] needs exactly one of path, faces or color")
+        if faces is not None and (not isinstance(faces, list) or len(faces) != 6):
+            raise ToolError(f"{path}: probe.faces must list 6 files (+X, -X, +Y, -Y, +Z, -Z)")
+        probe = ProbeSpec(path=(base / ppath) if ppath is not None else None,
+                          layout=pr.get("layout"), intensity=float(pr.get("intensity", 1.0)),
+                          rotation_y_deg=float(pr.get("rotation_y_deg", 0.0)),
+                          color=_vec(color, 3, "probe.color", path) if color is not None
+                          else None,
+                          faces=[base / f for f in faces] if faces is not None else None)
+    amb = data.get("ambient", {})
+    ambient = _vec(amb.get("color") if isinstance(amb, dict) else None, 3, "ambient.color",
+                   path, [1, 1, 1])
+    rnd = data.get("render", {}) if isinstance(data.get("render", {}), dict) else {}
+    diffuse_mode = str(rnd.get("diffuse", "sh")).lower()
+    if diffuse_mode not in ("sh", "none"):
+        raise ToolError(f"{path}: render.diffuse must be 'sh' or 'none', got {diffuse_mode!r}")
     mats = {}
     for m in data.get("materials", []):
         name = m.get("name")
@@ -186,7 +232,7 @@ def load_scene(path) -> Scene:
             specular=_vec(m.get("specular"), 3, f"{name}.specular", path, [0, 0, 0]),
             shininess=float(m.get("shininess", 32.0)),
             reflectivity=float(m.get("reflectivity", 0.0)),
-            lighting=str(m.get("lighting", "phong")).lower(),
+            lighting=_lighting(m.get("lighting", "phong"), path),
             shading=str(m.get("shading", "phong")).lower())
     default = Material("default", np.zeros(3), np.full(3, 0.8), np.zeros(3), 32.0, 0.0,
                        "phong", "phong")
@@ -212,11 +258,29 @@ def load_scene(path) -> Scene:
                 raise ToolError(f"{path}: gltf object {k} has no path")
             t = _vec(o.get("translation"), 3, "translation", path, [0, 0, 0])
             r = _vec(o.get("rotation_deg"), 3, "rotation_deg", path, [0, 0, 0])
-            s = _vec(o.get("scale"), 3, "scale", path, [1, 1, 1])
+            s_ = _vec(o.get("scale"), 3, "scale", path, [1, 1, 1])
             M = np.eye(4)
-            M[:3, :3] = euler_xyz_deg(r) @ np.diag(s)
+            M[:3, :3] = euler_xyz_deg(r) @ np.diag(s_)
             M[:3, 3] = t
-            objs.append(Obj("gltf", mat, path=base / o["path"], matrix=M))
+            gpath = base / o["path"]
+            mesh = load_glb(gpath, M)
+            overrides = o.get("material_overrides", {}) or {}
+            label = o.get("name") or gpath.stem
+            for gi in np.unique(mesh.face_material):
+                sub = mesh.subset(mesh.face_material == gi)
+                if mname is not None:
+                    m_ = mat
+                else:
+                    g = mesh.materials[gi] if gi >= 0 else {}
+                    gname = (g or {}).get("name")
+                    if gname in overrides:
+                        if overrides[gname] not in mats:
+                            raise ToolError(f"{path}: object {k}: material_overrides names "
+                                            f"unknown material {overrides[gname]!r}")
+                        m_ = mats[overrides[gname]]
+                    else:
+                        m_ = gltf_material(g, f"{label}/{gname or ('default' if gi < 0 else gi)}")
+                objs.append(Obj("gltf", m_, path=gpath, matrix=M, mesh=sub))
         else:
             raise ToolError(f"{path}: object {k} has unsupported shape {shape!r} "
                             "(sphere, plane, gltf)")
@@ -227,7 +291,9 @@ def load_scene(path) -> Scene:
             l.get("intensity", 1.0))
         if kind == "point":
             lights.append(Light("point", col, position=_vec(l.get("position"), 3,
-                                                            "light.position", path)))
+                                                            "light.position", path),
+                                attenuation=_vec(l.get("attenuation"), 3, "light.attenuation",
+                                                 path, [1, 0, 0])))
         elif kind == "directional":
             lights.append(Light("directional", col,
                                 direction=normalize(_vec(l.get("direction"), 3,
@@ -236,7 +302,8 @@ def load_scene(path) -> Scene:
             lights.append(Light("ambient", col))
         else:
             raise ToolError(f"{path}: light {k} has unsupported kind {kind!r}")
-    return Scene(path, camera, probe, mats, objs, lights)
+    return Scene(path, camera, probe, mats, objs, lights, ambient=ambient,
+                 diffuse_ibl=diffuse_mode == "sh", background=bool(rnd.get("background", True)))
 
 
 def plane_axes(n):
@@ -258,6 +325,15 @@ class Mesh:
     positions: np.ndarray   # (V, 3) world space
     normals: np.ndarray     # (V, 3) world space, unit
     faces: np.ndarray       # (F, 3) int
+    face_material: np.ndarray | None = None   # (F,) glTF material index (-1: none)
+    materials: list | None = None             # the glTF materials (dicts)
+
+    def subset(self, sel) -> "Mesh":
+        f = self.faces[sel]
+        used, inv = np.unique(f.reshape(-1), return_inverse=True)
+        return Mesh(self.positions[used], self.normals[used], inv.reshape(-1, 3),
+                    self.face_material[sel] if self.face_material is not None else None,
+                    self.materials)
 
 
 _CT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,
@@ -321,7 +397,7 @@ def load_glb(path, matrix=None) -> Mesh:
             raise ToolError(f"{path}: normalized integer attributes are not supported")
         return arr
 
-    P, N, F = [], [], []
+    P, N, F, FM = [], [], [], []
     nvert = 0
 
     def node_mat(n):
@@ -352,14 +428,15 @@ def load_glb(path, matrix=None) -> Mesh:
                 pw = p @ M[:3, :3].T + M[:3, 3]
                 if "NORMAL" in attrs:
                     nm = accessor(attrs["NORMAL"]) @ np.linalg.inv(M[:3, :3])
-                else:  # flat normals
-                    pw = pw[f.reshape(-1)]
-                    fn = np.cross(pw[1::3] - pw[0::3], pw[2::3] - pw[0::3])
-                    nm = np.repeat(fn, 3, axis=0)
-                    f = np.arange(len(pw)).reshape(-1, 3)
+                else:  # area-weighted vertex normals, as the renderer generates them
+                    fn = np.cross(pw[f[:, 1]] - pw[f[:, 0]], pw[f[:, 2]] - pw[f[:, 0]])
+                    nm = np.zeros_like(pw)
+                    for c in range(3):
+                        np.add.at(nm, f[:, c], fn)
                 P.append(pw)
                 N.append(normalize(nm))
                 F.append(f + nvert)
+                FM.append(np.full(len(f), int(prim.get("material", -1))))
                 nvert += len(pw)
         for c in n.get("children", []):
             visit(c, M)
@@ -376,7 +453,8 @@ def load_glb(path, matrix=None) -> Mesh:
         raise ToolError(f"{path}: malformed glTF ({type(exc).__name__}: {exc})") from None
     if not P:
         raise ToolError(f"{path}: glTF has no triangle meshes")
-    return Mesh(np.concatenate(P), np.concatenate(N), np.concatenate(F).astype(np.int64))
+    return Mesh(np.concatenate(P), np.concatenate(N), np.concatenate(F).astype(np.int64),
+                np.concatenate(FM), list(js.get("materials", [])))
 
 
 def write_ply(path, mesh: Mesh):

@@ -163,3 +163,74 @@ def test_bad_scene_errors(tmp_path):
             {"shape": "gltf", "path": str(big), "material": "chalk"}])
         r = run_cli("reference", s, "--out", tmp_path / "o.exr")
         assert r.returncode == 2 and "mitsuba" in r.stderr
+
+
+def test_glb_mesh_through_mitsuba(tmp_path):
+    """glTF meshes reach Mitsuba as PLY (our .glb parser): a unit box in a constant
+    environment is 0.8 L on its faces in both references."""
+    box = ASSETS / "models" / "Box.glb"
+    if not box.is_file():
+        pytest.skip("Box.glb missing")
+    s = write_scene(tmp_path / "s.toml", color=[1, 1, 1], objects=[
+        {"shape": "gltf", "path": str(box), "translation": [0.0, 0.0, 0.0],
+         "rotation_deg": [20.0, 30.0, 0.0], "scale": [1.0, 1.0, 1.0], "material": "chalk"}],
+        camera={"width": 24, "height": 24})
+    sc = load_scene(s)
+    a, _ = ref.render_mitsuba(sc, spp=8, max_depth=2, progress=False)
+    b, mask = ref.render_bruteforce(sc)
+    from pytools.check import erode
+    m = erode(mask >= 1, 1)
+    assert m.sum() > 20
+    assert np.allclose(b[m], 0.8, rtol=1e-3)
+    assert abs(a[m].mean() - 0.8) < 0.03
+
+
+def test_scene_format_extras_in_the_brute_force(tmp_path):
+    """[ambient] c_amb, lambert lighting, point-light attenuation, [render] diffuse = "none"
+    and background = false (docs/scene-format.md)."""
+    extra = ('[ambient]\ncolor = [0.5, 0.5, 0.5]\n[render]\ndiffuse = "none"\n'
+             'background = false\n[[materials]]\nname = "amb"\nambient = [0.2, 0.4, 0.6]\n'
+             'diffuse = [0.5, 0.5, 0.5]\nspecular = [1.0, 1.0, 1.0]\nlighting = "lambert"\n'
+             '[[lights]]\nkind = "point"\nposition = [0.0, 0.0, 3.0]\ncolor = [4.0, 4.0, 4.0]\n'
+             'attenuation = [1.0, 0.0, 1.0]\n')
+    s = write_scene(tmp_path / "s.toml", color=[1, 1, 1], objects=[dict(SPHERE, material="amb")],
+                    extra=extra, camera={"width": 33, "height": 33})
+    img, mask = ref.render_bruteforce(load_scene(s))
+    # centre: ambient 0.5·m_amb + diffuse · 4 / (1 + 2²) · (n·l = 1); no IBL diffuse, no specular
+    assert np.allclose(img[16, 16], 0.5 * np.array([0.2, 0.4, 0.6]) + 0.5 * 4 / 5, rtol=1e-3)
+    assert np.all(img[mask == 0] == 0)   # no background
+
+
+def test_gltf_materials_are_converted(tmp_path):
+    box = ASSETS / "models" / "Box.glb"
+    if not box.is_file():
+        pytest.skip("Box.glb missing")
+    s = write_scene(tmp_path / "s.toml", color=[1, 1, 1], objects=[
+        {"shape": "gltf", "path": str(box)}])
+    sc = load_scene(s)
+    g = sc.objects[0].material
+    # Box.glb: baseColor (0.8, 0, 0), metallic 0, roughness ~0.5 (the sample's factors)
+    from pytools.scene import load_glb
+    gm = load_glb(box).materials[0]["pbrMetallicRoughness"]
+    b = np.asarray(gm["baseColorFactor"][:3])
+    m = gm.get("metallicFactor", 1.0)
+    assert np.allclose(g.diffuse, b * (1 - m)) and g.lighting == "blinn-phong"
+    assert g.name.startswith("Box/")
+
+
+@pytest.mark.parametrize("lighting", ["phong", "blinn-phong"])
+def test_mitsuba_phong_like_lobe_matches_the_renderers_highlight(tmp_path, lighting):
+    """Specular under a directional light (the renderer applies specular to lights only): the
+    Phong-like Beckmann lobe (see reference.phong_like) gives the same mean over the sphere to
+    3 % (measured 0.1-0.9 % at 256 spp)."""
+    extra = (f'[[materials]]\nname = "x"\ndiffuse = [0.5, 0.4, 0.3]\nspecular = [0.5, 0.5, 0.5]'
+             f'\nshininess = 32.0\nlighting = "{lighting}"\n[[lights]]\nkind = "directional"\n'
+             'direction = [-0.3, -0.5, -1.0]\ncolor = [2.0, 2.0, 2.0]\n')
+    s = write_scene(tmp_path / "s.toml", probe=str(asset("latlong/pisa.hdr")),
+                    objects=[dict(SPHERE, material="x")], extra=extra)
+    sc = load_scene(s)
+    a, _ = ref.render_mitsuba(sc, spp=64, progress=False)
+    b, mask = ref.render_bruteforce(sc, aa=4)
+    from pytools.check import erode
+    m = erode(mask >= 1, 1)
+    assert abs(a[m].mean() / b[m].mean() - 1) < 0.03

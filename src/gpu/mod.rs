@@ -59,17 +59,12 @@ impl Gpu {
             features |= wgpu::Features::TIMESTAMP_QUERY;
         }
         // f32 cubes where they can be filtered: f16 rounding biases SH projection by ~4e-4.
-        let f32_filterable = adapter
-            .features()
-            .contains(wgpu::Features::FLOAT32_FILTERABLE);
+        let f32_filterable = adapter.features().contains(wgpu::Features::FLOAT32_FILTERABLE);
         if f32_filterable {
             features |= wgpu::Features::FLOAT32_FILTERABLE;
         }
-        let cube_format = if f32_filterable {
-            wgpu::TextureFormat::Rgba32Float
-        } else {
-            wgpu::TextureFormat::Rgba16Float
-        };
+        let cube_format =
+            if f32_filterable { wgpu::TextureFormat::Rgba32Float } else { wgpu::TextureFormat::Rgba16Float };
         let limits = wgpu::Limits {
             max_storage_buffer_binding_size: adapter.limits().max_storage_buffer_binding_size,
             max_buffer_size: adapter.limits().max_buffer_size,
@@ -99,14 +94,7 @@ impl Gpu {
             timestamps,
             cube_format: shader::wgsl_format(cube_format),
         };
-        Ok(Gpu {
-            device,
-            queue,
-            adapter,
-            timestamps,
-            cube_format,
-            uncaptured,
-        })
+        Ok(Gpu { device, queue, adapter, timestamps, cube_format, uncaptured })
     }
 
     /// Run `f` inside a validation error scope and turn any error into a Rust error.
@@ -114,10 +102,7 @@ impl Gpu {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let out = f();
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(anyhow!(
-                "GPU validation failed in {what}: {}",
-                one_line(&e.to_string())
-            ));
+            return Err(anyhow!("GPU validation failed in {what}: {}", one_line(&e.to_string())));
         }
         Ok(out)
     }
@@ -125,17 +110,9 @@ impl Gpu {
     /// Block until the GPU is idle; fails if any GPU error was raised since the device was made.
     pub fn wait(&self) -> Result<()> {
         self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: None,
-                timeout: None,
-            })
+            .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
             .map_err(|e| anyhow!("GPU wait failed: {e}"))?;
-        if let Some(e) = self
-            .uncaptured
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .as_ref()
-        {
+        if let Some(e) = self.uncaptured.lock().unwrap_or_else(|p| p.into_inner()).as_ref() {
             return Err(anyhow!("GPU error: {e}"));
         }
         Ok(())
@@ -149,13 +126,8 @@ impl Gpu {
             let _ = tx.send(r);
         });
         self.wait()?;
-        rx.recv()
-            .context("GPU map callback lost")?
-            .map_err(|e| anyhow!("GPU buffer map failed: {e}"))?;
-        let bytes = slice
-            .get_mapped_range()
-            .map_err(|e| anyhow!("GPU buffer map failed: {e}"))?
-            .to_vec();
+        rx.recv().context("GPU map callback lost")?.map_err(|e| anyhow!("GPU buffer map failed: {e}"))?;
+        let bytes = slice.get_mapped_range().map_err(|e| anyhow!("GPU buffer map failed: {e}"))?.to_vec();
         buffer.unmap();
         Ok(bytes)
     }

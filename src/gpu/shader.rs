@@ -12,31 +12,11 @@ const COMMON: &str = include_str!("../../shaders/common.wgsl");
 const FRAME: &str = include_str!("../../shaders/frame.wgsl");
 
 pub const SHADERS: &[ShaderSource] = &[
-    ShaderSource {
-        name: "probe_to_cube",
-        prelude: &[COMMON],
-        body: include_str!("../../shaders/probe_to_cube.wgsl"),
-    },
-    ShaderSource {
-        name: "cube_mips",
-        prelude: &[COMMON],
-        body: include_str!("../../shaders/cube_mips.wgsl"),
-    },
-    ShaderSource {
-        name: "sh_project",
-        prelude: &[COMMON],
-        body: include_str!("../../shaders/sh_project.wgsl"),
-    },
-    ShaderSource {
-        name: "background",
-        prelude: &[COMMON, FRAME],
-        body: include_str!("../../shaders/background.wgsl"),
-    },
-    ShaderSource {
-        name: "forward",
-        prelude: &[COMMON, FRAME],
-        body: include_str!("../../shaders/forward.wgsl"),
-    },
+    ShaderSource { name: "probe_to_cube", prelude: &[COMMON], body: include_str!("../../shaders/probe_to_cube.wgsl") },
+    ShaderSource { name: "cube_mips", prelude: &[COMMON], body: include_str!("../../shaders/cube_mips.wgsl") },
+    ShaderSource { name: "sh_project", prelude: &[COMMON], body: include_str!("../../shaders/sh_project.wgsl") },
+    ShaderSource { name: "background", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/background.wgsl") },
+    ShaderSource { name: "forward", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/forward.wgsl") },
 ];
 
 /// Texture formats are spelled out in WGSL storage-texture types; passes that write the cube
@@ -61,17 +41,10 @@ impl ShaderSource {
 }
 
 pub fn source(name: &str) -> &'static ShaderSource {
-    SHADERS
-        .iter()
-        .find(|s| s.name == name)
-        .unwrap_or_else(|| unreachable!("unknown shader {name}"))
+    SHADERS.iter().find(|s| s.name == name).unwrap_or_else(|| unreachable!("unknown shader {name}"))
 }
 
-pub fn shader_module(
-    device: &wgpu::Device,
-    name: &str,
-    cube_format: wgpu::TextureFormat,
-) -> wgpu::ShaderModule {
+pub fn shader_module(device: &wgpu::Device, name: &str, cube_format: wgpu::TextureFormat) -> wgpu::ShaderModule {
     let src = source(name);
     device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(src.name),
@@ -86,21 +59,15 @@ mod tests {
     /// naga parses and validates every composed shader (catches WGSL errors without a GPU).
     #[test]
     fn every_shader_validates_with_naga() {
-        for (s, format) in SHADERS.iter().flat_map(|s| {
-            [
-                (s, wgpu::TextureFormat::Rgba16Float),
-                (s, wgpu::TextureFormat::Rgba32Float),
-            ]
-        }) {
+        for (s, format) in
+            SHADERS.iter().flat_map(|s| [(s, wgpu::TextureFormat::Rgba16Float), (s, wgpu::TextureFormat::Rgba32Float)])
+        {
             let text = s.composed(format);
             let module = naga::front::wgsl::parse_str(&text)
                 .unwrap_or_else(|e| panic!("{}: {}", s.name, e.emit_to_string(&text)));
-            naga::valid::Validator::new(
-                naga::valid::ValidationFlags::all(),
-                naga::valid::Capabilities::empty(),
-            )
-            .validate(&module)
-            .unwrap_or_else(|e| panic!("{}: {e:?}", s.name));
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+                .validate(&module)
+                .unwrap_or_else(|e| panic!("{}: {e:?}", s.name));
         }
     }
 }

@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-const MAX_PASSES: u32 = 32;
+const MAX_PASSES: u32 = 256;
 
 pub struct PassTimer {
     query: Option<(wgpu::QuerySet, wgpu::Buffer, wgpu::Buffer)>,
@@ -48,11 +48,12 @@ impl PassTimer {
             });
             (set, resolve, read)
         });
-        PassTimer {
-            query,
-            period_ns: gpu.queue.get_timestamp_period(),
-            labels: Vec::new(),
-        }
+        PassTimer { query, period_ns: gpu.queue.get_timestamp_period(), labels: Vec::new() }
+    }
+
+    /// A timer that records nothing (one-off work that is not reported).
+    pub fn disabled() -> PassTimer {
+        PassTimer { query: None, period_ns: 1.0, labels: Vec::new() }
     }
 
     pub fn enabled(&self) -> bool {
@@ -74,28 +75,20 @@ impl PassTimer {
         Some((set, i * 2))
     }
 
-    pub fn render_pass(
-        &mut self,
-        label: &'static str,
-    ) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
-        self.next(label)
-            .map(|(query_set, i)| wgpu::RenderPassTimestampWrites {
-                query_set,
-                beginning_of_pass_write_index: Some(i),
-                end_of_pass_write_index: Some(i + 1),
-            })
+    pub fn render_pass(&mut self, label: &'static str) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
+        self.next(label).map(|(query_set, i)| wgpu::RenderPassTimestampWrites {
+            query_set,
+            beginning_of_pass_write_index: Some(i),
+            end_of_pass_write_index: Some(i + 1),
+        })
     }
 
-    pub fn compute_pass(
-        &mut self,
-        label: &'static str,
-    ) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
-        self.next(label)
-            .map(|(query_set, i)| wgpu::ComputePassTimestampWrites {
-                query_set,
-                beginning_of_pass_write_index: Some(i),
-                end_of_pass_write_index: Some(i + 1),
-            })
+    pub fn compute_pass(&mut self, label: &'static str) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+        self.next(label).map(|(query_set, i)| wgpu::ComputePassTimestampWrites {
+            query_set,
+            beginning_of_pass_write_index: Some(i),
+            end_of_pass_write_index: Some(i + 1),
+        })
     }
 
     /// Encode the resolve of this frame's timestamps (call once, after the last pass).
@@ -113,33 +106,22 @@ impl PassTimer {
     /// the whole submission, used when there are no timestamps.
     pub fn read(&self, gpu: &super::Gpu, cpu_ms: f64) -> anyhow::Result<PassTimes> {
         let Some((_, _, read)) = &self.query else {
-            return Ok(PassTimes {
-                source: "cpu-wall-clock",
-                passes: vec![("frame".into(), cpu_ms)],
-            });
+            return Ok(PassTimes { source: "cpu-wall-clock", passes: vec![("frame".into(), cpu_ms)] });
         };
         if self.labels.is_empty() {
-            return Ok(PassTimes {
-                source: "gpu-timestamps",
-                passes: vec![],
-            });
+            return Ok(PassTimes { source: "gpu-timestamps", passes: vec![] });
         }
         let bytes = gpu.read_buffer(read)?;
         let ticks: &[u64] = bytemuck::cast_slice(&bytes[..self.labels.len() * 16]);
-        let passes = self
-            .labels
-            .iter()
-            .enumerate()
-            .map(|(i, l)| {
-                let dt = ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64
-                    * self.period_ns as f64
-                    * 1e-6;
-                (l.to_string(), dt)
-            })
-            .collect();
-        Ok(PassTimes {
-            source: "gpu-timestamps",
-            passes,
-        })
+        // passes with the same label (e.g. the six faces of every capture) are summed
+        let mut passes: Vec<(String, f64)> = Vec::new();
+        for (i, l) in self.labels.iter().enumerate() {
+            let dt = ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * self.period_ns as f64 * 1e-6;
+            match passes.iter_mut().find(|p| p.0 == *l) {
+                Some(p) => p.1 += dt,
+                None => passes.push((l.to_string(), dt)),
+            }
+        }
+        Ok(PassTimes { source: "gpu-timestamps", passes })
     }
 }

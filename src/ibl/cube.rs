@@ -16,18 +16,16 @@ impl EnvCube {
         let mip_count = 32 - size.leading_zeros();
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("environment cube"),
-            size: wgpu::Extent3d {
-                width: size,
-                height: size,
-                depth_or_array_layers: 6,
-            },
+            size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 6 },
             mip_level_count: mip_count,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
             usage: wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::STORAGE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::COPY_DST
+                | wgpu::TextureUsages::RENDER_ATTACHMENT,
             view_formats: &[],
         });
         let cube_view = texture.create_view(&wgpu::TextureViewDescriptor {
@@ -46,14 +44,7 @@ impl EnvCube {
                 })
             })
             .collect();
-        EnvCube {
-            texture,
-            cube_view,
-            level_views,
-            size,
-            mip_count,
-            format,
-        }
+        EnvCube { texture, cube_view, level_views, size, mip_count, format }
     }
 
     pub fn level_size(&self, level: u32) -> u32 {

@@ -42,16 +42,19 @@ impl CubeMips {
         CubeMips { pipeline, binds }
     }
 
-    pub fn encode(
+    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, cube: &EnvCube, timer: &mut PassTimer) {
+        self.encode_labeled(encoder, cube, timer, "cube_mips");
+    }
+
+    pub fn encode_labeled(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         cube: &EnvCube,
         timer: &mut PassTimer,
+        label: &'static str,
     ) {
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("cube_mips"),
-            timestamp_writes: timer.compute_pass("cube_mips"),
-        });
+        let mut pass = encoder
+            .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: timer.compute_pass(label) });
         pass.set_pipeline(&self.pipeline);
         for (i, bind) in self.binds.iter().enumerate() {
             let size = cube.level_size(i as u32 + 1);

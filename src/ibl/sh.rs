@@ -86,15 +86,8 @@ impl ShProjection {
         };
         let partial = mk("partial");
         let reduce = mk("reduce");
-        let level = (0..cube.mip_count)
-            .find(|&l| cube.level_size(l) <= MAX_FACE)
-            .unwrap_or(0);
-        let params = Params {
-            face_size: cube.level_size(level),
-            level: 0,
-            invocations: INVOCATIONS,
-            _pad: 0,
-        };
+        let level = (0..cube.mip_count).find(|&l| cube.level_size(l) <= MAX_FACE).unwrap_or(0);
+        let params = Params { face_size: cube.level_size(level), level: 0, invocations: INVOCATIONS, _pad: 0 };
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("sh params"),
             contents: bytemuck::bytes_of(&params),
@@ -109,45 +102,33 @@ impl ShProjection {
         let coeffs = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("sh coefficients"),
             size: 9 * 16,
-            usage: wgpu::BufferUsages::STORAGE
-                | wgpu::BufferUsages::UNIFORM
-                | wgpu::BufferUsages::COPY_SRC,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
         let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("sh_project"),
             layout: &bgl,
             entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniform.as_entire_binding(),
-                },
+                wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
                 wgpu::BindGroupEntry {
                     binding: 1,
                     resource: wgpu::BindingResource::TextureView(&cube.level_views[level as usize]),
                 },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: partials.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: coeffs.as_entire_binding(),
-                },
+                wgpu::BindGroupEntry { binding: 2, resource: partials.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: coeffs.as_entire_binding() },
             ],
         });
-        ShProjection {
-            partial,
-            reduce,
-            bind,
-            coeffs,
-        }
+        ShProjection { partial, reduce, bind, coeffs }
     }
 
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut PassTimer) {
+        self.encode_labeled(encoder, timer, "sh_project");
+    }
+
+    pub fn encode_labeled(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut PassTimer, label: &'static str) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("sh_project"),
-            timestamp_writes: timer.compute_pass("sh_project"),
+            label: Some(label),
+            timestamp_writes: timer.compute_pass(label),
         });
         pass.set_bind_group(0, &self.bind, &[]);
         pass.set_pipeline(&self.partial);
@@ -158,10 +139,5 @@ impl ShProjection {
 }
 
 fn bgl_entry(binding: u32, ty: wgpu::BindingType) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty,
-        count: None,
-    }
+    wgpu::BindGroupLayoutEntry { binding, visibility: wgpu::ShaderStages::COMPUTE, ty, count: None }
 }

@@ -12,10 +12,7 @@ use std::path::{Path, PathBuf};
 
 /// Write `bytes` to `path` atomically (temp file + rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
     let result = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
     if result.is_err() {
@@ -66,27 +63,13 @@ pub struct DumpPaths {
 
 /// Count pixels that are not finite (they must never reach a dump silently).
 pub fn non_finite_pixels(frame: &Frame) -> usize {
-    frame
-        .rgba
-        .iter()
-        .filter(|p| !p.iter().all(|c| c.is_finite()))
-        .count()
+    frame.rgba.iter().filter(|p| !p.iter().all(|c| c.is_finite())).count()
 }
 
-pub fn frame_json(
-    session: &Session,
-    adapter: &AdapterReport,
-    times: &PassTimes,
-    frame: &Frame,
-) -> serde_json::Value {
+pub fn frame_json(session: &Session, adapter: &AdapterReport, times: &PassTimes, frame: &Frame) -> serde_json::Value {
     let s = &session.scene;
     let cam = &s.camera;
-    let pass_map = |t: &PassTimes| {
-        t.passes
-            .iter()
-            .map(|(k, v)| json!({ "pass": k, "ms": v }))
-            .collect::<Vec<_>>()
-    };
+    let pass_map = |t: &PassTimes| t.passes.iter().map(|(k, v)| json!({ "pass": k, "ms": v })).collect::<Vec<_>>();
     json!({
         "ibl_version": env!("CARGO_PKG_VERSION"),
         "scene": s.source_path.display().to_string(),
@@ -99,6 +82,14 @@ pub fn frame_json(
             "objects": s.objects.len(), "lights": s.lights.len(), "materials": s.materials.len(),
         },
         "probe": session.probe,
+        "sequence": {
+            "frame": session.renderer.frame_index().saturating_sub(1),
+            "time_s": session.renderer.frame_index().saturating_sub(1) as f32 / session.fps,
+            "fps": session.fps,
+        },
+        "captures": session.renderer.capture_count(),
+        "sequence": { "frame": session.renderer.frame_index().saturating_sub(1), "time_s": session.renderer.frame_index().saturating_sub(1) as f32 / session.fps, "fps": session.fps },
+        "captures": session.renderer.capture_count(),
         "adapter": adapter,
         "timing": {
             "source": times.source,
@@ -110,28 +101,23 @@ pub fn frame_json(
     })
 }
 
+/// Write `<stem>.exr`, `<stem>.png` and `<stem>.json` into `dir` ("frame" for a single frame,
+/// "frame_0007" for frame 7 of a sequence).
 pub fn write_dump(
     dir: &Path,
+    stem: &str,
     session: &Session,
     adapter: &AdapterReport,
     times: &PassTimes,
     frame: &Frame,
 ) -> Result<DumpPaths> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("{}: cannot create folder", dir.display()))?;
-    let paths = DumpPaths {
-        exr: dir.join("frame.exr"),
-        png: dir.join("frame.png"),
-        json: dir.join("frame.json"),
-    };
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
+    let file = |ext: &str| dir.join(format!("{stem}.{ext}"));
+    let paths = DumpPaths { exr: file("exr"), png: file("png"), json: file("json") };
     // Encode everything first, then write: an encoder failure leaves no file at all.
-    let exr = crate::probe::encode_exr_rgb_f32(
-        frame.width,
-        frame.height,
-        &frame.rgb(),
-        crate::probe::ExrCompression::Zip,
-    )
-    .with_context(|| format!("{}: cannot encode", paths.exr.display()))?;
+    let exr =
+        crate::probe::encode_exr_rgb_f32(frame.width, frame.height, &frame.rgb(), crate::probe::ExrCompression::Zip)
+            .with_context(|| format!("{}: cannot encode", paths.exr.display()))?;
     let png = tone_map_png(frame, session.scene.post.ev)?;
     let json = serde_json::to_vec_pretty(&frame_json(session, adapter, times, frame))?;
     write_atomic(&paths.exr, &exr)?;

@@ -43,33 +43,21 @@ fn decode_exr_from(mut reader: impl Read + Seek) -> Result<Image, DecodeProblem>
     let mut magic = [0u8; 4];
     let got = read_up_to(&mut reader, &mut magic).map_err(read_error)?;
     if got < 4 || magic != EXR_MAGIC {
-        return Err(DecodeProblem::BadMagic(
-            "not an OpenEXR file (bad magic)".to_string(),
-        ));
+        return Err(DecodeProblem::BadMagic("not an OpenEXR file (bad magic)".to_string()));
     }
     reader.seek(SeekFrom::Start(0)).map_err(read_error)?;
 
     catch_decoder_panic(move || {
         // Check the header's claimed size before the decoder allocates for it.
         let meta = x::MetaData::read_from_buffered(&mut reader, false).map_err(exr_problem)?;
-        let has = |h: &exr::meta::header::Header, name: &str| {
-            h.channels.list.iter().any(|c| c.name.eq(name))
-        };
-        let header = meta
-            .headers
-            .iter()
-            .find(|h| !h.deep && has(h, "R") && has(h, "G") && has(h, "B"))
-            .ok_or_else(|| {
+        let has = |h: &exr::meta::header::Header, name: &str| h.channels.list.iter().any(|c| c.name.eq(name));
+        let header =
+            meta.headers.iter().find(|h| !h.deep && has(h, "R") && has(h, "G") && has(h, "B")).ok_or_else(|| {
                 // Debug-quoted: names are arbitrary bytes and the message must stay one line.
                 let names: Vec<String> = meta
                     .headers
                     .iter()
-                    .flat_map(|h| {
-                        h.channels
-                            .list
-                            .iter()
-                            .map(|c| format!("{:?}", c.name.to_string()))
-                    })
+                    .flat_map(|h| h.channels.list.iter().map(|c| format!("{:?}", c.name.to_string())))
                     .collect();
                 DecodeProblem::Unsupported(format!(
                     "no layer with R, G and B channels (channels: {})",
@@ -84,10 +72,7 @@ fn decode_exr_from(mut reader: impl Read + Seek) -> Result<Image, DecodeProblem>
             .no_deep_data()
             .largest_resolution_level()
             .rgb_channels(
-                |size, _channels| RgbPixels {
-                    width: size.width(),
-                    data: vec![[0.0; 3]; size.area()],
-                },
+                |size, _channels| RgbPixels { width: size.width(), data: vec![[0.0; 3]; size.area()] },
                 |pixels: &mut RgbPixels, pos, (r, g, b): (f32, f32, f32)| {
                     pixels.data[pos.y() * pixels.width + pos.x()] = [r, g, b];
                 },
@@ -103,15 +88,9 @@ fn decode_exr_from(mut reader: impl Read + Seek) -> Result<Image, DecodeProblem>
         check_dimensions(w as u64, h as u64)?;
         let pixels = layer.channel_data.pixels;
         if pixels.data.len() != w * h {
-            return Err(DecodeProblem::Invalid(
-                "decoded pixel count does not match the size".into(),
-            ));
+            return Err(DecodeProblem::Invalid("decoded pixel count does not match the size".into()));
         }
-        Ok(Image {
-            width: w as u32,
-            height: h as u32,
-            data: pixels.data,
-        })
+        Ok(Image { width: w as u32, height: h as u32, data: pixels.data })
     })?
 }
 
@@ -133,9 +112,7 @@ fn exr_problem(e: x::Error) -> DecodeProblem {
         x::Error::Invalid(msg) if msg.contains("missing bytes") => {
             DecodeProblem::Invalid("truncated OpenEXR file (reference to missing bytes)".into())
         }
-        x::Error::Invalid(msg) => {
-            DecodeProblem::Invalid(format!("invalid OpenEXR file: {}", one_line(&msg)))
-        }
+        x::Error::Invalid(msg) => DecodeProblem::Invalid(format!("invalid OpenEXR file: {}", one_line(&msg))),
         x::Error::Io(e) => read_error(e),
         x::Error::Aborted => DecodeProblem::Invalid("OpenEXR decoding aborted".into()),
     }
@@ -152,9 +129,7 @@ static PANIC_HOOK_LOCK: Mutex<()> = Mutex::new(());
 /// hook is a no-op, so a decoder panic prints nothing (a panic on another thread in that
 /// window is silenced too, but still unwinds).
 fn catch_decoder_panic<T>(f: impl FnOnce() -> T) -> Result<T, DecodeProblem> {
-    let _lock = PANIC_HOOK_LOCK
-        .lock()
-        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    let _lock = PANIC_HOOK_LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let previous = panic::take_hook();
     panic::set_hook(Box::new(|_| {}));
     let result = panic::catch_unwind(AssertUnwindSafe(f));
@@ -187,10 +162,7 @@ pub fn write_exr_rgb_f32_to<W: Write + Seek>(
     check_dimensions(width as u64, height as u64).map_err(|p| invalid_input(p.to_string()))?;
     let (w, h) = (width as usize, height as usize);
     if pixels.len() != w * h {
-        return Err(invalid_input(format!(
-            "{} pixels given for a {width}x{height} image",
-            pixels.len()
-        )));
+        return Err(invalid_input(format!("{} pixels given for a {width}x{height} image", pixels.len())));
     }
     let channels = x::SpecificChannels::rgb(|pos: x::Vec2<usize>| {
         let [r, g, b] = pixels[pos.y() * w + pos.x()];
@@ -205,13 +177,10 @@ pub fn write_exr_rgb_f32_to<W: Write + Seek>(
         // Increasing order makes the parallel compressor emit blocks deterministically.
         line_order: x::LineOrder::Increasing,
     };
-    x::Image::from_encoded_channels((w, h), encoding, channels)
-        .write()
-        .to_buffered(writer)
-        .map_err(|e| match e {
-            x::Error::Io(e) => e,
-            other => io::Error::other(other.to_string()),
-        })
+    x::Image::from_encoded_channels((w, h), encoding, channels).write().to_buffered(writer).map_err(|e| match e {
+        x::Error::Io(e) => e,
+        other => io::Error::other(other.to_string()),
+    })
 }
 
 /// [`write_exr_rgb_f32_to`] into memory.
@@ -227,12 +196,7 @@ pub fn encode_exr_rgb_f32(
 }
 
 /// Write a ZIP-compressed float RGB OpenEXR file.
-pub fn write_exr_rgb_f32(
-    path: &Path,
-    width: u32,
-    height: u32,
-    pixels: &[[f32; 3]],
-) -> Result<(), ProbeError> {
+pub fn write_exr_rgb_f32(path: &Path, width: u32, height: u32, pixels: &[[f32; 3]]) -> Result<(), ProbeError> {
     let file = File::create(path).map_err(|e| ProbeError::io(path, e))?;
     let mut out = BufWriter::new(file);
     write_exr_rgb_f32_to(&mut out, width, height, pixels, ExrCompression::Zip)
@@ -249,11 +213,7 @@ mod tests {
         (0..w * h)
             .map(|k| {
                 let k = k as f32;
-                [
-                    k * 0.1,
-                    (k * 0.37).sin() * 1e3,
-                    1.0 / (k + 1.0) + f32::EPSILON * k,
-                ]
+                [k * 0.1, (k * 0.37).sin() * 1e3, 1.0 / (k + 1.0) + f32::EPSILON * k]
             })
             .collect()
     }
@@ -288,15 +248,8 @@ mod tests {
             let bits = |v: &[[f32; 3]]| v.iter().flatten().map(|f| f.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&back.data), bits(&px), "{compression:?}");
         }
-        let zip = encode_exr_rgb_f32(w, h, &vec![[1.0; 3]; (w * h) as usize], ExrCompression::Zip)
-            .unwrap();
-        let raw = encode_exr_rgb_f32(
-            w,
-            h,
-            &vec![[1.0; 3]; (w * h) as usize],
-            ExrCompression::None,
-        )
-        .unwrap();
+        let zip = encode_exr_rgb_f32(w, h, &vec![[1.0; 3]; (w * h) as usize], ExrCompression::Zip).unwrap();
+        let raw = encode_exr_rgb_f32(w, h, &vec![[1.0; 3]; (w * h) as usize], ExrCompression::None).unwrap();
         assert!(zip.len() < raw.len() / 4, "ZIP must actually compress");
 
         // The path variant writes the same bytes.
@@ -304,10 +257,7 @@ mod tests {
         write_exr_rgb_f32(&path, w, h, &px).unwrap();
         let on_disk = std::fs::read(&path).unwrap();
         std::fs::remove_file(&path).ok();
-        assert_eq!(
-            on_disk,
-            encode_exr_rgb_f32(w, h, &px, ExrCompression::Zip).unwrap()
-        );
+        assert_eq!(on_disk, encode_exr_rgb_f32(w, h, &px, ExrCompression::Zip).unwrap());
     }
 
     #[test]
@@ -318,10 +268,7 @@ mod tests {
 
     #[test]
     fn garbage_and_truncated_exr_are_errors() {
-        assert!(matches!(
-            decode_exr(b"not exr"),
-            Err(DecodeProblem::BadMagic(_))
-        ));
+        assert!(matches!(decode_exr(b"not exr"), Err(DecodeProblem::BadMagic(_))));
         assert!(matches!(decode_exr(b""), Err(DecodeProblem::BadMagic(_))));
 
         // Magic followed by noise.
@@ -342,8 +289,7 @@ mod tests {
             assert!(e.contains("truncated OpenEXR file"), "cut at {cut}: {e}");
         }
         assert_eq!(decode_exr(&real[..real.len() - 1]).unwrap().width, 1000);
-        let mut ours =
-            encode_exr_rgb_f32(16, 16, &test_pixels(16, 16), ExrCompression::Zip).unwrap();
+        let mut ours = encode_exr_rgb_f32(16, 16, &test_pixels(16, 16), ExrCompression::Zip).unwrap();
         for (k, byte) in ours.iter_mut().enumerate().skip(400) {
             *byte = byte.wrapping_add(k as u8) ^ 0x5a;
         }
@@ -356,26 +302,19 @@ mod tests {
 
     #[test]
     fn header_size_is_checked_before_decoding() {
-        let mut bytes =
-            encode_exr_rgb_f32(16, 16, &test_pixels(16, 16), ExrCompression::None).unwrap();
+        let mut bytes = encode_exr_rgb_f32(16, 16, &test_pixels(16, 16), ExrCompression::None).unwrap();
         // dataWindow is a box2i (xmin, ymin, xmax, ymax as i32) after its name, type and size.
         let key = b"dataWindow\0box2i\0";
         let at = bytes.windows(key.len()).position(|w| w == key).unwrap() + key.len() + 4;
         bytes[at + 8..at + 12].copy_from_slice(&19_999i32.to_le_bytes());
         let e = decode_exr(&bytes).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "image is 20000x16, larger than the 16384 limit"
-        );
+        assert_eq!(e.to_string(), "image is 20000x16, larger than the 16384 limit");
     }
 
     #[test]
     fn panics_become_errors() {
         let r: Result<(), _> = catch_decoder_panic(|| panic!("index out of bounds\nmore"));
-        assert_eq!(
-            r.unwrap_err().to_string(),
-            "malformed OpenEXR file (decoder panicked: index out of bounds)"
-        );
+        assert_eq!(r.unwrap_err().to_string(), "malformed OpenEXR file (decoder panicked: index out of bounds)");
         // The previous hook is back: a normal closure is untouched.
         assert_eq!(catch_decoder_panic(|| 5).unwrap(), 5);
     }

@@ -51,16 +51,12 @@ pub(crate) fn decode_hdr_counted(bytes: &[u8]) -> Result<(Image, usize), DecodeP
     // Old-style runs repeat the previous pixel, which may sit on the previous scanline.
     let mut previous: Option<[u8; 4]> = None;
     for row in 0..h {
-        let truncated = DecodeProblem::Truncated {
-            scanline: row as u32,
-            height: h as u32,
-        };
+        let truncated = DecodeProblem::Truncated { scanline: row as u32, height: h as u32 };
         let rest = &bytes[pos..];
         let used = if is_new_rle_start(rest, w) {
             read_new_rle(rest, &mut scanline, row).map_err(|e| e.unwrap_or(truncated))?
         } else {
-            read_flat_or_old_rle(rest, &mut scanline, &mut previous, row)
-                .map_err(|e| e.unwrap_or(truncated))?
+            read_flat_or_old_rle(rest, &mut scanline, &mut previous, row).map_err(|e| e.unwrap_or(truncated))?
         };
         pos += used;
         if let Some(last) = scanline.last() {
@@ -74,14 +70,7 @@ pub(crate) fn decode_hdr_counted(bytes: &[u8]) -> Result<(Image, usize), DecodeP
             dst[dst_x] = rgbe_to_rgb(*rgbe);
         }
     }
-    Ok((
-        Image {
-            width: orient.width,
-            height: orient.height,
-            data,
-        },
-        pos,
-    ))
+    Ok((Image { width: orient.width, height: orient.height, data }, pos))
 }
 
 #[inline]
@@ -98,13 +87,7 @@ fn rgbe_to_rgb([r, g, b, e]: [u8; 4]) -> [f32; 3] {
 /// channels are written as 0; values above ~1.7e38 saturate.
 #[inline]
 fn rgb_to_rgbe(rgb: [f32; 3]) -> [u8; 4] {
-    let c = rgb.map(|v| {
-        if v.is_finite() && v > 0.0 {
-            v.min(1.7e38) as f64
-        } else {
-            0.0
-        }
-    });
+    let c = rgb.map(|v| if v.is_finite() && v > 0.0 { v.min(1.7e38) as f64 } else { 0.0 });
     let max = c[0].max(c[1]).max(c[2]);
     if max < 1e-38 {
         return [0; 4];
@@ -119,9 +102,8 @@ fn rgb_to_rgbe(rgb: [f32; 3]) -> [u8; 4] {
 
 fn parse_header(bytes: &[u8], pos: &mut usize) -> Result<Orientation, DecodeProblem> {
     let mut lines = HeaderLines { bytes, pos };
-    let first = lines.next_line().ok_or_else(|| {
-        DecodeProblem::BadMagic("not a Radiance HDR file (bad magic)".to_string())
-    })?;
+    let first =
+        lines.next_line().ok_or_else(|| DecodeProblem::BadMagic("not a Radiance HDR file (bad magic)".to_string()))?;
     if first != b"#?RADIANCE" && first != b"#?RGBE" {
         let shown = String::from_utf8_lossy(&first[..first.len().min(40)]).into_owned();
         return Err(DecodeProblem::BadMagic(format!(
@@ -130,9 +112,9 @@ fn parse_header(bytes: &[u8], pos: &mut usize) -> Result<Orientation, DecodeProb
     }
     // Header lines up to the empty line; only FORMAT matters to us.
     loop {
-        let line = lines.next_line().ok_or_else(|| {
-            DecodeProblem::Invalid("truncated header (no empty line before the resolution)".into())
-        })?;
+        let line = lines
+            .next_line()
+            .ok_or_else(|| DecodeProblem::Invalid("truncated header (no empty line before the resolution)".into()))?;
         if line.is_empty() {
             break;
         }
@@ -151,9 +133,8 @@ fn parse_header(bytes: &[u8], pos: &mut usize) -> Result<Orientation, DecodeProb
             }
         }
     }
-    let res = lines
-        .next_line()
-        .ok_or_else(|| DecodeProblem::Invalid("truncated header (no resolution line)".into()))?;
+    let res =
+        lines.next_line().ok_or_else(|| DecodeProblem::Invalid("truncated header (no resolution line)".into()))?;
     parse_resolution(res)
 }
 
@@ -211,19 +192,11 @@ impl<'a> HeaderLines<'a, '_> {
 /// New-style RLE scanlines begin with (2, 2, hi, lo) where hi·256 + lo is the width and the
 /// high bit of hi is clear. Widths outside 8..=0x7fff are always stored flat.
 fn is_new_rle_start(rest: &[u8], width: usize) -> bool {
-    (8..=0x7fff).contains(&width)
-        && rest.len() >= 4
-        && rest[0] == 2
-        && rest[1] == 2
-        && rest[2] & 0x80 == 0
+    (8..=0x7fff).contains(&width) && rest.len() >= 4 && rest[0] == 2 && rest[1] == 2 && rest[2] & 0x80 == 0
 }
 
 /// Returns bytes used. `Err(None)` means the data ran out (the caller names the scanline).
-fn read_new_rle(
-    rest: &[u8],
-    scanline: &mut [[u8; 4]],
-    row: usize,
-) -> Result<usize, Option<DecodeProblem>> {
+fn read_new_rle(rest: &[u8], scanline: &mut [[u8; 4]], row: usize) -> Result<usize, Option<DecodeProblem>> {
     let w = scanline.len();
     let declared = (rest[2] as usize) << 8 | rest[3] as usize;
     if declared != w {
@@ -310,10 +283,8 @@ fn read_flat_or_old_rle(
 /// Encode as flat (uncompressed) RGBE, top row first. Flat output is unambiguous: a
 /// normalised pixel's largest mantissa is ≥ 128, so no pixel looks like an RLE marker.
 pub fn encode_hdr(image: &Image) -> Vec<u8> {
-    let header = format!(
-        "#?RADIANCE\n# written by ibl\nFORMAT=32-bit_rle_rgbe\n\n-Y {} +X {}\n",
-        image.height, image.width
-    );
+    let header =
+        format!("#?RADIANCE\n# written by ibl\nFORMAT=32-bit_rle_rgbe\n\n-Y {} +X {}\n", image.height, image.width);
     let mut out = Vec::with_capacity(header.len() + image.data.len() * 4);
     out.extend_from_slice(header.as_bytes());
     for &rgb in &image.data {
@@ -366,30 +337,16 @@ mod tests {
             let bytes = std::fs::read(shared_asset(rel)).unwrap();
             let (img, used) = decode_hdr_counted(&bytes).unwrap_or_else(|e| panic!("{rel}: {e}"));
             assert_eq!((img.width, img.height), (w, h), "{rel}");
-            assert_eq!(
-                used,
-                bytes.len(),
-                "{rel}: decode must consume the whole file"
-            );
-            assert!(
-                img.data
-                    .iter()
-                    .flatten()
-                    .all(|c| c.is_finite() && *c >= 0.0),
-                "{rel}"
-            );
-            assert!(
-                img.max_value() > 1.0,
-                "{rel}: an HDR probe has values above 1"
-            );
+            assert_eq!(used, bytes.len(), "{rel}: decode must consume the whole file");
+            assert!(img.data.iter().flatten().all(|c| c.is_finite() && *c >= 0.0), "{rel}");
+            assert!(img.max_value() > 1.0, "{rel}: an HDR probe has values above 1");
         }
     }
 
     #[test]
     fn odd_headers_are_tolerated() {
         let rooitou = std::fs::read(shared_asset("probes/latlong/rooitou_park_1k.hdr")).unwrap();
-        let fagans =
-            std::fs::read(shared_asset("probes/latlong/st_fagans_interior_1k.hdr")).unwrap();
+        let fagans = std::fs::read(shared_asset("probes/latlong/st_fagans_interior_1k.hdr")).unwrap();
         let head = |b: &[u8]| String::from_utf8_lossy(&b[..200]).into_owned();
         assert!(head(&rooitou).contains("PRIMARIES=0 0 0 0 0 0 0 0"));
         assert_eq!(head(&fagans).lines().nth(1), Some("#?RADIANCE"));
@@ -424,14 +381,10 @@ mod tests {
         }
         // Values representable in RGBE come back exactly, and re-encoding is stable.
         assert_eq!(decode_hdr(&encode_hdr(&back)).unwrap(), back);
-        let exact = Image::from_fn(3, 1, |i, _| {
-            [[1.0, 0.5, 0.0], [4096.0, 2048.0, 32.0], [0.0; 3]][i as usize]
-        });
+        let exact = Image::from_fn(3, 1, |i, _| [[1.0, 0.5, 0.0], [4096.0, 2048.0, 32.0], [0.0; 3]][i as usize]);
         assert_eq!(decode_hdr(&encode_hdr(&exact)).unwrap(), exact);
         // Negative and non-finite cannot be stored.
-        let odd = Image::from_fn(3, 1, |i, _| {
-            [[-1.0, f32::NAN, 2.0], [f32::INFINITY, 1.0, 1.0], [0.0; 3]][i as usize]
-        });
+        let odd = Image::from_fn(3, 1, |i, _| [[-1.0, f32::NAN, 2.0], [f32::INFINITY, 1.0, 1.0], [0.0; 3]][i as usize]);
         let back = decode_hdr(&encode_hdr(&odd)).unwrap();
         assert_eq!(back.data[0], [0.0, 0.0, 2.0]);
         assert_eq!(back.data[1], [0.0, 1.0, 1.0]);
@@ -440,12 +393,7 @@ mod tests {
     #[test]
     fn orientation_flips() {
         // Two rows, two columns, distinct pixels a b / c d in file order.
-        let px = [
-            [128u8, 0, 0, 129],
-            [0, 128, 0, 129],
-            [0, 0, 128, 129],
-            [128, 128, 128, 129],
-        ];
+        let px = [[128u8, 0, 0, 129], [0, 128, 0, 129], [0, 0, 128, 129], [128, 128, 128, 129]];
         let file = |res: &str| {
             let mut b = header("", res);
             px.iter().for_each(|p| b.extend_from_slice(p));
@@ -482,11 +430,7 @@ mod tests {
     #[test]
     fn truncated_files_are_errors() {
         let bytes = std::fs::read(shared_asset("probes/latlong/grace.hdr")).unwrap();
-        let data_start = bytes
-            .windows(10)
-            .position(|w| w == b"+X 256\n\x02\x02\x01")
-            .unwrap()
-            + 7;
+        let data_start = bytes.windows(10).position(|w| w == b"+X 256\n\x02\x02\x01").unwrap() + 7;
         for cut in [
             0,
             1,
@@ -503,10 +447,7 @@ mod tests {
             assert!(r.is_err(), "cut at {cut} decoded");
             if cut >= data_start {
                 match r.unwrap_err() {
-                    DecodeProblem::Truncated {
-                        scanline,
-                        height: 128,
-                    } => {
+                    DecodeProblem::Truncated { scanline, height: 128 } => {
                         assert!(scanline < 128);
                         if cut == bytes.len() - 1 {
                             assert_eq!(scanline, 127);
@@ -519,22 +460,12 @@ mod tests {
                 }
             }
         }
-        let msg = DecodeProblem::Truncated {
-            scanline: 17,
-            height: 512,
-        }
-        .to_string();
+        let msg = DecodeProblem::Truncated { scanline: 17, height: 512 }.to_string();
         assert_eq!(msg, "truncated at scanline 17 of 512");
         // A flat file cut mid-pixel.
         let flat = encode_hdr(&Image::new(4, 4));
         let e = decode_hdr(&flat[..flat.len() - 2]).unwrap_err();
-        assert_eq!(
-            e,
-            DecodeProblem::Truncated {
-                scanline: 3,
-                height: 4
-            }
-        );
+        assert_eq!(e, DecodeProblem::Truncated { scanline: 3, height: 4 });
     }
 
     #[test]
@@ -548,10 +479,7 @@ mod tests {
                 seed as u8
             })
             .collect();
-        assert!(matches!(
-            decode_hdr(&garbage),
-            Err(DecodeProblem::BadMagic(_))
-        ));
+        assert!(matches!(decode_hdr(&garbage), Err(DecodeProblem::BadMagic(_))));
         // Valid header, garbage pixels: must fail cleanly (or decode), never panic.
         for start in 0..64 {
             let mut b = header("", "-Y 16 +X 16");
@@ -559,34 +487,19 @@ mod tests {
             let _ = decode_hdr(&b);
         }
         let xyze = b"#?RADIANCE\nFORMAT=32-bit_rle_xyze\n\n-Y 1 +X 1\n\0\0\0\0".to_vec();
-        assert_eq!(
-            decode_hdr(&xyze).unwrap_err().to_string(),
-            "XYZE not supported"
-        );
+        assert_eq!(decode_hdr(&xyze).unwrap_err().to_string(), "XYZE not supported");
         let huge = header("", "-Y 20000 +X 20000");
-        assert_eq!(
-            decode_hdr(&huge).unwrap_err().to_string(),
-            "image is 20000x20000, larger than the 16384 limit"
-        );
+        assert_eq!(decode_hdr(&huge).unwrap_err().to_string(), "image is 20000x20000, larger than the 16384 limit");
         let zero = header("", "-Y 0 +X 10");
-        assert!(matches!(
-            decode_hdr(&zero),
-            Err(DecodeProblem::BadSize { .. })
-        ));
+        assert!(matches!(decode_hdr(&zero), Err(DecodeProblem::BadSize { .. })));
         let no_res = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n".to_vec();
         assert!(decode_hdr(&no_res).is_err());
         let bad_res = header("", "-Y many +X 10");
-        assert!(decode_hdr(&bad_res)
-            .unwrap_err()
-            .to_string()
-            .contains("bad resolution line"));
+        assert!(decode_hdr(&bad_res).unwrap_err().to_string().contains("bad resolution line"));
         // An RLE scanline whose declared length disagrees with the width.
         let mut b = header("", "-Y 1 +X 8");
         b.extend_from_slice(&[2, 2, 0, 9]);
-        assert!(decode_hdr(&b)
-            .unwrap_err()
-            .to_string()
-            .contains("does not match width"));
+        assert!(decode_hdr(&b).unwrap_err().to_string().contains("does not match width"));
     }
 
     #[test]
@@ -598,14 +511,8 @@ mod tests {
     #[test]
     fn rgbe_exponent_extremes() {
         // 128 · 2^−135 = 2^−128 is subnormal in f32 and still exact.
-        assert_eq!(
-            rgbe_to_rgb([128, 0, 0, 1]),
-            [2f64.powi(-128) as f32, 0.0, 0.0]
-        );
-        assert_eq!(
-            rgbe_to_rgb([255, 255, 255, 255]),
-            [255.0 * 2f32.powi(119); 3]
-        );
+        assert_eq!(rgbe_to_rgb([128, 0, 0, 1]), [2f64.powi(-128) as f32, 0.0, 0.0]);
+        assert_eq!(rgbe_to_rgb([255, 255, 255, 255]), [255.0 * 2f32.powi(119); 3]);
         for v in [1e-30f32, 1e-10, 0.75, 1.0, 3.0, 65504.0, 1e30] {
             let back = rgbe_to_rgb(rgb_to_rgbe([v, 0.0, 0.0]))[0];
             assert!((back - v).abs() <= v / 256.0, "{v} -> {back}");

@@ -153,12 +153,7 @@ pub fn detect_layout(width: u32, height: u32) -> Result<Layout, String> {
 /// Either cross layout is accepted for either cross shape and resolved by it.
 pub fn validate_shape(layout: Layout, width: u32, height: u32) -> Result<Layout, String> {
     let (w, h) = (width, height);
-    let need = |what: &str| {
-        Err(format!(
-            "layout '{}' needs {what}, got {w}x{h}",
-            shape_name(layout)
-        ))
-    };
+    let need = |what: &str| Err(format!("layout '{}' needs {what}, got {w}x{h}", shape_name(layout)));
     if w == 0 || h == 0 {
         return need("a non-empty image");
     }
@@ -167,12 +162,8 @@ pub fn validate_shape(layout: Layout, width: u32, height: u32) -> Result<Layout,
         Layout::LatLong => need("a 2:1 image"),
         Layout::Angular | Layout::Sphere if w == h => Ok(layout),
         Layout::Angular | Layout::Sphere => need("a square image"),
-        Layout::VerticalCross | Layout::HorizontalCross if is_vcross(w, h) => {
-            Ok(Layout::VerticalCross)
-        }
-        Layout::VerticalCross | Layout::HorizontalCross if is_hcross(w, h) => {
-            Ok(Layout::HorizontalCross)
-        }
+        Layout::VerticalCross | Layout::HorizontalCross if is_vcross(w, h) => Ok(Layout::VerticalCross),
+        Layout::VerticalCross | Layout::HorizontalCross if is_hcross(w, h) => Ok(Layout::HorizontalCross),
         Layout::VerticalCross | Layout::HorizontalCross => need("a 3:4 or 4:3 image"),
         Layout::Strip | Layout::Faces if is_strip(w, h) => Ok(layout),
         Layout::Strip | Layout::Faces => need("a 1:6 image (N x 6N)"),
@@ -310,11 +301,7 @@ pub fn sphere_uv(d: Vec3) -> Vec2 {
 
 pub(crate) fn sphere_uv_f64(d: DVec3) -> DVec2 {
     // 1 − z without cancellation near +Z: (x² + y²)/(1 + z).
-    let one_minus_z = if d.z > 0.0 {
-        (d.x * d.x + d.y * d.y) / (1.0 + d.z)
-    } else {
-        1.0 - d.z
-    };
+    let one_minus_z = if d.z > 0.0 { (d.x * d.x + d.y * d.y) / (1.0 + d.z) } else { 1.0 - d.z };
     if one_minus_z < 1e-6 {
         return DVec2::new(0.5, 1.0);
     }
@@ -512,9 +499,7 @@ pub fn vcross_pixel(d: Vec3, face_size: u32) -> Vec2 {
 
 /// Vertical-cross pixel position → direction; `None` in the unused cells.
 pub fn vcross_dir(p: Vec2, face_size: u32) -> Option<Vec3> {
-    Cross::Vertical
-        .direction(p.as_dvec2(), face_size)
-        .map(to_vec3)
+    Cross::Vertical.direction(p.as_dvec2(), face_size).map(to_vec3)
 }
 
 /// Direction → horizontal-cross pixel position in the 4N × 3N image (as [`vcross_pixel`]).
@@ -524,9 +509,7 @@ pub fn hcross_pixel(d: Vec3, face_size: u32) -> Vec2 {
 
 /// Horizontal-cross pixel position → direction; `None` in the unused cells.
 pub fn hcross_dir(p: Vec2, face_size: u32) -> Option<Vec3> {
-    Cross::Horizontal
-        .direction(p.as_dvec2(), face_size)
-        .map(to_vec3)
+    Cross::Horizontal.direction(p.as_dvec2(), face_size).map(to_vec3)
 }
 
 // ---------------------------------------------------------------------------------------
@@ -576,11 +559,7 @@ pub(crate) fn strip_dir_f64(p: DVec2, n: u32) -> DVec3 {
         4 => (mm - px, mm - py),
         _ => (px, mm - py),
     };
-    let (a, b) = if mm > 0.0 {
-        (aa / mm, bb / mm)
-    } else {
-        (0.5, 0.5)
-    };
+    let (a, b) = if mm > 0.0 { (aa / mm, bb / mm) } else { (0.5, 0.5) };
     let (a, b) = (2.0 * a - 1.0, 2.0 * b - 1.0);
     let sign = if face.is_multiple_of(2) { 1.0 } else { -1.0 };
     match face {
@@ -717,17 +696,7 @@ mod tests {
         assert!(close(sphere_uv(Vec3::Z), Vec2::new(0.5, 1.0)));
         assert_eq!(sphere_dir(Vec2::new(1.0, 1.0)), None);
         // GPU cube: face centres.
-        for (f, axis) in [
-            Vec3::X,
-            Vec3::NEG_X,
-            Vec3::Y,
-            Vec3::NEG_Y,
-            Vec3::Z,
-            Vec3::NEG_Z,
-        ]
-        .into_iter()
-        .enumerate()
-        {
+        for (f, axis) in [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z].into_iter().enumerate() {
             assert_eq!(cube_face_uv(axis), (f as u32, Vec2::splat(0.5)));
             assert!(angle(cube_dir(f as u32, Vec2::splat(0.5)), axis) < 1e-7);
         }
@@ -738,12 +707,7 @@ mod tests {
         // the top of the −Z cell is +Y.
         assert!(close(vcross_pixel(Vec3::NEG_Z, 10), Vec2::new(15.0, 15.0)));
         assert!(close(vcross_pixel(Vec3::Z, 10), Vec2::new(15.0, 35.0)));
-        assert!(
-            angle(
-                vcross_dir(Vec2::new(15.0, 10.5), 10).unwrap(),
-                Vec3::new(0.0, 0.9, -1.0)
-            ) < 1e-6
-        );
+        assert!(angle(vcross_dir(Vec2::new(15.0, 10.5), 10).unwrap(), Vec3::new(0.0, 0.9, -1.0)) < 1e-6);
         assert_eq!(vcross_dir(Vec2::new(5.0, 5.0), 10), None);
         assert_eq!(vcross_dir(Vec2::new(25.0, 35.0), 10), None);
         assert_eq!(vcross_dir(Vec2::new(-1.0, 15.0), 10), None);
@@ -753,14 +717,8 @@ mod tests {
         assert!(close(strip_pixel(Vec3::X, 4), Vec2::new(1.5, 1.5)));
         assert!(close(strip_pixel(Vec3::NEG_Z, 4), Vec2::new(1.5, 21.5)));
         // −Y face (rows 12–15): +X runs right (px = A), +Z runs down (py = B).
-        assert!(close(
-            strip_pixel(Vec3::new(0.5, -1.0, 0.0), 4),
-            Vec2::new(2.25, 13.5)
-        ));
-        assert!(close(
-            strip_pixel(Vec3::new(0.0, -1.0, 0.5), 4),
-            Vec2::new(1.5, 14.25)
-        ));
+        assert!(close(strip_pixel(Vec3::new(0.5, -1.0, 0.0), 4), Vec2::new(2.25, 13.5)));
+        assert!(close(strip_pixel(Vec3::new(0.0, -1.0, 0.5), 4), Vec2::new(1.5, 14.25)));
     }
 
     /// The face tables of docs/conventions.md, copied literally, against the code.
@@ -787,10 +745,8 @@ mod tests {
         let st = [(0.3f32, -0.6f32), (-0.9, 0.1), (0.0, 0.0), (0.7, 0.7)];
         type ToDir = fn(Vec2, u32) -> Option<Vec3>;
         type ToPixel = fn(Vec3, u32) -> Vec2;
-        let tables: [(Table, ToDir, ToPixel); 2] = [
-            (vcross, vcross_dir, vcross_pixel),
-            (hcross, hcross_dir, hcross_pixel),
-        ];
+        let tables: [(Table, ToDir, ToPixel); 2] =
+            [(vcross, vcross_dir, vcross_pixel), (hcross, hcross_dir, hcross_pixel)];
         for (table, to_dir, to_pixel) in tables {
             for (row, col, dir) in table {
                 for (s, t) in st {
@@ -799,10 +755,7 @@ mod tests {
                         (row * n) as f32 + (1.0 - t) / 2.0 * n as f32,
                     );
                     let d = dir(s, t).normalize();
-                    assert!(
-                        angle(to_dir(p, n).unwrap(), d) < 1e-6,
-                        "cell ({row}, {col})"
-                    );
+                    assert!(angle(to_dir(p, n).unwrap(), d) < 1e-6, "cell ({row}, {col})");
                     assert!((to_pixel(d, n) - p).length() < 1e-4, "cell ({row}, {col})");
                 }
             }
@@ -836,10 +789,7 @@ mod tests {
                     let d = cube_dir(face, Vec2::new(u, v));
                     let (f2, uv2) = cube_face_uv(d);
                     assert!(f2 < 6);
-                    assert!(
-                        (0.0..=1.0).contains(&uv2.x) && (0.0..=1.0).contains(&uv2.y),
-                        "{uv2}"
-                    );
+                    assert!((0.0..=1.0).contains(&uv2.x) && (0.0..=1.0).contains(&uv2.y), "{uv2}");
                     assert!(angle(cube_dir(f2, uv2), d) < 1e-6);
                     if u > 0.0 && u < 1.0 && v > 0.0 && v < 1.0 {
                         assert_eq!(f2, face, "interior point left its face");
@@ -892,20 +842,11 @@ mod tests {
             assert!(all.iter().all(|p| p.is_finite()), "{d}: {all:?}");
             for (name, back) in round_trips(d) {
                 if let Some(back) = back {
-                    assert!(
-                        back.is_finite() && (back.length() - 1.0).abs() < 1e-6,
-                        "{name}: {d}"
-                    );
+                    assert!(back.is_finite() && (back.length() - 1.0).abs() < 1e-6, "{name}: {d}");
                 }
             }
         }
-        for uv in [
-            Vec2::ZERO,
-            Vec2::ONE,
-            Vec2::splat(0.5),
-            Vec2::new(0.5, 0.0),
-            Vec2::new(0.5, 1.0),
-        ] {
+        for uv in [Vec2::ZERO, Vec2::ONE, Vec2::splat(0.5), Vec2::new(0.5, 0.0), Vec2::new(0.5, 1.0)] {
             assert!(latlong_dir(uv).is_finite());
             for d in [angular_dir(uv), sphere_dir(uv)].into_iter().flatten() {
                 assert!(d.is_finite() && (d.length() - 1.0).abs() < 1e-6);
@@ -930,9 +871,7 @@ mod tests {
         }
         assert_eq!(Layout::parse("cross"), Ok(Layout::VerticalCross));
         assert_eq!(Layout::parse(" LatLong "), Ok(Layout::LatLong));
-        assert!(Layout::parse("cubemap")
-            .unwrap_err()
-            .contains("unknown layout"));
+        assert!(Layout::parse("cubemap").unwrap_err().contains("unknown layout"));
 
         assert_eq!(detect_layout(1024, 512), Ok(Layout::LatLong));
         assert_eq!(detect_layout(1000, 500), Ok(Layout::LatLong));
@@ -946,14 +885,8 @@ mod tests {
         assert!(detect_layout(640, 480 + 1).unwrap_err().contains("640x481"));
         assert!(detect_layout(0, 0).is_err());
 
-        assert_eq!(
-            validate_shape(Layout::VerticalCross, 1024, 768),
-            Ok(Layout::HorizontalCross)
-        );
-        assert_eq!(
-            validate_shape(Layout::HorizontalCross, 768, 1024),
-            Ok(Layout::VerticalCross)
-        );
+        assert_eq!(validate_shape(Layout::VerticalCross, 1024, 768), Ok(Layout::HorizontalCross));
+        assert_eq!(validate_shape(Layout::HorizontalCross, 768, 1024), Ok(Layout::VerticalCross));
         assert_eq!(
             validate_shape(Layout::VerticalCross, 1024, 512),
             Err("layout 'cross' needs a 3:4 or 4:3 image, got 1024x512".to_string())

@@ -14,15 +14,12 @@ use std::fs::File;
 use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 
-pub use exr_io::{
-    decode_exr, encode_exr_rgb_f32, read_exr, write_exr_rgb_f32, write_exr_rgb_f32_to,
-    ExrCompression,
-};
+pub use exr_io::{decode_exr, encode_exr_rgb_f32, read_exr, write_exr_rgb_f32, write_exr_rgb_f32_to, ExrCompression};
 pub use hdr::{decode_hdr, encode_hdr, read_hdr, write_hdr};
 pub use layout::{
-    angular_dir, angular_uv, cube_dir, cube_face_uv, cube_texel_solid_angle, detect_layout,
-    hcross_dir, hcross_pixel, latlong_dir, latlong_uv, sphere_dir, sphere_uv, strip_dir,
-    strip_pixel, validate_shape, vcross_dir, vcross_pixel, Layout,
+    angular_dir, angular_uv, cube_dir, cube_face_uv, cube_texel_solid_angle, detect_layout, hcross_dir, hcross_pixel,
+    latlong_dir, latlong_uv, sphere_dir, sphere_uv, strip_dir, strip_pixel, validate_shape, vcross_dir, vcross_pixel,
+    Layout,
 };
 pub use sample::EnvProbe;
 pub use sanitize::{sanitize, SanitizeReport};
@@ -44,13 +41,8 @@ impl Image {
     /// A black image. Panics on a size that [`check_dimensions`] rejects: callers that take
     /// sizes from files must check them first.
     pub fn new(width: u32, height: u32) -> Image {
-        check_dimensions(width as u64, height as u64)
-            .unwrap_or_else(|problem| panic!("Image::new: {problem}"));
-        Image {
-            width,
-            height,
-            data: vec![[0.0; 3]; width as usize * height as usize],
-        }
+        check_dimensions(width as u64, height as u64).unwrap_or_else(|problem| panic!("Image::new: {problem}"));
+        Image { width, height, data: vec![[0.0; 3]; width as usize * height as usize] }
     }
 
     /// An image whose texel (i, j) is `f(i, j)`.
@@ -72,10 +64,7 @@ impl Image {
 
     /// Largest value of any channel (NaN ignored); 0 for an all-black image.
     pub fn max_value(&self) -> f32 {
-        self.data
-            .iter()
-            .flatten()
-            .fold(0.0f32, |m, &c| if c > m { c } else { m })
+        self.data.iter().flatten().fold(0.0f32, |m, &c| if c > m { c } else { m })
     }
 }
 
@@ -104,10 +93,7 @@ fn size_problem_text(width: u64, height: u64) -> String {
     } else if width > MAX_DIMENSION as u64 || height > MAX_DIMENSION as u64 {
         format!("larger than the {MAX_DIMENSION} limit")
     } else {
-        format!(
-            "{} pixels, more than the {MAX_PIXELS} limit",
-            width * height
-        )
+        format!("{} pixels, more than the {MAX_PIXELS} limit", width * height)
     }
 }
 
@@ -134,10 +120,7 @@ pub enum ProbeError {
     #[error("{}: {error}", .path.display())]
     Io { path: PathBuf, error: io::Error },
     #[error("{}: {problem}", .path.display())]
-    Decode {
-        path: PathBuf,
-        problem: DecodeProblem,
-    },
+    Decode { path: PathBuf, problem: DecodeProblem },
     /// The image does not fit the layout (or six faces do not form a cube).
     #[error("{}: {problem}", .path.display())]
     Layout { path: PathBuf, problem: String },
@@ -156,22 +139,14 @@ impl ProbeError {
 
     pub(crate) fn io(path: &Path, error: io::Error) -> ProbeError {
         if error.kind() == io::ErrorKind::NotFound {
-            ProbeError::NotFound {
-                path: path.to_path_buf(),
-            }
+            ProbeError::NotFound { path: path.to_path_buf() }
         } else {
-            ProbeError::Io {
-                path: path.to_path_buf(),
-                error,
-            }
+            ProbeError::Io { path: path.to_path_buf(), error }
         }
     }
 
     pub(crate) fn decode(path: &Path, problem: DecodeProblem) -> ProbeError {
-        ProbeError::Decode {
-            path: path.to_path_buf(),
-            problem,
-        }
+        ProbeError::Decode { path: path.to_path_buf(), problem }
     }
 }
 
@@ -191,11 +166,7 @@ pub fn load_image(path: &Path) -> Result<Image, ProbeError> {
     } else if magic == EXR_MAGIC {
         exr_io::read_exr(path)
     } else {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("")
-            .to_ascii_lowercase();
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         let text = match (got, ext.as_str()) {
             (0, _) => "empty file".to_string(),
             (_, "exr") => "not an OpenEXR file (bad magic)".to_string(),
@@ -243,17 +214,9 @@ pub fn load_probe(path: &Path, layout: Option<Layout>) -> Result<LoadedProbe, Pr
         None => detect_layout(w, h),
         Some(layout) => validate_shape(layout, w, h),
     }
-    .map_err(|problem| ProbeError::Layout {
-        path: path.to_path_buf(),
-        problem,
-    })?;
+    .map_err(|problem| ProbeError::Layout { path: path.to_path_buf(), problem })?;
     let sanitize = sanitize(&mut image);
-    Ok(LoadedProbe {
-        layout,
-        image,
-        sanitize,
-        source: path.to_path_buf(),
-    })
+    Ok(LoadedProbe { layout, image, sanitize, source: path.to_path_buf() })
 }
 
 /// Face names in the order of `docs/conventions.md` (face index 0…5).
@@ -265,10 +228,7 @@ pub fn load_probe_faces(paths: &[PathBuf; 6]) -> Result<LoadedProbe, ProbeError>
     let mut faces = Vec::with_capacity(6);
     for (k, path) in paths.iter().enumerate() {
         let face = load_image(path)?;
-        let layout_err = |problem: String| ProbeError::Layout {
-            path: path.clone(),
-            problem,
-        };
+        let layout_err = |problem: String| ProbeError::Layout { path: path.clone(), problem };
         if face.width != face.height {
             return Err(layout_err(format!(
                 "cube face {} must be square, got {}x{}",
@@ -298,26 +258,15 @@ pub fn load_probe_faces(paths: &[PathBuf; 6]) -> Result<LoadedProbe, ProbeError>
     for face in &faces {
         data.extend_from_slice(&face.data);
     }
-    let mut image = Image {
-        width: n,
-        height: 6 * n,
-        data,
-    };
+    let mut image = Image { width: n, height: 6 * n, data };
     let sanitize = sanitize(&mut image);
-    Ok(LoadedProbe {
-        layout: Layout::Faces,
-        image,
-        sanitize,
-        source: paths[0].clone(),
-    })
+    Ok(LoadedProbe { layout: Layout::Faces, image, sanitize, source: paths[0].clone() })
 }
 
 /// Path of a shared test asset. The crate sits next to `shared/` in the repository.
 #[cfg(test)]
 pub(crate) fn shared_asset(rel: &str) -> PathBuf {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/assets")
-        .join(rel);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets").join(rel);
     assert!(path.exists(), "missing shared asset {}", path.display());
     path
 }
@@ -352,27 +301,15 @@ mod tests {
         let garbage = temp_path("x.exr");
         std::fs::write(&garbage, b"this is not an image at all").unwrap();
         let e = load_image(&garbage).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            format!("{}: not an OpenEXR file (bad magic)", garbage.display())
-        );
+        assert_eq!(e.to_string(), format!("{}: not an OpenEXR file (bad magic)", garbage.display()));
 
         let empty = temp_path("empty.bin");
         std::fs::write(&empty, b"").unwrap();
         let e = load_image(&empty).unwrap_err().to_string();
         assert!(e.ends_with(": empty file"), "{e}");
 
-        let e = ProbeError::decode(
-            Path::new("p.hdr"),
-            DecodeProblem::BadSize {
-                width: 20000,
-                height: 20000,
-            },
-        );
-        assert_eq!(
-            e.to_string(),
-            "p.hdr: image is 20000x20000, larger than the 16384 limit"
-        );
+        let e = ProbeError::decode(Path::new("p.hdr"), DecodeProblem::BadSize { width: 20000, height: 20000 });
+        assert_eq!(e.to_string(), "p.hdr: image is 20000x20000, larger than the 16384 limit");
         for e in [e, load_image(&garbage).unwrap_err()] {
             assert!(!e.to_string().contains('\n'));
         }
@@ -396,26 +333,13 @@ mod tests {
         assert_eq!((p.image.width, p.image.height), (256, 128));
         assert!(p.sanitize.is_clean());
 
-        let e = load_probe(
-            &shared_asset("probes/latlong/grace.hdr"),
-            Some(Layout::VerticalCross),
-        )
-        .unwrap_err()
-        .to_string();
-        assert!(
-            e.ends_with("layout 'cross' needs a 3:4 or 4:3 image, got 256x128"),
-            "{e}"
-        );
+        let e =
+            load_probe(&shared_asset("probes/latlong/grace.hdr"), Some(Layout::VerticalCross)).unwrap_err().to_string();
+        assert!(e.ends_with("layout 'cross' needs a 3:4 or 4:3 image, got 256x128"), "{e}");
 
-        let e = load_probe(&shared_asset("probes/angular/rnl_probe.hdr"), None)
-            .unwrap_err()
-            .to_string();
+        let e = load_probe(&shared_asset("probes/angular/rnl_probe.hdr"), None).unwrap_err().to_string();
         assert!(e.contains("square image is ambiguous"), "{e}");
-        let p = load_probe(
-            &shared_asset("probes/angular/rnl_probe.hdr"),
-            Some(Layout::Angular),
-        )
-        .unwrap();
+        let p = load_probe(&shared_asset("probes/angular/rnl_probe.hdr"), Some(Layout::Angular)).unwrap();
         assert_eq!(p.layout, Layout::Angular);
 
         let p = load_probe(&shared_asset("probes/cube_faces/StageEnvCube.exr"), None).unwrap();
@@ -444,10 +368,7 @@ mod tests {
         bad[3] = odd.clone();
         let e = load_probe_faces(&bad).unwrap_err();
         assert_eq!(e.path(), odd.as_path());
-        assert!(
-            e.to_string().contains("cube face -Y is 8x8 but face +X"),
-            "{e}"
-        );
+        assert!(e.to_string().contains("cube face -Y is 8x8 but face +X"), "{e}");
 
         let rect = temp_path("rect_face.hdr");
         write_hdr(&rect, &Image::new(8, 4)).unwrap();

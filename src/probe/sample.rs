@@ -4,8 +4,7 @@
 use glam::{DVec2, Vec3};
 
 use super::layout::{
-    angular_uv_f64, cube_face_uv_f64, latlong_uv_f64, sphere_uv_f64, strip_locate, unit,
-    validate_shape, Cross, Layout,
+    angular_uv_f64, cube_face_uv_f64, latlong_uv_f64, sphere_uv_f64, strip_locate, unit, validate_shape, Cross, Layout,
 };
 use super::{Image, LoadedProbe};
 
@@ -71,10 +70,7 @@ impl Image {
         let mut weight = 0.0;
         for (dj, wy) in [(0, 1.0 - fy), (1, fy)] {
             for (di, wx) in [(0, 1.0 - fx), (1, fx)] {
-                let (i, j) = (
-                    (i0 + di).min(self.width - 1),
-                    (j0 + dj).min(self.height - 1),
-                );
+                let (i, j) = ((i0 + di).min(self.width - 1), (j0 + dj).min(self.height - 1));
                 let k = wx * wy;
                 if k > 0.0 && inside(i, j) {
                     sum += Vec3::from_array(self.texel(i, j)) * k as f32;
@@ -120,14 +116,7 @@ impl EnvProbe {
             ));
         }
         let data = faces.iter().flat_map(|f| f.data.iter().copied()).collect();
-        EnvProbe::new(
-            Layout::Faces,
-            Image {
-                width: n,
-                height: 6 * n,
-                data,
-            },
-        )
+        EnvProbe::new(Layout::Faces, Image { width: n, height: 6 * n, data })
     }
 
     pub fn layout(&self) -> Layout {
@@ -143,12 +132,7 @@ impl EnvProbe {
     pub fn radiance(&self, d: Vec3) -> Vec3 {
         let d = unit(d);
         let img = &self.image;
-        let face_rect = |col: u32, row: u32, n: u32| Rect {
-            x0: col * n,
-            y0: row * n,
-            w: n,
-            h: n,
-        };
+        let face_rect = |col: u32, row: u32, n: u32| Rect { x0: col * n, y0: row * n, w: n, h: n };
         match self.layout {
             Layout::LatLong => {
                 let uv = latlong_uv_f64(d);
@@ -157,11 +141,7 @@ impl EnvProbe {
             Layout::Angular => img.bilinear_in_disc(angular_uv_f64(d)),
             Layout::Sphere => img.bilinear_in_disc(sphere_uv_f64(d)),
             Layout::VerticalCross | Layout::HorizontalCross => {
-                let cross = if self.layout == Layout::VerticalCross {
-                    Cross::Vertical
-                } else {
-                    Cross::Horizontal
-                };
+                let cross = if self.layout == Layout::VerticalCross { Cross::Vertical } else { Cross::Horizontal };
                 let n = self.layout.face_size(img.width, img.height).unwrap_or(1);
                 let (face, p) = cross.locate(d, n);
                 let (row, col) = cross.cell(face);
@@ -193,9 +173,7 @@ impl TryFrom<LoadedProbe> for EnvProbe {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::probe::layout::{
-        angular_dir, cube_dir, hcross_dir, latlong_dir, sphere_dir, strip_dir, vcross_dir,
-    };
+    use crate::probe::layout::{angular_dir, cube_dir, hcross_dir, latlong_dir, sphere_dir, strip_dir, vcross_dir};
     use crate::probe::{load_probe, shared_asset};
     use glam::Vec2;
 
@@ -222,33 +200,21 @@ mod tests {
         let px = |d: Option<Vec3>| d.map_or([0.0; 3], signal);
         let img = match layout {
             Layout::LatLong => Image::from_fn(2 * n, n, |i, j| {
-                px(Some(latlong_dir(Vec2::new(
-                    (i as f32 + 0.5) / (2 * n) as f32,
-                    (j as f32 + 0.5) / n as f32,
-                ))))
+                px(Some(latlong_dir(Vec2::new((i as f32 + 0.5) / (2 * n) as f32, (j as f32 + 0.5) / n as f32))))
             }),
             Layout::Angular | Layout::Sphere => Image::from_fn(n, n, |i, j| {
                 let uv = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
-                px(if layout == Layout::Angular {
-                    angular_dir(uv)
-                } else {
-                    sphere_dir(uv)
-                })
+                px(if layout == Layout::Angular { angular_dir(uv) } else { sphere_dir(uv) })
             }),
-            Layout::VerticalCross => Image::from_fn(3 * n, 4 * n, |i, j| {
-                px(vcross_dir(Vec2::new(i as f32 + 0.5, j as f32 + 0.5), n))
-            }),
-            Layout::HorizontalCross => Image::from_fn(4 * n, 3 * n, |i, j| {
-                px(hcross_dir(Vec2::new(i as f32 + 0.5, j as f32 + 0.5), n))
-            }),
-            Layout::Strip => Image::from_fn(n, 6 * n, |i, j| {
-                px(Some(strip_dir(Vec2::new(i as f32, j as f32), n)))
-            }),
+            Layout::VerticalCross => {
+                Image::from_fn(3 * n, 4 * n, |i, j| px(vcross_dir(Vec2::new(i as f32 + 0.5, j as f32 + 0.5), n)))
+            }
+            Layout::HorizontalCross => {
+                Image::from_fn(4 * n, 3 * n, |i, j| px(hcross_dir(Vec2::new(i as f32 + 0.5, j as f32 + 0.5), n)))
+            }
+            Layout::Strip => Image::from_fn(n, 6 * n, |i, j| px(Some(strip_dir(Vec2::new(i as f32, j as f32), n)))),
             Layout::Faces => Image::from_fn(n, 6 * n, |i, j| {
-                let uv = Vec2::new(
-                    (i as f32 + 0.5) / n as f32,
-                    ((j % n) as f32 + 0.5) / n as f32,
-                );
+                let uv = Vec2::new((i as f32 + 0.5) / n as f32, ((j % n) as f32 + 0.5) / n as f32);
                 px(Some(cube_dir(j / n, uv)))
             }),
         };
@@ -313,39 +279,22 @@ mod tests {
         // A cross whose used cells are 1 and unused cells 100: no lookup may see the 100s.
         let n = 8;
         let img = Image::from_fn(3 * n, 4 * n, |i, j| {
-            let v = if vcross_dir(Vec2::new(i as f32 + 0.5, j as f32 + 0.5), n).is_some() {
-                1.0
-            } else {
-                100.0
-            };
+            let v = if vcross_dir(Vec2::new(i as f32 + 0.5, j as f32 + 0.5), n).is_some() { 1.0 } else { 100.0 };
             [v; 3]
         });
         let probe = EnvProbe::new(Layout::VerticalCross, img).unwrap();
         for d in fibonacci_dirs(2000) {
-            assert!(
-                (probe.radiance(d) - Vec3::ONE).abs().max_element() < 1e-5,
-                "{d}"
-            );
+            assert!((probe.radiance(d) - Vec3::ONE).abs().max_element() < 1e-5, "{d}");
         }
         // Same for the angular map's corners.
         let n = 32;
         let img = Image::from_fn(n, n, |i, j| {
             let uv = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
-            [if angular_dir(uv).is_some() {
-                1.0
-            } else {
-                100.0
-            }; 3]
+            [if angular_dir(uv).is_some() { 1.0 } else { 100.0 }; 3]
         });
         let probe = EnvProbe::new(Layout::Angular, img).unwrap();
-        for d in fibonacci_dirs(2000)
-            .into_iter()
-            .chain([Vec3::Z, Vec3::NEG_Z])
-        {
-            assert!(
-                (probe.radiance(d) - Vec3::ONE).abs().max_element() < 1e-5,
-                "{d}"
-            );
+        for d in fibonacci_dirs(2000).into_iter().chain([Vec3::Z, Vec3::NEG_Z]) {
+            assert!((probe.radiance(d) - Vec3::ONE).abs().max_element() < 1e-5, "{d}");
         }
     }
 
@@ -353,24 +302,12 @@ mod tests {
     fn from_faces_matches_faces_layout() {
         let faces: [Image; 6] = std::array::from_fn(|k| Image::from_fn(4, 4, |_, _| [k as f32; 3]));
         let probe = EnvProbe::from_faces(&faces).unwrap();
-        for (k, axis) in [
-            Vec3::X,
-            Vec3::NEG_X,
-            Vec3::Y,
-            Vec3::NEG_Y,
-            Vec3::Z,
-            Vec3::NEG_Z,
-        ]
-        .into_iter()
-        .enumerate()
-        {
+        for (k, axis) in [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z].into_iter().enumerate() {
             assert_eq!(probe.radiance(axis), Vec3::splat(k as f32));
         }
         let mut bad = faces.clone();
         bad[4] = Image::new(4, 3);
-        assert!(EnvProbe::from_faces(&bad)
-            .unwrap_err()
-            .contains("+Z is 4x3"));
+        assert!(EnvProbe::from_faces(&bad).unwrap_err().contains("+Z is 4x3"));
     }
 
     // ---- Same-scene pairs (README "Verified conventions") -------------------------------
@@ -385,10 +322,7 @@ mod tests {
     fn agreement(a: &EnvProbe, b: &EnvProbe, warp: impl Fn(Vec3) -> Vec3) -> (f64, f64) {
         let dirs = fibonacci_dirs(4000);
         let la: Vec<f64> = dirs.iter().map(|&d| log_luminance(a.radiance(d))).collect();
-        let lb: Vec<f64> = dirs
-            .iter()
-            .map(|&d| log_luminance(b.radiance(warp(d))))
-            .collect();
+        let lb: Vec<f64> = dirs.iter().map(|&d| log_luminance(b.radiance(warp(d)))).collect();
         let n = la.len() as f64;
         let (ma, mb) = (la.iter().sum::<f64>() / n, lb.iter().sum::<f64>() / n);
         let cov: f64 = la.iter().zip(&lb).map(|(x, y)| (x - ma) * (y - mb)).sum();
@@ -407,10 +341,7 @@ mod tests {
     fn stage_strip_matches_stage_latlong() {
         let cube = probe("probes/cube_faces/StageEnvCube.exr", None);
         let latlong = probe("probes/latlong/StageEnvLatLong.exr", None);
-        assert_eq!(
-            (cube.layout(), latlong.layout()),
-            (Layout::Strip, Layout::LatLong)
-        );
+        assert_eq!((cube.layout(), latlong.layout()), (Layout::Strip, Layout::LatLong));
         let (corr, median) = agreement(&cube, &latlong, |d| d);
         assert!(corr > 0.95 && median < 0.1, "corr {corr}, median {median}");
         // Control: a mirrored lookup must score clearly worse, or the test proves nothing.

@@ -102,15 +102,7 @@ mod tests {
             ],
         };
         let report = sanitize(&mut img);
-        assert_eq!(
-            report,
-            SanitizeReport {
-                nan: 2,
-                pos_inf: 3,
-                neg_inf: 1,
-                negative: 2
-            }
-        );
+        assert_eq!(report, SanitizeReport { nan: 2, pos_inf: 3, neg_inf: 1, negative: 2 });
         assert!(!report.is_clean());
         assert_eq!(
             img.data,
@@ -125,21 +117,14 @@ mod tests {
         );
         let text = report.to_string();
         assert!(!text.contains('\n'));
-        assert_eq!(
-            text,
-            "replaced 8 samples: 2 NaN -> 0, 3 +Inf -> channel max, 1 -Inf -> 0, 2 negative -> 0"
-        );
+        assert_eq!(text, "replaced 8 samples: 2 NaN -> 0, 3 +Inf -> channel max, 1 -Inf -> 0, 2 negative -> 0");
         // A second pass finds nothing.
         assert!(sanitize(&mut img).is_clean());
     }
 
     #[test]
     fn inf_without_finite_values_uses_f16_max() {
-        let mut img = Image {
-            width: 2,
-            height: 1,
-            data: vec![[f32::INFINITY, 1.0, f32::NAN]; 2],
-        };
+        let mut img = Image { width: 2, height: 1, data: vec![[f32::INFINITY, 1.0, f32::NAN]; 2] };
         let report = sanitize(&mut img);
         assert_eq!(report.pos_inf, 2);
         assert_eq!(img.data, vec![[65504.0, 1.0, 0.0]; 2]);

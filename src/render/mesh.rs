@@ -32,20 +32,13 @@ pub struct MeshBatch {
     pub base_vertex: i32,
 }
 
-pub fn append(
-    mesh: &Mesh,
-    flat: bool,
-    vertices: &mut Vec<GpuVertex>,
-    indices: &mut Vec<u32>,
-) -> MeshBatch {
+pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &mut Vec<u32>) -> MeshBatch {
     let base_vertex = vertices.len() as i32;
     let first_index = indices.len() as u32;
     if flat {
         for (k, tri) in mesh.indices.chunks_exact(3).enumerate() {
             let p = [0, 1, 2].map(|i| mesh.positions[tri[i] as usize]);
-            let smooth = mesh.normals[tri[0] as usize]
-                + mesh.normals[tri[1] as usize]
-                + mesh.normals[tri[2] as usize];
+            let smooth = mesh.normals[tri[0] as usize] + mesh.normals[tri[1] as usize] + mesh.normals[tri[2] as usize];
             let mut n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
             if n.dot(smooth) < 0.0 {
                 n = -n; // keep the face normal on the side the mesh's normals point to
@@ -65,17 +58,9 @@ pub fn append(
         }
     } else {
         for (p, n) in mesh.positions.iter().zip(&mesh.normals) {
-            vertices.push(GpuVertex {
-                position: p.to_array(),
-                normal: n.to_array(),
-                shade_pos: p.to_array(),
-            });
+            vertices.push(GpuVertex { position: p.to_array(), normal: n.to_array(), shade_pos: p.to_array() });
         }
         indices.extend_from_slice(&mesh.indices);
     }
-    MeshBatch {
-        first_index,
-        index_count: indices.len() as u32 - first_index,
-        base_vertex,
-    }
+    MeshBatch { first_index, index_count: indices.len() as u32 - first_index, base_vertex }
 }

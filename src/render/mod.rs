@@ -1,50 +1,30 @@
-//! The frame: background pass (the distant scene) then the forward pass (the local scene) into
-//! an HDR target. `Renderer` owns every persistent GPU resource; a frame only encodes passes.
+//! The frame: dynamic cube captures of the local scene, then the forward pass (the local scene)
+//! and the background (the distant scene) into an HDR target. `Renderer` owns every persistent
+//! GPU resource, built once; a frame only writes uniforms and encodes passes.
 
+mod capture;
 mod mesh;
+mod pipelines;
+mod uniforms;
 
+pub use capture::{face_view_proj, faces_for_frame};
 pub use mesh::{GpuVertex, MeshBatch};
+pub use uniforms::MAX_LIGHTS;
 
-use crate::gpu::{padded_row_bytes, shader_module, Gpu, PassTimer};
+use crate::gpu::{padded_row_bytes, Gpu, PassTimer};
 use crate::ibl::Environment;
-use crate::scene::{DiffuseMethod, LightKind, LightingModel, Mesh, Scene, ShadingMode};
+use crate::scene::{DiffuseMethod, Mesh, Scene, ShadingMode};
 use anyhow::Result;
-use glam::Mat4;
+use capture::{Capture, CaptureBuffer};
+use glam::{Mat4, Vec3};
+use pipelines::{Layouts, PassPipelines, DEPTH_FORMAT};
+use uniforms::{FrameUniform, ObjectUniform, SLOT};
 use wgpu::util::DeviceExt;
 
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-/// Uniform slots for materials are 256 bytes apart (minUniformBufferOffsetAlignment).
-const MATERIAL_STRIDE: u64 = 256;
-/// Lights live in a fixed-size uniform array (shaders/frame.wgsl MAX_LIGHTS).
-pub const MAX_LIGHTS: usize = 16;
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct FrameUniform {
-    view_proj: [[f32; 4]; 4],
-    inv_view_proj: [[f32; 4]; 4],
-    eye: [f32; 4],
-    ambient: [f32; 4],
-    flags: [u32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct LightGpu {
-    pos_or_dir: [f32; 4],
-    color: [f32; 4],
-    attenuation: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct MaterialGpu {
-    ambient: [f32; 4],
-    diffuse: [f32; 4],
-    specular: [f32; 4],
-    params: [f32; 4],
-}
+/// Near and far planes of the capture cameras.
+const CAPTURE_NEAR: f32 = 0.01;
+const CAPTURE_FAR: f32 = 1000.0;
 
 /// A linear HDR frame read back from the GPU (row 0 on top).
 pub struct Frame {
@@ -63,20 +43,35 @@ impl Frame {
 }
 
 struct Draw {
+    object: usize,
+    material: usize,
     pipeline: usize,
-    material_offset: u32,
     batch: MeshBatch,
+}
+
+/// Which environment (cube + SH) a draw sees.
+#[derive(Clone, Copy)]
+enum EnvSource {
+    Static,
+    /// The object's own capture (reflective objects).
+    Own(usize),
+    /// The capture nearest to the object this frame (diffuse objects), if any.
+    Nearest,
 }
 
 pub struct Renderer {
     pub width: u32,
     pub height: u32,
-    background: wgpu::RenderPipeline,
-    forward: [wgpu::RenderPipeline; 3], // indexed by ShadingMode: flat, gouraud, phong
+    main: PassPipelines,
+    capture_pipes: Option<PassPipelines>,
+    frame_buffer: wgpu::Buffer,
     frame_bind: wgpu::BindGroup,
-    material_bind: wgpu::BindGroup,
-    frame_uniform: wgpu::Buffer,
+    object_buffer: wgpu::Buffer,
+    object_bind: wgpu::BindGroup,
+    static_env: wgpu::BindGroup,
+    captures: Vec<Capture>,
     draws: Vec<Draw>,
+    env_source: Vec<EnvSource>,
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     hdr: wgpu::Texture,
@@ -84,6 +79,13 @@ pub struct Renderer {
     depth_view: wgpu::TextureView,
     readback: wgpu::Buffer,
     pub environment: Environment,
+    diffuse_ibl: bool,
+    /// Frames encoded so far; picks the capture buffer written this frame.
+    frame_index: u64,
+    /// Per-frame scratch (reused, not reallocated): object transforms and capture positions.
+    models: Vec<Mat4>,
+    object_positions: Vec<Vec3>,
+    capture_positions: Vec<Vec3>,
 }
 
 fn shading_index(s: ShadingMode) -> usize {
@@ -94,288 +96,42 @@ fn shading_index(s: ShadingMode) -> usize {
     }
 }
 
+fn render_target(
+    device: &wgpu::Device,
+    label: &str,
+    width: u32,
+    height: u32,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
 impl Renderer {
-    pub fn new(
-        gpu: &Gpu,
-        scene: &Scene,
-        meshes: &[Mesh],
-        environment: Environment,
-    ) -> Result<Renderer> {
+    pub fn new(gpu: &Gpu, scene: &Scene, meshes: &[Mesh], environment: Environment) -> Result<Renderer> {
         let device = &gpu.device;
         let (width, height) = (scene.camera.width, scene.camera.height);
-
-        // --- bind group layouts (explicit: the three forward pipelines and the background share them)
-        let vf = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
-        let frame_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("frame"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: vf,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: vf,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: vf,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::Cube,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 3,
-                    visibility: vf,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 4,
-                    visibility: vf,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
-            ],
-        });
-        let material_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("material"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: vf,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: true,
-                    min_binding_size: wgpu::BufferSize::new(
-                        std::mem::size_of::<MaterialGpu>() as u64
-                    ),
-                },
-                count: None,
-            }],
-        });
-
-        // --- per-scene buffers, written once
-        let lights: Vec<LightGpu> = scene
-            .lights
-            .iter()
-            .map(|l| {
-                let (p, w) = match l.kind {
-                    LightKind::Point { position } => (position, 0.0),
-                    LightKind::Directional { direction } => (direction.normalize(), 1.0),
-                };
-                LightGpu {
-                    pos_or_dir: [p.x, p.y, p.z, w],
-                    color: l.color.extend(1.0).to_array(),
-                    attenuation: l.attenuation.extend(0.0).to_array(),
-                }
-            })
-            .collect();
-        if lights.len() > MAX_LIGHTS {
+        if scene.lights.len() > MAX_LIGHTS {
             anyhow::bail!(
                 "{}: {} lights, more than the {MAX_LIGHTS} the forward pass supports",
                 scene.source_path.display(),
-                lights.len()
+                scene.lights.len()
             );
         }
-        let mut light_slots = vec![LightGpu::zeroed_light(); MAX_LIGHTS];
-        light_slots[..lights.len()].copy_from_slice(&lights);
-        let light_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("lights"),
-            contents: bytemuck::cast_slice(&light_slots),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let mut material_bytes = vec![0u8; MATERIAL_STRIDE as usize * scene.materials.len().max(1)];
-        for (i, m) in scene.materials.iter().enumerate() {
-            let model = match m.lighting {
-                LightingModel::Lambert => 0.0,
-                LightingModel::Phong => 1.0,
-                LightingModel::BlinnPhong => 2.0,
-            };
-            let g = MaterialGpu {
-                ambient: m.ambient.extend(0.0).to_array(),
-                diffuse: m.diffuse.extend(0.0).to_array(),
-                specular: m.specular.extend(0.0).to_array(),
-                params: [m.shininess, m.reflectivity, model, 0.0],
-            };
-            let at = i * MATERIAL_STRIDE as usize;
-            material_bytes[at..at + std::mem::size_of::<MaterialGpu>()]
-                .copy_from_slice(bytemuck::bytes_of(&g));
-        }
-        let material_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("materials"),
-            contents: &material_bytes,
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+        let layouts = Layouts::new(device);
+        let cube_format = environment.cube.format;
+        let main = PassPipelines::new(device, &layouts, HDR_FORMAT, cube_format, false);
 
-        let view = scene.camera.view();
-        let proj = scene.camera.proj();
-        let view_proj = proj * view;
-        let diffuse_ibl = matches!(scene.render.diffuse, DiffuseMethod::Sh);
-        let uniform = FrameUniform {
-            view_proj: view_proj.to_cols_array_2d(),
-            inv_view_proj: view_proj.inverse().to_cols_array_2d(),
-            eye: scene.camera.position.extend(1.0).to_array(),
-            ambient: scene.ambient.extend(0.0).to_array(),
-            flags: [
-                lights.len() as u32,
-                diffuse_ibl as u32,
-                scene.render.background as u32,
-                0,
-            ],
-        };
-        let frame_uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("frame uniform"),
-            contents: bytemuck::bytes_of(&uniform),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("environment"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
-        let frame_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("frame"),
-            layout: &frame_bgl,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: frame_uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: light_buffer.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&environment.cube.cube_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::Sampler(&sampler),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: environment.sh.coeffs.as_entire_binding(),
-                },
-            ],
-        });
-        let material_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("material"),
-            layout: &material_bgl,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                    buffer: &material_buffer,
-                    offset: 0,
-                    size: wgpu::BufferSize::new(std::mem::size_of::<MaterialGpu>() as u64),
-                }),
-            }],
-        });
-
-        // --- pipelines, built once
-        let background = {
-            let module = shader_module(device, "background", environment.cube.format);
-            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("background"),
-                bind_group_layouts: &[Some(&frame_bgl)],
-                immediate_size: 0,
-            });
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("background"),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: wgpu::PrimitiveState::default(),
-                // Drawn after the local scene at the far plane: only uncovered pixels run the
-                // fragment shader.
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(false),
-                    depth_compare: Some(wgpu::CompareFunction::LessEqual),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: wgpu::MultisampleState::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(HDR_FORMAT.into())],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let forward_module = shader_module(device, "forward", environment.cube.format);
-        let forward_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("forward"),
-            bind_group_layouts: &[Some(&frame_bgl), Some(&material_bgl)],
-            immediate_size: 0,
-        });
-        let forward_pipeline = |vs: &str, fs: &str| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(fs),
-                layout: Some(&forward_layout),
-                vertex: wgpu::VertexState {
-                    module: &forward_module,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(GpuVertex::layout())],
-                },
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: Some(wgpu::Face::Back),
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: wgpu::MultisampleState::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &forward_module,
-                    entry_point: Some(fs),
-                    compilation_options: Default::default(),
-                    targets: &[Some(HDR_FORMAT.into())],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let forward = [
-            forward_pipeline("vs_flat", "fs_flat"),
-            forward_pipeline("vs_gouraud", "fs_gouraud"),
-            forward_pipeline("vs_main", "fs_phong"),
-        ];
-
-        // --- geometry: one vertex and one index buffer for the whole scene
+        // --- geometry: one vertex and one index buffer for the whole scene (rest pose)
         let mut all_vertices = Vec::new();
         let mut all_indices = Vec::new();
         let mut draws = Vec::new();
@@ -383,11 +139,7 @@ impl Renderer {
             let mat = &scene.materials[m.material];
             let flat = matches!(mat.shading, ShadingMode::Flat);
             let batch = mesh::append(m, flat, &mut all_vertices, &mut all_indices);
-            draws.push(Draw {
-                pipeline: shading_index(mat.shading),
-                material_offset: (m.material as u64 * MATERIAL_STRIDE) as u32,
-                batch,
-            });
+            draws.push(Draw { object: m.object, material: m.material, pipeline: shading_index(mat.shading), batch });
         }
         if all_vertices.is_empty() {
             all_vertices.push(GpuVertex::default());
@@ -404,36 +156,111 @@ impl Renderer {
             usage: wgpu::BufferUsages::INDEX,
         });
 
+        // --- captures: one per reflective object (unless opted out), one per capture point
+        let mut captures = Vec::new();
+        let mut own = vec![None; scene.objects.len()];
+        for (i, obj) in scene.objects.iter().enumerate() {
+            let reflective = draws.iter().any(|d| d.object == i && scene.materials[d.material].reflectivity > 0.0);
+            if reflective && obj.capture.enabled {
+                own[i] = Some(captures.len());
+                captures.push((Some(i), None, obj.capture));
+            }
+        }
+        for (k, p) in scene.capture_points.iter().enumerate() {
+            captures.push((None, Some(k), p.settings));
+        }
+        let captures: Vec<Capture> = captures
+            .into_iter()
+            .enumerate()
+            .map(|(k, (owner, point, settings))| Capture {
+                owner,
+                point,
+                settings,
+                buffers: [0, 1].map(|_| CaptureBuffer::new(device, &layouts, settings.resolution, cube_format)),
+                depth: capture::depth_view(device, settings.resolution),
+                first_slot: 1 + 6 * k as u32,
+            })
+            .collect();
+        let env_source = (0..scene.objects.len())
+            .map(|i| match own[i] {
+                Some(k) => EnvSource::Own(k),
+                None if captures.is_empty() => EnvSource::Static,
+                None => EnvSource::Nearest,
+            })
+            .collect();
+        let capture_pipes =
+            (!captures.is_empty()).then(|| PassPipelines::new(device, &layouts, cube_format, cube_format, true));
+
+        // --- uniforms: frame slots (camera, then six per capture), lights, one slot per draw
+        let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame slots"),
+            size: SLOT * (1 + 6 * captures.len() as u64),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let light_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("lights"),
+            contents: bytemuck::cast_slice(&uniforms::lights(scene)),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("environment"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let frame_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &layouts.frame,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &frame_buffer,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(std::mem::size_of::<FrameUniform>() as u64),
+                    }),
+                },
+                wgpu::BindGroupEntry { binding: 1, resource: light_buffer.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
+            ],
+        });
+        let object_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("object slots"),
+            size: SLOT * draws.len().max(1) as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let object_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("object"),
+            layout: &layouts.object,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &object_buffer,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<ObjectUniform>() as u64),
+                }),
+            }],
+        });
+        let static_env = layouts.env_bind(device, &environment.cube.cube_view, &environment.sh.coeffs);
+
         // --- targets
-        let size = wgpu::Extent3d {
+        let hdr = render_target(
+            device,
+            "hdr frame",
             width,
             height,
-            depth_or_array_layers: 1,
-        };
-        let hdr = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("hdr frame"),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: HDR_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+            HDR_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::COPY_SRC
                 | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
+        );
         let hdr_view = hdr.create_view(&Default::default());
-        let depth = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("depth"),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        });
-        let depth_view = depth.create_view(&Default::default());
+        let depth_view =
+            render_target(device, "depth", width, height, DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT)
+                .create_view(&Default::default());
         let readback = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("hdr readback"),
             size: padded_row_bytes(width, 16) as u64 * height as u64,
@@ -441,15 +268,20 @@ impl Renderer {
             mapped_at_creation: false,
         });
 
-        Ok(Renderer {
+        let n_captures = captures.len();
+        let mut renderer = Renderer {
             width,
             height,
-            background,
-            forward,
+            main,
+            capture_pipes,
+            frame_buffer,
             frame_bind,
-            material_bind,
-            frame_uniform,
+            object_buffer,
+            object_bind,
+            static_env,
+            captures,
             draws,
+            env_source,
             vertices,
             indices,
             hdr,
@@ -457,21 +289,186 @@ impl Renderer {
             depth_view,
             readback,
             environment,
-        })
+            diffuse_ibl: matches!(scene.render.diffuse, DiffuseMethod::Sh),
+            frame_index: 0,
+            models: Vec::with_capacity(scene.objects.len()),
+            object_positions: Vec::with_capacity(scene.objects.len()),
+            capture_positions: Vec::with_capacity(n_captures),
+        };
+        renderer.prime_captures(gpu, scene)?;
+        Ok(renderer)
     }
 
-    /// Update the camera (the only per-frame uniform so far).
-    pub fn set_camera(&self, queue: &wgpu::Queue, view_proj: Mat4, eye: glam::Vec3) {
-        let mut bytes = [0u8; 144];
-        bytes[..64].copy_from_slice(bytemuck::cast_slice(&view_proj.to_cols_array()));
-        bytes[64..128].copy_from_slice(bytemuck::cast_slice(&view_proj.inverse().to_cols_array()));
-        bytes[128..144].copy_from_slice(bytemuck::cast_slice(&eye.extend(1.0).to_array()));
-        queue.write_buffer(&self.frame_uniform, 0, &bytes);
+    /// Fill every capture's "previous" buffer (read by frame 0) with a full capture at t = 0 in
+    /// which all reflective objects show the static probe.
+    fn prime_captures(&mut self, gpu: &Gpu, scene: &Scene) -> Result<()> {
+        if self.captures.is_empty() {
+            return Ok(());
+        }
+        self.update_uniforms(&gpu.queue, scene, 0.0);
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        let mut timer = PassTimer::disabled();
+        for k in 0..self.captures.len() {
+            self.encode_capture(&mut encoder, &mut timer, k, &[0, 1, 2, 3, 4, 5], 1, None);
+        }
+        gpu.queue.submit([encoder.finish()]);
+        gpu.wait()
     }
 
-    /// Record the frame's passes: the local scene (forward), then the distant scene
-    /// (background) behind it, depth-tested at the far plane.
-    pub fn encode_frame(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut PassTimer) {
+    /// Object transforms, capture positions and all uniform slots for time `t`.
+    fn update_uniforms(&mut self, queue: &wgpu::Queue, scene: &Scene, t: f32) {
+        self.models.clear();
+        self.models.extend((0..scene.objects.len()).map(|i| scene.object_transform(i, t)));
+        self.object_positions.clear();
+        self.object_positions
+            .extend(scene.objects.iter().zip(&self.models).map(|(o, m)| m.transform_point3(o.pivot())));
+        self.capture_positions.clear();
+        for c in &self.captures {
+            let p = match (c.owner, c.point) {
+                (Some(i), _) => self.object_positions[i],
+                (None, Some(k)) => scene.capture_point_position(k, t),
+                _ => Vec3::ZERO,
+            };
+            self.capture_positions.push(p);
+        }
+        let objects: Vec<ObjectUniform> = self
+            .draws
+            .iter()
+            .map(|d| ObjectUniform::new(self.models[d.object], &scene.materials[d.material]))
+            .collect();
+        queue.write_buffer(&self.object_buffer, 0, &uniforms::slots(&objects));
+        let mut frames = vec![FrameUniform::camera(&scene.camera, scene, self.diffuse_ibl)];
+        for &p in &self.capture_positions {
+            frames.extend((0..6).map(|f| {
+                FrameUniform::new(face_view_proj(f, p, CAPTURE_NEAR, CAPTURE_FAR), p, scene, self.diffuse_ibl, true)
+            }));
+        }
+        queue.write_buffer(&self.frame_buffer, 0, &uniforms::slots(&frames));
+    }
+
+    /// The environment draw `d` sees; `buffer` is the capture buffer to read (None: the static
+    /// probe for every draw, used while priming). Inside capture passes diffuse objects keep the
+    /// static probe's SH: taking it from captures would feed a capture back into itself, and a
+    /// static scene would then change from frame to frame.
+    fn env_for(&self, d: &Draw, buffer: Option<usize>, in_capture: bool) -> &wgpu::BindGroup {
+        let Some(b) = buffer else { return &self.static_env };
+        match self.env_source[d.object] {
+            EnvSource::Static => &self.static_env,
+            EnvSource::Own(k) => &self.captures[k].buffers[b].env,
+            EnvSource::Nearest if in_capture => &self.static_env,
+            EnvSource::Nearest => {
+                let p = self.object_positions[d.object];
+                let k = (0..self.capture_positions.len())
+                    .min_by(|&a, &b| {
+                        p.distance_squared(self.capture_positions[a])
+                            .total_cmp(&p.distance_squared(self.capture_positions[b]))
+                    })
+                    .unwrap_or(0);
+                &self.captures[k].buffers[b].env
+            }
+        }
+    }
+
+    fn draw_scene<'a>(
+        &'a self,
+        pass: &mut wgpu::RenderPass<'a>,
+        pipes: &'a PassPipelines,
+        frame_slot: u32,
+        skip_object: Option<usize>,
+        env_buffer: Option<usize>,
+    ) {
+        pass.set_bind_group(0, &self.frame_bind, &[frame_slot * SLOT as u32]);
+        pass.set_vertex_buffer(0, self.vertices.slice(..));
+        pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+        for (i, d) in self.draws.iter().enumerate() {
+            if Some(d.object) == skip_object {
+                continue; // an object does not see itself in its own capture
+            }
+            pass.set_pipeline(&pipes.forward[d.pipeline]);
+            pass.set_bind_group(1, &self.object_bind, &[i as u32 * SLOT as u32]);
+            pass.set_bind_group(2, self.env_for(d, env_buffer, frame_slot > 0), &[]);
+            pass.draw_indexed(
+                d.batch.first_index..d.batch.first_index + d.batch.index_count,
+                d.batch.base_vertex,
+                0..1,
+            );
+        }
+        // the distant scene last, behind everything (depth test at the far plane)
+        pass.set_pipeline(&pipes.background);
+        pass.set_bind_group(2, &self.static_env, &[]);
+        pass.draw(0..3, 0..1);
+    }
+
+    /// Render `faces` of capture `k` into buffer `write`, reading the other captures from
+    /// `read` (None: static probe), then rebuild its mips and SH.
+    fn encode_capture(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut PassTimer,
+        k: usize,
+        faces: &[u32],
+        write: usize,
+        read: Option<usize>,
+    ) {
+        let c = &self.captures[k];
+        let pipes = self.capture_pipes.as_ref().expect("capture pipelines exist when captures do");
+        let target = &c.buffers[write];
+        if faces.len() < 6 {
+            // faces not re-rendered this frame keep last frame's content
+            let size = wgpu::Extent3d {
+                width: c.settings.resolution,
+                height: c.settings.resolution,
+                depth_or_array_layers: 6,
+            };
+            encoder.copy_texture_to_texture(
+                c.buffers[1 - write].cube.texture.as_image_copy(),
+                target.cube.texture.as_image_copy(),
+                size,
+            );
+        }
+        for &face in faces {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("capture face"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &target.faces[face as usize],
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &c.depth,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: timer.render_pass("capture_faces"),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            self.draw_scene(&mut pass, pipes, c.first_slot + face, c.owner, read);
+        }
+        target.mips.encode_labeled(encoder, &target.cube, timer, "capture_mips");
+        target.sh.encode_labeled(encoder, timer, "capture_sh");
+    }
+
+    /// Record frame number `frame_index` at time `t`: captures, then the camera view.
+    pub fn encode_frame(
+        &mut self,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        t: f32,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut PassTimer,
+    ) {
+        self.update_uniforms(queue, scene, t);
+        let f = self.frame_index;
+        let (write, read) = ((f % 2) as usize, ((f + 1) % 2) as usize);
+        for k in 0..self.captures.len() {
+            let faces = faces_for_frame(self.captures[k].settings.update, f);
+            self.encode_capture(encoder, timer, k, &faces, write, Some(read));
+        }
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("forward"),
@@ -486,52 +483,24 @@ impl Renderer {
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &self.depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Store,
-                    }),
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
                     stencil_ops: None,
                 }),
-                timestamp_writes: timer.render_pass("forward"),
+                timestamp_writes: timer.render_pass("forward+background"),
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_bind_group(0, &self.frame_bind, &[]);
-            pass.set_vertex_buffer(0, self.vertices.slice(..));
-            pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
-            for d in &self.draws {
-                pass.set_pipeline(&self.forward[d.pipeline]);
-                pass.set_bind_group(1, &self.material_bind, &[d.material_offset]);
-                let range = d.batch.first_index..d.batch.first_index + d.batch.index_count;
-                pass.draw_indexed(range, d.batch.base_vertex, 0..1);
-            }
+            self.draw_scene(&mut pass, &self.main, 0, None, Some(write));
         }
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("background"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &self.hdr_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &self.depth_view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Discard,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: timer.render_pass("background"),
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(&self.background);
-        pass.set_bind_group(0, &self.frame_bind, &[]);
-        pass.draw(0..3, 0..1);
+        self.frame_index += 1;
+    }
+
+    pub fn capture_count(&self) -> usize {
+        self.captures.len()
+    }
+
+    pub fn frame_index(&self) -> u64 {
+        self.frame_index
     }
 
     /// Record the copy of the HDR frame into the readback buffer.
@@ -551,11 +520,7 @@ impl Renderer {
                     rows_per_image: None,
                 },
             },
-            wgpu::Extent3d {
-                width: self.width,
-                height: self.height,
-                depth_or_array_layers: 1,
-            },
+            wgpu::Extent3d { width: self.width, height: self.height, depth_or_array_layers: 1 },
         );
     }
 
@@ -565,24 +530,13 @@ impl Renderer {
         let row = padded_row_bytes(self.width, 16) as usize;
         let mut rgba = Vec::with_capacity((self.width * self.height) as usize);
         for y in 0..self.height as usize {
-            let line: &[[f32; 4]] =
-                bytemuck::cast_slice(&bytes[y * row..y * row + self.width as usize * 16]);
+            let line: &[[f32; 4]] = bytemuck::cast_slice(&bytes[y * row..y * row + self.width as usize * 16]);
             rgba.extend_from_slice(line);
         }
-        Ok(Frame {
-            width: self.width,
-            height: self.height,
-            rgba,
-        })
+        Ok(Frame { width: self.width, height: self.height, rgba })
     }
 
     pub fn hdr_view(&self) -> &wgpu::TextureView {
         &self.hdr_view
-    }
-}
-
-impl LightGpu {
-    fn zeroed_light() -> LightGpu {
-        bytemuck::Zeroable::zeroed()
     }
 }

@@ -37,19 +37,14 @@ pub(super) struct GltfImport<'a> {
 impl GltfImport<'_> {
     pub fn run(&self, materials: &mut Vec<Material>) -> Result<Vec<Mesh>, SceneError> {
         let path = self.path;
-        let with_context = |context: &str, e: gltf::Error| {
-            self.error(format!("{context}{}", e.to_string().replace('\n', "; ")))
-        };
+        let with_context =
+            |context: &str, e: gltf::Error| self.error(format!("{context}{}", e.to_string().replace('\n', "; ")));
 
         let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
         let gltf = gltf::Gltf::from_slice_without_validation(&bytes)
             .map_err(|e| with_context("not a valid glTF 2.0 file: ", e))?;
         let mut json = gltf.document.into_json();
-        if let Some(ext) = json
-            .extensions_required
-            .iter()
-            .find(|e| !only_changes_appearance(e))
-        {
+        if let Some(ext) = json.extensions_required.iter().find(|e| !only_changes_appearance(e)) {
             return Err(self.error(format!("requires unsupported extension '{ext}'")));
         }
         json.extensions_required.clear();
@@ -57,10 +52,8 @@ impl GltfImport<'_> {
         let buffers = gltf::import_buffers(&doc, path.parent(), gltf.blob)
             .map_err(|e| with_context("cannot load buffer data: ", e))?;
 
-        let scene = doc
-            .default_scene()
-            .or_else(|| doc.scenes().next())
-            .ok_or_else(|| self.error("has no scene".into()))?;
+        let scene =
+            doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| self.error("has no scene".into()))?;
         let mut walk = Walk {
             import: self,
             buffers: &buffers,
@@ -79,23 +72,14 @@ impl GltfImport<'_> {
     }
 
     fn error(&self, message: String) -> SceneError {
-        SceneError::Mesh {
-            path: self.path.into(),
-            message,
-        }
+        SceneError::Mesh { path: self.path.into(), message }
     }
 }
 
 /// Required extensions we can safely ignore: they change how surfaces look, not where they are.
 fn only_changes_appearance(ext: &str) -> bool {
     ext.starts_with("KHR_materials_")
-        || [
-            "KHR_texture_transform",
-            "KHR_texture_basisu",
-            "EXT_texture_webp",
-            "KHR_lights_punctual",
-        ]
-        .contains(&ext)
+        || ["KHR_texture_transform", "KHR_texture_basisu", "EXT_texture_webp", "KHR_lights_punctual"].contains(&ext)
 }
 
 fn duplicate_material_names(doc: &gltf::Document) -> Vec<String> {
@@ -103,11 +87,7 @@ fn duplicate_material_names(doc: &gltf::Document) -> Vec<String> {
     for m in doc.materials() {
         *count.entry(m.name().unwrap_or("")).or_default() += 1;
     }
-    count
-        .into_iter()
-        .filter(|&(_, n)| n > 1)
-        .map(|(name, _)| name.to_string())
-        .collect()
+    count.into_iter().filter(|&(_, n)| n > 1).map(|(name, _)| name.to_string()).collect()
 }
 
 struct Walk<'a> {
@@ -124,9 +104,7 @@ struct Walk<'a> {
 impl Walk<'_> {
     fn node(&mut self, node: gltf::Node, parent: Mat4, depth: usize) -> Result<(), SceneError> {
         if depth > MAX_NODE_DEPTH {
-            return Err(self.import.error(format!(
-                "node hierarchy deeper than {MAX_NODE_DEPTH} (a cycle?)"
-            )));
+            return Err(self.import.error(format!("node hierarchy deeper than {MAX_NODE_DEPTH} (a cycle?)")));
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if let Some(mesh) = node.mesh() {
@@ -139,9 +117,7 @@ impl Walk<'_> {
     }
 
     fn mesh(&mut self, mesh: &gltf::Mesh, world: Mat4) -> Result<(), SceneError> {
-        let name = mesh
-            .name()
-            .map_or_else(|| format!("#{}", mesh.index()), str::to_string);
+        let name = mesh.name().map_or_else(|| format!("#{}", mesh.index()), str::to_string);
         let linear = Mat3::from_mat4(world);
         let det = linear.determinant();
         if det == 0.0 || !det.is_finite() {
@@ -164,11 +140,8 @@ impl Walk<'_> {
             check_accessors(&prim).map_err(|e| fail(&e))?;
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
 
-            let local: Vec<Vec3> = reader
-                .read_positions()
-                .ok_or_else(|| fail("no POSITION data"))?
-                .map(Vec3::from)
-                .collect();
+            let local: Vec<Vec3> =
+                reader.read_positions().ok_or_else(|| fail("no POSITION data"))?.map(Vec3::from).collect();
             if local.iter().any(|p| !p.is_finite()) {
                 return Err(fail("non-finite (NaN or infinite) vertex position"));
             }
@@ -185,25 +158,15 @@ impl Walk<'_> {
             if let Some(file_normals) = reader.read_normals() {
                 // Keep the file's normals where they are usable, the generated ones elsewhere.
                 for (n, file_n) in normals.iter_mut().zip(file_normals) {
-                    *n = (normal_matrix * Vec3::from(file_n))
-                        .try_normalize()
-                        .unwrap_or(*n);
+                    *n = (normal_matrix * Vec3::from(file_n)).try_normalize().unwrap_or(*n);
                 }
             }
             let material = self.material(&prim.material());
-            self.meshes.push(Mesh {
-                positions,
-                normals,
-                indices,
-                material,
-                object: self.import.object,
-            });
+            self.meshes.push(Mesh { positions, normals, indices, material, object: self.import.object });
             kept += 1;
         }
         if triangle_primitives > 0 && kept == 0 {
-            return Err(self
-                .import
-                .error(format!("mesh '{name}' has no valid triangles")));
+            return Err(self.import.error(format!("mesh '{name}' has no valid triangles")));
         }
         Ok(())
     }
@@ -228,10 +191,7 @@ impl Walk<'_> {
             (None, Some(i)) => i.to_string(),
             (None, None) => "default".to_string(),
         };
-        self.materials.push(convert_material(
-            m,
-            format!("{}/{label}", self.import.name_prefix),
-        ));
+        self.materials.push(convert_material(m, format!("{}/{label}", self.import.name_prefix)));
         self.converted.insert(m.index(), self.materials.len() - 1);
         self.materials.len() - 1
     }
@@ -243,33 +203,20 @@ fn check_accessors(prim: &gltf::Primitive) -> Result<(), String> {
     let check = |a: gltf::Accessor, what: &str, dims: Dimensions, types: &[DataType]| {
         let format_ok = a.dimensions() == dims && types.contains(&a.data_type()) && !a.normalized();
         let count_ok = a.count() > 0 && a.sparse().is_none_or(|s| s.count() > 0);
-        let stride_ok = a
-            .view()
-            .and_then(|v| v.stride())
-            .is_none_or(|s| s >= a.size());
+        let stride_ok = a.view().and_then(|v| v.stride()).is_none_or(|s| s >= a.size());
         if format_ok && count_ok && stride_ok {
             Ok(())
         } else {
-            Err(format!(
-                "{what} accessor {} has an unsupported format or layout",
-                a.index()
-            ))
+            Err(format!("{what} accessor {} has an unsupported format or layout", a.index()))
         }
     };
-    let position = prim
-        .get(&gltf::Semantic::Positions)
-        .ok_or("no POSITION attribute")?;
+    let position = prim.get(&gltf::Semantic::Positions).ok_or("no POSITION attribute")?;
     check(position, "POSITION", Dimensions::Vec3, &[DataType::F32])?;
     if let Some(normal) = prim.get(&gltf::Semantic::Normals) {
         check(normal, "NORMAL", Dimensions::Vec3, &[DataType::F32])?;
     }
     if let Some(indices) = prim.indices() {
-        check(
-            indices,
-            "index",
-            Dimensions::Scalar,
-            &[DataType::U8, DataType::U16, DataType::U32],
-        )?;
+        check(indices, "index", Dimensions::Scalar, &[DataType::U8, DataType::U16, DataType::U32])?;
     }
     Ok(())
 }
@@ -279,16 +226,10 @@ fn check_accessors(prim: &gltf::Primitive) -> Result<(), String> {
 fn valid_triangles(positions: &[Vec3], corners: &[u32], mirrored: bool) -> Vec<u32> {
     let mut out = Vec::with_capacity(corners.len());
     for t in corners.chunks_exact(3) {
-        let [a, b, c] = if mirrored {
-            [t[0], t[2], t[1]]
-        } else {
-            [t[0], t[1], t[2]]
-        };
-        let (Some(&pa), Some(&pb), Some(&pc)) = (
-            positions.get(a as usize),
-            positions.get(b as usize),
-            positions.get(c as usize),
-        ) else {
+        let [a, b, c] = if mirrored { [t[0], t[2], t[1]] } else { [t[0], t[1], t[2]] };
+        let (Some(&pa), Some(&pb), Some(&pc)) =
+            (positions.get(a as usize), positions.get(b as usize), positions.get(c as usize))
+        else {
             continue;
         };
         let (e1, e2) = (pb - pa, pc - pa);
@@ -311,10 +252,7 @@ fn area_weighted_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
         }
     }
     // Vertices no triangle uses keep an arbitrary unit normal.
-    normals
-        .into_iter()
-        .map(|n| n.normalize_or(Vec3::Y))
-        .collect()
+    normals.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
 }
 
 /// Metallic-roughness factors → our Phong parameters.
@@ -349,9 +287,7 @@ mod tests {
     use crate::scene::{build_meshes, parse_scene, Scene};
 
     fn model(name: &str) -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/assets/models")
-            .join(name)
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/models").join(name)
     }
 
     /// A scene with one glTF object; `extra` goes into its `[[objects]]` table.
@@ -365,12 +301,8 @@ mod tests {
     }
 
     fn bounds(meshes: &[Mesh]) -> (Vec3, Vec3) {
-        let all = meshes
-            .iter()
-            .flat_map(|m| m.indices.iter().map(|&i| m.positions[i as usize]));
-        all.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p), hi.max(p))
-        })
+        let all = meshes.iter().flat_map(|m| m.indices.iter().map(|&i| m.positions[i as usize]));
+        all.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)))
     }
 
     #[test]
@@ -387,25 +319,15 @@ mod tests {
         assert!((area(m) - 6.0).abs() < 1e-4);
         // Closed and convex: every face normal points away from the centre.
         for [a, b, c] in triangles(m) {
-            assert!(
-                (b - a).cross(c - a).dot(a + b + c) > 0.0,
-                "inward-facing triangle"
-            );
+            assert!((b - a).cross(c - a).dot(a + b + c) > 0.0, "inward-facing triangle");
         }
         // The file's one material ("Red") was converted and appended.
         assert_eq!(scene.materials.len(), 2);
         assert_eq!(m.material, 1);
         let red = &scene.materials[1];
         assert_eq!(red.name, "Box/Red");
-        assert!(
-            red.diffuse.x > 0.5 && red.diffuse.y < 0.1,
-            "{:?}",
-            red.diffuse
-        );
-        assert_eq!(
-            (red.lighting, red.shading),
-            (LightingModel::BlinnPhong, ShadingMode::Phong)
-        );
+        assert!(red.diffuse.x > 0.5 && red.diffuse.y < 0.1, "{:?}", red.diffuse);
+        assert_eq!((red.lighting, red.shading), (LightingModel::BlinnPhong, ShadingMode::Phong));
     }
 
     #[test]
@@ -415,14 +337,8 @@ mod tests {
         let meshes = build_meshes(&mut scene).unwrap();
         // Scale x by 2 ([-1, 1]), rotate +90° about Z (x → y), then move by +10 x.
         let (lo, hi) = bounds(&meshes);
-        assert!(
-            (lo - Vec3::new(9.5, -1.0, -0.5)).abs().max_element() < 1e-5,
-            "{lo}"
-        );
-        assert!(
-            (hi - Vec3::new(10.5, 1.0, 0.5)).abs().max_element() < 1e-5,
-            "{hi}"
-        );
+        assert!((lo - Vec3::new(9.5, -1.0, -0.5)).abs().max_element() < 1e-5, "{lo}");
+        assert!((hi - Vec3::new(10.5, 1.0, 0.5)).abs().max_element() < 1e-5, "{hi}");
         assert_eq!(scene.materials[1].name, "crate/Red");
         well_formed(&meshes[0]);
 
@@ -439,10 +355,7 @@ mod tests {
         let meshes = build_meshes(&mut scene).unwrap();
         well_formed(&meshes[0]);
         for [a, b, c] in triangles(&meshes[0]) {
-            assert!(
-                (b - a).cross(c - a).dot(a + b + c) > 0.0,
-                "inward-facing triangle"
-            );
+            assert!((b - a).cross(c - a).dot(a + b + c) > 0.0, "inward-facing triangle");
         }
     }
 
@@ -452,21 +365,12 @@ mod tests {
         let meshes = build_meshes(&mut scene).unwrap();
         let imported = &scene.materials[1..];
         // 98 file materials, plus the glTF default for the primitives that name none.
-        let from_file = imported
-            .iter()
-            .filter(|m| !m.name.ends_with("/default"))
-            .count();
+        let from_file = imported.iter().filter(|m| !m.name.ends_with("/default")).count();
         assert_eq!((from_file, imported.len()), (98, 99));
-        assert!(imported
-            .iter()
-            .all(|m| m.name.starts_with("MetalRoughSpheresNoTextures/")));
-        assert!(meshes
-            .iter()
-            .all(|m| m.material >= 1 && m.material < scene.materials.len()));
+        assert!(imported.iter().all(|m| m.name.starts_with("MetalRoughSpheresNoTextures/")));
+        assert!(meshes.iter().all(|m| m.material >= 1 && m.material < scene.materials.len()));
         for m in imported {
-            assert!(
-                (1.0..=10000.0).contains(&m.shininess) && (0.0..=1.0).contains(&m.reflectivity)
-            );
+            assert!((1.0..=10000.0).contains(&m.shininess) && (0.0..=1.0).contains(&m.reflectivity));
         }
         // Both ends of the metallic range are present.
         assert!(imported.iter().any(|m| m.diffuse == Vec3::ZERO));
@@ -481,17 +385,9 @@ mod tests {
         assert_eq!(meshes.len(), 3);
         assert!(meshes.iter().all(|m| m.indices.len() > 300));
         // Three materials all called "Material" stay distinguishable.
-        let names: Vec<&str> = scene.materials[1..]
-            .iter()
-            .map(|m| m.name.as_str())
-            .collect();
+        let names: Vec<&str> = scene.materials[1..].iter().map(|m| m.name.as_str()).collect();
         assert_eq!(names.len(), 3);
-        assert!(
-            names
-                .iter()
-                .all(|n| n.starts_with("IridescenceSuzanne/Material#")),
-            "{names:?}"
-        );
+        assert!(names.iter().all(|n| n.starts_with("IridescenceSuzanne/Material#")), "{names:?}");
     }
 
     #[test]
@@ -516,14 +412,9 @@ mod tests {
 
     fn import_error(path: &Path) -> String {
         let mut scene = scene_with(path, "");
-        let e = build_meshes(&mut scene)
-            .expect_err("should fail")
-            .to_string();
+        let e = build_meshes(&mut scene).expect_err("should fail").to_string();
         assert!(!e.contains('\n'), "not one line: {e}");
-        assert!(
-            e.starts_with(&path.display().to_string()),
-            "does not name the file: {e}"
-        );
+        assert!(e.starts_with(&path.display().to_string()), "does not name the file: {e}");
         e
     }
 
@@ -551,61 +442,32 @@ mod tests {
 
     #[test]
     fn garbage_and_degenerate_files_are_errors() {
-        let e = import_error(&temp_file(
-            "garbage.glb",
-            b"glTF\x02\0\0\0\xff\xff\0\0not really a model",
-        ));
-        assert!(
-            e.contains("garbage.glb: not a valid glTF 2.0 file: "),
-            "{e}"
-        );
-        import_error(&temp_file(
-            "noise.glb",
-            &(0..=255u8).cycle().take(4096).collect::<Vec<_>>(),
-        ));
+        let e = import_error(&temp_file("garbage.glb", b"glTF\x02\0\0\0\xff\xff\0\0not really a model"));
+        assert!(e.contains("garbage.glb: not a valid glTF 2.0 file: "), "{e}");
+        import_error(&temp_file("noise.glb", &(0..=255u8).cycle().take(4096).collect::<Vec<_>>()));
         import_error(&temp_file("empty.gltf", b""));
 
         // All triangles degenerate or out of range → the mesh is named.
         let unit = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
-        let e = import_error(&write_gltf(
-            "degenerate",
-            &unit,
-            &[0, 0, 1, 0, 1, 7, 1, 2, 2],
-        ));
-        assert!(
-            e.ends_with("degenerate.gltf: mesh 'Foo' has no valid triangles"),
-            "{e}"
-        );
+        let e = import_error(&write_gltf("degenerate", &unit, &[0, 0, 1, 0, 1, 7, 1, 2, 2]));
+        assert!(e.ends_with("degenerate.gltf: mesh 'Foo' has no valid triangles"), "{e}");
 
-        let e = import_error(&write_gltf(
-            "nan",
-            &[0.0, 0.0, 0.0, 1.0, f32::NAN, 0.0, 0.0, 1.0, 0.0],
-            &[0, 1, 2],
-        ));
+        let e = import_error(&write_gltf("nan", &[0.0, 0.0, 0.0, 1.0, f32::NAN, 0.0, 0.0, 1.0, 0.0], &[0, 1, 2]));
         assert!(e.contains("nan.gltf: mesh 'Foo': non-finite"), "{e}");
 
         let missing = import_error(&model("NoSuchModel.glb"));
-        assert!(
-            missing.ends_with("NoSuchModel.glb: no such file"),
-            "{missing}"
-        );
+        assert!(missing.ends_with("NoSuchModel.glb: no such file"), "{missing}");
     }
 
     #[test]
     fn degenerate_triangles_are_dropped_not_fatal() {
         let unit = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
         // One good triangle, one with a repeated index, one out of range; no NORMAL attribute.
-        let mut scene = scene_with(
-            &write_gltf("partly", &unit, &[0, 1, 2, 0, 0, 1, 0, 1, 9]),
-            "",
-        );
+        let mut scene = scene_with(&write_gltf("partly", &unit, &[0, 1, 2, 0, 0, 1, 0, 1, 9]), "");
         let meshes = build_meshes(&mut scene).unwrap();
         assert_eq!(meshes[0].indices, vec![0, 1, 2]);
         // Generated normals: the triangle is counter-clockwise seen from +Z.
-        assert!(meshes[0]
-            .normals
-            .iter()
-            .all(|&n| (n - Vec3::Z).length() < 1e-6));
+        assert!(meshes[0].normals.iter().all(|&n| (n - Vec3::Z).length() < 1e-6));
         assert_eq!(scene.materials.last().unwrap().name, "partly/default");
     }
 }

@@ -34,49 +34,18 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
             })
         };
         match &o.shape {
-            &Shape::Sphere {
-                center,
-                radius,
-                segments,
-                rings,
-            } => {
+            &Shape::Sphere { center, radius, segments, rings } => {
                 let (positions, normals, indices) = sphere(center, radius, segments, rings);
-                meshes.push(Mesh {
-                    positions,
-                    normals,
-                    indices,
-                    material: material()?,
-                    object,
-                });
+                meshes.push(Mesh { positions, normals, indices, material: material()?, object });
             }
-            &Shape::Plane {
-                center,
-                normal,
-                size,
-                subdivisions,
-            } => {
+            &Shape::Plane { center, normal, size, subdivisions } => {
                 let (positions, normals, indices) = plane(center, normal, size, subdivisions);
-                meshes.push(Mesh {
-                    positions,
-                    normals,
-                    indices,
-                    material: material()?,
-                    object,
-                });
+                meshes.push(Mesh { positions, normals, indices, material: material()?, object });
             }
-            Shape::Gltf {
-                path,
-                transform,
-                material_override,
-                material_overrides,
-            } => {
+            Shape::Gltf { path, transform, material_override, material_overrides } => {
                 let prefix = match &o.name {
                     Some(name) => name.clone(),
-                    None => path
-                        .file_stem()
-                        .unwrap_or_default()
-                        .to_string_lossy()
-                        .into_owned(),
+                    None => path.file_stem().unwrap_or_default().to_string_lossy().into_owned(),
                 };
                 let imported = gltf_import::GltfImport {
                     path,
@@ -97,22 +66,13 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
 /// `segments` vertices (the seam vertex is shared, so the mesh is closed), then the south pole.
 /// The poles are triangle fans, so no triangle is degenerate:
 /// `segments · (2·rings − 2)` triangles in all.
-fn sphere(
-    center: Vec3,
-    radius: f32,
-    segments: u32,
-    rings: u32,
-) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>) {
+fn sphere(center: Vec3, radius: f32, segments: u32, rings: u32) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>) {
     let mut normals = vec![Vec3::Y];
     for i in 1..rings {
         let theta = PI * i as f32 / rings as f32;
         for j in 0..segments {
             let phi = TAU * j as f32 / segments as f32;
-            normals.push(Vec3::new(
-                theta.sin() * phi.sin(),
-                theta.cos(),
-                theta.sin() * phi.cos(),
-            ));
+            normals.push(Vec3::new(theta.sin() * phi.sin(), theta.cos(), theta.sin() * phi.cos()));
         }
     }
     normals.push(-Vec3::Y);
@@ -139,11 +99,7 @@ fn sphere(
 fn plane(center: Vec3, normal: Vec3, size: f32, n: u32) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>) {
     // In-plane axes with u × v = normal: counter-clockwise in (u, v) is counter-clockwise seen
     // from the side the normal points to.
-    let helper = if normal.y.abs() < 0.99 {
-        Vec3::Y
-    } else {
-        Vec3::Z
-    };
+    let helper = if normal.y.abs() < 0.99 { Vec3::Y } else { Vec3::Z };
     let u = helper.cross(normal).normalize();
     let v = normal.cross(u);
     let mut positions = Vec::with_capacity(((n + 1) * (n + 1)) as usize);
@@ -157,12 +113,7 @@ fn plane(center: Vec3, normal: Vec3, size: f32, n: u32) -> (Vec<Vec3>, Vec<Vec3>
     let mut indices = Vec::with_capacity((n * n * 6) as usize);
     for row in 0..n {
         for col in 0..n {
-            let (a, b, c, d) = (
-                at(row, col),
-                at(row, col + 1),
-                at(row + 1, col + 1),
-                at(row + 1, col),
-            );
+            let (a, b, c, d) = (at(row, col), at(row, col + 1), at(row + 1, col + 1), at(row + 1, col));
             indices.extend([a, b, c, a, c, d]);
         }
     }
@@ -176,11 +127,7 @@ pub(super) mod checks {
     use super::*;
 
     pub fn triangles(m: &Mesh) -> impl Iterator<Item = [Vec3; 3]> + '_ {
-        m.indices
-            .as_chunks::<3>()
-            .0
-            .iter()
-            .map(|t| t.map(|i| m.positions[i as usize]))
+        m.indices.as_chunks::<3>().0.iter().map(|t| t.map(|i| m.positions[i as usize]))
     }
 
     /// Unit normals, one per vertex, in-range indices, every triangle non-degenerate and facing
@@ -194,17 +141,12 @@ pub(super) mod checks {
             let face = (b - a).cross(c - a);
             assert!(face.length() > 0.0, "degenerate triangle {t:?}");
             let mean_normal: Vec3 = t.iter().map(|&i| m.normals[i as usize]).sum();
-            assert!(
-                face.dot(mean_normal) > 0.0,
-                "triangle {t:?} is clockwise seen from its normal"
-            );
+            assert!(face.dot(mean_normal) > 0.0, "triangle {t:?} is clockwise seen from its normal");
         }
     }
 
     pub fn area(m: &Mesh) -> f32 {
-        triangles(m)
-            .map(|[a, b, c]| 0.5 * (b - a).cross(c - a).length())
-            .sum()
+        triangles(m).map(|[a, b, c]| 0.5 * (b - a).cross(c - a).length()).sum()
     }
 }
 
@@ -217,13 +159,7 @@ mod tests {
     use super::*;
 
     fn mesh((positions, normals, indices): (Vec<Vec3>, Vec<Vec3>, Vec<u32>)) -> Mesh {
-        Mesh {
-            positions,
-            normals,
-            indices,
-            material: 0,
-            object: 0,
-        }
+        Mesh { positions, normals, indices, material: 0, object: 0 }
     }
 
     #[test]
@@ -236,10 +172,7 @@ mod tests {
             assert_eq!(m.indices.len() / 3, (segments * (2 * rings - 2)) as usize);
             for (p, n) in m.positions.iter().zip(&m.normals) {
                 assert!(((*p - center).length() - r).abs() < 1e-5);
-                assert!(
-                    (*n - (*p - center) / r).length() < 1e-5,
-                    "normal not radial"
-                );
+                assert!((*n - (*p - center) / r).length() < 1e-5, "normal not radial");
             }
             // Counter-clockwise seen from outside: the face normal points away from the centre.
             for [a, b, c] in triangles(&m) {
@@ -252,19 +185,13 @@ mod tests {
                     *edges.entry((a, b)).or_insert(0) += 1;
                 }
             }
-            assert!(edges
-                .iter()
-                .all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1)));
+            assert!(edges.iter().all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1)));
         }
     }
 
     #[test]
     fn plane_faces_its_normal_with_the_right_area() {
-        for (normal, n) in [
-            (Vec3::Y, 1),
-            (Vec3::new(1.0, 2.0, -0.5).normalize(), 3),
-            (-Vec3::Z, 2),
-        ] {
+        for (normal, n) in [(Vec3::Y, 1), (Vec3::new(1.0, 2.0, -0.5).normalize(), 3), (-Vec3::Z, 2)] {
             let center = Vec3::new(0.5, -1.0, 2.0);
             let m = mesh(plane(center, normal, 4.0, n));
             well_formed(&m);
@@ -280,11 +207,7 @@ mod tests {
                 assert!(d.dot(normal).abs() < 1e-5, "off the plane");
                 assert!(d.length() <= 2.0 * 2f32.sqrt() + 1e-4, "outside the square");
             }
-            let corner_distance = m
-                .positions
-                .iter()
-                .map(|p| (*p - center).length())
-                .fold(0.0, f32::max);
+            let corner_distance = m.positions.iter().map(|p| (*p - center).length()).fold(0.0, f32::max);
             assert!((corner_distance - 2.0 * 2f32.sqrt()).abs() < 1e-4);
         }
     }
@@ -298,22 +221,8 @@ mod tests {
         let mut scene = crate::scene::parse_scene(text, Path::new("a.toml")).unwrap();
         let meshes = build_meshes(&mut scene).unwrap();
         assert_eq!(meshes.len(), 2);
-        assert_eq!(
-            (
-                meshes[0].object,
-                meshes[0].material,
-                meshes[0].indices.len()
-            ),
-            (0, 1, 6)
-        );
-        assert_eq!(
-            (
-                meshes[1].object,
-                meshes[1].material,
-                meshes[1].indices.len()
-            ),
-            (1, 0, 8 * 6 * 3)
-        );
+        assert_eq!((meshes[0].object, meshes[0].material, meshes[0].indices.len()), (0, 1, 6));
+        assert_eq!((meshes[1].object, meshes[1].material, meshes[1].indices.len()), (1, 0, 8 * 6 * 3));
         assert_eq!(scene.materials.len(), 2, "no materials appended");
     }
 }

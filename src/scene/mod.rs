@@ -3,6 +3,7 @@
 //!
 //! Everything here is in world space: right-handed, +Y up (`docs/conventions.md`).
 
+mod animation;
 mod gltf_import;
 mod mesh;
 mod parse;
@@ -13,6 +14,7 @@ use std::path::PathBuf;
 use glam::{Mat4, Vec3};
 use serde::Deserialize;
 
+pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
 pub use mesh::{build_meshes, Mesh};
 pub use parse::{load_scene, parse_scene};
 
@@ -31,6 +33,30 @@ pub struct Scene {
     pub lights: Vec<Light>,
     pub render: RenderSettings,
     pub post: PostSettings,
+    /// `[[capture_points]]`: extra live cube captures.
+    pub capture_points: Vec<CapturePoint>,
+    /// `animation.fps`: default frame rate of an animated render (`--frames N` without `--fps`).
+    pub fps: f32,
+}
+
+impl Scene {
+    /// Transform of object i at time t: animation applied to its rest (world-space) geometry;
+    /// identity when static.
+    pub fn object_transform(&self, i: usize, t: f32) -> Mat4 {
+        let o = &self.objects[i];
+        o.animation.map_or(Mat4::IDENTITY, |a| a.transform(o.pivot(), t))
+    }
+
+    /// Position of capture point k at time t.
+    pub fn capture_point_position(&self, k: usize, t: f32) -> Vec3 {
+        let p = &self.capture_points[k];
+        p.animation.map_or(p.position, |a| a.transform(p.position, t).transform_point3(p.position))
+    }
+
+    /// True when nothing in the scene moves: no object and no capture point has an animation.
+    pub fn is_static(&self) -> bool {
+        self.objects.iter().all(|o| o.animation.is_none()) && self.capture_points.iter().all(|p| p.animation.is_none())
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,12 +80,7 @@ impl Camera {
     /// View → clip matrix with wgpu's depth range 0..1 (glam's `perspective_rh` is 0..1;
     /// `perspective_rh_gl` would be the GL −1..1 one).
     pub fn proj(&self) -> Mat4 {
-        Mat4::perspective_rh(
-            self.fov_y_deg.to_radians(),
-            self.aspect(),
-            self.near,
-            self.far,
-        )
+        Mat4::perspective_rh(self.fov_y_deg.to_radians(), self.aspect(), self.near, self.far)
     }
 
     pub fn aspect(&self) -> f32 {
@@ -151,6 +172,22 @@ pub struct Object {
     /// Index into `Scene::materials`. Always set for spheres and planes; for glTF the same as
     /// `material_override`.
     pub material: Option<usize>,
+    /// Live cube capture at [`Object::pivot`]; used only when the object's material has
+    /// reflectivity > 0, ignored otherwise.
+    pub capture: CaptureSettings,
+    /// Motion of the rest geometry (see [`Scene::object_transform`]); `None` = static.
+    pub animation: Option<Animation>,
+}
+
+impl Object {
+    /// The object's rest centre: a sphere's or plane's `center`, a glTF object's translation.
+    /// Spins turn about it; the live capture of a reflective object is taken there.
+    pub fn pivot(&self) -> Vec3 {
+        match &self.shape {
+            Shape::Sphere { center, .. } | Shape::Plane { center, .. } => *center,
+            Shape::Gltf { transform, .. } => transform.w_axis.truncate(),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -207,12 +244,7 @@ pub enum SceneError {
     /// A syntax or value error in the scene file. `key` is the dotted path of the offending
     /// key or table (`objects[1].radius`), empty for syntax errors and the top level.
     #[error("{}:{line}: {}{message}", .path.display(), key_prefix(.key))]
-    At {
-        path: PathBuf,
-        line: usize,
-        key: String,
-        message: String,
-    },
+    At { path: PathBuf, line: usize, key: String, message: String },
     /// A mesh file (glTF) that cannot be used.
     #[error("{}: {message}", .path.display())]
     Mesh { path: PathBuf, message: String },
@@ -249,30 +281,20 @@ mod tests {
         let clip = cam.proj() * cam.view();
         let centre = clip.project_point3(cam.look_at);
         assert!(centre.x.abs() < 1e-5 && centre.y.abs() < 1e-5, "{centre}");
-        assert!(
-            centre.z > 0.0 && centre.z < 1.0,
-            "depth in wgpu's 0..1: {}",
-            centre.z
-        );
+        assert!(centre.z > 0.0 && centre.z < 1.0, "depth in wgpu's 0..1: {}", centre.z);
 
         let above = clip.project_point3(cam.look_at + Vec3::Y * 0.5);
         assert!(above.y > 0.0, "{above}");
         assert!(above.x.abs() < 0.2, "{above}");
         // +X is to the right when looking down −Z.
-        let straight = Camera {
-            look_at: Vec3::new(1.0, 2.0, 0.0),
-            ..cam
-        };
+        let straight = Camera { look_at: Vec3::new(1.0, 2.0, 0.0), ..cam };
         let clip = straight.proj() * straight.view();
         assert!(clip.project_point3(Vec3::new(1.5, 2.0, 0.0)).x > 0.0);
     }
 
     #[test]
     fn near_and_far_map_to_depth_0_and_1() {
-        let cam = Camera {
-            look_at: Vec3::new(1.0, 2.0, 0.0),
-            ..camera()
-        };
+        let cam = Camera { look_at: Vec3::new(1.0, 2.0, 0.0), ..camera() };
         let clip = cam.proj() * cam.view();
         let near = clip.project_point3(cam.position - Vec3::Z * cam.near);
         let far = clip.project_point3(cam.position - Vec3::Z * cam.far);

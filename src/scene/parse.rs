@@ -23,13 +23,22 @@ use toml::de::{DeTable, DeValue};
 use super::*;
 
 /// Values accepted for `probe.layout`.
-const LAYOUTS: &[&str] = &[
-    "latlong", "angular", "sphere", "cross", "vcross", "hcross", "strip", "faces",
-];
+const LAYOUTS: &[&str] = &["latlong", "angular", "sphere", "cross", "vcross", "hcross", "strip", "faces"];
 
-// Keys valid for each object shape / light kind; serde accepts the union of them.
+// Keys valid for each object shape / light kind / animation kind; serde accepts the union of
+// them. Every shape also takes the live-capture and animation keys.
 const SPHERE_KEYS: &[&str] = &[
-    "shape", "name", "material", "center", "radius", "segments", "rings",
+    "shape",
+    "name",
+    "material",
+    "center",
+    "radius",
+    "segments",
+    "rings",
+    "capture_resolution",
+    "capture_update",
+    "capture",
+    "animation",
 ];
 const PLANE_KEYS: &[&str] = &[
     "shape",
@@ -39,6 +48,10 @@ const PLANE_KEYS: &[&str] = &[
     "normal",
     "size",
     "subdivisions",
+    "capture_resolution",
+    "capture_update",
+    "capture",
+    "animation",
 ];
 const GLTF_KEYS: &[&str] = &[
     "shape",
@@ -49,28 +62,32 @@ const GLTF_KEYS: &[&str] = &[
     "rotation_deg",
     "scale",
     "material_overrides",
+    "capture_resolution",
+    "capture_update",
+    "capture",
+    "animation",
 ];
+const ORBIT_KEYS: &[&str] = &["kind", "center", "axis", "period_s", "phase_deg"];
+const SPIN_KEYS: &[&str] = &["kind", "axis", "period_s", "phase_deg"];
+const TRANSLATE_KEYS: &[&str] = &["kind", "velocity"];
+const BOUNCE_KEYS: &[&str] = &["kind", "axis", "amplitude", "period_s", "phase_deg"];
+/// `capture_update` / `update` as a rule in messages.
+const UPDATE_RULE: &str = "\"every_frame\" or an integer in 1..=6";
 const POINT_KEYS: &[&str] = &["kind", "position", "color", "intensity", "attenuation"];
 const DIRECTIONAL_KEYS: &[&str] = &["kind", "direction", "color", "intensity"];
 
 /// Reads and parses a scene file.
 pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
     let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
-    let text = String::from_utf8(bytes).map_err(|_| SceneError::Io {
-        path: path.into(),
-        message: "not valid UTF-8".into(),
-    })?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| SceneError::Io { path: path.into(), message: "not valid UTF-8".into() })?;
     parse_scene(&text, path)
 }
 
 /// Parses scene text; `path` names the file in messages and anchors relative paths.
 pub fn parse_scene(text: &str, path: &Path) -> Result<Scene, SceneError> {
     let doc = DeTable::parse(text).map_err(|e| syntax_error(path, text, &e))?;
-    let loc = Locator {
-        path,
-        text,
-        root: DeValue::Table(doc.into_inner()),
-    };
+    let loc = Locator { path, text, root: DeValue::Table(doc.into_inner()) };
     let raw: RawScene = toml::from_str(text).map_err(|e| loc.serde_error(&e))?;
     let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
     let checker = Checker { loc, dir };
@@ -81,10 +98,7 @@ pub(crate) fn io_error(path: &Path, e: std::io::Error) -> SceneError {
     if e.kind() == std::io::ErrorKind::NotFound {
         SceneError::NotFound { path: path.into() }
     } else {
-        SceneError::Io {
-            path: path.into(),
-            message: e.to_string(),
-        }
+        SceneError::Io { path: path.into(), message: e.to_string() }
     }
 }
 
@@ -108,6 +122,9 @@ struct RawScene {
     lights: Vec<RawLight>,
     render: Option<RawRender>,
     post: Option<RawPost>,
+    #[serde(default)]
+    capture_points: Vec<RawCapturePoint>,
+    animation: Option<RawSceneAnimation>,
 }
 
 #[derive(Deserialize)]
@@ -180,6 +197,55 @@ struct RawObject {
     scale: Option<RawScale>,
     material: Option<String>,
     material_overrides: Option<HashMap<String, String>>,
+    capture_resolution: Option<u32>,
+    capture_update: Option<RawUpdate>,
+    capture: Option<bool>,
+    animation: Option<RawAnimation>,
+}
+
+/// `update = "every_frame"` or `update = 2`; checked in pass 2.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RawUpdate {
+    Name(String),
+    Faces(i64),
+}
+
+#[derive(Deserialize, Clone, Copy)]
+#[serde(rename_all = "lowercase")]
+enum AnimationKind {
+    Orbit,
+    Spin,
+    Translate,
+    Bounce,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAnimation {
+    kind: AnimationKind,
+    center: Option<V3>,
+    axis: Option<V3>,
+    period_s: Option<f32>,
+    phase_deg: Option<f32>,
+    velocity: Option<V3>,
+    amplitude: Option<f32>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCapturePoint {
+    name: Option<String>,
+    position: V3,
+    resolution: Option<u32>,
+    update: Option<RawUpdate>,
+    animation: Option<RawAnimation>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSceneAnimation {
+    fps: Option<f32>,
 }
 
 /// `scale = 2.0` or `scale = [1.0, 2.0, 1.0]`.
@@ -226,11 +292,7 @@ struct RawPost {
 
 fn line_of(text: &str, offset: usize) -> usize {
     let offset = offset.min(text.len());
-    text.as_bytes()[..offset]
-        .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-        + 1
+    text.as_bytes()[..offset].iter().filter(|&&b| b == b'\n').count() + 1
 }
 
 /// A TOML syntax error: toml's message without its multi-line source excerpt.
@@ -242,12 +304,7 @@ fn syntax_error(path: &Path, text: &str, e: &toml::de::Error) -> SceneError {
             message = format!("duplicate key '{}'", &text[span]);
         }
     }
-    SceneError::At {
-        path: path.into(),
-        line: line_of(text, offset),
-        key: String::new(),
-        message,
-    }
+    SceneError::At { path: path.into(), line: line_of(text, offset), key: String::new(), message }
 }
 
 struct Locator<'a> {
@@ -301,9 +358,7 @@ impl Locator<'_> {
     fn serde_error(&self, e: &toml::de::Error) -> SceneError {
         // An empty span is the document root's (e.g. a missing top-level table).
         let offset = e.span().filter(|s| !s.is_empty()).map(|s| s.start);
-        let key = offset
-            .and_then(|o| key_at(&self.root, o, ""))
-            .unwrap_or_default();
+        let key = offset.and_then(|o| key_at(&self.root, o, "")).unwrap_or_default();
         self.at(offset.unwrap_or(0), &key, tidy_serde_message(e.message()))
     }
 }
@@ -315,11 +370,7 @@ fn key_at(value: &DeValue<'_>, offset: usize, path: &str) -> Option<String> {
     match value {
         DeValue::Table(table) => {
             for (k, v) in table.iter() {
-                let child = if path.is_empty() {
-                    k.get_ref().to_string()
-                } else {
-                    format!("{path}.{}", k.get_ref())
-                };
+                let child = if path.is_empty() { k.get_ref().to_string() } else { format!("{path}.{}", k.get_ref()) };
                 // Children first: a `[table]`'s span is only its header, so its keys lie outside.
                 if let Some(found) = key_at(v.get_ref(), offset, &child) {
                     return Some(found);
@@ -356,10 +407,7 @@ fn tidy_serde_message(message: &str) -> String {
     let listing = |what: &str| match quoted.as_slice() {
         [] => message.to_string(),
         [bad] => format!("unknown {what} '{bad}'"),
-        [bad, expected @ ..] => format!(
-            "unknown {what} '{bad}' (expected one of: {})",
-            expected.join(", ")
-        ),
+        [bad, expected @ ..] => format!("unknown {what} '{bad}' (expected one of: {})", expected.join(", ")),
     };
     if message.starts_with("unknown field") {
         listing("key")
@@ -369,6 +417,8 @@ fn tidy_serde_message(message: &str) -> String {
         format!("missing key '{name}'")
     } else if message.contains("untagged enum RawScale") {
         "expected a number or an array of 3 numbers".to_string()
+    } else if message.contains("untagged enum RawUpdate") {
+        format!("expected {UPDATE_RULE}")
     } else {
         // Name types as a scene author knows them, not as Rust spells them.
         let mut message = message.replace('`', "'").replace('\n', "; ");
@@ -427,28 +477,16 @@ impl Checker<'_> {
 
     fn colour(&self, key: &str, v: V3) -> Result<Vec3, SceneError> {
         let v = Vec3::from(v);
-        self.ensure(
-            key,
-            v,
-            v.is_finite() && v.min_element() >= 0.0,
-            "non-negative and finite",
-        )
+        self.ensure(key, v, v.is_finite() && v.min_element() >= 0.0, "non-negative and finite")
     }
 
     /// A non-zero direction, normalised.
     fn direction(&self, key: &str, v: V3) -> Result<Vec3, SceneError> {
         let v = self.vec3(key, v)?;
-        v.try_normalize()
-            .ok_or_else(|| self.err(key, "must be non-zero"))
+        v.try_normalize().ok_or_else(|| self.err(key, "must be non-zero"))
     }
 
-    fn required<T>(
-        &self,
-        table: &str,
-        name: &str,
-        what: &str,
-        v: Option<T>,
-    ) -> Result<T, SceneError> {
+    fn required<T>(&self, table: &str, name: &str, what: &str, v: Option<T>) -> Result<T, SceneError> {
         v.ok_or_else(|| self.err(table, format!("missing key '{name}' (required for {what})")))
     }
 
@@ -456,11 +494,8 @@ impl Checker<'_> {
     fn only_keys(&self, table: &str, allowed: &[&str], what: &str) -> Result<(), SceneError> {
         if let (DeValue::Table(t), _, true) = self.loc.walk(table) {
             if let Some(k) = t.keys().find(|k| !allowed.contains(&k.get_ref().as_ref())) {
-                let message = format!(
-                    "key '{}' does not apply to {what} (expected one of: {})",
-                    k.get_ref(),
-                    allowed.join(", ")
-                );
+                let message =
+                    format!("key '{}' does not apply to {what} (expected one of: {})", k.get_ref(), allowed.join(", "));
                 return Err(self.loc.at(k.span().start, table, message));
             }
         }
@@ -487,14 +522,8 @@ impl Checker<'_> {
         let mut by_name = HashMap::new();
         for (i, m) in materials.iter().enumerate() {
             if let Some(first) = by_name.insert(m.name.as_str(), i) {
-                let first_line = line_of(
-                    self.loc.text,
-                    self.loc.walk(&format!("materials[{first}].name")).1.start,
-                );
-                let message = format!(
-                    "duplicate material name '{}' (first defined on line {first_line})",
-                    m.name
-                );
+                let first_line = line_of(self.loc.text, self.loc.walk(&format!("materials[{first}].name")).1.start);
+                let message = format!("duplicate material name '{}' (first defined on line {first_line})", m.name);
                 return Err(self.err(&format!("materials[{i}].name"), message));
             }
         }
@@ -519,6 +548,13 @@ impl Checker<'_> {
             Some(ev) => self.finite("post.ev", ev)?,
             None => 0.0,
         };
+        let capture_points = raw
+            .capture_points
+            .into_iter()
+            .enumerate()
+            .map(|(i, p)| self.capture_point(i, p))
+            .collect::<Result<Vec<_>, SceneError>>()?;
+        let fps = self.positive("animation.fps", raw.animation.unwrap_or_default().fps.unwrap_or(30.0))?;
         Ok(Scene {
             source_path: path.to_path_buf(),
             source_hash: format!("{:x}", Sha256::digest(text.as_bytes())),
@@ -530,6 +566,8 @@ impl Checker<'_> {
             lights,
             render,
             post: PostSettings { ev },
+            capture_points,
+            fps,
         })
     }
 
@@ -545,103 +583,55 @@ impl Checker<'_> {
             return Err(self.err("camera.up", "must not be parallel to the view direction"));
         }
         let fov = c.fov_y_deg;
-        let fov_y_deg = self.ensure(
-            "camera.fov_y_deg",
-            fov,
-            fov > 0.0 && fov < 180.0,
-            "in (0, 180)",
-        )?;
+        let fov_y_deg = self.ensure("camera.fov_y_deg", fov, fov > 0.0 && fov < 180.0, "in (0, 180)")?;
         let width = self.int_in("camera.width", c.width, 1, 16384)?;
         let height = self.int_in("camera.height", c.height, 1, 16384)?;
         let near = self.positive("camera.near", c.near.unwrap_or(0.05))?;
         let far = c.far.unwrap_or(1000.0);
-        let far = self.ensure(
-            "camera.far",
-            far,
-            far > near && far.is_finite(),
-            &format!("> near ({near})"),
-        )?;
-        Ok(Camera {
-            position,
-            look_at,
-            up,
-            fov_y_deg,
-            width,
-            height,
-            near,
-            far,
-        })
+        let far = self.ensure("camera.far", far, far > near && far.is_finite(), &format!("> near ({near})"))?;
+        Ok(Camera { position, look_at, up, fov_y_deg, width, height, near, far })
     }
 
     fn probe(&self, p: RawProbe) -> Result<ProbeDesc, SceneError> {
-        let given: Vec<&str> = [
-            ("path", p.path.is_some()),
-            ("faces", p.faces.is_some()),
-            ("color", p.color.is_some()),
-        ]
-        .into_iter()
-        .filter_map(|(k, set)| set.then_some(k))
-        .collect();
+        let given: Vec<&str> = [("path", p.path.is_some()), ("faces", p.faces.is_some()), ("color", p.color.is_some())]
+            .into_iter()
+            .filter_map(|(k, set)| set.then_some(k))
+            .collect();
         if given.len() != 1 {
             let message = if given.is_empty() {
                 "needs one of path, faces or color".to_string()
             } else {
-                format!(
-                    "needs exactly one of path, faces or color, got {}",
-                    given.join(" and ")
-                )
+                format!("needs exactly one of path, faces or color, got {}", given.join(" and "))
             };
-            let key = if given.len() > 1 {
-                format!("probe.{}", given[1])
-            } else {
-                "probe".to_string()
-            };
+            let key = if given.len() > 1 { format!("probe.{}", given[1]) } else { "probe".to_string() };
             return Err(self.err(&key, message));
         }
         if let Some(layout) = &p.layout {
             if !LAYOUTS.contains(&layout.as_str()) {
-                let message = format!(
-                    "unknown value '{layout}' (expected one of: {})",
-                    LAYOUTS.join(", ")
-                );
+                let message = format!("unknown value '{layout}' (expected one of: {})", LAYOUTS.join(", "));
                 return Err(self.err("probe.layout", message));
             }
         }
         let layout = p.layout.as_deref();
         let (source, layout) = if let Some(path) = &p.path {
             if layout == Some("faces") {
-                return Err(self.err(
-                    "probe.layout",
-                    "'faces' needs faces = [six files] instead of path",
-                ));
+                return Err(self.err("probe.layout", "'faces' needs faces = [six files] instead of path"));
             }
             (ProbeSource::File(self.path(path)), p.layout.clone())
         } else if let Some(faces) = &p.faces {
             if layout.is_some_and(|l| l != "faces") {
-                return Err(self.err(
-                    "probe.layout",
-                    "must be 'faces' (or absent) with faces = [...]",
-                ));
+                return Err(self.err("probe.layout", "must be 'faces' (or absent) with faces = [...]"));
             }
             let Ok(faces) = <[String; 6]>::try_from(faces.clone()) else {
-                let message = format!(
-                    "must list 6 files (+X, -X, +Y, -Y, +Z, -Z), got {}",
-                    faces.len()
-                );
+                let message = format!("must list 6 files (+X, -X, +Y, -Y, +Z, -Z), got {}", faces.len());
                 return Err(self.err("probe.faces", message));
             };
-            (
-                ProbeSource::Faces(faces.map(|f| self.path(&f))),
-                Some("faces".to_string()),
-            )
+            (ProbeSource::Faces(faces.map(|f| self.path(&f))), Some("faces".to_string()))
         } else {
             if layout.is_some() {
                 return Err(self.err("probe.layout", "has no meaning for a uniform color probe"));
             }
-            (
-                ProbeSource::Uniform(self.colour("probe.color", p.color.unwrap_or_default())?),
-                None,
-            )
+            (ProbeSource::Uniform(self.colour("probe.color", p.color.unwrap_or_default())?), None)
         };
         if let Some(n) = p.cube_size {
             let ok = n.is_power_of_two() && (16..=2048).contains(&n);
@@ -661,16 +651,10 @@ impl Checker<'_> {
         if m.name.is_empty() {
             return Err(self.err(&format!("{k}.name"), "must not be empty"));
         }
-        let colour = |name: &str, v: Option<V3>, default: f32| {
-            self.colour(&format!("{k}.{name}"), v.unwrap_or([default; 3]))
-        };
+        let colour =
+            |name: &str, v: Option<V3>, default: f32| self.colour(&format!("{k}.{name}"), v.unwrap_or([default; 3]));
         let r = m.reflectivity.unwrap_or(0.0);
-        let reflectivity = self.ensure(
-            &format!("{k}.reflectivity"),
-            r,
-            (0.0..=1.0).contains(&r),
-            "in [0, 1]",
-        )?;
+        let reflectivity = self.ensure(&format!("{k}.reflectivity"), r, (0.0..=1.0).contains(&r), "in [0, 1]")?;
         Ok(Material {
             ambient: colour("ambient", m.ambient, 0.0)?,
             diffuse: colour("diffuse", m.diffuse, 0.8)?,
@@ -683,24 +667,11 @@ impl Checker<'_> {
         })
     }
 
-    fn material_index(
-        &self,
-        key: &str,
-        name: &str,
-        by_name: &HashMap<&str, usize>,
-    ) -> Result<usize, SceneError> {
-        by_name
-            .get(name)
-            .copied()
-            .ok_or_else(|| self.err(key, format!("no material named '{name}'")))
+    fn material_index(&self, key: &str, name: &str, by_name: &HashMap<&str, usize>) -> Result<usize, SceneError> {
+        by_name.get(name).copied().ok_or_else(|| self.err(key, format!("no material named '{name}'")))
     }
 
-    fn object(
-        &self,
-        i: usize,
-        o: RawObject,
-        by_name: &HashMap<&str, usize>,
-    ) -> Result<Object, SceneError> {
+    fn object(&self, i: usize, o: RawObject, by_name: &HashMap<&str, usize>) -> Result<Object, SceneError> {
         let k = format!("objects[{i}]");
         let key = |name: &str| format!("{k}.{name}");
         let material = match &o.material {
@@ -715,8 +686,7 @@ impl Checker<'_> {
                 self.required(&k, "material", what, material)?;
                 Shape::Sphere {
                     center: center()?,
-                    radius: self
-                        .positive(&key("radius"), self.required(&k, "radius", what, o.radius)?)?,
+                    radius: self.positive(&key("radius"), self.required(&k, "radius", what, o.radius)?)?,
                     segments: self.int_in(&key("segments"), o.segments.unwrap_or(64), 3, 4096)?,
                     rings: self.int_in(&key("rings"), o.rings.unwrap_or(32), 2, 4096)?,
                 }
@@ -727,15 +697,9 @@ impl Checker<'_> {
                 self.required(&k, "material", what, material)?;
                 Shape::Plane {
                     center: center()?,
-                    normal: self
-                        .direction(&key("normal"), self.required(&k, "normal", what, o.normal)?)?,
+                    normal: self.direction(&key("normal"), self.required(&k, "normal", what, o.normal)?)?,
                     size: self.positive(&key("size"), self.required(&k, "size", what, o.size)?)?,
-                    subdivisions: self.int_in(
-                        &key("subdivisions"),
-                        o.subdivisions.unwrap_or(1),
-                        1,
-                        4096,
-                    )?,
+                    subdivisions: self.int_in(&key("subdivisions"), o.subdivisions.unwrap_or(1), 1, 4096)?,
                 }
             }
             ShapeKind::Gltf => {
@@ -744,11 +708,8 @@ impl Checker<'_> {
                 let path = self.path(&self.required(&k, "path", what, o.path.clone())?);
                 let mut material_overrides = HashMap::new();
                 for (gltf_name, scene_name) in o.material_overrides.iter().flatten() {
-                    let index = self.material_index(
-                        &key(&format!("material_overrides.{gltf_name}")),
-                        scene_name,
-                        by_name,
-                    )?;
+                    let index =
+                        self.material_index(&key(&format!("material_overrides.{gltf_name}")), scene_name, by_name)?;
                     material_overrides.insert(gltf_name.clone(), index);
                 }
                 Shape::Gltf {
@@ -759,23 +720,111 @@ impl Checker<'_> {
                 }
             }
         };
+        let capture = self.capture(
+            &key("capture_resolution"),
+            o.capture_resolution,
+            &key("capture_update"),
+            o.capture_update.as_ref(),
+        )?;
         Ok(Object {
             name: o.name,
             shape,
             material,
+            capture: CaptureSettings { enabled: o.capture.unwrap_or(true), ..capture },
+            animation: o.animation.map(|a| self.animation(&key("animation"), a)).transpose()?,
         })
+    }
+
+    /// Resolution and update rate of a live capture (enabled).
+    fn capture(
+        &self,
+        resolution_key: &str,
+        resolution: Option<u32>,
+        update_key: &str,
+        update: Option<&RawUpdate>,
+    ) -> Result<CaptureSettings, SceneError> {
+        let resolution = resolution.unwrap_or(128);
+        let ok = resolution.is_power_of_two() && (16..=1024).contains(&resolution);
+        let resolution = self.ensure(resolution_key, resolution, ok, "a power of two in 16..=1024")?;
+        let update = match update {
+            None => CaptureUpdate::EveryFrame,
+            Some(RawUpdate::Name(name)) if name == "every_frame" => CaptureUpdate::EveryFrame,
+            Some(RawUpdate::Name(name)) => {
+                return Err(self.err(update_key, format!("must be {UPDATE_RULE}, got '{name}'")))
+            }
+            Some(&RawUpdate::Faces(k)) => {
+                let k = self.ensure(update_key, k, (1..=6).contains(&k), UPDATE_RULE)?;
+                CaptureUpdate::FacesPerFrame(k as u32)
+            }
+        };
+        Ok(CaptureSettings { resolution, update, enabled: true })
+    }
+
+    /// An `animation` table at `k` (`objects[0].animation`).
+    fn animation(&self, k: &str, a: RawAnimation) -> Result<Animation, SceneError> {
+        let key = |name: &str| format!("{k}.{name}");
+        let axis = || self.direction(&key("axis"), a.axis.unwrap_or([0.0, 1.0, 0.0]));
+        let phase_deg = || self.finite(&key("phase_deg"), a.phase_deg.unwrap_or(0.0));
+        let period_s = |what: &str| self.positive(&key("period_s"), self.required(k, "period_s", what, a.period_s)?);
+        Ok(match a.kind {
+            AnimationKind::Orbit => {
+                let what = "kind 'orbit'";
+                self.only_keys(k, ORBIT_KEYS, what)?;
+                Animation::Orbit {
+                    center: self.vec3(&key("center"), self.required(k, "center", what, a.center)?)?,
+                    axis: axis()?,
+                    period_s: period_s(what)?,
+                    phase_deg: phase_deg()?,
+                }
+            }
+            AnimationKind::Spin => {
+                let what = "kind 'spin'";
+                self.only_keys(k, SPIN_KEYS, what)?;
+                Animation::Spin { axis: axis()?, period_s: period_s(what)?, phase_deg: phase_deg()? }
+            }
+            AnimationKind::Translate => {
+                let what = "kind 'translate'";
+                self.only_keys(k, TRANSLATE_KEYS, what)?;
+                Animation::Translate {
+                    velocity: self.vec3(&key("velocity"), self.required(k, "velocity", what, a.velocity)?)?,
+                }
+            }
+            AnimationKind::Bounce => {
+                let what = "kind 'bounce'";
+                self.only_keys(k, BOUNCE_KEYS, what)?;
+                Animation::Bounce {
+                    axis: axis()?,
+                    amplitude: self.finite(&key("amplitude"), self.required(k, "amplitude", what, a.amplitude)?)?,
+                    period_s: period_s(what)?,
+                    phase_deg: phase_deg()?,
+                }
+            }
+        })
+    }
+
+    fn capture_point(&self, i: usize, p: RawCapturePoint) -> Result<CapturePoint, SceneError> {
+        let k = format!("capture_points[{i}]");
+        let key = |name: &str| format!("{k}.{name}");
+        let position = self.vec3(&key("position"), p.position)?;
+        let settings = self.capture(&key("resolution"), p.resolution, &key("update"), p.update.as_ref())?;
+        let animation = match p.animation {
+            Some(RawAnimation { kind: AnimationKind::Spin, .. }) => {
+                return Err(self.err(
+                    &key("animation.kind"),
+                    "'spin' does not apply to a capture point (a point has no orientation; \
+                     use orbit, translate or bounce)",
+                ))
+            }
+            Some(a) => Some(self.animation(&key("animation"), a)?),
+            None => None,
+        };
+        Ok(CapturePoint { name: p.name, position, settings, animation })
     }
 
     /// `T · Rz · Ry · Rx · S`: scale, then rotate about X, then Y, then Z (world axes), then move.
     fn gltf_transform(&self, k: &str, o: &RawObject) -> Result<Mat4, SceneError> {
-        let translation = self.vec3(
-            &format!("{k}.translation"),
-            o.translation.unwrap_or_default(),
-        )?;
-        let r = self.vec3(
-            &format!("{k}.rotation_deg"),
-            o.rotation_deg.unwrap_or_default(),
-        )?;
+        let translation = self.vec3(&format!("{k}.translation"), o.translation.unwrap_or_default())?;
+        let r = self.vec3(&format!("{k}.rotation_deg"), o.rotation_deg.unwrap_or_default())?;
         let scale = match o.scale {
             None => Vec3::ONE,
             Some(RawScale::Uniform(s)) => Vec3::splat(s),
@@ -797,14 +846,8 @@ impl Checker<'_> {
             RawLightKind::Point => {
                 let what = "kind 'point'";
                 self.only_keys(&k, POINT_KEYS, what)?;
-                let position = self.vec3(
-                    &key("position"),
-                    self.required(&k, "position", what, l.position)?,
-                )?;
-                let attenuation = self.colour(
-                    &key("attenuation"),
-                    l.attenuation.unwrap_or([1.0, 0.0, 0.0]),
-                )?;
+                let position = self.vec3(&key("position"), self.required(&k, "position", what, l.position)?)?;
+                let attenuation = self.colour(&key("attenuation"), l.attenuation.unwrap_or([1.0, 0.0, 0.0]))?;
                 if attenuation == Vec3::ZERO {
                     return Err(self.err(&key("attenuation"), "must not be all zero"));
                 }
@@ -813,20 +856,14 @@ impl Checker<'_> {
             RawLightKind::Directional => {
                 let what = "kind 'directional'";
                 self.only_keys(&k, DIRECTIONAL_KEYS, what)?;
-                let direction = self.direction(
-                    &key("direction"),
-                    self.required(&k, "direction", what, l.direction)?,
-                )?;
+                let direction =
+                    self.direction(&key("direction"), self.required(&k, "direction", what, l.direction)?)?;
                 (LightKind::Directional { direction }, Vec3::X)
             }
         };
         let color = self.colour(&key("color"), l.color.unwrap_or([1.0; 3]))?;
         let intensity = self.non_negative(&key("intensity"), l.intensity.unwrap_or(1.0))?;
-        Ok(Light {
-            kind,
-            color: color * intensity,
-            attenuation,
-        })
+        Ok(Light { kind, color: color * intensity, attenuation })
     }
 }
 
@@ -877,10 +914,7 @@ color = [1.0, 1.0, 1.0]
     fn error(text: &str, line: usize) -> String {
         let e = parse(text).expect_err("should fail").to_string();
         assert!(!e.contains('\n'), "not one line: {e:?}");
-        assert!(
-            e.starts_with(&format!("scenes/a.toml:{line}: ")),
-            "wrong file/line: {e}"
-        );
+        assert!(e.starts_with(&format!("scenes/a.toml:{line}: ")), "wrong file/line: {e}");
         e
     }
 
@@ -889,23 +923,12 @@ color = [1.0, 1.0, 1.0]
         let s = parse(EXAMPLE).unwrap();
         let c = s.camera;
         assert_eq!(c.position, Vec3::new(0.0, 0.0, 4.0));
-        assert_eq!(
-            (c.look_at, c.up, c.fov_y_deg, c.width, c.height),
-            (Vec3::ZERO, Vec3::Y, 35.0, 256, 256)
-        );
+        assert_eq!((c.look_at, c.up, c.fov_y_deg, c.width, c.height), (Vec3::ZERO, Vec3::Y, 35.0, 256, 256));
         assert_eq!((c.near, c.far), (0.05, 1000.0));
         let p = s.probe.as_ref().unwrap();
+        assert_eq!(p.source, ProbeSource::File(PathBuf::from("scenes/probe.hdr")));
         assert_eq!(
-            p.source,
-            ProbeSource::File(PathBuf::from("scenes/probe.hdr"))
-        );
-        assert_eq!(
-            (
-                p.layout.as_deref(),
-                p.intensity,
-                p.rotation_y_deg,
-                p.cube_size
-            ),
+            (p.layout.as_deref(), p.intensity, p.rotation_y_deg, p.cube_size),
             (Some("latlong"), 1.0, 0.0, None)
         );
         assert_eq!(s.materials.len(), 1);
@@ -914,45 +937,23 @@ color = [1.0, 1.0, 1.0]
             (m.name.as_str(), m.diffuse, m.specular, m.shininess),
             ("chalk", Vec3::splat(0.8), Vec3::ZERO, 32.0)
         );
-        assert_eq!(
-            (m.lighting, m.shading, m.reflectivity),
-            (LightingModel::Phong, ShadingMode::Phong, 0.0)
-        );
+        assert_eq!((m.lighting, m.shading, m.reflectivity), (LightingModel::Phong, ShadingMode::Phong, 0.0));
         assert_eq!(s.objects.len(), 1);
         assert_eq!(s.objects[0].material, Some(0));
-        assert_eq!(
-            s.objects[0].shape,
-            Shape::Sphere {
-                center: Vec3::ZERO,
-                radius: 1.0,
-                segments: 64,
-                rings: 32
-            }
-        );
+        assert_eq!(s.objects[0].shape, Shape::Sphere { center: Vec3::ZERO, radius: 1.0, segments: 64, rings: 32 });
         assert_eq!(
             s.lights,
             vec![Light {
-                kind: LightKind::Point {
-                    position: Vec3::splat(3.0)
-                },
+                kind: LightKind::Point { position: Vec3::splat(3.0) },
                 color: Vec3::ONE,
                 attenuation: Vec3::X
             }]
         );
         assert_eq!(s.ambient, Vec3::ONE);
-        assert_eq!(
-            s.render,
-            RenderSettings {
-                diffuse: DiffuseMethod::Sh,
-                background: true
-            }
-        );
+        assert_eq!(s.render, RenderSettings { diffuse: DiffuseMethod::Sh, background: true });
         assert_eq!(s.post.ev, 0.0);
         assert_eq!(s.source_hash.len(), 64);
-        assert_eq!(
-            s.source_hash,
-            format!("{:x}", Sha256::digest(EXAMPLE.as_bytes()))
-        );
+        assert_eq!(s.source_hash, format!("{:x}", Sha256::digest(EXAMPLE.as_bytes())));
     }
 
     #[test]
@@ -968,41 +969,18 @@ color = [1.0, 1.0, 1.0]
         let s = parse(&text).unwrap();
         assert_eq!(s.camera.up, Vec3::Y);
         let p = s.probe.unwrap();
-        assert_eq!(
-            (p.source, p.layout, p.intensity),
-            (ProbeSource::Uniform(Vec3::splat(0.5)), None, 1.0)
-        );
+        assert_eq!((p.source, p.layout, p.intensity), (ProbeSource::Uniform(Vec3::splat(0.5)), None, 1.0));
         let m = &s.materials[0];
         assert_eq!(
-            (
-                m.ambient,
-                m.diffuse,
-                m.specular,
-                m.shininess,
-                m.reflectivity
-            ),
+            (m.ambient, m.diffuse, m.specular, m.shininess, m.reflectivity),
             (Vec3::ZERO, Vec3::splat(0.8), Vec3::ZERO, 32.0, 0.0)
         );
-        assert_eq!(
-            (m.lighting, m.shading),
-            (LightingModel::Phong, ShadingMode::Phong)
-        );
+        assert_eq!((m.lighting, m.shading), (LightingModel::Phong, ShadingMode::Phong));
         assert_eq!(
             s.objects[0].shape,
-            Shape::Plane {
-                center: Vec3::ZERO,
-                normal: Vec3::Y,
-                size: 3.0,
-                subdivisions: 1
-            }
+            Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: 3.0, subdivisions: 1 }
         );
-        let Shape::Gltf {
-            path,
-            transform,
-            material_override,
-            material_overrides,
-        } = &s.objects[1].shape
-        else {
+        let Shape::Gltf { path, transform, material_override, material_overrides } = &s.objects[1].shape else {
             panic!()
         };
         assert_eq!(path, Path::new("/abs/x.glb"));
@@ -1011,33 +989,17 @@ color = [1.0, 1.0, 1.0]
         assert_eq!(material_overrides.get("Red"), Some(&0));
         assert_eq!(s.objects[1].name.as_deref(), Some("g"));
         let l = s.lights[0];
-        assert_eq!(
-            l.kind,
-            LightKind::Directional {
-                direction: -Vec3::Y
-            }
-        );
+        assert_eq!(l.kind, LightKind::Directional { direction: -Vec3::Y });
         assert_eq!(l.color, Vec3::new(2.0, 1.0, 0.0));
         assert_eq!(s.ambient, Vec3::new(0.1, 0.2, 0.3));
-        assert_eq!(
-            s.render,
-            RenderSettings {
-                diffuse: DiffuseMethod::None,
-                background: false
-            }
-        );
+        assert_eq!(s.render, RenderSettings { diffuse: DiffuseMethod::None, background: false });
         assert_eq!(s.post.ev, -1.5);
     }
 
     #[test]
     fn minimal_scene_has_no_probe() {
         let s = parse(CAMERA).unwrap();
-        assert!(
-            s.probe.is_none()
-                && s.objects.is_empty()
-                && s.materials.is_empty()
-                && s.lights.is_empty()
-        );
+        assert!(s.probe.is_none() && s.objects.is_empty() && s.materials.is_empty() && s.lights.is_empty());
     }
 
     #[test]
@@ -1048,21 +1010,11 @@ color = [1.0, 1.0, 1.0]
         );
         let s = parse(&text).unwrap();
         let p = s.probe.unwrap();
-        let ProbeSource::Faces(faces) = &p.source else {
-            panic!("{:?}", p.source)
-        };
+        let ProbeSource::Faces(faces) = &p.source else { panic!("{:?}", p.source) };
         assert_eq!(faces[0], PathBuf::from("scenes/px.hdr"));
         assert_eq!(faces[5], PathBuf::from("scenes/nz.hdr"));
-        assert_eq!(
-            (p.layout.as_deref(), p.cube_size),
-            (Some("faces"), Some(256))
-        );
-        let Shape::Gltf {
-            path, transform, ..
-        } = &s.objects[0].shape
-        else {
-            panic!()
-        };
+        assert_eq!((p.layout.as_deref(), p.cube_size), (Some("faces"), Some(256)));
+        let Shape::Gltf { path, transform, .. } = &s.objects[0].shape else { panic!() };
         assert_eq!(path, &PathBuf::from("scenes/m/x.glb"));
         // Scale 2, then +90° about Y takes +X to −Z, then translate.
         let p = transform.transform_point3(Vec3::X);
@@ -1071,17 +1023,10 @@ color = [1.0, 1.0, 1.0]
 
     #[test]
     fn unknown_key_names_line_key_and_expected() {
-        let text = format!(
-            "{EXAMPLE}[[objects]]\nshape = \"sphere\"\nradus = 1.0\nmaterial = \"chalk\"\n"
-        );
+        let text = format!("{EXAMPLE}[[objects]]\nshape = \"sphere\"\nradus = 1.0\nmaterial = \"chalk\"\n");
         let line = text.lines().position(|l| l.starts_with("radus")).unwrap() + 1;
         let e = error(&text, line);
-        assert!(
-            e.contains(
-                "objects[1]: unknown key 'radus' (expected one of: shape, name, center, radius"
-            ),
-            "{e}"
-        );
+        assert!(e.contains("objects[1]: unknown key 'radus' (expected one of: shape, name, center, radius"), "{e}");
 
         let e = error(&format!("{CAMERA}colour = 1\n"), 7);
         assert!(e.contains("camera: unknown key 'colour'"), "{e}");
@@ -1091,48 +1036,27 @@ color = [1.0, 1.0, 1.0]
 
     #[test]
     fn key_that_belongs_to_another_shape() {
-        let e = error(
-            &EXAMPLE.replace("radius = 1.0\n", "radius = 1.0\nnormal = [0, 1, 0]\n"),
-            27,
-        );
-        assert!(
-            e.contains("objects[0]: key 'normal' does not apply to shape 'sphere'"),
-            "{e}"
-        );
+        let e = error(&EXAMPLE.replace("radius = 1.0\n", "radius = 1.0\nnormal = [0, 1, 0]\n"), 27);
+        assert!(e.contains("objects[0]: key 'normal' does not apply to shape 'sphere'"), "{e}");
         let e = error(&format!("{EXAMPLE}direction = [0, 1, 0]\n"), 32);
-        assert!(
-            e.contains("lights[0]: key 'direction' does not apply to kind 'point'"),
-            "{e}"
-        );
+        assert!(e.contains("lights[0]: key 'direction' does not apply to kind 'point'"), "{e}");
     }
 
     #[test]
     fn wrong_type() {
         let e = error(&EXAMPLE.replace("radius = 1.0", "radius = \"big\""), 26);
-        assert!(
-            e.contains("objects[0].radius: invalid type: string \"big\""),
-            "{e}"
-        );
+        assert!(e.contains("objects[0].radius: invalid type: string \"big\""), "{e}");
         let e = error(&EXAMPLE.replace("width = 256", "width = 256.5"), 7);
-        assert!(e.contains("camera.width: invalid type: floating point '256.5', expected a non-negative integer"), "{e}");
+        assert!(
+            e.contains("camera.width: invalid type: floating point '256.5', expected a non-negative integer"),
+            "{e}"
+        );
         let e = error("camera = 3\n", 1);
-        assert!(
-            e.ends_with("camera: invalid type: integer '3', expected a table"),
-            "{e}"
-        );
-        let e = error(
-            &EXAMPLE.replace("position = [0.0, 0.0, 4.0]", "position = [0.0, 4.0]"),
-            3,
-        );
+        assert!(e.ends_with("camera: invalid type: integer '3', expected a table"), "{e}");
+        let e = error(&EXAMPLE.replace("position = [0.0, 0.0, 4.0]", "position = [0.0, 4.0]"), 3);
         assert!(e.contains("camera.position: invalid length 2"), "{e}");
-        let e = error(
-            &format!("{CAMERA}[[objects]]\nshape = \"gltf\"\npath = \"a.glb\"\nscale = \"x\"\n"),
-            10,
-        );
-        assert!(
-            e.contains("objects[0].scale: expected a number or an array of 3 numbers"),
-            "{e}"
-        );
+        let e = error(&format!("{CAMERA}[[objects]]\nshape = \"gltf\"\npath = \"a.glb\"\nscale = \"x\"\n"), 10);
+        assert!(e.contains("objects[0].scale: expected a number or an array of 3 numbers"), "{e}");
     }
 
     #[test]
@@ -1142,18 +1066,10 @@ color = [1.0, 1.0, 1.0]
         let e = error("\n[camera]\nposition = [0, 0, 1]\n", 2);
         assert!(e.contains("camera: missing key 'look_at'"), "{e}");
         let e = error(&EXAMPLE.replace("radius = 1.0\n", ""), 23);
-        assert!(
-            e.contains("objects[0]: missing key 'radius' (required for shape 'sphere')"),
-            "{e}"
-        );
+        assert!(e.contains("objects[0]: missing key 'radius' (required for shape 'sphere')"), "{e}");
         let e = error(&EXAMPLE.replace("material = \"chalk\"\n", ""), 23);
         assert!(e.contains("objects[0]: missing key 'material'"), "{e}");
-        let e = error(
-            &EXAMPLE
-                .replace("name = \"chalk\"\n", "")
-                .replace("material = \"chalk\"\n", ""),
-            14,
-        );
+        let e = error(&EXAMPLE.replace("name = \"chalk\"\n", "").replace("material = \"chalk\"\n", ""), 14);
         assert!(e.contains("materials[0]: missing key 'name'"), "{e}");
     }
 
@@ -1162,131 +1078,62 @@ color = [1.0, 1.0, 1.0]
         let e = error(&EXAMPLE.replace("radius = 1.0", "radius = -2"), 26);
         assert!(e.ends_with("objects[0].radius: must be > 0, got -2"), "{e}");
         let e = error(&EXAMPLE.replace("shininess = 32.0", "shininess = -3"), 19);
-        assert!(
-            e.ends_with("materials[0].shininess: must be > 0, got -3"),
-            "{e}"
-        );
+        assert!(e.ends_with("materials[0].shininess: must be > 0, got -3"), "{e}");
         let e = error(&EXAMPLE.replace("shininess = 32.0", "shininess = 0"), 19);
-        assert!(
-            e.contains("materials[0].shininess: must be > 0, got 0"),
-            "{e}"
-        );
-        let e = error(
-            &EXAMPLE.replace("reflectivity = 0.0", "reflectivity = 1.5"),
-            20,
-        );
-        assert!(
-            e.contains("materials[0].reflectivity: must be in [0, 1], got 1.5"),
-            "{e}"
-        );
-        let e = error(
-            &EXAMPLE.replace("diffuse = [0.8, 0.8, 0.8]", "diffuse = [0.8, nan, 0.8]"),
-            17,
-        );
-        assert!(
-            e.contains("materials[0].diffuse: must be non-negative and finite"),
-            "{e}"
-        );
+        assert!(e.contains("materials[0].shininess: must be > 0, got 0"), "{e}");
+        let e = error(&EXAMPLE.replace("reflectivity = 0.0", "reflectivity = 1.5"), 20);
+        assert!(e.contains("materials[0].reflectivity: must be in [0, 1], got 1.5"), "{e}");
+        let e = error(&EXAMPLE.replace("diffuse = [0.8, 0.8, 0.8]", "diffuse = [0.8, nan, 0.8]"), 17);
+        assert!(e.contains("materials[0].diffuse: must be non-negative and finite"), "{e}");
         let e = error(&EXAMPLE.replace("intensity = 1.0", "intensity = -1.0"), 12);
         assert!(e.contains("probe.intensity: must be >= 0"), "{e}");
-        let e = error(
-            &format!("{CAMERA}[probe]\ncolor = [1, 1, 1]\ncube_size = 100\n"),
-            9,
-        );
+        let e = error(&format!("{CAMERA}[probe]\ncolor = [1, 1, 1]\ncube_size = 100\n"), 9);
         assert!(e.contains("probe.cube_size: must be a power of two"), "{e}");
         let e = error(&EXAMPLE.replace("fov_y_deg = 35.0", "fov_y_deg = 180"), 6);
         assert!(e.contains("camera.fov_y_deg"), "{e}");
-        let e = error(
-            &EXAMPLE.replace("up = [0.0, 1.0, 0.0]", "up = [0.0, 0.0, 1.0]"),
-            5,
-        );
+        let e = error(&EXAMPLE.replace("up = [0.0, 1.0, 0.0]", "up = [0.0, 0.0, 1.0]"), 5);
         assert!(e.contains("camera.up: must not be parallel"), "{e}");
-        let e = error(
-            &format!(
-                "{CAMERA}[[objects]]\nshape = \"gltf\"\npath = \"a.glb\"\nscale = [1, 0, 1]\n"
-            ),
-            10,
-        );
-        assert!(
-            e.contains("objects[0].scale: must be finite and non-zero"),
-            "{e}"
-        );
+        let e = error(&format!("{CAMERA}[[objects]]\nshape = \"gltf\"\npath = \"a.glb\"\nscale = [1, 0, 1]\n"), 10);
+        assert!(e.contains("objects[0].scale: must be finite and non-zero"), "{e}");
     }
 
     #[test]
     fn dangling_and_duplicate_materials() {
-        let e = error(
-            &EXAMPLE.replace("material = \"chalk\"", "material = \"chlk\""),
-            27,
-        );
-        assert!(
-            e.ends_with("objects[0].material: no material named 'chlk'"),
-            "{e}"
-        );
+        let e = error(&EXAMPLE.replace("material = \"chalk\"", "material = \"chlk\""), 27);
+        assert!(e.ends_with("objects[0].material: no material named 'chlk'"), "{e}");
         let e = error(&format!("{EXAMPLE}[[materials]]\nname = \"chalk\"\n"), 33);
-        assert!(
-            e.contains(
-                "materials[1].name: duplicate material name 'chalk' (first defined on line 15)"
-            ),
-            "{e}"
+        assert!(e.contains("materials[1].name: duplicate material name 'chalk' (first defined on line 15)"), "{e}");
+        let text = format!(
+            "{CAMERA}[[objects]]\nshape = \"gltf\"\npath = \"a.glb\"\nmaterial_overrides = {{ Red = \"nope\" }}\n"
         );
-        let text = format!("{CAMERA}[[objects]]\nshape = \"gltf\"\npath = \"a.glb\"\nmaterial_overrides = {{ Red = \"nope\" }}\n");
         let e = error(&text, 10);
-        assert!(
-            e.contains("objects[0].material_overrides.Red: no material named 'nope'"),
-            "{e}"
-        );
+        assert!(e.contains("objects[0].material_overrides.Red: no material named 'nope'"), "{e}");
     }
 
     #[test]
     fn probe_sources_are_exclusive() {
-        let e = error(
-            &EXAMPLE.replace(
-                "layout = \"latlong\"",
-                "faces = [\"a\", \"b\", \"c\", \"d\", \"e\", \"f\"]",
-            ),
-            11,
-        );
-        assert!(
-            e.contains(
-                "probe.faces: needs exactly one of path, faces or color, got path and faces"
-            ),
-            "{e}"
-        );
+        let e =
+            error(&EXAMPLE.replace("layout = \"latlong\"", "faces = [\"a\", \"b\", \"c\", \"d\", \"e\", \"f\"]"), 11);
+        assert!(e.contains("probe.faces: needs exactly one of path, faces or color, got path and faces"), "{e}");
         let e = error(&format!("{CAMERA}[probe]\nintensity = 2\n"), 7);
-        assert!(
-            e.contains("probe: needs one of path, faces or color"),
-            "{e}"
-        );
+        assert!(e.contains("probe: needs one of path, faces or color"), "{e}");
         let e = error(&format!("{CAMERA}[probe]\nfaces = [\"a\", \"b\"]\n"), 8);
         assert!(e.contains("probe.faces: must list 6 files"), "{e}");
-        let e = error(
-            &format!("{CAMERA}[probe]\npath = \"a.hdr\"\nlayout = \"faces\"\n"),
-            9,
-        );
+        let e = error(&format!("{CAMERA}[probe]\npath = \"a.hdr\"\nlayout = \"faces\"\n"), 9);
         assert!(e.contains("probe.layout"), "{e}");
     }
 
     #[test]
     fn bad_enum_values() {
-        let e = error(
-            &EXAMPLE.replace("lighting = \"phong\"", "lighting = \"phongg\""),
-            21,
-        );
-        assert!(e.contains("materials[0].lighting: unknown value 'phongg' (expected one of: lambert, phong, blinn-phong)"), "{e}");
-        let e = error(
-            &EXAMPLE.replace("shape = \"sphere\"", "shape = \"cube\""),
-            24,
-        );
-        assert!(e.contains("objects[0].shape: unknown value 'cube'"), "{e}");
-        let e = error(
-            &EXAMPLE.replace("layout = \"latlong\"", "layout = \"mercator\""),
-            11,
-        );
+        let e = error(&EXAMPLE.replace("lighting = \"phong\"", "lighting = \"phongg\""), 21);
         assert!(
-            e.contains("probe.layout: unknown value 'mercator' (expected one of: latlong, angular"),
+            e.contains("materials[0].lighting: unknown value 'phongg' (expected one of: lambert, phong, blinn-phong)"),
             "{e}"
         );
+        let e = error(&EXAMPLE.replace("shape = \"sphere\"", "shape = \"cube\""), 24);
+        assert!(e.contains("objects[0].shape: unknown value 'cube'"), "{e}");
+        let e = error(&EXAMPLE.replace("layout = \"latlong\"", "layout = \"mercator\""), 11);
+        assert!(e.contains("probe.layout: unknown value 'mercator' (expected one of: latlong, angular"), "{e}");
         let e = error(&format!("{CAMERA}[render]\ndiffuse = \"ibl\"\n"), 8);
         assert!(e.contains("render.diffuse: unknown value 'ibl'"), "{e}");
     }
@@ -1301,9 +1148,327 @@ color = [1.0, 1.0, 1.0]
 
     #[test]
     fn inline_tables_are_located_too() {
-        let text = "camera = { position = [0, 0, 4], look_at = [0, 0, 0], fov_y_deg = 35, width = 8, height = 8, zoom = 2 }\n";
+        let text =
+            "camera = { position = [0, 0, 4], look_at = [0, 0, 0], fov_y_deg = 35, width = 8, height = 8, zoom = 2 }\n";
         let e = error(text, 1);
         assert!(e.contains("camera: unknown key 'zoom'"), "{e}");
+    }
+
+    /// Line number (1-based) of the first line of `text` that starts with `start`.
+    fn line_of_text(text: &str, start: &str) -> usize {
+        text.lines().position(|l| l.starts_with(start)).unwrap_or_else(|| panic!("no line starting with {start:?}")) + 1
+    }
+
+    const DYNAMIC: &str = r#"[camera]
+position = [0, 1, 6]
+look_at = [0, 0, 0]
+fov_y_deg = 40
+width = 8
+height = 8
+[[materials]]
+name = "mirror"
+reflectivity = 1.0
+[[materials]]
+name = "glow"
+ambient = [4, 4, 4]
+[[objects]]
+shape = "sphere"
+name = "ball"
+center = [0, 0, 0]
+radius = 1
+material = "mirror"
+capture_resolution = 256
+capture_update = 2
+[[objects]]
+shape = "sphere"
+name = "moon"
+center = [2, 0, 0]
+radius = 0.2
+material = "glow"
+animation = { kind = "orbit", center = [0, 0, 0], axis = [0, 2, 0], period_s = 4.0, phase_deg = 45 }
+[[objects]]
+shape = "plane"
+center = [0, -1, 0]
+normal = [0, 1, 0]
+size = 10
+material = "glow"
+capture = false
+capture_update = "every_frame"
+[objects.animation]
+kind = "spin"
+axis = [0, 0, -3]
+period_s = 2.0
+[[objects]]
+shape = "gltf"
+path = "m.glb"
+translation = [1, 2, 3]
+animation = { kind = "translate", velocity = [1, 0, -1] }
+[[objects]]
+shape = "sphere"
+center = [0, 3, 0]
+radius = 0.5
+material = "mirror"
+animation = { kind = "bounce", amplitude = 0.5, period_s = 2.0 }
+[[capture_points]]
+name = "room"
+position = [0, 1, 0]
+resolution = 64
+update = 6
+[[capture_points]]
+position = [1, 0, 0]
+[capture_points.animation]
+kind = "bounce"
+axis = [1, 0, 0]
+amplitude = -0.25
+period_s = 1
+phase_deg = 90
+[animation]
+fps = 24
+"#;
+
+    #[test]
+    fn animation_kinds_and_capture_keys() {
+        let s = parse(DYNAMIC).unwrap();
+        let o = &s.objects;
+        assert_eq!(
+            o[0].capture,
+            CaptureSettings { resolution: 256, update: CaptureUpdate::FacesPerFrame(2), enabled: true }
+        );
+        assert_eq!(o[0].animation, None);
+        assert_eq!(o[1].capture, CaptureSettings::default());
+        assert_eq!(
+            o[1].animation,
+            Some(Animation::Orbit { center: Vec3::ZERO, axis: Vec3::Y, period_s: 4.0, phase_deg: 45.0 })
+        );
+        assert_eq!(
+            o[2].capture,
+            CaptureSettings { resolution: 128, update: CaptureUpdate::EveryFrame, enabled: false }
+        );
+        assert_eq!(o[2].animation, Some(Animation::Spin { axis: -Vec3::Z, period_s: 2.0, phase_deg: 0.0 }));
+        assert_eq!(o[3].animation, Some(Animation::Translate { velocity: Vec3::new(1.0, 0.0, -1.0) }));
+        assert_eq!(o[3].pivot(), Vec3::new(1.0, 2.0, 3.0));
+        assert_eq!(
+            o[4].animation,
+            Some(Animation::Bounce { axis: Vec3::Y, amplitude: 0.5, period_s: 2.0, phase_deg: 0.0 })
+        );
+        let p = &s.capture_points;
+        assert_eq!(p.len(), 2);
+        assert_eq!(
+            p[0],
+            CapturePoint {
+                name: Some("room".into()),
+                position: Vec3::new(0.0, 1.0, 0.0),
+                settings: CaptureSettings { resolution: 64, update: CaptureUpdate::FacesPerFrame(6), enabled: true },
+                animation: None
+            }
+        );
+        assert_eq!((p[1].name.as_deref(), p[1].settings), (None, CaptureSettings::default()));
+        assert_eq!(
+            p[1].animation,
+            Some(Animation::Bounce { axis: Vec3::X, amplitude: -0.25, period_s: 1.0, phase_deg: 90.0 })
+        );
+        assert_eq!(s.fps, 24.0);
+        assert!(!s.is_static());
+    }
+
+    #[test]
+    fn scene_transforms_follow_the_animations() {
+        let s = parse(DYNAMIC).unwrap();
+        let close = |a: Vec3, b: Vec3| (a - b).length() < 1e-4;
+        // Static object: identity at any time.
+        for t in [0.0, 0.7, 100.0] {
+            assert_eq!(s.object_transform(0, t), Mat4::IDENTITY);
+        }
+        // The moon starts 45° along its orbit; a further quarter period (1 s) adds 90°.
+        let moon = |t: f32| s.object_transform(1, t).transform_point3(Vec3::new(2.0, 0.0, 0.0));
+        let c = 2.0 * std::f32::consts::FRAC_1_SQRT_2;
+        assert!(close(moon(0.0), Vec3::new(c, 0.0, -c)), "{}", moon(0.0));
+        assert!(close(moon(1.0), Vec3::new(-c, 0.0, -c)), "{}", moon(1.0));
+        // The spinning plane keeps its centre; the glTF object moves from its translation.
+        assert!(close(
+            s.object_transform(2, 0.3).transform_point3(Vec3::new(0.0, -1.0, 0.0)),
+            Vec3::new(0.0, -1.0, 0.0)
+        ));
+        let g = s.object_transform(3, 2.0);
+        assert!(close(g.transform_point3(s.objects[3].pivot()), Vec3::new(3.0, 2.0, 1.0)));
+        // Capture points: static, and bouncing along X starting at the top (phase 90°).
+        assert_eq!(s.capture_point_position(0, 5.0), Vec3::new(0.0, 1.0, 0.0));
+        assert!(close(s.capture_point_position(1, 0.0), Vec3::new(0.75, 0.0, 0.0)));
+        assert!(close(s.capture_point_position(1, 0.25), Vec3::new(1.0, 0.0, 0.0)));
+        assert!(close(s.capture_point_position(1, 0.5), Vec3::new(1.25, 0.0, 0.0)));
+    }
+
+    #[test]
+    fn capture_and_animation_defaults_and_is_static() {
+        let s = parse(EXAMPLE).unwrap();
+        assert_eq!(s.objects[0].capture, CaptureSettings::default());
+        assert_eq!(
+            s.objects[0].capture,
+            CaptureSettings { resolution: 128, update: CaptureUpdate::EveryFrame, enabled: true }
+        );
+        assert_eq!(s.objects[0].animation, None);
+        assert_eq!(s.objects[0].pivot(), Vec3::ZERO);
+        assert!(s.capture_points.is_empty());
+        assert_eq!(s.fps, 30.0);
+        assert!(s.is_static());
+        assert_eq!(s.object_transform(0, 1.5), Mat4::IDENTITY);
+
+        // Capture points alone: static unless animated.
+        let text = format!("{CAMERA}[[capture_points]]\nposition = [1, 2, 3]\n[animation]\n");
+        let s = parse(&text).unwrap();
+        assert!(s.is_static() && s.fps == 30.0);
+        assert_eq!(s.capture_point_position(0, 3.0), Vec3::new(1.0, 2.0, 3.0));
+        let s = parse(&format!(
+            "{text}[[capture_points]]\nposition = [0, 0, 0]\n\
+             animation = {{ kind = \"translate\", velocity = [0, 1, 0] }}\n"
+        ))
+        .unwrap();
+        assert!(!s.is_static());
+        assert_eq!(s.capture_point_position(1, 3.0), Vec3::new(0.0, 3.0, 0.0));
+    }
+
+    /// `DYNAMIC` with the first occurrence of `from` replaced by `to`; expects an error on the
+    /// line where the replacement starts (or on the first line starting with `line_start`)
+    /// and returns it.
+    fn dynamic_error(from: &str, to: &str, line_start: Option<&str>) -> String {
+        let at = DYNAMIC.find(from).unwrap_or_else(|| panic!("{from:?} not found"));
+        let text = DYNAMIC.replacen(from, to, 1);
+        let line = match line_start {
+            Some(start) => line_of_text(&text, start),
+            None => line_of(&text, at),
+        };
+        error(&text, line)
+    }
+
+    #[test]
+    fn bad_capture_keys() {
+        let e = dynamic_error("capture_update = 2", "capture_update = \"sometimes\"", None);
+        assert!(
+            e.ends_with("objects[0].capture_update: must be \"every_frame\" or an integer in 1..=6, got 'sometimes'"),
+            "{e}"
+        );
+        let e = dynamic_error("capture_update = 2", "capture_update = 0", None);
+        assert!(e.ends_with("objects[0].capture_update: must be \"every_frame\" or an integer in 1..=6, got 0"), "{e}");
+        let e = dynamic_error("capture_update = 2", "capture_update = 7", None);
+        assert!(e.contains("objects[0].capture_update: must be"), "{e}");
+        assert!(e.ends_with("got 7"), "{e}");
+        let e = dynamic_error("capture_update = 2", "capture_update = 2.5", None);
+        assert!(e.ends_with("objects[0].capture_update: expected \"every_frame\" or an integer in 1..=6"), "{e}");
+        let e = dynamic_error("update = 6", "update = -1", None);
+        assert!(e.contains("capture_points[0].update: must be"), "{e}");
+        let e = dynamic_error("capture_resolution = 256", "capture_resolution = 100", None);
+        assert!(e.ends_with("objects[0].capture_resolution: must be a power of two in 16..=1024, got 100"), "{e}");
+        let e = dynamic_error("capture_resolution = 256", "capture_resolution = 2048", None);
+        assert!(e.contains("objects[0].capture_resolution: must be a power of two"), "{e}");
+        let e = dynamic_error("capture_resolution = 256", "capture_resolution = 8", None);
+        assert!(e.ends_with("got 8"), "{e}");
+        let e = dynamic_error("resolution = 64", "resolution = 0", None);
+        assert!(e.contains("capture_points[0].resolution: must be a power of two"), "{e}");
+        let e = dynamic_error("capture = false", "capture = 0", None);
+        assert!(e.contains("objects[2].capture: invalid type: integer '0'"), "{e}");
+        // Capture keys are checked on non-reflective objects too.
+        let e = dynamic_error("capture = false", "capture_resolution = 3", None);
+        assert!(e.contains("objects[2].capture_resolution"), "{e}");
+        // Capture points take no object keys.
+        let e = dynamic_error("resolution = 64", "capture = false", None);
+        assert!(e.contains("capture_points[0]: unknown key 'capture' (expected one of: name, position, resolution, update, animation)"), "{e}");
+        let e = dynamic_error("fps = 24", "fps = 0", None);
+        assert!(e.ends_with("animation.fps: must be > 0, got 0"), "{e}");
+        let e = dynamic_error("fps = 24", "frames = 10", None);
+        assert!(e.contains("animation: unknown key 'frames' (expected one of: fps)"), "{e}");
+    }
+
+    #[test]
+    fn missing_capture_point_position() {
+        let text = format!("{CAMERA}[[capture_points]]\nname = \"a\"\n");
+        let e = error(&text, 7);
+        assert!(e.ends_with("capture_points[0]: missing key 'position'"), "{e}");
+    }
+
+    #[test]
+    fn bad_animations() {
+        let orbit =
+            "animation = { kind = \"orbit\", center = [0, 0, 0], axis = [0, 2, 0], period_s = 4.0, phase_deg = 45 }";
+        let bad_orbit = |to: &str| dynamic_error(orbit, to, None);
+        let e = bad_orbit("animation = { kind = \"orbit\", center = [0, 0, 0], period_s = 0 }");
+        assert!(e.ends_with("objects[1].animation.period_s: must be > 0, got 0"), "{e}");
+        let e = bad_orbit("animation = { kind = \"orbit\", center = [0, 0, 0], period_s = -1 }");
+        assert!(e.ends_with("objects[1].animation.period_s: must be > 0, got -1"), "{e}");
+        let e = bad_orbit("animation = { kind = \"orbit\", center = [0, 0, 0], axis = [0, 0, 0], period_s = 1 }");
+        assert!(e.ends_with("objects[1].animation.axis: must be non-zero"), "{e}");
+        let e = bad_orbit("animation = { kind = \"orbit\", center = [0, nan, 0], period_s = 1 }");
+        assert!(e.contains("objects[1].animation.center: must be finite"), "{e}");
+        let e = bad_orbit("animation = { kind = \"orbit\", center = [0, 0, 0], period_s = 1, phase_deg = inf }");
+        assert!(e.contains("objects[1].animation.phase_deg: must be finite"), "{e}");
+        let e = bad_orbit("animation = { kind = \"orbit\", period_s = 1 }");
+        assert!(e.ends_with("objects[1].animation: missing key 'center' (required for kind 'orbit')"), "{e}");
+        let e = bad_orbit("animation = { kind = \"orbit\", center = [0, 0, 0] }");
+        assert!(e.contains("objects[1].animation: missing key 'period_s'"), "{e}");
+        let e = bad_orbit("animation = { kind = \"orbit\", center = [0, 0, 0], period_s = 1, speed = 2 }");
+        assert!(
+            e.contains("objects[1].animation: unknown key 'speed' (expected one of: kind, center, axis, period_s, phase_deg, velocity, amplitude)"),
+            "{e}"
+        );
+        let e = bad_orbit("animation = { kind = \"orbit\", center = [0, 0, 0], period_s = 1, velocity = [1, 0, 0] }");
+        assert!(
+            e.contains("objects[1].animation: key 'velocity' does not apply to kind 'orbit' (expected one of: kind, center, axis, period_s, phase_deg)"),
+            "{e}"
+        );
+        let e = bad_orbit("animation = { kind = \"wobble\" }");
+        assert!(
+            e.contains(
+                "objects[1].animation.kind: unknown value 'wobble' (expected one of: orbit, spin, translate, bounce)"
+            ),
+            "{e}"
+        );
+        let e = bad_orbit("animation = { period_s = 1 }");
+        assert!(e.ends_with("objects[1].animation: missing key 'kind'"), "{e}");
+        let e = bad_orbit("animation = \"orbit\"");
+        assert!(e.contains("objects[1].animation: invalid type: string \"orbit\", expected a table"), "{e}");
+        let e = bad_orbit("animation = { kind = \"translate\" }");
+        assert!(e.contains("objects[1].animation: missing key 'velocity' (required for kind 'translate')"), "{e}");
+        let e = bad_orbit("animation = { kind = \"bounce\", period_s = 1 }");
+        assert!(e.contains("objects[1].animation: missing key 'amplitude'"), "{e}");
+
+        // In a [objects.animation] sub-table the line is that of the offending key.
+        let e = dynamic_error("period_s = 2.0", "period_s = 0.0", None);
+        assert!(e.ends_with("objects[2].animation.period_s: must be > 0, got 0"), "{e}");
+        let e = dynamic_error("axis = [0, 0, -3]", "axis = [0, 0, 0]", None);
+        assert!(e.ends_with("objects[2].animation.axis: must be non-zero"), "{e}");
+        let e = dynamic_error("axis = [0, 0, -3]", "spin_rate = 3", None);
+        assert!(e.contains("objects[2].animation: unknown key 'spin_rate' (expected one of: kind"), "{e}");
+        let e = dynamic_error("axis = [0, 0, -3]", "amplitude = 3", None);
+        assert!(e.contains("objects[2].animation: key 'amplitude' does not apply to kind 'spin'"), "{e}");
+        let e = dynamic_error("period_s = 2.0\n", "", Some("[objects.animation]"));
+        assert!(e.contains("objects[2].animation: missing key 'period_s' (required for kind 'spin')"), "{e}");
+
+        // A capture point cannot spin, inline or as a sub-table.
+        let e = dynamic_error("update = 6", "animation = { kind = \"spin\", period_s = 1 }", None);
+        assert!(e.contains("capture_points[0].animation.kind: 'spin' does not apply to a capture point"), "{e}");
+        let e = dynamic_error("kind = \"bounce\"\naxis = [1, 0, 0]", "kind = \"spin\"", None);
+        assert!(e.contains("capture_points[1].animation.kind: 'spin' does not apply to a capture point"), "{e}");
+        let e = dynamic_error("amplitude = -0.25", "amplitude = nan", None);
+        assert!(e.contains("capture_points[1].animation.amplitude: must be finite"), "{e}");
+    }
+
+    #[test]
+    fn documented_dynamic_example_parses() {
+        let doc = include_str!("../../docs/scene-format.md");
+        let after = &doc[doc.find("## Example: a dynamic scene").unwrap()..];
+        let start = after.find("```toml\n").unwrap() + "```toml\n".len();
+        let text = &after[start..start + after[start..].find("```").unwrap()];
+        let s = parse(text).unwrap();
+        assert!(!s.is_static());
+        assert_eq!(s.fps, 24.0);
+        assert_eq!(s.materials[s.objects[0].material.unwrap()].reflectivity, 1.0);
+        assert_eq!(s.objects[0].capture.resolution, 256);
+        // The moon orbits the mirror ball: a quarter period (1 s) takes it from +X to −Z.
+        let moon = s.object_transform(1, 1.0).transform_point3(s.objects[1].pivot());
+        assert!((moon - Vec3::new(0.0, 0.0, -2.0)).length() < 1e-4, "{moon}");
+        assert_eq!(s.objects[2].animation, None);
+        assert_eq!(s.capture_points[0].settings.update, CaptureUpdate::FacesPerFrame(2));
+        let top = s.capture_point_position(0, 0.5);
+        assert!((top - Vec3::new(0.0, 2.5, 0.0)).length() < 1e-4, "{top}");
     }
 
     #[test]

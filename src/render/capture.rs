@@ -1,0 +1,148 @@
+//! Dynamic HDR cube maps of the local scene (seed §5.4.3). A capture renders the local scene
+//! plus the background from a point (a reflective object's centre, or a `[[capture_points]]`
+//! entry) into the six faces of a cube, builds its mips and projects it to SH, all on the GPU.
+//!
+//! Captures are double-buffered: while frame f writes buffer f % 2, every capture pass reads the
+//! other buffer, so reflective objects see each other as they were in the previous frame. A
+//! first full capture at load (with every reflective object showing the static probe) fills the
+//! "previous" buffer for frame 0, so frame f shows f + 2 levels of mirror-in-mirror.
+
+use crate::ibl::{CubeMips, EnvCube, ShProjection};
+use crate::probe::layout::cube_dir;
+use crate::scene::{CaptureSettings, CaptureUpdate};
+use glam::{Mat4, Vec2, Vec3, Vec4};
+
+pub struct CaptureBuffer {
+    pub cube: EnvCube,
+    pub mips: CubeMips,
+    pub sh: ShProjection,
+    /// Render-attachment views of mip 0, one per face.
+    pub faces: Vec<wgpu::TextureView>,
+    /// This buffer as an environment (cube + SH) for the forward pass.
+    pub env: wgpu::BindGroup,
+}
+
+pub struct Capture {
+    /// The reflective object this capture belongs to (excluded from its own capture).
+    pub owner: Option<usize>,
+    /// Index into `Scene::capture_points` for free-standing captures.
+    pub point: Option<usize>,
+    pub settings: CaptureSettings,
+    pub buffers: [CaptureBuffer; 2],
+    pub depth: wgpu::TextureView,
+    /// First frame-uniform slot of this capture's six faces.
+    pub first_slot: u32,
+}
+
+/// Faces to re-render in frame `f`: all six, or k of them round-robin.
+pub fn faces_for_frame(update: CaptureUpdate, f: u64) -> Vec<u32> {
+    match update {
+        CaptureUpdate::EveryFrame => (0..6).collect(),
+        CaptureUpdate::FacesPerFrame(k) => {
+            let k = k.clamp(1, 6) as u64;
+            (0..k).map(|i| ((f * k + i) % 6) as u32).collect()
+        }
+    }
+}
+
+/// View-projection of cube face `face` seen from `eye`, in the GPU cube convention: NDC x follows
+/// the face's u, NDC y its −v. That basis is left-handed in our right-handed world (cube maps are
+/// mirrored), so capture pipelines cull with clockwise front faces.
+pub fn face_view_proj(face: u32, eye: Vec3, near: f32, far: f32) -> Mat4 {
+    // points on the face plane at distance 1 (cube_dir returns unit vectors)
+    let fwd = cube_dir(face, Vec2::splat(0.5));
+    let on_plane = |uv: Vec2| {
+        let d = cube_dir(face, uv);
+        d / d.dot(fwd)
+    };
+    let right = on_plane(Vec2::new(1.0, 0.5)) - fwd;
+    let down = on_plane(Vec2::new(0.5, 1.0)) - fwd;
+    let (x, y, z) = (right, -down, -fwd);
+    let view = Mat4::from_cols(
+        Vec4::new(x.x, y.x, z.x, 0.0),
+        Vec4::new(x.y, y.y, z.y, 0.0),
+        Vec4::new(x.z, y.z, z.z, 0.0),
+        Vec4::new(-x.dot(eye), -y.dot(eye), -z.dot(eye), 1.0),
+    );
+    Mat4::perspective_rh(std::f32::consts::FRAC_PI_2, 1.0, near, far) * view
+}
+
+impl CaptureBuffer {
+    pub fn new(
+        device: &wgpu::Device,
+        layouts: &super::pipelines::Layouts,
+        size: u32,
+        format: wgpu::TextureFormat,
+    ) -> CaptureBuffer {
+        let cube = EnvCube::new(device, size, format);
+        let mips = CubeMips::new(device, &cube);
+        let sh = ShProjection::new(device, &cube);
+        let faces = (0..6)
+            .map(|f| {
+                cube.texture.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some("capture face"),
+                    dimension: Some(wgpu::TextureViewDimension::D2),
+                    base_mip_level: 0,
+                    mip_level_count: Some(1),
+                    base_array_layer: f,
+                    array_layer_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let env = layouts.env_bind(device, &cube.cube_view, &sh.coeffs);
+        CaptureBuffer { cube, mips, sh, faces, env }
+    }
+}
+
+pub fn depth_view(device: &wgpu::Device, size: u32) -> wgpu::TextureView {
+    device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some("capture depth"),
+            size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: super::pipelines::DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+        .create_view(&Default::default())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The centre of each face's image looks along the face axis, and NDC (x, y) maps to the
+    /// face uv the GPU samples: x = 2u − 1, y = 1 − 2v.
+    #[test]
+    fn face_cameras_match_the_cube_convention() {
+        let eye = Vec3::new(0.3, -1.0, 2.0);
+        for face in 0..6 {
+            let vp = face_view_proj(face, eye, 0.1, 100.0);
+            for (u, v) in [(0.5, 0.5), (0.1, 0.2), (0.9, 0.7), (0.25, 0.95)] {
+                let d = cube_dir(face, Vec2::new(u, v)).normalize();
+                let clip = vp * (eye + 3.0 * d).extend(1.0);
+                let ndc = clip.truncate() / clip.w;
+                assert!((ndc.x - (2.0 * u - 1.0)).abs() < 1e-4, "face {face} u {u}: ndc.x {}", ndc.x);
+                assert!((ndc.y - (1.0 - 2.0 * v)).abs() < 1e-4, "face {face} v {v}: ndc.y {}", ndc.y);
+                assert!(ndc.z > 0.0 && ndc.z < 1.0);
+            }
+        }
+    }
+
+    #[test]
+    fn round_robin_covers_every_face() {
+        for k in 1..=6u32 {
+            let mut seen = [0; 6];
+            for f in 0..6 {
+                for face in faces_for_frame(CaptureUpdate::FacesPerFrame(k), f) {
+                    seen[face as usize] += 1;
+                }
+            }
+            assert_eq!(seen, [k; 6], "k = {k}");
+        }
+        assert_eq!(faces_for_frame(CaptureUpdate::EveryFrame, 7), vec![0, 1, 2, 3, 4, 5]);
+    }
+}

@@ -1,0 +1,170 @@
+//! Bind group layouts and render pipelines, built once. The same forward and background shaders
+//! serve the camera view and the cube captures; captures get their own variants because they
+//! render into the cube's format and their face views are mirrored (see capture.rs).
+
+use crate::gpu::shader_module;
+use crate::render::GpuVertex;
+
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+pub struct Layouts {
+    pub frame: wgpu::BindGroupLayout,
+    pub object: wgpu::BindGroupLayout,
+    pub env: wgpu::BindGroupLayout,
+}
+
+fn uniform(binding: u32, dynamic: bool, min: u64) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: dynamic,
+            min_binding_size: wgpu::BufferSize::new(min),
+        },
+        count: None,
+    }
+}
+
+impl Layouts {
+    pub fn new(device: &wgpu::Device) -> Layouts {
+        let vf = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+        let frame = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("frame"),
+            entries: &[
+                uniform(0, true, std::mem::size_of::<super::uniforms::FrameUniform>() as u64),
+                uniform(1, false, 0),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: vf,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let object = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("object"),
+            entries: &[uniform(0, true, std::mem::size_of::<super::uniforms::ObjectUniform>() as u64)],
+        });
+        let env = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("environment"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: vf,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::Cube,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                uniform(1, false, 9 * 16),
+            ],
+        });
+        Layouts { frame, object, env }
+    }
+
+    /// The environment a draw sees: a cube and its SH coefficients.
+    pub fn env_bind(&self, device: &wgpu::Device, cube: &wgpu::TextureView, sh: &wgpu::Buffer) -> wgpu::BindGroup {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("environment"),
+            layout: &self.env,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(cube) },
+                wgpu::BindGroupEntry { binding: 1, resource: sh.as_entire_binding() },
+            ],
+        })
+    }
+}
+
+/// Forward (one per shading mode: flat, Gouraud, Phong) and background pipelines for one target.
+pub struct PassPipelines {
+    pub forward: [wgpu::RenderPipeline; 3],
+    pub background: wgpu::RenderPipeline,
+}
+
+impl PassPipelines {
+    /// `mirrored`: the view flips handedness (cube faces), so front faces wind clockwise.
+    pub fn new(
+        device: &wgpu::Device,
+        layouts: &Layouts,
+        target: wgpu::TextureFormat,
+        cube_format: wgpu::TextureFormat,
+        mirrored: bool,
+    ) -> PassPipelines {
+        let front_face = if mirrored { wgpu::FrontFace::Cw } else { wgpu::FrontFace::Ccw };
+        let forward_module = shader_module(device, "forward", cube_format);
+        let forward_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("forward"),
+            bind_group_layouts: &[Some(&layouts.frame), Some(&layouts.object), Some(&layouts.env)],
+            immediate_size: 0,
+        });
+        let depth = |write: bool, compare| wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(write),
+            depth_compare: Some(compare),
+            stencil: Default::default(),
+            bias: Default::default(),
+        };
+        let forward = |vs: &str, fs: &str| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(fs),
+                layout: Some(&forward_layout),
+                vertex: wgpu::VertexState {
+                    module: &forward_module,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(GpuVertex::layout())],
+                },
+                primitive: wgpu::PrimitiveState { cull_mode: Some(wgpu::Face::Back), front_face, ..Default::default() },
+                depth_stencil: Some(depth(true, wgpu::CompareFunction::Less)),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &forward_module,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets: &[Some(target.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let background_module = shader_module(device, "background", cube_format);
+        let background_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("background"),
+            bind_group_layouts: &[Some(&layouts.frame), None, Some(&layouts.env)],
+            immediate_size: 0,
+        });
+        let background = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("background"),
+            layout: Some(&background_layout),
+            vertex: wgpu::VertexState {
+                module: &background_module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: Default::default(),
+            // drawn after the local scene at the far plane: only uncovered pixels are shaded
+            depth_stencil: Some(depth(false, wgpu::CompareFunction::LessEqual)),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &background_module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(target.into())],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        PassPipelines {
+            forward: [
+                forward("vs_flat", "fs_flat"),
+                forward("vs_gouraud", "fs_gouraud"),
+                forward("vs_main", "fs_phong"),
+            ],
+            background,
+        }
+    }
+}

@@ -1,0 +1,117 @@
+//! Plain-old-data mirrors of the WGSL uniforms (shaders/frame.wgsl, shaders/forward.wgsl) and
+//! the slot arithmetic of the dynamic-offset buffers.
+
+use crate::scene::{Camera, LightKind, LightingModel, Material, Scene};
+use glam::{Mat4, Vec3};
+
+/// Dynamic uniform slots are 256 bytes apart (minUniformBufferOffsetAlignment).
+pub const SLOT: u64 = 256;
+/// Lights live in a fixed-size uniform array (shaders/frame.wgsl MAX_LIGHTS).
+pub const MAX_LIGHTS: usize = 16;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct FrameUniform {
+    pub view_proj: [[f32; 4]; 4],
+    pub inv_view_proj: [[f32; 4]; 4],
+    pub eye: [f32; 4],
+    pub ambient: [f32; 4],
+    pub flags: [u32; 4],
+}
+
+impl FrameUniform {
+    /// `background`: draw the probe behind the local scene. Captures always do (they record what
+    /// a reflective object sees); the camera follows `[render] background`.
+    pub fn new(view_proj: Mat4, eye: Vec3, scene: &Scene, diffuse_ibl: bool, background: bool) -> FrameUniform {
+        FrameUniform {
+            view_proj: view_proj.to_cols_array_2d(),
+            inv_view_proj: view_proj.inverse().to_cols_array_2d(),
+            eye: eye.extend(1.0).to_array(),
+            ambient: scene.ambient.extend(0.0).to_array(),
+            flags: [scene.lights.len() as u32, diffuse_ibl as u32, background as u32, 0],
+        }
+    }
+
+    pub fn camera(cam: &Camera, scene: &Scene, diffuse_ibl: bool) -> FrameUniform {
+        FrameUniform::new(cam.proj() * cam.view(), cam.position, scene, diffuse_ibl, scene.render.background)
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct LightGpu {
+    pub pos_or_dir: [f32; 4],
+    pub color: [f32; 4],
+    pub attenuation: [f32; 4],
+}
+
+pub fn lights(scene: &Scene) -> Vec<LightGpu> {
+    let mut slots = vec![bytemuck::Zeroable::zeroed(); MAX_LIGHTS];
+    for (slot, l) in slots.iter_mut().zip(&scene.lights) {
+        let (p, w) = match l.kind {
+            LightKind::Point { position } => (position, 0.0),
+            LightKind::Directional { direction } => (direction.normalize(), 1.0),
+        };
+        *slot = LightGpu {
+            pos_or_dir: [p.x, p.y, p.z, w],
+            color: l.color.extend(1.0).to_array(),
+            attenuation: l.attenuation.extend(0.0).to_array(),
+        };
+    }
+    slots
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct MaterialGpu {
+    pub ambient: [f32; 4],
+    pub diffuse: [f32; 4],
+    pub specular: [f32; 4],
+    /// shininess, reflectivity, lighting model, unused
+    pub params: [f32; 4],
+}
+
+impl From<&Material> for MaterialGpu {
+    fn from(m: &Material) -> MaterialGpu {
+        let model = match m.lighting {
+            LightingModel::Lambert => 0.0,
+            LightingModel::Phong => 1.0,
+            LightingModel::BlinnPhong => 2.0,
+        };
+        MaterialGpu {
+            ambient: m.ambient.extend(0.0).to_array(),
+            diffuse: m.diffuse.extend(0.0).to_array(),
+            specular: m.specular.extend(0.0).to_array(),
+            params: [m.shininess, m.reflectivity, model, 0.0],
+        }
+    }
+}
+
+/// One draw's uniform: its object's transform this frame and its material.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ObjectUniform {
+    pub model: [[f32; 4]; 4],
+    pub normal_model: [[f32; 4]; 4],
+    pub material: MaterialGpu,
+}
+
+impl ObjectUniform {
+    pub fn new(model: Mat4, material: &Material) -> ObjectUniform {
+        ObjectUniform {
+            model: model.to_cols_array_2d(),
+            normal_model: model.inverse().transpose().to_cols_array_2d(),
+            material: material.into(),
+        }
+    }
+}
+
+/// Pack values into 256-byte slots.
+pub fn slots<T: bytemuck::Pod>(values: &[T]) -> Vec<u8> {
+    let mut bytes = vec![0u8; SLOT as usize * values.len().max(1)];
+    for (i, v) in values.iter().enumerate() {
+        let b = bytemuck::bytes_of(v);
+        bytes[i * SLOT as usize..i * SLOT as usize + b.len()].copy_from_slice(b);
+    }
+    bytes
+}
