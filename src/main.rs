@@ -96,7 +96,11 @@ fn run(cli: Cli) -> Result<()> {
             }
             if let Some(b) = bar {
                 b.finish_and_clear();
-                println!("wrote {count} frames to {}/frame_NNNN.{{exr,png,json}} at {} fps", out.display(), session.fps);
+                println!(
+                    "wrote {count} frames to {}/frame_NNNN.{{exr,png,json}} at {} fps",
+                    out.display(),
+                    session.fps
+                );
             }
         }
         Command::Bench { scene, frames, json, width, height } => {

@@ -53,8 +53,10 @@ impl CubeMips {
         timer: &mut PassTimer,
         label: &'static str,
     ) {
-        let mut pass = encoder
-            .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: timer.compute_pass(label) });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(label),
+            timestamp_writes: timer.compute_pass(label),
+        });
         pass.set_pipeline(&self.pipeline);
         for (i, bind) in self.binds.iter().enumerate() {
             let size = cube.level_size(i as u32 + 1);
