@@ -78,8 +78,15 @@ fn vs_main(vin: Vertex) -> VsOut {
 
 @fragment
 fn fs_phong(in: VsOut) -> @location(0) vec4<f32> {
-    // textureSample needs uniform control flow: sample before any branch.
-    let env = textureSample(env_cube, env_sampler, reflect_dir(in.world, in.normal)).rgb;
+    // Derivatives need uniform control flow, so take them first; then only mirror-like
+    // materials pay for the cube lookup (the branch is uniform per draw).
+    let r = reflect_dir(in.world, in.normal);
+    let r_dx = dpdx(r);
+    let r_dy = dpdy(r);
+    var env = vec3<f32>(0.0);
+    if (object.material.params.y > 0.0) {
+        env = textureSampleGrad(env_cube, env_sampler, r, r_dx, r_dy).rgb;
+    }
     return vec4<f32>(shade(in.world, in.normal, env), 1.0);
 }
 

@@ -40,6 +40,9 @@ pub struct BenchReport {
     /// GPU time of each pass, milliseconds.
     pub passes: BTreeMap<String, Stat>,
     pub setup_passes: Vec<(String, f64)>,
+    /// Live cube captures in the scene, and their face size.
+    pub captures: usize,
+    pub capture_resolution: Option<u32>,
 }
 
 pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> Result<BenchReport> {
@@ -79,6 +82,8 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
         frame_ms,
         passes: per_pass.into_iter().map(|(k, v)| (k, Stat::of(v))).collect(),
         setup_passes: session.setup_times.passes.clone(),
+        captures: session.renderer.capture_count(),
+        capture_resolution: session.renderer.capture_resolution(),
     })
 }
 

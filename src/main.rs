@@ -45,6 +45,9 @@ enum Command {
         width: Option<u32>,
         #[arg(long)]
         height: Option<u32>,
+        /// Override the face size of every dynamic cube capture (power of two, 16..=1024).
+        #[arg(long)]
+        capture_resolution: Option<u32>,
     },
 }
 
@@ -103,8 +106,16 @@ fn run(cli: Cli) -> Result<()> {
                 );
             }
         }
-        Command::Bench { scene, frames, json, width, height } => {
-            let prepared = Prepared::load(&scene, size(width, height)?)?;
+        Command::Bench { scene, frames, json, width, height, capture_resolution } => {
+            let mut prepared = Prepared::load(&scene, size(width, height)?)?;
+            if let Some(r) = capture_resolution {
+                anyhow::ensure!(
+                    r.is_power_of_two() && (16..=1024).contains(&r),
+                    "--capture-resolution must be a power of two in 16..=1024, got {r}"
+                );
+                prepared.scene.objects.iter_mut().for_each(|o| o.capture.resolution = r);
+                prepared.scene.capture_points.iter_mut().for_each(|p| p.settings.resolution = r);
+            }
             let gpu = gpu()?;
             let mut session = Session::upload(&gpu, prepared)?;
             let report = ibl::bench::run(&gpu, &mut session, frames, true)?;

@@ -200,3 +200,67 @@ fn no_adapter_is_exit_code_2() {
         .unwrap();
     assert_clean_failure(&out, "no GPU adapter", dir);
 }
+
+#[test]
+fn sequence_first_frame_equals_single_frame_render() {
+    let text = std::fs::read_to_string(shared_or_asset_dynamic()).unwrap();
+    let scene = write_scene("cli-seq", &text);
+    let dir = scene.parent().unwrap();
+    let single = dir.join("single");
+    let seq = dir.join("seq");
+    let out = ibl(&["render", scene.to_str().unwrap(), "--out", single.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = ibl(&["render", scene.to_str().unwrap(), "--frames", "3", "--fps", "10", "--out", seq.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for i in 0..3 {
+        for ext in ["exr", "png", "json"] {
+            assert!(seq.join(format!("frame_{i:04}.{ext}")).exists());
+        }
+    }
+    assert!(std::fs::read(single.join("frame.exr")).unwrap() == std::fs::read(seq.join("frame_0000.exr")).unwrap());
+    // the scene moves: later frames differ
+    assert!(std::fs::read(seq.join("frame_0000.exr")).unwrap() != std::fs::read(seq.join("frame_0002.exr")).unwrap());
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(seq.join("frame_0002.json")).unwrap()).unwrap();
+    assert_eq!(json["sequence"]["frame"], 2);
+    assert!((json["sequence"]["time_s"].as_f64().unwrap() - 0.2).abs() < 1e-6);
+}
+
+/// A small moving scene: a mirror ball with a capture and an orbiting diffuse ball.
+fn shared_or_asset_dynamic() -> std::path::PathBuf {
+    let dir = temp_dir("cli-dyn-src");
+    let path = dir.join("dynamic.toml");
+    std::fs::write(
+        &path,
+        r#"
+[camera]
+position = [0.0, 0.5, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = 96
+height = 64
+[probe]
+color = [0.3, 0.4, 0.5]
+[[materials]]
+name = "mirror"
+diffuse = [0.0, 0.0, 0.0]
+reflectivity = 1.0
+[[materials]]
+name = "red"
+diffuse = [0.9, 0.1, 0.1]
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 0.7
+material = "mirror"
+capture_resolution = 32
+[[objects]]
+shape = "sphere"
+center = [1.3, 0.0, 0.0]
+radius = 0.3
+material = "red"
+animation = { kind = "orbit", center = [0.0, 0.0, 0.0], axis = [0.0, 1.0, 0.0], period_s = 1.0 }
+"#,
+    )
+    .unwrap();
+    path
+}

@@ -55,7 +55,6 @@ def _parse_hdr(data: bytes, path: Path) -> np.ndarray:
         raise ToolError(f"{path}: not a Radiance .hdr file (missing '#?RADIANCE' signature)")
     pos = 0
     fmt = None
-    n = len(data)
     # header: lines up to an empty line
     while True:
         end = data.find(b"\n", pos)

@@ -24,7 +24,7 @@ import numpy as np
 
 from . import io as pio
 from .io import ToolError
-from .layouts import normalize, rot_y
+from .layouts import normalize
 from .prefilter import irradiance_bruteforce, irradiance_cube
 from .probe import Probe
 from .scene import Mesh, Scene, load_scene, plane_axes, write_ply

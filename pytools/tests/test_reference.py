@@ -8,7 +8,7 @@ import pytest
 from pytools import io as pio
 from pytools import layouts as L
 from pytools import reference as ref
-from pytools.probe import Probe, load_probe
+from pytools.probe import load_probe
 from pytools.scene import load_scene
 from conftest import ASSETS, asset, lum, run_cli, write_scene
 

@@ -9,7 +9,7 @@ mod sh;
 pub use convert::{ProbeToCube, SourceImage};
 pub use cube::EnvCube;
 pub use mips::CubeMips;
-pub use sh::ShProjection;
+pub use sh::{ShProjection, CAPTURE_SH_FACE, PROBE_SH_FACE};
 
 use crate::gpu::{Gpu, PassTimer};
 
@@ -34,7 +34,7 @@ impl Environment {
         convert.encode(gpu, encoder, src, &cube, timer);
         let mips = CubeMips::new(&gpu.device, &cube);
         mips.encode(encoder, &cube, timer);
-        let sh = ShProjection::new(&gpu.device, &cube);
+        let sh = ShProjection::new(&gpu.device, &cube, sh::PROBE_SH_FACE);
         sh.encode(encoder, timer);
         Environment { cube, sh }
     }

@@ -8,8 +8,9 @@ use wgpu::util::DeviceExt;
 /// Invocations of the partial pass; each sums ~6·128²/256 = 384 texels in registers.
 const INVOCATIONS: u32 = 256;
 /// Project from the first mip whose face is at most this size: exact solid angles per texel,
-/// and SH order 2 needs no finer detail.
-const MAX_FACE: u32 = 128;
+/// and SH order 2 needs no finer detail (probes: 128; live captures: 64, see `new`).
+pub const PROBE_SH_FACE: u32 = 128;
+pub const CAPTURE_SH_FACE: u32 = 64;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -29,7 +30,7 @@ pub struct ShProjection {
 }
 
 impl ShProjection {
-    pub fn new(device: &wgpu::Device, cube: &EnvCube) -> ShProjection {
+    pub fn new(device: &wgpu::Device, cube: &EnvCube, max_face: u32) -> ShProjection {
         let module = shader_module(device, "sh_project", cube.format);
         // Both entry points share one explicit layout so one bind group serves both.
         let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -86,7 +87,7 @@ impl ShProjection {
         };
         let partial = mk("partial");
         let reduce = mk("reduce");
-        let level = (0..cube.mip_count).find(|&l| cube.level_size(l) <= MAX_FACE).unwrap_or(0);
+        let level = (0..cube.mip_count).find(|&l| cube.level_size(l) <= max_face).unwrap_or(0);
         let params = Params { face_size: cube.level_size(level), level: 0, invocations: INVOCATIONS, _pad: 0 };
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("sh params"),

@@ -76,7 +76,7 @@ impl CaptureBuffer {
     ) -> CaptureBuffer {
         let cube = EnvCube::new(device, size, format);
         let mips = CubeMips::new(device, &cube);
-        let sh = ShProjection::new(device, &cube);
+        let sh = ShProjection::new(device, &cube, crate::ibl::CAPTURE_SH_FACE);
         let faces = (0..6)
             .map(|f| {
                 cube.texture.create_view(&wgpu::TextureViewDescriptor {

@@ -495,6 +495,10 @@ impl Renderer {
         self.frame_index += 1;
     }
 
+    pub fn capture_resolution(&self) -> Option<u32> {
+        self.captures.first().map(|c| c.settings.resolution)
+    }
+
     pub fn capture_count(&self) -> usize {
         self.captures.len()
     }
