@@ -16,8 +16,6 @@ pub struct CaptureBuffer {
     pub cube: EnvCube,
     pub mips: CubeMips,
     pub sh: ShProjection,
-    /// Render-attachment views of mip 0, one per face.
-    pub faces: Vec<wgpu::TextureView>,
     /// This buffer as an environment (cube + SH) for the forward pass.
     pub env: wgpu::BindGroup,
 }
@@ -29,7 +27,7 @@ pub struct Capture {
     pub point: Option<usize>,
     pub settings: CaptureSettings,
     pub buffers: [CaptureBuffer; 2],
-    pub depth: wgpu::TextureView,
+    pub atlas: Atlas,
     /// First frame-uniform slot of this capture's six faces.
     pub first_slot: u32,
 }
@@ -77,37 +75,37 @@ impl CaptureBuffer {
         let cube = EnvCube::new(device, size, format);
         let mips = CubeMips::new(device, &cube);
         let sh = ShProjection::new(device, &cube, crate::ibl::CAPTURE_SH_FACE);
-        let faces = (0..6)
-            .map(|f| {
-                cube.texture.create_view(&wgpu::TextureViewDescriptor {
-                    label: Some("capture face"),
-                    dimension: Some(wgpu::TextureViewDimension::D2),
-                    base_mip_level: 0,
-                    mip_level_count: Some(1),
-                    base_array_layer: f,
-                    array_layer_count: Some(1),
-                    ..Default::default()
-                })
-            })
-            .collect();
         let env = layouts.env_bind(device, &cube.cube_view, &sh.coeffs);
-        CaptureBuffer { cube, mips, sh, faces, env }
+        CaptureBuffer { cube, mips, sh, env }
     }
 }
 
-pub fn depth_view(device: &wgpu::Device, size: u32) -> wgpu::TextureView {
-    device
-        .create_texture(&wgpu::TextureDescriptor {
-            label: Some("capture depth"),
-            size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: super::pipelines::DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        })
-        .create_view(&Default::default())
+/// Where a capture's faces are rendered: six N×N viewports side by side, colour and depth.
+pub struct Atlas {
+    pub color: wgpu::Texture,
+    pub view: wgpu::TextureView,
+    pub depth: wgpu::TextureView,
+}
+
+impl Atlas {
+    pub fn new(device: &wgpu::Device, n: u32, format: wgpu::TextureFormat) -> Atlas {
+        let texture = |label, format, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d { width: 6 * n, height: n, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let color =
+            texture("capture atlas", format, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC);
+        let depth = texture("capture depth", super::pipelines::DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        Atlas { view: color.create_view(&Default::default()), depth: depth.create_view(&Default::default()), color }
+    }
 }
 
 #[cfg(test)]

@@ -177,7 +177,7 @@ impl Renderer {
                 point,
                 settings,
                 buffers: [0, 1].map(|_| CaptureBuffer::new(device, &layouts, settings.resolution, cube_format)),
-                depth: capture::depth_view(device, settings.resolution),
+                atlas: capture::Atlas::new(device, settings.resolution, cube_format),
                 first_slot: 1 + 6 * k as u32,
             })
             .collect();
@@ -426,11 +426,14 @@ impl Renderer {
                 size,
             );
         }
-        for &face in faces {
+        // All faces in one render pass, side by side in an atlas (one viewport each): on
+        // llvmpipe every render pass costs ~0.6 ms of its own. Then copy them into the cube.
+        let n = c.settings.resolution;
+        {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("capture face"),
+                label: Some("capture faces"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target.faces[face as usize],
+                    view: &c.atlas.view,
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
@@ -439,7 +442,7 @@ impl Renderer {
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &c.depth,
+                    view: &c.atlas.depth,
                     depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
                     stencil_ops: None,
                 }),
@@ -447,7 +450,29 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            self.draw_scene(&mut pass, pipes, c.first_slot + face, c.owner, read);
+            for (slot, &face) in faces.iter().enumerate() {
+                let x = (slot as u32 * n) as f32;
+                pass.set_viewport(x, 0.0, n as f32, n as f32, 0.0, 1.0);
+                pass.set_scissor_rect(slot as u32 * n, 0, n, n);
+                self.draw_scene(&mut pass, pipes, c.first_slot + face, c.owner, read);
+            }
+        }
+        for (slot, &face) in faces.iter().enumerate() {
+            encoder.copy_texture_to_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &c.atlas.color,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d { x: slot as u32 * n, y: 0, z: 0 },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyTextureInfo {
+                    texture: &target.cube.texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d { x: 0, y: 0, z: face },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::Extent3d { width: n, height: n, depth_or_array_layers: 1 },
+            );
         }
         target.mips.encode_labeled(encoder, &target.cube, timer, "capture_mips");
         target.sh.encode_labeled(encoder, timer, "capture_sh");
