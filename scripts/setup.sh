@@ -9,14 +9,18 @@ need_apt=()
 ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 || need_apt+=(mesa-vulkan-drivers libvulkan1)
 python3 -c 'import ensurepip, venv' >/dev/null 2>&1 || need_apt+=(python3-venv)
 command -v cc >/dev/null 2>&1 || need_apt+=(build-essential)
-# Mitsuba 3's fast CPU variant (llvm_ad_rgb) needs libLLVM 19 (16 aborts in Dr.Jit 1.5);
-# without it pytools falls back to scalar_rgb.
-ls /usr/lib/x86_64-linux-gnu/libLLVM.so.19* >/dev/null 2>&1 || need_apt+=(libllvm19)
 if [ ${#need_apt[@]} -gt 0 ]; then
   echo "setup: installing ${need_apt[*]}"
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need_apt[@]}"
+fi
+# Optional: Mitsuba 3's fast CPU variant (llvm_ad_rgb) needs libLLVM 19 (16 aborts in
+# Dr.Jit 1.5); without it pytools falls back to scalar_rgb, so a failure here is not fatal.
+if ! ls /usr/lib/x86_64-linux-gnu/libLLVM.so.19* >/dev/null 2>&1; then
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  { $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq libllvm19; } \
+    || echo "setup: libllvm19 not installed; Mitsuba references will use scalar_rgb"
 fi
 
 if ! command -v cargo >/dev/null 2>&1; then
