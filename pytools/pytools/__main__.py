@@ -122,6 +122,17 @@ def cmd_irradiance_error(a):
     return 0
 
 
+def cmd_experiment_captures(a):
+    import os
+    from .experiments import captures
+    ibl = Path(a.ibl or os.environ.get("IBL_BIN") or Path(__file__).resolve().parents[2] / "target" / "debug" / "ibl")
+    if not ibl.is_file():
+        raise ToolError(f"{ibl}: renderer binary not found (cargo build, or --ibl PATH)")
+    res = captures(ibl, Path(a.probe), Path(a.out), a.width, a.height, a.spp, a.capture_resolution)
+    print(json.dumps(res, indent=1))
+    return 0
+
+
 def build_parser():
     P = argparse.ArgumentParser(
         prog="pytools", description="Tools for the ibl renderer: probe conversion, "
@@ -242,6 +253,17 @@ def build_parser():
                  ("rel-max", "max relative error")):
         s.add_argument(f"--max-{k}", type=float, default=None, help=f"threshold on the {h}")
     s.set_defaults(fn=cmd_check)
+
+    s = sub.add_parser("experiment-captures", help="mirror sphere error against Mitsuba 3 with the "
+                       "dynamic cube capture and with the static probe alone (results.json)")
+    s.add_argument("--probe", required=True, help="lat-long probe")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")
+    s.add_argument("--width", type=int, default=256)
+    s.add_argument("--height", type=int, default=192)
+    s.add_argument("--spp", type=int, default=256)
+    s.add_argument("--capture-resolution", type=int, default=256)
+    s.set_defaults(fn=cmd_experiment_captures)
     return P
 
 
