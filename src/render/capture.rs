@@ -32,15 +32,14 @@ pub struct Capture {
     pub first_slot: u32,
 }
 
-/// Faces to re-render in frame `f`: all six, or k of them round-robin.
-pub fn faces_for_frame(update: CaptureUpdate, f: u64) -> Vec<u32> {
-    match update {
-        CaptureUpdate::EveryFrame => (0..6).collect(),
-        CaptureUpdate::FacesPerFrame(k) => {
-            let k = k.clamp(1, 6) as u64;
-            (0..k).map(|i| ((f * k + i) % 6) as u32).collect()
-        }
-    }
+/// Faces to re-render in frame `f` (the first `count` entries): all six, or k of them
+/// round-robin.
+pub fn faces_for_frame(update: CaptureUpdate, f: u64) -> ([u32; 6], usize) {
+    let k = match update {
+        CaptureUpdate::EveryFrame => 6,
+        CaptureUpdate::FacesPerFrame(k) => k.clamp(1, 6) as u64,
+    };
+    (std::array::from_fn(|i| ((f * k + i as u64) % 6) as u32), k as usize)
 }
 
 /// View-projection of cube face `face` seen from `eye`, in the GPU cube convention: NDC x follows
@@ -135,12 +134,16 @@ mod tests {
         for k in 1..=6u32 {
             let mut seen = [0; 6];
             for f in 0..6 {
-                for face in faces_for_frame(CaptureUpdate::FacesPerFrame(k), f) {
+                let (faces, count) = faces_for_frame(CaptureUpdate::FacesPerFrame(k), f);
+                for &face in &faces[..count] {
                     seen[face as usize] += 1;
                 }
             }
             assert_eq!(seen, [k; 6], "k = {k}");
         }
-        assert_eq!(faces_for_frame(CaptureUpdate::EveryFrame, 7), vec![0, 1, 2, 3, 4, 5]);
+        let (all, count) = faces_for_frame(CaptureUpdate::EveryFrame, 7);
+        let mut all = all[..count].to_vec();
+        all.sort();
+        assert_eq!(all, vec![0, 1, 2, 3, 4, 5]);
     }
 }

@@ -84,6 +84,7 @@ pub struct Renderer {
     frame_index: u64,
     /// Per-frame scratch (reused, not reallocated): object transforms and capture positions.
     models: Vec<Mat4>,
+    uniform_bytes: Vec<u8>,
     object_positions: Vec<Vec3>,
     capture_positions: Vec<Vec3>,
 }
@@ -293,6 +294,7 @@ impl Renderer {
             frame_index: 0,
             models: Vec::with_capacity(scene.objects.len()),
             object_positions: Vec::with_capacity(scene.objects.len()),
+            uniform_bytes: Vec::new(),
             capture_positions: Vec::with_capacity(n_captures),
         };
         renderer.prime_captures(gpu, scene)?;
@@ -331,19 +333,23 @@ impl Renderer {
             };
             self.capture_positions.push(p);
         }
-        let objects: Vec<ObjectUniform> = self
-            .draws
-            .iter()
-            .map(|d| ObjectUniform::new(self.models[d.object], &scene.materials[d.material]))
-            .collect();
-        queue.write_buffer(&self.object_buffer, 0, &uniforms::slots(&objects));
-        let mut frames = vec![FrameUniform::camera(&scene.camera, scene, self.diffuse_ibl)];
-        for &p in &self.capture_positions {
-            frames.extend((0..6).map(|f| {
-                FrameUniform::new(face_view_proj(f, p, CAPTURE_NEAR, CAPTURE_FAR), p, scene, self.diffuse_ibl, true)
-            }));
+        let bytes = &mut self.uniform_bytes;
+        bytes.clear();
+        for d in &self.draws {
+            uniforms::push_slot(bytes, &ObjectUniform::new(self.models[d.object], &scene.materials[d.material]));
         }
-        queue.write_buffer(&self.frame_buffer, 0, &uniforms::slots(&frames));
+        if !bytes.is_empty() {
+            queue.write_buffer(&self.object_buffer, 0, bytes);
+        }
+        bytes.clear();
+        uniforms::push_slot(bytes, &FrameUniform::camera(&scene.camera, scene, self.diffuse_ibl));
+        for &p in &self.capture_positions {
+            for f in 0..6 {
+                let view_proj = face_view_proj(f, p, CAPTURE_NEAR, CAPTURE_FAR);
+                uniforms::push_slot(bytes, &FrameUniform::new(view_proj, p, scene, self.diffuse_ibl, true));
+            }
+        }
+        queue.write_buffer(&self.frame_buffer, 0, bytes);
     }
 
     /// The environment draw `d` sees; `buffer` is the capture buffer to read (None: the static
@@ -491,8 +497,8 @@ impl Renderer {
         let f = self.frame_index;
         let (write, read) = ((f % 2) as usize, ((f + 1) % 2) as usize);
         for k in 0..self.captures.len() {
-            let faces = faces_for_frame(self.captures[k].settings.update, f);
-            self.encode_capture(encoder, timer, k, &faces, write, Some(read));
+            let (faces, count) = faces_for_frame(self.captures[k].settings.update, f);
+            self.encode_capture(encoder, timer, k, &faces[..count], write, Some(read));
         }
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {

@@ -106,12 +106,10 @@ impl ObjectUniform {
     }
 }
 
-/// Pack values into 256-byte slots.
-pub fn slots<T: bytemuck::Pod>(values: &[T]) -> Vec<u8> {
-    let mut bytes = vec![0u8; SLOT as usize * values.len().max(1)];
-    for (i, v) in values.iter().enumerate() {
-        let b = bytemuck::bytes_of(v);
-        bytes[i * SLOT as usize..i * SLOT as usize + b.len()].copy_from_slice(b);
-    }
-    bytes
+/// Append one value to a buffer of 256-byte slots (the buffer is reused frame to frame).
+pub fn push_slot<T: bytemuck::Pod>(bytes: &mut Vec<u8>, value: &T) {
+    let at = bytes.len();
+    bytes.resize(at + SLOT as usize, 0);
+    let b = bytemuck::bytes_of(value);
+    bytes[at..at + b.len()].copy_from_slice(b);
 }
