@@ -70,7 +70,9 @@ fn major_axis(d: vec3<f32>) -> FaceHit {
 
 // Cross layouts: a face cell (col, row) and (s, t) in [-1,1]^2, t pointing up inside the cell.
 struct CrossHit { cell: vec2<u32>, st: vec2<f32> }
-fn vcross_hit(d: vec3<f32>) -> CrossHit {
+// The two crosses share every cell but +Z: below -Y and rotated 180 degrees in the vertical
+// cross, right of +X in the horizontal one.
+fn cross_hit(d: vec3<f32>, horizontal: bool) -> CrossHit {
     let h = major_axis(d);
     let q = d / h.m;
     switch h.face {
@@ -78,19 +80,10 @@ fn vcross_hit(d: vec3<f32>) -> CrossHit {
         case 1u: { return CrossHit(vec2<u32>(0u, 1u), vec2<f32>(-q.z, q.y)); }  // -X (-1, t, -s)
         case 2u: { return CrossHit(vec2<u32>(1u, 0u), vec2<f32>(q.x, q.z)); }   // +Y (s, 1, t)
         case 3u: { return CrossHit(vec2<u32>(1u, 2u), vec2<f32>(q.x, -q.z)); }  // -Y (s, -1, -t)
-        case 4u: { return CrossHit(vec2<u32>(1u, 3u), vec2<f32>(q.x, -q.y)); }  // +Z (s, -t, 1)
-        default: { return CrossHit(vec2<u32>(1u, 1u), vec2<f32>(q.x, q.y)); }   // -Z (s, t, -1)
-    }
-}
-fn hcross_hit(d: vec3<f32>) -> CrossHit {
-    let h = major_axis(d);
-    let q = d / h.m;
-    switch h.face {
-        case 0u: { return CrossHit(vec2<u32>(2u, 1u), vec2<f32>(q.z, q.y)); }   // +X (1, t, s)
-        case 1u: { return CrossHit(vec2<u32>(0u, 1u), vec2<f32>(-q.z, q.y)); }  // -X (-1, t, -s)
-        case 2u: { return CrossHit(vec2<u32>(1u, 0u), vec2<f32>(q.x, q.z)); }   // +Y (s, 1, t)
-        case 3u: { return CrossHit(vec2<u32>(1u, 2u), vec2<f32>(q.x, -q.z)); }  // -Y (s, -1, -t)
-        case 4u: { return CrossHit(vec2<u32>(3u, 1u), vec2<f32>(-q.x, q.y)); }  // +Z (-s, t, 1)
+        case 4u: {
+            if (horizontal) { return CrossHit(vec2<u32>(3u, 1u), vec2<f32>(-q.x, q.y)); } // +Z (-s, t, 1)
+            return CrossHit(vec2<u32>(1u, 3u), vec2<f32>(q.x, -q.y));                     // +Z (s, -t, 1)
+        }
         default: { return CrossHit(vec2<u32>(1u, 1u), vec2<f32>(q.x, q.y)); }   // -Z (s, t, -1)
     }
 }

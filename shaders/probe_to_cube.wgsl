@@ -53,9 +53,9 @@ fn sample_probe(d: vec3<f32>) -> vec3<f32> {
         case 1u: { return bilinear(angular_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, false); }
         case 2u: { return bilinear(sphere_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, false); }
         case 3u, 4u: {
-            var hit: CrossHit;
-            var n: f32;
-            if (params.src_layout == 3u) { hit = vcross_hit(d); n = wh.x / 3.0; } else { hit = hcross_hit(d); n = wh.x / 4.0; }
+            let horizontal = params.src_layout == 4u;
+            let hit = cross_hit(d, horizontal);
+            let n = select(wh.x / 3.0, wh.x / 4.0, horizontal);
             let ni = i32(n);
             let origin = vec2<i32>(hit.cell) * ni;
             let local = vec2<f32>((hit.st.x + 1.0) * 0.5 * n - 0.5, (1.0 - hit.st.y) * 0.5 * n - 0.5);

@@ -88,21 +88,22 @@ pub struct Atlas {
 
 impl Atlas {
     pub fn new(device: &wgpu::Device, n: u32, format: wgpu::TextureFormat) -> Atlas {
-        let texture = |label, format, usage| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d { width: 6 * n, height: n, depth_or_array_layers: 1 },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
-        let color =
-            texture("capture atlas", format, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC);
-        let depth = texture("capture depth", super::pipelines::DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        let color = super::render_target(
+            device,
+            "capture atlas",
+            6 * n,
+            n,
+            format,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        );
+        let depth = super::render_target(
+            device,
+            "capture depth",
+            6 * n,
+            n,
+            super::pipelines::DEPTH_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
         Atlas { view: color.create_view(&Default::default()), depth: depth.create_view(&Default::default()), color }
     }
 }

@@ -97,7 +97,7 @@ fn shading_index(s: ShadingMode) -> usize {
     }
 }
 
-fn render_target(
+pub(crate) fn render_target(
     device: &wgpu::Device,
     label: &str,
     width: u32,
