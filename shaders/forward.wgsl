@@ -48,8 +48,11 @@ fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>) -> vec3<f32> {
     for (var i = 0u; i < frame.flags.x; i++) {
         c += phong_direct(lights[i], object.material, p, n, v);              // eq. 5-8
     }
-    if (frame.flags.y != 0u) {
-        c += object.material.diffuse.rgb * sh_irradiance(sh_coeffs, n) / PI; // Lambert under the probe
+    // Lambert under the probe: albedo * E(n) / pi
+    if (frame.flags.y == 1u) {
+        c += object.material.diffuse.rgb * sh_irradiance(sh_coeffs, n) / PI;
+    } else if (frame.flags.y == 2u) {
+        c += object.material.diffuse.rgb * textureSampleLevel(irradiance_cube, env_sampler, n, 0.0).rgb / PI;
     }
     return mix(c, env, object.material.params.y);
 }

@@ -10,7 +10,7 @@ struct Frame {
     inv_view_proj: mat4x4<f32>,
     eye: vec4<f32>,          // camera (or capture) position
     ambient: vec4<f32>,      // c_amb of eq. 5-7
-    // x: light count, y: diffuse IBL from SH (0/1), z: background on (0/1)
+    // x: light count, y: diffuse IBL (0 none, 1 SH, 2 irradiance cube), z: background on (0/1)
     flags: vec4<u32>,
 }
 
@@ -22,3 +22,4 @@ const MAX_LIGHTS: u32 = 16u;
 
 @group(2) @binding(0) var env_cube: texture_cube<f32>;
 @group(2) @binding(1) var<uniform> sh_coeffs: array<vec4<f32>, 9>;
+@group(2) @binding(2) var irradiance_cube: texture_cube<f32>;   // E(n), prefiltered probes

@@ -2,7 +2,7 @@
 //! Shared by `ibl render`, `ibl bench` and (later) the app.
 
 use crate::gpu::{Gpu, PassTimer, PassTimes};
-use crate::ibl::{Environment, SourceImage};
+use crate::ibl::{Environment, Prefiltered, SourceImage};
 use crate::probe::{self, Image, Layout, LoadedProbe};
 use crate::render::{Frame, Renderer};
 use crate::scene::{self, ProbeSource, Scene};
@@ -66,6 +66,30 @@ pub struct Prepared {
     pub meshes: Vec<scene::Mesh>,
     pub probe: LoadedProbe,
     pub info: ProbeInfo,
+    /// SH (9 × rgb, intensity applied) and irradiance strip of a prefiltered probe folder.
+    pub prefiltered: Option<([[f32; 3]; 9], Image)>,
+}
+
+/// Read a `pytools prefilter` folder: sh.json (order ≥ 2; the first 9 coefficients) and
+/// irradiance.exr (a GPU-convention N×6N strip of E(n)). Format: docs/pytools.md.
+fn load_prefiltered(dir: &Path, intensity: f32, rotation: f32) -> Result<([[f32; 3]; 9], Image)> {
+    #[derive(serde::Deserialize)]
+    struct ShJson {
+        order: u32,
+        coefficients: Vec<[f32; 3]>,
+    }
+    let sh_path = dir.join("sh.json");
+    let text = std::fs::read_to_string(&sh_path).map_err(|e| anyhow::anyhow!("{}: {e}", sh_path.display()))?;
+    let sh: ShJson = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", sh_path.display()))?;
+    if sh.order < 2 || sh.coefficients.len() < 9 || sh.coefficients.iter().flatten().any(|c| !c.is_finite()) {
+        anyhow::bail!("{}: needs order >= 2 with 9 finite [r, g, b] coefficients", sh_path.display());
+    }
+    if rotation != 0.0 {
+        anyhow::bail!("{}: a prefiltered probe cannot be rotated (probe.rotation_y_deg must be 0)", dir.display());
+    }
+    let coeffs = std::array::from_fn(|i| sh.coefficients[i].map(|c| c * intensity));
+    let irr = probe::load_probe(&dir.join("irradiance.exr"), Some(Layout::Faces))?;
+    Ok((coeffs, irr.image))
 }
 
 impl Prepared {
@@ -118,7 +142,11 @@ impl Prepared {
             replaced_neg_inf: s.neg_inf,
             replaced_negative: s.negative,
         };
-        Ok(Prepared { scene, meshes, probe: loaded, info })
+        let prefiltered = match scene.probe.as_ref().and_then(|p| p.prefiltered.as_ref()) {
+            Some(dir) => Some(load_prefiltered(dir, info.intensity, info.rotation_y_deg)?),
+            None => None,
+        };
+        Ok(Prepared { scene, meshes, probe: loaded, info, prefiltered })
     }
 }
 
@@ -130,7 +158,7 @@ impl Session {
 
     /// The GPU half: build the environment (cube, mips, SH) and the renderer.
     pub fn upload(gpu: &Gpu, prepared: Prepared) -> Result<Session> {
-        let Prepared { scene, meshes, probe: loaded, info } = prepared;
+        let Prepared { scene, meshes, probe: loaded, info, prefiltered } = prepared;
         let max = gpu.device.limits().max_texture_dimension_2d;
         let (w, h) = (scene.camera.width, scene.camera.height);
         if w == 0 || h == 0 || w > max || h > max {
@@ -150,7 +178,8 @@ impl Session {
                 rotation_y_deg: info.rotation_y_deg,
                 intensity: info.intensity,
             };
-            let env = Environment::build(gpu, &src, info.cube_size, &mut timer, &mut encoder);
+            let pre = prefiltered.as_ref().map(|(sh, irradiance)| Prefiltered { sh: *sh, irradiance });
+            let env = Environment::build(gpu, &src, info.cube_size, pre, &mut timer, &mut encoder);
             timer.resolve(&mut encoder);
             gpu.queue.submit([encoder.finish()]);
             gpu.wait()?;

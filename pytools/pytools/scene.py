@@ -219,8 +219,9 @@ def load_scene(path) -> Scene:
                    path, [1, 1, 1])
     rnd = data.get("render", {}) if isinstance(data.get("render", {}), dict) else {}
     diffuse_mode = str(rnd.get("diffuse", "sh")).lower()
-    if diffuse_mode not in ("sh", "none"):
-        raise ToolError(f"{path}: render.diffuse must be 'sh' or 'none', got {diffuse_mode!r}")
+    # every image-based diffuse method approximates the same exact irradiance E(n)
+    if diffuse_mode not in ("sh", "irradiance-map", "none"):
+        raise ToolError(f"{path}: render.diffuse must be 'sh', 'irradiance-map' or 'none', got {diffuse_mode!r}")
     mats = {}
     for m in data.get("materials", []):
         name = m.get("name")
@@ -303,7 +304,7 @@ def load_scene(path) -> Scene:
         else:
             raise ToolError(f"{path}: light {k} has unsupported kind {kind!r}")
     return Scene(path, camera, probe, mats, objs, lights, ambient=ambient,
-                 diffuse_ibl=diffuse_mode == "sh", background=bool(rnd.get("background", True)))
+                 diffuse_ibl=diffuse_mode != "none", background=bool(rnd.get("background", True)))
 
 
 def plane_axes(n):

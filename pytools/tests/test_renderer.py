@@ -3,6 +3,7 @@ probe and a camera, then compare frame.exr with Probe.lookup in every pixel's vi
 
 The binary: $IBL_BIN, else <repo>/target/debug/ibl. Missing: FAIL when $CI is set, else skip."""
 import os
+import sys
 import subprocess
 from pathlib import Path
 
@@ -67,3 +68,62 @@ def test_background_matches_the_tools_lookup(tmp_path, rel, layout, view):
     assert e < 0.05, (e, em)
     assert abs(lum(frame).mean() / lum(ours).mean() - 1) < 0.03
     assert em > 2 * e, (e, em)
+
+
+def _prefiltered_scene(tmp_path, pf, diffuse):
+    p = tmp_path / f"pf_{diffuse}.toml"
+    p.write_text(f"""
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = 64
+height = 64
+[probe]
+path = "{asset('latlong/pisa.hdr')}"
+prefiltered = "{pf}"
+[render]
+diffuse = "{diffuse}"
+background = false
+[[materials]]
+name = "chalk"
+diffuse = [0.8, 0.8, 0.8]
+lighting = "lambert"
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+segments = 128
+rings = 64
+material = "chalk"
+""")
+    return p
+
+
+def test_renderer_loads_a_static_prefiltered_probe(tmp_path):
+    """`pytools prefilter` → `[probe] prefiltered`: the irradiance-map diffuse matches the
+    brute-force reference, and its sh.json gives the same image as the GPU's own projection."""
+    pf = tmp_path / "pf"
+    r = subprocess.run([sys.executable, "-m", "pytools", "prefilter", str(asset("latlong/pisa.hdr")), "--out", str(pf),
+                        "--irradiance-size", "32", "--spec-size", "16", "--spec-levels", "1", "--samples", "16"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    irr_scene = _prefiltered_scene(tmp_path, pf, "irradiance-map")
+    img_irr = render(irr_scene, tmp_path / "irr")
+    ref = tmp_path / "ref.exr"
+    r = subprocess.run([sys.executable, "-m", "pytools", "reference", str(irr_scene), "--out", str(ref),
+                        "--irradiance", "exact", "--no-progress"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    ref_img, extra = pio.read_exr(ref, extra_channels=True)
+    from pytools.check import erode
+    mask = erode(extra["mask"] > 0.999, 1)   # off the silhouette (the renderer's sphere is tessellated)
+    assert mask.sum() > 1500
+    rel = np.abs(lum(img_irr) - lum(ref_img))[mask] / lum(ref_img)[mask]
+    assert np.median(rel) < 0.01 and rel.max() < 0.05, (np.median(rel), rel.max())
+
+    img_sh = render(_prefiltered_scene(tmp_path, pf, "sh"), tmp_path / "sh")
+    plain = _prefiltered_scene(tmp_path, pf, "sh")
+    plain.write_text(plain.read_text().replace(f'prefiltered = "{pf}"\n', ""))
+    img_gpu = render(plain, tmp_path / "gpu")
+    rel = np.abs(lum(img_sh) - lum(img_gpu))[mask] / lum(img_gpu)[mask]
+    assert np.median(rel) < 0.01, np.median(rel)

@@ -6,6 +6,7 @@ use crate::probe::{Image, Layout};
 use wgpu::util::DeviceExt;
 
 /// A decoded probe ready for upload, plus how to orient and scale it.
+#[derive(Clone, Copy)]
 pub struct SourceImage<'a> {
     pub image: &'a Image,
     pub layout: Layout,

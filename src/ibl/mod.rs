@@ -17,6 +17,18 @@ use crate::gpu::{Gpu, PassTimer};
 pub struct Environment {
     pub cube: EnvCube,
     pub sh: ShProjection,
+    /// Brute-force irradiance cube E(n) from a prefiltered probe folder (`diffuse =
+    /// "irradiance-map"`), if any.
+    pub irradiance: Option<EnvCube>,
+}
+
+/// What a static prefiltered probe folder (`pytools prefilter`) supplies.
+pub struct Prefiltered<'a> {
+    /// SH of the radiance (first 9 coefficients, already intensity-scaled), replacing the GPU
+    /// projection.
+    pub sh: [[f32; 3]; 9],
+    /// The irradiance cube as a GPU-convention N×6N strip.
+    pub irradiance: &'a crate::probe::Image,
 }
 
 impl Environment {
@@ -26,6 +38,7 @@ impl Environment {
         gpu: &Gpu,
         src: &SourceImage,
         face_size: u32,
+        prefiltered: Option<Prefiltered>,
         timer: &mut PassTimer,
         encoder: &mut wgpu::CommandEncoder,
     ) -> Environment {
@@ -35,8 +48,21 @@ impl Environment {
         let mips = CubeMips::new(&gpu.device, &cube);
         mips.encode(encoder, &cube, timer);
         let sh = ShProjection::new(&gpu.device, &cube, sh::PROBE_SH_FACE);
-        sh.encode(encoder, timer);
-        Environment { cube, sh }
+        let irradiance = match prefiltered {
+            None => {
+                sh.encode(encoder, timer);
+                None
+            }
+            Some(p) => {
+                let coeffs: Vec<[f32; 4]> = p.sh.iter().map(|c| [c[0], c[1], c[2], 0.0]).collect();
+                gpu.queue.write_buffer(&sh.coeffs, 0, bytemuck::cast_slice(&coeffs));
+                let irr = EnvCube::new(&gpu.device, p.irradiance.width, gpu.cube_format);
+                let src = SourceImage { image: p.irradiance, layout: crate::probe::Layout::Faces, ..*src };
+                convert.encode(gpu, encoder, &src, &irr, timer);
+                Some(irr)
+            }
+        };
+        Environment { cube, sh, irradiance }
     }
 }
 

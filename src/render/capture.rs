@@ -70,11 +70,12 @@ impl CaptureBuffer {
         layouts: &super::pipelines::Layouts,
         size: u32,
         format: wgpu::TextureFormat,
+        irradiance: &wgpu::TextureView,
     ) -> CaptureBuffer {
         let cube = EnvCube::new(device, size, format);
         let mips = CubeMips::new(device, &cube);
         let sh = ShProjection::new(device, &cube, crate::ibl::CAPTURE_SH_FACE);
-        let env = layouts.env_bind(device, &cube.cube_view, &sh.coeffs);
+        let env = layouts.env_bind(device, &cube.cube_view, &sh.coeffs, irradiance);
         CaptureBuffer { cube, mips, sh, env }
     }
 }

@@ -79,7 +79,8 @@ pub struct Renderer {
     depth_view: wgpu::TextureView,
     readback: wgpu::Buffer,
     pub environment: Environment,
-    diffuse_ibl: bool,
+    /// 0: no diffuse IBL, 1: SH irradiance, 2: irradiance cube (shaders/forward.wgsl)
+    diffuse_mode: u32,
     /// Frames encoded so far; picks the capture buffer written this frame.
     frame_index: u64,
     /// Per-frame scratch (reused, not reallocated): object transforms and capture positions.
@@ -157,6 +158,9 @@ impl Renderer {
             usage: wgpu::BufferUsages::INDEX,
         });
 
+        // the static irradiance cube, or a stand-in that is never sampled
+        let irradiance_view = &environment.irradiance.as_ref().unwrap_or(&environment.cube).cube_view;
+
         // --- captures: one per reflective object (unless opted out), one per capture point
         let mut captures = Vec::new();
         let mut own = vec![None; scene.objects.len()];
@@ -177,7 +181,8 @@ impl Renderer {
                 owner,
                 point,
                 settings,
-                buffers: [0, 1].map(|_| CaptureBuffer::new(device, &layouts, settings.resolution, cube_format)),
+                buffers: [0, 1]
+                    .map(|_| CaptureBuffer::new(device, &layouts, settings.resolution, cube_format, irradiance_view)),
                 atlas: capture::Atlas::new(device, settings.resolution, cube_format),
                 first_slot: 1 + 6 * k as u32,
             })
@@ -245,7 +250,7 @@ impl Renderer {
                 }),
             }],
         });
-        let static_env = layouts.env_bind(device, &environment.cube.cube_view, &environment.sh.coeffs);
+        let static_env = layouts.env_bind(device, &environment.cube.cube_view, &environment.sh.coeffs, irradiance_view);
 
         // --- targets
         let hdr = render_target(
@@ -290,7 +295,11 @@ impl Renderer {
             depth_view,
             readback,
             environment,
-            diffuse_ibl: matches!(scene.render.diffuse, DiffuseMethod::Sh),
+            diffuse_mode: match scene.render.diffuse {
+                DiffuseMethod::None => 0,
+                DiffuseMethod::Sh => 1,
+                DiffuseMethod::IrradianceMap => 2,
+            },
             frame_index: 0,
             models: Vec::with_capacity(scene.objects.len()),
             object_positions: Vec::with_capacity(scene.objects.len()),
@@ -342,11 +351,11 @@ impl Renderer {
             queue.write_buffer(&self.object_buffer, 0, bytes);
         }
         bytes.clear();
-        uniforms::push_slot(bytes, &FrameUniform::camera(&scene.camera, scene, self.diffuse_ibl));
+        uniforms::push_slot(bytes, &FrameUniform::camera(&scene.camera, scene, self.diffuse_mode));
         for &p in &self.capture_positions {
             for f in 0..6 {
                 let view_proj = face_view_proj(f, p, CAPTURE_NEAR, CAPTURE_FAR);
-                uniforms::push_slot(bytes, &FrameUniform::new(view_proj, p, scene, self.diffuse_ibl, true));
+                uniforms::push_slot(bytes, &FrameUniform::new(view_proj, p, scene, self.diffuse_mode, true));
             }
         }
         queue.write_buffer(&self.frame_buffer, 0, bytes);

@@ -60,19 +60,37 @@ impl Layouts {
                     count: None,
                 },
                 uniform(1, false, 9 * 16),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: vf,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::Cube,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
             ],
         });
         Layouts { frame, object, env }
     }
 
-    /// The environment a draw sees: a cube and its SH coefficients.
-    pub fn env_bind(&self, device: &wgpu::Device, cube: &wgpu::TextureView, sh: &wgpu::Buffer) -> wgpu::BindGroup {
+    /// The environment a draw sees: a cube, its SH coefficients, and the static irradiance cube
+    /// (any cube when there is none: it is then never sampled).
+    pub fn env_bind(
+        &self,
+        device: &wgpu::Device,
+        cube: &wgpu::TextureView,
+        sh: &wgpu::Buffer,
+        irradiance: &wgpu::TextureView,
+    ) -> wgpu::BindGroup {
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("environment"),
             layout: &self.env,
             entries: &[
                 wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(cube) },
                 wgpu::BindGroupEntry { binding: 1, resource: sh.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(irradiance) },
             ],
         })
     }

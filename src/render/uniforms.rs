@@ -22,18 +22,18 @@ pub struct FrameUniform {
 impl FrameUniform {
     /// `background`: draw the probe behind the local scene. Captures always do (they record what
     /// a reflective object sees); the camera follows `[render] background`.
-    pub fn new(view_proj: Mat4, eye: Vec3, scene: &Scene, diffuse_ibl: bool, background: bool) -> FrameUniform {
+    pub fn new(view_proj: Mat4, eye: Vec3, scene: &Scene, diffuse_mode: u32, background: bool) -> FrameUniform {
         FrameUniform {
             view_proj: view_proj.to_cols_array_2d(),
             inv_view_proj: view_proj.inverse().to_cols_array_2d(),
             eye: eye.extend(1.0).to_array(),
             ambient: scene.ambient.extend(0.0).to_array(),
-            flags: [scene.lights.len() as u32, diffuse_ibl as u32, background as u32, 0],
+            flags: [scene.lights.len() as u32, diffuse_mode, background as u32, 0],
         }
     }
 
-    pub fn camera(cam: &Camera, scene: &Scene, diffuse_ibl: bool) -> FrameUniform {
-        FrameUniform::new(cam.proj() * cam.view(), cam.position, scene, diffuse_ibl, scene.render.background)
+    pub fn camera(cam: &Camera, scene: &Scene, diffuse_mode: u32) -> FrameUniform {
+        FrameUniform::new(cam.proj() * cam.view(), cam.position, scene, diffuse_mode, scene.render.background)
     }
 }
 

@@ -108,6 +108,10 @@ pub struct ProbeDesc {
     pub rotation_y_deg: f32,
     /// Edge of the cube map the probe is resampled to; `None` = the renderer chooses.
     pub cube_size: Option<u32>,
+    /// A static prefiltered probe folder written by `pytools prefilter` (manifest.json, sh.json,
+    /// irradiance.exr, …): its SH replace the GPU projection, its irradiance cube serves
+    /// `[render] diffuse = "irradiance-map"`.
+    pub prefiltered: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -218,6 +222,9 @@ pub enum DiffuseMethod {
     Sh,
     /// No image-based diffuse term.
     None,
+    /// Irradiance looked up by the normal in a brute-force convolved irradiance cube
+    /// (`probe.prefiltered`).
+    IrradianceMap,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -150,6 +150,7 @@ struct RawProbe {
     intensity: Option<f32>,
     rotation_y_deg: Option<f32>,
     cube_size: Option<u32>,
+    prefiltered: Option<String>,
 }
 
 #[derive(Deserialize, Default)]
@@ -544,6 +545,11 @@ impl Checker<'_> {
             diffuse: render.diffuse.unwrap_or(DiffuseMethod::Sh),
             background: render.background.unwrap_or(true),
         };
+        if render.diffuse == DiffuseMethod::IrradianceMap && probe.as_ref().is_none_or(|p| p.prefiltered.is_none()) {
+            return Err(
+                self.err("render.diffuse", "'irradiance-map' needs probe.prefiltered = \"FOLDER\" (pytools prefilter)")
+            );
+        }
         let ev = match raw.post.unwrap_or_default().ev {
             Some(ev) => self.finite("post.ev", ev)?,
             None => 0.0,
@@ -643,6 +649,7 @@ impl Checker<'_> {
             intensity: self.non_negative("probe.intensity", p.intensity.unwrap_or(1.0))?,
             rotation_y_deg: self.finite("probe.rotation_y_deg", p.rotation_y_deg.unwrap_or(0.0))?,
             cube_size: p.cube_size,
+            prefiltered: p.prefiltered.as_deref().map(|d| self.path(d)),
         })
     }
 
