@@ -193,3 +193,112 @@ fn phong_direct(light: Light, m: Material, p: vec3<f32>, n: vec3<f32>, v: vec3<f
     }
     return c;
 }
+
+// ---------------------------------------------------------------------------------------------
+// Post chain (docs/post.md): luminance, the NaN/Inf firewall, bilinear taps, tone mappers.
+// ---------------------------------------------------------------------------------------------
+fn luminance(c: vec3<f32>) -> f32 {
+    return dot(c, vec3<f32>(0.2126, 0.7152, 0.0722));
+}
+
+fn is_finite3(c: vec3<f32>) -> bool {
+    // NaN fails every comparison; |x| <= max f32 rejects both infinities
+    let a = abs(c);
+    return all(a <= vec3<f32>(3.402823e38));
+}
+
+// A non-finite pixel becomes black; negative components become 0.
+fn firewall(c: vec3<f32>) -> vec3<f32> {
+    if (!is_finite3(c)) { return vec3<f32>(0.0); }
+    return max(c, vec3<f32>(0.0));
+}
+
+// Texel p of mip `level` (size `size`), clamped to the edge.
+fn load_clamped(t: texture_2d<f32>, p: vec2<i32>, size: vec2<i32>, level: u32) -> vec3<f32> {
+    return textureLoad(t, clamp(p, vec2<i32>(0), size - 1), i32(level)).rgb;
+}
+
+// S(F, p): bilinear at continuous coordinates p (texel centres at i + 1/2), clamp to edge.
+// `firewalled` sanitises each texel first (only needed where the HDR frame is read).
+fn bilinear_at(t: texture_2d<f32>, p: vec2<f32>, size: vec2<i32>, level: u32, firewalled: bool) -> vec3<f32> {
+    let q = p - 0.5;
+    let f = floor(q);
+    let w = q - f;
+    let i = vec2<i32>(f);
+    var a = load_clamped(t, i, size, level);
+    var b = load_clamped(t, i + vec2<i32>(1, 0), size, level);
+    var c = load_clamped(t, i + vec2<i32>(0, 1), size, level);
+    var d = load_clamped(t, i + vec2<i32>(1, 1), size, level);
+    if (firewalled) {
+        a = firewall(a); b = firewall(b); c = firewall(c); d = firewall(d);
+    }
+    return mix(mix(a, b, w.x), mix(c, d, w.x), w.y);
+}
+
+const TONEMAP_LINEAR: u32 = 0u;
+const TONEMAP_REINHARD: u32 = 1u;
+const TONEMAP_REINHARD_EXTENDED: u32 = 2u;
+const TONEMAP_HABLE: u32 = 3u;
+const TONEMAP_ACES: u32 = 4u;
+const TONEMAP_PBR_NEUTRAL: u32 = 5u;
+const TONEMAP_AGX: u32 = 6u;
+
+fn hable_curve(x: vec3<f32>) -> vec3<f32> {
+    let A = 0.15; let B = 0.50; let C = 0.10; let D = 0.20; let E = 0.02; let F = 0.30;
+    return ((x * (A * x + C * B) + D * E) / (x * (A * x + B) + D * F)) - E / F;
+}
+
+fn pbr_neutral(color: vec3<f32>) -> vec3<f32> {
+    let start = 0.8 - 0.04;
+    let desat = 0.15;
+    let x = min(color.r, min(color.g, color.b));
+    let offset = select(0.04, x - 6.25 * x * x, x < 0.08);
+    var c = color - offset;
+    let peak = max(c.r, max(c.g, c.b));
+    if (peak < start) { return c; }
+    let d = 1.0 - start;
+    let new_peak = 1.0 - d * d / (peak + d - start);
+    c = c * (new_peak / peak);
+    let g = 1.0 - 1.0 / (desat * (peak - new_peak) + 1.0);
+    return mix(c, vec3<f32>(new_peak), g);
+}
+
+fn agx(color: vec3<f32>) -> vec3<f32> {
+    // WGSL matrices are column-major: these are the transposes of docs/post.md's row-major ones.
+    let to_2020 = mat3x3<f32>(vec3<f32>(0.6274, 0.0691, 0.0164), vec3<f32>(0.3293, 0.9195, 0.0880), vec3<f32>(0.0433, 0.0113, 0.8956));
+    let to_709 = mat3x3<f32>(vec3<f32>(1.6605, -0.1246, -0.0182), vec3<f32>(-0.5876, 1.1329, -0.1006), vec3<f32>(-0.0728, -0.0083, 1.1187));
+    let inset = mat3x3<f32>(
+        vec3<f32>(0.856627153315983, 0.137318972929847, 0.11189821299995),
+        vec3<f32>(0.0951212405381588, 0.761241990602591, 0.0767994186031903),
+        vec3<f32>(0.0482516061458583, 0.101439036467562, 0.811302368396859));
+    let outset = mat3x3<f32>(
+        vec3<f32>(1.1271005818144368, -0.1413297634984383, -0.14132976349843826),
+        vec3<f32>(-0.11060664309660323, 1.157823702216272, -0.11060664309660294),
+        vec3<f32>(-0.016493938717834573, -0.016493938717834257, 1.2519364065950405));
+    var c = inset * (to_2020 * color);
+    c = clamp((log2(max(c, vec3<f32>(1e-10))) + 12.47393) / 16.5, vec3<f32>(0.0), vec3<f32>(1.0));
+    let c2 = c * c;
+    let c4 = c2 * c2;
+    c = 15.5 * c4 * c2 - 40.14 * c4 * c + 31.96 * c4 - 6.868 * c2 * c + 0.4298 * c2 + 0.1191 * c - 0.00232;
+    c = pow(max(outset * c, vec3<f32>(0.0)), vec3<f32>(2.2));
+    return to_709 * c;
+}
+
+// Display-linear result in [0, 1] of the operator `op` (docs/post.md §8).
+fn tonemap(x: vec3<f32>, op: u32, white_point: f32) -> vec3<f32> {
+    var d: vec3<f32>;
+    switch op {
+        case TONEMAP_REINHARD, TONEMAP_REINHARD_EXTENDED: {
+            let l = luminance(x);
+            var ld = l / (1.0 + l);
+            if (op == TONEMAP_REINHARD_EXTENDED) { ld = l * (1.0 + l / (white_point * white_point)) / (1.0 + l); }
+            d = select(vec3<f32>(0.0), x * (ld / l), l > 0.0);
+        }
+        case TONEMAP_HABLE: { d = hable_curve(2.0 * x) / hable_curve(vec3<f32>(11.2)); }
+        case TONEMAP_ACES: { d = x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14); }
+        case TONEMAP_PBR_NEUTRAL: { d = pbr_neutral(x); }
+        case TONEMAP_AGX: { d = agx(x); }
+        default: { d = x; }
+    }
+    return clamp(d, vec3<f32>(0.0), vec3<f32>(1.0));
+}

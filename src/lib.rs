@@ -9,6 +9,7 @@ pub mod bench;
 pub mod gpu;
 pub mod ibl;
 pub mod output;
+pub mod post;
 pub mod probe;
 pub mod render;
 pub mod scene;

@@ -33,6 +33,9 @@ enum Command {
         /// Frames per second of the sequence (default: the scene's [animation] fps).
         #[arg(long)]
         fps: Option<f32>,
+        /// Also write every post-chain stage as stage_<name>.exr (docs/post.md).
+        #[arg(long)]
+        dump_stages: bool,
     },
     /// Render N frames and report the median and spread of per-pass and frame times.
     Bench {
@@ -68,14 +71,14 @@ fn gpu() -> Result<Gpu> {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Render { scene, out, width, height, frames, fps } => {
+        Command::Render { scene, out, width, height, frames, fps, dump_stages } => {
             if let Some(f) = fps {
                 anyhow::ensure!(f.is_finite() && f > 0.0, "--fps must be a positive number, got {f}");
             }
             anyhow::ensure!(frames != Some(0), "--frames must be at least 1");
             let prepared = Prepared::load(&scene, size(width, height)?)?;
             let gpu = gpu()?;
-            let mut session = Session::upload(&gpu, prepared)?;
+            let mut session = Session::upload_with(&gpu, prepared, dump_stages)?;
             if let Some(f) = fps {
                 session.fps = f;
             }
@@ -85,6 +88,9 @@ fn run(cli: Cli) -> Result<()> {
                 let (frame, times) = gpu.checked("frame", || session.render(&gpu))??;
                 let stem = if frames.is_some() { format!("frame_{i:04}") } else { "frame".to_string() };
                 let paths = ibl::output::write_dump(&out, &stem, &session, &gpu.adapter, &times, &frame)?;
+                if dump_stages {
+                    ibl::output::write_stages(&out, &session.post.read_stages(&gpu)?)?;
+                }
                 match &bar {
                     Some(b) => b.inc(1),
                     None => println!(

@@ -4,6 +4,7 @@
 use crate::gpu::{Gpu, PassTimer, PassTimes};
 use crate::ibl::{Environment, Prefiltered, SourceImage};
 use crate::probe::{self, Image, Layout, LoadedProbe};
+use crate::post::PostChain;
 use crate::render::{Frame, Renderer};
 use crate::scene::{self, ProbeSource, Scene};
 use anyhow::Result;
@@ -31,6 +32,8 @@ pub struct ProbeInfo {
 pub struct Session {
     pub scene: Scene,
     pub renderer: Renderer,
+    /// The compute post chain (docs/post.md).
+    pub post: PostChain,
     pub probe: ProbeInfo,
     /// GPU (or CPU) times of the one-off environment build.
     pub setup_times: PassTimes,
@@ -156,8 +159,13 @@ impl Session {
         Session::upload(gpu, Prepared::load(scene_path, size)?)
     }
 
-    /// The GPU half: build the environment (cube, mips, SH) and the renderer.
+    /// The GPU half: build the environment (cube, mips, SH), the renderer and the post chain.
     pub fn upload(gpu: &Gpu, prepared: Prepared) -> Result<Session> {
+        Session::upload_with(gpu, prepared, false)
+    }
+
+    /// As `upload`; `dump_stages` keeps every post stage for `--dump-stages`.
+    pub fn upload_with(gpu: &Gpu, prepared: Prepared, dump_stages: bool) -> Result<Session> {
         let Prepared { scene, meshes, probe: loaded, info, prefiltered } = prepared;
         let max = gpu.device.limits().max_texture_dimension_2d;
         let (w, h) = (scene.camera.width, scene.camera.height);
@@ -188,7 +196,10 @@ impl Session {
             Ok((renderer, times))
         })??;
         let fps = scene.fps;
-        Ok(Session { scene, renderer, probe: info, setup_times, timer, fps })
+        let post = gpu.checked("post chain setup", || {
+            PostChain::new(gpu, &scene.post, renderer.hdr_view(), renderer.width, renderer.height, dump_stages)
+        })??;
+        Ok(Session { scene, renderer, post, probe: info, setup_times, timer, fps })
     }
 
     /// Scene time of the next frame, from its index (never from the wall clock: determinism).
@@ -203,12 +214,15 @@ impl Session {
         self.timer.reset();
         let t = self.time();
         self.renderer.encode_frame(&gpu.queue, &self.scene, t, &mut encoder, &mut self.timer);
+        self.post.encode(&gpu.queue, &mut encoder, &mut self.timer, self.fps);
         self.timer.resolve(&mut encoder);
         self.renderer.encode_readback(&mut encoder);
         gpu.queue.submit([encoder.finish()]);
         gpu.wait()?;
         let times = self.timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;
-        let frame = self.renderer.read_frame(gpu)?;
+        let mut frame = self.renderer.read_frame(gpu)?;
+        frame.display = self.post.read_display(gpu)?;
+        frame.post = Some(self.post.report(gpu)?);
         Ok((frame, times))
     }
 }
@@ -221,6 +235,7 @@ impl Session {
         self.timer.reset();
         let t = self.time();
         self.renderer.encode_frame(&gpu.queue, &self.scene, t, &mut encoder, &mut self.timer);
+        self.post.encode(&gpu.queue, &mut encoder, &mut self.timer, self.fps);
         self.timer.resolve(&mut encoder);
         gpu.queue.submit([encoder.finish()]);
         gpu.wait()?;

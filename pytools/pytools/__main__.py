@@ -103,6 +103,12 @@ def cmd_check(a):
     return 0 if ok else 1
 
 
+def cmd_post(a):
+    from .post import run_post
+    run_post(a.frame, a.out, scene=a.scene, prev_adapted=a.prev_adapted, fps=a.fps, log=_log)
+    return 0
+
+
 def cmd_irradiance_error(a):
     from .prefilter import sh_irradiance_error
     from .probe import load_probe
@@ -175,6 +181,20 @@ def build_parser():
     s.add_argument("--layout", help=LAY)
     s.add_argument("--out", help="write the JSON here instead of stdout")
     s.set_defaults(fn=cmd_sh)
+
+    s = sub.add_parser("post", help="apply the post chain of docs/post.md in numpy to an HDR "
+                       "frame: stage_*.exr, post.exr, frame.png, post.json")
+    s.add_argument("frame", help="HDR frame (EXR or .hdr), e.g. the renderer's frame.exr")
+    s.add_argument("--scene", help="scene TOML whose [post] table is used (default: the doc's "
+                                   "defaults)")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--prev-adapted", type=float, default=None,
+                   help="adapted luminance of the previous frame of a sequence (default: none, "
+                        "the first frame)")
+    s.add_argument("--fps", type=float, default=None,
+                   help="frame rate for the adaptation (default: the scene's [animation] fps, "
+                        "else 30)")
+    s.set_defaults(fn=cmd_post)
 
     s = sub.add_parser("irradiance-error", help="MSE of E/π per channel of the SH irradiance "
                        "against the brute-force convolution over a lat-long grid "

@@ -17,6 +17,11 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource { name: "sh_project", prelude: &[COMMON], body: include_str!("../../shaders/sh_project.wgsl") },
     ShaderSource { name: "background", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/background.wgsl") },
     ShaderSource { name: "forward", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/forward.wgsl") },
+    ShaderSource { name: "post_reduce", prelude: &[COMMON], body: include_str!("../../shaders/post_reduce.wgsl") },
+    ShaderSource { name: "post_blur", prelude: &[COMMON], body: include_str!("../../shaders/post_blur.wgsl") },
+    ShaderSource { name: "post_upsample", prelude: &[COMMON], body: include_str!("../../shaders/post_upsample.wgsl") },
+    ShaderSource { name: "post_exposure", prelude: &[COMMON], body: include_str!("../../shaders/post_exposure.wgsl") },
+    ShaderSource { name: "post_final", prelude: &[COMMON], body: include_str!("../../shaders/post_final.wgsl") },
 ];
 
 /// Texture formats are spelled out in WGSL storage-texture types; passes that write the cube

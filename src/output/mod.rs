@@ -31,21 +31,12 @@ pub fn srgb_encode(x: f32) -> f32 {
     }
 }
 
-/// The provisional display transform until the post chain lands: scale by 2^ev, then
-/// x / (1 + x) per channel, then sRGB.
-pub fn tone_map_png(frame: &Frame, ev: f32) -> Result<Vec<u8>> {
-    let scale = 2f32.powf(ev);
-    let mut rgb8 = Vec::with_capacity(frame.rgba.len() * 3);
-    for p in &frame.rgba {
-        for c in &p[..3] {
-            let x = (c * scale).max(0.0);
-            let x = if x.is_finite() { x / (1.0 + x) } else { 1.0 };
-            rgb8.push((srgb_encode(x) * 255.0 + 0.5) as u8);
-        }
-    }
+/// frame.png: `round(255 · sRGB(D))` of the post chain's display-linear result D.
+pub fn encode_png(width: u32, height: u32, display: &[[f32; 4]]) -> Result<Vec<u8>> {
+    let rgb8: Vec<u8> = display.iter().flat_map(|p| [p[0], p[1], p[2]]).map(|c| (srgb_encode(c) * 255.0).round() as u8).collect();
     let mut out = Vec::new();
     {
-        let mut enc = png::Encoder::new(&mut out, frame.width, frame.height);
+        let mut enc = png::Encoder::new(&mut out, width, height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
@@ -53,6 +44,12 @@ pub fn tone_map_png(frame: &Frame, ev: f32) -> Result<Vec<u8>> {
         w.write_image_data(&rgb8).context("PNG encoder")?;
     }
     Ok(out)
+}
+
+fn encode_exr(width: u32, height: u32, rgba: &[[f32; 4]], path: &Path) -> Result<Vec<u8>> {
+    let rgb: Vec<[f32; 3]> = rgba.iter().map(|p| [p[0], p[1], p[2]]).collect();
+    crate::probe::encode_exr_rgb_f32(width, height, &rgb, crate::probe::ExrCompression::Zip)
+        .with_context(|| format!("{}: cannot encode", path.display()))
 }
 
 pub struct DumpPaths {
@@ -78,7 +75,7 @@ pub fn frame_json(session: &Session, adapter: &AdapterReport, times: &PassTimes,
             "width": cam.width, "height": cam.height, "fov_y_deg": cam.fov_y_deg,
             "camera_position": cam.position.to_array(), "look_at": cam.look_at.to_array(), "up": cam.up.to_array(),
             "diffuse": format!("{:?}", s.render.diffuse), "background": s.render.background,
-            "png_ev": s.post.ev, "png_tone_curve": "x/(1+x) per channel, sRGB",
+            "post": s.post,
             "objects": s.objects.len(), "lights": s.lights.len(), "materials": s.materials.len(),
         },
         "probe": session.probe,
@@ -98,11 +95,27 @@ pub fn frame_json(session: &Session, adapter: &AdapterReport, times: &PassTimes,
             "setup_passes": pass_map(&session.setup_times),
         },
         "frame": { "non_finite_pixels": non_finite_pixels(frame) },
+        "post": frame.post,
     })
 }
 
 /// Write `<stem>.exr`, `<stem>.png` and `<stem>.json` into `dir` ("frame" for a single frame,
 /// "frame_0007" for frame 7 of a sequence).
+/// `stage_<name>.exr` for every post stage (`--dump-stages`).
+pub fn write_stages(dir: &Path, stages: &[(String, u32, u32, Vec<[f32; 4]>)]) -> Result<()> {
+    let encoded = stages
+        .iter()
+        .map(|(name, w, h, px)| {
+            let path = dir.join(format!("stage_{name}.exr"));
+            encode_exr(*w, *h, px, &path).map(|bytes| (path, bytes))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    for (path, bytes) in encoded {
+        write_atomic(&path, &bytes)?;
+    }
+    Ok(())
+}
+
 pub fn write_dump(
     dir: &Path,
     stem: &str,
@@ -115,12 +128,14 @@ pub fn write_dump(
     let file = |ext: &str| dir.join(format!("{stem}.{ext}"));
     let paths = DumpPaths { exr: file("exr"), png: file("png"), json: file("json") };
     // Encode everything first, then write: an encoder failure leaves no file at all.
-    let exr =
-        crate::probe::encode_exr_rgb_f32(frame.width, frame.height, &frame.rgb(), crate::probe::ExrCompression::Zip)
-            .with_context(|| format!("{}: cannot encode", paths.exr.display()))?;
-    let png = tone_map_png(frame, session.scene.post.ev)?;
+    let exr = encode_exr(frame.width, frame.height, &frame.rgba, &paths.exr)?;
+    // post.exr beside frame.exr; post_0007.exr beside frame_0007.exr
+    let post_path = dir.join(format!("{}.exr", stem.replacen("frame", "post", 1)));
+    let post = encode_exr(frame.width, frame.height, &frame.display, &post_path)?;
+    let png = encode_png(frame.width, frame.height, &frame.display)?;
     let json = serde_json::to_vec_pretty(&frame_json(session, adapter, times, frame))?;
     write_atomic(&paths.exr, &exr)?;
+    write_atomic(&post_path, &post)?;
     write_atomic(&paths.png, &png)?;
     write_atomic(&paths.json, &json)?;
     Ok(paths)

@@ -30,7 +30,11 @@ const CAPTURE_FAR: f32 = 1000.0;
 pub struct Frame {
     pub width: u32,
     pub height: u32,
+    /// Linear HDR radiance (frame.exr), before any post-processing.
     pub rgba: Vec<[f32; 4]>,
+    /// Display-linear result of the post chain (post.exr; frame.png is its sRGB encoding).
+    pub display: Vec<[f32; 4]>,
+    pub post: Option<crate::post::PostReport>,
 }
 
 impl Frame {
@@ -577,7 +581,7 @@ impl Renderer {
             let line: &[[f32; 4]] = bytemuck::cast_slice(&bytes[y * row..y * row + self.width as usize * 16]);
             rgba.extend_from_slice(line);
         }
-        Ok(Frame { width: self.width, height: self.height, rgba })
+        Ok(Frame { width: self.width, height: self.height, rgba, display: Vec::new(), post: None })
     }
 
     pub fn hdr_view(&self) -> &wgpu::TextureView {

@@ -234,10 +234,76 @@ pub struct RenderSettings {
     pub background: bool,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The `[post]` table: every parameter of the compute post chain (docs/post.md).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PostSettings {
-    /// Exposure: the PNG is written from `radiance · 2^ev`.
+    pub exposure: ExposureMode,
+    /// manual: scale = 2^ev; auto: compensation.
     pub ev: f32,
+    /// Reinhard's key value for automatic exposure.
+    pub key: f32,
+    /// Adaptation speed (1/s) of automatic exposure in sequences; 0 = none.
+    pub adapt_speed: f32,
+    pub tonemap: ToneMapper,
+    /// L_white of reinhard-extended.
+    pub white_point: f32,
+    pub bloom: bool,
+    pub bloom_threshold: f32,
+    pub bloom_knee: f32,
+    pub bloom_strength: f32,
+    pub bloom_levels: u32,
+    pub bloom_radius: f32,
+    pub bloom_weights: Vec<f32>,
+    pub bloom_mode: BloomMode,
+    pub vignette: f32,
+}
+
+impl Default for PostSettings {
+    fn default() -> PostSettings {
+        PostSettings {
+            exposure: ExposureMode::Manual,
+            ev: 0.0,
+            key: 0.18,
+            adapt_speed: 2.0,
+            tonemap: ToneMapper::Reinhard,
+            white_point: 4.0,
+            bloom: true,
+            bloom_threshold: 1.0,
+            bloom_knee: 0.5,
+            bloom_strength: 0.05,
+            bloom_levels: 5,
+            bloom_radius: 2.0,
+            bloom_weights: vec![1.0; 5],
+            bloom_mode: BloomMode::Add,
+            vignette: 0.3,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExposureMode {
+    Manual,
+    Auto,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ToneMapper {
+    Linear,
+    Reinhard,
+    ReinhardExtended,
+    Hable,
+    Aces,
+    PbrNeutral,
+    Agx,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BloomMode {
+    Add,
+    EnergyConserving,
 }
 
 /// Every error is one line that names the file (and for scene files the line and key).

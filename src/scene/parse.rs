@@ -285,7 +285,21 @@ struct RawRender {
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct RawPost {
+    exposure: Option<ExposureMode>,
     ev: Option<f32>,
+    key: Option<f32>,
+    adapt_speed: Option<f32>,
+    tonemap: Option<ToneMapper>,
+    white_point: Option<f32>,
+    bloom: Option<bool>,
+    bloom_threshold: Option<f32>,
+    bloom_knee: Option<f32>,
+    bloom_strength: Option<f32>,
+    bloom_levels: Option<u32>,
+    bloom_radius: Option<f32>,
+    bloom_weights: Option<Vec<f32>>,
+    bloom_mode: Option<BloomMode>,
+    vignette: Option<f32>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -467,6 +481,48 @@ impl Checker<'_> {
         self.ensure(key, v, v >= 0.0 && v.is_finite(), ">= 0")
     }
 
+    fn post(&self, p: RawPost) -> Result<PostSettings, SceneError> {
+        let d = PostSettings::default();
+        let unit = |key: &str, v: Option<f32>, default: f32| -> Result<f32, SceneError> {
+            let v = v.unwrap_or(default);
+            self.ensure(key, v, (0.0..=1.0).contains(&v), "in 0..=1")
+        };
+        let bloom_levels = self.int_in("post.bloom_levels", p.bloom_levels.unwrap_or(d.bloom_levels), 1, 8)?;
+        let bloom_weights = match p.bloom_weights {
+            Some(w) => {
+                if w.len() != bloom_levels as usize {
+                    let message = format!("must list bloom_levels = {bloom_levels} weights, got {}", w.len());
+                    return Err(self.err("post.bloom_weights", message));
+                }
+                if w.iter().any(|x| !x.is_finite() || *x < 0.0) || w.iter().sum::<f32>() <= 0.0 {
+                    return Err(self.err("post.bloom_weights", "must be non-negative, finite and not all zero"));
+                }
+                w
+            }
+            None => vec![1.0; bloom_levels as usize],
+        };
+        Ok(PostSettings {
+            exposure: p.exposure.unwrap_or(d.exposure),
+            ev: self.finite("post.ev", p.ev.unwrap_or(d.ev))?,
+            key: self.positive("post.key", p.key.unwrap_or(d.key))?,
+            adapt_speed: self.non_negative("post.adapt_speed", p.adapt_speed.unwrap_or(d.adapt_speed))?,
+            tonemap: p.tonemap.unwrap_or(d.tonemap),
+            white_point: self.positive("post.white_point", p.white_point.unwrap_or(d.white_point))?,
+            bloom: p.bloom.unwrap_or(d.bloom),
+            bloom_threshold: self.non_negative("post.bloom_threshold", p.bloom_threshold.unwrap_or(d.bloom_threshold))?,
+            bloom_knee: unit("post.bloom_knee", p.bloom_knee, d.bloom_knee)?,
+            bloom_strength: unit("post.bloom_strength", p.bloom_strength, d.bloom_strength)?,
+            bloom_levels,
+            bloom_radius: {
+                let r = p.bloom_radius.unwrap_or(d.bloom_radius);
+                self.ensure("post.bloom_radius", r, r > 0.0 && r <= 16.0, "in (0, 16]")?
+            },
+            bloom_weights,
+            bloom_mode: p.bloom_mode.unwrap_or(d.bloom_mode),
+            vignette: unit("post.vignette", p.vignette, d.vignette)?,
+        })
+    }
+
     fn int_in(&self, key: &str, v: u32, lo: u32, hi: u32) -> Result<u32, SceneError> {
         self.ensure(key, v, (lo..=hi).contains(&v), &format!("in {lo}..={hi}"))
     }
@@ -550,10 +606,7 @@ impl Checker<'_> {
                 self.err("render.diffuse", "'irradiance-map' needs probe.prefiltered = \"FOLDER\" (pytools prefilter)")
             );
         }
-        let ev = match raw.post.unwrap_or_default().ev {
-            Some(ev) => self.finite("post.ev", ev)?,
-            None => 0.0,
-        };
+        let post = self.post(raw.post.unwrap_or_default())?;
         let capture_points = raw
             .capture_points
             .into_iter()
@@ -571,7 +624,7 @@ impl Checker<'_> {
             objects,
             lights,
             render,
-            post: PostSettings { ev },
+            post,
             capture_points,
             fps,
         })

@@ -1,0 +1,616 @@
+"""The post chain of docs/post.md in numpy: firewall, 13-tap reduce (Karis at level 1), soft-knee
+bright pass, Gaussian bloom levels, bloom combine, exposure (manual / auto with adaptation),
+vignette, the seven tone mappers and the sRGB output.
+
+One function per stage, named after the doc. Images are (H, W, 3) arrays, row 0 on top; pixel
+(i, j) = column i, row j has its centre at continuous coordinates (i + 1/2, j + 1/2).
+Everything is computed in **float64** (inputs are converted), so this is a reference for the
+GPU's float32 passes; `run_chain` returns float64 images (write them as float32 EXR).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .io import ToolError
+
+# --------------------------------------------------------------------------------------------
+# settings: the doc's [post] table
+# --------------------------------------------------------------------------------------------
+
+TONEMAPS = ("linear", "reinhard", "reinhard-extended", "hable", "aces", "pbr-neutral", "agx")
+EXPOSURE_MODES = ("manual", "auto")
+BLOOM_MODES = ("add", "energy-conserving")
+
+DEFAULTS = {
+    "exposure": "manual",
+    "ev": 0.0,
+    "key": 0.18,
+    "adapt_speed": 2.0,
+    "tonemap": "reinhard",
+    "white_point": 4.0,
+    "bloom": True,
+    "bloom_threshold": 1.0,
+    "bloom_knee": 0.5,
+    "bloom_strength": 0.05,
+    "bloom_levels": 5,
+    "bloom_radius": 2.0,
+    "bloom_weights": None,      # None: [1] * bloom_levels (the doc's [1, 1, 1, 1, 1] for L = 5)
+    "bloom_mode": "add",
+    "vignette": 0.3,
+}
+
+
+def post_settings(settings: dict | None = None) -> dict:
+    """The [post] table with the doc's defaults filled in and checked (ToolError on a bad key or
+    value). bloom_weights is returned as a list of L floats (not yet normalised)."""
+    s = dict(DEFAULTS)
+    for k, v in (settings or {}).items():
+        if k not in DEFAULTS:
+            raise ToolError(f"post.{k}: unknown key (expected one of: {', '.join(DEFAULTS)})")
+        s[k] = v
+
+    def num(k):
+        v = s[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ToolError(f"post.{k}: expected a finite number, got {v!r}")
+        return float(v)
+
+    def choice(k, opts):
+        if s[k] not in opts:
+            raise ToolError(f"post.{k}: expected one of {', '.join(opts)}, got {s[k]!r}")
+        return s[k]
+
+    out = {"exposure": choice("exposure", EXPOSURE_MODES), "tonemap": choice("tonemap", TONEMAPS),
+           "bloom_mode": choice("bloom_mode", BLOOM_MODES)}
+    for k in ("ev", "key", "adapt_speed", "white_point", "bloom_threshold", "bloom_knee",
+              "bloom_strength", "bloom_radius", "vignette"):
+        out[k] = num(k)
+    if not isinstance(s["bloom"], bool):
+        raise ToolError(f"post.bloom: expected true or false, got {s['bloom']!r}")
+    out["bloom"] = s["bloom"]
+    L = s["bloom_levels"]
+    if isinstance(L, bool) or not isinstance(L, int) or not 1 <= L <= 8:
+        raise ToolError(f"post.bloom_levels: expected an integer in 1..=8, got {L!r}")
+    out["bloom_levels"] = L
+    w = s["bloom_weights"]
+    if w is None:
+        w = [1.0] * L
+    if (not isinstance(w, (list, tuple)) or len(w) != L
+            or any(isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a)
+                   or a < 0 for a in w) or sum(w) <= 0):
+        raise ToolError(f"post.bloom_weights: expected {L} non-negative numbers with a positive "
+                        f"sum, got {w!r}")
+    out["bloom_weights"] = [float(a) for a in w]
+    if out["key"] <= 0:
+        raise ToolError(f"post.key: must be > 0, got {out['key']}")
+    if out["white_point"] <= 0:
+        raise ToolError(f"post.white_point: must be > 0, got {out['white_point']}")
+    if out["adapt_speed"] < 0:
+        raise ToolError(f"post.adapt_speed: must be >= 0, got {out['adapt_speed']}")
+    for k in ("bloom_threshold", "bloom_knee", "bloom_strength", "bloom_radius"):
+        if out[k] < 0:
+            raise ToolError(f"post.{k}: must be >= 0, got {out[k]}")
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+
+LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+
+def luminance(c) -> np.ndarray:
+    """Y(c) = 0.2126 r + 0.7152 g + 0.0722 b (Rec. 709) over the last axis."""
+    c = np.asarray(c, dtype=np.float64)
+    return c[..., 0] * LUMA[0] + c[..., 1] * LUMA[1] + c[..., 2] * LUMA[2]
+
+
+def _img(F) -> np.ndarray:
+    F = np.asarray(F, dtype=np.float64)
+    if F.ndim != 3 or F.shape[2] != 3:
+        raise ValueError(f"expected an (H, W, 3) image, got shape {F.shape}")
+    return F
+
+
+def bilinear(F, x, y) -> np.ndarray:
+    """The doc's S(F, p): bilinear sample at continuous coordinates (x, y) (arrays, broadcast
+    together), clamp-to-edge texel indices. Returns (..., 3)."""
+    F = _img(F)
+    h, w = F.shape[:2]
+    x, y = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64))
+    xs, ys = x - 0.5, y - 0.5
+    x0, y0 = np.floor(xs), np.floor(ys)
+    fx, fy = (xs - x0)[..., None], (ys - y0)[..., None]
+    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
+    xa, xb = np.clip(x0, 0, w - 1), np.clip(x0 + 1, 0, w - 1)
+    ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
+    return ((1 - fx) * (1 - fy) * F[ya, xa] + fx * (1 - fy) * F[ya, xb]
+            + (1 - fx) * fy * F[yb, xa] + fx * fy * F[yb, xb])
+
+
+def _pixel_uv(w: int, h: int):
+    """(u, v) = ((i + 1/2)/w, (j + 1/2)/h), each (h, w)."""
+    u = (np.arange(w) + 0.5) / w
+    v = (np.arange(h) + 0.5) / h
+    return np.broadcast_to(u[None, :], (h, w)), np.broadcast_to(v[:, None], (h, w))
+
+
+# --------------------------------------------------------------------------------------------
+# 1. firewall
+# --------------------------------------------------------------------------------------------
+
+def firewall(F):
+    """A pixel with any NaN or ±Inf component becomes (0, 0, 0); remaining negative components
+    become 0. Returns (F, n_nonfinite) with n_nonfinite = number of such pixels."""
+    F = np.array(F, dtype=np.float64)      # a copy
+    bad = ~np.isfinite(F).all(axis=-1)
+    F[bad] = 0.0
+    np.maximum(F, 0.0, out=F)
+    return F, int(bad.sum())
+
+
+# --------------------------------------------------------------------------------------------
+# 2. reduce
+# --------------------------------------------------------------------------------------------
+
+_BOX_TAPS = {   # the five boxes of four taps (dx, dy) and their base weights
+    "inner": (0.5, [(-1, -1), (1, -1), (-1, 1), (1, 1)]),
+    "TL": (0.125, [(-2, -2), (0, -2), (-2, 0), (0, 0)]),
+    "TR": (0.125, [(0, -2), (2, -2), (0, 0), (2, 0)]),
+    "BL": (0.125, [(-2, 0), (0, 0), (-2, 2), (0, 2)]),
+    "BR": (0.125, [(0, 0), (2, 0), (0, 2), (2, 2)]),
+}
+
+
+def reduce_size(w: int, h: int):
+    """Size of the next level: (max(1, w // 2), max(1, h // 2))."""
+    return max(1, w // 2), max(1, h // 2)
+
+
+def reduce(F, karis: bool) -> np.ndarray:
+    """One 13-tap reduction (half size). karis=True: box weights base_b / (1 + Y(A_b)) (the
+    doc's k = 1), else base_b."""
+    F = _img(F)
+    h, w = F.shape[:2]
+    wo, ho = reduce_size(w, h)
+    cx = (2 * np.arange(wo) + 1.0)[None, :]
+    cy = (2 * np.arange(ho) + 1.0)[:, None]
+    taps = {}
+    for dx in (-2, -1, 0, 1, 2):
+        for dy in (-2, -1, 0, 1, 2):
+            if (dx % 2 == 0) == (dy % 2 == 0):   # {-2,0,2}^2 and {-1,1}^2: the 13 taps
+                taps[dx, dy] = bilinear(F, cx + dx, cy + dy)
+    num = np.zeros((ho, wo, 3))
+    den = np.zeros((ho, wo, 1))
+    for base, offs in _BOX_TAPS.values():
+        A = sum(taps[o] for o in offs) / 4.0
+        beta = base / (1.0 + luminance(A))[..., None] if karis else np.full((ho, wo, 1), base)
+        num += beta * A
+        den += beta
+    return num / den
+
+
+def reduce_chain(F, L: int) -> list:
+    """[R_1, …, R_L]: R_1 = reduce(F, karis=True), R_k = reduce(R_{k-1}, karis=False)."""
+    out = [reduce(F, True)]
+    for _ in range(1, L):
+        out.append(reduce(out[-1], False))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# 3. bright pass
+# --------------------------------------------------------------------------------------------
+
+def bright(R1, threshold: float, knee: float) -> np.ndarray:
+    """B_1: soft-knee threshold in luminance on R_1."""
+    R1 = _img(R1)
+    T = float(threshold)
+    K = knee * T + 1e-5
+    y = luminance(R1)
+    soft = np.clip(y - T + K, 0.0, 2.0 * K) ** 2 / (4.0 * K)
+    return R1 * (np.maximum(soft, y - T) / np.maximum(y, 1e-5))[..., None]
+
+
+def bright_chain(B1, L: int) -> list:
+    """[B_1, …, B_L]: B_k = the reduce filter without Karis applied to B_{k-1}."""
+    out = [_img(B1)]
+    for _ in range(1, L):
+        out.append(reduce(out[-1], False))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# 4. bloom levels
+# --------------------------------------------------------------------------------------------
+
+def gaussian_weights(sigma: float) -> np.ndarray:
+    """Taps t in [-r, r], r = ceil(3 sigma), weights exp(-t^2 / (2 sigma^2)) normalised to sum 1
+    (sigma <= 0: the single tap [1])."""
+    if sigma <= 0:
+        return np.ones(1)
+    r = math.ceil(3.0 * sigma)
+    t = np.arange(-r, r + 1, dtype=np.float64)
+    g = np.exp(-t * t / (2.0 * sigma * sigma))
+    return g / g.sum()
+
+
+def gaussian_blur(F, sigma: float) -> np.ndarray:
+    """Separable Gaussian, horizontal then vertical, clamp-to-edge addressing."""
+    F = _img(F)
+    h, w = F.shape[:2]
+    g = gaussian_weights(sigma)
+    r = (len(g) - 1) // 2
+    tmp = np.zeros_like(F)
+    cols = np.arange(w)
+    for t, a in zip(range(-r, r + 1), g):
+        tmp += a * F[:, np.clip(cols + t, 0, w - 1)]
+    out = np.zeros_like(F)
+    rows = np.arange(h)
+    for t, a in zip(range(-r, r + 1), g):
+        out += a * tmp[np.clip(rows + t, 0, h - 1)]
+    return out
+
+
+def bloom_levels(B1, L: int, sigma: float) -> list:
+    """[G_1, …, G_L]: G_k = gaussian_blur(B_k, sigma) with B_k from bright_chain(B1, L)."""
+    return [gaussian_blur(B, sigma) for B in bright_chain(B1, L)]
+
+
+# --------------------------------------------------------------------------------------------
+# 5. bloom combine
+# --------------------------------------------------------------------------------------------
+
+def bloom_image(G_list, weights, w: int, h: int) -> np.ndarray:
+    """Bl (w×h): sum_k â_k S(G_k, (u w_k, v h_k)), â_k = a_k / sum(a)."""
+    a = np.asarray(weights, dtype=np.float64)
+    if len(a) != len(G_list):
+        raise ValueError(f"{len(a)} bloom weights for {len(G_list)} levels")
+    a = a / a.sum()
+    u, v = _pixel_uv(w, h)
+    Bl = np.zeros((h, w, 3))
+    for ak, G in zip(a, G_list):
+        hk, wk = G.shape[:2]
+        Bl += ak * bilinear(G, u * wk, v * hk)
+    return Bl
+
+
+def bloom_combine(F, G_list, weights, strength: float, mode: str):
+    """Returns (C, Bl): Bl as bloom_image, C = F + s Bl ('add') or (1 - s) F + s Bl
+    ('energy-conserving'). G_list None or empty: no bloom, C = F and Bl = 0."""
+    F = _img(F)
+    h, w = F.shape[:2]
+    if not G_list:
+        return F.copy(), np.zeros_like(F)
+    Bl = bloom_image(G_list, weights, w, h)
+    s = float(strength)
+    if mode == "add":
+        C = F + s * Bl
+    elif mode == "energy-conserving":
+        C = (1.0 - s) * F + s * Bl
+    else:
+        raise ValueError(f"unknown bloom mode {mode!r} (expected add or energy-conserving)")
+    return C, Bl
+
+
+# --------------------------------------------------------------------------------------------
+# 6. exposure
+# --------------------------------------------------------------------------------------------
+
+def log_average_luminance(R1) -> float:
+    """L_avg = exp(mean over R_1 texels of ln(1e-4 + Y))."""
+    return float(np.exp(np.mean(np.log(1e-4 + luminance(_img(R1))))))
+
+
+def adapt(prev_adapted: float | None, L_avg: float, adapt_speed: float, fps: float) -> float:
+    """One step of the adaptation: L_adapted(0) = L_avg(0) (prev_adapted None), then
+    L + (L_avg - L) (1 - exp(-adapt_speed / fps))."""
+    if prev_adapted is None:
+        return float(L_avg)
+    return float(prev_adapted + (L_avg - prev_adapted) * (1.0 - math.exp(-adapt_speed / fps)))
+
+
+def adapt_sequence(L_avgs, adapt_speed: float, fps: float) -> list:
+    """L_adapted(f) for a sequence of log-average luminances."""
+    out, prev = [], None
+    for L in L_avgs:
+        prev = adapt(prev, L, adapt_speed, fps)
+        out.append(prev)
+    return out
+
+
+def exposure_scale(mode: str, ev: float, key: float = 0.18,
+                   L_adapted: float | None = None) -> float:
+    """k: manual 2^ev; auto key / L_adapted · 2^ev."""
+    if mode == "manual":
+        return float(2.0 ** ev)
+    if mode == "auto":
+        if L_adapted is None:
+            raise ValueError("auto exposure needs L_adapted")
+        return float(key / L_adapted * 2.0 ** ev)
+    raise ValueError(f"unknown exposure mode {mode!r} (expected manual or auto)")
+
+
+def exposure_sequence(L_avgs, settings: dict | None = None, fps: float = 30.0) -> list:
+    """[(L_adapted, k)] per frame of a sequence with the given [post] settings."""
+    s = post_settings(settings)
+    return [(La, exposure_scale(s["exposure"], s["ev"], s["key"], La))
+            for La in adapt_sequence(L_avgs, s["adapt_speed"], fps)]
+
+
+# --------------------------------------------------------------------------------------------
+# 7. vignette + exposure
+# --------------------------------------------------------------------------------------------
+
+def vignette_factor(w: int, h: int, v: float) -> np.ndarray:
+    """(h, w) array 1 - v r^2, r = |(u, v) - (1/2, 1/2)| / sqrt(1/2)."""
+    u, vv = _pixel_uv(w, h)
+    r2 = ((u - 0.5) ** 2 + (vv - 0.5) ** 2) / 0.5
+    return 1.0 - float(v) * r2
+
+
+def expose(C, k: float, vignette: float) -> np.ndarray:
+    """X = k · C · (1 - v r^2)."""
+    C = _img(C)
+    h, w = C.shape[:2]
+    return float(k) * C * vignette_factor(w, h, vignette)[..., None]
+
+
+# --------------------------------------------------------------------------------------------
+# 8. tone mappers (display linear, clamped to [0, 1])
+# --------------------------------------------------------------------------------------------
+
+def _by_luminance(X, Ld_of_L):
+    L = luminance(X)
+    safe = np.where(L > 0, L, 1.0)
+    ratio = np.where(L > 0, Ld_of_L(safe) / safe, 0.0)
+    return X * ratio[..., None]
+
+
+def tonemap_reinhard(X):
+    return _by_luminance(X, lambda L: L / (1.0 + L))
+
+
+def tonemap_reinhard_extended(X, white_point: float = 4.0):
+    Lw2 = float(white_point) ** 2
+    return _by_luminance(X, lambda L: L * (1.0 + L / Lw2) / (1.0 + L))
+
+
+_HABLE = dict(A=0.15, B=0.50, C=0.10, D=0.20, E=0.02, F=0.30)
+
+
+def hable_curve(x):
+    """Uncharted 2 f(x) = (x(Ax + CB) + DE) / (x(Ax + B) + DF) - E/F."""
+    A, B, C, D, E, F = (_HABLE[k] for k in "ABCDEF")
+    x = np.asarray(x, dtype=np.float64)
+    return (x * (A * x + C * B) + D * E) / (x * (A * x + B) + D * F) - E / F
+
+
+def tonemap_hable(X):
+    return hable_curve(2.0 * np.asarray(X, np.float64)) / hable_curve(11.2)
+
+
+def tonemap_aces(X):
+    X = np.asarray(X, dtype=np.float64)
+    return X * (2.51 * X + 0.03) / (X * (2.43 * X + 0.59) + 0.14)
+
+
+def tonemap_pbr_neutral(X):
+    start, desat = 0.76, 0.15
+    X = np.asarray(X, dtype=np.float64)
+    x = X.min(axis=-1, keepdims=True)
+    offset = np.where(x < 0.08, x - 6.25 * x * x, 0.04)
+    c = X - offset
+    p = c.max(axis=-1, keepdims=True)
+    d = 1.0 - start
+    psafe = np.where(p < start, 1.0, p)          # only used where p >= start (> 0)
+    p_new = 1.0 - d * d / (psafe + d - start)
+    cc = c * p_new / psafe
+    g = 1.0 - 1.0 / (desat * (psafe - p_new) + 1.0)
+    return np.where(p < start, c, cc * (1.0 - g) + p_new * g)
+
+
+AGX_M_2020 = np.array([[0.6274, 0.3293, 0.0433], [0.0691, 0.9195, 0.0113],
+                       [0.0164, 0.0880, 0.8956]])
+AGX_M_709 = np.array([[1.6605, -0.5876, -0.0728], [-0.1246, 1.1329, -0.0083],
+                      [-0.0182, -0.1006, 1.1187]])
+AGX_M_INSET = np.array([[0.856627153315983, 0.0951212405381588, 0.0482516061458583],
+                        [0.137318972929847, 0.761241990602591, 0.101439036467562],
+                        [0.11189821299995, 0.0767994186031903, 0.811302368396859]])
+AGX_M_OUTSET = np.array([[1.1271005818144368, -0.11060664309660323, -0.016493938717834573],
+                         [-0.1413297634984383, 1.157823702216272, -0.016493938717834257],
+                         [-0.14132976349843826, -0.11060664309660294, 1.2519364065950405]])
+
+
+def _mat(M, c):
+    return c @ M.T          # out_i = sum_j M_ij in_j over the last axis
+
+
+def tonemap_agx(X):
+    c = _mat(AGX_M_INSET, _mat(AGX_M_2020, np.asarray(X, dtype=np.float64)))
+    c = np.clip((np.log2(np.maximum(c, 1e-10)) + 12.47393) / 16.5, 0.0, 1.0)
+    c = (((((15.5 * c - 40.14) * c + 31.96) * c - 6.868) * c + 0.4298) * c + 0.1191) * c - 0.00232
+    c = _mat(AGX_M_OUTSET, c)
+    c = np.maximum(c, 0.0) ** 2.2
+    return _mat(AGX_M_709, c)
+
+
+def tonemap(X, name: str, white_point: float = 4.0) -> np.ndarray:
+    """D = T(X) for one of TONEMAPS, clamped to [0, 1]."""
+    X = np.asarray(X, dtype=np.float64)
+    if name == "linear":
+        D = X
+    elif name == "reinhard":
+        D = tonemap_reinhard(X)
+    elif name == "reinhard-extended":
+        D = tonemap_reinhard_extended(X, white_point)
+    elif name == "hable":
+        D = tonemap_hable(X)
+    elif name == "aces":
+        D = tonemap_aces(X)
+    elif name == "pbr-neutral":
+        D = tonemap_pbr_neutral(X)
+    elif name == "agx":
+        D = tonemap_agx(X)
+    else:
+        raise ValueError(f"unknown tone mapper {name!r} (expected one of {', '.join(TONEMAPS)})")
+    return np.clip(D, 0.0, 1.0)
+
+
+# --------------------------------------------------------------------------------------------
+# 9. output
+# --------------------------------------------------------------------------------------------
+
+def srgb_encode(x) -> np.ndarray:
+    """sRGB OETF: 12.92 x for x <= 0.0031308, else 1.055 x^(1/2.4) - 0.055 (x clamped to
+    [0, 1] first)."""
+    x = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1.0 / 2.4) - 0.055)
+
+
+def to_png8(D) -> np.ndarray:
+    """frame.png's code values: round(255 · sRGB(D)) as uint8 (half-way rounds up)."""
+    return np.floor(255.0 * srgb_encode(D) + 0.5).astype(np.uint8)
+
+
+def write_png(path, rgb8: np.ndarray) -> None:
+    """Write an (H, W, 3) uint8 image as an 8-bit RGB PNG (zlib only, no extra dependency)."""
+    import struct
+    import zlib
+    rgb8 = np.ascontiguousarray(rgb8, dtype=np.uint8)
+    h, w = rgb8.shape[:2]
+    raw = b"".join(b"\x00" + rgb8[j].tobytes() for j in range(h))
+
+    def chunk(tag, data):
+        return (struct.pack(">I", len(data)) + tag + data
+                + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF))
+    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+           + chunk(b"sRGB", b"\x00") + chunk(b"IDAT", zlib.compress(raw, 6))
+           + chunk(b"IEND", b""))
+    try:
+        with open(path, "wb") as f:
+            f.write(png)
+    except OSError as exc:
+        raise ToolError(f"{path}: cannot write: {exc.strerror or exc}") from None
+
+
+# --------------------------------------------------------------------------------------------
+# the whole chain
+# --------------------------------------------------------------------------------------------
+
+def run_chain(F, settings: dict | None = None, prev_adapted: float | None = None,
+              fps: float = 30.0) -> dict:
+    """Apply the chain to an HDR frame F with the [post] settings (doc defaults for missing
+    keys). prev_adapted: L_adapted of the previous frame of a sequence (None: first frame).
+
+    Returns a dict with the stage images (float64): "firewall", "reduce" (list R_1..R_L),
+    "bright" (B_1) and "bloom_levels" (list G_1..G_L) and "bloom" (Bl) when bloom is on (None /
+    [] otherwise), "combined" (C), "vignette" (the (h, w) factor), "exposed" (X), "tonemap" (D),
+    "png" (uint8 code values); and the scalars "non_finite_pixels", "log_average_luminance",
+    "adapted_luminance", "exposure_scale", plus "settings" (the completed table).
+
+    L_adapted is tracked in manual mode too (it does not change k there)."""
+    s = post_settings(settings)
+    L = s["bloom_levels"]
+    Ff, n_bad = firewall(F)
+    h, w = Ff.shape[:2]
+    R = reduce_chain(Ff, L)
+    if s["bloom"]:
+        B1 = bright(R[0], s["bloom_threshold"], s["bloom_knee"])
+        G = bloom_levels(B1, L, s["bloom_radius"])
+        C, Bl = bloom_combine(Ff, G, s["bloom_weights"], s["bloom_strength"], s["bloom_mode"])
+    else:
+        B1, G, Bl, C = None, [], None, Ff.copy()
+    L_avg = log_average_luminance(R[0])
+    L_adapted = adapt(prev_adapted, L_avg, s["adapt_speed"], fps)
+    k = exposure_scale(s["exposure"], s["ev"], s["key"], L_adapted)
+    vig = vignette_factor(w, h, s["vignette"])
+    X = k * C * vig[..., None]
+    D = tonemap(X, s["tonemap"], s["white_point"])
+    return {"firewall": Ff, "non_finite_pixels": n_bad, "reduce": R, "bright": B1,
+            "bloom_levels": G, "bloom": Bl, "combined": C, "log_average_luminance": L_avg,
+            "adapted_luminance": L_adapted, "exposure_scale": k, "vignette": vig,
+            "exposed": X, "tonemap": D, "png": to_png8(D), "settings": s}
+
+
+def stage_files(result: dict) -> dict:
+    """{file name: image} as `ibl render --dump-stages` writes them (bloom files only with
+    bloom on), plus post.exr (= stage_tonemap)."""
+    out = {"stage_firewall.exr": result["firewall"]}
+    for k, R in enumerate(result["reduce"], 1):
+        out[f"stage_reduce_{k}.exr"] = R
+    if result["bright"] is not None:
+        out["stage_bright.exr"] = result["bright"]
+        for k, G in enumerate(result["bloom_levels"], 1):
+            out[f"stage_bloom_{k}.exr"] = G
+        out["stage_bloom.exr"] = result["bloom"]
+    out["stage_exposed.exr"] = result["exposed"]
+    out["stage_tonemap.exr"] = result["tonemap"]
+    out["post.exr"] = result["tonemap"]
+    return out
+
+
+def post_json(result: dict) -> dict:
+    """The scalars as frame.json's "post" object."""
+    return {"non_finite_pixels": result["non_finite_pixels"],
+            "log_average_luminance": result["log_average_luminance"],
+            "adapted_luminance": result["adapted_luminance"],
+            "exposure_scale": result["exposure_scale"], "settings": result["settings"]}
+
+
+# --------------------------------------------------------------------------------------------
+# `python -m pytools post FRAME --scene SCENE --out DIR`
+# --------------------------------------------------------------------------------------------
+
+def scene_post_table(scene_path) -> tuple[dict, float]:
+    """([post] table, [animation] fps or 30) of a renderer TOML scene."""
+    import tomllib
+    from pathlib import Path
+    path = Path(scene_path)
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as exc:
+        raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ToolError(f"{path}: not valid TOML: {exc}") from None
+    post = data.get("post", {})
+    if not isinstance(post, dict):
+        raise ToolError(f"{path}: post: expected a table")
+    anim = data.get("animation", {})
+    fps = anim.get("fps", 30.0) if isinstance(anim, dict) else 30.0
+    try:
+        post_settings(post)
+    except ToolError as exc:
+        raise ToolError(f"{path}: {exc}") from None
+    return post, float(fps)
+
+
+def run_post(frame_path, out_dir, scene=None, prev_adapted=None, fps=None, log=print) -> dict:
+    """Read FRAME (EXR/HDR), apply the chain with the scene's [post] settings, write the stage
+    files, post.exr, frame.png and post.json (the "post" object of frame.json) into out_dir."""
+    import json
+    from pathlib import Path
+
+    from .io import read_image, write_exr
+    settings, scene_fps = scene_post_table(scene) if scene else ({}, 30.0)
+    fps = scene_fps if fps is None else float(fps)
+    if not (math.isfinite(fps) and fps > 0):
+        raise ToolError(f"--fps must be a positive number, got {fps}")
+    F = read_image(frame_path)
+    res = run_chain(F, settings, prev_adapted=prev_adapted, fps=fps)
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ToolError(f"{out}: cannot create folder: {exc.strerror or exc}") from None
+    for name, img in stage_files(res).items():
+        write_exr(out / name, img.astype(np.float32))
+    write_png(out / "frame.png", res["png"])
+    (out / "post.json").write_text(json.dumps(post_json(res), indent=1))
+    log(f"wrote {out}/post.exr, frame.png, post.json and {len(stage_files(res)) - 1} stage files "
+        f"(L_avg {res['log_average_luminance']:.4g}, k {res['exposure_scale']:.4g})")
+    return res

@@ -1,0 +1,745 @@
+"""The post chain of docs/post.md: pytools.post (numpy) on known values, then the renderer's
+stage dumps (`ibl render --dump-stages`) against pytools.post, stage by stage.
+
+Every renderer stage is recomputed from the renderer's *previous* stage dump, so errors do not
+accumulate: pointwise stages (firewall, bright, exposed, tonemap) to 1e-3 relative + 1e-6
+absolute, filters (reduce, bloom levels, bloom) to 1e-2 relative + 1e-6 absolute.
+
+The binary: $IBL_BIN, else <repo>/target/debug/ibl. Missing: FAIL when $CI is set, else skip."""
+import json
+import math
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pytools import io as pio
+from pytools import post as P
+from conftest import REPO, asset, run_cli
+
+RNG = np.random.default_rng(20240601)
+
+
+# ============================================================================================
+# pure numpy
+# ============================================================================================
+
+def grey(v):
+    return np.full(3, float(v))
+
+
+def test_reinhard_maps_luminance_one_to_half_and_keeps_chromaticity():
+    assert np.allclose(P.tonemap(grey(1.0), "reinhard"), 0.5)
+    X = np.array([0.5, 1.0, 0.25])
+    L = P.luminance(X)
+    D = P.tonemap(X, "reinhard")
+    assert np.allclose(D, X / (1 + L))
+    assert np.allclose(P.tonemap(np.zeros(3), "reinhard"), 0.0)     # L = 0 -> 0, no NaN
+    assert np.allclose(P.tonemap(grey(1e6), "reinhard"), 1.0, atol=1e-5)
+
+
+@pytest.mark.parametrize("Lw", [1.0, 4.0, 11.0])
+def test_reinhard_extended_maps_the_white_point_to_one(Lw):
+    assert np.allclose(P.luminance(P.tonemap(grey(Lw), "reinhard-extended", Lw)), 1.0)
+    # below the white point it lies above plain Reinhard, and it is monotone
+    x = np.linspace(0.01, Lw, 50)[:, None] * np.ones(3)
+    d = P.tonemap(x, "reinhard-extended", Lw)[:, 1]
+    assert np.all(np.diff(d) > 0)
+    assert np.all(d >= P.tonemap(x, "reinhard")[:, 1] - 1e-12)
+
+
+def test_hable_white_and_black():
+    assert np.allclose(P.tonemap(grey(11.2 / 2), "hable"), 1.0)
+    assert np.allclose(P.hable_curve(0.0), 0.0)
+    assert np.allclose(P.tonemap(np.zeros(3), "hable"), 0.0)
+    x = np.linspace(0, 5.6, 100)[:, None] * np.ones(3)
+    assert np.all(np.diff(P.tonemap(x, "hable")[:, 0]) > 0)
+    # per channel: the green channel does not depend on red
+    assert np.allclose(P.tonemap(np.array([5.0, 0.3, 0.0]), "hable")[1],
+                       P.tonemap(grey(0.3), "hable")[1])
+
+
+def test_aces_zero_monotone_and_saturates():
+    assert P.tonemap(np.zeros(3), "aces").max() == 0.0
+    x = np.linspace(0, 20, 400)[:, None] * np.ones(3)
+    d = P.tonemap(x, "aces")[:, 0]
+    assert np.all(np.diff(d) >= 0) and d[-1] == 1.0
+    assert abs(P.tonemap(grey(1.0), "aces")[0] - 2.54 / 3.16) < 1e-12
+
+
+def test_pbr_neutral_is_the_identity_below_the_knee_minus_the_offset():
+    X = np.array([[0.1, 0.2, 0.5], [0.3, 0.3, 0.79], [0.08, 0.5, 0.6]])   # min >= 0.08
+    assert np.allclose(P.tonemap(X, "pbr-neutral"), X - 0.04)
+    x = 0.05     # min < 0.08: offset x - 6.25 x^2
+    X = np.array([x, 0.3, 0.6])
+    assert np.allclose(P.tonemap(X, "pbr-neutral"), X - (x - 6.25 * x * x))
+    assert np.allclose(P.tonemap(np.zeros(3), "pbr-neutral"), 0.0)
+    # above the knee: compressed below 1, monotone, hue moves towards white
+    x = np.linspace(0.8, 50, 200)[:, None] * np.ones(3)
+    d = P.tonemap(x, "pbr-neutral")[:, 0]
+    assert np.all(np.diff(d) > 0) and d.max() < 1.0
+    d = P.tonemap(np.array([4.0, 1.0, 0.5]), "pbr-neutral")
+    assert d[0] < 1.0 and d[0] > d[1] > d[2]
+
+
+def test_agx_mid_grey_black_and_monotone():
+    g = P.tonemap(grey(0.18), "agx")
+    assert np.all((0.18 <= g) & (g <= 0.25)), g
+    assert np.ptp(g) < 1e-3            # neutral stays (nearly) neutral
+    assert P.tonemap(np.zeros(3), "agx").max() < 1e-6
+    x = np.geomspace(1e-3, 1e3, 300)[:, None] * np.ones(3)
+    y = P.luminance(P.tonemap(x, "agx"))
+    assert np.all(np.diff(y) >= 0) and y.max() <= 1.0
+    # strictly increasing inside the log2 window (the curve saturates from 2^4.03 ≈ 16 on)
+    assert np.all(np.diff(y[x[:, 0] < 15]) > 0)
+
+
+def test_agx_matrices_are_the_three_js_ones():
+    assert np.allclose(P.AGX_M_2020.sum(axis=1), 1.0, atol=1e-3)      # white stays white
+    assert np.allclose(P.AGX_M_709 @ P.AGX_M_2020, np.eye(3), atol=2e-3)
+    assert np.allclose(P.AGX_M_INSET.sum(axis=1), 1.0, atol=1e-6)
+
+
+def test_linear_clamps():
+    assert np.allclose(P.tonemap(np.array([-1.0, 0.5, 3.0]), "linear"), [0.0, 0.5, 1.0])
+
+
+def test_unknown_tonemap_is_an_error():
+    with pytest.raises(ValueError):
+        P.tonemap(grey(1), "filmic")
+
+
+def test_every_tone_mapper_stays_in_0_1_and_finite():
+    X = np.concatenate([RNG.random((50, 3)) * 100, RNG.random((50, 3)) * 1e-3,
+                        np.zeros((1, 3)), np.full((1, 3), 1e30)])
+    for name in P.TONEMAPS:
+        D = P.tonemap(X, name)
+        assert np.all(np.isfinite(D)) and D.min() >= 0 and D.max() <= 1, name
+
+
+def test_srgb_and_png_codes():
+    assert P.srgb_encode(0.0) == 0.0 and abs(P.srgb_encode(1.0) - 1.0) < 1e-12
+    assert abs(P.srgb_encode(0.0031308) - 0.0404499) < 1e-6
+    assert abs(P.srgb_encode(0.0031309) - 0.0404500) < 1e-5      # continuous at the break
+    assert P.to_png8(np.array([0.0, 0.5, 1.0])).tolist() == [0, 188, 255]
+    assert P.to_png8(np.array([2.0, -1.0, np.inf])).tolist() == [255, 0, 255]
+
+
+def test_bilinear_centres_midpoints_and_clamp_to_edge():
+    F = RNG.random((5, 7, 3))
+    j, i = np.mgrid[0:5, 0:7]
+    assert np.allclose(P.bilinear(F, i + 0.5, j + 0.5), F)
+    assert np.allclose(P.bilinear(F, 2.0, 1.5), (F[1, 1] + F[1, 2]) / 2)
+    assert np.allclose(P.bilinear(F, 2.0, 2.0), F[1:3, 1:3].mean(axis=(0, 1)))
+    assert np.allclose(P.bilinear(F, -3.0, -3.0), F[0, 0])
+    assert np.allclose(P.bilinear(F, 100.0, 0.2), F[0, 6])
+    assert np.allclose(P.bilinear(F, 7.0, 3.25), 0.25 * F[2, 6] + 0.75 * F[3, 6])
+    assert P.bilinear(F, np.zeros((2, 4)), np.zeros((2, 4))).shape == (2, 4, 3)
+
+
+def _reduce_scalar(F, karis):
+    """The doc's reduce, one destination texel at a time (no vectorisation tricks)."""
+    h, w = F.shape[:2]
+    wo, ho = max(1, w // 2), max(1, h // 2)
+
+    def S(x, y):
+        x0, y0 = math.floor(x - 0.5), math.floor(y - 0.5)
+        fx, fy = x - 0.5 - x0, y - 0.5 - y0
+
+        def t(a, b):
+            return F[min(max(b, 0), h - 1), min(max(a, 0), w - 1)]
+        return ((1 - fx) * (1 - fy) * t(x0, y0) + fx * (1 - fy) * t(x0 + 1, y0)
+                + (1 - fx) * fy * t(x0, y0 + 1) + fx * fy * t(x0 + 1, y0 + 1))
+    out = np.zeros((ho, wo, 3))
+    for j in range(ho):
+        for i in range(wo):
+            cx, cy = 2 * i + 1, 2 * j + 1
+
+            def T(dx, dy):
+                return S(cx + dx, cy + dy)
+            boxes = [(0.5, [T(-1, -1), T(1, -1), T(-1, 1), T(1, 1)]),
+                     (0.125, [T(-2, -2), T(0, -2), T(-2, 0), T(0, 0)]),
+                     (0.125, [T(0, -2), T(2, -2), T(0, 0), T(2, 0)]),
+                     (0.125, [T(-2, 0), T(0, 0), T(-2, 2), T(0, 2)]),
+                     (0.125, [T(0, 0), T(2, 0), T(0, 2), T(2, 2)])]
+            num, den = 0.0, 0.0
+            for base, taps in boxes:
+                A = sum(taps) / 4
+                b = base / (1 + 0.2126 * A[0] + 0.7152 * A[1] + 0.0722 * A[2]) if karis else base
+                num, den = num + b * A, den + b
+            out[j, i] = num / den
+    return out
+
+
+@pytest.mark.parametrize("shape", [(6, 8), (7, 9), (1, 5), (3, 1), (1, 1)])
+@pytest.mark.parametrize("karis", [False, True])
+def test_reduce_matches_a_scalar_implementation(shape, karis):
+    F = RNG.random(shape + (3,)) * 4
+    R = P.reduce(F, karis)
+    assert R.shape == (max(1, shape[0] // 2), max(1, shape[1] // 2), 3)
+    assert np.allclose(R, _reduce_scalar(F, karis), rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("karis", [False, True])
+def test_reduce_of_a_constant_stays_constant(karis):
+    c = np.array([0.3, 2.0, 7.5])
+    F = np.broadcast_to(c, (64, 96, 3))
+    R = P.reduce(F, karis)
+    assert R.shape == (32, 48, 3) and np.allclose(R, c, rtol=1e-12)
+    for R in P.reduce_chain(F, 8):
+        assert np.allclose(R, c, rtol=1e-12)
+    assert [R.shape[:2] for R in P.reduce_chain(np.zeros((90, 160, 3)), 8)] == \
+        [(45, 80), (22, 40), (11, 20), (5, 10), (2, 5), (1, 2), (1, 1), (1, 1)]
+
+
+def test_plain_reduce_keeps_the_mean_of_a_smooth_image():
+    j, i = np.mgrid[0:64, 0:64]
+    F = np.repeat((1 + 0.5 * np.sin(i / 9.0) * np.cos(j / 7.0))[..., None], 3, axis=-1)
+    R = P.reduce(F, False)
+    assert abs(R.mean() / F.mean() - 1) < 5e-3
+
+
+def test_karis_keeps_a_firefly_from_spreading():
+    """One 1e6 pixel in a 0.1 image. Every source pixel lies in the central 2x2 block of one
+    R_1 texel, and that block is in all five boxes of it, so that texel gets 1e6/16 with and
+    without Karis (the doc's Karis average does not cut it). The 8 neighbours, whose boxes hold
+    the firefly only partly, change by ~1e4 with the plain 13-tap and by < 5 with Karis."""
+    F = np.full((32, 32, 3), 0.1)
+    F[15, 16] = 1e6                        # R_1 texel (8, 7)'s central block
+    plain = P.reduce(F, False) - 0.1
+    karis = P.reduce(F, True) - 0.1
+    assert np.isclose(plain[7, 8, 0], 1e6 / 16, rtol=1e-6)
+    assert np.isclose(karis[7, 8, 0], 1e6 / 16, rtol=1e-6)
+    plain[7, 8] = karis[7, 8] = 0.0
+    assert np.count_nonzero(np.abs(plain[..., 0]) > 1e-9) == 8      # the 3x3 footprint
+    assert np.abs(plain).max() > 1e4
+    assert np.abs(karis).max() < 1e-4 * np.abs(plain).max() and np.abs(karis).max() < 5.0
+    assert karis.sum() < 1e-4 * plain.sum()
+
+
+def test_firewall_counts_and_zeroes_non_finite_pixels():
+    F = RNG.random((8, 10, 3)).astype(np.float32)
+    F[1, 2, 0] = np.nan
+    F[3, 4, 2] = np.inf
+    F[5, 6] = -np.inf
+    F[7, 9, 1] = -0.5                      # finite negative: that component only -> 0
+    out, n = P.firewall(F)
+    assert n == 3
+    assert np.all(np.isfinite(out)) and out.min() >= 0
+    for j, i in ((1, 2), (3, 4), (5, 6)):
+        assert np.all(out[j, i] == 0)
+    assert out[7, 9, 1] == 0 and out[7, 9, 0] == F[7, 9, 0] and out[7, 9, 2] == F[7, 9, 2]
+    keep = np.ones((8, 10), bool)
+    keep[[1, 3, 5, 7], [2, 4, 6, 9]] = False
+    assert np.array_equal(out[keep], F[keep].astype(np.float64))
+    assert np.isnan(F[1, 2, 0])            # the input is not modified
+
+
+def test_bright_pass_soft_knee():
+    T, knee = 1.0, 0.5
+    K = knee * T + 1e-5
+    y = np.array([0.0, 0.3, T - K - 1e-3, T, T + K, T + K + 1e-6, 3.0, 100.0])
+    R1 = np.repeat(y[None, :, None], 3, axis=2)           # grey: Y = y
+    B = P.bright(R1, T, knee)[0, :, 0]
+    soft = np.clip(y - T + K, 0, 2 * K) ** 2 / (4 * K)
+    assert np.allclose(B, y * np.maximum(soft, y - T) / np.maximum(y, 1e-5))
+    assert B[0] == 0 and B[1] == 0 and B[2] == 0          # under the knee: nothing
+    assert np.isclose(B[3], K / 4)                        # at T: soft = K/4
+    assert np.isclose(B[4], K, rtol=1e-9)                 # the knee meets y - T at y = T + K
+    assert np.allclose(B[6:], y[6:] - T)                  # above: y - T
+    # colour is kept: B_1 = R_1 * scalar
+    c = np.array([[[3.0, 1.0, 0.2]]])
+    b = P.bright(c, T, knee)
+    assert np.allclose(b / c, (b / c)[..., :1])
+    assert np.all(P.bright(np.zeros((2, 2, 3)), T, knee) == 0)
+
+
+@pytest.mark.parametrize("sigma", [0.5, 1.0, 2.0, 3.3])
+def test_gaussian_weights_and_blur(sigma):
+    g = P.gaussian_weights(sigma)
+    r = math.ceil(3 * sigma)
+    assert len(g) == 2 * r + 1 and abs(g.sum() - 1) < 1e-12 and np.allclose(g, g[::-1])
+    t = np.arange(-r, r + 1)
+    assert np.allclose(g / g[r], np.exp(-t * t / (2 * sigma * sigma)))
+    c = np.array([0.2, 1.0, 40.0])
+    F = np.broadcast_to(c, (11, 13, 3))
+    assert np.allclose(P.gaussian_blur(F, sigma), c, rtol=1e-12)
+    # a delta far from the edges becomes the outer product of the weights
+    F = np.zeros((41, 41, 3))
+    F[20, 20] = 1.0
+    G = P.gaussian_blur(F, sigma)
+    assert np.allclose(G[20 - r:21 + r, 20 - r:21 + r, 0], np.outer(g, g))
+    assert abs(G.sum() / 3 - 1) < 1e-12
+
+
+def test_gaussian_blur_clamps_to_edge():
+    F = np.zeros((1, 6, 3))
+    F[0, 0] = 1.0                         # the edge texel is repeated outside the image
+    G = P.gaussian_blur(F, 1.0)
+    g = P.gaussian_weights(1.0)           # taps -3..3
+    assert np.isclose(G[0, 0, 0], g[:4].sum())     # taps t = -3..0 all read texel 0
+    assert np.isclose(G[0, 1, 0], g[:3].sum())
+
+
+def test_bloom_levels_and_combine():
+    B1 = RNG.random((32, 48, 3))
+    G = P.bloom_levels(B1, 3, 2.0)
+    assert [x.shape[:2] for x in G] == [(32, 48), (16, 24), (8, 12)]
+    assert np.allclose(G[1], P.gaussian_blur(P.reduce(B1, False), 2.0))
+    F = RNG.random((64, 96, 3))
+    consts = [np.full((32, 48, 3), 1.0), np.full((16, 24, 3), 2.0), np.full((8, 12, 3), 4.0)]
+    C, Bl = P.bloom_combine(F, consts, [1, 1, 2], 0.1, "add")
+    assert np.allclose(Bl, (1 + 2 + 8) / 4) and np.allclose(C, F + 0.1 * 11 / 4)
+    C, Bl = P.bloom_combine(F, consts, [2, 0, 0], 0.25, "energy-conserving")
+    assert np.allclose(Bl, 1.0) and np.allclose(C, 0.75 * F + 0.25)
+    C, Bl = P.bloom_combine(F, [], [], 0.1, "add")
+    assert np.array_equal(C, F) and np.all(Bl == 0)
+    # upsampling a level is the bilinear S at (u w_k, v h_k)
+    lvl = RNG.random((16, 24, 3))
+    _, Bl = P.bloom_combine(F, [lvl], [1], 1.0, "add")
+    assert np.allclose(Bl[5, 7], P.bilinear(lvl, 7.5 / 96 * 24, 5.5 / 64 * 16))
+
+
+def test_log_average_and_exposure():
+    assert np.isclose(P.log_average_luminance(np.zeros((4, 6, 3))), 1e-4, rtol=1e-12)
+    k = P.exposure_scale("auto", 0.0, 0.18, P.log_average_luminance(np.zeros((4, 6, 3))))
+    assert math.isfinite(k) and np.isclose(k, 1800.0)
+    R1 = np.ones((4, 4, 3))
+    R1[:2] *= 4.0
+    Y = P.luminance(R1)
+    assert np.isclose(P.log_average_luminance(R1), math.exp(np.log(1e-4 + Y).mean()))
+    assert np.isclose(P.exposure_scale("manual", 1.5), 2 ** 1.5)
+    assert np.isclose(P.exposure_scale("auto", -1.0, 0.18, 0.36), 0.25)
+
+
+def test_adaptation_over_a_sequence():
+    Ls = [1.0, 4.0, 4.0, 0.5]
+    a = 1 - math.exp(-2.0 / 10.0)
+    got = P.adapt_sequence(Ls, 2.0, 10.0)
+    want = [1.0]
+    for L in Ls[1:]:
+        want.append(want[-1] + (L - want[-1]) * a)
+    assert np.allclose(got, want)
+    assert P.adapt_sequence(Ls, 0.0, 10.0) == [1.0] * 4          # 0: never adapts
+    assert np.allclose(P.adapt_sequence(Ls, 1e6, 10.0), Ls)      # very fast: follows L_avg
+    seq = P.exposure_sequence(Ls, {"exposure": "auto", "ev": 1.0, "key": 0.2,
+                                   "adapt_speed": 2.0}, fps=10.0)
+    assert np.allclose([k for _, k in seq], [0.2 / La * 2.0 for La in want])
+    seq = P.exposure_sequence(Ls, {"ev": -1.0}, fps=10.0)       # manual: k fixed
+    assert np.allclose([k for _, k in seq], 0.5)
+
+
+def test_vignette_factor():
+    v = P.vignette_factor(96, 64, 0.3)
+    assert v.shape == (64, 96)
+    assert np.allclose(v, v[::-1]) and np.allclose(v, v[:, ::-1])
+    assert v.max() <= 1 and v.max() > 0.999
+    u0, v0 = 0.5 / 96, 0.5 / 64                  # the corner pixel's centre
+    assert np.isclose(v[0, 0], 1 - 0.3 * ((u0 - 0.5) ** 2 + (v0 - 0.5) ** 2) / 0.5)
+    assert v.min() > 0.7
+    assert np.all(P.vignette_factor(5, 3, 0.0) == 1.0)
+
+
+def test_settings_defaults_and_errors():
+    s = P.post_settings({})
+    assert s["exposure"] == "manual" and s["tonemap"] == "reinhard" and s["bloom"] is True
+    assert s["bloom_levels"] == 5 and s["bloom_weights"] == [1.0] * 5 and s["vignette"] == 0.3
+    assert P.post_settings({"bloom_levels": 3})["bloom_weights"] == [1.0] * 3
+    for bad in ({"exposur": "auto"}, {"tonemap": "filmic"}, {"bloom_levels": 9},
+                {"bloom_levels": 3, "bloom_weights": [1, 1]}, {"ev": float("nan")},
+                {"bloom": 1}, {"bloom_mode": "screen"}):
+        with pytest.raises(pio.ToolError):
+            P.post_settings(bad)
+
+
+def test_run_chain_on_a_black_frame_with_auto_exposure():
+    r = P.run_chain(np.zeros((64, 96, 3), np.float32), {"exposure": "auto"})
+    assert np.isclose(r["log_average_luminance"], 1e-4)
+    assert math.isfinite(r["exposure_scale"])
+    for name, img in P.stage_files(r).items():
+        assert np.all(np.isfinite(img)), name
+    assert np.all(r["tonemap"] == 0) and np.all(r["png"] == 0)
+
+
+def test_run_chain_is_the_composition_of_the_stages():
+    F = (RNG.random((64, 96, 3)) ** 4 * 8).astype(np.float32)
+    F[3, 3] = np.nan
+    s = {"exposure": "auto", "ev": 0.5, "tonemap": "aces", "bloom_levels": 3,
+         "bloom_weights": [1, 2, 3], "bloom_strength": 0.2, "bloom_mode": "energy-conserving",
+         "vignette": 0.4}
+    r = P.run_chain(F, s, prev_adapted=0.3, fps=24.0)
+    Ff, n = P.firewall(F)
+    assert n == 1 and np.array_equal(r["firewall"], Ff)
+    R = P.reduce_chain(Ff, 3)
+    B1 = P.bright(R[0], 1.0, 0.5)
+    G = P.bloom_levels(B1, 3, 2.0)
+    C, Bl = P.bloom_combine(Ff, G, [1, 2, 3], 0.2, "energy-conserving")
+    La = 0.3 + (P.log_average_luminance(R[0]) - 0.3) * (1 - math.exp(-2.0 / 24.0))
+    k = 0.18 / La * 2 ** 0.5
+    X = k * C * P.vignette_factor(96, 64, 0.4)[..., None]
+    assert np.isclose(r["adapted_luminance"], La) and np.isclose(r["exposure_scale"], k)
+    assert np.allclose(r["bloom"], Bl) and np.allclose(r["exposed"], X)
+    assert np.allclose(r["tonemap"], P.tonemap(X, "aces"))
+    assert sorted(P.stage_files(r)) == sorted(
+        ["stage_firewall.exr", "stage_reduce_1.exr", "stage_reduce_2.exr", "stage_reduce_3.exr",
+         "stage_bright.exr", "stage_bloom_1.exr", "stage_bloom_2.exr", "stage_bloom_3.exr",
+         "stage_bloom.exr", "stage_exposed.exr", "stage_tonemap.exr", "post.exr"])
+    r = P.run_chain(F, {"bloom": False, "vignette": 0.0, "ev": -1})
+    assert np.allclose(r["tonemap"], P.tonemap(0.5 * Ff, "reinhard"))
+    assert "stage_bright.exr" not in P.stage_files(r)
+
+
+def read_png(path) -> np.ndarray:
+    from PIL import Image
+    with Image.open(path) as im:
+        assert im.mode == "RGB", f"{path}: PNG mode {im.mode}, expected RGB"
+        return np.asarray(im, dtype=np.uint8)
+
+
+def test_post_command_writes_the_stage_files(tmp_path):
+    F = (RNG.random((40, 60, 3)) ** 3 * 6).astype(np.float32)
+    pio.write_exr(tmp_path / "frame.exr", F)
+    scene = tmp_path / "s.toml"
+    scene.write_text('[camera]\nposition = [0, 0, 4]\nfov_y_deg = 30\nwidth = 60\nheight = 40\n'
+                     '[animation]\nfps = 12.0\n'
+                     '[post]\nexposure = "auto"\ntonemap = "agx"\nbloom_levels = 2\n'
+                     'bloom_weights = [1.0, 3.0]\nvignette = 0.2\n')
+    r = run_cli("post", tmp_path / "frame.exr", "--scene", scene, "--out", tmp_path / "o",
+                "--prev-adapted", "0.5")
+    assert r.returncode == 0, r.stderr
+    want = P.run_chain(F, {"exposure": "auto", "tonemap": "agx", "bloom_levels": 2,
+                           "bloom_weights": [1.0, 3.0], "vignette": 0.2},
+                       prev_adapted=0.5, fps=12.0)
+    for name, img in P.stage_files(want).items():
+        got = pio.read_exr(tmp_path / "o" / name)
+        assert np.allclose(got, img, rtol=1e-6, atol=1e-7), name
+    assert np.array_equal(read_png(tmp_path / "o" / "frame.png"), want["png"])
+    j = json.loads((tmp_path / "o" / "post.json").read_text())
+    assert np.isclose(j["exposure_scale"], want["exposure_scale"])
+    assert np.isclose(j["adapted_luminance"], want["adapted_luminance"])
+    scene.write_text(scene.read_text() + "bloom_radiu = 3\n")
+    r = run_cli("post", tmp_path / "frame.exr", "--scene", scene, "--out", tmp_path / "o2")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "bloom_radiu" in r.stderr
+
+
+# ============================================================================================
+# the renderer
+# ============================================================================================
+
+def ibl_bin() -> Path:
+    p = Path(os.environ.get("IBL_BIN") or REPO / "target" / "debug" / "ibl")
+    if not p.is_file() or not os.access(p, os.X_OK):
+        msg = (f"renderer binary not found at {p} (build it with `cargo build`, or set IBL_BIN "
+               "to its path)")
+        if os.environ.get("CI"):
+            pytest.fail(msg)
+        pytest.skip(msg)
+    return p
+
+
+def toml_value(x) -> str:
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, str):
+        return json.dumps(x)
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(toml_value(a) for a in x) + "]"
+    if isinstance(x, int):
+        return str(x)
+    return repr(float(x))
+
+
+def write_post_scene(path: Path, post: dict | None, probe: str | None = None,
+                     objects=("chalk", "mirror"), size=(96, 64), extra: str = "",
+                     layout: str | None = None) -> Path:
+    """A small scene: a chalk sphere left, a mirror sphere right (it reflects the whole probe,
+    grace's sun included), a point light; `post` None = no [post] table (the defaults)."""
+    w, h = size
+    lines = ["[camera]", "position = [0.0, 0.3, 4.0]", "look_at = [0.0, 0.0, 0.0]",
+             "fov_y_deg = 40.0", f"width = {w}", f"height = {h}"]
+    if probe is not None:
+        lines += ["[probe]", f"path = {json.dumps(str(probe))}"]
+        if layout:
+            lines.append(f'layout = "{layout}"')
+    lines += ["[[materials]]", 'name = "chalk"', "diffuse = [0.8, 0.7, 0.6]",
+              "specular = [0.5, 0.5, 0.5]", "shininess = 40.0",
+              "[[materials]]", 'name = "mirror"', "diffuse = [0.0, 0.0, 0.0]",
+              "reflectivity = 1.0",
+              "[[materials]]", 'name = "black"', "diffuse = [0.0, 0.0, 0.0]"]
+    centers = {"chalk": [-0.8, 0.0, 0.0], "mirror": [0.8, 0.0, 0.0], "black": [0.0, 0.0, 0.0]}
+    for m in objects:
+        lines += ["[[objects]]", 'shape = "sphere"', f"center = {toml_value(centers[m])}",
+                  "radius = 0.7", f'material = "{m}"']
+    if probe is not None:
+        lines += ["[[lights]]", 'kind = "point"', "position = [2.0, 3.0, 3.0]",
+                  "color = [6.0, 6.0, 6.0]"]
+    text = "\n".join(lines) + "\n" + extra + "\n"
+    if post is not None:
+        text += "[post]\n" + "".join(f"{k} = {toml_value(v)}\n" for k, v in post.items())
+    path.write_text(text)
+    return path
+
+
+def ibl_render(scene: Path, out: Path, *args) -> Path:
+    r = subprocess.run([str(ibl_bin()), "render", str(scene), "--out", str(out), *map(str, args)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, f"ibl render failed ({r.returncode}):\n{r.stdout}\n{r.stderr}"
+    return out
+
+
+def frame_post(path: Path) -> dict:
+    j = json.loads(path.read_text())
+    assert isinstance(j.get("post"), dict), f"{path}: no \"post\" object"
+    for k in ("non_finite_pixels", "log_average_luminance", "adapted_luminance",
+              "exposure_scale"):
+        assert k in j["post"], f"{path}: post.{k} missing"
+    return j["post"]
+
+
+def read(out: Path, name: str) -> np.ndarray:
+    p = out / name
+    assert p.is_file(), f"ibl render --dump-stages wrote no {name}"
+    return pio.read_exr(p).astype(np.float64)
+
+
+def assert_close(got, want, rel, name, atol=1e-6):
+    got, want = np.asarray(got, np.float64), np.asarray(want, np.float64)
+    assert got.shape == want.shape, f"{name}: shape {got.shape}, expected {want.shape}"
+    assert np.all(np.isfinite(got)), f"{name}: {np.count_nonzero(~np.isfinite(got))} non-finite"
+    err = np.abs(got - want)
+    bad = err > rel * np.abs(want) + atol
+    if bad.any():
+        idx = np.unravel_index(np.argmax(err - rel * np.abs(want)), err.shape)
+        pytest.fail(f"{name}: {int(bad.sum())} of {bad.size} values off by more than {rel:g} "
+                    f"relative + {atol:g}; worst at (row, col, ch) = {idx}: got {got[idx]:.7g}, "
+                    f"numpy {want[idx]:.7g}")
+
+
+def close(a, b, rel=1e-3):
+    return abs(a - b) <= rel * abs(b) + 1e-12
+
+
+def stage_names(L: int, bloom: bool) -> list:
+    names = ["stage_firewall.exr"] + [f"stage_reduce_{k}.exr" for k in range(1, L + 1)]
+    if bloom:
+        names += ["stage_bright.exr"] + [f"stage_bloom_{k}.exr" for k in range(1, L + 1)]
+        names += ["stage_bloom.exr"]
+    return names + ["stage_exposed.exr", "stage_tonemap.exr"]
+
+
+def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
+    """Every stage dump in `out` against numpy, each from the renderer's previous dump."""
+    s = P.post_settings(settings)
+    L = s["bloom_levels"]
+    for f in ["frame.exr", "post.exr", "frame.png", "frame.json"] + stage_names(L, s["bloom"]):
+        assert (out / f).is_file(), f"ibl render --dump-stages wrote no {f}"
+    post = frame_post(out / "frame.json")
+    for name in sorted(p.name for p in out.glob("stage_*.exr")):
+        assert np.all(np.isfinite(read(out, name))), f"{name}: non-finite values"
+
+    # the renderer read our [post] table (when it echoes its settings)
+    echo = post.get("settings")
+    if isinstance(echo, dict):
+        for k, v in (settings or {}).items():
+            if k in echo and k != "bloom_weights":
+                e = echo[k]
+                ok = (e == v) if isinstance(v, (str, bool)) else close(float(e), float(v), 1e-6)
+                assert ok, f"frame.json post.settings.{k} = {e!r}, the scene says {v!r}"
+
+    frame = pio.read_exr(out / "frame.exr")
+    h, w = frame.shape[:2]
+    Ff, n_bad = P.firewall(frame)
+    assert post["non_finite_pixels"] == n_bad, (post["non_finite_pixels"], n_bad)
+    F = read(out, "stage_firewall.exr")
+    assert_close(F, Ff, 1e-3, "stage_firewall")
+
+    R = [read(out, f"stage_reduce_{k}.exr") for k in range(1, L + 1)]
+    prev = F
+    for k, Rk in enumerate(R, 1):
+        assert_close(Rk, P.reduce(prev, karis=(k == 1)), 1e-2, f"stage_reduce_{k}")
+        prev = Rk
+    wk, hk = w, h
+    for k, Rk in enumerate(R, 1):
+        wk, hk = P.reduce_size(wk, hk)
+        assert Rk.shape[:2] == (hk, wk), f"stage_reduce_{k}: {Rk.shape[:2]} != {(hk, wk)}"
+
+    if s["bloom"]:
+        B1 = read(out, "stage_bright.exr")
+        assert_close(B1, P.bright(R[0], s["bloom_threshold"], s["bloom_knee"]), 1e-3,
+                     "stage_bright")
+        G_want = P.bloom_levels(B1, L, s["bloom_radius"])
+        G = [read(out, f"stage_bloom_{k}.exr") for k in range(1, L + 1)]
+        for k, (g, gw) in enumerate(zip(G, G_want), 1):
+            assert_close(g, gw, 1e-2, f"stage_bloom_{k}")
+        Bl = read(out, "stage_bloom.exr")
+        assert_close(Bl, P.bloom_image(G, s["bloom_weights"], w, h), 1e-2, "stage_bloom")
+        C, _ = P.bloom_combine(F, [Bl], [1.0], s["bloom_strength"], s["bloom_mode"])
+    else:
+        C = F
+
+    # exposure: the scalars, then X with the renderer's k
+    L_avg = P.log_average_luminance(R[0])
+    assert close(post["log_average_luminance"], L_avg), (post["log_average_luminance"], L_avg)
+    if s["exposure"] == "auto":     # a single frame: L_adapted = L_avg
+        assert close(post["adapted_luminance"], L_avg), (post["adapted_luminance"], L_avg)
+    k_mine = P.exposure_scale(s["exposure"], s["ev"], s["key"], L_avg)
+    k = post["exposure_scale"]
+    assert math.isfinite(k) and close(k, k_mine), (k, k_mine)
+    X = read(out, "stage_exposed.exr")
+    assert_close(X, P.expose(C, k, s["vignette"]), 1e-3, "stage_exposed")
+
+    D = read(out, "stage_tonemap.exr")
+    assert_close(D, P.tonemap(X, s["tonemap"], s["white_point"]), 1e-3, "stage_tonemap")
+    assert_close(read(out, "post.exr"), D, 0.0, "post.exr (= stage_tonemap)", atol=1e-7)
+
+    png = read_png(out / "frame.png")
+    assert png.shape == (h, w, 3)
+    d = np.abs(png.astype(int) - P.to_png8(D).astype(int))
+    assert d.max() <= 1, f"frame.png vs round(255 sRGB(stage_tonemap)): max {d.max()} codes"
+    if not s["bloom"] and s["vignette"] == 0:
+        # the whole chain from frame.exr alone, with the renderer's k and with ours
+        for kk, what in ((k, "frame.json's k"), (k_mine, "numpy's k")):
+            want = P.to_png8(P.tonemap(kk * Ff, s["tonemap"], s["white_point"]))
+            d = np.abs(png.astype(int) - want.astype(int))
+            assert d.max() <= 1, (f"frame.png vs round(255 sRGB(tonemap(k frame.exr))) with "
+                                  f"{what}: max {d.max()} codes at {np.argwhere(d > 1)[0]}")
+    return post
+
+
+GRACE, PISA = "latlong/grace.hdr", "latlong/pisa.hdr"
+
+CASES = {
+    "linear": (PISA, {"tonemap": "linear", "ev": -1.0, "bloom": False, "vignette": 0.0}),
+    "reinhard": (GRACE, {"tonemap": "reinhard", "exposure": "auto"}),
+    "reinhard-extended": (GRACE, {"tonemap": "reinhard-extended", "white_point": 3.0,
+                                  "ev": 0.5, "bloom_mode": "energy-conserving",
+                                  "bloom_strength": 0.3, "vignette": 0.5}),
+    "hable": (GRACE, {"tonemap": "hable", "exposure": "auto", "ev": 1.0, "bloom_levels": 3,
+                      "bloom_weights": [1.0, 2.0, 3.0], "bloom_radius": 1.5,
+                      "bloom_threshold": 0.8, "bloom_knee": 0.3, "bloom_strength": 0.2,
+                      "vignette": 0.0}),
+    "aces": (PISA, {"tonemap": "aces", "exposure": "auto", "key": 0.25, "bloom": False,
+                    "vignette": 0.0}),
+    "pbr-neutral": (PISA, {"tonemap": "pbr-neutral", "ev": 0.0, "bloom_threshold": 0.5,
+                           "vignette": 0.3}),
+    "agx": (PISA, {"tonemap": "agx", "exposure": "auto", "ev": -0.5, "bloom": False,
+                   "vignette": 0.0}),
+    "agx-bloom8": (GRACE, {"tonemap": "agx", "exposure": "auto", "bloom_levels": 8,
+                           "bloom_weights": [1.0, 1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 2.0],
+                           "bloom_mode": "energy-conserving", "bloom_strength": 0.1,
+                           "vignette": 0.0}),
+    "defaults": (GRACE, None),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_renderer_stages_match_numpy(tmp_path, case):
+    probe, post = CASES[case]
+    size = (160, 90) if case == "agx-bloom8" else (96, 64)
+    scene = write_post_scene(tmp_path / "scene.toml", post, probe=asset(probe), size=size)
+    out = ibl_render(scene, tmp_path / "out", "--dump-stages")
+    check_stages(out, post)
+    s = P.post_settings(post)
+    if s["bloom"] and probe == GRACE:      # grace's sun in the mirror: the bloom is exercised
+        assert read(out, "stage_bright.exr").max() > 0, "nothing above the bloom threshold"
+
+
+def _latlong_with_nan(path: Path) -> Path:
+    d = np.zeros((32, 64, 3), np.float32)
+    j = np.arange(32)[:, None]
+    d[:] = (0.4 + 0.6 * np.sin(np.pi * (j + 0.5) / 32))[..., None] * np.array([1.0, 0.9, 0.8])
+    d[10, 20, 1] = np.nan
+    pio.write_exr(path, d)
+    return path
+
+
+def _all_finite_downstream(out: Path, L: int = 5):
+    for f in ["post.exr", "frame.png", "frame.json"] + stage_names(L, True):
+        assert (out / f).is_file(), f"ibl render --dump-stages wrote no {f}"
+    for p in sorted(out.glob("stage_*.exr")) + [out / "post.exr"]:
+        img = pio.read_exr(p)
+        assert np.all(np.isfinite(img)), f"{p.name}: {np.count_nonzero(~np.isfinite(img))} " \
+                                         "non-finite values"
+    read_png(out / "frame.png")
+    post = frame_post(out / "frame.json")
+    for k in ("log_average_luminance", "adapted_luminance", "exposure_scale"):
+        assert isinstance(post[k], (int, float)) and math.isfinite(post[k]), (k, post[k])
+    return post
+
+
+def test_a_nan_probe_texel_does_not_reach_the_output(tmp_path):
+    probe = _latlong_with_nan(tmp_path / "nan_probe.exr")
+    scene = write_post_scene(tmp_path / "scene.toml", {"exposure": "auto"}, probe=probe,
+                             layout="latlong")
+    out = ibl_render(scene, tmp_path / "out", "--dump-stages")
+    post = _all_finite_downstream(out)
+    frame = pio.read_exr(out / "frame.exr")
+    assert post["non_finite_pixels"] == P.firewall(frame)[1]
+
+
+def test_an_inf_pixel_is_firewalled_and_counted(tmp_path):
+    scene = write_post_scene(tmp_path / "scene.toml", {"exposure": "auto"}, probe=asset(PISA),
+                             extra='[ambient]\ncolor = [2.0, 2.0, 2.0]\n')
+    text = scene.read_text().replace(
+        'name = "chalk"\n', 'name = "chalk"\nambient = [3e38, 3e38, 3e38]\n', 1)
+    scene.write_text(text)
+    out = ibl_render(scene, tmp_path / "out", "--dump-stages")
+    post = _all_finite_downstream(out)
+    frame = pio.read_exr(out / "frame.exr")
+    n = P.firewall(frame)[1]
+    assert n > 0, "frame.exr has no non-finite pixel: the overflow did not happen"
+    assert post["non_finite_pixels"] == n, (post["non_finite_pixels"], n)
+    bad = ~np.isfinite(frame).all(axis=-1)
+    assert np.all(pio.read_exr(out / "stage_firewall.exr")[bad] == 0)
+    check_stages(out, {"exposure": "auto"})
+
+
+def test_an_all_black_frame_stays_black_with_auto_exposure(tmp_path):
+    post_s = {"exposure": "auto"}
+    scene = write_post_scene(tmp_path / "scene.toml", post_s, probe=None, objects=("black",),
+                             extra="[render]\nbackground = false\n")
+    out = ibl_render(scene, tmp_path / "out", "--dump-stages")
+    frame = pio.read_exr(out / "frame.exr")
+    assert np.all(frame == 0), "the scene is not black before post"
+    post = _all_finite_downstream(out)
+    assert close(post["log_average_luminance"], 1e-4), post
+    assert close(post["exposure_scale"], 0.18 / 1e-4), post
+    assert np.all(pio.read_exr(out / "post.exr") == 0)
+    assert np.all(read_png(out / "frame.png") == 0)
+
+
+def test_auto_exposure_adapts_over_a_sequence(tmp_path):
+    """A bright sphere flies across the view: L_avg changes from frame to frame, and
+    L_adapted follows the adaptation formula at --fps 10."""
+    fps, speed = 10.0, 3.0
+    post_s = {"exposure": "auto", "adapt_speed": speed, "ev": 0.25, "bloom": False,
+              "vignette": 0.0, "tonemap": "reinhard"}
+    extra = ('[[materials]]\nname = "glow"\nambient = [30.0, 25.0, 20.0]\nlighting = "lambert"\n'
+             '[[objects]]\nshape = "sphere"\ncenter = [-1.6, 0.6, 1.0]\nradius = 0.5\n'
+             'material = "glow"\nanimation = { kind = "translate", velocity = [16.0, 0.0, 0.0] }\n')
+    scene = write_post_scene(tmp_path / "scene.toml", post_s, probe=asset(PISA), extra=extra)
+    out = ibl_render(scene, tmp_path / "out", "--frames", 3, "--fps", fps)
+    posts, frames = [], []
+    for f in range(3):
+        for ext in ("exr", "png", "json"):
+            assert (out / f"frame_{f:04d}.{ext}").is_file(), f"no frame_{f:04d}.{ext}"
+        posts.append(frame_post(out / f"frame_{f:04d}.json"))
+        frames.append(pio.read_exr(out / f"frame_{f:04d}.exr"))
+    L_json = [p["log_average_luminance"] for p in posts]
+    for f in range(3):
+        L_mine = P.log_average_luminance(P.reduce(P.firewall(frames[f])[0], True))
+        assert close(L_json[f], L_mine), (f, L_json[f], L_mine)
+    assert max(L_json) > 1.05 * min(L_json), f"L_avg hardly changes: {L_json}"
+    want = P.adapt_sequence(L_json, speed, fps)
+    for f in range(3):
+        La, k = posts[f]["adapted_luminance"], posts[f]["exposure_scale"]
+        assert close(La, want[f]), (f, La, want[f])
+        assert close(k, 0.18 / want[f] * 2 ** 0.25), (f, k)
+        png = read_png(out / f"frame_{f:04d}.png")
+        ref = P.to_png8(P.tonemap(k * P.firewall(frames[f])[0], "reinhard"))
+        assert np.abs(png.astype(int) - ref.astype(int)).max() <= 1, f
+    assert not close(posts[1]["adapted_luminance"], L_json[1], 1e-2), \
+        "frame 1 did not lag behind L_avg: no adaptation"

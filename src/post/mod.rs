@@ -1,0 +1,567 @@
+//! The compute post chain on the HDR frame (docs/post.md): firewall + reduce + bright pass,
+//! bloom levels (reduce, separable Gaussian), exposure (GPU log-average with adaptation), then
+//! one pass per pixel for bloom combine, vignette and tone mapping into a display-linear buffer.
+//! Everything is built once per frame size; a frame only encodes dispatches.
+
+use crate::gpu::{shader_module, Gpu, PassTimer};
+use crate::scene::{BloomMode, ExposureMode, PostSettings, ToneMapper};
+use anyhow::Result;
+use serde::Serialize;
+use wgpu::util::DeviceExt;
+
+const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+const EXPOSURE_INVOCATIONS: u32 = 256;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct LevelParams {
+    karis: u32,
+    threshold: f32,
+    knee: f32,
+    src_level: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct BlurParams {
+    direction: [i32; 2],
+    sigma: f32,
+    src_level: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct ExposureParams {
+    invocations: u32,
+    auto_exposure: u32,
+    ev_scale: f32,
+    key: f32,
+    adapt_alpha: f32,
+    _pad: [f32; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct FinalParams {
+    size: [u32; 2],
+    levels: u32,
+    flags: u32,
+    strength: f32,
+    vignette: f32,
+    white_point: f32,
+    tonemap_op: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct UpParams {
+    weight: f32,
+    has_coarser: u32,
+    _pad: [u32; 2],
+}
+
+/// What frame.json records about the post chain of a frame.
+#[derive(Debug, Clone, Serialize)]
+pub struct PostReport {
+    pub non_finite_pixels: u32,
+    pub log_average_luminance: f32,
+    pub adapted_luminance: f32,
+    pub exposure_scale: f32,
+}
+
+/// A chain texture with one mip per level (mip k-1 = level k), with per-mip views.
+struct Chain {
+    texture: wgpu::Texture,
+    all: wgpu::TextureView,
+    mips: Vec<wgpu::TextureView>,
+}
+
+impl Chain {
+    fn new(device: &wgpu::Device, label: &str, w: u32, h: u32, levels: u32) -> Chain {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            mip_level_count: levels,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FORMAT,
+            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let all = texture.create_view(&Default::default());
+        let mips = (0..levels)
+            .map(|m| {
+                texture.create_view(&wgpu::TextureViewDescriptor {
+                    base_mip_level: m,
+                    mip_level_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        Chain { texture, all, mips }
+    }
+}
+
+struct Dispatch {
+    bind: wgpu::BindGroup,
+    size: (u32, u32),
+}
+
+pub struct PostChain {
+    pub settings: PostSettings,
+    width: u32,
+    height: u32,
+    first: wgpu::ComputePipeline,
+    down: wgpu::ComputePipeline,
+    blur: wgpu::ComputePipeline,
+    exposure_partial: wgpu::ComputePipeline,
+    exposure_finish: wgpu::ComputePipeline,
+    final_pass: wgpu::ComputePipeline,
+    first_bind: Dispatch,
+    reduce_binds: Vec<Dispatch>,
+    bright_binds: Vec<Dispatch>,
+    blur_binds: Vec<Dispatch>,
+    up: wgpu::ComputePipeline,
+    up_binds: Vec<Dispatch>,
+    // kept for the lifetime of its views (bloom levels summed coarse to fine)
+    _sum: Chain,
+    exposure_bind: wgpu::BindGroup,
+    final_bind: Dispatch,
+    reduce: Chain,
+    bright: Chain,
+    bloom: Chain,
+    counters: wgpu::Buffer,
+    exposure: wgpu::Buffer,
+    exposure_params: wgpu::Buffer,
+    /// Display-linear result D (w·h vec4), and the dumpable full-size stages F, C, X.
+    pub display: wgpu::Buffer,
+    stages: [wgpu::Buffer; 3],
+    dump: bool,
+}
+
+fn tonemap_code(t: ToneMapper) -> u32 {
+    match t {
+        ToneMapper::Linear => 0,
+        ToneMapper::Reinhard => 1,
+        ToneMapper::ReinhardExtended => 2,
+        ToneMapper::Hable => 3,
+        ToneMapper::Aces => 4,
+        ToneMapper::PbrNeutral => 5,
+        ToneMapper::Agx => 6,
+    }
+}
+
+fn pipeline(device: &wgpu::Device, name: &str, entry: &str) -> wgpu::ComputePipeline {
+    let module = shader_module(device, name, FORMAT);
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(entry),
+        layout: None,
+        module: &module,
+        entry_point: Some(entry),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}
+
+fn uniform<T: bytemuck::Pod>(device: &wgpu::Device, v: &T) -> wgpu::Buffer {
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("post params"),
+        contents: bytemuck::bytes_of(v),
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+fn storage(device: &wgpu::Device, label: &str, size: u64, extra: wgpu::BufferUsages) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size.max(16),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST | extra,
+        mapped_at_creation: false,
+    })
+}
+
+fn entries<'a>(list: &'a [(u32, wgpu::BindingResource<'a>)]) -> Vec<wgpu::BindGroupEntry<'a>> {
+    list.iter().map(|(b, r)| wgpu::BindGroupEntry { binding: *b, resource: r.clone() }).collect()
+}
+
+impl PostChain {
+    /// `hdr` is the frame's HDR target (w×h, read with textureLoad). `dump` keeps the full-size
+    /// stages for `--dump-stages`.
+    pub fn new(gpu: &Gpu, settings: &PostSettings, hdr: &wgpu::TextureView, width: u32, height: u32, dump: bool) -> Result<PostChain> {
+        let device = &gpu.device;
+        let levels = settings.bloom_levels;
+        let (w1, h1) = ((width / 2).max(1), (height / 2).max(1));
+        let max_levels = 32 - w1.max(h1).leading_zeros();
+        let levels = levels.min(max_levels);
+        let first = pipeline(device, "post_reduce", "first");
+        let down = pipeline(device, "post_reduce", "down");
+        let blur = pipeline(device, "post_blur", "main");
+        // both exposure entry points share one explicit layout (each alone uses a subset)
+        let exposure_layout = {
+            let buffer = |binding, ty| wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+                count: None,
+            };
+            let rw = wgpu::BufferBindingType::Storage { read_only: false };
+            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("post exposure"),
+                entries: &[
+                    buffer(0, wgpu::BufferBindingType::Uniform),
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 1,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                    buffer(2, rw),
+                    buffer(3, rw),
+                ],
+            })
+        };
+        let exposure_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("post exposure"),
+            bind_group_layouts: &[Some(&exposure_layout)],
+            immediate_size: 0,
+        });
+        let exposure_module = shader_module(device, "post_exposure", FORMAT);
+        let exposure_pipeline = |entry: &str| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&exposure_pipeline_layout),
+                module: &exposure_module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let exposure_partial = exposure_pipeline("partial");
+        let exposure_finish = exposure_pipeline("finish");
+        let final_pass = pipeline(device, "post_final", "main");
+
+        let reduce = Chain::new(device, "post reduce", w1, h1, levels);
+        let bright = Chain::new(device, "post bright", w1, h1, levels);
+        let tmp = Chain::new(device, "post blur tmp", w1, h1, levels);
+        let bloom = Chain::new(device, "post bloom levels", w1, h1, levels);
+        let size_of = |m: u32| ((w1 >> m).max(1), (h1 >> m).max(1));
+        let counters = storage(device, "post counters", 16, wgpu::BufferUsages::empty());
+
+        let level_params = |karis: u32, src_level: u32| {
+            uniform(device, &LevelParams { karis, threshold: settings.bloom_threshold, knee: settings.bloom_knee, src_level })
+        };
+        let first_params = level_params(1, 0);
+        let layout = first.get_bind_group_layout(0);
+        let first_bind = Dispatch {
+            bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("post first"),
+                layout: &layout,
+                entries: &entries(&[
+                    (0, first_params.as_entire_binding()),
+                    (1, wgpu::BindingResource::TextureView(hdr)),
+                    (2, wgpu::BindingResource::TextureView(&reduce.mips[0])),
+                    (3, wgpu::BindingResource::TextureView(&bright.mips[0])),
+                    (4, counters.as_entire_binding()),
+                ]),
+            }),
+            size: (w1, h1),
+        };
+        // `down` for a chain: level m from level m-1 of the same texture
+        let down_layout = down.get_bind_group_layout(0);
+        let chain_binds = |chain: &Chain| -> Vec<Dispatch> {
+            (1..levels)
+                .map(|m| {
+                    // read mip m-1 through its own view: a view of all mips would overlap the
+                    // mip being written in the same dispatch
+                    let p = level_params(0, 0);
+                    Dispatch {
+                        bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
+                            label: Some("post down"),
+                            layout: &down_layout,
+                            entries: &entries(&[
+                                (0, p.as_entire_binding()),
+                                (1, wgpu::BindingResource::TextureView(&chain.mips[m as usize - 1])),
+                                (2, wgpu::BindingResource::TextureView(&chain.mips[m as usize])),
+                            ]),
+                        }),
+                        size: size_of(m),
+                    }
+                })
+                .collect()
+        };
+        let reduce_binds = chain_binds(&reduce);
+        let bright_binds = chain_binds(&bright);
+        let blur_layout = blur.get_bind_group_layout(0);
+        let mut blur_binds = Vec::new();
+        for m in 0..levels {
+            for (dir, src, dst) in [([1, 0], &bright.all, &tmp.mips[m as usize]), ([0, 1], &tmp.all, &bloom.mips[m as usize])] {
+                let p = uniform(device, &BlurParams { direction: dir, sigma: settings.bloom_radius, src_level: m });
+                blur_binds.push(Dispatch {
+                    bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("post blur"),
+                        layout: &blur_layout,
+                        entries: &entries(&[
+                            (0, p.as_entire_binding()),
+                            (1, wgpu::BindingResource::TextureView(src)),
+                            (2, wgpu::BindingResource::TextureView(dst)),
+                        ]),
+                    }),
+                    size: size_of(m),
+                });
+            }
+        }
+
+        // bloom levels summed coarse to fine into `sum` (mip k-1 = U_k)
+        let total: f32 = settings.bloom_weights.iter().take(levels as usize).sum();
+        let sum = Chain::new(device, "post bloom sum", w1, h1, levels);
+        let up = pipeline(device, "post_upsample", "main");
+        let up_layout = up.get_bind_group_layout(0);
+        let up_binds: Vec<Dispatch> = (0..levels)
+            .rev()
+            .map(|m| {
+                let has_coarser = m + 1 < levels;
+                let p = uniform(device, &UpParams { weight: settings.bloom_weights[m as usize] / total, has_coarser: has_coarser as u32, _pad: [0; 2] });
+                let coarser = if has_coarser { &sum.mips[m as usize + 1] } else { &bloom.mips[m as usize] };
+                Dispatch {
+                    bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("post upsample"),
+                        layout: &up_layout,
+                        entries: &entries(&[
+                            (0, p.as_entire_binding()),
+                            (1, wgpu::BindingResource::TextureView(&bloom.mips[m as usize])),
+                            (2, wgpu::BindingResource::TextureView(coarser)),
+                            (3, wgpu::BindingResource::TextureView(&sum.mips[m as usize])),
+                        ]),
+                    }),
+                    size: size_of(m),
+                }
+            })
+            .collect();
+        let exposure = storage(device, "post exposure", 16, wgpu::BufferUsages::empty());
+        let partials = storage(device, "post exposure partials", EXPOSURE_INVOCATIONS as u64 * 4, wgpu::BufferUsages::empty());
+        let exposure_params = uniform(device, &ExposureParams::zeroed_params());
+        let exposure_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("post exposure"),
+            layout: &exposure_layout,
+            entries: &entries(&[
+                (0, exposure_params.as_entire_binding()),
+                (1, wgpu::BindingResource::TextureView(&reduce.mips[0])),
+                (2, partials.as_entire_binding()),
+                (3, exposure.as_entire_binding()),
+            ]),
+        });
+
+        let pixels = width as u64 * height as u64 * 16;
+        let display = storage(device, "post display", pixels, wgpu::BufferUsages::empty());
+        let stage_size = if dump { pixels } else { 16 };
+        let stages = [0, 1, 2].map(|_| storage(device, "post stage", stage_size, wgpu::BufferUsages::empty()));
+        let flags = settings.bloom as u32 | ((settings.bloom_mode == BloomMode::EnergyConserving) as u32) << 1 | (dump as u32) << 2;
+        let final_params = uniform(
+            device,
+            &FinalParams {
+                size: [width, height],
+                levels,
+                flags,
+                strength: settings.bloom_strength,
+                vignette: settings.vignette,
+                white_point: settings.white_point,
+                tonemap_op: tonemap_code(settings.tonemap),
+            },
+        );
+        let final_bind = Dispatch {
+            bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("post final"),
+                layout: &final_pass.get_bind_group_layout(0),
+                entries: &entries(&[
+                    (0, final_params.as_entire_binding()),
+                    (1, wgpu::BindingResource::TextureView(hdr)),
+                    (2, wgpu::BindingResource::TextureView(&sum.mips[0])),
+                    (3, exposure.as_entire_binding()),
+                    (4, display.as_entire_binding()),
+                    (5, stages[0].as_entire_binding()),
+                    (6, stages[1].as_entire_binding()),
+                    (7, stages[2].as_entire_binding()),
+                ]),
+            }),
+            size: (width, height),
+        };
+        let mut settings = settings.clone();
+        settings.bloom_levels = levels;
+        Ok(PostChain {
+            settings,
+            width,
+            height,
+            first,
+            down,
+            blur,
+            exposure_partial,
+            exposure_finish,
+            final_pass,
+            first_bind,
+            reduce_binds,
+            bright_binds,
+            blur_binds,
+            up,
+            up_binds,
+            _sum: sum,
+            exposure_bind,
+            final_bind,
+            reduce,
+            bright,
+            bloom,
+            counters,
+            exposure,
+            exposure_params,
+            display,
+            stages,
+            dump,
+        })
+    }
+
+    /// Record the chain for one frame of a sequence at `fps`.
+    pub fn encode(&self, queue: &wgpu::Queue, encoder: &mut wgpu::CommandEncoder, timer: &mut PassTimer, fps: f32) {
+        let s = &self.settings;
+        let alpha = if s.adapt_speed > 0.0 { 1.0 - (-s.adapt_speed / fps).exp() } else { 1.0 };
+        let p = ExposureParams {
+            invocations: EXPOSURE_INVOCATIONS,
+            auto_exposure: (s.exposure == ExposureMode::Auto) as u32,
+            ev_scale: 2f32.powf(s.ev),
+            key: s.key,
+            adapt_alpha: alpha,
+            _pad: [0.0; 3],
+        };
+        queue.write_buffer(&self.exposure_params, 0, bytemuck::bytes_of(&p));
+        encoder.clear_buffer(&self.counters, 0, None);
+        let groups = |(w, h): (u32, u32)| (w.div_ceil(8), h.div_ceil(8));
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("post_reduce"), timestamp_writes: timer.compute_pass("post_reduce_bright") });
+            pass.set_pipeline(&self.first);
+            pass.set_bind_group(0, &self.first_bind.bind, &[]);
+            let (x, y) = groups(self.first_bind.size);
+            pass.dispatch_workgroups(x, y, 1);
+            // the rest of the reduce chain is only looked at in stage dumps
+            let chains: &[&Vec<Dispatch>] = if self.dump { &[&self.reduce_binds, &self.bright_binds] } else { &[&self.bright_binds] };
+            pass.set_pipeline(&self.down);
+            for chain in chains {
+                for d in chain.iter() {
+                    pass.set_bind_group(0, &d.bind, &[]);
+                    let (x, y) = groups(d.size);
+                    pass.dispatch_workgroups(x, y, 1);
+                }
+            }
+        }
+        if s.bloom {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("post_blur"), timestamp_writes: timer.compute_pass("post_bloom_blur") });
+            pass.set_pipeline(&self.blur);
+            for d in &self.blur_binds {
+                pass.set_bind_group(0, &d.bind, &[]);
+                let (x, y) = groups(d.size);
+                pass.dispatch_workgroups(x, y, 1);
+            }
+            pass.set_pipeline(&self.up);
+            for d in &self.up_binds {
+                pass.set_bind_group(0, &d.bind, &[]);
+                let (x, y) = groups(d.size);
+                pass.dispatch_workgroups(x, y, 1);
+            }
+        }
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("post_exposure"), timestamp_writes: timer.compute_pass("post_exposure") });
+            pass.set_bind_group(0, &self.exposure_bind, &[]);
+            pass.set_pipeline(&self.exposure_partial);
+            pass.dispatch_workgroups(EXPOSURE_INVOCATIONS / 64, 1, 1);
+            pass.set_pipeline(&self.exposure_finish);
+            pass.dispatch_workgroups(1, 1, 1);
+        }
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("post_final"), timestamp_writes: timer.compute_pass("post_tonemap") });
+        pass.set_pipeline(&self.final_pass);
+        pass.set_bind_group(0, &self.final_bind.bind, &[]);
+        let (x, y) = groups(self.final_bind.size);
+        pass.dispatch_workgroups(x, y, 1);
+    }
+
+    /// Counters and the exposure of the last frame (a small readback).
+    pub fn report(&self, gpu: &Gpu) -> Result<PostReport> {
+        let c = read(gpu, &self.counters, 16)?;
+        let e = read(gpu, &self.exposure, 16)?;
+        let f = |b: &[u8], i: usize| f32::from_le_bytes(b[4 * i..4 * i + 4].try_into().unwrap());
+        Ok(PostReport {
+            non_finite_pixels: u32::from_le_bytes(c[0..4].try_into().unwrap()),
+            log_average_luminance: f(&e, 0),
+            adapted_luminance: f(&e, 1),
+            exposure_scale: f(&e, 2),
+        })
+    }
+
+    /// The display-linear result D, row 0 on top.
+    pub fn read_display(&self, gpu: &Gpu) -> Result<Vec<[f32; 4]>> {
+        Ok(bytemuck::cast_slice(&read(gpu, &self.display, self.width as u64 * self.height as u64 * 16)?).to_vec())
+    }
+
+    /// Every stage image for `--dump-stages`: (name, width, height, rgba).
+    pub fn read_stages(&self, gpu: &Gpu) -> Result<Vec<(String, u32, u32, Vec<[f32; 4]>)>> {
+        let mut out = Vec::new();
+        let full = self.width as u64 * self.height as u64 * 16;
+        if self.dump {
+            for (name, buf) in ["firewall", "bloom", "exposed"].iter().zip(&self.stages) {
+                out.push((name.to_string(), self.width, self.height, bytemuck::cast_slice(&read(gpu, buf, full)?).to_vec()));
+            }
+        }
+        out.push(("tonemap".into(), self.width, self.height, self.read_display(gpu)?));
+        let levels = self.settings.bloom_levels;
+        for m in 0..levels {
+            out.push(read_mip(gpu, &self.reduce.texture, m, &format!("reduce_{}", m + 1))?);
+            out.push(read_mip(gpu, &self.bloom.texture, m, &format!("bloom_{}", m + 1))?);
+        }
+        out.push(read_mip(gpu, &self.bright.texture, 0, "bright")?);
+        Ok(out)
+    }
+}
+
+impl ExposureParams {
+    fn zeroed_params() -> ExposureParams {
+        bytemuck::Zeroable::zeroed()
+    }
+}
+
+fn read(gpu: &Gpu, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+    let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("post readback"),
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
+    gpu.queue.submit([encoder.finish()]);
+    gpu.read_buffer(&staging)
+}
+
+fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32, name: &str) -> Result<(String, u32, u32, Vec<[f32; 4]>)> {
+    let w = (texture.width() >> mip).max(1);
+    let h = (texture.height() >> mip).max(1);
+    let row = crate::gpu::padded_row_bytes(w, 16);
+    let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("post stage readback"),
+        size: row as u64 * h as u64,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo { texture, mip_level: mip, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+        wgpu::TexelCopyBufferInfo { buffer: &staging, layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: None } },
+        wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+    );
+    gpu.queue.submit([encoder.finish()]);
+    let bytes = gpu.read_buffer(&staging)?;
+    let mut px = Vec::with_capacity((w * h) as usize);
+    for y in 0..h as usize {
+        px.extend_from_slice(bytemuck::cast_slice::<u8, [f32; 4]>(&bytes[y * row as usize..y * row as usize + w as usize * 16]));
+    }
+    Ok((name.to_string(), w, h, px))
+}
