@@ -3,8 +3,8 @@
 
 use crate::gpu::{Gpu, PassTimer, PassTimes};
 use crate::ibl::{Environment, Prefiltered, SourceImage};
-use crate::probe::{self, Image, Layout, LoadedProbe};
 use crate::post::PostChain;
+use crate::probe::{self, Image, Layout, LoadedProbe};
 use crate::render::{Frame, Renderer};
 use crate::scene::{self, ProbeSource, Scene};
 use anyhow::Result;

@@ -267,7 +267,8 @@ animation = { kind = "orbit", center = [0.0, 0.0, 0.0], axis = [0.0, 1.0, 0.0], 
 
 #[test]
 fn missing_prefiltered_folder_names_the_file() {
-    let scene = scene_with_probe("cli-prefiltered", &shared("probes/latlong/pisa.hdr"), "prefiltered = \"no_such_folder\"");
+    let scene =
+        scene_with_probe("cli-prefiltered", &shared("probes/latlong/pisa.hdr"), "prefiltered = \"no_such_folder\"");
     let dir = scene.parent().unwrap();
     let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "no_such_folder/sh.json", dir);

@@ -597,16 +597,22 @@ def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
 
     png = read_png(out / "frame.png")
     assert png.shape == (h, w, 3)
-    d = np.abs(png.astype(int) - P.to_png8(D).astype(int))
-    assert d.max() <= 1, f"frame.png vs round(255 sRGB(stage_tonemap)): max {d.max()} codes"
+    assert_png_codes(png, P.to_png8(D), "frame.png vs round(255 sRGB(stage_tonemap))")
     if not s["bloom"] and s["vignette"] == 0:
         # the whole chain from frame.exr alone, with the renderer's k and with ours
         for kk, what in ((k, "frame.json's k"), (k_mine, "numpy's k")):
             want = P.to_png8(P.tonemap(kk * Ff, s["tonemap"], s["white_point"]))
-            d = np.abs(png.astype(int) - want.astype(int))
-            assert d.max() <= 1, (f"frame.png vs round(255 sRGB(tonemap(k frame.exr))) with "
-                                  f"{what}: max {d.max()} codes at {np.argwhere(d > 1)[0]}")
+            assert_png_codes(png, want, f"frame.png vs round(255 sRGB(tonemap(k frame.exr))) "
+                                        f"with {what}")
     return post
+
+
+def assert_png_codes(png, want, what):
+    """Within one code value everywhere, and off by one only where float rounding lands on
+    the other side of a code boundary (rare: < 5 % of the values; `floor` would give ~50 %)."""
+    d = np.abs(png.astype(int) - want.astype(int))
+    assert d.max() <= 1, f"{what}: max {d.max()} codes at (row, col, ch) {np.argwhere(d > 1)[0]}"
+    assert np.mean(d) < 0.05, f"{what}: {100 * np.mean(d):.1f} % of the values off by one"
 
 
 GRACE, PISA = "latlong/grace.hdr", "latlong/pisa.hdr"
@@ -740,6 +746,6 @@ def test_auto_exposure_adapts_over_a_sequence(tmp_path):
         assert close(k, 0.18 / want[f] * 2 ** 0.25), (f, k)
         png = read_png(out / f"frame_{f:04d}.png")
         ref = P.to_png8(P.tonemap(k * P.firewall(frames[f])[0], "reinhard"))
-        assert np.abs(png.astype(int) - ref.astype(int)).max() <= 1, f
+        assert_png_codes(png, ref, f"frame_{f:04d}.png vs round(255 sRGB(tonemap(k frame)))")
     assert not close(posts[1]["adapted_luminance"], L_json[1], 1e-2), \
         "frame 1 did not lag behind L_avg: no adaptation"

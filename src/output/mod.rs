@@ -33,7 +33,8 @@ pub fn srgb_encode(x: f32) -> f32 {
 
 /// frame.png: `round(255 · sRGB(D))` of the post chain's display-linear result D.
 pub fn encode_png(width: u32, height: u32, display: &[[f32; 4]]) -> Result<Vec<u8>> {
-    let rgb8: Vec<u8> = display.iter().flat_map(|p| [p[0], p[1], p[2]]).map(|c| (srgb_encode(c) * 255.0).round() as u8).collect();
+    let rgb8: Vec<u8> =
+        display.iter().flat_map(|p| [p[0], p[1], p[2]]).map(|c| (srgb_encode(c) * 255.0).round() as u8).collect();
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, width, height);

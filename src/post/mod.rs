@@ -85,7 +85,9 @@ impl Chain {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: FORMAT,
-            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+            usage: wgpu::TextureUsages::STORAGE_BINDING
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
         let all = texture.create_view(&Default::default());
@@ -187,7 +189,14 @@ fn entries<'a>(list: &'a [(u32, wgpu::BindingResource<'a>)]) -> Vec<wgpu::BindGr
 impl PostChain {
     /// `hdr` is the frame's HDR target (w×h, read with textureLoad). `dump` keeps the full-size
     /// stages for `--dump-stages`.
-    pub fn new(gpu: &Gpu, settings: &PostSettings, hdr: &wgpu::TextureView, width: u32, height: u32, dump: bool) -> Result<PostChain> {
+    pub fn new(
+        gpu: &Gpu,
+        settings: &PostSettings,
+        hdr: &wgpu::TextureView,
+        width: u32,
+        height: u32,
+        dump: bool,
+    ) -> Result<PostChain> {
         let device = &gpu.device;
         let levels = settings.bloom_levels;
         let (w1, h1) = ((width / 2).max(1), (height / 2).max(1));
@@ -252,7 +261,10 @@ impl PostChain {
         let counters = storage(device, "post counters", 16, wgpu::BufferUsages::empty());
 
         let level_params = |karis: u32, src_level: u32| {
-            uniform(device, &LevelParams { karis, threshold: settings.bloom_threshold, knee: settings.bloom_knee, src_level })
+            uniform(
+                device,
+                &LevelParams { karis, threshold: settings.bloom_threshold, knee: settings.bloom_knee, src_level },
+            )
         };
         let first_params = level_params(1, 0);
         let layout = first.get_bind_group_layout(0);
@@ -298,7 +310,9 @@ impl PostChain {
         let blur_layout = blur.get_bind_group_layout(0);
         let mut blur_binds = Vec::new();
         for m in 0..levels {
-            for (dir, src, dst) in [([1, 0], &bright.all, &tmp.mips[m as usize]), ([0, 1], &tmp.all, &bloom.mips[m as usize])] {
+            for (dir, src, dst) in
+                [([1, 0], &bright.all, &tmp.mips[m as usize]), ([0, 1], &tmp.all, &bloom.mips[m as usize])]
+            {
                 let p = uniform(device, &BlurParams { direction: dir, sigma: settings.bloom_radius, src_level: m });
                 blur_binds.push(Dispatch {
                     bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -324,7 +338,14 @@ impl PostChain {
             .rev()
             .map(|m| {
                 let has_coarser = m + 1 < levels;
-                let p = uniform(device, &UpParams { weight: settings.bloom_weights[m as usize] / total, has_coarser: has_coarser as u32, _pad: [0; 2] });
+                let p = uniform(
+                    device,
+                    &UpParams {
+                        weight: settings.bloom_weights[m as usize] / total,
+                        has_coarser: has_coarser as u32,
+                        _pad: [0; 2],
+                    },
+                );
                 let coarser = if has_coarser { &sum.mips[m as usize + 1] } else { &bloom.mips[m as usize] };
                 Dispatch {
                     bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -342,7 +363,8 @@ impl PostChain {
             })
             .collect();
         let exposure = storage(device, "post exposure", 16, wgpu::BufferUsages::empty());
-        let partials = storage(device, "post exposure partials", EXPOSURE_INVOCATIONS as u64 * 4, wgpu::BufferUsages::empty());
+        let partials =
+            storage(device, "post exposure partials", EXPOSURE_INVOCATIONS as u64 * 4, wgpu::BufferUsages::empty());
         let exposure_params = uniform(device, &ExposureParams::zeroed_params());
         let exposure_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("post exposure"),
@@ -359,7 +381,9 @@ impl PostChain {
         let display = storage(device, "post display", pixels, wgpu::BufferUsages::empty());
         let stage_size = if dump { pixels } else { 16 };
         let stages = [0, 1, 2].map(|_| storage(device, "post stage", stage_size, wgpu::BufferUsages::empty()));
-        let flags = settings.bloom as u32 | ((settings.bloom_mode == BloomMode::EnergyConserving) as u32) << 1 | (dump as u32) << 2;
+        let flags = settings.bloom as u32
+            | ((settings.bloom_mode == BloomMode::EnergyConserving) as u32) << 1
+            | (dump as u32) << 2;
         let final_params = uniform(
             device,
             &FinalParams {
@@ -438,13 +462,17 @@ impl PostChain {
         encoder.clear_buffer(&self.counters, 0, None);
         let groups = |(w, h): (u32, u32)| (w.div_ceil(8), h.div_ceil(8));
         {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("post_reduce"), timestamp_writes: timer.compute_pass("post_reduce_bright") });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("post_reduce"),
+                timestamp_writes: timer.compute_pass("post_reduce_bright"),
+            });
             pass.set_pipeline(&self.first);
             pass.set_bind_group(0, &self.first_bind.bind, &[]);
             let (x, y) = groups(self.first_bind.size);
             pass.dispatch_workgroups(x, y, 1);
             // the rest of the reduce chain is only looked at in stage dumps
-            let chains: &[&Vec<Dispatch>] = if self.dump { &[&self.reduce_binds, &self.bright_binds] } else { &[&self.bright_binds] };
+            let chains: &[&Vec<Dispatch>] =
+                if self.dump { &[&self.reduce_binds, &self.bright_binds] } else { &[&self.bright_binds] };
             pass.set_pipeline(&self.down);
             for chain in chains {
                 for d in chain.iter() {
@@ -455,7 +483,10 @@ impl PostChain {
             }
         }
         if s.bloom {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("post_blur"), timestamp_writes: timer.compute_pass("post_bloom_blur") });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("post_blur"),
+                timestamp_writes: timer.compute_pass("post_bloom_blur"),
+            });
             pass.set_pipeline(&self.blur);
             for d in &self.blur_binds {
                 pass.set_bind_group(0, &d.bind, &[]);
@@ -470,14 +501,20 @@ impl PostChain {
             }
         }
         {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("post_exposure"), timestamp_writes: timer.compute_pass("post_exposure") });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("post_exposure"),
+                timestamp_writes: timer.compute_pass("post_exposure"),
+            });
             pass.set_bind_group(0, &self.exposure_bind, &[]);
             pass.set_pipeline(&self.exposure_partial);
             pass.dispatch_workgroups(EXPOSURE_INVOCATIONS / 64, 1, 1);
             pass.set_pipeline(&self.exposure_finish);
             pass.dispatch_workgroups(1, 1, 1);
         }
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("post_final"), timestamp_writes: timer.compute_pass("post_tonemap") });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("post_final"),
+            timestamp_writes: timer.compute_pass("post_tonemap"),
+        });
         pass.set_pipeline(&self.final_pass);
         pass.set_bind_group(0, &self.final_bind.bind, &[]);
         let (x, y) = groups(self.final_bind.size);
@@ -508,7 +545,12 @@ impl PostChain {
         let full = self.width as u64 * self.height as u64 * 16;
         if self.dump {
             for (name, buf) in ["firewall", "bloom", "exposed"].iter().zip(&self.stages) {
-                out.push((name.to_string(), self.width, self.height, bytemuck::cast_slice(&read(gpu, buf, full)?).to_vec()));
+                out.push((
+                    name.to_string(),
+                    self.width,
+                    self.height,
+                    bytemuck::cast_slice(&read(gpu, buf, full)?).to_vec(),
+                ));
             }
         }
         out.push(("tonemap".into(), self.width, self.height, self.read_display(gpu)?));
@@ -553,15 +595,25 @@ fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32, name: &str) -> Result<
     });
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     encoder.copy_texture_to_buffer(
-        wgpu::TexelCopyTextureInfo { texture, mip_level: mip, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
-        wgpu::TexelCopyBufferInfo { buffer: &staging, layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: None } },
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: mip,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &staging,
+            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: None },
+        },
         wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
     );
     gpu.queue.submit([encoder.finish()]);
     let bytes = gpu.read_buffer(&staging)?;
     let mut px = Vec::with_capacity((w * h) as usize);
     for y in 0..h as usize {
-        px.extend_from_slice(bytemuck::cast_slice::<u8, [f32; 4]>(&bytes[y * row as usize..y * row as usize + w as usize * 16]));
+        px.extend_from_slice(bytemuck::cast_slice::<u8, [f32; 4]>(
+            &bytes[y * row as usize..y * row as usize + w as usize * 16],
+        ));
     }
     Ok((name.to_string(), w, h, px))
 }

@@ -509,7 +509,8 @@ impl Checker<'_> {
             tonemap: p.tonemap.unwrap_or(d.tonemap),
             white_point: self.positive("post.white_point", p.white_point.unwrap_or(d.white_point))?,
             bloom: p.bloom.unwrap_or(d.bloom),
-            bloom_threshold: self.non_negative("post.bloom_threshold", p.bloom_threshold.unwrap_or(d.bloom_threshold))?,
+            bloom_threshold: self
+                .non_negative("post.bloom_threshold", p.bloom_threshold.unwrap_or(d.bloom_threshold))?,
             bloom_knee: unit("post.bloom_knee", p.bloom_knee, d.bloom_knee)?,
             bloom_strength: unit("post.bloom_strength", p.bloom_strength, d.bloom_strength)?,
             bloom_levels,

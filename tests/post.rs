@@ -1,0 +1,60 @@
+//! The post chain's guarantees that do not need numpy: the NaN/Inf firewall, black stays black
+//! under automatic exposure, and with bloom and vignette off the display value is
+//! tonemap(exposure · frame) (pytools/tests/test_post.py checks every stage against numpy).
+
+mod common;
+use common::*;
+
+const BASE: &str = r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = 96
+height = 64
+"#;
+
+#[test]
+fn an_inf_pixel_does_not_spread() {
+    let gpu = gpu();
+    let toml = format!(
+        "{BASE}[probe]\npath = \"{}\"\n[ambient]\ncolor = [2.0, 2.0, 2.0]\n[post]\nbloom_threshold = 0.5\nbloom_strength = 0.5\n\
+         [[materials]]\nname = \"hot\"\nambient = [3e38, 3e38, 3e38]\n[[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.2\nmaterial = \"hot\"\n",
+        shared("probes/latlong/pisa.hdr").display()
+    );
+    let (_, frame) = render_toml(&gpu, "post-inf", &toml);
+    assert!(frame.rgba.iter().any(|p| !p[0].is_finite()), "the frame should hold Inf pixels");
+    let report = frame.post.unwrap();
+    assert!(report.non_finite_pixels > 0);
+    assert!(frame.display.iter().all(|p| p.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c))));
+    // the firewalled pixels are black, and bloom around them stays finite
+    assert!(report.exposure_scale.is_finite() && report.log_average_luminance.is_finite());
+}
+
+#[test]
+fn black_frame_with_auto_exposure_stays_black() {
+    let gpu = gpu();
+    let toml = format!("{BASE}[render]\nbackground = false\n[post]\nexposure = \"auto\"\n");
+    let (_, frame) = render_toml(&gpu, "post-black", &toml);
+    let report = frame.post.unwrap();
+    assert!(report.exposure_scale.is_finite(), "{report:?}");
+    assert!(frame.display.iter().all(|p| p[0] == 0.0 && p[1] == 0.0 && p[2] == 0.0));
+}
+
+#[test]
+fn without_bloom_and_vignette_display_is_tonemapped_exposure() {
+    let gpu = gpu();
+    let toml = format!(
+        "{BASE}[probe]\npath = \"{}\"\n[post]\nbloom = false\nvignette = 0.0\nev = 1.0\ntonemap = \"reinhard\"\n",
+        shared("probes/latlong/grace.hdr").display()
+    );
+    let (_, frame) = render_toml(&gpu, "post-plain", &toml);
+    assert_eq!(frame.post.unwrap().exposure_scale, 2.0);
+    for (p, d) in frame.rgba.iter().zip(&frame.display) {
+        let x = rgb(*p) * 2.0;
+        let l = luminance(x);
+        let expected = if l > 0.0 { x * (l / (1.0 + l)) / l } else { x };
+        let expected = expected.clamp(glam::Vec3::ZERO, glam::Vec3::ONE);
+        assert!((rgb(*d) - expected).abs().max_element() < 1e-5, "{x} -> {:?}, expected {expected}", d);
+    }
+}
