@@ -1,5 +1,5 @@
 """The post chain of docs/post.md in numpy: firewall, 13-tap reduce (Karis at level 1), soft-knee
-bright pass, Gaussian bloom levels, bloom combine, exposure (manual / auto with adaptation),
+bright pass, Gaussian bloom levels, bloom combine (summed coarse to fine), exposure (manual / auto with adaptation),
 vignette, the seven tone mappers and the sRGB output.
 
 One function per stage, named after the doc. Images are (H, W, 3) arrays, row 0 on top; pixel
@@ -264,22 +264,40 @@ def bloom_levels(B1, L: int, sigma: float) -> list:
 # 5. bloom combine
 # --------------------------------------------------------------------------------------------
 
-def bloom_image(G_list, weights, w: int, h: int) -> np.ndarray:
-    """Bl (w×h): sum_k â_k S(G_k, (u w_k, v h_k)), â_k = a_k / sum(a)."""
+def _texel_centres(w: int, h: int, wt: int, ht: int):
+    """Continuous coordinates in a (wt × ht) image of the texel centres of a (w × h) image:
+    (u·wt, v·ht) with (u, v) = ((i + 1/2)/w, (j + 1/2)/h), each (h, w)."""
+    u, v = _pixel_uv(w, h)
+    return u * wt, v * ht
+
+
+def bloom_sums(G_list, weights) -> list:
+    """[U_1, …, U_L], summed coarse to fine at the levels' own resolutions:
+    U_L = â_L G_L, U_k = â_k G_k + S(U_{k+1}, (u_k w_{k+1}, v_k h_{k+1})), â_k = a_k / sum(a)."""
     a = np.asarray(weights, dtype=np.float64)
     if len(a) != len(G_list):
         raise ValueError(f"{len(a)} bloom weights for {len(G_list)} levels")
     a = a / a.sum()
-    u, v = _pixel_uv(w, h)
-    Bl = np.zeros((h, w, 3))
-    for ak, G in zip(a, G_list):
+    U = [None] * len(G_list)
+    U[-1] = a[-1] * _img(G_list[-1])
+    for k in range(len(G_list) - 2, -1, -1):
+        G = _img(G_list[k])
         hk, wk = G.shape[:2]
-        Bl += ak * bilinear(G, u * wk, v * hk)
-    return Bl
+        hn, wn = U[k + 1].shape[:2]
+        U[k] = a[k] * G + bilinear(U[k + 1], *_texel_centres(wk, hk, wn, hn))
+    return U
+
+
+def bloom_image(G_list, weights, w: int, h: int) -> np.ndarray:
+    """Bl (w×h) = S(U_1, (u w_1, v h_1)) with U_1 from bloom_sums (one bilinear tap per frame
+    pixel; not the same as sum_k â_k S(G_k, …), bilinear of bilinear being a wider filter)."""
+    U1 = bloom_sums(G_list, weights)[0]
+    h1, w1 = U1.shape[:2]
+    return bilinear(U1, *_texel_centres(w, h, w1, h1))
 
 
 def bloom_combine(F, G_list, weights, strength: float, mode: str):
-    """Returns (C, Bl): Bl as bloom_image, C = F + s Bl ('add') or (1 - s) F + s Bl
+    """Returns (C, Bl): Bl = bloom_image(G_list, weights, w, h), C = F + s Bl ('add') or (1 - s) F + s Bl
     ('energy-conserving'). G_list None or empty: no bloom, C = F and Bl = 0."""
     F = _img(F)
     h, w = F.shape[:2]
@@ -379,7 +397,7 @@ def tonemap_reinhard_extended(X, white_point: float = 4.0):
     return _by_luminance(X, lambda L: L * (1.0 + L / Lw2) / (1.0 + L))
 
 
-_HABLE = dict(A=0.15, B=0.50, C=0.10, D=0.20, E=0.02, F=0.30)
+_HABLE = {"A": 0.15, "B": 0.50, "C": 0.10, "D": 0.20, "E": 0.02, "F": 0.30}
 
 
 def hable_curve(x):

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REPO, asset, run_cli
 
 from pytools import io as pio
 from pytools import post as P
-from conftest import REPO, asset, run_cli
 
 RNG = np.random.default_rng(20240601)
 
@@ -157,7 +157,7 @@ def _reduce_scalar(F, karis):
         for i in range(wo):
             cx, cy = 2 * i + 1, 2 * j + 1
 
-            def T(dx, dy):
+            def T(dx, dy, cx=cx, cy=cy):
                 return S(cx + dx, cy + dy)
             boxes = [(0.5, [T(-1, -1), T(1, -1), T(-1, 1), T(1, 1)]),
                      (0.125, [T(-2, -2), T(0, -2), T(-2, 0), T(0, 0)]),
@@ -296,10 +296,24 @@ def test_bloom_levels_and_combine():
     assert np.allclose(Bl, 1.0) and np.allclose(C, 0.75 * F + 0.25)
     C, Bl = P.bloom_combine(F, [], [], 0.1, "add")
     assert np.array_equal(C, F) and np.all(Bl == 0)
-    # upsampling a level is the bilinear S at (u w_k, v h_k)
+    # one level: Bl is the bilinear S at (u w_1, v h_1)
     lvl = RNG.random((16, 24, 3))
     _, Bl = P.bloom_combine(F, [lvl], [1], 1.0, "add")
     assert np.allclose(Bl[5, 7], P.bilinear(lvl, 7.5 / 96 * 24, 5.5 / 64 * 16))
+
+
+def test_bloom_is_summed_coarse_to_fine():
+    """U_2 = â_2 G_2, U_1 = â_1 G_1 + S(U_2, level-1 texel centres in level 2), Bl = S(U_1, …),
+    written out for single texels."""
+    G1, G2 = RNG.random((16, 24, 3)), RNG.random((8, 12, 3))
+    a1, a2 = 1 / 4, 3 / 4
+    U = P.bloom_sums([G1, G2], [1.0, 3.0])
+    assert np.allclose(U[1], a2 * G2)
+    j, i = 5, 7                                   # level-1 texel (7, 5) -> (u, v) in level 2
+    x, y = (i + 0.5) / 24 * 12, (j + 0.5) / 16 * 8
+    assert np.allclose(U[0][j, i], a1 * G1[j, i] + a2 * P.bilinear(G2, x, y))
+    Bl = P.bloom_image([G1, G2], [1.0, 3.0], 96, 64)
+    assert np.allclose(Bl[40, 50], P.bilinear(U[0], 50.5 / 96 * 24, 40.5 / 64 * 16))
 
 
 def test_log_average_and_exposure():
@@ -485,7 +499,7 @@ def write_post_scene(path: Path, post: dict | None, probe: str | None = None,
 
 def ibl_render(scene: Path, out: Path, *args) -> Path:
     r = subprocess.run([str(ibl_bin()), "render", str(scene), "--out", str(out), *map(str, args)],
-                       capture_output=True, text=True, timeout=300)
+                       capture_output=True, text=True, timeout=300, check=False)
     assert r.returncode == 0, f"ibl render failed ({r.returncode}):\n{r.stdout}\n{r.stderr}"
     return out
 

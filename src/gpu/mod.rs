@@ -4,7 +4,7 @@
 mod shader;
 mod timer;
 
-pub use shader::{shader_module, ShaderSource, SHADERS};
+pub use shader::{shader_module, shader_module_unchecked, ShaderSource, SHADERS};
 pub use timer::{PassTimer, PassTimes};
 
 use anyhow::{anyhow, Context, Result};

@@ -57,6 +57,24 @@ pub fn shader_module(device: &wgpu::Device, name: &str, cube_format: wgpu::Textu
     })
 }
 
+/// A module without wgpu's injected bounds checks and loop bounding. Only for shaders whose
+/// every texel and buffer index is clamped or guarded in the WGSL itself (the post chain): on
+/// llvmpipe the injected checks (a size query per textureLoad) dominated their cost.
+pub fn shader_module_unchecked(
+    device: &wgpu::Device,
+    name: &str,
+    cube_format: wgpu::TextureFormat,
+) -> wgpu::ShaderModule {
+    let src = source(name);
+    let desc = wgpu::ShaderModuleDescriptor {
+        label: Some(src.name),
+        source: wgpu::ShaderSource::Wgsl(src.composed(cube_format).into()),
+    };
+    // SAFETY: the post shaders clamp every textureLoad coordinate (load_clamped) and guard every
+    // storage index with the dispatch size; their loops have constant or uniform bounds.
+    unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

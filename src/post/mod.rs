@@ -3,7 +3,7 @@
 //! one pass per pixel for bloom combine, vignette and tone mapping into a display-linear buffer.
 //! Everything is built once per frame size; a frame only encodes dispatches.
 
-use crate::gpu::{shader_module, Gpu, PassTimer};
+use crate::gpu::{shader_module_unchecked as shader_module, Gpu, PassTimer};
 use crate::scene::{BloomMode, ExposureMode, PostSettings, ToneMapper};
 use anyhow::Result;
 use serde::Serialize;
