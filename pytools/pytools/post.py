@@ -532,9 +532,13 @@ def run_chain(F, settings: dict | None = None, prev_adapted: float | None = None
 
     L_adapted is tracked in manual mode too (it does not change k there)."""
     s = post_settings(settings)
-    L = s["bloom_levels"]
     Ff, n_bad = firewall(F)
     h, w = Ff.shape[:2]
+    # L is capped at the levels R_1 can be halved into (docs/post.md): 1 + floor(log2 max(w1, h1))
+    w1, h1 = reduce_size(w, h)
+    L = min(s["bloom_levels"], 1 + int(np.floor(np.log2(max(w1, h1)))))
+    if L != s["bloom_levels"]:
+        s = dict(s, bloom_levels=L, bloom_weights=list(s["bloom_weights"])[:L])
     R = reduce_chain(Ff, L)
     if s["bloom"]:
         B1 = bright(R[0], s["bloom_threshold"], s["bloom_knee"])
@@ -555,8 +559,9 @@ def run_chain(F, settings: dict | None = None, prev_adapted: float | None = None
 
 
 def stage_files(result: dict) -> dict:
-    """{file name: image} as `ibl render --dump-stages` writes them (bloom files only with
-    bloom on), plus post.exr (= stage_tonemap)."""
+    """{file name: image} as `ibl render --dump-stages` writes them, plus post.exr
+    (= stage_tonemap). stage_bloom.exr holds the stage's output C (F + s·Bl, or F without
+    bloom), as the renderer dumps it; stage_bright and stage_bloom_k only with bloom on."""
     out = {"stage_firewall.exr": result["firewall"]}
     for k, R in enumerate(result["reduce"], 1):
         out[f"stage_reduce_{k}.exr"] = R
@@ -564,7 +569,7 @@ def stage_files(result: dict) -> dict:
         out["stage_bright.exr"] = result["bright"]
         for k, G in enumerate(result["bloom_levels"], 1):
             out[f"stage_bloom_{k}.exr"] = G
-        out["stage_bloom.exr"] = result["bloom"]
+    out["stage_bloom.exr"] = result["combined"]
     out["stage_exposed.exr"] = result["exposed"]
     out["stage_tonemap.exr"] = result["tonemap"]
     out["post.exr"] = result["tonemap"]

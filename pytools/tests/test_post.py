@@ -400,9 +400,11 @@ def test_run_chain_is_the_composition_of_the_stages():
         ["stage_firewall.exr", "stage_reduce_1.exr", "stage_reduce_2.exr", "stage_reduce_3.exr",
          "stage_bright.exr", "stage_bloom_1.exr", "stage_bloom_2.exr", "stage_bloom_3.exr",
          "stage_bloom.exr", "stage_exposed.exr", "stage_tonemap.exr", "post.exr"])
+    assert np.array_equal(P.stage_files(r)["stage_bloom.exr"], C)
     r = P.run_chain(F, {"bloom": False, "vignette": 0.0, "ev": -1})
     assert np.allclose(r["tonemap"], P.tonemap(0.5 * Ff, "reinhard"))
-    assert "stage_bright.exr" not in P.stage_files(r)
+    files = P.stage_files(r)
+    assert "stage_bright.exr" not in files and np.array_equal(files["stage_bloom.exr"], Ff)
 
 
 def read_png(path) -> np.ndarray:
@@ -520,16 +522,19 @@ def read(out: Path, name: str) -> np.ndarray:
 
 
 def assert_close(got, want, rel, name, atol=1e-6):
+    """|got - want| <= rel |want| + atol everywhere (atol may be an array: a per-value extra
+    allowance)."""
     got, want = np.asarray(got, np.float64), np.asarray(want, np.float64)
     assert got.shape == want.shape, f"{name}: shape {got.shape}, expected {want.shape}"
     assert np.all(np.isfinite(got)), f"{name}: {np.count_nonzero(~np.isfinite(got))} non-finite"
     err = np.abs(got - want)
-    bad = err > rel * np.abs(want) + atol
+    tol = rel * np.abs(want) + atol
+    bad = err > tol
     if bad.any():
-        idx = np.unravel_index(np.argmax(err - rel * np.abs(want)), err.shape)
+        idx = np.unravel_index(np.argmax(err - tol), err.shape)
         pytest.fail(f"{name}: {int(bad.sum())} of {bad.size} values off by more than {rel:g} "
-                    f"relative + {atol:g}; worst at (row, col, ch) = {idx}: got {got[idx]:.7g}, "
-                    f"numpy {want[idx]:.7g}")
+                    f"relative + {np.max(atol):g}; worst at (row, col, ch) = {idx}: got "
+                    f"{got[idx]:.7g}, numpy {want[idx]:.7g}")
 
 
 def close(a, b, rel=1e-3):
@@ -537,31 +542,43 @@ def close(a, b, rel=1e-3):
 
 
 def stage_names(L: int, bloom: bool) -> list:
+    """The dumps check_stages needs (the renderer may write the bloom levels with bloom off
+    too; they are not looked at then)."""
     names = ["stage_firewall.exr"] + [f"stage_reduce_{k}.exr" for k in range(1, L + 1)]
     if bloom:
         names += ["stage_bright.exr"] + [f"stage_bloom_{k}.exr" for k in range(1, L + 1)]
-        names += ["stage_bloom.exr"]
-    return names + ["stage_exposed.exr", "stage_tonemap.exr"]
+    return names + ["stage_bloom.exr", "stage_exposed.exr", "stage_tonemap.exr"]
 
 
 def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
     """Every stage dump in `out` against numpy, each from the renderer's previous dump."""
     s = P.post_settings(settings)
-    L = s["bloom_levels"]
+    # the renderer caps L at the levels R_1 can be halved into (docs/post.md)
+    h0, w0 = pio.read_exr(out / "frame.exr").shape[:2]
+    w1, h1 = P.reduce_size(w0, h0)
+    L = min(s["bloom_levels"], 1 + int(np.floor(np.log2(max(w1, h1)))))
+    s = dict(s, bloom_levels=L, bloom_weights=list(s["bloom_weights"])[:L])
     for f in ["frame.exr", "post.exr", "frame.png", "frame.json"] + stage_names(L, s["bloom"]):
         assert (out / f).is_file(), f"ibl render --dump-stages wrote no {f}"
     post = frame_post(out / "frame.json")
     for name in sorted(p.name for p in out.glob("stage_*.exr")):
         assert np.all(np.isfinite(read(out, name))), f"{name}: non-finite values"
 
-    # the renderer read our [post] table (when it echoes its settings)
-    echo = post.get("settings")
+    # the renderer read our [post] table (frame.json echoes it as settings.post)
+    j = json.loads((out / "frame.json").read_text())
+    echo = post.get("settings") or (j.get("settings") or {}).get("post")
     if isinstance(echo, dict):
-        for k, v in (settings or {}).items():
-            if k in echo and k != "bloom_weights":
-                e = echo[k]
-                ok = (e == v) if isinstance(v, (str, bool)) else close(float(e), float(v), 1e-6)
-                assert ok, f"frame.json post.settings.{k} = {e!r}, the scene says {v!r}"
+        for k, v in s.items():
+            if k not in echo:
+                continue
+            e = echo[k]
+            if isinstance(v, (str, bool)):
+                ok = e == v
+            elif isinstance(v, list):
+                ok = len(e) == len(v) and all(close(float(a), b, 1e-6) for a, b in zip(e, v))
+            else:
+                ok = close(float(e), float(v), 1e-6)
+            assert ok, f"frame.json settings.post.{k} = {e!r}, expected {v!r}"
 
     frame = pio.read_exr(out / "frame.exr")
     h, w = frame.shape[:2]
@@ -588,11 +605,16 @@ def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
         G = [read(out, f"stage_bloom_{k}.exr") for k in range(1, L + 1)]
         for k, (g, gw) in enumerate(zip(G, G_want), 1):
             assert_close(g, gw, 1e-2, f"stage_bloom_{k}")
-        Bl = read(out, "stage_bloom.exr")
-        assert_close(Bl, P.bloom_image(G, s["bloom_weights"], w, h), 1e-2, "stage_bloom")
-        C, _ = P.bloom_combine(F, [Bl], [1.0], s["bloom_strength"], s["bloom_mode"])
+        # stage_bloom.exr is the stage's output C = F + s Bl (or (1 - s) F + s Bl): F to the
+        # pointwise 1e-3, the s Bl part (filtered, from the G_k dumps) to 1e-2
+        C_want, Bl = P.bloom_combine(F, G, s["bloom_weights"], s["bloom_strength"],
+                                     s["bloom_mode"])
+        C = read(out, "stage_bloom.exr")
+        assert_close(C, C_want, 1e-3, "stage_bloom (C)",
+                     atol=1e-6 + 1e-2 * s["bloom_strength"] * np.abs(Bl))
     else:
-        C = F
+        C = read(out, "stage_bloom.exr")
+        assert_close(C, F, 1e-3, "stage_bloom (C = F without bloom)")
 
     # exposure: the scalars, then X with the renderer's k
     L_avg = P.log_average_luminance(R[0])

@@ -413,8 +413,10 @@ impl PostChain {
             }),
             size: (width, height),
         };
+        // the settings in effect: L capped at the levels R_1 can be halved into
         let mut settings = settings.clone();
         settings.bloom_levels = levels;
+        settings.bloom_weights.truncate(levels as usize);
         Ok(PostChain {
             settings,
             width,
