@@ -18,28 +18,43 @@ struct Counters { non_finite: atomic<u32> }
 @group(0) @binding(3) var bright: texture_storage_2d<rgba32float, write>;
 @group(0) @binding(4) var<storage, read_write> counters: Counters;
 
-fn reduce13(c: vec2<f32>, karis: bool) -> vec3<f32> {
-    let l = level.src_level;
-    let size = vec2<i32>(textureDimensions(src, l));
-    let fw = karis; // the first reduce reads the raw HDR frame: firewall its texels
-    let a = bilinear_at(src, c + vec2<f32>(-2.0, -2.0), size, l, fw);
-    let b = bilinear_at(src, c + vec2<f32>(0.0, -2.0), size, l, fw);
-    let cc = bilinear_at(src, c + vec2<f32>(2.0, -2.0), size, l, fw);
-    let d = bilinear_at(src, c + vec2<f32>(-2.0, 0.0), size, l, fw);
-    let e = bilinear_at(src, c, size, l, fw);
-    let f = bilinear_at(src, c + vec2<f32>(2.0, 0.0), size, l, fw);
-    let g = bilinear_at(src, c + vec2<f32>(-2.0, 2.0), size, l, fw);
-    let h = bilinear_at(src, c + vec2<f32>(0.0, 2.0), size, l, fw);
-    let i = bilinear_at(src, c + vec2<f32>(2.0, 2.0), size, l, fw);
-    let j = bilinear_at(src, c + vec2<f32>(-1.0, -1.0), size, l, fw);
-    let k = bilinear_at(src, c + vec2<f32>(1.0, -1.0), size, l, fw);
-    let m = bilinear_at(src, c + vec2<f32>(-1.0, 1.0), size, l, fw);
-    let n = bilinear_at(src, c + vec2<f32>(1.0, 1.0), size, l, fw);
+// The 13 taps of destination texel (i, j) sit at c = (2i + 1, 2j + 1) + offsets whose bilinear
+// weights are all 1/2: each tap is the mean of a 2x2 texel box, and together they read the 6x6
+// block starting at (2i - 2, 2j - 2). Box (x, y) of that block = the tap at offset (x - 2, y - 2).
+// Reading the 36 texels once (instead of 13 x 4 bilinear loads) is the same filter, 30% cheaper.
+fn reduce13(dst: vec2<u32>, karis: bool) -> vec3<f32> {
+    let size = vec2<i32>(textureDimensions(src, level.src_level));
+    let base = vec2<i32>(dst) * 2 - 2;
+    // h[y][x] = t(x, y) + t(x + 1, y): horizontal pair sums of the block
+    var h: array<array<vec3<f32>, 5>, 6>;
+    for (var y = 0; y < 6; y++) {
+        var row: array<vec3<f32>, 6>;
+        for (var x = 0; x < 6; x++) {
+            var t = load_clamped(src, base + vec2<i32>(x, y), size, level.src_level);
+            if (karis) { t = firewall(t); } // the first reduce reads the raw HDR frame
+            row[x] = t;
+        }
+        for (var x = 0; x < 5; x++) { h[y][x] = row[x] + row[x + 1]; }
+    }
+    // box(x, y): the mean of texels (x..x+1, y..y+1) of the block
+    let e = (h[2][2] + h[3][2]) * 0.25;
+    let a = (h[0][0] + h[1][0]) * 0.25;
+    let b = (h[0][2] + h[1][2]) * 0.25;
+    let cc = (h[0][4] + h[1][4]) * 0.25;
+    let d = (h[2][0] + h[3][0]) * 0.25;
+    let f = (h[2][4] + h[3][4]) * 0.25;
+    let g = (h[4][0] + h[5][0]) * 0.25;
+    let hh = (h[4][2] + h[5][2]) * 0.25;
+    let i = (h[4][4] + h[5][4]) * 0.25;
+    let j = (h[1][1] + h[2][1]) * 0.25;
+    let k = (h[1][3] + h[2][3]) * 0.25;
+    let m = (h[3][1] + h[4][1]) * 0.25;
+    let n = (h[3][3] + h[4][3]) * 0.25;
     let inner = (j + k + m + n) * 0.25;
     let tl = (a + b + d + e) * 0.25;
     let tr = (b + cc + e + f) * 0.25;
-    let bl = (d + e + g + h) * 0.25;
-    let br = (e + f + h + i) * 0.25;
+    let bl = (d + e + g + hh) * 0.25;
+    let br = (e + f + hh + i) * 0.25;
     var w = vec4<f32>(0.125);
     var wi = 0.5;
     if (karis) {
@@ -67,7 +82,7 @@ fn first(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     if (bad > 0u) { atomicAdd(&counters.non_finite, bad); }
 
-    let r1 = reduce13(vec2<f32>(id.xy) * 2.0 + 1.0, true);
+    let r1 = reduce13(id.xy, true);
     textureStore(dst, id.xy, vec4<f32>(r1, 1.0));
     // soft-knee bright pass in luminance
     let y = luminance(r1);
@@ -81,5 +96,5 @@ fn first(@builtin(global_invocation_id) id: vec3<u32>) {
 fn down(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(dst);
     if (id.x >= size.x || id.y >= size.y) { return; }
-    textureStore(dst, id.xy, vec4<f32>(reduce13(vec2<f32>(id.xy) * 2.0 + 1.0, false), 1.0));
+    textureStore(dst, id.xy, vec4<f32>(reduce13(id.xy, false), 1.0));
 }
