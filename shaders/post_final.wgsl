@@ -5,7 +5,7 @@
 struct Params {
     size: vec2<u32>,
     levels: u32,
-    flags: u32,          // 1: bloom, 2: energy conserving, 4: dump stages
+    flags: u32,          // 1: bloom, 2: energy conserving, 4: dump stages, 8: vignette image
     strength: f32,
     vignette: f32,
     white_point: f32,
@@ -27,6 +27,7 @@ struct Exposure {
 @group(0) @binding(5) var<storage, read_write> stage_firewall: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read_write> stage_bloom: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> stage_exposed: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read> vignette_map: array<f32>;   // per pixel, with flag 8
 
 @compute @workgroup_size(8, 8, 1)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -44,9 +45,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         }
     }
     let r = length(uv - 0.5) / sqrt(0.5);
-    let x = exposure.scale * c * (1.0 - params.vignette * r * r);
-    let d = tonemap(x, params.tonemap_op, params.white_point);
     let i = id.y * params.size.x + id.x;
+    var falloff = 1.0 - params.vignette * r * r;
+    if ((params.flags & 8u) != 0u) { falloff *= vignette_map[i]; }
+    let x = exposure.scale * c * falloff;
+    let d = tonemap(x, params.tonemap_op, params.white_point);
     display[i] = vec4<f32>(d, 1.0);
     if ((params.flags & 4u) != 0u) {
         stage_firewall[i] = vec4<f32>(f, 1.0);

@@ -10,6 +10,7 @@ GPU's float32 passes; `run_chain` returns float64 images (write them as float32 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -39,6 +40,7 @@ DEFAULTS = {
     "bloom_weights": None,      # None: [1] * bloom_levels (the doc's [1, 1, 1, 1, 1] for L = 5)
     "bloom_mode": "add",
     "vignette": 0.3,
+    "vignette_image": None,     # a PNG path (absolute, or as resolved by the caller)
 }
 
 
@@ -83,6 +85,10 @@ def post_settings(settings: dict | None = None) -> dict:
         raise ToolError(f"post.bloom_weights: expected {L} non-negative numbers with a positive "
                         f"sum, got {w!r}")
     out["bloom_weights"] = [float(a) for a in w]
+    vi = s["vignette_image"]
+    if vi is not None and not isinstance(vi, (str, Path)):
+        raise ToolError(f"post.vignette_image: expected a file name, got {vi!r}")
+    out["vignette_image"] = None if vi is None else str(vi)
     if out["key"] <= 0:
         raise ToolError(f"post.key: must be > 0, got {out['key']}")
     if out["white_point"] <= 0:
@@ -363,18 +369,35 @@ def exposure_sequence(L_avgs, settings: dict | None = None, fps: float = 30.0) -
 # 7. vignette + exposure
 # --------------------------------------------------------------------------------------------
 
-def vignette_factor(w: int, h: int, v: float) -> np.ndarray:
-    """(h, w) array 1 - v r^2, r = |(u, v) - (1/2, 1/2)| / sqrt(1/2)."""
+def vignette_image(path, w: int, h: int) -> np.ndarray:
+    """(h, w) factors M of docs/post.md §7: the PNG's code values / 255 (mean of its colour
+    channels, alpha ignored), bilinear S at (u·W_m, v·H_m)."""
+    import matplotlib.image as mpimg
+    try:
+        m = np.asarray(mpimg.imread(str(path)), np.float64)   # 8-bit PNG -> code / 255
+    except (OSError, ValueError, SyntaxError) as exc:
+        raise ToolError(f"{path}: cannot read PNG ({exc})") from None
+    if m.ndim == 3:
+        m = m[..., :3].mean(axis=2) if m.shape[2] >= 3 else m[..., 0]
+    hm, wm = m.shape
+    u, vv = _pixel_uv(w, h)
+    img = np.repeat(m[..., None], 3, axis=2)
+    return bilinear(img, u * wm, vv * hm)[..., 0]
+
+
+def vignette_factor(w: int, h: int, v: float, image=None) -> np.ndarray:
+    """(h, w) array (1 - v r^2)·M, r = |(u, v) - (1/2, 1/2)| / sqrt(1/2); M = 1 or the image."""
     u, vv = _pixel_uv(w, h)
     r2 = ((u - 0.5) ** 2 + (vv - 0.5) ** 2) / 0.5
-    return 1.0 - float(v) * r2
+    f = 1.0 - float(v) * r2
+    return f if image is None else f * vignette_image(image, w, h)
 
 
-def expose(C, k: float, vignette: float) -> np.ndarray:
-    """X = k · C · (1 - v r^2)."""
+def expose(C, k: float, vignette: float, image=None) -> np.ndarray:
+    """X = k · C · (1 - v r^2) · M."""
     C = _img(C)
     h, w = C.shape[:2]
-    return float(k) * C * vignette_factor(w, h, vignette)[..., None]
+    return float(k) * C * vignette_factor(w, h, vignette, image)[..., None]
 
 
 # --------------------------------------------------------------------------------------------
@@ -549,7 +572,7 @@ def run_chain(F, settings: dict | None = None, prev_adapted: float | None = None
     L_avg = log_average_luminance(R[0])
     L_adapted = adapt(prev_adapted, L_avg, s["adapt_speed"], fps)
     k = exposure_scale(s["exposure"], s["ev"], s["key"], L_adapted)
-    vig = vignette_factor(w, h, s["vignette"])
+    vig = vignette_factor(w, h, s["vignette"], s["vignette_image"])
     X = k * C * vig[..., None]
     D = tonemap(X, s["tonemap"], s["white_point"])
     return {"firewall": Ff, "non_finite_pixels": n_bad, "reduce": R, "bright": B1,
@@ -603,6 +626,8 @@ def scene_post_table(scene_path) -> tuple[dict, float]:
     post = data.get("post", {})
     if not isinstance(post, dict):
         raise ToolError(f"{path}: post: expected a table")
+    if isinstance(post.get("vignette_image"), str):   # relative to the scene, as the renderer
+        post = dict(post, vignette_image=str(path.parent / post["vignette_image"]))
     anim = data.get("animation", {})
     fps = anim.get("fps", 30.0) if isinstance(anim, dict) else 30.0
     try:

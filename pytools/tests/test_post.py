@@ -572,7 +572,9 @@ def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
             if k not in echo:
                 continue
             e = echo[k]
-            if isinstance(v, (str, bool)):
+            if k == "vignette_image":   # a path: the renderer echoes it resolved
+                ok = (e is None) == (v is None) and (v is None or Path(e).name == Path(v).name)
+            elif isinstance(v, (str, bool)):
                 ok = e == v
             elif isinstance(v, list):
                 ok = len(e) == len(v) and all(close(float(a), b, 1e-6) for a, b in zip(e, v))
@@ -625,7 +627,7 @@ def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
     k = post["exposure_scale"]
     assert math.isfinite(k) and close(k, k_mine), (k, k_mine)
     X = read(out, "stage_exposed.exr")
-    assert_close(X, P.expose(C, k, s["vignette"]), 1e-3, "stage_exposed")
+    assert_close(X, P.expose(C, k, s["vignette"], s["vignette_image"]), 1e-3, "stage_exposed")
 
     D = read(out, "stage_tonemap.exr")
     assert_close(D, P.tonemap(X, s["tonemap"], s["white_point"]), 1e-3, "stage_tonemap")
@@ -785,3 +787,22 @@ def test_auto_exposure_adapts_over_a_sequence(tmp_path):
         assert_png_codes(png, ref, f"frame_{f:04d}.png vs round(255 sRGB(tonemap(k frame)))")
     assert not close(posts[1]["adapted_luminance"], L_json[1], 1e-2), \
         "frame 1 did not lag behind L_avg: no adaptation"
+
+
+def test_renderer_vignette_image_matches_numpy(tmp_path):
+    """`vignette_image`: an 8-bit PNG multiplied into the falloff, resampled bilinearly."""
+    import matplotlib.image as mpimg
+    yy, xx = np.mgrid[0:13, 0:17]
+    mask = np.stack([(255 * (xx / 16)).astype(np.uint8), (255 * (yy / 12)).astype(np.uint8),
+                     np.full((13, 17), 200, np.uint8)], axis=2)
+    png = tmp_path / "mask.png"
+    mpimg.imsave(png, mask)
+    post = {"bloom": False, "vignette": 0.25, "vignette_image": str(png)}
+    scene = write_post_scene(tmp_path / "scene.toml", post, probe=asset(GRACE))
+    out = ibl_render(scene, tmp_path / "out", "--dump-stages")
+    check_stages(out, post)
+    # and the image did something: without it stage_exposed would be far off
+    X, C = read(out, "stage_exposed.exr"), read(out, "stage_bloom.exr")
+    k = frame_post(out / "frame.json")["exposure_scale"]
+    plain = P.expose(C, k, 0.25)
+    assert np.abs(X - plain).mean() > 0.1 * np.abs(plain).mean()

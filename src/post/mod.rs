@@ -141,6 +141,44 @@ pub struct PostChain {
     dump: bool,
 }
 
+/// The vignette image as per-pixel factors of a w×h frame: code values / 255 (mean of the colour
+/// channels), bilinear at the frame's pixel centres with clamp to edge (docs/post.md §7).
+pub fn load_vignette_map(path: &std::path::Path, w: u32, h: u32) -> Result<Vec<f32>> {
+    let fail =
+        |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {}", path.display(), crate::gpu::one_line(&e.to_string()));
+    let file = std::fs::File::open(path).map_err(|e| fail(&e))?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_transformations(png::Transformations::normalize_to_color8());
+    let mut reader = decoder.read_info().map_err(|e| fail(&e))?;
+    let (mw, mh) = (reader.info().width, reader.info().height);
+    if mw == 0 || mh == 0 || (mw as u64) * (mh as u64) > 1 << 26 {
+        anyhow::bail!("{}: vignette image is {mw}x{mh}, outside 1..=8192²", path.display());
+    }
+    let mut buf = vec![0u8; reader.output_buffer_size().ok_or_else(|| fail(&"image too large"))?];
+    let info = reader.next_frame(&mut buf).map_err(|e| fail(&e))?;
+    let channels = info.color_type.samples();
+    let colour = if channels >= 3 { 3 } else { 1 };
+    let m: Vec<f32> = buf[..info.buffer_size()]
+        .chunks_exact(channels)
+        .map(|px| px[..colour].iter().map(|&c| c as f32).sum::<f32>() / (255.0 * colour as f32))
+        .collect();
+    let at = |x: i64, y: i64| m[(y.clamp(0, mh as i64 - 1) * mw as i64 + x.clamp(0, mw as i64 - 1)) as usize];
+    let mut out = Vec::with_capacity((w * h) as usize);
+    for j in 0..h {
+        for i in 0..w {
+            let px = (i as f32 + 0.5) / w as f32 * mw as f32 - 0.5;
+            let py = (j as f32 + 0.5) / h as f32 * mh as f32 - 0.5;
+            let (x0, y0) = (px.floor(), py.floor());
+            let (fx, fy) = (px - x0, py - y0);
+            let (x0, y0) = (x0 as i64, y0 as i64);
+            let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1, y0) * fx;
+            let bottom = at(x0, y0 + 1) * (1.0 - fx) + at(x0 + 1, y0 + 1) * fx;
+            out.push(top * (1.0 - fy) + bottom * fy);
+        }
+    }
+    Ok(out)
+}
+
 fn tonemap_code(t: ToneMapper) -> u32 {
     match t {
         ToneMapper::Linear => 0,
@@ -381,9 +419,19 @@ impl PostChain {
         let display = storage(device, "post display", pixels, wgpu::BufferUsages::empty());
         let stage_size = if dump { pixels } else { 16 };
         let stages = [0, 1, 2].map(|_| storage(device, "post stage", stage_size, wgpu::BufferUsages::empty()));
+        let vignette_map = match &settings.vignette_image {
+            Some(path) => Some(load_vignette_map(path, width, height)?),
+            None => None,
+        };
+        let vignette_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("post vignette image"),
+            contents: bytemuck::cast_slice(vignette_map.as_deref().unwrap_or(&[1.0f32; 4])),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
         let flags = settings.bloom as u32
             | ((settings.bloom_mode == BloomMode::EnergyConserving) as u32) << 1
-            | (dump as u32) << 2;
+            | (dump as u32) << 2
+            | (vignette_map.is_some() as u32) << 3;
         let final_params = uniform(
             device,
             &FinalParams {
@@ -409,6 +457,7 @@ impl PostChain {
                     (5, stages[0].as_entire_binding()),
                     (6, stages[1].as_entire_binding()),
                     (7, stages[2].as_entire_binding()),
+                    (8, vignette_buffer.as_entire_binding()),
                 ]),
             }),
             size: (width, height),

@@ -256,6 +256,9 @@ pub struct PostSettings {
     pub bloom_weights: Vec<f32>,
     pub bloom_mode: BloomMode,
     pub vignette: f32,
+    /// An 8-bit PNG multiplied into the vignette falloff (its code values / 255, the mean of
+    /// its colour channels), resampled bilinearly to the frame.
+    pub vignette_image: Option<PathBuf>,
 }
 
 impl Default for PostSettings {
@@ -276,6 +279,7 @@ impl Default for PostSettings {
             bloom_weights: vec![1.0; 5],
             bloom_mode: BloomMode::Add,
             vignette: 0.3,
+            vignette_image: None,
         }
     }
 }

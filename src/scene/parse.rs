@@ -300,6 +300,7 @@ struct RawPost {
     bloom_weights: Option<Vec<f32>>,
     bloom_mode: Option<BloomMode>,
     vignette: Option<f32>,
+    vignette_image: Option<String>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -521,6 +522,7 @@ impl Checker<'_> {
             bloom_weights,
             bloom_mode: p.bloom_mode.unwrap_or(d.bloom_mode),
             vignette: unit("post.vignette", p.vignette, d.vignette)?,
+            vignette_image: p.vignette_image.as_deref().map(|f| self.path(f)),
         })
     }
 
