@@ -3,8 +3,10 @@
 
 struct Blur {
     direction: vec2<i32>,
-    sigma: f32,
+    radius: i32,          // r = ceil(3 sigma)
     src_level: u32,
+    // normalised weights w_|t| for t = 0..r (r <= 48), computed once on the CPU
+    weights: array<vec4<f32>, 13>,
 }
 
 @group(0) @binding(0) var<uniform> blur: Blur;
@@ -15,14 +17,12 @@ struct Blur {
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(dst);
     if (id.x >= size.x || id.y >= size.y) { return; }
-    let r = i32(ceil(3.0 * blur.sigma));
     let src_size = vec2<i32>(textureDimensions(src, blur.src_level));
     var sum = vec3<f32>(0.0);
-    var total = 0.0;
-    for (var t = -r; t <= r; t++) {
-        let w = exp(-f32(t * t) / (2.0 * blur.sigma * blur.sigma));
+    for (var t = -blur.radius; t <= blur.radius; t++) {
+        let a = u32(abs(t));
+        let w = blur.weights[a / 4u][a % 4u];
         sum += w * load_clamped(src, vec2<i32>(id.xy) + t * blur.direction, src_size, blur.src_level);
-        total += w;
     }
-    textureStore(dst, id.xy, vec4<f32>(sum / total, 1.0));
+    textureStore(dst, id.xy, vec4<f32>(sum, 1.0));
 }

@@ -2,10 +2,18 @@
 // summed bloom levels, exposure, vignette, tone mapping. Writes display-linear D into a storage
 // buffer (cheaper than a storage texture on llvmpipe); with `dump` also F, C and X.
 
+// Pipeline constants, fixed when the pipeline is built: llvmpipe evaluates every branch of a
+// switch under a lane mask, so a runtime tone-mapper choice cost all seven (~12 ms at 720p).
+override TONEMAP_OP: u32 = 1u;
+override BLOOM: bool = true;
+override ENERGY_CONSERVING: bool = false;
+override DUMP_STAGES: bool = false;
+override VIGNETTE_IMAGE: bool = false;
+
 struct Params {
     size: vec2<u32>,
     levels: u32,
-    flags: u32,          // 1: bloom, 2: energy conserving, 4: dump stages, 8: vignette image
+    flags: u32,          // unused (see the pipeline constants above)
     strength: f32,
     vignette: f32,
     white_point: f32,
@@ -35,10 +43,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let f = firewall(textureLoad(hdr, vec2<i32>(id.xy), 0).rgb);
     let uv = (vec2<f32>(id.xy) + 0.5) / vec2<f32>(params.size);
     var c = f;
-    if ((params.flags & 1u) != 0u) {
+    if (BLOOM) {
         let size_1 = vec2<i32>(textureDimensions(bloom_sum));
         let bl = bilinear_at(bloom_sum, uv * vec2<f32>(size_1), size_1, 0u, false);
-        if ((params.flags & 2u) != 0u) {
+        if (ENERGY_CONSERVING) {
             c = (1.0 - params.strength) * f + params.strength * bl;
         } else {
             c = f + params.strength * bl;
@@ -47,11 +55,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let r = length(uv - 0.5) / sqrt(0.5);
     let i = id.y * params.size.x + id.x;
     var falloff = 1.0 - params.vignette * r * r;
-    if ((params.flags & 8u) != 0u) { falloff *= vignette_map[i]; }
+    if (VIGNETTE_IMAGE) { falloff *= vignette_map[i]; }
     let x = exposure.scale * c * falloff;
-    let d = tonemap(x, params.tonemap_op, params.white_point);
+    let d = tonemap(x, TONEMAP_OP, params.white_point);
     display[i] = vec4<f32>(d, 1.0);
-    if ((params.flags & 4u) != 0u) {
+    if (DUMP_STAGES) {
         stage_firewall[i] = vec4<f32>(f, 1.0);
         stage_bloom[i] = vec4<f32>(c, 1.0);
         stage_exposed[i] = vec4<f32>(x, 1.0);

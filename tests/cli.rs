@@ -278,8 +278,9 @@ fn missing_prefiltered_folder_names_the_file() {
 fn broken_vignette_image_names_the_file() {
     let dir = temp_dir("cli-vignette");
     std::fs::write(dir.join("mask.png"), b"\x89PNG\r\n\x1a\nnot really").unwrap();
-    let text = SMALL_SCENE.replace("PROBE", &shared("probes/latlong/pisa.hdr").display().to_string()).replace("LAYOUT", "")
-        + "[post]\nvignette_image = \"mask.png\"\n";
+    let text =
+        SMALL_SCENE.replace("PROBE", &shared("probes/latlong/pisa.hdr").display().to_string()).replace("LAYOUT", "")
+            + "[post]\nvignette_image = \"mask.png\"\n";
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
     let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);

@@ -25,8 +25,21 @@ struct LevelParams {
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct BlurParams {
     direction: [i32; 2],
-    sigma: f32,
+    radius: i32,
     src_level: u32,
+    weights: [f32; 52],
+}
+
+/// Normalised Gaussian weights w_|t|, t = 0..=r, r = ceil(3σ) (docs/post.md §4).
+fn gaussian_weights(sigma: f32) -> (i32, [f32; 52]) {
+    let r = (3.0 * sigma).ceil() as i32;
+    let mut w = [0f32; 52];
+    for (t, wt) in w.iter_mut().enumerate().take(r as usize + 1) {
+        *wt = (-((t * t) as f64) / (2.0 * sigma as f64 * sigma as f64)).exp() as f32;
+    }
+    let total: f32 = w[0] + 2.0 * w[1..=r as usize].iter().sum::<f32>();
+    w.iter_mut().for_each(|x| *x /= total);
+    (r, w)
 }
 
 #[repr(C)]
@@ -289,7 +302,25 @@ impl PostChain {
         };
         let exposure_partial = exposure_pipeline("partial");
         let exposure_finish = exposure_pipeline("finish");
-        let final_pass = pipeline(device, "post_final", "main");
+        // the final pass is specialised by pipeline constants (see post_final.wgsl)
+        let final_pass = {
+            let module = shader_module(device, "post_final", FORMAT);
+            let constants = [
+                ("TONEMAP_OP", tonemap_code(settings.tonemap) as f64),
+                ("BLOOM", settings.bloom as u32 as f64),
+                ("ENERGY_CONSERVING", (settings.bloom_mode == BloomMode::EnergyConserving) as u32 as f64),
+                ("DUMP_STAGES", dump as u32 as f64),
+                ("VIGNETTE_IMAGE", settings.vignette_image.is_some() as u32 as f64),
+            ];
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("post_final"),
+                layout: None,
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
+                cache: None,
+            })
+        };
 
         let reduce = Chain::new(device, "post reduce", w1, h1, levels);
         let bright = Chain::new(device, "post bright", w1, h1, levels);
@@ -351,7 +382,8 @@ impl PostChain {
             for (dir, src, dst) in
                 [([1, 0], &bright.all, &tmp.mips[m as usize]), ([0, 1], &tmp.all, &bloom.mips[m as usize])]
             {
-                let p = uniform(device, &BlurParams { direction: dir, sigma: settings.bloom_radius, src_level: m });
+                let (radius, weights) = gaussian_weights(settings.bloom_radius);
+                let p = uniform(device, &BlurParams { direction: dir, radius, src_level: m, weights });
                 blur_binds.push(Dispatch {
                     bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
                         label: Some("post blur"),
