@@ -26,6 +26,13 @@ struct Object {
 }
 @group(1) @binding(0) var<uniform> object: Object;
 
+// Diffuse IBL method (0 none, 1 SH, 2 irradiance cube), fixed per scene when the pipelines are
+// built: llvmpipe runs both sides of a branch under a lane mask, and the unused irradiance-cube
+// lookup alone cost ~5 ms a frame at 1280x720.
+override DIFFUSE_MODE: u32 = 1u;
+// fs_phong for mirror-like materials (reflectivity > 0) or not: the same masked-branch cost.
+override MIRROR: bool = true;
+
 struct World {
     position: vec3<f32>,
     normal: vec3<f32>,
@@ -49,9 +56,9 @@ fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>) -> vec3<f32> {
         c += phong_direct(lights[i], object.material, p, n, v);              // eq. 5-8
     }
     // Lambert under the probe: albedo * E(n) / pi
-    if (frame.flags.y == 1u) {
+    if (DIFFUSE_MODE == 1u) {
         c += object.material.diffuse.rgb * sh_irradiance(sh_coeffs, n) / PI;
-    } else if (frame.flags.y == 2u) {
+    } else if (DIFFUSE_MODE == 2u) {
         c += object.material.diffuse.rgb * textureSampleLevel(irradiance_cube, env_sampler, n, 0.0).rgb / PI;
     }
     return mix(c, env, object.material.params.y);
@@ -81,13 +88,12 @@ fn vs_main(vin: Vertex) -> VsOut {
 
 @fragment
 fn fs_phong(in: VsOut) -> @location(0) vec4<f32> {
-    // Derivatives need uniform control flow, so take them first; then only mirror-like
-    // materials pay for the cube lookup (the branch is uniform per draw).
+    // Only mirror-like materials pay for the cube lookup (a pipeline constant, see MIRROR).
     let r = reflect_dir(in.world, in.normal);
     let r_dx = dpdx(r);
     let r_dy = dpdy(r);
     var env = vec3<f32>(0.0);
-    if (object.material.params.y > 0.0) {
+    if (MIRROR) {
         env = textureSampleGrad(env_cube, env_sampler, r, r_dx, r_dy).rgb;
     }
     return vec4<f32>(shade(in.world, in.normal, env), 1.0);

@@ -10,7 +10,8 @@ struct Frame {
     inv_view_proj: mat4x4<f32>,
     eye: vec4<f32>,          // camera (or capture) position
     ambient: vec4<f32>,      // c_amb of eq. 5-7
-    // x: light count, y: diffuse IBL (0 none, 1 SH, 2 irradiance cube), z: background on (0/1)
+    // x: light count, y: diffuse IBL mode (for reference; the forward pipelines are specialised
+    // by the DIFFUSE_MODE constant), z: background on (0/1)
     flags: vec4<u32>,
 }
 

@@ -135,7 +135,12 @@ impl Renderer {
         }
         let layouts = Layouts::new(device);
         let cube_format = environment.cube.format;
-        let main = PassPipelines::new(device, &layouts, HDR_FORMAT, cube_format, false);
+        let diffuse_mode = match scene.render.diffuse {
+            DiffuseMethod::None => 0,
+            DiffuseMethod::Sh => 1,
+            DiffuseMethod::IrradianceMap => 2,
+        };
+        let main = PassPipelines::new(device, &layouts, HDR_FORMAT, cube_format, false, diffuse_mode);
 
         // --- geometry: one vertex and one index buffer for the whole scene (rest pose)
         let mut all_vertices = Vec::new();
@@ -145,7 +150,12 @@ impl Renderer {
             let mat = &scene.materials[m.material];
             let flat = matches!(mat.shading, ShadingMode::Flat);
             let batch = mesh::append(m, flat, &mut all_vertices, &mut all_indices);
-            draws.push(Draw { object: m.object, material: m.material, pipeline: shading_index(mat.shading), batch });
+            // per-pixel shading of a mirror-like material: the pipeline with the cube lookup
+            let pipeline = match shading_index(mat.shading) {
+                2 if mat.reflectivity > 0.0 => 3,
+                i => i,
+            };
+            draws.push(Draw { object: m.object, material: m.material, pipeline, batch });
         }
         if all_vertices.is_empty() {
             all_vertices.push(GpuVertex::default());
@@ -198,8 +208,8 @@ impl Renderer {
                 None => EnvSource::Nearest,
             })
             .collect();
-        let capture_pipes =
-            (!captures.is_empty()).then(|| PassPipelines::new(device, &layouts, cube_format, cube_format, true));
+        let capture_pipes = (!captures.is_empty())
+            .then(|| PassPipelines::new(device, &layouts, cube_format, cube_format, true, diffuse_mode));
 
         // --- uniforms: frame slots (camera, then six per capture), lights, one slot per draw
         let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
@@ -299,11 +309,7 @@ impl Renderer {
             depth_view,
             readback,
             environment,
-            diffuse_mode: match scene.render.diffuse {
-                DiffuseMethod::None => 0,
-                DiffuseMethod::Sh => 1,
-                DiffuseMethod::IrradianceMap => 2,
-            },
+            diffuse_mode,
             frame_index: 0,
             models: Vec::with_capacity(scene.objects.len()),
             object_positions: Vec::with_capacity(scene.objects.len()),

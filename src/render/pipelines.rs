@@ -96,9 +96,10 @@ impl Layouts {
     }
 }
 
-/// Forward (one per shading mode: flat, Gouraud, Phong) and background pipelines for one target.
+/// Forward pipelines (flat, Gouraud, Phong, Phong for mirror-like materials) and the background
+/// pipeline, for one target.
 pub struct PassPipelines {
-    pub forward: [wgpu::RenderPipeline; 3],
+    pub forward: [wgpu::RenderPipeline; 4],
     pub background: wgpu::RenderPipeline,
 }
 
@@ -110,7 +111,10 @@ impl PassPipelines {
         target: wgpu::TextureFormat,
         cube_format: wgpu::TextureFormat,
         mirrored: bool,
+        diffuse_mode: u32,
     ) -> PassPipelines {
+        let plain = [("DIFFUSE_MODE", diffuse_mode as f64), ("MIRROR", 0.0)];
+        let mirror = [("DIFFUSE_MODE", diffuse_mode as f64), ("MIRROR", 1.0)];
         let front_face = if mirrored { wgpu::FrontFace::Cw } else { wgpu::FrontFace::Ccw };
         let forward_module = shader_module(device, "forward", cube_format);
         let forward_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -125,14 +129,14 @@ impl PassPipelines {
             stencil: Default::default(),
             bias: Default::default(),
         };
-        let forward = |vs: &str, fs: &str| {
+        let forward = |vs: &str, fs: &str, constants: &[(&str, f64)]| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(fs),
                 layout: Some(&forward_layout),
                 vertex: wgpu::VertexState {
                     module: &forward_module,
                     entry_point: Some(vs),
-                    compilation_options: Default::default(),
+                    compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
                     buffers: &[Some(GpuVertex::layout())],
                 },
                 primitive: wgpu::PrimitiveState { cull_mode: Some(wgpu::Face::Back), front_face, ..Default::default() },
@@ -141,7 +145,7 @@ impl PassPipelines {
                 fragment: Some(wgpu::FragmentState {
                     module: &forward_module,
                     entry_point: Some(fs),
-                    compilation_options: Default::default(),
+                    compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
                     targets: &[Some(target.into())],
                 }),
                 multiview_mask: None,
@@ -178,9 +182,10 @@ impl PassPipelines {
         });
         PassPipelines {
             forward: [
-                forward("vs_flat", "fs_flat"),
-                forward("vs_gouraud", "fs_gouraud"),
-                forward("vs_main", "fs_phong"),
+                forward("vs_flat", "fs_flat", &mirror),
+                forward("vs_gouraud", "fs_gouraud", &mirror),
+                forward("vs_main", "fs_phong", &plain),
+                forward("vs_main", "fs_phong", &mirror),
             ],
             background,
         }
