@@ -22,16 +22,28 @@ struct Counters { non_finite: atomic<u32> }
 // weights are all 1/2: each tap is the mean of a 2x2 texel box, and together they read the 6x6
 // block starting at (2i - 2, 2j - 2). Box (x, y) of that block = the tap at offset (x - 2, y - 2).
 // Reading the 36 texels once (instead of 13 x 4 bilinear loads) is the same filter, 30% cheaper.
-fn reduce13(dst: vec2<u32>, karis: bool) -> vec3<f32> {
+struct Reduced { color: vec3<f32>, non_finite: u32 }
+
+fn reduce13(texel: vec2<u32>, karis: bool) -> Reduced {
     let size = vec2<i32>(textureDimensions(src, level.src_level));
-    let base = vec2<i32>(dst) * 2 - 2;
+    let base = vec2<i32>(texel) * 2 - 2;
+    // the first reduce also counts the frame's non-finite pixels: each destination texel owns
+    // block texels (2..3, 2..3), and the last one also column/row 4 when the size is odd
+    let last = vec2<u32>(textureDimensions(dst)) - 1u;
+    let odd = (size % 2) == vec2<i32>(1);
+    let hi = vec2<i32>(select(3, 4, texel.x == last.x && odd.x), select(3, 4, texel.y == last.y && odd.y));
+    var bad = 0u;
     // h[y][x] = t(x, y) + t(x + 1, y): horizontal pair sums of the block
     var h: array<array<vec3<f32>, 5>, 6>;
     for (var y = 0; y < 6; y++) {
         var row: array<vec3<f32>, 6>;
         for (var x = 0; x < 6; x++) {
             var t = load_clamped(src, base + vec2<i32>(x, y), size, level.src_level);
-            if (karis) { t = firewall(t); } // the first reduce reads the raw HDR frame
+            if (karis) {
+                // the first reduce reads the raw HDR frame
+                if (x >= 2 && y >= 2 && x <= hi.x && y <= hi.y && !is_finite3(t)) { bad++; }
+                t = firewall(t);
+            }
             row[x] = t;
         }
         for (var x = 0; x < 5; x++) { h[y][x] = row[x] + row[x + 1]; }
@@ -62,27 +74,16 @@ fn reduce13(dst: vec2<u32>, karis: bool) -> vec3<f32> {
         wi = wi / (1.0 + luminance(inner));
         w = w / (1.0 + vec4<f32>(luminance(tl), luminance(tr), luminance(bl), luminance(br)));
     }
-    return (wi * inner + w.x * tl + w.y * tr + w.z * bl + w.w * br) / (wi + w.x + w.y + w.z + w.w);
+    return Reduced((wi * inner + w.x * tl + w.y * tr + w.z * bl + w.w * br) / (wi + w.x + w.y + w.z + w.w), bad);
 }
 
 @compute @workgroup_size(8, 8, 1)
 fn first(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(dst);
     if (id.x >= size.x || id.y >= size.y) { return; }
-    // non-finite pixels of the frame: this invocation owns its 2x2 block (and the last
-    // row/column when the frame's size is odd)
-    let full = vec2<i32>(textureDimensions(src, 0u));
-    let x1 = select(2 * i32(id.x) + 1, full.x - 1, id.x == size.x - 1u);
-    let y1 = select(2 * i32(id.y) + 1, full.y - 1, id.y == size.y - 1u);
-    var bad = 0u;
-    for (var y = 2 * i32(id.y); y <= y1; y++) {
-        for (var x = 2 * i32(id.x); x <= x1; x++) {
-            if (!is_finite3(textureLoad(src, vec2<i32>(x, y), 0).rgb)) { bad++; }
-        }
-    }
-    if (bad > 0u) { atomicAdd(&counters.non_finite, bad); }
-
-    let r1 = reduce13(id.xy, true);
+    let reduced = reduce13(id.xy, true);
+    if (reduced.non_finite > 0u) { atomicAdd(&counters.non_finite, reduced.non_finite); }
+    let r1 = reduced.color;
     textureStore(dst, id.xy, vec4<f32>(r1, 1.0));
     // soft-knee bright pass in luminance
     let y = luminance(r1);
@@ -96,5 +97,5 @@ fn first(@builtin(global_invocation_id) id: vec3<u32>) {
 fn down(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(dst);
     if (id.x >= size.x || id.y >= size.y) { return; }
-    textureStore(dst, id.xy, vec4<f32>(reduce13(id.xy, false), 1.0));
+    textureStore(dst, id.xy, vec4<f32>(reduce13(id.xy, false).color, 1.0));
 }
