@@ -45,8 +45,8 @@ fn constant_radiance_projects_to_l00_only() {
     let l00 = 0.282095 * 4.0 * PI; // ∫ Y00 dω
     for (c, scale) in [1.0, 2.0, 0.5].iter().enumerate() {
         assert!((sh[0][c] as f64 - l00 * scale).abs() < 1e-3, "L00[{c}] = {} vs {}", sh[0][c], l00 * scale);
-        for k in 1..9 {
-            assert!(sh[k][c].abs() < 1e-3, "L[{k}][{c}] = {} should vanish", sh[k][c]);
+        for (k, coeff) in sh.iter().enumerate().skip(1) {
+            assert!(coeff[c].abs() < 1e-3, "L[{k}][{c}] = {} should vanish", coeff[c]);
         }
     }
 }

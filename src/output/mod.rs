@@ -103,7 +103,7 @@ pub fn frame_json(session: &Session, adapter: &AdapterReport, times: &PassTimes,
 /// Write `<stem>.exr`, `<stem>.png` and `<stem>.json` into `dir` ("frame" for a single frame,
 /// "frame_0007" for frame 7 of a sequence).
 /// `stage_<name>.exr` for every post stage (`--dump-stages`).
-pub fn write_stages(dir: &Path, stages: &[(String, u32, u32, Vec<[f32; 4]>)]) -> Result<()> {
+pub fn write_stages(dir: &Path, stages: &[crate::post::StageImage]) -> Result<()> {
     let encoded = stages
         .iter()
         .map(|(name, w, h, px)| {

@@ -73,6 +73,9 @@ struct UpParams {
     _pad: [u32; 2],
 }
 
+/// One dumped stage image: name (as in `stage_<name>.exr`), width, height, RGBA texels.
+pub type StageImage = (String, u32, u32, Vec<[f32; 4]>);
+
 /// What frame.json records about the post chain of a frame.
 #[derive(Debug, Clone, Serialize)]
 pub struct PostReport {
@@ -623,7 +626,7 @@ impl PostChain {
     }
 
     /// Every stage image for `--dump-stages`: (name, width, height, rgba).
-    pub fn read_stages(&self, gpu: &Gpu) -> Result<Vec<(String, u32, u32, Vec<[f32; 4]>)>> {
+    pub fn read_stages(&self, gpu: &Gpu) -> Result<Vec<StageImage>> {
         let mut out = Vec::new();
         let full = self.width as u64 * self.height as u64 * 16;
         if self.dump {
@@ -666,7 +669,7 @@ fn read(gpu: &Gpu, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
     gpu.read_buffer(&staging)
 }
 
-fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32, name: &str) -> Result<(String, u32, u32, Vec<[f32; 4]>)> {
+fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32, name: &str) -> Result<StageImage> {
     let w = (texture.width() >> mip).max(1);
     let h = (texture.height() >> mip).max(1);
     let row = crate::gpu::padded_row_bytes(w, 16);
