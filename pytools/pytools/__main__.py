@@ -28,7 +28,7 @@ def cmd_info(a):
     d, om, rad = p.texels()
     lum = 0.2126 * rad[:, 0] + 0.7152 * rad[:, 1] + 0.0722 * rad[:, 2]
     print(json.dumps({"path": str(a.probe), "layout": p.name, "width": p.layout.W,
-                      "height": p.layout.H, "texels": int(len(om)),
+                      "height": p.layout.H, "texels": len(om),
                       "solid_angle_sum_over_4pi": float(om.sum() / (4 * 3.141592653589793)),
                       "max_luminance": float(lum.max()),
                       "mean_radiance": [float(x) for x in (rad * om[:, None]).sum(0) / om.sum()]},
@@ -49,6 +49,7 @@ def cmd_convert(a):
 
 def cmd_lookup(a):
     import numpy as np
+
     from .layouts import normalize
     from .probe import load_probe
     p = load_probe(a.probe, a.layout)
@@ -130,6 +131,7 @@ def cmd_irradiance_error(a):
 
 def cmd_experiment_captures(a):
     import os
+
     from .experiments import captures
     ibl = Path(a.ibl or os.environ.get("IBL_BIN") or Path(__file__).resolve().parents[2] / "target" / "debug" / "ibl")
     if not ibl.is_file():

@@ -162,7 +162,7 @@ def write_hdr(path, img: np.ndarray) -> None:
 
 def _openexr():
     try:
-        import OpenEXR  # noqa: F401
+        import OpenEXR
     except ImportError:  # pragma: no cover
         raise ToolError("the OpenEXR package is not installed (pip install OpenEXR)") from None
     return OpenEXR

@@ -15,8 +15,13 @@ import numpy as np
 from . import io as pio
 from . import sh as shm
 from .io import ToolError
-from .layouts import (GpuCube, cube_dir_to_face_uv, cube_face_solid_angles,
-                      cube_face_uv_to_dir, normalize)
+from .layouts import (
+    GpuCube,
+    cube_dir_to_face_uv,
+    cube_face_solid_angles,
+    cube_face_uv_to_dir,
+    normalize,
+)
 from .probe import Probe, resample
 
 FORMAT_NAME = "ibl-prefiltered-probe"

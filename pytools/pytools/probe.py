@@ -8,8 +8,16 @@ import numpy as np
 
 from . import io as pio
 from .io import ToolError
-from .layouts import (FACE_NAMES, Layout, canonical_layout, guess_layout, layout_for_size,
-                      make_layout, rot_y, sample_image)
+from .layouts import (
+    FACE_NAMES,
+    Layout,
+    canonical_layout,
+    guess_layout,
+    layout_for_size,
+    make_layout,
+    rot_y,
+    sample_image,
+)
 
 
 class Probe:

@@ -74,7 +74,7 @@ class Obj:
     size: float = 1.0
     path: Path | None = None
     matrix: np.ndarray | None = None     # gltf: object-to-world 4x4
-    mesh: "Mesh | None" = None
+    mesh: Mesh | None = None
 
 
 @dataclass
@@ -151,7 +151,7 @@ def _lighting(v, path):
     return v
 
 
-def gltf_material(g: dict, name: str) -> "Material":
+def gltf_material(g: dict, name: str) -> Material:
     """docs/scene-format.md: a glTF metallic-roughness material in our terms."""
     pbr = g.get("pbrMetallicRoughness", {}) if g else {}
     b = np.asarray(pbr.get("baseColorFactor", [1, 1, 1, 1]), float)[:3]
@@ -329,7 +329,7 @@ class Mesh:
     face_material: np.ndarray | None = None   # (F,) glTF material index (-1: none)
     materials: list | None = None             # the glTF materials (dicts)
 
-    def subset(self, sel) -> "Mesh":
+    def subset(self, sel) -> Mesh:
         f = self.faces[sel]
         used, inv = np.unique(f.reshape(-1), return_inverse=True)
         return Mesh(self.positions[used], self.normals[used], inv.reshape(-1, 3),

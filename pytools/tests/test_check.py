@@ -2,10 +2,10 @@
 import json
 
 import numpy as np
+from conftest import run_cli, write_scene
+from pytools.check import erode, metrics
 
 from pytools import io as pio
-from pytools.check import erode, metrics
-from conftest import run_cli, write_scene
 
 SPHERE = {"shape": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "chalk"}
 

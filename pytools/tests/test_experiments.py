@@ -2,9 +2,8 @@
 on a diffuse ground agrees far better with a Mitsuba 3 path-traced reference than with the
 static probe alone (median relative luminance error over the mirror's pixels)."""
 from conftest import asset
-from test_renderer import ibl_bin
-
 from pytools.experiments import captures
+from test_renderer import ibl_bin
 
 
 def test_dynamic_capture_beats_static_probe_against_mitsuba(tmp_path):

@@ -1,9 +1,9 @@
 """I/O: RGBE (flat + RLE) and EXR round trips, and clear one-line errors for bad files."""
 import numpy as np
 import pytest
+from conftest import asset, run_cli
 
 from pytools import io as pio
-from conftest import asset, run_cli
 
 
 def test_hdr_roundtrip_within_rgbe_precision(tmp_path):

@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from conftest import asset, lum, run_cli, smooth_env
+from pytools.probe import Probe, convert, load_probe, resample, save_probe_image
 
 from pytools import layouts as L
-from pytools.probe import Probe, convert, load_probe, resample, save_probe_image
-from conftest import asset, lum, run_cli, smooth_env
 
 RNG = np.random.default_rng(7)
 DIRS = L.normalize(RNG.normal(size=(4000, 3)))

@@ -8,13 +8,12 @@ absolute, filters (reduce, bloom levels, bloom) to 1e-2 relative + 1e-6 absolute
 The binary: $IBL_BIN, else <repo>/target/debug/ibl. Missing: FAIL when $CI is set, else skip."""
 import json
 import math
-import os
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, asset, run_cli
+from conftest import asset, run_cli
 
 from pytools import io as pio
 from pytools import post as P
@@ -445,15 +444,7 @@ def test_post_command_writes_the_stage_files(tmp_path):
 # the renderer
 # ============================================================================================
 
-def ibl_bin() -> Path:
-    p = Path(os.environ.get("IBL_BIN") or REPO / "target" / "debug" / "ibl")
-    if not p.is_file() or not os.access(p, os.X_OK):
-        msg = (f"renderer binary not found at {p} (build it with `cargo build`, or set IBL_BIN "
-               "to its path)")
-        if os.environ.get("CI"):
-            pytest.fail(msg)
-        pytest.skip(msg)
-    return p
+from test_renderer import ibl_bin
 
 
 def toml_value(x) -> str:

@@ -4,13 +4,13 @@ import math
 
 import numpy as np
 import pytest
+from conftest import asset, run_cli, smooth_env
+from pytools.probe import Probe, load_probe, resample
 
 from pytools import io as pio
 from pytools import layouts as L
 from pytools import prefilter as pf
 from pytools import sh as shm
-from pytools.probe import Probe, load_probe, resample
-from conftest import asset, run_cli, smooth_env
 
 RNG = np.random.default_rng(5)
 DIRS = L.normalize(RNG.normal(size=(300, 3)))

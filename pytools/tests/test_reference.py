@@ -4,13 +4,13 @@ import math
 
 import numpy as np
 import pytest
+from conftest import ASSETS, asset, lum, run_cli, write_scene
+from pytools.probe import load_probe
+from pytools.scene import load_scene
 
 from pytools import io as pio
 from pytools import layouts as L
 from pytools import reference as ref
-from pytools.probe import load_probe
-from pytools.scene import load_scene
-from conftest import ASSETS, asset, lum, run_cli, write_scene
 
 SPHERE = {"shape": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "chalk"}
 

@@ -3,16 +3,16 @@ probe and a camera, then compare frame.exr with Probe.lookup in every pixel's vi
 
 The binary: $IBL_BIN, else <repo>/target/debug/ibl. Missing: FAIL when $CI is set, else skip."""
 import os
-import sys
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REPO, asset, lum, write_scene
+from pytools.scene import load_scene
 
 from pytools import io as pio
-from pytools.scene import load_scene
-from conftest import REPO, asset, lum, write_scene
 
 
 def ibl_bin() -> Path:

@@ -5,12 +5,12 @@ import math
 
 import numpy as np
 import pytest
+from conftest import asset, run_cli
+from pytools.prefilter import irradiance_bruteforce, sh_irradiance_error
+from pytools.probe import Probe, load_probe
 
 from pytools import layouts as L
 from pytools import sh as shm
-from pytools.prefilter import irradiance_bruteforce, sh_irradiance_error
-from pytools.probe import Probe, load_probe
-from conftest import asset, run_cli
 
 RNG = np.random.default_rng(3)
 DIRS = L.normalize(RNG.normal(size=(500, 3)))
