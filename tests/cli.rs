@@ -286,3 +286,19 @@ fn broken_vignette_image_names_the_file() {
     let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "mask.png", &dir);
 }
+
+#[test]
+fn absurd_image_size_is_a_clean_error() {
+    let text = SMALL_SCENE.replace("width = 96", "width = 16000").replace("height = 64", "height = 16000");
+    let scene = scene_with_probe_text("cli-absurd", &text);
+    let dir = scene.parent().unwrap();
+    let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    assert_clean_failure(&out, "16000x16000", dir);
+}
+
+fn scene_with_probe_text(name: &str, text: &str) -> std::path::PathBuf {
+    write_scene(
+        name,
+        &text.replace("PROBE", &shared("probes/latlong/pisa.hdr").display().to_string()).replace("LAYOUT", ""),
+    )
+}
