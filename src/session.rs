@@ -217,6 +217,7 @@ impl Session {
         self.post.encode(&gpu.queue, &mut encoder, &mut self.timer, self.fps);
         self.timer.resolve(&mut encoder);
         self.renderer.encode_readback(&mut encoder);
+        self.post.encode_readback(&mut encoder);
         gpu.queue.submit([encoder.finish()]);
         gpu.wait()?;
         let times = self.timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;

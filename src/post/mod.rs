@@ -155,6 +155,9 @@ pub struct PostChain {
     pub display: wgpu::Buffer,
     stages: [wgpu::Buffer; 3],
     dump: bool,
+    readback_display: wgpu::Buffer,
+    /// counters (16 bytes) then exposure (16 bytes)
+    readback_small: wgpu::Buffer,
 }
 
 /// The vignette image as per-pixel factors of a w×h frame: code values / 255 (mean of the colour
@@ -529,6 +532,8 @@ impl PostChain {
             display,
             stages,
             dump,
+            readback_display: readback_buffer(device, pixels),
+            readback_small: readback_buffer(device, 32),
         })
     }
 
@@ -609,8 +614,8 @@ impl PostChain {
 
     /// Counters and the exposure of the last frame (a small readback).
     pub fn report(&self, gpu: &Gpu) -> Result<PostReport> {
-        let c = read(gpu, &self.counters, 16)?;
-        let e = read(gpu, &self.exposure, 16)?;
+        let bytes = gpu.read_buffer(&self.readback_small)?;
+        let (c, e) = bytes.split_at(16);
         let f = |b: &[u8], i: usize| f32::from_le_bytes(b[4 * i..4 * i + 4].try_into().unwrap());
         Ok(PostReport {
             non_finite_pixels: u32::from_le_bytes(c[0..4].try_into().unwrap()),
@@ -620,9 +625,17 @@ impl PostChain {
         })
     }
 
-    /// The display-linear result D, row 0 on top.
+    /// Record the copies that `read_display` and `report` read, in the frame's own encoder (one
+    /// submit and one wait per frame; the staging buffers are made once).
+    pub fn encode_readback(&self, encoder: &mut wgpu::CommandEncoder) {
+        encoder.copy_buffer_to_buffer(&self.display, 0, &self.readback_display, 0, self.readback_display.size());
+        encoder.copy_buffer_to_buffer(&self.counters, 0, &self.readback_small, 0, 16);
+        encoder.copy_buffer_to_buffer(&self.exposure, 0, &self.readback_small, 16, 16);
+    }
+
+    /// The display-linear result D, row 0 on top (after `encode_readback` was submitted).
     pub fn read_display(&self, gpu: &Gpu) -> Result<Vec<[f32; 4]>> {
-        Ok(bytemuck::cast_slice(&read(gpu, &self.display, self.width as u64 * self.height as u64 * 16)?).to_vec())
+        Ok(bytemuck::cast_slice(&gpu.read_buffer(&self.readback_display)?).to_vec())
     }
 
     /// Every stage image for `--dump-stages`: (name, width, height, rgba).
@@ -656,6 +669,16 @@ impl ExposureParams {
     }
 }
 
+fn readback_buffer(device: &wgpu::Device, size: u64) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("post readback"),
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// A one-off readback (stage dumps only).
 fn read(gpu: &Gpu, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
     let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("post readback"),
