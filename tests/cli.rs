@@ -97,7 +97,10 @@ fn same_scene_gives_byte_identical_exr() {
     let fb = std::fs::read(b.join("frame.exr")).unwrap();
     assert!(fa == fb, "frame.exr differs between two renders of the same scene");
     assert_eq!(std::fs::read(a.join("frame.png")).unwrap(), std::fs::read(b.join("frame.png")).unwrap());
-    assert!(std::fs::read(a.join("post.exr")).unwrap() == std::fs::read(b.join("post.exr")).unwrap(), "post.exr differs");
+    assert!(
+        std::fs::read(a.join("post.exr")).unwrap() == std::fs::read(b.join("post.exr")).unwrap(),
+        "post.exr differs"
+    );
 }
 
 #[test]
