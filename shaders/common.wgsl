@@ -213,28 +213,6 @@ fn firewall(c: vec3<f32>) -> vec3<f32> {
     return max(c, vec3<f32>(0.0));
 }
 
-// Texel p of mip `level` (size `size`), clamped to the edge.
-fn load_clamped(t: texture_2d<f32>, p: vec2<i32>, size: vec2<i32>, level: u32) -> vec3<f32> {
-    return textureLoad(t, clamp(p, vec2<i32>(0), size - 1), i32(level)).rgb;
-}
-
-// S(F, p): bilinear at continuous coordinates p (texel centres at i + 1/2), clamp to edge.
-// `firewalled` sanitises each texel first (only needed where the HDR frame is read).
-fn bilinear_at(t: texture_2d<f32>, p: vec2<f32>, size: vec2<i32>, level: u32, firewalled: bool) -> vec3<f32> {
-    let q = p - 0.5;
-    let f = floor(q);
-    let w = q - f;
-    let i = vec2<i32>(f);
-    var a = load_clamped(t, i, size, level);
-    var b = load_clamped(t, i + vec2<i32>(1, 0), size, level);
-    var c = load_clamped(t, i + vec2<i32>(0, 1), size, level);
-    var d = load_clamped(t, i + vec2<i32>(1, 1), size, level);
-    if (firewalled) {
-        a = firewall(a); b = firewall(b); c = firewall(c); d = firewall(d);
-    }
-    return mix(mix(a, b, w.x), mix(c, d, w.x), w.y);
-}
-
 const TONEMAP_LINEAR: u32 = 0u;
 const TONEMAP_REINHARD: u32 = 1u;
 const TONEMAP_REINHARD_EXTENDED: u32 = 2u;

@@ -1,89 +1,66 @@
 // post_reduce.wgsl — the reduce chain and the bright pass (docs/post.md §1-3).
-//   first: the HDR frame -> R_1 (13 taps, Karis average) and B_1 = soft-knee bright pass of R_1;
-//          also counts the frame's non-finite pixels (each invocation owns a 2x2 block)
-//   down:  level k-1 -> level k of a chain (13 taps, no Karis): R_k, or B_k for bloom
+//   first: the HDR frame -> R_1, the Karis average of each 2x2 block of firewalled pixels, and
+//          B_1 = soft-knee bright pass of R_1; also counts the frame's non-finite pixels
+//   down:  level k-1 -> level k of a chain: the 13-tap filter as 13 bilinear samples, R_k or B_k
+// The first step reads each frame pixel once (4 loads per texel of R_1): on llvmpipe a texel
+// load costs ~3 ns, and the 13-tap filter on the full frame (36 loads per texel) cost 25 ms.
 
 struct Level {
-    karis: u32,
     threshold: f32,
     knee: f32,
-    src_level: u32,
+    _pad0: f32,
+    _pad1: f32,
 }
 
 struct Counters { non_finite: atomic<u32> }
 
 @group(0) @binding(0) var<uniform> level: Level;
 @group(0) @binding(1) var src: texture_2d<f32>;
-@group(0) @binding(2) var dst: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(3) var bright: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(2) var dst: texture_storage_2d<CUBE_FORMAT, write>;
+@group(0) @binding(3) var bright: texture_storage_2d<CUBE_FORMAT, write>;
 @group(0) @binding(4) var<storage, read_write> counters: Counters;
+@group(0) @binding(5) var linear_clamp: sampler;
 
-// The 13 taps of destination texel (i, j) sit at c = (2i + 1, 2j + 1) + offsets whose bilinear
-// weights are all 1/2: each tap is the mean of a 2x2 texel box, and together they read the 6x6
-// block starting at (2i - 2, 2j - 2). Box (x, y) of that block = the tap at offset (x - 2, y - 2).
-// Reading the 36 texels once (instead of 13 x 4 bilinear loads) is the same filter, 30% cheaper.
-struct Reduced { color: vec3<f32>, non_finite: u32 }
+// Karis average: a pixel's weight falls with its brightness, so one firefly cannot dominate a
+// texel of R_1 (and flicker as it moves).
+fn karis_weight(c: vec3<f32>) -> f32 { return 1.0 / (1.0 + luminance(c)); }
 
-fn reduce13(texel: vec2<u32>, karis: bool) -> Reduced {
-    let size = vec2<i32>(textureDimensions(src, level.src_level));
-    let base = vec2<i32>(texel) * 2 - 2;
-    // the first reduce also counts the frame's non-finite pixels: each destination texel owns
-    // block texels (2..3, 2..3), and the last one also column/row 4 when the size is odd
-    let last = vec2<u32>(textureDimensions(dst)) - 1u;
-    let odd = (size % 2) == vec2<i32>(1);
-    let hi = vec2<i32>(select(3, 4, texel.x == last.x && odd.x), select(3, 4, texel.y == last.y && odd.y));
-    var bad = 0u;
-    // h[y][x] = t(x, y) + t(x + 1, y): horizontal pair sums of the block
-    var h: array<array<vec3<f32>, 5>, 6>;
-    for (var y = 0; y < 6; y++) {
-        var row: array<vec3<f32>, 6>;
-        for (var x = 0; x < 6; x++) {
-            var t = load_clamped(src, base + vec2<i32>(x, y), size, level.src_level);
-            if (karis) {
-                // the first reduce reads the raw HDR frame
-                if (x >= 2 && y >= 2 && x <= hi.x && y <= hi.y && !is_finite3(t)) { bad++; }
-                t = firewall(t);
-            }
-            row[x] = t;
-        }
-        for (var x = 0; x < 5; x++) { h[y][x] = row[x] + row[x + 1]; }
-    }
-    // box(x, y): the mean of texels (x..x+1, y..y+1) of the block
-    let e = (h[2][2] + h[3][2]) * 0.25;
-    let a = (h[0][0] + h[1][0]) * 0.25;
-    let b = (h[0][2] + h[1][2]) * 0.25;
-    let cc = (h[0][4] + h[1][4]) * 0.25;
-    let d = (h[2][0] + h[3][0]) * 0.25;
-    let f = (h[2][4] + h[3][4]) * 0.25;
-    let g = (h[4][0] + h[5][0]) * 0.25;
-    let hh = (h[4][2] + h[5][2]) * 0.25;
-    let i = (h[4][4] + h[5][4]) * 0.25;
-    let j = (h[1][1] + h[2][1]) * 0.25;
-    let k = (h[1][3] + h[2][3]) * 0.25;
-    let m = (h[3][1] + h[4][1]) * 0.25;
-    let n = (h[3][3] + h[4][3]) * 0.25;
-    let inner = (j + k + m + n) * 0.25;
-    let tl = (a + b + d + e) * 0.25;
-    let tr = (b + cc + e + f) * 0.25;
-    let bl = (d + e + g + hh) * 0.25;
-    let br = (e + f + hh + i) * 0.25;
-    var w = vec4<f32>(0.125);
-    var wi = 0.5;
-    if (karis) {
-        // Karis average: a box's weight falls with its brightness, so one firefly cannot flicker
-        wi = wi / (1.0 + luminance(inner));
-        w = w / (1.0 + vec4<f32>(luminance(tl), luminance(tr), luminance(bl), luminance(br)));
-    }
-    return Reduced((wi * inner + w.x * tl + w.y * tr + w.z * bl + w.w * br) / (wi + w.x + w.y + w.z + w.w), bad);
-}
+fn non_finite(c: vec3<f32>) -> u32 { return select(1u, 0u, is_finite3(c)); }
 
 @compute @workgroup_size(8, 8, 1)
 fn first(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(dst);
     if (id.x >= size.x || id.y >= size.y) { return; }
-    let reduced = reduce13(id.xy, true);
-    if (reduced.non_finite > 0u) { atomicAdd(&counters.non_finite, reduced.non_finite); }
-    let r1 = reduced.color;
+    // the block's texels, clamped to the frame (a 1-pixel-wide frame has a 1-wide block)
+    let frame = vec2<i32>(textureDimensions(src));
+    let p0 = vec2<i32>(id.xy) * 2;
+    let p1 = min(p0 + 1, frame - 1);
+    let t00 = textureLoad(src, p0, 0).rgb;
+    let t10 = textureLoad(src, vec2<i32>(p1.x, p0.y), 0).rgb;
+    let t01 = textureLoad(src, vec2<i32>(p0.x, p1.y), 0).rgb;
+    let t11 = textureLoad(src, p1, 0).rgb;
+    let wide = p1 > p0;
+    var bad = non_finite(t00) + select(0u, non_finite(t10), wide.x) + select(0u, non_finite(t01), wide.y)
+            + select(0u, non_finite(t11), wide.x && wide.y);
+    // an odd frame's last column / row is outside every block: the edge texels count it
+    let odd = (frame > vec2<i32>(size * 2u)) & wide;
+    let last = id.xy == size - 1u;
+    if (odd.x && last.x) {
+        bad += non_finite(textureLoad(src, vec2<i32>(p0.x + 2, p0.y), 0).rgb)
+             + non_finite(textureLoad(src, vec2<i32>(p0.x + 2, p1.y), 0).rgb);
+    }
+    if (odd.y && last.y) {
+        bad += non_finite(textureLoad(src, vec2<i32>(p0.x, p0.y + 2), 0).rgb)
+             + non_finite(textureLoad(src, vec2<i32>(p1.x, p0.y + 2), 0).rgb);
+        if (odd.x && last.x) { bad += non_finite(textureLoad(src, p0 + 2, 0).rgb); }
+    }
+    if (bad > 0u) { atomicAdd(&counters.non_finite, bad); }
+    let f00 = firewall(t00);
+    let f10 = firewall(t10);
+    let f01 = firewall(t01);
+    let f11 = firewall(t11);
+    let w = vec4<f32>(karis_weight(f00), karis_weight(f10), karis_weight(f01), karis_weight(f11));
+    let r1 = (w.x * f00 + w.y * f10 + w.z * f01 + w.w * f11) / (w.x + w.y + w.z + w.w);
     textureStore(dst, id.xy, vec4<f32>(r1, 1.0));
     // soft-knee bright pass in luminance
     let y = luminance(r1);
@@ -93,9 +70,30 @@ fn first(@builtin(global_invocation_id) id: vec3<u32>) {
     textureStore(bright, id.xy, vec4<f32>(r1 * max(contribution, 0.0), 1.0));
 }
 
+// The 13 taps of destination texel (i, j) sit at c = (2i + 1, 2j + 1) + (dx, dy) in source
+// pixels, on texel corners: each is the mean of a 2x2 box, which one bilinear sample reads.
 @compute @workgroup_size(8, 8, 1)
 fn down(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(dst);
     if (id.x >= size.x || id.y >= size.y) { return; }
-    textureStore(dst, id.xy, vec4<f32>(reduce13(id.xy, false).color, 1.0));
+    let texel = 1.0 / vec2<f32>(textureDimensions(src));
+    let c = (vec2<f32>(id.xy) * 2.0 + 1.0) * texel;
+    let t = texel;
+    let a = textureSampleLevel(src, linear_clamp, c + vec2<f32>(-2.0, -2.0) * t, 0.0).rgb;
+    let b = textureSampleLevel(src, linear_clamp, c + vec2<f32>(0.0, -2.0) * t, 0.0).rgb;
+    let cc = textureSampleLevel(src, linear_clamp, c + vec2<f32>(2.0, -2.0) * t, 0.0).rgb;
+    let d = textureSampleLevel(src, linear_clamp, c + vec2<f32>(-2.0, 0.0) * t, 0.0).rgb;
+    let e = textureSampleLevel(src, linear_clamp, c, 0.0).rgb;
+    let f = textureSampleLevel(src, linear_clamp, c + vec2<f32>(2.0, 0.0) * t, 0.0).rgb;
+    let g = textureSampleLevel(src, linear_clamp, c + vec2<f32>(-2.0, 2.0) * t, 0.0).rgb;
+    let h = textureSampleLevel(src, linear_clamp, c + vec2<f32>(0.0, 2.0) * t, 0.0).rgb;
+    let i = textureSampleLevel(src, linear_clamp, c + vec2<f32>(2.0, 2.0) * t, 0.0).rgb;
+    let j = textureSampleLevel(src, linear_clamp, c + vec2<f32>(-1.0, -1.0) * t, 0.0).rgb;
+    let k = textureSampleLevel(src, linear_clamp, c + vec2<f32>(1.0, -1.0) * t, 0.0).rgb;
+    let l = textureSampleLevel(src, linear_clamp, c + vec2<f32>(-1.0, 1.0) * t, 0.0).rgb;
+    let m = textureSampleLevel(src, linear_clamp, c + vec2<f32>(1.0, 1.0) * t, 0.0).rgb;
+    // inner box (weight 0.5) and four corner boxes (0.125 each), each the mean of four taps
+    let inner = (j + k + l + m) * 0.25;
+    let corners = (a + cc + g + i + 2.0 * (b + d + f + h) + 4.0 * e) * 0.25;   // TL + TR + BL + BR
+    textureStore(dst, id.xy, vec4<f32>(0.5 * inner + 0.125 * corners, 1.0));
 }

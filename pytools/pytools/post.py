@@ -1,4 +1,4 @@
-"""The post chain of docs/post.md in numpy: firewall, 13-tap reduce (Karis at level 1), soft-knee
+"""The post chain of docs/post.md in numpy: firewall, reduce (Karis 2x2 average, then 13 taps), soft-knee
 bright pass, Gaussian bloom levels, bloom combine (summed coarse to fine), exposure (manual / auto with adaptation),
 vignette, the seven tone mappers and the sRGB output.
 
@@ -176,9 +176,29 @@ def reduce_size(w: int, h: int):
     return max(1, w // 2), max(1, h // 2)
 
 
-def reduce(F, karis: bool) -> np.ndarray:
-    """One 13-tap reduction (half size). karis=True: box weights base_b / (1 + Y(A_b)) (the
-    doc's k = 1), else base_b."""
+def karis_reduce(F) -> np.ndarray:
+    """R_1: the Karis average of each 2x2 block, pixel weights 1 / (1 + Y) (half size; an odd
+    last column / row is left out, a 1-pixel-wide image uses its one column twice)."""
+    F = _img(F)
+    h, w = F.shape[:2]
+    wo, ho = reduce_size(w, h)
+    x0 = 2 * np.arange(wo)
+    y0 = 2 * np.arange(ho)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    num = np.zeros((ho, wo, 3))
+    den = np.zeros((ho, wo, 1))
+    for ys in (y0, y1):
+        for xs in (x0, x1):
+            t = F[ys][:, xs]
+            beta = 1.0 / (1.0 + luminance(t))[..., None]
+            num += beta * t
+            den += beta
+    return num / den
+
+
+def reduce(F) -> np.ndarray:
+    """One 13-tap reduction (half size): five boxes of four bilinear taps, base weights 0.5 and
+    4 x 0.125 (levels k > 1 of both chains)."""
     F = _img(F)
     h, w = F.shape[:2]
     wo, ho = reduce_size(w, h)
@@ -189,21 +209,17 @@ def reduce(F, karis: bool) -> np.ndarray:
         for dy in (-2, -1, 0, 1, 2):
             if (dx % 2 == 0) == (dy % 2 == 0):   # {-2,0,2}^2 and {-1,1}^2: the 13 taps
                 taps[dx, dy] = bilinear(F, cx + dx, cy + dy)
-    num = np.zeros((ho, wo, 3))
-    den = np.zeros((ho, wo, 1))
+    out = np.zeros((ho, wo, 3))
     for base, offs in _BOX_TAPS.values():
-        A = sum(taps[o] for o in offs) / 4.0
-        beta = base / (1.0 + luminance(A))[..., None] if karis else np.full((ho, wo, 1), base)
-        num += beta * A
-        den += beta
-    return num / den
+        out += base * sum(taps[o] for o in offs) / 4.0
+    return out
 
 
 def reduce_chain(F, L: int) -> list:
-    """[R_1, …, R_L]: R_1 = reduce(F, karis=True), R_k = reduce(R_{k-1}, karis=False)."""
-    out = [reduce(F, True)]
+    """[R_1, …, R_L]: R_1 = karis_reduce(F), R_k = reduce(R_{k-1})."""
+    out = [karis_reduce(F)]
     for _ in range(1, L):
-        out.append(reduce(out[-1], False))
+        out.append(reduce(out[-1]))
     return out
 
 
@@ -222,10 +238,10 @@ def bright(R1, threshold: float, knee: float) -> np.ndarray:
 
 
 def bright_chain(B1, L: int) -> list:
-    """[B_1, …, B_L]: B_k = the reduce filter without Karis applied to B_{k-1}."""
+    """[B_1, …, B_L]: B_k = the 13-tap reduce applied to B_{k-1}."""
     out = [_img(B1)]
     for _ in range(1, L):
-        out.append(reduce(out[-1], False))
+        out.append(reduce(out[-1]))
     return out
 
 

@@ -138,8 +138,8 @@ def test_bilinear_centres_midpoints_and_clamp_to_edge():
     assert P.bilinear(F, np.zeros((2, 4)), np.zeros((2, 4))).shape == (2, 4, 3)
 
 
-def _reduce_scalar(F, karis):
-    """The doc's reduce, one destination texel at a time (no vectorisation tricks)."""
+def _reduce_scalar(F):
+    """The doc's 13-tap reduce, one destination texel at a time (no vectorisation tricks)."""
     h, w = F.shape[:2]
     wo, ho = max(1, w // 2), max(1, h // 2)
 
@@ -163,30 +163,40 @@ def _reduce_scalar(F, karis):
                      (0.125, [T(0, -2), T(2, -2), T(0, 0), T(2, 0)]),
                      (0.125, [T(-2, 0), T(0, 0), T(-2, 2), T(0, 2)]),
                      (0.125, [T(0, 0), T(2, 0), T(0, 2), T(2, 2)])]
+            out[j, i] = sum(base * sum(taps) / 4 for base, taps in boxes)
+    return out
+
+
+def _karis_scalar(F):
+    """R_1 one texel at a time: the Karis average of pixels (2i..2i+1, 2j..2j+1), clamped."""
+    h, w = F.shape[:2]
+    wo, ho = max(1, w // 2), max(1, h // 2)
+    out = np.zeros((ho, wo, 3))
+    for j in range(ho):
+        for i in range(wo):
             num, den = 0.0, 0.0
-            for base, taps in boxes:
-                A = sum(taps) / 4
-                b = base / (1 + 0.2126 * A[0] + 0.7152 * A[1] + 0.0722 * A[2]) if karis else base
-                num, den = num + b * A, den + b
+            for y in (2 * j, min(2 * j + 1, h - 1)):
+                for x in (2 * i, min(2 * i + 1, w - 1)):
+                    t = F[y, x]
+                    b = 1 / (1 + 0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2])
+                    num, den = num + b * t, den + b
             out[j, i] = num / den
     return out
 
 
 @pytest.mark.parametrize("shape", [(6, 8), (7, 9), (1, 5), (3, 1), (1, 1)])
-@pytest.mark.parametrize("karis", [False, True])
-def test_reduce_matches_a_scalar_implementation(shape, karis):
+def test_reduce_matches_a_scalar_implementation(shape):
     F = RNG.random(shape + (3,)) * 4
-    R = P.reduce(F, karis)
-    assert R.shape == (max(1, shape[0] // 2), max(1, shape[1] // 2), 3)
-    assert np.allclose(R, _reduce_scalar(F, karis), rtol=1e-12, atol=1e-14)
+    for R, ref in ((P.reduce(F), _reduce_scalar(F)), (P.karis_reduce(F), _karis_scalar(F))):
+        assert R.shape == (max(1, shape[0] // 2), max(1, shape[1] // 2), 3)
+        assert np.allclose(R, ref, rtol=1e-12, atol=1e-14)
 
 
-@pytest.mark.parametrize("karis", [False, True])
-def test_reduce_of_a_constant_stays_constant(karis):
+def test_reduce_of_a_constant_stays_constant():
     c = np.array([0.3, 2.0, 7.5])
     F = np.broadcast_to(c, (64, 96, 3))
-    R = P.reduce(F, karis)
-    assert R.shape == (32, 48, 3) and np.allclose(R, c, rtol=1e-12)
+    for R in (P.reduce(F), P.karis_reduce(F)):
+        assert R.shape == (32, 48, 3) and np.allclose(R, c, rtol=1e-12)
     for R in P.reduce_chain(F, 8):
         assert np.allclose(R, c, rtol=1e-12)
     assert [R.shape[:2] for R in P.reduce_chain(np.zeros((90, 160, 3)), 8)] == \
@@ -196,26 +206,23 @@ def test_reduce_of_a_constant_stays_constant(karis):
 def test_plain_reduce_keeps_the_mean_of_a_smooth_image():
     j, i = np.mgrid[0:64, 0:64]
     F = np.repeat((1 + 0.5 * np.sin(i / 9.0) * np.cos(j / 7.0))[..., None], 3, axis=-1)
-    R = P.reduce(F, False)
-    assert abs(R.mean() / F.mean() - 1) < 5e-3
+    for R in (P.reduce(F), P.karis_reduce(F)):
+        assert abs(R.mean() / F.mean() - 1) < 5e-3
 
 
 def test_karis_keeps_a_firefly_from_spreading():
-    """One 1e6 pixel in a 0.1 image. Every source pixel lies in the central 2x2 block of one
-    R_1 texel, and that block is in all five boxes of it, so that texel gets 1e6/16 with and
-    without Karis (the doc's Karis average does not cut it). The 8 neighbours, whose boxes hold
-    the firefly only partly, change by ~1e4 with the plain 13-tap and by < 5 with Karis."""
+    """One 1e6 pixel in a 0.1 image. A plain 2x2 mean gives its R_1 texel 1e6/4 and the 13-tap
+    spreads that over a 3x3 footprint at level 2; the Karis average weighs the pixel by
+    1/(1 + 1e6), so its texel gets (3 * 0.1/1.1 + 1e6/(1 + 1e6)) / (3/1.1 + 1/(1 + 1e6))."""
     F = np.full((32, 32, 3), 0.1)
-    F[15, 16] = 1e6                        # R_1 texel (8, 7)'s central block
-    plain = P.reduce(F, False) - 0.1
-    karis = P.reduce(F, True) - 0.1
-    assert np.isclose(plain[7, 8, 0], 1e6 / 16, rtol=1e-6)
-    assert np.isclose(karis[7, 8, 0], 1e6 / 16, rtol=1e-6)
-    plain[7, 8] = karis[7, 8] = 0.0
-    assert np.count_nonzero(np.abs(plain[..., 0]) > 1e-9) == 8      # the 3x3 footprint
-    assert np.abs(plain).max() > 1e4
-    assert np.abs(karis).max() < 1e-4 * np.abs(plain).max() and np.abs(karis).max() < 5.0
-    assert karis.sum() < 1e-4 * plain.sum()
+    F[15, 16] = 1e6                        # R_1 texel (8, 7)
+    R1 = P.karis_reduce(F)
+    expected = (3 * 0.1 / 1.1 + 1e6 / (1 + 1e6)) / (3 / 1.1 + 1 / (1 + 1e6))
+    assert np.isclose(R1[7, 8, 0], expected, rtol=1e-9)
+    R1[7, 8] = 0.1
+    assert np.allclose(R1, 0.1, rtol=1e-12)                       # no neighbour touched
+    plain = P.reduce(F) - 0.1                                        # the 13-tap alone
+    assert np.count_nonzero(np.abs(plain[..., 0]) > 1e-9) == 9 and np.abs(plain).max() > 1e4
 
 
 def test_firewall_counts_and_zeroes_non_finite_pixels():
@@ -286,7 +293,7 @@ def test_bloom_levels_and_combine():
     B1 = RNG.random((32, 48, 3))
     G = P.bloom_levels(B1, 3, 2.0)
     assert [x.shape[:2] for x in G] == [(32, 48), (16, 24), (8, 12)]
-    assert np.allclose(G[1], P.gaussian_blur(P.reduce(B1, False), 2.0))
+    assert np.allclose(G[1], P.gaussian_blur(P.reduce(B1), 2.0))
     F = RNG.random((64, 96, 3))
     consts = [np.full((32, 48, 3), 1.0), np.full((16, 24, 3), 2.0), np.full((8, 12, 3), 4.0)]
     C, Bl = P.bloom_combine(F, consts, [1, 1, 2], 0.1, "add")
@@ -583,7 +590,10 @@ def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
     R = [read(out, f"stage_reduce_{k}.exr") for k in range(1, L + 1)]
     prev = F
     for k, Rk in enumerate(R, 1):
-        assert_close(Rk, P.reduce(prev, karis=(k == 1)), 1e-2, f"stage_reduce_{k}")
+        if k == 1:   # the Karis 2x2 average: pointwise enough for the pointwise tolerance
+            assert_close(Rk, P.karis_reduce(prev), 1e-3, "stage_reduce_1")
+        else:
+            assert_close(Rk, P.reduce(prev), 1e-2, f"stage_reduce_{k}")
         prev = Rk
     wk, hk = w, h
     for k, Rk in enumerate(R, 1):
@@ -765,7 +775,7 @@ def test_auto_exposure_adapts_over_a_sequence(tmp_path):
         frames.append(pio.read_exr(out / f"frame_{f:04d}.exr"))
     L_json = [p["log_average_luminance"] for p in posts]
     for f in range(3):
-        L_mine = P.log_average_luminance(P.reduce(P.firewall(frames[f])[0], True))
+        L_mine = P.log_average_luminance(P.karis_reduce(P.firewall(frames[f])[0]))
         assert close(L_json[f], L_mine), (f, L_json[f], L_mine)
     assert max(L_json) > 1.05 * min(L_json), f"L_avg hardly changes: {L_json}"
     want = P.adapt_sequence(L_json, speed, fps)

@@ -70,8 +70,8 @@ pub fn shader_module_unchecked(
         label: Some(src.name),
         source: wgpu::ShaderSource::Wgsl(src.composed(cube_format).into()),
     };
-    // SAFETY: the post shaders clamp every textureLoad coordinate (load_clamped) and guard every
-    // storage index with the dispatch size; their loops have constant or uniform bounds.
+    // SAFETY: the post shaders clamp or derive from the guarded dispatch size every textureLoad
+    // coordinate and storage index (samplers clamp themselves); loops have uniform bounds.
     unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
 }
 

@@ -9,37 +9,41 @@ use anyhow::Result;
 use serde::Serialize;
 use wgpu::util::DeviceExt;
 
-const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 const EXPOSURE_INVOCATIONS: u32 = 256;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct LevelParams {
-    karis: u32,
     threshold: f32,
     knee: f32,
-    src_level: u32,
+    _pad: [f32; 2],
 }
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct BlurParams {
-    direction: [i32; 2],
-    radius: i32,
-    src_level: u32,
-    weights: [f32; 52],
+    direction: [f32; 2],
+    _pad: [u32; 2],
+    taps: [[f32; 4]; 25],
 }
 
-/// Normalised Gaussian weights w_|t|, t = 0..=r, r = ceil(3σ) (docs/post.md §4).
-fn gaussian_weights(sigma: f32) -> (i32, [f32; 52]) {
-    let r = (3.0 * sigma).ceil() as i32;
-    let mut w = [0f32; 52];
-    for (t, wt) in w.iter_mut().enumerate().take(r as usize + 1) {
-        *wt = (-((t * t) as f64) / (2.0 * sigma as f64 * sigma as f64)).exp() as f32;
+/// Normalised Gaussian weights w_|t|, t = 0..=r, r = ceil(3σ) (docs/post.md §4), as the bilinear
+/// samples post_blur.wgsl reads: taps[0].y = w_0, taps[k] = (offset, weight) for the pair of
+/// taps 2k−1 and 2k (w_{r+1} = 0 when r is odd); returns ceil(r/2) pairs.
+fn gaussian_taps(sigma: f32) -> (u32, [[f32; 4]; 25]) {
+    let r = (3.0 * sigma).ceil() as usize;
+    let w: Vec<f64> = (0..=r + 1)
+        .map(|t| if t > r { 0.0 } else { (-((t * t) as f64) / (2.0 * (sigma as f64).powi(2))).exp() })
+        .collect();
+    let total = w[0] + 2.0 * w[1..=r].iter().sum::<f64>();
+    let mut taps = [[0f32; 4]; 25];
+    taps[0][1] = (w[0] / total) as f32;
+    let pairs = r.div_ceil(2);
+    for k in 1..=pairs {
+        let (a, b) = (w[2 * k - 1], w[2 * k]);
+        taps[k] = [((2 * k - 1) as f64 + b / (a + b)) as f32, ((a + b) / total) as f32, 0.0, 0.0];
     }
-    let total: f32 = w[0] + 2.0 * w[1..=r as usize].iter().sum::<f32>();
-    w.iter_mut().for_each(|x| *x /= total);
-    (r, w)
+    (pairs as u32, taps)
 }
 
 #[repr(C)]
@@ -57,13 +61,15 @@ struct ExposureParams {
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct FinalParams {
     size: [u32; 2],
-    levels: u32,
-    flags: u32,
     strength: f32,
     vignette: f32,
     white_point: f32,
-    tonemap_op: u32,
+    _pad: [f32; 3],
 }
+
+/// The display-linear result D: a render target of the final pass, read back for PNG/EXR.
+pub const DISPLAY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+const DISPLAY_TEXEL: u32 = 16;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -88,25 +94,23 @@ pub struct PostReport {
 /// A chain texture with one mip per level (mip k-1 = level k), with per-mip views.
 struct Chain {
     texture: wgpu::Texture,
-    all: wgpu::TextureView,
     mips: Vec<wgpu::TextureView>,
 }
 
 impl Chain {
-    fn new(device: &wgpu::Device, label: &str, w: u32, h: u32, levels: u32) -> Chain {
+    fn new(device: &wgpu::Device, format: wgpu::TextureFormat, label: &str, w: u32, h: u32, levels: u32) -> Chain {
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
             size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
             mip_level_count: levels,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: FORMAT,
+            format,
             usage: wgpu::TextureUsages::STORAGE_BINDING
                 | wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
-        let all = texture.create_view(&Default::default());
         let mips = (0..levels)
             .map(|m| {
                 texture.create_view(&wgpu::TextureViewDescriptor {
@@ -116,7 +120,7 @@ impl Chain {
                 })
             })
             .collect();
-        Chain { texture, all, mips }
+        Chain { texture, mips }
     }
 }
 
@@ -134,7 +138,8 @@ pub struct PostChain {
     blur: wgpu::ComputePipeline,
     exposure_partial: wgpu::ComputePipeline,
     exposure_finish: wgpu::ComputePipeline,
-    final_pass: wgpu::ComputePipeline,
+    final_pass: wgpu::RenderPipeline,
+    stages_pass: Option<wgpu::ComputePipeline>,
     first_bind: Dispatch,
     reduce_binds: Vec<Dispatch>,
     bright_binds: Vec<Dispatch>,
@@ -144,15 +149,17 @@ pub struct PostChain {
     // kept for the lifetime of its views (bloom levels summed coarse to fine)
     _sum: Chain,
     exposure_bind: wgpu::BindGroup,
-    final_bind: Dispatch,
+    final_bind: wgpu::BindGroup,
+    stages_bind: Option<Dispatch>,
     reduce: Chain,
     bright: Chain,
     bloom: Chain,
     counters: wgpu::Buffer,
     exposure: wgpu::Buffer,
     exposure_params: wgpu::Buffer,
-    /// Display-linear result D (w·h vec4), and the dumpable full-size stages F, C, X.
-    pub display: wgpu::Buffer,
+    /// Display-linear result D (w×h, DISPLAY_FORMAT), and the dumpable full-size stages F, C, X.
+    pub display: wgpu::Texture,
+    display_view: wgpu::TextureView,
     stages: [wgpu::Buffer; 3],
     dump: bool,
     readback_display: wgpu::Buffer,
@@ -210,8 +217,8 @@ fn tonemap_code(t: ToneMapper) -> u32 {
     }
 }
 
-fn pipeline(device: &wgpu::Device, name: &str, entry: &str) -> wgpu::ComputePipeline {
-    let module = shader_module(device, name, FORMAT);
+fn pipeline(device: &wgpu::Device, format: wgpu::TextureFormat, name: &str, entry: &str) -> wgpu::ComputePipeline {
+    let module = shader_module(device, name, format);
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(entry),
         layout: None,
@@ -255,13 +262,36 @@ impl PostChain {
         dump: bool,
     ) -> Result<PostChain> {
         let device = &gpu.device;
+        // filterable (the chain is read by bilinear samples) and storage-writable
+        let format = gpu.cube_format;
+        let linear_clamp = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("post linear clamp"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
         let levels = settings.bloom_levels;
         let (w1, h1) = ((width / 2).max(1), (height / 2).max(1));
         let max_levels = 32 - w1.max(h1).leading_zeros();
         let levels = levels.min(max_levels);
-        let first = pipeline(device, "post_reduce", "first");
-        let down = pipeline(device, "post_reduce", "down");
-        let blur = pipeline(device, "post_blur", "main");
+        let first = pipeline(device, format, "post_reduce", "first");
+        let down = pipeline(device, format, "post_reduce", "down");
+        // the blur's tap count is a pipeline constant (see post_blur.wgsl)
+        let blur = {
+            let module = shader_module(device, "post_blur", format);
+            let (pairs, _) = gaussian_taps(settings.bloom_radius);
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("post_blur"),
+                layout: None,
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &[("PAIRS", pairs as f64)],
+                    ..Default::default()
+                },
+                cache: None,
+            })
+        };
         // both exposure entry points share one explicit layout (each alone uses a subset)
         let exposure_layout = {
             let buffer = |binding, ty| wgpu::BindGroupLayoutEntry {
@@ -295,7 +325,7 @@ impl PostChain {
             bind_group_layouts: &[Some(&exposure_layout)],
             immediate_size: 0,
         });
-        let exposure_module = shader_module(device, "post_exposure", FORMAT);
+        let exposure_module = shader_module(device, "post_exposure", format);
         let exposure_pipeline = |entry: &str| {
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry),
@@ -309,39 +339,57 @@ impl PostChain {
         let exposure_partial = exposure_pipeline("partial");
         let exposure_finish = exposure_pipeline("finish");
         // the final pass is specialised by pipeline constants (see post_final.wgsl)
-        let final_pass = {
-            let module = shader_module(device, "post_final", FORMAT);
-            let constants = [
-                ("TONEMAP_OP", tonemap_code(settings.tonemap) as f64),
-                ("BLOOM", settings.bloom as u32 as f64),
-                ("ENERGY_CONSERVING", (settings.bloom_mode == BloomMode::EnergyConserving) as u32 as f64),
-                ("DUMP_STAGES", dump as u32 as f64),
-                ("VIGNETTE_IMAGE", settings.vignette_image.is_some() as u32 as f64),
-            ];
+        let final_module = shader_module(device, "post_final", format);
+        let final_constants = [
+            ("TONEMAP_OP", tonemap_code(settings.tonemap) as f64),
+            ("BLOOM", settings.bloom as u32 as f64),
+            ("ENERGY_CONSERVING", (settings.bloom_mode == BloomMode::EnergyConserving) as u32 as f64),
+            ("VIGNETTE_IMAGE", settings.vignette_image.is_some() as u32 as f64),
+        ];
+        let final_options = || wgpu::PipelineCompilationOptions { constants: &final_constants, ..Default::default() };
+        let final_pass = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("post_final"),
+            layout: None,
+            vertex: wgpu::VertexState {
+                module: &final_module,
+                entry_point: Some("vs_main"),
+                compilation_options: final_options(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &final_module,
+                entry_point: Some("fs_main"),
+                compilation_options: final_options(),
+                targets: &[Some(DISPLAY_FORMAT.into())],
+            }),
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        });
+        let stages_pass = dump.then(|| {
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("post_final"),
+                label: Some("post_stages"),
                 layout: None,
-                module: &module,
-                entry_point: Some("main"),
-                compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
+                module: &final_module,
+                entry_point: Some("stages"),
+                compilation_options: final_options(),
                 cache: None,
             })
-        };
+        });
 
-        let reduce = Chain::new(device, "post reduce", w1, h1, levels);
-        let bright = Chain::new(device, "post bright", w1, h1, levels);
-        let tmp = Chain::new(device, "post blur tmp", w1, h1, levels);
-        let bloom = Chain::new(device, "post bloom levels", w1, h1, levels);
+        let reduce = Chain::new(device, format, "post reduce", w1, h1, levels);
+        let bright = Chain::new(device, format, "post bright", w1, h1, levels);
+        let tmp = Chain::new(device, format, "post blur tmp", w1, h1, levels);
+        let bloom = Chain::new(device, format, "post bloom levels", w1, h1, levels);
         let size_of = |m: u32| ((w1 >> m).max(1), (h1 >> m).max(1));
         let counters = storage(device, "post counters", 16, wgpu::BufferUsages::empty());
 
-        let level_params = |karis: u32, src_level: u32| {
-            uniform(
-                device,
-                &LevelParams { karis, threshold: settings.bloom_threshold, knee: settings.bloom_knee, src_level },
-            )
-        };
-        let first_params = level_params(1, 0);
+        let first_params = uniform(
+            device,
+            &LevelParams { threshold: settings.bloom_threshold, knee: settings.bloom_knee, _pad: [0.0; 2] },
+        );
         let layout = first.get_bind_group_layout(0);
         let first_bind = Dispatch {
             bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -364,15 +412,14 @@ impl PostChain {
                 .map(|m| {
                     // read mip m-1 through its own view: a view of all mips would overlap the
                     // mip being written in the same dispatch
-                    let p = level_params(0, 0);
                     Dispatch {
                         bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
                             label: Some("post down"),
                             layout: &down_layout,
                             entries: &entries(&[
-                                (0, p.as_entire_binding()),
                                 (1, wgpu::BindingResource::TextureView(&chain.mips[m as usize - 1])),
                                 (2, wgpu::BindingResource::TextureView(&chain.mips[m as usize])),
+                                (5, wgpu::BindingResource::Sampler(&linear_clamp)),
                             ]),
                         }),
                         size: size_of(m),
@@ -385,11 +432,12 @@ impl PostChain {
         let blur_layout = blur.get_bind_group_layout(0);
         let mut blur_binds = Vec::new();
         for m in 0..levels {
-            for (dir, src, dst) in
-                [([1, 0], &bright.all, &tmp.mips[m as usize]), ([0, 1], &tmp.all, &bloom.mips[m as usize])]
-            {
-                let (radius, weights) = gaussian_weights(settings.bloom_radius);
-                let p = uniform(device, &BlurParams { direction: dir, radius, src_level: m, weights });
+            for (dir, src, dst) in [
+                ([1.0, 0.0], &bright.mips[m as usize], &tmp.mips[m as usize]),
+                ([0.0, 1.0], &tmp.mips[m as usize], &bloom.mips[m as usize]),
+            ] {
+                let (_, taps) = gaussian_taps(settings.bloom_radius);
+                let p = uniform(device, &BlurParams { direction: dir, _pad: [0; 2], taps });
                 blur_binds.push(Dispatch {
                     bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
                         label: Some("post blur"),
@@ -398,6 +446,7 @@ impl PostChain {
                             (0, p.as_entire_binding()),
                             (1, wgpu::BindingResource::TextureView(src)),
                             (2, wgpu::BindingResource::TextureView(dst)),
+                            (3, wgpu::BindingResource::Sampler(&linear_clamp)),
                         ]),
                     }),
                     size: size_of(m),
@@ -407,8 +456,8 @@ impl PostChain {
 
         // bloom levels summed coarse to fine into `sum` (mip k-1 = U_k)
         let total: f32 = settings.bloom_weights.iter().take(levels as usize).sum();
-        let sum = Chain::new(device, "post bloom sum", w1, h1, levels);
-        let up = pipeline(device, "post_upsample", "main");
+        let sum = Chain::new(device, format, "post bloom sum", w1, h1, levels);
+        let up = pipeline(device, format, "post_upsample", "main");
         let up_layout = up.get_bind_group_layout(0);
         let up_binds: Vec<Dispatch> = (0..levels)
             .rev()
@@ -432,13 +481,15 @@ impl PostChain {
                             (1, wgpu::BindingResource::TextureView(&bloom.mips[m as usize])),
                             (2, wgpu::BindingResource::TextureView(coarser)),
                             (3, wgpu::BindingResource::TextureView(&sum.mips[m as usize])),
+                            (4, wgpu::BindingResource::Sampler(&linear_clamp)),
                         ]),
                     }),
                     size: size_of(m),
                 }
             })
             .collect();
-        let exposure = storage(device, "post exposure", 16, wgpu::BufferUsages::empty());
+        // also bound as a uniform: the final pass reads it per pixel, and storage reads are slow there
+        let exposure = storage(device, "post exposure", 16, wgpu::BufferUsages::UNIFORM);
         let partials =
             storage(device, "post exposure partials", EXPOSURE_INVOCATIONS as u64 * 4, wgpu::BufferUsages::empty());
         let exposure_params = uniform(device, &ExposureParams::zeroed_params());
@@ -454,52 +505,77 @@ impl PostChain {
         });
 
         let pixels = width as u64 * height as u64 * 16;
-        let display = storage(device, "post display", pixels, wgpu::BufferUsages::empty());
+        let display = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("post display"),
+            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DISPLAY_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let display_view = display.create_view(&Default::default());
         let stage_size = if dump { pixels } else { 16 };
         let stages = [0, 1, 2].map(|_| storage(device, "post stage", stage_size, wgpu::BufferUsages::empty()));
         let vignette_map = match &settings.vignette_image {
-            Some(path) => Some(load_vignette_map(path, width, height)?),
-            None => None,
+            Some(path) => load_vignette_map(path, width, height)?,
+            None => vec![1.0; 1],
         };
-        let vignette_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("post vignette image"),
-            contents: bytemuck::cast_slice(vignette_map.as_deref().unwrap_or(&[1.0f32; 4])),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-        let flags = settings.bloom as u32
-            | ((settings.bloom_mode == BloomMode::EnergyConserving) as u32) << 1
-            | (dump as u32) << 2
-            | (vignette_map.is_some() as u32) << 3;
+        let map_size = if settings.vignette_image.is_some() { (width, height) } else { (1, 1) };
+        let vignette_texture = device.create_texture_with_data(
+            &gpu.queue,
+            &wgpu::TextureDescriptor {
+                label: Some("post vignette image"),
+                size: wgpu::Extent3d { width: map_size.0, height: map_size.1, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::R32Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            bytemuck::cast_slice(&vignette_map),
+        );
+        let vignette_view = vignette_texture.create_view(&Default::default());
         let final_params = uniform(
             device,
             &FinalParams {
                 size: [width, height],
-                levels,
-                flags,
                 strength: settings.bloom_strength,
                 vignette: settings.vignette,
                 white_point: settings.white_point,
-                tonemap_op: tonemap_code(settings.tonemap),
+                _pad: [0.0; 3],
             },
         );
-        let final_bind = Dispatch {
-            bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("post final"),
-                layout: &final_pass.get_bind_group_layout(0),
-                entries: &entries(&[
-                    (0, final_params.as_entire_binding()),
-                    (1, wgpu::BindingResource::TextureView(hdr)),
-                    (2, wgpu::BindingResource::TextureView(&sum.mips[0])),
-                    (3, exposure.as_entire_binding()),
-                    (4, display.as_entire_binding()),
-                    (5, stages[0].as_entire_binding()),
-                    (6, stages[1].as_entire_binding()),
-                    (7, stages[2].as_entire_binding()),
-                    (8, vignette_buffer.as_entire_binding()),
-                ]),
-            }),
-            size: (width, height),
-        };
+        let shared = [
+            (0, final_params.as_entire_binding()),
+            (1, wgpu::BindingResource::TextureView(hdr)),
+            (2, wgpu::BindingResource::TextureView(&sum.mips[0])),
+            (3, exposure.as_entire_binding()),
+            (4, wgpu::BindingResource::TextureView(&vignette_view)),
+            (5, wgpu::BindingResource::Sampler(&linear_clamp)),
+        ];
+        let final_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("post final"),
+            layout: &final_pass.get_bind_group_layout(0),
+            entries: &entries(&shared),
+        });
+        let stages_bind = stages_pass.as_ref().map(|pipeline| {
+            let mut list = shared.to_vec();
+            list.extend((0..3).map(|k| (6 + k as u32, stages[k].as_entire_binding())));
+            Dispatch {
+                bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("post stages"),
+                    layout: &pipeline.get_bind_group_layout(0),
+                    entries: &entries(&list),
+                }),
+                size: (width, height),
+            }
+        });
         // the settings in effect: L capped at the levels R_1 can be halved into
         let mut settings = settings.clone();
         settings.bloom_levels = levels;
@@ -514,6 +590,7 @@ impl PostChain {
             exposure_partial,
             exposure_finish,
             final_pass,
+            stages_pass,
             first_bind,
             reduce_binds,
             bright_binds,
@@ -523,6 +600,7 @@ impl PostChain {
             _sum: sum,
             exposure_bind,
             final_bind,
+            stages_bind,
             reduce,
             bright,
             bloom,
@@ -530,9 +608,13 @@ impl PostChain {
             exposure,
             exposure_params,
             display,
+            display_view,
             stages,
             dump,
-            readback_display: readback_buffer(device, pixels),
+            readback_display: readback_buffer(
+                device,
+                crate::gpu::padded_row_bytes(width, DISPLAY_TEXEL) as u64 * height as u64,
+            ),
             readback_small: readback_buffer(device, 32),
         })
     }
@@ -602,14 +684,34 @@ impl PostChain {
             pass.set_pipeline(&self.exposure_finish);
             pass.dispatch_workgroups(1, 1, 1);
         }
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("post_final"),
-            timestamp_writes: timer.compute_pass("post_tonemap"),
-        });
-        pass.set_pipeline(&self.final_pass);
-        pass.set_bind_group(0, &self.final_bind.bind, &[]);
-        let (x, y) = groups(self.final_bind.size);
-        pass.dispatch_workgroups(x, y, 1);
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("post_final"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &self.display_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: timer.render_pass("post_tonemap"),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.final_pass);
+            pass.set_bind_group(0, &self.final_bind, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        if let (Some(pipeline), Some(d)) = (&self.stages_pass, &self.stages_bind) {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("post_stages"),
+                timestamp_writes: timer.compute_pass("post_stages"),
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &d.bind, &[]);
+            let (x, y) = groups(d.size);
+            pass.dispatch_workgroups(x, y, 1);
+        }
     }
 
     /// Counters and the exposure of the last frame (a small readback).
@@ -619,23 +721,40 @@ impl PostChain {
         let f = |b: &[u8], i: usize| f32::from_le_bytes(b[4 * i..4 * i + 4].try_into().unwrap());
         Ok(PostReport {
             non_finite_pixels: u32::from_le_bytes(c[0..4].try_into().unwrap()),
-            log_average_luminance: f(&e, 0),
-            adapted_luminance: f(&e, 1),
-            exposure_scale: f(&e, 2),
+            log_average_luminance: f(e, 0),
+            adapted_luminance: f(e, 1),
+            exposure_scale: f(e, 2),
         })
     }
 
     /// Record the copies that `read_display` and `report` read, in the frame's own encoder (one
     /// submit and one wait per frame; the staging buffers are made once).
     pub fn encode_readback(&self, encoder: &mut wgpu::CommandEncoder) {
-        encoder.copy_buffer_to_buffer(&self.display, 0, &self.readback_display, 0, self.readback_display.size());
+        encoder.copy_texture_to_buffer(
+            self.display.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &self.readback_display,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(crate::gpu::padded_row_bytes(self.width, DISPLAY_TEXEL)),
+                    rows_per_image: None,
+                },
+            },
+            self.display.size(),
+        );
         encoder.copy_buffer_to_buffer(&self.counters, 0, &self.readback_small, 0, 16);
         encoder.copy_buffer_to_buffer(&self.exposure, 0, &self.readback_small, 16, 16);
     }
 
     /// The display-linear result D, row 0 on top (after `encode_readback` was submitted).
     pub fn read_display(&self, gpu: &Gpu) -> Result<Vec<[f32; 4]>> {
-        Ok(bytemuck::cast_slice(&gpu.read_buffer(&self.readback_display)?).to_vec())
+        let bytes = gpu.read_buffer(&self.readback_display)?;
+        let row = crate::gpu::padded_row_bytes(self.width, DISPLAY_TEXEL) as usize;
+        let mut px = Vec::with_capacity((self.width * self.height) as usize);
+        for line in bytes.chunks_exact(row) {
+            px.extend_from_slice(bytemuck::cast_slice::<u8, [f32; 4]>(&line[..(self.width * DISPLAY_TEXEL) as usize]));
+        }
+        Ok(px)
     }
 
     /// Every stage image for `--dump-stages`: (name, width, height, rgba).
@@ -695,7 +814,8 @@ fn read(gpu: &Gpu, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
 fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32, name: &str) -> Result<StageImage> {
     let w = (texture.width() >> mip).max(1);
     let h = (texture.height() >> mip).max(1);
-    let row = crate::gpu::padded_row_bytes(w, 16);
+    let texel = texture.format().block_copy_size(None).unwrap_or(16);
+    let row = crate::gpu::padded_row_bytes(w, texel);
     let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("post stage readback"),
         size: row as u64 * h as u64,
@@ -720,9 +840,14 @@ fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32, name: &str) -> Result<
     let bytes = gpu.read_buffer(&staging)?;
     let mut px = Vec::with_capacity((w * h) as usize);
     for y in 0..h as usize {
-        px.extend_from_slice(bytemuck::cast_slice::<u8, [f32; 4]>(
-            &bytes[y * row as usize..y * row as usize + w as usize * 16],
-        ));
+        let line = &bytes[y * row as usize..y * row as usize + (w * texel) as usize];
+        if texel == 8 {
+            // an rgba16float chain (where rgba32float is not filterable)
+            let halves: &[[half::f16; 4]] = bytemuck::cast_slice(line);
+            px.extend(halves.iter().map(|t| t.map(f32::from)));
+        } else {
+            px.extend_from_slice(bytemuck::cast_slice::<u8, [f32; 4]>(line));
+        }
     }
     Ok((name.to_string(), w, h, px))
 }
