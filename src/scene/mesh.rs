@@ -42,7 +42,7 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
                 let (positions, normals, indices) = plane(center, normal, size, subdivisions);
                 meshes.push(Mesh { positions, normals, indices, material: material()?, object });
             }
-            Shape::Gltf { path, transform, material_override, material_overrides } => {
+            Shape::Gltf { path, transform, material_override, material_overrides, .. } => {
                 let prefix = match &o.name {
                     Some(name) => name.clone(),
                     None => path.file_stem().unwrap_or_default().to_string_lossy().into_owned(),

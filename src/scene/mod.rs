@@ -7,6 +7,7 @@ mod animation;
 mod gltf_import;
 mod mesh;
 mod parse;
+mod write;
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -17,6 +18,7 @@ use serde::Deserialize;
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
 pub use mesh::{build_meshes, Mesh};
 pub use parse::{load_scene, parse_scene};
+pub use write::to_toml;
 
 /// A fully validated scene. Paths are already resolved against the scene file's folder.
 #[derive(Debug, Clone, PartialEq)]
@@ -162,11 +164,33 @@ pub enum Shape {
         path: PathBuf,
         /// Object → world: `T · Rz · Ry · Rx · S` (scale first, then rotate about X, Y, Z).
         transform: Mat4,
+        /// The file's keys that `transform` is made of (written back by `to_toml`).
+        placement: GltfPlacement,
         /// Material used for every primitive, if set.
         material_override: Option<usize>,
         /// glTF material name → scene material index.
         material_overrides: HashMap<String, usize>,
     },
+}
+
+/// A glTF object's `translation`, `rotation_deg` and `scale`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GltfPlacement {
+    pub translation: Vec3,
+    pub rotation_deg: Vec3,
+    pub scale: Vec3,
+}
+
+impl GltfPlacement {
+    /// `T · Rz · Ry · Rx · S`: scale, then rotate about X, then Y, then Z (world axes), then move.
+    pub fn transform(&self) -> Mat4 {
+        let r = self.rotation_deg;
+        Mat4::from_translation(self.translation)
+            * Mat4::from_rotation_z(r.z.to_radians())
+            * Mat4::from_rotation_y(r.y.to_radians())
+            * Mat4::from_rotation_x(r.x.to_radians())
+            * Mat4::from_scale(self.scale)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -543,6 +543,11 @@ impl Checker<'_> {
     /// A non-zero direction, normalised.
     fn direction(&self, key: &str, v: V3) -> Result<Vec3, SceneError> {
         let v = self.vec3(key, v)?;
+        // a vector that is already unit length (to rounding) is kept bit for bit, so that a
+        // scene written back by `to_toml` parses to the same directions
+        if (v.length_squared() - 1.0).abs() <= 4.0 * f32::EPSILON {
+            return Ok(v);
+        }
         v.try_normalize().ok_or_else(|| self.err(key, "must be non-zero"))
     }
 
@@ -775,12 +780,8 @@ impl Checker<'_> {
                         self.material_index(&key(&format!("material_overrides.{gltf_name}")), scene_name, by_name)?;
                     material_overrides.insert(gltf_name.clone(), index);
                 }
-                Shape::Gltf {
-                    path,
-                    transform: self.gltf_transform(&k, &o)?,
-                    material_override: material,
-                    material_overrides,
-                }
+                let (transform, placement) = self.gltf_transform(&k, &o)?;
+                Shape::Gltf { path, transform, placement, material_override: material, material_overrides }
             }
         };
         let capture = self.capture(
@@ -885,7 +886,7 @@ impl Checker<'_> {
     }
 
     /// `T · Rz · Ry · Rx · S`: scale, then rotate about X, then Y, then Z (world axes), then move.
-    fn gltf_transform(&self, k: &str, o: &RawObject) -> Result<Mat4, SceneError> {
+    fn gltf_transform(&self, k: &str, o: &RawObject) -> Result<(Mat4, GltfPlacement), SceneError> {
         let translation = self.vec3(&format!("{k}.translation"), o.translation.unwrap_or_default())?;
         let r = self.vec3(&format!("{k}.rotation_deg"), o.rotation_deg.unwrap_or_default())?;
         let scale = match o.scale {
@@ -895,11 +896,8 @@ impl Checker<'_> {
         };
         let ok = scale.is_finite() && scale.cmpne(Vec3::ZERO).all();
         let scale = self.ensure(&format!("{k}.scale"), scale, ok, "finite and non-zero")?;
-        Ok(Mat4::from_translation(translation)
-            * Mat4::from_rotation_z(r.z.to_radians())
-            * Mat4::from_rotation_y(r.y.to_radians())
-            * Mat4::from_rotation_x(r.x.to_radians())
-            * Mat4::from_scale(scale))
+        let placement = GltfPlacement { translation, rotation_deg: r, scale };
+        Ok((placement.transform(), placement))
     }
 
     fn light(&self, i: usize, l: RawLight) -> Result<Light, SceneError> {
@@ -1043,7 +1041,7 @@ color = [1.0, 1.0, 1.0]
             s.objects[0].shape,
             Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: 3.0, subdivisions: 1 }
         );
-        let Shape::Gltf { path, transform, material_override, material_overrides } = &s.objects[1].shape else {
+        let Shape::Gltf { path, transform, material_override, material_overrides, .. } = &s.objects[1].shape else {
             panic!()
         };
         assert_eq!(path, Path::new("/abs/x.glb"));

@@ -1,0 +1,389 @@
+//! A `Scene` written back as a scene file (docs/scene-format.md) that `parse_scene` reads to the
+//! same `Scene`: what the desktop app's "Save scene" writes, and what `ibl render` reproduces.
+//!
+//! Numbers are written as the shortest decimal that reads back to the same f32; paths are
+//! written absolute (the saved file may live anywhere); every default is written out, so the
+//! file records the state even if a default changes later.
+
+use std::path::Path;
+
+use glam::Vec3;
+use toml::{Table, Value};
+
+use super::*;
+
+fn num(x: f32) -> Value {
+    // f32 -> shortest decimal -> f64: TOML then prints "0.1", not 0.10000000149011612
+    Value::Float(x.to_string().parse::<f64>().unwrap_or(x as f64))
+}
+
+fn int(x: u32) -> Value {
+    Value::Integer(x as i64)
+}
+
+fn v3(v: Vec3) -> Value {
+    Value::Array(vec![num(v.x), num(v.y), num(v.z)])
+}
+
+fn text(s: &str) -> Value {
+    Value::String(s.to_string())
+}
+
+fn path(p: &Path) -> Value {
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    Value::String(abs.to_string_lossy().into_owned())
+}
+
+fn table(entries: Vec<(&str, Value)>) -> Value {
+    Value::Table(entries.into_iter().map(|(k, v)| (k.to_string(), v)).collect())
+}
+
+fn kebab<T: serde::Serialize>(v: &T) -> Value {
+    // the enums serialise to their file names (serde rename_all = "kebab-case")
+    Value::try_from(v).unwrap_or_else(|_| text("?"))
+}
+
+fn capture_update(u: CaptureUpdate) -> Value {
+    match u {
+        CaptureUpdate::EveryFrame => text("every_frame"),
+        CaptureUpdate::FacesPerFrame(k) => int(k),
+    }
+}
+
+fn animation(a: &Animation) -> Value {
+    match *a {
+        Animation::Orbit { center, axis, period_s, phase_deg } => table(vec![
+            ("kind", text("orbit")),
+            ("center", v3(center)),
+            ("axis", v3(axis)),
+            ("period_s", num(period_s)),
+            ("phase_deg", num(phase_deg)),
+        ]),
+        Animation::Spin { axis, period_s, phase_deg } => table(vec![
+            ("kind", text("spin")),
+            ("axis", v3(axis)),
+            ("period_s", num(period_s)),
+            ("phase_deg", num(phase_deg)),
+        ]),
+        Animation::Translate { velocity } => table(vec![("kind", text("translate")), ("velocity", v3(velocity))]),
+        Animation::Bounce { axis, amplitude, period_s, phase_deg } => table(vec![
+            ("kind", text("bounce")),
+            ("axis", v3(axis)),
+            ("amplitude", num(amplitude)),
+            ("period_s", num(period_s)),
+            ("phase_deg", num(phase_deg)),
+        ]),
+    }
+}
+
+fn lighting(l: LightingModel) -> Value {
+    text(match l {
+        LightingModel::Lambert => "lambert",
+        LightingModel::Phong => "phong",
+        LightingModel::BlinnPhong => "blinn-phong",
+    })
+}
+
+fn shading(s: ShadingMode) -> Value {
+    text(match s {
+        ShadingMode::Flat => "flat",
+        ShadingMode::Gouraud => "gouraud",
+        ShadingMode::Phong => "phong",
+    })
+}
+
+fn diffuse(d: DiffuseMethod) -> Value {
+    text(match d {
+        DiffuseMethod::Sh => "sh",
+        DiffuseMethod::None => "none",
+        DiffuseMethod::IrradianceMap => "irradiance-map",
+    })
+}
+
+/// The scene as TOML text.
+pub fn to_toml(scene: &Scene) -> String {
+    let mut root = Table::new();
+    let c = &scene.camera;
+    root.insert(
+        "camera".into(),
+        table(vec![
+            ("position", v3(c.position)),
+            ("look_at", v3(c.look_at)),
+            ("up", v3(c.up)),
+            ("fov_y_deg", num(c.fov_y_deg)),
+            ("width", int(c.width)),
+            ("height", int(c.height)),
+            ("near", num(c.near)),
+            ("far", num(c.far)),
+        ]),
+    );
+    if let Some(p) = &scene.probe {
+        let mut t = vec![];
+        match &p.source {
+            ProbeSource::File(f) => t.push(("path", path(f))),
+            ProbeSource::Faces(faces) => t.push(("faces", Value::Array(faces.iter().map(|f| path(f)).collect()))),
+            ProbeSource::Uniform(color) => t.push(("color", v3(*color))),
+        }
+        if let (Some(layout), false) = (&p.layout, matches!(p.source, ProbeSource::Uniform(_))) {
+            t.push(("layout", text(layout)));
+        }
+        t.push(("intensity", num(p.intensity)));
+        t.push(("rotation_y_deg", num(p.rotation_y_deg)));
+        if let Some(n) = p.cube_size {
+            t.push(("cube_size", int(n)));
+        }
+        if let Some(dir) = &p.prefiltered {
+            t.push(("prefiltered", path(dir)));
+        }
+        root.insert("probe".into(), table(t));
+    }
+    root.insert("ambient".into(), table(vec![("color", v3(scene.ambient))]));
+
+    let name_of = |m: usize| text(&scene.materials[m].name);
+    let materials = scene
+        .materials
+        .iter()
+        .map(|m| {
+            table(vec![
+                ("name", text(&m.name)),
+                ("ambient", v3(m.ambient)),
+                ("diffuse", v3(m.diffuse)),
+                ("specular", v3(m.specular)),
+                ("shininess", num(m.shininess)),
+                ("reflectivity", num(m.reflectivity)),
+                ("lighting", lighting(m.lighting)),
+                ("shading", shading(m.shading)),
+            ])
+        })
+        .collect();
+    root.insert("materials".into(), Value::Array(materials));
+
+    let mut objects = Vec::new();
+    for o in &scene.objects {
+        let mut t: Vec<(&str, Value)> = vec![];
+        match &o.shape {
+            Shape::Sphere { center, radius, segments, rings } => {
+                t.push(("shape", text("sphere")));
+                t.push(("center", v3(*center)));
+                t.push(("radius", num(*radius)));
+                t.push(("segments", int(*segments)));
+                t.push(("rings", int(*rings)));
+            }
+            Shape::Plane { center, normal, size, subdivisions } => {
+                t.push(("shape", text("plane")));
+                t.push(("center", v3(*center)));
+                t.push(("normal", v3(*normal)));
+                t.push(("size", num(*size)));
+                t.push(("subdivisions", int(*subdivisions)));
+            }
+            Shape::Gltf { path: file, placement, material_overrides, .. } => {
+                t.push(("shape", text("gltf")));
+                t.push(("path", path(file)));
+                t.push(("translation", v3(placement.translation)));
+                t.push(("rotation_deg", v3(placement.rotation_deg)));
+                t.push(("scale", v3(placement.scale)));
+                // the overrides of the file, plus the materials the import converted (named
+                // `<prefix>/<glTF name>`), so that edits to those survive a reload
+                let prefix = match &o.name {
+                    Some(name) => name.clone(),
+                    None => file.file_stem().unwrap_or_default().to_string_lossy().into_owned(),
+                };
+                let mut overrides: Table = material_overrides.iter().map(|(k, &m)| (k.clone(), name_of(m))).collect();
+                for m in &scene.materials {
+                    if let Some(label) = m.name.strip_prefix(&format!("{prefix}/")) {
+                        if !label.contains('#') && label.parse::<u64>().is_err() && label != "default" {
+                            overrides.entry(label.to_string()).or_insert_with(|| text(&m.name));
+                        }
+                    }
+                }
+                if !overrides.is_empty() {
+                    t.push(("material_overrides", Value::Table(overrides)));
+                }
+            }
+        }
+        if let Some(name) = &o.name {
+            t.push(("name", text(name)));
+        }
+        if let Some(m) = o.material {
+            t.push(("material", name_of(m)));
+        }
+        t.push(("capture_resolution", int(o.capture.resolution)));
+        t.push(("capture_update", capture_update(o.capture.update)));
+        t.push(("capture", Value::Boolean(o.capture.enabled)));
+        if let Some(a) = &o.animation {
+            t.push(("animation", animation(a)));
+        }
+        objects.push(table(t));
+    }
+    root.insert("objects".into(), Value::Array(objects));
+
+    let lights = scene
+        .lights
+        .iter()
+        .map(|l| {
+            let mut t = match l.kind {
+                LightKind::Point { position } => vec![("kind", text("point")), ("position", v3(position))],
+                LightKind::Directional { direction } => {
+                    vec![("kind", text("directional")), ("direction", v3(direction))]
+                }
+            };
+            t.push(("color", v3(l.color)));
+            t.push(("intensity", num(1.0)));
+            if matches!(l.kind, LightKind::Point { .. }) {
+                t.push(("attenuation", v3(l.attenuation)));
+            }
+            table(t)
+        })
+        .collect();
+    root.insert("lights".into(), Value::Array(lights));
+
+    root.insert(
+        "render".into(),
+        table(vec![
+            ("diffuse", diffuse(scene.render.diffuse)),
+            ("background", Value::Boolean(scene.render.background)),
+        ]),
+    );
+    let p = &scene.post;
+    let mut post = vec![
+        ("exposure", kebab(&p.exposure)),
+        ("ev", num(p.ev)),
+        ("key", num(p.key)),
+        ("adapt_speed", num(p.adapt_speed)),
+        ("tonemap", kebab(&p.tonemap)),
+        ("white_point", num(p.white_point)),
+        ("bloom", Value::Boolean(p.bloom)),
+        ("bloom_threshold", num(p.bloom_threshold)),
+        ("bloom_knee", num(p.bloom_knee)),
+        ("bloom_strength", num(p.bloom_strength)),
+        ("bloom_levels", int(p.bloom_levels)),
+        ("bloom_radius", num(p.bloom_radius)),
+        ("bloom_weights", Value::Array(p.bloom_weights.iter().map(|&w| num(w)).collect())),
+        ("bloom_mode", kebab(&p.bloom_mode)),
+        ("vignette", num(p.vignette)),
+    ];
+    if let Some(image) = &p.vignette_image {
+        post.push(("vignette_image", path(image)));
+    }
+    root.insert("post".into(), table(post));
+
+    let points = scene
+        .capture_points
+        .iter()
+        .map(|c| {
+            let mut t = vec![];
+            if let Some(name) = &c.name {
+                t.push(("name", text(name)));
+            }
+            t.push(("position", v3(c.position)));
+            t.push(("resolution", int(c.settings.resolution)));
+            t.push(("update", capture_update(c.settings.update)));
+            if let Some(a) = &c.animation {
+                t.push(("animation", animation(a)));
+            }
+            table(t)
+        })
+        .collect();
+    root.insert("capture_points".into(), Value::Array(points));
+    root.insert("animation".into(), table(vec![("fps", num(scene.fps))]));
+    let body = toml::to_string(&root).unwrap_or_default();
+    format!("# written by ibl (scene state); docs/scene-format.md\n{body}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every shipped scene and a scene using every feature read back to the same `Scene`.
+    #[test]
+    fn written_scenes_parse_back_to_the_same_scene() {
+        let root = std::path::absolute(Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
+        let mut texts: Vec<(std::path::PathBuf, String)> = ["default", "shading", "dynamic"]
+            .iter()
+            .map(|n| {
+                let p = root.join("assets").join(format!("{n}.toml"));
+                let t = std::fs::read_to_string(&p).unwrap();
+                (p, t)
+            })
+            .collect();
+        texts.push((
+            root.join("x.toml"),
+            r#"
+[camera]
+position = [0.1, 0.2, 4.3]
+look_at = [0.0, 0.3, 0.0]
+fov_y_deg = 33.3
+width = 17
+height = 9
+[probe]
+faces = ["a.hdr", "b.hdr", "c.hdr", "d.hdr", "e.hdr", "f.hdr"]
+intensity = 0.7
+rotation_y_deg = 12.5
+cube_size = 64
+[ambient]
+color = [0.1, 0.2, 0.3]
+[[materials]]
+name = "m"
+diffuse = [0.3, 0.6, 0.9]
+specular = [0.04, 0.04, 0.04]
+shininess = 77.7
+reflectivity = 0.35
+lighting = "blinn-phong"
+shading = "gouraud"
+[[objects]]
+shape = "plane"
+normal = [1.0, 2.0, 3.0]
+size = 2.5
+subdivisions = 3
+material = "m"
+capture_update = 2
+capture_resolution = 32
+animation = { kind = "bounce", axis = [0, 0, 1], amplitude = 0.3, period_s = 1.5, phase_deg = 10 }
+[[objects]]
+shape = "gltf"
+path = "models/x.glb"
+name = "g"
+translation = [1, 2, 3]
+rotation_deg = [10, 20, 30]
+scale = [1, -2, 3]
+material_overrides = { Red = "m" }
+animation = { kind = "orbit", center = [0, 1, 0], axis = [1, 1, 0], period_s = 3 }
+[[lights]]
+kind = "directional"
+direction = [0.3, -1.0, 0.2]
+color = [1.0, 0.5, 0.25]
+intensity = 2.0
+[[lights]]
+kind = "point"
+position = [1, 2, 3]
+attenuation = [1, 0.1, 0.01]
+[render]
+diffuse = "none"
+background = false
+[post]
+exposure = "auto"
+ev = -0.5
+tonemap = "agx"
+bloom_levels = 3
+bloom_weights = [1, 2, 3]
+bloom_mode = "energy-conserving"
+vignette_image = "v.png"
+[[capture_points]]
+name = "c"
+position = [0, 1, 0]
+update = 3
+animation = { kind = "translate", velocity = [0.1, 0, 0] }
+[animation]
+fps = 24
+"#
+            .to_string(),
+        ));
+        for (path, text) in texts {
+            let a = parse_scene(&text, &path).unwrap();
+            let written = to_toml(&a);
+            let mut b = parse_scene(&written, &path).unwrap_or_else(|e| panic!("{e}\n{written}"));
+            b.source_hash = a.source_hash.clone();
+            assert_eq!(a, b, "{}:\n{written}", path.display());
+        }
+    }
+}
