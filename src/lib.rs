@@ -5,6 +5,7 @@
 //! forward) → output (EXR/PNG/JSON dumps). `gpu` holds the plumbing, `scene` the TOML format,
 //! `session` ties them together for the CLI.
 
+pub mod app;
 pub mod bench;
 pub mod gpu;
 pub mod ibl;

@@ -1,4 +1,4 @@
-//! `ibl` command line: render, bench. Every failure is one line on stderr and exit code 2.
+//! `ibl` command line: render, bench, app. Every failure is one line on stderr and exit code 2.
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -37,6 +37,17 @@ enum Command {
         #[arg(long)]
         dump_stages: bool,
     },
+    /// The desktop app: the renderer in a window with every parameter in an egui panel.
+    App {
+        /// Scene file (default: assets/default.toml).
+        scene: Option<PathBuf>,
+        /// Drive the app from a script of steps (docs/app.md), e.g. for tests under Xvfb.
+        #[arg(long)]
+        script: Option<PathBuf>,
+        /// Window size in pixels, WxH.
+        #[arg(long, default_value = "1280x720")]
+        window: String,
+    },
     /// Render N frames and report the median and spread of per-pass and frame times.
     Bench {
         scene: PathBuf,
@@ -59,6 +70,23 @@ fn size(scene_w: Option<u32>, scene_h: Option<u32>) -> Result<Option<(u32, u32)>
         (None, None) => Ok(None),
         (Some(w), Some(h)) => Ok(Some((w, h))),
         _ => anyhow::bail!("--width and --height go together"),
+    }
+}
+
+fn parse_size(s: &str) -> Option<(u32, u32)> {
+    let (w, h) = s.split_once('x')?;
+    let (w, h) = (w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?);
+    let ok = |v: u32| (64..=16384).contains(&v);
+    (ok(w) && ok(h)).then_some((w, h))
+}
+
+/// assets/default.toml of the working directory, else of the source tree the binary was built in.
+fn default_scene() -> PathBuf {
+    let here = PathBuf::from("assets/default.toml");
+    if here.is_file() {
+        here
+    } else {
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/default.toml"))
     }
 }
 
@@ -111,6 +139,13 @@ fn run(cli: Cli) -> Result<()> {
                     session.fps
                 );
             }
+        }
+        Command::App { scene, script, window } => {
+            let scene = scene.unwrap_or_else(default_scene);
+            let window = parse_size(&window).ok_or_else(|| {
+                anyhow::anyhow!("--window: expected WxH with each side in 64..=16384, got '{window}'")
+            })?;
+            ibl::app::run(ibl::app::Options { scene, script, window })?;
         }
         Command::Bench { scene, frames, json, width, height, capture_resolution } => {
             let mut prepared = Prepared::load(&scene, size(width, height)?)?;

@@ -103,6 +103,14 @@ impl Prepared {
             scene.camera.width = w;
             scene.camera.height = h;
         }
+        Prepared::from_scene(scene, None)
+    }
+
+    /// From a parsed scene (meshes not built yet). `cached` is the probe decoded earlier from
+    /// the same `probe.path` / `faces` and `layout` (the desktop app), so it is not read again.
+    pub fn from_scene(mut scene: Scene, cached: Option<LoadedProbe>) -> Result<Prepared> {
+        let scene_path = scene.source_path.clone();
+        let scene_path = scene_path.as_path();
         let meshes = scene::build_meshes(&mut scene)?;
         let (loaded, intensity, rotation, cube_size) = match &scene.probe {
             None => (uniform_probe(glam::Vec3::ZERO), 1.0, 0.0, Some(16)),
@@ -114,10 +122,11 @@ impl Prepared {
                     ),
                     None => None,
                 };
-                let loaded = match &desc.source {
-                    ProbeSource::File(p) => probe::load_probe(p, layout)?,
-                    ProbeSource::Faces(paths) => probe::load_probe_faces(paths)?,
-                    ProbeSource::Uniform(c) => uniform_probe(*c),
+                let loaded = match (&desc.source, cached) {
+                    (ProbeSource::Uniform(c), _) => uniform_probe(*c),
+                    (_, Some(probe)) => probe,
+                    (ProbeSource::File(p), None) => probe::load_probe(p, layout)?,
+                    (ProbeSource::Faces(paths), None) => probe::load_probe_faces(paths)?,
                 };
                 let size = if matches!(desc.source, ProbeSource::Uniform(_)) {
                     Some(desc.cube_size.unwrap_or(16))
@@ -209,22 +218,44 @@ impl Session {
 
     /// Render the next frame and read it back. Returns the frame and its per-pass times.
     pub fn render(&mut self, gpu: &Gpu) -> Result<(Frame, PassTimes)> {
+        let t = self.time();
+        let (frame, times) = self.render_at(gpu, t, true)?;
+        Ok((frame.expect("read back"), times))
+    }
+
+    /// Render the next frame at scene time `t` (the desktop app keeps its own clock: pause,
+    /// step), read back only with `readback`.
+    pub fn render_at(&mut self, gpu: &Gpu, t: f32, readback: bool) -> Result<(Option<Frame>, PassTimes)> {
         let start = Instant::now();
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         self.timer.reset();
-        let t = self.time();
         self.renderer.encode_frame(&gpu.queue, &self.scene, t, &mut encoder, &mut self.timer);
         self.post.encode(&gpu.queue, &mut encoder, &mut self.timer, self.fps);
         self.timer.resolve(&mut encoder);
-        self.renderer.encode_readback(&mut encoder);
-        self.post.encode_readback(&mut encoder);
+        if readback {
+            self.renderer.encode_readback(&mut encoder);
+            self.post.encode_readback(&mut encoder);
+        }
         gpu.queue.submit([encoder.finish()]);
         gpu.wait()?;
         let times = self.timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;
+        if !readback {
+            return Ok((None, times));
+        }
         let mut frame = self.renderer.read_frame(gpu)?;
         frame.display = self.post.read_display(gpu)?;
         frame.post = Some(self.post.report(gpu)?);
-        Ok((frame, times))
+        Ok((Some(frame), times))
+    }
+
+    /// Rebuild the post chain for new `[post]` settings (the renderer is kept).
+    pub fn rebuild_post(&mut self, gpu: &Gpu, settings: &scene::PostSettings) -> Result<()> {
+        let post = gpu.checked("post chain setup", || {
+            PostChain::new(gpu, settings, self.renderer.hdr_view(), self.renderer.width, self.renderer.height, false)
+        })??;
+        self.post = post;
+        self.scene.post = settings.clone();
+        Ok(())
     }
 }
 

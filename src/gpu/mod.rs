@@ -38,17 +38,30 @@ pub struct Gpu {
     pub cube_format: wgpu::TextureFormat,
     /// The first GPU error that no error scope caught.
     uncaptured: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+    /// The adapter itself (surface capabilities for the desktop app).
+    pub wgpu_adapter: wgpu::Adapter,
 }
 
 impl Gpu {
     /// Vulkan by default (lavapipe where there is no GPU); `WGPU_BACKEND` may override.
     pub fn new() -> Result<Gpu> {
-        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        let (gpu, _) = Gpu::with_surface(wgpu::InstanceDescriptor::new_without_display_handle(), |_| Ok(None))?;
+        Ok(gpu)
+    }
+
+    /// As `new`, for a window: `surface` makes the window's surface from the instance, and the
+    /// adapter is one that can present to it (the desktop app).
+    pub fn with_surface(
+        mut desc: wgpu::InstanceDescriptor,
+        surface: impl FnOnce(&wgpu::Instance) -> Result<Option<wgpu::Surface<'static>>>,
+    ) -> Result<(Gpu, Option<wgpu::Surface<'static>>)> {
         desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::VULKAN);
         desc.flags = wgpu::InstanceFlags::empty();
         let instance = wgpu::Instance::new(desc);
+        let surface = surface(&instance)?;
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
+            compatible_surface: surface.as_ref(),
             ..Default::default()
         }))
         .map_err(|e| NoAdapter(e.to_string()))?;
@@ -85,7 +98,7 @@ impl Gpu {
             let mut first = sink.lock().unwrap_or_else(|p| p.into_inner());
             first.get_or_insert_with(|| one_line(&e.to_string()));
         }));
-        let adapter = AdapterReport {
+        let report = AdapterReport {
             name: info.name.clone(),
             driver: info.driver.clone(),
             driver_info: info.driver_info.clone(),
@@ -94,7 +107,10 @@ impl Gpu {
             timestamps,
             cube_format: shader::wgsl_format(cube_format),
         };
-        Ok(Gpu { device, queue, adapter, timestamps, cube_format, uncaptured })
+        Ok((
+            Gpu { device, queue, adapter: report, timestamps, cube_format, uncaptured, wgpu_adapter: adapter },
+            surface,
+        ))
     }
 
     /// Run `f` inside a validation error scope and turn any error into a Rust error.

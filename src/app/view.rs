@@ -1,0 +1,328 @@
+//! The scene side of the desktop app: the edited scene, the GPU session that renders it, and the
+//! rule that decides what a change costs. Uniform-only edits (material colours, lights, camera,
+//! ambient, background) are live every frame; `[post]` edits rebuild the post chain; anything
+//! else (shading, reflectivity on/off, diffuse method, captures, probe, size) rebuilds the
+//! session from the scene written by `scene::to_toml`, the same text "Save scene" writes, so the
+//! app's frame is what `ibl render` makes of the saved file.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+use glam::{Quat, Vec3};
+
+use crate::gpu::{Gpu, PassTimes};
+use crate::probe::LoadedProbe;
+use crate::scene::{self, ProbeSource, Scene};
+use crate::session::{Prepared, Session};
+
+/// The app's own rgba8 copy of the frame: sRGB code values (shaders/app_display.wgsl).
+pub const VIEW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+pub struct SceneView {
+    /// What the user edits (and "Save scene" writes once applied).
+    pub scene: Scene,
+    pub session: Session,
+    /// Frame number of the animation clock: the scene time is `frame / fps`.
+    pub frame: u64,
+    pub playing: bool,
+    /// The last error of a change that could not be applied (the previous state was kept).
+    pub error: Option<String>,
+    /// Bounding sphere of the rest geometry (double-click frames it).
+    pub bounds: (Vec3, f32),
+    probe_cache: Option<(ProbeKey, LoadedProbe)>,
+    view_texture: wgpu::Texture,
+    pub view: wgpu::TextureView,
+    display_pipeline: wgpu::RenderPipeline,
+    display_bind: wgpu::BindGroup,
+}
+
+/// What decides whether a decoded probe can be reused: the file(s) and the layout.
+type ProbeKey = (ProbeSource, Option<String>);
+
+fn probe_key(scene: &Scene) -> Option<ProbeKey> {
+    scene.probe.as_ref().map(|p| (p.source.clone(), p.layout.clone()))
+}
+
+/// The scene with every field that the renderer reads per frame (uniforms) blanked: two scenes
+/// with the same key differ only in live values.
+fn structural_key(s: &Scene) -> Scene {
+    let mut k = s.clone();
+    k.source_hash.clear();
+    let c = &mut k.camera;
+    (c.position, c.look_at, c.up, c.fov_y_deg, c.near, c.far) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, 0.0, 0.0, 0.0);
+    k.ambient = Vec3::ZERO;
+    for m in &mut k.materials {
+        (m.ambient, m.diffuse, m.specular, m.shininess) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, 0.0);
+        // a mirror-like material has its own pipeline and a live capture; the amount is a uniform
+        m.reflectivity = (m.reflectivity > 0.0) as u32 as f32;
+    }
+    k.lights.clear();
+    k.render.background = false;
+    k.post = Default::default();
+    k
+}
+
+fn bounds_of(meshes: &[scene::Mesh]) -> (Vec3, f32) {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for p in meshes.iter().flat_map(|m| m.positions.iter()) {
+        lo = lo.min(Vec3::from(*p));
+        hi = hi.max(Vec3::from(*p));
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        return (Vec3::ZERO, 1.0);
+    }
+    ((lo + hi) * 0.5, ((hi - lo) * 0.5).length().max(1e-3))
+}
+
+impl SceneView {
+    pub fn load(gpu: &Gpu, path: &Path, size: (u32, u32)) -> Result<SceneView> {
+        let mut scene = scene::load_scene(path)?;
+        (scene.camera.width, scene.camera.height) = size;
+        let prepared = Prepared::from_scene(scene, None)?;
+        let bounds = bounds_of(&prepared.meshes);
+        let probe = prepared.probe.clone();
+        let session = Session::upload(gpu, prepared)?;
+        let scene = session.scene.clone();
+        let probe_cache = probe_key(&scene).map(|k| (k, probe));
+        let (view_texture, view) = view_texture(gpu, size);
+        let display_pipeline = display_pipeline(gpu);
+        let display_bind = display_bind(gpu, &display_pipeline, &session);
+        Ok(SceneView {
+            scene,
+            session,
+            frame: 0,
+            playing: false,
+            error: None,
+            bounds,
+            probe_cache,
+            view_texture,
+            view,
+            display_pipeline,
+            display_bind,
+        })
+    }
+
+    pub fn size(&self) -> (u32, u32) {
+        (self.session.scene.camera.width, self.session.scene.camera.height)
+    }
+
+    pub fn time(&self) -> f32 {
+        self.frame as f32 / self.session.fps
+    }
+
+    /// Apply what changed in `self.scene` since the last frame. A change that fails (a probe
+    /// that does not load, say) leaves the previous state and sets `error`. Returns true when
+    /// the view texture was replaced (the UI must re-register it).
+    pub fn sync(&mut self, gpu: &Gpu) -> bool {
+        let applied = &self.session.scene;
+        if structural_key(&self.scene) != structural_key(applied) {
+            match self.rebuild(gpu, self.scene.clone()) {
+                Ok(()) => {
+                    self.error = None;
+                    return true;
+                }
+                Err(e) => {
+                    self.error = Some(crate::gpu::one_line(&format!("{e:#}")));
+                    self.scene = self.session.scene.clone();
+                    return false;
+                }
+            }
+        }
+        if self.scene.post != applied.post {
+            let post = self.scene.post.clone();
+            match self.session.rebuild_post(gpu, &post) {
+                Ok(()) => {
+                    self.error = None;
+                    self.display_bind = display_bind(gpu, &self.display_pipeline, &self.session);
+                }
+                Err(e) => {
+                    self.error = Some(crate::gpu::one_line(&format!("{e:#}")));
+                    self.scene.post = self.session.scene.post.clone();
+                }
+            }
+        }
+        // live values: the renderer reads them from the session's scene every frame
+        self.session.scene = self.scene.clone();
+        false
+    }
+
+    /// A new session for `scene`, through its scene-file text (what "Save scene" writes).
+    fn rebuild(&mut self, gpu: &Gpu, scene: Scene) -> Result<()> {
+        let text = scene::to_toml(&scene);
+        let parsed = scene::parse_scene(&text, &scene.source_path)?;
+        let cached = match (&self.probe_cache, probe_key(&parsed)) {
+            (Some((key, probe)), Some(want)) if *key == want => Some(probe.clone()),
+            _ => None,
+        };
+        let prepared = Prepared::from_scene(parsed, cached)?;
+        let bounds = bounds_of(&prepared.meshes);
+        let probe = prepared.probe.clone();
+        let fps = self.session.fps;
+        let mut session = Session::upload(gpu, prepared)?;
+        session.fps = fps;
+        self.probe_cache = probe_key(&session.scene).map(|k| (k, probe));
+        if session.renderer.width != self.session.renderer.width
+            || session.renderer.height != self.session.renderer.height
+        {
+            (self.view_texture, self.view) = view_texture(gpu, (session.renderer.width, session.renderer.height));
+        }
+        self.scene = session.scene.clone();
+        self.session = session;
+        self.bounds = bounds;
+        self.display_bind = display_bind(gpu, &self.display_pipeline, &self.session);
+        Ok(())
+    }
+
+    /// Load another probe file (the picker, "open file"); on failure the old one stays.
+    pub fn set_probe(&mut self, path: PathBuf) {
+        let mut desc = self.scene.probe.clone().unwrap_or(scene::ProbeDesc {
+            source: ProbeSource::File(path.clone()),
+            layout: None,
+            intensity: 1.0,
+            rotation_y_deg: 0.0,
+            cube_size: None,
+            prefiltered: None,
+        });
+        desc.source = ProbeSource::File(path);
+        desc.layout = None;
+        desc.cube_size = None;
+        // a prefiltered folder belongs to the probe it was made from
+        desc.prefiltered = None;
+        if self.scene.render.diffuse == scene::DiffuseMethod::IrradianceMap {
+            self.scene.render.diffuse = scene::DiffuseMethod::Sh;
+        }
+        self.scene.probe = Some(desc);
+    }
+
+    /// Render one frame at the animation clock into the view texture; advances the clock
+    /// when playing.
+    pub fn render(&mut self, gpu: &Gpu) -> Result<PassTimes> {
+        let (_, times) = self.session.render_at(gpu, self.time(), false)?;
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("app display"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &self.view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.display_pipeline);
+            pass.set_bind_group(0, &self.display_bind, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        gpu.queue.submit([encoder.finish()]);
+        if self.playing {
+            self.frame += 1;
+        }
+        Ok(times)
+    }
+
+    /// "Save dump": the files `ibl render` writes (frame.exr, frame.png, frame.json), of the
+    /// current state at the current time.
+    pub fn save_dump(&mut self, gpu: &Gpu, dir: &Path) -> Result<PathBuf> {
+        let (frame, times) = self.session.render_at(gpu, self.time(), true)?;
+        let frame = frame.ok_or_else(|| anyhow::anyhow!("no frame read back"))?;
+        let paths = crate::output::write_dump(dir, "frame", &self.session, &gpu.adapter, &times, &frame)?;
+        Ok(paths.png)
+    }
+
+    /// "Save scene": the applied state as a scene file.
+    pub fn save_scene(&self, path: &Path) -> Result<()> {
+        crate::output::write_atomic(path, scene::to_toml(&self.session.scene).as_bytes())
+    }
+
+    /// Orbit the camera about its target: `dx` turns about the up axis, `dy` tilts (radians).
+    pub fn orbit(&mut self, dx: f32, dy: f32) {
+        let c = &mut self.scene.camera;
+        let up = c.up.normalize_or(Vec3::Y);
+        let offset = c.position - c.look_at;
+        let yawed = Quat::from_axis_angle(up, -dx) * offset;
+        let right = yawed.cross(up).normalize_or(Vec3::X);
+        let tilted = Quat::from_axis_angle(right, -dy) * yawed;
+        // stop short of the poles, where the view would flip over
+        let keep = if tilted.normalize().dot(up).abs() < 0.995 { tilted } else { yawed };
+        c.position = c.look_at + keep;
+    }
+
+    /// Move the camera towards (factor < 1) or away from its target.
+    pub fn zoom(&mut self, factor: f32) {
+        let c = &mut self.scene.camera;
+        let offset = (c.position - c.look_at) * factor.clamp(0.2, 5.0);
+        if offset.length() > c.near * 2.0 && offset.length() < c.far * 0.5 {
+            c.position = c.look_at + offset;
+        }
+    }
+
+    /// Aim at the scene's bounding sphere and back off until it fills the view.
+    pub fn frame_scene(&mut self) {
+        let (centre, radius) = self.bounds;
+        let c = &mut self.scene.camera;
+        let dir = (c.position - c.look_at).normalize_or(Vec3::Z);
+        // the smaller of the vertical and horizontal half-angles of view
+        let vertical = c.fov_y_deg.to_radians() * 0.5;
+        let half = vertical.min((vertical.tan() * c.aspect()).atan());
+        let distance = (radius / half.sin()).max(c.near * 4.0) * 1.05;
+        c.look_at = centre;
+        c.position = centre + dir * distance;
+    }
+}
+
+fn view_texture(gpu: &Gpu, (w, h): (u32, u32)) -> (wgpu::Texture, wgpu::TextureView) {
+    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("app view"),
+        size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: VIEW_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    (texture, view)
+}
+
+fn display_pipeline(gpu: &Gpu) -> wgpu::RenderPipeline {
+    let module = crate::gpu::shader_module(&gpu.device, "app_display", gpu.cube_format);
+    gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("app display"),
+        layout: None,
+        vertex: wgpu::VertexState {
+            module: &module,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        fragment: Some(wgpu::FragmentState {
+            module: &module,
+            entry_point: Some("fs_main"),
+            compilation_options: Default::default(),
+            targets: &[Some(VIEW_FORMAT.into())],
+        }),
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+fn display_bind(gpu: &Gpu, pipeline: &wgpu::RenderPipeline, session: &Session) -> wgpu::BindGroup {
+    let view = session.post.display.create_view(&Default::default());
+    gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("app display"),
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) }],
+    })
+}
