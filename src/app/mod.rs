@@ -276,23 +276,11 @@ impl Running {
             ];
         }
 
-        if self.view.sync(&self.gpu) {
-            self.egui_renderer.update_egui_texture_from_wgpu_texture(
-                &self.gpu.device,
-                &self.view.view,
-                wgpu::FilterMode::Nearest,
-                self.view_id,
-            );
+        let mut full = full;
+        if let Err(e) = self.apply_and_render(script, &requests) {
+            full.textures_delta.clear(); // nothing will be drawn
+            return Err(e);
         }
-        let start = Instant::now();
-        let times = self.gpu.checked("frame", || self.view.render(&self.gpu))??;
-        self.ui.push_times(times.passes.clone(), start.elapsed().as_secs_f64() * 1e3);
-        if let Some(s) = script {
-            if self.view.size() == self.wanted.0 {
-                s.waited += 1;
-            }
-        }
-        self.handle_saves(&requests);
 
         // draw the panel and the view into the window
         self.egui_state.handle_platform_output(&self.window, full.platform_output);
@@ -362,6 +350,27 @@ impl Running {
         Ok(())
     }
 
+    /// After the panel: apply its edits, render the scene, do the saves it asked for.
+    fn apply_and_render(&mut self, script: Option<&mut Script>, requests: &Requests) -> Result<()> {
+        if self.view.sync(&self.gpu) {
+            self.egui_renderer.update_egui_texture_from_wgpu_texture(
+                &self.gpu.device,
+                &self.view.view,
+                wgpu::FilterMode::Nearest,
+                self.view_id,
+            );
+        }
+        let start = Instant::now();
+        let times = self.gpu.checked("frame", || self.view.render(&self.gpu))??;
+        self.ui.push_times(times.passes.clone(), start.elapsed().as_secs_f64() * 1e3);
+        if let Some(s) = script {
+            if self.view.size() == self.wanted.0 {
+                s.waited += 1;
+            }
+        }
+        self.handle_saves(requests)
+    }
+
     fn script_step(&mut self, s: &mut Script, requests: &mut Requests) -> Result<()> {
         let Some(next) = s.steps.front() else { return Ok(()) };
         if s.waited < next.frames {
@@ -393,23 +402,33 @@ impl Running {
         requests.save_dump = step.save_dump;
         requests.save_scene = step.save_scene;
         requests.screenshot = step.screenshot;
+        requests.fatal = true;
         self.quit_requested = step.quit;
         Ok(())
     }
 
-    /// "Save dump" and "Save scene": failures are shown in the panel, not fatal.
-    fn handle_saves(&mut self, requests: &Requests) {
+    /// "Save dump" and "Save scene": failures are shown in the panel (fatal for a script).
+    fn handle_saves(&mut self, requests: &Requests) -> Result<()> {
+        let mut failed = None;
         if let Some(dir) = &requests.save_dump {
             match self.gpu.checked("dump", || self.view.save_dump(&self.gpu, dir)) {
                 Ok(Ok(png)) => self.ui.status = format!("wrote {}", png.display()),
-                Ok(Err(e)) | Err(e) => self.view.error = Some(crate::gpu::one_line(&format!("{e:#}"))),
+                Ok(Err(e)) | Err(e) => failed = Some(crate::gpu::one_line(&format!("{e:#}"))),
             }
         }
         if let Some(path) = &requests.save_scene {
             match self.view.save_scene(path) {
                 Ok(()) => self.ui.status = format!("wrote {}", path.display()),
-                Err(e) => self.view.error = Some(crate::gpu::one_line(&format!("{e:#}"))),
+                Err(e) => failed = Some(crate::gpu::one_line(&format!("{e:#}"))),
             }
+        }
+        match failed {
+            Some(e) if requests.fatal => Err(anyhow::anyhow!(e)),
+            Some(e) => {
+                self.view.error = Some(e);
+                Ok(())
+            }
+            None => Ok(()),
         }
     }
 

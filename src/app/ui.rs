@@ -21,6 +21,8 @@ pub struct Requests {
     pub save_dump: Option<PathBuf>,
     pub save_scene: Option<PathBuf>,
     pub screenshot: Option<PathBuf>,
+    /// A script asked: a failed save ends the app instead of showing in the panel.
+    pub fatal: bool,
 }
 
 pub struct UiState {

@@ -66,8 +66,8 @@ fn bounds_of(meshes: &[scene::Mesh]) -> (Vec3, f32) {
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
     for p in meshes.iter().flat_map(|m| m.positions.iter()) {
-        lo = lo.min(Vec3::from(*p));
-        hi = hi.max(Vec3::from(*p));
+        lo = lo.min(*p);
+        hi = hi.max(*p);
     }
     if !lo.is_finite() || !hi.is_finite() {
         return (Vec3::ZERO, 1.0);

@@ -1,0 +1,247 @@
+//! The desktop app under Xvfb (`xvfb-run`, Debian package `xvfb`) with lavapipe, driven by
+//! `--script`: the window shows the rendered scene (its 3D region equals frame.png of the same
+//! state) and the panel; "Save scene" then `ibl render` reproduces the app's frame; a probe that
+//! fails to load is reported and the previous one kept. Frames are compared as sRGB code values.
+
+mod common;
+use common::*;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn ibl() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ibl"))
+}
+
+fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    ));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb, "{}", path.display());
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+/// Run `ibl app SCENE --script SCRIPT` in a virtual X server; panics with the app's output on
+/// failure.
+fn run_app(scene: &Path, script: &str, dir: &Path) {
+    let script_path = dir.join("script.toml");
+    std::fs::write(&script_path, script).unwrap();
+    let xvfb = Command::new("xvfb-run").arg("--help").output();
+    assert!(xvfb.is_ok(), "xvfb-run not found: install Debian's xvfb (scripts/setup.sh does)");
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24", env!("CARGO_BIN_EXE_ibl"), "app"])
+        .arg(scene)
+        .arg("--script")
+        .arg(&script_path)
+        .args(["--window", "900x520"])
+        .output()
+        .expect("run xvfb-run");
+    assert!(
+        out.status.success(),
+        "app failed ({}):\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+struct Shot {
+    w: u32,
+    px: Vec<u8>,
+    view: [u32; 4],
+    info: serde_json::Value,
+}
+
+fn shot(path: &Path) -> Shot {
+    let (w, _, px) = read_png(path);
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path.with_extension("json")).unwrap()).unwrap();
+    let v: Vec<u32> = info["view"].as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as u32).collect();
+    Shot { w, px, view: [v[0], v[1], v[2], v[3]], info }
+}
+
+impl Shot {
+    fn at(&self, x: u32, y: u32) -> [u8; 3] {
+        let i = ((y * self.w + x) * 3) as usize;
+        [self.px[i], self.px[i + 1], self.px[i + 2]]
+    }
+}
+
+/// Max and mean absolute code-value difference between the screenshot's 3D view and `frame`.
+fn view_vs_frame(s: &Shot, frame: &Path) -> (u8, f64) {
+    let (fw, fh, f) = read_png(frame);
+    let [x0, y0, vw, vh] = s.view;
+    assert_eq!((vw, vh), (fw, fh), "the view is as large as the saved frame");
+    let (mut max, mut sum) = (0u8, 0u64);
+    for y in 0..fh {
+        for x in 0..fw {
+            let a = s.at(x0 + x, y0 + y);
+            let i = ((y * fw + x) * 3) as usize;
+            for c in 0..3 {
+                let d = a[c].abs_diff(f[i + c]);
+                max = max.max(d);
+                sum += d as u64;
+            }
+        }
+    }
+    (max, sum as f64 / (fw * fh * 3) as f64)
+}
+
+fn same_png(a: &Path, b: &Path) -> u8 {
+    let (aw, ah, pa) = read_png(a);
+    let (bw, bh, pb) = read_png(b);
+    assert_eq!((aw, ah), (bw, bh));
+    pa.iter().zip(&pb).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0)
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = temp_dir(name);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn window_shows_the_scene_and_the_panel_and_saved_scene_reproduces_it() {
+    let dir = out_dir("app-window");
+    let d = dir.display();
+    let script = format!(
+        r#"
+[[step]]
+frames = 2
+orbit = [80.0, -20.0]
+zoom = 60.0
+set = '''
+[post]
+tonemap = "aces"
+ev = 0.5
+'''
+[[step]]
+frames = 2
+save_scene = "{d}/scene.toml"
+save_dump = "{d}/dump"
+screenshot = "{d}/window.png"
+quit = true
+"#
+    );
+    run_app(&asset("default.toml"), &script, &dir);
+    let s = shot(&dir.join("window.png"));
+    assert!(s.info["error"].is_null(), "{}", s.info);
+
+    // the 3D region is the rendered frame (and not blank)
+    let (max, mean) = view_vs_frame(&s, &dir.join("dump/frame.png"));
+    assert!(max <= 2 && mean < 0.05, "view vs frame.png: max {max}, mean {mean}");
+    let [x0, y0, vw, vh] = s.view;
+    let lum: Vec<f64> = (0..vh)
+        .step_by(4)
+        .flat_map(|y| (0..vw).step_by(4).map(move |x| (x, y)))
+        .map(|(x, y)| s.at(x0 + x, y0 + y).iter().map(|&c| c as f64).sum::<f64>())
+        .collect();
+    let m = lum.iter().sum::<f64>() / lum.len() as f64;
+    let sd = (lum.iter().map(|l| (l - m).powi(2)).sum::<f64>() / lum.len() as f64).sqrt();
+    assert!(m > 30.0 && sd > 10.0, "the view looks blank: mean {m}, sd {sd}");
+
+    // the panel is drawn left of the view: many distinct colours (text, widgets), not one fill
+    assert!(x0 >= 200, "no room for a panel: view starts at x = {x0}");
+    let mut colours = std::collections::HashSet::new();
+    for y in (0..vh).step_by(2) {
+        for x in (0..x0).step_by(2) {
+            colours.insert(s.at(x, y));
+        }
+    }
+    assert!(colours.len() > 40, "the panel has only {} colours", colours.len());
+
+    // the edits reached the saved state, and `ibl render` of it reproduces the app's frame
+    let saved = std::fs::read_to_string(dir.join("scene.toml")).unwrap();
+    assert!(saved.contains("tonemap = \"aces\""), "{saved}");
+    let scene = ibl::scene::load_scene(&dir.join("scene.toml")).unwrap();
+    let default = ibl::scene::load_scene(&asset("default.toml")).unwrap();
+    assert!((scene.camera.position - default.camera.position).length() > 0.1, "the orbit did not move the camera");
+    assert_eq!((scene.camera.width, scene.camera.height), (vw, vh));
+    let rendered = dir.join("rendered");
+    let out = ibl().arg("render").arg(dir.join("scene.toml")).arg("--out").arg(&rendered).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(same_png(&rendered.join("frame.png"), &dir.join("dump/frame.png")), 0);
+    let (max, _) = view_vs_frame(&s, &rendered.join("frame.png"));
+    assert!(max <= 2, "window vs ibl render of the saved scene: max {max}");
+}
+
+#[test]
+fn a_probe_that_fails_to_load_is_reported_and_the_previous_one_kept() {
+    let dir = out_dir("app-bad-probe");
+    let d = dir.display();
+    let script = format!(
+        r#"
+[[step]]
+frames = 1
+probe = "{d}/no-such-probe.hdr"
+[[step]]
+frames = 1
+save_scene = "{d}/scene.toml"
+save_dump = "{d}/dump"
+screenshot = "{d}/window.png"
+quit = true
+"#
+    );
+    run_app(&asset("default.toml"), &script, &dir);
+    let s = shot(&dir.join("window.png"));
+    let error = s.info["error"].as_str().unwrap_or_default().to_string();
+    assert!(error.contains("no-such-probe.hdr"), "the panel should name the file: {}", s.info);
+    let saved = ibl::scene::load_scene(&dir.join("scene.toml")).unwrap();
+    let Some(ibl::scene::ProbeSource::File(p)) = saved.probe.map(|p| p.source) else { panic!("no probe") };
+    assert!(p.ends_with("st_fagans_interior_1k.hdr"), "{}", p.display());
+    let (max, _) = view_vs_frame(&s, &dir.join("dump/frame.png"));
+    assert!(max <= 2);
+}
+
+#[test]
+fn bad_script_and_bad_scene_are_one_line_errors() {
+    let dir = out_dir("app-bad-input");
+    let script = dir.join("bad.toml");
+    std::fs::write(&script, "[[step]]\nframs = 2\n").unwrap();
+    for (args, needle) in [
+        (
+            vec![
+                "app".to_string(),
+                asset("default.toml").display().to_string(),
+                "--script".into(),
+                script.display().to_string(),
+            ],
+            "bad.toml",
+        ),
+        (vec!["app".to_string(), dir.join("missing.toml").display().to_string()], "missing.toml"),
+        (
+            vec!["app".to_string(), asset("default.toml").display().to_string(), "--window".into(), "0x9".into()],
+            "--window",
+        ),
+    ] {
+        let out = ibl().args(&args).env_remove("DISPLAY").output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle) && err.trim().lines().count() == 1, "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_script_save_that_fails_ends_the_app_with_a_one_line_error() {
+    let dir = out_dir("app-bad-save");
+    let blocker = dir.join("file");
+    std::fs::write(&blocker, "not a folder").unwrap();
+    let script = dir.join("script.toml");
+    std::fs::write(&script, format!("[[step]]\nsave_dump = \"{}/dump\"\nquit = true\n", blocker.display())).unwrap();
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24", env!("CARGO_BIN_EXE_ibl"), "app"])
+        .arg(asset("default.toml"))
+        .arg("--script")
+        .arg(&script)
+        .args(["--window", "640x400"])
+        .output()
+        .expect("run xvfb-run");
+    let err = String::from_utf8_lossy(&out.stderr);
+    let line = err.lines().find(|l| l.starts_with("error:")).unwrap_or_default().to_string();
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(line.contains("file/dump"), "{err}");
+}
