@@ -11,6 +11,7 @@ python3 -c 'import ensurepip, venv' >/dev/null 2>&1 || need_apt+=(python3-venv)
 command -v cc >/dev/null 2>&1 || need_apt+=(build-essential)
 # the desktop app (winit loads the X11 libraries at run time) and its tests under a virtual X server
 command -v xvfb-run >/dev/null 2>&1 || need_apt+=(xvfb xauth)
+command -v xdotool >/dev/null 2>&1 || need_apt+=(xdotool)
 for lib in libX11.so.6 libX11-xcb.so.1 libxcb.so.1 libXcursor.so.1 libXrandr.so.2 libXi.so.6 libxkbcommon-x11.so.0; do
   ldconfig -p 2>/dev/null | grep -q "$lib" || { need_apt+=(libx11-6 libx11-xcb1 libxcb1 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0); break; }
 done

@@ -245,3 +245,82 @@ fn a_script_save_that_fails_ends_the_app_with_a_one_line_error() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(line.contains("file/dump"), "{err}");
 }
+
+/// Real input: xdotool drags over the view, scrolls and resizes the window while the app runs.
+#[test]
+fn real_input_orbits_zooms_and_resizes() {
+    let dir = out_dir("app-input");
+    let d = dir.display();
+    let script = format!(
+        r#"
+[[step]]
+frames = 3
+save_scene = "{d}/a.toml"
+screenshot = "{d}/a.png"
+[[step]]
+frames = 2
+wait_for_file = "{d}/go"
+[[step]]
+frames = 3
+save_scene = "{d}/b.toml"
+save_dump = "{d}/bdump"
+screenshot = "{d}/b.png"
+quit = true
+"#
+    );
+    std::fs::write(dir.join("script.toml"), script).unwrap();
+    assert!(
+        Command::new("xdotool").arg("version").output().is_ok(),
+        "xdotool not found (scripts/setup.sh installs it)"
+    );
+    // (600, 260) lies in the view of a 900x520 window (the panel is 340 px wide)
+    let driver = r#"
+set -u
+"$IBL" app "$SCENE" --script "$DIR/script.toml" --window 900x520 &
+app=$!
+for i in $(seq 1200); do [ -f "$DIR/a.json" ] && break; sleep 0.1; done
+[ -f "$DIR/a.json" ] || { echo "no first screenshot"; kill $app; exit 1; }
+win=$(xdotool search --name '^ibl' | head -n 1)
+xdotool mousemove --window "$win" 600 260; sleep 0.5
+xdotool mousedown 1; sleep 0.3
+for k in 1 2 3 4 5 6 7 8 9 10; do xdotool mousemove_relative -- 15 0; sleep 0.15; done
+xdotool mouseup 1; sleep 0.5
+for k in 1 2 3 4 5; do xdotool click 4; sleep 0.2; done
+sleep 1
+xdotool windowsize "$win" 800 480
+sleep 2
+touch "$DIR/go"
+wait $app
+"#;
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24", "bash", "-c", driver])
+        .env("IBL", env!("CARGO_BIN_EXE_ibl"))
+        .env("SCENE", asset("default.toml"))
+        .env("DIR", &dir)
+        .output()
+        .expect("run xvfb-run");
+    assert!(
+        out.status.success(),
+        "driver failed ({}):\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let a = shot(&dir.join("a.png"));
+    let b = shot(&dir.join("b.png"));
+    let [x, y, w, h] = a.view;
+    assert!((x..x + w).contains(&600) && (y..y + h).contains(&260), "the pointer was not over the view: {:?}", a.view);
+    // the resize reached the window, and the view was rebuilt at its new size
+    assert_eq!(b.info["window"], serde_json::json!([800, 480]), "{}", b.info);
+    let sa = ibl::scene::load_scene(&dir.join("a.toml")).unwrap();
+    let sb = ibl::scene::load_scene(&dir.join("b.toml")).unwrap();
+    assert_eq!((sb.camera.width, sb.camera.height), (b.view[2], b.view[3]));
+    assert!(b.view[2] < w, "the view did not shrink with the window: {:?} -> {:?}", a.view, b.view);
+    // the drag turned the camera about its target, the scroll brought it closer
+    let (da, db) = (sa.camera.position - sa.camera.look_at, sb.camera.position - sb.camera.look_at);
+    let turned = da.normalize().dot(db.normalize()).clamp(-1.0, 1.0).acos();
+    assert!(turned > 0.3, "the drag turned the camera by {turned} rad only");
+    assert!(db.length() < 0.95 * da.length(), "the scroll did not zoom in: {} -> {}", da.length(), db.length());
+    let (max, _) = view_vs_frame(&b, &dir.join("bdump/frame.png"));
+    assert!(max <= 2, "after the resize the view differs from frame.png by {max}");
+}

@@ -376,8 +376,21 @@ impl Running {
         if s.waited < next.frames {
             return Ok(());
         }
+        if let Some(file) = &next.wait_for_file {
+            if !file.exists() {
+                let since = *s.waiting_since.get_or_insert_with(Instant::now);
+                anyhow::ensure!(
+                    since.elapsed() < script::FILE_TIMEOUT,
+                    "{}: waited {} s for {}",
+                    s.path.display(),
+                    script::FILE_TIMEOUT.as_secs(),
+                    file.display()
+                );
+                return Ok(());
+            }
+        }
         let step = s.steps.pop_front().expect("checked above");
-        s.waited = 0;
+        (s.waited, s.waiting_since) = (0, None);
         if let Some([dx, dy]) = step.orbit {
             self.view.orbit(dx * ORBIT_PER_PIXEL, dy * ORBIT_PER_PIXEL);
         }

@@ -13,6 +13,7 @@
 //! tonemap = "aces"
 //! '''
 //! [[step]]
+//! wait_for_file = "out/app/go"   # until a test driving the window with xdotool says so
 //! probe = "assets/probes/rooitou_park_1k.hdr"
 //! save_scene = "out/app/scene.toml"
 //! save_dump = "out/app"
@@ -33,6 +34,9 @@ use crate::scene;
 pub struct Step {
     #[serde(default = "one")]
     pub frames: u32,
+    /// Wait (after `frames`) until this file exists: a test's signal that it has finished
+    /// driving the window with real input (xdotool).
+    pub wait_for_file: Option<PathBuf>,
     pub orbit: Option<[f32; 2]>,
     pub zoom: Option<f32>,
     #[serde(default)]
@@ -63,14 +67,19 @@ pub struct Script {
     pub steps: std::collections::VecDeque<Step>,
     /// Frames rendered since the last step ran.
     pub waited: u32,
+    /// When the current step started waiting for its file.
+    pub waiting_since: Option<std::time::Instant>,
 }
+
+/// How long a step waits for its `wait_for_file`.
+pub const FILE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(120);
 
 impl Script {
     pub fn load(path: &Path) -> Result<Script> {
         let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         let file: File = toml::from_str(&text)
             .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), crate::gpu::one_line(&e.to_string())))?;
-        Ok(Script { path: path.to_path_buf(), steps: file.step.into(), waited: 0 })
+        Ok(Script { path: path.to_path_buf(), steps: file.step.into(), waited: 0, waiting_since: None })
     }
 }
 
