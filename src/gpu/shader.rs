@@ -19,7 +19,6 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource { name: "forward", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/forward.wgsl") },
     ShaderSource { name: "post_reduce", prelude: &[COMMON], body: include_str!("../../shaders/post_reduce.wgsl") },
     ShaderSource { name: "post_blur", prelude: &[COMMON], body: include_str!("../../shaders/post_blur.wgsl") },
-    ShaderSource { name: "post_upsample", prelude: &[COMMON], body: include_str!("../../shaders/post_upsample.wgsl") },
     ShaderSource { name: "post_exposure", prelude: &[COMMON], body: include_str!("../../shaders/post_exposure.wgsl") },
     ShaderSource { name: "post_final", prelude: &[COMMON], body: include_str!("../../shaders/post_final.wgsl") },
     ShaderSource { name: "app_display", prelude: &[COMMON], body: include_str!("../../shaders/app_display.wgsl") },

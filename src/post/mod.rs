@@ -23,7 +23,8 @@ struct LevelParams {
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct BlurParams {
     direction: [f32; 2],
-    _pad: [u32; 2],
+    weight: f32,
+    _pad: u32,
     taps: [[f32; 4]; 25],
 }
 
@@ -70,14 +71,6 @@ struct FinalParams {
 /// The display-linear result D: a render target of the final pass, read back for PNG/EXR.
 pub const DISPLAY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 const DISPLAY_TEXEL: u32 = 16;
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct UpParams {
-    weight: f32,
-    has_coarser: u32,
-    _pad: [u32; 2],
-}
 
 /// One dumped stage image: name (as in `stage_<name>.exr`), width, height, RGBA texels.
 pub type StageImage = (String, u32, u32, Vec<[f32; 4]>);
@@ -135,7 +128,8 @@ pub struct PostChain {
     height: u32,
     first: wgpu::ComputePipeline,
     down: wgpu::ComputePipeline,
-    blur: wgpu::ComputePipeline,
+    blur_h: wgpu::ComputePipeline,
+    blur_v: wgpu::ComputePipeline,
     exposure_partial: wgpu::ComputePipeline,
     exposure_finish: wgpu::ComputePipeline,
     final_pass: wgpu::RenderPipeline,
@@ -144,8 +138,8 @@ pub struct PostChain {
     reduce_binds: Vec<Dispatch>,
     bright_binds: Vec<Dispatch>,
     blur_binds: Vec<Dispatch>,
-    up: wgpu::ComputePipeline,
-    up_binds: Vec<Dispatch>,
+    sum_binds: Vec<Dispatch>,
+    _black: Chain,
     // kept for the lifetime of its views (bloom levels summed coarse to fine)
     _sum: Chain,
     exposure_bind: wgpu::BindGroup,
@@ -277,21 +271,24 @@ impl PostChain {
         let first = pipeline(device, format, "post_reduce", "first");
         let down = pipeline(device, format, "post_reduce", "down");
         // the blur's tap count is a pipeline constant (see post_blur.wgsl)
-        let blur = {
-            let module = shader_module(device, "post_blur", format);
-            let (pairs, _) = gaussian_taps(settings.bloom_radius);
+        // the tap count is a pipeline constant (see post_blur.wgsl)
+        let blur_module = shader_module(device, "post_blur", format);
+        let (pairs, taps) = gaussian_taps(settings.bloom_radius);
+        let blur_pipeline = |entry: &str| {
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("post_blur"),
+                label: Some(entry),
                 layout: None,
-                module: &module,
-                entry_point: Some("main"),
+                module: &blur_module,
+                entry_point: Some(entry),
                 compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &[("PAIRS", pairs as f64)],
+                    constants: &[("PAIRS", pairs as f64), ("DUMP_LEVELS", dump as u32 as f64)],
                     ..Default::default()
                 },
                 cache: None,
             })
         };
+        let blur_h = blur_pipeline("horizontal");
+        let blur_v = blur_pipeline("vertical_sum");
         // both exposure entry points share one explicit layout (each alone uses a subset)
         let exposure_layout = {
             let buffer = |binding, ty| wgpu::BindGroupLayoutEntry {
@@ -429,62 +426,48 @@ impl PostChain {
         };
         let reduce_binds = chain_binds(&reduce);
         let bright_binds = chain_binds(&bright);
-        let blur_layout = blur.get_bind_group_layout(0);
-        let mut blur_binds = Vec::new();
-        for m in 0..levels {
-            for (dir, src, dst) in [
-                ([1.0, 0.0], &bright.mips[m as usize], &tmp.mips[m as usize]),
-                ([0.0, 1.0], &tmp.mips[m as usize], &bloom.mips[m as usize]),
-            ] {
-                let (_, taps) = gaussian_taps(settings.bloom_radius);
-                let p = uniform(device, &BlurParams { direction: dir, _pad: [0; 2], taps });
-                blur_binds.push(Dispatch {
-                    bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
-                        label: Some("post blur"),
-                        layout: &blur_layout,
-                        entries: &entries(&[
-                            (0, p.as_entire_binding()),
-                            (1, wgpu::BindingResource::TextureView(src)),
-                            (2, wgpu::BindingResource::TextureView(dst)),
-                            (3, wgpu::BindingResource::Sampler(&linear_clamp)),
-                        ]),
-                    }),
-                    size: size_of(m),
-                });
-            }
-        }
-
-        // bloom levels summed coarse to fine into `sum` (mip k-1 = U_k)
+        // bloom levels: horizontal blurs, then vertical blurs summed coarse to fine into `sum`
+        // (mip k-1 = U_k); the coarsest level adds a black texel
         let total: f32 = settings.bloom_weights.iter().take(levels as usize).sum();
         let sum = Chain::new(device, format, "post bloom sum", w1, h1, levels);
-        let up = pipeline(device, format, "post_upsample", "main");
-        let up_layout = up.get_bind_group_layout(0);
-        let up_binds: Vec<Dispatch> = (0..levels)
+        let black = Chain::new(device, format, "post black texel", 1, 1, 1);
+        let blur_params =
+            |direction: [f32; 2], weight: f32| uniform(device, &BlurParams { direction, weight, _pad: 0, taps });
+        let h_layout = blur_h.get_bind_group_layout(0);
+        let blur_binds: Vec<Dispatch> = (0..levels as usize)
+            .map(|m| Dispatch {
+                bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("post blur horizontal"),
+                    layout: &h_layout,
+                    entries: &entries(&[
+                        (0, blur_params([1.0, 0.0], 0.0).as_entire_binding()),
+                        (1, wgpu::BindingResource::TextureView(&bright.mips[m])),
+                        (2, wgpu::BindingResource::TextureView(&tmp.mips[m])),
+                        (3, wgpu::BindingResource::Sampler(&linear_clamp)),
+                    ]),
+                }),
+                size: size_of(m as u32),
+            })
+            .collect();
+        let v_layout = blur_v.get_bind_group_layout(0);
+        let sum_binds: Vec<Dispatch> = (0..levels as usize)
             .rev()
             .map(|m| {
-                let has_coarser = m + 1 < levels;
-                let p = uniform(
-                    device,
-                    &UpParams {
-                        weight: settings.bloom_weights[m as usize] / total,
-                        has_coarser: has_coarser as u32,
-                        _pad: [0; 2],
-                    },
-                );
-                let coarser = if has_coarser { &sum.mips[m as usize + 1] } else { &bloom.mips[m as usize] };
+                let coarser = if m + 1 < levels as usize { &sum.mips[m + 1] } else { &black.mips[0] };
                 Dispatch {
                     bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
-                        label: Some("post upsample"),
-                        layout: &up_layout,
+                        label: Some("post blur vertical + sum"),
+                        layout: &v_layout,
                         entries: &entries(&[
-                            (0, p.as_entire_binding()),
-                            (1, wgpu::BindingResource::TextureView(&bloom.mips[m as usize])),
-                            (2, wgpu::BindingResource::TextureView(coarser)),
-                            (3, wgpu::BindingResource::TextureView(&sum.mips[m as usize])),
-                            (4, wgpu::BindingResource::Sampler(&linear_clamp)),
+                            (0, blur_params([0.0, 1.0], settings.bloom_weights[m] / total).as_entire_binding()),
+                            (1, wgpu::BindingResource::TextureView(&tmp.mips[m])),
+                            (2, wgpu::BindingResource::TextureView(&bloom.mips[m])),
+                            (3, wgpu::BindingResource::Sampler(&linear_clamp)),
+                            (4, wgpu::BindingResource::TextureView(coarser)),
+                            (5, wgpu::BindingResource::TextureView(&sum.mips[m])),
                         ]),
                     }),
-                    size: size_of(m),
+                    size: size_of(m as u32),
                 }
             })
             .collect();
@@ -586,7 +569,8 @@ impl PostChain {
             height,
             first,
             down,
-            blur,
+            blur_h,
+            blur_v,
             exposure_partial,
             exposure_finish,
             final_pass,
@@ -595,8 +579,8 @@ impl PostChain {
             reduce_binds,
             bright_binds,
             blur_binds,
-            up,
-            up_binds,
+            sum_binds,
+            _black: black,
             _sum: sum,
             exposure_bind,
             final_bind,
@@ -660,14 +644,14 @@ impl PostChain {
                 label: Some("post_blur"),
                 timestamp_writes: timer.compute_pass("post_bloom_blur"),
             });
-            pass.set_pipeline(&self.blur);
+            pass.set_pipeline(&self.blur_h);
             for d in &self.blur_binds {
                 pass.set_bind_group(0, &d.bind, &[]);
                 let (x, y) = groups(d.size);
                 pass.dispatch_workgroups(x, y, 1);
             }
-            pass.set_pipeline(&self.up);
-            for d in &self.up_binds {
+            pass.set_pipeline(&self.blur_v);
+            for d in &self.sum_binds {
                 pass.set_bind_group(0, &d.bind, &[]);
                 let (x, y) = groups(d.size);
                 pass.dispatch_workgroups(x, y, 1);
