@@ -95,7 +95,7 @@ impl ApplicationHandler for App {
         let Some(r) = self.running.as_mut() else { return };
         let _ = r.egui_state.on_window_event(&r.window, &event);
         match event {
-            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::CloseRequested | WindowEvent::Destroyed => event_loop.exit(),
             WindowEvent::Resized(size) => {
                 r.minimised = size.width == 0 || size.height == 0;
                 if !r.minimised {
