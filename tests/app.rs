@@ -25,21 +25,27 @@ fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
     (info.width, info.height, buf)
 }
 
-/// Run `ibl app SCENE --script SCRIPT` in a virtual X server; panics with the app's output on
-/// failure.
-fn run_app(scene: &Path, script: &str, dir: &Path) {
-    let script_path = dir.join("script.toml");
-    std::fs::write(&script_path, script).unwrap();
-    let xvfb = Command::new("xvfb-run").arg("--help").output();
-    assert!(xvfb.is_ok(), "xvfb-run not found: install Debian's xvfb (scripts/setup.sh does)");
-    let out = Command::new("xvfb-run")
+/// `ibl app SCENE --script SCRIPT --window WINDOW` in a virtual X server.
+fn xvfb_app(scene: &Path, script: &Path, window: &str) -> std::process::Output {
+    assert!(
+        Command::new("xvfb-run").arg("--help").output().is_ok(),
+        "xvfb-run not found: install Debian's xvfb (scripts/setup.sh does)"
+    );
+    Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1280x800x24", env!("CARGO_BIN_EXE_ibl"), "app"])
         .arg(scene)
         .arg("--script")
-        .arg(&script_path)
-        .args(["--window", "900x520"])
+        .arg(script)
+        .args(["--window", window])
         .output()
-        .expect("run xvfb-run");
+        .expect("run xvfb-run")
+}
+
+/// Run the app on `scene` with `script` (written to `dir`); panics with its output on failure.
+fn run_app(scene: &Path, script: &str, dir: &Path) {
+    let script_path = dir.join("script.toml");
+    std::fs::write(&script_path, script).unwrap();
+    let out = xvfb_app(scene, &script_path, "900x520");
     assert!(
         out.status.success(),
         "app failed ({}):\n{}\n{}",
@@ -232,14 +238,7 @@ fn a_script_save_that_fails_ends_the_app_with_a_one_line_error() {
     std::fs::write(&blocker, "not a folder").unwrap();
     let script = dir.join("script.toml");
     std::fs::write(&script, format!("[[step]]\nsave_dump = \"{}/dump\"\nquit = true\n", blocker.display())).unwrap();
-    let out = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x800x24", env!("CARGO_BIN_EXE_ibl"), "app"])
-        .arg(asset("default.toml"))
-        .arg("--script")
-        .arg(&script)
-        .args(["--window", "640x400"])
-        .output()
-        .expect("run xvfb-run");
+    let out = xvfb_app(&asset("default.toml"), &script, "640x400");
     let err = String::from_utf8_lossy(&out.stderr);
     let line = err.lines().find(|l| l.starts_with("error:")).unwrap_or_default().to_string();
     assert_eq!(out.status.code(), Some(2), "{err}");
