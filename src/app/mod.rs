@@ -337,12 +337,18 @@ impl Running {
             self.egui_renderer.render(&mut pass, &jobs, &screen);
         }
         let shot = match &requests.screenshot {
-            Some(path) => Some((path.clone(), self.encode_screenshot(&mut encoder, &frame.texture)?)),
+            Some(path) => match self.encode_screenshot(&mut encoder, &frame.texture) {
+                Ok(copy) => Some((path.clone(), copy)),
+                Err(e) => self.failed(&requests, e)?,
+            },
             None => None,
         };
         self.gpu.queue.submit(commands.into_iter().chain([encoder.finish()]));
         if let Some((path, (buffer, row))) = shot {
-            self.write_screenshot(&path, &buffer, row)?;
+            match self.write_screenshot(&path, &buffer, row) {
+                Ok(()) => self.ui.status = format!("wrote {}", path.display()),
+                Err(e) => self.failed::<()>(&requests, e).map(|_| ())?,
+            }
         }
         self.window.pre_present_notify();
         self.gpu.queue.present(frame);
@@ -420,6 +426,16 @@ impl Running {
         Ok(())
     }
 
+    /// A save that failed: the end of a script, or a line in the panel.
+    fn failed<T>(&mut self, requests: &Requests, e: anyhow::Error) -> Result<Option<T>> {
+        let line = crate::gpu::one_line(&format!("{e:#}"));
+        if requests.fatal {
+            anyhow::bail!(line);
+        }
+        self.view.error = Some(line);
+        Ok(None)
+    }
+
     /// "Save dump" and "Save scene": failures are shown in the panel (fatal for a script).
     fn handle_saves(&mut self, requests: &Requests) -> Result<()> {
         let mut failed = None;
@@ -476,6 +492,9 @@ impl Running {
     /// panel's error line, the animation frame.
     fn write_screenshot(&self, path: &Path, buffer: &wgpu::Buffer, row: u32) -> Result<()> {
         let bytes = self.gpu.read_buffer(buffer)?;
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
+        }
         let (w, h) = (self.config.width, self.config.height);
         let bgra = matches!(self.config.format, wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb);
         let mut rgb = Vec::with_capacity((w * h * 3) as usize);

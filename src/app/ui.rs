@@ -130,6 +130,9 @@ pub fn panel(ui: &mut Ui, view: &mut SceneView, state: &mut UiState, requests: &
                 requests.save_scene = Some(PathBuf::from(&state.scene_file));
             }
         });
+        if ui.button("Save window screenshot").clicked() {
+            requests.screenshot = Some(PathBuf::from(&state.dump_dir).join("window.png"));
+        }
     });
 }
 

@@ -239,6 +239,10 @@ impl SceneView {
 
     /// "Save scene": the applied state as a scene file.
     pub fn save_scene(&self, path: &Path) -> Result<()> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| anyhow::anyhow!("{}: cannot create folder: {e}", dir.display()))?;
+        }
         crate::output::write_atomic(path, scene::to_toml(&self.session.scene).as_bytes())
     }
 
