@@ -304,10 +304,18 @@ fn material_fields(ui: &mut Ui, mat: &mut crate::scene::Material) {
 fn lights(ui: &mut Ui, view: &mut SceneView, state: &mut UiState) {
     ui.label(format!("{} of at most {MAX_LIGHTS}", view.scene.lights.len()));
     ui.horizontal(|ui| {
-        if view.scene.lights.len() < MAX_LIGHTS && ui.button("Add point light").clicked() {
+        if view.scene.lights.len() < MAX_LIGHTS && ui.button("Add point").clicked() {
             view.scene.lights.push(Light {
                 kind: LightKind::Point { position: Vec3::new(2.0, 3.0, 2.0) },
                 color: Vec3::splat(5.0),
+                attenuation: Vec3::new(1.0, 0.0, 0.0),
+            });
+            state.light = view.scene.lights.len() - 1;
+        }
+        if view.scene.lights.len() < MAX_LIGHTS && ui.button("Add directional").clicked() {
+            view.scene.lights.push(Light {
+                kind: LightKind::Directional { direction: Vec3::new(-0.4, -1.0, -0.3).normalize() },
+                color: Vec3::splat(1.0),
                 attenuation: Vec3::new(1.0, 0.0, 0.0),
             });
             state.light = view.scene.lights.len() - 1;
