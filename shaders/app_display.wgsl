@@ -6,9 +6,7 @@
 
 @vertex
 fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
-    // one triangle covering the viewport
-    let xy = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
-    return vec4<f32>(xy * 2.0 - 1.0, 0.0, 1.0);
+    return vec4<f32>(fullscreen_triangle(i), 0.0, 1.0);
 }
 
 // sRGB OETF (docs/post.md §9)

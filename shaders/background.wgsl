@@ -9,8 +9,7 @@ struct VsOut {
 
 @vertex
 fn vs_main(@builtin(vertex_index) i: u32) -> VsOut {
-    // one triangle covering the screen: (-1,-1), (3,-1), (-1,3)
-    let p = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u)) * 2.0 - 1.0;
+    let p = fullscreen_triangle(i);
     var out: VsOut;
     out.clip = vec4<f32>(p, 1.0, 1.0);
     out.ndc = p;

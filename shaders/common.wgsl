@@ -280,3 +280,17 @@ fn tonemap(x: vec3<f32>, op: u32, white_point: f32) -> vec3<f32> {
     }
     return clamp(d, vec3<f32>(0.0), vec3<f32>(1.0));
 }
+
+// One triangle covering the viewport, (-1,-1), (3,-1), (-1,3) in NDC: the vertex of every
+// full-screen pass (background, post_final, app_display), drawn with 3 vertices and no buffer.
+fn fullscreen_triangle(i: u32) -> vec2<f32> {
+    return vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u)) * 2.0 - 1.0;
+}
+
+// The exposure state post_exposure.wgsl writes and post_final.wgsl reads (docs/post.md §6).
+struct Exposure {
+    log_average: f32,
+    adapted: f32,
+    scale: f32,
+    frames: u32,
+}

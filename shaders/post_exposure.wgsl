@@ -13,13 +13,6 @@ struct Params {
     _pad2: f32,
 }
 
-struct Exposure {
-    log_average: f32,
-    adapted: f32,
-    scale: f32,
-    frames: u32,
-}
-
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var r1: texture_2d<f32>;
 @group(0) @binding(2) var<storage, read_write> partials: array<f32>;

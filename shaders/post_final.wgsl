@@ -21,13 +21,6 @@ struct Params {
     _pad2: f32,
 }
 
-struct Exposure {
-    log_average: f32,
-    adapted: f32,
-    scale: f32,
-    frames: u32,
-}
-
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var hdr: texture_2d<f32>;
 @group(0) @binding(2) var bloom_sum: texture_2d<f32>;           // U_1 (post_blur.wgsl, vertical_sum)
@@ -67,9 +60,7 @@ fn post_pixel(id: vec2<u32>) -> PostPixel {
 
 @vertex
 fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
-    // one triangle covering the viewport
-    let xy = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
-    return vec4<f32>(xy * 2.0 - 1.0, 0.0, 1.0);
+    return vec4<f32>(fullscreen_triangle(i), 0.0, 1.0);
 }
 
 @fragment

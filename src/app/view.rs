@@ -116,6 +116,9 @@ impl SceneView {
     /// the view texture was replaced (the UI must re-register it).
     pub fn sync(&mut self, gpu: &Gpu) -> bool {
         let applied = &self.session.scene;
+        if self.scene == *applied {
+            return false; // the usual frame: nothing edited, nothing cloned
+        }
         if structural_key(&self.scene) != structural_key(applied) {
             match self.rebuild(gpu, self.scene.clone()) {
                 Ok(()) => {
