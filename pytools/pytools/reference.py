@@ -346,28 +346,112 @@ def choose_variant(requested: str | None = None) -> str:
     return _VARIANT
 
 
-ENVMAP_UPSAMPLE = 2
+ENVMAP_UPSAMPLE = 8
+ENVMAP_MAX_HEIGHT = 4097   # rows: 1k lat-long probes (512 rows) still get 8x (9216 x 4097)
+
+_ENVMAP_CACHE: dict = {}
 
 
-def mitsuba_envmap_image(probe: Probe, height: int | None = None) -> np.ndarray:
-    """Resample the probe (in its own frame: no rotation, no intensity) into Mitsuba's lat-long
-    grid. Mitsuba 3's envmap uses our direction formula (u = atan2(x, −z)/2π, v = acos(y)/π)
-    but places column i at u = (i + ½)/W (texel centres, like ours) and row j at
-    v = j/(H − 1) (rows on the poles). Mitsuba interpolates bilinearly between these samples
-    of our (bilinear) lookup, so the grid is ENVMAP_UPSAMPLE x finer than the probe to keep
-    that second interpolation small."""
+def envmap_grid(probe: Probe, upsample: int = ENVMAP_UPSAMPLE,
+                max_height: int = ENVMAP_MAX_HEIGHT) -> tuple[int, int, int, int]:
+    """-> (height, width, row factor, column factor) of the Mitsuba lat-long grid for a probe.
+
+    Lat-long probes (H rows, W columns): rows fv·H + 1 with fv the even number >= upsample,
+    columns fu·W with fu the odd number >= upsample (8 -> 8 and 9). Then every texel centre of
+    the probe, u = (i + ½)/W, v = (k + ½)/H, lies on a Mitsuba grid line
+    (u = (fu·i + (fu − 1)/2 + ½)/(fu·W), v = (fv·k + fv/2)/(fv·H)); our lookup is bilinear
+    between those centres, and a bilinear patch sampled on a finer grid that contains its
+    corners is reproduced exactly by Mitsuba's bilinear interpolation: the hand-off is exact
+    (to float rounding) at any such factor, also at 1 x 2. A factor that is not aligned (8 in
+    both directions) leaves kinks between grid lines (measured: max error 22 % in a pixel,
+    docs/pytools.md). Other layouts are not bilinear in (u, v): their grid is `upsample` x the
+    height of a lat-long grid with as many texels (sqrt(texels/2), at least 16) plus one, and
+    twice as wide. Where the grid would exceed `max_height` rows the factors shrink (lat-long:
+    to the largest even fv that fits, at least 2, and fu = fv − 1)."""
+    f = max(1, int(upsample))
+    if probe.name == "latlong":
+        H, W = probe.layout.H, probe.layout.W
+        fv, fu = f + f % 2, f + 1 - f % 2
+        if fv * H + 1 > max_height:
+            fv = max(2, (max_height - 1) // H // 2 * 2)
+            fu = fv - 1
+        return fv * H + 1, fu * W, fv, fu
+    h0 = int(max(16, round(math.sqrt(int(probe.valid.sum()) / 2))))
+    if f * h0 + 1 > max_height:
+        f = max(1, (max_height - 1) // h0)
+    return f * h0 + 1, 2 * f * h0, f, f
+
+
+def _latlong_on_mitsuba_grid(img: np.ndarray, height: int, width: int) -> np.ndarray:
+    """Our bilinear lat-long lookup (layouts.sample_image: texel centres at ((i+½)/W, (j+½)/H),
+    wrapping in u, clamping at the poles) evaluated at Mitsuba's grid points
+    u = (i + ½)/width, v = j/(height − 1). The lookup is separable in (u, v), so it is done
+    as two 1-D linear interpolations (fast, little memory; equal to Probe.lookup in the
+    directions of those (u, v) to float rounding, see test_reference.py)."""
+    H, W = img.shape[:2]
+    src = img.astype(np.float32, copy=False)
+    y = np.arange(height, dtype=np.float64) / (height - 1) * H - 0.5
+    y0 = np.floor(y)
+    fy = (y - y0).astype(np.float32)
+    y0 = y0.astype(np.int64)
+    y1 = np.clip(y0 + 1, 0, H - 1)
+    y0 = np.clip(y0, 0, H - 1)
+    x = (np.arange(width, dtype=np.float64) + 0.5) / width * W - 0.5
+    x0 = np.floor(x)
+    fx = (x - x0).astype(np.float32)
+    x0 = x0.astype(np.int64)
+    x1 = np.mod(x0 + 1, W)
+    x0 = np.mod(x0, W)
+    out = np.empty((height, width, 3), np.float32)
+    step = max(1, (1 << 22) // max(1, width))          # about 4M texels per chunk
+    for r0 in range(0, height, step):
+        sl = slice(r0, min(height, r0 + step))
+        a = fy[sl, None, None]
+        rows = (1 - a) * src[y0[sl]] + a * src[y1[sl]]          # (h, W, 3)
+        b = fx[None, :, None]
+        out[sl] = (1 - b) * rows[:, x0] + b * rows[:, x1]
+    return out
+
+
+def mitsuba_envmap_image(probe: Probe, upsample: int = ENVMAP_UPSAMPLE) -> np.ndarray:
+    """The probe (in its own frame: no rotation, no intensity) as the bitmap of a Mitsuba 3
+    `envmap`. Mitsuba's envmap uses our direction formula (u = atan2(x, −z)/2π,
+    v = acos(y)/π) and places column i at u = (i + ½)/W (texel centres, like ours) but row j at
+    v = j/(H − 1) (first and last rows on the poles; ours, pbrt's and OpenEXR's: (j + ½)/H). So
+    the bitmap is our bilinear lookup (Probe.lookup) sampled at Mitsuba's grid points, on the
+    grid of envmap_grid: 8x finer than the probe (9x in u) and aligned with its texel centres,
+    so that Mitsuba's own, second bilinear interpolation reproduces our lookup exactly.
+
+    For comparisons only: upsample=0 hands the probe's own pixels over unchanged (rows half a
+    texel off); upsample=-k the unaligned k x grid (rows kH + 1, columns 2kH; -2 is the
+    hand-off before issue 10). Lat-long probes only."""
     from .layouts import latlong_uv_to_dir
-    if height is None:
-        if probe.name == "latlong":
-            height = ENVMAP_UPSAMPLE * probe.layout.H + 1
-        else:
-            m = int(probe.valid.sum())
-            height = ENVMAP_UPSAMPLE * int(max(16, round(math.sqrt(m / 2)))) + 1
-    width = 2 * (height - 1)
-    jj, ii = np.meshgrid(np.arange(height), np.arange(width), indexing="ij")
-    d = latlong_uv_to_dir((ii + 0.5) / width, jj / (height - 1))
-    plain = Probe(probe.image, probe.layout)
-    return plain.lookup(d).astype(np.float32)
+    if upsample <= 0:
+        if probe.name != "latlong":
+            raise ToolError(f"{probe.path}: only lat-long probes have the comparison hand-offs")
+        if upsample == 0:
+            return np.ascontiguousarray(probe.image, dtype=np.float32)
+        height = -upsample * probe.layout.H + 1
+        return _latlong_on_mitsuba_grid(probe.image, height, 2 * (height - 1))
+    height, width, _, _ = envmap_grid(probe, upsample)
+    key = (id(probe.image), probe.image.shape, probe.name, height, width)
+    hit = _ENVMAP_CACHE.get(key)
+    if hit is not None and hit[0] is probe.image:
+        return hit[1]
+    if probe.name == "latlong":
+        env = _latlong_on_mitsuba_grid(probe.image, height, width)
+    else:
+        plain = Probe(probe.image, probe.layout)
+        env = np.empty((height, width, 3), np.float32)
+        u = (np.arange(width) + 0.5) / width
+        step = max(1, (1 << 20) // width)
+        for r0 in range(0, height, step):
+            j = np.arange(r0, min(height, r0 + step))
+            uu, vv = np.meshgrid(u, j / (height - 1))
+            env[j] = plain.lookup(latlong_uv_to_dir(uu, vv))
+    _ENVMAP_CACHE.clear()            # keep one (up to 450 MB)
+    _ENVMAP_CACHE[key] = (probe.image, env)
+    return env
 
 
 def _rgb(v):
@@ -440,7 +524,10 @@ def _bsdf(mat, two_sided: bool, comp: str | None = None, gain: float = 1.0):
 
 
 def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
-                       probe: Probe | None = None, comp: str | None = None, gain: float = 1.0):
+                       probe: Probe | None = None, comp: str | None = None, gain: float = 1.0,
+                       envmap_upsample: int = ENVMAP_UPSAMPLE, env: np.ndarray | None = None):
+    """The Mitsuba scene dict. The probe reaches Mitsuba only here, always as the bitmap of
+    mitsuba_envmap_image (resampled onto Mitsuba's grid; `env` passes one already made)."""
     import mitsuba as mi
     cam = scene.camera
     T = mi.ScalarTransform4f
@@ -460,8 +547,8 @@ def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
         d["environment"] = {"type": "constant",
                             "radiance": _rgb(np.asarray(ps.color) * ps.intensity)}
     else:
-        probe = probe or ps.load()
-        env = mitsuba_envmap_image(probe)
+        if env is None:
+            env = mitsuba_envmap_image(probe or ps.load(), upsample=envmap_upsample)
         d["environment"] = {"type": "envmap", "bitmap": mi.Bitmap(env), "scale": ps.intensity,
                             "to_world": T().rotate(axis=[0, 1, 0], angle=ps.rotation_y_deg)}
     centres = []
@@ -555,12 +642,16 @@ def _lobe_weights(scene: Scene, lobes, aa: int = 2):
 
 
 def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 8, variant: str | None = None,
-                   passes: int | None = None, progress: bool = True, seed: int = 0):
+                   passes: int | None = None, progress: bool = True, seed: int = 0,
+                   envmap_upsample: int = ENVMAP_UPSAMPLE):
     """-> (image (H, W, 3) float32, variant). The render is split into passes (independent
     seeds, averaged) so that a progress bar can be shown. Materials that mix lobes (diffuse,
     glossy, mirror with 0 < reflectivity < 1, or diffuse + specular) are rendered once per lobe
     with pure BSDFs and composited per pixel by the lobe weights of the object each pixel sees
-    (exact for max_depth 2; deeper bounces see other objects through the same lobe)."""
+    (exact for max_depth 2; deeper bounces see other objects through the same lobe).
+    The probe is handed over as mitsuba_envmap_image(probe, upsample=envmap_upsample): our
+    lookup on Mitsuba's grid, 8x finer and aligned by default (0 and negative values: the
+    older hand-offs, only for measuring what the resampling buys)."""
     var = choose_variant(variant)
     import mitsuba as mi
     mi.set_variant(var)
@@ -576,6 +667,7 @@ def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 8, variant: str
     out = np.zeros((H, W, 3))
     weights = _lobe_weights(scene, lobes) if lobes else None
     probe = scene.probe.load() if scene.probe.color is None else None
+    env = mitsuba_envmap_image(probe, upsample=envmap_upsample) if probe is not None else None
     t0 = time.perf_counter()
     if progress:
         _progress(0, total, t0)
@@ -584,7 +676,8 @@ def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 8, variant: str
             try:
                 gain = glossy_gain(scene) if comp == "glossy" else 1.0
                 sd = mitsuba_scene_dict(scene, spp, 2 if comp == "glossy" else max_depth,
-                                        Path(td), probe=probe, comp=comp, gain=gain)
+                                        Path(td), probe=probe, comp=comp, gain=gain,
+                                        envmap_upsample=envmap_upsample, env=env)
                 if comp == "glossy":   # lights only: the renderer's specular ignores the probe
                     sd.pop("environment", None)
                     sd["integrator"]["hide_emitters"] = True
