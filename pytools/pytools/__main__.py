@@ -129,15 +129,35 @@ def cmd_irradiance_error(a):
     return 0
 
 
-def cmd_experiment_captures(a):
-    import os
-
-    from .experiments import captures
-    ibl = Path(a.ibl or os.environ.get("IBL_BIN") or Path(__file__).resolve().parents[2] / "target" / "debug" / "ibl")
+def _ibl_bin(a) -> Path:
+    ibl = Path(a.ibl or os.environ.get("IBL_BIN")
+               or Path(__file__).resolve().parents[2] / "target" / "debug" / "ibl")
     if not ibl.is_file():
         raise ToolError(f"{ibl}: renderer binary not found (cargo build, or --ibl PATH)")
-    res = captures(ibl, Path(a.probe), Path(a.out), a.width, a.height, a.spp, a.capture_resolution)
+    return ibl
+
+
+def cmd_experiment_captures(a):
+    from .experiments import captures
+    res = captures(_ibl_bin(a), Path(a.probe), Path(a.out), a.width, a.height, a.spp,
+                   a.capture_resolution)
     print(json.dumps(res, indent=1))
+    return 0
+
+
+def cmd_experiment_accuracy(a):
+    from .experiments import accuracy, accuracy_table, parse_sets
+    sets = parse_sets(a.set)
+    scenes = [s.strip() for s in a.scenes.split(",") if s.strip()]
+    probes = {k: Path(v) for k, v in (("mirror", a.mirror_probe), ("dynamic", a.dynamic_probe))
+              if v}
+    res = accuracy(_ibl_bin(a), Path(a.out), sets, spp=a.spp, max_depth=a.max_depth,
+                   variant=a.variant, scenes=scenes, probes=probes, log=_log)
+    print(f"settings: {' '.join(res['sets']) or '(binary defaults)'}; Mitsuba {res['spp']} spp, "
+          f"{res['mitsuba_variant']}, box filter; metric: median/mean/p90 relative luminance "
+          "error")
+    print(accuracy_table(res))
+    print(f"wrote {Path(a.out) / 'accuracy.json'} ({res['seconds']:.1f} s)")
     return 0
 
 
@@ -286,6 +306,28 @@ def build_parser():
     s.add_argument("--spp", type=int, default=256)
     s.add_argument("--capture-resolution", type=int, default=256)
     s.set_defaults(fn=cmd_experiment_captures)
+
+    s = sub.add_parser("experiment-accuracy", help="the renderer's error against cached Mitsuba 3 "
+                       "references in two scenes as a new user writes them: a mirror sphere "
+                       "under pisa, the captures scene under St Fagans (accuracy.json)")
+    s.add_argument("--out", required=True, help="output folder (references cached in OUT/refs)")
+    s.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="extra scene key, repeatable: render.KEY into [render], probe.KEY into "
+                        "[probe], objects.KEY into every sphere, mirror.KEY into the mirror "
+                        "sphere; VALUE is raw TOML (render.msaa=4, probe.cube_size=256, "
+                        "objects.segments=256)")
+    s.add_argument("--spp", type=int, default=256, help="Mitsuba samples per pixel (256)")
+    s.add_argument("--max-depth", type=int, default=8, help="Mitsuba path depth (8)")
+    s.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb if it "
+                   "works here, else scalar_rgb)")
+    s.add_argument("--scenes", default="mirror,dynamic", help="comma-separated subset of "
+                   "mirror,dynamic")
+    s.add_argument("--mirror-probe", help="probe of the mirror scene (default "
+                   "../shared/assets/probes/latlong/pisa.hdr)")
+    s.add_argument("--dynamic-probe", help="probe of the dynamic scene (default "
+                   "assets/probes/st_fagans_interior_1k.hdr)")
+    s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")
+    s.set_defaults(fn=cmd_experiment_accuracy)
     return P
 
 

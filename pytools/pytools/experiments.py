@@ -142,3 +142,290 @@ def captures(ibl: Path, probe: Path, out: Path, width: int = 256, height: int = 
     }
     (out / "results.json").write_text(json.dumps(res, indent=1))
     return res
+
+
+# --------------------------------------------------------------------------------------------
+# accuracy: the renderer as a new user runs it, against cached Mitsuba references
+# --------------------------------------------------------------------------------------------
+
+REPO = Path(__file__).resolve().parents[2]
+ACCURACY_PROBES = {"mirror": REPO / ".." / "shared" / "assets" / "probes" / "latlong" / "pisa.hdr",
+                   "dynamic": REPO / "assets" / "probes" / "st_fagans_interior_1k.hdr"}
+
+# A scene is a list of tables: (header, role, {key: raw TOML value}). Roles: "probe",
+# "render", "sphere" (every sphere object), "mirror" (the mirror sphere, also a "sphere"),
+# "other". Only the keys a new user writes: no segments/rings, cube_size or capture keys.
+
+
+def _accuracy_tables(name: str, probe: Path) -> list:
+    cam = {"up": "[0.0, 1.0, 0.0]", "fov_y_deg": "35.0"}
+    mirror_mat = ("[[materials]]", "other", {"name": '"mirror"', "diffuse": "[0.0, 0.0, 0.0]",
+                                             "reflectivity": "1.0"})
+    probe_t = ("[probe]", "probe", {"path": json.dumps(str(Path(probe).resolve()))})
+    if name == "mirror":
+        return [("[camera]", "other", {"position": "[0.0, 0.0, 4.0]", "look_at": "[0.0, 0.0, 0.0]",
+                                       **cam, "width": "256", "height": "256"}),
+                probe_t, mirror_mat,
+                ("[[objects]]", "mirror", {"name": '"mirror"', "shape": '"sphere"',
+                                           "center": "[0.0, 0.0, 0.0]", "radius": "1.0",
+                                           "material": '"mirror"'})]
+    if name == "dynamic":    # the experiment-captures scene (SCENE above) without optional keys
+        return [("[camera]", "other", {"position": "[0.0, 2.6, 3.4]", "look_at": "[0.0, 0.35, 0.0]",
+                                       **cam, "width": "320", "height": "240"}),
+                probe_t, mirror_mat,
+                ("[[materials]]", "other", {"name": '"chalk"', "diffuse": "[0.8, 0.8, 0.8]",
+                                            "lighting": '"lambert"'}),
+                ("[[materials]]", "other", {"name": '"ground"', "diffuse": "[0.5, 0.5, 0.5]",
+                                            "lighting": '"lambert"'}),
+                ("[[objects]]", "mirror", {"name": '"mirror"', "shape": '"sphere"',
+                                           "center": "[-0.55, 0.5, 0.0]", "radius": "0.5",
+                                           "material": '"mirror"'}),
+                ("[[objects]]", "sphere", {"name": '"chalk"', "shape": '"sphere"',
+                                           "center": "[0.5, 0.5, 0.0]", "radius": "0.5",
+                                           "material": '"chalk"'}),
+                ("[[objects]]", "other", {"name": '"ground"', "shape": '"plane"',
+                                          "center": "[0.0, 0.0, 0.0]", "normal": "[0.0, 1.0, 0.0]",
+                                          "size": "8.0", "material": '"ground"'})]
+    raise ToolError(f"unknown accuracy scene {name!r} (mirror, dynamic)")
+
+
+ACCURACY_SCENES = ("mirror", "dynamic")
+SET_SECTIONS = ("render", "probe", "objects", "mirror")
+# --set keys that pytools' scene model (and so the Mitsuba reference) reads: these go into the
+# reference scene too (and into its cache key); every other key is renderer-only.
+REFERENCE_KEYS = {"render": {"background", "diffuse"},
+                  "probe": {"path", "layout", "intensity", "rotation_y_deg", "color", "faces"},
+                  "objects": {"shape", "material", "center", "radius", "normal", "size", "path",
+                              "translation", "rotation_deg", "scale", "material_overrides"}}
+
+
+def parse_sets(items) -> list:
+    """['render.msaa=4', …] -> [(section, key, raw TOML value)]; the value must parse as TOML."""
+    import tomllib
+    out = []
+    for it in items or []:
+        lhs, eq, val = it.partition("=")
+        sec, dot, key = lhs.strip().partition(".")
+        if not eq or not dot or not key or sec not in SET_SECTIONS:
+            raise ToolError(f"--set {it!r}: expected SECTION.KEY=VALUE with SECTION one of "
+                            f"{', '.join(SET_SECTIONS)} (VALUE is raw TOML, e.g. render.msaa=4)")
+        key, val = key.strip(), val.strip()
+        if not key.replace("_", "").replace("-", "").isalnum():
+            raise ToolError(f"--set {it!r}: bad key {key!r}")
+        try:
+            tomllib.loads(f"{key} = {val}")
+        except tomllib.TOMLDecodeError as exc:
+            raise ToolError(f"--set {it!r}: VALUE is not a TOML value ({exc})") from None
+        out.append((sec, key, val))
+    return out
+
+
+def is_reference_key(sec: str, key: str) -> bool:
+    return key in REFERENCE_KEYS["objects" if sec == "mirror" else sec]
+
+
+def accuracy_scene_text(name: str, probe: Path, sets=(), reference: bool = False) -> str:
+    """The scene file of an accuracy scene with the --set keys applied: render.KEY into a
+    [render] table (made when missing), probe.KEY into [probe], objects.KEY into every sphere,
+    mirror.KEY into the mirror sphere (a key already there is replaced). reference=True keeps
+    only the keys that the reference reads (is_reference_key)."""
+    tables = [(h, role, dict(kv)) for h, role, kv in _accuracy_tables(name, probe)]
+    for sec, key, val in sets:
+        if reference and not is_reference_key(sec, key):
+            continue
+        if sec == "render" and not any(r == "render" for _, r, _ in tables):
+            tables.append(("[render]", "render", {}))
+        for _, role, kv in tables:
+            if (sec == role or (sec == "objects" and role in ("sphere", "mirror"))):
+                kv[key] = val
+    return "\n".join(h + "\n" + "".join(f"{k} = {v}\n" for k, v in kv.items())
+                     for h, _, kv in tables)
+
+
+REF_VERSION = 1   # bump when the reference's making changes (envmap hand-off, masks, …)
+
+
+def _sha256_file(path: Path) -> str:
+    import hashlib
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for b in iter(lambda: f.read(1 << 20), b""):
+            h.update(b)
+    return h.hexdigest()
+
+
+def reference_key(ref_text: str, probe: Path, spp: int, max_depth: int, variant: str) -> str:
+    """Cache key of a reference: the reference scene text, the probe file's content, spp,
+    path depth, Mitsuba variant, the envmap hand-off (ENVMAP_UPSAMPLE) and REF_VERSION."""
+    import hashlib
+
+    from .reference import ENVMAP_MAX_HEIGHT, ENVMAP_UPSAMPLE
+    meta = json.dumps({"spp": spp, "max_depth": max_depth, "variant": variant,
+                       "probe_sha256": _sha256_file(probe), "envmap_upsample": ENVMAP_UPSAMPLE,
+                       "envmap_max_height": ENVMAP_MAX_HEIGHT, "version": REF_VERSION},
+                      sort_keys=True)
+    # the probe by content, not by where it is: a moved checkout keeps its cache
+    text = ref_text.replace(json.dumps(str(Path(probe).resolve())), json.dumps(Path(probe).name))
+    return hashlib.sha256((text + "\n" + meta).encode()).hexdigest()[:16]
+
+
+def coverage(scene, aa: int = 4):
+    """-> (any-object coverage, per-object coverage list), each (H, W): the fraction of aa x aa
+    stratified sub-pixel rays that hit an object (resp. object k), by reference.cast."""
+    meshes = load_meshes(scene)
+    d = scene.camera.rays(aa).reshape(-1, 3)
+    _, oid, _, _ = cast(scene, scene.camera.position, d, meshes)
+    H, W = scene.camera.height, scene.camera.width
+    oid = oid.reshape(H, W, aa * aa)
+    return (oid >= 0).mean(axis=2), [(oid == k).mean(axis=2) for k in range(len(scene.objects))]
+
+
+def cached_reference(ref_text: str, probe: Path, refs: Path, spp: int, max_depth: int = 8,
+                     variant: str | None = None, log=print):
+    """-> (image, mask, mirror coverage, info): the Mitsuba reference of a scene text, from
+    refs/<key>.exr when there, else rendered (box pixel filter) and written there with its
+    scene (refs/<key>.toml) and info (refs/<key>.json)."""
+    from .reference import choose_variant, render_mitsuba
+    var = choose_variant(variant)
+    key = reference_key(ref_text, probe, spp, max_depth, var)
+    refs.mkdir(parents=True, exist_ok=True)
+    exr, js, toml = refs / f"{key}.exr", refs / f"{key}.json", refs / f"{key}.toml"
+    if exr.is_file() and js.is_file():
+        img, ch = pio.read_exr(exr, extra_channels=True)
+        info = json.loads(js.read_text())
+        info["cached"] = True
+        if log:
+            log(f"  reference {exr.name}: cached (rendered in {info['seconds']:.1f} s)")
+        return img, ch["mask"], ch["mirror"], info
+    toml.write_text(ref_text)
+    scene = load_scene(toml)
+    if log:
+        log(f"  reference {exr.name}: Mitsuba {var}, {spp} spp, max depth {max_depth} "
+            f"({scene.camera.width}x{scene.camera.height}, box pixel filter)")
+    t0 = time.perf_counter()
+    img, var = render_mitsuba(scene, spp=spp, max_depth=max_depth, variant=var,
+                              progress=log is not None)
+    secs = time.perf_counter() - t0
+    mask, per = coverage(scene)
+    names = [t for t in _object_names(ref_text)]
+    mirror = per[names.index("mirror")]
+    from .reference import ENVMAP_UPSAMPLE, envmap_grid
+    gh, gw, fv, fu = envmap_grid(scene.probe.load())
+    info = {"key": key, "spp": spp, "max_depth": max_depth, "variant": var,
+            "pixel_filter": "box", "seconds": round(secs, 2), "envmap_upsample": ENVMAP_UPSAMPLE,
+            "envmap_grid": f"{gw}x{gh} (rows x{fv}, columns x{fu})",
+            "mask": "coverage: fraction of 4x4 stratified sub-pixel rays hitting an object "
+                    "(reference.cast)", "cached": False}
+    pio.write_exr(exr, img, extra={"mask": mask.astype(np.float32),
+                                   "mirror": mirror.astype(np.float32)},
+                  attrs={"pytools_reference": json.dumps(info)})
+    js.write_text(json.dumps(info, indent=1))
+    return img, mask, mirror, info
+
+
+def _object_names(text: str) -> list:
+    import tomllib
+    return [o.get("name", "") for o in tomllib.loads(text).get("objects", [])]
+
+
+ACCURACY_METRIC = ("relative luminance error |L - L_ref| / max(L_ref, 1e-3) per pixel "
+                   "(L = 0.2126 R + 0.7152 G + 0.0722 B of the linear frame.exr)")
+ACCURACY_MASKS = {
+    "object": "pixels whose reference mask channel > 0: any coverage by any object (4x4 "
+              "sub-pixel rays), so silhouette pixels count",
+    "interior": "the object mask eroded by 2 px (3x3 square, twice): no silhouette pixels",
+    "background": "mask == 0: no sub-pixel ray hits an object (scene 'mirror' only)",
+    "mirror": "pixels the mirror sphere covers at all (object id from reference.cast, 4x4 "
+              "sub-pixel rays; scene 'dynamic' only)",
+    "mirror_interior": "the mirror mask eroded by 2 px (scene 'dynamic' only)",
+}
+
+
+def _frame_info(out: Path) -> dict:
+    try:
+        j = json.loads((out / "frame.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return {k: j[k] for k in ("ibl_version", "settings", "probe", "captures", "adapter", "timing")
+            if k in j}
+
+
+def _stats(rel: np.ndarray, m: np.ndarray) -> dict:
+    v = rel[m]
+    if v.size == 0:
+        return {"pixels": 0, "median_rel": None, "mean_rel": None, "p90_rel": None}
+    return {"pixels": int(v.size), "median_rel": float(np.median(v)), "mean_rel": float(v.mean()),
+            "p90_rel": float(np.percentile(v, 90))}
+
+
+def accuracy(ibl: Path, out: Path, sets=(), spp: int = 256, max_depth: int = 8,
+             variant: str | None = None, scenes=ACCURACY_SCENES, probes: dict | None = None,
+             log=print) -> dict:
+    """Render the accuracy scenes with `ibl render` (the --set keys applied), compare each with
+    its Mitsuba reference (cached in out/refs, keyed by the reference scene text: renderer-only
+    keys do not make a new reference), write out/accuracy.json and return it."""
+    from .reference import choose_variant
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if sets and isinstance(next(iter(sets)), str):
+        sets = parse_sets(sets)
+    sets = list(sets)
+    probes = {**ACCURACY_PROBES, **(probes or {})}
+    var = choose_variant(variant)
+    res = {"metric": ACCURACY_METRIC, "masks": ACCURACY_MASKS,
+           "sets": [f"{s}.{k}={v}" for s, k, v in sets],
+           "reference_sets": [f"{s}.{k}={v}" for s, k, v in sets if is_reference_key(s, k)],
+           "spp": spp, "max_depth": max_depth, "mitsuba_variant": var, "pixel_filter": "box",
+           "ibl": str(ibl), "scenes": {}}
+    t_all = time.perf_counter()
+    for i, name in enumerate(scenes):
+        if name not in ACCURACY_SCENES:
+            raise ToolError(f"unknown accuracy scene {name!r} ({', '.join(ACCURACY_SCENES)})")
+        probe = Path(probes[name]).resolve()
+        if not probe.is_file():
+            raise ToolError(f"{probe}: probe not found (scene {name!r})")
+        text = accuracy_scene_text(name, probe, sets)
+        ref_text = accuracy_scene_text(name, probe, sets, reference=True)
+        sp = out / f"{name}.toml"
+        sp.write_text(text)
+        if log:
+            log(f"[{i + 1}/{len(scenes)}] {name}: ibl render {sp}")
+        t0 = time.perf_counter()
+        img = _render(ibl, sp, out / name)
+        render_s = time.perf_counter() - t0
+        ref, mask, mirror, info = cached_reference(ref_text, probe, out / "refs", spp, max_depth,
+                                                   var, log=log)
+        if img.shape != ref.shape:
+            raise ToolError(f"{out / name / 'frame.exr'}: {img.shape[1]}x{img.shape[0]}, the "
+                            f"reference is {ref.shape[1]}x{ref.shape[0]}")
+        rel = np.abs(lum(img) - lum(ref)) / np.maximum(lum(ref), 1e-3)
+        obj = mask > 0
+        regions = {"object": obj, "interior": erode(obj, 2)}
+        if name == "mirror":
+            regions["background"] = mask == 0
+        else:
+            regions["mirror"] = mirror > 0
+            regions["mirror_interior"] = erode(mirror > 0, 2)
+        pio.write_exr(out / name / "rel_error.exr", np.repeat(rel[..., None], 3, axis=-1)
+                      .astype(np.float32), extra={"mask": mask.astype(np.float32)})
+        res["scenes"][name] = {
+            "probe": str(probe), "width": int(img.shape[1]), "height": int(img.shape[0]),
+            "scene": str(sp), "reference": str(out / "refs" / f"{info['key']}.exr"),
+            "reference_info": info, "render_seconds": round(render_s, 2),
+            "renderer": _frame_info(out / name),
+            "regions": {k: _stats(rel, m) for k, m in regions.items()}}
+    res["seconds"] = round(time.perf_counter() - t_all, 2)
+    (out / "accuracy.json").write_text(json.dumps(res, indent=1))
+    return res
+
+
+def accuracy_table(res: dict) -> str:
+    rows = ["| scene | region | pixels | median | mean | p90 |", "|---|---|---|---|---|---|"]
+    for name, sc in res["scenes"].items():
+        for reg, s in sc["regions"].items():
+            if not s["pixels"]:
+                rows.append(f"| {name} | {reg} | 0 | – | – | – |")
+                continue
+            rows.append(f"| {name} | {reg} | {s['pixels']} | {100 * s['median_rel']:.2f} % | "
+                        f"{100 * s['mean_rel']:.2f} % | {100 * s['p90_rel']:.2f} % |")
+    return "\n".join(rows)
