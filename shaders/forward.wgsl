@@ -11,6 +11,9 @@
 //                                 normal; the mesh carries both per vertex) and not interpolated
 //   gouraud  vs_lit + fs_gouraud: evaluated per vertex, colour interpolated
 //   phong    vs_main + fs_phong:  normal interpolated, evaluated per pixel
+// and exact spheres (Phong shading of a `sphere` object): vs_main + fs_sphere, the mesh only
+// bounds the sphere; each pixel intersects its ray with the sphere itself, for the exact
+// normal, silhouette (per MSAA sample) and depth whatever the tessellation.
 
 struct Vertex {
     @location(0) position: vec3<f32>,
@@ -23,6 +26,7 @@ struct Object {
     model: mat4x4<f32>,
     normal_model: mat4x4<f32>,   // inverse transpose of model (upper 3x3 used)
     material: Material,
+    sphere: vec4<f32>,           // exact spheres: rest centre (xyz) and radius (w); else unused
 }
 @group(1) @binding(0) var<uniform> object: Object;
 
@@ -32,6 +36,10 @@ struct Object {
 override DIFFUSE_MODE: u32 = 1u;
 // fs_phong for mirror-like materials (reflectivity > 0) or not: the same masked-branch cost.
 override MIRROR: bool = true;
+// MSAA samples per pixel of the target (1, 2, 4, 8): fs_sphere tests each sample's ray.
+override SAMPLES: u32 = 1u;
+// Cube lookups a mirror pixel averages over its footprint (1 or 4, `[render] reflection_taps`).
+override REFLECTION_TAPS: u32 = 4u;
 
 struct World {
     position: vec3<f32>,
@@ -64,6 +72,25 @@ fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>) -> vec3<f32> {
     return mix(c, env, object.material.params.y);
 }
 
+// The environment seen in a mirror pixel whose reflected ray is r, r_dx and r_dy its change
+// across one pixel. A curved mirror minifies the environment anisotropically (on a sphere far
+// more across the silhouette than along it), and one trilinear lookup takes its mip from the
+// longer axis: blurred one way, aliased near the edge. Four lookups on a rotated grid inside
+// the footprint, each with a quarter of it, are a 2x2 supersample of the reflection alone.
+fn mirror_radiance(r: vec3<f32>, r_dx: vec3<f32>, r_dy: vec3<f32>) -> vec3<f32> {
+    if (REFLECTION_TAPS == 1u) {
+        return textureSampleGrad(env_cube, env_sampler, r, r_dx, r_dy).rgb;
+    }
+    var offsets = array(vec2(-0.125, -0.375), vec2(0.375, -0.125), vec2(-0.375, 0.125), vec2(0.125, 0.375));
+    var sum = vec3<f32>(0.0);
+    for (var i = 0u; i < 4u; i++) {
+        let o = offsets[i];
+        let ri = r + o.x * r_dx + o.y * r_dy;
+        sum += textureSampleGrad(env_cube, env_sampler, ri, 0.5 * r_dx, 0.5 * r_dy).rgb;
+    }
+    return 0.25 * sum;
+}
+
 fn reflect_dir(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
     let v = normalize(frame.eye.xyz - p);
     return reflect(-v, normalize(n));
@@ -94,9 +121,80 @@ fn fs_phong(in: VsOut) -> @location(0) vec4<f32> {
     let r_dy = dpdy(r);
     var env = vec3<f32>(0.0);
     if (MIRROR) {
-        env = textureSampleGrad(env_cube, env_sampler, r, r_dx, r_dy).rgb;
+        env = mirror_radiance(r, r_dx, r_dy);
     }
     return vec4<f32>(shade(in.world, in.normal, env), 1.0);
+}
+
+// ---- exact spheres ----
+
+// Sample positions within a pixel, from its top-left corner: Vulkan's standard sample
+// locations (VkPhysicalDeviceLimits::standardSampleLocations; llvmpipe uses them too).
+fn sample_position(i: u32) -> vec2<f32> {
+    if (SAMPLES == 2u) {
+        var p2 = array(vec2(0.75, 0.75), vec2(0.25, 0.25));
+        return p2[i];
+    } else if (SAMPLES == 4u) {
+        var p4 = array(vec2(0.375, 0.125), vec2(0.875, 0.375), vec2(0.125, 0.625), vec2(0.625, 0.875));
+        return p4[i];
+    } else if (SAMPLES == 8u) {
+        var p8 = array(vec2(0.5625, 0.3125), vec2(0.4375, 0.6875), vec2(0.8125, 0.5625), vec2(0.3125, 0.1875),
+                       vec2(0.1875, 0.8125), vec2(0.0625, 0.4375), vec2(0.6875, 0.9375), vec2(0.9375, 0.0625));
+        return p8[i];
+    }
+    return vec2(0.5, 0.5);
+}
+
+// The view ray (unnormalised direction) through framebuffer position `px`.
+fn pixel_ray(px: vec2<f32>) -> vec3<f32> {
+    let uv = (px - frame.viewport.xy) / frame.viewport.zw;
+    let ndc = vec2<f32>(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);
+    let far = frame.inv_view_proj * vec4<f32>(ndc, 1.0, 1.0);
+    return far.xyz / far.w - frame.eye.xyz;
+}
+
+// Does the ray eye + t·d (t > 0) hit the sphere (c, r)?
+fn hits_sphere(d: vec3<f32>, oc: vec3<f32>, r: f32) -> bool {
+    let a = dot(d, d);
+    let b = dot(d, oc);
+    return b * b - a * (dot(oc, oc) - r * r) >= 0.0 && b < 0.0;
+}
+
+struct SphereOut {
+    @location(0) color: vec4<f32>,
+    @builtin(frag_depth) depth: f32,
+    @builtin(sample_mask) mask: u32,
+}
+
+@fragment
+fn fs_sphere(in: VsOut) -> SphereOut {
+    // the object's sphere this frame (animations are rigid: length of a column is the scale)
+    let c = (object.model * vec4<f32>(object.sphere.xyz, 1.0)).xyz;
+    let r = object.sphere.w * length(object.model[0].xyz);
+    let oc = frame.eye.xyz - c;
+    // coverage: one ray per MSAA sample (the hardware ANDs it with the bounding mesh's)
+    var mask = 0u;
+    for (var i = 0u; i < SAMPLES; i++) {
+        let px = floor(in.clip.xy) + sample_position(i);
+        mask |= select(0u, 1u << i, hits_sphere(pixel_ray(px), oc, r));
+    }
+    // shade where the pixel-centre ray meets the sphere; at a silhouette pixel whose centre
+    // misses, where that ray passes closest to it
+    let d = normalize(pixel_ray(in.clip.xy));
+    let b = dot(d, oc);
+    let t = -b - sqrt(max(b * b - dot(oc, oc) + r * r, 0.0));
+    let n = normalize(frame.eye.xyz + t * d - c);
+    let p = c + r * n;
+    let refl = reflect(d, n);
+    var env = vec3<f32>(0.0);
+    if (MIRROR) {
+        env = mirror_radiance(refl, dpdx(refl), dpdy(refl));
+    }
+    let clip = frame.view_proj * vec4<f32>(p, 1.0);
+    if (mask == 0u) {
+        discard;
+    }
+    return SphereOut(vec4<f32>(shade(p, n, env), 1.0), clip.z / clip.w, mask);
 }
 
 // ---- per-vertex (Gouraud) and per-face (flat) ----

@@ -13,6 +13,9 @@ struct Frame {
     // x: light count, y: diffuse IBL mode (for reference; the forward pipelines are specialised
     // by the DIFFUSE_MODE constant), z: background on (0/1)
     flags: vec4<u32>,
+    // the viewport this view is drawn into, in framebuffer pixels: x, y, width, height (a
+    // capture face is one viewport of an atlas); turns @builtin(position) back into a ray
+    viewport: vec4<f32>,
 }
 
 const MAX_LIGHTS: u32 = 16u;

@@ -154,8 +154,8 @@ fn run(cli: Cli) -> Result<()> {
                     r.is_power_of_two() && (16..=1024).contains(&r),
                     "--capture-resolution must be a power of two in 16..=1024, got {r}"
                 );
-                prepared.scene.objects.iter_mut().for_each(|o| o.capture.resolution = r);
-                prepared.scene.capture_points.iter_mut().for_each(|p| p.settings.resolution = r);
+                prepared.scene.objects.iter_mut().for_each(|o| o.capture.resolution = Some(r));
+                prepared.scene.capture_points.iter_mut().for_each(|p| p.settings.resolution = Some(r));
             }
             let gpu = gpu()?;
             let mut session = Session::upload(&gpu, prepared)?;

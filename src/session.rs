@@ -20,6 +20,8 @@ pub struct ProbeInfo {
     pub width: u32,
     pub height: u32,
     pub cube_size: u32,
+    /// How `cube_size` was chosen (the rule of [`auto_cube_size`], or the scene's key).
+    pub cube_size_rule: String,
     pub intensity: f32,
     pub rotation_y_deg: f32,
     /// Texels replaced because they were NaN, ±Inf or negative.
@@ -42,14 +44,37 @@ pub struct Session {
     timer: PassTimer,
 }
 
-/// Cube face size for a probe: about the source's own texel density, a power of two.
-pub fn default_cube_size(layout: Layout, w: u32) -> u32 {
-    let n = match layout {
-        Layout::LatLong | Layout::Angular | Layout::Sphere | Layout::HorizontalCross => w / 4,
-        Layout::VerticalCross => w / 3,
-        Layout::Strip | Layout::Faces => w,
+/// Largest cube face the renderer picks by itself: an RGBA32F cube of 1024² with its mips is
+/// 134 MB; a larger one must be asked for with `probe.cube_size`.
+pub const MAX_AUTO_CUBE: u32 = 1024;
+
+/// Cube face size for a probe when the scene sets none, and why. A cube texel at a face centre
+/// spans 2/N radians (the widest texel of the cube); the face is the smallest power of two whose
+/// centre texel is no wider than the probe's finest texel, so the cube never loses detail:
+/// - lat-long W×H: a texel is 2π/W wide at the equator → N ≥ W/π;
+/// - angular: the radius (W/2 texels) spans π → 2π/W a texel at the centre → N ≥ W/π;
+/// - mirror ball: θ = 2·asin(r), so 2 · 2/W a texel at the centre → N ≥ W/2;
+/// - crosses, strip, faces: the probe's own face size.
+///
+/// Capped at [`MAX_AUTO_CUBE`] (memory; every adapter allows 8192²).
+pub fn auto_cube_size(layout: Layout, w: u32, h: u32) -> (u32, String) {
+    let (need, why) = match layout {
+        Layout::LatLong => (w as f64 / std::f64::consts::PI, format!("latlong: width/pi = {w}/pi")),
+        Layout::Angular => (w as f64 / std::f64::consts::PI, format!("angular: width/pi = {w}/pi")),
+        Layout::Sphere => (w as f64 / 2.0, format!("mirror ball: width/2 = {w}/2")),
+        _ => {
+            let n = layout.face_size(w, h).unwrap_or(w);
+            (n as f64, format!("{}: the probe's face size", layout.name()))
+        }
     };
-    n.max(1).next_power_of_two().clamp(16, 1024)
+    let pow2 = (need.ceil().max(1.0) as u32).next_power_of_two();
+    let cap = MAX_AUTO_CUBE;
+    let n = pow2.clamp(16, cap);
+    let mut why = format!("{why} = {need:.1} -> next power of two {pow2}");
+    if n != pow2 {
+        why += &format!(", clamped to {n} (16..={cap})");
+    }
+    (n, why)
 }
 
 fn uniform_probe(color: glam::Vec3) -> LoadedProbe {
@@ -136,7 +161,13 @@ impl Prepared {
                 (loaded, desc.intensity, desc.rotation_y_deg, size)
             }
         };
-        let cube_size = cube_size.unwrap_or_else(|| default_cube_size(loaded.layout, loaded.image.width));
+        let (cube_size, cube_size_rule) = match cube_size {
+            Some(n) if scene.probe.as_ref().is_some_and(|p| p.cube_size.is_some()) => {
+                (n, "probe.cube_size".to_string())
+            }
+            Some(n) => (n, "a uniform probe has no detail to keep".to_string()),
+            None => auto_cube_size(loaded.layout, loaded.image.width, loaded.image.height),
+        };
         let s = &loaded.sanitize;
         if !s.is_clean() {
             eprintln!("warning: {}: {}", loaded.source.display(), s);
@@ -147,6 +178,7 @@ impl Prepared {
             width: loaded.image.width,
             height: loaded.image.height,
             cube_size,
+            cube_size_rule,
             intensity,
             rotation_y_deg: rotation,
             replaced_nan: s.nan,

@@ -17,6 +17,8 @@ height = 128
 [probe]
 color = [0.5, 1.0, 2.0]
 [render]
+# one sample a pixel: these tests check each pixel's shading, and MSAA averages edge pixels
+msaa = 1
 background = false
 [[materials]]
 {material}

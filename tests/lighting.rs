@@ -19,6 +19,8 @@ height = 128
 [ambient]
 color = [0.2, 0.2, 0.2]
 [render]
+# one sample a pixel: these tests check each pixel's shading, and MSAA averages edge pixels
+msaa = 1
 diffuse = "none"
 background = false
 [[materials]]

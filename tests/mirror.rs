@@ -6,7 +6,9 @@ use common::*;
 use glam::{Quat, Vec3};
 use ibl::probe::{EnvProbe, Layout};
 
-fn check(name: &str, probe: &std::path::Path, layout: Layout, rotation: f32, intensity: f32) {
+/// `bounds`: the largest median and p90 relative luminance errors allowed (a few times what was
+/// measured: lat-long 0.04 % / 0.7 %, angular 1.0 % / 4.4 %, the angular map's own resampling).
+fn check(name: &str, probe: &std::path::Path, layout: Layout, rotation: f32, intensity: f32, bounds: (f32, f32)) {
     let scene = write_scene(
         name,
         &format!(
@@ -71,21 +73,21 @@ capture = false  # the static probe's environment mapping (captures are tested i
     eprintln!("{name}: {} pixels, median rel. error {median:.4}, p90 {p90:.4}", rel.len());
     // The GPU resamples the probe into a cube and filters with mips (hardware LOD), the CPU
     // looks up the source directly: they agree closely but not bit for bit.
-    assert!(median < 0.03, "{name}: median relative error {median}");
-    assert!(p90 < 0.12, "{name}: p90 relative error {p90}");
+    assert!(median < bounds.0, "{name}: median relative error {median}");
+    assert!(p90 < bounds.1, "{name}: p90 relative error {p90}");
 }
 
 #[test]
 fn mirror_sphere_matches_cpu_lookup_latlong() {
-    check("mirror-ll", &shared("probes/latlong/pisa.hdr"), Layout::LatLong, 0.0, 1.0);
+    check("mirror-ll", &shared("probes/latlong/pisa.hdr"), Layout::LatLong, 0.0, 1.0, (0.002, 0.02));
 }
 
 #[test]
 fn mirror_sphere_matches_cpu_lookup_latlong_rotated_and_scaled() {
-    check("mirror-ll-rot", &shared("probes/latlong/pisa.hdr"), Layout::LatLong, 40.0, 2.5);
+    check("mirror-ll-rot", &shared("probes/latlong/pisa.hdr"), Layout::LatLong, 40.0, 2.5, (0.002, 0.02));
 }
 
 #[test]
 fn mirror_sphere_matches_cpu_lookup_angular() {
-    check("mirror-ang", &shared("probes/angular/rnl_probe.hdr"), Layout::Angular, 0.0, 1.0);
+    check("mirror-ang", &shared("probes/angular/rnl_probe.hdr"), Layout::Angular, 0.0, 1.0, (0.025, 0.1));
 }

@@ -17,6 +17,8 @@ fov_y_deg = 40.0
 width = 160
 height = 120
 [render]
+# one sample a pixel: these tests check each pixel's shading, and MSAA averages edge pixels
+msaa = 1
 diffuse = "none"
 background = false
 [ambient]

@@ -371,7 +371,16 @@ fn diffuse(ui: &mut Ui, view: &mut SceneView, state: &mut UiState) {
         ui,
         "face size",
         &mut o.capture.resolution,
-        &[(16, "16²"), (32, "32²"), (64, "64²"), (128, "128²"), (256, "256²"), (512, "512²"), (1024, "1024²")],
+        &[
+            (None, "auto (size on screen)"),
+            (Some(16), "16²"),
+            (Some(32), "32²"),
+            (Some(64), "64²"),
+            (Some(128), "128²"),
+            (Some(256), "256²"),
+            (Some(512), "512²"),
+            (Some(1024), "1024²"),
+        ],
     );
     combo(
         ui,

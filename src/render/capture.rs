@@ -9,7 +9,7 @@
 
 use crate::ibl::{CubeMips, EnvCube, ShProjection};
 use crate::probe::layout::cube_dir;
-use crate::scene::{CaptureSettings, CaptureUpdate};
+use crate::scene::{CaptureUpdate, ResolveFilter};
 use glam::{Mat4, Vec2, Vec3, Vec4};
 
 pub struct CaptureBuffer {
@@ -25,7 +25,10 @@ pub struct Capture {
     pub owner: Option<usize>,
     /// Index into `Scene::capture_points` for free-standing captures.
     pub point: Option<usize>,
-    pub settings: CaptureSettings,
+    pub update: CaptureUpdate,
+    /// Face edge in texels, and how it was chosen.
+    pub resolution: u32,
+    pub resolution_rule: String,
     pub buffers: [CaptureBuffer; 2],
     pub atlas: Atlas,
     /// First frame-uniform slot of this capture's six faces.
@@ -80,15 +83,28 @@ impl CaptureBuffer {
     }
 }
 
-/// Where a capture's faces are rendered: six N×N viewports side by side, colour and depth.
+/// Where a capture's faces are rendered: six N×N viewports side by side (face f at x = f·N),
+/// colour and depth; with MSAA a multisampled colour target resolved into `color`.
 pub struct Atlas {
+    /// One sample a texel: what is copied into the cube.
     pub color: wgpu::Texture,
     pub view: wgpu::TextureView,
     pub depth: wgpu::TextureView,
+    pub samples: u32,
+    /// MSAA: the multisampled target the faces are drawn into, resolved into `view` by the
+    /// render pass itself (`resolve` None) or by shaders/resolve.wgsl.
+    pub samples_view: Option<wgpu::TextureView>,
+    pub resolve: Option<super::resolve::Resolve>,
 }
 
 impl Atlas {
-    pub fn new(device: &wgpu::Device, n: u32, format: wgpu::TextureFormat) -> Atlas {
+    pub fn new(
+        device: &wgpu::Device,
+        n: u32,
+        format: wgpu::TextureFormat,
+        samples: u32,
+        hardware_resolve: bool,
+    ) -> Atlas {
         let color = super::render_target(
             device,
             "capture atlas",
@@ -96,6 +112,7 @@ impl Atlas {
             n,
             format,
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            1,
         );
         let depth = super::render_target(
             device,
@@ -104,8 +121,31 @@ impl Atlas {
             n,
             super::pipelines::DEPTH_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
+            samples,
         );
-        Atlas { view: color.create_view(&Default::default()), depth: depth.create_view(&Default::default()), color }
+        let (samples_view, resolve) = if samples > 1 {
+            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
+            let view = super::render_target(device, "capture samples", 6 * n, n, format, usage, samples)
+                .create_view(&Default::default());
+            let resolve = (!hardware_resolve)
+                .then(|| super::resolve::Resolve::new(device, &view, samples, 1, ResolveFilter::Box, format));
+            (Some(view), resolve)
+        } else {
+            (None, None)
+        };
+        Atlas {
+            view: color.create_view(&Default::default()),
+            depth: depth.create_view(&Default::default()),
+            color,
+            samples,
+            samples_view,
+            resolve,
+        }
+    }
+
+    /// Face `face`'s viewport (x, y, width, height) in an atlas of N = `n`.
+    pub fn viewport(face: u32, n: u32) -> [f32; 4] {
+        [(face * n) as f32, 0.0, n as f32, n as f32]
     }
 }
 

@@ -5,6 +5,7 @@
 mod capture;
 mod mesh;
 mod pipelines;
+mod resolve;
 mod uniforms;
 
 pub use capture::{face_view_proj, faces_for_frame};
@@ -13,11 +14,12 @@ pub use uniforms::MAX_LIGHTS;
 
 use crate::gpu::{padded_row_bytes, Gpu, PassTimer};
 use crate::ibl::Environment;
-use crate::scene::{DiffuseMethod, Mesh, Scene, ShadingMode};
+use crate::scene::{DiffuseMethod, Mesh, ResolveFilter, Scene, ShadingMode};
 use anyhow::Result;
 use capture::{Capture, CaptureBuffer};
 use glam::{Mat4, Vec3};
-use pipelines::{Layouts, PassPipelines, DEPTH_FORMAT};
+use pipelines::{ForwardVariant, Layouts, PassPipelines, DEPTH_FORMAT};
+use resolve::Resolve;
 use uniforms::{FrameUniform, ObjectUniform, SLOT};
 use wgpu::util::DeviceExt;
 
@@ -49,8 +51,45 @@ impl Frame {
 struct Draw {
     object: usize,
     material: usize,
-    pipeline: usize,
+    pipeline: ForwardVariant,
     batch: MeshBatch,
+    /// Exact sphere (rest centre, radius) drawn by ray casting on the bounding mesh.
+    sphere: Option<(Vec3, f32)>,
+}
+
+/// How the camera's samples become the frame's pixels.
+enum CameraResolve {
+    /// One sample a pixel: the camera renders straight into the frame.
+    Direct,
+    /// MSAA with a box filter: the render pass's resolve target (fixed-function).
+    Hardware,
+    /// Supersampling and / or weighted MSAA: shaders/resolve.wgsl.
+    Shader(Resolve),
+}
+
+/// What frame.json records about anti-aliasing and filtering.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct AntialiasingReport {
+    pub msaa_requested: u32,
+    /// Samples a pixel actually used (the most the adapter supports, up to the request).
+    pub msaa: u32,
+    pub supersample: u32,
+    /// "none", "hardware box", "shader box" or "shader luminance-weighted".
+    pub resolve: &'static str,
+    pub anisotropy: u32,
+    /// Exact (ray-cast) spheres among the draws.
+    pub exact_spheres: usize,
+}
+
+/// What frame.json records about one live capture.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CaptureReport {
+    pub object: Option<usize>,
+    pub capture_point: Option<usize>,
+    pub resolution: u32,
+    /// How the resolution was chosen.
+    pub resolution_rule: String,
+    pub msaa: u32,
 }
 
 /// Which environment (cube + SH) a draw sees.
@@ -78,9 +117,17 @@ pub struct Renderer {
     env_source: Vec<EnvSource>,
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
+    /// The frame (one sample a pixel, camera size): what the post chain reads and frame.exr is.
     hdr: wgpu::Texture,
     hdr_view: wgpu::TextureView,
+    /// Where the camera renders when it is not the frame itself: `samples` samples a pixel,
+    /// `supersample`² pixels per frame pixel.
+    color_view: Option<wgpu::TextureView>,
+    camera_resolve: CameraResolve,
     depth_view: wgpu::TextureView,
+    pub antialiasing: AntialiasingReport,
+    /// The camera target's size: the frame's times `supersample`.
+    target_size: (u32, u32),
     readback: wgpu::Buffer,
     pub environment: Environment,
     /// 0: no diffuse IBL, 1: SH irradiance, 2: irradiance cube (shaders/forward.wgsl)
@@ -94,12 +141,27 @@ pub struct Renderer {
     capture_positions: Vec<Vec3>,
 }
 
-fn shading_index(s: ShadingMode) -> usize {
-    match s {
-        ShadingMode::Flat => 0,
-        ShadingMode::Gouraud => 1,
-        ShadingMode::Phong => 2,
-    }
+/// Capture face texels per pixel of the mirror's radius on screen (see
+/// [`capture_resolution_for`]); measured in docs/antialiasing.md.
+pub const CAPTURE_TEXELS_PER_PIXEL: f32 = 2.0;
+
+/// Capture face size for an object of bounding radius `radius` whose centre is `distance`
+/// from the camera, and why. At the centre of a mirror sphere's image the normal turns
+/// 1/r_px radians a pixel (r_px: its radius on screen in pixels) and the reflected ray twice
+/// that, 2/r_px; a cube texel at a face centre spans 2/N. So N = r_px gives one texel a pixel
+/// where the reflection is most magnified (elsewhere it is minified and the mips filter it);
+/// [`CAPTURE_TEXELS_PER_PIXEL`] × r_px keeps bilinear magnification from blurring it. A power
+/// of two in 32..=512.
+pub fn capture_resolution_for(camera: &crate::scene::Camera, radius: f32, distance: f32) -> (u32, String) {
+    let half_fov = (camera.fov_y_deg.to_radians() / 2.0).tan();
+    let r_px = if distance > radius {
+        (radius / distance).asin().tan() / half_fov * camera.height as f32 / 2.0
+    } else {
+        f32::INFINITY // the camera is inside: as fine as allowed
+    };
+    let need = CAPTURE_TEXELS_PER_PIXEL * r_px;
+    let n = (need.min(4096.0).ceil().max(1.0) as u32).next_power_of_two().clamp(32, 512);
+    (n, format!("{CAPTURE_TEXELS_PER_PIXEL} x radius on screen ({r_px:.1} px) = {need:.1} -> {n} (32..=512)"))
 }
 
 pub(crate) fn render_target(
@@ -109,12 +171,13 @@ pub(crate) fn render_target(
     height: u32,
     format: wgpu::TextureFormat,
     usage: wgpu::TextureUsages,
+    sample_count: u32,
 ) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
         mip_level_count: 1,
-        sample_count: 1,
+        sample_count,
         dimension: wgpu::TextureDimension::D2,
         format,
         usage,
@@ -140,7 +203,29 @@ impl Renderer {
             DiffuseMethod::Sh => 1,
             DiffuseMethod::IrradianceMap => 2,
         };
-        let main = PassPipelines::new(device, &layouts, HDR_FORMAT, cube_format, false, diffuse_mode);
+        let rs = &scene.render;
+        let samples = gpu.msaa_samples(rs.msaa, &[HDR_FORMAT, DEPTH_FORMAT, cube_format]);
+        let k = rs.supersample;
+        let target_size = (width * k, height * k);
+        let max = device.limits().max_texture_dimension_2d;
+        if target_size.0 > max || target_size.1 > max {
+            anyhow::bail!(
+                "{}: render.supersample = {k}: {}x{} exceeds this adapter's texture limit {max}",
+                scene.source_path.display(),
+                target_size.0,
+                target_size.1
+            );
+        }
+        let main = PassPipelines::new(
+            device,
+            &layouts,
+            HDR_FORMAT,
+            cube_format,
+            false,
+            diffuse_mode,
+            samples,
+            rs.reflection_taps,
+        );
 
         // --- geometry: one vertex and one index buffer for the whole scene (rest pose)
         let mut all_vertices = Vec::new();
@@ -151,11 +236,16 @@ impl Renderer {
             let flat = matches!(mat.shading, ShadingMode::Flat);
             let batch = mesh::append(m, flat, &mut all_vertices, &mut all_indices);
             // per-pixel shading of a mirror-like material: the pipeline with the cube lookup
-            let pipeline = match shading_index(mat.shading) {
-                2 if mat.reflectivity > 0.0 => 3,
-                i => i,
+            let mirror = mat.reflectivity > 0.0;
+            let pipeline = match (mat.shading, m.sphere.is_some(), mirror) {
+                (ShadingMode::Flat, ..) => ForwardVariant::Flat,
+                (ShadingMode::Gouraud, ..) => ForwardVariant::Gouraud,
+                (ShadingMode::Phong, true, false) => ForwardVariant::Sphere,
+                (ShadingMode::Phong, true, true) => ForwardVariant::SphereMirror,
+                (ShadingMode::Phong, false, false) => ForwardVariant::Phong,
+                (ShadingMode::Phong, false, true) => ForwardVariant::PhongMirror,
             };
-            draws.push(Draw { object: m.object, material: m.material, pipeline, batch });
+            draws.push(Draw { object: m.object, material: m.material, pipeline, batch, sphere: m.sphere });
         }
         if all_vertices.is_empty() {
             all_vertices.push(GpuVertex::default());
@@ -182,22 +272,47 @@ impl Renderer {
             let reflective = draws.iter().any(|d| d.object == i && scene.materials[d.material].reflectivity > 0.0);
             if reflective && obj.capture.enabled {
                 own[i] = Some(captures.len());
-                captures.push((Some(i), None, obj.capture));
+                let (n, rule) = match obj.capture.resolution {
+                    Some(n) => (n, "capture_resolution".to_string()),
+                    None => {
+                        let pivot = obj.pivot();
+                        let radius = meshes
+                            .iter()
+                            .filter(|m| m.object == i)
+                            .flat_map(|m| m.positions.iter())
+                            .map(|p| p.distance(pivot))
+                            .fold(0.0f32, f32::max);
+                        capture_resolution_for(&scene.camera, radius, pivot.distance(scene.camera.position))
+                    }
+                };
+                captures.push((Some(i), None, obj.capture.update, n, rule));
             }
         }
         for (k, p) in scene.capture_points.iter().enumerate() {
-            captures.push((None, Some(k), p.settings));
+            let (n, rule) = match p.settings.resolution {
+                Some(n) => (n, "resolution".to_string()),
+                None => (128, "capture point default".to_string()),
+            };
+            captures.push((None, Some(k), p.settings.update, n, rule));
         }
+        let capture_samples = gpu.msaa_samples(rs.msaa, &[cube_format, DEPTH_FORMAT]);
         let captures: Vec<Capture> = captures
             .into_iter()
             .enumerate()
-            .map(|(k, (owner, point, settings))| Capture {
+            .map(|(k, (owner, point, update, resolution, rule))| Capture {
                 owner,
                 point,
-                settings,
-                buffers: [0, 1]
-                    .map(|_| CaptureBuffer::new(device, &layouts, settings.resolution, cube_format, irradiance_view)),
-                atlas: capture::Atlas::new(device, settings.resolution, cube_format),
+                update,
+                resolution,
+                resolution_rule: rule,
+                buffers: [0, 1].map(|_| CaptureBuffer::new(device, &layouts, resolution, cube_format, irradiance_view)),
+                atlas: capture::Atlas::new(
+                    device,
+                    resolution,
+                    cube_format,
+                    capture_samples,
+                    gpu.can_resolve(cube_format),
+                ),
                 first_slot: 1 + 6 * k as u32,
             })
             .collect();
@@ -208,8 +323,18 @@ impl Renderer {
                 None => EnvSource::Nearest,
             })
             .collect();
-        let capture_pipes = (!captures.is_empty())
-            .then(|| PassPipelines::new(device, &layouts, cube_format, cube_format, true, diffuse_mode));
+        let capture_pipes = (!captures.is_empty()).then(|| {
+            PassPipelines::new(
+                device,
+                &layouts,
+                cube_format,
+                cube_format,
+                true,
+                diffuse_mode,
+                capture_samples,
+                rs.reflection_taps,
+            )
+        });
 
         // --- uniforms: frame slots (camera, then six per capture), lights, one slot per draw
         let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
@@ -228,6 +353,7 @@ impl Renderer {
             mag_filter: wgpu::FilterMode::Linear,
             min_filter: wgpu::FilterMode::Linear,
             mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            anisotropy_clamp: rs.anisotropy as u16,
             ..Default::default()
         });
         let frame_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -266,7 +392,7 @@ impl Renderer {
         });
         let static_env = layouts.env_bind(device, &environment.cube.cube_view, &environment.sh.coeffs, irradiance_view);
 
-        // --- targets
+        // --- targets: the frame, and the camera's own target when it has more samples
         let hdr = render_target(
             device,
             "hdr frame",
@@ -276,11 +402,36 @@ impl Renderer {
             wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::COPY_SRC
                 | wgpu::TextureUsages::TEXTURE_BINDING,
+            1,
         );
         let hdr_view = hdr.create_view(&Default::default());
-        let depth_view =
-            render_target(device, "depth", width, height, DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT)
+        let (tw, th) = target_size;
+        let weighted = rs.resolve == ResolveFilter::LuminanceWeighted;
+        let (color_view, camera_resolve, resolve_name) = if samples == 1 && k == 1 {
+            (None, CameraResolve::Direct, "none")
+        } else {
+            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
+            let view = render_target(device, "camera samples", tw, th, HDR_FORMAT, usage, samples)
                 .create_view(&Default::default());
+            if k == 1 && !weighted && gpu.can_resolve(HDR_FORMAT) {
+                (Some(view), CameraResolve::Hardware, "hardware box")
+            } else {
+                let r = Resolve::new(device, &view, samples, k, rs.resolve, HDR_FORMAT);
+                let name = if weighted { "shader luminance-weighted" } else { "shader box" };
+                (Some(view), CameraResolve::Shader(r), name)
+            }
+        };
+        let depth_view =
+            render_target(device, "depth", tw, th, DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, samples)
+                .create_view(&Default::default());
+        let antialiasing = AntialiasingReport {
+            msaa_requested: rs.msaa,
+            msaa: samples,
+            supersample: k,
+            resolve: resolve_name,
+            anisotropy: rs.anisotropy,
+            exact_spheres: draws.iter().filter(|d| d.sphere.is_some()).count(),
+        };
         let readback = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("hdr readback"),
             size: padded_row_bytes(width, 16) as u64 * height as u64,
@@ -306,7 +457,11 @@ impl Renderer {
             indices,
             hdr,
             hdr_view,
+            color_view,
+            camera_resolve,
             depth_view,
+            antialiasing,
+            target_size,
             readback,
             environment,
             diffuse_mode,
@@ -355,17 +510,21 @@ impl Renderer {
         let bytes = &mut self.uniform_bytes;
         bytes.clear();
         for d in &self.draws {
-            uniforms::push_slot(bytes, &ObjectUniform::new(self.models[d.object], &scene.materials[d.material]));
+            uniforms::push_slot(
+                bytes,
+                &ObjectUniform::new(self.models[d.object], &scene.materials[d.material], d.sphere),
+            );
         }
         if !bytes.is_empty() {
             queue.write_buffer(&self.object_buffer, 0, bytes);
         }
         bytes.clear();
-        uniforms::push_slot(bytes, &FrameUniform::camera(&scene.camera, scene, self.diffuse_mode));
-        for &p in &self.capture_positions {
+        uniforms::push_slot(bytes, &FrameUniform::camera(&scene.camera, scene, self.diffuse_mode, self.target_size));
+        for (&p, c) in self.capture_positions.iter().zip(&self.captures) {
             for f in 0..6 {
                 let view_proj = face_view_proj(f, p, CAPTURE_NEAR, CAPTURE_FAR);
-                uniforms::push_slot(bytes, &FrameUniform::new(view_proj, p, scene, self.diffuse_mode, true));
+                let viewport = capture::Atlas::viewport(f, c.resolution);
+                uniforms::push_slot(bytes, &FrameUniform::new(view_proj, p, scene, self.diffuse_mode, true, viewport));
             }
         }
         queue.write_buffer(&self.frame_buffer, 0, bytes);
@@ -409,7 +568,7 @@ impl Renderer {
             if Some(d.object) == skip_object {
                 continue; // an object does not see itself in its own capture
             }
-            pass.set_pipeline(&pipes.forward[d.pipeline]);
+            pass.set_pipeline(pipes.forward(d.pipeline));
             pass.set_bind_group(1, &self.object_bind, &[i as u32 * SLOT as u32]);
             pass.set_bind_group(2, self.env_for(d, env_buffer, frame_slot > 0), &[]);
             pass.draw_indexed(
@@ -440,11 +599,7 @@ impl Renderer {
         let target = &c.buffers[write];
         if faces.len() < 6 {
             // faces not re-rendered this frame keep last frame's content
-            let size = wgpu::Extent3d {
-                width: c.settings.resolution,
-                height: c.settings.resolution,
-                depth_or_array_layers: 6,
-            };
+            let size = wgpu::Extent3d { width: c.resolution, height: c.resolution, depth_or_array_layers: 6 };
             encoder.copy_texture_to_texture(
                 c.buffers[1 - write].cube.texture.as_image_copy(),
                 target.cube.texture.as_image_copy(),
@@ -453,14 +608,15 @@ impl Renderer {
         }
         // All faces in one render pass, side by side in an atlas (one viewport each): on
         // llvmpipe every render pass costs ~0.6 ms of its own. Then copy them into the cube.
-        let n = c.settings.resolution;
+        let n = c.resolution;
+        let hardware_resolve = c.atlas.samples_view.is_some() && c.atlas.resolve.is_none();
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("capture faces"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &c.atlas.view,
+                    view: c.atlas.samples_view.as_ref().unwrap_or(&c.atlas.view),
                     depth_slice: None,
-                    resolve_target: None,
+                    resolve_target: hardware_resolve.then_some(&c.atlas.view),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
                         store: wgpu::StoreOp::Store,
@@ -475,19 +631,22 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            for (slot, &face) in faces.iter().enumerate() {
-                let x = (slot as u32 * n) as f32;
-                pass.set_viewport(x, 0.0, n as f32, n as f32, 0.0, 1.0);
-                pass.set_scissor_rect(slot as u32 * n, 0, n, n);
+            for &face in faces {
+                let [x, y, w, h] = capture::Atlas::viewport(face, n);
+                pass.set_viewport(x, y, w, h, 0.0, 1.0);
+                pass.set_scissor_rect(face * n, 0, n, n);
                 self.draw_scene(&mut pass, pipes, c.first_slot + face, c.owner, read);
             }
         }
-        for (slot, &face) in faces.iter().enumerate() {
+        if let Some(resolve) = &c.atlas.resolve {
+            resolve.encode(encoder, &c.atlas.view, timer, "capture_resolve");
+        }
+        for &face in faces {
             encoder.copy_texture_to_texture(
                 wgpu::TexelCopyTextureInfo {
                     texture: &c.atlas.color,
                     mip_level: 0,
-                    origin: wgpu::Origin3d { x: slot as u32 * n, y: 0, z: 0 },
+                    origin: wgpu::Origin3d { x: face * n, y: 0, z: 0 },
                     aspect: wgpu::TextureAspect::All,
                 },
                 wgpu::TexelCopyTextureInfo {
@@ -516,16 +675,17 @@ impl Renderer {
         let f = self.frame_index;
         let (write, read) = ((f % 2) as usize, ((f + 1) % 2) as usize);
         for k in 0..self.captures.len() {
-            let (faces, count) = faces_for_frame(self.captures[k].settings.update, f);
+            let (faces, count) = faces_for_frame(self.captures[k].update, f);
             self.encode_capture(encoder, timer, k, &faces[..count], write, Some(read));
         }
         {
+            let hardware = matches!(self.camera_resolve, CameraResolve::Hardware);
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("forward"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &self.hdr_view,
+                    view: self.color_view.as_ref().unwrap_or(&self.hdr_view),
                     depth_slice: None,
-                    resolve_target: None,
+                    resolve_target: hardware.then_some(&self.hdr_view),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
                         store: wgpu::StoreOp::Store,
@@ -542,11 +702,28 @@ impl Renderer {
             });
             self.draw_scene(&mut pass, &self.main, 0, None, Some(write));
         }
+        if let CameraResolve::Shader(resolve) = &self.camera_resolve {
+            resolve.encode(encoder, &self.hdr_view, timer, "resolve");
+        }
         self.frame_index += 1;
     }
 
     pub fn capture_resolution(&self) -> Option<u32> {
-        self.captures.first().map(|c| c.settings.resolution)
+        self.captures.first().map(|c| c.resolution)
+    }
+
+    /// Every live capture: its owner, face size and why, samples (frame.json).
+    pub fn capture_reports(&self) -> Vec<CaptureReport> {
+        self.captures
+            .iter()
+            .map(|c| CaptureReport {
+                object: c.owner,
+                capture_point: c.point,
+                resolution: c.resolution,
+                resolution_rule: c.resolution_rule.clone(),
+                msaa: c.atlas.samples,
+            })
+            .collect()
     }
 
     pub fn capture_count(&self) -> usize {

@@ -96,11 +96,28 @@ impl Layouts {
     }
 }
 
-/// Forward pipelines (flat, Gouraud, Phong, Phong for mirror-like materials) and the background
-/// pipeline, for one target.
+/// Which forward pipeline a draw uses: its shading mode, whether it pays for the cube lookup,
+/// and whether it is an exact sphere (index into [`PassPipelines::forward`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ForwardVariant {
+    Flat,
+    Gouraud,
+    Phong,
+    PhongMirror,
+    Sphere,
+    SphereMirror,
+}
+
+/// Forward pipelines (one per [`ForwardVariant`]) and the background pipeline, for one target.
 pub struct PassPipelines {
-    pub forward: [wgpu::RenderPipeline; 4],
+    pub forward: [wgpu::RenderPipeline; 6],
     pub background: wgpu::RenderPipeline,
+}
+
+impl PassPipelines {
+    pub fn forward(&self, v: ForwardVariant) -> &wgpu::RenderPipeline {
+        &self.forward[v as usize]
+    }
 }
 
 impl PassPipelines {
@@ -112,9 +129,13 @@ impl PassPipelines {
         cube_format: wgpu::TextureFormat,
         mirrored: bool,
         diffuse_mode: u32,
+        samples: u32,
+        reflection_taps: u32,
     ) -> PassPipelines {
-        let plain = [("DIFFUSE_MODE", diffuse_mode as f64), ("MIRROR", 0.0)];
-        let mirror = [("DIFFUSE_MODE", diffuse_mode as f64), ("MIRROR", 1.0)];
+        let (d, n, t) = (diffuse_mode as f64, samples as f64, reflection_taps as f64);
+        let plain = [("DIFFUSE_MODE", d), ("MIRROR", 0.0), ("SAMPLES", n), ("REFLECTION_TAPS", t)];
+        let mirror = [("DIFFUSE_MODE", d), ("MIRROR", 1.0), ("SAMPLES", n), ("REFLECTION_TAPS", t)];
+        let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
         let front_face = if mirrored { wgpu::FrontFace::Cw } else { wgpu::FrontFace::Ccw };
         let forward_module = shader_module(device, "forward", cube_format);
         let forward_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -141,7 +162,7 @@ impl PassPipelines {
                 },
                 primitive: wgpu::PrimitiveState { cull_mode: Some(wgpu::Face::Back), front_face, ..Default::default() },
                 depth_stencil: Some(depth(true, wgpu::CompareFunction::Less)),
-                multisample: Default::default(),
+                multisample,
                 fragment: Some(wgpu::FragmentState {
                     module: &forward_module,
                     entry_point: Some(fs),
@@ -170,7 +191,7 @@ impl PassPipelines {
             primitive: Default::default(),
             // drawn after the local scene at the far plane: only uncovered pixels are shaded
             depth_stencil: Some(depth(false, wgpu::CompareFunction::LessEqual)),
-            multisample: Default::default(),
+            multisample,
             fragment: Some(wgpu::FragmentState {
                 module: &background_module,
                 entry_point: Some("fs_main"),
@@ -186,6 +207,8 @@ impl PassPipelines {
                 forward("vs_gouraud", "fs_gouraud", &mirror),
                 forward("vs_main", "fs_phong", &plain),
                 forward("vs_main", "fs_phong", &mirror),
+                forward("vs_main", "fs_sphere", &plain),
+                forward("vs_main", "fs_sphere", &mirror),
             ],
             background,
         }

@@ -17,23 +17,35 @@ pub struct FrameUniform {
     pub eye: [f32; 4],
     pub ambient: [f32; 4],
     pub flags: [u32; 4],
+    /// x, y, width, height of the viewport in framebuffer pixels.
+    pub viewport: [f32; 4],
 }
 
 impl FrameUniform {
     /// `background`: draw the probe behind the local scene. Captures always do (they record what
     /// a reflective object sees); the camera follows `[render] background`.
-    pub fn new(view_proj: Mat4, eye: Vec3, scene: &Scene, diffuse_mode: u32, background: bool) -> FrameUniform {
+    pub fn new(
+        view_proj: Mat4,
+        eye: Vec3,
+        scene: &Scene,
+        diffuse_mode: u32,
+        background: bool,
+        viewport: [f32; 4],
+    ) -> FrameUniform {
         FrameUniform {
             view_proj: view_proj.to_cols_array_2d(),
             inv_view_proj: view_proj.inverse().to_cols_array_2d(),
             eye: eye.extend(1.0).to_array(),
             ambient: scene.ambient.extend(0.0).to_array(),
             flags: [scene.lights.len() as u32, diffuse_mode, background as u32, 0],
+            viewport,
         }
     }
 
-    pub fn camera(cam: &Camera, scene: &Scene, diffuse_mode: u32) -> FrameUniform {
-        FrameUniform::new(cam.proj() * cam.view(), cam.position, scene, diffuse_mode, scene.render.background)
+    /// The camera, drawn into a target of `target` = (width, height) pixels.
+    pub fn camera(cam: &Camera, scene: &Scene, diffuse_mode: u32, target: (u32, u32)) -> FrameUniform {
+        let viewport = [0.0, 0.0, target.0 as f32, target.1 as f32];
+        FrameUniform::new(cam.proj() * cam.view(), cam.position, scene, diffuse_mode, scene.render.background, viewport)
     }
 }
 
@@ -94,14 +106,17 @@ pub struct ObjectUniform {
     pub model: [[f32; 4]; 4],
     pub normal_model: [[f32; 4]; 4],
     pub material: MaterialGpu,
+    /// Exact spheres: rest centre and radius (fs_sphere); zero otherwise.
+    pub sphere: [f32; 4],
 }
 
 impl ObjectUniform {
-    pub fn new(model: Mat4, material: &Material) -> ObjectUniform {
+    pub fn new(model: Mat4, material: &Material, sphere: Option<(Vec3, f32)>) -> ObjectUniform {
         ObjectUniform {
             model: model.to_cols_array_2d(),
             normal_model: model.inverse().transpose().to_cols_array_2d(),
             material: material.into(),
+            sphere: sphere.map_or([0.0; 4], |(c, r)| c.extend(r).to_array()),
         }
     }
 }

@@ -31,8 +31,10 @@ impl CaptureUpdate {
 /// reflectivity > 0 (the capture is taken at the object's centre, see [`super::Object::pivot`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CaptureSettings {
-    /// Cube face edge in texels: a power of two in 16 ..= 1024.
-    pub resolution: u32,
+    /// Cube face edge in texels: a power of two in 16 ..= 1024; `None` = chosen by the renderer
+    /// from the object's size on screen (`render::capture_resolution_for`; 128 for capture
+    /// points).
+    pub resolution: Option<u32>,
     pub update: CaptureUpdate,
     /// `false`: a reflective object reflects the static probe instead. Always `true` for
     /// capture points.
@@ -40,9 +42,9 @@ pub struct CaptureSettings {
 }
 
 impl Default for CaptureSettings {
-    /// The file's defaults: 128², every frame, enabled.
+    /// The file's defaults: size chosen by the renderer, every frame, enabled.
     fn default() -> Self {
-        CaptureSettings { resolution: 128, update: CaptureUpdate::EveryFrame, enabled: true }
+        CaptureSettings { resolution: None, update: CaptureUpdate::EveryFrame, enabled: true }
     }
 }
 
@@ -210,6 +212,6 @@ mod tests {
         assert_eq!(CaptureUpdate::EveryFrame.faces_per_frame(), 6);
         assert_eq!(CaptureUpdate::FacesPerFrame(2).faces_per_frame(), 2);
         let d = CaptureSettings::default();
-        assert_eq!((d.resolution, d.update, d.enabled), (128, CaptureUpdate::EveryFrame, true));
+        assert_eq!((d.resolution, d.update, d.enabled), (None, CaptureUpdate::EveryFrame, true));
     }
 }

@@ -162,7 +162,7 @@ impl Walk<'_> {
                 }
             }
             let material = self.material(&prim.material());
-            self.meshes.push(Mesh { positions, normals, indices, material, object: self.import.object });
+            self.meshes.push(Mesh { positions, normals, indices, material, object: self.import.object, sphere: None });
             kept += 1;
         }
         if triangle_primitives > 0 && kept == 0 {

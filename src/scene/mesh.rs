@@ -7,7 +7,7 @@ use std::f32::consts::{PI, TAU};
 
 use glam::Vec3;
 
-use super::{gltf_import, Scene, SceneError, Shape};
+use super::{gltf_import, Scene, SceneError, ShadingMode, Shape};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mesh {
@@ -19,6 +19,9 @@ pub struct Mesh {
     pub material: usize,
     /// Index into `Scene::objects`.
     pub object: usize,
+    /// An exact sphere (centre, radius): the triangles only bound it, and the forward pass
+    /// intersects each pixel's ray with the sphere itself (shaders/forward.wgsl `fs_sphere`).
+    pub sphere: Option<(Vec3, f32)>,
 }
 
 /// Tessellates every object. glTF materials that no override replaces are appended to
@@ -34,13 +37,20 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
             })
         };
         match &o.shape {
-            &Shape::Sphere { center, radius, segments, rings } => {
-                let (positions, normals, indices) = sphere(center, radius, segments, rings);
-                meshes.push(Mesh { positions, normals, indices, material: material()?, object });
+            &Shape::Sphere { center, radius, segments, rings, exact } => {
+                let material = material()?;
+                let (mut positions, normals, indices) = sphere(center, radius, segments, rings);
+                // Flat and Gouraud shading are about the mesh: they keep it.
+                let exact = exact && scene.materials.get(material).is_some_and(|m| m.shading == ShadingMode::Phong);
+                if exact {
+                    circumscribe(&mut positions, &indices, center, radius);
+                }
+                let sphere = exact.then_some((center, radius));
+                meshes.push(Mesh { positions, normals, indices, material, object, sphere });
             }
             &Shape::Plane { center, normal, size, subdivisions } => {
                 let (positions, normals, indices) = plane(center, normal, size, subdivisions);
-                meshes.push(Mesh { positions, normals, indices, material: material()?, object });
+                meshes.push(Mesh { positions, normals, indices, material: material()?, object, sphere: None });
             }
             Shape::Gltf { path, transform, material_override, material_overrides, .. } => {
                 let prefix = match &o.name {
@@ -92,6 +102,26 @@ fn sphere(center: Vec3, radius: f32, segments: u32, rings: u32) -> (Vec<Vec3>, V
         indices.extend([south, at(rings - 1, j + 1), at(rings - 1, j)]);
     }
     (positions, normals, indices)
+}
+
+/// Push a sphere's vertices out from `center` until no triangle cuts into the sphere of
+/// `radius`: every point of a triangle is at least as far from the centre as its plane, so
+/// scaling by radius / (nearest plane distance) makes the mesh bound the sphere, and a ray that
+/// hits the sphere always crosses the mesh first.
+fn circumscribe(positions: &mut [Vec3], indices: &[u32], center: Vec3, radius: f32) {
+    let mut nearest = radius;
+    for t in indices.chunks_exact(3) {
+        let [a, b, c] = [0, 1, 2].map(|i| positions[t[i] as usize] - center);
+        let n = (b - a).cross(c - a);
+        if n.length_squared() > 0.0 {
+            nearest = nearest.min(n.normalize().dot(a).abs());
+        }
+    }
+    // 0.1 % more for rounding, so the silhouette is never clipped by the mesh
+    let scale = 1.001 * radius / nearest.max(1e-3 * radius);
+    for p in positions {
+        *p = center + (*p - center) * scale;
+    }
 }
 
 /// Square of edge `size` centred on `center`, perpendicular to the unit `normal`, as an
@@ -159,7 +189,28 @@ mod tests {
     use super::*;
 
     fn mesh((positions, normals, indices): (Vec<Vec3>, Vec<Vec3>, Vec<u32>)) -> Mesh {
-        Mesh { positions, normals, indices, material: 0, object: 0 }
+        Mesh { positions, normals, indices, material: 0, object: 0, sphere: None }
+    }
+
+    /// The bounding mesh of an exact sphere contains the sphere: every triangle's plane is at
+    /// least `radius` from the centre (so a ray that hits the sphere crosses the mesh first), and
+    /// by no more than needed (the mesh hugs the sphere within its tessellation error).
+    #[test]
+    fn circumscribed_sphere_mesh_bounds_the_sphere() {
+        for (segments, rings) in [(64, 32), (3, 2), (7, 5), (12, 8)] {
+            let (center, r) = (Vec3::new(1.0, -2.0, 0.5), 1.5);
+            let (mut positions, normals, indices) = sphere(center, r, segments, rings);
+            circumscribe(&mut positions, &indices, center, r);
+            let m = mesh((positions, normals, indices));
+            well_formed(&m);
+            let mut nearest = f32::INFINITY;
+            for [a, b, c] in triangles(&m) {
+                let n = (b - a).cross(c - a).normalize();
+                nearest = nearest.min(n.dot(a - center));
+            }
+            assert!(nearest >= r, "({segments}, {rings}): a triangle plane is {nearest} < {r} from the centre");
+            assert!(nearest < r * 1.002, "({segments}, {rings}): bound too loose ({nearest})");
+        }
     }
 
     #[test]

@@ -152,14 +152,12 @@ pub enum Shape {
         radius: f32,
         segments: u32,
         rings: u32,
+        /// Per-pixel ray–sphere intersection on a bounding mesh (exact normal, silhouette and
+        /// depth whatever the tessellation); only for Phong shading, where it is the default.
+        exact: bool,
     },
     /// `normal` is unit length.
-    Plane {
-        center: Vec3,
-        normal: Vec3,
-        size: f32,
-        subdivisions: u32,
-    },
+    Plane { center: Vec3, normal: Vec3, size: f32, subdivisions: u32 },
     Gltf {
         path: PathBuf,
         /// Object → world: `T · Rz · Ry · Rx · S` (scale first, then rotate about X, Y, Z).
@@ -256,6 +254,44 @@ pub struct RenderSettings {
     pub diffuse: DiffuseMethod,
     /// Draw the environment behind the objects.
     pub background: bool,
+    /// Samples per pixel (1, 2, 4 or 8) of the camera and capture targets. The renderer lowers
+    /// it to the most the adapter supports for the HDR format and records both in frame.json.
+    pub msaa: u32,
+    /// k: the camera view is rendered with k × k pixels per output pixel and box-filtered down
+    /// on the GPU (stills and references).
+    pub supersample: u32,
+    /// How MSAA samples and supersampled pixels are averaged into a pixel.
+    pub resolve: ResolveFilter,
+    /// Anisotropy clamp of the environment sampler (1 = trilinear).
+    pub anisotropy: u32,
+    /// Cube lookups a mirror pixel averages over its footprint (1 or 4).
+    pub reflection_taps: u32,
+}
+
+impl Default for RenderSettings {
+    /// The file's defaults (docs/scene-format.md).
+    fn default() -> RenderSettings {
+        RenderSettings {
+            diffuse: DiffuseMethod::Sh,
+            background: true,
+            msaa: 4,
+            supersample: 1,
+            resolve: ResolveFilter::Box,
+            anisotropy: 1,
+            reflection_taps: 4,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ResolveFilter {
+    /// The plain mean of the samples: what a box pixel filter (and the references) computes.
+    Box,
+    /// Samples weighted by 1 / (1 + L) and the weight divided back out (Karis): a sample far
+    /// brighter than its neighbours counts less, so one firefly does not light the whole pixel.
+    /// Biased: darkens edges against bright backgrounds.
+    LuminanceWeighted,
 }
 
 /// The `[post]` table: every parameter of the compute post chain (docs/post.md).

@@ -35,6 +35,7 @@ const SPHERE_KEYS: &[&str] = &[
     "radius",
     "segments",
     "rings",
+    "exact",
     "capture_resolution",
     "capture_update",
     "capture",
@@ -189,6 +190,7 @@ struct RawObject {
     radius: Option<f32>,
     segments: Option<u32>,
     rings: Option<u32>,
+    exact: Option<bool>,
     normal: Option<V3>,
     size: Option<f32>,
     subdivisions: Option<u32>,
@@ -280,6 +282,11 @@ struct RawLight {
 struct RawRender {
     diffuse: Option<DiffuseMethod>,
     background: Option<bool>,
+    msaa: Option<u32>,
+    supersample: Option<u32>,
+    resolve: Option<ResolveFilter>,
+    anisotropy: Option<u32>,
+    reflection_taps: Option<u32>,
 }
 
 #[derive(Deserialize, Default)]
@@ -526,6 +533,23 @@ impl Checker<'_> {
         })
     }
 
+    fn render(&self, r: RawRender) -> Result<RenderSettings, SceneError> {
+        let d = RenderSettings::default();
+        let msaa = r.msaa.unwrap_or(d.msaa);
+        Ok(RenderSettings {
+            diffuse: r.diffuse.unwrap_or(d.diffuse),
+            background: r.background.unwrap_or(d.background),
+            msaa: self.ensure("render.msaa", msaa, [1, 2, 4, 8].contains(&msaa), "1, 2, 4 or 8")?,
+            supersample: self.int_in("render.supersample", r.supersample.unwrap_or(d.supersample), 1, 8)?,
+            resolve: r.resolve.unwrap_or(d.resolve),
+            anisotropy: self.int_in("render.anisotropy", r.anisotropy.unwrap_or(d.anisotropy), 1, 16)?,
+            reflection_taps: {
+                let n = r.reflection_taps.unwrap_or(d.reflection_taps);
+                self.ensure("render.reflection_taps", n, n == 1 || n == 4, "1 or 4")?
+            },
+        })
+    }
+
     fn int_in(&self, key: &str, v: u32, lo: u32, hi: u32) -> Result<u32, SceneError> {
         self.ensure(key, v, (lo..=hi).contains(&v), &format!("in {lo}..={hi}"))
     }
@@ -604,11 +628,7 @@ impl Checker<'_> {
             .enumerate()
             .map(|(i, l)| self.light(i, l))
             .collect::<Result<Vec<_>, SceneError>>()?;
-        let render = raw.render.unwrap_or_default();
-        let render = RenderSettings {
-            diffuse: render.diffuse.unwrap_or(DiffuseMethod::Sh),
-            background: render.background.unwrap_or(true),
-        };
+        let render = self.render(raw.render.unwrap_or_default())?;
         if render.diffuse == DiffuseMethod::IrradianceMap && probe.as_ref().is_none_or(|p| p.prefiltered.is_none()) {
             return Err(
                 self.err("render.diffuse", "'irradiance-map' needs probe.prefiltered = \"FOLDER\" (pytools prefilter)")
@@ -757,6 +777,7 @@ impl Checker<'_> {
                     radius: self.positive(&key("radius"), self.required(&k, "radius", what, o.radius)?)?,
                     segments: self.int_in(&key("segments"), o.segments.unwrap_or(64), 3, 4096)?,
                     rings: self.int_in(&key("rings"), o.rings.unwrap_or(32), 2, 4096)?,
+                    exact: o.exact.unwrap_or(true),
                 }
             }
             ShapeKind::Plane => {
@@ -807,9 +828,13 @@ impl Checker<'_> {
         update_key: &str,
         update: Option<&RawUpdate>,
     ) -> Result<CaptureSettings, SceneError> {
-        let resolution = resolution.unwrap_or(128);
-        let ok = resolution.is_power_of_two() && (16..=1024).contains(&resolution);
-        let resolution = self.ensure(resolution_key, resolution, ok, "a power of two in 16..=1024")?;
+        let resolution = match resolution {
+            Some(n) => {
+                let ok = n.is_power_of_two() && (16..=1024).contains(&n);
+                Some(self.ensure(resolution_key, n, ok, "a power of two in 16..=1024")?)
+            }
+            None => None,
+        };
         let update = match update {
             None => CaptureUpdate::EveryFrame,
             Some(RawUpdate::Name(name)) if name == "every_frame" => CaptureUpdate::EveryFrame,
@@ -1001,7 +1026,10 @@ color = [1.0, 1.0, 1.0]
         assert_eq!((m.lighting, m.shading, m.reflectivity), (LightingModel::Phong, ShadingMode::Phong, 0.0));
         assert_eq!(s.objects.len(), 1);
         assert_eq!(s.objects[0].material, Some(0));
-        assert_eq!(s.objects[0].shape, Shape::Sphere { center: Vec3::ZERO, radius: 1.0, segments: 64, rings: 32 });
+        assert_eq!(
+            s.objects[0].shape,
+            Shape::Sphere { center: Vec3::ZERO, radius: 1.0, segments: 64, rings: 32, exact: true }
+        );
         assert_eq!(
             s.lights,
             vec![Light {
@@ -1011,7 +1039,7 @@ color = [1.0, 1.0, 1.0]
             }]
         );
         assert_eq!(s.ambient, Vec3::ONE);
-        assert_eq!(s.render, RenderSettings { diffuse: DiffuseMethod::Sh, background: true });
+        assert_eq!(s.render, RenderSettings::default());
         assert_eq!(s.post.ev, 0.0);
         assert_eq!(s.source_hash.len(), 64);
         assert_eq!(s.source_hash, format!("{:x}", Sha256::digest(EXAMPLE.as_bytes())));
@@ -1053,7 +1081,7 @@ color = [1.0, 1.0, 1.0]
         assert_eq!(l.kind, LightKind::Directional { direction: -Vec3::Y });
         assert_eq!(l.color, Vec3::new(2.0, 1.0, 0.0));
         assert_eq!(s.ambient, Vec3::new(0.1, 0.2, 0.3));
-        assert_eq!(s.render, RenderSettings { diffuse: DiffuseMethod::None, background: false });
+        assert_eq!(s.render, RenderSettings { diffuse: DiffuseMethod::None, background: false, ..Default::default() });
         assert_eq!(s.post.ev, -1.5);
     }
 
@@ -1293,7 +1321,7 @@ fps = 24
         let o = &s.objects;
         assert_eq!(
             o[0].capture,
-            CaptureSettings { resolution: 256, update: CaptureUpdate::FacesPerFrame(2), enabled: true }
+            CaptureSettings { resolution: Some(256), update: CaptureUpdate::FacesPerFrame(2), enabled: true }
         );
         assert_eq!(o[0].animation, None);
         assert_eq!(o[1].capture, CaptureSettings::default());
@@ -1303,7 +1331,7 @@ fps = 24
         );
         assert_eq!(
             o[2].capture,
-            CaptureSettings { resolution: 128, update: CaptureUpdate::EveryFrame, enabled: false }
+            CaptureSettings { resolution: None, update: CaptureUpdate::EveryFrame, enabled: false }
         );
         assert_eq!(o[2].animation, Some(Animation::Spin { axis: -Vec3::Z, period_s: 2.0, phase_deg: 0.0 }));
         assert_eq!(o[3].animation, Some(Animation::Translate { velocity: Vec3::new(1.0, 0.0, -1.0) }));
@@ -1319,7 +1347,11 @@ fps = 24
             CapturePoint {
                 name: Some("room".into()),
                 position: Vec3::new(0.0, 1.0, 0.0),
-                settings: CaptureSettings { resolution: 64, update: CaptureUpdate::FacesPerFrame(6), enabled: true },
+                settings: CaptureSettings {
+                    resolution: Some(64),
+                    update: CaptureUpdate::FacesPerFrame(6),
+                    enabled: true
+                },
                 animation: None
             }
         );
@@ -1365,7 +1397,7 @@ fps = 24
         assert_eq!(s.objects[0].capture, CaptureSettings::default());
         assert_eq!(
             s.objects[0].capture,
-            CaptureSettings { resolution: 128, update: CaptureUpdate::EveryFrame, enabled: true }
+            CaptureSettings { resolution: None, update: CaptureUpdate::EveryFrame, enabled: true }
         );
         assert_eq!(s.objects[0].animation, None);
         assert_eq!(s.objects[0].pivot(), Vec3::ZERO);
@@ -1522,7 +1554,7 @@ fps = 24
         assert!(!s.is_static());
         assert_eq!(s.fps, 24.0);
         assert_eq!(s.materials[s.objects[0].material.unwrap()].reflectivity, 1.0);
-        assert_eq!(s.objects[0].capture.resolution, 256);
+        assert_eq!(s.objects[0].capture.resolution, Some(256));
         // The moon orbits the mirror ball: a quarter period (1 s) takes it from +X to −Z.
         let moon = s.object_transform(1, 1.0).transform_point3(s.objects[1].pivot());
         assert!((moon - Vec3::new(0.0, 0.0, -2.0)).length() < 1e-4, "{moon}");

@@ -162,12 +162,13 @@ pub fn to_toml(scene: &Scene) -> String {
     for o in &scene.objects {
         let mut t: Vec<(&str, Value)> = vec![];
         match &o.shape {
-            Shape::Sphere { center, radius, segments, rings } => {
+            Shape::Sphere { center, radius, segments, rings, exact } => {
                 t.push(("shape", text("sphere")));
                 t.push(("center", v3(*center)));
                 t.push(("radius", num(*radius)));
                 t.push(("segments", int(*segments)));
                 t.push(("rings", int(*rings)));
+                t.push(("exact", Value::Boolean(*exact)));
             }
             Shape::Plane { center, normal, size, subdivisions } => {
                 t.push(("shape", text("plane")));
@@ -207,7 +208,9 @@ pub fn to_toml(scene: &Scene) -> String {
         if let Some(m) = o.material {
             t.push(("material", name_of(m)));
         }
-        t.push(("capture_resolution", int(o.capture.resolution)));
+        if let Some(n) = o.capture.resolution {
+            t.push(("capture_resolution", int(n)));
+        }
         t.push(("capture_update", capture_update(o.capture.update)));
         t.push(("capture", Value::Boolean(o.capture.enabled)));
         if let Some(a) = &o.animation {
@@ -242,6 +245,17 @@ pub fn to_toml(scene: &Scene) -> String {
         table(vec![
             ("diffuse", diffuse(scene.render.diffuse)),
             ("background", Value::Boolean(scene.render.background)),
+            ("msaa", int(scene.render.msaa)),
+            ("supersample", int(scene.render.supersample)),
+            (
+                "resolve",
+                text(match scene.render.resolve {
+                    ResolveFilter::Box => "box",
+                    ResolveFilter::LuminanceWeighted => "luminance-weighted",
+                }),
+            ),
+            ("anisotropy", int(scene.render.anisotropy)),
+            ("reflection_taps", int(scene.render.reflection_taps)),
         ]),
     );
     let p = &scene.post;
@@ -276,7 +290,9 @@ pub fn to_toml(scene: &Scene) -> String {
                 t.push(("name", text(name)));
             }
             t.push(("position", v3(c.position)));
-            t.push(("resolution", int(c.settings.resolution)));
+            if let Some(n) = c.settings.resolution {
+                t.push(("resolution", int(n)));
+            }
             t.push(("update", capture_update(c.settings.update)));
             if let Some(a) = &c.animation {
                 t.push(("animation", animation(a)));
@@ -331,6 +347,13 @@ reflectivity = 0.35
 lighting = "blinn-phong"
 shading = "gouraud"
 [[objects]]
+shape = "sphere"
+radius = 0.5
+segments = 12
+rings = 7
+exact = false
+material = "m"
+[[objects]]
 shape = "plane"
 normal = [1.0, 2.0, 3.0]
 size = 2.5
@@ -360,6 +383,11 @@ attenuation = [1, 0.1, 0.01]
 [render]
 diffuse = "none"
 background = false
+msaa = 2
+supersample = 3
+resolve = "luminance-weighted"
+anisotropy = 8
+reflection_taps = 1
 [post]
 exposure = "auto"
 ev = -0.5

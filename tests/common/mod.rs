@@ -54,9 +54,14 @@ pub fn render_toml(gpu: &Gpu, name: &str, toml: &str) -> (Session, Frame) {
 
 /// World-space ray through the centre of pixel (x, y) (row 0 on top).
 pub fn camera_ray(cam: &Camera, x: u32, y: u32) -> (Vec3, Vec3) {
+    camera_ray_at(cam, x as f32 + 0.5, y as f32 + 0.5)
+}
+
+/// World-space ray through image position (px, py) in pixels from the top-left corner.
+pub fn camera_ray_at(cam: &Camera, px: f32, py: f32) -> (Vec3, Vec3) {
     let inv = (cam.proj() * cam.view()).inverse();
-    let ndc_x = 2.0 * (x as f32 + 0.5) / cam.width as f32 - 1.0;
-    let ndc_y = 1.0 - 2.0 * (y as f32 + 0.5) / cam.height as f32;
+    let ndc_x = 2.0 * px / cam.width as f32 - 1.0;
+    let ndc_y = 1.0 - 2.0 * py / cam.height as f32;
     let near = inv * glam::Vec4::new(ndc_x, ndc_y, 0.0, 1.0);
     let far = inv * glam::Vec4::new(ndc_x, ndc_y, 1.0, 1.0);
     let (near, far) = (near.xyz() / near.w, far.xyz() / far.w);

@@ -1,0 +1,106 @@
+//! The resolve pass (shaders/resolve.wgsl): k × k supersampled pixels, each with m MSAA samples,
+//! averaged into one pixel of the output in linear HDR. Used for the camera view when it is
+//! supersampled or weighted, and for capture atlases; a plain MSAA box resolve of the camera
+//! uses the hardware resolve instead (a render pass's `resolve_target`).
+
+use crate::gpu::{shader_module, PassTimer};
+use crate::scene::ResolveFilter;
+
+pub struct Resolve {
+    pipeline: wgpu::RenderPipeline,
+    bind: wgpu::BindGroup,
+}
+
+impl Resolve {
+    /// `source`: the target rendered into, `samples` MSAA samples a pixel and `supersample`
+    /// pixels a side per output pixel; output pixels are written in `format`.
+    pub fn new(
+        device: &wgpu::Device,
+        source: &wgpu::TextureView,
+        samples: u32,
+        supersample: u32,
+        filter: ResolveFilter,
+        format: wgpu::TextureFormat,
+    ) -> Resolve {
+        let multisampled = samples > 1;
+        let binding = if multisampled { 1 } else { 0 };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("resolve"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    // textureLoad only: rgba32float need not be filterable
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled,
+                },
+                count: None,
+            }],
+        });
+        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("resolve"),
+            layout: &layout,
+            entries: &[wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(source) }],
+        });
+        let module = shader_module(device, "resolve", format);
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("resolve"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let constants = [
+            ("SS", supersample as f64),
+            ("SAMPLES", samples as f64),
+            ("WEIGHTED", (filter == ResolveFilter::LuminanceWeighted) as u32 as f64),
+        ];
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("resolve"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some(if multisampled { "fs_resolve_ms" } else { "fs_resolve" }),
+                compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
+                targets: &[Some(format.into())],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        Resolve { pipeline, bind }
+    }
+
+    /// Resolve into `target` (the whole of it).
+    pub fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        timer: &mut PassTimer,
+        label: &'static str,
+    ) {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(label),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: timer.render_pass(label),
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.bind, &[]);
+        pass.draw(0..3, 0..1);
+    }
+}

@@ -1,0 +1,270 @@
+//! Issue 10's losses, one at a time, against a CPU reference a box pixel filter would give: a
+//! mirror sphere under the 256×128 pisa probe, each pixel the mean of 8×8 stratified rays
+//! (ray–sphere hit, reflect, bilinear lookup in the source probe; the probe itself where a ray
+//! misses). Figures are in docs/antialiasing.md; the bounds here are a few times what was
+//! measured, so that a regression of any one fix fails.
+
+mod common;
+use common::*;
+use glam::Vec3;
+use ibl::probe::{EnvProbe, Layout};
+
+const SIZE: u32 = 256;
+const REF_SS: u32 = 8;
+
+/// The scene a new user writes: a mirror sphere under a probe, no optional keys; `render`,
+/// `probe` and `sphere` add lines to those tables.
+fn scene(render: &str, probe: &str, sphere: &str) -> String {
+    scene_with(render, probe, sphere, "reflectivity = 1.0")
+}
+
+/// As [`scene`] with a black sphere (no reflection): its silhouette against the probe is all
+/// there is to anti-alias.
+fn black_scene(render: &str) -> String {
+    scene_with(render, "", "", "")
+}
+
+fn scene_with(render: &str, probe: &str, sphere: &str, material: &str) -> String {
+    format!(
+        r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = {SIZE}
+height = {SIZE}
+[probe]
+path = "{}"
+{probe}
+[render]
+{render}
+[[materials]]
+name = "mirror"
+diffuse = [0.0, 0.0, 0.0]
+{material}
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = "mirror"
+{sphere}
+"#,
+        shared("probes/latlong/pisa.hdr").display()
+    )
+}
+
+struct Reference {
+    radiance: Vec<Vec3>,
+    /// Fraction of each pixel's rays that hit the sphere.
+    coverage: Vec<f32>,
+}
+
+/// `mirror`: the sphere reflects the probe; else it is black.
+fn reference(cam: &ibl::scene::Camera, mirror: bool) -> Reference {
+    let env =
+        EnvProbe::new(Layout::LatLong, ibl::probe::load_image(&shared("probes/latlong/pisa.hdr")).unwrap()).unwrap();
+    let (mut radiance, mut coverage) = (Vec::new(), Vec::new());
+    for y in 0..cam.height {
+        for x in 0..cam.width {
+            let (mut sum, mut hits) = (Vec3::ZERO, 0);
+            for j in 0..REF_SS {
+                for i in 0..REF_SS {
+                    let px = x as f32 + (i as f32 + 0.5) / REF_SS as f32;
+                    let py = y as f32 + (j as f32 + 0.5) / REF_SS as f32;
+                    let (o, d) = camera_ray_at(cam, px, py);
+                    sum += match hit_sphere(o, d, Vec3::ZERO, 1.0) {
+                        Some(_) if !mirror => {
+                            hits += 1;
+                            Vec3::ZERO
+                        }
+                        Some(t) => {
+                            hits += 1;
+                            let n = (o + t * d).normalize();
+                            env.radiance(d - 2.0 * d.dot(n) * n)
+                        }
+                        None => env.radiance(d),
+                    };
+                }
+            }
+            radiance.push(sum / (REF_SS * REF_SS) as f32);
+            coverage.push(hits as f32 / (REF_SS * REF_SS) as f32);
+        }
+    }
+    Reference { radiance, coverage }
+}
+
+#[derive(Debug)]
+struct Errors {
+    /// Median relative luminance error over pixels the sphere covers at all.
+    sphere_median: f32,
+    sphere_mean: f32,
+    /// Mean over the silhouette (partly covered pixels).
+    edge_mean: f32,
+    background_median: f32,
+}
+
+fn median(mut v: Vec<f32>) -> f32 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn measure(gpu: &ibl::gpu::Gpu, name: &str, toml: &str) -> (Errors, ibl::render::Frame) {
+    let (session, frame) = render_toml(gpu, name, toml);
+    let mirror = session.scene.materials[0].reflectivity > 0.0;
+    let r = reference(&session.scene.camera, mirror);
+    let (mut sphere, mut edge, mut background) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, p) in frame.rgba.iter().enumerate() {
+        let want = luminance(r.radiance[i]);
+        // a black pixel's error is relative to the probe (its uncovered part is probe)
+        let scale = if mirror { want } else { luminance(r.radiance[i]).max(0.05) };
+        let e = (luminance(rgb(*p)) - want).abs() / scale.max(1e-3);
+        match r.coverage[i] {
+            c if c == 0.0 => background.push(e),
+            c => {
+                sphere.push(e);
+                if c < 1.0 {
+                    edge.push(e);
+                }
+            }
+        }
+    }
+    let errors = Errors {
+        sphere_median: median(sphere.clone()),
+        sphere_mean: sphere.iter().sum::<f32>() / sphere.len() as f32,
+        edge_mean: edge.iter().sum::<f32>() / edge.len() as f32,
+        background_median: median(background),
+    };
+    eprintln!("{name}: {errors:?}");
+    (errors, frame)
+}
+
+/// No optional keys: MSAA, exact spheres, four reflection taps and the probe-sized cube are on
+/// by default. Measured: sphere median 0.42 %, background 0.025 % (issue bounds 1 %, 0.5 %).
+#[test]
+fn defaults_meet_the_issue_bounds() {
+    let gpu = gpu();
+    let (e, _) = measure(&gpu, "aa-defaults", &scene("", "", ""));
+    assert!(e.sphere_median < 0.008, "{e:?}");
+    assert!(e.background_median < 0.001, "{e:?}");
+}
+
+/// Four lookups over a mirror pixel's footprint against one trilinear lookup.
+#[test]
+fn reflection_taps_filter_the_curved_mirror() {
+    let gpu = gpu();
+    let (one, _) = measure(&gpu, "aa-taps1", &scene("reflection_taps = 1", "", ""));
+    let (four, _) = measure(&gpu, "aa-taps4", &scene("reflection_taps = 4", "", ""));
+    assert!(four.sphere_median < 0.6 * one.sphere_median, "4 taps {four:?} vs 1 {one:?}");
+    assert!(four.sphere_mean < 0.6 * one.sphere_mean, "4 taps {four:?} vs 1 {one:?}");
+}
+
+/// The cube face picked from the probe (256 wide: 128²) against the old width/4 rule (64²).
+#[test]
+fn cube_size_from_the_probe_keeps_the_background() {
+    let gpu = gpu();
+    let (auto, _) = measure(&gpu, "aa-cube-auto", &scene("", "", ""));
+    let (small, _) = measure(&gpu, "aa-cube-64", &scene("", "cube_size = 64", ""));
+    assert!(auto.background_median < 0.5 * small.background_median, "auto {auto:?} vs 64² {small:?}");
+}
+
+/// MSAA 4 against one sample: the silhouette of a black sphere against the probe. (A mirror
+/// sphere's silhouette barely needs it: at grazing angles it reflects what lies just behind it.)
+#[test]
+fn msaa_antialiases_the_silhouette() {
+    let gpu = gpu();
+    let (one, _) = measure(&gpu, "aa-msaa1", &black_scene("msaa = 1"));
+    let (four, _) = measure(&gpu, "aa-msaa4", &black_scene("msaa = 4"));
+    assert!(four.edge_mean < 0.5 * one.edge_mean, "msaa 4 {four:?} vs 1 {one:?}");
+}
+
+/// Supersampling filters the reflection inside the sphere too (MSAA shades once a pixel).
+#[test]
+fn supersampling_filters_the_reflection() {
+    let gpu = gpu();
+    let (one, _) = measure(&gpu, "aa-ss1", &scene("", "", ""));
+    let (three, _) = measure(&gpu, "aa-ss3", &scene("supersample = 3", "", ""));
+    assert!(three.sphere_median < 0.7 * one.sphere_median, "ss 3 {three:?} vs 1 {one:?}");
+    assert!(three.edge_mean < 0.5 * one.edge_mean, "ss 3 {three:?} vs 1 {one:?}");
+}
+
+/// An exact sphere is the same image whatever its bounding mesh; a mesh sphere is not.
+#[test]
+fn exact_spheres_do_not_depend_on_tessellation() {
+    let gpu = gpu();
+    let (coarse, a) = measure(&gpu, "aa-exact-8", &scene("", "", "segments = 8\nrings = 4"));
+    let (fine, b) = measure(&gpu, "aa-exact-256", &scene("", "", "segments = 256\nrings = 128"));
+    let (mesh, _) = measure(&gpu, "aa-mesh-8", &scene("", "", "segments = 8\nrings = 4\nexact = false"));
+    let max_diff = a
+        .rgba
+        .iter()
+        .zip(&b.rgba)
+        .map(|(p, q)| (luminance(rgb(*p)) - luminance(rgb(*q))).abs() / luminance(rgb(*q)).max(1e-3))
+        .fold(0.0f32, f32::max);
+    // only mip selection at the rare pixel whose 2x2 quad straddles a bounding-mesh edge differs
+    assert!(max_diff < 0.05, "exact 8x4 vs 256x128 differ by {max_diff}");
+    assert!((coarse.sphere_median - fine.sphere_median).abs() < 0.002, "{coarse:?} vs {fine:?}");
+    assert!(mesh.sphere_median > 5.0 * coarse.sphere_median, "mesh 8x4 {mesh:?} vs exact {coarse:?}");
+}
+
+/// The resolve: a black sphere in front of a uniform probe of 1000. A box resolve gives each
+/// silhouette pixel (1 − coverage) · 1000, as the reference; the luminance-weighted resolve
+/// pulls such pixels far towards black (its bias, why it is not the default).
+#[test]
+fn box_resolve_is_unbiased_weighted_resolve_darkens_bright_edges() {
+    let gpu = gpu();
+    let toml = |resolve: &str| {
+        format!(
+            "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\nwidth = {SIZE}\nheight = {SIZE}\n\
+             [probe]\ncolor = [1000.0, 1000.0, 1000.0]\n[render]\nmsaa = 4\nresolve = \"{resolve}\"\n\
+             [[materials]]\nname = \"black\"\ndiffuse = [0.0, 0.0, 0.0]\n\
+             [[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"black\"\n"
+        )
+    };
+    let (session, boxed) = render_toml(&gpu, "aa-resolve-box", &toml("box"));
+    let (_, weighted) = render_toml(&gpu, "aa-resolve-weighted", &toml("luminance-weighted"));
+    let cam = &session.scene.camera;
+    let (mut n, mut box_err, mut darker) = (0, 0.0f32, 0);
+    for y in 0..SIZE {
+        for x in 0..SIZE {
+            // coverage of the 4 standard sample positions: what MSAA 4 can represent
+            let covered = [(0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875)]
+                .iter()
+                .filter(|(sx, sy)| {
+                    let (o, d) = camera_ray_at(cam, x as f32 + sx, y as f32 + sy);
+                    hit_sphere(o, d, Vec3::ZERO, 1.0).is_some()
+                })
+                .count();
+            if covered == 0 || covered == 4 {
+                continue;
+            }
+            n += 1;
+            let want = 1000.0 * (4 - covered) as f32 / 4.0;
+            let b = boxed.pixel(x, y)[1];
+            let w = weighted.pixel(x, y)[1];
+            box_err = box_err.max((b - want).abs() / want);
+            if w < 0.05 * want {
+                darker += 1;
+            }
+        }
+    }
+    assert!(n > 50, "{n} silhouette pixels");
+    assert!(box_err < 1e-3, "box resolve off by {box_err}");
+    assert!(darker == n, "weighted: {darker} of {n} edge pixels darkened");
+}
+
+#[test]
+#[ignore]
+fn explore() {
+    let gpu = gpu();
+    for (name, r, p, s) in [
+        ("base", "", "", ""),
+        ("taps1", "reflection_taps = 1", "", ""),
+        ("taps1-cube256", "reflection_taps = 1", "cube_size = 256", ""),
+        ("cube256", "", "cube_size = 256", ""),
+        ("ss2", "supersample = 2", "", ""),
+        ("ss2-taps1", "supersample = 2\nreflection_taps = 1", "", ""),
+        ("msaa1", "msaa = 1", "", ""),
+    ] {
+        measure(&gpu, name, &scene(r, p, s));
+    }
+}
