@@ -89,6 +89,30 @@ def _render(ibl: Path, scene: Path, out: Path) -> np.ndarray:
     return pio.read_exr(out / "frame.exr")
 
 
+def _envmap_note(scene) -> str:
+    from .reference import envmap_grid
+    h, w, fv, fu = envmap_grid(scene.probe.load())
+    return (f"our bilinear lookup on Mitsuba's grid, {w}x{h} (rows x{fv}, columns x{fu}, "
+            "aligned: exact)")
+
+
+def _renderer_note(out: Path) -> dict:
+    """The renderer settings that decide accuracy, from its frame.json (when it has them)."""
+    try:
+        j = json.loads((out / "frame.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    st = j.get("settings", {})
+    note = {k: st[k] for k in ("msaa", "supersample", "resolve", "anisotropy") if k in st}
+    if "probe" in j and "cube_size" in j["probe"]:
+        note["cube_size"] = j["probe"]["cube_size"]
+    if j.get("captures"):
+        note["captures"] = j["captures"]
+    if "adapter" in j:
+        note["adapter"] = j["adapter"].get("name")
+    return note
+
+
 def captures(ibl: Path, probe: Path, out: Path, width: int = 256, height: int = 192, spp: int = 256,
              capture_resolution: int = 256, log=print) -> dict:
     """Run the experiment; write scenes, frames, the reference and results.json into `out`."""
@@ -138,6 +162,8 @@ def captures(ibl: Path, probe: Path, out: Path, width: int = 256, height: int = 
         "width": width, "height": height, "spp": spp, "mitsuba_variant": variant,
         "mitsuba_seconds": round(ref_s, 2), "capture_resolution": capture_resolution,
         "mirror_pixels": int(mirror.sum()),
+        "mitsuba_envmap": _envmap_note(scene),
+        "renderer": _renderer_note(out / "dynamic"),
         "dynamic_capture": errors(img_dyn), "static_probe": errors(img_sta),
     }
     (out / "results.json").write_text(json.dumps(res, indent=1))
