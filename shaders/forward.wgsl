@@ -166,7 +166,9 @@ struct SphereOut {
     @builtin(sample_mask) mask: u32,
 }
 
-@fragment
+// The hit is never nearer than the bounding mesh, so the depth test may still run early
+// (conservative depth; without it, writing frag_depth costs every occluded fragment in full).
+@fragment @early_depth_test(greater_equal)
 fn fs_sphere(in: VsOut) -> SphereOut {
     // the object's sphere this frame (animations are rigid: length of a column is the scale)
     let c = (object.model * vec4<f32>(object.sphere.xyz, 1.0)).xyz;

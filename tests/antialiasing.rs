@@ -251,20 +251,3 @@ fn box_resolve_is_unbiased_weighted_resolve_darkens_bright_edges() {
     assert!(box_err < 1e-3, "box resolve off by {box_err}");
     assert!(darker == n, "weighted: {darker} of {n} edge pixels darkened");
 }
-
-#[test]
-#[ignore]
-fn explore() {
-    let gpu = gpu();
-    for (name, r, p, s) in [
-        ("base", "", "", ""),
-        ("taps1", "reflection_taps = 1", "", ""),
-        ("taps1-cube256", "reflection_taps = 1", "cube_size = 256", ""),
-        ("cube256", "", "cube_size = 256", ""),
-        ("ss2", "supersample = 2", "", ""),
-        ("ss2-taps1", "supersample = 2\nreflection_taps = 1", "", ""),
-        ("msaa1", "msaa = 1", "", ""),
-    ] {
-        measure(&gpu, name, &scene(r, p, s));
-    }
-}

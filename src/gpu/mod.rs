@@ -76,6 +76,11 @@ impl Gpu {
         if f32_filterable {
             features |= wgpu::Features::FLOAT32_FILTERABLE;
         }
+        // fs_sphere declares that its frag_depth only moves away from the bounding mesh's
+        // (conservative depth), so the depth test can still run before it
+        if adapter.features().contains(wgpu::Features::SHADER_EARLY_DEPTH_TEST) {
+            features |= wgpu::Features::SHADER_EARLY_DEPTH_TEST;
+        }
         // MSAA of rgba32float targets (and its resolve) is an adapter capability, not WebGPU's
         if adapter.features().contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES) {
             features |= wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;

@@ -50,11 +50,19 @@ pub fn source(name: &str) -> &'static ShaderSource {
     SHADERS.iter().find(|s| s.name == name).unwrap_or_else(|| unreachable!("unknown shader {name}"))
 }
 
+/// Conservative-depth attribute of fs_sphere; dropped on devices without the feature (the
+/// shader is then correct, only without early depth tests).
+const EARLY_DEPTH: &str = "@early_depth_test(greater_equal)";
+
 pub fn shader_module(device: &wgpu::Device, name: &str, cube_format: wgpu::TextureFormat) -> wgpu::ShaderModule {
     let src = source(name);
+    let mut text = src.composed(cube_format);
+    if !device.features().contains(wgpu::Features::SHADER_EARLY_DEPTH_TEST) {
+        text = text.replace(EARLY_DEPTH, "");
+    }
     device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(src.name),
-        source: wgpu::ShaderSource::Wgsl(src.composed(cube_format).into()),
+        source: wgpu::ShaderSource::Wgsl(text.into()),
     })
 }
 
@@ -89,7 +97,8 @@ mod tests {
             let text = s.composed(format);
             let module = naga::front::wgsl::parse_str(&text)
                 .unwrap_or_else(|e| panic!("{}: {}", s.name, e.emit_to_string(&text)));
-            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+            let caps = naga::valid::Capabilities::EARLY_DEPTH_TEST;
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
                 .validate(&module)
                 .unwrap_or_else(|e| panic!("{}: {e:?}", s.name));
         }

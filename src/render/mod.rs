@@ -143,15 +143,16 @@ pub struct Renderer {
 
 /// Capture face texels per pixel of the mirror's radius on screen (see
 /// [`capture_resolution_for`]); measured in docs/antialiasing.md.
-pub const CAPTURE_TEXELS_PER_PIXEL: f32 = 2.0;
+pub const CAPTURE_TEXELS_PER_PIXEL: f32 = 1.0;
 
 /// Capture face size for an object of bounding radius `radius` whose centre is `distance`
 /// from the camera, and why. At the centre of a mirror sphere's image the normal turns
 /// 1/r_px radians a pixel (r_px: its radius on screen in pixels) and the reflected ray twice
 /// that, 2/r_px; a cube texel at a face centre spans 2/N. So N = r_px gives one texel a pixel
 /// where the reflection is most magnified (elsewhere it is minified and the mips filter it);
-/// [`CAPTURE_TEXELS_PER_PIXEL`] × r_px keeps bilinear magnification from blurring it. A power
-/// of two in 32..=512.
+/// rounding [`CAPTURE_TEXELS_PER_PIXEL`] × r_px up to a power of two (in 32..=512) gives one
+/// to two. Measured against Mitsuba (docs/antialiasing.md): coarser is worse, finer buys
+/// nothing.
 pub fn capture_resolution_for(camera: &crate::scene::Camera, radius: f32, distance: f32) -> (u32, String) {
     let half_fov = (camera.fov_y_deg.to_radians() / 2.0).tan();
     let r_px = if distance > radius {
@@ -161,7 +162,7 @@ pub fn capture_resolution_for(camera: &crate::scene::Camera, radius: f32, distan
     };
     let need = CAPTURE_TEXELS_PER_PIXEL * r_px;
     let n = (need.min(4096.0).ceil().max(1.0) as u32).next_power_of_two().clamp(32, 512);
-    (n, format!("{CAPTURE_TEXELS_PER_PIXEL} x radius on screen ({r_px:.1} px) = {need:.1} -> {n} (32..=512)"))
+    (n, format!("{CAPTURE_TEXELS_PER_PIXEL} x radius on screen = {need:.1} px -> {n} (32..=512)"))
 }
 
 pub(crate) fn render_target(

@@ -207,8 +207,11 @@ impl PassPipelines {
                 forward("vs_gouraud", "fs_gouraud", &mirror),
                 forward("vs_main", "fs_phong", &plain),
                 forward("vs_main", "fs_phong", &mirror),
-                forward("vs_main", "fs_sphere", &plain),
-                forward("vs_main", "fs_sphere", &mirror),
+                // Captures draw spheres by their (bounding) mesh: seen minified in a curved
+                // mirror, exact silhouettes buy nothing measurable and cost 2.5x the faces
+                // (docs/antialiasing.md).
+                forward("vs_main", if mirrored { "fs_phong" } else { "fs_sphere" }, &plain),
+                forward("vs_main", if mirrored { "fs_phong" } else { "fs_sphere" }, &mirror),
             ],
             background,
         }
