@@ -122,34 +122,26 @@ impl Gpu {
         ))
     }
 
+    /// What this device can do with `format`: the adapter's own capabilities where the device
+    /// was granted them, else WebGPU's guaranteed ones.
+    fn format_flags(&self, format: wgpu::TextureFormat) -> wgpu::TextureFormatFeatureFlags {
+        if self.device.features().contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES) {
+            self.wgpu_adapter.get_texture_format_features(format).flags
+        } else {
+            format.guaranteed_format_features(self.device.features()).flags
+        }
+    }
+
     /// The most MSAA samples, at most `wanted`, that every format in `formats` supports as a
     /// render target on this device (1 always works).
     pub fn msaa_samples(&self, wanted: u32, formats: &[wgpu::TextureFormat]) -> u32 {
-        let adapter_specific =
-            self.device.features().contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES);
-        let ok = |n: u32| {
-            formats.iter().all(|&f| {
-                let flags = if adapter_specific {
-                    self.wgpu_adapter.get_texture_format_features(f).flags
-                } else {
-                    f.guaranteed_format_features(self.device.features()).flags
-                };
-                flags.sample_count_supported(n)
-            })
-        };
+        let ok = |n: u32| formats.iter().all(|&f| self.format_flags(f).sample_count_supported(n));
         [8, 4, 2, 1].into_iter().find(|&n| n <= wanted && ok(n)).unwrap_or(1)
     }
 
     /// Can a multisampled `format` target be resolved by the hardware (a pass's resolve target)?
     pub fn can_resolve(&self, format: wgpu::TextureFormat) -> bool {
-        let adapter_specific =
-            self.device.features().contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES);
-        let flags = if adapter_specific {
-            self.wgpu_adapter.get_texture_format_features(format).flags
-        } else {
-            format.guaranteed_format_features(self.device.features()).flags
-        };
-        flags.contains(wgpu::TextureFormatFeatureFlags::MULTISAMPLE_RESOLVE)
+        self.format_flags(format).contains(wgpu::TextureFormatFeatureFlags::MULTISAMPLE_RESOLVE)
     }
 
     /// Run `f` inside a validation error scope and turn any error into a Rust error.
