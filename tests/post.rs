@@ -25,10 +25,10 @@ fn an_inf_pixel_does_not_spread() {
     let (_, frame) = render_toml(&gpu, "post-inf", &toml);
     assert!(frame.rgba.iter().any(|p| !p[0].is_finite()), "the frame should hold Inf pixels");
     let report = frame.post.unwrap();
-    assert!(report.non_finite_pixels > 0);
+    assert!(report.non_finite_pixels.unwrap() > 0);
     assert!(frame.display.iter().all(|p| p.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c))));
     // the firewalled pixels are black, and bloom around them stays finite
-    assert!(report.exposure_scale.is_finite() && report.log_average_luminance.is_finite());
+    assert!(report.exposure_scale.is_finite() && report.log_average_luminance.is_none_or(f32::is_finite));
 }
 
 #[test]
@@ -49,12 +49,41 @@ fn without_bloom_and_vignette_display_is_tonemapped_exposure() {
         shared("probes/latlong/grace.hdr").display()
     );
     let (_, frame) = render_toml(&gpu, "post-plain", &toml);
-    assert_eq!(frame.post.unwrap().exposure_scale, 2.0);
+    let report = frame.post.as_ref().unwrap();
+    assert_eq!(report.exposure_scale, 2.0);
+    // bloom off and manual exposure: reduce, bright pass, blur and exposure are identities
+    assert!(report.skipped.iter().any(|s| s.starts_with("post_reduce_bright")), "{:?}", report.skipped);
+    assert!(report.skipped.iter().any(|s| s.starts_with("post_exposure")), "{:?}", report.skipped);
+    assert!(report.non_finite_pixels.is_none() && report.log_average_luminance.is_none());
     for (p, d) in frame.rgba.iter().zip(&frame.display) {
         let x = rgb(*p) * 2.0;
         let l = luminance(x);
         let expected = if l > 0.0 { x * (l / (1.0 + l)) / l } else { x };
         let expected = expected.clamp(glam::Vec3::ZERO, glam::Vec3::ONE);
         assert!((rgb(*d) - expected).abs().max_element() < 1e-5, "{x} -> {:?}, expected {expected}", d);
+    }
+}
+
+/// The passes skipped as identities change nothing: the same frame through the chain that runs
+/// every pass (a stage dump runs them all) gives the same display image, bit for bit.
+#[test]
+fn skipped_identity_passes_change_nothing() {
+    let gpu = gpu();
+    for post in ["bloom = false\nvignette = 0.2\nev = -0.5\ntonemap = \"aces\"\n", "bloom = true\nev = 0.5\n"] {
+        let toml = format!(
+            "{BASE}[probe]\npath = \"{}\"\n[post]\n{post}",
+            shared("probes/latlong/pisa.hdr").display()
+        );
+        let path = write_scene("post-skip", &toml);
+        let frame_of = |dump: bool| {
+            let prepared = ibl::session::Prepared::load(&path, None).unwrap();
+            let mut session = ibl::session::Session::upload_with(&gpu, prepared, dump).unwrap();
+            session.render(&gpu).unwrap().0
+        };
+        let (lean, full) = (frame_of(false), frame_of(true));
+        let skipped = |f: &ibl::render::Frame| f.post.as_ref().unwrap().skipped.len();
+        assert!(skipped(&lean) > skipped(&full), "{post}: the lean chain should skip more passes");
+        assert_eq!(lean.display, full.display, "{post}");
+        assert_eq!(lean.post.unwrap().exposure_scale, full.post.unwrap().exposure_scale);
     }
 }

@@ -78,10 +78,14 @@ pub type StageImage = (String, u32, u32, Vec<[f32; 4]>);
 /// What frame.json records about the post chain of a frame.
 #[derive(Debug, Clone, Serialize)]
 pub struct PostReport {
-    pub non_finite_pixels: u32,
-    pub log_average_luminance: f32,
-    pub adapted_luminance: f32,
+    /// Counted by the reduce pass; `None` when the chain skipped it (frame.json's
+    /// `frame.non_finite_pixels` always counts them on the CPU).
+    pub non_finite_pixels: Option<u32>,
+    pub log_average_luminance: Option<f32>,
+    pub adapted_luminance: Option<f32>,
     pub exposure_scale: f32,
+    /// Passes this chain does not run because they would not change the image, and why.
+    pub skipped: Vec<&'static str>,
 }
 
 /// A chain texture with one mip per level (mip k-1 = level k), with per-mip views.
@@ -618,7 +622,7 @@ impl PostChain {
         queue.write_buffer(&self.exposure_params, 0, bytemuck::bytes_of(&p));
         encoder.clear_buffer(&self.counters, 0, None);
         let groups = |(w, h): (u32, u32)| (w.div_ceil(8), h.div_ceil(8));
-        {
+        if self.runs_reduce() {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("post_reduce"),
                 timestamp_writes: timer.compute_pass("post_reduce_bright"),
@@ -627,9 +631,13 @@ impl PostChain {
             pass.set_bind_group(0, &self.first_bind.bind, &[]);
             let (x, y) = groups(self.first_bind.size);
             pass.dispatch_workgroups(x, y, 1);
-            // the rest of the reduce chain is only looked at in stage dumps
-            let chains: &[&Vec<Dispatch>] =
-                if self.dump { &[&self.reduce_binds, &self.bright_binds] } else { &[&self.bright_binds] };
+            // the rest of the reduce chain is only looked at in stage dumps, the bright chain
+            // only by bloom
+            let chains: &[&Vec<Dispatch>] = match (self.dump, s.bloom) {
+                (true, _) => &[&self.reduce_binds, &self.bright_binds],
+                (false, true) => &[&self.bright_binds],
+                (false, false) => &[],
+            };
             pass.set_pipeline(&self.down);
             for chain in chains {
                 for d in chain.iter() {
@@ -657,7 +665,11 @@ impl PostChain {
                 pass.dispatch_workgroups(x, y, 1);
             }
         }
-        {
+        if !self.runs_exposure() {
+            // manual exposure is the constant 2^ev: no pass, the final pass reads it as written
+            let e = [0.0f32, 0.0, p.ev_scale, 0.0];
+            queue.write_buffer(&self.exposure, 0, bytemuck::cast_slice(&e));
+        } else {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("post_exposure"),
                 timestamp_writes: timer.compute_pass("post_exposure"),
@@ -698,16 +710,45 @@ impl PostChain {
         }
     }
 
+    /// The reduce pass (R_1, and the non-finite count) feeds bloom and automatic exposure;
+    /// with neither (and no stage dump) the final pass reads the frame directly.
+    fn runs_reduce(&self) -> bool {
+        self.dump || self.settings.bloom || self.runs_exposure()
+    }
+
+    fn runs_exposure(&self) -> bool {
+        self.dump || self.settings.exposure == ExposureMode::Auto
+    }
+
+    /// The passes skipped as identities, for frame.json.
+    pub fn skipped(&self) -> Vec<&'static str> {
+        let mut v = Vec::new();
+        if !self.runs_reduce() {
+            v.push("post_reduce_bright: bloom is off and exposure is manual");
+        } else if !self.settings.bloom && !self.dump {
+            v.push("bright pass: bloom is off (only R_1 for automatic exposure)");
+        }
+        if !self.settings.bloom {
+            v.push("post_bloom_blur: bloom is off");
+        }
+        if !self.runs_exposure() {
+            v.push("post_exposure: manual exposure is the constant 2^ev");
+        }
+        v
+    }
+
     /// Counters and the exposure of the last frame (a small readback).
     pub fn report(&self, gpu: &Gpu) -> Result<PostReport> {
         let bytes = gpu.read_buffer(&self.readback_small)?;
         let (c, e) = bytes.split_at(16);
         let f = |b: &[u8], i: usize| f32::from_le_bytes(b[4 * i..4 * i + 4].try_into().unwrap());
+        let reduced = self.runs_reduce();
         Ok(PostReport {
-            non_finite_pixels: u32::from_le_bytes(c[0..4].try_into().unwrap()),
-            log_average_luminance: f(e, 0),
-            adapted_luminance: f(e, 1),
+            non_finite_pixels: reduced.then(|| u32::from_le_bytes(c[0..4].try_into().unwrap())),
+            log_average_luminance: self.runs_exposure().then(|| f(e, 0)),
+            adapted_luminance: self.runs_exposure().then(|| f(e, 1)),
             exposure_scale: f(e, 2),
+            skipped: self.skipped(),
         })
     }
 
