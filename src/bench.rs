@@ -43,6 +43,8 @@ pub struct BenchReport {
     /// Live cube captures in the scene, and their face size.
     pub captures: usize,
     pub capture_resolution: Option<u32>,
+    /// Measured frames that reused the captures (a static scene's captures are not re-rendered).
+    pub capture_frames_skipped: u64,
 }
 
 pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> Result<BenchReport> {
@@ -51,6 +53,7 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
     for _ in 0..2 {
         session.render(gpu)?;
     }
+    let skipped_before = session.renderer.captures_skipped;
     let bar = progress.then(|| indicatif::ProgressBar::new(frames as u64));
     let mut wall = Vec::with_capacity(frames);
     let mut per_pass: BTreeMap<String, Vec<f64>> = BTreeMap::new();
@@ -84,6 +87,7 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
         setup_passes: session.setup_times.passes.clone(),
         captures: session.renderer.capture_count(),
         capture_resolution: session.renderer.capture_resolution(),
+        capture_frames_skipped: session.renderer.captures_skipped - skipped_before,
     })
 }
 

@@ -225,6 +225,32 @@ fn static_scene_sequence_repeats_the_same_frame() {
         let next = session.render(&gpu).unwrap().0;
         assert!(first.rgba == next.rgba, "a static scene with one capture renders the same frame");
     }
+    // ... without re-rendering the capture after the first frame
+    assert_eq!(session.renderer.captures_skipped, 2);
+}
+
+/// Moving objects keep every capture live; two static mirrors stop after STATIC_BOUNCES
+/// refreshes, and from then on every frame is the same.
+#[test]
+fn static_captures_stop_moving_ones_do_not() {
+    let gpu = gpu();
+    let scene = write_scene("dyn-moving", &orbit_scene(true));
+    let mut session = ibl::session::Session::load(&gpu, &scene, None).unwrap();
+    for _ in 0..3 {
+        session.render(&gpu).unwrap();
+    }
+    assert_eq!(session.renderer.captures_skipped, 0, "an orbiting object changes what the capture sees");
+    let toml = format!(
+        "{HEADER}\n[[materials]]\nname = \"m\"\ndiffuse = [0.0, 0.0, 0.0]\nreflectivity = 0.8\nambient = [1.0, 0.5, 0.2]\n\
+         [[objects]]\nshape = \"sphere\"\ncenter = [-0.7, 0.0, 0.0]\nradius = 0.5\nmaterial = \"m\"\n\
+         [[objects]]\nshape = \"sphere\"\ncenter = [0.7, 0.0, 0.0]\nradius = 0.5\nmaterial = \"m\"\n"
+    );
+    let mut session = ibl::session::Session::load(&gpu, &write_scene("dyn-bounce-stop", &toml), None).unwrap();
+    let n = ibl::render::STATIC_BOUNCES as usize;
+    let frames: Vec<_> = (0..n + 2).map(|_| session.render(&gpu).unwrap().0).collect();
+    assert_eq!(session.renderer.captures_skipped, 2);
+    assert!(frames[1].rgba != frames[0].rgba, "a refresh adds a bounce");
+    assert!(frames[n + 1].rgba == frames[n - 1].rgba);
 }
 
 #[test]

@@ -132,14 +132,26 @@ pub struct Renderer {
     pub environment: Environment,
     /// 0: no diffuse IBL, 1: SH irradiance, 2: irradiance cube (shaders/forward.wgsl)
     diffuse_mode: u32,
-    /// Frames encoded so far; picks the capture buffer written this frame.
+    /// Frames encoded so far (scene time, round-robin faces).
     frame_index: u64,
+    /// Frames whose captures were re-rendered; its parity picks the capture buffer written.
+    capture_generation: u64,
+    /// What the captures were last rendered from (object slots, then the capture faces' frame
+    /// slots), and how many refreshes in a row saw it: a static scene stops re-rendering them.
+    capture_inputs: Vec<u8>,
+    capture_settled: u64,
+    pub captures_skipped: u64,
     /// Per-frame scratch (reused, not reallocated): object transforms and capture positions.
     models: Vec<Mat4>,
     uniform_bytes: Vec<u8>,
+    object_bytes: Vec<u8>,
     object_positions: Vec<Vec3>,
     capture_positions: Vec<Vec3>,
 }
+
+/// Refreshes of a static scene's captures when they see each other: each adds one bounce of
+/// mirror-in-mirror, each bounce a smaller image than the last.
+pub const STATIC_BOUNCES: u64 = 8;
 
 /// Capture face texels per pixel of the mirror's radius on screen (see
 /// [`capture_resolution_for`]); measured in docs/antialiasing.md.
@@ -467,7 +479,12 @@ impl Renderer {
             environment,
             diffuse_mode,
             frame_index: 0,
+            capture_generation: 0,
+            capture_inputs: Vec::new(),
+            capture_settled: 0,
+            captures_skipped: 0,
             models: Vec::with_capacity(scene.objects.len()),
+            object_bytes: Vec::new(),
             object_positions: Vec::with_capacity(scene.objects.len()),
             uniform_bytes: Vec::new(),
             capture_positions: Vec::with_capacity(n_captures),
@@ -508,7 +525,7 @@ impl Renderer {
             };
             self.capture_positions.push(p);
         }
-        let bytes = &mut self.uniform_bytes;
+        let bytes = &mut self.object_bytes;
         bytes.clear();
         for d in &self.draws {
             uniforms::push_slot(
@@ -519,6 +536,7 @@ impl Renderer {
         if !bytes.is_empty() {
             queue.write_buffer(&self.object_buffer, 0, bytes);
         }
+        let bytes = &mut self.uniform_bytes;
         bytes.clear();
         uniforms::push_slot(bytes, &FrameUniform::camera(&scene.camera, scene, self.diffuse_mode, self.target_size));
         for (&p, c) in self.capture_positions.iter().zip(&self.captures) {
@@ -674,11 +692,19 @@ impl Renderer {
     ) {
         self.update_uniforms(queue, scene, t);
         let f = self.frame_index;
-        let (write, read) = ((f % 2) as usize, ((f + 1) % 2) as usize);
-        for k in 0..self.captures.len() {
-            let (faces, count) = faces_for_frame(self.captures[k].update, f);
-            self.encode_capture(encoder, timer, k, &faces[..count], write, Some(read));
+        if self.captures_need_refresh() {
+            let g = self.capture_generation;
+            let (write, read) = ((g % 2) as usize, ((g + 1) % 2) as usize);
+            for k in 0..self.captures.len() {
+                let (faces, count) = faces_for_frame(self.captures[k].update, f);
+                self.encode_capture(encoder, timer, k, &faces[..count], write, Some(read));
+            }
+            self.capture_generation += 1;
+        } else if !self.captures.is_empty() {
+            self.captures_skipped += 1;
         }
+        // the buffer the last refresh wrote (buffer 1 holds the priming capture)
+        let write = ((self.capture_generation + 1) % 2) as usize;
         {
             let hardware = matches!(self.camera_resolve, CameraResolve::Hardware);
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -707,6 +733,43 @@ impl Renderer {
             resolve.encode(encoder, &self.hdr_view, timer, "resolve");
         }
         self.frame_index += 1;
+    }
+
+    /// Whether this frame must re-render the captures. Nothing a capture sees depends on the
+    /// camera, so when the object uniforms and the capture faces' frame uniforms are the bytes
+    /// the last refresh used, a refresh would repeat it — once every capture has been rendered
+    /// from them enough times for each bounce between captures (one refresh a capture) and each
+    /// round-robin face to land. Exact for one capture (its frames are the same bytes either
+    /// way); mirrors that see each other stop after [`STATIC_BOUNCES`] bounces.
+    fn captures_need_refresh(&mut self) -> bool {
+        if self.captures.is_empty() {
+            return false;
+        }
+        let capture_slots = &self.uniform_bytes[(SLOT as usize).min(self.uniform_bytes.len())..];
+        let same = self.capture_inputs.len() == self.object_bytes.len() + capture_slots.len()
+            && self.capture_inputs[..self.object_bytes.len()] == self.object_bytes[..]
+            && self.capture_inputs[self.object_bytes.len()..] == capture_slots[..];
+        if !same {
+            self.capture_inputs.clear();
+            self.capture_inputs.extend_from_slice(&self.object_bytes);
+            self.capture_inputs.extend_from_slice(capture_slots);
+            self.capture_settled = 0;
+        }
+        let rounds = self
+            .captures
+            .iter()
+            .map(|c| 6u64.div_ceil(faces_for_frame(c.update, 0).1 as u64))
+            .max()
+            .unwrap_or(1);
+        // one capture sees no other capture: one refresh is its final content; between mirrors
+        // each refresh adds a bounce, and STATIC_BOUNCES of them are kept
+        let bounces = if self.captures.len() == 1 { 1 } else { STATIC_BOUNCES };
+        let needed = bounces * rounds;
+        if self.capture_settled >= needed {
+            return false;
+        }
+        self.capture_settled += 1;
+        true
     }
 
     pub fn capture_resolution(&self) -> Option<u32> {
