@@ -12,6 +12,7 @@ pub mod ibl;
 pub mod output;
 pub mod post;
 pub mod probe;
+pub mod quality;
 pub mod render;
 pub mod scene;
 pub mod session;

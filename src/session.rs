@@ -6,6 +6,7 @@ use crate::ibl::{Environment, Prefiltered, SourceImage};
 use crate::post::PostChain;
 use crate::probe::{self, Image, Layout, LoadedProbe};
 use crate::render::{Frame, Renderer};
+use crate::quality;
 use crate::scene::{self, ProbeSource, Scene};
 use anyhow::Result;
 use serde::Serialize;
@@ -37,6 +38,8 @@ pub struct Session {
     /// The compute post chain (docs/post.md).
     pub post: PostChain,
     pub probe: ProbeInfo,
+    /// What `[render] quality` chose or predicts (frame.json `quality`).
+    pub quality: quality::Report,
     /// GPU (or CPU) times of the one-off environment build.
     pub setup_times: PassTimes,
     /// Frames per second of a sequence: time of frame f is f / fps.
@@ -96,6 +99,8 @@ pub struct Prepared {
     pub info: ProbeInfo,
     /// SH (9 × rgb, intensity applied) and irradiance strip of a prefiltered probe folder.
     pub prefiltered: Option<([[f32; 3]; 9], Image)>,
+    /// What `[render] quality` chose (or predicts for the manual settings), for frame.json.
+    pub quality: quality::Report,
 }
 
 /// Read a `pytools prefilter` folder: sh.json (order ≥ 2; the first 9 coefficients) and
@@ -136,7 +141,7 @@ impl Prepared {
     pub fn from_scene(mut scene: Scene, cached: Option<LoadedProbe>) -> Result<Prepared> {
         let scene_path = scene.source_path.clone();
         let scene_path = scene_path.as_path();
-        let meshes = scene::build_meshes(&mut scene)?;
+        let mut meshes = scene::build_meshes(&mut scene)?;
         let (loaded, intensity, rotation, cube_size) = match &scene.probe {
             None => (uniform_probe(glam::Vec3::ZERO), 1.0, 0.0, Some(16)),
             Some(desc) => {
@@ -161,13 +166,19 @@ impl Prepared {
                 (loaded, desc.intensity, desc.rotation_y_deg, size)
             }
         };
-        let (cube_size, cube_size_rule) = match cube_size {
+        let cube_fixed = cube_size.is_some();
+        let (mut cube_size, mut cube_size_rule) = match cube_size {
             Some(n) if scene.probe.as_ref().is_some_and(|p| p.cube_size.is_some()) => {
                 (n, "probe.cube_size".to_string())
             }
             Some(n) => (n, "a uniform probe has no detail to keep".to_string()),
             None => auto_cube_size(loaded.layout, loaded.image.width, loaded.image.height),
         };
+        let quality = choose_quality(&mut scene, &mut meshes, &loaded, cube_size, cube_fixed)?;
+        if quality.mode == "auto" && quality.chosen.cube_step != 0 {
+            cube_size = quality::cube_size(cube_size, quality.chosen.cube_step);
+            cube_size_rule += &format!("; quality auto: 2^{} of it = {cube_size}", quality.chosen.cube_step);
+        }
         let s = &loaded.sanitize;
         if !s.is_clean() {
             eprintln!("warning: {}: {}", loaded.source.display(), s);
@@ -190,8 +201,49 @@ impl Prepared {
             Some(dir) => Some(load_prefiltered(dir, info.intensity, info.rotation_y_deg)?),
             None => None,
         };
-        Ok(Prepared { scene, meshes, probe: loaded, info, prefiltered })
+        Ok(Prepared { scene, meshes, probe: loaded, info, prefiltered, quality })
     }
+}
+
+/// `[render] quality`: under `auto`, choose the knobs the file left out (src/quality.rs) and
+/// apply them to the scene and its meshes; under `manual`, predict the file's settings.
+/// `cube_fixed`: the cube size is not the probe rule's to change (set, or a uniform probe).
+fn choose_quality(
+    scene: &mut Scene,
+    meshes: &mut [scene::Mesh],
+    probe: &LoadedProbe,
+    cube_rule: u32,
+    cube_fixed: bool,
+) -> Result<quality::Report> {
+    let model = quality::model();
+    let features = quality::features(scene, meshes, probe, cube_rule);
+    let manual = quality::manual_settings(scene);
+    let budget = scene.render.error_budget;
+    if scene.render.quality == scene::Quality::Manual {
+        return Ok(quality::manual_report(&model, &features, &manual, budget));
+    }
+    let mut explicit = scene.render.explicit;
+    explicit.cube_size |= cube_fixed;
+    let (s, report) = quality::choose(&model, &features, &manual, explicit, budget);
+    scene.render.msaa = s.msaa;
+    scene.render.supersample = s.supersample;
+    scene.render.reflection_taps = s.reflection_taps;
+    for i in 0..scene.objects.len() {
+        if !explicit.exact {
+            if let scene::Shape::Sphere { exact, .. } = &mut scene.objects[i].shape {
+                if *exact != s.exact_spheres {
+                    *exact = s.exact_spheres;
+                    for m in meshes.iter_mut().filter(|m| m.object == i) {
+                        *m = scene::sphere_mesh(scene, i, m.material);
+                    }
+                }
+            }
+        }
+        if let (false, Some(rule)) = (explicit.capture_resolution, features.objects[i].capture_rule) {
+            scene.objects[i].capture.resolution = Some(quality::capture_size(rule, s.capture_step));
+        }
+    }
+    Ok(report)
 }
 
 impl Session {
@@ -207,7 +259,7 @@ impl Session {
 
     /// As `upload`; `dump_stages` keeps every post stage for `--dump-stages`.
     pub fn upload_with(gpu: &Gpu, prepared: Prepared, dump_stages: bool) -> Result<Session> {
-        let Prepared { scene, meshes, probe: loaded, info, prefiltered } = prepared;
+        let Prepared { scene, meshes, probe: loaded, info, prefiltered, quality } = prepared;
         let max = gpu.device.limits().max_texture_dimension_2d;
         let (w, h) = (scene.camera.width, scene.camera.height);
         if w == 0 || h == 0 || w > max || h > max {
@@ -240,7 +292,7 @@ impl Session {
         let post = gpu.checked("post chain setup", || {
             PostChain::new(gpu, &scene.post, renderer.hdr_view(), renderer.width, renderer.height, dump_stages)
         })??;
-        Ok(Session { scene, renderer, post, probe: info, setup_times, timer, fps })
+        Ok(Session { scene, renderer, post, probe: info, quality, setup_times, timer, fps })
     }
 
     /// Scene time of the next frame, from its index (never from the wall clock: determinism).

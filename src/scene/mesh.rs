@@ -37,17 +37,7 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
             })
         };
         match &o.shape {
-            &Shape::Sphere { center, radius, segments, rings, exact } => {
-                let material = material()?;
-                let (mut positions, normals, indices) = sphere(center, radius, segments, rings);
-                // Flat and Gouraud shading are about the mesh: they keep it.
-                let exact = exact && scene.materials.get(material).is_some_and(|m| m.shading == ShadingMode::Phong);
-                if exact {
-                    circumscribe(&mut positions, &indices, center, radius);
-                }
-                let sphere = exact.then_some((center, radius));
-                meshes.push(Mesh { positions, normals, indices, material, object, sphere });
-            }
+            Shape::Sphere { .. } => meshes.push(sphere_mesh(scene, object, material()?)),
             &Shape::Plane { center, normal, size, subdivisions } => {
                 let (positions, normals, indices) = plane(center, normal, size, subdivisions);
                 meshes.push(Mesh { positions, normals, indices, material: material()?, object, sphere: None });
@@ -70,6 +60,22 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
         }
     }
     Ok(meshes)
+}
+
+/// The mesh of sphere object `object` with material `material`: its UV mesh, pushed out to
+/// bound the sphere when it is drawn exactly (`exact` and Phong shading — flat and Gouraud
+/// shading are about the mesh: they keep it).
+pub fn sphere_mesh(scene: &Scene, object: usize, material: usize) -> Mesh {
+    let Shape::Sphere { center, radius, segments, rings, exact } = scene.objects[object].shape else {
+        panic!("objects[{object}] is not a sphere");
+    };
+    let (mut positions, normals, indices) = sphere(center, radius, segments, rings);
+    let exact = exact && scene.materials.get(material).is_some_and(|m| m.shading == ShadingMode::Phong);
+    if exact {
+        circumscribe(&mut positions, &indices, center, radius);
+    }
+    let sphere = exact.then_some((center, radius));
+    Mesh { positions, normals, indices, material, object, sphere }
 }
 
 /// UV sphere, +Y at the poles. Vertex 0 is the north pole, then `rings − 1` latitude circles of

@@ -16,7 +16,7 @@ use glam::{Mat4, Vec3};
 use serde::Deserialize;
 
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
-pub use mesh::{build_meshes, Mesh};
+pub use mesh::{build_meshes, sphere_mesh, Mesh};
 pub use parse::{load_scene, parse_scene};
 pub use write::to_toml;
 
@@ -266,6 +266,33 @@ pub struct RenderSettings {
     pub anisotropy: u32,
     /// Cube lookups a mirror pixel averages over its footprint (1 or 4).
     pub reflection_taps: u32,
+    /// `manual`: the keys as written; `auto`: the knobs the file leaves out are chosen to meet
+    /// `error_budget` as cheaply as predicted (src/quality.rs).
+    pub quality: Quality,
+    /// Median relative luminance error over the objects' pixels that `auto` aims for.
+    pub error_budget: f64,
+    /// Which of the knobs `auto` chooses the file sets itself.
+    pub explicit: ExplicitKeys,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Quality {
+    Manual,
+    Auto,
+}
+
+/// The knobs of `quality = "auto"` that a scene file set itself (they win over the choice).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ExplicitKeys {
+    pub msaa: bool,
+    pub supersample: bool,
+    pub reflection_taps: bool,
+    /// Some sphere sets `exact`.
+    pub exact: bool,
+    pub cube_size: bool,
+    /// Some reflective object sets `capture_resolution`.
+    pub capture_resolution: bool,
 }
 
 impl Default for RenderSettings {
@@ -279,6 +306,9 @@ impl Default for RenderSettings {
             resolve: ResolveFilter::Box,
             anisotropy: 1,
             reflection_taps: 4,
+            quality: Quality::Manual,
+            error_budget: 0.01,
+            explicit: ExplicitKeys::default(),
         }
     }
 }

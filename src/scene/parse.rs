@@ -287,6 +287,8 @@ struct RawRender {
     resolve: Option<ResolveFilter>,
     anisotropy: Option<u32>,
     reflection_taps: Option<u32>,
+    quality: Option<Quality>,
+    error_budget: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -547,6 +549,17 @@ impl Checker<'_> {
                 let n = r.reflection_taps.unwrap_or(d.reflection_taps);
                 self.ensure("render.reflection_taps", n, n == 1 || n == 4, "1 or 4")?
             },
+            quality: r.quality.unwrap_or(d.quality),
+            error_budget: {
+                let b = r.error_budget.unwrap_or(d.error_budget);
+                self.ensure("render.error_budget", b, b.is_finite() && b > 0.0 && b <= 1.0, "in (0, 1]")?
+            },
+            explicit: ExplicitKeys {
+                msaa: r.msaa.is_some(),
+                supersample: r.supersample.is_some(),
+                reflection_taps: r.reflection_taps.is_some(),
+                ..Default::default()
+            },
         })
     }
 
@@ -616,6 +629,8 @@ impl Checker<'_> {
                 return Err(self.err(&format!("materials[{i}].name"), message));
             }
         }
+        let exact_set = raw.objects.iter().any(|o| o.exact.is_some());
+        let capture_set = raw.objects.iter().any(|o| o.capture_resolution.is_some());
         let objects = raw
             .objects
             .into_iter()
@@ -628,7 +643,10 @@ impl Checker<'_> {
             .enumerate()
             .map(|(i, l)| self.light(i, l))
             .collect::<Result<Vec<_>, SceneError>>()?;
-        let render = self.render(raw.render.unwrap_or_default())?;
+        let mut render = self.render(raw.render.unwrap_or_default())?;
+        render.explicit.exact = exact_set;
+        render.explicit.capture_resolution = capture_set;
+        render.explicit.cube_size = probe.as_ref().is_some_and(|p| p.cube_size.is_some());
         if render.diffuse == DiffuseMethod::IrradianceMap && probe.as_ref().is_none_or(|p| p.prefiltered.is_none()) {
             return Err(
                 self.err("render.diffuse", "'irradiance-map' needs probe.prefiltered = \"FOLDER\" (pytools prefilter)")

@@ -168,7 +168,9 @@ pub fn to_toml(scene: &Scene) -> String {
                 t.push(("radius", num(*radius)));
                 t.push(("segments", int(*segments)));
                 t.push(("rings", int(*rings)));
-                t.push(("exact", Value::Boolean(*exact)));
+                if scene.render.quality == Quality::Manual || scene.render.explicit.exact {
+                    t.push(("exact", Value::Boolean(*exact)));
+                }
             }
             Shape::Plane { center, normal, size, subdivisions } => {
                 t.push(("shape", text("plane")));
@@ -208,7 +210,8 @@ pub fn to_toml(scene: &Scene) -> String {
         if let Some(m) = o.material {
             t.push(("material", name_of(m)));
         }
-        if let Some(n) = o.capture.resolution {
+        let auto = scene.render.quality == Quality::Auto && !scene.render.explicit.capture_resolution;
+        if let (Some(n), false) = (o.capture.resolution, auto) {
             t.push(("capture_resolution", int(n)));
         }
         t.push(("capture_update", capture_update(o.capture.update)));
@@ -242,21 +245,35 @@ pub fn to_toml(scene: &Scene) -> String {
 
     root.insert(
         "render".into(),
-        table(vec![
-            ("diffuse", diffuse(scene.render.diffuse)),
-            ("background", Value::Boolean(scene.render.background)),
-            ("msaa", int(scene.render.msaa)),
-            ("supersample", int(scene.render.supersample)),
-            (
+        table({
+            let r = &scene.render;
+            // under `auto` a knob the file did not set is the renderer's choice: not written
+            let keep = |set: bool| r.quality == Quality::Manual || set;
+            let mut t = vec![
+                ("diffuse", diffuse(r.diffuse)),
+                ("background", Value::Boolean(r.background)),
+                ("quality", kebab(&r.quality)),
+                ("error_budget", Value::Float(r.error_budget)),
+            ];
+            if keep(r.explicit.msaa) {
+                t.push(("msaa", int(r.msaa)));
+            }
+            if keep(r.explicit.supersample) {
+                t.push(("supersample", int(r.supersample)));
+            }
+            t.push((
                 "resolve",
-                text(match scene.render.resolve {
+                text(match r.resolve {
                     ResolveFilter::Box => "box",
                     ResolveFilter::LuminanceWeighted => "luminance-weighted",
                 }),
-            ),
-            ("anisotropy", int(scene.render.anisotropy)),
-            ("reflection_taps", int(scene.render.reflection_taps)),
-        ]),
+            ));
+            t.push(("anisotropy", int(r.anisotropy)));
+            if keep(r.explicit.reflection_taps) {
+                t.push(("reflection_taps", int(r.reflection_taps)));
+            }
+            t
+        }),
     );
     let p = &scene.post;
     let mut post = vec![
@@ -411,6 +428,10 @@ fps = 24
             let written = to_toml(&a);
             let mut b = parse_scene(&written, &path).unwrap_or_else(|e| panic!("{e}\n{written}"));
             b.source_hash = a.source_hash.clone();
+            // a manual scene is written in full: every key is explicit once read back
+            if a.render.quality == Quality::Manual {
+                b.render.explicit = a.render.explicit;
+            }
             assert_eq!(a, b, "{}:\n{written}", path.display());
         }
     }

@@ -1,0 +1,503 @@
+//! `[render] quality = "auto"`: the cheapest settings predicted to meet an error budget for
+//! this scene (docs/frontier.md).
+//!
+//! Two fitted models, both in `assets/frontier/model.json` (written by `pytools frontier-fit`
+//! from a measured speed-against-accuracy frontier, embedded at build time):
+//! - **error**: each object's median relative luminance error, from what it is (mirror or
+//!   diffuse, its size on screen, whether it reflects other objects, the probe's sun share) and
+//!   the settings: e = sqrt(floor² + Σ term²), each knob's term the error it adds on its own;
+//!   the scene's error is the pixel-weighted median of its objects' errors (the frontier's
+//!   metric: median over the objects' pixels);
+//! - **cost**: frame milliseconds, linear in what each knob multiplies (camera samples, mirror
+//!   pixels × taps, live capture texels).
+//!
+//! Every combination of the knobs the scene did not set itself is predicted, and the cheapest
+//! within the budget is chosen; when none is, the most accurate, and frame.json says so.
+
+use crate::probe::{Layout, LoadedProbe};
+use crate::scene::{ExplicitKeys as Explicit, Mesh, Scene, Shape, ShadingMode};
+use glam::{Vec3, Vec4Swizzles};
+use serde::{Deserialize, Serialize};
+
+/// The fitted model, as `pytools frontier-fit` writes it (docs/frontier.md has the format).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+pub struct Model {
+    pub version: u32,
+    /// Where the coefficients come from (a frontier run).
+    pub fitted_from: String,
+    pub mirror: MirrorModel,
+    pub diffuse: DiffuseModel,
+    pub cost: CostModel,
+}
+
+/// Median relative luminance error of a mirror (reflectivity ≥ 0.5) object; every term is a
+/// fraction (0.01 = 1 %).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+pub struct MirrorModel {
+    /// At the most accurate settings, reflecting the probe only.
+    pub floor: f64,
+    /// Added when other objects are in the scene (the capture shows them without their
+    /// shadows and interreflection).
+    pub floor_local: f64,
+    /// One reflection tap instead of four.
+    pub taps1: f64,
+    /// The 64×32 mesh's normals instead of the exact sphere.
+    pub mesh: f64,
+    /// One sample a pixel instead of four, × (100 px / radius on screen): silhouettes.
+    pub msaa1: f64,
+    /// Probe cube at 1/2 and 1/4 of the rule's size.
+    pub cube_half: f64,
+    pub cube_quarter: f64,
+    /// Live capture at 1/2 and 2× the rule's size.
+    pub capture_half: f64,
+    pub capture_double: f64,
+    /// Factor on every term but `floor_local` at supersample 2.
+    pub supersample2: f64,
+}
+
+/// Median relative luminance error of a diffuse object.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+pub struct DiffuseModel {
+    pub floor: f64,
+    /// Added per unit of the probe's sun share (order-2 SH cannot hold a small bright sun).
+    pub floor_per_sun_share: f64,
+    /// Added when other objects are in the scene (no occlusion or interreflection).
+    pub floor_local: f64,
+    pub msaa1: f64,
+    pub mesh: f64,
+}
+
+/// Frame milliseconds = fixed + Σ coefficient × feature (features in millions).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+pub struct CostModel {
+    pub fixed_ms: f64,
+    /// Per million camera pixels (× supersample²), and extra with 4× MSAA.
+    pub ms_per_mpx: f64,
+    pub ms_per_mpx_msaa4: f64,
+    /// Per million mirror pixels (× supersample²) with four reflection taps, and with exact
+    /// spheres (per million sphere pixels).
+    pub ms_per_mirror_mpx_taps4: f64,
+    pub ms_per_sphere_mpx_exact: f64,
+    /// Per million live-capture texels rendered a frame (6 N² per capture, every frame when
+    /// anything moves), and extra with 4× MSAA.
+    pub ms_per_capture_mtexel: f64,
+    pub ms_per_capture_mtexel_msaa4: f64,
+}
+
+const MODEL_JSON: &str = include_str!("../assets/frontier/model.json");
+
+pub fn model() -> Model {
+    serde_json::from_str(MODEL_JSON).expect("assets/frontier/model.json is checked by a test")
+}
+
+/// What the scene is, as far as the models are concerned.
+#[derive(Debug, Clone, Serialize)]
+pub struct Features {
+    pub width: u32,
+    pub height: u32,
+    /// Objects: class, estimated pixels on screen, radius on screen.
+    pub objects: Vec<ObjectFeatures>,
+    /// Fraction of the probe's power (solid-angle-weighted luminance) in texels at or above half
+    /// the brightest: near 1 = a small bright sun dominates.
+    pub sun_share: f64,
+    /// Anything animated: live captures are re-rendered every frame (else once).
+    pub moving: bool,
+    /// The probe cube size the rule picks.
+    pub cube_rule: u32,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ObjectFeatures {
+    pub mirror: bool,
+    /// Estimated from a 64-column grid of camera rays against the objects.
+    pub pixels: f64,
+    pub radius_px: f64,
+    /// A sphere shaded per pixel (`exact` applies).
+    pub sphere: bool,
+    /// The capture size the rule picks (reflective objects with a live capture).
+    pub capture_rule: Option<u32>,
+}
+
+/// The knobs `auto` chooses.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Settings {
+    pub msaa: u32,
+    pub supersample: u32,
+    pub reflection_taps: u32,
+    pub exact_spheres: bool,
+    /// log2 of (cube size / the rule's): 0, -1, -2.
+    pub cube_step: i32,
+    /// log2 of (capture size / the rule's): -1, 0, 1.
+    pub capture_step: i32,
+}
+
+
+/// What frame.json records under `quality`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub mode: &'static str,
+    pub error_budget: f64,
+    /// The budget is predicted to be met.
+    pub met: bool,
+    pub reason: String,
+    pub predicted_error: f64,
+    pub predicted_frame_ms: f64,
+    pub chosen: Settings,
+    /// Keys the scene set itself, which `auto` kept.
+    pub explicit: Vec<&'static str>,
+    pub candidates: usize,
+    pub features: Features,
+    pub model: String,
+}
+
+impl Model {
+    /// Predicted median relative luminance error of object `o` under settings `s`.
+    pub fn object_error(&self, f: &Features, o: &ObjectFeatures, s: &Settings) -> f64 {
+        let local = f.objects.len() > 1;
+        let ss = if s.supersample >= 2 { self.mirror.supersample2 } else { 1.0 };
+        let silhouette = 100.0 / o.radius_px.max(1.0);
+        if o.mirror {
+            let m = &self.mirror;
+            let mut terms = vec![m.floor];
+            if s.reflection_taps == 1 {
+                terms.push(m.taps1);
+            }
+            if o.sphere && !s.exact_spheres {
+                terms.push(m.mesh);
+            }
+            if s.msaa < 4 {
+                terms.push(m.msaa1 * silhouette);
+            }
+            terms.push(match s.cube_step {
+                0 => 0.0,
+                -1 => m.cube_half,
+                _ => m.cube_quarter,
+            });
+            if o.capture_rule.is_some() {
+                terms.push(match s.capture_step {
+                    -1 => m.capture_half,
+                    1 => m.capture_double,
+                    _ => 0.0,
+                });
+            }
+            let aliasing: f64 = terms.iter().map(|t| t * t).sum::<f64>() * ss * ss;
+            let l = if local { m.floor_local } else { 0.0 };
+            (aliasing + l * l).sqrt()
+        } else {
+            let d = &self.diffuse;
+            let floor = d.floor + d.floor_per_sun_share * f.sun_share + if local { d.floor_local } else { 0.0 };
+            let mut e2 = floor * floor;
+            if s.msaa < 4 {
+                e2 += (d.msaa1 * silhouette * ss).powi(2);
+            }
+            if o.sphere && !s.exact_spheres {
+                e2 += (d.mesh * ss).powi(2);
+            }
+            e2.sqrt()
+        }
+    }
+
+    /// The scene's predicted error: the median over the objects' pixels, each object's pixels
+    /// taken at its predicted median.
+    pub fn scene_error(&self, f: &Features, s: &Settings) -> f64 {
+        let mut e: Vec<(f64, f64)> =
+            f.objects.iter().map(|o| (self.object_error(f, o, s), o.pixels.max(1e-9))).collect();
+        if e.is_empty() {
+            return 0.0;
+        }
+        e.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let half = e.iter().map(|x| x.1).sum::<f64>() / 2.0;
+        let mut acc = 0.0;
+        for (err, w) in &e {
+            acc += w;
+            if acc >= half {
+                return *err;
+            }
+        }
+        e[e.len() - 1].0
+    }
+
+    /// Predicted frame milliseconds.
+    pub fn frame_ms(&self, f: &Features, s: &Settings) -> f64 {
+        let c = &self.cost;
+        let ss2 = (s.supersample * s.supersample) as f64;
+        let msaa4 = if s.msaa >= 4 { 1.0 } else { 0.0 };
+        let mpx = (f.width * f.height) as f64 * 1e-6 * ss2;
+        let mirror_mpx: f64 = f.objects.iter().filter(|o| o.mirror).map(|o| o.pixels).sum::<f64>() * 1e-6 * ss2;
+        let sphere_mpx: f64 = f.objects.iter().filter(|o| o.sphere).map(|o| o.pixels).sum::<f64>() * 1e-6 * ss2;
+        let capture_mtexels: f64 = if f.moving {
+            f.objects
+                .iter()
+                .filter_map(|o| o.capture_rule)
+                .map(|n| 6.0 * (capture_size(n, s.capture_step) as f64).powi(2) * 1e-6)
+                .sum()
+        } else {
+            0.0
+        };
+        c.fixed_ms
+            + mpx * (c.ms_per_mpx + msaa4 * c.ms_per_mpx_msaa4)
+            + if s.reflection_taps == 4 { mirror_mpx * c.ms_per_mirror_mpx_taps4 } else { 0.0 }
+            + if s.exact_spheres { sphere_mpx * c.ms_per_sphere_mpx_exact } else { 0.0 }
+            + capture_mtexels * (c.ms_per_capture_mtexel + msaa4 * c.ms_per_capture_mtexel_msaa4)
+    }
+}
+
+/// Capture face size `step` powers of two from the rule's `rule`, in 16..=1024.
+pub fn capture_size(rule: u32, step: i32) -> u32 {
+    shift(rule, step).clamp(16, 1024)
+}
+
+/// Probe cube size `step` powers of two from the rule's, in 16..=2048.
+pub fn cube_size(rule: u32, step: i32) -> u32 {
+    shift(rule, step).clamp(16, 2048)
+}
+
+fn shift(n: u32, step: i32) -> u32 {
+    if step >= 0 {
+        n << step
+    } else {
+        n >> (-step)
+    }
+}
+
+/// The settings a scene file gets without `auto` (docs/scene-format.md).
+pub fn manual_settings(scene: &Scene) -> Settings {
+    let r = &scene.render;
+    Settings {
+        msaa: r.msaa,
+        supersample: r.supersample,
+        reflection_taps: r.reflection_taps,
+        exact_spheres: scene.objects.iter().all(|o| !matches!(o.shape, Shape::Sphere { exact: false, .. })),
+        cube_step: 0,
+        capture_step: 0,
+    }
+}
+
+/// Every candidate the scene leaves open, predicted; the cheapest within `budget`, else the most
+/// accurate.
+pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit, budget: f64) -> (Settings, Report) {
+    let pick = |set: bool, own: u32, all: &[u32]| if set { vec![own] } else { all.to_vec() };
+    let msaa = pick(explicit.msaa, fixed.msaa, &[1, 4]);
+    let ss = pick(explicit.supersample, fixed.supersample, &[1, 2]);
+    let taps = pick(explicit.reflection_taps, fixed.reflection_taps, &[1, 4]);
+    let any_sphere = f.objects.iter().any(|o| o.sphere);
+    let exact: Vec<bool> = if explicit.exact || !any_sphere { vec![fixed.exact_spheres] } else { vec![true, false] };
+    let cube: Vec<i32> = if explicit.cube_size { vec![0] } else { vec![0, -1, -2] };
+    let any_capture = f.objects.iter().any(|o| o.capture_rule.is_some());
+    let capture: Vec<i32> = if explicit.capture_resolution || !any_capture { vec![0] } else { vec![-1, 0, 1] };
+    let mut all = Vec::new();
+    for &msaa in &msaa {
+        for &supersample in &ss {
+            for &reflection_taps in &taps {
+                for &exact_spheres in &exact {
+                    for &cube_step in &cube {
+                        for &capture_step in &capture {
+                            let s = Settings { msaa, supersample, reflection_taps, exact_spheres, cube_step, capture_step };
+                            all.push((s, model.scene_error(f, &s), model.frame_ms(f, &s)));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // cheapest within the budget; ties (to a microsecond) go to the more accurate
+    let key = |a: &(Settings, f64, f64)| ((a.2 * 1e3).round() as i64, a.1);
+    let within = all.iter().filter(|c| c.1 <= budget).min_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
+    let (best, met, reason) = match within {
+        Some(c) => (c, true, format!("the cheapest of {} candidate settings predicted within the budget", all.len())),
+        None => {
+            let c = all
+                .iter()
+                .min_by(|a, b| (a.1, a.2).partial_cmp(&(b.1, b.2)).unwrap())
+                .expect("at least one candidate");
+            (c, false, format!(
+                "no candidate of {} is predicted within the budget (the best is {:.2} %): the most accurate is used",
+                all.len(),
+                100.0 * c.1
+            ))
+        }
+    };
+    let mut keys = Vec::new();
+    for (set, name) in [
+        (explicit.msaa, "render.msaa"),
+        (explicit.supersample, "render.supersample"),
+        (explicit.reflection_taps, "render.reflection_taps"),
+        (explicit.exact, "objects.exact"),
+        (explicit.cube_size, "probe.cube_size"),
+        (explicit.capture_resolution, "objects.capture_resolution"),
+    ] {
+        if set {
+            keys.push(name);
+        }
+    }
+    let report = Report {
+        mode: "auto",
+        error_budget: budget,
+        met,
+        reason,
+        predicted_error: best.1,
+        predicted_frame_ms: best.2,
+        chosen: best.0,
+        explicit: keys,
+        candidates: all.len(),
+        features: f.clone(),
+        model: model.fitted_from.clone(),
+    };
+    (best.0, report)
+}
+
+/// The prediction for settings fixed by hand (`quality = "manual"`).
+pub fn manual_report(model: &Model, f: &Features, s: &Settings, budget: f64) -> Report {
+    let e = model.scene_error(f, s);
+    Report {
+        mode: "manual",
+        error_budget: budget,
+        met: e <= budget,
+        reason: "the scene file's settings (quality = \"manual\"); the prediction is for them".into(),
+        predicted_error: e,
+        predicted_frame_ms: model.frame_ms(f, s),
+        chosen: *s,
+        explicit: Vec::new(),
+        candidates: 1,
+        features: f.clone(),
+        model: model.fitted_from.clone(),
+    }
+}
+
+/// Fraction of the probe's power in texels at or above half the brightest texel's luminance.
+/// Texels are weighted by their solid angle for lat-long probes (cos latitude) and equally for
+/// the other layouts (an approximation: their texels cover nearly equal solid angles).
+pub fn sun_share(probe: &LoadedProbe) -> f64 {
+    let img = &probe.image;
+    let lum = |c: [f32; 3]| (0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]).max(0.0) as f64;
+    let weight = |j: u32| match probe.layout {
+        Layout::LatLong => (((j as f64 + 0.5) / img.height as f64 - 0.5) * std::f64::consts::PI).cos(),
+        _ => 1.0,
+    };
+    let max = img.data.iter().map(|&c| lum(c)).fold(0.0, f64::max);
+    if max <= 0.0 {
+        return 0.0;
+    }
+    let (mut total, mut sun) = (0.0, 0.0);
+    for j in 0..img.height {
+        let w = weight(j);
+        for i in 0..img.width {
+            let l = lum(img.data[(j * img.width + i) as usize]) * w;
+            total += l;
+            if lum(img.data[(j * img.width + i) as usize]) >= 0.5 * max {
+                sun += l;
+            }
+        }
+    }
+    if total > 0.0 {
+        sun / total
+    } else {
+        0.0
+    }
+}
+
+/// Pixels each object covers, estimated with a grid of camera rays (64 columns) against the
+/// objects' triangles, nearest hit wins.
+fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
+    let cam = &scene.camera;
+    let cols = 64u32.min(cam.width);
+    let rows = ((cols as f32 / cam.aspect()).round() as u32).clamp(1, cam.height);
+    let inv = (cam.proj() * cam.view()).inverse();
+    // bounding sphere of each mesh: most rays miss most meshes
+    let bounds: Vec<(Vec3, f32)> = meshes
+        .iter()
+        .map(|m| {
+            let c = m.positions.iter().copied().sum::<Vec3>() / m.positions.len().max(1) as f32;
+            (c, m.positions.iter().map(|p| p.distance(c)).fold(0.0, f32::max))
+        })
+        .collect();
+    let mut hits = vec![0.0f64; scene.objects.len()];
+    for y in 0..rows {
+        for x in 0..cols {
+            let ndc = glam::Vec2::new((x as f32 + 0.5) / cols as f32 * 2.0 - 1.0, 1.0 - (y as f32 + 0.5) / rows as f32 * 2.0);
+            let far = inv * ndc.extend(1.0).extend(1.0);
+            let d = ((far.xyz() / far.w) - cam.position).normalize();
+            let o = cam.position;
+            let mut best = (f32::INFINITY, None);
+            for (m, &(c, r)) in meshes.iter().zip(&bounds) {
+                let oc = o - c;
+                let b = oc.dot(d);
+                if b * b - (oc.length_squared() - r * r) < 0.0 {
+                    continue;
+                }
+                for t in m.indices.chunks_exact(3) {
+                    let v = [t[0], t[1], t[2]].map(|i| m.positions[i as usize]);
+                    if let Some(h) = ray_triangle(o, d, v) {
+                        if h < best.0 {
+                            best = (h, Some(m.object));
+                        }
+                    }
+                }
+            }
+            if let (_, Some(k)) = best {
+                hits[k] += 1.0;
+            }
+        }
+    }
+    let per_ray = (cam.width * cam.height) as f64 / (cols * rows) as f64;
+    hits.iter().map(|h| h * per_ray).collect()
+}
+
+/// Möller–Trumbore; the distance along the ray, both faces.
+fn ray_triangle(o: Vec3, d: Vec3, v: [Vec3; 3]) -> Option<f32> {
+    let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let s = o - v[0];
+    let u = s.dot(p) / det;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let w = d.dot(q) / det;
+    if w < 0.0 || u + w > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) / det;
+    (t > 1e-4).then_some(t)
+}
+
+/// The scene's features for the models. `cube_rule` is the probe rule's cube size.
+pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: u32) -> Features {
+    let pixels = object_pixels(scene, meshes);
+    let cam = &scene.camera;
+    let half_fov = (cam.fov_y_deg.to_radians() / 2.0).tan();
+    let objects = scene
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(i, o)| {
+            let mine: Vec<&Mesh> = meshes.iter().filter(|m| m.object == i).collect();
+            let pivot = o.pivot();
+            let radius = mine.iter().flat_map(|m| m.positions.iter()).map(|p| p.distance(pivot)).fold(0.0f32, f32::max);
+            let distance = pivot.distance(cam.position);
+            let radius_px = if distance > radius {
+                ((radius / distance).asin().tan() / half_fov * cam.height as f32 / 2.0) as f64
+            } else {
+                cam.height as f64
+            };
+            let reflectivity = mine.iter().map(|m| scene.materials[m.material].reflectivity).fold(0.0f32, f32::max);
+            let sphere = matches!(o.shape, Shape::Sphere { .. })
+                && o.material.is_some_and(|m| scene.materials[m].shading == ShadingMode::Phong);
+            let capture_rule = (reflectivity > 0.0 && o.capture.enabled)
+                .then(|| crate::render::capture_resolution_for(cam, radius, distance).0);
+            ObjectFeatures { mirror: reflectivity >= 0.5, pixels: pixels[i], radius_px, sphere, capture_rule }
+        })
+        .collect();
+    Features {
+        width: cam.width,
+        height: cam.height,
+        objects,
+        sun_share: sun_share(probe),
+        moving: !scene.is_static(),
+        cube_rule,
+    }
+}

@@ -1,0 +1,200 @@
+//! `[render] quality = "auto"` (src/quality.rs, docs/frontier.md): the choice is deterministic,
+//! explicit keys win, a budget that cannot be met says so and takes the most accurate settings,
+//! a looser budget never costs more, and the scene writer keeps the choice out of the file.
+//! All CPU: the choice is made before any GPU work.
+
+mod common;
+use common::*;
+use ibl::quality::{self, Settings};
+use ibl::session::Prepared;
+
+fn scene(render: &str, extra: &str) -> String {
+    format!(
+        r#"[camera]
+position = [0.0, 0.6, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = 160
+height = 120
+[probe]
+path = "{}"
+[render]
+{render}
+[[materials]]
+name = "mirror"
+diffuse = [0.0, 0.0, 0.0]
+reflectivity = 1.0
+[[materials]]
+name = "chalk"
+diffuse = [0.8, 0.8, 0.8]
+lighting = "lambert"
+[[objects]]
+name = "mirror"
+shape = "sphere"
+center = [-0.6, 0.0, 0.0]
+radius = 0.5
+material = "mirror"
+{extra}
+[[objects]]
+name = "chalk"
+shape = "sphere"
+center = [0.6, 0.0, 0.0]
+radius = 0.5
+material = "chalk"
+animation = {{ kind = "orbit", center = [0.0, 0.0, 0.0], axis = [0.0, 1.0, 0.0], period_s = 4.0 }}
+"#,
+        shared("probes/latlong/pisa.hdr").display()
+    )
+}
+
+fn prepare(name: &str, toml: &str) -> Prepared {
+    Prepared::load(&write_scene(name, toml), None).unwrap_or_else(|e| panic!("{e:#}"))
+}
+
+fn grid() -> Vec<Settings> {
+    let mut v = Vec::new();
+    for msaa in [1, 4] {
+        for supersample in [1, 2] {
+            for reflection_taps in [1, 4] {
+                for exact_spheres in [true, false] {
+                    for cube_step in [0, -1, -2] {
+                        for capture_step in [-1, 0, 1] {
+                            v.push(Settings { msaa, supersample, reflection_taps, exact_spheres, cube_step, capture_step });
+                        }
+                    }
+                }
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn the_model_file_parses_with_finite_non_negative_coefficients() {
+    let m = quality::model();
+    let j = serde_json::to_value(&m).unwrap();
+    let mut n = 0;
+    for part in ["mirror", "diffuse", "cost"] {
+        for (k, v) in j[part].as_object().unwrap() {
+            let x = v.as_f64().unwrap();
+            assert!(x.is_finite() && x >= 0.0, "{part}.{k} = {x}");
+            n += 1;
+        }
+    }
+    assert!(n >= 20, "{n} coefficients");
+    assert!(m.mirror.supersample2 > 0.0 && m.mirror.supersample2 <= 1.0);
+}
+
+#[test]
+fn the_choice_is_deterministic_and_applied() {
+    let toml = scene("quality = \"auto\"\nerror_budget = 0.02", "");
+    let a = prepare("q-det-a", &toml);
+    let b = prepare("q-det-b", &toml);
+    let ja = serde_json::to_string(&a.quality).unwrap();
+    assert_eq!(ja, serde_json::to_string(&b.quality).unwrap());
+    let q = &a.quality;
+    assert_eq!(q.mode, "auto");
+    assert_eq!(q.features.objects.len(), 2);
+    assert!(q.features.moving, "the chalk sphere orbits");
+    // what was chosen is what the scene now renders with
+    assert_eq!(a.scene.render.msaa, q.chosen.msaa);
+    assert_eq!(a.scene.render.reflection_taps, q.chosen.reflection_taps);
+    let rule = q.features.objects[0].capture_rule.unwrap();
+    assert_eq!(a.scene.objects[0].capture.resolution, Some(quality::capture_size(rule, q.chosen.capture_step)));
+    assert_eq!(a.info.cube_size, quality::cube_size(q.features.cube_rule, q.chosen.cube_step));
+    let exact = matches!(a.scene.objects[0].shape, ibl::scene::Shape::Sphere { exact: true, .. });
+    assert_eq!(exact, q.chosen.exact_spheres);
+    assert_eq!(a.meshes.iter().filter(|m| m.object == 0).all(|m| m.sphere.is_some()), exact);
+}
+
+#[test]
+fn the_cheapest_within_the_budget_is_chosen() {
+    let m = quality::model();
+    for budget in [0.005, 0.01, 0.03, 0.1] {
+        let p = prepare("q-cheapest", &scene(&format!("quality = \"auto\"\nerror_budget = {budget}"), ""));
+        let q = &p.quality;
+        let f = &q.features;
+        assert_eq!(q.predicted_error, m.scene_error(f, &q.chosen));
+        for s in grid() {
+            let (e, t) = (m.scene_error(f, &s), m.frame_ms(f, &s));
+            if q.met {
+                assert!(q.predicted_error <= budget);
+                assert!(e > budget || t >= q.predicted_frame_ms - 1e-3, "{s:?}: {e} {t} beats {q:?}");
+            } else {
+                assert!(e >= q.predicted_error, "{s:?} is more accurate than the choice");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_looser_budget_never_costs_more() {
+    let mut last = f64::INFINITY;
+    for budget in [0.002, 0.005, 0.01, 0.02, 0.05, 0.2] {
+        let p = prepare("q-loose", &scene(&format!("quality = \"auto\"\nerror_budget = {budget}"), ""));
+        assert!(p.quality.predicted_frame_ms <= last + 1e-9, "budget {budget}: {}", p.quality.predicted_frame_ms);
+        last = p.quality.predicted_frame_ms;
+    }
+}
+
+#[test]
+fn explicit_keys_win() {
+    let p = prepare(
+        "q-explicit",
+        &scene("quality = \"auto\"\nerror_budget = 0.5\nmsaa = 4\nreflection_taps = 4", "capture_resolution = 256"),
+    );
+    let q = &p.quality;
+    assert_eq!((q.chosen.msaa, q.chosen.reflection_taps, q.chosen.capture_step), (4, 4, 0));
+    assert_eq!(p.scene.objects[0].capture.resolution, Some(256));
+    assert_eq!(q.explicit, ["render.msaa", "render.reflection_taps", "objects.capture_resolution"]);
+    // a huge budget otherwise takes the cheapest: one sample, one tap
+    let cheap = prepare("q-explicit-none", &scene("quality = \"auto\"\nerror_budget = 0.5", ""));
+    assert_eq!((cheap.quality.chosen.msaa, cheap.quality.chosen.reflection_taps), (1, 1));
+}
+
+#[test]
+fn an_unreachable_budget_says_so_and_takes_the_most_accurate() {
+    let p = prepare("q-unmet", &scene("quality = \"auto\"\nerror_budget = 0.000001", ""));
+    let q = &p.quality;
+    assert!(!q.met);
+    assert!(q.reason.contains("no candidate"), "{}", q.reason);
+    let m = quality::model();
+    let best = grid().iter().map(|s| m.scene_error(&q.features, s)).fold(f64::INFINITY, f64::min);
+    assert_eq!(q.predicted_error, best);
+}
+
+#[test]
+fn manual_scenes_keep_their_settings_and_get_a_prediction() {
+    let p = prepare("q-manual", &scene("msaa = 1", ""));
+    let q = &p.quality;
+    assert_eq!(q.mode, "manual");
+    assert_eq!(p.scene.render.msaa, 1);
+    assert_eq!(q.chosen.msaa, 1);
+    assert!(q.predicted_error > 0.0 && q.predicted_error.is_finite());
+}
+
+#[test]
+fn the_writer_leaves_the_choice_out_of_the_file() {
+    let p = prepare("q-write", &scene("quality = \"auto\"\nerror_budget = 0.05\nsupersample = 1", ""));
+    let text = ibl::scene::to_toml(&p.scene);
+    assert!(text.contains("quality = \"auto\"") && text.contains("error_budget = 0.05"), "{text}");
+    assert!(text.contains("supersample = 1"), "an explicit key is kept");
+    for key in ["msaa =", "reflection_taps =", "capture_resolution =", "exact ="] {
+        assert!(!text.contains(key), "{key} was chosen by auto, not written by the user:\n{text}");
+    }
+    // and reading it back makes the same choice
+    let again = prepare("q-write-again", &text);
+    assert_eq!(again.quality.chosen, p.quality.chosen);
+}
+
+#[test]
+fn bad_budgets_are_refused() {
+    for (v, what) in [("0.0", "in (0, 1]"), ("1.5", "in (0, 1]"), ("\"low\"", "")] {
+        let path = write_scene("q-bad", &scene(&format!("quality = \"auto\"\nerror_budget = {v}"), ""));
+        let e = format!("{:#}", Prepared::load(&path, None).err().expect("must fail"));
+        assert!(e.contains("render.error_budget") && e.contains(what), "{e}");
+    }
+    let path = write_scene("q-bad-mode", &scene("quality = \"best\"", ""));
+    let e = format!("{:#}", Prepared::load(&path, None).err().expect("must fail"));
+    assert!(e.contains("render.quality") && e.contains("best"), "{e}");
+}
