@@ -323,3 +323,37 @@ wait $app
     let (max, _) = view_vs_frame(&b, &dir.join("bdump/frame.png"));
     assert!(max <= 2, "after the resize the view differs from frame.png by {max}");
 }
+
+/// The panel's quality controls as a script sets them: `auto` with a 5 % budget rebuilds the
+/// session, which chooses settings; the dump records the choice and the saved scene keeps only
+/// the budget (the choice is the renderer's).
+#[test]
+fn quality_auto_from_the_app_is_chosen_recorded_and_saved_as_a_budget() {
+    let dir = out_dir("app-quality");
+    let d = dir.display();
+    let script = format!(
+        r#"
+[[step]]
+frames = 1
+set = '''
+[render]
+quality = "auto"
+error_budget = 0.05
+'''
+[[step]]
+frames = 1
+save_scene = "{d}/scene.toml"
+save_dump = "{d}/dump"
+quit = true
+"#
+    );
+    run_app(&asset("default.toml"), &script, &dir);
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("dump/frame.json")).unwrap()).unwrap();
+    let q = &j["quality"];
+    assert_eq!(q["mode"], "auto", "{q}");
+    assert!((q["error_budget"].as_f64().unwrap() - 0.05).abs() < 1e-9, "{q}");
+    assert_eq!(j["settings"]["msaa"], q["chosen"]["msaa"]);
+    let saved = std::fs::read_to_string(dir.join("scene.toml")).unwrap();
+    assert!(saved.contains("quality = \"auto\"") && !saved.contains("msaa ="), "{saved}");
+}

@@ -11,8 +11,8 @@ use glam::Vec3;
 use super::view::SceneView;
 use crate::render::MAX_LIGHTS;
 use crate::scene::{
-    BloomMode, CaptureUpdate, DiffuseMethod, ExposureMode, Light, LightKind, LightingModel, ProbeSource, ShadingMode,
-    Shape, ToneMapper,
+    BloomMode, CaptureUpdate, DiffuseMethod, ExposureMode, Light, LightKind, LightingModel, ProbeSource, Quality,
+    ShadingMode, Shape, ToneMapper,
 };
 
 /// What the panel asks the app to do after this frame.
@@ -114,6 +114,7 @@ pub fn panel(ui: &mut Ui, view: &mut SceneView, state: &mut UiState, requests: &
         egui::CollapsingHeader::new("Probe").default_open(true).show(ui, |ui| probe(ui, view, state));
         egui::CollapsingHeader::new("Objects and materials").default_open(true).show(ui, |ui| objects(ui, view, state));
         egui::CollapsingHeader::new("Lights").show(ui, |ui| lights(ui, view, state));
+        egui::CollapsingHeader::new("Quality").default_open(true).show(ui, |ui| quality(ui, view));
         egui::CollapsingHeader::new("Diffuse and captures").show(ui, |ui| diffuse(ui, view, state));
         egui::CollapsingHeader::new("Post").default_open(true).show(ui, |ui| post(ui, view));
         egui::CollapsingHeader::new("Camera and animation").show(ui, |ui| camera(ui, view));
@@ -393,6 +394,48 @@ fn diffuse(ui: &mut Ui, view: &mut SceneView, state: &mut UiState) {
             (CaptureUpdate::FacesPerFrame(3), "3 faces / frame"),
         ],
     );
+}
+
+/// `[render] quality` and `error_budget` (a change rebuilds the session, which chooses again),
+/// and what the renderer chose and predicts (docs/frontier.md).
+fn quality(ui: &mut Ui, view: &mut SceneView) {
+    let r = &mut view.scene.render;
+    combo(ui, "quality", &mut r.quality, &[(Quality::Manual, "manual (the keys as set)"), (Quality::Auto, "auto (meet a budget)")]);
+    let mut percent = r.error_budget * 100.0;
+    let changed = ui
+        .add(egui::Slider::new(&mut percent, 0.1..=20.0).logarithmic(true).suffix(" %").text("error budget"))
+        .changed();
+    if changed {
+        r.error_budget = (percent / 100.0).clamp(1e-4, 1.0);
+    }
+    let q = &view.session.quality;
+    let c = &q.chosen;
+    let meets = if q.met { "within" } else { "over" };
+    ui.label(format!(
+        "predicted error {:.2} % ({meets} the {:.2} % budget), {:.1} ms",
+        100.0 * q.predicted_error,
+        100.0 * q.error_budget,
+        q.predicted_frame_ms
+    ));
+    ui.label(format!(
+        "{}: msaa {}, supersample {}, {} reflection tap{}, {} spheres, cube {}², captures {}",
+        q.mode,
+        c.msaa,
+        c.supersample,
+        c.reflection_taps,
+        if c.reflection_taps == 1 { "" } else { "s" },
+        if c.exact_spheres { "exact" } else { "mesh" },
+        view.session.probe.cube_size,
+        match c.capture_step {
+            -1 => "rule / 2",
+            1 => "rule × 2",
+            _ => "by the rule",
+        }
+    ));
+    ui.label(egui::RichText::new(&q.reason).small());
+    if !q.explicit.is_empty() {
+        ui.label(egui::RichText::new(format!("kept as set: {}", q.explicit.join(", "))).small());
+    }
 }
 
 fn post(ui: &mut Ui, view: &mut SceneView) {

@@ -168,7 +168,7 @@ pub fn to_toml(scene: &Scene) -> String {
                 t.push(("radius", num(*radius)));
                 t.push(("segments", int(*segments)));
                 t.push(("rings", int(*rings)));
-                if scene.render.quality == Quality::Manual || scene.render.explicit.exact {
+                if scene.render.explicit.exact || (scene.render.quality == Quality::Manual && !*exact) {
                     t.push(("exact", Value::Boolean(*exact)));
                 }
             }
@@ -247,18 +247,20 @@ pub fn to_toml(scene: &Scene) -> String {
         "render".into(),
         table({
             let r = &scene.render;
-            // under `auto` a knob the file did not set is the renderer's choice: not written
-            let keep = |set: bool| r.quality == Quality::Manual || set;
+            // a knob `auto` chooses is written when the file set it, or when it is not its
+            // default under `manual`: a file that left it out reads back leaving it out
+            let d = RenderSettings::default();
+            let keep = |set: bool, default: bool| set || (r.quality == Quality::Manual && !default);
             let mut t = vec![
                 ("diffuse", diffuse(r.diffuse)),
                 ("background", Value::Boolean(r.background)),
                 ("quality", kebab(&r.quality)),
                 ("error_budget", Value::Float(r.error_budget)),
             ];
-            if keep(r.explicit.msaa) {
+            if keep(r.explicit.msaa, r.msaa == d.msaa) {
                 t.push(("msaa", int(r.msaa)));
             }
-            if keep(r.explicit.supersample) {
+            if keep(r.explicit.supersample, r.supersample == d.supersample) {
                 t.push(("supersample", int(r.supersample)));
             }
             t.push((
@@ -269,7 +271,7 @@ pub fn to_toml(scene: &Scene) -> String {
                 }),
             ));
             t.push(("anisotropy", int(r.anisotropy)));
-            if keep(r.explicit.reflection_taps) {
+            if keep(r.explicit.reflection_taps, r.reflection_taps == d.reflection_taps) {
                 t.push(("reflection_taps", int(r.reflection_taps)));
             }
             t
@@ -428,10 +430,6 @@ fps = 24
             let written = to_toml(&a);
             let mut b = parse_scene(&written, &path).unwrap_or_else(|e| panic!("{e}\n{written}"));
             b.source_hash = a.source_hash.clone();
-            // a manual scene is written in full: every key is explicit once read back
-            if a.render.quality == Quality::Manual {
-                b.render.explicit = a.render.explicit;
-            }
             assert_eq!(a, b, "{}:\n{written}", path.display());
         }
     }
