@@ -60,8 +60,27 @@ def _hit_plane(o, d, c, n, size):
     return np.where(ok, t, np.inf)
 
 
-def _hit_mesh(o, d, mesh: Mesh, chunk_tris=512, chunk_rays=2048):
-    """Möller–Trumbore over all triangles (chunked): -> t, triangle index, barycentrics."""
+def _clusters(P, F, leaf: int = 256) -> list:
+    """Triangle index arrays of spatially compact clusters (recursive median split of the
+    centroids along the longest axis, at most `leaf` triangles each)."""
+    cen = P[F].mean(axis=1)
+    out, todo = [], [np.arange(len(F))]
+    while todo:
+        idx = todo.pop()
+        if len(idx) <= leaf:
+            out.append(idx)
+            continue
+        c = cen[idx]
+        ax = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+        order = idx[np.argsort(c[:, ax], kind="stable")]
+        todo += [order[:len(order) // 2], order[len(order) // 2:]]
+    return out
+
+
+def _hit_mesh(o, d, mesh: Mesh, chunk_tris=64, chunk_rays=2048):
+    """Möller–Trumbore (chunked) -> t, triangle index, barycentrics. Exact: the triangles are
+    grouped into spatially compact clusters and each cluster is tested only against the rays
+    that hit its bounding sphere."""
     nr = len(d)
     tbest = np.full(nr, np.inf)
     tri = np.full(nr, -1, np.int64)
@@ -69,48 +88,53 @@ def _hit_mesh(o, d, mesh: Mesh, chunk_tris=512, chunk_rays=2048):
     bv = np.zeros(nr)
     P = mesh.positions
     F = mesh.faces
-    # cull by the mesh's bounding sphere first
-    cen = P.mean(axis=0)
-    rad = np.linalg.norm(P - cen, axis=1).max()
-    tb = _hit_sphere(o, d, cen, rad * 1.0001)
-    inside = np.linalg.norm(o - cen) <= rad
-    cand = np.nonzero(np.isfinite(tb) | inside)[0]
-    if len(cand) == 0:
-        return tbest, tri, bu, bv
-    v0a = P[F[:, 0]]
-    e1a = P[F[:, 1]] - v0a
-    e2a = P[F[:, 2]] - v0a
+
+    def in_sphere(V, rays):   # the rays (indices) that hit or start inside V's bounding sphere
+        cen = V.mean(axis=0)
+        rad = np.linalg.norm(V - cen, axis=1).max() * 1.0001 + 1e-9
+        if np.linalg.norm(o - cen) <= rad:
+            return rays
+        return rays[np.isfinite(_hit_sphere(o, d[rays], cen, rad))]
+    top = in_sphere(P, np.arange(nr))
+    for group in _clusters(P, F, 16 * chunk_tris) if len(top) else []:
+        gcand = in_sphere(P[F[group]].reshape(-1, 3), top)
+        for cl in _clusters(P, F[group], chunk_tris) if len(gcand) else []:
+            cl = group[cl]
+            cand = in_sphere(P[F[cl]].reshape(-1, 3), gcand)
+            if len(cand):
+                _mt_cluster(o, d, P, F, cl, cand, chunk_rays, tbest, tri, bu, bv)
+    return tbest, tri, bu, bv
+
+
+def _mt_cluster(o, d, P, F, cl, cand, chunk_rays, tbest, tri, bu, bv):
+    """Möller–Trumbore of the rays `cand` against the triangles `cl`, keeping the nearest
+    hit in tbest / tri / bu / bv."""
+    v0a = P[F[cl, 0]]
+    e1a = P[F[cl, 1]] - v0a
+    e2a = P[F[cl, 2]] - v0a
     tva = o - v0a
     qva = np.cross(tva, e1a)
     tnum = np.einsum("tk,tk->t", qva, e2a)
     for r0 in range(0, len(cand), chunk_rays):
         rc = cand[r0:r0 + chunk_rays]
         dc = d[rc]
-        tb_c = np.full(len(rc), np.inf)
-        tri_c = np.full(len(rc), -1, np.int64)
-        u_c = np.zeros(len(rc))
-        v_c = np.zeros(len(rc))
+        pv = np.cross(dc[:, None, :], e2a[None])
+        det = np.einsum("rtk,tk->rt", pv, e1a)
+        inv = 1.0 / np.where(np.abs(det) > 1e-14, det, np.nan)
+        u = np.einsum("rtk,tk->rt", pv, tva) * inv
+        v = (dc @ qva.T) * inv
+        t = tnum[None, :] * inv
+        ok = (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-6)
+        t = np.where(ok, t, np.inf)
         ar = np.arange(len(rc))
-        for s in range(0, len(F), chunk_tris):
-            e1, e2 = e1a[s:s + chunk_tris], e2a[s:s + chunk_tris]
-            tv, qv = tva[s:s + chunk_tris], qva[s:s + chunk_tris]
-            pv = np.cross(dc[:, None, :], e2[None])
-            det = np.einsum("rtk,tk->rt", pv, e1)
-            inv = 1.0 / np.where(np.abs(det) > 1e-14, det, np.nan)
-            u = np.einsum("rtk,tk->rt", pv, tv) * inv
-            v = (dc @ qv.T) * inv
-            t = tnum[s:s + chunk_tris][None, :] * inv
-            ok = (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-6)
-            t = np.where(ok, t, np.inf)
-            k = np.argmin(t, axis=1)
-            tk = t[ar, k]
-            better = tk < tb_c
-            tb_c = np.where(better, tk, tb_c)
-            tri_c = np.where(better, s + k, tri_c)
-            u_c = np.where(better, u[ar, k], u_c)
-            v_c = np.where(better, v[ar, k], v_c)
-        tbest[rc], tri[rc], bu[rc], bv[rc] = tb_c, tri_c, u_c, v_c
-    return tbest, tri, bu, bv
+        k = np.argmin(t, axis=1)
+        tk = t[ar, k]
+        better = tk < tbest[rc]
+        sel = rc[better]
+        tbest[sel] = tk[better]
+        tri[sel] = cl[k[better]]
+        bu[sel] = u[ar, k][better]
+        bv[sel] = v[ar, k][better]
 
 
 def cast(scene: Scene, o, d, meshes):

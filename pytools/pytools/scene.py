@@ -75,6 +75,8 @@ class Obj:
     path: Path | None = None
     matrix: np.ndarray | None = None     # gltf: object-to-world 4x4
     mesh: Mesh | None = None
+    source: int = -1                     # index of its [[objects]] entry (a glTF entry gives
+                                         # one Obj per material)
 
 
 @dataclass
@@ -285,6 +287,9 @@ def load_scene(path) -> Scene:
         else:
             raise ToolError(f"{path}: object {k} has unsupported shape {shape!r} "
                             "(sphere, plane, gltf)")
+        for ob in objs:
+            if ob.source < 0:
+                ob.source = k
     lights = []
     for k, l in enumerate(data.get("lights", [])):
         kind = str(l.get("kind", "point")).lower()
