@@ -126,8 +126,14 @@ def error_png(path, dump, ref, mask, fmap=None, title=""):
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
+    save_figure(fig, path, dpi=100)
+
+
+def save_figure(fig, path, dpi: int = 100) -> None:
+    """Write a matplotlib figure as PNG and close it (ToolError naming the file on failure)."""
+    import matplotlib.pyplot as plt
     try:
-        fig.savefig(path, dpi=100)
+        fig.savefig(path, dpi=dpi)
     except OSError as exc:
         raise ToolError(f"{path}: cannot write PNG: {exc.strerror or exc}") from None
     finally:

@@ -280,49 +280,77 @@ def _sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
-def reference_key(ref_text: str, probe: Path, spp: int, max_depth: int, variant: str) -> str:
+def reference_key(ref_text: str, probe: Path | None, spp: int, max_depth: int, variant: str,
+                  files=()) -> str:
     """Cache key of a reference: the reference scene text, the probe file's content, spp,
-    path depth, Mitsuba variant, the envmap hand-off (ENVMAP_UPSAMPLE) and REF_VERSION."""
+    path depth, Mitsuba variant, the envmap hand-off (ENVMAP_UPSAMPLE) and REF_VERSION; `files`
+    (glTF models, cube faces) are keyed by content too. Every file is named by its file name
+    in the text, so a moved checkout keeps its cache. probe None: no probe file (a colour)."""
     import hashlib
 
     from .reference import ENVMAP_MAX_HEIGHT, ENVMAP_UPSAMPLE
-    meta = json.dumps({"spp": spp, "max_depth": max_depth, "variant": variant,
-                       "probe_sha256": _sha256_file(probe), "envmap_upsample": ENVMAP_UPSAMPLE,
-                       "envmap_max_height": ENVMAP_MAX_HEIGHT, "version": REF_VERSION},
-                      sort_keys=True)
-    # the probe by content, not by where it is: a moved checkout keeps its cache
-    text = ref_text.replace(json.dumps(str(Path(probe).resolve())), json.dumps(Path(probe).name))
+    meta = {"spp": spp, "max_depth": max_depth, "variant": variant,
+            "probe_sha256": _sha256_file(probe) if probe is not None else None,
+            "envmap_upsample": ENVMAP_UPSAMPLE, "envmap_max_height": ENVMAP_MAX_HEIGHT,
+            "version": REF_VERSION}
+    files = [Path(f) for f in files]
+    if files:
+        meta["files_sha256"] = {f.name: _sha256_file(f) for f in files}
+    text = ref_text
+    for f in ([Path(probe)] if probe is not None else []) + files:
+        text = text.replace(json.dumps(str(f.resolve())), json.dumps(f.name))
+    meta = json.dumps(meta, sort_keys=True)
     return hashlib.sha256((text + "\n" + meta).encode()).hexdigest()[:16]
 
 
 def coverage(scene, aa: int = 4):
     """-> (any-object coverage, per-object coverage list), each (H, W): the fraction of aa x aa
-    stratified sub-pixel rays that hit an object (resp. object k), by reference.cast."""
+    stratified sub-pixel rays that hit an object (resp. the k-th [[objects]] entry: a glTF
+    entry is every one of its parts), by reference.cast."""
     meshes = load_meshes(scene)
     d = scene.camera.rays(aa).reshape(-1, 3)
     _, oid, _, _ = cast(scene, scene.camera.position, d, meshes)
     H, W = scene.camera.height, scene.camera.width
     oid = oid.reshape(H, W, aa * aa)
-    return (oid >= 0).mean(axis=2), [(oid == k).mean(axis=2) for k in range(len(scene.objects))]
+    src = np.array([ob.source if ob.source >= 0 else k for k, ob in enumerate(scene.objects)]
+                   + [-1])
+    entry = src[oid]    # oid -1 -> the sentinel -1
+    n = int(src.max()) + 1
+    return (oid >= 0).mean(axis=2), [(entry == k).mean(axis=2) for k in range(n)]
 
 
-def cached_reference(ref_text: str, probe: Path, refs: Path, spp: int, max_depth: int = 8,
-                     variant: str | None = None, log=print):
-    """-> (image, mask, mirror coverage, info): the Mitsuba reference of a scene text, from
-    refs/<key>.exr when there, else rendered (box pixel filter) and written there with its
-    scene (refs/<key>.toml) and info (refs/<key>.json)."""
+REF_MASK = ("coverage: fraction of 4x4 stratified sub-pixel rays hitting an object "
+            "(reference.cast); channel 'mask' any object, 'objK' the K-th [[objects]] entry")
+
+
+def cached_reference_objects(ref_text: str, probe: Path | None, refs: Path, spp: int,
+                             max_depth: int = 8, variant: str | None = None, log=print,
+                             files=()):
+    """-> (image, mask, per-object coverage list, info): the Mitsuba reference of a scene text
+    (paths in it absolute), from refs/<key>.exr when there, else rendered (box pixel filter)
+    and written there with its scene (refs/<key>.toml) and info (refs/<key>.json). The EXR
+    holds the coverage channels 'mask' (any object) and 'obj0', 'obj1', … (one per [[objects]]
+    entry); a cached file without them (older pytools) gets them added."""
     from .reference import choose_variant, render_mitsuba
     var = choose_variant(variant)
-    key = reference_key(ref_text, probe, spp, max_depth, var)
+    key = reference_key(ref_text, probe, spp, max_depth, var, files)
     refs.mkdir(parents=True, exist_ok=True)
     exr, js, toml = refs / f"{key}.exr", refs / f"{key}.json", refs / f"{key}.toml"
+    n_obj = len(_object_names(ref_text))
     if exr.is_file() and js.is_file():
         img, ch = pio.read_exr(exr, extra_channels=True)
         info = json.loads(js.read_text())
+        per = [ch.get(f"obj{k}") for k in range(n_obj)]
+        if any(c is None for c in per):
+            toml.write_text(ref_text)
+            mask, per = coverage(load_scene(toml))
+            _write_reference(exr, img, mask, per, info)
+        else:
+            mask = ch["mask"]
         info["cached"] = True
         if log:
             log(f"  reference {exr.name}: cached (rendered in {info['seconds']:.1f} s)")
-        return img, ch["mask"], ch["mirror"], info
+        return img, mask, per, info
     toml.write_text(ref_text)
     scene = load_scene(toml)
     if log:
@@ -333,20 +361,35 @@ def cached_reference(ref_text: str, probe: Path, refs: Path, spp: int, max_depth
                               progress=log is not None)
     secs = time.perf_counter() - t0
     mask, per = coverage(scene)
-    names = [t for t in _object_names(ref_text)]
-    mirror = per[names.index("mirror")]
     from .reference import ENVMAP_UPSAMPLE, envmap_grid
-    gh, gw, fv, fu = envmap_grid(scene.probe.load())
+    grid = None
+    if scene.probe.path is not None or scene.probe.faces is not None:
+        gh, gw, fv, fu = envmap_grid(scene.probe.load())
+        grid = f"{gw}x{gh} (rows x{fv}, columns x{fu})"
     info = {"key": key, "spp": spp, "max_depth": max_depth, "variant": var,
             "pixel_filter": "box", "seconds": round(secs, 2), "envmap_upsample": ENVMAP_UPSAMPLE,
-            "envmap_grid": f"{gw}x{gh} (rows x{fv}, columns x{fu})",
-            "mask": "coverage: fraction of 4x4 stratified sub-pixel rays hitting an object "
-                    "(reference.cast)", "cached": False}
-    pio.write_exr(exr, img, extra={"mask": mask.astype(np.float32),
-                                   "mirror": mirror.astype(np.float32)},
-                  attrs={"pytools_reference": json.dumps(info)})
+            "envmap_grid": grid, "mask": REF_MASK, "cached": False}
+    _write_reference(exr, img, mask, per, info)
     js.write_text(json.dumps(info, indent=1))
-    return img, mask, mirror, info
+    return img, mask, per, info
+
+
+def _write_reference(exr: Path, img, mask, per, info) -> None:
+    extra = {"mask": mask.astype(np.float32)}
+    extra.update({f"obj{k}": c.astype(np.float32) for k, c in enumerate(per)})
+    pio.write_exr(exr, img, extra=extra, attrs={"pytools_reference": json.dumps(info)})
+
+
+def cached_reference(ref_text: str, probe: Path, refs: Path, spp: int, max_depth: int = 8,
+                     variant: str | None = None, log=print):
+    """-> (image, mask, mirror coverage, info): cached_reference_objects for a scene with an
+    object named "mirror" (the accuracy scenes)."""
+    names = _object_names(ref_text)
+    if "mirror" not in names:
+        raise ToolError("the reference scene has no object named 'mirror'")
+    img, mask, per, info = cached_reference_objects(ref_text, probe, refs, spp, max_depth,
+                                                    variant, log)
+    return img, mask, per[names.index("mirror")], info
 
 
 def _object_names(text: str) -> list:
