@@ -260,16 +260,24 @@ fn shift(n: u32, step: i32) -> u32 {
     }
 }
 
-/// The settings a scene file gets without `auto` (docs/scene-format.md).
-pub fn manual_settings(scene: &Scene) -> Settings {
+/// The settings the scene file gives (without `auto`), with `cube_size` the probe cube's edge:
+/// the steps are the powers of two from the rules' sizes (the first live capture's).
+pub fn manual_settings(scene: &Scene, f: &Features, cube_size: u32) -> Settings {
     let r = &scene.render;
+    let step = |n: u32, rule: u32| (n as f64 / rule as f64).log2().round() as i32;
+    let capture_step = scene
+        .objects
+        .iter()
+        .zip(&f.objects)
+        .find_map(|(o, of)| Some(step(o.capture.resolution?, of.capture_rule?)))
+        .unwrap_or(0);
     Settings {
         msaa: r.msaa,
         supersample: r.supersample,
         reflection_taps: r.reflection_taps,
         exact_spheres: scene.objects.iter().all(|o| !matches!(o.shape, Shape::Sphere { exact: false, .. })),
-        cube_step: 0,
-        capture_step: 0,
+        cube_step: step(cube_size, f.cube_rule),
+        capture_step,
     }
 }
 
@@ -282,9 +290,10 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
     let taps = pick(explicit.reflection_taps, fixed.reflection_taps, &[1, 4]);
     let any_sphere = f.objects.iter().any(|o| o.sphere);
     let exact: Vec<bool> = if explicit.exact || !any_sphere { vec![fixed.exact_spheres] } else { vec![true, false] };
-    let cube: Vec<i32> = if explicit.cube_size { vec![0] } else { vec![0, -1, -2] };
+    let cube: Vec<i32> = if explicit.cube_size { vec![fixed.cube_step] } else { vec![0, -1, -2] };
     let any_capture = f.objects.iter().any(|o| o.capture_rule.is_some());
-    let capture: Vec<i32> = if explicit.capture_resolution || !any_capture { vec![0] } else { vec![-1, 0, 1] };
+    let capture: Vec<i32> =
+        if explicit.capture_resolution || !any_capture { vec![fixed.capture_step] } else { vec![-1, 0, 1] };
     let mut all = Vec::new();
     for &msaa in &msaa {
         for &supersample in &ss {

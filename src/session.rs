@@ -174,9 +174,15 @@ impl Prepared {
             Some(n) => (n, "a uniform probe has no detail to keep".to_string()),
             None => auto_cube_size(loaded.layout, loaded.image.width, loaded.image.height),
         };
-        let quality = choose_quality(&mut scene, &mut meshes, &loaded, cube_size, cube_fixed)?;
-        if quality.mode == "auto" && quality.chosen.cube_step != 0 {
-            cube_size = quality::cube_size(cube_size, quality.chosen.cube_step);
+        // the rule's size, also where the file sets its own (auto's steps are relative to it)
+        let cube_rule = if cube_fixed && scene.probe.as_ref().is_some_and(|p| p.cube_size.is_some()) {
+            auto_cube_size(loaded.layout, loaded.image.width, loaded.image.height).0
+        } else {
+            cube_size
+        };
+        let quality = choose_quality(&mut scene, &mut meshes, &loaded, cube_rule, cube_size, cube_fixed)?;
+        if quality.mode == "auto" && !cube_fixed && quality.chosen.cube_step != 0 {
+            cube_size = quality::cube_size(cube_rule, quality.chosen.cube_step);
             cube_size_rule += &format!("; quality auto: 2^{} of it = {cube_size}", quality.chosen.cube_step);
         }
         let s = &loaded.sanitize;
@@ -213,11 +219,12 @@ fn choose_quality(
     meshes: &mut [scene::Mesh],
     probe: &LoadedProbe,
     cube_rule: u32,
+    cube_size: u32,
     cube_fixed: bool,
 ) -> Result<quality::Report> {
     let model = quality::model();
     let features = quality::features(scene, meshes, probe, cube_rule);
-    let manual = quality::manual_settings(scene);
+    let manual = quality::manual_settings(scene, &features, cube_size);
     let budget = scene.render.error_budget;
     if scene.render.quality == scene::Quality::Manual {
         return Ok(quality::manual_report(&model, &features, &manual, budget));

@@ -144,7 +144,9 @@ fn explicit_keys_win() {
         &scene("quality = \"auto\"\nerror_budget = 0.5\nmsaa = 4\nreflection_taps = 4", "capture_resolution = 256"),
     );
     let q = &p.quality;
-    assert_eq!((q.chosen.msaa, q.chosen.reflection_taps, q.chosen.capture_step), (4, 4, 0));
+    let rule = q.features.objects[0].capture_rule.unwrap();
+    let step = (256.0 / rule as f64).log2().round() as i32;
+    assert_eq!((q.chosen.msaa, q.chosen.reflection_taps, q.chosen.capture_step), (4, 4, step));
     assert_eq!(p.scene.objects[0].capture.resolution, Some(256));
     assert_eq!(q.explicit, ["render.msaa", "render.reflection_taps", "objects.capture_resolution"]);
     // a huge budget otherwise takes the cheapest: one sample, one tap
