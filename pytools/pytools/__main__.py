@@ -130,8 +130,13 @@ def cmd_irradiance_error(a):
 
 
 def _ibl_bin(a) -> Path:
-    ibl = Path(a.ibl or os.environ.get("IBL_BIN")
-               or Path(__file__).resolve().parents[2] / "target" / "debug" / "ibl")
+    """--ibl, else $IBL_BIN, else the newer of target/release/ibl and target/debug/ibl."""
+    if a.ibl or os.environ.get("IBL_BIN"):
+        ibl = Path(a.ibl or os.environ["IBL_BIN"])
+    else:
+        target = Path(__file__).resolve().parents[2] / "target"
+        built = [p for p in (target / "release" / "ibl", target / "debug" / "ibl") if p.is_file()]
+        ibl = max(built, key=lambda p: p.stat().st_mtime) if built else target / "debug" / "ibl"
     if not ibl.is_file():
         raise ToolError(f"{ibl}: renderer binary not found (cargo build, or --ibl PATH)")
     return ibl
@@ -158,6 +163,19 @@ def cmd_experiment_accuracy(a):
           "error")
     print(accuracy_table(res))
     print(f"wrote {Path(a.out) / 'accuracy.json'} ({res['seconds']:.1f} s)")
+    return 0
+
+
+def cmd_frontier(a):
+    from .frontier import run, table
+    scenes = [s.strip() for s in a.scenes.split(",") if s.strip()] if a.scenes else None
+    res = run(Path(a.suite), Path(a.out), _ibl_bin(a), quick=a.quick, spp=a.spp,
+              frames=a.frames, scenes=scenes, max_depth=a.max_depth, variant=a.variant, log=_log)
+    print(table(res))
+    for w in res["warnings"]:
+        print(f"warning: {w}")
+    print(f"wrote {Path(a.out) / 'frontier.json'} and frontier.png ({len(res['points'])} points, "
+          f"{len(res['skipped'])} skipped, {res['seconds']:.0f} s)")
     return 0
 
 
@@ -328,6 +346,26 @@ def build_parser():
                    "assets/probes/st_fagans_interior_1k.hdr)")
     s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")
     s.set_defaults(fn=cmd_experiment_accuracy)
+
+    s = sub.add_parser("frontier", help="speed against accuracy: every scene of a suite at every "
+                       "point of a settings grid, timed by ibl bench and compared with cached "
+                       "Mitsuba 3 references (frontier.json, frontier.png)")
+    s.add_argument("--suite", required=True, help="suite folder holding suite.toml (e.g. "
+                   "assets/frontier), or the file")
+    s.add_argument("--out", required=True, help="output folder (references cached in OUT/refs)")
+    s.add_argument("--quick", action="store_true", help="the suite's [quick] subset (fit scenes, "
+                   "a few points) at 32 spp and 5 frames")
+    s.add_argument("--ibl", help="renderer binary (default $IBL_BIN, else the newer of "
+                   "target/release/ibl and target/debug/ibl)")
+    s.add_argument("--spp", type=int, default=None, help="Mitsuba samples per pixel "
+                   "(default 256; --quick 32)")
+    s.add_argument("--frames", type=int, default=None, help="ibl bench frames per point "
+                   "(default 20; --quick 5)")
+    s.add_argument("--scenes", default=None, help="comma-separated subset of the suite's scenes")
+    s.add_argument("--max-depth", type=int, default=8, help="Mitsuba path depth (8)")
+    s.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb if it "
+                   "works here, else scalar_rgb)")
+    s.set_defaults(fn=cmd_frontier)
     return P
 
 
