@@ -1,0 +1,292 @@
+"""Fit the models of `[render] quality = "auto"` to a measured frontier, and check them.
+
+`python -m pytools frontier-fit FRONTIER.json --out assets/frontier/model.json` reads the
+points of the suite's "fit" scenes (never the held-out ones) and writes the model the renderer
+embeds at build time (src/quality.rs reads it; the format is that struct's serde form).
+
+The error model is per object: e = sqrt(floor² + Σ term²) (docs/frontier.md). Each term is
+fitted from the one-at-a-time points: the excess sqrt(e² − e_defaults²) of every object of
+that class, median over objects and scenes. The floors come from the defaults points. The cost
+model is a non-negative least-squares fit of the median frame time over every fit point.
+
+`predict_error` and `predict_ms` are the CPU twins of `Model::scene_error` and
+`Model::frame_ms` in src/quality.rs (same names, same arithmetic): `check_twins` compares them
+with the predictions the renderer wrote into frame.json for every point of a frontier run."""
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .io import ToolError
+
+COST_TERMS = ("fixed_ms", "ms_per_mpx", "ms_per_mpx_msaa4", "ms_per_mirror_mpx_taps4",
+              "ms_per_sphere_mpx_exact", "ms_per_capture_mtexel", "ms_per_capture_mtexel_msaa4")
+
+
+# --------------------------------------------------------------------------------------------
+# twins of src/quality.rs
+# --------------------------------------------------------------------------------------------
+
+def _shift(n: int, step: int) -> int:
+    return n << step if step >= 0 else n >> -step
+
+
+def capture_size(rule: int, step: int) -> int:
+    return min(max(_shift(rule, step), 16), 1024)
+
+
+def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
+    """Model::object_error."""
+    local = len(f["objects"]) > 1
+    ss = model["mirror"]["supersample2"] if s["supersample"] >= 2 else 1.0
+    silhouette = 100.0 / max(o["radius_px"], 1.0)
+    if o["mirror"]:
+        m = model["mirror"]
+        terms = [m["floor"]]
+        if s["reflection_taps"] == 1:
+            terms.append(m["taps1"])
+        if o["sphere"] and not s["exact_spheres"]:
+            terms.append(m["mesh"])
+        if s["msaa"] < 4:
+            terms.append(m["msaa1"] * silhouette)
+        terms.append({0: 0.0, -1: m["cube_half"]}.get(s["cube_step"], m["cube_quarter"]))
+        if o["capture_rule"] is not None:
+            terms.append({-1: m["capture_half"], 1: m["capture_double"]}.get(s["capture_step"], 0.0))
+        aliasing = sum(t * t for t in terms) * ss * ss
+        loc = m["floor_local"] if local else 0.0
+        return math.sqrt(aliasing + loc * loc)
+    d = model["diffuse"]
+    floor = d["floor"] + d["floor_per_sun_share"] * f["sun_share"] + (d["floor_local"] if local else 0.0)
+    e2 = floor * floor
+    if s["msaa"] < 4:
+        e2 += (d["msaa1"] * silhouette * ss) ** 2
+    if o["sphere"] and not s["exact_spheres"]:
+        e2 += (d["mesh"] * ss) ** 2
+    return math.sqrt(e2)
+
+
+def predict_error(model: dict, f: dict, s: dict) -> float:
+    """Model::scene_error: the pixel-weighted median of the objects' errors."""
+    e = sorted((object_error(model, f, o, s), max(o["pixels"], 1e-9)) for o in f["objects"])
+    if not e:
+        return 0.0
+    half = sum(w for _, w in e) / 2.0
+    acc = 0.0
+    for err, w in e:
+        acc += w
+        if acc >= half:
+            return err
+    return e[-1][0]
+
+
+def cost_features(f: dict, s: dict) -> list:
+    """The features the cost model multiplies, in COST_TERMS order."""
+    ss2 = s["supersample"] ** 2
+    msaa4 = 1.0 if s["msaa"] >= 4 else 0.0
+    mpx = f["width"] * f["height"] * 1e-6 * ss2
+    mirror = sum(o["pixels"] for o in f["objects"] if o["mirror"]) * 1e-6 * ss2
+    sphere = sum(o["pixels"] for o in f["objects"] if o["sphere"]) * 1e-6 * ss2
+    cap = (sum(6.0 * capture_size(o["capture_rule"], s["capture_step"]) ** 2 * 1e-6
+               for o in f["objects"] if o["capture_rule"] is not None) if f["moving"] else 0.0)
+    return [1.0, mpx, mpx * msaa4, mirror if s["reflection_taps"] == 4 else 0.0,
+            sphere if s["exact_spheres"] else 0.0, cap, cap * msaa4]
+
+
+def predict_ms(model: dict, f: dict, s: dict) -> float:
+    """Model::frame_ms."""
+    return float(sum(model["cost"][k] * x for k, x in zip(COST_TERMS, cost_features(f, s))))
+
+
+# --------------------------------------------------------------------------------------------
+# the fit
+# --------------------------------------------------------------------------------------------
+
+def _settings(p: dict) -> dict:
+    """The settings a point ran with (the renderer's own record; msaa as it ran)."""
+    s = dict(p["quality"]["chosen"])
+    aa = (p.get("settings") or {}).get("antialiasing") or {}
+    if "msaa" in aa:
+        s["msaa"] = aa["msaa"]
+    return s
+
+
+def _object_errors(p: dict) -> list:
+    """Measured median per object, in the scene's object order (None where unmeasured)."""
+    per = list(p["errors"]["per_object"].values())
+    return [v.get("median_rel") for v in per]
+
+
+def _nnls(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Non-negative least squares by trying every support (the problems here are tiny)."""
+    n = A.shape[1]
+    best, best_r = np.zeros(n), float(np.sum(b * b))
+    for k in range(1, n + 1):
+        for sup in itertools.combinations(range(n), k):
+            x, *_ = np.linalg.lstsq(A[:, sup], b, rcond=None)
+            if np.all(x >= 0):
+                r = float(np.sum((A[:, sup] @ x - b) ** 2))
+                if r < best_r - 1e-15:
+                    best, best_r = np.zeros(n), r
+                    best[list(sup)] = x
+    return best
+
+
+def _median(v, default=0.0) -> float:
+    v = [x for x in v if x is not None and math.isfinite(x)]
+    return float(np.median(v)) if v else default
+
+
+def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
+    pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("kind") != "auto"
+           and p.get("quality") and p["errors"]["objects"]["median_rel"] is not None]
+    if not pts:
+        raise ToolError("frontier: no measured points of the fit scenes with a frame.json quality record "
+                        "(run `pytools frontier` with a renderer that has [render] quality)")
+    by_scene: dict = {}
+    for p in pts:
+        by_scene.setdefault(p["scene"], []).append(p)
+    defaults = {s: next((p for p in ps if p["kind"] == "defaults"), None) for s, ps in by_scene.items()}
+    missing = [s for s, d in defaults.items() if d is None]
+    if missing:
+        raise ToolError(f"frontier: scenes without a defaults point: {', '.join(missing)}")
+
+    # floors, from the defaults points
+    mirror_alone, mirror_local, diff_rows, diff_e = [], [], [], []
+    for s, d in defaults.items():
+        f = d["quality"]["features"]
+        local = len(f["objects"]) > 1
+        for o, e in zip(f["objects"], _object_errors(d)):
+            if e is None:
+                continue
+            if o["mirror"]:
+                (mirror_local if local else mirror_alone).append(e)
+            else:
+                diff_rows.append([1.0, f["sun_share"], 1.0 if local else 0.0])
+                diff_e.append(e)
+    m_floor = _median(mirror_alone, _median(mirror_local) / 2)
+    m_local = _median([math.sqrt(max(e * e - m_floor ** 2, 0.0)) for e in mirror_local])
+    if diff_rows:
+        a, b, c = _nnls(np.array(diff_rows), np.array(diff_e))
+    else:
+        a, b, c = 0.01, 0.0, 0.0
+
+    # one-at-a-time terms: excess over the defaults, per object class
+    def excess(pred, cls, scale=lambda f, o: 1.0):
+        out = []
+        for s, ps in by_scene.items():
+            d = defaults[s]
+            f = d["quality"]["features"]
+            e0 = _object_errors(d)
+            for p in ps:
+                if p["kind"] != "axis" or not pred(_settings(p), _settings(d)):
+                    continue
+                for o, e, b0 in zip(f["objects"], _object_errors(p), e0):
+                    if e is None or b0 is None or o["mirror"] != (cls == "mirror"):
+                        continue
+                    if cls == "mirror" and p["point"].startswith("capture") and o["capture_rule"] is None:
+                        continue
+                    out.append(math.sqrt(max(e * e - b0 * b0, 0.0)) / scale(f, o))
+        return out
+
+    diff = lambda key, v: (lambda s, d: s[key] == v and d[key] != v)   # noqa: E731
+    sil = lambda f, o: 100.0 / max(o["radius_px"], 1.0)                 # noqa: E731
+    ratios = []
+    for s, ps in by_scene.items():
+        d = defaults[s]
+        f = d["quality"]["features"]
+        for p in ps:
+            if p["kind"] == "axis" and _settings(p)["supersample"] == 2:
+                for o, e, b0 in zip(f["objects"], _object_errors(p), _object_errors(d)):
+                    if o["mirror"] and e and b0:
+                        loc = m_local if len(f["objects"]) > 1 else 0.0
+                        num, den = max(e * e - loc * loc, 0.0), max(b0 * b0 - loc * loc, 1e-12)
+                        ratios.append(math.sqrt(num / den))
+    model = {
+        "version": 1,
+        "fitted_from": source or "a frontier run",
+        "mirror": {
+            "floor": m_floor, "floor_local": m_local,
+            "taps1": _median(excess(diff("reflection_taps", 1), "mirror")),
+            "mesh": _median(excess(diff("exact_spheres", False), "mirror")),
+            "msaa1": _median(excess(diff("msaa", 1), "mirror", sil)),
+            "cube_half": _median(excess(diff("cube_step", -1), "mirror")),
+            "cube_quarter": _median(excess(diff("cube_step", -2), "mirror")),
+            "capture_half": _median(excess(diff("capture_step", -1), "mirror")),
+            "capture_double": _median(excess(diff("capture_step", 1), "mirror")),
+            "supersample2": min(max(_median(ratios, 1.0), 0.05), 1.0),
+        },
+        "diffuse": {
+            "floor": float(a), "floor_per_sun_share": float(b), "floor_local": float(c),
+            "msaa1": _median(excess(diff("msaa", 1), "diffuse", sil)),
+            "mesh": _median(excess(diff("exact_spheres", False), "diffuse")),
+        },
+    }
+    rows, ms = [], []
+    for p in pts:
+        if p.get("frame_ms"):
+            rows.append(cost_features(p["quality"]["features"], _settings(p)))
+            ms.append(p["frame_ms"])
+    x = _nnls(np.array(rows), np.array(ms))
+    model["cost"] = {k: float(v) for k, v in zip(COST_TERMS, x)}
+    pred = np.array(rows) @ x
+    model["fit_quality"] = {
+        "points": len(pts), "scenes": sorted(by_scene),
+        "cost_median_abs_rel": float(np.median(np.abs(pred - ms) / np.array(ms))),
+        "error_median_abs_log2": _median([abs(math.log2(max(predict_error(model, p["quality"]["features"],
+                                                                          _settings(p)), 1e-6)
+                                                      / max(p["errors"]["objects"]["median_rel"], 1e-6)))
+                                          for p in pts]),
+    }
+    return model
+
+
+def check_twins(frontier: dict, model: dict | None = None, tol: float = 1e-6) -> int:
+    """Compare predict_error / predict_ms with what the renderer wrote into each point's
+    frame.json `quality` (same model file). -> number of points compared; raises on a
+    mismatch."""
+    n = 0
+    for p in frontier["points"]:
+        q = p.get("quality")
+        if not q:
+            continue
+        m = model or _embedded_model()
+        e = predict_error(m, q["features"], q["chosen"])
+        t = predict_ms(m, q["features"], q["chosen"])
+        if abs(e - q["predicted_error"]) > tol * max(1.0, abs(e)) or \
+           abs(t - q["predicted_frame_ms"]) > 1e-4 * max(1.0, abs(t)):
+            raise ToolError(f"{p['scene']} {p['point']}: python predicts {e:.6g} / {t:.6g} ms, "
+                            f"the renderer {q['predicted_error']:.6g} / {q['predicted_frame_ms']:.6g} ms")
+        n += 1
+    return n
+
+
+MODEL_PATH = Path(__file__).resolve().parents[2] / "assets" / "frontier" / "model.json"
+
+
+def _embedded_model() -> dict:
+    return json.loads(MODEL_PATH.read_text())
+
+
+def heldout_check(frontier: dict, roles=("heldout",), budgets=(0.01, 0.05)) -> dict:
+    """The issue's held-out check: under auto the measured error stays within 1.25x the budget,
+    and the looser budget costs at least 10 % less frame time. -> per-scene records."""
+    out = {}
+    for p in frontier["points"]:
+        if p.get("role") not in roles or p.get("kind") != "auto":
+            continue
+        rec = out.setdefault(p["scene"], {})
+        e = p["errors"]["objects"]["median_rel"]
+        rec[f"{100 * p['budget']:g}%"] = {
+            "budget": p["budget"], "measured": e, "predicted": (p.get("quality") or {}).get("predicted_error"),
+            "met_predicted": (p.get("quality") or {}).get("met"), "frame_ms": p["frame_ms"],
+            "within_1.25x": e is not None and e <= 1.25 * p["budget"],
+            "chosen": (p.get("quality") or {}).get("chosen")}
+    lo, hi = (f"{100 * b:g}%" for b in budgets)
+    for rec in out.values():
+        if lo in rec and hi in rec:
+            rec["time_ratio_loose_over_tight"] = rec[hi]["frame_ms"] / rec[lo]["frame_ms"]
+    return out

@@ -1,0 +1,165 @@
+"""The models of [render] quality = "auto": the Python twins of src/quality.rs agree with what
+the renderer predicts (same model file), and the fit recovers a known model from points that
+model generated."""
+import copy
+import json
+import subprocess
+
+import pytest
+
+from pytools import quality_fit as Q
+from pytools.io import ToolError
+
+from test_renderer import REPO, ibl_bin
+
+SCENES = {
+    "mirror_alone": """
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = 96
+height = 80
+[probe]
+path = "{probe}"
+[render]
+{render}
+[[materials]]
+name = "mirror"
+diffuse = [0.0, 0.0, 0.0]
+reflectivity = 1.0
+[[objects]]
+name = "mirror"
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = "mirror"
+""",
+    "pair_moving": """
+[camera]
+position = [0.0, 1.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 40.0
+width = 96
+height = 64
+[probe]
+path = "{probe}"
+[render]
+{render}
+[[materials]]
+name = "mirror"
+diffuse = [0.0, 0.0, 0.0]
+reflectivity = 1.0
+[[materials]]
+name = "chalk"
+diffuse = [0.8, 0.8, 0.8]
+lighting = "lambert"
+[[objects]]
+name = "mirror"
+shape = "sphere"
+center = [-0.6, 0.0, 0.0]
+radius = 0.5
+material = "mirror"
+[[objects]]
+name = "chalk"
+shape = "sphere"
+center = [0.6, 0.0, 0.0]
+radius = 0.5
+material = "chalk"
+animation = {{ kind = "orbit", center = [0.0, 0.0, 0.0], axis = [0.0, 1.0, 0.0], period_s = 4.0 }}
+[[objects]]
+name = "ground"
+shape = "plane"
+center = [0.0, -0.5, 0.0]
+normal = [0.0, 1.0, 0.0]
+size = 6.0
+material = "chalk"
+""",
+}
+
+
+def render_quality(tmp_path, name, render):
+    probe = REPO / "assets" / "probes" / "rooitou_park_1k.hdr"
+    scene = tmp_path / f"{name}.toml"
+    scene.write_text(SCENES[name].format(probe=probe, render=render))
+    out = tmp_path / f"{name}-out"
+    r = subprocess.run([str(ibl_bin()), "render", str(scene), "--out", str(out)], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return json.loads((out / "frame.json").read_text())
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_python_twins_predict_what_the_renderer_predicts(tmp_path, name):
+    pts = []
+    for render in ["", "msaa = 1\nreflection_taps = 1", 'quality = "auto"\nerror_budget = 0.02',
+                   'quality = "auto"\nerror_budget = 0.3']:
+        q = render_quality(tmp_path, name, render)["quality"]
+        pts.append({"scene": name, "point": render or "defaults", "quality": q})
+    assert Q.check_twins({"points": pts}) == 4
+    # and a twin that disagrees is caught
+    bad = copy.deepcopy(pts)
+    bad[0]["quality"]["predicted_error"] *= 1.01
+    with pytest.raises(ToolError):
+        Q.check_twins({"points": bad})
+
+
+def synthetic_frontier(model):
+    """Points of two scenes (a lone mirror, a moving mirror + diffuse pair) whose measured
+    errors and times are exactly what `model` predicts."""
+    def obj(mirror, px, r, cap):
+        return {"mirror": mirror, "pixels": px, "radius_px": r, "sphere": True, "capture_rule": cap}
+    scenes = {
+        "alone": {"width": 256, "height": 256, "objects": [obj(True, 34000, 104, 128)],
+                  "sun_share": 0.03, "moving": False, "cube_rule": 128},
+        "pair": {"width": 320, "height": 240, "objects": [obj(True, 7000, 48, 64), obj(False, 7000, 48, None)],
+                 "sun_share": 0.5, "moving": True, "cube_rule": 512},
+        "sun": {"width": 256, "height": 256, "objects": [obj(False, 30000, 100, None)],
+                "sun_share": 0.8, "moving": False, "cube_rule": 512},
+        "calm": {"width": 256, "height": 256, "objects": [obj(False, 30000, 100, None)],
+                 "sun_share": 0.03, "moving": False, "cube_rule": 128},
+    }
+    base = {"msaa": 4, "supersample": 1, "reflection_taps": 4, "exact_spheres": True,
+            "cube_step": 0, "capture_step": 0}
+    variations = [("defaults", {}), ("msaa=1", {"msaa": 1}), ("ss=2", {"supersample": 2}),
+                  ("taps=1", {"reflection_taps": 1}), ("exact=false", {"exact_spheres": False}),
+                  ("cube=rule/2", {"cube_step": -1}), ("cube=rule/4", {"cube_step": -2}),
+                  ("capture=rule/2", {"capture_step": -1}), ("capture=rule*2", {"capture_step": 1})]
+    pts = []
+    for name, f in scenes.items():
+        for vname, v in variations:
+            s = {**base, **v}
+            per = {f"o{k}": {"median_rel": Q.object_error(model, f, o, s)} for k, o in enumerate(f["objects"])}
+            pts.append({"scene": name, "role": "fit", "point": vname,
+                        "kind": "defaults" if vname == "defaults" else "axis",
+                        "quality": {"features": f, "chosen": s},
+                        "errors": {"objects": {"median_rel": Q.predict_error(model, f, s)}, "per_object": per},
+                        "frame_ms": Q.predict_ms(model, f, s)})
+    return {"points": pts}
+
+
+def test_the_fit_recovers_the_model_that_made_the_points():
+    truth = Q._embedded_model()
+    truth = {k: truth[k] for k in ("version", "fitted_from", "mirror", "diffuse", "cost")}
+    truth["mirror"]["msaa1"] = 0.002
+    truth["diffuse"]["msaa1"] = 0.001
+    got = Q.fit(synthetic_frontier(truth), source="synthetic")
+    for part in ("mirror", "diffuse", "cost"):
+        for k, v in truth[part].items():
+            assert got[part][k] == pytest.approx(v, rel=2e-3, abs=1e-6), f"{part}.{k}: {got[part][k]} vs {v}"
+    assert got["fit_quality"]["cost_median_abs_rel"] < 1e-6
+    # held-out scenes and auto points are never fitted
+    fr = synthetic_frontier(truth)
+    for p in fr["points"]:
+        p["role"] = "heldout"
+    with pytest.raises(ToolError):
+        Q.fit(fr)
+
+
+def test_heldout_check_reads_budget_ratio_and_time():
+    pts = [{"scene": "s", "role": "heldout", "kind": "auto", "budget": b, "frame_ms": t,
+            "errors": {"objects": {"median_rel": e}}, "quality": {"predicted_error": e, "met": True}}
+           for b, t, e in ((0.01, 10.0, 0.012), (0.05, 8.0, 0.07))]
+    r = Q.heldout_check({"points": pts})["s"]
+    assert r["1%"]["within_1.25x"] and not r["5%"]["within_1.25x"]
+    assert r["time_ratio_loose_over_tight"] == pytest.approx(0.8)
