@@ -179,6 +179,37 @@ def cmd_frontier(a):
     return 0
 
 
+def cmd_frontier_fit(a):
+    import json
+
+    from .quality_fit import check_twins, fit, heldout_check
+    try:
+        fr = json.loads(Path(a.frontier).read_text())
+    except OSError as exc:
+        raise ToolError(f"{a.frontier}: cannot read: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise ToolError(f"{a.frontier}: not JSON: {exc}") from None
+    n = check_twins(fr)
+    print(f"{n} points rendered with the current model file: the renderer's predictions equal "
+          "the Python twins'" if n else "no point was rendered with the current model file: "
+          "twins not compared")
+    model = fit(fr, source=a.source or f"{a.frontier} (fit scenes), pytools frontier-fit")
+    fq = model["fit_quality"]
+    print(f"fitted to {fq['points']} points of {', '.join(fq['scenes'])}: frame time median "
+          f"|rel| {100 * fq['cost_median_abs_rel']:.1f} %, error median |log2| "
+          f"{fq['error_median_abs_log2']:.2f}")
+    for part in ("mirror", "diffuse", "cost"):
+        print(f"  {part}: " + ", ".join(f"{k} {v:.4g}" for k, v in model[part].items()))
+    for scene, rec in heldout_check(fr).items():
+        print(f"  held out {scene}: " + "; ".join(
+            f"{k}: measured {100 * v['measured']:.2f} % at {v['frame_ms']:.1f} ms"
+            for k, v in rec.items() if isinstance(v, dict) and v["measured"] is not None))
+    if a.out:
+        Path(a.out).write_text(json.dumps(model, indent=1) + "\n")
+        print(f"wrote {a.out} (rebuild the renderer to embed it)")
+    return 0
+
+
 def build_parser():
     P = argparse.ArgumentParser(
         prog="pytools", description="Tools for the ibl renderer: probe conversion, "
@@ -366,6 +397,13 @@ def build_parser():
     s.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb if it "
                    "works here, else scalar_rgb)")
     s.set_defaults(fn=cmd_frontier)
+
+    s = sub.add_parser("frontier-fit", help="fit the models of [render] quality = \"auto\" to a "
+                       "frontier.json (its fit scenes) and write assets/frontier/model.json")
+    s.add_argument("frontier", help="frontier.json of `pytools frontier`")
+    s.add_argument("--out", help="model file to write (e.g. assets/frontier/model.json)")
+    s.add_argument("--source", help="text for the model's fitted_from")
+    s.set_defaults(fn=cmd_frontier_fit)
     return P
 
 

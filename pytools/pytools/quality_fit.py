@@ -246,14 +246,14 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
 
 def check_twins(frontier: dict, model: dict | None = None, tol: float = 1e-6) -> int:
     """Compare predict_error / predict_ms with what the renderer wrote into each point's
-    frame.json `quality` (same model file). -> number of points compared; raises on a
-    mismatch."""
+    frame.json `quality`, for the points rendered with this model file (its `fitted_from`).
+    -> number of points compared; raises on a mismatch."""
     n = 0
+    m = model or _embedded_model()
     for p in frontier["points"]:
         q = p.get("quality")
-        if not q:
-            continue
-        m = model or _embedded_model()
+        if not q or q.get("model") != m["fitted_from"]:
+            continue   # rendered with another model file
         e = predict_error(m, q["features"], q["chosen"])
         t = predict_ms(m, q["features"], q["chosen"])
         if abs(e - q["predicted_error"]) > tol * max(1.0, abs(e)) or \

@@ -102,6 +102,9 @@ def test_python_twins_predict_what_the_renderer_predicts(tmp_path, name):
     bad[0]["quality"]["predicted_error"] *= 1.01
     with pytest.raises(ToolError):
         Q.check_twins({"points": bad})
+    # points rendered with another model file are not compared
+    bad[0]["quality"]["model"] = "another fit"
+    assert Q.check_twins({"points": bad}) == 3
 
 
 def synthetic_frontier(model):
