@@ -533,7 +533,7 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
     from .reference import choose_variant
     t_all = time.perf_counter()
     suite = load_suite(suite_path)
-    out = Path(out)
+    out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     spp = spp or (QUICK_SPP if quick else DEFAULT_SPP)
     frames = frames or (QUICK_FRAMES if quick else DEFAULT_FRAMES)
@@ -706,6 +706,21 @@ def _finish(res: dict, out: Path, t0: float, plot_it: bool) -> None:
 # the chart
 # --------------------------------------------------------------------------------------------
 
+def _err(p):
+    return p["errors"]["objects"]["median_rel"]
+
+
+def _log_ticks(ax, fmt_x, fmt_y) -> None:
+    """Labelled ticks at 1, 2, 3, 5 x 10^k on both log axes (a frontier spans less than a
+    decade of time, where the default locator labels one tick)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    for axis, fmt in ((ax.xaxis, fmt_x), (ax.yaxis, fmt_y)):
+        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 3.0, 5.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _p, f=fmt: f(v)))
+        axis.set_minor_locator(LogLocator(base=10, subs=tuple(range(1, 10))))
+        axis.set_minor_formatter(NullFormatter())
+
+
 def plot(res: dict, path: Path) -> None:
     """Time (x, ms, log) against the objects' median relative error (y, log), one panel per
     scene: every point, the Pareto front as a step line with its points named, the defaults
@@ -713,97 +728,83 @@ def plot(res: dict, path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
     from .check import save_figure
-    scenes = list(dict.fromkeys(p["scene"] for p in res["points"]))
-    if not scenes:
-        scenes = ["(no points)"]
+    scenes = list(dict.fromkeys(p["scene"] for p in res["points"])) or ["(no points)"]
     ncol = min(3, len(scenes))
     nrow = math.ceil(len(scenes) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(5.6 * ncol, 4.6 * nrow), squeeze=False)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(5.6 * ncol, 4.4 * nrow + 0.9), squeeze=False)
     for ax in axes.flat[len(scenes):]:
         ax.axis("off")
     budgets = res.get("budgets", [])
-    from matplotlib.ticker import FuncFormatter
-
-    def _pct(v, _pos=None):
-        return f"{100 * v:.3g} %"
-
-    def _ms(v, _pos=None):
-        return f"{v:.3g}"
-
-    def _sparse(f):   # minor ticks: label 2 and 5 of each decade only
-        def g(v, pos=None):
-            m = v / 10 ** math.floor(math.log10(v)) if v > 0 else 0
-            return f(v) if round(m) in (2, 5) and abs(m - round(m)) < 1e-6 else ""
-        return g
-    pct, pct_minor = FuncFormatter(_pct), FuncFormatter(_sparse(_pct))
-    ms_fmt, ms_minor = FuncFormatter(_ms), FuncFormatter(_sparse(_ms))
     for ax, sc in zip(axes.flat, scenes):
-        pts = [p for p in res["points"] if p["scene"] == sc
-               and p["errors"]["objects"]["median_rel"] is not None and p["frame_ms"]]
-        role = pts[0]["role"] if pts else ""
-        ax.set_title(f"{sc} ({role})", fontsize=10)
+        pts = [p for p in res["points"] if p["scene"] == sc and _err(p) and p["frame_ms"]]
+        ax.set_title(f"{sc} ({pts[0]['role']})" if pts else sc, fontsize=10)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("frame time (ms, ibl bench median)", fontsize=8)
         ax.set_ylabel("objects' median relative error", fontsize=8)
-        ax.grid(True, which="both", alpha=0.25)
+        ax.grid(True, which="major", alpha=0.3)
+        ax.grid(True, which="minor", alpha=0.1)
         ax.tick_params(labelsize=7)
         if not pts:
             continue
         x = np.array([p["frame_ms"] for p in pts])
-        y = np.array([p["errors"]["objects"]["median_rel"] for p in pts])
-        ax.scatter(x, y, s=16, c="0.55", zorder=2, label="grid point")
+        y = np.array([_err(p) for p in pts])
+        ax.scatter(x, y, s=16, c="0.6", zorder=2)
         front = sorted((p for p in pts if p["pareto"]), key=lambda p: p["frame_ms"])
+        fx, fy = [p["frame_ms"] for p in front], [_err(p) for p in front]
         if front:
-            fx = [p["frame_ms"] for p in front]
-            fy = [p["errors"]["objects"]["median_rel"] for p in front]
-            ax.plot(fx + [x.max() * 1.15], fy + [fy[-1]], drawstyle="steps-post", c="tab:blue",
-                    lw=1.3, zorder=3, label="Pareto front")
-            ax.scatter(fx, fy, s=24, c="tab:blue", zorder=4)
-            for p in front:
-                if p["kind"] in ("defaults", "auto"):
-                    continue
-                ax.annotate(p["point"], (p["frame_ms"], p["errors"]["objects"]["median_rel"]),
-                            xytext=(4, 3), textcoords="offset points", fontsize=6.5,
-                            color="tab:blue")
-        autos = {}
+            ax.plot(fx + [x.max() * 1.2], fy + [fy[-1]], drawstyle="steps-post", c="tab:blue",
+                    lw=1.3, zorder=3)
+            ax.scatter(fx, fy, s=26, c="tab:blue", zorder=4)
+        for i, p in enumerate(q for q in front if q["kind"] not in ("defaults", "auto")):
+            ax.annotate(p["point"], (p["frame_ms"], _err(p)), xytext=(4, 4 if i % 2 else -9),
+                        textcoords="offset points", fontsize=6.5, color="tab:blue")
         for p in pts:
-            e = p["errors"]["objects"]["median_rel"]
             if p["kind"] == "defaults":
-                ax.scatter([p["frame_ms"]], [e], marker="*", s=160, c="gold", edgecolors="k",
-                           linewidths=0.6, zorder=5, label="defaults")
-            elif p["kind"] == "auto":
-                ax.scatter([p["frame_ms"]], [e], marker="D", s=46, c="tab:red",
-                           edgecolors="k", linewidths=0.5, zorder=6,
-                           label="quality = auto")
-                # budgets that landed on the same point share one label
-                near = next((q for q in autos if abs(math.log(q[0] / p["frame_ms"])) < 0.03
-                             and abs(math.log(q[1] / e)) < 0.03), (p["frame_ms"], e))
-                autos.setdefault(near, []).append(f"{100 * p['budget']:g}%")
-        for (x0, y0), labels in autos.items():
-            ax.annotate("auto @ " + ", ".join(labels), (x0, y0), xytext=(5, -10),
+                ax.scatter([p["frame_ms"]], [_err(p)], marker="*", s=170, c="gold",
+                           edgecolors="k", linewidths=0.6, zorder=5)
+                ax.annotate("defaults", (p["frame_ms"], _err(p)), xytext=(6, 5),
+                            textcoords="offset points", fontsize=6.5)
+        # auto points: budgets that landed (nearly) on the same point share one label
+        groups = []
+        for p in (q for q in pts if q["kind"] == "auto"):
+            ax.scatter([p["frame_ms"]], [_err(p)], marker="D", s=46, c="tab:red",
+                       edgecolors="k", linewidths=0.5, zorder=6)
+            g = next((g for g in groups if abs(math.log(g[0] / p["frame_ms"])) < 0.1
+                      and abs(math.log(g[1] / _err(p))) < 0.1), None)
+            if g is None:
+                groups.append(g := [p["frame_ms"], _err(p), []])
+            g[2].append(f"{100 * p['budget']:g} %")
+        for i, (x0, y0, labels) in enumerate(groups):
+            ax.annotate("auto @ " + ", ".join(labels), (x0, y0), xytext=(6, -12 if i % 2 == 0
+                                                                         else 6),
                         textcoords="offset points", fontsize=7, color="tab:red")
-        ylo, yhi = ax.get_ylim()
         for b in budgets:
             ax.axhline(b, ls=":", c="tab:red", lw=0.9, zorder=1)
-            ax.annotate(f"budget {100 * b:g}%", (0.01, b), xycoords=("axes fraction", "data"),
-                        xytext=(0, 2), textcoords="offset points", fontsize=6.5, color="tab:red")
-        ax.set_ylim(min(ylo, min(budgets, default=ylo) * 0.8),
-                    max(yhi, max(budgets, default=yhi) * 1.25))
-        ax.yaxis.set_major_formatter(pct)
-        ax.yaxis.set_minor_formatter(pct_minor)
-        ax.xaxis.set_major_formatter(ms_fmt)
-        ax.xaxis.set_minor_formatter(ms_minor)
-        h, lab = ax.get_legend_handles_labels()
-        uniq = dict(zip(lab, h))
-        ax.legend(uniq.values(), uniq.keys(), fontsize=6.5, loc="upper right")
+            ax.annotate(f"budget {100 * b:g} %", (0.99, b), xycoords=("axes fraction", "data"),
+                        xytext=(0, 2), textcoords="offset points", fontsize=6.5,
+                        color="tab:red", ha="right")
+        lo = min([y.min()] + budgets) / 1.4
+        hi = max([y.max()] + budgets) * 1.4
+        ax.set_ylim(lo, hi)
+        ax.set_xlim(x.min() / 1.25, x.max() * 1.3)
+        _log_ticks(ax, lambda v: f"{v:.3g}", lambda v: f"{100 * v:.3g} %")
+    handles = [Line2D([], [], ls="", marker="o", c="0.6", label="grid point"),
+               Line2D([], [], c="tab:blue", marker="o", label="Pareto front (named)"),
+               Line2D([], [], ls="", marker="*", ms=12, mfc="gold", mec="k", label="defaults"),
+               Line2D([], [], ls="", marker="D", mfc="tab:red", mec="k",
+                      label='render.quality = "auto" (error_budget)'),
+               Line2D([], [], ls=":", c="tab:red", label="error budget")]
     ad = (res.get("adapter") or {}).get("name", "?")
-    fig.suptitle(f"Speed against accuracy: suite {res.get('suite_name', '')!r}\n{ad}; "
-                 f"Mitsuba {res.get('spp')} spp; ibl bench {res.get('frames')} frames",
-                 fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 1 - 0.5 / (4.6 * nrow)))
+    fig.suptitle(f"Speed against accuracy: suite {res.get('suite_name', '')!r} on {ad}; "
+                 f"Mitsuba 3 reference {res.get('spp')} spp; ibl bench {res.get('frames')} "
+                 "frames", fontsize=10, y=0.995)
+    fig.legend(handles=handles, loc="upper center", ncol=5, fontsize=7.5, frameon=False,
+               bbox_to_anchor=(0.5, 1 - 0.3 / fig.get_figheight()))
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.75 / fig.get_figheight()))
     save_figure(fig, path, dpi=110)
 
 
