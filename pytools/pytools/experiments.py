@@ -326,11 +326,14 @@ REF_MASK = ("coverage: fraction of 4x4 stratified sub-pixel rays hitting an obje
 def cached_reference_objects(ref_text: str, probe: Path | None, refs: Path, spp: int,
                              max_depth: int = 8, variant: str | None = None, log=print,
                              files=()):
-    """-> (image, mask, per-object coverage list, info): the Mitsuba reference of a scene text
-    (paths in it absolute), from refs/<key>.exr when there, else rendered (box pixel filter)
-    and written there with its scene (refs/<key>.toml) and info (refs/<key>.json). The EXR
-    holds the coverage channels 'mask' (any object) and 'obj0', 'obj1', … (one per [[objects]]
-    entry); a cached file without them (older pytools) gets them added."""
+    """-> (image, mask, per-object coverage list, info, noise): the Mitsuba reference of a
+    scene text (paths in it absolute), from refs/<key>.exr when there, else rendered (box pixel
+    filter) and written there with its scene (refs/<key>.toml) and info (refs/<key>.json).
+    The EXR holds the coverage channels 'mask' (any object) and 'obj0', 'obj1', … (one per
+    [[objects]] entry; a cached file without them, from an older pytools, gets them added) and
+    'noise': |L_A - L_B| / 2, the luminance difference of the two half-sample renders whose
+    mean the image is, distributed as the reference's own Monte Carlo error (None when the
+    file has no such channel, or spp < 8)."""
     from .reference import choose_variant, render_mitsuba
     var = choose_variant(variant)
     key = reference_key(ref_text, probe, spp, max_depth, var, files)
@@ -344,22 +347,24 @@ def cached_reference_objects(ref_text: str, probe: Path | None, refs: Path, spp:
         if any(c is None for c in per):
             toml.write_text(ref_text)
             mask, per = coverage(load_scene(toml))
-            _write_reference(exr, img, mask, per, info)
+            _write_reference(exr, img, mask, per, info, ch.get("noise"))
         else:
             mask = ch["mask"]
         info["cached"] = True
         if log:
             log(f"  reference {exr.name}: cached (rendered in {info['seconds']:.1f} s)")
-        return img, mask, per, info
+        return img, mask, per, info, ch.get("noise")
     toml.write_text(ref_text)
     scene = load_scene(toml)
     if log:
         log(f"  reference {exr.name}: Mitsuba {var}, {spp} spp, max depth {max_depth} "
             f"({scene.camera.width}x{scene.camera.height}, box pixel filter)")
     t0 = time.perf_counter()
+    halves = []
     img, var = render_mitsuba(scene, spp=spp, max_depth=max_depth, variant=var,
-                              progress=log is not None)
+                              progress=log is not None, halves=halves)
     secs = time.perf_counter() - t0
+    noise = np.abs(lum(halves[0]) - lum(halves[1])) / 2 if len(halves) == 2 else None
     mask, per = coverage(scene)
     from .reference import ENVMAP_UPSAMPLE, envmap_grid
     grid = None
@@ -368,15 +373,19 @@ def cached_reference_objects(ref_text: str, probe: Path | None, refs: Path, spp:
         grid = f"{gw}x{gh} (rows x{fv}, columns x{fu})"
     info = {"key": key, "spp": spp, "max_depth": max_depth, "variant": var,
             "pixel_filter": "box", "seconds": round(secs, 2), "envmap_upsample": ENVMAP_UPSAMPLE,
-            "envmap_grid": grid, "mask": REF_MASK, "cached": False}
-    _write_reference(exr, img, mask, per, info)
+            "envmap_grid": grid, "mask": REF_MASK, "cached": False,
+            "noise": None if noise is None else "channel 'noise': |L_A - L_B| / 2 of the two "
+                     "half-sample renders (luminance; the reference's Monte Carlo error)"}
+    _write_reference(exr, img, mask, per, info, noise)
     js.write_text(json.dumps(info, indent=1))
-    return img, mask, per, info
+    return img, mask, per, info, noise
 
 
-def _write_reference(exr: Path, img, mask, per, info) -> None:
+def _write_reference(exr: Path, img, mask, per, info, noise=None) -> None:
     extra = {"mask": mask.astype(np.float32)}
     extra.update({f"obj{k}": c.astype(np.float32) for k, c in enumerate(per)})
+    if noise is not None:
+        extra["noise"] = noise.astype(np.float32)
     pio.write_exr(exr, img, extra=extra, attrs={"pytools_reference": json.dumps(info)})
 
 
@@ -387,8 +396,8 @@ def cached_reference(ref_text: str, probe: Path, refs: Path, spp: int, max_depth
     names = _object_names(ref_text)
     if "mirror" not in names:
         raise ToolError("the reference scene has no object named 'mirror'")
-    img, mask, per, info = cached_reference_objects(ref_text, probe, refs, spp, max_depth,
-                                                    variant, log)
+    img, mask, per, info, _ = cached_reference_objects(ref_text, probe, refs, spp, max_depth,
+                                                       variant, log)
     return img, mask, per[names.index("mirror")], info
 
 

@@ -448,6 +448,21 @@ def point_errors(img, ref, mask, per, names, png=None, ref_png=None) -> dict:
     return e
 
 
+def reference_noise(ref, noise, mask, per, names) -> dict | None:
+    """The reference's own Monte Carlo error as the metric sees it: the median over the
+    objects mask (and per object) of noise / max(L_ref, 1e-3), noise = |L_A - L_B| / 2 of its
+    two half-sample renders. An error near this figure is the reference's, not the
+    renderer's. None without a noise channel."""
+    if noise is None:
+        return None
+    rel = noise / np.maximum(lum(ref), 1e-3)
+
+    def med(m):
+        return float(np.median(rel[m])) if m.any() else None
+    return {"objects": med(mask > 0), "per_object": {n: med(c > 0) for n, c in zip(names, per)},
+            "background": med(mask == 0)}
+
+
 def pareto(points: list, err=lambda p: p["errors"]["objects"]["median_rel"],
            ms=lambda p: p["frame_ms"]) -> list:
     """Per point: on its scene's front? A point is on the front when no other point of the
@@ -581,12 +596,13 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
         if log:
             log(f"{sc.name} ({sc.role}): {sc.path}")
         ref_text = toml_text(reference_data(base))
-        ref, mask, per, rinfo = cached_reference_objects(ref_text, probe, out / "refs", spp,
-                                                         max_depth, var, log=log, files=files)
+        ref, mask, per, rinfo, noise = cached_reference_objects(
+            ref_text, probe, out / "refs", spp, max_depth, var, log=log, files=files)
         ref_path = out / "refs" / f"{rinfo['key']}.exr"
+        rnoise = reference_noise(ref, noise, mask, per, names)
         res["references"][sc.name] = {"key": rinfo["key"], "path": str(ref_path),
                                       "seconds": rinfo["seconds"],
-                                      "cached": rinfo["cached"]}
+                                      "cached": rinfo["cached"], "noise": rnoise}
         ref_cached = rinfo["cached"]
         ref_pngs = {}
         defaults_frame = None
@@ -656,7 +672,8 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
                           ("scene", "adapter", "passes", "frame_ms", "frame_ms_median")},
                 "errors": errors,
                 "reference": {"key": rinfo["key"], "spp": spp, "path": str(ref_path),
-                              "seconds": rinfo["seconds"], "cached": ref_cached},
+                              "seconds": rinfo["seconds"], "cached": ref_cached,
+                              "noise_median_rel": (rnoise or {}).get("objects")},
                 "pareto": False,
             }
             if "quality" in frame:
@@ -782,12 +799,17 @@ def plot(res: dict, path: Path) -> None:
             ax.annotate("auto @ " + ", ".join(labels), (x0, y0), xytext=(6, -12 if i % 2 == 0
                                                                          else 6),
                         textcoords="offset points", fontsize=7, color="tab:red")
+        nz = pts[0]["reference"].get("noise_median_rel")
+        if nz:
+            ax.axhspan(nz / 1e3, nz, color="0.85", alpha=0.5, zorder=0, lw=0)
+            ax.annotate("reference noise", (0.01, nz), xycoords=("axes fraction", "data"),
+                        xytext=(0, -9), textcoords="offset points", fontsize=6.5, color="0.4")
         for b in budgets:
             ax.axhline(b, ls=":", c="tab:red", lw=0.9, zorder=1)
             ax.annotate(f"budget {100 * b:g} %", (0.99, b), xycoords=("axes fraction", "data"),
                         xytext=(0, 2), textcoords="offset points", fontsize=6.5,
                         color="tab:red", ha="right")
-        lo = min([y.min()] + budgets) / 1.4
+        lo = min([y.min()] + budgets + ([nz] if nz else [])) / 1.4
         hi = max([y.max()] + budgets) * 1.4
         ax.set_ylim(lo, hi)
         ax.set_xlim(x.min() / 1.25, x.max() * 1.3)
@@ -797,12 +819,13 @@ def plot(res: dict, path: Path) -> None:
                Line2D([], [], ls="", marker="*", ms=12, mfc="gold", mec="k", label="defaults"),
                Line2D([], [], ls="", marker="D", mfc="tab:red", mec="k",
                       label='render.quality = "auto" (error_budget)'),
-               Line2D([], [], ls=":", c="tab:red", label="error budget")]
+               Line2D([], [], ls=":", c="tab:red", label="error budget"),
+               Line2D([], [], lw=6, c="0.85", label="below the reference's own noise")]
     ad = (res.get("adapter") or {}).get("name", "?")
     fig.suptitle(f"Speed against accuracy: suite {res.get('suite_name', '')!r} on {ad}; "
                  f"Mitsuba 3 reference {res.get('spp')} spp; ibl bench {res.get('frames')} "
                  "frames", fontsize=10, y=0.995)
-    fig.legend(handles=handles, loc="upper center", ncol=5, fontsize=7.5, frameon=False,
+    fig.legend(handles=handles, loc="upper center", ncol=6, fontsize=7.5, frameon=False,
                bbox_to_anchor=(0.5, 1 - 0.3 / fig.get_figheight()))
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.75 / fig.get_figheight()))
     save_figure(fig, path, dpi=110)

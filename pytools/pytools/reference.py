@@ -667,9 +667,12 @@ def _lobe_weights(scene: Scene, lobes, aa: int = 2):
 
 def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 8, variant: str | None = None,
                    passes: int | None = None, progress: bool = True, seed: int = 0,
-                   envmap_upsample: int = ENVMAP_UPSAMPLE):
+                   envmap_upsample: int = ENVMAP_UPSAMPLE, halves: list | None = None):
     """-> (image (H, W, 3) float32, variant). The render is split into passes (independent
-    seeds, averaged) so that a progress bar can be shown. Materials that mix lobes (diffuse,
+    seeds, averaged) so that a progress bar can be shown. With a list `halves` and at least 2
+    passes, the means of the first and of the second half of the passes (independent
+    estimates, each with half the samples) are appended to it: |A - B| / 2 is distributed
+    as the image's own Monte Carlo error. Materials that mix lobes (diffuse,
     glossy, mirror with 0 < reflectivity < 1, or diffuse + specular) are rendered once per lobe
     with pure BSDFs and composited per pixel by the lobe weights of the object each pixel sees
     (exact for max_depth 2; deeper bounces see other objects through the same lobe).
@@ -689,6 +692,8 @@ def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 8, variant: str
     total = passes * len(runs)
     done = 0
     out = np.zeros((H, W, 3))
+    half = [np.zeros((H, W, 3)), np.zeros((H, W, 3))]
+    n_first = sum(per[:passes // 2])
     weights = _lobe_weights(scene, lobes) if lobes else None
     probe = scene.probe.load() if scene.probe.color is None else None
     env = mitsuba_envmap_image(probe, upsample=envmap_upsample) if probe is not None else None
@@ -712,17 +717,21 @@ def render_mitsuba(scene: Scene, spp: int = 64, max_depth: int = 8, variant: str
                 msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else repr(exc)
                 raise ToolError(f"{scene.path}: mitsuba could not load the scene: {msg}") \
                     from None
-            acc = np.zeros((H, W, 3))
+            acc = [np.zeros((H, W, 3)), np.zeros((H, W, 3))]
             for i, n in enumerate(per):
                 img = np.array(mi.render(msc, spp=n, seed=seed * 1000 + i))
-                acc += img[..., :3] * n
+                acc[i >= passes // 2] += img[..., :3] * n
                 done += 1
                 if progress:
                     _progress(done, total, t0)
-            acc /= spp
-            if comp == "glossy":
-                acc *= gain
-            out += acc if comp is None else acc * weights[comp][..., None]
+            w = (gain if comp == "glossy" else 1.0) * (1.0 if comp is None
+                                                       else weights[comp][..., None])
+            out += (acc[0] + acc[1]) / spp * w
+            if passes >= 2:
+                half[0] += acc[0] / n_first * w
+                half[1] += acc[1] / (spp - n_first) * w
+    if halves is not None and passes >= 2:
+        halves += [half[0].astype(np.float32), half[1].astype(np.float32)]
     return out.astype(np.float32), var
 
 

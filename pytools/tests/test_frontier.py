@@ -372,13 +372,16 @@ budgets = [0.05]
         return real(*a, **k)
     monkeypatch.setattr(reference, "render_mitsuba", counting)
     out = tmp_path / "out"
-    res = fr.run(suite, out, ibl, spp=4, frames=2, log=None)
+    res = fr.run(suite, out, ibl, spp=8, frames=2, log=None)
     assert len(calls) == 1
     j = json.loads((out / "frontier.json").read_text())
     for k in ("suite", "ibl", "adapter", "spp", "metric", "masks", "seconds", "points",
               "skipped", "budgets"):
         assert k in j, k
-    assert j["spp"] == 4 and j["frames"] == 2 and j["adapter"]["name"]
+    assert j["spp"] == 8 and j["frames"] == 2 and j["adapter"]["name"]
+    # the reference's own noise, from its two half-sample renders
+    nz = j["references"]["ball"]["noise"]
+    assert 0 < nz["objects"] < 0.5 and set(nz["per_object"]) == {"ball"}
     names = [p["point"] for p in j["points"]]
     assert names[:3] == ["defaults", "taps=1", "capture_resolution=rule/4"]
     skipped = [s["point"] for s in j["skipped"]]
@@ -396,6 +399,7 @@ budgets = [0.05]
         assert 0 <= e["objects"]["median_rel"] < 1
         assert e["flip_mean"] is None or 0 < e["flip_mean"] < 1
         assert isinstance(p["pareto"], bool)
+        assert p["reference"]["noise_median_rel"] == nz["objects"]
     assert d["settings"]["settings"]["reflection_taps"] == 4
     assert t1["settings"]["settings"]["reflection_taps"] == 1
     rule = d["settings"]["captures"][0]["resolution"]
@@ -409,7 +413,7 @@ budgets = [0.05]
     assert res["points"][0]["errors"] == d["errors"]
 
     # a second run into the same folder renders no reference
-    res2 = fr.run(suite, out, ibl, spp=4, frames=2, log=None)
+    res2 = fr.run(suite, out, ibl, spp=8, frames=2, log=None)
     assert len(calls) == 1
     assert all(p["reference"]["cached"] for p in res2["points"])
 
@@ -440,9 +444,9 @@ def test_cached_reference_keeps_a_coverage_channel_per_object(tmp_path, monkeypa
     def boom(*a, **k):
         raise AssertionError("the reference should come from the cache")
     monkeypatch.setattr(reference, "render_mitsuba", boom)
-    got, mask, per, info = experiments.cached_reference_objects(text, probe, refs, 4, 8, var,
-                                                                log=None, files=files)
-    assert info["cached"] and np.array_equal(got, img) and len(per) == 4
+    got, mask, per, info, noise = experiments.cached_reference_objects(
+        text, probe, refs, 4, 8, var, log=None, files=files)
+    assert info["cached"] and np.array_equal(got, img) and len(per) == 4 and noise is None
     want_mask, want_per = experiments.coverage(load_scene(sp))
     assert len(load_scene(sp).objects) >= 4
     assert np.array_equal(mask, want_mask) and all(np.array_equal(a, b) for a, b in zip(per, want_per))
@@ -453,3 +457,29 @@ def test_cached_reference_keeps_a_coverage_channel_per_object(tmp_path, monkeypa
     # the mirror-named wrapper of experiment-accuracy still works on such a scene
     with pytest.raises(ToolError, match="no object named 'mirror'"):
         experiments.cached_reference(text, probe, refs, 4, 8, var, log=None)
+
+
+def test_mitsuba_halves_average_to_the_image_and_measure_its_noise(tmp_path):
+    """render_mitsuba(halves=[]): the two half-sample images average (sample-weighted) to the
+    image; |A - B| / 2 falls as 1/sqrt(spp) like the image's own error."""
+    pytest.importorskip("mitsuba", reason="mitsuba is not installed")
+    need(PISA)
+    from pytools.experiments import lum
+    from pytools.reference import render_mitsuba
+    from pytools.scene import load_scene
+    sp = tmp_path / "d.toml"
+    sp.write_text(MIRROR_SCENE.format(w=24, probe=PISA, extra="").replace(
+        'reflectivity = 1.0', 'reflectivity = 0.0\ndiffuse = [0.8, 0.8, 0.8]').replace(
+        'diffuse = [0.0, 0.0, 0.0]\n', ''))
+    sc = load_scene(sp)
+    noise = {}
+    for spp in (16, 256):
+        h = []
+        img, _ = render_mitsuba(sc, spp=spp, progress=False, halves=h)
+        assert len(h) == 2 and np.allclose((h[0] + h[1]) / 2, img, rtol=1e-4, atol=1e-6)
+        m = lum(img) > 0
+        noise[spp] = float(np.median(np.abs(lum(h[0]) - lum(h[1]))[m] / 2 / lum(img)[m]))
+    assert 2.5 < noise[16] / noise[256] < 6.5, noise     # 4 expected
+    h = []
+    render_mitsuba(sc, spp=4, progress=False, halves=h)   # one pass: nothing to split
+    assert h == []
