@@ -6,6 +6,8 @@
 // edges against a bright background), so not the default.
 //   fs_resolve:    SAMPLES = 1, from `src`
 //   fs_resolve_ms: SAMPLES > 1, from `src_ms` (textureLoad of each sample)
+//   fs_upsample:   `resolution_scale` < 1: bilinear from the smaller `src` (textureLoad: RGBA32F
+//                  need not be filterable), clamped to its edge
 
 override SS: u32 = 1u;
 override SAMPLES: u32 = 1u;
@@ -58,4 +60,24 @@ fn fs_resolve_ms(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         }
     }
     return vec4<f32>(sum / wsum, 1.0);
+}
+
+// fs_upsample's target size (set when its pipeline is built)
+override OUT_W: f32 = 1.0;
+override OUT_H: f32 = 1.0;
+
+@fragment
+fn fs_upsample(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    let size = vec2<i32>(textureDimensions(src));
+    // the target pixel centre at the same relative position in the source, in texels
+    let p = pos.xy / vec2<f32>(OUT_W, OUT_H) * vec2<f32>(size) - 0.5;
+    let p0 = vec2<i32>(floor(p));
+    let f = p - floor(p);
+    let lo = vec2<i32>(0);
+    let hi = size - 1;
+    let c00 = textureLoad(src, clamp(p0, lo, hi), 0).rgb;
+    let c10 = textureLoad(src, clamp(p0 + vec2<i32>(1, 0), lo, hi), 0).rgb;
+    let c01 = textureLoad(src, clamp(p0 + vec2<i32>(0, 1), lo, hi), 0).rgb;
+    let c11 = textureLoad(src, clamp(p0 + vec2<i32>(1, 1), lo, hi), 0).rgb;
+    return vec4<f32>(mix(mix(c00, c10, f.x), mix(c01, c11, f.x), f.y), 1.0);
 }

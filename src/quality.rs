@@ -53,6 +53,8 @@ pub struct MirrorModel {
     pub capture_double: f64,
     /// Factor on every term but `floor_local` at supersample 2.
     pub supersample2: f64,
+    /// Rendering at half resolution (`resolution_scale = 0.5`), upsampled.
+    pub half_resolution: f64,
 }
 
 /// Median relative luminance error of a diffuse object.
@@ -65,6 +67,7 @@ pub struct DiffuseModel {
     pub floor_local: f64,
     pub msaa1: f64,
     pub mesh: f64,
+    pub half_resolution: f64,
 }
 
 /// Frame milliseconds = fixed + Σ coefficient × feature (features in millions).
@@ -82,6 +85,8 @@ pub struct CostModel {
     /// anything moves), and extra with 4× MSAA.
     pub ms_per_capture_mtexel: f64,
     pub ms_per_capture_mtexel_msaa4: f64,
+    /// Per million frame pixels, for the upsample pass of `resolution_scale` < 1.
+    pub ms_per_mpx_upsample: f64,
 }
 
 const MODEL_JSON: &str = include_str!("../assets/frontier/model.json");
@@ -124,6 +129,8 @@ pub struct Settings {
     pub msaa: u32,
     pub supersample: u32,
     pub reflection_taps: u32,
+    /// 1 or 0.5 (the camera's pixels per frame pixel along each axis).
+    pub resolution_scale: f32,
     pub exact_spheres: bool,
     /// log2 of (cube size / the rule's): 0, -1, -2.
     pub cube_step: i32,
@@ -168,6 +175,9 @@ impl Model {
             if s.msaa < 4 {
                 terms.push(m.msaa1 * silhouette);
             }
+            if s.resolution_scale < 1.0 {
+                terms.push(m.half_resolution);
+            }
             terms.push(match s.cube_step {
                 0 => 0.0,
                 -1 => m.cube_half,
@@ -192,6 +202,9 @@ impl Model {
             }
             if o.sphere && !s.exact_spheres {
                 e2 += (d.mesh * ss).powi(2);
+            }
+            if s.resolution_scale < 1.0 {
+                e2 += d.half_resolution.powi(2);
             }
             e2.sqrt()
         }
@@ -220,9 +233,11 @@ impl Model {
     /// Predicted frame milliseconds.
     pub fn frame_ms(&self, f: &Features, s: &Settings) -> f64 {
         let c = &self.cost;
-        let ss2 = (s.supersample * s.supersample) as f64;
+        let scale = s.resolution_scale as f64;
+        let ss2 = (s.supersample * s.supersample) as f64 * scale * scale;
         let msaa4 = if s.msaa >= 4 { 1.0 } else { 0.0 };
-        let mpx = (f.width * f.height) as f64 * 1e-6 * ss2;
+        let frame_mpx = (f.width * f.height) as f64 * 1e-6;
+        let mpx = frame_mpx * ss2;
         let mirror_mpx: f64 = f.objects.iter().filter(|o| o.mirror).map(|o| o.pixels).sum::<f64>() * 1e-6 * ss2;
         let sphere_mpx: f64 = f.objects.iter().filter(|o| o.sphere).map(|o| o.pixels).sum::<f64>() * 1e-6 * ss2;
         let capture_mtexels: f64 = if f.moving {
@@ -239,6 +254,7 @@ impl Model {
             + if s.reflection_taps == 4 { mirror_mpx * c.ms_per_mirror_mpx_taps4 } else { 0.0 }
             + if s.exact_spheres { sphere_mpx * c.ms_per_sphere_mpx_exact } else { 0.0 }
             + capture_mtexels * (c.ms_per_capture_mtexel + msaa4 * c.ms_per_capture_mtexel_msaa4)
+            + if scale < 1.0 { frame_mpx * c.ms_per_mpx_upsample } else { 0.0 }
     }
 }
 
@@ -275,6 +291,7 @@ pub fn manual_settings(scene: &Scene, f: &Features, cube_size: u32) -> Settings 
         msaa: r.msaa,
         supersample: r.supersample,
         reflection_taps: r.reflection_taps,
+        resolution_scale: r.resolution_scale,
         exact_spheres: scene.objects.iter().all(|o| !matches!(o.shape, Shape::Sphere { exact: false, .. })),
         cube_step: step(cube_size, f.cube_rule),
         capture_step,
@@ -295,14 +312,28 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
     let capture: Vec<i32> =
         if explicit.capture_resolution || !any_capture { vec![fixed.capture_step] } else { vec![-1, 0, 1] };
     let mut all = Vec::new();
+    let scales: Vec<f32> = if explicit.resolution_scale { vec![fixed.resolution_scale] } else { vec![1.0, 0.5] };
     for &msaa in &msaa {
         for &supersample in &ss {
             for &reflection_taps in &taps {
-                for &exact_spheres in &exact {
-                    for &cube_step in &cube {
-                        for &capture_step in &capture {
-                            let s = Settings { msaa, supersample, reflection_taps, exact_spheres, cube_step, capture_step };
-                            all.push((s, model.scene_error(f, &s), model.frame_ms(f, &s)));
+                for &resolution_scale in &scales {
+                    if supersample > 1 && resolution_scale < 1.0 {
+                        continue; // not both (the parser refuses it too)
+                    }
+                    for &exact_spheres in &exact {
+                        for &cube_step in &cube {
+                            for &capture_step in &capture {
+                                let s = Settings {
+                                    msaa,
+                                    supersample,
+                                    reflection_taps,
+                                    resolution_scale,
+                                    exact_spheres,
+                                    cube_step,
+                                    capture_step,
+                                };
+                                all.push((s, model.scene_error(f, &s), model.frame_ms(f, &s)));
+                            }
                         }
                     }
                 }
@@ -331,6 +362,7 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
         (explicit.msaa, "render.msaa"),
         (explicit.supersample, "render.supersample"),
         (explicit.reflection_taps, "render.reflection_taps"),
+        (explicit.resolution_scale, "render.resolution_scale"),
         (explicit.exact, "objects.exact"),
         (explicit.cube_size, "probe.cube_size"),
         (explicit.capture_resolution, "objects.capture_resolution"),

@@ -235,6 +235,7 @@ fn choose_quality(
     scene.render.msaa = s.msaa;
     scene.render.supersample = s.supersample;
     scene.render.reflection_taps = s.reflection_taps;
+    scene.render.resolution_scale = s.resolution_scale;
     for i in 0..scene.objects.len() {
         if !explicit.exact {
             if let scene::Shape::Sphere { exact, .. } = &mut scene.objects[i].shape {

@@ -251,3 +251,21 @@ fn box_resolve_is_unbiased_weighted_resolve_darkens_bright_edges() {
     assert!(box_err < 1e-3, "box resolve off by {box_err}");
     assert!(darker == n, "weighted: {darker} of {n} edge pixels darkened");
 }
+
+/// `resolution_scale = 0.5`: the camera renders 128² and the frame is its bilinear upsample —
+/// still the frame's size, blurrier than full resolution but not wrong (measured: sphere
+/// median 2.4 % against 0.24 % at full size), and MSAA still applies at the smaller size.
+#[test]
+fn half_resolution_renders_fewer_pixels_and_upsamples() {
+    let gpu = gpu();
+    let (full, _) = measure(&gpu, "aa-scale1", &scene("", "", ""));
+    let (half, frame) = measure(&gpu, "aa-scale05", &scene("resolution_scale = 0.5", "", ""));
+    assert_eq!((frame.width, frame.height), (SIZE, SIZE));
+    assert!(half.sphere_median > 1.5 * full.sphere_median, "half {half:?} vs full {full:?}");
+    assert!(half.sphere_median < 0.05 && half.background_median < 0.02, "{half:?}");
+    let (session, _) = render_toml(&gpu, "aa-scale05-ms1", &scene("resolution_scale = 0.5\nmsaa = 1", "", ""));
+    assert!(session.renderer.antialiasing.resolve.ends_with("bilinear upsample"));
+    let path = write_scene("aa-scale-ss", &scene("resolution_scale = 0.5\nsupersample = 2", "", ""));
+    let e = format!("{:#}", ibl::session::Prepared::load(&path, None).err().expect("must fail"));
+    assert!(e.contains("render.resolution_scale"), "{e}");
+}

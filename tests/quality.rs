@@ -56,10 +56,23 @@ fn grid() -> Vec<Settings> {
     for msaa in [1, 4] {
         for supersample in [1, 2] {
             for reflection_taps in [1, 4] {
-                for exact_spheres in [true, false] {
-                    for cube_step in [0, -1, -2] {
-                        for capture_step in [-1, 0, 1] {
-                            v.push(Settings { msaa, supersample, reflection_taps, exact_spheres, cube_step, capture_step });
+                for resolution_scale in [1.0, 0.5] {
+                    if supersample > 1 && resolution_scale < 1.0 {
+                        continue;
+                    }
+                    for exact_spheres in [true, false] {
+                        for cube_step in [0, -1, -2] {
+                            for capture_step in [-1, 0, 1] {
+                                v.push(Settings {
+                                    msaa,
+                                    supersample,
+                                    reflection_taps,
+                                    resolution_scale,
+                                    exact_spheres,
+                                    cube_step,
+                                    capture_step,
+                                });
+                            }
                         }
                     }
                 }
@@ -99,6 +112,7 @@ fn the_choice_is_deterministic_and_applied() {
     // what was chosen is what the scene now renders with
     assert_eq!(a.scene.render.msaa, q.chosen.msaa);
     assert_eq!(a.scene.render.reflection_taps, q.chosen.reflection_taps);
+    assert_eq!(a.scene.render.resolution_scale, q.chosen.resolution_scale);
     let rule = q.features.objects[0].capture_rule.unwrap();
     assert_eq!(a.scene.objects[0].capture.resolution, Some(quality::capture_size(rule, q.chosen.capture_step)));
     assert_eq!(a.info.cube_size, quality::cube_size(q.features.cube_rule, q.chosen.cube_step));
@@ -181,7 +195,7 @@ fn the_writer_leaves_the_choice_out_of_the_file() {
     let text = ibl::scene::to_toml(&p.scene);
     assert!(text.contains("quality = \"auto\"") && text.contains("error_budget = 0.05"), "{text}");
     assert!(text.contains("supersample = 1"), "an explicit key is kept");
-    for key in ["msaa =", "reflection_taps =", "capture_resolution =", "exact ="] {
+    for key in ["msaa =", "reflection_taps =", "resolution_scale =", "capture_resolution =", "exact ="] {
         assert!(!text.contains(key), "{key} was chosen by auto, not written by the user:\n{text}");
     }
     // and reading it back makes the same choice

@@ -24,7 +24,8 @@ import numpy as np
 from .io import ToolError
 
 COST_TERMS = ("fixed_ms", "ms_per_mpx", "ms_per_mpx_msaa4", "ms_per_mirror_mpx_taps4",
-              "ms_per_sphere_mpx_exact", "ms_per_capture_mtexel", "ms_per_capture_mtexel_msaa4")
+              "ms_per_sphere_mpx_exact", "ms_per_capture_mtexel", "ms_per_capture_mtexel_msaa4",
+              "ms_per_mpx_upsample")
 
 
 # --------------------------------------------------------------------------------------------
@@ -53,6 +54,8 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
             terms.append(m["mesh"])
         if s["msaa"] < 4:
             terms.append(m["msaa1"] * silhouette)
+        if s["resolution_scale"] < 1.0:
+            terms.append(m["half_resolution"])
         terms.append({0: 0.0, -1: m["cube_half"]}.get(s["cube_step"], m["cube_quarter"]))
         if o["capture_rule"] is not None:
             terms.append({-1: m["capture_half"], 1: m["capture_double"]}.get(s["capture_step"], 0.0))
@@ -66,6 +69,8 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
         e2 += (d["msaa1"] * silhouette * ss) ** 2
     if o["sphere"] and not s["exact_spheres"]:
         e2 += (d["mesh"] * ss) ** 2
+    if s["resolution_scale"] < 1.0:
+        e2 += d["half_resolution"] ** 2
     return math.sqrt(e2)
 
 
@@ -85,15 +90,18 @@ def predict_error(model: dict, f: dict, s: dict) -> float:
 
 def cost_features(f: dict, s: dict) -> list:
     """The features the cost model multiplies, in COST_TERMS order."""
-    ss2 = s["supersample"] ** 2
+    scale = s["resolution_scale"]
+    ss2 = s["supersample"] ** 2 * scale * scale
     msaa4 = 1.0 if s["msaa"] >= 4 else 0.0
-    mpx = f["width"] * f["height"] * 1e-6 * ss2
+    frame_mpx = f["width"] * f["height"] * 1e-6
+    mpx = frame_mpx * ss2
     mirror = sum(o["pixels"] for o in f["objects"] if o["mirror"]) * 1e-6 * ss2
     sphere = sum(o["pixels"] for o in f["objects"] if o["sphere"]) * 1e-6 * ss2
     cap = (sum(6.0 * capture_size(o["capture_rule"], s["capture_step"]) ** 2 * 1e-6
                for o in f["objects"] if o["capture_rule"] is not None) if f["moving"] else 0.0)
     return [1.0, mpx, mpx * msaa4, mirror if s["reflection_taps"] == 4 else 0.0,
-            sphere if s["exact_spheres"] else 0.0, cap, cap * msaa4]
+            sphere if s["exact_spheres"] else 0.0, cap, cap * msaa4,
+            frame_mpx if scale < 1.0 else 0.0]
 
 
 def predict_ms(model: dict, f: dict, s: dict) -> float:
@@ -218,11 +226,13 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
             "capture_half": _median(excess(diff("capture_step", -1), "mirror")),
             "capture_double": _median(excess(diff("capture_step", 1), "mirror")),
             "supersample2": min(max(_median(ratios, 1.0), 0.05), 1.0),
+            "half_resolution": _median(excess(diff("resolution_scale", 0.5), "mirror")),
         },
         "diffuse": {
             "floor": float(a), "floor_per_sun_share": float(b), "floor_local": float(c),
             "msaa1": _median(excess(diff("msaa", 1), "diffuse", sil)),
             "mesh": _median(excess(diff("exact_spheres", False), "diffuse")),
+            "half_resolution": _median(excess(diff("resolution_scale", 0.5), "diffuse")),
         },
     }
     rows, ms = [], []

@@ -122,10 +122,10 @@ def synthetic_frontier(model):
         "calm": {"width": 256, "height": 256, "objects": [obj(False, 30000, 100, None)],
                  "sun_share": 0.03, "moving": False, "cube_rule": 128},
     }
-    base = {"msaa": 4, "supersample": 1, "reflection_taps": 4, "exact_spheres": True,
-            "cube_step": 0, "capture_step": 0}
+    base = {"msaa": 4, "supersample": 1, "reflection_taps": 4, "resolution_scale": 1.0,
+            "exact_spheres": True, "cube_step": 0, "capture_step": 0}
     variations = [("defaults", {}), ("msaa=1", {"msaa": 1}), ("ss=2", {"supersample": 2}),
-                  ("taps=1", {"reflection_taps": 1}), ("exact=false", {"exact_spheres": False}),
+                  ("taps=1", {"reflection_taps": 1}), ("scale=0.5", {"resolution_scale": 0.5}), ("exact=false", {"exact_spheres": False}),
                   ("cube=rule/2", {"cube_step": -1}), ("cube=rule/4", {"cube_step": -2}),
                   ("capture=rule/2", {"capture_step": -1}), ("capture=rule*2", {"capture_step": 1})]
     pts = []

@@ -65,6 +65,9 @@ enum CameraResolve {
     Hardware,
     /// Supersampling and / or weighted MSAA: shaders/resolve.wgsl.
     Shader(Resolve),
+    /// `resolution_scale` < 1: the camera renders a smaller target, resolved (when
+    /// multisampled: into `low`, by the hardware or by the shader) and upsampled to the frame.
+    Upscale { up: Resolve, low: Option<(wgpu::TextureView, Option<Resolve>)> },
 }
 
 /// What frame.json records about anti-aliasing and filtering.
@@ -74,7 +77,9 @@ pub struct AntialiasingReport {
     /// Samples a pixel actually used (the most the adapter supports, up to the request).
     pub msaa: u32,
     pub supersample: u32,
-    /// "none", "hardware box", "shader box" or "shader luminance-weighted".
+    pub resolution_scale: f32,
+    /// "none", "hardware box", "shader box" or "shader luminance-weighted" (then a bilinear
+    /// upsample when `resolution_scale` < 1).
     pub resolve: &'static str,
     pub anisotropy: u32,
     /// Exact (ray-cast) spheres among the draws.
@@ -219,7 +224,8 @@ impl Renderer {
         let rs = &scene.render;
         let samples = gpu.msaa_samples(rs.msaa, &[HDR_FORMAT, DEPTH_FORMAT, cube_format]);
         let k = rs.supersample;
-        let target_size = (width * k, height * k);
+        let scaled = |n: u32| ((n as f32 * rs.resolution_scale).ceil() as u32).clamp(1, n);
+        let target_size = (scaled(width) * k, scaled(height) * k);
         let max = device.limits().max_texture_dimension_2d;
         if target_size.0 > max || target_size.1 > max {
             anyhow::bail!(
@@ -420,7 +426,26 @@ impl Renderer {
         let hdr_view = hdr.create_view(&Default::default());
         let (tw, th) = target_size;
         let weighted = rs.resolve == ResolveFilter::LuminanceWeighted;
-        let (color_view, camera_resolve, resolve_name) = if samples == 1 && k == 1 {
+        let upscale = (tw, th) != (width * k, height * k);
+        let (color_view, camera_resolve, resolve_name) = if upscale {
+            // dynamic resolution: render (and resolve MSAA) at the scaled size, then upsample
+            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
+            let low = render_target(device, "camera low resolution", tw, th, HDR_FORMAT, usage, 1)
+                .create_view(&Default::default());
+            let up = Resolve::upsample(device, &low, (width, height), HDR_FORMAT);
+            if samples == 1 {
+                (Some(low), CameraResolve::Upscale { up, low: None }, "none, then bilinear upsample")
+            } else {
+                let ms = render_target(device, "camera samples", tw, th, HDR_FORMAT, usage, samples)
+                    .create_view(&Default::default());
+                if !weighted && gpu.can_resolve(HDR_FORMAT) {
+                    (Some(ms), CameraResolve::Upscale { up, low: Some((low, None)) }, "hardware box, then bilinear upsample")
+                } else {
+                    let r = Resolve::new(device, &ms, samples, 1, rs.resolve, HDR_FORMAT);
+                    (Some(ms), CameraResolve::Upscale { up, low: Some((low, Some(r))) }, "shader, then bilinear upsample")
+                }
+            }
+        } else if samples == 1 && k == 1 {
             (None, CameraResolve::Direct, "none")
         } else {
             let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
@@ -441,6 +466,7 @@ impl Renderer {
             msaa_requested: rs.msaa,
             msaa: samples,
             supersample: k,
+            resolution_scale: rs.resolution_scale,
             resolve: resolve_name,
             anisotropy: rs.anisotropy,
             exact_spheres: draws.iter().filter(|d| d.sphere.is_some()).count(),
@@ -706,13 +732,17 @@ impl Renderer {
         // the buffer the last refresh wrote (buffer 1 holds the priming capture)
         let write = ((self.capture_generation + 1) % 2) as usize;
         {
-            let hardware = matches!(self.camera_resolve, CameraResolve::Hardware);
+            let resolve_target = match &self.camera_resolve {
+                CameraResolve::Hardware => Some(&self.hdr_view),
+                CameraResolve::Upscale { low: Some((low, None)), .. } => Some(low),
+                _ => None,
+            };
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("forward"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                     view: self.color_view.as_ref().unwrap_or(&self.hdr_view),
                     depth_slice: None,
-                    resolve_target: hardware.then_some(&self.hdr_view),
+                    resolve_target,
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
                         store: wgpu::StoreOp::Store,
@@ -729,8 +759,15 @@ impl Renderer {
             });
             self.draw_scene(&mut pass, &self.main, 0, None, Some(write));
         }
-        if let CameraResolve::Shader(resolve) = &self.camera_resolve {
-            resolve.encode(encoder, &self.hdr_view, timer, "resolve");
+        match &self.camera_resolve {
+            CameraResolve::Shader(resolve) => resolve.encode(encoder, &self.hdr_view, timer, "resolve"),
+            CameraResolve::Upscale { up, low } => {
+                if let Some((low, Some(resolve))) = low {
+                    resolve.encode(encoder, low, timer, "resolve");
+                }
+                up.encode(encoder, &self.hdr_view, timer, "upsample");
+            }
+            _ => {}
         }
         self.frame_index += 1;
     }

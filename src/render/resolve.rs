@@ -22,7 +22,24 @@ impl Resolve {
         filter: ResolveFilter,
         format: wgpu::TextureFormat,
     ) -> Resolve {
+        let constants = [
+            ("SS", supersample as f64),
+            ("SAMPLES", samples as f64),
+            ("WEIGHTED", (filter == ResolveFilter::LuminanceWeighted) as u32 as f64),
+        ];
         let multisampled = samples > 1;
+        let entry = if multisampled { "fs_resolve_ms" } else { "fs_resolve" };
+        Resolve::build(device, source, multisampled, entry, &constants, format)
+    }
+
+    fn build(
+        device: &wgpu::Device,
+        source: &wgpu::TextureView,
+        multisampled: bool,
+        entry: &str,
+        constants: &[(&str, f64)],
+        format: wgpu::TextureFormat,
+    ) -> Resolve {
         let binding = if multisampled { 1 } else { 0 };
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("resolve"),
@@ -49,11 +66,6 @@ impl Resolve {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let constants = [
-            ("SS", supersample as f64),
-            ("SAMPLES", samples as f64),
-            ("WEIGHTED", (filter == ResolveFilter::LuminanceWeighted) as u32 as f64),
-        ];
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("resolve"),
             layout: Some(&pipeline_layout),
@@ -68,14 +80,26 @@ impl Resolve {
             multisample: Default::default(),
             fragment: Some(wgpu::FragmentState {
                 module: &module,
-                entry_point: Some(if multisampled { "fs_resolve_ms" } else { "fs_resolve" }),
-                compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
+                entry_point: Some(entry),
+                compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
                 targets: &[Some(format.into())],
             }),
             multiview_mask: None,
             cache: None,
         });
         Resolve { pipeline, bind }
+    }
+
+    /// Bilinear upsampling of `source` (single-sampled) to the target's size: each target pixel
+    /// centre maps to the same relative position in the source (`fs_upsample`).
+    pub fn upsample(
+        device: &wgpu::Device,
+        source: &wgpu::TextureView,
+        (width, height): (u32, u32),
+        format: wgpu::TextureFormat,
+    ) -> Resolve {
+        let constants = [("OUT_W", width as f64), ("OUT_H", height as f64)];
+        Resolve::build(device, source, false, "fs_upsample", &constants, format)
     }
 
     /// Resolve into `target` (the whole of it).

@@ -266,6 +266,9 @@ pub struct RenderSettings {
     pub anisotropy: u32,
     /// Cube lookups a mirror pixel averages over its footprint (1 or 4).
     pub reflection_taps: u32,
+    /// The camera renders ⌈scale · width⌉ × ⌈scale · height⌉ pixels, upsampled bilinearly to the
+    /// frame (dynamic resolution; 1 = full size).
+    pub resolution_scale: f32,
     /// `manual`: the keys as written; `auto`: the knobs the file leaves out are chosen to meet
     /// `error_budget` as cheaply as predicted (src/quality.rs).
     pub quality: Quality,
@@ -288,6 +291,7 @@ pub struct ExplicitKeys {
     pub msaa: bool,
     pub supersample: bool,
     pub reflection_taps: bool,
+    pub resolution_scale: bool,
     /// Some sphere sets `exact`.
     pub exact: bool,
     pub cube_size: bool,
@@ -306,6 +310,7 @@ impl Default for RenderSettings {
             resolve: ResolveFilter::Box,
             anisotropy: 1,
             reflection_taps: 4,
+            resolution_scale: 1.0,
             quality: Quality::Manual,
             error_budget: 0.01,
             explicit: ExplicitKeys::default(),

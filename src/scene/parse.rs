@@ -287,6 +287,7 @@ struct RawRender {
     resolve: Option<ResolveFilter>,
     anisotropy: Option<u32>,
     reflection_taps: Option<u32>,
+    resolution_scale: Option<f32>,
     quality: Option<Quality>,
     error_budget: Option<f64>,
 }
@@ -549,6 +550,10 @@ impl Checker<'_> {
                 let n = r.reflection_taps.unwrap_or(d.reflection_taps);
                 self.ensure("render.reflection_taps", n, n == 1 || n == 4, "1 or 4")?
             },
+            resolution_scale: {
+                let v = r.resolution_scale.unwrap_or(d.resolution_scale);
+                self.ensure("render.resolution_scale", v, (0.25..=1.0).contains(&v), "in [0.25, 1]")?
+            },
             quality: r.quality.unwrap_or(d.quality),
             error_budget: {
                 let b = r.error_budget.unwrap_or(d.error_budget);
@@ -558,6 +563,7 @@ impl Checker<'_> {
                 msaa: r.msaa.is_some(),
                 supersample: r.supersample.is_some(),
                 reflection_taps: r.reflection_taps.is_some(),
+                resolution_scale: r.resolution_scale.is_some(),
                 ..Default::default()
             },
         })
@@ -644,6 +650,9 @@ impl Checker<'_> {
             .map(|(i, l)| self.light(i, l))
             .collect::<Result<Vec<_>, SceneError>>()?;
         let mut render = self.render(raw.render.unwrap_or_default())?;
+        if render.supersample > 1 && render.resolution_scale < 1.0 {
+            return Err(self.err("render.resolution_scale", "must be 1 with render.supersample > 1"));
+        }
         render.explicit.exact = exact_set;
         render.explicit.capture_resolution = capture_set;
         render.explicit.cube_size = probe.as_ref().is_some_and(|p| p.cube_size.is_some());

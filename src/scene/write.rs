@@ -274,6 +274,9 @@ pub fn to_toml(scene: &Scene) -> String {
             if keep(r.explicit.reflection_taps, r.reflection_taps == d.reflection_taps) {
                 t.push(("reflection_taps", int(r.reflection_taps)));
             }
+            if keep(r.explicit.resolution_scale, r.resolution_scale == d.resolution_scale) {
+                t.push(("resolution_scale", num(r.resolution_scale)));
+            }
             t
         }),
     );
