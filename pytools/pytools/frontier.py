@@ -615,16 +615,10 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
                                 "reason": "the renderer rejects render.quality"})
                 continue
             d, applied, unused = apply_sets(base, p.sets, kinds, defaults_frame)
-            rd = d.get("render", {})
-            if rd.get("diffuse") == "irradiance-map" and "prefiltered" not in d.get("probe", {}):
-                pr = d.get("probe", {})
-                if probe is None or float(pr.get("rotation_y_deg", 0.0)) != 0.0:
-                    skipped.append({"scene": sc.name, "point": p.name, "reason":
-                                    "irradiance-map needs a probe file with rotation_y_deg 0"})
-                    continue
-                pf = make_prefiltered(probe, pr.get("layout"), out / "prefiltered", log)
-                d["probe"]["prefiltered"] = str(pf)
-                applied["probe.prefiltered"] = str(pf)
+            why = _add_prefiltered(d, applied, probe, out / "prefiltered", log)
+            if why:
+                skipped.append({"scene": sc.name, "point": p.name, "reason": why})
+                continue
             slug = _slug(p.name)
             spath = sdir / f"{slug}.toml"
             spath.write_text(toml_text(d))
@@ -655,27 +649,14 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
                 ref_pngs[pkey] = run_chain(ref, post_table)["png"].astype(np.float32) / 255.0
             errors = point_errors(img, ref, mask, per, names, _png(rdir / "frame.png"),
                                   ref_pngs[pkey])
-            st = frame.get("settings", {})
-            rec = {
-                "scene": sc.name, "role": sc.role, "point": p.name, "kind": p.kind,
-                "budget": p.budget, "sets": p.sets, "applied": applied, "not_applied": unused,
-                "scene_file": str(spath), "run": str(rdir),
-                "settings": {"settings": st, "antialiasing": frame.get("antialiasing"),
-                             "probe.cube_size": (frame.get("probe") or {}).get("cube_size"),
-                             "captures": frame.get("captures", [])},
-                "frame_ms": bench.get("frame_ms_median"),
-                "frame_ms_p10_p90": [(bench.get("frame_ms") or {}).get("p10"),
-                                     (bench.get("frame_ms") or {}).get("p90")],
-                "timing_source": bench.get("timing_source"),
-                "passes": {n: v.get("median") for n, v in (bench.get("passes") or {}).items()},
-                "bench": {k2: v for k2, v in bench.items() if k2 not in
-                          ("scene", "adapter", "passes", "frame_ms", "frame_ms_median")},
-                "errors": errors,
-                "reference": {"key": rinfo["key"], "spp": spp, "path": str(ref_path),
-                              "seconds": rinfo["seconds"], "cached": ref_cached,
-                              "noise_median_rel": (rnoise or {}).get("objects")},
-                "pareto": False,
-            }
+            rec = {"scene": sc.name, "role": sc.role, "point": p.name, "kind": p.kind,
+                   "budget": p.budget, "sets": p.sets, "applied": applied,
+                   "not_applied": unused, "scene_file": str(spath), "run": str(rdir),
+                   **_measured(frame, bench), "errors": errors,
+                   "reference": {"key": rinfo["key"], "spp": spp, "path": str(ref_path),
+                                 "seconds": rinfo["seconds"], "cached": ref_cached,
+                                 "noise_median_rel": (rnoise or {}).get("objects")},
+                   "pareto": False}
             if "quality" in frame:
                 rec["quality"] = frame["quality"]
             ref_cached = True
@@ -687,6 +668,36 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
         _finish(res, out, t_all, plot_it=False)
     _finish(res, out, t_all, plot_it=True)
     return res
+
+
+def _add_prefiltered(d: dict, applied: dict, probe: Path | None, folder: Path, log) -> str | None:
+    """render.diffuse = "irradiance-map" needs probe.prefiltered: add the probe's cached
+    prefiltered folder to the scene dict. -> None, or why the point cannot run."""
+    pr = d.get("probe") or {}
+    if d.get("render", {}).get("diffuse") != "irradiance-map" or "prefiltered" in pr:
+        return None
+    if probe is None or float(pr.get("rotation_y_deg", 0.0)) != 0.0:
+        return "irradiance-map needs a probe file with rotation_y_deg 0"
+    pf = make_prefiltered(probe, pr.get("layout"), folder, log)
+    pr["prefiltered"] = applied["probe.prefiltered"] = str(pf)
+    return None
+
+
+def _measured(frame: dict, bench: dict) -> dict:
+    """A point's effective settings (frame.json) and times (bench JSON)."""
+    return {
+        "settings": {"settings": frame.get("settings", {}),
+                     "antialiasing": frame.get("antialiasing"),
+                     "probe.cube_size": (frame.get("probe") or {}).get("cube_size"),
+                     "captures": frame.get("captures", [])},
+        "frame_ms": bench.get("frame_ms_median"),
+        "frame_ms_p10_p90": [(bench.get("frame_ms") or {}).get("p10"),
+                             (bench.get("frame_ms") or {}).get("p90")],
+        "timing_source": bench.get("timing_source"),
+        "passes": {n: v.get("median") for n, v in (bench.get("passes") or {}).items()},
+        "bench": {k: v for k, v in bench.items()
+                  if k not in ("scene", "adapter", "passes", "frame_ms", "frame_ms_median")},
+    }
 
 
 def auto_summary(points: list) -> list:
