@@ -30,8 +30,10 @@ pub struct Model {
     pub cost: CostModel,
 }
 
-/// Median relative luminance error of a mirror (reflectivity ≥ 0.5) object; every term is a
-/// fraction (0.01 = 1 %).
+/// Median relative luminance error of a mirror (reflectivity ≥ 0.5) object. Every term but
+/// `floor_local` is a fraction (0.01 = 1 %) per unit of the probe's detail
+/// ([`probe_detail`]): a reflection's filtering errors grow with how much a texel differs from
+/// its neighbours, relative to itself (measured: 6× from pisa to grace for every knob).
 #[derive(Debug, Clone, Deserialize, Serialize)]
 pub struct MirrorModel {
     /// At the most accurate settings, reflecting the probe only.
@@ -105,6 +107,9 @@ pub struct Features {
     /// Fraction of the probe's power (solid-angle-weighted luminance) in texels at or above half
     /// the brightest: near 1 = a small bright sun dominates.
     pub sun_share: f64,
+    /// Median over the probe's texels of |L − mean of its 4 neighbours| / L (see
+    /// [`probe_detail`]).
+    pub probe_detail: f64,
     /// Anything animated: live captures are re-rendered every frame (else once).
     pub moving: bool,
     /// The probe cube size the rule picks.
@@ -190,7 +195,7 @@ impl Model {
                     _ => 0.0,
                 });
             }
-            let aliasing: f64 = terms.iter().map(|t| t * t).sum::<f64>() * ss * ss;
+            let aliasing: f64 = terms.iter().map(|t| t * t).sum::<f64>() * (ss * f.probe_detail).powi(2);
             let l = if local { m.floor_local } else { 0.0 };
             (aliasing + l * l).sqrt()
         } else {
@@ -437,6 +442,45 @@ pub fn sun_share(probe: &LoadedProbe) -> f64 {
     }
 }
 
+/// How much the probe's texels differ from their neighbours, relative to themselves: the median
+/// over texels of |L − mean of the 4 neighbours| / L, on a lat-long probe box-filtered to at most
+/// 256 texels wide (a fixed analysis scale; other layouts as stored, texels outside the image's
+/// used area — L = 0 — left out). A relative error metric sees a bright texel blurred into a
+/// dark neighbour: high-dynamic-range probes with small bright features score high.
+pub fn probe_detail(probe: &LoadedProbe) -> f64 {
+    let img = &probe.image;
+    let lum = |c: [f32; 3]| (0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]).max(0.0) as f64;
+    let f = if probe.layout == Layout::LatLong { (img.width / 256).max(1) } else { 1 };
+    let (w, h) = (img.width / f, img.height / f);
+    if w < 3 || h < 3 {
+        return 0.0;
+    }
+    let mut l = vec![0.0f64; (w * h) as usize];
+    for j in 0..h * f {
+        for i in 0..w * f {
+            l[((j / f) * w + i / f) as usize] += lum(img.data[(j * img.width + i) as usize]);
+        }
+    }
+    let at = |i: u32, j: u32| l[(j * w + i) as usize];
+    let mut rel = Vec::with_capacity(l.len());
+    for j in 1..h - 1 {
+        for i in 0..w {
+            let c = at(i, j);
+            if c <= 0.0 {
+                continue;
+            }
+            let (il, ir) = ((i + w - 1) % w, (i + 1) % w); // lat-long wraps; others: edge texels wrap too (few)
+            let nb = (at(il, j) + at(ir, j) + at(i, j - 1) + at(i, j + 1)) / 4.0;
+            rel.push((c - nb).abs() / c);
+        }
+    }
+    if rel.is_empty() {
+        return 0.0;
+    }
+    rel.sort_by(|a, b| a.total_cmp(b));
+    rel[rel.len() / 2]
+}
+
 /// Pixels each object covers, estimated with a grid of camera rays (64 columns) against the
 /// objects' triangles, nearest hit wins.
 fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
@@ -538,6 +582,7 @@ pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: 
         height: cam.height,
         objects,
         sun_share: sun_share(probe),
+        probe_detail: probe_detail(probe),
         moving: !scene.is_static(),
         cube_rule,
     }

@@ -59,7 +59,7 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
         terms.append({0: 0.0, -1: m["cube_half"]}.get(s["cube_step"], m["cube_quarter"]))
         if o["capture_rule"] is not None:
             terms.append({-1: m["capture_half"], 1: m["capture_double"]}.get(s["capture_step"], 0.0))
-        aliasing = sum(t * t for t in terms) * ss * ss
+        aliasing = sum(t * t for t in terms) * (ss * f["probe_detail"]) ** 2
         loc = m["floor_local"] if local else 0.0
         return math.sqrt(aliasing + loc * loc)
     d = model["diffuse"]
@@ -171,12 +171,13 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
             if e is None:
                 continue
             if o["mirror"]:
-                (mirror_local if local else mirror_alone).append(e)
+                (mirror_local if local else mirror_alone).append((e, max(f["probe_detail"], 1e-9)))
             else:
                 diff_rows.append([1.0, f["sun_share"], 1.0 if local else 0.0])
                 diff_e.append(e)
-    m_floor = _median(mirror_alone, _median(mirror_local) / 2)
-    m_local = _median([math.sqrt(max(e * e - m_floor ** 2, 0.0)) for e in mirror_local])
+    # mirror terms are per unit of the probe's detail (they scale with it)
+    m_floor = _median([e / d for e, d in mirror_alone], _median([e / d for e, d in mirror_local]) / 2)
+    m_local = _median([math.sqrt(max(e * e - (m_floor * d) ** 2, 0.0)) for e, d in mirror_local])
     if diff_rows:
         a, b, c = _nnls(np.array(diff_rows), np.array(diff_e))
     else:
@@ -197,7 +198,8 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
                         continue
                     if cls == "mirror" and p["point"].startswith("capture") and o["capture_rule"] is None:
                         continue
-                    out.append(math.sqrt(max(e * e - b0 * b0, 0.0)) / scale(f, o))
+                    per = max(f["probe_detail"], 1e-9) if cls == "mirror" else 1.0
+                    out.append(math.sqrt(max(e * e - b0 * b0, 0.0)) / scale(f, o) / per)
         return out
 
     diff = lambda key, v: (lambda s, d: s[key] == v and d[key] != v)   # noqa: E731
@@ -210,7 +212,7 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
             if p["kind"] == "axis" and _settings(p)["supersample"] == 2:
                 for o, e, b0 in zip(f["objects"], _object_errors(p), _object_errors(d)):
                     if o["mirror"] and e and b0:
-                        loc = m_local if len(f["objects"]) > 1 else 0.0
+                        loc = m_local if len(f["objects"]) > 1 else 0.0   # not per detail
                         num, den = max(e * e - loc * loc, 0.0), max(b0 * b0 - loc * loc, 1e-12)
                         ratios.append(math.sqrt(num / den))
     model = {

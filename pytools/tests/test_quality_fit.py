@@ -114,13 +114,13 @@ def synthetic_frontier(model):
         return {"mirror": mirror, "pixels": px, "radius_px": r, "sphere": True, "capture_rule": cap}
     scenes = {
         "alone": {"width": 256, "height": 256, "objects": [obj(True, 34000, 104, 128)],
-                  "sun_share": 0.03, "moving": False, "cube_rule": 128},
+                  "sun_share": 0.03, "probe_detail": 0.012, "moving": False, "cube_rule": 128},
         "pair": {"width": 320, "height": 240, "objects": [obj(True, 7000, 48, 64), obj(False, 7000, 48, None)],
-                 "sun_share": 0.5, "moving": True, "cube_rule": 512},
+                 "sun_share": 0.5, "probe_detail": 0.03, "moving": True, "cube_rule": 512},
         "sun": {"width": 256, "height": 256, "objects": [obj(False, 30000, 100, None)],
-                "sun_share": 0.8, "moving": False, "cube_rule": 512},
+                "sun_share": 0.8, "probe_detail": 0.02, "moving": False, "cube_rule": 512},
         "calm": {"width": 256, "height": 256, "objects": [obj(False, 30000, 100, None)],
-                 "sun_share": 0.03, "moving": False, "cube_rule": 128},
+                 "sun_share": 0.03, "probe_detail": 0.012, "moving": False, "cube_rule": 128},
     }
     base = {"msaa": 4, "supersample": 1, "reflection_taps": 4, "resolution_scale": 1.0,
             "exact_spheres": True, "cube_step": 0, "capture_step": 0}
