@@ -53,6 +53,9 @@ pub struct MirrorModel {
     /// Live capture at 1/2 and 2× the rule's size.
     pub capture_half: f64,
     pub capture_double: f64,
+    /// Factor on every term but `floor_local` when other objects are in the scene: the capture
+    /// shows their edges, which the reflection's filtering must resolve too.
+    pub local_gain: f64,
     /// Factor on every term but `floor_local` at supersample 2.
     pub supersample2: f64,
     /// Rendering at half resolution (`resolution_scale = 0.5`), upsampled.
@@ -195,7 +198,8 @@ impl Model {
                     _ => 0.0,
                 });
             }
-            let aliasing: f64 = terms.iter().map(|t| t * t).sum::<f64>() * (ss * f.probe_detail).powi(2);
+            let gain = if local { m.local_gain } else { 1.0 };
+            let aliasing: f64 = terms.iter().map(|t| t * t).sum::<f64>() * (ss * gain * f.probe_detail).powi(2);
             let l = if local { m.floor_local } else { 0.0 };
             (aliasing + l * l).sqrt()
         } else {

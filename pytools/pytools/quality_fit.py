@@ -59,7 +59,8 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
         terms.append({0: 0.0, -1: m["cube_half"]}.get(s["cube_step"], m["cube_quarter"]))
         if o["capture_rule"] is not None:
             terms.append({-1: m["capture_half"], 1: m["capture_double"]}.get(s["capture_step"], 0.0))
-        aliasing = sum(t * t for t in terms) * (ss * f["probe_detail"]) ** 2
+        gain = m["local_gain"] if local else 1.0
+        aliasing = sum(t * t for t in terms) * (ss * gain * f["probe_detail"]) ** 2
         loc = m["floor_local"] if local else 0.0
         return math.sqrt(aliasing + loc * loc)
     d = model["diffuse"]
@@ -177,14 +178,17 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
                 diff_e.append(e)
     # mirror terms are per unit of the probe's detail (they scale with it)
     m_floor = _median([e / d for e, d in mirror_alone], _median([e / d for e, d in mirror_local]) / 2)
-    m_local = _median([math.sqrt(max(e * e - (m_floor * d) ** 2, 0.0)) for e, d in mirror_local])
+
     if diff_rows:
         a, b, c = _nnls(np.array(diff_rows), np.array(diff_e))
     else:
         a, b, c = 0.01, 0.0, 0.0
 
     # one-at-a-time terms: excess over the defaults, per object class
-    def excess(pred, cls, scale=lambda f, o: 1.0):
+    def excess(pred, cls, scale=lambda f, o: 1.0, where=None):
+        """sqrt(e² − e_defaults²) of every object of class `cls` at the points `pred` selects,
+        divided by `scale` (and, for mirrors, by the probe's detail); `where`: "alone" or
+        "local" mirrors only (other objects in the scene or not)."""
         out = []
         for s, ps in by_scene.items():
             d = defaults[s]
@@ -192,6 +196,9 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
             e0 = _object_errors(d)
             for p in ps:
                 if p["kind"] != "axis" or not pred(_settings(p), _settings(d)):
+                    continue
+                local = len(f["objects"]) > 1
+                if where and (where == "local") != local:
                     continue
                 for o, e, b0 in zip(f["objects"], _object_errors(p), e0):
                     if e is None or b0 is None or o["mirror"] != (cls == "mirror"):
@@ -204,10 +211,31 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
 
     diff = lambda key, v: (lambda s, d: s[key] == v and d[key] != v)   # noqa: E731
     sil = lambda f, o: 100.0 / max(o["radius_px"], 1.0)                 # noqa: E731
-    ratios = []
+    # the mirror terms from lone mirrors (else from all), and one gain for mirrors among other
+    # objects: the median ratio of their excess to the lone terms over every knob
+    knobs = {"taps1": (diff("reflection_taps", 1), None), "mesh": (diff("exact_spheres", False), None),
+             "msaa1": (diff("msaa", 1), sil), "cube_half": (diff("cube_step", -1), None),
+             "cube_quarter": (diff("cube_step", -2), None), "capture_half": (diff("capture_step", -1), None),
+             "capture_double": (diff("capture_step", 1), None),
+             "half_resolution": (diff("resolution_scale", 0.5), None)}
+    mirror_terms, gains = {}, []
+    for name, (pred, sc) in knobs.items():
+        args = (pred, "mirror") if sc is None else (pred, "mirror", sc)
+        alone = excess(*args, where="alone")
+        t = _median(alone) if alone else _median(excess(*args))
+        mirror_terms[name] = t
+        if t > 1e-9:
+            gains += [v / t for v in excess(*args, where="local")]
+    gain = max(_median(gains, 1.0), 0.0)
+    m_local = _median([math.sqrt(max(e * e - (gain * m_floor * d) ** 2, 0.0)) for e, d in mirror_local])
+    ratios = []   # supersampling's factor, from lone mirrors when there are any
+    alone_scenes = [s for s, d in defaults.items() if len(d["quality"]["features"]["objects"]) == 1
+                    and d["quality"]["features"]["objects"][0]["mirror"]]
     for s, ps in by_scene.items():
         d = defaults[s]
         f = d["quality"]["features"]
+        if alone_scenes and s not in alone_scenes:
+            continue
         for p in ps:
             if p["kind"] == "axis" and _settings(p)["supersample"] == 2:
                 for o, e, b0 in zip(f["objects"], _object_errors(p), _object_errors(d)):
@@ -219,16 +247,9 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
         "version": 1,
         "fitted_from": source or "a frontier run",
         "mirror": {
-            "floor": m_floor, "floor_local": m_local,
-            "taps1": _median(excess(diff("reflection_taps", 1), "mirror")),
-            "mesh": _median(excess(diff("exact_spheres", False), "mirror")),
-            "msaa1": _median(excess(diff("msaa", 1), "mirror", sil)),
-            "cube_half": _median(excess(diff("cube_step", -1), "mirror")),
-            "cube_quarter": _median(excess(diff("cube_step", -2), "mirror")),
-            "capture_half": _median(excess(diff("capture_step", -1), "mirror")),
-            "capture_double": _median(excess(diff("capture_step", 1), "mirror")),
+            "floor": m_floor, "floor_local": m_local, **mirror_terms,
+            "local_gain": gain,
             "supersample2": min(max(_median(ratios, 1.0), 0.05), 1.0),
-            "half_resolution": _median(excess(diff("resolution_scale", 0.5), "mirror")),
         },
         "diffuse": {
             "floor": float(a), "floor_per_sun_share": float(b), "floor_local": float(c),
