@@ -200,10 +200,19 @@ def cmd_frontier_fit(a):
           f"{fq['error_median_abs_log2']:.2f}")
     for part in ("mirror", "diffuse", "cost"):
         print(f"  {part}: " + ", ".join(f"{k} {v:.4g}" for k, v in model[part].items()))
-    for scene, rec in heldout_check(fr).items():
+    if a.rebench:
+        from .quality_fit import rebench
+        rebench(fr, _ibl_bin(a), rounds=a.rebench, log=_log)
+    check = heldout_check(fr)
+    for scene, rec in check.items():
         print(f"  held out {scene}: " + "; ".join(
             f"{k}: measured {100 * v['measured']:.2f} % at {v['frame_ms']:.1f} ms"
             for k, v in rec.items() if isinstance(v, dict) and v["measured"] is not None))
+        if "time_ratio_loose_over_tight" in rec:
+            print(f"    5 % / 1 % frame time: {rec['time_ratio_loose_over_tight']:.2f}")
+    if a.heldout_out:
+        Path(a.heldout_out).write_text(json.dumps(check, indent=1) + "\n")
+        print(f"wrote {a.heldout_out}")
     if a.out:
         Path(a.out).write_text(json.dumps(model, indent=1) + "\n")
         print(f"wrote {a.out} (rebuild the renderer to embed it)")
@@ -403,6 +412,11 @@ def build_parser():
     s.add_argument("frontier", help="frontier.json of `pytools frontier`")
     s.add_argument("--out", help="model file to write (e.g. assets/frontier/model.json)")
     s.add_argument("--source", help="text for the model's fitted_from")
+    s.add_argument("--rebench", type=int, default=0, metavar="ROUNDS", help="time the held-out "
+                   "auto points again: ROUNDS interleaved rounds of ibl bench --frames 40")
+    s.add_argument("--heldout-out", help="write the held-out check (JSON) here")
+    s.add_argument("--ibl", help="renderer binary for --rebench (default $IBL_BIN or "
+                   "target/debug/ibl)")
     s.set_defaults(fn=cmd_frontier_fit)
     return P
 

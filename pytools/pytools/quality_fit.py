@@ -315,11 +315,40 @@ def heldout_check(frontier: dict, roles=("heldout",), budgets=(0.01, 0.05)) -> d
         e = p["errors"]["objects"]["median_rel"]
         rec[f"{100 * p['budget']:g}%"] = {
             "budget": p["budget"], "measured": e, "predicted": (p.get("quality") or {}).get("predicted_error"),
-            "met_predicted": (p.get("quality") or {}).get("met"), "frame_ms": p["frame_ms"],
+            "met_predicted": (p.get("quality") or {}).get("met"),
+            "frame_ms": p.get("frame_ms_rebench", p["frame_ms"]),
             "within_1.25x": e is not None and e <= 1.25 * p["budget"],
             "chosen": (p.get("quality") or {}).get("chosen")}
     lo, hi = (f"{100 * b:g}%" for b in budgets)
     for rec in out.values():
         if lo in rec and hi in rec:
             rec["time_ratio_loose_over_tight"] = rec[hi]["frame_ms"] / rec[lo]["frame_ms"]
+    return out
+
+
+def rebench(frontier: dict, ibl: Path, roles=("heldout",), frames: int = 40, rounds: int = 3,
+            log=print) -> dict:
+    """Frame time of each scene's auto points again, less noisily than the sweep: `rounds`
+    rounds of `ibl bench --frames N`, the scene's auto points interleaved within each round (so a
+    slow spell of the machine hits them alike), median of the rounds' medians. -> {scene:
+    {point: ms}}; also stored into the points as "frame_ms_rebench"."""
+    import subprocess
+    import tempfile
+    pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("kind") == "auto"]
+    times: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(rounds):
+            for k, p in enumerate(pts):
+                js = Path(tmp) / f"{k}.json"
+                res = subprocess.run([str(ibl), "bench", p["scene_file"], "--frames", str(frames),
+                                      "--json", str(js)], capture_output=True, text=True, timeout=600)
+                if res.returncode != 0:
+                    raise ToolError(f"{p['scene_file']}: ibl bench failed: {res.stderr.strip()}")
+                times.setdefault(k, []).append(json.loads(js.read_text())["frame_ms_median"])
+                if log:
+                    log(f"  rebench round {r + 1}/{rounds}: {p['scene']} {p['point']}: {times[k][-1]:.1f} ms")
+    out: dict = {}
+    for k, p in enumerate(pts):
+        p["frame_ms_rebench"] = float(np.median(times[k]))
+        out.setdefault(p["scene"], {})[p["point"]] = p["frame_ms_rebench"]
     return out
