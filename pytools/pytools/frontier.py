@@ -583,7 +583,10 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
            "frames": frames, "quick": quick, "metric": METRIC, "masks": MASKS,
            "flip": FLIP_NOTE, "time": TIME_NOTE, "budgets": suite.budgets,
            "not_yet_in_renderer": suite.not_yet, "seconds": None, "skipped": skipped,
-           "warnings": warnings, "references": {}, "auto": [], "points": []}
+           "warnings": warnings, "references": {}, "auto": [], "points": [],
+           # other work on the machine skews the times: the load averages say whether there was
+           "machine": {"cpus": os.cpu_count(), "loadavg_start": list(os.getloadavg()),
+                       "loadavg_end": None}}
     auto_ok = True
     k = 0
     for sc in chosen:
@@ -723,6 +726,7 @@ def _finish(res: dict, out: Path, t0: float, plot_it: bool) -> None:
         p["pareto"] = f
     res["auto"] = auto_summary(res["points"])
     res["seconds"] = round(time.perf_counter() - t0, 1)
+    res["machine"]["loadavg_end"] = list(os.getloadavg())
     tmp = out / "frontier.json.tmp"
     tmp.write_text(json.dumps(res, indent=1))
     os.replace(tmp, out / "frontier.json")
