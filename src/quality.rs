@@ -28,6 +28,9 @@ pub struct Model {
     pub mirror: MirrorModel,
     pub diffuse: DiffuseModel,
     pub cost: CostModel,
+    /// Factor on every prediction: the 90th percentile of measured / predicted over the fit
+    /// points (≥ 1), so a budget is met by what the model has seen of its own error.
+    pub safety: f64,
 }
 
 /// Median relative luminance error of a mirror (reflectivity ≥ 0.5) object. Every term but
@@ -219,24 +222,21 @@ impl Model {
         }
     }
 
-    /// The scene's predicted error: the median over the objects' pixels, each object's pixels
-    /// taken at its predicted median.
+    /// The scene's predicted error (the median over the objects' pixels): the pixel-weighted
+    /// mean of its objects' predicted medians — a weighted median would let the largest object
+    /// hide a small mirror's error, which the measured median does see — times `safety`.
     pub fn scene_error(&self, f: &Features, s: &Settings) -> f64 {
-        let mut e: Vec<(f64, f64)> =
-            f.objects.iter().map(|o| (self.object_error(f, o, s), o.pixels.max(1e-9))).collect();
-        if e.is_empty() {
-            return 0.0;
+        let (mut sum, mut weight) = (0.0, 0.0);
+        for o in &f.objects {
+            let w = o.pixels.max(1e-9);
+            sum += w * self.object_error(f, o, s);
+            weight += w;
         }
-        e.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let half = e.iter().map(|x| x.1).sum::<f64>() / 2.0;
-        let mut acc = 0.0;
-        for (err, w) in &e {
-            acc += w;
-            if acc >= half {
-                return *err;
-            }
+        if weight > 0.0 {
+            self.safety * sum / weight
+        } else {
+            0.0
         }
-        e[e.len() - 1].0
     }
 
     /// Predicted frame milliseconds.

@@ -75,18 +75,14 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
     return math.sqrt(e2)
 
 
-def predict_error(model: dict, f: dict, s: dict) -> float:
-    """Model::scene_error: the pixel-weighted median of the objects' errors."""
-    e = sorted((object_error(model, f, o, s), max(o["pixels"], 1e-9)) for o in f["objects"])
-    if not e:
+def predict_error(model: dict, f: dict, s: dict, safety: bool = True) -> float:
+    """Model::scene_error: the pixel-weighted mean of the objects' errors, times the safety
+    factor (without it: `safety=False`, what the fit compares with)."""
+    w = [max(o["pixels"], 1e-9) for o in f["objects"]]
+    if not w:
         return 0.0
-    half = sum(w for _, w in e) / 2.0
-    acc = 0.0
-    for err, w in e:
-        acc += w
-        if acc >= half:
-            return err
-    return e[-1][0]
+    e = sum(wi * object_error(model, f, o, s) for wi, o in zip(w, f["objects"])) / sum(w)
+    return e * (model.get("safety", 1.0) if safety else 1.0)
 
 
 def cost_features(f: dict, s: dict) -> list:
@@ -266,11 +262,16 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
     x = _nnls(np.array(rows), np.array(ms))
     model["cost"] = {k: float(v) for k, v in zip(COST_TERMS, x)}
     pred = np.array(rows) @ x
+    # the safety factor: 90th percentile of measured / predicted over the fit points
+    ratio = [p["errors"]["objects"]["median_rel"] / max(predict_error(model, p["quality"]["features"],
+                                                                      _settings(p), safety=False), 1e-9)
+             for p in pts]
+    model["safety"] = max(1.0, float(np.percentile(ratio, 90)))
     model["fit_quality"] = {
         "points": len(pts), "scenes": sorted(by_scene),
         "cost_median_abs_rel": float(np.median(np.abs(pred - ms) / np.array(ms))),
         "error_median_abs_log2": _median([abs(math.log2(max(predict_error(model, p["quality"]["features"],
-                                                                          _settings(p)), 1e-6)
+                                                                          _settings(p), safety=False), 1e-6)
                                                       / max(p["errors"]["objects"]["median_rel"], 1e-6)))
                                           for p in pts]),
     }
