@@ -146,9 +146,8 @@ fn sh_irradiance(c: array<vec4<f32>, 9>, n: vec3<f32>) -> vec3<f32> {
 // ---------------------------------------------------------------------------------------------
 // Lighting: the full Phong model of the seed's eq. 5-8, with Blinn-Phong (5-4, 5-5) as an option.
 // ---------------------------------------------------------------------------------------------
-const LIGHTING_LAMBERT: u32 = 0u;
-const LIGHTING_PHONG: u32 = 1u;
-const LIGHTING_BLINN: u32 = 2u;
+// LIGHTING_LAMBERT, LIGHTING_PHONG, LIGHTING_BLINN: generated from the Rust enum
+// (src/gpu/constants.rs)
 
 struct Light {
     // xyz: position (point) or direction the light travels (directional); w: 0 point, 1 directional
@@ -213,13 +212,7 @@ fn firewall(c: vec3<f32>) -> vec3<f32> {
     return max(c, vec3<f32>(0.0));
 }
 
-const TONEMAP_LINEAR: u32 = 0u;
-const TONEMAP_REINHARD: u32 = 1u;
-const TONEMAP_REINHARD_EXTENDED: u32 = 2u;
-const TONEMAP_HABLE: u32 = 3u;
-const TONEMAP_ACES: u32 = 4u;
-const TONEMAP_PBR_NEUTRAL: u32 = 5u;
-const TONEMAP_AGX: u32 = 6u;
+// TONEMAP_LINEAR … TONEMAP_AGX: generated from the Rust enum (src/gpu/constants.rs)
 
 fn hable_curve(x: vec3<f32>) -> vec3<f32> {
     let A = 0.15; let B = 0.50; let C = 0.10; let D = 0.20; let E = 0.02; let F = 0.30;

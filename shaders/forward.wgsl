@@ -64,9 +64,9 @@ fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>) -> vec3<f32> {
         c += phong_direct(lights[i], object.material, p, n, v);              // eq. 5-8
     }
     // Lambert under the probe: albedo * E(n) / pi
-    if (DIFFUSE_MODE == 1u) {
+    if (DIFFUSE_MODE == DIFFUSE_SH) {
         c += object.material.diffuse.rgb * sh_irradiance(sh_coeffs, n) / PI;
-    } else if (DIFFUSE_MODE == 2u) {
+    } else if (DIFFUSE_MODE == DIFFUSE_IRRADIANCE_MAP) {
         c += object.material.diffuse.rgb * textureSampleLevel(irradiance_cube, env_sampler, n, 0.0).rgb / PI;
     }
     return mix(c, env, object.material.params.y);

@@ -4,7 +4,7 @@
 // face's own cell so the unused (black) cells never bleed in.
 
 struct Params {
-    src_layout: u32,    // 0 latlong, 1 angular, 2 sphere, 3 vcross, 4 hcross, 5 strip, 6 faces
+    src_layout: u32,    // LAYOUT_* (generated from the Rust enum)
     src_w: u32,
     src_h: u32,
     face_size: u32,
@@ -49,11 +49,11 @@ fn sample_probe(d: vec3<f32>) -> vec3<f32> {
     let wh = vec2<f32>(f32(params.src_w), f32(params.src_h));
     let full_hi = vec2<i32>(i32(params.src_w) - 1, i32(params.src_h) - 1);
     switch params.src_layout {
-        case 0u: { return bilinear(latlong_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, true); }
-        case 1u: { return bilinear(angular_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, false); }
-        case 2u: { return bilinear(sphere_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, false); }
-        case 3u, 4u: {
-            let horizontal = params.src_layout == 4u;
+        case LAYOUT_LATLONG: { return bilinear(latlong_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, true); }
+        case LAYOUT_ANGULAR: { return bilinear(angular_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, false); }
+        case LAYOUT_SPHERE: { return bilinear(sphere_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, false); }
+        case LAYOUT_VCROSS, LAYOUT_HCROSS: {
+            let horizontal = params.src_layout == LAYOUT_HCROSS;
             let hit = cross_hit(d, horizontal);
             let n = select(wh.x / 3.0, wh.x / 4.0, horizontal);
             let ni = i32(n);
@@ -61,13 +61,13 @@ fn sample_probe(d: vec3<f32>) -> vec3<f32> {
             let local = vec2<f32>((hit.st.x + 1.0) * 0.5 * n - 0.5, (1.0 - hit.st.y) * 0.5 * n - 0.5);
             return bilinear(vec2<f32>(origin) + local, origin, origin + vec2<i32>(ni - 1), false);
         }
-        case 5u: {
+        case LAYOUT_STRIP: {
             let n = wh.x;
             let hit = strip_face_pos(d, n);
             let origin = vec2<i32>(0, i32(hit.face) * i32(n));
             return bilinear(vec2<f32>(origin) + hit.p, origin, origin + vec2<i32>(i32(n) - 1), false);
         }
-        default: {
+        default: {   // LAYOUT_FACES
             // six faces in the GPU cube convention, stacked as an N x 6N strip
             let n = wh.x;
             let hit = cube_face_uv(d);

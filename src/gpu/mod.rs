@@ -1,6 +1,7 @@
 //! GPU plumbing: adapter/device selection, shader composition, timestamp queries and readback.
 //! No rendering logic lives here.
 
+pub mod constants;
 mod shader;
 mod timer;
 

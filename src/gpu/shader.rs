@@ -1,5 +1,6 @@
-//! WGSL sources: one file per pass in `shaders/`, with `common.wgsl` (conventions, SH, lighting)
-//! and, for the render passes, `frame.wgsl` (the shared per-frame bind group) prepended.
+//! WGSL sources: one file per pass in `shaders/`, with the enum codes generated from Rust
+//! (`gpu::constants`), `common.wgsl` (conventions, SH, lighting) and, for the render passes,
+//! `frame.wgsl` (the shared per-frame bind group) prepended.
 
 pub struct ShaderSource {
     pub name: &'static str,
@@ -36,7 +37,7 @@ pub fn wgsl_format(format: wgpu::TextureFormat) -> &'static str {
 
 impl ShaderSource {
     pub fn composed(&self, cube_format: wgpu::TextureFormat) -> String {
-        let mut s = String::new();
+        let mut s = super::constants::wgsl_constants();
         for p in self.prelude {
             s.push_str(p);
             s.push('\n');

@@ -14,17 +14,6 @@ pub struct SourceImage<'a> {
     pub intensity: f32,
 }
 
-pub fn layout_code(layout: Layout) -> u32 {
-    match layout {
-        Layout::LatLong => 0,
-        Layout::Angular => 1,
-        Layout::Sphere => 2,
-        Layout::VerticalCross => 3,
-        Layout::HorizontalCross => 4,
-        Layout::Strip => 5,
-        Layout::Faces => 6,
-    }
-}
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -68,7 +57,7 @@ impl ProbeToCube {
         let device = &gpu.device;
         let angle = src.rotation_y_deg.to_radians();
         let params = Params {
-            layout: layout_code(src.layout),
+            layout: src.layout.gpu_code(),
             src_w: src.image.width,
             src_h: src.image.height,
             face_size: cube.size,

@@ -4,7 +4,7 @@
 //! Everything is built once per frame size; a frame only encodes dispatches.
 
 use crate::gpu::{shader_module_unchecked as shader_module, Gpu, PassTimer};
-use crate::scene::{BloomMode, ExposureMode, PostSettings, ToneMapper};
+use crate::scene::{BloomMode, ExposureMode, PostSettings};
 use anyhow::Result;
 use serde::Serialize;
 use wgpu::util::DeviceExt;
@@ -203,17 +203,6 @@ pub fn load_vignette_map(path: &std::path::Path, w: u32, h: u32) -> Result<Vec<f
     Ok(out)
 }
 
-fn tonemap_code(t: ToneMapper) -> u32 {
-    match t {
-        ToneMapper::Linear => 0,
-        ToneMapper::Reinhard => 1,
-        ToneMapper::ReinhardExtended => 2,
-        ToneMapper::Hable => 3,
-        ToneMapper::Aces => 4,
-        ToneMapper::PbrNeutral => 5,
-        ToneMapper::Agx => 6,
-    }
-}
 
 fn pipeline(device: &wgpu::Device, format: wgpu::TextureFormat, name: &str, entry: &str) -> wgpu::ComputePipeline {
     let module = shader_module(device, name, format);
@@ -342,7 +331,7 @@ impl PostChain {
         // the final pass is specialised by pipeline constants (see post_final.wgsl)
         let final_module = shader_module(device, "post_final", format);
         let final_constants = [
-            ("TONEMAP_OP", tonemap_code(settings.tonemap) as f64),
+            ("TONEMAP_OP", settings.tonemap.gpu_code() as f64),
             ("BLOOM", settings.bloom as u32 as f64),
             ("ENERGY_CONSERVING", (settings.bloom_mode == BloomMode::EnergyConserving) as u32 as f64),
             ("VIGNETTE_IMAGE", settings.vignette_image.is_some() as u32 as f64),

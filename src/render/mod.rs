@@ -14,7 +14,7 @@ pub use uniforms::MAX_LIGHTS;
 
 use crate::gpu::{padded_row_bytes, Gpu, PassTimer};
 use crate::ibl::Environment;
-use crate::scene::{DiffuseMethod, Mesh, ResolveFilter, Scene, ShadingMode};
+use crate::scene::{Mesh, ResolveFilter, Scene, ShadingMode};
 use anyhow::Result;
 use capture::{Capture, CaptureBuffer};
 use glam::{Mat4, Vec3};
@@ -135,7 +135,7 @@ pub struct Renderer {
     target_size: (u32, u32),
     readback: wgpu::Buffer,
     pub environment: Environment,
-    /// 0: no diffuse IBL, 1: SH irradiance, 2: irradiance cube (shaders/forward.wgsl)
+    /// `DiffuseMethod::gpu_code` (shaders/forward.wgsl DIFFUSE_MODE)
     diffuse_mode: u32,
     /// Frames encoded so far (scene time, round-robin faces).
     frame_index: u64,
@@ -216,11 +216,7 @@ impl Renderer {
         }
         let layouts = Layouts::new(device);
         let cube_format = environment.cube.format;
-        let diffuse_mode = match scene.render.diffuse {
-            DiffuseMethod::None => 0,
-            DiffuseMethod::Sh => 1,
-            DiffuseMethod::IrradianceMap => 2,
-        };
+        let diffuse_mode = scene.render.diffuse.gpu_code();
         let rs = &scene.render;
         let samples = gpu.msaa_samples(rs.msaa, &[HDR_FORMAT, DEPTH_FORMAT, cube_format]);
         let k = rs.supersample;

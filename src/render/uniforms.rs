@@ -1,7 +1,7 @@
 //! Plain-old-data mirrors of the WGSL uniforms (shaders/frame.wgsl, shaders/forward.wgsl) and
 //! the slot arithmetic of the dynamic-offset buffers.
 
-use crate::scene::{Camera, LightKind, LightingModel, Material, Scene};
+use crate::scene::{Camera, LightKind, Material, Scene};
 use glam::{Mat4, Vec3};
 
 /// Dynamic uniform slots are 256 bytes apart (minUniformBufferOffsetAlignment).
@@ -85,11 +85,7 @@ pub struct MaterialGpu {
 
 impl From<&Material> for MaterialGpu {
     fn from(m: &Material) -> MaterialGpu {
-        let model = match m.lighting {
-            LightingModel::Lambert => 0.0,
-            LightingModel::Phong => 1.0,
-            LightingModel::BlinnPhong => 2.0,
-        };
+        let model = m.lighting.gpu_code() as f32;
         MaterialGpu {
             ambient: m.ambient.extend(0.0).to_array(),
             diffuse: m.diffuse.extend(0.0).to_array(),
