@@ -18,7 +18,7 @@ struct Frame {
     viewport: vec4<f32>,
 }
 
-const MAX_LIGHTS: u32 = 16u;
+// MAX_LIGHTS: generated from render::MAX_LIGHTS (src/gpu/constants.rs)
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<uniform> lights: array<Light, MAX_LIGHTS>;

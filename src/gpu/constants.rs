@@ -1,7 +1,9 @@
 //! The numbers the shaders switch on, written once: each enum's GPU code lives here, and every
 //! shader gets them as WGSL constants (`const LAYOUT_LATLONG: u32 = 0u;`, prepended by
 //! `ShaderSource::composed`), so the WGSL names a case and cannot disagree with the Rust side —
-//! a misspelt or missing name does not compile (`every_shader_validates_with_naga`).
+//! a misspelt or missing name does not compile (`every_shader_validates_with_naga`). Array sizes
+//! shared with Rust (`MAX_LIGHTS`) are generated the same way; struct layouts are checked
+//! against naga's by `gpu::layout_check` in each module's tests.
 
 use crate::probe::Layout;
 use crate::scene::{DiffuseMethod, LightingModel, ToneMapper};
@@ -74,6 +76,8 @@ pub fn wgsl_constants() -> String {
     table(LightingModel::GPU_PREFIX, &mut LightingModel::GPU_CODES.iter().map(|r| (r.1, r.2)));
     table(ToneMapper::GPU_PREFIX, &mut ToneMapper::GPU_CODES.iter().map(|r| (r.1, r.2)));
     table(DiffuseMethod::GPU_PREFIX, &mut DiffuseMethod::GPU_CODES.iter().map(|r| (r.1, r.2)));
+    // sizes a shader's arrays share with the Rust side
+    let _ = writeln!(s, "const MAX_LIGHTS: u32 = {}u;", crate::render::MAX_LIGHTS);
     s
 }
 
@@ -108,7 +112,7 @@ mod tests {
     fn shaders_declare_no_codes_of_their_own() {
         for s in crate::gpu::shader::SHADERS {
             for text in s.prelude.iter().chain([&s.body]) {
-                for prefix in ["LAYOUT_", "LIGHTING_", "TONEMAP_", "DIFFUSE_"] {
+                for prefix in ["LAYOUT_", "LIGHTING_", "TONEMAP_", "DIFFUSE_", "MAX_LIGHTS"] {
                     assert!(!text.contains(&format!("const {prefix}")), "{}: declares a {prefix} code by hand", s.name);
                 }
             }

@@ -2,6 +2,8 @@
 //! No rendering logic lives here.
 
 pub mod constants;
+#[cfg(test)]
+pub(crate) mod layout_check;
 mod shader;
 mod timer;
 

@@ -18,7 +18,7 @@ pub struct SourceImage<'a> {
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Params {
-    layout: u32,
+    src_layout: u32,
     src_w: u32,
     src_h: u32,
     face_size: u32,
@@ -57,7 +57,7 @@ impl ProbeToCube {
         let device = &gpu.device;
         let angle = src.rotation_y_deg.to_radians();
         let params = Params {
-            layout: src.layout.gpu_code(),
+            src_layout: src.layout.gpu_code(),
             src_w: src.image.width,
             src_h: src.image.height,
             face_size: cube.size,
@@ -92,5 +92,17 @@ impl ProbeToCube {
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &bind, &[]);
         pass.dispatch_workgroups(cube.size.div_ceil(8), cube.size.div_ceil(8), 6);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Params;
+    use crate::gpu::layout_check::assert_wgsl_layout;
+
+    #[test]
+    fn params_match_the_wgsl_layout() {
+        let f = crate::field_offsets!(Params { src_layout, src_w, src_h, face_size, rot_cos, rot_sin, intensity, _pad });
+        assert_wgsl_layout("probe_to_cube", "Params", std::mem::size_of::<Params>(), f);
     }
 }

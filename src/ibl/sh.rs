@@ -145,3 +145,15 @@ impl ShProjection {
 fn bgl_entry(binding: u32, ty: wgpu::BindingType) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry { binding, visibility: wgpu::ShaderStages::COMPUTE, ty, count: None }
 }
+
+#[cfg(test)]
+mod layout_tests {
+    use super::Params;
+    use crate::gpu::layout_check::assert_wgsl_layout;
+
+    #[test]
+    fn params_match_the_wgsl_layout() {
+        let f = crate::field_offsets!(Params { face_size, level, invocations, _pad });
+        assert_wgsl_layout("sh_project", "Params", std::mem::size_of::<Params>(), f);
+    }
+}

@@ -865,3 +865,22 @@ fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32, name: &str) -> Result<
     }
     Ok((name.to_string(), w, h, px))
 }
+
+#[cfg(test)]
+mod layout_tests {
+    use super::*;
+    use crate::gpu::layout_check::assert_wgsl_layout;
+    use std::mem::size_of;
+
+    #[test]
+    fn params_match_the_wgsl_layouts() {
+        let f = crate::field_offsets!(LevelParams { threshold, knee, _pad });
+        assert_wgsl_layout("post_reduce", "Level", size_of::<LevelParams>(), f);
+        let f = crate::field_offsets!(BlurParams { direction, weight, _pad, taps });
+        assert_wgsl_layout("post_blur", "Blur", size_of::<BlurParams>(), f);
+        let f = crate::field_offsets!(ExposureParams { invocations, auto_exposure, ev_scale, key, adapt_alpha, _pad });
+        assert_wgsl_layout("post_exposure", "Params", size_of::<ExposureParams>(), f);
+        let f = crate::field_offsets!(FinalParams { size, strength, vignette, white_point, _pad });
+        assert_wgsl_layout("post_final", "Params", size_of::<FinalParams>(), f);
+    }
+}

@@ -124,3 +124,23 @@ pub fn push_slot<T: bytemuck::Pod>(bytes: &mut Vec<u8>, value: &T) {
     let b = bytemuck::bytes_of(value);
     bytes[at..at + b.len()].copy_from_slice(b);
 }
+
+#[cfg(test)]
+mod layout_tests {
+    use super::*;
+    use crate::gpu::layout_check::assert_wgsl_layout;
+    use std::mem::size_of;
+
+    #[test]
+    fn uniforms_match_the_wgsl_layouts() {
+        let f = crate::field_offsets!(FrameUniform { view_proj, inv_view_proj, eye, ambient, flags, viewport });
+        assert_wgsl_layout("forward", "Frame", size_of::<FrameUniform>(), f);
+        assert_wgsl_layout("background", "Frame", size_of::<FrameUniform>(), f);
+        let f = crate::field_offsets!(LightGpu { pos_or_dir, color, attenuation });
+        assert_wgsl_layout("forward", "Light", size_of::<LightGpu>(), f);
+        let f = crate::field_offsets!(MaterialGpu { ambient, diffuse, specular, params });
+        assert_wgsl_layout("forward", "Material", size_of::<MaterialGpu>(), f);
+        let f = crate::field_offsets!(ObjectUniform { model, normal_model, material, sphere });
+        assert_wgsl_layout("forward", "Object", size_of::<ObjectUniform>(), f);
+    }
+}
