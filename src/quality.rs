@@ -15,7 +15,7 @@
 //! within the budget is chosen; when none is, the most accurate, and frame.json says so.
 
 use crate::probe::{Layout, LoadedProbe};
-use crate::scene::{ExplicitKeys as Explicit, Mesh, Scene, Shape, ShadingMode};
+use crate::scene::{ExplicitKeys as Explicit, Mesh, Scene, ShadingMode, Shape};
 use glam::{Vec3, Vec4Swizzles};
 use serde::{Deserialize, Serialize};
 
@@ -148,7 +148,6 @@ pub struct Settings {
     /// log2 of (capture size / the rule's): -1, 0, 1.
     pub capture_step: i32,
 }
-
 
 /// What frame.json records under `quality`.
 #[derive(Debug, Clone, Serialize)]
@@ -355,15 +354,17 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
     let (best, met, reason) = match within {
         Some(c) => (c, true, format!("the cheapest of {} candidate settings predicted within the budget", all.len())),
         None => {
-            let c = all
-                .iter()
-                .min_by(|a, b| (a.1, a.2).partial_cmp(&(b.1, b.2)).unwrap())
-                .expect("at least one candidate");
-            (c, false, format!(
+            let c =
+                all.iter().min_by(|a, b| (a.1, a.2).partial_cmp(&(b.1, b.2)).unwrap()).expect("at least one candidate");
+            (
+                c,
+                false,
+                format!(
                 "no candidate of {} is predicted within the budget (the best is {:.2} %): the most accurate is used",
                 all.len(),
                 100.0 * c.1
-            ))
+            ),
+            )
         }
     };
     let mut keys = Vec::new();
@@ -503,7 +504,8 @@ fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
     let mut hits = vec![0.0f64; scene.objects.len()];
     for y in 0..rows {
         for x in 0..cols {
-            let ndc = glam::Vec2::new((x as f32 + 0.5) / cols as f32 * 2.0 - 1.0, 1.0 - (y as f32 + 0.5) / rows as f32 * 2.0);
+            let ndc =
+                glam::Vec2::new((x as f32 + 0.5) / cols as f32 * 2.0 - 1.0, 1.0 - (y as f32 + 0.5) / rows as f32 * 2.0);
             let far = inv * ndc.extend(1.0).extend(1.0);
             let d = ((far.xyz() / far.w) - cam.position).normalize();
             let o = cam.position;

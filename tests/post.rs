@@ -70,10 +70,7 @@ fn without_bloom_and_vignette_display_is_tonemapped_exposure() {
 fn skipped_identity_passes_change_nothing() {
     let gpu = gpu();
     for post in ["bloom = false\nvignette = 0.2\nev = -0.5\ntonemap = \"aces\"\n", "bloom = true\nev = 0.5\n"] {
-        let toml = format!(
-            "{BASE}[probe]\npath = \"{}\"\n[post]\n{post}",
-            shared("probes/latlong/pisa.hdr").display()
-        );
+        let toml = format!("{BASE}[probe]\npath = \"{}\"\n[post]\n{post}", shared("probes/latlong/pisa.hdr").display());
         let path = write_scene("post-skip", &toml);
         let frame_of = |dump: bool| {
             let prepared = ibl::session::Prepared::load(&path, None).unwrap();

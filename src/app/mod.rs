@@ -344,8 +344,8 @@ impl Running {
             None => None,
         };
         self.gpu.queue.submit(commands.into_iter().chain([encoder.finish()]));
-        if let Some((path, (buffer, row))) = shot {
-            match self.write_screenshot(&path, &buffer, row) {
+        if let Some((path, readback)) = shot {
+            match self.write_screenshot(&path, &readback) {
                 Ok(()) => self.ui.status = format!("wrote {}", path.display()),
                 Err(e) => self.failed::<()>(&requests, e).map(|_| ())?,
             }
@@ -465,33 +465,27 @@ impl Running {
         &self,
         encoder: &mut wgpu::CommandEncoder,
         texture: &wgpu::Texture,
-    ) -> Result<(wgpu::Buffer, u32)> {
+    ) -> Result<crate::gpu::TextureReadback> {
         anyhow::ensure!(
             self.config.usage.contains(wgpu::TextureUsages::COPY_SRC),
             "screenshot: this window's surface cannot be read back (no COPY_SRC)"
         );
-        let row = crate::gpu::padded_row_bytes(self.config.width, 4);
-        let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("screenshot"),
-            size: row as u64 * self.config.height as u64,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        encoder.copy_texture_to_buffer(
-            texture.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: None },
-            },
-            texture.size(),
+        let rb = crate::gpu::TextureReadback::new(
+            &self.gpu.device,
+            "screenshot",
+            self.config.width,
+            self.config.height,
+            1,
+            4,
         );
-        Ok((buffer, row))
+        rb.encode(encoder, texture, 0);
+        Ok(rb)
     }
 
     /// The window's pixels as PNG, and beside it `<name>.json`: where the 3D view is, the
     /// panel's error line, the animation frame.
-    fn write_screenshot(&self, path: &Path, buffer: &wgpu::Buffer, row: u32) -> Result<()> {
-        let bytes = self.gpu.read_buffer(buffer)?;
+    fn write_screenshot(&self, path: &Path, readback: &crate::gpu::TextureReadback) -> Result<()> {
+        let bytes = readback.read(&self.gpu)?;
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
         }
@@ -499,7 +493,7 @@ impl Running {
         let bgra = matches!(self.config.format, wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb);
         let mut rgb = Vec::with_capacity((w * h * 3) as usize);
         for y in 0..h as usize {
-            for px in bytes[y * row as usize..][..w as usize * 4].chunks_exact(4) {
+            for px in bytes[y * w as usize * 4..][..w as usize * 4].chunks_exact(4) {
                 if bgra {
                     rgb.extend([px[2], px[1], px[0]]);
                 } else {

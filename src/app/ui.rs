@@ -400,7 +400,12 @@ fn diffuse(ui: &mut Ui, view: &mut SceneView, state: &mut UiState) {
 /// and what the renderer chose and predicts (docs/frontier.md).
 fn quality(ui: &mut Ui, view: &mut SceneView) {
     let r = &mut view.scene.render;
-    combo(ui, "quality", &mut r.quality, &[(Quality::Manual, "manual (the keys as set)"), (Quality::Auto, "auto (meet a budget)")]);
+    combo(
+        ui,
+        "quality",
+        &mut r.quality,
+        &[(Quality::Manual, "manual (the keys as set)"), (Quality::Auto, "auto (meet a budget)")],
+    );
     let mut percent = r.error_budget * 100.0;
     let changed = ui
         .add(egui::Slider::new(&mut percent, 0.1..=20.0).logarithmic(true).suffix(" %").text("error budget"))

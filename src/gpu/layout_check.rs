@@ -30,9 +30,10 @@ pub fn assert_wgsl_layout(shader: &str, wgsl: &str, size: usize, fields: &[(&str
             continue;
         }
         named += 1;
-        let rust = fields.iter().find(|f| f.0 == name).unwrap_or_else(|| {
-            panic!("{shader}: {wgsl}.{name} has no Rust field of that name (Rust: {fields:?})")
-        });
+        let rust = fields
+            .iter()
+            .find(|f| f.0 == name)
+            .unwrap_or_else(|| panic!("{shader}: {wgsl}.{name} has no Rust field of that name (Rust: {fields:?})"));
         assert_eq!(rust.1, m.offset as usize, "{shader}: {wgsl}.{name} at {} in WGSL, {} in Rust", m.offset, rust.1);
     }
     let rust_named = fields.iter().filter(|f| !f.0.starts_with('_')).count();

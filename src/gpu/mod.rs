@@ -4,9 +4,11 @@
 pub mod constants;
 #[cfg(test)]
 pub(crate) mod layout_check;
+mod readback;
 mod shader;
 mod timer;
 
+pub use readback::{read_texture, rgba_f32, TextureReadback};
 pub use shader::{shader_module, shader_module_unchecked, ShaderSource, SHADERS};
 pub use timer::{PassTimer, PassTimes};
 

@@ -14,7 +14,6 @@ pub struct SourceImage<'a> {
     pub intensity: f32,
 }
 
-
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Params {
@@ -102,7 +101,8 @@ mod tests {
 
     #[test]
     fn params_match_the_wgsl_layout() {
-        let f = crate::field_offsets!(Params { src_layout, src_w, src_h, face_size, rot_cos, rot_sin, intensity, _pad });
+        let f =
+            crate::field_offsets!(Params { src_layout, src_w, src_h, face_size, rot_cos, rot_sin, intensity, _pad });
         assert_wgsl_layout("probe_to_cube", "Params", std::mem::size_of::<Params>(), f);
     }
 }

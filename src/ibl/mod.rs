@@ -86,41 +86,6 @@ impl Environment {
 
     /// One mip level of the cube as f32 RGBA: faces in order, rows top to bottom.
     pub fn read_cube_level(&self, gpu: &Gpu, level: u32) -> anyhow::Result<Vec<[f32; 4]>> {
-        let n = self.cube.level_size(level);
-        let texel_bytes = if self.cube.format == wgpu::TextureFormat::Rgba32Float { 16 } else { 8 };
-        let row = crate::gpu::padded_row_bytes(n, texel_bytes);
-        let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("cube readback"),
-            size: row as u64 * n as u64 * 6,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &self.cube.texture,
-                mip_level: level,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &staging,
-                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(n) },
-            },
-            wgpu::Extent3d { width: n, height: n, depth_or_array_layers: 6 },
-        );
-        gpu.queue.submit([encoder.finish()]);
-        let bytes = gpu.read_buffer(&staging)?;
-        let mut out = Vec::with_capacity((n * n * 6) as usize);
-        for r in 0..(n * 6) as usize {
-            let line = &bytes[r * row as usize..r * row as usize + (n * texel_bytes) as usize];
-            if texel_bytes == 16 {
-                out.extend_from_slice(bytemuck::cast_slice::<u8, [f32; 4]>(line));
-            } else {
-                let h: &[half::f16] = bytemuck::cast_slice(line);
-                out.extend(h.chunks_exact(4).map(|c| [c[0].to_f32(), c[1].to_f32(), c[2].to_f32(), c[3].to_f32()]));
-            }
-        }
-        Ok(out)
+        crate::gpu::read_texture(gpu, &self.cube.texture, level)
     }
 }

@@ -3,7 +3,7 @@
 //! one pass per pixel for bloom combine, vignette and tone mapping into a display-linear buffer.
 //! Everything is built once per frame size; a frame only encodes dispatches.
 
-use crate::gpu::{shader_module_unchecked as shader_module, Gpu, PassTimer};
+use crate::gpu::{shader_module_unchecked as shader_module, Gpu, PassTimer, TextureReadback};
 use crate::scene::{BloomMode, ExposureMode, PostSettings};
 use anyhow::Result;
 use serde::Serialize;
@@ -160,7 +160,7 @@ pub struct PostChain {
     display_view: wgpu::TextureView,
     stages: [wgpu::Buffer; 3],
     dump: bool,
-    readback_display: wgpu::Buffer,
+    readback_display: TextureReadback,
     /// counters (16 bytes) then exposure (16 bytes)
     readback_small: wgpu::Buffer,
 }
@@ -202,7 +202,6 @@ pub fn load_vignette_map(path: &std::path::Path, w: u32, h: u32) -> Result<Vec<f
     }
     Ok(out)
 }
-
 
 fn pipeline(device: &wgpu::Device, format: wgpu::TextureFormat, name: &str, entry: &str) -> wgpu::ComputePipeline {
     let module = shader_module(device, name, format);
@@ -588,10 +587,7 @@ impl PostChain {
             display_view,
             stages,
             dump,
-            readback_display: readback_buffer(
-                device,
-                crate::gpu::padded_row_bytes(width, DISPLAY_TEXEL) as u64 * height as u64,
-            ),
+            readback_display: TextureReadback::new(device, "post display readback", width, height, 1, DISPLAY_TEXEL),
             readback_small: readback_buffer(device, 32),
         })
     }
@@ -744,31 +740,14 @@ impl PostChain {
     /// Record the copies that `read_display` and `report` read, in the frame's own encoder (one
     /// submit and one wait per frame; the staging buffers are made once).
     pub fn encode_readback(&self, encoder: &mut wgpu::CommandEncoder) {
-        encoder.copy_texture_to_buffer(
-            self.display.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &self.readback_display,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(crate::gpu::padded_row_bytes(self.width, DISPLAY_TEXEL)),
-                    rows_per_image: None,
-                },
-            },
-            self.display.size(),
-        );
+        self.readback_display.encode(encoder, &self.display, 0);
         encoder.copy_buffer_to_buffer(&self.counters, 0, &self.readback_small, 0, 16);
         encoder.copy_buffer_to_buffer(&self.exposure, 0, &self.readback_small, 16, 16);
     }
 
     /// The display-linear result D, row 0 on top (after `encode_readback` was submitted).
     pub fn read_display(&self, gpu: &Gpu) -> Result<Vec<[f32; 4]>> {
-        let bytes = gpu.read_buffer(&self.readback_display)?;
-        let row = crate::gpu::padded_row_bytes(self.width, DISPLAY_TEXEL) as usize;
-        let mut px = Vec::with_capacity((self.width * self.height) as usize);
-        for line in bytes.chunks_exact(row) {
-            px.extend_from_slice(bytemuck::cast_slice::<u8, [f32; 4]>(&line[..(self.width * DISPLAY_TEXEL) as usize]));
-        }
-        Ok(px)
+        self.readback_display.read_rgba(gpu)
     }
 
     /// Every stage image for `--dump-stages`: (name, width, height, rgba).
@@ -826,44 +805,8 @@ fn read(gpu: &Gpu, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
 }
 
 fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32, name: &str) -> Result<StageImage> {
-    let w = (texture.width() >> mip).max(1);
-    let h = (texture.height() >> mip).max(1);
-    let texel = texture.format().block_copy_size(None).unwrap_or(16);
-    let row = crate::gpu::padded_row_bytes(w, texel);
-    let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("post stage readback"),
-        size: row as u64 * h as u64,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut encoder = gpu.device.create_command_encoder(&Default::default());
-    encoder.copy_texture_to_buffer(
-        wgpu::TexelCopyTextureInfo {
-            texture,
-            mip_level: mip,
-            origin: wgpu::Origin3d::ZERO,
-            aspect: wgpu::TextureAspect::All,
-        },
-        wgpu::TexelCopyBufferInfo {
-            buffer: &staging,
-            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: None },
-        },
-        wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
-    );
-    gpu.queue.submit([encoder.finish()]);
-    let bytes = gpu.read_buffer(&staging)?;
-    let mut px = Vec::with_capacity((w * h) as usize);
-    for y in 0..h as usize {
-        let line = &bytes[y * row as usize..y * row as usize + (w * texel) as usize];
-        if texel == 8 {
-            // an rgba16float chain (where rgba32float is not filterable)
-            let halves: &[[half::f16; 4]] = bytemuck::cast_slice(line);
-            px.extend(halves.iter().map(|t| t.map(f32::from)));
-        } else {
-            px.extend_from_slice(bytemuck::cast_slice::<u8, [f32; 4]>(line));
-        }
-    }
-    Ok((name.to_string(), w, h, px))
+    let (w, h) = ((texture.width() >> mip).max(1), (texture.height() >> mip).max(1));
+    Ok((name.to_string(), w, h, crate::gpu::read_texture(gpu, texture, mip)?))
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ pub use capture::{face_view_proj, faces_for_frame};
 pub use mesh::{GpuVertex, MeshBatch};
 pub use uniforms::MAX_LIGHTS;
 
-use crate::gpu::{padded_row_bytes, Gpu, PassTimer};
+use crate::gpu::{Gpu, PassTimer, TextureReadback};
 use crate::ibl::Environment;
 use crate::scene::{Mesh, ResolveFilter, Scene, ShadingMode};
 use anyhow::Result;
@@ -133,7 +133,7 @@ pub struct Renderer {
     pub antialiasing: AntialiasingReport,
     /// The camera target's size: the frame's times `supersample`.
     target_size: (u32, u32),
-    readback: wgpu::Buffer,
+    readback: TextureReadback,
     pub environment: Environment,
     /// `DiffuseMethod::gpu_code` (shaders/forward.wgsl DIFFUSE_MODE)
     diffuse_mode: u32,
@@ -435,10 +435,18 @@ impl Renderer {
                 let ms = render_target(device, "camera samples", tw, th, HDR_FORMAT, usage, samples)
                     .create_view(&Default::default());
                 if !weighted && gpu.can_resolve(HDR_FORMAT) {
-                    (Some(ms), CameraResolve::Upscale { up, low: Some((low, None)) }, "hardware box, then bilinear upsample")
+                    (
+                        Some(ms),
+                        CameraResolve::Upscale { up, low: Some((low, None)) },
+                        "hardware box, then bilinear upsample",
+                    )
                 } else {
                     let r = Resolve::new(device, &ms, samples, 1, rs.resolve, HDR_FORMAT);
-                    (Some(ms), CameraResolve::Upscale { up, low: Some((low, Some(r))) }, "shader, then bilinear upsample")
+                    (
+                        Some(ms),
+                        CameraResolve::Upscale { up, low: Some((low, Some(r))) },
+                        "shader, then bilinear upsample",
+                    )
                 }
             }
         } else if samples == 1 && k == 1 {
@@ -467,12 +475,7 @@ impl Renderer {
             anisotropy: rs.anisotropy,
             exact_spheres: draws.iter().filter(|d| d.sphere.is_some()).count(),
         };
-        let readback = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("hdr readback"),
-            size: padded_row_bytes(width, 16) as u64 * height as u64,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let readback = TextureReadback::new(device, "hdr readback", width, height, 1, 16);
 
         let n_captures = captures.len();
         let mut renderer = Renderer {
@@ -788,12 +791,8 @@ impl Renderer {
             self.capture_inputs.extend_from_slice(capture_slots);
             self.capture_settled = 0;
         }
-        let rounds = self
-            .captures
-            .iter()
-            .map(|c| 6u64.div_ceil(faces_for_frame(c.update, 0).1 as u64))
-            .max()
-            .unwrap_or(1);
+        let rounds =
+            self.captures.iter().map(|c| 6u64.div_ceil(faces_for_frame(c.update, 0).1 as u64)).max().unwrap_or(1);
         // one capture sees no other capture: one refresh is its final content; between mirrors
         // each refresh adds a bounce, and STATIC_BOUNCES of them are kept
         let bounces = if self.captures.len() == 1 { 1 } else { STATIC_BOUNCES };
@@ -833,34 +832,12 @@ impl Renderer {
 
     /// Record the copy of the HDR frame into the readback buffer.
     pub fn encode_readback(&self, encoder: &mut wgpu::CommandEncoder) {
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &self.hdr,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &self.readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded_row_bytes(self.width, 16)),
-                    rows_per_image: None,
-                },
-            },
-            wgpu::Extent3d { width: self.width, height: self.height, depth_or_array_layers: 1 },
-        );
+        self.readback.encode(encoder, &self.hdr, 0);
     }
 
     /// Read the frame back after `encode_readback` was submitted.
     pub fn read_frame(&self, gpu: &Gpu) -> Result<Frame> {
-        let bytes = gpu.read_buffer(&self.readback)?;
-        let row = padded_row_bytes(self.width, 16) as usize;
-        let mut rgba = Vec::with_capacity((self.width * self.height) as usize);
-        for y in 0..self.height as usize {
-            let line: &[[f32; 4]] = bytemuck::cast_slice(&bytes[y * row..y * row + self.width as usize * 16]);
-            rgba.extend_from_slice(line);
-        }
+        let rgba = self.readback.read_rgba(gpu)?;
         Ok(Frame { width: self.width, height: self.height, rgba, display: Vec::new(), post: None })
     }
 
