@@ -58,14 +58,14 @@ fn sphere_uv(d: vec3<f32>) -> vec2<f32> {
     return vec2<f32>(0.5 + r * d.x, 0.5 - r * d.y);
 }
 
-// Largest-axis face selection with the tie order x, y, z. Returns (face, a, b) where a and b are
-// the two minor coordinates divided by the major one, still signed.
-struct FaceHit { face: u32, m: f32 }
-fn major_axis(d: vec3<f32>) -> FaceHit {
+// Largest-axis face selection with the tie order x, y, z: the cube face d points into and the
+// magnitude of its major coordinate (d / major lies on the face plane).
+struct MajorAxis { face: u32, major: f32 }
+fn major_axis(d: vec3<f32>) -> MajorAxis {
     let a = abs(d);
-    if (a.x >= a.y && a.x >= a.z) { return FaceHit(select(1u, 0u, d.x > 0.0), a.x); }
-    if (a.y >= a.z) { return FaceHit(select(3u, 2u, d.y > 0.0), a.y); }
-    return FaceHit(select(5u, 4u, d.z > 0.0), a.z);
+    if (a.x >= a.y && a.x >= a.z) { return MajorAxis(select(1u, 0u, d.x > 0.0), a.x); }
+    if (a.y >= a.z) { return MajorAxis(select(3u, 2u, d.y > 0.0), a.y); }
+    return MajorAxis(select(5u, 4u, d.z > 0.0), a.z);
 }
 
 // Cross layouts: a face cell (col, row) and (s, t) in [-1,1]^2, t pointing up inside the cell.
@@ -74,7 +74,7 @@ struct CrossHit { cell: vec2<u32>, st: vec2<f32> }
 // cross, right of +X in the horizontal one.
 fn cross_hit(d: vec3<f32>, horizontal: bool) -> CrossHit {
     let h = major_axis(d);
-    let q = d / h.m;
+    let q = d / h.major;
     switch h.face {
         case 0u: { return CrossHit(vec2<u32>(2u, 1u), vec2<f32>(q.z, q.y)); }   // +X (1, t, s)
         case 1u: { return CrossHit(vec2<u32>(0u, 1u), vec2<f32>(-q.z, q.y)); }  // -X (-1, t, -s)
@@ -88,10 +88,13 @@ fn cross_hit(d: vec3<f32>, horizontal: bool) -> CrossHit {
     }
 }
 
+// A cube face and a position on it (texels or uv, as the function says).
+struct FacePoint { face: u32, p: vec2<f32> }
+
 // OpenEXR cube strip: pixel-centre position (px, py) inside the face, scaled by N - 1.
-fn strip_face_pos(d: vec3<f32>, n: f32) -> FaceHit2 {
+fn strip_face_pos(d: vec3<f32>, n: f32) -> FacePoint {
     let h = major_axis(d);
-    let q = d / h.m;
+    let q = d / h.major;
     let mm = n - 1.0;
     var ab: vec2<f32>;
     if (h.face < 2u) { ab = vec2<f32>(q.y, q.z); } else if (h.face < 4u) { ab = vec2<f32>(q.x, q.z); } else { ab = vec2<f32>(q.x, q.y); }
@@ -106,14 +109,13 @@ fn strip_face_pos(d: vec3<f32>, n: f32) -> FaceHit2 {
         case 4u: { p = vec2<f32>(mm - A, mm - B); }
         default: { p = vec2<f32>(A, mm - B); }
     }
-    return FaceHit2(h.face, p);
+    return FacePoint(h.face, p);
 }
-struct FaceHit2 { face: u32, p: vec2<f32> }
 
 // GPU cube forward mapping: face and uv (v down) for a direction.
-fn cube_face_uv(d: vec3<f32>) -> FaceHit2 {
+fn cube_face_uv(d: vec3<f32>) -> FacePoint {
     let h = major_axis(d);
-    let q = d / h.m;
+    let q = d / h.major;
     var sc: f32; var tc: f32;
     switch h.face {
         case 0u: { sc = -q.z; tc = -q.y; }
@@ -123,7 +125,7 @@ fn cube_face_uv(d: vec3<f32>) -> FaceHit2 {
         case 4u: { sc = q.x; tc = -q.y; }
         default: { sc = -q.x; tc = -q.y; }
     }
-    return FaceHit2(h.face, vec2<f32>(0.5 * (sc + 1.0), 0.5 * (tc + 1.0)));
+    return FacePoint(h.face, vec2<f32>(0.5 * (sc + 1.0), 0.5 * (tc + 1.0)));
 }
 
 // ---------------------------------------------------------------------------------------------

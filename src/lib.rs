@@ -1,9 +1,11 @@
 //! ibl — a real-time HDR image-based-lighting renderer (wgpu, WGSL).
 //!
 //! The pipeline, one module per stage:
-//! probe (decode, layouts) → ibl (layout→cube, mips, SH on the GPU) → render (background,
-//! forward) → output (EXR/PNG/JSON dumps). `gpu` holds the plumbing, `scene` the TOML format,
-//! `session` ties them together for the CLI.
+//! probe (decode, layouts) → ibl (layout→cube, mips, SH on the GPU) → render (live captures,
+//! forward, background, resolve) → post (compute post chain) → output (EXR/PNG/JSON dumps).
+//! `gpu` holds the plumbing (device, shader composition, generated constants, readback, timers),
+//! `scene` the TOML format, `quality` the settings `quality = "auto"` picks, `session` ties
+//! them together for the CLI, `bench` times frames, `app` is the egui desktop app.
 
 pub mod app;
 pub mod bench;

@@ -1,4 +1,5 @@
-//! The HDR cube map: RGBA16Float, six layers, a full mip chain.
+//! The HDR cube map: six layers, a full mip chain, in the format the device chose
+//! (`Gpu::cube_format`: RGBA32F where it is filterable, else RGBA16F).
 
 pub struct EnvCube {
     pub texture: wgpu::Texture,

@@ -1,5 +1,5 @@
 //! SH projection of the cube's radiance on the GPU (shaders/sh_project.wgsl). The 9 coefficients
-//! stay in a storage buffer that the forward pass reads: no CPU readback in the frame.
+//! stay on the GPU, in a uniform buffer the forward pass reads: no CPU readback in the frame.
 
 use super::EnvCube;
 use crate::gpu::{shader_module, PassTimer};

@@ -1,5 +1,5 @@
-//! Frame dumps: frame.exr (linear HDR radiance, float), frame.png (exposure + a simple tone
-//! curve, sRGB) and frame.json (settings, scene hash, adapter, per-pass times). Every file is
+//! Frame dumps: frame.exr (linear HDR radiance, float), post.exr and frame.png (the compute post
+//! chain's display-linear result, and its sRGB encoding) and frame.json (settings, scene hash, adapter, per-pass times). Every file is
 //! written to a temporary name in the same folder and renamed, so a failure never leaves a
 //! half-written file behind.
 
