@@ -253,18 +253,27 @@ fn static_captures_stop_moving_ones_do_not() {
     assert!(frames[n + 1].rgba == frames[n - 1].rgba);
 }
 
+/// Two faces a frame: after the glow changes colour, the mirror shows the old colour in the
+/// faces not yet re-rendered (frames 1 and 2 differ from a full capture of the new state) and
+/// every face is current after ⌈6/2⌉ = 3 frames (equal to it, bit for bit). The change comes
+/// after the priming and the first frame, so the steady state is not already in the capture.
 #[test]
 fn round_robin_capture_converges_to_the_full_capture() {
     let gpu = gpu();
-    let full = render_toml(&gpu, "dyn-rr-full", &mirror_and_glow(Vec3::new(1.6, 0.9, 0.4))).1;
-    let toml = mirror_and_glow(Vec3::new(1.6, 0.9, 0.4))
-        .replace("capture_resolution = 256", "capture_resolution = 256\ncapture_update = 2");
+    let glow = Vec3::new(1.6, 0.9, 0.4);
+    let dim = |toml: String| toml.replace("ambient = [5.0, 5.0, 5.0]", "ambient = [1.0, 2.0, 3.0]");
+    let full = render_toml(&gpu, "dyn-rr-full", &dim(mirror_and_glow(glow))).1;
+    let toml = mirror_and_glow(glow).replace("capture_resolution = 256", "capture_resolution = 256\ncapture_update = 2");
     let scene = write_scene("dyn-rr", &toml);
     let mut session = ibl::session::Session::load(&gpu, &scene, None).unwrap();
-    // a static scene: after 3 frames of 2 faces each, every face is current
-    let mut last = None;
-    for _ in 0..3 {
-        last = Some(session.render(&gpu).unwrap().0);
+    // the bright glow, settled (and the captures skipped once current); the change comes at
+    // frame 5, whose faces are ±Z, then ±X, then ±Y: the glow (mostly +X, some +Y) is current last
+    for _ in 0..5 {
+        session.render(&gpu).unwrap();
     }
-    assert!(last.unwrap().rgba == full.rgba);
+    let glow_material = session.scene.materials.iter().position(|m| m.name == "glow").unwrap();
+    session.scene.materials[glow_material].ambient = Vec3::new(1.0, 2.0, 3.0);
+    let frames: Vec<_> = (0..3).map(|_| session.render(&gpu).unwrap().0).collect();
+    assert!(frames[0].rgba != full.rgba && frames[1].rgba != full.rgba, "faces not yet re-rendered show the old glow");
+    assert!(frames[2].rgba == full.rgba, "after 3 frames of 2 faces every face is current");
 }

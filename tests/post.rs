@@ -14,21 +14,34 @@ width = 96
 height = 64
 "#;
 
+/// A sphere of Inf radiance under bloom: the firewall makes its pixels black before anything
+/// reads them, so the display is the one of a black sphere — in its neighbourhood too, where a
+/// leaking Inf or NaN would bloom into a white (or black) halo — not merely finite. One sample a
+/// pixel, so no silhouette pixel mixes Inf with the probe (those are black, not partial).
 #[test]
 fn an_inf_pixel_does_not_spread() {
     let gpu = gpu();
-    let toml = format!(
-        "{BASE}[probe]\npath = \"{}\"\n[ambient]\ncolor = [2.0, 2.0, 2.0]\n[post]\nbloom_threshold = 0.5\nbloom_strength = 0.5\n\
-         [[materials]]\nname = \"hot\"\nambient = [3e38, 3e38, 3e38]\n[[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.2\nmaterial = \"hot\"\n",
-        shared("probes/latlong/pisa.hdr").display()
-    );
-    let (_, frame) = render_toml(&gpu, "post-inf", &toml);
+    let scene = |ambient: &str| {
+        format!(
+            "{BASE}[render]\nmsaa = 1\n[probe]\npath = \"{}\"\n[ambient]\ncolor = [2.0, 2.0, 2.0]\n[post]\nbloom_threshold = 0.5\nbloom_strength = 0.5\n\
+             [[materials]]\nname = \"hot\"\ndiffuse = [0.0, 0.0, 0.0]\nambient = {ambient}\n[[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.2\nmaterial = \"hot\"\n",
+            shared("probes/latlong/pisa.hdr").display()
+        )
+    };
+    let (_, frame) = render_toml(&gpu, "post-inf", &scene("[3e38, 3e38, 3e38]"));
     assert!(frame.rgba.iter().any(|p| !p[0].is_finite()), "the frame should hold Inf pixels");
-    let report = frame.post.unwrap();
+    let report = frame.post.as_ref().unwrap();
     assert!(report.non_finite_pixels.unwrap() > 0);
-    assert!(frame.display.iter().all(|p| p.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c))));
-    // the firewalled pixels are black, and bloom around them stays finite
     assert!(report.exposure_scale.is_finite() && report.log_average_luminance.is_none_or(f32::is_finite));
+    let (_, black) = render_toml(&gpu, "post-inf-black", &scene("[0.0, 0.0, 0.0]"));
+    // pixels that hold Inf are the black sphere's there; everywhere the display is the same
+    for (i, (p, q)) in frame.rgba.iter().zip(&black.rgba).enumerate() {
+        if p.iter().all(|c| c.is_finite()) {
+            assert!((rgb(*p) - rgb(*q)).abs().max_element() < 1e-3, "pixel {i}: {p:?} vs {q:?}");
+        }
+    }
+    let worst = frame.display.iter().zip(&black.display).map(|(a, b)| (rgb(*a) - rgb(*b)).abs().max_element()).fold(0.0, f32::max);
+    assert!(worst < 1e-4, "the display differs from a black sphere's by {worst}");
 }
 
 #[test]

@@ -68,16 +68,46 @@ color = [1.0, 1.0, 1.0]
     assert!(seen.iter().sum::<usize>() as f32 > 0.97 * lit as f32, "pixels off the three face values");
 }
 
+/// Suzanne with glTF extensions the importer falls back from: every pixel finite, and the
+/// heads where a CPU ray cast of the imported triangles puts them (coverage agrees on ≥ 97 % of
+/// the pixels away from silhouettes, and every covered pixel is lit).
 #[test]
-fn suzanne_with_extensions_renders_without_nan() {
+fn suzanne_with_extensions_renders_where_its_triangles_are() {
     let gpu = gpu();
     let toml = format!(
-        "[camera]\nposition = [0.0, 0.5, 9.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 40.0\nwidth = 128\nheight = 64\n[probe]\npath = \"{}\"\n[[objects]]\nshape = \"gltf\"\npath = \"{}\"\n",
+        "[camera]\nposition = [0.0, 0.5, 9.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 40.0\nwidth = 128\nheight = 64\n[probe]\npath = \"{}\"\n[render]\nbackground = false\nmsaa = 1\n[[objects]]\nshape = \"gltf\"\npath = \"{}\"\n",
         shared("probes/latlong/pisa.hdr").display(),
         shared("models/IridescenceSuzanne.glb").display()
     );
-    let (_, frame) = render_toml(&gpu, "suzanne", &toml);
+    let (session, frame) = render_toml(&gpu, "suzanne", &toml);
     assert!(frame.rgba.iter().all(|p| p.iter().all(|c| c.is_finite())));
+    let mut scene = session.scene.clone();
+    let meshes = ibl::scene::build_meshes(&mut scene).unwrap();
+    let cam = &scene.camera;
+    let covered = |x: u32, y: u32| {
+        let (o, d) = camera_ray(cam, x, y);
+        meshes.iter().any(|m| {
+            m.indices.chunks_exact(3).any(|t| {
+                hit_triangle(o, d, [t[0], t[1], t[2]].map(|i| m.positions[i as usize])).is_some()
+            })
+        })
+    };
+    let (mut agree, mut total, mut hits) = (0, 0, 0);
+    for y in 1..cam.height - 1 {
+        for x in 1..cam.width - 1 {
+            let c = covered(x, y);
+            // silhouettes: a neighbour disagrees
+            if covered(x + 1, y) != c || covered(x, y + 1) != c {
+                continue;
+            }
+            let lit = luminance(rgb(frame.pixel(x, y))) > 0.0;
+            total += 1;
+            hits += c as usize;
+            agree += (lit == c) as usize;
+        }
+    }
+    assert!(hits > 500, "the heads cover only {hits} pixels");
+    assert!(agree as f32 > 0.97 * total as f32, "coverage agrees on {agree} of {total} pixels");
 }
 
 #[test]
