@@ -93,9 +93,18 @@ def test_prefilter_folder(tmp_path):
     assert shm.min_irradiance(c) >= 0          # windowed coefficients: E >= 0 everywhere
     irr = load_probe(out / "irradiance.exr")    # tagged ibl_layout=cube
     assert irr.name == "cube" and irr.image.shape == (48, 8, 3)
-    p = load_probe(tmp_path / "p.hdr")
+    # the irradiance against a closed form, not the function that wrote it: for L(w) = 1 + w_x/2
+    # (RGBE stores it to ~0.4 %), E(n) = pi + (2 pi / 3) (1/2) n_x. Measured: 0.34 % worst texel;
+    # a strip with +X and -X swapped is 97 % off.
+    lin = (1.0 + 0.5 * d[..., :1]).repeat(3, axis=-1).astype(np.float32)
+    pio.write_hdr(tmp_path / "lin.hdr", lin)
+    r = run_cli("prefilter", tmp_path / "lin.hdr", "--out", tmp_path / "pf_lin", "--irradiance-size",
+                "8", "--spec-size", "4", "--spec-levels", "1", "--samples", "8")
+    assert r.returncode == 0, r.stderr
     cd, _ = L.GpuCube(8).texel_dirs()
-    assert np.allclose(irr.image, pf.irradiance_bruteforce(p, cd), rtol=1e-5)
+    want = np.pi + np.pi / 3.0 * cd.reshape(-1, 3)[:, 0]
+    got = load_probe(tmp_path / "pf_lin" / "irradiance.exr").image.reshape(-1, 3)
+    assert np.abs(got[:, 1] / want - 1).max() < 0.01, np.abs(got[:, 1] / want - 1).max()
 
 
 def test_irradiance_strip_uses_the_gpu_face_order():
