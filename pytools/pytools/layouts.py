@@ -32,6 +32,7 @@ ALIASES = {
     "mirrorball": "sphere", "mirror_ball": "sphere", "spheremap": "sphere", "sphere_map": "sphere",
     "cube_gpu": "cube", "gpu_cube": "cube", "cubemap": "cube", "cube_strip": "cube",
     "openexr_cube": "exr_cube", "exrcube": "exr_cube", "envmap_cube": "exr_cube",
+    "strip": "exr_cube",   # the renderer's name for it (probe.layout = "strip")
     "cross": "vcross", "vertical_cross": "vcross", "vertical-cross": "vcross",
     "horizontal_cross": "hcross", "horizontal-cross": "hcross",
     "six_faces": "faces",

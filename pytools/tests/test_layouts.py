@@ -192,3 +192,24 @@ def test_faces_layout_and_convert_cli(tmp_path):
     s = load_probe(tmp_path / "strip.exr")
     assert s.name == "exr_cube"
     assert np.abs(s.lookup(DIRS) - smooth_env(DIRS)).max() < 0.03
+
+
+# The renderer's layout variants and the pytools layout of the same convention.
+RENDERER_TO_PYTOOLS = {"LatLong": "latlong", "Angular": "angular", "Sphere": "sphere",
+                       "VerticalCross": "vcross", "HorizontalCross": "hcross",
+                       "Strip": "exr_cube", "Faces": "faces"}
+
+
+def test_every_layout_name_the_renderer_parses_is_known_here():
+    """The names come from the renderer's own parser (src/probe/layout.rs `Layout::parse`), so
+    a name added there and not here fails this test."""
+    import re
+    from pathlib import Path
+    src = (Path(__file__).resolve().parents[2] / "src" / "probe" / "layout.rs").read_text()
+    body = src[src.index("pub fn parse(name: &str)"):]
+    body = body[:body.index("_ =>")]
+    arms = re.findall(r'((?:"\w+"\s*\|?\s*)+)=>\s*Layout::(\w+)', body)
+    assert len(arms) >= 7, arms
+    for names, variant in arms:
+        for name in re.findall(r'"(\w+)"', names):
+            assert L.canonical_layout(name) == RENDERER_TO_PYTOOLS[variant], (name, variant)
