@@ -4,6 +4,8 @@
 use crate::gpu::{Gpu, PassTimer, PassTimes};
 use crate::ibl::{Environment, Prefiltered, SourceImage};
 use crate::post::PostChain;
+pub use crate::probe::setup::MAX_AUTO_CUBE;
+use crate::probe::setup::{auto_cube_size, load_prefiltered, uniform_probe};
 use crate::probe::{self, Image, Layout, LoadedProbe};
 use crate::quality;
 use crate::render::{Frame, Renderer};
@@ -47,49 +49,6 @@ pub struct Session {
     timer: PassTimer,
 }
 
-/// Largest cube face the renderer picks by itself: an RGBA32F cube of 1024² with its mips is
-/// 134 MB; a larger one must be asked for with `probe.cube_size`.
-pub const MAX_AUTO_CUBE: u32 = 1024;
-
-/// Cube face size for a probe when the scene sets none, and why. A cube texel at a face centre
-/// spans 2/N radians (the widest texel of the cube); the face is the smallest power of two whose
-/// centre texel is no wider than the probe's finest texel, so the cube never loses detail:
-/// - lat-long W×H: a texel is 2π/W wide at the equator → N ≥ W/π;
-/// - angular: the radius (W/2 texels) spans π → 2π/W a texel at the centre → N ≥ W/π;
-/// - mirror ball: θ = 2·asin(r), so 2 · 2/W a texel at the centre → N ≥ W/2;
-/// - crosses, strip, faces: the probe's own face size.
-///
-/// Capped at [`MAX_AUTO_CUBE`] (memory; every adapter allows 8192²).
-pub fn auto_cube_size(layout: Layout, w: u32, h: u32) -> (u32, String) {
-    let (need, why) = match layout {
-        Layout::LatLong => (w as f64 / std::f64::consts::PI, format!("latlong: width/pi = {w}/pi")),
-        Layout::Angular => (w as f64 / std::f64::consts::PI, format!("angular: width/pi = {w}/pi")),
-        Layout::Sphere => (w as f64 / 2.0, format!("mirror ball: width/2 = {w}/2")),
-        _ => {
-            let n = layout.face_size(w, h).unwrap_or(w);
-            (n as f64, format!("{}: the probe's face size", layout.name()))
-        }
-    };
-    let pow2 = (need.ceil().max(1.0) as u32).next_power_of_two();
-    let cap = MAX_AUTO_CUBE;
-    let n = pow2.clamp(16, cap);
-    let mut why = format!("{why} = {need:.1} -> next power of two {pow2}");
-    if n != pow2 {
-        why += &format!(", clamped to {n} (16..={cap})");
-    }
-    (n, why)
-}
-
-fn uniform_probe(color: glam::Vec3) -> LoadedProbe {
-    let (w, h) = (16, 8);
-    LoadedProbe {
-        layout: Layout::LatLong,
-        image: Image { width: w, height: h, data: vec![color.to_array(); (w * h) as usize] },
-        sanitize: Default::default(),
-        source: "uniform".into(),
-    }
-}
-
 /// The CPU half of loading: scene parsed and validated, meshes built, probe decoded. Done before
 /// any GPU work so that bad input fails fast and never depends on the adapter.
 pub struct Prepared {
@@ -101,28 +60,6 @@ pub struct Prepared {
     pub prefiltered: Option<([[f32; 3]; 9], Image)>,
     /// What `[render] quality` chose (or predicts for the manual settings), for frame.json.
     pub quality: quality::Report,
-}
-
-/// Read a `pytools prefilter` folder: sh.json (order ≥ 2; the first 9 coefficients) and
-/// irradiance.exr (a GPU-convention N×6N strip of E(n)). Format: docs/pytools.md.
-fn load_prefiltered(dir: &Path, intensity: f32, rotation: f32) -> Result<([[f32; 3]; 9], Image)> {
-    #[derive(serde::Deserialize)]
-    struct ShJson {
-        order: u32,
-        coefficients: Vec<[f32; 3]>,
-    }
-    let sh_path = dir.join("sh.json");
-    let text = std::fs::read_to_string(&sh_path).map_err(|e| anyhow::anyhow!("{}: {e}", sh_path.display()))?;
-    let sh: ShJson = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", sh_path.display()))?;
-    if sh.order < 2 || sh.coefficients.len() < 9 || sh.coefficients.iter().flatten().any(|c| !c.is_finite()) {
-        anyhow::bail!("{}: needs order >= 2 with 9 finite [r, g, b] coefficients", sh_path.display());
-    }
-    if rotation != 0.0 {
-        anyhow::bail!("{}: a prefiltered probe cannot be rotated (probe.rotation_y_deg must be 0)", dir.display());
-    }
-    let coeffs = std::array::from_fn(|i| sh.coefficients[i].map(|c| c * intensity));
-    let irr = probe::load_probe(&dir.join("irradiance.exr"), Some(Layout::Faces))?;
-    Ok((coeffs, irr.image))
 }
 
 impl Prepared {

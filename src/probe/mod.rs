@@ -9,6 +9,7 @@ pub mod hdr;
 pub mod layout;
 pub mod sample;
 pub mod sanitize;
+pub mod setup;
 
 use std::fs::File;
 use std::io::{self, Read};
