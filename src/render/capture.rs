@@ -7,9 +7,10 @@
 //! first full capture at load (with every reflective object showing the static probe) fills the
 //! "previous" buffer for frame 0, so frame f shows f + 2 levels of mirror-in-mirror.
 
+use super::pipelines::Layouts;
 use crate::ibl::{CubeMips, EnvCube, ShProjection};
 use crate::probe::layout::cube_dir;
-use crate::scene::{CaptureUpdate, ResolveFilter};
+use crate::scene::{CaptureUpdate, Mesh, ResolveFilter, Scene};
 use glam::{Mat4, Vec2, Vec3, Vec4};
 
 pub struct CaptureBuffer {
@@ -33,6 +34,101 @@ pub struct Capture {
     pub atlas: Atlas,
     /// First frame-uniform slot of this capture's six faces.
     pub first_slot: u32,
+}
+
+/// Capture face texels per pixel of the mirror's radius on screen (see
+/// [`capture_resolution_for`]); measured in docs/antialiasing.md.
+pub const CAPTURE_TEXELS_PER_PIXEL: f32 = 1.0;
+
+/// Capture face size for an object of bounding radius `radius` whose centre is `distance`
+/// from the camera, and why. At the centre of a mirror sphere's image the normal turns
+/// 1/r_px radians a pixel (r_px: its radius on screen in pixels) and the reflected ray twice
+/// that, 2/r_px; a cube texel at a face centre spans 2/N. So N = r_px gives one texel a pixel
+/// where the reflection is most magnified (elsewhere it is minified and the mips filter it);
+/// rounding [`CAPTURE_TEXELS_PER_PIXEL`] × r_px up to a power of two (in 32..=512) gives one
+/// to two. Measured against Mitsuba (docs/antialiasing.md): coarser is worse, finer buys
+/// nothing.
+pub fn capture_resolution_for(camera: &crate::scene::Camera, radius: f32, distance: f32) -> (u32, String) {
+    let half_fov = (camera.fov_y_deg.to_radians() / 2.0).tan();
+    let r_px = if distance > radius {
+        (radius / distance).asin().tan() / half_fov * camera.height as f32 / 2.0
+    } else {
+        f32::INFINITY // the camera is inside: as fine as allowed
+    };
+    let need = CAPTURE_TEXELS_PER_PIXEL * r_px;
+    let n = (need.min(4096.0).ceil().max(1.0) as u32).next_power_of_two().clamp(32, 512);
+    (n, format!("{CAPTURE_TEXELS_PER_PIXEL} x radius on screen = {need:.1} px -> {n} (32..=512)"))
+}
+
+/// One live capture the scene needs, before any GPU resource: its owner (a reflective object)
+/// or capture point, update policy, face size and how it was chosen.
+pub struct CapturePlan {
+    pub owner: Option<usize>,
+    pub point: Option<usize>,
+    pub update: CaptureUpdate,
+    pub resolution: u32,
+    pub rule: String,
+}
+
+/// The captures a scene needs: one per object that `reflective(i)` says mirrors something and
+/// whose `capture` is on (sized from its bounding radius on screen unless set), then one per
+/// capture point (128² unless set).
+pub fn plan(scene: &Scene, meshes: &[Mesh], reflective: impl Fn(usize) -> bool) -> Vec<CapturePlan> {
+    let mut plans = Vec::new();
+    for (i, obj) in scene.objects.iter().enumerate() {
+        if !(reflective(i) && obj.capture.enabled) {
+            continue;
+        }
+        let (resolution, rule) = match obj.capture.resolution {
+            Some(n) => (n, "capture_resolution".to_string()),
+            None => {
+                let pivot = obj.pivot();
+                let radius = meshes
+                    .iter()
+                    .filter(|m| m.object == i)
+                    .flat_map(|m| m.positions.iter())
+                    .map(|p| p.distance(pivot))
+                    .fold(0.0f32, f32::max);
+                capture_resolution_for(&scene.camera, radius, pivot.distance(scene.camera.position))
+            }
+        };
+        plans.push(CapturePlan { owner: Some(i), point: None, update: obj.capture.update, resolution, rule });
+    }
+    for (k, p) in scene.capture_points.iter().enumerate() {
+        let (resolution, rule) = match p.settings.resolution {
+            Some(n) => (n, "resolution".to_string()),
+            None => (128, "capture point default".to_string()),
+        };
+        plans.push(CapturePlan { owner: None, point: Some(k), update: p.settings.update, resolution, rule });
+    }
+    plans
+}
+
+impl Capture {
+    /// Capture `k` of `plan`: two cube buffers (written and read in turn) and its atlas.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        device: &wgpu::Device,
+        layouts: &Layouts,
+        plan: CapturePlan,
+        k: usize,
+        cube_format: wgpu::TextureFormat,
+        irradiance_view: &wgpu::TextureView,
+        samples: u32,
+        can_resolve: bool,
+    ) -> Capture {
+        let n = plan.resolution;
+        Capture {
+            owner: plan.owner,
+            point: plan.point,
+            update: plan.update,
+            resolution: n,
+            resolution_rule: plan.rule,
+            buffers: [0, 1].map(|_| CaptureBuffer::new(device, layouts, n, cube_format, irradiance_view)),
+            atlas: Atlas::new(device, n, cube_format, samples, can_resolve),
+            first_slot: 1 + 6 * k as u32,
+        }
+    }
 }
 
 /// Faces to re-render in frame `f` (the first `count` entries): all six, or k of them

@@ -8,7 +8,7 @@ mod pipelines;
 mod resolve;
 mod uniforms;
 
-pub use capture::{face_view_proj, faces_for_frame};
+pub use capture::{capture_resolution_for, face_view_proj, faces_for_frame, CAPTURE_TEXELS_PER_PIXEL};
 pub use mesh::{GpuVertex, MeshBatch};
 pub use uniforms::MAX_LIGHTS;
 
@@ -16,7 +16,7 @@ use crate::gpu::{Gpu, PassTimer, TextureReadback};
 use crate::ibl::Environment;
 use crate::scene::{Mesh, ResolveFilter, Scene, ShadingMode};
 use anyhow::Result;
-use capture::{Capture, CaptureBuffer};
+use capture::Capture;
 use glam::{Mat4, Vec3};
 use pipelines::{ForwardVariant, Layouts, PassPipelines, DEPTH_FORMAT};
 use resolve::Resolve;
@@ -158,30 +158,6 @@ pub struct Renderer {
 /// mirror-in-mirror, each bounce a smaller image than the last.
 pub const STATIC_BOUNCES: u64 = 8;
 
-/// Capture face texels per pixel of the mirror's radius on screen (see
-/// [`capture_resolution_for`]); measured in docs/antialiasing.md.
-pub const CAPTURE_TEXELS_PER_PIXEL: f32 = 1.0;
-
-/// Capture face size for an object of bounding radius `radius` whose centre is `distance`
-/// from the camera, and why. At the centre of a mirror sphere's image the normal turns
-/// 1/r_px radians a pixel (r_px: its radius on screen in pixels) and the reflected ray twice
-/// that, 2/r_px; a cube texel at a face centre spans 2/N. So N = r_px gives one texel a pixel
-/// where the reflection is most magnified (elsewhere it is minified and the mips filter it);
-/// rounding [`CAPTURE_TEXELS_PER_PIXEL`] × r_px up to a power of two (in 32..=512) gives one
-/// to two. Measured against Mitsuba (docs/antialiasing.md): coarser is worse, finer buys
-/// nothing.
-pub fn capture_resolution_for(camera: &crate::scene::Camera, radius: f32, distance: f32) -> (u32, String) {
-    let half_fov = (camera.fov_y_deg.to_radians() / 2.0).tan();
-    let r_px = if distance > radius {
-        (radius / distance).asin().tan() / half_fov * camera.height as f32 / 2.0
-    } else {
-        f32::INFINITY // the camera is inside: as fine as allowed
-    };
-    let need = CAPTURE_TEXELS_PER_PIXEL * r_px;
-    let n = (need.min(4096.0).ceil().max(1.0) as u32).next_power_of_two().clamp(32, 512);
-    (n, format!("{CAPTURE_TEXELS_PER_PIXEL} x radius on screen = {need:.1} px -> {n} (32..=512)"))
-}
-
 pub(crate) fn render_target(
     device: &wgpu::Device,
     label: &str,
@@ -281,54 +257,22 @@ impl Renderer {
         let irradiance_view = &environment.irradiance.as_ref().unwrap_or(&environment.cube).cube_view;
 
         // --- captures: one per reflective object (unless opted out), one per capture point
-        let mut captures = Vec::new();
+        let plans = capture::plan(scene, meshes, |i| {
+            draws.iter().any(|d| d.object == i && scene.materials[d.material].reflectivity > 0.0)
+        });
         let mut own = vec![None; scene.objects.len()];
-        for (i, obj) in scene.objects.iter().enumerate() {
-            let reflective = draws.iter().any(|d| d.object == i && scene.materials[d.material].reflectivity > 0.0);
-            if reflective && obj.capture.enabled {
-                own[i] = Some(captures.len());
-                let (n, rule) = match obj.capture.resolution {
-                    Some(n) => (n, "capture_resolution".to_string()),
-                    None => {
-                        let pivot = obj.pivot();
-                        let radius = meshes
-                            .iter()
-                            .filter(|m| m.object == i)
-                            .flat_map(|m| m.positions.iter())
-                            .map(|p| p.distance(pivot))
-                            .fold(0.0f32, f32::max);
-                        capture_resolution_for(&scene.camera, radius, pivot.distance(scene.camera.position))
-                    }
-                };
-                captures.push((Some(i), None, obj.capture.update, n, rule));
+        for (k, p) in plans.iter().enumerate() {
+            if let Some(i) = p.owner {
+                own[i] = Some(k);
             }
         }
-        for (k, p) in scene.capture_points.iter().enumerate() {
-            let (n, rule) = match p.settings.resolution {
-                Some(n) => (n, "resolution".to_string()),
-                None => (128, "capture point default".to_string()),
-            };
-            captures.push((None, Some(k), p.settings.update, n, rule));
-        }
         let capture_samples = gpu.msaa_samples(rs.msaa, &[cube_format, DEPTH_FORMAT]);
-        let captures: Vec<Capture> = captures
+        let can_resolve = gpu.can_resolve(cube_format);
+        let captures: Vec<Capture> = plans
             .into_iter()
             .enumerate()
-            .map(|(k, (owner, point, update, resolution, rule))| Capture {
-                owner,
-                point,
-                update,
-                resolution,
-                resolution_rule: rule,
-                buffers: [0, 1].map(|_| CaptureBuffer::new(device, &layouts, resolution, cube_format, irradiance_view)),
-                atlas: capture::Atlas::new(
-                    device,
-                    resolution,
-                    cube_format,
-                    capture_samples,
-                    gpu.can_resolve(cube_format),
-                ),
-                first_slot: 1 + 6 * k as u32,
+            .map(|(k, plan)| {
+                Capture::new(device, &layouts, plan, k, cube_format, irradiance_view, capture_samples, can_resolve)
             })
             .collect();
         let env_source = (0..scene.objects.len())
