@@ -22,14 +22,8 @@ pub struct CaptureBuffer {
 }
 
 pub struct Capture {
-    /// The reflective object this capture belongs to (excluded from its own capture).
-    pub owner: Option<usize>,
-    /// Index into `Scene::capture_points` for free-standing captures.
-    pub point: Option<usize>,
-    pub update: CaptureUpdate,
-    /// Face edge in texels, and how it was chosen.
-    pub resolution: u32,
-    pub resolution_rule: String,
+    /// Whose capture it is, its update policy and face size.
+    pub plan: CapturePlan,
     pub buffers: [CaptureBuffer; 2],
     pub atlas: Atlas,
     /// First frame-uniform slot of this capture's six faces.
@@ -60,13 +54,21 @@ pub fn capture_resolution_for(camera: &crate::scene::Camera, radius: f32, distan
     (n, format!("{CAPTURE_TEXELS_PER_PIXEL} x radius on screen = {need:.1} px -> {n} (32..=512)"))
 }
 
-/// One live capture the scene needs, before any GPU resource: its owner (a reflective object)
-/// or capture point, update policy, face size and how it was chosen.
+/// One live capture the scene needs, before any GPU resource (and what frame.json records of
+/// it, with its MSAA samples): its owner or capture point, update policy, face size and why.
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct CapturePlan {
+    /// The reflective object this capture belongs to (excluded from its own capture).
+    #[serde(rename = "object")]
     pub owner: Option<usize>,
+    /// Index into `Scene::capture_points` for free-standing captures.
+    #[serde(rename = "capture_point")]
     pub point: Option<usize>,
+    #[serde(skip)]
     pub update: CaptureUpdate,
+    /// Face edge in texels, and how it was chosen.
     pub resolution: u32,
+    #[serde(rename = "resolution_rule")]
     pub rule: String,
 }
 
@@ -119,11 +121,7 @@ impl Capture {
     ) -> Capture {
         let n = plan.resolution;
         Capture {
-            owner: plan.owner,
-            point: plan.point,
-            update: plan.update,
-            resolution: n,
-            resolution_rule: plan.rule,
+            plan,
             buffers: [0, 1].map(|_| CaptureBuffer::new(device, layouts, n, cube_format, irradiance_view)),
             atlas: Atlas::new(device, n, cube_format, samples, can_resolve),
             first_slot: 1 + 6 * k as u32,

@@ -89,11 +89,8 @@ pub struct AntialiasingReport {
 /// What frame.json records about one live capture.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct CaptureReport {
-    pub object: Option<usize>,
-    pub capture_point: Option<usize>,
-    pub resolution: u32,
-    /// How the resolution was chosen.
-    pub resolution_rule: String,
+    #[serde(flatten)]
+    pub plan: capture::CapturePlan,
     pub msaa: u32,
 }
 
@@ -487,7 +484,7 @@ impl Renderer {
             .extend(scene.objects.iter().zip(&self.models).map(|(o, m)| m.transform_point3(o.pivot())));
         self.capture_positions.clear();
         for c in &self.captures {
-            let p = match (c.owner, c.point) {
+            let p = match (c.plan.owner, c.plan.point) {
                 (Some(i), _) => self.object_positions[i],
                 (None, Some(k)) => scene.capture_point_position(k, t),
                 _ => Vec3::ZERO,
@@ -511,7 +508,7 @@ impl Renderer {
         for (&p, c) in self.capture_positions.iter().zip(&self.captures) {
             for f in 0..6 {
                 let view_proj = face_view_proj(f, p, CAPTURE_NEAR, CAPTURE_FAR);
-                let viewport = capture::Atlas::viewport(f, c.resolution);
+                let viewport = capture::Atlas::viewport(f, c.plan.resolution);
                 uniforms::push_slot(bytes, &FrameUniform::new(view_proj, p, scene, self.diffuse_mode, true, viewport));
             }
         }
@@ -587,7 +584,7 @@ impl Renderer {
         let target = &c.buffers[write];
         if faces.len() < 6 {
             // faces not re-rendered this frame keep last frame's content
-            let size = wgpu::Extent3d { width: c.resolution, height: c.resolution, depth_or_array_layers: 6 };
+            let size = wgpu::Extent3d { width: c.plan.resolution, height: c.plan.resolution, depth_or_array_layers: 6 };
             encoder.copy_texture_to_texture(
                 c.buffers[1 - write].cube.texture.as_image_copy(),
                 target.cube.texture.as_image_copy(),
@@ -596,7 +593,7 @@ impl Renderer {
         }
         // All faces in one render pass, side by side in an atlas (one viewport each): on
         // llvmpipe every render pass costs ~0.6 ms of its own. Then copy them into the cube.
-        let n = c.resolution;
+        let n = c.plan.resolution;
         let hardware_resolve = c.atlas.samples_view.is_some() && c.atlas.resolve.is_none();
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -623,7 +620,7 @@ impl Renderer {
                 let [x, y, w, h] = capture::Atlas::viewport(face, n);
                 pass.set_viewport(x, y, w, h, 0.0, 1.0);
                 pass.set_scissor_rect(face * n, 0, n, n);
-                self.draw_scene(&mut pass, pipes, c.first_slot + face, c.owner, read);
+                self.draw_scene(&mut pass, pipes, c.first_slot + face, c.plan.owner, read);
             }
         }
         if let Some(resolve) = &c.atlas.resolve {
@@ -665,7 +662,7 @@ impl Renderer {
             let g = self.capture_generation;
             let (write, read) = ((g % 2) as usize, ((g + 1) % 2) as usize);
             for k in 0..self.captures.len() {
-                let (faces, count) = faces_for_frame(self.captures[k].update, f);
+                let (faces, count) = faces_for_frame(self.captures[k].plan.update, f);
                 self.encode_capture(encoder, timer, k, &faces[..count], write, Some(read));
             }
             self.capture_generation += 1;
@@ -736,7 +733,7 @@ impl Renderer {
             self.capture_settled = 0;
         }
         let rounds =
-            self.captures.iter().map(|c| 6u64.div_ceil(faces_for_frame(c.update, 0).1 as u64)).max().unwrap_or(1);
+            self.captures.iter().map(|c| 6u64.div_ceil(faces_for_frame(c.plan.update, 0).1 as u64)).max().unwrap_or(1);
         // one capture sees no other capture: one refresh is its final content; between mirrors
         // each refresh adds a bounce, and STATIC_BOUNCES of them are kept
         let bounces = if self.captures.len() == 1 { 1 } else { STATIC_BOUNCES };
@@ -749,21 +746,12 @@ impl Renderer {
     }
 
     pub fn capture_resolution(&self) -> Option<u32> {
-        self.captures.first().map(|c| c.resolution)
+        self.captures.first().map(|c| c.plan.resolution)
     }
 
     /// Every live capture: its owner, face size and why, samples (frame.json).
     pub fn capture_reports(&self) -> Vec<CaptureReport> {
-        self.captures
-            .iter()
-            .map(|c| CaptureReport {
-                object: c.owner,
-                capture_point: c.point,
-                resolution: c.resolution,
-                resolution_rule: c.resolution_rule.clone(),
-                msaa: c.atlas.samples,
-            })
-            .collect()
+        self.captures.iter().map(|c| CaptureReport { plan: c.plan.clone(), msaa: c.atlas.samples }).collect()
     }
 
     pub fn capture_count(&self) -> usize {
