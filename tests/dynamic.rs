@@ -263,7 +263,8 @@ fn round_robin_capture_converges_to_the_full_capture() {
     let glow = Vec3::new(1.6, 0.9, 0.4);
     let dim = |toml: String| toml.replace("ambient = [5.0, 5.0, 5.0]", "ambient = [1.0, 2.0, 3.0]");
     let full = render_toml(&gpu, "dyn-rr-full", &dim(mirror_and_glow(glow))).1;
-    let toml = mirror_and_glow(glow).replace("capture_resolution = 256", "capture_resolution = 256\ncapture_update = 2");
+    let toml =
+        mirror_and_glow(glow).replace("capture_resolution = 256", "capture_resolution = 256\ncapture_update = 2");
     let scene = write_scene("dyn-rr", &toml);
     let mut session = ibl::session::Session::load(&gpu, &scene, None).unwrap();
     // the bright glow, settled (and the captures skipped once current); the change comes at

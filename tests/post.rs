@@ -40,7 +40,12 @@ fn an_inf_pixel_does_not_spread() {
             assert!((rgb(*p) - rgb(*q)).abs().max_element() < 1e-3, "pixel {i}: {p:?} vs {q:?}");
         }
     }
-    let worst = frame.display.iter().zip(&black.display).map(|(a, b)| (rgb(*a) - rgb(*b)).abs().max_element()).fold(0.0, f32::max);
+    let worst = frame
+        .display
+        .iter()
+        .zip(&black.display)
+        .map(|(a, b)| (rgb(*a) - rgb(*b)).abs().max_element())
+        .fold(0.0, f32::max);
     assert!(worst < 1e-4, "the display differs from a black sphere's by {worst}");
 }
 

@@ -87,9 +87,9 @@ fn suzanne_with_extensions_renders_where_its_triangles_are() {
     let covered = |x: u32, y: u32| {
         let (o, d) = camera_ray(cam, x, y);
         meshes.iter().any(|m| {
-            m.indices.chunks_exact(3).any(|t| {
-                hit_triangle(o, d, [t[0], t[1], t[2]].map(|i| m.positions[i as usize])).is_some()
-            })
+            m.indices
+                .chunks_exact(3)
+                .any(|t| hit_triangle(o, d, [t[0], t[1], t[2]].map(|i| m.positions[i as usize])).is_some())
         })
     };
     let (mut agree, mut total, mut hits) = (0, 0, 0);
