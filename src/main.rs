@@ -90,6 +90,13 @@ fn default_scene() -> PathBuf {
     }
 }
 
+/// The load's warnings, one line each on stderr.
+fn warn(prepared: &Prepared) {
+    for w in &prepared.warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
 fn gpu() -> Result<Gpu> {
     let gpu = Gpu::new()?;
     let a = &gpu.adapter;
@@ -105,6 +112,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             anyhow::ensure!(frames != Some(0), "--frames must be at least 1");
             let prepared = Prepared::load(&scene, size(width, height)?)?;
+            warn(&prepared);
             let gpu = gpu()?;
             let mut session = Session::upload_with(&gpu, prepared, dump_stages)?;
             if let Some(f) = fps {
@@ -149,6 +157,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Bench { scene, frames, json, width, height, capture_resolution } => {
             let mut prepared = Prepared::load(&scene, size(width, height)?)?;
+            warn(&prepared);
             if let Some(r) = capture_resolution {
                 anyhow::ensure!(
                     r.is_power_of_two() && (16..=1024).contains(&r),

@@ -60,6 +60,9 @@ pub struct Prepared {
     pub prefiltered: Option<([[f32; 3]; 9], Image)>,
     /// What `[render] quality` chose (or predicts for the manual settings), for frame.json.
     pub quality: quality::Report,
+    /// Problems that did not stop the load (e.g. NaN texels replaced), one line each: the
+    /// caller shows them (the library prints nothing).
+    pub warnings: Vec<String>,
 }
 
 impl Prepared {
@@ -123,8 +126,9 @@ impl Prepared {
             cube_size_rule += &format!("; quality auto: 2^{} of it = {cube_size}", quality.chosen.cube_step);
         }
         let s = &loaded.sanitize;
+        let mut warnings = Vec::new();
         if !s.is_clean() {
-            eprintln!("warning: {}: {}", loaded.source.display(), s);
+            warnings.push(format!("{}: {}", loaded.source.display(), s));
         }
         let info = ProbeInfo {
             source: loaded.source.display().to_string(),
@@ -144,7 +148,7 @@ impl Prepared {
             Some(dir) => Some(load_prefiltered(dir, info.intensity, info.rotation_y_deg)?),
             None => None,
         };
-        Ok(Prepared { scene, meshes, probe: loaded, info, prefiltered, quality })
+        Ok(Prepared { scene, meshes, probe: loaded, info, prefiltered, quality, warnings })
     }
 }
 
@@ -204,7 +208,7 @@ impl Session {
 
     /// As `upload`; `dump_stages` keeps every post stage for `--dump-stages`.
     pub fn upload_with(gpu: &Gpu, prepared: Prepared, dump_stages: bool) -> Result<Session> {
-        let Prepared { scene, meshes, probe: loaded, info, prefiltered, quality } = prepared;
+        let Prepared { scene, meshes, probe: loaded, info, prefiltered, quality, .. } = prepared;
         let max = gpu.device.limits().max_texture_dimension_2d;
         let (w, h) = (scene.camera.width, scene.camera.height);
         if w == 0 || h == 0 || w > max || h > max {

@@ -130,4 +130,8 @@ fn nan_and_inf_probe_texels_are_replaced_and_reported() {
     assert_eq!(session.probe.replaced_nan, 1);
     assert_eq!(session.probe.replaced_pos_inf, 1);
     assert_eq!(session.probe.replaced_negative, 1);
+    // the library reports it to its caller (the CLI prints it, the app shows it), naming the file
+    let prepared = ibl::session::Prepared::load(&write_scene("nan-scene-warn", &toml), None).unwrap();
+    assert_eq!(prepared.warnings.len(), 1, "{:?}", prepared.warnings);
+    assert!(prepared.warnings[0].contains("bad.exr"), "{:?}", prepared.warnings);
 }

@@ -107,6 +107,9 @@ pub fn panel(ui: &mut Ui, view: &mut SceneView, state: &mut UiState, requests: &
         if let Some(e) = &view.error {
             ui.colored_label(Color32::from_rgb(255, 110, 90), format!("error: {e}"));
         }
+        for w in &view.warnings {
+            ui.colored_label(Color32::from_rgb(240, 190, 80), format!("warning: {w}"));
+        }
         if !state.status.is_empty() {
             ui.label(&state.status);
         }

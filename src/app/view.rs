@@ -27,6 +27,8 @@ pub struct SceneView {
     pub playing: bool,
     /// The last error of a change that could not be applied (the previous state was kept).
     pub error: Option<String>,
+    /// What the last load warned about (e.g. NaN texels replaced in the probe).
+    pub warnings: Vec<String>,
     /// Bounding sphere of the rest geometry (double-click frames it).
     pub bounds: (Vec3, f32),
     probe_cache: Option<(ProbeKey, LoadedProbe)>,
@@ -80,6 +82,7 @@ impl SceneView {
         let mut scene = scene::load_scene(path)?;
         (scene.camera.width, scene.camera.height) = size;
         let prepared = Prepared::from_scene(scene, None)?;
+        let warnings = prepared.warnings.clone();
         let bounds = bounds_of(&prepared.meshes);
         let probe = prepared.probe.clone();
         let session = Session::upload(gpu, prepared)?;
@@ -94,6 +97,7 @@ impl SceneView {
             frame: 0,
             playing: false,
             error: None,
+            warnings,
             bounds,
             probe_cache,
             view_texture,
@@ -159,6 +163,7 @@ impl SceneView {
             _ => None,
         };
         let prepared = Prepared::from_scene(parsed, cached)?;
+        let warnings = prepared.warnings.clone();
         let bounds = bounds_of(&prepared.meshes);
         let probe = prepared.probe.clone();
         let fps = self.session.fps;
@@ -172,6 +177,7 @@ impl SceneView {
         }
         self.scene = session.scene.clone();
         self.session = session;
+        self.warnings = warnings;
         self.bounds = bounds;
         self.display_bind = display_bind(gpu, &self.display_pipeline, &self.session);
         Ok(())
