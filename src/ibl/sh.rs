@@ -25,7 +25,7 @@ pub struct ShProjection {
     partial: wgpu::ComputePipeline,
     reduce: wgpu::ComputePipeline,
     bind: wgpu::BindGroup,
-    /// 9 × vec4<f32> (rgb, unused w) in R&H order.
+    /// 9 × `vec4<f32>` (rgb, unused w) in R&H order.
     pub coeffs: wgpu::Buffer,
 }
 

@@ -200,7 +200,7 @@ pub struct LoadedProbe {
     /// For [`Layout::Faces`]: the six faces stacked vertically (+X, −X, +Y, −Y, +Z, −Z) as an
     /// N×6N image in the GPU cube convention.
     pub image: Image,
-    /// What [`sanitize`] replaced (already applied to `image`).
+    /// What [`sanitize()`] replaced (already applied to `image`).
     pub sanitize: SanitizeReport,
     /// The file it came from (for six face files: the +X face).
     pub source: PathBuf,
