@@ -95,9 +95,15 @@ def post_settings(settings: dict | None = None) -> dict:
         raise ToolError(f"post.white_point: must be > 0, got {out['white_point']}")
     if out["adapt_speed"] < 0:
         raise ToolError(f"post.adapt_speed: must be >= 0, got {out['adapt_speed']}")
-    for k in ("bloom_threshold", "bloom_knee", "bloom_strength", "bloom_radius"):
-        if out[k] < 0:
-            raise ToolError(f"post.{k}: must be >= 0, got {out[k]}")
+    # the renderer's ranges (src/scene/parse.rs `post`, docs/scene-format.md); the test
+    # test_post_ranges_match_the_renderer runs the boundaries through both readers
+    if out["bloom_threshold"] < 0:
+        raise ToolError(f"post.bloom_threshold: must be >= 0, got {out['bloom_threshold']}")
+    for k in ("bloom_knee", "bloom_strength", "vignette"):
+        if not 0.0 <= out[k] <= 1.0:
+            raise ToolError(f"post.{k}: must be in 0..=1, got {out[k]}")
+    if not 0.0 < out["bloom_radius"] <= 16.0:
+        raise ToolError(f"post.bloom_radius: must be in (0, 16], got {out['bloom_radius']}")
     return out
 
 

@@ -807,3 +807,39 @@ def test_renderer_vignette_image_matches_numpy(tmp_path):
     k = frame_post(out / "frame.json")["exposure_scale"]
     plain = P.expose(C, k, 0.25)
     assert np.abs(X - plain).mean() > 0.1 * np.abs(plain).mean()
+
+
+# (key, value) at and past each [post] range's ends, as TOML values
+POST_BOUNDARIES = [
+    ("ev", "-20.0"), ("key", "0.0"), ("key", "0.001"), ("adapt_speed", "-0.1"), ("adapt_speed", "0.0"),
+    ("white_point", "0.0"), ("white_point", "0.01"), ("bloom_threshold", "-0.01"), ("bloom_threshold", "0.0"),
+    ("bloom_knee", "-0.01"), ("bloom_knee", "1.0"), ("bloom_knee", "1.01"),
+    ("bloom_strength", "1.0"), ("bloom_strength", "1.5"), ("bloom_radius", "0.0"), ("bloom_radius", "16.0"),
+    ("bloom_radius", "16.5"), ("bloom_levels", "0"), ("bloom_levels", "8"), ("bloom_levels", "9"),
+    ("vignette", "-0.1"), ("vignette", "1.0"), ("vignette", "1.2"), ("tonemap", '"agx"'), ("tonemap", '"filmic"'),
+    ("exposure", '"auto"'), ("bloom_mode", '"energy-conserving"'), ("bloom", "false"),
+]
+
+
+def test_post_ranges_match_the_renderer(tmp_path):
+    """The renderer's scene reader is the authority: every boundary value is accepted or refused
+    by pytools' [post] reader exactly as by `ibl render`."""
+    import tomllib
+    mismatches = []
+    for k, (key, value) in enumerate(POST_BOUNDARIES):
+        scene = tmp_path / f"s{k}.toml"
+        scene.write_text("[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 30.0\n"
+                         f"width = 8\nheight = 8\n[post]\n{key} = {value}\n")
+        r = subprocess.run([str(ibl_bin()), "render", str(scene), "--out", str(tmp_path / f"o{k}")],
+                           capture_output=True, text=True, timeout=120)
+        renderer_ok = r.returncode == 0
+        assert renderer_ok or f"post.{key}" in r.stderr, r.stderr
+        try:
+            P.post_settings(tomllib.loads(f"{key} = {value}"))
+            python_ok = True
+        except pio.ToolError:
+            python_ok = False
+        if python_ok != renderer_ok:
+            mismatches.append(f"post.{key} = {value}: renderer {'accepts' if renderer_ok else 'refuses'}, "
+                              f"pytools {'accepts' if python_ok else 'refuses'}")
+    assert not mismatches, mismatches
