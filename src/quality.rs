@@ -430,14 +430,12 @@ pub fn sun_share(probe: &LoadedProbe) -> f64 {
         return 0.0;
     }
     let (mut total, mut sun) = (0.0, 0.0);
-    for j in 0..img.height {
-        let w = weight(j);
-        for i in 0..img.width {
-            let l = lum(img.data[(j * img.width + i) as usize]) * w;
-            total += l;
-            if lum(img.data[(j * img.width + i) as usize]) >= 0.5 * max {
-                sun += l;
-            }
+    for (k, &c) in img.data.iter().enumerate() {
+        let l = lum(c);
+        let p = l * weight(k as u32 / img.width);
+        total += p;
+        if l >= 0.5 * max {
+            sun += p;
         }
     }
     if total > 0.0 {

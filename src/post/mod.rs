@@ -465,6 +465,11 @@ impl PostChain {
             .collect();
         // also bound as a uniform: the final pass reads it per pixel, and storage reads are slow there
         let exposure = storage(device, "post exposure", 16, wgpu::BufferUsages::UNIFORM);
+        if !runs_exposure(settings, dump) {
+            // manual exposure is the constant 2^ev: written once, no pass
+            let e = [0.0f32, 0.0, 2f32.powf(settings.ev), 0.0];
+            gpu.queue.write_buffer(&exposure, 0, bytemuck::cast_slice(&e));
+        }
         let partials =
             storage(device, "post exposure partials", EXPOSURE_INVOCATIONS as u64 * 4, wgpu::BufferUsages::empty());
         let exposure_params = uniform(device, &ExposureParams::zeroed_params());
@@ -650,11 +655,8 @@ impl PostChain {
                 pass.dispatch_workgroups(x, y, 1);
             }
         }
-        if !self.runs_exposure() {
-            // manual exposure is the constant 2^ev: no pass, the final pass reads it as written
-            let e = [0.0f32, 0.0, p.ev_scale, 0.0];
-            queue.write_buffer(&self.exposure, 0, bytemuck::cast_slice(&e));
-        } else {
+        // without the pass, the final pass reads the constant 2^ev written in `new`
+        if self.runs_exposure() {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("post_exposure"),
                 timestamp_writes: timer.compute_pass("post_exposure"),
@@ -702,7 +704,7 @@ impl PostChain {
     }
 
     fn runs_exposure(&self) -> bool {
-        self.dump || self.settings.exposure == ExposureMode::Auto
+        runs_exposure(&self.settings, self.dump)
     }
 
     /// The passes skipped as identities, for frame.json.
@@ -773,6 +775,12 @@ impl PostChain {
         out.push(read_mip(gpu, &self.bright.texture, 0, "bright")?);
         Ok(out)
     }
+}
+
+/// The exposure pass measures the frame for automatic exposure (and for stage dumps); manual
+/// exposure is a constant.
+fn runs_exposure(settings: &PostSettings, dump: bool) -> bool {
+    dump || settings.exposure == ExposureMode::Auto
 }
 
 impl ExposureParams {
