@@ -48,6 +48,16 @@ enum Command {
         #[arg(long, default_value = "1280x720")]
         window: String,
     },
+    /// Check a scene file and print it with every default written out (the TOML the app's
+    /// "Save scene" writes); exit 2 with the first problem otherwise.
+    Check { scene: PathBuf },
+    /// Write the scene file's schema (every table, key, type, default and range) as JSON: the
+    /// file pytools reads (pytools/pytools/scene_schema.json).
+    Schema {
+        /// Write to this file instead of stdout.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Render N frames and report the median and spread of per-pass and frame times.
     Bench {
         scene: PathBuf,
@@ -154,6 +164,11 @@ fn run(cli: Cli) -> Result<()> {
                 anyhow::anyhow!("--window: expected WxH with each side in 64..=16384, got '{window}'")
             })?;
             ibl::app::run(ibl::app::Options { scene, script, window })?;
+        }
+        Command::Check { scene } => print!("{}", ibl::scene::to_toml(&ibl::scene::load_scene(&scene)?)),
+        Command::Schema { out: None } => print!("{}", ibl::scene::schema::to_json()),
+        Command::Schema { out: Some(path) } => {
+            ibl::output::write_atomic(&path, ibl::scene::schema::to_json().as_bytes())?
         }
         Command::Bench { scene, frames, json, width, height, capture_resolution } => {
             let mut prepared = Prepared::load(&scene, size(width, height)?)?;

@@ -47,22 +47,35 @@ impl Layout {
     /// the image shape in [`validate_shape`] (a 3:4 image can only be a vertical cross and a
     /// 4:3 one only a horizontal cross, so nothing is guessed).
     pub fn parse(name: &str) -> Result<Layout, String> {
-        Ok(match name.trim().to_ascii_lowercase().as_str() {
-            "latlong" => Layout::LatLong,
-            "angular" => Layout::Angular,
-            "sphere" => Layout::Sphere,
-            "cross" | "vcross" => Layout::VerticalCross,
-            "hcross" => Layout::HorizontalCross,
-            "strip" => Layout::Strip,
-            "faces" => Layout::Faces,
-            _ => {
-                return Err(format!(
-                    "unknown layout {name:?} (expected latlong, angular, sphere, cross, vcross, \
-                     hcross, strip or faces)"
-                ))
-            }
-        })
+        let name_lower = name.trim().to_ascii_lowercase();
+        match Layout::BY_NAME.iter().find(|(n, _)| *n == name_lower) {
+            Some(&(_, layout)) => Ok(layout),
+            None => Err(format!("unknown layout {name:?} (expected {})", Layout::FILE_NAMES.join(", "))),
+        }
     }
+
+    /// Every name [`Layout::parse`] accepts and the layout it means (`cross` is `vcross`).
+    pub const BY_NAME: [(&'static str, Layout); 8] = [
+        ("latlong", Layout::LatLong),
+        ("angular", Layout::Angular),
+        ("sphere", Layout::Sphere),
+        ("cross", Layout::VerticalCross),
+        ("vcross", Layout::VerticalCross),
+        ("hcross", Layout::HorizontalCross),
+        ("strip", Layout::Strip),
+        ("faces", Layout::Faces),
+    ];
+
+    /// The names of [`Layout::BY_NAME`] (the scene schema's `probe.layout` choices).
+    pub const FILE_NAMES: &'static [&'static str] = &{
+        let mut names = [""; 8];
+        let mut i = 0;
+        while i < names.len() {
+            names[i] = Layout::BY_NAME[i].0;
+            i += 1;
+        }
+        names
+    };
 
     /// The name [`Layout::parse`] accepts.
     pub fn name(self) -> &'static str {

@@ -7,18 +7,55 @@ mod animation;
 mod gltf_import;
 mod mesh;
 mod parse;
+pub mod schema;
 mod write;
 
 use std::collections::HashMap;
 use std::path::PathBuf;
 
 use glam::{Mat4, Vec3};
-use serde::Deserialize;
 
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
 pub use mesh::{build_meshes, sphere_mesh, Mesh};
 pub use parse::{load_scene, parse_scene};
 pub use write::to_toml;
+
+/// `impl $ty { FILE_NAMES, file_name, from_file_name }` and serde by those names, from one table
+/// of variant = name in the scene file. The scene schema (`schema.rs`) lists the names from
+/// here; `file_name` matches exhaustively, so a new variant without a name does not compile.
+macro_rules! file_names {
+    ($ty:ident { $($variant:ident = $name:literal),* $(,)? }) => {
+        impl $ty {
+            /// Every value's name in a scene file.
+            pub const FILE_NAMES: &'static [&'static str] = &[$($name),*];
+            /// This value's name in a scene file.
+            pub fn file_name(self) -> &'static str {
+                match self {
+                    $($ty::$variant => $name),*
+                }
+            }
+            /// The value named `name` in a scene file.
+            pub fn from_file_name(name: &str) -> Option<$ty> {
+                match name {
+                    $($name => Some($ty::$variant),)*
+                    _ => None,
+                }
+            }
+        }
+        impl<'de> serde::Deserialize<'de> for $ty {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<$ty, D::Error> {
+                let name = <String as serde::Deserialize>::deserialize(d)?;
+                $ty::from_file_name(&name)
+                    .ok_or_else(|| serde::de::Error::unknown_variant(&name, $ty::FILE_NAMES))
+            }
+        }
+        impl serde::Serialize for $ty {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.file_name())
+            }
+        }
+    };
+}
 
 /// A fully validated scene. Paths are already resolved against the scene file's folder.
 #[derive(Debug, Clone, PartialEq)]
@@ -116,16 +153,14 @@ pub struct ProbeDesc {
     pub prefiltered: Option<PathBuf>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LightingModel {
     Lambert,
     Phong,
     BlinnPhong,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ShadingMode {
     Flat,
     Gouraud,
@@ -237,8 +272,7 @@ pub struct Light {
     pub attenuation: Vec3,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DiffuseMethod {
     /// Irradiance from the probe's order-2 spherical harmonics.
     Sh,
@@ -278,8 +312,7 @@ pub struct RenderSettings {
     pub explicit: ExplicitKeys,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
     Manual,
     Auto,
@@ -300,26 +333,27 @@ pub struct ExplicitKeys {
 }
 
 impl Default for RenderSettings {
-    /// The file's defaults (docs/scene-format.md).
+    /// The file's defaults (the scene schema, docs/scene-format.md).
     fn default() -> RenderSettings {
+        use schema::Defaults;
+        let d = Defaults("render");
         RenderSettings {
-            diffuse: DiffuseMethod::Sh,
-            background: true,
-            msaa: 4,
-            supersample: 1,
-            resolve: ResolveFilter::Box,
-            anisotropy: 1,
-            reflection_taps: 4,
-            resolution_scale: 1.0,
-            quality: Quality::Manual,
-            error_budget: 0.01,
+            diffuse: d.choice("diffuse", DiffuseMethod::from_file_name),
+            background: d.boolean("background"),
+            msaa: d.uint("msaa"),
+            supersample: d.uint("supersample"),
+            resolve: d.choice("resolve", ResolveFilter::from_file_name),
+            anisotropy: d.uint("anisotropy"),
+            reflection_taps: d.uint("reflection_taps"),
+            resolution_scale: d.float("resolution_scale") as f32,
+            quality: d.choice("quality", Quality::from_file_name),
+            error_budget: d.float("error_budget"),
             explicit: ExplicitKeys::default(),
         }
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ResolveFilter {
     /// The plain mean of the samples: what a box pixel filter (and the references) computes.
     Box,
@@ -357,37 +391,39 @@ pub struct PostSettings {
 }
 
 impl Default for PostSettings {
+    /// The file's defaults (the scene schema, docs/scene-format.md).
     fn default() -> PostSettings {
+        use schema::Defaults;
+        let d = Defaults("post");
+        let bloom_levels = d.uint("bloom_levels");
         PostSettings {
-            exposure: ExposureMode::Manual,
-            ev: 0.0,
-            key: 0.18,
-            adapt_speed: 2.0,
-            tonemap: ToneMapper::Reinhard,
-            white_point: 4.0,
-            bloom: true,
-            bloom_threshold: 1.0,
-            bloom_knee: 0.5,
-            bloom_strength: 0.05,
-            bloom_levels: 5,
-            bloom_radius: 2.0,
-            bloom_weights: vec![1.0; 5],
-            bloom_mode: BloomMode::Add,
-            vignette: 0.3,
+            exposure: d.choice("exposure", ExposureMode::from_file_name),
+            ev: d.float("ev") as f32,
+            key: d.float("key") as f32,
+            adapt_speed: d.float("adapt_speed") as f32,
+            tonemap: d.choice("tonemap", ToneMapper::from_file_name),
+            white_point: d.float("white_point") as f32,
+            bloom: d.boolean("bloom"),
+            bloom_threshold: d.float("bloom_threshold") as f32,
+            bloom_knee: d.float("bloom_knee") as f32,
+            bloom_strength: d.float("bloom_strength") as f32,
+            bloom_levels,
+            bloom_radius: d.float("bloom_radius") as f32,
+            bloom_weights: vec![1.0; bloom_levels as usize],
+            bloom_mode: d.choice("bloom_mode", BloomMode::from_file_name),
+            vignette: d.float("vignette") as f32,
             vignette_image: None,
         }
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ExposureMode {
     Manual,
     Auto,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ToneMapper {
     Linear,
     Reinhard,
@@ -398,12 +434,28 @@ pub enum ToneMapper {
     Agx,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BloomMode {
     Add,
     EnergyConserving,
 }
+
+file_names!(LightingModel { Lambert = "lambert", Phong = "phong", BlinnPhong = "blinn-phong" });
+file_names!(ShadingMode { Flat = "flat", Gouraud = "gouraud", Phong = "phong" });
+file_names!(DiffuseMethod { Sh = "sh", None = "none", IrradianceMap = "irradiance-map" });
+file_names!(Quality { Manual = "manual", Auto = "auto" });
+file_names!(ResolveFilter { Box = "box", LuminanceWeighted = "luminance-weighted" });
+file_names!(ExposureMode { Manual = "manual", Auto = "auto" });
+file_names!(ToneMapper {
+    Linear = "linear",
+    Reinhard = "reinhard",
+    ReinhardExtended = "reinhard-extended",
+    Hable = "hable",
+    Aces = "aces",
+    PbrNeutral = "pbr-neutral",
+    Agx = "agx",
+});
+file_names!(BloomMode { Add = "add", EnergyConserving = "energy-conserving" });
 
 /// Every error is one line that names the file (and for scene files the line and key).
 #[derive(Debug, thiserror::Error)]

@@ -20,62 +20,8 @@ use serde::Deserialize;
 use sha2::{Digest, Sha256};
 use toml::de::{DeTable, DeValue};
 
+use super::schema::{self, Key, Kind, Need, Table, Value, UPDATE_RULE};
 use super::*;
-
-/// Values accepted for `probe.layout`.
-const LAYOUTS: &[&str] = &["latlong", "angular", "sphere", "cross", "vcross", "hcross", "strip", "faces"];
-
-// Keys valid for each object shape / light kind / animation kind; serde accepts the union of
-// them. Every shape also takes the live-capture and animation keys.
-const SPHERE_KEYS: &[&str] = &[
-    "shape",
-    "name",
-    "material",
-    "center",
-    "radius",
-    "segments",
-    "rings",
-    "exact",
-    "capture_resolution",
-    "capture_update",
-    "capture",
-    "animation",
-];
-const PLANE_KEYS: &[&str] = &[
-    "shape",
-    "name",
-    "material",
-    "center",
-    "normal",
-    "size",
-    "subdivisions",
-    "capture_resolution",
-    "capture_update",
-    "capture",
-    "animation",
-];
-const GLTF_KEYS: &[&str] = &[
-    "shape",
-    "name",
-    "material",
-    "path",
-    "translation",
-    "rotation_deg",
-    "scale",
-    "material_overrides",
-    "capture_resolution",
-    "capture_update",
-    "capture",
-    "animation",
-];
-const ORBIT_KEYS: &[&str] = &["kind", "center", "axis", "period_s", "phase_deg"];
-const SPIN_KEYS: &[&str] = &["kind", "axis", "period_s", "phase_deg"];
-const TRANSLATE_KEYS: &[&str] = &["kind", "velocity"];
-const BOUNCE_KEYS: &[&str] = &["kind", "axis", "amplitude", "period_s", "phase_deg"];
-/// `capture_update` / `update` as a rule in messages.
-const UPDATE_RULE: &str = "\"every_frame\" or an integer in 1..=6";
-const POINT_KEYS: &[&str] = &["kind", "position", "color", "intensity", "attenuation"];
-const DIRECTIONAL_KEYS: &[&str] = &["kind", "direction", "color", "intensity"];
 
 /// Reads and parses a scene file.
 pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
@@ -181,6 +127,17 @@ enum ShapeKind {
     Gltf,
 }
 
+impl ShapeKind {
+    /// The value of `shape` (the schema's selector).
+    fn name(self) -> &'static str {
+        match self {
+            ShapeKind::Sphere => "sphere",
+            ShapeKind::Plane => "plane",
+            ShapeKind::Gltf => "gltf",
+        }
+    }
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawObject {
@@ -221,6 +178,17 @@ enum AnimationKind {
     Spin,
     Translate,
     Bounce,
+}
+
+impl AnimationKind {
+    fn name(self) -> &'static str {
+        match self {
+            AnimationKind::Orbit => "orbit",
+            AnimationKind::Spin => "spin",
+            AnimationKind::Translate => "translate",
+            AnimationKind::Bounce => "bounce",
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -264,6 +232,15 @@ enum RawScale {
 enum RawLightKind {
     Point,
     Directional,
+}
+
+impl RawLightKind {
+    fn name(self) -> &'static str {
+        match self {
+            RawLightKind::Point => "point",
+            RawLightKind::Directional => "directional",
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -466,6 +443,68 @@ struct Checker<'a> {
     dir: PathBuf,
 }
 
+/// A table being checked: its schema, where it is in the file and, for tables with a selector,
+/// the selector's value (which picks the keys that apply).
+struct At {
+    spec: &'static Table,
+    /// Dotted path in the file: `post`, `objects[2]`, `objects[2].animation`.
+    path: String,
+    /// `sphere` for `shape = "sphere"`.
+    kind: Option<&'static str>,
+}
+
+impl At {
+    fn new(table: &str, path: impl Into<String>) -> At {
+        At { spec: schema::table(table), path: path.into(), kind: None }
+    }
+
+    fn of_kind(mut self, kind: &'static str) -> At {
+        self.kind = Some(kind);
+        self
+    }
+
+    fn key(&self, name: &str) -> String {
+        format!("{}.{name}", self.path)
+    }
+
+    fn spec(&self, name: &str) -> &'static Key {
+        schema::spec(self.spec.name, name)
+    }
+
+    /// "shape 'sphere'" in messages.
+    fn what(&self) -> String {
+        match (self.spec.selector, self.kind) {
+            (Some(selector), Some(kind)) => format!("{selector} '{kind}'"),
+            _ => format!("[{}]", self.spec.name),
+        }
+    }
+}
+
+/// The rule of an integer key, as messages say it.
+fn int_rule(kind: Kind) -> String {
+    match kind {
+        Kind::Int { min, max } => format!("in {min}..={max}"),
+        Kind::IntOf(values) => {
+            let v: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+            match v.split_last() {
+                Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+                _ => v.join(""),
+            }
+        }
+        Kind::PowerOfTwo { min, max } => format!("a power of two in {min}..={max}"),
+        _ => String::new(),
+    }
+}
+
+fn int_ok(kind: Kind, v: i64) -> bool {
+    match kind {
+        Kind::Int { min, max } => (min..=max).contains(&v),
+        Kind::IntOf(values) => values.contains(&v),
+        Kind::PowerOfTwo { min, max } => v > 0 && (v as u64).is_power_of_two() && (min..=max).contains(&v),
+        _ => false,
+    }
+}
+
 impl Checker<'_> {
     fn err(&self, key: &str, message: impl Display) -> SceneError {
         self.loc.error(key, message)
@@ -480,25 +519,146 @@ impl Checker<'_> {
         }
     }
 
-    fn finite(&self, key: &str, v: f32) -> Result<f32, SceneError> {
-        self.ensure(key, v, v.is_finite(), "finite")
+    /// The value given, else the schema's default; `None` for an optional key left out; an error
+    /// for a required one.
+    fn given_or<T>(
+        &self,
+        at: &At,
+        name: &str,
+        v: Option<T>,
+        default: impl Fn(Value) -> Option<T>,
+    ) -> Result<Option<T>, SceneError> {
+        if v.is_some() {
+            return Ok(v);
+        }
+        let spec = at.spec(name);
+        match spec.need {
+            Need::Default(d) => Ok(default(d)),
+            Need::Required => Err(self.missing(at, name)),
+            Need::RequiredFor(kinds) if at.kind.is_some_and(|k| kinds.contains(&k)) => Err(self.missing(at, name)),
+            _ => Ok(None),
+        }
     }
 
-    fn positive(&self, key: &str, v: f32) -> Result<f32, SceneError> {
-        self.ensure(key, v, v > 0.0 && v.is_finite(), "> 0")
+    fn missing(&self, at: &At, name: &str) -> SceneError {
+        self.err(&at.path, format!("missing key '{name}' (required for {})", at.what()))
     }
 
-    fn non_negative(&self, key: &str, v: f32) -> Result<f32, SceneError> {
-        self.ensure(key, v, v >= 0.0 && v.is_finite(), ">= 0")
+    /// A number key: the value or its default, checked against the schema's range.
+    fn float(&self, at: &At, name: &str, v: Option<f32>) -> Result<f32, SceneError> {
+        self.real(at, name, v, |x| x as f32)?.ok_or_else(|| self.missing(at, name))
+    }
+
+    /// [`float`](Self::float) for the keys kept in f64.
+    fn float64(&self, at: &At, name: &str, v: Option<f64>) -> Result<f64, SceneError> {
+        self.real(at, name, v, |x| x)?.ok_or_else(|| self.missing(at, name))
+    }
+
+    fn real<T: Copy + Display + Into<f64>>(
+        &self,
+        at: &At,
+        name: &str,
+        v: Option<T>,
+        from_default: fn(f64) -> T,
+    ) -> Result<Option<T>, SceneError> {
+        let Kind::Float(range) = at.spec(name).kind else { unreachable!("{}.{name} is not a number", at.spec.name) };
+        let v = self.given_or(at, name, v, |d| match d {
+            Value::Float(x) => Some(from_default(x)),
+            _ => None,
+        })?;
+        v.map(|v| self.ensure(&at.key(name), v, range.contains(v.into()), &range.rule())).transpose()
+    }
+
+    /// An integer key (a range, a set or powers of two).
+    fn uint(&self, at: &At, name: &str, v: Option<u32>) -> Result<u32, SceneError> {
+        let v = self.uint_opt(at, name, v)?;
+        v.ok_or_else(|| self.missing(at, name))
+    }
+
+    fn uint_opt(&self, at: &At, name: &str, v: Option<u32>) -> Result<Option<u32>, SceneError> {
+        let kind = at.spec(name).kind;
+        let v = self.given_or(at, name, v, |d| match d {
+            Value::Int(x) => Some(x as u32),
+            _ => None,
+        })?;
+        v.map(|v| self.ensure(&at.key(name), v, int_ok(kind, v as i64), &int_rule(kind))).transpose()
+    }
+
+    fn boolean(&self, at: &At, name: &str, v: Option<bool>) -> Result<bool, SceneError> {
+        let v = self.given_or(at, name, v, |d| match d {
+            Value::Bool(b) => Some(b),
+            _ => None,
+        })?;
+        v.ok_or_else(|| self.missing(at, name))
+    }
+
+    /// A named value (serde already refused unknown names): the value or the schema's default.
+    fn choice<T>(&self, at: &At, name: &str, v: Option<T>, from_name: fn(&str) -> Option<T>) -> Result<T, SceneError> {
+        let v = self.given_or(at, name, v, |d| match d {
+            Value::Str(s) => from_name(s),
+            _ => None,
+        })?;
+        v.ok_or_else(|| self.missing(at, name))
+    }
+
+    /// A vector key: `Vec3` finite, `Color` also ≥ 0, `Direction` also non-zero (normalised).
+    fn vec3(&self, at: &At, name: &str, v: Option<V3>) -> Result<Vec3, SceneError> {
+        let kind = at.spec(name).kind;
+        let v = self.given_or(at, name, v, |d| match d {
+            Value::Vec3(x) => Some(x.map(|c| c as f32)),
+            _ => None,
+        })?;
+        let v = Vec3::from(v.ok_or_else(|| self.missing(at, name))?);
+        let key = at.key(name);
+        match kind {
+            Kind::Color => self.ensure(&key, v, v.is_finite() && v.min_element() >= 0.0, "non-negative and finite"),
+            Kind::Direction => {
+                let v = self.ensure(&key, v, v.is_finite(), "finite")?;
+                // a vector that is already unit length (to rounding) is kept bit for bit, so
+                // that a scene written back by `to_toml` parses to the same directions
+                if (v.length_squared() - 1.0).abs() <= 4.0 * f32::EPSILON {
+                    return Ok(v);
+                }
+                v.try_normalize().ok_or_else(|| self.err(&key, "must be non-zero"))
+            }
+            _ => self.ensure(&key, v, v.is_finite(), "finite"),
+        }
+    }
+
+    /// A key the schema requires here (`path` of a glTF object).
+    fn need<T>(&self, at: &At, name: &str, v: Option<T>) -> Result<T, SceneError> {
+        self.given_or(at, name, v, |_| None)?.ok_or_else(|| self.missing(at, name))
+    }
+
+    /// An error if the schema requires `name` here and it is not `given`.
+    fn required_here(&self, at: &At, name: &str, given: bool) -> Result<(), SceneError> {
+        self.given_or(at, name, given.then_some(()), |_| None).map(|_| ())
+    }
+
+    /// serde accepted the union of all kinds' keys; refuse the ones `at.kind` has no use for.
+    fn only_keys(&self, at: &At) -> Result<(), SceneError> {
+        let allowed = at.spec.keys_for(at.kind);
+        if let (DeValue::Table(t), _, true) = self.loc.walk(&at.path) {
+            if let Some(k) = t.keys().find(|k| !allowed.contains(&k.get_ref().as_ref())) {
+                let message = format!(
+                    "key '{}' does not apply to {} (expected one of: {})",
+                    k.get_ref(),
+                    at.what(),
+                    allowed.join(", ")
+                );
+                return Err(self.loc.at(k.span().start, &at.path, message));
+            }
+        }
+        Ok(())
+    }
+
+    fn path(&self, p: &str) -> PathBuf {
+        self.dir.join(p)
     }
 
     fn post(&self, p: RawPost) -> Result<PostSettings, SceneError> {
-        let d = PostSettings::default();
-        let unit = |key: &str, v: Option<f32>, default: f32| -> Result<f32, SceneError> {
-            let v = v.unwrap_or(default);
-            self.ensure(key, v, (0.0..=1.0).contains(&v), "in 0..=1")
-        };
-        let bloom_levels = self.int_in("post.bloom_levels", p.bloom_levels.unwrap_or(d.bloom_levels), 1, 8)?;
+        let at = At::new("post", "post");
+        let bloom_levels = self.uint(&at, "bloom_levels", p.bloom_levels)?;
         let bloom_weights = match p.bloom_weights {
             Some(w) => {
                 if w.len() != bloom_levels as usize {
@@ -513,52 +673,38 @@ impl Checker<'_> {
             None => vec![1.0; bloom_levels as usize],
         };
         Ok(PostSettings {
-            exposure: p.exposure.unwrap_or(d.exposure),
-            ev: self.finite("post.ev", p.ev.unwrap_or(d.ev))?,
-            key: self.positive("post.key", p.key.unwrap_or(d.key))?,
-            adapt_speed: self.non_negative("post.adapt_speed", p.adapt_speed.unwrap_or(d.adapt_speed))?,
-            tonemap: p.tonemap.unwrap_or(d.tonemap),
-            white_point: self.positive("post.white_point", p.white_point.unwrap_or(d.white_point))?,
-            bloom: p.bloom.unwrap_or(d.bloom),
-            bloom_threshold: self
-                .non_negative("post.bloom_threshold", p.bloom_threshold.unwrap_or(d.bloom_threshold))?,
-            bloom_knee: unit("post.bloom_knee", p.bloom_knee, d.bloom_knee)?,
-            bloom_strength: unit("post.bloom_strength", p.bloom_strength, d.bloom_strength)?,
+            exposure: self.choice(&at, "exposure", p.exposure, ExposureMode::from_file_name)?,
+            ev: self.float(&at, "ev", p.ev)?,
+            key: self.float(&at, "key", p.key)?,
+            adapt_speed: self.float(&at, "adapt_speed", p.adapt_speed)?,
+            tonemap: self.choice(&at, "tonemap", p.tonemap, ToneMapper::from_file_name)?,
+            white_point: self.float(&at, "white_point", p.white_point)?,
+            bloom: self.boolean(&at, "bloom", p.bloom)?,
+            bloom_threshold: self.float(&at, "bloom_threshold", p.bloom_threshold)?,
+            bloom_knee: self.float(&at, "bloom_knee", p.bloom_knee)?,
+            bloom_strength: self.float(&at, "bloom_strength", p.bloom_strength)?,
             bloom_levels,
-            bloom_radius: {
-                let r = p.bloom_radius.unwrap_or(d.bloom_radius);
-                self.ensure("post.bloom_radius", r, r > 0.0 && r <= 16.0, "in (0, 16]")?
-            },
+            bloom_radius: self.float(&at, "bloom_radius", p.bloom_radius)?,
             bloom_weights,
-            bloom_mode: p.bloom_mode.unwrap_or(d.bloom_mode),
-            vignette: unit("post.vignette", p.vignette, d.vignette)?,
+            bloom_mode: self.choice(&at, "bloom_mode", p.bloom_mode, BloomMode::from_file_name)?,
+            vignette: self.float(&at, "vignette", p.vignette)?,
             vignette_image: p.vignette_image.as_deref().map(|f| self.path(f)),
         })
     }
 
     fn render(&self, r: RawRender) -> Result<RenderSettings, SceneError> {
-        let d = RenderSettings::default();
-        let msaa = r.msaa.unwrap_or(d.msaa);
+        let at = At::new("render", "render");
         Ok(RenderSettings {
-            diffuse: r.diffuse.unwrap_or(d.diffuse),
-            background: r.background.unwrap_or(d.background),
-            msaa: self.ensure("render.msaa", msaa, [1, 2, 4, 8].contains(&msaa), "1, 2, 4 or 8")?,
-            supersample: self.int_in("render.supersample", r.supersample.unwrap_or(d.supersample), 1, 8)?,
-            resolve: r.resolve.unwrap_or(d.resolve),
-            anisotropy: self.int_in("render.anisotropy", r.anisotropy.unwrap_or(d.anisotropy), 1, 16)?,
-            reflection_taps: {
-                let n = r.reflection_taps.unwrap_or(d.reflection_taps);
-                self.ensure("render.reflection_taps", n, n == 1 || n == 4, "1 or 4")?
-            },
-            resolution_scale: {
-                let v = r.resolution_scale.unwrap_or(d.resolution_scale);
-                self.ensure("render.resolution_scale", v, (0.25..=1.0).contains(&v), "in [0.25, 1]")?
-            },
-            quality: r.quality.unwrap_or(d.quality),
-            error_budget: {
-                let b = r.error_budget.unwrap_or(d.error_budget);
-                self.ensure("render.error_budget", b, b.is_finite() && b > 0.0 && b <= 1.0, "in (0, 1]")?
-            },
+            diffuse: self.choice(&at, "diffuse", r.diffuse, DiffuseMethod::from_file_name)?,
+            background: self.boolean(&at, "background", r.background)?,
+            msaa: self.uint(&at, "msaa", r.msaa)?,
+            supersample: self.uint(&at, "supersample", r.supersample)?,
+            resolve: self.choice(&at, "resolve", r.resolve, ResolveFilter::from_file_name)?,
+            anisotropy: self.uint(&at, "anisotropy", r.anisotropy)?,
+            reflection_taps: self.uint(&at, "reflection_taps", r.reflection_taps)?,
+            resolution_scale: self.float(&at, "resolution_scale", r.resolution_scale)?,
+            quality: self.choice(&at, "quality", r.quality, Quality::from_file_name)?,
+            error_budget: self.float64(&at, "error_budget", r.error_budget)?,
             explicit: ExplicitKeys {
                 msaa: r.msaa.is_some(),
                 supersample: r.supersample.is_some(),
@@ -569,58 +715,10 @@ impl Checker<'_> {
         })
     }
 
-    fn int_in(&self, key: &str, v: u32, lo: u32, hi: u32) -> Result<u32, SceneError> {
-        self.ensure(key, v, (lo..=hi).contains(&v), &format!("in {lo}..={hi}"))
-    }
-
-    fn vec3(&self, key: &str, v: V3) -> Result<Vec3, SceneError> {
-        let v = Vec3::from(v);
-        self.ensure(key, v, v.is_finite(), "finite")
-    }
-
-    fn colour(&self, key: &str, v: V3) -> Result<Vec3, SceneError> {
-        let v = Vec3::from(v);
-        self.ensure(key, v, v.is_finite() && v.min_element() >= 0.0, "non-negative and finite")
-    }
-
-    /// A non-zero direction, normalised.
-    fn direction(&self, key: &str, v: V3) -> Result<Vec3, SceneError> {
-        let v = self.vec3(key, v)?;
-        // a vector that is already unit length (to rounding) is kept bit for bit, so that a
-        // scene written back by `to_toml` parses to the same directions
-        if (v.length_squared() - 1.0).abs() <= 4.0 * f32::EPSILON {
-            return Ok(v);
-        }
-        v.try_normalize().ok_or_else(|| self.err(key, "must be non-zero"))
-    }
-
-    fn required<T>(&self, table: &str, name: &str, what: &str, v: Option<T>) -> Result<T, SceneError> {
-        v.ok_or_else(|| self.err(table, format!("missing key '{name}' (required for {what})")))
-    }
-
-    /// serde accepted the union of all shapes' keys; refuse the ones `what` has no use for.
-    fn only_keys(&self, table: &str, allowed: &[&str], what: &str) -> Result<(), SceneError> {
-        if let (DeValue::Table(t), _, true) = self.loc.walk(table) {
-            if let Some(k) = t.keys().find(|k| !allowed.contains(&k.get_ref().as_ref())) {
-                let message =
-                    format!("key '{}' does not apply to {what} (expected one of: {})", k.get_ref(), allowed.join(", "));
-                return Err(self.loc.at(k.span().start, table, message));
-            }
-        }
-        Ok(())
-    }
-
-    fn path(&self, p: &str) -> PathBuf {
-        self.dir.join(p)
-    }
-
     fn scene(&self, raw: RawScene, path: &Path, text: &str) -> Result<Scene, SceneError> {
         let camera = self.camera(raw.camera)?;
         let probe = raw.probe.map(|p| self.probe(p)).transpose()?;
-        let ambient = match raw.ambient.unwrap_or_default().color {
-            Some(c) => self.colour("ambient.color", c)?,
-            None => Vec3::ONE,
-        };
+        let ambient = self.vec3(&At::new("ambient", "ambient"), "color", raw.ambient.unwrap_or_default().color)?;
         let materials = raw
             .materials
             .into_iter()
@@ -668,7 +766,7 @@ impl Checker<'_> {
             .enumerate()
             .map(|(i, p)| self.capture_point(i, p))
             .collect::<Result<Vec<_>, SceneError>>()?;
-        let fps = self.positive("animation.fps", raw.animation.unwrap_or_default().fps.unwrap_or(30.0))?;
+        let fps = self.float(&At::new("scene_animation", "animation"), "fps", raw.animation.unwrap_or_default().fps)?;
         Ok(Scene {
             source_path: path.to_path_buf(),
             source_hash: format!("{:x}", Sha256::digest(text.as_bytes())),
@@ -686,9 +784,10 @@ impl Checker<'_> {
     }
 
     fn camera(&self, c: RawCamera) -> Result<Camera, SceneError> {
-        let position = self.vec3("camera.position", c.position)?;
-        let look_at = self.vec3("camera.look_at", c.look_at)?;
-        let up = self.direction("camera.up", c.up.unwrap_or([0.0, 1.0, 0.0]))?;
+        let at = At::new("camera", "camera");
+        let position = self.vec3(&at, "position", Some(c.position))?;
+        let look_at = self.vec3(&at, "look_at", Some(c.look_at))?;
+        let up = self.vec3(&at, "up", c.up)?;
         let Some(forward) = (look_at - position).try_normalize() else {
             return Err(self.err("camera.look_at", "must differ from camera.position"));
         };
@@ -696,33 +795,36 @@ impl Checker<'_> {
         if up.cross(forward).length() < 1e-4 {
             return Err(self.err("camera.up", "must not be parallel to the view direction"));
         }
-        let fov = c.fov_y_deg;
-        let fov_y_deg = self.ensure("camera.fov_y_deg", fov, fov > 0.0 && fov < 180.0, "in (0, 180)")?;
-        let width = self.int_in("camera.width", c.width, 1, 16384)?;
-        let height = self.int_in("camera.height", c.height, 1, 16384)?;
-        let near = self.positive("camera.near", c.near.unwrap_or(0.05))?;
-        let far = c.far.unwrap_or(1000.0);
-        let far = self.ensure("camera.far", far, far > near && far.is_finite(), &format!("> near ({near})"))?;
+        let fov_y_deg = self.float(&at, "fov_y_deg", Some(c.fov_y_deg))?;
+        let width = self.uint(&at, "width", Some(c.width))?;
+        let height = self.uint(&at, "height", Some(c.height))?;
+        let near = self.float(&at, "near", c.near)?;
+        let far = self.float(&at, "far", c.far)?;
+        let far = self.ensure("camera.far", far, far > near, &format!("> near ({near})"))?;
         Ok(Camera { position, look_at, up, fov_y_deg, width, height, near, far })
     }
 
     fn probe(&self, p: RawProbe) -> Result<ProbeDesc, SceneError> {
-        let given: Vec<&str> = [("path", p.path.is_some()), ("faces", p.faces.is_some()), ("color", p.color.is_some())]
-            .into_iter()
-            .filter_map(|(k, set)| set.then_some(k))
-            .collect();
+        let at = At::new("probe", "probe");
+        let set = [p.path.is_some(), p.faces.is_some(), p.color.is_some()];
+        let given: Vec<&str> = schema::PROBE_SOURCES.iter().zip(set).filter_map(|(k, s)| s.then_some(*k)).collect();
         if given.len() != 1 {
+            let one_of = match schema::PROBE_SOURCES.split_last() {
+                Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+                None => String::new(),
+            };
             let message = if given.is_empty() {
-                "needs one of path, faces or color".to_string()
+                format!("needs one of {one_of}")
             } else {
-                format!("needs exactly one of path, faces or color, got {}", given.join(" and "))
+                format!("needs exactly one of {one_of}, got {}", given.join(" and "))
             };
             let key = if given.len() > 1 { format!("probe.{}", given[1]) } else { "probe".to_string() };
             return Err(self.err(&key, message));
         }
         if let Some(layout) = &p.layout {
-            if !LAYOUTS.contains(&layout.as_str()) {
-                let message = format!("unknown value '{layout}' (expected one of: {})", LAYOUTS.join(", "));
+            let Kind::Choice(layouts) = at.spec("layout").kind else { unreachable!() };
+            if !layouts.contains(&layout.as_str()) {
+                let message = format!("unknown value '{layout}' (expected one of: {})", layouts.join(", "));
                 return Err(self.err("probe.layout", message));
             }
         }
@@ -745,39 +847,31 @@ impl Checker<'_> {
             if layout.is_some() {
                 return Err(self.err("probe.layout", "has no meaning for a uniform color probe"));
             }
-            (ProbeSource::Uniform(self.colour("probe.color", p.color.unwrap_or_default())?), None)
+            (ProbeSource::Uniform(self.vec3(&at, "color", p.color)?), None)
         };
-        if let Some(n) = p.cube_size {
-            let ok = n.is_power_of_two() && (16..=2048).contains(&n);
-            self.ensure("probe.cube_size", n, ok, "a power of two in 16..=2048")?;
-        }
         Ok(ProbeDesc {
             source,
             layout,
-            intensity: self.non_negative("probe.intensity", p.intensity.unwrap_or(1.0))?,
-            rotation_y_deg: self.finite("probe.rotation_y_deg", p.rotation_y_deg.unwrap_or(0.0))?,
-            cube_size: p.cube_size,
+            intensity: self.float(&at, "intensity", p.intensity)?,
+            rotation_y_deg: self.float(&at, "rotation_y_deg", p.rotation_y_deg)?,
+            cube_size: self.uint_opt(&at, "cube_size", p.cube_size)?,
             prefiltered: p.prefiltered.as_deref().map(|d| self.path(d)),
         })
     }
 
     fn material(&self, i: usize, m: RawMaterial) -> Result<Material, SceneError> {
-        let k = format!("materials[{i}]");
+        let at = At::new("materials", format!("materials[{i}]"));
         if m.name.is_empty() {
-            return Err(self.err(&format!("{k}.name"), "must not be empty"));
+            return Err(self.err(&at.key("name"), "must not be empty"));
         }
-        let colour =
-            |name: &str, v: Option<V3>, default: f32| self.colour(&format!("{k}.{name}"), v.unwrap_or([default; 3]));
-        let r = m.reflectivity.unwrap_or(0.0);
-        let reflectivity = self.ensure(&format!("{k}.reflectivity"), r, (0.0..=1.0).contains(&r), "in [0, 1]")?;
         Ok(Material {
-            ambient: colour("ambient", m.ambient, 0.0)?,
-            diffuse: colour("diffuse", m.diffuse, 0.8)?,
-            specular: colour("specular", m.specular, 0.0)?,
-            shininess: self.positive(&format!("{k}.shininess"), m.shininess.unwrap_or(32.0))?,
-            reflectivity,
-            lighting: m.lighting.unwrap_or(LightingModel::Phong),
-            shading: m.shading.unwrap_or(ShadingMode::Phong),
+            ambient: self.vec3(&at, "ambient", m.ambient)?,
+            diffuse: self.vec3(&at, "diffuse", m.diffuse)?,
+            specular: self.vec3(&at, "specular", m.specular)?,
+            shininess: self.float(&at, "shininess", m.shininess)?,
+            reflectivity: self.float(&at, "reflectivity", m.reflectivity)?,
+            lighting: self.choice(&at, "lighting", m.lighting, LightingModel::from_file_name)?,
+            shading: self.choice(&at, "shading", m.shading, ShadingMode::from_file_name)?,
             name: m.name,
         })
     }
@@ -787,195 +881,149 @@ impl Checker<'_> {
     }
 
     fn object(&self, i: usize, o: RawObject, by_name: &HashMap<&str, usize>) -> Result<Object, SceneError> {
-        let k = format!("objects[{i}]");
-        let key = |name: &str| format!("{k}.{name}");
+        let at = At::new("objects", format!("objects[{i}]")).of_kind(o.shape.name());
+        self.only_keys(&at)?;
         let material = match &o.material {
-            Some(name) => Some(self.material_index(&key("material"), name, by_name)?),
+            Some(name) => Some(self.material_index(&at.key("material"), name, by_name)?),
             None => None,
         };
-        let center = || self.vec3(&key("center"), o.center.unwrap_or_default());
+        self.required_here(&at, "material", material.is_some())?;
         let shape = match o.shape {
-            ShapeKind::Sphere => {
-                let what = "shape 'sphere'";
-                self.only_keys(&k, SPHERE_KEYS, what)?;
-                self.required(&k, "material", what, material)?;
-                Shape::Sphere {
-                    center: center()?,
-                    radius: self.positive(&key("radius"), self.required(&k, "radius", what, o.radius)?)?,
-                    segments: self.int_in(&key("segments"), o.segments.unwrap_or(64), 3, 4096)?,
-                    rings: self.int_in(&key("rings"), o.rings.unwrap_or(32), 2, 4096)?,
-                    exact: o.exact.unwrap_or(true),
-                }
-            }
-            ShapeKind::Plane => {
-                let what = "shape 'plane'";
-                self.only_keys(&k, PLANE_KEYS, what)?;
-                self.required(&k, "material", what, material)?;
-                Shape::Plane {
-                    center: center()?,
-                    normal: self.direction(&key("normal"), self.required(&k, "normal", what, o.normal)?)?,
-                    size: self.positive(&key("size"), self.required(&k, "size", what, o.size)?)?,
-                    subdivisions: self.int_in(&key("subdivisions"), o.subdivisions.unwrap_or(1), 1, 4096)?,
-                }
-            }
+            ShapeKind::Sphere => Shape::Sphere {
+                center: self.vec3(&at, "center", o.center)?,
+                radius: self.float(&at, "radius", o.radius)?,
+                segments: self.uint(&at, "segments", o.segments)?,
+                rings: self.uint(&at, "rings", o.rings)?,
+                exact: self.boolean(&at, "exact", o.exact)?,
+            },
+            ShapeKind::Plane => Shape::Plane {
+                center: self.vec3(&at, "center", o.center)?,
+                normal: self.vec3(&at, "normal", o.normal)?,
+                size: self.float(&at, "size", o.size)?,
+                subdivisions: self.uint(&at, "subdivisions", o.subdivisions)?,
+            },
             ShapeKind::Gltf => {
-                let what = "shape 'gltf'";
-                self.only_keys(&k, GLTF_KEYS, what)?;
-                let path = self.path(&self.required(&k, "path", what, o.path.clone())?);
+                let path = self.path(&self.need(&at, "path", o.path.clone())?);
                 let mut material_overrides = HashMap::new();
                 for (gltf_name, scene_name) in o.material_overrides.iter().flatten() {
-                    let index =
-                        self.material_index(&key(&format!("material_overrides.{gltf_name}")), scene_name, by_name)?;
-                    material_overrides.insert(gltf_name.clone(), index);
+                    let key = at.key(&format!("material_overrides.{gltf_name}"));
+                    material_overrides.insert(gltf_name.clone(), self.material_index(&key, scene_name, by_name)?);
                 }
-                let (transform, placement) = self.gltf_transform(&k, &o)?;
+                let (transform, placement) = self.gltf_transform(&at, &o)?;
                 Shape::Gltf { path, transform, placement, material_override: material, material_overrides }
             }
         };
-        let capture = self.capture(
-            &key("capture_resolution"),
-            o.capture_resolution,
-            &key("capture_update"),
-            o.capture_update.as_ref(),
-        )?;
+        let capture =
+            self.capture(&at, "capture_resolution", o.capture_resolution, "capture_update", o.capture_update.as_ref())?;
         Ok(Object {
             name: o.name,
             shape,
             material,
-            capture: CaptureSettings { enabled: o.capture.unwrap_or(true), ..capture },
-            animation: o.animation.map(|a| self.animation(&key("animation"), a)).transpose()?,
+            capture: CaptureSettings { enabled: self.boolean(&at, "capture", o.capture)?, ..capture },
+            animation: o.animation.map(|a| self.animation(&at.key("animation"), a)).transpose()?,
         })
     }
 
     /// Resolution and update rate of a live capture (enabled).
     fn capture(
         &self,
+        at: &At,
         resolution_key: &str,
         resolution: Option<u32>,
         update_key: &str,
         update: Option<&RawUpdate>,
     ) -> Result<CaptureSettings, SceneError> {
-        let resolution = match resolution {
-            Some(n) => {
-                let ok = n.is_power_of_two() && (16..=1024).contains(&n);
-                Some(self.ensure(resolution_key, n, ok, "a power of two in 16..=1024")?)
-            }
-            None => None,
-        };
+        let resolution = self.uint_opt(at, resolution_key, resolution)?;
+        let key = at.key(update_key);
         let update = match update {
             None => CaptureUpdate::EveryFrame,
             Some(RawUpdate::Name(name)) if name == "every_frame" => CaptureUpdate::EveryFrame,
-            Some(RawUpdate::Name(name)) => {
-                return Err(self.err(update_key, format!("must be {UPDATE_RULE}, got '{name}'")))
-            }
+            Some(RawUpdate::Name(name)) => return Err(self.err(&key, format!("must be {UPDATE_RULE}, got '{name}'"))),
             Some(&RawUpdate::Faces(k)) => {
-                let k = self.ensure(update_key, k, (1..=6).contains(&k), UPDATE_RULE)?;
+                let k = self.ensure(&key, k, (1..=6).contains(&k), UPDATE_RULE)?;
                 CaptureUpdate::FacesPerFrame(k as u32)
             }
         };
         Ok(CaptureSettings { resolution, update, enabled: true })
     }
 
-    /// An `animation` table at `k` (`objects[0].animation`).
-    fn animation(&self, k: &str, a: RawAnimation) -> Result<Animation, SceneError> {
-        let key = |name: &str| format!("{k}.{name}");
-        let axis = || self.direction(&key("axis"), a.axis.unwrap_or([0.0, 1.0, 0.0]));
-        let phase_deg = || self.finite(&key("phase_deg"), a.phase_deg.unwrap_or(0.0));
-        let period_s = |what: &str| self.positive(&key("period_s"), self.required(k, "period_s", what, a.period_s)?);
+    /// An `animation` table at `path` (`objects[0].animation`).
+    fn animation(&self, path: &str, a: RawAnimation) -> Result<Animation, SceneError> {
+        let at = At::new("animation", path).of_kind(a.kind.name());
+        self.only_keys(&at)?;
         Ok(match a.kind {
-            AnimationKind::Orbit => {
-                let what = "kind 'orbit'";
-                self.only_keys(k, ORBIT_KEYS, what)?;
-                Animation::Orbit {
-                    center: self.vec3(&key("center"), self.required(k, "center", what, a.center)?)?,
-                    axis: axis()?,
-                    period_s: period_s(what)?,
-                    phase_deg: phase_deg()?,
-                }
-            }
-            AnimationKind::Spin => {
-                let what = "kind 'spin'";
-                self.only_keys(k, SPIN_KEYS, what)?;
-                Animation::Spin { axis: axis()?, period_s: period_s(what)?, phase_deg: phase_deg()? }
-            }
-            AnimationKind::Translate => {
-                let what = "kind 'translate'";
-                self.only_keys(k, TRANSLATE_KEYS, what)?;
-                Animation::Translate {
-                    velocity: self.vec3(&key("velocity"), self.required(k, "velocity", what, a.velocity)?)?,
-                }
-            }
-            AnimationKind::Bounce => {
-                let what = "kind 'bounce'";
-                self.only_keys(k, BOUNCE_KEYS, what)?;
-                Animation::Bounce {
-                    axis: axis()?,
-                    amplitude: self.finite(&key("amplitude"), self.required(k, "amplitude", what, a.amplitude)?)?,
-                    period_s: period_s(what)?,
-                    phase_deg: phase_deg()?,
-                }
-            }
+            AnimationKind::Orbit => Animation::Orbit {
+                center: self.vec3(&at, "center", a.center)?,
+                axis: self.vec3(&at, "axis", a.axis)?,
+                period_s: self.float(&at, "period_s", a.period_s)?,
+                phase_deg: self.float(&at, "phase_deg", a.phase_deg)?,
+            },
+            AnimationKind::Spin => Animation::Spin {
+                axis: self.vec3(&at, "axis", a.axis)?,
+                period_s: self.float(&at, "period_s", a.period_s)?,
+                phase_deg: self.float(&at, "phase_deg", a.phase_deg)?,
+            },
+            AnimationKind::Translate => Animation::Translate { velocity: self.vec3(&at, "velocity", a.velocity)? },
+            AnimationKind::Bounce => Animation::Bounce {
+                axis: self.vec3(&at, "axis", a.axis)?,
+                amplitude: self.float(&at, "amplitude", a.amplitude)?,
+                period_s: self.float(&at, "period_s", a.period_s)?,
+                phase_deg: self.float(&at, "phase_deg", a.phase_deg)?,
+            },
         })
     }
 
     fn capture_point(&self, i: usize, p: RawCapturePoint) -> Result<CapturePoint, SceneError> {
-        let k = format!("capture_points[{i}]");
-        let key = |name: &str| format!("{k}.{name}");
-        let position = self.vec3(&key("position"), p.position)?;
-        let settings = self.capture(&key("resolution"), p.resolution, &key("update"), p.update.as_ref())?;
+        let at = At::new("capture_points", format!("capture_points[{i}]"));
+        let position = self.vec3(&at, "position", Some(p.position))?;
+        let settings = self.capture(&at, "resolution", p.resolution, "update", p.update.as_ref())?;
         let animation = match p.animation {
             Some(RawAnimation { kind: AnimationKind::Spin, .. }) => {
                 return Err(self.err(
-                    &key("animation.kind"),
+                    &at.key("animation.kind"),
                     "'spin' does not apply to a capture point (a point has no orientation; \
                      use orbit, translate or bounce)",
                 ))
             }
-            Some(a) => Some(self.animation(&key("animation"), a)?),
+            Some(a) => Some(self.animation(&at.key("animation"), a)?),
             None => None,
         };
         Ok(CapturePoint { name: p.name, position, settings, animation })
     }
 
     /// `T · Rz · Ry · Rx · S`: scale, then rotate about X, then Y, then Z (world axes), then move.
-    fn gltf_transform(&self, k: &str, o: &RawObject) -> Result<(Mat4, GltfPlacement), SceneError> {
-        let translation = self.vec3(&format!("{k}.translation"), o.translation.unwrap_or_default())?;
-        let r = self.vec3(&format!("{k}.rotation_deg"), o.rotation_deg.unwrap_or_default())?;
+    fn gltf_transform(&self, at: &At, o: &RawObject) -> Result<(Mat4, GltfPlacement), SceneError> {
+        let translation = self.vec3(at, "translation", o.translation)?;
+        let rotation_deg = self.vec3(at, "rotation_deg", o.rotation_deg)?;
         let scale = match o.scale {
-            None => Vec3::ONE,
+            None => self.vec3(at, "scale", None)?,
             Some(RawScale::Uniform(s)) => Vec3::splat(s),
             Some(RawScale::PerAxis(s)) => Vec3::from(s),
         };
         let ok = scale.is_finite() && scale.cmpne(Vec3::ZERO).all();
-        let scale = self.ensure(&format!("{k}.scale"), scale, ok, "finite and non-zero")?;
-        let placement = GltfPlacement { translation, rotation_deg: r, scale };
+        let scale = self.ensure(&at.key("scale"), scale, ok, "finite and non-zero")?;
+        let placement = GltfPlacement { translation, rotation_deg, scale };
         Ok((placement.transform(), placement))
     }
 
     fn light(&self, i: usize, l: RawLight) -> Result<Light, SceneError> {
-        let k = format!("lights[{i}]");
-        let key = |name: &str| format!("{k}.{name}");
+        let at = At::new("lights", format!("lights[{i}]")).of_kind(l.kind.name());
+        self.only_keys(&at)?;
         let (kind, attenuation) = match l.kind {
             RawLightKind::Point => {
-                let what = "kind 'point'";
-                self.only_keys(&k, POINT_KEYS, what)?;
-                let position = self.vec3(&key("position"), self.required(&k, "position", what, l.position)?)?;
-                let attenuation = self.colour(&key("attenuation"), l.attenuation.unwrap_or([1.0, 0.0, 0.0]))?;
+                let position = self.vec3(&at, "position", l.position)?;
+                let attenuation = self.vec3(&at, "attenuation", l.attenuation)?;
                 if attenuation == Vec3::ZERO {
-                    return Err(self.err(&key("attenuation"), "must not be all zero"));
+                    return Err(self.err(&at.key("attenuation"), "must not be all zero"));
                 }
                 (LightKind::Point { position }, attenuation)
             }
             RawLightKind::Directional => {
-                let what = "kind 'directional'";
-                self.only_keys(&k, DIRECTIONAL_KEYS, what)?;
-                let direction =
-                    self.direction(&key("direction"), self.required(&k, "direction", what, l.direction)?)?;
-                (LightKind::Directional { direction }, Vec3::X)
+                (LightKind::Directional { direction: self.vec3(&at, "direction", l.direction)? }, Vec3::X)
             }
         };
-        let color = self.colour(&key("color"), l.color.unwrap_or([1.0; 3]))?;
-        let intensity = self.non_negative(&key("intensity"), l.intensity.unwrap_or(1.0))?;
+        let color = self.vec3(&at, "color", l.color)?;
+        let intensity = self.float(&at, "intensity", l.intensity)?;
         Ok(Light { kind, color: color * intensity, attenuation })
     }
 }
