@@ -7,7 +7,9 @@
 //! `scene` the TOML format, `quality` the settings `quality = "auto"` picks, `session` ties
 //! them together for the CLI, `bench` times frames, `app` is the egui desktop app.
 
+#[cfg(feature = "app")]
 pub mod app;
+#[cfg(feature = "bench")]
 pub mod bench;
 pub mod gpu;
 pub mod ibl;

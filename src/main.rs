@@ -38,6 +38,7 @@ enum Command {
         dump_stages: bool,
     },
     /// The desktop app: the renderer in a window with every parameter in an egui panel.
+    #[cfg(feature = "app")]
     App {
         /// Scene file (default: assets/default.toml).
         scene: Option<PathBuf>,
@@ -158,6 +159,7 @@ fn run(cli: Cli) -> Result<()> {
                 );
             }
         }
+        #[cfg(feature = "app")]
         Command::App { scene, script, window } => {
             let scene = scene.unwrap_or_else(default_scene);
             let window = parse_size(&window).ok_or_else(|| {

@@ -1,5 +1,6 @@
 //! One loaded scene on the GPU: scene file → probe → environment (cube, mips, SH) → renderer.
-//! Shared by `ibl render`, `ibl bench` and (later) the app.
+//! Shared by `ibl render`, `ibl bench`, the desktop app and programs that embed the renderer
+//! (examples/offscreen).
 
 use crate::gpu::{Gpu, PassTimer, PassTimes};
 use crate::ibl::{Environment, Prefiltered, SourceImage};
@@ -256,15 +257,23 @@ impl Session {
         Ok((frame.expect("read back"), times))
     }
 
+    /// Record the frame at scene time `t` into the caller's encoder: captures, camera view,
+    /// resolve and post chain, ending in `self.post.display` (draw it into a texture of yours
+    /// with [`crate::output::DisplayPass`]). Nothing is submitted and nothing waits; the uniform
+    /// writes go through `queue` and land with the caller's next submit.
+    pub fn encode_frame(&mut self, queue: &wgpu::Queue, t: f32, encoder: &mut wgpu::CommandEncoder) {
+        self.timer.reset();
+        self.renderer.encode_frame(queue, &self.scene, t, encoder, &mut self.timer);
+        self.post.encode(queue, encoder, &mut self.timer, self.fps);
+        self.timer.resolve(encoder);
+    }
+
     /// Render the next frame at scene time `t` (the desktop app keeps its own clock: pause,
     /// step), read back only with `readback`.
     pub fn render_at(&mut self, gpu: &Gpu, t: f32, readback: bool) -> Result<(Option<Frame>, PassTimes)> {
         let start = Instant::now();
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        self.timer.reset();
-        self.renderer.encode_frame(&gpu.queue, &self.scene, t, &mut encoder, &mut self.timer);
-        self.post.encode(&gpu.queue, &mut encoder, &mut self.timer, self.fps);
-        self.timer.resolve(&mut encoder);
+        self.encode_frame(&gpu.queue, t, &mut encoder);
         if readback {
             self.renderer.encode_readback(&mut encoder);
             self.post.encode_readback(&mut encoder);
@@ -297,11 +306,8 @@ impl Session {
     pub fn render_timed(&mut self, gpu: &Gpu) -> Result<PassTimes> {
         let start = Instant::now();
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        self.timer.reset();
         let t = self.time();
-        self.renderer.encode_frame(&gpu.queue, &self.scene, t, &mut encoder, &mut self.timer);
-        self.post.encode(&gpu.queue, &mut encoder, &mut self.timer, self.fps);
-        self.timer.resolve(&mut encoder);
+        self.encode_frame(&gpu.queue, t, &mut encoder);
         gpu.queue.submit([encoder.finish()]);
         gpu.wait()?;
         self.timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)

@@ -11,11 +11,12 @@ use anyhow::Result;
 use glam::{Quat, Vec3};
 
 use crate::gpu::{Gpu, PassTimes};
+use crate::output::DisplayPass;
 use crate::probe::LoadedProbe;
 use crate::scene::{self, ProbeSource, Scene};
 use crate::session::{Prepared, Session};
 
-/// The app's own rgba8 copy of the frame: sRGB code values (shaders/app_display.wgsl).
+/// The app's own rgba8 copy of the frame: sRGB code values (`output::DisplayPass`).
 pub const VIEW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
 pub struct SceneView {
@@ -34,8 +35,7 @@ pub struct SceneView {
     probe_cache: Option<(ProbeKey, LoadedProbe)>,
     view_texture: wgpu::Texture,
     pub view: wgpu::TextureView,
-    display_pipeline: wgpu::RenderPipeline,
-    display_bind: wgpu::BindGroup,
+    display: DisplayPass,
 }
 
 /// What decides whether a decoded probe can be reused: the file(s) and the layout.
@@ -89,8 +89,7 @@ impl SceneView {
         let scene = session.scene.clone();
         let probe_cache = probe_key(&scene).map(|k| (k, probe));
         let (view_texture, view) = view_texture(gpu, size);
-        let display_pipeline = display_pipeline(gpu);
-        let display_bind = display_bind(gpu, &display_pipeline, &session);
+        let display = DisplayPass::new(gpu, &session, VIEW_FORMAT);
         Ok(SceneView {
             scene,
             session,
@@ -102,8 +101,7 @@ impl SceneView {
             probe_cache,
             view_texture,
             view,
-            display_pipeline,
-            display_bind,
+            display,
         })
     }
 
@@ -141,7 +139,7 @@ impl SceneView {
             match self.session.rebuild_post(gpu, &post) {
                 Ok(()) => {
                     self.error = None;
-                    self.display_bind = display_bind(gpu, &self.display_pipeline, &self.session);
+                    self.display.rebind(gpu, &self.session);
                 }
                 Err(e) => {
                     self.error = Some(crate::gpu::one_line(&format!("{e:#}")));
@@ -179,7 +177,7 @@ impl SceneView {
         self.session = session;
         self.warnings = warnings;
         self.bounds = bounds;
-        self.display_bind = display_bind(gpu, &self.display_pipeline, &self.session);
+        self.display.rebind(gpu, &self.session);
         Ok(())
     }
 
@@ -209,27 +207,7 @@ impl SceneView {
     pub fn render(&mut self, gpu: &Gpu) -> Result<PassTimes> {
         let (_, times) = self.session.render_at(gpu, self.time(), false)?;
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("app display"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &self.view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&self.display_pipeline);
-            pass.set_bind_group(0, &self.display_bind, &[]);
-            pass.draw(0..3, 0..1);
-        }
+        self.display.encode(&mut encoder, &self.view);
         gpu.queue.submit([encoder.finish()]);
         if self.playing {
             self.frame += 1;
@@ -304,38 +282,4 @@ fn view_texture(gpu: &Gpu, (w, h): (u32, u32)) -> (wgpu::Texture, wgpu::TextureV
     });
     let view = texture.create_view(&Default::default());
     (texture, view)
-}
-
-fn display_pipeline(gpu: &Gpu) -> wgpu::RenderPipeline {
-    let module = crate::gpu::shader_module(&gpu.device, "app_display", gpu.cube_format);
-    gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some("app display"),
-        layout: None,
-        vertex: wgpu::VertexState {
-            module: &module,
-            entry_point: Some("vs_main"),
-            compilation_options: Default::default(),
-            buffers: &[],
-        },
-        fragment: Some(wgpu::FragmentState {
-            module: &module,
-            entry_point: Some("fs_main"),
-            compilation_options: Default::default(),
-            targets: &[Some(VIEW_FORMAT.into())],
-        }),
-        primitive: Default::default(),
-        depth_stencil: None,
-        multisample: Default::default(),
-        multiview_mask: None,
-        cache: None,
-    })
-}
-
-fn display_bind(gpu: &Gpu, pipeline: &wgpu::RenderPipeline, session: &Session) -> wgpu::BindGroup {
-    let view = session.post.display.create_view(&Default::default());
-    gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("app display"),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) }],
-    })
 }

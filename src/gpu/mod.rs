@@ -2,12 +2,14 @@
 //! No rendering logic lives here.
 
 pub mod constants;
+mod fullscreen;
 #[cfg(test)]
 pub(crate) mod layout_check;
 mod readback;
 mod shader;
 mod timer;
 
+pub use fullscreen::{draw_fullscreen, fullscreen_pipeline};
 pub use readback::{read_texture, rgba_f32, TextureReadback};
 pub use shader::{shader_module, shader_module_unchecked, ShaderSource, SHADERS};
 pub use timer::{PassTimer, PassTimes};
@@ -33,6 +35,7 @@ pub struct AdapterReport {
     pub cube_format: &'static str,
 }
 
+/// The device the renderer draws with, and what it can do.
 pub struct Gpu {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
@@ -41,14 +44,29 @@ pub struct Gpu {
     pub timestamps: bool,
     /// Format of environment cubes: RGBA32Float where filterable, else RGBA16Float.
     pub cube_format: wgpu::TextureFormat,
-    /// The first GPU error that no error scope caught.
-    uncaptured: std::sync::Arc<std::sync::Mutex<Option<String>>>,
-    /// The adapter itself (surface capabilities for the desktop app).
+    /// The first GPU error that no error scope caught, when this `Gpu` owns the device's
+    /// uncaptured-error handler (`new`, `with_surface`; not `from_device`).
+    uncaptured: Option<std::sync::Arc<std::sync::Mutex<Option<String>>>>,
+    /// The adapter itself (format capabilities; surface capabilities for the desktop app).
     pub wgpu_adapter: wgpu::Adapter,
 }
 
+/// The optional device features the renderer uses when an adapter has them.
+pub fn wanted_features(adapter: &wgpu::Adapter) -> wgpu::Features {
+    let wanted = wgpu::Features::TIMESTAMP_QUERY
+        // f32 cubes where they can be filtered: f16 rounding biases SH projection by ~4e-4.
+        | wgpu::Features::FLOAT32_FILTERABLE
+        // fs_sphere declares that its frag_depth only moves away from the bounding mesh's
+        // (conservative depth), so the depth test can still run before it
+        | wgpu::Features::SHADER_EARLY_DEPTH_TEST
+        // MSAA of rgba32float targets (and its resolve) is an adapter capability, not WebGPU's
+        | wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
+    adapter.features() & wanted
+}
+
 impl Gpu {
-    /// Vulkan by default (lavapipe where there is no GPU); `WGPU_BACKEND` may override.
+    /// The `ibl` program's GPU: Vulkan (lavapipe where there is no GPU) unless `WGPU_BACKEND`
+    /// says otherwise, with every GPU error that no scope catches kept for [`Gpu::wait`].
     pub fn new() -> Result<Gpu> {
         let (gpu, _) = Gpu::with_surface(wgpu::InstanceDescriptor::new_without_display_handle(), |_| Ok(None))?;
         Ok(gpu)
@@ -70,28 +88,6 @@ impl Gpu {
             ..Default::default()
         }))
         .map_err(|e| NoAdapter(e.to_string()))?;
-        let info = adapter.get_info();
-        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-        let mut features = wgpu::Features::empty();
-        if timestamps {
-            features |= wgpu::Features::TIMESTAMP_QUERY;
-        }
-        // f32 cubes where they can be filtered: f16 rounding biases SH projection by ~4e-4.
-        let f32_filterable = adapter.features().contains(wgpu::Features::FLOAT32_FILTERABLE);
-        if f32_filterable {
-            features |= wgpu::Features::FLOAT32_FILTERABLE;
-        }
-        // fs_sphere declares that its frag_depth only moves away from the bounding mesh's
-        // (conservative depth), so the depth test can still run before it
-        if adapter.features().contains(wgpu::Features::SHADER_EARLY_DEPTH_TEST) {
-            features |= wgpu::Features::SHADER_EARLY_DEPTH_TEST;
-        }
-        // MSAA of rgba32float targets (and its resolve) is an adapter capability, not WebGPU's
-        if adapter.features().contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES) {
-            features |= wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
-        }
-        let cube_format =
-            if f32_filterable { wgpu::TextureFormat::Rgba32Float } else { wgpu::TextureFormat::Rgba16Float };
         let limits = wgpu::Limits {
             max_storage_buffer_binding_size: adapter.limits().max_storage_buffer_binding_size,
             max_buffer_size: adapter.limits().max_buffer_size,
@@ -99,19 +95,29 @@ impl Gpu {
         };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("ibl"),
-            required_features: features,
+            required_features: wanted_features(&adapter),
             required_limits: limits,
             ..Default::default()
         }))
         .map_err(|e| NoAdapter(format!("device request failed: {e}")))?;
-        // Validation errors become Rust errors (at the next `wait`), never panics or silent
-        // garbage frames.
-        let uncaptured: std::sync::Arc<std::sync::Mutex<Option<String>>> = Default::default();
-        let sink = uncaptured.clone();
-        device.on_uncaptured_error(std::sync::Arc::new(move |e| {
-            let mut first = sink.lock().unwrap_or_else(|p| p.into_inner());
-            first.get_or_insert_with(|| one_line(&e.to_string()));
-        }));
+        let mut gpu = Gpu::from_device(&adapter, device, queue);
+        gpu.keep_uncaptured_errors();
+        Ok((gpu, surface))
+    }
+
+    /// The renderer on another program's device. It uses whichever of [`wanted_features`] the
+    /// device was created with and works without any of them (RGBA16F cubes, no GPU timings).
+    /// It installs no device-wide error handler: GPU errors outside the renderer's own error
+    /// scopes go to the caller's handler.
+    pub fn from_device(adapter: &wgpu::Adapter, device: wgpu::Device, queue: wgpu::Queue) -> Gpu {
+        let info = adapter.get_info();
+        let features = device.features();
+        let timestamps = features.contains(wgpu::Features::TIMESTAMP_QUERY);
+        let cube_format = if features.contains(wgpu::Features::FLOAT32_FILTERABLE) {
+            wgpu::TextureFormat::Rgba32Float
+        } else {
+            wgpu::TextureFormat::Rgba16Float
+        };
         let report = AdapterReport {
             name: info.name.clone(),
             driver: info.driver.clone(),
@@ -121,10 +127,19 @@ impl Gpu {
             timestamps,
             cube_format: shader::wgsl_format(cube_format),
         };
-        Ok((
-            Gpu { device, queue, adapter: report, timestamps, cube_format, uncaptured, wgpu_adapter: adapter },
-            surface,
-        ))
+        Gpu { device, queue, adapter: report, timestamps, cube_format, uncaptured: None, wgpu_adapter: adapter.clone() }
+    }
+
+    /// Become the device's uncaptured-error handler: validation errors become Rust errors (at
+    /// the next `wait`), never panics or silent garbage frames.
+    fn keep_uncaptured_errors(&mut self) {
+        let uncaptured: std::sync::Arc<std::sync::Mutex<Option<String>>> = Default::default();
+        let sink = uncaptured.clone();
+        self.device.on_uncaptured_error(std::sync::Arc::new(move |e| {
+            let mut first = sink.lock().unwrap_or_else(|p| p.into_inner());
+            first.get_or_insert_with(|| one_line(&e.to_string()));
+        }));
+        self.uncaptured = Some(uncaptured);
     }
 
     /// What this device can do with `format`: the adapter's own capabilities where the device
@@ -164,8 +179,10 @@ impl Gpu {
         self.device
             .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
             .map_err(|e| anyhow!("GPU wait failed: {e}"))?;
-        if let Some(e) = self.uncaptured.lock().unwrap_or_else(|p| p.into_inner()).as_ref() {
-            return Err(anyhow!("GPU error: {e}"));
+        if let Some(first) = &self.uncaptured {
+            if let Some(e) = first.lock().unwrap_or_else(|p| p.into_inner()).as_ref() {
+                return Err(anyhow!("GPU error: {e}"));
+            }
         }
         Ok(())
     }

@@ -1,6 +1,8 @@
-//! Texture readback, written once: a staging buffer with rows padded to wgpu's copy alignment,
-//! the copy recorded into the caller's encoder (so a frame needs one submit and one wait), and
-//! the rows unpadded on read. Every texture the renderer reads back goes through here.
+//! Readback, written once. Textures: a staging buffer with rows padded to wgpu's copy
+//! alignment, the copy recorded into the caller's encoder (so a frame needs one submit and one
+//! wait), and the rows unpadded on read. Buffers: a staging buffer the caller's encoder copies
+//! into ([`Gpu::staging_buffer`]), or a one-off copy ([`Gpu::read_buffer_copy`]). Every texture
+//! and buffer the renderer reads back goes through here.
 
 use super::{padded_row_bytes, Gpu};
 use anyhow::Result;
@@ -18,12 +20,7 @@ pub struct TextureReadback {
 impl TextureReadback {
     pub fn new(device: &wgpu::Device, label: &str, width: u32, height: u32, layers: u32, texel_bytes: u32) -> Self {
         let row = padded_row_bytes(width, texel_bytes);
-        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(label),
-            size: row as u64 * height as u64 * layers as u64,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let buffer = staging(device, label, row as u64 * height as u64 * layers as u64);
         TextureReadback { buffer, width, height, layers, texel_bytes, row }
     }
 
@@ -70,6 +67,35 @@ impl TextureReadback {
     /// [`read`](Self::read) as RGBA f32 texels (RGBA32F, or RGBA16F widened).
     pub fn read_rgba(&self, gpu: &Gpu) -> Result<Vec<[f32; 4]>> {
         Ok(rgba_f32(&self.read(gpu)?, self.texel_bytes))
+    }
+}
+
+/// A mappable buffer of `size` bytes that copies land in.
+fn staging(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// Buffer readback.
+impl Gpu {
+    /// A staging buffer of `size` bytes: the caller's encoder copies buffers into it
+    /// (`copy_buffer_to_buffer`), and [`Gpu::read_buffer`] reads it after the submit.
+    pub fn staging_buffer(&self, label: &str, size: u64) -> wgpu::Buffer {
+        staging(&self.device, label, size)
+    }
+
+    /// Read the first `size` bytes of `buffer` now (its own submit and wait): stage dumps and
+    /// tests. `buffer` needs `COPY_SRC`.
+    pub fn read_buffer_copy(&self, label: &str, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+        let staging = self.staging_buffer(label, size);
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
+        self.queue.submit([encoder.finish()]);
+        self.read_buffer(&staging)
     }
 }
 

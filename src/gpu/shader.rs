@@ -23,7 +23,7 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource { name: "post_blur", prelude: &[COMMON], body: include_str!("../../shaders/post_blur.wgsl") },
     ShaderSource { name: "post_exposure", prelude: &[COMMON], body: include_str!("../../shaders/post_exposure.wgsl") },
     ShaderSource { name: "post_final", prelude: &[COMMON], body: include_str!("../../shaders/post_final.wgsl") },
-    ShaderSource { name: "app_display", prelude: &[COMMON], body: include_str!("../../shaders/app_display.wgsl") },
+    ShaderSource { name: "display", prelude: &[COMMON], body: include_str!("../../shaders/display.wgsl") },
 ];
 
 /// Texture formats are spelled out in WGSL storage-texture types; passes that write the cube

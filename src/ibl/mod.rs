@@ -70,16 +70,7 @@ impl Environment {
 impl Environment {
     /// The 9 SH coefficients of the radiance, R&H order, rgb.
     pub fn read_sh(&self, gpu: &Gpu) -> anyhow::Result<[[f32; 3]; 9]> {
-        let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("sh readback"),
-            size: 9 * 16,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        encoder.copy_buffer_to_buffer(&self.sh.coeffs, 0, &staging, 0, 9 * 16);
-        gpu.queue.submit([encoder.finish()]);
-        let bytes = gpu.read_buffer(&staging)?;
+        let bytes = gpu.read_buffer_copy("sh readback", &self.sh.coeffs, 9 * 16)?;
         let v: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
         Ok(std::array::from_fn(|i| [v[i][0], v[i][1], v[i][2]]))
     }

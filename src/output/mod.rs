@@ -3,6 +3,9 @@
 //! written to a temporary name in the same folder and renamed, so a failure never leaves a
 //! half-written file behind.
 
+mod display;
+pub use display::{encodes_srgb, DisplayPass};
+
 use crate::gpu::{AdapterReport, PassTimes};
 use crate::render::Frame;
 use crate::session::Session;

@@ -1,72 +1,26 @@
 //! The compute post chain on the HDR frame (docs/post.md): firewall + reduce + bright pass,
 //! bloom levels (reduce, separable Gaussian), exposure (GPU log-average with adaptation), then
 //! one pass per pixel for bloom combine, vignette and tone mapping into a display-linear buffer.
-//! Everything is built once per frame size; a frame only encodes dispatches.
+//! Everything is built once per frame size; a frame only encodes dispatches. One module a pass,
+//! as shaders/ has one WGSL file a pass: `reduce` (post_reduce.wgsl), `bloom`
+//! (post_blur.wgsl), `exposure` (post_exposure.wgsl), `tonemap` (post_final.wgsl).
+
+mod bloom;
+mod exposure;
+mod reduce;
+mod tonemap;
+
+pub use tonemap::load_vignette_map;
 
 use crate::gpu::{shader_module_unchecked as shader_module, Gpu, PassTimer, TextureReadback};
-use crate::scene::{BloomMode, ExposureMode, PostSettings};
+use crate::scene::PostSettings;
 use anyhow::Result;
+use bloom::BloomPass;
+use exposure::{runs_exposure, ExposurePass};
+use reduce::ReducePass;
 use serde::Serialize;
+use tonemap::TonemapPass;
 use wgpu::util::DeviceExt;
-
-const EXPOSURE_INVOCATIONS: u32 = 256;
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct LevelParams {
-    threshold: f32,
-    knee: f32,
-    _pad: [f32; 2],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct BlurParams {
-    direction: [f32; 2],
-    weight: f32,
-    _pad: u32,
-    taps: [[f32; 4]; 25],
-}
-
-/// Normalised Gaussian weights w_|t|, t = 0..=r, r = ceil(3σ) (docs/post.md §4), as the bilinear
-/// samples post_blur.wgsl reads: taps[0].y = w_0, taps[k] = (offset, weight) for the pair of
-/// taps 2k−1 and 2k (w_{r+1} = 0 when r is odd); returns ceil(r/2) pairs.
-fn gaussian_taps(sigma: f32) -> (u32, [[f32; 4]; 25]) {
-    let r = (3.0 * sigma).ceil() as usize;
-    let w: Vec<f64> = (0..=r + 1)
-        .map(|t| if t > r { 0.0 } else { (-((t * t) as f64) / (2.0 * (sigma as f64).powi(2))).exp() })
-        .collect();
-    let total = w[0] + 2.0 * w[1..=r].iter().sum::<f64>();
-    let mut taps = [[0f32; 4]; 25];
-    taps[0][1] = (w[0] / total) as f32;
-    let pairs = r.div_ceil(2);
-    for k in 1..=pairs {
-        let (a, b) = (w[2 * k - 1], w[2 * k]);
-        taps[k] = [((2 * k - 1) as f64 + b / (a + b)) as f32, ((a + b) / total) as f32, 0.0, 0.0];
-    }
-    (pairs as u32, taps)
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct ExposureParams {
-    invocations: u32,
-    auto_exposure: u32,
-    ev_scale: f32,
-    key: f32,
-    adapt_alpha: f32,
-    _pad: [f32; 3],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct FinalParams {
-    size: [u32; 2],
-    strength: f32,
-    vignette: f32,
-    white_point: f32,
-    _pad: [f32; 3],
-}
 
 /// The display-linear result D: a render target of the final pass, read back for PNG/EXR.
 pub const DISPLAY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
@@ -126,81 +80,75 @@ struct Dispatch {
     size: (u32, u32),
 }
 
+impl Dispatch {
+    /// Bind and dispatch one 8×8 workgroup per 8×8 texels of `size`.
+    fn dispatch(&self, pass: &mut wgpu::ComputePass) {
+        pass.set_bind_group(0, &self.bind, &[]);
+        pass.dispatch_workgroups(self.size.0.div_ceil(8), self.size.1.div_ceil(8), 1);
+    }
+
+    fn dispatch_all(pass: &mut wgpu::ComputePass, list: &[Dispatch]) {
+        for d in list {
+            d.dispatch(pass);
+        }
+    }
+}
+
+/// What every pass is built from: the settings, the chain textures' format and level sizes, and
+/// the bilinear sampler they are read with.
+struct Build<'a> {
+    gpu: &'a Gpu,
+    settings: &'a PostSettings,
+    dump: bool,
+    // filterable (the chain is read by bilinear samples) and storage-writable
+    format: wgpu::TextureFormat,
+    linear_clamp: wgpu::Sampler,
+    /// Level 1's size (half the frame's), and L capped at the levels R_1 can be halved into.
+    w1: u32,
+    h1: u32,
+    levels: u32,
+}
+
+impl<'a> Build<'a> {
+    fn new(gpu: &'a Gpu, settings: &'a PostSettings, width: u32, height: u32, dump: bool) -> Build<'a> {
+        let linear_clamp = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("post linear clamp"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let (w1, h1) = ((width / 2).max(1), (height / 2).max(1));
+        let max_levels = 32 - w1.max(h1).leading_zeros();
+        let levels = settings.bloom_levels.min(max_levels);
+        Build { gpu, settings, dump, format: gpu.cube_format, linear_clamp, w1, h1, levels }
+    }
+
+    /// The size of level m + 1 (mip m).
+    fn level_size(&self, m: u32) -> (u32, u32) {
+        ((self.w1 >> m).max(1), (self.h1 >> m).max(1))
+    }
+
+    /// A chain of L levels from level 1's size.
+    fn chain(&self, label: &str) -> Chain {
+        Chain::new(&self.gpu.device, self.format, label, self.w1, self.h1, self.levels)
+    }
+}
+
 pub struct PostChain {
     pub settings: PostSettings,
     width: u32,
     height: u32,
-    first: wgpu::ComputePipeline,
-    down: wgpu::ComputePipeline,
-    blur_h: wgpu::ComputePipeline,
-    blur_v: wgpu::ComputePipeline,
-    exposure_partial: wgpu::ComputePipeline,
-    exposure_finish: wgpu::ComputePipeline,
-    final_pass: wgpu::RenderPipeline,
-    stages_pass: Option<wgpu::ComputePipeline>,
-    first_bind: Dispatch,
-    reduce_binds: Vec<Dispatch>,
-    bright_binds: Vec<Dispatch>,
-    blur_binds: Vec<Dispatch>,
-    sum_binds: Vec<Dispatch>,
-    _black: Chain,
-    // kept for the lifetime of its views (bloom levels summed coarse to fine)
-    _sum: Chain,
-    exposure_bind: wgpu::BindGroup,
-    final_bind: wgpu::BindGroup,
-    stages_bind: Option<Dispatch>,
-    reduce: Chain,
-    bright: Chain,
-    bloom: Chain,
-    counters: wgpu::Buffer,
-    exposure: wgpu::Buffer,
-    exposure_params: wgpu::Buffer,
-    /// Display-linear result D (w×h, DISPLAY_FORMAT), and the dumpable full-size stages F, C, X.
+    dump: bool,
+    reduce: ReducePass,
+    bloom: BloomPass,
+    exposure: ExposurePass,
+    tonemap: TonemapPass,
+    /// Display-linear result D (w×h, DISPLAY_FORMAT).
     pub display: wgpu::Texture,
     display_view: wgpu::TextureView,
-    stages: [wgpu::Buffer; 3],
-    dump: bool,
     readback_display: TextureReadback,
     /// counters (16 bytes) then exposure (16 bytes)
     readback_small: wgpu::Buffer,
-}
-
-/// The vignette image as per-pixel factors of a w×h frame: code values / 255 (mean of the colour
-/// channels), bilinear at the frame's pixel centres with clamp to edge (docs/post.md §7).
-pub fn load_vignette_map(path: &std::path::Path, w: u32, h: u32) -> Result<Vec<f32>> {
-    let fail =
-        |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {}", path.display(), crate::gpu::one_line(&e.to_string()));
-    let file = std::fs::File::open(path).map_err(|e| fail(&e))?;
-    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
-    decoder.set_transformations(png::Transformations::normalize_to_color8());
-    let mut reader = decoder.read_info().map_err(|e| fail(&e))?;
-    let (mw, mh) = (reader.info().width, reader.info().height);
-    if mw == 0 || mh == 0 || (mw as u64) * (mh as u64) > 1 << 26 {
-        anyhow::bail!("{}: vignette image is {mw}x{mh}, outside 1..=8192²", path.display());
-    }
-    let mut buf = vec![0u8; reader.output_buffer_size().ok_or_else(|| fail(&"image too large"))?];
-    let info = reader.next_frame(&mut buf).map_err(|e| fail(&e))?;
-    let channels = info.color_type.samples();
-    let colour = if channels >= 3 { 3 } else { 1 };
-    let m: Vec<f32> = buf[..info.buffer_size()]
-        .chunks_exact(channels)
-        .map(|px| px[..colour].iter().map(|&c| c as f32).sum::<f32>() / (255.0 * colour as f32))
-        .collect();
-    let at = |x: i64, y: i64| m[(y.clamp(0, mh as i64 - 1) * mw as i64 + x.clamp(0, mw as i64 - 1)) as usize];
-    let mut out = Vec::with_capacity((w * h) as usize);
-    for j in 0..h {
-        for i in 0..w {
-            let px = (i as f32 + 0.5) / w as f32 * mw as f32 - 0.5;
-            let py = (j as f32 + 0.5) / h as f32 * mh as f32 - 0.5;
-            let (x0, y0) = (px.floor(), py.floor());
-            let (fx, fy) = (px - x0, py - y0);
-            let (x0, y0) = (x0 as i64, y0 as i64);
-            let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1, y0) * fx;
-            let bottom = at(x0, y0 + 1) * (1.0 - fx) + at(x0 + 1, y0 + 1) * fx;
-            out.push(top * (1.0 - fy) + bottom * fy);
-        }
-    }
-    Ok(out)
 }
 
 fn pipeline(device: &wgpu::Device, format: wgpu::TextureFormat, name: &str, entry: &str) -> wgpu::ComputePipeline {
@@ -247,454 +195,53 @@ impl PostChain {
         height: u32,
         dump: bool,
     ) -> Result<PostChain> {
-        let device = &gpu.device;
-        // filterable (the chain is read by bilinear samples) and storage-writable
-        let format = gpu.cube_format;
-        let linear_clamp = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("post linear clamp"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            ..Default::default()
-        });
-        let levels = settings.bloom_levels;
-        let (w1, h1) = ((width / 2).max(1), (height / 2).max(1));
-        let max_levels = 32 - w1.max(h1).leading_zeros();
-        let levels = levels.min(max_levels);
-        let first = pipeline(device, format, "post_reduce", "first");
-        let down = pipeline(device, format, "post_reduce", "down");
-        // the blur's tap count is a pipeline constant (see post_blur.wgsl)
-        // the tap count is a pipeline constant (see post_blur.wgsl)
-        let blur_module = shader_module(device, "post_blur", format);
-        let (pairs, taps) = gaussian_taps(settings.bloom_radius);
-        let blur_pipeline = |entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: None,
-                module: &blur_module,
-                entry_point: Some(entry),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &[("PAIRS", pairs as f64), ("DUMP_LEVELS", dump as u32 as f64)],
-                    ..Default::default()
-                },
-                cache: None,
-            })
-        };
-        let blur_h = blur_pipeline("horizontal");
-        let blur_v = blur_pipeline("vertical_sum");
-        // both exposure entry points share one explicit layout (each alone uses a subset)
-        let exposure_layout = {
-            let buffer = |binding, ty| wgpu::BindGroupLayoutEntry {
-                binding,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
-                count: None,
-            };
-            let rw = wgpu::BufferBindingType::Storage { read_only: false };
-            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("post exposure"),
-                entries: &[
-                    buffer(0, wgpu::BufferBindingType::Uniform),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 1,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                            multisampled: false,
-                        },
-                        count: None,
-                    },
-                    buffer(2, rw),
-                    buffer(3, rw),
-                ],
-            })
-        };
-        let exposure_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("post exposure"),
-            bind_group_layouts: &[Some(&exposure_layout)],
-            immediate_size: 0,
-        });
-        let exposure_module = shader_module(device, "post_exposure", format);
-        let exposure_pipeline = |entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&exposure_pipeline_layout),
-                module: &exposure_module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
-        };
-        let exposure_partial = exposure_pipeline("partial");
-        let exposure_finish = exposure_pipeline("finish");
-        // the final pass is specialised by pipeline constants (see post_final.wgsl)
-        let final_module = shader_module(device, "post_final", format);
-        let final_constants = [
-            ("TONEMAP_OP", settings.tonemap.gpu_code() as f64),
-            ("BLOOM", settings.bloom as u32 as f64),
-            ("ENERGY_CONSERVING", (settings.bloom_mode == BloomMode::EnergyConserving) as u32 as f64),
-            ("VIGNETTE_IMAGE", settings.vignette_image.is_some() as u32 as f64),
-        ];
-        let final_options = || wgpu::PipelineCompilationOptions { constants: &final_constants, ..Default::default() };
-        let final_pass = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("post_final"),
-            layout: None,
-            vertex: wgpu::VertexState {
-                module: &final_module,
-                entry_point: Some("vs_main"),
-                compilation_options: final_options(),
-                buffers: &[],
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &final_module,
-                entry_point: Some("fs_main"),
-                compilation_options: final_options(),
-                targets: &[Some(DISPLAY_FORMAT.into())],
-            }),
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            multiview_mask: None,
-            cache: None,
-        });
-        let stages_pass = dump.then(|| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("post_stages"),
-                layout: None,
-                module: &final_module,
-                entry_point: Some("stages"),
-                compilation_options: final_options(),
-                cache: None,
-            })
-        });
-
-        let reduce = Chain::new(device, format, "post reduce", w1, h1, levels);
-        let bright = Chain::new(device, format, "post bright", w1, h1, levels);
-        let tmp = Chain::new(device, format, "post blur tmp", w1, h1, levels);
-        let bloom = Chain::new(device, format, "post bloom levels", w1, h1, levels);
-        let size_of = |m: u32| ((w1 >> m).max(1), (h1 >> m).max(1));
-        let counters = storage(device, "post counters", 16, wgpu::BufferUsages::empty());
-
-        let first_params = uniform(
-            device,
-            &LevelParams { threshold: settings.bloom_threshold, knee: settings.bloom_knee, _pad: [0.0; 2] },
-        );
-        let layout = first.get_bind_group_layout(0);
-        let first_bind = Dispatch {
-            bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("post first"),
-                layout: &layout,
-                entries: &entries(&[
-                    (0, first_params.as_entire_binding()),
-                    (1, wgpu::BindingResource::TextureView(hdr)),
-                    (2, wgpu::BindingResource::TextureView(&reduce.mips[0])),
-                    (3, wgpu::BindingResource::TextureView(&bright.mips[0])),
-                    (4, counters.as_entire_binding()),
-                ]),
-            }),
-            size: (w1, h1),
-        };
-        // `down` for a chain: level m from level m-1 of the same texture
-        let down_layout = down.get_bind_group_layout(0);
-        let chain_binds = |chain: &Chain| -> Vec<Dispatch> {
-            (1..levels)
-                .map(|m| {
-                    // read mip m-1 through its own view: a view of all mips would overlap the
-                    // mip being written in the same dispatch
-                    Dispatch {
-                        bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
-                            label: Some("post down"),
-                            layout: &down_layout,
-                            entries: &entries(&[
-                                (1, wgpu::BindingResource::TextureView(&chain.mips[m as usize - 1])),
-                                (2, wgpu::BindingResource::TextureView(&chain.mips[m as usize])),
-                                (5, wgpu::BindingResource::Sampler(&linear_clamp)),
-                            ]),
-                        }),
-                        size: size_of(m),
-                    }
-                })
-                .collect()
-        };
-        let reduce_binds = chain_binds(&reduce);
-        let bright_binds = chain_binds(&bright);
-        // bloom levels: horizontal blurs, then vertical blurs summed coarse to fine into `sum`
-        // (mip k-1 = U_k); the coarsest level adds a black texel
-        let total: f32 = settings.bloom_weights.iter().take(levels as usize).sum();
-        let sum = Chain::new(device, format, "post bloom sum", w1, h1, levels);
-        let black = Chain::new(device, format, "post black texel", 1, 1, 1);
-        let blur_params =
-            |direction: [f32; 2], weight: f32| uniform(device, &BlurParams { direction, weight, _pad: 0, taps });
-        let h_layout = blur_h.get_bind_group_layout(0);
-        let blur_binds: Vec<Dispatch> = (0..levels as usize)
-            .map(|m| Dispatch {
-                bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("post blur horizontal"),
-                    layout: &h_layout,
-                    entries: &entries(&[
-                        (0, blur_params([1.0, 0.0], 0.0).as_entire_binding()),
-                        (1, wgpu::BindingResource::TextureView(&bright.mips[m])),
-                        (2, wgpu::BindingResource::TextureView(&tmp.mips[m])),
-                        (3, wgpu::BindingResource::Sampler(&linear_clamp)),
-                    ]),
-                }),
-                size: size_of(m as u32),
-            })
-            .collect();
-        let v_layout = blur_v.get_bind_group_layout(0);
-        let sum_binds: Vec<Dispatch> = (0..levels as usize)
-            .rev()
-            .map(|m| {
-                let coarser = if m + 1 < levels as usize { &sum.mips[m + 1] } else { &black.mips[0] };
-                Dispatch {
-                    bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
-                        label: Some("post blur vertical + sum"),
-                        layout: &v_layout,
-                        entries: &entries(&[
-                            (0, blur_params([0.0, 1.0], settings.bloom_weights[m] / total).as_entire_binding()),
-                            (1, wgpu::BindingResource::TextureView(&tmp.mips[m])),
-                            (2, wgpu::BindingResource::TextureView(&bloom.mips[m])),
-                            (3, wgpu::BindingResource::Sampler(&linear_clamp)),
-                            (4, wgpu::BindingResource::TextureView(coarser)),
-                            (5, wgpu::BindingResource::TextureView(&sum.mips[m])),
-                        ]),
-                    }),
-                    size: size_of(m as u32),
-                }
-            })
-            .collect();
-        // also bound as a uniform: the final pass reads it per pixel, and storage reads are slow there
-        let exposure = storage(device, "post exposure", 16, wgpu::BufferUsages::UNIFORM);
-        if !runs_exposure(settings, dump) {
-            // manual exposure is the constant 2^ev: written once, no pass
-            let e = [0.0f32, 0.0, 2f32.powf(settings.ev), 0.0];
-            gpu.queue.write_buffer(&exposure, 0, bytemuck::cast_slice(&e));
-        }
-        let partials =
-            storage(device, "post exposure partials", EXPOSURE_INVOCATIONS as u64 * 4, wgpu::BufferUsages::empty());
-        let exposure_params = uniform(device, &ExposureParams::zeroed_params());
-        let exposure_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("post exposure"),
-            layout: &exposure_layout,
-            entries: &entries(&[
-                (0, exposure_params.as_entire_binding()),
-                (1, wgpu::BindingResource::TextureView(&reduce.mips[0])),
-                (2, partials.as_entire_binding()),
-                (3, exposure.as_entire_binding()),
-            ]),
-        });
-
-        let pixels = width as u64 * height as u64 * 16;
-        let display = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("post display"),
-            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DISPLAY_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
-        let display_view = display.create_view(&Default::default());
-        let stage_size = if dump { pixels } else { 16 };
-        let stages = [0, 1, 2].map(|_| storage(device, "post stage", stage_size, wgpu::BufferUsages::empty()));
-        let vignette_map = match &settings.vignette_image {
-            Some(path) => load_vignette_map(path, width, height)?,
-            None => vec![1.0; 1],
-        };
-        let map_size = if settings.vignette_image.is_some() { (width, height) } else { (1, 1) };
-        let vignette_texture = device.create_texture_with_data(
-            &gpu.queue,
-            &wgpu::TextureDescriptor {
-                label: Some("post vignette image"),
-                size: wgpu::Extent3d { width: map_size.0, height: map_size.1, depth_or_array_layers: 1 },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::R32Float,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
-            },
-            wgpu::util::TextureDataOrder::LayerMajor,
-            bytemuck::cast_slice(&vignette_map),
-        );
-        let vignette_view = vignette_texture.create_view(&Default::default());
-        let final_params = uniform(
-            device,
-            &FinalParams {
-                size: [width, height],
-                strength: settings.bloom_strength,
-                vignette: settings.vignette,
-                white_point: settings.white_point,
-                _pad: [0.0; 3],
-            },
-        );
-        let shared = [
-            (0, final_params.as_entire_binding()),
-            (1, wgpu::BindingResource::TextureView(hdr)),
-            (2, wgpu::BindingResource::TextureView(&sum.mips[0])),
-            (3, exposure.as_entire_binding()),
-            (4, wgpu::BindingResource::TextureView(&vignette_view)),
-            (5, wgpu::BindingResource::Sampler(&linear_clamp)),
-        ];
-        let final_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("post final"),
-            layout: &final_pass.get_bind_group_layout(0),
-            entries: &entries(&shared),
-        });
-        let stages_bind = stages_pass.as_ref().map(|pipeline| {
-            let mut list = shared.to_vec();
-            list.extend((0..3).map(|k| (6 + k as u32, stages[k].as_entire_binding())));
-            Dispatch {
-                bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("post stages"),
-                    layout: &pipeline.get_bind_group_layout(0),
-                    entries: &entries(&list),
-                }),
-                size: (width, height),
-            }
-        });
+        let b = Build::new(gpu, settings, width, height, dump);
+        // firewall, R_1 and the bright pass B_1, then the levels R_k and B_k
+        let reduce = ReducePass::new(&b, hdr);
+        // the bloom levels, blurred and summed coarse to fine into U_1
+        let bloom = BloomPass::new(&b, &reduce.bright);
+        // the log-average luminance of R_1 (or the constant 2^ev)
+        let exposure = ExposurePass::new(&b, &reduce.reduce.mips[0]);
+        // bloom combine, exposure, vignette and tone map into D
+        let tonemap = TonemapPass::new(&b, hdr, &bloom.sum.mips[0], &exposure.buffer, (width, height))?;
+        let display = tonemap::display_target(&gpu.device, width, height);
+        let readback_display =
+            TextureReadback::new(&gpu.device, "post display readback", width, height, 1, DISPLAY_TEXEL);
         // the settings in effect: L capped at the levels R_1 can be halved into
         let mut settings = settings.clone();
-        settings.bloom_levels = levels;
-        settings.bloom_weights.truncate(levels as usize);
+        settings.bloom_levels = b.levels;
+        settings.bloom_weights.truncate(b.levels as usize);
         Ok(PostChain {
             settings,
             width,
             height,
-            first,
-            down,
-            blur_h,
-            blur_v,
-            exposure_partial,
-            exposure_finish,
-            final_pass,
-            stages_pass,
-            first_bind,
-            reduce_binds,
-            bright_binds,
-            blur_binds,
-            sum_binds,
-            _black: black,
-            _sum: sum,
-            exposure_bind,
-            final_bind,
-            stages_bind,
-            reduce,
-            bright,
-            bloom,
-            counters,
-            exposure,
-            exposure_params,
-            display,
-            display_view,
-            stages,
             dump,
-            readback_display: TextureReadback::new(device, "post display readback", width, height, 1, DISPLAY_TEXEL),
-            readback_small: readback_buffer(device, 32),
+            reduce,
+            bloom,
+            exposure,
+            tonemap,
+            display_view: display.create_view(&Default::default()),
+            display,
+            readback_display,
+            readback_small: gpu.staging_buffer("post readback", 32),
         })
     }
 
     /// Record the chain for one frame of a sequence at `fps`.
     pub fn encode(&self, queue: &wgpu::Queue, encoder: &mut wgpu::CommandEncoder, timer: &mut PassTimer, fps: f32) {
-        let s = &self.settings;
-        let alpha = if s.adapt_speed > 0.0 { 1.0 - (-s.adapt_speed / fps).exp() } else { 1.0 };
-        let p = ExposureParams {
-            invocations: EXPOSURE_INVOCATIONS,
-            auto_exposure: (s.exposure == ExposureMode::Auto) as u32,
-            ev_scale: 2f32.powf(s.ev),
-            key: s.key,
-            adapt_alpha: alpha,
-            _pad: [0.0; 3],
-        };
-        queue.write_buffer(&self.exposure_params, 0, bytemuck::bytes_of(&p));
-        encoder.clear_buffer(&self.counters, 0, None);
-        let groups = |(w, h): (u32, u32)| (w.div_ceil(8), h.div_ceil(8));
+        self.exposure.write_params(queue, &self.settings, fps);
+        encoder.clear_buffer(&self.reduce.counters, 0, None);
         if self.runs_reduce() {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("post_reduce"),
-                timestamp_writes: timer.compute_pass("post_reduce_bright"),
-            });
-            pass.set_pipeline(&self.first);
-            pass.set_bind_group(0, &self.first_bind.bind, &[]);
-            let (x, y) = groups(self.first_bind.size);
-            pass.dispatch_workgroups(x, y, 1);
-            // the rest of the reduce chain is only looked at in stage dumps, the bright chain
-            // only by bloom
-            let chains: &[&Vec<Dispatch>] = match (self.dump, s.bloom) {
-                (true, _) => &[&self.reduce_binds, &self.bright_binds],
-                (false, true) => &[&self.bright_binds],
-                (false, false) => &[],
-            };
-            pass.set_pipeline(&self.down);
-            for chain in chains {
-                for d in chain.iter() {
-                    pass.set_bind_group(0, &d.bind, &[]);
-                    let (x, y) = groups(d.size);
-                    pass.dispatch_workgroups(x, y, 1);
-                }
-            }
+            self.reduce.encode(encoder, timer, self.dump, self.settings.bloom);
         }
-        if s.bloom {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("post_blur"),
-                timestamp_writes: timer.compute_pass("post_bloom_blur"),
-            });
-            pass.set_pipeline(&self.blur_h);
-            for d in &self.blur_binds {
-                pass.set_bind_group(0, &d.bind, &[]);
-                let (x, y) = groups(d.size);
-                pass.dispatch_workgroups(x, y, 1);
-            }
-            pass.set_pipeline(&self.blur_v);
-            for d in &self.sum_binds {
-                pass.set_bind_group(0, &d.bind, &[]);
-                let (x, y) = groups(d.size);
-                pass.dispatch_workgroups(x, y, 1);
-            }
+        if self.settings.bloom {
+            self.bloom.encode(encoder, timer);
         }
         // without the pass, the final pass reads the constant 2^ev written in `new`
         if self.runs_exposure() {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("post_exposure"),
-                timestamp_writes: timer.compute_pass("post_exposure"),
-            });
-            pass.set_bind_group(0, &self.exposure_bind, &[]);
-            pass.set_pipeline(&self.exposure_partial);
-            pass.dispatch_workgroups(EXPOSURE_INVOCATIONS / 64, 1, 1);
-            pass.set_pipeline(&self.exposure_finish);
-            pass.dispatch_workgroups(1, 1, 1);
+            self.exposure.encode(encoder, timer);
         }
-        {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("post_final"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &self.display_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: timer.render_pass("post_tonemap"),
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&self.final_pass);
-            pass.set_bind_group(0, &self.final_bind, &[]);
-            pass.draw(0..3, 0..1);
-        }
-        if let (Some(pipeline), Some(d)) = (&self.stages_pass, &self.stages_bind) {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("post_stages"),
-                timestamp_writes: timer.compute_pass("post_stages"),
-            });
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, &d.bind, &[]);
-            let (x, y) = groups(d.size);
-            pass.dispatch_workgroups(x, y, 1);
-        }
+        self.tonemap.encode(encoder, timer, &self.display_view);
     }
 
     /// The reduce pass (R_1, and the non-finite count) feeds bloom and automatic exposure;
@@ -743,8 +290,8 @@ impl PostChain {
     /// submit and one wait per frame; the staging buffers are made once).
     pub fn encode_readback(&self, encoder: &mut wgpu::CommandEncoder) {
         self.readback_display.encode(encoder, &self.display, 0);
-        encoder.copy_buffer_to_buffer(&self.counters, 0, &self.readback_small, 0, 16);
-        encoder.copy_buffer_to_buffer(&self.exposure, 0, &self.readback_small, 16, 16);
+        encoder.copy_buffer_to_buffer(&self.reduce.counters, 0, &self.readback_small, 0, 16);
+        encoder.copy_buffer_to_buffer(&self.exposure.buffer, 0, &self.readback_small, 16, 16);
     }
 
     /// The display-linear result D, row 0 on top (after `encode_readback` was submitted).
@@ -757,59 +304,24 @@ impl PostChain {
         let mut out = Vec::new();
         let full = self.width as u64 * self.height as u64 * 16;
         if self.dump {
-            for (name, buf) in ["firewall", "bloom", "exposed"].iter().zip(&self.stages) {
+            for (name, buf) in ["firewall", "bloom", "exposed"].iter().zip(&self.tonemap.stages) {
                 out.push((
                     name.to_string(),
                     self.width,
                     self.height,
-                    bytemuck::cast_slice(&read(gpu, buf, full)?).to_vec(),
+                    bytemuck::cast_slice(&gpu.read_buffer_copy("post readback", buf, full)?).to_vec(),
                 ));
             }
         }
         out.push(("tonemap".into(), self.width, self.height, self.read_display(gpu)?));
         let levels = self.settings.bloom_levels;
         for m in 0..levels {
-            out.push(read_mip(gpu, &self.reduce.texture, m, &format!("reduce_{}", m + 1))?);
-            out.push(read_mip(gpu, &self.bloom.texture, m, &format!("bloom_{}", m + 1))?);
+            out.push(read_mip(gpu, &self.reduce.reduce.texture, m, &format!("reduce_{}", m + 1))?);
+            out.push(read_mip(gpu, &self.bloom.bloom.texture, m, &format!("bloom_{}", m + 1))?);
         }
-        out.push(read_mip(gpu, &self.bright.texture, 0, "bright")?);
+        out.push(read_mip(gpu, &self.reduce.bright.texture, 0, "bright")?);
         Ok(out)
     }
-}
-
-/// The exposure pass measures the frame for automatic exposure (and for stage dumps); manual
-/// exposure is a constant.
-fn runs_exposure(settings: &PostSettings, dump: bool) -> bool {
-    dump || settings.exposure == ExposureMode::Auto
-}
-
-impl ExposureParams {
-    fn zeroed_params() -> ExposureParams {
-        bytemuck::Zeroable::zeroed()
-    }
-}
-
-fn readback_buffer(device: &wgpu::Device, size: u64) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("post readback"),
-        size,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    })
-}
-
-/// A one-off readback (stage dumps only).
-fn read(gpu: &Gpu, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
-    let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("post readback"),
-        size,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut encoder = gpu.device.create_command_encoder(&Default::default());
-    encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
-    gpu.queue.submit([encoder.finish()]);
-    gpu.read_buffer(&staging)
 }
 
 fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32, name: &str) -> Result<StageImage> {
@@ -825,6 +337,10 @@ mod layout_tests {
 
     #[test]
     fn params_match_the_wgsl_layouts() {
+        use bloom::BlurParams;
+        use exposure::ExposureParams;
+        use reduce::LevelParams;
+        use tonemap::FinalParams;
         let f = crate::field_offsets!(LevelParams { threshold, knee, _pad });
         assert_wgsl_layout("post_reduce", "Level", size_of::<LevelParams>(), f);
         let f = crate::field_offsets!(BlurParams { direction, weight, _pad, taps });

@@ -7,7 +7,10 @@
 //! first full capture at load (with every reflective object showing the static probe) fills the
 //! "previous" buffer for frame 0, so frame f shows f + 2 levels of mirror-in-mirror.
 
-use super::pipelines::Layouts;
+use super::mesh::Draw;
+use super::pipelines::{Layouts, PassPipelines, DEPTH_FORMAT};
+use super::targets::render_target;
+use crate::gpu::Gpu;
 use crate::ibl::{CubeMips, EnvCube, ShProjection};
 use crate::probe::layout::cube_dir;
 use crate::scene::{CaptureUpdate, Mesh, ResolveFilter, Scene};
@@ -106,6 +109,80 @@ pub fn plan(scene: &Scene, meshes: &[Mesh], reflective: impl Fn(usize) -> bool) 
     plans
 }
 
+/// Which environment (cube + SH) a draw sees.
+#[derive(Clone, Copy)]
+pub enum EnvSource {
+    Static,
+    /// The object's own capture (reflective objects).
+    Own(usize),
+    /// The capture nearest to the object this frame (diffuse objects), if any.
+    Nearest,
+}
+
+/// The scene's live captures, the pipelines that render them, and the environment each object
+/// sees.
+pub struct CaptureSet {
+    pub captures: Vec<Capture>,
+    pub pipes: Option<PassPipelines>,
+    /// Per object.
+    pub env_source: Vec<EnvSource>,
+}
+
+impl CaptureSet {
+    /// One capture per reflective object (unless opted out), one per capture point, in
+    /// `cube_format`; `irradiance_view` is the static irradiance cube (or a stand-in).
+    pub fn new(
+        gpu: &Gpu,
+        layouts: &Layouts,
+        scene: &Scene,
+        meshes: &[Mesh],
+        draws: &[Draw],
+        cube_format: wgpu::TextureFormat,
+        irradiance_view: &wgpu::TextureView,
+    ) -> CaptureSet {
+        let device = &gpu.device;
+        let rs = &scene.render;
+        let plans = plan(scene, meshes, |i| {
+            draws.iter().any(|d| d.object == i && scene.materials[d.material].reflectivity > 0.0)
+        });
+        let mut own = vec![None; scene.objects.len()];
+        for (k, p) in plans.iter().enumerate() {
+            if let Some(i) = p.owner {
+                own[i] = Some(k);
+            }
+        }
+        let capture_samples = gpu.msaa_samples(rs.msaa, &[cube_format, DEPTH_FORMAT]);
+        let can_resolve = gpu.can_resolve(cube_format);
+        let captures: Vec<Capture> = plans
+            .into_iter()
+            .enumerate()
+            .map(|(k, plan)| {
+                Capture::new(device, layouts, plan, k, cube_format, irradiance_view, capture_samples, can_resolve)
+            })
+            .collect();
+        let env_source = (0..scene.objects.len())
+            .map(|i| match own[i] {
+                Some(k) => EnvSource::Own(k),
+                None if captures.is_empty() => EnvSource::Static,
+                None => EnvSource::Nearest,
+            })
+            .collect();
+        let pipes = (!captures.is_empty()).then(|| {
+            PassPipelines::new(
+                device,
+                layouts,
+                cube_format,
+                cube_format,
+                true,
+                rs.diffuse.gpu_code(),
+                capture_samples,
+                rs.reflection_taps,
+            )
+        });
+        CaptureSet { captures, pipes, env_source }
+    }
+}
+
 impl Capture {
     /// Capture `k` of `plan`: two cube buffers (written and read in turn) and its atlas.
     #[allow(clippy::too_many_arguments)]
@@ -164,7 +241,7 @@ pub fn face_view_proj(face: u32, eye: Vec3, near: f32, far: f32) -> Mat4 {
 impl CaptureBuffer {
     pub fn new(
         device: &wgpu::Device,
-        layouts: &super::pipelines::Layouts,
+        layouts: &Layouts,
         size: u32,
         format: wgpu::TextureFormat,
         irradiance: &wgpu::TextureView,
@@ -199,7 +276,7 @@ impl Atlas {
         samples: u32,
         hardware_resolve: bool,
     ) -> Atlas {
-        let color = super::render_target(
+        let color = render_target(
             device,
             "capture atlas",
             6 * n,
@@ -208,18 +285,18 @@ impl Atlas {
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             1,
         );
-        let depth = super::render_target(
+        let depth = render_target(
             device,
             "capture depth",
             6 * n,
             n,
-            super::pipelines::DEPTH_FORMAT,
+            DEPTH_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
             samples,
         );
         let (samples_view, resolve) = if samples > 1 {
             let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
-            let view = super::render_target(device, "capture samples", 6 * n, n, format, usage, samples)
+            let view = render_target(device, "capture samples", 6 * n, n, format, usage, samples)
                 .create_view(&Default::default());
             let resolve = (!hardware_resolve)
                 .then(|| super::resolve::Resolve::new(device, &view, samples, 1, ResolveFilter::Box, format));

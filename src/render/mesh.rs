@@ -1,9 +1,11 @@
-//! Scene meshes → GPU vertices. Smooth meshes keep their indices; flat-shaded meshes are split
-//! per triangle so each corner carries the face normal and the face centroid (where flat shading
-//! evaluates the lighting once per face).
+//! Scene meshes → GPU vertices and the draw list. Smooth meshes keep their indices; flat-shaded
+//! meshes are split per triangle so each corner carries the face normal and the face centroid
+//! (where flat shading evaluates the lighting once per face).
 
-use crate::scene::Mesh;
+use super::pipelines::ForwardVariant;
+use crate::scene::{Mesh, Scene, ShadingMode};
 use glam::Vec3;
+use wgpu::util::DeviceExt;
 
 #[repr(C)]
 #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -63,4 +65,65 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
         indices.extend_from_slice(&mesh.indices);
     }
     MeshBatch { first_index, index_count: indices.len() as u32 - first_index, base_vertex }
+}
+
+pub struct Draw {
+    pub object: usize,
+    pub material: usize,
+    pub pipeline: ForwardVariant,
+    pub batch: MeshBatch,
+    /// Exact sphere (rest centre, radius) drawn by ray casting on the bounding mesh.
+    pub sphere: Option<(Vec3, f32)>,
+}
+
+/// The scene's geometry: one vertex and one index buffer for the whole scene (rest pose), and
+/// one draw a mesh.
+pub struct SceneGeometry {
+    pub draws: Vec<Draw>,
+    pub vertices: wgpu::Buffer,
+    pub indices: wgpu::Buffer,
+}
+
+impl SceneGeometry {
+    pub fn new(device: &wgpu::Device, scene: &Scene, meshes: &[Mesh]) -> SceneGeometry {
+        let mut all_vertices = Vec::new();
+        let mut all_indices = Vec::new();
+        let mut draws = Vec::new();
+        for m in meshes {
+            let mat = &scene.materials[m.material];
+            let flat = matches!(mat.shading, ShadingMode::Flat);
+            let batch = append(m, flat, &mut all_vertices, &mut all_indices);
+            // per-pixel shading of a mirror-like material: the pipeline with the cube lookup
+            let mirror = mat.reflectivity > 0.0;
+            let pipeline = match (mat.shading, m.sphere.is_some(), mirror) {
+                (ShadingMode::Flat, ..) => ForwardVariant::Flat,
+                (ShadingMode::Gouraud, ..) => ForwardVariant::Gouraud,
+                (ShadingMode::Phong, true, false) => ForwardVariant::Sphere,
+                (ShadingMode::Phong, true, true) => ForwardVariant::SphereMirror,
+                (ShadingMode::Phong, false, false) => ForwardVariant::Phong,
+                (ShadingMode::Phong, false, true) => ForwardVariant::PhongMirror,
+            };
+            draws.push(Draw { object: m.object, material: m.material, pipeline, batch, sphere: m.sphere });
+        }
+        if all_vertices.is_empty() {
+            all_vertices.push(GpuVertex::default());
+            all_indices.extend([0u32, 0, 0]);
+        }
+        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("vertices"),
+            contents: bytemuck::cast_slice(&all_vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("indices"),
+            contents: bytemuck::cast_slice(&all_indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        SceneGeometry { draws, vertices, indices }
+    }
+
+    /// Exact (ray-cast) spheres among the draws.
+    pub fn exact_spheres(&self) -> usize {
+        self.draws.iter().filter(|d| d.sphere.is_some()).count()
+    }
 }

@@ -6,6 +6,7 @@ mod capture;
 mod mesh;
 mod pipelines;
 mod resolve;
+mod targets;
 mod uniforms;
 
 pub use capture::{capture_resolution_for, face_view_proj, faces_for_frame, CAPTURE_TEXELS_PER_PIXEL};
@@ -14,14 +15,14 @@ pub use uniforms::MAX_LIGHTS;
 
 use crate::gpu::{Gpu, PassTimer, TextureReadback};
 use crate::ibl::Environment;
-use crate::scene::{Mesh, ResolveFilter, Scene, ShadingMode};
+use crate::scene::{Mesh, RenderSettings, Scene};
 use anyhow::Result;
-use capture::Capture;
+use capture::{Capture, CaptureSet, EnvSource};
 use glam::{Mat4, Vec3};
-use pipelines::{ForwardVariant, Layouts, PassPipelines, DEPTH_FORMAT};
-use resolve::Resolve;
-use uniforms::{FrameUniform, ObjectUniform, SLOT};
-use wgpu::util::DeviceExt;
+use mesh::{Draw, SceneGeometry};
+use pipelines::{Layouts, PassPipelines, DEPTH_FORMAT};
+use targets::{CameraResolve, CameraTargets};
+use uniforms::{FrameUniform, ObjectUniform, UniformSlots, SLOT};
 
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 /// Near and far planes of the capture cameras.
@@ -48,28 +49,6 @@ impl Frame {
     }
 }
 
-struct Draw {
-    object: usize,
-    material: usize,
-    pipeline: ForwardVariant,
-    batch: MeshBatch,
-    /// Exact sphere (rest centre, radius) drawn by ray casting on the bounding mesh.
-    sphere: Option<(Vec3, f32)>,
-}
-
-/// How the camera's samples become the frame's pixels.
-enum CameraResolve {
-    /// One sample a pixel: the camera renders straight into the frame.
-    Direct,
-    /// MSAA with a box filter: the render pass's resolve target (fixed-function).
-    Hardware,
-    /// Supersampling and / or weighted MSAA: shaders/resolve.wgsl.
-    Shader(Resolve),
-    /// `resolution_scale` < 1: the camera renders a smaller target, resolved (when
-    /// multisampled: into `low`, by the hardware or by the shader) and upsampled to the frame.
-    Upscale { up: Resolve, low: Option<(wgpu::TextureView, Option<Resolve>)> },
-}
-
 /// What frame.json records about anti-aliasing and filtering.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct AntialiasingReport {
@@ -86,6 +65,20 @@ pub struct AntialiasingReport {
     pub exact_spheres: usize,
 }
 
+impl AntialiasingReport {
+    fn new(rs: &RenderSettings, samples: u32, resolve: &'static str, exact_spheres: usize) -> AntialiasingReport {
+        AntialiasingReport {
+            msaa_requested: rs.msaa,
+            msaa: samples,
+            supersample: rs.supersample,
+            resolution_scale: rs.resolution_scale,
+            resolve,
+            anisotropy: rs.anisotropy,
+            exact_spheres,
+        }
+    }
+}
+
 /// What frame.json records about one live capture.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct CaptureReport {
@@ -94,39 +87,18 @@ pub struct CaptureReport {
     pub msaa: u32,
 }
 
-/// Which environment (cube + SH) a draw sees.
-#[derive(Clone, Copy)]
-enum EnvSource {
-    Static,
-    /// The object's own capture (reflective objects).
-    Own(usize),
-    /// The capture nearest to the object this frame (diffuse objects), if any.
-    Nearest,
-}
-
 pub struct Renderer {
     pub width: u32,
     pub height: u32,
     main: PassPipelines,
     capture_pipes: Option<PassPipelines>,
-    frame_buffer: wgpu::Buffer,
-    frame_bind: wgpu::BindGroup,
-    object_buffer: wgpu::Buffer,
-    object_bind: wgpu::BindGroup,
+    slots: UniformSlots,
     static_env: wgpu::BindGroup,
     captures: Vec<Capture>,
-    draws: Vec<Draw>,
     env_source: Vec<EnvSource>,
-    vertices: wgpu::Buffer,
-    indices: wgpu::Buffer,
-    /// The frame (one sample a pixel, camera size): what the post chain reads and frame.exr is.
-    hdr: wgpu::Texture,
-    hdr_view: wgpu::TextureView,
-    /// Where the camera renders when it is not the frame itself: `samples` samples a pixel,
-    /// `supersample`² pixels per frame pixel.
-    color_view: Option<wgpu::TextureView>,
-    camera_resolve: CameraResolve,
-    depth_view: wgpu::TextureView,
+    geometry: SceneGeometry,
+    /// The frame (what the post chain reads and frame.exr is) and the camera's own targets.
+    targets: CameraTargets,
     pub antialiasing: AntialiasingReport,
     /// The camera target's size: the frame's times `supersample`.
     target_size: (u32, u32),
@@ -155,55 +127,17 @@ pub struct Renderer {
 /// mirror-in-mirror, each bounce a smaller image than the last.
 pub const STATIC_BOUNCES: u64 = 8;
 
-pub(crate) fn render_target(
-    device: &wgpu::Device,
-    label: &str,
-    width: u32,
-    height: u32,
-    format: wgpu::TextureFormat,
-    usage: wgpu::TextureUsages,
-    sample_count: u32,
-) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage,
-        view_formats: &[],
-    })
-}
-
 impl Renderer {
     pub fn new(gpu: &Gpu, scene: &Scene, meshes: &[Mesh], environment: Environment) -> Result<Renderer> {
         let device = &gpu.device;
         let (width, height) = (scene.camera.width, scene.camera.height);
-        if scene.lights.len() > MAX_LIGHTS {
-            anyhow::bail!(
-                "{}: {} lights, more than the {MAX_LIGHTS} the forward pass supports",
-                scene.source_path.display(),
-                scene.lights.len()
-            );
-        }
+        uniforms::check_lights(scene)?;
         let layouts = Layouts::new(device);
         let cube_format = environment.cube.format;
-        let diffuse_mode = scene.render.diffuse.gpu_code();
         let rs = &scene.render;
+        let diffuse_mode = rs.diffuse.gpu_code();
         let samples = gpu.msaa_samples(rs.msaa, &[HDR_FORMAT, DEPTH_FORMAT, cube_format]);
-        let k = rs.supersample;
-        let scaled = |n: u32| ((n as f32 * rs.resolution_scale).ceil() as u32).clamp(1, n);
-        let target_size = (scaled(width) * k, scaled(height) * k);
-        let max = device.limits().max_texture_dimension_2d;
-        if target_size.0 > max || target_size.1 > max {
-            anyhow::bail!(
-                "{}: render.supersample = {k}: {}x{} exceeds this adapter's texture limit {max}",
-                scene.source_path.display(),
-                target_size.0,
-                target_size.1
-            );
-        }
+        let target_size = targets::target_size(device, scene)?;
         let main = PassPipelines::new(
             device,
             &layouts,
@@ -214,231 +148,32 @@ impl Renderer {
             samples,
             rs.reflection_taps,
         );
-
-        // --- geometry: one vertex and one index buffer for the whole scene (rest pose)
-        let mut all_vertices = Vec::new();
-        let mut all_indices = Vec::new();
-        let mut draws = Vec::new();
-        for m in meshes {
-            let mat = &scene.materials[m.material];
-            let flat = matches!(mat.shading, ShadingMode::Flat);
-            let batch = mesh::append(m, flat, &mut all_vertices, &mut all_indices);
-            // per-pixel shading of a mirror-like material: the pipeline with the cube lookup
-            let mirror = mat.reflectivity > 0.0;
-            let pipeline = match (mat.shading, m.sphere.is_some(), mirror) {
-                (ShadingMode::Flat, ..) => ForwardVariant::Flat,
-                (ShadingMode::Gouraud, ..) => ForwardVariant::Gouraud,
-                (ShadingMode::Phong, true, false) => ForwardVariant::Sphere,
-                (ShadingMode::Phong, true, true) => ForwardVariant::SphereMirror,
-                (ShadingMode::Phong, false, false) => ForwardVariant::Phong,
-                (ShadingMode::Phong, false, true) => ForwardVariant::PhongMirror,
-            };
-            draws.push(Draw { object: m.object, material: m.material, pipeline, batch, sphere: m.sphere });
-        }
-        if all_vertices.is_empty() {
-            all_vertices.push(GpuVertex::default());
-            all_indices.extend([0u32, 0, 0]);
-        }
-        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("vertices"),
-            contents: bytemuck::cast_slice(&all_vertices),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
-        let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("indices"),
-            contents: bytemuck::cast_slice(&all_indices),
-            usage: wgpu::BufferUsages::INDEX,
-        });
-
+        // --- geometry: one vertex and one index buffer for the whole scene (rest pose), a draw a mesh
+        let geometry = SceneGeometry::new(device, scene, meshes);
         // the static irradiance cube, or a stand-in that is never sampled
         let irradiance_view = &environment.irradiance.as_ref().unwrap_or(&environment.cube).cube_view;
-
         // --- captures: one per reflective object (unless opted out), one per capture point
-        let plans = capture::plan(scene, meshes, |i| {
-            draws.iter().any(|d| d.object == i && scene.materials[d.material].reflectivity > 0.0)
-        });
-        let mut own = vec![None; scene.objects.len()];
-        for (k, p) in plans.iter().enumerate() {
-            if let Some(i) = p.owner {
-                own[i] = Some(k);
-            }
-        }
-        let capture_samples = gpu.msaa_samples(rs.msaa, &[cube_format, DEPTH_FORMAT]);
-        let can_resolve = gpu.can_resolve(cube_format);
-        let captures: Vec<Capture> = plans
-            .into_iter()
-            .enumerate()
-            .map(|(k, plan)| {
-                Capture::new(device, &layouts, plan, k, cube_format, irradiance_view, capture_samples, can_resolve)
-            })
-            .collect();
-        let env_source = (0..scene.objects.len())
-            .map(|i| match own[i] {
-                Some(k) => EnvSource::Own(k),
-                None if captures.is_empty() => EnvSource::Static,
-                None => EnvSource::Nearest,
-            })
-            .collect();
-        let capture_pipes = (!captures.is_empty()).then(|| {
-            PassPipelines::new(
-                device,
-                &layouts,
-                cube_format,
-                cube_format,
-                true,
-                diffuse_mode,
-                capture_samples,
-                rs.reflection_taps,
-            )
-        });
-
+        let captures = CaptureSet::new(gpu, &layouts, scene, meshes, &geometry.draws, cube_format, irradiance_view);
         // --- uniforms: frame slots (camera, then six per capture), lights, one slot per draw
-        let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("frame slots"),
-            size: SLOT * (1 + 6 * captures.len() as u64),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let light_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("lights"),
-            contents: bytemuck::cast_slice(&uniforms::lights(scene)),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("environment"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            anisotropy_clamp: rs.anisotropy as u16,
-            ..Default::default()
-        });
-        let frame_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("frame"),
-            layout: &layouts.frame,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                        buffer: &frame_buffer,
-                        offset: 0,
-                        size: wgpu::BufferSize::new(std::mem::size_of::<FrameUniform>() as u64),
-                    }),
-                },
-                wgpu::BindGroupEntry { binding: 1, resource: light_buffer.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
-            ],
-        });
-        let object_buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("object slots"),
-            size: SLOT * draws.len().max(1) as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let object_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("object"),
-            layout: &layouts.object,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                    buffer: &object_buffer,
-                    offset: 0,
-                    size: wgpu::BufferSize::new(std::mem::size_of::<ObjectUniform>() as u64),
-                }),
-            }],
-        });
+        let slots = UniformSlots::new(device, &layouts, scene, captures.captures.len(), geometry.draws.len());
         let static_env = layouts.env_bind(device, &environment.cube.cube_view, &environment.sh.coeffs, irradiance_view);
-
         // --- targets: the frame, and the camera's own target when it has more samples
-        let hdr = render_target(
-            device,
-            "hdr frame",
-            width,
-            height,
-            HDR_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::COPY_SRC
-                | wgpu::TextureUsages::TEXTURE_BINDING,
-            1,
-        );
-        let hdr_view = hdr.create_view(&Default::default());
-        let (tw, th) = target_size;
-        let weighted = rs.resolve == ResolveFilter::LuminanceWeighted;
-        let upscale = (tw, th) != (width * k, height * k);
-        let (color_view, camera_resolve, resolve_name) = if upscale {
-            // dynamic resolution: render (and resolve MSAA) at the scaled size, then upsample
-            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
-            let low = render_target(device, "camera low resolution", tw, th, HDR_FORMAT, usage, 1)
-                .create_view(&Default::default());
-            let up = Resolve::upsample(device, &low, (width, height), HDR_FORMAT);
-            if samples == 1 {
-                (Some(low), CameraResolve::Upscale { up, low: None }, "none, then bilinear upsample")
-            } else {
-                let ms = render_target(device, "camera samples", tw, th, HDR_FORMAT, usage, samples)
-                    .create_view(&Default::default());
-                if !weighted && gpu.can_resolve(HDR_FORMAT) {
-                    (
-                        Some(ms),
-                        CameraResolve::Upscale { up, low: Some((low, None)) },
-                        "hardware box, then bilinear upsample",
-                    )
-                } else {
-                    let r = Resolve::new(device, &ms, samples, 1, rs.resolve, HDR_FORMAT);
-                    (
-                        Some(ms),
-                        CameraResolve::Upscale { up, low: Some((low, Some(r))) },
-                        "shader, then bilinear upsample",
-                    )
-                }
-            }
-        } else if samples == 1 && k == 1 {
-            (None, CameraResolve::Direct, "none")
-        } else {
-            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
-            let view = render_target(device, "camera samples", tw, th, HDR_FORMAT, usage, samples)
-                .create_view(&Default::default());
-            if k == 1 && !weighted && gpu.can_resolve(HDR_FORMAT) {
-                (Some(view), CameraResolve::Hardware, "hardware box")
-            } else {
-                let r = Resolve::new(device, &view, samples, k, rs.resolve, HDR_FORMAT);
-                let name = if weighted { "shader luminance-weighted" } else { "shader box" };
-                (Some(view), CameraResolve::Shader(r), name)
-            }
-        };
-        let depth_view =
-            render_target(device, "depth", tw, th, DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, samples)
-                .create_view(&Default::default());
-        let antialiasing = AntialiasingReport {
-            msaa_requested: rs.msaa,
-            msaa: samples,
-            supersample: k,
-            resolution_scale: rs.resolution_scale,
-            resolve: resolve_name,
-            anisotropy: rs.anisotropy,
-            exact_spheres: draws.iter().filter(|d| d.sphere.is_some()).count(),
-        };
+        let (targets, resolve) = CameraTargets::new(gpu, scene, samples, target_size);
+        let antialiasing = AntialiasingReport::new(rs, samples, resolve, geometry.exact_spheres());
         let readback = TextureReadback::new(device, "hdr readback", width, height, 1, 16);
 
-        let n_captures = captures.len();
+        let n_captures = captures.captures.len();
         let mut renderer = Renderer {
             width,
             height,
             main,
-            capture_pipes,
-            frame_buffer,
-            frame_bind,
-            object_buffer,
-            object_bind,
+            capture_pipes: captures.pipes,
+            slots,
             static_env,
-            captures,
-            draws,
-            env_source,
-            vertices,
-            indices,
-            hdr,
-            hdr_view,
-            color_view,
-            camera_resolve,
-            depth_view,
+            captures: captures.captures,
+            env_source: captures.env_source,
+            geometry,
+            targets,
             antialiasing,
             target_size,
             readback,
@@ -493,14 +228,14 @@ impl Renderer {
         }
         let bytes = &mut self.object_bytes;
         bytes.clear();
-        for d in &self.draws {
+        for d in &self.geometry.draws {
             uniforms::push_slot(
                 bytes,
                 &ObjectUniform::new(self.models[d.object], &scene.materials[d.material], d.sphere),
             );
         }
         if !bytes.is_empty() {
-            queue.write_buffer(&self.object_buffer, 0, bytes);
+            queue.write_buffer(&self.slots.object_buffer, 0, bytes);
         }
         let bytes = &mut self.uniform_bytes;
         bytes.clear();
@@ -512,7 +247,7 @@ impl Renderer {
                 uniforms::push_slot(bytes, &FrameUniform::new(view_proj, p, scene, self.diffuse_mode, true, viewport));
             }
         }
-        queue.write_buffer(&self.frame_buffer, 0, bytes);
+        queue.write_buffer(&self.slots.frame_buffer, 0, bytes);
     }
 
     /// The environment draw `d` sees; `buffer` is the capture buffer to read (None: the static
@@ -546,15 +281,15 @@ impl Renderer {
         skip_object: Option<usize>,
         env_buffer: Option<usize>,
     ) {
-        pass.set_bind_group(0, &self.frame_bind, &[frame_slot * SLOT as u32]);
-        pass.set_vertex_buffer(0, self.vertices.slice(..));
-        pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
-        for (i, d) in self.draws.iter().enumerate() {
+        pass.set_bind_group(0, &self.slots.frame_bind, &[frame_slot * SLOT as u32]);
+        pass.set_vertex_buffer(0, self.geometry.vertices.slice(..));
+        pass.set_index_buffer(self.geometry.indices.slice(..), wgpu::IndexFormat::Uint32);
+        for (i, d) in self.geometry.draws.iter().enumerate() {
             if Some(d.object) == skip_object {
                 continue; // an object does not see itself in its own capture
             }
             pass.set_pipeline(pipes.forward(d.pipeline));
-            pass.set_bind_group(1, &self.object_bind, &[i as u32 * SLOT as u32]);
+            pass.set_bind_group(1, &self.slots.object_bind, &[i as u32 * SLOT as u32]);
             pass.set_bind_group(2, self.env_for(d, env_buffer, frame_slot > 0), &[]);
             pass.draw_indexed(
                 d.batch.first_index..d.batch.first_index + d.batch.index_count,
@@ -672,15 +407,16 @@ impl Renderer {
         // the buffer the last refresh wrote (buffer 1 holds the priming capture)
         let write = ((self.capture_generation + 1) % 2) as usize;
         {
-            let resolve_target = match &self.camera_resolve {
-                CameraResolve::Hardware => Some(&self.hdr_view),
+            let t = &self.targets;
+            let resolve_target = match &t.resolve {
+                CameraResolve::Hardware => Some(&t.hdr_view),
                 CameraResolve::Upscale { low: Some((low, None)), .. } => Some(low),
                 _ => None,
             };
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("forward"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: self.color_view.as_ref().unwrap_or(&self.hdr_view),
+                    view: t.color_view.as_ref().unwrap_or(&t.hdr_view),
                     depth_slice: None,
                     resolve_target,
                     ops: wgpu::Operations {
@@ -689,7 +425,7 @@ impl Renderer {
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &self.depth_view,
+                    view: &t.depth_view,
                     depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
                     stencil_ops: None,
                 }),
@@ -699,13 +435,13 @@ impl Renderer {
             });
             self.draw_scene(&mut pass, &self.main, 0, None, Some(write));
         }
-        match &self.camera_resolve {
-            CameraResolve::Shader(resolve) => resolve.encode(encoder, &self.hdr_view, timer, "resolve"),
+        match &self.targets.resolve {
+            CameraResolve::Shader(resolve) => resolve.encode(encoder, &self.targets.hdr_view, timer, "resolve"),
             CameraResolve::Upscale { up, low } => {
                 if let Some((low, Some(resolve))) = low {
                     resolve.encode(encoder, low, timer, "resolve");
                 }
-                up.encode(encoder, &self.hdr_view, timer, "upsample");
+                up.encode(encoder, &self.targets.hdr_view, timer, "upsample");
             }
             _ => {}
         }
@@ -764,7 +500,7 @@ impl Renderer {
 
     /// Record the copy of the HDR frame into the readback buffer.
     pub fn encode_readback(&self, encoder: &mut wgpu::CommandEncoder) {
-        self.readback.encode(encoder, &self.hdr, 0);
+        self.readback.encode(encoder, &self.targets.hdr, 0);
     }
 
     /// Read the frame back after `encode_readback` was submitted.
@@ -774,6 +510,6 @@ impl Renderer {
     }
 
     pub fn hdr_view(&self) -> &wgpu::TextureView {
-        &self.hdr_view
+        &self.targets.hdr_view
     }
 }

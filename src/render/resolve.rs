@@ -3,7 +3,7 @@
 //! supersampled or weighted, and for capture atlases; a plain MSAA box resolve of the camera
 //! uses the hardware resolve instead (a render pass's `resolve_target`).
 
-use crate::gpu::{shader_module, PassTimer};
+use crate::gpu::{draw_fullscreen, fullscreen_pipeline, shader_module, PassTimer};
 use crate::scene::ResolveFilter;
 
 pub struct Resolve {
@@ -66,27 +66,8 @@ impl Resolve {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("resolve"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
-                targets: &[Some(format.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline =
+            fullscreen_pipeline(device, "resolve", &module, Some(&pipeline_layout), entry, constants, format);
         Resolve { pipeline, bind }
     }
 
@@ -110,21 +91,6 @@ impl Resolve {
         timer: &mut PassTimer,
         label: &'static str,
     ) {
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(label),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: timer.render_pass(label),
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &self.bind, &[]);
-        pass.draw(0..3, 0..1);
+        draw_fullscreen(encoder, label, target, &self.pipeline, &self.bind, timer.render_pass(label));
     }
 }

@@ -1,8 +1,10 @@
-//! Plain-old-data mirrors of the WGSL uniforms (shaders/frame.wgsl, shaders/forward.wgsl) and
-//! the slot arithmetic of the dynamic-offset buffers.
+//! Plain-old-data mirrors of the WGSL uniforms (shaders/frame.wgsl, shaders/forward.wgsl), the
+//! slot arithmetic of the dynamic-offset buffers, and those buffers with their bind groups.
 
+use super::pipelines::Layouts;
 use crate::scene::{Camera, LightKind, Material, Scene};
 use glam::{Mat4, Vec3};
+use wgpu::util::DeviceExt;
 
 /// Dynamic uniform slots are 256 bytes apart (minUniformBufferOffsetAlignment).
 pub const SLOT: u64 = 256;
@@ -55,6 +57,18 @@ pub struct LightGpu {
     pub pos_or_dir: [f32; 4],
     pub color: [f32; 4],
     pub attenuation: [f32; 4],
+}
+
+/// The forward pass has room for [`MAX_LIGHTS`] lights.
+pub fn check_lights(scene: &Scene) -> anyhow::Result<()> {
+    if scene.lights.len() > MAX_LIGHTS {
+        anyhow::bail!(
+            "{}: {} lights, more than the {MAX_LIGHTS} the forward pass supports",
+            scene.source_path.display(),
+            scene.lights.len()
+        );
+    }
+    Ok(())
 }
 
 pub fn lights(scene: &Scene) -> Vec<LightGpu> {
@@ -123,6 +137,69 @@ pub fn push_slot<T: bytemuck::Pod>(bytes: &mut Vec<u8>, value: &T) {
     bytes.resize(at + SLOT as usize, 0);
     let b = bytemuck::bytes_of(value);
     bytes[at..at + b.len()].copy_from_slice(b);
+}
+
+/// The dynamic-offset uniform buffers and their bind groups: frame slots (camera, then six per
+/// capture) with the lights and the environment sampler, and one object slot per draw.
+pub struct UniformSlots {
+    pub frame_buffer: wgpu::Buffer,
+    pub frame_bind: wgpu::BindGroup,
+    pub object_buffer: wgpu::Buffer,
+    pub object_bind: wgpu::BindGroup,
+}
+
+impl UniformSlots {
+    pub fn new(device: &wgpu::Device, layouts: &Layouts, scene: &Scene, captures: usize, draws: usize) -> UniformSlots {
+        let frame_buffer = slot_buffer(device, "frame slots", 1 + 6 * captures as u64);
+        let light_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("lights"),
+            contents: bytemuck::cast_slice(&lights(scene)),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("environment"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            anisotropy_clamp: scene.render.anisotropy as u16,
+            ..Default::default()
+        });
+        let frame_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &layouts.frame,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: slot_binding::<FrameUniform>(&frame_buffer) },
+                wgpu::BindGroupEntry { binding: 1, resource: light_buffer.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
+            ],
+        });
+        let object_buffer = slot_buffer(device, "object slots", draws.max(1) as u64);
+        let object_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("object"),
+            layout: &layouts.object,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: slot_binding::<ObjectUniform>(&object_buffer) }],
+        });
+        UniformSlots { frame_buffer, frame_bind, object_buffer, object_bind }
+    }
+}
+
+/// A uniform buffer of `slots` slots, written every frame.
+fn slot_buffer(device: &wgpu::Device, label: &str, slots: u64) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: SLOT * slots,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// One `T` of `buffer`, bound with a dynamic offset that picks the slot.
+fn slot_binding<T>(buffer: &wgpu::Buffer) -> wgpu::BindingResource<'_> {
+    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+        buffer,
+        offset: 0,
+        size: wgpu::BufferSize::new(std::mem::size_of::<T>() as u64),
+    })
 }
 
 #[cfg(test)]

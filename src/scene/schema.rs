@@ -1,5 +1,5 @@
 //! The scene file's keys, written once: every table, key, type, default and range the parser
-//! ([`super::parse`]) enforces. The parser reads its defaults and rules from here, and
+//! (`scene::parse`) enforces. The parser reads its defaults and rules from here, and
 //! `ibl schema` writes the same table as JSON (`pytools/pytools/scene_schema.json`, checked to
 //! be current by `schema_file_is_current`), which pytools' scene reader loads instead of
 //! keeping its own copy. docs/scene-format.md describes the format for people.
