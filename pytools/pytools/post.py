@@ -14,96 +14,31 @@ from pathlib import Path
 
 import numpy as np
 
+from . import schema as _schema
 from .io import ToolError
 
 # --------------------------------------------------------------------------------------------
 # settings: the doc's [post] table
 # --------------------------------------------------------------------------------------------
 
-TONEMAPS = ("linear", "reinhard", "reinhard-extended", "hable", "aces", "pbr-neutral", "agx")
-EXPOSURE_MODES = ("manual", "auto")
-BLOOM_MODES = ("add", "energy-conserving")
+# the choices, defaults and ranges are the renderer's scene schema (pytools/scene_schema.json,
+# `ibl schema`): the [post] table of src/scene/schema.rs
+TONEMAPS = _schema.choices("post", "tonemap")
+EXPOSURE_MODES = _schema.choices("post", "exposure")
+BLOOM_MODES = _schema.choices("post", "bloom_mode")
 
-DEFAULTS = {
-    "exposure": "manual",
-    "ev": 0.0,
-    "key": 0.18,
-    "adapt_speed": 2.0,
-    "tonemap": "reinhard",
-    "white_point": 4.0,
-    "bloom": True,
-    "bloom_threshold": 1.0,
-    "bloom_knee": 0.5,
-    "bloom_strength": 0.05,
-    "bloom_levels": 5,
-    "bloom_radius": 2.0,
-    "bloom_weights": None,      # None: [1] * bloom_levels (the doc's [1, 1, 1, 1, 1] for L = 5)
-    "bloom_mode": "add",
-    "vignette": 0.3,
-    "vignette_image": None,     # a PNG path (absolute, or as resolved by the caller)
-}
+# None: bloom_weights is derived ([1] * bloom_levels), vignette_image absent (no image)
+DEFAULTS = {k: s.get("default") for k, s in _schema.table("post")["keys"].items()}
 
 
 def post_settings(settings: dict | None = None) -> dict:
-    """The [post] table with the doc's defaults filled in and checked (ToolError on a bad key or
-    value). bloom_weights is returned as a list of L floats (not yet normalised)."""
-    s = dict(DEFAULTS)
-    for k, v in (settings or {}).items():
-        if k not in DEFAULTS:
-            raise ToolError(f"post.{k}: unknown key (expected one of: {', '.join(DEFAULTS)})")
-        s[k] = v
-
-    def num(k):
-        v = s[k]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ToolError(f"post.{k}: expected a finite number, got {v!r}")
-        return float(v)
-
-    def choice(k, opts):
-        if s[k] not in opts:
-            raise ToolError(f"post.{k}: expected one of {', '.join(opts)}, got {s[k]!r}")
-        return s[k]
-
-    out = {"exposure": choice("exposure", EXPOSURE_MODES), "tonemap": choice("tonemap", TONEMAPS),
-           "bloom_mode": choice("bloom_mode", BLOOM_MODES)}
-    for k in ("ev", "key", "adapt_speed", "white_point", "bloom_threshold", "bloom_knee",
-              "bloom_strength", "bloom_radius", "vignette"):
-        out[k] = num(k)
-    if not isinstance(s["bloom"], bool):
-        raise ToolError(f"post.bloom: expected true or false, got {s['bloom']!r}")
-    out["bloom"] = s["bloom"]
-    L = s["bloom_levels"]
-    if isinstance(L, bool) or not isinstance(L, int) or not 1 <= L <= 8:
-        raise ToolError(f"post.bloom_levels: expected an integer in 1..=8, got {L!r}")
-    out["bloom_levels"] = L
-    w = s["bloom_weights"]
-    if w is None:
-        w = [1.0] * L
-    if (not isinstance(w, (list, tuple)) or len(w) != L
-            or any(isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a)
-                   or a < 0 for a in w) or sum(w) <= 0):
-        raise ToolError(f"post.bloom_weights: expected {L} non-negative numbers with a positive "
-                        f"sum, got {w!r}")
-    out["bloom_weights"] = [float(a) for a in w]
-    vi = s["vignette_image"]
-    if vi is not None and not isinstance(vi, (str, Path)):
-        raise ToolError(f"post.vignette_image: expected a file name, got {vi!r}")
-    out["vignette_image"] = None if vi is None else str(vi)
-    if out["key"] <= 0:
-        raise ToolError(f"post.key: must be > 0, got {out['key']}")
-    if out["white_point"] <= 0:
-        raise ToolError(f"post.white_point: must be > 0, got {out['white_point']}")
-    if out["adapt_speed"] < 0:
-        raise ToolError(f"post.adapt_speed: must be >= 0, got {out['adapt_speed']}")
-    # the renderer's ranges (src/scene/parse.rs `post`, docs/scene-format.md); the test
-    # test_post_ranges_match_the_renderer runs the boundaries through both readers
-    if out["bloom_threshold"] < 0:
-        raise ToolError(f"post.bloom_threshold: must be >= 0, got {out['bloom_threshold']}")
-    for k in ("bloom_knee", "bloom_strength", "vignette"):
-        if not 0.0 <= out[k] <= 1.0:
-            raise ToolError(f"post.{k}: must be in 0..=1, got {out[k]}")
-    if not 0.0 < out["bloom_radius"] <= 16.0:
-        raise ToolError(f"post.bloom_radius: must be in (0, 16], got {out['bloom_radius']}")
+    """The [post] table with the schema's defaults filled in and checked against its types and
+    ranges and the renderer's rules (ToolError "post.KEY: ..." on a bad key or value; a key
+    given as None counts as absent). bloom_weights is returned as a list of L floats (not yet
+    normalised), vignette_image as given (a path string, resolved by the caller) or None."""
+    s = {k: (str(v) if isinstance(v, Path) else v) for k, v in (settings or {}).items() if v is not None}
+    out = _schema.resolve_table("post", s)
+    out.setdefault("vignette_image", None)
     return out
 
 
@@ -634,9 +569,10 @@ def post_json(result: dict) -> dict:
 # --------------------------------------------------------------------------------------------
 
 def scene_post_table(scene_path) -> tuple[dict, float]:
-    """([post] table, [animation] fps or 30) of a renderer TOML scene."""
+    """([post] table resolved with the schema's defaults, vignette_image joined onto the scene's
+    folder; [animation] fps) of a renderer TOML scene."""
+    import os
     import tomllib
-    from pathlib import Path
     path = Path(scene_path)
     try:
         with open(path, "rb") as f:
@@ -645,18 +581,11 @@ def scene_post_table(scene_path) -> tuple[dict, float]:
         raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ToolError(f"{path}: not valid TOML: {exc}") from None
-    post = data.get("post", {})
-    if not isinstance(post, dict):
-        raise ToolError(f"{path}: post: expected a table")
-    if isinstance(post.get("vignette_image"), str):   # relative to the scene, as the renderer
-        post = dict(post, vignette_image=str(path.parent / post["vignette_image"]))
-    anim = data.get("animation", {})
-    fps = anim.get("fps", 30.0) if isinstance(anim, dict) else 30.0
-    try:
-        post_settings(post)
-    except ToolError as exc:
-        raise ToolError(f"{path}: {exc}") from None
-    return post, float(fps)
+    base = os.path.dirname(os.fspath(path))
+    post = _schema.resolve_table("post", data.get("post"), path=path, base=base)
+    post.setdefault("vignette_image", None)
+    anim = _schema.resolve_table("scene_animation", data.get("animation"), "animation", path=path)
+    return post, float(anim["fps"])
 
 
 def run_post(frame_path, out_dir, scene=None, prev_adapted=None, fps=None, log=print) -> dict:

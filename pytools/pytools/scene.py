@@ -13,6 +13,7 @@ import numpy as np
 from .io import ToolError
 from .layouts import normalize, rot_y
 from .probe import Probe, load_probe
+from .schema import resolve, resolve_table
 
 
 @dataclass
@@ -122,35 +123,13 @@ class Scene:
     objects: list
     lights: list = field(default_factory=list)
     ambient: np.ndarray = field(default_factory=lambda: np.ones(3))   # [ambient] color: c_amb
-    diffuse_ibl: bool = True        # [render] diffuse = "sh" (True) | "none"
+    diffuse_ibl: bool = True        # [render] diffuse != "none" (every image-based diffuse
+                                    # method approximates the same exact irradiance E(n))
     background: bool = True         # [render] background
+    data: dict | None = None        # the file as schema.resolve completed it
 
     def ambient_color(self):
         return self.ambient
-
-
-def _vec(v, n, what, path, default=None):
-    if v is None:
-        if default is None:
-            raise ToolError(f"{path}: missing {what}")
-        v = default
-    try:
-        a = np.asarray(v, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise ToolError(f"{path}: {what} must be a list of {n} numbers, got {v!r}") from None
-    if a.size == 1 and n > 1:
-        a = np.repeat(a, n)
-    if a.size != n:
-        raise ToolError(f"{path}: {what} must have {n} numbers, got {v!r}")
-    return a
-
-
-def _lighting(v, path):
-    v = str(v).lower()
-    v = {"blinn": "blinn-phong", "blinn_phong": "blinn-phong"}.get(v, v)
-    if v not in ("lambert", "phong", "blinn-phong"):
-        raise ToolError(f"{path}: lighting must be lambert, phong or blinn-phong, got {v!r}")
-    return v
 
 
 def gltf_material(g: dict, name: str) -> Material:
@@ -177,7 +156,16 @@ def euler_xyz_deg(r) -> np.ndarray:
     return Rz @ Ry @ Rx
 
 
+def _material(m: dict) -> Material:
+    return Material(name=m["name"], ambient=np.array(m["ambient"]), diffuse=np.array(m["diffuse"]),
+                    specular=np.array(m["specular"]), shininess=m["shininess"],
+                    reflectivity=m["reflectivity"], lighting=m["lighting"], shading=m["shading"])
+
+
 def load_scene(path) -> Scene:
+    """Read a renderer scene file: checked and completed by schema.resolve (the renderer's
+    schema and rules; ToolError naming the key), then built into the dataclasses; glTF
+    objects are loaded (one Obj per glTF material)."""
     path = Path(path)
     try:
         with open(path, "rb") as f:
@@ -186,130 +174,59 @@ def load_scene(path) -> Scene:
         raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ToolError(f"{path}: not valid TOML: {exc}") from None
-    base = path.parent
-    cam = data.get("camera")
-    if not isinstance(cam, dict):
-        raise ToolError(f"{path}: missing [camera] table")
-    camera = Camera(position=_vec(cam.get("position"), 3, "camera.position", path),
-                    look_at=_vec(cam.get("look_at"), 3, "camera.look_at", path, [0, 0, 0]),
-                    up=_vec(cam.get("up"), 3, "camera.up", path, [0, 1, 0]),
-                    fov_y_deg=float(cam.get("fov_y_deg", 45.0)),
-                    width=int(cam.get("width", 256)), height=int(cam.get("height", 256)))
-    if camera.width < 1 or camera.height < 1:
-        raise ToolError(f"{path}: camera width/height must be positive")
-    pr = data.get("probe")
+    d = resolve(data, path)
+    c = d["camera"]
+    camera = Camera(position=np.array(c["position"]), look_at=np.array(c["look_at"]),
+                    up=np.array(c["up"]), fov_y_deg=c["fov_y_deg"], width=c["width"],
+                    height=c["height"])
+    pr = d.get("probe")
     if pr is None:   # no probe: a black environment
-        probe = ProbeSpec(None, None, 1.0, 0.0, np.zeros(3))
-    else:
-        if not isinstance(pr, dict):
-            raise ToolError(f"{path}: [probe] must be a table")
-        color = pr.get("color")
-        ppath = pr.get("path")
-        faces = pr.get("faces")
-        if sum(x is not None for x in (color, ppath, faces)) != 1:
-            raise ToolError(f"{path}: [probe] needs exactly one of path, faces or color")
-        if faces is not None and (not isinstance(faces, list) or len(faces) != 6):
-            raise ToolError(f"{path}: probe.faces must list 6 files (+X, -X, +Y, -Y, +Z, -Z)")
-        probe = ProbeSpec(path=(base / ppath) if ppath is not None else None,
-                          layout=pr.get("layout"), intensity=float(pr.get("intensity", 1.0)),
-                          rotation_y_deg=float(pr.get("rotation_y_deg", 0.0)),
-                          color=_vec(color, 3, "probe.color", path) if color is not None
-                          else None,
-                          faces=[base / f for f in faces] if faces is not None else None)
-    amb = data.get("ambient", {})
-    ambient = _vec(amb.get("color") if isinstance(amb, dict) else None, 3, "ambient.color",
-                   path, [1, 1, 1])
-    rnd = data.get("render", {}) if isinstance(data.get("render", {}), dict) else {}
-    diffuse_mode = str(rnd.get("diffuse", "sh")).lower()
-    # every image-based diffuse method approximates the same exact irradiance E(n)
-    if diffuse_mode not in ("sh", "irradiance-map", "none"):
-        raise ToolError(f"{path}: render.diffuse must be 'sh', 'irradiance-map' or 'none', got {diffuse_mode!r}")
-    mats = {}
-    for m in data.get("materials", []):
-        name = m.get("name")
-        if not name:
-            raise ToolError(f"{path}: a [[materials]] entry has no name")
-        mats[name] = Material(
-            name=name, ambient=_vec(m.get("ambient"), 3, f"{name}.ambient", path, [0, 0, 0]),
-            diffuse=_vec(m.get("diffuse"), 3, f"{name}.diffuse", path, [0.8, 0.8, 0.8]),
-            specular=_vec(m.get("specular"), 3, f"{name}.specular", path, [0, 0, 0]),
-            shininess=float(m.get("shininess", 32.0)),
-            reflectivity=float(m.get("reflectivity", 0.0)),
-            lighting=_lighting(m.get("lighting", "phong"), path),
-            shading=str(m.get("shading", "phong")).lower())
-    default = Material("default", np.zeros(3), np.full(3, 0.8), np.zeros(3), 32.0, 0.0,
-                       "phong", "phong")
+        pr = resolve_table("probe", {"color": [0.0, 0.0, 0.0]})
+    probe = ProbeSpec(path=Path(pr["path"]) if "path" in pr else None, layout=pr.get("layout"),
+                      intensity=pr["intensity"], rotation_y_deg=pr["rotation_y_deg"],
+                      color=np.array(pr["color"]) if "color" in pr else None,
+                      faces=[Path(f) for f in pr["faces"]] if "faces" in pr else None)
+    mats = {m["name"]: _material(m) for m in d["materials"]}
     objs = []
-    for k, o in enumerate(data.get("objects", [])):
-        shape = str(o.get("shape", "")).lower()
-        mname = o.get("material")
-        if mname is not None and mname not in mats:
-            raise ToolError(f"{path}: object {k} uses unknown material {mname!r}")
-        mat = mats.get(mname, default)
+    for k, o in enumerate(d["objects"]):
+        shape = o["shape"]
+        mat = mats.get(o.get("material"))
         if shape == "sphere":
-            objs.append(Obj("sphere", mat, center=_vec(o.get("center"), 3, "sphere.center", path,
-                                                        [0, 0, 0]),
-                            radius=float(o.get("radius", 1.0))))
+            objs.append(Obj("sphere", mat, center=np.array(o["center"]), radius=o["radius"], source=k))
         elif shape == "plane":
-            objs.append(Obj("plane", mat,
-                            center=_vec(o.get("center"), 3, "plane.center", path, [0, 0, 0]),
-                            normal=normalize(_vec(o.get("normal"), 3, "plane.normal", path,
-                                                  [0, 1, 0])),
-                            size=float(o.get("size", 10.0))))
-        elif shape in ("gltf", "glb", "mesh"):
-            if "path" not in o:
-                raise ToolError(f"{path}: gltf object {k} has no path")
-            t = _vec(o.get("translation"), 3, "translation", path, [0, 0, 0])
-            r = _vec(o.get("rotation_deg"), 3, "rotation_deg", path, [0, 0, 0])
-            s_ = _vec(o.get("scale"), 3, "scale", path, [1, 1, 1])
+            objs.append(Obj("plane", mat, center=np.array(o["center"]), normal=np.array(o["normal"]),
+                            size=o["size"], source=k))
+        else:   # gltf
             M = np.eye(4)
-            M[:3, :3] = euler_xyz_deg(r) @ np.diag(s_)
-            M[:3, 3] = t
-            gpath = base / o["path"]
+            M[:3, :3] = euler_xyz_deg(o["rotation_deg"]) @ np.diag(o["scale"])
+            M[:3, 3] = o["translation"]
+            gpath = Path(o["path"])
             mesh = load_glb(gpath, M)
-            overrides = o.get("material_overrides", {}) or {}
+            overrides = o.get("material_overrides", {})
             label = o.get("name") or gpath.stem
             for gi in np.unique(mesh.face_material):
                 sub = mesh.subset(mesh.face_material == gi)
-                if mname is not None:
+                if mat is not None:
                     m_ = mat
                 else:
                     g = mesh.materials[gi] if gi >= 0 else {}
                     gname = (g or {}).get("name")
                     if gname in overrides:
-                        if overrides[gname] not in mats:
-                            raise ToolError(f"{path}: object {k}: material_overrides names "
-                                            f"unknown material {overrides[gname]!r}")
                         m_ = mats[overrides[gname]]
                     else:
                         m_ = gltf_material(g, f"{label}/{gname or ('default' if gi < 0 else gi)}")
-                objs.append(Obj("gltf", m_, path=gpath, matrix=M, mesh=sub))
-        else:
-            raise ToolError(f"{path}: object {k} has unsupported shape {shape!r} "
-                            "(sphere, plane, gltf)")
-        for ob in objs:
-            if ob.source < 0:
-                ob.source = k
+                objs.append(Obj("gltf", m_, path=gpath, matrix=M, mesh=sub, source=k))
     lights = []
-    for k, l in enumerate(data.get("lights", [])):
-        kind = str(l.get("kind", "point")).lower()
-        col = _vec(l.get("color"), 3, "light.color", path, [1, 1, 1]) * float(
-            l.get("intensity", 1.0))
-        if kind == "point":
-            lights.append(Light("point", col, position=_vec(l.get("position"), 3,
-                                                            "light.position", path),
-                                attenuation=_vec(l.get("attenuation"), 3, "light.attenuation",
-                                                 path, [1, 0, 0])))
-        elif kind == "directional":
-            lights.append(Light("directional", col,
-                                direction=normalize(_vec(l.get("direction"), 3,
-                                                         "light.direction", path))))
-        elif kind == "ambient":
-            lights.append(Light("ambient", col))
-        else:
-            raise ToolError(f"{path}: light {k} has unsupported kind {kind!r}")
-    return Scene(path, camera, probe, mats, objs, lights, ambient=ambient,
-                 diffuse_ibl=diffuse_mode != "none", background=bool(rnd.get("background", True)))
+    for li in d["lights"]:
+        col = np.array(li["color"]) * li["intensity"]
+        if li["kind"] == "point":
+            lights.append(Light("point", col, position=np.array(li["position"]),
+                                attenuation=np.array(li["attenuation"])))
+        else:   # directional
+            lights.append(Light("directional", col, direction=np.array(li["direction"])))
+    r = d["render"]
+    return Scene(path, camera, probe, mats, objs, lights, ambient=np.array(d["ambient"]["color"]),
+                 diffuse_ibl=r["diffuse"] != "none", background=r["background"], data=d)
 
 
 def plane_axes(n):

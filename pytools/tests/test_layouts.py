@@ -201,15 +201,18 @@ RENDERER_TO_PYTOOLS = {"LatLong": "latlong", "Angular": "angular", "Sphere": "sp
 
 
 def test_every_layout_name_the_renderer_parses_is_known_here():
-    """The names come from the renderer's own parser (src/probe/layout.rs `Layout::parse`), so
-    a name added there and not here fails this test."""
+    """The names come from the renderer's own table of the names its parser accepts
+    (src/probe/layout.rs `Layout::BY_NAME`, read by `Layout::parse`; also the scene schema's
+    probe.layout choices), so a name added there and not here fails this test."""
     import re
     from pathlib import Path
+
+    from pytools import schema
     src = (Path(__file__).resolve().parents[2] / "src" / "probe" / "layout.rs").read_text()
-    body = src[src.index("pub fn parse(name: &str)"):]
-    body = body[:body.index("_ =>")]
-    arms = re.findall(r'((?:"\w+"\s*\|?\s*)+)=>\s*Layout::(\w+)', body)
+    body = src[src.index("pub const BY_NAME"):]
+    body = body[:body.index("];")]
+    arms = re.findall(r'\(\s*"(\w+)"\s*,\s*Layout::(\w+)\s*\)', body)
     assert len(arms) >= 7, arms
-    for names, variant in arms:
-        for name in re.findall(r'"(\w+)"', names):
-            assert L.canonical_layout(name) == RENDERER_TO_PYTOOLS[variant], (name, variant)
+    assert sorted(n for n, _ in arms) == sorted(schema.choices("probe", "layout"))
+    for name, variant in arms:
+        assert L.canonical_layout(name) == RENDERER_TO_PYTOOLS[variant], (name, variant)

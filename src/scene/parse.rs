@@ -625,6 +625,14 @@ impl Checker<'_> {
         }
     }
 
+    /// A text key (`Kind::Text`): absent, or not empty.
+    fn text(&self, at: &At, name: &str, v: Option<String>) -> Result<Option<String>, SceneError> {
+        match v {
+            Some(t) if t.is_empty() => Err(self.err(&at.key(name), "must not be empty")),
+            v => Ok(v),
+        }
+    }
+
     /// A key the schema requires here (`path` of a glTF object).
     fn need<T>(&self, at: &At, name: &str, v: Option<T>) -> Result<T, SceneError> {
         self.given_or(at, name, v, |_| None)?.ok_or_else(|| self.missing(at, name))
@@ -861,9 +869,7 @@ impl Checker<'_> {
 
     fn material(&self, i: usize, m: RawMaterial) -> Result<Material, SceneError> {
         let at = At::new("materials", format!("materials[{i}]"));
-        if m.name.is_empty() {
-            return Err(self.err(&at.key("name"), "must not be empty"));
-        }
+        self.text(&at, "name", Some(m.name.clone()))?;
         Ok(Material {
             ambient: self.vec3(&at, "ambient", m.ambient)?,
             diffuse: self.vec3(&at, "diffuse", m.diffuse)?,
@@ -916,7 +922,7 @@ impl Checker<'_> {
         let capture =
             self.capture(&at, "capture_resolution", o.capture_resolution, "capture_update", o.capture_update.as_ref())?;
         Ok(Object {
-            name: o.name,
+            name: self.text(&at, "name", o.name)?,
             shape,
             material,
             capture: CaptureSettings { enabled: self.boolean(&at, "capture", o.capture)?, ..capture },
@@ -988,7 +994,7 @@ impl Checker<'_> {
             Some(a) => Some(self.animation(&at.key("animation"), a)?),
             None => None,
         };
-        Ok(CapturePoint { name: p.name, position, settings, animation })
+        Ok(CapturePoint { name: self.text(&at, "name", p.name)?, position, settings, animation })
     }
 
     /// `T · Rz · Ry · Rx · S`: scale, then rotate about X, then Y, then Z (world axes), then move.

@@ -795,6 +795,7 @@ mod tests {
                         cases.extend(names.iter().map(|n| (format!("\"{n}\""), true)));
                         cases.push(("\"bogus\"".into(), false));
                     }
+                    Kind::Text => cases.push(("\"\"".into(), false)),
                     _ => continue,
                 }
                 if t.selector == Some(k.name) {
