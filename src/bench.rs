@@ -4,7 +4,7 @@
 
 use crate::gpu::Gpu;
 use crate::session::Session;
-use anyhow::Result;
+use crate::error::Result;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;

@@ -2,15 +2,38 @@
 //!
 //! The pipeline, one module per stage:
 //! probe (decode, layouts) → ibl (layout→cube, mips, SH on the GPU) → render (live captures,
-//! forward, background, resolve) → post (compute post chain) → output (EXR/PNG/JSON dumps).
+//! forward, background, resolve) → post (compute post chain) → output (EXR/PNG/JSON dumps, or
+//! the frame drawn into a caller's texture).
 //! `gpu` holds the plumbing (device, shader composition, generated constants, readback, timers),
-//! `scene` the TOML format, `quality` the settings `quality = "auto"` picks, `session` ties
-//! them together for the CLI, `bench` times frames, `app` is the egui desktop app.
+//! `scene` the TOML format and its schema, `quality` the settings `quality = "auto"` picks,
+//! `session` ties them together, `error` is the one error type, `bench` times frames (feature
+//! `bench`), `app` is the egui desktop app (feature `app`).
+//!
+//! # Embedding
+//!
+//! On another program's device, into that program's texture, with no readback and no wait
+//! (the whole program: `examples/offscreen`):
+//!
+//! ```no_run
+//! # fn frame(adapter: &wgpu::Adapter, device: &wgpu::Device, queue: &wgpu::Queue,
+//! #          target: &wgpu::TextureView) -> ibl::error::Result<()> {
+//! use ibl::{gpu::Gpu, output::DisplayPass, session::{Prepared, Session}};
+//! let gpu = Gpu::from_device(adapter, device.clone(), queue.clone());
+//! let prepared = Prepared::load(std::path::Path::new("assets/default.toml"), None)?;
+//! let mut session = Session::upload(&gpu, prepared)?;
+//! let display = DisplayPass::new(&gpu, &session, wgpu::TextureFormat::Rgba8UnormSrgb);
+//! let mut encoder = device.create_command_encoder(&Default::default());
+//! session.encode_frame(queue, 0.0, &mut encoder);
+//! display.encode(&mut encoder, target);
+//! queue.submit([encoder.finish()]);
+//! # Ok(()) }
+//! ```
 
 #[cfg(feature = "app")]
 pub mod app;
 #[cfg(feature = "bench")]
 pub mod bench;
+pub mod error;
 pub mod gpu;
 pub mod ibl;
 pub mod output;

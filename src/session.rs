@@ -11,7 +11,7 @@ use crate::probe::{self, Image, Layout, LoadedProbe};
 use crate::quality;
 use crate::render::{Frame, Renderer};
 use crate::scene::{self, ProbeSource, Scene};
-use anyhow::Result;
+use crate::error::{Error, Result};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -89,7 +89,7 @@ impl Prepared {
                 let layout = match &desc.layout {
                     Some(name) => Some(
                         Layout::parse(name)
-                            .map_err(|e| anyhow::anyhow!("{}: probe.layout: {e}", scene_path.display()))?,
+                            .map_err(|e| Error::file(scene_path, format!("probe.layout: {e}")))?,
                     ),
                     None => None,
                 };
@@ -213,10 +213,10 @@ impl Session {
         let max = gpu.device.limits().max_texture_dimension_2d;
         let (w, h) = (scene.camera.width, scene.camera.height);
         if w == 0 || h == 0 || w > max || h > max {
-            anyhow::bail!(
+            return Err(Error::Unsupported(format!(
                 "{}: camera: image size {w}x{h} is outside 1..={max} (this adapter's limit)",
                 scene.source_path.display()
-            );
+            )));
         }
         let mut timer = PassTimer::new(gpu);
         let start = Instant::now();

@@ -137,7 +137,7 @@ impl Running {
         let display = Box::new(event_loop.owned_display_handle());
         let (gpu, surface) =
             Gpu::with_surface(wgpu::InstanceDescriptor::new_with_display_handle(display), |instance| {
-                Ok(Some(instance.create_surface(window.clone()).context("cannot create a surface for the window")?))
+                Ok(Some(instance.create_surface(window.clone()).map_err(|e| crate::error::Error::Gpu(format!("cannot create a surface for the window: {e}")))?))
             })?;
         let surface = surface.expect("made above");
         let caps = surface.get_capabilities(&gpu.wgpu_adapter);
@@ -442,7 +442,8 @@ impl Running {
         if let Some(dir) = &requests.save_dump {
             match self.gpu.checked("dump", || self.view.save_dump(&self.gpu, dir)) {
                 Ok(Ok(png)) => self.ui.status = format!("wrote {}", png.display()),
-                Ok(Err(e)) | Err(e) => failed = Some(crate::gpu::one_line(&format!("{e:#}"))),
+                Ok(Err(e)) => failed = Some(crate::gpu::one_line(&format!("{e:#}"))),
+                Err(e) => failed = Some(crate::gpu::one_line(&e.to_string())),
             }
         }
         if let Some(path) = &requests.save_scene {

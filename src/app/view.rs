@@ -230,7 +230,7 @@ impl SceneView {
             std::fs::create_dir_all(dir)
                 .map_err(|e| anyhow::anyhow!("{}: cannot create folder: {e}", dir.display()))?;
         }
-        crate::output::write_atomic(path, scene::to_toml(&self.session.scene).as_bytes())
+        Ok(crate::output::write_atomic(path, scene::to_toml(&self.session.scene).as_bytes())?)
     }
 
     /// Orbit the camera about its target: `dx` turns about the up axis, `dy` tilts (radians).

@@ -14,7 +14,7 @@ pub use readback::{read_texture, rgba_f32, TextureReadback};
 pub use shader::{shader_module, shader_module_unchecked, ShaderSource, SHADERS};
 pub use timer::{PassTimer, PassTimes};
 
-use anyhow::{anyhow, Context, Result};
+use crate::error::{Error, Result};
 use serde::Serialize;
 
 /// Why a GPU could not be had; the CLI maps this to exit code 2.
@@ -169,7 +169,7 @@ impl Gpu {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let out = f();
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(anyhow!("GPU validation failed in {what}: {}", one_line(&e.to_string())));
+            return Err(Error::Gpu(format!("GPU validation failed in {what}: {}", one_line(&e.to_string()))));
         }
         Ok(out)
     }
@@ -178,10 +178,10 @@ impl Gpu {
     pub fn wait(&self) -> Result<()> {
         self.device
             .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
-            .map_err(|e| anyhow!("GPU wait failed: {e}"))?;
+            .map_err(|e| Error::Gpu(format!("GPU wait failed: {e}")))?;
         if let Some(first) = &self.uncaptured {
             if let Some(e) = first.lock().unwrap_or_else(|p| p.into_inner()).as_ref() {
-                return Err(anyhow!("GPU error: {e}"));
+                return Err(Error::Gpu(format!("GPU error: {e}")));
             }
         }
         Ok(())
@@ -195,8 +195,9 @@ impl Gpu {
             let _ = tx.send(r);
         });
         self.wait()?;
-        rx.recv().context("GPU map callback lost")?.map_err(|e| anyhow!("GPU buffer map failed: {e}"))?;
-        let bytes = slice.get_mapped_range().map_err(|e| anyhow!("GPU buffer map failed: {e}"))?.to_vec();
+        let map_failed = |e: &dyn std::fmt::Display| Error::Gpu(format!("GPU buffer map failed: {e}"));
+        rx.recv().map_err(|_| map_failed(&"callback lost"))?.map_err(|e| map_failed(&e))?;
+        let bytes = slice.get_mapped_range().map_err(|e| map_failed(&e))?.to_vec();
         buffer.unmap();
         Ok(bytes)
     }

@@ -5,7 +5,7 @@
 //! and buffer the renderer reads back goes through here.
 
 use super::{padded_row_bytes, Gpu};
-use anyhow::Result;
+use crate::error::Result;
 
 /// A staging buffer for one `width` × `height` × `layers` region of `texel_bytes` texels.
 pub struct TextureReadback {

@@ -104,7 +104,7 @@ impl PassTimer {
 
     /// Read back the times after the frame's submission finished. `cpu_ms` is the wall clock of
     /// the whole submission, used when there are no timestamps.
-    pub fn read(&self, gpu: &super::Gpu, cpu_ms: f64) -> anyhow::Result<PassTimes> {
+    pub fn read(&self, gpu: &super::Gpu, cpu_ms: f64) -> crate::error::Result<PassTimes> {
         let Some((_, _, read)) = &self.query else {
             return Ok(PassTimes { source: "cpu-wall-clock", passes: vec![("frame".into(), cpu_ms)] });
         };

@@ -69,14 +69,14 @@ impl Environment {
 /// Readbacks for tests and tools (never used inside a frame).
 impl Environment {
     /// The 9 SH coefficients of the radiance, R&H order, rgb.
-    pub fn read_sh(&self, gpu: &Gpu) -> anyhow::Result<[[f32; 3]; 9]> {
+    pub fn read_sh(&self, gpu: &Gpu) -> crate::error::Result<[[f32; 3]; 9]> {
         let bytes = gpu.read_buffer_copy("sh readback", &self.sh.coeffs, 9 * 16)?;
         let v: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
         Ok(std::array::from_fn(|i| [v[i][0], v[i][1], v[i][2]]))
     }
 
     /// One mip level of the cube as f32 RGBA: faces in order, rows top to bottom.
-    pub fn read_cube_level(&self, gpu: &Gpu, level: u32) -> anyhow::Result<Vec<[f32; 4]>> {
+    pub fn read_cube_level(&self, gpu: &Gpu, level: u32) -> crate::error::Result<Vec<[f32; 4]>> {
         crate::gpu::read_texture(gpu, &self.cube.texture, level)
     }
 }

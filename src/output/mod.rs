@@ -9,7 +9,7 @@ pub use display::{encodes_srgb, DisplayPass};
 use crate::gpu::{AdapterReport, PassTimes};
 use crate::render::Frame;
 use crate::session::Session;
-use anyhow::{Context, Result};
+use crate::error::{Error, Result};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -21,7 +21,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.with_context(|| format!("{}: cannot write", path.display()))
+    result.map_err(|e| Error::file(path, format!("cannot write: {e}")))
 }
 
 /// sRGB opto-electronic transfer function.
@@ -44,8 +44,9 @@ pub fn encode_png(width: u32, height: u32, display: &[[f32; 4]]) -> Result<Vec<u
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-        let mut w = enc.write_header().context("PNG encoder")?;
-        w.write_image_data(&rgb8).context("PNG encoder")?;
+        let fail = |e: png::EncodingError| Error::Encode(format!("PNG encoder: {e}"));
+        let mut w = enc.write_header().map_err(fail)?;
+        w.write_image_data(&rgb8).map_err(fail)?;
     }
     Ok(out)
 }
@@ -53,7 +54,7 @@ pub fn encode_png(width: u32, height: u32, display: &[[f32; 4]]) -> Result<Vec<u
 fn encode_exr(width: u32, height: u32, rgba: &[[f32; 4]], path: &Path) -> Result<Vec<u8>> {
     let rgb: Vec<[f32; 3]> = rgba.iter().map(|p| [p[0], p[1], p[2]]).collect();
     crate::probe::encode_exr_rgb_f32(width, height, &rgb, crate::probe::ExrCompression::Zip)
-        .with_context(|| format!("{}: cannot encode", path.display()))
+        .map_err(|e| Error::file(path, format!("cannot encode: {e}")))
 }
 
 pub struct DumpPaths {
@@ -131,7 +132,7 @@ pub fn write_dump(
     times: &PassTimes,
     frame: &Frame,
 ) -> Result<DumpPaths> {
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, format!("cannot create folder: {e}")))?;
     let file = |ext: &str| dir.join(format!("{stem}.{ext}"));
     let paths = DumpPaths { exr: file("exr"), png: file("png"), json: file("json") };
     // Encode everything first, then write: an encoder failure leaves no file at all.
@@ -140,7 +141,8 @@ pub fn write_dump(
     let post_path = dir.join(format!("{}.exr", stem.replacen("frame", "post", 1)));
     let post = encode_exr(frame.width, frame.height, &frame.display, &post_path)?;
     let png = encode_png(frame.width, frame.height, &frame.display)?;
-    let json = serde_json::to_vec_pretty(&frame_json(session, adapter, times, frame))?;
+    let json = serde_json::to_vec_pretty(&frame_json(session, adapter, times, frame))
+        .map_err(|e| Error::Encode(format!("frame.json: {e}")))?;
     write_atomic(&paths.exr, &exr)?;
     write_atomic(&post_path, &post)?;
     write_atomic(&paths.png, &png)?;

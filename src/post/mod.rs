@@ -14,7 +14,7 @@ pub use tonemap::load_vignette_map;
 
 use crate::gpu::{shader_module_unchecked as shader_module, Gpu, PassTimer, TextureReadback};
 use crate::scene::PostSettings;
-use anyhow::Result;
+use crate::error::Result;
 use bloom::BloomPass;
 use exposure::{runs_exposure, ExposurePass};
 use reduce::ReducePass;

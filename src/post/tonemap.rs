@@ -4,7 +4,7 @@
 
 use super::{entries, shader_module, storage, uniform, Build, Dispatch, DISPLAY_FORMAT};
 use crate::scene::BloomMode;
-use anyhow::Result;
+use crate::error::{Error, Result};
 use wgpu::util::DeviceExt;
 
 #[repr(C)]
@@ -20,15 +20,14 @@ pub(super) struct FinalParams {
 /// The vignette image as per-pixel factors of a w×h frame: code values / 255 (mean of the colour
 /// channels), bilinear at the frame's pixel centres with clamp to edge (docs/post.md §7).
 pub fn load_vignette_map(path: &std::path::Path, w: u32, h: u32) -> Result<Vec<f32>> {
-    let fail =
-        |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {}", path.display(), crate::gpu::one_line(&e.to_string()));
+    let fail = |e: &dyn std::fmt::Display| Error::file(path, e);
     let file = std::fs::File::open(path).map_err(|e| fail(&e))?;
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
     decoder.set_transformations(png::Transformations::normalize_to_color8());
     let mut reader = decoder.read_info().map_err(|e| fail(&e))?;
     let (mw, mh) = (reader.info().width, reader.info().height);
     if mw == 0 || mh == 0 || (mw as u64) * (mh as u64) > 1 << 26 {
-        anyhow::bail!("{}: vignette image is {mw}x{mh}, outside 1..=8192²", path.display());
+        return Err(Error::file(path, format!("vignette image is {mw}x{mh}, outside 1..=8192²")));
     }
     let mut buf = vec![0u8; reader.output_buffer_size().ok_or_else(|| fail(&"image too large"))?];
     let info = reader.next_frame(&mut buf).map_err(|e| fail(&e))?;

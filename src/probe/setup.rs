@@ -2,7 +2,7 @@
 //! a static prefiltered folder written by `pytools prefilter`.
 
 use super::{load_probe, Image, Layout, LoadedProbe};
-use anyhow::Result;
+use crate::error::{Error, Result};
 use std::path::Path;
 
 /// Largest cube face the renderer picks by itself: an RGBA32F cube of 1024² with its mips is
@@ -58,13 +58,13 @@ pub fn load_prefiltered(dir: &Path, intensity: f32, rotation: f32) -> Result<([[
         coefficients: Vec<[f32; 3]>,
     }
     let sh_path = dir.join("sh.json");
-    let text = std::fs::read_to_string(&sh_path).map_err(|e| anyhow::anyhow!("{}: {e}", sh_path.display()))?;
-    let sh: ShJson = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", sh_path.display()))?;
+    let text = std::fs::read_to_string(&sh_path).map_err(|e| Error::file(&sh_path, e))?;
+    let sh: ShJson = serde_json::from_str(&text).map_err(|e| Error::file(&sh_path, e))?;
     if sh.order < 2 || sh.coefficients.len() < 9 || sh.coefficients.iter().flatten().any(|c| !c.is_finite()) {
-        anyhow::bail!("{}: needs order >= 2 with 9 finite [r, g, b] coefficients", sh_path.display());
+        return Err(Error::file(&sh_path, "needs order >= 2 with 9 finite [r, g, b] coefficients"));
     }
     if rotation != 0.0 {
-        anyhow::bail!("{}: a prefiltered probe cannot be rotated (probe.rotation_y_deg must be 0)", dir.display());
+        return Err(Error::file(dir, "a prefiltered probe cannot be rotated (probe.rotation_y_deg must be 0)"));
     }
     let coeffs = std::array::from_fn(|i| sh.coefficients[i].map(|c| c * intensity));
     let irr = load_probe(&dir.join("irradiance.exr"), Some(Layout::Faces))?;

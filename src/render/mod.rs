@@ -16,7 +16,7 @@ pub use uniforms::MAX_LIGHTS;
 use crate::gpu::{Gpu, PassTimer, TextureReadback};
 use crate::ibl::Environment;
 use crate::scene::{Mesh, RenderSettings, Scene};
-use anyhow::Result;
+use crate::error::Result;
 use capture::{Capture, CaptureSet, EnvSource};
 use glam::{Mat4, Vec3};
 use mesh::{Draw, SceneGeometry};

@@ -8,7 +8,7 @@ use super::resolve::Resolve;
 use super::HDR_FORMAT;
 use crate::gpu::Gpu;
 use crate::scene::{ResolveFilter, Scene};
-use anyhow::Result;
+use crate::error::{Error, Result};
 
 pub(super) fn render_target(
     device: &wgpu::Device,
@@ -63,12 +63,12 @@ pub fn target_size(device: &wgpu::Device, scene: &Scene) -> Result<(u32, u32)> {
     let target_size = (scaled(scene.camera.width) * k, scaled(scene.camera.height) * k);
     let max = device.limits().max_texture_dimension_2d;
     if target_size.0 > max || target_size.1 > max {
-        anyhow::bail!(
+        return Err(Error::Unsupported(format!(
             "{}: render.supersample = {k}: {}x{} exceeds this adapter's texture limit {max}",
             scene.source_path.display(),
             target_size.0,
             target_size.1
-        );
+        )));
     }
     Ok(target_size)
 }

@@ -60,13 +60,13 @@ pub struct LightGpu {
 }
 
 /// The forward pass has room for [`MAX_LIGHTS`] lights.
-pub fn check_lights(scene: &Scene) -> anyhow::Result<()> {
+pub fn check_lights(scene: &Scene) -> crate::error::Result<()> {
     if scene.lights.len() > MAX_LIGHTS {
-        anyhow::bail!(
+        return Err(crate::error::Error::Unsupported(format!(
             "{}: {} lights, more than the {MAX_LIGHTS} the forward pass supports",
             scene.source_path.display(),
             scene.lights.len()
-        );
+        )));
     }
     Ok(())
 }
