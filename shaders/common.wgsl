@@ -145,6 +145,19 @@ fn sh_irradiance(c: array<vec4<f32>, 9>, n: vec3<f32>) -> vec3<f32> {
     return max(e, vec3<f32>(0.0));
 }
 
+// Diffuse irradiance of an environment: its SH (the radiance outside the dominant light's cone)
+// plus the dominant light as a directional light of irradiance `light.rgb` towards
+// `light_cone.xyz` (zero where the probe has none). Written by sh_project.wgsl.
+struct Irradiance {
+    sh: array<vec4<f32>, 9>,
+    light: vec4<f32>,
+    light_cone: vec4<f32>,
+}
+
+fn env_irradiance(e: Irradiance, n: vec3<f32>) -> vec3<f32> {
+    return sh_irradiance(e.sh, n) + e.light.rgb * max(dot(n, e.light_cone.xyz), 0.0);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Lighting: the full Phong model of the seed's eq. 5-8, with Blinn-Phong (5-4, 5-5) as an option.
 // ---------------------------------------------------------------------------------------------

@@ -65,7 +65,7 @@ fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>) -> vec3<f32> {
     }
     // Lambert under the probe: albedo * E(n) / pi
     if (DIFFUSE_MODE == DIFFUSE_SH) {
-        c += object.material.diffuse.rgb * sh_irradiance(sh_coeffs, n) / PI;
+        c += object.material.diffuse.rgb * env_irradiance(irradiance_sh, n) / PI;
     } else if (DIFFUSE_MODE == DIFFUSE_IRRADIANCE_MAP) {
         c += object.material.diffuse.rgb * textureSampleLevel(irradiance_cube, env_sampler, n, 0.0).rgb / PI;
     }

@@ -25,5 +25,5 @@ struct Frame {
 @group(0) @binding(2) var env_sampler: sampler;
 
 @group(2) @binding(0) var env_cube: texture_cube<f32>;
-@group(2) @binding(1) var<uniform> sh_coeffs: array<vec4<f32>, 9>;
+@group(2) @binding(1) var<uniform> irradiance_sh: Irradiance;   // SH + dominant light
 @group(2) @binding(2) var irradiance_cube: texture_cube<f32>;   // E(n), prefiltered probes

@@ -2,23 +2,30 @@
 //! Timings come from GPU timestamp queries where the adapter has them, plus the wall clock of
 //! each frame (submit → GPU idle, no readback).
 
+use crate::error::Result;
 use crate::gpu::Gpu;
 use crate::session::Session;
-use crate::error::Result;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+/// Summary of a series of timings, milliseconds (nearest-rank percentiles).
 #[derive(Debug, Serialize)]
 pub struct Stat {
+    /// 50th percentile.
     pub median: f64,
+    /// 10th percentile.
     pub p10: f64,
+    /// 90th percentile.
     pub p90: f64,
+    /// Fastest.
     pub min: f64,
+    /// Slowest.
     pub max: f64,
 }
 
 impl Stat {
+    /// The summary of `v` (milliseconds); panics if `v` is empty.
     pub fn of(mut v: Vec<f64>) -> Stat {
         v.sort_by(|a, b| a.total_cmp(b));
         let q = |f: f64| v[((v.len() - 1) as f64 * f).round() as usize];
@@ -26,27 +33,39 @@ impl Stat {
     }
 }
 
+/// What `ibl bench` measures and prints (and writes as JSON).
 #[derive(Debug, Serialize)]
 pub struct BenchReport {
+    /// The scene file's path.
     pub scene: String,
+    /// Frame width in pixels.
     pub width: u32,
+    /// Frame height in pixels.
     pub height: u32,
+    /// Frames measured (after two warm-up frames).
     pub frames: usize,
+    /// The GPU the frames ran on.
     pub adapter: crate::gpu::AdapterReport,
+    /// Where the pass times come from: `"gpu-timestamps"` or `"cpu-wall-clock"`.
     pub timing_source: &'static str,
     /// Wall clock per frame (submit + wait), milliseconds.
     pub frame_ms_median: f64,
+    /// Wall clock per frame (submit + wait), milliseconds.
     pub frame_ms: Stat,
     /// GPU time of each pass, milliseconds.
     pub passes: BTreeMap<String, Stat>,
+    /// Times of the one-off environment build ([`Session::setup_times`]), milliseconds.
     pub setup_passes: Vec<(String, f64)>,
     /// Live cube captures in the scene, and their face size.
     pub captures: usize,
+    /// Face edge in texels of the first live capture; `None` without captures.
     pub capture_resolution: Option<u32>,
     /// Measured frames that reused the captures (a static scene's captures are not re-rendered).
     pub capture_frames_skipped: u64,
 }
 
+/// Renders two warm-up frames, then `frames` (at least 1) timed ones; `progress` shows a
+/// progress bar on the terminal.
 pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> Result<BenchReport> {
     let frames = frames.max(1);
     // Warm-up: first use of a pipeline compiles shaders in the driver.
@@ -92,6 +111,7 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
 }
 
 impl BenchReport {
+    /// Prints the report as a table on stdout.
     pub fn print(&self) {
         println!(
             "scene {} at {}x{}, {} frames on {} ({})",

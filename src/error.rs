@@ -7,6 +7,7 @@ pub use crate::gpu::NoAdapter;
 pub use crate::probe::ProbeError;
 pub use crate::scene::SceneError;
 
+/// Every way the library fails; `Display` is the one-line message.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The scene file (syntax, keys, values, meshes it names).
@@ -24,7 +25,12 @@ pub enum Error {
     /// Another file that could not be read, decoded or written (prefiltered folders, vignette
     /// images, dumps).
     #[error("{}: {message}", .path.display())]
-    File { path: PathBuf, message: String },
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong, one line.
+        message: String,
+    },
     /// An output that could not be encoded (PNG, EXR).
     #[error("{0}")]
     Encode(String),

@@ -29,6 +29,8 @@
 //! # Ok(()) }
 //! ```
 
+#![warn(missing_docs)]
+
 #[cfg(feature = "app")]
 pub mod app;
 #[cfg(feature = "bench")]

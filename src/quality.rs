@@ -22,11 +22,15 @@ use serde::{Deserialize, Serialize};
 /// The fitted model, as `pytools frontier-fit` writes it (docs/frontier.md has the format).
 #[derive(Debug, Clone, Deserialize, Serialize)]
 pub struct Model {
+    /// Format version of `model.json`.
     pub version: u32,
     /// Where the coefficients come from (a frontier run).
     pub fitted_from: String,
+    /// Error model of mirror objects.
     pub mirror: MirrorModel,
+    /// Error model of diffuse objects.
     pub diffuse: DiffuseModel,
+    /// Frame-time model.
     pub cost: CostModel,
     /// Factor on every prediction: the 90th percentile of measured / predicted over the fit
     /// points (≥ 1), so a budget is met by what the model has seen of its own error.
@@ -52,9 +56,11 @@ pub struct MirrorModel {
     pub msaa1: f64,
     /// Probe cube at 1/2 and 1/4 of the rule's size.
     pub cube_half: f64,
+    /// Probe cube at 1/4 of the rule's size.
     pub cube_quarter: f64,
     /// Live capture at 1/2 and 2× the rule's size.
     pub capture_half: f64,
+    /// Live capture at 2× the rule's size.
     pub capture_double: f64,
     /// Factor on every term but `floor_local` when other objects are in the scene: the capture
     /// shows their edges, which the reflection's filtering must resolve too.
@@ -68,30 +74,38 @@ pub struct MirrorModel {
 /// Median relative luminance error of a diffuse object.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 pub struct DiffuseModel {
+    /// Error at the most accurate settings (a fraction, 0.01 = 1 %).
     pub floor: f64,
     /// Added per unit of the probe's sun share (order-2 SH cannot hold a small bright sun).
     pub floor_per_sun_share: f64,
     /// Added when other objects are in the scene (no occlusion or interreflection).
     pub floor_local: f64,
+    /// One sample a pixel instead of four, × (100 px / radius on screen): silhouettes.
     pub msaa1: f64,
+    /// The sphere mesh's normals instead of the exact sphere.
     pub mesh: f64,
+    /// Rendering at half resolution (`resolution_scale = 0.5`), upsampled.
     pub half_resolution: f64,
 }
 
 /// Frame milliseconds = fixed + Σ coefficient × feature (features in millions).
 #[derive(Debug, Clone, Deserialize, Serialize)]
 pub struct CostModel {
+    /// Milliseconds every frame costs whatever the settings.
     pub fixed_ms: f64,
     /// Per million camera pixels (× supersample²), and extra with 4× MSAA.
     pub ms_per_mpx: f64,
+    /// Extra per million camera pixels with 4× MSAA.
     pub ms_per_mpx_msaa4: f64,
     /// Per million mirror pixels (× supersample²) with four reflection taps, and with exact
     /// spheres (per million sphere pixels).
     pub ms_per_mirror_mpx_taps4: f64,
+    /// Per million sphere pixels with exact spheres.
     pub ms_per_sphere_mpx_exact: f64,
     /// Per million live-capture texels rendered a frame (6 N² per capture, every frame when
     /// anything moves), and extra with 4× MSAA.
     pub ms_per_capture_mtexel: f64,
+    /// Extra per million live-capture texels with 4× MSAA.
     pub ms_per_capture_mtexel_msaa4: f64,
     /// Per million frame pixels, for the upsample pass of `resolution_scale` < 1.
     pub ms_per_mpx_upsample: f64,
@@ -99,6 +113,7 @@ pub struct CostModel {
 
 const MODEL_JSON: &str = include_str!("../assets/frontier/model.json");
 
+/// The model embedded from `assets/frontier/model.json`.
 pub fn model() -> Model {
     serde_json::from_str(MODEL_JSON).expect("assets/frontier/model.json is checked by a test")
 }
@@ -106,7 +121,9 @@ pub fn model() -> Model {
 /// What the scene is, as far as the models are concerned.
 #[derive(Debug, Clone, Serialize)]
 pub struct Features {
+    /// Frame width in pixels (`camera.width`).
     pub width: u32,
+    /// Frame height in pixels (`camera.height`).
     pub height: u32,
     /// Objects: class, estimated pixels on screen, radius on screen.
     pub objects: Vec<ObjectFeatures>,
@@ -122,11 +139,14 @@ pub struct Features {
     pub cube_rule: u32,
 }
 
+/// One object as the models see it.
 #[derive(Debug, Clone, Serialize)]
 pub struct ObjectFeatures {
+    /// Reflectivity ≥ 0.5 (the mirror model applies; else the diffuse one).
     pub mirror: bool,
     /// Estimated from a 64-column grid of camera rays against the objects.
     pub pixels: f64,
+    /// Bounding radius on screen in pixels (the frame height when the camera is inside it).
     pub radius_px: f64,
     /// A sphere shaded per pixel (`exact` applies).
     pub sphere: bool,
@@ -137,11 +157,15 @@ pub struct ObjectFeatures {
 /// The knobs `auto` chooses.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Settings {
+    /// Samples a pixel (`[render] msaa`).
     pub msaa: u32,
+    /// `[render] supersample`: k × k camera pixels per output pixel.
     pub supersample: u32,
+    /// `[render] reflection_taps`: 1 or 4.
     pub reflection_taps: u32,
     /// 1 or 0.5 (the camera's pixels per frame pixel along each axis).
     pub resolution_scale: f32,
+    /// Spheres drawn exactly (their `exact` key).
     pub exact_spheres: bool,
     /// log2 of (cube size / the rule's): 0, -1, -2.
     pub cube_step: i32,
@@ -152,18 +176,27 @@ pub struct Settings {
 /// What frame.json records under `quality`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
+    /// `"auto"` or `"manual"`.
     pub mode: &'static str,
+    /// `[render] error_budget`: the median relative luminance error aimed for.
     pub error_budget: f64,
     /// The budget is predicted to be met.
     pub met: bool,
+    /// Why these settings, in words.
     pub reason: String,
+    /// Predicted scene error of `chosen` (a fraction, 0.01 = 1 %), `safety` included.
     pub predicted_error: f64,
+    /// Predicted frame time of `chosen`, milliseconds.
     pub predicted_frame_ms: f64,
+    /// The settings used.
     pub chosen: Settings,
     /// Keys the scene set itself, which `auto` kept.
     pub explicit: Vec<&'static str>,
+    /// Number of settings predicted (1 for manual).
     pub candidates: usize,
+    /// The scene as the models saw it.
     pub features: Features,
+    /// The model's `fitted_from`.
     pub model: String,
 }
 

@@ -2,6 +2,7 @@
 //! Shared by `ibl render`, `ibl bench`, the desktop app and programs that embed the renderer
 //! (examples/offscreen).
 
+use crate::error::{Error, Result};
 use crate::gpu::{Gpu, PassTimer, PassTimes};
 use crate::ibl::{Environment, Prefiltered, SourceImage};
 use crate::post::PostChain;
@@ -11,7 +12,6 @@ use crate::probe::{self, Image, Layout, LoadedProbe};
 use crate::quality;
 use crate::render::{Frame, Renderer};
 use crate::scene::{self, ProbeSource, Scene};
-use crate::error::{Error, Result};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -19,27 +19,45 @@ use std::time::Instant;
 /// What the dump records about the probe.
 #[derive(Debug, Clone, Serialize)]
 pub struct ProbeInfo {
+    /// The probe file (for six faces the +X face; `uniform` for a uniform colour or no probe).
     pub source: String,
+    /// Its layout, `Debug` form of [`Layout`] (`LatLong`, `Faces`, …).
     pub layout: String,
+    /// Width of the decoded image in texels.
     pub width: u32,
+    /// Height of the decoded image in texels.
     pub height: u32,
+    /// Edge in texels of the cube map the probe was resampled to.
     pub cube_size: u32,
     /// How `cube_size` was chosen (the rule of [`auto_cube_size`], or the scene's key).
     pub cube_size_rule: String,
+    /// Radiance multiplier (`probe.intensity`).
     pub intensity: f32,
+    /// Rotation about +Y in degrees (`probe.rotation_y_deg`).
     pub rotation_y_deg: f32,
     /// Texels replaced because they were NaN, ±Inf or negative.
     pub replaced_nan: u64,
+    /// Channel values that were +Inf.
     pub replaced_pos_inf: u64,
+    /// Channel values that were −Inf.
     pub replaced_neg_inf: u64,
+    /// Channel values that were finite and negative.
     pub replaced_negative: u64,
+    /// The light taken out of the SH and shaded as a directional light (docs/stability.md);
+    /// `null` where the probe has none (or a prefiltered folder supplies the SH).
+    pub dominant_light: Option<crate::ibl::DominantLight>,
 }
 
+/// One scene loaded on the GPU, ready to render frames: [`Prepared::load`] (CPU) then
+/// [`Session::upload`] (GPU), or [`Session::load`] for both.
 pub struct Session {
+    /// The scene, with the choices of `quality = "auto"` applied.
     pub scene: Scene,
+    /// The frame renderer (captures, forward pass, background, resolve).
     pub renderer: Renderer,
     /// The compute post chain (docs/post.md).
     pub post: PostChain,
+    /// What frame.json records about the probe.
     pub probe: ProbeInfo,
     /// What `[render] quality` chose or predicts (frame.json `quality`).
     pub quality: quality::Report,
@@ -53,9 +71,14 @@ pub struct Session {
 /// The CPU half of loading: scene parsed and validated, meshes built, probe decoded. Done before
 /// any GPU work so that bad input fails fast and never depends on the adapter.
 pub struct Prepared {
+    /// The validated scene, with the choices of `quality = "auto"` applied.
     pub scene: Scene,
+    /// Its meshes ([`scene::build_meshes`]), world space at rest.
     pub meshes: Vec<scene::Mesh>,
+    /// The decoded, sanitised probe (for `color`, a small uniform lat-long image; black without
+    /// `[probe]`).
     pub probe: LoadedProbe,
+    /// What frame.json records about the probe.
     pub info: ProbeInfo,
     /// SH (9 × rgb, intensity applied) and irradiance strip of a prefiltered probe folder.
     pub prefiltered: Option<([[f32; 3]; 9], Image)>,
@@ -87,10 +110,9 @@ impl Prepared {
             None => (uniform_probe(glam::Vec3::ZERO), 1.0, 0.0, Some(16)),
             Some(desc) => {
                 let layout = match &desc.layout {
-                    Some(name) => Some(
-                        Layout::parse(name)
-                            .map_err(|e| Error::file(scene_path, format!("probe.layout: {e}")))?,
-                    ),
+                    Some(name) => {
+                        Some(Layout::parse(name).map_err(|e| Error::file(scene_path, format!("probe.layout: {e}")))?)
+                    }
                     None => None,
                 };
                 let loaded = match (&desc.source, cached) {
@@ -144,6 +166,7 @@ impl Prepared {
             replaced_pos_inf: s.pos_inf,
             replaced_neg_inf: s.neg_inf,
             replaced_negative: s.negative,
+            dominant_light: None,
         };
         let prefiltered = match scene.probe.as_ref().and_then(|p| p.prefiltered.as_ref()) {
             Some(dir) => Some(load_prefiltered(dir, info.intensity, info.rotation_y_deg)?),
@@ -209,7 +232,7 @@ impl Session {
 
     /// As `upload`; `dump_stages` keeps every post stage for `--dump-stages`.
     pub fn upload_with(gpu: &Gpu, prepared: Prepared, dump_stages: bool) -> Result<Session> {
-        let Prepared { scene, meshes, probe: loaded, info, prefiltered, quality, .. } = prepared;
+        let Prepared { scene, meshes, probe: loaded, mut info, prefiltered, quality, .. } = prepared;
         let max = gpu.device.limits().max_texture_dimension_2d;
         let (w, h) = (scene.camera.width, scene.camera.height);
         if w == 0 || h == 0 || w > max || h > max {
@@ -230,12 +253,21 @@ impl Session {
                 intensity: info.intensity,
             };
             let pre = prefiltered.as_ref().map(|(sh, irradiance)| Prefiltered { sh: *sh, irradiance });
-            let env = Environment::build(gpu, &src, info.cube_size, pre, &mut timer, &mut encoder);
+            let mut env = Environment::build(gpu, &src, info.cube_size, pre, &mut timer, &mut encoder);
+            if prefiltered.is_none() && scene.render.dominant_light {
+                // the cube must be on the GPU before its light can be looked for
+                gpu.queue.submit([encoder.finish()]);
+                gpu.wait()?;
+                env.take_out_dominant_light(gpu, &mut timer)?;
+                encoder = gpu.device.create_command_encoder(&Default::default());
+            }
             timer.resolve(&mut encoder);
             gpu.queue.submit([encoder.finish()]);
             gpu.wait()?;
             let times = timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;
+            let dominant = env.dominant;
             let renderer = Renderer::new(gpu, &scene, &meshes, env)?;
+            info.dominant_light = dominant;
             Ok((renderer, times))
         })??;
         let fps = scene.fps;

@@ -28,8 +28,11 @@ use view::SceneView;
 /// Width of the side panel in points.
 const PANEL_WIDTH: f32 = 340.0;
 
+/// How `ibl app` was started.
 pub struct Options {
+    /// The scene file opened first.
     pub scene: PathBuf,
+    /// Steps to run instead of waiting for a user (docs/app.md), e.g. under Xvfb in tests.
     pub script: Option<PathBuf>,
     /// Inner size of the window in physical pixels.
     pub window: (u32, u32),
@@ -137,7 +140,11 @@ impl Running {
         let display = Box::new(event_loop.owned_display_handle());
         let (gpu, surface) =
             Gpu::with_surface(wgpu::InstanceDescriptor::new_with_display_handle(display), |instance| {
-                Ok(Some(instance.create_surface(window.clone()).map_err(|e| crate::error::Error::Gpu(format!("cannot create a surface for the window: {e}")))?))
+                Ok(Some(
+                    instance.create_surface(window.clone()).map_err(|e| {
+                        crate::error::Error::Gpu(format!("cannot create a surface for the window: {e}"))
+                    })?,
+                ))
             })?;
         let surface = surface.expect("made above");
         let caps = surface.get_capabilities(&gpu.wgpu_adapter);

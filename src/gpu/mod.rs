@@ -25,11 +25,17 @@ pub struct NoAdapter(pub String);
 /// What the dump and the logs record about the adapter.
 #[derive(Debug, Clone, Serialize)]
 pub struct AdapterReport {
+    /// Adapter name (`wgpu::AdapterInfo::name`).
     pub name: String,
+    /// Driver name (`wgpu::AdapterInfo::driver`).
     pub driver: String,
+    /// Driver version details (`wgpu::AdapterInfo::driver_info`).
     pub driver_info: String,
+    /// Graphics backend, `Debug` form of `wgpu::Backend` (`Vulkan`, `Metal`, …).
     pub backend: String,
+    /// `Debug` form of `wgpu::DeviceType` (`Cpu`, `DiscreteGpu`, …).
     pub device_type: String,
+    /// Timestamp queries are available.
     pub timestamps: bool,
     /// "rgba32float" or "rgba16float" (see `Gpu::cube_format`)
     pub cube_format: &'static str,
@@ -37,8 +43,11 @@ pub struct AdapterReport {
 
 /// The device the renderer draws with, and what it can do.
 pub struct Gpu {
+    /// The logical device.
     pub device: wgpu::Device,
+    /// Its queue.
     pub queue: wgpu::Queue,
+    /// What frame.json and the logs record about the adapter.
     pub adapter: AdapterReport,
     /// Timestamp queries are available (feeds frame.json, `ibl bench` and the app's graph).
     pub timestamps: bool,

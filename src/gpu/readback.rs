@@ -18,6 +18,8 @@ pub struct TextureReadback {
 }
 
 impl TextureReadback {
+    /// A staging buffer for `layers` layers of `width` × `height` texels of `texel_bytes` bytes,
+    /// rows padded to wgpu's copy alignment.
     pub fn new(device: &wgpu::Device, label: &str, width: u32, height: u32, layers: u32, texel_bytes: u32) -> Self {
         let row = padded_row_bytes(width, texel_bytes);
         let buffer = staging(device, label, row as u64 * height as u64 * layers as u64);

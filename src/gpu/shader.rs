@@ -2,16 +2,20 @@
 //! (`gpu::constants`), `common.wgsl` (conventions, SH, lighting) and, for the render passes,
 //! `frame.wgsl` (the shared per-frame bind group) prepended.
 
+/// One WGSL shader: its `shaders/` file and the preludes it needs.
 pub struct ShaderSource {
+    /// File stem in `shaders/` (`forward` for `forward.wgsl`); also the module's label.
     pub name: &'static str,
     /// Prelude files prepended, in order.
     pub prelude: &'static [&'static str],
+    /// The shader file's own text.
     pub body: &'static str,
 }
 
 const COMMON: &str = include_str!("../../shaders/common.wgsl");
 const FRAME: &str = include_str!("../../shaders/frame.wgsl");
 
+/// Every shader the renderer compiles.
 pub const SHADERS: &[ShaderSource] = &[
     ShaderSource { name: "probe_to_cube", prelude: &[COMMON], body: include_str!("../../shaders/probe_to_cube.wgsl") },
     ShaderSource { name: "cube_mips", prelude: &[COMMON], body: include_str!("../../shaders/cube_mips.wgsl") },
@@ -36,6 +40,8 @@ pub fn wgsl_format(format: wgpu::TextureFormat) -> &'static str {
 }
 
 impl ShaderSource {
+    /// The full WGSL: generated constants, the preludes, the body, with `CUBE_FORMAT` replaced by
+    /// the storage format of `cube_format`.
     pub fn composed(&self, cube_format: wgpu::TextureFormat) -> String {
         let mut s = super::constants::wgsl_constants();
         for p in self.prelude {
@@ -55,6 +61,8 @@ pub fn source(name: &str) -> &'static ShaderSource {
 /// shader is then correct, only without early depth tests).
 const EARLY_DEPTH: &str = "@early_depth_test(greater_equal)";
 
+/// Compiles shader `name` (one of [`SHADERS`]) for `device`, dropping the conservative-depth
+/// attribute where the device lacks `SHADER_EARLY_DEPTH_TEST`.
 pub fn shader_module(device: &wgpu::Device, name: &str, cube_format: wgpu::TextureFormat) -> wgpu::ShaderModule {
     let src = source(name);
     let mut text = src.composed(cube_format);

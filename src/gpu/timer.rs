@@ -5,12 +5,15 @@ use serde::Serialize;
 
 const MAX_PASSES: u32 = 256;
 
+/// Records a GPU timestamp pair around each labelled pass of a frame (up to 256 passes) and
+/// reads the times back; without adapter timestamp support it records nothing.
 pub struct PassTimer {
     query: Option<(wgpu::QuerySet, wgpu::Buffer, wgpu::Buffer)>,
     period_ns: f32,
     labels: Vec<&'static str>,
 }
 
+/// One frame's (or the setup's) pass times.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct PassTimes {
     /// "gpu-timestamps" or "cpu-wall-clock"
@@ -20,12 +23,14 @@ pub struct PassTimes {
 }
 
 impl PassTimes {
+    /// Sum of the pass times, milliseconds.
     pub fn total_ms(&self) -> f64 {
         self.passes.iter().map(|p| p.1).sum()
     }
 }
 
 impl PassTimer {
+    /// A timer with timestamp queries when the adapter has them ([`super::Gpu::timestamps`]).
     pub fn new(gpu: &super::Gpu) -> PassTimer {
         let query = gpu.timestamps.then(|| {
             let set = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
@@ -56,6 +61,7 @@ impl PassTimer {
         PassTimer { query: None, period_ns: 1.0, labels: Vec::new() }
     }
 
+    /// Whether timestamp queries are recorded.
     pub fn enabled(&self) -> bool {
         self.query.is_some()
     }
@@ -75,6 +81,8 @@ impl PassTimer {
         Some((set, i * 2))
     }
 
+    /// Timestamp writes for a render pass called `label` (passes with the same label are summed);
+    /// `None` when disabled or past 256 passes.
     pub fn render_pass(&mut self, label: &'static str) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
         self.next(label).map(|(query_set, i)| wgpu::RenderPassTimestampWrites {
             query_set,
@@ -83,6 +91,8 @@ impl PassTimer {
         })
     }
 
+    /// Timestamp writes for a compute pass called `label` (passes with the same label are summed);
+    /// `None` when disabled or past 256 passes.
     pub fn compute_pass(&mut self, label: &'static str) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
         self.next(label).map(|(query_set, i)| wgpu::ComputePassTimestampWrites {
             query_set,

@@ -8,9 +8,13 @@ use wgpu::util::DeviceExt;
 /// A decoded probe ready for upload, plus how to orient and scale it.
 #[derive(Clone, Copy)]
 pub struct SourceImage<'a> {
+    /// The decoded probe (linear RGB, row 0 on top).
     pub image: &'a Image,
+    /// How the environment is laid out in `image`.
     pub layout: Layout,
+    /// Rotation of the environment about +Y in degrees, counter-clockwise seen from above.
     pub rotation_y_deg: f32,
+    /// Multiplies the radiance.
     pub intensity: f32,
 }
 
@@ -27,11 +31,13 @@ struct Params {
     _pad: f32,
 }
 
+/// The layout → cube compute pass: resamples a [`SourceImage`] into mip 0 of an [`EnvCube`].
 pub struct ProbeToCube {
     pipeline: wgpu::ComputePipeline,
 }
 
 impl ProbeToCube {
+    /// Builds the pipeline; `cube_format` is the cube's storage format ([`Gpu::cube_format`]).
     pub fn new(device: &wgpu::Device, cube_format: wgpu::TextureFormat) -> ProbeToCube {
         let module = shader_module(device, "probe_to_cube", cube_format);
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -45,6 +51,8 @@ impl ProbeToCube {
         ProbeToCube { pipeline }
     }
 
+    /// Uploads `src` and records the pass that fills mip 0 of `cube` (every face); the caller
+    /// submits.
     pub fn encode(
         &self,
         gpu: &Gpu,

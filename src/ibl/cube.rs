@@ -1,18 +1,25 @@
 //! The HDR cube map: six layers, a full mip chain, in the format the device chose
 //! (`Gpu::cube_format`: RGBA32F where it is filterable, else RGBA16F).
 
+/// A cube texture (six layers +X, −X, +Y, −Y, +Z, −Z, full mip chain) with the views the
+/// passes use.
 pub struct EnvCube {
+    /// The texture: `size` × `size` × 6 layers, `mip_count` mips.
     pub texture: wgpu::Texture,
     /// All mips, as a cube (for sampling).
     pub cube_view: wgpu::TextureView,
     /// One 2D-array view per mip (for compute reads and storage writes).
     pub level_views: Vec<wgpu::TextureView>,
+    /// Edge of mip 0 in texels.
     pub size: u32,
+    /// Number of mips, down to 1 × 1.
     pub mip_count: u32,
+    /// Texel format (RGBA32Float or RGBA16Float).
     pub format: wgpu::TextureFormat,
 }
 
 impl EnvCube {
+    /// An uninitialised cube of edge `size` texels with a full mip chain.
     pub fn new(device: &wgpu::Device, size: u32, format: wgpu::TextureFormat) -> EnvCube {
         let mip_count = 32 - size.leading_zeros();
         let texture = device.create_texture(&wgpu::TextureDescriptor {
@@ -48,6 +55,7 @@ impl EnvCube {
         EnvCube { texture, cube_view, level_views, size, mip_count, format }
     }
 
+    /// Edge of mip `level` in texels (at least 1).
     pub fn level_size(&self, level: u32) -> u32 {
         (self.size >> level).max(1)
     }

@@ -3,6 +3,7 @@
 use super::EnvCube;
 use crate::gpu::{shader_module, PassTimer};
 
+/// The mip-chain compute pass: each level a 2 × 2 box filter of the level above, per face.
 pub struct CubeMips {
     pipeline: wgpu::ComputePipeline,
     /// Bind group for level l+1 from level l; built once per cube.
@@ -10,6 +11,7 @@ pub struct CubeMips {
 }
 
 impl CubeMips {
+    /// Builds the pipeline and the bind groups of every level of `cube`.
     pub fn new(device: &wgpu::Device, cube: &EnvCube) -> CubeMips {
         let module = shader_module(device, "cube_mips", cube.format);
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -42,10 +44,12 @@ impl CubeMips {
         CubeMips { pipeline, binds }
     }
 
+    /// Records mips 1.. of `cube` from mip 0 (pass label `cube_mips`).
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, cube: &EnvCube, timer: &mut PassTimer) {
         self.encode_labeled(encoder, cube, timer, "cube_mips");
     }
 
+    /// As [`CubeMips::encode`], timed under `label`.
     pub fn encode_labeled(
         &self,
         encoder: &mut wgpu::CommandEncoder,

@@ -3,23 +3,29 @@
 
 mod convert;
 mod cube;
+pub mod dominant;
 mod mips;
 mod sh;
 
 pub use convert::{ProbeToCube, SourceImage};
 pub use cube::EnvCube;
+pub use dominant::DominantLight;
 pub use mips::CubeMips;
-pub use sh::{ShProjection, CAPTURE_SH_FACE, PROBE_SH_FACE};
+pub use sh::{sh_basis, ShProjection, CAPTURE_SH_FACE, IRRADIANCE_BYTES, PROBE_SH_FACE};
 
 use crate::gpu::{Gpu, PassTimer};
 
 /// Everything the passes need from the distant scene: the cube (with mips) and its SH.
 pub struct Environment {
+    /// The radiance cube with its mips (intensity and rotation applied).
     pub cube: EnvCube,
+    /// Its SH projection (or the prefiltered folder's SH), on the GPU.
     pub sh: ShProjection,
     /// Brute-force irradiance cube E(n) from a prefiltered probe folder (`diffuse =
     /// "irradiance-map"`), if any.
     pub irradiance: Option<EnvCube>,
+    /// The light taken out of the SH (`dominant.rs`); set by [`Environment::take_out_dominant_light`].
+    pub dominant: Option<DominantLight>,
 }
 
 /// What a static prefiltered probe folder (`pytools prefilter`) supplies.
@@ -47,7 +53,7 @@ impl Environment {
         convert.encode(gpu, encoder, src, &cube, timer);
         let mips = CubeMips::new(&gpu.device, &cube);
         mips.encode(encoder, &cube, timer);
-        let sh = ShProjection::new(&gpu.device, &cube, sh::PROBE_SH_FACE);
+        let sh = ShProjection::new(&gpu.device, &cube, sh::PROBE_SH_FACE, None);
         let irradiance = match prefiltered {
             None => {
                 sh.encode(encoder, timer);
@@ -62,17 +68,44 @@ impl Environment {
                 Some(irr)
             }
         };
-        Environment { cube, sh, irradiance }
+        Environment { cube, sh, irradiance, dominant: None }
+    }
+
+    /// After `build` was submitted: find the probe's dominant light in the level the SH is
+    /// projected from (a blocking readback, once at load) and, if there is one, project the SH
+    /// again without it (docs/stability.md). Not for prefiltered probes: their SH is the file's.
+    pub fn take_out_dominant_light(&mut self, gpu: &Gpu, timer: &mut PassTimer) -> crate::error::Result<()> {
+        let face = self.sh.face_size();
+        let level = (0..self.cube.mip_count).find(|&l| self.cube.level_size(l) == face).unwrap_or(0);
+        self.dominant = dominant::find(&self.read_cube_level(gpu, level)?, face);
+        if self.dominant.is_some() {
+            self.sh.set_light(&gpu.queue, self.dominant.as_ref());
+            let mut encoder = gpu.device.create_command_encoder(&Default::default());
+            self.sh.encode_labeled(&mut encoder, timer, "sh_project_light");
+            gpu.queue.submit([encoder.finish()]);
+            gpu.wait()?;
+        }
+        Ok(())
     }
 }
 
 /// Readbacks for tests and tools (never used inside a frame).
 impl Environment {
-    /// The 9 SH coefficients of the radiance, R&H order, rgb.
+    /// The 9 SH coefficients of the whole radiance, R&H order, rgb: the projection of what lies
+    /// outside the dominant light's cone plus the light's own (E · Y_lm(d)).
     pub fn read_sh(&self, gpu: &Gpu) -> crate::error::Result<[[f32; 3]; 9]> {
-        let bytes = gpu.read_buffer_copy("sh readback", &self.sh.coeffs, 9 * 16)?;
+        let (sh, light, cone) = self.read_irradiance(gpu)?;
+        let y = sh::sh_basis(glam::Vec3::from(cone));
+        Ok(std::array::from_fn(|i| std::array::from_fn(|c| sh[i][c] + light[c] * y[i])))
+    }
+
+    /// What the forward pass reads: the SH outside the dominant light's cone, the light's
+    /// irradiance E (rgb, zero if none) and its direction.
+    pub fn read_irradiance(&self, gpu: &Gpu) -> crate::error::Result<([[f32; 3]; 9], [f32; 3], [f32; 3])> {
+        let bytes = gpu.read_buffer_copy("sh readback", &self.sh.coeffs, 11 * 16)?;
         let v: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
-        Ok(std::array::from_fn(|i| [v[i][0], v[i][1], v[i][2]]))
+        let sh = std::array::from_fn(|i| [v[i][0], v[i][1], v[i][2]]);
+        Ok((sh, [v[9][0], v[9][1], v[9][2]], [v[10][0], v[10][1], v[10][2]]))
     }
 
     /// One mip level of the cube as f32 RGBA: faces in order, rows top to bottom.

@@ -10,6 +10,8 @@
 use crate::gpu::{draw_fullscreen, fullscreen_pipeline, Gpu};
 use crate::session::Session;
 
+/// A full-screen pass that draws a session's display-linear result D into a colour view of
+/// [`DisplayPass::format`], encoding sRGB in the shader for plain 8-bit unorm targets.
 pub struct DisplayPass {
     pipeline: wgpu::RenderPipeline,
     bind: wgpu::BindGroup,

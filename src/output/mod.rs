@@ -6,10 +6,10 @@
 mod display;
 pub use display::{encodes_srgb, DisplayPass};
 
+use crate::error::{Error, Result};
 use crate::gpu::{AdapterReport, PassTimes};
 use crate::render::Frame;
 use crate::session::Session;
-use crate::error::{Error, Result};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -57,9 +57,13 @@ fn encode_exr(width: u32, height: u32, rgba: &[[f32; 4]], path: &Path) -> Result
         .map_err(|e| Error::file(path, format!("cannot encode: {e}")))
 }
 
+/// The files [`write_dump`] wrote (post.exr lies beside them).
 pub struct DumpPaths {
+    /// `<stem>.exr`: linear HDR radiance, float RGB.
     pub exr: PathBuf,
+    /// `<stem>.png`: 8-bit sRGB encoding of the display-linear result.
     pub png: PathBuf,
+    /// `<stem>.json`: settings, scene hash, adapter, per-pass times.
     pub json: PathBuf,
 }
 
@@ -68,6 +72,9 @@ pub fn non_finite_pixels(frame: &Frame) -> usize {
     frame.rgba.iter().filter(|p| !p.iter().all(|c| c.is_finite())).count()
 }
 
+/// The frame.json record of `frame`: settings, scene file and hash, probe, sequence time,
+/// captures, quality, anti-aliasing, adapter, pass times (`times` and the session's setup) and
+/// the post report.
 pub fn frame_json(session: &Session, adapter: &AdapterReport, times: &PassTimes, frame: &Frame) -> serde_json::Value {
     let s = &session.scene;
     let cam = &s.camera;
@@ -107,9 +114,7 @@ pub fn frame_json(session: &Session, adapter: &AdapterReport, times: &PassTimes,
     })
 }
 
-/// Write `<stem>.exr`, `<stem>.png` and `<stem>.json` into `dir` ("frame" for a single frame,
-/// "frame_0007" for frame 7 of a sequence).
-/// `stage_<name>.exr` for every post stage (`--dump-stages`).
+/// Write `stage_<name>.exr` into `dir` for every post stage (`--dump-stages`).
 pub fn write_stages(dir: &Path, stages: &[crate::post::StageImage]) -> Result<()> {
     let encoded = stages
         .iter()
@@ -124,6 +129,10 @@ pub fn write_stages(dir: &Path, stages: &[crate::post::StageImage]) -> Result<()
     Ok(())
 }
 
+/// Write `<stem>.exr`, `<stem>.png` and `<stem>.json` into `dir` ("frame" for a single frame,
+/// "frame_0007" for frame 7 of a sequence), and the display-linear result as `post.exr`
+/// (`post_0007.exr`) beside them; creates `dir`. Everything is encoded before anything is
+/// written, and each file is written atomically.
 pub fn write_dump(
     dir: &Path,
     stem: &str,

@@ -12,9 +12,9 @@ mod tonemap;
 
 pub use tonemap::load_vignette_map;
 
+use crate::error::Result;
 use crate::gpu::{shader_module_unchecked as shader_module, Gpu, PassTimer, TextureReadback};
 use crate::scene::PostSettings;
-use crate::error::Result;
 use bloom::BloomPass;
 use exposure::{runs_exposure, ExposurePass};
 use reduce::ReducePass;
@@ -35,8 +35,12 @@ pub struct PostReport {
     /// Counted by the reduce pass; `None` when the chain skipped it (frame.json's
     /// `frame.non_finite_pixels` always counts them on the CPU).
     pub non_finite_pixels: Option<u32>,
+    /// `L_avg = exp(mean ln(1e-4 + Y))` over the half-size reduced frame; `None` without automatic
+    /// exposure (the pass is skipped).
     pub log_average_luminance: Option<f32>,
+    /// `L_adapted` after temporal adaptation (`adapt_speed`); `None` without automatic exposure.
     pub adapted_luminance: Option<f32>,
+    /// The factor k the frame was multiplied by: `2^ev` (manual) or `key / L_adapted · 2^ev` (auto).
     pub exposure_scale: f32,
     /// Passes this chain does not run because they would not change the image, and why.
     pub skipped: Vec<&'static str>,
@@ -134,7 +138,11 @@ impl<'a> Build<'a> {
     }
 }
 
+/// The compute post chain for one frame size: every pass, texture and buffer, built once by
+/// [`PostChain::new`]; a frame only encodes dispatches.
 pub struct PostChain {
+    /// The settings in effect: the scene's `[post]`, with `bloom_levels` capped at what the frame
+    /// size allows (and `bloom_weights` truncated to match).
     pub settings: PostSettings,
     width: u32,
     height: u32,

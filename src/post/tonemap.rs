@@ -3,8 +3,8 @@
 //! stage dumps also the compute entry that writes the full-size stages F, C and X.
 
 use super::{entries, shader_module, storage, uniform, Build, Dispatch, DISPLAY_FORMAT};
-use crate::scene::BloomMode;
 use crate::error::{Error, Result};
+use crate::scene::BloomMode;
 use wgpu::util::DeviceExt;
 
 #[repr(C)]

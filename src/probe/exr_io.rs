@@ -24,6 +24,7 @@ use super::{check_dimensions, read_up_to, DecodeProblem, Image, ProbeError, EXR_
 /// Compression for [`write_exr_rgb_f32_to`]. Both are lossless.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ExrCompression {
+    /// Uncompressed.
     None,
     /// zlib over blocks of 16 scanlines (`ZIP_COMPRESSION`).
     #[default]

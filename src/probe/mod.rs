@@ -33,8 +33,11 @@ pub const MAX_PIXELS: u64 = 1 << 27;
 /// A decoded image: linear RGB, row-major, row 0 at the top.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// Width in texels.
     pub width: u32,
+    /// Height in texels.
     pub height: u32,
+    /// `width × height` texels, row by row from the top: texel (i, j) is `data[j·width + i]`.
     pub data: Vec<[f32; 3]>,
 }
 
@@ -72,15 +75,29 @@ impl Image {
 /// What is wrong with a file's contents (without the path; [`ProbeError`] adds it).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum DecodeProblem {
+    /// Not a file of the expected format (its signature is wrong); the message says which.
     #[error("{0}")]
     BadMagic(String),
+    /// Empty, or larger than [`MAX_DIMENSION`] / [`MAX_PIXELS`].
     #[error("image is {width}x{height}, {}", size_problem_text(*.width, *.height))]
-    BadSize { width: u64, height: u64 },
+    BadSize {
+        /// Width the header claims, in pixels.
+        width: u64,
+        /// Height the header claims, in pixels.
+        height: u64,
+    },
     /// `scanline` is the 0-based index (in file order) of the first incomplete scanline.
     #[error("truncated at scanline {scanline} of {height}")]
-    Truncated { scanline: u32, height: u32 },
+    Truncated {
+        /// 0-based index (file order) of the first incomplete scanline.
+        scanline: u32,
+        /// Scanlines the header announced.
+        height: u32,
+    },
+    /// A valid file using a feature we do not read; the message names it.
     #[error("{0}")]
     Unsupported(String),
+    /// A malformed file; the message says how.
     #[error("{0}")]
     Invalid(String),
     /// The OpenEXR decoder panicked; the payload is kept (first line) for bug reports.
@@ -115,16 +132,36 @@ pub fn check_dimensions(width: u64, height: u64) -> Result<(), DecodeProblem> {
 /// A failure to load a probe. Every message is one line: `"{path}: {problem}"`.
 #[derive(Debug, thiserror::Error)]
 pub enum ProbeError {
+    /// The file does not exist.
     #[error("{}: no such file", .path.display())]
-    NotFound { path: PathBuf },
+    NotFound {
+        /// The missing file.
+        path: PathBuf,
+    },
     /// Not marked `#[source]`: the message already contains it, and one line is the rule.
     #[error("{}: {error}", .path.display())]
-    Io { path: PathBuf, error: io::Error },
+    Io {
+        /// The file that could not be read.
+        path: PathBuf,
+        /// The I/O error.
+        error: io::Error,
+    },
+    /// The contents could not be decoded.
     #[error("{}: {problem}", .path.display())]
-    Decode { path: PathBuf, problem: DecodeProblem },
+    Decode {
+        /// The image file.
+        path: PathBuf,
+        /// What is wrong with it.
+        problem: DecodeProblem,
+    },
     /// The image does not fit the layout (or six faces do not form a cube).
     #[error("{}: {problem}", .path.display())]
-    Layout { path: PathBuf, problem: String },
+    Layout {
+        /// The image file.
+        path: PathBuf,
+        /// What does not fit, one line.
+        problem: String,
+    },
 }
 
 impl ProbeError {
@@ -196,6 +233,7 @@ fn read_up_to(reader: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
 /// A probe ready for the renderer: decoded, layout resolved, non-finite texels cleaned.
 #[derive(Clone, Debug)]
 pub struct LoadedProbe {
+    /// The layout, given or detected.
     pub layout: Layout,
     /// For [`Layout::Faces`]: the six faces stacked vertically (+X, −X, +Y, −Y, +Z, −Z) as an
     /// N×6N image in the GPU cube convention.

@@ -119,10 +119,12 @@ impl EnvProbe {
         EnvProbe::new(Layout::Faces, Image { width: n, height: 6 * n, data })
     }
 
+    /// The layout of [`EnvProbe::image`].
     pub fn layout(&self) -> Layout {
         self.layout
     }
 
+    /// The source image that lookups read.
     pub fn image(&self) -> &Image {
         &self.image
     }

@@ -18,10 +18,12 @@ pub struct SanitizeReport {
 }
 
 impl SanitizeReport {
+    /// Nothing was replaced.
     pub fn is_clean(&self) -> bool {
         self.total() == 0
     }
 
+    /// Channel values replaced, all kinds together.
     pub fn total(&self) -> u64 {
         self.nan + self.pos_inf + self.neg_inf + self.negative
     }

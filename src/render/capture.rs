@@ -11,7 +11,7 @@ use super::mesh::Draw;
 use super::pipelines::{Layouts, PassPipelines, DEPTH_FORMAT};
 use super::targets::render_target;
 use crate::gpu::Gpu;
-use crate::ibl::{CubeMips, EnvCube, ShProjection};
+use crate::ibl::{CubeMips, DominantLight, EnvCube, ShProjection};
 use crate::probe::layout::cube_dir;
 use crate::scene::{CaptureUpdate, Mesh, ResolveFilter, Scene};
 use glam::{Mat4, Vec2, Vec3, Vec4};
@@ -130,7 +130,9 @@ pub struct CaptureSet {
 
 impl CaptureSet {
     /// One capture per reflective object (unless opted out), one per capture point, in
-    /// `cube_format`; `irradiance_view` is the static irradiance cube (or a stand-in).
+    /// `cube_format`; `irradiance_view` is the static irradiance cube (or a stand-in); `light`,
+    /// the probe's dominant light, is taken out of every capture's SH as out of the probe's.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         gpu: &Gpu,
         layouts: &Layouts,
@@ -139,6 +141,7 @@ impl CaptureSet {
         draws: &[Draw],
         cube_format: wgpu::TextureFormat,
         irradiance_view: &wgpu::TextureView,
+        light: Option<&DominantLight>,
     ) -> CaptureSet {
         let device = &gpu.device;
         let rs = &scene.render;
@@ -157,7 +160,17 @@ impl CaptureSet {
             .into_iter()
             .enumerate()
             .map(|(k, plan)| {
-                Capture::new(device, layouts, plan, k, cube_format, irradiance_view, capture_samples, can_resolve)
+                Capture::new(
+                    device,
+                    layouts,
+                    plan,
+                    k,
+                    cube_format,
+                    irradiance_view,
+                    capture_samples,
+                    can_resolve,
+                    light,
+                )
             })
             .collect();
         let env_source = (0..scene.objects.len())
@@ -195,11 +208,12 @@ impl Capture {
         irradiance_view: &wgpu::TextureView,
         samples: u32,
         can_resolve: bool,
+        light: Option<&DominantLight>,
     ) -> Capture {
         let n = plan.resolution;
         Capture {
             plan,
-            buffers: [0, 1].map(|_| CaptureBuffer::new(device, layouts, n, cube_format, irradiance_view)),
+            buffers: [0, 1].map(|_| CaptureBuffer::new(device, layouts, n, cube_format, irradiance_view, light)),
             atlas: Atlas::new(device, n, cube_format, samples, can_resolve),
             first_slot: 1 + 6 * k as u32,
         }
@@ -245,10 +259,11 @@ impl CaptureBuffer {
         size: u32,
         format: wgpu::TextureFormat,
         irradiance: &wgpu::TextureView,
+        light: Option<&DominantLight>,
     ) -> CaptureBuffer {
         let cube = EnvCube::new(device, size, format);
         let mips = CubeMips::new(device, &cube);
-        let sh = ShProjection::new(device, &cube, crate::ibl::CAPTURE_SH_FACE);
+        let sh = ShProjection::new(device, &cube, crate::ibl::CAPTURE_SH_FACE, light);
         let env = layouts.env_bind(device, &cube.cube_view, &sh.coeffs, irradiance);
         CaptureBuffer { cube, mips, sh, env }
     }

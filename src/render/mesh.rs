@@ -7,15 +7,20 @@ use crate::scene::{Mesh, Scene, ShadingMode};
 use glam::Vec3;
 use wgpu::util::DeviceExt;
 
+/// One vertex of the shared vertex buffer (three `Float32x3` attributes, locations 0–2).
 #[repr(C)]
 #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuVertex {
+    /// Rest position, world space.
     pub position: [f32; 3],
+    /// Unit normal, world space (the face normal for flat shading).
     pub normal: [f32; 3],
+    /// Where lighting is evaluated: the position itself, or the face centroid for flat shading.
     pub shade_pos: [f32; 3],
 }
 
 impl GpuVertex {
+    /// The vertex buffer layout of the forward and capture pipelines.
     pub fn layout() -> wgpu::VertexBufferLayout<'static> {
         const ATTRS: [wgpu::VertexAttribute; 3] =
             wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
@@ -27,10 +32,14 @@ impl GpuVertex {
     }
 }
 
+/// One mesh's range in the shared index and vertex buffers (a `draw_indexed` call).
 #[derive(Clone, Copy, Debug)]
 pub struct MeshBatch {
+    /// First index in the index buffer.
     pub first_index: u32,
+    /// Number of indices (three per triangle).
     pub index_count: u32,
+    /// Added to every index: the mesh's first vertex in the vertex buffer.
     pub base_vertex: i32,
 }
 

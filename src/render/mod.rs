@@ -13,10 +13,10 @@ pub use capture::{capture_resolution_for, face_view_proj, faces_for_frame, CAPTU
 pub use mesh::{GpuVertex, MeshBatch};
 pub use uniforms::MAX_LIGHTS;
 
+use crate::error::Result;
 use crate::gpu::{Gpu, PassTimer, TextureReadback};
 use crate::ibl::Environment;
 use crate::scene::{Mesh, RenderSettings, Scene};
-use crate::error::Result;
 use capture::{Capture, CaptureSet, EnvSource};
 use glam::{Mat4, Vec3};
 use mesh::{Draw, SceneGeometry};
@@ -24,6 +24,7 @@ use pipelines::{Layouts, PassPipelines, DEPTH_FORMAT};
 use targets::{CameraResolve, CameraTargets};
 use uniforms::{FrameUniform, ObjectUniform, UniformSlots, SLOT};
 
+/// Format of the camera's HDR targets and of the frame: linear radiance, RGBA32Float.
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 /// Near and far planes of the capture cameras.
 const CAPTURE_NEAR: f32 = 0.01;
@@ -31,19 +32,24 @@ const CAPTURE_FAR: f32 = 1000.0;
 
 /// A linear HDR frame read back from the GPU (row 0 on top).
 pub struct Frame {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
     /// Linear HDR radiance (frame.exr), before any post-processing.
     pub rgba: Vec<[f32; 4]>,
     /// Display-linear result of the post chain (post.exr; frame.png is its sRGB encoding).
     pub display: Vec<[f32; 4]>,
+    /// What the post chain measured (exposure); `None` until the session fills it in.
     pub post: Option<crate::post::PostReport>,
 }
 
 impl Frame {
+    /// Linear HDR RGBA of pixel (x, y): column x, row y (row 0 on top).
     pub fn pixel(&self, x: u32, y: u32) -> [f32; 4] {
         self.rgba[(y * self.width + x) as usize]
     }
+    /// The HDR frame as RGB, alpha dropped, rows top to bottom.
     pub fn rgb(&self) -> Vec<[f32; 3]> {
         self.rgba.iter().map(|p| [p[0], p[1], p[2]]).collect()
     }
@@ -52,14 +58,18 @@ impl Frame {
 /// What frame.json records about anti-aliasing and filtering.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct AntialiasingReport {
+    /// `[render] msaa` as the scene (or `quality = "auto"`) asked.
     pub msaa_requested: u32,
     /// Samples a pixel actually used (the most the adapter supports, up to the request).
     pub msaa: u32,
+    /// k × k camera pixels per output pixel (`[render] supersample`).
     pub supersample: u32,
+    /// Fraction of the frame's width and height the camera renders (`[render] resolution_scale`).
     pub resolution_scale: f32,
     /// "none", "hardware box", "shader box" or "shader luminance-weighted" (then a bilinear
     /// upsample when `resolution_scale` < 1).
     pub resolve: &'static str,
+    /// Anisotropy clamp of the environment sampler (`[render] anisotropy`).
     pub anisotropy: u32,
     /// Exact (ray-cast) spheres among the draws.
     pub exact_spheres: usize,
@@ -82,13 +92,19 @@ impl AntialiasingReport {
 /// What frame.json records about one live capture.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct CaptureReport {
+    /// Its owner object or capture point, update policy, face size and the rule that chose it.
     #[serde(flatten)]
     pub plan: capture::CapturePlan,
+    /// MSAA samples of the capture's face renders.
     pub msaa: u32,
 }
 
+/// Every persistent GPU resource of the frame (pipelines, meshes, uniforms, live captures,
+/// targets), built once by [`Renderer::new`]; usually driven through [`crate::session::Session`].
 pub struct Renderer {
+    /// Frame width in pixels (`camera.width`).
     pub width: u32,
+    /// Frame height in pixels (`camera.height`).
     pub height: u32,
     main: PassPipelines,
     capture_pipes: Option<PassPipelines>,
@@ -99,10 +115,12 @@ pub struct Renderer {
     geometry: SceneGeometry,
     /// The frame (what the post chain reads and frame.exr is) and the camera's own targets.
     targets: CameraTargets,
+    /// The anti-aliasing actually used (frame.json `antialiasing`).
     pub antialiasing: AntialiasingReport,
     /// The camera target's size: the frame's times `supersample`.
     target_size: (u32, u32),
     readback: TextureReadback,
+    /// The static probe: cube, mips and SH.
     pub environment: Environment,
     /// `DiffuseMethod::gpu_code` (shaders/forward.wgsl DIFFUSE_MODE)
     diffuse_mode: u32,
@@ -114,6 +132,7 @@ pub struct Renderer {
     /// slots), and how many refreshes in a row saw it: a static scene stops re-rendering them.
     capture_inputs: Vec<u8>,
     capture_settled: u64,
+    /// Frames whose live captures were reused instead of re-rendered (a static scene's settle).
     pub captures_skipped: u64,
     /// Per-frame scratch (reused, not reallocated): object transforms and capture positions.
     models: Vec<Mat4>,
@@ -128,6 +147,9 @@ pub struct Renderer {
 pub const STATIC_BOUNCES: u64 = 8;
 
 impl Renderer {
+    /// Builds every pipeline, buffer and target for `scene` and its `meshes` (from
+    /// [`crate::scene::build_meshes`]), lit by `environment`. Fails when the scene has too many
+    /// lights ([`MAX_LIGHTS`]) or a target would exceed the adapter's limits.
     pub fn new(gpu: &Gpu, scene: &Scene, meshes: &[Mesh], environment: Environment) -> Result<Renderer> {
         let device = &gpu.device;
         let (width, height) = (scene.camera.width, scene.camera.height);
@@ -153,7 +175,9 @@ impl Renderer {
         // the static irradiance cube, or a stand-in that is never sampled
         let irradiance_view = &environment.irradiance.as_ref().unwrap_or(&environment.cube).cube_view;
         // --- captures: one per reflective object (unless opted out), one per capture point
-        let captures = CaptureSet::new(gpu, &layouts, scene, meshes, &geometry.draws, cube_format, irradiance_view);
+        let light = environment.dominant.as_ref();
+        let captures =
+            CaptureSet::new(gpu, &layouts, scene, meshes, &geometry.draws, cube_format, irradiance_view, light);
         // --- uniforms: frame slots (camera, then six per capture), lights, one slot per draw
         let slots = UniformSlots::new(device, &layouts, scene, captures.captures.len(), geometry.draws.len());
         let static_env = layouts.env_bind(device, &environment.cube.cube_view, &environment.sh.coeffs, irradiance_view);
@@ -481,6 +505,7 @@ impl Renderer {
         true
     }
 
+    /// Face edge in texels of the first live capture; `None` without captures.
     pub fn capture_resolution(&self) -> Option<u32> {
         self.captures.first().map(|c| c.plan.resolution)
     }
@@ -490,10 +515,12 @@ impl Renderer {
         self.captures.iter().map(|c| CaptureReport { plan: c.plan.clone(), msaa: c.atlas.samples }).collect()
     }
 
+    /// Number of live cube captures (reflective objects with `capture` on, and capture points).
     pub fn capture_count(&self) -> usize {
         self.captures.len()
     }
 
+    /// Frames encoded so far (the next frame's index).
     pub fn frame_index(&self) -> u64 {
         self.frame_index
     }
@@ -509,6 +536,7 @@ impl Renderer {
         Ok(Frame { width: self.width, height: self.height, rgba, display: Vec::new(), post: None })
     }
 
+    /// View of the HDR frame texture ([`HDR_FORMAT`], frame size) that the post chain reads.
     pub fn hdr_view(&self) -> &wgpu::TextureView {
         &self.targets.hdr_view
     }

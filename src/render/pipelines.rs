@@ -59,7 +59,7 @@ impl Layouts {
                     },
                     count: None,
                 },
-                uniform(1, false, 9 * 16),
+                uniform(1, false, crate::ibl::IRRADIANCE_BYTES),
                 wgpu::BindGroupLayoutEntry {
                     binding: 2,
                     visibility: vf,

@@ -6,9 +6,9 @@
 use super::pipelines::DEPTH_FORMAT;
 use super::resolve::Resolve;
 use super::HDR_FORMAT;
+use crate::error::{Error, Result};
 use crate::gpu::Gpu;
 use crate::scene::{ResolveFilter, Scene};
-use crate::error::{Error, Result};
 
 pub(super) fn render_target(
     device: &wgpu::Device,

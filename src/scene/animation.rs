@@ -35,6 +35,7 @@ pub struct CaptureSettings {
     /// from the object's size on screen (`render::capture_resolution_for`; 128 for capture
     /// points).
     pub resolution: Option<u32>,
+    /// How many faces are re-rendered per frame (`capture_update` / `update`; default every frame).
     pub update: CaptureUpdate,
     /// `false`: a reflective object reflects the static probe instead. Always `true` for
     /// capture points.
@@ -55,13 +56,41 @@ impl Default for CaptureSettings {
 pub enum Animation {
     /// Revolves the whole object rigidly about the axis line through `center` by
     /// `phase_deg + 360°·t/period_s` (it keeps the same side towards the axis).
-    Orbit { center: Vec3, axis: Vec3, period_s: f32, phase_deg: f32 },
+    Orbit {
+        /// A point on the orbit axis, world space.
+        center: Vec3,
+        /// Unit axis direction (default +Y).
+        axis: Vec3,
+        /// Seconds per revolution (> 0).
+        period_s: f32,
+        /// Angle at t = 0, degrees (default 0).
+        phase_deg: f32,
+    },
     /// Rotates about the axis line through the object's pivot by `phase_deg + 360°·t/period_s`.
-    Spin { axis: Vec3, period_s: f32, phase_deg: f32 },
+    Spin {
+        /// Unit axis direction (default +Y).
+        axis: Vec3,
+        /// Seconds per revolution (> 0).
+        period_s: f32,
+        /// Angle at t = 0, degrees (default 0).
+        phase_deg: f32,
+    },
     /// Moves by `velocity · t`.
-    Translate { velocity: Vec3 },
+    Translate {
+        /// World units per second.
+        velocity: Vec3,
+    },
     /// Moves by `axis · amplitude · sin(phase + 2π·t/period_s)`.
-    Bounce { axis: Vec3, amplitude: f32, period_s: f32, phase_deg: f32 },
+    Bounce {
+        /// Unit direction of the motion (default +Y).
+        axis: Vec3,
+        /// Peak displacement, world units (either sign).
+        amplitude: f32,
+        /// Seconds per oscillation (> 0).
+        period_s: f32,
+        /// Phase of the sine at t = 0, degrees (default 0).
+        phase_deg: f32,
+    },
 }
 
 impl Animation {
@@ -96,9 +125,11 @@ fn rotation_about(point: Vec3, axis: Vec3, radians: f32) -> Mat4 {
 /// reflections of objects that have no capture of their own).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CapturePoint {
+    /// The optional `name` key.
     pub name: Option<String>,
     /// Rest position; see [`super::Scene::capture_point_position`].
     pub position: Vec3,
+    /// The `resolution` (`None`: 128) and `update` keys; always enabled.
     pub settings: CaptureSettings,
     /// Never `Spin` from the parser (a point has no orientation).
     pub animation: Option<Animation>,

@@ -9,9 +9,13 @@ use glam::Vec3;
 
 use super::{gltf_import, Scene, SceneError, ShadingMode, Shape};
 
+/// One object's (or glTF primitive's) triangles at rest, world space, counter-clockwise front
+/// faces.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mesh {
+    /// Vertex positions, world space.
     pub positions: Vec<Vec3>,
+    /// Unit vertex normals, world space, one per position.
     pub normals: Vec<Vec3>,
     /// Triangle list, three indices per triangle.
     pub indices: Vec<u32>,

@@ -60,17 +60,27 @@ macro_rules! file_names {
 /// A fully validated scene. Paths are already resolved against the scene file's folder.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
+    /// The scene file as passed to [`load_scene`] / [`parse_scene`]; relative paths in it were
+    /// resolved against its folder.
     pub source_path: PathBuf,
     /// SHA-256 (lower-case hex) of the scene file's bytes, for provenance in outputs.
     pub source_hash: String,
+    /// `[camera]`: the view and the image size.
     pub camera: Camera,
+    /// `[probe]`: the environment; `None` when the file has no `[probe]` table.
     pub probe: Option<ProbeDesc>,
     /// `c_amb` in `I_amb = m_amb ⊗ c_amb`.
     pub ambient: Vec3,
+    /// `[[materials]]` in file order; [`build_meshes`] appends those converted from glTF files.
+    /// [`Object::material`] and [`Mesh::material`] index this.
     pub materials: Vec<Material>,
+    /// `[[objects]]` in file order.
     pub objects: Vec<Object>,
+    /// `[[lights]]` in file order.
     pub lights: Vec<Light>,
+    /// `[render]`: how the frame is rendered (diffuse term, antialiasing, quality).
     pub render: RenderSettings,
+    /// `[post]`: the compute post chain (exposure, bloom, tone mapping, vignette).
     pub post: PostSettings,
     /// `[[capture_points]]`: extra live cube captures.
     pub capture_points: Vec<CapturePoint>,
@@ -98,15 +108,25 @@ impl Scene {
     }
 }
 
+/// The `[camera]` table: a pinhole perspective camera, world space (right-handed, +Y up).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
+    /// Eye position, world space.
     pub position: Vec3,
+    /// Point the camera looks at, world space; projects to the image centre. Differs from
+    /// `position`.
     pub look_at: Vec3,
+    /// Up hint, world space (default +Y); not parallel to the view direction, need not be unit length.
     pub up: Vec3,
+    /// Vertical field of view in degrees, in (0, 180).
     pub fov_y_deg: f32,
+    /// Image width in pixels, 1 ..= 16384.
     pub width: u32,
+    /// Image height in pixels, 1 ..= 16384.
     pub height: u32,
+    /// Near clip distance along the view direction, world units (> 0, default 0.05).
     pub near: f32,
+    /// Far clip distance, world units (> `near`, finite, default 1000).
     pub far: f32,
 }
 
@@ -122,11 +142,13 @@ impl Camera {
         Mat4::perspective_rh(self.fov_y_deg.to_radians(), self.aspect(), self.near, self.far)
     }
 
+    /// Width / height.
     pub fn aspect(&self) -> f32 {
         self.width as f32 / self.height as f32
     }
 }
 
+/// Where a probe's radiance comes from: exactly one of the `[probe]` keys `path`, `faces`, `color`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ProbeSource {
     /// One image holding the whole environment in some layout.
@@ -137,13 +159,17 @@ pub enum ProbeSource {
     Uniform(Vec3),
 }
 
+/// The `[probe]` table: the HDR environment that lights the scene and is drawn behind it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProbeDesc {
+    /// The image file(s), or a uniform colour.
     pub source: ProbeSource,
     /// One of `latlong angular sphere cross vcross hcross strip faces`; `None` = detect from the
     /// image shape. Always `Some("faces")` for `ProbeSource::Faces`, `None` for `Uniform`.
     pub layout: Option<String>,
+    /// Multiplies the radiance (≥ 0, finite; default 1).
     pub intensity: f32,
+    /// Rotation of the environment about +Y in degrees, counter-clockwise seen from above.
     pub rotation_y_deg: f32,
     /// Edge of the cube map the probe is resampled to; `None` = the renderer chooses.
     pub cube_size: Option<u32>,
@@ -153,47 +179,80 @@ pub struct ProbeDesc {
     pub prefiltered: Option<PathBuf>,
 }
 
+/// A material's `lighting`: the reflection model for the scene's lights.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LightingModel {
+    /// `lambert`: diffuse only.
     Lambert,
+    /// `phong`: diffuse plus a Phong specular lobe (reflected ray · view).
     Phong,
+    /// `blinn-phong`: diffuse plus a Blinn-Phong specular lobe (half vector · normal).
     BlinnPhong,
 }
 
+/// A material's `shading`: where lighting is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ShadingMode {
+    /// `flat`: once per face.
     Flat,
+    /// `gouraud`: per vertex, interpolated.
     Gouraud,
+    /// `phong`: per pixel, from interpolated normals.
     Phong,
 }
 
+/// One `[[materials]]` entry (or a material converted from a glTF file). Colours are linear RGB.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Material {
+    /// Unique, non-empty name that objects refer to.
     pub name: String,
+    /// `m_amb` in `I_amb = m_amb ⊗ c_amb` (non-negative; default black).
     pub ambient: Vec3,
+    /// Diffuse colour (non-negative; default 0.8 grey).
     pub diffuse: Vec3,
+    /// Specular colour (non-negative; default black).
     pub specular: Vec3,
+    /// Phong / Blinn-Phong exponent (> 0; default 32).
     pub shininess: f32,
     /// 0 = no environment reflection, 1 = perfect mirror.
     pub reflectivity: f32,
+    /// Reflection model for the lights (default Phong).
     pub lighting: LightingModel,
+    /// Per face, per vertex or per pixel (default Phong = per pixel).
     pub shading: ShadingMode,
 }
 
+/// An object's geometry, from its `shape` key. World space.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
+    /// `shape = "sphere"`: a UV sphere with +Y through the poles.
     Sphere {
+        /// Centre, world space.
         center: Vec3,
+        /// Radius, world units (> 0).
         radius: f32,
+        /// Divisions around the Y axis, 3 ..= 4096 (default 64).
         segments: u32,
+        /// Divisions from pole to pole, 2 ..= 4096 (default 32).
         rings: u32,
         /// Per-pixel ray–sphere intersection on a bounding mesh (exact normal, silhouette and
         /// depth whatever the tessellation); only for Phong shading, where it is the default.
         exact: bool,
     },
-    /// `normal` is unit length.
-    Plane { center: Vec3, normal: Vec3, size: f32, subdivisions: u32 },
+    /// `shape = "plane"`: a square, front face on the side `normal` points to.
+    Plane {
+        /// Centre of the square, world space.
+        center: Vec3,
+        /// Unit normal (normalised on load).
+        normal: Vec3,
+        /// Edge length, world units (> 0).
+        size: f32,
+        /// Quads along each edge, 1 ..= 4096 (default 1).
+        subdivisions: u32,
+    },
+    /// `shape = "gltf"`: a glTF 2.0 model (`.glb` or `.gltf`).
     Gltf {
+        /// The model file, resolved against the scene file's folder.
         path: PathBuf,
         /// Object → world: `T · Rz · Ry · Rx · S` (scale first, then rotate about X, Y, Z).
         transform: Mat4,
@@ -209,8 +268,11 @@ pub enum Shape {
 /// A glTF object's `translation`, `rotation_deg` and `scale`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GltfPlacement {
+    /// Translation, world units (the object's pivot).
     pub translation: Vec3,
+    /// Euler angles in degrees about the world X, Y, Z axes, applied in that order.
     pub rotation_deg: Vec3,
+    /// Per-axis scale; every component non-zero (a negative one mirrors).
     pub scale: Vec3,
 }
 
@@ -226,9 +288,12 @@ impl GltfPlacement {
     }
 }
 
+/// One `[[objects]]` entry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Object {
+    /// The optional `name` key; prefixes the names of materials converted from its glTF file.
     pub name: Option<String>,
+    /// Geometry at rest, world space.
     pub shape: Shape,
     /// Index into `Scene::materials`. Always set for spheres and planes; for glTF the same as
     /// `material_override`.
@@ -251,19 +316,25 @@ impl Object {
     }
 }
 
+/// A light's `kind` and where it is.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LightKind {
+    /// `kind = "point"`: light from a point.
     Point {
+        /// Position, world space.
         position: Vec3,
     },
     /// `direction` is the unit direction the light travels in (from the light to the scene).
     Directional {
+        /// Unit direction of travel, world space.
         direction: Vec3,
     },
 }
 
+/// One `[[lights]]` entry.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Light {
+    /// Point or directional, with its position or direction.
     pub kind: LightKind,
     /// Radiant colour: the file's `color × intensity`.
     pub color: Vec3,
@@ -272,6 +343,7 @@ pub struct Light {
     pub attenuation: Vec3,
 }
 
+/// `[render] diffuse`: where the image-based diffuse term comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DiffuseMethod {
     /// Irradiance from the probe's order-2 spherical harmonics.
@@ -283,8 +355,10 @@ pub enum DiffuseMethod {
     IrradianceMap,
 }
 
+/// The `[render]` table.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RenderSettings {
+    /// Source of the image-based diffuse irradiance (default SH).
     pub diffuse: DiffuseMethod,
     /// Draw the environment behind the objects.
     pub background: bool,
@@ -300,6 +374,9 @@ pub struct RenderSettings {
     pub anisotropy: u32,
     /// Cube lookups a mirror pixel averages over its footprint (1 or 4).
     pub reflection_taps: u32,
+    /// Take a probe's dominant light (a small bright sun) out of the SH and shade it as a
+    /// directional light (src/ibl/dominant.rs, docs/stability.md).
+    pub dominant_light: bool,
     /// The camera renders ⌈scale · width⌉ × ⌈scale · height⌉ pixels, upsampled bilinearly to the
     /// frame (dynamic resolution; 1 = full size).
     pub resolution_scale: f32,
@@ -312,21 +389,29 @@ pub struct RenderSettings {
     pub explicit: ExplicitKeys,
 }
 
+/// `[render] quality`: who picks the cost/accuracy knobs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
+    /// `manual`: the keys as written and their defaults.
     Manual,
+    /// `auto`: the knobs the file leaves out are chosen to meet `error_budget` (see [`crate::quality`]).
     Auto,
 }
 
 /// The knobs of `quality = "auto"` that a scene file set itself (they win over the choice).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct ExplicitKeys {
+    /// `[render] msaa` is set.
     pub msaa: bool,
+    /// `[render] supersample` is set.
     pub supersample: bool,
+    /// `[render] reflection_taps` is set.
     pub reflection_taps: bool,
+    /// `[render] resolution_scale` is set.
     pub resolution_scale: bool,
     /// Some sphere sets `exact`.
     pub exact: bool,
+    /// `[probe] cube_size` is set.
     pub cube_size: bool,
     /// Some reflective object sets `capture_resolution`.
     pub capture_resolution: bool,
@@ -345,6 +430,7 @@ impl Default for RenderSettings {
             resolve: d.choice("resolve", ResolveFilter::from_file_name),
             anisotropy: d.uint("anisotropy"),
             reflection_taps: d.uint("reflection_taps"),
+            dominant_light: d.boolean("dominant_light"),
             resolution_scale: d.float("resolution_scale") as f32,
             quality: d.choice("quality", Quality::from_file_name),
             error_budget: d.float("error_budget"),
@@ -353,6 +439,7 @@ impl Default for RenderSettings {
     }
 }
 
+/// `[render] resolve`: how samples become a pixel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ResolveFilter {
     /// The plain mean of the samples: what a box pixel filter (and the references) computes.
@@ -366,6 +453,7 @@ pub enum ResolveFilter {
 /// The `[post]` table: every parameter of the compute post chain (docs/post.md).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PostSettings {
+    /// Manual (`ev`) or automatic exposure (default manual).
     pub exposure: ExposureMode,
     /// manual: scale = 2^ev; auto: compensation.
     pub ev: f32,
@@ -373,17 +461,27 @@ pub struct PostSettings {
     pub key: f32,
     /// Adaptation speed (1/s) of automatic exposure in sequences; 0 = none.
     pub adapt_speed: f32,
+    /// Tone-mapping operator (default Reinhard).
     pub tonemap: ToneMapper,
     /// L_white of reinhard-extended.
     pub white_point: f32,
+    /// Bloom on/off (default on).
     pub bloom: bool,
+    /// Bright-pass threshold in luminance (scene-referred, ≥ 0; default 1).
     pub bloom_threshold: f32,
+    /// Soft-knee width as a fraction of the threshold, 0 ..= 1 (default 0.5).
     pub bloom_knee: f32,
+    /// Bloom strength s, 0 ..= 1 (default 0.05).
     pub bloom_strength: f32,
+    /// Reduced levels L, 1 ..= 8 (default 5); the post chain caps it at what the frame size allows.
     pub bloom_levels: u32,
+    /// Gaussian σ in each level's own texels, (0, 16] (default 2).
     pub bloom_radius: f32,
+    /// Weight a_k of each level (one per level, ≥ 0, not all 0); normalised to sum 1.
     pub bloom_weights: Vec<f32>,
+    /// How the bloom is combined with the frame (default add).
     pub bloom_mode: BloomMode,
+    /// Vignette strength v in 0 ..= 1: falloff `1 − v·r²`, r = 1 in the corners; 0 = off.
     pub vignette: f32,
     /// An 8-bit PNG multiplied into the vignette falloff (its code values / 255, the mean of
     /// its colour channels), resampled bilinearly to the frame.
@@ -417,26 +515,40 @@ impl Default for PostSettings {
     }
 }
 
+/// `[post] exposure`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ExposureMode {
+    /// `manual`: scale = 2^ev.
     Manual,
+    /// `auto`: scale = key / L_avg · 2^ev, from the log-average luminance (Reinhard).
     Auto,
 }
 
+/// `[post] tonemap`: the operator from HDR to display range (formulas in docs/post.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ToneMapper {
+    /// `linear`: no curve, clamped.
     Linear,
+    /// `reinhard`: global, on luminance, `L / (1 + L)`.
     Reinhard,
+    /// `reinhard-extended`: Reinhard with white point `white_point`.
     ReinhardExtended,
+    /// `hable`: Uncharted 2 filmic curve, per channel.
     Hable,
+    /// `aces`: Narkowicz's ACES fit, per channel.
     Aces,
+    /// `pbr-neutral`: Khronos PBR Neutral.
     PbrNeutral,
+    /// `agx`: minimal AgX (as three.js).
     Agx,
 }
 
+/// `[post] bloom_mode`: how the bloom B joins the frame F.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BloomMode {
+    /// `add`: F + s·B.
     Add,
+    /// `energy-conserving`: (1 − s)·F + s·B.
     EnergyConserving,
 }
 
@@ -460,18 +572,41 @@ file_names!(BloomMode { Add = "add", EnergyConserving = "energy-conserving" });
 /// Every error is one line that names the file (and for scene files the line and key).
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
+    /// The file does not exist.
     #[error("{}: no such file", .path.display())]
-    NotFound { path: PathBuf },
+    NotFound {
+        /// The missing file.
+        path: PathBuf,
+    },
     /// Any other failure to read a file (permissions, not UTF-8, ...).
     #[error("{}: {message}", .path.display())]
-    Io { path: PathBuf, message: String },
+    Io {
+        /// The file that could not be read.
+        path: PathBuf,
+        /// What went wrong, one line.
+        message: String,
+    },
     /// A syntax or value error in the scene file. `key` is the dotted path of the offending
     /// key or table (`objects[1].radius`), empty for syntax errors and the top level.
     #[error("{}:{line}: {}{message}", .path.display(), key_prefix(.key))]
-    At { path: PathBuf, line: usize, key: String, message: String },
+    At {
+        /// The scene file.
+        path: PathBuf,
+        /// 1-based line of the offending key (for a missing key, of the table that should hold it).
+        line: usize,
+        /// Dotted key path, e.g. `objects[1].radius`; empty for syntax errors and the top level.
+        key: String,
+        /// What is wrong, one line.
+        message: String,
+    },
     /// A mesh file (glTF) that cannot be used.
     #[error("{}: {message}", .path.display())]
-    Mesh { path: PathBuf, message: String },
+    Mesh {
+        /// The model file (or the scene file when an object has no material).
+        path: PathBuf,
+        /// What is wrong, one line.
+        message: String,
+    },
 }
 
 fn key_prefix(key: &str) -> String {

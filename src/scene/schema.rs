@@ -12,19 +12,27 @@ use crate::probe::Layout;
 /// An interval of finite numbers; `±inf` ends are unbounded.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Range {
+    /// Lower end; `-inf` = unbounded below.
     pub min: f64,
+    /// Upper end; `inf` = unbounded above.
     pub max: f64,
     /// The end itself is excluded.
     pub min_open: bool,
+    /// The upper end itself is excluded.
     pub max_open: bool,
 }
 
 impl Range {
+    /// Any finite number.
     pub const ANY: Range = Range { min: f64::NEG_INFINITY, max: f64::INFINITY, min_open: true, max_open: true };
+    /// `> 0`.
     pub const POSITIVE: Range = Range { min: 0.0, max: f64::INFINITY, min_open: true, max_open: true };
+    /// `>= 0`.
     pub const NON_NEGATIVE: Range = Range { min: 0.0, max: f64::INFINITY, min_open: false, max_open: true };
+    /// `[0, 1]`.
     pub const UNIT: Range = Range::closed(0.0, 1.0);
 
+    /// `[min, max]`.
     pub const fn closed(min: f64, max: f64) -> Range {
         Range { min, max, min_open: false, max_open: false }
     }
@@ -34,10 +42,12 @@ impl Range {
         Range { min, max, min_open: true, max_open: false }
     }
 
+    /// `(min, max)`.
     pub const fn open(min: f64, max: f64) -> Range {
         Range { min, max, min_open: true, max_open: true }
     }
 
+    /// Whether `v` is finite and inside the range.
     pub fn contains(&self, v: f64) -> bool {
         let above = if self.min_open { v > self.min } else { v >= self.min };
         let below = if self.max_open { v < self.max } else { v <= self.max };
@@ -68,16 +78,21 @@ pub enum Kind {
     Float(Range),
     /// An integer in `min..=max`.
     Int {
+        /// Smallest allowed value.
         min: i64,
+        /// Largest allowed value.
         max: i64,
     },
     /// One of these integers.
     IntOf(&'static [i64]),
     /// A power of two in `min..=max`.
     PowerOfTwo {
+        /// Smallest allowed value.
         min: i64,
+        /// Largest allowed value.
         max: i64,
     },
+    /// `true` or `false`.
     Bool,
     /// A non-empty string.
     Text,
@@ -108,19 +123,26 @@ pub enum Kind {
 /// A default value (the types of [`Kind`] that have one).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Value {
+    /// A number.
     Float(f64),
+    /// An integer.
     Int(i64),
+    /// A boolean.
     Bool(bool),
+    /// A string (a name of a [`Kind::Choice`] or [`Kind::Update`]).
     Str(&'static str),
+    /// Three numbers.
     Vec3([f64; 3]),
 }
 
 /// Whether a key may be left out, and what it then means.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Need {
+    /// Must be given.
     Required,
     /// Required where the table's selector (`shape`, `kind`) is one of these.
     RequiredFor(&'static [&'static str]),
+    /// Left out, it takes this value.
     Default(Value),
     /// Absent means "none" (or "the renderer chooses"); the string says which.
     Optional(&'static str),
@@ -128,10 +150,14 @@ pub enum Need {
     Derived(&'static str),
 }
 
+/// One key of a [`Table`]: its name, type and range, and whether it may be left out.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Key {
+    /// The key as written in the scene file.
     pub name: &'static str,
+    /// Its type and range.
     pub kind: Kind,
+    /// Required, defaulted or optional.
     pub need: Need,
     /// The values of the table's selector key this key applies to; empty: every one.
     pub applies: &'static [&'static str],
@@ -146,10 +172,12 @@ pub struct Table {
     pub array: bool,
     /// The key whose value picks which other keys apply (`shape`, `kind`).
     pub selector: Option<&'static str>,
+    /// Every key of the table.
     pub keys: &'static [Key],
 }
 
 impl Table {
+    /// The key called `name`, if the table has one.
     pub fn key(&self, name: &str) -> Option<&'static Key> {
         self.keys.iter().find(|k| k.name == name)
     }
@@ -329,6 +357,7 @@ const RENDER: Table = Table {
         key("resolve", Kind::Choice(ResolveFilter::FILE_NAMES), name("box")),
         key("anisotropy", Kind::Int { min: 1, max: 16 }, int(1)),
         key("reflection_taps", Kind::IntOf(&[1, 4]), int(4)),
+        key("dominant_light", Kind::Bool, boolean(true)),
         key("resolution_scale", Kind::Float(Range::closed(0.25, 1.0)), float(1.0)),
         key("quality", Kind::Choice(Quality::FILE_NAMES), name("manual")),
         key("error_budget", Kind::Float(Range::open_closed(0.0, 1.0)), float(0.01)),
@@ -422,6 +451,7 @@ impl Defaults {
         }
     }
 
+    /// The default of number key `name`; panics if it has none.
     pub fn float(&self, name: &str) -> f64 {
         match self.value(name) {
             Value::Float(x) => x,
@@ -429,6 +459,7 @@ impl Defaults {
         }
     }
 
+    /// The default of integer key `name`; panics if it has none.
     pub fn uint(&self, name: &str) -> u32 {
         match self.value(name) {
             Value::Int(x) => x as u32,
@@ -436,6 +467,7 @@ impl Defaults {
         }
     }
 
+    /// The default of bool key `name`; panics if it has none.
     pub fn boolean(&self, name: &str) -> bool {
         match self.value(name) {
             Value::Bool(x) => x,
@@ -443,6 +475,8 @@ impl Defaults {
         }
     }
 
+    /// The default of choice key `name`, converted by `from_name` (a `from_file_name`); panics if
+    /// it has none.
     pub fn choice<T>(&self, name: &str, from_name: fn(&str) -> Option<T>) -> T {
         match self.value(name) {
             Value::Str(s) => from_name(s).unwrap_or_else(|| panic!("{}.{name}: no value named '{s}'", self.0)),

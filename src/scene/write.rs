@@ -271,6 +271,7 @@ pub fn to_toml(scene: &Scene) -> String {
                 }),
             ));
             t.push(("anisotropy", int(r.anisotropy)));
+            t.push(("dominant_light", Value::Boolean(r.dominant_light)));
             if keep(r.explicit.reflection_taps, r.reflection_taps == d.reflection_taps) {
                 t.push(("reflection_taps", int(r.reflection_taps)));
             }

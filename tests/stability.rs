@@ -1,0 +1,146 @@
+//! Where methods fail (docs/stability.md): each test puts a technique where it is known to break
+//! and asserts the bound the renderer's mitigation reaches.
+
+mod common;
+use common::*;
+use glam::Vec3;
+use std::f32::consts::PI;
+
+/// A lat-long probe: a uniform sky of radiance `sky` and a sun disc of `radius_deg` around
+/// `sun` carrying `share` of the power. Returns the pixels and the sun's texels (direction,
+/// radiance × solid angle), i.e. the probe as the exact irradiance integral sees it.
+fn sun_probe(w: u32, h: u32, sky: Vec3, sun: Vec3, radius_deg: f32, share: f32) -> (Vec<[f32; 3]>, Vec<(Vec3, Vec3)>) {
+    let cos_r = radius_deg.to_radians().cos();
+    let texel = |i: u32, j: u32| {
+        let (t0, t1) = (PI * j as f32 / h as f32, PI * (j + 1) as f32 / h as f32);
+        let theta = PI * (j as f32 + 0.5) / h as f32;
+        let phi = 2.0 * PI * (i as f32 + 0.5) / w as f32;
+        let d = Vec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos());
+        (d, 2.0 * PI / w as f32 * (t0.cos() - t1.cos()))
+    };
+    let mut disc = vec![];
+    let mut sky_power = 0.0;
+    for j in 0..h {
+        for i in 0..w {
+            let (d, omega) = texel(i, j);
+            if d.dot(sun) > cos_r {
+                disc.push((i, j, d, omega));
+            } else {
+                sky_power += omega;
+            }
+        }
+    }
+    // sun radiance so that the disc holds `share` of the (luminance) power
+    let y = |c: Vec3| 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
+    let disc_omega: f32 = disc.iter().map(|t| t.3).sum();
+    let l_sun = share / (1.0 - share) * y(sky) * sky_power / disc_omega;
+    let mut pixels = vec![sky.to_array(); (w * h) as usize];
+    let mut sun_texels = vec![];
+    for &(i, j, d, omega) in &disc {
+        pixels[(j * w + i) as usize] = [l_sun; 3];
+        sun_texels.push((d, Vec3::splat(l_sun * omega)));
+    }
+    (pixels, sun_texels)
+}
+
+/// Median relative error against the exact irradiance on the lit and the dark side of a
+/// Lambertian sphere at the defaults under `sun.exr` in `dir`, with `[render] dominant_light`.
+fn sun_sphere_errors(
+    gpu: &ibl::gpu::Gpu,
+    dir: &std::path::Path,
+    dominant_light: bool,
+    sun: Vec3,
+    sky: Vec3,
+    sun_texels: &[(Vec3, Vec3)],
+) -> (f32, f32, Option<ibl::ibl::DominantLight>) {
+    let scene = dir.join(format!("scene_{dominant_light}.toml"));
+    std::fs::write(
+        &scene,
+        format!(
+            r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = 96
+height = 96
+[probe]
+path = "sun.exr"
+[render]
+dominant_light = {dominant_light}
+[[materials]]
+name = "chalk"
+diffuse = [0.8, 0.8, 0.8]
+lighting = "lambert"
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = "chalk"
+"#
+        ),
+    )
+    .unwrap();
+    let (session, frame) = render(gpu, &scene);
+    assert!(frame.rgba.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)), "a negative or non-finite pixel");
+    // E(n) = π L_sky (the whole sky; the disc's own sky is < 0.1 % of it) + the sun's texels
+    let exact = |n: Vec3| Vec3::splat(PI) * sky + sun_texels.iter().map(|&(d, p)| p * n.dot(d).max(0.0)).sum::<Vec3>();
+    let cam = &session.scene.camera;
+    let (mut lit, mut dark) = (vec![], vec![]);
+    for y in 0..cam.height {
+        for x in 0..cam.width {
+            let (o, d) = camera_ray(cam, x, y);
+            let Some(t) = hit_sphere(o, d, Vec3::ZERO, 1.0) else { continue };
+            let n = (o + d * t).normalize();
+            if n.dot(-d) < 0.3 {
+                continue; // silhouette pixels mix with the background under MSAA
+            }
+            let expected = 0.8 * exact(n) / PI;
+            let err = ((rgb(frame.pixel(x, y)) - expected).abs() / expected).max_element();
+            match n.dot(sun) {
+                c if c > 0.3 => lit.push(err),
+                c if c < -0.3 => dark.push(err),
+                _ => {}
+            }
+        }
+    }
+    assert!(lit.len() > 300 && dark.len() > 300, "{} lit, {} dark pixels", lit.len(), dark.len());
+    let median = |v: &mut Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    (median(&mut lit), median(&mut dark), session.probe.dominant_light)
+}
+
+/// Seed §5.3 failure: order-2 SH under a small bright sun rings; the renderer takes the sun out
+/// of the SH as a directional light (src/ibl/dominant.rs). A Lambertian sphere at the defaults:
+/// median error against the exact irradiance ≤ 10 % on the dark side, ≤ 3 % on the lit side,
+/// no negative or non-finite pixel — and without the mitigation the same scene is far off.
+#[test]
+fn a_small_bright_sun_does_not_ring_through_the_sh() {
+    let gpu = gpu();
+    let dir = temp_dir("stability-sun");
+    let sun = Vec3::new(1.0, 0.6, 0.4).normalize();
+    let sky = Vec3::new(0.3, 0.4, 0.6);
+    let (w, h) = (1024, 512);
+    let (pixels, sun_texels) = sun_probe(w, h, sky, sun, 0.9, 0.75);
+    let exr = ibl::probe::encode_exr_rgb_f32(w, h, &pixels, ibl::probe::ExrCompression::Zip).unwrap();
+    std::fs::write(dir.join("sun.exr"), exr).unwrap();
+
+    let (lit_sh, dark_sh, none) = sun_sphere_errors(&gpu, &dir, false, sun, sky, &sun_texels);
+    assert!(none.is_none());
+    let (lit, dark, light) = sun_sphere_errors(&gpu, &dir, true, sun, sky, &sun_texels);
+    let light = light.expect("the sun is found as a dominant light");
+    eprintln!(
+        "sun share {:.2}: median error SH only: lit {:.2} %, dark {:.2} %; sun taken out: lit {:.2} %, dark {:.2} %",
+        light.share,
+        lit_sh * 100.0,
+        dark_sh * 100.0,
+        lit * 100.0,
+        dark * 100.0
+    );
+    assert!(Vec3::from(light.direction).dot(sun) > 0.9995, "{light:?}");
+    assert!(dark_sh > 0.3, "the scene no longer shows SH ringing ({:.1} % on the dark side)", dark_sh * 100.0);
+    assert!(dark <= 0.10, "dark side {:.1} % off the exact irradiance", dark * 100.0);
+    assert!(lit <= 0.03, "lit side {:.1} % off the exact irradiance", lit * 100.0);
+}
