@@ -150,6 +150,18 @@ def cmd_experiment_captures(a):
     return 0
 
 
+def cmd_experiment_stability(a):
+    from .stability import SECTIONS
+    names = [n.strip() for n in a.sections.split(",") if n.strip()]
+    for n in names:
+        if n not in SECTIONS:
+            raise ToolError(f"--sections: unknown section {n!r} (known: {', '.join(SECTIONS)})")
+    for n in names:
+        SECTIONS[n](_ibl_bin(a), Path(a.out), log=_log)
+        print(f"wrote {Path(a.out) / (n + '.json')} and {Path(a.out) / (n + '.png')}")
+    return 0
+
+
 def cmd_experiment_accuracy(a):
     from .experiments import accuracy, accuracy_table, parse_sets
     sets = parse_sets(a.set)
@@ -386,6 +398,14 @@ def build_parser():
                    "assets/probes/st_fagans_interior_1k.hdr)")
     s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")
     s.set_defaults(fn=cmd_experiment_accuracy)
+
+    s = sub.add_parser("experiment-stability", help="where methods fail (docs/stability.md): each "
+                       "section puts a technique where it breaks and charts it with and without "
+                       "the renderer's mitigation (SECTION.json, SECTION.png)")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--sections", default="sun", help="comma-separated: sun")
+    s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")
+    s.set_defaults(fn=cmd_experiment_stability)
 
     s = sub.add_parser("frontier", help="speed against accuracy: every scene of a suite at every "
                        "point of a settings grid, timed by ibl bench and compared with cached "
