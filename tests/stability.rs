@@ -144,3 +144,123 @@ fn a_small_bright_sun_does_not_ring_through_the_sh() {
     assert!(dark <= 0.10, "dark side {:.1} % off the exact irradiance", dark * 100.0);
     assert!(lit <= 0.03, "lit side {:.1} % off the exact irradiance", lit * 100.0);
 }
+
+/// A smooth, asymmetric, coloured environment: every seam would show as a jump against it.
+fn smooth_env(d: Vec3) -> Vec3 {
+    Vec3::new(1.2 + 0.8 * d.x + 0.3 * d.y * d.z, 1.0 + 0.6 * d.y + 0.2 * d.x * d.x, 0.9 + 0.5 * d.z - 0.2 * d.x * d.y)
+}
+
+/// Where a direction lies: near the lat-long wrap (u = 0, towards −Z), near a pole, near a cube
+/// face edge, or inside.
+#[derive(Clone, Copy, PartialEq, Eq, Debug, Hash)]
+enum Region {
+    LatLongWrap,
+    Pole,
+    CubeEdge,
+    Inside,
+}
+
+fn region(r: Vec3) -> Region {
+    let a = r.abs();
+    let mut c = [a.x, a.y, a.z];
+    c.sort_by(f32::total_cmp);
+    if a.y > 5f32.to_radians().cos() {
+        Region::Pole
+    } else if r.z < 0.0 && r.x.atan2(-r.z).abs() < 3f32.to_radians() {
+        Region::LatLongWrap
+    } else if c[1] > 0.95 * c[2] {
+        Region::CubeEdge
+    } else {
+        Region::Inside
+    }
+}
+
+/// Seams (issue 13 §3): a mirror sphere under a smooth lat-long environment, through the probe
+/// cube (and its mips) and through a live capture's six faces. Pixels that reflect the lat-long
+/// wrap, the poles or a cube face edge are no worse than the others: max error near a seam
+/// ≤ 2 × the p99 inside and ≤ 1 %.
+#[test]
+fn no_seam_survives_in_the_cube_its_mips_or_a_capture() {
+    let gpu = gpu();
+    let dir = temp_dir("stability-seams");
+    let (w, h) = (512u32, 256u32);
+    let mut pixels = Vec::with_capacity((w * h) as usize);
+    for j in 0..h {
+        for i in 0..w {
+            let theta = PI * (j as f32 + 0.5) / h as f32;
+            let phi = 2.0 * PI * (i as f32 + 0.5) / w as f32;
+            let d = Vec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos());
+            pixels.push(smooth_env(d).to_array());
+        }
+    }
+    let exr = ibl::probe::encode_exr_rgb_f32(w, h, &pixels, ibl::probe::ExrCompression::Zip).unwrap();
+    std::fs::write(dir.join("smooth.exr"), exr).unwrap();
+    for capture in [false, true] {
+        let scene = dir.join(format!("mirror_{capture}.toml"));
+        std::fs::write(
+            &scene,
+            format!(
+                r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = 256
+height = 256
+[probe]
+path = "smooth.exr"
+[[materials]]
+name = "mirror"
+diffuse = [0.0, 0.0, 0.0]
+reflectivity = 1.0
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = "mirror"
+capture = {capture}
+"#
+            ),
+        )
+        .unwrap();
+        let (session, frame) = render(&gpu, &scene);
+        assert_eq!(session.renderer.capture_count(), capture as usize);
+        let cam = &session.scene.camera;
+        let mut by_region: std::collections::HashMap<Region, Vec<f32>> = Default::default();
+        for y in 0..cam.height {
+            for x in 0..cam.width {
+                let (o, d) = camera_ray(cam, x, y);
+                let Some(t) = hit_sphere(o, d, Vec3::ZERO, 1.0) else { continue };
+                let n = o + t * d;
+                if n.dot(-d) < 0.4 {
+                    continue; // near the silhouette a pixel spans a wide range of reflections
+                }
+                let r = d - 2.0 * d.dot(n) * n;
+                let expected = smooth_env(r);
+                let err = ((rgb(frame.pixel(x, y)) - expected).abs() / expected).max_element();
+                by_region.entry(region(r)).or_default().push(err);
+            }
+        }
+        let inside = by_region.get_mut(&Region::Inside).expect("inside pixels");
+        inside.sort_by(f32::total_cmp);
+        let p99 = inside[inside.len() * 99 / 100];
+        for (reg, errs) in &by_region {
+            let max = errs.iter().copied().fold(0.0, f32::max);
+            eprintln!(
+                "capture {capture}: {reg:?}: {} pixels, max error {:.3} % (inside p99 {:.3} %)",
+                errs.len(),
+                max * 100.0,
+                p99 * 100.0
+            );
+            if *reg != Region::Inside {
+                assert!(errs.len() >= 5, "{reg:?}: only {} pixels", errs.len());
+                assert!(
+                    max <= (2.0 * p99).max(0.002) && max <= 0.01,
+                    "capture {capture}: a seam at {reg:?}: {:.3} % against {:.3} % inside",
+                    max * 100.0,
+                    p99 * 100.0
+                );
+            }
+        }
+    }
+}
