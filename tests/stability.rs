@@ -264,3 +264,179 @@ capture = {capture}
         }
     }
 }
+
+/// Numerics (issue 13 §6): radiance from 1e-6 to 1e6 goes through the cube, its mips and the SH
+/// projection in single precision without losing the white-furnace identity (a Lambertian
+/// sphere of albedo ρ under a uniform L shows ρL, a mirror shows L: to 0.5 %).
+#[test]
+fn radiance_from_1e_minus_6_to_1e6_keeps_the_furnace_identity() {
+    let gpu = gpu();
+    for l in [1e-6f32, 1e-3, 1.0, 1e3, 1e6] {
+        for (name, material, expected) in [
+            ("chalk", "diffuse = [0.5, 0.5, 0.5]\nlighting = \"lambert\"", 0.5 * l),
+            ("mirror", "diffuse = [0.0, 0.0, 0.0]\nreflectivity = 1.0", l),
+        ] {
+            let (_, frame) = render_toml(
+                &gpu,
+                "stability-range",
+                &format!(
+                    r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = 48
+height = 48
+[probe]
+color = [{l:e}, {l:e}, {l:e}]
+[render]
+msaa = 1
+background = false
+[[materials]]
+name = "m"
+{material}
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = "m"
+capture = false
+"#
+                ),
+            );
+            let px: Vec<Vec3> = frame.rgba.iter().map(|&p| rgb(p)).filter(|c| c.max_element() > 0.0).collect();
+            assert!(px.len() > 500, "{name} at L = {l:e}: {} pixels", px.len());
+            let worst =
+                px.iter().map(|c| ((*c - Vec3::splat(expected)).abs() / expected).max_element()).fold(0.0, f32::max);
+            eprintln!("{name} under L = {l:e}: worst pixel {:.4} % off", worst * 100.0);
+            assert!(worst < 0.005, "{name} under L = {l:e}: {:.3} % off ρL", worst * 100.0);
+        }
+    }
+}
+
+/// Numerics (issue 13 §6): a probe whose two hemispheres differ by 12 orders of magnitude
+/// (1e6 above, 1e-6 below) projects onto the SH as the closed form says: L00 = Y00 · 2π (a + b),
+/// L1,-1 = 0.488603 · π (a − b), the rest zero (to 1e-4 of L00).
+#[test]
+fn a_probe_spanning_twelve_orders_of_magnitude_projects_exactly() {
+    let gpu = gpu();
+    let dir = temp_dir("stability-hemispheres");
+    let (w, h) = (256u32, 128u32);
+    let (a, b) = (1e6f32, 1e-6f32);
+    let pixels: Vec<[f32; 3]> = (0..h).flat_map(|j| (0..w).map(move |_| [if j < h / 2 { a } else { b }; 3])).collect();
+    let exr = ibl::probe::encode_exr_rgb_f32(w, h, &pixels, ibl::probe::ExrCompression::Zip).unwrap();
+    std::fs::write(dir.join("halves.exr"), exr).unwrap();
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        "[camera]\nposition = [0, 0, 4]\nlook_at = [0, 0, 0]\nfov_y_deg = 35\nwidth = 8\nheight = 8\n\
+         [probe]\npath = \"halves.exr\"\n",
+    )
+    .unwrap();
+    let (session, _) = render(&gpu, &scene);
+    assert!(session.probe.dominant_light.is_none(), "a hemisphere is not a small light");
+    let sh = session.renderer.environment.read_sh(&gpu).unwrap();
+    let l00 = 0.282095 * 2.0 * PI * (a as f64 + b as f64) as f32;
+    let l1 = 0.488603 * PI * (a - b);
+    let expected = [l00, l1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let mut worst = 0.0f32;
+    for (i, (c, e)) in sh.iter().zip(expected).enumerate() {
+        for ch in c {
+            let err = (ch - e).abs() / l00;
+            worst = worst.max(err);
+            // band 2 vanishes too: over either half of a split in y, ∫(3z² − 1) = ∫(x² − y²) = 0
+            assert!(err < 1e-4, "L[{i}] = {ch:e}, expected {e:e} ({:.2e} of L00)", err);
+        }
+    }
+    eprintln!("hemispheres 1e6 / 1e-6: worst SH coefficient {worst:.2e} of L00 off the closed form");
+}
+
+/// Numerics (issue 13 §6): shininess at its extremes, a light exactly behind the surface and a
+/// grazing view give finite, non-negative pixels, and a light behind lights nothing.
+#[test]
+fn extreme_materials_lights_and_views_stay_finite() {
+    let gpu = gpu();
+    for (shininess, model) in [(1e-3f32, "phong"), (1e4, "phong"), (1e-3, "blinn-phong"), (1e4, "blinn-phong")] {
+        // the light straight behind the sphere as the camera sees it: the visible half is unlit
+        for (light, lit) in [("[0.0, 0.0, -10.0]", false), ("[0.0, 0.0, 10.0]", true)] {
+            let (_, frame) = render_toml(
+                &gpu,
+                "stability-extremes",
+                &format!(
+                    r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = 48
+height = 48
+[probe]
+color = [0.0, 0.0, 0.0]
+[render]
+background = false
+[[materials]]
+name = "m"
+diffuse = [0.5, 0.5, 0.5]
+specular = [0.5, 0.5, 0.5]
+shininess = {shininess}
+lighting = "{model}"
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = "m"
+[[lights]]
+kind = "point"
+position = {light}
+color = [5.0, 5.0, 5.0]
+"#
+                ),
+            );
+            let at = format!("shininess {shininess:e}, {model}, light at {light}");
+            assert!(
+                frame.rgba.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)),
+                "{at}: a NaN, Inf or negative pixel"
+            );
+            let max = frame.rgba.iter().map(|&p| rgb(p).max_element()).fold(0.0, f32::max);
+            if lit {
+                // the brightest a pixel can be: diffuse + specular of a unit-attenuated light
+                assert!(max > 0.1 && max <= 5.0 * (0.5 + 0.5) * 1.0001, "{at}: max {max}");
+            } else {
+                assert_eq!(max, 0.0, "{at}: light leaks through the sphere");
+            }
+        }
+    }
+    // a plane seen at 89.9° from its normal
+    let (_, frame) = render_toml(
+        &gpu,
+        "stability-grazing",
+        r#"
+[camera]
+position = [0.0, 0.0035, 2.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 20.0
+width = 48
+height = 48
+[probe]
+color = [1.0, 1.0, 1.0]
+[[materials]]
+name = "m"
+diffuse = [0.5, 0.5, 0.5]
+specular = [0.5, 0.5, 0.5]
+reflectivity = 0.5
+[[objects]]
+shape = "plane"
+center = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+size = 10.0
+material = "m"
+[[lights]]
+kind = "directional"
+direction = [0.0, -1.0, 0.0]
+"#,
+    );
+    assert!(
+        frame.rgba.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)),
+        "grazing view: a NaN, Inf or negative pixel"
+    );
+}
