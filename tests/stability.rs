@@ -440,3 +440,157 @@ direction = [0.0, -1.0, 0.0]
         "grazing view: a NaN, Inf or negative pixel"
     );
 }
+
+/// The dynamic test scene of issue 13 §4: a mirror ball, a diffuse ball, a floor, and a small
+/// orange ball orbiting slowly past them.
+fn orbit_scene(update: &str, post: &str) -> String {
+    format!(
+        r#"
+[camera]
+position = [0.0, 1.4, 5.5]
+look_at = [0.0, 0.5, 0.0]
+fov_y_deg = 40.0
+width = 96
+height = 54
+[probe]
+path = "{probe}"
+[animation]
+fps = 30.0
+[post]
+{post}
+[[materials]]
+name = "mirror"
+diffuse = [0.0, 0.0, 0.0]
+reflectivity = 1.0
+[[materials]]
+name = "chalk"
+diffuse = [0.7, 0.7, 0.7]
+lighting = "lambert"
+[[materials]]
+name = "orange"
+diffuse = [0.9, 0.35, 0.08]
+[[objects]]
+shape = "sphere"
+center = [-0.6, 0.6, 0.0]
+radius = 0.6
+material = "mirror"
+capture_update = {update}
+[[objects]]
+shape = "sphere"
+center = [0.9, 0.4, 0.0]
+radius = 0.4
+material = "chalk"
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.25, 1.4]
+radius = 0.15
+material = "orange"
+animation = {{ kind = "orbit", center = [0.0, 0.0, 0.0], axis = [0.0, 1.0, 0.0], period_s = 8.0 }}
+[[objects]]
+shape = "plane"
+center = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+size = 8.0
+material = "chalk"
+"#,
+        probe = asset("probes/st_fagans_interior_1k.hdr").display()
+    )
+}
+
+fn render_sequence(gpu: &ibl::gpu::Gpu, toml: &str, frames: usize) -> (ibl::session::Session, Vec<ibl::render::Frame>) {
+    let mut session = ibl::session::Session::load(gpu, &write_scene("stability-seq", toml), None).unwrap();
+    let seq = (0..frames).map(|_| session.render(gpu).unwrap().0).collect();
+    (session, seq)
+}
+
+/// Temporal stability (issue 13 §4): as a small ball orbits slowly past a mirror and a diffuse
+/// ball, the pixels that nothing moving covers — the probe background — do not change at all,
+/// and a round-robin capture (k faces a frame) lags the every-frame capture by a bounded amount.
+#[test]
+fn a_slow_orbit_changes_only_what_it_reaches_and_round_robin_lags_boundedly() {
+    let gpu = gpu();
+    let frames = 12;
+    let (session, every) = render_sequence(&gpu, &orbit_scene("\"every_frame\"", ""), frames);
+    let cam = &session.scene.camera;
+    // pure background: no sub-pixel ray of the pixel meets an object (the orbit's whole ring
+    // of radius 1.4 ± 0.15 around y included) or the floor
+    let background: Vec<usize> = (0..cam.height)
+        .flat_map(|y| (0..cam.width).map(move |x| (x, y)))
+        .filter(|&(x, y)| {
+            [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (0.5, 0.5)].iter().all(|&(dx, dy)| {
+                let (o, d) = camera_ray_at(cam, x as f32 + dx, y as f32 + dy);
+                let spheres = [(Vec3::new(-0.6, 0.6, 0.0), 0.6), (Vec3::new(0.9, 0.4, 0.0), 0.4)];
+                let near_ring = (0..64).any(|k| {
+                    let a = k as f32 / 64.0 * 2.0 * PI;
+                    hit_sphere(o, d, Vec3::new(1.4 * a.sin(), 0.25, 1.4 * a.cos()), 0.2).is_some()
+                });
+                let floor = d.y < 0.0 && {
+                    let p = o + d * (-o.y / d.y);
+                    p.x.abs() <= 4.0 && p.z.abs() <= 4.0
+                };
+                !floor && !near_ring && spheres.iter().all(|&(c, r)| hit_sphere(o, d, c, r).is_none())
+            })
+        })
+        .map(|(x, y)| (y * cam.width + x) as usize)
+        .collect();
+    assert!(background.len() > 300, "{} background pixels", background.len());
+    for f in 1..frames {
+        for &i in &background {
+            assert_eq!(every[f].rgba[i], every[0].rgba[i], "frame {f}: background pixel {i} changed");
+        }
+    }
+    // the mirror's pixels, frame to frame (every-frame capture) and round robin against it
+    let mirror: Vec<usize> = (0..cam.height)
+        .flat_map(|y| (0..cam.width).map(move |x| (x, y)))
+        .filter(|&(x, y)| {
+            let (o, d) = camera_ray(cam, x, y);
+            hit_sphere(o, d, Vec3::new(-0.6, 0.6, 0.0), 0.55).is_some()
+        })
+        .map(|(x, y)| (y * cam.width + x) as usize)
+        .collect();
+    let diff = |a: &ibl::render::Frame, b: &ibl::render::Frame| {
+        mirror.iter().map(|&i| (luminance(rgb(a.rgba[i])) - luminance(rgb(b.rgba[i]))).abs()).sum::<f32>()
+            / mirror.len() as f32
+    };
+    let motion: Vec<f32> = (1..frames).map(|f| diff(&every[f], &every[f - 1])).collect();
+    let per_frame = motion.iter().copied().fold(0.0, f32::max);
+    assert!(per_frame > 0.0, "the orbit does not show in the mirror");
+    for k in [1u32, 2, 3] {
+        let (_, rr) = render_sequence(&gpu, &orbit_scene(&k.to_string(), ""), frames);
+        let lag = (6 + k - 1) / k; // frames for every face to be refreshed once
+        let worst = (0..frames).map(|f| diff(&rr[f], &every[f])).fold(0.0, f32::max);
+        eprintln!(
+            "round robin {k} face(s)/frame: worst mirror difference from every-frame updates {worst:.5} \
+             (one frame of motion: {per_frame:.5}, bound {lag} frames' worth)"
+        );
+        assert!(worst <= lag as f32 * per_frame * 1.5 + 1e-6, "{k} faces/frame lags more than {lag} frames");
+    }
+}
+
+/// Temporal stability (issue 13 §4): automatic exposure is a first-order filter: each frame's
+/// adapted luminance lies between the previous one and the frame's own log-average (no
+/// overshoot, no oscillation of its own), and it damps the scene's own variation.
+#[test]
+fn auto_exposure_follows_without_overshoot() {
+    let gpu = gpu();
+    let (_, seq) = render_sequence(&gpu, &orbit_scene("\"every_frame\"", "exposure = \"auto\"\nadapt_speed = 2.0"), 24);
+    let report = |f: &ibl::render::Frame| {
+        let p = f.post.as_ref().expect("a post report");
+        (p.log_average_luminance.expect("auto exposure measures"), p.adapted_luminance.expect("and adapts"))
+    };
+    let (mut swing_avg, mut swing_adapted) = ((f32::MAX, 0.0f32), (f32::MAX, 0.0f32));
+    for f in 1..seq.len() {
+        let (_, before) = report(&seq[f - 1]);
+        let (avg, adapted) = report(&seq[f]);
+        let (lo, hi) = (before.min(avg), before.max(avg));
+        assert!(
+            adapted >= lo * (1.0 - 1e-5) && adapted <= hi * (1.0 + 1e-5),
+            "frame {f}: adapted {adapted} outside [{lo}, {hi}]"
+        );
+        swing_avg = (swing_avg.0.min(avg), swing_avg.1.max(avg));
+        swing_adapted = (swing_adapted.0.min(adapted), swing_adapted.1.max(adapted));
+    }
+    let (ra, rd) = (swing_avg.1 / swing_avg.0, swing_adapted.1 / swing_adapted.0);
+    eprintln!("log-average swings by x{ra:.4}, the adapted luminance by x{rd:.4}");
+    assert!(rd <= ra, "adaptation amplifies the scene's variation");
+}
