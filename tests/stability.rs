@@ -594,3 +594,67 @@ fn auto_exposure_follows_without_overshoot() {
     eprintln!("log-average swings by x{ra:.4}, the adapted luminance by x{rd:.4}");
     assert!(rd <= ra, "adaptation amplifies the scene's variation");
 }
+
+/// Temporal stability (issue 13 §4): a bright spot smaller than a pixel drifting across pixel
+/// boundaries. Its HDR energy pulses with its MSAA coverage; the bloom does not follow, because
+/// the first reduce takes the Karis average of each 2×2 block (weights 1/(1+L)): a block with one
+/// bright pixel averages to at most ~1/3, under the bright pass's threshold, whatever the pixel's
+/// radiance. The price (docs/stability.md): such a spot hardly blooms at all.
+#[test]
+fn a_sub_pixel_spot_does_not_make_the_bloom_flicker() {
+    let gpu = gpu();
+    let toml = r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = 64
+height = 64
+[probe]
+color = [400.0, 400.0, 400.0]
+[render]
+background = false
+[animation]
+fps = 30.0
+[[materials]]
+name = "mirror"
+diffuse = [0.0, 0.0, 0.0]
+reflectivity = 1.0
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 0.018
+material = "mirror"
+capture = false
+animation = { kind = "translate", velocity = [0.1, 0.037, 0.0] }
+"#;
+    let prepared = ibl::session::Prepared::load(&write_scene("stability-bloom", toml), None).unwrap();
+    let mut session = ibl::session::Session::upload_with(&gpu, prepared, true).unwrap();
+    let (mut hdr, mut bloom) = (vec![], vec![]);
+    for _ in 0..24 {
+        let (frame, _) = session.render(&gpu).unwrap();
+        hdr.push(frame.rgba.iter().map(|&p| luminance(rgb(p)) as f64).sum::<f64>());
+        let stages = session.post.read_stages(&gpu).unwrap();
+        let stage = |name: &str| &stages.iter().find(|s| s.0 == name).expect("the stage").3;
+        // what the bloom added: the frame after the bloom combine minus the firewalled frame
+        let added = stage("bloom").iter().zip(stage("firewall")).map(|(&b, &f)| luminance(rgb(b) - rgb(f)) as f64);
+        bloom.push(added.sum::<f64>());
+    }
+    let cv = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / v.len() as f64).sqrt() / m
+    };
+    let mean_hdr = hdr.iter().sum::<f64>() / hdr.len() as f64;
+    let swing = |v: &[f64]| v.iter().copied().fold(f64::MIN, f64::max) - v.iter().copied().fold(f64::MAX, f64::min);
+    let (bloom_swing, bloom_max) = (swing(&bloom), bloom.iter().copied().fold(0.0, f64::max));
+    eprintln!(
+        "sub-pixel spot: HDR energy {mean_hdr:.0}, CV {:.1} % (swing {:.0}); the bloom it adds: at most {bloom_max:.3}, \
+         swing {bloom_swing:.3} ({:.1e} of the spot's energy)",
+        cv(&hdr) * 100.0,
+        swing(&hdr),
+        bloom_swing / mean_hdr
+    );
+    assert!(hdr.iter().all(|&e| e > 0.0), "the spot vanished in a frame");
+    assert!(cv(&hdr) > 0.05, "the spot's coverage does not pulse: the test no longer tests anything");
+    assert!(bloom_swing < 1e-3 * mean_hdr, "the bloom pulses with the spot: swing {bloom_swing} against {mean_hdr}");
+}
