@@ -8,6 +8,8 @@ Sections:
        it non-negative (`pytools prefilter --window auto`), and the renderer's default (the sun
        taken out of the SH as a directional light, src/ibl/dominant.rs). Reference: the exact
        irradiance of the probe's texels, E(n) = pi L_sky + sum_sun L dOmega max(n.d, 0).
+  shading  flat / Gouraud / Phong (mesh and exact) highlights on coarse spheres
+       (stability_shading.py).
 """
 from __future__ import annotations
 
@@ -192,4 +194,9 @@ def _sun_figure(res, images, path: Path, mask) -> None:
     plt.close(fig)
 
 
-SECTIONS = {"sun": sun}
+def _shading(ibl: Path, out: Path, log=print) -> dict:
+    from .stability_shading import run
+    return run(ibl, out, log=log)
+
+
+SECTIONS = {"sun": sun, "shading": _shading}
