@@ -43,6 +43,9 @@ pub struct ProbeInfo {
     pub replaced_neg_inf: u64,
     /// Channel values that were finite and negative.
     pub replaced_negative: u64,
+    /// The file's own size when it was box-reduced on load to fit the upload budget
+    /// (docs/stability.md, "Large probes"); `null` at full resolution.
+    pub reduced_from: Option<(u32, u32)>,
     /// The light taken out of the SH and shaded as a directional light (docs/stability.md);
     /// `null` where the probe has none (or a prefiltered folder supplies the SH).
     pub dominant_light: Option<crate::ibl::DominantLight>,
@@ -166,6 +169,7 @@ impl Prepared {
             replaced_pos_inf: s.pos_inf,
             replaced_neg_inf: s.neg_inf,
             replaced_negative: s.negative,
+            reduced_from: loaded.reduced_from,
             dominant_light: None,
         };
         let prefiltered = match scene.probe.as_ref().and_then(|p| p.prefiltered.as_ref()) {

@@ -2,7 +2,7 @@
 
 use super::EnvCube;
 use crate::gpu::{shader_module, Gpu, PassTimer};
-use crate::probe::{Image, Layout};
+use crate::probe::{reduce, Image, Layout};
 use wgpu::util::DeviceExt;
 
 /// A decoded probe ready for upload, plus how to orient and scale it.
@@ -53,6 +53,14 @@ impl ProbeToCube {
 
     /// Uploads `src` and records the pass that fills mip 0 of `cube` (every face); the caller
     /// submits.
+    ///
+    /// The source goes up as one storage binding. A probe over the device's own
+    /// `max_storage_buffer_binding_size` or `max_buffer_size` (a device another program made,
+    /// with its own limits: [`Gpu::from_device`]) is first box-reduced on the CPU to the largest
+    /// size that fits ([`reduce::reduced_to_fit`]): the cube keeps its size, only source detail
+    /// finer than the binding can hold is averaged away, with the mean radiance preserved.
+    /// [`crate::probe::load_probe`] already keeps probes within the 128 MiB every device allows
+    /// (but a 1024² cross, 144 MiB), so this is rare.
     pub fn encode(
         &self,
         gpu: &Gpu,
@@ -62,11 +70,21 @@ impl ProbeToCube {
         timer: &mut PassTimer,
     ) {
         let device = &gpu.device;
+        let limits = device.limits();
+        let max_bytes = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        let fitted;
+        let image = if src.image.data.len() as u64 * reduce::TEXEL_BYTES > max_bytes {
+            let (w, h) = reduce::reduced_to_fit(src.layout, src.image.width, src.image.height, max_bytes);
+            fitted = reduce::reduce_image(src.image, w, h);
+            &fitted
+        } else {
+            src.image
+        };
         let angle = src.rotation_y_deg.to_radians();
         let params = Params {
             src_layout: src.layout.gpu_code(),
-            src_w: src.image.width,
-            src_h: src.image.height,
+            src_w: image.width,
+            src_h: image.height,
             face_size: cube.size,
             rot_cos: angle.cos(),
             rot_sin: angle.sin(),
@@ -80,7 +98,7 @@ impl ProbeToCube {
         });
         let texels = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("probe texels"),
-            contents: bytemuck::cast_slice(&src.image.data),
+            contents: bytemuck::cast_slice(&image.data),
             usage: wgpu::BufferUsages::STORAGE,
         });
         let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {

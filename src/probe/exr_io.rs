@@ -19,7 +19,8 @@ use std::path::Path;
 
 use exr::prelude::{self as x, ReadChannels, ReadLayers, WritableImage};
 
-use super::{check_dimensions, read_up_to, DecodeProblem, Image, ProbeError, EXR_MAGIC};
+use super::reduce::Target;
+use super::{check_dimensions, check_sides, read_up_to, DecodeProblem, Image, ProbeError, EXR_MAGIC};
 
 /// Compression for [`write_exr_rgb_f32_to`]. Both are lossless.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -33,16 +34,32 @@ pub enum ExrCompression {
 
 /// Read and decode an OpenEXR file.
 pub fn read_exr(path: &Path) -> Result<Image, ProbeError> {
+    match read_exr_planned(path, &|w, h| (w, h))? {
+        Target::Full(image) => Ok(image),
+        Target::Reduced(_) => unreachable!("the plan keeps the size"),
+    }
+}
+
+/// Read an OpenEXR file into the full image or, where `plan(width, height)` asks for a smaller
+/// size, a box reduction of it: the decoder hands over one block of texels at a time, so the
+/// full-resolution image is never held, and any size up to `MAX_DIMENSION` a side is accepted.
+pub(crate) fn read_exr_planned(path: &Path, plan: &dyn Fn(u32, u32) -> (u32, u32)) -> Result<Target, ProbeError> {
     let file = File::open(path).map_err(|e| ProbeError::io(path, e))?;
-    decode_exr_from(BufReader::new(file)).map_err(|p| ProbeError::decode(path, p))
+    decode_exr_from(BufReader::new(file), plan).map_err(|p| ProbeError::decode(path, p))
 }
 
 /// Decode an OpenEXR file held in memory.
 pub fn decode_exr(bytes: &[u8]) -> Result<Image, DecodeProblem> {
-    decode_exr_from(Cursor::new(bytes))
+    match decode_exr_from(Cursor::new(bytes), &|w, h| (w, h))? {
+        Target::Full(image) => Ok(image),
+        Target::Reduced(_) => unreachable!("the plan keeps the size"),
+    }
 }
 
-fn decode_exr_from(mut reader: impl Read + Seek) -> Result<Image, DecodeProblem> {
+fn decode_exr_from(
+    mut reader: impl Read + Seek,
+    plan: &dyn Fn(u32, u32) -> (u32, u32),
+) -> Result<Target, DecodeProblem> {
     let mut magic = [0u8; 4];
     let got = read_up_to(&mut reader, &mut magic).map_err(read_error)?;
     if got < 4 || magic != EXR_MAGIC {
@@ -68,16 +85,30 @@ fn decode_exr_from(mut reader: impl Read + Seek) -> Result<Image, DecodeProblem>
                 ))
             })?;
         let size = header.layer_size;
-        check_dimensions(size.width() as u64, size.height() as u64)?;
+        let (w, h) = (size.width() as u64, size.height() as u64);
+        check_sides(w, h)?;
+        // Kept whole unless the plan reduces it: then the pixel count must fit memory.
+        let keep = |w: usize, h: usize| plan(w as u32, h as u32) == (w as u32, h as u32);
+        if keep(size.width(), size.height()) {
+            check_dimensions(w, h)?;
+        }
 
         reader.seek(SeekFrom::Start(0)).map_err(read_error)?;
         let image = x::read()
             .no_deep_data()
             .largest_resolution_level()
             .rgb_channels(
-                |size, _channels| RgbPixels { width: size.width(), data: vec![[0.0; 3]; size.area()] },
-                |pixels: &mut RgbPixels, pos, (r, g, b): (f32, f32, f32)| {
-                    pixels.data[pos.y() * pixels.width + pos.x()] = [r, g, b];
+                |size, _channels| {
+                    // The decoder's layer is the header checked above (the first with R, G, B);
+                    // anything else is refused after decoding.
+                    if (size.width() as u64, size.height() as u64) == (w, h) {
+                        Target::new(size.width() as u32, size.height() as u32, plan)
+                    } else {
+                        Target::Full(Image { width: 0, height: 0, data: Vec::new() })
+                    }
+                },
+                |target: &mut Target, pos, (r, g, b): (f32, f32, f32)| {
+                    target.put_texel(pos.x() as u32, pos.y() as u32, [r, g, b]);
                 },
             )
             .first_valid_layer()
@@ -87,19 +118,13 @@ fn decode_exr_from(mut reader: impl Read + Seek) -> Result<Image, DecodeProblem>
             .map_err(exr_problem)?;
 
         let layer = image.layer_data;
-        let (w, h) = (layer.size.width(), layer.size.height());
-        check_dimensions(w as u64, h as u64)?;
-        let pixels = layer.channel_data.pixels;
-        if pixels.data.len() != w * h {
-            return Err(DecodeProblem::Invalid("decoded pixel count does not match the size".into()));
+        let (lw, lh) = (layer.size.width() as u64, layer.size.height() as u64);
+        let target = layer.channel_data.pixels;
+        if (lw, lh) != (w, h) || target.source_size() != (w as u32, h as u32) {
+            return Err(DecodeProblem::Invalid("decoded layer size does not match the header".into()));
         }
-        Ok(Image { width: w as u32, height: h as u32, data: pixels.data })
+        Ok(target)
     })?
-}
-
-struct RgbPixels {
-    width: usize,
-    data: Vec<[f32; 3]>,
 }
 
 fn read_error(e: io::Error) -> DecodeProblem {

@@ -11,15 +11,37 @@
 //! Texel value: `m · 2^(e − 136)` (exponent e, mantissa m), as Walter's rgbe.c, stb_image
 //! and FreeImage do. Radiance itself adds 0.5 to m; we do not, so that [0, 1] stays in
 //! [0, 1] and black channels stay exactly 0.
+//!
+//! Files are read streaming, about 1 MiB at a time, and decoded scanline by scanline into the
+//! full image or, for a probe too large to keep ([`super::reduce`]), straight into its box
+//! reduction, so a 16384×8192 file never occupies memory at full resolution.
 
+use std::fs::File;
+use std::io::{self, Read};
 use std::path::Path;
 
-use super::{check_dimensions, DecodeProblem, Image, ProbeError};
+use super::reduce::Target;
+use super::{check_dimensions, check_sides, DecodeProblem, Image, ProbeError};
 
 /// Read and decode an RGBE file.
 pub fn read_hdr(path: &Path) -> Result<Image, ProbeError> {
-    let bytes = std::fs::read(path).map_err(|e| ProbeError::io(path, e))?;
-    decode_hdr(&bytes).map_err(|p| ProbeError::decode(path, p))
+    match read_hdr_planned(path, &|w, h| (w, h))? {
+        Target::Full(image) => Ok(image),
+        Target::Reduced(_) => unreachable!("the plan keeps the size"),
+    }
+}
+
+/// Read an RGBE file streaming (about 1 MiB of the file in memory at a time), into the full
+/// image or, where `plan(width, height)` asks for a smaller size, a box reduction of it: then
+/// the full-resolution image is never held, and any size up to `MAX_DIMENSION` on each side is
+/// accepted.
+pub(crate) fn read_hdr_planned(path: &Path, plan: &dyn Fn(u32, u32) -> (u32, u32)) -> Result<Target, ProbeError> {
+    let file = File::open(path).map_err(|e| ProbeError::io(path, e))?;
+    let mut src = ReadSource { reader: file, buf: Vec::new(), start: 0, eof: false };
+    decode_into(&mut src, plan).map_err(|e| match e {
+        HdrError::Io(e) => ProbeError::io(path, e),
+        HdrError::Decode(p) => ProbeError::decode(path, p),
+    })
 }
 
 /// Decode an RGBE file held in memory. Trailing bytes after the last scanline are ignored.
@@ -40,37 +62,132 @@ struct Orientation {
 /// Decode, also returning how many bytes the header and pixels used (tests check that a
 /// real file is consumed exactly).
 pub(crate) fn decode_hdr_counted(bytes: &[u8]) -> Result<(Image, usize), DecodeProblem> {
-    let mut pos = 0;
-    let orient = parse_header(bytes, &mut pos)?;
-    check_dimensions(orient.width as u64, orient.height as u64)?;
-    let (w, h) = (orient.width as usize, orient.height as usize);
+    let mut src = SliceSource { bytes, pos: 0 };
+    match decode_into(&mut src, &|w, h| (w, h)) {
+        Ok(Target::Full(image)) => Ok((image, src.pos)),
+        Ok(Target::Reduced(_)) => unreachable!("the plan keeps the size"),
+        Err(HdrError::Decode(p)) => Err(p),
+        Err(HdrError::Io(e)) => Err(DecodeProblem::Invalid(format!("read error: {e}"))),
+    }
+}
 
-    // Allocation is bounded by check_dimensions; a lying header costs at most that.
-    let mut data = vec![[0.0f32; 3]; w * h];
+enum HdrError {
+    Io(io::Error),
+    Decode(DecodeProblem),
+}
+
+impl From<io::Error> for HdrError {
+    fn from(e: io::Error) -> HdrError {
+        HdrError::Io(e)
+    }
+}
+
+impl From<DecodeProblem> for HdrError {
+    fn from(p: DecodeProblem) -> HdrError {
+        HdrError::Decode(p)
+    }
+}
+
+/// The bytes of a file, read ahead only as far as the decoder asks.
+trait Source {
+    /// The unread bytes: at least `want` of them unless the input ends sooner.
+    fn peek(&mut self, want: usize) -> io::Result<&[u8]>;
+    /// Mark `n` bytes (of those `peek` returned) as read.
+    fn consume(&mut self, n: usize);
+}
+
+struct SliceSource<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl Source for SliceSource<'_> {
+    fn peek(&mut self, _want: usize) -> io::Result<&[u8]> {
+        Ok(&self.bytes[self.pos..])
+    }
+    fn consume(&mut self, n: usize) {
+        self.pos += n;
+    }
+}
+
+/// A window onto a reader: holds the unread bytes of the current request plus up to
+/// [`READ_CHUNK`] more.
+struct ReadSource<R> {
+    reader: R,
+    buf: Vec<u8>,
+    start: usize,
+    eof: bool,
+}
+
+const READ_CHUNK: usize = 1 << 20;
+
+impl<R: Read> Source for ReadSource<R> {
+    fn peek(&mut self, want: usize) -> io::Result<&[u8]> {
+        if self.buf.len() - self.start < want && !self.eof {
+            self.buf.drain(..self.start);
+            self.start = 0;
+            while self.buf.len() < want && !self.eof {
+                let len = self.buf.len();
+                self.buf.resize(len + READ_CHUNK.max(want - len), 0);
+                let got = self.reader.read(&mut self.buf[len..]);
+                self.buf.truncate(len + *got.as_ref().unwrap_or(&0));
+                match got {
+                    Ok(0) => self.eof = true,
+                    Ok(_) => {}
+                    Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                    Err(e) => return Err(e),
+                }
+            }
+        }
+        Ok(&self.buf[self.start..])
+    }
+    fn consume(&mut self, n: usize) {
+        self.start += n;
+    }
+}
+
+/// Longest a valid scanline of `width` pixels can be, in bytes: new-style RLE at worst takes
+/// 2 bytes a sample (one-byte dumps), 8·w + 4; flat or old-style RLE at most 4 run markers per
+/// literal pixel (the fifth overflows the shift), 20·w + 16. Reading this far ahead is enough
+/// to decode any scanline; fewer bytes are available only at the end of the file.
+fn max_scanline_bytes(width: usize) -> usize {
+    24 * width + 64
+}
+
+fn decode_into(src: &mut impl Source, plan: &dyn Fn(u32, u32) -> (u32, u32)) -> Result<Target, HdrError> {
+    let orient = parse_header(src)?;
+    let (w, h) = (orient.width as usize, orient.height as usize);
+    if plan(orient.width, orient.height) == (orient.width, orient.height) {
+        // Kept whole: allocation is bounded by check_dimensions; a lying header costs at most that.
+        check_dimensions(orient.width as u64, orient.height as u64)?;
+    }
+    let mut target = Target::new(orient.width, orient.height, plan);
+
     let mut scanline = vec![[0u8; 4]; w];
+    let mut texels = vec![[0.0f32; 3]; w];
     // Old-style runs repeat the previous pixel, which may sit on the previous scanline.
     let mut previous: Option<[u8; 4]> = None;
     for row in 0..h {
         let truncated = DecodeProblem::Truncated { scanline: row as u32, height: h as u32 };
-        let rest = &bytes[pos..];
+        let rest = src.peek(max_scanline_bytes(w))?;
         let used = if is_new_rle_start(rest, w) {
             read_new_rle(rest, &mut scanline, row).map_err(|e| e.unwrap_or(truncated))?
         } else {
             read_flat_or_old_rle(rest, &mut scanline, &mut previous, row).map_err(|e| e.unwrap_or(truncated))?
         };
-        pos += used;
+        src.consume(used);
         if let Some(last) = scanline.last() {
             previous = Some(*last);
         }
 
         let dst_row = if orient.bottom_up { h - 1 - row } else { row };
-        let dst = &mut data[dst_row * w..(dst_row + 1) * w];
         for (x, rgbe) in scanline.iter().enumerate() {
             let dst_x = if orient.right_to_left { w - 1 - x } else { x };
-            dst[dst_x] = rgbe_to_rgb(*rgbe);
+            texels[dst_x] = rgbe_to_rgb(*rgbe);
         }
+        target.put_row(dst_row as u32, &texels);
     }
-    Ok((Image { width: orient.width, height: orient.height, data }, pos))
+    Ok(target)
 }
 
 #[inline]
@@ -100,20 +217,19 @@ fn rgb_to_rgbe(rgb: [f32; 3]) -> [u8; 4] {
     [m[0], m[1], m[2], (e + 128) as u8]
 }
 
-fn parse_header(bytes: &[u8], pos: &mut usize) -> Result<Orientation, DecodeProblem> {
-    let mut lines = HeaderLines { bytes, pos };
+fn parse_header(src: &mut impl Source) -> Result<Orientation, HdrError> {
     let first =
-        lines.next_line().ok_or_else(|| DecodeProblem::BadMagic("not a Radiance HDR file (bad magic)".to_string()))?;
+        next_line(src)?.ok_or_else(|| DecodeProblem::BadMagic("not a Radiance HDR file (bad magic)".to_string()))?;
     if first != b"#?RADIANCE" && first != b"#?RGBE" {
         let shown = String::from_utf8_lossy(&first[..first.len().min(40)]).into_owned();
         return Err(DecodeProblem::BadMagic(format!(
             "not a Radiance HDR file (magic {shown:?}, expected #?RADIANCE or #?RGBE)"
-        )));
+        ))
+        .into());
     }
     // Header lines up to the empty line; only FORMAT matters to us.
     loop {
-        let line = lines
-            .next_line()
+        let line = next_line(src)?
             .ok_or_else(|| DecodeProblem::Invalid("truncated header (no empty line before the resolution)".into()))?;
         if line.is_empty() {
             break;
@@ -122,20 +238,20 @@ fn parse_header(bytes: &[u8], pos: &mut usize) -> Result<Orientation, DecodeProb
             match format.trim_ascii() {
                 b"32-bit_rle_rgbe" => {}
                 b"32-bit_rle_xyze" => {
-                    return Err(DecodeProblem::Unsupported("XYZE not supported".into()));
+                    return Err(DecodeProblem::Unsupported("XYZE not supported".into()).into());
                 }
                 other => {
                     return Err(DecodeProblem::Unsupported(format!(
                         "pixel format {:?} not supported",
                         String::from_utf8_lossy(other)
-                    )));
+                    ))
+                    .into());
                 }
             }
         }
     }
-    let res =
-        lines.next_line().ok_or_else(|| DecodeProblem::Invalid("truncated header (no resolution line)".into()))?;
-    parse_resolution(res)
+    let res = next_line(src)?.ok_or_else(|| DecodeProblem::Invalid("truncated header (no resolution line)".into()))?;
+    Ok(parse_resolution(&res)?)
 }
 
 fn parse_resolution(line: &[u8]) -> Result<Orientation, DecodeProblem> {
@@ -150,7 +266,8 @@ fn parse_resolution(line: &[u8]) -> Result<Orientation, DecodeProblem> {
     let n2: u64 = n2.parse().map_err(|_| bad())?;
     match (axis1, axis2) {
         ("-Y" | "+Y", "+X" | "-X") => {
-            check_dimensions(n2, n1)?;
+            // Sides only: the pixel count matters where the image is kept whole (decode_into).
+            check_sides(n2, n1)?;
             Ok(Orientation {
                 width: n2 as u32,
                 height: n1 as u32,
@@ -170,23 +287,22 @@ fn truncate(s: &str, n: usize) -> String {
     s.chars().take(n).collect()
 }
 
-struct HeaderLines<'a, 'p> {
-    bytes: &'a [u8],
-    pos: &'p mut usize,
-}
+/// Longest header line read, terminator included: refusing absurdly long lines keeps garbage
+/// from being scanned.
+const MAX_HEADER_LINE: usize = 64 * 1024;
 
-impl<'a> HeaderLines<'a, '_> {
-    /// Next `\n`-terminated line without the terminator (and without a trailing `\r`).
-    /// `None` when no terminated line is left, which makes a cut header an error.
-    fn next_line(&mut self) -> Option<&'a [u8]> {
-        let rest = &self.bytes[*self.pos..];
-        // Headers are short; refusing absurdly long lines keeps garbage from being scanned.
-        let limit = rest.len().min(64 * 1024);
-        let end = rest[..limit].iter().position(|&b| b == b'\n')?;
-        *self.pos += end + 1;
-        let line = &rest[..end];
-        Some(line.strip_suffix(b"\r").unwrap_or(line))
-    }
+/// Next `\n`-terminated line without the terminator (and without a trailing `\r`). `None` when
+/// no terminated line is left, which makes a cut header an error.
+fn next_line(src: &mut impl Source) -> io::Result<Option<Vec<u8>>> {
+    let rest = src.peek(MAX_HEADER_LINE)?;
+    let limit = rest.len().min(MAX_HEADER_LINE);
+    let Some(end) = rest[..limit].iter().position(|&b| b == b'\n') else {
+        return Ok(None);
+    };
+    let line = &rest[..end];
+    let line = line.strip_suffix(b"\r").unwrap_or(line).to_vec();
+    src.consume(end + 1);
+    Ok(Some(line))
 }
 
 /// New-style RLE scanlines begin with (2, 2, hi, lo) where hi·256 + lo is the width and the

@@ -47,7 +47,7 @@ impl fmt::Display for SanitizeReport {
 }
 
 /// Replacement for +Inf in a channel that holds no finite value at all.
-const INF_FALLBACK: f32 = 65504.0;
+pub(crate) const INF_FALLBACK: f32 = 65504.0;
 
 /// Clean `image` in place and report what was replaced.
 pub fn sanitize(image: &mut Image) -> SanitizeReport {

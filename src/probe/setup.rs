@@ -46,6 +46,7 @@ pub fn uniform_probe(color: glam::Vec3) -> LoadedProbe {
         image: Image { width: w, height: h, data: vec![color.to_array(); (w * h) as usize] },
         sanitize: Default::default(),
         source: "uniform".into(),
+        reduced_from: None,
     }
 }
 
