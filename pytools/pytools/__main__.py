@@ -403,7 +403,7 @@ def build_parser():
                        "section puts a technique where it breaks and charts it with and without "
                        "the renderer's mitigation (SECTION.json, SECTION.png)")
     s.add_argument("--out", required=True, help="output folder")
-    s.add_argument("--sections", default="sun", help="comma-separated: sun, shading")
+    s.add_argument("--sections", default="sun", help="comma-separated: sun, layouts, shading")
     s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")
     s.set_defaults(fn=cmd_experiment_stability)
 

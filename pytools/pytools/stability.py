@@ -8,6 +8,8 @@ Sections:
        it non-negative (`pytools prefilter --window auto`), and the renderer's default (the sun
        taken out of the SH as a directional light, src/ibl/dominant.rs). Reference: the exact
        irradiance of the probe's texels, E(n) = pi L_sky + sum_sun L dOmega max(n.d, 0).
+  layouts  the mirror ball's and the angular map's singular direction: a probe round-tripped
+       through each layout, error against the angle from +Z (stability_layouts.py).
   shading  flat / Gouraud / Phong (mesh and exact) highlights on coarse spheres
        (stability_shading.py).
 """
@@ -199,4 +201,9 @@ def _shading(ibl: Path, out: Path, log=print) -> dict:
     return run(ibl, out, log=log)
 
 
-SECTIONS = {"sun": sun, "shading": _shading}
+def _layouts(ibl: Path, out: Path, log=print) -> dict:
+    from .stability_layouts import run
+    return run(ibl, out, log=log)
+
+
+SECTIONS = {"sun": sun, "layouts": _layouts, "shading": _shading}
