@@ -470,4 +470,52 @@ mod tests {
         assert!(meshes[0].normals.iter().all(|&n| (n - Vec3::Z).length() < 1e-6));
         assert_eq!(scene.materials.last().unwrap().name, "partly/default");
     }
+
+    /// Writes `<stem>.gltf` and `<stem>.bin` with a NORMAL attribute too.
+    fn write_gltf_with_normals(stem: &str, positions: &[f32], normals: &[f32], indices: &[u16]) -> PathBuf {
+        let mut bytes: Vec<u8> = positions.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let normal_offset = bytes.len();
+        bytes.extend(normals.iter().flat_map(|f| f.to_le_bytes()));
+        let index_offset = bytes.len();
+        bytes.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+        temp_file(&format!("{stem}.bin"), &bytes);
+        let count = positions.len() / 3;
+        let json = format!(
+            r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+            "meshes":[{{"name":"Foo","primitives":[{{"attributes":{{"POSITION":0,"NORMAL":1}},"indices":2}}]}}],
+            "accessors":[{{"bufferView":0,"componentType":5126,"count":{count},"type":"VEC3","min":[0,0,0],"max":[2,1,0]}},
+                         {{"bufferView":1,"componentType":5126,"count":{count},"type":"VEC3"}},
+                         {{"bufferView":2,"componentType":5123,"count":{},"type":"SCALAR"}}],
+            "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":{normal_offset}}},
+                           {{"buffer":0,"byteOffset":{normal_offset},"byteLength":{}}},
+                           {{"buffer":0,"byteOffset":{index_offset},"byteLength":{}}}],
+            "buffers":[{{"byteLength":{},"uri":"{stem}.bin"}}]}}"#,
+            indices.len(),
+            index_offset - normal_offset,
+            indices.len() * 2,
+            bytes.len()
+        );
+        temp_file(&format!("{stem}.gltf"), json.as_bytes())
+    }
+
+    /// docs/stability.md §6: zero and non-unit normals in a model, and a zero-area (collinear)
+    /// triangle: every normal the renderer gets is finite and unit length — the file's where it
+    /// is usable (normalised), the generated one where it is zero.
+    #[test]
+    fn zero_and_non_unit_normals_and_zero_area_triangles_give_unit_normals() {
+        // a good triangle (0, 1, 2) and a collinear one (0, 1, 3) sharing two vertices
+        let positions = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 2.0, 0.0, 0.0];
+        let normals = [0.0, 0.0, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 1e-30, 0.0, 0.0, 0.0];
+        let mut scene = scene_with(&write_gltf_with_normals("normals", &positions, &normals, &[0, 1, 2, 0, 1, 3]), "");
+        let meshes = build_meshes(&mut scene).unwrap();
+        for (i, n) in meshes[0].normals.iter().enumerate() {
+            assert!(n.is_finite() && (n.length() - 1.0).abs() < 1e-5, "normal {i}: {n}");
+        }
+        // vertex 0: zero in the file -> generated from the good triangle (+Z)
+        assert!((meshes[0].normals[0] - Vec3::Z).length() < 1e-6, "{}", meshes[0].normals[0]);
+        // vertex 1: (0, 0, 5) -> normalised
+        assert!((meshes[0].normals[1] - Vec3::Z).length() < 1e-6);
+        // vertex 3: zero in the file and only on the zero-area triangle -> any unit normal
+        assert!(meshes[0].normals[3].is_normalized());
+    }
 }
