@@ -6,23 +6,37 @@ use common::*;
 use glam::Vec3;
 use std::f32::consts::PI;
 
+/// Direction of texel (i, j)'s centre in a w × h lat-long (docs/conventions.md: u = atan2(d.x,
+/// −d.z)/2π, v = acos(d.y)/π, row 0 on top) and its exact solid angle.
+fn latlong_texel(i: u32, j: u32, w: u32, h: u32) -> (Vec3, f32) {
+    let (t0, t1) = (PI * j as f32 / h as f32, PI * (j + 1) as f32 / h as f32);
+    let theta = PI * (j as f32 + 0.5) / h as f32;
+    let phi = 2.0 * PI * (i as f32 + 0.5) / w as f32;
+    let d = Vec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos());
+    (d, 2.0 * PI / w as f32 * (t0.cos() - t1.cos()))
+}
+
+/// Write float RGB pixels (row 0 on top) as an OpenEXR probe.
+fn write_probe(path: &std::path::Path, w: u32, h: u32, pixels: &[[f32; 3]]) {
+    let exr = ibl::probe::encode_exr_rgb_f32(w, h, pixels, ibl::probe::ExrCompression::Zip).unwrap();
+    std::fs::write(path, exr).unwrap();
+}
+
+/// The `[camera]` table most tests here use: 4 units out on +Z, looking at the origin.
+fn front_camera(width: u32, height: u32) -> String {
+    format!("[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\nwidth = {width}\nheight = {height}\n")
+}
+
 /// A lat-long probe: a uniform sky of radiance `sky` and a sun disc of `radius_deg` around
 /// `sun` carrying `share` of the power. Returns the pixels and the sun's texels (direction,
 /// radiance × solid angle), i.e. the probe as the exact irradiance integral sees it.
 fn sun_probe(w: u32, h: u32, sky: Vec3, sun: Vec3, radius_deg: f32, share: f32) -> (Vec<[f32; 3]>, Vec<(Vec3, Vec3)>) {
     let cos_r = radius_deg.to_radians().cos();
-    let texel = |i: u32, j: u32| {
-        let (t0, t1) = (PI * j as f32 / h as f32, PI * (j + 1) as f32 / h as f32);
-        let theta = PI * (j as f32 + 0.5) / h as f32;
-        let phi = 2.0 * PI * (i as f32 + 0.5) / w as f32;
-        let d = Vec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos());
-        (d, 2.0 * PI / w as f32 * (t0.cos() - t1.cos()))
-    };
     let mut disc = vec![];
     let mut sky_power = 0.0;
     for j in 0..h {
         for i in 0..w {
-            let (d, omega) = texel(i, j);
+            let (d, omega) = latlong_texel(i, j, w, h);
             if d.dot(sun) > cos_r {
                 disc.push((i, j, d, omega));
             } else {
@@ -58,13 +72,7 @@ fn sun_sphere_errors(
         &scene,
         format!(
             r#"
-[camera]
-position = [0.0, 0.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-fov_y_deg = 35.0
-width = 96
-height = 96
-[probe]
+{camera}[probe]
 path = "sun.exr"
 [render]
 dominant_light = {dominant_light}
@@ -77,7 +85,8 @@ shape = "sphere"
 center = [0.0, 0.0, 0.0]
 radius = 1.0
 material = "chalk"
-"#
+"#,
+            camera = front_camera(96, 96)
         ),
     )
     .unwrap();
@@ -124,8 +133,7 @@ fn a_small_bright_sun_does_not_ring_through_the_sh() {
     let sky = Vec3::new(0.3, 0.4, 0.6);
     let (w, h) = (1024, 512);
     let (pixels, sun_texels) = sun_probe(w, h, sky, sun, 0.9, 0.75);
-    let exr = ibl::probe::encode_exr_rgb_f32(w, h, &pixels, ibl::probe::ExrCompression::Zip).unwrap();
-    std::fs::write(dir.join("sun.exr"), exr).unwrap();
+    write_probe(&dir.join("sun.exr"), w, h, &pixels);
 
     let (lit_sh, dark_sh, none) = sun_sphere_errors(&gpu, &dir, false, sun, sky, &sun_texels);
     assert!(none.is_none());
@@ -187,27 +195,17 @@ fn no_seam_survives_in_the_cube_its_mips_or_a_capture() {
     let mut pixels = Vec::with_capacity((w * h) as usize);
     for j in 0..h {
         for i in 0..w {
-            let theta = PI * (j as f32 + 0.5) / h as f32;
-            let phi = 2.0 * PI * (i as f32 + 0.5) / w as f32;
-            let d = Vec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos());
-            pixels.push(smooth_env(d).to_array());
+            pixels.push(smooth_env(latlong_texel(i, j, w, h).0).to_array());
         }
     }
-    let exr = ibl::probe::encode_exr_rgb_f32(w, h, &pixels, ibl::probe::ExrCompression::Zip).unwrap();
-    std::fs::write(dir.join("smooth.exr"), exr).unwrap();
+    write_probe(&dir.join("smooth.exr"), w, h, &pixels);
     for capture in [false, true] {
         let scene = dir.join(format!("mirror_{capture}.toml"));
         std::fs::write(
             &scene,
             format!(
                 r#"
-[camera]
-position = [0.0, 0.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-fov_y_deg = 35.0
-width = 256
-height = 256
-[probe]
+{camera}[probe]
 path = "smooth.exr"
 [[materials]]
 name = "mirror"
@@ -219,7 +217,8 @@ center = [0.0, 0.0, 0.0]
 radius = 1.0
 material = "mirror"
 capture = {capture}
-"#
+"#,
+                camera = front_camera(256, 256)
             ),
         )
         .unwrap();
@@ -281,13 +280,7 @@ fn radiance_from_1e_minus_6_to_1e6_keeps_the_furnace_identity() {
                 "stability-range",
                 &format!(
                     r#"
-[camera]
-position = [0.0, 0.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-fov_y_deg = 35.0
-width = 48
-height = 48
-[probe]
+{camera}[probe]
 color = [{l:e}, {l:e}, {l:e}]
 [render]
 msaa = 1
@@ -301,7 +294,8 @@ center = [0.0, 0.0, 0.0]
 radius = 1.0
 material = "m"
 capture = false
-"#
+"#,
+                    camera = front_camera(48, 48)
                 ),
             );
             let px: Vec<Vec3> = frame.rgba.iter().map(|&p| rgb(p)).filter(|c| c.max_element() > 0.0).collect();
@@ -324,8 +318,7 @@ fn a_probe_spanning_twelve_orders_of_magnitude_projects_exactly() {
     let (w, h) = (256u32, 128u32);
     let (a, b) = (1e6f32, 1e-6f32);
     let pixels: Vec<[f32; 3]> = (0..h).flat_map(|j| (0..w).map(move |_| [if j < h / 2 { a } else { b }; 3])).collect();
-    let exr = ibl::probe::encode_exr_rgb_f32(w, h, &pixels, ibl::probe::ExrCompression::Zip).unwrap();
-    std::fs::write(dir.join("halves.exr"), exr).unwrap();
+    write_probe(&dir.join("halves.exr"), w, h, &pixels);
     let scene = dir.join("scene.toml");
     std::fs::write(
         &scene,
@@ -364,13 +357,7 @@ fn extreme_materials_lights_and_views_stay_finite() {
                 "stability-extremes",
                 &format!(
                     r#"
-[camera]
-position = [0.0, 0.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-fov_y_deg = 35.0
-width = 48
-height = 48
-[probe]
+{camera}[probe]
 color = [0.0, 0.0, 0.0]
 [render]
 background = false
@@ -389,7 +376,8 @@ material = "m"
 kind = "point"
 position = {light}
 color = [5.0, 5.0, 5.0]
-"#
+"#,
+                    camera = front_camera(48, 48)
                 ),
             );
             let at = format!("shininess {shininess:e}, {model}, light at {light}");
@@ -603,14 +591,9 @@ fn auto_exposure_follows_without_overshoot() {
 #[test]
 fn a_sub_pixel_spot_does_not_make_the_bloom_flicker() {
     let gpu = gpu();
-    let toml = r#"
-[camera]
-position = [0.0, 0.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-fov_y_deg = 35.0
-width = 64
-height = 64
-[probe]
+    let toml = format!(
+        r#"
+{camera}[probe]
 color = [400.0, 400.0, 400.0]
 [render]
 background = false
@@ -626,9 +609,11 @@ center = [0.0, 0.0, 0.0]
 radius = 0.018
 material = "mirror"
 capture = false
-animation = { kind = "translate", velocity = [0.1, 0.037, 0.0] }
-"#;
-    let prepared = ibl::session::Prepared::load(&write_scene("stability-bloom", toml), None).unwrap();
+animation = {{ kind = "translate", velocity = [0.1, 0.037, 0.0] }}
+"#,
+        camera = front_camera(64, 64)
+    );
+    let prepared = ibl::session::Prepared::load(&write_scene("stability-bloom", &toml), None).unwrap();
     let mut session = ibl::session::Session::upload_with(&gpu, prepared, true).unwrap();
     let (mut hdr, mut bloom) = (vec![], vec![]);
     for _ in 0..24 {
