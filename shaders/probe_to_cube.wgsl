@@ -11,7 +11,9 @@ struct Params {
     rot_cos: f32,       // rotation_y_deg about +Y, applied as R_y(-angle) to the lookup direction
     rot_sin: f32,
     intensity: f32,
-    _pad: f32,
+    // k: k x k bilinear lookups averaged per cube texel, where a cube texel covers several probe
+    // texels (src/probe/setup.rs resample_supersample); 1 at the automatic cube size
+    supersample: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -81,12 +83,19 @@ fn sample_probe(d: vec3<f32>) -> vec3<f32> {
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let n = params.face_size;
     if (id.x >= n || id.y >= n) { return; }
-    let uv = (vec2<f32>(id.xy) + 0.5) / f32(n);
-    let d = normalize(cube_dir(id.z, uv));
-    // R_y(-angle) * d: the environment turns by +angle about +Y.
-    let c = params.rot_cos;
-    let s = params.rot_sin;
-    let dp = vec3<f32>(c * d.x - s * d.z, d.y, s * d.x + c * d.z);
-    let radiance = sample_probe(dp) * params.intensity;
+    let k = max(params.supersample, 1u);
+    var sum = vec3<f32>(0.0);
+    for (var sy = 0u; sy < k; sy++) {
+        for (var sx = 0u; sx < k; sx++) {
+            // k = 1: the texel centre
+            let sub = (vec2<f32>(f32(sx), f32(sy)) + 0.5) / f32(k);
+            let d = normalize(cube_dir(id.z, (vec2<f32>(id.xy) + sub) / f32(n)));
+            // R_y(-angle) * d: the environment turns by +angle about +Y.
+            let c = params.rot_cos;
+            let s = params.rot_sin;
+            sum += sample_probe(vec3<f32>(c * d.x - s * d.z, d.y, s * d.x + c * d.z));
+        }
+    }
+    let radiance = sum / f32(k * k) * params.intensity;
     textureStore(dst, vec2<u32>(id.xy), id.z, vec4<f32>(radiance, 1.0));
 }

@@ -643,3 +643,36 @@ animation = {{ kind = "translate", velocity = [0.1, 0.037, 0.0] }}
     assert!(cv(&hdr) > 0.05, "the spot's coverage does not pulse: the test no longer tests anything");
     assert!(bloom_swing < 1e-3 * mean_hdr, "the bloom pulses with the spot: swing {bloom_swing} against {mean_hdr}");
 }
+
+/// Small cubes (docs/stability.md §1, "Small cubes"): resampled into a cube coarser than the
+/// probe, a 0.9° sun is hit or missed by one bilinear lookup per cube texel; the renderer
+/// averages k × k lookups there, so the probe's power survives. L00 (the mean radiance, sun
+/// included) at cube sizes 16…512 against the probe's own: within 3 %.
+#[test]
+fn a_small_cube_keeps_a_small_suns_power() {
+    let gpu = gpu();
+    let dir = temp_dir("stability-small-cube");
+    let sun = Vec3::new(1.0, 0.6, 0.4).normalize();
+    let sky = Vec3::new(0.3, 0.4, 0.6);
+    let (w, h) = (1024, 512);
+    let (pixels, _) = sun_probe(w, h, sky, sun, 0.9, 0.75);
+    write_probe(&dir.join("sun.exr"), w, h, &pixels);
+    let mut exact = 0.0f64;
+    for j in 0..h {
+        for i in 0..w {
+            let omega = latlong_texel(i, j, w, h).1 as f64;
+            exact += luminance(Vec3::from(pixels[(j * w + i) as usize])) as f64 * omega * 0.282095;
+        }
+    }
+    for cube in [16u32, 32, 64, 128, 256, 512] {
+        let scene = dir.join(format!("cube_{cube}.toml"));
+        std::fs::write(&scene, format!("{}[probe]\npath = \"sun.exr\"\ncube_size = {cube}\n", front_camera(8, 8)))
+            .unwrap();
+        let (session, _) = render(&gpu, &scene);
+        let sh = session.renderer.environment.read_sh(&gpu).unwrap();
+        let l00 = luminance(Vec3::from(sh[0])) as f64;
+        let err = (l00 - exact).abs() / exact;
+        eprintln!("cube {cube}: L00 {:.3} % off the probe's", err * 100.0);
+        assert!(err < 0.03, "cube {cube}: the sun's power is {:.1} % off", err * 100.0);
+    }
+}

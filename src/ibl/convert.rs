@@ -28,7 +28,8 @@ struct Params {
     rot_cos: f32,
     rot_sin: f32,
     intensity: f32,
-    _pad: f32,
+    /// k: k × k bilinear lookups averaged per cube texel (`resample_supersample`).
+    supersample: u32,
 }
 
 /// The layout → cube compute pass: resamples a [`SourceImage`] into mip 0 of an [`EnvCube`].
@@ -89,7 +90,7 @@ impl ProbeToCube {
             rot_cos: angle.cos(),
             rot_sin: angle.sin(),
             intensity: src.intensity,
-            _pad: 0.0,
+            supersample: crate::probe::setup::resample_supersample(src.layout, image.width, image.height, cube.size),
         };
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("probe_to_cube params"),
@@ -127,8 +128,16 @@ mod tests {
 
     #[test]
     fn params_match_the_wgsl_layout() {
-        let f =
-            crate::field_offsets!(Params { src_layout, src_w, src_h, face_size, rot_cos, rot_sin, intensity, _pad });
+        let f = crate::field_offsets!(Params {
+            src_layout,
+            src_w,
+            src_h,
+            face_size,
+            rot_cos,
+            rot_sin,
+            intensity,
+            supersample
+        });
         assert_wgsl_layout("probe_to_cube", "Params", std::mem::size_of::<Params>(), f);
     }
 }

@@ -19,15 +19,7 @@ pub const MAX_AUTO_CUBE: u32 = 1024;
 ///
 /// Capped at [`MAX_AUTO_CUBE`] (memory; every adapter allows 8192²).
 pub fn auto_cube_size(layout: Layout, w: u32, h: u32) -> (u32, String) {
-    let (need, why) = match layout {
-        Layout::LatLong => (w as f64 / std::f64::consts::PI, format!("latlong: width/pi = {w}/pi")),
-        Layout::Angular => (w as f64 / std::f64::consts::PI, format!("angular: width/pi = {w}/pi")),
-        Layout::Sphere => (w as f64 / 2.0, format!("mirror ball: width/2 = {w}/2")),
-        _ => {
-            let n = layout.face_size(w, h).unwrap_or(w);
-            (n as f64, format!("{}: the probe's face size", layout.name()))
-        }
-    };
+    let (need, why) = face_texels_needed(layout, w, h);
     let pow2 = (need.ceil().max(1.0) as u32).next_power_of_two();
     let cap = MAX_AUTO_CUBE;
     let n = pow2.clamp(16, cap);
@@ -36,6 +28,30 @@ pub fn auto_cube_size(layout: Layout, w: u32, h: u32) -> (u32, String) {
         why += &format!(", clamped to {n} (16..={cap})");
     }
     (n, why)
+}
+
+/// The cube face size whose texels are as fine as the probe's finest (one cube texel per source
+/// texel where the source is sharpest), and how it was found.
+fn face_texels_needed(layout: Layout, w: u32, h: u32) -> (f64, String) {
+    match layout {
+        Layout::LatLong => (w as f64 / std::f64::consts::PI, format!("latlong: width/pi = {w}/pi")),
+        Layout::Angular => (w as f64 / std::f64::consts::PI, format!("angular: width/pi = {w}/pi")),
+        Layout::Sphere => (w as f64 / 2.0, format!("mirror ball: width/2 = {w}/2")),
+        _ => {
+            let n = layout.face_size(w, h).unwrap_or(w);
+            (n as f64, format!("{}: the probe's face size", layout.name()))
+        }
+    }
+}
+
+/// Sub-samples a side per cube texel when the probe is resampled into a `face`² cube: 1 where the
+/// cube is at least as fine as the probe (the automatic size), more where a cube texel covers
+/// several probe texels (a smaller `cube_size`, or a probe over the automatic cap). Averaging
+/// k × k lookups keeps the power of features smaller than a cube texel — a small sun — which one
+/// bilinear lookup would hit or miss (docs/stability.md, "Small cubes"). At most 8.
+pub fn resample_supersample(layout: Layout, w: u32, h: u32, face: u32) -> u32 {
+    let (need, _) = face_texels_needed(layout, w, h);
+    ((need / face.max(1) as f64).ceil() as u32).clamp(1, 8)
 }
 
 /// A uniform environment of radiance `color` (no file): white-furnace scenes.
