@@ -1,7 +1,8 @@
 // probe_to_cube.wgsl — resample a decoded light probe (any layout) into mip 0 of the HDR cube.
 // One invocation per cube texel: d = cube_dir(face, texel centre), rotate into the probe's frame,
 // bilinear lookup in the source layout. Crosses and strips clamp the bilinear footprint to the
-// face's own cell so the unused (black) cells never bleed in.
+// face's own cell so the unused (black) cells never bleed in; disc layouts drop the taps outside
+// the disc.
 
 struct Params {
     src_layout: u32,    // LAYOUT_* (generated from the Rust enum)
@@ -47,13 +48,37 @@ fn bilinear(p: vec2<f32>, lo: vec2<i32>, hi: vec2<i32>, wrap_x: bool) -> vec3<f3
     return mix(top, bottom, t.y);
 }
 
+// Bilinear lookup in a disc layout (angular map, mirror ball): taps whose texel centre lies
+// outside the unit disc carry no weight and the rest are renormalised, so a lookup near the rim
+// does not average in the black corners (docs/stability.md §2). All four outside: plain bilinear.
+fn bilinear_disc(p: vec2<f32>) -> vec3<f32> {
+    let wh = vec2<f32>(f32(params.src_w), f32(params.src_h));
+    let hi = vec2<i32>(i32(params.src_w) - 1, i32(params.src_h) - 1);
+    let f = floor(p);
+    let t = p - f;
+    var sum = vec3<f32>(0.0);
+    var weight = 0.0;
+    for (var k = 0; k < 4; k++) {
+        let o = vec2<i32>(k & 1, k >> 1);
+        let q = clamp(vec2<i32>(f) + o, vec2<i32>(0), hi);
+        let w = select(1.0 - t.x, t.x, o.x == 1) * select(1.0 - t.y, t.y, o.y == 1);
+        let centre = (vec2<f32>(q) + 0.5) / wh * 2.0 - 1.0;
+        if (dot(centre, centre) <= 1.0 && w > 0.0) {
+            sum += w * texel(q.x, q.y);
+            weight += w;
+        }
+    }
+    if (weight > 0.0) { return sum / weight; }
+    return bilinear(p, vec2<i32>(0), hi, false);
+}
+
 fn sample_probe(d: vec3<f32>) -> vec3<f32> {
     let wh = vec2<f32>(f32(params.src_w), f32(params.src_h));
     let full_hi = vec2<i32>(i32(params.src_w) - 1, i32(params.src_h) - 1);
     switch params.src_layout {
         case LAYOUT_LATLONG: { return bilinear(latlong_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, true); }
-        case LAYOUT_ANGULAR: { return bilinear(angular_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, false); }
-        case LAYOUT_SPHERE: { return bilinear(sphere_uv(d) * wh - 0.5, vec2<i32>(0), full_hi, false); }
+        case LAYOUT_ANGULAR: { return bilinear_disc(angular_uv(d) * wh - 0.5); }
+        case LAYOUT_SPHERE: { return bilinear_disc(sphere_uv(d) * wh - 0.5); }
         case LAYOUT_VCROSS, LAYOUT_HCROSS: {
             let horizontal = params.src_layout == LAYOUT_HCROSS;
             let hit = cross_hit(d, horizontal);
