@@ -121,6 +121,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             sum += sample_probe(vec3<f32>(c * d.x - s * d.z, d.y, s * d.x + c * d.z));
         }
     }
-    let radiance = sum / f32(k * k) * params.intensity;
+    // an RGBA16F cube (adapters without f32 filtering) holds at most 65504: clamp, not Inf
+    let radiance = min(sum / f32(k * k) * params.intensity, vec3<f32>(CUBE_MAX));
     textureStore(dst, vec2<u32>(id.xy), id.z, vec4<f32>(radiance, 1.0));
 }

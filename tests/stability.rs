@@ -676,3 +676,37 @@ fn a_small_cube_keeps_a_small_suns_power() {
         assert!(err < 0.03, "cube {cube}: the sun's power is {:.1} % off", err * 100.0);
     }
 }
+
+/// Numerics (issue 13 §6): on an adapter that cannot filter f32 textures the cubes are RGBA16F,
+/// whose largest value is 65 504. A probe brighter than that is clamped there, not turned into
+/// Inf (which the post chain's firewall would black out): a Lambertian sphere under a uniform
+/// 1e5 shows ρ · 65 504. (Lavapipe saturates the conversion on its own, so on this machine the
+/// test passes without the clamp too; IEEE round-to-nearest on other drivers gives Inf.)
+#[test]
+fn a_half_float_cube_clamps_instead_of_overflowing() {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+    desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::VULKAN);
+    let instance = wgpu::Instance::new(desc);
+    let adapter = pollster::block_on(instance.request_adapter(&Default::default())).expect("an adapter");
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        required_features: ibl::gpu::wanted_features(&adapter) - wgpu::Features::FLOAT32_FILTERABLE,
+        ..Default::default()
+    }))
+    .unwrap();
+    let gpu = ibl::gpu::Gpu::from_device(&adapter, device, queue);
+    assert_eq!(gpu.cube_format, wgpu::TextureFormat::Rgba16Float);
+    let toml = format!(
+        "{}[probe]\ncolor = [1e5, 1e5, 1e5]\n[render]\nmsaa = 1\nbackground = false\n\
+         [[materials]]\nname = \"m\"\ndiffuse = [0.5, 0.5, 0.5]\nlighting = \"lambert\"\n\
+         [[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"m\"\n",
+        front_camera(32, 32)
+    );
+    let (_, frame) = render(&gpu, &write_scene("stability-f16", &toml));
+    let px: Vec<Vec3> = frame.rgba.iter().map(|&p| rgb(p)).filter(|c| c.max_element() > 0.0).collect();
+    assert!(px.len() > 200, "{} sphere pixels: the sphere went black", px.len());
+    let expected = 0.5 * 65504.0;
+    for c in px {
+        assert!(c.is_finite(), "a non-finite pixel {c}");
+        assert!(((c - Vec3::splat(expected)).abs() / expected).max_element() < 0.01, "pixel {c}, expected {expected}");
+    }
+}

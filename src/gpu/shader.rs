@@ -44,6 +44,9 @@ impl ShaderSource {
     /// the storage format of `cube_format`.
     pub fn composed(&self, cube_format: wgpu::TextureFormat) -> String {
         let mut s = super::constants::wgsl_constants();
+        // the largest finite value the cube stores: radiance above it is clamped, not Inf
+        let max = if cube_format == wgpu::TextureFormat::Rgba32Float { f32::MAX } else { half::f16::MAX.to_f32() };
+        s.push_str(&format!("const CUBE_MAX: f32 = {max:e};\n"));
         for p in self.prelude {
             s.push_str(p);
             s.push('\n');
