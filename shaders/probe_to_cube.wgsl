@@ -48,28 +48,32 @@ fn bilinear(p: vec2<f32>, lo: vec2<i32>, hi: vec2<i32>, wrap_x: bool) -> vec3<f3
     return mix(top, bottom, t.y);
 }
 
-// Bilinear lookup in a disc layout (angular map, mirror ball): taps whose texel centre lies
-// outside the unit disc carry no weight and the rest are renormalised, so a lookup near the rim
-// does not average in the black corners (docs/stability.md §2). All four outside: plain bilinear.
+// Bilinear lookup in a disc layout (angular map, mirror ball) at pixel-centre coordinates p:
+// taps whose texel centre lies outside the unit disc carry no weight and the rest are
+// renormalised, so the black corners never leak into the rim (docs/stability.md §2); all four
+// outside (right at the rim): the nearest texel. CPU twin: `Image::bilinear_in_disc`
+// (src/probe/sample.rs).
 fn bilinear_disc(p: vec2<f32>) -> vec3<f32> {
     let wh = vec2<f32>(f32(params.src_w), f32(params.src_h));
     let hi = vec2<i32>(i32(params.src_w) - 1, i32(params.src_h) - 1);
-    let f = floor(p);
-    let t = p - f;
+    let q = clamp(p, vec2<f32>(0.0), wh - 1.0);
+    let f = floor(q);
+    let t = q - f;
     var sum = vec3<f32>(0.0);
     var weight = 0.0;
     for (var k = 0; k < 4; k++) {
         let o = vec2<i32>(k & 1, k >> 1);
-        let q = clamp(vec2<i32>(f) + o, vec2<i32>(0), hi);
+        let tap = min(vec2<i32>(f) + o, hi);
         let w = select(1.0 - t.x, t.x, o.x == 1) * select(1.0 - t.y, t.y, o.y == 1);
-        let centre = (vec2<f32>(q) + 0.5) / wh * 2.0 - 1.0;
-        if (dot(centre, centre) <= 1.0 && w > 0.0) {
-            sum += w * texel(q.x, q.y);
+        let centre = (vec2<f32>(tap) + 0.5) / wh * 2.0 - 1.0;
+        if (w > 0.0 && dot(centre, centre) <= 1.0) {
+            sum += w * texel(tap.x, tap.y);
             weight += w;
         }
     }
     if (weight > 0.0) { return sum / weight; }
-    return bilinear(p, vec2<i32>(0), hi, false);
+    let nearest = min(vec2<i32>(round(q)), hi);
+    return texel(nearest.x, nearest.y);
 }
 
 fn sample_probe(d: vec3<f32>) -> vec3<f32> {

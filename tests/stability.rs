@@ -57,6 +57,20 @@ fn sun_probe(w: u32, h: u32, sky: Vec3, sun: Vec3, radius_deg: f32, share: f32) 
     (pixels, sun_texels)
 }
 
+/// The sun of the SH-ringing tests: a uniform sky and a 0.9° sun with 75 % of the power, as
+/// `dir/sun.exr` (1024 × 512). Returns the sun's direction, the sky and the probe's pixels and
+/// sun texels (`sun_probe`).
+fn write_sun_probe(dir: &std::path::Path) -> (Vec3, Vec3, Vec<[f32; 3]>, Vec<(Vec3, Vec3)>) {
+    let sun = Vec3::new(1.0, 0.6, 0.4).normalize();
+    let sky = Vec3::new(0.3, 0.4, 0.6);
+    let (pixels, sun_texels) = sun_probe(SUN_PROBE.0, SUN_PROBE.1, sky, sun, 0.9, 0.75);
+    write_probe(&dir.join("sun.exr"), SUN_PROBE.0, SUN_PROBE.1, &pixels);
+    (sun, sky, pixels, sun_texels)
+}
+
+/// Size of `write_sun_probe`'s lat-long.
+const SUN_PROBE: (u32, u32) = (1024, 512);
+
 /// Median relative error against the exact irradiance on the lit and the dark side of a
 /// Lambertian sphere at the defaults under `sun.exr` in `dir`, with `[render] dominant_light`.
 fn sun_sphere_errors(
@@ -129,11 +143,7 @@ material = "chalk"
 fn a_small_bright_sun_does_not_ring_through_the_sh() {
     let gpu = gpu();
     let dir = temp_dir("stability-sun");
-    let sun = Vec3::new(1.0, 0.6, 0.4).normalize();
-    let sky = Vec3::new(0.3, 0.4, 0.6);
-    let (w, h) = (1024, 512);
-    let (pixels, sun_texels) = sun_probe(w, h, sky, sun, 0.9, 0.75);
-    write_probe(&dir.join("sun.exr"), w, h, &pixels);
+    let (sun, sky, _, sun_texels) = write_sun_probe(&dir);
 
     let (lit_sh, dark_sh, none) = sun_sphere_errors(&gpu, &dir, false, sun, sky, &sun_texels);
     assert!(none.is_none());
@@ -652,11 +662,8 @@ animation = {{ kind = "translate", velocity = [0.1, 0.037, 0.0] }}
 fn a_small_cube_keeps_a_small_suns_power() {
     let gpu = gpu();
     let dir = temp_dir("stability-small-cube");
-    let sun = Vec3::new(1.0, 0.6, 0.4).normalize();
-    let sky = Vec3::new(0.3, 0.4, 0.6);
-    let (w, h) = (1024, 512);
-    let (pixels, _) = sun_probe(w, h, sky, sun, 0.9, 0.75);
-    write_probe(&dir.join("sun.exr"), w, h, &pixels);
+    let (_, _, pixels, _) = write_sun_probe(&dir);
+    let (w, h) = SUN_PROBE;
     let mut exact = 0.0f64;
     for j in 0..h {
         for i in 0..w {

@@ -33,15 +33,12 @@ LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 
 def latlong_texels(w: int, h: int):
-    """Texel-centre directions (h, w, 3) and exact solid angles (h, w) of a w x h lat-long
-    (docs/conventions.md: u = atan2(d.x, -d.z)/2pi, v = acos(d.y)/pi, row 0 on top)."""
-    theta = np.pi * (np.arange(h) + 0.5) / h
-    phi = 2 * np.pi * (np.arange(w) + 0.5) / w
-    t, p = np.meshgrid(theta, phi, indexing="ij")
-    d = np.stack([np.sin(t) * np.sin(p), np.cos(t), -np.sin(t) * np.cos(p)], axis=-1)
-    edges = np.pi * np.arange(h + 1) / h
-    omega = (2 * np.pi / w) * (np.cos(edges[:-1]) - np.cos(edges[1:]))
-    return d, np.broadcast_to(omega[:, None], (h, w))
+    """Texel-centre directions (h, w, 3) and solid angles (h, w) of a w x h lat-long
+    (pytools.layouts.LatLong, docs/conventions.md)."""
+    from .layouts import LatLong
+    lay = LatLong(w, h)
+    d, _ = lay.texel_dirs()
+    return d.reshape(h, w, 3), lay.solid_angles().reshape(h, w)
 
 
 def sun_probe(share: float, w: int = 1024, h: int = 512):
