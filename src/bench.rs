@@ -4,7 +4,7 @@
 
 use crate::error::Result;
 use crate::gpu::Gpu;
-use crate::session::Session;
+use crate::session::{FramePhases, Session};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -62,6 +62,10 @@ pub struct BenchReport {
     pub capture_resolution: Option<u32>,
     /// Measured frames that reused the captures (a static scene's captures are not re-rendered).
     pub capture_frames_skipped: u64,
+    /// Where each frame's wall clock went ([`FramePhases`]), milliseconds.
+    pub phases: BTreeMap<&'static str, Stat>,
+    /// Wall clock minus the sum of the timestamped passes (the time no pass accounts for).
+    pub unaccounted_ms: Option<Stat>,
 }
 
 /// Renders two warm-up frames, then `frames` (at least 1) timed ones; `progress` shows a
@@ -77,10 +81,17 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
     let mut wall = Vec::with_capacity(frames);
     let mut per_pass: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut source = "cpu-wall-clock";
+    let mut phases: Vec<FramePhases> = Vec::with_capacity(frames);
+    let mut unaccounted = Vec::with_capacity(frames);
     for _ in 0..frames {
         let start = Instant::now();
-        let times = session.render_timed(gpu)?;
-        wall.push(start.elapsed().as_secs_f64() * 1e3);
+        let (times, ph) = session.render_phased(gpu)?;
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        wall.push(ms);
+        if times.source == "gpu-timestamps" {
+            unaccounted.push(ms - times.total_ms());
+        }
+        phases.push(ph);
         source = times.source;
         for (k, v) in times.passes {
             per_pass.entry(k).or_default().push(v);
@@ -107,6 +118,16 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
         captures: session.renderer.capture_count(),
         capture_resolution: session.renderer.capture_resolution(),
         capture_frames_skipped: session.renderer.captures_skipped - skipped_before,
+        phases: [
+            ("encode", phases.iter().map(|p| p.encode).collect::<Vec<_>>()),
+            ("submit", phases.iter().map(|p| p.submit).collect()),
+            ("wait", phases.iter().map(|p| p.wait).collect()),
+            ("timestamps", phases.iter().map(|p| p.timestamps).collect()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k, Stat::of(v)))
+        .collect(),
+        unaccounted_ms: (!unaccounted.is_empty()).then(|| Stat::of(unaccounted)),
     })
 }
 
@@ -121,10 +142,19 @@ impl BenchReport {
         for (k, s) in &self.passes {
             println!("{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms", k, s.median, s.p10, s.p90);
         }
+        if let Some(u) = &self.unaccounted_ms {
+            println!(
+                "{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms   (wall clock − passes)",
+                "unaccounted", u.median, u.p10, u.p90
+            );
+        }
         let f = &self.frame_ms;
         println!(
             "{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms   (wall clock, {})",
             "frame", f.median, f.p10, f.p90, self.timing_source
         );
+        for (k, s) in &self.phases {
+            println!("  cpu {:<12} {:>7.3}ms {:>7.3}ms {:>7.3}ms", k, s.median, s.p10, s.p90);
+        }
     }
 }

@@ -73,6 +73,13 @@ enum Command {
         /// Override the face size of every dynamic cube capture (power of two, 16..=1024).
         #[arg(long)]
         capture_resolution: Option<u32>,
+        /// Override a scene key, checked as the file's own: `--set render.msaa=1` (repeatable).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        sets: Vec<String>,
+        /// Record GPU timestamps around every pass (`off`: wall clock only; on llvmpipe each
+        /// timestamped pass costs a flush).
+        #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+        timestamps: String,
     },
 }
 
@@ -172,8 +179,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Schema { out: Some(path) } => {
             ibl::output::write_atomic(&path, ibl::scene::schema::to_json().as_bytes())?
         }
-        Command::Bench { scene, frames, json, width, height, capture_resolution } => {
-            let mut prepared = Prepared::load(&scene, size(width, height)?)?;
+        Command::Bench { scene, frames, json, width, height, capture_resolution, sets, timestamps } => {
+            let mut prepared = Prepared::load_with(&scene, size(width, height)?, &sets)?;
             warn(&prepared);
             if let Some(r) = capture_resolution {
                 anyhow::ensure!(
@@ -185,6 +192,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             let gpu = gpu()?;
             let mut session = Session::upload(&gpu, prepared)?;
+            session.set_timestamps(&gpu, timestamps == "on");
             let report = ibl::bench::run(&gpu, &mut session, frames, true)?;
             report.print();
             if let Some(path) = json {

@@ -95,7 +95,12 @@ pub struct Prepared {
 impl Prepared {
     /// Load a scene; `size` overrides the camera's width and height.
     pub fn load(scene_path: &Path, size: Option<(u32, u32)>) -> Result<Prepared> {
-        let mut scene = scene::load_scene(scene_path)?;
+        Prepared::load_with(scene_path, size, &[])
+    }
+
+    /// As [`Prepared::load`], with `TABLE.KEY=VALUE` overrides ([`scene::load_scene_with`]).
+    pub fn load_with(scene_path: &Path, size: Option<(u32, u32)>, sets: &[String]) -> Result<Prepared> {
+        let mut scene = scene::load_scene_with(scene_path, sets)?;
         if let Some((w, h)) = size {
             scene.camera.width = w;
             scene.camera.height = h;
@@ -337,15 +342,50 @@ impl Session {
     }
 }
 
+/// Where the CPU's wall clock of one benchmarked frame went, milliseconds: the part of a frame
+/// that no GPU timestamp sees (docs/benchmarks.md, "Where the milliseconds go").
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct FramePhases {
+    /// Uniform writes and command recording (`encode_frame`), CPU.
+    pub encode: f64,
+    /// `queue.submit`: wgpu's validation and the driver's submission, CPU.
+    pub submit: f64,
+    /// From the submit's return until the GPU is idle.
+    pub wait: f64,
+    /// Mapping and reading the timestamp buffer (zero without timestamps).
+    pub timestamps: f64,
+}
+
 impl Session {
+    /// Record GPU timestamps around every pass (the default where the adapter has them) or
+    /// not: on llvmpipe each timestamp pair costs a flush of the pass (docs/benchmarks.md).
+    pub fn set_timestamps(&mut self, gpu: &Gpu, on: bool) {
+        self.timer = if on { PassTimer::new(gpu) } else { PassTimer::disabled() };
+    }
+
     /// Render one frame without reading it back (benchmarks).
     pub fn render_timed(&mut self, gpu: &Gpu) -> Result<PassTimes> {
+        Ok(self.render_phased(gpu)?.0)
+    }
+
+    /// As [`Session::render_timed`], with where the frame's wall clock went.
+    pub fn render_phased(&mut self, gpu: &Gpu) -> Result<(PassTimes, FramePhases)> {
+        let ms = |a: Instant| a.elapsed().as_secs_f64() * 1e3;
         let start = Instant::now();
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         let t = self.time();
         self.encode_frame(&gpu.queue, t, &mut encoder);
-        gpu.queue.submit([encoder.finish()]);
+        let commands = encoder.finish();
+        let encode = ms(start);
+        let s = Instant::now();
+        gpu.queue.submit([commands]);
+        let submit = ms(s);
+        let s = Instant::now();
         gpu.wait()?;
-        self.timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)
+        let wait = ms(s);
+        let s = Instant::now();
+        let times = self.timer.read(gpu, ms(start))?;
+        let timestamps = if self.timer.enabled() { ms(s) } else { 0.0 };
+        Ok((times, FramePhases { encode, submit, wait, timestamps }))
     }
 }

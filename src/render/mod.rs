@@ -24,6 +24,14 @@ use pipelines::{Layouts, PassPipelines, DEPTH_FORMAT};
 use targets::{CameraResolve, CameraTargets};
 use uniforms::{FrameUniform, ObjectUniform, UniformSlots, SLOT};
 
+/// The load op of the colour targets of the camera and the capture faces: their previous
+/// content is kept, not cleared, because every sample is written anyway — the background is
+/// drawn last over the whole viewport at the far plane (depth test <= against a depth cleared
+/// to 1), so what no object covers it covers. A clear costs a full write of the target: 12 ms
+/// a frame for the 4× MSAA rgba32float camera target at 1280×720 on llvmpipe
+/// (docs/benchmarks.md).
+const COVERED: wgpu::LoadOp<wgpu::Color> = wgpu::LoadOp::Load;
+
 /// Format of the camera's HDR targets and of the frame: linear radiance, RGBA32Float.
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 /// Near and far planes of the capture cameras.
@@ -361,10 +369,7 @@ impl Renderer {
                     view: c.atlas.samples_view.as_ref().unwrap_or(&c.atlas.view),
                     depth_slice: None,
                     resolve_target: hardware_resolve.then_some(&c.atlas.view),
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                        store: wgpu::StoreOp::Store,
-                    },
+                    ops: wgpu::Operations { load: COVERED, store: wgpu::StoreOp::Store },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &c.atlas.depth,
@@ -443,10 +448,7 @@ impl Renderer {
                     view: t.color_view.as_ref().unwrap_or(&t.hdr_view),
                     depth_slice: None,
                     resolve_target,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                        store: wgpu::StoreOp::Store,
-                    },
+                    ops: wgpu::Operations { load: COVERED, store: wgpu::StoreOp::Store },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &t.depth_view,

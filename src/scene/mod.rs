@@ -17,7 +17,7 @@ use glam::{Mat4, Vec3};
 
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
 pub use mesh::{build_meshes, sphere_mesh, Mesh};
-pub use parse::{load_scene, parse_scene};
+pub use parse::{load_scene, load_scene_with, parse_scene};
 pub use write::to_toml;
 
 /// `impl $ty { FILE_NAMES, file_name, from_file_name }` and serde by those names, from one table

@@ -41,6 +41,48 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<Scene, SceneError> {
     checker.scene(raw, path, text)
 }
 
+/// Reads a scene file and applies `TABLE.KEY=VALUE` overrides (`render.msaa=1`,
+/// `post.bloom=false`; VALUE is TOML, a bare word is taken as a string) before parsing, so
+/// they are checked like the file's own keys. For benchmarks and scripts: `ibl bench --set`.
+pub fn load_scene_with(path: &Path, sets: &[String]) -> Result<Scene, SceneError> {
+    if sets.is_empty() {
+        return load_scene(path);
+    }
+    let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| SceneError::Io { path: path.into(), message: "not valid UTF-8".into() })?;
+    let bad = |message: String| SceneError::At { path: path.into(), line: 0, key: String::new(), message };
+    let mut doc: toml::Table = toml::from_str(&text).map_err(|e| syntax_error(path, &text, &e))?;
+    for set in sets {
+        let (key, value) = set.split_once('=').ok_or_else(|| bad(format!("--set {set}: expected TABLE.KEY=VALUE")))?;
+        let (table, key) = key
+            .trim()
+            .split_once('.')
+            .ok_or_else(|| bad(format!("--set {set}: expected TABLE.KEY=VALUE (e.g. render.msaa=1)")))?;
+        let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(value.trim().to_string()));
+        // `objects[2].exact`: an element of an array of tables
+        let entry = match table.strip_suffix(']').and_then(|t| t.split_once('[')) {
+            Some((array, index)) => {
+                let i: usize = index.parse().map_err(|_| bad(format!("--set {set}: bad index '{index}'")))?;
+                doc.get_mut(array)
+                    .and_then(|a| a.as_array_mut())
+                    .and_then(|a| a.get_mut(i))
+                    .ok_or_else(|| bad(format!("--set {set}: the scene has no {array}[{i}]")))?
+            }
+            None => doc.entry(table.to_string()).or_insert_with(|| toml::Value::Table(Default::default())),
+        };
+        let toml::Value::Table(t) = entry else {
+            return Err(bad(format!("--set {set}: '{table}' is not a table")));
+        };
+        t.insert(key.to_string(), value);
+    }
+    let text = toml::to_string(&doc).map_err(|e| bad(format!("--set: {e}")))?;
+    parse_scene(&text, path)
+}
+
 pub(crate) fn io_error(path: &Path, e: std::io::Error) -> SceneError {
     if e.kind() == std::io::ErrorKind::NotFound {
         SceneError::NotFound { path: path.into() }
