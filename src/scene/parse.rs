@@ -51,7 +51,7 @@ pub fn load_scene_with(path: &Path, sets: &[String]) -> Result<Scene, SceneError
     let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
     let text = String::from_utf8(bytes)
         .map_err(|_| SceneError::Io { path: path.into(), message: "not valid UTF-8".into() })?;
-    let bad = |message: String| SceneError::At { path: path.into(), line: 0, key: String::new(), message };
+    let bad = |message: String| SceneError::Io { path: path.into(), message };
     let mut doc: toml::Table = toml::from_str(&text).map_err(|e| syntax_error(path, &text, &e))?;
     for set in sets {
         let (key, value) = set.split_once('=').ok_or_else(|| bad(format!("--set {set}: expected TABLE.KEY=VALUE")))?;
@@ -1350,6 +1350,34 @@ color = [1.0, 1.0, 1.0]
         assert!(e.contains("probe.layout: unknown value 'mercator' (expected one of: latlong, angular"), "{e}");
         let e = error(&format!("{CAMERA}[render]\ndiffuse = \"ibl\"\n"), 8);
         assert!(e.contains("render.diffuse: unknown value 'ibl'"), "{e}");
+    }
+
+    #[test]
+    fn set_overrides_keys_and_checks_them_as_the_files_own() {
+        let dir = std::env::temp_dir().join(format!("ibl_set_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("s.toml");
+        let text = format!(
+            "{CAMERA}[[materials]]\nname = \"m\"\n[[objects]]\nshape = \"sphere\"\nradius = 1.0\nmaterial = \"m\"\n"
+        );
+        std::fs::write(&path, text).unwrap();
+        let sets = |list: &[&str]| load_scene_with(&path, &list.iter().map(|s| s.to_string()).collect::<Vec<_>>());
+        let s = sets(&["render.msaa=2", "post.tonemap=aces", "objects[0].exact=false", "camera.width = 16"]).unwrap();
+        assert_eq!((s.render.msaa, s.post.tonemap, s.camera.width), (2, ToneMapper::Aces, 16));
+        assert!(matches!(s.objects[0].shape, Shape::Sphere { exact: false, .. }));
+        // checked like the file's keys: range, unknown key, and the --set syntax itself
+        for (set, want) in [
+            ("render.msaa=3", "render.msaa"),
+            ("render.speed=1", "unknown key 'speed'"),
+            ("msaa=1", "expected TABLE.KEY=VALUE"),
+            ("render.msaa", "expected TABLE.KEY=VALUE"),
+            ("objects[5].exact=false", "no objects[5]"),
+            ("camera.width.x=1", "unknown key 'width.x'"),
+        ] {
+            let e = sets(&[set]).expect_err(set).to_string();
+            assert!(e.contains(want) && !e.contains('\n'), "{set}: {e}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]
