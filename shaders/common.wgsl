@@ -179,8 +179,10 @@ struct Material {
     params: vec4<f32>,
 }
 
-// Direct lighting at p with unit normal n, seen from the unit direction v (towards the viewer).
-fn phong_direct(light: Light, m: Material, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
+// Direct lighting at p with unit normal n, seen from the unit direction v (towards the viewer),
+// for the reflection model `model` (a LIGHTING_ code: the material's, fixed per pipeline by the
+// forward pass's LIGHTING constant, so a Lambert surface never pays for a specular power).
+fn phong_direct(light: Light, m: Material, model: u32, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
     var l: vec3<f32>;
     var atten = 1.0;
     if (light.pos_or_dir.w > 0.5) {
@@ -196,7 +198,6 @@ fn phong_direct(light: Light, m: Material, p: vec3<f32>, n: vec3<f32>, v: vec3<f
     if (n_dot_l <= 0.0) { return vec3<f32>(0.0); } // light behind the surface: no diffuse, no specular
     let radiance = light.color.rgb * atten;
     var c = m.diffuse.rgb * radiance * n_dot_l;                       // eq. 5-2
-    let model = u32(m.params.z + 0.5);
     let shininess = m.params.x;
     if (model == LIGHTING_PHONG) {
         let r = reflect(-l, n);                                       // eq. 5-6

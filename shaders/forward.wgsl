@@ -40,6 +40,12 @@ override MIRROR: bool = true;
 override SAMPLES: u32 = 1u;
 // Cube lookups a mirror pixel averages over its footprint (1 or 4, `[render] reflection_taps`).
 override REFLECTION_TAPS: u32 = 4u;
+// The draw's reflection model (a LIGHTING_ code), fixed per pipeline: a per-pixel branch on
+// the material's model ran both specular powers under a lane mask; with the model constant the
+// frame of assets/dynamic.toml went from 86 to 80 ms at 1280x720 on llvmpipe. (The light count
+// stays a uniform: as a constant too it made the capture faces 3x slower, unexplained;
+// docs/benchmarks.md.)
+override LIGHTING: u32 = 0u;
 
 struct World {
     position: vec3<f32>,
@@ -61,7 +67,7 @@ fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>) -> vec3<f32> {
     let v = normalize(frame.eye.xyz - p);
     var c = object.material.ambient.rgb * frame.ambient.rgb;                 // eq. 5-7
     for (var i = 0u; i < frame.flags.x; i++) {
-        c += phong_direct(lights[i], object.material, p, n, v);              // eq. 5-8
+        c += phong_direct(lights[i], object.material, LIGHTING, p, n, v);    // eq. 5-8
     }
     // Lambert under the probe: albedo * E(n) / pi
     if (DIFFUSE_MODE == DIFFUSE_SH) {

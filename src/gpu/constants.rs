@@ -38,7 +38,7 @@ gpu_codes!(Layout, "LAYOUT", {
     Faces = 6 => "FACES",
 });
 
-// shaders/common.wgsl `direct_light` (material params.z)
+// shaders/common.wgsl `phong_direct` (forward.wgsl LIGHTING, a pipeline constant per material)
 gpu_codes!(LightingModel, "LIGHTING", {
     Lambert = 0 => "LAMBERT",
     Phong = 1 => "PHONG",

@@ -8,7 +8,7 @@
 //! "previous" buffer for frame 0, so frame f shows f + 2 levels of mirror-in-mirror.
 
 use super::mesh::Draw;
-use super::pipelines::{Layouts, PassPipelines, DEPTH_FORMAT};
+use super::pipelines::{Layouts, PassPipelines, Specialisation, DEPTH_FORMAT};
 use super::targets::render_target;
 use crate::gpu::Gpu;
 use crate::ibl::{CubeMips, DominantLight, EnvCube, ShProjection};
@@ -181,16 +181,13 @@ impl CaptureSet {
             })
             .collect();
         let pipes = (!captures.is_empty()).then(|| {
-            PassPipelines::new(
-                device,
-                layouts,
-                cube_format,
-                cube_format,
-                true,
-                rs.diffuse.gpu_code(),
-                capture_samples,
-                rs.reflection_taps,
-            )
+            let spec = Specialisation {
+                diffuse_mode: rs.diffuse.gpu_code(),
+                samples: capture_samples,
+                reflection_taps: rs.reflection_taps,
+            };
+            let keys: Vec<_> = draws.iter().map(|d| d.pipeline).collect();
+            PassPipelines::new(device, layouts, cube_format, cube_format, true, &spec, &keys)
         });
         CaptureSet { captures, pipes, env_source }
     }

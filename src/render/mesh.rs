@@ -2,8 +2,8 @@
 //! meshes are split per triangle so each corner carries the face normal and the face centroid
 //! (where flat shading evaluates the lighting once per face).
 
-use super::pipelines::ForwardVariant;
-use crate::scene::{Mesh, Scene, ShadingMode};
+use super::pipelines::{ForwardVariant, PipelineKey};
+use crate::scene::{LightingModel, Mesh, Scene, ShadingMode};
 use glam::Vec3;
 use wgpu::util::DeviceExt;
 
@@ -79,7 +79,7 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
 pub struct Draw {
     pub object: usize,
     pub material: usize,
-    pub pipeline: ForwardVariant,
+    pub pipeline: PipelineKey,
     pub batch: MeshBatch,
     /// Exact sphere (rest centre, radius) drawn by ray casting on the bounding mesh.
     pub sphere: Option<(Vec3, f32)>,
@@ -104,7 +104,7 @@ impl SceneGeometry {
             let batch = append(m, flat, &mut all_vertices, &mut all_indices);
             // per-pixel shading of a mirror-like material: the pipeline with the cube lookup
             let mirror = mat.reflectivity > 0.0;
-            let pipeline = match (mat.shading, m.sphere.is_some(), mirror) {
+            let variant = match (mat.shading, m.sphere.is_some(), mirror) {
                 (ShadingMode::Flat, ..) => ForwardVariant::Flat,
                 (ShadingMode::Gouraud, ..) => ForwardVariant::Gouraud,
                 (ShadingMode::Phong, true, false) => ForwardVariant::Sphere,
@@ -112,6 +112,9 @@ impl SceneGeometry {
                 (ShadingMode::Phong, false, false) => ForwardVariant::Phong,
                 (ShadingMode::Phong, false, true) => ForwardVariant::PhongMirror,
             };
+            // without lights the reflection model is never evaluated: one pipeline serves all
+            let lighting = if scene.lights.is_empty() { LightingModel::Lambert } else { mat.lighting };
+            let pipeline = PipelineKey { variant, lighting };
             draws.push(Draw { object: m.object, material: m.material, pipeline, batch, sphere: m.sphere });
         }
         if all_vertices.is_empty() {

@@ -20,7 +20,7 @@ use crate::scene::{Mesh, RenderSettings, Scene};
 use capture::{Capture, CaptureSet, EnvSource};
 use glam::{Mat4, Vec3};
 use mesh::{Draw, SceneGeometry};
-use pipelines::{Layouts, PassPipelines, DEPTH_FORMAT};
+use pipelines::{Layouts, PassPipelines, Specialisation, DEPTH_FORMAT};
 use targets::{CameraResolve, CameraTargets};
 use uniforms::{FrameUniform, ObjectUniform, UniformSlots, SLOT};
 
@@ -168,18 +168,11 @@ impl Renderer {
         let diffuse_mode = rs.diffuse.gpu_code();
         let samples = gpu.msaa_samples(rs.msaa, &[HDR_FORMAT, DEPTH_FORMAT, cube_format]);
         let target_size = targets::target_size(device, scene)?;
-        let main = PassPipelines::new(
-            device,
-            &layouts,
-            HDR_FORMAT,
-            cube_format,
-            false,
-            diffuse_mode,
-            samples,
-            rs.reflection_taps,
-        );
         // --- geometry: one vertex and one index buffer for the whole scene (rest pose), a draw a mesh
         let geometry = SceneGeometry::new(device, scene, meshes);
+        let keys: Vec<_> = geometry.draws.iter().map(|d| d.pipeline).collect();
+        let spec = |samples| Specialisation { diffuse_mode, samples, reflection_taps: rs.reflection_taps };
+        let main = PassPipelines::new(device, &layouts, HDR_FORMAT, cube_format, false, &spec(samples), &keys);
         // the static irradiance cube, or a stand-in that is never sampled
         let irradiance_view = &environment.irradiance.as_ref().unwrap_or(&environment.cube).cube_view;
         // --- captures: one per reflective object (unless opted out), one per capture point

@@ -4,6 +4,7 @@
 
 use crate::gpu::shader_module;
 use crate::render::GpuVertex;
+use crate::scene::LightingModel;
 
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
@@ -96,8 +97,8 @@ impl Layouts {
     }
 }
 
-/// Which forward pipeline a draw uses: its shading mode, whether it pays for the cube lookup,
-/// and whether it is an exact sphere (index into [`PassPipelines::forward`]).
+/// Which forward shader a draw uses: its shading mode, whether it pays for the cube lookup,
+/// and whether it is an exact sphere.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ForwardVariant {
     Flat,
@@ -108,33 +109,57 @@ pub enum ForwardVariant {
     SphereMirror,
 }
 
-/// Forward pipelines (one per [`ForwardVariant`]) and the background pipeline, for one target.
+/// A forward pipeline: the shader variant and the material's reflection model (the `LIGHTING`
+/// pipeline constant). Only the keys a scene's draws use are built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PipelineKey {
+    pub variant: ForwardVariant,
+    pub lighting: LightingModel,
+}
+
+/// Forward pipelines (one per [`PipelineKey`] the scene uses) and the background pipeline, for
+/// one target.
 pub struct PassPipelines {
-    pub forward: [wgpu::RenderPipeline; 6],
+    forward: Vec<(PipelineKey, wgpu::RenderPipeline)>,
     pub background: wgpu::RenderPipeline,
 }
 
 impl PassPipelines {
-    pub fn forward(&self, v: ForwardVariant) -> &wgpu::RenderPipeline {
-        &self.forward[v as usize]
+    /// The pipeline for `key`; it was built when the pipelines were, for every draw's key.
+    pub fn forward(&self, key: PipelineKey) -> &wgpu::RenderPipeline {
+        &self.forward.iter().find(|(k, _)| *k == key).expect("a pipeline is built for every draw's key").1
     }
+}
+
+/// What every forward pipeline of a pass is specialised by (WGSL `override` constants).
+pub struct Specialisation {
+    pub diffuse_mode: u32,
+    pub samples: u32,
+    pub reflection_taps: u32,
 }
 
 impl PassPipelines {
     /// `mirrored`: the view flips handedness (cube faces), so front faces wind clockwise.
+    /// `keys`: the draws' pipelines (duplicates are built once).
     pub fn new(
         device: &wgpu::Device,
         layouts: &Layouts,
         target: wgpu::TextureFormat,
         cube_format: wgpu::TextureFormat,
         mirrored: bool,
-        diffuse_mode: u32,
-        samples: u32,
-        reflection_taps: u32,
+        spec: &Specialisation,
+        keys: &[PipelineKey],
     ) -> PassPipelines {
-        let (d, n, t) = (diffuse_mode as f64, samples as f64, reflection_taps as f64);
-        let plain = [("DIFFUSE_MODE", d), ("MIRROR", 0.0), ("SAMPLES", n), ("REFLECTION_TAPS", t)];
-        let mirror = [("DIFFUSE_MODE", d), ("MIRROR", 1.0), ("SAMPLES", n), ("REFLECTION_TAPS", t)];
+        let samples = spec.samples;
+        let constants = |mirror: bool, lighting: LightingModel| {
+            [
+                ("DIFFUSE_MODE", spec.diffuse_mode as f64),
+                ("MIRROR", mirror as u32 as f64),
+                ("SAMPLES", samples as f64),
+                ("REFLECTION_TAPS", spec.reflection_taps as f64),
+                ("LIGHTING", lighting.gpu_code() as f64),
+            ]
+        };
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
         let front_face = if mirrored { wgpu::FrontFace::Cw } else { wgpu::FrontFace::Ccw };
         let forward_module = shader_module(device, "forward", cube_format);
@@ -201,19 +226,25 @@ impl PassPipelines {
             multiview_mask: None,
             cache: None,
         });
-        PassPipelines {
-            forward: [
-                forward("vs_flat", "fs_flat", &mirror),
-                forward("vs_gouraud", "fs_gouraud", &mirror),
-                forward("vs_main", "fs_phong", &plain),
-                forward("vs_main", "fs_phong", &mirror),
-                // Captures draw spheres by their (bounding) mesh: seen minified in a curved
-                // mirror, exact silhouettes buy nothing measurable and cost 2.5x the faces
-                // (docs/antialiasing.md).
-                forward("vs_main", if mirrored { "fs_phong" } else { "fs_sphere" }, &plain),
-                forward("vs_main", if mirrored { "fs_phong" } else { "fs_sphere" }, &mirror),
-            ],
-            background,
+        let mut forward_pipes: Vec<(PipelineKey, wgpu::RenderPipeline)> = Vec::new();
+        for &key in keys {
+            if forward_pipes.iter().any(|(k, _)| *k == key) {
+                continue;
+            }
+            // Captures draw spheres by their (bounding) mesh: seen minified in a curved mirror,
+            // exact silhouettes buy nothing measurable and cost 2.5x the faces
+            // (docs/antialiasing.md).
+            let sphere = if mirrored { "fs_phong" } else { "fs_sphere" };
+            let (vs, fs, mirror) = match key.variant {
+                ForwardVariant::Flat => ("vs_flat", "fs_flat", true),
+                ForwardVariant::Gouraud => ("vs_gouraud", "fs_gouraud", true),
+                ForwardVariant::Phong => ("vs_main", "fs_phong", false),
+                ForwardVariant::PhongMirror => ("vs_main", "fs_phong", true),
+                ForwardVariant::Sphere => ("vs_main", sphere, false),
+                ForwardVariant::SphereMirror => ("vs_main", sphere, true),
+            };
+            forward_pipes.push((key, forward(vs, fs, &constants(mirror, key.lighting))));
         }
+        PassPipelines { forward: forward_pipes, background }
     }
 }
