@@ -23,7 +23,7 @@ struct Params {
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var hdr: texture_2d<f32>;
-@group(0) @binding(2) var bloom_sum: texture_2d<f32>;           // U_1 (post_blur.wgsl, vertical_sum)
+@group(0) @binding(2) var bloom_sum: texture_2d<f32>;           // U_k0 (post_blur.wgsl, vertical_sum)
 // written by post_exposure.wgsl, read here as a uniform: a storage read per pixel cost 3.4 ms
 @group(0) @binding(3) var<uniform> exposure: Exposure;
 @group(0) @binding(4) var vignette_map: texture_2d<f32>;        // M per pixel (r), VIGNETTE_IMAGE

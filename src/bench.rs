@@ -38,6 +38,8 @@ impl Stat {
 pub struct BenchReport {
     /// The scene file's path.
     pub scene: String,
+    /// The `--set TABLE.KEY=VALUE` overrides applied to it.
+    pub sets: Vec<String>,
     /// Frame width in pixels.
     pub width: u32,
     /// Frame height in pixels.
@@ -106,6 +108,7 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
     let frame_ms = Stat::of(wall);
     Ok(BenchReport {
         scene: session.scene.source_path.display().to_string(),
+        sets: Vec::new(),
         width: session.renderer.width,
         height: session.renderer.height,
         frames,

@@ -193,7 +193,8 @@ fn run(cli: Cli) -> Result<()> {
             let gpu = gpu()?;
             let mut session = Session::upload(&gpu, prepared)?;
             session.set_timestamps(&gpu, timestamps == "on");
-            let report = ibl::bench::run(&gpu, &mut session, frames, true)?;
+            let mut report = ibl::bench::run(&gpu, &mut session, frames, true)?;
+            report.sets = sets;
             report.print();
             if let Some(path) = json {
                 ibl::output::write_atomic(&path, &serde_json::to_vec_pretty(&report)?)?;

@@ -218,9 +218,21 @@ def gaussian_blur(F, sigma: float) -> np.ndarray:
     return out
 
 
-def bloom_levels(B1, L: int, sigma: float) -> list:
-    """[G_1, …, G_L]: G_k = gaussian_blur(B_k, sigma) with B_k from bright_chain(B1, L)."""
-    return [gaussian_blur(B, sigma) for B in bright_chain(B1, L)]
+def bloom_levels(B1, L: int, sigma: float, start: int = 1) -> list:
+    """[G_k0, …, G_{k0+L-1}] (k0 = start): G_k = gaussian_blur(B_k, sigma) with B_k from
+    bright_chain(B1, k0 + L - 1). The levels below k0 are reduced, not blurred."""
+    return [gaussian_blur(B, sigma) for B in bright_chain(B1, start + L - 1)[start - 1:]]
+
+
+def bloom_span(w: int, h: int, s: dict):
+    """(k0, L, chain) for a w×h frame: the bloom's finest level and level count, capped as the
+    renderer caps them at the levels R_1 can be halved into (1 + floor(log2 max(w_1, h_1))),
+    and the chains' length k0 + L - 1 (docs/post.md)."""
+    w1, h1 = reduce_size(w, h)
+    top = 1 + int(np.floor(np.log2(max(w1, h1))))
+    k0 = min(max(int(s["bloom_start_level"]), 1), top)
+    L = min(int(s["bloom_levels"]), top - k0 + 1)
+    return k0, L, k0 + L - 1
 
 
 # --------------------------------------------------------------------------------------------
@@ -505,7 +517,7 @@ def run_chain(F, settings: dict | None = None, prev_adapted: float | None = None
     keys). prev_adapted: L_adapted of the previous frame of a sequence (None: first frame).
 
     Returns a dict with the stage images (float64): "firewall", "reduce" (list R_1..R_L),
-    "bright" (B_1) and "bloom_levels" (list G_1..G_L) and "bloom" (Bl) when bloom is on (None /
+    "bright" (B_1) and "bloom_levels" (list G_k0..G_{k0+L-1}) and "bloom" (Bl) when bloom is on (None /
     [] otherwise), "combined" (C), "vignette" (the (h, w) factor), "exposed" (X), "tonemap" (D),
     "png" (uint8 code values); and the scalars "non_finite_pixels", "log_average_luminance",
     "adapted_luminance", "exposure_scale", plus "settings" (the completed table).
@@ -514,15 +526,14 @@ def run_chain(F, settings: dict | None = None, prev_adapted: float | None = None
     s = post_settings(settings)
     Ff, n_bad = firewall(F)
     h, w = Ff.shape[:2]
-    # L is capped at the levels R_1 can be halved into (docs/post.md): 1 + floor(log2 max(w1, h1))
-    w1, h1 = reduce_size(w, h)
-    L = min(s["bloom_levels"], 1 + int(np.floor(np.log2(max(w1, h1)))))
-    if L != s["bloom_levels"]:
-        s = dict(s, bloom_levels=L, bloom_weights=list(s["bloom_weights"])[:L])
-    R = reduce_chain(Ff, L)
+    # k0 and L are capped at the levels R_1 can be halved into (docs/post.md)
+    k0, L, chain = bloom_span(w, h, s)
+    if (k0, L) != (s["bloom_start_level"], s["bloom_levels"]):
+        s = dict(s, bloom_start_level=k0, bloom_levels=L, bloom_weights=list(s["bloom_weights"])[:L])
+    R = reduce_chain(Ff, chain)
     if s["bloom"]:
         B1 = bright(R[0], s["bloom_threshold"], s["bloom_knee"])
-        G = bloom_levels(B1, L, s["bloom_radius"])
+        G = bloom_levels(B1, L, s["bloom_radius"], k0)
         C, Bl = bloom_combine(Ff, G, s["bloom_weights"], s["bloom_strength"], s["bloom_mode"])
     else:
         B1, G, Bl, C = None, [], None, Ff.copy()
@@ -547,7 +558,7 @@ def stage_files(result: dict) -> dict:
         out[f"stage_reduce_{k}.exr"] = R
     if result["bright"] is not None:
         out["stage_bright.exr"] = result["bright"]
-        for k, G in enumerate(result["bloom_levels"], 1):
+        for k, G in enumerate(result["bloom_levels"], result["settings"]["bloom_start_level"]):
             out[f"stage_bloom_{k}.exr"] = G
     out["stage_bloom.exr"] = result["combined"]
     out["stage_exposed.exr"] = result["exposed"]

@@ -386,7 +386,7 @@ def test_run_chain_on_a_black_frame_with_auto_exposure():
 def test_run_chain_is_the_composition_of_the_stages():
     F = (RNG.random((64, 96, 3)) ** 4 * 8).astype(np.float32)
     F[3, 3] = np.nan
-    s = {"exposure": "auto", "ev": 0.5, "tonemap": "aces", "bloom_levels": 3,
+    s = {"exposure": "auto", "ev": 0.5, "tonemap": "aces", "bloom_levels": 3, "bloom_start_level": 1,
          "bloom_weights": [1, 2, 3], "bloom_strength": 0.2, "bloom_mode": "energy-conserving",
          "vignette": 0.4}
     r = P.run_chain(F, s, prev_adapted=0.3, fps=24.0)
@@ -407,6 +407,20 @@ def test_run_chain_is_the_composition_of_the_stages():
          "stage_bright.exr", "stage_bloom_1.exr", "stage_bloom_2.exr", "stage_bloom_3.exr",
          "stage_bloom.exr", "stage_exposed.exr", "stage_tonemap.exr", "post.exr"])
     assert np.array_equal(P.stage_files(r)["stage_bloom.exr"], C)
+    # the default bloom starts at level 2: levels 2..4 are blurred, R and B reduced to level 4
+    r = P.run_chain(F, {"bloom_levels": 3, "bloom_weights": [1, 2, 3]})
+    R = P.reduce_chain(Ff, 4)
+    G = P.bloom_levels(P.bright(R[0], 1.0, 0.5), 3, 2.0, start=2)
+    assert len(G) == 3 and G[0].shape == R[1].shape and G[2].shape == R[3].shape
+    for g, g_all in zip(G, P.bloom_levels(P.bright(R[0], 1.0, 0.5), 4, 2.0)[1:]):
+        assert np.array_equal(g, g_all)
+    assert np.allclose(r["bloom"], P.bloom_combine(Ff, G, [1, 2, 3], 0.05, "add")[1])
+    assert sorted(k for k in P.stage_files(r) if k.startswith(("stage_bloom_", "stage_reduce_"))) == [
+        "stage_bloom_2.exr", "stage_bloom_3.exr", "stage_bloom_4.exr", "stage_reduce_1.exr",
+        "stage_reduce_2.exr", "stage_reduce_3.exr", "stage_reduce_4.exr"]
+    # a small frame caps the start level and then the level count (96x64: R_1 halves 6 times)
+    assert P.bloom_span(96, 64, P.post_settings({"bloom_start_level": 8})) == (6, 1, 6)
+    assert P.bloom_span(96, 64, P.post_settings({"bloom_levels": 8})) == (2, 5, 6)
     r = P.run_chain(F, {"bloom": False, "vignette": 0.0, "ev": -1})
     assert np.allclose(r["tonemap"], P.tonemap(0.5 * Ff, "reinhard"))
     files = P.stage_files(r)
@@ -539,24 +553,23 @@ def close(a, b, rel=1e-3):
     return abs(a - b) <= rel * abs(b) + 1e-12
 
 
-def stage_names(L: int, bloom: bool) -> list:
+def stage_names(k0: int, L: int, bloom: bool) -> list:
     """The dumps check_stages needs (the renderer may write the bloom levels with bloom off
-    too; they are not looked at then)."""
-    names = ["stage_firewall.exr"] + [f"stage_reduce_{k}.exr" for k in range(1, L + 1)]
+    too; they are not looked at then): reduce levels 1 … k0 + L - 1, bloom levels k0 … ."""
+    names = ["stage_firewall.exr"] + [f"stage_reduce_{k}.exr" for k in range(1, k0 + L)]
     if bloom:
-        names += ["stage_bright.exr"] + [f"stage_bloom_{k}.exr" for k in range(1, L + 1)]
+        names += ["stage_bright.exr"] + [f"stage_bloom_{k}.exr" for k in range(k0, k0 + L)]
     return names + ["stage_bloom.exr", "stage_exposed.exr", "stage_tonemap.exr"]
 
 
 def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
     """Every stage dump in `out` against numpy, each from the renderer's previous dump."""
     s = P.post_settings(settings)
-    # the renderer caps L at the levels R_1 can be halved into (docs/post.md)
+    # the renderer caps k0 and L at the levels R_1 can be halved into (docs/post.md)
     h0, w0 = pio.read_exr(out / "frame.exr").shape[:2]
-    w1, h1 = P.reduce_size(w0, h0)
-    L = min(s["bloom_levels"], 1 + int(np.floor(np.log2(max(w1, h1)))))
-    s = dict(s, bloom_levels=L, bloom_weights=list(s["bloom_weights"])[:L])
-    for f in ["frame.exr", "post.exr", "frame.png", "frame.json"] + stage_names(L, s["bloom"]):
+    k0, L, chain = P.bloom_span(w0, h0, s)
+    s = dict(s, bloom_start_level=k0, bloom_levels=L, bloom_weights=list(s["bloom_weights"])[:L])
+    for f in ["frame.exr", "post.exr", "frame.png", "frame.json"] + stage_names(k0, L, s["bloom"]):
         assert (out / f).is_file(), f"ibl render --dump-stages wrote no {f}"
     post = frame_post(out / "frame.json")
     for name in sorted(p.name for p in out.glob("stage_*.exr")):
@@ -587,7 +600,7 @@ def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
     F = read(out, "stage_firewall.exr")
     assert_close(F, Ff, 1e-3, "stage_firewall")
 
-    R = [read(out, f"stage_reduce_{k}.exr") for k in range(1, L + 1)]
+    R = [read(out, f"stage_reduce_{k}.exr") for k in range(1, chain + 1)]
     prev = F
     for k, Rk in enumerate(R, 1):
         if k == 1:   # the Karis 2x2 average: pointwise enough for the pointwise tolerance
@@ -604,9 +617,9 @@ def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
         B1 = read(out, "stage_bright.exr")
         assert_close(B1, P.bright(R[0], s["bloom_threshold"], s["bloom_knee"]), 1e-3,
                      "stage_bright")
-        G_want = P.bloom_levels(B1, L, s["bloom_radius"])
-        G = [read(out, f"stage_bloom_{k}.exr") for k in range(1, L + 1)]
-        for k, (g, gw) in enumerate(zip(G, G_want), 1):
+        G_want = P.bloom_levels(B1, L, s["bloom_radius"], k0)
+        G = [read(out, f"stage_bloom_{k}.exr") for k in range(k0, k0 + L)]
+        for k, (g, gw) in enumerate(zip(G, G_want), k0):
             assert_close(g, gw, 1e-2, f"stage_bloom_{k}")
         # stage_bloom.exr is the stage's output C = F + s Bl (or (1 - s) F + s Bl): F to the
         # pointwise 1e-3, the s Bl part (filtered, from the G_k dumps) to 1e-2
@@ -662,7 +675,9 @@ CASES = {
     "reinhard-extended": (GRACE, {"tonemap": "reinhard-extended", "white_point": 3.0,
                                   "ev": 0.5, "bloom_mode": "energy-conserving",
                                   "bloom_strength": 0.3, "vignette": 0.5}),
+    "start-1": (GRACE, {"bloom_start_level": 1, "exposure": "auto"}),
     "hable": (GRACE, {"tonemap": "hable", "exposure": "auto", "ev": 1.0, "bloom_levels": 3,
+                      "bloom_start_level": 3,
                       "bloom_weights": [1.0, 2.0, 3.0], "bloom_radius": 1.5,
                       "bloom_threshold": 0.8, "bloom_knee": 0.3, "bloom_strength": 0.2,
                       "vignette": 0.0}),
@@ -701,8 +716,10 @@ def _latlong_with_nan(path: Path) -> Path:
     return path
 
 
-def _all_finite_downstream(out: Path, L: int = 5):
-    for f in ["post.exr", "frame.png", "frame.json"] + stage_names(L, True):
+def _all_finite_downstream(out: Path):
+    h, w = pio.read_exr(out / "frame.exr").shape[:2]
+    k0, L, _ = P.bloom_span(w, h, P.post_settings())
+    for f in ["post.exr", "frame.png", "frame.json"] + stage_names(k0, L, True):
         assert (out / f).is_file(), f"ibl render --dump-stages wrote no {f}"
     for p in sorted(out.glob("stage_*.exr")) + [out / "post.exr"]:
         img = pio.read_exr(p)

@@ -477,6 +477,7 @@ fn post(ui: &mut Ui, view: &mut SceneView) {
         slider(ui, "knee", &mut p.bloom_knee, 0.0..=1.0);
         slider(ui, "strength", &mut p.bloom_strength, 0.0..=1.0);
         ui.add(egui::Slider::new(&mut p.bloom_radius, 0.5..=16.0).text("radius σ (texels)"));
+        ui.add(egui::Slider::new(&mut p.bloom_start_level, 1..=8).text("finest level (1 = half size)"));
         let mut levels = p.bloom_levels;
         ui.add(egui::Slider::new(&mut levels, 1..=8).text("levels"));
         if levels != p.bloom_levels {

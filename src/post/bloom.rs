@@ -38,7 +38,7 @@ pub(super) struct BloomPass {
     sum_binds: Vec<Dispatch>,
     /// G_k, the blurred levels (stored only for stage dumps).
     pub(super) bloom: Chain,
-    /// The levels summed coarse to fine (mip k-1 = U_k): the final pass reads U_1.
+    /// The levels summed coarse to fine (mip k-1 = U_k): the final pass reads U_k0.
     pub(super) sum: Chain,
     // kept for the lifetime of its view
     _black: Chain,
@@ -71,12 +71,14 @@ impl BloomPass {
         let bloom = b.chain("post bloom levels");
         let sum = b.chain("post bloom sum");
         let black = Chain::new(device, b.format, "post black texel", 1, 1, 1);
-        let levels = b.levels as usize;
-        let total: f32 = b.settings.bloom_weights.iter().take(levels).sum();
+        // levels k0 … k0 + L − 1 are mips first … levels − 1 of the chains
+        let (first, levels) = (b.start as usize - 1, b.levels as usize);
+        let weight = |m: usize| b.settings.bloom_weights[m - first];
+        let total: f32 = (first..levels).map(weight).sum();
         let blur_params =
             |direction: [f32; 2], weight: f32| uniform(device, &BlurParams { direction, weight, _pad: 0, taps });
         let h_layout = blur_h.get_bind_group_layout(0);
-        let blur_binds: Vec<Dispatch> = (0..levels)
+        let blur_binds: Vec<Dispatch> = (first..levels)
             .map(|m| Dispatch {
                 bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("post blur horizontal"),
@@ -92,7 +94,7 @@ impl BloomPass {
             })
             .collect();
         let v_layout = blur_v.get_bind_group_layout(0);
-        let sum_binds: Vec<Dispatch> = (0..levels)
+        let sum_binds: Vec<Dispatch> = (first..levels)
             .rev()
             .map(|m| {
                 let coarser = if m + 1 < levels { &sum.mips[m + 1] } else { &black.mips[0] };
@@ -101,7 +103,7 @@ impl BloomPass {
                         label: Some("post blur vertical + sum"),
                         layout: &v_layout,
                         entries: &entries(&[
-                            (0, blur_params([0.0, 1.0], b.settings.bloom_weights[m] / total).as_entire_binding()),
+                            (0, blur_params([0.0, 1.0], weight(m) / total).as_entire_binding()),
                             (1, wgpu::BindingResource::TextureView(&tmp.mips[m])),
                             (2, wgpu::BindingResource::TextureView(&bloom.mips[m])),
                             (3, wgpu::BindingResource::Sampler(&b.linear_clamp)),

@@ -107,10 +107,14 @@ struct Build<'a> {
     // filterable (the chain is read by bilinear samples) and storage-writable
     format: wgpu::TextureFormat,
     linear_clamp: wgpu::Sampler,
-    /// Level 1's size (half the frame's), and L capped at the levels R_1 can be halved into.
+    /// Level 1's size (half the frame's).
     w1: u32,
     h1: u32,
+    /// The chains' levels: 1 … start + used − 1, capped at the levels R_1 can be halved into.
     levels: u32,
+    /// The bloom's finest level k0 and its level count L, both capped to fit in `levels`.
+    start: u32,
+    used: u32,
 }
 
 impl<'a> Build<'a> {
@@ -123,8 +127,10 @@ impl<'a> Build<'a> {
         });
         let (w1, h1) = ((width / 2).max(1), (height / 2).max(1));
         let max_levels = 32 - w1.max(h1).leading_zeros();
-        let levels = settings.bloom_levels.min(max_levels);
-        Build { gpu, settings, dump, format: gpu.cube_format, linear_clamp, w1, h1, levels }
+        let start = settings.bloom_start_level.clamp(1, max_levels);
+        let used = settings.bloom_levels.min(max_levels - start + 1);
+        let levels = start + used - 1;
+        Build { gpu, settings, dump, format: gpu.cube_format, linear_clamp, w1, h1, levels, start, used }
     }
 
     /// The size of level m + 1 (mip m).
@@ -141,8 +147,8 @@ impl<'a> Build<'a> {
 /// The compute post chain for one frame size: every pass, texture and buffer, built once by
 /// [`PostChain::new`]; a frame only encodes dispatches.
 pub struct PostChain {
-    /// The settings in effect: the scene's `[post]`, with `bloom_levels` capped at what the frame
-    /// size allows (and `bloom_weights` truncated to match).
+    /// The settings in effect: the scene's `[post]`, with `bloom_start_level` and `bloom_levels`
+    /// capped at what the frame size allows (and `bloom_weights` truncated to match).
     pub settings: PostSettings,
     width: u32,
     height: u32,
@@ -206,19 +212,21 @@ impl PostChain {
         let b = Build::new(gpu, settings, width, height, dump);
         // firewall, R_1 and the bright pass B_1, then the levels R_k and B_k
         let reduce = ReducePass::new(&b, hdr);
-        // the bloom levels, blurred and summed coarse to fine into U_1
+        // the bloom levels k0 … k0 + L − 1, blurred and summed coarse to fine into U_k0
         let bloom = BloomPass::new(&b, &reduce.bright);
         // the log-average luminance of R_1 (or the constant 2^ev)
         let exposure = ExposurePass::new(&b, &reduce.reduce.mips[0]);
         // bloom combine, exposure, vignette and tone map into D
-        let tonemap = TonemapPass::new(&b, hdr, &bloom.sum.mips[0], &exposure.buffer, (width, height))?;
+        let tonemap =
+            TonemapPass::new(&b, hdr, &bloom.sum.mips[b.start as usize - 1], &exposure.buffer, (width, height))?;
         let display = tonemap::display_target(&gpu.device, width, height);
         let readback_display =
             TextureReadback::new(&gpu.device, "post display readback", width, height, 1, DISPLAY_TEXEL);
-        // the settings in effect: L capped at the levels R_1 can be halved into
+        // the settings in effect: k0 and L capped at the levels R_1 can be halved into
         let mut settings = settings.clone();
-        settings.bloom_levels = b.levels;
-        settings.bloom_weights.truncate(b.levels as usize);
+        settings.bloom_start_level = b.start;
+        settings.bloom_levels = b.used;
+        settings.bloom_weights.truncate(b.used as usize);
         Ok(PostChain {
             settings,
             width,
@@ -322,10 +330,12 @@ impl PostChain {
             }
         }
         out.push(("tonemap".into(), self.width, self.height, self.read_display(gpu)?));
-        let levels = self.settings.bloom_levels;
-        for m in 0..levels {
+        let (start, used) = (self.settings.bloom_start_level, self.settings.bloom_levels);
+        for m in 0..start + used - 1 {
             out.push(read_mip(gpu, &self.reduce.reduce.texture, m, &format!("reduce_{}", m + 1))?);
-            out.push(read_mip(gpu, &self.bloom.bloom.texture, m, &format!("bloom_{}", m + 1))?);
+            if m + 1 >= start {
+                out.push(read_mip(gpu, &self.bloom.bloom.texture, m, &format!("bloom_{}", m + 1))?);
+            }
         }
         out.push(read_mip(gpu, &self.reduce.bright.texture, 0, "bright")?);
         Ok(out)

@@ -104,7 +104,7 @@ pub(super) struct TonemapPass {
 }
 
 impl TonemapPass {
-    /// Reads the frame `hdr`, the bloom sum U_1 `bloom_sum` and the exposure buffer `exposure`.
+    /// Reads the frame `hdr`, the bloom sum U_k0 `bloom_sum` and the exposure buffer `exposure`.
     pub(super) fn new(
         b: &Build,
         hdr: &wgpu::TextureView,

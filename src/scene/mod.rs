@@ -475,6 +475,9 @@ pub struct PostSettings {
     pub bloom_strength: f32,
     /// Reduced levels L, 1 ..= 8 (default 5); the post chain caps it at what the frame size allows.
     pub bloom_levels: u32,
+    /// The finest level blurred, k0 in 1 ..= 8 (default 2, quarter resolution): the bloom sums
+    /// levels k0 … k0 + L − 1 (docs/post.md).
+    pub bloom_start_level: u32,
     /// Gaussian σ in each level's own texels, (0, 16] (default 2).
     pub bloom_radius: f32,
     /// Weight a_k of each level (one per level, ≥ 0, not all 0); normalised to sum 1.
@@ -506,6 +509,7 @@ impl Default for PostSettings {
             bloom_knee: d.float("bloom_knee") as f32,
             bloom_strength: d.float("bloom_strength") as f32,
             bloom_levels,
+            bloom_start_level: d.uint("bloom_start_level"),
             bloom_radius: d.float("bloom_radius") as f32,
             bloom_weights: vec![1.0; bloom_levels as usize],
             bloom_mode: d.choice("bloom_mode", BloomMode::from_file_name),

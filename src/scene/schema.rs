@@ -380,6 +380,7 @@ const POST: Table = Table {
         key("bloom_knee", Kind::Float(Range::UNIT), float(0.5)),
         key("bloom_strength", Kind::Float(Range::UNIT), float(0.05)),
         key("bloom_levels", Kind::Int { min: 1, max: 8 }, int(5)),
+        key("bloom_start_level", Kind::Int { min: 1, max: 8 }, int(2)),
         key("bloom_radius", Kind::Float(Range::open_closed(0.0, 16.0)), float(2.0)),
         key("bloom_weights", Kind::Floats, Need::Derived("1 for each of the bloom_levels")),
         key("bloom_mode", Kind::Choice(BloomMode::FILE_NAMES), name("add")),

@@ -294,6 +294,7 @@ pub fn to_toml(scene: &Scene) -> String {
         ("bloom_knee", num(p.bloom_knee)),
         ("bloom_strength", num(p.bloom_strength)),
         ("bloom_levels", int(p.bloom_levels)),
+        ("bloom_start_level", int(p.bloom_start_level)),
         ("bloom_radius", num(p.bloom_radius)),
         ("bloom_weights", Value::Array(p.bloom_weights.iter().map(|&w| num(w)).collect())),
         ("bloom_mode", kebab(&p.bloom_mode)),
