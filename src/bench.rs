@@ -64,6 +64,13 @@ pub struct BenchReport {
     pub capture_resolution: Option<u32>,
     /// Measured frames that reused the captures (a static scene's captures are not re-rendered).
     pub capture_frames_skipped: u64,
+    /// Frames in flight: 1 waits for each frame before the next (the per-pass table); more
+    /// submit ahead and measure throughput and latency instead.
+    pub in_flight: usize,
+    /// With frames in flight: frames per second over the measured frames (wall clock).
+    pub fps: Option<f64>,
+    /// With frames in flight: submit → finished of each frame, milliseconds.
+    pub latency_ms: Option<Stat>,
     /// Where each frame's wall clock went ([`FramePhases`]), milliseconds.
     pub phases: BTreeMap<&'static str, Stat>,
     /// Wall clock minus the sum of the timestamped passes (the time no pass accounts for).
@@ -131,6 +138,64 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
         .map(|(k, v)| (k, Stat::of(v)))
         .collect(),
         unaccounted_ms: (!unaccounted.is_empty()).then(|| Stat::of(unaccounted)),
+        in_flight: 1,
+        fps: None,
+        latency_ms: None,
+    })
+}
+
+/// Frames in flight: two warm-up frames, then `frames` submitted with at most `in_flight`
+/// (≥ 2) outstanding. Throughput (frames per second) is the measured frames over the wall
+/// clock from the first submit to the last completion; a frame's latency runs from its submit
+/// to the moment the GPU reports it done. No timestamps (one resolve buffer serves one frame).
+pub fn run_in_flight(gpu: &Gpu, session: &mut Session, frames: usize, in_flight: usize) -> Result<BenchReport> {
+    use std::collections::VecDeque;
+    use std::sync::{Arc, Mutex};
+    let frames = frames.max(1);
+    session.set_timestamps(gpu, false);
+    for _ in 0..2 {
+        session.render(gpu)?;
+    }
+    let skipped_before = session.renderer.captures_skipped;
+    let done: Arc<Mutex<Vec<(usize, Instant)>>> = Arc::default();
+    let mut submitted = Vec::with_capacity(frames);
+    let mut queue = VecDeque::new();
+    let start = Instant::now();
+    for i in 0..frames {
+        if queue.len() >= in_flight {
+            gpu.wait_for(queue.pop_front().expect("non-empty"))?;
+        }
+        submitted.push(Instant::now());
+        queue.push_back(session.submit_frame(gpu));
+        let done = done.clone();
+        gpu.queue
+            .on_submitted_work_done(move || done.lock().unwrap_or_else(|p| p.into_inner()).push((i, Instant::now())));
+    }
+    gpu.wait()?;
+    let total = start.elapsed().as_secs_f64();
+    let done = done.lock().unwrap_or_else(|p| p.into_inner()).clone();
+    let latency: Vec<f64> = done.iter().map(|(i, t)| t.duration_since(submitted[*i]).as_secs_f64() * 1e3).collect();
+    let per_frame = total * 1e3 / frames as f64;
+    Ok(BenchReport {
+        scene: session.scene.source_path.display().to_string(),
+        sets: Vec::new(),
+        width: session.renderer.width,
+        height: session.renderer.height,
+        frames,
+        adapter: gpu.adapter.clone(),
+        timing_source: "cpu-wall-clock",
+        frame_ms_median: per_frame,
+        frame_ms: Stat::of(vec![per_frame]),
+        passes: BTreeMap::new(),
+        setup_passes: session.setup_times.passes.clone(),
+        captures: session.renderer.capture_count(),
+        capture_resolution: session.renderer.capture_resolution(),
+        capture_frames_skipped: session.renderer.captures_skipped - skipped_before,
+        phases: BTreeMap::new(),
+        unaccounted_ms: None,
+        in_flight,
+        fps: Some(frames as f64 / total),
+        latency_ms: (!latency.is_empty()).then(|| Stat::of(latency)),
     })
 }
 
@@ -142,7 +207,8 @@ impl BenchReport {
             self.scene, self.width, self.height, self.frames, self.adapter.name, self.adapter.backend
         );
         println!("{:<16} {:>9} {:>9} {:>9}", "pass", "median", "p10", "p90");
-        for (k, s) in &self.passes {
+        // without timestamps the only "pass" is the frame itself, printed below
+        for (k, s) in self.passes.iter().filter(|_| self.timing_source == "gpu-timestamps") {
             println!("{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms", k, s.median, s.p10, s.p90);
         }
         if let Some(u) = &self.unaccounted_ms {
@@ -152,6 +218,11 @@ impl BenchReport {
             );
         }
         let f = &self.frame_ms;
+        if let (Some(fps), Some(l)) = (self.fps, &self.latency_ms) {
+            println!("{} frames in flight: {:.2} frames/s ({:.3} ms a frame)", self.in_flight, fps, 1e3 / fps);
+            println!("{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms   (submit → done)", "latency", l.median, l.p10, l.p90);
+            return;
+        }
         println!(
             "{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms   (wall clock, {})",
             "frame", f.median, f.p10, f.p90, self.timing_source

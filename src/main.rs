@@ -80,6 +80,10 @@ enum Command {
         /// timestamped pass costs a flush).
         #[arg(long, default_value = "on", value_parser = ["on", "off"])]
         timestamps: String,
+        /// Frames in flight: 1 waits for each frame (per-pass times); 2 or more submit ahead
+        /// and report frames per second and latency instead.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=8))]
+        in_flight: u32,
     },
 }
 
@@ -179,7 +183,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Schema { out: Some(path) } => {
             ibl::output::write_atomic(&path, ibl::scene::schema::to_json().as_bytes())?
         }
-        Command::Bench { scene, frames, json, width, height, capture_resolution, sets, timestamps } => {
+        Command::Bench { scene, frames, json, width, height, capture_resolution, sets, timestamps, in_flight } => {
             let mut prepared = Prepared::load_with(&scene, size(width, height)?, &sets)?;
             warn(&prepared);
             if let Some(r) = capture_resolution {
@@ -193,7 +197,11 @@ fn run(cli: Cli) -> Result<()> {
             let gpu = gpu()?;
             let mut session = Session::upload(&gpu, prepared)?;
             session.set_timestamps(&gpu, timestamps == "on");
-            let mut report = ibl::bench::run(&gpu, &mut session, frames, true)?;
+            let mut report = if in_flight > 1 {
+                ibl::bench::run_in_flight(&gpu, &mut session, frames, in_flight as usize)?
+            } else {
+                ibl::bench::run(&gpu, &mut session, frames, true)?
+            };
             report.sets = sets;
             report.print();
             if let Some(path) = json {

@@ -368,6 +368,16 @@ impl Session {
         Ok(self.render_phased(gpu)?.0)
     }
 
+    /// Record and submit the next frame without waiting for it (frames in flight: the caller
+    /// bounds how many are outstanding with [`Gpu::wait_for`]). Records no timestamps: call
+    /// [`Session::set_timestamps`] with `false` first, since one resolve buffer serves one frame.
+    pub fn submit_frame(&mut self, gpu: &Gpu) -> wgpu::SubmissionIndex {
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        let t = self.time();
+        self.encode_frame(&gpu.queue, t, &mut encoder);
+        gpu.queue.submit([encoder.finish()])
+    }
+
     /// As [`Session::render_timed`], with where the frame's wall clock went.
     pub fn render_phased(&mut self, gpu: &Gpu) -> Result<(PassTimes, FramePhases)> {
         let ms = |a: Instant| a.elapsed().as_secs_f64() * 1e3;

@@ -188,6 +188,18 @@ impl Gpu {
         self.device
             .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
             .map_err(|e| Error::Gpu(format!("GPU wait failed: {e}")))?;
+        self.wait_errors()
+    }
+
+    /// Block until the submission `index` has finished on the GPU (and everything before it).
+    pub fn wait_for(&self, index: wgpu::SubmissionIndex) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: None })
+            .map_err(|e| Error::Gpu(format!("GPU wait failed: {e}")))?;
+        self.wait_errors()
+    }
+
+    fn wait_errors(&self) -> Result<()> {
         if let Some(first) = &self.uncaptured {
             if let Some(e) = first.lock().unwrap_or_else(|p| p.into_inner()).as_ref() {
                 return Err(Error::Gpu(format!("GPU error: {e}")));
