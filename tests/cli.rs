@@ -306,3 +306,49 @@ fn scene_with_probe_text(name: &str, text: &str) -> std::path::PathBuf {
         &text.replace("PROBE", &shared("probes/latlong/pisa.hdr").display().to_string()).replace("LAYOUT", ""),
     )
 }
+
+#[test]
+fn bench_reports_phases_overrides_and_frames_in_flight() {
+    let scene = scene_with_probe("cli-bench", &shared("probes/latlong/pisa.hdr"), "");
+    let dir = scene.parent().unwrap();
+    let json = |name: &str| dir.join(name);
+    // waiting for each frame: per-pass times, the CPU phases and the unaccounted rest
+    let out = ibl(&[
+        "bench",
+        scene.to_str().unwrap(),
+        "--frames",
+        "3",
+        "--set",
+        "render.msaa=1",
+        "--json",
+        json("wait.json").to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(json("wait.json")).unwrap()).unwrap();
+    assert_eq!(r["sets"][0], "render.msaa=1");
+    assert_eq!(r["in_flight"], 1);
+    for phase in ["encode", "submit", "wait", "timestamps"] {
+        assert!(r["phases"][phase]["median"].as_f64().is_some_and(|v| v >= 0.0), "{phase}: {r}");
+    }
+    let frame = r["frame_ms"]["median"].as_f64().unwrap();
+    assert!(r["phases"]["wait"]["median"].as_f64().unwrap() <= frame, "{r}");
+    // two frames in flight: throughput and latency, no per-pass table
+    let out = ibl(&[
+        "bench",
+        scene.to_str().unwrap(),
+        "--frames",
+        "4",
+        "--in-flight",
+        "2",
+        "--json",
+        json("flight.json").to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(json("flight.json")).unwrap()).unwrap();
+    assert_eq!(r["in_flight"], 2);
+    assert!(r["fps"].as_f64().is_some_and(|f| f > 0.0), "{r}");
+    assert!(r["latency_ms"]["median"].as_f64().is_some_and(|l| l > 0.0), "{r}");
+    // a bad override is the file's own error: one line naming the key
+    let out = ibl(&["bench", scene.to_str().unwrap(), "--frames", "1", "--set", "render.msaa=3"]);
+    assert_clean_failure(&out, "render.msaa", dir);
+}
