@@ -7,8 +7,8 @@
 #
 #   bash scripts/peer-bench.sh [SCENE] [--width W --height H --frames N --rounds R --json OUT]
 #
-# Ours is measured twice: as the scene file asks (its [render] and [post], quality "auto"
-# included: on assets/dynamic.toml that is 4x MSAA) and with the peer's anti-aliasing
+# Ours is measured twice: as the scene file asks (its [render] and [post] and their defaults:
+# on assets/dynamic.toml that is 4x MSAA) and with the peer's anti-aliasing
 # (`--set render.msaa=1`). Prints both ratios ours / theirs. Sets up pygfx in .venv-peer
 # (pinned versions) and builds ibl when missing.
 set -euo pipefail
