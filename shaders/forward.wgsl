@@ -19,6 +19,7 @@ struct Vertex {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) shade_pos: vec3<f32>,   // == position, or the face centroid for flat meshes
+    @location(3) occlusion: f32,         // baked cosine-weighted visibility (1: none), src/bake.rs
 }
 
 // group 1: one object — where it is this frame and what it is made of
@@ -51,18 +52,22 @@ struct World {
     position: vec3<f32>,
     normal: vec3<f32>,
     shade_pos: vec3<f32>,
+    occlusion: f32,
 }
 
 fn to_world(vin: Vertex) -> World {
     return World(
         (object.model * vec4<f32>(vin.position, 1.0)).xyz,
         (object.normal_model * vec4<f32>(vin.normal, 0.0)).xyz,
-        (object.model * vec4<f32>(vin.shade_pos, 1.0)).xyz);
+        (object.model * vec4<f32>(vin.shade_pos, 1.0)).xyz,
+        vin.occlusion);
 }
 
 // Everything a point receives: ambient + direct lights + diffuse IBL, blended with the mirror
-// reflection by `reflectivity`. `env` is the environment radiance along reflect(-v, n).
-fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>) -> vec3<f32> {
+// reflection by `reflectivity`. `env` is the environment radiance along reflect(-v, n);
+// `occlusion` the point's cosine-weighted visibility of the environment (seed §5.4.2: the
+// irradiance modulated by the ambient-occlusion map).
+fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>, occlusion: f32) -> vec3<f32> {
     let n = normalize(n_in);
     let v = normalize(frame.eye.xyz - p);
     var c = object.material.ambient.rgb * frame.ambient.rgb;                 // eq. 5-7
@@ -71,9 +76,9 @@ fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>) -> vec3<f32> {
     }
     // Lambert under the probe: albedo * E(n) / pi
     if (DIFFUSE_MODE == DIFFUSE_SH) {
-        c += object.material.diffuse.rgb * env_irradiance(irradiance_sh, n) / PI;
+        c += occlusion * (object.material.diffuse.rgb * env_irradiance(irradiance_sh, n) / PI);
     } else if (DIFFUSE_MODE == DIFFUSE_IRRADIANCE_MAP) {
-        c += object.material.diffuse.rgb * textureSampleLevel(irradiance_cube, env_sampler, n, 0.0).rgb / PI;
+        c += occlusion * (object.material.diffuse.rgb * textureSampleLevel(irradiance_cube, env_sampler, n, 0.0).rgb / PI);
     }
     return mix(c, env, object.material.params.y);
 }
@@ -107,6 +112,7 @@ struct VsOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
+    @location(2) occlusion: f32,
 }
 
 @vertex
@@ -116,6 +122,7 @@ fn vs_main(vin: Vertex) -> VsOut {
     out.clip = frame.view_proj * vec4<f32>(w.position, 1.0);
     out.world = w.position;
     out.normal = w.normal;
+    out.occlusion = w.occlusion;
     return out;
 }
 
@@ -129,7 +136,7 @@ fn fs_phong(in: VsOut) -> @location(0) vec4<f32> {
     if (MIRROR) {
         env = mirror_radiance(r, r_dx, r_dy);
     }
-    return vec4<f32>(shade(in.world, in.normal, env), 1.0);
+    return vec4<f32>(shade(in.world, in.normal, env, in.occlusion), 1.0);
 }
 
 // ---- exact spheres ----
@@ -202,7 +209,8 @@ fn fs_sphere(in: VsOut) -> SphereOut {
     if (mask == 0u) {
         discard;
     }
-    return SphereOut(vec4<f32>(shade(p, n, env), 1.0), clip.z / clip.w, mask);
+    // the bounding mesh's interpolated occlusion: its vertices are baked on the sphere itself
+    return SphereOut(vec4<f32>(shade(p, n, env, in.occlusion), 1.0), clip.z / clip.w, mask);
 }
 
 // ---- per-vertex (Gouraud) and per-face (flat) ----
@@ -217,7 +225,7 @@ struct VsFlatOut {
 
 fn lit_vertex(w: World) -> vec3<f32> {
     let env = textureSampleLevel(env_cube, env_sampler, reflect_dir(w.shade_pos, w.normal), 0.0).rgb;
-    return shade(w.shade_pos, w.normal, env);
+    return shade(w.shade_pos, w.normal, env, w.occlusion);
 }
 
 @vertex

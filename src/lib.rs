@@ -33,6 +33,7 @@
 
 #[cfg(feature = "app")]
 pub mod app;
+pub mod bake;
 #[cfg(feature = "bench")]
 pub mod bench;
 pub mod error;

@@ -49,6 +49,14 @@ enum Command {
         #[arg(long, default_value = "1280x720")]
         window: String,
     },
+    /// Bake the scene's ambient occlusion (docs/occlusion.md) into `.ibl-cache` beside it, where
+    /// renders with `[render] occlusion = "baked"` find it; `--out` also copies the bake there.
+    Bake {
+        scene: PathBuf,
+        /// Also copy the bake into this folder (to ship it: as `.ibl-cache/` beside the scene).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Check a scene file and print it with every default written out (the TOML the app's
     /// "Save scene" writes); exit 2 with the first problem otherwise.
     Check { scene: PathBuf },
@@ -113,6 +121,22 @@ fn default_scene() -> PathBuf {
 }
 
 /// The load's warnings, one line each on stderr.
+/// A progress bar on stderr for long work, `done / total` (hidden when stderr is no terminal).
+fn progress_bar(what: &'static str) -> Box<dyn Fn(usize, usize) + Send + Sync> {
+    let bar = indicatif::ProgressBar::new(0).with_message(what);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} ({eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    Box::new(move |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        if done >= total {
+            bar.finish_and_clear();
+        }
+    })
+}
+
 fn warn(prepared: &Prepared) {
     for w in &prepared.warnings {
         eprintln!("warning: {w}");
@@ -127,6 +151,8 @@ fn gpu() -> Result<Gpu> {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    // a long occlusion bake (while loading any scene that asks for one) shows its progress
+    ibl::bake::set_progress(Some(progress_bar("occlusion bake")));
     match cli.command {
         Command::Render { scene, out, width, height, frames, fps, dump_stages } => {
             if let Some(f) = fps {
@@ -177,6 +203,30 @@ fn run(cli: Cli) -> Result<()> {
                 anyhow::anyhow!("--window: expected WxH with each side in 64..=16384, got '{window}'")
             })?;
             ibl::app::run(ibl::app::Options { scene, script, window })?;
+        }
+        Command::Bake { scene, out } => {
+            // the geometry a render with occlusion = "baked" builds (planes tessellated for it)
+            let sets = ["render.occlusion=\"baked\"".to_string()];
+            let prepared = Prepared::load_with(&scene, None, &sets)?;
+            warn(&prepared);
+            let r = prepared.occlusion.as_ref().expect("occlusion = baked bakes");
+            let verb = if r.source == "cache" { "found" } else { "baked" };
+            println!(
+                "{verb} {} vertices × {} rays against {} triangles and {} spheres in {:.1} s (mean visibility {:.3}): {}",
+                r.vertices,
+                r.samples,
+                r.occluder_triangles,
+                r.occluder_spheres,
+                r.seconds,
+                r.mean_visibility,
+                r.file.display()
+            );
+            if let Some(dir) = out {
+                std::fs::create_dir_all(&dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", dir.display()))?;
+                let to = dir.join(r.file.file_name().expect("a bake file has a name"));
+                std::fs::copy(&r.file, &to).map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", to.display()))?;
+                println!("copied to {}", to.display());
+            }
         }
         Command::Check { scene } => print!("{}", ibl::scene::to_toml(&ibl::scene::load_scene(&scene)?)),
         Command::Schema { out: None } => print!("{}", ibl::scene::schema::to_json()),

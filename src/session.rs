@@ -64,6 +64,8 @@ pub struct Session {
     pub probe: ProbeInfo,
     /// What `[render] quality` chose or predicts (frame.json `quality`).
     pub quality: quality::Report,
+    /// The baked ambient occlusion (`[render] occlusion = "baked"`), for frame.json.
+    pub occlusion: Option<crate::bake::BakeReport>,
     /// GPU (or CPU) times of the one-off environment build.
     pub setup_times: PassTimes,
     /// Frames per second of a sequence: time of frame f is f / fps.
@@ -87,6 +89,8 @@ pub struct Prepared {
     pub prefiltered: Option<([[f32; 3]; 9], Image)>,
     /// What `[render] quality` chose (or predicts for the manual settings), for frame.json.
     pub quality: quality::Report,
+    /// The baked ambient occlusion, when the scene asks for it (src/bake.rs).
+    pub occlusion: Option<crate::bake::BakeReport>,
     /// Problems that did not stop the load (e.g. NaN texels replaced), one line each: the
     /// caller shows them (the library prints nothing).
     pub warnings: Vec<String>,
@@ -158,6 +162,15 @@ impl Prepared {
         }
         let s = &loaded.sanitize;
         let mut warnings = Vec::new();
+        // after `quality = "auto"`, which may rebuild the sphere meshes
+        let occlusion = match scene.render.occlusion {
+            scene::OcclusionMode::Baked => {
+                let (report, warning) = crate::bake::bake(&scene, &mut meshes, &crate::bake::cache_dir(&scene))?;
+                warnings.extend(warning);
+                Some(report)
+            }
+            scene::OcclusionMode::None => None,
+        };
         if !s.is_clean() {
             warnings.push(format!("{}: {}", loaded.source.display(), s));
         }
@@ -181,7 +194,7 @@ impl Prepared {
             Some(dir) => Some(load_prefiltered(dir, info.intensity, info.rotation_y_deg)?),
             None => None,
         };
-        Ok(Prepared { scene, meshes, probe: loaded, info, prefiltered, quality, warnings })
+        Ok(Prepared { scene, meshes, probe: loaded, info, prefiltered, quality, occlusion, warnings })
     }
 }
 
@@ -241,7 +254,7 @@ impl Session {
 
     /// As `upload`; `dump_stages` keeps every post stage for `--dump-stages`.
     pub fn upload_with(gpu: &Gpu, prepared: Prepared, dump_stages: bool) -> Result<Session> {
-        let Prepared { scene, meshes, probe: loaded, mut info, prefiltered, quality, .. } = prepared;
+        let Prepared { scene, meshes, probe: loaded, mut info, prefiltered, quality, occlusion, .. } = prepared;
         let max = gpu.device.limits().max_texture_dimension_2d;
         let (w, h) = (scene.camera.width, scene.camera.height);
         if w == 0 || h == 0 || w > max || h > max {
@@ -283,7 +296,7 @@ impl Session {
         let post = gpu.checked("post chain setup", || {
             PostChain::new(gpu, &scene.post, renderer.hdr_view(), renderer.width, renderer.height, dump_stages)
         })??;
-        Ok(Session { scene, renderer, post, probe: info, quality, setup_times, timer, fps })
+        Ok(Session { scene, renderer, post, probe: info, quality, occlusion, setup_times, timer, fps })
     }
 
     /// Scene time of the next frame, from its index (never from the wall clock: determinism).

@@ -178,6 +178,20 @@ def cmd_experiment_accuracy(a):
     return 0
 
 
+def cmd_occlusion_reference(a):
+    from .occlusion import make_reference
+    info = make_reference(a.scene, a.out, spp=a.spp, width=a.width, height=a.height, log=_log)
+    _log(json.dumps(info))
+    return 0
+
+
+def cmd_occlusion_figure(a):
+    from .occlusion import figure
+    err = figure(a.scene, a.reference, a.out, a.ibl, a.work)
+    _log(json.dumps(err))
+    return 0
+
+
 def cmd_frontier(a):
     from .frontier import run, table
     scenes = [s.strip() for s in a.scenes.split(",") if s.strip()] if a.scenes else None
@@ -406,6 +420,25 @@ def build_parser():
     s.add_argument("--sections", default="sun", help="comma-separated: sun, layouts, shading")
     s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")
     s.set_defaults(fn=cmd_experiment_stability)
+
+    s = sub.add_parser("occlusion-reference", help="the scene's white version (white probe, "
+                       "albedo 1, no lights: its frame is the ambient occlusion) and its Mitsuba 3 "
+                       "one-bounce reference: OUT/white.toml, OUT/reference.exr (docs/occlusion.md)")
+    s.add_argument("scene")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--spp", type=int, default=4096)
+    s.add_argument("--width", type=int)
+    s.add_argument("--height", type=int)
+    s.set_defaults(fn=cmd_occlusion_reference)
+
+    s = sub.add_parser("occlusion-figure", help="docs/images/occlusion.png: a scene without and "
+                       "with baked occlusion, and its white version against the reference")
+    s.add_argument("scene")
+    s.add_argument("--reference", required=True, help="folder from occlusion-reference")
+    s.add_argument("--out", required=True, help="PNG to write")
+    s.add_argument("--ibl", default=os.environ.get("IBL_BIN", "target/debug/ibl"))
+    s.add_argument("--work", default="out/occlusion-figure")
+    s.set_defaults(fn=cmd_occlusion_figure)
 
     s = sub.add_parser("frontier", help="speed against accuracy: every scene of a suite at every "
                        "point of a settings grid, timed by ibl bench and compared with cached "

@@ -11,8 +11,8 @@ use glam::Vec3;
 use super::view::SceneView;
 use crate::render::MAX_LIGHTS;
 use crate::scene::{
-    BloomMode, CaptureUpdate, DiffuseMethod, ExposureMode, Light, LightKind, LightingModel, ProbeSource, Quality,
-    ShadingMode, Shape, ToneMapper,
+    BloomMode, CaptureUpdate, DiffuseMethod, ExposureMode, Light, LightKind, LightingModel, OcclusionMode, ProbeSource,
+    Quality, ShadingMode, Shape, ToneMapper,
 };
 
 /// What the panel asks the app to do after this frame.
@@ -364,6 +364,30 @@ fn diffuse(ui: &mut Ui, view: &mut SceneView, state: &mut UiState) {
         options.push((DiffuseMethod::IrradianceMap, "irradiance map (prefiltered)"));
     }
     combo(ui, "diffuse", &mut view.scene.render.diffuse, &options);
+    // a change rebuilds the session, which bakes (or finds the bake in .ibl-cache)
+    let r = &mut view.scene.render;
+    combo(
+        ui,
+        "occlusion",
+        &mut r.occlusion,
+        &[(OcclusionMode::None, "none"), (OcclusionMode::Baked, "baked (static objects)")],
+    );
+    if r.occlusion == OcclusionMode::Baked {
+        combo(
+            ui,
+            "rays a vertex",
+            &mut r.occlusion_samples,
+            &[(64, "64"), (256, "256"), (1024, "1024"), (4096, "4096")],
+        );
+        if let Some(b) = &view.session.occlusion {
+            ui.label(format!(
+                "{} vertices, mean visibility {:.2} ({})",
+                b.vertices,
+                b.mean_visibility,
+                if b.source == "cache" { "cached".to_string() } else { format!("baked in {:.1} s", b.seconds) }
+            ));
+        }
+    }
     if view.scene.objects.is_empty() {
         return;
     }

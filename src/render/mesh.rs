@@ -7,7 +7,8 @@ use crate::scene::{LightingModel, Mesh, Scene, ShadingMode};
 use glam::Vec3;
 use wgpu::util::DeviceExt;
 
-/// One vertex of the shared vertex buffer (three `Float32x3` attributes, locations 0–2).
+/// One vertex of the shared vertex buffer (three `Float32x3` attributes, locations 0–2, and the
+/// baked occlusion, `Float32` at location 3).
 #[repr(C)]
 #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuVertex {
@@ -17,13 +18,15 @@ pub struct GpuVertex {
     pub normal: [f32; 3],
     /// Where lighting is evaluated: the position itself, or the face centroid for flat shading.
     pub shade_pos: [f32; 3],
+    /// Cosine-weighted visibility of the environment (baked ambient occlusion; 1 = none).
+    pub occlusion: f32,
 }
 
 impl GpuVertex {
     /// The vertex buffer layout of the forward and capture pipelines.
     pub fn layout() -> wgpu::VertexBufferLayout<'static> {
-        const ATTRS: [wgpu::VertexAttribute; 3] =
-            wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
+        const ATTRS: [wgpu::VertexAttribute; 4] =
+            wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32];
         wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<GpuVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -58,22 +61,31 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
                 n = smooth.normalize_or_zero();
             }
             let centroid = (p[0] + p[1] + p[2]) / 3.0;
+            // lit once at the centroid: the mean of the corners' occlusion
+            let occlusion = tri.iter().map(|&v| occlusion_of(mesh, v as usize)).sum::<f32>() / 3.0;
             for (i, q) in p.iter().enumerate() {
                 vertices.push(GpuVertex {
                     position: q.to_array(),
                     normal: n.to_array(),
                     shade_pos: centroid.to_array(),
+                    occlusion,
                 });
                 indices.push((3 * k + i) as u32);
             }
         }
     } else {
-        for (p, n) in mesh.positions.iter().zip(&mesh.normals) {
-            vertices.push(GpuVertex { position: p.to_array(), normal: n.to_array(), shade_pos: p.to_array() });
+        for (i, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
+            let (position, normal, occlusion) = (p.to_array(), n.to_array(), occlusion_of(mesh, i));
+            vertices.push(GpuVertex { position, normal, shade_pos: position, occlusion });
         }
         indices.extend_from_slice(&mesh.indices);
     }
     MeshBatch { first_index, index_count: indices.len() as u32 - first_index, base_vertex }
+}
+
+/// Vertex `i`'s baked visibility (1 without a bake).
+fn occlusion_of(mesh: &Mesh, i: usize) -> f32 {
+    mesh.occlusion.get(i).copied().unwrap_or(1.0)
 }
 
 pub struct Draw {

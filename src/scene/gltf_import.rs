@@ -162,7 +162,8 @@ impl Walk<'_> {
                 }
             }
             let material = self.material(&prim.material());
-            self.meshes.push(Mesh { positions, normals, indices, material, object: self.import.object, sphere: None });
+            let object = self.import.object;
+            self.meshes.push(Mesh { positions, normals, indices, material, object, sphere: None, occlusion: vec![] });
             kept += 1;
         }
         if triangle_primitives > 0 && kept == 0 {

@@ -7,7 +7,7 @@ use std::f32::consts::{PI, TAU};
 
 use glam::Vec3;
 
-use super::{gltf_import, Scene, SceneError, ShadingMode, Shape};
+use super::{gltf_import, OcclusionMode, Scene, SceneError, ShadingMode, Shape};
 
 /// One object's (or glTF primitive's) triangles at rest, world space, counter-clockwise front
 /// faces.
@@ -26,6 +26,9 @@ pub struct Mesh {
     /// An exact sphere (centre, radius): the triangles only bound it, and the forward pass
     /// intersects each pixel's ray with the sphere itself (shaders/forward.wgsl `fs_sphere`).
     pub sphere: Option<(Vec3, f32)>,
+    /// Baked ambient occlusion: the cosine-weighted visibility of each vertex (one per
+    /// position, src/bake.rs); empty for an unoccluded mesh.
+    pub occlusion: Vec<f32>,
 }
 
 /// Tessellates every object. glTF materials that no override replaces are appended to
@@ -43,8 +46,14 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
         match &o.shape {
             Shape::Sphere { .. } => meshes.push(sphere_mesh(scene, object, material()?)),
             &Shape::Plane { center, normal, size, subdivisions } => {
-                let (positions, normals, indices) = plane(center, normal, size, subdivisions);
-                meshes.push(Mesh { positions, normals, indices, material: material()?, object, sphere: None });
+                // a baked occlusion lives on the vertices: a contact shadow needs some under it
+                let n = match scene.render.occlusion {
+                    OcclusionMode::Baked => subdivisions.max(scene.render.occlusion_grid),
+                    OcclusionMode::None => subdivisions,
+                };
+                let (positions, normals, indices) = plane(center, normal, size, n);
+                let material = material()?;
+                meshes.push(Mesh { positions, normals, indices, material, object, sphere: None, occlusion: vec![] });
             }
             Shape::Gltf { path, transform, material_override, material_overrides, .. } => {
                 let prefix = match &o.name {
@@ -79,7 +88,7 @@ pub fn sphere_mesh(scene: &Scene, object: usize, material: usize) -> Mesh {
         circumscribe(&mut positions, &indices, center, radius);
     }
     let sphere = exact.then_some((center, radius));
-    Mesh { positions, normals, indices, material, object, sphere }
+    Mesh { positions, normals, indices, material, object, sphere, occlusion: vec![] }
 }
 
 /// UV sphere, +Y at the poles. Vertex 0 is the north pole, then `rings − 1` latitude circles of
@@ -199,7 +208,7 @@ mod tests {
     use super::*;
 
     fn mesh((positions, normals, indices): (Vec<Vec3>, Vec<Vec3>, Vec<u32>)) -> Mesh {
-        Mesh { positions, normals, indices, material: 0, object: 0, sphere: None }
+        Mesh { positions, normals, indices, material: 0, object: 0, sphere: None, occlusion: vec![] }
     }
 
     /// The bounding mesh of an exact sphere contains the sphere: every triangle's plane is at

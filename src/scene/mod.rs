@@ -6,6 +6,7 @@
 mod animation;
 mod gltf_import;
 mod mesh;
+pub mod occlusion;
 mod parse;
 pub mod schema;
 mod write;
@@ -387,6 +388,23 @@ pub struct RenderSettings {
     pub error_budget: f64,
     /// Which of the knobs `auto` chooses the file sets itself.
     pub explicit: ExplicitKeys,
+    /// Ambient occlusion of the diffuse image-based light (seed §5.4.2, docs/occlusion.md).
+    pub occlusion: OcclusionMode,
+    /// Cosine-weighted rays per vertex of a baked occlusion (stratified, k × k with k = ⌈√n⌉).
+    pub occlusion_samples: u32,
+    /// With `occlusion = "baked"`, planes are tessellated to at least this many cells a side
+    /// (per-vertex occlusion: a contact shadow needs vertices under it).
+    pub occlusion_grid: u32,
+}
+
+/// `[render] occlusion`: how the diffuse image-based light is occluded by the local scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OcclusionMode {
+    /// `none`: every point sees the whole environment.
+    None,
+    /// `baked`: per-vertex cosine-weighted visibility of every static object, by Monte-Carlo
+    /// ray tracing against the static scene, cached on disk by a hash of the geometry.
+    Baked,
 }
 
 /// `[render] quality`: who picks the cost/accuracy knobs.
@@ -435,6 +453,9 @@ impl Default for RenderSettings {
             quality: d.choice("quality", Quality::from_file_name),
             error_budget: d.float("error_budget"),
             explicit: ExplicitKeys::default(),
+            occlusion: d.choice("occlusion", OcclusionMode::from_file_name),
+            occlusion_samples: d.uint("occlusion_samples"),
+            occlusion_grid: d.uint("occlusion_grid"),
         }
     }
 }
@@ -560,6 +581,7 @@ file_names!(LightingModel { Lambert = "lambert", Phong = "phong", BlinnPhong = "
 file_names!(ShadingMode { Flat = "flat", Gouraud = "gouraud", Phong = "phong" });
 file_names!(DiffuseMethod { Sh = "sh", None = "none", IrradianceMap = "irradiance-map" });
 file_names!(Quality { Manual = "manual", Auto = "auto" });
+file_names!(OcclusionMode { None = "none", Baked = "baked" });
 file_names!(ResolveFilter { Box = "box", LuminanceWeighted = "luminance-weighted" });
 file_names!(ExposureMode { Manual = "manual", Auto = "auto" });
 file_names!(ToneMapper {

@@ -310,6 +310,9 @@ struct RawRender {
     resolution_scale: Option<f32>,
     quality: Option<Quality>,
     error_budget: Option<f64>,
+    occlusion: Option<OcclusionMode>,
+    occlusion_samples: Option<u32>,
+    occlusion_grid: Option<u32>,
 }
 
 #[derive(Deserialize, Default)]
@@ -766,6 +769,9 @@ impl Checker<'_> {
                 resolution_scale: r.resolution_scale.is_some(),
                 ..Default::default()
             },
+            occlusion: self.choice(&at, "occlusion", r.occlusion, OcclusionMode::from_file_name)?,
+            occlusion_samples: self.uint(&at, "occlusion_samples", r.occlusion_samples)?,
+            occlusion_grid: self.uint(&at, "occlusion_grid", r.occlusion_grid)?,
         })
     }
 

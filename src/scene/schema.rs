@@ -6,7 +6,10 @@
 
 use serde_json::{json, Map, Value as Json};
 
-use super::{BloomMode, DiffuseMethod, ExposureMode, LightingModel, Quality, ResolveFilter, ShadingMode, ToneMapper};
+use super::{
+    BloomMode, DiffuseMethod, ExposureMode, LightingModel, OcclusionMode, Quality, ResolveFilter, ShadingMode,
+    ToneMapper,
+};
 use crate::probe::Layout;
 
 /// An interval of finite numbers; `±inf` ends are unbounded.
@@ -361,6 +364,9 @@ const RENDER: Table = Table {
         key("resolution_scale", Kind::Float(Range::closed(0.25, 1.0)), float(1.0)),
         key("quality", Kind::Choice(Quality::FILE_NAMES), name("manual")),
         key("error_budget", Kind::Float(Range::open_closed(0.0, 1.0)), float(0.01)),
+        key("occlusion", Kind::Choice(OcclusionMode::FILE_NAMES), name("none")),
+        key("occlusion_samples", Kind::Int { min: 16, max: 65536 }, int(256)),
+        key("occlusion_grid", Kind::Int { min: 1, max: TESSELLATION }, int(96)),
     ],
 };
 

@@ -278,6 +278,9 @@ pub fn to_toml(scene: &Scene) -> String {
             if keep(r.explicit.resolution_scale, r.resolution_scale == d.resolution_scale) {
                 t.push(("resolution_scale", num(r.resolution_scale)));
             }
+            t.push(("occlusion", kebab(&r.occlusion)));
+            t.push(("occlusion_samples", int(r.occlusion_samples)));
+            t.push(("occlusion_grid", int(r.occlusion_grid)));
             t
         }),
     );

@@ -1,0 +1,52 @@
+"""Baked ambient occlusion against Mitsuba 3 (docs/occlusion.md): the white version of
+assets/occlusion.toml (white probe, albedo 1, no lights), whose frame is the cosine-weighted
+visibility, against its committed one-bounce reference (4096 spp, 160x120)."""
+import subprocess
+import tomllib
+
+import numpy as np
+
+from pytools import io as pio
+from pytools import occlusion as O
+from test_renderer import REPO, ibl_bin
+
+SCENE = REPO / "assets" / "occlusion.toml"
+REF = REPO / "assets" / "references" / "occlusion"
+
+
+def render(scene, out):
+    r = subprocess.run([str(ibl_bin()), "render", str(scene), "--out", str(out)],
+                       capture_output=True, text=True, timeout=300, check=False)
+    assert r.returncode == 0, f"ibl render failed:\n{r.stdout}\n{r.stderr}"
+    return pio.read_image(out / "frame.exr")
+
+
+def test_white_scene_is_the_committed_one():
+    # the reference was made from this transformation: regenerate it if the scene changes
+    white = O.white_scene(tomllib.loads(SCENE.read_text()), SCENE.parent)
+    white["camera"] = dict(white["camera"], width=160, height=120)
+    assert white == tomllib.loads((REF / "white.toml").read_text())
+    assert all(m["diffuse"] == [1.0, 1.0, 1.0] and "reflectivity" not in m for m in white["materials"])
+    assert white["probe"] == {"color": [1.0, 1.0, 1.0]} and "lights" not in white
+
+
+def test_baked_occlusion_matches_mitsuba(tmp_path):
+    ref, mask = O.read_reference(REF / "reference.exr")
+    baked = O.occlusion_error(render(REF / "white.toml", tmp_path / "baked"), ref, mask)
+    # the issue's bound: median |error| <= 0.03 over the ground's and the spheres' pixels
+    assert baked["median_abs"] <= 0.03, baked
+    # without occlusion every object pixel is 1: the test sees the difference
+    none = tmp_path / "none.toml"
+    none.write_text((REF / "white.toml").read_text().replace('occlusion = "baked"', 'occlusion = "none"'))
+    unoccluded = O.occlusion_error(render(none, tmp_path / "none"), ref, mask)
+    assert unoccluded["median_abs"] > 4 * baked["median_abs"] + 0.02, (unoccluded, baked)
+
+
+def test_occlusion_error_names_a_size_mismatch():
+    ref = np.zeros((4, 6, 3))
+    try:
+        O.occlusion_error(np.zeros((4, 5, 3)), ref, np.ones((4, 6), bool))
+    except pio.ToolError as exc:
+        assert "5x4" in str(exc) and "6x4" in str(exc)
+    else:
+        raise AssertionError("a size mismatch must fail")

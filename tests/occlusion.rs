@@ -1,0 +1,114 @@
+//! Baked ambient occlusion (src/bake.rs, docs/occlusion.md): under a uniform white probe with
+//! albedo 1 and no lights, a frame is the cosine-weighted visibility, which has a closed form
+//! under a sphere; the cache; objects that move.
+
+mod common;
+use common::*;
+use ibl::session::Prepared;
+
+/// A unit-albedo floor and a sphere of radius 0.5 centred 1 above it, under a white probe, seen
+/// from the side at floor level so that the point straight under the sphere is the centre pixel.
+fn scene(occlusion: &str, sphere_extra: &str) -> String {
+    format!(
+        "[camera]\nposition = [3.0, 0.25, 0.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 30.0\nwidth = 65\nheight = 65\n\
+         [probe]\ncolor = [1.0, 1.0, 1.0]\n\
+         [render]\nocclusion = \"{occlusion}\"\nocclusion_samples = 1024\nocclusion_grid = 64\nmsaa = 1\ndominant_light = false\n\
+         [[materials]]\nname = \"white\"\ndiffuse = [1.0, 1.0, 1.0]\nlighting = \"lambert\"\n\
+         [[objects]]\nname = \"floor\"\nshape = \"plane\"\ncenter = [0.0, 0.0, 0.0]\nnormal = [0.0, 1.0, 0.0]\nsize = 10.0\nmaterial = \"white\"\n\
+         [[objects]]\nname = \"ball\"\nshape = \"sphere\"\ncenter = [0.0, 1.0, 0.0]\nradius = 0.5\nmaterial = \"white\"\n{sphere_extra}"
+    )
+}
+
+fn luminance(p: [f32; 4]) -> f32 {
+    0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
+}
+
+#[test]
+fn a_white_frame_is_the_visibility_under_a_sphere() {
+    let gpu = gpu();
+    // seen from (0, 0, 0) straight up, a sphere of radius r at height h hides sin²α = (r/h)²
+    // of the cosine-weighted hemisphere: V = 1 − 0.25
+    let (session, frame) = render_toml(&gpu, "ao-white", &scene("baked", ""));
+    let under = luminance(frame.pixel(32, 32));
+    assert!((under - 0.75).abs() < 0.03, "floor under the sphere: {under}, expected 0.75");
+    let report = session.occlusion.as_ref().expect("frame.json records the bake");
+    assert_eq!((report.samples, report.occluder_spheres, report.moving_objects), (1024, 1, 0));
+    // the floor far from the sphere sees nearly the whole sky; no pixel above 1 or below 0
+    let far = luminance(frame.pixel(32, 40));
+    assert!(far > under + 0.05 && far <= 1.001, "floor nearer the camera: {far}");
+    for y in 0..65 {
+        for x in 0..65 {
+            let l = luminance(frame.pixel(x, y));
+            assert!(l.is_finite() && (0.0..=1.001).contains(&l), "pixel ({x}, {y}) = {l}");
+        }
+    }
+    // without occlusion the same pixel is lit by the whole white sky
+    let (_, frame) = render_toml(&gpu, "ao-none", &scene("none", ""));
+    let open = luminance(frame.pixel(32, 32));
+    assert!((open - 1.0).abs() < 0.01, "no occlusion: {open}");
+}
+
+#[test]
+fn a_moving_object_is_neither_baked_nor_an_occluder() {
+    let gpu = gpu();
+    let spin = "animation = { kind = \"spin\", axis = [0.0, 1.0, 0.0], period_s = 4.0 }\n";
+    let (session, frame) = render_toml(&gpu, "ao-moving", &scene("baked", spin));
+    let under = luminance(frame.pixel(32, 32));
+    assert!((under - 1.0).abs() < 0.01, "a moving sphere casts no baked shadow: {under}");
+    let r = session.occlusion.as_ref().unwrap();
+    assert_eq!((r.occluder_spheres, r.moving_objects), (0, 1));
+}
+
+#[test]
+fn the_bake_is_cached_by_its_geometry() {
+    let path = write_scene("ao-cache", &scene("baked", ""));
+    let first = Prepared::load(&path, None).unwrap();
+    let r1 = first.occlusion.clone().unwrap();
+    assert_eq!(r1.source, "baked");
+    assert!(r1.file.starts_with(path.parent().unwrap().join(".ibl-cache")), "{}", r1.file.display());
+    let second = Prepared::load(&path, None).unwrap();
+    let r2 = second.occlusion.clone().unwrap();
+    assert_eq!((r2.source, &r2.file), ("cache", &r1.file));
+    for (a, b) in first.meshes.iter().zip(&second.meshes) {
+        assert_eq!(a.occlusion, b.occlusion, "the cache gives the bake back bit for bit");
+    }
+    // a damaged cache file is baked again, not trusted
+    std::fs::write(&r1.file, b"IBLAO001\x03\x00\x00\x00garbage").unwrap();
+    let third = Prepared::load(&path, None).unwrap();
+    assert_eq!(third.occlusion.as_ref().unwrap().source, "baked");
+    assert_eq!(third.meshes[0].occlusion, first.meshes[0].occlusion);
+    // other geometry, other file
+    let moved =
+        write_scene("ao-cache-2", &scene("baked", "").replace("center = [0.0, 1.0, 0.0]", "center = [0.0, 1.2, 0.0]"));
+    let other = Prepared::load(&moved, None).unwrap();
+    assert_ne!(other.occlusion.unwrap().file.file_name(), r1.file.file_name());
+}
+
+#[test]
+fn ibl_bake_writes_the_file_a_render_finds() {
+    let path = write_scene("ao-cli", &scene("none", ""));
+    let dir = path.parent().unwrap();
+    let ship = dir.join("ship");
+    let run = |args: &[&str]| std::process::Command::new(env!("CARGO_BIN_EXE_ibl")).args(args).output().unwrap();
+    // `ibl bake` bakes as a render with occlusion = "baked" would, whatever the file says
+    let out = run(&["bake", path.to_str().unwrap(), "--out", ship.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.starts_with("baked ") && stdout.contains("copied to"), "{stdout}");
+    let files: Vec<_> = std::fs::read_dir(&ship).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    assert!(dir.join(".ibl-cache").join(&files[0]).is_file(), "the bake lives beside the scene too");
+    // a render that asks for it finds it
+    let baked = write_scene("ao-cli-2", &scene("baked", ""));
+    std::fs::create_dir_all(baked.parent().unwrap().join(".ibl-cache")).unwrap();
+    std::fs::copy(ship.join(&files[0]), baked.parent().unwrap().join(".ibl-cache").join(&files[0])).unwrap();
+    let prepared = Prepared::load(&baked, None).unwrap();
+    assert_eq!(prepared.occlusion.unwrap().source, "cache");
+    // a bad scene: one line naming the file, exit 2
+    let bad =
+        write_scene("ao-cli-bad", &scene("baked", "").replace("occlusion_samples = 1024", "occlusion_samples = 4"));
+    let out = run(&["bake", bad.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.lines().count() == 1 && stderr.contains("occlusion_samples"), "{stderr}");
+}
