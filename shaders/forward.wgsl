@@ -20,6 +20,7 @@ struct Vertex {
     @location(1) normal: vec3<f32>,
     @location(2) shade_pos: vec3<f32>,   // == position, or the face centroid for flat meshes
     @location(3) occlusion: f32,         // baked cosine-weighted visibility (1: none), src/bake.rs
+    @location(4) occlusion_uv: vec2<f32>, // a plane's baked grid in the atlas; negative: none
 }
 
 // group 1: one object — where it is this frame and what it is made of
@@ -28,8 +29,17 @@ struct Object {
     normal_model: mat4x4<f32>,   // inverse transpose of model (upper 3x3 used)
     material: Material,
     sphere: vec4<f32>,           // exact spheres: rest centre (xyz) and radius (w); else unused
+    occlusion: vec4<f32>,        // x: 1 = take the static occluders live (no bake of them)
 }
 @group(1) @binding(0) var<uniform> object: Object;
+// The planes' baked occlusion grids side by side (src/render/mesh.rs OcclusionAtlas).
+@group(1) @binding(1) var occlusion_atlas: texture_2d<f32>;
+
+// The baked visibility of a vertex (or pixel): its own value, times its plane's grid.
+fn baked_occlusion(value: f32, uv: vec2<f32>) -> f32 {
+    if (uv.x < 0.0) { return value; }
+    return value * textureSampleLevel(occlusion_atlas, env_sampler, uv, 0.0).r;
+}
 
 // Diffuse IBL method (0 none, 1 SH, 2 irradiance cube), fixed per scene when the pipelines are
 // built: llvmpipe runs both sides of a branch under a lane mask, and the unused irradiance-cube
@@ -47,12 +57,16 @@ override REFLECTION_TAPS: u32 = 4u;
 // stays a uniform: as a constant too it made the capture faces 3x slower, unexplained;
 // docs/benchmarks.md.)
 override LIGHTING: u32 = 0u;
+// The scene has live occluders (`occlusion = "baked"` with moving objects, or `"live"`): without
+// them the occluder loops are not compiled in (their setup alone cost ~7 ms a frame).
+override LIVE_OCCLUSION: bool = false;
 
 struct World {
     position: vec3<f32>,
     normal: vec3<f32>,
     shade_pos: vec3<f32>,
     occlusion: f32,
+    occlusion_uv: vec2<f32>,
 }
 
 fn to_world(vin: Vertex) -> World {
@@ -60,7 +74,60 @@ fn to_world(vin: Vertex) -> World {
         (object.model * vec4<f32>(vin.position, 1.0)).xyz,
         (object.normal_model * vec4<f32>(vin.normal, 0.0)).xyz,
         (object.model * vec4<f32>(vin.shade_pos, 1.0)).xyz,
-        vin.occlusion);
+        vin.occlusion,
+        vin.occlusion_uv);
+}
+
+// ---- live occlusion (docs/occlusion.md) ----
+
+// The cosine-weighted fraction of the hemisphere around n that the sphere (c, r) hides from p:
+// the sphere's form factor. Above the horizon it is cos θ · (r/d)² (θ the angle from n to the
+// centre, d its distance); where the horizon cuts the sphere, the cut is integrated exactly
+// (the closed form of the spherical cap clipped by a plane, as in Quilez's sphere occlusion).
+fn sphere_occlusion(p: vec3<f32>, n: vec3<f32>, c: vec3<f32>, r: f32) -> f32 {
+    let to_c = c - p;
+    let d = length(to_c);
+    let cos_t = dot(n, to_c) / d;
+    let h = d / r;                  // > 1 outside the sphere
+    let h2 = h * h;
+    let k2 = 1.0 - h2 * cos_t * cos_t;
+    if (k2 <= 0.0) {
+        return max(cos_t, 0.0) / h2;   // wholly above (or below) the horizon
+    }
+    let s = sqrt(max(1.0 - cos_t * cos_t, 1e-12));
+    let a = cos_t * acos(clamp(-cos_t * sqrt(h2 - 1.0) / s, -1.0, 1.0)) - sqrt(k2 * (h2 - 1.0));
+    return clamp((a / h2 + atan(sqrt(k2 / (h2 - 1.0)))) / PI, 0.0, 1.0);
+}
+
+// Visibility of the environment at p (normal n) past the live occluders: the moving spheres
+// always, the static spheres and planes when this object has no bake of them. A sphere that p
+// lies on (the object itself, or a bounding sphere around it) is skipped.
+fn live_visibility(p: vec3<f32>, n_in: vec3<f32>) -> f32 {
+    if (!LIVE_OCCLUSION) { return 1.0; }
+    let n = normalize(n_in);
+    var v = 1.0;
+    var count = occluders.counts.x;
+    if (object.occlusion.x > 0.5) { count += occluders.counts.y; }
+    for (var i = 0u; i < min(count, MAX_OCCLUDER_SPHERES); i++) {
+        let s = occluders.spheres[i];
+        if (distance(p, s.xyz) > s.w * 1.001 + 1e-4) {
+            v *= 1.0 - sphere_occlusion(p, n, s.xyz, s.w);
+        }
+    }
+    if (object.occlusion.x > 0.5) {
+        for (var i = 0u; i < min(occluders.counts.z, MAX_OCCLUDER_PLANE_ROWS / 2u); i++) {
+            let pl = occluders.planes[2u * i];
+            let extent = occluders.planes[2u * i + 1u];
+            let above = dot(pl.xyz, p) - pl.w;          // signed distance to the plane
+            let foot = p - above * pl.xyz;
+            // over the plane (a box test in world axes: exact for axis-aligned planes), not on it
+            if (abs(above) > 1e-3 && all(abs(foot - extent.xyz) <= vec3<f32>(extent.w + 1e-3))) {
+                let m = select(-pl.xyz, pl.xyz, above > 0.0);   // the plane's normal on p's side
+                v *= 0.5 * (1.0 + clamp(dot(n, m), -1.0, 1.0));
+            }
+        }
+    }
+    return v;
 }
 
 // Everything a point receives: ambient + direct lights + diffuse IBL, blended with the mirror
@@ -113,6 +180,7 @@ struct VsOut {
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) occlusion: f32,
+    @location(3) occlusion_uv: vec2<f32>,
 }
 
 @vertex
@@ -123,6 +191,7 @@ fn vs_main(vin: Vertex) -> VsOut {
     out.world = w.position;
     out.normal = w.normal;
     out.occlusion = w.occlusion;
+    out.occlusion_uv = w.occlusion_uv;
     return out;
 }
 
@@ -136,7 +205,8 @@ fn fs_phong(in: VsOut) -> @location(0) vec4<f32> {
     if (MIRROR) {
         env = mirror_radiance(r, r_dx, r_dy);
     }
-    return vec4<f32>(shade(in.world, in.normal, env, in.occlusion), 1.0);
+    let occlusion = baked_occlusion(in.occlusion, in.occlusion_uv) * live_visibility(in.world, in.normal);
+    return vec4<f32>(shade(in.world, in.normal, env, occlusion), 1.0);
 }
 
 // ---- exact spheres ----
@@ -210,7 +280,8 @@ fn fs_sphere(in: VsOut) -> SphereOut {
         discard;
     }
     // the bounding mesh's interpolated occlusion: its vertices are baked on the sphere itself
-    return SphereOut(vec4<f32>(shade(p, n, env, in.occlusion), 1.0), clip.z / clip.w, mask);
+    let occlusion = baked_occlusion(in.occlusion, in.occlusion_uv) * live_visibility(p, n);
+    return SphereOut(vec4<f32>(shade(p, n, env, occlusion), 1.0), clip.z / clip.w, mask);
 }
 
 // ---- per-vertex (Gouraud) and per-face (flat) ----
@@ -225,6 +296,8 @@ struct VsFlatOut {
 
 fn lit_vertex(w: World) -> vec3<f32> {
     let env = textureSampleLevel(env_cube, env_sampler, reflect_dir(w.shade_pos, w.normal), 0.0).rgb;
+    // the bake per vertex; the plane grid and the live occluders are bound to the fragment stage
+    // only (src/render/pipelines.rs: lavapipe crashed with the occluders in the vertex stage)
     return shade(w.shade_pos, w.normal, env, w.occlusion);
 }
 

@@ -24,6 +24,16 @@ struct Frame {
 @group(0) @binding(1) var<uniform> lights: array<Light, MAX_LIGHTS>;
 @group(0) @binding(2) var env_sampler: sampler;
 
+// The live occluders (src/render/occluders.rs, docs/occlusion.md): spheres (moving ones first,
+// then static ones) and static planes, world space, this frame.
+// MAX_OCCLUDER_SPHERES, MAX_OCCLUDER_PLANES: generated from the Rust constants
+struct Occluders {
+    counts: vec4<u32>,                                     // x moving spheres, y static spheres, z planes
+    spheres: array<vec4<f32>, MAX_OCCLUDER_SPHERES>,       // centre, radius
+    planes: array<vec4<f32>, MAX_OCCLUDER_PLANE_ROWS>,     // (normal, n·centre), (centre, half size)
+}
+@group(0) @binding(3) var<uniform> occluders: Occluders;
+
 @group(2) @binding(0) var env_cube: texture_cube<f32>;
 @group(2) @binding(1) var<uniform> irradiance_sh: Irradiance;   // SH + dominant light
 @group(2) @binding(2) var irradiance_cube: texture_cube<f32>;   // E(n), prefiltered probes

@@ -3,14 +3,16 @@
 //! (src/scene/occlusion.rs), cached on disk by a hash of the geometry, and handed to the forward
 //! pass as a vertex attribute that scales the diffuse image-based light.
 //!
-//! Per vertex, not in a texture: every shape already has vertices where its shading varies
-//! (spheres and glTF models), planes are tessellated to `occlusion_grid` cells a side when
-//! baked, and glTF models need no UVs. Objects that move are neither baked nor occluders: a
-//! shadow baked at their rest pose would stay behind when they move.
+//! Per vertex where the mesh already has vertices where its shading varies (spheres and glTF
+//! models, which need no UVs then); on a grid of `occlusion_grid` cells a side for planes, whose
+//! two triangles have none under a contact shadow (a 96 × 96 tessellation instead cost 70 ms a
+//! frame on llvmpipe). Objects that move are not baked and not in the bake's occluders: a shadow
+//! baked at their rest pose would stay behind when they move (they occlude live instead,
+//! src/render/occluders.rs).
 
 use crate::error::{Error, Result};
 use crate::scene::occlusion::{bake_points, Occluders};
-use crate::scene::{Mesh, Scene};
+use crate::scene::{plane_axes, Mesh, OcclusionMap, Scene, Shape};
 use glam::Vec3;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
@@ -19,7 +21,7 @@ use std::sync::RwLock;
 use std::time::Instant;
 
 /// Bumped when the bake's output for the same geometry changes (the cache key includes it).
-const BAKE_VERSION: u32 = 1;
+const BAKE_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"IBLAO001";
 
 /// What frame.json records about a baked occlusion.
@@ -27,8 +29,10 @@ const MAGIC: &[u8; 8] = b"IBLAO001";
 pub struct BakeReport {
     /// Rays per vertex (k² for k = ⌈√occlusion_samples⌉).
     pub samples: u32,
-    /// Vertices baked (of the static objects).
+    /// Vertices baked (of the static objects other than planes).
     pub vertices: usize,
+    /// Grid points baked on the static planes ((`occlusion_grid` + 1)² each).
+    pub plane_points: usize,
     /// Triangles in the occluders' BVH, and analytic (exact) spheres.
     pub occluder_triangles: usize,
     /// Exact spheres traced analytically.
@@ -63,11 +67,26 @@ fn is_static(scene: &Scene, m: &Mesh) -> bool {
     scene.objects[m.object].animation.is_none()
 }
 
+/// A static plane's grid, values still empty.
+fn plane_grid(scene: &Scene, m: &Mesh) -> Option<OcclusionMap> {
+    let Shape::Plane { center, normal, size, .. } = scene.objects[m.object].shape else { return None };
+    let (u, v) = plane_axes(normal.normalize());
+    let cells = scene.render.occlusion_grid;
+    Some(OcclusionMap { cells, values: Vec::new(), center, u, v, size })
+}
+
 /// Where each static vertex is baked: exact spheres on the sphere itself (their mesh only
-/// bounds it), everything else at the vertex.
+/// bounds it), planes on their grid, everything else at the vertex.
 fn bake_points_of(scene: &Scene, meshes: &[Mesh]) -> Vec<(Vec3, Vec3)> {
     let mut points = Vec::new();
     for m in meshes.iter().filter(|m| is_static(scene, m)) {
+        if let Some(grid) = plane_grid(scene, m) {
+            let n = grid.u.cross(grid.v);
+            for t in 0..=grid.cells {
+                points.extend((0..=grid.cells).map(|s| (grid.point(s, t), n)));
+            }
+            continue;
+        }
         for (&p, &n) in m.positions.iter().zip(&m.normals) {
             let n = n.normalize_or_zero();
             points.push(match m.sphere {
@@ -85,6 +104,7 @@ fn geometry_key(scene: &Scene, meshes: &[Mesh], samples: u32) -> String {
     let mut h = Sha256::new();
     h.update(BAKE_VERSION.to_le_bytes());
     h.update(samples.to_le_bytes());
+    h.update(scene.render.occlusion_grid.to_le_bytes());
     for m in meshes {
         h.update([is_static(scene, m) as u8]);
         for v in m.positions.iter().chain(&m.normals) {
@@ -166,16 +186,30 @@ pub fn bake(scene: &Scene, meshes: &mut [Mesh], dir: &Path) -> Result<(BakeRepor
     };
     let seconds = if source == "baked" { start.elapsed().as_secs_f64() } else { 0.0 };
     let mut at = 0;
+    let mut plane_points = 0;
     for m in meshes.iter_mut() {
-        if is_static(scene, m) {
-            m.occlusion = values[at..at + m.positions.len()].to_vec();
-            at += m.positions.len();
+        if !is_static(scene, m) {
+            continue;
+        }
+        match plane_grid(scene, m) {
+            Some(mut grid) => {
+                let count = ((grid.cells + 1) * (grid.cells + 1)) as usize;
+                grid.values = values[at..at + count].to_vec();
+                m.occlusion_map = Some(grid);
+                at += count;
+                plane_points += count;
+            }
+            None => {
+                m.occlusion = values[at..at + m.positions.len()].to_vec();
+                at += m.positions.len();
+            }
         }
     }
     let mean_visibility = if values.is_empty() { 1.0 } else { values.iter().sum::<f32>() / values.len() as f32 };
     let report = BakeReport {
         samples: k * k,
-        vertices: points.len(),
+        vertices: points.len() - plane_points,
+        plane_points,
         occluder_triangles: triangles.len(),
         occluder_spheres: spheres.len(),
         moving_objects: moving,

@@ -212,8 +212,9 @@ fn run(cli: Cli) -> Result<()> {
             let r = prepared.occlusion.as_ref().expect("occlusion = baked bakes");
             let verb = if r.source == "cache" { "found" } else { "baked" };
             println!(
-                "{verb} {} vertices × {} rays against {} triangles and {} spheres in {:.1} s (mean visibility {:.3}): {}",
+                "{verb} {} vertices + {} plane grid points × {} rays against {} triangles and {} spheres in {:.1} s (mean visibility {:.3}): {}",
                 r.vertices,
+                r.plane_points,
                 r.samples,
                 r.occluder_triangles,
                 r.occluder_spheres,

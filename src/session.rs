@@ -169,7 +169,7 @@ impl Prepared {
                 warnings.extend(warning);
                 Some(report)
             }
-            scene::OcclusionMode::None => None,
+            scene::OcclusionMode::None | scene::OcclusionMode::Live => None,
         };
         if !s.is_clean() {
             warnings.push(format!("{}: {}", loaded.source.display(), s));

@@ -49,14 +49,49 @@ fn a_white_frame_is_the_visibility_under_a_sphere() {
 }
 
 #[test]
-fn a_moving_object_is_neither_baked_nor_an_occluder() {
+fn a_moving_object_is_not_baked_but_occludes_live() {
     let gpu = gpu();
+    // a spin about the vertical through its centre: the sphere stays where it is, but moves
     let spin = "animation = { kind = \"spin\", axis = [0.0, 1.0, 0.0], period_s = 4.0 }\n";
     let (session, frame) = render_toml(&gpu, "ao-moving", &scene("baked", spin));
-    let under = luminance(frame.pixel(32, 32));
-    assert!((under - 1.0).abs() < 0.01, "a moving sphere casts no baked shadow: {under}");
     let r = session.occlusion.as_ref().unwrap();
-    assert_eq!((r.occluder_spheres, r.moving_objects), (0, 1));
+    assert_eq!((r.occluder_spheres, r.moving_objects), (0, 1), "not in the bake");
+    // its shadow comes from the live sphere occluder: the same closed form, 0.75
+    let under = luminance(frame.pixel(32, 32));
+    assert!((under - 0.75).abs() < 0.01, "floor under the moving sphere: {under}");
+    // and it takes the static floor live (a half-space): its underside, seen at pixel (32, 5),
+    // is as dark as the baked static sphere's (the bake sees the same finite floor)
+    let moving = luminance(frame.pixel(32, 5));
+    let (_, still) = render_toml(&gpu, "ao-moving-still", &scene("baked", ""));
+    let baked = luminance(still.pixel(32, 5));
+    // (the half-space is infinite, the floor 10 wide: 0.055 darker here)
+    assert!(moving < 0.5 && (moving - baked).abs() < 0.07, "sphere's underside: live {moving}, baked {baked}");
+}
+
+#[test]
+fn live_occlusion_matches_the_bake_on_a_static_frame() {
+    let gpu = gpu();
+    let (_, baked) = render_toml(&gpu, "ao-static-baked", &scene("baked", ""));
+    let (session, live) = render_toml(&gpu, "ao-static-live", &scene("live", ""));
+    assert!(session.occlusion.is_none(), "live occlusion bakes nothing");
+    let under = luminance(live.pixel(32, 32));
+    assert!((under - 0.75).abs() < 0.01, "live, floor under the sphere: {under}");
+    // every pixel of the objects (the background is 1 in both): the analytic occluders against
+    // the traced visibility; the sphere's underside sees an infinite plane where the bake sees a
+    // finite one
+    let mut diffs: Vec<f32> = Vec::new();
+    for y in 0..65 {
+        for x in 0..65 {
+            let (a, b) = (luminance(baked.pixel(x, y)), luminance(live.pixel(x, y)));
+            if a < 0.999 || b < 0.999 {
+                diffs.push((a - b).abs());
+            }
+        }
+    }
+    diffs.sort_by(f32::total_cmp);
+    let median = diffs[diffs.len() / 2];
+    let p90 = diffs[diffs.len() * 9 / 10];
+    assert!(diffs.len() > 500 && median < 0.02 && p90 < 0.06, "median {median}, p90 {p90}");
 }
 
 #[test]

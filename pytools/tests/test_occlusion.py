@@ -35,6 +35,11 @@ def test_baked_occlusion_matches_mitsuba(tmp_path):
     baked = O.occlusion_error(render(REF / "white.toml", tmp_path / "baked"), ref, mask)
     # the issue's bound: median |error| <= 0.03 over the ground's and the spheres' pixels
     assert baked["median_abs"] <= 0.03, baked
+    # live occlusion (analytic spheres and planes, no bake) meets the same bound
+    live = tmp_path / "live.toml"
+    live.write_text((REF / "white.toml").read_text().replace('occlusion = "baked"', 'occlusion = "live"'))
+    analytic = O.occlusion_error(render(live, tmp_path / "live"), ref, mask)
+    assert analytic["median_abs"] <= 0.03, analytic
     # without occlusion every object pixel is 1: the test sees the difference
     none = tmp_path / "none.toml"
     none.write_text((REF / "white.toml").read_text().replace('occlusion = "baked"', 'occlusion = "none"'))

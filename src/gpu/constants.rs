@@ -78,6 +78,8 @@ pub fn wgsl_constants() -> String {
     table(DiffuseMethod::GPU_PREFIX, &mut DiffuseMethod::GPU_CODES.iter().map(|r| (r.1, r.2)));
     // sizes a shader's arrays share with the Rust side
     let _ = writeln!(s, "const MAX_LIGHTS: u32 = {}u;", crate::render::MAX_LIGHTS);
+    let _ = writeln!(s, "const MAX_OCCLUDER_SPHERES: u32 = {}u;", crate::render::occluders::MAX_OCCLUDER_SPHERES);
+    let _ = writeln!(s, "const MAX_OCCLUDER_PLANE_ROWS: u32 = {}u;", 2 * crate::render::occluders::MAX_OCCLUDER_PLANES);
     s
 }
 
@@ -112,7 +114,7 @@ mod tests {
     fn shaders_declare_no_codes_of_their_own() {
         for s in crate::gpu::shader::SHADERS {
             for text in s.prelude.iter().chain([&s.body]) {
-                for prefix in ["LAYOUT_", "LIGHTING_", "TONEMAP_", "DIFFUSE_", "MAX_LIGHTS"] {
+                for prefix in ["LAYOUT_", "LIGHTING_", "TONEMAP_", "DIFFUSE_", "MAX_LIGHTS", "MAX_OCCLUDER"] {
                     assert!(!text.contains(&format!("const {prefix}")), "{}: declares a {prefix} code by hand", s.name);
                 }
             }

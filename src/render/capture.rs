@@ -142,6 +142,7 @@ impl CaptureSet {
         cube_format: wgpu::TextureFormat,
         irradiance_view: &wgpu::TextureView,
         light: Option<&DominantLight>,
+        live_occlusion: bool,
     ) -> CaptureSet {
         let device = &gpu.device;
         let rs = &scene.render;
@@ -185,6 +186,7 @@ impl CaptureSet {
                 diffuse_mode: rs.diffuse.gpu_code(),
                 samples: capture_samples,
                 reflection_taps: rs.reflection_taps,
+                live_occlusion,
             };
             let keys: Vec<_> = draws.iter().map(|d| d.pipeline).collect();
             PassPipelines::new(device, layouts, cube_format, cube_format, true, &spec, &keys)

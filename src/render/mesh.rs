@@ -7,8 +7,9 @@ use crate::scene::{LightingModel, Mesh, Scene, ShadingMode};
 use glam::Vec3;
 use wgpu::util::DeviceExt;
 
-/// One vertex of the shared vertex buffer (three `Float32x3` attributes, locations 0–2, and the
-/// baked occlusion, `Float32` at location 3).
+/// One vertex of the shared vertex buffer (three `Float32x3` attributes, locations 0–2, the
+/// baked occlusion, `Float32` at location 3, and where a plane's occlusion map is read,
+/// `Float32x2` at location 4).
 #[repr(C)]
 #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuVertex {
@@ -20,13 +21,16 @@ pub struct GpuVertex {
     pub shade_pos: [f32; 3],
     /// Cosine-weighted visibility of the environment (baked ambient occlusion; 1 = none).
     pub occlusion: f32,
+    /// Texture coordinates in the occlusion atlas (a plane's baked grid); negative: none.
+    pub occlusion_uv: [f32; 2],
 }
 
 impl GpuVertex {
     /// The vertex buffer layout of the forward and capture pipelines.
     pub fn layout() -> wgpu::VertexBufferLayout<'static> {
-        const ATTRS: [wgpu::VertexAttribute; 4] =
-            wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32];
+        const ATTRS: [wgpu::VertexAttribute; 5] = wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32, 4 => Float32x2
+        ];
         wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<GpuVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -44,6 +48,48 @@ pub struct MeshBatch {
     pub index_count: u32,
     /// Added to every index: the mesh's first vertex in the vertex buffer.
     pub base_vertex: i32,
+}
+
+/// The planes' baked grids side by side in one texture (`width` × `height`, one f32 each; a
+/// single white texel without any): (cells + 1) texels a side each, a texel a grid point.
+pub struct OcclusionAtlas {
+    pub width: u32,
+    pub height: u32,
+    pub texels: Vec<f32>,
+}
+
+impl OcclusionAtlas {
+    fn new(meshes: &[Mesh]) -> (OcclusionAtlas, Vec<Option<u32>>) {
+        let maps: Vec<_> = meshes.iter().filter_map(|m| m.occlusion_map.as_ref()).collect();
+        let side = maps.iter().map(|g| g.cells + 1).max().unwrap_or(1);
+        let (width, height) = ((maps.len() as u32 * side).max(1), side);
+        let mut texels = vec![1.0; (width * height) as usize];
+        let mut column = Vec::with_capacity(meshes.len());
+        let mut k = 0;
+        for m in meshes {
+            column.push(m.occlusion_map.as_ref().map(|g| {
+                let x0 = k * side;
+                k += 1;
+                for t in 0..=g.cells {
+                    for s in 0..=g.cells {
+                        texels[(t * width + x0 + s) as usize] = g.values[(t * (g.cells + 1) + s) as usize];
+                    }
+                }
+                x0
+            }));
+        }
+        (OcclusionAtlas { width, height, texels }, column)
+    }
+
+    /// Where the grid starting at column `x0` is read for world point `p`: grid point (s, t) at
+    /// its texel's centre, so bilinear filtering interpolates between grid points as the
+    /// triangles of a tessellated plane would.
+    fn uv(&self, map: &crate::scene::OcclusionMap, x0: u32, p: Vec3) -> [f32; 2] {
+        let n = map.cells as f32;
+        let s = ((p - map.center).dot(map.u) / map.size + 0.5).clamp(0.0, 1.0);
+        let t = ((p - map.center).dot(map.v) / map.size + 0.5).clamp(0.0, 1.0);
+        [(x0 as f32 + s * n + 0.5) / self.width as f32, (t * n + 0.5) / self.height as f32]
+    }
 }
 
 pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &mut Vec<u32>) -> MeshBatch {
@@ -69,6 +115,7 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
                     normal: n.to_array(),
                     shade_pos: centroid.to_array(),
                     occlusion,
+                    occlusion_uv: [-1.0, -1.0],
                 });
                 indices.push((3 * k + i) as u32);
             }
@@ -76,7 +123,7 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
     } else {
         for (i, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
             let (position, normal, occlusion) = (p.to_array(), n.to_array(), occlusion_of(mesh, i));
-            vertices.push(GpuVertex { position, normal, shade_pos: position, occlusion });
+            vertices.push(GpuVertex { position, normal, shade_pos: position, occlusion, occlusion_uv: [-1.0, -1.0] });
         }
         indices.extend_from_slice(&mesh.indices);
     }
@@ -103,6 +150,8 @@ pub struct SceneGeometry {
     pub draws: Vec<Draw>,
     pub vertices: wgpu::Buffer,
     pub indices: wgpu::Buffer,
+    /// The planes' baked occlusion grids (docs/occlusion.md).
+    pub atlas: OcclusionAtlas,
 }
 
 impl SceneGeometry {
@@ -110,10 +159,17 @@ impl SceneGeometry {
         let mut all_vertices = Vec::new();
         let mut all_indices = Vec::new();
         let mut draws = Vec::new();
-        for m in meshes {
+        let (atlas, columns) = OcclusionAtlas::new(meshes);
+        for (m, column) in meshes.iter().zip(columns) {
             let mat = &scene.materials[m.material];
             let flat = matches!(mat.shading, ShadingMode::Flat);
+            let first = all_vertices.len();
             let batch = append(m, flat, &mut all_vertices, &mut all_indices);
+            if let (Some(x0), Some(map)) = (column, &m.occlusion_map) {
+                for v in &mut all_vertices[first..] {
+                    v.occlusion_uv = atlas.uv(map, x0, Vec3::from(v.position));
+                }
+            }
             // per-pixel shading of a mirror-like material: the pipeline with the cube lookup
             let mirror = mat.reflectivity > 0.0;
             let variant = match (mat.shading, m.sphere.is_some(), mirror) {
@@ -143,7 +199,7 @@ impl SceneGeometry {
             contents: bytemuck::cast_slice(&all_indices),
             usage: wgpu::BufferUsages::INDEX,
         });
-        SceneGeometry { draws, vertices, indices }
+        SceneGeometry { draws, vertices, indices, atlas }
     }
 
     /// Exact (ray-cast) spheres among the draws.

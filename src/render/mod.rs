@@ -4,6 +4,7 @@
 
 mod capture;
 mod mesh;
+pub mod occluders;
 mod pipelines;
 mod resolve;
 mod targets;
@@ -148,6 +149,10 @@ pub struct Renderer {
     object_bytes: Vec<u8>,
     object_positions: Vec<Vec3>,
     capture_positions: Vec<Vec3>,
+    /// The live occluders (docs/occlusion.md), moved every frame.
+    occluders: occluders::Occluders,
+    /// Per draw: it takes the static occluders live (it has no bake of them).
+    live_static: Vec<bool>,
 }
 
 /// Refreshes of a static scene's captures when they see each other: each adds one bounce of
@@ -171,16 +176,29 @@ impl Renderer {
         // --- geometry: one vertex and one index buffer for the whole scene (rest pose), a draw a mesh
         let geometry = SceneGeometry::new(device, scene, meshes);
         let keys: Vec<_> = geometry.draws.iter().map(|d| d.pipeline).collect();
-        let spec = |samples| Specialisation { diffuse_mode, samples, reflection_taps: rs.reflection_taps };
+        let occluders = occluders::Occluders::new(scene, meshes);
+        let live_occlusion = occluders.any(scene);
+        let spec =
+            |samples| Specialisation { diffuse_mode, samples, reflection_taps: rs.reflection_taps, live_occlusion };
         let main = PassPipelines::new(device, &layouts, HDR_FORMAT, cube_format, false, &spec(samples), &keys);
         // the static irradiance cube, or a stand-in that is never sampled
         let irradiance_view = &environment.irradiance.as_ref().unwrap_or(&environment.cube).cube_view;
         // --- captures: one per reflective object (unless opted out), one per capture point
         let light = environment.dominant.as_ref();
-        let captures =
-            CaptureSet::new(gpu, &layouts, scene, meshes, &geometry.draws, cube_format, irradiance_view, light);
+        let captures = CaptureSet::new(
+            gpu,
+            &layouts,
+            scene,
+            meshes,
+            &geometry.draws,
+            cube_format,
+            irradiance_view,
+            light,
+            live_occlusion,
+        );
         // --- uniforms: frame slots (camera, then six per capture), lights, one slot per draw
-        let slots = UniformSlots::new(device, &layouts, scene, captures.captures.len(), geometry.draws.len());
+        let slots =
+            UniformSlots::new(gpu, &layouts, scene, captures.captures.len(), geometry.draws.len(), &geometry.atlas);
         let static_env = layouts.env_bind(device, &environment.cube.cube_view, &environment.sh.coeffs, irradiance_view);
         // --- targets: the frame, and the camera's own target when it has more samples
         let (targets, resolve) = CameraTargets::new(gpu, scene, samples, target_size);
@@ -188,6 +206,7 @@ impl Renderer {
         let readback = TextureReadback::new(device, "hdr readback", width, height, 1, 16);
 
         let n_captures = captures.captures.len();
+        let live_static = geometry.draws.iter().map(|d| occluders::receives_static(scene, d.object)).collect();
         let mut renderer = Renderer {
             width,
             height,
@@ -214,6 +233,8 @@ impl Renderer {
             object_positions: Vec::with_capacity(scene.objects.len()),
             uniform_bytes: Vec::new(),
             capture_positions: Vec::with_capacity(n_captures),
+            occluders,
+            live_static,
         };
         renderer.prime_captures(gpu, scene)?;
         Ok(renderer)
@@ -253,12 +274,14 @@ impl Renderer {
         }
         let bytes = &mut self.object_bytes;
         bytes.clear();
-        for d in &self.geometry.draws {
+        for (d, &live) in self.geometry.draws.iter().zip(&self.live_static) {
             uniforms::push_slot(
                 bytes,
-                &ObjectUniform::new(self.models[d.object], &scene.materials[d.material], d.sphere),
+                &ObjectUniform::new(self.models[d.object], &scene.materials[d.material], d.sphere, live),
             );
         }
+        self.occluders.update(&self.models);
+        queue.write_buffer(&self.slots.occluder_buffer, 0, bytemuck::bytes_of(&self.occluders.uniform));
         if !bytes.is_empty() {
             queue.write_buffer(&self.slots.object_buffer, 0, bytes);
         }
@@ -324,6 +347,7 @@ impl Renderer {
         }
         // the distant scene last, behind everything (depth test at the far plane)
         pass.set_pipeline(&pipes.background);
+        pass.set_bind_group(1, &self.slots.object_bind, &[0]);
         pass.set_bind_group(2, &self.static_env, &[]);
         pass.draw(0..3, 0..1);
     }

@@ -41,11 +41,30 @@ impl Layouts {
                     ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
                     count: None,
                 },
+                // the live occluders, fragment stage only: visible to the vertex stage too, the
+                // Gouraud and flat pipelines (whose vertex shaders light) crashed lavapipe (Mesa 22.3)
+                wgpu::BindGroupLayoutEntry {
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ..uniform(3, false, std::mem::size_of::<super::occluders::OccluderUniform>() as u64)
+                },
             ],
         });
         let object = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("object"),
-            entries: &[uniform(0, true, std::mem::size_of::<super::uniforms::ObjectUniform>() as u64)],
+            entries: &[
+                uniform(0, true, std::mem::size_of::<super::uniforms::ObjectUniform>() as u64),
+                // the planes' baked occlusion grids (docs/occlusion.md), read per pixel
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+            ],
         });
         let env = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("environment"),
@@ -136,6 +155,8 @@ pub struct Specialisation {
     pub diffuse_mode: u32,
     pub samples: u32,
     pub reflection_taps: u32,
+    /// The scene has live occluders (shaders/forward.wgsl `LIVE_OCCLUSION`).
+    pub live_occlusion: bool,
 }
 
 impl PassPipelines {
@@ -158,6 +179,7 @@ impl PassPipelines {
                 ("SAMPLES", samples as f64),
                 ("REFLECTION_TAPS", spec.reflection_taps as f64),
                 ("LIGHTING", lighting.gpu_code() as f64),
+                ("LIVE_OCCLUSION", spec.live_occlusion as u32 as f64),
             ]
         };
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
@@ -201,7 +223,10 @@ impl PassPipelines {
         let background_module = shader_module(device, "background", cube_format);
         let background_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("background"),
-            bind_group_layouts: &[Some(&layouts.frame), None, Some(&layouts.env)],
+            // the forward pass's object group too, though unused: with an empty group 1 the
+            // background sampled the object group's texture on lavapipe (Mesa 22.3) after a
+            // forward draw, in place of its cube (a red sky under a uniform white probe)
+            bind_group_layouts: &[Some(&layouts.frame), Some(&layouts.object), Some(&layouts.env)],
             immediate_size: 0,
         });
         let background = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {

@@ -118,15 +118,18 @@ pub struct ObjectUniform {
     pub material: MaterialGpu,
     /// Exact spheres: rest centre and radius (fs_sphere); zero otherwise.
     pub sphere: [f32; 4],
+    /// x: 1 when the object takes the static occluders live (it has no bake of them).
+    pub occlusion: [f32; 4],
 }
 
 impl ObjectUniform {
-    pub fn new(model: Mat4, material: &Material, sphere: Option<(Vec3, f32)>) -> ObjectUniform {
+    pub fn new(model: Mat4, material: &Material, sphere: Option<(Vec3, f32)>, live_static: bool) -> ObjectUniform {
         ObjectUniform {
             model: model.to_cols_array_2d(),
             normal_model: model.inverse().transpose().to_cols_array_2d(),
             material: material.into(),
             sphere: sphere.map_or([0.0; 4], |(c, r)| c.extend(r).to_array()),
+            occlusion: [live_static as u32 as f32, 0.0, 0.0, 0.0],
         }
     }
 }
@@ -146,10 +149,26 @@ pub struct UniformSlots {
     pub frame_bind: wgpu::BindGroup,
     pub object_buffer: wgpu::Buffer,
     pub object_bind: wgpu::BindGroup,
+    /// The live occluders ([`super::occluders::OccluderUniform`]), written every frame.
+    pub occluder_buffer: wgpu::Buffer,
 }
 
 impl UniformSlots {
-    pub fn new(device: &wgpu::Device, layouts: &Layouts, scene: &Scene, captures: usize, draws: usize) -> UniformSlots {
+    pub fn new(
+        gpu: &crate::gpu::Gpu,
+        layouts: &Layouts,
+        scene: &Scene,
+        captures: usize,
+        draws: usize,
+        atlas: &super::mesh::OcclusionAtlas,
+    ) -> UniformSlots {
+        let device = &gpu.device;
+        let occluder_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("occluders"),
+            size: std::mem::size_of::<super::occluders::OccluderUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         let frame_buffer = slot_buffer(device, "frame slots", 1 + 6 * captures as u64);
         let light_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("lights"),
@@ -171,15 +190,37 @@ impl UniformSlots {
                 wgpu::BindGroupEntry { binding: 0, resource: slot_binding::<FrameUniform>(&frame_buffer) },
                 wgpu::BindGroupEntry { binding: 1, resource: light_buffer.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
+                wgpu::BindGroupEntry { binding: 3, resource: occluder_buffer.as_entire_binding() },
             ],
         });
         let object_buffer = slot_buffer(device, "object slots", draws.max(1) as u64);
+        // the planes' occlusion grids: R16Float (filterable everywhere; 1e-3 of a visibility)
+        let texels: Vec<half::f16> = atlas.texels.iter().map(|&v| half::f16::from_f32(v)).collect();
+        let atlas_texture = device.create_texture_with_data(
+            &gpu.queue,
+            &wgpu::TextureDescriptor {
+                label: Some("occlusion atlas"),
+                size: wgpu::Extent3d { width: atlas.width, height: atlas.height, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::R16Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            bytemuck::cast_slice(&texels),
+        );
+        let atlas_view = atlas_texture.create_view(&Default::default());
         let object_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("object"),
             layout: &layouts.object,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: slot_binding::<ObjectUniform>(&object_buffer) }],
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: slot_binding::<ObjectUniform>(&object_buffer) },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&atlas_view) },
+            ],
         });
-        UniformSlots { frame_buffer, frame_bind, object_buffer, object_bind }
+        UniformSlots { frame_buffer, frame_bind, object_buffer, object_bind, occluder_buffer }
     }
 }
 
@@ -217,7 +258,7 @@ mod layout_tests {
         assert_wgsl_layout("forward", "Light", size_of::<LightGpu>(), f);
         let f = crate::field_offsets!(MaterialGpu { ambient, diffuse, specular, params });
         assert_wgsl_layout("forward", "Material", size_of::<MaterialGpu>(), f);
-        let f = crate::field_offsets!(ObjectUniform { model, normal_model, material, sphere });
+        let f = crate::field_offsets!(ObjectUniform { model, normal_model, material, sphere, occlusion });
         assert_wgsl_layout("forward", "Object", size_of::<ObjectUniform>(), f);
     }
 }

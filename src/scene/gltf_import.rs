@@ -162,8 +162,7 @@ impl Walk<'_> {
                 }
             }
             let material = self.material(&prim.material());
-            let object = self.import.object;
-            self.meshes.push(Mesh { positions, normals, indices, material, object, sphere: None, occlusion: vec![] });
+            self.meshes.push(Mesh::new(positions, normals, indices, material, self.import.object));
             kept += 1;
         }
         if triangle_primitives > 0 && kept == 0 {

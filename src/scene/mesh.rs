@@ -7,7 +7,7 @@ use std::f32::consts::{PI, TAU};
 
 use glam::Vec3;
 
-use super::{gltf_import, OcclusionMode, Scene, SceneError, ShadingMode, Shape};
+use super::{gltf_import, Scene, SceneError, ShadingMode, Shape};
 
 /// One object's (or glTF primitive's) triangles at rest, world space, counter-clockwise front
 /// faces.
@@ -29,6 +29,51 @@ pub struct Mesh {
     /// Baked ambient occlusion: the cosine-weighted visibility of each vertex (one per
     /// position, src/bake.rs); empty for an unoccluded mesh.
     pub occlusion: Vec<f32>,
+    /// A plane's baked occlusion, as a grid over its square instead of on its vertices (a
+    /// tessellation fine enough for a contact shadow cost 70 ms a frame on llvmpipe).
+    pub occlusion_map: Option<OcclusionMap>,
+}
+
+/// Baked occlusion over a square of side `size` centred at `center` with in-plane axes `u`, `v`
+/// (those of the plane's mesh): `(cells + 1)²` values, row t = 0 … cells (along v), each row
+/// s = 0 … cells (along u), value (s, t) at `center + size · ((s / cells − ½) u + (t / cells − ½) v)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OcclusionMap {
+    /// Cells a side (`occlusion_grid`).
+    pub cells: u32,
+    /// Visibility at the grid's points, row-major.
+    pub values: Vec<f32>,
+    /// The square's centre.
+    pub center: Vec3,
+    /// In-plane axes (unit).
+    pub u: Vec3,
+    /// In-plane axes (unit), u × v = the plane's normal.
+    pub v: Vec3,
+    /// The square's side.
+    pub size: f32,
+}
+
+impl Mesh {
+    /// A mesh of triangles only: no exact sphere behind it, no occlusion baked yet.
+    pub fn new(positions: Vec<Vec3>, normals: Vec<Vec3>, indices: Vec<u32>, material: usize, object: usize) -> Mesh {
+        Mesh { positions, normals, indices, material, object, sphere: None, occlusion: vec![], occlusion_map: None }
+    }
+}
+
+impl OcclusionMap {
+    /// The grid point (s, t) in world space.
+    pub fn point(&self, s: u32, t: u32) -> Vec3 {
+        let n = self.cells as f32;
+        self.center + self.size * ((s as f32 / n - 0.5) * self.u + (t as f32 / n - 0.5) * self.v)
+    }
+}
+
+/// The in-plane axes (u, v) of a plane with unit `normal`, u × v = normal: counter-clockwise in
+/// (u, v) is counter-clockwise seen from the side the normal points to.
+pub fn plane_axes(normal: Vec3) -> (Vec3, Vec3) {
+    let helper = if normal.y.abs() < 0.99 { Vec3::Y } else { Vec3::Z };
+    let u = helper.cross(normal).normalize();
+    (u, normal.cross(u))
 }
 
 /// Tessellates every object. glTF materials that no override replaces are appended to
@@ -46,14 +91,8 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
         match &o.shape {
             Shape::Sphere { .. } => meshes.push(sphere_mesh(scene, object, material()?)),
             &Shape::Plane { center, normal, size, subdivisions } => {
-                // a baked occlusion lives on the vertices: a contact shadow needs some under it
-                let n = match scene.render.occlusion {
-                    OcclusionMode::Baked => subdivisions.max(scene.render.occlusion_grid),
-                    OcclusionMode::None => subdivisions,
-                };
-                let (positions, normals, indices) = plane(center, normal, size, n);
-                let material = material()?;
-                meshes.push(Mesh { positions, normals, indices, material, object, sphere: None, occlusion: vec![] });
+                let (positions, normals, indices) = plane(center, normal, size, subdivisions);
+                meshes.push(Mesh::new(positions, normals, indices, material()?, object));
             }
             Shape::Gltf { path, transform, material_override, material_overrides, .. } => {
                 let prefix = match &o.name {
@@ -88,7 +127,7 @@ pub fn sphere_mesh(scene: &Scene, object: usize, material: usize) -> Mesh {
         circumscribe(&mut positions, &indices, center, radius);
     }
     let sphere = exact.then_some((center, radius));
-    Mesh { positions, normals, indices, material, object, sphere, occlusion: vec![] }
+    Mesh { positions, normals, indices, material, object, sphere, occlusion: vec![], occlusion_map: None }
 }
 
 /// UV sphere, +Y at the poles. Vertex 0 is the north pole, then `rings − 1` latitude circles of
@@ -146,11 +185,7 @@ fn circumscribe(positions: &mut [Vec3], indices: &[u32], center: Vec3, radius: f
 /// Square of edge `size` centred on `center`, perpendicular to the unit `normal`, as an
 /// `n × n` grid of quads.
 fn plane(center: Vec3, normal: Vec3, size: f32, n: u32) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>) {
-    // In-plane axes with u × v = normal: counter-clockwise in (u, v) is counter-clockwise seen
-    // from the side the normal points to.
-    let helper = if normal.y.abs() < 0.99 { Vec3::Y } else { Vec3::Z };
-    let u = helper.cross(normal).normalize();
-    let v = normal.cross(u);
+    let (u, v) = plane_axes(normal);
     let mut positions = Vec::with_capacity(((n + 1) * (n + 1)) as usize);
     for row in 0..=n {
         for col in 0..=n {
@@ -208,7 +243,16 @@ mod tests {
     use super::*;
 
     fn mesh((positions, normals, indices): (Vec<Vec3>, Vec<Vec3>, Vec<u32>)) -> Mesh {
-        Mesh { positions, normals, indices, material: 0, object: 0, sphere: None, occlusion: vec![] }
+        Mesh {
+            positions,
+            normals,
+            indices,
+            material: 0,
+            object: 0,
+            sphere: None,
+            occlusion: vec![],
+            occlusion_map: None,
+        }
     }
 
     /// The bounding mesh of an exact sphere contains the sphere: every triangle's plane is at

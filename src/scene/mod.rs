@@ -17,7 +17,7 @@ use std::path::PathBuf;
 use glam::{Mat4, Vec3};
 
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
-pub use mesh::{build_meshes, sphere_mesh, Mesh};
+pub use mesh::{build_meshes, plane_axes, sphere_mesh, Mesh, OcclusionMap};
 pub use parse::{load_scene, load_scene_with, parse_scene};
 pub use write::to_toml;
 
@@ -403,8 +403,12 @@ pub enum OcclusionMode {
     /// `none`: every point sees the whole environment.
     None,
     /// `baked`: per-vertex cosine-weighted visibility of every static object, by Monte-Carlo
-    /// ray tracing against the static scene, cached on disk by a hash of the geometry.
+    /// ray tracing against the static scene, cached on disk by a hash of the geometry; objects
+    /// that move occlude and are occluded live (src/render/occluders.rs).
     Baked,
+    /// `live`: no bake; every object is occluded by the others' analytic shapes (spheres and
+    /// bounding spheres, planes), per pixel.
+    Live,
 }
 
 /// `[render] quality`: who picks the cost/accuracy knobs.
@@ -581,7 +585,7 @@ file_names!(LightingModel { Lambert = "lambert", Phong = "phong", BlinnPhong = "
 file_names!(ShadingMode { Flat = "flat", Gouraud = "gouraud", Phong = "phong" });
 file_names!(DiffuseMethod { Sh = "sh", None = "none", IrradianceMap = "irradiance-map" });
 file_names!(Quality { Manual = "manual", Auto = "auto" });
-file_names!(OcclusionMode { None = "none", Baked = "baked" });
+file_names!(OcclusionMode { None = "none", Baked = "baked", Live = "live" });
 file_names!(ResolveFilter { Box = "box", LuminanceWeighted = "luminance-weighted" });
 file_names!(ExposureMode { Manual = "manual", Auto = "auto" });
 file_names!(ToneMapper {
