@@ -192,6 +192,13 @@ def cmd_occlusion_figure(a):
     return 0
 
 
+def cmd_occlusion_accuracy(a):
+    from .occlusion import full_scene_errors
+    r = full_scene_errors(a.scene, a.work, a.ibl, spp=a.spp, log=_log)
+    _log(json.dumps(r))
+    return 0
+
+
 def cmd_frontier(a):
     from .frontier import run, table
     scenes = [s.strip() for s in a.scenes.split(",") if s.strip()] if a.scenes else None
@@ -439,6 +446,14 @@ def build_parser():
     s.add_argument("--ibl", default=os.environ.get("IBL_BIN", "target/debug/ibl"))
     s.add_argument("--work", default="out/occlusion-figure")
     s.set_defaults(fn=cmd_occlusion_figure)
+
+    s = sub.add_parser("occlusion-accuracy", help="a scene with occlusion none, baked and live "
+                       "against Mitsuba 3 path tracing: each object's median relative error")
+    s.add_argument("scene")
+    s.add_argument("--work", default="out/occlusion-accuracy", help="output folder (refs cached)")
+    s.add_argument("--spp", type=int, default=1024)
+    s.add_argument("--ibl", default=os.environ.get("IBL_BIN", "target/debug/ibl"))
+    s.set_defaults(fn=cmd_occlusion_accuracy)
 
     s = sub.add_parser("frontier", help="speed against accuracy: every scene of a suite at every "
                        "point of a settings grid, timed by ibl bench and compared with cached "

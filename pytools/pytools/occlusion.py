@@ -150,3 +150,43 @@ def figure(scene_path, white_dir, out_png, ibl, workdir) -> dict:
     Path(out_png).parent.mkdir(parents=True, exist_ok=True)
     sheet.save(out_png)
     return err
+
+
+def full_scene_errors(scene_path, work, ibl, spp: int = 1024, modes=("none", "baked", "live"),
+                      log=print) -> dict:
+    """The scene at its own settings with each `occlusion` mode against Mitsuba 3 path tracing
+    (max_depth 8, `spp`; cached in work/refs): each object's median relative luminance error
+    over its pixels (the frontier's metric, docs/frontier.md). Returns {mode: {object: error}}."""
+    import subprocess
+    from .experiments import cached_reference_objects
+    from .frontier import toml_text
+    work = Path(work)
+    work.mkdir(parents=True, exist_ok=True)
+    scene_path = Path(scene_path)
+    data = tomllib.loads(scene_path.read_text())
+    if "probe" in data and "path" in data["probe"]:
+        data["probe"] = dict(data["probe"], path=str((scene_path.parent / data["probe"]["path"]).resolve()))
+    for o in data.get("objects", []):
+        if "path" in o:
+            o["path"] = str((scene_path.parent / o["path"]).resolve())
+    ref_data = dict(data, render={k: v for k, v in data.get("render", {}).items()
+                                  if not k.startswith("occlusion")})
+    probe = Path(data["probe"]["path"]) if "path" in data.get("probe", {}) else None
+    ref, _, per, _, _ = cached_reference_objects(toml_text(ref_data), probe, work / "refs", spp,
+                                                 log=log)
+    names = [o.get("name", f"objects[{k}]") for k, o in enumerate(data.get("objects", []))]
+    Yref = np.asarray(ref, np.float64)[..., :3] @ LUMA
+    out = {}
+    for mode in modes:
+        d = dict(data, render=dict(data.get("render", {}), occlusion=mode))
+        p = work / f"{mode}.toml"
+        p.write_text(toml_text(d))
+        subprocess.run([str(ibl), "render", str(p), "--out", str(work / mode)], check=True,
+                       capture_output=True)
+        Y = pio.read_image(work / mode / "frame.exr").astype(np.float64) @ LUMA
+        rel = np.abs(Y - Yref) / np.maximum(Yref, 1e-3)
+        out[mode] = {n: float(np.median(rel[c > 0.999])) for n, c in zip(names, per) if c is not None
+                     and (c > 0.999).any()}
+        if log:
+            log(f"  {mode}: " + ", ".join(f"{n} {e * 100:.2f} %" for n, e in out[mode].items()))
+    return out
