@@ -29,7 +29,7 @@ struct Object {
     normal_model: mat4x4<f32>,   // inverse transpose of model (upper 3x3 used)
     material: Material,
     sphere: vec4<f32>,           // exact spheres: rest centre (xyz) and radius (w); else unused
-    occlusion: vec4<f32>,        // x: 1 = take the static occluders live (no bake of them)
+    occlusion: vec4<f32>,        // x: 1 = take the static occluders live (no bake of them); y: 1 = none at all
 }
 @group(1) @binding(0) var<uniform> object: Object;
 // The planes' baked occlusion grids side by side (src/render/mesh.rs OcclusionAtlas).
@@ -103,7 +103,7 @@ fn sphere_occlusion(p: vec3<f32>, n: vec3<f32>, c: vec3<f32>, r: f32) -> f32 {
 // always, the static spheres and planes when this object has no bake of them. A sphere that p
 // lies on (the object itself, or a bounding sphere around it) is skipped.
 fn live_visibility(p: vec3<f32>, n_in: vec3<f32>) -> f32 {
-    if (!LIVE_OCCLUSION) { return 1.0; }
+    if (!LIVE_OCCLUSION || object.occlusion.y > 0.5) { return 1.0; }
     let n = normalize(n_in);
     var v = 1.0;
     var count = occluders.counts.x;

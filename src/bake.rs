@@ -67,6 +67,11 @@ fn is_static(scene: &Scene, m: &Mesh) -> bool {
     scene.objects[m.object].animation.is_none()
 }
 
+/// Baked: static, and not lit by a capture of its own (which already sees its occluders).
+fn is_baked(scene: &Scene, meshes: &[Mesh], m: &Mesh) -> bool {
+    is_static(scene, m) && !scene.lit_by_own_capture(meshes, m.object)
+}
+
 /// A static plane's grid, values still empty.
 fn plane_grid(scene: &Scene, m: &Mesh) -> Option<OcclusionMap> {
     let Shape::Plane { center, normal, size, .. } = scene.objects[m.object].shape else { return None };
@@ -79,7 +84,7 @@ fn plane_grid(scene: &Scene, m: &Mesh) -> Option<OcclusionMap> {
 /// bounds it), planes on their grid, everything else at the vertex.
 fn bake_points_of(scene: &Scene, meshes: &[Mesh]) -> Vec<(Vec3, Vec3)> {
     let mut points = Vec::new();
-    for m in meshes.iter().filter(|m| is_static(scene, m)) {
+    for m in meshes.iter().filter(|m| is_baked(scene, meshes, m)) {
         if let Some(grid) = plane_grid(scene, m) {
             let n = grid.u.cross(grid.v);
             for t in 0..=grid.cells {
@@ -106,7 +111,7 @@ fn geometry_key(scene: &Scene, meshes: &[Mesh], samples: u32) -> String {
     h.update(samples.to_le_bytes());
     h.update(scene.render.occlusion_grid.to_le_bytes());
     for m in meshes {
-        h.update([is_static(scene, m) as u8]);
+        h.update([is_static(scene, m) as u8, is_baked(scene, meshes, m) as u8]);
         for v in m.positions.iter().chain(&m.normals) {
             h.update(bytemuck::cast_slice(&v.to_array()));
         }
@@ -187,8 +192,9 @@ pub fn bake(scene: &Scene, meshes: &mut [Mesh], dir: &Path) -> Result<(BakeRepor
     let seconds = if source == "baked" { start.elapsed().as_secs_f64() } else { 0.0 };
     let mut at = 0;
     let mut plane_points = 0;
-    for m in meshes.iter_mut() {
-        if !is_static(scene, m) {
+    let baked: Vec<bool> = meshes.iter().map(|m| is_baked(scene, meshes, m)).collect();
+    for (m, baked) in meshes.iter_mut().zip(baked) {
+        if !baked {
             continue;
         }
         match plane_grid(scene, m) {

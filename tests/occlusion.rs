@@ -147,3 +147,23 @@ fn ibl_bake_writes_the_file_a_render_finds() {
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(stderr.lines().count() == 1 && stderr.contains("occlusion_samples"), "{stderr}");
 }
+
+#[test]
+fn local_light_gives_a_diffuse_object_its_own_capture_instead_of_a_bake() {
+    let gpu = gpu();
+    let text = scene("baked", "").replace("dominant_light = false\n", "dominant_light = false\nlocal_light = true\n");
+    let (session, frame) = render_toml(&gpu, "ao-local", &text);
+    // the white ball has a capture of its own, low resolution (its SH is all it feeds)
+    let captures = session.renderer.capture_reports();
+    assert_eq!(captures.len(), 1, "one irradiance capture");
+    assert_eq!((captures[0].plan.owner, captures[0].plan.resolution), (Some(1), 32));
+    // it is still an occluder of the floor's bake, and the floor under it is as dark as before
+    let under = luminance(frame.pixel(32, 32));
+    assert!((under - 0.75).abs() < 0.03, "floor under the sphere: {under}");
+    // its underside is dark from what its capture sees (the white floor is bright, so less
+    // dark than the bake's 0.17): lit by the floor, not occluded twice
+    let underside = luminance(frame.pixel(32, 5));
+    let (_, baked) = render_toml(&gpu, "ao-local-baked", &scene("baked", ""));
+    let baked_underside = luminance(baked.pixel(32, 5));
+    assert!(underside > baked_underside + 0.1, "local light {underside} vs bake {baked_underside}");
+}

@@ -170,7 +170,7 @@ def full_scene_errors(scene_path, work, ibl, spp: int = 1024, modes=("none", "ba
         if "path" in o:
             o["path"] = str((scene_path.parent / o["path"]).resolve())
     ref_data = dict(data, render={k: v for k, v in data.get("render", {}).items()
-                                  if not k.startswith("occlusion")})
+                                  if not k.startswith("occlusion") and k != "local_light"})
     probe = Path(data["probe"]["path"]) if "path" in data.get("probe", {}) else None
     ref, _, per, _, _ = cached_reference_objects(toml_text(ref_data), probe, work / "refs", spp,
                                                  log=log)

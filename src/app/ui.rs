@@ -370,8 +370,13 @@ fn diffuse(ui: &mut Ui, view: &mut SceneView, state: &mut UiState) {
         ui,
         "occlusion",
         &mut r.occlusion,
-        &[(OcclusionMode::None, "none"), (OcclusionMode::Baked, "baked (static objects)")],
+        &[
+            (OcclusionMode::None, "none"),
+            (OcclusionMode::Baked, "baked (static objects)"),
+            (OcclusionMode::Live, "live (analytic, no bake)"),
+        ],
     );
+    ui.checkbox(&mut r.local_light, "local light (diffuse objects lit by their own capture)");
     if r.occlusion == OcclusionMode::Baked {
         combo(
             ui,

@@ -86,6 +86,8 @@ pub fn plan(scene: &Scene, meshes: &[Mesh], reflective: impl Fn(usize) -> bool) 
         }
         let (resolution, rule) = match obj.capture.resolution {
             Some(n) => (n, "capture_resolution".to_string()),
+            // a diffuse object's capture feeds only its SH irradiance: a low-frequency function
+            None if scene.lit_by_own_capture(meshes, i) => (32, "local_light: irradiance capture".to_string()),
             None => {
                 let pivot = obj.pivot();
                 let radius = meshes
@@ -148,6 +150,7 @@ impl CaptureSet {
         let rs = &scene.render;
         let plans = plan(scene, meshes, |i| {
             draws.iter().any(|d| d.object == i && scene.materials[d.material].reflectivity > 0.0)
+                || scene.lit_by_own_capture(meshes, i)
         });
         let mut own = vec![None; scene.objects.len()];
         for (k, p) in plans.iter().enumerate() {

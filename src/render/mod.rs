@@ -151,8 +151,9 @@ pub struct Renderer {
     capture_positions: Vec<Vec3>,
     /// The live occluders (docs/occlusion.md), moved every frame.
     occluders: occluders::Occluders,
-    /// Per draw: it takes the static occluders live (it has no bake of them).
-    live_static: Vec<bool>,
+    /// Per draw: it takes the static occluders live (it has no bake of them); it takes no live
+    /// occluder at all (lit by its own capture).
+    live_static: Vec<(bool, bool)>,
 }
 
 /// Refreshes of a static scene's captures when they see each other: each adds one bounce of
@@ -206,7 +207,14 @@ impl Renderer {
         let readback = TextureReadback::new(device, "hdr readback", width, height, 1, 16);
 
         let n_captures = captures.captures.len();
-        let live_static = geometry.draws.iter().map(|d| occluders::receives_static(scene, d.object)).collect();
+        let live_static = geometry
+            .draws
+            .iter()
+            .map(|d| {
+                let own = scene.lit_by_own_capture(meshes, d.object);
+                (occluders::receives_static(scene, d.object) && !own, own)
+            })
+            .collect();
         let mut renderer = Renderer {
             width,
             height,

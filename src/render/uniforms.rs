@@ -118,18 +118,24 @@ pub struct ObjectUniform {
     pub material: MaterialGpu,
     /// Exact spheres: rest centre and radius (fs_sphere); zero otherwise.
     pub sphere: [f32; 4],
-    /// x: 1 when the object takes the static occluders live (it has no bake of them).
+    /// x: 1 when the object takes the static occluders live (it has no bake of them); y: 1 when
+    /// it takes no live occluder at all (its own capture sees them, `local_light`).
     pub occlusion: [f32; 4],
 }
 
 impl ObjectUniform {
-    pub fn new(model: Mat4, material: &Material, sphere: Option<(Vec3, f32)>, live_static: bool) -> ObjectUniform {
+    pub fn new(
+        model: Mat4,
+        material: &Material,
+        sphere: Option<(Vec3, f32)>,
+        (live_static, no_live): (bool, bool),
+    ) -> ObjectUniform {
         ObjectUniform {
             model: model.to_cols_array_2d(),
             normal_model: model.inverse().transpose().to_cols_array_2d(),
             material: material.into(),
             sphere: sphere.map_or([0.0; 4], |(c, r)| c.extend(r).to_array()),
-            occlusion: [live_static as u32 as f32, 0.0, 0.0, 0.0],
+            occlusion: [live_static as u32 as f32, no_live as u32 as f32, 0.0, 0.0],
         }
     }
 }

@@ -306,6 +306,18 @@ pub struct Object {
     pub animation: Option<Animation>,
 }
 
+impl Scene {
+    /// Whether object `i` takes its diffuse light from a capture of its own (`local_light`): a
+    /// sphere or glTF object none of whose meshes (`meshes`) is reflective, with its capture on.
+    pub fn lit_by_own_capture(&self, meshes: &[Mesh], i: usize) -> bool {
+        let o = &self.objects[i];
+        self.render.local_light
+            && o.capture.enabled
+            && !matches!(o.shape, Shape::Plane { .. })
+            && meshes.iter().filter(|m| m.object == i).all(|m| self.materials[m.material].reflectivity <= 0.0)
+    }
+}
+
 impl Object {
     /// The object's rest centre: a sphere's or plane's `center`, a glTF object's translation.
     /// Spins turn about it; the live capture of a reflective object is taken there.
@@ -395,6 +407,11 @@ pub struct RenderSettings {
     /// With `occlusion = "baked"`, planes are tessellated to at least this many cells a side
     /// (per-vertex occlusion: a contact shadow needs vertices under it).
     pub occlusion_grid: u32,
+    /// Diffuse light from the local scene: every diffuse sphere and glTF object gets a live cube
+    /// capture at its centre (32² faces unless its `capture_resolution` says otherwise) and takes
+    /// its diffuse light from that capture's SH, which sees the other objects' light and
+    /// occlusion (so it is neither baked nor occluded live; docs/occlusion.md).
+    pub local_light: bool,
 }
 
 /// `[render] occlusion`: how the diffuse image-based light is occluded by the local scene.
@@ -460,6 +477,7 @@ impl Default for RenderSettings {
             occlusion: d.choice("occlusion", OcclusionMode::from_file_name),
             occlusion_samples: d.uint("occlusion_samples"),
             occlusion_grid: d.uint("occlusion_grid"),
+            local_light: d.boolean("local_light"),
         }
     }
 }

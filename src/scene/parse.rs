@@ -313,6 +313,7 @@ struct RawRender {
     occlusion: Option<OcclusionMode>,
     occlusion_samples: Option<u32>,
     occlusion_grid: Option<u32>,
+    local_light: Option<bool>,
 }
 
 #[derive(Deserialize, Default)]
@@ -772,6 +773,7 @@ impl Checker<'_> {
             occlusion: self.choice(&at, "occlusion", r.occlusion, OcclusionMode::from_file_name)?,
             occlusion_samples: self.uint(&at, "occlusion_samples", r.occlusion_samples)?,
             occlusion_grid: self.uint(&at, "occlusion_grid", r.occlusion_grid)?,
+            local_light: self.boolean(&at, "local_light", r.local_light)?,
         })
     }
 

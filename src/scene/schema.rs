@@ -367,6 +367,7 @@ const RENDER: Table = Table {
         key("occlusion", Kind::Choice(OcclusionMode::FILE_NAMES), name("none")),
         key("occlusion_samples", Kind::Int { min: 16, max: 65536 }, int(256)),
         key("occlusion_grid", Kind::Int { min: 1, max: TESSELLATION }, int(96)),
+        key("local_light", Kind::Bool, boolean(false)),
     ],
 };
 

@@ -281,6 +281,7 @@ pub fn to_toml(scene: &Scene) -> String {
             t.push(("occlusion", kebab(&r.occlusion)));
             t.push(("occlusion_samples", int(r.occlusion_samples)));
             t.push(("occlusion_grid", int(r.occlusion_grid)));
+            t.push(("local_light", Value::Boolean(r.local_light)));
             t
         }),
     );
