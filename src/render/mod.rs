@@ -14,7 +14,7 @@ pub use capture::{capture_resolution_for, face_view_proj, faces_for_frame, CAPTU
 pub use mesh::{GpuVertex, MeshBatch};
 pub use uniforms::MAX_LIGHTS;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::gpu::{Gpu, PassTimer, TextureReadback};
 use crate::ibl::Environment;
 use crate::scene::{Mesh, RenderSettings, Scene};
@@ -176,6 +176,16 @@ impl Renderer {
         let target_size = targets::target_size(device, scene)?;
         // --- geometry: one vertex and one index buffer for the whole scene (rest pose), a draw a mesh
         let geometry = SceneGeometry::new(device, scene, meshes);
+        let max = device.limits().max_texture_dimension_2d;
+        if geometry.atlas.width > max {
+            return Err(Error::Unsupported(format!(
+                "{}: render.occlusion_grid = {}: the planes' occlusion grids need a {}-texel atlas, over this \
+                 adapter's limit {max} (fewer planes or a coarser grid)",
+                scene.source_path.display(),
+                scene.render.occlusion_grid,
+                geometry.atlas.width
+            )));
+        }
         let keys: Vec<_> = geometry.draws.iter().map(|d| d.pipeline).collect();
         let occluders = occluders::Occluders::new(scene, meshes);
         let live_occlusion = occluders.any(scene);

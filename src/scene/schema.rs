@@ -365,8 +365,8 @@ const RENDER: Table = Table {
         key("quality", Kind::Choice(Quality::FILE_NAMES), name("manual")),
         key("error_budget", Kind::Float(Range::open_closed(0.0, 1.0)), float(0.01)),
         key("occlusion", Kind::Choice(OcclusionMode::FILE_NAMES), name("none")),
-        key("occlusion_samples", Kind::Int { min: 16, max: 65536 }, int(256)),
-        key("occlusion_grid", Kind::Int { min: 1, max: TESSELLATION }, int(96)),
+        key("occlusion_samples", Kind::Int { min: 16, max: 16384 }, int(256)),
+        key("occlusion_grid", Kind::Int { min: 1, max: 512 }, int(96)),
         key("local_light", Kind::Bool, boolean(false)),
     ],
 };
