@@ -67,9 +67,10 @@ fn is_static(scene: &Scene, m: &Mesh) -> bool {
     scene.objects[m.object].animation.is_none()
 }
 
-/// Baked: static, and not lit by a capture of its own (which already sees its occluders).
-fn is_baked(scene: &Scene, meshes: &[Mesh], m: &Mesh) -> bool {
-    is_static(scene, m) && !scene.lit_by_own_capture(meshes, m.object)
+/// Per mesh, whether it is baked: static, and not lit by a capture of its own (which already
+/// sees its occluders).
+fn baked_meshes(scene: &Scene, meshes: &[Mesh]) -> Vec<bool> {
+    meshes.iter().map(|m| is_static(scene, m) && !scene.lit_by_own_capture(meshes, m.object)).collect()
 }
 
 /// A static plane's grid, values still empty.
@@ -82,9 +83,9 @@ fn plane_grid(scene: &Scene, m: &Mesh) -> Option<OcclusionMap> {
 
 /// Where each static vertex is baked: exact spheres on the sphere itself (their mesh only
 /// bounds it), planes on their grid, everything else at the vertex.
-fn bake_points_of(scene: &Scene, meshes: &[Mesh]) -> Vec<(Vec3, Vec3)> {
+fn bake_points_of(scene: &Scene, meshes: &[Mesh], baked: &[bool]) -> Vec<(Vec3, Vec3)> {
     let mut points = Vec::new();
-    for m in meshes.iter().filter(|m| is_baked(scene, meshes, m)) {
+    for (m, _) in meshes.iter().zip(baked).filter(|(_, &b)| b) {
         if let Some(grid) = plane_grid(scene, m) {
             let n = grid.u.cross(grid.v);
             for t in 0..=grid.cells {
@@ -105,13 +106,13 @@ fn bake_points_of(scene: &Scene, meshes: &[Mesh]) -> Vec<(Vec3, Vec3)> {
 
 /// The hash of everything the bake depends on: the static meshes, the exact spheres, the
 /// sample count and the bake's version.
-fn geometry_key(scene: &Scene, meshes: &[Mesh], samples: u32) -> String {
+fn geometry_key(scene: &Scene, meshes: &[Mesh], baked: &[bool], samples: u32) -> String {
     let mut h = Sha256::new();
     h.update(BAKE_VERSION.to_le_bytes());
     h.update(samples.to_le_bytes());
     h.update(scene.render.occlusion_grid.to_le_bytes());
-    for m in meshes {
-        h.update([is_static(scene, m) as u8, is_baked(scene, meshes, m) as u8]);
+    for (m, &b) in meshes.iter().zip(baked) {
+        h.update([is_static(scene, m) as u8, b as u8]);
         for v in m.positions.iter().chain(&m.normals) {
             h.update(bytemuck::cast_slice(&v.to_array()));
         }
@@ -149,7 +150,8 @@ fn write_cache(path: &Path, values: &[f32]) -> Result<()> {
 pub fn bake(scene: &Scene, meshes: &mut [Mesh], dir: &Path) -> Result<(BakeReport, Option<String>)> {
     let samples = scene.render.occlusion_samples;
     let k = (samples as f64).sqrt().ceil() as u32;
-    let points = bake_points_of(scene, meshes);
+    let baked = baked_meshes(scene, meshes);
+    let points = bake_points_of(scene, meshes, &baked);
     let statics: Vec<&Mesh> = meshes.iter().filter(|m| is_static(scene, m)).collect();
     let mut triangles = Vec::new();
     let mut spheres = Vec::new();
@@ -164,7 +166,7 @@ pub fn bake(scene: &Scene, meshes: &mut [Mesh], dir: &Path) -> Result<(BakeRepor
         objects.dedup();
         objects.len()
     };
-    let file = dir.join(format!("occlusion-{}.bin", geometry_key(scene, meshes, samples)));
+    let file = dir.join(format!("occlusion-{}.bin", geometry_key(scene, meshes, &baked, samples)));
     let mut warning = None;
     let start = Instant::now();
     let (values, source) = match read_cache(&file, points.len()) {
@@ -192,7 +194,6 @@ pub fn bake(scene: &Scene, meshes: &mut [Mesh], dir: &Path) -> Result<(BakeRepor
     let seconds = if source == "baked" { start.elapsed().as_secs_f64() } else { 0.0 };
     let mut at = 0;
     let mut plane_points = 0;
-    let baked: Vec<bool> = meshes.iter().map(|m| is_baked(scene, meshes, m)).collect();
     for (m, baked) in meshes.iter_mut().zip(baked) {
         if !baked {
             continue;

@@ -77,15 +77,47 @@ pub struct BenchReport {
     pub unaccounted_ms: Option<Stat>,
 }
 
+/// Two frames before the measured ones: first use of a pipeline compiles shaders in the driver.
+/// Returns the capture-skip count the measured frames start from.
+fn warm_up(gpu: &Gpu, session: &mut Session) -> Result<u64> {
+    for _ in 0..2 {
+        session.render(gpu)?;
+    }
+    Ok(session.renderer.captures_skipped)
+}
+
+impl BenchReport {
+    /// What both kinds of run report alike; the per-pass, phase and in-flight fields empty.
+    fn common(gpu: &Gpu, session: &Session, frames: usize, skipped_before: u64, frame_ms: Stat) -> BenchReport {
+        BenchReport {
+            scene: session.scene.source_path.display().to_string(),
+            sets: Vec::new(),
+            width: session.renderer.width,
+            height: session.renderer.height,
+            frames,
+            adapter: gpu.adapter.clone(),
+            timing_source: "cpu-wall-clock",
+            frame_ms_median: frame_ms.median,
+            frame_ms,
+            passes: BTreeMap::new(),
+            setup_passes: session.setup_times.passes.clone(),
+            captures: session.renderer.capture_count(),
+            capture_resolution: session.renderer.capture_resolution(),
+            capture_frames_skipped: session.renderer.captures_skipped - skipped_before,
+            phases: BTreeMap::new(),
+            unaccounted_ms: None,
+            in_flight: 1,
+            fps: None,
+            latency_ms: None,
+        }
+    }
+}
+
 /// Renders two warm-up frames, then `frames` (at least 1) timed ones; `progress` shows a
 /// progress bar on the terminal.
 pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> Result<BenchReport> {
     let frames = frames.max(1);
-    // Warm-up: first use of a pipeline compiles shaders in the driver.
-    for _ in 0..2 {
-        session.render(gpu)?;
-    }
-    let skipped_before = session.renderer.captures_skipped;
+    let skipped_before = warm_up(gpu, session)?;
     let bar = progress.then(|| indicatif::ProgressBar::new(frames as u64));
     let mut wall = Vec::with_capacity(frames);
     let mut per_pass: BTreeMap<String, Vec<f64>> = BTreeMap::new();
@@ -112,35 +144,18 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let frame_ms = Stat::of(wall);
+    let phase = |f: fn(&FramePhases) -> f64| Stat::of(phases.iter().map(f).collect());
     Ok(BenchReport {
-        scene: session.scene.source_path.display().to_string(),
-        sets: Vec::new(),
-        width: session.renderer.width,
-        height: session.renderer.height,
-        frames,
-        adapter: gpu.adapter.clone(),
         timing_source: source,
-        frame_ms_median: frame_ms.median,
-        frame_ms,
         passes: per_pass.into_iter().map(|(k, v)| (k, Stat::of(v))).collect(),
-        setup_passes: session.setup_times.passes.clone(),
-        captures: session.renderer.capture_count(),
-        capture_resolution: session.renderer.capture_resolution(),
-        capture_frames_skipped: session.renderer.captures_skipped - skipped_before,
-        phases: [
-            ("encode", phases.iter().map(|p| p.encode).collect::<Vec<_>>()),
-            ("submit", phases.iter().map(|p| p.submit).collect()),
-            ("wait", phases.iter().map(|p| p.wait).collect()),
-            ("timestamps", phases.iter().map(|p| p.timestamps).collect()),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k, Stat::of(v)))
-        .collect(),
+        phases: BTreeMap::from([
+            ("encode", phase(|p| p.encode)),
+            ("submit", phase(|p| p.submit)),
+            ("wait", phase(|p| p.wait)),
+            ("timestamps", phase(|p| p.timestamps)),
+        ]),
         unaccounted_ms: (!unaccounted.is_empty()).then(|| Stat::of(unaccounted)),
-        in_flight: 1,
-        fps: None,
-        latency_ms: None,
+        ..BenchReport::common(gpu, session, frames, skipped_before, Stat::of(wall))
     })
 }
 
@@ -153,10 +168,7 @@ pub fn run_in_flight(gpu: &Gpu, session: &mut Session, frames: usize, in_flight:
     use std::sync::{Arc, Mutex};
     let frames = frames.max(1);
     session.set_timestamps(gpu, false);
-    for _ in 0..2 {
-        session.render(gpu)?;
-    }
-    let skipped_before = session.renderer.captures_skipped;
+    let skipped_before = warm_up(gpu, session)?;
     let done: Arc<Mutex<Vec<(usize, Instant)>>> = Arc::default();
     let mut submitted = Vec::with_capacity(frames);
     let mut queue = VecDeque::new();
@@ -177,25 +189,10 @@ pub fn run_in_flight(gpu: &Gpu, session: &mut Session, frames: usize, in_flight:
     let latency: Vec<f64> = done.iter().map(|(i, t)| t.duration_since(submitted[*i]).as_secs_f64() * 1e3).collect();
     let per_frame = total * 1e3 / frames as f64;
     Ok(BenchReport {
-        scene: session.scene.source_path.display().to_string(),
-        sets: Vec::new(),
-        width: session.renderer.width,
-        height: session.renderer.height,
-        frames,
-        adapter: gpu.adapter.clone(),
-        timing_source: "cpu-wall-clock",
-        frame_ms_median: per_frame,
-        frame_ms: Stat::of(vec![per_frame]),
-        passes: BTreeMap::new(),
-        setup_passes: session.setup_times.passes.clone(),
-        captures: session.renderer.capture_count(),
-        capture_resolution: session.renderer.capture_resolution(),
-        capture_frames_skipped: session.renderer.captures_skipped - skipped_before,
-        phases: BTreeMap::new(),
-        unaccounted_ms: None,
         in_flight,
         fps: Some(frames as f64 / total),
         latency_ms: (!latency.is_empty()).then(|| Stat::of(latency)),
+        ..BenchReport::common(gpu, session, frames, skipped_before, Stat::of(vec![per_frame]))
     })
 }
 

@@ -20,6 +20,36 @@ from .io import ToolError
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 
+def absolute_scene(scene_path) -> dict:
+    """A scene file as a dict with its file paths (probe, prefiltered folder, glTF models,
+    vignette image) made absolute, so that it can be written anywhere."""
+    scene_path = Path(scene_path)
+    try:
+        data = tomllib.loads(scene_path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ToolError(f"{scene_path}: cannot read the scene: {exc}") from None
+    absolute = lambda rel: str((scene_path.parent / rel).resolve())  # noqa: E731
+    for table, key in (("probe", "path"), ("probe", "prefiltered"), ("post", "vignette_image")):
+        if isinstance(data.get(table), dict) and key in data[table]:
+            data[table] = dict(data[table], **{key: absolute(data[table][key])})
+    data["objects"] = [dict(o, path=absolute(o["path"])) if "path" in o else o
+                       for o in data.get("objects", [])]
+    return data
+
+
+def render_mode(ibl, data: dict, mode: str, work: Path) -> Path:
+    """Render the scene dict (absolute paths) with `[render] occlusion = mode` into work/mode;
+    returns that folder."""
+    import subprocess
+    from .frontier import toml_text
+    d = dict(data, render=dict(data.get("render", {}), occlusion=mode))
+    p = work / f"{mode}.toml"
+    p.write_text(toml_text(d))
+    subprocess.run([str(ibl), "render", str(p), "--out", str(work / mode)], check=True,
+                   capture_output=True)
+    return work / mode
+
+
 def white_scene(data: dict, base: Path) -> dict:
     """The white version of a scene dict (`base`: the scene's folder, for its relative paths):
     probe `color = [1, 1, 1]`, every material Lambertian with albedo 1 and no mirror, no lights,
@@ -110,23 +140,11 @@ def figure(scene_path, white_dir, out_png, ibl, workdir) -> dict:
     (white_dir/reference.exr), tone-mapped alike. Returns the white frame's error record."""
     import subprocess
     from PIL import Image, ImageDraw
-    from .frontier import toml_text
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    data = tomllib.loads(Path(scene_path).read_text())
-    frames = {}
-    for mode in ("none", "baked"):
-        d = dict(data, render=dict(data.get("render", {}), occlusion=mode))
-        for o in d.get("objects", []):
-            if "path" in o:
-                o["path"] = str((Path(scene_path).parent / o["path"]).resolve())
-        if "probe" in d and "path" in d["probe"]:
-            d["probe"] = dict(d["probe"], path=str((Path(scene_path).parent / d["probe"]["path"]).resolve()))
-        p = workdir / f"{mode}.toml"
-        p.write_text(toml_text(d))
-        subprocess.run([str(ibl), "render", str(p), "--out", str(workdir / mode)], check=True,
-                       capture_output=True)
-        frames[mode] = Image.open(workdir / mode / "frame.png").convert("RGB")
+    data = absolute_scene(scene_path)
+    frames = {mode: Image.open(render_mode(ibl, data, mode, workdir) / "frame.png").convert("RGB")
+              for mode in ("none", "baked")}
     subprocess.run([str(ibl), "render", str(Path(white_dir) / "white.toml"), "--out",
                     str(workdir / "white")], check=True, capture_output=True)
     white = pio.read_image(workdir / "white" / "frame.exr")
@@ -157,18 +175,11 @@ def full_scene_errors(scene_path, work, ibl, spp: int = 1024, modes=("none", "ba
     """The scene at its own settings with each `occlusion` mode against Mitsuba 3 path tracing
     (max_depth 8, `spp`; cached in work/refs): each object's median relative luminance error
     over its pixels (the frontier's metric, docs/frontier.md). Returns {mode: {object: error}}."""
-    import subprocess
     from .experiments import cached_reference_objects
     from .frontier import toml_text
     work = Path(work)
     work.mkdir(parents=True, exist_ok=True)
-    scene_path = Path(scene_path)
-    data = tomllib.loads(scene_path.read_text())
-    if "probe" in data and "path" in data["probe"]:
-        data["probe"] = dict(data["probe"], path=str((scene_path.parent / data["probe"]["path"]).resolve()))
-    for o in data.get("objects", []):
-        if "path" in o:
-            o["path"] = str((scene_path.parent / o["path"]).resolve())
+    data = absolute_scene(scene_path)
     ref_data = dict(data, render={k: v for k, v in data.get("render", {}).items()
                                   if not k.startswith("occlusion") and k != "local_light"})
     probe = Path(data["probe"]["path"]) if "path" in data.get("probe", {}) else None
@@ -178,12 +189,7 @@ def full_scene_errors(scene_path, work, ibl, spp: int = 1024, modes=("none", "ba
     Yref = np.asarray(ref, np.float64)[..., :3] @ LUMA
     out = {}
     for mode in modes:
-        d = dict(data, render=dict(data.get("render", {}), occlusion=mode))
-        p = work / f"{mode}.toml"
-        p.write_text(toml_text(d))
-        subprocess.run([str(ibl), "render", str(p), "--out", str(work / mode)], check=True,
-                       capture_output=True)
-        Y = pio.read_image(work / mode / "frame.exr").astype(np.float64) @ LUMA
+        Y = pio.read_image(render_mode(ibl, data, mode, work) / "frame.exr").astype(np.float64) @ LUMA
         rel = np.abs(Y - Yref) / np.maximum(Yref, 1e-3)
         out[mode] = {n: float(np.median(rel[c > 0.999])) for n, c in zip(names, per) if c is not None
                      and (c > 0.999).any()}

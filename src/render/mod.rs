@@ -225,6 +225,7 @@ impl Renderer {
                 (occluders::receives_static(scene, d.object) && !own, own)
             })
             .collect();
+        gpu.queue.write_buffer(&slots.occluder_buffer, 0, bytemuck::bytes_of(&occluders.uniform));
         let mut renderer = Renderer {
             width,
             height,
@@ -298,8 +299,11 @@ impl Renderer {
                 &ObjectUniform::new(self.models[d.object], &scene.materials[d.material], d.sphere, live),
             );
         }
-        self.occluders.update(&self.models);
-        queue.write_buffer(&self.slots.occluder_buffer, 0, bytemuck::bytes_of(&self.occluders.uniform));
+        // static occluders were written once, at creation
+        if self.occluders.moves() {
+            self.occluders.update(&self.models);
+            queue.write_buffer(&self.slots.occluder_buffer, 0, bytemuck::bytes_of(&self.occluders.uniform));
+        }
         if !bytes.is_empty() {
             queue.write_buffer(&self.slots.object_buffer, 0, bytes);
         }

@@ -99,6 +99,11 @@ impl Occluders {
         Occluders { moving, uniform }
     }
 
+    /// Whether any occluder moves (else the uniform never changes after creation).
+    pub fn moves(&self) -> bool {
+        !self.moving.is_empty()
+    }
+
     /// Move the moving spheres with their objects (`models`: each object's transform this
     /// frame; rigid, so a column's length is the scale).
     pub fn update(&mut self, models: &[Mat4]) {
