@@ -252,6 +252,86 @@ def cmd_frontier_fit(a):
     return 0
 
 
+def _log_err(*a):
+    print(*a, file=sys.stderr, flush=True)
+
+
+def _exposure_time(s):
+    """Seconds, or a fraction such as 1/250."""
+    try:
+        if "/" in s:
+            n, d = s.split("/", 1)
+            v = float(n) / float(d)
+        else:
+            v = float(s)
+    except (ValueError, ZeroDivisionError):
+        raise argparse.ArgumentTypeError(f"expected an exposure time in seconds (0.004 or "
+                                         f"1/250), got {s!r}") from None
+    return v
+
+
+def _rgb8(s):
+    try:
+        v = [int(x) for x in s.split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 3 or not all(0 <= x <= 255 for x in v):
+        raise argparse.ArgumentTypeError(f"expected R,G,B codes 0-255, got {s!r}")
+    return v
+
+
+def cmd_assemble(a):
+    from .acquisition import assemble_files, parse_exposure_list
+    if a.list:
+        if a.images or a.times:
+            raise ToolError("give either --list FILE or IMG... --times T..., not both")
+        paths, times = parse_exposure_list(a.list)
+    else:
+        if not a.images:
+            raise ToolError("no images: give IMG... --times T... or --list FILE")
+        if a.times is None:
+            raise ToolError(f"{len(a.images)} image{'s' * (len(a.images) != 1)} but no --times "
+                            "(one exposure time each)")
+        paths, times = a.images, a.times
+    t0 = time.perf_counter()
+    res = assemble_files(paths, times, out=a.out, mask_color=a.mask_color, align=a.align,
+                         max_shift=a.max_shift, method=a.response, n_samples=a.samples,
+                         lam=a.smoothness, weighting=a.weighting, response_out=a.response_out,
+                         plot=a.plot, log=_log_err)
+    rad = res["radiance"]
+    _log_err(f"{a.out}: {rad.shape[1]}x{rad.shape[0]}, peak {float(rad.max()):.4g}, "
+             f"{time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def cmd_unwrap(a):
+    from .io import read_image, write_image
+    from .unwrap import BallView, find_ball, unwrap
+
+    def view(path, yaw):
+        img = read_image(path)
+        cx = cy = r = None
+        if a.find_ball:
+            cx, cy, r = find_ball(img, log=_log_err)
+        elif img.shape[0] != img.shape[1]:
+            raise ToolError(f"{path}: {img.shape[1]}x{img.shape[0]} is not a square crop of the "
+                            "ball (crop it, or pass --find-ball)")
+        return BallView(img, cx, cy, r, yaw_deg=yaw, photo=not a.sphere_map,
+                        distance=a.distance)
+    views = [view(a.ball, 0.0)]
+    if a.second:
+        views.append(view(a.second, a.second_yaw_deg))
+    elif a.second_yaw_deg:
+        raise ToolError("--second-yaw-deg without --second")
+    t0 = time.perf_counter()
+    out = unwrap(views, size=a.size, supersample=a.supersample, blob_deg=a.blob_deg)
+    write_image(a.out, out, **({"attrs": {"envmap": "latlong", "ibl_layout": "latlong"}}
+                               if str(a.out).lower().endswith(".exr") else {}))
+    _log_err(f"wrote {a.out}: lat-long {out.shape[1]}x{out.shape[0]} from {len(views)} "
+             f"view{'s' if len(views) > 1 else ''} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
 def build_parser():
     P = argparse.ArgumentParser(
         prog="pytools", description="Tools for the ibl renderer: probe conversion, "
@@ -486,6 +566,64 @@ def build_parser():
     s.add_argument("--ibl", help="renderer binary for --rebench (default $IBL_BIN or "
                    "target/debug/ibl)")
     s.set_defaults(fn=cmd_frontier_fit)
+
+    s = sub.add_parser("assemble", help="bracketed LDR exposures -> HDR radiance map: response "
+                       "recovery (Debevec & Malik, Robertson) and a noise-weighted merge "
+                       "(docs/acquisition.md)")
+    s.add_argument("images", nargs="*", metavar="IMG", help="8-bit exposures (PNG, JPEG, TIFF)")
+    s.add_argument("--times", nargs="+", type=_exposure_time, metavar="T",
+                   help="exposure time of each image in seconds (0.004 or 1/250)")
+    s.add_argument("--list", help="shooting list instead of IMG/--times: 'FILE 1/SHUTTER "
+                   "[F-STOP [GAIN_DB [ND]]]' per line, # comments (HDRShop's "
+                   "*.hdr_image_list.txt); files relative to the list")
+    s.add_argument("--out", required=True, help="output radiance map (.exr float, or .hdr)")
+    s.add_argument("--response", choices=("robertson", "debevec"), default="robertson",
+                   help="response recovery: debevec (Debevec & Malik on chosen sample "
+                        "pixels) or robertson (that, refined by Robertson's alternation over "
+                        "many pixels; default)")
+    s.add_argument("--samples", type=int, default=256,
+                   help="Debevec & Malik sample pixels per channel (default 256)")
+    s.add_argument("--smoothness", type=float, default=160.0,
+                   help="Debevec & Malik's lambda (default 160)")
+    s.add_argument("--weighting", choices=("noise", "hat"), default="noise",
+                   help="merge weights: noise (t^2 / measured variance per code, clipped codes "
+                        "excluded; default) or hat (the paper's hat weight, in ln E)")
+    s.add_argument("--mask-color", type=_rgb8, metavar="R,G,B",
+                   help="ignore pixels of exactly this colour in each frame (the memorial "
+                        "scans' borders: 0,0,255)")
+    s.add_argument("--align", action="store_true",
+                   help="align frames to the middle exposure first (integer shifts, median "
+                        "threshold bitmaps)")
+    s.add_argument("--max-shift", type=int, default=32, help="--align: largest shift in pixels")
+    s.add_argument("--response-out", metavar="JSON", help="write the recovered curves g(z)")
+    s.add_argument("--plot", metavar="PNG", help="draw the recovered curves")
+    s.set_defaults(fn=cmd_assemble)
+
+    s = sub.add_parser("unwrap", help="mirror-ball photo(s) -> lat-long probe; a second view "
+                       "removes the camera and the singular direction (docs/acquisition.md)")
+    s.add_argument("ball", help="HDR photo of the ball (.hdr/.exr): a square crop with the ball "
+                                "touching the edges, or any photo with --find-ball")
+    s.add_argument("--out", required=True, help="output lat-long (.exr or .hdr)")
+    s.add_argument("--size", type=int, default=256, help="lat-long height H (2H x H; "
+                   "default 256)")
+    s.add_argument("--find-ball", action="store_true",
+                   help="locate the ball's circle in the photo (Hough vote on edges)")
+    s.add_argument("--second", metavar="BALL2", help="a second photo of the ball")
+    s.add_argument("--second-yaw-deg", type=float, default=0.0,
+                   help="how far the camera walked around the ball for --second, degrees "
+                        "counter-clockwise seen from above (90 is ideal)")
+    s.add_argument("--blob-deg", type=float, default=30.0,
+                   help="half-angle of the camera/photographer cone at each ball's centre "
+                        "that the merge leaves to the other view (default 30)")
+    s.add_argument("--distance", type=float, default=None,
+                   help="camera distance in ball radii: corrects the perspective (default: "
+                        "orthographic, the sphere-map formula)")
+    s.add_argument("--sphere-map", action="store_true",
+                   help="the input is already a sphere map in the conventions.md orientation "
+                        "(not a photo, which is mirrored)")
+    s.add_argument("--supersample", type=int, default=2,
+                   help="k x k samples per output texel (default 2)")
+    s.set_defaults(fn=cmd_unwrap)
     return P
 
 
