@@ -21,6 +21,7 @@ struct Vertex {
     @location(2) shade_pos: vec3<f32>,   // == position, or the face centroid for flat meshes
     @location(3) occlusion: f32,         // baked cosine-weighted visibility (1: none), src/bake.rs
     @location(4) occlusion_uv: vec2<f32>, // a plane's baked grid in the atlas; negative: none
+    @location(5) local_light: vec3<f32>, // baked light of the neighbours, ΔE (src/scene/local_light.rs)
 }
 
 // group 1: one object — where it is this frame and what it is made of
@@ -32,13 +33,16 @@ struct Object {
     occlusion: vec4<f32>,        // x: 1 = take the static occluders live (no bake of them); y: 1 = none at all
 }
 @group(1) @binding(0) var<uniform> object: Object;
-// The planes' baked occlusion grids side by side (src/render/mesh.rs OcclusionAtlas).
+// The planes' baked grids side by side (src/render/mesh.rs OcclusionAtlas): rgb the local
+// light ΔE, a the visibility.
 @group(1) @binding(1) var occlusion_atlas: texture_2d<f32>;
 
-// The baked visibility of a vertex (or pixel): its own value, times its plane's grid.
-fn baked_occlusion(value: f32, uv: vec2<f32>) -> f32 {
-    if (uv.x < 0.0) { return value; }
-    return value * textureSampleLevel(occlusion_atlas, env_sampler, uv, 0.0).r;
+// What is baked at a vertex (or pixel): the local light ΔE (rgb) and the visibility (a), its
+// own values combined with its plane's grid.
+fn baked(value: f32, light: vec3<f32>, uv: vec2<f32>) -> vec4<f32> {
+    if (uv.x < 0.0) { return vec4<f32>(light, value); }
+    let t = textureSampleLevel(occlusion_atlas, env_sampler, uv, 0.0);
+    return vec4<f32>(light + t.rgb, value * t.a);
 }
 
 // Diffuse IBL method (0 none, 1 SH, 2 irradiance cube), fixed per scene when the pipelines are
@@ -67,6 +71,7 @@ struct World {
     shade_pos: vec3<f32>,
     occlusion: f32,
     occlusion_uv: vec2<f32>,
+    local_light: vec3<f32>,
 }
 
 fn to_world(vin: Vertex) -> World {
@@ -75,7 +80,8 @@ fn to_world(vin: Vertex) -> World {
         (object.normal_model * vec4<f32>(vin.normal, 0.0)).xyz,
         (object.model * vec4<f32>(vin.shade_pos, 1.0)).xyz,
         vin.occlusion,
-        vin.occlusion_uv);
+        vin.occlusion_uv,
+        vin.local_light);
 }
 
 // ---- live occlusion (docs/occlusion.md) ----
@@ -133,8 +139,9 @@ fn live_visibility(p: vec3<f32>, n_in: vec3<f32>) -> f32 {
 // Everything a point receives: ambient + direct lights + diffuse IBL, blended with the mirror
 // reflection by `reflectivity`. `env` is the environment radiance along reflect(-v, n);
 // `occlusion` the point's cosine-weighted visibility of the environment (seed §5.4.2: the
-// irradiance modulated by the ambient-occlusion map).
-fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>, occlusion: f32) -> vec3<f32> {
+// irradiance modulated by the ambient-occlusion map) in `.a`, and in `.rgb` the baked light of
+// the local scene, ΔE, added to the irradiance (E = V·E_env(n) + ΔE; 0 without the bake).
+fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>, occlusion: vec4<f32>) -> vec3<f32> {
     let n = normalize(n_in);
     let v = normalize(frame.eye.xyz - p);
     var c = object.material.ambient.rgb * frame.ambient.rgb;                 // eq. 5-7
@@ -143,9 +150,14 @@ fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>, occlusion: f32) -> vec3<
     }
     // Lambert under the probe: albedo * E(n) / pi
     if (DIFFUSE_MODE == DIFFUSE_SH) {
-        c += occlusion * (object.material.diffuse.rgb * env_irradiance(irradiance_sh, n) / PI);
+        let e = env_irradiance(irradiance_sh, n);
+        c += occlusion.a * (object.material.diffuse.rgb * e / PI);
+        // ΔE takes away at most what is there (the bake's noise and the SH's ringing disagree)
+        c += object.material.diffuse.rgb * max(occlusion.rgb, -occlusion.a * e) / PI;
     } else if (DIFFUSE_MODE == DIFFUSE_IRRADIANCE_MAP) {
-        c += occlusion * (object.material.diffuse.rgb * textureSampleLevel(irradiance_cube, env_sampler, n, 0.0).rgb / PI);
+        let e = textureSampleLevel(irradiance_cube, env_sampler, n, 0.0).rgb;
+        c += occlusion.a * (object.material.diffuse.rgb * e / PI);
+        c += object.material.diffuse.rgb * max(occlusion.rgb, -occlusion.a * e) / PI;
     }
     return mix(c, env, object.material.params.y);
 }
@@ -181,6 +193,7 @@ struct VsOut {
     @location(1) normal: vec3<f32>,
     @location(2) occlusion: f32,
     @location(3) occlusion_uv: vec2<f32>,
+    @location(4) local_light: vec3<f32>,
 }
 
 @vertex
@@ -192,6 +205,7 @@ fn vs_main(vin: Vertex) -> VsOut {
     out.normal = w.normal;
     out.occlusion = w.occlusion;
     out.occlusion_uv = w.occlusion_uv;
+    out.local_light = w.local_light;
     return out;
 }
 
@@ -205,7 +219,8 @@ fn fs_phong(in: VsOut) -> @location(0) vec4<f32> {
     if (MIRROR) {
         env = mirror_radiance(r, r_dx, r_dy);
     }
-    let occlusion = baked_occlusion(in.occlusion, in.occlusion_uv) * live_visibility(in.world, in.normal);
+    var occlusion = baked(in.occlusion, in.local_light, in.occlusion_uv);
+    occlusion.a *= live_visibility(in.world, in.normal);
     return vec4<f32>(shade(in.world, in.normal, env, occlusion), 1.0);
 }
 
@@ -280,7 +295,8 @@ fn fs_sphere(in: VsOut) -> SphereOut {
         discard;
     }
     // the bounding mesh's interpolated occlusion: its vertices are baked on the sphere itself
-    let occlusion = baked_occlusion(in.occlusion, in.occlusion_uv) * live_visibility(p, n);
+    var occlusion = baked(in.occlusion, in.local_light, in.occlusion_uv);
+    occlusion.a *= live_visibility(p, n);
     return SphereOut(vec4<f32>(shade(p, n, env, occlusion), 1.0), clip.z / clip.w, mask);
 }
 
@@ -298,7 +314,7 @@ fn lit_vertex(w: World) -> vec3<f32> {
     let env = textureSampleLevel(env_cube, env_sampler, reflect_dir(w.shade_pos, w.normal), 0.0).rgb;
     // the bake per vertex; the plane grid and the live occluders are bound to the fragment stage
     // only (src/render/pipelines.rs: lavapipe crashed with the occluders in the vertex stage)
-    return shade(w.shade_pos, w.normal, env, w.occlusion);
+    return shade(w.shade_pos, w.normal, env, vec4<f32>(w.local_light, w.occlusion));
 }
 
 @vertex

@@ -11,8 +11,9 @@
 //! src/render/occluders.rs).
 
 use crate::error::{Error, Result};
+use crate::scene::local_light::{self, Baseline, Environment, LocalScene, TriangleSource};
 use crate::scene::occlusion::{bake_points, Occluders};
-use crate::scene::{plane_axes, Mesh, OcclusionMap, Scene, Shape};
+use crate::scene::{plane_axes, DiffuseMethod, Mesh, OcclusionMap, Scene, Shape};
 use glam::Vec3;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
@@ -23,6 +24,12 @@ use std::time::Instant;
 /// Bumped when the bake's output for the same geometry changes (the cache key includes it).
 const BAKE_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"IBLAO001";
+/// The baked local light's file: (ΔE r, g, b) per point after the same header.
+const LIGHT_MAGIC: &[u8; 8] = b"IBLLL001";
+/// Passes of the light bake: the first lights what its rays hit by the occlusion alone, each
+/// further one by the previous pass's light (one more bounce, and the hits' own occlusion
+/// exact instead of the AO approximation).
+const LIGHT_PASSES: usize = 3;
 
 /// What frame.json records about a baked occlusion.
 #[derive(Debug, Clone, Serialize)]
@@ -47,6 +54,24 @@ pub struct BakeReport {
     pub seconds: f64,
     /// Mean visibility over the baked vertices (1: nothing occluded).
     pub mean_visibility: f32,
+    /// `local_light` with the bake: the light of the neighbours baked as well.
+    pub local_light: Option<LightBakeReport>,
+}
+
+/// What frame.json records about the baked light from the local scene.
+#[derive(Debug, Clone, Serialize)]
+pub struct LightBakeReport {
+    /// Points whose light is baked (all baked points but those of objects with a mirror capture,
+    /// whose diffuse light comes from it).
+    pub points: usize,
+    /// `"cache"` or `"baked"`, as for the occlusion.
+    pub source: &'static str,
+    /// The bake's file.
+    pub file: PathBuf,
+    /// Seconds the trace took (0 when read from the cache).
+    pub seconds: f64,
+    /// Mean luminance of ΔE over the points (negative: the neighbours block more than they send).
+    pub mean_delta_luminance: f32,
 }
 
 type Progress = Box<dyn Fn(usize, usize) + Send + Sync>;
@@ -78,7 +103,7 @@ fn plane_grid(scene: &Scene, m: &Mesh) -> Option<OcclusionMap> {
     let Shape::Plane { center, normal, size, .. } = scene.objects[m.object].shape else { return None };
     let (u, v) = plane_axes(normal.normalize());
     let cells = scene.render.occlusion_grid;
-    Some(OcclusionMap { cells, values: Vec::new(), center, u, v, size })
+    Some(OcclusionMap { cells, values: Vec::new(), center, u, v, size, local_light: Vec::new() })
 }
 
 /// Where each static vertex is baked: exact spheres on the sphere itself (their mesh only
@@ -124,41 +149,103 @@ fn geometry_key(scene: &Scene, meshes: &[Mesh], baked: &[bool], samples: u32) ->
     h.finalize().iter().take(12).map(|b| format!("{b:02x}")).collect()
 }
 
-fn read_cache(path: &Path, count: usize) -> Option<Vec<f32>> {
+fn read_cache(path: &Path, magic: &[u8; 8], count: usize) -> Option<Vec<f32>> {
     let bytes = std::fs::read(path).ok()?;
-    let body = bytes.strip_prefix(MAGIC.as_slice())?;
+    let body = bytes.strip_prefix(magic.as_slice())?;
     let (n, values) = body.split_at_checked(4)?;
     let n = u32::from_le_bytes(n.try_into().ok()?) as usize;
     if n != count || values.len() != 4 * n {
         return None;
     }
     let v: Vec<f32> = values.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
-    v.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)).then_some(v)
+    v.iter().all(|x| x.is_finite()).then_some(v)
 }
 
-fn write_cache(path: &Path, values: &[f32]) -> Result<()> {
+fn write_cache(path: &Path, magic: &[u8; 8], values: &[f32]) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new(""));
     std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, format!("cannot create the bake folder: {e}")))?;
-    let mut bytes = MAGIC.to_vec();
+    let mut bytes = magic.to_vec();
     bytes.extend_from_slice(&(values.len() as u32).to_le_bytes());
     bytes.extend(values.iter().flat_map(|v| v.to_le_bytes()));
     crate::output::write_atomic(path, &bytes)
 }
 
+/// The hash of everything the light bake depends on beyond the geometry: the probe, the
+/// materials, the lights and the ambient colour.
+fn light_key(scene: &Scene, geometry: &str, env_key: &[u8], baseline: Baseline) -> String {
+    let mut h = Sha256::new();
+    h.update(geometry.as_bytes());
+    h.update(env_key);
+    h.update(format!("{baseline:?} {LIGHT_PASSES}").as_bytes());
+    for m in &scene.materials {
+        for v in [m.ambient, m.diffuse] {
+            h.update(bytemuck::cast_slice(&v.to_array()));
+        }
+        h.update(m.reflectivity.to_le_bytes());
+    }
+    for l in &scene.lights {
+        h.update(format!("{:?}", l.kind).as_bytes());
+        h.update(bytemuck::cast_slice(&[l.color.to_array(), l.attenuation.to_array()]));
+    }
+    h.update(bytemuck::cast_slice(&scene.ambient.to_array()));
+    h.finalize().iter().take(12).map(|b| format!("{b:02x}")).collect()
+}
+
+/// The probe as the light bake sees it, and the bytes that identify it for the cache.
+pub struct BakeEnvironment {
+    /// Radiance and SH irradiance of the probe.
+    pub env: Environment,
+    /// Hash input: the probe's texels, layout, rotation and intensity.
+    pub key: Vec<u8>,
+}
+
+impl BakeEnvironment {
+    /// From the loaded probe, with `[probe]`'s rotation and intensity.
+    pub fn new(probe: &crate::probe::LoadedProbe, rotation_y_deg: f32, intensity: f32) -> Result<BakeEnvironment> {
+        let mut h = Sha256::new();
+        h.update(format!("{:?}", probe.layout).as_bytes());
+        h.update([probe.image.width, probe.image.height].map(u32::to_le_bytes).concat());
+        h.update(bytemuck::cast_slice(&probe.image.data));
+        h.update(rotation_y_deg.to_le_bytes());
+        h.update(intensity.to_le_bytes());
+        let env = crate::probe::EnvProbe::new(probe.layout, probe.image.clone())
+            .map_err(|e| Error::file(&probe.source, e))?;
+        Ok(BakeEnvironment { env: Environment::new(env, rotation_y_deg, intensity), key: h.finalize().to_vec() })
+    }
+}
+
 /// Bake (or read from `dir`) the occlusion of `meshes` and store it in each static mesh's
-/// `occlusion`. A bake that cannot be written is still used; the returned warning says why.
-pub fn bake(scene: &Scene, meshes: &mut [Mesh], dir: &Path) -> Result<(BakeReport, Option<String>)> {
+/// `occlusion`; with `local_light` (`env` given), bake the light of the neighbours as well
+/// (src/scene/local_light.rs) into `local_light`, the visibility then left at 1 (ΔE replaces
+/// it). A bake that cannot be written is still used; the returned warnings say why.
+pub fn bake(
+    scene: &Scene,
+    meshes: &mut [Mesh],
+    dir: &Path,
+    env: Option<&BakeEnvironment>,
+) -> Result<(BakeReport, Vec<String>)> {
     let samples = scene.render.occlusion_samples;
     let k = (samples as f64).sqrt().ceil() as u32;
     let baked = baked_meshes(scene, meshes);
     let points = bake_points_of(scene, meshes, &baked);
-    let statics: Vec<&Mesh> = meshes.iter().filter(|m| is_static(scene, m)).collect();
+    // the occluders: every static mesh, triangles in a BVH and exact spheres analytic, each
+    // remembered by its mesh for the light bake
     let mut triangles = Vec::new();
+    let mut sources = Vec::new();
     let mut spheres = Vec::new();
-    for m in &statics {
+    let mut sphere_meshes = Vec::new();
+    for (mi, m) in meshes.iter().enumerate().filter(|(_, m)| is_static(scene, m)) {
         match m.sphere {
-            Some(s) => spheres.push(s),
-            None => triangles.extend(m.indices.chunks_exact(3).map(|t| [0, 1, 2].map(|k| m.positions[t[k] as usize]))),
+            Some(s) => {
+                spheres.push(s);
+                sphere_meshes.push(mi);
+            }
+            None => {
+                for t in m.indices.chunks_exact(3) {
+                    triangles.push([0, 1, 2].map(|k| m.positions[t[k] as usize]));
+                    sources.push(TriangleSource { mesh: mi, corners: [t[0], t[1], t[2]] });
+                }
+            }
         }
     }
     let moving = {
@@ -166,53 +253,126 @@ pub fn bake(scene: &Scene, meshes: &mut [Mesh], dir: &Path) -> Result<(BakeRepor
         objects.dedup();
         objects.len()
     };
-    let file = dir.join(format!("occlusion-{}.bin", geometry_key(scene, meshes, &baked, samples)));
-    let mut warning = None;
+    let geometry = geometry_key(scene, meshes, &baked, samples);
+    let file = dir.join(format!("occlusion-{geometry}.bin"));
+    let mut warnings = Vec::new();
+    // the ray origin leaves the surface by a little of the scene's size
+    let (lo, hi) =
+        points.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), (p, _)| (lo.min(*p), hi.max(*p)));
+    let offset = 1e-4 * (hi - lo).max_element().max(1e-3);
+    let mut occluders = None;
     let start = Instant::now();
-    let (values, source) = match read_cache(&file, points.len()) {
+    let cached = read_cache(&file, MAGIC, points.len()).filter(|v| v.iter().all(|x| (0.0..=1.0).contains(x)));
+    let (values, source) = match cached {
         Some(v) => (v, "cache"),
         None => {
-            let occluders = Occluders::new(&triangles, &spheres);
-            // the ray origin leaves the surface by a little of the scene's size
-            let (lo, hi) = points
-                .iter()
-                .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), (p, _)| (lo.min(*p), hi.max(*p)));
-            let offset = 1e-4 * (hi - lo).max_element().max(1e-3);
-            let hook = PROGRESS.read().unwrap_or_else(|p| p.into_inner());
-            let progress = |done: usize, total: usize| {
-                if let Some(h) = hook.as_ref() {
-                    h(done, total)
-                }
-            };
-            let v = bake_points(&occluders, &points, samples, offset, &progress);
-            if let Err(e) = write_cache(&file, &v) {
-                warning = Some(format!("occlusion bake not cached: {e}"));
+            let occ = occluders.insert(Occluders::new(&triangles, &spheres));
+            let v = bake_points(occ, &points, samples, offset, &progress);
+            if let Err(e) = write_cache(&file, MAGIC, &v) {
+                warnings.push(format!("occlusion bake not cached: {e}"));
             }
             (v, "baked")
         }
     };
     let seconds = if source == "baked" { start.elapsed().as_secs_f64() } else { 0.0 };
-    let mut at = 0;
-    let mut plane_points = 0;
-    for (m, baked) in meshes.iter_mut().zip(baked) {
-        if !baked {
-            continue;
-        }
-        match plane_grid(scene, m) {
-            Some(mut grid) => {
-                let count = ((grid.cells + 1) * (grid.cells + 1)) as usize;
-                grid.values = values[at..at + count].to_vec();
-                m.occlusion_map = Some(grid);
-                at += count;
-                plane_points += count;
-            }
-            None => {
-                m.occlusion = values[at..at + m.positions.len()].to_vec();
-                at += m.positions.len();
-            }
-        }
-    }
+    let plane_points = scatter(scene, meshes, &baked, &baked, &values, |m, v| m.occlusion = v, |g, v| g.values = v);
     let mean_visibility = if values.is_empty() { 1.0 } else { values.iter().sum::<f32>() / values.len() as f32 };
+
+    let local_light = match env {
+        None => None,
+        Some(env) => {
+            let baseline = match scene.render.diffuse {
+                DiffuseMethod::IrradianceMap => Baseline::Exact,
+                _ => Baseline::Sh,
+            };
+            let file = dir.join(format!("local-light-{}.bin", light_key(scene, &geometry, &env.key, baseline)));
+            // objects with a mirror capture take their diffuse light from it: no ΔE on top
+            let kept: Vec<bool> =
+                meshes.iter().zip(&baked).map(|(m, &b)| b && !scene.has_mirror_capture(meshes, m.object)).collect();
+            let count: usize = meshes
+                .iter()
+                .zip(&kept)
+                .filter(|(_, &k)| k)
+                .map(|(m, _)| {
+                    plane_grid(scene, m).map_or(m.positions.len(), |g| ((g.cells + 1) * (g.cells + 1)) as usize)
+                })
+                .sum();
+            let start = Instant::now();
+            let (delta, source) = match read_cache(&file, LIGHT_MAGIC, 3 * points.len()) {
+                Some(v) => (v.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect::<Vec<_>>(), "cache"),
+                None => {
+                    let occ = match occluders.as_ref() {
+                        Some(o) => o,
+                        None => occluders.insert(Occluders::new(&triangles, &spheres)),
+                    };
+                    let mut delta = Vec::new();
+                    for pass in 0..LIGHT_PASSES {
+                        if pass > 0 {
+                            // what the hits see from now on: the light of the previous pass
+                            // (E_env + ΔE, so V = 1) where it will be used
+                            let ones = vec![1.0f32; values.len()];
+                            scatter(
+                                scene,
+                                meshes,
+                                &baked,
+                                &kept,
+                                &delta,
+                                |m, v| m.local_light = v,
+                                |g, v| g.local_light = v,
+                            );
+                            scatter(scene, meshes, &baked, &kept, &ones, |m, v| m.occlusion = v, |g, v| g.values = v);
+                        }
+                        let lights = LocalScene::new(
+                            occ,
+                            sources.clone(),
+                            &sphere_meshes,
+                            meshes,
+                            &scene.materials,
+                            &scene.lights,
+                            scene.ambient,
+                            &env.env,
+                            offset,
+                            baseline,
+                        );
+                        // one bar over the passes
+                        let total = LIGHT_PASSES * points.len();
+                        let step = |done: usize, _: usize| progress(pass * points.len() + done, total);
+                        delta = local_light::bake_points(&lights, &points, samples, &step);
+                    }
+                    // the points of objects with a mirror capture keep ΔE = 0
+                    let mut at = 0;
+                    for (m, (&b, &keep)) in meshes.iter().zip(baked.iter().zip(&kept)) {
+                        if !b {
+                            continue;
+                        }
+                        let n = plane_grid(scene, m)
+                            .map_or(m.positions.len(), |g| ((g.cells + 1) * (g.cells + 1)) as usize);
+                        if !keep {
+                            delta[at..at + n].fill(Vec3::ZERO);
+                        }
+                        at += n;
+                    }
+                    let flat: Vec<f32> = delta.iter().flat_map(|v| v.to_array()).collect();
+                    if let Err(e) = write_cache(&file, LIGHT_MAGIC, &flat) {
+                        warnings.push(format!("local-light bake not cached: {e}"));
+                    }
+                    (delta, "baked")
+                }
+            };
+            let seconds = if source == "baked" { start.elapsed().as_secs_f64() } else { 0.0 };
+            scatter(scene, meshes, &baked, &kept, &delta, |m, v| m.local_light = v, |g, v| g.local_light = v);
+            // ΔE holds the occlusion now: the visibility the forward pass multiplies by is 1
+            let ones = vec![1.0f32; values.len()];
+            scatter(scene, meshes, &baked, &kept, &ones, |m, v| m.occlusion = v, |g, v| g.values = v);
+            let delta_kept = &delta;
+            let mean = if count == 0 {
+                0.0
+            } else {
+                delta_kept.iter().map(|d| d.dot(Vec3::new(0.2126, 0.7152, 0.0722))).sum::<f32>() / count as f32
+            };
+            Some(LightBakeReport { points: count, source, file, seconds, mean_delta_luminance: mean })
+        }
+    };
     let report = BakeReport {
         samples: k * k,
         vertices: points.len() - plane_points,
@@ -224,6 +384,53 @@ pub fn bake(scene: &Scene, meshes: &mut [Mesh], dir: &Path) -> Result<(BakeRepor
         file,
         seconds,
         mean_visibility,
+        local_light,
     };
-    Ok((report, warning))
+    Ok((report, warnings))
+}
+
+/// The command line's progress bar, if it set one.
+fn progress(done: usize, total: usize) {
+    if let Some(h) = PROGRESS.read().unwrap_or_else(|p| p.into_inner()).as_ref() {
+        h(done, total)
+    }
+}
+
+/// Hand the per-point `values` (in the order of `bake_points_of`: the points of the meshes
+/// `baked` says) to the meshes `write` says: to a plane's grid (made here if it has none yet),
+/// to the vertices of the rest. Returns the number of plane grid points among the values.
+fn scatter<T: Clone>(
+    scene: &Scene,
+    meshes: &mut [Mesh],
+    baked: &[bool],
+    write: &[bool],
+    values: &[T],
+    mut to_mesh: impl FnMut(&mut Mesh, Vec<T>),
+    mut to_grid: impl FnMut(&mut OcclusionMap, Vec<T>),
+) -> usize {
+    let mut at = 0;
+    let mut plane_points = 0;
+    for (i, m) in meshes.iter_mut().enumerate() {
+        if !baked[i] {
+            continue;
+        }
+        match plane_grid(scene, m) {
+            Some(grid) => {
+                let count = ((grid.cells + 1) * (grid.cells + 1)) as usize;
+                if write[i] {
+                    to_grid(m.occlusion_map.get_or_insert(grid), values[at..at + count].to_vec());
+                }
+                at += count;
+                plane_points += count;
+            }
+            None => {
+                let count = m.positions.len();
+                if write[i] {
+                    to_mesh(m, values[at..at + count].to_vec());
+                }
+                at += count;
+            }
+        }
+    }
+    plane_points
 }

@@ -222,11 +222,23 @@ fn run(cli: Cli) -> Result<()> {
                 r.mean_visibility,
                 r.file.display()
             );
+            if let Some(l) = &r.local_light {
+                let verb = if l.source == "cache" { "found" } else { "baked" };
+                println!(
+                    "{verb} the local light of {} points in {:.1} s (mean ΔE luminance {:.4}): {}",
+                    l.points,
+                    l.seconds,
+                    l.mean_delta_luminance,
+                    l.file.display()
+                );
+            }
             if let Some(dir) = out {
                 std::fs::create_dir_all(&dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", dir.display()))?;
-                let to = dir.join(r.file.file_name().expect("a bake file has a name"));
-                std::fs::copy(&r.file, &to).map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", to.display()))?;
-                println!("copied to {}", to.display());
+                for file in std::iter::once(&r.file).chain(r.local_light.as_ref().map(|l| &l.file)) {
+                    let to = dir.join(file.file_name().expect("a bake file has a name"));
+                    std::fs::copy(file, &to).map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", to.display()))?;
+                    println!("copied to {}", to.display());
+                }
             }
         }
         Command::Check { scene } => print!("{}", ibl::scene::to_toml(&ibl::scene::load_scene(&scene)?)),

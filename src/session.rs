@@ -165,8 +165,14 @@ impl Prepared {
         // after `quality = "auto"`, which may rebuild the sphere meshes
         let occlusion = match scene.render.occlusion {
             scene::OcclusionMode::Baked => {
-                let (report, warning) = crate::bake::bake(&scene, &mut meshes, &crate::bake::cache_dir(&scene))?;
-                warnings.extend(warning);
+                // local light is a correction of the diffuse IBL: nothing to correct without one
+                let env = match scene.render.local_light && scene.render.diffuse != scene::DiffuseMethod::None {
+                    true => Some(crate::bake::BakeEnvironment::new(&loaded, rotation, intensity)?),
+                    false => None,
+                };
+                let dir = crate::bake::cache_dir(&scene);
+                let (report, bake_warnings) = crate::bake::bake(&scene, &mut meshes, &dir, env.as_ref())?;
+                warnings.extend(bake_warnings);
                 Some(report)
             }
             scene::OcclusionMode::None | scene::OcclusionMode::Live => None,

@@ -149,15 +149,16 @@ fn ibl_bake_writes_the_file_a_render_finds() {
 }
 
 #[test]
-fn local_light_gives_a_diffuse_object_its_own_capture_instead_of_a_bake() {
+fn local_light_gives_a_diffuse_object_its_own_capture_instead_of_occlusion() {
     let gpu = gpu();
-    let text = scene("baked", "").replace("dominant_light = false\n", "dominant_light = false\nlocal_light = true\n");
+    // live occlusion: nothing is baked, so local light comes from a capture of the ball's own
+    let text = scene("live", "").replace("dominant_light = false\n", "dominant_light = false\nlocal_light = true\n");
     let (session, frame) = render_toml(&gpu, "ao-local", &text);
     // the white ball has a capture of its own, low resolution (its SH is all it feeds)
     let captures = session.renderer.capture_reports();
     assert_eq!(captures.len(), 1, "one irradiance capture");
     assert_eq!((captures[0].plan.owner, captures[0].plan.resolution), (Some(1), 32));
-    // it is still an occluder of the floor's bake, and the floor under it is as dark as before
+    // it is still a live occluder of the floor, and the floor under it is as dark as before
     let under = luminance(frame.pixel(32, 32));
     assert!((under - 0.75).abs() < 0.03, "floor under the sphere: {under}");
     // its underside is dark from what its capture sees (the white floor is bright, so less
@@ -166,4 +167,63 @@ fn local_light_gives_a_diffuse_object_its_own_capture_instead_of_a_bake() {
     let (_, baked) = render_toml(&gpu, "ao-local-baked", &scene("baked", ""));
     let baked_underside = luminance(baked.pixel(32, 5));
     assert!(underside > baked_underside + 0.1, "local light {underside} vs bake {baked_underside}");
+}
+
+/// `scene` with local light baked, the ball's albedo `ball`.
+fn local_light_scene(ball: f32) -> String {
+    let text = scene("baked", "").replace("dominant_light = false\n", "dominant_light = false\nlocal_light = true\n");
+    let ball_material =
+        format!("[[materials]]\nname = \"ball\"\ndiffuse = [{ball:?}, {ball:?}, {ball:?}]\nlighting = \"lambert\"\n");
+    let at = text.rfind("material = \"white\"").unwrap();
+    format!("{}material = \"ball\"{}{ball_material}", &text[..at], &text[at + "material = \"white\"".len()..])
+}
+
+#[test]
+fn baked_local_light_is_the_visibility_under_a_black_sphere_and_more_under_a_white_one() {
+    let gpu = gpu();
+    // a black ball sends nothing: what the floor loses is exactly what the ball hides of the
+    // white sky, E = π·V, so the white floor under it shows V = 0.75 (the closed form above)
+    let (session, black) = render_toml(&gpu, "ll-black", &local_light_scene(0.0));
+    let under_black = luminance(black.pixel(32, 32));
+    assert!((under_black - 0.75).abs() < 0.02, "floor under a black ball: {under_black}, expected 0.75");
+    let report = session.occlusion.as_ref().unwrap().local_light.as_ref().expect("the light is baked");
+    assert!(report.points > 0);
+    assert!(session.renderer.capture_reports().is_empty(), "a baked scene needs no capture");
+    // a white ball sends back light of its own (its underside sees the white floor)
+    let (_, white) = render_toml(&gpu, "ll-white", &local_light_scene(1.0));
+    let under_white = luminance(white.pixel(32, 32));
+    assert!(under_white > under_black + 0.05 && under_white < 1.0, "under a white ball: {under_white}");
+    // in a white world of albedo 1 with the light of every bounce, the ball's underside is
+    // lit by the floor nearly as by the sky; the occlusion bake alone leaves it at 0.17
+    let underside = luminance(white.pixel(32, 5));
+    assert!(underside > 0.5, "the white ball's underside: {underside}");
+    for y in 0..65 {
+        for x in 0..65 {
+            let l = luminance(white.pixel(x, y));
+            assert!(l.is_finite() && (0.0..=1.001).contains(&l), "pixel ({x}, {y}) = {l}");
+        }
+    }
+}
+
+#[test]
+fn the_light_bake_is_cached_by_the_probe_and_materials() {
+    let gpu = gpu();
+    let dir = std::env::temp_dir().join(format!("ibl-ll-cache-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scene.toml");
+    let load = |text: &str| {
+        std::fs::write(&path, text).unwrap();
+        Prepared::load(&path, None).unwrap().occlusion.unwrap().local_light.unwrap()
+    };
+    let first = load(&local_light_scene(0.5));
+    let again = load(&local_light_scene(0.5));
+    assert_eq!((first.source, again.source), ("baked", "cache"));
+    assert_eq!(first.file, again.file);
+    // another albedo changes the light, not the geometry: a new light bake
+    let other = load(&local_light_scene(0.25));
+    assert_eq!(other.source, "baked");
+    assert_ne!(other.file, first.file);
+    drop(gpu);
+    let _ = std::fs::remove_dir_all(&dir);
 }

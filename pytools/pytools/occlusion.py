@@ -53,8 +53,11 @@ def render_mode(ibl, data: dict, mode: str, work: Path) -> Path:
 def white_scene(data: dict, base: Path) -> dict:
     """The white version of a scene dict (`base`: the scene's folder, for its relative paths):
     probe `color = [1, 1, 1]`, every material Lambertian with albedo 1 and no mirror, no lights,
-    no ambient; `[render]` keeps its keys (the occlusion settings among them)."""
+    no ambient; `[render]` keeps its keys (the occlusion settings among them) but `local_light`:
+    the white frame is the occlusion alone, one bounce."""
     out = {k: v for k, v in data.items() if k not in ("lights", "ambient", "probe", "materials")}
+    if "render" in out:
+        out["render"] = {k: v for k, v in out["render"].items() if k != "local_light"}
     out["probe"] = {"color": [1.0, 1.0, 1.0]}
     out["materials"] = [{"name": m["name"], "diffuse": [1.0, 1.0, 1.0], "lighting": "lambert",
                          **({"shading": m["shading"]} if "shading" in m else {})}

@@ -55,3 +55,34 @@ def test_occlusion_error_names_a_size_mismatch():
         assert "5x4" in str(exc) and "6x4" in str(exc)
     else:
         raise AssertionError("a size mismatch must fail")
+
+
+FULL_REF = REF / "path-traced.exr"
+
+
+def object_errors(frame, ref_path, names):
+    """Each object's median relative luminance error over its fully covered pixels (the
+    frontier's metric) against a reference EXR with 'objK' coverage channels."""
+    ref, ch = pio.read_exr(ref_path, extra_channels=True)
+    Y = np.asarray(frame, np.float64)[..., :3] @ O.LUMA
+    Yref = np.asarray(ref, np.float64)[..., :3] @ O.LUMA
+    rel = np.abs(Y - Yref) / np.maximum(Yref, 1e-3)
+    return {n: float(np.median(rel[ch[f"obj{k}"] > 0.999])) for k, n in enumerate(names)}
+
+
+def test_local_light_baked_meets_the_full_scene_bounds(tmp_path):
+    # assets/occlusion.toml as shipped (occlusion baked, local light on, 1024 rays a point)
+    # against Mitsuba 3 path tracing of the same scene (1024 spp, max depth 8; committed from
+    # `pytools occlusion-accuracy`): the issue's bounds, ground <= 5 %, chalk sphere <= 3 %
+    data = O.absolute_scene(SCENE)
+    names = [o["name"] for o in data["objects"]]
+    assert data["render"]["local_light"] is True and data["render"]["occlusion"] == "baked"
+    err = object_errors(pio.read_image(O.render_mode(ibl_bin(), data, "baked", tmp_path)
+                                       / "frame.exr"), FULL_REF, names)
+    assert err["ground"] <= 0.05 and err["chalk"] <= 0.03, err
+    # the occlusion bake alone (no local light) misses both: the test sees the difference
+    alone = dict(data, render=dict(data["render"], local_light=False))
+    (tmp_path / "ao").mkdir()
+    err_alone = object_errors(pio.read_image(O.render_mode(ibl_bin(), alone, "baked", tmp_path / "ao")
+                                             / "frame.exr"), FULL_REF, names)
+    assert err_alone["ground"] > 0.05 and err_alone["chalk"] > 0.03, err_alone

@@ -376,7 +376,7 @@ fn diffuse(ui: &mut Ui, view: &mut SceneView, state: &mut UiState) {
             (OcclusionMode::Live, "live (analytic, no bake)"),
         ],
     );
-    ui.checkbox(&mut r.local_light, "local light (diffuse objects lit by their own capture)");
+    ui.checkbox(&mut r.local_light, "local light (the neighbours' light: baked, or a capture per diffuse object)");
     if r.occlusion == OcclusionMode::Baked {
         combo(
             ui,

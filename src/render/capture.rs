@@ -181,6 +181,8 @@ impl CaptureSet {
             .map(|i| match own[i] {
                 Some(k) => EnvSource::Own(k),
                 None if captures.is_empty() => EnvSource::Static,
+                // the bake carries the neighbours' light: the probe's SH plus ΔE
+                None if scene.local_light_baked(i) => EnvSource::Static,
                 None => EnvSource::Nearest,
             })
             .collect();

@@ -8,8 +8,8 @@ use glam::Vec3;
 use wgpu::util::DeviceExt;
 
 /// One vertex of the shared vertex buffer (three `Float32x3` attributes, locations 0–2, the
-/// baked occlusion, `Float32` at location 3, and where a plane's occlusion map is read,
-/// `Float32x2` at location 4).
+/// baked occlusion, `Float32` at location 3, where a plane's occlusion map is read,
+/// `Float32x2` at location 4, and the baked local light, `Float32x3` at location 5).
 #[repr(C)]
 #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuVertex {
@@ -23,13 +23,15 @@ pub struct GpuVertex {
     pub occlusion: f32,
     /// Texture coordinates in the occlusion atlas (a plane's baked grid); negative: none.
     pub occlusion_uv: [f32; 2],
+    /// Baked light from the local scene, ΔE added to the irradiance (0 = none).
+    pub local_light: [f32; 3],
 }
 
 impl GpuVertex {
     /// The vertex buffer layout of the forward and capture pipelines.
     pub fn layout() -> wgpu::VertexBufferLayout<'static> {
-        const ATTRS: [wgpu::VertexAttribute; 5] = wgpu::vertex_attr_array![
-            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32, 4 => Float32x2
+        const ATTRS: [wgpu::VertexAttribute; 6] = wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32, 4 => Float32x2, 5 => Float32x3
         ];
         wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<GpuVertex>() as u64,
@@ -50,12 +52,13 @@ pub struct MeshBatch {
     pub base_vertex: i32,
 }
 
-/// The planes' baked grids side by side in one texture (`width` × `height`, one f32 each; a
-/// single white texel without any): (cells + 1) texels a side each, a texel a grid point.
+/// The planes' baked grids side by side in one texture (`width` × `height`, texel (ΔE r, g, b,
+/// visibility); a single (0, 0, 0, 1) texel without any): (cells + 1) texels a side each, a
+/// texel a grid point.
 pub struct OcclusionAtlas {
     pub width: u32,
     pub height: u32,
-    pub texels: Vec<f32>,
+    pub texels: Vec<[f32; 4]>,
 }
 
 impl OcclusionAtlas {
@@ -63,7 +66,7 @@ impl OcclusionAtlas {
         let maps: Vec<_> = meshes.iter().filter_map(|m| m.occlusion_map.as_ref()).collect();
         let side = maps.iter().map(|g| g.cells + 1).max().unwrap_or(1);
         let (width, height) = ((maps.len() as u32 * side).max(1), side);
-        let mut texels = vec![1.0; (width * height) as usize];
+        let mut texels = vec![[0.0, 0.0, 0.0, 1.0]; (width * height) as usize];
         let mut column = Vec::with_capacity(meshes.len());
         let mut k = 0;
         for m in meshes {
@@ -72,7 +75,9 @@ impl OcclusionAtlas {
                 k += 1;
                 for t in 0..=g.cells {
                     for s in 0..=g.cells {
-                        texels[(t * width + x0 + s) as usize] = g.values[(t * (g.cells + 1) + s) as usize];
+                        let k = (t * (g.cells + 1) + s) as usize;
+                        let light = g.local_light.get(k).copied().unwrap_or(Vec3::ZERO);
+                        texels[(t * width + x0 + s) as usize] = [light.x, light.y, light.z, g.values[k]];
                     }
                 }
                 x0
@@ -107,8 +112,9 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
                 n = smooth.normalize_or_zero();
             }
             let centroid = (p[0] + p[1] + p[2]) / 3.0;
-            // lit once at the centroid: the mean of the corners' occlusion
+            // lit once at the centroid: the mean of the corners' occlusion and local light
             let occlusion = tri.iter().map(|&v| occlusion_of(mesh, v as usize)).sum::<f32>() / 3.0;
+            let local_light = (tri.iter().map(|&v| local_light_of(mesh, v as usize)).sum::<Vec3>() / 3.0).to_array();
             for (i, q) in p.iter().enumerate() {
                 vertices.push(GpuVertex {
                     position: q.to_array(),
@@ -116,6 +122,7 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
                     shade_pos: centroid.to_array(),
                     occlusion,
                     occlusion_uv: [-1.0, -1.0],
+                    local_light,
                 });
                 indices.push((3 * k + i) as u32);
             }
@@ -123,7 +130,15 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
     } else {
         for (i, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
             let (position, normal, occlusion) = (p.to_array(), n.to_array(), occlusion_of(mesh, i));
-            vertices.push(GpuVertex { position, normal, shade_pos: position, occlusion, occlusion_uv: [-1.0, -1.0] });
+            let local_light = local_light_of(mesh, i).to_array();
+            vertices.push(GpuVertex {
+                position,
+                normal,
+                shade_pos: position,
+                occlusion,
+                occlusion_uv: [-1.0, -1.0],
+                local_light,
+            });
         }
         indices.extend_from_slice(&mesh.indices);
     }
@@ -133,6 +148,11 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
 /// Vertex `i`'s baked visibility (1 without a bake).
 fn occlusion_of(mesh: &Mesh, i: usize) -> f32 {
     mesh.occlusion.get(i).copied().unwrap_or(1.0)
+}
+
+/// Vertex `i`'s baked local light ΔE (0 without a bake).
+fn local_light_of(mesh: &Mesh, i: usize) -> Vec3 {
+    mesh.local_light.get(i).copied().unwrap_or(Vec3::ZERO)
 }
 
 pub struct Draw {

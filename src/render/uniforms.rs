@@ -200,8 +200,10 @@ impl UniformSlots {
             ],
         });
         let object_buffer = slot_buffer(device, "object slots", draws.max(1) as u64);
-        // the planes' occlusion grids: R16Float (filterable everywhere; 1e-3 of a visibility)
-        let texels: Vec<half::f16> = atlas.texels.iter().map(|&v| half::f16::from_f32(v)).collect();
+        // the planes' occlusion grids and local light: Rgba16Float (filterable everywhere; 1e-3
+        // of a visibility), clamped to its range rather than Inf
+        let texels: Vec<half::f16> =
+            atlas.texels.iter().flatten().map(|&v| half::f16::from_f32(v.clamp(-65504.0, 65504.0))).collect();
         let atlas_texture = device.create_texture_with_data(
             &gpu.queue,
             &wgpu::TextureDescriptor {
@@ -210,7 +212,7 @@ impl UniformSlots {
                 mip_level_count: 1,
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::R16Float,
+                format: wgpu::TextureFormat::Rgba16Float,
                 usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
                 view_formats: &[],
             },

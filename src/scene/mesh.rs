@@ -32,6 +32,10 @@ pub struct Mesh {
     /// A plane's baked occlusion, as a grid over its square instead of on its vertices (a
     /// tessellation fine enough for a contact shadow cost 70 ms a frame on llvmpipe).
     pub occlusion_map: Option<OcclusionMap>,
+    /// Baked light from the local scene (`local_light` with `occlusion = "baked"`): per vertex,
+    /// the irradiance the neighbours add minus the environment's irradiance they block
+    /// (src/scene/local_light.rs); empty where nothing is baked.
+    pub local_light: Vec<Vec3>,
 }
 
 /// Baked occlusion over a square of side `size` centred at `center` with in-plane axes `u`, `v`
@@ -51,12 +55,25 @@ pub struct OcclusionMap {
     pub v: Vec3,
     /// The square's side.
     pub size: f32,
+    /// Baked light from the local scene at the grid's points (as [`Mesh::local_light`]);
+    /// empty where only the occlusion is baked.
+    pub local_light: Vec<Vec3>,
 }
 
 impl Mesh {
     /// A mesh of triangles only: no exact sphere behind it, no occlusion baked yet.
     pub fn new(positions: Vec<Vec3>, normals: Vec<Vec3>, indices: Vec<u32>, material: usize, object: usize) -> Mesh {
-        Mesh { positions, normals, indices, material, object, sphere: None, occlusion: vec![], occlusion_map: None }
+        Mesh {
+            positions,
+            normals,
+            indices,
+            material,
+            object,
+            sphere: None,
+            occlusion: vec![],
+            occlusion_map: None,
+            local_light: vec![],
+        }
     }
 }
 
@@ -65,6 +82,34 @@ impl OcclusionMap {
     pub fn point(&self, s: u32, t: u32) -> Vec3 {
         let n = self.cells as f32;
         self.center + self.size * ((s as f32 / n - 0.5) * self.u + (t as f32 / n - 0.5) * self.v)
+    }
+
+    /// The baked visibility and local light at world point `p` (projected onto the square,
+    /// clamped to it), bilinear between the grid points as the forward pass reads them; 1 and
+    /// 0 where they are not baked.
+    pub fn baked_at(&self, p: Vec3) -> (f32, Vec3) {
+        let count = ((self.cells + 1) * (self.cells + 1)) as usize;
+        let n = self.cells as f32;
+        let s = (((p - self.center).dot(self.u) / self.size + 0.5).clamp(0.0, 1.0) * n).min(n);
+        let t = (((p - self.center).dot(self.v) / self.size + 0.5).clamp(0.0, 1.0) * n).min(n);
+        let (s0, t0) = ((s as u32).min(self.cells.saturating_sub(1)), (t as u32).min(self.cells.saturating_sub(1)));
+        let (fs, ft) = (s - s0 as f32, t - t0 as f32);
+        let k = |s: u32, t: u32| ((t * (self.cells + 1)) + s) as usize;
+        let weights = [
+            (s0, t0, (1.0 - fs) * (1.0 - ft)),
+            (s0 + 1, t0, fs * (1.0 - ft)),
+            (s0, t0 + 1, (1.0 - fs) * ft),
+            (s0 + 1, t0 + 1, fs * ft),
+        ];
+        let vis = match self.values.len() == count {
+            true => weights.iter().map(|&(s, t, w)| w * self.values[k(s, t)]).sum(),
+            false => 1.0,
+        };
+        let light = match self.local_light.len() == count {
+            true => weights.iter().map(|&(s, t, w)| w * self.local_light[k(s, t)]).sum(),
+            false => Vec3::ZERO,
+        };
+        (vis, light)
     }
 }
 
@@ -126,8 +171,7 @@ pub fn sphere_mesh(scene: &Scene, object: usize, material: usize) -> Mesh {
     if exact {
         circumscribe(&mut positions, &indices, center, radius);
     }
-    let sphere = exact.then_some((center, radius));
-    Mesh { positions, normals, indices, material, object, sphere, occlusion: vec![], occlusion_map: None }
+    Mesh { sphere: exact.then_some((center, radius)), ..Mesh::new(positions, normals, indices, material, object) }
 }
 
 /// UV sphere, +Y at the poles. Vertex 0 is the north pole, then `rings − 1` latitude circles of
@@ -252,6 +296,7 @@ mod tests {
             sphere: None,
             occlusion: vec![],
             occlusion_map: None,
+            local_light: vec![],
         }
     }
 

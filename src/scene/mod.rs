@@ -5,6 +5,7 @@
 
 mod animation;
 mod gltf_import;
+pub mod local_light;
 mod mesh;
 pub mod occlusion;
 mod parse;
@@ -308,13 +309,31 @@ pub struct Object {
 
 impl Scene {
     /// Whether object `i` takes its diffuse light from a capture of its own (`local_light`): a
-    /// sphere or glTF object none of whose meshes (`meshes`) is reflective, with its capture on.
+    /// sphere or glTF object none of whose meshes (`meshes`) is reflective, with its capture on,
+    /// whose light is not baked ([`Scene::local_light_baked`]).
     pub fn lit_by_own_capture(&self, meshes: &[Mesh], i: usize) -> bool {
         let o = &self.objects[i];
         self.render.local_light
+            && !self.local_light_baked(i)
             && o.capture.enabled
             && !matches!(o.shape, Shape::Plane { .. })
             && meshes.iter().filter(|m| m.object == i).all(|m| self.materials[m.material].reflectivity <= 0.0)
+    }
+}
+
+impl Scene {
+    /// `local_light` with `occlusion = "baked"`: object `i`, if static, has the light of its
+    /// neighbours baked with its occlusion (src/scene/local_light.rs) and takes its diffuse
+    /// light from the static probe plus that bake, not from a capture.
+    pub fn local_light_baked(&self, i: usize) -> bool {
+        self.render.local_light && self.render.occlusion == OcclusionMode::Baked && self.objects[i].animation.is_none()
+    }
+
+    /// Object `i` mirrors the environment (one of its meshes' materials has reflectivity > 0)
+    /// and has a live capture of its own for that.
+    pub fn has_mirror_capture(&self, meshes: &[Mesh], i: usize) -> bool {
+        self.objects[i].capture.enabled
+            && meshes.iter().any(|m| m.object == i && self.materials[m.material].reflectivity > 0.0)
     }
 }
 

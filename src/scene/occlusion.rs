@@ -44,6 +44,8 @@ struct Tri {
     v0: Vec3,
     e1: Vec3,
     e2: Vec3,
+    /// Index of the triangle in the input of [`Occluders::new`].
+    id: u32,
 }
 
 /// A flattened BVH node. `count == 0`: interior node, children at `first` and `first + 1`;
@@ -61,6 +63,31 @@ struct Node {
 struct Sphere {
     centre: Vec3,
     radius_sq: f32,
+    /// Index of the sphere in the input of [`Occluders::new`].
+    id: u32,
+}
+
+/// What a ray met first ([`Occluders::closest`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Distance along the (unit) ray.
+    pub t: f32,
+    /// What was hit: its index in the input of [`Occluders::new`].
+    pub prim: Prim,
+    /// Unit geometric normal, on the side the ray came from (for a sphere: outward).
+    pub normal: Vec3,
+    /// Barycentric (u, v) of the hit in the triangle (w = 1 − u − v at its first vertex);
+    /// zero for spheres.
+    pub uv: (f32, f32),
+}
+
+/// A triangle or a sphere, by input index.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Prim {
+    /// `triangles[i]`.
+    Triangle(u32),
+    /// `spheres[i]`.
+    Sphere(u32),
 }
 
 /// Everything that can occlude: triangles in a BVH, plus analytic spheres (exact spheres of the scene).
@@ -78,20 +105,23 @@ impl Occluders {
     /// (zero-area or non-finite) triangles are skipped. Empty input is fine (nothing occludes).
     /// Spheres with a non-finite centre or radius, or a radius ≤ 0, are skipped as well.
     pub fn new(triangles: &[[Vec3; 3]], spheres: &[(Vec3, f32)]) -> Occluders {
-        let kept: Vec<[Vec3; 3]> = triangles
+        let (ids, kept): (Vec<u32>, Vec<[Vec3; 3]>) = triangles
             .iter()
             .copied()
-            .filter(|&[a, b, c]| {
+            .enumerate()
+            .filter(|&(_, [a, b, c])| {
                 let finite = a.is_finite() && b.is_finite() && c.is_finite();
                 // `> 0.0` is false for NaN as well (an overflowing cross product)
                 finite && (b - a).cross(c - a).length_squared() > 0.0
             })
-            .collect();
-        let (nodes, tris) = build_bvh(&kept);
+            .map(|(i, t)| (i as u32, t))
+            .unzip();
+        let (nodes, tris) = build_bvh(&kept, &ids);
         let spheres = spheres
             .iter()
-            .filter(|&&(c, r)| c.is_finite() && r.is_finite() && r > 0.0)
-            .map(|&(centre, r)| Sphere { centre, radius_sq: r * r })
+            .enumerate()
+            .filter(|&(_, &(c, r))| c.is_finite() && r.is_finite() && r > 0.0)
+            .map(|(i, &(centre, r))| Sphere { centre, radius_sq: r * r, id: i as u32 })
             .collect();
         Occluders { tris, nodes, spheres }
     }
@@ -114,6 +144,60 @@ impl Occluders {
         if self.nodes.is_empty() {
             return false;
         }
+        let mut hit = false;
+        self.traverse(origin, dir, t_min, t_max, |leaf, _| {
+            hit = leaf.iter().any(|t| hit_triangle(t, origin, dir, t_min, t_max));
+            hit
+        });
+        hit
+    }
+
+    /// The first thing the ray origin + t·dir (dir unit length) meets for t in (t_min, t_max),
+    /// or None. Both faces of a triangle count, as in [`Occluders::occluded`].
+    pub fn closest(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Option<Hit> {
+        if t_min.is_nan() || t_max.is_nan() || t_min >= t_max || !origin.is_finite() || !dir.is_finite() {
+            return None;
+        }
+        let mut best: Option<Hit> = None;
+        let mut t_far = t_max;
+        for s in &self.spheres {
+            if let Some(t) = sphere_t(s, origin, dir, t_min, t_far) {
+                let p = origin + dir * t;
+                let normal = (p - s.centre).normalize_or_zero();
+                best = Some(Hit { t, prim: Prim::Sphere(s.id), normal, uv: (0.0, 0.0) });
+                t_far = t;
+            }
+        }
+        self.traverse(origin, dir, t_min, t_far, |leaf, t_far| {
+            for tri in leaf {
+                if let Some((t, u, v)) = triangle_t(tri, origin, dir, t_min, *t_far) {
+                    let mut normal = tri.e1.cross(tri.e2).normalize_or_zero();
+                    if normal.dot(dir) > 0.0 {
+                        normal = -normal;
+                    }
+                    best = Some(Hit { t, prim: Prim::Triangle(tri.id), normal, uv: (u, v) });
+                    *t_far = t;
+                }
+            }
+            false
+        });
+        best
+    }
+
+    /// Walk the BVH along the ray for t in [t_min, t_far], calling `leaf(triangles, t_far)` for
+    /// each leaf box the ray meets; `leaf` may shorten `t_far` (closest hit) or return true to
+    /// stop (any hit).
+    fn traverse(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_min: f32,
+        mut t_far: f32,
+        mut leaf: impl FnMut(&[Tri], &mut f32) -> bool,
+    ) {
+        if self.nodes.is_empty() {
+            return;
+        }
         // 1/±0 = ±∞: `hit_box` handles the 0·∞ that produces
         let inv_dir = Vec3::ONE / dir;
         let mut stack = [0u32; STACK];
@@ -121,7 +205,7 @@ impl Occluders {
         let mut node = 0usize;
         loop {
             let nd = &self.nodes[node];
-            if hit_box(nd.min, nd.max, origin, inv_dir, t_min, t_max) {
+            if hit_box(nd.min, nd.max, origin, inv_dir, t_min, t_far) {
                 if nd.count == 0 {
                     stack[sp] = nd.first + 1;
                     sp += 1;
@@ -129,18 +213,36 @@ impl Occluders {
                     continue;
                 }
                 let first = nd.first as usize;
-                let leaf = &self.tris[first..first + nd.count as usize];
-                if leaf.iter().any(|t| hit_triangle(t, origin, dir, t_min, t_max)) {
-                    return true;
+                if leaf(&self.tris[first..first + nd.count as usize], &mut t_far) {
+                    return;
                 }
             }
             if sp == 0 {
-                return false;
+                return;
             }
             sp -= 1;
             node = stack[sp] as usize;
         }
     }
+}
+
+/// The direction of a cosine-weighted sample about n (tangents b1, b2) from a point (u1, u2)
+/// of the unit square, by Malley's method: uniform on the disc, lifted onto the hemisphere.
+#[inline]
+pub(crate) fn cosine_direction(b1: Vec3, b2: Vec3, n: Vec3, u1: f32, u2: f32) -> Vec3 {
+    let r = u1.sqrt();
+    let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
+    let z = (1.0 - u1).max(0.0).sqrt();
+    b1 * (r * c) + b2 * (r * s) + n * z
+}
+
+/// The k × k jittered strata of the unit square, in a fixed order, from `seed`.
+pub(crate) fn strata(k: u32, seed: u64) -> impl Iterator<Item = (f32, f32)> {
+    let mut rng = SplitMix64::new(seed);
+    let inv_k = 1.0 / k as f32;
+    (0..k)
+        .flat_map(move |i| (0..k).map(move |j| (i, j)))
+        .map(move |(i, j)| ((i as f32 + rng.next_f32()) * inv_k, (j as f32 + rng.next_f32()) * inv_k))
 }
 
 /// Cosine-weighted visibility V = (1/π) ∫_hemisphere(n) vis(ω) (n·ω) dω at point p with unit
@@ -161,20 +263,10 @@ pub fn visibility(occ: &Occluders, p: Vec3, n: Vec3, samples: u32, offset: f32, 
     let k = ceil_sqrt(samples);
     let (b1, b2) = orthonormal_basis(n);
     let origin = p + n * offset;
-    let mut rng = SplitMix64::new(seed);
-    let inv_k = 1.0 / k as f32;
     let mut free = 0u64;
-    for i in 0..k {
-        for j in 0..k {
-            let u1 = (i as f32 + rng.next_f32()) * inv_k;
-            let u2 = (j as f32 + rng.next_f32()) * inv_k;
-            let r = u1.sqrt();
-            let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
-            let z = (1.0 - u1).max(0.0).sqrt();
-            let dir = b1 * (r * c) + b2 * (r * s) + n * z;
-            if !occ.occluded(origin, dir, 0.0, f32::INFINITY) {
-                free += 1;
-            }
+    for (u1, u2) in strata(k, seed) {
+        if !occ.occluded(origin, cosine_direction(b1, b2, n, u1, u2), 0.0, f32::INFINITY) {
+            free += 1;
         }
     }
     let total = u64::from(k) * u64::from(k);
@@ -195,8 +287,20 @@ pub fn bake_points(
     offset: f32,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Vec<f32> {
-    let total = points.len();
-    let mut out = vec![0.0f32; total];
+    parallel_map(points.len(), progress, |i| {
+        let (p, n) = points[i];
+        visibility(occ, p, n, samples, offset, i as u64)
+    })
+}
+
+/// `f(i)` for i in 0..total over std::thread::available_parallelism() threads (no rayon), the
+/// results in order; `progress` as in [`bake_points`].
+pub(crate) fn parallel_map<T: Default + Clone + Send>(
+    total: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    f: impl Fn(usize) -> T + Sync,
+) -> Vec<T> {
+    let mut out = vec![T::default(); total];
     if total > 0 {
         let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(total);
         // small enough to balance the load (occluded and open points cost differently), large
@@ -213,9 +317,7 @@ pub fn bake_points(
                     let Some((ci, slice)) = next else { break };
                     let start = ci * chunk;
                     for (k, v) in slice.iter_mut().enumerate() {
-                        let i = start + k;
-                        let (p, n) = points[i];
-                        *v = visibility(occ, p, n, samples, offset, i as u64);
+                        *v = f(start + k);
                     }
                     let before = done.fetch_add(slice.len(), Ordering::Relaxed);
                     let after = before + slice.len();
@@ -232,7 +334,7 @@ pub fn bake_points(
 
 /// Binned-SAH BVH over `tris` (all non-degenerate), flattened root first; returns the nodes
 /// and the triangles in leaf order.
-fn build_bvh(tris: &[[Vec3; 3]]) -> (Vec<Node>, Vec<Tri>) {
+fn build_bvh(tris: &[[Vec3; 3]], ids: &[u32]) -> (Vec<Node>, Vec<Tri>) {
     if tris.is_empty() {
         return (Vec::new(), Vec::new());
     }
@@ -280,7 +382,7 @@ fn build_bvh(tris: &[[Vec3; 3]]) -> (Vec<Node>, Vec<Tri>) {
         .iter()
         .map(|&t| {
             let [a, b, c] = tris[t as usize];
-            Tri { v0: a, e1: b - a, e2: c - a }
+            Tri { v0: a, e1: b - a, e2: c - a, id: ids[t as usize] }
         })
         .collect();
     (nodes, tris)
@@ -394,32 +496,44 @@ fn hit_box(lo: Vec3, hi: Vec3, origin: Vec3, inv_dir: Vec3, t_min: f32, t_max: f
 /// Two-sided Möller–Trumbore: does the ray hit the triangle for t in (t_min, t_max)?
 #[inline]
 fn hit_triangle(tri: &Tri, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
+    triangle_t(tri, origin, dir, t_min, t_max).is_some()
+}
+
+/// Two-sided Möller–Trumbore: (t, u, v) where the ray meets the triangle for t in (t_min, t_max).
+#[inline]
+fn triangle_t(tri: &Tri, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
     let p = dir.cross(tri.e2);
     let det = tri.e1.dot(p);
     // either sign: both windings are hit; 0 is a ray in the triangle's plane
     if det == 0.0 {
-        return false;
+        return None;
     }
     let inv_det = 1.0 / det;
     let s = origin - tri.v0;
     let u = s.dot(p) * inv_det;
     // written so that NaN (∞·0 from a subnormal det) rejects
     if !(0.0..=1.0).contains(&u) {
-        return false;
+        return None;
     }
     let q = s.cross(tri.e1);
     let v = dir.dot(q) * inv_det;
     if !(v >= 0.0 && u + v <= 1.0) {
-        return false;
+        return None;
     }
     let t = tri.e2.dot(q) * inv_det;
-    t > t_min && t < t_max
+    (t > t_min && t < t_max).then_some((t, u, v))
 }
 
 /// Does the ray meet the sphere's surface for some t in (t_min, t_max)? A ray from inside
 /// counts only where it exits within the interval.
 #[inline]
 fn hit_sphere(s: &Sphere, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bool {
+    sphere_t(s, origin, dir, t_min, t_max).is_some()
+}
+
+/// The nearest t in (t_min, t_max) where the ray meets the sphere's surface.
+#[inline]
+fn sphere_t(s: &Sphere, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Option<f32> {
     // |o + t·d − c|² = r²  ⇔  a t² + 2 b t + c = 0 (a = 1 for a unit dir, kept for safety)
     let oc = origin - s.centre;
     let a = dir.length_squared();
@@ -427,18 +541,18 @@ fn hit_sphere(s: &Sphere, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> bo
     let c = oc.length_squared() - s.radius_sq;
     let disc = b * b - a * c;
     if disc.is_nan() || disc < 0.0 || a == 0.0 {
-        return false;
+        return None;
     }
     let root = disc.sqrt();
     let t0 = (-b - root) / a;
     let t1 = (-b + root) / a;
-    (t0 > t_min && t0 < t_max) || (t1 > t_min && t1 < t_max)
+    [t0, t1].into_iter().find(|&t| t > t_min && t < t_max)
 }
 
 /// Tangents b1, b2 with (b1, b2, n) a right-handed orthonormal basis, branchless and without
 /// the singularity of cross-product constructions (Duff et al. 2017, "Building an Orthonormal
 /// Basis, Revisited").
-fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
+pub(crate) fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
     let sign = 1.0f32.copysign(n.z);
     let a = -1.0 / (sign + n.z);
     let b = n.x * n.y * a;
@@ -446,7 +560,7 @@ fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
 }
 
 /// ceil(sqrt(s)), exact for every u32.
-fn ceil_sqrt(s: u32) -> u32 {
+pub(crate) fn ceil_sqrt(s: u32) -> u32 {
     let s = u64::from(s);
     let mut k = (s as f64).sqrt().ceil() as u64;
     while k * k < s {
@@ -487,6 +601,32 @@ fn mix64(mut z: u64) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn closest_hit_finds_the_nearest_of_spheres_and_triangles() {
+        // a sphere at z = 5 and a triangle wall at z = 3, both on the ray along +z
+        let wall = [[Vec3::new(-1.0, -1.0, 3.0), Vec3::new(1.0, -1.0, 3.0), Vec3::new(0.0, 1.0, 3.0)]];
+        let occ = Occluders::new(&wall, &[(Vec3::new(0.0, 0.0, 5.0), 1.0)]);
+        let hit = occ.closest(Vec3::ZERO, Vec3::Z, 0.0, f32::INFINITY).unwrap();
+        assert_eq!(hit.prim, Prim::Triangle(0));
+        assert!((hit.t - 3.0).abs() < 1e-5 && (hit.normal + Vec3::Z).length() < 1e-5, "{hit:?}");
+        // past the wall the sphere is first, its outward normal towards the ray
+        let hit = occ.closest(Vec3::new(0.0, 0.0, 3.5), Vec3::Z, 0.0, f32::INFINITY).unwrap();
+        assert_eq!(hit.prim, Prim::Sphere(0));
+        assert!((hit.t - 0.5).abs() < 1e-5 && (hit.normal + Vec3::Z).length() < 1e-5, "{hit:?}");
+        // the barycentrics locate the hit: (0, 0.5) is halfway up to the third corner
+        let hit = occ.closest(Vec3::new(0.0, 0.0, 0.0), Vec3::Z, 0.0, 10.0).unwrap();
+        let (u, v) = hit.uv;
+        let p = wall[0][0] * (1.0 - u - v) + wall[0][1] * u + wall[0][2] * v;
+        assert!((p - Vec3::new(0.0, 0.0, 3.0)).length() < 1e-5, "{p}");
+        // agrees with the any-hit query on random rays
+        let mut rng = SplitMix64::new(3);
+        for _ in 0..500 {
+            let o = rand_vec(&mut rng, -4.0, 8.0);
+            let d = rand_unit(&mut rng).normalize();
+            assert_eq!(occ.closest(o, d, 0.0, f32::INFINITY).is_some(), occ.occluded(o, d, 0.0, f32::INFINITY));
+        }
+    }
 
     fn rand_vec(rng: &mut SplitMix64, lo: f32, hi: f32) -> Vec3 {
         let mut c = || lo + (hi - lo) * rng.next_f32();

@@ -1,0 +1,400 @@
+//! Baked light from the local scene (`[render] local_light = true` with `occlusion = "baked"`;
+//! docs/occlusion.md): what the neighbours change in the diffuse light a static point receives.
+//!
+//! The forward pass lights a diffuse point with the probe's irradiance E_env(n) (SH or the
+//! irradiance map), as if nothing stood around it. The truth (one bounce off the neighbours)
+//! replaces the environment by what a ray meets wherever it meets something:
+//!
+//! ```text
+//! E(p, n) = ∫ L(p, ω) (n·ω) dω = E_env(n) + ΔE(p, n),
+//! ΔE(p, n) = ∫_{ω hits} (L_hit(ω) − L_env(ω)) (n·ω) dω
+//! ```
+//!
+//! so the bake stores ΔE per point, the forward pass adds it to E_env(n), and only the rays that
+//! hit something carry noise (the open sky is the GPU's exact SH). With cosine-weighted rays
+//! (pdf (n·ω)/π) the estimator is ΔE ≈ π/N Σ_hits (L_hit − L_env).
+//!
+//! L_hit is what the hit surface sends back, evaluated as the forward pass would shade it:
+//! ambient + the lights' diffuse term (unshadowed) + albedo · V · E_env(n_hit)/π, blended by
+//! `reflectivity` with what its mirror reflection sees — traced once more (so a mirror shows the
+//! ground and the sky), the second surface taken without its own reflection. V is the hit
+//! point's baked visibility (the occlusion pass that runs first), which stands in for the second
+//! bounce's darkening. Left out: the lights' specular terms at the hit, shadows of the lights,
+//! bounces past the second surface.
+//!
+//! Environment radiance along a ray is the probe's bilinear lookup (rotation and intensity
+//! applied as the GPU's probe_to_cube does), its luminance capped at `CAP` × the probe's mean:
+//! a small sun seen by a few of the rays would otherwise speckle the bake (the GPU shades the
+//! sun as a directional light, which this does not shadow).
+
+use glam::Vec3;
+use std::f32::consts::PI;
+
+use super::occlusion::{ceil_sqrt, cosine_direction, orthonormal_basis, strata, Hit, Occluders, Prim};
+use super::{Light, LightKind, Material, Mesh};
+use crate::probe::sample::EnvProbe;
+
+/// Per-ray luminance cap, in multiples of the probe's mean luminance.
+const CAP: f32 = 50.0;
+
+/// The probe as the bake sees it: radiance along a world direction, and its order-2 SH
+/// irradiance (the CPU twin of sh_project.wgsl + `sh_irradiance` in common.wgsl, without the
+/// dominant-light split).
+pub struct Environment {
+    probe: EnvProbe,
+    cos: f32,
+    sin: f32,
+    intensity: f32,
+    /// Radiance SH coefficients in the order of [`crate::ibl::sh_basis`].
+    sh: [Vec3; 9],
+    cap: f32,
+}
+
+impl Environment {
+    /// `rotation_y_deg` and `intensity` as in `[probe]`.
+    pub fn new(probe: EnvProbe, rotation_y_deg: f32, intensity: f32) -> Environment {
+        let a = rotation_y_deg.to_radians();
+        let mut env =
+            Environment { probe, cos: a.cos(), sin: a.sin(), intensity, sh: [Vec3::ZERO; 9], cap: f32::INFINITY };
+        // the cap from the probe's mean, then the SH of the capped probe: ΔE's estimator
+        // subtracts the SH's radiance from the capped radiance ray by ray, so both see one probe
+        let mean = luminance(env.project()[0]) * 0.282095;
+        env.cap = CAP * mean.max(f32::MIN_POSITIVE);
+        env.sh = env.project();
+        env
+    }
+
+    /// The SH projection of [`Environment::radiance`] on a 128 × 64 grid of equal angle
+    /// steps, each weighted by its solid angle.
+    fn project(&self) -> [Vec3; 9] {
+        let (w, h) = (128u32, 64u32);
+        let mut sh = [Vec3::ZERO; 9];
+        for j in 0..h {
+            let theta = (j as f32 + 0.5) / h as f32 * PI;
+            let d_omega = (2.0 * PI / w as f32) * (PI / h as f32) * theta.sin();
+            for i in 0..w {
+                let phi = (i as f32 + 0.5) / w as f32 * 2.0 * PI;
+                let d = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+                let l = self.radiance(d);
+                for (c, y) in sh.iter_mut().zip(crate::ibl::sh_basis(d)) {
+                    *c += l * (y * d_omega);
+                }
+            }
+        }
+        sh
+    }
+
+    fn radiance_uncapped(&self, d: Vec3) -> Vec3 {
+        // R_y(−angle)·d: the environment turns by +angle about +Y (shaders/probe_to_cube.wgsl)
+        let (c, s) = (self.cos, self.sin);
+        let l = self.probe.radiance(Vec3::new(c * d.x - s * d.z, d.y, s * d.x + c * d.z)) * self.intensity;
+        if l.is_finite() {
+            l.max(Vec3::ZERO)
+        } else {
+            Vec3::ZERO
+        }
+    }
+
+    /// Radiance arriving from direction `d`, its luminance capped.
+    pub fn radiance(&self, d: Vec3) -> Vec3 {
+        let l = self.radiance_uncapped(d);
+        let y = luminance(l);
+        if y > self.cap {
+            l * (self.cap / y)
+        } else {
+            l
+        }
+    }
+
+    /// The SH's radiance along `d` (the low-frequency part of the probe that
+    /// [`Environment::irradiance`] integrates exactly).
+    pub fn sh_radiance(&self, d: Vec3) -> Vec3 {
+        let y = crate::ibl::sh_basis(d);
+        (0..9).fold(Vec3::ZERO, |l, i| l + self.sh[i] * y[i])
+    }
+
+    /// Irradiance E(n) on a surface with unit normal n from the SH (Ramamoorthi & Hanrahan
+    /// 2001: Â₀ = π, Â₁ = 2π/3, Â₂ = π/4), clamped at 0 as the GPU does.
+    pub fn irradiance(&self, n: Vec3) -> Vec3 {
+        let y = crate::ibl::sh_basis(n);
+        let band =
+            [PI, 2.0 * PI / 3.0, 2.0 * PI / 3.0, 2.0 * PI / 3.0, PI / 4.0, PI / 4.0, PI / 4.0, PI / 4.0, PI / 4.0];
+        let e = (0..9).fold(Vec3::ZERO, |e, i| e + self.sh[i] * (band[i] * y[i]));
+        e.max(Vec3::ZERO)
+    }
+}
+
+fn luminance(c: Vec3) -> f32 {
+    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
+}
+
+/// Which mesh a triangle of the occluders came from, and its corners in that mesh.
+#[derive(Clone, Copy, Debug)]
+pub struct TriangleSource {
+    /// Index into the bake's meshes.
+    pub mesh: usize,
+    /// The triangle's vertex indices in that mesh.
+    pub corners: [u32; 3],
+}
+
+/// A static exact sphere's baked visibility, resampled from its vertices onto a 32 × 16
+/// lat-long table (nearest vertex normal), so a hit reads it without a search.
+struct SphereTable {
+    mesh: usize,
+    /// (visibility, ΔE of the previous pass) per cell.
+    values: Vec<(f32, Vec3)>,
+}
+
+const TABLE_W: u32 = 32;
+const TABLE_H: u32 = 16;
+
+fn table_cell(d: Vec3) -> usize {
+    let theta = d.y.clamp(-1.0, 1.0).acos();
+    let phi = d.z.atan2(d.x).rem_euclid(2.0 * PI);
+    let j = ((theta / PI * TABLE_H as f32) as u32).min(TABLE_H - 1);
+    let i = ((phi / (2.0 * PI) * TABLE_W as f32) as u32).min(TABLE_W - 1);
+    (j * TABLE_W + i) as usize
+}
+
+impl SphereTable {
+    fn new(mesh_index: usize, mesh: &Mesh) -> SphereTable {
+        let mut values = vec![(1.0, Vec3::ZERO); (TABLE_W * TABLE_H) as usize];
+        if !mesh.occlusion.is_empty() || !mesh.local_light.is_empty() {
+            for j in 0..TABLE_H {
+                let theta = (j as f32 + 0.5) / TABLE_H as f32 * PI;
+                for i in 0..TABLE_W {
+                    let phi = (i as f32 + 0.5) / TABLE_W as f32 * 2.0 * PI;
+                    let d = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+                    let nearest = mesh
+                        .normals
+                        .iter()
+                        .enumerate()
+                        .max_by(|a, b| a.1.dot(d).total_cmp(&b.1.dot(d)))
+                        .map_or(0, |(k, _)| k);
+                    values[(j * TABLE_W + i) as usize] = (
+                        mesh.occlusion.get(nearest).copied().unwrap_or(1.0),
+                        mesh.local_light.get(nearest).copied().unwrap_or(Vec3::ZERO),
+                    );
+                }
+            }
+        }
+        SphereTable { mesh: mesh_index, values }
+    }
+}
+
+/// The static scene as the light bake traces it: the occluders, where each primitive came from,
+/// and how its surface is lit.
+pub struct LocalScene<'a> {
+    occluders: &'a Occluders,
+    triangles: Vec<TriangleSource>,
+    spheres: Vec<SphereTable>,
+    meshes: &'a [Mesh],
+    materials: &'a [Material],
+    lights: &'a [Light],
+    ambient: Vec3,
+    env: &'a Environment,
+    offset: f32,
+    baseline: Baseline,
+}
+
+/// The irradiance the forward pass adds ΔE to, which ΔE corrects.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Baseline {
+    /// `diffuse = "sh"`: the SH's E_env(n) = ∫ L_sh(ω)(n·ω)dω exactly (order 2 only has
+    /// bands 0–2 of the clamped cosine), so ΔE = π/N Σ (L_seen − L_sh) over every ray corrects
+    /// the SH's ringing as well as the neighbours' light: E_env + ΔE is the point's own irradiance.
+    Sh,
+    /// `diffuse = "irradiance-map"`: a brute-force E_env(n), taken as exact: only the rays that
+    /// hit something differ from it, ΔE = π/N Σ_hits (L_hit − L_env).
+    Exact,
+}
+
+impl<'a> LocalScene<'a> {
+    /// `triangles[i]` / `sphere_meshes[i]`: the mesh of the occluders' triangle / sphere `i`.
+    /// The meshes carry their baked visibility already (`occlusion`, `occlusion_map`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        occluders: &'a Occluders,
+        triangles: Vec<TriangleSource>,
+        sphere_meshes: &[usize],
+        meshes: &'a [Mesh],
+        materials: &'a [Material],
+        lights: &'a [Light],
+        ambient: Vec3,
+        env: &'a Environment,
+        offset: f32,
+        baseline: Baseline,
+    ) -> LocalScene<'a> {
+        let spheres = sphere_meshes.iter().map(|&m| SphereTable::new(m, &meshes[m])).collect();
+        LocalScene { occluders, triangles, spheres, meshes, materials, lights, ambient, env, offset, baseline }
+    }
+
+    /// The hit point's mesh and what is baked there: visibility and ΔE (of the previous pass;
+    /// zero in the first).
+    fn surface(&self, hit: &Hit, p: Vec3) -> (usize, f32, Vec3) {
+        match hit.prim {
+            Prim::Triangle(i) => {
+                let src = self.triangles[i as usize];
+                let m = &self.meshes[src.mesh];
+                let (u, v) = hit.uv;
+                let w = [1.0 - u - v, u, v];
+                let (vis, light) = if let Some(map) = &m.occlusion_map {
+                    map.baked_at(p)
+                } else {
+                    let vis = match m.occlusion.len() == m.positions.len() {
+                        true => (0..3).map(|k| w[k] * m.occlusion[src.corners[k] as usize]).sum(),
+                        false => 1.0,
+                    };
+                    let light = match m.local_light.len() == m.positions.len() {
+                        true => (0..3).map(|k| w[k] * m.local_light[src.corners[k] as usize]).sum(),
+                        false => Vec3::ZERO,
+                    };
+                    (vis, light)
+                };
+                (src.mesh, vis, light)
+            }
+            Prim::Sphere(i) => {
+                let t = &self.spheres[i as usize];
+                let (vis, light) = t.values[table_cell(hit.normal)];
+                (t.mesh, vis, light)
+            }
+        }
+    }
+
+    /// The radiance the surface `hit` sends back along −dir, shaded as the forward pass would
+    /// (module docs); `reflect`: trace its mirror reflection (else the environment's).
+    fn outgoing(&self, origin: Vec3, dir: Vec3, hit: &Hit, reflect: bool) -> Vec3 {
+        let p = origin + dir * hit.t;
+        let n = hit.normal;
+        let (mesh, visibility, light) = self.surface(hit, p);
+        let m = &self.materials[self.meshes[mesh].material];
+        let mut c = m.ambient * self.ambient;
+        for light in self.lights {
+            let (l, atten) = match light.kind {
+                LightKind::Directional { direction } => (-direction.normalize_or_zero(), 1.0),
+                LightKind::Point { position } => {
+                    let to = position - p;
+                    let d = to.length();
+                    let k = light.attenuation;
+                    (to / d.max(1e-6), 1.0 / (k.x + k.y * d + k.z * d * d).max(1e-6))
+                }
+            };
+            c += m.diffuse * light.color * (atten * n.dot(l).max(0.0));
+        }
+        // the hit's irradiance as the forward pass will light it: V·E_env + ΔE of the previous
+        // pass (the first pass has ΔE = 0, V the occlusion bake's: the AO approximation)
+        let e = self.env.irradiance(n);
+        c += m.diffuse * (e * visibility + light.max(-e * visibility)) / PI;
+        if m.reflectivity > 0.0 {
+            let r = dir - 2.0 * dir.dot(n) * n;
+            let seen = if reflect { self.trace(p + n * self.offset, r) } else { self.env.radiance(r) };
+            c = c.lerp(seen, m.reflectivity);
+        }
+        c
+    }
+
+    /// What a ray from `origin` along `dir` sees: the environment, or the first surface.
+    fn trace(&self, origin: Vec3, dir: Vec3) -> Vec3 {
+        match self.occluders.closest(origin, dir, 0.0, f32::INFINITY) {
+            None => self.env.radiance(dir),
+            Some(hit) => self.outgoing(origin, dir, &hit, false),
+        }
+    }
+
+    /// ΔE at point p with unit normal n (module docs), from k × k stratified cosine-weighted
+    /// rays (k = ⌈√samples⌉), jittered from `seed` as the occlusion bake's; deterministic.
+    pub fn delta_irradiance(&self, p: Vec3, n: Vec3, samples: u32, seed: u64) -> Vec3 {
+        let n = n.normalize_or_zero();
+        if samples == 0 || n == Vec3::ZERO {
+            return Vec3::ZERO;
+        }
+        let k = ceil_sqrt(samples);
+        let (b1, b2) = orthonormal_basis(n);
+        let origin = p + n * self.offset;
+        let mut sum = Vec3::ZERO;
+        for (u1, u2) in strata(k, seed) {
+            let dir = cosine_direction(b1, b2, n, u1, u2);
+            let hit = self.occluders.closest(origin, dir, 0.0, f32::INFINITY);
+            sum += match (hit, self.baseline) {
+                (Some(hit), Baseline::Sh) => self.outgoing(origin, dir, &hit, true) - self.env.sh_radiance(dir),
+                (None, Baseline::Sh) => self.env.radiance(dir) - self.env.sh_radiance(dir),
+                (Some(hit), Baseline::Exact) => self.outgoing(origin, dir, &hit, true) - self.env.radiance(dir),
+                (None, Baseline::Exact) => Vec3::ZERO,
+            };
+        }
+        let d = sum * (PI / (k * k) as f32);
+        if d.is_finite() {
+            d
+        } else {
+            Vec3::ZERO
+        }
+    }
+}
+
+/// [`LocalScene::delta_irradiance`] for every (point, normal), seed = the point's index, over
+/// the machine's threads; `progress(done, total)` as in [`super::occlusion::bake_points`].
+pub fn bake_points(
+    scene: &LocalScene,
+    points: &[(Vec3, Vec3)],
+    samples: u32,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Vec<Vec3> {
+    super::occlusion::parallel_map(points.len(), progress, |i| {
+        let (p, n) = points[i];
+        scene.delta_irradiance(p, n, samples, i as u64)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::probe::Image;
+
+    fn uniform(c: Vec3) -> Environment {
+        let img = Image { width: 16, height: 8, data: vec![c.to_array(); 128] };
+        Environment::new(EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap(), 0.0, 1.0)
+    }
+
+    #[test]
+    fn a_uniform_environment_gives_pi_l_irradiance() {
+        let env = uniform(Vec3::new(1.0, 2.0, 0.5));
+        for n in [Vec3::Y, Vec3::X, -Vec3::Z, Vec3::new(1.0, 1.0, 1.0).normalize()] {
+            let e = env.irradiance(n);
+            assert!((e - PI * Vec3::new(1.0, 2.0, 0.5)).abs().max_element() < 2e-3 * PI * 2.0, "{n}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_white_wall_in_a_white_world_changes_nothing() {
+        // a point in front of an unoccluded white Lambertian wall (albedo 1, V = 1) under a
+        // uniform white sky: the wall sends back exactly what it blocks, so ΔE = 0
+        let env = uniform(Vec3::ONE);
+        let wall = [[Vec3::new(-50.0, -50.0, 1.0), Vec3::new(50.0, -50.0, 1.0), Vec3::new(0.0, 80.0, 1.0)]];
+        let occ = Occluders::new(&wall, &[]);
+        let mut mesh = Mesh::new(wall[0].to_vec(), vec![-Vec3::Z; 3], vec![0, 1, 2], 0, 0);
+        mesh.occlusion = vec![1.0; 3];
+        let meshes = [mesh];
+        let mat = Material {
+            name: "white".into(),
+            ambient: Vec3::ZERO,
+            diffuse: Vec3::ONE,
+            specular: Vec3::ZERO,
+            shininess: 1.0,
+            reflectivity: 0.0,
+            lighting: super::super::LightingModel::Lambert,
+            shading: super::super::ShadingMode::Phong,
+        };
+        let delta = |mat: &Material| {
+            let src = vec![TriangleSource { mesh: 0, corners: [0, 1, 2] }];
+            let materials = std::slice::from_ref(mat);
+            let scene =
+                LocalScene::new(&occ, src, &[], &meshes, materials, &[], Vec3::ZERO, &env, 1e-4, Baseline::Exact);
+            scene.delta_irradiance(Vec3::ZERO, Vec3::Z, 256, 7)
+        };
+        let d = delta(&mat);
+        assert!(d.abs().max_element() < 0.02, "{d}");
+        // a black wall takes away all it blocks: ΔE = −π·L over the hemisphere it fills
+        let d = delta(&Material { diffuse: Vec3::ZERO, ..mat });
+        assert!((d + Vec3::splat(PI)).abs().max_element() < 0.05, "{d}");
+    }
+}
