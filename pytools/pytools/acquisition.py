@@ -30,7 +30,6 @@ nothing jumps where a pixel leaves the range.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -180,67 +179,115 @@ def _grey(z):
     return (54 * z[..., 0] + 183 * z[..., 1] + 19 * z[..., 2]) / 256
 
 
-def _half(a):
-    h, w = a.shape[0] // 2 * 2, a.shape[1] // 2 * 2
-    a = a[:h, :w]
-    return 0.25 * (a[0::2, 0::2] + a[1::2, 0::2] + a[0::2, 1::2] + a[1::2, 1::2])
-
-
-def _mtb(grey, noise=4.0):
-    med = np.median(grey)
-    return grey > med, np.abs(grey - med) > noise
+def _mtb(grey, valid, noise=4.0):
+    med = np.median(grey[valid]) if valid.any() else 0.0
+    return grey > med, (np.abs(grey - med) > noise) & valid
 
 
 def _shifted(a, dx, dy, fill=False):
     """a shifted by (dx, dy) pixels (content moves right/down), uncovered area = fill."""
     out = np.full_like(a, fill)
     h, w = a.shape[:2]
+    if abs(dx) >= w or abs(dy) >= h:
+        return out
     ys, yd = (slice(0, h - dy), slice(dy, h)) if dy >= 0 else (slice(-dy, h), slice(0, h + dy))
     xs, xd = (slice(0, w - dx), slice(dx, w)) if dx >= 0 else (slice(-dx, w), slice(0, w + dx))
     out[yd, xd] = a[ys, xs]
     return out
 
 
-def mtb_offset(ref_grey, grey, max_shift=32):
-    """Integer (dx, dy) that moves `grey` onto `ref_grey`: Ward's median threshold bitmaps,
-    coarse to fine (each pyramid level tests the 9 neighbours of twice the coarser shift),
-    counting differing bits outside the near-median exclusion band. Exposure-invariant since
-    each bitmap splits its own image at its own median."""
-    levels = max(0, int(math.log2(max(1, max_shift))))
-    pr, pg = [ref_grey], [grey]
-    for _ in range(levels):
-        if min(pr[-1].shape) < 64:   # a level under 32 px has too few bits to vote
-            break
-        pr.append(_half(pr[-1]))
-        pg.append(_half(pg[-1]))
-    dx = dy = 0
-    for a, b in zip(reversed(pr), reversed(pg)):
-        dx, dy = 2 * dx, 2 * dy
-        ta, ea = _mtb(a)
-        tb, eb = _mtb(b)
-        best = None
-        for sy in (-1, 0, 1):
-            for sx in (-1, 0, 1):
-                x, y = dx + sx, dy + sy
-                tbs = _shifted(tb, x, y)
-                ebs = _shifted(eb, x, y)
-                err = int(((ta ^ tbs) & ea & ebs).sum())
-                if best is None or err < best[0]:
-                    best = (err, x, y)
-        _, dx, dy = best
-    return dx, dy
+def _xcorr(a, b, S):
+    """c[dy + S, dx + S] = Σ_p a(p) b(p − (dx, dy)) for |dx|, |dy| ≤ S (zero outside)."""
+    H, W = a.shape
+    fh, fw = H + S, W + S                     # enough padding: no wrap-around within ±S
+    fa = np.fft.rfft2(a, (fh, fw))
+    fb = np.fft.rfft2(b, (fh, fw))
+    c = np.fft.irfft2(fa * np.conj(fb), (fh, fw))
+    c = np.roll(np.roll(c, S, axis=0), S, axis=1)
+    return c[:2 * S + 1, :2 * S + 1]
+
+
+def mtb_scores(ref_grey, grey, S, ref_valid=None, valid=None):
+    """(2S+1, 2S+1) share of differing median-threshold bits when `grey` moves by (dx, dy)
+    onto `ref_grey`, at [dy + S, dx + S] (Ward's bitmaps: each image split at its own median,
+    so exposure-invariant; pixels within 4 codes of the median and masked pixels are left
+    out). Every shift at once by FFT correlation: agreements − disagreements and the count of
+    pixels both bitmaps keep. Shifts that keep under a quarter of the best overlap: inf.
+    -> (scores, compared pixel counts)."""
+    ones = np.ones(grey.shape, bool)
+    ta, ea = _mtb(ref_grey, ones if ref_valid is None else ref_valid)
+    tb, eb = _mtb(grey, ones if valid is None else valid)
+    sa = np.where(ea, np.where(ta, 1.0, -1.0), 0.0)
+    sb = np.where(eb, np.where(tb, 1.0, -1.0), 0.0)
+    agree = _xcorr(sa, sb, S)
+    both = np.maximum(_xcorr(ea.astype(np.float64), eb.astype(np.float64), S), 0.0)
+    enough = both > 0.25 * max(float(both.max()), 1.0)
+    return np.where(enough, (1.0 - agree / np.maximum(both, 1.0)) / 2, np.inf), both
+
+
+def _argmin_shift(score, S):
+    d = np.arange(-S, S + 1)
+    score = score + 1e-9 * (np.abs(d)[:, None] + np.abs(d)[None, :])   # ties: smaller shift
+    jy, jx = np.unravel_index(np.argmin(score), score.shape)
+    return int(jx - S), int(jy - S)
+
+
+def _max_shift(shape, max_shift):
+    return int(max(0, min(max_shift, min(shape) // 2 - 1)))
+
+
+def mtb_offset(ref_grey, grey, max_shift=32, ref_valid=None, valid=None):
+    """Integer (dx, dy) that moves `grey` onto `ref_grey` (`mtb_scores`' best shift): Ward's
+    median threshold bitmaps compared at every shift, instead of his coarse-to-fine search
+    (which small or dark frames lead astray)."""
+    S = _max_shift(grey.shape, max_shift)
+    return _argmin_shift(mtb_scores(ref_grey, grey, S, ref_valid, valid)[0], S)
 
 
 def align_exposures(Z, valid, max_shift=32, log=_noop):
     """Shift every frame onto the middle exposure (integer pixels); uncovered pixels become
-    invalid. -> (Z, valid, offsets [(dx, dy)])."""
-    ref = len(Z) // 2
-    rg = _grey(Z[ref])
+    invalid. -> (Z, valid, offsets [(dx, dy)]).
+
+    From the middle outwards, frame j's shift o minimises the sum of its `mtb_scores` against
+    the middle frame (at o) and against its neighbour towards the middle, already placed at
+    o_n (at o − o_n): the neighbour looks alike even where the first and last frames share
+    few bits, the middle frame keeps errors from adding up along the chain. A shift other
+    than the neighbour's must win by three standard errors."""
+    P = len(Z)
+    ref = P // 2
+    S = _max_shift(Z.shape[1:3], max_shift)
+    grey = [_grey(z) for z in Z]
+    offsets = [(0, 0)] * P
+    def var(p, n):        # variance of a share of differing bits p over n pixels
+        q = np.clip(np.where(np.isfinite(p), p, 0.0), 0.0, 1.0)
+        return q * (1 - q) / np.maximum(n, 1.0)
+
+    for j in list(range(ref - 1, -1, -1)) + list(range(ref + 1, P)):
+        n = j + 1 if j < ref else j - 1
+        score, cnt = mtb_scores(grey[ref], grey[j], S, valid[ref], valid[j])
+        v = var(score, cnt)
+        if n != ref:
+            pair, pcnt = mtb_scores(grey[n], grey[j], S, valid[n], valid[j])
+            ox, oy = offsets[n]
+            moved = np.full_like(pair, np.inf)    # pair indexed by o − o_n
+            mvar = np.zeros_like(pair)
+            ys = slice(max(0, oy), min(2 * S + 1, 2 * S + 1 + oy))
+            xs = slice(max(0, ox), min(2 * S + 1, 2 * S + 1 + ox))
+            yp = slice(max(0, -oy), min(2 * S + 1, 2 * S + 1 - oy))
+            xp = slice(max(0, -ox), min(2 * S + 1, 2 * S + 1 - ox))
+            moved[ys, xs] = pair[yp, xp]
+            mvar[ys, xs] = var(pair, pcnt)[yp, xp]
+            score, v = score + moved, v + mvar
+        best = _argmin_shift(score, S)
+        # a tripod drifts slowly: keep the neighbour's shift unless another one is better by
+        # three standard errors of the shares (dark frames have few bits and chance minima)
+        k0 = (offsets[n][1] + S, offsets[n][0] + S)
+        kb = (best[1] + S, best[0] + S)
+        if np.isfinite(score[k0]) and score[k0] - score[kb] < 3 * np.sqrt(v[k0] + v[kb]):
+            best = offsets[n]
+        offsets[j] = best
     Z, valid = Z.copy(), valid.copy()
-    offsets = []
-    for j in range(len(Z)):
-        dx, dy = (0, 0) if j == ref else mtb_offset(rg, _grey(Z[j]), max_shift)
-        offsets.append((int(dx), int(dy)))
+    for j, (dx, dy) in enumerate(offsets):
         if dx or dy:
             Z[j] = _shifted(Z[j], dx, dy, 0)
             valid[j] = _shifted(valid[j], dx, dy, False)
@@ -612,11 +659,12 @@ def assemble_files(paths, times, out=None, mask_color=None, align=False, max_shi
                    response_out=None, plot=None, log=_noop):
     Z, t, valid = load_exposures(paths, times, mask_color, log)
     log(f"{len(t)} exposures {Z.shape[2]}x{Z.shape[1]}, {t[0]:.4g} s … {t[-1]:.4g} s")
+    offs = None
     if align:
         Z, valid, offs = align_exposures(Z, valid, max_shift, log)
     res = assemble_arrays(Z, t, valid, method=method, n_samples=n_samples, lam=lam,
                           kappa=kappa, weighting=weighting, log=log)
-    res["Z"], res["valid"] = Z, valid
+    res["Z"], res["valid"], res["offsets"] = Z, valid, offs
     if out is not None:
         from .io import write_image
         write_image(out, res["radiance"], **({"attrs": {

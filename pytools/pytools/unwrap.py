@@ -92,7 +92,12 @@ def local_to_ball_pixel(d_local, cx, cy, r, photo=True, distance=None):
         b = np.where(rxy > 1e-12, rho * d[..., 1] / safe, np.where(d[..., 2] > 0, -1.0, 0.0))
     if photo:
         a = -a
-    return cx + a * r, cy - b * r, np.hypot(a, b)
+    rho = np.hypot(a, b)
+    # keep the lookup inside the last whole pixel ring: beyond it the bilinear taps would mix
+    # in whatever surrounds the ball (the few degrees around the singular direction smear)
+    lim = max(0.0, 1.0 - 1.0 / max(r, 1.0))
+    k = np.where(rho > lim, lim / np.maximum(rho, 1e-12), 1.0)
+    return cx + a * k * r, cy - b * k * r, rho
 
 
 def ball_pixel_dirs(n, photo=True):

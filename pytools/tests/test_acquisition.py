@@ -1,7 +1,6 @@
 """Issue 17: bracketed exposures -> radiance map (pytools assemble) and mirror balls ->
 lat-long (pytools unwrap). Bounds: docs/acquisition.md."""
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -84,8 +83,9 @@ def test_memorial_agrees_with_debevecs_radiance_map(tmp_path):
 
 def test_memorial_debevec_response_too(tmp_path):
     files, times = A.parse_exposure_list(MEMORIAL / "memorial.hdr_image_list.txt")
-    A.assemble_files(files, times, out=tmp_path / "m.exr", mask_color=(0, 0, 255),
-                     method="debevec")
+    r = A.assemble_files(files, times, out=tmp_path / "m.exr", mask_color=(0, 0, 255),
+                         method="debevec", align=True)
+    assert r["offsets"] == [(0, 0)] * 16            # the scans were registered by the authors
     assert _memorial_error(tmp_path / "m.exr")["median"] <= 0.025   # measured 2.05 %
 
 
