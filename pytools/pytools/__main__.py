@@ -305,7 +305,8 @@ def cmd_assemble(a):
 
 
 def cmd_unwrap(a):
-    from .io import read_image, write_image
+    from .io import read_image
+    from .probe import save_probe_image
     from .unwrap import BallView, find_ball, unwrap
 
     def view(path, yaw):
@@ -325,8 +326,7 @@ def cmd_unwrap(a):
         raise ToolError("--second-yaw-deg without --second")
     t0 = time.perf_counter()
     out = unwrap(views, size=a.size, supersample=a.supersample, blob_deg=a.blob_deg)
-    write_image(a.out, out, **({"attrs": {"envmap": "latlong", "ibl_layout": "latlong"}}
-                               if str(a.out).lower().endswith(".exr") else {}))
+    save_probe_image(a.out, out, "latlong")      # EXR: envmap = latlong, ibl_layout
     _log_err(f"wrote {a.out}: lat-long {out.shape[1]}x{out.shape[0]} from {len(views)} "
              f"view{'s' if len(views) > 1 else ''} ({time.perf_counter() - t0:.1f} s)")
     return 0
