@@ -79,8 +79,8 @@ def memorial(res):
     Z, t, valid = A.load_exposures(files, times, mask_color=(0, 0, 255))
     ref = read_image(src / "memorial.hdr")
     ok = valid.all(axis=0)
-    out = {"source": str(src.relative_to(REPO.parent)) if src == FULL else str(
-        src.relative_to(REPO)), "size": [int(Z.shape[2]), int(Z.shape[1])]}
+    out = {"source": "../shared/assets/exposures/memorial" if src == FULL else
+           "assets/exposures/memorial (decimated 4x)", "size": [int(Z.shape[2]), int(Z.shape[1])]}
     runs = {}
     for method in ("robertson", "debevec"):
         for weighting in ("noise", "hat"):

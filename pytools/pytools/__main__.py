@@ -280,8 +280,16 @@ def _rgb8(s):
     return v
 
 
+def _check_hdr_out(path):
+    """Fail before the work, not after it, on an output name we cannot write."""
+    if Path(path).suffix.lower() not in (".exr", ".hdr", ".pic", ".rgbe"):
+        raise ToolError(f"{path}: unsupported output format {Path(path).suffix or '(none)'} "
+                        "(expected .exr or .hdr)")
+
+
 def cmd_assemble(a):
     from .acquisition import assemble_files, parse_exposure_list
+    _check_hdr_out(a.out)
     if a.list:
         if a.images or a.times:
             raise ToolError("give either --list FILE or IMG... --times T..., not both")
@@ -308,6 +316,7 @@ def cmd_unwrap(a):
     from .io import read_image
     from .probe import save_probe_image
     from .unwrap import BallView, find_ball, unwrap
+    _check_hdr_out(a.out)
 
     def view(path, yaw):
         img = read_image(path)

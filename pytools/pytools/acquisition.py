@@ -6,14 +6,15 @@ response I = f⁻¹ and g = ln I (Debevec's g), each unsaturated exposure gives 
 X_ij = I(Z_ij) / t_j of E_i, and ln E_i = g(Z_ij) − ln t_j.
 
 Response recovery.
-- Debevec & Malik: on a few chosen pixels (see `select_samples`), solve in the least-squares
+- Debevec & Malik: on chosen sample pixels (see `select_samples`), solve in the least-squares
   sense
-      Σ_ij [w(Z_ij) (g(Z_ij) − ln E_i − ln t_j)]² + λ Σ_z [w(z) g''(z)]²,  g(z_mid) = 0,
+      Σ_ij [w(Z_ij) (g(Z_ij) − ln E_i − ln t_j)]² + Σ_z [λ w(z) g''(z)]²,  g(z_mid) = 0,
   with the hat weight w(z) = min(z − z_min, z_max − z) + 1 and g'' the second difference.
 - Robertson (default): start from Debevec's curve and alternate, over many pixels,
       E_i  = Σ_j w_ij t_j I(Z_ij) / Σ_j w_ij t_j²          (maximum likelihood, Var(q) ∝ 1/w)
       I(m) = mean of E_i t_j over the (i, j) with Z_ij = m  (each code level's mean exposure)
-  which uses every pixel instead of a few hundred and needs no smoothness prior.
+  with each pixel weighted by the rarity of its irradiance and a smoothness term on ln I
+  (`robertson_response` says why both are needed).
 Curves are per channel, each fixed by I(z_mid) = 1 (g(z_mid) = 0): the camera's own white
 balance at mid-grey is kept, since the exposures cannot tell a channel's scale.
 
@@ -569,10 +570,12 @@ def merge_exposures(Z, t, valid, g, var=None, weighting="noise", taper=None, row
     """(H, W, 3) float32 irradiance (units of I(z_mid) per unit exposure time) and a
     dict of counts.
 
-    weighting: 'noise' (w = taper · t² / v(z), the default), 'hat' (Debevec's w(z), the
-    paper's merge, in ln E) or 'taper' (taper alone, linear). Pixels with no usable exposure
-    take the shortest exposure's value where they are saturated in every frame (a lower
-    bound) and the longest's where black in every frame."""
+    weighting: 'noise' (w = taper · t² / v(z), the default; v = quantisation alone when `var`
+    is None) or 'hat' (Debevec's w(z) in ln E, the paper's merge). Pixels with no usable
+    exposure take the shortest exposure's value where they are saturated in every frame (a
+    lower bound) and the longest's where black in every frame."""
+    if weighting not in ("noise", "hat"):
+        raise ToolError(f"unknown merge weighting {weighting!r} (known: noise, hat)")
     taper = taper_weight() if taper is None else taper
     P, H, W, _ = Z.shape
     out = np.empty((H, W, 3), np.float32)
@@ -590,15 +593,8 @@ def merge_exposures(Z, t, valid, g, var=None, weighting="noise", taper=None, row
                 den = w.sum(axis=0)
                 E = np.where(den > 0, np.exp(num / np.where(den > 0, den, 1.0)), np.nan)
             else:
-                v = var[c] if (weighting == "noise" and var is not None) else \
-                    np.ones(ZMAX + 1) / t[-1] ** 2
-                if weighting == "taper":
-                    w = taper[z] * ok
-                    num = (w * I[c][z] / t[:, None]).sum(axis=0)
-                    den = w.sum(axis=0)
-                    E = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
-                else:
-                    E = _merge_channel(z, ok, t, I[c], v, taper)[0]
+                v = var[c] if var is not None else quantisation_variance(I[c])
+                E = _merge_channel(z, ok, t, I[c], v, taper)[0]
             bad = ~np.isfinite(E)
             if bad.any():
                 zz = np.where(ok, z, -1)

@@ -173,6 +173,8 @@ def test_bad_input(tmp_path, sim):
     _one_line_error(run_cli("assemble", *sat, "--times", "1", "2", "4", "--out", out),
                     "saturated")
     _one_line_error(run_cli("assemble", *paths, "--out", out), "no --times")
+    _one_line_error(run_cli("assemble", *paths, "--times", "1", "2", "4", "--out",
+                            tmp_path / "o.png"), "o.png", "unsupported output format")
     assert not out.exists()
 
 
