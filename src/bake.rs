@@ -83,6 +83,86 @@ pub fn set_progress(hook: Option<Progress>) {
     *PROGRESS.write().unwrap_or_else(|p| p.into_inner()) = hook;
 }
 
+/// Below this share of a receiver's cosine-weighted sky hidden by its nearest neighbour, a
+/// bake does not pay off: the frame would change by about that share (`choose_occlusion`).
+const AUTO_MIN_HIDDEN: f32 = 0.02;
+
+/// `occlusion = "auto"`: the mode a scene needs, whether it wants the local light too, and
+/// why (frame.json `occlusion_rule`). A static scene pays for a bake once (seconds, cached) and
+/// nothing per frame, so it is baked, with the neighbours' light, wherever some object hides at
+/// least `AUTO_MIN_HIDDEN` of another's sky (the closed form sin²α = (r/d)² of a bounding sphere
+/// of radius r at distance d from the receiver's nearest surface point, or from a plane). A
+/// scene where something moves would pay 7–14 ms a frame for live occluders and 5–8 ms for
+/// each local-light capture (docs/occlusion.md): it gets none; without diffuse IBL there is
+/// nothing to occlude.
+pub fn choose_occlusion(scene: &Scene, meshes: &[Mesh]) -> (crate::scene::OcclusionMode, bool, String) {
+    use crate::scene::{DiffuseMethod, OcclusionMode};
+    if scene.render.diffuse == DiffuseMethod::None {
+        return (OcclusionMode::None, false, "auto: no diffuse image-based light to occlude".into());
+    }
+    let name = |i: usize| scene.objects[i].name.clone().unwrap_or_else(|| format!("objects[{i}]"));
+    if let Some(k) = scene.objects.iter().position(|o| o.animation.is_some()) {
+        let why = format!("auto: '{}' moves (live occlusion would cost every frame)", name(k));
+        return (OcclusionMode::None, false, why);
+    }
+    // each object's bounding sphere, or its plane
+    let bounds: Vec<Option<(Vec3, f32)>> = (0..scene.objects.len())
+        .map(|i| {
+            let points: Vec<Vec3> =
+                meshes.iter().filter(|m| m.object == i).flat_map(|m| m.positions.iter().copied()).collect();
+            if points.is_empty() || matches!(scene.objects[i].shape, Shape::Plane { .. }) {
+                return None;
+            }
+            let (lo, hi) =
+                points.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+            let c = 0.5 * (lo + hi);
+            Some((c, points.iter().map(|p| p.distance(c)).fold(0.0, f32::max)))
+        })
+        .collect();
+    let mut best = (0.0f32, 0, 0);
+    for (j, occluder) in bounds.iter().enumerate() {
+        let Some((cj, rj)) = *occluder else { continue };
+        for (i, receiver) in scene.objects.iter().enumerate() {
+            if i == j {
+                continue;
+            }
+            let d = match (&receiver.shape, bounds[i]) {
+                (Shape::Plane { center, normal, size, .. }, _) => {
+                    let n = normal.normalize_or_zero();
+                    let (u, v) = plane_axes(n);
+                    let q = cj - *center;
+                    // over the square: the point under the sphere sees it; else no contact shadow
+                    if q.dot(u).abs() > 0.5 * size + rj || q.dot(v).abs() > 0.5 * size + rj {
+                        continue;
+                    }
+                    q.dot(n).abs()
+                }
+                (_, Some((ci, ri))) => (ci.distance(cj) - ri).max(0.0),
+                (_, None) => continue,
+            };
+            let hidden = if d <= rj { 1.0 } else { (rj / d).powi(2) };
+            if hidden > best.0 {
+                best = (hidden, j, i);
+            }
+        }
+    }
+    let (hidden, j, i) = best;
+    if hidden < AUTO_MIN_HIDDEN {
+        let why = format!(
+            "auto: no object hides {:.0} % of another's sky (at most {:.1} %)",
+            100.0 * AUTO_MIN_HIDDEN,
+            100.0 * hidden
+        );
+        return (OcclusionMode::None, false, why);
+    }
+    let (a, b) = (name(j), name(i));
+    let why = format!(
+        "auto: static, '{a}' hides up to {:.0} % of the sky of '{b}': baked, with the local light",
+        100.0 * hidden
+    );
+    (OcclusionMode::Baked, true, why)
+}
+
 /// The default folder of bakes: `.ibl-cache` beside the scene file.
 pub fn cache_dir(scene: &Scene) -> PathBuf {
     scene.source_path.parent().unwrap_or(Path::new("")).join(".ibl-cache")
@@ -191,26 +271,43 @@ fn light_key(scene: &Scene, geometry: &str, env_key: &[u8], baseline: Baseline) 
     h.finalize().iter().take(12).map(|b| format!("{b:02x}")).collect()
 }
 
+/// The largest probe the light bake reads (f32 RGB): a 1024 × 512 lat-long.
+const BAKE_PROBE_BYTES: u64 = 1024 * 512 * 12;
+
 /// The probe as the light bake sees it, and the bytes that identify it for the cache.
 pub struct BakeEnvironment {
-    /// Radiance and SH irradiance of the probe.
-    pub env: Environment,
+    probe: crate::probe::EnvProbe,
+    rotation_y_deg: f32,
+    intensity: f32,
     /// Hash input: the probe's texels, layout, rotation and intensity.
     pub key: Vec<u8>,
 }
 
 impl BakeEnvironment {
-    /// From the loaded probe, with `[probe]`'s rotation and intensity.
+    /// From the loaded probe, with `[probe]`'s rotation and intensity; box-reduced to at most
+    /// `BAKE_PROBE_BYTES` (a diffuse integral needs no more, and an 8k probe then costs the
+    /// bake neither a copy of its 100 MiB nor their hash).
     pub fn new(probe: &crate::probe::LoadedProbe, rotation_y_deg: f32, intensity: f32) -> Result<BakeEnvironment> {
+        use crate::probe::reduce;
+        let (w, h) = reduce::reduced_to_fit(probe.layout, probe.image.width, probe.image.height, BAKE_PROBE_BYTES);
+        let image = match (w, h) == (probe.image.width, probe.image.height) {
+            true => probe.image.clone(),
+            false => reduce::reduce_image(&probe.image, w, h),
+        };
         let mut h = Sha256::new();
         h.update(format!("{:?}", probe.layout).as_bytes());
-        h.update([probe.image.width, probe.image.height].map(u32::to_le_bytes).concat());
-        h.update(bytemuck::cast_slice(&probe.image.data));
+        h.update([image.width, image.height].map(u32::to_le_bytes).concat());
+        h.update(bytemuck::cast_slice(&image.data));
         h.update(rotation_y_deg.to_le_bytes());
         h.update(intensity.to_le_bytes());
-        let env = crate::probe::EnvProbe::new(probe.layout, probe.image.clone())
-            .map_err(|e| Error::file(&probe.source, e))?;
-        Ok(BakeEnvironment { env: Environment::new(env, rotation_y_deg, intensity), key: h.finalize().to_vec() })
+        let env = crate::probe::EnvProbe::new(probe.layout, image).map_err(|e| Error::file(&probe.source, e))?;
+        Ok(BakeEnvironment { probe: env, rotation_y_deg, intensity, key: h.finalize().to_vec() })
+    }
+
+    /// Its radiance, SH and brute-force irradiance (built when a bake needs them, not for a
+    /// cached one).
+    fn environment(&self) -> Environment {
+        Environment::new(self.probe.clone(), self.rotation_y_deg, self.intensity)
     }
 }
 
@@ -305,6 +402,7 @@ pub fn bake(
                         Some(o) => o,
                         None => occluders.insert(Occluders::new(&triangles, &spheres)),
                     };
+                    let environment = env.environment();
                     let mut delta = Vec::new();
                     for pass in 0..LIGHT_PASSES {
                         if pass > 0 {
@@ -330,7 +428,7 @@ pub fn bake(
                             &scene.materials,
                             &scene.lights,
                             scene.ambient,
-                            &env.env,
+                            &environment,
                             offset,
                             baseline,
                         );

@@ -205,8 +205,13 @@ fn run(cli: Cli) -> Result<()> {
             ibl::app::run(ibl::app::Options { scene, script, window })?;
         }
         Command::Bake { scene, out } => {
-            // the geometry a render with occlusion = "baked" builds (planes tessellated for it)
-            let sets = ["render.occlusion=\"baked\"".to_string()];
+            // what a render with occlusion = "baked" bakes; the local light too unless the file
+            // says otherwise (as `occlusion = "auto"` would choose for a static scene)
+            let file = ibl::scene::load_scene(&scene)?;
+            let mut sets = vec!["render.occlusion=\"baked\"".to_string()];
+            if !file.render.explicit.local_light {
+                sets.push("render.local_light=true".to_string());
+            }
             let prepared = Prepared::load_with(&scene, None, &sets)?;
             warn(&prepared);
             let r = prepared.occlusion.as_ref().expect("occlusion = baked bakes");

@@ -66,6 +66,8 @@ pub struct Session {
     pub quality: quality::Report,
     /// The baked ambient occlusion (`[render] occlusion = "baked"`), for frame.json.
     pub occlusion: Option<crate::bake::BakeReport>,
+    /// Why the occlusion mode is what it is (frame.json `occlusion_rule`).
+    pub occlusion_rule: String,
     /// GPU (or CPU) times of the one-off environment build.
     pub setup_times: PassTimes,
     /// Frames per second of a sequence: time of frame f is f / fps.
@@ -91,6 +93,8 @@ pub struct Prepared {
     pub quality: quality::Report,
     /// The baked ambient occlusion, when the scene asks for it (src/bake.rs).
     pub occlusion: Option<crate::bake::BakeReport>,
+    /// Why `occlusion` is what it is (`auto`'s choice, or the file's), for frame.json.
+    pub occlusion_rule: String,
     /// Problems that did not stop the load (e.g. NaN texels replaced), one line each: the
     /// caller shows them (the library prints nothing).
     pub warnings: Vec<String>,
@@ -163,6 +167,17 @@ impl Prepared {
         let s = &loaded.sanitize;
         let mut warnings = Vec::new();
         // after `quality = "auto"`, which may rebuild the sphere meshes
+        let occlusion_rule = match scene.render.occlusion {
+            scene::OcclusionMode::Auto => {
+                let (mode, local_light, why) = crate::bake::choose_occlusion(&scene, &meshes);
+                scene.render.occlusion = mode;
+                if !scene.render.explicit.local_light {
+                    scene.render.local_light = local_light;
+                }
+                why
+            }
+            mode => format!("occlusion = \"{}\" (set)", mode.file_name()),
+        };
         let occlusion = match scene.render.occlusion {
             scene::OcclusionMode::Baked => {
                 // local light is a correction of the diffuse IBL: nothing to correct without one
@@ -175,7 +190,7 @@ impl Prepared {
                 warnings.extend(bake_warnings);
                 Some(report)
             }
-            scene::OcclusionMode::None | scene::OcclusionMode::Live => None,
+            scene::OcclusionMode::None | scene::OcclusionMode::Live | scene::OcclusionMode::Auto => None,
         };
         if !s.is_clean() {
             warnings.push(format!("{}: {}", loaded.source.display(), s));
@@ -200,7 +215,7 @@ impl Prepared {
             Some(dir) => Some(load_prefiltered(dir, info.intensity, info.rotation_y_deg)?),
             None => None,
         };
-        Ok(Prepared { scene, meshes, probe: loaded, info, prefiltered, quality, occlusion, warnings })
+        Ok(Prepared { scene, meshes, probe: loaded, info, prefiltered, quality, occlusion, occlusion_rule, warnings })
     }
 }
 
@@ -260,7 +275,9 @@ impl Session {
 
     /// As `upload`; `dump_stages` keeps every post stage for `--dump-stages`.
     pub fn upload_with(gpu: &Gpu, prepared: Prepared, dump_stages: bool) -> Result<Session> {
-        let Prepared { scene, meshes, probe: loaded, mut info, prefiltered, quality, occlusion, .. } = prepared;
+        let Prepared {
+            scene, meshes, probe: loaded, mut info, prefiltered, quality, occlusion, occlusion_rule, ..
+        } = prepared;
         let max = gpu.device.limits().max_texture_dimension_2d;
         let (w, h) = (scene.camera.width, scene.camera.height);
         if w == 0 || h == 0 || w > max || h > max {
@@ -302,7 +319,7 @@ impl Session {
         let post = gpu.checked("post chain setup", || {
             PostChain::new(gpu, &scene.post, renderer.hdr_view(), renderer.width, renderer.height, dump_stages)
         })??;
-        Ok(Session { scene, renderer, post, probe: info, quality, occlusion, setup_times, timer, fps })
+        Ok(Session { scene, renderer, post, probe: info, quality, occlusion, occlusion_rule, setup_times, timer, fps })
     }
 
     /// Scene time of the next frame, from its index (never from the wall clock: determinism).

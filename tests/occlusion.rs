@@ -125,20 +125,32 @@ fn ibl_bake_writes_the_file_a_render_finds() {
     let dir = path.parent().unwrap();
     let ship = dir.join("ship");
     let run = |args: &[&str]| std::process::Command::new(env!("CARGO_BIN_EXE_ibl")).args(args).output().unwrap();
-    // `ibl bake` bakes as a render with occlusion = "baked" would, whatever the file says
+    // `ibl bake` bakes as a render with occlusion = "baked" would, whatever the file says, and
+    // the local light too (the file leaves `local_light` to `auto`)
     let out = run(&["bake", path.to_str().unwrap(), "--out", ship.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.starts_with("baked ") && stdout.contains("copied to"), "{stdout}");
-    let files: Vec<_> = std::fs::read_dir(&ship).unwrap().map(|e| e.unwrap().file_name()).collect();
-    assert_eq!(files.len(), 1, "{files:?}");
-    assert!(dir.join(".ibl-cache").join(&files[0]).is_file(), "the bake lives beside the scene too");
-    // a render that asks for it finds it
-    let baked = write_scene("ao-cli-2", &scene("baked", ""));
+    assert!(
+        stdout.starts_with("baked ") && stdout.contains("the local light") && stdout.contains("copied to"),
+        "{stdout}"
+    );
+    let mut files: Vec<_> = std::fs::read_dir(&ship).unwrap().map(|e| e.unwrap().file_name()).collect();
+    files.sort();
+    assert_eq!(files.len(), 2, "{files:?}");
+    assert!(
+        files[0].to_string_lossy().starts_with("local-light-") && files[1].to_string_lossy().starts_with("occlusion-")
+    );
+    for f in &files {
+        assert!(dir.join(".ibl-cache").join(f).is_file(), "the bake lives beside the scene too");
+    }
+    // a render that asks for them finds them: `auto` bakes this scene with its local light
+    let baked = write_scene("ao-cli-2", &scene("auto", ""));
     std::fs::create_dir_all(baked.parent().unwrap().join(".ibl-cache")).unwrap();
-    std::fs::copy(ship.join(&files[0]), baked.parent().unwrap().join(".ibl-cache").join(&files[0])).unwrap();
-    let prepared = Prepared::load(&baked, None).unwrap();
-    assert_eq!(prepared.occlusion.unwrap().source, "cache");
+    for f in &files {
+        std::fs::copy(ship.join(f), baked.parent().unwrap().join(".ibl-cache").join(f)).unwrap();
+    }
+    let report = Prepared::load(&baked, None).unwrap().occlusion.unwrap();
+    assert_eq!((report.source, report.local_light.unwrap().source), ("cache", "cache"));
     // a bad scene: one line naming the file, exit 2
     let bad =
         write_scene("ao-cli-bad", &scene("baked", "").replace("occlusion_samples = 1024", "occlusion_samples = 4"));
@@ -226,4 +238,30 @@ fn the_light_bake_is_cached_by_the_probe_and_materials() {
     assert_ne!(other.file, first.file);
     drop(gpu);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn auto_bakes_a_static_contact_and_leaves_far_or_moving_objects_alone() {
+    use ibl::scene::OcclusionMode;
+    let load = |name: &str, text: &str| {
+        let p = Prepared::load(&write_scene(name, text), None).unwrap();
+        (p.scene.render.occlusion, p.scene.render.local_light, p.occlusion_rule)
+    };
+    // the ball 1 above the floor hides (0.5 / 1)² = 25 % of the sky under it: baked, lit locally
+    let (mode, local, why) = load("auto-near", &scene("auto", ""));
+    assert_eq!((mode, local), (OcclusionMode::Baked, true), "{why}");
+    assert!(why.contains("25 %"), "{why}");
+    // the file's local_light stands
+    let text = scene("auto", "").replace("dominant_light = false\n", "dominant_light = false\nlocal_light = false\n");
+    assert_eq!(load("auto-explicit", &text).0, OcclusionMode::Baked);
+    assert!(!load("auto-explicit", &text).1);
+    // 20 above it hides 0.06 %: not worth a bake
+    let far = scene("auto", "").replace("center = [0.0, 1.0, 0.0]", "center = [0.0, 20.0, 0.0]");
+    let (mode, local, why) = load("auto-far", &far);
+    assert_eq!((mode, local), (OcclusionMode::None, false), "{why}");
+    // a moving ball would cost every frame
+    let spin = "animation = { kind = \"spin\", axis = [0.0, 1.0, 0.0], period_s = 4.0 }\n";
+    let (mode, _, why) = load("auto-moving", &scene("auto", spin));
+    assert_eq!(mode, OcclusionMode::None, "{why}");
+    assert!(why.contains("moves"), "{why}");
 }

@@ -536,7 +536,7 @@ def build_parser():
     s.add_argument("--work", default="out/occlusion-figure")
     s.set_defaults(fn=cmd_occlusion_figure)
 
-    s = sub.add_parser("occlusion-accuracy", help="a scene with occlusion none, baked and live "
+    s = sub.add_parser("occlusion-accuracy", help="a scene with occlusion auto, none, baked and live "
                        "against Mitsuba 3 path tracing: each object's median relative error")
     s.add_argument("scene")
     s.add_argument("--work", default="out/occlusion-accuracy", help="output folder (refs cached)")

@@ -53,11 +53,14 @@ def render_mode(ibl, data: dict, mode: str, work: Path) -> Path:
 def white_scene(data: dict, base: Path) -> dict:
     """The white version of a scene dict (`base`: the scene's folder, for its relative paths):
     probe `color = [1, 1, 1]`, every material Lambertian with albedo 1 and no mirror, no lights,
-    no ambient; `[render]` keeps its keys (the occlusion settings among them) but `local_light`:
-    the white frame is the occlusion alone, one bounce."""
+    no ambient; `[render]` keeps its keys (the occlusion settings among them) with `occlusion`
+    "baked" unless it is set to another mode, and `local_light = false`: the white frame is the
+    occlusion alone, one bounce."""
     out = {k: v for k, v in data.items() if k not in ("lights", "ambient", "probe", "materials")}
-    if "render" in out:
-        out["render"] = {k: v for k, v in out["render"].items() if k != "local_light"}
+    render = dict(data.get("render", {}))
+    if render.get("occlusion", "auto") == "auto":
+        render["occlusion"] = "baked"
+    out["render"] = dict(render, local_light=False)
     out["probe"] = {"color": [1.0, 1.0, 1.0]}
     out["materials"] = [{"name": m["name"], "diffuse": [1.0, 1.0, 1.0], "lighting": "lambert",
                          **({"shading": m["shading"]} if "shading" in m else {})}
@@ -138,8 +141,9 @@ def make_reference(scene_path, out_dir, spp: int = 4096, width: int | None = Non
 
 
 def figure(scene_path, white_dir, out_png, ibl, workdir) -> dict:
-    """docs/images/occlusion.png: the scene without and with baked occlusion (PNG frames of
-    `ibl render`), and its white version (the occlusion alone) beside the Mitsuba reference
+    """docs/images/occlusion.png: the scene with `occlusion = "none"` and at the defaults
+    (`"auto"`: for a static scene with touching objects, the occlusion and the local light
+    baked; PNG frames of `ibl render`), and its white version (the occlusion alone) beside the Mitsuba reference
     (white_dir/reference.exr), tone-mapped alike. Returns the white frame's error record."""
     import subprocess
     from PIL import Image, ImageDraw
@@ -147,7 +151,7 @@ def figure(scene_path, white_dir, out_png, ibl, workdir) -> dict:
     workdir.mkdir(parents=True, exist_ok=True)
     data = absolute_scene(scene_path)
     frames = {mode: Image.open(render_mode(ibl, data, mode, workdir) / "frame.png").convert("RGB")
-              for mode in ("none", "baked")}
+              for mode in ("none", "auto")}
     subprocess.run([str(ibl), "render", str(Path(white_dir) / "white.toml"), "--out",
                     str(workdir / "white")], check=True, capture_output=True)
     white = pio.read_image(workdir / "white" / "frame.exr")
@@ -160,7 +164,8 @@ def figure(scene_path, white_dir, out_png, ibl, workdir) -> dict:
         return Image.fromarray((s * 255 + 0.5).astype(np.uint8)).convert("RGB")
 
     w, h = frames["none"].size
-    tiles = [(frames["none"], "occlusion = \"none\""), (frames["baked"], "occlusion = \"baked\""),
+    tiles = [(frames["none"], "occlusion = \"none\""),
+             (frames["auto"], "defaults (auto: occlusion and local light baked)"),
              (grey(white).resize((w, h), Image.NEAREST), "white scene: the renderer"),
              (grey(ref).resize((w, h), Image.NEAREST), "white scene: Mitsuba 3, 1 bounce")]
     sheet = Image.new("RGB", (2 * w + 6, 2 * h + 6), (255, 255, 255))
@@ -173,7 +178,7 @@ def figure(scene_path, white_dir, out_png, ibl, workdir) -> dict:
     return err
 
 
-def full_scene_errors(scene_path, work, ibl, spp: int = 1024, modes=("none", "baked", "live"),
+def full_scene_errors(scene_path, work, ibl, spp: int = 1024, modes=("auto", "none", "baked", "live"),
                       log=print) -> dict:
     """The scene at its own settings with each `occlusion` mode against Mitsuba 3 path tracing
     (max_depth 8, `spp`; cached in work/refs): each object's median relative luminance error

@@ -1,6 +1,7 @@
 """Baked ambient occlusion against Mitsuba 3 (docs/occlusion.md): the white version of
 assets/occlusion.toml (white probe, albedo 1, no lights), whose frame is the cosine-weighted
 visibility, against its committed one-bounce reference (4096 spp, 160x120)."""
+import json
 import subprocess
 import tomllib
 
@@ -70,18 +71,21 @@ def object_errors(frame, ref_path, names):
     return {n: float(np.median(rel[ch[f"obj{k}"] > 0.999])) for k, n in enumerate(names)}
 
 
-def test_local_light_baked_meets_the_full_scene_bounds(tmp_path):
-    # assets/occlusion.toml as shipped (occlusion baked, local light on, 1024 rays a point)
-    # against Mitsuba 3 path tracing of the same scene (1024 spp, max depth 8; committed from
-    # `pytools occlusion-accuracy`): the issue's bounds, ground <= 5 %, chalk sphere <= 3 %
+def test_the_defaults_meet_the_full_scene_bounds(tmp_path):
+    # assets/occlusion.toml at the renderer's defaults (no [render] keys: `occlusion = "auto"`
+    # bakes the occlusion and the local light, 256 rays a point) against Mitsuba 3 path tracing
+    # of the same scene (1024 spp, max depth 8; committed from `pytools occlusion-accuracy`): the
+    # issue's bounds, ground <= 5 %, chalk sphere <= 3 %
     data = O.absolute_scene(SCENE)
     names = [o["name"] for o in data["objects"]]
-    assert data["render"]["local_light"] is True and data["render"]["occlusion"] == "baked"
-    err = object_errors(pio.read_image(O.render_mode(ibl_bin(), data, "baked", tmp_path)
-                                       / "frame.exr"), FULL_REF, names)
+    assert "render" not in data
+    out = O.render_mode(ibl_bin(), data, "auto", tmp_path)
+    rule = json.loads((out / "frame.json").read_text())["occlusion_rule"]
+    assert rule.startswith("auto: static") and "local light" in rule, rule
+    err = object_errors(pio.read_image(out / "frame.exr"), FULL_REF, names)
     assert err["ground"] <= 0.05 and err["chalk"] <= 0.03, err
     # the occlusion bake alone (no local light) misses both: the test sees the difference
-    alone = dict(data, render=dict(data["render"], local_light=False))
+    alone = dict(data, render={"local_light": False})
     (tmp_path / "ao").mkdir()
     err_alone = object_errors(pio.read_image(O.render_mode(ibl_bin(), alone, "baked", tmp_path / "ao")
                                              / "frame.exr"), FULL_REF, names)

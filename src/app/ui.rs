@@ -371,6 +371,7 @@ fn diffuse(ui: &mut Ui, view: &mut SceneView, state: &mut UiState) {
         "occlusion",
         &mut r.occlusion,
         &[
+            (OcclusionMode::Auto, "auto (by what the scene needs)"),
             (OcclusionMode::None, "none"),
             (OcclusionMode::Baked, "baked (static objects)"),
             (OcclusionMode::Live, "live (analytic, no bake)"),

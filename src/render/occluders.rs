@@ -65,7 +65,7 @@ impl Occluders {
     pub fn new(scene: &Scene, meshes: &[Mesh]) -> Occluders {
         let mut uniform = OccluderUniform::zeroed_value();
         let mut moving = Vec::new();
-        if scene.render.occlusion == OcclusionMode::None {
+        if matches!(scene.render.occlusion, OcclusionMode::None | OcclusionMode::Auto) {
             return Occluders { moving, uniform };
         }
         let mut statics = Vec::new();
@@ -118,7 +118,7 @@ impl Occluders {
 /// or the scene asks for `occlusion = "live"`).
 pub fn receives_static(scene: &Scene, object: usize) -> bool {
     match scene.render.occlusion {
-        OcclusionMode::None => false,
+        OcclusionMode::None | OcclusionMode::Auto => false,
         OcclusionMode::Live => true,
         OcclusionMode::Baked => scene.objects[object].animation.is_some(),
     }

@@ -11,8 +11,12 @@
 //! ```
 //!
 //! so the bake stores ΔE per point, the forward pass adds it to E_env(n), and only the rays that
-//! hit something carry noise (the open sky is the GPU's exact SH). With cosine-weighted rays
-//! (pdf (n·ω)/π) the estimator is ΔE ≈ π/N Σ_hits (L_hit − L_env).
+//! hit something carry noise (the open sky is exact). With cosine-weighted rays (pdf (n·ω)/π)
+//! the estimator is ΔE ≈ π/N Σ_hits (L_hit − L_env). Under SH irradiance, E_env(n) is the SH's,
+//! not the probe's: ΔE adds E_exact(n) − E_sh(n), tabulated over normals once per probe from a
+//! brute-force convolution, so the SH's ringing is corrected too, without Monte-Carlo noise.
+//! (Estimating that part with the rays instead, π/N Σ (L − L_sh) over the open ones, cost
+//! 1.4 points of median error on the three-object scene at 256 rays: docs/occlusion.md.)
 //!
 //! L_hit is what the hit surface sends back, evaluated as the forward pass would shade it:
 //! ambient + the lights' diffuse term (unshadowed) + albedo · V · E_env(n_hit)/π, blended by
@@ -48,20 +52,80 @@ pub struct Environment {
     /// Radiance SH coefficients in the order of [`crate::ibl::sh_basis`].
     sh: [Vec3; 9],
     cap: f32,
+    /// E_exact(n), the brute-force irradiance, on a CORR_W × CORR_H lat-long grid of normals.
+    exact: Vec<Vec3>,
 }
+
+const CORR_W: u32 = 64;
+const CORR_H: u32 = 32;
 
 impl Environment {
     /// `rotation_y_deg` and `intensity` as in `[probe]`.
     pub fn new(probe: EnvProbe, rotation_y_deg: f32, intensity: f32) -> Environment {
         let a = rotation_y_deg.to_radians();
-        let mut env =
-            Environment { probe, cos: a.cos(), sin: a.sin(), intensity, sh: [Vec3::ZERO; 9], cap: f32::INFINITY };
+        let mut env = Environment {
+            probe,
+            cos: a.cos(),
+            sin: a.sin(),
+            intensity,
+            sh: [Vec3::ZERO; 9],
+            cap: f32::INFINITY,
+            exact: Vec::new(),
+        };
         // the cap from the probe's mean, then the SH of the capped probe: ΔE's estimator
         // subtracts the SH's radiance from the capped radiance ray by ray, so both see one probe
         let mean = luminance(env.project()[0]) * 0.282095;
         env.cap = CAP * mean.max(f32::MIN_POSITIVE);
         env.sh = env.project();
+        env.exact = env.tabulate_irradiance();
         env
+    }
+
+    /// E_exact(n) for the normals of a lat-long grid whose first and last rows are the poles
+    /// (a row half a cell off a pole is tilted towards one side; where the sky meets a dark
+    /// ground that alone was 7 % off straight down): the brute-force convolution of the (capped)
+    /// probe with the clamped cosine, on the projection's grid.
+    fn tabulate_irradiance(&self) -> Vec<Vec3> {
+        let (w, h) = (256u32, 128u32);
+        let mut texels = Vec::with_capacity((w * h) as usize);
+        for j in 0..h {
+            let theta = (j as f32 + 0.5) / h as f32 * PI;
+            let d_omega = (2.0 * PI / w as f32) * (PI / h as f32) * theta.sin();
+            for i in 0..w {
+                let phi = (i as f32 + 0.5) / w as f32 * 2.0 * PI;
+                let d = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+                texels.push((d, self.radiance(d) * d_omega));
+            }
+        }
+        let mut table = Vec::with_capacity((CORR_W * CORR_H) as usize);
+        for j in 0..CORR_H {
+            let theta = j as f32 / (CORR_H - 1) as f32 * PI;
+            for i in 0..CORR_W {
+                let phi = (i as f32 + 0.5) / CORR_W as f32 * 2.0 * PI;
+                let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+                let exact = texels.iter().fold(Vec3::ZERO, |e, &(d, l)| e + l * n.dot(d).max(0.0));
+                table.push(exact);
+            }
+        }
+        table
+    }
+
+    /// What the SH's ringing gets wrong at n: E_exact(n) − E_sh(n), E_exact bilinear in its
+    /// table (wrapping in φ, clamped in θ; the SH's term at n itself, so that E_sh + this is
+    /// the table's smooth E_exact whatever the SH does between the table's normals).
+    pub fn sh_correction(&self, n: Vec3) -> Vec3 {
+        let theta = n.y.clamp(-1.0, 1.0).acos();
+        let phi = n.z.atan2(n.x).rem_euclid(2.0 * PI);
+        let y = (theta / PI * (CORR_H - 1) as f32).clamp(0.0, (CORR_H - 1) as f32);
+        let x = phi / (2.0 * PI) * CORR_W as f32 - 0.5;
+        let (j0, fy) = ((y as u32).min(CORR_H - 2), y - (y as u32).min(CORR_H - 2) as f32);
+        let x0 = x.floor();
+        let fx = x - x0;
+        let i0 = (x0 as i32).rem_euclid(CORR_W as i32) as u32;
+        let i1 = (i0 + 1) % CORR_W;
+        let at = |i: u32, j: u32| self.exact[(j * CORR_W + i) as usize];
+        let row = |j: u32| at(i0, j) * (1.0 - fx) + at(i1, j) * fx;
+        row(j0) * (1.0 - fy) + row(j0 + 1) * fy - self.irradiance(n)
     }
 
     /// The SH projection of [`Environment::radiance`] on a 128 × 64 grid of equal angle
@@ -104,13 +168,6 @@ impl Environment {
         } else {
             l
         }
-    }
-
-    /// The SH's radiance along `d` (the low-frequency part of the probe that
-    /// [`Environment::irradiance`] integrates exactly).
-    pub fn sh_radiance(&self, d: Vec3) -> Vec3 {
-        let y = crate::ibl::sh_basis(d);
-        (0..9).fold(Vec3::ZERO, |l, i| l + self.sh[i] * y[i])
     }
 
     /// Irradiance E(n) on a surface with unit normal n from the SH (Ramamoorthi & Hanrahan
@@ -200,12 +257,11 @@ pub struct LocalScene<'a> {
 /// The irradiance the forward pass adds ΔE to, which ΔE corrects.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Baseline {
-    /// `diffuse = "sh"`: the SH's E_env(n) = ∫ L_sh(ω)(n·ω)dω exactly (order 2 only has
-    /// bands 0–2 of the clamped cosine), so ΔE = π/N Σ (L_seen − L_sh) over every ray corrects
-    /// the SH's ringing as well as the neighbours' light: E_env + ΔE is the point's own irradiance.
+    /// `diffuse = "sh"`: ΔE also carries what the SH's ringing gets wrong, E_exact(n) − E_sh(n),
+    /// tabulated over normals from a brute-force convolution of the probe (noise-free): E_env + ΔE
+    /// is then the point's own irradiance.
     Sh,
-    /// `diffuse = "irradiance-map"`: a brute-force E_env(n), taken as exact: only the rays that
-    /// hit something differ from it, ΔE = π/N Σ_hits (L_hit − L_env).
+    /// `diffuse = "irradiance-map"`: a brute-force E_env(n), taken as exact.
     Exact,
 }
 
@@ -315,14 +371,15 @@ impl<'a> LocalScene<'a> {
         for (u1, u2) in strata(k, seed) {
             let dir = cosine_direction(b1, b2, n, u1, u2);
             let hit = self.occluders.closest(origin, dir, 0.0, f32::INFINITY);
-            sum += match (hit, self.baseline) {
-                (Some(hit), Baseline::Sh) => self.outgoing(origin, dir, &hit, true) - self.env.sh_radiance(dir),
-                (None, Baseline::Sh) => self.env.radiance(dir) - self.env.sh_radiance(dir),
-                (Some(hit), Baseline::Exact) => self.outgoing(origin, dir, &hit, true) - self.env.radiance(dir),
-                (None, Baseline::Exact) => Vec3::ZERO,
+            sum += match hit {
+                Some(hit) => self.outgoing(origin, dir, &hit, true) - self.env.radiance(dir),
+                None => Vec3::ZERO,
             };
         }
-        let d = sum * (PI / (k * k) as f32);
+        let mut d = sum * (PI / (k * k) as f32);
+        if self.baseline == Baseline::Sh {
+            d += self.env.sh_correction(n);
+        }
         if d.is_finite() {
             d
         } else {
@@ -362,6 +419,47 @@ mod tests {
             let e = env.irradiance(n);
             assert!((e - PI * Vec3::new(1.0, 2.0, 0.5)).abs().max_element() < 2e-3 * PI * 2.0, "{n}: {e}");
         }
+    }
+
+    #[test]
+    fn sh_plus_its_correction_is_the_brute_force_irradiance() {
+        // a bright sky over a dark ground and a bright patch: SH9 rings, the table fixes it
+        let (w, h) = (64u32, 32u32);
+        let img = Image::from_fn(w, h, |i, j| {
+            let sky = if j < h / 2 { 2.0 } else { 0.02 };
+            let patch = if (10..14).contains(&i) && (4..8).contains(&j) { 6.0 } else { 0.0 };
+            [sky + patch, sky, sky + 0.5 * patch]
+        });
+        let probe = EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap();
+        let reference = EnvProbe::new(probe.layout(), probe.image().clone()).unwrap();
+        let env = Environment::new(probe, 0.0, 1.0);
+        // brute force on a finer grid than the table's, straight from the probe
+        let exact = |n: Vec3| {
+            let (w, h) = (512u32, 256u32);
+            let mut e = Vec3::ZERO;
+            for j in 0..h {
+                let theta = (j as f32 + 0.5) / h as f32 * PI;
+                let d_omega = (2.0 * PI / w as f32) * (PI / h as f32) * theta.sin();
+                for i in 0..w {
+                    let phi = (i as f32 + 0.5) / w as f32 * 2.0 * PI;
+                    let d = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+                    e += reference.radiance(d) * (d_omega * n.dot(d).max(0.0));
+                }
+            }
+            e
+        };
+        let mut worst_sh = 0.0f32;
+        for n in
+            [Vec3::Y, -Vec3::Y, Vec3::X, Vec3::new(0.3, -0.8, 0.5).normalize(), Vec3::new(-0.6, 0.2, -0.7).normalize()]
+        {
+            let truth = exact(n);
+            let sh = env.irradiance(n);
+            let fixed = sh + env.sh_correction(n);
+            let rel = |e: Vec3| ((e - truth).abs() / truth).max_element();
+            worst_sh = worst_sh.max(rel(sh));
+            assert!(rel(fixed) < 0.01, "{n}: corrected {fixed} vs {truth}");
+        }
+        assert!(worst_sh > 0.02, "the SH alone should ring here ({worst_sh})");
     }
 
     #[test]

@@ -436,6 +436,10 @@ pub struct RenderSettings {
 /// `[render] occlusion`: how the diffuse image-based light is occluded by the local scene.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OcclusionMode {
+    /// `auto` (the default): chosen at load by what the scene needs (`bake::choose_occlusion`):
+    /// `baked` with `local_light` for a static scene whose objects hide a share of each other's
+    /// sky, else `none`. Never seen past `Prepared::load`.
+    Auto,
     /// `none`: every point sees the whole environment.
     None,
     /// `baked`: per-vertex cosine-weighted visibility of every static object, by Monte-Carlo
@@ -473,6 +477,8 @@ pub struct ExplicitKeys {
     pub cube_size: bool,
     /// Some reflective object sets `capture_resolution`.
     pub capture_resolution: bool,
+    /// `[render] local_light` is set.
+    pub local_light: bool,
 }
 
 impl Default for RenderSettings {
@@ -622,7 +628,7 @@ file_names!(LightingModel { Lambert = "lambert", Phong = "phong", BlinnPhong = "
 file_names!(ShadingMode { Flat = "flat", Gouraud = "gouraud", Phong = "phong" });
 file_names!(DiffuseMethod { Sh = "sh", None = "none", IrradianceMap = "irradiance-map" });
 file_names!(Quality { Manual = "manual", Auto = "auto" });
-file_names!(OcclusionMode { None = "none", Baked = "baked", Live = "live" });
+file_names!(OcclusionMode { Auto = "auto", None = "none", Baked = "baked", Live = "live" });
 file_names!(ResolveFilter { Box = "box", LuminanceWeighted = "luminance-weighted" });
 file_names!(ExposureMode { Manual = "manual", Auto = "auto" });
 file_names!(ToneMapper {

@@ -768,6 +768,7 @@ impl Checker<'_> {
                 supersample: r.supersample.is_some(),
                 reflection_taps: r.reflection_taps.is_some(),
                 resolution_scale: r.resolution_scale.is_some(),
+                local_light: r.local_light.is_some(),
                 ..Default::default()
             },
             occlusion: self.choice(&at, "occlusion", r.occlusion, OcclusionMode::from_file_name)?,

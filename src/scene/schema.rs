@@ -364,7 +364,7 @@ const RENDER: Table = Table {
         key("resolution_scale", Kind::Float(Range::closed(0.25, 1.0)), float(1.0)),
         key("quality", Kind::Choice(Quality::FILE_NAMES), name("manual")),
         key("error_budget", Kind::Float(Range::open_closed(0.0, 1.0)), float(0.01)),
-        key("occlusion", Kind::Choice(OcclusionMode::FILE_NAMES), name("none")),
+        key("occlusion", Kind::Choice(OcclusionMode::FILE_NAMES), name("auto")),
         key("occlusion_samples", Kind::Int { min: 16, max: 16384 }, int(256)),
         key("occlusion_grid", Kind::Int { min: 1, max: 512 }, int(96)),
         key("local_light", Kind::Bool, boolean(false)),

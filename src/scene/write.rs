@@ -281,7 +281,10 @@ pub fn to_toml(scene: &Scene) -> String {
             t.push(("occlusion", kebab(&r.occlusion)));
             t.push(("occlusion_samples", int(r.occlusion_samples)));
             t.push(("occlusion_grid", int(r.occlusion_grid)));
-            t.push(("local_light", Value::Boolean(r.local_light)));
+            // left out where the file left it out: `occlusion = "auto"` chooses it then
+            if r.explicit.local_light || r.local_light != d.local_light {
+                t.push(("local_light", Value::Boolean(r.local_light)));
+            }
             t
         }),
     );
