@@ -30,6 +30,8 @@ const LIGHT_MAGIC: &[u8; 8] = b"IBLLL001";
 /// further one by the previous pass's light (one more bounce, and the hits' own occlusion
 /// exact instead of the AO approximation).
 const LIGHT_PASSES: usize = 3;
+/// Bumped when the light bake's output for the same inputs changes (in its cache key).
+const LIGHT_VERSION: u32 = 2;
 
 /// What frame.json records about a baked occlusion.
 #[derive(Debug, Clone, Serialize)]
@@ -256,7 +258,7 @@ fn light_key(scene: &Scene, geometry: &str, env_key: &[u8], baseline: Baseline) 
     let mut h = Sha256::new();
     h.update(geometry.as_bytes());
     h.update(env_key);
-    h.update(format!("{baseline:?} {LIGHT_PASSES}").as_bytes());
+    h.update(format!("{baseline:?} {LIGHT_PASSES} {LIGHT_VERSION}").as_bytes());
     for m in &scene.materials {
         for v in [m.ambient, m.diffuse] {
             h.update(bytemuck::cast_slice(&v.to_array()));
@@ -279,6 +281,8 @@ pub struct BakeEnvironment {
     probe: crate::probe::EnvProbe,
     rotation_y_deg: f32,
     intensity: f32,
+    /// `[render] dominant_light`: the cube face the GPU looks for it on, if it does.
+    dominant_light: Option<u32>,
     /// Hash input: the probe's texels, layout, rotation and intensity.
     pub key: Vec<u8>,
 }
@@ -287,7 +291,14 @@ impl BakeEnvironment {
     /// From the loaded probe, with `[probe]`'s rotation and intensity; box-reduced to at most
     /// `BAKE_PROBE_BYTES` (a diffuse integral needs no more, and an 8k probe then costs the
     /// bake neither a copy of its 100 MiB nor their hash).
-    pub fn new(probe: &crate::probe::LoadedProbe, rotation_y_deg: f32, intensity: f32) -> Result<BakeEnvironment> {
+    /// `dominant_light`: the face size of the cube level the GPU looks for the dominant light
+    /// on, where it does (`[render] dominant_light`, no prefiltered folder).
+    pub fn new(
+        probe: &crate::probe::LoadedProbe,
+        rotation_y_deg: f32,
+        intensity: f32,
+        dominant_light: Option<u32>,
+    ) -> Result<BakeEnvironment> {
         use crate::probe::reduce;
         let (w, h) = reduce::reduced_to_fit(probe.layout, probe.image.width, probe.image.height, BAKE_PROBE_BYTES);
         let image = match (w, h) == (probe.image.width, probe.image.height) {
@@ -300,14 +311,16 @@ impl BakeEnvironment {
         h.update(bytemuck::cast_slice(&image.data));
         h.update(rotation_y_deg.to_le_bytes());
         h.update(intensity.to_le_bytes());
+        h.update(format!("{dominant_light:?}").as_bytes());
         let env = crate::probe::EnvProbe::new(probe.layout, image).map_err(|e| Error::file(&probe.source, e))?;
-        Ok(BakeEnvironment { probe: env, rotation_y_deg, intensity, key: h.finalize().to_vec() })
+        Ok(BakeEnvironment { probe: env, rotation_y_deg, intensity, dominant_light, key: h.finalize().to_vec() })
     }
 
     /// Its radiance, SH and brute-force irradiance (built when a bake needs them, not for a
     /// cached one).
     fn environment(&self) -> Environment {
-        Environment::new(self.probe.clone(), self.rotation_y_deg, self.intensity)
+        let (dominant, face) = (self.dominant_light.is_some(), self.dominant_light.unwrap_or(1));
+        Environment::new(self.probe.clone(), self.rotation_y_deg, self.intensity, dominant, face)
     }
 }
 

@@ -182,7 +182,13 @@ impl Prepared {
             scene::OcclusionMode::Baked => {
                 // local light is a correction of the diffuse IBL: nothing to correct without one
                 let env = match scene.render.local_light && scene.render.diffuse != scene::DiffuseMethod::None {
-                    true => Some(crate::bake::BakeEnvironment::new(&loaded, rotation, intensity)?),
+                    true => {
+                        // the GPU looks for the dominant light on its SH level (src/ibl/mod.rs)
+                        let finds_light =
+                            scene.render.dominant_light && scene.probe.as_ref().is_none_or(|p| p.prefiltered.is_none());
+                        let face = finds_light.then_some(cube_size.min(crate::ibl::PROBE_SH_FACE));
+                        Some(crate::bake::BakeEnvironment::new(&loaded, rotation, intensity, face)?)
+                    }
                     false => None,
                 };
                 let dir = crate::bake::cache_dir(&scene);

@@ -19,17 +19,21 @@
 //! 1.4 points of median error on the three-object scene at 256 rays: docs/occlusion.md.)
 //!
 //! L_hit is what the hit surface sends back, evaluated as the forward pass would shade it:
-//! ambient + the lights' diffuse term (unshadowed) + albedo · V · E_env(n_hit)/π, blended by
+//! ambient + the lights' diffuse term (unshadowed) + albedo · E_hit/π, blended by
 //! `reflectivity` with what its mirror reflection sees — traced once more (so a mirror shows the
-//! ground and the sky), the second surface taken without its own reflection. V is the hit
-//! point's baked visibility (the occlusion pass that runs first), which stands in for the second
-//! bounce's darkening. Left out: the lights' specular terms at the hit, shadows of the lights,
-//! bounces past the second surface.
+//! ground and the sky), the second surface taken without its own reflection. E_hit is the hit
+//! point's irradiance as baked so far: in the first pass V · E_env(n_hit), V from the occlusion
+//! bake that runs first (the AO approximation), in each later pass E_env + the previous pass's
+//! ΔE (src/bake.rs runs three: one more bounce each). Left out: the lights' specular terms and
+//! shadows, and a mirror's reflection seen from a second surface.
 //!
 //! Environment radiance along a ray is the probe's bilinear lookup (rotation and intensity
-//! applied as the GPU's probe_to_cube does), its luminance capped at `CAP` × the probe's mean:
-//! a small sun seen by a few of the rays would otherwise speckle the bake (the GPU shades the
-//! sun as a directional light, which this does not shadow).
+//! applied as the GPU's probe_to_cube does), without the probe's dominant light: the GPU takes
+//! that light (a small sun, or Grace Cathedral's three texels of 29 % of the power) out of the
+//! SH and shades it as a directional light, and so does the bake, through a CPU twin of the
+//! GPU's rule. A ray that met the sun would otherwise speckle the bake; the price is that the
+//! dominant light casts no baked shadow. (A per-ray cap at 50 × the probe's mean, tried first,
+//! biased Grace: 3.6 → 10.5 % on the frontier's grace_small_pair.)
 
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -38,12 +42,9 @@ use super::occlusion::{ceil_sqrt, cosine_direction, orthonormal_basis, strata, H
 use super::{Light, LightKind, Material, Mesh};
 use crate::probe::sample::EnvProbe;
 
-/// Per-ray luminance cap, in multiples of the probe's mean luminance.
-const CAP: f32 = 50.0;
-
-/// The probe as the bake sees it: radiance along a world direction, and its order-2 SH
-/// irradiance (the CPU twin of sh_project.wgsl + `sh_irradiance` in common.wgsl, without the
-/// dominant-light split).
+/// The probe as the bake sees it: radiance along a world direction, its order-2 SH irradiance
+/// (the CPU twin of sh_project.wgsl + `env_irradiance` in common.wgsl, dominant light included)
+/// and its brute-force irradiance.
 pub struct Environment {
     probe: EnvProbe,
     cos: f32,
@@ -51,7 +52,9 @@ pub struct Environment {
     intensity: f32,
     /// Radiance SH coefficients in the order of [`crate::ibl::sh_basis`].
     sh: [Vec3; 9],
-    cap: f32,
+    /// The dominant light as the GPU takes it out of the SH (src/ibl/dominant.rs): its
+    /// direction, the cosine of its cone, and its irradiance at normal incidence.
+    light: Option<(Vec3, f32, Vec3)>,
     /// E_exact(n), the brute-force irradiance, on a CORR_W × CORR_H lat-long grid of normals.
     exact: Vec<Vec3>,
 }
@@ -60,8 +63,11 @@ const CORR_W: u32 = 64;
 const CORR_H: u32 = 32;
 
 impl Environment {
-    /// `rotation_y_deg` and `intensity` as in `[probe]`.
-    pub fn new(probe: EnvProbe, rotation_y_deg: f32, intensity: f32) -> Environment {
+    /// `rotation_y_deg` and `intensity` as in `[probe]`; `dominant_light` as `[render]`'s: the
+    /// GPU then takes the probe's dominant light out of its SH and shades it as a directional
+    /// light, and so does this (a CPU twin of the rule on a `face`² cube level, the face the GPU
+    /// projects), so that ΔE corrects the SH the GPU has and no ray samples the sun.
+    pub fn new(probe: EnvProbe, rotation_y_deg: f32, intensity: f32, dominant_light: bool, face: u32) -> Environment {
         let a = rotation_y_deg.to_radians();
         let mut env = Environment {
             probe,
@@ -69,13 +75,13 @@ impl Environment {
             sin: a.sin(),
             intensity,
             sh: [Vec3::ZERO; 9],
-            cap: f32::INFINITY,
+            light: None,
             exact: Vec::new(),
         };
-        // the cap from the probe's mean, then the SH of the capped probe: ΔE's estimator
-        // subtracts the SH's radiance from the capped radiance ray by ray, so both see one probe
-        let mean = luminance(env.project()[0]) * 0.282095;
-        env.cap = CAP * mean.max(f32::MIN_POSITIVE);
+        if dominant_light {
+            env.light = env.find_dominant_light(face.max(1));
+        }
+        // the SH and the brute-force irradiance of what the rays see: one probe for all of ΔE
         env.sh = env.project();
         env.exact = env.tabulate_irradiance();
         env
@@ -83,7 +89,7 @@ impl Environment {
 
     /// E_exact(n) for the normals of a lat-long grid whose first and last rows are the poles
     /// (a row half a cell off a pole is tilted towards one side; where the sky meets a dark
-    /// ground that alone was 7 % off straight down): the brute-force convolution of the (capped)
+    /// ground that alone was 7 % off straight down): the brute-force convolution of the
     /// probe with the clamped cosine, on the projection's grid.
     fn tabulate_irradiance(&self) -> Vec<Vec3> {
         let (w, h) = (256u32, 128u32);
@@ -148,7 +154,41 @@ impl Environment {
         sh
     }
 
-    fn radiance_uncapped(&self, d: Vec3) -> Vec3 {
+    /// The GPU's rule (`dominant::find`) on a cube level of the probe, each texel the mean of
+    /// 2 × 2 bilinear lookups; the light's irradiance is the power inside its cone.
+    fn find_dominant_light(&self, face: u32) -> Option<(Vec3, f32, Vec3)> {
+        use crate::ibl::dominant;
+        use crate::probe::{cube_dir, cube_texel_solid_angle};
+        let n = face as usize;
+        let texel_dir = |f: usize, i: usize, j: usize, sx: f32, sy: f32| {
+            cube_dir(f as u32, glam::Vec2::new(i as f32 + sx, j as f32 + sy) / face as f32).normalize()
+        };
+        let level: Vec<[f32; 4]> = (0..6 * n * n)
+            .map(|t| {
+                let (f, i, j) = (t / (n * n), t % n, (t / n) % n);
+                let l = [0.25f32, 0.75]
+                    .iter()
+                    .flat_map(|&sy| [0.25f32, 0.75].map(|sx| (sx, sy)))
+                    .map(|(sx, sy)| self.radiance_all(texel_dir(f, i, j, sx, sy)))
+                    .sum::<Vec3>()
+                    * 0.25;
+                [l.x, l.y, l.z, 1.0]
+            })
+            .collect();
+        let light = dominant::find(&level, face)?;
+        let dir = Vec3::from(light.direction);
+        let cos_cone = dominant::cone_half_angle(face).cos();
+        let mut e = Vec3::ZERO;
+        for (t, l) in level.iter().enumerate() {
+            let (f, i, j) = (t / (n * n), t % n, (t / n) % n);
+            if texel_dir(f, i, j, 0.5, 0.5).dot(dir) > cos_cone {
+                e += Vec3::new(l[0], l[1], l[2]) * cube_texel_solid_angle(face, i as u32, j as u32) as f32;
+            }
+        }
+        Some((dir, cos_cone, e))
+    }
+
+    fn radiance_all(&self, d: Vec3) -> Vec3 {
         // R_y(−angle)·d: the environment turns by +angle about +Y (shaders/probe_to_cube.wgsl)
         let (c, s) = (self.cos, self.sin);
         let l = self.probe.radiance(Vec3::new(c * d.x - s * d.z, d.y, s * d.x + c * d.z)) * self.intensity;
@@ -159,15 +199,20 @@ impl Environment {
         }
     }
 
-    /// Radiance arriving from direction `d`, its luminance capped.
+    /// Radiance arriving from direction `d` outside the dominant light's cone (zero inside it:
+    /// that light is shaded as a directional light).
     pub fn radiance(&self, d: Vec3) -> Vec3 {
-        let l = self.radiance_uncapped(d);
-        let y = luminance(l);
-        if y > self.cap {
-            l * (self.cap / y)
-        } else {
-            l
+        match self.light {
+            Some((dir, cos_cone, _)) if d.normalize_or_zero().dot(dir) > cos_cone => Vec3::ZERO,
+            _ => self.radiance_all(d),
         }
+    }
+
+    /// What the forward pass lights a surface with unit normal n by: the SH's irradiance plus
+    /// the dominant light as a directional light (common.wgsl `env_irradiance`).
+    pub fn irradiance_with_light(&self, n: Vec3) -> Vec3 {
+        let light = self.light.map_or(Vec3::ZERO, |(dir, _, e)| e * n.dot(dir).max(0.0));
+        self.irradiance(n) + light
     }
 
     /// Irradiance E(n) on a surface with unit normal n from the SH (Ramamoorthi & Hanrahan
@@ -179,10 +224,6 @@ impl Environment {
         let e = (0..9).fold(Vec3::ZERO, |e, i| e + self.sh[i] * (band[i] * y[i]));
         e.max(Vec3::ZERO)
     }
-}
-
-fn luminance(c: Vec3) -> f32 {
-    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
 }
 
 /// Which mesh a triangle of the occluders came from, and its corners in that mesh.
@@ -339,7 +380,7 @@ impl<'a> LocalScene<'a> {
         }
         // the hit's irradiance as the forward pass will light it: V·E_env + ΔE of the previous
         // pass (the first pass has ΔE = 0, V the occlusion bake's: the AO approximation)
-        let e = self.env.irradiance(n);
+        let e = self.env.irradiance_with_light(n);
         c += m.diffuse * (e * visibility + light.max(-e * visibility)) / PI;
         if m.reflectivity > 0.0 {
             let r = dir - 2.0 * dir.dot(n) * n;
@@ -409,7 +450,7 @@ mod tests {
 
     fn uniform(c: Vec3) -> Environment {
         let img = Image { width: 16, height: 8, data: vec![c.to_array(); 128] };
-        Environment::new(EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap(), 0.0, 1.0)
+        Environment::new(EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap(), 0.0, 1.0, true, 32)
     }
 
     #[test]
@@ -432,7 +473,7 @@ mod tests {
         });
         let probe = EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap();
         let reference = EnvProbe::new(probe.layout(), probe.image().clone()).unwrap();
-        let env = Environment::new(probe, 0.0, 1.0);
+        let env = Environment::new(probe, 0.0, 1.0, false, 32);
         // brute force on a finer grid than the table's, straight from the probe
         let exact = |n: Vec3| {
             let (w, h) = (512u32, 256u32);
@@ -460,6 +501,25 @@ mod tests {
             assert!(rel(fixed) < 0.01, "{n}: corrected {fixed} vs {truth}");
         }
         assert!(worst_sh > 0.02, "the SH alone should ring here ({worst_sh})");
+    }
+
+    #[test]
+    fn the_dominant_light_is_taken_out_as_on_the_gpu() {
+        // a sky of 1 and a sun of one texel holding most of the power, straight up
+        let (w, h) = (64u32, 32u32);
+        let img = Image::from_fn(w, h, |i, j| if j == 0 && i == 7 { [2e5; 3] } else { [1.0; 3] });
+        let probe = EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap();
+        let with = Environment::new(probe.clone(), 0.0, 1.0, true, 32);
+        let (dir, _, e) = with.light.expect("a dominant light");
+        assert!(dir.dot(Vec3::Y) > 0.99, "{dir}");
+        // no ray sees it, the SH is the sky's alone (πL), and it comes back as a directional light
+        assert_eq!(with.radiance(dir), Vec3::ZERO);
+        assert!((with.irradiance(-Vec3::Y) - Vec3::splat(PI)).abs().max_element() < 0.05 * PI);
+        let up = with.irradiance_with_light(Vec3::Y);
+        assert!((up - with.irradiance(Vec3::Y) - e * dir.y).abs().max_element() < 1e-3 * e.x, "{up} {e}");
+        // without the rule the sun is in the SH
+        let without = Environment::new(probe, 0.0, 1.0, false, 32);
+        assert!(without.light.is_none() && without.irradiance(Vec3::Y).x > 3.0 * with.irradiance(Vec3::Y).x);
     }
 
     #[test]
