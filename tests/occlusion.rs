@@ -265,3 +265,37 @@ fn auto_bakes_a_static_contact_and_leaves_far_or_moving_objects_alone() {
     assert_eq!(mode, OcclusionMode::None, "{why}");
     assert!(why.contains("moves"), "{why}");
 }
+
+#[test]
+fn small_bright_lights_do_not_speckle_the_light_bake() {
+    // a sky of 1 with eight one-texel lamps of 2000 (each under the dominant-light rule's 5 %):
+    // a floor ray that meets the ball in a lamp's direction subtracts π·2000/256 uncapped, and
+    // the grid point it came from is a dark speckle; capped per ray, the floor stays smooth
+    let dir = temp_dir("ll-lamps");
+    let probe = dir.join("lamps.hdr");
+    let lamps = [(5, 3), (13, 5), (21, 2), (29, 6), (37, 4), (45, 3), (53, 5), (61, 2)];
+    let image = ibl::probe::Image::from_fn(64, 32, |i, j| if lamps.contains(&(i, j)) { [2000.0; 3] } else { [1.0; 3] });
+    ibl::probe::write_hdr(&probe, &image).unwrap();
+    // seen from straight above: floor all round the ball
+    let text = scene("auto", "")
+        .replace("[probe]\ncolor = [1.0, 1.0, 1.0]\n", &format!("[probe]\npath = \"{}\"\n", probe.display()))
+        .replace("position = [3.0, 0.25, 0.0]", "position = [0.0, 6.0, 0.001]");
+    let (session, frame) = render_toml(&gpu(), "ll-lamps", &text);
+    assert!(session.occlusion.as_ref().and_then(|o| o.local_light.as_ref()).is_some(), "baked with its light");
+    assert!(session.probe.dominant_light.is_none(), "no lamp is a dominant light");
+    // each floor pixel against the median of its 3 × 3 neighbourhood, away from the ball's disc
+    let mut worst = 0.0f32;
+    for y in 1..64u32 {
+        for x in 1..64u32 {
+            let (dx, dy) = (x as f32 - 32.0, y as f32 - 32.0);
+            if dx * dx + dy * dy < 14.0 * 14.0 {
+                continue;
+            }
+            let mut around: Vec<f32> = (0..9).map(|k| luminance(frame.pixel(x + k % 3 - 1, y + k / 3 - 1))).collect();
+            around.sort_by(f32::total_cmp);
+            let l = luminance(frame.pixel(x, y));
+            worst = worst.max((l - around[4]).abs() / around[4]);
+        }
+    }
+    assert!(worst < 0.05, "a speckle {:.1} % off its neighbourhood", 100.0 * worst);
+}

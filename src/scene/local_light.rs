@@ -32,8 +32,11 @@
 //! that light (a small sun, or Grace Cathedral's three texels of 29 % of the power) out of the
 //! SH and shades it as a directional light, and so does the bake, through a CPU twin of the
 //! GPU's rule. A ray that met the sun would otherwise speckle the bake; the price is that the
-//! dominant light casts no baked shadow. (A per-ray cap at 50 × the probe's mean, tried first,
-//! biased Grace: 3.6 → 10.5 % on the frontier's grace_small_pair.)
+//! dominant light casts no baked shadow. What a single ray sees is also capped at 50 × the sky's
+//! mean luminance (smaller bright lights, such as ceiling lamps, would speckle it the same way);
+//! the SH and the brute-force irradiance are not capped, so that ΔE corrects what the GPU has.
+//! (Capping those too biased Grace: the frontier's grace_small_pair 3.6 → 10.5 %; with them
+//! exact and the rays capped, 2.51 %.)
 
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -41,6 +44,10 @@ use std::f32::consts::PI;
 use super::occlusion::{ceil_sqrt, cosine_direction, orthonormal_basis, strata, Hit, Occluders, Prim};
 use super::{Light, LightKind, Material, Mesh};
 use crate::probe::sample::EnvProbe;
+
+/// Per-ray cap on the environment's luminance, in multiples of the sky's mean
+/// ([`Environment::radiance`]).
+const RAY_CAP: f32 = 50.0;
 
 /// The probe as the bake sees it: radiance along a world direction, its order-2 SH irradiance
 /// (the CPU twin of sh_project.wgsl + `env_irradiance` in common.wgsl, dominant light included)
@@ -55,6 +62,8 @@ pub struct Environment {
     /// The dominant light as the GPU takes it out of the SH (src/ibl/dominant.rs): its
     /// direction, the cosine of its cone, and its irradiance at normal incidence.
     light: Option<(Vec3, f32, Vec3)>,
+    /// Luminance a ray's environment radiance is capped at ([`Environment::radiance`]).
+    ray_cap: f32,
     /// E_exact(n), the brute-force irradiance, on a CORR_W × CORR_H lat-long grid of normals.
     exact: Vec<Vec3>,
 }
@@ -76,6 +85,7 @@ impl Environment {
             intensity,
             sh: [Vec3::ZERO; 9],
             light: None,
+            ray_cap: f32::INFINITY,
             exact: Vec::new(),
         };
         if dominant_light {
@@ -83,6 +93,8 @@ impl Environment {
         }
         // the SH and the brute-force irradiance of what the rays see: one probe for all of ΔE
         env.sh = env.project();
+        let mean = env.sh[0].dot(Vec3::new(0.2126, 0.7152, 0.0722)) * 0.282095;
+        env.ray_cap = RAY_CAP * mean.max(f32::MIN_POSITIVE);
         env.exact = env.tabulate_irradiance();
         env
     }
@@ -100,7 +112,7 @@ impl Environment {
             for i in 0..w {
                 let phi = (i as f32 + 0.5) / w as f32 * 2.0 * PI;
                 let d = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-                texels.push((d, self.radiance(d) * d_omega));
+                texels.push((d, self.sky(d) * d_omega));
             }
         }
         let mut table = Vec::with_capacity((CORR_W * CORR_H) as usize);
@@ -145,7 +157,7 @@ impl Environment {
             for i in 0..w {
                 let phi = (i as f32 + 0.5) / w as f32 * 2.0 * PI;
                 let d = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-                let l = self.radiance(d);
+                let l = self.sky(d);
                 for (c, y) in sh.iter_mut().zip(crate::ibl::sh_basis(d)) {
                     *c += l * (y * d_omega);
                 }
@@ -199,12 +211,27 @@ impl Environment {
         }
     }
 
-    /// Radiance arriving from direction `d` outside the dominant light's cone (zero inside it:
-    /// that light is shaded as a directional light).
-    pub fn radiance(&self, d: Vec3) -> Vec3 {
+    /// The probe outside the dominant light's cone (zero inside it: that light is shaded as a
+    /// directional light): what the SH and the brute-force irradiance integrate.
+    fn sky(&self, d: Vec3) -> Vec3 {
         match self.light {
             Some((dir, cos_cone, _)) if d.normalize_or_zero().dot(dir) > cos_cone => Vec3::ZERO,
             _ => self.radiance_all(d),
+        }
+    }
+
+    /// What one ray sees of the environment: [`Environment::sky`], its luminance capped at
+    /// `RAY_CAP` × the sky's mean. Above the cap a texel is a small bright light that one ray
+    /// in k² meets by chance: uncapped, its shadow is a speckle of −π·L/k² (the ceiling lamps
+    /// of the default probe, 256 rays: dark spots all over the floor). The part above the cap
+    /// is left unshadowed, as the dominant light is.
+    pub fn radiance(&self, d: Vec3) -> Vec3 {
+        let l = self.sky(d);
+        let y = l.dot(Vec3::new(0.2126, 0.7152, 0.0722));
+        if y > self.ray_cap {
+            l * (self.ray_cap / y)
+        } else {
+            l
         }
     }
 
