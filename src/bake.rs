@@ -188,6 +188,11 @@ fn plane_grid(scene: &Scene, m: &Mesh) -> Option<OcclusionMap> {
     Some(OcclusionMap { cells, values: Vec::new(), center, u, v, size, local_light: Vec::new() })
 }
 
+/// How many points a baked mesh has: its plane grid's, or its vertices.
+fn point_count(scene: &Scene, m: &Mesh) -> usize {
+    plane_grid(scene, m).map_or(m.positions.len(), |g| ((g.cells + 1) * (g.cells + 1)) as usize)
+}
+
 /// Where each static vertex is baked: exact spheres on the sphere itself (their mesh only
 /// bounds it), planes on their grid, everything else at the vertex.
 fn bake_points_of(scene: &Scene, meshes: &[Mesh], baked: &[bool]) -> Vec<(Vec3, Vec3)> {
@@ -399,14 +404,7 @@ pub fn bake(
             // objects with a mirror capture take their diffuse light from it: no ΔE on top
             let kept: Vec<bool> =
                 meshes.iter().zip(&baked).map(|(m, &b)| b && !scene.has_mirror_capture(meshes, m.object)).collect();
-            let count: usize = meshes
-                .iter()
-                .zip(&kept)
-                .filter(|(_, &k)| k)
-                .map(|(m, _)| {
-                    plane_grid(scene, m).map_or(m.positions.len(), |g| ((g.cells + 1) * (g.cells + 1)) as usize)
-                })
-                .sum();
+            let count: usize = meshes.iter().zip(&kept).filter(|(_, &k)| k).map(|(m, _)| point_count(scene, m)).sum();
             let start = Instant::now();
             let (delta, source) = match read_cache(&file, LIGHT_MAGIC, 3 * points.len()) {
                 Some(v) => (v.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect::<Vec<_>>(), "cache"),
@@ -416,12 +414,12 @@ pub fn bake(
                         None => occluders.insert(Occluders::new(&triangles, &spheres)),
                     };
                     let environment = env.environment();
+                    let ones = vec![1.0f32; values.len()];
                     let mut delta = Vec::new();
                     for pass in 0..LIGHT_PASSES {
                         if pass > 0 {
                             // what the hits see from now on: the light of the previous pass
                             // (E_env + ΔE, so V = 1) where it will be used
-                            let ones = vec![1.0f32; values.len()];
                             scatter(
                                 scene,
                                 meshes,
@@ -456,8 +454,7 @@ pub fn bake(
                         if !b {
                             continue;
                         }
-                        let n = plane_grid(scene, m)
-                            .map_or(m.positions.len(), |g| ((g.cells + 1) * (g.cells + 1)) as usize);
+                        let n = point_count(scene, m);
                         if !keep {
                             delta[at..at + n].fill(Vec3::ZERO);
                         }

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import io as pio
 from .io import ToolError
 
 ZMAX = 255
@@ -53,11 +54,7 @@ def _noop(*a):
 def read_ldr(path) -> np.ndarray:
     """An 8-bit image (PNG, JPEG, TIFF … via Pillow) -> (H, W, 3) uint8."""
     from PIL import Image, UnidentifiedImageError
-    path = Path(path)
-    if not path.exists():
-        raise ToolError(f"{path}: no such file")
-    if path.is_dir():
-        raise ToolError(f"{path}: is a directory, expected an image file")
+    path = pio.require_file(path)
     try:
         with Image.open(path) as im:
             if im.mode not in ("RGB", "RGBA", "L", "P", "LA"):

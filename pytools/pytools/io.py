@@ -251,13 +251,19 @@ def _as_rgb(img, path) -> np.ndarray:
     return img[..., :3]
 
 
-def read_image(path, with_header: bool = False):
-    """Read .hdr/.pic or .exr by extension (falls back to the file's magic bytes)."""
+def require_file(path) -> Path:
+    """`path` as a Path, or a one-line ToolError when it is missing or a directory."""
     path = Path(path)
     if not path.exists():
         raise ToolError(f"{path}: no such file")
     if path.is_dir():
         raise ToolError(f"{path}: is a directory, expected an image file")
+    return path
+
+
+def read_image(path, with_header: bool = False):
+    """Read .hdr/.pic or .exr by extension (falls back to the file's magic bytes)."""
+    path = require_file(path)
     try:
         with open(path, "rb") as f:
             magic = f.read(10)

@@ -104,28 +104,15 @@ impl Environment {
     /// ground that alone was 7 % off straight down): the brute-force convolution of the
     /// probe with the clamped cosine, on the projection's grid.
     fn tabulate_irradiance(&self) -> Vec<Vec3> {
-        let (w, h) = (256u32, 128u32);
-        let mut texels = Vec::with_capacity((w * h) as usize);
-        for j in 0..h {
-            let theta = (j as f32 + 0.5) / h as f32 * PI;
-            let d_omega = (2.0 * PI / w as f32) * (PI / h as f32) * theta.sin();
-            for i in 0..w {
-                let phi = (i as f32 + 0.5) / w as f32 * 2.0 * PI;
-                let d = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-                texels.push((d, self.sky(d) * d_omega));
-            }
-        }
-        let mut table = Vec::with_capacity((CORR_W * CORR_H) as usize);
-        for j in 0..CORR_H {
-            let theta = j as f32 / (CORR_H - 1) as f32 * PI;
-            for i in 0..CORR_W {
-                let phi = (i as f32 + 0.5) / CORR_W as f32 * 2.0 * PI;
-                let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-                let exact = texels.iter().fold(Vec3::ZERO, |e, &(d, l)| e + l * n.dot(d).max(0.0));
-                table.push(exact);
-            }
-        }
-        table
+        let texels: Vec<(Vec3, Vec3)> =
+            latlong_cells(256, 128).map(|(d, d_omega)| (d, self.sky(d) * d_omega)).collect();
+        (0..CORR_H)
+            .flat_map(|j| (0..CORR_W).map(move |i| (i, j)))
+            .map(|(i, j)| {
+                let n = polar_dir(j as f32 / (CORR_H - 1) as f32 * PI, (i as f32 + 0.5) / CORR_W as f32 * 2.0 * PI);
+                texels.iter().fold(Vec3::ZERO, |e, &(d, l)| e + l * n.dot(d).max(0.0))
+            })
+            .collect()
     }
 
     /// What the SH's ringing gets wrong at n: E_exact(n) − E_sh(n), E_exact bilinear in its
@@ -149,18 +136,11 @@ impl Environment {
     /// The SH projection of [`Environment::radiance`] on a 128 × 64 grid of equal angle
     /// steps, each weighted by its solid angle.
     fn project(&self) -> [Vec3; 9] {
-        let (w, h) = (128u32, 64u32);
         let mut sh = [Vec3::ZERO; 9];
-        for j in 0..h {
-            let theta = (j as f32 + 0.5) / h as f32 * PI;
-            let d_omega = (2.0 * PI / w as f32) * (PI / h as f32) * theta.sin();
-            for i in 0..w {
-                let phi = (i as f32 + 0.5) / w as f32 * 2.0 * PI;
-                let d = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-                let l = self.sky(d);
-                for (c, y) in sh.iter_mut().zip(crate::ibl::sh_basis(d)) {
-                    *c += l * (y * d_omega);
-                }
+        for (d, d_omega) in latlong_cells(128, 64) {
+            let l = self.sky(d);
+            for (c, y) in sh.iter_mut().zip(crate::ibl::sh_basis(d)) {
+                *c += l * (y * d_omega);
             }
         }
         sh
@@ -273,6 +253,21 @@ struct SphereTable {
 const TABLE_W: u32 = 32;
 const TABLE_H: u32 = 16;
 
+/// The unit direction at polar angle θ from +Y and azimuth φ from +X towards +Z.
+fn polar_dir(theta: f32, phi: f32) -> Vec3 {
+    Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin())
+}
+
+/// The centres of a `w` × `h` equal-angle lat-long grid (rows from +Y down), row by row, each
+/// with its cell's solid angle: the quadrature of every integral over the sphere here.
+fn latlong_cells(w: u32, h: u32) -> impl Iterator<Item = (Vec3, f32)> {
+    (0..h).flat_map(move |j| {
+        let theta = (j as f32 + 0.5) / h as f32 * PI;
+        let d_omega = (2.0 * PI / w as f32) * (PI / h as f32) * theta.sin();
+        (0..w).map(move |i| (polar_dir(theta, (i as f32 + 0.5) / w as f32 * 2.0 * PI), d_omega))
+    })
+}
+
 fn table_cell(d: Vec3) -> usize {
     let theta = d.y.clamp(-1.0, 1.0).acos();
     let phi = d.z.atan2(d.x).rem_euclid(2.0 * PI);
@@ -283,26 +278,23 @@ fn table_cell(d: Vec3) -> usize {
 
 impl SphereTable {
     fn new(mesh_index: usize, mesh: &Mesh) -> SphereTable {
-        let mut values = vec![(1.0, Vec3::ZERO); (TABLE_W * TABLE_H) as usize];
-        if !mesh.occlusion.is_empty() || !mesh.local_light.is_empty() {
-            for j in 0..TABLE_H {
-                let theta = (j as f32 + 0.5) / TABLE_H as f32 * PI;
-                for i in 0..TABLE_W {
-                    let phi = (i as f32 + 0.5) / TABLE_W as f32 * 2.0 * PI;
-                    let d = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-                    let nearest = mesh
-                        .normals
-                        .iter()
-                        .enumerate()
-                        .max_by(|a, b| a.1.dot(d).total_cmp(&b.1.dot(d)))
-                        .map_or(0, |(k, _)| k);
-                    values[(j * TABLE_W + i) as usize] = (
-                        mesh.occlusion.get(nearest).copied().unwrap_or(1.0),
-                        mesh.local_light.get(nearest).copied().unwrap_or(Vec3::ZERO),
-                    );
-                }
-            }
+        if mesh.occlusion.is_empty() && mesh.local_light.is_empty() {
+            return SphereTable { mesh: mesh_index, values: vec![(1.0, Vec3::ZERO); (TABLE_W * TABLE_H) as usize] };
         }
+        let values = latlong_cells(TABLE_W, TABLE_H)
+            .map(|(d, _)| {
+                let nearest = mesh
+                    .normals
+                    .iter()
+                    .enumerate()
+                    .max_by(|a, b| a.1.dot(d).total_cmp(&b.1.dot(d)))
+                    .map_or(0, |(k, _)| k);
+                (
+                    mesh.occlusion.get(nearest).copied().unwrap_or(1.0),
+                    mesh.local_light.get(nearest).copied().unwrap_or(Vec3::ZERO),
+                )
+            })
+            .collect();
         SphereTable { mesh: mesh_index, values }
     }
 }
@@ -503,18 +495,8 @@ mod tests {
         let env = Environment::new(probe, 0.0, 1.0, false, 32);
         // brute force on a finer grid than the table's, straight from the probe
         let exact = |n: Vec3| {
-            let (w, h) = (512u32, 256u32);
-            let mut e = Vec3::ZERO;
-            for j in 0..h {
-                let theta = (j as f32 + 0.5) / h as f32 * PI;
-                let d_omega = (2.0 * PI / w as f32) * (PI / h as f32) * theta.sin();
-                for i in 0..w {
-                    let phi = (i as f32 + 0.5) / w as f32 * 2.0 * PI;
-                    let d = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-                    e += reference.radiance(d) * (d_omega * n.dot(d).max(0.0));
-                }
-            }
-            e
+            latlong_cells(512, 256)
+                .fold(Vec3::ZERO, |e, (d, d_omega)| e + reference.radiance(d) * (d_omega * n.dot(d).max(0.0)))
         };
         let mut worst_sh = 0.0f32;
         for n in
