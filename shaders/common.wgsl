@@ -159,6 +159,42 @@ fn env_irradiance(e: Irradiance, n: vec3<f32>) -> vec3<f32> {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Glossy reflection: the normalised Phong lobe (n+1)/(2π) max(R·ω, 0)^n about R (src/ibl/glossy.rs).
+// ---------------------------------------------------------------------------------------------
+
+// An orthonormal frame (t, b, n) about the unit vector n: pytools prefilter.py `_frame`.
+fn tangent_frame(n: vec3<f32>) -> mat3x3<f32> {
+    let up = select(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 0.0, 1.0), abs(n.z) < 0.999);
+    let t = normalize(cross(up, n));
+    return mat3x3<f32>(t, cross(n, t), n);
+}
+
+// Rung j of the glossy ladder whose cubes are `top` texels wide: n_j = (top / F)² / 2^j, held
+// by cube A at mip j/2 (j even) and by cube B at mip (j - 1)/2 (j odd). The Rust twin is
+// src/ibl/glossy.rs `rung_shininess`.
+fn glossy_rung_shininess(top: f32, j: f32) -> f32 {
+    let f = top / GLOSSY_FACE_PER_ROOT_N;
+    return f * f * exp2(-j);
+}
+
+// Where the lobe of exponent n lies on the ladder of `levels` mips a cube: the mip to read in
+// A and in B and B's weight. Between the rungs j and j + 1 around n the two are blended so that
+// the mixture has the lobe's mean 1 - R·ω, 1/(n+2).
+struct GlossyLookup { lod_a: f32, lod_b: f32, weight_b: f32 }
+fn glossy_lookup(n: f32, top: f32, levels: f32) -> GlossyLookup {
+    let x = log2(glossy_rung_shininess(top, 0.0) / max(n, 1e-9));
+    if (x <= 0.0) { return GlossyLookup(0.0, 0.0, 0.0); }
+    if (x >= 2.0 * levels - 1.0) { return GlossyLookup(levels - 1.0, levels - 1.0, 1.0); }
+    let j = floor(x);
+    let wa = 1.0 / (glossy_rung_shininess(top, j) + 2.0);
+    let wb = 1.0 / (glossy_rung_shininess(top, j + 1.0) + 2.0);
+    let t = clamp((1.0 / (n + 2.0) - wa) / (wb - wa), 0.0, 1.0);   // rung j + 1's weight
+    let k = floor(0.5 * j);
+    if (j - 2.0 * k < 0.5) { return GlossyLookup(k, k, t); }          // A_k, B_k
+    return GlossyLookup(k + 1.0, k, 1.0 - t);                         // B_k, A_(k+1)
+}
+
+// ---------------------------------------------------------------------------------------------
 // Lighting: the full Phong model of the seed's eq. 5-8, with Blinn-Phong (5-4, 5-5) as an option.
 // ---------------------------------------------------------------------------------------------
 // LIGHTING_LAMBERT, LIGHTING_PHONG, LIGHTING_BLINN: generated from the Rust enum
@@ -177,6 +213,8 @@ struct Material {
     specular: vec4<f32>,
     // x shininess, y reflectivity, z lighting model, w unused
     params: vec4<f32>,
+    // rgb the reflection's tint, w reflection_shininess n (glossy) or -1 (a mirror)
+    reflection: vec4<f32>,
 }
 
 // Direct lighting at p with unit normal n, seen from the unit direction v (towards the viewer),

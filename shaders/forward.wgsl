@@ -51,6 +51,8 @@ fn baked(value: f32, light: vec3<f32>, uv: vec2<f32>) -> vec4<f32> {
 override DIFFUSE_MODE: u32 = 1u;
 // fs_phong for mirror-like materials (reflectivity > 0) or not: the same masked-branch cost.
 override MIRROR: bool = true;
+// With MIRROR: the reflection is glossy (`reflection_shininess`), read from the glossy cube.
+override GLOSSY: bool = false;
 // MSAA samples per pixel of the target (1, 2, 4, 8): fs_sphere tests each sample's ray.
 override SAMPLES: u32 = 1u;
 // Cube lookups a mirror pixel averages over its footprint (1 or 4, `[render] reflection_taps`).
@@ -181,6 +183,52 @@ fn mirror_radiance(r: vec3<f32>, r_dx: vec3<f32>, r_dy: vec3<f32>) -> vec3<f32> 
     return 0.25 * sum;
 }
 
+// Lobe widths add as variances: the Phong lobe of exponent n spreads 1/n per axis (cos^n θ ≈
+// exp(-n θ²/2)), a pixel's footprint |dr|²/12 (a box of the reflected ray's change across it),
+// a light the mean 1 - d·dir of its cone (sh_project.wgsl). The exponent of their sum:
+fn widened(n: f32, variance: f32) -> f32 {
+    return 1.0 / (1.0 / max(n, 1e-6) + variance);
+}
+
+// The dominant light's glossy reflection (src/ibl/glossy.rs: it is masked out of the glossy
+// cube): its cone's radiance integral E_light through the lobe widened by its spread, for the
+// material's own n, (n'+1)/(2π) max(r·dir, 0)^n' E_light. Zero where there is no light.
+fn light_lobe(r: vec3<f32>, n: f32, footprint: f32) -> vec3<f32> {
+    let light = irradiance_sh.light;
+    let cone = irradiance_sh.light_cone;
+    if (cone.w > 1.0) { return vec3<f32>(0.0); }
+    let m = widened(n, light.w + footprint);
+    return light.rgb * ((m + 1.0) / TWO_PI * pow(max(dot(r, cone.xyz), 0.0), m));
+}
+
+// The environment reflected through the normalised Phong lobe of exponent n about r: the
+// glossy cubes (src/ibl/glossy.rs) at the two rungs around n widened by the pixel's footprint
+// (glossy_lookup), plus the dominant light's lobe. Lobes sharper than level 0's blend it with the
+// mirror (by the same mean rule as glossy_lookup).
+fn glossy_radiance(r: vec3<f32>, n: f32, r_dx: vec3<f32>, r_dy: vec3<f32>) -> vec3<f32> {
+    let top = f32(textureDimensions(glossy_a).x);
+    let levels = f32(textureNumLevels(glossy_a));
+    let footprint = max(dot(r_dx, r_dx), dot(r_dy, r_dy)) / 12.0;
+    let nf = widened(n, footprint);
+    let at = glossy_lookup(nf, top, levels);
+    let a = textureSampleLevel(glossy_a, env_sampler, r, at.lod_a).rgb;
+    let b = textureSampleLevel(glossy_b, env_sampler, r, at.lod_b).rgb;
+    let g = mix(a, b, at.weight_b) + light_lobe(r, n, footprint);
+    let n0 = glossy_rung_shininess(top, 0.0);
+    if (nf <= n0) { return g; }
+    let mirror = textureSampleGrad(env_cube, env_sampler, r, r_dx, r_dy).rgb;
+    return mix(mirror, g, (n0 + 2.0) / (nf + 2.0));
+}
+
+// What a reflecting pixel sees along r, tinted by the material: the mirror image, or (GLOSSY)
+// the glossy one.
+fn reflected_radiance(r: vec3<f32>, r_dx: vec3<f32>, r_dy: vec3<f32>) -> vec3<f32> {
+    if (GLOSSY) {
+        return object.material.reflection.rgb * glossy_radiance(r, object.material.reflection.w, r_dx, r_dy);
+    }
+    return object.material.reflection.rgb * mirror_radiance(r, r_dx, r_dy);
+}
+
 fn reflect_dir(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
     let v = normalize(frame.eye.xyz - p);
     return reflect(-v, normalize(n));
@@ -217,7 +265,7 @@ fn fs_phong(in: VsOut) -> @location(0) vec4<f32> {
     let r_dy = dpdy(r);
     var env = vec3<f32>(0.0);
     if (MIRROR) {
-        env = mirror_radiance(r, r_dx, r_dy);
+        env = reflected_radiance(r, r_dx, r_dy);
     }
     var occlusion = baked(in.occlusion, in.local_light, in.occlusion_uv);
     occlusion.a *= live_visibility(in.world, in.normal);
@@ -288,7 +336,7 @@ fn fs_sphere(in: VsOut) -> SphereOut {
     let refl = reflect(d, n);
     var env = vec3<f32>(0.0);
     if (MIRROR) {
-        env = mirror_radiance(refl, dpdx(refl), dpdy(refl));
+        env = reflected_radiance(refl, dpdx(refl), dpdy(refl));
     }
     let clip = frame.view_proj * vec4<f32>(p, 1.0);
     if (mask == 0u) {
@@ -311,7 +359,12 @@ struct VsFlatOut {
 }
 
 fn lit_vertex(w: World) -> vec3<f32> {
-    let env = textureSampleLevel(env_cube, env_sampler, reflect_dir(w.shade_pos, w.normal), 0.0).rgb;
+    let r = reflect_dir(w.shade_pos, w.normal);
+    var env = textureSampleLevel(env_cube, env_sampler, r, 0.0).rgb;
+    if (object.material.reflection.w >= 0.0) {
+        env = glossy_radiance(r, object.material.reflection.w, vec3<f32>(0.0), vec3<f32>(0.0));
+    }
+    env *= object.material.reflection.rgb;
     // the bake per vertex; the plane grid and the live occluders are bound to the fragment stage
     // only (src/render/pipelines.rs: lavapipe crashed with the occluders in the vertex stage)
     return shade(w.shade_pos, w.normal, env, vec4<f32>(w.local_light, w.occlusion));

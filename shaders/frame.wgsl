@@ -37,3 +37,5 @@ struct Occluders {
 @group(2) @binding(0) var env_cube: texture_cube<f32>;
 @group(2) @binding(1) var<uniform> irradiance_sh: Irradiance;   // SH + dominant light
 @group(2) @binding(2) var irradiance_cube: texture_cube<f32>;   // E(n), prefiltered probes
+@group(2) @binding(3) var glossy_a: texture_cube<f32>;   // the glossy ladder's even rungs (src/ibl/glossy.rs)
+@group(2) @binding(4) var glossy_b: texture_cube<f32>;   // and its odd ones

@@ -6,7 +6,9 @@
 //
 // Dominant light (docs/stability.md): texels inside the cone `params.light` (xyz: direction,
 // w: cos of the half-angle; w > 1: no light) are not projected; their sum of L dOmega becomes
-// the irradiance E_light of a directional light, E(n) = SH(n) + E_light max(n . d, 0). Order-2
+// the irradiance E_light of a directional light, E(n) = SH(n) + E_light max(n . d, 0), and
+// their luminance-weighted mean of 1 - d.dir, the light's angular spread (for glossy lobes,
+// forward.wgsl `light_lobe`). Order-2
 // SH cannot hold a small bright sun (it rings to ~60 % off on the far side); the light can.
 // A live capture projects with the probe's cone: what it sees of the sun (occluders included)
 // is what it passes on.
@@ -16,7 +18,8 @@ struct Params { face_size: u32, level: u32, invocations: u32, _pad: u32, light: 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var cube: texture_2d_array<f32>;
 @group(0) @binding(2) var<storage, read_write> partials: array<vec4<f32>>;
-// 0..8: SH of the radiance outside the cone; 9: E_light (rgb); 10: the cone (as params.light)
+// 0..8: SH of the radiance outside the cone; 9: E_light (rgb) and its spread (w); 10: the cone
+// (as params.light)
 @group(0) @binding(3) var<storage, read_write> coeffs: array<vec4<f32>, 11>;
 
 fn area_element(x: f32, y: f32) -> f32 {
@@ -41,6 +44,7 @@ fn partial(@builtin(global_invocation_id) id: vec3<u32>) {
     var a3 = vec3<f32>(0.0); var a4 = vec3<f32>(0.0); var a5 = vec3<f32>(0.0);
     var a6 = vec3<f32>(0.0); var a7 = vec3<f32>(0.0); var a8 = vec3<f32>(0.0);
     var sun = vec3<f32>(0.0);
+    var spread = 0.0;
     for (var t = id.x; t < total; t += params.invocations) {
         let face = t / (n * n);
         let rem = t % (n * n);
@@ -50,6 +54,7 @@ fn partial(@builtin(global_invocation_id) id: vec3<u32>) {
         let l = textureLoad(cube, vec2<u32>(i, j), face, params.level).rgb * texel_solid_angle(i, j, n);
         if dot(d, params.light.xyz) > params.light.w {
             sun += l;
+            spread += luminance(l) * (1.0 - dot(d, params.light.xyz));
             continue;
         }
         a0 += l * 0.282095;
@@ -72,7 +77,7 @@ fn partial(@builtin(global_invocation_id) id: vec3<u32>) {
     partials[base + 6u] = vec4<f32>(a6, 0.0);
     partials[base + 7u] = vec4<f32>(a7, 0.0);
     partials[base + 8u] = vec4<f32>(a8, 0.0);
-    partials[base + 9u] = vec4<f32>(sun, 0.0);
+    partials[base + 9u] = vec4<f32>(sun, spread);
 }
 
 @compute @workgroup_size(11, 1, 1)
@@ -81,7 +86,11 @@ fn reduce(@builtin(local_invocation_id) id: vec3<u32>) {
         coeffs[10] = params.light;
         return;
     }
-    var sum = vec3<f32>(0.0);
-    for (var p = 0u; p < params.invocations; p++) { sum += partials[p * 10u + id.x].xyz; }
-    coeffs[id.x] = vec4<f32>(sum, 0.0);
+    var sum = vec4<f32>(0.0);
+    for (var p = 0u; p < params.invocations; p++) { sum += partials[p * 10u + id.x]; }
+    if id.x == 9u {
+        coeffs[9] = vec4<f32>(sum.xyz, sum.w / max(luminance(sum.xyz), 1e-30));
+        return;
+    }
+    coeffs[id.x] = vec4<f32>(sum.xyz, 0.0);
 }

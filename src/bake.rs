@@ -269,6 +269,10 @@ fn light_key(scene: &Scene, geometry: &str, env_key: &[u8], baseline: Baseline) 
             h.update(bytemuck::cast_slice(&v.to_array()));
         }
         h.update(m.reflectivity.to_le_bytes());
+        // (hashed only when not white, so that bakes made before the key existed still match)
+        if m.reflection_tint != Vec3::ONE {
+            h.update(bytemuck::cast_slice(&m.reflection_tint.to_array()));
+        }
     }
     for l in &scene.lights {
         h.update(format!("{:?}", l.kind).as_bytes());

@@ -312,6 +312,9 @@ impl Session {
                 env.take_out_dominant_light(gpu, &mut timer)?;
                 encoder = gpu.device.create_command_encoder(&Default::default());
             }
+            if scene.materials.iter().any(|m| m.glossy()) {
+                env.prefilter_glossy(gpu, &mut timer, &mut encoder);
+            }
             timer.resolve(&mut encoder);
             gpu.queue.submit([encoder.finish()]);
             gpu.wait()?;

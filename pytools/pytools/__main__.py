@@ -80,7 +80,7 @@ def cmd_prefilter(a):
     m = run_prefilter(p, a.out, sh_order=a.sh_order, window=a.window,
                       irradiance_size=a.irradiance_size, spec_size=a.spec_size,
                       spec_levels=a.spec_levels, samples=a.samples, base_size=a.base_size,
-                      phong=a.phong, ggx=a.ggx, log=_log)
+                      phong=a.phong, ggx=a.ggx, lod_bias=a.lod_bias, log=_log)
     _log(f"wrote {a.out}/manifest.json; timings (s): " +
          ", ".join(f"{k} {v:.2f}" for k, v in m["timings_s"].items()))
     return 0
@@ -196,6 +196,26 @@ def cmd_occlusion_accuracy(a):
     from .occlusion import full_scene_errors
     r = full_scene_errors(a.scene, a.work, a.ibl, spp=a.spp, log=_log)
     _log(json.dumps(r))
+    return 0
+
+
+def cmd_glossy_accuracy(a):
+    from . import glossy as G
+    shininess = [float(x) for x in a.shininess.split(",")]
+    work = Path(a.work)
+    rows = G.accuracy(_ibl_bin(a), work, shininess=shininess, size=a.size, log=_log)
+    sun = G.sun_probe(work / "probes" / "sun.exr")
+    for keys, tag in (("", ""), ("dominant_light = false", "-through-the-prefilter")):
+        for n in shininess:
+            r = G.compare(_ibl_bin(a), sun, n, work, a.size, render_keys=keys, tag=tag)
+            r["light"] = "through the prefilter" if keys else "taken out, its own lobe"
+            _log(f"sun 1e5 n={n:g} ({r['light']}): median {100 * r['median']:.2f} %, "
+                 f"p99 {100 * r['p99']:.2f} %, max {100 * r['max']:.1f} %")
+            rows.append(r)
+    text = json.dumps(rows, indent=1)
+    (work / "accuracy.json").write_text(text)
+    if a.json:
+        Path(a.json).write_text(text + "\n")
     return 0
 
 
@@ -423,6 +443,9 @@ def build_parser():
                    help="face size of the brute-force irradiance cube, 8..64 (default 32)")
     s.add_argument("--spec-size", type=int, default=128, help="face size of specular mip 0")
     s.add_argument("--spec-levels", type=int, default=6, help="number of specular mips")
+    s.add_argument("--lod-bias", type=float, default=None,
+                   help="source mips added to Colbert & Křivánek's level (default 0, the "
+                        "renderer's; they use 1)")
     s.add_argument("--samples", type=int, default=128,
                    help="importance samples per texel at mips 0-1 (x4 per further mip, max 4096)")
     s.add_argument("--base-size", type=int, default=None,
@@ -543,6 +566,16 @@ def build_parser():
     s.add_argument("--spp", type=int, default=1024)
     s.add_argument("--ibl", default=os.environ.get("IBL_BIN", "target/debug/ibl"))
     s.set_defaults(fn=cmd_occlusion_accuracy)
+
+    s = sub.add_parser("glossy-accuracy", help="glossy spheres (reflection_shininess) under the "
+                       "held-out probes and a 1e5 sun against a brute-force convolution over every "
+                       "probe texel: median / p90 / p99 relative luminance error")
+    s.add_argument("--work", default="out/glossy-accuracy")
+    s.add_argument("--shininess", default="4,8,64,1024", help="comma-separated n values")
+    s.add_argument("--size", type=int, default=128, help="image edge in pixels")
+    s.add_argument("--json", help="also write the rows here")
+    s.add_argument("--ibl", default=None)
+    s.set_defaults(fn=cmd_glossy_accuracy)
 
     s = sub.add_parser("frontier", help="speed against accuracy: every scene of a suite at every "
                        "point of a settings grid, timed by ibl bench and compared with cached "

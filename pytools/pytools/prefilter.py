@@ -168,13 +168,19 @@ def _frame(n):
     return t, b
 
 
-LOD_BIAS = 1.0
+# the renderer's too (shaders/glossy_prefilter.wgsl LOD_BIAS): Colbert & Křivánek add 1, which
+# blurs narrow lobes at few samples
+LOD_BIAS = 0.0
+# src/ibl/glossy.rs GLOSSY_FACE_PER_ROOT_N: mip k of the renderer's glossy cube A, face F, holds
+# the Phong lobe n = (F / GLOSSY_FACE_PER_ROOT_N)² (tests/test_glossy.py holds them together)
+GLOSSY_FACE_PER_ROOT_N = 4.0
 
 
-def _lod(pdf, n_samples, mips: CubeMips):
-    """Colbert & Křivánek 2007: lod = ½ log2(Ω_s / Ω_p) + 1, Ω_s = 1 / (N pdf)."""
+def _lod(pdf, n_samples, mips: CubeMips, lod_bias: float | None = None):
+    """Colbert & Křivánek 2007: lod = ½ log2(Ω_s / Ω_p) + LOD_BIAS, Ω_s = 1 / (N pdf)."""
     omega_s = 1.0 / (n_samples * np.maximum(pdf, 1e-30))
-    return np.clip(0.5 * np.log2(omega_s / mips.base_texel_omega) + LOD_BIAS, 0, mips.max_lod)
+    bias = LOD_BIAS if lod_bias is None else lod_bias
+    return np.clip(0.5 * np.log2(omega_s / mips.base_texel_omega) + bias, 0, mips.max_lod)
 
 
 def samples_for_level(k: int, samples: int, max_samples: int = 4096) -> int:
@@ -199,7 +205,8 @@ def _convolve_samples(mips, normals, local, weight, lod, chunk=1 << 19):
     return out
 
 
-def prefilter_ggx(mips: CubeMips, roughness: float, size: int, samples: int = 128):
+def prefilter_ggx(mips: CubeMips, roughness: float, size: int, samples: int = 128,
+                  lod_bias: float | None = None):
     """Split-sum GGX prefilter (N = V = R), weighted by N·L, α = roughness²; importance
     sampled (Hammersley) with mip-filtered samples. -> (6N, N, 3) strip."""
     d, _ = GpuCube(size).texel_dirs()
@@ -217,12 +224,13 @@ def prefilter_ggx(mips: CubeMips, roughness: float, size: int, samples: int = 12
     keep = ndotl > 0
     D = a2 / (math.pi * ((a2 - 1) * cos_h ** 2 + 1) ** 2)
     pdf = D / 4.0  # D(h) (n·h) / (4 (v·h)) with v = n
-    lod = _lod(pdf, samples, mips)
+    lod = _lod(pdf, samples, mips, lod_bias)
     out = _convolve_samples(mips, d, local[keep], ndotl[keep], lod[keep])
     return out.reshape(6 * size, size, 3).astype(np.float32)
 
 
-def prefilter_phong(mips: CubeMips, shininess: float, size: int, samples: int = 128):
+def prefilter_phong(mips: CubeMips, shininess: float, size: int, samples: int = 128,
+                    lod_bias: float | None = None):
     """Normalised Phong lobe around the reflection direction r:
     P(r) = ∫ L(ω) (s+1)/(2π) max(0, r·ω)^s dω; importance sampled with mip-filtered samples."""
     d, _ = GpuCube(size).texel_dirs()
@@ -234,23 +242,36 @@ def prefilter_phong(mips: CubeMips, shininess: float, size: int, samples: int = 
     sin_t = np.sqrt(np.maximum(0, 1 - cos_t ** 2))
     local = np.stack([sin_t * np.cos(phi), sin_t * np.sin(phi), cos_t], axis=-1)
     pdf = (s + 1) / (2 * math.pi) * cos_t ** s
-    lod = _lod(pdf, samples, mips)
+    lod = _lod(pdf, samples, mips, lod_bias)
     out = _convolve_samples(mips, d, local, np.ones(samples), lod)
     return out.reshape(6 * size, size, 3).astype(np.float32)
 
 
-def phong_lobe_bruteforce(probe_or_texels, shininess, dirs, chunk=2048):
-    """Exact (to the texels) normalised Phong lobe convolution, for tests."""
+def phong_lobe_bruteforce(probe_or_texels, shininess, dirs, chunk_out: int = 256,
+                          chunk_src: int = 65536):
+    """Exact (to the texels) normalised Phong lobe convolution about each direction r of
+    `dirs` (M, 3): Σ_i L_i Ω_i (s+1)/(2π) max(0, r·d_i)^s over every source texel i, each a
+    small area light of its solid angle. -> (M, 3) float64."""
+    s = float(shininess)
+    dirs = np.asarray(dirs, dtype=np.float64).reshape(-1, 3)
     if isinstance(probe_or_texels, Probe):
+        if probe_or_texels.constant is not None:   # uniform: the lobe integrates to 1
+            return np.broadcast_to(probe_or_texels.constant, (len(dirs), 3)).astype(np.float64)
         d, om, rad = probe_or_texels.texels()
     else:
         d, om, rad = probe_or_texels
-    s = float(shininess)
-    out = np.zeros((len(dirs), 3))
-    W = rad * om[:, None]
-    for i in range(0, len(dirs), chunk):
-        c = np.maximum(dirs[i:i + chunk] @ d.T, 0) ** s
-        out[i:i + chunk] = (s + 1) / (2 * math.pi) * (c @ W)
+    D = np.ascontiguousarray(d, dtype=np.float32)
+    W = np.ascontiguousarray(rad * om[:, None], dtype=np.float32)
+    R = dirs.astype(np.float32)
+    out = np.zeros((len(R), 3))
+    for i in range(0, len(R), chunk_out):
+        acc = np.zeros((min(chunk_out, len(R) - i), 3))
+        for j in range(0, len(D), chunk_src):
+            C = R[i:i + chunk_out] @ D[j:j + chunk_src].T
+            np.maximum(C, 0, out=C)
+            np.power(C, np.float32(s), out=C)
+            acc += C @ W[j:j + chunk_src]
+        out[i:i + chunk_out] = (s + 1) / (2 * math.pi) * acc
     return out
 
 
@@ -296,7 +317,7 @@ def _pow2_near(x):
 def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none",
                   irradiance_size: int = 32, spec_size: int = 128, spec_levels: int = 6,
                   samples: int = 128, base_size: int | None = None, phong=None, ggx=None,
-                  log=print) -> dict:
+                  lod_bias: float | None = None, log=print) -> dict:
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -354,7 +375,8 @@ def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none"
 
     sizes = [spec_size >> k for k in range(spec_levels)]
     if phong is None:
-        phong = [float(4 ** (spec_levels - k)) for k in range(spec_levels)]
+        # the renderer's glossy cube A (src/ibl/glossy.rs): mip k of face F holds n = (F/4)²
+        phong = [float((n / GLOSSY_FACE_PER_ROOT_N) ** 2) for n in sizes]
     if ggx is None:
         ggx = [k / max(1, spec_levels - 1) for k in range(spec_levels)]
     if len(phong) != spec_levels or len(ggx) != spec_levels:
@@ -364,7 +386,7 @@ def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none"
     phong_mips = []
     for k, (n, s) in enumerate(zip(sizes, phong)):
         ns = samples_for_level(k, samples)
-        img = prefilter_phong(mips, s, n, ns)
+        img = prefilter_phong(mips, s, n, ns, lod_bias)
         name = f"specular_phong_{k}.exr"
         pio.write_exr(out / name, img, attrs={"ibl_layout": "cube"})
         phong_mips.append({"level": k, "file": name, "size": n, "shininess": s,
@@ -380,7 +402,7 @@ def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none"
             img = resample(Probe(base, GpuCube(base_size)), GpuCube(n))
             ns = 0
         else:
-            img = prefilter_ggx(mips, r, n, ns)
+            img = prefilter_ggx(mips, r, n, ns, lod_bias)
         name = f"specular_ggx_{k}.exr"
         pio.write_exr(out / name, img, attrs={"ibl_layout": "cube"})
         ggx_mips.append({"level": k, "file": name, "size": n, "roughness": r,

@@ -25,7 +25,7 @@ import numpy as np
 from . import io as pio
 from .io import ToolError
 from .layouts import normalize
-from .prefilter import irradiance_bruteforce, irradiance_cube
+from .prefilter import irradiance_bruteforce, irradiance_cube, phong_lobe_bruteforce
 from .probe import Probe
 from .scene import Mesh, Scene, load_scene, plane_axes, write_ply
 
@@ -290,7 +290,15 @@ def render_bruteforce(scene: Scene, aa: int = 1, irradiance: str = "auto", log=N
                     + m.diffuse * E[sel] / math.pi)
             c = (1 - m.reflectivity) * base
             if m.reflectivity != 0:
-                c = c + m.reflectivity * probe.lookup(_reflect(d[sel], n[sel]))
+                r = _reflect(d[sel], n[sel])
+                if m.reflection_shininess is None:
+                    seen = probe.lookup(r)
+                else:   # the normalised Phong lobe about r, over every probe texel
+                    if log:
+                        log(f"brute force: Phong lobe n = {m.reflection_shininess:g} "
+                            f"for {len(r)} rays")
+                    seen = phong_lobe_bruteforce(probe, m.reflection_shininess, r)
+                c = c + m.reflectivity * np.asarray(m.reflection_tint) * seen
             col[sel] = c
     img = col.reshape(H, W, aa * aa, 3).mean(axis=2)
     mask = hit.reshape(H, W, aa * aa).mean(axis=2)
@@ -515,8 +523,15 @@ def _bsdf_component(mat, comp: str, two_sided: bool, glossy_gain: float = 1.0):
         b = {"type": "roughconductor", "material": "none", "distribution": "beckmann",
              "alpha": a, "specular_reflectance": _rgb(np.asarray(mat.specular) * scale
                                                       / glossy_gain)}
+    elif comp == "mirror" and mat.reflection_shininess is not None:
+        # Mitsuba has no Phong lobe about R: the Beckmann lobe of the same width (α² =
+        # 2/(4n + 2), as phong_like), an approximation; --method bruteforce is exact
+        a = math.sqrt(2.0 / (4.0 * mat.reflection_shininess + 2.0))
+        b = {"type": "roughconductor", "material": "none", "distribution": "beckmann",
+             "alpha": a, "specular_reflectance": _rgb(mat.reflection_tint)}
     elif comp == "mirror":
-        b = {"type": "conductor", "material": "none"}
+        b = {"type": "conductor", "material": "none",
+             "specular_reflectance": _rgb(mat.reflection_tint)}
     else:  # black
         b = {"type": "diffuse", "reflectance": _rgb([0, 0, 0])}
     return {"type": "twosided", "bsdf": b} if two_sided else b

@@ -63,6 +63,8 @@ class Material:
     reflectivity: float
     lighting: str
     shading: str
+    reflection_shininess: float | None = None   # None: a perfect mirror (docs/glossy.md)
+    reflection_tint: np.ndarray = field(default_factory=lambda: np.ones(3))
 
 
 @dataclass
@@ -139,10 +141,14 @@ def gltf_material(g: dict, name: str) -> Material:
     m = float(pbr.get("metallicFactor", 1.0))
     r = float(pbr.get("roughnessFactor", 1.0))
     a = max(r * r, 1e-6)
-    return Material(name=name, ambient=np.zeros(3), diffuse=b * (1 - m),
+    # the metal reflects through the Phong lobe about R matching the half-vector lobe,
+    # n_R = (2/α² − 2)/4, tinted by its base colour (src/scene/gltf_import.rs)
+    n_r = float(np.clip(0.5 / (a * a) - 0.5, 0, 1e6)) if r > 0 else None
+    return Material(name=name, ambient=np.zeros(3), diffuse=b.copy(),
                     specular=0.04 * (1 - m) + b * m,
                     shininess=float(np.clip(2 / (a * a) - 2, 1, 10000)),
-                    reflectivity=m * (1 - r), lighting="blinn-phong", shading="phong")
+                    reflectivity=m, lighting="blinn-phong", shading="phong",
+                    reflection_shininess=n_r, reflection_tint=b.copy())
 
 
 def euler_xyz_deg(r) -> np.ndarray:
@@ -159,7 +165,9 @@ def euler_xyz_deg(r) -> np.ndarray:
 def _material(m: dict) -> Material:
     return Material(name=m["name"], ambient=np.array(m["ambient"]), diffuse=np.array(m["diffuse"]),
                     specular=np.array(m["specular"]), shininess=m["shininess"],
-                    reflectivity=m["reflectivity"], lighting=m["lighting"], shading=m["shading"])
+                    reflectivity=m["reflectivity"], lighting=m["lighting"], shading=m["shading"],
+                    reflection_shininess=m.get("reflection_shininess"),
+                    reflection_tint=np.array(m.get("reflection_tint", [1.0, 1.0, 1.0])))
 
 
 def load_scene(path) -> Scene:

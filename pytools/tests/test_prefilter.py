@@ -78,7 +78,8 @@ def test_prefilter_folder(tmp_path):
     assert m["format"] == "ibl-prefiltered-probe" and m["version"] == 1
     assert m["sh"]["order"] == 3
     assert [x["size"] for x in m["specular_ggx"]["mips"]] == [16, 8, 4]
-    assert [x["shininess"] for x in m["specular_phong"]["mips"]] == [64.0, 16.0, 4.0]
+    # the renderer's glossy cube A: n = (F/4)² (src/ibl/glossy.rs)
+    assert [x["shininess"] for x in m["specular_phong"]["mips"]] == [16.0, 4.0, 1.0]
     assert [x["roughness"] for x in m["specular_ggx"]["mips"]] == [0.0, 0.5, 1.0]
     for k in range(3):
         for kind in ("phong", "ggx"):

@@ -287,6 +287,18 @@ fn material_fields(ui: &mut Ui, mat: &mut crate::scene::Material) {
     vec3_edit(ui, "specular", &mut mat.specular, 0.01, 0.0..=100.0);
     ui.add(egui::Slider::new(&mut mat.shininess, 1.0..=10000.0).logarithmic(true).text("shininess"));
     slider(ui, "reflectivity", &mut mat.reflectivity, 0.0..=1.0);
+    // glossy reflection (docs/glossy.md): off is a perfect mirror
+    let mut glossy = mat.reflection_shininess.is_some();
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut glossy, "glossy");
+        let mut n = mat.reflection_shininess.unwrap_or(64.0);
+        ui.add_enabled(
+            glossy,
+            egui::Slider::new(&mut n, 0.0..=100000.0).logarithmic(true).text("reflection shininess"),
+        );
+        mat.reflection_shininess = glossy.then_some(n);
+    });
+    vec3_edit(ui, "reflection tint", &mut mat.reflection_tint, 0.01, 0.0..=1.0);
     combo(
         ui,
         "lighting",

@@ -57,6 +57,9 @@ fn structural_key(s: &Scene) -> Scene {
         (m.ambient, m.diffuse, m.specular, m.shininess) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, 0.0);
         // a mirror-like material has its own pipeline and a live capture; the amount is a uniform
         m.reflectivity = (m.reflectivity > 0.0) as u32 as f32;
+        // a glossy one has its own pipeline and a prefiltered cube; the lobe and tint are uniforms
+        m.reflection_shininess = m.reflection_shininess.map(|_| 1.0);
+        m.reflection_tint = Vec3::ZERO;
     }
     k.lights.clear();
     k.render.background = false;

@@ -80,6 +80,8 @@ pub fn wgsl_constants() -> String {
     let _ = writeln!(s, "const MAX_LIGHTS: u32 = {}u;", crate::render::MAX_LIGHTS);
     let _ = writeln!(s, "const MAX_OCCLUDER_SPHERES: u32 = {}u;", crate::render::occluders::MAX_OCCLUDER_SPHERES);
     let _ = writeln!(s, "const MAX_OCCLUDER_PLANE_ROWS: u32 = {}u;", 2 * crate::render::occluders::MAX_OCCLUDER_PLANES);
+    // the rule a glossy cube's levels follow (src/ibl/glossy.rs)
+    let _ = writeln!(s, "const GLOSSY_FACE_PER_ROOT_N: f32 = {:?};", crate::ibl::GLOSSY_FACE_PER_ROOT_N);
     s
 }
 
@@ -114,7 +116,8 @@ mod tests {
     fn shaders_declare_no_codes_of_their_own() {
         for s in crate::gpu::shader::SHADERS {
             for text in s.prelude.iter().chain([&s.body]) {
-                for prefix in ["LAYOUT_", "LIGHTING_", "TONEMAP_", "DIFFUSE_", "MAX_LIGHTS", "MAX_OCCLUDER"] {
+                for prefix in ["LAYOUT_", "LIGHTING_", "TONEMAP_", "DIFFUSE_", "MAX_LIGHTS", "MAX_OCCLUDER", "GLOSSY_"]
+                {
                     assert!(!text.contains(&format!("const {prefix}")), "{}: declares a {prefix} code by hand", s.name);
                 }
             }

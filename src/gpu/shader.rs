@@ -19,6 +19,11 @@ const FRAME: &str = include_str!("../../shaders/frame.wgsl");
 pub const SHADERS: &[ShaderSource] = &[
     ShaderSource { name: "probe_to_cube", prelude: &[COMMON], body: include_str!("../../shaders/probe_to_cube.wgsl") },
     ShaderSource { name: "cube_mips", prelude: &[COMMON], body: include_str!("../../shaders/cube_mips.wgsl") },
+    ShaderSource {
+        name: "glossy_prefilter",
+        prelude: &[COMMON],
+        body: include_str!("../../shaders/glossy_prefilter.wgsl"),
+    },
     ShaderSource { name: "sh_project", prelude: &[COMMON], body: include_str!("../../shaders/sh_project.wgsl") },
     ShaderSource { name: "background", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/background.wgsl") },
     ShaderSource { name: "forward", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/forward.wgsl") },

@@ -61,6 +61,11 @@ impl CubeMips {
             label: Some(label),
             timestamp_writes: timer.compute_pass(label),
         });
+        self.encode_in(&mut pass, cube);
+    }
+
+    /// Records the mips into a compute pass already begun (another pass's, untimed of its own).
+    pub fn encode_in(&self, pass: &mut wgpu::ComputePass, cube: &EnvCube) {
         pass.set_pipeline(&self.pipeline);
         for (i, bind) in self.binds.iter().enumerate() {
             let size = cube.level_size(i as u32 + 1);

@@ -4,12 +4,14 @@
 mod convert;
 mod cube;
 pub mod dominant;
+mod glossy;
 mod mips;
 mod sh;
 
 pub use convert::{ProbeToCube, SourceImage};
 pub use cube::EnvCube;
 pub use dominant::DominantLight;
+pub use glossy::{level_shininess, rung_shininess, Glossy, GlossySamples, GLOSSY_FACE_PER_ROOT_N, GLOSSY_MAX_FACE};
 pub use mips::CubeMips;
 pub use sh::{sh_basis, ShProjection, CAPTURE_SH_FACE, IRRADIANCE_BYTES, PROBE_SH_FACE};
 
@@ -26,6 +28,9 @@ pub struct Environment {
     pub irradiance: Option<EnvCube>,
     /// The light taken out of the SH (`dominant.rs`); set by [`Environment::take_out_dominant_light`].
     pub dominant: Option<DominantLight>,
+    /// The cube prefiltered for glossy reflections (`glossy.rs`), when a material asks for them;
+    /// set by [`Environment::prefilter_glossy`].
+    pub glossy: Option<Glossy>,
 }
 
 /// What a static prefiltered probe folder (`pytools prefilter`) supplies.
@@ -68,7 +73,7 @@ impl Environment {
                 Some(irr)
             }
         };
-        Environment { cube, sh, irradiance, dominant: None }
+        Environment { cube, sh, irradiance, dominant: None, glossy: None }
     }
 
     /// After `build` was submitted: find the probe's dominant light in the level the SH is
@@ -86,6 +91,25 @@ impl Environment {
             gpu.wait()?;
         }
         Ok(())
+    }
+}
+
+impl Environment {
+    /// Record the glossy prefilter of the cube (pass `glossy_prefilter`): once, at load, for a
+    /// scene with a `reflection_shininess` material. The cube's mips must be recorded before.
+    pub fn prefilter_glossy(&mut self, gpu: &Gpu, timer: &mut PassTimer, encoder: &mut wgpu::CommandEncoder) {
+        let glossy = Glossy::new(&gpu.device, &self.cube, GlossySamples::STATIC, self.sh.light_param());
+        glossy.encode(encoder, timer, "glossy_prefilter");
+        self.glossy = Some(glossy);
+    }
+
+    /// The views the forward pass samples glossy reflections from: the glossy cubes A and B, or
+    /// the radiance cube standing in where no material is glossy (it is then never sampled).
+    pub fn glossy_views(&self) -> [&wgpu::TextureView; 2] {
+        match &self.glossy {
+            Some(g) => [&g.cubes[0].cube_view, &g.cubes[1].cube_view],
+            None => [&self.cube.cube_view; 2],
+        }
     }
 }
 

@@ -150,6 +150,12 @@ impl ShProjection {
         self.params.face_size
     }
 
+    /// The cone taken out (`sh_project`'s `light` parameter: direction, cos of the half-angle;
+    /// a cosine above 1: none).
+    pub fn light_param(&self) -> [f32; 4] {
+        self.params.light
+    }
+
     /// Take `light`'s cone out of the projections encoded from now on (`None`: project all).
     pub fn set_light(&mut self, queue: &wgpu::Queue, light: Option<&DominantLight>) {
         self.params.light = cone_param(light, self.params.face_size);

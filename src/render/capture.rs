@@ -11,7 +11,7 @@ use super::mesh::Draw;
 use super::pipelines::{Layouts, PassPipelines, Specialisation, DEPTH_FORMAT};
 use super::targets::render_target;
 use crate::gpu::Gpu;
-use crate::ibl::{CubeMips, DominantLight, EnvCube, ShProjection};
+use crate::ibl::{CubeMips, DominantLight, EnvCube, Glossy, GlossySamples, ShProjection};
 use crate::probe::layout::cube_dir;
 use crate::scene::{CaptureUpdate, Mesh, ResolveFilter, Scene};
 use glam::{Mat4, Vec2, Vec3, Vec4};
@@ -20,6 +20,8 @@ pub struct CaptureBuffer {
     pub cube: EnvCube,
     pub mips: CubeMips,
     pub sh: ShProjection,
+    /// The cube prefiltered for glossy reflections, when the owner has a glossy material.
+    pub glossy: Option<Glossy>,
     /// This buffer as an environment (cube + SH) for the forward pass.
     pub env: wgpu::BindGroup,
 }
@@ -75,10 +77,24 @@ pub struct CapturePlan {
     pub rule: String,
 }
 
+/// The face a glossy object's capture needs: its sharpest lobe's width 1/√n two texels wide
+/// (rung 0 of its glossy cubes, src/ibl/glossy.rs), GLOSSY_FACE_PER_ROOT_N · √n rounded up to a
+/// power of two, at least 16.
+pub fn glossy_capture_face(sharpest: f32) -> u32 {
+    let need = crate::ibl::GLOSSY_FACE_PER_ROOT_N * sharpest.max(0.0).sqrt();
+    (need.min(4096.0).ceil().max(1.0) as u32).next_power_of_two().max(16)
+}
+
 /// The captures a scene needs: one per object that `reflective(i)` says mirrors something and
-/// whose `capture` is on (sized from its bounding radius on screen unless set), then one per
-/// capture point (128² unless set).
-pub fn plan(scene: &Scene, meshes: &[Mesh], reflective: impl Fn(usize) -> bool) -> Vec<CapturePlan> {
+/// whose `capture` is on (sized from its bounding radius on screen unless set, and no finer
+/// than its sharpest lobe needs where `glossy(i)` gives one: every reflective material of the
+/// object is glossy), then one per capture point (128² unless set).
+pub fn plan(
+    scene: &Scene,
+    meshes: &[Mesh],
+    reflective: impl Fn(usize) -> bool,
+    glossy: impl Fn(usize) -> Option<f32>,
+) -> Vec<CapturePlan> {
     let mut plans = Vec::new();
     for (i, obj) in scene.objects.iter().enumerate() {
         if !(reflective(i) && obj.capture.enabled) {
@@ -96,7 +112,14 @@ pub fn plan(scene: &Scene, meshes: &[Mesh], reflective: impl Fn(usize) -> bool) 
                     .flat_map(|m| m.positions.iter())
                     .map(|p| p.distance(pivot))
                     .fold(0.0f32, f32::max);
-                capture_resolution_for(&scene.camera, radius, pivot.distance(scene.camera.position))
+                let (n, rule) = capture_resolution_for(&scene.camera, radius, pivot.distance(scene.camera.position));
+                match glossy(i) {
+                    Some(sharpest) if glossy_capture_face(sharpest) < n => {
+                        let g = glossy_capture_face(sharpest);
+                        (g, format!("{rule}; glossy, sharpest n = {sharpest}: 4 sqrt(n) -> {g}"))
+                    }
+                    _ => (n, rule),
+                }
             }
         };
         plans.push(CapturePlan { owner: Some(i), point: None, update: obj.capture.update, resolution, rule });
@@ -148,10 +171,24 @@ impl CaptureSet {
     ) -> CaptureSet {
         let device = &gpu.device;
         let rs = &scene.render;
-        let plans = plan(scene, meshes, |i| {
-            draws.iter().any(|d| d.object == i && scene.materials[d.material].reflectivity > 0.0)
-                || scene.lit_by_own_capture(meshes, i)
-        });
+        let reflecting = |i: usize| {
+            draws
+                .iter()
+                .filter(move |d| d.object == i)
+                .map(|d| &scene.materials[d.material])
+                .filter(|m| m.reflectivity > 0.0)
+        };
+        let plans = plan(
+            scene,
+            meshes,
+            |i| reflecting(i).next().is_some() || scene.lit_by_own_capture(meshes, i),
+            |i| {
+                let n: Option<Vec<f32>> = reflecting(i).map(|m| m.reflection_shininess).collect();
+                n.filter(|n| !n.is_empty()).map(|n| n.into_iter().fold(0.0, f32::max))
+            },
+        );
+        // the owners whose reflection is glossy: their captures are prefiltered too
+        let glossy = |i: usize| reflecting(i).any(|m| m.glossy());
         let mut own = vec![None; scene.objects.len()];
         for (k, p) in plans.iter().enumerate() {
             if let Some(i) = p.owner {
@@ -164,6 +201,7 @@ impl CaptureSet {
             .into_iter()
             .enumerate()
             .map(|(k, plan)| {
+                let glossy = plan.owner.is_some_and(glossy);
                 Capture::new(
                     device,
                     layouts,
@@ -174,6 +212,7 @@ impl CaptureSet {
                     capture_samples,
                     can_resolve,
                     light,
+                    glossy,
                 )
             })
             .collect();
@@ -213,11 +252,13 @@ impl Capture {
         samples: u32,
         can_resolve: bool,
         light: Option<&DominantLight>,
+        glossy: bool,
     ) -> Capture {
         let n = plan.resolution;
         Capture {
             plan,
-            buffers: [0, 1].map(|_| CaptureBuffer::new(device, layouts, n, cube_format, irradiance_view, light)),
+            buffers: [0, 1]
+                .map(|_| CaptureBuffer::new(device, layouts, n, cube_format, irradiance_view, light, glossy)),
             atlas: Atlas::new(device, n, cube_format, samples, can_resolve),
             first_slot: 1 + 6 * k as u32,
         }
@@ -264,12 +305,18 @@ impl CaptureBuffer {
         format: wgpu::TextureFormat,
         irradiance: &wgpu::TextureView,
         light: Option<&DominantLight>,
+        glossy: bool,
     ) -> CaptureBuffer {
         let cube = EnvCube::new(device, size, format);
         let mips = CubeMips::new(device, &cube);
         let sh = ShProjection::new(device, &cube, crate::ibl::CAPTURE_SH_FACE, light);
-        let env = layouts.env_bind(device, &cube.cube_view, &sh.coeffs, irradiance);
-        CaptureBuffer { cube, mips, sh, env }
+        let glossy = glossy.then(|| Glossy::new(device, &cube, GlossySamples::CAPTURE, sh.light_param()));
+        let glossy_views = match &glossy {
+            Some(g) => [&g.cubes[0].cube_view, &g.cubes[1].cube_view],
+            None => [&cube.cube_view; 2],
+        };
+        let env = layouts.env_bind(device, &cube.cube_view, &sh.coeffs, irradiance, glossy_views);
+        CaptureBuffer { cube, mips, sh, glossy, env }
     }
 }
 
@@ -358,6 +405,19 @@ mod tests {
                 assert!((ndc.y - (1.0 - 2.0 * v)).abs() < 1e-4, "face {face} v {v}: ndc.y {}", ndc.y);
                 assert!(ndc.z > 0.0 && ndc.z < 1.0);
             }
+        }
+    }
+
+    #[test]
+    fn a_glossy_capture_is_as_fine_as_its_sharpest_lobe() {
+        // rung 0 of a face F holds n = (F/4)²: the face whose rung 0 is at least n
+        assert_eq!(glossy_capture_face(1024.0), 128);
+        assert_eq!(glossy_capture_face(128.0), 64);
+        assert_eq!(glossy_capture_face(4.0), 16);
+        assert_eq!(glossy_capture_face(0.0), 16);
+        for n in [20.0f32, 300.0, 5000.0] {
+            let f = glossy_capture_face(n);
+            assert!(crate::ibl::rung_shininess(f, 0) >= n && crate::ibl::rung_shininess(f / 2, 0) < n, "{n}: {f}");
         }
     }
 

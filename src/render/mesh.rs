@@ -190,15 +190,18 @@ impl SceneGeometry {
                     v.occlusion_uv = atlas.uv(map, x0, Vec3::from(v.position));
                 }
             }
-            // per-pixel shading of a mirror-like material: the pipeline with the cube lookup
+            // per-pixel shading of a mirror-like material: the pipeline with the cube lookup (the
+            // glossy cube's for a glossy one)
             let mirror = mat.reflectivity > 0.0;
-            let variant = match (mat.shading, m.sphere.is_some(), mirror) {
+            let variant = match (mat.shading, m.sphere.is_some(), mirror, mat.glossy()) {
                 (ShadingMode::Flat, ..) => ForwardVariant::Flat,
                 (ShadingMode::Gouraud, ..) => ForwardVariant::Gouraud,
-                (ShadingMode::Phong, true, false) => ForwardVariant::Sphere,
-                (ShadingMode::Phong, true, true) => ForwardVariant::SphereMirror,
-                (ShadingMode::Phong, false, false) => ForwardVariant::Phong,
-                (ShadingMode::Phong, false, true) => ForwardVariant::PhongMirror,
+                (ShadingMode::Phong, true, false, _) => ForwardVariant::Sphere,
+                (ShadingMode::Phong, true, true, false) => ForwardVariant::SphereMirror,
+                (ShadingMode::Phong, true, true, true) => ForwardVariant::SphereGlossy,
+                (ShadingMode::Phong, false, false, _) => ForwardVariant::Phong,
+                (ShadingMode::Phong, false, true, false) => ForwardVariant::PhongMirror,
+                (ShadingMode::Phong, false, true, true) => ForwardVariant::PhongGlossy,
             };
             // without lights the reflection model is never evaluated: one pipeline serves all
             let lighting = if scene.lights.is_empty() { LightingModel::Lambert } else { mat.lighting };

@@ -210,7 +210,13 @@ impl Renderer {
         // --- uniforms: frame slots (camera, then six per capture), lights, one slot per draw
         let slots =
             UniformSlots::new(gpu, &layouts, scene, captures.captures.len(), geometry.draws.len(), &geometry.atlas);
-        let static_env = layouts.env_bind(device, &environment.cube.cube_view, &environment.sh.coeffs, irradiance_view);
+        let static_env = layouts.env_bind(
+            device,
+            &environment.cube.cube_view,
+            &environment.sh.coeffs,
+            irradiance_view,
+            environment.glossy_views(),
+        );
         // --- targets: the frame, and the camera's own target when it has more samples
         let (targets, resolve) = CameraTargets::new(gpu, scene, samples, target_size);
         let antialiasing = AntialiasingReport::new(rs, samples, resolve, geometry.exact_spheres());
@@ -447,6 +453,13 @@ impl Renderer {
             );
         }
         target.mips.encode_labeled(encoder, &target.cube, timer, "capture_mips");
+        if let (Some(glossy), Some(newer)) = (&target.glossy, &c.buffers[1 - write].glossy) {
+            // only the faces re-rendered are prefiltered again (Glossy::set_faces)
+            if faces.len() < 6 {
+                glossy.copy_from(encoder, newer);
+            }
+            glossy.encode(encoder, timer, "capture_glossy");
+        }
         target.sh.encode_labeled(encoder, timer, "capture_sh");
     }
 
@@ -466,6 +479,9 @@ impl Renderer {
             let (write, read) = ((g % 2) as usize, ((g + 1) % 2) as usize);
             for k in 0..self.captures.len() {
                 let (faces, count) = faces_for_frame(self.captures[k].plan.update, f);
+                if let Some(glossy) = &self.captures[k].buffers[write].glossy {
+                    glossy.set_faces(queue, &faces[..count]);
+                }
                 self.encode_capture(encoder, timer, k, &faces[..count], write, Some(read));
             }
             self.capture_generation += 1;

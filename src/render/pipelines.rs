@@ -27,6 +27,19 @@ fn uniform(binding: u32, dynamic: bool, min: u64) -> wgpu::BindGroupLayoutEntry 
     }
 }
 
+fn cube_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+            view_dimension: wgpu::TextureViewDimension::Cube,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
 impl Layouts {
     pub fn new(device: &wgpu::Device) -> Layouts {
         let vf = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
@@ -90,19 +103,23 @@ impl Layouts {
                     },
                     count: None,
                 },
+                // the glossy cubes A and B (src/ibl/glossy.rs): binding 0 prefiltered by lobe
+                cube_entry(3),
+                cube_entry(4),
             ],
         });
         Layouts { frame, object, env }
     }
 
-    /// The environment a draw sees: a cube, its SH coefficients, and the static irradiance cube
-    /// (any cube when there is none: it is then never sampled).
+    /// The environment a draw sees: a cube, its SH coefficients, the static irradiance cube and
+    /// the glossy cubes (for either, any cube when there is none: it is then never sampled).
     pub fn env_bind(
         &self,
         device: &wgpu::Device,
         cube: &wgpu::TextureView,
         sh: &wgpu::Buffer,
         irradiance: &wgpu::TextureView,
+        glossy: [&wgpu::TextureView; 2],
     ) -> wgpu::BindGroup {
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("environment"),
@@ -111,6 +128,8 @@ impl Layouts {
                 wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(cube) },
                 wgpu::BindGroupEntry { binding: 1, resource: sh.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(irradiance) },
+                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(glossy[0]) },
+                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(glossy[1]) },
             ],
         })
     }
@@ -124,8 +143,10 @@ pub enum ForwardVariant {
     Gouraud,
     Phong,
     PhongMirror,
+    PhongGlossy,
     Sphere,
     SphereMirror,
+    SphereGlossy,
 }
 
 /// A forward pipeline: the shader variant and the material's reflection model (the `LIGHTING`
@@ -172,10 +193,11 @@ impl PassPipelines {
         keys: &[PipelineKey],
     ) -> PassPipelines {
         let samples = spec.samples;
-        let constants = |mirror: bool, lighting: LightingModel| {
+        let constants = |(mirror, glossy): (bool, bool), lighting: LightingModel| {
             [
                 ("DIFFUSE_MODE", spec.diffuse_mode as f64),
                 ("MIRROR", mirror as u32 as f64),
+                ("GLOSSY", glossy as u32 as f64),
                 ("SAMPLES", samples as f64),
                 ("REFLECTION_TAPS", spec.reflection_taps as f64),
                 ("LIGHTING", lighting.gpu_code() as f64),
@@ -260,13 +282,16 @@ impl PassPipelines {
             // exact silhouettes buy nothing measurable and cost 2.5x the faces
             // (docs/antialiasing.md).
             let sphere = if mirrored { "fs_phong" } else { "fs_sphere" };
+            // (MIRROR, GLOSSY); per-vertex shading reads the material's lobe itself
             let (vs, fs, mirror) = match key.variant {
-                ForwardVariant::Flat => ("vs_flat", "fs_flat", true),
-                ForwardVariant::Gouraud => ("vs_gouraud", "fs_gouraud", true),
-                ForwardVariant::Phong => ("vs_main", "fs_phong", false),
-                ForwardVariant::PhongMirror => ("vs_main", "fs_phong", true),
-                ForwardVariant::Sphere => ("vs_main", sphere, false),
-                ForwardVariant::SphereMirror => ("vs_main", sphere, true),
+                ForwardVariant::Flat => ("vs_flat", "fs_flat", (true, false)),
+                ForwardVariant::Gouraud => ("vs_gouraud", "fs_gouraud", (true, false)),
+                ForwardVariant::Phong => ("vs_main", "fs_phong", (false, false)),
+                ForwardVariant::PhongMirror => ("vs_main", "fs_phong", (true, false)),
+                ForwardVariant::PhongGlossy => ("vs_main", "fs_phong", (true, true)),
+                ForwardVariant::Sphere => ("vs_main", sphere, (false, false)),
+                ForwardVariant::SphereMirror => ("vs_main", sphere, (true, false)),
+                ForwardVariant::SphereGlossy => ("vs_main", sphere, (true, true)),
             };
             forward_pipes.push((key, forward(vs, fs, &constants(mirror, key.lighting))));
         }

@@ -95,6 +95,8 @@ pub struct MaterialGpu {
     pub specular: [f32; 4],
     /// shininess, reflectivity, lighting model, unused
     pub params: [f32; 4],
+    /// rgb: reflection tint; w: reflection_shininess n (glossy), or −1 (a mirror)
+    pub reflection: [f32; 4],
 }
 
 impl From<&Material> for MaterialGpu {
@@ -105,6 +107,7 @@ impl From<&Material> for MaterialGpu {
             diffuse: m.diffuse.extend(0.0).to_array(),
             specular: m.specular.extend(0.0).to_array(),
             params: [m.shininess, m.reflectivity, model, 0.0],
+            reflection: m.reflection_tint.extend(m.reflection_shininess.unwrap_or(-1.0)).to_array(),
         }
     }
 }
@@ -264,7 +267,7 @@ mod layout_tests {
         assert_wgsl_layout("background", "Frame", size_of::<FrameUniform>(), f);
         let f = crate::field_offsets!(LightGpu { pos_or_dir, color, attenuation });
         assert_wgsl_layout("forward", "Light", size_of::<LightGpu>(), f);
-        let f = crate::field_offsets!(MaterialGpu { ambient, diffuse, specular, params });
+        let f = crate::field_offsets!(MaterialGpu { ambient, diffuse, specular, params, reflection });
         assert_wgsl_layout("forward", "Material", size_of::<MaterialGpu>(), f);
         let f = crate::field_offsets!(ObjectUniform { model, normal_model, material, sphere, occlusion });
         assert_wgsl_layout("forward", "Object", size_of::<ObjectUniform>(), f);

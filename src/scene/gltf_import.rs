@@ -269,10 +269,17 @@ fn convert_material(m: &gltf::Material, name: String) -> Material {
     Material {
         name,
         ambient: Vec3::ZERO,
-        diffuse: base * (1.0 - metallic),
+        // `shade` mixes the diffuse with the reflection by reflectivity = metallic:
+        // (1 − m)·base·E/π + m·base·G, so a uniform sky L shows base·L at every m and roughness
+        diffuse: base,
         specular: Vec3::splat(0.04).lerp(base, metallic),
         shininess,
-        reflectivity: metallic * (1.0 - roughness),
+        // the metal reflects the environment tinted by its base colour, through the Phong lobe
+        // about R that matches the half-vector lobe above: R turns twice as fast as H, so its
+        // exponent is a quarter, n_R = (2/α² − 2)/4 (docs/glossy.md); roughness 0 is a mirror
+        reflectivity: metallic,
+        reflection_shininess: (roughness > 0.0).then(|| (0.5 / (alpha * alpha) - 0.5).clamp(0.0, 1.0e6)),
+        reflection_tint: base,
         lighting: LightingModel::BlinnPhong,
         shading: ShadingMode::Phong,
     }
@@ -372,9 +379,11 @@ mod tests {
         for m in imported {
             assert!((1.0..=10000.0).contains(&m.shininess) && (0.0..=1.0).contains(&m.reflectivity));
         }
-        // Both ends of the metallic range are present.
-        assert!(imported.iter().any(|m| m.diffuse == Vec3::ZERO));
+        // Both ends of the metallic range are present, and both ends of the roughness range.
+        assert!(imported.iter().any(|m| m.reflectivity == 1.0));
         assert!(imported.iter().any(|m| m.specular == Vec3::splat(0.04)));
+        assert!(imported.iter().any(|m| m.reflection_shininess.is_none()));
+        assert!(imported.iter().any(|m| m.reflection_shininess == Some(0.0)));
         meshes.iter().for_each(well_formed);
     }
 
@@ -396,10 +405,12 @@ mod tests {
             {"baseColorFactor":[0.5,0.25,1.0,1.0],"metallicFactor":0.5,"roughnessFactor":0.5}}]}"#;
         let doc = gltf::Gltf::from_slice(json.as_bytes()).unwrap();
         let m = convert_material(&doc.materials().next().unwrap(), "x".into());
-        assert_eq!(m.diffuse, Vec3::new(0.25, 0.125, 0.5));
+        assert_eq!(m.diffuse, Vec3::new(0.5, 0.25, 1.0));
         assert!((m.specular - Vec3::new(0.27, 0.145, 0.52)).length() < 1e-6);
         assert!((m.shininess - 30.0).abs() < 1e-3); // α = 0.25: 2/0.0625 − 2
-        assert_eq!(m.reflectivity, 0.25);
+        assert_eq!(m.reflectivity, 0.5);
+        assert_eq!(m.reflection_shininess, Some(7.5)); // a quarter of 30
+        assert_eq!(m.reflection_tint, Vec3::new(0.5, 0.25, 1.0));
     }
 
     fn temp_file(name: &str, bytes: &[u8]) -> PathBuf {

@@ -404,7 +404,8 @@ impl<'a> LocalScene<'a> {
         if m.reflectivity > 0.0 {
             let r = dir - 2.0 * dir.dot(n) * n;
             let seen = if reflect { self.trace(p + n * self.offset, r) } else { self.env.radiance(r) };
-            c = c.lerp(seen, m.reflectivity);
+            // a glossy lobe is traced as its centre ray: the bake's hits are seen diffusely
+            c = c.lerp(seen * m.reflection_tint, m.reflectivity);
         }
         c
     }
@@ -548,6 +549,8 @@ mod tests {
             specular: Vec3::ZERO,
             shininess: 1.0,
             reflectivity: 0.0,
+            reflection_shininess: None,
+            reflection_tint: Vec3::ONE,
             lighting: super::super::LightingModel::Lambert,
             shading: super::super::ShadingMode::Phong,
         };

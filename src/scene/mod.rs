@@ -218,10 +218,23 @@ pub struct Material {
     pub shininess: f32,
     /// 0 = no environment reflection, 1 = perfect mirror.
     pub reflectivity: f32,
+    /// Exponent n of the normalised Phong lobe (n+1)/(2π)·max(R·ω, 0)^n that the reflected
+    /// environment is convolved with (docs/glossy.md); `None` = a perfect mirror.
+    pub reflection_shininess: Option<f32>,
+    /// Colour the reflected environment is multiplied by (linear RGB, default white; a glTF
+    /// metal's base colour).
+    pub reflection_tint: Vec3,
     /// Reflection model for the lights (default Phong).
     pub lighting: LightingModel,
     /// Per face, per vertex or per pixel (default Phong = per pixel).
     pub shading: ShadingMode,
+}
+
+impl Material {
+    /// Reflects the environment through a Phong lobe (`reflection_shininess`), not as a mirror.
+    pub fn glossy(&self) -> bool {
+        self.reflectivity > 0.0 && self.reflection_shininess.is_some()
+    }
 }
 
 /// An object's geometry, from its `shape` key. World space.

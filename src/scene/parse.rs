@@ -157,6 +157,8 @@ struct RawMaterial {
     specular: Option<V3>,
     shininess: Option<f32>,
     reflectivity: Option<f32>,
+    reflection_shininess: Option<f32>,
+    reflection_tint: Option<V3>,
     lighting: Option<LightingModel>,
     shading: Option<ShadingMode>,
 }
@@ -931,6 +933,8 @@ impl Checker<'_> {
             specular: self.vec3(&at, "specular", m.specular)?,
             shininess: self.float(&at, "shininess", m.shininess)?,
             reflectivity: self.float(&at, "reflectivity", m.reflectivity)?,
+            reflection_shininess: self.real(&at, "reflection_shininess", m.reflection_shininess, |x| x as f32)?,
+            reflection_tint: self.vec3(&at, "reflection_tint", m.reflection_tint)?,
             lighting: self.choice(&at, "lighting", m.lighting, LightingModel::from_file_name)?,
             shading: self.choice(&at, "shading", m.shading, ShadingMode::from_file_name)?,
             name: m.name,

@@ -278,6 +278,8 @@ const MATERIALS: Table = Table {
         key("specular", Kind::Color, vec3([0.0; 3])),
         key("shininess", Kind::Float(Range::POSITIVE), float(32.0)),
         key("reflectivity", Kind::Float(Range::UNIT), float(0.0)),
+        key("reflection_shininess", Kind::Float(Range::closed(0.0, 1.0e6)), Optional("a perfect mirror")),
+        key("reflection_tint", Kind::Color, vec3([1.0; 3])),
         key("lighting", Kind::Choice(LightingModel::FILE_NAMES), name("phong")),
         key("shading", Kind::Choice(ShadingMode::FILE_NAMES), name("phong")),
     ],

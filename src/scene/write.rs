@@ -144,16 +144,21 @@ pub fn to_toml(scene: &Scene) -> String {
         .materials
         .iter()
         .map(|m| {
-            table(vec![
+            let mut t = vec![
                 ("name", text(&m.name)),
                 ("ambient", v3(m.ambient)),
                 ("diffuse", v3(m.diffuse)),
                 ("specular", v3(m.specular)),
                 ("shininess", num(m.shininess)),
                 ("reflectivity", num(m.reflectivity)),
-                ("lighting", lighting(m.lighting)),
-                ("shading", shading(m.shading)),
-            ])
+            ];
+            if let Some(n) = m.reflection_shininess {
+                t.push(("reflection_shininess", num(n)));
+            }
+            t.push(("reflection_tint", v3(m.reflection_tint)));
+            t.push(("lighting", lighting(m.lighting)));
+            t.push(("shading", shading(m.shading)));
+            table(t)
         })
         .collect();
     root.insert("materials".into(), Value::Array(materials));
@@ -375,6 +380,8 @@ diffuse = [0.3, 0.6, 0.9]
 specular = [0.04, 0.04, 0.04]
 shininess = 77.7
 reflectivity = 0.35
+reflection_shininess = 12.5
+reflection_tint = [0.9, 0.5, 0.25]
 lighting = "blinn-phong"
 shading = "gouraud"
 [[objects]]

@@ -1,0 +1,164 @@
+"""Glossy reflections against brute force (docs/glossy.md).
+
+A sphere with reflectivity 1 and `reflection_shininess = n` reflects, at each pixel, the probe
+convolved with the normalised Phong lobe about the reflected ray R. The reference evaluates that
+integral over every probe texel (prefilter.phong_lobe_bruteforce, through
+reference.render_bruteforce); the renderer reads it from its GPU-prefiltered glossy cube. The
+error is the relative luminance error |Y − Y_ref| / Y_ref over the sphere's fully covered pixels
+(one pixel in from the silhouette).
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import io as pio
+from .io import ToolError
+from .probe import load_probe
+
+LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+# the held-out probes of the frontier suite (assets/frontier/suite.toml), box-reduced to
+# 512 x 256 so that the brute force over every texel takes seconds
+HELD_OUT = ("assets/probes/st_fagans_interior_1k.hdr", "assets/probes/rooitou_park_1k.hdr")
+REDUCED_WIDTH = 512
+
+
+def sphere_scene_text(probe: Path, shininess: float | None, size: int = 128,
+                      tint=(1.0, 1.0, 1.0), render_keys: str = "") -> str:
+    """One exact sphere of radius 1 at the origin seen from 4 units, reflectivity 1, no diffuse,
+    no background, no bloom: what it shows is the reflection alone."""
+    glossy = "" if shininess is None else f"reflection_shininess = {float(shininess)!r}\n"
+    return f"""[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+width = {size}
+height = {size}
+
+[probe]
+path = "{Path(probe).resolve()}"
+
+[render]
+background = false
+{render_keys}
+
+[post]
+bloom = false
+
+[[materials]]
+name = "glossy"
+diffuse = [0.0, 0.0, 0.0]
+reflectivity = 1.0
+{glossy}reflection_tint = [{tint[0]!r}, {tint[1]!r}, {tint[2]!r}]
+
+[[objects]]
+shape = "sphere"
+radius = 1.0
+material = "glossy"
+capture = false
+"""
+
+
+def reduce_latlong(src: Path, dst: Path, width: int = REDUCED_WIDTH) -> Path:
+    """A lat-long probe box-reduced by an integer factor to `width` (EXR); kept if present."""
+    if dst.is_file():
+        return dst
+    img = load_probe(src).image.astype(np.float64)
+    h, w = img.shape[:2]
+    k = max(1, w // width)
+    if w % k or h % k:
+        raise ToolError(f"{src}: {w}x{h} does not reduce by {k}")
+    small = img.reshape(h // k, k, w // k, k, 3).mean(axis=(1, 3))
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    pio.write_exr(dst, small.astype(np.float32))
+    return dst
+
+
+def render(ibl: Path, scene: Path, out: Path) -> np.ndarray:
+    """The renderer's frame.exr of `scene` (RGB, float64)."""
+    from .experiments import _render
+    return _render(ibl, scene, out)[..., :3].astype(np.float64)
+
+
+def interior(mask: np.ndarray) -> np.ndarray:
+    """Pixels fully covered whose 4 neighbours are too (one pixel in from the silhouette)."""
+    m = mask >= 1.0 - 1e-6
+    inner = m.copy()
+    inner[1:, :] &= m[:-1, :]
+    inner[:-1, :] &= m[1:, :]
+    inner[:, 1:] &= m[:, :-1]
+    inner[:, :-1] &= m[:, 1:]
+    return inner
+
+
+def relative_error(frame: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> dict:
+    """Relative luminance error over `mask`: median, p90, p99, max; and NaN/Inf counts."""
+    y, yr = frame @ LUMA, ref @ LUMA
+    e = np.abs(y - yr)[mask] / np.maximum(yr[mask], 1e-12)
+    return {"pixels": int(mask.sum()), "median": float(np.median(e)),
+            "p90": float(np.quantile(e, 0.9)), "p99": float(np.quantile(e, 0.99)),
+            "max": float(e.max()), "non_finite": int((~np.isfinite(frame)).sum())}
+
+
+def compare(ibl: Path, probe: Path, shininess: float | None, work: Path, size: int = 128,
+            log=None, render_keys: str = "", tag: str = "") -> dict:
+    """Render the sphere of sphere_scene_text and its brute-force reference; their errors."""
+    from .reference import render_bruteforce
+    from .scene import load_scene
+    tag = ("mirror" if shininess is None else f"n{shininess:g}") + tag
+    folder = work / f"{Path(probe).stem}-{tag}"
+    folder.mkdir(parents=True, exist_ok=True)
+    scene_path = folder / "scene.toml"
+    scene_path.write_text(sphere_scene_text(probe, shininess, size, render_keys=render_keys))
+    frame = render(ibl, scene_path, folder / "render")
+    t = time.perf_counter()
+    ref, mask = render_bruteforce(load_scene(scene_path))
+    if log:
+        log(f"{folder.name}: brute force {time.perf_counter() - t:.1f} s")
+    pio.write_exr(folder / "reference.exr", ref)
+    err = relative_error(frame, ref.astype(np.float64), interior(mask))
+    err.update(probe=str(probe), shininess=shininess)
+    return err
+
+
+def accuracy(ibl: Path, work: Path, probes=HELD_OUT, shininess=(8.0, 64.0), size: int = 128,
+             log=print) -> list:
+    """Every probe (reduced to REDUCED_WIDTH) at every n: the rows of docs/glossy.md's table."""
+    rows = []
+    root = Path(__file__).resolve().parents[2]
+    for p in probes:
+        src = Path(p) if Path(p).is_absolute() else root / p
+        small = reduce_latlong(src, work / "probes" / f"{src.stem}-{REDUCED_WIDTH}.exr")
+        for n in shininess:
+            r = compare(ibl, small, n, work, size, log)
+            log(f"{src.name} n={n:g}: median {100 * r['median']:.2f} %, p99 "
+                f"{100 * r['p99']:.2f} %")
+            rows.append(r)
+    (work / "accuracy.json").write_text(json.dumps(rows, indent=1))
+    return rows
+
+
+def sun_probe(path: Path, width: int = 512, sky: float = 0.5, ratio: float = 1e5,
+              radius_deg: float = 0.5, direction=(0.3, 0.8, 0.52)) -> Path:
+    """A lat-long probe of a uniform-ish sky (a gentle gradient, `sky` at the horizon) with a
+    sun disc `ratio` times brighter, `radius_deg` in radius (the real sun: 0.27°)."""
+    h = width // 2
+    v = (np.arange(h) + 0.5) / h
+    u = (np.arange(width) + 0.5) / width
+    theta, phi = np.meshgrid(np.pi * v, 2 * np.pi * u, indexing="ij")
+    d = np.stack([np.sin(theta) * np.sin(phi), np.cos(theta), -np.sin(theta) * np.cos(phi)], -1)
+    img = np.empty((h, width, 3))
+    img[...] = sky * (1.0 + 0.5 * d[..., 1:2]) * np.array([0.6, 0.8, 1.0])
+    s = np.asarray(direction, float)
+    s /= np.linalg.norm(s)
+    disc = d @ s > np.cos(np.radians(radius_deg))
+    if not disc.any():
+        raise ToolError(f"sun of {radius_deg}° is smaller than a texel of a {width}-wide probe")
+    img[disc] = sky * ratio
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pio.write_exr(path, img.astype(np.float32))
+    return path
