@@ -66,6 +66,11 @@ override LIGHTING: u32 = 0u;
 // The scene has live occluders (`occlusion = "baked"` with moving objects, or `"live"`): without
 // them the occluder loops are not compiled in (their setup alone cost ~7 ms a frame).
 override LIVE_OCCLUSION: bool = false;
+// fs_sphere writes the exact hit's depth (false: the bounding mesh's, at most 0.12 % of the
+// radius nearer with 64 segments). Off on llvmpipe: Mesa 22.3's lavapipe leaks about 1 MB a
+// draw whose fragment shader writes a depth of its own (docs/reliability.md, "Soak"); the
+// constant folds the write to the rasterised depth, which it does not leak on.
+override SPHERE_DEPTH: bool = true;
 
 struct World {
     position: vec3<f32>,
@@ -345,7 +350,8 @@ fn fs_sphere(in: VsOut) -> SphereOut {
     // the bounding mesh's interpolated occlusion: its vertices are baked on the sphere itself
     var occlusion = baked(in.occlusion, in.local_light, in.occlusion_uv);
     occlusion.a *= live_visibility(p, n);
-    return SphereOut(vec4<f32>(shade(p, n, env, occlusion), 1.0), clip.z / clip.w, mask);
+    let depth = select(in.clip.z, clip.z / clip.w, SPHERE_DEPTH);
+    return SphereOut(vec4<f32>(shade(p, n, env, occlusion), 1.0), depth, mask);
 }
 
 // ---- per-vertex (Gouraud) and per-face (flat) ----

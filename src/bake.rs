@@ -89,6 +89,11 @@ pub fn set_progress(hook: Option<Progress>) {
 /// bake does not pay off: the frame would change by about that share (`choose_occlusion`).
 const AUTO_MIN_HIDDEN: f32 = 0.02;
 
+/// Vertices the automatic rule bakes at most: each takes `occlusion_samples` rays (256) and the
+/// local light three passes of them; a scene at the 8 M-triangle limit (4 M vertices) would
+/// trace over a billion rays (docs/reliability.md).
+pub const AUTO_MAX_BAKE_POINTS: usize = 500_000;
+
 /// `occlusion = "auto"`: the mode a scene needs, whether it wants the local light too, and
 /// why (frame.json `occlusion_rule`). A static scene pays for a bake once (seconds, cached) and
 /// nothing per frame, so it is baked, with the neighbours' light, wherever some object hides at
@@ -154,6 +159,14 @@ pub fn choose_occlusion(scene: &Scene, meshes: &[Mesh]) -> (crate::scene::Occlus
             "auto: no object hides {:.0} % of another's sky (at most {:.1} %)",
             100.0 * AUTO_MIN_HIDDEN,
             100.0 * hidden
+        );
+        return (OcclusionMode::None, false, why);
+    }
+    let points: usize = meshes.iter().map(|m| m.positions.len()).sum();
+    if points > AUTO_MAX_BAKE_POINTS {
+        let why = format!(
+            "auto: {points} vertices to bake, over the automatic bake's {AUTO_MAX_BAKE_POINTS} (it would take \
+             minutes to hours); occlusion = \"baked\" bakes anyway"
         );
         return (OcclusionMode::None, false, why);
     }

@@ -114,8 +114,10 @@ impl BenchReport {
 }
 
 /// Renders two warm-up frames, then `frames` (at least 1) timed ones; `progress` shows a
-/// progress bar on the terminal.
-pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> Result<BenchReport> {
+/// progress bar on the terminal. `read_back` also reads every frame back to the CPU (the HDR
+/// frame, the display image and the post report), as `ibl render` does before writing it: the
+/// soak run's path (docs/reliability.md); its frame times include the readback.
+pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool, read_back: bool) -> Result<BenchReport> {
     let frames = frames.max(1);
     let skipped_before = warm_up(gpu, session)?;
     let bar = progress.then(|| indicatif::ProgressBar::new(frames as u64));
@@ -126,7 +128,13 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool) -> R
     let mut unaccounted = Vec::with_capacity(frames);
     for _ in 0..frames {
         let start = Instant::now();
-        let (times, ph) = session.render_phased(gpu)?;
+        let (times, ph) = if read_back {
+            let (frame, times) = session.render(gpu)?;
+            std::hint::black_box(frame);
+            (times, FramePhases::default())
+        } else {
+            session.render_phased(gpu)?
+        };
         let ms = start.elapsed().as_secs_f64() * 1e3;
         wall.push(ms);
         if times.source == "gpu-timestamps" {

@@ -92,6 +92,10 @@ enum Command {
         /// and report frames per second and latency instead.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=8))]
         in_flight: u32,
+        /// Read every frame back to the CPU as `ibl render` does (the soak run); with
+        /// `--in-flight 1` only.
+        #[arg(long)]
+        read_back: bool,
     },
 }
 
@@ -251,7 +255,19 @@ fn run(cli: Cli) -> Result<()> {
         Command::Schema { out: Some(path) } => {
             ibl::output::write_atomic(&path, ibl::scene::schema::to_json().as_bytes())?
         }
-        Command::Bench { scene, frames, json, width, height, capture_resolution, sets, timestamps, in_flight } => {
+        Command::Bench {
+            scene,
+            frames,
+            json,
+            width,
+            height,
+            capture_resolution,
+            sets,
+            timestamps,
+            in_flight,
+            read_back,
+        } => {
+            anyhow::ensure!(!(read_back && in_flight > 1), "--read-back needs --in-flight 1");
             let mut prepared = Prepared::load_with(&scene, size(width, height)?, &sets)?;
             warn(&prepared);
             if let Some(r) = capture_resolution {
@@ -268,7 +284,7 @@ fn run(cli: Cli) -> Result<()> {
             let mut report = if in_flight > 1 {
                 ibl::bench::run_in_flight(&gpu, &mut session, frames, in_flight as usize)?
             } else {
-                ibl::bench::run(&gpu, &mut session, frames, true)?
+                ibl::bench::run(&gpu, &mut session, frames, true, read_back)?
             };
             report.sets = sets;
             report.print();

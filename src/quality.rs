@@ -16,7 +16,7 @@
 
 use crate::probe::{Layout, LoadedProbe};
 use crate::scene::{ExplicitKeys as Explicit, Mesh, Scene, ShadingMode, Shape};
-use glam::{Vec3, Vec4Swizzles};
+use glam::Vec4Swizzles;
 use serde::{Deserialize, Serialize};
 
 /// The fitted model, as `pytools frontier-fit` writes it (docs/frontier.md has the format).
@@ -518,20 +518,22 @@ pub fn probe_detail(probe: &LoadedProbe) -> f64 {
 }
 
 /// Pixels each object covers, estimated with a grid of camera rays (64 columns) against the
-/// objects' triangles, nearest hit wins.
+/// objects' triangles, nearest hit wins. The triangles go into one BVH: a brute-force loop took
+/// hours for a scene at the triangle limit (8 M triangles × 4096 rays).
 fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
     let cam = &scene.camera;
     let cols = 64u32.min(cam.width);
     let rows = ((cols as f32 / cam.aspect()).round() as u32).clamp(1, cam.height);
     let inv = (cam.proj() * cam.view()).inverse();
-    // bounding sphere of each mesh: most rays miss most meshes
-    let bounds: Vec<(Vec3, f32)> = meshes
-        .iter()
-        .map(|m| {
-            let c = m.positions.iter().copied().sum::<Vec3>() / m.positions.len().max(1) as f32;
-            (c, m.positions.iter().map(|p| p.distance(c)).fold(0.0, f32::max))
-        })
-        .collect();
+    let mut triangles = Vec::new();
+    let mut owner = Vec::new();
+    for m in meshes {
+        for t in m.indices.chunks_exact(3) {
+            triangles.push([t[0], t[1], t[2]].map(|i| m.positions[i as usize]));
+            owner.push(m.object);
+        }
+    }
+    let bvh = crate::scene::occlusion::Occluders::new(&triangles, &[]);
     let mut hits = vec![0.0f64; scene.objects.len()];
     for y in 0..rows {
         for x in 0..cols {
@@ -539,52 +541,15 @@ fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
                 glam::Vec2::new((x as f32 + 0.5) / cols as f32 * 2.0 - 1.0, 1.0 - (y as f32 + 0.5) / rows as f32 * 2.0);
             let far = inv * ndc.extend(1.0).extend(1.0);
             let d = ((far.xyz() / far.w) - cam.position).normalize();
-            let o = cam.position;
-            let mut best = (f32::INFINITY, None);
-            for (m, &(c, r)) in meshes.iter().zip(&bounds) {
-                let oc = o - c;
-                let b = oc.dot(d);
-                if b * b - (oc.length_squared() - r * r) < 0.0 {
-                    continue;
+            if let Some(hit) = bvh.closest(cam.position, d, 1e-4, f32::INFINITY) {
+                if let crate::scene::occlusion::Prim::Triangle(i) = hit.prim {
+                    hits[owner[i as usize]] += 1.0;
                 }
-                for t in m.indices.chunks_exact(3) {
-                    let v = [t[0], t[1], t[2]].map(|i| m.positions[i as usize]);
-                    if let Some(h) = ray_triangle(o, d, v) {
-                        if h < best.0 {
-                            best = (h, Some(m.object));
-                        }
-                    }
-                }
-            }
-            if let (_, Some(k)) = best {
-                hits[k] += 1.0;
             }
         }
     }
     let per_ray = (cam.width * cam.height) as f64 / (cols * rows) as f64;
     hits.iter().map(|h| h * per_ray).collect()
-}
-
-/// Möller–Trumbore; the distance along the ray, both faces.
-fn ray_triangle(o: Vec3, d: Vec3, v: [Vec3; 3]) -> Option<f32> {
-    let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
-    let p = d.cross(e2);
-    let det = e1.dot(p);
-    if det.abs() < 1e-12 {
-        return None;
-    }
-    let s = o - v[0];
-    let u = s.dot(p) / det;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let q = s.cross(e1);
-    let w = d.dot(q) / det;
-    if w < 0.0 || u + w > 1.0 {
-        return None;
-    }
-    let t = e2.dot(q) / det;
-    (t > 1e-4).then_some(t)
 }
 
 /// The scene's features for the models. `cube_rule` is the probe rule's cube size.

@@ -361,6 +361,45 @@ def cmd_unwrap(a):
     return 0
 
 
+def cmd_soak(a):
+    from . import soak
+    ibl = _ibl_bin(a)
+    root = Path(__file__).resolve().parents[2]
+    out = Path(a.out)
+    runs = []
+    if a.frames > 0:
+        _log_err(f"soak frames: {a.frames} frames of {a.scene} at {a.size}x{a.size}")
+        r = soak.frames(ibl, Path(a.scene), a.frames, a.size, log=_log_err)
+        _log_err(f"soak frames: {r.seconds:.0f} s, warm {r.warm_mib:.1f} MiB, growth after "
+                 f"warm-up {r.growth_mib:.1f} MiB, slope {r.slope_mib_per_min:+.3f} MiB/min")
+        runs.append(r)
+    if a.app_minutes > 0:
+        _log_err(f"soak app: {a.app_minutes} min of {a.script} under Xvfb")
+        r = soak.app(ibl, Path(a.scene), Path(a.script), 60.0 * a.app_minutes, out / "app",
+                     log=_log_err)
+        _log_err(f"soak app: {r.seconds:.0f} s, warm {r.warm_mib:.1f} MiB, growth after "
+                 f"warm-up {r.growth_mib:.1f} MiB, slope {r.slope_mib_per_min:+.3f} MiB/min")
+        runs.append(r)
+    if not runs:
+        raise ToolError("nothing to run: --frames 0 and --app-minutes 0")
+    path = soak.write(runs, out, {"scene": a.scene, "frames": a.frames, "size": a.size,
+                                  "app_minutes": a.app_minutes, "script": a.script,
+                                  "ibl": str(ibl.relative_to(root) if ibl.is_relative_to(root)
+                                             else ibl)})
+    print(f"wrote {path} and {out / 'soak.png'}")
+    bad = [r for r in runs if r.growth_mib > a.max_growth_mib]
+    for r in bad:
+        _log_err(f"soak {r.name}: RSS grew {r.growth_mib:.1f} MiB after warm-up, over "
+                 f"--max-growth-mib {a.max_growth_mib}")
+    return 1 if bad else 0
+
+
+def cmd_fuzz(a):
+    from . import fuzz
+    names = a.parsers.split(",") if a.parsers else list(fuzz.PARSERS)
+    return fuzz.main(names, a.cases, a.seed, log=_log_err if a.progress else None)
+
+
 def build_parser():
     P = argparse.ArgumentParser(
         prog="pytools", description="Tools for the ibl renderer: probe conversion, "
@@ -577,6 +616,28 @@ def build_parser():
     s.add_argument("--ibl", default=None)
     s.set_defaults(fn=cmd_glossy_accuracy)
 
+    s = sub.add_parser("soak", help="the renderer's memory over a long run (docs/reliability.md): "
+                       "N frames through ibl bench --read-back, then the desktop app under Xvfb "
+                       "driven by a repeating script; soak.json and soak.png in --out; exit 1 when "
+                       "RSS grows past --max-growth-mib after the warm-up")
+    s.add_argument("--scene", default="assets/dynamic.toml")
+    s.add_argument("--frames", type=int, default=10000, help="frames of the bench run (0: none)")
+    s.add_argument("--size", type=int, default=64, help="frame width and height (64)")
+    s.add_argument("--app-minutes", type=float, default=10.0, help="minutes of the app (0: none)")
+    s.add_argument("--script", default="assets/scripts/tour.toml")
+    s.add_argument("--max-growth-mib", type=float, default=16.0)
+    s.add_argument("--out", default="out/soak")
+    s.add_argument("--ibl", help="renderer binary (default $IBL_BIN, else the newer build)")
+    s.set_defaults(fn=cmd_soak)
+
+    s = sub.add_parser("fuzz", help="a seeded mutation fuzzer over pytools' own readers (exr, "
+                       "hdr, sh_json, glb, scene; docs/reliability.md): exit 1 on any failure")
+    s.add_argument("--parsers", default=None, help="comma-separated subset (default: all)")
+    s.add_argument("--cases", type=int, default=300, help="cases per parser (300, the CI run)")
+    s.add_argument("--seed", type=int, default=1, help="run seed (1)")
+    s.add_argument("--progress", action="store_true", help="a line every tenth of the run")
+    s.set_defaults(fn=cmd_fuzz)
+
     s = sub.add_parser("frontier", help="speed against accuracy: every scene of a suite at every "
                        "point of a settings grid, timed by ibl bench and compared with cached "
                        "Mitsuba 3 references (frontier.json, frontier.png)")
@@ -675,7 +736,8 @@ def main(argv=None) -> int:
     try:
         return a.fn(a)
     except ToolError as exc:
-        print(f"pytools {a.cmd}: error: {exc}", file=sys.stderr)
+        line = " ".join(str(exc).split())   # one line, whatever a file's names held
+        print(f"pytools {a.cmd}: error: {line}", file=sys.stderr)
         return 2
     except MemoryError:
         print(f"pytools {a.cmd}: error: out of memory", file=sys.stderr)

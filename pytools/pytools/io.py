@@ -6,6 +6,9 @@ Every failure raises :class:`ToolError` with a one-line message that names the f
 from __future__ import annotations
 
 import os
+import stat
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -42,12 +45,8 @@ def _float_to_rgbe(img: np.ndarray) -> np.ndarray:
 
 
 def read_hdr(path) -> np.ndarray:
-    path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    return _parse_hdr(data, path)
+    data = read_input(path)
+    return _parse_hdr(data, Path(path))
 
 
 def _parse_hdr(data: bytes, path: Path) -> np.ndarray:
@@ -168,24 +167,72 @@ def _openexr():
     return OpenEXR
 
 
+class _DecoderMessages:
+    """What the OpenEXR library prints on the process's stdout and stderr meanwhile: it reports
+    a corrupt chunk there (and returns what it decoded, or raises a vaguer error), not in its
+    exception. `text` holds it once the block has ended, however it ended."""
+
+    def __enter__(self):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        self.tmp = tempfile.TemporaryFile()
+        self.saved = [os.dup(1), os.dup(2)]
+        for fd in (1, 2):
+            os.dup2(self.tmp.fileno(), fd)
+        self.text = ""
+        return self
+
+    def __exit__(self, *exc):
+        for fd, saved in zip((1, 2), self.saved):
+            os.dup2(saved, fd)
+            os.close(saved)
+        self.tmp.seek(0)
+        self.text = self.tmp.read().decode("utf-8", "replace")
+        self.tmp.close()
+        return False
+
+    def first(self, path) -> str:
+        """The first line it printed, without the file name it starts with."""
+        lines = [ln.strip() for ln in self.text.splitlines() if ln.strip()]
+        if not lines:
+            return ""
+        line = lines[0]
+        return line[len(str(path)) + 1:].strip() if line.startswith(f"{path}:") else line
+
+
 def read_exr(path, with_header: bool = False, extra_channels: bool = False):
     """Read an EXR as (H, W, 3) float32 (R, G, B; a Y-only file is replicated).
 
     with_header: also return the header dict. extra_channels: also return a dict of the other
     single channels (e.g. 'mask')."""
     OpenEXR = _openexr()
-    path = Path(path)
-    if not path.is_file():
-        raise ToolError(f"{path}: no such file")
+    path = require_file(path)
+
+    said = _DecoderMessages()
+
+    def fail(msg):
+        msg = said.first(path) or msg   # the library's own line is the precise one
+        msg = msg.strip().splitlines()[0] if msg.strip() else "unreadable"
+        return ToolError(f"{path}: cannot read as OpenEXR: {msg}")
     try:
-        with OpenEXR.File(str(path), separate_channels=True) as f:
+        # the header first: the pixel count is checked before the library allocates it
+        with said, OpenEXR.File(str(path), header_only=True) as f:
+            lo, hi = f.header()["dataWindow"]
+        w, h = int(hi[0]) - int(lo[0]) + 1, int(hi[1]) - int(lo[1]) + 1
+        side, most = limit("image_dimension"), limit("image_pixels")
+        if not (0 < w <= side and 0 < h <= side) or w * h > most:
+            raise ToolError(f"{path}: EXR data window {w}x{h} is outside 1..={side} per side "
+                            f"and {most} pixels")
+        with said, OpenEXR.File(str(path), separate_channels=True) as f:
             header = dict(f.header())
             chans = {k: np.asarray(v.pixels) for k, v in f.channels().items()}
+        # a corrupt chunk: the library prints a warning and returns what it could decode
+        if said.first(path):
+            raise fail("")
     except ToolError:
         raise
     except Exception as exc:  # OpenEXR raises RuntimeError / ValueError with long texts
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ToolError(f"{path}: cannot read as OpenEXR: {msg}") from None
+        raise fail(str(exc) or type(exc).__name__) from None
     names = list(chans)
 
     def pick(c):
@@ -205,7 +252,8 @@ def read_exr(path, with_header: bool = False, extra_channels: bool = False):
         img = np.repeat(chans[y][..., None], 3, axis=-1)
         used = {y}
     else:
-        raise ToolError(f"{path}: no R,G,B (or Y) channels in EXR (has {', '.join(names)})")
+        shown = ", ".join(n.encode("unicode_escape").decode("ascii") for n in names)   # one line
+        raise ToolError(f"{path}: no R,G,B (or Y) channels in EXR (has {shown})")
     if img.ndim != 3:
         raise ToolError(f"{path}: unsupported EXR channel layout (subsampled channels?)")
     img = np.ascontiguousarray(img.astype(np.float32))
@@ -251,14 +299,48 @@ def _as_rgb(img, path) -> np.ndarray:
     return img[..., :3]
 
 
-def require_file(path) -> Path:
-    """`path` as a Path, or a one-line ToolError when it is missing or a directory."""
+def limit(name: str):
+    """One of the renderer's input limits (src/scene/limits.rs), from the `limits` block that
+    `ibl schema` writes into scene_schema.json: pytools refuses what the renderer refuses."""
+    from .schema import schema
+    try:
+        return schema()["limits"][name]
+    except KeyError:
+        raise ToolError(f"scene_schema.json has no limit {name!r}: regenerate it with "
+                        "`ibl schema --out pytools/pytools/scene_schema.json`") from None
+
+
+def require_file(path, what: str = "an image file", cap: str = "file_bytes") -> Path:
+    """`path` as a Path, or a one-line ToolError when it cannot be read as an input file: an
+    empty path, missing, a directory, not a regular file (a pipe, socket or device: /dev/zero
+    would be read forever) or over the renderer's size limit for one input file."""
+    if isinstance(path, str) and not path:
+        raise ToolError("empty path")
     path = Path(path)
-    if not path.exists():
-        raise ToolError(f"{path}: no such file")
-    if path.is_dir():
-        raise ToolError(f"{path}: is a directory, expected an image file")
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise ToolError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ToolError(f"{path}: is a directory, expected {what}")
+    if not stat.S_ISREG(st.st_mode):
+        raise ToolError(f"{path}: is not a regular file (a pipe, socket or device)")
+    cap = limit(cap)
+    if st.st_size > cap:
+        raise ToolError(f"{path}: is {st.st_size} bytes, over the limit of {cap} for one input file")
     return path
+
+
+def read_input(path, what: str = "an image file", cap: str = "file_bytes") -> bytes:
+    """The bytes of the input file `path`, checked by `require_file` (`cap`: the limit's name,
+    "text_bytes" for scene files and sh.json)."""
+    path = require_file(path, what, cap)
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
 
 
 def read_image(path, with_header: bool = False):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import ToolError
+from .io import ToolError, limit, read_input
 from .layouts import normalize, rot_y
 from .probe import Probe, load_probe
 from .schema import resolve, resolve_table
@@ -174,12 +174,12 @@ def load_scene(path) -> Scene:
     """Read a renderer scene file: checked and completed by schema.resolve (the renderer's
     schema and rules; ToolError naming the key), then built into the dataclasses; glTF
     objects are loaded (one Obj per glTF material)."""
+    raw = read_input(path, "a scene file", "text_bytes")
     path = Path(path)
     try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as exc:
-        raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ToolError(f"{path}: not valid UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise ToolError(f"{path}: not valid TOML: {exc}") from None
     d = resolve(data, path)
@@ -279,12 +279,43 @@ def _quat_to_mat(q):
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
+def _instanced(js: dict, roots, path) -> tuple[int, int]:
+    """(node instances, triangles) that walking `roots` would produce, memoised per node, so a
+    graph whose nodes list one child twice at every level is counted in linear time and refused
+    before it is walked (src/scene/gltf_check.rs does the same)."""
+    memo: dict = {}
+    depth_limit = limit("gltf_node_depth")
+
+    def prim_tris(p):
+        acc = p["indices"] if "indices" in p else p["attributes"]["POSITION"]
+        return int(js["accessors"][acc]["count"]) // 3
+
+    def count(ni, depth):
+        if depth > depth_limit:
+            raise ToolError(f"{path}: the node hierarchy is deeper than {depth_limit} levels "
+                            "(or has a cycle)")
+        if not isinstance(ni, int) or ni < 0:
+            raise ToolError(f"{path}: node index {ni!r} is not a node")
+        if ni not in memo:
+            n = js["nodes"][ni]
+            tris = 0
+            if "mesh" in n:
+                tris = sum(prim_tris(p) for p in js["meshes"][n["mesh"]]["primitives"]
+                           if p.get("mode", 4) == 4 and "POSITION" in p["attributes"])
+            visits = 1
+            for c in n.get("children", []):
+                v, t = count(c, depth + 1)
+                visits, tris = visits + v, tris + t
+            memo[ni] = (visits, tris)
+        return memo[ni]
+
+    totals = [count(r, 0) for r in roots]
+    return sum(v for v, _ in totals), sum(t for _, t in totals)
+
+
 def load_glb(path, matrix=None) -> Mesh:
+    data = read_input(path, "a .glb file")
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
     if path.suffix.lower() == ".gltf":
         raise ToolError(f"{path}: only binary glTF (.glb) is supported")
     if len(data) < 20 or data[:4] != b"glTF":
@@ -298,7 +329,12 @@ def load_glb(path, matrix=None) -> Mesh:
         clen, ctype = struct.unpack_from("<II", data, pos)
         chunk = data[pos + 8:pos + 8 + clen]
         if ctype == 0x4E4F534A:
-            js = json.loads(chunk.decode("utf-8"))
+            try:
+                js = json.loads(chunk.decode("utf-8"))
+            except (UnicodeDecodeError, ValueError) as exc:
+                raise ToolError(f"{path}: the glTF JSON chunk is not valid JSON ({exc})") from None
+            if not isinstance(js, dict):
+                raise ToolError(f"{path}: the glTF JSON chunk is not an object")
         elif ctype == 0x004E4942:
             binchunk = chunk
         pos += 8 + clen + ((4 - clen % 4) % 4 if clen % 4 else 0)
@@ -319,11 +355,17 @@ def load_glb(path, matrix=None) -> Mesh:
         off = bv.get("byteOffset", 0) + a.get("byteOffset", 0)
         stride = bv.get("byteStride") or dt.itemsize * nc
         cnt = a["count"]
+        if not all(isinstance(v, int) and v >= 0 for v in (cnt, off, stride)) or cnt == 0:
+            raise ToolError(f"{path}: accessor {i}: count, offset and stride must be "
+                            "non-negative integers, the count at least 1")
         if off + stride * (cnt - 1) + dt.itemsize * nc > len(binchunk):
             raise ToolError(f"{path}: accessor {i} lies outside the buffer")
         raw = np.ndarray((cnt, nc), dtype=dt, buffer=binchunk, offset=off,
                          strides=(stride, dt.itemsize))
-        arr = raw.astype(np.float64 if dt == np.float32 else np.int64)
+        with np.errstate(invalid="ignore"):   # a signalling NaN in the file: refused below
+            arr = raw.astype(np.float64 if dt == np.float32 else np.int64)
+        if dt == np.float32 and not np.isfinite(arr).all():
+            raise ToolError(f"{path}: accessor {i} holds a NaN or infinite value")
         if a.get("normalized") and dt != np.float32:
             raise ToolError(f"{path}: normalized integer attributes are not supported")
         return arr
@@ -341,8 +383,15 @@ def load_glb(path, matrix=None) -> Mesh:
         M[:3, 3] = n.get("translation", [0, 0, 0])
         return M
 
-    def visit(ni, parent):
+    triangles, budget = [0], limit("scene_triangles")
+
+    def visit(ni, parent, depth=0):
         nonlocal nvert
+        if depth > limit("gltf_node_depth"):
+            raise ToolError(f"{path}: the node hierarchy is deeper than "
+                            f"{limit('gltf_node_depth')} levels (or has a cycle)")
+        if not isinstance(ni, int) or ni < 0:
+            raise ToolError(f"{path}: node index {ni!r} is not a node")
         n = js["nodes"][ni]
         M = parent @ node_mat(n)
         if "mesh" in n:
@@ -355,7 +404,17 @@ def load_glb(path, matrix=None) -> Mesh:
                 p = accessor(attrs["POSITION"])
                 idx = (accessor(prim["indices"]).reshape(-1) if "indices" in prim
                        else np.arange(len(p)))
+                if idx.dtype.kind != "i":
+                    raise ToolError(f"{path}: a primitive of mesh {n['mesh']} has indices that "
+                                    "are not integers")
+                if len(idx) % 3 or (len(idx) and (idx.min() < 0 or idx.max() >= len(p))):
+                    raise ToolError(f"{path}: a primitive of mesh {n['mesh']} has indices "
+                                    f"that are not triangles of its {len(p)} vertices")
                 f = idx.reshape(-1, 3)
+                triangles[0] += len(f)
+                if triangles[0] > budget:
+                    raise ToolError(f"{path}: the node graph instances over {budget} triangles "
+                                    "(the scene's triangle limit)")
                 pw = p @ M[:3, :3].T + M[:3, 3]
                 if "NORMAL" in attrs:
                     nm = accessor(attrs["NORMAL"]) @ np.linalg.inv(M[:3, :3])
@@ -370,17 +429,22 @@ def load_glb(path, matrix=None) -> Mesh:
                 FM.append(np.full(len(f), int(prim.get("material", -1))))
                 nvert += len(pw)
         for c in n.get("children", []):
-            visit(c, M)
+            visit(c, M, depth + 1)
 
     try:
         scene = js.get("scene", 0)
         roots = js["scenes"][scene]["nodes"] if "scenes" in js else range(len(js["nodes"]))
+        visits, tris = _instanced(js, roots, path)
+        if max(visits, tris) > budget:
+            raise ToolError(f"{path}: the node graph instances {tris} triangles in {visits} nodes, "
+                            f"over the scene's limit of {budget}")
         top = np.eye(4) if matrix is None else np.asarray(matrix)
         for r in roots:
             visit(r, top)
     except ToolError:
         raise
-    except (KeyError, IndexError, ValueError, TypeError) as exc:
+    except (KeyError, IndexError, ValueError, TypeError, AttributeError, OverflowError) as exc:
+        # a hostile document: a missing key, an index past its array, a wrong type
         raise ToolError(f"{path}: malformed glTF ({type(exc).__name__}: {exc})") from None
     if not P:
         raise ToolError(f"{path}: glTF has no triangle meshes")

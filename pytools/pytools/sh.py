@@ -175,15 +175,19 @@ def sh_json(coeffs: np.ndarray, window=None, source=None, unwindowed=None) -> di
 
 def read_sh_json(path) -> np.ndarray:
     import json
+    from .io import read_input
+    raw = read_input(path, "an sh.json file", "text_bytes")
     try:
-        with open(path) as f:
-            j = json.load(f)
+        j = json.loads(raw.decode("utf-8"))
         c = np.asarray(j["coefficients"], dtype=np.float64)
         order = int(j["order"])
-    except OSError as exc:
-        raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    except (ValueError, KeyError, TypeError) as exc:
-        raise ToolError(f"{path}: not a valid sh.json ({exc})") from None
+    except (ValueError, KeyError, TypeError, IndexError, OverflowError) as exc:
+        # (UnicodeDecodeError and JSONDecodeError are ValueErrors)
+        raise ToolError(f"{path}: not a valid sh.json ({type(exc).__name__}: {exc})") from None
+    if not 0 <= order <= 8:
+        raise ToolError(f"{path}: order {order} is outside 0..=8")
     if c.shape != (n_coeffs(order), 3):
         raise ToolError(f"{path}: expected {n_coeffs(order)} RGB coefficients for order {order}")
+    if not np.isfinite(c).all():
+        raise ToolError(f"{path}: a coefficient is NaN or infinite")
     return c

@@ -6,7 +6,7 @@
 //! applies them (uniforms, post chain or a rebuild), the scene renders into the view texture,
 //! and egui draws the panel and that texture into the window's surface.
 
-mod script;
+pub mod script;
 mod ui;
 mod view;
 
@@ -385,6 +385,10 @@ impl Running {
     }
 
     fn script_step(&mut self, s: &mut Script, requests: &mut Requests) -> Result<()> {
+        if s.steps.is_empty() && s.repeat_until_file.is_some() && !s.repeat() {
+            self.quit_requested = true; // its file exists: the end of the last pass
+            return Ok(());
+        }
         let Some(next) = s.steps.front() else { return Ok(()) };
         if s.waited < next.frames {
             return Ok(());

@@ -20,6 +20,10 @@
 //! screenshot = "out/app/window.png"
 //! quit = true
 //! ```
+//!
+//! A top-level `repeat_until_file = "PATH"` runs the steps over and over until that file exists,
+//! then quits at the end of the pass: the soak run (docs/reliability.md) tours the app so for as
+//! long as it likes (assets/scripts/tour.toml).
 
 use std::path::{Path, PathBuf};
 
@@ -29,25 +33,38 @@ use serde::Deserialize;
 use super::view::SceneView;
 use crate::scene;
 
-#[derive(Debug, Deserialize)]
+/// One `[[step]]`: wait, then act.
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Step {
+    /// Rendered frames to wait before the step runs.
     #[serde(default = "one")]
     pub frames: u32,
     /// Wait (after `frames`) until this file exists: a test's signal that it has finished
     /// driving the window with real input (xdotool).
     pub wait_for_file: Option<PathBuf>,
+    /// A mouse drag of (dx, dy) pixels over the view.
     pub orbit: Option<[f32; 2]>,
+    /// A scroll of this many points (positive = closer).
     pub zoom: Option<f32>,
+    /// A double-click: frame the whole scene.
     #[serde(default)]
     pub frame_scene: bool,
+    /// Play or pause the animation.
     pub play: Option<bool>,
+    /// Advance the animation by this many frames.
     pub step: Option<u32>,
+    /// Scene-file keys (TOML) merged into the current state, checked as a scene file.
     pub set: Option<String>,
+    /// Load this probe.
     pub probe: Option<PathBuf>,
+    /// Write a frame dump (EXR, PNG, JSON) into this folder.
     pub save_dump: Option<PathBuf>,
+    /// Write the current state as a scene file.
     pub save_scene: Option<PathBuf>,
+    /// Write the window as a PNG.
     pub screenshot: Option<PathBuf>,
+    /// Quit once this step's frame is shown.
     #[serde(default)]
     pub quit: bool,
 }
@@ -60,26 +77,66 @@ fn one() -> u32 {
 #[serde(deny_unknown_fields)]
 struct File {
     step: Vec<Step>,
+    repeat_until_file: Option<PathBuf>,
 }
 
+/// A loaded script: its steps still to run, and where it stands.
 pub struct Script {
+    /// The script file (named in errors).
     pub path: PathBuf,
+    /// The steps still to run in this pass.
     pub steps: std::collections::VecDeque<Step>,
     /// Frames rendered since the last step ran.
     pub waited: u32,
     /// When the current step started waiting for its file.
     pub waiting_since: Option<std::time::Instant>,
+    /// Every step, to start again from while `repeat_until_file` does not exist.
+    pub all: Vec<Step>,
+    /// Run the steps again and again until this file exists.
+    pub repeat_until_file: Option<PathBuf>,
 }
 
 /// How long a step waits for its `wait_for_file`.
 pub const FILE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(120);
 
 impl Script {
+    /// Read the script file `path` (a regular file under the size limit, UTF-8 TOML).
     pub fn load(path: &Path) -> Result<Script> {
-        let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        let file: File = toml::from_str(&text)
+        let bytes = crate::scene::limits::read_regular(path, crate::scene::limits::MAX_TEXT_BYTES)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let text = String::from_utf8(bytes).map_err(|_| anyhow::anyhow!("{}: not valid UTF-8", path.display()))?;
+        Script::parse(&text, path)
+    }
+
+    /// A script from its text; `path` names it in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Script> {
+        let file: File = toml::from_str(text)
             .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), crate::gpu::one_line(&e.to_string())))?;
-        Ok(Script { path: path.to_path_buf(), steps: file.step.into(), waited: 0, waiting_since: None })
+        anyhow::ensure!(
+            !(file.step.is_empty() && file.repeat_until_file.is_some()),
+            "{}: repeat_until_file needs at least one [[step]]",
+            path.display()
+        );
+        Ok(Script {
+            path: path.to_path_buf(),
+            steps: file.step.clone().into(),
+            waited: 0,
+            waiting_since: None,
+            all: file.step,
+            repeat_until_file: file.repeat_until_file,
+        })
+    }
+
+    /// At the end of a pass through the steps: start again (true) unless `repeat_until_file`
+    /// is absent or exists.
+    pub fn repeat(&mut self) -> bool {
+        match &self.repeat_until_file {
+            Some(f) if !f.exists() => {
+                self.steps = self.all.clone().into();
+                true
+            }
+            _ => false,
+        }
     }
 }
 
@@ -114,14 +171,18 @@ fn merge(base: &mut toml::Value, patch: toml::Value) {
 /// The current scene with the keys of `fragment` (scene-file TOML) set, checked by the scene
 /// parser like any scene file.
 pub fn apply_set(view: &mut SceneView, fragment: &str, origin: &Path) -> Result<()> {
-    let mut base: toml::Value = toml::from_str(&scene::to_toml(&view.scene)).context("current scene")?;
+    view.scene = merged_scene(&view.scene, fragment, origin)?;
+    Ok(())
+}
+
+/// `scene` with the keys of `fragment` set (a script step's `set`), checked by the scene parser;
+/// `origin` (the script) names it in errors.
+pub fn merged_scene(scene: &scene::Scene, fragment: &str, origin: &Path) -> Result<scene::Scene> {
+    let mut base: toml::Value = toml::from_str(&scene::to_toml(scene)).context("current scene")?;
     let patch: toml::Value = toml::from_str(fragment)
         .map_err(|e| anyhow::anyhow!("{}: set: {}", origin.display(), crate::gpu::one_line(&e.to_string())))?;
     merge(&mut base, patch);
     let text = toml::to_string(&base)?;
-    let parsed = scene::parse_scene(&text, &view.scene.source_path)
-        .map_err(|e| anyhow::anyhow!("{}: set: {e}", origin.display()))?;
     // glTF-converted materials are in the text as overrides: the parsed scene has the same list
-    view.scene = parsed;
-    Ok(())
+    scene::parse_scene(&text, &scene.source_path).map_err(|e| anyhow::anyhow!("{}: set: {e}", origin.display()))
 }

@@ -168,6 +168,13 @@ impl Gpu {
         [8, 4, 2, 1].into_iter().find(|&n| n <= wanted && ok(n)).unwrap_or(1)
     }
 
+    /// Whether exact spheres write their hit's depth (shaders/forward.wgsl `SPHERE_DEPTH`): not
+    /// on llvmpipe, whose lavapipe (Mesa 22.3) leaks about 1 MB for every draw whose fragment
+    /// shader writes a depth of its own: 60 MB a second in the desktop app (docs/reliability.md).
+    pub fn sphere_depth(&self) -> bool {
+        !self.adapter.name.contains("llvmpipe")
+    }
+
     /// Can a multisampled `format` target be resolved by the hardware (a pass's resolve target)?
     pub fn can_resolve(&self, format: wgpu::TextureFormat) -> bool {
         self.format_flags(format).contains(wgpu::TextureFormatFeatureFlags::MULTISAMPLE_RESOLVE)

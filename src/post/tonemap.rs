@@ -21,6 +21,9 @@ pub(super) struct FinalParams {
 /// channels), bilinear at the frame's pixel centres with clamp to edge (docs/post.md §7).
 pub fn load_vignette_map(path: &std::path::Path, w: u32, h: u32) -> Result<Vec<f32>> {
     let fail = |e: &dyn std::fmt::Display| Error::file(path, e);
+    if let Some(problem) = crate::scene::limits::regular_file_problem(path, crate::scene::limits::MAX_FILE_BYTES) {
+        return Err(fail(&problem));
+    }
     let file = std::fs::File::open(path).map_err(|e| fail(&e))?;
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
     decoder.set_transformations(png::Transformations::normalize_to_color8());

@@ -222,6 +222,9 @@ pub fn load_image(path: &Path) -> Result<Image, ProbeError> {
 /// than the file's `width × height` (streamed: the full image is never held), or into the full
 /// image (checked against [`MAX_PIXELS`]) where it is the same.
 pub(crate) fn load_image_planned(path: &Path, plan: &dyn Fn(u32, u32) -> (u32, u32)) -> Result<Target, ProbeError> {
+    if let Some(problem) = crate::scene::limits::regular_file_problem(path, crate::scene::limits::MAX_FILE_BYTES) {
+        return Err(ProbeError::io(path, io::Error::new(io::ErrorKind::InvalidInput, problem)));
+    }
     let mut magic = [0u8; 4];
     let got = {
         let mut file = File::open(path).map_err(|e| ProbeError::io(path, e))?;

@@ -157,6 +157,8 @@ impl CaptureSet {
     /// One capture per reflective object (unless opted out), one per capture point, in
     /// `cube_format`; `irradiance_view` is the static irradiance cube (or a stand-in); `light`,
     /// the probe's dominant light, is taken out of every capture's SH as out of the probe's.
+    /// `afford` sees each planned capture's key, face and bytes ([`super::budget`]) before any
+    /// is allocated, and may refuse them.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         gpu: &Gpu,
@@ -168,7 +170,8 @@ impl CaptureSet {
         irradiance_view: &wgpu::TextureView,
         light: Option<&DominantLight>,
         live_occlusion: bool,
-    ) -> CaptureSet {
+        afford: impl FnOnce(&[(String, u32, u64)]) -> Result<(), crate::error::Error>,
+    ) -> Result<CaptureSet, crate::error::Error> {
         let device = &gpu.device;
         let rs = &scene.render;
         let reflecting = |i: usize| {
@@ -197,6 +200,21 @@ impl CaptureSet {
         }
         let capture_samples = gpu.msaa_samples(rs.msaa, &[cube_format, DEPTH_FORMAT]);
         let can_resolve = gpu.can_resolve(cube_format);
+        let texel = cube_format.block_copy_size(None).unwrap_or(8) as u64;
+        let costs: Vec<(String, u32, u64)> = plans
+            .iter()
+            .map(|p| {
+                let key = match (p.owner, p.point) {
+                    (Some(i), _) => format!("objects[{i}]"),
+                    (None, Some(k)) => format!("capture_points[{k}]"),
+                    (None, None) => "capture".to_string(),
+                };
+                let bytes =
+                    super::budget::capture_bytes(p.resolution, capture_samples, texel, p.owner.is_some_and(glossy));
+                (key, p.resolution, bytes)
+            })
+            .collect();
+        afford(&costs)?;
         let captures: Vec<Capture> = plans
             .into_iter()
             .enumerate()
@@ -231,11 +249,12 @@ impl CaptureSet {
                 samples: capture_samples,
                 reflection_taps: rs.reflection_taps,
                 live_occlusion,
+                sphere_depth: gpu.sphere_depth(),
             };
             let keys: Vec<_> = draws.iter().map(|d| d.pipeline).collect();
             PassPipelines::new(device, layouts, cube_format, cube_format, true, &spec, &keys)
         });
-        CaptureSet { captures, pipes, env_source }
+        Ok(CaptureSet { captures, pipes, env_source })
     }
 }
 

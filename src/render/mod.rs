@@ -2,6 +2,7 @@
 //! and the background (the distant scene) into an HDR target. `Renderer` owns every persistent
 //! GPU resource, built once; a frame only writes uniforms and encodes passes.
 
+pub mod budget;
 mod capture;
 mod mesh;
 pub mod occluders;
@@ -189,13 +190,19 @@ impl Renderer {
         let keys: Vec<_> = geometry.draws.iter().map(|d| d.pipeline).collect();
         let occluders = occluders::Occluders::new(scene, meshes);
         let live_occlusion = occluders.any(scene);
-        let spec =
-            |samples| Specialisation { diffuse_mode, samples, reflection_taps: rs.reflection_taps, live_occlusion };
+        let spec = |samples| Specialisation {
+            diffuse_mode,
+            samples,
+            reflection_taps: rs.reflection_taps,
+            live_occlusion,
+            sphere_depth: gpu.sphere_depth(),
+        };
         let main = PassPipelines::new(device, &layouts, HDR_FORMAT, cube_format, false, &spec(samples), &keys);
         // the static irradiance cube, or a stand-in that is never sampled
         let irradiance_view = &environment.irradiance.as_ref().unwrap_or(&environment.cube).cube_view;
         // --- captures: one per reflective object (unless opted out), one per capture point
         let light = environment.dominant.as_ref();
+        let camera_bytes = budget::camera_bytes((width, height), target_size, samples);
         let captures = CaptureSet::new(
             gpu,
             &layouts,
@@ -206,7 +213,8 @@ impl Renderer {
             irradiance_view,
             light,
             live_occlusion,
-        );
+            |captures| budget::check(scene, camera_bytes, samples, captures).map_err(Error::Unsupported),
+        )?;
         // --- uniforms: frame slots (camera, then six per capture), lights, one slot per draw
         let slots =
             UniformSlots::new(gpu, &layouts, scene, captures.captures.len(), geometry.draws.len(), &geometry.atlas);

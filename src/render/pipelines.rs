@@ -178,6 +178,8 @@ pub struct Specialisation {
     pub reflection_taps: u32,
     /// The scene has live occluders (shaders/forward.wgsl `LIVE_OCCLUSION`).
     pub live_occlusion: bool,
+    /// Exact spheres write their hit's depth ([`crate::gpu::Gpu::sphere_depth`]).
+    pub sphere_depth: bool,
 }
 
 impl PassPipelines {
@@ -202,6 +204,7 @@ impl PassPipelines {
                 ("REFLECTION_TAPS", spec.reflection_taps as f64),
                 ("LIGHTING", lighting.gpu_code() as f64),
                 ("LIVE_OCCLUSION", spec.live_occlusion as u32 as f64),
+                ("SPHERE_DEPTH", spec.sphere_depth as u32 as f64),
             ]
         };
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };

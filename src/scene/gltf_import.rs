@@ -18,8 +18,7 @@ use gltf::mesh::Mode;
 use super::parse::io_error;
 use super::{LightingModel, Material, Mesh, SceneError, ShadingMode};
 
-/// Deeper node trees than this are taken for a cycle (the gltf crate does not check for them).
-const MAX_NODE_DEPTH: usize = 64;
+use super::limits::MAX_GLTF_NODE_DEPTH as MAX_NODE_DEPTH;
 
 /// One `shape = "gltf"` object to import.
 pub(super) struct GltfImport<'a> {
@@ -32,6 +31,8 @@ pub(super) struct GltfImport<'a> {
     pub name_prefix: &'a str,
     /// Index of the object in `Scene::objects`.
     pub object: usize,
+    /// Triangles this file may instance: what the scene's limit leaves (`limits`).
+    pub max_triangles: u64,
 }
 
 impl GltfImport<'_> {
@@ -40,10 +41,12 @@ impl GltfImport<'_> {
         let with_context =
             |context: &str, e: gltf::Error| self.error(format!("{context}{}", e.to_string().replace('\n', "; ")));
 
-        let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
+        let bytes = super::limits::read_regular(path, super::limits::MAX_FILE_BYTES).map_err(|e| io_error(path, e))?;
+        super::gltf_check::check_glb(&bytes).map_err(|e| self.error(format!("not a valid glTF 2.0 file: {e}")))?;
         let gltf = gltf::Gltf::from_slice_without_validation(&bytes)
             .map_err(|e| with_context("not a valid glTF 2.0 file: ", e))?;
         let mut json = gltf.document.into_json();
+        super::gltf_check::check_document(&json, path.parent(), self.max_triangles).map_err(|e| self.error(e))?;
         if let Some(ext) = json.extensions_required.iter().find(|e| !only_changes_appearance(e)) {
             return Err(self.error(format!("requires unsupported extension '{ext}'")));
         }

@@ -124,7 +124,18 @@ pub fn plane_axes(normal: Vec3) -> (Vec3, Vec3) {
 /// Tessellates every object. glTF materials that no override replaces are appended to
 /// `scene.materials` (named `<object name or file stem>/<glTF material name>`).
 pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
-    let mut meshes = Vec::new();
+    let mut meshes: Vec<Mesh> = Vec::new();
+    // what the shapes leave of the scene's triangle budget (the parser checked the shapes')
+    let shapes: u64 = scene
+        .objects
+        .iter()
+        .map(|o| match o.shape {
+            Shape::Sphere { segments, rings, .. } => super::limits::sphere_triangles(segments, rings),
+            Shape::Plane { subdivisions, .. } => super::limits::plane_triangles(subdivisions),
+            _ => 0,
+        })
+        .sum();
+    let mut budget = super::limits::MAX_SCENE_TRIANGLES.saturating_sub(shapes);
     for (object, o) in scene.objects.iter().enumerate() {
         // The parser guarantees a material for spheres and planes; a hand-built Scene may not.
         let material = || {
@@ -151,8 +162,11 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
                     material_overrides,
                     name_prefix: &prefix,
                     object,
+                    max_triangles: budget,
                 };
-                meshes.extend(imported.run(&mut scene.materials)?);
+                let added = imported.run(&mut scene.materials)?;
+                budget = budget.saturating_sub(added.iter().map(|m| m.indices.len() as u64 / 3).sum());
+                meshes.extend(added);
             }
         }
     }

@@ -4,7 +4,9 @@
 //! Everything here is in world space: right-handed, +Y up (`docs/conventions.md`).
 
 mod animation;
+mod gltf_check;
 mod gltf_import;
+pub mod limits;
 pub mod local_light;
 mod mesh;
 pub mod occlusion;
@@ -262,7 +264,7 @@ pub enum Shape {
         normal: Vec3,
         /// Edge length, world units (> 0).
         size: f32,
-        /// Quads along each edge, 1 ..= 4096 (default 1).
+        /// Quads along each edge, 1 ..= 1024 (default 1).
         subdivisions: u32,
     },
     /// `shape = "gltf"`: a glTF 2.0 model (`.glb` or `.gltf`).

@@ -25,7 +25,7 @@ use super::*;
 
 /// Reads and parses a scene file.
 pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
-    let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
+    let bytes = limits::read_regular(path, limits::MAX_TEXT_BYTES).map_err(|e| io_error(path, e))?;
     let text = String::from_utf8(bytes)
         .map_err(|_| SceneError::Io { path: path.into(), message: "not valid UTF-8".into() })?;
     parse_scene(&text, path)
@@ -48,7 +48,7 @@ pub fn load_scene_with(path: &Path, sets: &[String]) -> Result<Scene, SceneError
     if sets.is_empty() {
         return load_scene(path);
     }
-    let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
+    let bytes = limits::read_regular(path, limits::MAX_TEXT_BYTES).map_err(|e| io_error(path, e))?;
     let text = String::from_utf8(bytes)
         .map_err(|_| SceneError::Io { path: path.into(), message: "not valid UTF-8".into() })?;
     let bad = |message: String| SceneError::Io { path: path.into(), message };
@@ -710,8 +710,28 @@ impl Checker<'_> {
         Ok(())
     }
 
-    fn path(&self, p: &str) -> PathBuf {
-        self.dir.join(p)
+    /// A path key's file, relative to the scene's folder: refused here when it is empty, a
+    /// directory or not a regular file (a pipe or device would be read forever), or too big
+    /// (`limits`); a missing file is reported by its reader.
+    fn path(&self, key: &str, p: &str) -> Result<PathBuf, SceneError> {
+        let full = self.dir.join(p);
+        let problem = if p.is_empty() {
+            Some("empty path".to_string())
+        } else {
+            limits::regular_file_problem(&full, limits::MAX_FILE_BYTES)
+        };
+        match problem {
+            Some(problem) => Err(self.err(key, format!("'{p}' {problem}").replace("'' empty path", "empty path"))),
+            None => Ok(full),
+        }
+    }
+
+    /// A path key naming a folder (`probe.prefiltered`).
+    fn folder(&self, key: &str, p: &str) -> Result<PathBuf, SceneError> {
+        if p.is_empty() {
+            return Err(self.err(key, "empty path"));
+        }
+        Ok(self.dir.join(p))
     }
 
     fn post(&self, p: RawPost) -> Result<PostSettings, SceneError> {
@@ -747,7 +767,7 @@ impl Checker<'_> {
             bloom_weights,
             bloom_mode: self.choice(&at, "bloom_mode", p.bloom_mode, BloomMode::from_file_name)?,
             vignette: self.float(&at, "vignette", p.vignette)?,
-            vignette_image: p.vignette_image.as_deref().map(|f| self.path(f)),
+            vignette_image: p.vignette_image.as_deref().map(|f| self.path("post.vignette_image", f)).transpose()?,
         })
     }
 
@@ -800,12 +820,42 @@ impl Checker<'_> {
         }
         let exact_set = raw.objects.iter().any(|o| o.exact.is_some());
         let capture_set = raw.objects.iter().any(|o| o.capture_resolution.is_some());
+        if raw.objects.len() > limits::MAX_OBJECTS {
+            let message = format!(
+                "{} objects, over the limit of {} (docs/reliability.md)",
+                raw.objects.len(),
+                limits::MAX_OBJECTS
+            );
+            return Err(self.err("objects", message));
+        }
+        if raw.capture_points.len() > limits::MAX_CAPTURE_POINTS {
+            let (n, max) = (raw.capture_points.len(), limits::MAX_CAPTURE_POINTS);
+            return Err(self
+                .err("capture_points", format!("{n} capture points, over the limit of {max} (docs/reliability.md)")));
+        }
         let objects = raw
             .objects
             .into_iter()
             .enumerate()
             .map(|(i, o)| self.object(i, o, &by_name))
             .collect::<Result<Vec<_>, SceneError>>()?;
+        // the tessellated shapes' triangles, before any is built (glTF files are counted by the
+        // importer, against what is left)
+        let mut triangles = 0u64;
+        for (i, o) in objects.iter().enumerate() {
+            triangles += match o.shape {
+                Shape::Sphere { segments, rings, .. } => limits::sphere_triangles(segments, rings),
+                Shape::Plane { subdivisions, .. } => limits::plane_triangles(subdivisions),
+                _ => 0,
+            };
+            if triangles > limits::MAX_SCENE_TRIANGLES {
+                let message = format!(
+                    "the scene's shapes reach {triangles} triangles here, over the limit of {} (docs/reliability.md)",
+                    limits::MAX_SCENE_TRIANGLES
+                );
+                return Err(self.err(&format!("objects[{i}]"), message));
+            }
+        }
         let lights = raw
             .lights
             .into_iter()
@@ -898,7 +948,7 @@ impl Checker<'_> {
             if layout == Some("faces") {
                 return Err(self.err("probe.layout", "'faces' needs faces = [six files] instead of path"));
             }
-            (ProbeSource::File(self.path(path)), p.layout.clone())
+            (ProbeSource::File(self.path("probe.path", path)?), p.layout.clone())
         } else if let Some(faces) = &p.faces {
             if layout.is_some_and(|l| l != "faces") {
                 return Err(self.err("probe.layout", "must be 'faces' (or absent) with faces = [...]"));
@@ -907,7 +957,9 @@ impl Checker<'_> {
                 let message = format!("must list 6 files (+X, -X, +Y, -Y, +Z, -Z), got {}", faces.len());
                 return Err(self.err("probe.faces", message));
             };
-            (ProbeSource::Faces(faces.map(|f| self.path(&f))), Some("faces".to_string()))
+            let faces = faces.map(|f| self.path("probe.faces", &f));
+            let faces: [PathBuf; 6] = faces.into_iter().collect::<Result<Vec<_>, _>>()?.try_into().expect("six faces");
+            (ProbeSource::Faces(faces), Some("faces".to_string()))
         } else {
             if layout.is_some() {
                 return Err(self.err("probe.layout", "has no meaning for a uniform color probe"));
@@ -920,7 +972,7 @@ impl Checker<'_> {
             intensity: self.float(&at, "intensity", p.intensity)?,
             rotation_y_deg: self.float(&at, "rotation_y_deg", p.rotation_y_deg)?,
             cube_size: self.uint_opt(&at, "cube_size", p.cube_size)?,
-            prefiltered: p.prefiltered.as_deref().map(|d| self.path(d)),
+            prefiltered: p.prefiltered.as_deref().map(|d| self.folder("probe.prefiltered", d)).transpose()?,
         })
     }
 
@@ -968,7 +1020,7 @@ impl Checker<'_> {
                 subdivisions: self.uint(&at, "subdivisions", o.subdivisions)?,
             },
             ShapeKind::Gltf => {
-                let path = self.path(&self.need(&at, "path", o.path.clone())?);
+                let path = self.path(&at.key("path"), &self.need(&at, "path", o.path.clone())?)?;
                 let mut material_overrides = HashMap::new();
                 for (gltf_name, scene_name) in o.material_overrides.iter().flatten() {
                     let key = at.key(&format!("material_overrides.{gltf_name}"));

@@ -304,7 +304,8 @@ const OBJECTS: Table = Table {
         only("exact", Kind::Bool, boolean(true), SPHERE),
         only("normal", Kind::Direction, Required, PLANE),
         only("size", Kind::Float(Range::POSITIVE), Required, PLANE),
-        only("subdivisions", Kind::Int { min: 1, max: TESSELLATION }, int(1), PLANE),
+        // (2 M triangles at the most: a 4096² plane alone was 33 M, over the scene's limit)
+        only("subdivisions", Kind::Int { min: 1, max: 1024 }, int(1), PLANE),
         only("path", Kind::Path, Required, GLTF),
         only("translation", Kind::Vec3, vec3([0.0; 3]), GLTF),
         only("rotation_deg", Kind::Vec3, vec3([0.0; 3]), GLTF),
@@ -595,6 +596,7 @@ pub fn to_json() -> String {
         "version": 1,
         "top_level": top,
         "exactly_one_of": { "probe": PROBE_SOURCES },
+        "limits": super::limits::table().into_iter().map(|(k, v)| (k.to_string(), json!(v))).collect::<Map<String, Json>>(),
         "update_rule": UPDATE_RULE,
         "tables": tables,
     });

@@ -1,0 +1,191 @@
+"""Soak runs (docs/reliability.md, "Soak"): the renderer's memory over a long run, sampled from
+outside the process (/proc/PID/status VmRSS), must hold flat once warmed up.
+
+- `frames`: `ibl bench SCENE --read-back` renders N frames of a scene (the dynamic scene: moving
+  objects, live captures, the post chain), reading each back as `ibl render` does.
+- `app`: `ibl app SCENE --script SCRIPT` under a private Xvfb display for a given time; the script
+  (assets/scripts/tour.toml) orbits, zooms, switches settings and probes, plays and pauses, and
+  repeats until the driver creates its stop file.
+
+Growth is the largest RSS after the warm-up (the first 10 % of the frames run's samples, the
+first 20 % of the app's: its first passes through the tour allocate each MSAA count's targets
+and each probe's cubes once, a ramp of about two minutes on lavapipe)
+minus the RSS at the end of the warm-up; the slope is a least-squares line through the samples
+after it. soak.json holds every sample (seconds, MiB); soak.png charts them."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from .io import ToolError
+
+ROOT = Path(__file__).resolve().parents[2]
+# the app's warm-up: the tour's first passes (see above)
+APP_WARMUP_SHARE = 0.2
+
+
+def rss_mib(pid: int) -> float | None:
+    """Resident set size of process `pid` in MiB, None once it has ended."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+@dataclass
+class Run:
+    name: str
+    command: list
+    seconds: float = 0.0
+    returncode: int | None = None
+    samples: list = field(default_factory=list)   # [seconds, MiB]
+    warmup_share: float = 0.1
+    warm_mib: float = 0.0
+    peak_after_warmup_mib: float = 0.0
+    growth_mib: float = 0.0
+    slope_mib_per_min: float = 0.0
+    stderr_tail: str = ""
+
+    def summarise(self):
+        if len(self.samples) < 4:
+            raise ToolError(f"soak {self.name}: only {len(self.samples)} memory samples "
+                            f"(the process ended after {self.seconds:.1f} s): {self.stderr_tail}")
+        k = max(1, int(len(self.samples) * self.warmup_share))
+        warm, after = self.samples[k - 1][1], self.samples[k:]
+        self.warm_mib = warm
+        self.peak_after_warmup_mib = max(m for _, m in after)
+        self.growth_mib = self.peak_after_warmup_mib - warm
+        n = len(after)
+        mt = sum(t for t, _ in after) / n
+        mm = sum(m for _, m in after) / n
+        var = sum((t - mt) ** 2 for t, _ in after)
+        self.slope_mib_per_min = 60.0 * (sum((t - mt) * (m - mm) for t, m in after) / var
+                                         if var > 0 else 0.0)
+
+
+def _sample(proc: subprocess.Popen, run: Run, every_s: float, until=None, log=None,
+            stop=None) -> None:
+    """Sample `proc`'s RSS every `every_s` seconds until it exits; at `until` seconds call
+    `stop()` once (and keep sampling until it has exited)."""
+    t0 = time.perf_counter()
+    stopped, next_log = False, 60.0
+    while proc.poll() is None:
+        t = time.perf_counter() - t0
+        m = rss_mib(proc.pid)
+        if m is not None:
+            run.samples.append([round(t, 2), round(m, 2)])
+        if until is not None and t >= until and not stopped:
+            stop()
+            stopped = True
+        if log and t >= next_log:
+            log(f"soak {run.name}: {t / 60:.0f} min, RSS {m or 0:.0f} MiB")
+            next_log += 60.0
+        time.sleep(every_s)
+    run.seconds = time.perf_counter() - t0
+    run.returncode = proc.returncode
+
+
+def frames(ibl: Path, scene: Path, n: int, size: int, every_s: float = 0.2, log=None) -> Run:
+    """`n` frames of `scene` at `size`² through `ibl bench --read-back`."""
+    cmd = [str(ibl), "bench", str(scene), "--frames", str(n), "--width", str(size),
+           "--height", str(size), "--timestamps", "off", "--read-back"]
+    run = Run("frames", cmd)
+    with tempfile.TemporaryFile() as err:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, cwd=ROOT)
+        _sample(proc, run, every_s, log=log)
+        err.seek(0)
+        run.stderr_tail = err.read().decode("utf-8", "replace")[-2000:]
+    if run.returncode != 0:
+        raise ToolError(f"soak frames: ibl bench exited {run.returncode}: "
+                        f"{run.stderr_tail.strip().splitlines()[-1:] or ''}")
+    run.summarise()
+    return run
+
+
+def _xvfb():
+    """A private Xvfb server: (process, DISPLAY)."""
+    if shutil.which("Xvfb") is None:
+        raise ToolError("Xvfb not found: install Debian's xvfb (scripts/setup.sh does)")
+    r, w = os.pipe()
+    proc = subprocess.Popen(["Xvfb", "-displayfd", str(w), "-screen", "0", "1280x800x24",
+                             "-nolisten", "tcp"], pass_fds=(w,), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    os.close(w)
+    with os.fdopen(r) as f:
+        number = f.readline().strip()
+    if not number:
+        proc.kill()
+        raise ToolError("Xvfb did not start")
+    return proc, f":{number}"
+
+
+def app(ibl: Path, scene: Path, script: Path, seconds: float, work: Path, window="960x600",
+        every_s: float = 0.5, log=None) -> Run:
+    """The desktop app driven by `script` (which repeats until its stop file exists) for
+    `seconds`; the stop file is `work`/stop, written into a copy of the script."""
+    work.mkdir(parents=True, exist_ok=True)
+    stop_file = work / "stop"
+    stop_file.unlink(missing_ok=True)
+    text = script.read_text().replace("@STOP@", str(stop_file)).replace("@OUT@", str(work))
+    if str(stop_file) not in text:
+        raise ToolError(f"{script}: the soak script needs repeat_until_file = \"@STOP@\"")
+    run_script = work / "script.toml"
+    run_script.write_text(text)
+    xvfb, display = _xvfb()
+    cmd = [str(ibl), "app", str(scene), "--script", str(run_script), "--window", window]
+    run = Run("app", cmd, warmup_share=APP_WARMUP_SHARE)
+    try:
+        with tempfile.TemporaryFile() as err:
+            env = dict(os.environ, DISPLAY=display)
+            proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, cwd=ROOT, env=env)
+            _sample(proc, run, every_s, until=seconds, log=log, stop=stop_file.touch)
+            err.seek(0)
+            run.stderr_tail = err.read().decode("utf-8", "replace")[-2000:]
+    finally:
+        xvfb.terminate()
+        xvfb.wait(timeout=30)
+    if run.returncode != 0:
+        raise ToolError(f"soak app: ibl app exited {run.returncode}: "
+                        f"{run.stderr_tail.strip().splitlines()[-1:] or ''}")
+    run.summarise()
+    return run
+
+
+def chart(runs: list, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(runs), figsize=(6 * len(runs), 3.6), squeeze=False)
+    for ax, r in zip(axes[0], runs):
+        t = [s[0] / 60 for s in r.samples]
+        m = [s[1] for s in r.samples]
+        ax.plot(t, m, lw=1)
+        k = max(1, int(len(r.samples) * r.warmup_share))
+        ax.axvline(t[k - 1], color="grey", ls=":", lw=1)
+        ax.set_xlabel("minutes")
+        ax.set_ylabel("RSS (MiB)")
+        ax.set_title(f"{r.name}: growth after warm-up {r.growth_mib:.1f} MiB, "
+                     f"{r.slope_mib_per_min:+.2f} MiB/min", fontsize=9)
+        ax.set_ylim(0, max(m) * 1.15)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write(runs: list, out: Path, meta: dict) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    doc = dict(meta, runs=[asdict(r) for r in runs])
+    (out / "soak.json").write_text(json.dumps(doc, indent=1) + "\n")
+    chart(runs, out / "soak.png")
+    return out / "soak.json"

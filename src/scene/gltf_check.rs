@@ -1,0 +1,206 @@
+//! What the gltf crate assumes and does not check, checked before it walks a file: the GLB
+//! container's lengths (it subtracts before it compares), every index a primitive, node, scene,
+//! accessor and buffer view holds (its walkers `unwrap` them), accessor extents (a count of 2⁶³
+//! overflows its arithmetic), buffer files (a `uri` of `/dev/zero` is read forever) and the
+//! triangles the node graph instances (a hierarchy that lists each child twice doubles them a
+//! level). Each problem is one line for [`super::SceneError::Mesh`].
+
+use super::limits;
+use gltf::json::{self, validation::Checked};
+use std::path::Path;
+
+/// The GLB header and chunk lengths, if `bytes` is a GLB (a JSON file passes).
+pub fn check_glb(bytes: &[u8]) -> Result<(), String> {
+    if !bytes.starts_with(b"glTF") {
+        return Ok(());
+    }
+    let word = |o: usize| bytes.get(o..o + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")) as u64);
+    let (Some(version), Some(length)) = (word(4), word(8)) else {
+        return Err(format!("GLB header truncated ({} bytes, 12 expected)", bytes.len()));
+    };
+    if version != 2 {
+        return Err(format!("GLB version {version}, expected 2"));
+    }
+    if length < 20 || length > bytes.len() as u64 {
+        return Err(format!("GLB header gives {length} bytes, the file has {}", bytes.len()));
+    }
+    let mut at = 12u64;
+    while at < length {
+        let (Some(chunk), Some(_kind)) = (word(at as usize), word(at as usize + 4)) else {
+            return Err(format!("GLB chunk header at byte {at} truncated"));
+        };
+        if chunk > length - at - 8 {
+            return Err(format!("GLB chunk at byte {at} of {chunk} bytes runs past the end ({length})"));
+        }
+        at += 8 + chunk;
+    }
+    Ok(())
+}
+
+fn index<T>(i: json::Index<T>, len: usize, what: &str, of: &str) -> Result<usize, String> {
+    let v = i.value();
+    if v < len {
+        Ok(v)
+    } else {
+        Err(format!("{of} refers to {what} {v}, and there are {len}"))
+    }
+}
+
+fn element_bytes(a: &json::Accessor) -> Option<u64> {
+    match (&a.component_type, &a.type_) {
+        (Checked::Valid(c), Checked::Valid(t)) => Some((c.0.size() * t.multiplicity()) as u64),
+        _ => None,
+    }
+}
+
+/// Every index and extent the import reads, and the triangles the scene's node graph instances
+/// (refused over `max_triangles`). `base`: the folder buffer `uri`s are relative to.
+pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64) -> Result<u64, String> {
+    let (n_acc, n_views, n_buffers) = (root.accessors.len(), root.buffer_views.len(), root.buffers.len());
+    let mut buffer_bytes = 0u64;
+    for (i, b) in root.buffers.iter().enumerate() {
+        buffer_bytes = buffer_bytes.saturating_add(b.byte_length.0);
+        if buffer_bytes > limits::MAX_GLTF_BUFFER_BYTES {
+            return Err(format!(
+                "buffers reach {buffer_bytes} bytes at buffer {i}, over the limit of {}",
+                limits::MAX_GLTF_BUFFER_BYTES
+            ));
+        }
+        if let (Some(uri), Some(base)) = (&b.uri, base) {
+            if !uri.starts_with("data:") {
+                let file = base.join(uri);
+                if let Some(problem) = limits::regular_file_problem(&file, limits::MAX_FILE_BYTES) {
+                    return Err(format!("buffer {i}: '{uri}' {problem}"));
+                }
+            }
+        }
+    }
+    for (i, v) in root.buffer_views.iter().enumerate() {
+        let b = index(v.buffer, n_buffers, "buffer", &format!("buffer view {i}"))?;
+        let end = v.byte_offset.map_or(0, |o| o.0).checked_add(v.byte_length.0);
+        if end.is_none_or(|e| e > root.buffers[b].byte_length.0) {
+            return Err(format!("buffer view {i} runs past the end of buffer {b}"));
+        }
+    }
+    for (i, a) in root.accessors.iter().enumerate() {
+        let count = a.count.0;
+        if count > u32::MAX as u64 {
+            return Err(format!("accessor {i} has {count} elements, over 2^32"));
+        }
+        if let Some(sparse) = &a.sparse {
+            index(sparse.indices.buffer_view, n_views, "buffer view", &format!("accessor {i} (sparse)"))?;
+            index(sparse.values.buffer_view, n_views, "buffer view", &format!("accessor {i} (sparse)"))?;
+        }
+        let Some(view) = a.buffer_view else { continue };
+        let v = index(view, n_views, "buffer view", &format!("accessor {i}"))?;
+        let Some(size) = element_bytes(a) else { continue }; // the crate's validation names it
+        let view = &root.buffer_views[v];
+        let stride = view.byte_stride.map_or(size, |s| s.0 as u64);
+        let extent = count.checked_sub(1).map_or(Some(0), |c| c.checked_mul(stride).and_then(|x| x.checked_add(size)));
+        let end = extent.and_then(|e| e.checked_add(a.byte_offset.map_or(0, |o| o.0)));
+        if count > 0 && end.is_none_or(|e| e > view.byte_length.0) {
+            return Err(format!("accessor {i} ({count} elements) runs past the end of buffer view {v}"));
+        }
+    }
+    let mut mesh_triangles = Vec::with_capacity(root.meshes.len());
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        let mut triangles = 0u64;
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let of = format!("mesh {m} primitive {p}");
+            for a in prim.attributes.values().chain(prim.indices.iter()) {
+                index(*a, n_acc, "accessor", &of)?;
+            }
+            for t in prim.targets.iter().flatten() {
+                for a in [t.positions, t.normals, t.tangents].into_iter().flatten() {
+                    index(a, n_acc, "accessor", &of)?;
+                }
+            }
+            if let Some(mat) = prim.material {
+                index(mat, root.materials.len(), "material", &of)?;
+            }
+            if matches!(prim.mode, Checked::Valid(json::mesh::Mode::Triangles)) {
+                let corners = match prim.indices {
+                    Some(a) => Some(root.accessors[a.value()].count.0),
+                    None => prim
+                        .attributes
+                        .get(&Checked::Valid(json::mesh::Semantic::Positions))
+                        .map(|a| root.accessors[a.value()].count.0),
+                };
+                triangles += corners.unwrap_or(0) / 3;
+            }
+        }
+        mesh_triangles.push(triangles);
+    }
+    let n_nodes = root.nodes.len();
+    for (i, node) in root.nodes.iter().enumerate() {
+        for c in node.children.iter().flatten() {
+            index(*c, n_nodes, "node", &format!("node {i}"))?;
+        }
+        if let Some(m) = node.mesh {
+            index(m, root.meshes.len(), "mesh", &format!("node {i}"))?;
+        }
+    }
+    for (s, scene) in root.scenes.iter().enumerate() {
+        for n in &scene.nodes {
+            index(*n, n_nodes, "node", &format!("scene {s}"))?;
+        }
+    }
+    if let Some(s) = root.scene {
+        index(s, root.scenes.len(), "scene", "the document")?;
+    }
+    // the triangles each node instances, children included, memoised: linear in the graph
+    // however often a subtree is shared; a cycle is left to the walk's depth limit
+    let mut memo: Vec<Option<u64>> = vec![None; n_nodes];
+    fn instanced(root: &json::Root, i: usize, meshes: &[u64], memo: &mut [Option<u64>], depth: usize) -> u64 {
+        if let Some(t) = memo[i] {
+            return t;
+        }
+        if depth > super::limits::MAX_GLTF_NODE_DEPTH {
+            return 0;
+        }
+        let node = &root.nodes[i];
+        let own = node.mesh.map_or(0, |m| meshes[m.value()]);
+        let children = node
+            .children
+            .iter()
+            .flatten()
+            .fold(0u64, |t, c| t.saturating_add(instanced(root, c.value(), meshes, memo, depth + 1)));
+        let total = own.saturating_add(children);
+        memo[i] = Some(total);
+        total
+    }
+    let scene = root.scene.map(|s| s.value()).or((!root.scenes.is_empty()).then_some(0));
+    let roots = scene.map_or(&[][..], |s| &root.scenes[s].nodes[..]);
+    let total =
+        roots.iter().fold(0u64, |t, n| t.saturating_add(instanced(root, n.value(), &mesh_triangles, &mut memo, 0)));
+    if total > max_triangles {
+        return Err(format!(
+            "its scene instances {total} triangles, over the {max_triangles} left of the scene's limit of {} (docs/reliability.md)",
+            limits::MAX_SCENE_TRIANGLES
+        ));
+    }
+    Ok(total)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn glb_lengths_are_checked_before_the_crate_reads_them() {
+        let mut glb = b"glTF".to_vec();
+        glb.extend(2u32.to_le_bytes());
+        glb.extend(4u32.to_le_bytes()); // a length below the header's own 12 bytes
+        assert!(check_glb(&glb).unwrap_err().contains("header gives 4 bytes"));
+        assert!(check_glb(b"glTF\x02\x00").unwrap_err().contains("truncated"));
+        let mut ok = b"glTF".to_vec();
+        ok.extend(2u32.to_le_bytes());
+        ok.extend(24u32.to_le_bytes());
+        ok.extend(4u32.to_le_bytes());
+        ok.extend(b"JSON{}  ");
+        assert_eq!(check_glb(&ok), Ok(()));
+        ok[12] = 200; // a chunk longer than the file
+        assert!(check_glb(&ok).unwrap_err().contains("runs past the end"));
+        assert_eq!(check_glb(b"{\"asset\":{}}"), Ok(()));
+    }
+}
