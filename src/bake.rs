@@ -11,6 +11,7 @@
 //! src/render/occluders.rs).
 
 use crate::error::{Error, Result};
+use crate::scene::limits::MAX_BAKE_RAYS;
 use crate::scene::local_light::{self, Baseline, Environment, LocalScene, TriangleSource};
 use crate::scene::occlusion::{bake_points, Occluders};
 use crate::scene::{plane_axes, DiffuseMethod, Mesh, OcclusionMap, Scene, Shape};
@@ -89,10 +90,10 @@ pub fn set_progress(hook: Option<Progress>) {
 /// bake does not pay off: the frame would change by about that share (`choose_occlusion`).
 const AUTO_MIN_HIDDEN: f32 = 0.02;
 
-/// Vertices the automatic rule bakes at most: each takes `occlusion_samples` rays (256) and the
-/// local light three passes of them; a scene at the 8 M-triangle limit (4 M vertices) would
-/// trace over a billion rays (docs/reliability.md).
-pub const AUTO_MAX_BAKE_POINTS: usize = 500_000;
+/// Rays the automatic rule lets a bake trace: half of what an explicit `occlusion = "baked"`
+/// may (the default 256 samples with the local light: about 520,000 points). A scene at the
+/// 8 M-triangle limit (4 M vertices) would trace 4 billion (docs/reliability.md).
+pub const AUTO_MAX_BAKE_RAYS: u64 = MAX_BAKE_RAYS / 2;
 
 /// `occlusion = "auto"`: the mode a scene needs, whether it wants the local light too, and
 /// why (frame.json `occlusion_rule`). A static scene pays for a bake once (seconds, cached) and
@@ -162,11 +163,14 @@ pub fn choose_occlusion(scene: &Scene, meshes: &[Mesh]) -> (crate::scene::Occlus
         );
         return (OcclusionMode::None, false, why);
     }
-    let points: usize = meshes.iter().map(|m| m.positions.len()).sum();
-    if points > AUTO_MAX_BAKE_POINTS {
+    let points = bake_points_of(scene, meshes, &baked_meshes(scene, meshes)).len();
+    let samples = bake_samples(scene);
+    let rays = bake_rays(points, samples, true);
+    if rays > AUTO_MAX_BAKE_RAYS {
         let why = format!(
-            "auto: {points} vertices to bake, over the automatic bake's {AUTO_MAX_BAKE_POINTS} (it would take \
-             minutes to hours); occlusion = \"baked\" bakes anyway"
+            "auto: {points} points x {samples} rays x {} passes = {rays} rays to bake, over the automatic \
+             bake's {AUTO_MAX_BAKE_RAYS} (minutes to hours); occlusion = \"baked\" bakes up to {MAX_BAKE_RAYS}",
+            1 + LIGHT_PASSES
         );
         return (OcclusionMode::None, false, why);
     }
@@ -360,6 +364,19 @@ pub fn bake(
     let k = (samples as f64).sqrt().ceil() as u32;
     let baked = baked_meshes(scene, meshes);
     let points = bake_points_of(scene, meshes, &baked);
+    let rays = bake_rays(points.len(), bake_samples(scene), env.is_some());
+    if rays > MAX_BAKE_RAYS {
+        return Err(Error::file(
+            &scene.source_path,
+            format!(
+                "render.occlusion = \"baked\": {} points x {} rays{} = {rays} rays, over the bake's limit of \
+                 {MAX_BAKE_RAYS}; lower render.occlusion_samples or the meshes' segments, or set occlusion = \"auto\"",
+                points.len(),
+                bake_samples(scene),
+                if env.is_some() { format!(" x {} passes (local_light)", 1 + LIGHT_PASSES) } else { String::new() },
+            ),
+        ));
+    }
     // the occluders: every static mesh, triangles in a BVH and exact spheres analytic, each
     // remembered by its mesh for the light bake
     let mut triangles = Vec::new();
@@ -512,6 +529,19 @@ pub fn bake(
         local_light,
     };
     Ok((report, warnings))
+}
+
+/// Rays per point: `occlusion_samples` rounded up to a k × k grid.
+fn bake_samples(scene: &Scene) -> u32 {
+    let k = (scene.render.occlusion_samples as f64).sqrt().ceil() as u32;
+    k * k
+}
+
+/// Rays a bake of `points` points with `samples` rays each traces: the occlusion's, and with
+/// the local light its passes on top.
+fn bake_rays(points: usize, samples: u32, local_light: bool) -> u64 {
+    let passes = 1 + if local_light { LIGHT_PASSES as u64 } else { 0 };
+    points as u64 * samples as u64 * passes
 }
 
 /// The command line's progress bar, if it set one.

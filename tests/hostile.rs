@@ -200,5 +200,25 @@ fn the_automatic_bake_is_not_chosen_for_more_vertices_than_it_can_bake_in_reason
     // ... but not with 1024 x 600 (over 600,000 vertices): the rule says why
     let (mode, _, why) = choose("auto-bake-huge", 1024);
     assert_eq!(mode, ibl::scene::OcclusionMode::None, "{why}");
-    assert!(why.contains("vertices to bake, over the automatic bake's 500000"), "{why}");
+    assert!(why.contains("rays to bake, over the automatic bake's"), "{why}");
+}
+
+#[test]
+fn an_explicit_bake_past_the_ray_limit_is_refused_before_it_traces() {
+    // 261,634 vertices x 16384 rays: 4 x the limit (2^30 rays is about 8 minutes on two cores)
+    let text = format!(
+        "{}[render]\nocclusion = \"baked\"\nlocal_light = false\nocclusion_samples = 16384\n",
+        scene_text(
+            "color = [1.0, 1.0, 1.0]",
+            "[[objects]]\nshape = \"sphere\"\nradius = 1.0\nsegments = 512\nrings = 512\nexact = false\nmaterial = \"m\"\n"
+        )
+    );
+    let path = write_scene("hostile-bake-rays", &text);
+    let e = ibl::session::Prepared::load(&path, None).map(|_| ()).expect_err("refused").to_string();
+    assert!(!e.contains('\n') && e.contains(&path.display().to_string()), "one line naming the scene: {e}");
+    assert!(e.contains("render.occlusion = \"baked\": 261634 points x 16384 rays"), "{e}");
+    assert!(e.contains("over the bake's limit of 1073741824"), "{e}");
+    // a small one at 16 rays bakes
+    let ok = text.replace("occlusion_samples = 16384", "occlusion_samples = 16").replace("512", "64");
+    ibl::session::Prepared::load(&write_scene("hostile-bake-fits", &ok), None).map(|_| ()).expect("bakes");
 }

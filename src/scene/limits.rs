@@ -26,6 +26,11 @@ pub const MAX_GLTF_NODE_DEPTH: usize = 64;
 /// glossy prefilter), estimated from the sizes before any is allocated
 /// ([`crate::render::budget`]). On lavapipe it is system memory.
 pub const MAX_TARGET_BYTES: u64 = 4 << 30;
+/// Rays one occlusion bake may trace (`occlusion = "baked"`): its points × `occlusion_samples`,
+/// and with `local_light` three more passes of as many ([`crate::bake`]).
+/// About 4 to 8 minutes on two cores (2–5 M rays/s, docs/reliability.md); the automatic bake
+/// stops at half.
+pub const MAX_BAKE_RAYS: u64 = 1 << 30;
 
 /// Every limit by the name pytools knows it under (the `limits` block of scene_schema.json):
 /// pytools refuses what the renderer refuses.
@@ -41,6 +46,7 @@ pub fn table() -> Vec<(&'static str, u64)> {
         ("gltf_buffer_bytes", MAX_GLTF_BUFFER_BYTES),
         ("gltf_node_depth", MAX_GLTF_NODE_DEPTH as u64),
         ("target_bytes", MAX_TARGET_BYTES),
+        ("bake_rays", MAX_BAKE_RAYS),
     ]
 }
 
