@@ -9,7 +9,8 @@ outside the process (/proc/PID/status VmRSS), must hold flat once warmed up.
 
 Growth is the largest RSS after the warm-up (the first 10 % of the frames run's samples, the
 first 20 % of the app's: its first passes through the tour allocate each MSAA count's targets
-and each probe's cubes once, a ramp of about two minutes on lavapipe)
+and each probe's cubes once, a ramp of about two minutes on lavapipe; and never less than the
+start-up ramp, 2 s of the frames run and 10 s of the app's, which is all of a short run)
 minus the RSS at the end of the warm-up; the slope is a least-squares line through the samples
 after it. soak.json holds every sample (seconds, MiB); soak.png charts them."""
 from __future__ import annotations
@@ -28,6 +29,10 @@ from .io import ToolError
 ROOT = Path(__file__).resolve().parents[2]
 # the app's warm-up: the tour's first passes (see above)
 APP_WARMUP_SHARE = 0.2
+# the start-up ramp (the probe's cubes, the first captures, the window's targets): the warm-up
+# of a short run is at least this long; measured 0.6 s and 6 s on lavapipe
+FRAMES_WARMUP_MIN_S = 2.0
+APP_WARMUP_MIN_S = 10.0
 
 
 def rss_mib(pid: int) -> float | None:
@@ -50,17 +55,26 @@ class Run:
     returncode: int | None = None
     samples: list = field(default_factory=list)   # [seconds, MiB]
     warmup_share: float = 0.1
+    warmup_min_s: float = FRAMES_WARMUP_MIN_S
     warm_mib: float = 0.0
     peak_after_warmup_mib: float = 0.0
     growth_mib: float = 0.0
     slope_mib_per_min: float = 0.0
     stderr_tail: str = ""
 
+    def warmup_samples(self) -> int:
+        """How many samples the warm-up holds: `warmup_share` of them, and at least those of its
+        first `warmup_min_s` seconds, leaving three after it."""
+        k = max(1, int(len(self.samples) * self.warmup_share))
+        while k < len(self.samples) and self.samples[k - 1][0] < self.warmup_min_s:
+            k += 1
+        return max(1, min(k, len(self.samples) - 3))
+
     def summarise(self):
         if len(self.samples) < 4:
             raise ToolError(f"soak {self.name}: only {len(self.samples)} memory samples "
                             f"(the process ended after {self.seconds:.1f} s): {self.stderr_tail}")
-        k = max(1, int(len(self.samples) * self.warmup_share))
+        k = self.warmup_samples()
         warm, after = self.samples[k - 1][1], self.samples[k:]
         self.warm_mib = warm
         self.peak_after_warmup_mib = max(m for _, m in after)
@@ -143,7 +157,7 @@ def app(ibl: Path, scene: Path, script: Path, seconds: float, work: Path, window
     run_script.write_text(text)
     xvfb, display = _xvfb()
     cmd = [str(ibl), "app", str(scene), "--script", str(run_script), "--window", window]
-    run = Run("app", cmd, warmup_share=APP_WARMUP_SHARE)
+    run = Run("app", cmd, warmup_share=APP_WARMUP_SHARE, warmup_min_s=APP_WARMUP_MIN_S)
     try:
         with tempfile.TemporaryFile() as err:
             env = dict(os.environ, DISPLAY=display)
@@ -170,7 +184,7 @@ def chart(runs: list, path: Path) -> None:
         t = [s[0] / 60 for s in r.samples]
         m = [s[1] for s in r.samples]
         ax.plot(t, m, lw=1)
-        k = max(1, int(len(r.samples) * r.warmup_share))
+        k = r.warmup_samples()
         ax.axvline(t[k - 1], color="grey", ls=":", lw=1)
         ax.set_xlabel("minutes")
         ax.set_ylabel("RSS (MiB)")

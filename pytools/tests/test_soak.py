@@ -29,6 +29,11 @@ def test_growth_and_slope_are_measured_after_the_warm_up():
     r.samples = [[t, 50.0 + t] for t in range(100)]
     r.summarise()
     assert r.slope_mib_per_min == pytest.approx(60.0) and r.growth_mib == pytest.approx(90.0)
+    # a short run's warm-up is at least its start-up ramp: a climb over the first 2 s (0.1 s
+    # samples, 10 % would be 0.6 s) is warm-up, not growth
+    r.samples = [[0.1 * i, min(100.0, 10.0 * i) + (0.5 if i == 40 else 0.0)] for i in range(60)]
+    r.summarise()
+    assert r.warmup_samples() == 21 and r.warm_mib == 100.0 and r.growth_mib == pytest.approx(0.5)
     r.samples = [[0, 1.0]]
     with pytest.raises(ToolError, match="only 1 memory samples"):
         r.summarise()
