@@ -71,6 +71,16 @@ def object_errors(frame, ref_path, names):
     return {n: float(np.median(rel[ch[f"obj{k}"] > 0.999])) for k, n in enumerate(names)}
 
 
+def speckle_p90(frame, ref_path, k):
+    """The 90th percentile, over object k's covered pixels, of |Y − median₃ₓ₃(Y)| / median."""
+    _, ch = pio.read_exr(ref_path, extra_channels=True)
+    Y = np.asarray(frame, np.float64)[..., :3] @ O.LUMA
+    p = np.pad(Y, 1, mode="edge")
+    med = np.median(np.stack([p[i:i + Y.shape[0], j:j + Y.shape[1]] for i in range(3) for j in range(3)]), axis=0)
+    dev = np.abs(Y - med) / np.maximum(med, 1e-3)
+    return float(np.percentile(dev[ch[f"obj{k}"] > 0.999], 90))
+
+
 def test_the_defaults_meet_the_full_scene_bounds(tmp_path):
     # assets/occlusion.toml at the renderer's defaults (no [render] keys: `occlusion = "auto"`
     # bakes the occlusion and the local light, 256 rays a point) against Mitsuba 3 path tracing
@@ -82,8 +92,13 @@ def test_the_defaults_meet_the_full_scene_bounds(tmp_path):
     out = O.render_mode(ibl_bin(), data, "auto", tmp_path)
     rule = json.loads((out / "frame.json").read_text())["occlusion_rule"]
     assert rule.startswith("auto: static") and "local light" in rule, rule
-    err = object_errors(pio.read_image(out / "frame.exr"), FULL_REF, names)
+    frame = pio.read_image(out / "frame.exr")
+    err = object_errors(frame, FULL_REF, names)
     assert err["ground"] <= 0.05 and err["chalk"] <= 0.03, err
+    # and the bake's noise does not show as blotches on the ground: the 90th percentile of each
+    # ground pixel's deviation from its 3 x 3 median is under 0.6 % (0.36 % with the ray cones
+    # of src/scene/local_light.rs; 0.98 % when the rays off the mirror saw single texels)
+    assert speckle_p90(frame, FULL_REF, names.index("ground")) < 0.006
     # the occlusion bake alone (no local light) misses both: the test sees the difference
     alone = dict(data, render={"local_light": False})
     (tmp_path / "ao").mkdir()

@@ -37,6 +37,15 @@
 //! the SH and the brute-force irradiance are not capped, so that ΔE corrects what the GPU has.
 //! (Capping those too biased Grace: the frontier's grace_small_pair 3.6 → 10.5 %; with them
 //! exact and the rays capped, 2.51 %.)
+//!
+//! Each ray stands for a beam of 2π/k² of the hemisphere (a ray cone, √(2π)/k wide), and the
+//! environment it subtracts, or meets after a mirror, is the probe averaged over that beam: a
+//! box-filtered lat-long pyramid of the capped radiance, looked up trilinearly
+//! ([`Environment::radiance_cone`]). A curved mirror widens the beam by twice the normal's
+//! turn across it (1 + 2t/r on an exact sphere; meshes are taken as flat), so the ground under a mirror sphere sees the wide average the
+//! mirror really sends it, not one texel of the room per ray. On the three-object scene at 256
+//! rays this took the ground 2.97 → 2.34 % and the chalk 2.50 → 2.12 % against Mitsuba, the
+//! ground's speckle (p90 deviation from its 3 × 3 median) 0.98 → 0.36 % (docs/occlusion.md).
 
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -66,7 +75,14 @@ pub struct Environment {
     ray_cap: f32,
     /// E_exact(n), the brute-force irradiance, on a CORR_W × CORR_H lat-long grid of normals.
     exact: Vec<Vec3>,
+    /// [`Environment::radiance`] box-filtered into a lat-long pyramid (PYRAMID_H rows at level
+    /// 0, halved per level): what a wide ray cone sees ([`Environment::radiance_cone`]).
+    pyramid: Vec<(u32, u32, Vec<Vec3>)>,
 }
+
+/// Rows of the pyramid's finest level: its texels are π/128 wide, below which a cone takes the
+/// probe's own lookup.
+const PYRAMID_H: u32 = 128;
 
 const CORR_W: u32 = 64;
 const CORR_H: u32 = 32;
@@ -87,6 +103,7 @@ impl Environment {
             light: None,
             ray_cap: f32::INFINITY,
             exact: Vec::new(),
+            pyramid: Vec::new(),
         };
         if dominant_light {
             env.light = env.find_dominant_light(face.max(1));
@@ -96,7 +113,63 @@ impl Environment {
         let mean = env.sh[0].dot(Vec3::new(0.2126, 0.7152, 0.0722)) * 0.282095;
         env.ray_cap = RAY_CAP * mean.max(f32::MIN_POSITIVE);
         env.exact = env.tabulate_irradiance();
+        env.pyramid = env.build_pyramid();
         env
+    }
+
+    /// The capped radiance on a 2H × H lat-long grid, then 2 × 2 box averages (weighted by the
+    /// cells' solid angles) down to 4 × 2.
+    fn build_pyramid(&self) -> Vec<(u32, u32, Vec<Vec3>)> {
+        let (w, h) = (2 * PYRAMID_H, PYRAMID_H);
+        let base: Vec<Vec3> = latlong_cells(w, h).map(|(d, _)| self.radiance(d)).collect();
+        let mut levels = vec![(w, h, base)];
+        while levels.last().is_some_and(|l| l.1 > 2) {
+            let (w, h, src) = levels.last().unwrap();
+            let (w2, h2) = (w / 2, h / 2);
+            let weight = |j: u32| ((j as f32 + 0.5) / *h as f32 * PI).sin();
+            let mut dst = Vec::with_capacity((w2 * h2) as usize);
+            for j in 0..h2 {
+                let (a, b) = (weight(2 * j), weight(2 * j + 1));
+                for i in 0..w2 {
+                    let at = |jj: u32, ii: u32| src[(jj * w + ii) as usize];
+                    let top = at(2 * j, 2 * i) + at(2 * j, 2 * i + 1);
+                    let bottom = at(2 * j + 1, 2 * i) + at(2 * j + 1, 2 * i + 1);
+                    dst.push((top * a + bottom * b) / (2.0 * (a + b)));
+                }
+            }
+            levels.push((w2, h2, dst));
+        }
+        levels
+    }
+
+    /// The environment averaged over a cone of directions `width` radians wide about d: the
+    /// probe's own lookup below the pyramid's finest texel, else a trilinear lookup in it.
+    /// One ray that stands for a wide beam (after a curved mirror) then sees the beam's
+    /// average instead of one texel of it, which would speckle the bake.
+    pub fn radiance_cone(&self, d: Vec3, width: f32) -> Vec3 {
+        let texel = PI / PYRAMID_H as f32;
+        if !(width > texel) {
+            return self.radiance(d);
+        }
+        let lod = (width / texel).log2().min((self.pyramid.len() - 1) as f32);
+        let l0 = lod.floor() as usize;
+        let l1 = (l0 + 1).min(self.pyramid.len() - 1);
+        let d = d.normalize_or_zero();
+        let theta = d.y.clamp(-1.0, 1.0).acos();
+        let phi = d.z.atan2(d.x).rem_euclid(2.0 * PI);
+        let sample = |(w, h, texels): &(u32, u32, Vec<Vec3>)| {
+            let x = phi / (2.0 * PI) * *w as f32 - 0.5;
+            let y = (theta / PI * *h as f32 - 0.5).clamp(0.0, (*h - 1) as f32);
+            let (x0, y0) = (x.floor(), y.floor());
+            let (fx, fy) = (x - x0, y - y0);
+            let y1 = (y0 as u32 + 1).min(h - 1);
+            let col = |xi: f32| (xi as i64).rem_euclid(*w as i64) as u32;
+            let at = |yy: u32, xx: u32| texels[(yy * w + xx) as usize];
+            let (c0, c1) = (col(x0), col(x0 + 1.0));
+            let row = |yy: u32| at(yy, c0).lerp(at(yy, c1), fx);
+            row(y0 as u32).lerp(row(y1), fy)
+        };
+        sample(&self.pyramid[l0]).lerp(sample(&self.pyramid[l1]), lod - l0 as f32)
     }
 
     /// E_exact(n) for the normals of a lat-long grid whose first and last rows are the poles
@@ -377,9 +450,23 @@ impl<'a> LocalScene<'a> {
         }
     }
 
+    /// The curvature 1/r of the surface at `hit`: an exact sphere's; a mesh is taken as flat.
+    /// (Its corner normals' turn along the edges, tried, widened the creases and concave parts
+    /// of a mirror Suzanne into a blur: the frontier's gltf_model 1.09 → 1.71 %.)
+    fn curvature(&self, hit: &Hit) -> f32 {
+        let mesh = match hit.prim {
+            Prim::Sphere(i) => self.spheres[i as usize].mesh,
+            Prim::Triangle(i) => self.triangles[i as usize].mesh,
+        };
+        self.meshes[mesh].sphere.map_or(0.0, |(_, r)| 1.0 / r.max(1e-6))
+    }
+
     /// The radiance the surface `hit` sends back along −dir, shaded as the forward pass would
-    /// (module docs); `reflect`: trace its mirror reflection (else the environment's).
-    fn outgoing(&self, origin: Vec3, dir: Vec3, hit: &Hit, reflect: bool) -> Vec3 {
+    /// (module docs); `reflect`: trace its mirror reflection (else the environment's). `cone`:
+    /// the angular width of the beam the ray stands for (a ray cone, Akenine-Möller et al.
+    /// 2019): a curved mirror widens it by twice the normal's turn across the beam, and the
+    /// environment it meets is looked up that wide ([`Environment::radiance_cone`]).
+    fn outgoing(&self, origin: Vec3, dir: Vec3, hit: &Hit, reflect: bool, cone: f32) -> Vec3 {
         let p = origin + dir * hit.t;
         let n = hit.normal;
         let (mesh, visibility, light) = self.surface(hit, p);
@@ -403,7 +490,8 @@ impl<'a> LocalScene<'a> {
         c += m.diffuse * (e * visibility + light.max(-e * visibility)) / PI;
         if m.reflectivity > 0.0 {
             let r = dir - 2.0 * dir.dot(n) * n;
-            let seen = if reflect { self.trace(p + n * self.offset, r) } else { self.env.radiance(r) };
+            let cone = cone * (1.0 + 2.0 * hit.t * self.curvature(hit));
+            let seen = if reflect { self.trace(p + n * self.offset, r, cone) } else { self.env.radiance_cone(r, cone) };
             // a glossy lobe is traced as its centre ray: the bake's hits are seen diffusely
             c = c.lerp(seen * m.reflection_tint, m.reflectivity);
         }
@@ -411,10 +499,10 @@ impl<'a> LocalScene<'a> {
     }
 
     /// What a ray from `origin` along `dir` sees: the environment, or the first surface.
-    fn trace(&self, origin: Vec3, dir: Vec3) -> Vec3 {
+    fn trace(&self, origin: Vec3, dir: Vec3, cone: f32) -> Vec3 {
         match self.occluders.closest(origin, dir, 0.0, f32::INFINITY) {
-            None => self.env.radiance(dir),
-            Some(hit) => self.outgoing(origin, dir, &hit, false),
+            None => self.env.radiance_cone(dir, cone),
+            Some(hit) => self.outgoing(origin, dir, &hit, false, cone),
         }
     }
 
@@ -428,12 +516,14 @@ impl<'a> LocalScene<'a> {
         let k = ceil_sqrt(samples);
         let (b1, b2) = orthonormal_basis(n);
         let origin = p + n * self.offset;
+        // each ray stands for 2π/k² of the hemisphere: a beam about √(2π)/k wide
+        let cone = (2.0 * PI).sqrt() / k as f32;
         let mut sum = Vec3::ZERO;
         for (u1, u2) in strata(k, seed) {
             let dir = cosine_direction(b1, b2, n, u1, u2);
             let hit = self.occluders.closest(origin, dir, 0.0, f32::INFINITY);
             sum += match hit {
-                Some(hit) => self.outgoing(origin, dir, &hit, true) - self.env.radiance(dir),
+                Some(hit) => self.outgoing(origin, dir, &hit, true, cone) - self.env.radiance_cone(dir, cone),
                 None => Vec3::ZERO,
             };
         }
@@ -530,6 +620,40 @@ mod tests {
         // without the rule the sun is in the SH
         let without = Environment::new(probe, 0.0, 1.0, false, 32);
         assert!(without.light.is_none() && without.irradiance(Vec3::Y).x > 3.0 * with.irradiance(Vec3::Y).x);
+    }
+
+    #[test]
+    fn a_wide_cone_sees_the_average_of_what_it_covers() {
+        // a sky of 1 with a lamp of 4 × 2 texels of 20 (under the ray cap, not the dominant light)
+        let (w, h) = (256u32, 128u32);
+        let img =
+            Image::from_fn(
+                w,
+                h,
+                |i, j| if (60..64).contains(&j) && (10..14).contains(&i) { [20.0; 3] } else { [1.0; 3] },
+            );
+        let env = Environment::new(EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap(), 0.0, 1.0, false, 32);
+        let lamp = latlong_cells(w, h).map(|(d, _)| d).max_by(|a, b| env.radiance(*a).x.total_cmp(&env.radiance(*b).x));
+        let lamp = lamp.unwrap();
+        // a narrow cone is the probe's own lookup
+        assert_eq!(env.radiance_cone(lamp, 0.01), env.radiance(lamp));
+        assert!(env.radiance(lamp).x > 19.0);
+        // wider ones average the lamp with the sky around it: dimmer the wider, never below the sky
+        let (a, b) = (env.radiance_cone(lamp, 0.1).x, env.radiance_cone(lamp, 0.6).x);
+        assert!(a < 19.0 && b < a && b > 1.0, "{a} {b}");
+        // and the sphere's total is kept at every width (the pyramid's averages are weighted by
+        // solid angle): Σ L_cone dω = Σ L dω within 2 %
+        let total =
+            |width: f32| -> f32 { latlong_cells(128, 64).map(|(d, dw)| env.radiance_cone(d, width).x * dw).sum() };
+        let exact = total(0.0);
+        for width in [0.05, 0.2, 0.8, 3.0] {
+            assert!((total(width) / exact - 1.0).abs() < 0.02, "{width}: {} vs {exact}", total(width));
+        }
+        // a uniform sky is uniform at every width
+        let u = uniform(Vec3::splat(2.0));
+        for width in [0.0, 0.3, 10.0] {
+            assert!((u.radiance_cone(Vec3::new(0.3, -0.8, 0.5), width) - Vec3::splat(2.0)).abs().max_element() < 1e-4);
+        }
     }
 
     #[test]
