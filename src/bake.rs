@@ -32,7 +32,7 @@ const LIGHT_MAGIC: &[u8; 8] = b"IBLLL001";
 /// exact instead of the AO approximation).
 const LIGHT_PASSES: usize = 3;
 /// Bumped when the light bake's output for the same inputs changes (in its cache key).
-const LIGHT_VERSION: u32 = 5;
+const LIGHT_VERSION: u32 = 6;
 
 /// What frame.json records about a baked occlusion.
 #[derive(Debug, Clone, Serialize)]

@@ -490,9 +490,15 @@ impl<'a> LocalScene<'a> {
         c += m.diffuse * (e * visibility + light.max(-e * visibility)) / PI;
         if m.reflectivity > 0.0 {
             let r = dir - 2.0 * dir.dot(n) * n;
-            let cone = cone * (1.0 + 2.0 * hit.t * self.curvature(hit));
+            let mut cone = cone * (1.0 + 2.0 * hit.t * self.curvature(hit));
+            if let Some(n) = m.reflection_shininess {
+                // a glossy lobe spreads the beam by its own solid angle, 2π/(n + 1) (the
+                // normalised lobe's 1/peak), added to the beam's as convolved widths add
+                cone = (cone * cone + 2.0 * PI / (n.max(0.0) + 1.0)).sqrt();
+            }
             let seen = if reflect { self.trace(p + n * self.offset, r, cone) } else { self.env.radiance_cone(r, cone) };
-            // a glossy lobe is traced as its centre ray: the bake's hits are seen diffusely
+            // a glossy lobe is traced as its centre ray, the environment it meets seen through
+            // the widened beam; the bake's hits are seen diffusely
             c = c.lerp(seen * m.reflection_tint, m.reflectivity);
         }
         c
@@ -654,6 +660,61 @@ mod tests {
         for width in [0.0, 0.3, 10.0] {
             assert!((u.radiance_cone(Vec3::new(0.3, -0.8, 0.5), width) - Vec3::splat(2.0)).abs().max_element() < 1e-4);
         }
+    }
+
+    #[test]
+    fn a_glossy_wall_sends_back_a_blurred_environment() {
+        // a point facing a wall that reflects what is behind the point: a sky of 1 with a lamp
+        // of 200 (under the ray cap) straight behind. Through a mirror each ray sees the lamp or
+        // not, and the estimate moves with the jitter; through a wide glossy lobe (n = 2) each
+        // ray sees the lamp's blurred average, and the estimate holds still.
+        let (w, h) = (128u32, 64u32);
+        let img =
+            Image::from_fn(
+                w,
+                h,
+                |i, j| if (30..34).contains(&j) && (94..98).contains(&i) { [200.0; 3] } else { [1.0; 3] },
+            );
+        let env = Environment::new(EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap(), 0.0, 1.0, false, 32);
+        let lamp = latlong_cells(w, h).map(|(d, _)| d).max_by(|a, b| env.radiance(*a).x.total_cmp(&env.radiance(*b).x));
+        let back = lamp.unwrap();
+        let (b1, b2) = orthonormal_basis(-back);
+        let wall: Vec<Vec3> =
+            [(-50.0, -50.0), (50.0, -50.0), (0.0, 80.0)].iter().map(|&(x, y)| b1 * x + b2 * y - back).collect();
+        let occ = Occluders::new(&[[wall[0], wall[1], wall[2]]], &[]);
+        let mut mesh = Mesh::new(wall.clone(), vec![back; 3], vec![0, 1, 2], 0, 0);
+        mesh.occlusion = vec![1.0; 3];
+        let meshes = [mesh];
+        let mirror = Material {
+            name: "mirror".into(),
+            ambient: Vec3::ZERO,
+            diffuse: Vec3::ZERO,
+            specular: Vec3::ZERO,
+            shininess: 1.0,
+            reflectivity: 1.0,
+            reflection_shininess: None,
+            reflection_tint: Vec3::ONE,
+            lighting: super::super::LightingModel::Lambert,
+            shading: super::super::ShadingMode::Phong,
+        };
+        let spread = |mat: &Material| {
+            let src = vec![TriangleSource { mesh: 0, corners: [0, 1, 2] }];
+            let materials = std::slice::from_ref(mat);
+            let scene =
+                LocalScene::new(&occ, src, &[], &meshes, materials, &[], Vec3::ZERO, &env, 1e-4, Baseline::Exact);
+            let e: Vec<f32> = (0..16).map(|seed| scene.delta_irradiance(Vec3::ZERO, -back, 64, seed).x).collect();
+            let mean = e.iter().sum::<f32>() / 16.0;
+            (mean, (e.iter().map(|x| (x - mean) * (x - mean)).sum::<f32>() / 16.0).sqrt())
+        };
+        let (m_mean, m_sd) = spread(&mirror);
+        let (g_mean, g_sd) = spread(&Material { reflection_shininess: Some(2.0), ..mirror.clone() });
+        assert!(g_sd < 0.25 * m_sd, "seed-to-seed spread: glossy {g_sd} vs mirror {m_sd}");
+        // the lamp is spread from straight behind (where the point's cosine weights it most) to
+        // its sides: less than the mirror sends, but still the lamp's (the sky alone gives 0)
+        assert!(g_mean > 0.2 * m_mean && g_mean < m_mean, "{g_mean} vs {m_mean}");
+        // a sharp lobe is close to the mirror
+        let (s_mean, _) = spread(&Material { reflection_shininess: Some(1e5), ..mirror });
+        assert!((s_mean / m_mean - 1.0).abs() < 0.05, "{s_mean} vs {m_mean}");
     }
 
     #[test]
