@@ -361,10 +361,10 @@ pub fn bake(
     env: Option<&BakeEnvironment>,
 ) -> Result<(BakeReport, Vec<String>)> {
     let samples = scene.render.occlusion_samples;
-    let k = (samples as f64).sqrt().ceil() as u32;
+    let rays_per_point = bake_samples(scene);
     let baked = baked_meshes(scene, meshes);
     let points = bake_points_of(scene, meshes, &baked);
-    let rays = bake_rays(points.len(), bake_samples(scene), env.is_some());
+    let rays = bake_rays(points.len(), rays_per_point, env.is_some());
     if rays > MAX_BAKE_RAYS {
         return Err(Error::file(
             &scene.source_path,
@@ -372,7 +372,7 @@ pub fn bake(
                 "render.occlusion = \"baked\": {} points x {} rays{} = {rays} rays, over the bake's limit of \
                  {MAX_BAKE_RAYS}; lower render.occlusion_samples or the meshes' segments, or set occlusion = \"auto\"",
                 points.len(),
-                bake_samples(scene),
+                rays_per_point,
                 if env.is_some() { format!(" x {} passes (local_light)", 1 + LIGHT_PASSES) } else { String::new() },
             ),
         ));
@@ -516,7 +516,7 @@ pub fn bake(
         }
     };
     let report = BakeReport {
-        samples: k * k,
+        samples: rays_per_point,
         vertices: points.len() - plane_points,
         plane_points,
         occluder_triangles: triangles.len(),
@@ -533,7 +533,7 @@ pub fn bake(
 
 /// Rays per point: `occlusion_samples` rounded up to a k × k grid.
 fn bake_samples(scene: &Scene) -> u32 {
-    let k = (scene.render.occlusion_samples as f64).sqrt().ceil() as u32;
+    let k = crate::scene::occlusion::ceil_sqrt(scene.render.occlusion_samples);
     k * k
 }
 

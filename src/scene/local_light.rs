@@ -628,19 +628,61 @@ mod tests {
         assert!(without.light.is_none() && without.irradiance(Vec3::Y).x > 3.0 * with.irradiance(Vec3::Y).x);
     }
 
+    /// A lat-long sky of 1 with a lamp of `value` over the texels `rows` × `cols`, and the
+    /// lamp's direction (its brightest texel centre, as the probe's lookup sees it).
+    fn lamp_sky(
+        w: u32,
+        h: u32,
+        rows: std::ops::Range<u32>,
+        cols: std::ops::Range<u32>,
+        value: f32,
+    ) -> (Environment, Vec3) {
+        let img =
+            Image::from_fn(w, h, |i, j| if rows.contains(&j) && cols.contains(&i) { [value; 3] } else { [1.0; 3] });
+        let env = Environment::new(EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap(), 0.0, 1.0, false, 32);
+        let brightest = |a: &Vec3, b: &Vec3| env.radiance(*a).x.total_cmp(&env.radiance(*b).x);
+        let lamp = latlong_cells(w, h).map(|(d, _)| d).max_by(brightest).unwrap();
+        (env, lamp)
+    }
+
+    /// A Lambertian material of albedo `diffuse` that mirrors `reflectivity` of what it sees.
+    fn material(diffuse: Vec3, reflectivity: f32) -> Material {
+        Material {
+            name: "m".into(),
+            ambient: Vec3::ZERO,
+            diffuse,
+            specular: Vec3::ZERO,
+            shininess: 1.0,
+            reflectivity,
+            reflection_shininess: None,
+            reflection_tint: Vec3::ONE,
+            lighting: super::super::LightingModel::Lambert,
+            shading: super::super::ShadingMode::Phong,
+        }
+    }
+
+    /// A wall through `centre` facing the origin (one triangle filling nearly all of the
+    /// origin's hemisphere towards it), fully visible, as the occluders and the mesh.
+    fn wall(centre: Vec3) -> (Occluders, [Mesh; 1]) {
+        let (b1, b2) = orthonormal_basis(-centre.normalize());
+        let corners = [(-50.0, -50.0), (50.0, -50.0), (0.0, 80.0)].map(|(x, y)| b1 * x + b2 * y + centre);
+        let mut mesh = Mesh::new(corners.to_vec(), vec![-centre.normalize(); 3], vec![0, 1, 2], 0, 0);
+        mesh.occlusion = vec![1.0; 3];
+        (Occluders::new(&[corners], &[]), [mesh])
+    }
+
+    /// ΔE at the origin, normal towards `wall`'s centre, the wall made of `mat`.
+    fn wall_delta(wall: &(Occluders, [Mesh; 1]), mat: &Material, env: &Environment, samples: u32, seed: u64) -> Vec3 {
+        let src = vec![TriangleSource { mesh: 0, corners: [0, 1, 2] }];
+        let materials = std::slice::from_ref(mat);
+        let scene = LocalScene::new(&wall.0, src, &[], &wall.1, materials, &[], Vec3::ZERO, env, 1e-4, Baseline::Exact);
+        scene.delta_irradiance(Vec3::ZERO, -wall.1[0].normals[0], samples, seed)
+    }
+
     #[test]
     fn a_wide_cone_sees_the_average_of_what_it_covers() {
         // a sky of 1 with a lamp of 4 × 2 texels of 20 (under the ray cap, not the dominant light)
-        let (w, h) = (256u32, 128u32);
-        let img =
-            Image::from_fn(
-                w,
-                h,
-                |i, j| if (60..64).contains(&j) && (10..14).contains(&i) { [20.0; 3] } else { [1.0; 3] },
-            );
-        let env = Environment::new(EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap(), 0.0, 1.0, false, 32);
-        let lamp = latlong_cells(w, h).map(|(d, _)| d).max_by(|a, b| env.radiance(*a).x.total_cmp(&env.radiance(*b).x));
-        let lamp = lamp.unwrap();
+        let (env, lamp) = lamp_sky(256, 128, 60..64, 10..14, 20.0);
         // a narrow cone is the probe's own lookup
         assert_eq!(env.radiance_cone(lamp, 0.01), env.radiance(lamp));
         assert!(env.radiance(lamp).x > 19.0);
@@ -668,44 +710,14 @@ mod tests {
         // of 200 (under the ray cap) straight behind. Through a mirror each ray sees the lamp or
         // not, and the estimate moves with the jitter; through a wide glossy lobe (n = 2) each
         // ray sees the lamp's blurred average, and the estimate holds still.
-        let (w, h) = (128u32, 64u32);
-        let img =
-            Image::from_fn(
-                w,
-                h,
-                |i, j| if (30..34).contains(&j) && (94..98).contains(&i) { [200.0; 3] } else { [1.0; 3] },
-            );
-        let env = Environment::new(EnvProbe::new(crate::probe::Layout::LatLong, img).unwrap(), 0.0, 1.0, false, 32);
-        let lamp = latlong_cells(w, h).map(|(d, _)| d).max_by(|a, b| env.radiance(*a).x.total_cmp(&env.radiance(*b).x));
-        let back = lamp.unwrap();
-        let (b1, b2) = orthonormal_basis(-back);
-        let wall: Vec<Vec3> =
-            [(-50.0, -50.0), (50.0, -50.0), (0.0, 80.0)].iter().map(|&(x, y)| b1 * x + b2 * y - back).collect();
-        let occ = Occluders::new(&[[wall[0], wall[1], wall[2]]], &[]);
-        let mut mesh = Mesh::new(wall.clone(), vec![back; 3], vec![0, 1, 2], 0, 0);
-        mesh.occlusion = vec![1.0; 3];
-        let meshes = [mesh];
-        let mirror = Material {
-            name: "mirror".into(),
-            ambient: Vec3::ZERO,
-            diffuse: Vec3::ZERO,
-            specular: Vec3::ZERO,
-            shininess: 1.0,
-            reflectivity: 1.0,
-            reflection_shininess: None,
-            reflection_tint: Vec3::ONE,
-            lighting: super::super::LightingModel::Lambert,
-            shading: super::super::ShadingMode::Phong,
-        };
+        let (env, back) = lamp_sky(128, 64, 30..34, 94..98, 200.0);
+        let wall = wall(-back);
         let spread = |mat: &Material| {
-            let src = vec![TriangleSource { mesh: 0, corners: [0, 1, 2] }];
-            let materials = std::slice::from_ref(mat);
-            let scene =
-                LocalScene::new(&occ, src, &[], &meshes, materials, &[], Vec3::ZERO, &env, 1e-4, Baseline::Exact);
-            let e: Vec<f32> = (0..16).map(|seed| scene.delta_irradiance(Vec3::ZERO, -back, 64, seed).x).collect();
+            let e: Vec<f32> = (0..16).map(|seed| wall_delta(&wall, mat, &env, 64, seed).x).collect();
             let mean = e.iter().sum::<f32>() / 16.0;
             (mean, (e.iter().map(|x| (x - mean) * (x - mean)).sum::<f32>() / 16.0).sqrt())
         };
+        let mirror = material(Vec3::ZERO, 1.0);
         let (m_mean, m_sd) = spread(&mirror);
         let (g_mean, g_sd) = spread(&Material { reflection_shininess: Some(2.0), ..mirror.clone() });
         assert!(g_sd < 0.25 * m_sd, "seed-to-seed spread: glossy {g_sd} vs mirror {m_sd}");
@@ -722,34 +734,11 @@ mod tests {
         // a point in front of an unoccluded white Lambertian wall (albedo 1, V = 1) under a
         // uniform white sky: the wall sends back exactly what it blocks, so ΔE = 0
         let env = uniform(Vec3::ONE);
-        let wall = [[Vec3::new(-50.0, -50.0, 1.0), Vec3::new(50.0, -50.0, 1.0), Vec3::new(0.0, 80.0, 1.0)]];
-        let occ = Occluders::new(&wall, &[]);
-        let mut mesh = Mesh::new(wall[0].to_vec(), vec![-Vec3::Z; 3], vec![0, 1, 2], 0, 0);
-        mesh.occlusion = vec![1.0; 3];
-        let meshes = [mesh];
-        let mat = Material {
-            name: "white".into(),
-            ambient: Vec3::ZERO,
-            diffuse: Vec3::ONE,
-            specular: Vec3::ZERO,
-            shininess: 1.0,
-            reflectivity: 0.0,
-            reflection_shininess: None,
-            reflection_tint: Vec3::ONE,
-            lighting: super::super::LightingModel::Lambert,
-            shading: super::super::ShadingMode::Phong,
-        };
-        let delta = |mat: &Material| {
-            let src = vec![TriangleSource { mesh: 0, corners: [0, 1, 2] }];
-            let materials = std::slice::from_ref(mat);
-            let scene =
-                LocalScene::new(&occ, src, &[], &meshes, materials, &[], Vec3::ZERO, &env, 1e-4, Baseline::Exact);
-            scene.delta_irradiance(Vec3::ZERO, Vec3::Z, 256, 7)
-        };
-        let d = delta(&mat);
+        let wall = wall(Vec3::Z);
+        let d = wall_delta(&wall, &material(Vec3::ONE, 0.0), &env, 256, 7);
         assert!(d.abs().max_element() < 0.02, "{d}");
         // a black wall takes away all it blocks: ΔE = −π·L over the hemisphere it fills
-        let d = delta(&Material { diffuse: Vec3::ZERO, ..mat });
+        let d = wall_delta(&wall, &material(Vec3::ZERO, 0.0), &env, 256, 7);
         assert!((d + Vec3::splat(PI)).abs().max_element() < 0.05, "{d}");
     }
 }
