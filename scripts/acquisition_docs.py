@@ -1,4 +1,4 @@
-"""Figures and numbers of docs/acquisition.md (issue 17).
+"""Figures and numbers of docs/acquisition.md.
 
     .venv/bin/python scripts/acquisition_docs.py [--ibl target/debug/ibl]
 

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Benchmark of issue 10's quality knobs on assets/default.toml at 1280x720 (docs/benchmarks.md):
-# MSAA 1/2/4/8 (the adapter may lower a request; frame.json and the JSON say what ran),
-# supersampling 2/3/4, reflection taps 1/4, exact vs mesh spheres, and the settings before
-# issue 10 ("old": msaa 1, one tap, mesh spheres, the width/4 cube). Writes docs/bench/aa_*.json.
+# Benchmark of the accuracy knobs (docs/antialiasing.md) on assets/default.toml at 1280x720
+# (docs/benchmarks.md, "Anti-aliasing and filtering"): MSAA 1/2/4/8 (the adapter may lower a
+# request; frame.json and the JSON say what ran), supersampling 2/3/4, reflection taps 1/4, exact
+# vs mesh spheres, and the old defaults ("old": msaa 1, one tap, mesh spheres, the width/4 cube).
+# Writes docs/bench/aa_*.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ibl=${IBL_BIN:-target/debug/ibl}

@@ -50,7 +50,8 @@ fn angular_uv(d: vec3<f32>) -> vec2<f32> {
     return vec2<f32>(0.5 * (ab.x + 1.0), 0.5 * (1.0 - ab.y));
 }
 
-// Mirror-ball sphere map (seed §5.3.1), evaluated in the stable form r = 1/(2 sqrt(2(1 - z))).
+// Mirror-ball sphere map (docs/dissertation.md, §5.3.1), evaluated in the stable form
+// r = 1/(2 sqrt(2(1 - z))).
 fn sphere_uv(d: vec3<f32>) -> vec2<f32> {
     let k = 1.0 - d.z;
     if (k < 1e-6) { return vec2<f32>(0.5, 1.0); } // d = +Z: the singular rim
@@ -195,10 +196,11 @@ fn glossy_lookup(n: f32, top: f32, levels: f32) -> GlossyLookup {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Lighting: the full Phong model of the seed's eq. 5-8, with Blinn-Phong (5-4, 5-5) as an option.
+// Lighting: the full Phong model of eq. 5-8 (docs/dissertation.md, §5.1.1), with Blinn-Phong
+// (5-4, 5-5) as an option.
 // ---------------------------------------------------------------------------------------------
 // LIGHTING_LAMBERT, LIGHTING_PHONG, LIGHTING_BLINN: generated from the Rust enum
-// (src/gpu/constants.rs)
+// (src/codes.rs)
 
 struct Light {
     // xyz: position (point) or direction the light travels (directional); w: 0 point, 1 directional
@@ -266,7 +268,7 @@ fn firewall(c: vec3<f32>) -> vec3<f32> {
     return max(c, vec3<f32>(0.0));
 }
 
-// TONEMAP_LINEAR … TONEMAP_AGX: generated from the Rust enum (src/gpu/constants.rs)
+// TONEMAP_LINEAR … TONEMAP_AGX: generated from the Rust enum (src/codes.rs)
 
 fn hable_curve(x: vec3<f32>) -> vec3<f32> {
     let A = 0.15; let B = 0.50; let C = 0.10; let D = 0.20; let E = 0.02; let F = 0.30;

@@ -1,7 +1,7 @@
 // forward.wgsl — the local scene: Phong / Blinn-Phong lights (eq. 5-8), diffuse IBL from SH
 // irradiance, and mirror reflection by environment mapping.
 //
-// Environment mapping is a port of the seed's HLSL (§5.4.1):
+// Environment mapping is a port of the dissertation's HLSL (docs/dissertation.md, §5.4.1):
 //   vertex shader:  Out.EyeVec = normalize(EyePos - worldPos); Out.Normal = mul(normal, world);
 //   pixel shader:   return texCUBE(illumMap, -reflect(EyeVec, Normal));
 // With v the unit vector towards the eye, -reflect(v, n) == reflect(-v, n) == R = E - 2(E.N)N.
@@ -19,9 +19,9 @@ struct Vertex {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) shade_pos: vec3<f32>,   // == position, or the face centroid for flat meshes
-    @location(3) occlusion: f32,         // baked cosine-weighted visibility (1: none), src/bake.rs
+    @location(3) occlusion: f32,         // baked cosine-weighted visibility (1: none), src/bake/mod.rs
     @location(4) occlusion_uv: vec2<f32>, // a plane's baked grid in the atlas; negative: none
-    @location(5) local_light: vec3<f32>, // baked light of the neighbours, ΔE (src/scene/local_light.rs)
+    @location(5) local_light: vec3<f32>, // baked light of the neighbours, ΔE (src/bake/local_light.rs)
 }
 
 // group 1: one object — where it is this frame and what it is made of
@@ -145,9 +145,9 @@ fn live_visibility(p: vec3<f32>, n_in: vec3<f32>) -> f32 {
 
 // Everything a point receives: ambient + direct lights + diffuse IBL, blended with the mirror
 // reflection by `reflectivity`. `env` is the environment radiance along reflect(-v, n);
-// `occlusion` the point's cosine-weighted visibility of the environment (seed §5.4.2: the
-// irradiance modulated by the ambient-occlusion map) in `.a`, and in `.rgb` the baked light of
-// the local scene, ΔE, added to the irradiance (E = V·E_env(n) + ΔE; 0 without the bake).
+// `occlusion` the point's cosine-weighted visibility of the environment (docs/dissertation.md,
+// §5.4.2.1: the irradiance modulated by the ambient-occlusion map) in `.a`, and in `.rgb` the baked
+// light of the local scene, ΔE, added to the irradiance (E = V·E_env(n) + ΔE; 0 without the bake).
 fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>, occlusion: vec4<f32>) -> vec3<f32> {
     let n = normalize(n_in);
     let v = normalize(frame.eye.xyz - p);

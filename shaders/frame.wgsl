@@ -10,15 +10,15 @@ struct Frame {
     inv_view_proj: mat4x4<f32>,
     eye: vec4<f32>,          // camera (or capture) position
     ambient: vec4<f32>,      // c_amb of eq. 5-7
-    // x: light count, y: diffuse IBL mode (for reference; the forward pipelines are specialised
-    // by the DIFFUSE_MODE constant), z: background on (0/1)
+    // x: light count, z: background on (0/1), y and w unused (the diffuse IBL mode is the
+    // forward pipelines' DIFFUSE_MODE constant)
     flags: vec4<u32>,
     // the viewport this view is drawn into, in framebuffer pixels: x, y, width, height (a
     // capture face is one viewport of an atlas); turns @builtin(position) back into a ray
     viewport: vec4<f32>,
 }
 
-// MAX_LIGHTS: generated from render::MAX_LIGHTS (src/gpu/constants.rs)
+// MAX_LIGHTS: generated from render::MAX_LIGHTS (src/codes.rs)
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<uniform> lights: array<Light, MAX_LIGHTS>;

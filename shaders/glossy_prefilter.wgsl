@@ -23,11 +23,6 @@ struct Params {
 // faces re-rendered this frame; the rest keep what they had (src/ibl/glossy.rs `set_faces`)
 @group(0) @binding(8) var<uniform> faces: vec4<u32>;
 
-// Source mips added to Colbert & Křivánek's ½ log2(Ω_s / Ω_texel): they add 1; with 16 samples a
-// texel that blurred n = 1024 to 2.7x the error against brute force (docs/glossy.md). The same
-// in pytools/pytools/prefilter.py LOD_BIAS.
-const LOD_BIAS: f32 = 0.0;
-
 // Point i of an n-point Hammersley set: ((i + ½)/n, radical inverse of i) (pytools `hammersley`).
 fn hammersley(i: u32, n: u32) -> vec2<f32> {
     return vec2<f32>((f32(i) + 0.5) / f32(n), f32(reverseBits(i)) * 2.3283064365386963e-10);
@@ -56,7 +51,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let local = phong_lobe_sample(hammersley(i, n), s);
         let pdf = (s + 1.0) / TWO_PI * pow(local.z, s);
         let omega_s = 1.0 / (f32(n) * max(pdf, 1e-30));
-        let lod = clamp(0.5 * log2(omega_s / params.texel_omega) + LOD_BIAS, 0.0, params.max_lod);
+        let lod = clamp(0.5 * log2(omega_s / params.texel_omega) + GLOSSY_LOD_BIAS, 0.0, params.max_lod);
         sum += textureSampleLevel(src, src_sampler, frame * local, lod).rgb;
     }
     textureStore(dst, vec2<u32>(id.xy), face, vec4<f32>(min(sum / f32(n), vec3<f32>(CUBE_MAX)), 1.0));

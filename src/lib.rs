@@ -1,13 +1,18 @@
 //! ibl — a real-time HDR image-based-lighting renderer (wgpu, WGSL).
 //!
 //! The pipeline, one module per stage:
-//! probe (decode, layouts) → ibl (layout→cube, mips, SH on the GPU) → render (live captures,
-//! forward, background, resolve) → post (compute post chain) → output (EXR/PNG/JSON dumps, or
-//! the frame drawn into a caller's texture).
-//! `gpu` holds the plumbing (device, shader composition, generated constants, readback, timers),
-//! `scene` the TOML format and its schema, `quality` the settings `quality = "auto"` picks,
-//! `session` ties them together, `error` is the one error type, `bench` times frames (feature
-//! `bench`), `app` is the egui desktop app (feature `app`).
+//! probe (decode, layouts) → ibl (layout→cube, mips, SH, glossy prefilter on the GPU) → render
+//! (live captures, forward, background, resolve) → post (compute post chain) → output
+//! (EXR/PNG/JSON dumps, or the frame drawn into a caller's texture).
+//!
+//! Beside it: `scene` (the TOML format, its schema, meshes), `bake` (the CPU ray tracer: BVH,
+//! baked occlusion and local light), `quality` (the settings `quality = "auto"` picks),
+//! `session` (ties a scene to the GPU and reads frames back), `bench` (feature `bench`), `app`
+//! (the egui desktop app, feature `app`). Underneath: `gpu` (device, shader composition,
+//! readback, timers: no rendering logic), and the leaves `codes` (the enums, codes and sizes the
+//! shaders share with Rust), `limits` (what one input may ask for), `error` (the one error type)
+//! and `files` (bounded reads, atomic writes). Modules import downward only
+//! (docs/architecture.md; tests/layers.rs holds the table).
 //!
 //! # Embedding
 //!
@@ -36,9 +41,12 @@ pub mod app;
 pub mod bake;
 #[cfg(feature = "bench")]
 pub mod bench;
+pub mod codes;
 pub mod error;
+pub mod files;
 pub mod gpu;
 pub mod ibl;
+pub mod limits;
 pub mod output;
 pub mod post;
 pub mod probe;

@@ -253,7 +253,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Check { scene } => print!("{}", ibl::scene::to_toml(&ibl::scene::load_scene(&scene)?)),
         Command::Schema { out: None } => print!("{}", ibl::scene::schema::to_json()),
         Command::Schema { out: Some(path) } => {
-            ibl::output::write_atomic(&path, ibl::scene::schema::to_json().as_bytes())?
+            ibl::files::write_atomic(&path, ibl::scene::schema::to_json().as_bytes())?
         }
         Command::Bench {
             scene,
@@ -289,7 +289,7 @@ fn run(cli: Cli) -> Result<()> {
             report.sets = sets;
             report.print();
             if let Some(path) = json {
-                ibl::output::write_atomic(&path, &serde_json::to_vec_pretty(&report)?)?;
+                ibl::files::write_atomic(&path, &serde_json::to_vec_pretty(&report)?)?;
             }
         }
     }
@@ -305,7 +305,7 @@ fn main() -> ExitCode {
             .map(|s| s.to_string())
             .or_else(|| info.payload().downcast_ref::<String>().cloned())
             .unwrap_or_default();
-        eprintln!("error: internal error: {}", ibl::gpu::one_line(&msg));
+        eprintln!("error: internal error: {}", ibl::error::one_line(&msg));
         std::process::exit(3);
     }));
     let cli = Cli::parse();
@@ -317,7 +317,7 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", ibl::gpu::one_line(&format!("{e:#}")));
+            eprintln!("error: {}", ibl::error::one_line(&format!("{e:#}")));
             ExitCode::from(2)
         }
     }

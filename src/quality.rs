@@ -339,9 +339,10 @@ pub fn manual_settings(scene: &Scene, f: &Features, cube_size: u32) -> Settings 
     }
 }
 
-/// Every candidate the scene leaves open, predicted; the cheapest within `budget`, else the most
-/// accurate.
-pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit, budget: f64) -> (Settings, Report) {
+/// Every setting `auto` may choose for the scene: each knob's choices (its own value where the
+/// file sets it, or where no object is affected), all combinations but supersampling with a
+/// reduced resolution (the parser refuses both).
+pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Settings> {
     let pick = |set: bool, own: u32, all: &[u32]| if set { vec![own] } else { all.to_vec() };
     let msaa = pick(explicit.msaa, fixed.msaa, &[1, 4]);
     let ss = pick(explicit.supersample, fixed.supersample, &[1, 2]);
@@ -352,19 +353,19 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
     let any_capture = f.objects.iter().any(|o| o.capture_rule.is_some());
     let capture: Vec<i32> =
         if explicit.capture_resolution || !any_capture { vec![fixed.capture_step] } else { vec![-1, 0, 1] };
-    let mut all = Vec::new();
     let scales: Vec<f32> = if explicit.resolution_scale { vec![fixed.resolution_scale] } else { vec![1.0, 0.5] };
+    let mut all = Vec::new();
     for &msaa in &msaa {
         for &supersample in &ss {
             for &reflection_taps in &taps {
                 for &resolution_scale in &scales {
                     if supersample > 1 && resolution_scale < 1.0 {
-                        continue; // not both (the parser refuses it too)
+                        continue;
                     }
                     for &exact_spheres in &exact {
                         for &cube_step in &cube {
                             for &capture_step in &capture {
-                                let s = Settings {
+                                all.push(Settings {
                                     msaa,
                                     supersample,
                                     reflection_taps,
@@ -372,8 +373,7 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
                                     exact_spheres,
                                     cube_step,
                                     capture_step,
-                                };
-                                all.push((s, model.scene_error(f, &s), model.frame_ms(f, &s)));
+                                });
                             }
                         }
                     }
@@ -381,6 +381,16 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
             }
         }
     }
+    all
+}
+
+/// Every [`candidates`] setting, predicted; the cheapest within `budget`, else the most
+/// accurate.
+pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit, budget: f64) -> (Settings, Report) {
+    let all: Vec<(Settings, f64, f64)> = candidates(f, fixed, explicit)
+        .into_iter()
+        .map(|s| (s, model.scene_error(f, &s), model.frame_ms(f, &s)))
+        .collect();
     // cheapest within the budget; ties (to a microsecond) go to the more accurate
     let key = |a: &(Settings, f64, f64)| ((a.2 * 1e3).round() as i64, a.1);
     let within = all.iter().filter(|c| c.1 <= budget).min_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
@@ -533,7 +543,7 @@ fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
             owner.push(m.object);
         }
     }
-    let bvh = crate::scene::occlusion::Occluders::new(&triangles, &[]);
+    let bvh = crate::bake::occlusion::Bvh::new(&triangles, &[]);
     let mut hits = vec![0.0f64; scene.objects.len()];
     for y in 0..rows {
         for x in 0..cols {
@@ -542,7 +552,7 @@ fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
             let far = inv * ndc.extend(1.0).extend(1.0);
             let d = ((far.xyz() / far.w) - cam.position).normalize();
             if let Some(hit) = bvh.closest(cam.position, d, 1e-4, f32::INFINITY) {
-                if let crate::scene::occlusion::Prim::Triangle(i) = hit.prim {
+                if let crate::bake::occlusion::Prim::Triangle(i) = hit.prim {
                     hits[owner[i as usize]] += 1.0;
                 }
             }

@@ -5,16 +5,42 @@
 use crate::error::{Error, Result};
 use crate::gpu::{Gpu, PassTimer, PassTimes};
 use crate::ibl::{Environment, Prefiltered, SourceImage};
-use crate::post::PostChain;
+use crate::post::{PostChain, PostReport};
 pub use crate::probe::setup::MAX_AUTO_CUBE;
 use crate::probe::setup::{auto_cube_size, load_prefiltered, uniform_probe};
 use crate::probe::{self, Image, Layout, LoadedProbe};
 use crate::quality;
-use crate::render::{Frame, Renderer};
+use crate::render::Renderer;
 use crate::scene::{self, ProbeSource, Scene};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
+
+/// One frame read back from the GPU (row 0 on top): the renderer's HDR image and what the post
+/// chain made of it.
+pub struct Frame {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Linear HDR radiance (frame.exr), before any post-processing.
+    pub rgba: Vec<[f32; 4]>,
+    /// Display-linear result of the post chain (post.exr; frame.png is its sRGB encoding).
+    pub display: Vec<[f32; 4]>,
+    /// What the post chain measured (exposure).
+    pub post: PostReport,
+}
+
+impl Frame {
+    /// Linear HDR RGBA of pixel (x, y): column x, row y (row 0 on top).
+    pub fn pixel(&self, x: u32, y: u32) -> [f32; 4] {
+        self.rgba[(y * self.width + x) as usize]
+    }
+    /// The HDR frame as RGB, alpha dropped, rows top to bottom.
+    pub fn rgb(&self) -> Vec<[f32; 3]> {
+        self.rgba.iter().map(|p| [p[0], p[1], p[2]]).collect()
+    }
+}
 
 /// What the dump records about the probe.
 #[derive(Debug, Clone, Serialize)]
@@ -91,7 +117,7 @@ pub struct Prepared {
     pub prefiltered: Option<([[f32; 3]; 9], Image)>,
     /// What `[render] quality` chose (or predicts for the manual settings), for frame.json.
     pub quality: quality::Report,
-    /// The baked ambient occlusion, when the scene asks for it (src/bake.rs).
+    /// The baked ambient occlusion, when the scene asks for it (src/bake/mod.rs).
     pub occlusion: Option<crate::bake::BakeReport>,
     /// Why `occlusion` is what it is (`auto`'s choice, or the file's), for frame.json.
     pub occlusion_rule: String,
@@ -345,7 +371,7 @@ impl Session {
 
     /// Record the frame at scene time `t` into the caller's encoder: captures, camera view,
     /// resolve and post chain, ending in `self.post.display` (draw it into a texture of yours
-    /// with [`crate::output::DisplayPass`]). Nothing is submitted and nothing waits; the uniform
+    /// with `output::DisplayPass`). Nothing is submitted and nothing waits; the uniform
     /// writes go through `queue` and land with the caller's next submit.
     pub fn encode_frame(&mut self, queue: &wgpu::Queue, t: f32, encoder: &mut wgpu::CommandEncoder) {
         self.timer.reset();
@@ -370,9 +396,13 @@ impl Session {
         if !readback {
             return Ok((None, times));
         }
-        let mut frame = self.renderer.read_frame(gpu)?;
-        frame.display = self.post.read_display(gpu)?;
-        frame.post = Some(self.post.report(gpu)?);
+        let frame = Frame {
+            width: self.renderer.width,
+            height: self.renderer.height,
+            rgba: self.renderer.read_hdr(gpu)?,
+            display: self.post.read_display(gpu)?,
+            post: self.post.report(gpu)?,
+        };
         Ok((Some(frame), times))
     }
 

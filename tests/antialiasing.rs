@@ -1,8 +1,8 @@
-//! Issue 10's losses, one at a time, against a CPU reference a box pixel filter would give: a
-//! mirror sphere under the 256×128 pisa probe, each pixel the mean of 8×8 stratified rays
-//! (ray–sphere hit, reflect, bilinear lookup in the source probe; the probe itself where a ray
-//! misses). Figures are in docs/antialiasing.md; the bounds here are a few times what was
-//! measured, so that a regression of any one fix fails.
+//! The accuracy losses of the old defaults, one at a time, against a CPU reference a box pixel
+//! filter would give: a mirror sphere under the 256×128 pisa probe, each pixel the mean of 8×8
+//! stratified rays (ray–sphere hit, reflect, bilinear lookup in the source probe; the probe itself
+//! where a ray misses). Figures are in docs/antialiasing.md ("Tests"); the bounds here are a few
+//! times what was measured, so that a regression of any one fix fails.
 
 mod common;
 use common::*;
@@ -49,7 +49,7 @@ radius = 1.0
 material = "mirror"
 {sphere}
 "#,
-        shared("probes/latlong/pisa.hdr").display()
+        asset("probes/pisa.hdr").display()
     )
 }
 
@@ -61,8 +61,7 @@ struct Reference {
 
 /// `mirror`: the sphere reflects the probe; else it is black.
 fn reference(cam: &ibl::scene::Camera, mirror: bool) -> Reference {
-    let env =
-        EnvProbe::new(Layout::LatLong, ibl::probe::load_image(&shared("probes/latlong/pisa.hdr")).unwrap()).unwrap();
+    let env = EnvProbe::new(Layout::LatLong, ibl::probe::load_image(&asset("probes/pisa.hdr")).unwrap()).unwrap();
     let (mut radiance, mut coverage) = (Vec::new(), Vec::new());
     for y in 0..cam.height {
         for x in 0..cam.width {
@@ -108,7 +107,7 @@ fn median(mut v: Vec<f32>) -> f32 {
     v[v.len() / 2]
 }
 
-fn measure(gpu: &ibl::gpu::Gpu, name: &str, toml: &str) -> (Errors, ibl::render::Frame) {
+fn measure(gpu: &ibl::gpu::Gpu, name: &str, toml: &str) -> (Errors, ibl::session::Frame) {
     let (session, frame) = render_toml(gpu, name, toml);
     let mirror = session.scene.materials[0].reflectivity > 0.0;
     let r = reference(&session.scene.camera, mirror);

@@ -52,7 +52,7 @@ fn assert_clean_failure(out: &std::process::Output, needle: &str, out_dir: &Path
 
 #[test]
 fn render_writes_exr_png_json_with_adapter_and_times() {
-    let scene = scene_with_probe("cli-ok", &shared("probes/latlong/pisa.hdr"), "");
+    let scene = scene_with_probe("cli-ok", &asset("probes/pisa.hdr"), "");
     let out_dir = scene.parent().unwrap().join("out");
     let out = ibl(&["render", scene.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -121,7 +121,7 @@ fn missing_probe_file() {
 #[test]
 fn truncated_hdr() {
     let dir = temp_dir("cli-trunc");
-    let bytes = std::fs::read(shared("probes/latlong/pisa.hdr")).unwrap();
+    let bytes = std::fs::read(asset("probes/pisa.hdr")).unwrap();
     let probe = dir.join("cut.hdr");
     std::fs::write(&probe, &bytes[..bytes.len() / 3]).unwrap();
     let scene = scene_with_probe("cli-trunc-scene", &probe, "");
@@ -143,7 +143,7 @@ fn garbage_exr() {
 
 #[test]
 fn wrong_layout() {
-    let scene = scene_with_probe("cli-layout", &shared("probes/latlong/pisa.hdr"), r#"layout = "cross""#);
+    let scene = scene_with_probe("cli-layout", &asset("probes/pisa.hdr"), r#"layout = "cross""#);
     let dir = scene.parent().unwrap();
     let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "pisa.hdr", dir);
@@ -151,7 +151,7 @@ fn wrong_layout() {
 
 #[test]
 fn ambiguous_square_probe_without_layout() {
-    let scene = scene_with_probe("cli-ambiguous", &shared("probes/angular/rnl_probe.hdr"), "");
+    let scene = scene_with_probe("cli-ambiguous", &asset("probes/rnl_probe.hdr"), "");
     let dir = scene.parent().unwrap();
     let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "rnl_probe.hdr", dir);
@@ -194,7 +194,7 @@ fn bad_toml_names_file_and_line() {
 
 #[test]
 fn no_adapter_is_exit_code_2() {
-    let scene = scene_with_probe("cli-noadapter", &shared("probes/latlong/pisa.hdr"), "");
+    let scene = scene_with_probe("cli-noadapter", &asset("probes/pisa.hdr"), "");
     let dir = scene.parent().unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_ibl"))
         .args(["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()])
@@ -271,8 +271,7 @@ animation = { kind = "orbit", center = [0.0, 0.0, 0.0], axis = [0.0, 1.0, 0.0], 
 
 #[test]
 fn missing_prefiltered_folder_names_the_file() {
-    let scene =
-        scene_with_probe("cli-prefiltered", &shared("probes/latlong/pisa.hdr"), "prefiltered = \"no_such_folder\"");
+    let scene = scene_with_probe("cli-prefiltered", &asset("probes/pisa.hdr"), "prefiltered = \"no_such_folder\"");
     let dir = scene.parent().unwrap();
     let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_clean_failure(&out, "no_such_folder/sh.json", dir);
@@ -282,9 +281,8 @@ fn missing_prefiltered_folder_names_the_file() {
 fn broken_vignette_image_names_the_file() {
     let dir = temp_dir("cli-vignette");
     std::fs::write(dir.join("mask.png"), b"\x89PNG\r\n\x1a\nnot really").unwrap();
-    let text =
-        SMALL_SCENE.replace("PROBE", &shared("probes/latlong/pisa.hdr").display().to_string()).replace("LAYOUT", "")
-            + "[post]\nvignette_image = \"mask.png\"\n";
+    let text = SMALL_SCENE.replace("PROBE", &asset("probes/pisa.hdr").display().to_string()).replace("LAYOUT", "")
+        + "[post]\nvignette_image = \"mask.png\"\n";
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
     let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
@@ -301,15 +299,12 @@ fn absurd_image_size_is_a_clean_error() {
 }
 
 fn scene_with_probe_text(name: &str, text: &str) -> std::path::PathBuf {
-    write_scene(
-        name,
-        &text.replace("PROBE", &shared("probes/latlong/pisa.hdr").display().to_string()).replace("LAYOUT", ""),
-    )
+    write_scene(name, &text.replace("PROBE", &asset("probes/pisa.hdr").display().to_string()).replace("LAYOUT", ""))
 }
 
 #[test]
 fn bench_reports_phases_overrides_and_frames_in_flight() {
-    let scene = scene_with_probe("cli-bench", &shared("probes/latlong/pisa.hdr"), "");
+    let scene = scene_with_probe("cli-bench", &asset("probes/pisa.hdr"), "");
     let dir = scene.parent().unwrap();
     let json = |name: &str| dir.join(name);
     // waiting for each frame: per-pass times, the CPU phases and the unaccounted rest

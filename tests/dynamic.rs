@@ -1,5 +1,5 @@
-//! Dynamic HDR cube maps (seed §5.4.3): reflections of the local scene, live SH irradiance from
-//! captures, inter-reflection through the previous frame's captures, and sequences.
+//! Dynamic HDR cube maps (docs/dissertation.md, §5.4.3): reflections of the local scene, live SH
+//! irradiance from captures, inter-reflection through the previous frame's captures, and sequences.
 
 mod common;
 use common::*;
@@ -135,7 +135,7 @@ material = "mirror"
     let mut session = ibl::session::Session::load(&gpu, &scene, None).unwrap();
     assert_eq!(session.renderer.capture_count(), 2);
     let frames: Vec<_> = (0..4).map(|_| session.render(&gpu).unwrap().0).collect();
-    let diff = |a: &ibl::render::Frame, b: &ibl::render::Frame| -> f32 {
+    let diff = |a: &ibl::session::Frame, b: &ibl::session::Frame| -> f32 {
         a.rgba.iter().zip(&b.rgba).map(|(p, q)| (rgb(*p) - rgb(*q)).abs().max_element()).sum()
     };
     let d01 = diff(&frames[0], &frames[1]);
@@ -145,7 +145,7 @@ material = "mirror"
     assert!(d01 > 0.0, "a second bounce must appear in frame 1");
     assert!(d12 < d01 && d23 < d12, "each bounce adds less: {d01} {d12} {d23}");
     // the background and the camera-facing outline far from the other mirror do not change
-    let corner = |f: &ibl::render::Frame| rgb(f.pixel(2, 2));
+    let corner = |f: &ibl::session::Frame| rgb(f.pixel(2, 2));
     assert_eq!(corner(&frames[0]), corner(&frames[3]));
 }
 

@@ -31,7 +31,7 @@ material = "m"
     )
 }
 
-fn sphere_pixels(frame: &ibl::render::Frame) -> Vec<glam::Vec3> {
+fn sphere_pixels(frame: &ibl::session::Frame) -> Vec<glam::Vec3> {
     frame.rgba.iter().map(|&p| rgb(p)).filter(|c| c.max_element() > 0.0).collect()
 }
 

@@ -153,8 +153,7 @@ fn fuzz_hdr() {
 
 #[test]
 fn fuzz_exr() {
-    let seeds =
-        vec![read(shared("probes/latlong/StageEnvLatLong.exr")), read(asset("references/occlusion/path-traced.exr"))];
+    let seeds = vec![read(asset("probes/StageEnvLatLong.exr")), read(asset("references/occlusion/path-traced.exr"))];
     fuzz("exr", &seeds, false, |b, _| ibl::probe::decode_exr(b).is_ok());
 }
 

@@ -17,12 +17,12 @@ fn sphere_scene(probe: &str, material: &str, extra: &str) -> String {
     )
 }
 
-fn object_pixels(frame: &ibl::render::Frame) -> Vec<Vec3> {
+fn object_pixels(frame: &ibl::session::Frame) -> Vec<Vec3> {
     frame.rgba.iter().map(|&p| rgb(p)).filter(|c| c.max_element() > 0.0).collect()
 }
 
 /// Every pixel of the frame's objects within `tol` (relative, per channel) of `want`.
-fn assert_all_near(frame: &ibl::render::Frame, want: Vec3, tol: f32, what: &str) {
+fn assert_all_near(frame: &ibl::session::Frame, want: Vec3, tol: f32, what: &str) {
     let px = object_pixels(frame);
     assert!(px.len() > 1000, "{what}: only {} object pixels", px.len());
     for c in px {
@@ -62,7 +62,7 @@ fn metal_rough_spheres_show_their_base_colour_under_a_uniform_sky_at_every_rough
     // from the roughness), their reflection tinted by the base colour, and a uniform sky L makes
     // every sphere base · L (the lobe is normalised, with no Fresnel or masking to lose energy)
     let gpu = gpu();
-    let model = shared("models/MetalRoughSpheresNoTextures.glb");
+    let model = asset("models/MetalRoughSpheresNoTextures.glb");
     let toml = format!(
         "[camera]\nposition = [4.5, 4.5, 16.0]\nlook_at = [4.5, 4.5, 0.0]\nfov_y_deg = 40.0\nwidth = 160\nheight = 160\n\
          [probe]\ncolor = [0.8, 0.8, 0.8]\n[render]\nmsaa = 1\nbackground = false\nocclusion = \"none\"\n\
@@ -144,7 +144,7 @@ fn a_glossy_object_with_a_live_capture_is_prefiltered_every_frame() {
     let (frame, times) = session.render(&gpu).unwrap();
     assert!(times.passes.iter().any(|(p, _)| p == "capture_glossy"), "{:?}", times.passes);
     let cam = &session.scene.camera;
-    let at = |frame: &ibl::render::Frame, x: f32| {
+    let at = |frame: &ibl::session::Frame, x: f32| {
         let px = ((0.5 + x / (2.0 * 6.0 * (17.5f32).to_radians().tan())) * cam.width as f32) as u32;
         rgb(frame.pixel(px, cam.height / 2))
     };

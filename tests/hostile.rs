@@ -1,4 +1,4 @@
-//! Hostile input (issue 18, docs/reliability.md): each case a hostile user found, refused with a
+//! Hostile input (docs/reliability.md): each case a hostile user found, refused with a
 //! one-line error naming the file, the key and the limit, before memory is reserved, and never
 //! a panic or a hang. The scene parser and the glTF importer are called directly, with no GPU;
 //! only the GPU memory budget is checked by uploading the scene (to lavapipe), which must refuse

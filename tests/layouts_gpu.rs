@@ -151,14 +151,13 @@ fn correlation(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn stage_cube_strip_agrees_with_stage_latlong() {
-    let a =
-        cube_log_lum(&format!("path = \"{}\"", shared("probes/cube_faces/StageEnvCube.exr").display()), "stage-cube");
-    let b = cube_log_lum(&format!("path = \"{}\"", shared("probes/latlong/StageEnvLatLong.exr").display()), "stage-ll");
+    let a = cube_log_lum(&format!("path = \"{}\"", asset("probes/StageEnvCube.exr").display()), "stage-cube");
+    let b = cube_log_lum(&format!("path = \"{}\"", asset("probes/StageEnvLatLong.exr").display()), "stage-ll");
     let r = correlation(&a, &b);
     assert!(r > 0.95, "StageEnvCube vs StageEnvLatLong: log-luminance correlation {r}");
     // control: the same comparison against a rotated lat-long must be clearly worse
     let c = cube_log_lum(
-        &format!("path = \"{}\"\nrotation_y_deg = 90.0", shared("probes/latlong/StageEnvLatLong.exr").display()),
+        &format!("path = \"{}\"\nrotation_y_deg = 90.0", asset("probes/StageEnvLatLong.exr").display()),
         "stage-ll-rot",
     );
     assert!(correlation(&a, &c) < r - 0.2, "control should disagree");
@@ -167,10 +166,10 @@ fn stage_cube_strip_agrees_with_stage_latlong() {
 #[test]
 fn rnl_angular_agrees_with_rnl_cross() {
     let a = cube_log_lum(
-        &format!("path = \"{}\"\nlayout = \"angular\"", shared("probes/angular/rnl_probe.hdr").display()),
+        &format!("path = \"{}\"\nlayout = \"angular\"", asset("probes/rnl_probe.hdr").display()),
         "rnl-ang",
     );
-    let b = cube_log_lum(&format!("path = \"{}\"", shared("probes/cross/rnl_cross.hdr").display()), "rnl-cross");
+    let b = cube_log_lum(&format!("path = \"{}\"", asset("probes/rnl_cross.hdr").display()), "rnl-cross");
     let r = correlation(&a, &b);
     assert!(r > 0.95, "rnl_probe vs rnl_cross: log-luminance correlation {r}");
 }

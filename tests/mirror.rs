@@ -79,15 +79,15 @@ capture = false  # the static probe's environment mapping (captures are tested i
 
 #[test]
 fn mirror_sphere_matches_cpu_lookup_latlong() {
-    check("mirror-ll", &shared("probes/latlong/pisa.hdr"), Layout::LatLong, 0.0, 1.0, (0.002, 0.02));
+    check("mirror-ll", &asset("probes/pisa.hdr"), Layout::LatLong, 0.0, 1.0, (0.002, 0.02));
 }
 
 #[test]
 fn mirror_sphere_matches_cpu_lookup_latlong_rotated_and_scaled() {
-    check("mirror-ll-rot", &shared("probes/latlong/pisa.hdr"), Layout::LatLong, 40.0, 2.5, (0.002, 0.02));
+    check("mirror-ll-rot", &asset("probes/pisa.hdr"), Layout::LatLong, 40.0, 2.5, (0.002, 0.02));
 }
 
 #[test]
 fn mirror_sphere_matches_cpu_lookup_angular() {
-    check("mirror-ang", &shared("probes/angular/rnl_probe.hdr"), Layout::Angular, 0.0, 1.0, (0.025, 0.1));
+    check("mirror-ang", &asset("probes/rnl_probe.hdr"), Layout::Angular, 0.0, 1.0, (0.025, 0.1));
 }

@@ -1,4 +1,4 @@
-//! Baked ambient occlusion (src/bake.rs, docs/occlusion.md): under a uniform white probe with
+//! Baked ambient occlusion (src/bake/mod.rs, docs/occlusion.md): under a uniform white probe with
 //! albedo 1 and no lights, a frame is the cosine-weighted visibility, which has a closed form
 //! under a sphere; the cache; objects that move.
 
@@ -298,4 +298,43 @@ fn small_bright_lights_do_not_speckle_the_light_bake() {
         }
     }
     assert!(worst < 0.05, "a speckle {:.1} % off its neighbourhood", 100.0 * worst);
+}
+
+/// The light bake's CPU twin of the dominant-light rule (`bake::local_light::Environment`)
+/// finds the light the GPU finds (src/ibl/dominant.rs on the cube's SH level, read back): same
+/// direction to within a texel of that level, same cone, and the same verdict on a probe
+/// without one. Were they to differ, the bake would correct an SH the GPU does not have.
+#[test]
+fn the_bakes_dominant_light_is_the_one_the_gpu_finds() {
+    use ibl::bake::local_light::Environment;
+    use ibl::probe::EnvProbe;
+    let gpu = gpu();
+    for (probe, rotation, expect_light) in
+        [("rooitou_park_1k.hdr", 0.0, true), ("rooitou_park_1k.hdr", 70.0, true), ("pisa.hdr", 0.0, false)]
+    {
+        let toml = format!(
+            "[camera]\nposition = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 40.0\nwidth = 16\nheight = 16\n\
+             [probe]\npath = \"{}\"\nrotation_y_deg = {rotation:?}\n[render]\ndominant_light = true\n",
+            asset(&format!("probes/{probe}")).display()
+        );
+        let path = write_scene("dominant-twin", &toml);
+        let prepared = Prepared::load(&path, None).unwrap();
+        let loaded = prepared.probe.clone();
+        let session = ibl::session::Session::upload(&gpu, prepared).unwrap();
+        let face = session.probe.cube_size.min(ibl::ibl::PROBE_SH_FACE);
+        let cpu = Environment::new(EnvProbe::new(loaded.layout, loaded.image).unwrap(), rotation, 1.0, true, face);
+        match (session.probe.dominant_light.as_ref(), cpu.dominant_light()) {
+            (Some(gpu_light), Some((dir, cos_cone, _))) => {
+                assert!(expect_light, "{probe}: a light where none was expected");
+                let g = glam::Vec3::from(gpu_light.direction);
+                // one texel of the face² level spans (π/2)/face at the face centre
+                let texel = std::f32::consts::FRAC_PI_2 / face as f32;
+                assert!(g.dot(dir) > texel.cos(), "{probe} @{rotation}: GPU {g} vs CPU {dir}");
+                let cone = gpu_light.half_angle_deg.to_radians().cos();
+                assert!((cone - cos_cone).abs() < 1e-6, "{probe}: cone cos {cone} vs {cos_cone}");
+            }
+            (None, None) => assert!(!expect_light, "{probe}: neither found the light"),
+            (g, c) => panic!("{probe} @{rotation}: the GPU found {g:?}, the CPU twin {c:?}"),
+        }
+    }
 }

@@ -25,12 +25,12 @@ fn an_inf_pixel_does_not_spread() {
         format!(
             "{BASE}[render]\nmsaa = 1\n[probe]\npath = \"{}\"\n[ambient]\ncolor = [2.0, 2.0, 2.0]\n[post]\nbloom_threshold = 0.5\nbloom_strength = 0.5\n\
              [[materials]]\nname = \"hot\"\ndiffuse = [0.0, 0.0, 0.0]\nambient = {ambient}\n[[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.2\nmaterial = \"hot\"\n",
-            shared("probes/latlong/pisa.hdr").display()
+            asset("probes/pisa.hdr").display()
         )
     };
     let (_, frame) = render_toml(&gpu, "post-inf", &scene("[3e38, 3e38, 3e38]"));
     assert!(frame.rgba.iter().any(|p| !p[0].is_finite()), "the frame should hold Inf pixels");
-    let report = frame.post.as_ref().unwrap();
+    let report = &frame.post;
     assert!(report.non_finite_pixels.unwrap() > 0);
     assert!(report.exposure_scale.is_finite() && report.log_average_luminance.is_none_or(f32::is_finite));
     let (_, black) = render_toml(&gpu, "post-inf-black", &scene("[0.0, 0.0, 0.0]"));
@@ -54,7 +54,7 @@ fn black_frame_with_auto_exposure_stays_black() {
     let gpu = gpu();
     let toml = format!("{BASE}[render]\nbackground = false\n[post]\nexposure = \"auto\"\n");
     let (_, frame) = render_toml(&gpu, "post-black", &toml);
-    let report = frame.post.unwrap();
+    let report = frame.post;
     assert!(report.exposure_scale.is_finite(), "{report:?}");
     assert!(frame.display.iter().all(|p| p[0] == 0.0 && p[1] == 0.0 && p[2] == 0.0));
 }
@@ -64,10 +64,10 @@ fn without_bloom_and_vignette_display_is_tonemapped_exposure() {
     let gpu = gpu();
     let toml = format!(
         "{BASE}[probe]\npath = \"{}\"\n[post]\nbloom = false\nvignette = 0.0\nev = 1.0\ntonemap = \"reinhard\"\n",
-        shared("probes/latlong/grace.hdr").display()
+        asset("probes/grace.hdr").display()
     );
     let (_, frame) = render_toml(&gpu, "post-plain", &toml);
-    let report = frame.post.as_ref().unwrap();
+    let report = &frame.post;
     assert_eq!(report.exposure_scale, 2.0);
     // bloom off and manual exposure: reduce, bright pass, blur and exposure are identities
     assert!(report.skipped.iter().any(|s| s.starts_with("post_reduce_bright")), "{:?}", report.skipped);
@@ -88,7 +88,7 @@ fn without_bloom_and_vignette_display_is_tonemapped_exposure() {
 fn skipped_identity_passes_change_nothing() {
     let gpu = gpu();
     for post in ["bloom = false\nvignette = 0.2\nev = -0.5\ntonemap = \"aces\"\n", "bloom = true\nev = 0.5\n"] {
-        let toml = format!("{BASE}[probe]\npath = \"{}\"\n[post]\n{post}", shared("probes/latlong/pisa.hdr").display());
+        let toml = format!("{BASE}[probe]\npath = \"{}\"\n[post]\n{post}", asset("probes/pisa.hdr").display());
         let path = write_scene("post-skip", &toml);
         let frame_of = |dump: bool| {
             let prepared = ibl::session::Prepared::load(&path, None).unwrap();
@@ -96,9 +96,9 @@ fn skipped_identity_passes_change_nothing() {
             session.render(&gpu).unwrap().0
         };
         let (lean, full) = (frame_of(false), frame_of(true));
-        let skipped = |f: &ibl::render::Frame| f.post.as_ref().unwrap().skipped.len();
+        let skipped = |f: &ibl::session::Frame| f.post.skipped.len();
         assert!(skipped(&lean) > skipped(&full), "{post}: the lean chain should skip more passes");
         assert_eq!(lean.display, full.display, "{post}");
-        assert_eq!(lean.post.unwrap().exposure_scale, full.post.unwrap().exposure_scale);
+        assert_eq!(lean.post.exposure_scale, full.post.exposure_scale);
     }
 }

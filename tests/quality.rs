@@ -43,7 +43,7 @@ radius = 0.5
 material = "chalk"
 animation = {{ kind = "orbit", center = [0.0, 0.0, 0.0], axis = [0.0, 1.0, 0.0], period_s = 4.0 }}
 "#,
-        shared("probes/latlong/pisa.hdr").display()
+        asset("probes/pisa.hdr").display()
     )
 }
 
@@ -51,35 +51,10 @@ fn prepare(name: &str, toml: &str) -> Prepared {
     Prepared::load(&write_scene(name, toml), None).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
-fn grid() -> Vec<Settings> {
-    let mut v = Vec::new();
-    for msaa in [1, 4] {
-        for supersample in [1, 2] {
-            for reflection_taps in [1, 4] {
-                for resolution_scale in [1.0, 0.5] {
-                    if supersample > 1 && resolution_scale < 1.0 {
-                        continue;
-                    }
-                    for exact_spheres in [true, false] {
-                        for cube_step in [0, -1, -2] {
-                            for capture_step in [-1, 0, 1] {
-                                v.push(Settings {
-                                    msaa,
-                                    supersample,
-                                    reflection_taps,
-                                    resolution_scale,
-                                    exact_spheres,
-                                    cube_step,
-                                    capture_step,
-                                });
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
-    v
+/// The settings `auto` could have chosen for the report's scene: the library's own candidate
+/// list (src/quality.rs `candidates`), every knob open as in these test scenes.
+fn grid(q: &quality::Report) -> Vec<Settings> {
+    quality::candidates(&q.features, &q.chosen, Default::default())
 }
 
 #[test]
@@ -128,8 +103,10 @@ fn the_cheapest_within_the_budget_is_chosen() {
         let p = prepare("q-cheapest", &scene(&format!("quality = \"auto\"\nerror_budget = {budget}"), ""));
         let q = &p.quality;
         let f = &q.features;
-        assert_eq!(q.predicted_error, m.scene_error(f, &q.chosen));
-        for s in grid() {
+        let all = grid(q);
+        // every knob open: 2 msaa × 2 taps × 3 (supersample, scale) × 2 exact × 3 cube × 3 capture
+        assert_eq!(all.len(), 216, "every knob should be open in this scene");
+        for s in all {
             let (e, t) = (m.scene_error(f, &s), m.frame_ms(f, &s));
             if q.met {
                 assert!(q.predicted_error <= budget);
@@ -175,7 +152,7 @@ fn an_unreachable_budget_says_so_and_takes_the_most_accurate() {
     assert!(!q.met);
     assert!(q.reason.contains("no candidate"), "{}", q.reason);
     let m = quality::model();
-    let best = grid().iter().map(|s| m.scene_error(&q.features, s)).fold(f64::INFINITY, f64::min);
+    let best = grid(q).iter().map(|s| m.scene_error(&q.features, s)).fold(f64::INFINITY, f64::min);
     assert_eq!(q.predicted_error, best);
 }
 

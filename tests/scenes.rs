@@ -37,7 +37,7 @@ kind = "directional"
 direction = [-0.3, -0.8, -0.5]
 color = [1.0, 1.0, 1.0]
 "#,
-        shared("models/Box.glb").display()
+        asset("models/Box.glb").display()
     );
     let (session, frame) = render_toml(&gpu, "gltf-box", &toml);
     let l = -Vec3::new(-0.3, -0.8, -0.5).normalize();
@@ -76,8 +76,8 @@ fn suzanne_with_extensions_renders_where_its_triangles_are() {
     let gpu = gpu();
     let toml = format!(
         "[camera]\nposition = [0.0, 0.5, 9.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 40.0\nwidth = 128\nheight = 64\n[probe]\npath = \"{}\"\n[render]\nbackground = false\nmsaa = 1\n[[objects]]\nshape = \"gltf\"\npath = \"{}\"\n",
-        shared("probes/latlong/pisa.hdr").display(),
-        shared("models/IridescenceSuzanne.glb").display()
+        asset("probes/pisa.hdr").display(),
+        asset("models/IridescenceSuzanne.glb").display()
     );
     let (session, frame) = render_toml(&gpu, "suzanne", &toml);
     assert!(frame.rgba.iter().all(|p| p.iter().all(|c| c.is_finite())));

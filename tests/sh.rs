@@ -77,7 +77,7 @@ fn linear_lobe_projects_to_l00_and_l1() {
 
 #[test]
 fn real_probe_sh_and_irradiance_match_cpu_brute_force() {
-    let path = shared("probes/latlong/pisa.hdr");
+    let path = asset("probes/pisa.hdr");
     let img = ibl::probe::load_image(&path).unwrap();
     let scene = write_scene("sh-pisa", &format!(
         "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 35.0\nwidth = 8\nheight = 8\n[probe]\npath = \"{}\"\n",

@@ -135,10 +135,11 @@ material = "chalk"
     (median(&mut lit), median(&mut dark), session.probe.dominant_light)
 }
 
-/// Seed §5.3 failure: order-2 SH under a small bright sun rings; the renderer takes the sun out
-/// of the SH as a directional light (src/ibl/dominant.rs). A Lambertian sphere at the defaults:
-/// median error against the exact irradiance ≤ 10 % on the dark side, ≤ 3 % on the lit side,
-/// no negative or non-finite pixel — and without the mitigation the same scene is far off.
+/// docs/stability.md, "SH ringing under a small bright sun": order-2 SH under a small bright sun
+/// rings; the renderer takes the sun out of the SH as a directional light (src/ibl/dominant.rs). A
+/// Lambertian sphere at the defaults: median error against the exact irradiance ≤ 10 % on the dark
+/// side, ≤ 3 % on the lit side, no negative or non-finite pixel — and without the mitigation the
+/// same scene is far off.
 #[test]
 fn a_small_bright_sun_does_not_ring_through_the_sh() {
     let gpu = gpu();
@@ -193,9 +194,9 @@ fn region(r: Vec3) -> Region {
     }
 }
 
-/// Seams (issue 13 §3): a mirror sphere under a smooth lat-long environment, through the probe
-/// cube (and its mips) and through a live capture's six faces. Pixels that reflect the lat-long
-/// wrap, the poles or a cube face edge are no worse than the others: max error near a seam
+/// Seams (docs/stability.md, "Seams"): a mirror sphere under a smooth lat-long environment, through
+/// the probe cube (and its mips) and through a live capture's six faces. Pixels that reflect the
+/// lat-long wrap, the poles or a cube face edge are no worse than the others: max error near a seam
 /// ≤ 2 × the p99 inside and ≤ 1 %.
 #[test]
 fn no_seam_survives_in_the_cube_its_mips_or_a_capture() {
@@ -274,9 +275,9 @@ capture = {capture}
     }
 }
 
-/// Numerics (issue 13 §6): radiance from 1e-6 to 1e6 goes through the cube, its mips and the SH
-/// projection in single precision without losing the white-furnace identity (a Lambertian
-/// sphere of albedo ρ under a uniform L shows ρL, a mirror shows L: to 0.5 %).
+/// Numerics (docs/stability.md, "Numerics"): radiance from 1e-6 to 1e6 goes through the cube, its
+/// mips and the SH projection in single precision without losing the white-furnace identity (a
+/// Lambertian sphere of albedo ρ under a uniform L shows ρL, a mirror shows L: to 0.5 %).
 #[test]
 fn radiance_from_1e_minus_6_to_1e6_keeps_the_furnace_identity() {
     let gpu = gpu();
@@ -318,9 +319,9 @@ capture = false
     }
 }
 
-/// Numerics (issue 13 §6): a probe whose two hemispheres differ by 12 orders of magnitude
-/// (1e6 above, 1e-6 below) projects onto the SH as the closed form says: L00 = Y00 · 2π (a + b),
-/// L1,-1 = 0.488603 · π (a − b), the rest zero (to 1e-4 of L00).
+/// Numerics (docs/stability.md, "Numerics"): a probe whose two hemispheres differ by 12 orders of
+/// magnitude (1e6 above, 1e-6 below) projects onto the SH as the closed form says: L00 = Y00 · 2π
+/// (a + b), L1,-1 = 0.488603 · π (a − b), the rest zero (to 1e-4 of L00).
 #[test]
 fn a_probe_spanning_twelve_orders_of_magnitude_projects_exactly() {
     let gpu = gpu();
@@ -354,8 +355,8 @@ fn a_probe_spanning_twelve_orders_of_magnitude_projects_exactly() {
     eprintln!("hemispheres 1e6 / 1e-6: worst SH coefficient {worst:.2e} of L00 off the closed form");
 }
 
-/// Numerics (issue 13 §6): shininess at its extremes, a light exactly behind the surface and a
-/// grazing view give finite, non-negative pixels, and a light behind lights nothing.
+/// Numerics (docs/stability.md, "Numerics"): shininess at its extremes, a light exactly behind the
+/// surface and a grazing view give finite, non-negative pixels, and a light behind lights nothing.
 #[test]
 fn extreme_materials_lights_and_views_stay_finite() {
     let gpu = gpu();
@@ -439,8 +440,8 @@ direction = [0.0, -1.0, 0.0]
     );
 }
 
-/// The dynamic test scene of issue 13 §4: a mirror ball, a diffuse ball, a floor, and a small
-/// orange ball orbiting slowly past them.
+/// The dynamic test scene of docs/stability.md, "Temporal stability": a mirror ball, a diffuse
+/// ball, a floor, and a small orange ball orbiting slowly past them.
 fn orbit_scene(update: &str, post: &str) -> String {
     format!(
         r#"
@@ -495,15 +496,20 @@ material = "chalk"
     )
 }
 
-fn render_sequence(gpu: &ibl::gpu::Gpu, toml: &str, frames: usize) -> (ibl::session::Session, Vec<ibl::render::Frame>) {
+fn render_sequence(
+    gpu: &ibl::gpu::Gpu,
+    toml: &str,
+    frames: usize,
+) -> (ibl::session::Session, Vec<ibl::session::Frame>) {
     let mut session = ibl::session::Session::load(gpu, &write_scene("stability-seq", toml), None).unwrap();
     let seq = (0..frames).map(|_| session.render(gpu).unwrap().0).collect();
     (session, seq)
 }
 
-/// Temporal stability (issue 13 §4): as a small ball orbits slowly past a mirror and a diffuse
-/// ball, the pixels that nothing moving covers — the probe background — do not change at all,
-/// and a round-robin capture (k faces a frame) lags the every-frame capture by a bounded amount.
+/// Temporal stability (docs/stability.md, "Temporal stability"): as a small ball orbits slowly past
+/// a mirror and a diffuse ball, the pixels that nothing moving covers — the probe background — do
+/// not change at all, and a round-robin capture (k faces a frame) lags the every-frame capture by a
+/// bounded amount.
 #[test]
 fn a_slow_orbit_changes_only_what_it_reaches_and_round_robin_lags_boundedly() {
     let gpu = gpu();
@@ -546,7 +552,7 @@ fn a_slow_orbit_changes_only_what_it_reaches_and_round_robin_lags_boundedly() {
         })
         .map(|(x, y)| (y * cam.width + x) as usize)
         .collect();
-    let diff = |a: &ibl::render::Frame, b: &ibl::render::Frame| {
+    let diff = |a: &ibl::session::Frame, b: &ibl::session::Frame| {
         mirror.iter().map(|&i| (luminance(rgb(a.rgba[i])) - luminance(rgb(b.rgba[i]))).abs()).sum::<f32>()
             / mirror.len() as f32
     };
@@ -565,15 +571,16 @@ fn a_slow_orbit_changes_only_what_it_reaches_and_round_robin_lags_boundedly() {
     }
 }
 
-/// Temporal stability (issue 13 §4): automatic exposure is a first-order filter: each frame's
-/// adapted luminance lies between the previous one and the frame's own log-average (no
-/// overshoot, no oscillation of its own), and it damps the scene's own variation.
+/// Temporal stability (docs/stability.md, "Temporal stability"): automatic exposure is a
+/// first-order filter: each frame's adapted luminance lies between the previous one and the frame's
+/// own log-average (no overshoot, no oscillation of its own), and it damps the scene's own
+/// variation.
 #[test]
 fn auto_exposure_follows_without_overshoot() {
     let gpu = gpu();
     let (_, seq) = render_sequence(&gpu, &orbit_scene("\"every_frame\"", "exposure = \"auto\"\nadapt_speed = 2.0"), 24);
-    let report = |f: &ibl::render::Frame| {
-        let p = f.post.as_ref().expect("a post report");
+    let report = |f: &ibl::session::Frame| {
+        let p = &f.post;
         (p.log_average_luminance.expect("auto exposure measures"), p.adapted_luminance.expect("and adapts"))
     };
     let (mut swing_avg, mut swing_adapted) = ((f32::MAX, 0.0f32), (f32::MAX, 0.0f32));
@@ -593,11 +600,12 @@ fn auto_exposure_follows_without_overshoot() {
     assert!(rd <= ra, "adaptation amplifies the scene's variation");
 }
 
-/// Temporal stability (issue 13 §4): a bright spot smaller than a pixel drifting across pixel
-/// boundaries. Its HDR energy pulses with its MSAA coverage; the bloom does not follow, because
-/// the first reduce takes the Karis average of each 2×2 block (weights 1/(1+L)): a block with one
-/// bright pixel averages to at most ~1/3, under the bright pass's threshold, whatever the pixel's
-/// radiance. The price (docs/stability.md): such a spot hardly blooms at all.
+/// Temporal stability (docs/stability.md, "Temporal stability"): a bright spot smaller than a pixel
+/// drifting across pixel boundaries. Its HDR energy pulses with its MSAA coverage; the bloom does
+/// not follow, because the first reduce takes the Karis average of each 2×2 block (weights
+/// 1/(1+L)): a block with one bright pixel averages to at most ~1/3, under the bright pass's
+/// threshold, whatever the pixel's radiance. The price (docs/stability.md): such a spot hardly
+/// blooms at all.
 #[test]
 fn a_sub_pixel_spot_does_not_make_the_bloom_flicker() {
     let gpu = gpu();
@@ -684,11 +692,12 @@ fn a_small_cube_keeps_a_small_suns_power() {
     }
 }
 
-/// Numerics (issue 13 §6): on an adapter that cannot filter f32 textures the cubes are RGBA16F,
-/// whose largest value is 65 504. A probe brighter than that is clamped there, not turned into
-/// Inf (which the post chain's firewall would black out): a Lambertian sphere under a uniform
-/// 1e5 shows ρ · 65 504. (Lavapipe saturates the conversion on its own, so on this machine the
-/// test passes without the clamp too; IEEE round-to-nearest on other drivers gives Inf.)
+/// Numerics (docs/stability.md, "Numerics"): on an adapter that cannot filter f32 textures the
+/// cubes are RGBA16F, whose largest value is 65 504. A probe brighter than that is clamped there,
+/// not turned into Inf (which the post chain's firewall would black out): a Lambertian sphere under
+/// a uniform 1e5 shows ρ · 65 504. (Lavapipe saturates the conversion on its own, so on this
+/// machine the test passes without the clamp too; IEEE round-to-nearest on other drivers gives
+/// Inf.)
 #[test]
 fn a_half_float_cube_clamps_instead_of_overflowing() {
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();

@@ -565,7 +565,7 @@ def build_parser():
     s.add_argument("--scenes", default="mirror,dynamic", help="comma-separated subset of "
                    "mirror,dynamic")
     s.add_argument("--mirror-probe", help="probe of the mirror scene (default "
-                   "../shared/assets/probes/latlong/pisa.hdr)")
+                   "assets/probes/pisa.hdr)")
     s.add_argument("--dynamic-probe", help="probe of the dynamic scene (default "
                    "assets/probes/st_fagans_interior_1k.hdr)")
     s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")

@@ -1,4 +1,5 @@
-"""Bracketed exposures -> HDR radiance map (seed §5.2.1; Debevec & Malik 1997, Robertson 2003).
+"""Bracketed exposures -> HDR radiance map (docs/dissertation.md, §5.2.1.1; Debevec & Malik 1997,
+Robertson 2003).
 
 Model. Pixel i of exposure j records the code Z_ij = f(E_i t_j) of the irradiance E_i times the
 exposure time t_j, through an unknown monotone response f (per channel). With the inverse

@@ -175,7 +175,7 @@ def captures(ibl: Path, probe: Path, out: Path, width: int = 256, height: int = 
 # --------------------------------------------------------------------------------------------
 
 REPO = Path(__file__).resolve().parents[2]
-ACCURACY_PROBES = {"mirror": REPO / ".." / "shared" / "assets" / "probes" / "latlong" / "pisa.hdr",
+ACCURACY_PROBES = {"mirror": REPO / "assets" / "probes" / "pisa.hdr",
                    "dynamic": REPO / "assets" / "probes" / "st_fagans_interior_1k.hdr"}
 
 # A scene is a list of tables: (header, role, {key: raw TOML value}). Roles: "probe",

@@ -1,4 +1,4 @@
-"""Speed against accuracy: a measured frontier (issue 11).
+"""Speed against accuracy: a measured frontier (docs/frontier.md).
 
 For each scene of a suite (assets/frontier/suite.toml) and each point of a grid of method
 settings, `frontier` measures the frame time (`ibl bench`) and the error against the scene's

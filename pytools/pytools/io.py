@@ -13,9 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-
-class ToolError(Exception):
-    """An error the command line reports as one line on stderr (exit code 2)."""
+from .errors import ToolError  # noqa: F401  (re-exported: callers catch io.ToolError)
+from .schema import limit  # noqa: F401
 
 
 # --------------------------------------------------------------------------------------------
@@ -297,17 +296,6 @@ def _as_rgb(img, path) -> np.ndarray:
     if img.ndim != 3 or img.shape[2] not in (3, 4):
         raise ToolError(f"{path}: image to write must be (H, W, 3), got {img.shape}")
     return img[..., :3]
-
-
-def limit(name: str):
-    """One of the renderer's input limits (src/scene/limits.rs), from the `limits` block that
-    `ibl schema` writes into scene_schema.json: pytools refuses what the renderer refuses."""
-    from .schema import schema
-    try:
-        return schema()["limits"][name]
-    except KeyError:
-        raise ToolError(f"scene_schema.json has no limit {name!r}: regenerate it with "
-                        "`ibl schema --out pytools/pytools/scene_schema.json`") from None
 
 
 def require_file(path, what: str = "an image file", cap: str = "file_bytes") -> Path:

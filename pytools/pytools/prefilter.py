@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import io as pio
+from . import schema as _schema
 from . import sh as shm
 from .io import ToolError
 from .layouts import (
@@ -168,12 +169,12 @@ def _frame(n):
     return t, b
 
 
-# the renderer's too (shaders/glossy_prefilter.wgsl LOD_BIAS): Colbert & Křivánek add 1, which
-# blurs narrow lobes at few samples
-LOD_BIAS = 0.0
-# src/ibl/glossy.rs GLOSSY_FACE_PER_ROOT_N: mip k of the renderer's glossy cube A, face F, holds
-# the Phong lobe n = (F / GLOSSY_FACE_PER_ROOT_N)² (tests/test_glossy.py holds them together)
-GLOSSY_FACE_PER_ROOT_N = 4.0
+# the renderer's own values (src/codes.rs, through scene_schema.json's shader_constants):
+# the LOD bias of the glossy prefilter's filtered lookups (Colbert & Křivánek add 1, which blurs
+# narrow lobes at few samples), and the ladder's rule: mip k of glossy cube A, face F, holds the
+# Phong lobe n = (F / GLOSSY_FACE_PER_ROOT_N)²
+LOD_BIAS = float(_schema.shader_constant("GLOSSY_LOD_BIAS"))
+GLOSSY_FACE_PER_ROOT_N = float(_schema.shader_constant("GLOSSY_FACE_PER_ROOT_N"))
 
 
 def _lod(pdf, n_samples, mips: CubeMips, lod_bias: float | None = None):

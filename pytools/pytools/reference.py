@@ -456,7 +456,7 @@ def mitsuba_envmap_image(probe: Probe, upsample: int = ENVMAP_UPSAMPLE) -> np.nd
 
     For comparisons only: upsample=0 hands the probe's own pixels over unchanged (rows half a
     texel off); upsample=-k the unaligned k x grid (rows kH + 1, columns 2kH; -2 is the
-    hand-off before issue 10). Lat-long probes only."""
+    old hand-off, docs/pytools.md). Lat-long probes only."""
     from .layouts import latlong_uv_to_dir
     if upsample <= 0:
         if probe.name != "latlong":

@@ -14,7 +14,7 @@ import os
 from functools import lru_cache
 from pathlib import Path
 
-from .io import ToolError
+from .errors import ToolError
 
 SCHEMA_FILE = Path(__file__).with_name("scene_schema.json")
 
@@ -348,3 +348,29 @@ def resolve_table(name: str, data: dict | None, where: str | None = None, path=N
     own rules; paths joined onto `base` (None: kept as given); messages start with `path`
     when given."""
     return _Resolver(path, base).table(name, {} if data is None else data, name if where is None else where)
+
+
+def limit(name: str):
+    """One of the renderer's input limits (src/limits.rs), from the `limits` block that
+    `ibl schema` writes into scene_schema.json: pytools refuses what the renderer refuses."""
+    try:
+        return schema()["limits"][name]
+    except KeyError:
+        raise ToolError(f"scene_schema.json has no limit {name!r}: regenerate it with "
+                        "`ibl schema --out pytools/pytools/scene_schema.json`") from None
+
+
+def shader_constant(name: str):
+    """A constant the renderer's shaders are compiled against (src/codes.rs), from the
+    `shader_constants` block of scene_schema.json: the CPU twins use the renderer's values."""
+    try:
+        return schema()["shader_constants"][name]
+    except KeyError:
+        raise ToolError(f"scene_schema.json has no shader constant {name!r}: regenerate it with "
+                        "`ibl schema --out pytools/pytools/scene_schema.json`") from None
+
+
+def layouts() -> dict:
+    """Every probe layout name the renderer's parser accepts -> its Rust variant
+    (src/probe/layout.rs `Layout::BY_NAME`)."""
+    return dict(schema()["layouts"])

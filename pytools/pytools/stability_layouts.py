@@ -33,7 +33,7 @@ from .layouts import Angular, GpuCube, Sphere, cube_face_uv_to_dir, sample_image
 from .probe import Probe, convert, load_probe, save_probe_image
 
 REPO = Path(__file__).resolve().parents[2]
-DEFAULT_PROBE = REPO / ".." / "shared" / "assets" / "probes" / "latlong" / "pisa.hdr"
+DEFAULT_PROBE = REPO / "assets" / "probes" / "pisa.hdr"
 SINGULAR = np.array([0.0, 0.0, 1.0])          # +Z: the rim of both disc layouts
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 LAYOUTS = ("sphere", "angular", "cube")

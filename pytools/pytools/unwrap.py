@@ -1,4 +1,5 @@
-"""Mirror-ball photographs -> lat-long light probes (seed §5.2.1, step 2).
+"""Mirror-ball photographs -> lat-long light probes (docs/dissertation.md, §5.2.1.1 and §5.3.1;
+docs/acquisition.md, "Unwrapping a mirror ball").
 
 Geometry. Seen from far away (orthographically), the point of a unit mirror ball at image
 position (a, b) ∈ unit disc (a right, b up) has the normal n = (−a, b, −√(1 − a² − b²)) when the

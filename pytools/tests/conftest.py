@@ -7,17 +7,26 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-ASSETS = REPO / ".." / "shared" / "assets"
+ASSETS = REPO / "assets"
 PROBES = ASSETS / "probes"
 
 
-def asset(rel: str) -> Path:
-    p = PROBES / rel
+def need(p: Path) -> Path:
+    """`p`, or the test fails: a test that cannot find its input is a failing test (every input
+    is in the repository's assets/ or made by the test)."""
     if not p.is_file():
-        if os.environ.get("CI"):
-            pytest.fail(f"test asset missing: {p}")
-        pytest.skip(f"test asset missing: {p}")
+        pytest.fail(f"test input missing: {p}")
     return p
+
+
+def asset(rel: str) -> Path:
+    """A probe in assets/probes."""
+    return need(PROBES / rel)
+
+
+def model(name: str) -> Path:
+    """A glTF model in assets/models."""
+    return need(ASSETS / "models" / name)
 
 
 def run_cli(*args, cwd=None, timeout=300):

@@ -1,5 +1,5 @@
-"""Issue 17: bracketed exposures -> radiance map (pytools assemble) and mirror balls ->
-lat-long (pytools unwrap). Bounds: docs/acquisition.md."""
+"""Light-probe acquisition: bracketed exposures -> radiance map (pytools assemble) and mirror
+balls -> lat-long (pytools unwrap). Bounds: docs/acquisition.md."""
 import json
 
 import numpy as np

@@ -45,7 +45,7 @@ def test_aligned_grid_reproduces_our_lookup_exactly():
     a plain 8x (2048 × 1025) differ where a probe texel centre falls between two grid lines
     (max > 1 %; measured 528 % and 108 % next to the brightest texels, median 0), and the
     probe's own pixels (rows half a texel off) by a median > 0.5 % (measured 0.63 %)."""
-    p = load_probe(asset("latlong/pisa.hdr"))
+    p = load_probe(asset("pisa.hdr"))
     assert ref.envmap_grid(p) == (1025, 2304, 8, 9)
     assert ref.mitsuba_envmap_image(p).shape == (1025, 2304, 3)
     for up in (8, 1):
@@ -75,7 +75,7 @@ def test_other_layouts_are_sampled_by_our_lookup():
     checked at a few rows — and Mitsuba's bilinear interpolation between them stays close to
     our lookup (median < 0.05 %, measured 1.4e-5; max 22 %, at the sharpest edges; angular
     rnl_probe: 6e-5 and 28 %)."""
-    p = load_probe(asset("cube_faces/StageEnvCube.exr"))
+    p = load_probe(asset("StageEnvCube.exr"))
     env = ref.mitsuba_envmap_image(p)
     H, W = env.shape[:2]
     assert H <= ref.ENVMAP_MAX_HEIGHT and W == 2 * (H - 1)

@@ -1,13 +1,14 @@
-"""Issue 4's correctness check: with a live cube capture, a mirror sphere beside a diffuse sphere
-on a diffuse ground agrees far better with a Mitsuba 3 path-traced reference than with the
-static probe alone (median relative luminance error over the mirror's pixels)."""
+"""The live-capture check (README.md, "Measured"; `experiment-captures` in docs/pytools.md): with
+a live cube capture, a mirror sphere beside a diffuse sphere on a diffuse ground agrees far better
+with a Mitsuba 3 path-traced reference than with the static probe alone (median relative luminance
+error over the mirror's pixels)."""
 from conftest import asset
 from pytools.experiments import captures
 from test_renderer import ibl_bin
 
 
 def test_dynamic_capture_beats_static_probe_against_mitsuba(tmp_path):
-    res = captures(ibl_bin(), asset("latlong/pisa.hdr"), tmp_path, width=128, height=96, spp=32,
+    res = captures(ibl_bin(), asset("pisa.hdr"), tmp_path, width=128, height=96, spp=32,
                    capture_resolution=128, log=None)
     print(res)
     dyn, sta = res["dynamic_capture"], res["static_probe"]
@@ -30,7 +31,7 @@ def test_accuracy_sets_go_where_they_belong(tmp_path):
     import pytest
     from pytools.experiments import accuracy_scene_text, parse_sets, reference_key
     from pytools.io import ToolError
-    probe = asset("latlong/pisa.hdr")
+    probe = asset("pisa.hdr")
     sets = parse_sets(["render.msaa=4", "probe.cube_size=256", "objects.segments=256",
                        "mirror.exact=true", "objects.radius=0.45"])
     d = tomllib.loads(accuracy_scene_text("dynamic", probe, sets))
@@ -68,7 +69,7 @@ def test_accuracy_mirror_scene_and_reference_cache(tmp_path, monkeypatch):
     pytest.importorskip("mitsuba", reason="mitsuba is not installed")
     from pytools import experiments, reference
     res = experiments.accuracy(ibl_bin(), tmp_path, spp=32, scenes=("mirror",),
-                               probes={"mirror": asset("latlong/pisa.hdr")}, log=None)
+                               probes={"mirror": asset("pisa.hdr")}, log=None)
     sc = res["scenes"]["mirror"]
     reg = sc["regions"]
     assert set(reg) == {"object", "interior", "background"}
@@ -84,7 +85,7 @@ def test_accuracy_mirror_scene_and_reference_cache(tmp_path, monkeypatch):
         raise AssertionError("the reference should come from the cache")
     monkeypatch.setattr(reference, "render_mitsuba", boom)
     res2 = experiments.accuracy(ibl_bin(), tmp_path, sets=["probe.cube_size=128"], spp=32,
-                                scenes=("mirror",), probes={"mirror": asset("latlong/pisa.hdr")},
+                                scenes=("mirror",), probes={"mirror": asset("pisa.hdr")},
                                 log=None)
     assert res2["scenes"]["mirror"]["reference_info"]["cached"]
     assert res2["scenes"]["mirror"]["reference"] == sc["reference"]

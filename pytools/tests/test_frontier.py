@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, run_cli
+from conftest import REPO, need, run_cli
 from test_renderer import ibl_bin
 
 from pytools import frontier as fr
@@ -93,10 +93,6 @@ material = "mirror"
 """
 
 
-def need(p: Path) -> Path:
-    if not p.is_file():
-        pytest.skip(f"asset missing: {p}")
-    return p
 
 
 def write_suite(d: Path, body: str, scene_text: str | None = None, scene="s.toml") -> Path:

@@ -90,12 +90,14 @@ def test_the_sun_probe_has_the_ratio_it_says(tmp_path):
 
 
 def test_the_ladder_and_lod_bias_are_the_renderers():
-    # one rule in three places: src/ibl/glossy.rs, shaders/glossy_prefilter.wgsl, prefilter.py
-    import re
+    """The CPU twin's ladder is the renderer's: its rungs at a 256² top face are the exponents
+    src/ibl/glossy.rs builds, n_j = (256 / GLOSSY_FACE_PER_ROOT_N)² / 2^j, with the renderer's
+    values as `ibl schema` exports them (the binary's, not the committed JSON's)."""
+    import subprocess
     from pytools import prefilter as pf
-    rust = (REPO / "src" / "ibl" / "glossy.rs").read_text()
-    wgsl = (REPO / "shaders" / "glossy_prefilter.wgsl").read_text()
-    face = re.search(r"pub const GLOSSY_FACE_PER_ROOT_N: f32 = ([0-9.]+);", rust)
-    bias = re.search(r"const LOD_BIAS: f32 = ([0-9.+-]+);", wgsl)
-    assert face and float(face.group(1)) == pf.GLOSSY_FACE_PER_ROOT_N
-    assert bias and float(bias.group(1)) == pf.LOD_BIAS
+    from test_renderer import ibl_bin
+    out = subprocess.run([str(ibl_bin()), "schema"], capture_output=True, text=True, check=True).stdout
+    consts = json.loads(out)["shader_constants"]
+    assert pf.GLOSSY_FACE_PER_ROOT_N == consts["GLOSSY_FACE_PER_ROOT_N"]
+    assert pf.LOD_BIAS == consts["GLOSSY_LOD_BIAS"]
+    assert (256 / pf.GLOSSY_FACE_PER_ROOT_N) ** 2 == 4096.0  # docs/glossy.md: rung 0 is n = 4096

@@ -20,7 +20,7 @@ def test_hdr_roundtrip_within_rgbe_precision(tmp_path):
 
 
 def test_rle_probe_reads_and_is_stable_on_rewrite(tmp_path):
-    p = asset("latlong/grace.hdr")
+    p = asset("grace.hdr")
     img = pio.read_image(p)
     assert img.shape == (128, 256, 3) and np.isfinite(img).all() and img.max() > 1000
     pio.write_hdr(tmp_path / "g.hdr", img)       # flat RGBE: lossless for RGBE-origin data
@@ -29,7 +29,7 @@ def test_rle_probe_reads_and_is_stable_on_rewrite(tmp_path):
 
 def test_tolerant_header_and_odd_lines():
     # st_fagans repeats '#?RADIANCE' on line 2, rooitou has a PRIMARIES line
-    for rel in ("latlong/st_fagans_interior_1k.hdr", "latlong/rooitou_park_1k.hdr"):
+    for rel in ("st_fagans_interior_1k.hdr", "rooitou_park_1k.hdr"):
         img = pio.read_image(asset(rel))
         assert img.shape == (512, 1024, 3)
 
@@ -40,7 +40,7 @@ def test_exr_roundtrip_and_half_tiled_input(tmp_path):
     pio.write_exr(tmp_path / "a.exr", img, extra={"mask": np.ones((7, 5))})
     back, extra = pio.read_exr(tmp_path / "a.exr", extra_channels=True)
     assert np.array_equal(back, img) and "mask" in extra
-    stage, hdr = pio.read_exr(asset("latlong/StageEnvLatLong.exr"), with_header=True)
+    stage, hdr = pio.read_exr(asset("StageEnvLatLong.exr"), with_header=True)
     assert stage.shape == (500, 1000, 3) and stage.dtype == np.float32
     assert "latlong" in str(hdr["envmap"]).lower()
 

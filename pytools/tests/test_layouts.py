@@ -90,7 +90,7 @@ def test_latlong_cube_latlong_round_trip(tmp_path):
     5 % of the mean luminance:
     median |Δ log L| < 0.05 and correlation > 0.95; energy ∫ L dω kept to 1 %; and on a
     smooth environment the round trip (via a 64² cube) is exact to 1 % everywhere."""
-    g = load_probe(asset("latlong/grace.hdr"))
+    g = load_probe(asset("grace.hdr"))
     c, cl = convert(g, "cube", 128)
     save_probe_image(tmp_path / "c.exr", c, "cube")
     back, _ = convert(load_probe(tmp_path / "c.exr"), "latlong", 128)
@@ -129,7 +129,7 @@ def test_shrinking_a_sun_probe_keeps_its_energy():
     """rooitou (1k, 2 px hold 49 % of the light) -> 32² cube: ∫ L dω is kept to 1 % (a
     point-sampled shrink misses the sun altogether), and so is every face's share, against
     the same box filter done with 2x finer source sub-texels."""
-    p = load_probe(asset("latlong/rooitou_park_1k.hdr"))
+    p = load_probe(asset("rooitou_park_1k.hdr"))
     small, lay = convert(p, "cube", 32)
     e0 = (p.image * p.layout.solid_angles()[..., None]).sum((0, 1))
     e1 = (small * lay.solid_angles()[..., None]).sum((0, 1))
@@ -142,8 +142,8 @@ def test_shrinking_a_sun_probe_keeps_its_energy():
 
 
 def test_angular_to_cross_matches_the_real_cross():
-    ang = load_probe(asset("angular/rnl_probe.hdr"))
-    cross = load_probe(asset("cross/rnl_cross.hdr"))
+    ang = load_probe(asset("rnl_probe.hdr"))
+    cross = load_probe(asset("rnl_cross.hdr"))
     assert ang.name == "angular" and cross.name == "vcross"
     small = Probe(resample(cross, L.Cross(64, False)), L.Cross(64, False))
     img, lay = convert(ang, "vcross", 64)
@@ -153,8 +153,8 @@ def test_angular_to_cross_matches_the_real_cross():
     assert np.median(np.abs(a - b)) < 0.05
 
 
-@pytest.mark.parametrize("a,b", [("latlong/StageEnvLatLong.exr", "cube_faces/StageEnvCube.exr"),
-                                 ("angular/rnl_probe.hdr", "cross/rnl_cross.hdr")])
+@pytest.mark.parametrize("a,b", [("StageEnvLatLong.exr", "StageEnvCube.exr"),
+                                 ("rnl_probe.hdr", "rnl_cross.hdr")])
 def test_same_scene_pairs_agree(a, b):
     pa, pb = load_probe(asset(a)), load_probe(asset(b))
     la, lb = np.log(lum(pa.lookup(DIRS)) + 1e-3), np.log(lum(pb.lookup(DIRS)) + 1e-3)
@@ -202,16 +202,11 @@ RENDERER_TO_PYTOOLS = {"LatLong": "latlong", "Angular": "angular", "Sphere": "sp
 
 def test_every_layout_name_the_renderer_parses_is_known_here():
     """The names come from the renderer's own table of the names its parser accepts
-    (src/probe/layout.rs `Layout::BY_NAME`, read by `Layout::parse`; also the scene schema's
-    probe.layout choices), so a name added there and not here fails this test."""
-    import re
-    from pathlib import Path
-
+    (src/probe/layout.rs `Layout::BY_NAME`, read by `Layout::parse`, exported by `ibl schema`
+    as `layouts`; also the scene schema's probe.layout choices), so a name added there and not
+    here fails this test."""
     from pytools import schema
-    src = (Path(__file__).resolve().parents[2] / "src" / "probe" / "layout.rs").read_text()
-    body = src[src.index("pub const BY_NAME"):]
-    body = body[:body.index("];")]
-    arms = re.findall(r'\(\s*"(\w+)"\s*,\s*Layout::(\w+)\s*\)', body)
+    arms = sorted(schema.layouts().items())
     assert len(arms) >= 7, arms
     assert sorted(n for n, _ in arms) == sorted(schema.choices("probe", "layout"))
     for name, variant in arms:

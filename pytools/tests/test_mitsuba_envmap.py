@@ -1,4 +1,5 @@
-"""Mitsuba 3's `envmap` against the renderer's background (issue 10).
+"""Mitsuba 3's `envmap` against the renderer's background (docs/pytools.md, "The probe on
+Mitsuba's lat-long grid").
 
 Mitsuba puts lat-long row j at v = j/(H − 1) (rows on the poles), the renderer at
 v = (j + ½)/H, so reference.mitsuba_envmap_image hands Mitsuba our bilinear lookup sampled on
@@ -42,14 +43,14 @@ def views(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("mitsuba_envmap")
     ibl = ibl_bin()
     fwd, up = VIEW
-    s = write_scene(tmp / "bg.toml", probe=str(asset("latlong/pisa.hdr")), camera={
+    s = write_scene(tmp / "bg.toml", probe=str(asset("pisa.hdr")), camera={
         "position": [0.0, 0.0, 0.0], "look_at": fwd, "up": up, "fov_y_deg": 90.0,
         "width": SIZE, "height": SIZE})
     s.write_text(s.read_text().replace("[probe]\n", "[probe]\ncube_size = 512\n"))
     assert ibl.is_file()
     frame = render(s, tmp / "out")
     sc = load_scene(s)
-    # 8: the aligned 8x grid (default); -2: the unaligned 2x grid used before issue 10;
+    # 8: the aligned 8x grid (default); -2: the old unaligned 2x grid (docs/pytools.md);
     # 0: the probe's own pixels
     mits = {up_: ref.render_mitsuba(sc, spp=SPP, progress=False, envmap_upsample=up_)[0]
             for up_ in (8, -2, 0)}

@@ -97,7 +97,7 @@ def test_the_defaults_meet_the_full_scene_bounds(tmp_path):
     assert err["ground"] <= 0.05 and err["chalk"] <= 0.03, err
     # and the bake's noise does not show as blotches on the ground: the 90th percentile of each
     # ground pixel's deviation from its 3 x 3 median is under 0.6 % (0.36 % with the ray cones
-    # of src/scene/local_light.rs; 0.98 % when the rays off the mirror saw single texels)
+    # of src/bake/local_light.rs; 0.98 % when the rays off the mirror saw single texels)
     assert speckle_p90(frame, FULL_REF, names.index("ground")) < 0.006
     # the occlusion bake alone (no local light) misses both: the test sees the difference
     alone = dict(data, render={"local_light": False})

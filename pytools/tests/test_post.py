@@ -5,7 +5,7 @@ Every renderer stage is recomputed from the renderer's *previous* stage dump, so
 accumulate: pointwise stages (firewall, bright, exposed, tonemap) to 1e-3 relative + 1e-6
 absolute, filters (reduce, bloom levels, bloom) to 1e-2 relative + 1e-6 absolute.
 
-The binary: $IBL_BIN, else <repo>/target/debug/ibl. Missing: FAIL when $CI is set, else skip."""
+The binary: $IBL_BIN, else <repo>/target/debug/ibl. Missing: the test fails (scripts/test.sh builds it)."""
 import json
 import math
 import subprocess
@@ -667,7 +667,7 @@ def assert_png_codes(png, want, what):
     assert np.mean(d) < 0.05, f"{what}: {100 * np.mean(d):.1f} % of the values off by one"
 
 
-GRACE, PISA = "latlong/grace.hdr", "latlong/pisa.hdr"
+GRACE, PISA = "grace.hdr", "pisa.hdr"
 
 CASES = {
     "linear": (PISA, {"tonemap": "linear", "ev": -1.0, "bloom": False, "vignette": 0.0}),

@@ -47,7 +47,7 @@ def test_constant_environment_prefilters_to_constants():
 def test_specular_prefilter_matches_brute_force_lobes(kind, param, size, tol):
     """Importance sampling with mip-filtered samples against the exact lobe convolution over
     every source texel (pisa 256x128): mean relative error below tol."""
-    p = load_probe(asset("latlong/pisa.hdr"))
+    p = load_probe(asset("pisa.hdr"))
     mips = pf.CubeMips(resample(p, L.GpuCube(64)))
     d, _ = L.GpuCube(size).texel_dirs()
     d = d.reshape(-1, 3)

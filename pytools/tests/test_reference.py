@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import ASSETS, asset, lum, run_cli, write_scene
+from conftest import asset, model, lum, run_cli, write_scene
 from pytools.probe import load_probe
 from pytools.scene import load_scene
 
@@ -51,7 +51,7 @@ def test_lights_and_reflectivity_mix(tmp_path):
 
 
 def test_probe_background_and_rotation(tmp_path):
-    p = asset("latlong/pisa.hdr")
+    p = asset("pisa.hdr")
     s = write_scene(tmp_path / "s.toml", probe=str(p), rotation=40.0, intensity=2.0)
     sc = load_scene(s)
     img, mask = ref.render_bruteforce(sc)
@@ -63,9 +63,7 @@ def test_probe_background_and_rotation(tmp_path):
 
 
 def test_glb_box_brute_force(tmp_path):
-    box = ASSETS / "models" / "Box.glb"
-    if not box.is_file():
-        pytest.skip("Box.glb missing")
+    box = model("Box.glb")
     s = write_scene(tmp_path / "s.toml", color=[1, 1, 1], objects=[
         {"shape": "gltf", "path": str(box), "translation": [0.0, 0.0, 0.0],
          "rotation_deg": [0.0, 0.0, 0.0], "scale": [1.0, 1.0, 1.0], "material": "chalk"}])
@@ -87,7 +85,7 @@ def test_mitsuba_environment_orientation_equals_ours(tmp_path, name):
     box pixel filter) equals our lookup averaged over each pixel, for a probe rotated by 30°:
     median |Δ log L| < 0.03 in every view (pisa: also mean |ΔL|/L < 4 %), while the mirrored
     (x -> -x) and unrotated lookups are at least 3x further off."""
-    p = asset(f"latlong/{name}.hdr")
+    p = asset(f"{name}.hdr")
     err, err_mirror, err_unrot = [], [], []
     for k, (fwd, up) in enumerate(_axis_views()):
         s = write_scene(tmp_path / f"v{k}.toml", probe=str(p), rotation=30.0, camera={
@@ -116,7 +114,7 @@ def test_mitsuba_agrees_with_brute_force_on_a_convex_object(tmp_path):
     """A sphere (diffuse + 25 % mirror) under pisa, rotated: Mitsuba (64 spp) and the brute
     force (4x4 samples per pixel) agree over the eroded object mask to 3 % on average."""
     extra = ('[[materials]]\nname = "mix"\ndiffuse = [0.7, 0.5, 0.3]\nreflectivity = 0.25\n')
-    s = write_scene(tmp_path / "s.toml", probe=str(asset("latlong/pisa.hdr")), rotation=60.0,
+    s = write_scene(tmp_path / "s.toml", probe=str(asset("pisa.hdr")), rotation=60.0,
                     objects=[dict(SPHERE, center=[0.2, 0.1, 0.0], material="mix")],
                     extra=extra, camera={"position": [0.5, 0.8, 4.0]})
     sc = load_scene(s)
@@ -130,7 +128,7 @@ def test_mitsuba_agrees_with_brute_force_on_a_convex_object(tmp_path):
 
 
 def test_reference_cli_writes_rgb_and_mask(tmp_path):
-    s = write_scene(tmp_path / "s.toml", probe=str(asset("latlong/wells.hdr")),
+    s = write_scene(tmp_path / "s.toml", probe=str(asset("wells.hdr")),
                     objects=[SPHERE, {"shape": "plane", "center": [0.0, -1.0, 0.0],
                                       "normal": [0.0, 1.0, 0.0], "size": 4.0,
                                       "material": "chalk"}],
@@ -157,20 +155,17 @@ def test_bad_scene_errors(tmp_path):
                     objects=[{"shape": "torus", "material": "chalk"}])
     r = run_cli("reference", s, "--out", tmp_path / "o.exr")
     assert r.returncode == 2 and "torus" in r.stderr
-    big = ASSETS / "models" / "MetalRoughSpheresNoTextures.glb"
-    if big.is_file():
-        s = write_scene(tmp_path / "g.toml", color=[1, 1, 1], objects=[
-            {"shape": "gltf", "path": str(big), "material": "chalk"}])
-        r = run_cli("reference", s, "--out", tmp_path / "o.exr")
-        assert r.returncode == 2 and "mitsuba" in r.stderr
+    big = model("MetalRoughSpheresNoTextures.glb")
+    s = write_scene(tmp_path / "g.toml", color=[1, 1, 1], objects=[
+        {"shape": "gltf", "path": str(big), "material": "chalk"}])
+    r = run_cli("reference", s, "--out", tmp_path / "o.exr")
+    assert r.returncode == 2 and "mitsuba" in r.stderr
 
 
 def test_glb_mesh_through_mitsuba(tmp_path):
     """glTF meshes reach Mitsuba as PLY (our .glb parser): a unit box in a constant
     environment is 0.8 L on its faces in both references."""
-    box = ASSETS / "models" / "Box.glb"
-    if not box.is_file():
-        pytest.skip("Box.glb missing")
+    box = model("Box.glb")
     s = write_scene(tmp_path / "s.toml", color=[1, 1, 1], objects=[
         {"shape": "gltf", "path": str(box), "translation": [0.0, 0.0, 0.0],
          "rotation_deg": [20.0, 30.0, 0.0], "scale": [1.0, 1.0, 1.0], "material": "chalk"}],
@@ -202,9 +197,7 @@ def test_scene_format_extras_in_the_brute_force(tmp_path):
 
 
 def test_gltf_materials_are_converted(tmp_path):
-    box = ASSETS / "models" / "Box.glb"
-    if not box.is_file():
-        pytest.skip("Box.glb missing")
+    box = model("Box.glb")
     s = write_scene(tmp_path / "s.toml", color=[1, 1, 1], objects=[
         {"shape": "gltf", "path": str(box)}])
     sc = load_scene(s)
@@ -226,7 +219,7 @@ def test_mitsuba_phong_like_lobe_matches_the_renderers_highlight(tmp_path, light
     extra = (f'[[materials]]\nname = "x"\ndiffuse = [0.5, 0.4, 0.3]\nspecular = [0.5, 0.5, 0.5]'
              f'\nshininess = 32.0\nlighting = "{lighting}"\n[[lights]]\nkind = "directional"\n'
              'direction = [-0.3, -0.5, -1.0]\ncolor = [2.0, 2.0, 2.0]\n')
-    s = write_scene(tmp_path / "s.toml", probe=str(asset("latlong/pisa.hdr")),
+    s = write_scene(tmp_path / "s.toml", probe=str(asset("pisa.hdr")),
                     objects=[dict(SPHERE, material="x")], extra=extra)
     sc = load_scene(s)
     a, _ = ref.render_mitsuba(sc, spp=64, progress=False)

@@ -1,7 +1,7 @@
 """The renderer's background against the tools' own lookup: `ibl render` a scene with only a
 probe and a camera, then compare frame.exr with Probe.lookup in every pixel's view direction.
 
-The binary: $IBL_BIN, else <repo>/target/debug/ibl. Missing: FAIL when $CI is set, else skip."""
+The binary: $IBL_BIN, else <repo>/target/debug/ibl. Missing: the test fails (scripts/test.sh builds it)."""
 import os
 import subprocess
 import sys
@@ -20,9 +20,7 @@ def ibl_bin() -> Path:
     if not p.is_file() or not os.access(p, os.X_OK):
         msg = (f"renderer binary not found at {p} (build it with `cargo build`, or set IBL_BIN "
                "to its path)")
-        if os.environ.get("CI"):
-            pytest.fail(msg)
-        pytest.skip(msg)
+        pytest.fail(msg)
     return p
 
 
@@ -36,10 +34,10 @@ def render(scene: Path, out: Path) -> np.ndarray:
 
 
 @pytest.mark.parametrize("rel,layout,view", [
-    ("latlong/grace.hdr", None, ([1.0, 0.3, 0.2], [0.0, 1.0, 0.0])),
-    ("latlong/pisa.hdr", None, ([-0.3, 0.2, -1.0], [0.0, 1.0, 0.0])),
-    ("angular/rnl_probe.hdr", "angular", ([0.2, 0.1, -1.0], [0.0, 1.0, 0.0])),
-    ("cube_faces/StageEnvCube.exr", None, ([0.5, -0.2, 1.0], [0.0, 1.0, 0.0])),
+    ("grace.hdr", None, ([1.0, 0.3, 0.2], [0.0, 1.0, 0.0])),
+    ("pisa.hdr", None, ([-0.3, 0.2, -1.0], [0.0, 1.0, 0.0])),
+    ("rnl_probe.hdr", "angular", ([0.2, 0.1, -1.0], [0.0, 1.0, 0.0])),
+    ("StageEnvCube.exr", None, ([0.5, -0.2, 1.0], [0.0, 1.0, 0.0])),
 ])
 def test_background_matches_the_tools_lookup(tmp_path, rel, layout, view):
     """Against our lookup averaged over each pixel's footprint (4x4 sub-pixel rays: the
@@ -80,7 +78,7 @@ fov_y_deg = 35.0
 width = 64
 height = 64
 [probe]
-path = "{asset('latlong/pisa.hdr')}"
+path = "{asset('pisa.hdr')}"
 prefiltered = "{pf}"
 [render]
 diffuse = "{diffuse}"
@@ -104,7 +102,7 @@ def test_renderer_loads_a_static_prefiltered_probe(tmp_path):
     """`pytools prefilter` → `[probe] prefiltered`: the irradiance-map diffuse matches the
     brute-force reference, and its sh.json gives the same image as the GPU's own projection."""
     pf = tmp_path / "pf"
-    r = subprocess.run([sys.executable, "-m", "pytools", "prefilter", str(asset("latlong/pisa.hdr")), "--out", str(pf),
+    r = subprocess.run([sys.executable, "-m", "pytools", "prefilter", str(asset("pisa.hdr")), "--out", str(pf),
                         "--irradiance-size", "32", "--spec-size", "16", "--spec-levels", "1", "--samples", "16"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr

@@ -1,7 +1,7 @@
 """pytools' scene reader (pytools.schema.resolve, pytools.scene.load_scene) against the renderer's
 (`ibl check`, src/scene/parse.rs), which is the authority: the same resolved scene for every
 shipped scene, and the same refusals, naming the same key, for every case of
-tests/scene_cases/errors.toml. The renderer binary as in test_renderer (skip if it is not built)."""
+tests/scene_cases/errors.toml. The renderer binary as in test_renderer (a failure if it is not built)."""
 import math
 import os
 import re

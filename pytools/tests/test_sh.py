@@ -90,14 +90,14 @@ TABLE = {"grace": 1.69e-4, "pisa": 2.51e-5, "wells": 3.68e-5}
 
 @pytest.mark.parametrize("name", sorted(TABLE))
 def test_sh_order2_irradiance_error_matches_the_documented_table(name):
-    r = sh_irradiance_error(load_probe(asset(f"latlong/{name}.hdr")), 2, "none", (256, 128))
+    r = sh_irradiance_error(load_probe(asset(f"{name}.hdr")), 2, "none", (256, 128))
     assert abs(r["mse_mean"] / TABLE[name] - 1) < 0.02, r
     # and order 2 is a good irradiance approximation: relative MSE < 0.5 %
     assert r["relative_mse"] < 5e-3
 
 
 def test_sh_cli_writes_the_documented_json(tmp_path):
-    src = asset("latlong/pisa.hdr")
+    src = asset("pisa.hdr")
     r = run_cli("sh", src, "--sh-order", "3", "--out", tmp_path / "sh.json")
     assert r.returncode == 0, r.stderr
     j = json.loads((tmp_path / "sh.json").read_text())

@@ -39,10 +39,9 @@ def test_growth_and_slope_are_measured_after_the_warm_up():
         r.summarise()
 
 
-@pytest.mark.skipif(not IBL.is_file(), reason="renderer not built")
 def test_a_short_soak_of_both_parts_runs_and_holds_its_memory(tmp_path):
-    if shutil.which("Xvfb") is None:
-        pytest.skip("Xvfb not installed (scripts/setup.sh installs it)")
+    assert IBL.is_file(), f"renderer not built at {IBL} (scripts/test.sh builds it)"
+    assert shutil.which("Xvfb") is not None, "Xvfb not installed (scripts/setup.sh installs it)"
     out = tmp_path / "soak"
     r = subprocess.run([sys.executable, "-m", "pytools", "soak", "--frames", "300", "--size", "32",
                         "--app-minutes", "0.3", "--out", str(out), "--max-growth-mib", "64",

@@ -25,7 +25,7 @@ def test_direction_sets_are_where_they_say():
 
 
 def test_the_mirror_ball_fails_near_its_singular_direction_and_the_cube_does_not():
-    truth = load_probe(asset("latlong/pisa.hdr"))
+    truth = load_probe(asset("pisa.hdr"))
     res = sl.measure(truth, sizes=(128,), yaws=(0, 90, 180, 270), n_dirs=20_000, per_bin=300,
                      per_cap=2000, log=lambda *a: None)
     s = res["roundtrip"]["sphere"]["128"]["renderer"]["summary"]
@@ -45,7 +45,7 @@ def test_the_mirror_ball_fails_near_its_singular_direction_and_the_cube_does_not
 
 
 def test_the_section_writes_its_figure_and_the_render_shows_the_rim(tmp_path):
-    probe = asset("latlong/pisa.hdr")
+    probe = asset("pisa.hdr")
     res = sl.run(ibl_bin(), tmp_path, log=lambda *a: None, probe=probe, sizes=(128,),
                  yaws=(0, 180), n_dirs=5000, per_bin=100, per_cap=500, render_px=48,
                  render_map=128)

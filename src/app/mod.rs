@@ -439,7 +439,7 @@ impl Running {
 
     /// A save that failed: the end of a script, or a line in the panel.
     fn failed<T>(&mut self, requests: &Requests, e: anyhow::Error) -> Result<Option<T>> {
-        let line = crate::gpu::one_line(&format!("{e:#}"));
+        let line = crate::error::one_line(&format!("{e:#}"));
         if requests.fatal {
             anyhow::bail!(line);
         }
@@ -453,14 +453,14 @@ impl Running {
         if let Some(dir) = &requests.save_dump {
             match self.gpu.checked("dump", || self.view.save_dump(&self.gpu, dir)) {
                 Ok(Ok(png)) => self.ui.status = format!("wrote {}", png.display()),
-                Ok(Err(e)) => failed = Some(crate::gpu::one_line(&format!("{e:#}"))),
-                Err(e) => failed = Some(crate::gpu::one_line(&e.to_string())),
+                Ok(Err(e)) => failed = Some(crate::error::one_line(&format!("{e:#}"))),
+                Err(e) => failed = Some(crate::error::one_line(&e.to_string())),
             }
         }
         if let Some(path) = &requests.save_scene {
             match self.view.save_scene(path) {
                 Ok(()) => self.ui.status = format!("wrote {}", path.display()),
-                Err(e) => failed = Some(crate::gpu::one_line(&format!("{e:#}"))),
+                Err(e) => failed = Some(crate::error::one_line(&format!("{e:#}"))),
             }
         }
         match failed {
@@ -520,7 +520,7 @@ impl Running {
             encoder.set_depth(png::BitDepth::Eight);
             encoder.write_header()?.write_image_data(&rgb)?;
         }
-        crate::output::write_atomic(path, &png_bytes)?;
+        crate::files::write_atomic(path, &png_bytes)?;
         let info = serde_json::json!({
             "window": [w, h],
             "view": self.view_rect,
@@ -529,7 +529,7 @@ impl Running {
             "frame": self.view.frame,
             "adapter": self.gpu.adapter.name,
         });
-        crate::output::write_atomic(&path.with_extension("json"), &serde_json::to_vec_pretty(&info)?)?;
+        crate::files::write_atomic(&path.with_extension("json"), &serde_json::to_vec_pretty(&info)?)?;
         Ok(())
     }
 }

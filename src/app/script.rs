@@ -102,7 +102,7 @@ pub const FILE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(120
 impl Script {
     /// Read the script file `path` (a regular file under the size limit, UTF-8 TOML).
     pub fn load(path: &Path) -> Result<Script> {
-        let bytes = crate::scene::limits::read_regular(path, crate::scene::limits::MAX_TEXT_BYTES)
+        let bytes = crate::files::read_regular(path, crate::limits::MAX_TEXT_BYTES)
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         let text = String::from_utf8(bytes).map_err(|_| anyhow::anyhow!("{}: not valid UTF-8", path.display()))?;
         Script::parse(&text, path)
@@ -111,7 +111,7 @@ impl Script {
     /// A script from its text; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Script> {
         let file: File = toml::from_str(text)
-            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), crate::gpu::one_line(&e.to_string())))?;
+            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), crate::error::one_line(&e.to_string())))?;
         anyhow::ensure!(
             !(file.step.is_empty() && file.repeat_until_file.is_some()),
             "{}: repeat_until_file needs at least one [[step]]",
@@ -180,7 +180,7 @@ pub fn apply_set(view: &mut SceneView, fragment: &str, origin: &Path) -> Result<
 pub fn merged_scene(scene: &scene::Scene, fragment: &str, origin: &Path) -> Result<scene::Scene> {
     let mut base: toml::Value = toml::from_str(&scene::to_toml(scene)).context("current scene")?;
     let patch: toml::Value = toml::from_str(fragment)
-        .map_err(|e| anyhow::anyhow!("{}: set: {}", origin.display(), crate::gpu::one_line(&e.to_string())))?;
+        .map_err(|e| anyhow::anyhow!("{}: set: {}", origin.display(), crate::error::one_line(&e.to_string())))?;
     merge(&mut base, patch);
     let text = toml::to_string(&base)?;
     // glTF-converted materials are in the text as overrides: the parsed scene has the same list

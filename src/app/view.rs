@@ -131,7 +131,7 @@ impl SceneView {
                     return true;
                 }
                 Err(e) => {
-                    self.error = Some(crate::gpu::one_line(&format!("{e:#}")));
+                    self.error = Some(crate::error::one_line(&format!("{e:#}")));
                     self.scene = self.session.scene.clone();
                     return false;
                 }
@@ -145,7 +145,7 @@ impl SceneView {
                     self.display.rebind(gpu, &self.session);
                 }
                 Err(e) => {
-                    self.error = Some(crate::gpu::one_line(&format!("{e:#}")));
+                    self.error = Some(crate::error::one_line(&format!("{e:#}")));
                     self.scene.post = self.session.scene.post.clone();
                 }
             }
@@ -233,7 +233,7 @@ impl SceneView {
             std::fs::create_dir_all(dir)
                 .map_err(|e| anyhow::anyhow!("{}: cannot create folder: {e}", dir.display()))?;
         }
-        Ok(crate::output::write_atomic(path, scene::to_toml(&self.session.scene).as_bytes())?)
+        Ok(crate::files::write_atomic(path, scene::to_toml(&self.session.scene).as_bytes())?)
     }
 
     /// Orbit the camera about its target: `dx` turns about the up axis, `dy` tilts (radians).

@@ -1,7 +1,6 @@
 //! GPU plumbing: adapter/device selection, shader composition, timestamp queries and readback.
 //! No rendering logic lives here.
 
-pub mod constants;
 mod fullscreen;
 #[cfg(test)]
 pub(crate) mod layout_check;
@@ -17,11 +16,7 @@ pub use timer::{PassTimer, PassTimes};
 use crate::error::{Error, Result};
 use serde::Serialize;
 
-/// Why a GPU could not be had; the CLI maps this to exit code 2.
-#[derive(Debug, thiserror::Error)]
-#[error("no GPU adapter: {0} (on a machine without a GPU install Mesa lavapipe: apt-get install mesa-vulkan-drivers)")]
-pub struct NoAdapter(pub String);
-
+pub use crate::error::NoAdapter;
 /// What the dump and the logs record about the adapter.
 #[derive(Debug, Clone, Serialize)]
 pub struct AdapterReport {
@@ -146,7 +141,7 @@ impl Gpu {
         let sink = uncaptured.clone();
         self.device.on_uncaptured_error(std::sync::Arc::new(move |e| {
             let mut first = sink.lock().unwrap_or_else(|p| p.into_inner());
-            first.get_or_insert_with(|| one_line(&e.to_string()));
+            first.get_or_insert_with(|| crate::error::one_line(&e.to_string()));
         }));
         self.uncaptured = Some(uncaptured);
     }
@@ -185,7 +180,10 @@ impl Gpu {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let out = f();
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(Error::Gpu(format!("GPU validation failed in {what}: {}", one_line(&e.to_string()))));
+            return Err(Error::Gpu(format!(
+                "GPU validation failed in {what}: {}",
+                crate::error::one_line(&e.to_string())
+            )));
         }
         Ok(out)
     }
@@ -229,11 +227,6 @@ impl Gpu {
         buffer.unmap();
         Ok(bytes)
     }
-}
-
-/// Collapse a multi-line message into one line.
-pub fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
 /// Bytes per row of a texture readback, padded to wgpu's copy alignment.

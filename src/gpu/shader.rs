@@ -1,5 +1,5 @@
 //! WGSL sources: one file per pass in `shaders/`, with the enum codes generated from Rust
-//! (`gpu::constants`), `common.wgsl` (conventions, SH, lighting) and, for the render passes,
+//! (`crate::codes`), `common.wgsl` (conventions, SH, lighting) and, for the render passes,
 //! `frame.wgsl` (the shared per-frame bind group) prepended.
 
 /// One WGSL shader: its `shaders/` file and the preludes it needs.
@@ -48,7 +48,7 @@ impl ShaderSource {
     /// The full WGSL: generated constants, the preludes, the body, with `CUBE_FORMAT` replaced by
     /// the storage format of `cube_format`.
     pub fn composed(&self, cube_format: wgpu::TextureFormat) -> String {
-        let mut s = super::constants::wgsl_constants();
+        let mut s = crate::codes::wgsl_constants();
         // the largest finite value the cube stores: radiance above it is clamped, not Inf
         let max = if cube_format == wgpu::TextureFormat::Rgba32Float { f32::MAX } else { half::f16::MAX.to_f32() };
         s.push_str(&format!("const CUBE_MAX: f32 = {max:e};\n"));
@@ -104,6 +104,20 @@ pub fn shader_module_unchecked(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// No shader writes a shared constant by hand: every `const NAME` of `crate::codes` is
+    /// declared only by the generated prelude.
+    #[test]
+    fn shaders_declare_no_shared_constants_of_their_own() {
+        let names: Vec<String> = crate::codes::shader_constants().into_iter().map(|c| c.0).collect();
+        for s in SHADERS {
+            for text in s.prelude.iter().chain([&s.body]) {
+                for name in &names {
+                    assert!(!text.contains(&format!("const {name}:")), "{}: declares {name} by hand", s.name);
+                }
+            }
+        }
+    }
 
     /// naga parses and validates every composed shader (catches WGSL errors without a GPU).
     #[test]

@@ -8,8 +8,8 @@
 //! level wide; cube B's mip k holds rung 2k + 1, half that n, on the same face. Each level is as
 //! coarse as its lobe allows, and the forward pass blends the two rungs around the material's n
 //! (common.wgsl `glossy_lookup`). Rungs a factor 2 apart, not the 4 of one mip chain: a blend
-//! of two lobes is not the lobe between them, and on the held-out interior probe the 4× blend
-//! alone is 2.4 % off at n = 8 (median), the 2× one 0.65 %.
+//! of two lobes is not the lobe between them, and the further apart they are the further off the
+//! blend is (docs/glossy.md, "How", has the figures).
 //!
 //! Each texel is estimated by importance sampling the lobe (cos θ = ξ^(1/(n+1))) with filtered
 //! lookups from the source cube's mips (Colbert & Křivánek 2007, GPU Gems 3 ch. 20): a sample of
@@ -23,15 +23,13 @@
 //! as E_light and its spread), and the forward pass adds the light's lobe for the material's
 //! own n (forward.wgsl `light_lobe`). A sun 10⁵× its sky read through filtered lookups leaves
 //! blotches in wide lobes, and blending two rungs misplaces its highlight's energy; the light
-//! term has neither (rooitou_park, n = 8: 5.5 % → 1.35 % median).
+//! term has neither (docs/glossy.md, "Accuracy").
 
 use super::{CubeMips, EnvCube};
 use crate::gpu::{shader_module, PassTimer};
 use wgpu::util::DeviceExt;
 
-/// Mip k of glossy cube A holds the lobe of exponent n = (F_k / GLOSSY_FACE_PER_ROOT_N)²
-/// (generated into the shaders as a WGSL constant: common.wgsl's lookup inverts this rule).
-pub const GLOSSY_FACE_PER_ROOT_N: f32 = 4.0;
+pub use crate::codes::GLOSSY_FACE_PER_ROOT_N;
 
 /// The largest face of a glossy cube (n_0 = 4096, a lobe 0.9° wide): sharper lobes than
 /// rung 0 are blended with the mirror reflection in the forward pass.

@@ -1,4 +1,5 @@
-//! Probe → cube map → mips → SH: the image-based-lighting precomputation, all on the GPU.
+//! Probe → cube map → mips → SH: the image-based-lighting precomputation, on the GPU (the
+//! dominant light is found on a read-back SH level of the cube, `dominant`).
 //! Each stage is a small struct: `new(device)` builds its pipeline once, `encode(...)` records it.
 
 mod convert;

@@ -8,21 +8,11 @@ pub use display::{encodes_srgb, DisplayPass};
 
 use crate::error::{Error, Result};
 use crate::gpu::{AdapterReport, PassTimes};
-use crate::render::Frame;
-use crate::session::Session;
+use crate::session::{Frame, Session};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
-/// Write `bytes` to `path` atomically (temp file + rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let result = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(|e| Error::file(path, format!("cannot write: {e}")))
-}
+pub use crate::files::write_atomic;
 
 /// sRGB opto-electronic transfer function.
 pub fn srgb_encode(x: f32) -> f32 {

@@ -1,7 +1,7 @@
 //! Bloom (shaders/post_blur.wgsl, docs/post.md §4-5): each bright level blurred by a separable
 //! Gaussian, horizontal then vertical, the vertical pass summing the levels coarse to fine.
 
-use super::{entries, shader_module, uniform, Build, Chain, Dispatch};
+use super::{entries, shader_module_unchecked, uniform, Build, Chain, Dispatch};
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -50,7 +50,7 @@ impl BloomPass {
     pub(super) fn new(b: &Build, bright: &Chain) -> BloomPass {
         let device = &b.gpu.device;
         // the tap count is a pipeline constant (see post_blur.wgsl)
-        let module = shader_module(device, "post_blur", b.format);
+        let module = shader_module_unchecked(device, "post_blur", b.format);
         let (pairs, taps) = gaussian_taps(b.settings.bloom_radius);
         let blur_pipeline = |entry: &str| {
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {

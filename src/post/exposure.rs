@@ -1,7 +1,7 @@
 //! Exposure (shaders/post_exposure.wgsl, docs/post.md §6): the log-average luminance of R_1 in
 //! partial sums, then one invocation that adds them, adapts over time and writes the scale.
 
-use super::{entries, shader_module, storage, uniform, Build};
+use super::{entries, shader_module_unchecked, storage, uniform, Build};
 use crate::scene::{ExposureMode, PostSettings};
 
 pub(super) const EXPOSURE_INVOCATIONS: u32 = 256;
@@ -69,7 +69,7 @@ impl ExposurePass {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let module = shader_module(device, "post_exposure", b.format);
+        let module = shader_module_unchecked(device, "post_exposure", b.format);
         let pipeline = |entry: &str| {
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry),

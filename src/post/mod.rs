@@ -13,7 +13,7 @@ mod tonemap;
 pub use tonemap::load_vignette_map;
 
 use crate::error::Result;
-use crate::gpu::{shader_module_unchecked as shader_module, Gpu, PassTimer, TextureReadback};
+use crate::gpu::{shader_module_unchecked, Gpu, PassTimer, TextureReadback};
 use crate::scene::PostSettings;
 use bloom::BloomPass;
 use exposure::{runs_exposure, ExposurePass};
@@ -166,7 +166,7 @@ pub struct PostChain {
 }
 
 fn pipeline(device: &wgpu::Device, format: wgpu::TextureFormat, name: &str, entry: &str) -> wgpu::ComputePipeline {
-    let module = shader_module(device, name, format);
+    let module = shader_module_unchecked(device, name, format);
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(entry),
         layout: None,

@@ -2,7 +2,7 @@
 //! vignette and tone mapping, one evaluation per pixel into the display-linear target D; with
 //! stage dumps also the compute entry that writes the full-size stages F, C and X.
 
-use super::{entries, shader_module, storage, uniform, Build, Dispatch, DISPLAY_FORMAT};
+use super::{entries, shader_module_unchecked, storage, uniform, Build, Dispatch, DISPLAY_FORMAT};
 use crate::error::{Error, Result};
 use crate::scene::BloomMode;
 use wgpu::util::DeviceExt;
@@ -21,7 +21,7 @@ pub(super) struct FinalParams {
 /// channels), bilinear at the frame's pixel centres with clamp to edge (docs/post.md §7).
 pub fn load_vignette_map(path: &std::path::Path, w: u32, h: u32) -> Result<Vec<f32>> {
     let fail = |e: &dyn std::fmt::Display| Error::file(path, e);
-    if let Some(problem) = crate::scene::limits::regular_file_problem(path, crate::scene::limits::MAX_FILE_BYTES) {
+    if let Some(problem) = crate::files::regular_file_problem(path, crate::limits::MAX_FILE_BYTES) {
         return Err(fail(&problem));
     }
     let file = std::fs::File::open(path).map_err(|e| fail(&e))?;
@@ -118,7 +118,7 @@ impl TonemapPass {
         let device = &b.gpu.device;
         let settings = b.settings;
         // the final pass is specialised by pipeline constants (see post_final.wgsl)
-        let module = shader_module(device, "post_final", b.format);
+        let module = shader_module_unchecked(device, "post_final", b.format);
         let constants = [
             ("TONEMAP_OP", settings.tonemap.gpu_code() as f64),
             ("BLOOM", settings.bloom as u32 as f64),

@@ -134,19 +134,19 @@ fn read_error(e: io::Error) -> DecodeProblem {
 fn exr_problem(e: x::Error) -> DecodeProblem {
     match e {
         x::Error::NotSupported(msg) => {
-            DecodeProblem::Unsupported(format!("unsupported OpenEXR feature: {}", one_line(&msg)))
+            DecodeProblem::Unsupported(format!("unsupported OpenEXR feature: {}", first_line(&msg)))
         }
         // The crate reports a short read as "reference to missing bytes".
         x::Error::Invalid(msg) if msg.contains("missing bytes") => {
             DecodeProblem::Invalid("truncated OpenEXR file (reference to missing bytes)".into())
         }
-        x::Error::Invalid(msg) => DecodeProblem::Invalid(format!("invalid OpenEXR file: {}", one_line(&msg))),
+        x::Error::Invalid(msg) => DecodeProblem::Invalid(format!("invalid OpenEXR file: {}", first_line(&msg))),
         x::Error::Io(e) => read_error(e),
         x::Error::Aborted => DecodeProblem::Invalid("OpenEXR decoding aborted".into()),
     }
 }
 
-fn one_line(s: &str) -> String {
+fn first_line(s: &str) -> String {
     s.lines().next().unwrap_or("").trim().to_string()
 }
 
@@ -159,7 +159,7 @@ fn catch_decoder_panic<T>(f: impl FnOnce() -> T) -> Result<T, DecodeProblem> {
             .map(|s| s.to_string())
             .or_else(|| payload.downcast_ref::<String>().cloned())
             .unwrap_or_else(|| "unknown panic".to_string());
-        DecodeProblem::MalformedExr(one_line(&text))
+        DecodeProblem::MalformedExr(first_line(&text))
     })
 }
 
@@ -226,7 +226,7 @@ pub fn write_exr_rgb_f32(path: &Path, width: u32, height: u32, pixels: &[[f32; 3
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::probe::{load_image, shared_asset};
+    use crate::probe::{load_image, test_asset};
 
     fn test_pixels(w: u32, h: u32) -> Vec<[f32; 3]> {
         (0..w * h)
@@ -239,7 +239,7 @@ mod tests {
 
     #[test]
     fn stage_latlong_decodes() {
-        let img = read_exr(&shared_asset("probes/latlong/StageEnvLatLong.exr")).unwrap();
+        let img = read_exr(&test_asset("probes/StageEnvLatLong.exr")).unwrap();
         assert_eq!((img.width, img.height), (1000, 500));
         assert!(img.data.iter().flatten().all(|c| c.is_finite()));
         let max = img.max_value();
@@ -248,7 +248,7 @@ mod tests {
 
     #[test]
     fn stage_cube_decodes() {
-        let img = load_image(&shared_asset("probes/cube_faces/StageEnvCube.exr")).unwrap();
+        let img = load_image(&test_asset("probes/StageEnvCube.exr")).unwrap();
         assert_eq!((img.width, img.height), (256, 1536));
         assert!(img.max_value() > 100.0);
     }
@@ -300,7 +300,7 @@ mod tests {
         assert!(decode_exr(&garbage).is_err());
 
         // Real files cut short, and a written file with damaged pixel data.
-        let real = std::fs::read(shared_asset("probes/latlong/StageEnvLatLong.exr")).unwrap();
+        let real = std::fs::read(test_asset("probes/StageEnvLatLong.exr")).unwrap();
         // Level 0 (the only one we read) is the first ~73% of the tiles; a cut after it only
         // loses smaller mip levels and still decodes.
         for cut in [4, 20, 300, 1000, real.len() / 3, real.len() * 7 / 10] {

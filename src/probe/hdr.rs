@@ -417,17 +417,18 @@ pub fn write_hdr(path: &Path, image: &Image) -> Result<(), ProbeError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::probe::shared_asset;
+    use crate::probe::test_asset;
 
-    const ALL_HDR: [(&str, u32, u32); 8] = [
-        ("probes/latlong/rooitou_park_1k.hdr", 1024, 512),
-        ("probes/latlong/st_fagans_interior_1k.hdr", 1024, 512),
-        ("probes/latlong/grace.hdr", 256, 128),
-        ("probes/latlong/pisa.hdr", 256, 128),
-        ("probes/latlong/wells.hdr", 256, 128),
-        ("probes/angular/rnl_probe.hdr", 900, 900),
-        ("probes/cross/grace_cross.hdr", 768, 1024),
-        ("probes/cross/rnl_cross.hdr", 768, 1024),
+    /// Every `.hdr` in assets/probes: the RLE files as published, the two Debevec probes
+    /// decimated 2x into flat RGBE (assets/CREDITS.md).
+    const ALL_HDR: [(&str, u32, u32); 7] = [
+        ("probes/rooitou_park_1k.hdr", 1024, 512),
+        ("probes/st_fagans_interior_1k.hdr", 1024, 512),
+        ("probes/grace.hdr", 256, 128),
+        ("probes/pisa.hdr", 256, 128),
+        ("probes/wells.hdr", 256, 128),
+        ("probes/rnl_probe.hdr", 450, 450),
+        ("probes/rnl_cross.hdr", 384, 512),
     ];
 
     fn header(extra: &str, res: &str) -> Vec<u8> {
@@ -435,22 +436,20 @@ mod tests {
     }
 
     #[test]
-    fn every_shared_hdr_decodes_completely() {
+    fn every_shipped_hdr_decodes_completely() {
         // The list above must cover every .hdr in the probes folder.
         let mut found = Vec::new();
-        let root = shared_asset("probes");
-        for dir in std::fs::read_dir(&root).unwrap() {
-            for f in std::fs::read_dir(dir.unwrap().path()).unwrap() {
-                let p = f.unwrap().path();
-                if p.extension().is_some_and(|e| e == "hdr") {
-                    found.push(p.strip_prefix(root.parent().unwrap()).unwrap().to_owned());
-                }
+        let root = test_asset("probes");
+        for f in std::fs::read_dir(&root).unwrap() {
+            let p = f.unwrap().path();
+            if p.extension().is_some_and(|e| e == "hdr") {
+                found.push(p.strip_prefix(root.parent().unwrap()).unwrap().to_owned());
             }
         }
         assert_eq!(found.len(), ALL_HDR.len(), "{found:?}");
 
         for (rel, w, h) in ALL_HDR {
-            let bytes = std::fs::read(shared_asset(rel)).unwrap();
+            let bytes = std::fs::read(test_asset(rel)).unwrap();
             let (img, used) = decode_hdr_counted(&bytes).unwrap_or_else(|e| panic!("{rel}: {e}"));
             assert_eq!((img.width, img.height), (w, h), "{rel}");
             assert_eq!(used, bytes.len(), "{rel}: decode must consume the whole file");
@@ -461,8 +460,8 @@ mod tests {
 
     #[test]
     fn odd_headers_are_tolerated() {
-        let rooitou = std::fs::read(shared_asset("probes/latlong/rooitou_park_1k.hdr")).unwrap();
-        let fagans = std::fs::read(shared_asset("probes/latlong/st_fagans_interior_1k.hdr")).unwrap();
+        let rooitou = std::fs::read(test_asset("probes/rooitou_park_1k.hdr")).unwrap();
+        let fagans = std::fs::read(test_asset("probes/st_fagans_interior_1k.hdr")).unwrap();
         let head = |b: &[u8]| String::from_utf8_lossy(&b[..200]).into_owned();
         assert!(head(&rooitou).contains("PRIMARIES=0 0 0 0 0 0 0 0"));
         assert_eq!(head(&fagans).lines().nth(1), Some("#?RADIANCE"));
@@ -545,7 +544,7 @@ mod tests {
 
     #[test]
     fn truncated_files_are_errors() {
-        let bytes = std::fs::read(shared_asset("probes/latlong/grace.hdr")).unwrap();
+        let bytes = std::fs::read(test_asset("probes/grace.hdr")).unwrap();
         let data_start = bytes.windows(10).position(|w| w == b"+X 256\n\x02\x02\x01").unwrap() + 7;
         for cut in [
             0,

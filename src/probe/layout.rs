@@ -19,25 +19,7 @@ use std::fmt;
 
 use glam::{DVec2, DVec3, Vec2, Vec3};
 
-/// How an environment image maps onto the sphere of directions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Deserialize, serde::Serialize)]
-#[serde(try_from = "String", into = "String")]
-pub enum Layout {
-    /// Equirectangular, 2:1, OpenEXR `envmap=latlong`.
-    LatLong,
-    /// Debevec angular map, square.
-    Angular,
-    /// Mirror-ball photograph, square.
-    Sphere,
-    /// 3 × 4 faces (HDRShop).
-    VerticalCross,
-    /// 4 × 3 faces.
-    HorizontalCross,
-    /// OpenEXR `envmap=cube`: N × 6N, faces +X, −X, +Y, −Y, +Z, −Z top to bottom.
-    Strip,
-    /// Six faces in the GPU cube convention, stacked as N × 6N in face order.
-    Faces,
-}
+pub use crate::codes::Layout;
 
 impl Layout {
     /// Parse a layout name: `latlong`, `angular`, `sphere`, `cross`, `vcross`, `hcross`,
@@ -306,8 +288,8 @@ pub(crate) fn angular_dir_f64(uv: DVec2) -> Option<DVec3> {
 // ---------------------------------------------------------------------------------------
 // Mirror ball
 
-/// Direction → mirror-ball uv (stable form of the seed formula). −Z is the centre; within
-/// `1 − z < 1e-6` of +Z the rim point (0.5, 1) is returned.
+/// Direction → mirror-ball uv (stable form of the formula of docs/dissertation.md, §5.3.1). −Z is
+/// the centre; within `1 − z < 1e-6` of +Z the rim point (0.5, 1) is returned.
 pub fn sphere_uv(d: Vec3) -> Vec2 {
     sphere_uv_f64(unit(d)).as_vec2()
 }

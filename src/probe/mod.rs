@@ -28,15 +28,8 @@ pub use layout::{
 pub use sample::EnvProbe;
 pub use sanitize::{sanitize, SanitizeReport};
 
-/// Largest width or height we accept from a file header.
-pub const MAX_DIMENSION: u32 = 16384;
-/// Largest pixel count of an image kept at full resolution ([`load_image`], [`decode_hdr`],
-/// [`decode_exr`]): 2^27 = 128 Mi pixels, 1.5 GiB as f32 RGB, which already admits 16384×8192.
-/// [`load_probe`] and [`load_probe_faces`] box-reduce a probe over
-/// [`reduce::SOURCE_BUDGET_BYTES`] while decoding it, so they need only [`MAX_DIMENSION`] per
-/// side (up to 16384² = 2^28 pixels).
-pub const MAX_PIXELS: u64 = 1 << 27;
-
+pub use crate::error::{DecodeProblem, ProbeError};
+pub use crate::limits::{MAX_DIMENSION, MAX_PIXELS};
 /// A decoded image: linear RGB, row-major, row 0 at the top.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
@@ -79,49 +72,6 @@ impl Image {
     }
 }
 
-/// What is wrong with a file's contents (without the path; [`ProbeError`] adds it).
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum DecodeProblem {
-    /// Not a file of the expected format (its signature is wrong); the message says which.
-    #[error("{0}")]
-    BadMagic(String),
-    /// Empty, or larger than [`MAX_DIMENSION`] / [`MAX_PIXELS`].
-    #[error("image is {width}x{height}, {}", size_problem_text(*.width, *.height))]
-    BadSize {
-        /// Width the header claims, in pixels.
-        width: u64,
-        /// Height the header claims, in pixels.
-        height: u64,
-    },
-    /// `scanline` is the 0-based index (in file order) of the first incomplete scanline.
-    #[error("truncated at scanline {scanline} of {height}")]
-    Truncated {
-        /// 0-based index (file order) of the first incomplete scanline.
-        scanline: u32,
-        /// Scanlines the header announced.
-        height: u32,
-    },
-    /// A valid file using a feature we do not read; the message names it.
-    #[error("{0}")]
-    Unsupported(String),
-    /// A malformed file; the message says how.
-    #[error("{0}")]
-    Invalid(String),
-    /// The OpenEXR decoder panicked; the payload is kept (first line) for bug reports.
-    #[error("malformed OpenEXR file (decoder panicked: {0})")]
-    MalformedExr(String),
-}
-
-fn size_problem_text(width: u64, height: u64) -> String {
-    if width == 0 || height == 0 {
-        "which is empty".to_string()
-    } else if width > MAX_DIMENSION as u64 || height > MAX_DIMENSION as u64 {
-        format!("larger than the {MAX_DIMENSION} limit")
-    } else {
-        format!("{} pixels, more than the {MAX_PIXELS} limit", width * height)
-    }
-}
-
 /// Reject sizes before allocating: a header can claim anything. This is the rule for images
 /// kept at full resolution ([`MAX_DIMENSION`] per side, [`MAX_PIXELS`] in all).
 pub fn check_dimensions(width: u64, height: u64) -> Result<(), DecodeProblem> {
@@ -148,65 +98,6 @@ pub(crate) fn check_sides(width: u64, height: u64) -> Result<(), DecodeProblem> 
     }
 }
 
-/// A failure to load a probe. Every message is one line: `"{path}: {problem}"`.
-#[derive(Debug, thiserror::Error)]
-pub enum ProbeError {
-    /// The file does not exist.
-    #[error("{}: no such file", .path.display())]
-    NotFound {
-        /// The missing file.
-        path: PathBuf,
-    },
-    /// Not marked `#[source]`: the message already contains it, and one line is the rule.
-    #[error("{}: {error}", .path.display())]
-    Io {
-        /// The file that could not be read.
-        path: PathBuf,
-        /// The I/O error.
-        error: io::Error,
-    },
-    /// The contents could not be decoded.
-    #[error("{}: {problem}", .path.display())]
-    Decode {
-        /// The image file.
-        path: PathBuf,
-        /// What is wrong with it.
-        problem: DecodeProblem,
-    },
-    /// The image does not fit the layout (or six faces do not form a cube).
-    #[error("{}: {problem}", .path.display())]
-    Layout {
-        /// The image file.
-        path: PathBuf,
-        /// What does not fit, one line.
-        problem: String,
-    },
-}
-
-impl ProbeError {
-    /// The file the error is about.
-    pub fn path(&self) -> &Path {
-        match self {
-            ProbeError::NotFound { path }
-            | ProbeError::Io { path, .. }
-            | ProbeError::Decode { path, .. }
-            | ProbeError::Layout { path, .. } => path,
-        }
-    }
-
-    pub(crate) fn io(path: &Path, error: io::Error) -> ProbeError {
-        if error.kind() == io::ErrorKind::NotFound {
-            ProbeError::NotFound { path: path.to_path_buf() }
-        } else {
-            ProbeError::Io { path: path.to_path_buf(), error }
-        }
-    }
-
-    pub(crate) fn decode(path: &Path, problem: DecodeProblem) -> ProbeError {
-        ProbeError::Decode { path: path.to_path_buf(), problem }
-    }
-}
-
 const EXR_MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
 
 /// Load an RGBE (.hdr) or OpenEXR image. The format is chosen by the magic bytes, not the
@@ -222,7 +113,7 @@ pub fn load_image(path: &Path) -> Result<Image, ProbeError> {
 /// than the file's `width × height` (streamed: the full image is never held), or into the full
 /// image (checked against [`MAX_PIXELS`]) where it is the same.
 pub(crate) fn load_image_planned(path: &Path, plan: &dyn Fn(u32, u32) -> (u32, u32)) -> Result<Target, ProbeError> {
-    if let Some(problem) = crate::scene::limits::regular_file_problem(path, crate::scene::limits::MAX_FILE_BYTES) {
+    if let Some(problem) = crate::files::regular_file_problem(path, crate::limits::MAX_FILE_BYTES) {
         return Err(ProbeError::io(path, io::Error::new(io::ErrorKind::InvalidInput, problem)));
     }
     let mut magic = [0u8; 4];
@@ -398,11 +289,11 @@ pub(crate) fn load_probe_faces_with(paths: &[PathBuf; 6], plan: Plan) -> Result<
     Ok(LoadedProbe { layout: Layout::Faces, image, sanitize: report, source: paths[0].clone(), reduced_from })
 }
 
-/// Path of a shared test asset. The crate sits next to `shared/` in the repository.
+/// Path of a test asset in the repository's `assets/` (credited in assets/CREDITS.md).
 #[cfg(test)]
-pub(crate) fn shared_asset(rel: &str) -> PathBuf {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets").join(rel);
-    assert!(path.exists(), "missing shared asset {}", path.display());
+pub(crate) fn test_asset(rel: &str) -> PathBuf {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join(rel);
+    assert!(path.exists(), "missing test asset {}", path.display());
     path
 }
 
@@ -463,21 +354,20 @@ mod tests {
 
     #[test]
     fn load_probe_detects_and_validates_layout() {
-        let p = load_probe(&shared_asset("probes/latlong/grace.hdr"), None).unwrap();
+        let p = load_probe(&test_asset("probes/grace.hdr"), None).unwrap();
         assert_eq!(p.layout, Layout::LatLong);
         assert_eq!((p.image.width, p.image.height), (256, 128));
         assert!(p.sanitize.is_clean());
 
-        let e =
-            load_probe(&shared_asset("probes/latlong/grace.hdr"), Some(Layout::VerticalCross)).unwrap_err().to_string();
+        let e = load_probe(&test_asset("probes/grace.hdr"), Some(Layout::VerticalCross)).unwrap_err().to_string();
         assert!(e.ends_with("layout 'cross' needs a 3:4 or 4:3 image, got 256x128"), "{e}");
 
-        let e = load_probe(&shared_asset("probes/angular/rnl_probe.hdr"), None).unwrap_err().to_string();
+        let e = load_probe(&test_asset("probes/rnl_probe.hdr"), None).unwrap_err().to_string();
         assert!(e.contains("square image is ambiguous"), "{e}");
-        let p = load_probe(&shared_asset("probes/angular/rnl_probe.hdr"), Some(Layout::Angular)).unwrap();
+        let p = load_probe(&test_asset("probes/rnl_probe.hdr"), Some(Layout::Angular)).unwrap();
         assert_eq!(p.layout, Layout::Angular);
 
-        let p = load_probe(&shared_asset("probes/cube_faces/StageEnvCube.exr"), None).unwrap();
+        let p = load_probe(&test_asset("probes/StageEnvCube.exr"), None).unwrap();
         assert_eq!(p.layout, Layout::Strip);
     }
 
@@ -520,17 +410,17 @@ mod tests {
 
     #[test]
     fn normal_probes_are_not_reduced() {
-        for rel in ["probes/latlong/grace.hdr", "probes/latlong/rooitou_park_1k.hdr"] {
-            let p = load_probe(&shared_asset(rel), None).unwrap();
+        for rel in ["probes/grace.hdr", "probes/rooitou_park_1k.hdr"] {
+            let p = load_probe(&test_asset(rel), None).unwrap();
             assert_eq!(p.reduced_from, None);
-            assert_eq!(p.image, load_image(&shared_asset(rel)).unwrap());
+            assert_eq!(p.image, load_image(&test_asset(rel)).unwrap());
         }
     }
 
     #[test]
     fn streamed_reduction_equals_reducing_the_decoded_image() {
         // RLE scanlines, top to bottom: the streamed sums run in the same order, bit for bit.
-        let path = shared_asset("probes/latlong/grace.hdr");
+        let path = test_asset("probes/grace.hdr");
         let p = load_probe_with(&path, None, &halve).unwrap();
         assert_eq!(p.reduced_from, Some((256, 128)));
         assert_eq!(p.layout, Layout::LatLong);

@@ -176,7 +176,7 @@ impl TryFrom<LoadedProbe> for EnvProbe {
 mod tests {
     use super::*;
     use crate::probe::layout::{angular_dir, cube_dir, hcross_dir, latlong_dir, sphere_dir, strip_dir, vcross_dir};
-    use crate::probe::{load_probe, shared_asset};
+    use crate::probe::{load_probe, test_asset};
     use glam::Vec2;
 
     /// Well-spread directions on the sphere (Fibonacci lattice).
@@ -336,13 +336,13 @@ mod tests {
     }
 
     fn probe(rel: &str, layout: Option<Layout>) -> EnvProbe {
-        EnvProbe::try_from(load_probe(&shared_asset(rel), layout).unwrap()).unwrap()
+        EnvProbe::try_from(load_probe(&test_asset(rel), layout).unwrap()).unwrap()
     }
 
     #[test]
     fn stage_strip_matches_stage_latlong() {
-        let cube = probe("probes/cube_faces/StageEnvCube.exr", None);
-        let latlong = probe("probes/latlong/StageEnvLatLong.exr", None);
+        let cube = probe("probes/StageEnvCube.exr", None);
+        let latlong = probe("probes/StageEnvLatLong.exr", None);
         assert_eq!((cube.layout(), latlong.layout()), (Layout::Strip, Layout::LatLong));
         let (corr, median) = agreement(&cube, &latlong, |d| d);
         assert!(corr > 0.95 && median < 0.1, "corr {corr}, median {median}");
@@ -353,8 +353,8 @@ mod tests {
 
     #[test]
     fn rnl_angular_matches_rnl_cross() {
-        let angular = probe("probes/angular/rnl_probe.hdr", Some(Layout::Angular));
-        let cross = probe("probes/cross/rnl_cross.hdr", None);
+        let angular = probe("probes/rnl_probe.hdr", Some(Layout::Angular));
+        let cross = probe("probes/rnl_cross.hdr", None);
         assert_eq!(cross.layout(), Layout::VerticalCross);
         let (corr, median) = agreement(&angular, &cross, |d| d);
         assert!(corr > 0.95 && median < 0.1, "corr {corr}, median {median}");

@@ -75,7 +75,7 @@ pub fn load_prefiltered(dir: &Path, intensity: f32, rotation: f32) -> Result<([[
         coefficients: Vec<[f32; 3]>,
     }
     let sh_path = dir.join("sh.json");
-    let bytes = crate::scene::limits::read_regular(&sh_path, 1 << 20).map_err(|e| Error::file(&sh_path, e))?;
+    let bytes = crate::files::read_regular(&sh_path, 1 << 20).map_err(|e| Error::file(&sh_path, e))?;
     let text = String::from_utf8(bytes).map_err(|e| Error::file(&sh_path, e))?;
     let sh: ShJson = serde_json::from_str(&text).map_err(|e| Error::file(&sh_path, e))?;
     if sh.order < 2 || sh.coefficients.len() < 9 || sh.coefficients.iter().flatten().any(|c| !c.is_finite()) {

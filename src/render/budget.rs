@@ -4,7 +4,7 @@
 //! The estimate counts the large textures only (within a few per cent of them); buffers,
 //! pipelines and the post chain's half-size levels come on top.
 
-use crate::scene::limits::MAX_TARGET_BYTES;
+use crate::limits::MAX_TARGET_BYTES;
 use crate::scene::Scene;
 
 /// Bytes of a cube of face `n` with its full mip chain (4/3 of the top level), `texel` bytes a

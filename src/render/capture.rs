@@ -1,6 +1,7 @@
-//! Dynamic HDR cube maps of the local scene (seed §5.4.3). A capture renders the local scene
-//! plus the background from a point (a reflective object's centre, or a `[[capture_points]]`
-//! entry) into the six faces of a cube, builds its mips and projects it to SH, all on the GPU.
+//! Dynamic HDR cube maps of the local scene (docs/dissertation.md, §5.4.3). A capture renders the
+//! local scene plus the background from a point (a reflective object's centre, or a
+//! `[[capture_points]]` entry) into the six faces of a cube, builds its mips and projects it to SH,
+//! all on the GPU.
 //!
 //! Captures are double-buffered: while frame f writes buffer f % 2, every capture pass reads the
 //! other buffer, so reflective objects see each other as they were in the previous frame. A

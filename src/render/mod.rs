@@ -40,31 +40,6 @@ pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 const CAPTURE_NEAR: f32 = 0.01;
 const CAPTURE_FAR: f32 = 1000.0;
 
-/// A linear HDR frame read back from the GPU (row 0 on top).
-pub struct Frame {
-    /// Width in pixels.
-    pub width: u32,
-    /// Height in pixels.
-    pub height: u32,
-    /// Linear HDR radiance (frame.exr), before any post-processing.
-    pub rgba: Vec<[f32; 4]>,
-    /// Display-linear result of the post chain (post.exr; frame.png is its sRGB encoding).
-    pub display: Vec<[f32; 4]>,
-    /// What the post chain measured (exposure); `None` until the session fills it in.
-    pub post: Option<crate::post::PostReport>,
-}
-
-impl Frame {
-    /// Linear HDR RGBA of pixel (x, y): column x, row y (row 0 on top).
-    pub fn pixel(&self, x: u32, y: u32) -> [f32; 4] {
-        self.rgba[(y * self.width + x) as usize]
-    }
-    /// The HDR frame as RGB, alpha dropped, rows top to bottom.
-    pub fn rgb(&self) -> Vec<[f32; 3]> {
-        self.rgba.iter().map(|p| [p[0], p[1], p[2]]).collect()
-    }
-}
-
 /// What frame.json records about anti-aliasing and filtering.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct AntialiasingReport {
@@ -110,7 +85,7 @@ pub struct CaptureReport {
 }
 
 /// Every persistent GPU resource of the frame (pipelines, meshes, uniforms, live captures,
-/// targets), built once by [`Renderer::new`]; usually driven through [`crate::session::Session`].
+/// targets), built once by [`Renderer::new`]; usually driven through the session, which adds the post chain.
 pub struct Renderer {
     /// Frame width in pixels (`camera.width`).
     pub width: u32,
@@ -132,8 +107,6 @@ pub struct Renderer {
     readback: TextureReadback,
     /// The static probe: cube, mips and SH.
     pub environment: Environment,
-    /// `DiffuseMethod::gpu_code` (shaders/forward.wgsl DIFFUSE_MODE)
-    diffuse_mode: u32,
     /// Frames encoded so far (scene time, round-robin faces).
     frame_index: u64,
     /// Frames whose captures were re-rendered; its parity picks the capture buffer written.
@@ -255,7 +228,6 @@ impl Renderer {
             target_size,
             readback,
             environment,
-            diffuse_mode,
             frame_index: 0,
             capture_generation: 0,
             capture_inputs: Vec::new(),
@@ -323,12 +295,12 @@ impl Renderer {
         }
         let bytes = &mut self.uniform_bytes;
         bytes.clear();
-        uniforms::push_slot(bytes, &FrameUniform::camera(&scene.camera, scene, self.diffuse_mode, self.target_size));
+        uniforms::push_slot(bytes, &FrameUniform::camera(&scene.camera, scene, self.target_size));
         for (&p, c) in self.capture_positions.iter().zip(&self.captures) {
             for f in 0..6 {
                 let view_proj = face_view_proj(f, p, CAPTURE_NEAR, CAPTURE_FAR);
                 let viewport = capture::Atlas::viewport(f, c.plan.resolution);
-                uniforms::push_slot(bytes, &FrameUniform::new(view_proj, p, scene, self.diffuse_mode, true, viewport));
+                uniforms::push_slot(bytes, &FrameUniform::new(view_proj, p, scene, true, viewport));
             }
         }
         queue.write_buffer(&self.slots.frame_buffer, 0, bytes);
@@ -595,10 +567,10 @@ impl Renderer {
         self.readback.encode(encoder, &self.targets.hdr, 0);
     }
 
-    /// Read the frame back after `encode_readback` was submitted.
-    pub fn read_frame(&self, gpu: &Gpu) -> Result<Frame> {
-        let rgba = self.readback.read_rgba(gpu)?;
-        Ok(Frame { width: self.width, height: self.height, rgba, display: Vec::new(), post: None })
+    /// The linear HDR frame (`width × height` RGBA, row 0 on top), read back after
+    /// `encode_readback` was submitted.
+    pub fn read_hdr(&self, gpu: &Gpu) -> Result<Vec<[f32; 4]>> {
+        self.readback.read_rgba(gpu)
     }
 
     /// View of the HDR frame texture ([`HDR_FORMAT`], frame size) that the post chain reads.

@@ -14,10 +14,7 @@
 use crate::scene::{Mesh, OcclusionMode, Scene, Shape};
 use glam::{Mat4, Vec3};
 
-/// Occluder spheres, moving and static together (shaders/frame.wgsl `Occluders`).
-pub const MAX_OCCLUDER_SPHERES: usize = 16;
-/// Occluder planes (static only).
-pub const MAX_OCCLUDER_PLANES: usize = 4;
+pub use crate::codes::{MAX_OCCLUDER_PLANES, MAX_OCCLUDER_SPHERES};
 
 /// The occluders of one frame, world space (group 0, binding 3).
 #[repr(C)]

@@ -8,8 +8,7 @@ use wgpu::util::DeviceExt;
 
 /// Dynamic uniform slots are 256 bytes apart (minUniformBufferOffsetAlignment).
 pub const SLOT: u64 = 256;
-/// Lights live in a fixed-size uniform array (shaders/frame.wgsl MAX_LIGHTS).
-pub const MAX_LIGHTS: usize = 16;
+pub use crate::codes::MAX_LIGHTS;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -26,28 +25,21 @@ pub struct FrameUniform {
 impl FrameUniform {
     /// `background`: draw the probe behind the local scene. Captures always do (they record what
     /// a reflective object sees); the camera follows `[render] background`.
-    pub fn new(
-        view_proj: Mat4,
-        eye: Vec3,
-        scene: &Scene,
-        diffuse_mode: u32,
-        background: bool,
-        viewport: [f32; 4],
-    ) -> FrameUniform {
+    pub fn new(view_proj: Mat4, eye: Vec3, scene: &Scene, background: bool, viewport: [f32; 4]) -> FrameUniform {
         FrameUniform {
             view_proj: view_proj.to_cols_array_2d(),
             inv_view_proj: view_proj.inverse().to_cols_array_2d(),
             eye: eye.extend(1.0).to_array(),
             ambient: scene.ambient.extend(0.0).to_array(),
-            flags: [scene.lights.len() as u32, diffuse_mode, background as u32, 0],
+            flags: [scene.lights.len() as u32, 0, background as u32, 0],
             viewport,
         }
     }
 
     /// The camera, drawn into a target of `target` = (width, height) pixels.
-    pub fn camera(cam: &Camera, scene: &Scene, diffuse_mode: u32, target: (u32, u32)) -> FrameUniform {
+    pub fn camera(cam: &Camera, scene: &Scene, target: (u32, u32)) -> FrameUniform {
         let viewport = [0.0, 0.0, target.0 as f32, target.1 as f32];
-        FrameUniform::new(cam.proj() * cam.view(), cam.position, scene, diffuse_mode, scene.render.background, viewport)
+        FrameUniform::new(cam.proj() * cam.view(), cam.position, scene, scene.render.background, viewport)
     }
 }
 

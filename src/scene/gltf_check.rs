@@ -5,7 +5,7 @@
 //! triangles the node graph instances (a hierarchy that lists each child twice doubles them a
 //! level). Each problem is one line for [`super::SceneError::Mesh`].
 
-use super::limits;
+use crate::limits;
 use gltf::json::{self, validation::Checked};
 use std::path::Path;
 
@@ -69,7 +69,7 @@ pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64
         if let (Some(uri), Some(base)) = (&b.uri, base) {
             if !uri.starts_with("data:") {
                 let file = base.join(uri);
-                if let Some(problem) = limits::regular_file_problem(&file, limits::MAX_FILE_BYTES) {
+                if let Some(problem) = crate::files::regular_file_problem(&file, limits::MAX_FILE_BYTES) {
                     return Err(format!("buffer {i}: '{uri}' {problem}"));
                 }
             }
@@ -155,7 +155,7 @@ pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64
         if let Some(t) = memo[i] {
             return t;
         }
-        if depth > super::limits::MAX_GLTF_NODE_DEPTH {
+        if depth > crate::limits::MAX_GLTF_NODE_DEPTH {
             return 0;
         }
         let node = &root.nodes[i];

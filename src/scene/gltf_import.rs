@@ -18,7 +18,7 @@ use gltf::mesh::Mode;
 use super::parse::io_error;
 use super::{LightingModel, Material, Mesh, SceneError, ShadingMode};
 
-use super::limits::MAX_GLTF_NODE_DEPTH as MAX_NODE_DEPTH;
+use crate::limits::MAX_GLTF_NODE_DEPTH as MAX_NODE_DEPTH;
 
 /// One `shape = "gltf"` object to import.
 pub(super) struct GltfImport<'a> {
@@ -41,7 +41,7 @@ impl GltfImport<'_> {
         let with_context =
             |context: &str, e: gltf::Error| self.error(format!("{context}{}", e.to_string().replace('\n', "; ")));
 
-        let bytes = super::limits::read_regular(path, super::limits::MAX_FILE_BYTES).map_err(|e| io_error(path, e))?;
+        let bytes = crate::files::read_regular(path, crate::limits::MAX_FILE_BYTES).map_err(|e| io_error(path, e))?;
         super::gltf_check::check_glb(&bytes).map_err(|e| self.error(format!("not a valid glTF 2.0 file: {e}")))?;
         let gltf = gltf::Gltf::from_slice_without_validation(&bytes)
             .map_err(|e| with_context("not a valid glTF 2.0 file: ", e))?;
@@ -297,7 +297,7 @@ mod tests {
     use crate::scene::{build_meshes, parse_scene, Scene};
 
     fn model(name: &str) -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/models").join(name)
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models").join(name)
     }
 
     /// A scene with one glTF object; `extra` goes into its `[[objects]]` table.

@@ -27,14 +27,14 @@ pub struct Mesh {
     /// intersects each pixel's ray with the sphere itself (shaders/forward.wgsl `fs_sphere`).
     pub sphere: Option<(Vec3, f32)>,
     /// Baked ambient occlusion: the cosine-weighted visibility of each vertex (one per
-    /// position, src/bake.rs); empty for an unoccluded mesh.
+    /// position, src/bake/mod.rs); empty for an unoccluded mesh.
     pub occlusion: Vec<f32>,
     /// A plane's baked occlusion, as a grid over its square instead of on its vertices (a
     /// tessellation fine enough for a contact shadow cost 70 ms a frame on llvmpipe).
     pub occlusion_map: Option<OcclusionMap>,
     /// Baked light from the local scene (`local_light` with `occlusion = "baked"`): per vertex,
     /// the irradiance the neighbours add minus the environment's irradiance they block
-    /// (src/scene/local_light.rs); empty where nothing is baked.
+    /// (src/bake/local_light.rs); empty where nothing is baked.
     pub local_light: Vec<Vec3>,
 }
 
@@ -130,12 +130,12 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
         .objects
         .iter()
         .map(|o| match o.shape {
-            Shape::Sphere { segments, rings, .. } => super::limits::sphere_triangles(segments, rings),
-            Shape::Plane { subdivisions, .. } => super::limits::plane_triangles(subdivisions),
+            Shape::Sphere { segments, rings, .. } => crate::limits::sphere_triangles(segments, rings),
+            Shape::Plane { subdivisions, .. } => crate::limits::plane_triangles(subdivisions),
             _ => 0,
         })
         .sum();
-    let mut budget = super::limits::MAX_SCENE_TRIANGLES.saturating_sub(shapes);
+    let mut budget = crate::limits::MAX_SCENE_TRIANGLES.saturating_sub(shapes);
     for (object, o) in scene.objects.iter().enumerate() {
         // The parser guarantees a material for spheres and planes; a hand-built Scene may not.
         let material = || {

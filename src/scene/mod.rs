@@ -6,10 +6,7 @@
 mod animation;
 mod gltf_check;
 mod gltf_import;
-pub mod limits;
-pub mod local_light;
 mod mesh;
-pub mod occlusion;
 mod parse;
 pub mod schema;
 mod write;
@@ -19,6 +16,8 @@ use std::path::PathBuf;
 
 use glam::{Mat4, Vec3};
 
+pub use crate::codes::{DiffuseMethod, LightingModel, ToneMapper};
+pub use crate::error::SceneError;
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
 pub use mesh::{build_meshes, plane_axes, sphere_mesh, Mesh, OcclusionMap};
 pub use parse::{load_scene, load_scene_with, parse_scene};
@@ -183,17 +182,6 @@ pub struct ProbeDesc {
     pub prefiltered: Option<PathBuf>,
 }
 
-/// A material's `lighting`: the reflection model for the scene's lights.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LightingModel {
-    /// `lambert`: diffuse only.
-    Lambert,
-    /// `phong`: diffuse plus a Phong specular lobe (reflected ray · view).
-    Phong,
-    /// `blinn-phong`: diffuse plus a Blinn-Phong specular lobe (half vector · normal).
-    BlinnPhong,
-}
-
 /// A material's `shading`: where lighting is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ShadingMode {
@@ -338,7 +326,7 @@ impl Scene {
 
 impl Scene {
     /// `local_light` with `occlusion = "baked"`: object `i`, if static, has the light of its
-    /// neighbours baked with its occlusion (src/scene/local_light.rs) and takes its diffuse
+    /// neighbours baked with its occlusion (src/bake/local_light.rs) and takes its diffuse
     /// light from the static probe plus that bake, not from a capture.
     pub fn local_light_baked(&self, i: usize) -> bool {
         self.render.local_light && self.render.occlusion == OcclusionMode::Baked && self.objects[i].animation.is_none()
@@ -390,18 +378,6 @@ pub struct Light {
     pub attenuation: Vec3,
 }
 
-/// `[render] diffuse`: where the image-based diffuse term comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DiffuseMethod {
-    /// Irradiance from the probe's order-2 spherical harmonics.
-    Sh,
-    /// No image-based diffuse term.
-    None,
-    /// Irradiance looked up by the normal in a brute-force convolved irradiance cube
-    /// (`probe.prefiltered`).
-    IrradianceMap,
-}
-
 /// The `[render]` table.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RenderSettings {
@@ -434,7 +410,7 @@ pub struct RenderSettings {
     pub error_budget: f64,
     /// Which of the knobs `auto` chooses the file sets itself.
     pub explicit: ExplicitKeys,
-    /// Ambient occlusion of the diffuse image-based light (seed §5.4.2, docs/occlusion.md).
+    /// Ambient occlusion of the diffuse image-based light (docs/dissertation.md, §5.4.2.1; docs/occlusion.md).
     pub occlusion: OcclusionMode,
     /// Cosine-weighted rays per vertex of a baked occlusion (stratified, k × k with k = ⌈√n⌉).
     pub occlusion_samples: u32,
@@ -471,7 +447,7 @@ pub enum OcclusionMode {
 pub enum Quality {
     /// `manual`: the keys as written and their defaults.
     Manual,
-    /// `auto`: the knobs the file leaves out are chosen to meet `error_budget` (see [`crate::quality`]).
+    /// `auto`: the knobs the file leaves out are chosen to meet `error_budget` (src/quality.rs, docs/frontier.md).
     Auto,
 }
 
@@ -611,25 +587,6 @@ pub enum ExposureMode {
     Auto,
 }
 
-/// `[post] tonemap`: the operator from HDR to display range (formulas in docs/post.md).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ToneMapper {
-    /// `linear`: no curve, clamped.
-    Linear,
-    /// `reinhard`: global, on luminance, `L / (1 + L)`.
-    Reinhard,
-    /// `reinhard-extended`: Reinhard with white point `white_point`.
-    ReinhardExtended,
-    /// `hable`: Uncharted 2 filmic curve, per channel.
-    Hable,
-    /// `aces`: Narkowicz's ACES fit, per channel.
-    Aces,
-    /// `pbr-neutral`: Khronos PBR Neutral.
-    PbrNeutral,
-    /// `agx`: minimal AgX (as three.js).
-    Agx,
-}
-
 /// `[post] bloom_mode`: how the bloom B joins the frame F.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BloomMode {
@@ -656,54 +613,6 @@ file_names!(ToneMapper {
     Agx = "agx",
 });
 file_names!(BloomMode { Add = "add", EnergyConserving = "energy-conserving" });
-
-/// Every error is one line that names the file (and for scene files the line and key).
-#[derive(Debug, thiserror::Error)]
-pub enum SceneError {
-    /// The file does not exist.
-    #[error("{}: no such file", .path.display())]
-    NotFound {
-        /// The missing file.
-        path: PathBuf,
-    },
-    /// Any other failure to read a file (permissions, not UTF-8, ...).
-    #[error("{}: {message}", .path.display())]
-    Io {
-        /// The file that could not be read.
-        path: PathBuf,
-        /// What went wrong, one line.
-        message: String,
-    },
-    /// A syntax or value error in the scene file. `key` is the dotted path of the offending
-    /// key or table (`objects[1].radius`), empty for syntax errors and the top level.
-    #[error("{}:{line}: {}{message}", .path.display(), key_prefix(.key))]
-    At {
-        /// The scene file.
-        path: PathBuf,
-        /// 1-based line of the offending key (for a missing key, of the table that should hold it).
-        line: usize,
-        /// Dotted key path, e.g. `objects[1].radius`; empty for syntax errors and the top level.
-        key: String,
-        /// What is wrong, one line.
-        message: String,
-    },
-    /// A mesh file (glTF) that cannot be used.
-    #[error("{}: {message}", .path.display())]
-    Mesh {
-        /// The model file (or the scene file when an object has no material).
-        path: PathBuf,
-        /// What is wrong, one line.
-        message: String,
-    },
-}
-
-fn key_prefix(key: &str) -> String {
-    if key.is_empty() {
-        String::new()
-    } else {
-        format!("{key}: ")
-    }
-}
 
 #[cfg(test)]
 mod tests {

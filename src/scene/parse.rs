@@ -22,10 +22,11 @@ use toml::de::{DeTable, DeValue};
 
 use super::schema::{self, Key, Kind, Need, Table, Value, UPDATE_RULE};
 use super::*;
+use crate::limits;
 
 /// Reads and parses a scene file.
 pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
-    let bytes = limits::read_regular(path, limits::MAX_TEXT_BYTES).map_err(|e| io_error(path, e))?;
+    let bytes = crate::files::read_regular(path, limits::MAX_TEXT_BYTES).map_err(|e| io_error(path, e))?;
     let text = String::from_utf8(bytes)
         .map_err(|_| SceneError::Io { path: path.into(), message: "not valid UTF-8".into() })?;
     parse_scene(&text, path)
@@ -48,7 +49,7 @@ pub fn load_scene_with(path: &Path, sets: &[String]) -> Result<Scene, SceneError
     if sets.is_empty() {
         return load_scene(path);
     }
-    let bytes = limits::read_regular(path, limits::MAX_TEXT_BYTES).map_err(|e| io_error(path, e))?;
+    let bytes = crate::files::read_regular(path, limits::MAX_TEXT_BYTES).map_err(|e| io_error(path, e))?;
     let text = String::from_utf8(bytes)
         .map_err(|_| SceneError::Io { path: path.into(), message: "not valid UTF-8".into() })?;
     let bad = |message: String| SceneError::Io { path: path.into(), message };
@@ -718,7 +719,7 @@ impl Checker<'_> {
         let problem = if p.is_empty() {
             Some("empty path".to_string())
         } else {
-            limits::regular_file_problem(&full, limits::MAX_FILE_BYTES)
+            crate::files::regular_file_problem(&full, limits::MAX_FILE_BYTES)
         };
         match problem {
             Some(problem) => Err(self.err(key, format!("'{p}' {problem}").replace("'' empty path", "empty path"))),

@@ -596,8 +596,10 @@ pub fn to_json() -> String {
         "version": 1,
         "top_level": top,
         "exactly_one_of": { "probe": PROBE_SOURCES },
-        "limits": super::limits::table().into_iter().map(|(k, v)| (k.to_string(), json!(v))).collect::<Map<String, Json>>(),
+        "limits": crate::limits::table().into_iter().map(|(k, v)| (k.to_string(), json!(v))).collect::<Map<String, Json>>(),
         "update_rule": UPDATE_RULE,
+        "shader_constants": crate::codes::shader_constants().into_iter().map(|(k, v)| (k, json!(v))).collect::<Map<String, Json>>(),
+        "layouts": crate::probe::Layout::BY_NAME.iter().map(|(n, l)| (n.to_string(), json!(format!("{l:?}")))).collect::<Map<String, Json>>(),
         "tables": tables,
     });
     serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"

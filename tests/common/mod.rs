@@ -4,15 +4,10 @@
 
 use glam::{Vec3, Vec4Swizzles};
 use ibl::gpu::Gpu;
-use ibl::render::Frame;
 use ibl::scene::{Camera, LightKind, LightingModel, Material, Scene};
-use ibl::session::Session;
+use ibl::session::{Frame, Session};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-
-pub fn shared(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets").join(rel)
-}
 
 pub fn asset(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join(rel)

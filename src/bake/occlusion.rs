@@ -1,5 +1,5 @@
-//! Baked ambient occlusion: CPU ray casting against the scene's geometry (seed dissertation
-//! §5.4.2, the scene rendered under a uniform white environment with diffuse materials).
+//! Baked ambient occlusion: CPU ray casting against the scene's geometry (docs/dissertation.md,
+//! §5.4.2.1, the scene rendered under a uniform white environment with diffuse materials).
 //!
 //! What is baked is the cosine-weighted visibility
 //!
@@ -44,7 +44,7 @@ struct Tri {
     v0: Vec3,
     e1: Vec3,
     e2: Vec3,
-    /// Index of the triangle in the input of [`Occluders::new`].
+    /// Index of the triangle in the input of [`Bvh::new`].
     id: u32,
 }
 
@@ -63,16 +63,16 @@ struct Node {
 struct Sphere {
     centre: Vec3,
     radius_sq: f32,
-    /// Index of the sphere in the input of [`Occluders::new`].
+    /// Index of the sphere in the input of [`Bvh::new`].
     id: u32,
 }
 
-/// What a ray met first ([`Occluders::closest`]).
+/// What a ray met first ([`Bvh::closest`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
     /// Distance along the (unit) ray.
     pub t: f32,
-    /// What was hit: its index in the input of [`Occluders::new`].
+    /// What was hit: its index in the input of [`Bvh::new`].
     pub prim: Prim,
     /// Unit geometric normal, on the side the ray came from (for a sphere: outward).
     pub normal: Vec3,
@@ -92,7 +92,7 @@ pub enum Prim {
 
 /// Everything that can occlude: triangles in a BVH, plus analytic spheres (exact spheres of the scene).
 #[derive(Clone, Debug)]
-pub struct Occluders {
+pub struct Bvh {
     /// Triangles in BVH leaf order.
     tris: Vec<Tri>,
     /// The BVH, root first; empty when there are no triangles.
@@ -100,11 +100,11 @@ pub struct Occluders {
     spheres: Vec<Sphere>,
 }
 
-impl Occluders {
+impl Bvh {
     /// Build from world-space triangles and analytic spheres (centre, radius). Degenerate
     /// (zero-area or non-finite) triangles are skipped. Empty input is fine (nothing occludes).
     /// Spheres with a non-finite centre or radius, or a radius ≤ 0, are skipped as well.
-    pub fn new(triangles: &[[Vec3; 3]], spheres: &[(Vec3, f32)]) -> Occluders {
+    pub fn new(triangles: &[[Vec3; 3]], spheres: &[(Vec3, f32)]) -> Bvh {
         let (ids, kept): (Vec<u32>, Vec<[Vec3; 3]>) = triangles
             .iter()
             .copied()
@@ -123,7 +123,7 @@ impl Occluders {
             .filter(|&(_, &(c, r))| c.is_finite() && r.is_finite() && r > 0.0)
             .map(|(i, &(centre, r))| Sphere { centre, radius_sq: r * r, id: i as u32 })
             .collect();
-        Occluders { tris, nodes, spheres }
+        Bvh { tris, nodes, spheres }
     }
 
     /// Number of triangles kept in the BVH.
@@ -153,7 +153,7 @@ impl Occluders {
     }
 
     /// The first thing the ray origin + t·dir (dir unit length) meets for t in (t_min, t_max),
-    /// or None. Both faces of a triangle count, as in [`Occluders::occluded`].
+    /// or None. Both faces of a triangle count, as in [`Bvh::occluded`].
     pub fn closest(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Option<Hit> {
         if t_min.is_nan() || t_max.is_nan() || t_min >= t_max || !origin.is_finite() || !dir.is_finite() {
             return None;
@@ -255,7 +255,7 @@ pub(crate) fn strata(k: u32, seed: u64) -> impl Iterator<Item = (f32, f32)> {
 /// `n` is renormalised first (an interpolated normal need not be exactly unit); with
 /// `samples == 0`, or a zero or non-finite `n`, nothing can be estimated and the result is 1
 /// (unoccluded).
-pub fn visibility(occ: &Occluders, p: Vec3, n: Vec3, samples: u32, offset: f32, seed: u64) -> f32 {
+pub fn visibility(occ: &Bvh, p: Vec3, n: Vec3, samples: u32, offset: f32, seed: u64) -> f32 {
     let n = n.normalize_or_zero();
     if samples == 0 || n == Vec3::ZERO {
         return 1.0;
@@ -281,7 +281,7 @@ pub fn visibility(occ: &Occluders, p: Vec3, n: Vec3, samples: u32, offset: f32, 
 /// done == total from the calling thread (so that call is always the last one; with no points
 /// it is `progress(0, 0)`). `offset` as in `visibility`.
 pub fn bake_points(
-    occ: &Occluders,
+    occ: &Bvh,
     points: &[(Vec3, Vec3)],
     samples: u32,
     offset: f32,
@@ -606,7 +606,7 @@ mod tests {
     fn closest_hit_finds_the_nearest_of_spheres_and_triangles() {
         // a sphere at z = 5 and a triangle wall at z = 3, both on the ray along +z
         let wall = [[Vec3::new(-1.0, -1.0, 3.0), Vec3::new(1.0, -1.0, 3.0), Vec3::new(0.0, 1.0, 3.0)]];
-        let occ = Occluders::new(&wall, &[(Vec3::new(0.0, 0.0, 5.0), 1.0)]);
+        let occ = Bvh::new(&wall, &[(Vec3::new(0.0, 0.0, 5.0), 1.0)]);
         let hit = occ.closest(Vec3::ZERO, Vec3::Z, 0.0, f32::INFINITY).unwrap();
         assert_eq!(hit.prim, Prim::Triangle(0));
         assert!((hit.t - 3.0).abs() < 1e-5 && (hit.normal + Vec3::Z).length() < 1e-5, "{hit:?}");
@@ -643,7 +643,7 @@ mod tests {
         }
     }
 
-    fn brute_force(occ: &Occluders, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> bool {
+    fn brute_force(occ: &Bvh, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> bool {
         occ.tris.iter().any(|t| hit_triangle(t, o, d, t_min, t_max))
     }
 
@@ -694,7 +694,7 @@ mod tests {
                 ]);
             }
         }
-        let occ = Occluders::new(&tris, &[]);
+        let occ = Bvh::new(&tris, &[]);
         assert_eq!(occ.triangle_count(), 500);
         assert!(occ.nodes.len() > 100, "a real tree: {} nodes", occ.nodes.len());
         let axes = [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z];
@@ -728,7 +728,7 @@ mod tests {
     fn axis_parallel_ray_on_a_box_face() {
         // the ray runs in the plane x = 0, which is the box's min-x face, and meets the
         // triangle's edge lying in that plane: (min.x − o.x)·∞ is 0·∞ = NaN in the slab test
-        let occ = Occluders::new(&[[Vec3::ZERO, Vec3::X, Vec3::new(0.0, 1.0, 1.0)]], &[]);
+        let occ = Bvh::new(&[[Vec3::ZERO, Vec3::X, Vec3::new(0.0, 1.0, 1.0)]], &[]);
         let (o, d) = (Vec3::new(0.0, 0.25, -1.0), Vec3::Z);
         assert!(brute_force(&occ, o, d, 0.0, f32::INFINITY));
         assert!(occ.occluded(o, d, 0.0, f32::INFINITY));
@@ -741,7 +741,7 @@ mod tests {
         let tri = [Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::Y];
         let flipped = [tri[0], tri[2], tri[1]];
         for t in [tri, flipped] {
-            let occ = Occluders::new(&[t], &[]);
+            let occ = Bvh::new(&[t], &[]);
             let o = Vec3::new(0.0, 0.0, -2.0);
             assert!(occ.occluded(o, Vec3::Z, 0.0, f32::INFINITY));
             assert!(occ.occluded(-o, -Vec3::Z, 0.0, f32::INFINITY));
@@ -755,7 +755,7 @@ mod tests {
 
     #[test]
     fn sphere_roots_in_interval() {
-        let occ = Occluders::new(&[], &[(Vec3::ZERO, 1.0)]);
+        let occ = Bvh::new(&[], &[(Vec3::ZERO, 1.0)]);
         // from inside: the exit at t = 1 counts only if within the interval
         assert!(occ.occluded(Vec3::ZERO, Vec3::X, 0.0, f32::INFINITY));
         assert!(!occ.occluded(Vec3::ZERO, Vec3::X, 0.0, 0.9));
@@ -775,28 +775,28 @@ mod tests {
         // a sphere of radius r at height h subtends a cap of half-angle α, sin α = r/h, around
         // the normal; its cosine-weighted share of the hemisphere is sin²α = 0.25
         let (c, r) = (Vec3::new(0.0, 1.0, 0.0), 0.5);
-        let analytic = Occluders::new(&[], &[(c, r)]);
+        let analytic = Bvh::new(&[], &[(c, r)]);
         let v = visibility(&analytic, Vec3::ZERO, Vec3::Y, 4096, 1e-4, 1);
         assert!((v - 0.75).abs() < 0.02, "analytic sphere: V = {v}");
 
-        let mesh = Occluders::new(&uv_sphere(c, r, 64, 32), &[]);
+        let mesh = Bvh::new(&uv_sphere(c, r, 64, 32), &[]);
         assert!(mesh.triangle_count() >= 64 * 30 * 2);
         let v = visibility(&mesh, Vec3::ZERO, Vec3::Y, 4096, 1e-4, 1);
         assert!((v - 0.75).abs() < 0.03, "mesh sphere: V = {v}");
 
         // a cap whose edge falls inside a stratum row (sin²α = 0.36): still within tolerance
-        let wider = Occluders::new(&[], &[(c, 0.6)]);
+        let wider = Bvh::new(&[], &[(c, 0.6)]);
         let v = visibility(&wider, Vec3::ZERO, Vec3::Y, 4096, 1e-4, 1);
         assert!((v - 0.64).abs() < 0.02, "analytic sphere, r = 0.6: V = {v}");
 
         // a sphere beside the point, under the horizon, occludes nothing
-        let below = Occluders::new(&[], &[(Vec3::new(0.0, -1.0, 0.0), 0.5)]);
+        let below = Bvh::new(&[], &[(Vec3::new(0.0, -1.0, 0.0), 0.5)]);
         assert_eq!(visibility(&below, Vec3::ZERO, Vec3::Y, 256, 1e-4, 1), 1.0);
     }
 
     #[test]
     fn ground_quad_above_and_below() {
-        let occ = Occluders::new(&ground_quad(100.0), &[]);
+        let occ = Bvh::new(&ground_quad(100.0), &[]);
         assert_eq!(occ.triangle_count(), 2);
         let p = Vec3::new(0.0, 1e-3, 0.0);
         let up = visibility(&occ, p, Vec3::Y, 1024, 1e-4, 3);
@@ -812,7 +812,7 @@ mod tests {
     fn bake_is_deterministic_and_thread_independent() {
         let mut tris = ground_quad(5.0);
         tris.extend(uv_sphere(Vec3::new(1.0, 0.6, 0.0), 0.5, 16, 8));
-        let occ = Occluders::new(&tris, &[(Vec3::new(-1.0, 0.8, 0.5), 0.6)]);
+        let occ = Bvh::new(&tris, &[(Vec3::new(-1.0, 0.8, 0.5), 0.6)]);
         let mut rng = SplitMix64::new(11);
         let points: Vec<(Vec3, Vec3)> = (0..100)
             .map(|_| {
@@ -855,19 +855,19 @@ mod tests {
             good,
         ];
         let spheres = [(Vec3::ZERO, 0.0), (nan, 1.0), (Vec3::ZERO, f32::NAN)];
-        let occ = Occluders::new(&tris, &spheres);
+        let occ = Bvh::new(&tris, &spheres);
         assert_eq!(occ.triangle_count(), 1);
         assert!(occ.spheres.is_empty());
         assert!(occ.occluded(Vec3::new(0.2, 0.2, 1.0), -Vec3::Z, 0.0, f32::INFINITY));
         assert!(!occ.occluded(Vec3::new(0.2, 0.2, 1.0), Vec3::Z, 0.0, f32::INFINITY));
 
-        let empty = Occluders::new(&[], &[]);
+        let empty = Bvh::new(&[], &[]);
         assert_eq!(empty.triangle_count(), 0);
         assert!(!empty.occluded(Vec3::ZERO, Vec3::Y, 0.0, f32::INFINITY));
         assert_eq!(visibility(&empty, Vec3::ZERO, Vec3::Y, 64, 1e-4, 0), 1.0);
         assert_eq!(bake_points(&empty, &[(Vec3::ZERO, Vec3::Y)], 16, 1e-4, &|_, _| {}), vec![1.0]);
         // only degenerate triangles: same as empty
-        let all_bad = Occluders::new(&tris[..4], &[]);
+        let all_bad = Bvh::new(&tris[..4], &[]);
         assert_eq!(all_bad.triangle_count(), 0);
         assert!(!all_bad.occluded(Vec3::ZERO, Vec3::Y, 0.0, f32::INFINITY));
         // non-finite rays and empty intervals hit nothing
@@ -894,7 +894,7 @@ mod tests {
             assert!((b1.cross(b2) - n).length() < 1e-5, "{n}: not right-handed");
         }
         // zero samples: nothing estimated, unoccluded
-        let occ = Occluders::new(&ground_quad(1.0), &[]);
+        let occ = Bvh::new(&ground_quad(1.0), &[]);
         assert_eq!(visibility(&occ, Vec3::Y, -Vec3::Y, 0, 1e-4, 0), 1.0);
     }
 }

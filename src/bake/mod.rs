@@ -1,21 +1,25 @@
-//! Baked ambient occlusion (seed §5.4.2; docs/occlusion.md): the cosine-weighted visibility of
-//! the environment at every vertex of every static object, traced against the whole static scene
-//! (src/scene/occlusion.rs), cached on disk by a hash of the geometry, and handed to the forward
-//! pass as a vertex attribute that scales the diffuse image-based light.
+//! Baked ambient occlusion (docs/dissertation.md, §5.4.2.1; docs/occlusion.md): the
+//! cosine-weighted visibility of the environment at every vertex of every static object, traced
+//! against the whole static scene (its BVH, `bake::occlusion`), cached on disk by a hash of the
+//! geometry, and handed to the forward pass as a vertex attribute that scales the diffuse
+//! image-based light.
 //!
 //! Per vertex where the mesh already has vertices where its shading varies (spheres and glTF
 //! models, which need no UVs then); on a grid of `occlusion_grid` cells a side for planes, whose
-//! two triangles have none under a contact shadow (a 96 × 96 tessellation instead cost 70 ms a
-//! frame on llvmpipe). Objects that move are not baked and not in the bake's occluders: a shadow
-//! baked at their rest pose would stay behind when they move (they occlude live instead,
-//! src/render/occluders.rs).
+//! two triangles have none under a contact shadow (tessellating them that finely costs too much a
+//! frame: docs/occlusion.md, "What is baked"). Objects that move are not baked and not in the
+//! bake's occluders: a shadow baked at their rest pose would stay behind when they move (they
+//! occlude live instead, src/render/occluders.rs).
 
 use crate::error::{Error, Result};
-use crate::scene::limits::MAX_BAKE_RAYS;
-use crate::scene::local_light::{self, Baseline, Environment, LocalScene, TriangleSource};
-use crate::scene::occlusion::{bake_points, Occluders};
+use crate::limits::MAX_BAKE_RAYS;
+pub mod local_light;
+pub mod occlusion;
+
 use crate::scene::{plane_axes, DiffuseMethod, Mesh, OcclusionMap, Scene, Shape};
 use glam::Vec3;
+use local_light::{Baseline, Environment, LocalScene, TriangleSource};
+use occlusion::{bake_points, Bvh};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -271,7 +275,7 @@ fn write_cache(path: &Path, magic: &[u8; 8], values: &[f32]) -> Result<()> {
     let mut bytes = magic.to_vec();
     bytes.extend_from_slice(&(values.len() as u32).to_le_bytes());
     bytes.extend(values.iter().flat_map(|v| v.to_le_bytes()));
-    crate::output::write_atomic(path, &bytes)
+    crate::files::write_atomic(path, &bytes)
 }
 
 /// The hash of everything the light bake depends on beyond the geometry: the probe, the
@@ -352,7 +356,7 @@ impl BakeEnvironment {
 
 /// Bake (or read from `dir`) the occlusion of `meshes` and store it in each static mesh's
 /// `occlusion`; with `local_light` (`env` given), bake the light of the neighbours as well
-/// (src/scene/local_light.rs) into `local_light`, the visibility then left at 1 (ΔE replaces
+/// (src/bake/local_light.rs) into `local_light`, the visibility then left at 1 (ΔE replaces
 /// it). A bake that cannot be written is still used; the returned warnings say why.
 pub fn bake(
     scene: &Scene,
@@ -415,7 +419,7 @@ pub fn bake(
     let (values, source) = match cached {
         Some(v) => (v, "cache"),
         None => {
-            let occ = occluders.insert(Occluders::new(&triangles, &spheres));
+            let occ = occluders.insert(Bvh::new(&triangles, &spheres));
             let v = bake_points(occ, &points, samples, offset, &progress);
             if let Err(e) = write_cache(&file, MAGIC, &v) {
                 warnings.push(format!("occlusion bake not cached: {e}"));
@@ -445,7 +449,7 @@ pub fn bake(
                 None => {
                     let occ = match occluders.as_ref() {
                         Some(o) => o,
-                        None => occluders.insert(Occluders::new(&triangles, &spheres)),
+                        None => occluders.insert(Bvh::new(&triangles, &spheres)),
                     };
                     let environment = env.environment();
                     let ones = vec![1.0f32; values.len()];
@@ -533,7 +537,7 @@ pub fn bake(
 
 /// Rays per point: `occlusion_samples` rounded up to a k × k grid.
 fn bake_samples(scene: &Scene) -> u32 {
-    let k = crate::scene::occlusion::ceil_sqrt(scene.render.occlusion_samples);
+    let k = crate::bake::occlusion::ceil_sqrt(scene.render.occlusion_samples);
     k * k
 }
 

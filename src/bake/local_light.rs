@@ -15,8 +15,8 @@
 //! the estimator is ΔE ≈ π/N Σ_hits (L_hit − L_env). Under SH irradiance, E_env(n) is the SH's,
 //! not the probe's: ΔE adds E_exact(n) − E_sh(n), tabulated over normals once per probe from a
 //! brute-force convolution, so the SH's ringing is corrected too, without Monte-Carlo noise.
-//! (Estimating that part with the rays instead, π/N Σ (L − L_sh) over the open ones, cost
-//! 1.4 points of median error on the three-object scene at 256 rays: docs/occlusion.md.)
+//! (Estimating that part with the rays instead, π/N Σ (L − L_sh) over the open ones, is further
+//! off at the same ray count: docs/occlusion.md, "Estimators tried".)
 //!
 //! L_hit is what the hit surface sends back, evaluated as the forward pass would shade it:
 //! ambient + the lights' diffuse term (unshadowed) + albedo · E_hit/π, blended by
@@ -24,7 +24,7 @@
 //! ground and the sky), the second surface taken without its own reflection. E_hit is the hit
 //! point's irradiance as baked so far: in the first pass V · E_env(n_hit), V from the occlusion
 //! bake that runs first (the AO approximation), in each later pass E_env + the previous pass's
-//! ΔE (src/bake.rs runs three: one more bounce each). Left out: the lights' specular terms and
+//! ΔE (src/bake/mod.rs runs three: one more bounce each). Left out: the lights' specular terms and
 //! shadows, and a mirror's reflection seen from a second surface.
 //!
 //! Environment radiance along a ray is the probe's bilinear lookup (rotation and intensity
@@ -35,24 +35,24 @@
 //! dominant light casts no baked shadow. What a single ray sees is also capped at 50 × the sky's
 //! mean luminance (smaller bright lights, such as ceiling lamps, would speckle it the same way);
 //! the SH and the brute-force irradiance are not capped, so that ΔE corrects what the GPU has.
-//! (Capping those too biased Grace: the frontier's grace_small_pair 3.6 → 10.5 %; with them
-//! exact and the rays capped, 2.51 %.)
+//! (Capping those too biases a probe whose power sits in a few texels, such as Grace Cathedral's:
+//! docs/occlusion.md, "Diffuse light from the local scene".)
 //!
 //! Each ray stands for a beam of 2π/k² of the hemisphere (a ray cone, √(2π)/k wide), and the
 //! environment it subtracts, or meets after a mirror, is the probe averaged over that beam: a
 //! box-filtered lat-long pyramid of the capped radiance, looked up trilinearly
 //! ([`Environment::radiance_cone`]). A curved mirror widens the beam by twice the normal's
-//! turn across it (1 + 2t/r on an exact sphere; meshes are taken as flat), so the ground under a mirror sphere sees the wide average the
-//! mirror really sends it, not one texel of the room per ray. On the three-object scene at 256
-//! rays this took the ground 2.97 → 2.34 % and the chalk 2.50 → 2.12 % against Mitsuba, the
-//! ground's speckle (p90 deviation from its 3 × 3 median) 0.98 → 0.36 % (docs/occlusion.md).
+//! turn across it (1 + 2t/r on an exact sphere; meshes are taken as flat), so the ground under a
+//! mirror sphere sees the wide average the mirror really sends it, not one texel of the room per
+//! ray, which would blotch the ground and mottle a diffuse neighbour (docs/occlusion.md, "Ray
+//! cones", has the figures).
 
 use glam::Vec3;
 use std::f32::consts::PI;
 
-use super::occlusion::{ceil_sqrt, cosine_direction, orthonormal_basis, strata, Hit, Occluders, Prim};
-use super::{Light, LightKind, Material, Mesh};
+use super::occlusion::{ceil_sqrt, cosine_direction, orthonormal_basis, strata, Bvh, Hit, Prim};
 use crate::probe::sample::EnvProbe;
+use crate::scene::{Light, LightKind, Material, Mesh};
 
 /// Per-ray cap on the environment's luminance, in multiples of the sky's mean
 /// ([`Environment::radiance`]).
@@ -117,6 +117,13 @@ impl Environment {
         env
     }
 
+    /// The dominant light as this twin of the GPU's rule takes it out: its direction, the cosine
+    /// of its cone and its irradiance at normal incidence (tests/occlusion.rs holds it against
+    /// the light the GPU finds).
+    pub fn dominant_light(&self) -> Option<(Vec3, f32, Vec3)> {
+        self.light
+    }
+
     /// The capped radiance on a 2H × H lat-long grid, then 2 × 2 box averages (weighted by the
     /// cells' solid angles) down to 4 × 2.
     fn build_pyramid(&self) -> Vec<(u32, u32, Vec<Vec3>)> {
@@ -173,9 +180,10 @@ impl Environment {
     }
 
     /// E_exact(n) for the normals of a lat-long grid whose first and last rows are the poles
-    /// (a row half a cell off a pole is tilted towards one side; where the sky meets a dark
-    /// ground that alone was 7 % off straight down): the brute-force convolution of the
-    /// probe with the clamped cosine, on the projection's grid.
+    /// (a row half a cell off a pole is tilted towards one side, which skews the value straight
+    /// down where the sky meets a dark ground: docs/occlusion.md, "Diffuse light from the local
+    /// scene"): the brute-force convolution of the probe with the clamped cosine, on the
+    /// projection's grid.
     fn tabulate_irradiance(&self) -> Vec<Vec3> {
         let texels: Vec<(Vec3, Vec3)> =
             latlong_cells(256, 128).map(|(d, d_omega)| (d, self.sky(d) * d_omega)).collect();
@@ -375,7 +383,7 @@ impl SphereTable {
 /// The static scene as the light bake traces it: the occluders, where each primitive came from,
 /// and how its surface is lit.
 pub struct LocalScene<'a> {
-    occluders: &'a Occluders,
+    occluders: &'a Bvh,
     triangles: Vec<TriangleSource>,
     spheres: Vec<SphereTable>,
     meshes: &'a [Mesh],
@@ -403,7 +411,7 @@ impl<'a> LocalScene<'a> {
     /// The meshes carry their baked visibility already (`occlusion`, `occlusion_map`).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
-        occluders: &'a Occluders,
+        occluders: &'a Bvh,
         triangles: Vec<TriangleSource>,
         sphere_meshes: &[usize],
         meshes: &'a [Mesh],
@@ -452,7 +460,7 @@ impl<'a> LocalScene<'a> {
 
     /// The curvature 1/r of the surface at `hit`: an exact sphere's; a mesh is taken as flat.
     /// (Its corner normals' turn along the edges, tried, widened the creases and concave parts
-    /// of a mirror Suzanne into a blur: the frontier's gltf_model 1.09 → 1.71 %.)
+    /// of a mirror Suzanne into a blur: docs/occlusion.md, "Ray cones".)
     fn curvature(&self, hit: &Hit) -> f32 {
         let mesh = match hit.prim {
             Prim::Sphere(i) => self.spheres[i as usize].mesh,
@@ -656,23 +664,23 @@ mod tests {
             reflectivity,
             reflection_shininess: None,
             reflection_tint: Vec3::ONE,
-            lighting: super::super::LightingModel::Lambert,
-            shading: super::super::ShadingMode::Phong,
+            lighting: crate::scene::LightingModel::Lambert,
+            shading: crate::scene::ShadingMode::Phong,
         }
     }
 
     /// A wall through `centre` facing the origin (one triangle filling nearly all of the
     /// origin's hemisphere towards it), fully visible, as the occluders and the mesh.
-    fn wall(centre: Vec3) -> (Occluders, [Mesh; 1]) {
+    fn wall(centre: Vec3) -> (Bvh, [Mesh; 1]) {
         let (b1, b2) = orthonormal_basis(-centre.normalize());
         let corners = [(-50.0, -50.0), (50.0, -50.0), (0.0, 80.0)].map(|(x, y)| b1 * x + b2 * y + centre);
         let mut mesh = Mesh::new(corners.to_vec(), vec![-centre.normalize(); 3], vec![0, 1, 2], 0, 0);
         mesh.occlusion = vec![1.0; 3];
-        (Occluders::new(&[corners], &[]), [mesh])
+        (Bvh::new(&[corners], &[]), [mesh])
     }
 
     /// ΔE at the origin, normal towards `wall`'s centre, the wall made of `mat`.
-    fn wall_delta(wall: &(Occluders, [Mesh; 1]), mat: &Material, env: &Environment, samples: u32, seed: u64) -> Vec3 {
+    fn wall_delta(wall: &(Bvh, [Mesh; 1]), mat: &Material, env: &Environment, samples: u32, seed: u64) -> Vec3 {
         let src = vec![TriangleSource { mesh: 0, corners: [0, 1, 2] }];
         let materials = std::slice::from_ref(mat);
         let scene = LocalScene::new(&wall.0, src, &[], &wall.1, materials, &[], Vec3::ZERO, env, 1e-4, Baseline::Exact);
