@@ -80,8 +80,11 @@ pub struct ProbeInfo {
 /// One scene loaded on the GPU, ready to render frames: [`Prepared::load`] (CPU) then
 /// [`Session::upload`] (GPU), or [`Session::load`] for both.
 pub struct Session {
-    /// The scene, with the choices of `quality = "auto"` applied.
+    /// The scene as the renderer reads it: the user's, resolved (the choices of
+    /// `quality = "auto"` and `occlusion = "auto"` applied).
     pub scene: Scene,
+    /// The user's scene as given, never changed by the resolve step: what "Save scene" writes.
+    pub source: Scene,
     /// The frame renderer (captures, forward pass, background, resolve).
     pub renderer: Renderer,
     /// The compute post chain (docs/post.md).
@@ -104,8 +107,11 @@ pub struct Session {
 /// The CPU half of loading: scene parsed and validated, meshes built, probe decoded. Done before
 /// any GPU work so that bad input fails fast and never depends on the adapter.
 pub struct Prepared {
-    /// The validated scene, with the choices of `quality = "auto"` applied.
+    /// The scene resolved: the user's, with the choices of `quality = "auto"` and
+    /// `occlusion = "auto"` applied. The renderer reads this one.
     pub scene: Scene,
+    /// The user's scene as given (immutable input of the resolve step).
+    pub source: Scene,
     /// Its meshes ([`scene::build_meshes`]), world space at rest.
     pub meshes: Vec<scene::Mesh>,
     /// The decoded, sanitised probe (for `color`, a small uniform lat-long image; black without
@@ -139,12 +145,16 @@ impl Prepared {
             scene.camera.width = w;
             scene.camera.height = h;
         }
-        Prepared::from_scene(scene, None)
+        Prepared::from_scene(&scene, None)
     }
 
-    /// From a parsed scene (meshes not built yet). `cached` is the probe decoded earlier from
-    /// the same `probe.path` / `faces` and `layout` (the desktop app), so it is not read again.
-    pub fn from_scene(mut scene: Scene, cached: Option<LoadedProbe>) -> Result<Prepared> {
+    /// Resolve a parsed scene: build its meshes, decode its probe, and settle what the file
+    /// leaves to the renderer (cube size, `quality = "auto"`'s knobs, `occlusion = "auto"`, the
+    /// bake) into a copy that the renderer reads; `source` itself is not changed. `cached` is the
+    /// probe decoded earlier from the same `probe.path` / `faces` and `layout` (the desktop
+    /// app), so it is not read again.
+    pub fn from_scene(source: &Scene, cached: Option<LoadedProbe>) -> Result<Prepared> {
+        let mut scene = source.clone();
         let scene_path = scene.source_path.clone();
         let scene_path = scene_path.as_path();
         let mut meshes = scene::build_meshes(&mut scene)?;
@@ -247,7 +257,18 @@ impl Prepared {
             Some(dir) => Some(load_prefiltered(dir, info.intensity, info.rotation_y_deg)?),
             None => None,
         };
-        Ok(Prepared { scene, meshes, probe: loaded, info, prefiltered, quality, occlusion, occlusion_rule, warnings })
+        Ok(Prepared {
+            scene,
+            source: source.clone(),
+            meshes,
+            probe: loaded,
+            info,
+            prefiltered,
+            quality,
+            occlusion,
+            occlusion_rule,
+            warnings,
+        })
     }
 }
 
@@ -308,7 +329,16 @@ impl Session {
     /// As `upload`; `dump_stages` keeps every post stage for `--dump-stages`.
     pub fn upload_with(gpu: &Gpu, prepared: Prepared, dump_stages: bool) -> Result<Session> {
         let Prepared {
-            scene, meshes, probe: loaded, mut info, prefiltered, quality, occlusion, occlusion_rule, ..
+            scene,
+            source,
+            meshes,
+            probe: loaded,
+            mut info,
+            prefiltered,
+            quality,
+            occlusion,
+            occlusion_rule,
+            ..
         } = prepared;
         let max = gpu.device.limits().max_texture_dimension_2d;
         let (w, h) = (scene.camera.width, scene.camera.height);
@@ -354,7 +384,19 @@ impl Session {
         let post = gpu.checked("post chain setup", || {
             PostChain::new(gpu, &scene.post, renderer.hdr_view(), renderer.width, renderer.height, dump_stages)
         })??;
-        Ok(Session { scene, renderer, post, probe: info, quality, occlusion, occlusion_rule, setup_times, timer, fps })
+        Ok(Session {
+            scene,
+            source,
+            renderer,
+            post,
+            probe: info,
+            quality,
+            occlusion,
+            occlusion_rule,
+            setup_times,
+            timer,
+            fps,
+        })
     }
 
     /// Scene time of the next frame, from its index (never from the wall clock: determinism).
@@ -413,6 +455,7 @@ impl Session {
         })??;
         self.post = post;
         self.scene.post = settings.clone();
+        self.source.post = settings.clone();
         Ok(())
     }
 }

@@ -169,7 +169,11 @@ fn manual_scenes_keep_their_settings_and_get_a_prediction() {
 #[test]
 fn the_writer_leaves_the_choice_out_of_the_file() {
     let p = prepare("q-write", &scene("quality = \"auto\"\nerror_budget = 0.05\nsupersample = 1", ""));
-    let text = ibl::scene::to_toml(&p.scene);
+    // the resolve step leaves the user's scene as parsed: auto's choices are in `scene` only
+    let parsed = ibl::scene::load_scene(&p.source.source_path).unwrap();
+    assert!(p.source == parsed, "Prepared.source is the scene as parsed");
+    assert!(p.scene != p.source, "auto chose something");
+    let text = ibl::scene::to_toml(&p.source);
     assert!(text.contains("quality = \"auto\"") && text.contains("error_budget = 0.05"), "{text}");
     assert!(text.contains("supersample = 1"), "an explicit key is kept");
     for key in ["msaa =", "reflection_taps =", "resolution_scale =", "capture_resolution =", "exact ="] {

@@ -20,7 +20,8 @@ use crate::session::{Prepared, Session};
 pub const VIEW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
 pub struct SceneView {
-    /// What the user edits (and "Save scene" writes once applied).
+    /// What the user edits: the user's scene (the session's `source` once applied, which
+    /// "Save scene" writes), never the resolved one the renderer reads.
     pub scene: Scene,
     pub session: Session,
     /// Frame number of the animation clock: the scene time is `frame / fps`.
@@ -67,6 +68,25 @@ fn structural_key(s: &Scene) -> Scene {
     k
 }
 
+/// Copy the values [`structural_key`] blanks (the per-frame uniforms) from the user's scene into
+/// the resolved one the renderer reads: the resolve step's choices stay as they are.
+fn copy_live_values(from: &Scene, into: &mut Scene) {
+    into.source_hash.clone_from(&from.source_hash);
+    let (c, f) = (&mut into.camera, &from.camera);
+    (c.position, c.look_at, c.up, c.fov_y_deg, c.near, c.far) =
+        (f.position, f.look_at, f.up, f.fov_y_deg, f.near, f.far);
+    into.ambient = from.ambient;
+    for (m, f) in into.materials.iter_mut().zip(&from.materials) {
+        (m.ambient, m.diffuse, m.specular, m.shininess) = (f.ambient, f.diffuse, f.specular, f.shininess);
+        m.reflectivity = f.reflectivity;
+        m.reflection_shininess = f.reflection_shininess;
+        m.reflection_tint = f.reflection_tint;
+    }
+    into.lights.clone_from(&from.lights);
+    into.render.background = from.render.background;
+    into.post.clone_from(&from.post);
+}
+
 fn bounds_of(meshes: &[scene::Mesh]) -> (Vec3, f32) {
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
@@ -84,12 +104,12 @@ impl SceneView {
     pub fn load(gpu: &Gpu, path: &Path, size: (u32, u32)) -> Result<SceneView> {
         let mut scene = scene::load_scene(path)?;
         (scene.camera.width, scene.camera.height) = size;
-        let prepared = Prepared::from_scene(scene, None)?;
+        let prepared = Prepared::from_scene(&scene, None)?;
         let warnings = prepared.warnings.clone();
         let bounds = bounds_of(&prepared.meshes);
         let probe = prepared.probe.clone();
         let session = Session::upload(gpu, prepared)?;
-        let scene = session.scene.clone();
+        let scene = session.source.clone();
         let probe_cache = probe_key(&scene).map(|k| (k, probe));
         let (view_texture, view) = view_texture(gpu, size);
         let display = DisplayPass::new(gpu, &session, VIEW_FORMAT);
@@ -120,7 +140,7 @@ impl SceneView {
     /// that does not load, say) leaves the previous state and sets `error`. Returns true when
     /// the view texture was replaced (the UI must re-register it).
     pub fn sync(&mut self, gpu: &Gpu) -> bool {
-        let applied = &self.session.scene;
+        let applied = &self.session.source;
         if self.scene == *applied {
             return false; // the usual frame: nothing edited, nothing cloned
         }
@@ -132,7 +152,7 @@ impl SceneView {
                 }
                 Err(e) => {
                     self.error = Some(crate::error::one_line(&format!("{e:#}")));
-                    self.scene = self.session.scene.clone();
+                    self.scene = self.session.source.clone();
                     return false;
                 }
             }
@@ -146,12 +166,13 @@ impl SceneView {
                 }
                 Err(e) => {
                     self.error = Some(crate::error::one_line(&format!("{e:#}")));
-                    self.scene.post = self.session.scene.post.clone();
+                    self.scene.post = self.session.source.post.clone();
                 }
             }
         }
-        // live values: the renderer reads them from the session's scene every frame
-        self.session.scene = self.scene.clone();
+        // live values: the renderer reads them from the session's resolved scene every frame
+        copy_live_values(&self.scene, &mut self.session.scene);
+        self.session.source = self.scene.clone();
         false
     }
 
@@ -163,7 +184,7 @@ impl SceneView {
             (Some((key, probe)), Some(want)) if *key == want => Some(probe.clone()),
             _ => None,
         };
-        let prepared = Prepared::from_scene(parsed, cached)?;
+        let prepared = Prepared::from_scene(&parsed, cached)?;
         let warnings = prepared.warnings.clone();
         let bounds = bounds_of(&prepared.meshes);
         let probe = prepared.probe.clone();
@@ -176,7 +197,7 @@ impl SceneView {
         {
             (self.view_texture, self.view) = view_texture(gpu, (session.renderer.width, session.renderer.height));
         }
-        self.scene = session.scene.clone();
+        self.scene = session.source.clone();
         self.session = session;
         self.warnings = warnings;
         self.bounds = bounds;
@@ -233,7 +254,7 @@ impl SceneView {
             std::fs::create_dir_all(dir)
                 .map_err(|e| anyhow::anyhow!("{}: cannot create folder: {e}", dir.display()))?;
         }
-        Ok(crate::files::write_atomic(path, scene::to_toml(&self.session.scene).as_bytes())?)
+        Ok(crate::files::write_atomic(path, scene::to_toml(&self.session.source).as_bytes())?)
     }
 
     /// Orbit the camera about its target: `dx` turns about the up axis, `dy` tilts (radians).

@@ -3,7 +3,11 @@
 //!
 //! Numbers are written as the shortest decimal that reads back to the same f32; paths are
 //! written absolute (the saved file may live anywhere); every default is written out, so the
-//! file records the state even if a default changes later.
+//! file records the state even if a default changes later. The keys are the schema's
+//! (src/scene/schema.rs, the table the parser is driven by): the writer writes no key the schema
+//! does not have, and every key the schema has is written for some scene
+//! (`the_writer_covers_the_schema_and_writes_nothing_else`). It is given the user's scene, not
+//! the resolved one (`session::Prepared::source`), so `auto`'s choices never reach the file.
 
 use std::path::Path;
 
@@ -173,7 +177,7 @@ pub fn to_toml(scene: &Scene) -> String {
                 t.push(("radius", num(*radius)));
                 t.push(("segments", int(*segments)));
                 t.push(("rings", int(*rings)));
-                if scene.render.explicit.exact || (scene.render.quality == Quality::Manual && !*exact) {
+                if scene.render.explicit.exact || !*exact {
                     t.push(("exact", Value::Boolean(*exact)));
                 }
             }
@@ -215,8 +219,7 @@ pub fn to_toml(scene: &Scene) -> String {
         if let Some(m) = o.material {
             t.push(("material", name_of(m)));
         }
-        let auto = scene.render.quality == Quality::Auto && !scene.render.explicit.capture_resolution;
-        if let (Some(n), false) = (o.capture.resolution, auto) {
+        if let Some(n) = o.capture.resolution {
             t.push(("capture_resolution", int(n)));
         }
         t.push(("capture_update", capture_update(o.capture.update)));
@@ -252,10 +255,11 @@ pub fn to_toml(scene: &Scene) -> String {
         "render".into(),
         table({
             let r = &scene.render;
-            // a knob `auto` chooses is written when the file set it, or when it is not its
-            // default under `manual`: a file that left it out reads back leaving it out
+            // a knob `auto` chooses is written when the file set it or it is not its default (an
+            // edit): a file that left it out reads back leaving it out, and `auto` chooses it
+            // again. The user's scene is written, never a resolved one (session.rs `source`).
             let d = RenderSettings::default();
-            let keep = |set: bool, default: bool| set || (r.quality == Quality::Manual && !default);
+            let keep = |set: bool, default: bool| set || !default;
             let mut t = vec![
                 ("diffuse", diffuse(r.diffuse)),
                 ("background", Value::Boolean(r.background)),
@@ -346,21 +350,8 @@ pub fn to_toml(scene: &Scene) -> String {
 mod tests {
     use super::*;
 
-    /// Every shipped scene and a scene using every feature read back to the same `Scene`.
-    #[test]
-    fn written_scenes_parse_back_to_the_same_scene() {
-        let root = std::path::absolute(Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
-        let mut texts: Vec<(std::path::PathBuf, String)> = ["default", "shading", "dynamic"]
-            .iter()
-            .map(|n| {
-                let p = root.join("assets").join(format!("{n}.toml"));
-                let t = std::fs::read_to_string(&p).unwrap();
-                (p, t)
-            })
-            .collect();
-        texts.push((
-            root.join("x.toml"),
-            r#"
+    /// A scene using every feature of the format.
+    const EVERY_FEATURE: &str = r#"
 [camera]
 position = [0.1, 0.2, 4.3]
 look_at = [0.0, 0.3, 0.0]
@@ -441,9 +432,41 @@ update = 3
 animation = { kind = "translate", velocity = [0.1, 0, 0] }
 [animation]
 fps = 24
-"#
-            .to_string(),
-        ));
+"#;
+
+    /// The keys [`EVERY_FEATURE`] cannot hold at once (a probe is a file, faces or a colour).
+    const THE_ALTERNATIVES: &str = r#"
+[camera]
+position = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 30.0
+width = 8
+height = 8
+[probe]
+color = [0.5, 0.5, 0.5]
+prefiltered = "pre"
+[render]
+resolution_scale = 0.5
+local_light = false
+[[capture_points]]
+position = [0, 1, 0]
+resolution = 64
+"#;
+
+    /// Every shipped scene and a scene using every feature read back to the same `Scene`.
+    #[test]
+    fn written_scenes_parse_back_to_the_same_scene() {
+        let root = std::path::absolute(Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
+        let mut texts: Vec<(std::path::PathBuf, String)> = ["default", "shading", "dynamic"]
+            .iter()
+            .map(|n| {
+                let p = root.join("assets").join(format!("{n}.toml"));
+                let t = std::fs::read_to_string(&p).unwrap();
+                (p, t)
+            })
+            .collect();
+        texts.push((root.join("x.toml"), EVERY_FEATURE.to_string()));
+        texts.push((root.join("y.toml"), THE_ALTERNATIVES.to_string()));
         for (path, text) in texts {
             let a = parse_scene(&text, &path).unwrap();
             let written = to_toml(&a);
@@ -451,5 +474,68 @@ fps = 24
             b.source_hash = a.source_hash.clone();
             assert_eq!(a, b, "{}:\n{written}", path.display());
         }
+    }
+
+    /// The writer speaks the schema (src/scene/schema.rs, the table the parser is driven by):
+    /// every key it writes is a key of its table that applies to the object's selector, and
+    /// over the shipped scenes and the scene above every key of the schema is written. A key
+    /// added to the schema and not to the writer fails here (unless it is one of the few the
+    /// writer replaces by an equivalent, listed with why).
+    #[test]
+    fn the_writer_covers_the_schema_and_writes_nothing_else() {
+        use super::schema::{TABLES, TOP_LEVEL};
+        // the writer writes the parsed form, not these spellings of it
+        const NOT_WRITTEN: &[(&str, &str, &str)] = &[];
+        let root = std::path::absolute(Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
+        let mut seen: std::collections::BTreeSet<(String, String)> = Default::default();
+        let mut scenes: Vec<std::path::PathBuf> = std::fs::read_dir(root.join("assets"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
+        scenes.sort();
+        let every = root.join("x.toml");
+        let spec = |name: &str| TABLES.iter().find(|t| t.name == name).unwrap_or_else(|| panic!("no table {name}"));
+        let mut check = |table: &str, t: &Table, seen: &mut std::collections::BTreeSet<(String, String)>| {
+            let spec = spec(table);
+            let selector = spec.selector.and_then(|k| t.get(k)).and_then(|v| v.as_str()).map(str::to_string);
+            for (k, v) in t {
+                let key = spec.key(k).unwrap_or_else(|| panic!("{table}.{k} is written but not in the schema"));
+                if let Some(sel) = &selector {
+                    assert!(key.applies.is_empty() || key.applies.contains(&sel.as_str()), "{table}.{k} for {sel}");
+                }
+                seen.insert((table.to_string(), k.clone()));
+                if let (Value::Table(inner), true) = (v, k == "animation") {
+                    seen.insert(("objects.animation".into(), String::new()));
+                    for ik in inner.keys() {
+                        seen.insert(("animation".into(), ik.clone()));
+                    }
+                }
+            }
+        };
+        let texts = scenes.iter().map(|p| (p.clone(), std::fs::read_to_string(p).unwrap()));
+        let ours = [(every.clone(), EVERY_FEATURE.to_string()), (every, THE_ALTERNATIVES.to_string())];
+        for (path, text) in texts.chain(ours) {
+            let a = parse_scene(&text, &path).unwrap();
+            let written: Table = toml::from_str(&to_toml(&a)).unwrap();
+            for (top, v) in &written {
+                let (_, table) = TOP_LEVEL.iter().find(|(f, _)| f == top).unwrap_or_else(|| panic!("top-level {top}"));
+                match v {
+                    Value::Table(t) => check(table, t, &mut seen),
+                    Value::Array(a) => a.iter().filter_map(|t| t.as_table()).for_each(|t| check(table, t, &mut seen)),
+                    _ => panic!("{top} is not a table"),
+                }
+            }
+        }
+        let mut missing = Vec::new();
+        for (_, table) in TOP_LEVEL {
+            for k in spec(table).keys {
+                let excused = NOT_WRITTEN.iter().any(|(t, n, _)| t == table && *n == k.name);
+                if !excused && !seen.contains(&(table.to_string(), k.name.to_string())) {
+                    missing.push(format!("{table}.{}", k.name));
+                }
+            }
+        }
+        assert!(missing.is_empty(), "schema keys the writer never wrote for any shipped scene: {missing:?}");
     }
 }
