@@ -110,7 +110,8 @@ pub struct Prepared {
     /// The scene resolved: the user's, with the choices of `quality = "auto"` and
     /// `occlusion = "auto"` applied. The renderer reads this one.
     pub scene: Scene,
-    /// The user's scene as given (immutable input of the resolve step).
+    /// The user's scene as given (immutable input of the resolve step), with the materials its
+    /// glTF models bring (named `<object>/<material>`).
     pub source: Scene,
     /// Its meshes ([`scene::build_meshes`]), world space at rest.
     pub meshes: Vec<scene::Mesh>,
@@ -257,9 +258,12 @@ impl Prepared {
             Some(dir) => Some(load_prefiltered(dir, info.intensity, info.rotation_y_deg)?),
             None => None,
         };
+        // the materials the glTF import converted belong to the user's scene as much as the
+        // file's own: the app edits them, and the writer keeps them as overrides
+        let source = Scene { materials: scene.materials.clone(), ..source.clone() };
         Ok(Prepared {
             scene,
-            source: source.clone(),
+            source,
             meshes,
             probe: loaded,
             info,

@@ -135,3 +135,28 @@ fn nan_and_inf_probe_texels_are_replaced_and_reported() {
     assert_eq!(prepared.warnings.len(), 1, "{:?}", prepared.warnings);
     assert!(prepared.warnings[0].contains("bad.exr"), "{:?}", prepared.warnings);
 }
+
+/// A glTF model's converted materials are part of the user's scene (`Prepared::source`): the
+/// file written from it reads back to the same resolved scene and meshes, and an edit to a
+/// converted material survives the round trip (what the app's "Save scene" relies on).
+#[test]
+fn a_gltf_scene_written_from_its_source_resolves_the_same() {
+    let toml = format!(
+        "[camera]\nposition = [0.0, 0.0, 6.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 40.0\nwidth = 16\nheight = 16\n\
+         [probe]\ncolor = [1.0, 1.0, 1.0]\n[render]\nquality = \"auto\"\n\
+         [[objects]]\nname = \"spheres\"\nshape = \"gltf\"\npath = \"{}\"\n",
+        asset("models/MetalRoughSpheresNoTextures.glb").display()
+    );
+    let path = write_scene("gltf-source", &toml);
+    let p = ibl::session::Prepared::load(&path, None).unwrap();
+    assert!(p.source.materials.len() > 90, "the model's 98 materials: {}", p.source.materials.len());
+    assert_eq!(p.source.materials, p.scene.materials);
+    let mut edited = p.source.clone();
+    edited.materials[3].diffuse = Vec3::new(0.25, 0.5, 0.75);
+    let text = ibl::scene::to_toml(&edited);
+    let again = ibl::session::Prepared::from_scene(&ibl::scene::parse_scene(&text, &path).unwrap(), None).unwrap();
+    assert_eq!(again.scene.render, p.scene.render, "auto chooses the same");
+    assert_eq!(again.meshes.len(), p.meshes.len());
+    assert_eq!(again.scene.materials.len(), p.scene.materials.len());
+    assert_eq!(again.scene.materials[3].diffuse, Vec3::new(0.25, 0.5, 0.75), "the edit is kept");
+}

@@ -104,6 +104,27 @@ fn diffuse(d: DiffuseMethod) -> Value {
     })
 }
 
+/// A converted glTF material's label (`<prefix>/<label>`) that a `material_overrides` key can
+/// name: the file's own material name, not `#index`-suffixed, an index or the default material.
+fn nameable(label: &str) -> bool {
+    !label.contains('#') && label.parse::<u64>().is_err() && label != "default"
+}
+
+/// `name` is a material the import of one of the scene's glTF objects converted and no override
+/// can name.
+fn unnameable_import(scene: &Scene, name: &str) -> bool {
+    scene.objects.iter().any(|o| match &o.shape {
+        Shape::Gltf { path, .. } => {
+            let prefix = match &o.name {
+                Some(n) => n.clone(),
+                None => path.file_stem().unwrap_or_default().to_string_lossy().into_owned(),
+            };
+            name.strip_prefix(&format!("{prefix}/")).is_some_and(|label| !nameable(label))
+        }
+        _ => false,
+    })
+}
+
 /// The scene as TOML text.
 pub fn to_toml(scene: &Scene) -> String {
     let mut root = Table::new();
@@ -147,6 +168,9 @@ pub fn to_toml(scene: &Scene) -> String {
     let materials = scene
         .materials
         .iter()
+        // a converted glTF material that no override can name (the model's default material,
+        // an unnamed or a duplicate-named one) is made again by the import on reading back
+        .filter(|m| !unnameable_import(scene, &m.name))
         .map(|m| {
             let mut t = vec![
                 ("name", text(&m.name)),
@@ -203,7 +227,7 @@ pub fn to_toml(scene: &Scene) -> String {
                 let mut overrides: Table = material_overrides.iter().map(|(k, &m)| (k.clone(), name_of(m))).collect();
                 for m in &scene.materials {
                     if let Some(label) = m.name.strip_prefix(&format!("{prefix}/")) {
-                        if !label.contains('#') && label.parse::<u64>().is_err() && label != "default" {
+                        if nameable(label) {
                             overrides.entry(label.to_string()).or_insert_with(|| text(&m.name));
                         }
                     }
