@@ -158,7 +158,7 @@ impl Prepared {
         let mut scene = source.clone();
         let scene_path = scene.source_path.clone();
         let scene_path = scene_path.as_path();
-        let mut meshes = scene::build_meshes(&mut scene)?;
+        let (mut meshes, import_warnings) = scene::build_meshes_reporting(&mut scene)?;
         let (loaded, intensity, rotation, cube_size) = match &scene.probe {
             None => (uniform_probe(glam::Vec3::ZERO), 1.0, 0.0, Some(16)),
             Some(desc) => {
@@ -202,7 +202,7 @@ impl Prepared {
             cube_size_rule += &format!("; quality auto: 2^{} of it = {cube_size}", quality.chosen.cube_step);
         }
         let s = &loaded.sanitize;
-        let mut warnings = Vec::new();
+        let mut warnings = import_warnings;
         // after `quality = "auto"`, which may rebuild the sphere meshes
         let occlusion_rule = match scene.render.occlusion {
             scene::OcclusionMode::Auto => {

@@ -31,13 +31,16 @@ nothing jumps where a pixel leaves the range.
 """
 from __future__ import annotations
 
+import argparse
 import json
+import time
 from pathlib import Path
 
 import numpy as np
 
+from . import cli
 from . import io as pio
-from .io import ToolError
+from .io import ToolError, check_hdr_out
 
 ZMAX = 255
 ZMID = 128
@@ -796,3 +799,88 @@ def luminance_error(est, truth, mask=None):
     e = np.abs(s * le[m] - lt[m]) / lt[m]
     return {"median": float(np.median(e)), "p90": float(np.percentile(e, 90)),
             "mean": float(e.mean()), "scale": s, "texels": int(m.sum())}
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def _exposure_time(s):
+    """Seconds, or a fraction such as 1/250."""
+    try:
+        if "/" in s:
+            n, d = s.split("/", 1)
+            v = float(n) / float(d)
+        else:
+            v = float(s)
+    except (ValueError, ZeroDivisionError):
+        raise argparse.ArgumentTypeError(f"expected an exposure time in seconds (0.004 or "
+                                         f"1/250), got {s!r}") from None
+    return v
+
+
+def _rgb8(s):
+    try:
+        v = [int(x) for x in s.split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 3 or not all(0 <= x <= 255 for x in v):
+        raise argparse.ArgumentTypeError(f"expected R,G,B codes 0-255, got {s!r}")
+    return v
+
+
+def cmd_assemble(a):
+    check_hdr_out(a.out)
+    if a.list:
+        if a.images or a.times:
+            raise ToolError("give either --list FILE or IMG... --times T..., not both")
+        paths, times = parse_exposure_list(a.list)
+    else:
+        if not a.images:
+            raise ToolError("no images: give IMG... --times T... or --list FILE")
+        if a.times is None:
+            raise ToolError(f"{len(a.images)} image{'s' * (len(a.images) != 1)} but no --times "
+                            "(one exposure time each)")
+        paths, times = a.images, a.times
+    t0 = time.perf_counter()
+    res = assemble_files(paths, times, out=a.out, mask_color=a.mask_color, align=a.align,
+                         max_shift=a.max_shift, method=a.response, n_samples=a.samples,
+                         lam=a.smoothness, weighting=a.weighting, response_out=a.response_out,
+                         plot=a.plot, log=cli.log_err)
+    rad = res["radiance"]
+    cli.log_err(f"{a.out}: {rad.shape[1]}x{rad.shape[0]}, peak {float(rad.max()):.4g}, "
+                f"{time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def add_arguments(sub):
+    """The assemble subcommand of `python -m pytools`."""
+    s = sub.add_parser("assemble", help="bracketed LDR exposures -> HDR radiance map: response "
+                       "recovery (Debevec & Malik, Robertson) and a noise-weighted merge "
+                       "(docs/acquisition.md)")
+    s.add_argument("images", nargs="*", metavar="IMG", help="8-bit exposures (PNG, JPEG, TIFF)")
+    s.add_argument("--times", nargs="+", type=_exposure_time, metavar="T",
+                   help="exposure time of each image in seconds (0.004 or 1/250)")
+    s.add_argument("--list", help="shooting list instead of IMG/--times: 'FILE 1/SHUTTER "
+                   "[F-STOP [GAIN_DB [ND]]]' per line, # comments (HDRShop's "
+                   "*.hdr_image_list.txt); files relative to the list")
+    s.add_argument("--out", required=True, help="output radiance map (.exr float, or .hdr)")
+    s.add_argument("--response", choices=("robertson", "debevec"), default="robertson",
+                   help="response recovery: debevec (Debevec & Malik on chosen sample "
+                        "pixels) or robertson (that, refined by Robertson's alternation over "
+                        "many pixels; default)")
+    s.add_argument("--samples", type=int, default=256,
+                   help="Debevec & Malik sample pixels per channel (default 256)")
+    s.add_argument("--smoothness", type=float, default=160.0,
+                   help="Debevec & Malik's lambda (default 160)")
+    s.add_argument("--weighting", choices=("noise", "hat"), default="noise",
+                   help="merge weights: noise (t^2 / measured variance per code, clipped codes "
+                        "excluded; default) or hat (the paper's hat weight, in ln E)")
+    s.add_argument("--mask-color", type=_rgb8, metavar="R,G,B",
+                   help="ignore pixels of exactly this colour in each frame (the memorial "
+                        "scans' borders: 0,0,255)")
+    s.add_argument("--align", action="store_true",
+                   help="align frames to the middle exposure first (integer shifts, median "
+                        "threshold bitmaps)")
+    s.add_argument("--max-shift", type=int, default=32, help="--align: largest shift in pixels")
+    s.add_argument("--response-out", metavar="JSON", help="write the recovered curves g(z)")
+    s.add_argument("--plot", metavar="PNG", help="draw the recovered curves")
+    s.set_defaults(fn=cmd_assemble)

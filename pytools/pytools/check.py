@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cli
 from . import io as pio
 from .io import ToolError
 
@@ -215,3 +216,37 @@ def run_check(dump_path, ref_path, mask="auto", erode_px=2, scene=None, json_out
     if not ok:
         log("FAIL: " + "; ".join(fails))
     return res, ok
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_check(a):
+    th = {"rel_mean": a.max_rel_mean, "rmse": a.max_rmse, "rel_mse": a.max_rel_mse,
+          "smape": a.max_smape, "flip": a.max_flip, "rel_max": a.max_rel_max}
+    _, ok = run_check(a.dump, a.ref, mask=a.mask, erode_px=a.erode, scene=a.scene,
+                      json_out=a.json, png_out=a.png, exposure=a.exposure, thresholds=th,
+                      log=cli.log)
+    return 0 if ok else 1
+
+
+def add_arguments(sub):
+    """The check subcommand of `python -m pytools`."""
+    s = sub.add_parser("check", help="compare a frame dump with a reference over the object "
+                       "pixels; exit 1 when over a threshold")
+    s.add_argument("dump", help="renderer frame (EXR)")
+    s.add_argument("ref", help="reference (EXR)")
+    s.add_argument("--mask", default="auto",
+                   help="auto (the reference's mask channel, else --scene background "
+                        "difference), none, or a file (exr/png/npy/json)")
+    s.add_argument("--erode", type=int, default=2, help="erode the mask by this many pixels")
+    s.add_argument("--scene", help="scene TOML for the auto mask when the reference has no "
+                                   "mask channel")
+    s.add_argument("--json", help="metrics JSON (default DUMP.check.json)")
+    s.add_argument("--png", help="false-colour error PNG (default DUMP.error.png)")
+    s.add_argument("--exposure", type=float, default=None,
+                   help="tone-mapping exposure for FLIP (default: object median -> 0.18)")
+    for k, h in (("rel-mean", "mean relative error"), ("rmse", "RMSE"),
+                 ("rel-mse", "relative MSE"), ("smape", "sMAPE"), ("flip", "mean FLIP"),
+                 ("rel-max", "max relative error")):
+        s.add_argument(f"--max-{k}", type=float, default=None, help=f"threshold on the {h}")
+    s.set_defaults(fn=cmd_check)

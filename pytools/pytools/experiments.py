@@ -11,12 +11,12 @@ neighbour and the ground are in the reflection at all."""
 from __future__ import annotations
 
 import json
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
+from . import cli, ibl_cli
 from . import io as pio
 from .check import erode
 from .io import ToolError
@@ -82,11 +82,7 @@ def lum(c):
 
 
 def _render(ibl: Path, scene: Path, out: Path) -> np.ndarray:
-    r = subprocess.run([str(ibl), "render", str(scene), "--out", str(out)], capture_output=True, text=True,
-                       timeout=600)
-    if r.returncode != 0:
-        raise ToolError(f"{scene}: ibl render failed: {r.stderr.strip()}")
-    return pio.read_exr(out / "frame.exr")
+    return pio.read_exr(ibl_cli.render(ibl, scene, out, timeout=600) / "frame.exr")
 
 
 def _envmap_note(scene) -> str:
@@ -507,3 +503,63 @@ def accuracy_table(res: dict) -> str:
             rows.append(f"| {name} | {reg} | {s['pixels']} | {100 * s['median_rel']:.2f} % | "
                         f"{100 * s['mean_rel']:.2f} % | {100 * s['p90_rel']:.2f} % |")
     return "\n".join(rows)
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_experiment_captures(a):
+    res = captures(ibl_cli.find(a.ibl), Path(a.probe), Path(a.out), a.width, a.height, a.spp,
+                   a.capture_resolution)
+    print(json.dumps(res, indent=1))
+    return 0
+
+
+def cmd_experiment_accuracy(a):
+    sets = parse_sets(a.set)
+    scenes = [s.strip() for s in a.scenes.split(",") if s.strip()]
+    probes = {k: Path(v) for k, v in (("mirror", a.mirror_probe), ("dynamic", a.dynamic_probe))
+              if v}
+    res = accuracy(ibl_cli.find(a.ibl), Path(a.out), sets, spp=a.spp, max_depth=a.max_depth,
+                   variant=a.variant, scenes=scenes, probes=probes, log=cli.log)
+    print(f"settings: {' '.join(res['sets']) or '(binary defaults)'}; Mitsuba {res['spp']} spp, "
+          f"{res['mitsuba_variant']}, box filter; metric: median/mean/p90 relative luminance "
+          "error")
+    print(accuracy_table(res))
+    print(f"wrote {Path(a.out) / 'accuracy.json'} ({res['seconds']:.1f} s)")
+    return 0
+
+
+def add_arguments(sub):
+    """The experiment-captures and experiment-accuracy subcommands of `python -m pytools`."""
+    s = sub.add_parser("experiment-captures", help="mirror sphere error against Mitsuba 3 with the "
+                       "dynamic cube capture and with the static probe alone (results.json)")
+    s.add_argument("--probe", required=True, help="lat-long probe")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")
+    s.add_argument("--width", type=int, default=256)
+    s.add_argument("--height", type=int, default=192)
+    s.add_argument("--spp", type=int, default=256)
+    s.add_argument("--capture-resolution", type=int, default=256)
+    s.set_defaults(fn=cmd_experiment_captures)
+
+    s = sub.add_parser("experiment-accuracy", help="the renderer's error against cached Mitsuba 3 "
+                       "references in two scenes as a new user writes them: a mirror sphere "
+                       "under pisa, the captures scene under St Fagans (accuracy.json)")
+    s.add_argument("--out", required=True, help="output folder (references cached in OUT/refs)")
+    s.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="extra scene key, repeatable: render.KEY into [render], probe.KEY into "
+                        "[probe], objects.KEY into every sphere, mirror.KEY into the mirror "
+                        "sphere; VALUE is raw TOML (render.msaa=4, probe.cube_size=256, "
+                        "objects.segments=256)")
+    s.add_argument("--spp", type=int, default=256, help="Mitsuba samples per pixel (256)")
+    s.add_argument("--max-depth", type=int, default=8, help="Mitsuba path depth (8)")
+    s.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb if it "
+                   "works here, else scalar_rgb)")
+    s.add_argument("--scenes", default="mirror,dynamic", help="comma-separated subset of "
+                   "mirror,dynamic")
+    s.add_argument("--mirror-probe", help="probe of the mirror scene (default "
+                   "assets/probes/pisa.hdr)")
+    s.add_argument("--dynamic-probe", help="probe of the dynamic scene (default "
+                   "assets/probes/st_fagans_interior_1k.hdr)")
+    s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")
+    s.set_defaults(fn=cmd_experiment_accuracy)

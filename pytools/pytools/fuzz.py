@@ -17,6 +17,7 @@ import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import cli
 from .io import ToolError
 
 MASK = (1 << 64) - 1
@@ -260,6 +261,24 @@ def main(parsers, cases: int, base: int, log=None) -> int:
         if r.failures or share < 0.02:
             bad = True
     return 1 if bad else 0
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_fuzz(a):
+    names = a.parsers.split(",") if a.parsers else list(PARSERS)
+    return main(names, a.cases, a.seed, log=cli.log_err if a.progress else None)
+
+
+def add_arguments(sub):
+    """The fuzz subcommand of `python -m pytools`."""
+    s = sub.add_parser("fuzz", help="a seeded mutation fuzzer over pytools' own readers (exr, "
+                       "hdr, sh_json, glb, scene; docs/reliability.md): exit 1 on any failure")
+    s.add_argument("--parsers", default=None, help="comma-separated subset (default: all)")
+    s.add_argument("--cases", type=int, default=300, help="cases per parser (300, the CI run)")
+    s.add_argument("--seed", type=int, default=1, help="run seed (1)")
+    s.add_argument("--progress", action="store_true", help="a line every tenth of the run")
+    s.set_defaults(fn=cmd_fuzz)
 
 
 if __name__ == "__main__":   # python -m pytools.fuzz exr,hdr 300 1

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cli, ibl_cli
 from . import io as pio
 from .io import ToolError
 from .probe import load_probe
@@ -162,3 +163,38 @@ def sun_probe(path: Path, width: int = 512, sky: float = 0.5, ratio: float = 1e5
     path.parent.mkdir(parents=True, exist_ok=True)
     pio.write_exr(path, img.astype(np.float32))
     return path
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_glossy_accuracy(a):
+    ibl = ibl_cli.find(a.ibl)
+    shininess = [float(x) for x in a.shininess.split(",")]
+    work = Path(a.work)
+    rows = accuracy(ibl, work, shininess=shininess, size=a.size, log=cli.log)
+    sun = sun_probe(work / "probes" / "sun.exr")
+    for keys, tag in (("", ""), ("dominant_light = false", "-through-the-prefilter")):
+        for n in shininess:
+            r = compare(ibl, sun, n, work, a.size, render_keys=keys, tag=tag)
+            r["light"] = "through the prefilter" if keys else "taken out, its own lobe"
+            cli.log(f"sun 1e5 n={n:g} ({r['light']}): median {100 * r['median']:.2f} %, "
+                    f"p99 {100 * r['p99']:.2f} %, max {100 * r['max']:.1f} %")
+            rows.append(r)
+    text = json.dumps(rows, indent=1)
+    (work / "accuracy.json").write_text(text)
+    if a.json:
+        Path(a.json).write_text(text + "\n")
+    return 0
+
+
+def add_arguments(sub):
+    """The glossy-accuracy subcommand of `python -m pytools`."""
+    s = sub.add_parser("glossy-accuracy", help="glossy spheres (reflection_shininess) under the "
+                       "held-out probes and a 1e5 sun against a brute-force convolution over every "
+                       "probe texel: median / p90 / p99 relative luminance error")
+    s.add_argument("--work", default="out/glossy-accuracy")
+    s.add_argument("--shininess", default="4,8,64,1024", help="comma-separated n values")
+    s.add_argument("--size", type=int, default=128, help="image edge in pixels")
+    s.add_argument("--json", help="also write the rows here")
+    s.add_argument("--ibl", default=None)
+    s.set_defaults(fn=cmd_glossy_accuracy)

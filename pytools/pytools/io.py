@@ -362,3 +362,10 @@ def write_image(path, img: np.ndarray, **kw) -> None:
     else:
         raise ToolError(f"{path}: unsupported output format {ext or '(no extension)'} "
                         "(expected .hdr or .exr)")
+
+
+def check_hdr_out(path) -> None:
+    """Fail before the work, not after it, on an output name we cannot write."""
+    if Path(path).suffix.lower() not in (".exr", ".hdr", ".pic", ".rgbe"):
+        raise ToolError(f"{path}: unsupported output format {Path(path).suffix or '(none)'} "
+                        "(expected .exr or .hdr)")

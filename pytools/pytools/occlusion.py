@@ -9,11 +9,13 @@ surface → environment; the local scene's own light is left out, as the rendere
 from __future__ import annotations
 
 import json
+import os
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from . import cli, ibl_cli
 from . import io as pio
 from .io import ToolError
 
@@ -40,14 +42,11 @@ def absolute_scene(scene_path) -> dict:
 def render_mode(ibl, data: dict, mode: str, work: Path) -> Path:
     """Render the scene dict (absolute paths) with `[render] occlusion = mode` into work/mode;
     returns that folder."""
-    import subprocess
     from .frontier import toml_text
     d = dict(data, render=dict(data.get("render", {}), occlusion=mode))
     p = work / f"{mode}.toml"
     p.write_text(toml_text(d))
-    subprocess.run([str(ibl), "render", str(p), "--out", str(work / mode)], check=True,
-                   capture_output=True)
-    return work / mode
+    return ibl_cli.render(ibl, p, work / mode)
 
 
 def white_scene(data: dict, base: Path) -> dict:
@@ -145,15 +144,13 @@ def figure(scene_path, white_dir, out_png, ibl, workdir) -> dict:
     (`"auto"`: for a static scene with touching objects, the occlusion and the local light
     baked; PNG frames of `ibl render`), and its white version (the occlusion alone) beside the Mitsuba reference
     (white_dir/reference.exr), tone-mapped alike. Returns the white frame's error record."""
-    import subprocess
     from PIL import Image, ImageDraw
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     data = absolute_scene(scene_path)
     frames = {mode: Image.open(render_mode(ibl, data, mode, workdir) / "frame.png").convert("RGB")
               for mode in ("none", "auto")}
-    subprocess.run([str(ibl), "render", str(Path(white_dir) / "white.toml"), "--out",
-                    str(workdir / "white")], check=True, capture_output=True)
+    ibl_cli.render(ibl, Path(white_dir) / "white.toml", workdir / "white")
     white = pio.read_image(workdir / "white" / "frame.exr")
     ref, mask = read_reference(Path(white_dir) / "reference.exr")
     err = occlusion_error(white, ref, mask)
@@ -204,3 +201,53 @@ def full_scene_errors(scene_path, work, ibl, spp: int = 1024, modes=("auto", "no
         if log:
             log(f"  {mode}: " + ", ".join(f"{n} {e * 100:.2f} %" for n, e in out[mode].items()))
     return out
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_occlusion_reference(a):
+    info = make_reference(a.scene, a.out, spp=a.spp, width=a.width, height=a.height, log=cli.log)
+    cli.log(json.dumps(info))
+    return 0
+
+
+def cmd_occlusion_figure(a):
+    err = figure(a.scene, a.reference, a.out, a.ibl, a.work)
+    cli.log(json.dumps(err))
+    return 0
+
+
+def cmd_occlusion_accuracy(a):
+    r = full_scene_errors(a.scene, a.work, a.ibl, spp=a.spp, log=cli.log)
+    cli.log(json.dumps(r))
+    return 0
+
+
+def add_arguments(sub):
+    """The occlusion-reference, occlusion-figure and occlusion-accuracy subcommands."""
+    s = sub.add_parser("occlusion-reference", help="the scene's white version (white probe, "
+                       "albedo 1, no lights: its frame is the ambient occlusion) and its Mitsuba 3 "
+                       "one-bounce reference: OUT/white.toml, OUT/reference.exr (docs/occlusion.md)")
+    s.add_argument("scene")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--spp", type=int, default=4096)
+    s.add_argument("--width", type=int)
+    s.add_argument("--height", type=int)
+    s.set_defaults(fn=cmd_occlusion_reference)
+
+    s = sub.add_parser("occlusion-figure", help="docs/images/occlusion.png: a scene without and "
+                       "with baked occlusion, and its white version against the reference")
+    s.add_argument("scene")
+    s.add_argument("--reference", required=True, help="folder from occlusion-reference")
+    s.add_argument("--out", required=True, help="PNG to write")
+    s.add_argument("--ibl", default=os.environ.get("IBL_BIN", "target/debug/ibl"))
+    s.add_argument("--work", default="out/occlusion-figure")
+    s.set_defaults(fn=cmd_occlusion_figure)
+
+    s = sub.add_parser("occlusion-accuracy", help="a scene with occlusion auto, none, baked and live "
+                       "against Mitsuba 3 path tracing: each object's median relative error")
+    s.add_argument("scene")
+    s.add_argument("--work", default="out/occlusion-accuracy", help="output folder (refs cached)")
+    s.add_argument("--spp", type=int, default=1024)
+    s.add_argument("--ibl", default=os.environ.get("IBL_BIN", "target/debug/ibl"))
+    s.set_defaults(fn=cmd_occlusion_accuracy)

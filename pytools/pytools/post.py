@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cli
 from . import schema as _schema
 from .io import ToolError
 
@@ -624,3 +625,27 @@ def run_post(frame_path, out_dir, scene=None, prev_adapted=None, fps=None, log=p
     log(f"wrote {out}/post.exr, frame.png, post.json and {len(stage_files(res)) - 1} stage files "
         f"(L_avg {res['log_average_luminance']:.4g}, k {res['exposure_scale']:.4g})")
     return res
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_post(a):
+    run_post(a.frame, a.out, scene=a.scene, prev_adapted=a.prev_adapted, fps=a.fps, log=cli.log)
+    return 0
+
+
+def add_arguments(sub):
+    """The post subcommand of `python -m pytools`."""
+    s = sub.add_parser("post", help="apply the post chain of docs/post.md in numpy to an HDR "
+                       "frame: stage_*.exr, post.exr, frame.png, post.json")
+    s.add_argument("frame", help="HDR frame (EXR or .hdr), e.g. the renderer's frame.exr")
+    s.add_argument("--scene", help="scene TOML whose [post] table is used (default: the doc's "
+                                   "defaults)")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--prev-adapted", type=float, default=None,
+                   help="adapted luminance of the previous frame of a sequence (default: none, "
+                        "the first frame)")
+    s.add_argument("--fps", type=float, default=None,
+                   help="frame rate for the adaptation (default: the scene's [animation] fps, "
+                        "else 30)")
+    s.set_defaults(fn=cmd_post)

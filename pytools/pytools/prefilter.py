@@ -4,6 +4,7 @@ The output folder ("static prefiltered probe") is documented in docs/pytools.md.
 """
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 import math
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cli
 from . import io as pio
 from . import schema as _schema
 from . import sh as shm
@@ -23,7 +25,7 @@ from .layouts import (
     cube_face_uv_to_dir,
     normalize,
 )
-from .probe import Probe, resample
+from .probe import LAYOUT_HELP, Probe, load_probe, resample
 
 FORMAT_NAME = "ibl-prefiltered-probe"
 FORMAT_VERSION = 1
@@ -469,3 +471,82 @@ def sh_irradiance_error(probe: Probe, order: int = 2, window: str = "none",
             "relative_mse": float((mse / (eb ** 2).mean(axis=0)).mean()),
             "mean_E_over_pi": [float(x) for x in eb.mean(axis=0)],
             "min_sh_E_over_pi": float(es.min()), "min_bf_E_over_pi": float(eb.min())}
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def _floats(s):
+    try:
+        return [float(x) for x in s.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {s!r}") from None
+
+
+def cmd_irradiance_error(a):
+    rows = []
+    print("| probe | SH order | window | MSE R | MSE G | MSE B | mean | relative MSE |")
+    print("|---|---|---|---|---|---|---|---|")
+    for p in a.probes:
+        r = sh_irradiance_error(load_probe(p, a.layout), a.sh_order, a.window,
+                                (2 * a.grid, a.grid))
+        r["probe"] = str(p)
+        rows.append(r)
+        m = r["mse_per_channel"]
+        print(f"| {Path(p).name} | {a.sh_order} | {r['window']} | {m[0]:.3g} | {m[1]:.3g} | "
+              f"{m[2]:.3g} | {r['mse_mean']:.3g} | {r['relative_mse']:.3g} |", flush=True)
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+def cmd_prefilter(a):
+    p = load_probe(a.probe, a.layout)
+    m = run_prefilter(p, a.out, sh_order=a.sh_order, window=a.window,
+                      irradiance_size=a.irradiance_size, spec_size=a.spec_size,
+                      spec_levels=a.spec_levels, samples=a.samples, base_size=a.base_size,
+                      phong=a.phong, ggx=a.ggx, lod_bias=a.lod_bias, log=cli.log)
+    cli.log(f"wrote {a.out}/manifest.json; timings (s): " +
+            ", ".join(f"{k} {v:.2f}" for k, v in m["timings_s"].items()))
+    return 0
+
+
+def add_arguments(sub):
+    """The irradiance-error and prefilter subcommands of `python -m pytools`."""
+    s = sub.add_parser("irradiance-error", help="MSE of E/π per channel of the SH irradiance "
+                       "against the brute-force convolution over a lat-long grid "
+                       "(markdown table)")
+    s.add_argument("probes", nargs="+")
+    s.add_argument("--sh-order", type=int, default=2)
+    s.add_argument("--window", choices=("none", "hann", "lanczos", "auto"), default="none")
+    s.add_argument("--grid", type=int, default=128,
+                   help="grid height H (the grid is 2H x H texel centres; default 128)")
+    s.add_argument("--layout", help=LAYOUT_HELP)
+    s.add_argument("--json", help="also write the rows as JSON")
+    s.set_defaults(fn=cmd_irradiance_error)
+
+    s = sub.add_parser("prefilter", help="write a static prefiltered probe folder: sh.json, "
+                       "irradiance.exr (brute force), specular Phong/GGX mips, manifest.json")
+    s.add_argument("probe")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--layout", help=LAYOUT_HELP)
+    s.add_argument("--sh-order", type=int, default=2, help="SH order (default 2: 9 coefficients)")
+    s.add_argument("--window", choices=("none", "hann", "lanczos", "auto"), default="none",
+                   help="SH windowing; hann/lanczos use width order+1; auto: the weakest Hann "
+                        "window that keeps the SH irradiance non-negative everywhere")
+    s.add_argument("--irradiance-size", type=int, default=32,
+                   help="face size of the brute-force irradiance cube, 8..64 (default 32)")
+    s.add_argument("--spec-size", type=int, default=128, help="face size of specular mip 0")
+    s.add_argument("--spec-levels", type=int, default=6, help="number of specular mips")
+    s.add_argument("--lod-bias", type=float, default=None,
+                   help="source mips added to Colbert & Křivánek's level (default 0, the "
+                        "renderer's; they use 1)")
+    s.add_argument("--samples", type=int, default=128,
+                   help="importance samples per texel at mips 0-1 (x4 per further mip, max 4096)")
+    s.add_argument("--base-size", type=int, default=None,
+                   help="face size of the radiance cube the specular filters sample "
+                        "(default: matched to the probe's resolution, max 512)")
+    s.add_argument("--phong", type=_floats, default=None,
+                   help="Phong shininess per mip, comma-separated (default 4^(levels-k))")
+    s.add_argument("--ggx", type=_floats, default=None,
+                   help="GGX roughness per mip, comma-separated (default k/(levels-1))")
+    s.set_defaults(fn=cmd_prefilter)

@@ -1,11 +1,14 @@
 """A light probe: an image plus its layout; lookup, texel lists and solid-angle-aware resampling."""
 from __future__ import annotations
 
+import json
 import re
+import time
 from pathlib import Path
 
 import numpy as np
 
+from . import cli
 from . import io as pio
 from .io import ToolError
 from .layouts import (
@@ -15,9 +18,14 @@ from .layouts import (
     guess_layout,
     layout_for_size,
     make_layout,
+    normalize,
     rot_y,
     sample_image,
 )
+
+# the --layout option of every command that reads a probe
+LAYOUT_HELP = ("probe layout (latlong, angular, sphere, cube, exr_cube, vcross, hcross, faces); "
+               "guessed from the EXR envmap attribute or the aspect ratio when omitted")
 
 
 class Probe:
@@ -291,3 +299,66 @@ def resample(probe: Probe, out_layout: Layout, supersample: int = 4,
 def convert(probe: Probe, to: str, size: int, **kw) -> tuple[np.ndarray, Layout]:
     lay = layout_for_size(to, size)
     return resample(probe, lay, **kw), lay
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_info(a):
+    p = load_probe(a.probe, a.layout)
+    d, om, rad = p.texels()
+    lum = 0.2126 * rad[:, 0] + 0.7152 * rad[:, 1] + 0.0722 * rad[:, 2]
+    print(json.dumps({"path": str(a.probe), "layout": p.name, "width": p.layout.W,
+                      "height": p.layout.H, "texels": len(om),
+                      "solid_angle_sum_over_4pi": float(om.sum() / (4 * 3.141592653589793)),
+                      "max_luminance": float(lum.max()),
+                      "mean_radiance": [float(x) for x in (rad * om[:, None]).sum(0) / om.sum()]},
+                     indent=1))
+    return 0
+
+
+def cmd_convert(a):
+    p = load_probe(a.probe, a.layout)
+    t = time.perf_counter()
+    img, lay = convert(p, a.to, a.size, supersample=a.supersample)
+    save_probe_image(a.out, img, lay.name)
+    cli.log(f"wrote {a.out}: {p.name} {p.layout.W}x{p.layout.H} -> {lay.name} {lay.W}x{lay.H} "
+            f"({time.perf_counter() - t:.2f} s)")
+    return 0
+
+
+def cmd_lookup(a):
+    p = load_probe(a.probe, a.layout)
+    d = normalize(np.asarray(a.direction, dtype=np.float64))
+    print(json.dumps([float(x) for x in p.lookup(d, a.filter)]))
+    return 0
+
+
+def add_arguments(sub):
+    """The info, convert and lookup subcommands of `python -m pytools`."""
+    s = sub.add_parser("info", help="print a probe's layout, size and statistics")
+    s.add_argument("probe")
+    s.add_argument("--layout", help=LAYOUT_HELP)
+    s.set_defaults(fn=cmd_info)
+
+    s = sub.add_parser("convert", help="resample a probe to another layout/size "
+                       "(solid-angle-aware: area-weighted box filter when shrinking, "
+                       "supersampled bilinear when enlarging)")
+    s.add_argument("probe", help="input probe (.hdr or .exr)")
+    s.add_argument("--to", required=True, help="output layout")
+    s.add_argument("--size", type=int, required=True,
+                   help="face size N (cube layouts, N x N faces), height (latlong, 2N x N) or "
+                        "edge (angular/sphere, N x N)")
+    s.add_argument("--layout", help=LAYOUT_HELP)
+    s.add_argument("--supersample", type=int, default=4,
+                   help="k x k samples per output texel when enlarging (default 4)")
+    s.add_argument("out", help="output file (.exr or .hdr; 'faces': OUT with {face} or "
+                               "OUT_px.ext …)")
+    s.set_defaults(fn=cmd_convert)
+
+    s = sub.add_parser("lookup", help="radiance of a probe in one direction (bilinear)")
+    s.add_argument("probe")
+    s.add_argument("direction", type=float, nargs=3, metavar="XYZ",
+                   help="direction x y z (normalised here)")
+    s.add_argument("--layout", help=LAYOUT_HELP)
+    s.add_argument("--filter", choices=("bilinear", "nearest"), default="bilinear")
+    s.set_defaults(fn=cmd_lookup)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cli, ibl_cli
 from .io import ToolError
 
 COST_TERMS = ("fixed_ms", "ms_per_mpx", "ms_per_mpx_msaa4", "ms_per_mirror_mpx_taps4",
@@ -333,7 +334,6 @@ def rebench(frontier: dict, ibl: Path, roles=("heldout",), frames: int = 40, rou
     rounds of `ibl bench --frames N`, the scene's auto points interleaved within each round (so a
     slow spell of the machine hits them alike), median of the rounds' medians. -> {scene:
     {point: ms}}; also stored into the points as "frame_ms_rebench"."""
-    import subprocess
     import tempfile
     pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("kind") == "auto"]
     times: dict = {}
@@ -341,11 +341,8 @@ def rebench(frontier: dict, ibl: Path, roles=("heldout",), frames: int = 40, rou
         for r in range(rounds):
             for k, p in enumerate(pts):
                 js = Path(tmp) / f"{k}.json"
-                res = subprocess.run([str(ibl), "bench", p["scene_file"], "--frames", str(frames),
-                                      "--json", str(js)], capture_output=True, text=True, timeout=600)
-                if res.returncode != 0:
-                    raise ToolError(f"{p['scene_file']}: ibl bench failed: {res.stderr.strip()}")
-                times.setdefault(k, []).append(json.loads(js.read_text())["frame_ms_median"])
+                bench = ibl_cli.bench(ibl, p["scene_file"], frames, js, timeout=600)
+                times.setdefault(k, []).append(bench["frame_ms_median"])
                 if log:
                     log(f"  rebench round {r + 1}/{rounds}: {p['scene']} {p['point']}: {times[k][-1]:.1f} ms")
     out: dict = {}
@@ -353,3 +350,56 @@ def rebench(frontier: dict, ibl: Path, roles=("heldout",), frames: int = 40, rou
         p["frame_ms_rebench"] = float(np.median(times[k]))
         out.setdefault(p["scene"], {})[p["point"]] = p["frame_ms_rebench"]
     return out
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_frontier_fit(a):
+    try:
+        fr = json.loads(Path(a.frontier).read_text())
+    except OSError as exc:
+        raise ToolError(f"{a.frontier}: cannot read: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise ToolError(f"{a.frontier}: not JSON: {exc}") from None
+    n = check_twins(fr)
+    print(f"{n} points rendered with the current model file: the renderer's predictions equal "
+          "the Python twins'" if n else "no point was rendered with the current model file: "
+          "twins not compared")
+    model = fit(fr, source=a.source or f"{a.frontier} (fit scenes), pytools frontier-fit")
+    fq = model["fit_quality"]
+    print(f"fitted to {fq['points']} points of {', '.join(fq['scenes'])}: frame time median "
+          f"|rel| {100 * fq['cost_median_abs_rel']:.1f} %, error median |log2| "
+          f"{fq['error_median_abs_log2']:.2f}")
+    for part in ("mirror", "diffuse", "cost"):
+        print(f"  {part}: " + ", ".join(f"{k} {v:.4g}" for k, v in model[part].items()))
+    if a.rebench:
+        rebench(fr, ibl_cli.find(a.ibl), rounds=a.rebench, log=cli.log)
+    check = heldout_check(fr)
+    for scene, rec in check.items():
+        print(f"  held out {scene}: " + "; ".join(
+            f"{k}: measured {100 * v['measured']:.2f} % at {v['frame_ms']:.1f} ms"
+            for k, v in rec.items() if isinstance(v, dict) and v["measured"] is not None))
+        if "time_ratio_loose_over_tight" in rec:
+            print(f"    5 % / 1 % frame time: {rec['time_ratio_loose_over_tight']:.2f}")
+    if a.heldout_out:
+        Path(a.heldout_out).write_text(json.dumps(check, indent=1) + "\n")
+        print(f"wrote {a.heldout_out}")
+    if a.out:
+        Path(a.out).write_text(json.dumps(model, indent=1) + "\n")
+        print(f"wrote {a.out} (rebuild the renderer to embed it)")
+    return 0
+
+
+def add_arguments(sub):
+    """The frontier-fit subcommand of `python -m pytools`."""
+    s = sub.add_parser("frontier-fit", help="fit the models of [render] quality = \"auto\" to a "
+                       "frontier.json (its fit scenes) and write assets/frontier/model.json")
+    s.add_argument("frontier", help="frontier.json of `pytools frontier`")
+    s.add_argument("--out", help="model file to write (e.g. assets/frontier/model.json)")
+    s.add_argument("--source", help="text for the model's fitted_from")
+    s.add_argument("--rebench", type=int, default=0, metavar="ROUNDS", help="time the held-out "
+                   "auto points again: ROUNDS interleaved rounds of ibl bench --frames 40")
+    s.add_argument("--heldout-out", help="write the held-out check (JSON) here")
+    s.add_argument("--ibl", help="renderer binary for --rebench (default $IBL_BIN or "
+                   "target/debug/ibl)")
+    s.set_defaults(fn=cmd_frontier_fit)

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cli
 from . import io as pio
 from .io import ToolError
 from .layouts import normalize
@@ -775,3 +776,37 @@ def run_reference(scene_path, out, method="bruteforce", aa=1, irradiance="auto",
     log(f"wrote {out} ({scene.camera.width}x{scene.camera.height}, {method}, "
         f"{info['seconds']:.1f} s)")
     return img, mask, info
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_reference(a):
+    run_reference(a.scene, a.out, method=a.method, aa=a.aa, irradiance=a.irradiance,
+                  spp=a.spp, max_depth=a.max_depth, variant=a.variant, passes=a.passes,
+                  progress=not a.no_progress, log=cli.log)
+    return 0
+
+
+def add_arguments(sub):
+    """The reference subcommand of `python -m pytools`."""
+    s = sub.add_parser("reference", help="reference image of a renderer TOML scene "
+                       "(brute force or Mitsuba 3)")
+    s.add_argument("scene")
+    s.add_argument("--out", required=True, help="output EXR (R, G, B, mask)")
+    s.add_argument("--method", choices=("bruteforce", "mitsuba"), default="bruteforce")
+    s.add_argument("--aa", type=int, default=1,
+                   help="bruteforce: aa x aa stratified samples per pixel (default 1: centre)")
+    s.add_argument("--irradiance", default="auto",
+                   help="bruteforce: 'exact' (brute-force E for every distinct pixel normal), "
+                        "'cube:N' (bilinear in an N² brute-force irradiance cube) or 'auto' "
+                        "(exact up to 40000 distinct normals, else cube:64; default)")
+    s.add_argument("--spp", type=int, default=64, help="mitsuba: samples per pixel")
+    s.add_argument("--max-depth", type=int, default=8,
+                   help="mitsuba: path depth (default 8; 2 = direct lighting only, closest to "
+                        "the renderer's model; -1 = unlimited)")
+    s.add_argument("--variant", default=None,
+                   help="mitsuba variant (default: llvm_ad_rgb if it works here, else "
+                        "scalar_rgb)")
+    s.add_argument("--passes", type=int, default=None, help="mitsuba: passes (progress bar)")
+    s.add_argument("--no-progress", action="store_true")
+    s.set_defaults(fn=cmd_reference)

@@ -6,10 +6,13 @@ Ordering (Ramamoorthi–Hanrahan): index l*l + l + m, i.e. l = 0; l = 1: m = -1,
 """
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 
+from . import cli
 from .io import ToolError
 
 
@@ -191,3 +194,30 @@ def read_sh_json(path) -> np.ndarray:
     if not np.isfinite(c).all():
         raise ToolError(f"{path}: a coefficient is NaN or infinite")
     return c
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_sh(a):
+    from .probe import load_probe
+    p = load_probe(a.probe, a.layout)
+    c = project_probe(p, a.sh_order)
+    j = sh_json(c, source={"path": str(a.probe), "layout": p.name})
+    text = json.dumps(j, indent=1)
+    if a.out:
+        Path(a.out).write_text(text)
+        cli.log(f"wrote {a.out}")
+    else:
+        print(text)
+    return 0
+
+
+def add_arguments(sub):
+    """The sh subcommand of `python -m pytools`."""
+    from .probe import LAYOUT_HELP
+    s = sub.add_parser("sh", help="SH projection of a probe's radiance (prints sh.json)")
+    s.add_argument("probe")
+    s.add_argument("--sh-order", type=int, default=2)
+    s.add_argument("--layout", help=LAYOUT_HELP)
+    s.add_argument("--out", help="write the JSON here instead of stdout")
+    s.set_defaults(fn=cmd_sh)

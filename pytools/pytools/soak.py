@@ -24,6 +24,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from . import cli, ibl_cli
 from .io import ToolError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -111,11 +112,11 @@ def _sample(proc: subprocess.Popen, run: Run, every_s: float, until=None, log=No
 
 def frames(ibl: Path, scene: Path, n: int, size: int, every_s: float = 0.2, log=None) -> Run:
     """`n` frames of `scene` at `size`² through `ibl bench --read-back`."""
-    cmd = [str(ibl), "bench", str(scene), "--frames", str(n), "--width", str(size),
-           "--height", str(size), "--timestamps", "off", "--read-back"]
-    run = Run("frames", cmd)
+    args = ("bench", scene, "--frames", n, "--width", size, "--height", size, "--timestamps",
+            "off", "--read-back")
+    run = Run("frames", ibl_cli.argv(ibl, *args))
     with tempfile.TemporaryFile() as err:
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, cwd=ROOT)
+        proc = ibl_cli.popen(ibl, *args, stdout=subprocess.DEVNULL, stderr=err, cwd=ROOT)
         _sample(proc, run, every_s, log=log)
         err.seek(0)
         run.stderr_tail = err.read().decode("utf-8", "replace")[-2000:]
@@ -156,12 +157,14 @@ def app(ibl: Path, scene: Path, script: Path, seconds: float, work: Path, window
     run_script = work / "script.toml"
     run_script.write_text(text)
     xvfb, display = _xvfb()
-    cmd = [str(ibl), "app", str(scene), "--script", str(run_script), "--window", window]
-    run = Run("app", cmd, warmup_share=APP_WARMUP_SHARE, warmup_min_s=APP_WARMUP_MIN_S)
+    args = ("app", scene, "--script", run_script, "--window", window)
+    run = Run("app", ibl_cli.argv(ibl, *args), warmup_share=APP_WARMUP_SHARE,
+              warmup_min_s=APP_WARMUP_MIN_S)
     try:
         with tempfile.TemporaryFile() as err:
             env = dict(os.environ, DISPLAY=display)
-            proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, cwd=ROOT, env=env)
+            proc = ibl_cli.popen(ibl, *args, stdout=subprocess.DEVNULL, stderr=err, cwd=ROOT,
+                                 env=env)
             _sample(proc, run, every_s, until=seconds, log=log, stop=stop_file.touch)
             err.seek(0)
             run.stderr_tail = err.read().decode("utf-8", "replace")[-2000:]
@@ -203,3 +206,53 @@ def write(runs: list, out: Path, meta: dict) -> Path:
     (out / "soak.json").write_text(json.dumps(doc, indent=1) + "\n")
     chart(runs, out / "soak.png")
     return out / "soak.json"
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_soak(a):
+    ibl = ibl_cli.find(a.ibl)
+    out = Path(a.out)
+    runs = []
+    if a.frames > 0:
+        cli.log_err(f"soak frames: {a.frames} frames of {a.scene} at {a.size}x{a.size}")
+        r = frames(ibl, Path(a.scene), a.frames, a.size, log=cli.log_err)
+        cli.log_err(f"soak frames: {r.seconds:.0f} s, warm {r.warm_mib:.1f} MiB, growth after "
+                    f"warm-up {r.growth_mib:.1f} MiB, slope {r.slope_mib_per_min:+.3f} MiB/min")
+        runs.append(r)
+    if a.app_minutes > 0:
+        cli.log_err(f"soak app: {a.app_minutes} min of {a.script} under Xvfb")
+        r = app(ibl, Path(a.scene), Path(a.script), 60.0 * a.app_minutes, out / "app",
+                     log=cli.log_err)
+        cli.log_err(f"soak app: {r.seconds:.0f} s, warm {r.warm_mib:.1f} MiB, growth after "
+                    f"warm-up {r.growth_mib:.1f} MiB, slope {r.slope_mib_per_min:+.3f} MiB/min")
+        runs.append(r)
+    if not runs:
+        raise ToolError("nothing to run: --frames 0 and --app-minutes 0")
+    path = write(runs, out, {"scene": a.scene, "frames": a.frames, "size": a.size,
+                             "app_minutes": a.app_minutes, "script": a.script,
+                             "ibl": str(ibl.relative_to(ROOT) if ibl.is_relative_to(ROOT)
+                                        else ibl)})
+    print(f"wrote {path} and {out / 'soak.png'}")
+    bad = [r for r in runs if r.growth_mib > a.max_growth_mib]
+    for r in bad:
+        cli.log_err(f"soak {r.name}: RSS grew {r.growth_mib:.1f} MiB after warm-up, over "
+                    f"--max-growth-mib {a.max_growth_mib}")
+    return 1 if bad else 0
+
+
+def add_arguments(sub):
+    """The soak subcommand of `python -m pytools`."""
+    s = sub.add_parser("soak", help="the renderer's memory over a long run (docs/reliability.md): "
+                       "N frames through ibl bench --read-back, then the desktop app under Xvfb "
+                       "driven by a repeating script; soak.json and soak.png in --out; exit 1 when "
+                       "RSS grows past --max-growth-mib after the warm-up")
+    s.add_argument("--scene", default="assets/dynamic.toml")
+    s.add_argument("--frames", type=int, default=10000, help="frames of the bench run (0: none)")
+    s.add_argument("--size", type=int, default=64, help="frame width and height (64)")
+    s.add_argument("--app-minutes", type=float, default=10.0, help="minutes of the app (0: none)")
+    s.add_argument("--script", default="assets/scripts/tour.toml")
+    s.add_argument("--max-growth-mib", type=float, default=16.0)
+    s.add_argument("--out", default="out/soak")
+    s.add_argument("--ibl", help="renderer binary (default $IBL_BIN, else the newer build)")
+    s.set_defaults(fn=cmd_soak)

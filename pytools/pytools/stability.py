@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cli, ibl_cli
 from . import io as pio
 from .io import ToolError
 
@@ -130,7 +131,7 @@ def sun(ibl: Path, out: Path, shares=(0.25, 0.5, 0.75, 0.9), size: int = 128, lo
                 extra = 'prefiltered = "pre"'
             scene = case / f"{method}.toml"
             scene.write_text(SCENE.format(size=size, probe_extra=extra, dominant=dominant))
-            _run([ibl, "render", scene, "--out", case / method], "ibl render")
+            ibl_cli.render(ibl, scene, case / method, timeout=900)
             got = pio.read_exr(case / method / "frame.exr")[..., :3].astype(np.float64)
             rel = (np.abs(got - expected) / expected).max(-1)
             row[method] = {
@@ -204,3 +205,27 @@ def _layouts(ibl: Path, out: Path, log=print) -> dict:
 
 
 SECTIONS = {"sun": sun, "layouts": _layouts, "shading": _shading}
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_experiment_stability(a):
+    names = [n.strip() for n in a.sections.split(",") if n.strip()]
+    for n in names:
+        if n not in SECTIONS:
+            raise ToolError(f"--sections: unknown section {n!r} (known: {', '.join(SECTIONS)})")
+    for n in names:
+        SECTIONS[n](ibl_cli.find(a.ibl), Path(a.out), log=cli.log)
+        print(f"wrote {Path(a.out) / (n + '.json')} and {Path(a.out) / (n + '.png')}")
+    return 0
+
+
+def add_arguments(sub):
+    """The experiment-stability subcommand of `python -m pytools`."""
+    s = sub.add_parser("experiment-stability", help="where methods fail (docs/stability.md): each "
+                       "section puts a technique where it breaks and charts it with and without "
+                       "the renderer's mitigation (SECTION.json, SECTION.png)")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--sections", default="sun", help="comma-separated: sun, layouts, shading")
+    s.add_argument("--ibl", help="renderer binary (default $IBL_BIN or target/debug/ibl)")
+    s.set_defaults(fn=cmd_experiment_stability)

@@ -21,12 +21,12 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
+from . import ibl_cli
 from . import io as pio
 from .io import ToolError
 from .layouts import Angular, GpuCube, Sphere, cube_face_uv_to_dir, sample_image
@@ -334,11 +334,8 @@ def mirror_geometry(px: int, fov: float):
 
 
 def _render(ibl: Path, scene: Path, out: Path) -> np.ndarray:
-    r = subprocess.run([str(ibl), "render", str(scene), "--out", str(out)], capture_output=True,
-                       text=True, timeout=600)
-    if r.returncode != 0:
-        raise ToolError(f"ibl render {scene} failed: {r.stderr.strip() or r.stdout.strip()}")
-    return pio.read_exr(out / "frame.exr")[..., :3].astype(np.float64)
+    frame = ibl_cli.render(ibl, scene, out, timeout=600) / "frame.exr"
+    return pio.read_exr(frame)[..., :3].astype(np.float64)
 
 
 def render_check(ibl: Path, out: Path, probe_path: Path, truth: Probe, map_size: int = 512,

@@ -30,13 +30,13 @@ from __future__ import annotations
 import json
 import math
 import shutil
-import subprocess
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
+from . import ibl_cli
 from . import io as pio
 from .io import ToolError
 
@@ -219,11 +219,8 @@ def metrics(got: np.ndarray, ref: np.ndarray, facing: np.ndarray) -> dict:
 # ---- running ----
 
 def _render(ibl: Path, scene: Path, out: Path) -> np.ndarray:
-    r = subprocess.run([str(ibl), "render", str(scene), "--out", str(out)], capture_output=True,
-                       text=True, timeout=600)
-    if r.returncode != 0:
-        raise ToolError(f"ibl render {scene} failed: {r.stderr.strip() or r.stdout.strip()}")
-    return pio.read_exr(out / "frame.exr")[..., :3].astype(np.float64)
+    frame = ibl_cli.render(ibl, scene, out, timeout=600) / "frame.exr"
+    return pio.read_exr(frame)[..., :3].astype(np.float64)
 
 
 def _summary(rows, lightings, shininesses, segments):

@@ -28,10 +28,12 @@ direction fall where the other view samples well (θ = 90°), so both disappear.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
-from .io import ToolError
+from . import cli
+from .io import ToolError, check_hdr_out, read_image
 from .layouts import LatLong, latlong_uv_to_dir, rot_y, sphere_dir_to_uv, sphere_uv_to_dir
 
 
@@ -309,3 +311,61 @@ def render_mirror_ball(probe, n=256, yaw_deg=0.0, distance=1e4, margin=0.0, back
             col = probe.lookup(refl.reshape(-1, 3)).reshape(n, n, 3)
             img += np.where(hit[..., None], col, background)
     return (img / (ss * ss)).astype(np.float32)
+
+
+# ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
+
+def cmd_unwrap(a):
+    from .probe import save_probe_image
+    check_hdr_out(a.out)
+
+    def view(path, yaw):
+        img = read_image(path)
+        cx = cy = r = None
+        if a.find_ball:
+            cx, cy, r = find_ball(img, log=cli.log_err)
+        elif img.shape[0] != img.shape[1]:
+            raise ToolError(f"{path}: {img.shape[1]}x{img.shape[0]} is not a square crop of the "
+                            "ball (crop it, or pass --find-ball)")
+        return BallView(img, cx, cy, r, yaw_deg=yaw, photo=not a.sphere_map,
+                        distance=a.distance)
+    views = [view(a.ball, 0.0)]
+    if a.second:
+        views.append(view(a.second, a.second_yaw_deg))
+    elif a.second_yaw_deg:
+        raise ToolError("--second-yaw-deg without --second")
+    t0 = time.perf_counter()
+    out = unwrap(views, size=a.size, supersample=a.supersample, blob_deg=a.blob_deg)
+    save_probe_image(a.out, out, "latlong")      # EXR: envmap = latlong, ibl_layout
+    cli.log_err(f"wrote {a.out}: lat-long {out.shape[1]}x{out.shape[0]} from {len(views)} "
+                f"view{'s' if len(views) > 1 else ''} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def add_arguments(sub):
+    """The unwrap subcommand of `python -m pytools`."""
+    s = sub.add_parser("unwrap", help="mirror-ball photo(s) -> lat-long probe; a second view "
+                       "removes the camera and the singular direction (docs/acquisition.md)")
+    s.add_argument("ball", help="HDR photo of the ball (.hdr/.exr): a square crop with the ball "
+                                "touching the edges, or any photo with --find-ball")
+    s.add_argument("--out", required=True, help="output lat-long (.exr or .hdr)")
+    s.add_argument("--size", type=int, default=256, help="lat-long height H (2H x H; "
+                   "default 256)")
+    s.add_argument("--find-ball", action="store_true",
+                   help="locate the ball's circle in the photo (Hough vote on edges)")
+    s.add_argument("--second", metavar="BALL2", help="a second photo of the ball")
+    s.add_argument("--second-yaw-deg", type=float, default=0.0,
+                   help="how far the camera walked around the ball for --second, degrees "
+                        "counter-clockwise seen from above (90 is ideal)")
+    s.add_argument("--blob-deg", type=float, default=30.0,
+                   help="half-angle of the camera/photographer cone at each ball's centre "
+                        "that the merge leaves to the other view (default 30)")
+    s.add_argument("--distance", type=float, default=None,
+                   help="camera distance in ball radii: corrects the perspective (default: "
+                        "orthographic, the sphere-map formula)")
+    s.add_argument("--sphere-map", action="store_true",
+                   help="the input is already a sphere map in the conventions.md orientation "
+                        "(not a photo, which is mirrored)")
+    s.add_argument("--supersample", type=int, default=2,
+                   help="k x k samples per output texel (default 2)")
+    s.set_defaults(fn=cmd_unwrap)

@@ -69,6 +69,9 @@ pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64
         if let (Some(uri), Some(base)) = (&b.uri, base) {
             if !uri.starts_with("data:") {
                 let file = base.join(uri);
+                if !file.exists() {
+                    return Err(format!("buffer {i}: '{uri}' not found ({}: no such file)", file.display()));
+                }
                 if let Some(problem) = crate::files::regular_file_problem(&file, limits::MAX_FILE_BYTES) {
                     return Err(format!("buffer {i}: '{uri}' {problem}"));
                 }

@@ -1,7 +1,9 @@
 //! glTF 2.0 (`.gltf` / `.glb`) → world-space [`Mesh`]es and Phong-style [`Material`]s.
 //!
-//! We read only geometry (positions, normals, indices of TRIANGLES primitives) and the
-//! metallic-roughness factors; textures, animation and extensions are ignored.
+//! We read geometry (positions, normals, indices of triangle lists, strips and fans) and the
+//! metallic-roughness factors. What is not drawn — points and lines, textures, skins and morph
+//! targets (drawn in their rest pose), extensions we do not read — is reported, one warning line
+//! per file (`GltfImport::run`'s second result), not dropped in silence.
 //!
 //! We do not call `gltf::import`: it refuses files whose `extensionsRequired` lists an
 //! extension the crate doesn't know (IridescenceSuzanne.glb requires
@@ -36,7 +38,9 @@ pub(super) struct GltfImport<'a> {
 }
 
 impl GltfImport<'_> {
-    pub fn run(&self, materials: &mut Vec<Material>) -> Result<Vec<Mesh>, SceneError> {
+    /// The file's meshes (world space), its materials appended to `materials`, and one line
+    /// naming what of the file is not drawn (`None` when everything is).
+    pub fn run(&self, materials: &mut Vec<Material>) -> Result<(Vec<Mesh>, Option<String>), SceneError> {
         let path = self.path;
         let with_context =
             |context: &str, e: gltf::Error| self.error(format!("{context}{}", e.to_string().replace('\n', "; ")));
@@ -57,6 +61,18 @@ impl GltfImport<'_> {
 
         let scene =
             doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| self.error("has no scene".into()))?;
+        // an override must name one of the file's materials: a misspelt name would be ignored
+        for key in self.material_overrides.keys() {
+            if !doc.materials().any(|m| m.name() == Some(key.as_str())) {
+                let mut names: Vec<&str> = doc.materials().filter_map(|m| m.name()).collect();
+                names.sort_unstable();
+                names.dedup();
+                let list = if names.is_empty() { "none".to_string() } else { names.join(", ") };
+                return Err(self.error(format!(
+                    "material_overrides.{key}: the model has no material '{key}' (its named materials: {list})"
+                )));
+            }
+        }
         let mut walk = Walk {
             import: self,
             buffers: &buffers,
@@ -64,6 +80,7 @@ impl GltfImport<'_> {
             converted: HashMap::new(),
             duplicate_names: duplicate_material_names(&doc),
             meshes: Vec::new(),
+            not_drawn: Vec::new(),
         };
         for node in scene.nodes() {
             walk.node(node, self.transform, 0)?;
@@ -71,13 +88,27 @@ impl GltfImport<'_> {
         if walk.meshes.is_empty() {
             return Err(self.error("has no triangle meshes in its scene".into()));
         }
-        Ok(walk.meshes)
+        let mut dropped = walk.not_drawn;
+        if doc.textures().next().is_some() {
+            dropped.push(format!("{} textures (materials use their factors only)", doc.textures().count()));
+        }
+        let ignored: Vec<&str> = doc.extensions_used().filter(|e| !READ_EXTENSIONS.contains(e)).collect();
+        if !ignored.is_empty() {
+            dropped.push(format!("extensions {}", ignored.join(", ")));
+        }
+        dropped.dedup();
+        let warning =
+            (!dropped.is_empty()).then(|| format!("{}: not drawn: {}", self.path.display(), dropped.join("; ")));
+        Ok((walk.meshes, warning))
     }
 
     fn error(&self, message: String) -> SceneError {
         SceneError::Mesh { path: self.path.into(), message }
     }
 }
+
+/// Extensions whose content the import reads.
+const READ_EXTENSIONS: &[&str] = &[];
 
 /// Required extensions we can safely ignore: they change how surfaces look, not where they are.
 fn only_changes_appearance(ext: &str) -> bool {
@@ -102,6 +133,8 @@ struct Walk<'a> {
     /// glTF material names used more than once; ours get `#index` appended to stay unique.
     duplicate_names: Vec<String>,
     meshes: Vec<Mesh>,
+    /// What the walk met and does not draw, one phrase each.
+    not_drawn: Vec<String>,
 }
 
 impl Walk<'_> {
@@ -110,6 +143,9 @@ impl Walk<'_> {
             return Err(self.import.error(format!("node hierarchy deeper than {MAX_NODE_DEPTH} (a cycle?)")));
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if node.skin().is_some() {
+            self.not_drawn.push("skins (drawn in their rest pose)".into());
+        }
         if let Some(mesh) = node.mesh() {
             self.mesh(&mesh, world)?;
         }
@@ -135,8 +171,12 @@ impl Walk<'_> {
         let mut triangle_primitives = 0;
         let mut kept = 0;
         for prim in mesh.primitives() {
-            if prim.mode() != Mode::Triangles {
-                continue; // points, lines, strips and fans are not drawn
+            if !matches!(prim.mode(), Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+                self.not_drawn.push("points and lines".into());
+                continue;
+            }
+            if prim.morph_targets().next().is_some() {
+                self.not_drawn.push("morph targets (drawn in the rest pose)".into());
             }
             triangle_primitives += 1;
             let fail = |what: &str| self.import.error(format!("mesh '{name}': {what}"));
@@ -153,6 +193,7 @@ impl Walk<'_> {
                 Some(indices) => indices.into_u32().collect(),
                 None => (0..positions.len() as u32).collect(),
             };
+            let corners = triangle_list(prim.mode(), &corners);
             let indices = valid_triangles(&positions, &corners, mirrored);
             if indices.is_empty() {
                 continue;
@@ -222,6 +263,20 @@ fn check_accessors(prim: &gltf::Primitive) -> Result<(), String> {
         check(indices, "index", Dimensions::Scalar, &[DataType::U8, DataType::U16, DataType::U32])?;
     }
     Ok(())
+}
+
+/// A primitive's corners as a triangle list (glTF 2.0 §3.7.2.1): a strip's triangle i is
+/// (i, i+1+i%2, i+2−i%2), which keeps every triangle's winding; a fan's is (i+1, i+2, 0).
+fn triangle_list(mode: Mode, corners: &[u32]) -> Vec<u32> {
+    let n = corners.len();
+    match mode {
+        Mode::TriangleStrip if n >= 3 => {
+            (0..n - 2).flat_map(|i| [corners[i], corners[i + 1 + i % 2], corners[i + 2 - i % 2]]).collect()
+        }
+        Mode::TriangleFan if n >= 3 => (0..n - 2).flat_map(|i| [corners[i + 1], corners[i + 2], corners[0]]).collect(),
+        Mode::TriangleStrip | Mode::TriangleFan => Vec::new(),
+        _ => corners.to_vec(),
+    }
 }
 
 /// The triangles of `corners` whose indices are in range and whose area is not (numerically)
@@ -313,6 +368,49 @@ mod tests {
     fn bounds(meshes: &[Mesh]) -> (Vec3, Vec3) {
         let all = meshes.iter().flat_map(|m| m.indices.iter().map(|&i| m.positions[i as usize]));
         all.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)))
+    }
+
+    /// MeshPrimitiveModes: the same hexagon as a triangle list, a strip and a fan (glTF 2.0
+    /// §3.7.2.1) — three meshes of the same area, every triangle facing +Z (a strip whose odd
+    /// triangles kept their index order would face −Z) — and its points and lines, not drawn,
+    /// named in the file's one warning line.
+    #[test]
+    fn strips_and_fans_are_triangles_and_points_and_lines_are_reported() {
+        let mut scene = scene_with(&model("MeshPrimitiveModes/MeshPrimitiveModes.gltf"), "");
+        let (meshes, warnings) = crate::scene::build_meshes_reporting(&mut scene).unwrap();
+        let counts: Vec<usize> = meshes.iter().map(|m| m.indices.len() / 3).collect();
+        assert_eq!(counts, [6, 4, 6], "list, strip, fan");
+        for m in &meshes {
+            well_formed(m);
+            assert!((area(m) - area(&meshes[0])).abs() < 1e-5, "{} vs {}", area(m), area(&meshes[0]));
+            for t in m.indices.chunks_exact(3) {
+                let [a, b, c] = [t[0], t[1], t[2]].map(|i| m.positions[i as usize]);
+                assert!((b - a).cross(c - a).z > 0.0, "a triangle faces away");
+            }
+        }
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        assert!(warnings[0].contains("MeshPrimitiveModes.gltf: not drawn: points and lines"), "{warnings:?}");
+    }
+
+    /// A missing buffer file is named; a `material_overrides` key that names no material of
+    /// the model is refused, naming the key and listing the model's material names.
+    #[test]
+    fn a_missing_buffer_and_a_misspelt_override_are_named() {
+        let dir = std::env::temp_dir().join(format!("ibl-gltf-missing-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let gltf = dir.join("m.gltf");
+        std::fs::copy(model("MeshPrimitiveModes/MeshPrimitiveModes.gltf"), &gltf).unwrap();
+        let e = build_meshes(&mut scene_with(&gltf, "")).unwrap_err().to_string();
+        assert!(e.contains("m.gltf: ") && e.contains("'buffer.bin' not found"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+
+        let mut scene =
+            scene_with(&model("MetalRoughSpheresNoTextures.glb"), "material_overrides = { Nope = \"grey\" }");
+        let e = build_meshes(&mut scene).unwrap_err().to_string();
+        assert!(
+            e.contains("MetalRoughSpheresNoTextures.glb: material_overrides.Nope: the model has no material 'Nope'"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -124,6 +124,12 @@ pub fn plane_axes(normal: Vec3) -> (Vec3, Vec3) {
 /// Tessellates every object. glTF materials that no override replaces are appended to
 /// `scene.materials` (named `<object name or file stem>/<glTF material name>`).
 pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
+    build_meshes_reporting(scene).map(|(meshes, _)| meshes)
+}
+
+/// [`build_meshes`], and one line per glTF file that has something it does not draw.
+pub fn build_meshes_reporting(scene: &mut Scene) -> Result<(Vec<Mesh>, Vec<String>), SceneError> {
+    let mut warnings = Vec::new();
     let mut meshes: Vec<Mesh> = Vec::new();
     // what the shapes leave of the scene's triangle budget (the parser checked the shapes')
     let shapes: u64 = scene
@@ -164,13 +170,14 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
                     object,
                     max_triangles: budget,
                 };
-                let added = imported.run(&mut scene.materials)?;
+                let (added, warning) = imported.run(&mut scene.materials)?;
+                warnings.extend(warning);
                 budget = budget.saturating_sub(added.iter().map(|m| m.indices.len() as u64 / 3).sum());
                 meshes.extend(added);
             }
         }
     }
-    Ok(meshes)
+    Ok((meshes, warnings))
 }
 
 /// The mesh of sphere object `object` with material `material`: its UV mesh, pushed out to
