@@ -250,7 +250,27 @@ fn run(cli: Cli) -> Result<()> {
                 }
             }
         }
-        Command::Check { scene } => print!("{}", ibl::scene::to_toml(&ibl::scene::load_scene(&scene)?)),
+        Command::Check { scene } => {
+            let s = ibl::scene::load_scene(&scene)?;
+            print!("{}", ibl::scene::to_toml(&s));
+            // what each model's material_overrides keys can name (a comment: the TOML stays the scene)
+            for (i, o) in s.objects.iter().enumerate() {
+                if let ibl::scene::Shape::Gltf { path, .. } = &o.shape {
+                    let line = match ibl::scene::material_names(path) {
+                        Ok(names) => {
+                            let names: Vec<String> = names
+                                .iter()
+                                .enumerate()
+                                .map(|(k, n)| n.as_ref().map_or(format!("#{k} (unnamed)"), |n| format!("{n:?}")))
+                                .collect();
+                            format!("materials: {}", if names.is_empty() { "none".into() } else { names.join(", ") })
+                        }
+                        Err(e) => format!("cannot list its materials: {e}"),
+                    };
+                    println!("# objects[{i}] ({}): {line}", path.display());
+                }
+            }
+        }
         Command::Schema { out: None } => print!("{}", ibl::scene::schema::to_json()),
         Command::Schema { out: Some(path) } => {
             ibl::files::write_atomic(&path, ibl::scene::schema::to_json().as_bytes())?

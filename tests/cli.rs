@@ -347,3 +347,25 @@ fn bench_reports_phases_overrides_and_frames_in_flight() {
     let out = ibl(&["bench", scene.to_str().unwrap(), "--frames", "1", "--set", "render.msaa=3"]);
     assert_clean_failure(&out, "render.msaa", dir);
 }
+
+/// `ibl check` names each model's materials (what `material_overrides` keys can name) in a
+/// comment after the scene, which stays a TOML file that reads back.
+#[test]
+fn check_lists_each_models_materials() {
+    let dir = temp_dir("cli-check-materials");
+    let scene = dir.join("s.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 40.0\nwidth = 8\nheight = 8\n\
+             [[objects]]\nshape = \"gltf\"\npath = \"{}\"\n",
+            asset("models/Box.glb").display()
+        ),
+    )
+    .unwrap();
+    let out = ibl(&["check", scene.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("# objects[0] (") && text.contains("Box.glb): materials: \"Red\""), "{text}");
+    ibl::scene::parse_scene(&text, &scene).expect("the output is still a scene file");
+}

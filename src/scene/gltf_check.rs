@@ -46,6 +46,63 @@ fn index<T>(i: json::Index<T>, len: usize, what: &str, of: &str) -> Result<usize
     }
 }
 
+/// A node's `EXT_mesh_gpu_instancing`: the accessors of its TRANSLATION, ROTATION and SCALE
+/// (f32 VEC3, VEC4, VEC3) and the instance count they share.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Instancing {
+    /// Instances of the node's mesh.
+    pub count: u64,
+    /// Accessor of the per-instance translations.
+    pub translation: Option<usize>,
+    /// Accessor of the per-instance rotations (unit quaternions x, y, z, w).
+    pub rotation: Option<usize>,
+    /// Accessor of the per-instance scales.
+    pub scale: Option<usize>,
+}
+
+/// Node `i`'s instancing, its accessors checked (index, type, one count), if it has any.
+pub fn gpu_instancing(root: &json::Root, i: usize) -> Result<Option<Instancing>, String> {
+    let Some(ext) = root.nodes[i].extensions.as_ref().and_then(|e| e.others.get("EXT_mesh_gpu_instancing")) else {
+        return Ok(None);
+    };
+    let of = format!("node {i} EXT_mesh_gpu_instancing");
+    let attributes = ext.get("attributes").and_then(|a| a.as_object()).ok_or(format!("{of}: no attributes"))?;
+    let mut out = Instancing::default();
+    let mut count = None;
+    for (name, dims) in [
+        ("TRANSLATION", json::accessor::Type::Vec3),
+        ("ROTATION", json::accessor::Type::Vec4),
+        ("SCALE", json::accessor::Type::Vec3),
+    ] {
+        let Some(v) = attributes.get(name) else { continue };
+        let a = v
+            .as_u64()
+            .filter(|&a| (a as usize) < root.accessors.len())
+            .ok_or(format!("{of}: {name} refers to accessor {v}, and there are {}", root.accessors.len()))?
+            as usize;
+        let acc = &root.accessors[a];
+        let f32_of = matches!(
+            acc.component_type,
+            Checked::Valid(json::accessor::GenericComponentType(json::accessor::ComponentType::F32))
+        ) && acc.type_ == Checked::Valid(dims)
+            && !acc.normalized;
+        if !f32_of {
+            return Err(format!("{of}: {name} accessor {a} is not float {dims:?} (quantised instances are not read)"));
+        }
+        if count.is_some_and(|c| c != acc.count.0) {
+            return Err(format!("{of}: its attributes have different counts"));
+        }
+        count = Some(acc.count.0);
+        match name {
+            "TRANSLATION" => out.translation = Some(a),
+            "ROTATION" => out.rotation = Some(a),
+            _ => out.scale = Some(a),
+        }
+    }
+    out.count = count.ok_or(format!("{of}: none of TRANSLATION, ROTATION, SCALE"))?;
+    Ok(Some(out))
+}
+
 fn element_bytes(a: &json::Accessor) -> Option<u64> {
     match (&a.component_type, &a.type_) {
         (Checked::Valid(c), Checked::Valid(t)) => Some((c.0.size() * t.multiplicity()) as u64),
@@ -121,16 +178,19 @@ pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64
             if let Some(mat) = prim.material {
                 index(mat, root.materials.len(), "material", &of)?;
             }
-            if matches!(prim.mode, Checked::Valid(json::mesh::Mode::Triangles)) {
-                let corners = match prim.indices {
-                    Some(a) => Some(root.accessors[a.value()].count.0),
-                    None => prim
-                        .attributes
-                        .get(&Checked::Valid(json::mesh::Semantic::Positions))
-                        .map(|a| root.accessors[a.value()].count.0),
-                };
-                triangles += corners.unwrap_or(0) / 3;
-            }
+            let corners = match prim.indices {
+                Some(a) => Some(root.accessors[a.value()].count.0),
+                None => prim
+                    .attributes
+                    .get(&Checked::Valid(json::mesh::Semantic::Positions))
+                    .map(|a| root.accessors[a.value()].count.0),
+            };
+            use json::mesh::Mode;
+            triangles += match prim.mode {
+                Checked::Valid(Mode::Triangles) => corners.unwrap_or(0) / 3,
+                Checked::Valid(Mode::TriangleStrip | Mode::TriangleFan) => corners.unwrap_or(0).saturating_sub(2),
+                _ => 0,
+            };
         }
         mesh_triangles.push(triangles);
     }
@@ -142,6 +202,7 @@ pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64
         if let Some(m) = node.mesh {
             index(m, root.meshes.len(), "mesh", &format!("node {i}"))?;
         }
+        gpu_instancing(root, i)?;
     }
     for (s, scene) in root.scenes.iter().enumerate() {
         for n in &scene.nodes {
@@ -162,7 +223,8 @@ pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64
             return 0;
         }
         let node = &root.nodes[i];
-        let own = node.mesh.map_or(0, |m| meshes[m.value()]);
+        let instances = gpu_instancing(root, i).ok().flatten().map_or(1, |g| g.count);
+        let own = node.mesh.map_or(0, |m| meshes[m.value()]).saturating_mul(instances);
         let children = node
             .children
             .iter()

@@ -13,7 +13,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use glam::{Mat3, Mat4, Vec3};
+use glam::{Mat3, Mat4, Quat, Vec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 
@@ -73,8 +73,13 @@ impl GltfImport<'_> {
                 )));
             }
         }
+        let instancing: Vec<Option<super::gltf_check::Instancing>> = (0..doc.nodes().len())
+            .map(|i| super::gltf_check::gpu_instancing(doc.as_json(), i).map_err(|e| self.error(e)))
+            .collect::<Result<_, _>>()?;
         let mut walk = Walk {
             import: self,
+            doc: &doc,
+            instancing: &instancing,
             buffers: &buffers,
             materials,
             converted: HashMap::new(),
@@ -107,8 +112,19 @@ impl GltfImport<'_> {
     }
 }
 
+/// The names of a model's materials in file order (`None` for an unnamed one): what
+/// `material_overrides` keys can name (`ibl check` lists them).
+pub fn material_names(path: &Path) -> Result<Vec<Option<String>>, SceneError> {
+    let error = |message: String| SceneError::Mesh { path: path.into(), message };
+    let bytes = crate::files::read_regular(path, crate::limits::MAX_FILE_BYTES).map_err(|e| io_error(path, e))?;
+    super::gltf_check::check_glb(&bytes).map_err(|e| error(format!("not a valid glTF 2.0 file: {e}")))?;
+    let gltf = gltf::Gltf::from_slice_without_validation(&bytes)
+        .map_err(|e| error(format!("not a valid glTF 2.0 file: {}", e.to_string().replace('\n', "; "))))?;
+    Ok(gltf.document.materials().map(|m| m.name().map(str::to_string)).collect())
+}
+
 /// Extensions whose content the import reads.
-const READ_EXTENSIONS: &[&str] = &[];
+const READ_EXTENSIONS: &[&str] = &["EXT_mesh_gpu_instancing"];
 
 /// Required extensions we can safely ignore: they change how surfaces look, not where they are.
 fn only_changes_appearance(ext: &str) -> bool {
@@ -126,6 +142,9 @@ fn duplicate_material_names(doc: &gltf::Document) -> Vec<String> {
 
 struct Walk<'a> {
     import: &'a GltfImport<'a>,
+    doc: &'a gltf::Document,
+    /// Each node's `EXT_mesh_gpu_instancing` (checked), by node index.
+    instancing: &'a [Option<super::gltf_check::Instancing>],
     buffers: &'a [gltf::buffer::Data],
     materials: &'a mut Vec<Material>,
     /// glTF material index (None = the glTF default material) → index in `materials`.
@@ -147,12 +166,60 @@ impl Walk<'_> {
             self.not_drawn.push("skins (drawn in their rest pose)".into());
         }
         if let Some(mesh) = node.mesh() {
-            self.mesh(&mesh, world)?;
+            match self.instancing[node.index()] {
+                // each instance's TRS applies before the node's own transform
+                Some(g) => {
+                    for local in self.instances(&g)? {
+                        self.mesh(&mesh, world * local)?;
+                    }
+                }
+                None => self.mesh(&mesh, world)?,
+            }
         }
         for child in node.children() {
             self.node(child, world, depth + 1)?;
         }
         Ok(())
+    }
+
+    /// The instance transforms T·R·S of an `EXT_mesh_gpu_instancing` node.
+    fn instances(&self, g: &super::gltf_check::Instancing) -> Result<Vec<Mat4>, SceneError> {
+        let buffers = self.buffers;
+        let read = |a: Option<usize>, what: &str| -> Result<Option<Vec<[f32; 4]>>, SceneError> {
+            let Some(a) = a else { return Ok(None) };
+            let accessor = self.doc.accessors().nth(a).expect("checked by gpu_instancing");
+            let data = |b: gltf::Buffer| buffers.get(b.index()).map(|d| d.0.as_slice());
+            let values: Option<Vec<[f32; 4]>> = if what == "ROTATION" {
+                gltf::accessor::Iter::<[f32; 4]>::new(accessor, data).map(|it| it.collect())
+            } else {
+                gltf::accessor::Iter::<[f32; 3]>::new(accessor, data)
+                    .map(|it| it.map(|v| [v[0], v[1], v[2], 0.0]).collect())
+            };
+            let values = values.ok_or_else(|| {
+                self.import.error(format!("EXT_mesh_gpu_instancing: {what} accessor {a} cannot be read"))
+            })?;
+            if values.iter().flatten().any(|x| !x.is_finite()) {
+                return Err(self.import.error(format!("EXT_mesh_gpu_instancing: non-finite {what}")));
+            }
+            Ok(Some(values))
+        };
+        let (t, r, s) = (read(g.translation, "TRANSLATION")?, read(g.rotation, "ROTATION")?, read(g.scale, "SCALE")?);
+        Ok((0..g.count as usize)
+            .map(|i| {
+                let t = t.as_ref().map_or(Vec3::ZERO, |t| Vec3::new(t[i][0], t[i][1], t[i][2]));
+                // a zero quaternion has no rotation to normalise: taken as none
+                let r = r.as_ref().map_or(Quat::IDENTITY, |r| {
+                    let q = Quat::from_array(r[i]);
+                    if q.length() > 1e-6 {
+                        q.normalize()
+                    } else {
+                        Quat::IDENTITY
+                    }
+                });
+                let s = s.as_ref().map_or(Vec3::ONE, |s| Vec3::new(s[i][0], s[i][1], s[i][2]));
+                Mat4::from_scale_rotation_translation(s, r, t)
+            })
+            .collect())
     }
 
     fn mesh(&mut self, mesh: &gltf::Mesh, world: Mat4) -> Result<(), SceneError> {
@@ -390,6 +457,26 @@ mod tests {
         }
         assert_eq!(warnings.len(), 1, "{warnings:?}");
         assert!(warnings[0].contains("MeshPrimitiveModes.gltf: not drawn: points and lines"), "{warnings:?}");
+    }
+
+    /// SimpleInstancing: one box node with EXT_mesh_gpu_instancing draws its 125 instances, each
+    /// at the accessor's translation (5 × 5 × 5 distinct centres), the extension not reported.
+    #[test]
+    fn gpu_instancing_draws_every_instance() {
+        let mut scene = scene_with(&model("SimpleInstancing.glb"), "");
+        let (meshes, warnings) = crate::scene::build_meshes_reporting(&mut scene).unwrap();
+        assert_eq!(meshes.len(), 125);
+        let mut centres: Vec<[i64; 3]> = meshes
+            .iter()
+            .map(|m| {
+                let c = m.positions.iter().copied().sum::<Vec3>() / m.positions.len() as f32;
+                (c * 1000.0).round().as_i64vec3().to_array()
+            })
+            .collect();
+        centres.sort_unstable();
+        centres.dedup();
+        assert_eq!(centres.len(), 125, "every instance in its own place");
+        assert!(warnings.iter().all(|w| !w.contains("EXT_mesh_gpu_instancing")), "{warnings:?}");
     }
 
     /// A missing buffer file is named; a `material_overrides` key that names no material of

@@ -19,6 +19,7 @@ use glam::{Mat4, Vec3};
 pub use crate::codes::{DiffuseMethod, LightingModel, ToneMapper};
 pub use crate::error::SceneError;
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
+pub use gltf_import::material_names;
 pub use mesh::{build_meshes, build_meshes_reporting, plane_axes, sphere_mesh, Mesh, OcclusionMap};
 pub use parse::{load_scene, load_scene_with, parse_scene};
 pub use write::to_toml;
