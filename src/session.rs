@@ -203,6 +203,7 @@ impl Prepared {
         }
         let s = &loaded.sanitize;
         let mut warnings = import_warnings;
+        warnings.extend(scene::framing_warnings(&scene, &meshes));
         // after `quality = "auto"`, which may rebuild the sphere meshes
         let occlusion_rule = match scene.render.occlusion {
             scene::OcclusionMode::Auto => {

@@ -160,3 +160,42 @@ fn a_gltf_scene_written_from_its_source_resolves_the_same() {
     assert_eq!(again.scene.materials.len(), p.scene.materials.len());
     assert_eq!(again.scene.materials[3].diffuse, Vec3::new(0.25, 0.5, 0.75), "the edit is kept");
 }
+
+/// An object the camera cannot show is named on a warning line, not rendered away in silence:
+/// a 2 cm box inside the near plane, one beyond the far plane, one beside the view, a tilted
+/// card the near plane cuts in the middle of the view; a box in view and a floor passing under
+/// the camera are not warned about.
+#[test]
+fn objects_the_camera_cannot_show_are_warned_about() {
+    let boxes = [
+        ("small", "translation = [0.0, 0.0, 3.97]\nscale = 0.02"),
+        ("far", "translation = [0.0, 0.0, -2000.0]\nscale = 10.0"),
+        ("beside", "translation = [40.0, 0.0, 0.0]"),
+        ("seen", "translation = [0.0, 0.0, 0.0]"),
+    ];
+    let mut toml = String::from(
+        "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 40.0\nwidth = 16\nheight = 16\n\
+         [probe]\ncolor = [1.0, 1.0, 1.0]\n[[materials]]\nname = \"chalk\"\n\
+         [[objects]]\nname = \"floor\"\nshape = \"plane\"\ncenter = [0.0, -1.0, 0.0]\nnormal = [0.0, 1.0, 0.0]\nsize = 50.0\nmaterial = \"chalk\"\n\
+         [[objects]]\nname = \"cut\"\nshape = \"plane\"\ncenter = [0.0, 0.0, 3.95]\nnormal = [0.0, 1.0, 1.0]\nsize = 1.0\nmaterial = \"chalk\"\n",
+    );
+    for (name, place) in boxes {
+        toml += &format!(
+            "[[objects]]\nname = \"{name}\"\nshape = \"gltf\"\npath = \"{}\"\nmaterial = \"chalk\"\n{place}\n",
+            asset("models/Box.glb").display()
+        );
+    }
+    let p = ibl::session::Prepared::load(&write_scene("framing", &toml), None).unwrap();
+    let about =
+        |name: &str| p.warnings.iter().filter(|w| w.contains(&format!("('{name}')"))).cloned().collect::<Vec<_>>();
+    assert!(
+        about("small").iter().any(|w| w.contains("nearer than the camera's near plane (near = 0.05")),
+        "{:?}",
+        p.warnings
+    );
+    assert!(about("far").iter().any(|w| w.contains("beyond the camera's far plane (far = 1000")), "{:?}", p.warnings);
+    assert!(about("beside").iter().any(|w| w.contains("outside the camera's view")), "{:?}", p.warnings);
+    assert!(about("cut").iter().any(|w| w.contains("cut by the camera's near plane")), "{:?}", p.warnings);
+    assert!(about("seen").is_empty() && about("floor").is_empty(), "{:?}", p.warnings);
+    assert_eq!(p.warnings.len(), 4, "{:?}", p.warnings);
+}

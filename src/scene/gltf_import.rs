@@ -95,7 +95,8 @@ impl GltfImport<'_> {
         }
         let mut dropped = walk.not_drawn;
         if doc.textures().next().is_some() {
-            dropped.push(format!("{} textures (materials use their factors only)", doc.textures().count()));
+            let n = doc.textures().count();
+            dropped.push(format!("{n} texture{} (materials use their factors only)", if n == 1 { "" } else { "s" }));
         }
         let ignored: Vec<&str> = doc.extensions_used().filter(|e| !READ_EXTENSIONS.contains(e)).collect();
         if !ignored.is_empty() {

@@ -4,6 +4,7 @@
 //! Everything here is in world space: right-handed, +Y up (`docs/conventions.md`).
 
 mod animation;
+mod framing;
 mod gltf_check;
 mod gltf_import;
 mod mesh;
@@ -19,6 +20,7 @@ use glam::{Mat4, Vec3};
 pub use crate::codes::{DiffuseMethod, LightingModel, ToneMapper};
 pub use crate::error::SceneError;
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
+pub use framing::framing_warnings;
 pub use gltf_import::material_names;
 pub use mesh::{build_meshes, build_meshes_reporting, plane_axes, sphere_mesh, Mesh, OcclusionMap};
 pub use parse::{load_scene, load_scene_with, parse_scene};
