@@ -2,6 +2,7 @@
 //! and the background (the distant scene) into an HDR target. `Renderer` owns every persistent
 //! GPU resource, built once; a frame only writes uniforms and encodes passes.
 
+mod atlas;
 pub mod budget;
 mod capture;
 mod mesh;
@@ -189,8 +190,15 @@ impl Renderer {
             |captures| budget::check(scene, camera_bytes, samples, captures).map_err(Error::Unsupported),
         )?;
         // --- uniforms: frame slots (camera, then six per capture), lights, one slot per draw
-        let slots =
-            UniformSlots::new(gpu, &layouts, scene, captures.captures.len(), geometry.draws.len(), &geometry.atlas);
+        let slots = UniformSlots::new(
+            gpu,
+            &layouts.frame,
+            &layouts.object,
+            scene,
+            captures.captures.len(),
+            geometry.draws.len(),
+            &geometry.atlas,
+        );
         let static_env = layouts.env_bind(
             device,
             &environment.cube.cube_view,

@@ -1,7 +1,6 @@
 //! Plain-old-data mirrors of the WGSL uniforms (shaders/frame.wgsl, shaders/forward.wgsl), the
 //! slot arithmetic of the dynamic-offset buffers, and those buffers with their bind groups.
 
-use super::pipelines::Layouts;
 use crate::scene::{Camera, LightKind, Material, Scene};
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
@@ -157,11 +156,13 @@ pub struct UniformSlots {
 impl UniformSlots {
     pub fn new(
         gpu: &crate::gpu::Gpu,
-        layouts: &Layouts,
+        // the bind group layouts (pipelines.rs `Layouts`) of group 0 and of the objects' group
+        frame_layout: &wgpu::BindGroupLayout,
+        object_layout: &wgpu::BindGroupLayout,
         scene: &Scene,
         captures: usize,
         draws: usize,
-        atlas: &super::mesh::OcclusionAtlas,
+        atlas: &super::atlas::OcclusionAtlas,
     ) -> UniformSlots {
         let device = &gpu.device;
         let occluder_buffer = device.create_buffer(&wgpu::BufferDescriptor {
@@ -186,7 +187,7 @@ impl UniformSlots {
         });
         let frame_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("frame"),
-            layout: &layouts.frame,
+            layout: frame_layout,
             entries: &[
                 wgpu::BindGroupEntry { binding: 0, resource: slot_binding::<FrameUniform>(&frame_buffer) },
                 wgpu::BindGroupEntry { binding: 1, resource: light_buffer.as_entire_binding() },
@@ -217,7 +218,7 @@ impl UniformSlots {
         let atlas_view = atlas_texture.create_view(&Default::default());
         let object_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("object"),
-            layout: &layouts.object,
+            layout: object_layout,
             entries: &[
                 wgpu::BindGroupEntry { binding: 0, resource: slot_binding::<ObjectUniform>(&object_buffer) },
                 wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&atlas_view) },
