@@ -20,6 +20,10 @@ from pytools.io import _float_to_rgbe, _rgbe_to_float, read_hdr, write_hdr  # no
 
 SRC = REPO / ".." / "shared" / "assets" / "exposures" / "memorial"
 DST = REPO / "assets" / "exposures" / "memorial"
+# a maintainer's script: it makes the shipped copies from the development material, which no
+# test or README command needs (they read assets/ only)
+if not SRC.is_dir():
+    sys.exit(f"{SRC}: not found (this script needs the development assets beside the clone)")
 K = 4
 
 DST.mkdir(parents=True, exist_ok=True)

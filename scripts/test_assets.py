@@ -23,6 +23,10 @@ from pytools.io import read_hdr, write_hdr  # noqa: E402
 
 SRC = REPO / ".." / "shared" / "assets"
 DST = REPO / "assets"
+# a maintainer's script: it makes the shipped copies from the development material, which no
+# test or README command needs (they read assets/ only)
+if not SRC.is_dir():
+    sys.exit(f"{SRC}: not found (this script needs the development assets beside the clone)")
 
 for src, dst in [("probes/latlong/StageEnvLatLong.exr", "probes/StageEnvLatLong.exr"),
                  ("probes/cube_faces/StageEnvCube.exr", "probes/StageEnvCube.exr"),

@@ -307,3 +307,42 @@ fn view_texture(gpu: &Gpu, (w, h): (u32, u32)) -> (wgpu::Texture, wgpu::TextureV
     let view = texture.create_view(&Default::default());
     (texture, view)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `structural_key` and `copy_live_values` name the same fields: every value the key blanks
+    /// is one the live copy carries, so a live edit reaches the resolved scene whole, and a
+    /// structural one (the shape of an object) is left to a rebuild.
+    #[test]
+    fn the_live_values_are_the_ones_the_structural_key_blanks() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/default.toml");
+        let base = scene::load_scene(&path).unwrap();
+        let mut edited = base.clone();
+        edited.source_hash = "edited".into();
+        edited.camera.position += Vec3::new(0.5, 0.25, 0.0);
+        edited.camera.fov_y_deg += 3.0;
+        edited.camera.near *= 2.0;
+        edited.ambient += Vec3::splat(0.1);
+        for m in &mut edited.materials {
+            m.diffuse *= 0.5;
+            m.specular += Vec3::splat(0.01);
+            m.shininess += 1.0;
+            m.reflection_tint *= 0.5;
+        }
+        edited.lights.pop();
+        edited.render.background = !edited.render.background;
+        edited.post.ev += 1.0;
+        assert!(structural_key(&edited) == structural_key(&base), "only live values were edited");
+        let mut resolved = base.clone();
+        copy_live_values(&edited, &mut resolved);
+        assert!(resolved == edited, "the live copy carries every live value");
+
+        let mut moved = base.clone();
+        if let scene::Shape::Sphere { radius, .. } = &mut moved.objects[0].shape {
+            *radius *= 2.0;
+        }
+        assert!(structural_key(&moved) != structural_key(&base), "a shape edit rebuilds");
+    }
+}

@@ -45,10 +45,7 @@ impl GltfImport<'_> {
         let with_context =
             |context: &str, e: gltf::Error| self.error(format!("{context}{}", e.to_string().replace('\n', "; ")));
 
-        let bytes = crate::files::read_regular(path, crate::limits::MAX_FILE_BYTES).map_err(|e| io_error(path, e))?;
-        super::gltf_check::check_glb(&bytes).map_err(|e| self.error(format!("not a valid glTF 2.0 file: {e}")))?;
-        let gltf = gltf::Gltf::from_slice_without_validation(&bytes)
-            .map_err(|e| with_context("not a valid glTF 2.0 file: ", e))?;
+        let gltf = read_gltf(path)?;
         let mut json = gltf.document.into_json();
         super::gltf_check::check_document(&json, path.parent(), self.max_triangles).map_err(|e| self.error(e))?;
         if let Some(ext) = json.extensions_required.iter().find(|e| !only_changes_appearance(e)) {
@@ -116,12 +113,18 @@ impl GltfImport<'_> {
 /// The names of a model's materials in file order (`None` for an unnamed one): what
 /// `material_overrides` keys can name (`ibl check` lists them).
 pub fn material_names(path: &Path) -> Result<Vec<Option<String>>, SceneError> {
+    let gltf = read_gltf(path)?;
+    Ok(gltf.document.materials().map(|m| m.name().map(str::to_string)).collect())
+}
+
+/// The file read (bounded) and parsed, its GLB container checked first: the crate's own
+/// validation is left for after our checks (`GltfImport::run`).
+fn read_gltf(path: &Path) -> Result<gltf::Gltf, SceneError> {
     let error = |message: String| SceneError::Mesh { path: path.into(), message };
     let bytes = crate::files::read_regular(path, crate::limits::MAX_FILE_BYTES).map_err(|e| io_error(path, e))?;
     super::gltf_check::check_glb(&bytes).map_err(|e| error(format!("not a valid glTF 2.0 file: {e}")))?;
-    let gltf = gltf::Gltf::from_slice_without_validation(&bytes)
-        .map_err(|e| error(format!("not a valid glTF 2.0 file: {}", e.to_string().replace('\n', "; "))))?;
-    Ok(gltf.document.materials().map(|m| m.name().map(str::to_string)).collect())
+    gltf::Gltf::from_slice_without_validation(&bytes)
+        .map_err(|e| error(format!("not a valid glTF 2.0 file: {}", e.to_string().replace('\n', "; "))))
 }
 
 /// Extensions whose content the import reads.

@@ -157,10 +157,7 @@ pub fn build_meshes_reporting(scene: &mut Scene) -> Result<(Vec<Mesh>, Vec<Strin
                 meshes.push(Mesh::new(positions, normals, indices, material()?, object));
             }
             Shape::Gltf { path, transform, material_override, material_overrides, .. } => {
-                let prefix = match &o.name {
-                    Some(name) => name.clone(),
-                    None => path.file_stem().unwrap_or_default().to_string_lossy().into_owned(),
-                };
+                let prefix = o.import_prefix().expect("a glTF object");
                 let imported = gltf_import::GltfImport {
                     path,
                     transform: *transform,

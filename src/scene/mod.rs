@@ -344,6 +344,13 @@ impl Scene {
 }
 
 impl Object {
+    /// For a glTF object, the first half of the names of the materials its import converts
+    /// (`<prefix>/<glTF material>`): its `name`, else the model file's stem.
+    pub fn import_prefix(&self) -> Option<String> {
+        let Shape::Gltf { path, .. } = &self.shape else { return None };
+        Some(self.name.clone().unwrap_or_else(|| path.file_stem().unwrap_or_default().to_string_lossy().into_owned()))
+    }
+
     /// The object's rest centre: a sphere's or plane's `center`, a glTF object's translation.
     /// Spins turn about it; the live capture of a reflective object is taken there.
     pub fn pivot(&self) -> Vec3 {

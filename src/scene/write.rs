@@ -113,16 +113,11 @@ fn nameable(label: &str) -> bool {
 /// `name` is a material the import of one of the scene's glTF objects converted and no override
 /// can name.
 fn unnameable_import(scene: &Scene, name: &str) -> bool {
-    scene.objects.iter().any(|o| match &o.shape {
-        Shape::Gltf { path, .. } => {
-            let prefix = match &o.name {
-                Some(n) => n.clone(),
-                None => path.file_stem().unwrap_or_default().to_string_lossy().into_owned(),
-            };
-            name.strip_prefix(&format!("{prefix}/")).is_some_and(|label| !nameable(label))
-        }
-        _ => false,
-    })
+    scene
+        .objects
+        .iter()
+        .filter_map(Object::import_prefix)
+        .any(|prefix| name.strip_prefix(&format!("{prefix}/")).is_some_and(|label| !nameable(label)))
 }
 
 /// The scene as TOML text.
@@ -220,10 +215,7 @@ pub fn to_toml(scene: &Scene) -> String {
                 t.push(("scale", v3(placement.scale)));
                 // the overrides of the file, plus the materials the import converted (named
                 // `<prefix>/<glTF name>`), so that edits to those survive a reload
-                let prefix = match &o.name {
-                    Some(name) => name.clone(),
-                    None => file.file_stem().unwrap_or_default().to_string_lossy().into_owned(),
-                };
+                let prefix = o.import_prefix().expect("a glTF object");
                 let mut overrides: Table = material_overrides.iter().map(|(k, &m)| (k.clone(), name_of(m))).collect();
                 for m in &scene.materials {
                     if let Some(label) = m.name.strip_prefix(&format!("{prefix}/")) {
