@@ -217,6 +217,12 @@ struct Material {
     params: vec4<f32>,
     // rgb the reflection's tint, w reflection_shininess n (glossy) or -1 (a mirror)
     reflection: vec4<f32>,
+    // `pbr` (docs/pbr.md): rgb the base colour, a its alpha
+    base_color: vec4<f32>,
+    // `pbr`: x metallic, y perceptual roughness, z the dielectric F0, w unused
+    pbr: vec4<f32>,
+    // rgb emitted radiance
+    emissive: vec4<f32>,
 }
 
 // Direct lighting at p with unit normal n, seen from the unit direction v (towards the viewer),
@@ -247,6 +253,56 @@ fn phong_direct(light: Light, m: Material, model: u32, p: vec3<f32>, n: vec3<f32
         c += m.specular.rgb * radiance * pow(max(dot(n, h), 0.0), shininess);
     }
     return c;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Microfacet BRDF: glTF 2.0 metallic-roughness (the specification's Appendix B; docs/pbr.md).
+//   f = mix(f_dielectric, f_metal, metallic)
+//   f_metal      = F(F0 = base) · D · V
+//   f_dielectric = (1 − F(F0 = f0)) · base/π + F(F0 = f0) · D · V
+// with α = roughness², D the GGX (Trowbridge-Reitz) distribution, V the height-correlated
+// Smith visibility G/(4 n·l n·v), F Schlick's F0 + (1 − F0)(1 − v·h)⁵. The Rust twin is
+// src/ibl/dfg.rs, the Python one pytools/pytools/brdf.py.
+// ---------------------------------------------------------------------------------------------
+
+fn ggx_d(n_dot_h: f32, a: f32) -> f32 {
+    let a2 = a * a;
+    let d = n_dot_h * n_dot_h * (a2 - 1.0) + 1.0;
+    return a2 / (PI * d * d);
+}
+
+fn smith_visibility(n_dot_l: f32, n_dot_v: f32, a: f32) -> f32 {
+    let a2 = a * a;
+    let gv = n_dot_l * sqrt(n_dot_v * n_dot_v * (1.0 - a2) + a2);
+    let gl = n_dot_v * sqrt(n_dot_l * n_dot_l * (1.0 - a2) + a2);
+    return select(0.0, 0.5 / (gv + gl), gv + gl > 0.0);
+}
+
+// (1 − v·h)⁵: Schlick's Fresnel is F0 + (1 − F0) · this.
+fn schlick_weight(v_dot_h: f32) -> f32 {
+    let m = clamp(1.0 - v_dot_h, 0.0, 1.0);
+    let m2 = m * m;
+    return m2 * m2 * m;
+}
+
+// Where the DFG table (dfg.wgsl) holds n·v and perceptual roughness r: its end texels' centres
+// are 0 and 1.
+fn dfg_uv(n_dot_v: f32, r: f32) -> vec2<f32> {
+    let n = f32(DFG_SIZE);
+    return (vec2<f32>(n_dot_v, r) * (n - 1.0) + 0.5) / n;
+}
+
+// A GGX half vector about +Z from a point of the unit square: its density is D(h) (h·n).
+fn ggx_sample(xi: vec2<f32>, a: f32) -> vec3<f32> {
+    let cos_t = sqrt((1.0 - xi.y) / (1.0 + (a * a - 1.0) * xi.y));
+    let sin_t = sqrt(max(0.0, 1.0 - cos_t * cos_t));
+    let phi = TWO_PI * xi.x;
+    return vec3<f32>(sin_t * cos(phi), sin_t * sin(phi), cos_t);
+}
+
+// Point i of an n-point Hammersley set: ((i + ½)/n, radical inverse of i) (pytools `hammersley`).
+fn hammersley(i: u32, n: u32) -> vec2<f32> {
+    return vec2<f32>((f32(i) + 0.5) / f32(n), f32(reverseBits(i)) * 2.3283064365386963e-10);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,5 +1,6 @@
 // forward.wgsl — the local scene: Phong / Blinn-Phong lights (eq. 5-8), diffuse IBL from SH
-// irradiance, and mirror reflection by environment mapping.
+// irradiance, and mirror reflection by environment mapping; and `pbr` materials, glTF 2.0's
+// metallic-roughness BRDF for the lights and the environment (shade_pbr, docs/pbr.md).
 //
 // Environment mapping is a port of the dissertation's HLSL (docs/dissertation.md, §5.4.1):
 //   vertex shader:  Out.EyeVec = normalize(EyePos - worldPos); Out.Normal = mul(normal, world);
@@ -22,6 +23,9 @@ struct Vertex {
     @location(3) occlusion: f32,         // baked cosine-weighted visibility (1: none), src/bake/mod.rs
     @location(4) occlusion_uv: vec2<f32>, // a plane's baked grid in the atlas; negative: none
     @location(5) local_light: vec3<f32>, // baked light of the neighbours, ΔE (src/bake/local_light.rs)
+    @location(6) uv: vec4<f32>,          // TEXCOORD_0 (xy), TEXCOORD_1 (zw)
+    @location(7) tangent: vec4<f32>,     // xyz, and the bitangent's sign in w (0: none)
+    @location(8) color: vec4<f32>,       // COLOR_0 (white: none)
 }
 
 // group 1: one object — where it is this frame and what it is made of
@@ -79,6 +83,9 @@ struct World {
     occlusion: f32,
     occlusion_uv: vec2<f32>,
     local_light: vec3<f32>,
+    uv: vec4<f32>,
+    tangent: vec4<f32>,
+    color: vec4<f32>,
 }
 
 fn to_world(vin: Vertex) -> World {
@@ -88,7 +95,117 @@ fn to_world(vin: Vertex) -> World {
         (object.model * vec4<f32>(vin.shade_pos, 1.0)).xyz,
         vin.occlusion,
         vin.occlusion_uv,
-        vin.local_light);
+        vin.local_light,
+        vin.uv,
+        vec4<f32>((object.model * vec4<f32>(vin.tangent.xyz, 0.0)).xyz, vin.tangent.w),
+        vin.color);
+}
+
+// ---- surface textures (src/render/surfaces.rs, docs/pbr.md "Textures") ----
+
+// Per slot (SLOT_BASE … SLOT_EMISSIVE) two rows of its KHR_texture_transform, the first's w the
+// TEXCOORD set; params: normal scale, occlusion strength, alpha cutoff, base colour alpha;
+// flags: the slots present (bits), alpha mode (0 opaque, 1 mask, 2 blend), unlit, double-sided.
+struct Surface {
+    slots: array<vec4<f32>, 10>,
+    params: vec4<f32>,
+    flags: vec4<u32>,
+}
+@group(3) @binding(0) var<uniform> surface: Surface;
+@group(3) @binding(1) var base_color_map: texture_2d<f32>;
+@group(3) @binding(2) var metal_rough_map: texture_2d<f32>;
+@group(3) @binding(3) var normal_map: texture_2d<f32>;
+@group(3) @binding(4) var occlusion_map: texture_2d<f32>;
+@group(3) @binding(5) var emissive_map: texture_2d<f32>;
+@group(3) @binding(6) var base_color_sampler: sampler;
+@group(3) @binding(7) var metal_rough_sampler: sampler;
+@group(3) @binding(8) var normal_sampler: sampler;
+@group(3) @binding(9) var occlusion_sampler: sampler;
+@group(3) @binding(10) var emissive_sampler: sampler;
+
+const SLOT_BASE: u32 = 0u;
+const SLOT_METAL_ROUGH: u32 = 1u;
+const SLOT_NORMAL: u32 = 2u;
+const SLOT_OCCLUSION: u32 = 3u;
+const SLOT_EMISSIVE: u32 = 4u;
+
+fn has_slot(k: u32) -> bool { return (surface.flags.x & (1u << k)) != 0u; }
+
+// Where slot k reads, and the change of that across the pixel (the transform's linear part
+// applied to the UV set's derivatives): uv' = M (u, v, 1).
+struct SlotUv { uv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32> }
+fn slot_uv(k: u32, uv: vec4<f32>, uv_dx: vec4<f32>, uv_dy: vec4<f32>) -> SlotUv {
+    let r0 = surface.slots[2u * k];
+    let r1 = surface.slots[2u * k + 1u];
+    let second = r0.w > 0.5;
+    let st = select(uv.xy, uv.zw, second);
+    let dx = select(uv_dx.xy, uv_dx.zw, second);
+    let dy = select(uv_dy.xy, uv_dy.zw, second);
+    let m = mat2x2<f32>(vec2<f32>(r0.x, r1.x), vec2<f32>(r0.y, r1.y));
+    return SlotUv(vec2<f32>(dot(r0.xyz, vec3<f32>(st, 1.0)), dot(r1.xyz, vec3<f32>(st, 1.0))), m * dx, m * dy);
+}
+
+// What the material is at a surface point: its factors times its textures and COLOR_0, and the
+// normal bent by the normal map (tangent frame from the vertex: the file's or MikkTSpace's).
+struct SurfacePoint {
+    n: vec3<f32>,
+    base: vec3<f32>,
+    alpha: f32,
+    metallic: f32,
+    rough: f32,
+    occlusion: f32,   // the occlusion texture's, 1 + strength (R − 1)
+    emissive: vec3<f32>,
+}
+
+// Gradients (uv_dx, uv_dy) pick the mips; zero (the vertex stage) reads mip 0.
+fn surface_point(n_in: vec3<f32>, front: bool, uv: vec4<f32>, uv_dx: vec4<f32>, uv_dy: vec4<f32>,
+                 tangent: vec4<f32>, color: vec4<f32>) -> SurfacePoint {
+    let m = object.material;
+    var n = normalize(n_in);
+    if (!front) { n = -n; }
+    var base = m.base_color * color;
+    base.a *= surface.params.w;
+    var metallic = m.pbr.x;
+    var rough = m.pbr.y;
+    var occlusion = 1.0;
+    var emissive = m.emissive.rgb;
+    if (surface.flags.x != 0u) {
+        if (has_slot(SLOT_BASE)) {
+            let s = slot_uv(SLOT_BASE, uv, uv_dx, uv_dy);
+            base *= textureSampleGrad(base_color_map, base_color_sampler, s.uv, s.dx, s.dy);
+        }
+        if (has_slot(SLOT_METAL_ROUGH)) {
+            let s = slot_uv(SLOT_METAL_ROUGH, uv, uv_dx, uv_dy);
+            let t = textureSampleGrad(metal_rough_map, metal_rough_sampler, s.uv, s.dx, s.dy);
+            rough *= t.g;
+            metallic *= t.b;
+        }
+        if (has_slot(SLOT_OCCLUSION)) {
+            let s = slot_uv(SLOT_OCCLUSION, uv, uv_dx, uv_dy);
+            let t = textureSampleGrad(occlusion_map, occlusion_sampler, s.uv, s.dx, s.dy);
+            occlusion = 1.0 + surface.params.y * (t.r - 1.0);
+        }
+        if (has_slot(SLOT_EMISSIVE)) {
+            let s = slot_uv(SLOT_EMISSIVE, uv, uv_dx, uv_dy);
+            emissive *= textureSampleGrad(emissive_map, emissive_sampler, s.uv, s.dx, s.dy).rgb;
+        }
+        if (has_slot(SLOT_NORMAL) && dot(tangent.xyz, tangent.xyz) > 0.0) {
+            let s = slot_uv(SLOT_NORMAL, uv, uv_dx, uv_dy);
+            var tn = textureSampleGrad(normal_map, normal_sampler, s.uv, s.dx, s.dy).xyz * 2.0 - 1.0;
+            tn = vec3<f32>(tn.xy * surface.params.x, tn.z);
+            let t = normalize(tangent.xyz - n * dot(n, tangent.xyz));
+            let b = cross(n, t) * select(1.0, -1.0, tangent.w < 0.0);
+            let bent = t * tn.x + b * tn.y + n * tn.z;
+            if (dot(bent, bent) > 1e-12) { n = normalize(bent); }
+        }
+    }
+    return SurfacePoint(n, base.rgb, base.a, clamp(metallic, 0.0, 1.0), clamp(rough, 0.0, 1.0), occlusion, emissive);
+}
+
+// The factors alone (exact spheres: no texture coordinates).
+fn factors_point(n: vec3<f32>) -> SurfacePoint {
+    let m = object.material;
+    return SurfacePoint(normalize(n), m.base_color.rgb, m.base_color.a * surface.params.w, m.pbr.x, m.pbr.y, 1.0, m.emissive.rgb);
 }
 
 // ---- live occlusion (docs/occlusion.md) ----
@@ -239,6 +356,208 @@ fn reflect_dir(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
     return reflect(-v, normalize(n));
 }
 
+// ---- `pbr`: glTF 2.0 metallic-roughness (common.wgsl's BRDF; docs/pbr.md) ----
+
+// The environment through the GGX lobe of perceptual roughness `rough` about r, the split sum's
+// first factor: the two rungs around it (src/ibl/ggx.rs) blended by α², as the lobe's variance
+// (for a narrow GGX lobe about α²/2 per axis in h) is the mixture's: linear in r, r = 0.05
+// would be half mirror and half the r = 0.1 lobe, four times too wide. Rung 0 is the radiance
+// cube read as a mirror (with the pixel's footprint r_dx, r_dy); it alone holds the dominant
+// light, which the other rungs leave to `pbr_light` (`light_share` is the light's share).
+struct Prefiltered { radiance: vec3<f32>, light_share: f32 }
+fn ggx_prefiltered(r: vec3<f32>, rough: f32, r_dx: vec3<f32>, r_dy: vec3<f32>) -> Prefiltered {
+    let top = f32(GGX_SHARP_LEVELS + GGX_ROUGH_LAYERS);
+    let x = clamp(rough / GGX_ROUGHNESS_STEP, 0.0, top);
+    let k = min(floor(x), top - 1.0);          // the rung below (k + 1 above)
+    let a2 = pow(rough, 4.0);
+    let lo = pow(k * GGX_ROUGHNESS_STEP, 4.0);
+    let hi = pow((k + 1.0) * GGX_ROUGHNESS_STEP, 4.0);
+    let t = clamp((a2 - lo) / (hi - lo), 0.0, 1.0);   // rung k + 1's weight
+    let sharp = f32(GGX_SHARP_LEVELS);
+    if (k < 1.0) {
+        let mirror = textureSampleGrad(env_cube, env_sampler, r, r_dx, r_dy).rgb;
+        let first = textureSampleLevel(ggx_sharp, env_sampler, r, 0.0).rgb;
+        return Prefiltered(mix(mirror, first, t), t);
+    }
+    if (k < sharp) {   // rungs k and k + 1 are mips k − 1 and k of the sharp cube
+        return Prefiltered(textureSampleLevel(ggx_sharp, env_sampler, r, k - 1.0 + t).rgb, 1.0);
+    }
+    let layer = i32(k - sharp);   // rung k + 1 is layer k − sharp of the rough array
+    let b = textureSampleLevel(ggx_rough, env_sampler, r, layer, 0.0).rgb;
+    var a = vec3<f32>(0.0);
+    if (layer == 0) {
+        a = textureSampleLevel(ggx_sharp, env_sampler, r, sharp - 1.0).rgb;
+    } else {
+        a = textureSampleLevel(ggx_rough, env_sampler, r, layer - 1, 0.0).rgb;
+    }
+    return Prefiltered(mix(a, b, t), 1.0);
+}
+
+// Specular samples per pixel of `pbr` materials: 0 for the split sum (prefiltered rungs × DFG),
+// else the BRDF integral itself estimated with this many GGX samples and filtered lookups.
+override PBR_SAMPLES: u32 = 0u;
+
+// ∫ L(l) f_spec(l, v) (n·l) dl by sampling the GGX normals the view sees (Dupuy & Benyoub
+// 2023's spherical caps for Heitz 2018's VNDF) with filtered lookups (Colbert & Křivánek 2007):
+// the lobe the view sees, stretched at grazing angles, which the split sum's n = v = R lobe is
+// not. It reads the radiance without the dominant light (`ggx_source`; `pbr_light` adds it).
+// With l from the VNDF, D V (n·l) / pdf(l) = 2 V (n·l) (n·v + √(α² + (1 − α²)(n·v)²)),
+// pdf(l) = D(h) G1(v) / (4 n·v).
+fn pbr_sampled(s: PbrSurface) -> vec3<f32> {
+    let frame_n = tangent_frame(s.n);
+    let v_local = transpose(frame_n) * s.v;
+    let size = f32(textureDimensions(ggx_source).x);
+    let texel_omega = 4.0 * PI / (6.0 * size * size);
+    let max_lod = f32(textureNumLevels(ggx_source)) - 1.0;
+    let a = max(s.a, 1e-4);
+    let root = sqrt(a * a + (1.0 - a * a) * s.n_dot_v * s.n_dot_v);
+    let g1 = 2.0 * s.n_dot_v / (s.n_dot_v + root);
+    let wv = normalize(vec3<f32>(a * v_local.x, a * v_local.y, v_local.z));
+    var s1 = vec3<f32>(0.0);
+    var s2 = vec3<f32>(0.0);
+    for (var i = 0u; i < PBR_SAMPLES; i++) {
+        let u = hammersley(i, PBR_SAMPLES);
+        let phi = TWO_PI * u.x;
+        let z = (1.0 - u.y) * (1.0 + wv.z) - wv.z;
+        let sin_t = sqrt(clamp(1.0 - z * z, 0.0, 1.0));
+        let cap = vec3<f32>(sin_t * cos(phi), sin_t * sin(phi), z) + wv;
+        let h_local = normalize(vec3<f32>(a * cap.x, a * cap.y, max(cap.z, 0.0)));
+        let h = frame_n * h_local;
+        let vh = dot(s.v, h);
+        let l = 2.0 * vh * h - s.v;
+        let nl = dot(s.n, l);
+        if (nl <= 0.0 || vh <= 0.0) { continue; }
+        let pdf = ggx_d(max(h_local.z, 1e-6), a) * g1 / (4.0 * s.n_dot_v);
+        let omega_s = 1.0 / (f32(PBR_SAMPLES) * max(pdf, 1e-30));
+        let lod = clamp(0.5 * log2(omega_s / texel_omega) + GLOSSY_LOD_BIAS, 0.0, max_lod);
+        let radiance = textureSampleLevel(ggx_source, env_sampler, l, lod).rgb;
+        let w = 2.0 * smith_visibility(nl, s.n_dot_v, a) * nl * (s.n_dot_v + root);
+        s1 += radiance * w;
+        s2 += radiance * (w * schlick_weight(vh));
+    }
+    return (s.f0 * s1 + (1.0 - s.f0) * s2) / f32(PBR_SAMPLES) * s.compensation;
+}
+
+// What the surface point needs of its material, once.
+struct PbrSurface {
+    n: vec3<f32>,
+    v: vec3<f32>,
+    n_dot_v: f32,
+    c_diff: vec3<f32>,      // base · (1 − metallic)
+    f0: vec3<f32>,          // mix(dielectric F0, base, metallic)
+    a: f32,                 // α = r²
+    rough: f32,
+    compensation: vec3<f32>, // 1 + F0 (1/E_ss − 1): the energy multiple scattering would add
+}
+
+fn pbr_surface(p: vec3<f32>, pt: SurfacePoint) -> PbrSurface {
+    let m = object.material;
+    let n = pt.n;
+    let v = normalize(frame.eye.xyz - p);
+    let base = pt.base;
+    let metallic = pt.metallic;
+    let rough = pt.rough;
+    let nv = clamp(dot(n, v), 1e-4, 1.0);
+    let f0 = mix(vec3<f32>(m.pbr.z), base, metallic);
+    let dfg = textureSampleLevel(dfg_table, env_sampler, dfg_uv(nv, rough), 0.0);
+    let e_ss = max(dfg.x + dfg.y, 1e-3);
+    return PbrSurface(n, v, nv, base * (1.0 - metallic), f0, rough * rough, rough, 1.0 + f0 * (1.0 / e_ss - 1.0));
+}
+
+// The BRDF (specification Appendix B) times n·l for light from l: diffuse and specular apart.
+struct Reflected { diffuse: vec3<f32>, specular: vec3<f32> }
+fn pbr_brdf_cos(s: PbrSurface, l: vec3<f32>, a_spec: f32) -> Reflected {
+    let nl = dot(s.n, l);
+    if (nl <= 0.0) { return Reflected(vec3<f32>(0.0), vec3<f32>(0.0)); }
+    let h = normalize(l + s.v);
+    let vh = max(dot(s.v, h), 0.0);
+    let fc = schlick_weight(vh);
+    let f = s.f0 + (1.0 - s.f0) * fc;
+    let spec = f * (ggx_d(max(dot(s.n, h), 0.0), a_spec) * smith_visibility(nl, s.n_dot_v, s.a)) * s.compensation;
+    return Reflected((1.0 - f) * s.c_diff / PI * nl, spec * nl);
+}
+
+// A scene light through the BRDF. Its `color` is what a white Lambert surface facing it
+// reflects (phong_direct), so its irradiance is π·color. α is kept above 0.002: a point light
+// in a perfect mirror is a single texel of infinite radiance.
+fn pbr_direct(light: Light, p: vec3<f32>, s: PbrSurface) -> vec3<f32> {
+    var l: vec3<f32>;
+    var atten = 1.0;
+    if (light.pos_or_dir.w > 0.5) {
+        l = -normalize(light.pos_or_dir.xyz);
+    } else {
+        let to_light = light.pos_or_dir.xyz - p;
+        let dist = length(to_light);
+        l = to_light / max(dist, 1e-6);
+        let k = light.attenuation.xyz;
+        atten = 1.0 / max(k.x + k.y * dist + k.z * dist * dist, 1e-6);
+    }
+    let f = pbr_brdf_cos(s, l, max(s.a, 0.002));
+    return PI * light.color.rgb * atten * (f.diffuse + f.specular);
+}
+
+// The dominant light (docs/stability.md), the cone the prefiltered rungs leave out, through the
+// BRDF: a directional light of irradiance E_light whose spread (light.w, the mean 1 − d·dir of
+// its cone) widens the distribution as variances add. The half vector turns half as far as l,
+// so per axis α'²/2 = α²/2 + w/4 (for small angles D is a Gaussian of variance α²/2 in h).
+// The specular normalised by α' keeps the light's energy, so the highlight is smooth at every
+// roughness and a mirror shows the sun's disc blurred to its cone.
+fn pbr_light(s: PbrSurface, footprint: f32) -> Reflected {
+    let light = irradiance_sh.light;
+    let cone = irradiance_sh.light_cone;
+    if (cone.w > 1.0) { return Reflected(vec3<f32>(0.0), vec3<f32>(0.0)); }
+    let a_light = sqrt(s.a * s.a + 0.5 * light.w + 0.25 * footprint);
+    let f = pbr_brdf_cos(s, cone.xyz, a_light);
+    return Reflected(light.rgb * f.diffuse, light.rgb * f.specular);
+}
+
+// Everything a `pbr` point sends to the eye: the scene's lights and the dominant one through the
+// BRDF, the environment by the split sum (prefiltered radiance × (F0·A + B), energy-compensated),
+// the diffuse from the irradiance with the Fresnel weight (1 − F0)(1 − C), the bake's ΔE, the
+// emission. Occlusion (docs/pbr.md, "Occlusion"): the visibility V darkens the diffuse and,
+// as specular occlusion (Lagarde & de Rousiers 2014), the environment's specular.
+fn shade_pbr(p: vec3<f32>, pt: SurfacePoint, r_dx: vec3<f32>, r_dy: vec3<f32>, occlusion_in: vec4<f32>) -> vec3<f32> {
+    let m = object.material;
+    if (surface.flags.z != 0u) {
+        return pt.base;   // KHR_materials_unlit: the base colour is the radiance
+    }
+    let s = pbr_surface(p, pt);
+    var occlusion = occlusion_in;
+    occlusion.a *= pt.occlusion;
+    var c = m.ambient.rgb * frame.ambient.rgb + pt.emissive;
+    for (var i = 0u; i < frame.flags.x; i++) {
+        c += pbr_direct(lights[i], p, s);
+    }
+    let dfg = textureSampleLevel(dfg_table, env_sampler, dfg_uv(s.n_dot_v, s.rough), 0.0);
+    let ao = occlusion.a;
+    let spec_occlusion = clamp(pow(s.n_dot_v + ao, exp2(-16.0 * s.rough - 1.0)) - 1.0 + ao, 0.0, 1.0);
+    // the lobe's dominant direction: the rougher, the nearer the normal (the split sum's n = v = R
+    // lobe is centred on R; the true one leans towards n; Lagarde & de Rousiers 2014, eq. 56)
+    let r_mirror = reflect(-s.v, s.n);
+    let lean = (1.0 - s.a) * (sqrt(1.0 - s.a) + s.a);   // (their "roughness" is α)
+    let r = normalize(mix(s.n, r_mirror, lean));
+    let footprint = max(dot(r_dx, r_dx), dot(r_dy, r_dy)) / 12.0;
+    let pre = ggx_prefiltered(r, s.rough, r_dx, r_dy);
+    if (PBR_SAMPLES == 0u) {
+        c += spec_occlusion * pre.radiance * (s.f0 * dfg.x + dfg.y) * s.compensation;
+    } else {
+        c += spec_occlusion * pbr_sampled(s);
+    }
+    let sun = pbr_light(s, footprint);
+    let light_share = select(1.0, pre.light_share, PBR_SAMPLES == 0u);
+    c += ao * sun.diffuse + spec_occlusion * light_share * sun.specular;
+    // the irradiance without the dominant light (which `pbr_light` brought, with its own Fresnel)
+    var e = vec3<f32>(0.0);
+    if (DIFFUSE_MODE == DIFFUSE_SH) {
+        e = sh_irradiance(irradiance_sh.sh, s.n);
+    } else if (DIFFUSE_MODE == DIFFUSE_IRRADIANCE_MAP) {
+        e = textureSampleLevel(irradiance_cube, env_sampler, s.n, 0.0).rgb;
+    }
+    let diffuse = s.c_diff / PI * (1.0 - s.f0) * (1.0 - dfg.z);
+    c += diffuse * (ao * e + max(occlusion.rgb, -ao * e));
+    return c;
+}
+
 // ---- per-pixel (Phong shading) ----
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
@@ -247,6 +566,9 @@ struct VsOut {
     @location(2) occlusion: f32,
     @location(3) occlusion_uv: vec2<f32>,
     @location(4) local_light: vec3<f32>,
+    @location(5) uv: vec4<f32>,
+    @location(6) tangent: vec4<f32>,
+    @location(7) color: vec4<f32>,
 }
 
 @vertex
@@ -259,11 +581,14 @@ fn vs_main(vin: Vertex) -> VsOut {
     out.occlusion = w.occlusion;
     out.occlusion_uv = w.occlusion_uv;
     out.local_light = w.local_light;
+    out.uv = w.uv;
+    out.tangent = w.tangent;
+    out.color = w.color;
     return out;
 }
 
 @fragment
-fn fs_phong(in: VsOut) -> @location(0) vec4<f32> {
+fn fs_phong(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     // Only mirror-like materials pay for the cube lookup (a pipeline constant, see MIRROR).
     let r = reflect_dir(in.world, in.normal);
     let r_dx = dpdx(r);
@@ -274,7 +599,15 @@ fn fs_phong(in: VsOut) -> @location(0) vec4<f32> {
     }
     var occlusion = baked(in.occlusion, in.local_light, in.occlusion_uv);
     occlusion.a *= live_visibility(in.world, in.normal);
-    return vec4<f32>(shade(in.world, in.normal, env, occlusion), 1.0);
+    if (LIGHTING == LIGHTING_PBR) {
+        let pt = surface_point(in.normal, front, in.uv, dpdx(in.uv), dpdy(in.uv), in.tangent, in.color);
+        if (surface.flags.y == 1u && pt.alpha < surface.params.z) {
+            discard;   // alphaMode MASK
+        }
+        let alpha = select(1.0, pt.alpha, surface.flags.y == 2u);
+        return vec4<f32>(shade_pbr(in.world, pt, r_dx, r_dy, occlusion), alpha);
+    }
+    return vec4<f32>(shade(in.world, select(-in.normal, in.normal, front), env, occlusion), 1.0);
 }
 
 // ---- exact spheres ----
@@ -339,9 +672,11 @@ fn fs_sphere(in: VsOut) -> SphereOut {
     let n = normalize(frame.eye.xyz + t * d - c);
     let p = c + r * n;
     let refl = reflect(d, n);
+    let refl_dx = dpdx(refl);
+    let refl_dy = dpdy(refl);
     var env = vec3<f32>(0.0);
     if (MIRROR) {
-        env = reflected_radiance(refl, dpdx(refl), dpdy(refl));
+        env = reflected_radiance(refl, refl_dx, refl_dy);
     }
     let clip = frame.view_proj * vec4<f32>(p, 1.0);
     if (mask == 0u) {
@@ -351,6 +686,9 @@ fn fs_sphere(in: VsOut) -> SphereOut {
     var occlusion = baked(in.occlusion, in.local_light, in.occlusion_uv);
     occlusion.a *= live_visibility(p, n);
     let depth = select(in.clip.z, clip.z / clip.w, SPHERE_DEPTH);
+    if (LIGHTING == LIGHTING_PBR) {
+        return SphereOut(vec4<f32>(shade_pbr(p, factors_point(n), refl_dx, refl_dy, occlusion), 1.0), depth, mask);
+    }
     return SphereOut(vec4<f32>(shade(p, n, env, occlusion), 1.0), depth, mask);
 }
 
@@ -365,6 +703,10 @@ struct VsFlatOut {
 }
 
 fn lit_vertex(w: World) -> vec3<f32> {
+    if (LIGHTING == LIGHTING_PBR) {
+        let pt = surface_point(w.normal, true, w.uv, vec4<f32>(0.0), vec4<f32>(0.0), w.tangent, w.color);
+        return shade_pbr(w.shade_pos, pt, vec3<f32>(0.0), vec3<f32>(0.0), vec4<f32>(w.local_light, w.occlusion));
+    }
     let r = reflect_dir(w.shade_pos, w.normal);
     var env = textureSampleLevel(env_cube, env_sampler, r, 0.0).rgb;
     if (object.material.reflection.w >= 0.0) {

@@ -39,3 +39,9 @@ struct Occluders {
 @group(2) @binding(2) var irradiance_cube: texture_cube<f32>;   // E(n), prefiltered probes
 @group(2) @binding(3) var glossy_a: texture_cube<f32>;   // the glossy ladder's even rungs (src/ibl/glossy.rs)
 @group(2) @binding(4) var glossy_b: texture_cube<f32>;   // and its odd ones
+// `pbr` materials (docs/pbr.md): the GGX rungs (src/ibl/ggx.rs) and the DFG table
+@group(2) @binding(5) var ggx_sharp: texture_cube<f32>;
+@group(2) @binding(6) var ggx_rough: texture_cube_array<f32>;
+@group(2) @binding(7) var dfg_table: texture_2d<f32>;
+// the radiance with mips, the dominant light masked out: what `specular_samples` reads
+@group(2) @binding(8) var ggx_source: texture_cube<f32>;

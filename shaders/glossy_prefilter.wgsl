@@ -5,7 +5,7 @@
 // L read from the source mip whose texel is the solid angle the sample stands for,
 // Ω_s = 1/(N pdf(ω_i)) (Colbert & Křivánek 2007, without their extra level). src/ibl/glossy.rs says why;
 // the CPU twin is pytools/pytools/prefilter.py `prefilter_phong`.
-// Entry `mask_light` first copies the source with the dominant light's cone set to zero: the
+// The source is the radiance with the dominant light's cone masked out (mask_light.wgsl): the
 // light reaches glossy reflections through forward.wgsl `light_lobe` instead.
 
 struct Params {
@@ -22,11 +22,6 @@ struct Params {
 // the faces prefiltered, x the first (the dispatch's z counts from it, mod 6): a live capture's
 // faces re-rendered this frame; the rest keep what they had (src/ibl/glossy.rs `set_faces`)
 @group(0) @binding(8) var<uniform> faces: vec4<u32>;
-
-// Point i of an n-point Hammersley set: ((i + ½)/n, radical inverse of i) (pytools `hammersley`).
-fn hammersley(i: u32, n: u32) -> vec2<f32> {
-    return vec2<f32>((f32(i) + 0.5) / f32(n), f32(reverseBits(i)) * 2.3283064365386963e-10);
-}
 
 // A direction of the Phong lobe of exponent s about +Z from a point of the unit square:
 // cos θ = (1 - ξ.y)^(1/(s+1)), φ = 2π ξ.x (its density is the lobe itself).
@@ -55,20 +50,4 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         sum += textureSampleLevel(src, src_sampler, frame * local, lod).rgb;
     }
     textureStore(dst, vec2<u32>(id.xy), face, vec4<f32>(min(sum / f32(n), vec3<f32>(CUBE_MAX)), 1.0));
-}
-
-// ---- mask_light: mip 0 of the source without the dominant light's cone ----
-
-@group(0) @binding(4) var unmasked: texture_2d_array<f32>;
-@group(0) @binding(5) var masked: texture_storage_2d_array<CUBE_FORMAT, write>;
-@group(0) @binding(6) var<uniform> cone: vec4<f32>;   // direction, cos of the half-angle (sh_project's)
-
-@compute @workgroup_size(8, 8, 1)
-fn mask_light(@builtin(global_invocation_id) id: vec3<u32>) {
-    let size = textureDimensions(masked);
-    if (id.x >= size.x || id.y >= size.y) { return; }
-    let d = normalize(cube_dir(id.z, (vec2<f32>(id.xy) + 0.5) / vec2<f32>(size)));
-    var l = textureLoad(unmasked, vec2<u32>(id.xy), id.z, 0);
-    if (dot(d, cone.xyz) > cone.w) { l = vec4<f32>(0.0, 0.0, 0.0, 1.0); }
-    textureStore(masked, vec2<u32>(id.xy), id.z, l);
 }

@@ -41,6 +41,9 @@ pub enum LightingModel {
     Phong,
     /// `blinn-phong`: diffuse plus a Blinn-Phong specular lobe (half vector · normal).
     BlinnPhong,
+    /// `pbr`: glTF 2.0's metallic-roughness BRDF (GGX, height-correlated Smith, Schlick
+    /// Fresnel) for the lights and the environment alike (docs/pbr.md).
+    Pbr,
 }
 
 /// `[render] diffuse`: where the image-based diffuse term comes from.
@@ -89,6 +92,25 @@ pub const GLOSSY_FACE_PER_ROOT_N: f32 = 4.0;
 /// (docs/glossy.md). shaders/glossy_prefilter.wgsl and pytools' twin both use it.
 pub const GLOSSY_LOD_BIAS: f32 = 0.0;
 
+/// The GGX-prefiltered environment of `pbr` materials (docs/pbr.md, "Prefiltered radiance"):
+/// perceptual roughness r = GGX_ROUGHNESS_STEP · k is held at rung k. Rung 0 is the radiance
+/// cube itself (a mirror); rungs 1 … GGX_SHARP_LEVELS by the mips of a cube of face
+/// GGX_SHARP_FACE (rung k at mip k − 1); the rest, up to r = 1, by the layers of a cube array
+/// of face GGX_ROUGH_FACE (a mip chain would shrink them below what bilinear filtering of a
+/// wide lobe needs). forward.wgsl `ggx_prefiltered` reads by this rule, `ibl::ggx` builds by it.
+pub const GGX_ROUGHNESS_STEP: f32 = 0.1;
+/// Face of the sharp cube's mip 0 (rung 1).
+pub const GGX_SHARP_FACE: u32 = 256;
+/// Mips of the sharp cube: rungs 1 … GGX_SHARP_LEVELS.
+pub const GGX_SHARP_LEVELS: u32 = 5;
+/// Face of every layer of the rough cube array.
+pub const GGX_ROUGH_FACE: u32 = 16;
+/// Cubes of the rough array: the rungs after the sharp ones, up to r = 1.
+pub const GGX_ROUGH_LAYERS: u32 = 5;
+/// The DFG (split-sum BRDF) table's edge in texels: n·v across, perceptual roughness down,
+/// texel centres at (i + ½)/DFG_SIZE (shaders/dfg.wgsl; the CPU twin is `ibl::dfg`).
+pub const DFG_SIZE: u32 = 64;
+
 /// `impl $ty { GPU_CODES, gpu_code }` from one table of variant = code => WGSL suffix.
 macro_rules! gpu_codes {
     ($ty:ty, $prefix:literal, { $($variant:ident = $code:literal => $name:literal),* $(,)? }) => {
@@ -124,6 +146,7 @@ gpu_codes!(LightingModel, "LIGHTING", {
     Lambert = 0 => "LAMBERT",
     Phong = 1 => "PHONG",
     BlinnPhong = 2 => "BLINN",
+    Pbr = 3 => "PBR",
 });
 
 // shaders/common.wgsl `tonemap`, post_final.wgsl TONEMAP_OP
@@ -170,6 +193,12 @@ pub fn shader_constants() -> Vec<(String, ShaderValue)> {
     all.push(("MAX_OCCLUDER_PLANE_ROWS".into(), ShaderValue::U32(2 * MAX_OCCLUDER_PLANES as u32)));
     all.push(("GLOSSY_FACE_PER_ROOT_N".into(), ShaderValue::F32(GLOSSY_FACE_PER_ROOT_N)));
     all.push(("GLOSSY_LOD_BIAS".into(), ShaderValue::F32(GLOSSY_LOD_BIAS)));
+    all.push(("GGX_ROUGHNESS_STEP".into(), ShaderValue::F32(GGX_ROUGHNESS_STEP)));
+    all.push(("GGX_SHARP_FACE".into(), ShaderValue::U32(GGX_SHARP_FACE)));
+    all.push(("GGX_SHARP_LEVELS".into(), ShaderValue::U32(GGX_SHARP_LEVELS)));
+    all.push(("GGX_ROUGH_FACE".into(), ShaderValue::U32(GGX_ROUGH_FACE)));
+    all.push(("GGX_ROUGH_LAYERS".into(), ShaderValue::U32(GGX_ROUGH_LAYERS)));
+    all.push(("DFG_SIZE".into(), ShaderValue::U32(DFG_SIZE)));
     all
 }
 

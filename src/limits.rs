@@ -38,6 +38,10 @@ pub const MAX_TARGET_BYTES: u64 = 4 << 30;
 /// About 4 to 8 minutes on two cores (2–5 M rays/s, docs/reliability.md); the automatic bake
 /// stops at half.
 pub const MAX_BAKE_RAYS: u64 = 1 << 30;
+/// The longest edge a surface texture is uploaded at: larger images are halved (box filter)
+/// until they fit, not refused (docs/pbr.md, "Textures"). Decoding is bounded by
+/// [`MAX_DIMENSION`] and [`MAX_PIXELS`] like a probe's.
+pub const MAX_TEXTURE_EDGE: u32 = 4096;
 
 /// Every limit by the name pytools knows it under (the `limits` block of scene_schema.json):
 /// pytools refuses what the renderer refuses.
@@ -54,6 +58,7 @@ pub fn table() -> Vec<(&'static str, u64)> {
         ("gltf_node_depth", MAX_GLTF_NODE_DEPTH as u64),
         ("target_bytes", MAX_TARGET_BYTES),
         ("bake_rays", MAX_BAKE_RAYS),
+        ("texture_edge", MAX_TEXTURE_EDGE as u64),
     ]
 }
 

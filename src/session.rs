@@ -97,6 +97,8 @@ pub struct Session {
     pub occlusion: Option<crate::bake::BakeReport>,
     /// Why the occlusion mode is what it is (frame.json `occlusion_rule`).
     pub occlusion_rule: String,
+    /// What each glTF object's file gave (frame.json `gltf`, src/scene/gltf_report.rs).
+    pub gltf: Vec<scene::GltfReport>,
     /// GPU (or CPU) times of the one-off environment build.
     pub setup_times: PassTimes,
     /// Frames per second of a sequence: time of frame f is f / fps.
@@ -131,6 +133,8 @@ pub struct Prepared {
     /// Problems that did not stop the load (e.g. NaN texels replaced), one line each: the
     /// caller shows them (the library prints nothing).
     pub warnings: Vec<String>,
+    /// What each glTF object's file gave (frame.json `gltf`).
+    pub gltf: Vec<scene::GltfReport>,
 }
 
 impl Prepared {
@@ -202,6 +206,7 @@ impl Prepared {
             cube_size_rule += &format!("; quality auto: 2^{} of it = {cube_size}", quality.chosen.cube_step);
         }
         let s = &loaded.sanitize;
+        let gltf = scene::gltf_reports(&scene, &meshes, &import_warnings);
         let mut warnings = import_warnings;
         warnings.extend(scene::framing_warnings(&scene, &meshes));
         // after `quality = "auto"`, which may rebuild the sphere meshes
@@ -273,6 +278,7 @@ impl Prepared {
             occlusion,
             occlusion_rule,
             warnings,
+            gltf,
         })
     }
 }
@@ -343,6 +349,7 @@ impl Session {
             quality,
             occlusion,
             occlusion_rule,
+            gltf,
             ..
         } = prepared;
         let max = gpu.device.limits().max_texture_dimension_2d;
@@ -376,6 +383,9 @@ impl Session {
             if scene.materials.iter().any(|m| m.glossy()) {
                 env.prefilter_glossy(gpu, &mut timer, &mut encoder);
             }
+            if scene.materials.iter().any(|m| m.pbr()) {
+                env.prefilter_ggx(gpu, &mut timer, &mut encoder);
+            }
             timer.resolve(&mut encoder);
             gpu.queue.submit([encoder.finish()]);
             gpu.wait()?;
@@ -398,6 +408,7 @@ impl Session {
             quality,
             occlusion,
             occlusion_rule,
+            gltf,
             setup_times,
             timer,
             fps,

@@ -1,6 +1,6 @@
-//! Glossy reflections (src/ibl/glossy.rs, docs/glossy.md): the furnace at every lobe width, the
-//! glTF metal-roughness spheres under a uniform sky, a mirror that the feature leaves alone, and
-//! a live capture prefiltered every frame. Accuracy against brute force over every probe texel
+//! Glossy reflections (src/ibl/glossy.rs, docs/glossy.md): the furnace at every lobe width, a
+//! mirror that the feature leaves alone, and a live capture prefiltered every frame (the glTF
+//! metal-roughness spheres are `pbr` materials now: tests/pbr.rs). Accuracy against brute force over every probe texel
 //! is pytools/tests/test_glossy.py.
 
 mod common;
@@ -54,38 +54,6 @@ fn a_uniform_probe_is_reflected_whatever_the_lobe() {
             render_toml(&gpu, "glossy-furnace-scale", &sphere_scene(&probe, "reflection_shininess = 16.0", ""));
         assert_all_near(&frame, l * scale, 0.005, &format!("radiance x {scale}"));
     }
-}
-
-#[test]
-fn metal_rough_spheres_show_their_base_colour_under_a_uniform_sky_at_every_roughness() {
-    // the Khronos sample, 7 mm wide, scaled x 1500; its metals are glossy (reflection_shininess
-    // from the roughness), their reflection tinted by the base colour, and a uniform sky L makes
-    // every sphere base · L (the lobe is normalised, with no Fresnel or masking to lose energy)
-    let gpu = gpu();
-    let model = asset("models/MetalRoughSpheresNoTextures.glb");
-    let toml = format!(
-        "[camera]\nposition = [4.5, 4.5, 16.0]\nlook_at = [4.5, 4.5, 0.0]\nfov_y_deg = 40.0\nwidth = 160\nheight = 160\n\
-         [probe]\ncolor = [0.8, 0.8, 0.8]\n[render]\nmsaa = 1\nbackground = false\nocclusion = \"none\"\n\
-         [[objects]]\nshape = \"gltf\"\npath = \"{}\"\nscale = [1500.0, 1500.0, 1500.0]\ncapture = false\n",
-        model.display()
-    );
-    let (session, frame) = render_toml(&gpu, "glossy-metal-rough", &toml);
-    let materials = &session.scene.materials;
-    let glossy = materials.iter().filter(|m| m.glossy()).count();
-    assert!(glossy >= 40, "{glossy} glossy materials");
-    let bases: Vec<Vec3> = materials.iter().map(|m| m.reflection_tint * 0.8).collect();
-    let px = object_pixels(&frame);
-    assert!(px.len() > 5000, "{} pixels", px.len());
-    let mut worst = 0.0f32;
-    for c in &px {
-        let off =
-            bases.iter().map(|b| ((*c - *b) / b.max(Vec3::splat(1e-3))).abs().max_element()).fold(f32::MAX, f32::min);
-        worst = worst.max(off);
-    }
-    assert!(worst < 0.01, "a sphere pixel is {:.2} % off every base colour x L", 100.0 * worst);
-    // the rough metal is not black: the roughest gold sphere shows its gold
-    let gold = px.iter().filter(|c| c.x > 0.4 && c.z < 0.05).count();
-    assert!(gold > 1000, "{gold} gold pixels");
 }
 
 #[test]

@@ -10,7 +10,7 @@ import argparse
 import os
 import sys
 
-from . import (acquisition, check, experiments, frontier, fuzz, glossy, occlusion, post,
+from . import (acquisition, check, experiments, frontier, fuzz, glossy, occlusion, pbr, post,
                prefilter, probe, quality_fit, reference, sh, soak, stability, unwrap)
 from .io import ToolError
 
@@ -26,6 +26,7 @@ COMMANDS = (
     (stability, ("experiment-stability",)),
     (occlusion, ("occlusion-reference", "occlusion-figure", "occlusion-accuracy")),
     (glossy, ("glossy-accuracy",)),
+    (pbr, ("pbr-accuracy",)),
     (soak, ("soak",)),
     (fuzz, ("fuzz",)),
     (frontier, ("frontier",)),

@@ -65,6 +65,12 @@ class Material:
     shading: str
     reflection_shininess: float | None = None   # None: a perfect mirror (docs/glossy.md)
     reflection_tint: np.ndarray = field(default_factory=lambda: np.ones(3))
+    # lighting "pbr" (docs/pbr.md): glTF 2.0 metallic-roughness
+    base_color: np.ndarray = field(default_factory=lambda: np.ones(3))
+    metallic: float = 0.0
+    roughness: float = 0.5
+    ior: float = 1.5
+    emissive: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 @dataclass
@@ -167,7 +173,10 @@ def _material(m: dict) -> Material:
                     specular=np.array(m["specular"]), shininess=m["shininess"],
                     reflectivity=m["reflectivity"], lighting=m["lighting"], shading=m["shading"],
                     reflection_shininess=m.get("reflection_shininess"),
-                    reflection_tint=np.array(m.get("reflection_tint", [1.0, 1.0, 1.0])))
+                    reflection_tint=np.array(m.get("reflection_tint", [1.0, 1.0, 1.0])),
+                    base_color=np.array(m.get("base_color", [1.0, 1.0, 1.0])),
+                    metallic=m.get("metallic", 0.0), roughness=m.get("roughness", 0.5),
+                    ior=m.get("ior", 1.5), emissive=np.array(m.get("emissive", [0.0, 0.0, 0.0])))
 
 
 def load_scene(path) -> Scene:

@@ -282,6 +282,17 @@ fn material_picker(ui: &mut Ui, view: &mut SceneView) {
 }
 
 fn material_fields(ui: &mut Ui, mat: &mut crate::scene::Material) {
+    if mat.pbr() {
+        // glTF's metallic-roughness factors (docs/pbr.md); a glTF model's textures stay
+        vec3_edit(ui, "base colour", &mut mat.base_color, 0.01, 0.0..=1.0);
+        slider(ui, "metallic", &mut mat.metallic, 0.0..=1.0);
+        slider(ui, "roughness", &mut mat.roughness, 0.0..=1.0);
+        slider(ui, "ior", &mut mat.ior, 1.0..=5.0);
+        vec3_edit(ui, "emissive", &mut mat.emissive, 0.01, 0.0..=1000.0);
+        vec3_edit(ui, "ambient", &mut mat.ambient, 0.01, 0.0..=100.0);
+        lighting_and_shading(ui, mat);
+        return;
+    }
     vec3_edit(ui, "ambient", &mut mat.ambient, 0.01, 0.0..=100.0);
     vec3_edit(ui, "diffuse", &mut mat.diffuse, 0.01, 0.0..=100.0);
     vec3_edit(ui, "specular", &mut mat.specular, 0.01, 0.0..=100.0);
@@ -299,6 +310,10 @@ fn material_fields(ui: &mut Ui, mat: &mut crate::scene::Material) {
         mat.reflection_shininess = glossy.then_some(n);
     });
     vec3_edit(ui, "reflection tint", &mut mat.reflection_tint, 0.01, 0.0..=1.0);
+    lighting_and_shading(ui, mat);
+}
+
+fn lighting_and_shading(ui: &mut Ui, mat: &mut crate::scene::Material) {
     combo(
         ui,
         "lighting",
@@ -307,6 +322,7 @@ fn material_fields(ui: &mut Ui, mat: &mut crate::scene::Material) {
             (LightingModel::Lambert, "Lambert"),
             (LightingModel::Phong, "Phong"),
             (LightingModel::BlinnPhong, "Blinn-Phong"),
+            (LightingModel::Pbr, "PBR (glTF)"),
         ],
     );
     combo(

@@ -61,6 +61,8 @@ fn structural_key(s: &Scene) -> Scene {
         // a glossy one has its own pipeline and a prefiltered cube; the lobe and tint are uniforms
         m.reflection_shininess = m.reflection_shininess.map(|_| 1.0);
         m.reflection_tint = Vec3::ZERO;
+        // `pbr` factors are uniforms too (the GGX rungs exist whenever some material is `pbr`)
+        (m.base_color, m.metallic, m.roughness, m.ior, m.emissive) = (Vec3::ZERO, 0.0, 0.0, 0.0, Vec3::ZERO);
     }
     k.lights.clear();
     k.render.background = false;
@@ -81,6 +83,8 @@ fn copy_live_values(from: &Scene, into: &mut Scene) {
         m.reflectivity = f.reflectivity;
         m.reflection_shininess = f.reflection_shininess;
         m.reflection_tint = f.reflection_tint;
+        (m.base_color, m.metallic, m.roughness, m.ior, m.emissive) =
+            (f.base_color, f.metallic, f.roughness, f.ior, f.emissive);
     }
     into.lights.clone_from(&from.lights);
     into.render.background = from.render.background;
@@ -330,6 +334,8 @@ mod tests {
             m.specular += Vec3::splat(0.01);
             m.shininess += 1.0;
             m.reflection_tint *= 0.5;
+            (m.base_color, m.metallic, m.roughness) = (m.base_color * 0.5, 0.25, 0.75);
+            (m.ior, m.emissive) = (1.33, Vec3::splat(0.2));
         }
         edited.lights.pop();
         edited.render.background = !edited.render.background;

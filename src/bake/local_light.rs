@@ -478,7 +478,8 @@ impl<'a> LocalScene<'a> {
         let p = origin + dir * hit.t;
         let n = hit.normal;
         let (mesh, visibility, light) = self.surface(hit, p);
-        let m = &self.materials[self.meshes[mesh].material];
+        // a `pbr` neighbour as the Phong family's nearest (docs/pbr.md, "What the bake sees")
+        let m = &self.materials[self.meshes[mesh].material].phong_equivalent();
         let mut c = m.ambient * self.ambient;
         for light in self.lights {
             let (l, atten) = match light.kind {
@@ -666,6 +667,7 @@ mod tests {
             reflection_tint: Vec3::ONE,
             lighting: crate::scene::LightingModel::Lambert,
             shading: crate::scene::ShadingMode::Phong,
+            ..Material::default()
         }
     }
 

@@ -24,6 +24,10 @@ pub const SHADERS: &[ShaderSource] = &[
         prelude: &[COMMON],
         body: include_str!("../../shaders/glossy_prefilter.wgsl"),
     },
+    ShaderSource { name: "mask_light", prelude: &[COMMON], body: include_str!("../../shaders/mask_light.wgsl") },
+    ShaderSource { name: "ggx_prefilter", prelude: &[COMMON], body: include_str!("../../shaders/ggx_prefilter.wgsl") },
+    ShaderSource { name: "texture_mips", prelude: &[COMMON], body: include_str!("../../shaders/texture_mips.wgsl") },
+    ShaderSource { name: "dfg", prelude: &[COMMON], body: include_str!("../../shaders/dfg.wgsl") },
     ShaderSource { name: "sh_project", prelude: &[COMMON], body: include_str!("../../shaders/sh_project.wgsl") },
     ShaderSource { name: "background", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/background.wgsl") },
     ShaderSource { name: "forward", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/forward.wgsl") },
@@ -128,7 +132,7 @@ mod tests {
             let text = s.composed(format);
             let module = naga::front::wgsl::parse_str(&text)
                 .unwrap_or_else(|e| panic!("{}: {}", s.name, e.emit_to_string(&text)));
-            let caps = naga::valid::Capabilities::EARLY_DEPTH_TEST;
+            let caps = naga::valid::Capabilities::EARLY_DEPTH_TEST | naga::valid::Capabilities::CUBE_ARRAY_TEXTURES;
             naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
                 .validate(&module)
                 .unwrap_or_else(|e| panic!("{}: {e:?}", s.name));

@@ -12,7 +12,7 @@ pub struct EnvCube {
     pub level_views: Vec<wgpu::TextureView>,
     /// Edge of mip 0 in texels.
     pub size: u32,
-    /// Number of mips, down to 1 × 1.
+    /// Number of mips (down to 1 × 1 unless made `with_mips`).
     pub mip_count: u32,
     /// Texel format (RGBA32Float or RGBA16Float).
     pub format: wgpu::TextureFormat,
@@ -21,7 +21,11 @@ pub struct EnvCube {
 impl EnvCube {
     /// An uninitialised cube of edge `size` texels with a full mip chain.
     pub fn new(device: &wgpu::Device, size: u32, format: wgpu::TextureFormat) -> EnvCube {
-        let mip_count = 32 - size.leading_zeros();
+        EnvCube::with_mips(device, size, 32 - size.leading_zeros(), format)
+    }
+
+    /// An uninitialised cube of edge `size` with its first `mip_count` mips.
+    pub fn with_mips(device: &wgpu::Device, size: u32, mip_count: u32, format: wgpu::TextureFormat) -> EnvCube {
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("environment cube"),
             size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 6 },

@@ -25,7 +25,8 @@
 //! blotches in wide lobes, and blending two rungs misplaces its highlight's energy; the light
 //! term has neither (docs/glossy.md, "Accuracy").
 
-use super::{CubeMips, EnvCube};
+use super::masked::MaskedSource;
+use super::EnvCube;
 use crate::gpu::{shader_module, PassTimer};
 use wgpu::util::DeviceExt;
 
@@ -83,21 +84,12 @@ struct Params {
     max_lod: f32,
 }
 
-/// The radiance cube with a dominant light's cone masked out, and its mips: what the glossy
-/// cube is prefiltered from when there is such a light.
-struct Masked {
-    cube: EnvCube,
-    mips: CubeMips,
-    pipeline: wgpu::ComputePipeline,
-    bind: wgpu::BindGroup,
-}
-
 /// The two glossy cubes (A, B) and the compute pass that fills them from a radiance cube with
 /// mips.
 pub struct Glossy {
     /// Mip k of cube c: the source convolved with the lobe of [`level_shininess`]`(size, c, k)`.
     pub cubes: [EnvCube; 2],
-    masked: Option<Masked>,
+    masked: Option<MaskedSource>,
     pipeline: wgpu::ComputePipeline,
     /// One bind group (source, target level, its parameters) per level of A, then of B.
     binds: Vec<wgpu::BindGroup>,
@@ -116,7 +108,7 @@ impl Glossy {
         let size = src.size.min(GLOSSY_MAX_FACE);
         let cubes = [0, 1].map(|_| EnvCube::new(device, size, src.format));
         let module = shader_module(device, "glossy_prefilter", src.format);
-        let masked = (light[3] <= 1.0).then(|| Masked::new(device, &module, src, light));
+        let masked = MaskedSource::new(device, src, light);
         let read = masked.as_ref().map_or(src, |m| &m.cube);
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some("glossy_prefilter"),
@@ -210,10 +202,7 @@ impl Glossy {
             timestamp_writes: timer.compute_pass(label),
         });
         if let Some(m) = &self.masked {
-            pass.set_pipeline(&m.pipeline);
-            pass.set_bind_group(0, &m.bind, &[]);
-            pass.dispatch_workgroups(m.cube.size.div_ceil(8), m.cube.size.div_ceil(8), 6);
-            m.mips.encode_in(&mut pass, &m.cube);
+            m.encode_in(&mut pass);
         }
         pass.set_pipeline(&self.pipeline);
         let levels = self.cubes[0].mip_count as usize;
@@ -222,36 +211,6 @@ impl Glossy {
             pass.set_bind_group(0, bind, &[]);
             pass.dispatch_workgroups(size.div_ceil(8), size.div_ceil(8), self.face_count.get());
         }
-    }
-}
-
-impl Masked {
-    fn new(device: &wgpu::Device, module: &wgpu::ShaderModule, src: &EnvCube, light: [f32; 4]) -> Masked {
-        let cube = EnvCube::new(device, src.size, src.format);
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("glossy_mask_light"),
-            layout: None,
-            module,
-            entry_point: Some("mask_light"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        let cone = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("glossy light cone"),
-            contents: bytemuck::cast_slice(&light),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("glossy_mask_light"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&src.level_views[0]) },
-                wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(&cube.level_views[0]) },
-                wgpu::BindGroupEntry { binding: 6, resource: cone.as_entire_binding() },
-            ],
-        });
-        let mips = CubeMips::new(device, &cube);
-        Masked { cube, mips, pipeline, bind }
     }
 }
 

@@ -4,14 +4,19 @@
 
 mod convert;
 mod cube;
+pub mod dfg;
 pub mod dominant;
+mod ggx;
 mod glossy;
+mod masked;
 mod mips;
 mod sh;
 
 pub use convert::{ProbeToCube, SourceImage};
 pub use cube::EnvCube;
+pub use dfg::DfgTable;
 pub use dominant::DominantLight;
+pub use ggx::{ggx_rung_roughness, ggx_rung_samples, Ggx};
 pub use glossy::{level_shininess, rung_shininess, Glossy, GlossySamples, GLOSSY_FACE_PER_ROOT_N, GLOSSY_MAX_FACE};
 pub use mips::CubeMips;
 pub use sh::{sh_basis, ShProjection, CAPTURE_SH_FACE, IRRADIANCE_BYTES, PROBE_SH_FACE};
@@ -32,6 +37,9 @@ pub struct Environment {
     /// The cube prefiltered for glossy reflections (`glossy.rs`), when a material asks for them;
     /// set by [`Environment::prefilter_glossy`].
     pub glossy: Option<Glossy>,
+    /// The cube prefiltered for GGX (`ggx.rs`), when a material is `pbr`; set by
+    /// [`Environment::prefilter_ggx`].
+    pub ggx: Option<Ggx>,
 }
 
 /// What a static prefiltered probe folder (`pytools prefilter`) supplies.
@@ -74,7 +82,7 @@ impl Environment {
                 Some(irr)
             }
         };
-        Environment { cube, sh, irradiance, dominant: None, glossy: None }
+        Environment { cube, sh, irradiance, dominant: None, glossy: None, ggx: None }
     }
 
     /// After `build` was submitted: find the probe's dominant light in the level the SH is
@@ -102,6 +110,21 @@ impl Environment {
         let glossy = Glossy::new(&gpu.device, &self.cube, GlossySamples::STATIC, self.sh.light_param());
         glossy.encode(encoder, timer, "glossy_prefilter");
         self.glossy = Some(glossy);
+    }
+
+    /// Record the GGX prefilter of the cube (pass `ggx_prefilter`): once, at load, for a scene
+    /// with a `pbr` material. The cube's mips must be recorded before.
+    pub fn prefilter_ggx(&mut self, gpu: &Gpu, timer: &mut PassTimer, encoder: &mut wgpu::CommandEncoder) {
+        let ggx = Ggx::new(&gpu.device, &self.cube, self.sh.light_param());
+        ggx.encode(encoder, timer, "ggx_prefilter");
+        self.ggx = Some(ggx);
+    }
+
+    /// The GGX rungs the forward pass reads (the sharp cube, the rough cube array) and the
+    /// radiance they are prefiltered from (the dominant light masked out), or `None` where no
+    /// material is `pbr`.
+    pub fn ggx_views(&self) -> Option<[&wgpu::TextureView; 3]> {
+        self.ggx.as_ref().map(|g| [&g.sharp.cube_view, &g.rough_view, g.source().unwrap_or(&self.cube.cube_view)])
     }
 
     /// The views the forward pass samples glossy reflections from: the glossy cubes A and B, or

@@ -36,10 +36,18 @@ fn gib(b: u64) -> String {
     format!("{:.2} GiB", b as f64 / (1u64 << 30) as f64)
 }
 
-/// Refuse a scene whose targets and captures together would pass [`MAX_TARGET_BYTES`], naming
-/// the scene file and the largest parts with their keys. `captures`: (key, face, bytes).
-pub fn check(scene: &Scene, camera: u64, samples: u32, captures: &[(String, u32, u64)]) -> Result<(), String> {
-    let total = camera + captures.iter().map(|c| c.2).sum::<u64>();
+/// Refuse a scene whose targets, captures and surface textures together would pass
+/// [`MAX_TARGET_BYTES`], naming the scene file and the largest parts with their keys.
+/// `captures`: (key, face, bytes); `textures`: the surface textures' bytes (each image once,
+/// with its mips; images are already halved to `MAX_TEXTURE_EDGE`).
+pub fn check(
+    scene: &Scene,
+    camera: u64,
+    samples: u32,
+    captures: &[(String, u32, u64)],
+    textures: u64,
+) -> Result<(), String> {
+    let total = camera + textures + captures.iter().map(|c| c.2).sum::<u64>();
     if total <= MAX_TARGET_BYTES {
         return Ok(());
     }
@@ -50,6 +58,9 @@ pub fn check(scene: &Scene, camera: u64, samples: u32, captures: &[(String, u32,
         scene.render.supersample,
         gib(camera)
     )];
+    if textures > 0 {
+        parts.push(format!("surface textures: {}", gib(textures)));
+    }
     let mut big: Vec<_> = captures.iter().collect();
     big.sort_by_key(|c| std::cmp::Reverse(c.2));
     if !big.is_empty() {
@@ -59,7 +70,8 @@ pub fn check(scene: &Scene, camera: u64, samples: u32, captures: &[(String, u32,
     }
     Err(format!(
         "{}: the render targets and live captures need {} of GPU memory ({}), over the limit of {} \
-         (docs/reliability.md): lower capture_resolution, render.msaa or render.supersample, or set capture = false",
+         (docs/reliability.md): lower capture_resolution, render.msaa or render.supersample, set capture = false, \
+         or use smaller textures",
         scene.source_path.display(),
         gib(total),
         parts.join("; "),

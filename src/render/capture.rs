@@ -9,7 +9,7 @@
 //! "previous" buffer for frame 0, so frame f shows f + 2 levels of mirror-in-mirror.
 
 use super::mesh::Draw;
-use super::pipelines::{Layouts, PassPipelines, Specialisation, DEPTH_FORMAT};
+use super::pipelines::{Layouts, PassPipelines, PbrViews, Specialisation, DEPTH_FORMAT};
 use super::targets::render_target;
 use crate::gpu::Gpu;
 use crate::ibl::{CubeMips, DominantLight, EnvCube, Glossy, GlossySamples, ShProjection};
@@ -169,6 +169,7 @@ impl CaptureSet {
         draws: &[Draw],
         cube_format: wgpu::TextureFormat,
         irradiance_view: &wgpu::TextureView,
+        pbr: PbrViews,
         light: Option<&DominantLight>,
         live_occlusion: bool,
         afford: impl FnOnce(&[(String, u32, u64)]) -> Result<(), crate::error::Error>,
@@ -227,7 +228,7 @@ impl CaptureSet {
                     plan,
                     k,
                     cube_format,
-                    irradiance_view,
+                    (irradiance_view, pbr),
                     capture_samples,
                     can_resolve,
                     light,
@@ -249,6 +250,7 @@ impl CaptureSet {
                 diffuse_mode: rs.diffuse.gpu_code(),
                 samples: capture_samples,
                 reflection_taps: rs.reflection_taps,
+                specular_samples: rs.specular_samples,
                 live_occlusion,
                 sphere_depth: gpu.sphere_depth(),
             };
@@ -268,7 +270,7 @@ impl Capture {
         plan: CapturePlan,
         k: usize,
         cube_format: wgpu::TextureFormat,
-        irradiance_view: &wgpu::TextureView,
+        (irradiance_view, pbr): (&wgpu::TextureView, PbrViews),
         samples: u32,
         can_resolve: bool,
         light: Option<&DominantLight>,
@@ -278,7 +280,7 @@ impl Capture {
         Capture {
             plan,
             buffers: [0, 1]
-                .map(|_| CaptureBuffer::new(device, layouts, n, cube_format, irradiance_view, light, glossy)),
+                .map(|_| CaptureBuffer::new(device, layouts, n, cube_format, (irradiance_view, pbr), light, glossy)),
             atlas: Atlas::new(device, n, cube_format, samples, can_resolve),
             first_slot: 1 + 6 * k as u32,
         }
@@ -323,7 +325,7 @@ impl CaptureBuffer {
         layouts: &Layouts,
         size: u32,
         format: wgpu::TextureFormat,
-        irradiance: &wgpu::TextureView,
+        (irradiance, pbr): (&wgpu::TextureView, PbrViews),
         light: Option<&DominantLight>,
         glossy: bool,
     ) -> CaptureBuffer {
@@ -335,7 +337,9 @@ impl CaptureBuffer {
             Some(g) => [&g.cubes[0].cube_view, &g.cubes[1].cube_view],
             None => [&cube.cube_view; 2],
         };
-        let env = layouts.env_bind(device, &cube.cube_view, &sh.coeffs, irradiance, glossy_views);
+        // `pbr` materials read the static probe's GGX rungs inside captures too (docs/pbr.md,
+        // "Captures": a capture is not GGX-prefiltered)
+        let env = layouts.env_bind(device, &cube.cube_view, &sh.coeffs, irradiance, glossy_views, pbr);
         CaptureBuffer { cube, mips, sh, glossy, env }
     }
 }

@@ -10,7 +10,8 @@ use wgpu::util::DeviceExt;
 
 /// One vertex of the shared vertex buffer (three `Float32x3` attributes, locations 0–2, the
 /// baked occlusion, `Float32` at location 3, where a plane's occlusion map is read,
-/// `Float32x2` at location 4, and the baked local light, `Float32x3` at location 5).
+/// `Float32x2` at location 4, the baked local light, `Float32x3` at location 5, and what
+/// textured surfaces read: both UV sets, the tangent and COLOR_0, locations 6–8).
 #[repr(C)]
 #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuVertex {
@@ -26,13 +27,20 @@ pub struct GpuVertex {
     pub occlusion_uv: [f32; 2],
     /// Baked light from the local scene, ΔE added to the irradiance (0 = none).
     pub local_light: [f32; 3],
+    /// TEXCOORD_0 (xy) and TEXCOORD_1 (zw); 0 where absent.
+    pub uv: [f32; 4],
+    /// Unit tangent (xyz, world space) and the bitangent's sign (w); 0 where absent.
+    pub tangent: [f32; 4],
+    /// COLOR_0 (linear RGBA); white where absent.
+    pub color: [f32; 4],
 }
 
 impl GpuVertex {
     /// The vertex buffer layout of the forward and capture pipelines.
     pub fn layout() -> wgpu::VertexBufferLayout<'static> {
-        const ATTRS: [wgpu::VertexAttribute; 6] = wgpu::vertex_attr_array![
-            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32, 4 => Float32x2, 5 => Float32x3
+        const ATTRS: [wgpu::VertexAttribute; 9] = wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32, 4 => Float32x2, 5 => Float32x3,
+            6 => Float32x4, 7 => Float32x4, 8 => Float32x4
         ];
         wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<GpuVertex>() as u64,
@@ -72,6 +80,7 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
             let occlusion = tri.iter().map(|&v| occlusion_of(mesh, v as usize)).sum::<f32>() / 3.0;
             let local_light = (tri.iter().map(|&v| local_light_of(mesh, v as usize)).sum::<Vec3>() / 3.0).to_array();
             for (i, q) in p.iter().enumerate() {
+                let (uv, tangent, color) = surface_of(mesh, tri[i] as usize);
                 vertices.push(GpuVertex {
                     position: q.to_array(),
                     normal: n.to_array(),
@@ -79,6 +88,9 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
                     occlusion,
                     occlusion_uv: [-1.0, -1.0],
                     local_light,
+                    uv,
+                    tangent,
+                    color,
                 });
                 indices.push((3 * k + i) as u32);
             }
@@ -87,6 +99,7 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
         for (i, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
             let (position, normal, occlusion) = (p.to_array(), n.to_array(), occlusion_of(mesh, i));
             let local_light = local_light_of(mesh, i).to_array();
+            let (uv, tangent, color) = surface_of(mesh, i);
             vertices.push(GpuVertex {
                 position,
                 normal,
@@ -94,11 +107,23 @@ pub fn append(mesh: &Mesh, flat: bool, vertices: &mut Vec<GpuVertex>, indices: &
                 occlusion,
                 occlusion_uv: [-1.0, -1.0],
                 local_light,
+                uv,
+                tangent,
+                color,
             });
         }
         indices.extend_from_slice(&mesh.indices);
     }
     MeshBatch { first_index, index_count: indices.len() as u32 - first_index, base_vertex }
+}
+
+/// Vertex `i`'s UV sets, tangent and colour (zeros, and white, where the mesh has none).
+fn surface_of(mesh: &Mesh, i: usize) -> ([f32; 4], [f32; 4], [f32; 4]) {
+    let uv = |s: usize| mesh.uvs[s].get(i).copied().unwrap_or_default();
+    let (a, b) = (uv(0), uv(1));
+    let tangent = mesh.tangents.get(i).copied().unwrap_or_default().to_array();
+    let color = mesh.colors.get(i).copied().unwrap_or(glam::Vec4::ONE).to_array();
+    ([a.x, a.y, b.x, b.y], tangent, color)
 }
 
 /// Vertex `i`'s baked visibility (1 without a bake).
@@ -118,6 +143,10 @@ pub struct Draw {
     pub batch: MeshBatch,
     /// Exact sphere (rest centre, radius) drawn by ray casting on the bounding mesh.
     pub sphere: Option<(Vec3, f32)>,
+    /// Its surface's bind group (src/render/surfaces.rs; 0: untextured).
+    pub surface: usize,
+    /// The mean of its vertices in the rest pose: where blended draws are sorted from.
+    pub centre: Vec3,
 }
 
 /// The scene's geometry: one vertex and one index buffer for the whole scene (rest pose), and
@@ -148,7 +177,8 @@ impl SceneGeometry {
             }
             // per-pixel shading of a mirror-like material: the pipeline with the cube lookup (the
             // glossy cube's for a glossy one)
-            let mirror = mat.reflectivity > 0.0;
+            // (a `pbr` material reads its environment itself: shade_pbr)
+            let mirror = mat.reflectivity > 0.0 && !mat.pbr();
             let variant = match (mat.shading, m.sphere.is_some(), mirror, mat.glossy()) {
                 (ShadingMode::Flat, ..) => ForwardVariant::Flat,
                 (ShadingMode::Gouraud, ..) => ForwardVariant::Gouraud,
@@ -160,9 +190,25 @@ impl SceneGeometry {
                 (ShadingMode::Phong, false, true, true) => ForwardVariant::PhongGlossy,
             };
             // without lights the reflection model is never evaluated: one pipeline serves all
-            let lighting = if scene.lights.is_empty() { LightingModel::Lambert } else { mat.lighting };
-            let pipeline = PipelineKey { variant, lighting };
-            draws.push(Draw { object: m.object, material: m.material, pipeline, batch, sphere: m.sphere });
+            // (`pbr` shades the environment by the same model)
+            let lighting = if scene.lights.is_empty() && !mat.pbr() { LightingModel::Lambert } else { mat.lighting };
+            let surface = m.surface.as_deref();
+            let pipeline = PipelineKey {
+                variant,
+                lighting,
+                double_sided: surface.is_some_and(|s| s.double_sided),
+                blend: surface.is_some_and(|s| s.alpha == crate::scene::textures::AlphaMode::Blend),
+            };
+            let centre = m.positions.iter().sum::<Vec3>() / m.positions.len().max(1) as f32;
+            draws.push(Draw {
+                object: m.object,
+                material: m.material,
+                pipeline,
+                batch,
+                sphere: m.sphere,
+                surface: 0,
+                centre,
+            });
         }
         if all_vertices.is_empty() {
             all_vertices.push(GpuVertex::default());

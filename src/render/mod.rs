@@ -7,8 +7,10 @@ pub mod budget;
 mod capture;
 mod mesh;
 pub mod occluders;
+mod pbr;
 mod pipelines;
 mod resolve;
+mod surfaces;
 mod targets;
 mod uniforms;
 
@@ -129,6 +131,11 @@ pub struct Renderer {
     /// Per draw: it takes the static occluders live (it has no bake of them); it takes no live
     /// occluder at all (lit by its own capture).
     live_static: Vec<(bool, bool)>,
+    /// The surfaces' textures and bind groups (group 3).
+    surfaces: surfaces::Surfaces,
+    /// The blended draws (glTF BLEND), farthest from the camera first: drawn after the opaque
+    /// ones and the background (re-sorted every frame as objects move).
+    blend_order: Vec<usize>,
 }
 
 /// Refreshes of a static scene's captures when they see each other: each adds one bounce of
@@ -143,14 +150,15 @@ impl Renderer {
         let device = &gpu.device;
         let (width, height) = (scene.camera.width, scene.camera.height);
         uniforms::check_lights(scene)?;
-        let layouts = Layouts::new(device);
         let cube_format = environment.cube.format;
         let rs = &scene.render;
         let diffuse_mode = rs.diffuse.gpu_code();
         let samples = gpu.msaa_samples(rs.msaa, &[HDR_FORMAT, DEPTH_FORMAT, cube_format]);
         let target_size = targets::target_size(device, scene)?;
         // --- geometry: one vertex and one index buffer for the whole scene (rest pose), a draw a mesh
-        let geometry = SceneGeometry::new(device, scene, meshes);
+        let mut geometry = SceneGeometry::new(device, scene, meshes);
+        let layouts = Layouts::new(device);
+        let texture_bytes = surfaces::Surfaces::bytes_of(meshes);
         let max = device.limits().max_texture_dimension_2d;
         if geometry.atlas.width > max {
             return Err(Error::Unsupported(format!(
@@ -168,12 +176,15 @@ impl Renderer {
             diffuse_mode,
             samples,
             reflection_taps: rs.reflection_taps,
+            specular_samples: rs.specular_samples,
             live_occlusion,
             sphere_depth: gpu.sphere_depth(),
         };
         let main = PassPipelines::new(device, &layouts, HDR_FORMAT, cube_format, false, &spec(samples), &keys);
         // the static irradiance cube, or a stand-in that is never sampled
         let irradiance_view = &environment.irradiance.as_ref().unwrap_or(&environment.cube).cube_view;
+        let pbr_inputs = pbr::PbrInputs::new(gpu, scene.materials.iter().any(|m| m.pbr()));
+        let pbr_views = pbr_inputs.views(&environment);
         // --- captures: one per reflective object (unless opted out), one per capture point
         let light = environment.dominant.as_ref();
         let camera_bytes = budget::camera_bytes((width, height), target_size, samples);
@@ -185,10 +196,17 @@ impl Renderer {
             &geometry.draws,
             cube_format,
             irradiance_view,
+            pbr_views,
             light,
             live_occlusion,
-            |captures| budget::check(scene, camera_bytes, samples, captures).map_err(Error::Unsupported),
+            |captures| budget::check(scene, camera_bytes, samples, captures, texture_bytes).map_err(Error::Unsupported),
         )?;
+        // --- surface textures (within the budget just checked): each image once, a bind group
+        // per surface
+        let surfaces = surfaces::Surfaces::new(device, &gpu.queue, &layouts.surface, meshes);
+        for (d, &s) in geometry.draws.iter_mut().zip(&surfaces.of_mesh) {
+            d.surface = s;
+        }
         // --- uniforms: frame slots (camera, then six per capture), lights, one slot per draw
         let slots = UniformSlots::new(
             gpu,
@@ -205,6 +223,7 @@ impl Renderer {
             &environment.sh.coeffs,
             irradiance_view,
             environment.glossy_views(),
+            pbr_views,
         );
         // --- targets: the frame, and the camera's own target when it has more samples
         let (targets, resolve) = CameraTargets::new(gpu, scene, samples, target_size);
@@ -248,6 +267,8 @@ impl Renderer {
             capture_positions: Vec::with_capacity(n_captures),
             occluders,
             live_static,
+            surfaces,
+            blend_order: Vec::new(),
         };
         renderer.prime_captures(gpu, scene)?;
         Ok(renderer)
@@ -285,6 +306,15 @@ impl Renderer {
             };
             self.capture_positions.push(p);
         }
+        let eye = scene.camera.position;
+        let models = &self.models;
+        let distance = |i: usize| {
+            let d = &self.geometry.draws[i];
+            models[d.object].transform_point3(d.centre).distance_squared(eye)
+        };
+        self.blend_order.clear();
+        self.blend_order.extend((0..self.geometry.draws.len()).filter(|&i| self.geometry.draws[i].pipeline.blend));
+        self.blend_order.sort_by(|&a, &b| distance(b).total_cmp(&distance(a)).then(a.cmp(&b)));
         let bytes = &mut self.object_bytes;
         bytes.clear();
         for (d, &live) in self.geometry.draws.iter().zip(&self.live_static) {
@@ -348,24 +378,36 @@ impl Renderer {
         pass.set_bind_group(0, &self.slots.frame_bind, &[frame_slot * SLOT as u32]);
         pass.set_vertex_buffer(0, self.geometry.vertices.slice(..));
         pass.set_index_buffer(self.geometry.indices.slice(..), wgpu::IndexFormat::Uint32);
-        for (i, d) in self.geometry.draws.iter().enumerate() {
+        let draw = |pass: &mut wgpu::RenderPass<'a>, i: usize| {
+            let d = &self.geometry.draws[i];
             if Some(d.object) == skip_object {
-                continue; // an object does not see itself in its own capture
+                return; // an object does not see itself in its own capture
             }
             pass.set_pipeline(pipes.forward(d.pipeline));
             pass.set_bind_group(1, &self.slots.object_bind, &[i as u32 * SLOT as u32]);
             pass.set_bind_group(2, self.env_for(d, env_buffer, frame_slot > 0), &[]);
+            pass.set_bind_group(3, self.surfaces.bind(d.surface), &[]);
             pass.draw_indexed(
                 d.batch.first_index..d.batch.first_index + d.batch.index_count,
                 d.batch.base_vertex,
                 0..1,
             );
+        };
+        for (i, d) in self.geometry.draws.iter().enumerate() {
+            if !d.pipeline.blend {
+                draw(pass, i);
+            }
         }
-        // the distant scene last, behind everything (depth test at the far plane)
+        // the distant scene behind everything opaque (depth test at the far plane)
         pass.set_pipeline(&pipes.background);
         pass.set_bind_group(1, &self.slots.object_bind, &[0]);
         pass.set_bind_group(2, &self.static_env, &[]);
+        pass.set_bind_group(3, self.surfaces.bind(0), &[]);
         pass.draw(0..3, 0..1);
+        // then what is blended over it, back to front
+        for &i in &self.blend_order {
+            draw(pass, i);
+        }
     }
 
     /// Render `faces` of capture `k` into buffer `write`, reading the other captures from

@@ -12,6 +12,8 @@ pub struct Layouts {
     pub frame: wgpu::BindGroupLayout,
     pub object: wgpu::BindGroupLayout,
     pub env: wgpu::BindGroupLayout,
+    /// Group 3: a surface's textures (src/render/surfaces.rs).
+    pub surface: wgpu::BindGroupLayout,
 }
 
 fn uniform(binding: u32, dynamic: bool, min: u64) -> wgpu::BindGroupLayoutEntry {
@@ -27,17 +29,33 @@ fn uniform(binding: u32, dynamic: bool, min: u64) -> wgpu::BindGroupLayoutEntry 
     }
 }
 
-fn cube_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+fn texture_entry(binding: u32, view_dimension: wgpu::TextureViewDimension) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
         ty: wgpu::BindingType::Texture {
             sample_type: wgpu::TextureSampleType::Float { filterable: true },
-            view_dimension: wgpu::TextureViewDimension::Cube,
+            view_dimension,
             multisampled: false,
         },
         count: None,
     }
+}
+
+fn cube_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    texture_entry(binding, wgpu::TextureViewDimension::Cube)
+}
+
+/// What `pbr` materials read beside the environment's cube: its GGX rungs (the sharp cube and
+/// the rough cube array, `ibl::Ggx`) and the DFG table.
+#[derive(Clone, Copy)]
+pub struct PbrViews<'a> {
+    pub sharp: &'a wgpu::TextureView,
+    pub rough: &'a wgpu::TextureView,
+    pub dfg: &'a wgpu::TextureView,
+    /// The radiance cube with mips the GGX rungs are prefiltered from (the dominant light
+    /// masked out): what `[render] specular_samples` reads.
+    pub source: &'a wgpu::TextureView,
 }
 
 impl Layouts {
@@ -106,13 +124,19 @@ impl Layouts {
                 // the glossy cubes A and B (src/ibl/glossy.rs): binding 0 prefiltered by lobe
                 cube_entry(3),
                 cube_entry(4),
+                // `pbr` (docs/pbr.md): the GGX rungs and the DFG table
+                cube_entry(5),
+                texture_entry(6, wgpu::TextureViewDimension::CubeArray),
+                texture_entry(7, wgpu::TextureViewDimension::D2),
+                cube_entry(8),
             ],
         });
-        Layouts { frame, object, env }
+        Layouts { frame, object, env, surface: super::surfaces::layout(device) }
     }
 
     /// The environment a draw sees: a cube, its SH coefficients, the static irradiance cube and
-    /// the glossy cubes (for either, any cube when there is none: it is then never sampled).
+    /// the glossy cubes (for either, any cube when there is none: it is then never sampled), and
+    /// what `pbr` materials read.
     pub fn env_bind(
         &self,
         device: &wgpu::Device,
@@ -120,6 +144,7 @@ impl Layouts {
         sh: &wgpu::Buffer,
         irradiance: &wgpu::TextureView,
         glossy: [&wgpu::TextureView; 2],
+        pbr: PbrViews,
     ) -> wgpu::BindGroup {
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("environment"),
@@ -130,6 +155,10 @@ impl Layouts {
                 wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(irradiance) },
                 wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(glossy[0]) },
                 wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(glossy[1]) },
+                wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(pbr.sharp) },
+                wgpu::BindGroupEntry { binding: 6, resource: wgpu::BindingResource::TextureView(pbr.rough) },
+                wgpu::BindGroupEntry { binding: 7, resource: wgpu::BindingResource::TextureView(pbr.dfg) },
+                wgpu::BindGroupEntry { binding: 8, resource: wgpu::BindingResource::TextureView(pbr.source) },
             ],
         })
     }
@@ -149,12 +178,17 @@ pub enum ForwardVariant {
     SphereGlossy,
 }
 
-/// A forward pipeline: the shader variant and the material's reflection model (the `LIGHTING`
-/// pipeline constant). Only the keys a scene's draws use are built.
+/// A forward pipeline: the shader variant, the material's reflection model (the `LIGHTING`
+/// pipeline constant) and the surface's sidedness and blending. Only the keys a scene's draws
+/// use are built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PipelineKey {
     pub variant: ForwardVariant,
     pub lighting: LightingModel,
+    /// glTF `doubleSided`: no culling (the shader flips the normal on back faces).
+    pub double_sided: bool,
+    /// glTF `alphaMode` BLEND: blended over what is behind, no depth write.
+    pub blend: bool,
 }
 
 /// Forward pipelines (one per [`PipelineKey`] the scene uses) and the background pipeline, for
@@ -176,6 +210,8 @@ pub struct Specialisation {
     pub diffuse_mode: u32,
     pub samples: u32,
     pub reflection_taps: u32,
+    /// `[render] specular_samples` (shaders/forward.wgsl `PBR_SAMPLES`).
+    pub specular_samples: u32,
     /// The scene has live occluders (shaders/forward.wgsl `LIVE_OCCLUSION`).
     pub live_occlusion: bool,
     /// Exact spheres write their hit's depth ([`crate::gpu::Gpu::sphere_depth`]).
@@ -205,6 +241,7 @@ impl PassPipelines {
                 ("LIGHTING", lighting.gpu_code() as f64),
                 ("LIVE_OCCLUSION", spec.live_occlusion as u32 as f64),
                 ("SPHERE_DEPTH", spec.sphere_depth as u32 as f64),
+                ("PBR_SAMPLES", spec.specular_samples as f64),
             ]
         };
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
@@ -212,7 +249,12 @@ impl PassPipelines {
         let forward_module = shader_module(device, "forward", cube_format);
         let forward_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("forward"),
-            bind_group_layouts: &[Some(&layouts.frame), Some(&layouts.object), Some(&layouts.env)],
+            bind_group_layouts: &[
+                Some(&layouts.frame),
+                Some(&layouts.object),
+                Some(&layouts.env),
+                Some(&layouts.surface),
+            ],
             immediate_size: 0,
         });
         let depth = |write: bool, compare| wgpu::DepthStencilState {
@@ -222,7 +264,9 @@ impl PassPipelines {
             stencil: Default::default(),
             bias: Default::default(),
         };
-        let forward = |vs: &str, fs: &str, constants: &[(&str, f64)]| {
+        let forward = |vs: &str, fs: &str, constants: &[(&str, f64)], key: PipelineKey| {
+            let cull_mode = if key.double_sided { None } else { Some(wgpu::Face::Back) };
+            let blend = key.blend.then_some(wgpu::BlendState::ALPHA_BLENDING);
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(fs),
                 layout: Some(&forward_layout),
@@ -232,14 +276,18 @@ impl PassPipelines {
                     compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
                     buffers: &[Some(GpuVertex::layout())],
                 },
-                primitive: wgpu::PrimitiveState { cull_mode: Some(wgpu::Face::Back), front_face, ..Default::default() },
-                depth_stencil: Some(depth(true, wgpu::CompareFunction::Less)),
+                primitive: wgpu::PrimitiveState { cull_mode, front_face, ..Default::default() },
+                depth_stencil: Some(depth(!key.blend, wgpu::CompareFunction::Less)),
                 multisample,
                 fragment: Some(wgpu::FragmentState {
                     module: &forward_module,
                     entry_point: Some(fs),
                     compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
-                    targets: &[Some(target.into())],
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: target,
+                        blend,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -251,7 +299,12 @@ impl PassPipelines {
             // the forward pass's object group too, though unused: with an empty group 1 the
             // background sampled the object group's texture on lavapipe (Mesa 22.3) after a
             // forward draw, in place of its cube (a red sky under a uniform white probe)
-            bind_group_layouts: &[Some(&layouts.frame), Some(&layouts.object), Some(&layouts.env)],
+            bind_group_layouts: &[
+                Some(&layouts.frame),
+                Some(&layouts.object),
+                Some(&layouts.env),
+                Some(&layouts.surface),
+            ],
             immediate_size: 0,
         });
         let background = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -296,7 +349,7 @@ impl PassPipelines {
                 ForwardVariant::SphereMirror => ("vs_main", sphere, (true, false)),
                 ForwardVariant::SphereGlossy => ("vs_main", sphere, (true, true)),
             };
-            forward_pipes.push((key, forward(vs, fs, &constants(mirror, key.lighting))));
+            forward_pipes.push((key, forward(vs, fs, &constants(mirror, key.lighting), key)));
         }
         PassPipelines { forward: forward_pipes, background }
     }

@@ -5,8 +5,9 @@ use crate::scene::{Camera, LightKind, Material, Scene};
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
 
-/// Dynamic uniform slots are 256 bytes apart (minUniformBufferOffsetAlignment).
-pub const SLOT: u64 = 256;
+/// Dynamic uniform slots are 512 bytes apart: a multiple of minUniformBufferOffsetAlignment
+/// (256) that holds an [`ObjectUniform`] (`uniforms_fit_their_slots`).
+pub const SLOT: u64 = 512;
 pub use crate::codes::MAX_LIGHTS;
 
 #[repr(C)]
@@ -88,6 +89,12 @@ pub struct MaterialGpu {
     pub params: [f32; 4],
     /// rgb: reflection tint; w: reflection_shininess n (glossy), or −1 (a mirror)
     pub reflection: [f32; 4],
+    /// `pbr` (docs/pbr.md): rgb the base colour, a its alpha (1)
+    pub base_color: [f32; 4],
+    /// `pbr`: metallic, perceptual roughness, the dielectric F0, unused
+    pub pbr: [f32; 4],
+    /// rgb: emitted radiance; w unused
+    pub emissive: [f32; 4],
 }
 
 impl From<&Material> for MaterialGpu {
@@ -99,6 +106,9 @@ impl From<&Material> for MaterialGpu {
             specular: m.specular.extend(0.0).to_array(),
             params: [m.shininess, m.reflectivity, model, 0.0],
             reflection: m.reflection_tint.extend(m.reflection_shininess.unwrap_or(-1.0)).to_array(),
+            base_color: m.base_color.extend(1.0).to_array(),
+            pbr: [m.metallic, m.roughness, m.dielectric_f0(), 0.0],
+            emissive: m.emissive.extend(0.0).to_array(),
         }
     }
 }
@@ -260,9 +270,25 @@ mod layout_tests {
         assert_wgsl_layout("background", "Frame", size_of::<FrameUniform>(), f);
         let f = crate::field_offsets!(LightGpu { pos_or_dir, color, attenuation });
         assert_wgsl_layout("forward", "Light", size_of::<LightGpu>(), f);
-        let f = crate::field_offsets!(MaterialGpu { ambient, diffuse, specular, params, reflection });
+        let f = crate::field_offsets!(MaterialGpu {
+            ambient,
+            diffuse,
+            specular,
+            params,
+            reflection,
+            base_color,
+            pbr,
+            emissive
+        });
         assert_wgsl_layout("forward", "Material", size_of::<MaterialGpu>(), f);
         let f = crate::field_offsets!(ObjectUniform { model, normal_model, material, sphere, occlusion });
         assert_wgsl_layout("forward", "Object", size_of::<ObjectUniform>(), f);
+    }
+
+    #[test]
+    fn uniforms_fit_their_slots() {
+        assert!(size_of::<ObjectUniform>() as u64 <= SLOT);
+        assert!(size_of::<FrameUniform>() as u64 <= SLOT);
+        assert_eq!(SLOT % 256, 0);
     }
 }

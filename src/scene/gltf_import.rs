@@ -1,7 +1,7 @@
-//! glTF 2.0 (`.gltf` / `.glb`) → world-space [`Mesh`]es and Phong-style [`Material`]s.
+//! glTF 2.0 (`.gltf` / `.glb`) → world-space [`Mesh`]es and `pbr` [`Material`]s.
 //!
 //! We read geometry (positions, normals, indices of triangle lists, strips and fans) and the
-//! metallic-roughness factors. What is not drawn — points and lines, textures, skins and morph
+//! metallic-roughness factors, the emissive factor and strength, and the IOR. What is not drawn — points and lines, textures, skins and morph
 //! targets (drawn in their rest pose), extensions we do not read — is reported, one warning line
 //! per file (`GltfImport::run`'s second result), not dropped in silence.
 //!
@@ -13,12 +13,14 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use glam::{Mat3, Mat4, Quat, Vec3};
+use glam::{Mat3, Mat4, Quat, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 
+use super::gltf_material::{check_sets, convert_material, material_label, surface, Images};
 use super::parse::io_error;
-use super::{LightingModel, Material, Mesh, SceneError, ShadingMode};
+use super::textures::{Slot, SurfaceTextures};
+use super::{Material, Mesh, SceneError};
 
 use crate::limits::MAX_GLTF_NODE_DEPTH as MAX_NODE_DEPTH;
 
@@ -79,6 +81,8 @@ impl GltfImport<'_> {
             instancing: &instancing,
             buffers: &buffers,
             materials,
+            images: Images { doc: &doc, buffers: &buffers, path, decoded: Vec::new() },
+            surfaces: HashMap::new(),
             converted: HashMap::new(),
             duplicate_names: duplicate_material_names(&doc),
             meshes: Vec::new(),
@@ -91,10 +95,6 @@ impl GltfImport<'_> {
             return Err(self.error("has no triangle meshes in its scene".into()));
         }
         let mut dropped = walk.not_drawn;
-        if doc.textures().next().is_some() {
-            let n = doc.textures().count();
-            dropped.push(format!("{n} texture{} (materials use their factors only)", if n == 1 { "" } else { "s" }));
-        }
         let ignored: Vec<&str> = doc.extensions_used().filter(|e| !READ_EXTENSIONS.contains(e)).collect();
         if !ignored.is_empty() {
             dropped.push(format!("extensions {}", ignored.join(", ")));
@@ -127,8 +127,24 @@ fn read_gltf(path: &Path) -> Result<gltf::Gltf, SceneError> {
         .map_err(|e| error(format!("not a valid glTF 2.0 file: {}", e.to_string().replace('\n', "; "))))
 }
 
+/// The file's `extensionsUsed`.
+pub(super) fn extensions_used(path: &Path) -> Result<Vec<String>, SceneError> {
+    Ok(read_gltf(path)?.document.extensions_used().map(str::to_string).collect())
+}
+
+/// The import reads what `ext` says.
+pub(super) fn reads_extension(ext: &str) -> bool {
+    READ_EXTENSIONS.contains(&ext)
+}
+
 /// Extensions whose content the import reads.
-const READ_EXTENSIONS: &[&str] = &["EXT_mesh_gpu_instancing"];
+const READ_EXTENSIONS: &[&str] = &[
+    "EXT_mesh_gpu_instancing",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_unlit",
+    "KHR_texture_transform",
+];
 
 /// Required extensions we can safely ignore: they change how surfaces look, not where they are.
 fn only_changes_appearance(ext: &str) -> bool {
@@ -151,6 +167,9 @@ struct Walk<'a> {
     instancing: &'a [Option<super::gltf_check::Instancing>],
     buffers: &'a [gltf::buffer::Data],
     materials: &'a mut Vec<Material>,
+    images: Images<'a>,
+    /// glTF material index → its surface (textures, alpha, sidedness), made once.
+    surfaces: HashMap<Option<usize>, Option<std::sync::Arc<SurfaceTextures>>>,
     /// glTF material index (None = the glTF default material) → index in `materials`.
     converted: HashMap<Option<usize>, usize>,
     /// glTF material names used more than once; ours get `#index` appended to stay unique.
@@ -276,14 +295,62 @@ impl Walk<'_> {
                     *n = (normal_matrix * Vec3::from(file_n)).try_normalize().unwrap_or(*n);
                 }
             }
-            let material = self.material(&prim.material());
-            self.meshes.push(Mesh::new(positions, normals, indices, material, self.import.object));
+            let gltf_material = prim.material();
+            let material = self.material(&gltf_material);
+            let mut mesh = Mesh::new(positions, normals, indices, material, self.import.object);
+            for set in 0..2 {
+                if let Some(uv) = reader.read_tex_coords(set) {
+                    mesh.uvs[set as usize] = uv.into_f32().map(Vec2::from).collect();
+                }
+            }
+            if let Some(colors) = reader.read_colors(0) {
+                mesh.colors = colors.into_rgba_f32().map(Vec4::from).collect();
+            }
+            if let Some(tangents) = reader.read_tangents() {
+                // xyz turn with the model (a tangent is a direction on the surface); a mirroring
+                // transform flips the bitangent's handedness
+                let sign = if mirrored { -1.0 } else { 1.0 };
+                mesh.tangents = tangents
+                    .map(|t| (linear * Vec3::new(t[0], t[1], t[2])).normalize_or_zero().extend(t[3].signum() * sign))
+                    .collect();
+            }
+            let sets = mesh.uvs.iter().filter(|uv| uv.len() == mesh.positions.len()).count() as u32;
+            mesh.uvs.iter_mut().filter(|uv| uv.len() != mesh.positions.len()).for_each(Vec::clear);
+            if mesh.colors.len() != mesh.positions.len() {
+                mesh.colors.clear();
+            }
+            if mesh.tangents.len() != mesh.positions.len() || mesh.tangents.iter().any(|t| t.truncate() == Vec3::ZERO) {
+                mesh.tangents.clear();
+            }
+            let surface = self.surface(&gltf_material).map_err(|e| fail(&e))?;
+            if let Some(s) = &surface {
+                check_sets(s, sets, &material_label(&gltf_material)).map_err(|e| fail(&e))?;
+                if s.slots[Slot::Normal as usize].is_some() && mesh.tangents.is_empty() {
+                    mesh.tangents = super::tangents::mikktspace(
+                        &mesh,
+                        s.slots[Slot::Normal as usize].as_ref().map_or(0, |t| t.tex_coord),
+                    );
+                    mesh.tangents_generated = true;
+                }
+            }
+            mesh.surface = surface;
+            self.meshes.push(mesh);
             kept += 1;
         }
         if triangle_primitives > 0 && kept == 0 {
             return Err(self.import.error(format!("mesh '{name}' has no valid triangles")));
         }
         Ok(())
+    }
+
+    /// The surface of a glTF material (its textures decoded on first use), once per material.
+    fn surface(&mut self, m: &gltf::Material) -> Result<Option<std::sync::Arc<SurfaceTextures>>, String> {
+        if let Some(s) = self.surfaces.get(&m.index()) {
+            return Ok(s.clone());
+        }
+        let s = surface(m, &mut self.images)?.map(std::sync::Arc::new);
+        self.surfaces.insert(m.index(), s.clone());
+        Ok(s)
     }
 
     /// Scene material index for a glTF material: the object's override, a per-name override,
@@ -315,16 +382,34 @@ impl Walk<'_> {
 /// The gltf crate's readers assume the formats the spec prescribes (it only debug-asserts
 /// them) and a non-zero count; check so that a malformed file is an error, not a panic.
 fn check_accessors(prim: &gltf::Primitive) -> Result<(), String> {
-    let check = |a: gltf::Accessor, what: &str, dims: Dimensions, types: &[DataType]| {
-        let format_ok = a.dimensions() == dims && types.contains(&a.data_type()) && !a.normalized();
-        let count_ok = a.count() > 0 && a.sparse().is_none_or(|s| s.count() > 0);
-        let stride_ok = a.view().and_then(|v| v.stride()).is_none_or(|s| s >= a.size());
-        if format_ok && count_ok && stride_ok {
-            Ok(())
-        } else {
-            Err(format!("{what} accessor {} has an unsupported format or layout", a.index()))
+    // `types`: float; `normalized`: integer types read as normalized fractions
+    let check_with =
+        |a: gltf::Accessor, what: &str, dims: &[Dimensions], types: &[DataType], normalized: &[DataType]| {
+            let t = a.data_type();
+            let format_ok = dims.contains(&a.dimensions())
+                && ((types.contains(&t) && !a.normalized()) || (normalized.contains(&t) && a.normalized()));
+            let count_ok = a.count() > 0 && a.sparse().is_none_or(|s| s.count() > 0);
+            let stride_ok = a.view().and_then(|v| v.stride()).is_none_or(|s| s >= a.size());
+            if format_ok && count_ok && stride_ok {
+                Ok(())
+            } else {
+                Err(format!("{what} accessor {} has an unsupported format or layout", a.index()))
+            }
+        };
+    let check =
+        |a: gltf::Accessor, what: &str, dims: Dimensions, types: &[DataType]| check_with(a, what, &[dims], types, &[]);
+    let unorm = [DataType::U8, DataType::U16];
+    for set in 0..2 {
+        if let Some(uv) = prim.get(&gltf::Semantic::TexCoords(set)) {
+            check_with(uv, &format!("TEXCOORD_{set}"), &[Dimensions::Vec2], &[DataType::F32], &unorm)?;
         }
-    };
+    }
+    if let Some(t) = prim.get(&gltf::Semantic::Tangents) {
+        check(t, "TANGENT", Dimensions::Vec4, &[DataType::F32])?;
+    }
+    if let Some(c) = prim.get(&gltf::Semantic::Colors(0)) {
+        check_with(c, "COLOR_0", &[Dimensions::Vec3, Dimensions::Vec4], &[DataType::F32], &unorm)?;
+    }
     let position = prim.get(&gltf::Semantic::Positions).ok_or("no POSITION attribute")?;
     check(position, "POSITION", Dimensions::Vec3, &[DataType::F32])?;
     if let Some(normal) = prim.get(&gltf::Semantic::Normals) {
@@ -384,43 +469,13 @@ fn area_weighted_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
     normals.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
 }
 
-/// Metallic-roughness factors → our Phong parameters.
-fn convert_material(m: &gltf::Material, name: String) -> Material {
-    let pbr = m.pbr_metallic_roughness();
-    let [r, g, b, _alpha] = pbr.base_color_factor();
-    let base = Vec3::new(r, g, b);
-    let metallic = pbr.metallic_factor().clamp(0.0, 1.0);
-    let roughness = pbr.roughness_factor().clamp(0.0, 1.0);
-    // Blinn-Phong exponent matching a GGX/Beckmann lobe of width α = roughness²
-    // (n = 2/α² − 2); α → 0 gives ∞, hence the clamp.
-    let alpha = roughness * roughness;
-    let shininess = (2.0 / (alpha * alpha) - 2.0).clamp(1.0, 10000.0);
-    Material {
-        name,
-        ambient: Vec3::ZERO,
-        // `shade` mixes the diffuse with the reflection by reflectivity = metallic:
-        // (1 − m)·base·E/π + m·base·G, so a uniform sky L shows base·L at every m and roughness
-        diffuse: base,
-        specular: Vec3::splat(0.04).lerp(base, metallic),
-        shininess,
-        // the metal reflects the environment tinted by its base colour, through the Phong lobe
-        // about R that matches the half-vector lobe above: R turns twice as fast as H, so its
-        // exponent is a quarter, n_R = (2/α² − 2)/4 (docs/glossy.md); roughness 0 is a mirror
-        reflectivity: metallic,
-        reflection_shininess: (roughness > 0.0).then(|| (0.5 / (alpha * alpha) - 0.5).clamp(0.0, 1.0e6)),
-        reflection_tint: base,
-        lighting: LightingModel::BlinnPhong,
-        shading: ShadingMode::Phong,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use std::path::PathBuf;
 
     use super::super::mesh::checks::*;
     use super::*;
-    use crate::scene::{build_meshes, parse_scene, Scene};
+    use crate::scene::{build_meshes, parse_scene, LightingModel, Scene, ShadingMode};
 
     fn model(name: &str) -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models").join(name)
@@ -525,8 +580,8 @@ mod tests {
         assert_eq!(m.material, 1);
         let red = &scene.materials[1];
         assert_eq!(red.name, "Box/Red");
-        assert!(red.diffuse.x > 0.5 && red.diffuse.y < 0.1, "{:?}", red.diffuse);
-        assert_eq!((red.lighting, red.shading), (LightingModel::BlinnPhong, ShadingMode::Phong));
+        assert!(red.base_color.x > 0.5 && red.base_color.y < 0.1, "{:?}", red.base_color);
+        assert_eq!((red.lighting, red.shading), (LightingModel::Pbr, ShadingMode::Phong));
     }
 
     #[test]
@@ -568,14 +623,12 @@ mod tests {
         assert_eq!((from_file, imported.len()), (98, 99));
         assert!(imported.iter().all(|m| m.name.starts_with("MetalRoughSpheresNoTextures/")));
         assert!(meshes.iter().all(|m| m.material >= 1 && m.material < scene.materials.len()));
-        for m in imported {
-            assert!((1.0..=10000.0).contains(&m.shininess) && (0.0..=1.0).contains(&m.reflectivity));
-        }
+        assert!(imported.iter().all(|m| m.pbr()));
         // Both ends of the metallic range are present, and both ends of the roughness range.
-        assert!(imported.iter().any(|m| m.reflectivity == 1.0));
-        assert!(imported.iter().any(|m| m.specular == Vec3::splat(0.04)));
-        assert!(imported.iter().any(|m| m.reflection_shininess.is_none()));
-        assert!(imported.iter().any(|m| m.reflection_shininess == Some(0.0)));
+        assert!(imported.iter().any(|m| m.metallic == 1.0));
+        assert!(imported.iter().any(|m| m.metallic == 0.0));
+        assert!(imported.iter().any(|m| m.roughness == 0.0));
+        assert!(imported.iter().any(|m| m.roughness == 1.0));
         meshes.iter().for_each(well_formed);
     }
 
@@ -593,16 +646,20 @@ mod tests {
 
     #[test]
     fn conversion_follows_the_formulas() {
-        let json = r#"{"asset":{"version":"2.0"},"materials":[{"name":"m","pbrMetallicRoughness":
-            {"baseColorFactor":[0.5,0.25,1.0,1.0],"metallicFactor":0.5,"roughnessFactor":0.5}}]}"#;
+        let json = r#"{"asset":{"version":"2.0"},"extensionsUsed":["KHR_materials_emissive_strength",
+            "KHR_materials_ior"],"materials":[{"name":"m","pbrMetallicRoughness":
+            {"baseColorFactor":[0.5,0.25,1.0,1.0],"metallicFactor":0.5,"roughnessFactor":0.75},
+            "emissiveFactor":[1.0,0.5,0.0],"extensions":{"KHR_materials_emissive_strength":
+            {"emissiveStrength":4.0},"KHR_materials_ior":{"ior":2.0}}}]}"#;
         let doc = gltf::Gltf::from_slice(json.as_bytes()).unwrap();
         let m = convert_material(&doc.materials().next().unwrap(), "x".into());
-        assert_eq!(m.diffuse, Vec3::new(0.5, 0.25, 1.0));
-        assert!((m.specular - Vec3::new(0.27, 0.145, 0.52)).length() < 1e-6);
-        assert!((m.shininess - 30.0).abs() < 1e-3); // α = 0.25: 2/0.0625 − 2
-        assert_eq!(m.reflectivity, 0.5);
-        assert_eq!(m.reflection_shininess, Some(7.5)); // a quarter of 30
-        assert_eq!(m.reflection_tint, Vec3::new(0.5, 0.25, 1.0));
+        assert_eq!(m.lighting, LightingModel::Pbr);
+        assert_eq!((m.base_color, m.metallic, m.roughness), (Vec3::new(0.5, 0.25, 1.0), 0.5, 0.75));
+        assert_eq!(m.emissive, Vec3::new(4.0, 2.0, 0.0));
+        assert!((m.dielectric_f0() - 1.0 / 9.0).abs() < 1e-6, "(2 − 1)²/(2 + 1)²");
+        // the Phong family's view of it (what the local-light bake reads)
+        let p = m.phong_equivalent();
+        assert_eq!((p.diffuse, p.reflectivity, p.reflection_tint), (Vec3::new(0.25, 0.125, 0.5), 0.5, m.base_color));
     }
 
     fn temp_file(name: &str, bytes: &[u8]) -> PathBuf {

@@ -7,9 +7,13 @@ mod animation;
 mod framing;
 mod gltf_check;
 mod gltf_import;
+mod gltf_material;
+mod gltf_report;
 mod mesh;
 mod parse;
 pub mod schema;
+mod tangents;
+pub mod textures;
 mod write;
 
 use std::collections::HashMap;
@@ -22,6 +26,7 @@ pub use crate::error::SceneError;
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
 pub use framing::framing_warnings;
 pub use gltf_import::material_names;
+pub use gltf_report::{gltf_reports, GltfReport, ImageReport};
 pub use mesh::{build_meshes, build_meshes_reporting, plane_axes, sphere_mesh, Mesh, OcclusionMap};
 pub use parse::{load_scene, load_scene_with, parse_scene};
 pub use write::to_toml;
@@ -217,13 +222,77 @@ pub struct Material {
     /// Colour the reflected environment is multiplied by (linear RGB, default white; a glTF
     /// metal's base colour).
     pub reflection_tint: Vec3,
-    /// Reflection model for the lights (default Phong).
+    /// Reflection model for the lights (default Phong); `pbr` for the lights and the
+    /// environment alike, from the five fields below (docs/pbr.md).
     pub lighting: LightingModel,
+    /// `pbr`: base colour (linear RGB in [0, 1]; default white, glTF's).
+    pub base_color: Vec3,
+    /// `pbr`: 0 dielectric, 1 metal (default 0).
+    pub metallic: f32,
+    /// `pbr`: perceptual roughness r; the GGX width is α = r² (default 0.5).
+    pub roughness: f32,
+    /// `pbr`: the dielectric's index of refraction: F0 = ((ior − 1)/(ior + 1))², 0.04 at the
+    /// default 1.5.
+    pub ior: f32,
+    /// Emitted radiance added to what the surface reflects (linear RGB, default black).
+    pub emissive: Vec3,
     /// Per face, per vertex or per pixel (default Phong = per pixel).
     pub shading: ShadingMode,
 }
 
+impl Default for Material {
+    /// The schema's defaults (the `[[materials]]` table with only a name).
+    fn default() -> Material {
+        Material {
+            name: String::new(),
+            ambient: Vec3::ZERO,
+            diffuse: Vec3::splat(0.8),
+            specular: Vec3::ZERO,
+            shininess: 32.0,
+            reflectivity: 0.0,
+            reflection_shininess: None,
+            reflection_tint: Vec3::ONE,
+            lighting: LightingModel::Phong,
+            shading: ShadingMode::Phong,
+            base_color: Vec3::ONE,
+            metallic: 0.0,
+            roughness: 0.5,
+            ior: 1.5,
+            emissive: Vec3::ZERO,
+        }
+    }
+}
+
 impl Material {
+    /// A `pbr` material as the nearest Phong-family one, for what reads only those fields (the
+    /// local-light bake): Lambert albedo base·(1 − metallic), a glossy reflection of
+    /// `metallic` tinted by the base colour through the Phong lobe of GGX width α = r² (n_R =
+    /// (2/α² − 2)/4, docs/glossy.md). Other materials are returned as they are.
+    pub fn phong_equivalent(&self) -> Material {
+        if !self.pbr() {
+            return self.clone();
+        }
+        let alpha = self.roughness * self.roughness;
+        Material {
+            diffuse: self.base_color * (1.0 - self.metallic),
+            reflectivity: self.metallic,
+            reflection_shininess: (self.roughness > 0.0).then(|| (0.5 / (alpha * alpha) - 0.5).clamp(0.0, 1.0e6)),
+            reflection_tint: self.base_color,
+            lighting: LightingModel::Lambert,
+            ..self.clone()
+        }
+    }
+
+    /// Shaded by the metallic-roughness BRDF (docs/pbr.md), not the Phong family.
+    pub fn pbr(&self) -> bool {
+        self.lighting == LightingModel::Pbr
+    }
+
+    /// The dielectric reflectance at normal incidence from the IOR, F0 = ((η − 1)/(η + 1))².
+    pub fn dielectric_f0(&self) -> f32 {
+        ((self.ior - 1.0) / (self.ior + 1.0)).powi(2)
+    }
+
     /// Reflects the environment through a Phong lobe (`reflection_shininess`), not as a mirror.
     pub fn glossy(&self) -> bool {
         self.reflectivity > 0.0 && self.reflection_shininess.is_some()
@@ -407,6 +476,10 @@ pub struct RenderSettings {
     pub anisotropy: u32,
     /// Cube lookups a mirror pixel averages over its footprint (1 or 4).
     pub reflection_taps: u32,
+    /// The specular of `pbr` materials from the environment: 0 = the split sum (prefiltered
+    /// GGX rungs × DFG), N = the BRDF integral itself from N view-dependent GGX samples with
+    /// filtered lookups (docs/pbr.md, "Two estimators").
+    pub specular_samples: u32,
     /// Take a probe's dominant light (a small bright sun) out of the SH and shade it as a
     /// directional light (src/ibl/dominant.rs, docs/stability.md).
     pub dominant_light: bool,
@@ -495,6 +568,7 @@ impl Default for RenderSettings {
             resolve: d.choice("resolve", ResolveFilter::from_file_name),
             anisotropy: d.uint("anisotropy"),
             reflection_taps: d.uint("reflection_taps"),
+            specular_samples: d.uint("specular_samples"),
             dominant_light: d.boolean("dominant_light"),
             resolution_scale: d.float("resolution_scale") as f32,
             quality: d.choice("quality", Quality::from_file_name),
@@ -606,7 +680,7 @@ pub enum BloomMode {
     EnergyConserving,
 }
 
-file_names!(LightingModel { Lambert = "lambert", Phong = "phong", BlinnPhong = "blinn-phong" });
+file_names!(LightingModel { Lambert = "lambert", Phong = "phong", BlinnPhong = "blinn-phong", Pbr = "pbr" });
 file_names!(ShadingMode { Flat = "flat", Gouraud = "gouraud", Phong = "phong" });
 file_names!(DiffuseMethod { Sh = "sh", None = "none", IrradianceMap = "irradiance-map" });
 file_names!(Quality { Manual = "manual", Auto = "auto" });

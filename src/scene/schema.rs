@@ -282,6 +282,11 @@ const MATERIALS: Table = Table {
         key("reflection_tint", Kind::Color, vec3([1.0; 3])),
         key("lighting", Kind::Choice(LightingModel::FILE_NAMES), name("phong")),
         key("shading", Kind::Choice(ShadingMode::FILE_NAMES), name("phong")),
+        key("base_color", Kind::Color, vec3([1.0; 3])),
+        key("metallic", Kind::Float(Range::UNIT), float(0.0)),
+        key("roughness", Kind::Float(Range::UNIT), float(0.5)),
+        key("ior", Kind::Float(Range::closed(1.0, 5.0)), float(1.5)),
+        key("emissive", Kind::Color, vec3([0.0; 3])),
     ],
 };
 
@@ -363,6 +368,7 @@ const RENDER: Table = Table {
         key("resolve", Kind::Choice(ResolveFilter::FILE_NAMES), name("box")),
         key("anisotropy", Kind::Int { min: 1, max: 16 }, int(1)),
         key("reflection_taps", Kind::IntOf(&[1, 4]), int(4)),
+        key("specular_samples", Kind::IntOf(&[0, 16, 32, 64, 128, 256]), int(0)),
         key("dominant_light", Kind::Bool, boolean(true)),
         key("resolution_scale", Kind::Float(Range::closed(0.25, 1.0)), float(1.0)),
         key("quality", Kind::Choice(Quality::FILE_NAMES), name("manual")),

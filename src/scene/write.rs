@@ -85,6 +85,7 @@ fn lighting(l: LightingModel) -> Value {
         LightingModel::Lambert => "lambert",
         LightingModel::Phong => "phong",
         LightingModel::BlinnPhong => "blinn-phong",
+        LightingModel::Pbr => "pbr",
     })
 }
 
@@ -181,6 +182,11 @@ pub fn to_toml(scene: &Scene) -> String {
             t.push(("reflection_tint", v3(m.reflection_tint)));
             t.push(("lighting", lighting(m.lighting)));
             t.push(("shading", shading(m.shading)));
+            t.push(("base_color", v3(m.base_color)));
+            t.push(("metallic", num(m.metallic)));
+            t.push(("roughness", num(m.roughness)));
+            t.push(("ior", num(m.ior)));
+            t.push(("emissive", v3(m.emissive)));
             table(t)
         })
         .collect();
@@ -297,6 +303,7 @@ pub fn to_toml(scene: &Scene) -> String {
             ));
             t.push(("anisotropy", int(r.anisotropy)));
             t.push(("dominant_light", Value::Boolean(r.dominant_light)));
+            t.push(("specular_samples", int(r.specular_samples)));
             if keep(r.explicit.reflection_taps, r.reflection_taps == d.reflection_taps) {
                 t.push(("reflection_taps", int(r.reflection_taps)));
             }
@@ -512,7 +519,7 @@ resolution = 64
         scenes.sort();
         let every = root.join("x.toml");
         let spec = |name: &str| TABLES.iter().find(|t| t.name == name).unwrap_or_else(|| panic!("no table {name}"));
-        let mut check = |table: &str, t: &Table, seen: &mut std::collections::BTreeSet<(String, String)>| {
+        let check = |table: &str, t: &Table, seen: &mut std::collections::BTreeSet<(String, String)>| {
             let spec = spec(table);
             let selector = spec.selector.and_then(|k| t.get(k)).and_then(|v| v.as_str()).map(str::to_string);
             for (k, v) in t {

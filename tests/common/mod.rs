@@ -112,8 +112,13 @@ pub fn shade_direct(scene: &Scene, m: &Material, p: Vec3, n: Vec3) -> Vec3 {
             continue;
         }
         let radiance = light.color * atten;
+        if m.pbr() {
+            c += std::f32::consts::PI * radiance * pbr_brdf(m, n, v, l) * ndl;
+            continue;
+        }
         c += m.diffuse * radiance * ndl;
         let spec = match m.lighting {
+            LightingModel::Pbr => unreachable!("handled above"),
             LightingModel::Lambert => 0.0,
             LightingModel::Phong => (-l - 2.0 * n.dot(-l) * n).dot(v).max(0.0).powf(m.shininess),
             LightingModel::BlinnPhong => n.dot((l + v).normalize()).max(0.0).powf(m.shininess),
@@ -121,6 +126,23 @@ pub fn shade_direct(scene: &Scene, m: &Material, p: Vec3, n: Vec3) -> Vec3 {
         c += m.specular * radiance * spec;
     }
     c
+}
+
+/// glTF's metallic-roughness BRDF f(l, v) (common.wgsl `pbr_brdf_cos` without n·l), with the
+/// forward pass's energy compensation and its α floor for point lights.
+pub fn pbr_brdf(m: &Material, n: Vec3, v: Vec3, l: Vec3) -> Vec3 {
+    use ibl::ibl::dfg::{dfg, ggx_d, smith_visibility};
+    let a = m.roughness * m.roughness;
+    let nv = n.dot(v).clamp(1e-4, 1.0);
+    let h = (l + v).normalize();
+    let f0 = Vec3::splat(m.dielectric_f0()).lerp(m.base_color, m.metallic);
+    let c_diff = m.base_color * (1.0 - m.metallic);
+    let fc = (1.0 - v.dot(h).max(0.0)).powi(5);
+    let f = f0 + (Vec3::ONE - f0) * fc;
+    let [ta, tb, _] = dfg(nv, m.roughness, 1024);
+    let compensation = Vec3::ONE + f0 * (1.0 / (ta + tb).max(1e-3) - 1.0);
+    let spec = f * ggx_d(n.dot(h).max(0.0), a.max(0.002)) * smith_visibility(n.dot(l), nv, a) * compensation;
+    (Vec3::ONE - f) * c_diff / std::f32::consts::PI + spec
 }
 
 pub fn rgb(p: [f32; 4]) -> Vec3 {

@@ -392,6 +392,7 @@ impl Checker<'_> {
             resolve: self.choice(&at, "resolve", r.resolve, ResolveFilter::from_file_name)?,
             anisotropy: self.uint(&at, "anisotropy", r.anisotropy)?,
             reflection_taps: self.uint(&at, "reflection_taps", r.reflection_taps)?,
+            specular_samples: self.uint(&at, "specular_samples", r.specular_samples)?,
             dominant_light: self.boolean(&at, "dominant_light", r.dominant_light)?,
             resolution_scale: self.float(&at, "resolution_scale", r.resolution_scale)?,
             quality: self.choice(&at, "quality", r.quality, Quality::from_file_name)?,
@@ -600,6 +601,11 @@ impl Checker<'_> {
             reflection_tint: self.vec3(&at, "reflection_tint", m.reflection_tint)?,
             lighting: self.choice(&at, "lighting", m.lighting, LightingModel::from_file_name)?,
             shading: self.choice(&at, "shading", m.shading, ShadingMode::from_file_name)?,
+            base_color: self.vec3(&at, "base_color", m.base_color)?,
+            metallic: self.float(&at, "metallic", m.metallic)?,
+            roughness: self.float(&at, "roughness", m.roughness)?,
+            ior: self.float(&at, "ior", m.ior)?,
+            emissive: self.vec3(&at, "emissive", m.emissive)?,
             name: m.name,
         })
     }

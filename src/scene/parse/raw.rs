@@ -71,6 +71,11 @@ pub(super) struct RawMaterial {
     pub(super) reflection_tint: Option<V3>,
     pub(super) lighting: Option<LightingModel>,
     pub(super) shading: Option<ShadingMode>,
+    pub(super) base_color: Option<V3>,
+    pub(super) metallic: Option<f32>,
+    pub(super) roughness: Option<f32>,
+    pub(super) ior: Option<f32>,
+    pub(super) emissive: Option<V3>,
 }
 
 #[derive(Deserialize, Clone, Copy)]
@@ -218,6 +223,7 @@ pub(super) struct RawRender {
     pub(super) resolve: Option<ResolveFilter>,
     pub(super) anisotropy: Option<u32>,
     pub(super) reflection_taps: Option<u32>,
+    pub(super) specular_samples: Option<u32>,
     pub(super) dominant_light: Option<bool>,
     pub(super) resolution_scale: Option<f32>,
     pub(super) quality: Option<Quality>,

@@ -241,7 +241,7 @@ fn probe_sources_are_exclusive() {
 fn bad_enum_values() {
     let e = error(&EXAMPLE.replace("lighting = \"phong\"", "lighting = \"phongg\""), 21);
     assert!(
-        e.contains("materials[0].lighting: unknown value 'phongg' (expected one of: lambert, phong, blinn-phong)"),
+        e.contains("materials[0].lighting: unknown value 'phongg' (expected one of: lambert, phong, blinn-phong, pbr)"),
         "{e}"
     );
     let e = error(&EXAMPLE.replace("shape = \"sphere\"", "shape = \"cube\""), 24);
