@@ -129,20 +129,43 @@ const SLOT_NORMAL: u32 = 2u;
 const SLOT_OCCLUSION: u32 = 3u;
 const SLOT_EMISSIVE: u32 = 4u;
 
-fn has_slot(k: u32) -> bool { return (surface.flags.x & (1u << k)) != 0u; }
+// The slots the draw's surface has, as bits (a pipeline constant: every texture lookup a
+// pipeline holds runs on llvmpipe, taken or not; an untextured `pbr` draw holds none).
+override TEXTURES: u32 = 0u;
+fn has_slot(k: u32) -> bool { return (TEXTURES & (1u << k)) != 0u; }
 
-// Where slot k reads, and the change of that across the pixel (the transform's linear part
-// applied to the UV set's derivatives): uv' = M (u, v, 1).
-struct SlotUv { uv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32> }
-fn slot_uv(k: u32, uv: vec4<f32>, uv_dx: vec4<f32>, uv_dy: vec4<f32>) -> SlotUv {
+// Where slot k reads: its TEXCOORD set through its transform, uv' = M (u, v, 1).
+fn slot_uv(k: u32, uv: vec4<f32>) -> vec2<f32> {
     let r0 = surface.slots[2u * k];
     let r1 = surface.slots[2u * k + 1u];
-    let second = r0.w > 0.5;
-    let st = select(uv.xy, uv.zw, second);
-    let dx = select(uv_dx.xy, uv_dx.zw, second);
-    let dy = select(uv_dy.xy, uv_dy.zw, second);
-    let m = mat2x2<f32>(vec2<f32>(r0.x, r1.x), vec2<f32>(r0.y, r1.y));
-    return SlotUv(vec2<f32>(dot(r0.xyz, vec3<f32>(st, 1.0)), dot(r1.xyz, vec3<f32>(st, 1.0))), m * dx, m * dy);
+    let st = select(uv.xy, uv.zw, r0.w > 0.5);
+    return vec2<f32>(dot(r0.xyz, vec3<f32>(st, 1.0)), dot(r1.xyz, vec3<f32>(st, 1.0)));
+}
+
+// The five slots' texels at a point (neutral where the surface has none: white, the flat
+// normal). Fragments sample with the pixel's own derivatives (textureSampleGrad's explicit
+// ones made llvmpipe choose a mip per pixel: twice the cost); vertices read mip 0.
+struct Texels { base: vec4<f32>, metal_rough: vec4<f32>, normal: vec4<f32>, occlusion: vec4<f32>, emissive: vec4<f32> }
+const NEUTRAL_NORMAL: vec4<f32> = vec4<f32>(0.5, 0.5, 1.0, 1.0);
+
+fn texels_fragment(uv: vec4<f32>) -> Texels {
+    var t = Texels(vec4<f32>(1.0), vec4<f32>(1.0), NEUTRAL_NORMAL, vec4<f32>(1.0), vec4<f32>(1.0));
+    if (has_slot(SLOT_BASE)) { t.base = textureSample(base_color_map, base_color_sampler, slot_uv(SLOT_BASE, uv)); }
+    if (has_slot(SLOT_METAL_ROUGH)) { t.metal_rough = textureSample(metal_rough_map, metal_rough_sampler, slot_uv(SLOT_METAL_ROUGH, uv)); }
+    if (has_slot(SLOT_NORMAL)) { t.normal = textureSample(normal_map, normal_sampler, slot_uv(SLOT_NORMAL, uv)); }
+    if (has_slot(SLOT_OCCLUSION)) { t.occlusion = textureSample(occlusion_map, occlusion_sampler, slot_uv(SLOT_OCCLUSION, uv)); }
+    if (has_slot(SLOT_EMISSIVE)) { t.emissive = textureSample(emissive_map, emissive_sampler, slot_uv(SLOT_EMISSIVE, uv)); }
+    return t;
+}
+
+fn texels_vertex(uv: vec4<f32>) -> Texels {
+    var t = Texels(vec4<f32>(1.0), vec4<f32>(1.0), NEUTRAL_NORMAL, vec4<f32>(1.0), vec4<f32>(1.0));
+    if (has_slot(SLOT_BASE)) { t.base = textureSampleLevel(base_color_map, base_color_sampler, slot_uv(SLOT_BASE, uv), 0.0); }
+    if (has_slot(SLOT_METAL_ROUGH)) { t.metal_rough = textureSampleLevel(metal_rough_map, metal_rough_sampler, slot_uv(SLOT_METAL_ROUGH, uv), 0.0); }
+    if (has_slot(SLOT_NORMAL)) { t.normal = textureSampleLevel(normal_map, normal_sampler, slot_uv(SLOT_NORMAL, uv), 0.0); }
+    if (has_slot(SLOT_OCCLUSION)) { t.occlusion = textureSampleLevel(occlusion_map, occlusion_sampler, slot_uv(SLOT_OCCLUSION, uv), 0.0); }
+    if (has_slot(SLOT_EMISSIVE)) { t.emissive = textureSampleLevel(emissive_map, emissive_sampler, slot_uv(SLOT_EMISSIVE, uv), 0.0); }
+    return t;
 }
 
 // What the material is at a surface point: its factors times its textures and COLOR_0, and the
@@ -157,49 +180,23 @@ struct SurfacePoint {
     emissive: vec3<f32>,
 }
 
-// Gradients (uv_dx, uv_dy) pick the mips; zero (the vertex stage) reads mip 0.
-fn surface_point(n_in: vec3<f32>, front: bool, uv: vec4<f32>, uv_dx: vec4<f32>, uv_dy: vec4<f32>,
-                 tangent: vec4<f32>, color: vec4<f32>) -> SurfacePoint {
+fn surface_point(n_in: vec3<f32>, front: bool, t: Texels, tangent: vec4<f32>, color: vec4<f32>) -> SurfacePoint {
     let m = object.material;
     var n = normalize(n_in);
     if (!front) { n = -n; }
-    var base = m.base_color * color;
+    var base = m.base_color * color * t.base;
     base.a *= surface.params.w;
-    var metallic = m.pbr.x;
-    var rough = m.pbr.y;
-    var occlusion = 1.0;
-    var emissive = m.emissive.rgb;
-    if (surface.flags.x != 0u) {
-        if (has_slot(SLOT_BASE)) {
-            let s = slot_uv(SLOT_BASE, uv, uv_dx, uv_dy);
-            base *= textureSampleGrad(base_color_map, base_color_sampler, s.uv, s.dx, s.dy);
-        }
-        if (has_slot(SLOT_METAL_ROUGH)) {
-            let s = slot_uv(SLOT_METAL_ROUGH, uv, uv_dx, uv_dy);
-            let t = textureSampleGrad(metal_rough_map, metal_rough_sampler, s.uv, s.dx, s.dy);
-            rough *= t.g;
-            metallic *= t.b;
-        }
-        if (has_slot(SLOT_OCCLUSION)) {
-            let s = slot_uv(SLOT_OCCLUSION, uv, uv_dx, uv_dy);
-            let t = textureSampleGrad(occlusion_map, occlusion_sampler, s.uv, s.dx, s.dy);
-            occlusion = 1.0 + surface.params.y * (t.r - 1.0);
-        }
-        if (has_slot(SLOT_EMISSIVE)) {
-            let s = slot_uv(SLOT_EMISSIVE, uv, uv_dx, uv_dy);
-            emissive *= textureSampleGrad(emissive_map, emissive_sampler, s.uv, s.dx, s.dy).rgb;
-        }
-        if (has_slot(SLOT_NORMAL) && dot(tangent.xyz, tangent.xyz) > 0.0) {
-            let s = slot_uv(SLOT_NORMAL, uv, uv_dx, uv_dy);
-            var tn = textureSampleGrad(normal_map, normal_sampler, s.uv, s.dx, s.dy).xyz * 2.0 - 1.0;
-            tn = vec3<f32>(tn.xy * surface.params.x, tn.z);
-            let t = normalize(tangent.xyz - n * dot(n, tangent.xyz));
-            let b = cross(n, t) * select(1.0, -1.0, tangent.w < 0.0);
-            let bent = t * tn.x + b * tn.y + n * tn.z;
-            if (dot(bent, bent) > 1e-12) { n = normalize(bent); }
-        }
+    let occlusion = 1.0 + surface.params.y * (t.occlusion.r - 1.0);
+    if (has_slot(SLOT_NORMAL) && dot(tangent.xyz, tangent.xyz) > 0.0) {
+        var tn = t.normal.xyz * 2.0 - 1.0;
+        tn = vec3<f32>(tn.xy * surface.params.x, tn.z);
+        let tt = normalize(tangent.xyz - n * dot(n, tangent.xyz));
+        let b = cross(n, tt) * select(1.0, -1.0, tangent.w < 0.0);
+        let bent = tt * tn.x + b * tn.y + n * tn.z;
+        if (dot(bent, bent) > 1e-12) { n = normalize(bent); }
     }
-    return SurfacePoint(n, base.rgb, base.a, clamp(metallic, 0.0, 1.0), clamp(rough, 0.0, 1.0), occlusion, emissive);
+    return SurfacePoint(n, base.rgb, base.a, clamp(m.pbr.x * t.metal_rough.b, 0.0, 1.0),
+                        clamp(m.pbr.y * t.metal_rough.g, 0.0, 1.0), occlusion, m.emissive.rgb * t.emissive.rgb);
 }
 
 // The factors alone (exact spheres: no texture coordinates).
@@ -364,38 +361,39 @@ fn reflect_dir(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
 // would be half mirror and half the r = 0.1 lobe, four times too wide. Rung 0 is the radiance
 // cube read as a mirror (with the pixel's footprint r_dx, r_dy); it alone holds the dominant
 // light, which the other rungs leave to `pbr_light` (`light_share` is the light's share).
+// Branch-free, four lookups: llvmpipe runs every side of a branch under a lane mask, and the
+// three-way branch cost six.
 struct Prefiltered { radiance: vec3<f32>, light_share: f32 }
 fn ggx_prefiltered(r: vec3<f32>, rough: f32, r_dx: vec3<f32>, r_dy: vec3<f32>) -> Prefiltered {
     let top = f32(GGX_SHARP_LEVELS + GGX_ROUGH_LAYERS);
+    let sharp = f32(GGX_SHARP_LEVELS);
     let x = clamp(rough / GGX_ROUGHNESS_STEP, 0.0, top);
     let k = min(floor(x), top - 1.0);          // the rung below (k + 1 above)
-    let a2 = pow(rough, 4.0);
     let lo = pow(k * GGX_ROUGHNESS_STEP, 4.0);
     let hi = pow((k + 1.0) * GGX_ROUGHNESS_STEP, 4.0);
-    let t = clamp((a2 - lo) / (hi - lo), 0.0, 1.0);   // rung k + 1's weight
-    let sharp = f32(GGX_SHARP_LEVELS);
-    if (k < 1.0) {
-        let mirror = textureSampleGrad(env_cube, env_sampler, r, r_dx, r_dy).rgb;
-        let first = textureSampleLevel(ggx_sharp, env_sampler, r, 0.0).rgb;
-        return Prefiltered(mix(mirror, first, t), t);
-    }
-    if (k < sharp) {   // rungs k and k + 1 are mips k − 1 and k of the sharp cube
-        return Prefiltered(textureSampleLevel(ggx_sharp, env_sampler, r, k - 1.0 + t).rgb, 1.0);
-    }
-    let layer = i32(k - sharp);   // rung k + 1 is layer k − sharp of the rough array
-    let b = textureSampleLevel(ggx_rough, env_sampler, r, layer, 0.0).rgb;
-    var a = vec3<f32>(0.0);
-    if (layer == 0) {
-        a = textureSampleLevel(ggx_sharp, env_sampler, r, sharp - 1.0).rgb;
-    } else {
-        a = textureSampleLevel(ggx_rough, env_sampler, r, layer - 1, 0.0).rgb;
-    }
-    return Prefiltered(mix(a, b, t), 1.0);
+    let t = clamp((pow(rough, 4.0) - lo) / (hi - lo), 0.0, 1.0);   // rung k + 1's weight
+    // the sharp cube's mip for rungs 1 … sharp (the pair k, k + 1 when both are in it)
+    let sharp_lod = clamp(k - 1.0 + t, 0.0, sharp - 1.0);
+    let s = textureSampleLevel(ggx_sharp, env_sampler, r, sharp_lod).rgb;
+    // the rough array's layers for rungs sharp + 1 …: rung k + 1 and, above the first, rung k
+    let layer_hi = i32(clamp(k - sharp, 0.0, f32(GGX_ROUGH_LAYERS) - 1.0));
+    let layer_lo = max(layer_hi - 1, 0);
+    let a_hi = textureSampleLevel(ggx_rough, env_sampler, r, layer_hi, 0.0).rgb;
+    let a_lo = textureSampleLevel(ggx_rough, env_sampler, r, layer_lo, 0.0).rgb;
+    let mirror = textureSampleGrad(env_cube, env_sampler, r, r_dx, r_dy).rgb;
+    var c = s;                                                   // 1 ≤ k < sharp
+    c = select(c, mix(mirror, s, t), k < 1.0);                   // k = 0: the mirror and rung 1
+    c = select(c, mix(s, a_hi, t), k >= sharp);                  // k = sharp: its last mip, layer 0
+    c = select(c, mix(a_lo, a_hi, t), k > sharp);                // both in the array
+    return Prefiltered(c, select(1.0, t, k < 1.0));
 }
 
 // Specular samples per pixel of `pbr` materials: 0 for the split sum (prefiltered rungs × DFG),
 // else the BRDF integral itself estimated with this many GGX samples and filtered lookups.
 override PBR_SAMPLES: u32 = 0u;
+// The surface is alphaMode MASK: only its pipelines hold the `discard` (which turns early depth
+// testing off for the draw).
+override ALPHA_MASK: bool = false;
 
 // ∫ L(l) f_spec(l, v) (n·l) dl by sampling the GGX normals the view sees (Dupuy & Benyoub
 // 2023's spherical caps for Heitz 2018's VNDF) with filtered lookups (Colbert & Křivánek 2007):
@@ -448,6 +446,7 @@ struct PbrSurface {
     a: f32,                 // α = r²
     rough: f32,
     compensation: vec3<f32>, // 1 + F0 (1/E_ss − 1): the energy multiple scattering would add
+    dfg: vec3<f32>,          // the DFG table at (n·v, r): A, B, C
 }
 
 fn pbr_surface(p: vec3<f32>, pt: SurfacePoint) -> PbrSurface {
@@ -459,9 +458,9 @@ fn pbr_surface(p: vec3<f32>, pt: SurfacePoint) -> PbrSurface {
     let rough = pt.rough;
     let nv = clamp(dot(n, v), 1e-4, 1.0);
     let f0 = mix(vec3<f32>(m.pbr.z), base, metallic);
-    let dfg = textureSampleLevel(dfg_table, env_sampler, dfg_uv(nv, rough), 0.0);
+    let dfg = textureSampleLevel(dfg_table, env_sampler, dfg_uv(nv, rough), 0.0).xyz;
     let e_ss = max(dfg.x + dfg.y, 1e-3);
-    return PbrSurface(n, v, nv, base * (1.0 - metallic), f0, rough * rough, rough, 1.0 + f0 * (1.0 / e_ss - 1.0));
+    return PbrSurface(n, v, nv, base * (1.0 - metallic), f0, rough * rough, rough, 1.0 + f0 * (1.0 / e_ss - 1.0), dfg);
 }
 
 // The BRDF (specification Appendix B) times n·l for light from l: diffuse and specular apart.
@@ -528,7 +527,7 @@ fn shade_pbr(p: vec3<f32>, pt: SurfacePoint, r_dx: vec3<f32>, r_dy: vec3<f32>, o
     for (var i = 0u; i < frame.flags.x; i++) {
         c += pbr_direct(lights[i], p, s);
     }
-    let dfg = textureSampleLevel(dfg_table, env_sampler, dfg_uv(s.n_dot_v, s.rough), 0.0);
+    let dfg = s.dfg;
     let ao = occlusion.a;
     let spec_occlusion = clamp(pow(s.n_dot_v + ao, exp2(-16.0 * s.rough - 1.0)) - 1.0 + ao, 0.0, 1.0);
     // the lobe's dominant direction: the rougher, the nearer the normal (the split sum's n = v = R
@@ -600,8 +599,8 @@ fn fs_phong(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<
     var occlusion = baked(in.occlusion, in.local_light, in.occlusion_uv);
     occlusion.a *= live_visibility(in.world, in.normal);
     if (LIGHTING == LIGHTING_PBR) {
-        let pt = surface_point(in.normal, front, in.uv, dpdx(in.uv), dpdy(in.uv), in.tangent, in.color);
-        if (surface.flags.y == 1u && pt.alpha < surface.params.z) {
+        let pt = surface_point(in.normal, front, texels_fragment(in.uv), in.tangent, in.color);
+        if (ALPHA_MASK && pt.alpha < surface.params.z) {
             discard;   // alphaMode MASK
         }
         let alpha = select(1.0, pt.alpha, surface.flags.y == 2u);
@@ -704,7 +703,7 @@ struct VsFlatOut {
 
 fn lit_vertex(w: World) -> vec3<f32> {
     if (LIGHTING == LIGHTING_PBR) {
-        let pt = surface_point(w.normal, true, w.uv, vec4<f32>(0.0), vec4<f32>(0.0), w.tangent, w.color);
+        let pt = surface_point(w.normal, true, texels_vertex(w.uv), w.tangent, w.color);
         return shade_pbr(w.shade_pos, pt, vec3<f32>(0.0), vec3<f32>(0.0), vec4<f32>(w.local_light, w.occlusion));
     }
     let r = reflect_dir(w.shade_pos, w.normal);

@@ -189,6 +189,11 @@ pub struct PipelineKey {
     pub double_sided: bool,
     /// glTF `alphaMode` BLEND: blended over what is behind, no depth write.
     pub blend: bool,
+    /// glTF `alphaMode` MASK: fragments below the cutoff are discarded (forward.wgsl
+    /// `ALPHA_MASK`).
+    pub mask: bool,
+    /// The surface's texture slots, as bits of `Slot` (forward.wgsl `TEXTURES`).
+    pub textures: u32,
 }
 
 /// Forward pipelines (one per [`PipelineKey`] the scene uses) and the background pipeline, for
@@ -231,17 +236,19 @@ impl PassPipelines {
         keys: &[PipelineKey],
     ) -> PassPipelines {
         let samples = spec.samples;
-        let constants = |(mirror, glossy): (bool, bool), lighting: LightingModel| {
+        let constants = |(mirror, glossy): (bool, bool), key: PipelineKey| {
             [
                 ("DIFFUSE_MODE", spec.diffuse_mode as f64),
                 ("MIRROR", mirror as u32 as f64),
                 ("GLOSSY", glossy as u32 as f64),
                 ("SAMPLES", samples as f64),
                 ("REFLECTION_TAPS", spec.reflection_taps as f64),
-                ("LIGHTING", lighting.gpu_code() as f64),
+                ("LIGHTING", key.lighting.gpu_code() as f64),
                 ("LIVE_OCCLUSION", spec.live_occlusion as u32 as f64),
                 ("SPHERE_DEPTH", spec.sphere_depth as u32 as f64),
                 ("PBR_SAMPLES", spec.specular_samples as f64),
+                ("ALPHA_MASK", key.mask as u32 as f64),
+                ("TEXTURES", key.textures as f64),
             ]
         };
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
@@ -349,7 +356,7 @@ impl PassPipelines {
                 ForwardVariant::SphereMirror => ("vs_main", sphere, (true, false)),
                 ForwardVariant::SphereGlossy => ("vs_main", sphere, (true, true)),
             };
-            forward_pipes.push((key, forward(vs, fs, &constants(mirror, key.lighting), key)));
+            forward_pipes.push((key, forward(vs, fs, &constants(mirror, key), key)));
         }
         PassPipelines { forward: forward_pipes, background }
     }

@@ -181,7 +181,7 @@ impl Surfaces {
                             wgpu::MipmapFilterMode::Nearest
                         },
                         lod_max_clamp: if d.mipmaps { 32.0 } else { 0.0 },
-                        anisotropy_clamp: if d.mag_linear && d.min_linear && d.mip_linear { 8 } else { 1 },
+                        anisotropy_clamp: 1,
                         ..Default::default()
                     })
                 })
