@@ -433,3 +433,45 @@ fn bad_textures_are_named() {
     let e = load("bad-set", &quad(&base(r#"{"index":0,"texCoord":2}"#), &[png], None, &[]));
     assert!(e.contains("TEXCOORD_2"), "{e}");
 }
+
+/// KHR_mesh_quantization: the quad with 16-bit integer positions, normalized 8-bit normals and
+/// normalized 16-bit texture coordinates renders as the float one does.
+#[test]
+fn quantized_attributes_read_as_the_floats_they_stand_for() {
+    let pos: [[i16; 3]; 4] = [[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]];
+    let mut bytes: Vec<u8> = Vec::new();
+    for p in &pos {
+        p.iter().for_each(|c| bytes.extend_from_slice(&c.to_le_bytes()));
+        bytes.extend_from_slice(&[0, 0]); // stride 8
+    }
+    for _ in &pos {
+        bytes.extend_from_slice(&[0, 0, 127, 0]); // (0, 0, 1), stride 4
+    }
+    for p in &pos {
+        let uv = [((p[0] + 1) / 2) as u16 * 65535, ((1 - p[1]) / 2) as u16 * 65535];
+        uv.iter().for_each(|c| bytes.extend_from_slice(&c.to_le_bytes()));
+    }
+    for i in [0u16, 1, 2, 0, 2, 3] {
+        bytes.extend_from_slice(&i.to_le_bytes());
+    }
+    let img = png_uri(2, 2, quadrant_texel);
+    let gltf = format!(
+        r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["KHR_mesh_quantization","KHR_materials_unlit"],
+        "extensionsRequired":["KHR_mesh_quantization"],"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"NORMAL":1,"TEXCOORD_0":2}},"indices":3,"material":0}}]}}],
+        "materials":[{{"pbrMetallicRoughness":{{"baseColorTexture":{{"index":0}}}},{UNLIT}}}],
+        "samplers":[{{"magFilter":9728,"minFilter":9728,"wrapS":33071,"wrapT":33071}}],
+        "images":[{{"uri":"{img}"}}],"textures":[{{"source":0,"sampler":0}}],
+        "buffers":[{{"byteLength":{n},"uri":"data:application/octet-stream;base64,{data}"}}],
+        "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":32,"byteStride":8}},{{"buffer":0,"byteOffset":32,"byteLength":16,"byteStride":4}},
+            {{"buffer":0,"byteOffset":48,"byteLength":16,"byteStride":4}},{{"buffer":0,"byteOffset":64,"byteLength":12}}],
+        "accessors":[{{"bufferView":0,"componentType":5122,"count":4,"type":"VEC3","min":[-1,-1,0],"max":[1,1,0]}},
+            {{"bufferView":1,"componentType":5120,"normalized":true,"count":4,"type":"VEC3"}},
+            {{"bufferView":2,"componentType":5123,"normalized":true,"count":4,"type":"VEC2"}},
+            {{"bufferView":3,"componentType":5123,"count":6,"type":"SCALAR"}}]}}"#,
+        n = bytes.len(),
+        data = base64::encode(&bytes),
+    );
+    let frame = render_quad("quantized", &gltf, "color = [1.0, 1.0, 1.0]", "", false);
+    assert_quadrants(&frame, |k| Vec3::from_slice(&QUAD_TEXELS[k].map(srgb_to_linear)[..3]), "quantized");
+}

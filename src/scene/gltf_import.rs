@@ -144,11 +144,14 @@ const READ_EXTENSIONS: &[&str] = &[
     "KHR_materials_ior",
     "KHR_materials_unlit",
     "KHR_texture_transform",
+    "KHR_mesh_quantization",
 ];
 
 /// Required extensions we can safely ignore: they change how surfaces look, not where they are.
 fn only_changes_appearance(ext: &str) -> bool {
+    // (KHR_mesh_quantization is read: `read_floats`)
     ext.starts_with("KHR_materials_")
+        || ext == "KHR_mesh_quantization"
         || ["KHR_texture_transform", "KHR_texture_basisu", "EXT_texture_webp", "KHR_lights_punctual"].contains(&ext)
 }
 
@@ -273,8 +276,13 @@ impl Walk<'_> {
             check_accessors(&prim).map_err(|e| fail(&e))?;
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
 
-            let local: Vec<Vec3> =
-                reader.read_positions().ok_or_else(|| fail("no POSITION data"))?.map(Vec3::from).collect();
+            let attribute = |s: gltf::Semantic| prim.get(&s);
+            let local: Vec<Vec3> = attribute(gltf::Semantic::Positions)
+                .and_then(|a| read_floats::<3>(&a, buffers))
+                .ok_or_else(|| fail("no POSITION data"))?
+                .into_iter()
+                .map(Vec3::from)
+                .collect();
             if local.iter().any(|p| !p.is_finite()) {
                 return Err(fail("non-finite (NaN or infinite) vertex position"));
             }
@@ -289,7 +297,7 @@ impl Walk<'_> {
                 continue;
             }
             let mut normals = area_weighted_normals(&positions, &indices);
-            if let Some(file_normals) = reader.read_normals() {
+            if let Some(file_normals) = attribute(gltf::Semantic::Normals).and_then(|a| read_floats::<3>(&a, buffers)) {
                 // Keep the file's normals where they are usable, the generated ones elsewhere.
                 for (n, file_n) in normals.iter_mut().zip(file_normals) {
                     *n = (normal_matrix * Vec3::from(file_n)).try_normalize().unwrap_or(*n);
@@ -299,18 +307,20 @@ impl Walk<'_> {
             let material = self.material(&gltf_material);
             let mut mesh = Mesh::new(positions, normals, indices, material, self.import.object);
             for set in 0..2 {
-                if let Some(uv) = reader.read_tex_coords(set) {
-                    mesh.uvs[set as usize] = uv.into_f32().map(Vec2::from).collect();
+                if let Some(uv) = attribute(gltf::Semantic::TexCoords(set)).and_then(|a| read_floats::<2>(&a, buffers))
+                {
+                    mesh.uvs[set as usize] = uv.into_iter().map(Vec2::from).collect();
                 }
             }
             if let Some(colors) = reader.read_colors(0) {
                 mesh.colors = colors.into_rgba_f32().map(Vec4::from).collect();
             }
-            if let Some(tangents) = reader.read_tangents() {
+            if let Some(tangents) = attribute(gltf::Semantic::Tangents).and_then(|a| read_floats::<4>(&a, buffers)) {
                 // xyz turn with the model (a tangent is a direction on the surface); a mirroring
                 // transform flips the bitangent's handedness
                 let sign = if mirrored { -1.0 } else { 1.0 };
                 mesh.tangents = tangents
+                    .into_iter()
                     .map(|t| (linear * Vec3::new(t[0], t[1], t[2])).normalize_or_zero().extend(t[3].signum() * sign))
                     .collect();
             }
@@ -379,6 +389,42 @@ impl Walk<'_> {
     }
 }
 
+/// An accessor's elements as floats, whatever its component type: glTF 2.0's float, or
+/// KHR_mesh_quantization's 8- and 16-bit integers, normalized (signed: max(c / (2^(b−1) − 1), −1);
+/// unsigned: c / (2^b − 1)) or not (the integer's value). `None` when it cannot be read.
+fn read_floats<const N: usize>(a: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Option<Vec<[f32; N]>>
+where
+    [f32; N]: gltf::accessor::Item,
+    [i8; N]: gltf::accessor::Item,
+    [u8; N]: gltf::accessor::Item,
+    [i16; N]: gltf::accessor::Item,
+    [u16; N]: gltf::accessor::Item,
+{
+    use gltf::accessor::Iter;
+    let data = |b: gltf::Buffer| buffers.get(b.index()).map(|d| d.0.as_slice());
+    let norm = a.normalized();
+    fn map<T: Copy, const N: usize>(it: impl Iterator<Item = [T; N]>, f: impl Fn(T) -> f32) -> Vec<[f32; N]> {
+        it.map(|v| v.map(&f)).collect()
+    }
+    Some(match a.data_type() {
+        DataType::F32 => Iter::<[f32; N]>::new(a.clone(), data)?.collect(),
+        DataType::I8 => {
+            map(Iter::<[i8; N]>::new(a.clone(), data)?, |c| if norm { (c as f32 / 127.0).max(-1.0) } else { c as f32 })
+        }
+        DataType::U8 => map(Iter::<[u8; N]>::new(a.clone(), data)?, |c| if norm { c as f32 / 255.0 } else { c as f32 }),
+        DataType::I16 => {
+            map(
+                Iter::<[i16; N]>::new(a.clone(), data)?,
+                |c| if norm { (c as f32 / 32767.0).max(-1.0) } else { c as f32 },
+            )
+        }
+        DataType::U16 => {
+            map(Iter::<[u16; N]>::new(a.clone(), data)?, |c| if norm { c as f32 / 65535.0 } else { c as f32 })
+        }
+        DataType::U32 => return None,
+    })
+}
+
 /// The gltf crate's readers assume the formats the spec prescribes (it only debug-asserts
 /// them) and a non-zero count; check so that a malformed file is an error, not a panic.
 fn check_accessors(prim: &gltf::Primitive) -> Result<(), String> {
@@ -398,22 +444,26 @@ fn check_accessors(prim: &gltf::Primitive) -> Result<(), String> {
         };
     let check =
         |a: gltf::Accessor, what: &str, dims: Dimensions, types: &[DataType]| check_with(a, what, &[dims], types, &[]);
+    // KHR_mesh_quantization: positions and texture coordinates in 8- or 16-bit integers,
+    // normalized or not; normals and tangents in normalized signed ones
+    let ints = [DataType::F32, DataType::I8, DataType::U8, DataType::I16, DataType::U16];
+    let snorm = [DataType::I8, DataType::I16];
     let unorm = [DataType::U8, DataType::U16];
     for set in 0..2 {
         if let Some(uv) = prim.get(&gltf::Semantic::TexCoords(set)) {
-            check_with(uv, &format!("TEXCOORD_{set}"), &[Dimensions::Vec2], &[DataType::F32], &unorm)?;
+            check_with(uv, &format!("TEXCOORD_{set}"), &[Dimensions::Vec2], &ints, &ints[1..])?;
         }
     }
     if let Some(t) = prim.get(&gltf::Semantic::Tangents) {
-        check(t, "TANGENT", Dimensions::Vec4, &[DataType::F32])?;
+        check_with(t, "TANGENT", &[Dimensions::Vec4], &[DataType::F32], &snorm)?;
     }
     if let Some(c) = prim.get(&gltf::Semantic::Colors(0)) {
         check_with(c, "COLOR_0", &[Dimensions::Vec3, Dimensions::Vec4], &[DataType::F32], &unorm)?;
     }
     let position = prim.get(&gltf::Semantic::Positions).ok_or("no POSITION attribute")?;
-    check(position, "POSITION", Dimensions::Vec3, &[DataType::F32])?;
+    check_with(position, "POSITION", &[Dimensions::Vec3], &ints, &ints[1..])?;
     if let Some(normal) = prim.get(&gltf::Semantic::Normals) {
-        check(normal, "NORMAL", Dimensions::Vec3, &[DataType::F32])?;
+        check_with(normal, "NORMAL", &[Dimensions::Vec3], &[DataType::F32], &snorm)?;
     }
     if let Some(indices) = prim.indices() {
         check(indices, "index", Dimensions::Scalar, &[DataType::U8, DataType::U16, DataType::U32])?;
