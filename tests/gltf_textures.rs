@@ -475,3 +475,37 @@ fn quantized_attributes_read_as_the_floats_they_stand_for() {
     let frame = render_quad("quantized", &gltf, "color = [1.0, 1.0, 1.0]", "", false);
     assert_quadrants(&frame, |k| Vec3::from_slice(&QUAD_TEXELS[k].map(srgb_to_linear)[..3]), "quantized");
 }
+
+/// frame.json `gltf` says what each file gave: TwoSidedPlane's three textures, its one
+/// double-sided mesh, its images at their sizes; UnlitTest's extension read, not ignored;
+/// and IridescenceSuzanne's ignored extension with the load's warning line.
+#[test]
+fn the_gltf_report_says_what_each_file_gave() {
+    let scene = |model: &str| {
+        format!(
+            "[camera]\nposition = [0.0, 0.0, 6.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 40.0\nwidth = 8\nheight = 8\n\
+             [probe]\ncolor = [1.0, 1.0, 1.0]\n[[objects]]\nshape = \"gltf\"\npath = \"{}\"\n",
+            asset(model).display()
+        )
+    };
+    let report = |name: &str, model: &str| {
+        let prepared = ibl::session::Prepared::load(&write_scene(name, &scene(model)), None).unwrap();
+        assert_eq!(prepared.gltf.len(), 1);
+        serde_json::to_value(&prepared.gltf[0]).unwrap()
+    };
+    let r = report("report-two-sided", "models/TwoSidedPlane/TwoSidedPlane.gltf");
+    assert_eq!(r["textures"]["baseColorTexture"], 1);
+    assert_eq!(r["textures"]["normalTexture"], 1);
+    assert_eq!(r["textures"]["metallicRoughnessTexture"], 1);
+    assert_eq!(r["double_sided"], 1);
+    assert_eq!(r["images"].as_array().unwrap().len(), 3);
+    assert!(r["images"].as_array().unwrap().iter().all(|i| i["size"] == i["decoded"]), "{r}");
+    let r = report("report-unlit", "models/UnlitTest.glb");
+    assert_eq!(r["unlit"], 2);
+    assert!(r["extensions_read"].as_array().unwrap().iter().any(|e| e == "KHR_materials_unlit"), "{r}");
+    assert!(r["extensions_ignored"].as_array().unwrap().is_empty(), "{r}");
+    assert!(r["warning"].is_null());
+    let r = report("report-suzanne", "models/IridescenceSuzanne.glb");
+    assert!(r["extensions_ignored"].as_array().unwrap().iter().any(|e| e == "KHR_materials_iridescence"), "{r}");
+    assert!(r["warning"].as_str().unwrap().contains("KHR_materials_iridescence"), "{r}");
+}
