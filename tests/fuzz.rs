@@ -159,10 +159,11 @@ fn fuzz_exr() {
 
 #[test]
 fn fuzz_scene_toml() {
-    let seeds: Vec<Vec<u8>> = ["default.toml", "dynamic.toml", "glossy.toml", "occlusion.toml", "shading.toml"]
-        .iter()
-        .map(|f| read(asset(f)))
-        .collect();
+    let seeds: Vec<Vec<u8>> =
+        ["default.toml", "dynamic.toml", "glossy.toml", "occlusion.toml", "shading.toml", "pbr.toml"]
+            .iter()
+            .map(|f| read(asset(f)))
+            .collect();
     let path = asset("fuzz-scene.toml"); // relative paths resolve into assets/; never written
     fuzz("scene", &seeds, true, |b, _| {
         let Ok(text) = std::str::from_utf8(b) else { return false };
@@ -186,7 +187,12 @@ fn import(dir: &Path, ext: &str, bytes: &[u8], case: u64) -> bool {
 
 #[test]
 fn fuzz_glb() {
-    let seeds = vec![read(asset("models/Box.glb")), read(asset("models/IridescenceSuzanne.glb"))];
+    // (TextureCoordinateTest: embedded PNGs, textures and samplers for the mutations to hit)
+    let seeds = vec![
+        read(asset("models/Box.glb")),
+        read(asset("models/IridescenceSuzanne.glb")),
+        read(asset("models/TextureCoordinateTest.glb")),
+    ];
     let dir = temp_dir("fuzz-glb");
     fuzz("glb", &seeds, false, |b, case| import(&dir, "glb", b, case));
 }

@@ -235,3 +235,33 @@ fn single_scattering_loses_energy_on_rough_metal() {
     assert!((0.30..0.36).contains(&e(0.9, 1.0)), "{}", e(0.9, 1.0));
     assert!((0.88..0.92).contains(&e(0.9, 0.5)), "{}", e(0.9, 0.5));
 }
+
+/// A `pbr` metal reflects its neighbours through its own live capture, GGX-prefiltered: beside
+/// a red ball under a white sky, its side facing the ball turns red; with `capture = false` it
+/// shows the sky alone (white, to the furnace's 1 %).
+#[test]
+fn a_pbr_metal_reflects_its_neighbours() {
+    let gpu = gpu();
+    let scene = |capture: bool| {
+        format!(
+            "[camera]\nposition = [0.0, 0.0, 6.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\nwidth = 96\nheight = 64\n\
+             [probe]\ncolor = [1.0, 1.0, 1.0]\n[render]\nmsaa = 1\nbackground = false\nocclusion = \"none\"\n[post]\nbloom = false\n\
+             [[materials]]\nname = \"metal\"\nlighting = \"pbr\"\nmetallic = 1.0\nroughness = 0.3\n\
+             [[materials]]\nname = \"red\"\ndiffuse = [0.9, 0.05, 0.05]\nlighting = \"lambert\"\n\
+             [[objects]]\nshape = \"sphere\"\ncenter = [-0.8, 0.0, 0.0]\nradius = 0.7\nmaterial = \"metal\"\ncapture = {capture}\n\
+             [[objects]]\nshape = \"sphere\"\ncenter = [0.8, 0.0, 0.0]\nradius = 0.7\nmaterial = \"red\"\n"
+        )
+    };
+    let (session, with) = render_toml(&gpu, "pbr-capture", &scene(true));
+    assert_eq!(session.renderer.capture_reports().len(), 1, "the metal has a capture");
+    let (_, without) = render_toml(&gpu, "pbr-no-capture", &scene(false));
+    // the metal's right edge (facing the red ball), on the pixel row through the centres
+    let px = |f: &ibl::session::Frame, x: u32| rgb(f.rgba[(32 * f.width + x) as usize]);
+    // columns on the metal: find them from where the frame without the capture is lit
+    let metal: Vec<u32> = (0..48).filter(|&x| px(&without, x).max_element() > 0.0).collect();
+    assert!(metal.len() > 10, "{metal:?}");
+    let edge = *metal.last().unwrap() - 2;
+    let (a, b) = (px(&with, edge), px(&without, edge));
+    assert!(a.x > 1.5 * a.y, "the capture's metal edge is {a}: no red");
+    assert!((b.x - b.y).abs() < 0.02 * b.x, "without the capture the metal is white: {b}");
+}

@@ -18,15 +18,18 @@ pub fn ggx_rung_roughness(k: u32) -> f32 {
     GGX_ROUGHNESS_STEP * k as f32
 }
 
-/// Samples per texel of rung `k` (≥ 1): the wider the lobe, the more (each rung's cost is
-/// about the same: the sharp cube's texels fall by 4 a mip).
+/// Samples per texel of rung `k` (≥ 1): the wider the lobe, the more (the sharp cube's texels
+/// fall by 4 a mip, so each rung costs about the same). The rough rungs are 16² faces, a few
+/// thousand texels: 1024 samples there cost little, and at 256 their sampling noise showed as
+/// blotches across a rough metal sphere (bilinear magnifies each texel's error).
 pub fn ggx_rung_samples(k: u32) -> u32 {
     match k {
         0 => 1,
         1 => 32,
         2 | 3 => 64,
-        4 | 5 => 128,
-        _ => 256,
+        4 => 128,
+        5 => 512,
+        _ => 1024,
     }
 }
 
@@ -57,9 +60,12 @@ pub struct Ggx {
 impl Ggx {
     /// Prefiltered from `src` (whose mips must be recorded before [`Ggx::encode`]); `light` the
     /// SH projection's cone, masked out first (`MaskedSource`).
+    /// The sharp cube's face is GGX_SHARP_FACE, or the source's when that is smaller (a live
+    /// capture: its rung 1 is then as fine as the capture; its last mip still 8 or more).
     pub fn new(device: &wgpu::Device, src: &EnvCube, light: [f32; 4]) -> Ggx {
         let format = src.format;
-        let sharp = EnvCube::with_mips(device, GGX_SHARP_FACE, GGX_SHARP_LEVELS, format);
+        let face = GGX_SHARP_FACE.min(src.size).max(GGX_ROUGH_FACE << (GGX_SHARP_LEVELS - 2));
+        let sharp = EnvCube::with_mips(device, face, GGX_SHARP_LEVELS, format);
         let rough = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("ggx rough"),
             size: wgpu::Extent3d {

@@ -12,7 +12,7 @@ use super::mesh::Draw;
 use super::pipelines::{Layouts, PassPipelines, PbrViews, Specialisation, DEPTH_FORMAT};
 use super::targets::render_target;
 use crate::gpu::Gpu;
-use crate::ibl::{CubeMips, DominantLight, EnvCube, Glossy, GlossySamples, ShProjection};
+use crate::ibl::{CubeMips, DominantLight, EnvCube, Ggx, Glossy, GlossySamples, ShProjection};
 use crate::probe::layout::cube_dir;
 use crate::scene::{CaptureUpdate, Mesh, ResolveFilter, Scene};
 use glam::{Mat4, Vec2, Vec3, Vec4};
@@ -23,6 +23,8 @@ pub struct CaptureBuffer {
     pub sh: ShProjection,
     /// The cube prefiltered for glossy reflections, when the owner has a glossy material.
     pub glossy: Option<Glossy>,
+    /// Its GGX rungs, when the owner has a `pbr` metal (all six faces, every refresh).
+    pub ggx: Option<Ggx>,
     /// This buffer as an environment (cube + SH) for the forward pass.
     pub env: wgpu::BindGroup,
 }
@@ -181,7 +183,9 @@ impl CaptureSet {
                 .iter()
                 .filter(move |d| d.object == i)
                 .map(|d| &scene.materials[d.material])
-                .filter(|m| m.reflectivity > 0.0)
+                // a `pbr` metal reflects its neighbours too (docs/pbr.md, "Captures"); alone in
+                // the scene it has none, and its capture would show the probe it reads anyway
+                .filter(|m| m.reflectivity > 0.0 || (m.pbr() && m.metallic > 0.0 && scene.objects.len() > 1))
         };
         let plans = plan(
             scene,
@@ -194,6 +198,8 @@ impl CaptureSet {
         );
         // the owners whose reflection is glossy: their captures are prefiltered too
         let glossy = |i: usize| reflecting(i).any(|m| m.glossy());
+        // the owners with a `pbr` metal: their captures are GGX-prefiltered
+        let ggx = |i: usize| reflecting(i).any(|m| m.pbr());
         let mut own = vec![None; scene.objects.len()];
         for (k, p) in plans.iter().enumerate() {
             if let Some(i) = p.owner {
@@ -211,8 +217,9 @@ impl CaptureSet {
                     (None, Some(k)) => format!("capture_points[{k}]"),
                     (None, None) => "capture".to_string(),
                 };
-                let bytes =
-                    super::budget::capture_bytes(p.resolution, capture_samples, texel, p.owner.is_some_and(glossy));
+                // (a GGX-prefiltered capture counted as a glossy one: an upper bound)
+                let prefiltered = p.owner.is_some_and(|i| glossy(i) || ggx(i));
+                let bytes = super::budget::capture_bytes(p.resolution, capture_samples, texel, prefiltered);
                 (key, p.resolution, bytes)
             })
             .collect();
@@ -222,6 +229,7 @@ impl CaptureSet {
             .enumerate()
             .map(|(k, plan)| {
                 let glossy = plan.owner.is_some_and(glossy);
+                let ggx = plan.owner.is_some_and(ggx);
                 Capture::new(
                     device,
                     layouts,
@@ -232,7 +240,7 @@ impl CaptureSet {
                     capture_samples,
                     can_resolve,
                     light,
-                    glossy,
+                    (glossy, ggx),
                 )
             })
             .collect();
@@ -274,13 +282,14 @@ impl Capture {
         samples: u32,
         can_resolve: bool,
         light: Option<&DominantLight>,
-        glossy: bool,
+        (glossy, ggx): (bool, bool),
     ) -> Capture {
         let n = plan.resolution;
         Capture {
             plan,
-            buffers: [0, 1]
-                .map(|_| CaptureBuffer::new(device, layouts, n, cube_format, (irradiance_view, pbr), light, glossy)),
+            buffers: [0, 1].map(|_| {
+                CaptureBuffer::new(device, layouts, n, cube_format, (irradiance_view, pbr), light, (glossy, ggx))
+            }),
             atlas: Atlas::new(device, n, cube_format, samples, can_resolve),
             first_slot: 1 + 6 * k as u32,
         }
@@ -327,7 +336,7 @@ impl CaptureBuffer {
         format: wgpu::TextureFormat,
         (irradiance, pbr): (&wgpu::TextureView, PbrViews),
         light: Option<&DominantLight>,
-        glossy: bool,
+        (glossy, ggx): (bool, bool),
     ) -> CaptureBuffer {
         let cube = EnvCube::new(device, size, format);
         let mips = CubeMips::new(device, &cube);
@@ -337,10 +346,20 @@ impl CaptureBuffer {
             Some(g) => [&g.cubes[0].cube_view, &g.cubes[1].cube_view],
             None => [&cube.cube_view; 2],
         };
-        // `pbr` materials read the static probe's GGX rungs inside captures too (docs/pbr.md,
-        // "Captures": a capture is not GGX-prefiltered)
+        // a `pbr` owner reads its own capture's GGX rungs; inside captures and elsewhere `pbr`
+        // materials read the static probe's (docs/pbr.md, "Captures")
+        let ggx = ggx.then(|| Ggx::new(device, &cube, sh.light_param()));
+        let pbr = match &ggx {
+            Some(g) => PbrViews {
+                sharp: &g.sharp.cube_view,
+                rough: &g.rough_view,
+                source: g.source().unwrap_or(&cube.cube_view),
+                ..pbr
+            },
+            None => pbr,
+        };
         let env = layouts.env_bind(device, &cube.cube_view, &sh.coeffs, irradiance, glossy_views, pbr);
-        CaptureBuffer { cube, mips, sh, glossy, env }
+        CaptureBuffer { cube, mips, sh, glossy, ggx, env }
     }
 }
 

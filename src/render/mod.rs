@@ -490,6 +490,9 @@ impl Renderer {
             }
             glossy.encode(encoder, timer, "capture_glossy");
         }
+        if let Some(ggx) = &target.ggx {
+            ggx.encode(encoder, timer, "capture_ggx");
+        }
         target.sh.encode_labeled(encoder, timer, "capture_sh");
     }
 
