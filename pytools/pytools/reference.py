@@ -495,6 +495,8 @@ def material_components(mat) -> dict:
     """The renderer's material as pure lobes and their weights:
     (1 − r)·diffuse (Lambertian, albedo = diffuse), (1 − r)·glossy (Phong-like, see
     phong_like; not for lighting = "lambert"), r·mirror (perfect 'conductor', no Fresnel)."""
+    if getattr(mat, "lighting", None) == "pbr":
+        return {"pbr": 1.0}   # one lobe: Mitsuba's own microfacet model (_bsdf_component)
     r = float(np.clip(mat.reflectivity, 0.0, 1.0))
     out = {}
     if r < 1 and np.max(mat.diffuse) > 0:
@@ -517,7 +519,18 @@ def phong_like(mat):
 
 
 def _bsdf_component(mat, comp: str, two_sided: bool, glossy_gain: float = 1.0):
-    if comp == "diffuse":
+    if comp == "pbr" and mat.metallic >= 1.0:
+        # glTF's metal: GGX with α = r², F = Schlick(base); Mitsuba's roughconductor with
+        # material "none" has F = specular_reflectance (exact for white metal), a separable
+        # Smith G (glTF's is height-correlated) and single scattering only (docs/pbr.md,
+        # "Against a path tracer")
+        b = {"type": "roughconductor", "material": "none", "distribution": "ggx",
+             "alpha": max(float(mat.roughness) ** 2, 1e-3), "specular_reflectance": _rgb(mat.base_color)}
+    elif comp == "pbr":
+        # a dielectric or a mix: Mitsuba's principled BSDF (Disney diffuse, not Lambert's)
+        b = {"type": "principled", "base_color": _rgb(mat.base_color), "metallic": float(mat.metallic),
+             "roughness": float(mat.roughness), "specular": 0.5 * ((mat.ior - 1) / (mat.ior + 1)) ** 2 / 0.04}
+    elif comp == "diffuse":
         b = {"type": "diffuse", "reflectance": _rgb(mat.diffuse)}
     elif comp == "glossy":
         a, scale = phong_like(mat)
