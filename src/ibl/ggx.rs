@@ -62,7 +62,9 @@ impl Ggx {
     /// SH projection's cone, masked out first (`MaskedSource`).
     /// The sharp cube's face is GGX_SHARP_FACE, or the source's when that is smaller (a live
     /// capture: its rung 1 is then as fine as the capture; its last mip still 8 or more).
-    pub fn new(device: &wgpu::Device, src: &EnvCube, light: [f32; 4]) -> Ggx {
+    /// `capture`: a live capture's, prefiltered every refresh with a quarter of the samples
+    /// (at the static probe's counts five metal captures cost ~0.7 s a frame on llvmpipe).
+    pub fn new(device: &wgpu::Device, src: &EnvCube, light: [f32; 4], capture: bool) -> Ggx {
         let format = src.format;
         let face = GGX_SHARP_FACE.min(src.size).max(GGX_ROUGH_FACE << (GGX_SHARP_LEVELS - 2));
         let sharp = EnvCube::with_mips(device, face, GGX_SHARP_LEVELS, format);
@@ -127,7 +129,7 @@ impl Ggx {
                 let k = i as u32 + 1;
                 let params = Params {
                     roughness: ggx_rung_roughness(k),
-                    samples: ggx_rung_samples(k),
+                    samples: if capture { (ggx_rung_samples(k) / 4).max(8) } else { ggx_rung_samples(k) },
                     texel_omega,
                     max_lod: (read.mip_count - 1) as f32,
                 };

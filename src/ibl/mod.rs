@@ -115,7 +115,7 @@ impl Environment {
     /// Record the GGX prefilter of the cube (pass `ggx_prefilter`): once, at load, for a scene
     /// with a `pbr` material. The cube's mips must be recorded before.
     pub fn prefilter_ggx(&mut self, gpu: &Gpu, timer: &mut PassTimer, encoder: &mut wgpu::CommandEncoder) {
-        let ggx = Ggx::new(&gpu.device, &self.cube, self.sh.light_param());
+        let ggx = Ggx::new(&gpu.device, &self.cube, self.sh.light_param(), false);
         ggx.encode(encoder, timer, "ggx_prefilter");
         self.ggx = Some(ggx);
     }

@@ -348,7 +348,7 @@ impl CaptureBuffer {
         };
         // a `pbr` owner reads its own capture's GGX rungs; inside captures and elsewhere `pbr`
         // materials read the static probe's (docs/pbr.md, "Captures")
-        let ggx = ggx.then(|| Ggx::new(device, &cube, sh.light_param()));
+        let ggx = ggx.then(|| Ggx::new(device, &cube, sh.light_param(), true));
         let pbr = match &ggx {
             Some(g) => PbrViews {
                 sharp: &g.sharp.cube_view,
