@@ -225,21 +225,26 @@ struct Material {
     emissive: vec4<f32>,
 }
 
+// Where a light comes from at p (unit l, towards it) and its attenuation: 1 for a directional
+// light, 1/(c + l·d + q·d²) for a point light d away. Every reflection model's lights start here.
+struct Incidence { l: vec3<f32>, atten: f32 }
+fn light_incidence(light: Light, p: vec3<f32>) -> Incidence {
+    if (light.pos_or_dir.w > 0.5) {
+        return Incidence(-normalize(light.pos_or_dir.xyz), 1.0);
+    }
+    let to_light = light.pos_or_dir.xyz - p;
+    let dist = length(to_light);
+    let k = light.attenuation.xyz;
+    return Incidence(to_light / max(dist, 1e-6), 1.0 / max(k.x + k.y * dist + k.z * dist * dist, 1e-6));
+}
+
 // Direct lighting at p with unit normal n, seen from the unit direction v (towards the viewer),
 // for the reflection model `model` (a LIGHTING_ code: the material's, fixed per pipeline by the
 // forward pass's LIGHTING constant, so a Lambert surface never pays for a specular power).
 fn phong_direct(light: Light, m: Material, model: u32, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
-    var l: vec3<f32>;
-    var atten = 1.0;
-    if (light.pos_or_dir.w > 0.5) {
-        l = -normalize(light.pos_or_dir.xyz);
-    } else {
-        let to_light = light.pos_or_dir.xyz - p;
-        let dist = length(to_light);
-        l = to_light / max(dist, 1e-6);
-        let k = light.attenuation.xyz;
-        atten = 1.0 / max(k.x + k.y * dist + k.z * dist * dist, 1e-6);
-    }
+    let inc = light_incidence(light, p);
+    let l = inc.l;
+    let atten = inc.atten;
     let n_dot_l = dot(n, l);
     if (n_dot_l <= 0.0) { return vec3<f32>(0.0); } // light behind the surface: no diffuse, no specular
     let radiance = light.color.rgb * atten;

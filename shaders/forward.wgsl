@@ -480,19 +480,9 @@ fn pbr_brdf_cos(s: PbrSurface, l: vec3<f32>, a_spec: f32) -> Reflected {
 // reflects (phong_direct), so its irradiance is π·color. α is kept above 0.002: a point light
 // in a perfect mirror is a single texel of infinite radiance.
 fn pbr_direct(light: Light, p: vec3<f32>, s: PbrSurface) -> vec3<f32> {
-    var l: vec3<f32>;
-    var atten = 1.0;
-    if (light.pos_or_dir.w > 0.5) {
-        l = -normalize(light.pos_or_dir.xyz);
-    } else {
-        let to_light = light.pos_or_dir.xyz - p;
-        let dist = length(to_light);
-        l = to_light / max(dist, 1e-6);
-        let k = light.attenuation.xyz;
-        atten = 1.0 / max(k.x + k.y * dist + k.z * dist * dist, 1e-6);
-    }
-    let f = pbr_brdf_cos(s, l, max(s.a, 0.002));
-    return PI * light.color.rgb * atten * (f.diffuse + f.specular);
+    let inc = light_incidence(light, p);
+    let f = pbr_brdf_cos(s, inc.l, max(s.a, 0.002));
+    return PI * light.color.rgb * inc.atten * (f.diffuse + f.specular);
 }
 
 // The dominant light (docs/stability.md), the cone the prefiltered rungs leave out, through the

@@ -25,6 +25,7 @@ from . import brdf, cli, ibl_cli
 from . import io as pio
 from .glossy import HELD_OUT, LUMA, REDUCED_WIDTH, interior, reduce_latlong, render
 from .io import ToolError
+from .prefilter import _frame
 
 STEP = 3
 AA = 2
@@ -70,14 +71,6 @@ radius = 1.0
 material = "pbr"
 capture = false
 """
-
-
-def _frame(n):
-    """(M, 3, 3): columns t, b, n about each unit n (as common.wgsl tangent_frame)."""
-    up = np.where(np.abs(n[:, 2:3]) < 0.999, np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]))
-    t = np.cross(up, n)
-    t /= np.linalg.norm(t, axis=1, keepdims=True)
-    return np.stack([t, np.cross(n, t), n], axis=2)
 
 
 def sphere_pixels(scene, step: int = STEP, aa: int = 1):
@@ -147,7 +140,8 @@ def reference(scene, aa: int = AA, log=None):
             log(f"  texels: {i}/{len(n)} pixels, {time.perf_counter() - t0:.0f} s")
     if sharp:
         h_local = brdf.ggx_half_vectors(SHARP_SAMPLES, a, seed=2)
-        F = _frame(n)
+        t, b = _frame(n)
+        F = np.stack([t, b, n], axis=2)   # columns t, b, n (common.wgsl tangent_frame)
         for i in range(len(n)):
             h = h_local @ F[i].T
             vh = h @ v[i]

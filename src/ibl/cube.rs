@@ -59,6 +59,12 @@ impl EnvCube {
         EnvCube { texture, cube_view, level_views, size, mip_count, format }
     }
 
+    /// The mean solid angle of a mip-0 texel, 4π / 6N² (what a prefilter's filtered lookups
+    /// compare a sample's solid angle with).
+    pub fn mean_texel_solid_angle(&self) -> f32 {
+        4.0 * std::f32::consts::PI / (6.0 * (self.size * self.size) as f32)
+    }
+
     /// Edge of mip `level` in texels (at least 1).
     pub fn level_size(&self, level: u32) -> u32 {
         (self.size >> level).max(1)

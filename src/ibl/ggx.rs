@@ -7,10 +7,10 @@
 //! bilinear facets). The forward pass blends the two rungs around a material's r
 //! (forward.wgsl `ggx_prefiltered`).
 
-use super::masked::MaskedSource;
+use super::masked::{prefilter_pipeline, MaskedSource};
 use super::EnvCube;
 use crate::codes::{GGX_ROUGHNESS_STEP, GGX_ROUGH_FACE, GGX_ROUGH_LAYERS, GGX_SHARP_FACE, GGX_SHARP_LEVELS};
-use crate::gpu::{shader_module, PassTimer};
+use crate::gpu::PassTimer;
 use wgpu::util::DeviceExt;
 
 /// The perceptual roughness of rung `k` (0: the radiance cube, a mirror).
@@ -91,24 +91,9 @@ impl Ggx {
         });
         let masked = MaskedSource::new(device, src, light);
         let read = masked.as_ref().map_or(src, |m| &m.cube);
-        let module = shader_module(device, "ggx_prefilter", format);
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("ggx_prefilter"),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("ggx source"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
+        let (pipeline, sampler) = prefilter_pipeline(device, "ggx_prefilter", format);
         let layout = pipeline.get_bind_group_layout(0);
-        let texel_omega = 4.0 * std::f32::consts::PI / (6.0 * (src.size * src.size) as f32);
+        let texel_omega = src.mean_texel_solid_angle();
         let rough_layers: Vec<wgpu::TextureView> = (0..GGX_ROUGH_LAYERS)
             .map(|j| {
                 rough.create_view(&wgpu::TextureViewDescriptor {

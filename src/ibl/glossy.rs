@@ -25,9 +25,9 @@
 //! blotches in wide lobes, and blending two rungs misplaces its highlight's energy; the light
 //! term has neither (docs/glossy.md, "Accuracy").
 
-use super::masked::MaskedSource;
+use super::masked::{prefilter_pipeline, MaskedSource};
 use super::EnvCube;
-use crate::gpu::{shader_module, PassTimer};
+use crate::gpu::PassTimer;
 use wgpu::util::DeviceExt;
 
 pub use crate::codes::GLOSSY_FACE_PER_ROOT_N;
@@ -107,24 +107,9 @@ impl Glossy {
     pub fn new(device: &wgpu::Device, src: &EnvCube, samples: GlossySamples, light: [f32; 4]) -> Glossy {
         let size = src.size.min(GLOSSY_MAX_FACE);
         let cubes = [0, 1].map(|_| EnvCube::new(device, size, src.format));
-        let module = shader_module(device, "glossy_prefilter", src.format);
         let masked = MaskedSource::new(device, src, light);
         let read = masked.as_ref().map_or(src, |m| &m.cube);
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("glossy_prefilter"),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("glossy source"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
+        let (pipeline, sampler) = prefilter_pipeline(device, "glossy_prefilter", src.format);
         let layout = pipeline.get_bind_group_layout(0);
         let face_range = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("glossy faces"),
@@ -133,7 +118,7 @@ impl Glossy {
         });
         let levels = cubes[0].mip_count;
         let per_level: Vec<u32> = (0..levels).map(|k| samples.at(k)).collect();
-        let texel_omega = 4.0 * std::f32::consts::PI / (6.0 * (src.size * src.size) as f32);
+        let texel_omega = src.mean_texel_solid_angle();
         let mut binds = Vec::new();
         for (c, cube) in cubes.iter().enumerate() {
             for k in 0..levels {

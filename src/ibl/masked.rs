@@ -7,6 +7,33 @@ use super::{CubeMips, EnvCube};
 use crate::gpu::shader_module;
 use wgpu::util::DeviceExt;
 
+/// A prefilter's compute pipeline (entry `main` of `shader`) and the trilinear sampler its
+/// filtered lookups read the source's mips with: the glossy and GGX prefilters share the shape.
+pub fn prefilter_pipeline(
+    device: &wgpu::Device,
+    shader: &'static str,
+    format: wgpu::TextureFormat,
+) -> (wgpu::ComputePipeline, wgpu::Sampler) {
+    let module = shader_module(device, shader, format);
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(shader),
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some(shader),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Linear,
+        ..Default::default()
+    });
+    (pipeline, sampler)
+}
+
+/// The radiance cube with the dominant light's cone masked out, and its mips.
 pub struct MaskedSource {
     pub cube: EnvCube,
     mips: CubeMips,
