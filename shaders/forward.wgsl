@@ -264,7 +264,7 @@ fn live_visibility(p: vec3<f32>, n_in: vec3<f32>) -> f32 {
 // light of the local scene, ΔE, added to the irradiance (E = V·E_env(n) + ΔE; 0 without the bake).
 fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>, occlusion: vec4<f32>) -> vec3<f32> {
     let n = normalize(n_in);
-    let v = normalize(frame.eye.xyz - p);
+    let v = to_viewer(p);
     var c = object.material.ambient.rgb * frame.ambient.rgb;                 // eq. 5-7
     for (var i = 0u; i < frame.flags.x; i++) {
         c += phong_direct(lights[i], object.material, LIGHTING, p, n, v);    // eq. 5-8
@@ -349,7 +349,7 @@ fn reflected_radiance(r: vec3<f32>, r_dx: vec3<f32>, r_dy: vec3<f32>) -> vec3<f3
 }
 
 fn reflect_dir(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
-    let v = normalize(frame.eye.xyz - p);
+    let v = to_viewer(p);
     return reflect(-v, normalize(n));
 }
 
@@ -452,7 +452,7 @@ struct PbrSurface {
 fn pbr_surface(p: vec3<f32>, pt: SurfacePoint) -> PbrSurface {
     let m = object.material;
     let n = pt.n;
-    let v = normalize(frame.eye.xyz - p);
+    let v = to_viewer(p);
     let base = pt.base;
     let metallic = pt.metallic;
     let rough = pt.rough;
@@ -618,12 +618,25 @@ fn sample_position(i: u32) -> vec2<f32> {
     return vec2(0.5, 0.5);
 }
 
+fn pixel_ndc(px: vec2<f32>) -> vec2<f32> {
+    let uv = (px - frame.viewport.xy) / frame.viewport.zw;
+    return vec2<f32>(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);
+}
+
+// Where the view ray through framebuffer position `px` starts: the eye, or for an orthographic
+// view (eye.w = 0) the near plane.
+fn pixel_origin(px: vec2<f32>) -> vec3<f32> {
+    if (frame.eye.w != 0.0) {
+        return frame.eye.xyz;
+    }
+    let near = frame.inv_view_proj * vec4<f32>(pixel_ndc(px), 0.0, 1.0);
+    return near.xyz / near.w;
+}
+
 // The view ray (unnormalised direction) through framebuffer position `px`.
 fn pixel_ray(px: vec2<f32>) -> vec3<f32> {
-    let uv = (px - frame.viewport.xy) / frame.viewport.zw;
-    let ndc = vec2<f32>(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);
-    let far = frame.inv_view_proj * vec4<f32>(ndc, 1.0, 1.0);
-    return far.xyz / far.w - frame.eye.xyz;
+    let far = frame.inv_view_proj * vec4<f32>(pixel_ndc(px), 1.0, 1.0);
+    return far.xyz / far.w - pixel_origin(px);
 }
 
 // Does the ray eye + t·d (t > 0) hit the sphere (c, r)?
@@ -646,19 +659,20 @@ fn fs_sphere(in: VsOut) -> SphereOut {
     // the object's sphere this frame (animations are rigid: length of a column is the scale)
     let c = (object.model * vec4<f32>(object.sphere.xyz, 1.0)).xyz;
     let r = object.sphere.w * length(object.model[0].xyz);
-    let oc = frame.eye.xyz - c;
     // coverage: one ray per MSAA sample (the hardware ANDs it with the bounding mesh's)
     var mask = 0u;
     for (var i = 0u; i < SAMPLES; i++) {
         let px = floor(in.clip.xy) + sample_position(i);
-        mask |= select(0u, 1u << i, hits_sphere(pixel_ray(px), oc, r));
+        mask |= select(0u, 1u << i, hits_sphere(pixel_ray(px), pixel_origin(px) - c, r));
     }
+    let o = pixel_origin(in.clip.xy);
+    let oc = o - c;
     // shade where the pixel-centre ray meets the sphere; at a silhouette pixel whose centre
     // misses, where that ray passes closest to it
     let d = normalize(pixel_ray(in.clip.xy));
     let b = dot(d, oc);
     let t = -b - sqrt(max(b * b - dot(oc, oc) + r * r, 0.0));
-    let n = normalize(frame.eye.xyz + t * d - c);
+    let n = normalize(o + t * d - c);
     let p = c + r * n;
     let refl = reflect(d, n);
     let refl_dx = dpdx(refl);

@@ -8,7 +8,7 @@
 struct Frame {
     view_proj: mat4x4<f32>,
     inv_view_proj: mat4x4<f32>,
-    eye: vec4<f32>,          // camera (or capture) position
+    eye: vec4<f32>,          // camera (or capture) position, w = 1; orthographic: (back, 0)
     ambient: vec4<f32>,      // c_amb of eq. 5-7
     // x: light count, z: background on (0/1), y and w unused (the diffuse IBL mode is the
     // forward pipelines' DIFFUSE_MODE constant)
@@ -21,6 +21,13 @@ struct Frame {
 // MAX_LIGHTS: generated from render::MAX_LIGHTS (src/codes.rs)
 
 @group(0) @binding(0) var<uniform> frame: Frame;
+
+// Unit vector from `p` towards the viewer. `eye` is homogeneous: w = 1 holds the eye's
+// position, w = 0 an orthographic view's direction back towards the camera (a point at
+// infinity), so one expression serves both.
+fn to_viewer(p: vec3<f32>) -> vec3<f32> {
+    return normalize(frame.eye.xyz - p * frame.eye.w);
+}
 @group(0) @binding(1) var<uniform> lights: array<Light, MAX_LIGHTS>;
 @group(0) @binding(2) var env_sampler: sampler;
 

@@ -267,6 +267,11 @@ fn run(cli: Cli) -> Result<()> {
                         }
                         Err(e) => format!("cannot list its materials: {e}"),
                     };
+                    let line = match ibl::scene::camera_names(path) {
+                        Ok(names) if names.is_empty() => line,
+                        Ok(names) => format!("{line}; cameras (camera.gltf): {}", names.join(", ")),
+                        Err(_) => line,
+                    };
                     println!("# objects[{i}] ({}): {line}", path.display());
                 }
             }

@@ -16,7 +16,6 @@
 
 use crate::probe::{Layout, LoadedProbe};
 use crate::scene::{ExplicitKeys as Explicit, Mesh, Scene, ShadingMode, Shape};
-use glam::Vec4Swizzles;
 use serde::{Deserialize, Serialize};
 
 /// The fitted model, as `pytools frontier-fit` writes it (docs/frontier.md has the format).
@@ -534,7 +533,6 @@ fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
     let cam = &scene.camera;
     let cols = 64u32.min(cam.width);
     let rows = ((cols as f32 / cam.aspect()).round() as u32).clamp(1, cam.height);
-    let inv = (cam.proj() * cam.view()).inverse();
     let mut triangles = Vec::new();
     let mut owner = Vec::new();
     for m in meshes {
@@ -549,9 +547,8 @@ fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
         for x in 0..cols {
             let ndc =
                 glam::Vec2::new((x as f32 + 0.5) / cols as f32 * 2.0 - 1.0, 1.0 - (y as f32 + 0.5) / rows as f32 * 2.0);
-            let far = inv * ndc.extend(1.0).extend(1.0);
-            let d = ((far.xyz() / far.w) - cam.position).normalize();
-            if let Some(hit) = bvh.closest(cam.position, d, 1e-4, f32::INFINITY) {
+            let (origin, d) = cam.ray(ndc);
+            if let Some(hit) = bvh.closest(origin, d, 1e-4, f32::INFINITY) {
                 if let crate::bake::occlusion::Prim::Triangle(i) = hit.prim {
                     hits[owner[i as usize]] += 1.0;
                 }
@@ -566,7 +563,6 @@ fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
 pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: u32) -> Features {
     let pixels = object_pixels(scene, meshes);
     let cam = &scene.camera;
-    let half_fov = (cam.fov_y_deg.to_radians() / 2.0).tan();
     let objects = scene
         .objects
         .iter()
@@ -576,11 +572,8 @@ pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: 
             let pivot = o.pivot();
             let radius = mine.iter().flat_map(|m| m.positions.iter()).map(|p| p.distance(pivot)).fold(0.0f32, f32::max);
             let distance = pivot.distance(cam.position);
-            let radius_px = if distance > radius {
-                ((radius / distance).asin().tan() / half_fov * cam.height as f32 / 2.0) as f64
-            } else {
-                cam.height as f64
-            };
+            let r_px = cam.radius_on_screen_px(radius, distance);
+            let radius_px = if r_px.is_finite() { r_px as f64 } else { cam.height as f64 };
             let reflectivity = mine.iter().map(|m| scene.materials[m.material].reflectivity).fold(0.0f32, f32::max);
             let sphere = matches!(o.shape, Shape::Sphere { .. })
                 && o.material.is_some_and(|m| scene.materials[m].shading == ShadingMode::Phong);

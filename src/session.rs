@@ -149,6 +149,7 @@ impl Prepared {
         if let Some((w, h)) = size {
             scene.camera.width = w;
             scene.camera.height = h;
+            scene.camera.source.height_set = true;
         }
         Prepared::from_scene(&scene, None)
     }
@@ -160,6 +161,9 @@ impl Prepared {
     /// app), so it is not read again.
     pub fn from_scene(source: &Scene, cached: Option<LoadedProbe>) -> Result<Prepared> {
         let mut scene = source.clone();
+        if let Some(origin) = scene.floating_origin() {
+            scene.move_origin(origin); // f32 geometry far from 0 (src/scene/mod.rs)
+        }
         let scene_path = scene.source_path.clone();
         let scene_path = scene_path.as_path();
         let (mut meshes, import_warnings) = scene::build_meshes_reporting(&mut scene)?;

@@ -368,4 +368,17 @@ fn check_lists_each_models_materials() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("# objects[0] (") && text.contains("Box.glb): materials: \"Red\""), "{text}");
     ibl::scene::parse_scene(&text, &scene).expect("the output is still a scene file");
+    // and what `camera.gltf` can name, where the model has cameras
+    std::fs::write(
+        &scene,
+        format!(
+            "[camera]\ngltf = \"#1\"\n[[objects]]\nshape = \"gltf\"\npath = \"{}\"\n",
+            asset("models/Cameras/Cameras.gltf").display()
+        ),
+    )
+    .unwrap();
+    let out = ibl(&["check", scene.to_str().unwrap()]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("Cameras.gltf): materials: none; cameras (camera.gltf): #0, #1"), "{text}");
+    assert!(text.contains("gltf = \"#1\""), "the camera is written as the file names it: {text}");
 }

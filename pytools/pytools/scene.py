@@ -24,6 +24,9 @@ class Camera:
     fov_y_deg: float
     width: int
     height: int
+    near: float = 0.05
+    far: float = 1000.0
+    ortho_half_height: float | None = None   # a glTF orthographic camera's ymag
 
     def basis(self):
         """GL-style look-at: forward f, right r, true up u."""
@@ -37,7 +40,11 @@ class Camera:
 
     def rays(self, aa: int = 1):
         """Ray directions (H, W, aa*aa, 3) through stratified sub-pixel points (aa = 1: the
-        pixel centre). Pixel (i, j), row 0 on top."""
+        pixel centre). Pixel (i, j), row 0 on top. Perspective only: the references trace from
+        one eye."""
+        if self.ortho_half_height is not None:
+            raise ToolError("camera: the references trace perspective cameras only (this one is "
+                            "a glTF orthographic camera)")
         f, r, u = self.basis()
         th = math.tan(math.radians(self.fov_y_deg) / 2)
         aspect = self.width / self.height
@@ -193,9 +200,10 @@ def load_scene(path) -> Scene:
         raise ToolError(f"{path}: not valid TOML: {exc}") from None
     d = resolve(data, path)
     c = d["camera"]
-    camera = Camera(position=np.array(c["position"]), look_at=np.array(c["look_at"]),
+    camera = Camera(position=np.array(c.get("position", [0.0, 0.0, 1.0]), dtype=float),
+                    look_at=np.array(c.get("look_at", [0.0, 0.0, 0.0]), dtype=float),
                     up=np.array(c["up"]), fov_y_deg=c["fov_y_deg"], width=c["width"],
-                    height=c["height"])
+                    height=c["height"], near=c.get("near", 0.05), far=c.get("far", 1000.0))
     pr = d.get("probe")
     if pr is None:   # no probe: a black environment
         pr = resolve_table("probe", {"color": [0.0, 0.0, 0.0]})
@@ -204,7 +212,7 @@ def load_scene(path) -> Scene:
                       color=np.array(pr["color"]) if "color" in pr else None,
                       faces=[Path(f) for f in pr["faces"]] if "faces" in pr else None)
     mats = {m["name"]: _material(m) for m in d["materials"]}
-    objs = []
+    objs, cameras = [], []
     for k, o in enumerate(d["objects"]):
         shape = o["shape"]
         mat = mats.get(o.get("material"))
@@ -219,6 +227,7 @@ def load_scene(path) -> Scene:
             M[:3, 3] = o["translation"]
             gpath = Path(o["path"])
             mesh = load_glb(gpath, M)
+            cameras += mesh.cameras
             overrides = o.get("material_overrides", {})
             label = o.get("name") or gpath.stem
             for gi in np.unique(mesh.face_material):
@@ -233,6 +242,7 @@ def load_scene(path) -> Scene:
                     else:
                         m_ = gltf_material(g, f"{label}/{gname or ('default' if gi < 0 else gi)}")
                 objs.append(Obj("gltf", m_, path=gpath, matrix=M, mesh=sub, source=k))
+    place_camera(camera, c, data.get("camera", {}), objs, cameras, path)
     lights = []
     for li in d["lights"]:
         col = np.array(li["color"]) * li["intensity"]
@@ -244,6 +254,81 @@ def load_scene(path) -> Scene:
     r = d["render"]
     return Scene(path, camera, probe, mats, objs, lights, ambient=np.array(d["ambient"]["color"]),
                  diffuse_ibl=r["diffuse"] != "none", background=r["background"], data=d)
+
+
+def place_camera(camera: Camera, c: dict, given: dict, objs: list, cameras: list, path):
+    """The twin of src/scene/framing.rs `place_camera` (docs/scene-format.md, "The camera"):
+    camera.gltf takes the named glTF camera; without position the scene's bounding sphere is
+    framed from +Z; near and far that the file leaves out are fitted to the objects' bounding
+    spheres. `given` is the file's [camera] table."""
+    spheres = _bounding_spheres(objs)
+    if "gltf" in c:
+        found = [g for g in cameras if g["name"] == c["gltf"]]
+        if len(found) != 1:
+            names = ", ".join(dict.fromkeys(g["name"] for g in cameras)) or "none"
+            what = (f"no glTF camera '{c['gltf']}' in the scene's models (their cameras: {names})" if not found
+                    else f"'{c['gltf']}' names {len(found)} cameras (models or node instances); it must name one")
+            raise ToolError(f"{path}: camera.gltf: {what}")
+        g = found[0]
+        camera.position, camera.look_at, camera.up = g["position"], g["position"] + g["forward"], g["up"]
+        camera.fov_y_deg, camera.ortho_half_height = g["fov_y_deg"], g["ortho_half_height"]
+        if "height" not in given and g["aspect"] is not None:
+            camera.height = int(min(max(round(camera.width / g["aspect"]), 1), 16384))
+        if "near" not in given:
+            camera.near = g["znear"]
+        far = g["zfar"]
+    elif "position" not in c:
+        framed = [s for s, o in zip(spheres, _object_entries(objs)) if o.shape != "plane"]
+        centre, radius = _enclosing(framed or spheres)
+        half_y = math.radians(camera.fov_y_deg) / 2
+        half = min(half_y, math.atan(math.tan(half_y) * camera.width / camera.height))
+        camera.look_at = centre
+        camera.position = centre + np.array([0.0, 0.0, 1.0]) * (radius / math.sin(half))
+        far = None
+    else:
+        return
+    spheres = list(spheres)
+    f = normalize(camera.look_at - camera.position)
+    depth = [float(np.dot(s[0] - camera.position, f)) for s in spheres]
+    if "far" not in given:
+        camera.far = far if far is not None else max([d + s[1] for d, s in zip(depth, spheres)] + [1e-38]) * 1.01
+    if "near" not in given and "gltf" not in c:
+        nearest = min([d - s[1] for d, s in zip(depth, spheres)] + [math.inf]) * 0.99
+        camera.near = min(max(nearest, camera.far / 1e3), camera.far * 0.5)
+
+
+def _object_entries(objs):
+    """One Obj per [[objects]] entry (a glTF entry gives one per material): the first."""
+    seen = {}
+    for o in objs:
+        seen.setdefault(o.source, o)
+    return [seen[k] for k in sorted(seen)]
+
+
+def _bounding_spheres(objs):
+    """Each [[objects]] entry's bounding sphere at rest (src/scene/framing.rs)."""
+    out = []
+    for k in sorted({o.source for o in objs}):
+        parts = [o for o in objs if o.source == k]
+        o = parts[0]
+        if o.shape == "sphere":
+            out.append((np.asarray(o.center, float), float(o.radius)))
+        elif o.shape == "plane":
+            out.append((np.asarray(o.center, float), float(o.size) / math.sqrt(2)))
+        else:
+            p = np.concatenate([q.mesh.positions for q in parts])
+            centre = (p.min(axis=0) + p.max(axis=0)) / 2
+            out.append((centre, float(np.linalg.norm(p - centre, axis=1).max())))
+    return out
+
+
+def _enclosing(spheres):
+    if not spheres:
+        return np.zeros(3), 1.0
+    lo = np.min([c - r for c, r in spheres], axis=0)
+    hi = np.max([c + r for c, r in spheres], axis=0)
+    centre = (lo + hi) / 2
+    return centre, max(max(float(np.linalg.norm(c - centre)) + r for c, r in spheres), 1e-6)
 
 
 def plane_axes(n):
@@ -267,6 +352,7 @@ class Mesh:
     faces: np.ndarray       # (F, 3) int
     face_material: np.ndarray | None = None   # (F,) glTF material index (-1: none)
     materials: list | None = None             # the glTF materials (dicts)
+    cameras: list = field(default_factory=list)   # the glTF cameras its nodes place (dicts)
 
     def subset(self, sel) -> Mesh:
         f = self.faces[sel]
@@ -393,6 +479,7 @@ def load_glb(path, matrix=None) -> Mesh:
         return M
 
     triangles, budget = [0], limit("scene_triangles")
+    cams = []
 
     def visit(ni, parent, depth=0):
         nonlocal nvert
@@ -437,6 +524,8 @@ def load_glb(path, matrix=None) -> Mesh:
                 F.append(f + nvert)
                 FM.append(np.full(len(f), int(prim.get("material", -1))))
                 nvert += len(pw)
+        if "camera" in n:
+            cams.append(_camera(js, n["camera"], M, path))
         for c in n.get("children", []):
             visit(c, M, depth + 1)
 
@@ -458,7 +547,24 @@ def load_glb(path, matrix=None) -> Mesh:
     if not P:
         raise ToolError(f"{path}: glTF has no triangle meshes")
     return Mesh(np.concatenate(P), np.concatenate(N), np.concatenate(F).astype(np.int64),
-                np.concatenate(FM), list(js.get("materials", [])))
+                np.concatenate(FM), list(js.get("materials", [])), cams)
+
+
+def _camera(js, i, M, path) -> dict:
+    """glTF camera `i` placed by its node's world matrix M (src/scene/gltf_import.rs `camera`)."""
+    cam = js["cameras"][i]
+    name = cam.get("name") or f"#{i}"
+    pos = M[:3, 3].copy()
+    fwd, up = normalize(M[:3, :3] @ [0.0, 0.0, -1.0]), normalize(M[:3, :3] @ [0.0, 1.0, 0.0])
+    if cam.get("type") == "orthographic":
+        o = cam["orthographic"]
+        x, y = abs(o["xmag"]), abs(o["ymag"])
+        return dict(name=name, position=pos, forward=fwd, up=up, ortho_half_height=y, fov_y_deg=0.0,
+                    aspect=x / y, znear=o["znear"], zfar=o["zfar"])
+    p = cam["perspective"]
+    return dict(name=name, position=pos, forward=fwd, up=up, ortho_half_height=None,
+                fov_y_deg=math.degrees(p["yfov"]), aspect=p.get("aspectRatio"), znear=p["znear"],
+                zfar=p.get("zfar"))
 
 
 def write_ply(path, mesh: Mesh):

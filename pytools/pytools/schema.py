@@ -237,13 +237,30 @@ class _Resolver:
                 out[k] = self.value(s, s["default"], f"{where}.{k}")
         rule = _TABLE_RULES.get(name)
         if rule is not None:
-            rule(self, out, where)
+            rule(self, out, where, data)
         return out
 
     # ---- the rules between keys (src/scene/parse.rs `Checker`) --------------------------------
 
-    def camera_rules(self, c: dict, where: str):
-        d = [a - b for a, b in zip(c["look_at"], c["position"])]
+    def camera_rules(self, c: dict, where: str, data=None):
+        """docs/scene-format.md, "The camera": placed by position and look_at, by a glTF camera
+        (camera.gltf), or framed (neither); near and far default to 0.05 and 1000 only for the
+        first (the others are fitted, scene.place_camera)."""
+        if "gltf" in c:
+            for k in ("position", "look_at"):
+                if k in c:
+                    self.fail(f"{where}.{k}", "does not go with camera.gltf (the glTF camera places the view)")
+            for k in ("up", "fov_y_deg"):
+                if k in (data or {}):
+                    self.fail(f"{where}.{k}", "does not go with camera.gltf (the glTF camera sets it)")
+        elif ("position" in c) != ("look_at" in c):
+            other = "look_at" if "position" in c else "position"
+            self.fail(where, f"missing key '{other}' (position and look_at go together; without both "
+                      "the scene is framed)")
+        placed = "position" in c
+        position = c.get("position", [0.0, 0.0, 1.0])
+        look_at = c.get("look_at", [0.0, 0.0, 0.0])
+        d = [a - b for a, b in zip(look_at, position)]
         n = math.sqrt(sum(x * x for x in d))
         if not (n > 0 and math.isfinite(n)):
             self.fail(f"{where}.look_at", f"must differ from {where}.position")
@@ -252,10 +269,15 @@ class _Resolver:
         cross = [u[1] * f[2] - u[2] * f[1], u[2] * f[0] - u[0] * f[2], u[0] * f[1] - u[1] * f[0]]
         if math.sqrt(sum(x * x for x in cross)) < 1e-4:
             self.fail(f"{where}.up", "must not be parallel to the view direction")
-        if not c["far"] > c["near"]:
-            self.fail(f"{where}.far", f"must be > near ({_show(c['near'])}), got {_show(c['far'])}")
+        near, far = c.get("near", 0.05), c.get("far", 1000.0)
+        if not far > near:
+            self.fail(f"{where}.far", f"must be > near ({_show(near)}), got {_show(far)}")
+        if placed:
+            c.setdefault("near", near)
+            c.setdefault("far", far)
+        c.setdefault("height", 720)   # or width over a glTF camera's aspect (scene.place_camera)
 
-    def probe_rules(self, p: dict, where: str):
+    def probe_rules(self, p: dict, where: str, data=None):
         layout = p.get("layout")
         if "path" in p and layout == "faces":
             self.fail(f"{where}.layout", "'faces' needs faces = [six files] instead of path")
@@ -266,11 +288,11 @@ class _Resolver:
         if "color" in p and layout is not None:
             self.fail(f"{where}.layout", "has no meaning for a uniform color probe")
 
-    def light_rules(self, li: dict, where: str):
+    def light_rules(self, li: dict, where: str, data=None):
         if li["kind"] == "point" and not any(li["attenuation"]):
             self.fail(f"{where}.attenuation", "must not be all zero")
 
-    def post_rules(self, p: dict, where: str):
+    def post_rules(self, p: dict, where: str, data=None):
         n = p["bloom_levels"]
         w = p.setdefault("bloom_weights", [1.0] * n)
         if len(w) != n:

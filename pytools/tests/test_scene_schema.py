@@ -343,3 +343,56 @@ def test_post_settings_use_the_schema():
                                    "vignette_image": None}
     with pytest.raises(pio.ToolError, match=r"^post\.bloom_radius: must be in \(0, 16\], got 17$"):
         P.post_settings({"bloom_radius": 17})
+
+
+# ---- cameras the file leaves to the renderer (docs/scene-format.md, "The camera") ----------
+
+def test_a_framed_camera_is_placed_as_the_renderer_places_it(tmp_path):
+    """scene.place_camera is the twin of src/scene/framing.rs: the camera, near and far that
+    frame.json records for a scene without [camera] (a model, a sphere and a floor)."""
+    import json
+    scene = tmp_path / "framed.toml"
+    scene.write_text(f"""
+[probe]
+color = [0.5, 0.5, 0.5]
+[[materials]]
+name = "m"
+[[objects]]
+shape = "gltf"
+path = "{REPO / 'assets' / 'models' / 'Box.glb'}"
+translation = [2.0, 0.5, -1.0]
+rotation_deg = [0, 30, 0]
+[[objects]]
+shape = "sphere"
+center = [-1.5, 0.0, 0.0]
+radius = 0.5
+material = "m"
+[[objects]]
+shape = "plane"
+center = [0.0, -1.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+size = 20
+material = "m"
+""")
+    out = tmp_path / "out"
+    r = subprocess.run([str(ibl_bin()), "render", str(scene), "--out", str(out), "--width", "64",
+                        "--height", "36"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    got = json.loads((out / "frame.json").read_text())["settings"]
+    assert got["camera_source"] == "framed"
+    text = scene.read_text()
+    scene.write_text("[camera]\nwidth = 64\nheight = 36\n" + text)
+    cam = load_scene(scene).camera
+    for ours, theirs in [(cam.position, got["camera_position"]), (cam.look_at, got["look_at"])]:
+        assert max(abs(a - b) for a, b in zip(ours, theirs)) < 1e-4, (ours, theirs)
+    assert math.isclose(cam.near, got["near"], rel_tol=1e-5) and math.isclose(cam.far, got["far"], rel_tol=1e-5)
+    # the floor is left out of the framing: the camera is about the sphere and the box
+    assert cam.position[2] < 10
+
+
+def test_an_unknown_gltf_camera_is_refused_naming_the_key(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(f'[camera]\ngltf = "overview"\n[[objects]]\nshape = "gltf"\n'
+                     f'path = "{REPO / "assets" / "models" / "Box.glb"}"\n')
+    with pytest.raises(pio.ToolError, match=r"camera.gltf: no glTF camera 'overview'.*their cameras: none"):
+        load_scene(scene)

@@ -108,12 +108,23 @@ impl SceneView {
     pub fn load(gpu: &Gpu, path: &Path, size: (u32, u32)) -> Result<SceneView> {
         let mut scene = scene::load_scene(path)?;
         (scene.camera.width, scene.camera.height) = size;
+        scene.camera.source.height_set = true;
         let prepared = Prepared::from_scene(&scene, None)?;
         let warnings = prepared.warnings.clone();
         let bounds = bounds_of(&prepared.meshes);
         let probe = prepared.probe.clone();
         let session = Session::upload(gpu, prepared)?;
-        let scene = session.source.clone();
+        let mut scene = session.source.clone();
+        if scene.camera.source.kind != scene::CameraKind::Table {
+            // the app moves the camera: a glTF or framed one becomes the keys of where it landed
+            let (placed, origin) = (&session.scene.camera, session.scene.origin);
+            scene.camera = scene::Camera {
+                position: placed.position + origin,
+                look_at: placed.look_at + origin,
+                source: scene::CameraSource::default(),
+                ..placed.clone()
+            };
+        }
         let probe_cache = probe_key(&scene).map(|k| (k, probe));
         let (view_texture, view) = view_texture(gpu, size);
         let display = DisplayPass::new(gpu, &session, VIEW_FORMAT);

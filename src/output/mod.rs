@@ -8,6 +8,7 @@ pub use display::{encodes_srgb, DisplayPass};
 
 use crate::error::{Error, Result};
 use crate::gpu::{AdapterReport, PassTimes};
+use crate::scene::CameraKind;
 use crate::session::{Frame, Session};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -75,7 +76,16 @@ pub fn frame_json(session: &Session, adapter: &AdapterReport, times: &PassTimes,
         "scene_sha256": s.source_hash,
         "settings": {
             "width": cam.width, "height": cam.height, "fov_y_deg": cam.fov_y_deg,
-            "camera_position": cam.position.to_array(), "look_at": cam.look_at.to_array(), "up": cam.up.to_array(),
+            // in the file's world: the render's floating origin added back (src/scene/mod.rs)
+            "camera_position": (cam.position + s.origin).to_array(),
+            "look_at": (cam.look_at + s.origin).to_array(), "up": cam.up.to_array(),
+            "near": cam.near, "far": cam.far, "ortho_half_height": cam.ortho_half_height,
+            "camera_source": match &cam.source.kind {
+                CameraKind::Table => "table".to_string(),
+                CameraKind::Gltf(name) => format!("gltf:{name}"),
+                CameraKind::Framed => "framed".to_string(),
+            },
+            "origin": s.origin.to_array(),
             "diffuse": format!("{:?}", s.render.diffuse), "background": s.render.background,
             "msaa": s.render.msaa, "supersample": s.render.supersample,
             "reflection_taps": s.render.reflection_taps,

@@ -51,12 +51,7 @@ pub const CAPTURE_TEXELS_PER_PIXEL: f32 = 1.0;
 /// to two. Measured against Mitsuba (docs/antialiasing.md): coarser is worse, finer buys
 /// nothing.
 pub fn capture_resolution_for(camera: &crate::scene::Camera, radius: f32, distance: f32) -> (u32, String) {
-    let half_fov = (camera.fov_y_deg.to_radians() / 2.0).tan();
-    let r_px = if distance > radius {
-        (radius / distance).asin().tan() / half_fov * camera.height as f32 / 2.0
-    } else {
-        f32::INFINITY // the camera is inside: as fine as allowed
-    };
+    let r_px = camera.radius_on_screen_px(radius, distance); // infinite inside: as fine as allowed
     let need = CAPTURE_TEXELS_PER_PIXEL * r_px;
     let n = (need.min(4096.0).ceil().max(1.0) as u32).next_power_of_two().clamp(32, 512);
     (n, format!("{CAPTURE_TEXELS_PER_PIXEL} x radius on screen = {need:.1} px -> {n} (32..=512)"))

@@ -39,7 +39,11 @@ impl FrameUniform {
     /// The camera, drawn into a target of `target` = (width, height) pixels.
     pub fn camera(cam: &Camera, scene: &Scene, target: (u32, u32)) -> FrameUniform {
         let viewport = [0.0, 0.0, target.0 as f32, target.1 as f32];
-        FrameUniform::new(cam.proj() * cam.view(), cam.position, scene, scene.render.background, viewport)
+        let mut u = FrameUniform::new(cam.proj() * cam.view(), cam.position, scene, scene.render.background, viewport);
+        if cam.ortho_half_height.is_some() {
+            u.eye = (-cam.forward()).extend(0.0).to_array(); // shaders/frame.wgsl `to_viewer`
+        }
+        u
     }
 }
 

@@ -7,7 +7,116 @@
 
 use glam::{Vec3, Vec4};
 
-use super::{Mesh, Scene};
+use super::gltf_import::GltfCamera;
+use super::{CameraKind, Mesh, Scene, SceneError, Shape};
+
+/// Far over near of a fitted camera at most: depth keeps ~10⁻³ of `far` at the far end.
+const FIT_DEPTH_RATIO: f32 = 1.0e3;
+
+/// Places a camera that the file leaves to the renderer (docs/scene-format.md, "The camera"):
+/// `camera.gltf` takes the named glTF camera's place and projection; a camera without
+/// `position` frames the scene's bounding sphere from +Z, the sphere touching the narrower
+/// side of the view. In both, a near or far plane the file does not give is fitted to the
+/// objects' bounding spheres. A camera placed by its keys is left as it is.
+pub(super) fn place_camera(scene: &mut Scene, meshes: &[Mesh], cameras: &[GltfCamera]) -> Result<(), SceneError> {
+    let spheres = bounding_spheres(scene, meshes);
+    let error = |message: String| SceneError::Mesh { path: scene.source_path.clone(), message };
+    let cam = &mut scene.camera;
+    let mut far_given = None;
+    match cam.source.kind.clone() {
+        CameraKind::Table => return Ok(()),
+        CameraKind::Gltf(name) => {
+            let found: Vec<&GltfCamera> = cameras.iter().filter(|c| c.name == name).collect();
+            let c = match found.as_slice() {
+                [c] => *c,
+                [] => {
+                    let mut names: Vec<&str> = cameras.iter().map(|c| c.name.as_str()).collect();
+                    names.dedup();
+                    let list = if names.is_empty() { "none".to_string() } else { names.join(", ") };
+                    return Err(error(format!(
+                        "camera.gltf: no glTF camera '{name}' in the scene's models (their cameras: {list})"
+                    )));
+                }
+                _ => {
+                    return Err(error(format!(
+                        "camera.gltf: '{name}' names {} cameras (models or node instances); it must name one",
+                        found.len()
+                    )))
+                }
+            };
+            (cam.position, cam.look_at, cam.up) = (c.position, c.position + c.forward, c.up);
+            (cam.fov_y_deg, cam.ortho_half_height) = (c.fov_y_deg, c.ortho_half_height);
+            if let (false, Some(a)) = (cam.source.height_set, c.aspect) {
+                cam.height = ((cam.width as f32 / a).round() as u32).clamp(1, crate::limits::MAX_DIMENSION);
+            }
+            if !cam.source.near_set {
+                cam.near = if c.ortho_half_height.is_some() { c.znear } else { c.znear.max(f32::MIN_POSITIVE) };
+            }
+            far_given = c.zfar;
+        }
+        CameraKind::Framed => {
+            let framed: Vec<(Vec3, f32)> = scene
+                .objects
+                .iter()
+                .zip(&spheres)
+                .filter(|(o, _)| !matches!(o.shape, Shape::Plane { .. }))
+                .map(|(_, s)| *s)
+                .collect();
+            let (centre, radius) = enclosing(if framed.is_empty() { &spheres } else { &framed });
+            let half_y = cam.fov_y_deg.to_radians() * 0.5;
+            let half = half_y.min((half_y.tan() * cam.aspect()).atan());
+            cam.look_at = centre;
+            cam.position = centre + Vec3::Z * (radius / half.sin());
+        }
+    }
+    if !cam.source.far_set {
+        cam.far = far_given.unwrap_or_else(|| fitted_clip(cam, &spheres).1);
+    }
+    if !cam.source.near_set && cam.ortho_half_height.is_none() && matches!(cam.source.kind, CameraKind::Framed) {
+        cam.near = fitted_clip(cam, &spheres).0;
+    }
+    if !(cam.far > cam.near) {
+        return Err(error(format!("camera: far ({}) must be beyond near ({})", cam.far, cam.near)));
+    }
+    Ok(())
+}
+
+/// Each object's bounding sphere at rest: a sphere's own, a plane's circumscribed one, a glTF
+/// model's about the centre of its box.
+fn bounding_spheres(scene: &Scene, meshes: &[Mesh]) -> Vec<(Vec3, f32)> {
+    let spheres = scene.objects.iter().enumerate().map(|(i, o)| match o.shape {
+        Shape::Sphere { center, radius, .. } => (center, radius),
+        Shape::Plane { center, size, .. } => (center, size * std::f32::consts::FRAC_1_SQRT_2),
+        Shape::Gltf { .. } => {
+            let points = || meshes.iter().filter(|m| m.object == i).flat_map(|m| m.positions.iter().copied());
+            let (lo, hi) = points().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)));
+            let centre = (lo + hi) * 0.5;
+            (centre, points().map(|p| p.distance(centre)).fold(0.0, f32::max))
+        }
+    });
+    spheres.collect()
+}
+
+/// A sphere holding `spheres`: about the centre of their box (the unit sphere for none).
+fn enclosing(spheres: &[(Vec3, f32)]) -> (Vec3, f32) {
+    if spheres.is_empty() {
+        return (Vec3::ZERO, 1.0);
+    }
+    let lo = spheres.iter().fold(Vec3::INFINITY, |lo, (c, r)| lo.min(*c - *r));
+    let hi = spheres.iter().fold(Vec3::NEG_INFINITY, |hi, (c, r)| hi.max(*c + *r));
+    let centre = (lo + hi) * 0.5;
+    (centre, spheres.iter().map(|(c, r)| c.distance(centre) + r).fold(0.0, f32::max).max(1e-6))
+}
+
+/// Near and far planes holding every object's bounding sphere in front of the camera (1 %
+/// margin), far / near at most [`FIT_DEPTH_RATIO`].
+fn fitted_clip(cam: &super::Camera, spheres: &[(Vec3, f32)]) -> (f32, f32) {
+    let f = cam.forward();
+    let depth = |(c, _): &(Vec3, f32)| (*c - cam.position).dot(f);
+    let far = spheres.iter().map(|s| depth(s) + s.1).fold(f32::MIN_POSITIVE, f32::max) * 1.01;
+    let nearest = spheres.iter().map(|s| depth(s) - s.1).fold(f32::INFINITY, f32::min) * 0.99;
+    (nearest.clamp(far / FIT_DEPTH_RATIO, far * 0.5), far)
+}
 
 /// One line per object of `scene` that the camera cannot show whole: outside the view, nearer
 /// than `near`, beyond `far`, or cut by either plane.
@@ -63,7 +172,7 @@ pub fn framing_warnings(scene: &Scene, meshes: &[Mesh]) -> Vec<String> {
 fn crosses_in_view(scene: &Scene, meshes: &[Mesh], object: usize, depth: f32) -> bool {
     let cam = &scene.camera;
     let view = cam.view();
-    let half_h = depth * (cam.fov_y_deg.to_radians() * 0.5).tan();
+    let half_h = cam.half_height_at(depth);
     let half_w = half_h * cam.aspect();
     meshes.iter().filter(|m| m.object == object).any(|m| {
         let v: Vec<Vec3> = m.positions.iter().map(|p| view.transform_point3(*p)).collect();

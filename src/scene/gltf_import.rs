@@ -24,6 +24,16 @@ use super::{Material, Mesh, SceneError};
 
 use crate::limits::MAX_GLTF_NODE_DEPTH as MAX_NODE_DEPTH;
 
+/// What [`GltfImport::run`] gives.
+pub(super) struct Imported {
+    /// World-space meshes.
+    pub meshes: Vec<Mesh>,
+    /// One line naming what of the file is not drawn (`None` when everything is).
+    pub warning: Option<String>,
+    /// The cameras its nodes hold.
+    pub cameras: Vec<GltfCamera>,
+}
+
 /// One `shape = "gltf"` object to import.
 pub(super) struct GltfImport<'a> {
     pub path: &'a Path,
@@ -40,9 +50,8 @@ pub(super) struct GltfImport<'a> {
 }
 
 impl GltfImport<'_> {
-    /// The file's meshes (world space), its materials appended to `materials`, and one line
-    /// naming what of the file is not drawn (`None` when everything is).
-    pub fn run(&self, materials: &mut Vec<Material>) -> Result<(Vec<Mesh>, Option<String>), SceneError> {
+    /// The file's meshes and cameras (world space), its materials appended to `materials`.
+    pub fn run(&self, materials: &mut Vec<Material>) -> Result<Imported, SceneError> {
         let path = self.path;
         let with_context =
             |context: &str, e: gltf::Error| self.error(format!("{context}{}", e.to_string().replace('\n', "; ")));
@@ -86,6 +95,7 @@ impl GltfImport<'_> {
             converted: HashMap::new(),
             duplicate_names: duplicate_material_names(&doc),
             meshes: Vec::new(),
+            cameras: Vec::new(),
             not_drawn: Vec::new(),
         };
         for node in scene.nodes() {
@@ -102,7 +112,7 @@ impl GltfImport<'_> {
         dropped.dedup();
         let warning =
             (!dropped.is_empty()).then(|| format!("{}: not drawn: {}", self.path.display(), dropped.join("; ")));
-        Ok((walk.meshes, warning))
+        Ok(Imported { meshes: walk.meshes, warning, cameras: walk.cameras })
     }
 
     fn error(&self, message: String) -> SceneError {
@@ -115,6 +125,13 @@ impl GltfImport<'_> {
 pub fn material_names(path: &Path) -> Result<Vec<Option<String>>, SceneError> {
     let gltf = read_gltf(path)?;
     Ok(gltf.document.materials().map(|m| m.name().map(str::to_string)).collect())
+}
+
+/// What `camera.gltf` can name in a model: each camera's name, `#INDEX` for an unnamed one
+/// (`ibl check` lists them).
+pub fn camera_names(path: &Path) -> Result<Vec<String>, SceneError> {
+    let gltf = read_gltf(path)?;
+    Ok(gltf.document.cameras().map(|c| c.name().map_or_else(|| format!("#{}", c.index()), str::to_string)).collect())
 }
 
 /// The file read (bounded) and parsed, its GLB container checked first: the crate's own
@@ -178,8 +195,35 @@ struct Walk<'a> {
     /// glTF material names used more than once; ours get `#index` appended to stay unique.
     duplicate_names: Vec<String>,
     meshes: Vec<Mesh>,
+    /// The cameras its nodes hold, world space, in walk order.
+    cameras: Vec<GltfCamera>,
     /// What the walk met and does not draw, one phrase each.
     not_drawn: Vec<String>,
+}
+
+/// A camera of a glTF model, placed by its node (world space): what `camera.gltf` names.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GltfCamera {
+    /// Its `name`, or `#INDEX` (its index in the file's `cameras`) when it has none.
+    pub name: String,
+    /// The `[[objects]]` entry whose file holds it.
+    pub object: usize,
+    /// Eye, world space.
+    pub position: Vec3,
+    /// Unit view direction: the node's −Z.
+    pub forward: Vec3,
+    /// Unit up: the node's +Y.
+    pub up: Vec3,
+    /// `Some(ymag)` when orthographic (half the view's height), `None` perspective.
+    pub ortho_half_height: Option<f32>,
+    /// Perspective `yfov` in degrees.
+    pub fov_y_deg: f32,
+    /// Width over height, when the file states one (`aspectRatio`, or `xmag / ymag`).
+    pub aspect: Option<f32>,
+    /// Near plane distance.
+    pub znear: f32,
+    /// `None`: an infinite perspective projection (fitted to the scene).
+    pub zfar: Option<f32>,
 }
 
 impl Walk<'_> {
@@ -190,6 +234,10 @@ impl Walk<'_> {
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if node.skin().is_some() {
             self.not_drawn.push("skins (drawn in their rest pose)".into());
+        }
+        if let Some(camera) = node.camera() {
+            let c = self.camera(&camera, world)?;
+            self.cameras.push(c);
         }
         if let Some(mesh) = node.mesh() {
             match self.instancing[node.index()] {
@@ -206,6 +254,60 @@ impl Walk<'_> {
             self.node(child, world, depth + 1)?;
         }
         Ok(())
+    }
+
+    /// `camera` as its node at `world` places it, its projection checked.
+    fn camera(&self, camera: &gltf::Camera, world: Mat4) -> Result<GltfCamera, SceneError> {
+        let name = camera.name().map_or_else(|| format!("#{}", camera.index()), str::to_string);
+        let bad = |what: &str| self.import.error(format!("camera '{name}': {what}"));
+        let position = world.transform_point3(Vec3::ZERO);
+        let (forward, up) = (world.transform_vector3(-Vec3::Z), world.transform_vector3(Vec3::Y));
+        let (Some(forward), Some(up)) = (forward.try_normalize(), up.try_normalize()) else {
+            return Err(bad("its node's transform is degenerate"));
+        };
+        if !position.is_finite() || up.cross(forward).length() < 1e-4 {
+            return Err(bad("its node's transform is degenerate"));
+        }
+        let finite_pos = |x: f32| x.is_finite() && x > 0.0;
+        // (orthographic half-height, yfov in degrees, aspect, znear, zfar)
+        let (ortho_half_height, fov_y_deg, aspect, znear, zfar) = match camera.projection() {
+            gltf::camera::Projection::Perspective(p) => {
+                let fov_y_deg = p.yfov().to_degrees();
+                if !(fov_y_deg > 0.0 && fov_y_deg < 180.0) {
+                    return Err(bad(&format!("yfov {} is outside (0, pi)", p.yfov())));
+                }
+                if !finite_pos(p.znear()) {
+                    return Err(bad("a perspective znear must be positive and finite"));
+                }
+                if p.aspect_ratio().is_some_and(|a| !finite_pos(a)) {
+                    return Err(bad("aspectRatio must be positive and finite"));
+                }
+                (None, fov_y_deg, p.aspect_ratio(), p.znear(), p.zfar())
+            }
+            gltf::camera::Projection::Orthographic(o) => {
+                let (x, y) = (o.xmag().abs(), o.ymag().abs());
+                if !finite_pos(x) || !finite_pos(y) {
+                    return Err(bad("xmag and ymag must be non-zero and finite"));
+                }
+                (Some(y), 0.0, Some(x / y), o.znear(), Some(o.zfar()))
+            }
+        };
+        let c = GltfCamera {
+            name: name.clone(),
+            object: self.import.object,
+            position,
+            forward,
+            up,
+            ortho_half_height,
+            fov_y_deg,
+            aspect,
+            znear,
+            zfar,
+        };
+        if !(c.znear.is_finite() && c.znear >= 0.0) || c.zfar.is_some_and(|f| !(f.is_finite() && f > c.znear)) {
+            return Err(bad("znear must be finite and non-negative, zfar finite and beyond it"));
+        }
+        Ok(c)
     }
 
     /// The instance transforms T·R·S of an `EXT_mesh_gpu_instancing` node.

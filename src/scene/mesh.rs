@@ -138,7 +138,7 @@ pub fn plane_axes(normal: Vec3) -> (Vec3, Vec3) {
     (u, normal.cross(u))
 }
 
-/// Tessellates every object. glTF materials that no override replaces are appended to
+/// Tessellates every object and places a framed or glTF camera ([`super::CameraKind`]). glTF materials that no override replaces are appended to
 /// `scene.materials` (named `<object name or file stem>/<glTF material name>`).
 pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
     build_meshes_reporting(scene).map(|(meshes, _)| meshes)
@@ -148,6 +148,7 @@ pub fn build_meshes(scene: &mut Scene) -> Result<Vec<Mesh>, SceneError> {
 pub fn build_meshes_reporting(scene: &mut Scene) -> Result<(Vec<Mesh>, Vec<String>), SceneError> {
     let mut warnings = Vec::new();
     let mut meshes: Vec<Mesh> = Vec::new();
+    let mut cameras = Vec::new();
     // what the shapes leave of the scene's triangle budget (the parser checked the shapes')
     let shapes: u64 = scene
         .objects
@@ -184,13 +185,15 @@ pub fn build_meshes_reporting(scene: &mut Scene) -> Result<(Vec<Mesh>, Vec<Strin
                     object,
                     max_triangles: budget,
                 };
-                let (added, warning) = imported.run(&mut scene.materials)?;
-                warnings.extend(warning);
-                budget = budget.saturating_sub(added.iter().map(|m| m.indices.len() as u64 / 3).sum());
-                meshes.extend(added);
+                let added = imported.run(&mut scene.materials)?;
+                warnings.extend(added.warning);
+                budget = budget.saturating_sub(added.meshes.iter().map(|m| m.indices.len() as u64 / 3).sum());
+                meshes.extend(added.meshes);
+                cameras.extend(added.cameras);
             }
         }
     }
+    super::framing::place_camera(scene, &meshes, &cameras)?;
     Ok((meshes, warnings))
 }
 

@@ -25,7 +25,7 @@ pub use crate::codes::{DiffuseMethod, LightingModel, ToneMapper};
 pub use crate::error::SceneError;
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
 pub use framing::framing_warnings;
-pub use gltf_import::material_names;
+pub use gltf_import::{camera_names, material_names};
 pub use gltf_report::{gltf_reports, GltfReport, ImageReport};
 pub use mesh::{build_meshes, build_meshes_reporting, plane_axes, sphere_mesh, Mesh, OcclusionMap};
 pub use parse::{load_scene, load_scene_with, parse_scene};
@@ -97,9 +97,60 @@ pub struct Scene {
     pub capture_points: Vec<CapturePoint>,
     /// `animation.fps`: default frame rate of an animated render (`--frames N` without `--fps`).
     pub fps: f32,
+    /// Where this scene's coordinates start in the file's world: zero as parsed; moved by
+    /// [`Scene::move_origin`] when the scene lies far from the file's origin.
+    pub origin: Vec3,
 }
 
+/// A scene whose reference point (the camera, else its first object) lies this far from the
+/// file's origin on some axis is re-expressed about that point before its meshes are built
+/// (`Scene::floating_origin`): at 10⁶ an f32 keeps 1/16 of a unit, at 1024 still 10⁻⁴.
+pub const FLOATING_ORIGIN_BEYOND: f32 = 1024.0;
+
 impl Scene {
+    /// The point to re-express a far-away scene about (docs/scene-format.md, "The camera"): the
+    /// camera when the file places it, else the first object's pivot; `None` when it lies within
+    /// [`FLOATING_ORIGIN_BEYOND`] of the origin (the scene is kept bit for bit).
+    pub fn floating_origin(&self) -> Option<Vec3> {
+        let reference = match self.camera.source.kind {
+            CameraKind::Table => self.camera.position,
+            _ => self.objects.first().map_or(Vec3::ZERO, Object::pivot),
+        };
+        (reference.abs().max_element() > FLOATING_ORIGIN_BEYOND).then_some(reference)
+    }
+
+    /// Re-express every world-space position about `to` (a rigid move: directions, sizes and
+    /// what the camera sees do not change). Nearby f32 values subtract exactly, so geometry
+    /// near `to` keeps its precision when the meshes are built from the moved scene.
+    pub fn move_origin(&mut self, to: Vec3) {
+        let c = &mut self.camera;
+        (c.position, c.look_at) = (c.position - to, c.look_at - to);
+        for o in &mut self.objects {
+            match &mut o.shape {
+                Shape::Sphere { center, .. } | Shape::Plane { center, .. } => *center -= to,
+                Shape::Gltf { transform, placement, .. } => {
+                    placement.translation -= to;
+                    transform.w_axis -= to.extend(0.0);
+                }
+            }
+            if let Some(Animation::Orbit { center, .. }) = &mut o.animation {
+                *center -= to;
+            }
+        }
+        for l in &mut self.lights {
+            if let LightKind::Point { position } = &mut l.kind {
+                *position -= to;
+            }
+        }
+        for p in &mut self.capture_points {
+            p.position -= to;
+            if let Some(Animation::Orbit { center, .. }) = &mut p.animation {
+                *center -= to;
+            }
+        }
+        self.origin += to;
+    }
+
     /// Transform of object i at time t: animation applied to its rest (world-space) geometry;
     /// identity when static.
     pub fn object_transform(&self, i: usize, t: f32) -> Mat4 {
@@ -119,8 +170,9 @@ impl Scene {
     }
 }
 
-/// The `[camera]` table: a pinhole perspective camera, world space (right-handed, +Y up).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The `[camera]` table: a pinhole camera, world space (right-handed, +Y up). Perspective,
+/// unless a glTF camera it names is orthographic (`ortho_half_height`).
+#[derive(Debug, Clone, PartialEq)]
 pub struct Camera {
     /// Eye position, world space.
     pub position: Vec3,
@@ -129,8 +181,10 @@ pub struct Camera {
     pub look_at: Vec3,
     /// Up hint, world space (default +Y); not parallel to the view direction, need not be unit length.
     pub up: Vec3,
-    /// Vertical field of view in degrees, in (0, 180).
+    /// Vertical field of view in degrees, in (0, 180) (default 40). Unused when orthographic.
     pub fov_y_deg: f32,
+    /// Orthographic: half the view's height in world units (glTF's `ymag`); `None` = perspective.
+    pub ortho_half_height: Option<f32>,
     /// Image width in pixels, 1 ..= 16384.
     pub width: u32,
     /// Image height in pixels, 1 ..= 16384.
@@ -139,6 +193,35 @@ pub struct Camera {
     pub near: f32,
     /// Far clip distance, world units (> `near`, finite, default 1000).
     pub far: f32,
+    /// Where the view comes from, and which of its keys the file left to the renderer.
+    pub source: CameraSource,
+}
+
+/// How a `[camera]` is placed: by its keys, by a glTF camera, or framed on the scene. The last
+/// two are resolved by [`build_meshes`] (they need the models), which sets `kind` to `Table`
+/// and keeps the rest for the record (docs/scene-format.md, "The camera").
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CameraSource {
+    /// Placed by its keys, a glTF camera, or framed.
+    pub kind: CameraKind,
+    /// The file gave `near`: fitting keeps it.
+    pub near_set: bool,
+    /// The file gave `far`: fitting keeps it.
+    pub far_set: bool,
+    /// The file gave `height`: a glTF camera's aspect ratio does not change it.
+    pub height_set: bool,
+}
+
+/// Where a camera's view comes from ([`CameraSource::kind`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum CameraKind {
+    /// `position` and `look_at` given (or already resolved).
+    #[default]
+    Table,
+    /// `camera.gltf = "NAME"`: the camera of that name in one of the scene's glTF models.
+    Gltf(String),
+    /// Neither: the scene's bounding sphere, seen from +Z, near and far fitted.
+    Framed,
 }
 
 impl Camera {
@@ -150,12 +233,52 @@ impl Camera {
     /// View → clip matrix with wgpu's depth range 0..1 (glam's `perspective_rh` is 0..1;
     /// `perspective_rh_gl` would be the GL −1..1 one).
     pub fn proj(&self) -> Mat4 {
-        Mat4::perspective_rh(self.fov_y_deg.to_radians(), self.aspect(), self.near, self.far)
+        match self.ortho_half_height {
+            Some(h) => {
+                let w = h * self.aspect();
+                Mat4::orthographic_rh(-w, w, -h, h, self.near, self.far)
+            }
+            None => Mat4::perspective_rh(self.fov_y_deg.to_radians(), self.aspect(), self.near, self.far),
+        }
     }
 
     /// Width / height.
     pub fn aspect(&self) -> f32 {
         self.width as f32 / self.height as f32
+    }
+
+    /// Half the view's height in world units at view depth `depth`: how large things look.
+    pub fn half_height_at(&self, depth: f32) -> f32 {
+        self.ortho_half_height.unwrap_or_else(|| depth * (self.fov_y_deg.to_radians() * 0.5).tan())
+    }
+
+    /// Unit view direction.
+    pub fn forward(&self) -> Vec3 {
+        (self.look_at - self.position).normalize()
+    }
+
+    /// Radius in pixels on screen of a sphere of `radius` whose centre is `distance` away.
+    pub fn radius_on_screen_px(&self, radius: f32, distance: f32) -> f32 {
+        let half_px = self.height as f32 / 2.0;
+        match self.ortho_half_height {
+            Some(h) => radius / h * half_px,
+            None if distance > radius => {
+                (radius / distance).asin().tan() / (self.fov_y_deg.to_radians() / 2.0).tan() * half_px
+            }
+            None => f32::INFINITY, // the camera is inside
+        }
+    }
+
+    /// The ray through normalised device coordinates `ndc` (x right, y up, −1..1): origin and
+    /// unit direction — from the eye when perspective, from the near plane when orthographic.
+    pub fn ray(&self, ndc: glam::Vec2) -> (Vec3, Vec3) {
+        let inv = (self.proj() * self.view()).inverse();
+        let far = inv.project_point3(ndc.extend(1.0));
+        let origin = match self.ortho_half_height {
+            Some(_) => inv.project_point3(ndc.extend(0.0)),
+            None => self.position,
+        };
+        (origin, (far - origin).normalize())
     }
 }
 
@@ -712,6 +835,8 @@ mod tests {
             height: 200,
             near: 0.05,
             far: 1000.0,
+            ortho_half_height: None,
+            source: CameraSource::default(),
         }
     }
 
@@ -727,7 +852,7 @@ mod tests {
         assert!(above.y > 0.0, "{above}");
         assert!(above.x.abs() < 0.2, "{above}");
         // +X is to the right when looking down −Z.
-        let straight = Camera { look_at: Vec3::new(1.0, 2.0, 0.0), ..cam };
+        let straight = Camera { look_at: Vec3::new(1.0, 2.0, 0.0), ..cam.clone() };
         let clip = straight.proj() * straight.view();
         assert!(clip.project_point3(Vec3::new(1.5, 2.0, 0.0)).x > 0.0);
     }

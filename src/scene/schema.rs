@@ -228,20 +228,29 @@ const CAPTURE_SIZE: Kind = Kind::PowerOfTwo { min: 16, max: 1024 };
 const SIZE: Kind = Kind::Int { min: 1, max: 16384 };
 const TESSELLATION: i64 = 4096;
 
+/// `camera.height` without the key (and no glTF camera's aspect ratio to follow).
+pub const DEFAULT_HEIGHT: u32 = 720;
+/// `camera.near` and `camera.far` of a camera placed by its keys, when the file gives none
+/// (a framed or glTF camera has them fitted to the scene: docs/scene-format.md, "The camera").
+pub const DEFAULT_NEAR: f32 = 0.05;
+/// See [`DEFAULT_NEAR`].
+pub const DEFAULT_FAR: f32 = 1000.0;
+
 const CAMERA: Table = Table {
     name: "camera",
     array: false,
     selector: None,
     keys: &[
-        key("position", Kind::Vec3, Required),
-        key("look_at", Kind::Vec3, Required),
+        key("gltf", Kind::Text, Optional("none: position and look_at place the view, or it is framed")),
+        key("position", Kind::Vec3, Optional("framed: the scene's bounding sphere seen from +Z (given with look_at)")),
+        key("look_at", Kind::Vec3, Optional("framed (given with position)")),
         key("up", Kind::Direction, vec3([0.0, 1.0, 0.0])),
-        key("fov_y_deg", Kind::Float(Range::open(0.0, 180.0)), Required),
-        key("width", SIZE, Required),
-        key("height", SIZE, Required),
-        key("near", Kind::Float(Range::POSITIVE), float(0.05)),
+        key("fov_y_deg", Kind::Float(Range::open(0.0, 180.0)), float(40.0)),
+        key("width", SIZE, int(1280)),
+        key("height", SIZE, Optional("720, or width over a glTF camera's aspect ratio")),
+        key("near", Kind::Float(Range::POSITIVE), Optional("0.05; fitted to the scene for a framed or glTF camera")),
         // and > near (checked by the parser)
-        key("far", Kind::Float(Range::POSITIVE), float(1000.0)),
+        key("far", Kind::Float(Range::POSITIVE), Optional("1000; fitted to the scene for a framed or glTF camera")),
     ],
 };
 

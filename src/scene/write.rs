@@ -125,19 +125,28 @@ fn unnameable_import(scene: &Scene, name: &str) -> bool {
 pub fn to_toml(scene: &Scene) -> String {
     let mut root = Table::new();
     let c = &scene.camera;
-    root.insert(
-        "camera".into(),
-        table(vec![
-            ("position", v3(c.position)),
-            ("look_at", v3(c.look_at)),
-            ("up", v3(c.up)),
-            ("fov_y_deg", num(c.fov_y_deg)),
-            ("width", int(c.width)),
-            ("height", int(c.height)),
-            ("near", num(c.near)),
-            ("far", num(c.far)),
-        ]),
-    );
+    // the keys the file gave: a glTF or framed camera is written as such, not as where it
+    // landed (docs/scene-format.md, "The camera")
+    let mut cam = match &c.source.kind {
+        CameraKind::Table => vec![("position", v3(c.position)), ("look_at", v3(c.look_at)), ("up", v3(c.up))],
+        CameraKind::Gltf(name) => vec![("gltf", text(name))],
+        CameraKind::Framed => vec![("up", v3(c.up))],
+    };
+    if !matches!(c.source.kind, CameraKind::Gltf(_)) {
+        cam.push(("fov_y_deg", num(c.fov_y_deg)));
+    }
+    cam.push(("width", int(c.width)));
+    let table_camera = matches!(c.source.kind, CameraKind::Table);
+    for (key, value, keep) in [
+        ("height", int(c.height), table_camera || c.source.height_set),
+        ("near", num(c.near), table_camera || c.source.near_set),
+        ("far", num(c.far), table_camera || c.source.far_set),
+    ] {
+        if keep {
+            cam.push((key, value));
+        }
+    }
+    root.insert("camera".into(), table(cam));
     if let Some(p) = &scene.probe {
         let mut t = vec![];
         match &p.source {
@@ -457,12 +466,12 @@ animation = { kind = "translate", velocity = [0.1, 0, 0] }
 fps = 24
 "#;
 
-    /// The keys [`EVERY_FEATURE`] cannot hold at once (a probe is a file, faces or a colour).
+    /// The keys [`EVERY_FEATURE`] cannot hold at once (a probe is a file, faces or a colour;
+    /// a camera is placed by its keys or by a glTF camera).
     const THE_ALTERNATIVES: &str = r#"
 [camera]
-position = [0.0, 0.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-fov_y_deg = 30.0
+gltf = "overview"
+near = 0.5
 width = 8
 height = 8
 [probe]

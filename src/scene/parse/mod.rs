@@ -413,7 +413,7 @@ impl Checker<'_> {
     }
 
     fn scene(&self, raw: RawScene, path: &Path, text: &str) -> Result<Scene, SceneError> {
-        let camera = self.camera(raw.camera)?;
+        let camera = self.camera(raw.camera.unwrap_or_default())?;
         let probe = raw.probe.map(|p| self.probe(p)).transpose()?;
         let ambient = self.vec3(&At::new("ambient", "ambient"), "color", raw.ambient.unwrap_or_default().color)?;
         let materials = raw
@@ -507,13 +507,42 @@ impl Checker<'_> {
             post,
             capture_points,
             fps,
+            origin: Vec3::ZERO,
         })
     }
 
     fn camera(&self, c: RawCamera) -> Result<Camera, SceneError> {
         let at = At::new("camera", "camera");
-        let position = self.vec3(&at, "position", Some(c.position))?;
-        let look_at = self.vec3(&at, "look_at", Some(c.look_at))?;
+        let gltf = self.text(&at, "gltf", c.gltf)?;
+        let kind = match (&gltf, c.position.is_some(), c.look_at.is_some()) {
+            (Some(name), false, false) => CameraKind::Gltf(name.clone()),
+            (Some(_), ..) => {
+                let key = if c.position.is_some() { "camera.position" } else { "camera.look_at" };
+                return Err(self.err(key, "does not go with camera.gltf (the glTF camera places the view)"));
+            }
+            (None, true, true) => CameraKind::Table,
+            (None, false, false) => CameraKind::Framed,
+            (None, given, _) => {
+                let (key, other) = if given { ("camera", "look_at") } else { ("camera", "position") };
+                return Err(self.err(
+                    key,
+                    format!(
+                        "missing key '{other}' (position and look_at go together; without both the scene is framed)"
+                    ),
+                ));
+            }
+        };
+        if gltf.is_some() {
+            for (key, set) in [("up", c.up.is_some()), ("fov_y_deg", c.fov_y_deg.is_some())] {
+                if set {
+                    return Err(
+                        self.err(&format!("camera.{key}"), "does not go with camera.gltf (the glTF camera sets it)")
+                    );
+                }
+            }
+        }
+        let position = c.position.map(|p| self.vec3(&at, "position", Some(p))).transpose()?.unwrap_or(Vec3::Z);
+        let look_at = c.look_at.map(|p| self.vec3(&at, "look_at", Some(p))).transpose()?.unwrap_or(Vec3::ZERO);
         let up = self.vec3(&at, "up", c.up)?;
         let Some(forward) = (look_at - position).try_normalize() else {
             return Err(self.err("camera.look_at", "must differ from camera.position"));
@@ -522,13 +551,22 @@ impl Checker<'_> {
         if up.cross(forward).length() < 1e-4 {
             return Err(self.err("camera.up", "must not be parallel to the view direction"));
         }
-        let fov_y_deg = self.float(&at, "fov_y_deg", Some(c.fov_y_deg))?;
-        let width = self.uint(&at, "width", Some(c.width))?;
-        let height = self.uint(&at, "height", Some(c.height))?;
-        let near = self.float(&at, "near", c.near)?;
-        let far = self.float(&at, "far", c.far)?;
+        let fov_y_deg = self.float(&at, "fov_y_deg", c.fov_y_deg)?;
+        let width = self.uint(&at, "width", c.width)?;
+        let height = self.uint_opt(&at, "height", c.height)?.unwrap_or(schema::DEFAULT_HEIGHT);
+        let near = self.real(&at, "near", c.near, |x| x as f32)?;
+        let far = self.real(&at, "far", c.far, |x| x as f32)?;
+        // a camera placed by its keys keeps every value; the others are fitted where not given
+        let placed = kind == CameraKind::Table;
+        let source = CameraSource {
+            kind,
+            near_set: placed || near.is_some(),
+            far_set: placed || far.is_some(),
+            height_set: placed || c.height.is_some(),
+        };
+        let (near, far) = (near.unwrap_or(schema::DEFAULT_NEAR), far.unwrap_or(schema::DEFAULT_FAR));
         let far = self.ensure("camera.far", far, far > near, &format!("> near ({near})"))?;
-        Ok(Camera { position, look_at, up, fov_y_deg, width, height, near, far })
+        Ok(Camera { position, look_at, up, fov_y_deg, ortho_half_height: None, width, height, near, far, source })
     }
 
     fn probe(&self, p: RawProbe) -> Result<ProbeDesc, SceneError> {

@@ -10,7 +10,7 @@ pub(super) type V3 = [f32; 3];
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawScene {
-    pub(super) camera: RawCamera,
+    pub(super) camera: Option<RawCamera>,
     pub(super) probe: Option<RawProbe>,
     pub(super) ambient: Option<RawAmbient>,
     #[serde(default)]
@@ -26,15 +26,16 @@ pub(super) struct RawScene {
     pub(super) animation: Option<RawSceneAnimation>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawCamera {
-    pub(super) position: V3,
-    pub(super) look_at: V3,
+    pub(super) gltf: Option<String>,
+    pub(super) position: Option<V3>,
+    pub(super) look_at: Option<V3>,
     pub(super) up: Option<V3>,
-    pub(super) fov_y_deg: f32,
-    pub(super) width: u32,
-    pub(super) height: u32,
+    pub(super) fov_y_deg: Option<f32>,
+    pub(super) width: Option<u32>,
+    pub(super) height: Option<u32>,
     pub(super) near: Option<f32>,
     pub(super) far: Option<f32>,
 }

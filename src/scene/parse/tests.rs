@@ -177,8 +177,10 @@ fn wrong_type() {
 
 #[test]
 fn missing_camera_and_missing_keys() {
-    let e = error("[probe]\ncolor = [1, 1, 1]\n", 1);
-    assert!(e.contains("missing key 'camera'"), "{e}");
+    // no [camera]: framed, 1280 × 720, near and far left to the fit (docs/scene-format.md)
+    let s = parse_scene("[probe]\ncolor = [1, 1, 1]\n", Path::new("s.toml")).unwrap();
+    assert_eq!(s.camera.source.kind, CameraKind::Framed);
+    assert_eq!((s.camera.width, s.camera.height, s.camera.source.near_set), (1280, 720, false));
     let e = error("\n[camera]\nposition = [0, 0, 1]\n", 2);
     assert!(e.contains("camera: missing key 'look_at'"), "{e}");
     let e = error(&EXAMPLE.replace("radius = 1.0\n", ""), 23);
