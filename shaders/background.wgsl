@@ -2,6 +2,9 @@
 // surface. A full-screen triangle at the far plane (depth 1), drawn after the local scene with
 // depth test <=, so only uncovered pixels look up the cube map along their view ray.
 
+// Capture faces: alpha is the drawn surface's distance, here infinity (forward.wgsl).
+override WRITE_DISTANCE: bool = false;
+
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) ndc: vec2<f32>,
@@ -22,5 +25,6 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let near = frame.inv_view_proj * vec4<f32>(in.ndc, 0.0, 1.0);
     let dir = normalize(far.xyz / far.w - near.xyz / near.w);
     let radiance = textureSample(env_cube, env_sampler, dir).rgb;
-    return vec4<f32>(radiance * f32(frame.flags.z), 1.0);
+    // alpha: in a capture face, the distance of what is drawn (forward.wgsl `target_alpha`)
+    return vec4<f32>(radiance * f32(frame.flags.z), select(1.0, AT_INFINITY, WRITE_DISTANCE));
 }

@@ -4,6 +4,10 @@
 
 const PI: f32 = 3.14159265358979;
 const TWO_PI: f32 = 6.28318530717959;
+// A cube texel's alpha for "infinitely far": the probe, and the background of a live capture
+// (forward.wgsl `parallax_dir`). The largest f16, so it survives an RGBA16F cube; squared it
+// stays finite in f32, and a texel mixed from it and a near surface still reads as far.
+const AT_INFINITY: f32 = 65504.0;
 
 // ---------------------------------------------------------------------------------------------
 // Direction <-> texel mappings. World: right-handed, +Y up. Cube faces +X, -X, +Y, -Y, +Z, -Z.

@@ -35,6 +35,7 @@ struct Object {
     material: Material,
     sphere: vec4<f32>,           // exact spheres: rest centre (xyz) and radius (w); else unused
     occlusion: vec4<f32>,        // x: 1 = take the static occluders live (no bake of them); y: 1 = none at all
+    capture: vec4<f32>,          // the live capture it reads: centre (xyz), w 1 (0: the static probe)
 }
 @group(1) @binding(0) var<uniform> object: Object;
 // The planes' baked grids side by side (src/render/mesh.rs OcclusionAtlas): rgb the local
@@ -75,6 +76,11 @@ override LIVE_OCCLUSION: bool = false;
 // draw whose fragment shader writes a depth of its own (docs/reliability.md, "Soak"); the
 // constant folds the write to the rasterised depth, which it does not leak on.
 override SPHERE_DEPTH: bool = true;
+// Capture faces: alpha holds the drawn surface's distance from the capture's centre (the
+// distance impostor `parallax_dir` reads; the background writes AT_INFINITY).
+override WRITE_DISTANCE: bool = false;
+// Steps of `parallax_dir` (docs/reflections.md; 0 = looked up from the capture's centre).
+override PARALLAX_STEPS: u32 = 8u;
 
 struct World {
     position: vec3<f32>,
@@ -339,6 +345,95 @@ fn glossy_radiance(r: vec3<f32>, n: f32, r_dx: vec3<f32>, r_dy: vec3<f32>) -> ve
     return mix(mirror, g, (n0 + 2.0) / (nf + 2.0));
 }
 
+// The distance impostor (Szirmay-Kalos, Aszódi, Lazányi & Premecz, "Approximate ray-tracing
+// on the GPU with distance impostors", Eurographics 2005; docs/reflections.md). A live
+// capture is a picture of the local scene from its centre c, and its alpha holds each
+// texel's distance ρ = |q − c| of the surface q drawn there. Looked up by r alone it shows
+// what c sees along r: right only for what is infinitely far. The ray from the shading point
+// x, p(t) = o + t·r (o = x − c), meets that surface where g(t) = |p| − ρ(p/|p|) turns from
+// negative (in front of what c sees there) to positive (behind it).
+//  - A linear search at t = s·a/(1 − a), a = i/(N + 1), i = 1 … N (N = PARALLAX_STEPS,
+//    s = 2 |o|, the object's own size: it reaches N·s), and one step far out, finds a sign
+//    change;
+//  - PARALLAX_BISECTIONS halvings narrow it. A surface crosses g continuously, so the bracket's
+//    g closes with it and the hit is interpolated there (regula falsi); a jump that stays open
+//    is a silhouette seen from c, which the ray passes behind, and the search goes on.
+//  - Without a hit, a ray that met nothing leaves for the background along r. One that went
+//    behind something meets what the capture does not hold: w = 1 says so, and a mirror reads
+//    the static probe along r there (the lobes of glossy and pbr lookups keep r).
+// What c cannot see (the far side of a neighbour) the ray cannot hit (docs/reflections.md,
+// "Where it fails"). One lookup in one loop, branch-free, no exit: lavapipe of Mesa 22.3
+// crashed on searches with a second lookup site, an inner loop, a `break` or a `return`.
+const PARALLAX_BISECTIONS: u32 = 4u;
+
+fn parallax_dir(x: vec3<f32>, r: vec3<f32>) -> vec4<f32> {
+    if (object.capture.w == 0.0) {
+        return vec4<f32>(r, 0.0);
+    }
+    let o = x - object.capture.xyz;
+    let lo = length(o);
+    let s = 2.0 * lo;
+    let da = 1.0 / f32(PARALLAX_STEPS + 1u);
+    var a = 0.0;            // the linear search's parameter
+    var ta = 0.0;           // the bracket [ta, tb] and g at its ends
+    var fa = -lo;           // g(0) < 0: the shading point is in front of what its capture shows
+    var tb = 0.0;
+    var fb = 0.0;
+    var halving = 0.0;      // > 0: narrowing a sign change (1 + the halvings done)
+    var met = 0.0;          // 1: a sign change was met
+    var done = 0.0;         // 1: a hit, at t_hit
+    var t_hit = 0.0;
+    for (var i = 0u; i < PARALLAX_STEPS + 1u + 2u * PARALLAX_BISECTIONS; i++) {
+        let narrowing = halving > 0.0;
+        // N steps, then one far out (a → 1, t ~ 2300 s): whether c sees past the ray's end
+        let last_a = 1.0 - da / 256.0;
+        let a_next = select(a + da, last_a, a + da > 1.0 - 0.5 * da);
+        let steps_left = a < last_a;
+        let live = done == 0.0 && (narrowing || steps_left);
+        let step = live && !narrowing;
+        a = select(a, a_next, step);
+        let t = select(min(s * a / (1.0 - a), 0.25 * AT_INFINITY), 0.5 * (ta + tb), narrowing);
+        let p = o + t * r;
+        let l = max(length(p), 1e-12);
+        let f = l - textureSampleLevel(env_cube, env_sampler, p / l, 0.0).a;
+        let front = f < 0.0;
+        // narrowing: keep the half with the sign change
+        let half = live && narrowing;
+        ta = select(ta, t, half && front);
+        fa = select(fa, f, half && front);
+        tb = select(tb, t, half && !front);
+        fb = select(fb, f, half && !front);
+        halving = select(halving, halving + 1.0, half);
+        let decide = half && halving > f32(PARALLAX_BISECTIONS);
+        let closes = fb - fa <= 2.0 * (tb - ta) + 0.05 * length(o + tb * r);
+        t_hit = select(t_hit, ta - fa * (tb - ta) / max(fb - fa, 1e-12), decide && closes);
+        done = select(done, 1.0, decide && closes);
+        halving = select(halving, 0.0, decide);
+        ta = select(ta, tb, decide && !closes);   // a silhouette: go on behind it
+        fa = select(fa, fb, decide && !closes);
+        // searching: a point in front moves the bracket's near end; the first one behind opens it
+        let opens = step && !front && fa < 0.0;
+        tb = select(tb, t, opens);
+        fb = select(fb, f, opens);
+        halving = select(halving, 1.0, opens);
+        met = select(met, 1.0, opens);
+        ta = select(ta, t, step && !opens);
+        fa = select(fa, f, step && !opens);
+    }
+    let hit_dir = normalize(o + t_hit * r);
+    return select(vec4<f32>(r, met), vec4<f32>(hit_dir, 0.0), done > 0.0);
+}
+
+// A capture face's alpha: the surface's distance from the capture's centre (WRITE_DISTANCE),
+// unless it is blended (`alpha` then weighs the colour and the blend keeps the distance behind).
+fn target_alpha(alpha: f32, blended: bool, frag: vec4<f32>) -> f32 {
+    if (!WRITE_DISTANCE || blended) {
+        return alpha;
+    }
+    let q = frame.inv_view_proj * vec4<f32>(pixel_ndc(frag.xy), frag.z, 1.0);
+    return length(q.xyz / q.w - frame.eye.xyz);
+}
+
 // What a reflecting pixel sees along r, tinted by the material: the mirror image, or (GLOSSY)
 // the glossy one.
 fn reflected_radiance(r: vec3<f32>, r_dx: vec3<f32>, r_dy: vec3<f32>) -> vec3<f32> {
@@ -346,6 +441,18 @@ fn reflected_radiance(r: vec3<f32>, r_dx: vec3<f32>, r_dy: vec3<f32>) -> vec3<f3
         return object.material.reflection.rgb * glossy_radiance(r, object.material.reflection.w, r_dx, r_dy);
     }
     return object.material.reflection.rgb * mirror_radiance(r, r_dx, r_dy);
+}
+
+// What a mirror pixel sees: `seen` from parallax_dir for the geometric mirror direction r —
+// its capture along the corrected direction, or where the capture cannot see (w = 1) the
+// static probe along r (a mirror; a glossy lobe stays with the capture).
+fn seen_radiance(seen: vec4<f32>, r: vec3<f32>, r_dx: vec3<f32>, r_dy: vec3<f32>) -> vec3<f32> {
+    let local = reflected_radiance(seen.xyz, r_dx, r_dy);
+    if (GLOSSY) {
+        return local;
+    }
+    let far = object.material.reflection.rgb * textureSampleGrad(probe_cube, env_sampler, r, r_dx, r_dy).rgb;
+    return select(local, far, seen.w > 0.5);
 }
 
 fn reflect_dir(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
@@ -505,7 +612,10 @@ fn pbr_light(s: PbrSurface, footprint: f32) -> Reflected {
 // the diffuse from the irradiance with the Fresnel weight (1 − F0)(1 − C), the bake's ΔE, the
 // emission. Occlusion (docs/pbr.md, "Occlusion"): the visibility V darkens the diffuse and,
 // as specular occlusion (Lagarde & de Rousiers 2014), the environment's specular.
-fn shade_pbr(p: vec3<f32>, pt: SurfacePoint, r_dx: vec3<f32>, r_dy: vec3<f32>, occlusion_in: vec4<f32>) -> vec3<f32> {
+// `shift`: how the distance impostor moves the geometric mirror direction at p (parallax_dir's
+// result less its input; zero without a capture), applied to the lobe's direction: computing
+// it here, in this shader, crashed lavapipe (Mesa 22.3).
+fn shade_pbr(p: vec3<f32>, pt: SurfacePoint, r_dx: vec3<f32>, r_dy: vec3<f32>, occlusion_in: vec4<f32>, shift: vec3<f32>) -> vec3<f32> {
     let m = object.material;
     if (surface.flags.z != 0u) {
         return pt.base;   // KHR_materials_unlit: the base colour is the radiance
@@ -524,7 +634,7 @@ fn shade_pbr(p: vec3<f32>, pt: SurfacePoint, r_dx: vec3<f32>, r_dy: vec3<f32>, o
     // lobe is centred on R; the true one leans towards n; Lagarde & de Rousiers 2014, eq. 56)
     let r_mirror = reflect(-s.v, s.n);
     let lean = (1.0 - s.a) * (sqrt(1.0 - s.a) + s.a);   // (their "roughness" is α)
-    let r = normalize(mix(s.n, r_mirror, lean));
+    let r = normalize(normalize(mix(s.n, r_mirror, lean)) + shift);
     let footprint = max(dot(r_dx, r_dx), dot(r_dy, r_dy)) / 12.0;
     let pre = ggx_prefiltered(r, s.rough, r_dx, r_dy);
     if (PBR_SAMPLES == 0u) {
@@ -579,12 +689,18 @@ fn vs_main(vin: Vertex) -> VsOut {
 @fragment
 fn fs_phong(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     // Only mirror-like materials pay for the cube lookup (a pipeline constant, see MIRROR).
-    let r = reflect_dir(in.world, in.normal);
-    let r_dx = dpdx(r);
-    let r_dy = dpdy(r);
+    let r_geometric = reflect_dir(in.world, in.normal);
+    var seen = vec4<f32>(r_geometric, 0.0);
+    if (MIRROR || LIGHTING == LIGHTING_PBR) {
+        seen = parallax_dir(in.world, r_geometric);
+    }
+    // the footprint of the mirror's own curvature: the corrected direction jumps at a
+    // neighbour's silhouette, and its differences there would blur the neighbour across it
+    let r_dx = dpdx(r_geometric);
+    let r_dy = dpdy(r_geometric);
     var env = vec3<f32>(0.0);
     if (MIRROR) {
-        env = reflected_radiance(r, r_dx, r_dy);
+        env = seen_radiance(seen, r_geometric, r_dx, r_dy);
     }
     var occlusion = baked(in.occlusion, in.local_light, in.occlusion_uv);
     occlusion.a *= live_visibility(in.world, in.normal);
@@ -593,10 +709,11 @@ fn fs_phong(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<
         if (ALPHA_MASK && pt.alpha < surface.params.z) {
             discard;   // alphaMode MASK
         }
-        let alpha = select(1.0, pt.alpha, surface.flags.y == 2u);
-        return vec4<f32>(shade_pbr(in.world, pt, r_dx, r_dy, occlusion), alpha);
+        let blended = surface.flags.y == 2u;
+        let alpha = target_alpha(select(1.0, pt.alpha, blended), blended, in.clip);
+        return vec4<f32>(shade_pbr(in.world, pt, r_dx, r_dy, occlusion, seen.xyz - r_geometric), alpha);
     }
-    return vec4<f32>(shade(in.world, select(-in.normal, in.normal, front), env, occlusion), 1.0);
+    return vec4<f32>(shade(in.world, select(-in.normal, in.normal, front), env, occlusion), target_alpha(1.0, false, in.clip));
 }
 
 // ---- exact spheres ----
@@ -674,12 +791,17 @@ fn fs_sphere(in: VsOut) -> SphereOut {
     let t = -b - sqrt(max(b * b - dot(oc, oc) + r * r, 0.0));
     let n = normalize(o + t * d - c);
     let p = c + r * n;
-    let refl = reflect(d, n);
-    let refl_dx = dpdx(refl);
-    let refl_dy = dpdy(refl);
+    let refl_geometric = reflect(d, n);
+    var seen = vec4<f32>(refl_geometric, 0.0);
+    if (MIRROR || LIGHTING == LIGHTING_PBR) {
+        seen = parallax_dir(p, refl_geometric);
+    }
+    // (the footprint of the sphere's curvature, as in fs_phong)
+    let refl_dx = dpdx(refl_geometric);
+    let refl_dy = dpdy(refl_geometric);
     var env = vec3<f32>(0.0);
     if (MIRROR) {
-        env = reflected_radiance(refl, refl_dx, refl_dy);
+        env = seen_radiance(seen, refl_geometric, refl_dx, refl_dy);
     }
     let clip = frame.view_proj * vec4<f32>(p, 1.0);
     if (mask == 0u) {
@@ -690,7 +812,7 @@ fn fs_sphere(in: VsOut) -> SphereOut {
     occlusion.a *= live_visibility(p, n);
     let depth = select(in.clip.z, clip.z / clip.w, SPHERE_DEPTH);
     if (LIGHTING == LIGHTING_PBR) {
-        return SphereOut(vec4<f32>(shade_pbr(p, factors_point(n), refl_dx, refl_dy, occlusion), 1.0), depth, mask);
+        return SphereOut(vec4<f32>(shade_pbr(p, factors_point(n), refl_dx, refl_dy, occlusion, seen.xyz - refl_geometric), 1.0), depth, mask);
     }
     return SphereOut(vec4<f32>(shade(p, n, env, occlusion), 1.0), depth, mask);
 }
@@ -708,9 +830,11 @@ struct VsFlatOut {
 fn lit_vertex(w: World) -> vec3<f32> {
     if (LIGHTING == LIGHTING_PBR) {
         let pt = surface_point(w.normal, true, texels_vertex(w.uv), w.tangent, w.color);
-        return shade_pbr(w.shade_pos, pt, vec3<f32>(0.0), vec3<f32>(0.0), vec4<f32>(w.local_light, w.occlusion));
+        let r = reflect_dir(w.shade_pos, w.normal);
+        let shift = parallax_dir(w.shade_pos, r).xyz - r;
+        return shade_pbr(w.shade_pos, pt, vec3<f32>(0.0), vec3<f32>(0.0), vec4<f32>(w.local_light, w.occlusion), shift);
     }
-    let r = reflect_dir(w.shade_pos, w.normal);
+    let r = parallax_dir(w.shade_pos, reflect_dir(w.shade_pos, w.normal)).xyz;
     var env = textureSampleLevel(env_cube, env_sampler, r, 0.0).rgb;
     if (object.material.reflection.w >= 0.0) {
         env = glossy_radiance(r, object.material.reflection.w, vec3<f32>(0.0), vec3<f32>(0.0));
@@ -740,7 +864,11 @@ fn vs_flat(vin: Vertex) -> VsFlatOut {
 }
 
 @fragment
-fn fs_gouraud(in: VsLitOut) -> @location(0) vec4<f32> { return vec4<f32>(in.color, 1.0); }
+fn fs_gouraud(in: VsLitOut) -> @location(0) vec4<f32> {
+    return vec4<f32>(in.color, target_alpha(1.0, false, in.clip));
+}
 
 @fragment
-fn fs_flat(in: VsFlatOut) -> @location(0) vec4<f32> { return vec4<f32>(in.color, 1.0); }
+fn fs_flat(in: VsFlatOut) -> @location(0) vec4<f32> {
+    return vec4<f32>(in.color, target_alpha(1.0, false, in.clip));
+}

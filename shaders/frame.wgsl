@@ -52,3 +52,6 @@ struct Occluders {
 @group(2) @binding(7) var dfg_table: texture_2d<f32>;
 // the radiance with mips, the dominant light masked out: what `specular_samples` reads
 @group(2) @binding(8) var ggx_source: texture_cube<f32>;
+// the static probe, in every environment: what a mirror reads where its live capture cannot see
+// (forward.wgsl `parallax_dir`)
+@group(2) @binding(9) var probe_cube: texture_cube<f32>;

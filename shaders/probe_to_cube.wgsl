@@ -127,5 +127,5 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     // an RGBA16F cube (adapters without f32 filtering) holds at most 65504: clamp, not Inf
     let radiance = min(sum / f32(k * k) * params.intensity, vec3<f32>(CUBE_MAX));
-    textureStore(dst, vec2<u32>(id.xy), id.z, vec4<f32>(radiance, 1.0));
+    textureStore(dst, vec2<u32>(id.xy), id.z, vec4<f32>(radiance, AT_INFINITY));   // a = distance
 }

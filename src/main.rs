@@ -36,6 +36,9 @@ enum Command {
         /// Also write every post-chain stage as stage_<name>.exr (docs/post.md).
         #[arg(long)]
         dump_stages: bool,
+        /// Override a scene key, checked as the file's own: `--set render.msaa=1` (repeatable).
+        #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+        sets: Vec<String>,
     },
     /// The desktop app: the renderer in a window with every parameter in an egui panel.
     #[cfg(feature = "app")]
@@ -158,12 +161,12 @@ fn run(cli: Cli) -> Result<()> {
     // a long occlusion bake (while loading any scene that asks for one) shows its progress
     ibl::bake::set_progress(Some(progress_bar("occlusion bake")));
     match cli.command {
-        Command::Render { scene, out, width, height, frames, fps, dump_stages } => {
+        Command::Render { scene, out, width, height, frames, fps, dump_stages, sets } => {
             if let Some(f) = fps {
                 anyhow::ensure!(f.is_finite() && f > 0.0, "--fps must be a positive number, got {f}");
             }
             anyhow::ensure!(frames != Some(0), "--frames must be at least 1");
-            let prepared = Prepared::load(&scene, size(width, height)?)?;
+            let prepared = Prepared::load_with(&scene, size(width, height)?, &sets)?;
             warn(&prepared);
             let gpu = gpu()?;
             let mut session = Session::upload_with(&gpu, prepared, dump_stages)?;

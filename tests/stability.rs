@@ -228,6 +228,13 @@ center = [0.0, 0.0, 0.0]
 radius = 1.0
 material = "mirror"
 capture = {capture}
+# a speck far below, out of the mirror's view: alone, the mirror would get no capture
+[[objects]]
+shape = "sphere"
+center = [0.0, -500.0, 0.0]
+radius = 0.01
+material = "mirror"
+capture = false
 "#,
                 camera = front_camera(256, 256)
             ),

@@ -11,7 +11,7 @@ import os
 import sys
 
 from . import (acquisition, check, experiments, frontier, fuzz, glossy, occlusion, pbr, post,
-               prefilter, probe, quality_fit, reference, sh, soak, stability, unwrap)
+               prefilter, probe, quality_fit, reference, reflections, sh, soak, stability, unwrap)
 from .io import ToolError
 
 # (module, the subcommands its add_arguments defines): the order is --help's
@@ -23,6 +23,7 @@ COMMANDS = (
     (reference, ("reference",)),
     (check, ("check",)),
     (experiments, ("experiment-captures", "experiment-accuracy")),
+    (reflections, ("experiment-reflections",)),
     (stability, ("experiment-stability",)),
     (occlusion, ("occlusion-reference", "occlusion-figure", "occlusion-accuracy")),
     (glossy, ("glossy-accuracy",)),

@@ -23,10 +23,11 @@ from .io import ToolError
 from .reference import cast, load_meshes, render_mitsuba
 from .scene import load_scene
 
+# the mirror and the chalk sphere on a grey ground; PLACES are the captures experiment's
 SCENE = """\
 [camera]
-position = [0.0, 2.6, 3.4]
-look_at = [0.0, 0.35, 0.0]
+position = {camera}
+look_at = {look_at}
 up = [0.0, 1.0, 0.0]
 fov_y_deg = 35.0
 width = {width}
@@ -53,7 +54,7 @@ lighting = "lambert"
 [[objects]]
 name = "mirror"
 shape = "sphere"
-center = [-0.55, 0.5, 0.0]
+center = {mirror}
 radius = 0.5
 segments = 128
 rings = 64
@@ -63,7 +64,7 @@ material = "mirror"
 [[objects]]
 name = "chalk"
 shape = "sphere"
-center = [0.5, 0.5, 0.0]
+center = {chalk}
 radius = 0.5
 material = "chalk"
 
@@ -75,6 +76,10 @@ normal = [0.0, 1.0, 0.0]
 size = 8.0
 material = "ground"
 """
+
+
+PLACES = dict(camera="[0.0, 2.6, 3.4]", look_at="[0.0, 0.35, 0.0]", mirror="[-0.55, 0.5, 0.0]",
+              chalk="[0.5, 0.5, 0.0]")
 
 
 def lum(c):
@@ -113,7 +118,7 @@ def captures(ibl: Path, probe: Path, out: Path, width: int = 256, height: int = 
              capture_resolution: int = 256, log=print) -> dict:
     """Run the experiment; write scenes, frames, the reference and results.json into `out`."""
     out.mkdir(parents=True, exist_ok=True)
-    fmt = dict(width=width, height=height, probe=Path(probe).resolve())
+    fmt = dict(width=width, height=height, probe=Path(probe).resolve(), **PLACES)
     dyn = out / "dynamic.toml"
     dyn.write_text(SCENE.format(capture=f"capture_resolution = {capture_resolution}", **fmt))
     sta = out / "static.toml"

@@ -38,6 +38,16 @@ name = "ball"
 shape = "sphere"
 radius = 1.0
 material = "mirror"
+
+# behind the camera: alone in its scene the ball would get no live capture (it would show only
+# the probe), and the runner's capture knob would have nothing to turn
+[[objects]]
+name = "speck"
+shape = "sphere"
+center = [0.0, 0.0, 9.0]
+radius = 0.1
+material = "mirror"
+capture = false
 """
 
 MIXED_SCENE = """\
@@ -377,7 +387,7 @@ budgets = [0.05]
     assert j["spp"] == 8 and j["frames"] == 2 and j["adapter"]["name"]
     # the reference's own noise, from its two half-sample renders
     nz = j["references"]["ball"]["noise"]
-    assert 0 < nz["objects"] < 0.5 and set(nz["per_object"]) == {"ball"}
+    assert 0 < nz["objects"] < 0.5 and set(nz["per_object"]) == {"ball", "speck"}
     names = [p["point"] for p in j["points"]]
     assert names[:3] == ["defaults", "taps=1", "capture_resolution=rule/4"]
     skipped = [s["point"] for s in j["skipped"]]
@@ -391,7 +401,7 @@ budgets = [0.05]
         assert p["frame_ms"] > 0 and p["passes"] and all(v >= 0 for v in p["passes"].values())
         e = p["errors"]
         assert e["objects"]["pixels"] + e["background"]["pixels"] == 64 * 64
-        assert set(e["per_object"]) == {"ball"}
+        assert set(e["per_object"]) == {"ball", "speck"}
         assert 0 <= e["objects"]["median_rel"] < 1
         assert e["flip_mean"] is None or 0 < e["flip_mean"] < 1
         assert isinstance(p["pareto"], bool)

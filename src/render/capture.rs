@@ -83,19 +83,38 @@ pub fn glossy_capture_face(sharpest: f32) -> u32 {
     (need.min(4096.0).ceil().max(1.0) as u32).next_power_of_two().max(16)
 }
 
+/// A capture the scene would have had and does not, and why (frame.json `captures_skipped`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SkippedCapture {
+    /// The object it would have belonged to.
+    pub object: usize,
+    /// Why it is not made.
+    pub why: String,
+}
+
 /// The captures a scene needs: one per object that `reflective(i)` says mirrors something and
 /// whose `capture` is on (sized from its bounding radius on screen unless set, and no finer
 /// than its sharpest lobe needs where `glossy(i)` gives one: every reflective material of the
-/// object is glossy), then one per capture point (128² unless set).
+/// object is glossy), then one per capture point (128² unless set). An object alone in its
+/// scene gets none: its own capture leaves it out, so it would show the probe it reads anyway
+/// (second result).
 pub fn plan(
     scene: &Scene,
     meshes: &[Mesh],
     reflective: impl Fn(usize) -> bool,
     glossy: impl Fn(usize) -> Option<f32>,
-) -> Vec<CapturePlan> {
+) -> (Vec<CapturePlan>, Vec<SkippedCapture>) {
     let mut plans = Vec::new();
+    let mut skipped = Vec::new();
     for (i, obj) in scene.objects.iter().enumerate() {
         if !(reflective(i) && obj.capture.enabled) {
+            continue;
+        }
+        if scene.objects.len() == 1 {
+            let why = "alone in the scene: its capture (which leaves it out) would show only the probe, \
+                       so it reads the static probe"
+                .to_string();
+            skipped.push(SkippedCapture { object: i, why });
             continue;
         }
         let (resolution, rule) = match obj.capture.resolution {
@@ -129,7 +148,7 @@ pub fn plan(
         };
         plans.push(CapturePlan { owner: None, point: Some(k), update: p.settings.update, resolution, rule });
     }
-    plans
+    (plans, skipped)
 }
 
 /// Which environment (cube + SH) a draw sees.
@@ -149,6 +168,8 @@ pub struct CaptureSet {
     pub pipes: Option<PassPipelines>,
     /// Per object.
     pub env_source: Vec<EnvSource>,
+    /// The captures not made, and why.
+    pub skipped: Vec<SkippedCapture>,
 }
 
 impl CaptureSet {
@@ -178,11 +199,10 @@ impl CaptureSet {
                 .iter()
                 .filter(move |d| d.object == i)
                 .map(|d| &scene.materials[d.material])
-                // a `pbr` metal reflects its neighbours too (docs/pbr.md, "Captures"); alone in
-                // the scene it has none, and its capture would show the probe it reads anyway
-                .filter(|m| m.reflectivity > 0.0 || (m.pbr() && m.metallic > 0.0 && scene.objects.len() > 1))
+                // a `pbr` metal reflects its neighbours too (docs/pbr.md, "Captures")
+                .filter(|m| m.reflectivity > 0.0 || (m.pbr() && m.metallic > 0.0))
         };
-        let plans = plan(
+        let (plans, skipped) = plan(
             scene,
             meshes,
             |i| reflecting(i).next().is_some() || scene.lit_by_own_capture(meshes, i),
@@ -254,13 +274,14 @@ impl CaptureSet {
                 samples: capture_samples,
                 reflection_taps: rs.reflection_taps,
                 specular_samples: rs.specular_samples,
+                parallax_steps: rs.parallax_steps,
                 live_occlusion,
                 sphere_depth: gpu.sphere_depth(),
             };
             let keys: Vec<_> = draws.iter().map(|d| d.pipeline).collect();
             PassPipelines::new(device, layouts, cube_format, cube_format, true, &spec, &keys)
         });
-        Ok(CaptureSet { captures, pipes, env_source })
+        Ok(CaptureSet { captures, pipes, env_source, skipped })
     }
 }
 

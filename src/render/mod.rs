@@ -100,6 +100,8 @@ pub struct Renderer {
     static_env: wgpu::BindGroup,
     captures: Vec<Capture>,
     env_source: Vec<EnvSource>,
+    /// The captures not made, and why (frame.json `captures_skipped`).
+    pub captures_not_made: Vec<capture::SkippedCapture>,
     geometry: SceneGeometry,
     /// The frame (what the post chain reads and frame.exr is) and the camera's own targets.
     targets: CameraTargets,
@@ -177,6 +179,7 @@ impl Renderer {
             samples,
             reflection_taps: rs.reflection_taps,
             specular_samples: rs.specular_samples,
+            parallax_steps: rs.parallax_steps,
             live_occlusion,
             sphere_depth: gpu.sphere_depth(),
         };
@@ -249,6 +252,7 @@ impl Renderer {
             static_env,
             captures: captures.captures,
             env_source: captures.env_source,
+            captures_not_made: captures.skipped,
             geometry,
             targets,
             antialiasing,
@@ -315,21 +319,28 @@ impl Renderer {
         self.blend_order.clear();
         self.blend_order.extend((0..self.geometry.draws.len()).filter(|&i| self.geometry.draws[i].pipeline.blend));
         self.blend_order.sort_by(|&a, &b| distance(b).total_cmp(&distance(a)).then(a.cmp(&b)));
-        let bytes = &mut self.object_bytes;
+        let mut bytes = std::mem::take(&mut self.object_bytes);
         bytes.clear();
         for (d, &live) in self.geometry.draws.iter().zip(&self.live_static) {
-            uniforms::push_slot(
-                bytes,
-                &ObjectUniform::new(self.models[d.object], &scene.materials[d.material], d.sphere, live),
-            );
+            // the capture the camera pass reads for it (a capture pass reading the static probe
+            // instead finds AT_INFINITY there: no correction)
+            let capture = match self.env_source[d.object] {
+                EnvSource::Static => None,
+                EnvSource::Own(k) => Some(self.capture_positions[k]),
+                EnvSource::Nearest => self.nearest_capture(d.object).map(|k| self.capture_positions[k]),
+            }
+            .filter(|_| scene.render.parallax_steps > 0);
+            let u = ObjectUniform::new(self.models[d.object], &scene.materials[d.material], d.sphere, live, capture);
+            uniforms::push_slot(&mut bytes, &u);
         }
+        self.object_bytes = bytes;
         // static occluders were written once, at creation
         if self.occluders.moves() {
             self.occluders.update(&self.models);
             queue.write_buffer(&self.slots.occluder_buffer, 0, bytemuck::bytes_of(&self.occluders.uniform));
         }
-        if !bytes.is_empty() {
-            queue.write_buffer(&self.slots.object_buffer, 0, bytes);
+        if !self.object_bytes.is_empty() {
+            queue.write_buffer(&self.slots.object_buffer, 0, &self.object_bytes);
         }
         let bytes = &mut self.uniform_bytes;
         bytes.clear();
@@ -354,17 +365,16 @@ impl Renderer {
             EnvSource::Static => &self.static_env,
             EnvSource::Own(k) => &self.captures[k].buffers[b].env,
             EnvSource::Nearest if in_capture => &self.static_env,
-            EnvSource::Nearest => {
-                let p = self.object_positions[d.object];
-                let k = (0..self.capture_positions.len())
-                    .min_by(|&a, &b| {
-                        p.distance_squared(self.capture_positions[a])
-                            .total_cmp(&p.distance_squared(self.capture_positions[b]))
-                    })
-                    .unwrap_or(0);
-                &self.captures[k].buffers[b].env
-            }
+            EnvSource::Nearest => &self.captures[self.nearest_capture(d.object).unwrap_or(0)].buffers[b].env,
         }
+    }
+
+    /// The live capture nearest object `object` this frame.
+    fn nearest_capture(&self, object: usize) -> Option<usize> {
+        let p = self.object_positions[object];
+        (0..self.capture_positions.len()).min_by(|&a, &b| {
+            p.distance_squared(self.capture_positions[a]).total_cmp(&p.distance_squared(self.capture_positions[b]))
+        })
     }
 
     fn draw_scene<'a>(

@@ -38,6 +38,7 @@ impl PbrInputs {
     pub fn views<'a>(&'a self, env: &'a Environment) -> PbrViews<'a> {
         let [sharp, rough, source] =
             env.ggx_views().unwrap_or([&env.cube.cube_view, &self.stand_in_cube_array, &env.cube.cube_view]);
-        PbrViews { sharp, rough, dfg: self.dfg.as_ref().map_or(&self.stand_in_2d, |t| &t.view), source }
+        let dfg = self.dfg.as_ref().map_or(&self.stand_in_2d, |t| &t.view);
+        PbrViews { sharp, rough, dfg, source, probe: &env.cube.cube_view }
     }
 }

@@ -56,6 +56,9 @@ pub struct PbrViews<'a> {
     /// The radiance cube with mips the GGX rungs are prefiltered from (the dominant light
     /// masked out): what `[render] specular_samples` reads.
     pub source: &'a wgpu::TextureView,
+    /// The static probe's radiance cube, in every environment: where a live capture cannot see
+    /// what a mirror's ray meets, the mirror reads the probe (shaders/forward.wgsl `parallax_dir`).
+    pub probe: &'a wgpu::TextureView,
 }
 
 impl Layouts {
@@ -129,6 +132,8 @@ impl Layouts {
                 texture_entry(6, wgpu::TextureViewDimension::CubeArray),
                 texture_entry(7, wgpu::TextureViewDimension::D2),
                 cube_entry(8),
+                // the static probe (PbrViews::probe)
+                cube_entry(9),
             ],
         });
         Layouts { frame, object, env, surface: super::surfaces::layout(device) }
@@ -159,6 +164,7 @@ impl Layouts {
                 wgpu::BindGroupEntry { binding: 6, resource: wgpu::BindingResource::TextureView(pbr.rough) },
                 wgpu::BindGroupEntry { binding: 7, resource: wgpu::BindingResource::TextureView(pbr.dfg) },
                 wgpu::BindGroupEntry { binding: 8, resource: wgpu::BindingResource::TextureView(pbr.source) },
+                wgpu::BindGroupEntry { binding: 9, resource: wgpu::BindingResource::TextureView(pbr.probe) },
             ],
         })
     }
@@ -221,6 +227,9 @@ pub struct Specialisation {
     pub live_occlusion: bool,
     /// Exact spheres write their hit's depth ([`crate::gpu::Gpu::sphere_depth`]).
     pub sphere_depth: bool,
+    /// Steps of the distance-impostor lookup of live captures (`[render] parallax_steps`,
+    /// shaders/forward.wgsl `parallax_dir`).
+    pub parallax_steps: u32,
 }
 
 impl PassPipelines {
@@ -249,6 +258,8 @@ impl PassPipelines {
                 ("PBR_SAMPLES", spec.specular_samples as f64),
                 ("ALPHA_MASK", key.mask as u32 as f64),
                 ("TEXTURES", key.textures as f64),
+                ("WRITE_DISTANCE", mirrored as u32 as f64),
+                ("PARALLAX_STEPS", spec.parallax_steps as f64),
             ]
         };
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
@@ -273,7 +284,17 @@ impl PassPipelines {
         };
         let forward = |vs: &str, fs: &str, constants: &[(&str, f64)], key: PipelineKey| {
             let cull_mode = if key.double_sided { None } else { Some(wgpu::Face::Back) };
-            let blend = key.blend.then_some(wgpu::BlendState::ALPHA_BLENDING);
+            // a capture face keeps the distance of the surface behind a blended one in alpha
+            let keep_alpha = wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::Zero,
+                dst_factor: wgpu::BlendFactor::One,
+                operation: wgpu::BlendOperation::Add,
+            };
+            let blend = key.blend.then_some(if mirrored {
+                wgpu::BlendState { color: wgpu::BlendState::ALPHA_BLENDING.color, alpha: keep_alpha }
+            } else {
+                wgpu::BlendState::ALPHA_BLENDING
+            });
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(fs),
                 layout: Some(&forward_layout),
@@ -330,7 +351,10 @@ impl PassPipelines {
             fragment: Some(wgpu::FragmentState {
                 module: &background_module,
                 entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &[("WRITE_DISTANCE", mirrored as u32 as f64)],
+                    ..Default::default()
+                },
                 targets: &[Some(target.into())],
             }),
             multiview_mask: None,

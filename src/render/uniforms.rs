@@ -129,6 +129,9 @@ pub struct ObjectUniform {
     /// x: 1 when the object takes the static occluders live (it has no bake of them); y: 1 when
     /// it takes no live occluder at all (its own capture sees them, `local_light`).
     pub occlusion: [f32; 4],
+    /// The live capture the draw reads: its centre and w = 1 (shaders/forward.wgsl
+    /// `parallax_dir`); w = 0 for the static probe.
+    pub capture: [f32; 4],
 }
 
 impl ObjectUniform {
@@ -137,6 +140,7 @@ impl ObjectUniform {
         material: &Material,
         sphere: Option<(Vec3, f32)>,
         (live_static, no_live): (bool, bool),
+        capture: Option<Vec3>,
     ) -> ObjectUniform {
         ObjectUniform {
             model: model.to_cols_array_2d(),
@@ -144,6 +148,7 @@ impl ObjectUniform {
             material: material.into(),
             sphere: sphere.map_or([0.0; 4], |(c, r)| c.extend(r).to_array()),
             occlusion: [live_static as u32 as f32, no_live as u32 as f32, 0.0, 0.0],
+            capture: capture.map_or([0.0; 4], |c| c.extend(1.0).to_array()),
         }
     }
 }
@@ -285,7 +290,7 @@ mod layout_tests {
             emissive
         });
         assert_wgsl_layout("forward", "Material", size_of::<MaterialGpu>(), f);
-        let f = crate::field_offsets!(ObjectUniform { model, normal_model, material, sphere, occlusion });
+        let f = crate::field_offsets!(ObjectUniform { model, normal_model, material, sphere, occlusion, capture });
         assert_wgsl_layout("forward", "Object", size_of::<ObjectUniform>(), f);
     }
 

@@ -603,6 +603,9 @@ pub struct RenderSettings {
     /// GGX rungs × DFG), N = the BRDF integral itself from N view-dependent GGX samples with
     /// filtered lookups (docs/pbr.md, "Two estimators").
     pub specular_samples: u32,
+    /// Steps of the distance-impostor lookup of live captures (0 = looked up from the capture's
+    /// centre, as if what it shows were infinitely far; docs/reflections.md).
+    pub parallax_steps: u32,
     /// Take a probe's dominant light (a small bright sun) out of the SH and shade it as a
     /// directional light (src/ibl/dominant.rs, docs/stability.md).
     pub dominant_light: bool,
@@ -692,6 +695,7 @@ impl Default for RenderSettings {
             anisotropy: d.uint("anisotropy"),
             reflection_taps: d.uint("reflection_taps"),
             specular_samples: d.uint("specular_samples"),
+            parallax_steps: d.uint("parallax_steps"),
             dominant_light: d.boolean("dominant_light"),
             resolution_scale: d.float("resolution_scale") as f32,
             quality: d.choice("quality", Quality::from_file_name),

@@ -1,0 +1,94 @@
+//! Local reflections in the right place (docs/reflections.md): a live capture looked up through
+//! the distance impostor (shaders/forward.wgsl `parallax_dir`) shows a neighbour where a ray
+//! traced from the mirror meets it; looked up from the capture's centre (`parallax_steps = 0`)
+//! it shows it smaller and nearer the middle.
+
+mod common;
+use common::*;
+use glam::Vec3;
+
+/// A mirror sphere and, 0.3 beside it, a red one that shines by its ambient term alone, under a
+/// black probe: the mirror's pixels are red exactly where their reflected ray meets the red sphere.
+fn scene(steps: u32) -> String {
+    format!(
+        "[camera]\nposition = [0.0, 0.0, 3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 24\nwidth = 160\nheight = 160\n\
+         [probe]\ncolor = [0.0, 0.0, 0.0]\n[ambient]\ncolor = [1.0, 1.0, 1.0]\n\
+         [[materials]]\nname = \"mirror\"\ndiffuse = [0.0, 0.0, 0.0]\nreflectivity = 1.0\n\
+         [[materials]]\nname = \"red\"\nlighting = \"lambert\"\nambient = [1.0, 0.0, 0.0]\ndiffuse = [0.0, 0.0, 0.0]\n\
+         [[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.5\nmaterial = \"mirror\"\ncapture_resolution = 256\n\
+         [[objects]]\nshape = \"sphere\"\ncenter = [1.2, 0.0, 0.0]\nradius = 0.4\nmaterial = \"red\"\n\
+         [render]\nmsaa = 1\nocclusion = \"none\"\nparallax_steps = {steps}\n"
+    )
+}
+
+/// Over the mirror's pixels (those whose centre ray meets it, a pixel in from its rim) that lie
+/// a pixel or more inside or outside the neighbour's reflection as a ray traced on the CPU
+/// finds it (the boundary pixel is left out: a one-pixel shift is no parallax): how many the
+/// trace says reflect the red sphere, and of those and of the others how many the frame shows
+/// right (red, resp. not).
+fn agreement(frame: &ibl::session::Frame, cam: &ibl::scene::Camera) -> (usize, usize, usize, usize) {
+    let (w, h) = (frame.width as i32, frame.height as i32);
+    let expected: Vec<Option<bool>> = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let (o, d) = camera_ray(cam, x as u32, y as u32);
+            let t = hit_sphere(o, d, Vec3::ZERO, 0.49)?;
+            let p = o + t * d;
+            let n = p.normalize();
+            let r = d - 2.0 * d.dot(n) * n;
+            Some(hit_sphere(p + 1e-4 * n, r, Vec3::new(1.2, 0.0, 0.0), 0.4).is_some())
+        })
+        .collect();
+    let at = |x: i32, y: i32| if x < 0 || y < 0 || x >= w || y >= h { None } else { expected[(y * w + x) as usize] };
+    let (mut red, mut red_right, mut other, mut other_right) = (0, 0, 0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let Some(e) = at(x, y) else { continue };
+            if (-1..=1).any(|dy| (-1..=1).any(|dx| at(x + dx, y + dy) != Some(e))) {
+                continue;
+            }
+            let shown = frame.rgba[(y * w + x) as usize][0] > 0.5;
+            if e {
+                red += 1;
+                red_right += shown as usize;
+            } else {
+                other += 1;
+                other_right += !shown as usize;
+            }
+        }
+    }
+    (red, red_right, other, other_right)
+}
+
+#[test]
+fn a_mirror_shows_its_neighbour_where_a_traced_ray_meets_it() {
+    let gpu = gpu();
+    let (session, corrected) = render_toml(&gpu, "refl-corrected", &scene(8));
+    let (red, red_right, other, other_right) = agreement(&corrected, &session.scene.camera);
+    assert!(red > 150 && other > 5000, "the neighbour's reflection: {red} of {} pixels", red + other);
+    let (hit, pass) = (red_right as f64 / red as f64, other_right as f64 / other as f64);
+    assert!(hit > 0.85 && pass > 0.995, "corrected: {hit:.3} of the neighbour's pixels, {pass:.4} of the others right");
+    // from the centre, the neighbour shrinks towards the middle of the mirror
+    let (session, centred) = render_toml(&gpu, "refl-centred", &scene(0));
+    let (red0, right0, ..) = agreement(&centred, &session.scene.camera);
+    let hit0 = right0 as f64 / red0 as f64;
+    assert!(hit0 < 0.6, "from the centre: {hit0:.3} of the neighbour's pixels right");
+    eprintln!("neighbour pixels right: corrected {hit:.3}, from the centre {hit0:.3}");
+}
+
+/// A capture only where it sees something local: a mirror alone in its scene would capture
+/// only the probe (its own capture leaves it out), so it reads the static probe, and frame.json
+/// says why; beside another object it gets its capture.
+#[test]
+fn a_lone_mirror_gets_no_capture_and_the_frame_says_why() {
+    let gpu = gpu();
+    let alone = scene(8)
+        .replace("[[objects]]\nshape = \"sphere\"\ncenter = [1.2, 0.0, 0.0]\nradius = 0.4\nmaterial = \"red\"\n", "");
+    assert_ne!(alone, scene(8), "the neighbour was taken out");
+    let (session, _) = render_toml(&gpu, "refl-alone", &alone);
+    assert_eq!(session.renderer.capture_count(), 0);
+    let skipped = &session.renderer.captures_not_made;
+    assert!(skipped.len() == 1 && skipped[0].object == 0 && skipped[0].why.contains("alone"), "{skipped:?}");
+    let (session, _) = render_toml(&gpu, "refl-pair", &scene(8));
+    assert_eq!((session.renderer.capture_count(), session.renderer.captures_not_made.len()), (1, 0));
+}
