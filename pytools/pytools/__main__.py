@@ -26,7 +26,7 @@ COMMANDS = (
     (reflections, ("experiment-reflections",)),
     (stability, ("experiment-stability",)),
     (occlusion, ("occlusion-reference", "occlusion-figure", "occlusion-accuracy")),
-    (glossy, ("glossy-accuracy",)),
+    (glossy, ("glossy-accuracy", "glossy-capture-sizes")),
     (pbr, ("pbr-accuracy",)),
     (soak, ("soak",)),
     (fuzz, ("fuzz",)),

@@ -165,6 +165,63 @@ def sun_probe(path: Path, width: int = 512, sky: float = 0.5, ratio: float = 1e5
     return path
 
 
+# ---- glossy captures: the error of a capture's face size ----------------------------------
+
+# a speck behind the camera: alone in its scene the sphere would get no live capture
+SPECK = """
+[[objects]]
+shape = "sphere"
+center = [0.0, 0.0, 9.0]
+radius = 0.05
+material = "glossy"
+capture = false
+"""
+
+
+def capture_sizes(ibl: Path, work: Path, probes=HELD_OUT, shininess=(8.0, 64.0),
+                  faces=(16, 32, 64, 128), size: int = 128, log=print) -> list:
+    """The glossy sphere reading its own live capture (of the probe alone: the speck is out of
+    its lobe) at each face size, against the brute force of the probe: what a capture's face
+    costs in accuracy (docs/glossy.md, "Captures")."""
+    from .reference import render_bruteforce
+    from .scene import load_scene
+    rows = []
+    root = Path(__file__).resolve().parents[2]
+    for p in probes:
+        src = Path(p) if Path(p).is_absolute() else root / p
+        small = reduce_latlong(src, work / "probes" / f"{src.stem}-{REDUCED_WIDTH}.exr")
+        for n in shininess:
+            folder = work / f"{src.stem}-n{n:g}-capture"
+            folder.mkdir(parents=True, exist_ok=True)
+            base = sphere_scene_text(small, n, size).replace("capture = false\n", "", 1) + SPECK
+            ref = mask = None
+            for face in (None,) + tuple(faces):
+                text = base if face is None else base.replace(
+                    'material = "glossy"\n', f'material = "glossy"\ncapture_resolution = {face}\n', 1)
+                scene_path = folder / f"face{face or 'rule'}.toml"
+                scene_path.write_text(text)
+                frame = render(ibl, scene_path, folder / f"render-{face or 'rule'}")
+                if ref is None:
+                    ref, mask = render_bruteforce(load_scene(scene_path))
+                info = json.loads((folder / f"render-{face or 'rule'}" / "frame.json").read_text())
+                err = relative_error(frame, ref.astype(np.float64), interior(mask))
+                err.update(probe=src.name, shininess=n, face=info["captures"][0]["resolution"],
+                           rule=face is None)
+                if log:
+                    log(f"{src.name} n={n:g} face {err['face']}{' (rule)' if face is None else ''}: "
+                        f"median {100 * err['median']:.2f} %, p90 {100 * err['p90']:.2f} %")
+                rows.append(err)
+    (work / "capture_sizes.json").write_text(json.dumps(rows, indent=1))
+    return rows
+
+
+def cmd_glossy_capture_sizes(a):
+    rows = capture_sizes(ibl_cli.find(a.ibl), Path(a.work), size=a.size, log=cli.log)
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=1) + "\n")
+    return 0
+
+
 # ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
 
 def cmd_glossy_accuracy(a):
@@ -198,3 +255,11 @@ def add_arguments(sub):
     s.add_argument("--json", help="also write the rows here")
     s.add_argument("--ibl", default=None)
     s.set_defaults(fn=cmd_glossy_accuracy)
+
+    s = sub.add_parser("glossy-capture-sizes", help="a glossy sphere reading its live capture at "
+                       "each face size (16 … 128, and the renderer's rule) against the brute force")
+    s.add_argument("--work", default="out/glossy-capture-sizes")
+    s.add_argument("--size", type=int, default=128, help="image edge in pixels")
+    s.add_argument("--json", help="also write the rows here")
+    s.add_argument("--ibl", default=None)
+    s.set_defaults(fn=cmd_glossy_capture_sizes)

@@ -27,6 +27,20 @@ def test_glossy_spheres_match_the_bruteforce_convolution(tmp_path, probe):
         assert r["p90"] <= 0.08, f"{probe} n={n}: {r}"
 
 
+@pytest.mark.parametrize("probe", G.HELD_OUT)
+def test_a_glossy_sphere_through_its_live_capture_meets_the_same_bound(tmp_path, probe):
+    # with its capture (a speck beside it, so that it gets one) at the renderer's face size: the
+    # same bound as the static probe's; at 16² and n = 64 the face is too coarse (6 %: it can
+    # fail), and with the old 8 samples a texel at 16² n = 8 was 5 % off (docs/glossy.md)
+    rows = G.capture_sizes(ibl_bin(), tmp_path, probes=(probe,), faces=(16,), size=96, log=None)
+    rule = {r["shininess"]: r for r in rows if r["rule"]}
+    for n in (8.0, 64.0):
+        assert rule[n]["non_finite"] == 0
+        assert rule[n]["median"] <= 0.02, f"{probe} n={n}: {rule[n]}"
+    coarse = next(r for r in rows if r["shininess"] == 64.0 and not r["rule"])
+    assert coarse["face"] == 16 and coarse["median"] > 2 * rule[64.0]["median"], coarse
+
+
 def test_a_bright_sun_leaves_no_fireflies(tmp_path):
     # a 0.5° sun 10⁵ x its sky: the light is taken out of the prefilter and reflected by its own
     # lobe; through the prefilter's filtered lookups instead (dominant_light = false) its

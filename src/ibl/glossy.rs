@@ -61,8 +61,17 @@ pub struct GlossySamples {
 impl GlossySamples {
     /// The static probe's: pytools `prefilter --samples 16`'s rule.
     pub const STATIC: GlossySamples = GlossySamples { base: 16, max: 1024 };
-    /// A live capture's (it is prefiltered every frame it is re-rendered).
+    /// A live capture's at a 128² face (it is prefiltered every frame it is re-rendered).
     pub const CAPTURE: GlossySamples = GlossySamples { base: 8, max: 256 };
+
+    /// A live capture's of face `face`: CAPTURE's at 128², and (128/face)² times its base on a
+    /// smaller face, the same work a level. The top levels of a small face hold wide lobes: with
+    /// 8 samples a 16² capture left a glossy sphere at n = 8 5 % off the brute force
+    /// (docs/glossy.md, "Captures").
+    pub fn for_capture(face: u32) -> GlossySamples {
+        let k = (128 / face.max(1)).max(1);
+        GlossySamples { base: (Self::CAPTURE.base * k * k).min(Self::CAPTURE.max), ..Self::CAPTURE }
+    }
 
     /// `base` at levels 0 and 1, × 4 per further level (the texel count falls by 4 a level, so
     /// each level costs about the same), capped: pytools `samples_for_level`.

@@ -357,7 +357,8 @@ impl CaptureBuffer {
         let cube = EnvCube::new(device, size, format);
         let mips = CubeMips::new(device, &cube);
         let sh = ShProjection::new(device, &cube, crate::ibl::CAPTURE_SH_FACE, light);
-        let glossy = glossy.then(|| Glossy::new(device, &cube, GlossySamples::CAPTURE, sh.light_param()));
+        let glossy =
+            glossy.then(|| Glossy::new(device, &cube, GlossySamples::for_capture(cube.size), sh.light_param()));
         let glossy_views = match &glossy {
             Some(g) => [&g.cubes[0].cube_view, &g.cubes[1].cube_view],
             None => [&cube.cube_view; 2],
