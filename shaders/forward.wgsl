@@ -80,7 +80,7 @@ override SPHERE_DEPTH: bool = true;
 // distance impostor `parallax_dir` reads; the background writes AT_INFINITY).
 override WRITE_DISTANCE: bool = false;
 // Steps of `parallax_dir` (docs/reflections.md; 0 = looked up from the capture's centre).
-override PARALLAX_STEPS: u32 = 8u;
+override PARALLAX_STEPS: u32 = 4u;
 
 struct World {
     position: vec3<f32>,

@@ -64,6 +64,11 @@ pub struct BenchReport {
     pub capture_resolution: Option<u32>,
     /// Measured frames that reused the captures (a static scene's captures are not re-rendered).
     pub capture_frames_skipped: u64,
+    /// Capture faces re-rendered and kept unchanged over the whole run, warm-up included
+    /// (docs/reflections.md, "Re-rendering what changed").
+    pub capture_faces_rendered: u64,
+    /// See `capture_faces_rendered`.
+    pub capture_faces_kept: u64,
     /// Frames in flight: 1 waits for each frame before the next (the per-pass table); more
     /// submit ahead and measure throughput and latency instead.
     pub in_flight: usize,
@@ -104,6 +109,8 @@ impl BenchReport {
             captures: session.renderer.capture_count(),
             capture_resolution: session.renderer.capture_resolution(),
             capture_frames_skipped: session.renderer.captures_skipped - skipped_before,
+            capture_faces_rendered: session.renderer.face_counts().0,
+            capture_faces_kept: session.renderer.face_counts().1,
             phases: BTreeMap::new(),
             unaccounted_ms: None,
             in_flight: 1,

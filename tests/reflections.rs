@@ -63,7 +63,7 @@ fn agreement(frame: &ibl::session::Frame, cam: &ibl::scene::Camera) -> (usize, u
 #[test]
 fn a_mirror_shows_its_neighbour_where_a_traced_ray_meets_it() {
     let gpu = gpu();
-    let (session, corrected) = render_toml(&gpu, "refl-corrected", &scene(8));
+    let (session, corrected) = render_toml(&gpu, "refl-corrected", &scene(4));
     let (red, red_right, other, other_right) = agreement(&corrected, &session.scene.camera);
     assert!(red > 150 && other > 5000, "the neighbour's reflection: {red} of {} pixels", red + other);
     let (hit, pass) = (red_right as f64 / red as f64, other_right as f64 / other as f64);
@@ -82,13 +82,43 @@ fn a_mirror_shows_its_neighbour_where_a_traced_ray_meets_it() {
 #[test]
 fn a_lone_mirror_gets_no_capture_and_the_frame_says_why() {
     let gpu = gpu();
-    let alone = scene(8)
+    let alone = scene(4)
         .replace("[[objects]]\nshape = \"sphere\"\ncenter = [1.2, 0.0, 0.0]\nradius = 0.4\nmaterial = \"red\"\n", "");
-    assert_ne!(alone, scene(8), "the neighbour was taken out");
+    assert_ne!(alone, scene(4), "the neighbour was taken out");
     let (session, _) = render_toml(&gpu, "refl-alone", &alone);
     assert_eq!(session.renderer.capture_count(), 0);
     let skipped = &session.renderer.captures_not_made;
     assert!(skipped.len() == 1 && skipped[0].object == 0 && skipped[0].why.contains("alone"), "{skipped:?}");
-    let (session, _) = render_toml(&gpu, "refl-pair", &scene(8));
+    let (session, _) = render_toml(&gpu, "refl-pair", &scene(4));
     assert_eq!((session.renderer.capture_count(), session.renderer.captures_not_made.len()), (1, 0));
+}
+
+/// A moving scene re-renders only the capture faces whose view changed: a mirror with a small
+/// sphere moving in front of its +X face re-renders that face each frame and keeps the other
+/// five (docs/reflections.md, "Re-rendering what changed"); a static scene stops re-rendering.
+#[test]
+fn only_the_capture_faces_that_see_a_change_are_re_rendered() {
+    let gpu = gpu();
+    let moving = scene(4).replace(
+        "center = [1.2, 0.0, 0.0]\nradius = 0.4\nmaterial = \"red\"\n",
+        "center = [3.0, 0.0, 0.0]\nradius = 0.3\nmaterial = \"red\"\nanimation = { kind = \"translate\", velocity = [0.0, 0.0, 0.3] }\n",
+    );
+    assert_ne!(moving, scene(4));
+    let path = write_scene("refl-faces", &moving);
+    let mut session = ibl::session::Session::load(&gpu, &path, None).unwrap();
+    for _ in 0..4 {
+        session.render(&gpu).unwrap();
+    }
+    // frame 0 renders all six (nothing was rendered from its keys); each later frame the +X face
+    let (rendered, kept) = session.renderer.face_counts();
+    assert_eq!((rendered, kept), (6 + 3, 3 * 5), "faces rendered, kept");
+    // a static scene: its captures settle and are then not re-rendered at all
+    let (mut session, _) = render_toml(&gpu, "refl-static", &scene(4));
+    let before = session.renderer.face_counts().0;
+    for _ in 0..6 {
+        session.render(&gpu).unwrap();
+    }
+    let (after, _) = session.renderer.face_counts();
+    assert!(after - before <= 6, "a static scene re-rendered {} faces in 6 frames", after - before);
+    assert!(session.renderer.captures_skipped >= 4, "{}", session.renderer.captures_skipped);
 }

@@ -98,7 +98,7 @@ def run(ibl: Path, probe: Path, out: Path, width=320, height=240, spp=1024, log=
     return res
 
 
-def figure(out: Path, png: Path, spp: int, steps=8):
+def figure(out: Path, png: Path, spp: int, steps=4):
     """Each scene's mirror: from the centre, through the impostor, Mitsuba, and the two
     relative-error maps (0 … 20 %)."""
     import matplotlib

@@ -322,6 +322,34 @@ pub fn faces_for_frame(update: CaptureUpdate, f: u64) -> ([u32; 6], usize) {
     (std::array::from_fn(|i| ((f * k + i as u64) % 6) as u32), k as usize)
 }
 
+/// Each object's bounding sphere at rest (centre, radius), from its meshes' vertices: what a
+/// capture face's frustum is tested against ([`in_face`]).
+pub fn object_bounds(scene: &Scene, meshes: &[Mesh]) -> Vec<(Vec3, f32)> {
+    (0..scene.objects.len())
+        .map(|i| {
+            let points = || meshes.iter().filter(|m| m.object == i).flat_map(|m| m.positions.iter().copied());
+            let (lo, hi) = points().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)));
+            let c = if lo.is_finite() { (lo + hi) * 0.5 } else { Vec3::ZERO };
+            (c, points().map(|p| p.distance(c)).fold(0.0, f32::max))
+        })
+        .collect()
+}
+
+/// Does the sphere (c, r) reach into cube face `face`'s 90° frustum from `eye`? The face sees
+/// the directions whose largest component is its axis: inside its four 45° side planes.
+pub fn in_face(face: u32, eye: Vec3, c: Vec3, r: f32) -> bool {
+    let q = c - eye;
+    if q.length() <= r {
+        return true; // the centre is inside the object: every face sees it
+    }
+    // the face's axis and its unit tangents (the unnormalised cube directions: ±1 components)
+    let at = |s: f64, t: f64| crate::probe::layout::cube_dir_f64(face, glam::DVec2::new(s, t)).as_vec3();
+    let axis = at(0.5, 0.5);
+    let (u, v) = (at(1.0, 0.5) - axis, at(0.5, 1.0) - axis);
+    let r2 = r * std::f32::consts::SQRT_2; // the side planes' normals (axis ± u) are √2 long
+    q.dot(axis + u) >= -r2 && q.dot(axis - u) >= -r2 && q.dot(axis + v) >= -r2 && q.dot(axis - v) >= -r2
+}
+
 /// View-projection of cube face `face` seen from `eye`, in the GPU cube convention: NDC x follows
 /// the face's u, NDC y its −v. That basis is left-handed in our right-handed world (cube maps are
 /// mirrored), so capture pipelines cull with clockwise front faces.
@@ -479,6 +507,22 @@ mod tests {
             let f = glossy_capture_face(n);
             assert!(crate::ibl::rung_shininess(f, 0) >= n && crate::ibl::rung_shininess(f / 2, 0) < n, "{n}: {f}");
         }
+    }
+
+    #[test]
+    fn a_face_sees_what_lies_in_its_frustum() {
+        let eye = Vec3::new(1.0, 2.0, 3.0);
+        // +X is face 0, −X face 1, +Y face 2
+        assert!(in_face(0, eye, eye + Vec3::new(5.0, 1.0, -1.0), 0.5));
+        assert!(!in_face(1, eye, eye + Vec3::new(5.0, 1.0, -1.0), 0.5));
+        assert!(!in_face(2, eye, eye + Vec3::new(5.0, 1.0, -1.0), 0.5));
+        // near the 45° edge between +X and +Y, a large sphere reaches into both
+        assert!(
+            in_face(0, eye, eye + Vec3::new(4.0, 4.2, 0.0), 1.0)
+                && in_face(2, eye, eye + Vec3::new(4.0, 4.2, 0.0), 1.0)
+        );
+        // a sphere around the eye is in every face
+        assert!((0..6).all(|f| in_face(f, eye, eye + Vec3::X * 0.1, 1.0)));
     }
 
     #[test]

@@ -147,6 +147,9 @@ pub struct Draw {
     pub surface: usize,
     /// The mean of its vertices in the rest pose: where blended draws are sorted from.
     pub centre: Vec3,
+    /// What capture faces draw: a sphere's coarser tessellation over the same vertices
+    /// (`scene::sphere_lod_indices`), else `batch`.
+    pub capture_batch: MeshBatch,
 }
 
 /// The scene's geometry: one vertex and one index buffer for the whole scene (rest pose), and
@@ -170,6 +173,16 @@ impl SceneGeometry {
             let flat = matches!(mat.shading, ShadingMode::Flat);
             let first = all_vertices.len();
             let batch = append(m, flat, &mut all_vertices, &mut all_indices);
+            let capture_batch = match scene.objects[m.object].shape {
+                crate::scene::Shape::Sphere { segments, rings, .. } if !flat => {
+                    let (ks, kr) = crate::scene::sphere_lod_strides(segments, rings);
+                    let lod = crate::scene::sphere_lod_indices(segments, rings, ks, kr);
+                    let first_index = all_indices.len() as u32;
+                    all_indices.extend_from_slice(&lod);
+                    MeshBatch { first_index, index_count: lod.len() as u32, base_vertex: batch.base_vertex }
+                }
+                _ => batch,
+            };
             if let (Some(x0), Some(map)) = (column, &m.occlusion_map) {
                 for v in &mut all_vertices[first..] {
                     v.occlusion_uv = atlas.uv(map, x0, Vec3::from(v.position));
@@ -212,6 +225,7 @@ impl SceneGeometry {
                 sphere: m.sphere,
                 surface: 0,
                 centre,
+                capture_batch,
             });
         }
         if all_vertices.is_empty() {

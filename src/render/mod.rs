@@ -122,6 +122,18 @@ pub struct Renderer {
     capture_settled: u64,
     /// Frames whose live captures were reused instead of re-rendered (a static scene's settle).
     pub captures_skipped: u64,
+    /// Which of its two buffers holds each capture's newest content.
+    capture_latest: Vec<usize>,
+    /// Per capture and face, what the face was last rendered from (`face_key`): a face whose
+    /// key is unchanged is kept, not re-rendered.
+    face_keys: Vec<[Vec<u8>; 6]>,
+    /// Capture faces re-rendered and kept so far (bench and tests: `face_counts`).
+    faces_rendered: u64,
+    faces_kept: u64,
+    /// Each capture's content version (+1 a refresh): a face that shows a mirror changes with it.
+    capture_versions: Vec<u64>,
+    /// Each object's bounding sphere at rest (centre, radius): what a face's frustum tests.
+    object_bounds: Vec<(Vec3, f32)>,
     /// Per-frame scratch (reused, not reallocated): object transforms and capture positions.
     models: Vec<Mat4>,
     uniform_bytes: Vec<u8>,
@@ -264,6 +276,12 @@ impl Renderer {
             capture_inputs: Vec::new(),
             capture_settled: 0,
             captures_skipped: 0,
+            capture_latest: vec![1; n_captures],
+            face_keys: vec![Default::default(); n_captures],
+            faces_rendered: 0,
+            faces_kept: 0,
+            capture_versions: vec![0; n_captures],
+            object_bounds: capture::object_bounds(scene, meshes),
             models: Vec::with_capacity(scene.objects.len()),
             object_bytes: Vec::new(),
             object_positions: Vec::with_capacity(scene.objects.len()),
@@ -288,7 +306,7 @@ impl Renderer {
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         let mut timer = PassTimer::disabled();
         for k in 0..self.captures.len() {
-            self.encode_capture(&mut encoder, &mut timer, k, &[0, 1, 2, 3, 4, 5], 1, None);
+            self.encode_capture(&mut encoder, &mut timer, k, &[0, 1, 2, 3, 4, 5], 1, None, None);
         }
         gpu.queue.submit([encoder.finish()]);
         gpu.wait()
@@ -359,14 +377,49 @@ impl Renderer {
     /// probe for every draw, used while priming). Inside capture passes diffuse objects keep the
     /// static probe's SH: taking it from captures would feed a capture back into itself, and a
     /// static scene would then change from frame to frame.
-    fn env_for(&self, d: &Draw, buffer: Option<usize>, in_capture: bool) -> &wgpu::BindGroup {
-        let Some(b) = buffer else { return &self.static_env };
+    fn env_for(&self, d: &Draw, buffers: Option<&[usize]>, in_capture: bool) -> &wgpu::BindGroup {
+        let Some(b) = buffers else { return &self.static_env };
         match self.env_source[d.object] {
             EnvSource::Static => &self.static_env,
-            EnvSource::Own(k) => &self.captures[k].buffers[b].env,
+            EnvSource::Own(k) => &self.captures[k].buffers[b[k]].env,
             EnvSource::Nearest if in_capture => &self.static_env,
-            EnvSource::Nearest => &self.captures[self.nearest_capture(d.object).unwrap_or(0)].buffers[b].env,
+            EnvSource::Nearest => {
+                let k = self.nearest_capture(d.object).unwrap_or(0);
+                &self.captures[k].buffers[b[k]].env
+            }
         }
+    }
+
+    /// What face `face` of capture `k` shows this frame, as bytes — its centre, and for each
+    /// object in its frustum the object's uniform slot (transform, material) and, for one with
+    /// a capture of its own, that capture's version — and which objects those are.
+    fn face_key(&self, k: usize, face: u32, versions: &[u64]) -> (Vec<u8>, Vec<bool>) {
+        let eye = self.capture_positions[k];
+        let owner = self.captures[k].plan.owner;
+        let mut key = bytemuck::bytes_of(&eye.to_array()).to_vec();
+        let mut seen = vec![false; self.object_bounds.len()];
+        for (i, &(c, r)) in self.object_bounds.iter().enumerate() {
+            if Some(i) == owner || !capture::in_face(face, eye, self.models[i].transform_point3(c), r) {
+                continue;
+            }
+            seen[i] = true;
+            key.extend_from_slice(&(i as u64).to_le_bytes());
+            if let EnvSource::Own(j) = self.env_source[i] {
+                key.extend_from_slice(&versions[j].to_le_bytes());
+            }
+            for (slot, d) in self.geometry.draws.iter().enumerate() {
+                if d.object == i {
+                    let at = slot * SLOT as usize;
+                    key.extend_from_slice(&self.object_bytes[at..at + SLOT as usize]);
+                }
+            }
+        }
+        (key, seen)
+    }
+
+    /// Capture faces re-rendered and kept (unchanged) over the frames so far.
+    pub fn face_counts(&self) -> (u64, u64) {
+        (self.faces_rendered, self.faces_kept)
     }
 
     /// The live capture nearest object `object` this frame.
@@ -383,25 +436,23 @@ impl Renderer {
         pipes: &'a PassPipelines,
         frame_slot: u32,
         skip_object: Option<usize>,
-        env_buffer: Option<usize>,
+        env_buffers: Option<&[usize]>,
+        visible: Option<&[bool]>,
     ) {
         pass.set_bind_group(0, &self.slots.frame_bind, &[frame_slot * SLOT as u32]);
         pass.set_vertex_buffer(0, self.geometry.vertices.slice(..));
         pass.set_index_buffer(self.geometry.indices.slice(..), wgpu::IndexFormat::Uint32);
         let draw = |pass: &mut wgpu::RenderPass<'a>, i: usize| {
             let d = &self.geometry.draws[i];
-            if Some(d.object) == skip_object {
-                return; // an object does not see itself in its own capture
+            if Some(d.object) == skip_object || visible.is_some_and(|v| !v[d.object]) {
+                return; // an object does not see itself in its own capture, nor a face what is outside it
             }
             pass.set_pipeline(pipes.forward(d.pipeline));
             pass.set_bind_group(1, &self.slots.object_bind, &[i as u32 * SLOT as u32]);
-            pass.set_bind_group(2, self.env_for(d, env_buffer, frame_slot > 0), &[]);
+            pass.set_bind_group(2, self.env_for(d, env_buffers, frame_slot > 0), &[]);
             pass.set_bind_group(3, self.surfaces.bind(d.surface), &[]);
-            pass.draw_indexed(
-                d.batch.first_index..d.batch.first_index + d.batch.index_count,
-                d.batch.base_vertex,
-                0..1,
-            );
+            let batch = if frame_slot > 0 { &d.capture_batch } else { &d.batch };
+            pass.draw_indexed(batch.first_index..batch.first_index + batch.index_count, batch.base_vertex, 0..1);
         };
         for (i, d) in self.geometry.draws.iter().enumerate() {
             if !d.pipeline.blend {
@@ -420,8 +471,11 @@ impl Renderer {
         }
     }
 
-    /// Render `faces` of capture `k` into buffer `write`, reading the other captures from
-    /// `read` (None: static probe), then rebuild its mips and SH.
+    /// Render `faces` of capture `k` into buffer `write` (the others copied from its other
+    /// buffer), reading the other captures from the buffers `read` names (None: the static
+    /// probe) and drawing in each face only the objects `visible` gives for it (None: all),
+    /// then rebuild its mips and SH.
+    #[allow(clippy::too_many_arguments)]
     fn encode_capture(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -429,7 +483,8 @@ impl Renderer {
         k: usize,
         faces: &[u32],
         write: usize,
-        read: Option<usize>,
+        read: Option<&[usize]>,
+        visible: Option<&[Vec<bool>; 6]>,
     ) {
         let c = &self.captures[k];
         let pipes = self.capture_pipes.as_ref().expect("capture pipelines exist when captures do");
@@ -469,7 +524,8 @@ impl Renderer {
                 let [x, y, w, h] = capture::Atlas::viewport(face, n);
                 pass.set_viewport(x, y, w, h, 0.0, 1.0);
                 pass.set_scissor_rect(face * n, 0, n, n);
-                self.draw_scene(&mut pass, pipes, c.first_slot + face, c.plan.owner, read);
+                let seen = visible.map(|v| v[face as usize].as_slice());
+                self.draw_scene(&mut pass, pipes, c.first_slot + face, c.plan.owner, read, seen);
             }
         }
         if let Some(resolve) = &c.atlas.resolve {
@@ -518,21 +574,40 @@ impl Renderer {
         self.update_uniforms(queue, scene, t);
         let f = self.frame_index;
         if self.captures_need_refresh() {
-            let g = self.capture_generation;
-            let (write, read) = ((g % 2) as usize, ((g + 1) % 2) as usize);
+            // every capture reads the others as the last frame left them
+            let read = self.capture_latest.clone();
+            let versions = self.capture_versions.clone();
             for k in 0..self.captures.len() {
                 let (faces, count) = faces_for_frame(self.captures[k].plan.update, f);
-                if let Some(glossy) = &self.captures[k].buffers[write].glossy {
-                    glossy.set_faces(queue, &faces[..count]);
+                // a face is re-rendered only when what it shows changed (docs/reflections.md,
+                // "Re-rendering what changed")
+                let mut dirty = Vec::with_capacity(6);
+                let mut visible: [Vec<bool>; 6] = Default::default();
+                for &face in &faces[..count] {
+                    let (key, seen) = self.face_key(k, face, &versions);
+                    if self.face_keys[k][face as usize] != key {
+                        self.face_keys[k][face as usize] = key;
+                        visible[face as usize] = seen;
+                        dirty.push(face);
+                    }
                 }
-                self.encode_capture(encoder, timer, k, &faces[..count], write, Some(read));
+                self.faces_rendered += dirty.len() as u64;
+                self.faces_kept += (count - dirty.len()) as u64;
+                if dirty.is_empty() {
+                    continue;
+                }
+                let write = 1 - self.capture_latest[k];
+                if let Some(glossy) = &self.captures[k].buffers[write].glossy {
+                    glossy.set_faces(queue, &dirty);
+                }
+                self.encode_capture(encoder, timer, k, &dirty, write, Some(&read), Some(&visible));
+                self.capture_latest[k] = write;
+                self.capture_versions[k] += 1;
             }
             self.capture_generation += 1;
         } else if !self.captures.is_empty() {
             self.captures_skipped += 1;
         }
-        // the buffer the last refresh wrote (buffer 1 holds the priming capture)
-        let write = ((self.capture_generation + 1) % 2) as usize;
         {
             let t = &self.targets;
             let resolve_target = match &t.resolve {
@@ -557,7 +632,7 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            self.draw_scene(&mut pass, &self.main, 0, None, Some(write));
+            self.draw_scene(&mut pass, &self.main, 0, None, Some(&self.capture_latest), None);
         }
         match &self.targets.resolve {
             CameraResolve::Shader(resolve) => resolve.encode(encoder, &self.targets.hdr_view, timer, "resolve"),

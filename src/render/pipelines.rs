@@ -259,7 +259,8 @@ impl PassPipelines {
                 ("ALPHA_MASK", key.mask as u32 as f64),
                 ("TEXTURES", key.textures as f64),
                 ("WRITE_DISTANCE", mirrored as u32 as f64),
-                ("PARALLAX_STEPS", spec.parallax_steps as f64),
+                // a mirror seen in a capture is small there: its own lookups stay uncorrected
+                ("PARALLAX_STEPS", if mirrored { 0.0 } else { spec.parallax_steps as f64 }),
             ]
         };
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };

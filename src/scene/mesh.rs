@@ -244,6 +244,33 @@ fn sphere(center: Vec3, radius: f32, segments: u32, rings: u32) -> (Vec<Vec3>, V
     (positions, normals, indices)
 }
 
+/// A coarser tessellation of the UV sphere of [`sphere`] over the same vertices: every
+/// `ks`-th meridian and `kr`-th latitude circle (`ks` divides `segments`, `kr` divides
+/// `rings`), the same winding. What capture faces draw a sphere with (src/render/mesh.rs): a
+/// sphere there covers a few texels, and the full mesh made capture faces vertex-bound.
+pub fn sphere_lod_indices(segments: u32, rings: u32, ks: u32, kr: u32) -> Vec<u32> {
+    let at = |i: u32, j: u32| 1 + (i - 1) * segments + (j * ks) % segments;
+    let south = 1 + (rings - 1) * segments;
+    let (s, r) = (segments / ks, rings / kr);
+    let mut indices = Vec::with_capacity((s * (2 * r - 2) * 3) as usize);
+    for j in 0..s {
+        indices.extend([0, at(kr, j), at(kr, j + 1)]);
+        for i in 1..r - 1 {
+            let (a0, a1, b0, b1) = (at(i * kr, j), at(i * kr, j + 1), at((i + 1) * kr, j), at((i + 1) * kr, j + 1));
+            indices.extend([a0, b0, b1, a0, b1, a1]);
+        }
+        indices.extend([south, at((r - 1) * kr, j + 1), at((r - 1) * kr, j)]);
+    }
+    indices
+}
+
+/// The strides of [`sphere_lod_indices`] for a `segments` × `rings` sphere: the coarsest that
+/// keeps at least 16 × 8 (1 when the counts do not divide).
+pub fn sphere_lod_strides(segments: u32, rings: u32) -> (u32, u32) {
+    let stride = |n: u32, least: u32| (1..=n).rev().find(|k| n % k == 0 && n / k >= least).unwrap_or(1);
+    (stride(segments, 16), stride(rings, 8))
+}
+
 /// Push a sphere's vertices out from `center` until no triangle cuts into the sphere of
 /// `radius`: every point of a triangle is at least as far from the centre as its plane, so
 /// scaling by radius / (nearest plane distance) makes the mesh bound the sphere, and a ray that
@@ -326,6 +353,26 @@ mod tests {
 
     fn mesh((positions, normals, indices): (Vec<Vec3>, Vec<Vec3>, Vec<u32>)) -> Mesh {
         Mesh::new(positions, normals, indices, 0, 0)
+    }
+
+    /// The coarse sphere of capture faces: over the full sphere's vertices, closed (every edge
+    /// in two triangles, once each way), facing out, 16 × 8 for the default 64 × 32.
+    #[test]
+    fn the_coarse_sphere_is_closed_and_faces_out() {
+        let (positions, normals, _) = sphere(Vec3::new(1.0, 2.0, 3.0), 0.5, 64, 32);
+        assert_eq!(sphere_lod_strides(64, 32), (4, 4));
+        assert_eq!(sphere_lod_strides(12, 7), (1, 1), "counts below 16 x 8 are kept");
+        let indices = sphere_lod_indices(64, 32, 4, 4);
+        assert_eq!(indices.len(), (16 * (2 * 8 - 2) * 3) as usize);
+        let m = Mesh::new(positions, normals, indices.clone(), 0, 0);
+        well_formed(&m);
+        let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
+        for t in indices.chunks_exact(3) {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *edges.entry((a.min(b), a.max(b))).or_default() += if a < b { 1 } else { -1 };
+            }
+        }
+        assert!(edges.values().all(|&v| v == 0), "every edge once each way");
     }
 
     /// The bounding mesh of an exact sphere contains the sphere: every triangle's plane is at

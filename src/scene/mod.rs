@@ -27,7 +27,10 @@ pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
 pub use framing::framing_warnings;
 pub use gltf_import::{camera_names, material_names};
 pub use gltf_report::{gltf_reports, GltfReport, ImageReport};
-pub use mesh::{build_meshes, build_meshes_reporting, plane_axes, sphere_mesh, Mesh, OcclusionMap};
+pub use mesh::{
+    build_meshes, build_meshes_reporting, plane_axes, sphere_lod_indices, sphere_lod_strides, sphere_mesh, Mesh,
+    OcclusionMap,
+};
 pub use parse::{load_scene, load_scene_with, parse_scene};
 pub use write::to_toml;
 
