@@ -338,3 +338,37 @@ fn the_bakes_dominant_light_is_the_one_the_gpu_finds() {
         }
     }
 }
+
+/// The floor's baked grid is smooth where the visibility is: its noise — each grid point against
+/// the mean of its four neighbours, 1.5 to 4 from under the ball, where the visibility is
+/// near-linear across them — is under 0.2 % at the default 256 rays a point (0.07 %; the raw
+/// estimate's is 0.48 % there, drawn as grid-aligned streaks by the bilinear lookup;
+/// src/bake/mod.rs `smooth_grid`).
+#[test]
+fn the_floors_bake_is_smooth() {
+    let text = scene("baked", "").replace("occlusion_samples = 1024\n", "");
+    let path = write_scene("ao-smooth", &text);
+    let prepared = ibl::session::Prepared::load(&path, None).unwrap();
+    let floor = prepared.meshes.iter().find(|m| m.occlusion_map.is_some()).expect("the floor's grid");
+    let grid = floor.occlusion_map.as_ref().unwrap();
+    let n = grid.cells as usize + 1;
+    let v = |i: usize, j: usize| grid.values[j * n + i];
+    let mut sq = 0.0f64;
+    let mut count = 0usize;
+    for j in 1..n - 1 {
+        for i in 1..n - 1 {
+            let p = grid.point(i as u32, j as u32);
+            let d = (p - glam::Vec3::new(0.0, 0.0, 0.0)).length();
+            // beyond the contact region (1.5 to 4 from under the ball: V changes slowly there)
+            if !(1.5..4.0).contains(&d) {
+                continue;
+            }
+            let around = (v(i - 1, j) + v(i + 1, j) + v(i, j - 1) + v(i, j + 1)) / 4.0;
+            sq += ((v(i, j) - around) as f64 / around as f64).powi(2);
+            count += 1;
+        }
+    }
+    let rms = (sq / count as f64).sqrt();
+    assert!(count > 500, "{count} grid points");
+    assert!(rms < 0.002, "the floor's bake is {:.2} % noisy point to point", 100.0 * rms);
+}

@@ -36,7 +36,7 @@ const LIGHT_MAGIC: &[u8; 8] = b"IBLLL001";
 /// exact instead of the AO approximation).
 const LIGHT_PASSES: usize = 3;
 /// Bumped when the light bake's output for the same inputs changes (in its cache key).
-const LIGHT_VERSION: u32 = 6;
+const LIGHT_VERSION: u32 = 7; // 7: reads the tent-filtered plane grids (smooth_grid)
 
 /// What frame.json records about a baked occlusion.
 #[derive(Debug, Clone, Serialize)]
@@ -428,7 +428,15 @@ pub fn bake(
         }
     };
     let seconds = if source == "baked" { start.elapsed().as_secs_f64() } else { 0.0 };
-    let plane_points = scatter(scene, meshes, &baked, &baked, &values, |m, v| m.occlusion = v, |g, v| g.values = v);
+    let plane_points = scatter(
+        scene,
+        meshes,
+        &baked,
+        &baked,
+        &values,
+        |m, v| m.occlusion = v,
+        |g, v| g.values = smooth_grid(v, g.cells),
+    );
     let mean_visibility = if values.is_empty() { 1.0 } else { values.iter().sum::<f32>() / values.len() as f32 };
 
     let local_light = match env {
@@ -506,7 +514,15 @@ pub fn bake(
                 }
             };
             let seconds = if source == "baked" { start.elapsed().as_secs_f64() } else { 0.0 };
-            scatter(scene, meshes, &baked, &kept, &delta, |m, v| m.local_light = v, |g, v| g.local_light = v);
+            scatter(
+                scene,
+                meshes,
+                &baked,
+                &kept,
+                &delta,
+                |m, v| m.local_light = v,
+                |g, v| g.local_light = smooth_grid(v, g.cells),
+            );
             // ΔE holds the occlusion now: the visibility the forward pass multiplies by is 1
             let ones = vec![1.0f32; values.len()];
             scatter(scene, meshes, &baked, &kept, &ones, |m, v| m.occlusion = v, |g, v| g.values = v);
@@ -553,6 +569,32 @@ fn progress(done: usize, total: usize) {
     if let Some(h) = PROGRESS.read().unwrap_or_else(|p| p.into_inner()).as_ref() {
         h(done, total)
     }
+}
+
+/// A plane grid's (`cells` + 1)² values filtered by the tent [1 2 1]/4 along each axis (edges
+/// clamped). Each grid point's estimate is its own rays' (a binomial's noise: 2.5 % at
+/// V = 0.8 with 256 rays), and bilinear interpolation between independent neighbours drew that
+/// noise as grid-aligned streaks on the floor; the tent cuts it to 0.375 × at a blur of one
+/// cell (`tests/occlusion.rs` `the_floors_bake_is_smooth`).
+fn smooth_grid<T>(values: Vec<T>, cells: u32) -> Vec<T>
+where
+    T: Copy + std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T>,
+{
+    let n = cells as usize + 1;
+    if values.len() != n * n || n < 3 {
+        return values;
+    }
+    let tent = |v: &[T], at: &dyn Fn(usize, usize) -> usize, i: usize, j: usize, along_i: bool| {
+        let (lo, hi) = if along_i {
+            (at(i.saturating_sub(1), j), at((i + 1).min(n - 1), j))
+        } else {
+            (at(i, j.saturating_sub(1)), at(i, (j + 1).min(n - 1)))
+        };
+        v[lo] * 0.25 + v[at(i, j)] * 0.5 + v[hi] * 0.25
+    };
+    let at = |i: usize, j: usize| j * n + i;
+    let rows: Vec<T> = (0..n * n).map(|k| tent(&values, &at, k % n, k / n, true)).collect();
+    (0..n * n).map(|k| tent(&rows, &at, k % n, k / n, false)).collect()
 }
 
 /// Hand the per-point `values` (in the order of `bake_points_of`: the points of the meshes
