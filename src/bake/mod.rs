@@ -36,7 +36,7 @@ const LIGHT_MAGIC: &[u8; 8] = b"IBLLL001";
 /// exact instead of the AO approximation).
 const LIGHT_PASSES: usize = 3;
 /// Bumped when the light bake's output for the same inputs changes (in its cache key).
-const LIGHT_VERSION: u32 = 7; // 7: reads the tent-filtered plane grids (smooth_grid)
+const LIGHT_VERSION: u32 = 8; // 8: every pass reads the tent-filtered plane grids (scatter)
 
 /// What frame.json records about a baked occlusion.
 #[derive(Debug, Clone, Serialize)]
@@ -428,15 +428,7 @@ pub fn bake(
         }
     };
     let seconds = if source == "baked" { start.elapsed().as_secs_f64() } else { 0.0 };
-    let plane_points = scatter(
-        scene,
-        meshes,
-        &baked,
-        &baked,
-        &values,
-        |m, v| m.occlusion = v,
-        |g, v| g.values = smooth_grid(v, g.cells),
-    );
+    let plane_points = scatter(scene, meshes, &baked, &baked, &values, |m, v| m.occlusion = v, |g, v| g.values = v);
     let mean_visibility = if values.is_empty() { 1.0 } else { values.iter().sum::<f32>() / values.len() as f32 };
 
     let local_light = match env {
@@ -514,15 +506,7 @@ pub fn bake(
                 }
             };
             let seconds = if source == "baked" { start.elapsed().as_secs_f64() } else { 0.0 };
-            scatter(
-                scene,
-                meshes,
-                &baked,
-                &kept,
-                &delta,
-                |m, v| m.local_light = v,
-                |g, v| g.local_light = smooth_grid(v, g.cells),
-            );
+            scatter(scene, meshes, &baked, &kept, &delta, |m, v| m.local_light = v, |g, v| g.local_light = v);
             // ΔE holds the occlusion now: the visibility the forward pass multiplies by is 1
             let ones = vec![1.0f32; values.len()];
             scatter(scene, meshes, &baked, &kept, &ones, |m, v| m.occlusion = v, |g, v| g.values = v);
@@ -599,8 +583,9 @@ where
 
 /// Hand the per-point `values` (in the order of `bake_points_of`: the points of the meshes
 /// `baked` says) to the meshes `write` says: to a plane's grid (made here if it has none yet),
-/// to the vertices of the rest. Returns the number of plane grid points among the values.
-fn scatter<T: Clone>(
+/// filtered by [`smooth_grid`], to the vertices of the rest. Returns the number of plane grid
+/// points among the values.
+fn scatter<T: Copy + std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T>>(
     scene: &Scene,
     meshes: &mut [Mesh],
     baked: &[bool],
@@ -619,7 +604,8 @@ fn scatter<T: Clone>(
             Some(grid) => {
                 let count = ((grid.cells + 1) * (grid.cells + 1)) as usize;
                 if write[i] {
-                    to_grid(m.occlusion_map.get_or_insert(grid), values[at..at + count].to_vec());
+                    let cells = grid.cells;
+                    to_grid(m.occlusion_map.get_or_insert(grid), smooth_grid(values[at..at + count].to_vec(), cells));
                 }
                 at += count;
                 plane_points += count;

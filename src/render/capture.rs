@@ -322,19 +322,6 @@ pub fn faces_for_frame(update: CaptureUpdate, f: u64) -> ([u32; 6], usize) {
     (std::array::from_fn(|i| ((f * k + i as u64) % 6) as u32), k as usize)
 }
 
-/// Each object's bounding sphere at rest (centre, radius), from its meshes' vertices: what a
-/// capture face's frustum is tested against ([`in_face`]).
-pub fn object_bounds(scene: &Scene, meshes: &[Mesh]) -> Vec<(Vec3, f32)> {
-    (0..scene.objects.len())
-        .map(|i| {
-            let points = || meshes.iter().filter(|m| m.object == i).flat_map(|m| m.positions.iter().copied());
-            let (lo, hi) = points().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)));
-            let c = if lo.is_finite() { (lo + hi) * 0.5 } else { Vec3::ZERO };
-            (c, points().map(|p| p.distance(c)).fold(0.0, f32::max))
-        })
-        .collect()
-}
-
 /// Does the sphere (c, r) reach into cube face `face`'s 90° frustum from `eye`? The face sees
 /// the directions whose largest component is its axis: inside its four 45° side planes.
 pub fn in_face(face: u32, eye: Vec3, c: Vec3, r: f32) -> bool {

@@ -114,8 +114,6 @@ pub struct Renderer {
     pub environment: Environment,
     /// Frames encoded so far (scene time, round-robin faces).
     frame_index: u64,
-    /// Frames whose captures were re-rendered; its parity picks the capture buffer written.
-    capture_generation: u64,
     /// What the captures were last rendered from (object slots, then the capture faces' frame
     /// slots), and how many refreshes in a row saw it: a static scene stops re-rendering them.
     capture_inputs: Vec<u8>,
@@ -134,6 +132,10 @@ pub struct Renderer {
     capture_versions: Vec<u64>,
     /// Each object's bounding sphere at rest (centre, radius): what a face's frustum tests.
     object_bounds: Vec<(Vec3, f32)>,
+    /// Each object's draws (their uniform slots), for the face keys.
+    object_draws: Vec<Vec<usize>>,
+    /// Scratch of `encode_frame`, reused: a face's key as built this frame.
+    key_scratch: Vec<u8>,
     /// Per-frame scratch (reused, not reallocated): object transforms and capture positions.
     models: Vec<Mat4>,
     uniform_bytes: Vec<u8>,
@@ -255,6 +257,9 @@ impl Renderer {
             })
             .collect();
         gpu.queue.write_buffer(&slots.occluder_buffer, 0, bytemuck::bytes_of(&occluders.uniform));
+        let object_draws = (0..scene.objects.len())
+            .map(|i| geometry.draws.iter().enumerate().filter(|(_, d)| d.object == i).map(|(s, _)| s).collect())
+            .collect();
         let mut renderer = Renderer {
             width,
             height,
@@ -272,7 +277,6 @@ impl Renderer {
             readback,
             environment,
             frame_index: 0,
-            capture_generation: 0,
             capture_inputs: Vec::new(),
             capture_settled: 0,
             captures_skipped: 0,
@@ -281,7 +285,9 @@ impl Renderer {
             faces_rendered: 0,
             faces_kept: 0,
             capture_versions: vec![0; n_captures],
-            object_bounds: capture::object_bounds(scene, meshes),
+            object_bounds: crate::scene::bounding_spheres(scene, meshes),
+            object_draws,
+            key_scratch: Vec::new(),
             models: Vec::with_capacity(scene.objects.len()),
             object_bytes: Vec::new(),
             object_positions: Vec::with_capacity(scene.objects.len()),
@@ -390,31 +396,33 @@ impl Renderer {
         }
     }
 
-    /// What face `face` of capture `k` shows this frame, as bytes — its centre, and for each
-    /// object in its frustum the object's uniform slot (transform, material) and, for one with
-    /// a capture of its own, that capture's version — and which objects those are.
-    fn face_key(&self, k: usize, face: u32, versions: &[u64]) -> (Vec<u8>, Vec<bool>) {
+    /// What face `face` of capture `k` shows this frame, as bytes into `key` — its centre, and
+    /// for each object in its frustum the object's uniform slots (transform, material) and, for
+    /// one with a capture of its own, that capture's version (`versions`).
+    fn face_key(&self, k: usize, face: u32, versions: &[u64], key: &mut Vec<u8>) {
         let eye = self.capture_positions[k];
-        let owner = self.captures[k].plan.owner;
-        let mut key = bytemuck::bytes_of(&eye.to_array()).to_vec();
-        let mut seen = vec![false; self.object_bounds.len()];
-        for (i, &(c, r)) in self.object_bounds.iter().enumerate() {
-            if Some(i) == owner || !capture::in_face(face, eye, self.models[i].transform_point3(c), r) {
-                continue;
-            }
-            seen[i] = true;
+        key.clear();
+        key.extend_from_slice(bytemuck::bytes_of(&eye.to_array()));
+        for i in self.face_objects(k, face) {
             key.extend_from_slice(&(i as u64).to_le_bytes());
             if let EnvSource::Own(j) = self.env_source[i] {
                 key.extend_from_slice(&versions[j].to_le_bytes());
             }
-            for (slot, d) in self.geometry.draws.iter().enumerate() {
-                if d.object == i {
-                    let at = slot * SLOT as usize;
-                    key.extend_from_slice(&self.object_bytes[at..at + SLOT as usize]);
-                }
+            for &slot in &self.object_draws[i] {
+                let at = slot * SLOT as usize;
+                key.extend_from_slice(&self.object_bytes[at..at + SLOT as usize]);
             }
         }
-        (key, seen)
+    }
+
+    /// The objects whose bounding sphere reaches into face `face` of capture `k` this frame
+    /// (its owner left out: an object does not see itself in its own capture).
+    fn face_objects(&self, k: usize, face: u32) -> impl Iterator<Item = usize> + '_ {
+        let (eye, owner) = (self.capture_positions[k], self.captures[k].plan.owner);
+        // (2 % wider: an exact sphere's bounding mesh stands out of the sphere by its tessellation)
+        self.object_bounds.iter().enumerate().filter_map(move |(i, &(c, r))| {
+            (Some(i) != owner && capture::in_face(face, eye, self.models[i].transform_point3(c), 1.02 * r)).then_some(i)
+        })
     }
 
     /// Capture faces re-rendered and kept (unchanged) over the frames so far.
@@ -583,14 +591,19 @@ impl Renderer {
                 // "Re-rendering what changed")
                 let mut dirty = Vec::with_capacity(6);
                 let mut visible: [Vec<bool>; 6] = Default::default();
+                let mut key = std::mem::take(&mut self.key_scratch);
                 for &face in &faces[..count] {
-                    let (key, seen) = self.face_key(k, face, &versions);
-                    if self.face_keys[k][face as usize] != key {
-                        self.face_keys[k][face as usize] = key;
+                    self.face_key(k, face, &versions, &mut key);
+                    let kept = &mut self.face_keys[k][face as usize];
+                    if *kept != key {
+                        kept.clone_from(&key);
+                        let mut seen = vec![false; self.object_bounds.len()];
+                        self.face_objects(k, face).for_each(|i| seen[i] = true);
                         visible[face as usize] = seen;
                         dirty.push(face);
                     }
                 }
+                self.key_scratch = key;
                 self.faces_rendered += dirty.len() as u64;
                 self.faces_kept += (count - dirty.len()) as u64;
                 if dirty.is_empty() {
@@ -604,7 +617,6 @@ impl Renderer {
                 self.capture_latest[k] = write;
                 self.capture_versions[k] += 1;
             }
-            self.capture_generation += 1;
         } else if !self.captures.is_empty() {
             self.captures_skipped += 1;
         }

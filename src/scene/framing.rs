@@ -69,11 +69,12 @@ pub(super) fn place_camera(scene: &mut Scene, meshes: &[Mesh], cameras: &[GltfCa
             cam.position = centre + Vec3::Z * (radius / half.sin());
         }
     }
+    let (near, far) = fitted_clip(cam, &spheres);
     if !cam.source.far_set {
-        cam.far = far_given.unwrap_or_else(|| fitted_clip(cam, &spheres).1);
+        cam.far = far_given.unwrap_or(far);
     }
     if !cam.source.near_set && cam.ortho_half_height.is_none() && matches!(cam.source.kind, CameraKind::Framed) {
-        cam.near = fitted_clip(cam, &spheres).0;
+        cam.near = near;
     }
     if !(cam.far > cam.near) {
         return Err(error(format!("camera: far ({}) must be beyond near ({})", cam.far, cam.near)));
@@ -81,16 +82,17 @@ pub(super) fn place_camera(scene: &mut Scene, meshes: &[Mesh], cameras: &[GltfCa
     Ok(())
 }
 
-/// Each object's bounding sphere at rest: a sphere's own, a plane's circumscribed one, a glTF
-/// model's about the centre of its box.
-fn bounding_spheres(scene: &Scene, meshes: &[Mesh]) -> Vec<(Vec3, f32)> {
+/// Each object's bounding sphere at rest (centre, radius): a sphere's own, a plane's
+/// circumscribed one, a glTF model's about the centre of its vertices' box. What a framed
+/// camera fits and a capture face's frustum tests (src/render/capture.rs `in_face`).
+pub fn bounding_spheres(scene: &Scene, meshes: &[Mesh]) -> Vec<(Vec3, f32)> {
     let spheres = scene.objects.iter().enumerate().map(|(i, o)| match o.shape {
         Shape::Sphere { center, radius, .. } => (center, radius),
         Shape::Plane { center, size, .. } => (center, size * std::f32::consts::FRAC_1_SQRT_2),
         Shape::Gltf { .. } => {
             let points = || meshes.iter().filter(|m| m.object == i).flat_map(|m| m.positions.iter().copied());
             let (lo, hi) = points().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(p), hi.max(p)));
-            let centre = (lo + hi) * 0.5;
+            let centre = if lo.is_finite() { (lo + hi) * 0.5 } else { Vec3::ZERO };
             (centre, points().map(|p| p.distance(centre)).fold(0.0, f32::max))
         }
     });

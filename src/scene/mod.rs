@@ -24,7 +24,7 @@ use glam::{Mat4, Vec3};
 pub use crate::codes::{DiffuseMethod, LightingModel, ToneMapper};
 pub use crate::error::SceneError;
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
-pub use framing::framing_warnings;
+pub use framing::{bounding_spheres, framing_warnings};
 pub use gltf_import::{camera_names, material_names};
 pub use gltf_report::{gltf_reports, GltfReport, ImageReport};
 pub use mesh::{
