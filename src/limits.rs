@@ -28,6 +28,12 @@ pub const MAX_TEXT_BYTES: u64 = 16 << 20;
 pub const MAX_GLTF_BUFFER_BYTES: u64 = 1 << 30;
 /// Levels of a glTF node hierarchy (deeper is taken for a cycle).
 pub const MAX_GLTF_NODE_DEPTH: usize = 64;
+/// Mesh instances one glTF file's node graph may make (every node with a mesh, once per path
+/// to it from the scene's roots, × its EXT_mesh_gpu_instancing count): each is a mesh the
+/// import builds and a draw. A graph that doubles over 22 levels makes 4 M one-triangle
+/// instances under the triangle limit, minutes and gigabytes of work; a large real asset has
+/// thousands (docs/reliability.md).
+pub const MAX_GLTF_INSTANCES: u64 = 1 << 16;
 /// GPU memory of the render targets (the camera's, with its samples and supersampling) and of
 /// the live captures (two cube buffers with mips each, their atlas and MSAA targets, their
 /// glossy prefilter), estimated from the sizes before any is allocated
@@ -56,6 +62,7 @@ pub fn table() -> Vec<(&'static str, u64)> {
         ("capture_points", MAX_CAPTURE_POINTS as u64),
         ("gltf_buffer_bytes", MAX_GLTF_BUFFER_BYTES),
         ("gltf_node_depth", MAX_GLTF_NODE_DEPTH as u64),
+        ("gltf_instances", MAX_GLTF_INSTANCES),
         ("target_bytes", MAX_TARGET_BYTES),
         ("bake_rays", MAX_BAKE_RAYS),
         ("texture_edge", MAX_TEXTURE_EDGE as u64),

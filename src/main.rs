@@ -105,7 +105,17 @@ enum Command {
 fn size(scene_w: Option<u32>, scene_h: Option<u32>) -> Result<Option<(u32, u32)>> {
     match (scene_w, scene_h) {
         (None, None) => Ok(None),
-        (Some(w), Some(h)) => Ok(Some((w, h))),
+        (Some(w), Some(h)) => {
+            // the scene file's own camera keys are held to the same bounds (docs/reliability.md)
+            let max = ibl::limits::MAX_DIMENSION;
+            if !(1..=max).contains(&w) || !(1..=max).contains(&h) {
+                anyhow::bail!("--width {w} --height {h}: each side must be 1 to {max} pixels");
+            }
+            if w as u64 * h as u64 > ibl::limits::MAX_PIXELS {
+                anyhow::bail!("--width {w} --height {h}: over {} pixels", ibl::limits::MAX_PIXELS);
+            }
+            Ok(Some((w, h)))
+        }
         _ => anyhow::bail!("--width and --height go together"),
     }
 }
@@ -325,6 +335,7 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    ibl::files::install_signal_cleanup();
     // A bug must still end as one line and a non-zero exit, never a backtrace.
     std::panic::set_hook(Box::new(|info| {
         let msg = info
@@ -336,7 +347,18 @@ fn main() -> ExitCode {
         eprintln!("error: internal error: {}", ibl::error::one_line(&msg));
         std::process::exit(3);
     }));
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // --help and --version print as clap writes them; a usage error is one line, exit 2
+        Err(e) if !e.use_stderr() => e.exit(),
+        Err(e) => {
+            let text = e.render().to_string();
+            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("bad arguments");
+            let msg = first.trim().trim_start_matches("error:").trim();
+            eprintln!("error: {} (ibl --help lists the arguments)", ibl::error::one_line(msg));
+            return ExitCode::from(2);
+        }
+    };
     // Headless: keep Mesa's device-select layer from probing for a display (it prints to stderr
     // when there is none). Set before any thread exists; we choose the adapter ourselves.
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none() {

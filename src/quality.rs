@@ -29,6 +29,8 @@ pub struct Model {
     pub mirror: MirrorModel,
     /// Error model of diffuse objects.
     pub diffuse: DiffuseModel,
+    /// Error model of `pbr` (glTF metallic-roughness) objects.
+    pub pbr: PbrModel,
     /// Frame-time model.
     pub cost: CostModel,
     /// Factor on every prediction: the 90th percentile of measured / predicted over the fit
@@ -79,12 +81,41 @@ pub struct DiffuseModel {
     pub floor_per_sun_share: f64,
     /// Added when other objects are in the scene (no occlusion or interreflection).
     pub floor_local: f64,
+    /// Added instead when other objects are in the scene and their light on each other is
+    /// baked (`occlusion = "auto"` bakes where objects meet: docs/occlusion.md).
+    pub floor_local_baked: f64,
     /// One sample a pixel instead of four, × (100 px / radius on screen): silhouettes.
     pub msaa1: f64,
     /// The sphere mesh's normals instead of the exact sphere.
     pub mesh: f64,
     /// Rendering at half resolution (`resolution_scale = 0.5`), upsampled.
     pub half_resolution: f64,
+}
+
+/// Median relative luminance error of a `pbr` object (glTF metallic-roughness, docs/pbr.md):
+/// its floor is what the split-sum IBL, the occlusion texture and the textures' filtering leave
+/// against the path tracer (self-shadowing and interreflection the real-time path lacks); the
+/// knobs as for diffuse objects, plus the probe cube (its metals reflect it).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+pub struct PbrModel {
+    /// Error at the most accurate settings (a fraction, 0.01 = 1 %).
+    pub floor: f64,
+    /// Added when other objects are in the scene.
+    pub floor_local: f64,
+    /// One sample a pixel instead of four, × (100 px / radius on screen): silhouettes and the
+    /// textures' detail.
+    pub msaa1: f64,
+    /// The sphere mesh's normals instead of the exact sphere.
+    pub mesh: f64,
+    /// Rendering at half resolution (`resolution_scale = 0.5`), upsampled.
+    pub half_resolution: f64,
+    /// Probe cube at 1/2 of the rule's size.
+    pub cube_half: f64,
+    /// Probe cube at 1/4 of the rule's size.
+    pub cube_quarter: f64,
+    /// Factor on the floor at supersample 2: the path tracer averages the shading of a pixel's
+    /// texture detail (normal-mapped, specular), one shading sample a pixel shades its average.
+    pub supersample2: f64,
 }
 
 /// Frame milliseconds = fixed + Σ coefficient × feature (features in millions).
@@ -108,6 +139,15 @@ pub struct CostModel {
     pub ms_per_capture_mtexel_msaa4: f64,
     /// Per million frame pixels, for the upsample pass of `resolution_scale` < 1.
     pub ms_per_mpx_upsample: f64,
+    /// Per million `pbr` pixels (× supersample²): the microfacet shading and its texture
+    /// reads.
+    pub ms_per_pbr_mpx: f64,
+    /// Per million pixels (× supersample², × log2(capture size / 16) / 2) of mirrors looked up
+    /// through their live capture's distance correction (`parallax_steps` > 0: a search of
+    /// several lookups a tap, docs/reflections.md), and extra with 4× MSAA.
+    pub ms_per_parallax_mpx: f64,
+    /// Extra per million distance-corrected mirror pixels with 4× MSAA.
+    pub ms_per_parallax_mpx_msaa4: f64,
 }
 
 const MODEL_JSON: &str = include_str!("../assets/frontier/model.json");
@@ -136,13 +176,20 @@ pub struct Features {
     pub moving: bool,
     /// The probe cube size the rule picks.
     pub cube_rule: u32,
+    /// `[render] parallax_steps`: 0 looks captures up from their centre (no search).
+    pub parallax_steps: u32,
+    /// The occlusion and the light the objects send each other are baked (`occlusion` baked,
+    /// or `auto` choosing it: predicted before the bake, which comes after this choice).
+    pub baked: bool,
 }
 
 /// One object as the models see it.
 #[derive(Debug, Clone, Serialize)]
 pub struct ObjectFeatures {
-    /// Reflectivity ≥ 0.5 (the mirror model applies; else the diffuse one).
+    /// Reflectivity ≥ 0.5 and not `pbr` (the mirror model applies; else the diffuse one).
     pub mirror: bool,
+    /// One of its materials is `lighting = "pbr"` (the pbr model applies).
+    pub pbr: bool,
     /// Estimated from a 64-column grid of camera rays against the objects.
     pub pixels: f64,
     /// Bounding radius on screen in pixels (the frame height when the camera is inside it).
@@ -205,6 +252,28 @@ impl Model {
         let local = f.objects.len() > 1;
         let ss = if s.supersample >= 2 { self.mirror.supersample2 } else { 1.0 };
         let silhouette = 100.0 / o.radius_px.max(1.0);
+        if o.pbr {
+            let p = &self.pbr;
+            let floor = (p.floor + if local { p.floor_local } else { 0.0 })
+                * if s.supersample >= 2 { p.supersample2 } else { 1.0 };
+            let mut e2 = floor * floor;
+            if s.msaa < 4 {
+                e2 += (p.msaa1 * silhouette * ss).powi(2);
+            }
+            if o.sphere && !s.exact_spheres {
+                e2 += (p.mesh * ss).powi(2);
+            }
+            if s.resolution_scale < 1.0 {
+                e2 += p.half_resolution.powi(2);
+            }
+            e2 += match s.cube_step {
+                0 => 0.0,
+                -1 => p.cube_half,
+                _ => p.cube_quarter,
+            }
+            .powi(2);
+            return e2.sqrt();
+        }
         if o.mirror {
             let m = &self.mirror;
             let mut terms = vec![m.floor];
@@ -238,7 +307,12 @@ impl Model {
             (aliasing + l * l).sqrt()
         } else {
             let d = &self.diffuse;
-            let floor = d.floor + d.floor_per_sun_share * f.sun_share + if local { d.floor_local } else { 0.0 };
+            let local_floor = match (local, f.baked) {
+                (false, _) => 0.0,
+                (true, false) => d.floor_local,
+                (true, true) => d.floor_local_baked,
+            };
+            let floor = d.floor + d.floor_per_sun_share * f.sun_share + local_floor;
             let mut e2 = floor * floor;
             if s.msaa < 4 {
                 e2 += (d.msaa1 * silhouette * ss).powi(2);
@@ -280,6 +354,23 @@ impl Model {
         let mpx = frame_mpx * ss2;
         let mirror_mpx: f64 = f.objects.iter().filter(|o| o.mirror).map(|o| o.pixels).sum::<f64>() * 1e-6 * ss2;
         let sphere_mpx: f64 = f.objects.iter().filter(|o| o.sphere).map(|o| o.pixels).sum::<f64>() * 1e-6 * ss2;
+        let pbr_mpx: f64 = f.objects.iter().filter(|o| o.pbr).map(|o| o.pixels).sum::<f64>() * 1e-6 * ss2;
+        // weighted by log2(N / 16) / 2 for a capture of N²: an assumption (a larger capture's
+        // lookups miss the cache more) that this machine's timings neither confirm nor refute
+        // (docs/reflections.md, "What it costs")
+        let parallax_mpx: f64 = if f.parallax_steps > 0 {
+            f.objects
+                .iter()
+                .filter(|o| o.mirror)
+                .filter_map(|o| {
+                    Some(o.pixels * (capture_size(o.capture_rule?, s.capture_step) as f64 / 16.0).log2() / 2.0)
+                })
+                .sum::<f64>()
+                * 1e-6
+                * ss2
+        } else {
+            0.0
+        };
         let capture_mtexels: f64 = if f.moving {
             f.objects
                 .iter()
@@ -295,6 +386,8 @@ impl Model {
             + if s.exact_spheres { sphere_mpx * c.ms_per_sphere_mpx_exact } else { 0.0 }
             + capture_mtexels * (c.ms_per_capture_mtexel + msaa4 * c.ms_per_capture_mtexel_msaa4)
             + if scale < 1.0 { frame_mpx * c.ms_per_mpx_upsample } else { 0.0 }
+            + pbr_mpx * c.ms_per_pbr_mpx
+            + parallax_mpx * (c.ms_per_parallax_mpx + msaa4 * c.ms_per_parallax_mpx_msaa4)
     }
 }
 
@@ -575,11 +668,19 @@ pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: 
             let r_px = cam.radius_on_screen_px(radius, distance);
             let radius_px = if r_px.is_finite() { r_px as f64 } else { cam.height as f64 };
             let reflectivity = mine.iter().map(|m| scene.materials[m.material].reflectivity).fold(0.0f32, f32::max);
+            let pbr = mine.iter().any(|m| scene.materials[m.material].lighting == crate::scene::LightingModel::Pbr);
             let sphere = matches!(o.shape, Shape::Sphere { .. })
                 && o.material.is_some_and(|m| scene.materials[m].shading == ShadingMode::Phong);
             let capture_rule = (reflectivity > 0.0 && o.capture.enabled)
                 .then(|| crate::render::capture_resolution_for(cam, radius, distance).0);
-            ObjectFeatures { mirror: reflectivity >= 0.5, pixels: pixels[i], radius_px, sphere, capture_rule }
+            ObjectFeatures {
+                mirror: reflectivity >= 0.5 && !pbr,
+                pbr,
+                pixels: pixels[i],
+                radius_px,
+                sphere,
+                capture_rule,
+            }
         })
         .collect();
     Features {
@@ -590,5 +691,13 @@ pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: 
         probe_detail: probe_detail(probe),
         moving: !scene.is_static(),
         cube_rule,
+        parallax_steps: scene.render.parallax_steps,
+        baked: match scene.render.occlusion {
+            crate::scene::OcclusionMode::Baked => true,
+            crate::scene::OcclusionMode::Auto => {
+                crate::bake::choose_occlusion(scene, meshes).0 == crate::scene::OcclusionMode::Baked
+            }
+            _ => false,
+        },
     }
 }

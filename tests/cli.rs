@@ -110,6 +110,41 @@ fn missing_scene_file() {
     assert_clean_failure(&out, "nope.toml", &dir);
 }
 
+/// `--width` / `--height` are held to the scene file's camera bounds: a zero, an oversize side
+/// or too many pixels is one line naming the flags, for `render` and `bench` alike.
+#[test]
+fn out_of_range_sizes_are_one_line_errors() {
+    let scene = scene_with_probe("cli-size", &asset("probes/pisa.hdr"), "");
+    let dir = scene.parent().unwrap().join("out");
+    for (w, h) in [("16", "0"), ("0", "16"), ("16385", "8"), ("16384", "16384")] {
+        let s = scene.to_str().unwrap();
+        for args in [vec!["render", s, "--out", dir.to_str().unwrap()], vec!["bench", s, "--frames", "1"]] {
+            let out = ibl(&[&args[..], &["--width", w, "--height", h]].concat());
+            assert_clean_failure(&out, &format!("--width {w} --height {h}"), &dir);
+        }
+    }
+}
+
+/// A usage error (an unknown command or flag, a value that does not parse, a missing argument)
+/// is one line with exit 2, as every other error; `--help` still prints the whole help.
+#[test]
+fn argument_errors_are_one_line() {
+    let dir = temp_dir("cli-args");
+    for (args, needle) in [
+        (vec!["render", "s.toml", "--width", "-1"], "-1"),
+        (vec!["render", "s.toml", "--frames", "x"], "'x'"),
+        (vec!["bench", "s.toml", "--in-flight", "9"], "9"),
+        (vec!["nonsense"], "nonsense"),
+        (vec!["render"], "required"),
+    ] {
+        let out = ibl(&args);
+        assert_clean_failure(&out, needle, &dir);
+    }
+    let help = ibl(&["render", "--help"]);
+    assert_eq!(help.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&help.stdout).lines().count() > 5);
+}
+
 #[test]
 fn missing_probe_file() {
     let scene = scene_with_probe("cli-missing-probe", Path::new("does_not_exist.hdr"), "");
@@ -381,4 +416,129 @@ fn check_lists_each_models_materials() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("Cameras.gltf): materials: none; cameras (camera.gltf): #0, #1"), "{text}");
     assert!(text.contains("gltf = \"#1\""), "the camera is written as the file names it: {text}");
+}
+
+/// Names in `dir` (hidden ones too).
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|r| r.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect())
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Every frame set in `dir` is whole (exr, post exr, png, json), and no temporary file or lock
+/// is left.
+fn assert_whole_sets(dir: &Path) -> usize {
+    let names = names_in(dir);
+    assert!(!names.iter().any(|n| n.contains(".tmp") || n == ".ibl.lock"), "left behind: {names:?}");
+    let stems: Vec<&str> = names.iter().filter_map(|n| n.strip_suffix(".json")).collect();
+    for s in &stems {
+        for f in [format!("{s}.exr"), format!("{s}.png"), format!("{}.exr", s.replacen("frame", "post", 1))] {
+            assert!(names.contains(&f), "{f} missing beside {s}.json: {names:?}");
+        }
+    }
+    assert_eq!(names.iter().filter(|n| n.ends_with(".png")).count(), stems.len(), "{names:?}");
+    stems.len()
+}
+
+/// Under a file-size limit (`ulimit -f`) the write fails as a write error — one line, exit 2 —
+/// instead of SIGXFSZ killing the process with no word and its temporary file left.
+#[test]
+fn a_file_size_limit_is_a_write_error() {
+    let scene = scene_with_probe("cli-fsize", &asset("probes/pisa.hdr"), "");
+    let dir = scene.parent().unwrap().join("out");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = Command::new("sh")
+        .args(["-c", "ulimit -f 8; exec \"$0\" \"$@\"", env!("CARGO_BIN_EXE_ibl"), "render"])
+        .args([scene.to_str().unwrap(), "--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_clean_failure(&out, "cannot write", &dir);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("too large"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(assert_whole_sets(&dir), 0);
+}
+
+/// SIGTERM (or SIGINT) while a sequence is being written ends the run with one line and exit
+/// 128 + 15, its temporary files and lock removed and every set it published whole.
+#[test]
+fn a_signal_removes_the_temporary_files() {
+    let scene = scene_with_probe("cli-signal", &asset("probes/pisa.hdr"), "");
+    let dir = scene.parent().unwrap().join("out");
+    for signal in ["-TERM", "-INT"] {
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_ibl"))
+            .args(["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--frames", "400"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let start = std::time::Instant::now();
+        while !dir.join("frame_0002.json").exists() && start.elapsed().as_secs() < 120 {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+        let out = child.wait_with_output().unwrap();
+        let code = if signal == "-TERM" { 143 } else { 130 };
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{stderr}");
+        assert!(stderr.lines().any(|l| l.contains("interrupted by signal")), "{stderr}");
+        let sets = assert_whole_sets(&dir);
+        assert!((3..400).contains(&sets), "{sets} sets");
+    }
+}
+
+/// A render that fails part-way publishes nothing of its frame set: with `frame.png` taken by
+/// a folder no frame.exr, post.exr or frame.json appears either.
+#[test]
+fn a_frame_set_is_published_whole_or_not_at_all() {
+    let scene = scene_with_probe("cli-partial", &asset("probes/pisa.hdr"), "");
+    let dir = scene.parent().unwrap().join("out");
+    std::fs::create_dir_all(dir.join("frame.png")).unwrap();
+    let out = ibl(&["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("frame.png") && stderr.contains("a folder is in its place"), "{stderr}");
+    assert_eq!(names_in(&dir), vec!["frame.png".to_string()], "nothing else was written");
+}
+
+/// Two renders of different scenes into one folder at once never mix their sets: every set is
+/// one scene's, byte for byte what that scene renders alone (one writer at a time, through the
+/// folder's lock).
+#[test]
+fn concurrent_renders_into_one_folder_never_mix_their_sets() {
+    let a = scene_with_probe("cli-mix-a", &asset("probes/pisa.hdr"), "");
+    let b_text = std::fs::read_to_string(&a).unwrap().replace("radius = 1.0", "radius = 0.6");
+    let b = write_scene("cli-mix-b", &b_text);
+    let frames = "12";
+    let render = |scene: &Path, dir: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_ibl"))
+            .args(["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--frames", frames])
+            .output()
+            .unwrap()
+    };
+    let (da, db) = (a.parent().unwrap().join("alone"), b.parent().unwrap().join("alone"));
+    assert!(render(&a, &da).status.success() && render(&b, &db).status.success());
+    let both = a.parent().unwrap().join("both");
+    let (ta, tb) = {
+        let (a2, both2, b2, both3) = (a.clone(), both.clone(), b.clone(), both.clone());
+        (std::thread::spawn(move || render(&a2, &both2)), std::thread::spawn(move || render(&b2, &both3)))
+    };
+    for t in [ta, tb] {
+        let out = t.join().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    assert_eq!(assert_whole_sets(&both), 12);
+    for k in 0..12 {
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(both.join(format!("frame_{k:04}.json"))).unwrap()).unwrap();
+        let from = if json["scene"].as_str().unwrap().contains("cli-mix-a") { &da } else { &db };
+        for f in [format!("frame_{k:04}.exr"), format!("frame_{k:04}.png"), format!("post_{k:04}.exr")] {
+            assert!(
+                std::fs::read(both.join(&f)).unwrap() == std::fs::read(from.join(&f)).unwrap(),
+                "{f} is not {}'s",
+                from.display()
+            );
+        }
+    }
 }

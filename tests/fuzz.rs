@@ -104,6 +104,22 @@ fn setting(name: &str, default: u64) -> u64 {
 /// `decode` returns whether the input was accepted; a run where (almost) nothing is accepted
 /// would not reach past the first check, so at least 2 % must be.
 fn fuzz(parser: &str, seeds: &[Vec<u8>], text: bool, decode: impl Fn(&[u8], u64) -> bool + std::panic::RefUnwindSafe) {
+    let make = |rng: &mut Rng| {
+        let pick = rng.below(seeds.len());
+        mutate(rng, &seeds[pick], text)
+    };
+    run_cases(parser, 20, make, decode);
+}
+
+/// Run `cases` inputs made by `make` through `decode` (the engine under [`fuzz`], also for
+/// generated inputs: node graphs, special files, argument lists). `min_accept_per_mille`:
+/// the share of inputs that must be accepted (0 where every input is meant to be refused).
+fn run_cases(
+    parser: &str,
+    min_accept_per_mille: u64,
+    make: impl Fn(&mut Rng) -> Vec<u8>,
+    decode: impl Fn(&[u8], u64) -> bool + std::panic::RefUnwindSafe,
+) {
     if let Ok(only) = std::env::var("IBL_FUZZ_ONLY") {
         if !only.split(',').any(|p| p == parser) {
             return;
@@ -120,8 +136,7 @@ fn fuzz(parser: &str, seeds: &[Vec<u8>], text: bool, decode: impl Fn(&[u8], u64)
     for case in 0..cases {
         let seed = base.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ (case + 1).wrapping_mul(0xbf58_476d_1ce4_e5b9);
         let mut rng = Rng(seed | 1);
-        let pick = rng.below(seeds.len());
-        let input = mutate(&mut rng, &seeds[pick], text);
+        let input = make(&mut rng);
         let t = Instant::now();
         let result = std::panic::catch_unwind(|| decode(&input, case));
         if result.as_ref().is_ok_and(|&ok| ok) {
@@ -138,7 +153,10 @@ fn fuzz(parser: &str, seeds: &[Vec<u8>], text: bool, decode: impl Fn(&[u8], u64)
     let secs = started.elapsed().as_secs_f64();
     eprintln!("fuzz {parser}: {cases} cases in {secs:.1} s, {accepted} accepted, {} failures", failures.len());
     assert!(failures.is_empty(), "{}", failures.join("\n"));
-    assert!(accepted * 50 >= cases, "{parser}: only {accepted} of {cases} mutations accepted: the seeds do not parse?");
+    assert!(
+        accepted * 1000 >= cases * min_accept_per_mille,
+        "{parser}: only {accepted} of {cases} inputs accepted: the seeds do not parse?"
+    );
 }
 
 fn read(p: PathBuf) -> Vec<u8> {
@@ -294,4 +312,287 @@ fn fuzz_app_script() {
             .filter_map(|s| s.set.as_deref())
             .all(|fragment| ibl::app::script::merged_scene(&base, fragment, &path).is_ok())
     });
+}
+
+/// glTF node graphs of every shape (the surface the byte mutations did not reach): random
+/// children lists with shared subtrees, repeats, cycles and indices past the array, deep
+/// chains, doubling ladders, wide root lists, meshes on random nodes, EXT_mesh_gpu_instancing
+/// counts. The import returns Ok or a one-line error in bounded time; never a panic.
+#[test]
+fn fuzz_gltf_graph() {
+    let dir = temp_dir("fuzz-graph");
+    let mut bin = Vec::new();
+    for v in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+        for c in v {
+            bin.extend(c.to_le_bytes());
+        }
+    }
+    for c in [0.0f32, 0.0, 0.0] {
+        bin.extend(c.to_le_bytes()); // one translation for the instancing attribute
+    }
+    std::fs::write(dir.join("tri.bin"), &bin).unwrap();
+    let make = |rng: &mut Rng| {
+        let n = match rng.below(4) {
+            0 => 1 + rng.below(4),
+            1 => 1 + rng.below(64),
+            2 => 1 + rng.below(2000),
+            _ => 20 + rng.below(50),
+        };
+        let ladder = rng.below(4) == 0; // each node lists the next k times
+        let k = 2 + rng.below(3);
+        let mut nodes = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut children: Vec<usize> = Vec::new();
+            if ladder && i + 1 < n {
+                children = vec![i + 1; k];
+            } else {
+                for _ in 0..rng.below(4) {
+                    let later = i + 1 < n;
+                    children.push(match rng.below(40) {
+                        0 => n + rng.below(3),                            // past the array
+                        1 => i,                                           // itself
+                        2 | 3 => rng.below(i + 1),                        // earlier: maybe a cycle
+                        _ if later => i + 1 + rng.below(n - i - 1),       // later: a DAG
+                        _ => continue,
+                    });
+                }
+            }
+            let mesh = rng.below(3) == 0 || (ladder && i + 1 == n);
+            let inst = mesh && rng.below(8) == 0;
+            let mut fields = Vec::new();
+            if !children.is_empty() {
+                let c: Vec<String> = children.iter().map(|c| c.to_string()).collect();
+                fields.push(format!("\"children\":[{}]", c.join(",")));
+            }
+            if mesh {
+                fields.push("\"mesh\":0".to_string());
+            }
+            if inst {
+                fields.push(format!(
+                    "\"extensions\":{{\"EXT_mesh_gpu_instancing\":{{\"attributes\":{{\"TRANSLATION\":{}}}}}}}",
+                    1 + rng.below(2)
+                ));
+            }
+            nodes.push(format!("{{{}}}", fields.join(",")));
+        }
+        let root = |rng: &mut Rng| if rng.below(50) == 0 { n } else { rng.below(n) }.to_string();
+        let roots: Vec<String> = match rng.below(8) {
+            0 => (0..1 + rng.below(100_000)).map(|_| root(rng)).collect(),
+            _ => (0..1 + rng.below(4)).map(|_| root(rng)).collect(),
+        };
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"extensionsUsed":["EXT_mesh_gpu_instancing"],"scene":0,"scenes":[{{"nodes":[{}]}}],
+            "nodes":[{}],"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+            "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+                         {{"bufferView":1,"componentType":5126,"count":1,"type":"VEC3"}}],
+            "bufferViews":[{{"buffer":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":12}}],
+            "buffers":[{{"uri":"tri.bin","byteLength":48}}]}}"#,
+            roots.join(","),
+            nodes.join(",")
+        )
+        .into_bytes()
+    };
+    run_cases("gltf_graph", 20, make, |b, case| import(&dir, "gltf", b, case));
+}
+
+/// Special files in every input slot (the scene itself, the probe, a glTF model, its buffer,
+/// its image, the vignette image): devices, /proc files whose size is a lie, a pipe, a folder,
+/// an empty file, links to them, a dangling link and a link loop. Every case is refused with
+/// one line that names the file, at once (a pipe never blocks the reader).
+#[test]
+fn fuzz_special_files() {
+    let dir = temp_dir("fuzz-special");
+    let fifo = dir.join("pipe");
+    let have_fifo = std::process::Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success());
+    std::fs::create_dir_all(dir.join("folder")).unwrap();
+    std::fs::write(dir.join("empty"), b"").unwrap();
+    let _ = std::os::unix::fs::symlink(dir.join("nowhere"), dir.join("dangling"));
+    let _ = std::os::unix::fs::symlink(dir.join("loop"), dir.join("loop"));
+    let mut targets: Vec<PathBuf> =
+        ["/dev/zero", "/dev/urandom", "/dev/null", "/proc/self/pagemap", "/proc/self/status"]
+            .iter()
+            .map(PathBuf::from)
+            .filter(|p| p.exists())
+            .collect();
+    targets.extend(["folder", "empty", "dangling", "loop"].iter().map(|f| dir.join(f)));
+    if have_fifo {
+        targets.push(fifo.clone());
+    }
+    for (k, t) in targets.clone().iter().enumerate() {
+        let link = dir.join(format!("link{k}"));
+        if std::os::unix::fs::symlink(t, &link).is_ok() {
+            targets.push(link);
+        }
+    }
+    let quad = std::fs::read_to_string(asset("models/TwoSidedPlane/TwoSidedPlane.gltf")).ok();
+    let make = |rng: &mut Rng| format!("{} {}", rng.below(6), rng.below(targets.len())).into_bytes();
+    // (the scene slot reads the special file itself as the scene)
+    run_cases("special_files", 0, make, |b, case| {
+        let text = std::str::from_utf8(b).unwrap();
+        let (slot, t) = text.split_once(' ').unwrap();
+        let (slot, target) = (slot.parse::<usize>().unwrap(), &targets[t.parse::<usize>().unwrap()]);
+        let t = target.display().to_string();
+        let scene = |probe: &str, objects: &str, post: &str| {
+            format!(
+                "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nwidth = 8\nheight = 8\n[probe]\n{probe}\n{post}\n{objects}"
+            )
+        };
+        let gltf_obj = |p: &str| format!("[[objects]]\nshape = \"gltf\"\npath = \"{p}\"\n");
+        let white = "color = [1.0, 1.0, 1.0]";
+        let path = dir.join(format!("s{}.toml", case % 4));
+        let (scene_path, text) = match slot {
+            0 => (target.clone(), String::new()),
+            1 => (path, scene(&format!("path = \"{t}\""), "", "")),
+            2 => (path, scene(white, &gltf_obj(&t), "")),
+            3 | 4 => {
+                let Some(q) = &quad else { return false };
+                // the buffer's or the image's uri pointed at the special file
+                let model = dir.join(format!("m{}.gltf", case % 4));
+                let name = if slot == 3 { "TwoSidedPlane.bin" } else { "TwoSidedPlane_BaseColor.png" };
+                let edited = q.replace(name, &t);
+                assert_ne!(&edited, q, "the model names {name}");
+                std::fs::write(&model, edited).unwrap();
+                for f in std::fs::read_dir(asset("models/TwoSidedPlane")).unwrap().flatten() {
+                    let _ = std::fs::copy(f.path(), dir.join(f.file_name()));
+                }
+                (path, scene(white, &gltf_obj(&model.display().to_string()), ""))
+            }
+            _ => {
+                // the vignette image is read when the post chain is built: its reader directly
+                let e = ibl::post::load_vignette_map(target, 16, 16).expect_err("a special vignette image");
+                let e = e.to_string();
+                assert_eq!(e.lines().count(), 1, "{e}");
+                assert!(e.contains(&t), "vignette: the error does not name {t}: {e}");
+                return false;
+            }
+        };
+        if slot != 0 {
+            std::fs::write(&scene_path, &text).unwrap();
+        }
+        let empty_scene = slot == 0 && std::fs::metadata(target).is_ok_and(|m| m.is_file() && m.len() == 0);
+        match ibl::session::Prepared::load(&scene_path, None) {
+            Ok(_) if empty_scene => true, // an empty regular file is a valid scene (every key defaulted)
+            Ok(_) => panic!("slot {slot}: {t} was accepted"),
+            Err(e) => {
+                let e = e.to_string();
+                assert_eq!(e.lines().count(), 1, "{e}");
+                assert!(e.contains(&t), "slot {slot}: the error does not name {t}: {e}");
+                false
+            }
+        }
+    });
+}
+
+/// The command line (the surface the file fuzzers never reach): random subcommands, flags and
+/// values (negative, zero, past the limits, NaN, fractions, empty, flags as values) against a
+/// scene that does not exist, so that no case starts the GPU. Each run exits 0 (help, version,
+/// `schema`) or 2 with one line on stderr; never a panic (exit 3) or a usage dump.
+#[test]
+fn fuzz_cli_args() {
+    let dir = temp_dir("fuzz-cli");
+    let missing = dir.join("missing.toml").display().to_string();
+    let out = dir.join("out").display().to_string();
+    const COMMANDS: [&str; 7] = ["render", "bench", "bake", "check", "schema", "nonsense", "--version"];
+    const FLAGS: [&str; 14] = [
+        "--width",
+        "--height",
+        "--frames",
+        "--fps",
+        "--set",
+        "--out",
+        "--json",
+        "--capture-resolution",
+        "--timestamps",
+        "--in-flight",
+        "--dump-stages",
+        "--read-back",
+        "--help",
+        "--bogus",
+    ];
+    const VALUES: [&str; 18] = [
+        "-1",
+        "0",
+        "1",
+        "16",
+        "16385",
+        "4294967296",
+        "nan",
+        "inf",
+        "1/0",
+        "",
+        "x",
+        "1e9",
+        "--width",
+        "render.msaa=1",
+        "render.msaa=\"x\"",
+        "=",
+        "off",
+        "\u{feff}7",
+    ];
+    let make = |rng: &mut Rng| {
+        let mut args: Vec<String> = vec![COMMANDS[rng.below(COMMANDS.len())].to_string()];
+        if rng.below(5) > 0 {
+            args.push(missing.clone());
+        }
+        for _ in 0..rng.below(5) {
+            let f = FLAGS[rng.below(FLAGS.len())];
+            args.push(f.to_string());
+            match (f, rng.below(3)) {
+                ("--out" | "--json", 0) => args.push(out.clone()),
+                _ => args.push(VALUES[rng.below(VALUES.len())].to_string()),
+            }
+        }
+        args.join("\0").into_bytes()
+    };
+    run_cases("cli_args", 0, make, |b, _| {
+        let args: Vec<&str> = std::str::from_utf8(b).unwrap().split('\0').collect();
+        let r = std::process::Command::new(env!("CARGO_BIN_EXE_ibl")).args(&args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        match r.status.code() {
+            Some(0) => true,
+            Some(2) => {
+                assert_eq!(stderr.lines().count(), 1, "{args:?}: {stderr}");
+                assert!(stderr.starts_with("error: "), "{args:?}: {stderr}");
+                false
+            }
+            other => panic!("{args:?}: exit {other:?}: {stderr}"),
+        }
+    });
+}
+
+/// Bake cache files mutated (bytes flipped, truncated, lengths set to extremes): a mutated
+/// file is never used — the bake is traced again and gives the same visibility, bit for bit —
+/// and only the untouched file is read back as the cache.
+#[test]
+fn fuzz_bake_cache() {
+    let dir = temp_dir("fuzz-cache");
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        "[camera]\nposition = [3.0, 0.5, 0.0]\nlook_at = [0.0, 0.0, 0.0]\nwidth = 8\nheight = 8\n[probe]\ncolor = [1.0, 1.0, 1.0]\n\
+         [render]\nocclusion = \"baked\"\nocclusion_samples = 16\nocclusion_grid = 4\nlocal_light = false\n\
+         [[materials]]\nname = \"white\"\ndiffuse = [1.0, 1.0, 1.0]\nlighting = \"lambert\"\n\
+         [[objects]]\nshape = \"plane\"\ncenter = [0.0, 0.0, 0.0]\nnormal = [0.0, 1.0, 0.0]\nsize = 4.0\nmaterial = \"white\"\n\
+         [[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.6, 0.0]\nradius = 0.5\nexact = false\nsegments = 8\nrings = 4\nmaterial = \"white\"\n",
+    )
+    .unwrap();
+    let first = ibl::session::Prepared::load(&scene, None).unwrap();
+    let file = first.occlusion.clone().unwrap().file;
+    let good = std::fs::read(&file).unwrap();
+    let want: Vec<Vec<f32>> = first.meshes.iter().map(|m| m.occlusion.clone()).collect();
+    run_cases(
+        "bake_cache",
+        0,
+        |rng| mutate(rng, &good, false),
+        |b, _| {
+            std::fs::write(&file, b).unwrap();
+            let p = ibl::session::Prepared::load(&scene, None).unwrap();
+            let got: Vec<Vec<f32>> = p.meshes.iter().map(|m| m.occlusion.clone()).collect();
+            assert!(got == want, "a mutated cache changed the visibility");
+            let r = p.occlusion.unwrap();
+            assert_eq!(r.source == "cache", b == &good[..], "{:?}", r.cache_rejected);
+            r.source == "cache"
+        },
+    );
 }

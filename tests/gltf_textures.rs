@@ -434,6 +434,37 @@ fn bad_textures_are_named() {
     assert!(e.contains("TEXCOORD_2"), "{e}");
 }
 
+/// glTF factors are held to the ranges glTF 2.0 gives them, as TOML keys are: a non-finite or
+/// out-of-range factor is one line naming the file, the material and the key (it used to
+/// render with non-finite pixels); a value a rounding over its bound still loads.
+#[test]
+fn factors_outside_their_ranges_are_named() {
+    let load = |name: &str, material: &str| {
+        let dir = temp_dir(name);
+        std::fs::write(dir.join("quad.gltf"), quad(material, &[], None, &[])).unwrap();
+        let toml = "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nwidth = 8\nheight = 8\n\
+                    [probe]\ncolor = [1.0, 1.0, 1.0]\n[[objects]]\nshape = \"gltf\"\npath = \"quad.gltf\"\n";
+        std::fs::write(dir.join("scene.toml"), toml).unwrap();
+        ibl::session::Prepared::load(&dir.join("scene.toml"), None).map(|_| ()).map_err(|e| e.to_string())
+    };
+    for (material, key) in [
+        (r#"{"name":"hot","pbrMetallicRoughness":{"baseColorFactor":[-1e30,1e39,0.5,1]}}"#, "baseColorFactor"),
+        (r#"{"name":"hot","pbrMetallicRoughness":{"metallicFactor":2.0}}"#, "metallicFactor"),
+        (r#"{"name":"hot","pbrMetallicRoughness":{"roughnessFactor":-0.5}}"#, "roughnessFactor"),
+        (r#"{"name":"hot","emissiveFactor":[1.0,1.0,-1.0]}"#, "emissiveFactor"),
+        (
+            r#"{"name":"hot","extensions":{"KHR_materials_emissive_strength":{"emissiveStrength":-3.0}}}"#,
+            "emissiveStrength",
+        ),
+    ] {
+        let e = load(key, material).expect_err(key);
+        assert_eq!(e.lines().count(), 1, "{e}");
+        assert!(e.contains("quad.gltf") && e.contains("hot") && e.contains(key), "{e}");
+    }
+    load("rounding", r#"{"name":"ok","pbrMetallicRoughness":{"baseColorFactor":[1.00001,0.5,0.5,1]}}"#)
+        .expect("a rounding over 1 loads");
+}
+
 /// KHR_mesh_quantization: the quad with 16-bit integer positions, normalized 8-bit normals and
 /// normalized 16-bit texture coordinates renders as the float one does.
 #[test]

@@ -222,3 +222,69 @@ fn an_explicit_bake_past_the_ray_limit_is_refused_before_it_traces() {
     let ok = text.replace("occlusion_samples = 16384", "occlusion_samples = 16").replace("512", "64");
     ibl::session::Prepared::load(&write_scene("hostile-bake-fits", &ok), None).map(|_| ()).expect("bakes");
 }
+
+/// A sparse accessor whose offsets overflow the glTF crate's own arithmetic is refused by the
+/// check before the crate reads it (it used to exit 3: "attempt to add with overflow").
+#[test]
+fn a_sparse_accessor_past_its_view_is_an_error_not_an_overflow() {
+    let sparse = r#""sparse":{"count":1,"indices":{"bufferView":0,"byteOffset":0,"componentType":5125},
+        "values":{"bufferView":0,"byteOffset":18446744073709551615}},"#;
+    let m = gltf_file("hostile-sparse", |j| j.replace(r#""type":"VEC3","#, &format!(r#""type":"VEC3",{sparse}"#)));
+    import_error("hostile-sparse", &m, "its values (offset 18446744073709551615, 1 elements) run past buffer view 0");
+}
+
+/// A buffer named by a `file://` URI is resolved before the special-file check, so a device
+/// behind one is refused as a device is (the crate's loader would read /dev/zero forever).
+#[test]
+fn a_file_uri_buffer_is_checked_as_the_file_it_names() {
+    let m = gltf_file("hostile-file-uri", |j| j.replace("tri.bin", "file:///dev/zero"));
+    import_error("hostile-file-uri", &m, "is not a regular file");
+    let m = gltf_file("hostile-http", |j| j.replace("tri.bin", "http://example.com/tri.bin"));
+    import_error("hostile-http", &m, "the http: scheme is not read");
+    // percent-escapes resolve to the file beside the model
+    let m = gltf_file("hostile-escape", |j| j.replace("\"tri.bin\"", "\"tr%69.bin\""));
+    assert_eq!(import("hostile-escape", &m), Ok(1));
+}
+
+/// Files whose size is a lie (/proc reports 0 bytes and holds more) are refused after one byte
+/// too many, as the scene, as a model and as a buffer — not read until memory runs out.
+#[test]
+fn files_whose_size_is_a_lie_are_refused() {
+    let lie = Path::new("/proc/self/status");
+    if !lie.exists() {
+        return; // not Linux
+    }
+    let e = ibl::scene::load_scene(lie).expect_err("refused").to_string();
+    assert!(e.contains("holds more than the 0 bytes its size says"), "{e}");
+    let e = import_error_text(lie);
+    assert!(e.contains("holds more than the 0 bytes its size says"), "{e}");
+    let m = gltf_file("hostile-proc-buffer", |j| j.replace("tri.bin", "/proc/self/status"));
+    let e = import("hostile-proc-buffer", &m).expect_err("refused");
+    assert!(e.contains("holds more than"), "{e}");
+    // pagemap, gigabytes behind its 0 bytes, refuses the one byte read (it reads 8 at a time):
+    // refused either way, after one read
+    for path in [Path::new("/proc/self/pagemap")].iter().filter(|p| p.exists()) {
+        let e = ibl::scene::load_scene(path).expect_err("refused").to_string();
+        assert_eq!(e.lines().count(), 1, "{e}");
+        assert!(e.contains("pagemap"), "{e}");
+    }
+}
+
+/// The node graph's work is bounded by its mesh instances, not only its triangles: 2^17
+/// one-triangle instances (far under the triangle limit) are refused before they are built.
+#[test]
+fn a_node_graph_of_many_small_instances_is_refused_by_its_instance_count() {
+    let m = gltf_file("hostile-instances", |j| {
+        let nodes: Vec<String> = (0..18)
+            .map(|i| if i < 17 { format!(r#"{{"children":[{},{}]}}"#, i + 1, i + 1) } else { r#"{"mesh":0}"#.into() })
+            .collect();
+        j.replace(r#""nodes":[{"mesh":0}]"#, &format!(r#""nodes":[{}]"#, nodes.join(",")))
+    });
+    import_error("hostile-instances", &m, "makes 131072 mesh instances, over the limit of 65536");
+    // wide: one root node listed 70,000 times
+    let m = gltf_file("hostile-wide", |j| {
+        let roots = vec!["0"; 70_000].join(",");
+        j.replace(r#""scenes":[{"nodes":[0]}]"#, &format!(r#""scenes":[{{"nodes":[{roots}]}}]"#))
+    });
+    import_error("hostile-wide", &m, "makes 70000 mesh instances");
+}

@@ -217,6 +217,52 @@ fn baked_local_light_is_the_visibility_under_a_black_sphere_and_more_under_a_whi
     }
 }
 
+/// A cache file that is damaged (one value changed, its checksum not), the wrong size, a link
+/// to a device or to /proc, or a pipe is not used: the bake is traced again, bit for bit the
+/// first one, and the report says why (docs/reliability.md, "Faults around the inputs").
+#[test]
+fn a_damaged_or_special_cache_is_rebuilt_and_said() {
+    let path = write_scene(
+        "ao-cache-faults",
+        &scene("baked", "").replace("occlusion_samples = 1024", "occlusion_samples = 64"),
+    );
+    let first = Prepared::load(&path, None).unwrap();
+    let file = first.occlusion.clone().unwrap().file;
+    let good = std::fs::read(&file).unwrap();
+    let reload = |what: &str, needle: &str| {
+        let p = Prepared::load(&path, None).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let r = p.occlusion.clone().unwrap();
+        assert_eq!(r.source, "baked", "{what}");
+        let why = r.cache_rejected.clone().unwrap_or_default();
+        assert!(why.contains(needle), "{what}: {why:?}");
+        assert!(p.warnings.iter().any(|w| w.contains("occlusion cache")), "{what}: {:?}", p.warnings);
+        assert_eq!(p.meshes[0].occlusion, first.meshes[0].occlusion, "{what}");
+    };
+    // every visibility set to 0 (the damage that darkened a frame): the checksum catches it
+    let mut zeroed = good.clone();
+    let n = zeroed.len();
+    zeroed[12..n - 32].fill(0);
+    std::fs::write(&file, &zeroed).unwrap();
+    reload("zeroed", "checksum");
+    std::fs::write(&file, &good[..good.len() - 1]).unwrap();
+    reload("truncated", "bytes, not the");
+    for target in ["/dev/zero", "/dev/urandom", "/proc/self/pagemap", "/proc/self/status"] {
+        std::fs::remove_file(&file).unwrap();
+        std::os::unix::fs::symlink(target, &file).unwrap();
+        // (pagemap refuses a 1-byte read with EINVAL: refused all the same)
+        reload(target, if target.starts_with("/proc") { "" } else { "not a regular file" });
+    }
+    std::fs::remove_file(&file).unwrap();
+    if std::process::Command::new("mkfifo").arg(&file).status().is_ok_and(|s| s.success()) {
+        reload("fifo", "not a regular file");
+    }
+    // rebuilt in place: the next load finds a good cache again
+    std::fs::remove_file(&file).ok();
+    std::fs::write(&file, &good).unwrap();
+    let again = Prepared::load(&path, None).unwrap().occlusion.unwrap();
+    assert_eq!((again.source, again.cache_rejected), ("cache", None));
+}
+
 #[test]
 fn the_light_bake_is_cached_by_the_probe_and_materials() {
     let gpu = gpu();

@@ -62,7 +62,7 @@ fn the_model_file_parses_with_finite_non_negative_coefficients() {
     let m = quality::model();
     let j = serde_json::to_value(&m).unwrap();
     let mut n = 0;
-    for part in ["mirror", "diffuse", "cost"] {
+    for part in ["mirror", "diffuse", "pbr", "cost"] {
         for (k, v) in j[part].as_object().unwrap() {
             let x = v.as_f64().unwrap();
             assert!(x.is_finite() && x >= 0.0, "{part}.{k} = {x}");
@@ -71,6 +71,43 @@ fn the_model_file_parses_with_finite_non_negative_coefficients() {
     }
     assert!(n >= 20, "{n} coefficients");
     assert!(m.mirror.supersample2 > 0.0 && m.mirror.supersample2 <= 1.0);
+}
+
+/// A `pbr` object (here a glTF metal) is its own class: not a mirror though its metallic is 1,
+/// predicted by the pbr model (its floor, and the probe cube it reflects), costed per pbr pixel.
+#[test]
+fn a_pbr_object_is_predicted_by_the_pbr_model() {
+    let toml = format!(
+        "[camera]\nwidth = 96\nheight = 72\n[probe]\npath = \"{}\"\n[[materials]]\nname = \"metal\"\n\
+         lighting = \"pbr\"\nmetallic = 1.0\nroughness = 0.3\n[[objects]]\nshape = \"sphere\"\n\
+         center = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"metal\"\n",
+        asset("probes/pisa.hdr").display()
+    );
+    let p = prepare("q-pbr", &toml);
+    let q = &p.quality;
+    let o = &q.features.objects[0];
+    assert!(o.pbr && !o.mirror, "{o:?}");
+    let m = quality::model();
+    let at = |f: fn(&mut Settings)| {
+        let mut s = q.chosen;
+        f(&mut s);
+        m.object_error(&q.features, o, &s)
+    };
+    let base = at(|_| {});
+    assert!((base - m.pbr.floor).abs() < 1e-12, "{base} against the floor {}", m.pbr.floor);
+    let quarter = at(|s| s.cube_step = -2);
+    assert!((quarter - (m.pbr.floor.powi(2) + m.pbr.cube_quarter.powi(2)).sqrt()).abs() < 1e-12);
+    // the same sphere as a mirror is predicted by the mirror model instead
+    let mirror = prepare("q-pbr-mirror", &toml.replace("lighting = \"pbr\"\nmetallic = 1.0\n", "reflectivity = 1.0\n"));
+    let om = &mirror.quality.features.objects[0];
+    assert!(om.mirror && !om.pbr);
+    // a pbr pixel costs its own term
+    let mut f = q.features.clone();
+    f.objects[0].sphere = false; // the exact-sphere term apart
+    let t0 = m.frame_ms(&f, &q.chosen);
+    f.objects[0].pixels *= 2.0;
+    let t1 = m.frame_ms(&f, &q.chosen);
+    assert!((t1 - t0 - o.pixels * 1e-6 * m.cost.ms_per_pbr_mpx).abs() < 1e-9, "{t0} {t1}");
 }
 
 #[test]

@@ -37,8 +37,17 @@ COMMANDS = (
 )
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """A usage error is one line and exit 2, as every other error (argparse prints the usage
+    too, 2-7 lines); --help is unchanged. Subcommand parsers are made of the same class."""
+
+    def error(self, message):
+        line = " ".join(message.split())
+        self.exit(2, f"{self.prog}: error: {line} ({self.prog} --help lists the arguments)\n")
+
+
 def build_parser():
-    P = argparse.ArgumentParser(
+    P = OneLineParser(
         prog="pytools", description="Tools for the ibl renderer: probe conversion, "
         "prefiltering, references and frame-dump checks. Errors: one line on stderr, exit 2.")
     sub = P.add_subparsers(dest="cmd", metavar="SUBCOMMAND", required=True)

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -54,6 +55,44 @@ def _noop(*a):
 # --------------------------------------------------------------------------------------------
 # input: LDR frames and shooting lists
 # --------------------------------------------------------------------------------------------
+
+# Bounds of one assemble (docs/reliability.md, "pytools"): a bracket is 3-20 exposures; the
+# merge holds every exposure as codes and floats, about 40 bytes a pixel an exposure, so the
+# pixels of all exposures together are held to 2^26 (a 12-exposure 16 Mpx bracket fits);
+# response recovery solves a dense system over the samples (Debevec: samples x exposures rows).
+MAX_EXPOSURES = 64
+MAX_BRACKET_PIXELS = 1 << 26
+MAX_SAMPLES = 4096
+
+
+def ldr_size(path) -> tuple[int, int]:
+    """(width, height) from the image's header, without decoding its pixels."""
+    from PIL import Image, UnidentifiedImageError
+    import warnings
+    path = pio.require_file(path)
+    try:
+        with warnings.catch_warnings():   # our budget (check_bracket) decides, not Pillow's
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(path) as im:
+                return im.size
+    except UnidentifiedImageError:
+        raise ToolError(f"{path}: not an image Pillow can read") from None
+    except (OSError, Image.DecompressionBombError) as exc:
+        raise ToolError(f"{path}: cannot read: {exc}") from None
+
+
+def check_bracket(paths) -> None:
+    """The bracket fits the budget, read from the headers before any pixel is decoded."""
+    if len(paths) > MAX_EXPOSURES:
+        raise ToolError(f"{len(paths)} exposures, more than {MAX_EXPOSURES} (a bracket is 3-20)")
+    total = 0
+    for p in paths:
+        w, h = ldr_size(p)
+        total += w * h
+        if total > MAX_BRACKET_PIXELS:
+            raise ToolError(f"{p}: the exposures reach {total} pixels together, over the budget "
+                            f"of {MAX_BRACKET_PIXELS} (reduce them first)")
+
 
 def read_ldr(path) -> np.ndarray:
     """An 8-bit image (PNG, JPEG, TIFF … via Pillow) -> (H, W, 3) uint8."""
@@ -80,10 +119,7 @@ def parse_exposure_list(path) -> tuple[list[Path], np.ndarray]:
     t = (1/INV_SHUTTER) · (N₀/N)² · 2^(gain/3): f-stop N quarters it per doubling (N₀: the
     first row's), gain doubles it every 3 dB. File names are relative to the list's folder."""
     path = Path(path)
-    try:
-        text = path.read_text(errors="replace")
-    except OSError as exc:
-        raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    text = pio.read_input(path, "a shooting list", "text_bytes").decode("utf-8", errors="replace")
     files, times, count, n0 = [], [], None, None
     for k, raw in enumerate(text.splitlines(), 1):
         line = raw.split("#", 1)[0].strip()
@@ -118,6 +154,8 @@ def parse_exposure_list(path) -> tuple[list[Path], np.ndarray]:
         t *= 2.0 ** (gain / 3.0)
         files.append(path.parent / parts[0])
         times.append(t)
+        if len(files) > MAX_EXPOSURES:
+            raise ToolError(f"{path}:{k}: more than {MAX_EXPOSURES} exposures (a bracket is 3-20)")
     if not files:
         raise ToolError(f"{path}: no exposures listed")
     if count is not None and count != len(files):
@@ -814,6 +852,8 @@ def _exposure_time(s):
     except (ValueError, ZeroDivisionError):
         raise argparse.ArgumentTypeError(f"expected an exposure time in seconds (0.004 or "
                                          f"1/250), got {s!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite exposure time > 0, got {s!r}")
     return v
 
 
@@ -840,6 +880,17 @@ def cmd_assemble(a):
             raise ToolError(f"{len(a.images)} image{'s' * (len(a.images) != 1)} but no --times "
                             "(one exposure time each)")
         paths, times = a.images, a.times
+    if not 1 <= a.samples <= MAX_SAMPLES:
+        raise ToolError(f"--samples {a.samples}: expected 1 to {MAX_SAMPLES}")
+    if not (math.isfinite(a.smoothness) and a.smoothness >= 0):
+        raise ToolError(f"--smoothness {a.smoothness}: expected a finite value >= 0")
+    if not 0 <= a.max_shift <= 1024:
+        raise ToolError(f"--max-shift {a.max_shift}: expected 0 to 1024 pixels")
+    if a.response_out:
+        pio.check_output(a.response_out, (".json",), "--response-out")
+    if a.plot:
+        pio.check_output(a.plot, (".png", ".svg", ".pdf"), "--plot")
+    check_bracket(paths)
     t0 = time.perf_counter()
     res = assemble_files(paths, times, out=a.out, mask_color=a.mask_color, align=a.align,
                          max_shift=a.max_shift, method=a.response, n_samples=a.samples,

@@ -6,7 +6,10 @@ failure and is reported with the case number to replay it.
 
 Readers: `exr` (io.read_exr, the EXR subset pytools reads), `hdr` (io._parse_hdr), `sh_json`
 (sh.read_sh_json), `scene` (scene.load_scene, glTF imports included) and `glb`
-(scene.load_glb)."""
+(scene.load_glb). Beyond file contents: `args` (the argument lists of `assemble` and
+`unwrap`, one argument a line, mutated as text and run through the command line in-process:
+exit 0, or 2 with one line) and `special` (devices, /proc files, a pipe, a folder, links, as
+each reader's input: every one refused with one line, at once)."""
 from __future__ import annotations
 
 import os
@@ -144,12 +147,81 @@ def _sh_seed(indent) -> bytes:
     return (json.dumps({"order": 2, "coefficients": coeffs}, indent=indent) + "\n").encode()
 
 
+def _args(data: bytes, tmp: Path):
+    """One command line (one argument a line; BALL, E0-E2 and OUT stand for small files in
+    `tmp`) through `python -m pytools`, in-process: 0 is accepted; 2 with one line on stderr is
+    a refusal (ToolError); an unexpected exception behind that line, or more lines, fail."""
+    import contextlib
+    import io as _io
+    import numpy as np
+    from . import __main__ as entry
+    from .io import write_image
+    ball = tmp / "ball.exr"
+    if not ball.exists():
+        write_image(ball, np.ones((16, 16, 3), np.float32))
+        from PIL import Image
+        for k in range(3):
+            Image.fromarray(np.full((8, 8, 3), 40 + 80 * k, np.uint8)).save(tmp / f"e{k}.png")
+    names = {"BALL": str(ball), "OUT": str(tmp / "out.exr"),
+             **{f"E{k}": str(tmp / f"e{k}.png") for k in range(3)}}
+    argv = [names.get(a, a) for a in data.decode("utf-8", errors="replace").split("\n") if a != ""]
+    err = _io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(_io.StringIO()):
+        try:
+            code = entry.main(argv)
+        except SystemExit as exc:   # argparse
+            code = exc.code if isinstance(exc.code, int) else 2
+    text = err.getvalue().strip()
+    if code == 0:
+        return
+    if code != 2 or "\n" in text or "PYTOOLS_DEBUG" in text:
+        raise RuntimeError(f"exit {code}: {text[:300]}")
+    raise ToolError(text)
+
+
+SPECIAL = ["/dev/zero", "/dev/urandom", "/dev/null", "/proc/self/pagemap", "/proc/self/status",
+           "FIFO", "FOLDER", "EMPTY", "LINK_ZERO", "LINK_PROC"]
+
+
+def _special(data: bytes, tmp: Path):
+    """A special file (picked by the case's bytes) as the input of one reader (picked too):
+    read_input, read_image, load_scene, load_glb, a shooting list, a probe path in a scene."""
+    made = {"FIFO": tmp / "pipe", "FOLDER": tmp / "folder", "EMPTY": tmp / "empty",
+            "LINK_ZERO": tmp / "link-zero", "LINK_PROC": tmp / "link-proc"}
+    if not made["FOLDER"].exists():
+        os.mkfifo(made["FIFO"])
+        made["FOLDER"].mkdir()
+        made["EMPTY"].write_bytes(b"")
+        os.symlink("/dev/zero", made["LINK_ZERO"])
+        os.symlink("/proc/self/pagemap", made["LINK_PROC"])
+    name = SPECIAL[sum(data) % len(SPECIAL)]
+    target = made.get(name, Path(name))
+    if not target.exists() and not target.is_symlink():
+        raise ToolError(f"{target}: not on this machine")
+    from . import io as pio
+    from .acquisition import parse_exposure_list
+    from .scene import load_glb, load_scene
+    slot = len(data) % 5
+    if slot == 0:
+        pio.read_input(target)
+    elif slot == 1:
+        pio.read_image(target)
+    elif slot == 2:
+        load_scene(target)
+    elif slot == 3:
+        load_glb(target)
+    else:
+        parse_exposure_list(target)
+    raise RuntimeError(f"{target} was accepted by reader {slot}")
+
+
 @dataclass
 class Parser:
     name: str
     read: object
     seeds: list = field(default_factory=list)   # callables giving bytes
     text: bool = False
+    min_share: float = 0.02   # of the cases accepted (0: every case is meant to be refused)
 
 
 PARSERS = {
@@ -164,6 +236,13 @@ PARSERS = {
     "scene": Parser("scene", _scene, [lambda n=n: (ASSETS / n).read_bytes() for n in
                                       ("default.toml", "dynamic.toml", "shading.toml",
                                        "occlusion.toml", "glossy.toml")], text=True),
+    "args": Parser("args", _args, [
+        lambda: b"unwrap\nBALL\n--out\nOUT\n--size\n16\n--supersample\n1\n--distance\n3\n",
+        lambda: b"unwrap\nBALL\n--out\nOUT\n--size\n8\n--second\nBALL\n--second-yaw-deg\n90\n",
+        lambda: b"assemble\nE0\nE1\nE2\n--times\n1\n0.5\n0.25\n--out\nOUT\n--samples\n64\n"],
+        text=True),
+    "special": Parser("special", _special, [lambda: b"0", lambda: b"\x01\x02\x03"],
+                      min_share=0.0),
 }
 
 
@@ -258,7 +337,7 @@ def main(parsers, cases: int, base: int, log=None) -> int:
               f"({100 * share:.1f} %), {len(r.failures)} failures", flush=True)
         for f in r.failures[:50]:
             print("  " + f, flush=True)
-        if r.failures or share < 0.02:
+        if r.failures or share < PARSERS[name].min_share:
             bad = True
     return 1 if bad else 0
 

@@ -326,9 +326,20 @@ def read_input(path, what: str = "an image file", cap: str = "file_bytes") -> by
     "text_bytes" for scene files and sh.json)."""
     path = require_file(path, what, cap)
     try:
-        return path.read_bytes()
+        # checked again on the opened file (a path swapped for a pipe after the check is not
+        # waited on: O_NONBLOCK), and never more than the size it reports: /proc files say 0
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as f:
+            st = os.fstat(f.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise ToolError(f"{path}: is not a regular file (a pipe, socket or device)")
+            data = f.read(st.st_size + 1)
     except OSError as exc:
         raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if len(data) > st.st_size:
+        raise ToolError(f"{path}: holds more than the {st.st_size} bytes its size says (a /proc "
+                        "or other synthetic file is not an input)")
+    return data
 
 
 def read_image(path, with_header: bool = False):
@@ -364,8 +375,27 @@ def write_image(path, img: np.ndarray, **kw) -> None:
                         "(expected .hdr or .exr)")
 
 
+def check_output(path, suffixes=None, what: str = "output") -> None:
+    """Fail before the work, not after it, on an output path that cannot be written: an
+    unsupported suffix (when `suffixes` are given), a folder or special file in its place, a
+    parent that is missing or not a folder, or a special folder (/dev, /proc, /sys) — the
+    renderer refuses the same."""
+    p = Path(path)
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise ToolError(f"{path}: unsupported {what} format {p.suffix or '(none)'} "
+                        f"(expected {' or '.join(suffixes)})")
+    parent = p.resolve().parent
+    if any(parent == Path(d) or Path(d) in parent.parents for d in ("/dev", "/proc", "/sys")):
+        raise ToolError(f"{path}: the {what} would go into {parent}, a special folder")
+    if p.exists() and not p.is_file():
+        raise ToolError(f"{path}: the {what} path is a folder or special file")
+    if parent.exists() and not parent.is_dir():
+        raise ToolError(f"{path}: {parent} is not a folder")
+
+
 def check_hdr_out(path) -> None:
     """Fail before the work, not after it, on an output name we cannot write."""
     if Path(path).suffix.lower() not in (".exr", ".hdr", ".pic", ".rgbe"):
         raise ToolError(f"{path}: unsupported output format {Path(path).suffix or '(none)'} "
                         "(expected .exr or .hdr)")
+    check_output(path)

@@ -26,7 +26,8 @@ from .io import ToolError
 
 COST_TERMS = ("fixed_ms", "ms_per_mpx", "ms_per_mpx_msaa4", "ms_per_mirror_mpx_taps4",
               "ms_per_sphere_mpx_exact", "ms_per_capture_mtexel", "ms_per_capture_mtexel_msaa4",
-              "ms_per_mpx_upsample")
+              "ms_per_mpx_upsample", "ms_per_pbr_mpx", "ms_per_parallax_mpx",
+              "ms_per_parallax_mpx_msaa4")
 
 
 # --------------------------------------------------------------------------------------------
@@ -46,6 +47,19 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
     local = len(f["objects"]) > 1
     ss = model["mirror"]["supersample2"] if s["supersample"] >= 2 else 1.0
     silhouette = 100.0 / max(o["radius_px"], 1.0)
+    if o.get("pbr"):
+        p = model["pbr"]
+        floor = (p["floor"] + (p["floor_local"] if local else 0.0)) * \
+            (p["supersample2"] if s["supersample"] >= 2 else 1.0)
+        e2 = floor * floor
+        if s["msaa"] < 4:
+            e2 += (p["msaa1"] * silhouette * ss) ** 2
+        if o["sphere"] and not s["exact_spheres"]:
+            e2 += (p["mesh"] * ss) ** 2
+        if s["resolution_scale"] < 1.0:
+            e2 += p["half_resolution"] ** 2
+        e2 += {0: 0.0, -1: p["cube_half"]}.get(s["cube_step"], p["cube_quarter"]) ** 2
+        return math.sqrt(e2)
     if o["mirror"]:
         m = model["mirror"]
         terms = [m["floor"]]
@@ -65,7 +79,8 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
         loc = m["floor_local"] if local else 0.0
         return math.sqrt(aliasing + loc * loc)
     d = model["diffuse"]
-    floor = d["floor"] + d["floor_per_sun_share"] * f["sun_share"] + (d["floor_local"] if local else 0.0)
+    local_floor = 0.0 if not local else d["floor_local_baked"] if f.get("baked") else d["floor_local"]
+    floor = d["floor"] + d["floor_per_sun_share"] * f["sun_share"] + local_floor
     e2 = floor * floor
     if s["msaa"] < 4:
         e2 += (d["msaa1"] * silhouette * ss) ** 2
@@ -95,11 +110,15 @@ def cost_features(f: dict, s: dict) -> list:
     mpx = frame_mpx * ss2
     mirror = sum(o["pixels"] for o in f["objects"] if o["mirror"]) * 1e-6 * ss2
     sphere = sum(o["pixels"] for o in f["objects"] if o["sphere"]) * 1e-6 * ss2
+    pbr = sum(o["pixels"] for o in f["objects"] if o.get("pbr")) * 1e-6 * ss2
+    par = (sum(o["pixels"] * math.log2(capture_size(o["capture_rule"], s["capture_step"]) / 16) / 2
+               for o in f["objects"] if o["mirror"] and o["capture_rule"] is not None)
+           * 1e-6 * ss2 if f.get("parallax_steps", 0) > 0 else 0.0)
     cap = (sum(6.0 * capture_size(o["capture_rule"], s["capture_step"]) ** 2 * 1e-6
                for o in f["objects"] if o["capture_rule"] is not None) if f["moving"] else 0.0)
     return [1.0, mpx, mpx * msaa4, mirror if s["reflection_taps"] == 4 else 0.0,
             sphere if s["exact_spheres"] else 0.0, cap, cap * msaa4,
-            frame_mpx if scale < 1.0 else 0.0]
+            frame_mpx if scale < 1.0 else 0.0, pbr, par, par * msaa4]
 
 
 def predict_ms(model: dict, f: dict, s: dict) -> float:
@@ -146,7 +165,14 @@ def _median(v, default=0.0) -> float:
     return float(np.median(v)) if v else default
 
 
-def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
+def _class(o: dict) -> str:
+    return "pbr" if o.get("pbr") else "mirror" if o["mirror"] else "diffuse"
+
+
+def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict | None = None) -> dict:
+    """The model from the fit scenes' points. `only`: the error classes to fit ("mirror",
+    "diffuse", "pbr"); the others are copied from `base` (the embedded model by default). The
+    cost model and the safety factor are always fitted anew."""
     pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("kind") != "auto"
            and p.get("quality") and p["errors"]["objects"]["median_rel"] is not None]
     if not pts:
@@ -161,25 +187,30 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
         raise ToolError(f"frontier: scenes without a defaults point: {', '.join(missing)}")
 
     # floors, from the defaults points
-    mirror_alone, mirror_local, diff_rows, diff_e = [], [], [], []
+    mirror_alone, mirror_local, diff_rows, diff_e, pbr_rows, pbr_e = [], [], [], [], [], []
     for s, d in defaults.items():
         f = d["quality"]["features"]
         local = len(f["objects"]) > 1
         for o, e in zip(f["objects"], _object_errors(d)):
             if e is None:
                 continue
-            if o["mirror"]:
+            if o.get("pbr"):
+                pbr_rows.append([1.0, 1.0 if local else 0.0])
+                pbr_e.append(e)
+            elif o["mirror"]:
                 (mirror_local if local else mirror_alone).append((e, max(f["probe_detail"], 1e-9)))
             else:
-                diff_rows.append([1.0, f["sun_share"], 1.0 if local else 0.0])
+                baked = bool(f.get("baked"))
+                diff_rows.append([1.0, f["sun_share"], 1.0 if local and not baked else 0.0,
+                                  1.0 if local and baked else 0.0])
                 diff_e.append(e)
     # mirror terms are per unit of the probe's detail (they scale with it)
     m_floor = _median([e / d for e, d in mirror_alone], _median([e / d for e, d in mirror_local]) / 2)
 
     if diff_rows:
-        a, b, c = _nnls(np.array(diff_rows), np.array(diff_e))
+        a, b, c, cb = _nnls(np.array(diff_rows), np.array(diff_e))
     else:
-        a, b, c = 0.01, 0.0, 0.0
+        a, b, c, cb = 0.01, 0.0, 0.0, 0.0
 
     # one-at-a-time terms: excess over the defaults, per object class
     def excess(pred, cls, scale=lambda f, o: 1.0, where=None):
@@ -198,7 +229,7 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
                 if where and (where == "local") != local:
                     continue
                 for o, e, b0 in zip(f["objects"], _object_errors(p), e0):
-                    if e is None or b0 is None or o["mirror"] != (cls == "mirror"):
+                    if e is None or b0 is None or _class(o) != cls:
                         continue
                     if cls == "mirror" and p["point"].startswith("capture") and o["capture_rule"] is None:
                         continue
@@ -236,7 +267,7 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
         for p in ps:
             if p["kind"] == "axis" and _settings(p)["supersample"] == 2:
                 for o, e, b0 in zip(f["objects"], _object_errors(p), _object_errors(d)):
-                    if o["mirror"] and e and b0:
+                    if _class(o) == "mirror" and e and b0:
                         loc = m_local if len(f["objects"]) > 1 else 0.0   # not per detail
                         num, den = max(e * e - loc * loc, 0.0), max(b0 * b0 - loc * loc, 1e-12)
                         ratios.append(math.sqrt(num / den))
@@ -250,17 +281,49 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
         },
         "diffuse": {
             "floor": float(a), "floor_per_sun_share": float(b), "floor_local": float(c),
+            "floor_local_baked": float(cb),
             "msaa1": _median(excess(diff("msaa", 1), "diffuse", sil)),
             "mesh": _median(excess(diff("exact_spheres", False), "diffuse")),
             "half_resolution": _median(excess(diff("resolution_scale", 0.5), "diffuse")),
         },
     }
+    pa, pc = _nnls(np.array(pbr_rows), np.array(pbr_e)) if pbr_rows else (0.03, 0.0)
+    # supersampling's factor on the pbr floor: its error over the defaults', per pbr object
+    pbr_ratios = []
+    for s, ps in by_scene.items():
+        d = defaults[s]
+        for p in ps:
+            if p["kind"] == "axis" and _settings(p)["supersample"] == 2:
+                for o, e, b0 in zip(d["quality"]["features"]["objects"], _object_errors(p), _object_errors(d)):
+                    if o.get("pbr") and e and b0:
+                        pbr_ratios.append(e / b0)
+    model["pbr"] = {
+        "floor": float(pa), "floor_local": float(pc),
+        "msaa1": _median(excess(diff("msaa", 1), "pbr", sil)),
+        "mesh": _median(excess(diff("exact_spheres", False), "pbr")),
+        "half_resolution": _median(excess(diff("resolution_scale", 0.5), "pbr")),
+        "cube_half": _median(excess(diff("cube_step", -1), "pbr")),
+        "cube_quarter": _median(excess(diff("cube_step", -2), "pbr")),
+        "supersample2": min(max(_median(pbr_ratios, 1.0), 0.05), 1.0),
+    }
+    if only is not None:
+        base = base or _embedded_model()
+        for part in ("mirror", "diffuse", "pbr"):
+            if part not in only:
+                if part not in base:
+                    raise ToolError(f"the base model has no {part!r} part to keep (fit it: --only)")
+                model[part] = dict(base[part])
+        # a base from before the bake feature: its local floor, baked or not
+        model["diffuse"].setdefault("floor_local_baked", model["diffuse"]["floor_local"])
     rows, ms = [], []
     for p in pts:
         if p.get("frame_ms"):
             rows.append(cost_features(p["quality"]["features"], _settings(p)))
             ms.append(p["frame_ms"])
-    x = _nnls(np.array(rows), np.array(ms))
+    # relative least squares (rows and times divided by the time): a 6 ms point counts as much
+    # as a 100 ms one, so the cheap settings `auto` compares are predicted as well as the dear
+    A, b = np.array(rows), np.array(ms)
+    x = _nnls(A / b[:, None], np.ones_like(b))
     model["cost"] = {k: float(v) for k, v in zip(COST_TERMS, x)}
     pred = np.array(rows) @ x
     # the safety factor: 90th percentile of measured / predicted over the fit points
@@ -268,6 +331,9 @@ def fit(frontier: dict, roles=("fit",), source: str = "") -> dict:
                                                                       _settings(p), safety=False), 1e-9)
              for p in pts]
     model["safety"] = max(1.0, float(np.percentile(ratio, 90)))
+    if only is not None:
+        # the kept parts were calibrated with the base model's factor: never below it
+        model["safety"] = max(model["safety"], float((base or _embedded_model()).get("safety", 1.0)))
     model["fit_quality"] = {
         "points": len(pts), "scenes": sorted(by_scene),
         "cost_median_abs_rel": float(np.median(np.abs(pred - ms) / np.array(ms))),
@@ -365,12 +431,22 @@ def cmd_frontier_fit(a):
     print(f"{n} points rendered with the current model file: the renderer's predictions equal "
           "the Python twins'" if n else "no point was rendered with the current model file: "
           "twins not compared")
-    model = fit(fr, source=a.source or f"{a.frontier} (fit scenes), pytools frontier-fit")
+    only = a.only.split(",") if a.only else None
+    if only and any(x not in ("mirror", "diffuse", "pbr") for x in only):
+        raise ToolError(f"--only: expected a comma-separated subset of mirror,diffuse,pbr, got {a.only!r}")
+    base = None
+    if a.base:
+        try:
+            base = json.loads(Path(a.base).read_text())
+        except (OSError, ValueError) as exc:
+            raise ToolError(f"{a.base}: cannot read the base model: {exc}") from None
+    model = fit(fr, source=a.source or f"{a.frontier} (fit scenes), pytools frontier-fit", only=only,
+                base=base)
     fq = model["fit_quality"]
     print(f"fitted to {fq['points']} points of {', '.join(fq['scenes'])}: frame time median "
           f"|rel| {100 * fq['cost_median_abs_rel']:.1f} %, error median |log2| "
           f"{fq['error_median_abs_log2']:.2f}")
-    for part in ("mirror", "diffuse", "cost"):
+    for part in ("mirror", "diffuse", "pbr", "cost"):
         print(f"  {part}: " + ", ".join(f"{k} {v:.4g}" for k, v in model[part].items()))
     if a.rebench:
         rebench(fr, ibl_cli.find(a.ibl), rounds=a.rebench, log=cli.log)
@@ -397,6 +473,10 @@ def add_arguments(sub):
     s.add_argument("frontier", help="frontier.json of `pytools frontier`")
     s.add_argument("--out", help="model file to write (e.g. assets/frontier/model.json)")
     s.add_argument("--source", help="text for the model's fitted_from")
+    s.add_argument("--only", help="fit only these error classes (comma-separated: mirror, "
+                   "diffuse, pbr); the others are kept from assets/frontier/model.json")
+    s.add_argument("--base", help="with --only: the model whose other parts (and safety factor, "
+                   "as a floor) are kept (default: assets/frontier/model.json)")
     s.add_argument("--rebench", type=int, default=0, metavar="ROUNDS", help="time the held-out "
                    "auto points again: ROUNDS interleaved rounds of ibl bench --frames 40")
     s.add_argument("--heldout-out", help="write the held-out check (JSON) here")

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cli
+from . import cli, gltf_textures
 from . import io as pio
 from .io import ToolError
 from .layouts import normalize
@@ -219,7 +219,7 @@ def shade_lights(scene: Scene, mat, p, n, v):
         lit = ndl > 0
         rad = li.color[None, :] * att[:, None]
         c = mat.diffuse * rad * ndl[:, None]
-        if mat.lighting == "blinn-phong":
+        if mat.lighting in ("blinn-phong", "pbr"):   # pbr: its factors' Phong reading
             h = normalize(l + v)
             c = c + mat.specular * rad * (np.maximum(np.einsum("ij,ij->i", n, h), 0)
                                           ** mat.shininess)[:, None]
@@ -623,9 +623,18 @@ def mitsuba_scene_dict(scene: Scene, spp: int, max_depth: int, tmpdir: Path,
         else:
             mesh = ob.mesh
             ply = tmpdir / f"obj{k}.ply"
-            write_ply(ply, mesh)
-            d[f"obj{k}"] = {"type": "ply", "filename": str(ply), "face_normals": False,
-                            "bsdf": _bsdf(ob.material, True, comp, gain)}
+            textured = ob.material.gltf is not None and comp in (None, "pbr")
+            if textured:
+                tex = gltf_textures.mitsuba_material(ob.material, mesh)
+                write_ply(ply, mesh, uv=mesh.uv[tex["texcoord"]])
+                d[f"obj{k}"] = {"type": "ply", "filename": str(ply), "face_normals": False,
+                                "bsdf": tex["bsdf"]}
+                if "emitter" in tex:
+                    d[f"obj{k}"]["emitter"] = tex["emitter"]
+            else:
+                write_ply(ply, mesh)
+                d[f"obj{k}"] = {"type": "ply", "filename": str(ply), "face_normals": False,
+                                "bsdf": _bsdf(ob.material, True, comp, gain)}
             centres.append(mesh.positions.mean(axis=0))
     for k, li in enumerate(scene.lights):
         if li.kind == "directional":

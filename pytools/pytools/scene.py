@@ -78,6 +78,7 @@ class Material:
     roughness: float = 0.5
     ior: float = 1.5
     emissive: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    gltf: dict | None = None   # a glTF material: its JSON (textures: reference.gltf_bsdf)
 
 
 @dataclass
@@ -148,20 +149,29 @@ class Scene:
 
 
 def gltf_material(g: dict, name: str) -> Material:
-    """docs/scene-format.md: a glTF metallic-roughness material in our terms."""
-    pbr = g.get("pbrMetallicRoughness", {}) if g else {}
-    b = np.asarray(pbr.get("baseColorFactor", [1, 1, 1, 1]), float)[:3]
-    m = float(pbr.get("metallicFactor", 1.0))
-    r = float(pbr.get("roughnessFactor", 1.0))
+    """docs/scene-format.md: a glTF metallic-roughness material as the renderer reads it
+    (src/scene/gltf_material.rs convert_material): lighting "pbr" with the file's factors
+    (emissive × KHR_materials_emissive_strength, KHR_materials_ior); its textures stay in
+    `gltf` (the material's JSON), read by the Mitsuba reference (reference.gltf_bsdf). The
+    Phong-era fields (diffuse, specular, shininess, reflectivity) carry the factors' closest
+    Phong reading, for the brute-force path, which has no microfacet model."""
+    g = g or {}
+    pbr = g.get("pbrMetallicRoughness", {})
+    b = np.clip(np.asarray(pbr.get("baseColorFactor", [1, 1, 1, 1]), float)[:3], 0, 1)
+    m = float(np.clip(pbr.get("metallicFactor", 1.0), 0, 1))
+    r = float(np.clip(pbr.get("roughnessFactor", 1.0), 0, 1))
+    ext = g.get("extensions", {})
+    strength = float(ext.get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0))
+    ior = float(np.clip(ext.get("KHR_materials_ior", {}).get("ior", 1.5), 1.0, 5.0))
     a = max(r * r, 1e-6)
-    # the metal reflects through the Phong lobe about R matching the half-vector lobe,
-    # n_R = (2/α² − 2)/4, tinted by its base colour (src/scene/gltf_import.rs)
-    n_r = float(np.clip(0.5 / (a * a) - 0.5, 0, 1e6)) if r > 0 else None
-    return Material(name=name, ambient=np.zeros(3), diffuse=b.copy(),
+    return Material(name=name, ambient=np.zeros(3), diffuse=b * (1 - m),
                     specular=0.04 * (1 - m) + b * m,
                     shininess=float(np.clip(2 / (a * a) - 2, 1, 10000)),
-                    reflectivity=m, lighting="blinn-phong", shading="phong",
-                    reflection_shininess=n_r, reflection_tint=b.copy())
+                    reflectivity=m, lighting="pbr", shading="phong",
+                    reflection_shininess=float(np.clip(0.5 / (a * a) - 0.5, 0, 1e6)) if r > 0 else None,
+                    reflection_tint=b.copy(), base_color=b.copy(), metallic=m, roughness=r, ior=ior,
+                    emissive=np.maximum(np.asarray(g.get("emissiveFactor", [0, 0, 0]), float), 0)
+                    * strength, gltf=g)
 
 
 def euler_xyz_deg(r) -> np.ndarray:
@@ -353,13 +363,15 @@ class Mesh:
     face_material: np.ndarray | None = None   # (F,) glTF material index (-1: none)
     materials: list | None = None             # the glTF materials (dicts)
     cameras: list = field(default_factory=list)   # the glTF cameras its nodes place (dicts)
+    uv: list = field(default_factory=list)        # TEXCOORD_0, _1: (V, 2) each (0 where absent)
+    gltf: dict | None = None   # {"json", "bin", "path"}: the file, for its images (textures)
 
     def subset(self, sel) -> Mesh:
         f = self.faces[sel]
         used, inv = np.unique(f.reshape(-1), return_inverse=True)
         return Mesh(self.positions[used], self.normals[used], inv.reshape(-1, 3),
                     self.face_material[sel] if self.face_material is not None else None,
-                    self.materials)
+                    self.materials, uv=[t[used] for t in self.uv], gltf=self.gltf)
 
 
 _CT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,
@@ -374,8 +386,9 @@ def _quat_to_mat(q):
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def _instanced(js: dict, roots, path) -> tuple[int, int]:
-    """(node instances, triangles) that walking `roots` would produce, memoised per node, so a
+def _instanced(js: dict, roots, path) -> tuple[int, int, int]:
+    """(node instances, triangles, mesh instances: nodes with a mesh × their
+    EXT_mesh_gpu_instancing count) that walking `roots` would produce, memoised per node, so a
     graph whose nodes list one child twice at every level is counted in linear time and refused
     before it is walked (src/scene/gltf_check.rs does the same)."""
     memo: dict = {}
@@ -397,15 +410,15 @@ def _instanced(js: dict, roots, path) -> tuple[int, int]:
             if "mesh" in n:
                 tris = sum(prim_tris(p) for p in js["meshes"][n["mesh"]]["primitives"]
                            if p.get("mode", 4) == 4 and "POSITION" in p["attributes"])
-            visits = 1
+            visits, inst = 1, 1 if "mesh" in n else 0
             for c in n.get("children", []):
-                v, t = count(c, depth + 1)
-                visits, tris = visits + v, tris + t
-            memo[ni] = (visits, tris)
+                v, t, m = count(c, depth + 1)
+                visits, tris, inst = visits + v, tris + t, inst + m
+            memo[ni] = (visits, tris, inst)
         return memo[ni]
 
     totals = [count(r, 0) for r in roots]
-    return sum(v for v, _ in totals), sum(t for _, t in totals)
+    return tuple(sum(t[k] for t in totals) for k in range(3))
 
 
 def load_glb(path, matrix=None) -> Mesh:
@@ -436,7 +449,7 @@ def load_glb(path, matrix=None) -> Mesh:
     if js is None:
         raise ToolError(f"{path}: glTF has no JSON chunk")
 
-    def accessor(i):
+    def accessor(i, normalized_ok=False):
         a = js["accessors"][i]
         if "sparse" in a:
             raise ToolError(f"{path}: sparse accessors are not supported")
@@ -462,10 +475,12 @@ def load_glb(path, matrix=None) -> Mesh:
         if dt == np.float32 and not np.isfinite(arr).all():
             raise ToolError(f"{path}: accessor {i} holds a NaN or infinite value")
         if a.get("normalized") and dt != np.float32:
-            raise ToolError(f"{path}: normalized integer attributes are not supported")
+            if not normalized_ok:
+                raise ToolError(f"{path}: normalized integer attributes are not supported")
+            arr = arr / float(np.iinfo(dt).max)   # KHR_mesh_quantization texture coordinates
         return arr
 
-    P, N, F, FM = [], [], [], []
+    P, N, F, FM, UV = [], [], [], [], ([], [])
     nvert = 0
 
     def node_mat(n):
@@ -519,6 +534,13 @@ def load_glb(path, matrix=None) -> Mesh:
                     nm = np.zeros_like(pw)
                     for c in range(3):
                         np.add.at(nm, f[:, c], fn)
+                for k in range(2):
+                    key = f"TEXCOORD_{k}"
+                    t = accessor(attrs[key], True) if key in attrs else np.zeros((len(p), 2))
+                    if t.shape != (len(p), 2):
+                        raise ToolError(f"{path}: {key} of mesh {n['mesh']} is not one VEC2 "
+                                        "per vertex")
+                    UV[k].append(t)
                 P.append(pw)
                 N.append(normalize(nm))
                 F.append(f + nvert)
@@ -532,10 +554,13 @@ def load_glb(path, matrix=None) -> Mesh:
     try:
         scene = js.get("scene", 0)
         roots = js["scenes"][scene]["nodes"] if "scenes" in js else range(len(js["nodes"]))
-        visits, tris = _instanced(js, roots, path)
+        visits, tris, inst = _instanced(js, roots, path)
         if max(visits, tris) > budget:
             raise ToolError(f"{path}: the node graph instances {tris} triangles in {visits} nodes, "
                             f"over the scene's limit of {budget}")
+        if inst > limit("gltf_instances"):
+            raise ToolError(f"{path}: its node graph makes {inst} mesh instances, over the limit "
+                            f"of {limit('gltf_instances')} (docs/reliability.md)")
         top = np.eye(4) if matrix is None else np.asarray(matrix)
         for r in roots:
             visit(r, top)
@@ -547,7 +572,8 @@ def load_glb(path, matrix=None) -> Mesh:
     if not P:
         raise ToolError(f"{path}: glTF has no triangle meshes")
     return Mesh(np.concatenate(P), np.concatenate(N), np.concatenate(F).astype(np.int64),
-                np.concatenate(FM), list(js.get("materials", [])), cams)
+                np.concatenate(FM), list(js.get("materials", [])), cams,
+                uv=[np.concatenate(t) for t in UV], gltf={"json": js, "bin": binchunk, "path": path})
 
 
 def _camera(js, i, M, path) -> dict:
@@ -567,15 +593,19 @@ def _camera(js, i, M, path) -> dict:
                 zfar=p.get("zfar"))
 
 
-def write_ply(path, mesh: Mesh):
-    """Binary little-endian PLY with positions, normals and triangles (for Mitsuba)."""
-    v = np.concatenate([mesh.positions, mesh.normals], axis=1).astype("<f4")
+def write_ply(path, mesh: Mesh, uv=None):
+    """Binary little-endian PLY with positions, normals, optionally texture coordinates (u, v
+    as glTF has them: v down from the image's top row, as Mitsuba's bitmap reads them) and
+    triangles (for Mitsuba)."""
+    cols = [mesh.positions, mesh.normals] + ([uv] if uv is not None else [])
+    v = np.concatenate(cols, axis=1).astype("<f4")
     f = np.empty(len(mesh.faces), dtype=[("n", "u1"), ("i", "<i4", (3,))])
     f["n"] = 3
     f["i"] = mesh.faces
     hdr = ("ply\nformat binary_little_endian 1.0\n"
            f"element vertex {len(v)}\nproperty float x\nproperty float y\nproperty float z\n"
            "property float nx\nproperty float ny\nproperty float nz\n"
+           + ("property float u\nproperty float v\n" if uv is not None else "") +
            f"element face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n")
     with open(path, "wb") as fh:
         fh.write(hdr.encode())

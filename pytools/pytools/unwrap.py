@@ -315,9 +315,30 @@ def render_mirror_ball(probe, n=256, yaw_deg=0.0, distance=1e4, margin=0.0, back
 
 # ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
 
+# Bounds of one unwrap (docs/reliability.md, "pytools"): the lat-long is 2H x H texels, each
+# from supersample² lookups in every view.
+MAX_UNWRAP_SIZE = 4096
+MAX_SUPERSAMPLE = 8
+
+
+def check_unwrap_args(a) -> None:
+    """Every number the command takes is finite and in its range, before any work."""
+    if not 8 <= a.size <= MAX_UNWRAP_SIZE:
+        raise ToolError(f"--size {a.size}: expected 8 to {MAX_UNWRAP_SIZE} (the lat-long's height)")
+    if not 1 <= a.supersample <= MAX_SUPERSAMPLE:
+        raise ToolError(f"--supersample {a.supersample}: expected 1 to {MAX_SUPERSAMPLE}")
+    if a.distance is not None and not (math.isfinite(a.distance) and a.distance > 1.0):
+        raise ToolError(f"--distance {a.distance}: expected a finite number of ball radii > 1")
+    if not math.isfinite(a.second_yaw_deg):
+        raise ToolError(f"--second-yaw-deg {a.second_yaw_deg}: expected a finite angle")
+    if not (math.isfinite(a.blob_deg) and 0 < a.blob_deg <= 90):
+        raise ToolError(f"--blob-deg {a.blob_deg}: expected an angle in (0, 90]")
+
+
 def cmd_unwrap(a):
     from .probe import save_probe_image
     check_hdr_out(a.out)
+    check_unwrap_args(a)
 
     def view(path, yaw):
         img = read_image(path)

@@ -489,3 +489,47 @@ def test_mitsuba_halves_average_to_the_image_and_measure_its_noise(tmp_path):
     h = []
     render_mitsuba(sc, spp=4, progress=False, halves=h)   # one pass: nothing to split
     assert h == []
+
+
+def test_an_optional_scene_whose_model_is_absent_is_skipped(tmp_path):
+    """A suite scene marked optional (the helmet, read from outside the repository) is skipped
+    with its reason where a file it names is absent; a scene not marked so is an error naming
+    the file; --points narrows the grid (an unknown name is an error)."""
+    ibl = ibl_bin()
+    need(PISA)
+    absent = tmp_path / "nowhere" / "Model.glb"
+    body = """\
+[suite]
+name = "opt"
+
+[[scenes]]
+name = "ball"
+file = "ball.toml"
+role = "fit"
+
+[[scenes]]
+name = "far"
+file = "far.toml"
+role = "fit"
+%s
+""" + TAPS_AXIS
+    far = MIRROR_SCENE.format(w=32, probe=PISA, extra="") + (
+        f'\n[[objects]]\nname = "m"\nshape = "gltf"\npath = "{absent}"\n')
+    suite = write_suite(tmp_path / "suite", body % "optional = true",
+                        MIRROR_SCENE.format(w=32, probe=PISA, extra=""), scene="ball.toml")
+    (suite / "far.toml").write_text(far)
+    s = fr.load_suite(suite)
+    assert [x.optional for x in s.scenes] == [False, True]
+    assert s.scenes[1].missing_files() == [str(absent)]
+    res = fr.run(suite, tmp_path / "out", ibl, spp=4, frames=1, log=None, point_names=["defaults"])
+    assert {p["scene"] for p in res["points"]} == {"ball"}
+    assert [p["point"] for p in res["points"]] == ["defaults"]
+    assert any(x["scene"] == "far" and "not found" in x["reason"] for x in res["skipped"])
+    with pytest.raises(ToolError, match="no point named"):
+        fr.run(suite, tmp_path / "out", ibl, spp=4, frames=1, log=None, point_names=["nope"])
+    (suite / "suite.toml").write_text(body % "")
+    with pytest.raises(ToolError, match="Model.glb not found"):
+        fr.run(suite, tmp_path / "out2", ibl, spp=4, frames=1, log=None)
+    (suite / "suite.toml").write_text(body % "optional = 1")
+    with pytest.raises(ToolError, match="optional must be true or false"):
+        fr.load_suite(suite)

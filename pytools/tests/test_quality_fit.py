@@ -75,6 +75,19 @@ normal = [0.0, 1.0, 0.0]
 size = 6.0
 material = "chalk"
 """,
+    "pbr_alone": """
+[camera]
+width = 96
+height = 80
+[probe]
+path = "{probe}"
+[render]
+{render}
+[[objects]]
+name = "spheres"
+shape = "gltf"
+path = "%s"
+""" % (REPO / "assets" / "models" / "MetalRoughSpheresNoTextures.glb"),
 }
 
 
@@ -110,17 +123,28 @@ def test_python_twins_predict_what_the_renderer_predicts(tmp_path, name):
 def synthetic_frontier(model):
     """Points of two scenes (a lone mirror, a moving mirror + diffuse pair) whose measured
     errors and times are exactly what `model` predicts."""
-    def obj(mirror, px, r, cap):
-        return {"mirror": mirror, "pixels": px, "radius_px": r, "sphere": True, "capture_rule": cap}
+    def obj(mirror, px, r, cap, pbr=False):
+        return {"mirror": mirror, "pbr": pbr, "pixels": px, "radius_px": r, "sphere": True,
+                "capture_rule": cap}
     scenes = {
         "alone": {"width": 256, "height": 256, "objects": [obj(True, 34000, 104, 128)],
                   "sun_share": 0.03, "probe_detail": 0.012, "moving": False, "cube_rule": 128},
         "pair": {"width": 320, "height": 240, "objects": [obj(True, 7000, 48, 64), obj(False, 7000, 48, None)],
-                 "sun_share": 0.5, "probe_detail": 0.03, "moving": True, "cube_rule": 512},
+                 "sun_share": 0.5, "probe_detail": 0.03, "moving": True, "cube_rule": 512,
+                 "parallax_steps": 4},
+        "still_pair": {"width": 320, "height": 240,
+                       "objects": [obj(True, 12000, 70, 128), obj(False, 5000, 40, None)],
+                       "sun_share": 0.1, "probe_detail": 0.02, "moving": False, "cube_rule": 256,
+                       "parallax_steps": 4, "baked": True},
         "sun": {"width": 256, "height": 256, "objects": [obj(False, 30000, 100, None)],
                 "sun_share": 0.8, "probe_detail": 0.02, "moving": False, "cube_rule": 512},
         "calm": {"width": 256, "height": 256, "objects": [obj(False, 30000, 100, None)],
                  "sun_share": 0.03, "probe_detail": 0.012, "moving": False, "cube_rule": 128},
+        "helmet": {"width": 320, "height": 240, "objects": [obj(False, 19000, 90, None, pbr=True)],
+                   "sun_share": 0.1, "probe_detail": 0.01, "moving": False, "cube_rule": 256},
+        "pbr_pair": {"width": 320, "height": 240,
+                     "objects": [obj(False, 9000, 60, None, pbr=True), obj(False, 5000, 40, None)],
+                     "sun_share": 0.2, "probe_detail": 0.02, "moving": False, "cube_rule": 256},
     }
     base = {"msaa": 4, "supersample": 1, "reflection_taps": 4, "resolution_scale": 1.0,
             "exact_spheres": True, "cube_step": 0, "capture_step": 0}
@@ -143,11 +167,18 @@ def synthetic_frontier(model):
 
 def test_the_fit_recovers_the_model_that_made_the_points():
     truth = Q._embedded_model()
-    truth = {k: truth[k] for k in ("version", "fitted_from", "mirror", "diffuse", "cost")}
+    truth = copy.deepcopy({k: truth[k] for k in ("version", "fitted_from", "mirror", "diffuse", "pbr", "cost")})
     truth["mirror"]["msaa1"] = 0.002
     truth["diffuse"]["msaa1"] = 0.001
+    truth["diffuse"]["floor_local_baked"] = 0.004
+    truth["pbr"] = {"floor": 0.09, "floor_local": 0.02, "msaa1": 0.004, "mesh": 0.003,
+                    "half_resolution": 0.03, "cube_half": 0.002, "cube_quarter": 0.006,
+                    "supersample2": 0.65}
+    truth["cost"]["ms_per_pbr_mpx"] = 40.0
+    truth["cost"]["ms_per_parallax_mpx"] = 30.0
+    truth["cost"]["ms_per_parallax_mpx_msaa4"] = 20.0
     got = Q.fit(synthetic_frontier(truth), source="synthetic")
-    for part in ("mirror", "diffuse", "cost"):
+    for part in ("mirror", "diffuse", "pbr", "cost"):
         for k, v in truth[part].items():
             assert got[part][k] == pytest.approx(v, rel=2e-3, abs=1e-6), f"{part}.{k}: {got[part][k]} vs {v}"
     assert got["fit_quality"]["cost_median_abs_rel"] < 1e-6
@@ -157,6 +188,25 @@ def test_the_fit_recovers_the_model_that_made_the_points():
         p["role"] = "heldout"
     with pytest.raises(ToolError):
         Q.fit(fr)
+
+
+def test_a_fit_of_one_class_keeps_the_others():
+    """frontier-fit --only pbr: the pbr terms from the points, mirror and diffuse as the base
+    model has them (a refit of those is a separate decision, docs/frontier.md)."""
+    truth = copy.deepcopy(Q._embedded_model())
+    truth["pbr"] = {"floor": 0.09, "floor_local": 0.02, "msaa1": 0.004, "mesh": 0.003,
+                    "half_resolution": 0.03, "cube_half": 0.002, "cube_quarter": 0.006,
+                    "supersample2": 0.65}
+    base = copy.deepcopy(truth)
+    base["mirror"] = {k: v * 2 for k, v in base["mirror"].items()}   # not what made the points
+    got = Q.fit(synthetic_frontier(truth), only=["pbr"], base=base)
+    assert got["mirror"] == base["mirror"] and got["diffuse"] == base["diffuse"]
+    base["safety"] = 1.2   # the kept parts' calibration is a floor on the factor
+    assert Q.fit(synthetic_frontier(truth), only=["pbr"], base=base)["safety"] == 1.2
+    for k, v in truth["pbr"].items():
+        assert got["pbr"][k] == pytest.approx(v, rel=2e-3, abs=1e-6), k
+    # a full fit recovers the truth instead
+    assert Q.fit(synthetic_frontier(truth))["mirror"]["floor"] == pytest.approx(truth["mirror"]["floor"], rel=2e-3)
 
 
 def test_heldout_check_reads_budget_ratio_and_time():

@@ -197,18 +197,44 @@ def test_scene_format_extras_in_the_brute_force(tmp_path):
 
 
 def test_gltf_materials_are_converted(tmp_path):
+    """A glTF material is lighting "pbr" with the file's factors, as the renderer reads it
+    (src/scene/gltf_material.rs), and keeps its JSON for the textured reference."""
     box = model("Box.glb")
     s = write_scene(tmp_path / "s.toml", color=[1, 1, 1], objects=[
         {"shape": "gltf", "path": str(box)}])
     sc = load_scene(s)
     g = sc.objects[0].material
-    # Box.glb: baseColor (0.8, 0, 0), metallic 0, roughness ~0.5 (the sample's factors)
     from pytools.scene import load_glb
     gm = load_glb(box).materials[0]["pbrMetallicRoughness"]
     b = np.asarray(gm["baseColorFactor"][:3])
     m = gm.get("metallicFactor", 1.0)
-    assert np.allclose(g.diffuse, b * (1 - m)) and g.lighting == "blinn-phong"
+    assert g.lighting == "pbr" and np.allclose(g.base_color, b) and g.metallic == m
+    assert g.roughness == gm.get("roughnessFactor", 1.0) and g.gltf is not None
+    assert np.allclose(g.diffuse, b * (1 - m))   # the brute-force path's Phong reading
     assert g.name.startswith("Box/")
+
+
+def test_the_mitsuba_reference_reads_gltf_textures(tmp_path):
+    """TextureCoordinateTest under a white sky: its four quadrants are yellow, orange, blue and
+    green only through the base-colour texture (its factors are white), and the path-traced
+    quadrants are within 10 % of the renderer's luminance (measured 1-4 %)."""
+    pytest.importorskip("mitsuba", reason="mitsuba is not installed")
+    from test_renderer import render
+    s = tmp_path / "s.toml"   # framed: no camera position
+    s.write_text('[camera]\nwidth = 64\nheight = 64\n[probe]\ncolor = [1.0, 1.0, 1.0]\n'
+                 f'[[objects]]\nshape = "gltf"\npath = "{model("TextureCoordinateTest.glb")}"\n')
+    sc = load_scene(s)
+    img, _ = ref.render_mitsuba(sc, spp=32, progress=False)
+    ours = render(s, tmp_path / "ours")[..., :3]
+    q = {"yellow": (20, 20), "orange": (20, 44), "blue": (44, 20), "green": (44, 44)}
+    luma = np.array([0.2126, 0.7152, 0.0722])
+    for name, (r, c) in q.items():
+        px = img[r - 2:r + 3, c - 2:c + 3].reshape(-1, 3).mean(axis=0)
+        mine = ours[r - 2:r + 3, c - 2:c + 3].reshape(-1, 3).mean(axis=0)
+        R, G, B = px
+        assert {"yellow": R > B and G > B, "orange": R > G > B, "blue": B > R and B > G,
+                "green": G > R and G > B}[name], (name, px)
+        assert abs(px @ luma / (mine @ luma) - 1) < 0.10, (name, px, mine)
 
 
 @pytest.mark.parametrize("lighting", ["phong", "blinn-phong"])

@@ -28,9 +28,9 @@ use std::time::Instant;
 
 /// Bumped when the bake's output for the same geometry changes (the cache key includes it).
 const BAKE_VERSION: u32 = 2;
-const MAGIC: &[u8; 8] = b"IBLAO001";
+const MAGIC: &[u8; 8] = b"IBLAO002";
 /// The baked local light's file: (ΔE r, g, b) per point after the same header.
-const LIGHT_MAGIC: &[u8; 8] = b"IBLLL001";
+const LIGHT_MAGIC: &[u8; 8] = b"IBLLL002";
 /// Passes of the light bake: the first lights what its rays hit by the occlusion alone, each
 /// further one by the previous pass's light (one more bounce, and the hits' own occlusion
 /// exact instead of the AO approximation).
@@ -55,6 +55,9 @@ pub struct BakeReport {
     pub moving_objects: usize,
     /// `"cache"` when read from `file`, `"baked"` when traced now (and written there).
     pub source: &'static str,
+    /// Why a cache file that was there was not used (and was rebuilt), if one was: damaged
+    /// (its checksum), the wrong size, a value out of range, not a regular file.
+    pub cache_rejected: Option<String>,
     /// The bake's file.
     pub file: PathBuf,
     /// Seconds the trace took (0 when read from the cache).
@@ -79,6 +82,8 @@ pub struct LightBakeReport {
     pub seconds: f64,
     /// Mean luminance of ΔE over the points (negative: the neighbours block more than they send).
     pub mean_delta_luminance: f32,
+    /// Why a cache file that was there was not used (and was rebuilt), if one was.
+    pub cache_rejected: Option<String>,
 }
 
 type Progress = Box<dyn Fn(usize, usize) + Send + Sync>;
@@ -257,16 +262,42 @@ fn geometry_key(scene: &Scene, meshes: &[Mesh], baked: &[bool], samples: u32) ->
     h.finalize().iter().take(12).map(|b| format!("{b:02x}")).collect()
 }
 
-fn read_cache(path: &Path, magic: &[u8; 8], count: usize) -> Option<Vec<f32>> {
-    let bytes = std::fs::read(path).ok()?;
-    let body = bytes.strip_prefix(magic.as_slice())?;
-    let (n, values) = body.split_at_checked(4)?;
-    let n = u32::from_le_bytes(n.try_into().ok()?) as usize;
-    if n != count || values.len() != 4 * n {
-        return None;
+/// A cache file's values, or why not: `Err(None)` when there is none, `Err(Some(reason))` when
+/// one is there but is not used (rebuilt, and frame.json says why: docs/occlusion.md, "The
+/// cache"). Read through the bounded reader at exactly the size the file must have (a link to
+/// a device, a pipe, a sparse giant are refused without reading them), its SHA-256 checked,
+/// every value finite and within `range`.
+fn read_cache(
+    path: &Path,
+    magic: &[u8; 8],
+    count: usize,
+    range: std::ops::RangeInclusive<f32>,
+) -> std::result::Result<Vec<f32>, Option<String>> {
+    if std::fs::symlink_metadata(path).is_err() {
+        return Err(None);
+    }
+    let size = (magic.len() + 4 + 4 * count + 32) as u64;
+    let bytes = crate::files::read_regular(path, size).map_err(|e| Some(crate::error::one_line(&e.to_string())))?;
+    if !bytes.starts_with(magic) {
+        return Err(Some("not this version's bake file".into()));
+    }
+    if bytes.len() as u64 != size {
+        return Err(Some(format!("{} bytes, not the {size} this scene's bake has", bytes.len())));
+    }
+    let (payload, sum) = bytes.split_at(bytes.len() - 32);
+    if Sha256::digest(payload).as_slice() != sum {
+        return Err(Some("its checksum does not match its contents (damaged)".into()));
+    }
+    let body = &payload[magic.len()..];
+    let (n, values) = body.split_at(4);
+    if u32::from_le_bytes(n.try_into().unwrap()) as usize != count {
+        return Err(Some("its point count is not this scene's".into()));
     }
     let v: Vec<f32> = values.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
-    v.iter().all(|x| x.is_finite()).then_some(v)
+    match v.iter().find(|x| !x.is_finite() || !range.contains(x)) {
+        Some(x) => Err(Some(format!("holds {x}, outside {}..={}", range.start(), range.end()))),
+        None => Ok(v),
+    }
 }
 
 fn write_cache(path: &Path, magic: &[u8; 8], values: &[f32]) -> Result<()> {
@@ -275,6 +306,8 @@ fn write_cache(path: &Path, magic: &[u8; 8], values: &[f32]) -> Result<()> {
     let mut bytes = magic.to_vec();
     bytes.extend_from_slice(&(values.len() as u32).to_le_bytes());
     bytes.extend(values.iter().flat_map(|v| v.to_le_bytes()));
+    let sum = Sha256::digest(&bytes);
+    bytes.extend_from_slice(&sum);
     crate::files::write_atomic(path, &bytes)
 }
 
@@ -415,10 +448,14 @@ pub fn bake(
     let offset = 1e-4 * (hi - lo).max_element().max(1e-3);
     let mut occluders = None;
     let start = Instant::now();
-    let cached = read_cache(&file, MAGIC, points.len()).filter(|v| v.iter().all(|x| (0.0..=1.0).contains(x)));
+    let cached = read_cache(&file, MAGIC, points.len(), 0.0..=1.0);
+    let cache_rejected = cached.as_ref().err().cloned().flatten();
+    if let Some(why) = &cache_rejected {
+        warnings.push(format!("occlusion cache {} not used ({why}): baked again", file.display()));
+    }
     let (values, source) = match cached {
-        Some(v) => (v, "cache"),
-        None => {
+        Ok(v) => (v, "cache"),
+        Err(_) => {
             let occ = occluders.insert(Bvh::new(&triangles, &spheres));
             let v = bake_points(occ, &points, samples, offset, &progress);
             if let Err(e) = write_cache(&file, MAGIC, &v) {
@@ -444,9 +481,16 @@ pub fn bake(
                 meshes.iter().zip(&baked).map(|(m, &b)| b && !scene.has_mirror_capture(meshes, m.object)).collect();
             let count: usize = meshes.iter().zip(&kept).filter(|(_, &k)| k).map(|(m, _)| point_count(scene, m)).sum();
             let start = Instant::now();
-            let (delta, source) = match read_cache(&file, LIGHT_MAGIC, 3 * points.len()) {
-                Some(v) => (v.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect::<Vec<_>>(), "cache"),
-                None => {
+            // ΔE may be negative (neighbours block more than they send); no real scene comes
+            // near 1e9 (the probe's radiance is held under it by the probe's checks)
+            let cached = read_cache(&file, LIGHT_MAGIC, 3 * points.len(), -1e9..=1e9);
+            let light_cache_rejected = cached.as_ref().err().cloned().flatten();
+            if let Some(why) = &light_cache_rejected {
+                warnings.push(format!("local-light cache {} not used ({why}): baked again", file.display()));
+            }
+            let (delta, source) = match cached {
+                Ok(v) => (v.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect::<Vec<_>>(), "cache"),
+                Err(_) => {
                     let occ = match occluders.as_ref() {
                         Some(o) => o,
                         None => occluders.insert(Bvh::new(&triangles, &spheres)),
@@ -516,7 +560,14 @@ pub fn bake(
             } else {
                 delta_kept.iter().map(|d| d.dot(Vec3::new(0.2126, 0.7152, 0.0722))).sum::<f32>() / count as f32
             };
-            Some(LightBakeReport { points: count, source, file, seconds, mean_delta_luminance: mean })
+            Some(LightBakeReport {
+                points: count,
+                source,
+                file,
+                seconds,
+                mean_delta_luminance: mean,
+                cache_rejected: light_cache_rejected,
+            })
         }
     };
     let report = BakeReport {
@@ -527,6 +578,7 @@ pub fn bake(
         occluder_spheres: spheres.len(),
         moving_objects: moving,
         source,
+        cache_rejected,
         file,
         seconds,
         mean_visibility,

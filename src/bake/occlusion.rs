@@ -90,14 +90,20 @@ pub enum Prim {
     Sphere(u32),
 }
 
-/// Everything that can occlude: triangles in a BVH, plus analytic spheres (exact spheres of the scene).
+/// Everything that can occlude: triangles in a BVH, and analytic spheres (exact spheres of the
+/// scene) in a BVH of their own (the same build over their bounding boxes): a ray's cost grows
+/// with the log of the object count, not with it (a bake of 4096 small spheres tested every
+/// sphere for every ray).
 #[derive(Clone, Debug)]
 pub struct Bvh {
     /// Triangles in BVH leaf order.
     tris: Vec<Tri>,
     /// The BVH, root first; empty when there are no triangles.
     nodes: Vec<Node>,
+    /// Spheres in their BVH's leaf order.
     spheres: Vec<Sphere>,
+    /// The spheres' BVH, root first; empty when there are none.
+    sphere_nodes: Vec<Node>,
 }
 
 impl Bvh {
@@ -117,13 +123,25 @@ impl Bvh {
             .map(|(i, t)| (i as u32, t))
             .unzip();
         let (nodes, tris) = build_bvh(&kept, &ids);
-        let spheres = spheres
+        let kept: Vec<Sphere> = spheres
             .iter()
             .enumerate()
-            .filter(|&(_, &(c, r))| c.is_finite() && r.is_finite() && r > 0.0)
+            .filter(|&(_, &(c, r))| c.is_finite() && r.is_finite() && r > 0.0 && (r * r).is_finite())
             .map(|(i, &(centre, r))| Sphere { centre, radius_sq: r * r, id: i as u32 })
             .collect();
-        Bvh { tris, nodes, spheres }
+        // each sphere's box as the bounds of a stand-in "triangle" (lo, hi, centre), whose id
+        // is the sphere's place in `kept`
+        let boxes: Vec<[Vec3; 3]> = kept
+            .iter()
+            .map(|s| {
+                let r = Vec3::splat(s.radius_sq.sqrt());
+                [s.centre - r, s.centre + r, s.centre]
+            })
+            .collect();
+        let slots: Vec<u32> = (0..kept.len() as u32).collect();
+        let (sphere_nodes, order) = build_bvh(&boxes, &slots);
+        let spheres = order.iter().map(|t| kept[t.id as usize]).collect();
+        Bvh { tris, nodes, spheres, sphere_nodes }
     }
 
     /// Number of triangles kept in the BVH.
@@ -138,15 +156,16 @@ impl Bvh {
         if t_min.is_nan() || t_max.is_nan() || t_min >= t_max || !origin.is_finite() || !dir.is_finite() {
             return false;
         }
-        if self.spheres.iter().any(|s| hit_sphere(s, origin, dir, t_min, t_max)) {
+        let mut hit = false;
+        walk(&self.sphere_nodes, origin, dir, t_min, t_max, |leaf, _| {
+            hit = self.spheres[leaf].iter().any(|s| hit_sphere(s, origin, dir, t_min, t_max));
+            hit
+        });
+        if hit {
             return true;
         }
-        if self.nodes.is_empty() {
-            return false;
-        }
-        let mut hit = false;
-        self.traverse(origin, dir, t_min, t_max, |leaf, _| {
-            hit = leaf.iter().any(|t| hit_triangle(t, origin, dir, t_min, t_max));
+        walk(&self.nodes, origin, dir, t_min, t_max, |leaf, _| {
+            hit = self.tris[leaf].iter().any(|t| hit_triangle(t, origin, dir, t_min, t_max));
             hit
         });
         hit
@@ -160,16 +179,22 @@ impl Bvh {
         }
         let mut best: Option<Hit> = None;
         let mut t_far = t_max;
-        for s in &self.spheres {
-            if let Some(t) = sphere_t(s, origin, dir, t_min, t_far) {
-                let p = origin + dir * t;
-                let normal = (p - s.centre).normalize_or_zero();
-                best = Some(Hit { t, prim: Prim::Sphere(s.id), normal, uv: (0.0, 0.0) });
-                t_far = t;
+        walk(&self.sphere_nodes, origin, dir, t_min, t_max, |leaf, t_far| {
+            for s in &self.spheres[leaf] {
+                if let Some(t) = sphere_t(s, origin, dir, t_min, *t_far) {
+                    let p = origin + dir * t;
+                    let normal = (p - s.centre).normalize_or_zero();
+                    best = Some(Hit { t, prim: Prim::Sphere(s.id), normal, uv: (0.0, 0.0) });
+                    *t_far = t;
+                }
             }
+            false
+        });
+        if let Some(h) = best {
+            t_far = h.t;
         }
-        self.traverse(origin, dir, t_min, t_far, |leaf, t_far| {
-            for tri in leaf {
+        walk(&self.nodes, origin, dir, t_min, t_far, |leaf, t_far| {
+            for tri in &self.tris[leaf] {
                 if let Some((t, u, v)) = triangle_t(tri, origin, dir, t_min, *t_far) {
                     let mut normal = tri.e1.cross(tri.e2).normalize_or_zero();
                     if normal.dot(dir) > 0.0 {
@@ -183,46 +208,46 @@ impl Bvh {
         });
         best
     }
+}
 
-    /// Walk the BVH along the ray for t in [t_min, t_far], calling `leaf(triangles, t_far)` for
-    /// each leaf box the ray meets; `leaf` may shorten `t_far` (closest hit) or return true to
-    /// stop (any hit).
-    fn traverse(
-        &self,
-        origin: Vec3,
-        dir: Vec3,
-        t_min: f32,
-        mut t_far: f32,
-        mut leaf: impl FnMut(&[Tri], &mut f32) -> bool,
-    ) {
-        if self.nodes.is_empty() {
-            return;
-        }
-        // 1/±0 = ±∞: `hit_box` handles the 0·∞ that produces
-        let inv_dir = Vec3::ONE / dir;
-        let mut stack = [0u32; STACK];
-        let mut sp = 0;
-        let mut node = 0usize;
-        loop {
-            let nd = &self.nodes[node];
-            if hit_box(nd.min, nd.max, origin, inv_dir, t_min, t_far) {
-                if nd.count == 0 {
-                    stack[sp] = nd.first + 1;
-                    sp += 1;
-                    node = nd.first as usize;
-                    continue;
-                }
-                let first = nd.first as usize;
-                if leaf(&self.tris[first..first + nd.count as usize], &mut t_far) {
-                    return;
-                }
+/// Walk a BVH (`nodes`, root first) along the ray for t in [t_min, t_far], calling
+/// `leaf(range, t_far)` with the primitive range of each leaf box the ray meets; `leaf` may
+/// shorten `t_far` (closest hit) or return true to stop (any hit).
+fn walk(
+    nodes: &[Node],
+    origin: Vec3,
+    dir: Vec3,
+    t_min: f32,
+    mut t_far: f32,
+    mut leaf: impl FnMut(std::ops::Range<usize>, &mut f32) -> bool,
+) {
+    if nodes.is_empty() {
+        return;
+    }
+    // 1/±0 = ±∞: `hit_box` handles the 0·∞ that produces
+    let inv_dir = Vec3::ONE / dir;
+    let mut stack = [0u32; STACK];
+    let mut sp = 0;
+    let mut node = 0usize;
+    loop {
+        let nd = &nodes[node];
+        if hit_box(nd.min, nd.max, origin, inv_dir, t_min, t_far) {
+            if nd.count == 0 {
+                stack[sp] = nd.first + 1;
+                sp += 1;
+                node = nd.first as usize;
+                continue;
             }
-            if sp == 0 {
+            let first = nd.first as usize;
+            if leaf(first..first + nd.count as usize, &mut t_far) {
                 return;
             }
-            sp -= 1;
-            node = stack[sp] as usize;
         }
+        if sp == 0 {
+            return;
+        }
+        sp -= 1;
+        node = stack[sp] as usize;
     }
 }
 

@@ -89,6 +89,7 @@ pub fn frame_json(session: &Session, adapter: &AdapterReport, times: &PassTimes,
             "diffuse": format!("{:?}", s.render.diffuse), "background": s.render.background,
             "msaa": s.render.msaa, "supersample": s.render.supersample,
             "reflection_taps": s.render.reflection_taps,
+            "parallax_steps": s.render.parallax_steps,
             "specular_samples": s.render.specular_samples,
             "resolve": format!("{:?}", s.render.resolve), "anisotropy": s.render.anisotropy,
             "post": session.post.settings,
@@ -157,9 +158,14 @@ pub fn write_dump(
     let png = encode_png(frame.width, frame.height, &frame.display)?;
     let json = serde_json::to_vec_pretty(&frame_json(session, adapter, times, frame))
         .map_err(|e| Error::Encode(format!("frame.json: {e}")))?;
-    write_atomic(&paths.exr, &exr)?;
-    write_atomic(&post_path, &post)?;
-    write_atomic(&paths.png, &png)?;
-    write_atomic(&paths.json, &json)?;
+    // the set is published whole (docs/reliability.md, "Outputs"): one writer at a time into
+    // the folder, all four files written aside, then renamed
+    let _lock = crate::files::lock_dir(dir, std::time::Duration::from_secs(60))?;
+    crate::files::publish(&[
+        (&paths.exr, &exr[..]),
+        (&post_path, &post[..]),
+        (&paths.png, &png[..]),
+        (&paths.json, &json[..]),
+    ])?;
     Ok(paths)
 }

@@ -24,7 +24,7 @@ pub fn load_vignette_map(path: &std::path::Path, w: u32, h: u32) -> Result<Vec<f
     if let Some(problem) = crate::files::regular_file_problem(path, crate::limits::MAX_FILE_BYTES) {
         return Err(fail(&problem));
     }
-    let file = std::fs::File::open(path).map_err(|e| fail(&e))?;
+    let (file, _) = crate::files::open_regular(path, crate::limits::MAX_FILE_BYTES).map_err(|e| fail(&e))?;
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
     decoder.set_transformations(png::Transformations::normalize_to_color8());
     let mut reader = decoder.read_info().map_err(|e| fail(&e))?;

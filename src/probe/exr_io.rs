@@ -44,7 +44,8 @@ pub fn read_exr(path: &Path) -> Result<Image, ProbeError> {
 /// size, a box reduction of it: the decoder hands over one block of texels at a time, so the
 /// full-resolution image is never held, and any size up to `MAX_DIMENSION` a side is accepted.
 pub(crate) fn read_exr_planned(path: &Path, plan: &dyn Fn(u32, u32) -> (u32, u32)) -> Result<Target, ProbeError> {
-    let file = File::open(path).map_err(|e| ProbeError::io(path, e))?;
+    let (file, _) =
+        crate::files::open_regular(path, crate::limits::MAX_FILE_BYTES).map_err(|e| ProbeError::io(path, e))?;
     decode_exr_from(BufReader::new(file), plan).map_err(|p| ProbeError::decode(path, p))
 }
 

@@ -16,7 +16,6 @@
 //! full image or, for a probe too large to keep ([`super::reduce`]), straight into its box
 //! reduction, so a 16384×8192 file never occupies memory at full resolution.
 
-use std::fs::File;
 use std::io::{self, Read};
 use std::path::Path;
 
@@ -36,7 +35,8 @@ pub fn read_hdr(path: &Path) -> Result<Image, ProbeError> {
 /// the full-resolution image is never held, and any size up to `MAX_DIMENSION` on each side is
 /// accepted.
 pub(crate) fn read_hdr_planned(path: &Path, plan: &dyn Fn(u32, u32) -> (u32, u32)) -> Result<Target, ProbeError> {
-    let file = File::open(path).map_err(|e| ProbeError::io(path, e))?;
+    let (file, _) =
+        crate::files::open_regular(path, crate::limits::MAX_FILE_BYTES).map_err(|e| ProbeError::io(path, e))?;
     let mut src = ReadSource { reader: file, buf: Vec::new(), start: 0, eof: false };
     decode_into(&mut src, plan).map_err(|e| match e {
         HdrError::Io(e) => ProbeError::io(path, e),

@@ -12,7 +12,6 @@ pub mod sample;
 pub mod sanitize;
 pub mod setup;
 
-use std::fs::File;
 use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 
@@ -118,7 +117,8 @@ pub(crate) fn load_image_planned(path: &Path, plan: &dyn Fn(u32, u32) -> (u32, u
     }
     let mut magic = [0u8; 4];
     let got = {
-        let mut file = File::open(path).map_err(|e| ProbeError::io(path, e))?;
+        let (mut file, _) =
+            crate::files::open_regular(path, crate::limits::MAX_FILE_BYTES).map_err(|e| ProbeError::io(path, e))?;
         read_up_to(&mut file, &mut magic).map_err(|e| ProbeError::io(path, e))?
     };
     let magic = &magic[..got];

@@ -110,6 +110,41 @@ fn element_bytes(a: &json::Accessor) -> Option<u64> {
     }
 }
 
+/// The file a buffer or image `uri` (not a `data:` one) names, resolved as the import reads it,
+/// so that what is checked is what is read: percent-escapes decoded, relative to the glTF's
+/// folder, a `file://` URI taken as its absolute path; any other scheme (http, …) is refused.
+pub fn resolve_uri(base: &Path, uri: &str) -> Result<std::path::PathBuf, String> {
+    let decoded = percent_decode(uri).ok_or_else(|| format!("'{uri}' has a bad percent-escape"))?;
+    if let Some(rest) = decoded.strip_prefix("file://") {
+        // file:///abs/path, or file://localhost/abs/path
+        let rest = rest.strip_prefix("localhost").unwrap_or(rest);
+        return Ok(std::path::PathBuf::from(rest));
+    }
+    if let Some((scheme, _)) = decoded.split_once(':') {
+        if scheme.len() > 1 && scheme.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c)) {
+            return Err(format!("'{uri}': the {scheme}: scheme is not read (files beside the model, or data: URIs)"));
+        }
+    }
+    Ok(base.join(decoded))
+}
+
+fn percent_decode(s: &str) -> Option<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
 /// Every index and extent the import reads, and the triangles the scene's node graph instances
 /// (refused over `max_triangles`). `base`: the folder buffer `uri`s are relative to.
 pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64) -> Result<u64, String> {
@@ -125,7 +160,7 @@ pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64
         }
         if let (Some(uri), Some(base)) = (&b.uri, base) {
             if !uri.starts_with("data:") {
-                let file = base.join(uri);
+                let file = resolve_uri(base, uri).map_err(|e| format!("buffer {i}: {e}"))?;
                 if !file.exists() {
                     return Err(format!("buffer {i}: '{uri}' not found ({}: no such file)", file.display()));
                 }
@@ -148,8 +183,31 @@ pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64
             return Err(format!("accessor {i} has {count} elements, over 2^32"));
         }
         if let Some(sparse) = &a.sparse {
-            index(sparse.indices.buffer_view, n_views, "buffer view", &format!("accessor {i} (sparse)"))?;
-            index(sparse.values.buffer_view, n_views, "buffer view", &format!("accessor {i} (sparse)"))?;
+            let of = format!("accessor {i} (sparse)");
+            let iv = index(sparse.indices.buffer_view, n_views, "buffer view", &of)?;
+            let vv = index(sparse.values.buffer_view, n_views, "buffer view", &of)?;
+            // both arrays lie inside their views: checked here in u64 with overflow refused,
+            // before the glTF crate adds the offsets in its own arithmetic
+            let n = sparse.count.0;
+            if n > count {
+                return Err(format!("{of}: {n} sparse elements, more than its {count}"));
+            }
+            let index_bytes = match &sparse.indices.component_type {
+                Checked::Valid(c) => c.0.size() as u64,
+                Checked::Invalid => return Err(format!("{of}: its indices' componentType is not one glTF has")),
+            };
+            for (what, view, offset, size) in [
+                ("indices", iv, sparse.indices.byte_offset.0, Some(index_bytes)),
+                ("values", vv, sparse.values.byte_offset.0, element_bytes(a)),
+            ] {
+                let Some(size) = size else { continue };
+                let end = n.checked_mul(size).and_then(|b| b.checked_add(offset));
+                if end.is_none_or(|e| e > root.buffer_views[view].byte_length.0) {
+                    return Err(format!(
+                        "{of}: its {what} (offset {offset}, {n} elements) run past buffer view {view}"
+                    ));
+                }
+            }
         }
         let Some(view) = a.buffer_view else { continue };
         let v = index(view, n_views, "buffer view", &format!("accessor {i}"))?;
@@ -212,36 +270,49 @@ pub fn check_document(root: &json::Root, base: Option<&Path>, max_triangles: u64
     if let Some(s) = root.scene {
         index(s, root.scenes.len(), "scene", "the document")?;
     }
-    // the triangles each node instances, children included, memoised: linear in the graph
-    // however often a subtree is shared; a cycle is left to the walk's depth limit
-    let mut memo: Vec<Option<u64>> = vec![None; n_nodes];
-    fn instanced(root: &json::Root, i: usize, meshes: &[u64], memo: &mut [Option<u64>], depth: usize) -> u64 {
+    // the triangles and mesh instances each node makes, children included, memoised: linear
+    // in the graph however often a subtree is shared; a cycle is left to the walk's depth limit
+    let mut memo: Vec<Option<(u64, u64)>> = vec![None; n_nodes];
+    fn instanced(
+        root: &json::Root,
+        i: usize,
+        meshes: &[u64],
+        memo: &mut [Option<(u64, u64)>],
+        depth: usize,
+    ) -> (u64, u64) {
         if let Some(t) = memo[i] {
             return t;
         }
         if depth > crate::limits::MAX_GLTF_NODE_DEPTH {
-            return 0;
+            return (0, 0);
         }
         let node = &root.nodes[i];
         let instances = gpu_instancing(root, i).ok().flatten().map_or(1, |g| g.count);
         let own = node.mesh.map_or(0, |m| meshes[m.value()]).saturating_mul(instances);
-        let children = node
-            .children
-            .iter()
-            .flatten()
-            .fold(0u64, |t, c| t.saturating_add(instanced(root, c.value(), meshes, memo, depth + 1)));
-        let total = own.saturating_add(children);
-        memo[i] = Some(total);
-        total
+        let own_instances = if node.mesh.is_some() { instances } else { 0 };
+        let (tris, inst) = node.children.iter().flatten().fold((own, own_instances), |(t, n), c| {
+            let (ct, cn) = instanced(root, c.value(), meshes, memo, depth + 1);
+            (t.saturating_add(ct), n.saturating_add(cn))
+        });
+        memo[i] = Some((tris, inst));
+        (tris, inst)
     }
     let scene = root.scene.map(|s| s.value()).or((!root.scenes.is_empty()).then_some(0));
     let roots = scene.map_or(&[][..], |s| &root.scenes[s].nodes[..]);
-    let total =
-        roots.iter().fold(0u64, |t, n| t.saturating_add(instanced(root, n.value(), &mesh_triangles, &mut memo, 0)));
+    let (total, instances) = roots.iter().fold((0u64, 0u64), |(t, n), r| {
+        let (rt, rn) = instanced(root, r.value(), &mesh_triangles, &mut memo, 0);
+        (t.saturating_add(rt), n.saturating_add(rn))
+    });
     if total > max_triangles {
         return Err(format!(
             "its scene instances {total} triangles, over the {max_triangles} left of the scene's limit of {} (docs/reliability.md)",
             limits::MAX_SCENE_TRIANGLES
+        ));
+    }
+    if instances > limits::MAX_GLTF_INSTANCES {
+        return Err(format!(
+            "its node graph makes {instances} mesh instances, over the limit of {} (docs/reliability.md)",
+            limits::MAX_GLTF_INSTANCES
         ));
     }
     Ok(total)

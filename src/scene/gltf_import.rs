@@ -64,8 +64,7 @@ impl GltfImport<'_> {
         }
         json.extensions_required.clear();
         let doc = gltf::Document::from_json(json).map_err(|e| with_context("", e))?; // "invalid glTF: ..."
-        let buffers = gltf::import_buffers(&doc, path.parent(), gltf.blob)
-            .map_err(|e| with_context("cannot load buffer data: ", e))?;
+        let buffers = load_buffers(&doc, path, gltf.blob).map_err(|e| self.error(e))?;
 
         let scene =
             doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| self.error("has no scene".into()))?;
@@ -142,6 +141,50 @@ fn read_gltf(path: &Path) -> Result<gltf::Gltf, SceneError> {
     super::gltf_check::check_glb(&bytes).map_err(|e| error(format!("not a valid glTF 2.0 file: {e}")))?;
     gltf::Gltf::from_slice_without_validation(&bytes)
         .map_err(|e| error(format!("not a valid glTF 2.0 file: {}", e.to_string().replace('\n', "; "))))
+}
+
+/// The file's buffers, read as [`super::gltf_check::check_document`] checked them (the same URI
+/// resolution, the bounded reader; not the glTF crate's loader, which resolves `file://` URIs
+/// to paths the check never saw): the GLB's binary chunk, `data:` URIs, files.
+fn load_buffers(
+    doc: &gltf::Document,
+    path: &Path,
+    mut blob: Option<Vec<u8>>,
+) -> Result<Vec<gltf::buffer::Data>, String> {
+    let base = path.parent().unwrap_or(Path::new("."));
+    let mut out = Vec::new();
+    for b in doc.buffers() {
+        let i = b.index();
+        let what = match b.source() {
+            gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => format!("buffer {i} ('{uri}')"),
+            _ => format!("buffer {i}"),
+        };
+        let mut bytes = match b.source() {
+            gltf::buffer::Source::Bin => {
+                blob.take().ok_or_else(|| format!("buffer {i}: the GLB has no binary chunk"))?
+            }
+            gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                let b64 = uri
+                    .split_once(";base64,")
+                    .map(|(_, d)| d)
+                    .ok_or_else(|| format!("buffer {i}: a data URI that is not base64"))?;
+                base64::decode(b64).map_err(|_| format!("buffer {i}: bad base64 in its data URI"))?
+            }
+            gltf::buffer::Source::Uri(uri) => {
+                let file = super::gltf_check::resolve_uri(base, uri).map_err(|e| format!("buffer {i}: {e}"))?;
+                crate::files::read_regular(&file, crate::limits::MAX_FILE_BYTES).map_err(|e| {
+                    format!("buffer {i}: cannot read {}: {}", file.display(), crate::error::one_line(&e.to_string()))
+                })?
+            }
+        };
+        if (bytes.len() as u64) < b.length() as u64 {
+            return Err(format!("{what}: holds {} bytes, its byteLength says {}", bytes.len(), b.length()));
+        }
+        // the GLB chunk may be padded to 4 bytes past byteLength
+        bytes.truncate(b.length());
+        out.push(gltf::buffer::Data(bytes));
+    }
+    Ok(out)
 }
 
 /// The file's `extensionsUsed`.

@@ -70,7 +70,8 @@ impl Images<'_> {
                     .ok_or_else(|| format!("{what}: a data URI that is not base64"))?;
                 base64::decode(b64).map_err(|_| format!("{what}: bad base64 in its data URI"))?
             } else {
-                let file = self.path.parent().unwrap_or(Path::new(".")).join(uri.replace("%20", " "));
+                let file = super::gltf_check::resolve_uri(self.path.parent().unwrap_or(Path::new(".")), uri)
+                    .map_err(|e| format!("{what}: {e}"))?;
                 crate::files::read_regular(&file, crate::limits::MAX_FILE_BYTES)
                     .map_err(|e| format!("{what}: {}: {}", file.display(), crate::error::one_line(&e.to_string())))?
             }
@@ -139,6 +140,45 @@ pub(super) fn material_label(m: &gltf::Material) -> String {
     }
 }
 
+/// The material's factors are finite and in the ranges glTF 2.0 gives them (colours and
+/// metallic, roughness, occlusion strength in 0..1; emissive strength, alpha cutoff ≥ 0; IOR
+/// ≥ 1 or 0), as a TOML material's keys are held to theirs (docs/reliability.md). A value a
+/// rounding away (1e-4) passes and is clamped where it is used.
+pub(super) fn check_factors(m: &gltf::Material) -> Result<(), String> {
+    const TOL: f32 = 1e-4;
+    let label = material_label(m);
+    let within = |name: &str, v: &[f32], lo: f32, hi: f32| -> Result<(), String> {
+        if v.iter().all(|x| x.is_finite() && *x >= lo - TOL && *x <= hi + TOL) {
+            Ok(())
+        } else {
+            let shown: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
+            let range = if hi.is_infinite() { format!("at least {lo}") } else { format!("in {lo}..{hi}") };
+            Err(format!("{label}: {name} [{}] must be finite and {range}", shown.join(", ")))
+        }
+    };
+    let pbr = m.pbr_metallic_roughness();
+    within("baseColorFactor", &pbr.base_color_factor(), 0.0, 1.0)?;
+    within("metallicFactor", &[pbr.metallic_factor()], 0.0, 1.0)?;
+    within("roughnessFactor", &[pbr.roughness_factor()], 0.0, 1.0)?;
+    within("emissiveFactor", &m.emissive_factor(), 0.0, 1.0)?;
+    if let Some(k) = m.emissive_strength() {
+        within("KHR_materials_emissive_strength.emissiveStrength", &[k], 0.0, f32::INFINITY)?;
+    }
+    if let Some(c) = m.alpha_cutoff() {
+        within("alphaCutoff", &[c], 0.0, f32::INFINITY)?;
+    }
+    if let Some(t) = m.occlusion_texture() {
+        within("occlusionTexture.strength", &[t.strength()], 0.0, 1.0)?;
+    }
+    if let Some(t) = m.normal_texture() {
+        within("normalTexture.scale", &[t.scale()], f32::MIN, f32::MAX)?;
+    }
+    if let Some(ior) = m.ior().filter(|&i| i != 0.0) {
+        within("KHR_materials_ior.ior", &[ior], 1.0, f32::INFINITY)?;
+    }
+    Ok(())
+}
+
 /// The texture-coordinate sets a surface reads are ones the primitive has (`sets` of them).
 pub(super) fn check_sets(s: &SurfaceTextures, sets: u32, material: &str) -> Result<(), String> {
     for (slot, t) in Slot::ALL.iter().zip(&s.slots) {
@@ -157,6 +197,7 @@ pub(super) fn check_sets(s: &SurfaceTextures, sets: u32, material: &str) -> Resu
 /// transform and sampler), alpha mode, sidedness, unlit. `None` when it has nothing beyond an
 /// opaque, one-sided, untextured surface.
 pub(super) fn surface(m: &gltf::Material, images: &mut Images) -> Result<Option<SurfaceTextures>, String> {
+    check_factors(m)?;
     let mut s = SurfaceTextures {
         alpha: match m.alpha_mode() {
             gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,

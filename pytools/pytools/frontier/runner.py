@@ -76,7 +76,7 @@ def _auto_rejected(msg: str) -> bool:
 
 def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
         frames: int | None = None, scenes=None, max_depth: int = 8, variant: str | None = None,
-        log=print) -> dict:
+        log=print, point_names=None) -> dict:
     """Measure the suite; write out/frontier.json and out/frontier.png; return the result."""
     from ..post import run_chain, scene_post_table
     from ..reference import choose_variant
@@ -89,11 +89,28 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
     if spp < 1 or frames < 1:
         raise ToolError(f"--spp and --frames must be positive (got {spp}, {frames})")
     chosen, points = select(suite, quick, scenes)
+    if point_names:
+        names = [p.name for p in suite.points]
+        for n in point_names:
+            if n not in names:
+                raise ToolError(f"{suite.path}: --points: no point named {n!r} ({', '.join(names)})")
+        points = [p for p in points if p.name in point_names]
     var = choose_variant(variant)
+    absent = []
+    for sc in list(chosen):
+        miss = sc.missing_files()
+        if miss and sc.optional:
+            chosen.remove(sc)
+            absent.append({"scene": sc.name, "point": "*",
+                           "reason": f"optional scene: {', '.join(miss)} not found"})
+            if log:
+                log(f"skipping {sc.name}: {', '.join(miss)} not found (an optional scene)")
+        elif miss:
+            raise ToolError(f"{sc.path}: {', '.join(miss)} not found")
 
     # plan: which points apply to which scene (a point whose keys all select nothing is
     # the defaults again: skipped)
-    plan, skipped, warnings = [], [], []
+    plan, skipped, warnings = [], absent, []
     info = {}
     for sc in chosen:
         data = tomllib.loads(sc.path.read_text())
@@ -273,7 +290,8 @@ def _finish(res: dict, out: Path, t0: float, plot_it: bool) -> None:
 def cmd_frontier(a):
     scenes = [s.strip() for s in a.scenes.split(",") if s.strip()] if a.scenes else None
     res = run(Path(a.suite), Path(a.out), ibl_cli.find(a.ibl), quick=a.quick, spp=a.spp,
-              frames=a.frames, scenes=scenes, max_depth=a.max_depth, variant=a.variant, log=cli.log)
+              frames=a.frames, scenes=scenes, max_depth=a.max_depth, variant=a.variant, log=cli.log,
+              point_names=[x.strip() for x in a.points.split(",") if x.strip()] if a.points else None)
     print(table(res))
     for w in res["warnings"]:
         print(f"warning: {w}")
@@ -299,6 +317,8 @@ def add_arguments(sub):
     s.add_argument("--frames", type=int, default=None, help="ibl bench frames per point "
                    "(default 20; --quick 5)")
     s.add_argument("--scenes", default=None, help="comma-separated subset of the suite's scenes")
+    s.add_argument("--points", default=None, help="comma-separated subset of the grid's points "
+                   "(e.g. 'defaults,auto@1%%,auto@5%%': the auto points again after a refit)")
     s.add_argument("--max-depth", type=int, default=8, help="Mitsuba path depth (8)")
     s.add_argument("--variant", default=None, help="Mitsuba variant (default: llvm_ad_rgb if it "
                    "works here, else scalar_rgb)")

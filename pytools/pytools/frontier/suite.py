@@ -37,6 +37,15 @@ class SuiteScene:
     role: str
     path: Path
     note: str = ""
+    optional: bool = False   # skipped (with a note) where a file it reads is absent
+
+    def missing_files(self) -> list:
+        """The probe and model files the scene names that do not exist (paths relative to the
+        scene file)."""
+        from .scenes import scene_files
+        probe, files = scene_files(tomllib.loads(self.path.read_text()))
+        return [str(f) for f in ([probe] if probe else []) + files
+                if not (f if f.is_absolute() else self.path.parent / f).exists()]
 
 
 @dataclass
@@ -127,7 +136,10 @@ def load_suite(path) -> Suite:
             tomllib.loads(sp.read_text())
         except tomllib.TOMLDecodeError as exc:
             raise ToolError(f"{sp}: not valid TOML: {exc}") from None
-        scenes.append(SuiteScene(s["name"], role, sp, str(s.get("note", ""))))
+        optional = s.get("optional", False)
+        if not isinstance(optional, bool):
+            raise ToolError(f"{where}: optional must be true or false, got {optional!r}")
+        scenes.append(SuiteScene(s["name"], role, sp, str(s.get("note", "")), optional))
 
     points = [Point("defaults", {}, "defaults")]
     for i, a in enumerate(_table(data, "axes", list, str(p), [])):
