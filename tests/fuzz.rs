@@ -349,10 +349,10 @@ fn fuzz_gltf_graph() {
                 for _ in 0..rng.below(4) {
                     let later = i + 1 < n;
                     children.push(match rng.below(40) {
-                        0 => n + rng.below(3),                            // past the array
-                        1 => i,                                           // itself
-                        2 | 3 => rng.below(i + 1),                        // earlier: maybe a cycle
-                        _ if later => i + 1 + rng.below(n - i - 1),       // later: a DAG
+                        0 => n + rng.below(3),                      // past the array
+                        1 => i,                                     // itself
+                        2 | 3 => rng.below(i + 1),                  // earlier: maybe a cycle
+                        _ if later => i + 1 + rng.below(n - i - 1), // later: a DAG
                         _ => continue,
                     });
                 }

@@ -198,10 +198,12 @@ def _special(data: bytes, tmp: Path):
     target = made.get(name, Path(name))
     if not target.exists() and not target.is_symlink():
         raise ToolError(f"{target}: not on this machine")
+    slot = len(data) % 5
+    if name == "EMPTY" and slot in (0, 2):
+        return   # an empty regular file is valid bytes and a valid scene (every key defaulted)
     from . import io as pio
     from .acquisition import parse_exposure_list
     from .scene import load_glb, load_scene
-    slot = len(data) % 5
     if slot == 0:
         pio.read_input(target)
     elif slot == 1:

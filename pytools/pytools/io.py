@@ -304,6 +304,8 @@ def require_file(path, what: str = "an image file", cap: str = "file_bytes") -> 
     would be read forever) or over the renderer's size limit for one input file."""
     if isinstance(path, str) and not path:
         raise ToolError("empty path")
+    if "\0" in str(path):
+        raise ToolError(f"{str(path)!r}: a path with a NUL byte")
     path = Path(path)
     try:
         st = path.stat()
@@ -380,6 +382,8 @@ def check_output(path, suffixes=None, what: str = "output") -> None:
     unsupported suffix (when `suffixes` are given), a folder or special file in its place, a
     parent that is missing or not a folder, or a special folder (/dev, /proc, /sys) — the
     renderer refuses the same."""
+    if "\0" in str(path):
+        raise ToolError(f"{str(path)!r}: a path with a NUL byte")
     p = Path(path)
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise ToolError(f"{path}: unsupported {what} format {p.suffix or '(none)'} "

@@ -316,9 +316,11 @@ def render_mirror_ball(probe, n=256, yaw_deg=0.0, distance=1e4, margin=0.0, back
 # ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
 
 # Bounds of one unwrap (docs/reliability.md, "pytools"): the lat-long is 2H x H texels, each
-# from supersample² lookups in every view.
+# from supersample² lookups in every view; all of them together at most MAX_UNWRAP_LOOKUPS
+# (2^26: about 20 s on two cores; the default 256 with 2 x 2 and two views is 2^20).
 MAX_UNWRAP_SIZE = 4096
 MAX_SUPERSAMPLE = 8
+MAX_UNWRAP_LOOKUPS = 1 << 26
 
 
 def check_unwrap_args(a) -> None:
@@ -333,6 +335,11 @@ def check_unwrap_args(a) -> None:
         raise ToolError(f"--second-yaw-deg {a.second_yaw_deg}: expected a finite angle")
     if not (math.isfinite(a.blob_deg) and 0 < a.blob_deg <= 90):
         raise ToolError(f"--blob-deg {a.blob_deg}: expected an angle in (0, 90]")
+    views = 2 if a.second else 1
+    lookups = 2 * a.size * a.size * a.supersample ** 2 * views
+    if lookups > MAX_UNWRAP_LOOKUPS:
+        raise ToolError(f"--size {a.size} --supersample {a.supersample} with {views} view(s): "
+                        f"{lookups} lookups, over the budget of {MAX_UNWRAP_LOOKUPS} (lower one)")
 
 
 def cmd_unwrap(a):

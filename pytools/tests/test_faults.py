@@ -101,13 +101,23 @@ def test_exposure_times_are_finite_and_positive(tmp_path, times, needle):
     (["--distance", "inf"], "--distance inf"),
     (["--second-yaw-deg", "nan"], "--second-yaw-deg nan"),
     (["--blob-deg", "0"], "--blob-deg 0.0"),
+    (["--size", "4096", "--second", "BALL"], "over the budget of 67108864"),
 ])
 def test_unwrap_numbers_are_checked_before_the_work(tmp_path, args, needle):
     ball = tmp_path / "ball.exr"
     pio.write_image(ball, np.ones((16, 16, 3), np.float32))
+    args = [str(ball) if x == "BALL" else x for x in args]
     r = run_cli("unwrap", ball, "--out", tmp_path / "o.exr", *args, timeout=30)
     one_line_error(r, needle)
     assert not (tmp_path / "o.exr").exists()
+
+
+def test_a_path_with_a_nul_byte_is_a_tool_error():
+    """(argv cannot hold one; a script calling pytools can) — it was a ValueError."""
+    for call in (lambda: pio.require_file("a\0b.exr"), lambda: pio.check_output("a\0b.exr"),
+                 lambda: pio.read_input("a\0b")):
+        with pytest.raises(ToolError, match="a path with a NUL byte"):
+            call()
 
 
 def test_an_output_under_a_special_folder_is_refused(tmp_path):

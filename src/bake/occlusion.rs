@@ -628,6 +628,38 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_rays_sphere_tests_grow_with_the_log_of_the_sphere_count() {
+        // 64 × 64 small spheres on a grid, rays straight down and slanted: a ray tests the
+        // spheres of the leaves it meets, not every sphere (a bake of 4096 small spheres took
+        // 154 s testing them all, 8.7 s through the BVH: docs/reliability.md)
+        let spheres: Vec<(Vec3, f32)> =
+            (0..4096).map(|i| (Vec3::new((i % 64) as f32, 0.0, (i / 64) as f32), 0.2)).collect();
+        let bvh = Bvh::new(&[], &spheres);
+        let mut worst = 0;
+        for k in 0..200 {
+            let origin = Vec3::new((k * 37 % 64) as f32 + 0.1, 5.0, (k * 11 % 64) as f32 + 0.3);
+            let dir = Vec3::new(0.3 * ((k % 7) as f32 - 3.0), -1.0, 0.2).normalize();
+            let mut tested = 0;
+            walk(&bvh.sphere_nodes, origin, dir, 1e-4, f32::INFINITY, |leaf, _| {
+                tested += leaf.len();
+                false
+            });
+            worst = worst.max(tested);
+            // and the walk finds what testing every sphere finds
+            let brute = spheres
+                .iter()
+                .filter_map(|&(c, r)| {
+                    sphere_t(&Sphere { centre: c, radius_sq: r * r, id: 0 }, origin, dir, 1e-4, f32::INFINITY)
+                })
+                .fold(f32::INFINITY, f32::min);
+            let got = bvh.closest(origin, dir, 1e-4, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
+            assert_eq!(got, brute, "ray {k}");
+            assert_eq!(bvh.occluded(origin, dir, 1e-4, f32::INFINITY), brute.is_finite(), "ray {k}");
+        }
+        assert!(worst < 4096 / 8, "a ray tested {worst} of 4096 spheres");
+    }
+
+    #[test]
     fn closest_hit_finds_the_nearest_of_spheres_and_triangles() {
         // a sphere at z = 5 and a triangle wall at z = 3, both on the ray along +z
         let wall = [[Vec3::new(-1.0, -1.0, 3.0), Vec3::new(1.0, -1.0, 3.0), Vec3::new(0.0, 1.0, 3.0)]];
