@@ -27,6 +27,21 @@ fn cube_dir(face: u32, uv: vec2<f32>) -> vec3<f32> {
     }
 }
 
+// The exact solid angle of texel (i, j) of an n × n cube face (src/probe/layout.rs
+// cube_texel_solid_angle, its CPU twin): the area element's integral over the texel.
+fn area_element(x: f32, y: f32) -> f32 {
+    return atan2(x * y, sqrt(x * x + y * y + 1.0));
+}
+
+fn texel_solid_angle(i: u32, j: u32, n: u32) -> f32 {
+    let inv = 2.0 / f32(n);
+    let x0 = f32(i) * inv - 1.0;
+    let y0 = f32(j) * inv - 1.0;
+    let x1 = x0 + inv;
+    let y1 = y0 + inv;
+    return area_element(x0, y0) - area_element(x0, y1) - area_element(x1, y0) + area_element(x1, y1);
+}
+
 // Lat-long as OpenEXR envmap / Mitsuba 3: centre +Z, u = 0.25 is +X, top row +Y.
 fn latlong_uv(d: vec3<f32>) -> vec2<f32> {
     var u = atan2(d.x, -d.z) / TWO_PI;

@@ -282,7 +282,10 @@ fn shade(p: vec3<f32>, n_in: vec3<f32>, env: vec3<f32>, occlusion: vec4<f32>) ->
         // ΔE takes away at most what is there (the bake's noise and the SH's ringing disagree)
         c += object.material.diffuse.rgb * max(occlusion.rgb, -occlusion.a * e) / PI;
     } else if (DIFFUSE_MODE == DIFFUSE_IRRADIANCE_MAP) {
-        let e = textureSampleLevel(irradiance_cube, env_sampler, n, 0.0).rgb;
+        // the map leaves the dominant light out where it was made at load (as the SH does; a
+        // prefiltered folder's has all of it and no light: light.rgb = 0)
+        let light = irradiance_sh.light.rgb * max(dot(n, irradiance_sh.light_cone.xyz), 0.0);
+        let e = textureSampleLevel(irradiance_cube, env_sampler, n, 0.0).rgb + light;
         c += occlusion.a * (object.material.diffuse.rgb * e / PI);
         c += object.material.diffuse.rgb * max(occlusion.rgb, -occlusion.a * e) / PI;
     }

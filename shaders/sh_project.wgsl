@@ -22,19 +22,6 @@ struct Params { face_size: u32, level: u32, invocations: u32, _pad: u32, light: 
 // (as params.light)
 @group(0) @binding(3) var<storage, read_write> coeffs: array<vec4<f32>, 11>;
 
-fn area_element(x: f32, y: f32) -> f32 {
-    return atan2(x * y, sqrt(x * x + y * y + 1.0));
-}
-
-fn texel_solid_angle(i: u32, j: u32, n: u32) -> f32 {
-    let inv = 2.0 / f32(n);
-    let x0 = f32(i) * inv - 1.0;
-    let y0 = f32(j) * inv - 1.0;
-    let x1 = x0 + inv;
-    let y1 = y0 + inv;
-    return area_element(x0, y0) - area_element(x0, y1) - area_element(x1, y0) + area_element(x1, y1);
-}
-
 @compute @workgroup_size(64, 1, 1)
 fn partial(@builtin(global_invocation_id) id: vec3<u32>) {
     let n = params.face_size;

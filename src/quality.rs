@@ -12,7 +12,8 @@
 //!   pixels × taps, live capture texels).
 //!
 //! Every combination of the knobs the scene did not set itself is predicted, and the cheapest
-//! within the budget is chosen; when none is, the most accurate, and frame.json says so.
+//! within the budget is chosen; when none is, the knee: the cheapest within [`KNEE_MARGIN`] of the
+//! most accurate, and frame.json says so.
 
 use crate::probe::{Layout, LoadedProbe};
 use crate::scene::{ExplicitKeys as Explicit, Mesh, Scene, ShadingMode, Shape};
@@ -236,6 +237,9 @@ pub struct Report {
     pub predicted_frame_ms: f64,
     /// The settings used.
     pub chosen: Settings,
+    /// Where the budget is unmet: the most accurate candidate's predicted error (`chosen` is
+    /// the cheapest within [`KNEE_MARGIN`] of it).
+    pub best_error: Option<f64>,
     /// Keys the scene set itself, which `auto` kept.
     pub explicit: Vec<&'static str>,
     /// Number of settings predicted (1 for manual).
@@ -486,19 +490,33 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
     // cheapest within the budget; ties (to a microsecond) go to the more accurate
     let key = |a: &(Settings, f64, f64)| ((a.2 * 1e3).round() as i64, a.1);
     let within = all.iter().filter(|c| c.1 <= budget).min_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
-    let (best, met, reason) = match within {
-        Some(c) => (c, true, format!("the cheapest of {} candidate settings predicted within the budget", all.len())),
+    let (best, met, reason, best_error) = match within {
+        Some(c) => {
+            (c, true, format!("the cheapest of {} candidate settings predicted within the budget", all.len()), None)
+        }
         None => {
-            let c =
+            // an unreachable budget is not paid for in full: the knee, the cheapest setting
+            // within KNEE_MARGIN of the most accurate one's error
+            let most =
                 all.iter().min_by(|a, b| (a.1, a.2).partial_cmp(&(b.1, b.2)).unwrap()).expect("at least one candidate");
+            let knee = all
+                .iter()
+                .filter(|c| c.1 <= most.1 * (1.0 + KNEE_MARGIN))
+                .min_by(|a, b| key(a).partial_cmp(&key(b)).unwrap())
+                .unwrap_or(most);
             (
-                c,
+                knee,
                 false,
                 format!(
-                "no candidate of {} is predicted within the budget (the best is {:.2} %): the most accurate is used",
-                all.len(),
-                100.0 * c.1
-            ),
+                    "no candidate of {} is predicted within the budget (the best is {:.2} %): the cheapest within {:.0} % of it is used ({:.2} %, {:.1} ms against {:.1} ms)",
+                    all.len(),
+                    100.0 * most.1,
+                    100.0 * KNEE_MARGIN,
+                    100.0 * knee.1,
+                    knee.2,
+                    most.2
+                ),
+                Some(most.1),
             )
         }
     };
@@ -524,6 +542,7 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
         predicted_error: best.1,
         predicted_frame_ms: best.2,
         chosen: best.0,
+        best_error,
         explicit: keys,
         candidates: all.len(),
         features: f.clone(),
@@ -531,6 +550,10 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
     };
     (best.0, report)
 }
+
+/// How far above the most accurate candidate's predicted error an unmet budget's choice may
+/// be (relative): the knee of the front, where the last tenths of a point cost the most.
+pub const KNEE_MARGIN: f64 = 0.10;
 
 /// The prediction for settings fixed by hand (`quality = "manual"`).
 pub fn manual_report(model: &Model, f: &Features, s: &Settings, budget: f64) -> Report {
@@ -543,6 +566,7 @@ pub fn manual_report(model: &Model, f: &Features, s: &Settings, budget: f64) -> 
         predicted_error: e,
         predicted_frame_ms: model.frame_ms(f, s),
         chosen: *s,
+        best_error: None,
         explicit: Vec::new(),
         candidates: 1,
         features: f.clone(),

@@ -384,6 +384,9 @@ impl Session {
                 env.take_out_dominant_light(gpu, &mut timer)?;
                 encoder = gpu.device.create_command_encoder(&Default::default());
             }
+            if scene.render.diffuse == scene::DiffuseMethod::IrradianceMap && prefiltered.is_none() {
+                env.convolve_irradiance(gpu, &mut timer, &mut encoder);
+            }
             if scene.materials.iter().any(|m| m.glossy()) {
                 env.prefilter_glossy(gpu, &mut timer, &mut encoder);
             }

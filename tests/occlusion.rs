@@ -252,6 +252,10 @@ fn a_damaged_or_special_cache_is_rebuilt_and_said() {
         // (pagemap refuses a 1-byte read with EINVAL: refused all the same)
         reload(target, if target.starts_with("/proc") { "" } else { "not a regular file" });
     }
+    // a 3 GiB sparse file in its place is refused by its size, not read
+    std::fs::remove_file(&file).unwrap();
+    std::fs::File::create(&file).unwrap().set_len(3 << 30).unwrap();
+    reload("sparse", "over the limit");
     std::fs::remove_file(&file).unwrap();
     if std::process::Command::new("mkfifo").arg(&file).status().is_ok_and(|s| s.success()) {
         reload("fifo", "not a regular file");

@@ -1,5 +1,6 @@
 //! `[render] quality = "auto"` (src/quality.rs, docs/frontier.md): the choice is deterministic,
-//! explicit keys win, a budget that cannot be met says so and takes the most accurate settings,
+//! explicit keys win, a budget that cannot be met says so and takes the knee (the cheapest
+//! within 10 % of the most accurate settings' error),
 //! a looser budget never costs more, and the scene writer keeps the choice out of the file.
 //! All CPU: the choice is made before any GPU work.
 
@@ -149,7 +150,13 @@ fn the_cheapest_within_the_budget_is_chosen() {
                 assert!(q.predicted_error <= budget);
                 assert!(e > budget || t >= q.predicted_frame_ms - 1e-3, "{s:?}: {e} {t} beats {q:?}");
             } else {
-                assert!(e >= q.predicted_error, "{s:?} is more accurate than the choice");
+                // unmet: the knee, the cheapest within the margin of the best
+                let best = q.best_error.unwrap();
+                assert!(e >= best, "{s:?} is more accurate than the best");
+                assert!(
+                    e > best * (1.0 + quality::KNEE_MARGIN) || t >= q.predicted_frame_ms - 1e-3,
+                    "{s:?} beats the knee"
+                );
             }
         }
     }
@@ -183,14 +190,28 @@ fn explicit_keys_win() {
 }
 
 #[test]
-fn an_unreachable_budget_says_so_and_takes_the_most_accurate() {
+fn an_unreachable_budget_says_so_and_takes_the_knee() {
     let p = prepare("q-unmet", &scene("quality = \"auto\"\nerror_budget = 0.000001", ""));
     let q = &p.quality;
     assert!(!q.met);
-    assert!(q.reason.contains("no candidate"), "{}", q.reason);
+    assert!(q.reason.contains("no candidate") && q.reason.contains("within 10 %"), "{}", q.reason);
     let m = quality::model();
-    let best = grid(q).iter().map(|s| m.scene_error(&q.features, s)).fold(f64::INFINITY, f64::min);
-    assert_eq!(q.predicted_error, best);
+    let all: Vec<(f64, f64)> =
+        grid(q).iter().map(|s| (m.scene_error(&q.features, s), m.frame_ms(&q.features, s))).collect();
+    let best = all.iter().map(|c| c.0).fold(f64::INFINITY, f64::min);
+    assert_eq!(q.best_error, Some(best));
+    // within the margin of the best, and no candidate within it is cheaper
+    assert!(q.predicted_error <= best * (1.0 + quality::KNEE_MARGIN), "{} against {best}", q.predicted_error);
+    let cheapest_within =
+        all.iter().filter(|c| c.0 <= best * (1.0 + quality::KNEE_MARGIN)).map(|c| c.1).fold(f64::INFINITY, f64::min);
+    assert!(
+        (q.predicted_frame_ms - cheapest_within).abs() < 1e-3,
+        "{} against {cheapest_within}",
+        q.predicted_frame_ms
+    );
+    // and it is cheaper than the most accurate here (the scene's front has a knee)
+    let dearest_best = all.iter().filter(|c| c.0 == best).map(|c| c.1).fold(f64::INFINITY, f64::min);
+    assert!(q.predicted_frame_ms < dearest_best, "{} against {dearest_best}", q.predicted_frame_ms);
 }
 
 #[test]

@@ -314,8 +314,6 @@ class _Resolver:
         r = s["render"]
         if r["supersample"] > 1 and r["resolution_scale"] < 1:
             self.fail("render.resolution_scale", "must be 1 with render.supersample > 1")
-        if r["diffuse"] == "irradiance-map" and "prefiltered" not in s.get("probe", {}):
-            self.fail("render.diffuse", "'irradiance-map' needs probe.prefiltered = \"FOLDER\" (pytools prefilter)")
 
     def document(self, data: dict) -> dict:
         top = schema()["top_level"]

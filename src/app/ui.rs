@@ -387,10 +387,13 @@ fn lights(ui: &mut Ui, view: &mut SceneView, state: &mut UiState) {
 }
 
 fn diffuse(ui: &mut Ui, view: &mut SceneView, state: &mut UiState) {
-    let mut options = vec![(DiffuseMethod::Sh, "spherical harmonics"), (DiffuseMethod::None, "none")];
-    if view.scene.probe.as_ref().is_some_and(|p| p.prefiltered.is_some()) {
-        options.push((DiffuseMethod::IrradianceMap, "irradiance map (prefiltered)"));
-    }
+    let prefiltered = view.scene.probe.as_ref().is_some_and(|p| p.prefiltered.is_some());
+    let map = if prefiltered { "irradiance map (prefiltered)" } else { "irradiance map (made at load)" };
+    let options = vec![
+        (DiffuseMethod::Sh, "spherical harmonics"),
+        (DiffuseMethod::IrradianceMap, map),
+        (DiffuseMethod::None, "none"),
+    ];
     combo(ui, "diffuse", &mut view.scene.render.diffuse, &options);
     // a change rebuilds the session, which bakes (or finds the bake in .ibl-cache)
     let r = &mut view.scene.render;

@@ -233,11 +233,9 @@ impl SceneView {
         desc.source = ProbeSource::File(path);
         desc.layout = None;
         desc.cube_size = None;
-        // a prefiltered folder belongs to the probe it was made from
+        // a prefiltered folder belongs to the probe it was made from (an irradiance map is then
+        // made at load from the new probe)
         desc.prefiltered = None;
-        if self.scene.render.diffuse == scene::DiffuseMethod::IrradianceMap {
-            self.scene.render.diffuse = scene::DiffuseMethod::Sh;
-        }
         self.scene.probe = Some(desc);
     }
 

@@ -29,6 +29,11 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource { name: "texture_mips", prelude: &[COMMON], body: include_str!("../../shaders/texture_mips.wgsl") },
     ShaderSource { name: "dfg", prelude: &[COMMON], body: include_str!("../../shaders/dfg.wgsl") },
     ShaderSource { name: "sh_project", prelude: &[COMMON], body: include_str!("../../shaders/sh_project.wgsl") },
+    ShaderSource {
+        name: "irradiance_convolve",
+        prelude: &[COMMON],
+        body: include_str!("../../shaders/irradiance_convolve.wgsl"),
+    },
     ShaderSource { name: "background", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/background.wgsl") },
     ShaderSource { name: "forward", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/forward.wgsl") },
     ShaderSource { name: "resolve", prelude: &[COMMON], body: include_str!("../../shaders/resolve.wgsl") },

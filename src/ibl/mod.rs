@@ -8,6 +8,7 @@ pub mod dfg;
 pub mod dominant;
 mod ggx;
 mod glossy;
+mod irradiance;
 mod masked;
 mod mips;
 mod sh;
@@ -18,6 +19,7 @@ pub use dfg::DfgTable;
 pub use dominant::DominantLight;
 pub use ggx::{ggx_rung_roughness, ggx_rung_samples, Ggx};
 pub use glossy::{level_shininess, rung_shininess, Glossy, GlossySamples, GLOSSY_FACE_PER_ROOT_N, GLOSSY_MAX_FACE};
+pub use irradiance::{IrradianceMap, IRRADIANCE_FACE, IRRADIANCE_SOURCE_FACE};
 pub use mips::CubeMips;
 pub use sh::{sh_basis, ShProjection, CAPTURE_SH_FACE, IRRADIANCE_BYTES, PROBE_SH_FACE};
 
@@ -29,8 +31,8 @@ pub struct Environment {
     pub cube: EnvCube,
     /// Its SH projection (or the prefiltered folder's SH), on the GPU.
     pub sh: ShProjection,
-    /// Brute-force irradiance cube E(n) from a prefiltered probe folder (`diffuse =
-    /// "irradiance-map"`), if any.
+    /// Brute-force irradiance cube E(n) (`diffuse = "irradiance-map"`): a prefiltered probe
+    /// folder's, or made on the GPU ([`Environment::convolve_irradiance`]), if any.
     pub irradiance: Option<EnvCube>,
     /// The light taken out of the SH (`dominant.rs`); set by [`Environment::take_out_dominant_light`].
     pub dominant: Option<DominantLight>,
@@ -112,6 +114,16 @@ impl Environment {
         self.glossy = Some(glossy);
     }
 
+    /// Record the irradiance cube's convolution (pass `irradiance_convolve`): once, at load, for
+    /// `diffuse = "irradiance-map"` without a prefiltered folder. After the dominant light was
+    /// looked for: its cone is left out, as the SH leaves it out. The cube's mips must be
+    /// recorded before.
+    pub fn convolve_irradiance(&mut self, gpu: &Gpu, timer: &mut PassTimer, encoder: &mut wgpu::CommandEncoder) {
+        let map = IrradianceMap::new(&gpu.device, &self.cube, self.sh.light_param());
+        map.encode(encoder, timer);
+        self.irradiance = Some(map.into_cube());
+    }
+
     /// Record the GGX prefilter of the cube (pass `ggx_prefilter`): once, at load, for a scene
     /// with a `pbr` material. The cube's mips must be recorded before.
     pub fn prefilter_ggx(&mut self, gpu: &Gpu, timer: &mut PassTimer, encoder: &mut wgpu::CommandEncoder) {
@@ -154,6 +166,12 @@ impl Environment {
         let v: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
         let sh = std::array::from_fn(|i| [v[i][0], v[i][1], v[i][2]]);
         Ok((sh, [v[9][0], v[9][1], v[9][2]], [v[10][0], v[10][1], v[10][2]]))
+    }
+
+    /// The irradiance cube E(n) (`diffuse = "irradiance-map"`) as f32 RGBA, faces in order, rows
+    /// top to bottom, or `None` without one.
+    pub fn read_irradiance_map(&self, gpu: &Gpu) -> crate::error::Result<Option<Vec<[f32; 4]>>> {
+        self.irradiance.as_ref().map(|c| crate::gpu::read_texture(gpu, &c.texture, 0)).transpose()
     }
 
     /// One mip level of the cube as f32 RGBA: faces in order, rows top to bottom.

@@ -482,11 +482,6 @@ impl Checker<'_> {
         render.explicit.exact = exact_set;
         render.explicit.capture_resolution = capture_set;
         render.explicit.cube_size = probe.as_ref().is_some_and(|p| p.cube_size.is_some());
-        if render.diffuse == DiffuseMethod::IrradianceMap && probe.as_ref().is_none_or(|p| p.prefiltered.is_none()) {
-            return Err(
-                self.err("render.diffuse", "'irradiance-map' needs probe.prefiltered = \"FOLDER\" (pytools prefilter)")
-            );
-        }
         let post = self.post(raw.post.unwrap_or_default())?;
         let capture_points = raw
             .capture_points
