@@ -425,6 +425,10 @@ fn fuzz_special_files() {
         }
     }
     let quad = std::fs::read_to_string(asset("models/TwoSidedPlane/TwoSidedPlane.gltf")).ok();
+    // its buffer and images beside the edited copies, once
+    for f in std::fs::read_dir(asset("models/TwoSidedPlane")).into_iter().flatten().flatten() {
+        std::fs::copy(f.path(), dir.join(f.file_name())).unwrap();
+    }
     let make = |rng: &mut Rng| format!("{} {}", rng.below(6), rng.below(targets.len())).into_bytes();
     // (the scene slot reads the special file itself as the scene)
     run_cases("special_files", 0, make, |b, case| {
@@ -452,9 +456,6 @@ fn fuzz_special_files() {
                 let edited = q.replace(name, &t);
                 assert_ne!(&edited, q, "the model names {name}");
                 std::fs::write(&model, edited).unwrap();
-                for f in std::fs::read_dir(asset("models/TwoSidedPlane")).unwrap().flatten() {
-                    let _ = std::fs::copy(f.path(), dir.join(f.file_name()));
-                }
                 (path, scene(white, &gltf_obj(&model.display().to_string()), ""))
             }
             _ => {

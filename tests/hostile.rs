@@ -44,6 +44,24 @@ fn gltf_file(name: &str, edit: impl Fn(String) -> String) -> PathBuf {
     path
 }
 
+/// The one-triangle glTF with `levels` nodes above the mesh, each listing the next twice:
+/// 2^levels instances of the triangle from a file of a few hundred bytes.
+fn doubling_graph(name: &str, levels: usize) -> PathBuf {
+    gltf_file(name, |j| {
+        let nodes: Vec<String> =
+            (0..=levels)
+                .map(|i| {
+                    if i < levels {
+                        format!(r#"{{"children":[{},{}]}}"#, i + 1, i + 1)
+                    } else {
+                        r#"{"mesh":0}"#.into()
+                    }
+                })
+                .collect();
+        j.replace(r#""nodes":[{"mesh":0}]"#, &format!(r#""nodes":[{}]"#, nodes.join(",")))
+    })
+}
+
 fn import(name: &str, model: &Path) -> Result<usize, String> {
     let text = scene_text(
         "color = [1.0, 1.0, 1.0]",
@@ -99,12 +117,7 @@ fn a_buffer_uri_that_is_a_device_is_refused() {
 #[test]
 fn a_node_graph_that_doubles_each_level_is_refused_by_its_triangle_count() {
     // 25 nodes, each listing the next twice: 2^24 instances of the triangle
-    let m = gltf_file("hostile-dag", |j| {
-        let nodes: Vec<String> = (0..25)
-            .map(|i| if i < 24 { format!(r#"{{"children":[{},{}]}}"#, i + 1, i + 1) } else { r#"{"mesh":0}"#.into() })
-            .collect();
-        j.replace(r#""nodes":[{"mesh":0}]"#, &format!(r#""nodes":[{}]"#, nodes.join(",")))
-    });
+    let m = doubling_graph("hostile-dag", 24);
     import_error("hostile-dag", &m, "instances 16777216 triangles, over");
 }
 
@@ -274,12 +287,7 @@ fn files_whose_size_is_a_lie_are_refused() {
 /// one-triangle instances (far under the triangle limit) are refused before they are built.
 #[test]
 fn a_node_graph_of_many_small_instances_is_refused_by_its_instance_count() {
-    let m = gltf_file("hostile-instances", |j| {
-        let nodes: Vec<String> = (0..18)
-            .map(|i| if i < 17 { format!(r#"{{"children":[{},{}]}}"#, i + 1, i + 1) } else { r#"{"mesh":0}"#.into() })
-            .collect();
-        j.replace(r#""nodes":[{"mesh":0}]"#, &format!(r#""nodes":[{}]"#, nodes.join(",")))
-    });
+    let m = doubling_graph("hostile-instances", 17);
     import_error("hostile-instances", &m, "makes 131072 mesh instances, over the limit of 65536");
     // wide: one root node listed 70,000 times
     let m = gltf_file("hostile-wide", |j| {
