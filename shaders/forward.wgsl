@@ -135,8 +135,15 @@ const SLOT_NORMAL: u32 = 2u;
 const SLOT_OCCLUSION: u32 = 3u;
 const SLOT_EMISSIVE: u32 = 4u;
 
-// The slots the draw's surface has, as bits (a pipeline constant: every texture lookup a
-// pipeline holds runs on llvmpipe, taken or not; an untextured `pbr` draw holds none).
+// Packed slots (src/render/surfaces.rs `texture_bits`, docs/pbr.md "Packed slots"): one lookup
+// serves two slots that read alike.
+const PACKED_MR: u32 = 5u;         // metal-rough's G, B in the normal texel's B, A
+const PACKED_OCCLUSION: u32 = 6u;  // occlusion in the emissive texel's A
+const OCCLUSION_IN_MR: u32 = 7u;   // occlusion is the metal-rough texel's R (one ORM image)
+
+// The slots the draw's surface looks up, and how they are packed, as bits (a pipeline constant:
+// every texture lookup a pipeline holds runs on llvmpipe, taken or not; an untextured `pbr`
+// draw holds none).
 override TEXTURES: u32 = 0u;
 fn has_slot(k: u32) -> bool { return (TEXTURES & (1u << k)) != 0u; }
 
@@ -161,7 +168,7 @@ fn texels_fragment(uv: vec4<f32>) -> Texels {
     if (has_slot(SLOT_NORMAL)) { t.normal = textureSample(normal_map, normal_sampler, slot_uv(SLOT_NORMAL, uv)); }
     if (has_slot(SLOT_OCCLUSION)) { t.occlusion = textureSample(occlusion_map, occlusion_sampler, slot_uv(SLOT_OCCLUSION, uv)); }
     if (has_slot(SLOT_EMISSIVE)) { t.emissive = textureSample(emissive_map, emissive_sampler, slot_uv(SLOT_EMISSIVE, uv)); }
-    return t;
+    return unpack(t);
 }
 
 fn texels_vertex(uv: vec4<f32>) -> Texels {
@@ -171,6 +178,23 @@ fn texels_vertex(uv: vec4<f32>) -> Texels {
     if (has_slot(SLOT_NORMAL)) { t.normal = textureSampleLevel(normal_map, normal_sampler, slot_uv(SLOT_NORMAL, uv), 0.0); }
     if (has_slot(SLOT_OCCLUSION)) { t.occlusion = textureSampleLevel(occlusion_map, occlusion_sampler, slot_uv(SLOT_OCCLUSION, uv), 0.0); }
     if (has_slot(SLOT_EMISSIVE)) { t.emissive = textureSampleLevel(emissive_map, emissive_sampler, slot_uv(SLOT_EMISSIVE, uv), 0.0); }
+    return unpack(t);
+}
+
+// The packed slots' texels from the lookups that carry them. A packed normal keeps x, y; its z
+// is the unit vector's (as a two-channel normal map's).
+fn unpack(looked_up: Texels) -> Texels {
+    var t = looked_up;
+    if (has_slot(PACKED_MR)) {
+        t.metal_rough = vec4<f32>(1.0, t.normal.b, t.normal.a, 1.0);
+        let xy = t.normal.rg * 2.0 - 1.0;
+        t.normal = vec4<f32>(t.normal.rg, 0.5 + 0.5 * sqrt(max(1.0 - dot(xy, xy), 0.0)), 1.0);
+    }
+    if (has_slot(PACKED_OCCLUSION)) {
+        t.occlusion = vec4<f32>(t.emissive.a);
+        t.emissive.a = 1.0;
+    }
+    if (has_slot(OCCLUSION_IN_MR)) { t.occlusion = vec4<f32>(t.metal_rough.r); }
     return t;
 }
 

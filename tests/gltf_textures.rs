@@ -317,6 +317,78 @@ fn a_normal_map_tilts_the_shading_normal() {
     assert!(a > 0.3, "the tilted normal faces the light: {a}");
 }
 
+#[test]
+fn packed_slots_shade_as_the_slots_read_apart() {
+    // Four quadrants of different normals, roughness, metallic, occlusion and emission. Read
+    // through TEXCOORD_0, the normal map carries metal-rough and the emissive map occlusion
+    // (src/render/surfaces.rs `texture_bits`); through TEXCOORD_1 (= 1 − TEXCOORD_0, so the
+    // images flipped both ways hold the same texels there) metal-rough and occlusion cannot
+    // share a lookup with the other two and are read apart. Both must shade alike.
+    let flip = |f: fn(u32, u32) -> [u8; 4]| move |x: u32, y: u32| f(1 - x, 1 - y);
+    // unit tangent-space normals (x, y, z ≥ 0), so a packed normal's rebuilt z is the file's
+    let normal = |x: u32, y: u32| -> [u8; 4] {
+        let n = [[0.5f32, 0.0], [0.0, 0.6], [-0.4, -0.3], [0.2, 0.2]][(2 * y + x) as usize];
+        let z = (1.0 - n[0] * n[0] - n[1] * n[1]).sqrt();
+        [n[0], n[1], z]
+            .map(|c| ((0.5 + 0.5 * c) * 255.0).round() as u8)
+            .into_iter()
+            .chain([255])
+            .collect::<Vec<_>>()
+            .try_into()
+            .unwrap()
+    };
+    fn mr(x: u32, y: u32) -> [u8; 4] {
+        [[90, 40, 0, 255], [160, 120, 255, 255], [220, 200, 80, 255], [40, 255, 255, 255]][(2 * y + x) as usize]
+    }
+    fn occ(x: u32, y: u32) -> [u8; 4] {
+        [[255, 0, 0, 255], [100, 0, 0, 255], [180, 0, 0, 255], [60, 0, 0, 255]][(2 * y + x) as usize]
+    }
+    fn orm(x: u32, y: u32) -> [u8; 4] {
+        [occ(x, y)[0], mr(x, y)[1], mr(x, y)[2], 255]
+    }
+    let images = [png_uri(2, 2, normal), png_uri(2, 2, mr), png_uri(2, 2, occ), png_uri(2, 2, quadrant_texel)];
+    let flipped =
+        [png_uri(2, 2, normal), png_uri(2, 2, flip(mr)), png_uri(2, 2, flip(occ)), png_uri(2, 2, quadrant_texel)];
+    let material = |set: u32| {
+        format!(
+            r#"{{"pbrMetallicRoughness":{{"baseColorFactor":[0.8,0.7,0.6,1.0],"metallicRoughnessTexture":{{"index":1,"texCoord":{set}}}}},
+            "normalTexture":{{"index":0}},"occlusionTexture":{{"index":2,"texCoord":{set}}},
+            "emissiveTexture":{{"index":3}},"emissiveFactor":[0.2,0.2,0.2]}}"#
+        )
+    };
+    let light = "[[lights]]\nkind = \"directional\"\ndirection = [-0.6, -0.3, -1.0]\ncolor = [2.0, 2.0, 2.0]\n";
+    let probe = "color = [0.5, 0.6, 0.7]";
+    let packed = render_quad("tex-packed", &quad(&material(0), &images, None, &[]), probe, light, false);
+    let apart = render_quad("tex-apart", &quad(&material(1), &flipped, None, &[]), probe, light, false);
+    // ORM: one image for metal-rough (G, B) and occlusion (R), read once, against two copies
+    let orm_material = |occlusion: u32, set: u32| {
+        format!(
+            r#"{{"pbrMetallicRoughness":{{"baseColorFactor":[0.8,0.7,0.6,1.0],"metallicRoughnessTexture":{{"index":0}}}},
+            "occlusionTexture":{{"index":{occlusion},"texCoord":{set}}}}}"#
+        )
+    };
+    let one = render_quad("tex-orm", &quad(&orm_material(0, 0), &[png_uri(2, 2, orm)], None, &[]), probe, light, false);
+    let two = render_quad(
+        "tex-orm-apart",
+        &quad(&orm_material(1, 1), &[png_uri(2, 2, orm), png_uri(2, 2, flip(orm))], None, &[]),
+        probe,
+        light,
+        false,
+    );
+    for (what, a, b) in [("normal + metal-rough, emissive + occlusion", &packed, &apart), ("ORM", &one, &two)] {
+        let mut spread = 0.0f32;
+        for (x, y) in QUARTERS {
+            let (p, q) = (px(a, x, y), px(b, x, y));
+            assert!(
+                ((p - q).abs() / q.max(Vec3::splat(0.02))).max_element() < 0.01,
+                "{what} ({x}, {y}): {p} against {q}"
+            );
+            spread = spread.max((luminance(p) - luminance(px(a, 24, 24))).abs());
+        }
+        assert!(spread > 0.05, "{what}: the quadrants shade alike, so the test sees nothing");
+    }
+}
+
 /// The Khronos TextureCoordinateTest: each labelled square in the quadrant its label names
 /// (yellow top left, orange top right, blue bottom left, green bottom right), as the sample
 /// viewer's screenshot shows.

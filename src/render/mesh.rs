@@ -212,9 +212,7 @@ impl SceneGeometry {
                 double_sided: surface.is_some_and(|s| s.double_sided),
                 blend: surface.is_some_and(|s| s.alpha == crate::scene::textures::AlphaMode::Blend),
                 mask: surface.is_some_and(|s| matches!(s.alpha, crate::scene::textures::AlphaMode::Mask(_))),
-                textures: surface.map_or(0, |s| {
-                    s.slots.iter().enumerate().filter(|(_, t)| t.is_some()).map(|(k, _)| 1u32 << k).sum()
-                }),
+                textures: surface.map_or(0, crate::render::surfaces::texture_bits),
             };
             let centre = m.positions.iter().sum::<Vec3>() / m.positions.len().max(1) as f32;
             draws.push(Draw {

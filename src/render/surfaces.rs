@@ -3,14 +3,98 @@
 //! average linear light), a sampler per distinct glTF sampler, and a bind group (group 3) per
 //! distinct surface: its textures, samplers and [`SurfaceUniform`]. Draws without one share a
 //! default of 1 × 1 neutral textures (white; the flat normal).
+//!
+//! Slots that read alike are packed into one texture, so the forward pass looks up fewer
+//! (docs/pbr.md, "Packed slots"): the normal map's x, y with metal-rough's roughness, metallic;
+//! emissive with occlusion in its alpha; occlusion read from an ORM image's red.
 
 use std::collections::HashMap;
 use std::sync::Arc;
 
 use crate::gpu::{fullscreen_pipeline, shader_module};
-use crate::scene::textures::{AlphaMode, SamplerDesc, Slot, SurfaceTextures, TextureImage, Wrap};
+use crate::scene::textures::{AlphaMode, SamplerDesc, Slot, SurfaceTextures, TextureImage, TextureSlot, Wrap};
 use crate::scene::Mesh;
 use wgpu::util::DeviceExt;
+
+/// shaders/forward.wgsl `PACKED_MR`: metal-rough's G, B are the normal texel's B, A (its z is
+/// rebuilt from x, y).
+pub const PACKED_MR: u32 = 1 << 5;
+/// shaders/forward.wgsl `PACKED_OCCLUSION`: occlusion is the emissive texel's A.
+pub const PACKED_OCCLUSION: u32 = 1 << 6;
+/// shaders/forward.wgsl `OCCLUSION_IN_MR`: occlusion is the metal-rough texel's R (one ORM image).
+pub const OCCLUSION_IN_MR: u32 = 1 << 7;
+
+/// Two slots can share a lookup: the same coordinates, transform, sampler and size.
+fn read_alike(a: &TextureSlot, b: &TextureSlot) -> bool {
+    a.tex_coord == b.tex_coord
+        && a.transform == b.transform
+        && a.sampler == b.sampler
+        && (a.image.width, a.image.height) == (b.image.width, b.image.height)
+}
+
+/// How a surface's slots map to lookups: forward.wgsl's `TEXTURES` constant, the slots it
+/// looks up as bits of [`Slot`] plus the `PACKED_*` / `OCCLUSION_IN_MR` bits.
+pub fn texture_bits(s: &SurfaceTextures) -> u32 {
+    let has = |k: Slot| s.slots[k as usize].as_ref();
+    let mut bits: u32 = s.slots.iter().enumerate().filter(|(_, t)| t.is_some()).map(|(k, _)| 1u32 << k).sum();
+    let alike = |a: Slot, b: Slot| matches!((has(a), has(b)), (Some(a), Some(b)) if read_alike(a, b));
+    let mr = 1 << Slot::MetallicRoughness as u32;
+    let occ = 1 << Slot::Occlusion as u32;
+    if alike(Slot::Normal, Slot::MetallicRoughness) {
+        bits = (bits & !mr) | PACKED_MR;
+    }
+    if alike(Slot::Emissive, Slot::Occlusion) {
+        bits = (bits & !occ) | PACKED_OCCLUSION;
+    } else if bits & mr != 0
+        && alike(Slot::MetallicRoughness, Slot::Occlusion)
+        && Arc::ptr_eq(&has(Slot::MetallicRoughness).unwrap().image, &has(Slot::Occlusion).unwrap().image)
+    {
+        bits = (bits & !occ) | OCCLUSION_IN_MR;
+    }
+    bits
+}
+
+/// One image of channels taken from two: `pick(a, b)` gives a texel's RGBA from theirs.
+fn packed(a: &TextureImage, b: &TextureImage, pick: impl Fn(&[u8], &[u8]) -> [u8; 4]) -> TextureImage {
+    let rgba = a.rgba.chunks_exact(4).zip(b.rgba.chunks_exact(4)).flat_map(|(x, y)| pick(x, y)).collect();
+    TextureImage {
+        name: format!("{} + {}", a.name, b.name),
+        width: a.width,
+        height: a.height,
+        rgba,
+        decoded: a.decoded,
+    }
+}
+
+/// The images a surface's bind group holds, by [`Slot`] (`None`: the neutral default), after
+/// packing by [`texture_bits`]: the normal slot's image carries metal-rough in B, A, the
+/// emissive slot's carries occlusion in A.
+fn slot_images(s: &SurfaceTextures, cache: &mut PackCache) -> [Option<Arc<TextureImage>>; 5] {
+    let bits = texture_bits(s);
+    let image = |k: Slot| s.slots[k as usize].as_ref().map(|t| t.image.clone());
+    let mut out: [Option<Arc<TextureImage>>; 5] = Default::default();
+    for k in Slot::ALL {
+        if bits & (1 << k as u32) != 0 {
+            out[k as usize] = image(k);
+        }
+    }
+    let mut pair = |a: Slot, b: Slot, pick: fn(&[u8], &[u8]) -> [u8; 4]| {
+        let (x, y) = (image(a).unwrap(), image(b).unwrap());
+        let key = (Arc::as_ptr(&x), Arc::as_ptr(&y));
+        cache.entry(key).or_insert_with(|| Arc::new(packed(&x, &y, pick))).clone()
+    };
+    if bits & PACKED_MR != 0 {
+        out[Slot::Normal as usize] =
+            Some(pair(Slot::Normal, Slot::MetallicRoughness, |n, mr| [n[0], n[1], mr[1], mr[2]]));
+    }
+    if bits & PACKED_OCCLUSION != 0 {
+        out[Slot::Emissive as usize] = Some(pair(Slot::Emissive, Slot::Occlusion, |e, o| [e[0], e[1], e[2], o[0]]));
+    }
+    out
+}
+
+/// Packed images by the two they were made from (shared by every surface that packs alike).
+type PackCache = HashMap<(*const TextureImage, *const TextureImage), Arc<TextureImage>>;
 
 /// shaders/forward.wgsl `Surface`: per slot two rows (the transform's, with the texCoord set in
 /// the first's w), then (normal scale, occlusion strength, alpha cutoff, base alpha) and
@@ -111,12 +195,20 @@ impl Surfaces {
         let mips = MipMaker::new(device);
         let mut encoder = device.create_command_encoder(&Default::default());
         let mut images: HashMap<*const TextureImage, GpuImage> = HashMap::new();
+        // each distinct surface's images after packing (the bind groups below read them)
+        let mut cache = PackCache::new();
+        let mut packed_of: Vec<(*const SurfaceTextures, [Option<Arc<TextureImage>>; 5])> = Vec::new();
+        for s in meshes.iter().filter_map(|m| m.surface.as_ref()) {
+            if !packed_of.iter().any(|(k, _)| *k == Arc::as_ptr(s)) {
+                packed_of.push((Arc::as_ptr(s), slot_images(s, &mut cache)));
+            }
+        }
         // which images are read as colour (their mips are made through the sRGB view)
         let mut srgb: HashMap<*const TextureImage, bool> = HashMap::new();
-        for s in meshes.iter().filter_map(|m| m.surface.as_deref()) {
-            for (slot, t) in Slot::ALL.iter().zip(&s.slots) {
+        for (_, slots) in &packed_of {
+            for (slot, t) in Slot::ALL.iter().zip(slots) {
                 if let Some(t) = t {
-                    *srgb.entry(Arc::as_ptr(&t.image)).or_default() |= slot.srgb();
+                    *srgb.entry(Arc::as_ptr(t)).or_default() |= slot.srgb();
                 }
             }
         }
@@ -200,13 +292,15 @@ impl Surfaces {
             });
             let mut views: Vec<wgpu::TextureView> = Vec::new();
             let mut samps: Vec<wgpu::Sampler> = Vec::new();
+            let packed = s.and_then(|s| packed_of.iter().find(|(k, _)| *k == s as *const _)).map(|(_, p)| p);
             for slot in Slot::ALL {
                 let t = s.and_then(|s| s.slots[slot as usize].as_ref());
-                let view = match t {
-                    Some(t) => {
-                        let key = Arc::as_ptr(&t.image);
+                let image = packed.and_then(|p| p[slot as usize].as_ref());
+                let view = match image {
+                    Some(image) => {
+                        let key = Arc::as_ptr(image);
                         let colour = srgb.get(&key).copied().unwrap_or(false);
-                        let gpu = images.entry(key).or_insert_with(|| upload(&t.image, colour, encoder));
+                        let gpu = images.entry(key).or_insert_with(|| upload(image, colour, encoder));
                         if slot.srgb() {
                             gpu.srgb.clone()
                         } else {
@@ -261,14 +355,23 @@ impl Surfaces {
     }
 
     /// Texture bytes the scene's meshes would upload, before any is (the GPU budget's check).
+    /// Packed slots count once, as the image they become.
     pub fn bytes_of(meshes: &[Mesh]) -> u64 {
-        let mut seen: Vec<*const TextureImage> = Vec::new();
+        let mut seen: Vec<(*const TextureImage, *const TextureImage)> = Vec::new();
         let mut bytes = 0;
         for s in meshes.iter().filter_map(|m| m.surface.as_deref()) {
-            for t in s.slots.iter().flatten() {
-                let p = Arc::as_ptr(&t.image);
-                if !seen.contains(&p) {
-                    seen.push(p);
+            let bits = texture_bits(s);
+            let ptr = |k: Slot| s.slots[k as usize].as_ref().map_or(std::ptr::null(), |t| Arc::as_ptr(&t.image));
+            for (k, t) in Slot::ALL.iter().zip(&s.slots) {
+                let Some(t) = t.as_ref().filter(|_| bits & (1 << *k as u32) != 0) else { continue };
+                let partner = match k {
+                    Slot::Normal if bits & PACKED_MR != 0 => ptr(Slot::MetallicRoughness),
+                    Slot::Emissive if bits & PACKED_OCCLUSION != 0 => ptr(Slot::Occlusion),
+                    _ => std::ptr::null(),
+                };
+                let key = (Arc::as_ptr(&t.image), partner);
+                if !seen.contains(&key) {
+                    seen.push(key);
                     bytes += t.image.width as u64 * t.image.height as u64 * 4 * 4 / 3;
                 }
             }
@@ -334,5 +437,61 @@ impl MipMaker {
             });
             crate::gpu::draw_fullscreen(encoder, "texture mips", &dst, pipeline, &bind, None);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::textures::IDENTITY_TRANSFORM;
+
+    fn image(name: &str, texel: [u8; 4]) -> Arc<TextureImage> {
+        Arc::new(TextureImage {
+            name: name.into(),
+            width: 2,
+            height: 1,
+            rgba: [texel, texel].concat(),
+            decoded: (2, 1),
+        })
+    }
+
+    fn slot(image: &Arc<TextureImage>, tex_coord: u32) -> Option<TextureSlot> {
+        Some(TextureSlot {
+            image: image.clone(),
+            tex_coord,
+            transform: IDENTITY_TRANSFORM,
+            sampler: Default::default(),
+        })
+    }
+
+    #[test]
+    fn slots_that_read_alike_share_a_lookup() {
+        let [base, mr, normal, occ, emissive] =
+            [[1, 2, 3, 4], [5, 6, 7, 8], [9, 10, 11, 12], [13, 14, 15, 16], [17, 18, 19, 20]].map(|t| image("i", t));
+        let all = |set: u32| SurfaceTextures {
+            slots: [slot(&base, 0), slot(&mr, set), slot(&normal, 0), slot(&occ, set), slot(&emissive, 0)],
+            ..Default::default()
+        };
+        // five slots, three lookups: base, normal + metal-rough, emissive + occlusion
+        assert_eq!(texture_bits(&all(0)), 0b10101 | PACKED_MR | PACKED_OCCLUSION);
+        let images = slot_images(&all(0), &mut PackCache::new());
+        assert_eq!(images[2].as_ref().unwrap().rgba[..4], [9, 10, 6, 7], "normal x, y; roughness, metallic");
+        assert_eq!(images[4].as_ref().unwrap().rgba[..4], [17, 18, 19, 13], "emission; occlusion");
+        assert!(images[1].is_none() && images[3].is_none());
+        // other coordinates: nothing shares
+        assert_eq!(texture_bits(&all(1)), 0b11111);
+        // a different size, sampler or transform: nothing shares
+        let mut other = all(0);
+        other.slots[1] = slot(&Arc::new(TextureImage { width: 1, rgba: vec![0; 4], ..(*mr).clone() }), 0);
+        other.slots[3].as_mut().unwrap().sampler.mip_linear = false;
+        other.slots[4].as_mut().unwrap().transform[0][2] = 0.5;
+        assert_eq!(texture_bits(&other), 0b11111);
+        // ORM: occlusion is metal-rough's own image, read once
+        let orm = SurfaceTextures { slots: [None, slot(&mr, 0), None, slot(&mr, 0), None], ..Default::default() };
+        assert_eq!(texture_bits(&orm), 0b00010 | OCCLUSION_IN_MR);
+        // two copies of the same texels are two images: read apart
+        let copy = Arc::new((*mr).clone());
+        let two = SurfaceTextures { slots: [None, slot(&mr, 0), None, slot(&copy, 0), None], ..Default::default() };
+        assert_eq!(texture_bits(&two), 0b01010);
     }
 }

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 /// An 8-bit RGBA image, rows top to bottom, as decoded (base colour and emissive are sRGB-encoded;
 /// the forward pass reads them through an sRGB view).
-#[derive(Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct TextureImage {
     /// What errors and reports call it: the glTF file and the image's index or URI.
     pub name: String,
