@@ -42,4 +42,9 @@ if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c 'import pytools, numpy, Op
   .venv/bin/python -m pip install --quiet --upgrade pip
   .venv/bin/python -m pip install --quiet -e "pytools[test]"
 fi
+# the renderer as a Python module (`import ibl`, docs/python.md): the library without the app
+# or the CLI, built by maturin into the venv (cargo's incremental build: seconds once built)
+.venv/bin/python -c 'import maturin' >/dev/null 2>&1 || .venv/bin/python -m pip install --quiet "maturin>=1.5,<2"
+echo "setup: building the Python module ibl"
+VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH" .venv/bin/maturin develop --quiet -m python/Cargo.toml >/dev/null
 echo "setup: ready"

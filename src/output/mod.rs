@@ -25,10 +25,14 @@ pub fn srgb_encode(x: f32) -> f32 {
     }
 }
 
+/// frame.png's bytes before encoding: `round(255 · sRGB(D))` per channel, RGB, rows top down.
+pub fn display_rgb8(display: &[[f32; 4]]) -> Vec<u8> {
+    display.iter().flat_map(|p| [p[0], p[1], p[2]]).map(|c| (srgb_encode(c) * 255.0).round() as u8).collect()
+}
+
 /// frame.png: `round(255 · sRGB(D))` of the post chain's display-linear result D.
 pub fn encode_png(width: u32, height: u32, display: &[[f32; 4]]) -> Result<Vec<u8>> {
-    let rgb8: Vec<u8> =
-        display.iter().flat_map(|p| [p[0], p[1], p[2]]).map(|c| (srgb_encode(c) * 255.0).round() as u8).collect();
+    let rgb8 = display_rgb8(display);
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, width, height);
@@ -147,6 +151,12 @@ pub fn write_dump(
     times: &PassTimes,
     frame: &Frame,
 ) -> Result<DumpPaths> {
+    write_dump_with(dir, stem, frame, &frame_json(session, adapter, times, frame))
+}
+
+/// [`write_dump`] with frame.json's content given (the Python module keeps each frame's, made
+/// when it was rendered).
+pub fn write_dump_with(dir: &Path, stem: &str, frame: &Frame, json: &serde_json::Value) -> Result<DumpPaths> {
     std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, format!("cannot create folder: {e}")))?;
     let file = |ext: &str| dir.join(format!("{stem}.{ext}"));
     let paths = DumpPaths { exr: file("exr"), png: file("png"), json: file("json") };
@@ -156,8 +166,7 @@ pub fn write_dump(
     let post_path = dir.join(format!("{}.exr", stem.replacen("frame", "post", 1)));
     let post = encode_exr(frame.width, frame.height, &frame.display, &post_path)?;
     let png = encode_png(frame.width, frame.height, &frame.display)?;
-    let json = serde_json::to_vec_pretty(&frame_json(session, adapter, times, frame))
-        .map_err(|e| Error::Encode(format!("frame.json: {e}")))?;
+    let json = serde_json::to_vec_pretty(json).map_err(|e| Error::Encode(format!("frame.json: {e}")))?;
     // the set is published whole (docs/reliability.md, "Outputs"): one writer at a time into
     // the folder, all four files written aside, then renamed
     let _lock = crate::files::lock_dir(dir, std::time::Duration::from_secs(60))?;

@@ -292,7 +292,7 @@ impl Surfaces {
             });
             let mut views: Vec<wgpu::TextureView> = Vec::new();
             let mut samps: Vec<wgpu::Sampler> = Vec::new();
-            let packed = s.and_then(|s| packed_of.iter().find(|(k, _)| *k == s as *const _)).map(|(_, p)| p);
+            let packed = s.and_then(|s| packed_of.iter().find(|(k, _)| std::ptr::eq(*k, s))).map(|(_, p)| p);
             for slot in Slot::ALL {
                 let t = s.and_then(|s| s.slots[slot as usize].as_ref());
                 let image = packed.and_then(|p| p[slot as usize].as_ref());

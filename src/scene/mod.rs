@@ -31,7 +31,7 @@ pub use mesh::{
     build_meshes, build_meshes_reporting, plane_axes, sphere_lod_indices, sphere_lod_strides, sphere_mesh, Mesh,
     OcclusionMap,
 };
-pub use parse::{load_scene, load_scene_with, parse_scene};
+pub use parse::{load_scene, load_scene_with, parse_scene, parse_scene_with};
 pub use write::to_toml;
 
 /// `impl $ty { FILE_NAMES, file_name, from_file_name }` and serde by those names, from one table

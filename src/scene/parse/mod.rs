@@ -55,8 +55,17 @@ pub fn load_scene_with(path: &Path, sets: &[String]) -> Result<Scene, SceneError
     let bytes = crate::files::read_regular(path, limits::MAX_TEXT_BYTES).map_err(|e| io_error(path, e))?;
     let text = String::from_utf8(bytes)
         .map_err(|_| SceneError::Io { path: path.into(), message: "not valid UTF-8".into() })?;
+    parse_scene_with(&text, path, sets)
+}
+
+/// [`parse_scene`] of `text` (read from, or standing for, `path`: relative paths in it are
+/// relative to its folder) with the overrides of [`load_scene_with`] applied first.
+pub fn parse_scene_with(text: &str, path: &Path, sets: &[String]) -> Result<Scene, SceneError> {
+    if sets.is_empty() {
+        return parse_scene(text, path);
+    }
     let bad = |message: String| SceneError::Io { path: path.into(), message };
-    let mut doc: toml::Table = toml::from_str(&text).map_err(|e| syntax_error(path, &text, &e))?;
+    let mut doc: toml::Table = toml::from_str(text).map_err(|e| syntax_error(path, text, &e))?;
     for set in sets {
         let (key, value) = set.split_once('=').ok_or_else(|| bad(format!("--set {set}: expected TABLE.KEY=VALUE")))?;
         let (table, key) = key
