@@ -1,4 +1,10 @@
-"""The renderer's command line, called from Python: the one place pytools runs `ibl`.
+"""The renderer, called from Python: the one place pytools runs `ibl`.
+
+Renders and benchmarks go through the in-process module (`import ibl`, docs/python.md) when it
+is built: no process start, adapter, shader set-up or file round trip per call, and one load
+serves a render and its benchmark (`render_bench`). The command line stays for what needs a
+process or another binary: `--ibl PATH` (an A/B of two builds), `PYTOOLS_VIA=cli`, and `popen`
+(the soak measures a process from outside).
 
 - `find(ibl=None)`: the binary: `ibl` (a tool's --ibl), else $IBL_BIN, else the newer of
   target/release/ibl and target/debug/ibl (docs/pytools.md, "Commands").
@@ -23,9 +29,16 @@ from .errors import ToolError
 REPO = Path(__file__).resolve().parents[2]
 
 
+# binaries a tool was told to use (`--ibl PATH`): those run as processes, not through the module
+_chosen: set = set()
+
+
 def find(ibl=None) -> Path:
     """`ibl`, else $IBL_BIN, else the newer of target/release/ibl and target/debug/ibl;
-    ToolError when that file does not exist."""
+    ToolError when that file does not exist. A binary named by `ibl` (a tool's --ibl) is run
+    as a process: the module is this checkout's library, not that binary's."""
+    if ibl:
+        _chosen.add(str(Path(ibl)))
     if ibl or os.environ.get("IBL_BIN"):
         p = Path(ibl or os.environ["IBL_BIN"])
     else:
@@ -71,21 +84,103 @@ def run(ibl, *args, timeout: float | None = None, check: bool = True,
     return r
 
 
+def module(ibl=None):
+    """The `ibl` Python module when renders of binary `ibl` may go through it, else None: it is
+    built, PYTOOLS_VIA is not "cli", and `ibl` is not a binary a tool was told to use."""
+    if os.environ.get("PYTOOLS_VIA", "module") == "cli" or (ibl is not None and str(Path(ibl)) in _chosen):
+        return None
+    try:
+        import ibl as mod
+    except ImportError:
+        return None
+    return mod if hasattr(mod, "Renderer") else None
+
+
+def _options(extra) -> tuple:
+    """`--set K=V`, `--width W`, `--height H` of EXTRA as (sets, size); None when EXTRA holds
+    anything else (the CLI takes it)."""
+    sets, w, h, it = [], None, None, iter(map(str, extra))
+    for a in it:
+        if a == "--set":
+            sets.append(next(it, ""))
+        elif a in ("--width", "--height"):
+            v = next(it, "")
+            if not v.isdigit():
+                return None
+            w, h = (int(v), h) if a == "--width" else (w, int(v))
+        else:
+            return None
+    if (w is None) != (h is None):
+        return None  # one side alone: the CLI's rule for the other
+    return sets, (None if w is None else (w, h))
+
+
+def _renderer(mod, scene, sets, size, sub: str):
+    """A module Renderer for SCENE, its errors as the CLI path words them."""
+    try:
+        s = mod.Scene.load(str(scene))
+        s.sets = list(s.sets) + list(sets)
+        mod.Scene(s.text, s.path, s.sets)  # checked as the CLI checks --set
+        return mod.Renderer(s, size=size)
+    except mod.Error as exc:
+        raise ToolError(f"{scene}: ibl {sub} failed: error: {exc}") from None
+
+
 def render(ibl, scene, out, *extra, timeout: float | None = None) -> Path:
-    """`ibl render SCENE --out OUT EXTRA…` -> OUT (frame.exr, frame.png, frame.json)."""
-    run(ibl, "render", scene, "--out", out, *extra, timeout=timeout, subject=scene)
+    """`ibl render SCENE --out OUT EXTRA…` -> OUT (frame.exr, post.exr, frame.png, frame.json):
+    in process where the module serves (`module`), else the CLI."""
+    mod, opts = module(ibl), _options(extra)
+    if mod is None or opts is None:
+        run(ibl, "render", scene, "--out", out, *extra, timeout=timeout, subject=scene)
+        return Path(out)
+    sets, size = opts
+    with _renderer(mod, scene, sets, size, "render") as r:
+        try:
+            r.render().save(str(out))
+        except mod.Error as exc:
+            raise ToolError(f"{scene}: ibl render failed: error: {exc}") from None
     return Path(out)
 
 
 def bench(ibl, scene, frames: int, json_out, *extra, timeout: float | None = None) -> dict:
-    """`ibl bench SCENE --frames N --json JSON_OUT EXTRA…` -> the JSON it wrote."""
+    """`ibl bench SCENE --frames N --json JSON_OUT EXTRA…` -> the JSON it wrote (in process
+    where the module serves)."""
     import json
-    run(ibl, "bench", scene, "--frames", frames, "--json", json_out, *extra, timeout=timeout,
-        subject=scene)
-    try:
-        return json.loads(Path(json_out).read_text())
-    except (OSError, ValueError) as exc:
-        raise ToolError(f"{json_out}: unreadable bench JSON: {exc}") from None
+    mod, opts = module(ibl), _options(extra)
+    if mod is None or opts is None:
+        run(ibl, "bench", scene, "--frames", frames, "--json", json_out, *extra, timeout=timeout,
+            subject=scene)
+        try:
+            return json.loads(Path(json_out).read_text())
+        except (OSError, ValueError) as exc:
+            raise ToolError(f"{json_out}: unreadable bench JSON: {exc}") from None
+    sets, size = opts
+    with _renderer(mod, scene, sets, size, "bench") as r:
+        try:
+            report = r.bench(int(frames))
+        except mod.Error as exc:
+            raise ToolError(f"{scene}: ibl bench failed: error: {exc}") from None
+    Path(json_out).write_text(json.dumps(report, indent=1))
+    return report
+
+
+def render_bench(ibl, scene, out, frames: int, timeout: float | None = None) -> dict:
+    """`render` then `bench` of SCENE: through the module one load serves both (the render is
+    the renderer's first frame, as `ibl render`'s; the benchmark's frames follow it). -> the
+    bench JSON (also written as OUT/bench.json)."""
+    mod = module(ibl)
+    if mod is None:
+        render(ibl, scene, out, timeout=timeout)
+        return bench(ibl, scene, frames, Path(out) / "bench.json", timeout=timeout)
+    import json
+    with _renderer(mod, scene, [], None, "render") as r:
+        try:
+            r.render().save(str(out))
+            report = r.bench(int(frames))
+        except mod.Error as exc:
+            raise ToolError(f"{scene}: ibl render failed: error: {exc}") from None
+    (Path(out) / "bench.json").write_text(json.dumps(report, indent=1))
+    return report
 
 
 def popen(ibl, *args, **kwargs) -> subprocess.Popen:

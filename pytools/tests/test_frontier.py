@@ -533,3 +533,32 @@ role = "fit"
     (suite / "suite.toml").write_text(body % "optional = 1")
     with pytest.raises(ToolError, match="optional must be true or false"):
         fr.load_suite(suite)
+
+
+def test_the_runner_measures_alike_in_process_and_through_the_cli(tmp_path, monkeypatch):
+    """The runner's renders go through the `ibl` module (one load serves a point's render and
+    its benchmark) or, with PYTOOLS_VIA=cli, through `ibl render` + `ibl bench`: the same
+    frames, so the same errors, point for point."""
+    pytest.importorskip("mitsuba", reason="mitsuba is not installed")
+    from pytools import ibl_cli
+    ibl = ibl_bin()
+    need(PISA)
+    suite = write_suite(tmp_path / "suite", """\
+[suite]
+name = "tiny"
+
+[[scenes]]
+name = "ball"
+file = "ball.toml"
+role = "fit"
+
+""" + TAPS_AXIS, MIRROR_SCENE.format(w=48, probe=PISA, extra=""), scene="ball.toml")
+    errors = {}
+    for via in ("module", "cli"):
+        monkeypatch.setenv("PYTOOLS_VIA", via)
+        assert (ibl_cli.module(ibl) is None) == (via == "cli")
+        res = fr.run(suite, tmp_path / via, ibl, spp=8, frames=2, log=None)
+        errors[via] = {p["point"]: p["errors"] for p in res["points"]}
+        for name in errors[via]:
+            assert (tmp_path / via / "runs" / "ball" / fr.runner._slug(name) / "bench.json").is_file()
+    assert len(errors["module"]) >= 2 and errors["module"] == errors["cli"]

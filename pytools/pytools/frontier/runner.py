@@ -1,5 +1,6 @@
 """Running a suite: plan which points apply to which scene, render and time each point with
-the renderer (`ibl render`, `ibl bench`), compare it with the scene's cached Mitsuba 3
+the renderer (`ibl render` and `ibl bench`, in process through the `ibl` module where it is
+built: pytools/pytools/ibl_cli.py), compare it with the scene's cached Mitsuba 3
 reference, and write OUT/frontier.json and OUT/frontier.png; the `frontier` subcommand."""
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ import numpy as np
 
 from .. import cli, ibl_cli
 from ..errors import ToolError
-from ..experiments import _render, cached_reference_objects
+from .. import io as pio
+from ..experiments import cached_reference_objects
 from .chart import plot, table
 from .measure import _png, pareto, point_errors, reference_noise
 from .scenes import (absolute_paths, apply_sets, object_kinds, reference_data, scene_files,
@@ -178,7 +180,8 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
             spath.write_text(toml_text(d))
             rdir = out / "runs" / sc.name / slug
             try:
-                img = _render(ibl, spath, rdir)
+                bench = ibl_cli.render_bench(ibl, spath, rdir, frames, timeout=900)
+                img = pio.read_exr(rdir / "frame.exr")
             except ToolError as exc:
                 if p.kind == "auto" and _auto_rejected(str(exc)):
                     auto_ok = False
@@ -193,7 +196,6 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
             frame = json.loads((rdir / "frame.json").read_text())
             if p.kind == "defaults":
                 defaults_frame = frame
-            bench = ibl_cli.bench(ibl, spath, frames, rdir / "bench.json", timeout=900)
             if res["adapter"] is None:
                 res["adapter"] = bench.get("adapter", frame.get("adapter"))
                 res["ibl"]["version"] = frame.get("ibl_version")
