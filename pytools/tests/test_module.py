@@ -141,6 +141,8 @@ def test_overrides_and_updates_change_the_frame():
         np.testing.assert_array_equal(brighter.hdr, hdr.hdr)
         assert brighter.post[16, 16].mean() > 1.2 * hdr.post[16, 16].mean()  # (tone mapped)
         assert "ev = 2.0" in r.scene.to_toml()
+        r.update({"post.ev": 0.0, "probe.intensity": 1.0})  # several keys, one reload
+        np.testing.assert_allclose(r.render(0).hdr[16, 16], before, rtol=1e-3)
     assert "intensity = 2.0" in scene.set("probe.intensity", 2.0).to_toml()
 
 

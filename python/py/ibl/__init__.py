@@ -182,12 +182,19 @@ class Renderer:
         """`ibl bench`'s report over `frames` frames."""
         return json.loads(self._r().bench(int(frames), bool(read_back)))
 
-    def update(self, key: str, value: Any) -> "Renderer":
-        """Change one key. A `post.*` key rebuilds the post chain alone; any other reloads the
+    def update(self, key: Union[str, Dict[str, Any]], value: Any = None) -> "Renderer":
+        """Change one key (`update("render.msaa", 1)`) or several at once (`update({"post.ev":
+        1.0, "post.bloom": False})`). Only `post.*` keys: the post chain alone is rebuilt (the
+        frame's passes, the environment and the captures are kept); any other key reloads the
         scene on the same device (the probe is decoded again; the bake cache is reused)."""
-        scene = Scene(self.scene.text, self.scene.path, self.scene.sets).set(key, value)
+        changes = key if isinstance(key, dict) else {key: value}
+        if not changes:
+            return self
+        scene = Scene(self.scene.text, self.scene.path, self.scene.sets)
+        for k, v in changes.items():
+            scene.set(k, v)
         r = self._r()
-        if key.startswith("post."):
+        if all(k.startswith("post.") for k in changes):
             r.update_post(scene.text, scene.path, scene.sets)
         else:
             r.reload(scene.text, scene.path, scene.sets, self.size)
