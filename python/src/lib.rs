@@ -139,15 +139,31 @@ impl NativeFrame {
     }
 }
 
-/// A scene on the GPU: the device, the probe's environment, the caches and the pipelines stay
-/// alive across `render` calls.
+thread_local! {
+    /// One device for the renderers of a thread: made by the first, shared by the rest (a
+    /// device costs 20–60 ms on lavapipe; a sweep makes a renderer a point). Never dropped: a
+    /// device torn down with the thread's locals at exit aborts in the driver.
+    static DEVICE: std::cell::Cell<Option<&'static Gpu>> = const { std::cell::Cell::new(None) };
+}
+
+fn device() -> PyResult<&'static Gpu> {
+    DEVICE.with(|d| {
+        if let Some(gpu) = d.get() {
+            return Ok(gpu);
+        }
+        let gpu: &'static Gpu = Box::leak(Box::new(Gpu::new().map_err(err)?));
+        d.set(Some(gpu));
+        Ok(gpu)
+    })
+}
+
+/// A scene on the GPU: the probe's environment, the caches and the pipelines stay alive across
+/// `render` calls (the device is the thread's, shared by its renderers).
 #[pyclass(module = "ibl._native", unsendable)]
 struct NativeRenderer {
-    gpu: Gpu,
+    gpu: &'static Gpu,
     session: Session,
     stages: bool,
-    /// Frames rendered so far (frame.json's `frame` of the next `render()` without one).
-    rendered: u64,
 }
 
 fn upload(
@@ -173,7 +189,6 @@ impl NativeRenderer {
     #[new]
     #[pyo3(signature = (text, path, sets = Vec::new(), size = None, stages = false))]
     fn new(
-        py: Python<'_>,
         text: &str,
         path: &str,
         sets: Vec<String>,
@@ -186,12 +201,9 @@ impl NativeRenderer {
                 return Err(err(format!("size must be 1..={} a side, got {w}x{h}", ibl::limits::MAX_DIMENSION)));
             }
         }
-        let (gpu, session) = py.allow_threads(|| -> PyResult<(Gpu, Session)> {
-            let gpu = Gpu::new().map_err(err)?;
-            let session = upload(&gpu, text, path, &sets, size, stages)?;
-            Ok((gpu, session))
-        })?;
-        Ok(NativeRenderer { gpu, session, stages, rendered: 0 })
+        let gpu = device()?;
+        let session = upload(&gpu, text, path, &sets, size, stages)?;
+        Ok(NativeRenderer { gpu, session, stages })
     }
 
     /// The adapter, as the CLI's first line prints it.
@@ -225,7 +237,6 @@ impl NativeRenderer {
         let out = out.ok_or_else(|| err("the frame was not read back"))?;
         let json = ibl::output::frame_json(session, &gpu.adapter, &times, &out);
         let stages = if self.stages { session.post.read_stages(gpu).map_err(err)? } else { Vec::new() };
-        self.rendered += 1;
         Ok(NativeFrame { frame: out, json, stages })
     }
 

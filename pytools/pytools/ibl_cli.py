@@ -165,24 +165,31 @@ def bench(ibl, scene, frames: int, json_out, *extra, timeout: float | None = Non
 
 
 def render_bench(ibl, scene, out, frames: int, timeout: float | None = None) -> dict:
-    """`render` then `bench` of SCENE: through the module one load serves both (the render is
-    the renderer's first frame, as `ibl render`'s; the benchmark's frames follow it). -> the
-    bench JSON (also written as OUT/bench.json)."""
+    """`render` then `bench` of SCENE -> {"hdr": frame.exr's RGB, "display": frame.png's RGB
+    in [0, 1], "frame": frame.json, "bench": the bench JSON}; OUT gets frame.json and
+    bench.json. Through the module one load serves both, and the pixels never touch a file
+    (the render is the renderer's first frame, as `ibl render`'s; the benchmark's frames follow
+    it); through the CLI, OUT also holds the frame files the two processes wrote."""
+    import json
+    import numpy as np
+    from . import io as pio
+    out = Path(out)
     mod = module(ibl)
     if mod is None:
         render(ibl, scene, out, timeout=timeout)
-        return bench(ibl, scene, frames, Path(out) / "bench.json", timeout=timeout)
-    import json
+        report = bench(ibl, scene, frames, out / "bench.json", timeout=timeout)
+        import matplotlib.image as mpimg
+        display = np.asarray(mpimg.imread(str(out / "frame.png"))[..., :3], dtype=np.float32)
+        return {"hdr": pio.read_exr(out / "frame.exr"), "display": display,
+                "frame": json.loads((out / "frame.json").read_text()), "bench": report}
     with _renderer(mod, scene, [], None, "render") as r:
         try:
-            r.render().save(str(out))
-            report = r.bench(int(frames))
+            f = r.render()
+            got = {"hdr": f.hdr, "display": f.display.astype(np.float32) / 255.0, "frame": f.info}
+            got["bench"] = r.bench(int(frames))
         except mod.Error as exc:
             raise ToolError(f"{scene}: ibl render failed: error: {exc}") from None
-    (Path(out) / "bench.json").write_text(json.dumps(report, indent=1))
-    return report
-
-
-def popen(ibl, *args, **kwargs) -> subprocess.Popen:
-    """`ibl ARGS…` started and left running; `kwargs` go to subprocess.Popen."""
-    return subprocess.Popen(argv(ibl, *args), **kwargs)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "frame.json").write_text(json.dumps(got["frame"], indent=2))
+    (out / "bench.json").write_text(json.dumps(got["bench"], indent=1))
+    return got

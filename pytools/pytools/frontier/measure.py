@@ -11,15 +11,6 @@ from ..errors import ToolError
 from ..experiments import _stats, lum
 
 
-def _png(path: Path) -> np.ndarray:
-    import matplotlib.image as mpimg
-    try:
-        a = mpimg.imread(str(path))
-    except Exception as exc:   # noqa: BLE001 - a PNG the renderer wrote; say which
-        raise ToolError(f"{path}: cannot read PNG: {exc}") from None
-    return np.asarray(a[..., :3], dtype=np.float32)
-
-
 def flip_map(ref8: np.ndarray, test: np.ndarray):
     """LDR-FLIP map of two sRGB images in [0, 1] (None when flip_evaluator is missing)."""
     try:

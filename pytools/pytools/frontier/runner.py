@@ -15,10 +15,9 @@ import numpy as np
 
 from .. import cli, ibl_cli
 from ..errors import ToolError
-from .. import io as pio
 from ..experiments import cached_reference_objects
 from .chart import plot, table
-from .measure import _png, pareto, point_errors, reference_noise
+from .measure import pareto, point_errors, reference_noise
 from .scenes import (absolute_paths, apply_sets, object_kinds, reference_data, scene_files,
                      toml_text)
 from .suite import load_suite, select
@@ -180,8 +179,8 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
             spath.write_text(toml_text(d))
             rdir = out / "runs" / sc.name / slug
             try:
-                bench = ibl_cli.render_bench(ibl, spath, rdir, frames, timeout=900)
-                img = pio.read_exr(rdir / "frame.exr")
+                got = ibl_cli.render_bench(ibl, spath, rdir, frames, timeout=900)
+                img, bench = got["hdr"], got["bench"]
             except ToolError as exc:
                 if p.kind == "auto" and _auto_rejected(str(exc)):
                     auto_ok = False
@@ -193,7 +192,7 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
                                     "reason": "the renderer rejects render.quality"})
                     continue
                 raise ToolError(f"{suite.path}: scene {sc.name!r}, point {p.name!r}: {exc}") from None
-            frame = json.loads((rdir / "frame.json").read_text())
+            frame = got["frame"]
             if p.kind == "defaults":
                 defaults_frame = frame
             if res["adapter"] is None:
@@ -203,8 +202,7 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
             pkey = json.dumps(post_table, sort_keys=True)
             if pkey not in ref_pngs:
                 ref_pngs[pkey] = run_chain(ref, post_table)["png"].astype(np.float32) / 255.0
-            errors = point_errors(img, ref, mask, per, names, _png(rdir / "frame.png"),
-                                  ref_pngs[pkey])
+            errors = point_errors(img, ref, mask, per, names, got["display"], ref_pngs[pkey])
             rec = {"scene": sc.name, "role": sc.role, "point": p.name, "kind": p.kind,
                    "budget": p.budget, "sets": p.sets, "applied": applied,
                    "not_applied": unused, "scene_file": str(spath), "run": str(rdir),
