@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
-# Our frame against a peer's, measured in the same run on the same driver (docs/benchmarks.md):
+# Our frame against two peers', measured in the same run on the same driver (docs/benchmarks.md):
 # `ibl bench` on a scene against pygfx drawing the same camera, objects and probe
-# (scripts/peer_pygfx.py: static environment map, no post chain, no anti-aliasing).
+# (scripts/peer_pygfx.py: static environment map, no post chain, no anti-aliasing) and against
+# Filament (scripts/peer_filly_scene.py: the `filly` package, headless through EGL; its IBL and
+# skybox, its default post, no anti-aliasing and 4x MSAA). Each side reports wall clock and the
+# process's CPU time per frame (every thread: llvmpipe rasterises in the process); on this
+# 2-core machine the wall clock is bimodal under load, the CPU time is the steadier measure.
 # Rounds alternate ours and theirs so that drift of the machine hits both; each side's figure
 # is the median over rounds of its median frame (wall clock, submit -> GPU idle).
 #
@@ -9,8 +13,8 @@
 #
 # Ours is measured twice: as the scene file asks (its [render] and [post] and their defaults:
 # on assets/dynamic.toml that is 4x MSAA) and with the peer's anti-aliasing
-# (`--set render.msaa=1`). Prints both ratios ours / theirs. Sets up pygfx in .venv-peer
-# (pinned versions) and builds ibl when missing.
+# (`--set render.msaa=1`). Prints the ratios ours / theirs. Sets up pygfx in .venv-peer and
+# filly in .venv-filly (pinned versions) and builds ibl when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scene=assets/dynamic.toml
@@ -34,6 +38,11 @@ if ! .venv-peer/bin/python -c 'import pygfx' >/dev/null 2>&1; then
   python3 -m venv .venv-peer
   .venv-peer/bin/python -m pip install --quiet "pygfx==0.17.0" "wgpu==0.32.0" "rendercanvas==2.7.2" numpy imageio
 fi
+if ! .venv-filly/bin/python -c 'import filly' >/dev/null 2>&1; then
+  echo "peer-bench: installing filly (Filament) into .venv-filly"
+  python3 -m venv .venv-filly
+  .venv-filly/bin/python -m pip install --quiet "filly==0.2.1" numpy pillow
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 for r in $(seq 1 "$rounds"); do
@@ -43,27 +52,48 @@ for r in $(seq 1 "$rounds"); do
     --json "$tmp/ours_noaa_$r.json" >/dev/null
   .venv-peer/bin/python scripts/peer_pygfx.py "$scene" --frames "$frames" --width "$width" --height "$height" \
     > "$tmp/theirs_$r.json" 2>/dev/null
+  .venv-filly/bin/python scripts/peer_filly_scene.py "$scene" --frames "$frames" --width "$width" --height "$height" \
+    2>/dev/null | tail -1 > "$tmp/filament_noaa_$r.json"
+  .venv-filly/bin/python scripts/peer_filly_scene.py "$scene" --frames "$frames" --width "$width" --height "$height" \
+    --msaa 4 2>/dev/null | tail -1 > "$tmp/filament_$r.json"
 done
 python3 - "$tmp" "$rounds" "$json" <<'PY'
 import json, statistics, sys
 tmp, rounds, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
-def med(kind):
+def med(kind, key="frame_ms_median"):
     runs = [json.load(open(f"{tmp}/{kind}_{r}.json")) for r in range(1, rounds + 1)]
-    return statistics.median(r["frame_ms_median"] for r in runs), runs[0]
+    def value(r):
+        return r["cpu_ms"]["median"] if key == "cpu" and "cpu_ms" in r else r.get("cpu_ms_median") if key == "cpu" else r[key]
+    return statistics.median(value(r) for r in runs), runs[0]
 ours, o = med("ours")
 noaa, _ = med("ours_noaa")
 theirs, t = med("theirs")
+fil, f = med("filament")
+fil_noaa, _ = med("filament_noaa")
+cpu = {k: med(k, "cpu")[0] for k in ("ours", "ours_noaa", "theirs", "filament", "filament_noaa")}
 rep = {
     "scene": o["scene"], "width": o["width"], "height": o["height"], "frames": o["frames"], "rounds": rounds,
-    "adapter": o["adapter"]["name"], "peer": t["peer"],
+    "adapter": o["adapter"]["name"], "peer": t["peer"], "peer2": f["peer"],
     "ours_ms": ours, "ours_no_aa_ms": noaa, "theirs_ms": theirs,
     "ratio": ours / theirs, "ratio_no_aa": noaa / theirs,
+    "filament_ms": fil, "filament_no_aa_ms": fil_noaa,
+    "ratio_filament": ours / fil, "ratio_filament_no_aa": noaa / fil_noaa,
+    "cpu_ms": cpu,
+    "cpu_ratio_filament": cpu["ours"] / cpu["filament"], "cpu_ratio_filament_no_aa": cpu["ours_noaa"] / cpu["filament_noaa"],
+    "cpu_ratio_pygfx_no_aa": cpu["ours_noaa"] / cpu["theirs"],
 }
 print(f"{rep['scene']} at {rep['width']}x{rep['height']} on {rep['adapter']}, median of {rounds} rounds x {rep['frames']} frames")
-print(f"  ours, as the scene asks      {ours:7.1f} ms   ours / theirs = {rep['ratio']:.2f}")
-print(f"  ours, no anti-aliasing       {noaa:7.1f} ms   ours / theirs = {rep['ratio_no_aa']:.2f}")
-print(f"  theirs ({rep['peer']}, static env, no post, no AA) {theirs:7.1f} ms")
+print(f"{'':32} {'wall':>9} {'cpu':>9}")
+print(f"  ours, as the scene asks      {ours:7.1f} ms {cpu['ours']:7.1f} ms")
+print(f"  ours, no anti-aliasing       {noaa:7.1f} ms {cpu['ours_noaa']:7.1f} ms")
+print(f"  pygfx (static env, no post, no AA) {theirs:7.1f} ms {cpu['theirs']:7.1f} ms")
+print(f"  Filament, 4x MSAA            {fil:7.1f} ms {cpu['filament']:7.1f} ms")
+print(f"  Filament, no AA              {fil_noaa:7.1f} ms {cpu['filament_noaa']:7.1f} ms")
+print(f"  ours / pygfx: {rep['ratio']:.2f} as asked, {rep['ratio_no_aa']:.2f} without AA (wall); "
+      f"{rep['cpu_ratio_pygfx_no_aa']:.2f} without AA (cpu)")
+print(f"  ours / Filament: {rep['ratio_filament']:.2f} at 4x MSAA, {rep['ratio_filament_no_aa']:.2f} without AA (wall); "
+      f"{rep['cpu_ratio_filament']:.2f} and {rep['cpu_ratio_filament_no_aa']:.2f} (cpu)")
 if out:
-    with open(out, "w") as f:
-        json.dump(rep, f, indent=1)
+    with open(out, "w") as fh:
+        json.dump(rep, fh, indent=1)
 PY

@@ -101,12 +101,13 @@ def main():
     for _ in range(2):  # warm-up: pipelines compile on first use
         renderer.render(scene, camera)
         device._poll_wait()
-    times = []
+    times, cpu = [], []
     for i in range(a.frames):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         renderer.render(scene, camera)
         device._poll_wait()
         times.append((time.perf_counter() - t0) * 1e3)
+        cpu.append((time.process_time() - c0) * 1e3)  # the process's, every thread
         print(f"\rpygfx frame {i + 1}/{a.frames}", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
     if a.png:
@@ -117,7 +118,7 @@ def main():
     print(json.dumps({
         "peer": f"pygfx {gfx.__version__}", "scene": str(a.scene), "width": a.width, "height": a.height,
         "frames": a.frames, "adapter": info.get("device", ""), "frame_ms_median": statistics.median(times),
-        "frame_ms": sorted(times)}))
+        "cpu_ms_median": statistics.median(cpu), "frame_ms": sorted(times)}))
 
 
 if __name__ == "__main__":

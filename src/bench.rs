@@ -80,6 +80,24 @@ pub struct BenchReport {
     pub phases: BTreeMap<&'static str, Stat>,
     /// Wall clock minus the sum of the timestamped passes (the time no pass accounts for).
     pub unaccounted_ms: Option<Stat>,
+    /// CPU time of the whole process per measured frame (every thread, user + system: on
+    /// llvmpipe the rasteriser's threads are the process's), milliseconds; `None` off Unix.
+    /// Steadier than the wall clock on a loaded machine (scripts/peer-bench.sh reports both).
+    pub cpu_ms: Option<Stat>,
+}
+
+/// CPU time the process has used so far (all threads), milliseconds.
+fn process_cpu_ms() -> Option<f64> {
+    #[cfg(unix)]
+    {
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        // SAFETY: getrusage writes the struct it is given and nothing else
+        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } == 0 {
+            let ms = |t: libc::timeval| t.tv_sec as f64 * 1e3 + t.tv_usec as f64 * 1e-3;
+            return Some(ms(u.ru_utime) + ms(u.ru_stime));
+        }
+    }
+    None
 }
 
 /// Two frames before the measured ones: first use of a pipeline compiles shaders in the driver.
@@ -113,6 +131,7 @@ impl BenchReport {
             capture_faces_kept: session.renderer.face_counts().1,
             phases: BTreeMap::new(),
             unaccounted_ms: None,
+            cpu_ms: None,
             in_flight: 1,
             fps: None,
             latency_ms: None,
@@ -133,8 +152,10 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool, read
     let mut source = "cpu-wall-clock";
     let mut phases: Vec<FramePhases> = Vec::with_capacity(frames);
     let mut unaccounted = Vec::with_capacity(frames);
+    let mut cpu = Vec::with_capacity(frames);
     for _ in 0..frames {
         let start = Instant::now();
+        let cpu_start = process_cpu_ms();
         let (times, ph) = if read_back {
             let (frame, times) = session.render(gpu)?;
             std::hint::black_box(frame);
@@ -144,6 +165,9 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool, read
         };
         let ms = start.elapsed().as_secs_f64() * 1e3;
         wall.push(ms);
+        if let (Some(a), Some(b)) = (cpu_start, process_cpu_ms()) {
+            cpu.push(b - a);
+        }
         if times.source == "gpu-timestamps" {
             unaccounted.push(ms - times.total_ms());
         }
@@ -170,6 +194,7 @@ pub fn run(gpu: &Gpu, session: &mut Session, frames: usize, progress: bool, read
             ("timestamps", phase(|p| p.timestamps)),
         ]),
         unaccounted_ms: (!unaccounted.is_empty()).then(|| Stat::of(unaccounted)),
+        cpu_ms: (!cpu.is_empty()).then(|| Stat::of(cpu)),
         ..BenchReport::common(gpu, session, frames, skipped_before, Stat::of(wall))
     })
 }
@@ -228,6 +253,9 @@ impl BenchReport {
                 "{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms   (wall clock − passes)",
                 "unaccounted", u.median, u.p10, u.p90
             );
+        }
+        if let Some(c) = &self.cpu_ms {
+            println!("{:<16} {:>7.3}ms {:>7.3}ms {:>7.3}ms   (all threads)", "process cpu", c.median, c.p10, c.p90);
         }
         let f = &self.frame_ms;
         if let (Some(fps), Some(l)) = (self.fps, &self.latency_ms) {

@@ -362,6 +362,9 @@ fn bench_reports_phases_overrides_and_frames_in_flight() {
     }
     let frame = r["frame_ms"]["median"].as_f64().unwrap();
     assert!(r["phases"]["wait"]["median"].as_f64().unwrap() <= frame, "{r}");
+    // the process's CPU time a frame: llvmpipe rasterises on this process's threads, so a
+    // frame costs some (it may exceed the wall clock with several threads)
+    assert!(r["cpu_ms"]["median"].as_f64().is_some_and(|c| c > 0.0), "{r}");
     // two frames in flight: throughput and latency, no per-pass table
     let out = ibl(&[
         "bench",
