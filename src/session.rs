@@ -106,6 +106,35 @@ pub struct Session {
     timer: PassTimer,
 }
 
+/// The last environment a [`Session::upload_cached`] built, with what it was built from.
+#[derive(Default)]
+pub struct EnvironmentCache {
+    last: Option<(u64, std::sync::Arc<Environment>, PassTimes)>,
+}
+
+/// What the static environment is built from, hashed: the probe's texels (not its file name: a
+/// rewritten file is another probe), layout and size, cube size, rotation, intensity, the
+/// prefiltered folder's SH and irradiance, and the settings that add to it.
+fn environment_key(p: &Prepared) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let img = &p.probe.image;
+    (img.width, img.height, format!("{:?}", p.probe.layout)).hash(&mut h);
+    h.write(bytemuck::cast_slice(&img.data));
+    (p.info.cube_size, p.info.rotation_y_deg.to_bits(), p.info.intensity.to_bits()).hash(&mut h);
+    match &p.prefiltered {
+        Some((sh, irr)) => {
+            sh.iter().flatten().map(|c| c.to_bits()).for_each(|b| b.hash(&mut h));
+            h.write(bytemuck::cast_slice(&irr.data));
+        }
+        None => 0u8.hash(&mut h),
+    }
+    let r = &p.scene.render;
+    (r.dominant_light, r.diffuse == scene::DiffuseMethod::IrradianceMap).hash(&mut h);
+    (p.scene.materials.iter().any(|m| m.glossy()), p.scene.materials.iter().any(|m| m.pbr())).hash(&mut h);
+    h.finish()
+}
+
 /// The CPU half of loading: scene parsed and validated, meshes built, probe decoded. Done before
 /// any GPU work so that bad input fails fast and never depends on the adapter.
 pub struct Prepared {
@@ -343,6 +372,21 @@ impl Session {
 
     /// As `upload`; `dump_stages` keeps every post stage for `--dump-stages`.
     pub fn upload_with(gpu: &Gpu, prepared: Prepared, dump_stages: bool) -> Result<Session> {
+        Session::upload_cached(gpu, prepared, dump_stages, None)
+    }
+
+    /// As [`Session::upload_with`], reusing the environment of `cache`'s last upload when this
+    /// one's probe and settings would build the same (the probe's texels, cube size, rotation,
+    /// intensity, prefiltered folder, dominant light, diffuse method, glossy and `pbr`
+    /// prefilters), and leaving this one's there. A sweep of renderer settings over one probe
+    /// builds it once (the Python module, docs/python.md).
+    pub fn upload_cached(
+        gpu: &Gpu,
+        prepared: Prepared,
+        dump_stages: bool,
+        mut cache: Option<&mut EnvironmentCache>,
+    ) -> Result<Session> {
+        let key = cache.as_ref().map(|_| environment_key(&prepared));
         let Prepared {
             scene,
             source,
@@ -369,34 +413,49 @@ impl Session {
         let (renderer, setup_times) = gpu.checked("environment and pipeline setup", || -> Result<_> {
             let mut encoder = gpu.device.create_command_encoder(&Default::default());
             timer.reset();
-            let src = SourceImage {
-                image: &loaded.image,
-                layout: loaded.layout,
-                rotation_y_deg: info.rotation_y_deg,
-                intensity: info.intensity,
+            let cached = match (&cache, key) {
+                (Some(c), Some(k)) => {
+                    c.last.as_ref().filter(|(ck, ..)| *ck == k).map(|(_, e, t)| (e.clone(), t.clone()))
+                }
+                _ => None,
             };
-            let pre = prefiltered.as_ref().map(|(sh, irradiance)| Prefiltered { sh: *sh, irradiance });
-            let mut env = Environment::build(gpu, &src, info.cube_size, pre, &mut timer, &mut encoder);
-            if prefiltered.is_none() && scene.render.dominant_light {
-                // the cube must be on the GPU before its light can be looked for
-                gpu.queue.submit([encoder.finish()]);
-                gpu.wait()?;
-                env.take_out_dominant_light(gpu, &mut timer)?;
-                encoder = gpu.device.create_command_encoder(&Default::default());
+            let (env, times) = match cached {
+                Some(hit) => hit,
+                None => {
+                    let src = SourceImage {
+                        image: &loaded.image,
+                        layout: loaded.layout,
+                        rotation_y_deg: info.rotation_y_deg,
+                        intensity: info.intensity,
+                    };
+                    let pre = prefiltered.as_ref().map(|(sh, irradiance)| Prefiltered { sh: *sh, irradiance });
+                    let mut env = Environment::build(gpu, &src, info.cube_size, pre, &mut timer, &mut encoder);
+                    if prefiltered.is_none() && scene.render.dominant_light {
+                        // the cube must be on the GPU before its light can be looked for
+                        gpu.queue.submit([encoder.finish()]);
+                        gpu.wait()?;
+                        env.take_out_dominant_light(gpu, &mut timer)?;
+                        encoder = gpu.device.create_command_encoder(&Default::default());
+                    }
+                    if scene.render.diffuse == scene::DiffuseMethod::IrradianceMap && prefiltered.is_none() {
+                        env.convolve_irradiance(gpu, &mut timer, &mut encoder);
+                    }
+                    if scene.materials.iter().any(|m| m.glossy()) {
+                        env.prefilter_glossy(gpu, &mut timer, &mut encoder);
+                    }
+                    if scene.materials.iter().any(|m| m.pbr()) {
+                        env.prefilter_ggx(gpu, &mut timer, &mut encoder);
+                    }
+                    timer.resolve(&mut encoder);
+                    gpu.queue.submit([encoder.finish()]);
+                    gpu.wait()?;
+                    let times = timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;
+                    (std::sync::Arc::new(env), times)
+                }
+            };
+            if let (Some(c), Some(k)) = (cache.as_deref_mut(), key) {
+                c.last = Some((k, env.clone(), times.clone()));
             }
-            if scene.render.diffuse == scene::DiffuseMethod::IrradianceMap && prefiltered.is_none() {
-                env.convolve_irradiance(gpu, &mut timer, &mut encoder);
-            }
-            if scene.materials.iter().any(|m| m.glossy()) {
-                env.prefilter_glossy(gpu, &mut timer, &mut encoder);
-            }
-            if scene.materials.iter().any(|m| m.pbr()) {
-                env.prefilter_ggx(gpu, &mut timer, &mut encoder);
-            }
-            timer.resolve(&mut encoder);
-            gpu.queue.submit([encoder.finish()]);
-            gpu.wait()?;
-            let times = timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;
             let dominant = env.dominant;
             let renderer = Renderer::new(gpu, &scene, &meshes, env)?;
             info.dominant_light = dominant;

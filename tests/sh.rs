@@ -156,3 +156,46 @@ fn real_probe_sh_and_irradiance_match_cpu_brute_force() {
         assert!(max_err < 0.08, "channel {c}: max error {:.2}% of mean irradiance", max_err * 100.0);
     }
 }
+
+/// `Session::upload_cached` reuses the environment only for what would build the same one:
+/// another anti-aliasing setting of the same probe shares it and renders as a fresh upload
+/// does; another intensity, or a rewritten probe file under the same name, builds its own.
+#[test]
+fn an_environment_is_reused_only_for_the_same_probe_and_settings() {
+    use ibl::session::{EnvironmentCache, Prepared, Session};
+    use std::sync::Arc;
+    let gpu = gpu();
+    let dir = temp_dir("env-cache");
+    let probe = dir.join("probe.hdr");
+    std::fs::copy(asset("probes/pisa.hdr"), &probe).unwrap();
+    let scene = write_scene(
+        "env-cache",
+        &format!(
+            "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\nwidth = 32\nheight = 32\n\
+             [probe]\npath = {:?}\n[[materials]]\nname = \"m\"\ndiffuse = [0.5, 0.5, 0.5]\nreflectivity = 0.5\n\
+             [[objects]]\nshape = \"sphere\"\nradius = 1.0\nmaterial = \"m\"\n",
+            probe.display().to_string()
+        ),
+    );
+    let upload = |sets: &[&str], cache: Option<&mut EnvironmentCache>| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let prepared = Prepared::load_with(&scene, None, &sets).unwrap();
+        Session::upload_cached(&gpu, prepared, false, cache).unwrap()
+    };
+    let mut cache = EnvironmentCache::default();
+    let first = upload(&["render.msaa=4"], Some(&mut cache));
+    let mut shared = upload(&["render.msaa=1"], Some(&mut cache));
+    assert!(Arc::ptr_eq(&first.renderer.environment, &shared.renderer.environment));
+    let mut fresh = upload(&["render.msaa=1"], None);
+    assert!(!Arc::ptr_eq(&fresh.renderer.environment, &shared.renderer.environment));
+    let (a, b) = (shared.render(&gpu).unwrap().0, fresh.render(&gpu).unwrap().0);
+    assert_eq!(a.rgba, b.rgba, "a shared environment renders as a fresh one");
+    let brighter = upload(&["render.msaa=1", "probe.intensity=2.0"], Some(&mut cache));
+    assert!(!Arc::ptr_eq(&brighter.renderer.environment, &shared.renderer.environment));
+    // the same name, other texels: the file was rewritten between the uploads
+    let again = upload(&["render.msaa=1", "probe.intensity=2.0"], Some(&mut cache));
+    assert!(Arc::ptr_eq(&again.renderer.environment, &brighter.renderer.environment));
+    std::fs::copy(asset("probes/grace.hdr"), &probe).unwrap();
+    let rewritten = upload(&["render.msaa=1", "probe.intensity=2.0"], Some(&mut cache));
+    assert!(!Arc::ptr_eq(&rewritten.renderer.environment, &again.renderer.environment));
+}

@@ -144,6 +144,11 @@ thread_local! {
     /// device costs 20–60 ms on lavapipe; a sweep makes a renderer a point). Never dropped: a
     /// device torn down with the thread's locals at exit aborts in the driver.
     static DEVICE: std::cell::Cell<Option<&'static Gpu>> = const { std::cell::Cell::new(None) };
+    /// The last environment a renderer of this thread built (probe → cube, mips, SH, the
+    /// dominant light, prefilters): the next renderer of the same probe and settings reuses it.
+    /// Never dropped, as the device.
+    static ENVIRONMENT: std::mem::ManuallyDrop<std::cell::RefCell<ibl::session::EnvironmentCache>> =
+        std::mem::ManuallyDrop::new(std::cell::RefCell::new(Default::default()));
 }
 
 fn device() -> PyResult<&'static Gpu> {
@@ -181,7 +186,7 @@ fn upload(
         scene.camera.source.height_set = true;
     }
     let prepared = Prepared::from_scene(&scene, None).map_err(err)?;
-    Session::upload_with(gpu, prepared, stages).map_err(err)
+    ENVIRONMENT.with(|cache| Session::upload_cached(gpu, prepared, stages, Some(&mut cache.borrow_mut()))).map_err(err)
 }
 
 #[pymethods]

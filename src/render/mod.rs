@@ -110,8 +110,9 @@ pub struct Renderer {
     /// The camera target's size: the frame's times `supersample`.
     target_size: (u32, u32),
     readback: TextureReadback,
-    /// The static probe: cube, mips and SH.
-    pub environment: Environment,
+    /// The static probe: cube, mips and SH (read only once built: renderers of the same probe
+    /// and settings may share one: the session layer's `EnvironmentCache`).
+    pub environment: std::sync::Arc<Environment>,
     /// Frames encoded so far (scene time, round-robin faces).
     frame_index: u64,
     /// What the captures were last rendered from (object slots, then the capture faces' frame
@@ -162,7 +163,12 @@ impl Renderer {
     /// Builds every pipeline, buffer and target for `scene` and its `meshes` (from
     /// [`crate::scene::build_meshes`]), lit by `environment`. Fails when the scene has too many
     /// lights ([`MAX_LIGHTS`]) or a target would exceed the adapter's limits.
-    pub fn new(gpu: &Gpu, scene: &Scene, meshes: &[Mesh], environment: Environment) -> Result<Renderer> {
+    pub fn new(
+        gpu: &Gpu,
+        scene: &Scene,
+        meshes: &[Mesh],
+        environment: std::sync::Arc<Environment>,
+    ) -> Result<Renderer> {
         let device = &gpu.device;
         let (width, height) = (scene.camera.width, scene.camera.height);
         uniforms::check_lights(scene)?;
