@@ -185,3 +185,19 @@ def test_the_example_runs_and_the_docs_show_it(tmp_path):
     assert (tmp_path / "sweep.png").stat().st_size > 1000
     errors = [float(l.split("error ")[1].split(" %")[0]) for l in r.stdout.splitlines() if "median error" in l]
     assert len(errors) == 6 and errors[0] > errors[-1], r.stdout
+
+
+def test_stages_are_the_clis_dump_stages(tmp_path):
+    scene = ASSETS / "default.toml"
+    r = cli("render", scene, "--out", tmp_path / "cli", "--width", 64, "--height", 36, "--dump-stages")
+    assert r.returncode == 0, r.stderr
+    with ibl.Renderer(ibl.Scene.load(scene), size=(64, 36), stages=True) as renderer:
+        frame = renderer.render()
+        frame.save(tmp_path / "module")
+    stages = frame.stages
+    assert stages and all(a.dtype == np.float32 and a.shape[2] == 4 for a in stages.values())
+    cli_files = sorted(p.name for p in (tmp_path / "cli").iterdir())
+    assert cli_files == sorted(p.name for p in (tmp_path / "module").iterdir())
+    for name in cli_files:
+        if name.endswith(".exr"):
+            assert (tmp_path / "cli" / name).read_bytes() == (tmp_path / "module" / name).read_bytes(), name
