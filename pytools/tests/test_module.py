@@ -201,3 +201,44 @@ def test_stages_are_the_clis_dump_stages(tmp_path):
     for name in cli_files:
         if name.endswith(".exr"):
             assert (tmp_path / "cli" / name).read_bytes() == (tmp_path / "module" / name).read_bytes(), name
+
+
+def load_cases(tmp_path):
+    """tests/cli.rs's bad inputs that pass the parser and fail at load: (name, scene file)."""
+    pisa = ASSETS / "probes" / "pisa.hdr"
+    cut = tmp_path / "cut.hdr"
+    cut.write_bytes(pisa.read_bytes()[: pisa.stat().st_size // 3])
+    garbage = tmp_path / "garbage.exr"
+    garbage.write_bytes(bytes([0x76, 0x2F, 0x31, 0x01, 2, 0, 0, 0]) + bytes((i * 2654435761 >> 24) & 255 for i in range(4000)))
+    (tmp_path / "mask.png").write_bytes(b"\x89PNG\r\n\x1a\nnot really")
+    base = ('[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\n'
+            'width = {w}\nheight = {h}\n[probe]\npath = "{probe}"\n{probe_extra}\n'
+            '[[materials]]\nname = "m"\n[[objects]]\nshape = "sphere"\nradius = 1.0\nmaterial = "m"\n{extra}')
+    cases = {
+        "missing probe": dict(probe="does_not_exist.hdr"),
+        "truncated probe": dict(probe=cut),
+        "garbage exr": dict(probe=garbage),
+        "wrong layout": dict(probe=pisa, probe_extra='layout = "cross"'),
+        "ambiguous square probe": dict(probe=ASSETS / "probes" / "rnl_probe.hdr"),
+        "missing prefiltered folder": dict(probe=pisa, probe_extra='prefiltered = "no_such_folder"'),
+        "broken vignette image": dict(probe=pisa, extra='[post]\nvignette_image = "mask.png"\n'),
+        "absurd image size": dict(probe=pisa, w=16000, h=16000),
+    }
+    out = []
+    for name, c in cases.items():
+        path = tmp_path / (name.replace(" ", "_") + ".toml")
+        path.write_text(base.format(**{"w": 96, "h": 64, "probe_extra": "", "extra": "", **c}))
+        out.append((name, path))
+    return out
+
+
+def test_load_errors_raise_the_cli_message(tmp_path):
+    for name, path in load_cases(tmp_path):
+        r = cli("render", path, "--out", tmp_path / "out")
+        assert r.returncode != 0, name
+        line = r.stderr.strip().splitlines()[-1]
+        assert line.startswith("error: "), (name, r.stderr)
+        with pytest.raises(ibl.Error) as e:
+            ibl.Renderer(ibl.Scene.load(path)).render()
+        assert str(e.value) == line[len("error: "):], name
+    assert not (tmp_path / "out" / "frame.exr").exists()
