@@ -193,3 +193,9 @@ def render_bench(ibl, scene, out, frames: int, timeout: float | None = None) -> 
     (out / "frame.json").write_text(json.dumps(got["frame"], indent=2))
     (out / "bench.json").write_text(json.dumps(got["bench"], indent=1))
     return got
+
+
+def popen(ibl, *args, **kwargs) -> subprocess.Popen:
+    """`ibl ARGS…` started and left running; `kwargs` go to subprocess.Popen (the soak measures
+    a renderer process from outside: this one stays a process)."""
+    return subprocess.Popen(argv(ibl, *args), **kwargs)
