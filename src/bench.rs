@@ -100,10 +100,12 @@ fn process_cpu_ms() -> Option<f64> {
     None
 }
 
-/// Two frames before the measured ones: first use of a pipeline compiles shaders in the driver.
-/// Returns the capture-skip count the measured frames start from.
+/// Two frames before the measured ones (first use of a pipeline compiles shaders in the
+/// driver), counting those the session has already rendered: a session that rendered one (the
+/// Python module's render, then bench) warms up with one, so its measured frames are the same
+/// frames `ibl bench` measures. Returns the capture-skip count the measured frames start from.
 fn warm_up(gpu: &Gpu, session: &mut Session) -> Result<u64> {
-    for _ in 0..2 {
+    while session.renderer.frame_index() < 2 {
         session.render(gpu)?;
     }
     Ok(session.renderer.captures_skipped)
