@@ -119,9 +119,7 @@ def _renderer(mod, scene, sets, size, sub: str):
     """A module Renderer for SCENE, its errors as the CLI path words them."""
     try:
         s = mod.Scene.load(str(scene))
-        s.sets = list(s.sets) + list(sets)
-        mod.Scene(s.text, s.path, s.sets)  # checked as the CLI checks --set
-        return mod.Renderer(s, size=size)
+        return mod.Renderer(mod.Scene(s.text, s.path, list(sets)), size=size)  # sets checked as --set
     except mod.Error as exc:
         raise ToolError(f"{scene}: ibl {sub} failed: error: {exc}") from None
 

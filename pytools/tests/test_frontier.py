@@ -344,15 +344,8 @@ def test_point_errors_masks_and_flip():
         fr.point_errors(img[:4], ref, mask, per, ["o0", "o1"])
 
 
-def test_runner_on_a_tiny_suite(tmp_path, monkeypatch):
-    """The whole runner: 1 scene (64x64 mirror sphere), the defaults and taps = 1 (plus the
-    auto point when the renderer has render.quality); one reference, rendered once and reused
-    by every point and by a second run; frontier.json's structure; frontier.png."""
-    pytest.importorskip("mitsuba", reason="mitsuba is not installed")
-    ibl = ibl_bin()
-    need(PISA)
-    from pytools import reference
-    suite = write_suite(tmp_path / "suite", """\
+# one fit scene, ball.toml (a suite's head; its axes follow)
+TINY_SUITE = """\
 [suite]
 name = "tiny"
 
@@ -361,7 +354,18 @@ name = "ball"
 file = "ball.toml"
 role = "fit"
 
-""" + TAPS_AXIS + """
+"""
+
+
+def test_runner_on_a_tiny_suite(tmp_path, monkeypatch):
+    """The whole runner: 1 scene (64x64 mirror sphere), the defaults and taps = 1 (plus the
+    auto point when the renderer has render.quality); one reference, rendered once and reused
+    by every point and by a second run; frontier.json's structure; frontier.png."""
+    pytest.importorskip("mitsuba", reason="mitsuba is not installed")
+    ibl = ibl_bin()
+    need(PISA)
+    from pytools import reference
+    suite = write_suite(tmp_path / "suite", TINY_SUITE + TAPS_AXIS + """
 [[axes]]
 key = "captures.capture_resolution"
 values = ["rule/4", "rule"]
@@ -543,16 +547,7 @@ def test_the_runner_measures_alike_in_process_and_through_the_cli(tmp_path, monk
     from pytools import ibl_cli
     ibl = ibl_bin()
     need(PISA)
-    suite = write_suite(tmp_path / "suite", """\
-[suite]
-name = "tiny"
-
-[[scenes]]
-name = "ball"
-file = "ball.toml"
-role = "fit"
-
-""" + TAPS_AXIS, MIRROR_SCENE.format(w=48, probe=PISA, extra=""), scene="ball.toml")
+    suite = write_suite(tmp_path / "suite", TINY_SUITE + TAPS_AXIS, MIRROR_SCENE.format(w=48, probe=PISA, extra=""), scene="ball.toml")
     errors = {}
     for via in ("module", "cli"):
         monkeypatch.setenv("PYTOOLS_VIA", via)

@@ -73,24 +73,27 @@ fn slot_images(s: &SurfaceTextures, cache: &mut PackCache) -> [Option<Arc<Textur
     let bits = texture_bits(s);
     let image = |k: Slot| s.slots[k as usize].as_ref().map(|t| t.image.clone());
     let mut out: [Option<Arc<TextureImage>>; 5] = Default::default();
-    for k in Slot::ALL {
-        if bits & (1 << k as u32) != 0 {
-            out[k as usize] = image(k);
-        }
-    }
-    let mut pair = |a: Slot, b: Slot, pick: fn(&[u8], &[u8]) -> [u8; 4]| {
-        let (x, y) = (image(a).unwrap(), image(b).unwrap());
-        let key = (Arc::as_ptr(&x), Arc::as_ptr(&y));
-        cache.entry(key).or_insert_with(|| Arc::new(packed(&x, &y, pick))).clone()
-    };
-    if bits & PACKED_MR != 0 {
-        out[Slot::Normal as usize] =
-            Some(pair(Slot::Normal, Slot::MetallicRoughness, |n, mr| [n[0], n[1], mr[1], mr[2]]));
-    }
-    if bits & PACKED_OCCLUSION != 0 {
-        out[Slot::Emissive as usize] = Some(pair(Slot::Emissive, Slot::Occlusion, |e, o| [e[0], e[1], e[2], o[0]]));
+    for k in Slot::ALL.into_iter().filter(|&k| bits & (1 << k as u32) != 0) {
+        out[k as usize] = match partner(bits, k) {
+            None => image(k),
+            Some((with, pick)) => {
+                let (x, y) = (image(k).unwrap(), image(with).unwrap());
+                let key = (Arc::as_ptr(&x), Arc::as_ptr(&y));
+                Some(cache.entry(key).or_insert_with(|| Arc::new(packed(&x, &y, pick))).clone())
+            }
+        };
     }
     out
+}
+
+/// The slot whose texels slot `k`'s lookup also carries under `bits`, and how a packed texel
+/// is made from the two: normal x, y + roughness, metallic; emission + occlusion.
+fn partner(bits: u32, k: Slot) -> Option<(Slot, fn(&[u8], &[u8]) -> [u8; 4])> {
+    match k {
+        Slot::Normal if bits & PACKED_MR != 0 => Some((Slot::MetallicRoughness, |n, mr| [n[0], n[1], mr[1], mr[2]])),
+        Slot::Emissive if bits & PACKED_OCCLUSION != 0 => Some((Slot::Occlusion, |e, o| [e[0], e[1], e[2], o[0]])),
+        _ => None,
+    }
 }
 
 /// Packed images by the two they were made from (shared by every surface that packs alike).
@@ -364,12 +367,7 @@ impl Surfaces {
             let ptr = |k: Slot| s.slots[k as usize].as_ref().map_or(std::ptr::null(), |t| Arc::as_ptr(&t.image));
             for (k, t) in Slot::ALL.iter().zip(&s.slots) {
                 let Some(t) = t.as_ref().filter(|_| bits & (1 << *k as u32) != 0) else { continue };
-                let partner = match k {
-                    Slot::Normal if bits & PACKED_MR != 0 => ptr(Slot::MetallicRoughness),
-                    Slot::Emissive if bits & PACKED_OCCLUSION != 0 => ptr(Slot::Occlusion),
-                    _ => std::ptr::null(),
-                };
-                let key = (Arc::as_ptr(&t.image), partner);
+                let key = (Arc::as_ptr(&t.image), partner(bits, *k).map_or(std::ptr::null(), |(with, _)| ptr(with)));
                 if !seen.contains(&key) {
                     seen.push(key);
                     bytes += t.image.width as u64 * t.image.height as u64 * 4 * 4 / 3;
