@@ -530,11 +530,51 @@ impl Session {
         Ok((Some(frame), times))
     }
 
+    /// Take `prepared` in place when it is this session's scene with other live values only
+    /// (src/scene/live.rs: the camera, lights, material factors, `[post]`) and the resolve
+    /// step settled it as it settled this one (the same quality choices and cube size, the same
+    /// bake files):
+    /// the renderer reads those values from the scene every frame, so the renderer and the
+    /// environment are kept; the post chain is made again and the frames start over at 0. Then
+    /// the session renders what a fresh upload of `prepared` would (`Renderer.update`, pytools/tests/test_module.py). Otherwise
+    /// `prepared` comes back, for an upload. Files are not compared: a model or probe rewritten
+    /// under the same name since this session's upload is not seen here.
+    pub fn apply_live(&mut self, gpu: &Gpu, prepared: Prepared) -> Result<Option<Prepared>> {
+        // the reports have no `PartialEq`: compared as the JSON frame.json gets
+        fn json<T: Serialize>(v: &T) -> String {
+            serde_json::to_string(v).unwrap_or_default()
+        }
+        let bake_files = |r: &Option<crate::bake::BakeReport>| {
+            r.as_ref().map(|r| (r.file.clone(), r.local_light.as_ref().map(|l| l.file.clone())))
+        };
+        // the probe as loaded (its cube size is the resolve step's), less what the GPU found
+        let probe = ProbeInfo { dominant_light: self.probe.dominant_light, ..prepared.info.clone() };
+        // (`quality`'s choices are in the resolved scene; its predictions may differ)
+        let same = scene::live::structural_key(&prepared.scene) == scene::live::structural_key(&self.scene)
+            && json(&probe) == json(&self.probe)
+            && bake_files(&prepared.occlusion) == bake_files(&self.occlusion)
+            && prepared.occlusion_rule == self.occlusion_rule
+            && json(&prepared.gltf) == json(&self.gltf);
+        if !same {
+            return Ok(Some(prepared));
+        }
+        if !self.renderer.adopt(gpu, &prepared.scene, &prepared.meshes)? {
+            return Ok(Some(prepared));
+        }
+        // a new post chain: the exposure's adaptation starts over, as for a new session
+        self.rebuild_post(gpu, &prepared.scene.post)?;
+        self.scene = prepared.scene;
+        self.source = prepared.source;
+        self.quality = prepared.quality;
+        self.occlusion = prepared.occlusion;
+        self.gltf = prepared.gltf;
+        Ok(None)
+    }
+
     /// Rebuild the post chain for new `[post]` settings (the renderer is kept).
     pub fn rebuild_post(&mut self, gpu: &Gpu, settings: &scene::PostSettings) -> Result<()> {
-        let post = gpu.checked("post chain setup", || {
-            PostChain::new(gpu, settings, self.renderer.hdr_view(), self.renderer.width, self.renderer.height, false)
-        })??;
+        let (w, h, dump) = (self.renderer.width, self.renderer.height, self.post.dumps());
+        let post = gpu.checked("post chain setup", || PostChain::new(gpu, settings, self.renderer.hdr_view(), w, h, dump))??;
         self.post = post;
         self.scene.post = settings.clone();
         self.source.post = settings.clone();

@@ -470,7 +470,7 @@ fn a_signal_removes_the_temporary_files() {
     let dir = scene.parent().unwrap().join("out");
     for signal in ["-TERM", "-INT"] {
         let _ = std::fs::remove_dir_all(&dir);
-        let mut child = Command::new(env!("CARGO_BIN_EXE_ibl"))
+        let child = Command::new(env!("CARGO_BIN_EXE_ibl"))
             .args(["render", scene.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--frames", "400"])
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::piped())

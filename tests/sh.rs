@@ -199,3 +199,36 @@ fn an_environment_is_reused_only_for_the_same_probe_and_settings() {
     let rewritten = upload(&["render.msaa=1", "probe.intensity=2.0"], Some(&mut cache));
     assert!(!Arc::ptr_eq(&rewritten.renderer.environment, &again.renderer.environment));
 }
+
+/// A device compiles a scene's shader modules and pipelines once (src/gpu/cache.rs): a second
+/// upload of the same scene adds nothing to the device's cache and draws the same bits, another
+/// sample count adds only its own pipelines, and a second device keeps a cache of its own whose
+/// renderer draws as the first device's.
+#[test]
+fn a_device_compiles_a_scenes_pipelines_once() {
+    use ibl::gpu::cache;
+    use ibl::session::{Prepared, Session};
+    let gpu = gpu();
+    // pbr spheres that see each other: the forward, capture, GGX, DFG and post pipelines
+    let scene = asset("frontier/pbr_pair.toml");
+    let upload = |gpu: &ibl::gpu::Gpu, msaa: u32| {
+        let prepared = Prepared::load_with(&scene, Some((48, 32)), &[format!("render.msaa={msaa}")]).unwrap();
+        Session::upload(gpu, prepared).unwrap()
+    };
+    assert_eq!(cache::len(&gpu), 0);
+    let first = upload(&gpu, 4).render(&gpu).unwrap().0;
+    let n = cache::len(&gpu);
+    assert!(n > 20, "the scene's modules, layouts and pipelines are kept: {n}");
+    let again = upload(&gpu, 4).render(&gpu).unwrap().0;
+    assert_eq!(cache::len(&gpu), n, "the second upload compiled something");
+    assert_eq!(first.rgba, again.rgba);
+    upload(&gpu, 1).render(&gpu).unwrap();
+    let with_one_sample = cache::len(&gpu);
+    assert!(with_one_sample > n && with_one_sample < 2 * n, "{n} then {with_one_sample}");
+    let other = self::gpu();
+    assert_eq!(cache::len(&other), 0);
+    let elsewhere = upload(&other, 4).render(&other).unwrap().0;
+    assert_eq!(cache::len(&other), n);
+    assert_eq!(cache::len(&gpu), with_one_sample);
+    assert_eq!(first.rgba, elsewhere.rgba, "cached pipelines draw as a fresh device's");
+}

@@ -169,23 +169,54 @@ struct NativeRenderer {
     gpu: &'static Gpu,
     session: Session,
     stages: bool,
+    /// The decoded probe, for the next load of the same file(s) and layout (`update`).
+    probe: Option<KeptProbe>,
 }
 
-fn upload(
-    gpu: &Gpu,
+/// A decoded probe with what it was decoded from: the scene's probe file(s) and layout, and
+/// each file's size and modification time (a file rewritten since is decoded again).
+type KeptProbe = (ProbeStamp, ibl::probe::LoadedProbe);
+type ProbeStamp = (ibl::scene::live::ProbeKey, Vec<(u64, Option<std::time::SystemTime>)>);
+
+fn probe_stamp(scene: &ibl::scene::Scene) -> Option<ProbeStamp> {
+    use ibl::scene::ProbeSource;
+    let key = ibl::scene::live::probe_key(scene)?;
+    let files: Vec<&Path> = match &key.0 {
+        ProbeSource::File(p) => vec![p.as_path()],
+        ProbeSource::Faces(paths) => paths.iter().map(|p| p.as_path()).collect(),
+        ProbeSource::Uniform(_) => Vec::new(),
+    };
+    let stamps = files
+        .iter()
+        .map(|f| std::fs::metadata(f).map(|m| (m.len(), m.modified().ok())).unwrap_or((u64::MAX, None)))
+        .collect();
+    Some((key, stamps))
+}
+
+/// Parse and prepare a scene (the CPU half of a load), decoding its probe unless `kept` holds
+/// it; with the probe to keep for the next load.
+fn prepare(
     text: &str,
     path: &str,
     sets: &[String],
     size: Option<(u32, u32)>,
-    stages: bool,
-) -> PyResult<Session> {
+    kept: Option<&KeptProbe>,
+) -> PyResult<(Prepared, Option<KeptProbe>)> {
     let mut scene = parse(text, path, sets)?;
     if let Some((w, h)) = size {
         scene.camera.width = w;
         scene.camera.height = h;
         scene.camera.source.height_set = true;
     }
-    let prepared = Prepared::from_scene(&scene, None).map_err(err)?;
+    let stamp = probe_stamp(&scene);
+    let cached = kept.filter(|(k, _)| stamp.as_ref() == Some(k)).map(|(_, probe)| probe.clone());
+    let prepared = Prepared::from_scene(&scene, cached).map_err(err)?;
+    let keep = stamp.map(|s| (s, prepared.probe.clone()));
+    Ok((prepared, keep))
+}
+
+/// The GPU half, with the thread's environment cache.
+fn upload(gpu: &Gpu, prepared: Prepared, stages: bool) -> PyResult<Session> {
     ENVIRONMENT.with(|cache| Session::upload_cached(gpu, prepared, stages, Some(&mut cache.borrow_mut()))).map_err(err)
 }
 
@@ -207,8 +238,9 @@ impl NativeRenderer {
             }
         }
         let gpu = device()?;
-        let session = upload(&gpu, text, path, &sets, size, stages)?;
-        Ok(NativeRenderer { gpu, session, stages })
+        let (prepared, probe) = prepare(text, path, &sets, size, None)?;
+        let session = upload(gpu, prepared, stages)?;
+        Ok(NativeRenderer { gpu, session, stages, probe })
     }
 
     /// The adapter, as the CLI's first line prints it.
@@ -255,24 +287,21 @@ impl NativeRenderer {
         serde_json::to_string(&report).map_err(err)
     }
 
-    /// Load another scene (the overrides applied) on the same device: what `update` does.
+    /// Take the scene `text` (with its overrides): in place when it differs from the one
+    /// rendered only in live values (`Session::apply_live`: "in place"), else loaded anew on
+    /// the same device, with the decoded probe, the environment and the compiled pipelines
+    /// reused where they still hold ("rebuilt").
     #[pyo3(signature = (text, path, sets = Vec::new(), size = None))]
-    fn reload(&mut self, text: &str, path: &str, sets: Vec<String>, size: Option<(u32, u32)>) -> PyResult<()> {
+    fn update(&mut self, text: &str, path: &str, sets: Vec<String>, size: Option<(u32, u32)>) -> PyResult<&'static str> {
+        let (prepared, keep) = prepare(text, path, &sets, size, self.probe.as_ref())?;
+        let Some(prepared) = self.session.apply_live(self.gpu, prepared).map_err(err)? else {
+            return Ok("in place");
+        };
         let fps = self.session.fps;
-        self.session = upload(&self.gpu, text, path, &sets, size, self.stages)?;
+        self.session = upload(self.gpu, prepared, self.stages)?;
         self.session.fps = fps;
-        Ok(())
-    }
-
-    /// Rebuild the post chain alone with the `[post]` table of the given scene (a change of
-    /// `post.*` keys: the frame's passes and the environment are kept).
-    #[pyo3(signature = (text, path, sets = Vec::new()))]
-    fn update_post(&mut self, text: &str, path: &str, sets: Vec<String>) -> PyResult<()> {
-        let scene = parse(text, path, &sets)?;
-        self.session.rebuild_post(&self.gpu, &scene.post).map_err(err)?;
-        self.session.scene.post = scene.post.clone();
-        self.session.source.post = scene.post;
-        Ok(())
+        self.probe = keep;
+        Ok("rebuilt")
     }
 
     /// The scene as the renderer reads it (its choices applied), as TOML.

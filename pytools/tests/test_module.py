@@ -146,6 +146,41 @@ def test_overrides_and_updates_change_the_frame():
     assert "intensity = 2.0" in scene.set("probe.intensity", 2.0).to_toml()
 
 
+def _same_frame(a, b, what):
+    np.testing.assert_array_equal(a.hdr, b.hdr, err_msg=what)
+    np.testing.assert_array_equal(a.display, b.display, err_msg=what)
+    def strip(info):  # less the timings, and whether a bake was traced or read back
+        info = {k: v for k, v in info.items() if k != "timing"}
+        bake = json.loads(json.dumps(info.get("occlusion")))
+        for report in [bake, (bake or {}).get("local_light")]:
+            for k in ["source", "seconds"]:
+                (report or {}).pop(k, None)
+        return {**info, "occlusion": bake}
+    assert strip(a.info) == strip(b.info), what
+
+
+def test_an_update_renders_as_a_new_renderer_of_the_changed_scene():
+    # pbr spheres that see each other through their captures (whose history an update must
+    # forget), and the animated scene a few frames in: after each update the next frame is
+    # what a new Renderer of the changed scene renders first, bit for bit, whether the change
+    # was taken in place or rebuilt
+    for path, frames_before in [(ASSETS / "frontier/pbr_pair.toml", 2), (ASSETS / "dynamic.toml", 5)]:
+        scene = ibl.Scene.load(path)
+        with ibl.Renderer(scene, size=(48, 32)) as r:
+            for _ in range(frames_before):
+                r.render()
+            for change, how in [({"materials[0].base_color": [0.9, 0.3, 0.2]}, "in place"),
+                                ({"camera.fov_y_deg": 50.0, "post.ev": 1.0}, "in place"),
+                                ({"render.msaa": 1}, "rebuilt"),
+                                ({"probe.intensity": 1.5}, "rebuilt")]:
+                r.update(change)
+                assert r.last_update == how, (path.name, change, r.last_update)
+                got = r.render()
+                with ibl.Renderer(r.scene, size=(48, 32)) as fresh:
+                    _same_frame(got, fresh.render(), f"{path.name} {change}")
+                r.render()
+
+
 def rss_mib():
     for line in Path("/proc/self/status").read_text().splitlines():
         if line.startswith("VmRSS:"):

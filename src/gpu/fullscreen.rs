@@ -3,7 +3,7 @@
 
 /// A pipeline drawing `entry` of `module` over a whole `format` target (vertex stage `vs_main`).
 pub fn fullscreen_pipeline(
-    device: &wgpu::Device,
+    gpu: &crate::gpu::Gpu,
     label: &str,
     module: &wgpu::ShaderModule,
     layout: Option<&wgpu::PipelineLayout>,
@@ -11,7 +11,7 @@ pub fn fullscreen_pipeline(
     constants: &[(&str, f64)],
     format: wgpu::TextureFormat,
 ) -> wgpu::RenderPipeline {
-    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+    crate::gpu::cache::render_pipeline(gpu, &wgpu::RenderPipelineDescriptor {
         label: Some(label),
         layout,
         vertex: wgpu::VertexState {

@@ -1,6 +1,7 @@
 //! GPU plumbing: adapter/device selection, shader composition, timestamp queries and readback.
 //! No rendering logic lives here.
 
+pub mod cache;
 mod fullscreen;
 #[cfg(test)]
 pub(crate) mod layout_check;
@@ -53,6 +54,8 @@ pub struct Gpu {
     uncaptured: Option<std::sync::Arc<std::sync::Mutex<Option<String>>>>,
     /// The adapter itself (format capabilities; surface capabilities for the desktop app).
     pub wgpu_adapter: wgpu::Adapter,
+    /// The compiled modules, layouts and pipelines this `Gpu` keeps (src/gpu/cache.rs).
+    cache: cache::DeviceCache,
 }
 
 /// The optional device features the renderer uses when an adapter has them.
@@ -131,7 +134,16 @@ impl Gpu {
             timestamps,
             cube_format: shader::wgsl_format(cube_format),
         };
-        Gpu { device, queue, adapter: report, timestamps, cube_format, uncaptured: None, wgpu_adapter: adapter.clone() }
+        Gpu {
+            device,
+            queue,
+            adapter: report,
+            timestamps,
+            cube_format,
+            uncaptured: None,
+            wgpu_adapter: adapter.clone(),
+            cache: Default::default(),
+        }
     }
 
     /// Become the device's uncaptured-error handler: validation errors become Rust errors (at

@@ -78,17 +78,20 @@ pub fn source(name: &str) -> &'static ShaderSource {
 /// shader is then correct, only without early depth tests).
 const EARLY_DEPTH: &str = "@early_depth_test(greater_equal)";
 
-/// Compiles shader `name` (one of [`SHADERS`]) for `device`, dropping the conservative-depth
+/// Compiles shader `name` (one of [`SHADERS`]) for `gpu`'s device, once (src/gpu/cache.rs), dropping the conservative-depth
 /// attribute where the device lacks `SHADER_EARLY_DEPTH_TEST`.
-pub fn shader_module(device: &wgpu::Device, name: &str, cube_format: wgpu::TextureFormat) -> wgpu::ShaderModule {
-    let src = source(name);
-    let mut text = src.composed(cube_format);
-    if !device.features().contains(wgpu::Features::SHADER_EARLY_DEPTH_TEST) {
-        text = text.replace(EARLY_DEPTH, "");
-    }
-    device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(src.name),
-        source: wgpu::ShaderSource::Wgsl(text.into()),
+pub fn shader_module(gpu: &super::Gpu, name: &str, cube_format: wgpu::TextureFormat) -> wgpu::ShaderModule {
+    let device = &gpu.device;
+    super::cache::memo(gpu, format!("shader {name} {cube_format:?}"), || {
+        let src = source(name);
+        let mut text = src.composed(cube_format);
+        if !device.features().contains(wgpu::Features::SHADER_EARLY_DEPTH_TEST) {
+            text = text.replace(EARLY_DEPTH, "");
+        }
+        device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(src.name),
+            source: wgpu::ShaderSource::Wgsl(text.into()),
+        })
     })
 }
 
@@ -96,18 +99,22 @@ pub fn shader_module(device: &wgpu::Device, name: &str, cube_format: wgpu::Textu
 /// every texel and buffer index is clamped or guarded in the WGSL itself (the post chain): on
 /// llvmpipe the injected checks (a size query per textureLoad) dominated their cost.
 pub fn shader_module_unchecked(
-    device: &wgpu::Device,
+    gpu: &super::Gpu,
     name: &str,
     cube_format: wgpu::TextureFormat,
 ) -> wgpu::ShaderModule {
-    let src = source(name);
-    let desc = wgpu::ShaderModuleDescriptor {
-        label: Some(src.name),
-        source: wgpu::ShaderSource::Wgsl(src.composed(cube_format).into()),
-    };
-    // SAFETY: the post shaders clamp or derive from the guarded dispatch size every textureLoad
-    // coordinate and storage index (samplers clamp themselves); loops have uniform bounds.
-    unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
+    let device = &gpu.device;
+    super::cache::memo(gpu, format!("unchecked shader {name} {cube_format:?}"), || {
+        let src = source(name);
+        let desc = wgpu::ShaderModuleDescriptor {
+            label: Some(src.name),
+            source: wgpu::ShaderSource::Wgsl(src.composed(cube_format).into()),
+        };
+        // SAFETY: the post shaders clamp or derive from the guarded dispatch size every
+        // textureLoad coordinate and storage index (samplers clamp themselves); loops have
+        // uniform bounds.
+        unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
+    })
 }
 
 #[cfg(test)]

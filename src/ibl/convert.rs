@@ -39,9 +39,9 @@ pub struct ProbeToCube {
 
 impl ProbeToCube {
     /// Builds the pipeline; `cube_format` is the cube's storage format ([`Gpu::cube_format`]).
-    pub fn new(device: &wgpu::Device, cube_format: wgpu::TextureFormat) -> ProbeToCube {
-        let module = shader_module(device, "probe_to_cube", cube_format);
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+    pub fn new(gpu: &crate::gpu::Gpu, cube_format: wgpu::TextureFormat) -> ProbeToCube {
+        let module = shader_module(gpu, "probe_to_cube", cube_format);
+        let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
             label: Some("probe_to_cube"),
             layout: None,
             module: &module,

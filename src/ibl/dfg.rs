@@ -12,6 +12,7 @@ use glam::Vec3;
 pub const DFG_SAMPLES: u32 = 1024;
 
 /// The table on the GPU: RGBA16F, DFG_SIZE², (A, B, C, 1).
+#[derive(Clone)]
 pub struct DfgTable {
     /// The texture (COPY_SRC: tests read it back).
     pub texture: wgpu::Texture,
@@ -20,6 +21,12 @@ pub struct DfgTable {
 }
 
 impl DfgTable {
+    /// The device's table: made by the first renderer, kept by the device's cache
+    /// (src/gpu/cache.rs) for those that follow; it depends on nothing else.
+    pub fn shared(gpu: &Gpu) -> DfgTable {
+        crate::gpu::cache::memo(gpu, "dfg table".into(), || DfgTable::new(gpu))
+    }
+
     /// Makes the table: its own submit (no wait; the first frame's submit follows it).
     pub fn new(gpu: &Gpu) -> DfgTable {
         let device = &gpu.device;
@@ -36,8 +43,8 @@ impl DfgTable {
             view_formats: &[],
         });
         let view = texture.create_view(&Default::default());
-        let module = shader_module(device, "dfg", gpu.cube_format);
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        let module = shader_module(gpu, "dfg", gpu.cube_format);
+        let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
             label: Some("dfg"),
             layout: None,
             module: &module,

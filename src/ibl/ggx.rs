@@ -64,7 +64,8 @@ impl Ggx {
     /// capture: its rung 1 is then as fine as the capture; its last mip still 8 or more).
     /// `capture`: a live capture's, prefiltered every refresh with a quarter of the samples
     /// (at the static probe's counts five metal captures cost ~0.7 s a frame on llvmpipe).
-    pub fn new(device: &wgpu::Device, src: &EnvCube, light: [f32; 4], capture: bool) -> Ggx {
+    pub fn new(gpu: &crate::gpu::Gpu, src: &EnvCube, light: [f32; 4], capture: bool) -> Ggx {
+        let device = &gpu.device;
         let format = src.format;
         let face = GGX_SHARP_FACE.min(src.size).max(GGX_ROUGH_FACE << (GGX_SHARP_LEVELS - 2));
         let sharp = EnvCube::with_mips(device, face, GGX_SHARP_LEVELS, format);
@@ -89,9 +90,9 @@ impl Ggx {
             dimension: Some(wgpu::TextureViewDimension::CubeArray),
             ..Default::default()
         });
-        let masked = MaskedSource::new(device, src, light);
+        let masked = MaskedSource::new(gpu, src, light);
         let read = masked.as_ref().map_or(src, |m| &m.cube);
-        let (pipeline, sampler) = prefilter_pipeline(device, "ggx_prefilter", format);
+        let (pipeline, sampler) = prefilter_pipeline(gpu, "ggx_prefilter", format);
         let layout = pipeline.get_bind_group_layout(0);
         let texel_omega = src.mean_texel_solid_angle();
         let rough_layers: Vec<wgpu::TextureView> = (0..GGX_ROUGH_LAYERS)

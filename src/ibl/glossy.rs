@@ -113,12 +113,13 @@ impl Glossy {
     /// Glossy cubes of face min(source, [`GLOSSY_MAX_FACE`]) reading `src` (whose mips must be
     /// built before [`Glossy::encode`] runs). `light`: the SH projection's cone (direction, cos
     /// of the half-angle; above 1: no light), masked out of what is prefiltered.
-    pub fn new(device: &wgpu::Device, src: &EnvCube, samples: GlossySamples, light: [f32; 4]) -> Glossy {
+    pub fn new(gpu: &crate::gpu::Gpu, src: &EnvCube, samples: GlossySamples, light: [f32; 4]) -> Glossy {
+        let device = &gpu.device;
         let size = src.size.min(GLOSSY_MAX_FACE);
         let cubes = [0, 1].map(|_| EnvCube::new(device, size, src.format));
-        let masked = MaskedSource::new(device, src, light);
+        let masked = MaskedSource::new(gpu, src, light);
         let read = masked.as_ref().map_or(src, |m| &m.cube);
-        let (pipeline, sampler) = prefilter_pipeline(device, "glossy_prefilter", src.format);
+        let (pipeline, sampler) = prefilter_pipeline(gpu, "glossy_prefilter", src.format);
         let layout = pipeline.get_bind_group_layout(0);
         let face_range = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("glossy faces"),

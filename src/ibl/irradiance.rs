@@ -27,12 +27,13 @@ impl IrradianceMap {
     /// The pass from `source`'s level whose face is `IRRADIANCE_SOURCE_FACE` (or its smallest
     /// level above it), into a new cube, leaving out the dominant light's cone `light`
     /// ([`super::ShProjection::light_param`]; w > 1: no light).
-    pub fn new(device: &wgpu::Device, source: &EnvCube, light: [f32; 4]) -> IrradianceMap {
+    pub fn new(gpu: &crate::gpu::Gpu, source: &EnvCube, light: [f32; 4]) -> IrradianceMap {
+        let device = &gpu.device;
         let level = (0..source.mip_count).rev().find(|&l| source.level_size(l) >= IRRADIANCE_SOURCE_FACE).unwrap_or(0);
         let src_size = source.level_size(level);
         let cube = EnvCube::with_mips(device, IRRADIANCE_FACE, 1, source.format);
-        let module = shader_module(device, "irradiance_convolve", source.format);
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        let module = shader_module(gpu, "irradiance_convolve", source.format);
+        let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
             label: Some("irradiance_convolve"),
             layout: None,
             module: &module,

@@ -10,12 +10,13 @@ use wgpu::util::DeviceExt;
 /// A prefilter's compute pipeline (entry `main` of `shader`) and the trilinear sampler its
 /// filtered lookups read the source's mips with: the glossy and GGX prefilters share the shape.
 pub fn prefilter_pipeline(
-    device: &wgpu::Device,
+    gpu: &crate::gpu::Gpu,
     shader: &'static str,
     format: wgpu::TextureFormat,
 ) -> (wgpu::ComputePipeline, wgpu::Sampler) {
-    let module = shader_module(device, shader, format);
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        let device = &gpu.device;
+    let module = shader_module(gpu, shader, format);
+    let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
         label: Some(shader),
         layout: None,
         module: &module,
@@ -44,13 +45,14 @@ pub struct MaskedSource {
 impl MaskedSource {
     /// `light`: the SH projection's cone (direction, cos of the half-angle); above 1 there is no
     /// light and nothing to mask (`None`: read the source itself).
-    pub fn new(device: &wgpu::Device, src: &EnvCube, light: [f32; 4]) -> Option<MaskedSource> {
+    pub fn new(gpu: &crate::gpu::Gpu, src: &EnvCube, light: [f32; 4]) -> Option<MaskedSource> {
+        let device = &gpu.device;
         if light[3] > 1.0 {
             return None;
         }
         let cube = EnvCube::new(device, src.size, src.format);
-        let module = shader_module(device, "mask_light", src.format);
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        let module = shader_module(gpu, "mask_light", src.format);
+        let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
             label: Some("mask_light"),
             layout: None,
             module: &module,
@@ -72,7 +74,7 @@ impl MaskedSource {
                 wgpu::BindGroupEntry { binding: 2, resource: cone.as_entire_binding() },
             ],
         });
-        let mips = CubeMips::new(device, &cube);
+        let mips = CubeMips::new(gpu, &cube);
         Some(MaskedSource { cube, mips, pipeline, bind })
     }
 

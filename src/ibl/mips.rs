@@ -12,9 +12,10 @@ pub struct CubeMips {
 
 impl CubeMips {
     /// Builds the pipeline and the bind groups of every level of `cube`.
-    pub fn new(device: &wgpu::Device, cube: &EnvCube) -> CubeMips {
-        let module = shader_module(device, "cube_mips", cube.format);
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+    pub fn new(gpu: &crate::gpu::Gpu, cube: &EnvCube) -> CubeMips {
+        let device = &gpu.device;
+        let module = shader_module(gpu, "cube_mips", cube.format);
+        let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
             label: Some("cube_mips"),
             layout: None,
             module: &module,

@@ -65,11 +65,11 @@ impl Environment {
         encoder: &mut wgpu::CommandEncoder,
     ) -> Environment {
         let cube = EnvCube::new(&gpu.device, face_size, gpu.cube_format);
-        let convert = ProbeToCube::new(&gpu.device, gpu.cube_format);
+        let convert = ProbeToCube::new(gpu, gpu.cube_format);
         convert.encode(gpu, encoder, src, &cube, timer);
-        let mips = CubeMips::new(&gpu.device, &cube);
+        let mips = CubeMips::new(gpu, &cube);
         mips.encode(encoder, &cube, timer);
-        let sh = ShProjection::new(&gpu.device, &cube, sh::PROBE_SH_FACE, None);
+        let sh = ShProjection::new(gpu, &cube, sh::PROBE_SH_FACE, None);
         let irradiance = match prefiltered {
             None => {
                 sh.encode(encoder, timer);
@@ -109,7 +109,7 @@ impl Environment {
     /// Record the glossy prefilter of the cube (pass `glossy_prefilter`): once, at load, for a
     /// scene with a `reflection_shininess` material. The cube's mips must be recorded before.
     pub fn prefilter_glossy(&mut self, gpu: &Gpu, timer: &mut PassTimer, encoder: &mut wgpu::CommandEncoder) {
-        let glossy = Glossy::new(&gpu.device, &self.cube, GlossySamples::STATIC, self.sh.light_param());
+        let glossy = Glossy::new(gpu, &self.cube, GlossySamples::STATIC, self.sh.light_param());
         glossy.encode(encoder, timer, "glossy_prefilter");
         self.glossy = Some(glossy);
     }
@@ -119,7 +119,7 @@ impl Environment {
     /// looked for: its cone is left out, as the SH leaves it out. The cube's mips must be
     /// recorded before.
     pub fn convolve_irradiance(&mut self, gpu: &Gpu, timer: &mut PassTimer, encoder: &mut wgpu::CommandEncoder) {
-        let map = IrradianceMap::new(&gpu.device, &self.cube, self.sh.light_param());
+        let map = IrradianceMap::new(gpu, &self.cube, self.sh.light_param());
         map.encode(encoder, timer);
         self.irradiance = Some(map.into_cube());
     }
@@ -127,7 +127,7 @@ impl Environment {
     /// Record the GGX prefilter of the cube (pass `ggx_prefilter`): once, at load, for a scene
     /// with a `pbr` material. The cube's mips must be recorded before.
     pub fn prefilter_ggx(&mut self, gpu: &Gpu, timer: &mut PassTimer, encoder: &mut wgpu::CommandEncoder) {
-        let ggx = Ggx::new(&gpu.device, &self.cube, self.sh.light_param(), false);
+        let ggx = Ggx::new(gpu, &self.cube, self.sh.light_param(), false);
         ggx.encode(encoder, timer, "ggx_prefilter");
         self.ggx = Some(ggx);
     }

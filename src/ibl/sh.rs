@@ -48,10 +48,11 @@ pub struct ShProjection {
 
 impl ShProjection {
     /// Project `cube` from its first level of at most `max_face`, taking `light`'s cone out.
-    pub fn new(device: &wgpu::Device, cube: &EnvCube, max_face: u32, light: Option<&DominantLight>) -> ShProjection {
-        let module = shader_module(device, "sh_project", cube.format);
+    pub fn new(gpu: &crate::gpu::Gpu, cube: &EnvCube, max_face: u32, light: Option<&DominantLight>) -> ShProjection {
+        let device = &gpu.device;
+        let module = shader_module(gpu, "sh_project", cube.format);
         // Both entry points share one explicit layout so one bind group serves both.
-        let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        let bgl = crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor {
             label: Some("sh_project"),
             entries: &[
                 bgl_entry(
@@ -88,13 +89,13 @@ impl ShProjection {
                 ),
             ],
         });
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        let layout = crate::gpu::cache::pipeline_layout(gpu, &wgpu::PipelineLayoutDescriptor {
             label: Some("sh_project"),
             bind_group_layouts: &[Some(&bgl)],
             immediate_size: 0,
         });
         let mk = |entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
                 label: Some(entry),
                 layout: Some(&layout),
                 module: &module,

@@ -32,9 +32,9 @@ pub fn encodes_srgb(format: wgpu::TextureFormat) -> bool {
 impl DisplayPass {
     /// A pass drawing `session`'s frame into targets of `format`.
     pub fn new(gpu: &Gpu, session: &Session, format: wgpu::TextureFormat) -> DisplayPass {
-        let module = crate::gpu::shader_module(&gpu.device, "display", gpu.cube_format);
+        let module = crate::gpu::shader_module(gpu, "display", gpu.cube_format);
         let constants = [("ENCODE_SRGB", if encodes_srgb(format) { 1.0 } else { 0.0 })];
-        let pipeline = fullscreen_pipeline(&gpu.device, "display", &module, None, "fs_main", &constants, format);
+        let pipeline = fullscreen_pipeline(gpu, "display", &module, None, "fs_main", &constants, format);
         let bind = bind(gpu, &pipeline, session);
         DisplayPass { pipeline, bind, format }
     }

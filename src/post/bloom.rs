@@ -50,10 +50,10 @@ impl BloomPass {
     pub(super) fn new(b: &Build, bright: &Chain) -> BloomPass {
         let device = &b.gpu.device;
         // the tap count is a pipeline constant (see post_blur.wgsl)
-        let module = shader_module_unchecked(device, "post_blur", b.format);
+        let module = shader_module_unchecked(b.gpu, "post_blur", b.format);
         let (pairs, taps) = gaussian_taps(b.settings.bloom_radius);
         let blur_pipeline = |entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            crate::gpu::cache::compute_pipeline(b.gpu, &wgpu::ComputePipelineDescriptor {
                 label: Some(entry),
                 layout: None,
                 module: &module,

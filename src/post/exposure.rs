@@ -45,7 +45,7 @@ impl ExposurePass {
                 count: None,
             };
             let rw = wgpu::BufferBindingType::Storage { read_only: false };
-            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            crate::gpu::cache::bind_group_layout(b.gpu, &wgpu::BindGroupLayoutDescriptor {
                 label: Some("post exposure"),
                 entries: &[
                     buffer(0, wgpu::BufferBindingType::Uniform),
@@ -64,14 +64,14 @@ impl ExposurePass {
                 ],
             })
         };
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        let pipeline_layout = crate::gpu::cache::pipeline_layout(b.gpu, &wgpu::PipelineLayoutDescriptor {
             label: Some("post exposure"),
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let module = shader_module_unchecked(device, "post_exposure", b.format);
+        let module = shader_module_unchecked(b.gpu, "post_exposure", b.format);
         let pipeline = |entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            crate::gpu::cache::compute_pipeline(b.gpu, &wgpu::ComputePipelineDescriptor {
                 label: Some(entry),
                 layout: Some(&pipeline_layout),
                 module: &module,

@@ -165,9 +165,9 @@ pub struct PostChain {
     readback_small: wgpu::Buffer,
 }
 
-fn pipeline(device: &wgpu::Device, format: wgpu::TextureFormat, name: &str, entry: &str) -> wgpu::ComputePipeline {
-    let module = shader_module_unchecked(device, name, format);
-    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+fn pipeline(gpu: &crate::gpu::Gpu, format: wgpu::TextureFormat, name: &str, entry: &str) -> wgpu::ComputePipeline {
+    let module = shader_module_unchecked(gpu, name, format);
+    crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
         label: Some(entry),
         layout: None,
         module: &module,
@@ -199,6 +199,11 @@ fn entries<'a>(list: &'a [(u32, wgpu::BindingResource<'a>)]) -> Vec<wgpu::BindGr
 }
 
 impl PostChain {
+    /// Whether the chain keeps its stages (`--dump-stages`).
+    pub fn dumps(&self) -> bool {
+        self.dump
+    }
+
     /// `hdr` is the frame's HDR target (w×h, read with textureLoad). `dump` keeps the full-size
     /// stages for `--dump-stages`.
     pub fn new(

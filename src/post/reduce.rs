@@ -30,8 +30,8 @@ impl ReducePass {
     /// `hdr`: the frame, read with textureLoad.
     pub(super) fn new(b: &Build, hdr: &wgpu::TextureView) -> ReducePass {
         let device = &b.gpu.device;
-        let first = pipeline(device, b.format, "post_reduce", "first");
-        let down = pipeline(device, b.format, "post_reduce", "down");
+        let first = pipeline(b.gpu, b.format, "post_reduce", "first");
+        let down = pipeline(b.gpu, b.format, "post_reduce", "down");
         let reduce = b.chain("post reduce");
         let bright = b.chain("post bright");
         let counters = storage(device, "post counters", 16, wgpu::BufferUsages::empty());

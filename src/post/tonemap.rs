@@ -118,7 +118,7 @@ impl TonemapPass {
         let device = &b.gpu.device;
         let settings = b.settings;
         // the final pass is specialised by pipeline constants (see post_final.wgsl)
-        let module = shader_module_unchecked(device, "post_final", b.format);
+        let module = shader_module_unchecked(b.gpu, "post_final", b.format);
         let constants = [
             ("TONEMAP_OP", settings.tonemap.gpu_code() as f64),
             ("BLOOM", settings.bloom as u32 as f64),
@@ -126,7 +126,7 @@ impl TonemapPass {
             ("VIGNETTE_IMAGE", settings.vignette_image.is_some() as u32 as f64),
         ];
         let options = || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        let pipeline = crate::gpu::cache::render_pipeline(b.gpu, &wgpu::RenderPipelineDescriptor {
             label: Some("post_final"),
             layout: None,
             vertex: wgpu::VertexState {
@@ -174,7 +174,7 @@ impl TonemapPass {
             entries: &entries(&shared),
         });
         let stages_pass = b.dump.then(|| {
-            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            let pipeline = crate::gpu::cache::compute_pipeline(b.gpu, &wgpu::ComputePipelineDescriptor {
                 label: Some("post_stages"),
                 layout: None,
                 module: &module,

@@ -92,6 +92,30 @@ pub struct SkippedCapture {
     pub why: String,
 }
 
+/// The materials of object `i`'s draws that reflect their neighbours: mirror-like ones and
+/// `pbr` metals (docs/pbr.md, "Captures").
+fn reflecting<'a>(scene: &'a Scene, draws: &'a [Draw], i: usize) -> impl Iterator<Item = &'a crate::scene::Material> {
+    draws
+        .iter()
+        .filter(move |d| d.object == i)
+        .map(|d| &scene.materials[d.material])
+        .filter(|m| m.reflectivity > 0.0 || (m.pbr() && m.metallic > 0.0))
+}
+
+/// The captures the scene's draws need ([`plan`]): those of the reflecting objects, sized no
+/// finer than their sharpest glossy lobe needs.
+pub fn plans(scene: &Scene, meshes: &[Mesh], draws: &[Draw]) -> (Vec<CapturePlan>, Vec<SkippedCapture>) {
+    plan(
+        scene,
+        meshes,
+        |i| reflecting(scene, draws, i).next().is_some() || scene.lit_by_own_capture(meshes, i),
+        |i| {
+            let n: Option<Vec<f32>> = reflecting(scene, draws, i).map(|m| m.reflection_shininess).collect();
+            n.filter(|n| !n.is_empty()).map(|n| n.into_iter().fold(0.0, f32::max))
+        },
+    )
+}
+
 /// The captures a scene needs: one per object that `reflective(i)` says mirrors something and
 /// whose `capture` is on (sized from its bounding radius on screen unless set, and no finer
 /// than its sharpest lobe needs where `glossy(i)` gives one: every reflective material of the
@@ -192,25 +216,9 @@ impl CaptureSet {
         live_occlusion: bool,
         afford: impl FnOnce(&[(String, u32, u64)]) -> Result<(), crate::error::Error>,
     ) -> Result<CaptureSet, crate::error::Error> {
-        let device = &gpu.device;
         let rs = &scene.render;
-        let reflecting = |i: usize| {
-            draws
-                .iter()
-                .filter(move |d| d.object == i)
-                .map(|d| &scene.materials[d.material])
-                // a `pbr` metal reflects its neighbours too (docs/pbr.md, "Captures")
-                .filter(|m| m.reflectivity > 0.0 || (m.pbr() && m.metallic > 0.0))
-        };
-        let (plans, skipped) = plan(
-            scene,
-            meshes,
-            |i| reflecting(i).next().is_some() || scene.lit_by_own_capture(meshes, i),
-            |i| {
-                let n: Option<Vec<f32>> = reflecting(i).map(|m| m.reflection_shininess).collect();
-                n.filter(|n| !n.is_empty()).map(|n| n.into_iter().fold(0.0, f32::max))
-            },
-        );
+        let reflecting = |i: usize| reflecting(scene, draws, i);
+        let (plans, skipped) = plans(scene, meshes, draws);
         // the owners whose reflection is glossy: their captures are prefiltered too
         let glossy = |i: usize| reflecting(i).any(|m| m.glossy());
         // the owners with a `pbr` metal: their captures are GGX-prefiltered
@@ -246,7 +254,7 @@ impl CaptureSet {
                 let glossy = plan.owner.is_some_and(glossy);
                 let ggx = plan.owner.is_some_and(ggx);
                 Capture::new(
-                    device,
+                    gpu,
                     layouts,
                     plan,
                     k,
@@ -279,7 +287,7 @@ impl CaptureSet {
                 sphere_depth: gpu.sphere_depth(),
             };
             let keys: Vec<_> = draws.iter().map(|d| d.pipeline).collect();
-            PassPipelines::new(device, layouts, cube_format, cube_format, true, &spec, &keys)
+            PassPipelines::new(gpu, layouts, cube_format, cube_format, true, &spec, &keys)
         });
         Ok(CaptureSet { captures, pipes, env_source, skipped })
     }
@@ -289,7 +297,7 @@ impl Capture {
     /// Capture `k` of `plan`: two cube buffers (written and read in turn) and its atlas.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
-        device: &wgpu::Device,
+        gpu: &Gpu,
         layouts: &Layouts,
         plan: CapturePlan,
         k: usize,
@@ -304,9 +312,9 @@ impl Capture {
         Capture {
             plan,
             buffers: [0, 1].map(|_| {
-                CaptureBuffer::new(device, layouts, n, cube_format, (irradiance_view, pbr), light, (glossy, ggx))
+                CaptureBuffer::new(gpu, layouts, n, cube_format, (irradiance_view, pbr), light, (glossy, ggx))
             }),
-            atlas: Atlas::new(device, n, cube_format, samples, can_resolve),
+            atlas: Atlas::new(gpu, n, cube_format, samples, can_resolve),
             first_slot: 1 + 6 * k as u32,
         }
     }
@@ -361,7 +369,7 @@ pub fn face_view_proj(face: u32, eye: Vec3, near: f32, far: f32) -> Mat4 {
 
 impl CaptureBuffer {
     pub fn new(
-        device: &wgpu::Device,
+        gpu: &Gpu,
         layouts: &Layouts,
         size: u32,
         format: wgpu::TextureFormat,
@@ -369,18 +377,19 @@ impl CaptureBuffer {
         light: Option<&DominantLight>,
         (glossy, ggx): (bool, bool),
     ) -> CaptureBuffer {
+        let device = &gpu.device;
         let cube = EnvCube::new(device, size, format);
-        let mips = CubeMips::new(device, &cube);
-        let sh = ShProjection::new(device, &cube, crate::ibl::CAPTURE_SH_FACE, light);
+        let mips = CubeMips::new(gpu, &cube);
+        let sh = ShProjection::new(gpu, &cube, crate::ibl::CAPTURE_SH_FACE, light);
         let glossy =
-            glossy.then(|| Glossy::new(device, &cube, GlossySamples::for_capture(cube.size), sh.light_param()));
+            glossy.then(|| Glossy::new(gpu, &cube, GlossySamples::for_capture(cube.size), sh.light_param()));
         let glossy_views = match &glossy {
             Some(g) => [&g.cubes[0].cube_view, &g.cubes[1].cube_view],
             None => [&cube.cube_view; 2],
         };
         // a `pbr` owner reads its own capture's GGX rungs; inside captures and elsewhere `pbr`
         // materials read the static probe's (docs/pbr.md, "Captures")
-        let ggx = ggx.then(|| Ggx::new(device, &cube, sh.light_param(), true));
+        let ggx = ggx.then(|| Ggx::new(gpu, &cube, sh.light_param(), true));
         let pbr = match &ggx {
             Some(g) => PbrViews {
                 sharp: &g.sharp.cube_view,
@@ -411,12 +420,13 @@ pub struct Atlas {
 
 impl Atlas {
     pub fn new(
-        device: &wgpu::Device,
+        gpu: &Gpu,
         n: u32,
         format: wgpu::TextureFormat,
         samples: u32,
         hardware_resolve: bool,
     ) -> Atlas {
+        let device = &gpu.device;
         let color = render_target(
             device,
             "capture atlas",
@@ -440,7 +450,7 @@ impl Atlas {
             let view = render_target(device, "capture samples", 6 * n, n, format, usage, samples)
                 .create_view(&Default::default());
             let resolve = (!hardware_resolve)
-                .then(|| super::resolve::Resolve::new(device, &view, samples, 1, ResolveFilter::Box, format));
+                .then(|| super::resolve::Resolve::new(gpu, &view, samples, 1, ResolveFilter::Box, format));
             (Some(view), resolve)
         } else {
             (None, None)

@@ -179,7 +179,7 @@ impl Renderer {
         let target_size = targets::target_size(device, scene)?;
         // --- geometry: one vertex and one index buffer for the whole scene (rest pose), a draw a mesh
         let mut geometry = SceneGeometry::new(device, scene, meshes);
-        let layouts = Layouts::new(device);
+        let layouts = Layouts::new(gpu);
         let texture_bytes = surfaces::Surfaces::bytes_of(meshes);
         let max = device.limits().max_texture_dimension_2d;
         if geometry.atlas.width > max {
@@ -203,7 +203,7 @@ impl Renderer {
             live_occlusion,
             sphere_depth: gpu.sphere_depth(),
         };
-        let main = PassPipelines::new(device, &layouts, HDR_FORMAT, cube_format, false, &spec(samples), &keys);
+        let main = PassPipelines::new(gpu, &layouts, HDR_FORMAT, cube_format, false, &spec(samples), &keys);
         // the static irradiance cube, or a stand-in that is never sampled
         let irradiance_view = &environment.irradiance.as_ref().unwrap_or(&environment.cube).cube_view;
         let pbr_inputs = pbr::PbrInputs::new(gpu, scene.materials.iter().any(|m| m.pbr()));
@@ -226,7 +226,7 @@ impl Renderer {
         )?;
         // --- surface textures (within the budget just checked): each image once, a bind group
         // per surface
-        let surfaces = surfaces::Surfaces::new(device, &gpu.queue, &layouts.surface, meshes);
+        let surfaces = surfaces::Surfaces::new(gpu, &layouts.surface, meshes);
         for (d, &s) in geometry.draws.iter_mut().zip(&surfaces.of_mesh) {
             d.surface = s;
         }
@@ -306,6 +306,43 @@ impl Renderer {
         };
         renderer.prime_captures(gpu, scene)?;
         Ok(renderer)
+    }
+
+    /// Take `scene` in place (`Session::apply_live`): it has this renderer's structure
+    /// (src/scene/live.rs) and other live values, which the renderer reads every frame. False
+    /// where those values change the captures the scene needs (a camera that sizes them
+    /// otherwise, a `pbr` material made metal): it needs a renderer of its own. Else the
+    /// captures' records take the new sizing rules and the frames start over at 0.
+    pub fn adopt(&mut self, gpu: &Gpu, scene: &Scene, meshes: &[Mesh]) -> Result<bool> {
+        uniforms::check_lights(scene)?;
+        let (plans, skipped) = capture::plans(scene, meshes, &self.geometry.draws);
+        let key = |p: &capture::CapturePlan| (p.owner, p.point, p.update, p.resolution);
+        let same_plans = plans.len() == self.captures.len()
+            && plans.iter().zip(&self.captures).all(|(p, c)| key(p) == key(&c.plan));
+        let json = |v: &[capture::SkippedCapture]| serde_json::to_string(v).unwrap_or_default();
+        if !same_plans || json(&skipped) != json(&self.captures_not_made) {
+            return Ok(false);
+        }
+        for (c, p) in self.captures.iter_mut().zip(plans) {
+            c.plan.rule = p.rule;
+        }
+        self.restart(gpu, scene)?;
+        Ok(true)
+    }
+
+    /// Start again at frame 0 as a new renderer of `scene` would: the captures' history is
+    /// forgotten and they are primed afresh.
+    fn restart(&mut self, gpu: &Gpu, scene: &Scene) -> Result<()> {
+        let n = self.captures.len();
+        self.frame_index = 0;
+        self.capture_inputs.clear();
+        self.capture_settled = 0;
+        self.captures_skipped = 0;
+        self.capture_latest = vec![1; n];
+        self.face_keys = vec![Default::default(); n];
+        (self.faces_rendered, self.faces_kept) = (0, 0);
+        self.capture_versions = vec![0; n];
+        self.prime_captures(gpu, scene)
     }
 
     /// Fill every capture's "previous" buffer (read by frame 0) with a full capture at t = 0 in

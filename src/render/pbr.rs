@@ -31,7 +31,7 @@ impl PbrInputs {
             dimension: Some(wgpu::TextureViewDimension::CubeArray),
             ..Default::default()
         });
-        PbrInputs { dfg: any_pbr.then(|| DfgTable::new(gpu)), stand_in_2d, stand_in_cube_array }
+        PbrInputs { dfg: any_pbr.then(|| DfgTable::shared(gpu)), stand_in_2d, stand_in_cube_array }
     }
 
     /// The views for a draw lit by `env`'s GGX rungs (stand-ins where it has none).

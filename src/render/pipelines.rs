@@ -62,9 +62,9 @@ pub struct PbrViews<'a> {
 }
 
 impl Layouts {
-    pub fn new(device: &wgpu::Device) -> Layouts {
+    pub fn new(gpu: &crate::gpu::Gpu) -> Layouts {
         let vf = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
-        let frame = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        let frame = crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor {
             label: Some("frame"),
             entries: &[
                 uniform(0, true, std::mem::size_of::<super::uniforms::FrameUniform>() as u64),
@@ -83,7 +83,7 @@ impl Layouts {
                 },
             ],
         });
-        let object = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        let object = crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor {
             label: Some("object"),
             entries: &[
                 uniform(0, true, std::mem::size_of::<super::uniforms::ObjectUniform>() as u64),
@@ -100,7 +100,7 @@ impl Layouts {
                 },
             ],
         });
-        let env = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        let env = crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor {
             label: Some("environment"),
             entries: &[
                 wgpu::BindGroupLayoutEntry {
@@ -136,7 +136,7 @@ impl Layouts {
                 cube_entry(9),
             ],
         });
-        Layouts { frame, object, env, surface: super::surfaces::layout(device) }
+        Layouts { frame, object, env, surface: super::surfaces::layout(gpu) }
     }
 
     /// The environment a draw sees: a cube, its SH coefficients, the static irradiance cube and
@@ -236,7 +236,7 @@ impl PassPipelines {
     /// `mirrored`: the view flips handedness (cube faces), so front faces wind clockwise.
     /// `keys`: the draws' pipelines (duplicates are built once).
     pub fn new(
-        device: &wgpu::Device,
+        gpu: &crate::gpu::Gpu,
         layouts: &Layouts,
         target: wgpu::TextureFormat,
         cube_format: wgpu::TextureFormat,
@@ -265,8 +265,8 @@ impl PassPipelines {
         };
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
         let front_face = if mirrored { wgpu::FrontFace::Cw } else { wgpu::FrontFace::Ccw };
-        let forward_module = shader_module(device, "forward", cube_format);
-        let forward_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        let forward_module = shader_module(gpu, "forward", cube_format);
+        let forward_layout = crate::gpu::cache::pipeline_layout(gpu, &wgpu::PipelineLayoutDescriptor {
             label: Some("forward"),
             bind_group_layouts: &[
                 Some(&layouts.frame),
@@ -296,7 +296,7 @@ impl PassPipelines {
             } else {
                 wgpu::BlendState::ALPHA_BLENDING
             });
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            crate::gpu::cache::render_pipeline(gpu, &wgpu::RenderPipelineDescriptor {
                 label: Some(fs),
                 layout: Some(&forward_layout),
                 vertex: wgpu::VertexState {
@@ -322,8 +322,8 @@ impl PassPipelines {
                 cache: None,
             })
         };
-        let background_module = shader_module(device, "background", cube_format);
-        let background_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        let background_module = shader_module(gpu, "background", cube_format);
+        let background_layout = crate::gpu::cache::pipeline_layout(gpu, &wgpu::PipelineLayoutDescriptor {
             label: Some("background"),
             // the forward pass's object group too, though unused: with an empty group 1 the
             // background sampled the object group's texture on lavapipe (Mesa 22.3) after a
@@ -336,7 +336,7 @@ impl PassPipelines {
             ],
             immediate_size: 0,
         });
-        let background = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        let background = crate::gpu::cache::render_pipeline(gpu, &wgpu::RenderPipelineDescriptor {
             label: Some("background"),
             layout: Some(&background_layout),
             vertex: wgpu::VertexState {

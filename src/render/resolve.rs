@@ -15,7 +15,7 @@ impl Resolve {
     /// `source`: the target rendered into, `samples` MSAA samples a pixel and `supersample`
     /// pixels a side per output pixel; output pixels are written in `format`.
     pub fn new(
-        device: &wgpu::Device,
+        gpu: &crate::gpu::Gpu,
         source: &wgpu::TextureView,
         samples: u32,
         supersample: u32,
@@ -29,19 +29,20 @@ impl Resolve {
         ];
         let multisampled = samples > 1;
         let entry = if multisampled { "fs_resolve_ms" } else { "fs_resolve" };
-        Resolve::build(device, source, multisampled, entry, &constants, format)
+        Resolve::build(gpu, source, multisampled, entry, &constants, format)
     }
 
     fn build(
-        device: &wgpu::Device,
+        gpu: &crate::gpu::Gpu,
         source: &wgpu::TextureView,
         multisampled: bool,
         entry: &str,
         constants: &[(&str, f64)],
         format: wgpu::TextureFormat,
     ) -> Resolve {
+        let device = &gpu.device;
         let binding = if multisampled { 1 } else { 0 };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        let layout = crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor {
             label: Some("resolve"),
             entries: &[wgpu::BindGroupLayoutEntry {
                 binding,
@@ -60,27 +61,27 @@ impl Resolve {
             layout: &layout,
             entries: &[wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(source) }],
         });
-        let module = shader_module(device, "resolve", format);
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        let module = shader_module(gpu, "resolve", format);
+        let pipeline_layout = crate::gpu::cache::pipeline_layout(gpu, &wgpu::PipelineLayoutDescriptor {
             label: Some("resolve"),
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
         let pipeline =
-            fullscreen_pipeline(device, "resolve", &module, Some(&pipeline_layout), entry, constants, format);
+            fullscreen_pipeline(gpu, "resolve", &module, Some(&pipeline_layout), entry, constants, format);
         Resolve { pipeline, bind }
     }
 
     /// Bilinear upsampling of `source` (single-sampled) to the target's size: each target pixel
     /// centre maps to the same relative position in the source (`fs_upsample`).
     pub fn upsample(
-        device: &wgpu::Device,
+        gpu: &crate::gpu::Gpu,
         source: &wgpu::TextureView,
         (width, height): (u32, u32),
         format: wgpu::TextureFormat,
     ) -> Resolve {
         let constants = [("OUT_W", width as f64), ("OUT_H", height as f64)];
-        Resolve::build(device, source, false, "fs_upsample", &constants, format)
+        Resolve::build(gpu, source, false, "fs_upsample", &constants, format)
     }
 
     /// Resolve into `target` (the whole of it).

@@ -137,7 +137,7 @@ impl SurfaceUniform {
 
 /// The group-3 layout: the uniform, five textures, five samplers (vertex and fragment stages:
 /// Gouraud and flat shading sample in the vertex shader).
-pub fn layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+pub fn layout(gpu: &crate::gpu::Gpu) -> wgpu::BindGroupLayout {
     let vf = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
     let mut entries = vec![wgpu::BindGroupLayoutEntry {
         binding: 0,
@@ -167,7 +167,7 @@ pub fn layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
             count: None,
         });
     }
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("surface"), entries: &entries })
+    crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor { label: Some("surface"), entries: &entries })
 }
 
 /// One uploaded image: its texture and its linear and sRGB views.
@@ -189,13 +189,9 @@ fn mip_count(w: u32, h: u32) -> u32 {
 }
 
 impl Surfaces {
-    pub fn new(
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        layout: &wgpu::BindGroupLayout,
-        meshes: &[Mesh],
-    ) -> Surfaces {
-        let mips = MipMaker::new(device);
+    pub fn new(gpu: &crate::gpu::Gpu, layout: &wgpu::BindGroupLayout, meshes: &[Mesh]) -> Surfaces {
+        let (device, queue) = (&gpu.device, &gpu.queue);
+        let mips = MipMaker::new(gpu);
         let mut encoder = device.create_command_encoder(&Default::default());
         let mut images: HashMap<*const TextureImage, GpuImage> = HashMap::new();
         // each distinct surface's images after packing (the bind groups below read them)
@@ -386,9 +382,10 @@ struct MipMaker {
 }
 
 impl MipMaker {
-    fn new(device: &wgpu::Device) -> MipMaker {
-        let module = shader_module(device, "texture_mips", wgpu::TextureFormat::Rgba16Float);
-        let pipe = |f| fullscreen_pipeline(device, "texture_mips", &module, None, "fs_main", &[], f);
+    fn new(gpu: &crate::gpu::Gpu) -> MipMaker {
+        let device = &gpu.device;
+        let module = shader_module(gpu, "texture_mips", wgpu::TextureFormat::Rgba16Float);
+        let pipe = |f| fullscreen_pipeline(gpu, "texture_mips", &module, None, "fs_main", &[], f);
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("texture mips"),
             mag_filter: wgpu::FilterMode::Linear,

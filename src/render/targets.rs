@@ -104,7 +104,7 @@ impl CameraTargets {
             // dynamic resolution: render (and resolve MSAA) at the scaled size, then upsample
             let low = render_target(device, "camera low resolution", tw, th, HDR_FORMAT, usage, 1)
                 .create_view(&Default::default());
-            let up = Resolve::upsample(device, &low, (width, height), HDR_FORMAT);
+            let up = Resolve::upsample(gpu, &low, (width, height), HDR_FORMAT);
             if samples == 1 {
                 (Some(low), CameraResolve::Upscale { up, low: None }, "none, then bilinear upsample")
             } else {
@@ -116,7 +116,7 @@ impl CameraTargets {
                         "hardware box, then bilinear upsample",
                     )
                 } else {
-                    let r = Resolve::new(device, &ms, samples, 1, rs.resolve, HDR_FORMAT);
+                    let r = Resolve::new(gpu, &ms, samples, 1, rs.resolve, HDR_FORMAT);
                     (
                         Some(ms),
                         CameraResolve::Upscale { up, low: Some((low, Some(r))) },
@@ -131,7 +131,7 @@ impl CameraTargets {
             if k == 1 && !weighted && gpu.can_resolve(HDR_FORMAT) {
                 (Some(view), CameraResolve::Hardware, "hardware box")
             } else {
-                let r = Resolve::new(device, &view, samples, k, rs.resolve, HDR_FORMAT);
+                let r = Resolve::new(gpu, &view, samples, k, rs.resolve, HDR_FORMAT);
                 let name = if weighted { "shader luminance-weighted" } else { "shader box" };
                 (Some(view), CameraResolve::Shader(r), name)
             }

@@ -9,6 +9,7 @@ mod gltf_check;
 mod gltf_import;
 mod gltf_material;
 mod gltf_report;
+pub mod live;
 mod mesh;
 mod parse;
 pub mod schema;

@@ -145,6 +145,8 @@ class Renderer:
         self.size = None if size is None else (int(size[0]), int(size[1]))
         self._native: Optional[_native.NativeRenderer] = _native.NativeRenderer(
             self.scene.text, self.scene.path, self.scene.sets, self.size, stages)
+        #: What the last `update` did: "in place" or "rebuilt" (None before one).
+        self.last_update: Optional[str] = None
 
     def _r(self) -> "_native.NativeRenderer":
         if self._native is None:
@@ -184,20 +186,19 @@ class Renderer:
 
     def update(self, key: Union[str, Dict[str, Any]], value: Any = None) -> "Renderer":
         """Change one key (`update("render.msaa", 1)`) or several at once (`update({"post.ev":
-        1.0, "post.bloom": False})`). Only `post.*` keys: the post chain alone is rebuilt (the
-        frame's passes, the environment and the captures are kept); any other key reloads the
-        scene on the same device (the probe is decoded again; the bake cache is reused)."""
+        1.0, "materials[0].roughness": 0.5})`); the next frame is frame 0 of the changed scene,
+        as a new Renderer's would be, bit for bit. What is rebuilt is what the change
+        invalidates: live values (the camera, lights, material factors, `[post]`) are taken in
+        place, and the frames start over ("in place"); any other change loads the scene again
+        on the same device, reusing the decoded probe, the environment and the compiled
+        pipelines where they still hold ("rebuilt"). `last_update` says which it was."""
         changes = key if isinstance(key, dict) else {key: value}
         if not changes:
             return self
         scene = Scene(self.scene.text, self.scene.path, self.scene.sets)
         for k, v in changes.items():
             scene.set(k, v)
-        r = self._r()
-        if all(k.startswith("post.") for k in changes):
-            r.update_post(scene.text, scene.path, scene.sets)
-        else:
-            r.reload(scene.text, scene.path, scene.sets, self.size)
+        self.last_update = self._r().update(scene.text, scene.path, scene.sets, self.size)
         self.scene = scene
         return self
 
