@@ -92,7 +92,8 @@ mod tests {
             (m.base_color, m.metallic, m.roughness) = (m.base_color * 0.5, 0.25, 0.75);
             (m.ior, m.emissive) = (1.33, Vec3::splat(0.2));
         }
-        edited.lights.pop();
+        edited.lights[0].color *= 0.5;
+        edited.lights.push(edited.lights[0]);
         edited.render.background = !edited.render.background;
         edited.post.ev += 1.0;
         assert!(structural_key(&edited) == structural_key(&base), "only live values were edited");
