@@ -136,8 +136,6 @@ pub struct CostModel {
     /// Per million live-capture texels rendered a frame (6 N² per capture, every frame when
     /// anything moves), and extra with 4× MSAA.
     pub ms_per_capture_mtexel: f64,
-    /// Extra per million live-capture texels with 4× MSAA.
-    pub ms_per_capture_mtexel_msaa4: f64,
     /// Per million frame pixels, for the upsample pass of `resolution_scale` < 1.
     pub ms_per_mpx_upsample: f64,
     /// Per million `pbr` pixels (× supersample²): the microfacet shading and its texture
@@ -388,7 +386,8 @@ impl Model {
             + mpx * (c.ms_per_mpx + msaa4 * c.ms_per_mpx_msaa4)
             + if s.reflection_taps == 4 { mirror_mpx * c.ms_per_mirror_mpx_taps4 } else { 0.0 }
             + if s.exact_spheres { sphere_mpx * c.ms_per_sphere_mpx_exact } else { 0.0 }
-            + capture_mtexels * (c.ms_per_capture_mtexel + msaa4 * c.ms_per_capture_mtexel_msaa4)
+            // (captures take one sample a texel whatever `msaa` says: render::capture::CAPTURE_SAMPLES)
+            + capture_mtexels * c.ms_per_capture_mtexel
             + if scale < 1.0 { frame_mpx * c.ms_per_mpx_upsample } else { 0.0 }
             + pbr_mpx * c.ms_per_pbr_mpx
             + parallax_mpx * (c.ms_per_parallax_mpx + msaa4 * c.ms_per_parallax_mpx_msaa4)

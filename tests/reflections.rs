@@ -76,6 +76,22 @@ fn a_mirror_shows_its_neighbour_where_a_traced_ray_meets_it() {
     eprintln!("neighbour pixels right: corrected {hit:.3}, from the centre {hit0:.3}");
 }
 
+/// Captures take one sample a texel whatever `render.msaa` says (`CAPTURE_SAMPLES`: a resolve
+/// would average the distances in alpha at silhouettes): at 4× MSAA the camera has its four
+/// samples, the capture one, and the mirror shows its neighbour where a traced ray meets it as
+/// well as at 1× (the bound of the test above).
+#[test]
+fn captures_take_one_sample_whatever_the_cameras_msaa() {
+    let gpu = gpu();
+    let (session, frame) = render_toml(&gpu, "refl-msaa4", &scene(4).replace("msaa = 1", "msaa = 4"));
+    assert_eq!(session.renderer.antialiasing.msaa, 4);
+    let captures = session.renderer.capture_reports();
+    assert!(!captures.is_empty() && captures.iter().all(|c| c.msaa == ibl::render::CAPTURE_SAMPLES && c.msaa == 1));
+    let (red, red_right, other, other_right) = agreement(&frame, &session.scene.camera);
+    let (hit, pass) = (red_right as f64 / red as f64, other_right as f64 / other as f64);
+    assert!(hit > 0.85 && pass > 0.995, "at 4x MSAA: {hit:.3} of the neighbour's pixels, {pass:.4} of the others right");
+}
+
 /// A capture only where it sees something local: a mirror alone in its scene would capture
 /// only the probe (its own capture leaves it out), so it reads the static probe, and frame.json
 /// says why; beside another object it gets its capture.

@@ -25,7 +25,7 @@ from . import cli, ibl_cli
 from .io import ToolError
 
 COST_TERMS = ("fixed_ms", "ms_per_mpx", "ms_per_mpx_msaa4", "ms_per_mirror_mpx_taps4",
-              "ms_per_sphere_mpx_exact", "ms_per_capture_mtexel", "ms_per_capture_mtexel_msaa4",
+              "ms_per_sphere_mpx_exact", "ms_per_capture_mtexel",
               "ms_per_mpx_upsample", "ms_per_pbr_mpx", "ms_per_parallax_mpx",
               "ms_per_parallax_mpx_msaa4")
 
@@ -117,7 +117,7 @@ def cost_features(f: dict, s: dict) -> list:
     cap = (sum(6.0 * capture_size(o["capture_rule"], s["capture_step"]) ** 2 * 1e-6
                for o in f["objects"] if o["capture_rule"] is not None) if f["moving"] else 0.0)
     return [1.0, mpx, mpx * msaa4, mirror if s["reflection_taps"] == 4 else 0.0,
-            sphere if s["exact_spheres"] else 0.0, cap, cap * msaa4,
+            sphere if s["exact_spheres"] else 0.0, cap,  # (captures: one sample, whatever msaa)
             frame_mpx if scale < 1.0 else 0.0, pbr, par, par * msaa4]
 
 

@@ -57,6 +57,13 @@ pub fn capture_resolution_for(camera: &crate::scene::Camera, radius: f32, distan
     (n, format!("{CAPTURE_TEXELS_PER_PIXEL} x radius on screen = {need:.1} px -> {n} (32..=512)"))
 }
 
+/// Samples a capture texel takes: one, whatever `render.msaa` says. A capture's alpha holds
+/// each texel's distance (docs/reflections.md), which a multisample resolve averages with
+/// `AT_INFINITY` at silhouettes; on the reflections experiment 4 samples were no more
+/// accurate than 1 (the pair's mirror: median 0.43 against 0.42 %, p90 10.6 against 10.1 %)
+/// and took twice the capture faces' time (docs/benchmarks.md, the mirror ring).
+pub const CAPTURE_SAMPLES: u32 = 1;
+
 /// One live capture the scene needs, before any GPU resource (and what frame.json records of
 /// it, with its MSAA samples): its owner or capture point, update policy, face size and why.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -229,7 +236,7 @@ impl CaptureSet {
                 own[i] = Some(k);
             }
         }
-        let capture_samples = gpu.msaa_samples(rs.msaa, &[cube_format, DEPTH_FORMAT]);
+        let capture_samples = CAPTURE_SAMPLES;
         let can_resolve = gpu.can_resolve(cube_format);
         let texel = cube_format.block_copy_size(None).unwrap_or(8) as u64;
         let costs: Vec<(String, u32, u64)> = plans

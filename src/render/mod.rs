@@ -14,7 +14,7 @@ mod surfaces;
 mod targets;
 mod uniforms;
 
-pub use capture::{capture_resolution_for, face_view_proj, faces_for_frame, CAPTURE_TEXELS_PER_PIXEL};
+pub use capture::{capture_resolution_for, face_view_proj, faces_for_frame, CAPTURE_SAMPLES, CAPTURE_TEXELS_PER_PIXEL};
 pub use mesh::{GpuVertex, MeshBatch};
 pub use uniforms::MAX_LIGHTS;
 

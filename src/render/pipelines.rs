@@ -251,7 +251,8 @@ impl PassPipelines {
                 ("MIRROR", mirror as u32 as f64),
                 ("GLOSSY", glossy as u32 as f64),
                 ("SAMPLES", samples as f64),
-                ("REFLECTION_TAPS", spec.reflection_taps as f64),
+                // (a capture face holds a mirror a few texels wide: one tap of its footprint)
+                ("REFLECTION_TAPS", if mirrored { 1.0 } else { spec.reflection_taps as f64 }),
                 ("LIGHTING", key.lighting.gpu_code() as f64),
                 ("LIVE_OCCLUSION", spec.live_occlusion as u32 as f64),
                 ("SPHERE_DEPTH", spec.sphere_depth as u32 as f64),
