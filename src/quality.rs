@@ -678,6 +678,7 @@ fn object_pixels(scene: &Scene, meshes: &[Mesh]) -> Vec<f64> {
 /// The scene's features for the models. `cube_rule` is the probe rule's cube size.
 pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: u32) -> Features {
     let pixels = object_pixels(scene, meshes);
+    let rules = crate::render::rule_sizes(scene, meshes);
     let cam = &scene.camera;
     let objects = scene
         .objects
@@ -694,8 +695,9 @@ pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: 
             let pbr = mine.iter().any(|m| scene.materials[m.material].lighting == crate::scene::LightingModel::Pbr);
             let sphere = matches!(o.shape, Shape::Sphere { .. })
                 && o.material.is_some_and(|m| scene.materials[m].shading == ShadingMode::Phong);
-            let capture_rule = (reflectivity > 0.0 && o.capture.enabled)
-                .then(|| crate::render::capture_resolution_for(cam, radius, distance).0);
+            // the face the renderer's rules give its capture (none where it gets none: alone in
+            // the scene, say), glossy lobes' sizing included (src/render/capture.rs `plan`)
+            let capture_rule = rules[i];
             ObjectFeatures {
                 mirror: reflectivity >= 0.5 && !pbr,
                 pbr,

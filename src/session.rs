@@ -574,7 +574,8 @@ impl Session {
     /// Rebuild the post chain for new `[post]` settings (the renderer is kept).
     pub fn rebuild_post(&mut self, gpu: &Gpu, settings: &scene::PostSettings) -> Result<()> {
         let (w, h, dump) = (self.renderer.width, self.renderer.height, self.post.dumps());
-        let post = gpu.checked("post chain setup", || PostChain::new(gpu, settings, self.renderer.hdr_view(), w, h, dump))??;
+        let post =
+            gpu.checked("post chain setup", || PostChain::new(gpu, settings, self.renderer.hdr_view(), w, h, dump))??;
         self.post = post;
         self.scene.post = settings.clone();
         self.source.post = settings.clone();

@@ -253,3 +253,22 @@ fn bad_budgets_are_refused() {
     let e = format!("{:#}", Prepared::load(&path, None).err().expect("must fail"));
     assert!(e.contains("render.quality") && e.contains("best"), "{e}");
 }
+
+/// The model sizes a capture as the renderer does (src/render/capture.rs `plan`): a glossy
+/// mirror's capture by its sharpest lobe (4 √n, here under the screen rule's), a mirror alone
+/// in its scene with none (it reads the static probe), a plain mirror by its radius on screen.
+#[test]
+fn the_model_sees_the_captures_the_renderer_makes() {
+    let glossy = scene("quality = \"auto\"", "")
+        .replace("reflectivity = 1.0\n", "reflectivity = 1.0\nreflection_shininess = 8.0\n");
+    let p = prepare("q-glossy-capture", &glossy);
+    let made = p.scene.objects[0].capture.resolution;
+    let rule = p.quality.features.objects[0].capture_rule;
+    assert_eq!(rule, Some(ibl::render::glossy_capture_face(8.0)), "{made:?}");
+    let plain = prepare("q-plain-capture", &scene("quality = \"auto\"", ""));
+    let plain_rule = plain.quality.features.objects[0].capture_rule.unwrap();
+    assert!(plain_rule > rule.unwrap(), "the screen rule {plain_rule} is finer than the lobe's");
+    let alone = scene("quality = \"auto\"", "").split("[[objects]]\nname = \"chalk\"").next().unwrap().to_string();
+    let lone = prepare("q-lone-capture", &alone);
+    assert_eq!(lone.quality.features.objects[0].capture_rule, None);
+}

@@ -89,7 +89,10 @@ fn captures_take_one_sample_whatever_the_cameras_msaa() {
     assert!(!captures.is_empty() && captures.iter().all(|c| c.msaa == ibl::render::CAPTURE_SAMPLES && c.msaa == 1));
     let (red, red_right, other, other_right) = agreement(&frame, &session.scene.camera);
     let (hit, pass) = (red_right as f64 / red as f64, other_right as f64 / other as f64);
-    assert!(hit > 0.85 && pass > 0.995, "at 4x MSAA: {hit:.3} of the neighbour's pixels, {pass:.4} of the others right");
+    assert!(
+        hit > 0.85 && pass > 0.995,
+        "at 4x MSAA: {hit:.3} of the neighbour's pixels, {pass:.4} of the others right"
+    );
 }
 
 /// A capture only where it sees something local: a mirror alone in its scene would capture

@@ -292,7 +292,13 @@ impl NativeRenderer {
     /// the same device, with the decoded probe, the environment and the compiled pipelines
     /// reused where they still hold ("rebuilt").
     #[pyo3(signature = (text, path, sets = Vec::new(), size = None))]
-    fn update(&mut self, text: &str, path: &str, sets: Vec<String>, size: Option<(u32, u32)>) -> PyResult<&'static str> {
+    fn update(
+        &mut self,
+        text: &str,
+        path: &str,
+        sets: Vec<String>,
+        size: Option<(u32, u32)>,
+    ) -> PyResult<&'static str> {
         let (prepared, keep) = prepare(text, path, &sets, size, self.probe.as_ref())?;
         let Some(prepared) = self.session.apply_live(self.gpu, prepared).map_err(err)? else {
             return Ok("in place");

@@ -270,4 +270,3 @@ fn view_texture(gpu: &Gpu, (w, h): (u32, u32)) -> (wgpu::Texture, wgpu::TextureV
     let view = texture.create_view(&Default::default());
     (texture, view)
 }
-

@@ -98,11 +98,7 @@ pub fn shader_module(gpu: &super::Gpu, name: &str, cube_format: wgpu::TextureFor
 /// A module without wgpu's injected bounds checks and loop bounding. Only for shaders whose
 /// every texel and buffer index is clamped or guarded in the WGSL itself (the post chain): on
 /// llvmpipe the injected checks (a size query per textureLoad) dominated their cost.
-pub fn shader_module_unchecked(
-    gpu: &super::Gpu,
-    name: &str,
-    cube_format: wgpu::TextureFormat,
-) -> wgpu::ShaderModule {
+pub fn shader_module_unchecked(gpu: &super::Gpu, name: &str, cube_format: wgpu::TextureFormat) -> wgpu::ShaderModule {
     let device = &gpu.device;
     super::cache::memo(gpu, format!("unchecked shader {name} {cube_format:?}"), || {
         let src = source(name);

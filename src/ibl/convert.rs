@@ -41,14 +41,17 @@ impl ProbeToCube {
     /// Builds the pipeline; `cube_format` is the cube's storage format ([`Gpu::cube_format`]).
     pub fn new(gpu: &crate::gpu::Gpu, cube_format: wgpu::TextureFormat) -> ProbeToCube {
         let module = shader_module(gpu, "probe_to_cube", cube_format);
-        let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
-            label: Some("probe_to_cube"),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let pipeline = crate::gpu::cache::compute_pipeline(
+            gpu,
+            &wgpu::ComputePipelineDescriptor {
+                label: Some("probe_to_cube"),
+                layout: None,
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: Default::default(),
+                cache: None,
+            },
+        );
         ProbeToCube { pipeline }
     }
 

@@ -44,14 +44,17 @@ impl DfgTable {
         });
         let view = texture.create_view(&Default::default());
         let module = shader_module(gpu, "dfg", gpu.cube_format);
-        let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
-            label: Some("dfg"),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let pipeline = crate::gpu::cache::compute_pipeline(
+            gpu,
+            &wgpu::ComputePipelineDescriptor {
+                label: Some("dfg"),
+                layout: None,
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: Default::default(),
+                cache: None,
+            },
+        );
         let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("dfg"),
             layout: &pipeline.get_bind_group_layout(0),

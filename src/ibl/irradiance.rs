@@ -33,14 +33,17 @@ impl IrradianceMap {
         let src_size = source.level_size(level);
         let cube = EnvCube::with_mips(device, IRRADIANCE_FACE, 1, source.format);
         let module = shader_module(gpu, "irradiance_convolve", source.format);
-        let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
-            label: Some("irradiance_convolve"),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let pipeline = crate::gpu::cache::compute_pipeline(
+            gpu,
+            &wgpu::ComputePipelineDescriptor {
+                label: Some("irradiance_convolve"),
+                layout: None,
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: Default::default(),
+                cache: None,
+            },
+        );
         let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("irradiance_convolve params"),
             contents: &[bytemuck::cast_slice(&[src_size, 0u32, 0, 0]), bytemuck::cast_slice(&light)].concat(),

@@ -14,16 +14,19 @@ pub fn prefilter_pipeline(
     shader: &'static str,
     format: wgpu::TextureFormat,
 ) -> (wgpu::ComputePipeline, wgpu::Sampler) {
-        let device = &gpu.device;
+    let device = &gpu.device;
     let module = shader_module(gpu, shader, format);
-    let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
-        label: Some(shader),
-        layout: None,
-        module: &module,
-        entry_point: Some("main"),
-        compilation_options: Default::default(),
-        cache: None,
-    });
+    let pipeline = crate::gpu::cache::compute_pipeline(
+        gpu,
+        &wgpu::ComputePipelineDescriptor {
+            label: Some(shader),
+            layout: None,
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        },
+    );
     let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
         label: Some(shader),
         mag_filter: wgpu::FilterMode::Linear,
@@ -52,14 +55,17 @@ impl MaskedSource {
         }
         let cube = EnvCube::new(device, src.size, src.format);
         let module = shader_module(gpu, "mask_light", src.format);
-        let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
-            label: Some("mask_light"),
-            layout: None,
-            module: &module,
-            entry_point: Some("mask_light"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let pipeline = crate::gpu::cache::compute_pipeline(
+            gpu,
+            &wgpu::ComputePipelineDescriptor {
+                label: Some("mask_light"),
+                layout: None,
+                module: &module,
+                entry_point: Some("mask_light"),
+                compilation_options: Default::default(),
+                cache: None,
+            },
+        );
         let cone = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("light cone"),
             contents: bytemuck::cast_slice(&light),

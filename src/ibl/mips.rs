@@ -15,14 +15,17 @@ impl CubeMips {
     pub fn new(gpu: &crate::gpu::Gpu, cube: &EnvCube) -> CubeMips {
         let device = &gpu.device;
         let module = shader_module(gpu, "cube_mips", cube.format);
-        let pipeline = crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
-            label: Some("cube_mips"),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let pipeline = crate::gpu::cache::compute_pipeline(
+            gpu,
+            &wgpu::ComputePipelineDescriptor {
+                label: Some("cube_mips"),
+                layout: None,
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: Default::default(),
+                cache: None,
+            },
+        );
         let layout = pipeline.get_bind_group_layout(0);
         let binds = (1..cube.mip_count as usize)
             .map(|l| {

@@ -52,57 +52,66 @@ impl ShProjection {
         let device = &gpu.device;
         let module = shader_module(gpu, "sh_project", cube.format);
         // Both entry points share one explicit layout so one bind group serves both.
-        let bgl = crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor {
-            label: Some("sh_project"),
-            entries: &[
-                bgl_entry(
-                    0,
-                    wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                ),
-                bgl_entry(
-                    1,
-                    wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2Array,
-                        multisampled: false,
-                    },
-                ),
-                bgl_entry(
-                    2,
-                    wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Storage { read_only: false },
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                ),
-                bgl_entry(
-                    3,
-                    wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Storage { read_only: false },
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                ),
-            ],
-        });
-        let layout = crate::gpu::cache::pipeline_layout(gpu, &wgpu::PipelineLayoutDescriptor {
-            label: Some("sh_project"),
-            bind_group_layouts: &[Some(&bgl)],
-            immediate_size: 0,
-        });
+        let bgl = crate::gpu::cache::bind_group_layout(
+            gpu,
+            &wgpu::BindGroupLayoutDescriptor {
+                label: Some("sh_project"),
+                entries: &[
+                    bgl_entry(
+                        0,
+                        wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                    ),
+                    bgl_entry(
+                        1,
+                        wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                            view_dimension: wgpu::TextureViewDimension::D2Array,
+                            multisampled: false,
+                        },
+                    ),
+                    bgl_entry(
+                        2,
+                        wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Storage { read_only: false },
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                    ),
+                    bgl_entry(
+                        3,
+                        wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Storage { read_only: false },
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                    ),
+                ],
+            },
+        );
+        let layout = crate::gpu::cache::pipeline_layout(
+            gpu,
+            &wgpu::PipelineLayoutDescriptor {
+                label: Some("sh_project"),
+                bind_group_layouts: &[Some(&bgl)],
+                immediate_size: 0,
+            },
+        );
         let mk = |entry: &str| {
-            crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&layout),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
+            crate::gpu::cache::compute_pipeline(
+                gpu,
+                &wgpu::ComputePipelineDescriptor {
+                    label: Some(entry),
+                    layout: Some(&layout),
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                },
+            )
         };
         let partial = mk("partial");
         let reduce = mk("reduce");

@@ -53,17 +53,20 @@ impl BloomPass {
         let module = shader_module_unchecked(b.gpu, "post_blur", b.format);
         let (pairs, taps) = gaussian_taps(b.settings.bloom_radius);
         let blur_pipeline = |entry: &str| {
-            crate::gpu::cache::compute_pipeline(b.gpu, &wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: None,
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &[("PAIRS", pairs as f64), ("DUMP_LEVELS", b.dump as u32 as f64)],
-                    ..Default::default()
+            crate::gpu::cache::compute_pipeline(
+                b.gpu,
+                &wgpu::ComputePipelineDescriptor {
+                    label: Some(entry),
+                    layout: None,
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &[("PAIRS", pairs as f64), ("DUMP_LEVELS", b.dump as u32 as f64)],
+                        ..Default::default()
+                    },
+                    cache: None,
                 },
-                cache: None,
-            })
+            )
         };
         let blur_h = blur_pipeline("horizontal");
         let blur_v = blur_pipeline("vertical_sum");

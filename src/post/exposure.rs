@@ -45,40 +45,49 @@ impl ExposurePass {
                 count: None,
             };
             let rw = wgpu::BufferBindingType::Storage { read_only: false };
-            crate::gpu::cache::bind_group_layout(b.gpu, &wgpu::BindGroupLayoutDescriptor {
-                label: Some("post exposure"),
-                entries: &[
-                    buffer(0, wgpu::BufferBindingType::Uniform),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 1,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                            multisampled: false,
+            crate::gpu::cache::bind_group_layout(
+                b.gpu,
+                &wgpu::BindGroupLayoutDescriptor {
+                    label: Some("post exposure"),
+                    entries: &[
+                        buffer(0, wgpu::BufferBindingType::Uniform),
+                        wgpu::BindGroupLayoutEntry {
+                            binding: 1,
+                            visibility: wgpu::ShaderStages::COMPUTE,
+                            ty: wgpu::BindingType::Texture {
+                                sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                                view_dimension: wgpu::TextureViewDimension::D2,
+                                multisampled: false,
+                            },
+                            count: None,
                         },
-                        count: None,
-                    },
-                    buffer(2, rw),
-                    buffer(3, rw),
-                ],
-            })
+                        buffer(2, rw),
+                        buffer(3, rw),
+                    ],
+                },
+            )
         };
-        let pipeline_layout = crate::gpu::cache::pipeline_layout(b.gpu, &wgpu::PipelineLayoutDescriptor {
-            label: Some("post exposure"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
+        let pipeline_layout = crate::gpu::cache::pipeline_layout(
+            b.gpu,
+            &wgpu::PipelineLayoutDescriptor {
+                label: Some("post exposure"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            },
+        );
         let module = shader_module_unchecked(b.gpu, "post_exposure", b.format);
         let pipeline = |entry: &str| {
-            crate::gpu::cache::compute_pipeline(b.gpu, &wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
+            crate::gpu::cache::compute_pipeline(
+                b.gpu,
+                &wgpu::ComputePipelineDescriptor {
+                    label: Some(entry),
+                    layout: Some(&pipeline_layout),
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                },
+            )
         };
         // also bound as a uniform: the final pass reads it per pixel, and storage reads are slow there
         let buffer = storage(device, "post exposure", 16, wgpu::BufferUsages::UNIFORM);

@@ -167,14 +167,17 @@ pub struct PostChain {
 
 fn pipeline(gpu: &crate::gpu::Gpu, format: wgpu::TextureFormat, name: &str, entry: &str) -> wgpu::ComputePipeline {
     let module = shader_module_unchecked(gpu, name, format);
-    crate::gpu::cache::compute_pipeline(gpu, &wgpu::ComputePipelineDescriptor {
-        label: Some(entry),
-        layout: None,
-        module: &module,
-        entry_point: Some(entry),
-        compilation_options: Default::default(),
-        cache: None,
-    })
+    crate::gpu::cache::compute_pipeline(
+        gpu,
+        &wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: None,
+            module: &module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            cache: None,
+        },
+    )
 }
 
 fn uniform<T: bytemuck::Pod>(device: &wgpu::Device, v: &T) -> wgpu::Buffer {

@@ -126,27 +126,30 @@ impl TonemapPass {
             ("VIGNETTE_IMAGE", settings.vignette_image.is_some() as u32 as f64),
         ];
         let options = || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
-        let pipeline = crate::gpu::cache::render_pipeline(b.gpu, &wgpu::RenderPipelineDescriptor {
-            label: Some("post_final"),
-            layout: None,
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: options(),
-                buffers: &[],
+        let pipeline = crate::gpu::cache::render_pipeline(
+            b.gpu,
+            &wgpu::RenderPipelineDescriptor {
+                label: Some("post_final"),
+                layout: None,
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: options(),
+                    buffers: &[],
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: options(),
+                    targets: &[Some(DISPLAY_FORMAT.into())],
+                }),
+                primitive: Default::default(),
+                depth_stencil: None,
+                multisample: Default::default(),
+                multiview_mask: None,
+                cache: None,
             },
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: options(),
-                targets: &[Some(DISPLAY_FORMAT.into())],
-            }),
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            multiview_mask: None,
-            cache: None,
-        });
+        );
         let stage_size = if b.dump { width as u64 * height as u64 * 16 } else { 16 };
         let stages = [0, 1, 2].map(|_| storage(device, "post stage", stage_size, wgpu::BufferUsages::empty()));
         let vignette_view = vignette_texture(b, width, height)?;
@@ -174,14 +177,17 @@ impl TonemapPass {
             entries: &entries(&shared),
         });
         let stages_pass = b.dump.then(|| {
-            let pipeline = crate::gpu::cache::compute_pipeline(b.gpu, &wgpu::ComputePipelineDescriptor {
-                label: Some("post_stages"),
-                layout: None,
-                module: &module,
-                entry_point: Some("stages"),
-                compilation_options: options(),
-                cache: None,
-            });
+            let pipeline = crate::gpu::cache::compute_pipeline(
+                b.gpu,
+                &wgpu::ComputePipelineDescriptor {
+                    label: Some("post_stages"),
+                    layout: None,
+                    module: &module,
+                    entry_point: Some("stages"),
+                    compilation_options: options(),
+                    cache: None,
+                },
+            );
             let mut list = shared.to_vec();
             list.extend((0..3).map(|k| (6 + k as u32, stages[k].as_entire_binding())));
             let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {

@@ -99,28 +99,40 @@ pub struct SkippedCapture {
     pub why: String,
 }
 
-/// The materials of object `i`'s draws that reflect their neighbours: mirror-like ones and
+/// The materials of object `i`'s meshes that reflect their neighbours: mirror-like ones and
 /// `pbr` metals (docs/pbr.md, "Captures").
-fn reflecting<'a>(scene: &'a Scene, draws: &'a [Draw], i: usize) -> impl Iterator<Item = &'a crate::scene::Material> {
-    draws
+fn reflecting<'a>(scene: &'a Scene, meshes: &'a [Mesh], i: usize) -> impl Iterator<Item = &'a crate::scene::Material> {
+    meshes
         .iter()
-        .filter(move |d| d.object == i)
-        .map(|d| &scene.materials[d.material])
+        .filter(move |m| m.object == i)
+        .map(|m| &scene.materials[m.material])
         .filter(|m| m.reflectivity > 0.0 || (m.pbr() && m.metallic > 0.0))
 }
 
-/// The captures the scene's draws need ([`plan`]): those of the reflecting objects, sized no
+/// The captures the scene's meshes need ([`plan`]): those of the reflecting objects, sized no
 /// finer than their sharpest glossy lobe needs.
-pub fn plans(scene: &Scene, meshes: &[Mesh], draws: &[Draw]) -> (Vec<CapturePlan>, Vec<SkippedCapture>) {
+pub fn plans(scene: &Scene, meshes: &[Mesh]) -> (Vec<CapturePlan>, Vec<SkippedCapture>) {
     plan(
         scene,
         meshes,
-        |i| reflecting(scene, draws, i).next().is_some() || scene.lit_by_own_capture(meshes, i),
+        |i| reflecting(scene, meshes, i).next().is_some() || scene.lit_by_own_capture(meshes, i),
         |i| {
-            let n: Option<Vec<f32>> = reflecting(scene, draws, i).map(|m| m.reflection_shininess).collect();
+            let n: Option<Vec<f32>> = reflecting(scene, meshes, i).map(|m| m.reflection_shininess).collect();
             n.filter(|n| !n.is_empty()).map(|n| n.into_iter().fold(0.0, f32::max))
         },
     )
+}
+
+/// Each object's capture face as the rules size it, whatever its `capture_resolution` says
+/// (`None`: no capture: not reflective, `capture = false`, or alone in its scene): what
+/// `quality = "auto"` steps from (src/quality.rs).
+pub fn rule_sizes(scene: &Scene, meshes: &[Mesh]) -> Vec<Option<u32>> {
+    let mut ruled = scene.clone();
+    for o in &mut ruled.objects {
+        o.capture.resolution = None;
+    }
+    let (plans, _) = plans(&ruled, meshes);
+    (0..scene.objects.len()).map(|i| plans.iter().find(|p| p.owner == Some(i)).map(|p| p.resolution)).collect()
 }
 
 /// The captures a scene needs: one per object that `reflective(i)` says mirrors something and
@@ -224,8 +236,8 @@ impl CaptureSet {
         afford: impl FnOnce(&[(String, u32, u64)]) -> Result<(), crate::error::Error>,
     ) -> Result<CaptureSet, crate::error::Error> {
         let rs = &scene.render;
-        let reflecting = |i: usize| reflecting(scene, draws, i);
-        let (plans, skipped) = plans(scene, meshes, draws);
+        let reflecting = |i: usize| reflecting(scene, meshes, i);
+        let (plans, skipped) = plans(scene, meshes);
         // the owners whose reflection is glossy: their captures are prefiltered too
         let glossy = |i: usize| reflecting(i).any(|m| m.glossy());
         // the owners with a `pbr` metal: their captures are GGX-prefiltered
@@ -388,8 +400,7 @@ impl CaptureBuffer {
         let cube = EnvCube::new(device, size, format);
         let mips = CubeMips::new(gpu, &cube);
         let sh = ShProjection::new(gpu, &cube, crate::ibl::CAPTURE_SH_FACE, light);
-        let glossy =
-            glossy.then(|| Glossy::new(gpu, &cube, GlossySamples::for_capture(cube.size), sh.light_param()));
+        let glossy = glossy.then(|| Glossy::new(gpu, &cube, GlossySamples::for_capture(cube.size), sh.light_param()));
         let glossy_views = match &glossy {
             Some(g) => [&g.cubes[0].cube_view, &g.cubes[1].cube_view],
             None => [&cube.cube_view; 2],
@@ -426,13 +437,7 @@ pub struct Atlas {
 }
 
 impl Atlas {
-    pub fn new(
-        gpu: &Gpu,
-        n: u32,
-        format: wgpu::TextureFormat,
-        samples: u32,
-        hardware_resolve: bool,
-    ) -> Atlas {
+    pub fn new(gpu: &Gpu, n: u32, format: wgpu::TextureFormat, samples: u32, hardware_resolve: bool) -> Atlas {
         let device = &gpu.device;
         let color = render_target(
             device,

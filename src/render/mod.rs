@@ -14,7 +14,10 @@ mod surfaces;
 mod targets;
 mod uniforms;
 
-pub use capture::{capture_resolution_for, face_view_proj, faces_for_frame, CAPTURE_SAMPLES, CAPTURE_TEXELS_PER_PIXEL};
+pub use capture::{
+    capture_resolution_for, face_view_proj, faces_for_frame, glossy_capture_face, rule_sizes, CAPTURE_SAMPLES,
+    CAPTURE_TEXELS_PER_PIXEL,
+};
 pub use mesh::{GpuVertex, MeshBatch};
 pub use uniforms::MAX_LIGHTS;
 
@@ -315,10 +318,10 @@ impl Renderer {
     /// captures' records take the new sizing rules and the frames start over at 0.
     pub fn adopt(&mut self, gpu: &Gpu, scene: &Scene, meshes: &[Mesh]) -> Result<bool> {
         uniforms::check_lights(scene)?;
-        let (plans, skipped) = capture::plans(scene, meshes, &self.geometry.draws);
+        let (plans, skipped) = capture::plans(scene, meshes);
         let key = |p: &capture::CapturePlan| (p.owner, p.point, p.update, p.resolution);
-        let same_plans = plans.len() == self.captures.len()
-            && plans.iter().zip(&self.captures).all(|(p, c)| key(p) == key(&c.plan));
+        let same_plans =
+            plans.len() == self.captures.len() && plans.iter().zip(&self.captures).all(|(p, c)| key(p) == key(&c.plan));
         let json = |v: &[capture::SkippedCapture]| serde_json::to_string(v).unwrap_or_default();
         if !same_plans || json(&skipped) != json(&self.captures_not_made) {
             return Ok(false);

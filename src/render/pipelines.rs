@@ -64,78 +64,87 @@ pub struct PbrViews<'a> {
 impl Layouts {
     pub fn new(gpu: &crate::gpu::Gpu) -> Layouts {
         let vf = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
-        let frame = crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor {
-            label: Some("frame"),
-            entries: &[
-                uniform(0, true, std::mem::size_of::<super::uniforms::FrameUniform>() as u64),
-                uniform(1, false, 0),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: vf,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
-                // the live occluders, fragment stage only: visible to the vertex stage too, the
-                // Gouraud and flat pipelines (whose vertex shaders light) crashed lavapipe (Mesa 22.3)
-                wgpu::BindGroupLayoutEntry {
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ..uniform(3, false, std::mem::size_of::<super::occluders::OccluderUniform>() as u64)
-                },
-            ],
-        });
-        let object = crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor {
-            label: Some("object"),
-            entries: &[
-                uniform(0, true, std::mem::size_of::<super::uniforms::ObjectUniform>() as u64),
-                // the planes' baked occlusion grids (docs/occlusion.md), read per pixel
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
+        let frame = crate::gpu::cache::bind_group_layout(
+            gpu,
+            &wgpu::BindGroupLayoutDescriptor {
+                label: Some("frame"),
+                entries: &[
+                    uniform(0, true, std::mem::size_of::<super::uniforms::FrameUniform>() as u64),
+                    uniform(1, false, 0),
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 2,
+                        visibility: vf,
+                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                        count: None,
                     },
-                    count: None,
-                },
-            ],
-        });
-        let env = crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor {
-            label: Some("environment"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: vf,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::Cube,
-                        multisampled: false,
+                    // the live occluders, fragment stage only: visible to the vertex stage too, the
+                    // Gouraud and flat pipelines (whose vertex shaders light) crashed lavapipe (Mesa 22.3)
+                    wgpu::BindGroupLayoutEntry {
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ..uniform(3, false, std::mem::size_of::<super::occluders::OccluderUniform>() as u64)
                     },
-                    count: None,
-                },
-                uniform(1, false, crate::ibl::IRRADIANCE_BYTES),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: vf,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::Cube,
-                        multisampled: false,
+                ],
+            },
+        );
+        let object = crate::gpu::cache::bind_group_layout(
+            gpu,
+            &wgpu::BindGroupLayoutDescriptor {
+                label: Some("object"),
+                entries: &[
+                    uniform(0, true, std::mem::size_of::<super::uniforms::ObjectUniform>() as u64),
+                    // the planes' baked occlusion grids (docs/occlusion.md), read per pixel
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 1,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                            multisampled: false,
+                        },
+                        count: None,
                     },
-                    count: None,
-                },
-                // the glossy cubes A and B (src/ibl/glossy.rs): binding 0 prefiltered by lobe
-                cube_entry(3),
-                cube_entry(4),
-                // `pbr` (docs/pbr.md): the GGX rungs and the DFG table
-                cube_entry(5),
-                texture_entry(6, wgpu::TextureViewDimension::CubeArray),
-                texture_entry(7, wgpu::TextureViewDimension::D2),
-                cube_entry(8),
-                // the static probe (PbrViews::probe)
-                cube_entry(9),
-            ],
-        });
+                ],
+            },
+        );
+        let env = crate::gpu::cache::bind_group_layout(
+            gpu,
+            &wgpu::BindGroupLayoutDescriptor {
+                label: Some("environment"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: vf,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                            view_dimension: wgpu::TextureViewDimension::Cube,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                    uniform(1, false, crate::ibl::IRRADIANCE_BYTES),
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 2,
+                        visibility: vf,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                            view_dimension: wgpu::TextureViewDimension::Cube,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                    // the glossy cubes A and B (src/ibl/glossy.rs): binding 0 prefiltered by lobe
+                    cube_entry(3),
+                    cube_entry(4),
+                    // `pbr` (docs/pbr.md): the GGX rungs and the DFG table
+                    cube_entry(5),
+                    texture_entry(6, wgpu::TextureViewDimension::CubeArray),
+                    texture_entry(7, wgpu::TextureViewDimension::D2),
+                    cube_entry(8),
+                    // the static probe (PbrViews::probe)
+                    cube_entry(9),
+                ],
+            },
+        );
         Layouts { frame, object, env, surface: super::surfaces::layout(gpu) }
     }
 
@@ -267,16 +276,19 @@ impl PassPipelines {
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
         let front_face = if mirrored { wgpu::FrontFace::Cw } else { wgpu::FrontFace::Ccw };
         let forward_module = shader_module(gpu, "forward", cube_format);
-        let forward_layout = crate::gpu::cache::pipeline_layout(gpu, &wgpu::PipelineLayoutDescriptor {
-            label: Some("forward"),
-            bind_group_layouts: &[
-                Some(&layouts.frame),
-                Some(&layouts.object),
-                Some(&layouts.env),
-                Some(&layouts.surface),
-            ],
-            immediate_size: 0,
-        });
+        let forward_layout = crate::gpu::cache::pipeline_layout(
+            gpu,
+            &wgpu::PipelineLayoutDescriptor {
+                label: Some("forward"),
+                bind_group_layouts: &[
+                    Some(&layouts.frame),
+                    Some(&layouts.object),
+                    Some(&layouts.env),
+                    Some(&layouts.surface),
+                ],
+                immediate_size: 0,
+            },
+        );
         let depth = |write: bool, compare| wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
             depth_write_enabled: Some(write),
@@ -297,71 +309,80 @@ impl PassPipelines {
             } else {
                 wgpu::BlendState::ALPHA_BLENDING
             });
-            crate::gpu::cache::render_pipeline(gpu, &wgpu::RenderPipelineDescriptor {
-                label: Some(fs),
-                layout: Some(&forward_layout),
-                vertex: wgpu::VertexState {
-                    module: &forward_module,
-                    entry_point: Some(vs),
-                    compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
-                    buffers: &[Some(GpuVertex::layout())],
+            crate::gpu::cache::render_pipeline(
+                gpu,
+                &wgpu::RenderPipelineDescriptor {
+                    label: Some(fs),
+                    layout: Some(&forward_layout),
+                    vertex: wgpu::VertexState {
+                        module: &forward_module,
+                        entry_point: Some(vs),
+                        compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
+                        buffers: &[Some(GpuVertex::layout())],
+                    },
+                    primitive: wgpu::PrimitiveState { cull_mode, front_face, ..Default::default() },
+                    depth_stencil: Some(depth(!key.blend, wgpu::CompareFunction::Less)),
+                    multisample,
+                    fragment: Some(wgpu::FragmentState {
+                        module: &forward_module,
+                        entry_point: Some(fs),
+                        compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
+                        targets: &[Some(wgpu::ColorTargetState {
+                            format: target,
+                            blend,
+                            write_mask: wgpu::ColorWrites::ALL,
+                        })],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
                 },
-                primitive: wgpu::PrimitiveState { cull_mode, front_face, ..Default::default() },
-                depth_stencil: Some(depth(!key.blend, wgpu::CompareFunction::Less)),
+            )
+        };
+        let background_module = shader_module(gpu, "background", cube_format);
+        let background_layout = crate::gpu::cache::pipeline_layout(
+            gpu,
+            &wgpu::PipelineLayoutDescriptor {
+                label: Some("background"),
+                // the forward pass's object group too, though unused: with an empty group 1 the
+                // background sampled the object group's texture on lavapipe (Mesa 22.3) after a
+                // forward draw, in place of its cube (a red sky under a uniform white probe)
+                bind_group_layouts: &[
+                    Some(&layouts.frame),
+                    Some(&layouts.object),
+                    Some(&layouts.env),
+                    Some(&layouts.surface),
+                ],
+                immediate_size: 0,
+            },
+        );
+        let background = crate::gpu::cache::render_pipeline(
+            gpu,
+            &wgpu::RenderPipelineDescriptor {
+                label: Some("background"),
+                layout: Some(&background_layout),
+                vertex: wgpu::VertexState {
+                    module: &background_module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: Default::default(),
+                // drawn after the local scene at the far plane: only uncovered pixels are shaded
+                depth_stencil: Some(depth(false, wgpu::CompareFunction::LessEqual)),
                 multisample,
                 fragment: Some(wgpu::FragmentState {
-                    module: &forward_module,
-                    entry_point: Some(fs),
-                    compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: target,
-                        blend,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
+                    module: &background_module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &[("WRITE_DISTANCE", mirrored as u32 as f64)],
+                        ..Default::default()
+                    },
+                    targets: &[Some(target.into())],
                 }),
                 multiview_mask: None,
                 cache: None,
-            })
-        };
-        let background_module = shader_module(gpu, "background", cube_format);
-        let background_layout = crate::gpu::cache::pipeline_layout(gpu, &wgpu::PipelineLayoutDescriptor {
-            label: Some("background"),
-            // the forward pass's object group too, though unused: with an empty group 1 the
-            // background sampled the object group's texture on lavapipe (Mesa 22.3) after a
-            // forward draw, in place of its cube (a red sky under a uniform white probe)
-            bind_group_layouts: &[
-                Some(&layouts.frame),
-                Some(&layouts.object),
-                Some(&layouts.env),
-                Some(&layouts.surface),
-            ],
-            immediate_size: 0,
-        });
-        let background = crate::gpu::cache::render_pipeline(gpu, &wgpu::RenderPipelineDescriptor {
-            label: Some("background"),
-            layout: Some(&background_layout),
-            vertex: wgpu::VertexState {
-                module: &background_module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
             },
-            primitive: Default::default(),
-            // drawn after the local scene at the far plane: only uncovered pixels are shaded
-            depth_stencil: Some(depth(false, wgpu::CompareFunction::LessEqual)),
-            multisample,
-            fragment: Some(wgpu::FragmentState {
-                module: &background_module,
-                entry_point: Some("fs_main"),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &[("WRITE_DISTANCE", mirrored as u32 as f64)],
-                    ..Default::default()
-                },
-                targets: &[Some(target.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        );
         let mut forward_pipes: Vec<(PipelineKey, wgpu::RenderPipeline)> = Vec::new();
         for &key in keys {
             if forward_pipes.iter().any(|(k, _)| *k == key) {

@@ -167,7 +167,10 @@ pub fn layout(gpu: &crate::gpu::Gpu) -> wgpu::BindGroupLayout {
             count: None,
         });
     }
-    crate::gpu::cache::bind_group_layout(gpu, &wgpu::BindGroupLayoutDescriptor { label: Some("surface"), entries: &entries })
+    crate::gpu::cache::bind_group_layout(
+        gpu,
+        &wgpu::BindGroupLayoutDescriptor { label: Some("surface"), entries: &entries },
+    )
 }
 
 /// One uploaded image: its texture and its linear and sRGB views.

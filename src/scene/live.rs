@@ -37,7 +37,11 @@ pub fn structural_key(s: &Scene) -> Scene {
     // non-`pbr` material shares the Lambert pipeline (src/render/mesh.rs)
     k.lights.truncate(1);
     for l in &mut k.lights {
-        *l = super::Light { kind: super::LightKind::Directional { direction: Vec3::ZERO }, color: Vec3::ZERO, attenuation: Vec3::ZERO };
+        *l = super::Light {
+            kind: super::LightKind::Directional { direction: Vec3::ZERO },
+            color: Vec3::ZERO,
+            attenuation: Vec3::ZERO,
+        };
     }
     k.render.background = false;
     k.post = Default::default();
@@ -64,7 +68,6 @@ pub fn copy_live_values(from: &Scene, into: &mut Scene) {
     into.render.background = from.render.background;
     into.post.clone_from(&from.post);
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -108,6 +111,9 @@ mod tests {
         assert!(structural_key(&moved) != structural_key(&base), "a shape edit rebuilds");
         let mut dark = base.clone();
         dark.lights.clear();
-        assert!(!base.lights.is_empty() && structural_key(&dark) != structural_key(&base), "no lights: other pipelines");
+        assert!(
+            !base.lights.is_empty() && structural_key(&dark) != structural_key(&base),
+            "no lights: other pipelines"
+        );
     }
 }
