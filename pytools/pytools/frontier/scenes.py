@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..errors import ToolError
 from ..experiments import REFERENCE_KEYS
-from .suite import _REL, RELATIVE
+from .suite import _REL, RELATIVE, scene_files  # noqa: F401 (scene_files: re-exported)
 
 
 def object_kinds(scene_path: Path) -> list:
@@ -136,15 +136,6 @@ def reference_data(data: dict) -> dict:
             v = [{a: b for a, b in o.items() if a in _REF_TABLE_KEYS["objects"]} for o in v]
         out[k] = copy.deepcopy(v)
     return out
-
-
-def scene_files(data: dict) -> tuple:
-    """(probe file or None, [other files the image depends on: glTF models, cube faces])."""
-    pr = data.get("probe") or {}
-    probe = Path(pr["path"]) if isinstance(pr.get("path"), str) else None
-    files = [Path(f) for f in pr.get("faces", [])] if isinstance(pr.get("faces"), list) else []
-    files += sorted({Path(o["path"]) for o in data.get("objects", []) if isinstance(o.get("path"), str)})
-    return probe, files
 
 
 def _toml_key(k: str) -> str:

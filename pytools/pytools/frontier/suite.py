@@ -42,7 +42,6 @@ class SuiteScene:
     def missing_files(self) -> list:
         """The probe and model files the scene names that do not exist (paths relative to the
         scene file)."""
-        from .scenes import scene_files
         probe, files = scene_files(tomllib.loads(self.path.read_text()))
         return [str(f) for f in ([probe] if probe else []) + files
                 if not (f if f.is_absolute() else self.path.parent / f).exists()]
@@ -218,3 +217,12 @@ def select(suite: Suite, quick: bool = False, scenes=None) -> tuple:
                                 f"({', '.join(names)})")
         chosen = [s for s in suite.scenes if s.name in scenes]
     return chosen, points
+
+
+def scene_files(data: dict) -> tuple:
+    """(probe file or None, [other files the image depends on: glTF models, cube faces])."""
+    pr = data.get("probe") or {}
+    probe = Path(pr["path"]) if isinstance(pr.get("path"), str) else None
+    files = [Path(f) for f in pr.get("faces", [])] if isinstance(pr.get("faces"), list) else []
+    files += sorted({Path(o["path"]) for o in data.get("objects", []) if isinstance(o.get("path"), str)})
+    return probe, files
