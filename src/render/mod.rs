@@ -289,11 +289,12 @@ impl Renderer {
             capture_inputs: Vec::new(),
             capture_settled: 0,
             captures_skipped: 0,
-            capture_latest: vec![1; n_captures],
-            face_keys: vec![Default::default(); n_captures],
+            // (the capture history: `restart` below starts it)
+            capture_latest: Vec::new(),
+            face_keys: Vec::new(),
             faces_rendered: 0,
             faces_kept: 0,
-            capture_versions: vec![0; n_captures],
+            capture_versions: Vec::new(),
             object_bounds: crate::scene::bounding_spheres(scene, meshes),
             object_draws,
             key_scratch: Vec::new(),
@@ -307,7 +308,7 @@ impl Renderer {
             surfaces,
             blend_order: Vec::new(),
         };
-        renderer.prime_captures(gpu, scene)?;
+        renderer.restart(gpu, scene)?;
         Ok(renderer)
     }
 
@@ -333,8 +334,8 @@ impl Renderer {
         Ok(true)
     }
 
-    /// Start again at frame 0 as a new renderer of `scene` would: the captures' history is
-    /// forgotten and they are primed afresh.
+    /// Start at frame 0: the captures' history is (re)set and they are primed (a new renderer,
+    /// and `adopt`).
     fn restart(&mut self, gpu: &Gpu, scene: &Scene) -> Result<()> {
         let n = self.captures.len();
         self.frame_index = 0;
