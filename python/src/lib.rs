@@ -162,6 +162,61 @@ fn device() -> PyResult<&'static Gpu> {
     })
 }
 
+/// The renderer's prefilters on a probe the caller decoded (`pytools prefilter`, docs/pytools.md):
+/// `pixels` are `width × height` float32 RGB texels, row 0 on top, in the renderer's `layout`
+/// (docs/conventions.md); `levels` are `(lobe, parameter, face, samples)` with lobe `mirror`,
+/// `ggx` (roughness) or `phong` (shininess). Returns each level's and the irradiance cube's
+/// float32 RGBA strip (face after face, +X first).
+#[pyfunction]
+#[pyo3(signature = (pixels, width, height, layout, rotation_y_deg, intensity, base_size, levels, irradiance_size = None))]
+#[allow(clippy::too_many_arguments)]
+fn prefilter<'py>(
+    py: Python<'py>,
+    pixels: &[u8],
+    width: u32,
+    height: u32,
+    layout: &str,
+    rotation_y_deg: f32,
+    intensity: f32,
+    base_size: u32,
+    levels: Vec<(String, f32, u32, u32)>,
+    irradiance_size: Option<u32>,
+) -> PyResult<(Vec<Bound<'py, PyBytes>>, Option<Bound<'py, PyBytes>>)> {
+    use ibl::ibl::ladder::{prefilter_ladder, Level, Lobe};
+    let n = width as usize * height as usize;
+    if pixels.len() != n * 12 {
+        return Err(err(format!(
+            "prefilter: {} bytes for a {width}×{height} RGB float32 image (expected {})",
+            pixels.len(),
+            n * 12
+        )));
+    }
+    let layout = ibl::probe::Layout::parse(layout).map_err(err)?;
+    let layout = ibl::probe::validate_shape(layout, width, height).map_err(err)?;
+    let f = |b: &[u8]| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
+    let data = pixels.chunks_exact(12).map(|c| [f(&c[0..4]), f(&c[4..8]), f(&c[8..12])]).collect();
+    let mut image = ibl::probe::Image { width, height, data };
+    // NaN, Inf and negative texels are replaced as a probe file's are (src/probe/sanitize.rs)
+    ibl::probe::sanitize(&mut image);
+    let levels = levels
+        .into_iter()
+        .map(|(lobe, p, size, samples)| {
+            let lobe = match lobe.as_str() {
+                "mirror" => Lobe::Mirror,
+                "ggx" => Lobe::Ggx(p),
+                "phong" => Lobe::Phong(p),
+                other => return Err(err(format!("prefilter: unknown lobe {other:?} (mirror, ggx, phong)"))),
+            };
+            Ok(Level { lobe, size, samples })
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let gpu = device()?;
+    let src = ibl::ibl::SourceImage { image: &image, layout, rotation_y_deg, intensity };
+    let ladder = py.allow_threads(|| prefilter_ladder(gpu, &src, base_size, &levels, irradiance_size)).map_err(err)?;
+    let bytes = |px: &[[f32; 4]]| PyBytes::new(py, bytemuck::cast_slice(px));
+    Ok((ladder.levels.iter().map(|l| bytes(l)).collect(), ladder.irradiance.as_deref().map(bytes)))
+}
+
 /// A scene on the GPU: the probe's environment, the caches and the pipelines stay alive across
 /// `render` calls (the device is the thread's, shared by its renderers).
 #[pyclass(module = "ibl._native", unsendable)]
@@ -329,6 +384,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(json_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(schema, m)?)?;
     m.add_function(wrap_pyfunction!(bake, m)?)?;
+    m.add_function(wrap_pyfunction!(prefilter, m)?)?;
     m.add_class::<NativeFrame>()?;
     m.add_class::<NativeRenderer>()?;
     Ok(())

@@ -7,33 +7,33 @@ command (docs/pytools.md, "Commands": one line on stderr, exit code 2)."""
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 
-from . import (acquisition, check, experiments, frontier, fuzz, glossy, occlusion, pbr, post,
-               prefilter, probe, quality_fit, reference, reflections, sh, soak, stability, unwrap)
 from .io import ToolError
 
-# (module, the subcommands its add_arguments defines): the order is --help's
+# (module, the subcommands its add_arguments defines): the order is --help's. A command imports
+# only its own module (the whole table costs a third of a second of imports).
 COMMANDS = (
-    (probe, ("info", "convert", "lookup")),
-    (sh, ("sh",)),
-    (post, ("post",)),
-    (prefilter, ("irradiance-error", "prefilter")),
-    (reference, ("reference",)),
-    (check, ("check",)),
-    (experiments, ("experiment-captures", "experiment-accuracy")),
-    (reflections, ("experiment-reflections",)),
-    (stability, ("experiment-stability",)),
-    (occlusion, ("occlusion-reference", "occlusion-figure", "occlusion-accuracy")),
-    (glossy, ("glossy-accuracy", "glossy-capture-sizes")),
-    (pbr, ("pbr-accuracy",)),
-    (soak, ("soak",)),
-    (fuzz, ("fuzz",)),
-    (frontier, ("frontier",)),
-    (quality_fit, ("frontier-fit",)),
-    (acquisition, ("assemble",)),
-    (unwrap, ("unwrap",)),
+    ("probe", ("info", "convert", "lookup")),
+    ("sh", ("sh",)),
+    ("post", ("post",)),
+    ("prefilter", ("irradiance-error", "prefilter")),
+    ("reference", ("reference",)),
+    ("check", ("check",)),
+    ("experiments", ("experiment-captures", "experiment-accuracy")),
+    ("reflections", ("experiment-reflections",)),
+    ("stability", ("experiment-stability",)),
+    ("occlusion", ("occlusion-reference", "occlusion-figure", "occlusion-accuracy")),
+    ("glossy", ("glossy-accuracy", "glossy-capture-sizes")),
+    ("pbr", ("pbr-accuracy",)),
+    ("soak", ("soak",)),
+    ("fuzz", ("fuzz",)),
+    ("frontier", ("frontier",)),
+    ("quality_fit", ("frontier-fit",)),
+    ("acquisition", ("assemble",)),
+    ("unwrap", ("unwrap",)),
 )
 
 
@@ -46,12 +46,16 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {line} ({self.prog} --help lists the arguments)\n")
 
 
-def build_parser():
+def build_parser(only: str | None = None):
+    """The parser of every subcommand, or of `only`'s module alone."""
     P = OneLineParser(
         prog="pytools", description="Tools for the ibl renderer: probe conversion, "
         "prefiltering, references and frame-dump checks. Errors: one line on stderr, exit 2.")
     sub = P.add_subparsers(dest="cmd", metavar="SUBCOMMAND", required=True)
-    for module, names in COMMANDS:
+    for name, names in COMMANDS:
+        if only is not None and only not in names:
+            continue
+        module = importlib.import_module(f".{name}", __package__)
         before = len(sub.choices)
         module.add_arguments(sub)
         # the table also says which module owns which subcommand: keep that true
@@ -61,8 +65,10 @@ def build_parser():
 
 
 def main(argv=None) -> int:
-    P = build_parser()
-    a = P.parse_args(argv)
+    args = sys.argv[1:] if argv is None else list(map(str, argv))
+    known = {n for _, names in COMMANDS for n in names}
+    P = build_parser(args[0] if args and args[0] in known else None)
+    a = P.parse_args(args)
     try:
         return a.fn(a)
     except ToolError as exc:

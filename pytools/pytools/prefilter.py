@@ -186,10 +186,11 @@ def _lod(pdf, n_samples, mips: CubeMips, lod_bias: float | None = None):
     return np.clip(0.5 * np.log2(omega_s / mips.base_texel_omega) + bias, 0, mips.max_lod)
 
 
-def samples_for_level(k: int, samples: int, max_samples: int = 4096) -> int:
-    """Samples per texel at mip k: `samples` at levels 0 and 1, x4 per further level (the
-    texel count falls by 4 per level, so each level costs about the same), capped."""
-    return int(min(max_samples, samples * 4 ** max(0, k - 1)))
+def samples_for_level(k: int, samples: int, max_samples: int = 4096, growth: int = 4) -> int:
+    """Samples per texel at mip k: `samples` at levels 0 and 1, x`growth` per further level
+    (at 4 the texel count falls as the samples rise, so each level costs about the same),
+    capped at max(samples, max_samples)."""
+    return int(min(max(samples, max_samples), samples * growth ** max(0, k - 1)))
 
 
 def _convolve_samples(mips, normals, local, weight, lod, chunk=1 << 19):
@@ -317,10 +318,24 @@ def _pow2_near(x):
     return 1 << max(0, int(round(math.log2(max(1.0, x)))))
 
 
+def _gpu_module():
+    """The `ibl` module's GPU prefilter (src/ibl/ladder.rs), or None where it is not built."""
+    try:
+        import ibl as mod
+    except ImportError:
+        return None
+    return mod if hasattr(mod, "prefilter") else None
+
+
 def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none",
                   irradiance_size: int = 32, spec_size: int = 128, spec_levels: int = 6,
                   samples: int = 128, base_size: int | None = None, phong=None, ggx=None,
-                  lod_bias: float | None = None, log=print) -> dict:
+                  lod_bias: float | None = None, device: str = "auto", sample_growth: int = 4,
+                  lobes=("phong", "ggx"), log=print) -> dict:
+    """Write the folder. `device`: "gpu" runs the renderer's own prefilters through the `ibl`
+    module, "cpu" their numpy twins here, "auto" the GPU where the module is built and no
+    `lod_bias` other than the shaders' is asked. `sample_growth`: samples ×this a mip beyond
+    mip 1 (1: the same count at every mip, as cmgen). `lobes`: which specular ladders."""
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -330,6 +345,21 @@ def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none"
         raise ToolError(f"--irradiance-size must be in 8..64, got {irradiance_size}")
     if spec_size < 1 or spec_levels < 1 or (spec_size >> (spec_levels - 1)) < 1:
         raise ToolError(f"--spec-size {spec_size} cannot hold {spec_levels} mip levels")
+    if not 1 <= samples <= 65536:
+        raise ToolError(f"--samples must be in 1..65536, got {samples}")
+    if sample_growth not in (1, 2, 4):
+        raise ToolError(f"--sample-growth must be 1, 2 or 4, got {sample_growth}")
+    unknown = set(lobes) - {"phong", "ggx"}
+    if unknown or not lobes:
+        raise ToolError(f"--lobes must name phong and/or ggx, got {','.join(lobes) or 'nothing'}")
+    if device not in ("auto", "gpu", "cpu"):
+        raise ToolError(f"--device must be auto, gpu or cpu, got {device}")
+    gpu = None
+    if device != "cpu" and (lod_bias is None or lod_bias == LOD_BIAS):
+        gpu = _gpu_module()
+    if device == "gpu" and gpu is None:
+        raise ToolError("--device gpu needs the `ibl` module (docs/python.md) and no --lod-bias "
+                        "other than the shaders'")
     timings = {}
     source = {"path": str(probe.path) if probe.path else None, "layout": probe.name,
               "width": probe.layout.W, "height": probe.layout.H}
@@ -359,23 +389,9 @@ def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none"
     log(f"sh: order {sh_order}{' window ' + str(wdesc['type']) if wdesc else ''} "
         f"({timings['sh']:.2f} s)")
 
-    # 2. irradiance (brute force)
-    t = time.perf_counter()
-    irr = irradiance_cube(probe, irradiance_size)
-    pio.write_exr(out / "irradiance.exr", irr, attrs={"ibl_layout": "cube"})
-    timings["irradiance"] = time.perf_counter() - t
-    log(f"irradiance: {irradiance_size}² brute force ({timings['irradiance']:.2f} s)")
-
-    # 3. specular: base cube + mips
-    t = time.perf_counter()
     m = len(probe.layout.solid_angles()[probe.valid])
     if base_size is None:
         base_size = min(512, max(spec_size, _pow2_near(math.sqrt(m / 6.0))))
-    base = resample(probe, GpuCube(base_size))
-    mips = CubeMips(base)
-    timings["base_cube"] = time.perf_counter() - t
-    log(f"base cube: {base_size}² ({timings['base_cube']:.2f} s)")
-
     sizes = [spec_size >> k for k in range(spec_levels)]
     if phong is None:
         # the renderer's glossy cube A (src/ibl/glossy.rs): mip k of face F holds n = (F/4)²
@@ -384,35 +400,64 @@ def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none"
         ggx = [k / max(1, spec_levels - 1) for k in range(spec_levels)]
     if len(phong) != spec_levels or len(ggx) != spec_levels:
         raise ToolError(f"--phong/--ggx lists must have {spec_levels} entries (one per mip)")
+    if any(not 0 <= r <= 1 for r in ggx) or any(not 0 <= s < 1e7 for s in phong):
+        raise ToolError("--ggx roughness must be in 0..1 and --phong shininess in 0..1e7")
+    counts = [samples_for_level(k, samples, growth=sample_growth) for k in range(spec_levels)]
+    # (lobe, parameter, face, samples) of every specular level, Phong ladder first
+    plan = [("phong", s, n, ns) for n, s, ns in zip(sizes, phong, counts) if "phong" in lobes]
+    plan += [("mirror", 0.0, n, 0) if r <= 0 else ("ggx", r, n, ns)
+             for n, r, ns in zip(sizes, ggx, counts) if "ggx" in lobes]
 
-    t = time.perf_counter()
-    phong_mips = []
-    for k, (n, s) in enumerate(zip(sizes, phong)):
-        ns = samples_for_level(k, samples)
-        img = prefilter_phong(mips, s, n, ns, lod_bias)
-        name = f"specular_phong_{k}.exr"
-        pio.write_exr(out / name, img, attrs={"ibl_layout": "cube"})
-        phong_mips.append({"level": k, "file": name, "size": n, "shininess": s,
-                           "samples": ns})
-    timings["specular_phong"] = time.perf_counter() - t
-    log(f"specular phong: {len(sizes)} mips ({timings['specular_phong']:.2f} s)")
-
-    t = time.perf_counter()
-    ggx_mips = []
-    for k, (n, r) in enumerate(zip(sizes, ggx)):
-        ns = samples_for_level(k, samples)
-        if r <= 0:
-            img = resample(Probe(base, GpuCube(base_size)), GpuCube(n))
-            ns = 0
+    # 2. irradiance and 3. the specular ladders
+    if gpu is not None:
+        t = time.perf_counter()
+        imgs, irr = gpu.prefilter(probe.image, probe.name, plan, base_size, irradiance_size,
+                                  probe.rotation_y_deg, probe.intensity)
+        timings["gpu"] = time.perf_counter() - t
+        log(f"gpu: irradiance {irradiance_size}², base cube {base_size}², {len(plan)} "
+            f"specular levels ({timings['gpu']:.2f} s)")
+        irr_method = ("brute-force cosine convolution, on the GPU, over the 32² level of the "
+                      "radiance cube (exact solid angles; src/ibl/irradiance.rs)")
+    else:
+        t = time.perf_counter()
+        irr = irradiance_cube(probe, irradiance_size)
+        timings["irradiance"] = time.perf_counter() - t
+        log(f"irradiance: {irradiance_size}² brute force ({timings['irradiance']:.2f} s)")
+        irr_method = ("brute-force cosine convolution over every source texel with its exact "
+                      "solid angle")
+        t = time.perf_counter()
+        base = resample(probe, GpuCube(base_size))
+        mips = CubeMips(base)
+        timings["base_cube"] = time.perf_counter() - t
+        log(f"base cube: {base_size}² ({timings['base_cube']:.2f} s)")
+        imgs = []
+        for lobe, par, n, ns in plan:
+            t = time.perf_counter()
+            if lobe == "phong":
+                imgs.append(prefilter_phong(mips, par, n, ns, lod_bias))
+            elif lobe == "ggx":
+                imgs.append(prefilter_ggx(mips, par, n, ns, lod_bias))
+            else:   # the radiance itself, from the probe (as the GPU's probe_to_cube)
+                imgs.append(resample(probe, GpuCube(n)))
+            key = "specular_phong" if lobe == "phong" else "specular_ggx"
+            timings[key] = timings.get(key, 0.0) + time.perf_counter() - t
+        for key in ("specular_phong", "specular_ggx"):
+            if key in timings:
+                log(f"{key.replace('_', ' ')}: {len(sizes)} mips ({timings[key]:.2f} s)")
+    pio.write_exr(out / "irradiance.exr", np.asarray(irr, np.float32), attrs={"ibl_layout": "cube"})
+    phong_mips, ggx_mips = [], []
+    for (lobe, par, n, ns), img in zip(plan, imgs):
+        k = sizes.index(n)
+        name = f"specular_{'phong' if lobe == 'phong' else 'ggx'}_{k}.exr"
+        pio.write_exr(out / name, np.asarray(img, np.float32), attrs={"ibl_layout": "cube"})
+        if lobe == "phong":
+            phong_mips.append({"level": k, "file": name, "size": n, "shininess": par,
+                               "samples": ns})
         else:
-            img = prefilter_ggx(mips, r, n, ns, lod_bias)
-        name = f"specular_ggx_{k}.exr"
-        pio.write_exr(out / name, img, attrs={"ibl_layout": "cube"})
-        ggx_mips.append({"level": k, "file": name, "size": n, "roughness": r,
-                         "alpha": r * r, "samples": ns})
-    timings["specular_ggx"] = time.perf_counter() - t
-    log(f"specular ggx: {len(sizes)} mips ({timings['specular_ggx']:.2f} s)")
-
+            ggx_mips.append({"level": k, "file": name, "size": n, "roughness": par,
+                             "alpha": par * par, "samples": ns})
+    on = "on the GPU (the renderer's shaders, src/ibl/ladder.rs)" if gpu else "in numpy"
+    bias = LOD_BIAS if lod_bias is None else lod_bias
     manifest = {
         "format": FORMAT_NAME, "version": FORMAT_VERSION,
         "source": source,
@@ -425,18 +470,18 @@ def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none"
         "irradiance": {"file": "irradiance.exr", "size": irradiance_size, "layout": "cube",
                        "quantity": "irradiance E(n) (not divided by π); diffuse radiance = "
                                    "albedo · E / π",
-                       "method": "brute-force cosine convolution over every source texel "
-                                 "with its exact solid angle"},
+                       "method": irr_method},
         "specular_phong": {"layout": "cube", "lobe": "normalised Phong around the reflection "
                            "vector r: (s+1)/(2π) max(0, r·ω)^s",
-                           "method": "importance sampling (Hammersley), mip-filtered "
-                                     "samples (Colbert & Křivánek 2007, lod bias +1)",
+                           "method": f"importance sampling (Hammersley), mip-filtered "
+                                     f"samples (Colbert & Křivánek 2007, lod bias {bias:g}), {on}",
                            "mips": phong_mips},
         "specular_ggx": {"layout": "cube", "lobe": "GGX/Trowbridge-Reitz, split-sum with "
                          "N = V = R, weighted by N·L, α = roughness²",
-                         "method": "importance sampling, mip-filtered samples "
-                                   "(Colbert & Křivánek 2007); roughness 0 is the resampled "
-                                   "radiance", "mips": ggx_mips},
+                         "method": f"importance sampling, mip-filtered samples "
+                                   f"(Colbert & Křivánek 2007, lod bias {bias:g}), {on}; "
+                                   "roughness 0 is the resampled radiance", "mips": ggx_mips},
+        "device": "gpu" if gpu else "cpu",
         "base_cube_size": base_size,
         "timings_s": {k: round(v, 3) for k, v in timings.items()},
     }
@@ -504,7 +549,9 @@ def cmd_prefilter(a):
     m = run_prefilter(p, a.out, sh_order=a.sh_order, window=a.window,
                       irradiance_size=a.irradiance_size, spec_size=a.spec_size,
                       spec_levels=a.spec_levels, samples=a.samples, base_size=a.base_size,
-                      phong=a.phong, ggx=a.ggx, lod_bias=a.lod_bias, log=cli.log)
+                      phong=a.phong, ggx=a.ggx, lod_bias=a.lod_bias, device=a.device,
+                      sample_growth=a.sample_growth, lobes=tuple(a.lobes.split(",")),
+                      log=cli.log)
     cli.log(f"wrote {a.out}/manifest.json; timings (s): " +
             ", ".join(f"{k} {v:.2f}" for k, v in m["timings_s"].items()))
     return 0
@@ -549,4 +596,12 @@ def add_arguments(sub):
                    help="Phong shininess per mip, comma-separated (default 4^(levels-k))")
     s.add_argument("--ggx", type=_floats, default=None,
                    help="GGX roughness per mip, comma-separated (default k/(levels-1))")
+    s.add_argument("--device", choices=("auto", "gpu", "cpu"), default="auto",
+                   help="gpu: the renderer's prefilter shaders through the `ibl` module; cpu: "
+                        "their numpy twins; auto (default): gpu where the module is built")
+    s.add_argument("--sample-growth", type=int, choices=(1, 2, 4), default=4,
+                   help="samples x this per mip beyond mip 1 (default 4; 1: the same count at "
+                        "every mip)")
+    s.add_argument("--lobes", default="phong,ggx",
+                   help="specular ladders to write: phong, ggx or both (default phong,ggx)")
     s.set_defaults(fn=cmd_prefilter)

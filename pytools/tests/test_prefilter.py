@@ -122,7 +122,62 @@ def test_irradiance_strip_uses_the_gpu_face_order():
 
 def test_prefilter_timings_are_reported(tmp_path):
     p = Probe(np.ones((16, 32, 3), np.float32), "latlong")
-    m = pf.run_prefilter(p, tmp_path / "o", irradiance_size=8, spec_size=8, spec_levels=2,
-                         samples=16, log=lambda *a: None)
+    kw = dict(irradiance_size=8, spec_size=8, spec_levels=2, samples=16, log=lambda *a: None)
+    m = pf.run_prefilter(p, tmp_path / "o", device="cpu", **kw)
     assert set(m["timings_s"]) == {"sh", "irradiance", "base_cube", "specular_phong",
                                    "specular_ggx"}
+    assert m["device"] == "cpu"
+    m = pf.run_prefilter(p, tmp_path / "g", **kw)      # auto: the module is built here
+    assert set(m["timings_s"]) == {"sh", "gpu"} and m["device"] == "gpu"
+
+
+def _lum(a):
+    return np.asarray(a, np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def test_the_gpu_prefilter_is_its_numpy_twin(tmp_path):
+    """`--device gpu` (the renderer's shaders, src/ibl/ladder.rs) and `--device cpu` (their
+    numpy twins) write the same folder: every level of both ladders and the irradiance cube of
+    pisa within 1.5 % median and 2 % in the mean, file names, sizes and parameters alike.
+    Measured: medians 0.03-0.6 %, means within 0.8 % (the two trilinear lookups differ at the
+    cube's edges); a GGX level at r² instead of r is 25 % off in the median, a Phong level at
+    twice its shininess 11 %."""
+    p = load_probe(asset("pisa.hdr"))
+    kw = dict(irradiance_size=8, spec_size=16, spec_levels=3, samples=64, base_size=32,
+              log=lambda *a: None)
+    g = pf.run_prefilter(p, tmp_path / "gpu", device="gpu", **kw)
+    c = pf.run_prefilter(p, tmp_path / "cpu", device="cpu", **kw)
+    assert g["device"] == "gpu" and c["device"] == "cpu"
+    for kind in ("specular_phong", "specular_ggx"):
+        assert g[kind]["mips"] == c[kind]["mips"]
+    files = ["irradiance.exr"] + [x["file"] for k in ("specular_phong", "specular_ggx")
+                                  for x in g[k]["mips"]]
+    for name in files:
+        a, b = (_lum(pio.read_exr(tmp_path / d / name)) for d in ("gpu", "cpu"))
+        assert a.shape == b.shape, name
+        rel = np.abs(a - b) / np.maximum(b, 1e-6)
+        assert np.median(rel) < 0.015 and abs(a.mean() / b.mean() - 1) < 0.02, \
+            (name, np.median(rel), a.mean() / b.mean())
+
+
+def test_the_gpu_prefilter_refuses_what_it_cannot_do(tmp_path):
+    p = Probe(np.ones((16, 32, 3), np.float32), "latlong")
+    with pytest.raises(pf.ToolError, match="--lod-bias"):
+        pf.run_prefilter(p, tmp_path / "o", device="gpu", lod_bias=1.0, log=lambda *a: None)
+    for bad in (dict(sample_growth=3), dict(lobes=("blinn",)), dict(samples=0),
+                dict(device="tpu"), dict(ggx=[0, 2.0, 1.0], spec_levels=3)):
+        with pytest.raises(pf.ToolError):
+            pf.run_prefilter(p, tmp_path / "o", log=lambda *a: None, **bad)
+
+
+def test_the_module_prefilter_rejects_bad_levels_with_one_line():
+    import ibl
+    img = np.ones((16, 32, 3), np.float32)
+    for levels, base in (([("ggx", 2.0, 8, 64)], 16), ([("ggx", 0.5, 8, 0)], 16),
+                         ([("blinn", 8.0, 8, 64)], 16), ([("ggx", 0.5, 0, 64)], 16),
+                         ([("phong", float("nan"), 8, 64)], 16), ([], 100000)):
+        with pytest.raises(ibl.Error) as e:
+            ibl.prefilter(img, "latlong", levels, base)
+        assert "\n" not in str(e.value) and "prefilter" in str(e.value), str(e.value)
+    with pytest.raises(ibl.Error, match="layout"):
+        ibl.prefilter(np.ones((16, 16, 3), np.float32), "latlong", [], 16)

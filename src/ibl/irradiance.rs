@@ -28,10 +28,15 @@ impl IrradianceMap {
     /// level above it), into a new cube, leaving out the dominant light's cone `light`
     /// ([`super::ShProjection::light_param`]; w > 1: no light).
     pub fn new(gpu: &crate::gpu::Gpu, source: &EnvCube, light: [f32; 4]) -> IrradianceMap {
+        IrradianceMap::with_face(gpu, source, light, IRRADIANCE_FACE)
+    }
+
+    /// The same into a cube of face `face` (`pytools prefilter --irradiance-size`).
+    pub fn with_face(gpu: &crate::gpu::Gpu, source: &EnvCube, light: [f32; 4], face: u32) -> IrradianceMap {
         let device = &gpu.device;
         let level = (0..source.mip_count).rev().find(|&l| source.level_size(l) >= IRRADIANCE_SOURCE_FACE).unwrap_or(0);
         let src_size = source.level_size(level);
-        let cube = EnvCube::with_mips(device, IRRADIANCE_FACE, 1, source.format);
+        let cube = EnvCube::with_mips(device, face, 1, source.format);
         let module = shader_module(gpu, "irradiance_convolve", source.format);
         let pipeline = crate::gpu::cache::compute_pipeline(
             gpu,
@@ -74,7 +79,7 @@ impl IrradianceMap {
         });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.bind, &[]);
-        let groups = IRRADIANCE_FACE.div_ceil(8);
+        let groups = self.cube.size.div_ceil(8);
         pass.dispatch_workgroups(groups, groups, 6);
     }
 

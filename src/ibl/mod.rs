@@ -9,6 +9,7 @@ pub mod dominant;
 mod ggx;
 mod glossy;
 mod irradiance;
+pub mod ladder;
 mod masked;
 mod mips;
 mod sh;

@@ -227,3 +227,29 @@ def bake(scene: Union[Scene, PathLike]) -> Dict[str, Any]:
 def schema() -> Dict[str, Any]:
     """The scene format's JSON schema (`ibl schema`)."""
     return json.loads(_native.schema())
+
+
+# The layouts as pytools names them (pytools/pytools/layouts.py) → the renderer's names.
+_LAYOUTS = {"cube": "faces", "faces": "faces", "exr_cube": "strip"}
+
+
+def prefilter(image: np.ndarray, layout: str, levels: List[Tuple[str, float, int, int]],
+              base_size: int, irradiance_size: Optional[int] = None,
+              rotation_y_deg: float = 0.0, intensity: float = 1.0
+              ) -> Tuple[List[np.ndarray], Optional[np.ndarray]]:
+    """The renderer's prefilters on the GPU (src/ibl/ladder.rs): `image` (H, W, 3) linear
+    radiance in `layout`, resampled onto a radiance cube of face `base_size`, then each level
+    `(lobe, parameter, face, samples)` — `("mirror", 0, N, 0)`, `("ggx", roughness, N, samples)`
+    or `("phong", shininess, N, samples)` — and the irradiance cube E(n) of face
+    `irradiance_size` if given. Returns (6N, N, 3) float32 GPU cube strips."""
+    img = np.ascontiguousarray(np.asarray(image, dtype=np.float32)[..., :3])
+    h, w = img.shape[:2]
+    strips, irr = _native.prefilter(img.tobytes(), w, h, _LAYOUTS.get(layout, layout),
+                                    float(rotation_y_deg), float(intensity), int(base_size),
+                                    [(str(k), float(p), int(n), int(s)) for k, p, n, s in levels],
+                                    irradiance_size)
+
+    def strip(raw: bytes) -> np.ndarray:
+        n = int(round((len(raw) // 96) ** 0.5))        # 6 faces × n² texels × 16 bytes
+        return np.frombuffer(raw, dtype=np.float32).reshape(6 * n, n, 4)[..., :3]
+    return [strip(s) for s in strips], (strip(irr) if irr is not None else None)
