@@ -81,6 +81,12 @@ override SPHERE_DEPTH: bool = true;
 override WRITE_DISTANCE: bool = false;
 // Steps of `parallax_dir` (docs/reflections.md; 0 = looked up from the capture's centre).
 override PARALLAX_STEPS: u32 = 4u;
+// Exact spheres anti-aliased by their analytic coverage (docs/antialiasing.md, "Analytic
+// coverage"): the camera's single-sample pass. fs_sphere's alpha is the fraction of the pixel
+// the sphere's disc covers, blended over what was drawn behind it (these draws come after the
+// background, back to front), and vs_main moves the bounding mesh's rim out by a pixel and a
+// half on screen so that every pixel the disc touches is shaded.
+override COVERAGE: bool = false;
 
 struct World {
     position: vec3<f32>,
@@ -702,6 +708,19 @@ fn vs_main(vin: Vertex) -> VsOut {
     let w = to_world(vin);
     var out: VsOut;
     out.clip = frame.view_proj * vec4<f32>(w.position, 1.0);
+    if (COVERAGE && object.sphere.w > 0.0) {
+        // the rim's vertices 1.5 px away from the sphere's projected centre (the depth stays the
+        // mesh's); the rest stay, so that the bake's interpolated attributes inside the disc are
+        // where they were
+        let c = frame.view_proj * object.model * vec4<f32>(object.sphere.xyz, 1.0);
+        let away = out.clip.xy / out.clip.w - c.xy / c.w;
+        let px = 3.0 / frame.viewport.zw;   // 1.5 px in NDC units (2 / size a pixel)
+        let len = length(away * frame.viewport.zw);
+        let rim = smoothstep(0.75, 0.95, 1.0 - abs(dot(normalize(w.normal), to_viewer(w.position))));
+        if (len > 0.0 && c.w > 0.0 && out.clip.w > 0.0) {
+            out.clip = vec4<f32>(out.clip.xy + away * frame.viewport.zw / len * px * (rim * out.clip.w), out.clip.zw);
+        }
+    }
     out.world = w.position;
     out.normal = w.normal;
     out.occlusion = w.occlusion;
@@ -815,6 +834,15 @@ fn fs_sphere(in: VsOut) -> SphereOut {
     // misses, where that ray passes closest to it
     let d = normalize(pixel_ray(in.clip.xy));
     let b = dot(d, oc);
+    // COVERAGE: the pixel-centre ray's closest approach h to the centre is r on the
+    // silhouette; h − r over its change per pixel is the signed distance to the edge in pixels,
+    // and a box pixel straddling a straight edge at distance s is ½ − s covered
+    let edge = sqrt(max(dot(oc, oc) - b * b, 0.0)) - r;
+    let edge_per_px = length(vec2<f32>(dpdx(edge), dpdy(edge)));
+    let coverage = select(1.0, clamp(0.5 - edge / max(edge_per_px, 1e-9), 0.0, 1.0), COVERAGE);
+    if (COVERAGE) {
+        mask = select(0u, 1u, coverage > 0.0 && b < 0.0);
+    }
     let t = -b - sqrt(max(b * b - dot(oc, oc) + r * r, 0.0));
     let n = normalize(o + t * d - c);
     let p = c + r * n;
@@ -839,9 +867,9 @@ fn fs_sphere(in: VsOut) -> SphereOut {
     occlusion.a *= live_visibility(p, n);
     let depth = select(in.clip.z, clip.z / clip.w, SPHERE_DEPTH);
     if (LIGHTING == LIGHTING_PBR) {
-        return SphereOut(vec4<f32>(shade_pbr(p, factors_point(n), refl_dx, refl_dy, occlusion, seen.xyz - refl_geometric), 1.0), depth, mask);
+        return SphereOut(vec4<f32>(shade_pbr(p, factors_point(n), refl_dx, refl_dy, occlusion, seen.xyz - refl_geometric), coverage), depth, mask);
     }
-    return SphereOut(vec4<f32>(shade(p, n, env, occlusion), 1.0), depth, mask);
+    return SphereOut(vec4<f32>(shade(p, n, env, occlusion), coverage), depth, mask);
 }
 
 // ---- per-vertex (Gouraud) and per-face (flat) ----

@@ -177,6 +177,9 @@ pub struct Features {
     pub cube_rule: u32,
     /// `[render] parallax_steps`: 0 looks captures up from their centre (no search).
     pub parallax_steps: u32,
+    /// `[render] sphere_coverage`: at one sample a pixel an exact sphere's silhouette is its
+    /// analytic coverage, so the `msaa1` terms do not apply to it (docs/antialiasing.md).
+    pub sphere_coverage: bool,
     /// The occlusion and the light the objects send each other are baked (`occlusion` baked,
     /// or `auto` choosing it: predicted before the bake, which comes after this choice).
     pub baked: bool,
@@ -254,12 +257,14 @@ impl Model {
         let local = f.objects.len() > 1;
         let ss = if s.supersample >= 2 { self.mirror.supersample2 } else { 1.0 };
         let silhouette = 100.0 / o.radius_px.max(1.0);
+        // one sample a pixel aliases the silhouette, unless the sphere's coverage draws it
+        let aliased = s.msaa < 4 && !(o.sphere && s.exact_spheres && f.sphere_coverage);
         if o.pbr {
             let p = &self.pbr;
             let floor = (p.floor + if local { p.floor_local } else { 0.0 })
                 * if s.supersample >= 2 { p.supersample2 } else { 1.0 };
             let mut e2 = floor * floor;
-            if s.msaa < 4 {
+            if aliased {
                 e2 += (p.msaa1 * silhouette * ss).powi(2);
             }
             if o.sphere && !s.exact_spheres {
@@ -285,7 +290,7 @@ impl Model {
             if o.sphere && !s.exact_spheres {
                 terms.push(m.mesh);
             }
-            if s.msaa < 4 {
+            if aliased {
                 terms.push(m.msaa1 * silhouette);
             }
             if s.resolution_scale < 1.0 {
@@ -316,7 +321,7 @@ impl Model {
             };
             let floor = d.floor + d.floor_per_sun_share * f.sun_share + local_floor;
             let mut e2 = floor * floor;
-            if s.msaa < 4 {
+            if aliased {
                 e2 += (d.msaa1 * silhouette * ss).powi(2);
             }
             if o.sphere && !s.exact_spheres {
@@ -717,6 +722,7 @@ pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: 
         moving: !scene.is_static(),
         cube_rule,
         parallax_steps: scene.render.parallax_steps,
+        sphere_coverage: scene.render.sphere_coverage,
         baked: match scene.render.occlusion {
             crate::scene::OcclusionMode::Baked => true,
             crate::scene::OcclusionMode::Auto => {

@@ -233,6 +233,11 @@ impl Prepared {
         } else {
             cube_size
         };
+        // the msaa rule: one sample a pixel where every edge on screen is an exact sphere's,
+        // drawn by its analytic coverage (docs/antialiasing.md, "Analytic coverage")
+        if !scene.render.explicit.msaa && scene::edges_are_analytic(&scene) {
+            scene.render.msaa = 1;
+        }
         let quality = choose_quality(&mut scene, &mut meshes, &loaded, cube_rule, cube_size, cube_fixed)?;
         if quality.mode == "auto" && !cube_fixed && quality.chosen.cube_step != 0 {
             cube_size = quality::cube_size(cube_rule, quality.chosen.cube_step);

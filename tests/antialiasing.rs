@@ -171,9 +171,31 @@ fn cube_size_from_the_probe_keeps_the_background() {
 #[test]
 fn msaa_antialiases_the_silhouette() {
     let gpu = gpu();
-    let (one, _) = measure(&gpu, "aa-msaa1", &black_scene("msaa = 1"));
+    let (one, _) = measure(&gpu, "aa-msaa1", &black_scene("msaa = 1\nsphere_coverage = false"));
     let (four, _) = measure(&gpu, "aa-msaa4", &black_scene("msaa = 4"));
     assert!(four.edge_mean < 0.5 * one.edge_mean, "msaa 4 {four:?} vs 1 {one:?}");
+}
+
+/// One sample a pixel with the sphere's analytic coverage (the default at `msaa = 1`) against
+/// one ray a pixel and against 4× MSAA, on the black sphere's silhouette and on the mirror
+/// sphere: the coverage does what MSAA does on the edge, and the rest of the sphere is unchanged
+/// (docs/antialiasing.md, "Analytic coverage", has the figures).
+#[test]
+fn analytic_coverage_antialiases_exact_spheres_in_one_sample() {
+    let gpu = gpu();
+    let (ray, _) = measure(&gpu, "aa-cov-off", &black_scene("msaa = 1\nsphere_coverage = false"));
+    let (cov, _) = measure(&gpu, "aa-cov-on", &black_scene("msaa = 1"));
+    let (four, _) = measure(&gpu, "aa-cov-msaa4", &black_scene("msaa = 4"));
+    assert!(cov.edge_mean < 0.3 * ray.edge_mean, "coverage {cov:?} vs one ray {ray:?}");
+    assert!(cov.edge_mean < four.edge_mean, "coverage {cov:?} vs msaa 4 {four:?}");
+    assert!(cov.background_median <= ray.background_median * 1.01 + 1e-4, "coverage {cov:?} vs one ray {ray:?}");
+    let (mirror_cov, _) = measure(&gpu, "aa-cov-mirror", &scene("msaa = 1", "", ""));
+    let (mirror_four, _) = measure(&gpu, "aa-cov-mirror4", &scene("msaa = 4", "", ""));
+    assert!(
+        mirror_cov.sphere_mean < 1.1 * mirror_four.sphere_mean,
+        "coverage {mirror_cov:?} vs msaa 4 {mirror_four:?}"
+    );
+    assert!((mirror_cov.sphere_median - mirror_four.sphere_median).abs() < 0.002, "{mirror_cov:?} vs {mirror_four:?}");
 }
 
 /// Supersampling filters the reflection inside the sphere too (MSAA shades once a pixel).
@@ -267,4 +289,61 @@ fn half_resolution_renders_fewer_pixels_and_upsamples() {
     let path = write_scene("aa-scale-ss", &scene("resolution_scale = 0.5\nsupersample = 2", "", ""));
     let e = format!("{:#}", ibl::session::Prepared::load(&path, None).err().expect("must fail"));
     assert!(e.contains("render.resolution_scale"), "{e}");
+}
+
+/// A covered edge blends with what is behind it, whatever the order of the file's objects: a
+/// black sphere in front of a mirror sphere (a white sky, no background), against 4× MSAA at
+/// 2 × 2 supersampling. Drawn front first with its edge blended over the empty target, the
+/// front sphere's edge would be dark where the mirror lies behind it: farther off than one ray
+/// a pixel.
+#[test]
+fn a_covered_edge_blends_with_the_sphere_behind_it() {
+    let gpu = gpu();
+    let toml = |render: &str| {
+        format!(
+            "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\n\
+             width = 96\nheight = 96\n[probe]\ncolor = [1.0, 1.0, 1.0]\n[render]\nbackground = false\n{render}\n\
+             [[materials]]\nname = \"black\"\ndiffuse = [0.0, 0.0, 0.0]\n\
+             [[materials]]\nname = \"mirror\"\ndiffuse = [0.0, 0.0, 0.0]\nreflectivity = 1.0\n\
+             [[objects]]\nshape = \"sphere\"\ncenter = [-0.3, 0.0, 0.6]\nradius = 0.5\nmaterial = \"black\"\n\
+             [[objects]]\nshape = \"sphere\"\ncenter = [0.4, 0.0, -1.0]\nradius = 1.0\nmaterial = \"mirror\"\ncapture = false\n"
+        )
+    };
+    let lum = |f: &ibl::session::Frame| f.rgba.iter().map(|p| luminance(rgb(*p))).collect::<Vec<f32>>();
+    let (_, reference) = render_toml(&gpu, "aa-order-ref", &toml("msaa = 4\nsupersample = 2"));
+    let (_, covered) = render_toml(&gpu, "aa-order-cov", &toml("msaa = 1"));
+    let (_, ray) = render_toml(&gpu, "aa-order-ray", &toml("msaa = 1\nsphere_coverage = false"));
+    let (want, cov, one) = (lum(&reference), lum(&covered), lum(&ray));
+    let err = |got: &[f32]| got.iter().zip(&want).map(|(g, w)| (g - w).abs()).sum::<f32>() / want.len() as f32;
+    let (e_cov, e_ray) = (err(&cov), err(&one));
+    eprintln!("mean |L - L_ref|: coverage {e_cov:.5}, one ray {e_ray:.5}");
+    assert!(e_cov < 0.5 * e_ray, "coverage {e_cov} vs one ray {e_ray}");
+}
+
+/// The msaa rule (docs/antialiasing.md, "Analytic coverage"): `msaa` left out is 1 where every
+/// edge on screen is an exact sphere's, else 4; a file's own `msaa` stays.
+#[test]
+fn msaa_is_left_out_where_every_edge_is_an_exact_spheres() {
+    let msaa = |name: &str, toml: &str| {
+        let path = write_scene(name, toml);
+        ibl::session::Prepared::load(&path, None).unwrap_or_else(|e| panic!("{name}: {e:#}")).scene.render.msaa
+    };
+    assert_eq!(msaa("rule-sphere", &scene("", "", "")), 1, "a mirror sphere alone");
+    assert_eq!(msaa("rule-set", &scene("msaa = 4", "", "")), 4, "the file's msaa");
+    assert_eq!(msaa("rule-off", &scene("sphere_coverage = false", "", "")), 4, "coverage off");
+    assert_eq!(msaa("rule-mesh", &scene("", "", "exact = false")), 4, "a tessellated sphere");
+    // a floor: its far edge in view, or cut by the far plane, is an edge; seen from above, none
+    let floor = |camera: &str, size: f32| {
+        scene("", "", "")
+            .replace("position = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]", camera)
+            .replace("[[objects]]", &format!(
+                "[[objects]]\nshape = \"plane\"\ncenter = [0.0, -1.0, 0.0]\nnormal = [0.0, 1.0, 0.0]\nsize = {size:?}\nmaterial = \"mirror\"\n\n[[objects]]"
+            ))
+    };
+    let side = "position = [0.0, 0.5, 4.0]\nlook_at = [0.0, 0.0, 0.0]";
+    let above = "position = [0.0, 4.0, 0.01]\nlook_at = [0.0, 0.0, 0.0]";
+    assert_eq!(msaa("rule-floor-side", &floor(side, 10.0)), 4, "the floor's far edge");
+    assert_eq!(msaa("rule-floor-far", &floor(side, 10000.0)), 4, "the floor cut by the far plane");
+    assert_eq!(msaa("rule-floor-above", &floor(above, 100.0)), 1, "a floor filling the view");
+    assert_eq!(msaa("rule-floor-above-small", &floor(above, 3.0)), 4, "a floor whose border is in view");
 }

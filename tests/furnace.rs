@@ -19,6 +19,8 @@ color = [0.5, 1.0, 2.0]
 [render]
 # one sample a pixel: these tests check each pixel's shading, and MSAA averages edge pixels
 msaa = 1
+# one ray a pixel: every pixel is the sphere or the empty background, as the closed form
+sphere_coverage = false
 background = false
 [[materials]]
 {material}

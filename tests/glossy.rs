@@ -11,7 +11,7 @@ fn sphere_scene(probe: &str, material: &str, extra: &str) -> String {
     format!(
         "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\nwidth = 64\nheight = 64\n\
          [probe]\n{probe}\n\
-         [render]\nmsaa = 1\nbackground = false\n\
+         [render]\nmsaa = 1\nsphere_coverage = false\nbackground = false\n\
          [[materials]]\nname = \"m\"\ndiffuse = [0.0, 0.0, 0.0]\nreflectivity = 1.0\n{material}\n\
          [[objects]]\nshape = \"sphere\"\nradius = 1.0\nmaterial = \"m\"\ncapture = false\n{extra}"
     )

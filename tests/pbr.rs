@@ -37,7 +37,7 @@ fn sphere_pixels(frame: &ibl::session::Frame, scene: &ibl::scene::Scene) -> Vec<
 fn one_sphere(probe: &str, material: &str) -> String {
     format!(
         "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\nwidth = 64\nheight = 64\n\
-         [probe]\n{probe}\n[render]\nmsaa = 1\nbackground = false\nocclusion = \"none\"\n[post]\nbloom = false\n\
+         [probe]\n{probe}\n[render]\nmsaa = 1\nsphere_coverage = false\nbackground = false\nocclusion = \"none\"\n[post]\nbloom = false\n\
          [[materials]]\nname = \"m\"\nlighting = \"pbr\"\n{material}\n\
          [[objects]]\nshape = \"sphere\"\nradius = 1.0\nmaterial = \"m\"\ncapture = false\n"
     )

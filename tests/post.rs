@@ -23,7 +23,7 @@ fn an_inf_pixel_does_not_spread() {
     let gpu = gpu();
     let scene = |ambient: &str| {
         format!(
-            "{BASE}[render]\nmsaa = 1\n[probe]\npath = \"{}\"\n[ambient]\ncolor = [2.0, 2.0, 2.0]\n[post]\nbloom_threshold = 0.5\nbloom_strength = 0.5\n\
+            "{BASE}[render]\nmsaa = 1\nsphere_coverage = false\n[probe]\npath = \"{}\"\n[ambient]\ncolor = [2.0, 2.0, 2.0]\n[post]\nbloom_threshold = 0.5\nbloom_strength = 0.5\n\
              [[materials]]\nname = \"hot\"\ndiffuse = [0.0, 0.0, 0.0]\nambient = {ambient}\n[[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.2\nmaterial = \"hot\"\n",
             asset("probes/pisa.hdr").display()
         )

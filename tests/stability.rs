@@ -302,6 +302,7 @@ fn radiance_from_1e_minus_6_to_1e6_keeps_the_furnace_identity() {
 color = [{l:e}, {l:e}, {l:e}]
 [render]
 msaa = 1
+sphere_coverage = false
 background = false
 [[materials]]
 name = "m"
@@ -719,7 +720,7 @@ fn a_half_float_cube_clamps_instead_of_overflowing() {
     let gpu = ibl::gpu::Gpu::from_device(&adapter, device, queue);
     assert_eq!(gpu.cube_format, wgpu::TextureFormat::Rgba16Float);
     let toml = format!(
-        "{}[probe]\ncolor = [1e5, 1e5, 1e5]\n[render]\nmsaa = 1\nbackground = false\n\
+        "{}[probe]\ncolor = [1e5, 1e5, 1e5]\n[render]\nmsaa = 1\nsphere_coverage = false\nbackground = false\n\
          [[materials]]\nname = \"m\"\ndiffuse = [0.5, 0.5, 0.5]\nlighting = \"lambert\"\n\
          [[objects]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmaterial = \"m\"\n",
         front_camera(32, 32)

@@ -47,12 +47,15 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
     local = len(f["objects"]) > 1
     ss = model["mirror"]["supersample2"] if s["supersample"] >= 2 else 1.0
     silhouette = 100.0 / max(o["radius_px"], 1.0)
+    # one sample a pixel aliases the silhouette, unless the sphere's coverage draws it
+    aliased = s["msaa"] < 4 and not (o["sphere"] and s["exact_spheres"]
+                                     and f.get("sphere_coverage", False))
     if o.get("pbr"):
         p = model["pbr"]
         floor = (p["floor"] + (p["floor_local"] if local else 0.0)) * \
             (p["supersample2"] if s["supersample"] >= 2 else 1.0)
         e2 = floor * floor
-        if s["msaa"] < 4:
+        if aliased:
             e2 += (p["msaa1"] * silhouette * ss) ** 2
         if o["sphere"] and not s["exact_spheres"]:
             e2 += (p["mesh"] * ss) ** 2
@@ -67,7 +70,7 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
             terms.append(m["taps1"])
         if o["sphere"] and not s["exact_spheres"]:
             terms.append(m["mesh"])
-        if s["msaa"] < 4:
+        if aliased:
             terms.append(m["msaa1"] * silhouette)
         if s["resolution_scale"] < 1.0:
             terms.append(m["half_resolution"])
@@ -82,7 +85,7 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
     local_floor = 0.0 if not local else d["floor_local_baked"] if f.get("baked") else d["floor_local"]
     floor = d["floor"] + d["floor_per_sun_share"] * f["sun_share"] + local_floor
     e2 = floor * floor
-    if s["msaa"] < 4:
+    if aliased:
         e2 += (d["msaa1"] * silhouette * ss) ** 2
     if o["sphere"] and not s["exact_spheres"]:
         e2 += (d["mesh"] * ss) ** 2

@@ -302,6 +302,7 @@ impl CaptureSet {
                 reflection_taps: rs.reflection_taps,
                 specular_samples: rs.specular_samples,
                 parallax_steps: rs.parallax_steps,
+                sphere_coverage: rs.sphere_coverage,
                 live_occlusion,
                 sphere_depth: gpu.sphere_depth(),
             };

@@ -153,8 +153,9 @@ pub struct Renderer {
     live_static: Vec<(bool, bool)>,
     /// The surfaces' textures and bind groups (group 3).
     surfaces: surfaces::Surfaces,
-    /// The blended draws (glTF BLEND), farthest from the camera first: drawn after the opaque
-    /// ones and the background (re-sorted every frame as objects move).
+    /// The draws that may blend (glTF BLEND, and exact spheres: their analytic coverage),
+    /// farthest from the camera first: those a pass blends are drawn after the opaque ones and
+    /// the background (re-sorted every frame as objects move; `PassPipelines::late`).
     blend_order: Vec<usize>,
 }
 
@@ -203,6 +204,7 @@ impl Renderer {
             reflection_taps: rs.reflection_taps,
             specular_samples: rs.specular_samples,
             parallax_steps: rs.parallax_steps,
+            sphere_coverage: rs.sphere_coverage,
             live_occlusion,
             sphere_depth: gpu.sphere_depth(),
         };
@@ -388,7 +390,10 @@ impl Renderer {
             models[d.object].transform_point3(d.centre).distance_squared(eye)
         };
         self.blend_order.clear();
-        self.blend_order.extend((0..self.geometry.draws.len()).filter(|&i| self.geometry.draws[i].pipeline.blend));
+        self.blend_order.extend((0..self.geometry.draws.len()).filter(|&i| {
+            let key = self.geometry.draws[i].pipeline;
+            key.blend || key.variant.is_sphere()
+        }));
         self.blend_order.sort_by(|&a, &b| distance(b).total_cmp(&distance(a)).then(a.cmp(&b)));
         let mut bytes = std::mem::take(&mut self.object_bytes);
         bytes.clear();
@@ -510,7 +515,7 @@ impl Renderer {
             pass.draw_indexed(batch.first_index..batch.first_index + batch.index_count, batch.base_vertex, 0..1);
         };
         for (i, d) in self.geometry.draws.iter().enumerate() {
-            if !d.pipeline.blend {
+            if !pipes.late(d.pipeline) {
                 draw(pass, i);
             }
         }
@@ -521,7 +526,7 @@ impl Renderer {
         pass.set_bind_group(3, self.surfaces.bind(0), &[]);
         pass.draw(0..3, 0..1);
         // then what is blended over it, back to front
-        for &i in &self.blend_order {
+        for &i in self.blend_order.iter().filter(|&&i| pipes.late(self.geometry.draws[i].pipeline)) {
             draw(pass, i);
         }
     }

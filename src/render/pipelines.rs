@@ -193,6 +193,13 @@ pub enum ForwardVariant {
     SphereGlossy,
 }
 
+impl ForwardVariant {
+    /// An exact sphere (fs_sphere in the camera's pass).
+    pub fn is_sphere(self) -> bool {
+        matches!(self, ForwardVariant::Sphere | ForwardVariant::SphereMirror | ForwardVariant::SphereGlossy)
+    }
+}
+
 /// A forward pipeline: the shader variant, the material's reflection model (the `LIGHTING`
 /// pipeline constant) and the surface's sidedness and blending. Only the keys a scene's draws
 /// use are built.
@@ -216,12 +223,21 @@ pub struct PipelineKey {
 pub struct PassPipelines {
     forward: Vec<(PipelineKey, wgpu::RenderPipeline)>,
     pub background: wgpu::RenderPipeline,
+    /// Exact spheres blend their analytic coverage: they are drawn after the background, with
+    /// the blended draws, back to front ([`PassPipelines::late`]).
+    pub coverage: bool,
 }
 
 impl PassPipelines {
     /// The pipeline for `key`; it was built when the pipelines were, for every draw's key.
     pub fn forward(&self, key: PipelineKey) -> &wgpu::RenderPipeline {
         &self.forward.iter().find(|(k, _)| *k == key).expect("a pipeline is built for every draw's key").1
+    }
+
+    /// A draw of `key` comes after the background, back to front: it blends over what is behind
+    /// it (glTF BLEND, or an exact sphere's coverage).
+    pub fn late(&self, key: PipelineKey) -> bool {
+        key.blend || (self.coverage && key.variant.is_sphere())
     }
 }
 
@@ -239,6 +255,9 @@ pub struct Specialisation {
     /// Steps of the distance-impostor lookup of live captures (`[render] parallax_steps`,
     /// shaders/forward.wgsl `parallax_dir`).
     pub parallax_steps: u32,
+    /// `[render] sphere_coverage`: exact spheres of a single-sample camera pass blend their
+    /// analytic coverage (shaders/forward.wgsl `COVERAGE`).
+    pub sphere_coverage: bool,
 }
 
 impl PassPipelines {
@@ -254,6 +273,9 @@ impl PassPipelines {
         keys: &[PipelineKey],
     ) -> PassPipelines {
         let samples = spec.samples;
+        // exact spheres of the camera's single-sample pass blend their analytic coverage
+        let coverage = !mirrored && samples == 1 && spec.sphere_coverage;
+        let covered = |key: PipelineKey| coverage && key.variant.is_sphere();
         let constants = |(mirror, glossy): (bool, bool), key: PipelineKey| {
             [
                 ("DIFFUSE_MODE", spec.diffuse_mode as f64),
@@ -271,6 +293,7 @@ impl PassPipelines {
                 ("WRITE_DISTANCE", mirrored as u32 as f64),
                 // a mirror seen in a capture is small there: its own lookups stay uncorrected
                 ("PARALLAX_STEPS", if mirrored { 0.0 } else { spec.parallax_steps as f64 }),
+                ("COVERAGE", covered(key) as u32 as f64),
             ]
         };
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
@@ -304,7 +327,7 @@ impl PassPipelines {
                 dst_factor: wgpu::BlendFactor::One,
                 operation: wgpu::BlendOperation::Add,
             };
-            let blend = key.blend.then_some(if mirrored {
+            let blend = (key.blend || covered(key)).then_some(if mirrored {
                 wgpu::BlendState { color: wgpu::BlendState::ALPHA_BLENDING.color, alpha: keep_alpha }
             } else {
                 wgpu::BlendState::ALPHA_BLENDING
@@ -405,6 +428,6 @@ impl PassPipelines {
             };
             forward_pipes.push((key, forward(vs, fs, &constants(mirror, key), key)));
         }
-        PassPipelines { forward: forward_pipes, background }
+        PassPipelines { forward: forward_pipes, background, coverage }
     }
 }

@@ -25,7 +25,7 @@ use glam::{Mat4, Vec3};
 pub use crate::codes::{DiffuseMethod, LightingModel, ToneMapper};
 pub use crate::error::SceneError;
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
-pub use framing::{bounding_spheres, framing_warnings};
+pub use framing::{bounding_spheres, edges_are_analytic, framing_warnings};
 pub use gltf_import::{camera_names, material_names};
 pub use gltf_report::{gltf_reports, GltfReport, ImageReport};
 pub use mesh::{
@@ -610,6 +610,9 @@ pub struct RenderSettings {
     /// Steps of the distance-impostor lookup of live captures (0 = looked up from the capture's
     /// centre, as if what it shows were infinitely far; docs/reflections.md).
     pub parallax_steps: u32,
+    /// Exact spheres in a single-sample camera pass are anti-aliased by their analytic pixel
+    /// coverage (docs/antialiasing.md, "Analytic coverage"); false: one ray a pixel.
+    pub sphere_coverage: bool,
     /// Take a probe's dominant light (a small bright sun) out of the SH and shade it as a
     /// directional light (src/ibl/dominant.rs, docs/stability.md).
     pub dominant_light: bool,
@@ -700,6 +703,7 @@ impl Default for RenderSettings {
             reflection_taps: d.uint("reflection_taps"),
             specular_samples: d.uint("specular_samples"),
             parallax_steps: d.uint("parallax_steps"),
+            sphere_coverage: d.boolean("sphere_coverage"),
             dominant_light: d.boolean("dominant_light"),
             resolution_scale: d.float("resolution_scale") as f32,
             quality: d.choice("quality", Quality::from_file_name),

@@ -403,6 +403,7 @@ impl Checker<'_> {
             reflection_taps: self.uint(&at, "reflection_taps", r.reflection_taps)?,
             specular_samples: self.uint(&at, "specular_samples", r.specular_samples)?,
             parallax_steps: self.uint(&at, "parallax_steps", r.parallax_steps)?,
+            sphere_coverage: self.boolean(&at, "sphere_coverage", r.sphere_coverage)?,
             dominant_light: self.boolean(&at, "dominant_light", r.dominant_light)?,
             resolution_scale: self.float(&at, "resolution_scale", r.resolution_scale)?,
             quality: self.choice(&at, "quality", r.quality, Quality::from_file_name)?,
