@@ -184,8 +184,8 @@ fn render_targets_and_captures_past_the_gpu_memory_budget_are_refused_before_all
     assert!(e.contains("64 live captures") && e.contains("capture_points[0] 1024²"), "{e}");
     assert!(e.contains("over the limit of 4.00 GiB"), "{e}");
     // an 8192² camera (lavapipe's largest texture) with 4x MSAA: 8 GiB of targets
-    let text =
-        scene_text("color = [1.0, 1.0, 1.0]", "").replace("width = 64\nheight = 64", "width = 8192\nheight = 8192");
+    let text = scene_text("color = [1.0, 1.0, 1.0]", "[render]\nmsaa = 4\n")
+        .replace("width = 64\nheight = 64", "width = 8192\nheight = 8192");
     let e = upload("hostile-camera-memory", &text).expect_err("refused");
     assert!(e.contains("camera 8192x8192 with 4 samples") && e.contains("render.msaa"), "{e}");
     // what fits is not refused: two capture points at 256²

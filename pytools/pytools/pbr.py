@@ -184,7 +184,7 @@ def compare(ibl, probe, kind, roughness: float, work: Path, size: int = 128, log
 
 
 def accuracy(ibl, work: Path, probes=HELD_OUT, roughness=ROUGHNESS, kinds=("metal", "dielectric"),
-             size: int = 128, log=print) -> list:
+             size: int = 128, render_keys: str = "", log=print) -> list:
     """Every probe (reduced to REDUCED_WIDTH) × kind × roughness: docs/pbr.md's table."""
     rows = []
     root = Path(__file__).resolve().parents[2]
@@ -195,7 +195,7 @@ def accuracy(ibl, work: Path, probes=HELD_OUT, roughness=ROUGHNESS, kinds=("meta
         small = reduce_latlong(src, work / "probes" / f"{src.stem}-{REDUCED_WIDTH}.exr")
         for kind in kinds:
             for r in roughness:
-                row = compare(ibl, small, kind, r, work, size)
+                row = compare(ibl, small, kind, r, work, size, render_keys=render_keys)
                 rows.append(row)
                 log(f"[{len(rows)}/{total}, {time.perf_counter() - t0:.0f} s] {src.name} {kind} "
                     f"r={r:g}: median {100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %")
@@ -206,7 +206,11 @@ def accuracy(ibl, work: Path, probes=HELD_OUT, roughness=ROUGHNESS, kinds=("meta
 def cmd_pbr_accuracy(a):
     ibl = ibl_cli.find(a.ibl)
     roughness = [float(x) for x in a.roughness.split(",")]
-    rows = accuracy(ibl, Path(a.work), roughness=roughness, size=a.size, log=cli.log)
+    kinds = tuple(a.kinds.split(","))
+    if not set(kinds) <= {"metal", "dielectric"}:
+        raise ToolError(f"--kinds must name metal and/or dielectric, got {a.kinds}")
+    rows = accuracy(ibl, Path(a.work), roughness=roughness, kinds=kinds, size=a.size,
+                    render_keys="\n".join(a.render), log=cli.log)
     text = json.dumps(rows, indent=1)
     if a.json:
         Path(a.json).write_text(text + "\n")
@@ -224,4 +228,8 @@ def add_arguments(sub):
     s.add_argument("--size", type=int, default=128, help="image edge in pixels")
     s.add_argument("--json", help="also write the rows here")
     s.add_argument("--ibl", default=None)
+    s.add_argument("--kinds", default="metal,dielectric", help="metal, dielectric or both")
+    s.add_argument("--render", action="append", default=[], metavar="KEY = VALUE",
+                   help="a line for the spheres' [render] table, e.g. 'specular_samples = 256' "
+                        "(repeatable)")
     s.set_defaults(fn=cmd_pbr_accuracy)
