@@ -184,6 +184,8 @@ fn msaa_antialiases_the_silhouette() {
 fn analytic_coverage_antialiases_exact_spheres_in_one_sample() {
     let gpu = gpu();
     let (ray, _) = measure(&gpu, "aa-cov-off", &black_scene("msaa = 1\nsphere_coverage = false"));
+    let (session, _) = render_toml(&gpu, "aa-cov-report", &black_scene("msaa = 1"));
+    assert!(session.renderer.antialiasing.sphere_coverage, "frame.json says the coverage is drawn");
     let (cov, _) = measure(&gpu, "aa-cov-on", &black_scene("msaa = 1"));
     let (four, _) = measure(&gpu, "aa-cov-msaa4", &black_scene("msaa = 4"));
     assert!(cov.edge_mean < 0.3 * ray.edge_mean, "coverage {cov:?} vs one ray {ray:?}");

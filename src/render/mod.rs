@@ -64,6 +64,9 @@ pub struct AntialiasingReport {
     pub anisotropy: u32,
     /// Exact (ray-cast) spheres among the draws.
     pub exact_spheres: usize,
+    /// The exact spheres' edges are their analytic coverage (one sample a pixel and
+    /// `sphere_coverage`; docs/antialiasing.md, "Analytic coverage").
+    pub sphere_coverage: bool,
 }
 
 impl AntialiasingReport {
@@ -76,6 +79,7 @@ impl AntialiasingReport {
             resolve,
             anisotropy: rs.anisotropy,
             exact_spheres,
+            sphere_coverage: samples == 1 && rs.sphere_coverage && exact_spheres > 0,
         }
     }
 }
