@@ -12,8 +12,9 @@
 #   bash scripts/peer-bench.sh [SCENE] [--width W --height H --frames N --rounds R --json OUT]
 #
 # Ours is measured twice: as the scene file asks (its [render] and [post] and their defaults:
-# on assets/dynamic.toml that is 4x MSAA) and with the peer's anti-aliasing
-# (`--set render.msaa=1`). Prints the ratios ours / theirs. Sets up pygfx in .venv-peer and
+# on assets/dynamic.toml one sample a pixel with the spheres' and the floor's analytic coverage,
+# docs/antialiasing.md) and with the peer's anti-aliasing, none
+# (`--set render.msaa=1 --set render.sphere_coverage=false`). Prints the ratios ours / theirs. Sets up pygfx in .venv-peer and
 # filly in .venv-filly (pinned versions) and builds ibl when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -49,7 +50,7 @@ for r in $(seq 1 "$rounds"); do
   echo "peer-bench: round $r/$rounds" >&2
   "$ibl" bench "$scene" --frames "$frames" --width "$width" --height "$height" --json "$tmp/ours_$r.json" >/dev/null
   "$ibl" bench "$scene" --frames "$frames" --width "$width" --height "$height" --set render.msaa=1 \
-    --json "$tmp/ours_noaa_$r.json" >/dev/null
+    --set render.sphere_coverage=false --json "$tmp/ours_noaa_$r.json" >/dev/null
   .venv-peer/bin/python scripts/peer_pygfx.py "$scene" --frames "$frames" --width "$width" --height "$height" \
     > "$tmp/theirs_$r.json" 2>/dev/null
   .venv-filly/bin/python scripts/peer_filly_scene.py "$scene" --frames "$frames" --width "$width" --height "$height" \
@@ -91,7 +92,7 @@ print(f"  Filament, 4x MSAA            {fil:7.1f} ms {cpu['filament']:7.1f} ms")
 print(f"  Filament, no AA              {fil_noaa:7.1f} ms {cpu['filament_noaa']:7.1f} ms")
 print(f"  ours / pygfx: {rep['ratio']:.2f} as asked, {rep['ratio_no_aa']:.2f} without AA (wall); "
       f"{rep['cpu_ratio_pygfx_no_aa']:.2f} without AA (cpu)")
-print(f"  ours / Filament: {rep['ratio_filament']:.2f} at 4x MSAA, {rep['ratio_filament_no_aa']:.2f} without AA (wall); "
+print(f"  ours / Filament: {rep['ratio_filament']:.2f} as asked against its 4x MSAA, {rep['ratio_filament_no_aa']:.2f} without AA (wall); "
       f"{rep['cpu_ratio_filament']:.2f} and {rep['cpu_ratio_filament_no_aa']:.2f} (cpu)")
 if out:
     with open(out, "w") as fh:

@@ -36,6 +36,10 @@ struct Object {
     sphere: vec4<f32>,           // exact spheres: rest centre (xyz) and radius (w); else unused
     occlusion: vec4<f32>,        // x: 1 = take the static occluders live (no bake of them); y: 1 = none at all
     capture: vec4<f32>,          // the live capture it reads: centre (xyz), w 1 (0: the static probe)
+    // a plane's square: s = dot(plane_u.xyz, p_rest) + plane_u.w is −1 … 1 across it, t the
+    // same with plane_v (COVERAGE); zero for other draws
+    plane_u: vec4<f32>,
+    plane_v: vec4<f32>,
 }
 @group(1) @binding(0) var<uniform> object: Object;
 // The planes' baked grids side by side (src/render/mesh.rs OcclusionAtlas): rgb the local
@@ -85,7 +89,8 @@ override PARALLAX_STEPS: u32 = 4u;
 // coverage"): the camera's single-sample pass. fs_sphere's alpha is the fraction of the pixel
 // the sphere's disc covers, blended over what was drawn behind it (these draws come after the
 // background, back to front), and vs_main moves the bounding mesh's rim out by a pixel and a
-// half on screen so that every pixel the disc touches is shaded.
+// half on screen so that every pixel the disc touches is shaded. A plane's square (fs_phong)
+// the same at its border (`plane_coverage`; planes are drawn first of these).
 override COVERAGE: bool = false;
 
 struct World {
@@ -701,6 +706,23 @@ struct VsOut {
     @location(5) uv: vec4<f32>,
     @location(6) tangent: vec4<f32>,
     @location(7) color: vec4<f32>,
+    @location(9) plane_st: vec2<f32>,   // a plane's (s, t) (COVERAGE; else 0)
+}
+
+// Is the draw a plane whose border COVERAGE draws?
+fn is_plane() -> bool {
+    return COVERAGE && dot(object.plane_u.xyz, object.plane_u.xyz) > 0.0;
+}
+
+// The fraction of the pixel a plane's square covers: per axis ½ + (1 − |s|) / |∇s| (the signed
+// distance to that edge in pixels, as for a sphere's silhouette), the two axes multiplied (a
+// corner's box filter). Called in uniform control flow (screen derivatives).
+fn plane_coverage(st: vec2<f32>) -> f32 {
+    let ds = length(vec2<f32>(dpdx(st.x), dpdy(st.x)));
+    let dt = length(vec2<f32>(dpdx(st.y), dpdy(st.y)));
+    let cs = clamp(0.5 + (1.0 - abs(st.x)) / max(ds, 1e-9), 0.0, 1.0);
+    let ct = clamp(0.5 + (1.0 - abs(st.y)) / max(dt, 1e-9), 0.0, 1.0);
+    return cs * ct;
 }
 
 @vertex
@@ -719,6 +741,27 @@ fn vs_main(vin: Vertex) -> VsOut {
         let rim = smoothstep(0.75, 0.95, 1.0 - abs(dot(normalize(w.normal), to_viewer(w.position))));
         if (len > 0.0 && c.w > 0.0 && out.clip.w > 0.0) {
             out.clip = vec4<f32>(out.clip.xy + away * frame.viewport.zw / len * px * (rim * out.clip.w), out.clip.zw);
+        }
+    }
+    if (is_plane()) {
+        // the border's vertices 1.5 px outwards on screen, along the square's own outward
+        // direction (s or t = ±1; a corner both), and (s, t) carried along by as much, so that
+        // every pixel the square touches is shaded and knows how far outside it lies
+        let st = vec2<f32>(dot(object.plane_u.xyz, vin.position) + object.plane_u.w,
+                           dot(object.plane_v.xyz, vin.position) + object.plane_v.w);
+        out.plane_st = st;
+        let edge = select(vec2<f32>(0.0), sign(st), abs(st) > vec2<f32>(0.999));
+        if (any(edge != vec2<f32>(0.0)) && out.clip.w > 0.0) {
+            // a small step outwards in the rest frame, and where it lands on screen
+            let step = 1e-3 * normalize(edge.x * object.plane_u.xyz + edge.y * object.plane_v.xyz);
+            let ahead = frame.view_proj * (object.model * vec4<f32>(vin.position + step, 1.0));
+            let shift = ahead.xy / ahead.w - out.clip.xy / out.clip.w;   // NDC
+            let len = length(shift * frame.viewport.zw * 0.5);   // pixels the step moves
+            if (ahead.w > 0.0 && len > 0.0) {
+                let k = 1.5 / len;
+                out.clip = vec4<f32>(out.clip.xy + shift * (k * out.clip.w), out.clip.zw);
+                out.plane_st = st + k * vec2<f32>(dot(object.plane_u.xyz, step), dot(object.plane_v.xyz, step));
+            }
         }
     }
     out.world = w.position;
@@ -744,6 +787,11 @@ fn fs_phong(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<
     // neighbour's silhouette, and its differences there would blur the neighbour across it
     let r_dx = dpdx(r_geometric);
     let r_dy = dpdy(r_geometric);
+    // a plane's border: the fraction of the pixel its square covers (1 elsewhere)
+    let cover = select(1.0, plane_coverage(in.plane_st), is_plane());
+    if (cover <= 0.0) {
+        discard;
+    }
     var env = vec3<f32>(0.0);
     if (MIRROR) {
         env = seen_radiance(seen, r_geometric, r_dx, r_dy);
@@ -757,9 +805,9 @@ fn fs_phong(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<
         }
         let blended = surface.flags.y == 2u;
         let alpha = target_alpha(select(1.0, pt.alpha, blended), blended, in.clip);
-        return vec4<f32>(shade_pbr(in.world, pt, r_dx, r_dy, occlusion, seen.xyz - r_geometric), alpha);
+        return vec4<f32>(shade_pbr(in.world, pt, r_dx, r_dy, occlusion, seen.xyz - r_geometric), alpha * cover);
     }
-    return vec4<f32>(shade(in.world, select(-in.normal, in.normal, front), env, occlusion), target_alpha(1.0, false, in.clip));
+    return vec4<f32>(shade(in.world, select(-in.normal, in.normal, front), env, occlusion), target_alpha(cover, false, in.clip));
 }
 
 // ---- exact spheres ----

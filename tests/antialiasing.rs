@@ -344,8 +344,46 @@ fn msaa_is_left_out_where_every_edge_is_an_exact_spheres() {
     };
     let side = "position = [0.0, 0.5, 4.0]\nlook_at = [0.0, 0.0, 0.0]";
     let above = "position = [0.0, 4.0, 0.01]\nlook_at = [0.0, 0.0, 0.0]";
-    assert_eq!(msaa("rule-floor-side", &floor(side, 10.0)), 4, "the floor's far edge");
+    assert_eq!(msaa("rule-floor-side", &floor(side, 10.0)), 1, "the floor's far edge is its coverage");
     assert_eq!(msaa("rule-floor-far", &floor(side, 10000.0)), 4, "the floor cut by the far plane");
     assert_eq!(msaa("rule-floor-above", &floor(above, 100.0)), 1, "a floor filling the view");
-    assert_eq!(msaa("rule-floor-above-small", &floor(above, 3.0)), 4, "a floor whose border is in view");
+    let gouraud = floor(side, 10.0).replace("reflectivity = 1.0", "reflectivity = 1.0\nshading = \"gouraud\"");
+    assert_eq!(msaa("rule-floor-gouraud", &gouraud), 4, "a Gouraud-shaded floor's edge");
+}
+
+/// A plane's border at one sample a pixel with its analytic coverage, against one ray a pixel
+/// and 4× MSAA: a black square seen at an angle in front of the probe, the reference the same
+/// frame at 4× MSAA and 4 × 4 supersampling (64 samples a pixel). The pixels compared are those
+/// where one ray a pixel and the reference differ (the border's).
+#[test]
+fn a_planes_border_is_drawn_by_its_coverage() {
+    let gpu = gpu();
+    let toml = |render: &str| {
+        format!(
+            "[camera]\nposition = [0.3, 1.2, 3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 40.0\nwidth = 128\nheight = 96\n\
+             [probe]\npath = \"{}\"\n[render]\n{render}\n\
+             [[materials]]\nname = \"black\"\ndiffuse = [0.0, 0.0, 0.0]\n\
+             [[objects]]\nshape = \"plane\"\ncenter = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.97, 0.243]\nsize = 2.0\nmaterial = \"black\"\n",
+            asset("probes/pisa.hdr").display()
+        )
+    };
+    let lum = |f: &ibl::session::Frame| f.rgba.iter().map(|p| luminance(rgb(*p))).collect::<Vec<f32>>();
+    let (_, reference) = render_toml(&gpu, "aa-plane-ref", &toml("msaa = 4\nsupersample = 4"));
+    let (session, covered) = render_toml(&gpu, "aa-plane-cov", &toml("msaa = 1"));
+    let (_, ray) = render_toml(&gpu, "aa-plane-ray", &toml("msaa = 1\nsphere_coverage = false"));
+    let (_, four) = render_toml(&gpu, "aa-plane-msaa4", &toml("msaa = 4"));
+    assert_eq!(session.scene.render.msaa, 1);
+    let (want, cov, one, four) = (lum(&reference), lum(&covered), lum(&ray), lum(&four));
+    let border: Vec<usize> = (0..want.len()).filter(|&i| (one[i] - want[i]).abs() > 0.02 * want[i].max(0.05)).collect();
+    assert!(border.len() > 100, "{} border pixels", border.len());
+    let err = |got: &[f32]| {
+        border.iter().map(|&i| (got[i] - want[i]).abs() / want[i].max(0.05)).sum::<f32>() / border.len() as f32
+    };
+    let (e_cov, e_ray, e_four) = (err(&cov), err(&one), err(&four));
+    eprintln!(
+        "border mean relative error: coverage {e_cov:.4}, one ray {e_ray:.4}, 4x MSAA {e_four:.4} ({} px)",
+        border.len()
+    );
+    assert!(e_cov < 0.4 * e_ray, "coverage {e_cov} vs one ray {e_ray}");
+    assert!(e_cov < 1.2 * e_four, "coverage {e_cov} vs 4x MSAA {e_four}");
 }

@@ -143,6 +143,8 @@ pub struct Draw {
     pub batch: MeshBatch,
     /// Exact sphere (rest centre, radius) drawn by ray casting on the bounding mesh.
     pub sphere: Option<(Vec3, f32)>,
+    /// A plane's square (its border drawn by its analytic coverage at one sample a pixel).
+    pub plane: Option<crate::scene::PlaneSquare>,
     /// Its surface's bind group (src/render/surfaces.rs; 0: untextured).
     pub surface: usize,
     /// The mean of its vertices in the rest pose: where blended draws are sorted from.
@@ -209,6 +211,7 @@ impl SceneGeometry {
             let pipeline = PipelineKey {
                 variant,
                 lighting,
+                plane: m.plane.is_some() && variant.is_phong(),
                 double_sided: surface.is_some_and(|s| s.double_sided),
                 blend: surface.is_some_and(|s| s.alpha == crate::scene::textures::AlphaMode::Blend),
                 mask: surface.is_some_and(|s| matches!(s.alpha, crate::scene::textures::AlphaMode::Mask(_))),
@@ -221,6 +224,7 @@ impl SceneGeometry {
                 pipeline,
                 batch,
                 sphere: m.sphere,
+                plane: m.plane.filter(|_| variant.is_phong()),
                 surface: 0,
                 centre,
                 capture_batch,

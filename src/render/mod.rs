@@ -157,8 +157,8 @@ pub struct Renderer {
     live_static: Vec<(bool, bool)>,
     /// The surfaces' textures and bind groups (group 3).
     surfaces: surfaces::Surfaces,
-    /// The draws that may blend (glTF BLEND, and exact spheres: their analytic coverage),
-    /// farthest from the camera first: those a pass blends are drawn after the opaque ones and
+    /// The draws that may blend (glTF BLEND, and exact spheres and planes: their analytic
+    /// coverage), planes first, then farthest from the camera first: those a pass blends are drawn after the opaque ones and
     /// the background (re-sorted every frame as objects move; `PassPipelines::late`).
     blend_order: Vec<usize>,
 }
@@ -396,9 +396,12 @@ impl Renderer {
         self.blend_order.clear();
         self.blend_order.extend((0..self.geometry.draws.len()).filter(|&i| {
             let key = self.geometry.draws[i].pipeline;
-            key.blend || key.variant.is_sphere()
+            key.blend || key.variant.is_sphere() || key.plane
         }));
-        self.blend_order.sort_by(|&a, &b| distance(b).total_cmp(&distance(a)).then(a.cmp(&b)));
+        // planes first (what stands on them blends over them), then back to front
+        let plane = |i: usize| !self.geometry.draws[i].pipeline.plane;
+        self.blend_order
+            .sort_by(|&a, &b| plane(a).cmp(&plane(b)).then(distance(b).total_cmp(&distance(a))).then(a.cmp(&b)));
         let mut bytes = std::mem::take(&mut self.object_bytes);
         bytes.clear();
         for (d, &live) in self.geometry.draws.iter().zip(&self.live_static) {
@@ -410,7 +413,14 @@ impl Renderer {
                 EnvSource::Nearest => self.nearest_capture(d.object).map(|k| self.capture_positions[k]),
             }
             .filter(|_| scene.render.parallax_steps > 0);
-            let u = ObjectUniform::new(self.models[d.object], &scene.materials[d.material], d.sphere, live, capture);
+            let u = ObjectUniform::new(
+                self.models[d.object],
+                &scene.materials[d.material],
+                d.sphere,
+                d.plane,
+                live,
+                capture,
+            );
             uniforms::push_slot(&mut bytes, &u);
         }
         self.object_bytes = bytes;

@@ -198,6 +198,11 @@ impl ForwardVariant {
     pub fn is_sphere(self) -> bool {
         matches!(self, ForwardVariant::Sphere | ForwardVariant::SphereMirror | ForwardVariant::SphereGlossy)
     }
+
+    /// A mesh shaded per pixel (fs_phong).
+    pub fn is_phong(self) -> bool {
+        matches!(self, ForwardVariant::Phong | ForwardVariant::PhongMirror | ForwardVariant::PhongGlossy)
+    }
 }
 
 /// A forward pipeline: the shader variant, the material's reflection model (the `LIGHTING`
@@ -207,6 +212,8 @@ impl ForwardVariant {
 pub struct PipelineKey {
     pub variant: ForwardVariant,
     pub lighting: LightingModel,
+    /// A plane shaded per pixel: its border may be drawn by its analytic coverage.
+    pub plane: bool,
     /// glTF `doubleSided`: no culling (the shader flips the normal on back faces).
     pub double_sided: bool,
     /// glTF `alphaMode` BLEND: blended over what is behind, no depth write.
@@ -223,7 +230,7 @@ pub struct PipelineKey {
 pub struct PassPipelines {
     forward: Vec<(PipelineKey, wgpu::RenderPipeline)>,
     pub background: wgpu::RenderPipeline,
-    /// Exact spheres blend their analytic coverage: they are drawn after the background, with
+    /// Exact spheres and planes blend their analytic coverage: they are drawn after the background, with
     /// the blended draws, back to front ([`PassPipelines::late`]).
     pub coverage: bool,
 }
@@ -237,7 +244,7 @@ impl PassPipelines {
     /// A draw of `key` comes after the background, back to front: it blends over what is behind
     /// it (glTF BLEND, or an exact sphere's coverage).
     pub fn late(&self, key: PipelineKey) -> bool {
-        key.blend || (self.coverage && key.variant.is_sphere())
+        key.blend || (self.coverage && (key.variant.is_sphere() || key.plane))
     }
 }
 
@@ -275,7 +282,7 @@ impl PassPipelines {
         let samples = spec.samples;
         // exact spheres of the camera's single-sample pass blend their analytic coverage
         let coverage = !mirrored && samples == 1 && spec.sphere_coverage;
-        let covered = |key: PipelineKey| coverage && key.variant.is_sphere();
+        let covered = |key: PipelineKey| coverage && (key.variant.is_sphere() || key.plane);
         let constants = |(mirror, glossy): (bool, bool), key: PipelineKey| {
             [
                 ("DIFFUSE_MODE", spec.diffuse_mode as f64),

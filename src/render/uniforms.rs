@@ -132,6 +132,11 @@ pub struct ObjectUniform {
     /// The live capture the draw reads: its centre and w = 1 (shaders/forward.wgsl
     /// `parallax_dir`); w = 0 for the static probe.
     pub capture: [f32; 4],
+    /// A plane's square as two rest-space planes: s = dot(xyz, p) + w is −1 … 1 across it along
+    /// u, t the same along v (shaders/forward.wgsl `plane_st`); zero for other draws.
+    pub plane_u: [f32; 4],
+    /// See `plane_u`.
+    pub plane_v: [f32; 4],
 }
 
 impl ObjectUniform {
@@ -139,9 +144,13 @@ impl ObjectUniform {
         model: Mat4,
         material: &Material,
         sphere: Option<(Vec3, f32)>,
+        plane: Option<crate::scene::PlaneSquare>,
         (live_static, no_live): (bool, bool),
         capture: Option<Vec3>,
     ) -> ObjectUniform {
+        // s = 2 u·(p − c) / size
+        let axis =
+            |a: Vec3| plane.map_or([0.0; 4], |q| (2.0 / q.size * a).extend(-2.0 / q.size * a.dot(q.center)).to_array());
         ObjectUniform {
             model: model.to_cols_array_2d(),
             normal_model: model.inverse().transpose().to_cols_array_2d(),
@@ -149,6 +158,8 @@ impl ObjectUniform {
             sphere: sphere.map_or([0.0; 4], |(c, r)| c.extend(r).to_array()),
             occlusion: [live_static as u32 as f32, no_live as u32 as f32, 0.0, 0.0],
             capture: capture.map_or([0.0; 4], |c| c.extend(1.0).to_array()),
+            plane_u: axis(plane.map_or(Vec3::ZERO, |q| q.u)),
+            plane_v: axis(plane.map_or(Vec3::ZERO, |q| q.v)),
         }
     }
 }
@@ -290,7 +301,16 @@ mod layout_tests {
             emissive
         });
         assert_wgsl_layout("forward", "Material", size_of::<MaterialGpu>(), f);
-        let f = crate::field_offsets!(ObjectUniform { model, normal_model, material, sphere, occlusion, capture });
+        let f = crate::field_offsets!(ObjectUniform {
+            model,
+            normal_model,
+            material,
+            sphere,
+            occlusion,
+            capture,
+            plane_u,
+            plane_v
+        });
         assert_wgsl_layout("forward", "Object", size_of::<ObjectUniform>(), f);
     }
 

@@ -192,35 +192,36 @@ fn crosses_in_view(scene: &Scene, meshes: &[Mesh], object: usize, depth: f32) ->
     })
 }
 
-/// Every edge the camera sees is an exact sphere's, which a single-sample camera pass draws
-/// by its analytic coverage (docs/antialiasing.md, "Analytic coverage"): `sphere_coverage` is
-/// on, every object is a sphere drawn exact or a still plane whose border lies outside the view
-/// (a glTF model, a moving plane or a visible plane edge needs MSAA). The msaa rule: `[render]
-/// msaa` left out is then 1, else 4 (4× MSAA would buy such a frame nothing but its cost).
+/// Every edge the camera sees is drawn by its analytic coverage in a single-sample camera pass
+/// (docs/antialiasing.md, "Analytic coverage"): `sphere_coverage` is on, and every object is a
+/// sphere drawn exact or a plane shaded per pixel (`shading = "phong"`) that the far plane does
+/// not cut (the cut would be an edge of its own). A glTF model, or a flat- or Gouraud-shaded
+/// plane, needs MSAA. The msaa rule: `[render] msaa` left out is then 1, else 4 (4× MSAA would
+/// buy such a frame nothing but its cost).
 pub fn edges_are_analytic(scene: &Scene) -> bool {
     if !scene.render.sphere_coverage {
         return false;
     }
     let view_proj = scene.camera.proj() * scene.camera.view();
-    // in view across, and in front of the near plane; beyond the far plane counts too (the plane
-    // is cut there, and the cut is an edge)
-    let on_screen = |p: Vec3| {
+    // across the view and beyond the far plane: where the far plane cuts the square
+    let beyond_far = |p: Vec3| {
         let c = view_proj * p.extend(1.0);
-        c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z >= 0.0
+        c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z > c.w
     };
     scene.objects.iter().enumerate().all(|(i, o)| match o.shape {
         Shape::Sphere { exact, .. } => exact,
         Shape::Plane { center, normal, size, .. } => {
+            let per_pixel = o.material.is_some_and(|m| scene.materials[m].shading == super::ShadingMode::Phong);
             let (u, v) = super::mesh::plane_axes(normal);
             let model = scene.object_transform(i, 0.0);
-            let corner = |s: f32, t: f32| model.transform_point3(center + size * (s * u + t * v));
-            let corners = [corner(-0.5, -0.5), corner(0.5, -0.5), corner(0.5, 0.5), corner(-0.5, 0.5)];
-            // the border, 256 points an edge: a pixel-wide piece of it on screen is an edge
-            let border_seen = (0..4).any(|k| {
-                let (a, b) = (corners[k], corners[(k + 1) % 4]);
-                (0..=256).any(|j| on_screen(a.lerp(b, j as f32 / 256.0)))
+            // a 65 × 65 grid over the square: a far plane that cuts it cuts one of them
+            let cut = (0..=64).any(|a| {
+                (0..=64).any(|b| {
+                    let (s, t) = (a as f32 / 64.0 - 0.5, b as f32 / 64.0 - 0.5);
+                    beyond_far(model.transform_point3(center + size * (s * u + t * v)))
+                })
             });
-            o.animation.is_none() && !border_seen
+            per_pixel && o.animation.is_none() && !cut
         }
         Shape::Gltf { .. } => false,
     })

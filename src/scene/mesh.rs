@@ -26,6 +26,10 @@ pub struct Mesh {
     /// An exact sphere (centre, radius): the triangles only bound it, and the forward pass
     /// intersects each pixel's ray with the sphere itself (shaders/forward.wgsl `fs_sphere`).
     pub sphere: Option<(Vec3, f32)>,
+    /// A plane's square (centre, unit axes u and v, edge length), world space at rest: a
+    /// single-sample camera pass draws its border by its analytic coverage (shaders/forward.wgsl
+    /// `COVERAGE`).
+    pub plane: Option<PlaneSquare>,
     /// Baked ambient occlusion: the cosine-weighted visibility of each vertex (one per
     /// position, src/bake/mod.rs); empty for an unoccluded mesh.
     pub occlusion: Vec<f32>,
@@ -82,6 +86,7 @@ impl Mesh {
             material,
             object,
             sphere: None,
+            plane: None,
             occlusion: vec![],
             occlusion_map: None,
             local_light: vec![],
@@ -92,6 +97,19 @@ impl Mesh {
             tangents_generated: false,
         }
     }
+}
+
+/// A plane's square: `center + size · (s u + t v)`, s and t in −½ … ½ (the plane's mesh).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlaneSquare {
+    /// Centre, world space at rest.
+    pub center: Vec3,
+    /// Unit axes along its edges ([`plane_axes`]).
+    pub u: Vec3,
+    /// See `u`.
+    pub v: Vec3,
+    /// Edge length.
+    pub size: f32,
 }
 
 impl OcclusionMap {
@@ -172,7 +190,10 @@ pub fn build_meshes_reporting(scene: &mut Scene) -> Result<(Vec<Mesh>, Vec<Strin
             Shape::Sphere { .. } => meshes.push(sphere_mesh(scene, object, material()?)),
             &Shape::Plane { center, normal, size, subdivisions } => {
                 let (positions, normals, indices) = plane(center, normal, size, subdivisions);
-                meshes.push(Mesh::new(positions, normals, indices, material()?, object));
+                let (u, v) = plane_axes(normal);
+                let square = PlaneSquare { center, u, v, size };
+                meshes
+                    .push(Mesh { plane: Some(square), ..Mesh::new(positions, normals, indices, material()?, object) });
             }
             Shape::Gltf { path, transform, material_override, material_overrides, .. } => {
                 let prefix = o.import_prefix().expect("a glTF object");

@@ -30,7 +30,7 @@ pub use gltf_import::{camera_names, material_names};
 pub use gltf_report::{gltf_reports, GltfReport, ImageReport};
 pub use mesh::{
     build_meshes, build_meshes_reporting, plane_axes, sphere_lod_indices, sphere_lod_strides, sphere_mesh, Mesh,
-    OcclusionMap,
+    OcclusionMap, PlaneSquare,
 };
 pub use parse::{load_scene, load_scene_with, parse_scene, parse_scene_with};
 pub use write::to_toml;
