@@ -410,6 +410,13 @@ fn tonemap(x: vec3<f32>, op: u32, white_point: f32) -> vec3<f32> {
     return clamp(d, vec3<f32>(0.0), vec3<f32>(1.0));
 }
 
+// sRGB OETF (docs/post.md §9; the CPU twin is output::srgb_encode): display.wgsl, and
+// post_final.wgsl drawing straight into an 8-bit target
+fn srgb_encode(x: vec3<f32>) -> vec3<f32> {
+    let c = clamp(x, vec3<f32>(0.0), vec3<f32>(1.0));
+    return select(1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055, 12.92 * c, c <= vec3<f32>(0.0031308));
+}
+
 // One triangle covering the viewport, (-1,-1), (3,-1), (-1,3) in NDC: the vertex of every
 // full-screen pass (background, post_final, app_display), drawn with 3 vertices and no buffer.
 fn fullscreen_triangle(i: u32) -> vec2<f32> {

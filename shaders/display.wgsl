@@ -13,12 +13,6 @@ fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
     return vec4<f32>(fullscreen_triangle(i), 0.0, 1.0);
 }
 
-// sRGB OETF (docs/post.md §9)
-fn srgb_encode(x: vec3<f32>) -> vec3<f32> {
-    let c = clamp(x, vec3<f32>(0.0), vec3<f32>(1.0));
-    return select(1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055, 12.92 * c, c <= vec3<f32>(0.0031308));
-}
-
 @fragment
 fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
     let d = textureLoad(display, vec2<i32>(position.xy), 0).rgb;

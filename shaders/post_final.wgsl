@@ -10,6 +10,9 @@ override TONEMAP_OP: u32 = 1u;
 override BLOOM: bool = true;
 override ENERGY_CONSERVING: bool = false;
 override VIGNETTE_IMAGE: bool = false;
+// Drawn straight into a plain 8-bit target (the desktop app's view, src/post/tonemap.rs
+// `FinalInto`): the code values display.wgsl would write from D.
+override ENCODE_SRGB: bool = false;
 
 struct Params {
     size: vec2<u32>,
@@ -65,7 +68,11 @@ fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
 
 @fragment
 fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
-    return vec4<f32>(post_pixel(vec2<u32>(position.xy)).d, 1.0);
+    let d = post_pixel(vec2<u32>(position.xy)).d;
+    if (ENCODE_SRGB) {
+        return vec4<f32>(srgb_encode(d), 1.0);
+    }
+    return vec4<f32>(d, 1.0);
 }
 
 @group(0) @binding(6) var<storage, read_write> stage_firewall: array<vec4<f32>>;

@@ -22,17 +22,20 @@
 //! ```no_run
 //! # fn frame(adapter: &wgpu::Adapter, device: &wgpu::Device, queue: &wgpu::Queue,
 //! #          target: &wgpu::TextureView) -> ibl::error::Result<()> {
-//! use ibl::{gpu::Gpu, output::DisplayPass, session::{Prepared, Session}};
+//! use ibl::{gpu::Gpu, session::{Prepared, Session}};
 //! let gpu = Gpu::from_device(adapter, device.clone(), queue.clone());
 //! let prepared = Prepared::load(std::path::Path::new("assets/default.toml"), None)?;
 //! let mut session = Session::upload(&gpu, prepared)?;
-//! let display = DisplayPass::new(&gpu, &session, wgpu::TextureFormat::Rgba8UnormSrgb);
+//! // the post chain's final pass draws into the program's target (made again with the chain)
+//! let into = session.post.final_into(&gpu, wgpu::TextureFormat::Rgba8UnormSrgb);
 //! let mut encoder = device.create_command_encoder(&Default::default());
-//! session.encode_frame(queue, 0.0, &mut encoder);
-//! display.encode(&mut encoder, target);
+//! session.encode_frame_into(queue, 0.0, &mut encoder, Some((&into, target)));
 //! queue.submit([encoder.finish()]);
 //! # Ok(()) }
 //! ```
+//!
+//! Or `session.encode_frame` and then `output::DisplayPass`, from the renderer's display
+//! texture (one full-screen pass more).
 
 #![warn(missing_docs)]
 

@@ -503,10 +503,39 @@ impl Session {
     /// with `output::DisplayPass`). Nothing is submitted and nothing waits; the uniform
     /// writes go through `queue` and land with the caller's next submit.
     pub fn encode_frame(&mut self, queue: &wgpu::Queue, t: f32, encoder: &mut wgpu::CommandEncoder) {
+        self.encode_frame_into(queue, t, encoder, None)
+    }
+
+    /// [`Session::encode_frame`], the post chain's final pass drawing into `into`'s view (a
+    /// [`crate::post::FinalInto`] of this session's post chain) instead of `self.post.display`:
+    /// one full-screen pass instead of two, for a caller that only shows the frame.
+    pub fn encode_frame_into(
+        &mut self,
+        queue: &wgpu::Queue,
+        t: f32,
+        encoder: &mut wgpu::CommandEncoder,
+        into: Option<(&crate::post::FinalInto, &wgpu::TextureView)>,
+    ) {
         self.timer.reset();
         self.renderer.encode_frame(queue, &self.scene, t, encoder, &mut self.timer);
-        self.post.encode(queue, encoder, &mut self.timer, self.fps);
+        self.post.encode_into(queue, encoder, &mut self.timer, self.fps, into);
         self.timer.resolve(encoder);
+    }
+
+    /// Render the frame at scene time `t` straight into `into`'s view
+    /// ([`Session::encode_frame_into`]), with nothing read back; waits for it.
+    pub fn render_into(
+        &mut self,
+        gpu: &Gpu,
+        t: f32,
+        into: (&crate::post::FinalInto, &wgpu::TextureView),
+    ) -> Result<PassTimes> {
+        let start = Instant::now();
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        self.encode_frame_into(&gpu.queue, t, &mut encoder, Some(into));
+        gpu.queue.submit([encoder.finish()]);
+        gpu.wait()?;
+        self.timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)
     }
 
     /// Render the next frame at scene time `t` (the desktop app keeps its own clock: pause,

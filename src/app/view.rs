@@ -13,12 +13,13 @@ use anyhow::Result;
 use glam::{Quat, Vec3};
 
 use crate::gpu::{Gpu, PassTimes};
-use crate::output::DisplayPass;
+use crate::post::FinalInto;
 use crate::probe::LoadedProbe;
 use crate::scene::{self, ProbeSource, Scene};
 use crate::session::{Prepared, Session};
 
-/// The app's own rgba8 copy of the frame: sRGB code values (`output::DisplayPass`).
+/// The app's own rgba8 copy of the frame: sRGB code values, drawn by the post chain's final
+/// pass itself (`post::FinalInto`: no display texture and no display pass in between).
 pub const VIEW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
 pub struct SceneView {
@@ -38,7 +39,8 @@ pub struct SceneView {
     probe_cache: Option<(ProbeKey, LoadedProbe)>,
     view_texture: wgpu::Texture,
     pub view: wgpu::TextureView,
-    display: DisplayPass,
+    /// The post chain's final pass into `view` (made again with the post chain).
+    final_into: FinalInto,
 }
 
 fn bounds_of(meshes: &[scene::Mesh]) -> (Vec3, f32) {
@@ -77,7 +79,7 @@ impl SceneView {
         }
         let probe_cache = probe_key(&scene).map(|k| (k, probe));
         let (view_texture, view) = view_texture(gpu, size);
-        let display = DisplayPass::new(gpu, &session, VIEW_FORMAT);
+        let final_into = session.post.final_into(gpu, VIEW_FORMAT);
         Ok(SceneView {
             scene,
             session,
@@ -89,7 +91,7 @@ impl SceneView {
             probe_cache,
             view_texture,
             view,
-            display,
+            final_into,
         })
     }
 
@@ -127,7 +129,7 @@ impl SceneView {
             match self.session.rebuild_post(gpu, &post) {
                 Ok(()) => {
                     self.error = None;
-                    self.display.rebind(gpu, &self.session);
+                    self.final_into = self.session.post.final_into(gpu, VIEW_FORMAT);
                 }
                 Err(e) => {
                     self.error = Some(crate::error::one_line(&format!("{e:#}")));
@@ -166,7 +168,7 @@ impl SceneView {
         self.session = session;
         self.warnings = warnings;
         self.bounds = bounds;
-        self.display.rebind(gpu, &self.session);
+        self.final_into = self.session.post.final_into(gpu, VIEW_FORMAT);
         Ok(())
     }
 
@@ -192,10 +194,7 @@ impl SceneView {
     /// Render one frame at the animation clock into the view texture; advances the clock
     /// when playing.
     pub fn render(&mut self, gpu: &Gpu) -> Result<PassTimes> {
-        let (_, times) = self.session.render_at(gpu, self.time(), false)?;
-        let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        self.display.encode(&mut encoder, &self.view);
-        gpu.queue.submit([encoder.finish()]);
+        let times = self.session.render_into(gpu, self.time(), (&self.final_into, &self.view))?;
         if self.playing {
             self.frame += 1;
         }

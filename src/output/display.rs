@@ -19,15 +19,7 @@ pub struct DisplayPass {
     pub format: wgpu::TextureFormat,
 }
 
-/// Does a target of `format` need the shader to encode sRGB (an 8-bit format that stores what
-/// it is given)?
-pub fn encodes_srgb(format: wgpu::TextureFormat) -> bool {
-    !format.is_srgb() && matches!(format.sample_type(None, None), Some(wgpu::TextureSampleType::Float { .. })) && {
-        let bytes = format.block_copy_size(None).unwrap_or(16);
-        let channels = format.components() as u32;
-        bytes / channels.max(1) == 1
-    }
-}
+pub use crate::post::encodes_srgb;
 
 impl DisplayPass {
     /// A pass drawing `session`'s frame into targets of `format`.

@@ -10,7 +10,7 @@ mod exposure;
 mod reduce;
 mod tonemap;
 
-pub use tonemap::load_vignette_map;
+pub use tonemap::{encodes_srgb, load_vignette_map, FinalInto};
 
 use crate::error::Result;
 use crate::gpu::{shader_module_unchecked, Gpu, PassTimer, TextureReadback};
@@ -253,6 +253,25 @@ impl PostChain {
 
     /// Record the chain for one frame of a sequence at `fps`.
     pub fn encode(&self, queue: &wgpu::Queue, encoder: &mut wgpu::CommandEncoder, timer: &mut PassTimer, fps: f32) {
+        self.encode_into(queue, encoder, timer, fps, None)
+    }
+
+    /// The final pass drawing into the caller's targets of `format` ([`FinalInto`]); made
+    /// again whenever the chain is.
+    pub fn final_into(&self, gpu: &Gpu, format: wgpu::TextureFormat) -> FinalInto {
+        self.tonemap.for_format(gpu, format)
+    }
+
+    /// [`PostChain::encode`], the final pass drawing into `into`'s view instead of
+    /// [`PostChain::display`] (which this frame then does not write).
+    pub fn encode_into(
+        &self,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut PassTimer,
+        fps: f32,
+        into: Option<(&FinalInto, &wgpu::TextureView)>,
+    ) {
         self.exposure.write_params(queue, &self.settings, fps);
         encoder.clear_buffer(&self.reduce.counters, 0, None);
         if self.runs_reduce() {
@@ -265,7 +284,7 @@ impl PostChain {
         if self.runs_exposure() {
             self.exposure.encode(encoder, timer);
         }
-        self.tonemap.encode(encoder, timer, &self.display_view);
+        self.tonemap.encode(encoder, timer, &self.display_view, into);
     }
 
     /// The reduce pass (R_1, and the non-finite count) feeds bloom and automatic exposure;

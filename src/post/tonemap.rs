@@ -104,6 +104,95 @@ pub(super) struct TonemapPass {
     stages_pass: Option<(wgpu::ComputePipeline, Dispatch)>,
     /// The dumpable full-size stages F, C, X (16-byte stand-ins without stage dumps).
     pub(super) stages: [wgpu::Buffer; 3],
+    /// What another target's pipeline of the same pass needs ([`TonemapPass::for_format`]).
+    module: wgpu::ShaderModule,
+    constants: [(&'static str, f64); 4],
+    resources: FinalResources,
+}
+
+/// The final pass's inputs, bound again for each target format (a pipeline's own layout).
+struct FinalResources {
+    params: wgpu::Buffer,
+    hdr: wgpu::TextureView,
+    bloom_sum: wgpu::TextureView,
+    exposure: wgpu::Buffer,
+    vignette: wgpu::TextureView,
+    sampler: wgpu::Sampler,
+}
+
+impl FinalResources {
+    fn shared(&self) -> [(u32, wgpu::BindingResource<'_>); 6] {
+        [
+            (0, self.params.as_entire_binding()),
+            (1, wgpu::BindingResource::TextureView(&self.hdr)),
+            (2, wgpu::BindingResource::TextureView(&self.bloom_sum)),
+            (3, self.exposure.as_entire_binding()),
+            (4, wgpu::BindingResource::TextureView(&self.vignette)),
+            (5, wgpu::BindingResource::Sampler(&self.sampler)),
+        ]
+    }
+
+    fn bind(&self, device: &wgpu::Device, pipeline: &wgpu::RenderPipeline) -> wgpu::BindGroup {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("post final"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &entries(&self.shared()),
+        })
+    }
+}
+
+/// The final pass drawn straight into a colour target of the caller's format (the desktop
+/// app's view): the pixels `DisplayPass` would draw from the display texture, sRGB-encoded in
+/// the shader for a plain 8-bit target ([`encodes_srgb`]), without the display texture's write
+/// and read or a display pass (`PostChain::final_into`).
+pub struct FinalInto {
+    pipeline: wgpu::RenderPipeline,
+    bind: wgpu::BindGroup,
+    /// The colour format it draws into.
+    pub format: wgpu::TextureFormat,
+}
+
+/// Does a target of `format` need the shader to encode sRGB (an 8-bit format that stores what
+/// it is given)? An `*-srgb` target encodes on store, a float target keeps D.
+pub fn encodes_srgb(format: wgpu::TextureFormat) -> bool {
+    !format.is_srgb() && matches!(format.sample_type(None, None), Some(wgpu::TextureSampleType::Float { .. })) && {
+        let bytes = format.block_copy_size(None).unwrap_or(16);
+        let channels = format.components() as u32;
+        bytes / channels.max(1) == 1
+    }
+}
+
+fn final_pipeline(
+    gpu: &crate::gpu::Gpu,
+    module: &wgpu::ShaderModule,
+    constants: &[(&str, f64)],
+    format: wgpu::TextureFormat,
+) -> wgpu::RenderPipeline {
+    let options = || wgpu::PipelineCompilationOptions { constants, ..Default::default() };
+    crate::gpu::cache::render_pipeline(
+        gpu,
+        &wgpu::RenderPipelineDescriptor {
+            label: Some("post_final"),
+            layout: None,
+            vertex: wgpu::VertexState {
+                module,
+                entry_point: Some("vs_main"),
+                compilation_options: options(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module,
+                entry_point: Some("fs_main"),
+                compilation_options: options(),
+                targets: &[Some(format.into())],
+            }),
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        },
+    )
 }
 
 impl TonemapPass {
@@ -125,31 +214,7 @@ impl TonemapPass {
             ("ENERGY_CONSERVING", (settings.bloom_mode == BloomMode::EnergyConserving) as u32 as f64),
             ("VIGNETTE_IMAGE", settings.vignette_image.is_some() as u32 as f64),
         ];
-        let options = || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
-        let pipeline = crate::gpu::cache::render_pipeline(
-            b.gpu,
-            &wgpu::RenderPipelineDescriptor {
-                label: Some("post_final"),
-                layout: None,
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: options(),
-                    buffers: &[],
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: options(),
-                    targets: &[Some(DISPLAY_FORMAT.into())],
-                }),
-                primitive: Default::default(),
-                depth_stencil: None,
-                multisample: Default::default(),
-                multiview_mask: None,
-                cache: None,
-            },
-        );
+        let pipeline = final_pipeline(b.gpu, &module, &constants, DISPLAY_FORMAT);
         let stage_size = if b.dump { width as u64 * height as u64 * 16 } else { 16 };
         let stages = [0, 1, 2].map(|_| storage(device, "post stage", stage_size, wgpu::BufferUsages::empty()));
         let vignette_view = vignette_texture(b, width, height)?;
@@ -163,19 +228,16 @@ impl TonemapPass {
                 _pad: [0.0; 3],
             },
         );
-        let shared = [
-            (0, params.as_entire_binding()),
-            (1, wgpu::BindingResource::TextureView(hdr)),
-            (2, wgpu::BindingResource::TextureView(bloom_sum)),
-            (3, exposure.as_entire_binding()),
-            (4, wgpu::BindingResource::TextureView(&vignette_view)),
-            (5, wgpu::BindingResource::Sampler(&b.linear_clamp)),
-        ];
-        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("post final"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &entries(&shared),
-        });
+        let resources = FinalResources {
+            params,
+            hdr: hdr.clone(),
+            bloom_sum: bloom_sum.clone(),
+            exposure: exposure.clone(),
+            vignette: vignette_view,
+            sampler: b.linear_clamp.clone(),
+        };
+        let bind = resources.bind(device, &pipeline);
+        let options = || wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
         let stages_pass = b.dump.then(|| {
             let pipeline = crate::gpu::cache::compute_pipeline(
                 b.gpu,
@@ -188,7 +250,7 @@ impl TonemapPass {
                     cache: None,
                 },
             );
-            let mut list = shared.to_vec();
+            let mut list = resources.shared().to_vec();
             list.extend((0..3).map(|k| (6 + k as u32, stages[k].as_entire_binding())));
             let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("post stages"),
@@ -197,16 +259,31 @@ impl TonemapPass {
             });
             (pipeline, Dispatch { bind, size: (width, height) })
         });
-        Ok(TonemapPass { pipeline, bind, stages_pass, stages })
+        Ok(TonemapPass { pipeline, bind, stages_pass, stages, module, constants, resources })
     }
 
-    /// The final pass into `display`, then (stage dumps) the stages.
+    /// The same pass drawing into targets of `format` ([`FinalInto`]).
+    pub(super) fn for_format(&self, gpu: &crate::gpu::Gpu, format: wgpu::TextureFormat) -> FinalInto {
+        let mut constants = self.constants.to_vec();
+        constants.push(("ENCODE_SRGB", encodes_srgb(format) as u32 as f64));
+        let pipeline = final_pipeline(gpu, &self.module, &constants, format);
+        let bind = self.resources.bind(&gpu.device, &pipeline);
+        FinalInto { pipeline, bind, format }
+    }
+
+    /// The final pass into `display` (with `into`: into the caller's view instead), then
+    /// (stage dumps) the stages.
     pub(super) fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         timer: &mut crate::gpu::PassTimer,
         display: &wgpu::TextureView,
+        into: Option<(&FinalInto, &wgpu::TextureView)>,
     ) {
+        let (pipeline, bind, display) = match into {
+            Some((f, view)) => (&f.pipeline, &f.bind, view),
+            None => (&self.pipeline, &self.bind, display),
+        };
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("post_final"),
@@ -221,8 +298,8 @@ impl TonemapPass {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &self.bind, &[]);
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, bind, &[]);
             pass.draw(0..3, 0..1);
         }
         if let Some((pipeline, d)) = &self.stages_pass {
