@@ -94,6 +94,10 @@ def main():
     for name, x in rows:
         med, signed = error(x)
         print(f"  {name:40s} {med:5.2f} %  {signed:+5.2f} %")
+    e = np.abs(rows[0][1] / true_mean - 1)
+    bins = [(0.0, 0.5), (0.5, 0.75), (0.75, 0.9), (0.9, 1.01)]
+    print("  the renderer's lookup by n·v: " + ", ".join(
+        f"{lo:g}–{min(hi, 1):g}: {100 * np.median(e[(nv >= lo) & (nv < hi)]):.2f} %" for lo, hi in bins))
 
 
 if __name__ == "__main__":
