@@ -344,6 +344,32 @@ def test_point_errors_masks_and_flip():
         fr.point_errors(img[:4], ref, mask, per, ["o0", "o1"])
 
 
+def test_the_edge_term_sees_a_jagged_silhouette_the_median_does_not():
+    """A bright disc on a dark background: the reference is its 4 x 4 coverage blended, a
+    one-ray rendering has every pixel either disc or background. The objects' median stays
+    near 0 (the interior is exact), the silhouette pixels' median does not; an edge between two
+    objects counts as well."""
+    n, aa = 48, 4
+    yy, xx = (np.mgrid[0:n * aa, 0:n * aa] + 0.5) / aa
+    inside = (xx - 20.3) ** 2 + (yy - 23.7) ** 2 < 14.2 ** 2
+    cover = inside.reshape(n, aa, n, aa).mean(axis=(1, 3))
+    disc, sky = 4.0, 0.5
+    ref = np.repeat((sky + (disc - sky) * cover)[..., None], 3, axis=2).astype(np.float32)
+    jagged = np.repeat(np.where(cover >= 0.5, disc, sky)[..., None], 3, axis=2).astype(np.float32)
+    e_ref = fr.point_errors(ref, ref, cover, [cover], ["disc"])
+    e_jag = fr.point_errors(jagged, ref, cover, [cover], ["disc"])
+    edge = fr.edge_mask(cover, [cover])
+    assert edge.sum() > 40 and not edge[cover == 1].any() and not edge[cover == 0].any()
+    assert e_ref["edges"]["median_rel"] == 0 and e_jag["edges"]["pixels"] == edge.sum()
+    assert e_jag["objects"]["median_rel"] < 0.01          # the median cannot see it ...
+    assert e_jag["edges"]["median_rel"] > 0.2             # ... the edge term does
+    # two objects meeting inside the frame: the seam between them is an edge too
+    left = np.clip(cover * (np.arange(n)[None, :] < 20), 0, 1)
+    left[:, 19] *= 0.5
+    right = cover - left
+    assert fr.edge_mask(cover, [left, right])[(cover == 1) & (left > 0) & (right > 0)].all()
+
+
 # one fit scene, ball.toml (a suite's head; its axes follow)
 TINY_SUITE = """\
 [suite]

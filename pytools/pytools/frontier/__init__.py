@@ -14,11 +14,11 @@ frontier as fr; fr.apply_sets(...)` reads as one module):
 - `measure`: the error record of a point, the reference's own noise, the Pareto front;
 - `runner`: running the suite (render, bench, compare, frontier.json) and the `frontier`
   subcommand;
-- `chart`: frontier.png and the markdown table.
+- `chart`: frontier.png, frontier_edges.png and the markdown table.
 
 The models that `[render] quality = "auto"` fits to a frontier are pytools.quality_fit."""
 from .chart import plot, table
-from .measure import flip_map, pareto, point_errors, reference_noise
+from .measure import edge_mask, flip_map, pareto, point_errors, reference_noise
 from .runner import (DEFAULT_FRAMES, DEFAULT_SPP, FLIP_NOTE, MASKS, METRIC, QUICK_FRAMES,
                      QUICK_SPP, TIME_NOTE, add_arguments, auto_summary, cmd_frontier,
                      make_prefiltered, run)
@@ -31,7 +31,7 @@ __all__ = [
     "DEFAULT_BUDGETS", "DEFAULT_FRAMES", "DEFAULT_SPP", "FLIP_NOTE", "MASKS", "METRIC",
     "QUICK_FRAMES", "QUICK_SPP", "RELATIVE", "ROLES", "TARGETS", "TARGET_HELP", "TIME_NOTE",
     "Point", "Suite", "SuiteScene", "absolute_paths", "add_arguments", "apply_sets",
-    "auto_summary", "check_set_key", "cmd_frontier", "flip_map", "load_suite", "make_prefiltered",
+    "auto_summary", "check_set_key", "cmd_frontier", "edge_mask", "flip_map", "load_suite", "make_prefiltered",
     "object_kinds", "pareto", "plot", "point_errors", "reference_data", "reference_noise", "run",
     "scene_files", "select", "table", "toml_text",
 ]

@@ -1,5 +1,7 @@
-"""The chart (frontier.png: time against error per scene, the Pareto front, the defaults and
-the auto points against their budgets) and the markdown table the command prints."""
+"""The charts (frontier.png: time against the objects' median error per scene, the Pareto
+front, the defaults and the auto points against their budgets; frontier_edges.png: the same
+against the edge term, the median over silhouette pixels) and the markdown table the command
+prints."""
 from __future__ import annotations
 
 import math
@@ -8,8 +10,14 @@ from pathlib import Path
 import numpy as np
 
 
-def _err(p):
-    return p["errors"]["objects"]["median_rel"]
+# measure -> (the point's error, the reference's noise in it, the y axis's label)
+MEASURES = {
+    "objects": (lambda p: p["errors"]["objects"]["median_rel"],
+                lambda p: p["reference"].get("noise_median_rel"), "objects' median relative error"),
+    "edges": (lambda p: (p["errors"].get("edges") or {}).get("median_rel"),
+              lambda p: p["reference"].get("noise_edges_median_rel"),
+              "silhouette pixels' median relative error"),
+}
 
 
 def _log_ticks(ax, fmt_x, fmt_y) -> None:
@@ -23,30 +31,34 @@ def _log_ticks(ax, fmt_x, fmt_y) -> None:
         axis.set_minor_formatter(NullFormatter())
 
 
-def plot(res: dict, path: Path) -> None:
-    """Time (x, ms, log) against the objects' median relative error (y, log), one panel per
+def plot(res: dict, path: Path, measure: str = "objects") -> None:
+    """Time (x, ms, log) against the `measure`'s error (y, log; MEASURES), one panel per
     scene: every point, the Pareto front as a step line with its points named, the defaults
-    as a star, the auto points as diamonds named by budget, each budget a dotted line."""
+    as a star, the auto points as diamonds named by budget, each budget (stated in the
+    objects' median) a dotted line on that measure's chart."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 
     from ..check import save_figure
+    from .measure import pareto
+    _err, _noise, ylabel = MEASURES[measure]
+    on_front = {id(p): f for p, f in zip(res["points"], pareto(res["points"], err=_err))}
     scenes = list(dict.fromkeys(p["scene"] for p in res["points"])) or ["(no points)"]
     ncol = min(3, len(scenes))
     nrow = math.ceil(len(scenes) / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(5.6 * ncol, 4.4 * nrow + 0.9), squeeze=False)
     for ax in axes.flat[len(scenes):]:
         ax.axis("off")
-    budgets = res.get("budgets", [])
+    budgets = res.get("budgets", []) if measure == "objects" else []
     for ax, sc in zip(axes.flat, scenes):
         pts = [p for p in res["points"] if p["scene"] == sc and _err(p) and p["frame_ms"]]
         ax.set_title(f"{sc} ({pts[0]['role']})" if pts else sc, fontsize=10)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("frame time (ms, ibl bench median)", fontsize=8)
-        ax.set_ylabel("objects' median relative error", fontsize=8)
+        ax.set_ylabel(ylabel, fontsize=8)
         ax.grid(True, which="major", alpha=0.3)
         ax.grid(True, which="minor", alpha=0.1)
         ax.tick_params(labelsize=7)
@@ -55,7 +67,7 @@ def plot(res: dict, path: Path) -> None:
         x = np.array([p["frame_ms"] for p in pts])
         y = np.array([_err(p) for p in pts])
         ax.scatter(x, y, s=16, c="0.6", zorder=2)
-        front = sorted((p for p in pts if p["pareto"]), key=lambda p: p["frame_ms"])
+        front = sorted((p for p in pts if on_front[id(p)]), key=lambda p: p["frame_ms"])
         fx, fy = [p["frame_ms"] for p in front], [_err(p) for p in front]
         if front:
             ax.plot(fx + [x.max() * 1.2], fy + [fy[-1]], drawstyle="steps-post", c="tab:blue",
@@ -84,7 +96,7 @@ def plot(res: dict, path: Path) -> None:
             ax.annotate("auto @ " + ", ".join(labels), (x0, y0), xytext=(6, -12 if i % 2 == 0
                                                                          else 6),
                         textcoords="offset points", fontsize=7, color="tab:red")
-        nz = pts[0]["reference"].get("noise_median_rel")
+        nz = _noise(pts[0])
         if nz:
             ax.axhspan(nz / 1e3, nz, color="0.85", alpha=0.5, zorder=0, lw=0)
             ax.annotate("reference noise", (0.01, nz), xycoords=("axes fraction", "data"),
@@ -107,7 +119,7 @@ def plot(res: dict, path: Path) -> None:
                Line2D([], [], ls=":", c="tab:red", label="error budget"),
                Line2D([], [], lw=6, c="0.85", label="below the reference's own noise")]
     ad = (res.get("adapter") or {}).get("name", "?")
-    fig.suptitle(f"Speed against accuracy: suite {res.get('suite_name', '')!r} on {ad}; "
+    fig.suptitle(("" if measure == "objects" else "Edges: ") + f"Speed against accuracy: suite {res.get('suite_name', '')!r} on {ad}; "
                  f"Mitsuba 3 reference {res.get('spp')} spp; ibl bench {res.get('frames')} "
                  "frames", fontsize=10, y=0.995)
     fig.legend(handles=handles, loc="upper center", ncol=6, fontsize=7.5, frameon=False,
@@ -117,12 +129,14 @@ def plot(res: dict, path: Path) -> None:
 
 
 def table(res: dict) -> str:
-    rows = ["| scene | point | frame ms | objects median | FLIP | front |",
-            "|---|---|---|---|---|---|"]
+    rows = ["| scene | point | frame ms | objects median | edges median | FLIP | front |",
+            "|---|---|---|---|---|---|---|"]
     for p in res["points"]:
         e = p["errors"]["objects"]["median_rel"]
+        g = MEASURES["edges"][0](p)
         f = p["errors"]["flip_mean"]
         rows.append(f"| {p['scene']} | {p['point']} | {p['frame_ms']:.1f} | "
                     f"{'–' if e is None else f'{100 * e:.2f} %'} | "
+                    f"{'–' if g is None else f'{100 * g:.1f} %'} | "
                     f"{'–' if f is None else f'{f:.4f}'} | {'●' if p['pareto'] else ''} |")
     return "\n".join(rows)

@@ -24,10 +24,21 @@ def flip_map(ref8: np.ndarray, test: np.ndarray):
     return fmap[..., 0] if fmap.ndim == 3 else fmap
 
 
+def edge_mask(mask, per) -> np.ndarray:
+    """The silhouette pixels: where the reference's 4 x 4 sub-pixel coverage of any object, or
+    of all objects together, is strictly between 0 and 1 — an object's edge against the
+    background or against another object (a ground plane included)."""
+    edge = (mask > 0) & (mask < 1)
+    for c in per:
+        edge |= (c > 0) & (c < 1)
+    return edge
+
+
 def point_errors(img, ref, mask, per, names, png=None, ref_png=None) -> dict:
     """The error record of one rendering: relative luminance error statistics over the
-    objects mask (coverage > 0), per object, over the background, and FLIP of the tone-mapped
-    frames (when given)."""
+    objects mask (coverage > 0), per object, over the background, over the silhouette pixels
+    (`edge_mask`: what the median over the objects cannot see, docs/frontier.md "Edges"), and
+    FLIP of the tone-mapped frames (when given)."""
     if img.shape != ref.shape:
         raise ToolError(f"frame is {img.shape[1]}x{img.shape[0]}, the reference "
                         f"{ref.shape[1]}x{ref.shape[0]}")
@@ -35,7 +46,8 @@ def point_errors(img, ref, mask, per, names, png=None, ref_png=None) -> dict:
     obj = mask > 0
     e = {"objects": _stats(rel, obj),
          "per_object": {n: _stats(rel, c > 0) for n, c in zip(names, per)},
-         "background": _stats(rel, ~obj), "flip_mean": None, "flip_objects": None}
+         "background": _stats(rel, ~obj), "edges": _stats(rel, edge_mask(mask, per)),
+         "flip_mean": None, "flip_objects": None}
     if png is not None and ref_png is not None:
         fm = flip_map(ref_png, png)
         if fm is not None:
@@ -56,7 +68,7 @@ def reference_noise(ref, noise, mask, per, names) -> dict | None:
     def med(m):
         return float(np.median(rel[m])) if m.any() else None
     return {"objects": med(mask > 0), "per_object": {n: med(c > 0) for n, c in zip(names, per)},
-            "background": med(mask == 0)}
+            "background": med(mask == 0), "edges": med(edge_mask(mask, per))}
 
 
 def pareto(points: list, err=lambda p: p["errors"]["objects"]["median_rel"],

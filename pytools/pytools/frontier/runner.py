@@ -34,6 +34,8 @@ MASKS = {
                "so silhouette pixels count; every object, ground planes included",
     "per_object": "per [[objects]] entry (by name, else objects[K]): its own coverage > 0",
     "background": "coverage == 0: no sub-pixel ray hits an object",
+    "edges": "silhouette pixels: the coverage of any object, or of all together, strictly "
+             "between 0 and 1 (measure.edge_mask); the median there is the edge term",
 }
 FLIP_NOTE = ("mean LDR-FLIP (flip_evaluator) of the renderer's frame.png (post-chain output) "
              "against the reference through pytools.post.run_chain with the point's [post] "
@@ -209,7 +211,8 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
                    **_measured(frame, bench), "errors": errors,
                    "reference": {"key": rinfo["key"], "spp": spp, "path": str(ref_path),
                                  "seconds": rinfo["seconds"], "cached": ref_cached,
-                                 "noise_median_rel": (rnoise or {}).get("objects")},
+                                 "noise_median_rel": (rnoise or {}).get("objects"),
+                                 "noise_edges_median_rel": (rnoise or {}).get("edges")},
                    "pareto": False}
             if "quality" in frame:
                 rec["quality"] = frame["quality"]
@@ -217,8 +220,10 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
             res["points"].append(rec)
             if log:
                 med = errors["objects"]["median_rel"]
+                edge = errors["edges"]["median_rel"]
                 log(f"[{k}/{n_total}] {sc.name} {p.name}: {rec['frame_ms']:.1f} ms, "
-                    f"{'–' if med is None else f'{100 * med:.2f} %'}")
+                    f"{'–' if med is None else f'{100 * med:.2f} %'}, edges "
+                    f"{'–' if edge is None else f'{100 * edge:.1f} %'}")
         _finish(res, out, t_all, plot_it=False)
     _finish(res, out, t_all, plot_it=True)
     return res
@@ -283,6 +288,7 @@ def _finish(res: dict, out: Path, t0: float, plot_it: bool) -> None:
     os.replace(tmp, out / "frontier.json")
     if plot_it:
         plot(res, out / "frontier.png")
+        plot(res, out / "frontier_edges.png", measure="edges")
 
 
 # ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
