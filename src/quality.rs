@@ -440,42 +440,46 @@ pub fn manual_settings(scene: &Scene, f: &Features, cube_size: u32) -> Settings 
 }
 
 /// Every setting `auto` may choose for the scene: each knob's choices (its own value where the
-/// file sets it, or where no object is affected), all combinations but supersampling with a
-/// reduced resolution (the parser refuses both).
+/// file sets it, or where no object is affected), all combinations.
+///
+/// What people see at the silhouettes is not traded for time (docs/frontier.md, "Edges"):
+/// `auto` keeps the file's (or the msaa rule's) samples a pixel, full resolution, and exact
+/// spheres where their analytic coverage draws the edges. Measured on the suite, the median
+/// error over the silhouette pixels rose by 0.8–15.0 points with one ray a pixel instead of 4×
+/// MSAA on the mesh scenes, 0.1–7.8 with 4× MSAA instead of the coverage, 0.9–10.8 with mesh
+/// spheres instead of covered exact ones, 0.5–20.3 at half resolution; the objects' median,
+/// which the model predicts, moved by 0.1 point or less with the first two.
 pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Settings> {
     let pick = |set: bool, own: u32, all: &[u32]| if set { vec![own] } else { all.to_vec() };
-    let msaa = pick(explicit.msaa, fixed.msaa, &[1, 4]);
+    let msaa = fixed.msaa;
+    let resolution_scale = fixed.resolution_scale;
     let ss = pick(explicit.supersample, fixed.supersample, &[1, 2]);
     let taps = pick(explicit.reflection_taps, fixed.reflection_taps, &[1, 4]);
     let any_sphere = f.objects.iter().any(|o| o.sphere);
-    let exact: Vec<bool> = if explicit.exact || !any_sphere { vec![fixed.exact_spheres] } else { vec![true, false] };
+    // at one sample a pixel an exact sphere's edge is its coverage, a mesh sphere's one ray
+    let covered = msaa == 1 && fixed.exact_spheres;
+    let exact: Vec<bool> =
+        if explicit.exact || !any_sphere || covered { vec![fixed.exact_spheres] } else { vec![true, false] };
     let cube: Vec<i32> = if explicit.cube_size { vec![fixed.cube_step] } else { vec![0, -1, -2] };
     let any_capture = f.objects.iter().any(|o| o.capture_rule.is_some());
     let capture: Vec<i32> =
         if explicit.capture_resolution || !any_capture { vec![fixed.capture_step] } else { vec![-1, 0, 1] };
-    let scales: Vec<f32> = if explicit.resolution_scale { vec![fixed.resolution_scale] } else { vec![1.0, 0.5] };
     let mut all = Vec::new();
-    for &msaa in &msaa {
-        for &supersample in &ss {
-            for &reflection_taps in &taps {
-                for &resolution_scale in &scales {
-                    if supersample > 1 && resolution_scale < 1.0 {
-                        continue;
-                    }
-                    for &exact_spheres in &exact {
-                        for &cube_step in &cube {
-                            for &capture_step in &capture {
-                                all.push(Settings {
-                                    msaa,
-                                    supersample,
-                                    reflection_taps,
-                                    resolution_scale,
-                                    exact_spheres,
-                                    cube_step,
-                                    capture_step,
-                                });
-                            }
-                        }
+    // (supersampling with a reduced resolution: the parser refuses both)
+    for &supersample in ss.iter().filter(|&&k| k == 1 || resolution_scale >= 1.0) {
+        for &reflection_taps in &taps {
+            for &exact_spheres in &exact {
+                for &cube_step in &cube {
+                    for &capture_step in &capture {
+                        all.push(Settings {
+                            msaa,
+                            supersample,
+                            reflection_taps,
+                            resolution_scale,
+                            exact_spheres,
+                            cube_step,
+                            capture_step,
+                        });
                     }
                 }
             }

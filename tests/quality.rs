@@ -142,8 +142,9 @@ fn the_cheapest_within_the_budget_is_chosen() {
         let q = &p.quality;
         let f = &q.features;
         let all = grid(q);
-        // every knob open: 2 msaa × 2 taps × 3 (supersample, scale) × 2 exact × 3 cube × 3 capture
-        assert_eq!(all.len(), 216, "every knob should be open in this scene");
+        // every knob open but those the edges keep (msaa, scale, exact): 2 supersample × 2
+        // taps × 3 cube × 3 capture
+        assert_eq!(all.len(), 36, "every knob should be open in this scene");
         for s in all {
             let (e, t) = (m.scene_error(f, &s), m.frame_ms(f, &s));
             if q.met {
@@ -187,6 +188,35 @@ fn explicit_keys_win() {
     // a huge budget otherwise takes the cheapest: one sample, one tap
     let cheap = prepare("q-explicit-none", &scene("quality = \"auto\"\nerror_budget = 0.5", ""));
     assert_eq!((cheap.quality.chosen.msaa, cheap.quality.chosen.reflection_taps), (1, 1));
+}
+
+/// The edges are not traded for time (src/quality.rs `candidates`; docs/frontier.md "Edges"):
+/// exact spheres keep one sample a pixel and their analytic coverage, at full resolution, at any
+/// budget; spheres the file makes meshes keep 4× MSAA; what the file sets itself is kept.
+#[test]
+fn auto_does_not_trade_the_edges_for_time() {
+    for budget in [0.005, 0.05, 0.5] {
+        let auto = format!("quality = \"auto\"\nerror_budget = {budget}");
+        let p = prepare("q-edges", &scene(&auto, ""));
+        let q = &p.quality;
+        for s in grid(q).iter().chain([&q.chosen]) {
+            assert_eq!((s.msaa, s.resolution_scale, s.exact_spheres), (1, 1.0, true), "{s:?}");
+        }
+        assert_eq!((p.scene.render.msaa, p.scene.render.resolution_scale), (1, 1.0));
+        // the same spheres as meshes: 4× MSAA whatever the budget; mesh or exact may be chosen
+        let mesh = prepare(
+            "q-edges-mesh",
+            &scene(&auto, "exact = false").replace("material = \"chalk\"\n", "material = \"chalk\"\nexact = false\n"),
+        );
+        assert!(grid(&mesh.quality).iter().all(|s| s.msaa == 4 && s.resolution_scale == 1.0));
+        assert_eq!((mesh.quality.chosen.msaa, mesh.scene.render.msaa), (4, 4), "budget {budget}");
+        // the file's own half resolution is kept (and supersampling, which the parser refuses
+        // with it, is not offered)
+        let half = prepare("q-edges-half", &scene(&format!("{auto}\nresolution_scale = 0.5"), ""));
+        assert!(grid(&half.quality).iter().all(|s| s.resolution_scale == 0.5 && s.supersample == 1));
+        assert_eq!(half.scene.render.resolution_scale, 0.5);
+        assert_eq!(half.quality.chosen.supersample, 1);
+    }
 }
 
 #[test]
