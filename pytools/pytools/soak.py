@@ -10,7 +10,7 @@ outside the process (/proc/PID/status VmRSS), must hold flat once warmed up.
 Growth is the largest RSS after the warm-up (the first 10 % of the frames run's samples, the
 first 20 % of the app's: its first passes through the tour allocate each MSAA count's targets
 and each probe's cubes once, a ramp of about two minutes on lavapipe; and never less than the
-start-up ramp, 2 s of the frames run and 10 s of the app's, which is all of a short run)
+start-up ramp, 2 s of the frames run and 20 s of the app's, which is all of a short run)
 minus the RSS at the end of the warm-up; the slope is a least-squares line through the samples
 after it. soak.json holds every sample (seconds, MiB); soak.png charts them."""
 from __future__ import annotations
@@ -31,9 +31,11 @@ ROOT = Path(__file__).resolve().parents[2]
 # the app's warm-up: the tour's first passes (see above)
 APP_WARMUP_SHARE = 0.2
 # the start-up ramp (the probe's cubes, the first captures, the window's targets): the warm-up
-# of a short run is at least this long; measured 0.6 s and 6 s on lavapipe
+# of a short run is at least this long; measured 0.6 s on lavapipe, and for the app the tour's
+# first pass, whose last step up (the probe switch) came at 10.5 s here: twice that, for a
+# slower machine (at 10 s, the step fell on either side of the warm-up's end from run to run)
 FRAMES_WARMUP_MIN_S = 2.0
-APP_WARMUP_MIN_S = 10.0
+APP_WARMUP_MIN_S = 20.0
 
 
 def rss_mib(pid: int) -> float | None:

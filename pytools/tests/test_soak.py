@@ -44,7 +44,7 @@ def test_a_short_soak_of_both_parts_runs_and_holds_its_memory(tmp_path):
     assert shutil.which("Xvfb") is not None, "Xvfb not installed (scripts/setup.sh installs it)"
     out = tmp_path / "soak"
     r = subprocess.run([sys.executable, "-m", "pytools", "soak", "--frames", "300", "--size", "32",
-                        "--app-minutes", "0.3", "--out", str(out), "--max-growth-mib", "64",
+                        "--app-minutes", "0.6", "--out", str(out), "--max-growth-mib", "64",
                         "--ibl", str(IBL)], capture_output=True, text=True, cwd=ROOT,
                        timeout=900)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -53,7 +53,8 @@ def test_a_short_soak_of_both_parts_runs_and_holds_its_memory(tmp_path):
     assert frames["name"] == "frames" and frames["returncode"] == 0
     assert len(frames["samples"]) >= 4 and frames["warm_mib"] > 10
     # the app quit by itself at the end of a pass once the stop file existed (exit 0), after
-    # the 18 s asked and within a couple of passes of the tour
-    assert app["returncode"] == 0 and 18 <= app["seconds"] < 120, app
+    # the 36 s asked (its 20 s warm-up, soak.APP_WARMUP_MIN_S, and as long again after it) and
+    # within a couple of passes of the tour
+    assert app["returncode"] == 0 and 36 <= app["seconds"] < 140, app
     assert (out / "app" / "dump" / "frame.png").is_file()   # the tour's save_dump ran
     assert (out / "soak.png").stat().st_size > 10_000
