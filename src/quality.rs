@@ -8,10 +8,14 @@
 //!   the settings: e = sqrt(floor² + Σ term²), each knob's term the error it adds on its own;
 //!   the scene's error is the pixel-weighted median of its objects' errors (the frontier's
 //!   metric: median over the objects' pixels);
+//! - **edges**: the median relative error over the silhouette pixels (the frontier's edge term,
+//!   docs/frontier.md "Edges"), from how each object's silhouette is drawn (analytic coverage,
+//!   4× MSAA or one ray a pixel) and its class, times a factor per knob;
 //! - **cost**: frame milliseconds, linear in what each knob multiplies (camera samples, mirror
 //!   pixels × taps, live capture texels).
 //!
-//! Every combination of the knobs the scene did not set itself is predicted, and the cheapest
+//! The budget is stated in what people see: the larger of the two ([`Model::error`]). Every
+//! combination of the knobs the scene did not set itself is predicted, and the cheapest
 //! within the budget is chosen; when none is, the knee: the cheapest within [`KNEE_MARGIN`] of the
 //! most accurate, and frame.json says so.
 
@@ -32,6 +36,8 @@ pub struct Model {
     pub diffuse: DiffuseModel,
     /// Error model of `pbr` (glTF metallic-roughness) objects.
     pub pbr: PbrModel,
+    /// Error model of the silhouettes.
+    pub edges: EdgeModel,
     /// Frame-time model.
     pub cost: CostModel,
     /// Factor on every prediction: the 90th percentile of measured / predicted over the fit
@@ -119,6 +125,44 @@ pub struct PbrModel {
     pub supersample2: f64,
 }
 
+/// The edge term of one class of object by how its silhouette is drawn (fractions, 0.01 = 1 %).
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+pub struct EdgeDrawing {
+    /// One sample a pixel with the analytic coverage of an exact sphere or a plane.
+    pub coverage: f64,
+    /// 4× MSAA.
+    pub msaa4: f64,
+    /// One ray a pixel.
+    pub one_ray: f64,
+}
+
+/// Median relative luminance error over the silhouette pixels (those the reference's 4 × 4
+/// sub-pixel coverage of an object leaves strictly between 0 and 1): per object its class's
+/// [`EdgeDrawing`] term times the factors of the settings; the scene's, the pixel-weighted mean
+/// of its objects' times `safety`. Fitted by `pytools frontier-fit` (docs/frontier.md, "The
+/// edge model").
+#[derive(Debug, Clone, Deserialize, Serialize)]
+pub struct EdgeModel {
+    /// Mirrors, per unit of the probe's detail ([`probe_detail`]): a mirror's rim reflects what
+    /// lies behind it, so its edge is as busy as the probe is.
+    pub mirror: EdgeDrawing,
+    /// Diffuse objects.
+    pub diffuse: EdgeDrawing,
+    /// `pbr` objects.
+    pub pbr: EdgeDrawing,
+    /// Factor for a sphere drawn as its mesh (facets in the silhouette).
+    pub mesh: f64,
+    /// Factor on a mirror with one reflection tap (its rim is where the reflection is minified
+    /// most).
+    pub taps1: f64,
+    /// Factor at supersample 2.
+    pub supersample2: f64,
+    /// Factor at half resolution, upsampled.
+    pub half_resolution: f64,
+    /// The 90th percentile of measured / predicted over the fit points (≥ 1).
+    pub safety: f64,
+}
+
 /// Frame milliseconds = fixed + Σ coefficient × feature (features in millions).
 #[derive(Debug, Clone, Deserialize, Serialize)]
 pub struct CostModel {
@@ -198,6 +242,10 @@ pub struct ObjectFeatures {
     pub radius_px: f64,
     /// A sphere shaded per pixel (`exact` applies).
     pub sphere: bool,
+    /// A plane whose edges the analytic coverage draws at one sample a pixel
+    /// ([`crate::scene::plane_edges_are_analytic`]).
+    #[serde(default)]
+    pub plane: bool,
     /// The capture size the rule picks (reflective objects with a live capture).
     pub capture_rule: Option<u32>,
 }
@@ -226,14 +274,19 @@ pub struct Settings {
 pub struct Report {
     /// `"auto"` or `"manual"`.
     pub mode: &'static str,
-    /// `[render] error_budget`: the median relative luminance error aimed for.
+    /// `[render] error_budget`: the error aimed for, in [`Model::error`]'s measure.
     pub error_budget: f64,
     /// The budget is predicted to be met.
     pub met: bool,
     /// Why these settings, in words.
     pub reason: String,
-    /// Predicted scene error of `chosen` (a fraction, 0.01 = 1 %), `safety` included.
+    /// Predicted error of `chosen` (a fraction, 0.01 = 1 %): the larger of
+    /// `predicted_median` and `predicted_edges`.
     pub predicted_error: f64,
+    /// Its predicted median over the objects' pixels ([`Model::scene_error`]).
+    pub predicted_median: f64,
+    /// Its predicted median over the silhouette pixels ([`Model::edge_error`]).
+    pub predicted_edges: f64,
     /// Predicted frame time of `chosen`, milliseconds.
     pub predicted_frame_ms: f64,
     /// The settings used.
@@ -351,6 +404,66 @@ impl Model {
         }
     }
 
+    /// Predicted edge term of object `o` under settings `s`, without `safety`.
+    pub fn object_edge_error(&self, f: &Features, o: &ObjectFeatures, s: &Settings) -> f64 {
+        let e = &self.edges;
+        let class = if o.pbr {
+            &e.pbr
+        } else if o.mirror {
+            &e.mirror
+        } else {
+            &e.diffuse
+        };
+        let analytic = (o.sphere && s.exact_spheres) || o.plane;
+        let drawn = if s.msaa >= 4 {
+            class.msaa4
+        } else if analytic && f.sphere_coverage {
+            class.coverage
+        } else {
+            class.one_ray
+        };
+        let mut x = drawn;
+        if o.mirror {
+            x *= f.probe_detail;
+            if s.reflection_taps == 1 {
+                x *= e.taps1;
+            }
+        }
+        if o.sphere && !s.exact_spheres {
+            x *= e.mesh;
+        }
+        if s.supersample >= 2 {
+            x *= e.supersample2;
+        }
+        if s.resolution_scale < 1.0 {
+            x *= e.half_resolution;
+        }
+        x
+    }
+
+    /// The scene's predicted edge term: the pixel-weighted mean of its objects', times the edge
+    /// model's `safety`.
+    pub fn edge_error(&self, f: &Features, s: &Settings) -> f64 {
+        let (mut sum, mut weight) = (0.0, 0.0);
+        for o in &f.objects {
+            let w = o.pixels.max(1e-9);
+            sum += w * self.object_edge_error(f, o, s);
+            weight += w;
+        }
+        if weight > 0.0 {
+            self.edges.safety * sum / weight
+        } else {
+            0.0
+        }
+    }
+
+    /// The measure the budget is stated in: the larger of the objects' median
+    /// ([`Model::scene_error`]) and the silhouettes' ([`Model::edge_error`]), so that neither a
+    /// blurred interior nor jagged edges can buy time unseen.
+    pub fn error(&self, f: &Features, s: &Settings) -> f64 {
+        self.scene_error(f, s).max(self.edge_error(f, s))
+    }
+
     /// Predicted frame milliseconds.
     pub fn frame_ms(&self, f: &Features, s: &Settings) -> f64 {
         let c = &self.cost;
@@ -381,8 +494,8 @@ impl Model {
         let capture_mtexels: f64 = if f.moving {
             f.objects
                 .iter()
-                .filter_map(|o| o.capture_rule)
-                .map(|n| 6.0 * (capture_size(n, s.capture_step) as f64).powi(2) * 1e-6)
+                .filter_map(|o| Some((o.capture_rule?, if o.mirror { s.capture_step } else { 0 })))
+                .map(|(n, step)| 6.0 * (capture_size(n, step) as f64).powi(2) * 1e-6)
                 .sum()
         } else {
             0.0
@@ -418,7 +531,7 @@ fn shift(n: u32, step: i32) -> u32 {
 }
 
 /// The settings the scene file gives (without `auto`), with `cube_size` the probe cube's edge:
-/// the steps are the powers of two from the rules' sizes (the first live capture's).
+/// the steps are the powers of two from the rules' sizes (the first mirror capture's).
 pub fn manual_settings(scene: &Scene, f: &Features, cube_size: u32) -> Settings {
     let r = &scene.render;
     let step = |n: u32, rule: u32| (n as f64 / rule as f64).log2().round() as i32;
@@ -426,6 +539,7 @@ pub fn manual_settings(scene: &Scene, f: &Features, cube_size: u32) -> Settings 
         .objects
         .iter()
         .zip(&f.objects)
+        .filter(|(_, of)| of.mirror)
         .find_map(|(o, of)| Some(step(o.capture.resolution?, of.capture_rule?)))
         .unwrap_or(0);
     Settings {
@@ -461,7 +575,9 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
     let exact: Vec<bool> =
         if explicit.exact || !any_sphere || covered { vec![fixed.exact_spheres] } else { vec![true, false] };
     let cube: Vec<i32> = if explicit.cube_size { vec![fixed.cube_step] } else { vec![0, -1, -2] };
-    let any_capture = f.objects.iter().any(|o| o.capture_rule.is_some());
+    // (the mirrors' captures: the error model has no term for the size of a diffuse object's
+    // local-light capture, so that keeps the rule's)
+    let any_capture = f.objects.iter().any(|o| o.mirror && o.capture_rule.is_some());
     let capture: Vec<i32> =
         if explicit.capture_resolution || !any_capture { vec![fixed.capture_step] } else { vec![-1, 0, 1] };
     let mut all = Vec::new();
@@ -493,7 +609,7 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
 pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit, budget: f64) -> (Settings, Report) {
     let all: Vec<(Settings, f64, f64)> = candidates(f, fixed, explicit)
         .into_iter()
-        .map(|s| (s, model.scene_error(f, &s), model.frame_ms(f, &s)))
+        .map(|s| (s, model.error(f, &s), model.frame_ms(f, &s)))
         .collect();
     // cheapest within the budget; ties (to a microsecond) go to the more accurate
     let key = |a: &(Settings, f64, f64)| ((a.2 * 1e3).round() as i64, a.1);
@@ -548,6 +664,8 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
         met,
         reason,
         predicted_error: best.1,
+        predicted_median: model.scene_error(f, &best.0),
+        predicted_edges: model.edge_error(f, &best.0),
         predicted_frame_ms: best.2,
         chosen: best.0,
         best_error,
@@ -565,13 +683,15 @@ pub const KNEE_MARGIN: f64 = 0.10;
 
 /// The prediction for settings fixed by hand (`quality = "manual"`).
 pub fn manual_report(model: &Model, f: &Features, s: &Settings, budget: f64) -> Report {
-    let e = model.scene_error(f, s);
+    let e = model.error(f, s);
     Report {
         mode: "manual",
         error_budget: budget,
         met: e <= budget,
         reason: "the scene file's settings (quality = \"manual\"); the prediction is for them".into(),
         predicted_error: e,
+        predicted_median: model.scene_error(f, s),
+        predicted_edges: model.edge_error(f, s),
         predicted_frame_ms: model.frame_ms(f, s),
         chosen: *s,
         best_error: None,
@@ -713,6 +833,7 @@ pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: 
                 pixels: pixels[i],
                 radius_px,
                 sphere,
+                plane: crate::scene::plane_edges_are_analytic(scene, i),
                 capture_rule,
             }
         })

@@ -357,7 +357,8 @@ fn choose_quality(
                 }
             }
         }
-        if let (false, Some(rule)) = (explicit.capture_resolution, features.objects[i].capture_rule) {
+        let mirror = features.objects[i].mirror;
+        if let (false, true, Some(rule)) = (explicit.capture_resolution, mirror, features.objects[i].capture_rule) {
             scene.objects[i].capture.resolution = Some(quality::capture_size(rule, s.capture_step));
         }
     }

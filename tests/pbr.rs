@@ -34,10 +34,12 @@ fn sphere_pixels(frame: &ibl::session::Frame, scene: &ibl::scene::Scene) -> Vec<
     out
 }
 
+/// One pbr sphere at settings fixed by hand (`quality = "manual"`): the frame is compared pixel
+/// by pixel with the CPU twin, which `auto`'s supersampling would average.
 fn one_sphere(probe: &str, material: &str) -> String {
     format!(
         "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\nwidth = 64\nheight = 64\n\
-         [probe]\n{probe}\n[render]\nmsaa = 1\nsphere_coverage = false\nbackground = false\nocclusion = \"none\"\n[post]\nbloom = false\n\
+         [probe]\n{probe}\n[render]\nquality = \"manual\"\nmsaa = 1\nsphere_coverage = false\nbackground = false\nocclusion = \"none\"\n[post]\nbloom = false\n\
          [[materials]]\nname = \"m\"\nlighting = \"pbr\"\n{material}\n\
          [[objects]]\nshape = \"sphere\"\nradius = 1.0\nmaterial = \"m\"\ncapture = false\n"
     )
@@ -207,7 +209,7 @@ fn metal_rough_spheres_under_a_uniform_sky() {
     let model = asset("models/MetalRoughSpheresNoTextures.glb");
     let toml = format!(
         "[camera]\nposition = [4.5, 4.5, 16.0]\nlook_at = [4.5, 4.5, 0.0]\nfov_y_deg = 40.0\nwidth = 160\nheight = 160\n\
-         [probe]\ncolor = [0.8, 0.8, 0.8]\n[render]\nmsaa = 1\nbackground = false\nocclusion = \"none\"\n[post]\nbloom = false\n\
+         [probe]\ncolor = [0.8, 0.8, 0.8]\n[render]\nquality = \"manual\"\nmsaa = 1\nbackground = false\nocclusion = \"none\"\n[post]\nbloom = false\n\
          [[objects]]\nshape = \"gltf\"\npath = \"{}\"\nscale = [1500.0, 1500.0, 1500.0]\ncapture = false\n",
         model.display()
     );
@@ -245,7 +247,7 @@ fn a_pbr_metal_reflects_its_neighbours() {
     let scene = |capture: bool| {
         format!(
             "[camera]\nposition = [0.0, 0.0, 6.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\nwidth = 96\nheight = 64\n\
-             [probe]\ncolor = [1.0, 1.0, 1.0]\n[render]\nmsaa = 1\nbackground = false\nocclusion = \"none\"\n[post]\nbloom = false\n\
+             [probe]\ncolor = [1.0, 1.0, 1.0]\n[render]\nquality = \"manual\"\nmsaa = 1\nbackground = false\nocclusion = \"none\"\n[post]\nbloom = false\n\
              [[materials]]\nname = \"metal\"\nlighting = \"pbr\"\nmetallic = 1.0\nroughness = 0.3\n\
              [[materials]]\nname = \"red\"\ndiffuse = [0.9, 0.05, 0.05]\nlighting = \"lambert\"\n\
              [[objects]]\nshape = \"sphere\"\ncenter = [-0.8, 0.0, 0.0]\nradius = 0.7\nmaterial = \"metal\"\ncapture = {capture}\n\

@@ -72,6 +72,16 @@ fn the_model_file_parses_with_finite_non_negative_coefficients() {
     }
     assert!(n >= 20, "{n} coefficients");
     assert!(m.mirror.supersample2 > 0.0 && m.mirror.supersample2 <= 1.0);
+    let e = &m.edges;
+    for d in [e.mirror, e.diffuse, e.pbr] {
+        for x in [d.coverage, d.msaa4, d.one_ray] {
+            assert!(x.is_finite() && x > 0.0, "{e:?}");
+        }
+    }
+    // the knobs' factors go the way they were measured to: supersampling lowers the edge
+    // term, mesh spheres, one tap and half resolution raise it
+    assert!(e.supersample2 > 0.0 && e.supersample2 <= 1.0, "{e:?}");
+    assert!(e.mesh >= 1.0 && e.taps1 >= 1.0 && e.half_resolution >= 1.0 && e.safety >= 1.0, "{e:?}");
 }
 
 /// A `pbr` object (here a glTF metal) is its own class: not a mirror though its metallic is 1,
@@ -146,7 +156,7 @@ fn the_cheapest_within_the_budget_is_chosen() {
         // taps × 3 cube × 3 capture
         assert_eq!(all.len(), 36, "every knob should be open in this scene");
         for s in all {
-            let (e, t) = (m.scene_error(f, &s), m.frame_ms(f, &s));
+            let (e, t) = (m.error(f, &s), m.frame_ms(f, &s));
             if q.met {
                 assert!(q.predicted_error <= budget);
                 assert!(e > budget || t >= q.predicted_frame_ms - 1e-3, "{s:?}: {e} {t} beats {q:?}");
@@ -227,7 +237,7 @@ fn an_unreachable_budget_says_so_and_takes_the_knee() {
     assert!(q.reason.contains("no candidate") && q.reason.contains("within 10 %"), "{}", q.reason);
     let m = quality::model();
     let all: Vec<(f64, f64)> =
-        grid(q).iter().map(|s| (m.scene_error(&q.features, s), m.frame_ms(&q.features, s))).collect();
+        grid(q).iter().map(|s| (m.error(&q.features, s), m.frame_ms(&q.features, s))).collect();
     let best = all.iter().map(|c| c.0).fold(f64::INFINITY, f64::min);
     assert_eq!(q.best_error, Some(best));
     // within the margin of the best, and no candidate within it is cheaper
@@ -244,9 +254,22 @@ fn an_unreachable_budget_says_so_and_takes_the_knee() {
     assert!(q.predicted_frame_ms < dearest_best, "{} against {dearest_best}", q.predicted_frame_ms);
 }
 
+/// `auto` is the default, at the schema's budget (docs/frontier.md, "The default").
+#[test]
+fn a_file_without_quality_is_auto_at_the_default_budget() {
+    let p = prepare("q-default", &scene("", ""));
+    let q = &p.quality;
+    assert_eq!(q.mode, "auto");
+    assert_eq!(q.error_budget, ibl::scene::RenderSettings::default().error_budget);
+    assert!(q.candidates > 1, "{q:?}");
+    // the same file with its settings fixed by hand keeps the msaa rule's and the keys' defaults
+    let m = prepare("q-default-manual", &scene("quality = \"manual\"", ""));
+    assert_eq!((m.quality.mode, m.quality.chosen.reflection_taps, m.quality.chosen.supersample), ("manual", 4, 1));
+}
+
 #[test]
 fn manual_scenes_keep_their_settings_and_get_a_prediction() {
-    let p = prepare("q-manual", &scene("msaa = 1", ""));
+    let p = prepare("q-manual", &scene("quality = \"manual\"\nmsaa = 1", ""));
     let q = &p.quality;
     assert_eq!(q.mode, "manual");
     assert_eq!(p.scene.render.msaa, 1);
@@ -301,4 +324,42 @@ fn the_model_sees_the_captures_the_renderer_makes() {
     let alone = scene("quality = \"auto\"", "").split("[[objects]]\nname = \"chalk\"").next().unwrap().to_string();
     let lone = prepare("q-lone-capture", &alone);
     assert_eq!(lone.quality.features.objects[0].capture_rule, None);
+}
+
+/// The budget is stated in what people see (src/quality.rs `Model::error`): the larger of the
+/// objects' median and the silhouettes' edge term. Here a budget the objects' median meets at
+/// one shading sample a pixel but the edges do not makes `auto` supersample.
+#[test]
+fn the_budget_sees_the_edges() {
+    let m = quality::model();
+    // a lone mirror ball, large on screen: its objects' median is small, its rim is not
+    let lone = |render: &str| {
+        let s = scene(render, "");
+        s[..s.find("[[objects]]\nname = \"chalk\"").unwrap()].replace("position = [0.0, 0.6, 4.0]", "position = [0.0, 0.3, 2.2]")
+    };
+    let probe = prepare("q-seen-probe", &lone("quality = \"auto\"\nerror_budget = 0.5"));
+    let f = &probe.quality.features;
+    assert_eq!(f.objects.len(), 1);
+    let at = |ss: u32, taps: u32| Settings { supersample: ss, reflection_taps: taps, ..probe.quality.chosen };
+    let (one, two) = (at(1, 4), at(2, 4));
+    let (e1, e2) = (m.edge_error(f, &one), m.edge_error(f, &two));
+    assert!(e2 < e1, "supersampling lowers the predicted edge term: {e2} against {e1}");
+    let budget = (e1 + e2) / 2.0;
+    // premise: the objects' median alone would have let one sample a pixel through
+    assert!(m.scene_error(f, &one) <= budget, "{} against {budget}", m.scene_error(f, &one));
+    let p = prepare("q-seen", &lone(&format!("quality = \"auto\"\nerror_budget = {budget}")));
+    let q = &p.quality;
+    assert_eq!(q.chosen.supersample, 2, "{q:?}");
+    assert!(q.met && q.predicted_edges <= budget, "{q:?}");
+    assert_eq!(q.predicted_error, q.predicted_median.max(q.predicted_edges));
+    assert_eq!(q.predicted_edges, m.edge_error(f, &q.chosen));
+    // a plane drawn by its analytic coverage is predicted as one, a flat-shaded one by one ray
+    let mut g = f.clone();
+    g.objects[0].mirror = false;
+    g.objects[0].sphere = false;
+    g.objects[0].plane = true;
+    let covered = m.object_edge_error(&g, &g.objects[0], &one);
+    g.objects[0].plane = false;
+    let ray = m.object_edge_error(&g, &g.objects[0], &one);
+    assert_eq!((covered, ray), (m.edges.diffuse.coverage, m.edges.diffuse.one_ray));
 }

@@ -218,6 +218,10 @@ fn no_seam_survives_in_the_cube_its_mips_or_a_capture() {
                 r#"
 {camera}[probe]
 path = "smooth.exr"
+# the filtering under test is the four-tap lookup (a single tap shows the cube's edges at
+# 0.5 %, under the 1 % the default budget allows)
+[render]
+quality = "manual"
 [[materials]]
 name = "mirror"
 diffuse = [0.0, 0.0, 0.0]

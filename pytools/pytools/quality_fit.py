@@ -104,6 +104,47 @@ def predict_error(model: dict, f: dict, s: dict, safety: bool = True) -> float:
     return e * (model.get("safety", 1.0) if safety else 1.0)
 
 
+def object_edge_error(model: dict, f: dict, o: dict, s: dict) -> float:
+    """Model::object_edge_error: the class's term for how the silhouette is drawn, times the
+    settings' factors (without the safety factor)."""
+    e = model["edges"]
+    cls = e["pbr"] if o.get("pbr") else e["mirror"] if o["mirror"] else e["diffuse"]
+    analytic = (o["sphere"] and s["exact_spheres"]) or o.get("plane", False)
+    if s["msaa"] >= 4:
+        x = cls["msaa4"]
+    elif analytic and f.get("sphere_coverage", False):
+        x = cls["coverage"]
+    else:
+        x = cls["one_ray"]
+    if o["mirror"]:
+        x *= f["probe_detail"]
+        if s["reflection_taps"] == 1:
+            x *= e["taps1"]
+    if o["sphere"] and not s["exact_spheres"]:
+        x *= e["mesh"]
+    if s["supersample"] >= 2:
+        x *= e["supersample2"]
+    if s["resolution_scale"] < 1.0:
+        x *= e["half_resolution"]
+    return x
+
+
+def predict_edges(model: dict, f: dict, s: dict, safety: bool = True) -> float:
+    """Model::edge_error: the pixel-weighted mean of the objects' edge terms, times the edge
+    model's safety factor."""
+    w = [max(o["pixels"], 1e-9) for o in f["objects"]]
+    if not w:
+        return 0.0
+    e = sum(wi * object_edge_error(model, f, o, s) for wi, o in zip(w, f["objects"])) / sum(w)
+    return e * (model["edges"].get("safety", 1.0) if safety else 1.0)
+
+
+def predict_seen(model: dict, f: dict, s: dict) -> float:
+    """Model::error, the measure the budget is stated in: the larger of the objects' median and
+    the edge term."""
+    return max(predict_error(model, f, s), predict_edges(model, f, s))
+
+
 def cost_features(f: dict, s: dict) -> list:
     """The features the cost model multiplies, in COST_TERMS order."""
     scale = s["resolution_scale"]
@@ -117,7 +158,7 @@ def cost_features(f: dict, s: dict) -> list:
     par = (sum(o["pixels"] * math.log2(capture_size(o["capture_rule"], s["capture_step"]) / 16) / 2
                for o in f["objects"] if o["mirror"] and o["capture_rule"] is not None)
            * 1e-6 * ss2 if f.get("parallax_steps", 0) > 0 else 0.0)
-    cap = (sum(6.0 * capture_size(o["capture_rule"], s["capture_step"]) ** 2 * 1e-6
+    cap = (sum(6.0 * capture_size(o["capture_rule"], s["capture_step"] if o["mirror"] else 0) ** 2 * 1e-6
                for o in f["objects"] if o["capture_rule"] is not None) if f["moving"] else 0.0)
     return [1.0, mpx, mpx * msaa4, mirror if s["reflection_taps"] == 4 else 0.0,
             sphere if s["exact_spheres"] else 0.0, cap,  # (captures: one sample, whatever msaa)
@@ -170,6 +211,120 @@ def _median(v, default=0.0) -> float:
 
 def _class(o: dict) -> str:
     return "pbr" if o.get("pbr") else "mirror" if o["mirror"] else "diffuse"
+
+
+EDGE_CLASSES = ("mirror", "diffuse", "pbr")
+EDGE_DRAWINGS = ("coverage", "msaa4", "one_ray")
+
+
+def _with_planes(p: dict) -> dict:
+    """The point's features, with each object's `plane` flag: the renderer's own where it wrote
+    one, else (a frontier run from before the flag) the scene file's plane shapes."""
+    f = p["quality"]["features"]
+    if all("plane" in o for o in f["objects"]):
+        return f
+    import tomllib
+    try:
+        shapes = [o.get("shape") for o in tomllib.loads(Path(p["scene_file"]).read_text()).get("objects", [])]
+    except (KeyError, OSError, ValueError):
+        shapes = []
+    f = dict(f, objects=[dict(o, plane=o.get("plane", i < len(shapes) and shapes[i] == "plane"))
+                         for i, o in enumerate(f["objects"])])
+    return f
+
+
+def _edges(p: dict):
+    e = (p.get("errors") or {}).get("edges") or {}
+    v = e.get("median_rel")
+    return v if v is not None and math.isfinite(v) and v > 0 else None
+
+
+def fit_edges(points: list) -> dict:
+    """The edge model (Model::edge_error) from the fit scenes' points that measured the edge
+    term. The class terms by drawing: a non-negative least-squares fit of the measured edge
+    term of the points at one sample or 4x MSAA, one shading sample a pixel, full resolution,
+    four taps and exact spheres, each column an object's pixel share (× the probe's detail for
+    mirrors); a drawing no fit point shows for a class takes the class's 4x MSAA term (coverage)
+    or the largest class's. Each factor: the median over scenes of the ratio of the edge term
+    with the knob changed alone to the same point without it. `safety`: the 90th percentile of
+    measured / predicted over every point."""
+    pts = [p for p in points if _edges(p) is not None and p.get("quality")]
+    if not pts:
+        raise ToolError("frontier: no fit point measured the edge term (run `pytools frontier` with "
+                        "a pytools that has errors.edges)")
+    cols = [(c, d) for c in EDGE_CLASSES for d in EDGE_DRAWINGS]
+    unit = {"edges": {c: {d: 1.0 for d in EDGE_DRAWINGS} for c in EDGE_CLASSES}, }
+
+    def row(p):
+        f, s = _with_planes(p), _settings(p)
+        w = [max(o["pixels"], 1e-9) for o in f["objects"]]
+        r = np.zeros(len(cols))
+        for wi, o in zip(w, f["objects"]):
+            cls = "pbr" if o.get("pbr") else "mirror" if o["mirror"] else "diffuse"
+            analytic = (o["sphere"] and s["exact_spheres"]) or o.get("plane", False)
+            d = "msaa4" if s["msaa"] >= 4 else "coverage" if analytic and f.get("sphere_coverage") else "one_ray"
+            r[cols.index((cls, d))] += wi / sum(w) * (f["probe_detail"] if o["mirror"] else 1.0)
+        return r
+
+    plain = lambda s: (s["supersample"] == 1 and s["resolution_scale"] >= 1.0   # noqa: E731
+                       and s["reflection_taps"] == 4 and s["exact_spheres"])
+    base = [p for p in pts if plain(_settings(p))]
+    A = np.array([row(p) for p in base])
+    b = np.array([_edges(p) for p in base])
+    # relative least squares: a 1 % edge counts as much as a 20 % one
+    x = _nnls(A / b[:, None], np.ones_like(b))
+    seen = A.sum(axis=0) > 0
+    terms = {c: {} for c in EDGE_CLASSES}
+    for (c, d), v, has in zip(cols, x, seen):
+        terms[c][d] = float(v) if has else None
+    for c in EDGE_CLASSES:
+        if terms[c]["coverage"] is None and terms[c]["msaa4"] is not None:
+            terms[c]["coverage"] = terms[c]["msaa4"]
+    for d in EDGE_DRAWINGS:
+        known = [terms[c][d] for c in EDGE_CLASSES if terms[c][d] is not None and c != "mirror"]
+        for c in EDGE_CLASSES:
+            if terms[c][d] is None:
+                terms[c][d] = max(known) if known else 0.1
+
+    by_scene: dict = {}
+    for p in pts:
+        by_scene.setdefault(p["scene"], []).append(p)
+
+    def ratio(changed, key, value):
+        """Median over scenes of edge(point with `key` = value, all else equal) / edge(point
+        without); `changed` selects the scenes' objects the factor is about."""
+        out = []
+        for ps in by_scene.values():
+            for p in ps:
+                s = _settings(p)
+                if s[key] != value or not changed(_with_planes(p)):
+                    continue
+                for q in ps:
+                    t = _settings(q)
+                    same = all(t[k] == s[k] for k in s if k != key) and t[key] != value
+                    if same and q["quality"]["features"].get("sphere_coverage") == \
+                            p["quality"]["features"].get("sphere_coverage"):
+                        out.append(_edges(p) / _edges(q))
+                        break
+        return out
+
+    anything = lambda f: True   # noqa: E731
+    lone_mirror = lambda f: len(f["objects"]) == 1 and f["objects"][0]["mirror"]   # noqa: E731
+    spheres = lambda f: any(o["sphere"] for o in f["objects"])   # noqa: E731
+    model = {"edges": {**terms,
+                       "mesh": max(_median(ratio(spheres, "exact_spheres", False), 1.0), 1.0),
+                       "taps1": max(_median(ratio(lone_mirror, "reflection_taps", 1), 1.0), 1.0),
+                       "supersample2": min(_median(ratio(anything, "supersample", 2), 1.0), 1.0),
+                       "half_resolution": max(_median(ratio(anything, "resolution_scale", 0.5), 1.0), 1.0),
+                       "safety": 1.0}}
+    del unit
+    r = [_edges(p) / max(predict_edges(model, _with_planes(p), _settings(p), safety=False), 1e-9) for p in pts]
+    model["edges"]["safety"] = max(1.0, float(np.percentile(r, 90)))
+    model["edges_fit_quality"] = {
+        "points": len(pts),
+        "median_abs_log2": _median([abs(math.log2(v)) for v in r]),
+    }
+    return model
 
 
 def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict | None = None) -> dict:
@@ -318,6 +473,18 @@ def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict 
                 model[part] = dict(base[part])
         # a base from before the bake feature: its local floor, baked or not
         model["diffuse"].setdefault("floor_local_baked", model["diffuse"]["floor_local"])
+    # the edge model, from every fit point that measured the edge term (auto points too: they
+    # are settings like any other); a frontier from before the edge term keeps the base's
+    edge_pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("quality")
+                and _edges(p) is not None]
+    if edge_pts:
+        model.update(fit_edges(edge_pts))
+    else:
+        kept = base or _embedded_model()
+        if "edges" not in kept:
+            raise ToolError("frontier: no fit point measured the edge term, and the base model has no "
+                            "edge model to keep")
+        model["edges"] = dict(kept["edges"])
     rows, ms = [], []
     for p in pts:
         if p.get("frame_ms"):
@@ -358,7 +525,7 @@ def check_twins(frontier: dict, model: dict | None = None, tol: float = 1e-6) ->
         q = p.get("quality")
         if not q or q.get("model") != m["fitted_from"]:
             continue   # rendered with another model file
-        e = predict_error(m, q["features"], q["chosen"])
+        e = predict_seen(m, q["features"], q["chosen"])
         t = predict_ms(m, q["features"], q["chosen"])
         if abs(e - q["predicted_error"]) > tol * max(1.0, abs(e)) or \
            abs(t - q["predicted_frame_ms"]) > 1e-4 * max(1.0, abs(t)):
@@ -451,6 +618,12 @@ def cmd_frontier_fit(a):
           f"{fq['error_median_abs_log2']:.2f}")
     for part in ("mirror", "diffuse", "pbr", "cost"):
         print(f"  {part}: " + ", ".join(f"{k} {v:.4g}" for k, v in model[part].items()))
+    print("  edges: " + ", ".join(
+        f"{k} " + ("/".join(f"{v[d]:.4g}" for d in EDGE_DRAWINGS) if isinstance(v, dict) else f"{v:.4g}")
+        for k, v in model["edges"].items()) + " (class terms: coverage/msaa4/one_ray)")
+    if "edges_fit_quality" in model:
+        print(f"  edges fitted to {model['edges_fit_quality']['points']} points: median |log2| "
+              f"{model['edges_fit_quality']['median_abs_log2']:.2f}")
     if a.rebench:
         rebench(fr, ibl_cli.find(a.ibl), rounds=a.rebench, log=cli.log)
     check = heldout_check(fr)

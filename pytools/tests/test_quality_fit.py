@@ -105,7 +105,7 @@ def render_quality(tmp_path, name, render):
 @pytest.mark.parametrize("name", sorted(SCENES))
 def test_python_twins_predict_what_the_renderer_predicts(tmp_path, name):
     pts = []
-    for render in ["", "msaa = 1\nreflection_taps = 1", 'quality = "auto"\nerror_budget = 0.02',
+    for render in ["", 'quality = "manual"\nmsaa = 1\nreflection_taps = 1', 'quality = "auto"\nerror_budget = 0.02',
                    'quality = "auto"\nerror_budget = 0.3']:
         q = render_quality(tmp_path, name, render)["quality"]
         pts.append({"scene": name, "point": render or "defaults", "quality": q})
@@ -120,9 +120,10 @@ def test_python_twins_predict_what_the_renderer_predicts(tmp_path, name):
     assert Q.check_twins({"points": bad}) == 3
 
 
-def synthetic_frontier(model):
-    """Points of two scenes (a lone mirror, a moving mirror + diffuse pair) whose measured
-    errors and times are exactly what `model` predicts."""
+def synthetic_frontier(model, edges=False):
+    """Points of seven scenes (a lone mirror, mirror + diffuse pairs, diffuse and pbr objects)
+    whose measured errors and times are exactly what `model` predicts; with `edges`, their
+    edge terms too, and a point of one ray a pixel."""
     def obj(mirror, px, r, cap, pbr=False):
         return {"mirror": mirror, "pbr": pbr, "pixels": px, "radius_px": r, "sphere": True,
                 "capture_rule": cap}
@@ -146,22 +147,31 @@ def synthetic_frontier(model):
                      "objects": [obj(False, 9000, 60, None, pbr=True), obj(False, 5000, 40, None)],
                      "sun_share": 0.2, "probe_detail": 0.02, "moving": False, "cube_rule": 256},
     }
+    for f in scenes.values():
+        f["sphere_coverage"] = edges   # (without it the msaa1 error terms apply to every sphere)
     base = {"msaa": 4, "supersample": 1, "reflection_taps": 4, "resolution_scale": 1.0,
             "exact_spheres": True, "cube_step": 0, "capture_step": 0}
     variations = [("defaults", {}), ("msaa=1", {"msaa": 1}), ("ss=2", {"supersample": 2}),
+                  ("msaa=1+coverage=false", {"msaa": 1, "coverage": False}),
                   ("taps=1", {"reflection_taps": 1}), ("scale=0.5", {"resolution_scale": 0.5}), ("exact=false", {"exact_spheres": False}),
                   ("cube=rule/2", {"cube_step": -1}), ("cube=rule/4", {"cube_step": -2}),
                   ("capture=rule/2", {"capture_step": -1}), ("capture=rule*2", {"capture_step": 1})]
     pts = []
     for name, f in scenes.items():
         for vname, v in variations:
+            v = dict(v)
+            fv = dict(f, sphere_coverage=v.pop("coverage", f["sphere_coverage"]))
             s = {**base, **v}
-            per = {f"o{k}": {"median_rel": Q.object_error(model, f, o, s)} for k, o in enumerate(f["objects"])}
+            if vname == "msaa=1+coverage=false" and not edges:
+                continue
+            per = {f"o{k}": {"median_rel": Q.object_error(model, fv, o, s)} for k, o in enumerate(f["objects"])}
+            errors = {"objects": {"median_rel": Q.predict_error(model, fv, s)}, "per_object": per}
+            if edges:
+                errors["edges"] = {"median_rel": Q.predict_edges(model, fv, s, safety=False)}
             pts.append({"scene": name, "role": "fit", "point": vname,
                         "kind": "defaults" if vname == "defaults" else "axis",
-                        "quality": {"features": f, "chosen": s},
-                        "errors": {"objects": {"median_rel": Q.predict_error(model, f, s)}, "per_object": per},
-                        "frame_ms": Q.predict_ms(model, f, s)})
+                        "quality": {"features": fv, "chosen": s}, "errors": errors,
+                        "frame_ms": Q.predict_ms(model, fv, s)})
     return {"points": pts}
 
 
@@ -188,6 +198,31 @@ def test_the_fit_recovers_the_model_that_made_the_points():
         p["role"] = "heldout"
     with pytest.raises(ToolError):
         Q.fit(fr)
+
+
+EDGE_TRUTH = {"mirror": {"coverage": 0.7, "msaa4": 0.8, "one_ray": 0.5},
+              "diffuse": {"coverage": 0.02, "msaa4": 0.06, "one_ray": 0.1},
+              "pbr": {"coverage": 0.12, "msaa4": 0.1, "one_ray": 0.2},
+              "mesh": 1.4, "taps1": 1.5, "supersample2": 0.6, "half_resolution": 2.0, "safety": 1.0}
+
+
+def test_the_edge_fit_recovers_the_edge_model_that_made_the_points():
+    truth = copy.deepcopy(Q._embedded_model())
+    truth["edges"] = copy.deepcopy(EDGE_TRUTH)
+    got = Q.fit(synthetic_frontier(truth, edges=True), source="synthetic")["edges"]
+    for k, v in EDGE_TRUTH.items():
+        if isinstance(v, dict):
+            for d, x in v.items():
+                assert got[k][d] == pytest.approx(x, rel=2e-3), f"edges.{k}.{d}: {got[k][d]} vs {x}"
+        else:
+            assert got[k] == pytest.approx(v, rel=2e-3), f"edges.{k}: {got[k]} vs {v}"
+    # the budget's measure is the larger of the two predictions
+    f = synthetic_frontier(truth)["points"][0]["quality"]["features"]
+    s = synthetic_frontier(truth)["points"][0]["quality"]["chosen"]
+    assert Q.predict_seen(truth, f, s) == max(Q.predict_error(truth, f, s), Q.predict_edges(truth, f, s))
+    # a frontier without edge terms keeps the base model's edge part
+    kept = Q.fit(synthetic_frontier(truth), base=truth, only=["mirror", "diffuse", "pbr"])
+    assert kept["edges"] == truth["edges"]
 
 
 def test_a_fit_of_one_class_keeps_the_others():

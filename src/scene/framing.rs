@@ -202,27 +202,35 @@ pub fn edges_are_analytic(scene: &Scene) -> bool {
     if !scene.render.sphere_coverage {
         return false;
     }
+    scene.objects.iter().enumerate().all(|(i, o)| match o.shape {
+        Shape::Sphere { exact, .. } => exact,
+        Shape::Plane { .. } => plane_edges_are_analytic(scene, i),
+        Shape::Gltf { .. } => false,
+    })
+}
+
+/// Object `i` is a plane whose edges the analytic coverage draws: shaded per pixel, still, and
+/// not cut by the far plane (a cut edge is the depth test's, which the coverage does not know).
+pub fn plane_edges_are_analytic(scene: &Scene, i: usize) -> bool {
+    let o = &scene.objects[i];
+    let Shape::Plane { center, normal, size, .. } = o.shape else {
+        return false;
+    };
     let view_proj = scene.camera.proj() * scene.camera.view();
     // across the view and beyond the far plane: where the far plane cuts the square
     let beyond_far = |p: Vec3| {
         let c = view_proj * p.extend(1.0);
         c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w && c.z > c.w
     };
-    scene.objects.iter().enumerate().all(|(i, o)| match o.shape {
-        Shape::Sphere { exact, .. } => exact,
-        Shape::Plane { center, normal, size, .. } => {
-            let per_pixel = o.material.is_some_and(|m| scene.materials[m].shading == super::ShadingMode::Phong);
-            let (u, v) = super::mesh::plane_axes(normal);
-            let model = scene.object_transform(i, 0.0);
-            // a 65 × 65 grid over the square: a far plane that cuts it cuts one of them
-            let cut = (0..=64).any(|a| {
-                (0..=64).any(|b| {
-                    let (s, t) = (a as f32 / 64.0 - 0.5, b as f32 / 64.0 - 0.5);
-                    beyond_far(model.transform_point3(center + size * (s * u + t * v)))
-                })
-            });
-            per_pixel && o.animation.is_none() && !cut
-        }
-        Shape::Gltf { .. } => false,
-    })
+    let per_pixel = o.material.is_some_and(|m| scene.materials[m].shading == super::ShadingMode::Phong);
+    let (u, v) = super::mesh::plane_axes(normal);
+    let model = scene.object_transform(i, 0.0);
+    // a 65 × 65 grid over the square: a far plane that cuts it cuts one of them
+    let cut = (0..=64).any(|a| {
+        (0..=64).any(|b| {
+            let (s, t) = (a as f32 / 64.0 - 0.5, b as f32 / 64.0 - 0.5);
+            beyond_far(model.transform_point3(center + size * (s * u + t * v)))
+        })
+    });
+    per_pixel && o.animation.is_none() && !cut
 }

@@ -25,7 +25,7 @@ use glam::{Mat4, Vec3};
 pub use crate::codes::{DiffuseMethod, LightingModel, ToneMapper};
 pub use crate::error::SceneError;
 pub use animation::{Animation, CapturePoint, CaptureSettings, CaptureUpdate};
-pub use framing::{bounding_spheres, edges_are_analytic, framing_warnings};
+pub use framing::{bounding_spheres, edges_are_analytic, framing_warnings, plane_edges_are_analytic};
 pub use gltf_import::{camera_names, material_names};
 pub use gltf_report::{gltf_reports, GltfReport, ImageReport};
 pub use mesh::{
@@ -619,10 +619,11 @@ pub struct RenderSettings {
     /// The camera renders ⌈scale · width⌉ × ⌈scale · height⌉ pixels, upsampled bilinearly to the
     /// frame (dynamic resolution; 1 = full size).
     pub resolution_scale: f32,
-    /// `manual`: the keys as written; `auto`: the knobs the file leaves out are chosen to meet
-    /// `error_budget` as cheaply as predicted (src/quality.rs).
+    /// `auto` (the default): the knobs the file leaves out are chosen to meet `error_budget` as
+    /// cheaply as predicted (src/quality.rs); `manual`: the keys as written.
     pub quality: Quality,
-    /// Median relative luminance error over the objects' pixels that `auto` aims for.
+    /// The error `auto` aims for: the larger of the median relative luminance error over the
+    /// objects' pixels and over their silhouettes' (src/quality.rs `Model::error`).
     pub error_budget: f64,
     /// Which of the knobs `auto` chooses the file sets itself.
     pub explicit: ExplicitKeys,
@@ -663,7 +664,8 @@ pub enum OcclusionMode {
 pub enum Quality {
     /// `manual`: the keys as written and their defaults.
     Manual,
-    /// `auto`: the knobs the file leaves out are chosen to meet `error_budget` (src/quality.rs, docs/frontier.md).
+    /// `auto` (the default): the knobs the file leaves out are chosen to meet `error_budget`
+    /// (src/quality.rs, docs/frontier.md).
     Auto,
 }
 

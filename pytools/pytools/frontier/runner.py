@@ -20,7 +20,7 @@ from .chart import plot, table
 from .measure import pareto, point_errors, reference_noise
 from .scenes import (absolute_paths, apply_sets, object_kinds, reference_data, scene_files,
                      toml_text)
-from .suite import load_suite, select
+from .suite import MANUAL, load_suite, select
 
 QUICK_SPP, QUICK_FRAMES = 32, 5
 DEFAULT_SPP, DEFAULT_FRAMES = 256, 20
@@ -126,7 +126,7 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
             dummy = {"probe": {"cube_size": 64}, "captures": [{"object": k, "resolution": 64}
                                                               for k in range(len(kinds))]}
             _, applied, _ = apply_sets(data, p.sets, kinds, dummy)
-            if applied:
+            if set(applied) - set(MANUAL):
                 plan.append((sc, p))
             else:
                 skipped.append({"scene": sc.name, "point": p.name,

@@ -21,6 +21,9 @@ RELATIVE = {"cube_size": (16, 2048), "capture_resolution": (16, 1024)}
 _REL = re.compile(r"^rule(?:([/*])([0-9]+))?$")
 ROLES = ("fit", "heldout")
 DEFAULT_BUDGETS = (0.01, 0.05)
+# the grid is of settings fixed by hand: without it a scene file is `quality = "auto"` (the
+# renderer's default), which would choose the knobs a point leaves out
+MANUAL = {"render.quality": "manual"}
 
 
 @dataclass
@@ -140,7 +143,7 @@ def load_suite(path) -> Suite:
             raise ToolError(f"{where}: optional must be true or false, got {optional!r}")
         scenes.append(SuiteScene(s["name"], role, sp, str(s.get("note", "")), optional))
 
-    points = [Point("defaults", {}, "defaults")]
+    points = [Point("defaults", dict(MANUAL), "defaults")]
     for i, a in enumerate(_table(data, "axes", list, str(p), [])):
         where = f"{p}: axes[{i}]"
         if not isinstance(a, dict) or "key" not in a or not isinstance(a.get("values"), list):
@@ -153,7 +156,7 @@ def load_suite(path) -> Suite:
         for v in a["values"]:
             if v != a["default"]:
                 points.append(Point(f"{a.get('name', key.partition('.')[2])}="
-                                    f"{_label(key, v).partition('=')[2]}", {key: v}, "axis"))
+                                    f"{_label(key, v).partition('=')[2]}", {**MANUAL, key: v}, "axis"))
     for i, c in enumerate(_table(data, "combinations", list, str(p), [])):
         where = f"{p}: combinations[{i}]"
         if not isinstance(c, dict) or not isinstance(c.get("name"), str) \
@@ -161,7 +164,7 @@ def load_suite(path) -> Suite:
             raise ToolError(f"{where}: needs name = \"...\" and set = {{ \"TARGET.KEY\" = VALUE, … }}")
         for k, v in c["set"].items():
             check_set_key(f"{where} {c['name']!r}", k, v)
-        points.append(Point(c["name"], dict(c["set"]), "combination"))
+        points.append(Point(c["name"], {**MANUAL, **c["set"]}, "combination"))
     auto = _table(data, "auto", dict, str(p), {})
     budgets = auto.get("budgets", list(DEFAULT_BUDGETS))
     if not isinstance(budgets, list) or any(isinstance(b, bool) or not isinstance(b, (int, float))
