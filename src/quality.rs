@@ -143,17 +143,17 @@ pub struct EdgeDrawing {
 /// edge model").
 #[derive(Debug, Clone, Deserialize, Serialize)]
 pub struct EdgeModel {
-    /// Mirrors, per unit of the probe's detail ([`probe_detail`]): a mirror's rim reflects what
-    /// lies behind it, so its edge is as busy as the probe is.
+    /// Mirror spheres, per unit of the probe's detail ([`probe_detail`]): a mirror's rim
+    /// reflects what lies behind it, so its edge is as busy as the probe is.
     pub mirror: EdgeDrawing,
-    /// Diffuse objects.
+    /// Diffuse objects, and mirrors that are not spheres.
     pub diffuse: EdgeDrawing,
     /// `pbr` objects.
     pub pbr: EdgeDrawing,
     /// Factor for a sphere drawn as its mesh (facets in the silhouette).
     pub mesh: f64,
-    /// Factor on a mirror with one reflection tap (its rim is where the reflection is minified
-    /// most).
+    /// Factor on a mirror sphere with one reflection tap (its rim is where the reflection is
+    /// minified most).
     pub taps1: f64,
     /// Factor at supersample 2.
     pub supersample2: f64,
@@ -407,9 +407,14 @@ impl Model {
     /// Predicted edge term of object `o` under settings `s`, without `safety`.
     pub fn object_edge_error(&self, f: &Features, o: &ObjectFeatures, s: &Settings) -> f64 {
         let e = &self.edges;
+        // a mirror sphere's rim reflects what lies just behind it: its edge is as busy as the
+        // probe; a mirror mesh's silhouette is a crease against the background, as a diffuse
+        // object's is (measured: the held-out mirror box's 7.0 % against 2.5 % predicted as a
+        // mirror)
+        let rim = o.mirror && o.sphere;
         let class = if o.pbr {
             &e.pbr
-        } else if o.mirror {
+        } else if rim {
             &e.mirror
         } else {
             &e.diffuse
@@ -423,7 +428,7 @@ impl Model {
             class.one_ray
         };
         let mut x = drawn;
-        if o.mirror {
+        if rim {
             x *= f.probe_detail;
             if s.reflection_taps == 1 {
                 x *= e.taps1;

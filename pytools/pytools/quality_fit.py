@@ -14,6 +14,7 @@ model is a non-negative least-squares fit of the median frame time over every fi
 with the predictions the renderer wrote into frame.json for every point of a frontier run."""
 from __future__ import annotations
 
+import copy
 import itertools
 import json
 import math
@@ -108,7 +109,8 @@ def object_edge_error(model: dict, f: dict, o: dict, s: dict) -> float:
     """Model::object_edge_error: the class's term for how the silhouette is drawn, times the
     settings' factors (without the safety factor)."""
     e = model["edges"]
-    cls = e["pbr"] if o.get("pbr") else e["mirror"] if o["mirror"] else e["diffuse"]
+    rim = o["mirror"] and o["sphere"]   # a mirror mesh's silhouette is drawn as a diffuse one's
+    cls = e["pbr"] if o.get("pbr") else e["mirror"] if rim else e["diffuse"]
     analytic = (o["sphere"] and s["exact_spheres"]) or o.get("plane", False)
     if s["msaa"] >= 4:
         x = cls["msaa4"]
@@ -116,7 +118,7 @@ def object_edge_error(model: dict, f: dict, o: dict, s: dict) -> float:
         x = cls["coverage"]
     else:
         x = cls["one_ray"]
-    if o["mirror"]:
+    if rim:
         x *= f["probe_detail"]
         if s["reflection_taps"] == 1:
             x *= e["taps1"]
@@ -260,10 +262,11 @@ def fit_edges(points: list) -> dict:
         w = [max(o["pixels"], 1e-9) for o in f["objects"]]
         r = np.zeros(len(cols))
         for wi, o in zip(w, f["objects"]):
-            cls = "pbr" if o.get("pbr") else "mirror" if o["mirror"] else "diffuse"
+            rim = o["mirror"] and o["sphere"]
+            cls = "pbr" if o.get("pbr") else "mirror" if rim else "diffuse"
             analytic = (o["sphere"] and s["exact_spheres"]) or o.get("plane", False)
             d = "msaa4" if s["msaa"] >= 4 else "coverage" if analytic and f.get("sphere_coverage") else "one_ray"
-            r[cols.index((cls, d))] += wi / sum(w) * (f["probe_detail"] if o["mirror"] else 1.0)
+            r[cols.index((cls, d))] += wi / sum(w) * (f["probe_detail"] if rim else 1.0)
         return r
 
     plain = lambda s: (s["supersample"] == 1 and s["resolution_scale"] >= 1.0   # noqa: E731
@@ -309,7 +312,8 @@ def fit_edges(points: list) -> dict:
         return out
 
     anything = lambda f: True   # noqa: E731
-    lone_mirror = lambda f: len(f["objects"]) == 1 and f["objects"][0]["mirror"]   # noqa: E731
+    lone_mirror = lambda f: (len(f["objects"]) == 1 and f["objects"][0]["mirror"]   # noqa: E731
+                             and f["objects"][0]["sphere"])
     spheres = lambda f: any(o["sphere"] for o in f["objects"])   # noqa: E731
     model = {"edges": {**terms,
                        "mesh": max(_median(ratio(spheres, "exact_spheres", False), 1.0), 1.0),
@@ -331,6 +335,14 @@ def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict 
     """The model from the fit scenes' points. `only`: the error classes to fit ("mirror",
     "diffuse", "pbr"); the others are copied from `base` (the embedded model by default). The
     cost model and the safety factor are always fitted anew."""
+    if only is not None and list(only) == ["edges"]:
+        # the edge model alone: everything else, cost and safety included, as the base has it
+        model = copy.deepcopy(base or _embedded_model())
+        edge_pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("quality")
+                    and _edges(p) is not None]
+        model.update(fit_edges(edge_pts))
+        model["fitted_from"] = source or model.get("fitted_from", "")
+        return model
     pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("kind") != "auto"
            and p.get("quality") and p["errors"]["objects"]["median_rel"] is not None]
     if not pts:
@@ -543,16 +555,21 @@ def _embedded_model() -> dict:
 
 
 def heldout_check(frontier: dict, roles=("heldout",), budgets=(0.01, 0.05)) -> dict:
-    """The issue's held-out check: under auto the measured error stays within 1.25x the budget,
-    and the looser budget costs at least 10 % less frame time. -> per-scene records."""
+    """The held-out check: under auto the measured error (the larger of the objects' median and
+    the edge term) stays within 1.25x the budget, and the looser budget costs at least 10 % less
+    frame time. -> per-scene records."""
     out = {}
     for p in frontier["points"]:
         if p.get("role") not in roles or p.get("kind") != "auto":
             continue
         rec = out.setdefault(p["scene"], {})
-        e = p["errors"]["objects"]["median_rel"]
+        med, edges = p["errors"]["objects"]["median_rel"], _edges(p)
+        # the budget's measure (Model::error): the larger of the objects' median and the edge
+        # term (a run from before the edge term: the median alone)
+        e = None if med is None else max(med, edges or 0.0)
         rec[f"{100 * p['budget']:g}%"] = {
-            "budget": p["budget"], "measured": e, "predicted": (p.get("quality") or {}).get("predicted_error"),
+            "budget": p["budget"], "measured": e, "measured_median": med, "measured_edges": edges,
+            "predicted": (p.get("quality") or {}).get("predicted_error"),
             "met_predicted": (p.get("quality") or {}).get("met"),
             "frame_ms": p.get("frame_ms_rebench", p["frame_ms"]),
             "within_1.25x": e is not None and e <= 1.25 * p["budget"],
@@ -590,20 +607,36 @@ def rebench(frontier: dict, ibl: Path, roles=("heldout",), frames: int = 40, rou
 
 # ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
 
+def read_frontiers(paths) -> dict:
+    """One frontier from the points of several runs (the first run's other fields)."""
+    fr = None
+    for path in paths:
+        try:
+            one = json.loads(Path(path).read_text())
+        except OSError as exc:
+            raise ToolError(f"{path}: cannot read: {exc.strerror or exc}") from None
+        except ValueError as exc:
+            raise ToolError(f"{path}: not JSON: {exc}") from None
+        if not isinstance(one, dict) or not isinstance(one.get("points"), list):
+            raise ToolError(f"{path}: not a frontier.json (no points list)")
+        if fr is None:
+            fr = dict(one, points=list(one["points"]))
+        else:
+            fr["points"] += one["points"]
+    return fr
+
+
 def cmd_frontier_fit(a):
-    try:
-        fr = json.loads(Path(a.frontier).read_text())
-    except OSError as exc:
-        raise ToolError(f"{a.frontier}: cannot read: {exc.strerror or exc}") from None
-    except ValueError as exc:
-        raise ToolError(f"{a.frontier}: not JSON: {exc}") from None
+    fr = read_frontiers(a.frontier)
+    a.frontier = ", ".join(a.frontier)
     n = check_twins(fr)
     print(f"{n} points rendered with the current model file: the renderer's predictions equal "
           "the Python twins'" if n else "no point was rendered with the current model file: "
           "twins not compared")
     only = a.only.split(",") if a.only else None
-    if only and any(x not in ("mirror", "diffuse", "pbr") for x in only):
-        raise ToolError(f"--only: expected a comma-separated subset of mirror,diffuse,pbr, got {a.only!r}")
+    if only and only != ["edges"] and any(x not in ("mirror", "diffuse", "pbr") for x in only):
+        raise ToolError(f"--only: expected a comma-separated subset of mirror,diffuse,pbr, or edges, "
+                        f"got {a.only!r}")
     base = None
     if a.base:
         try:
@@ -612,10 +645,11 @@ def cmd_frontier_fit(a):
             raise ToolError(f"{a.base}: cannot read the base model: {exc}") from None
     model = fit(fr, source=a.source or f"{a.frontier} (fit scenes), pytools frontier-fit", only=only,
                 base=base)
-    fq = model["fit_quality"]
-    print(f"fitted to {fq['points']} points of {', '.join(fq['scenes'])}: frame time median "
-          f"|rel| {100 * fq['cost_median_abs_rel']:.1f} %, error median |log2| "
-          f"{fq['error_median_abs_log2']:.2f}")
+    fq = model.get("fit_quality", {})
+    if only != ["edges"]:
+        print(f"fitted to {fq['points']} points of {', '.join(fq['scenes'])}: frame time median "
+              f"|rel| {100 * fq['cost_median_abs_rel']:.1f} %, error median |log2| "
+              f"{fq['error_median_abs_log2']:.2f}")
     for part in ("mirror", "diffuse", "pbr", "cost"):
         print(f"  {part}: " + ", ".join(f"{k} {v:.4g}" for k, v in model[part].items()))
     print("  edges: " + ", ".join(
@@ -646,11 +680,13 @@ def add_arguments(sub):
     """The frontier-fit subcommand of `python -m pytools`."""
     s = sub.add_parser("frontier-fit", help="fit the models of [render] quality = \"auto\" to a "
                        "frontier.json (its fit scenes) and write assets/frontier/model.json")
-    s.add_argument("frontier", help="frontier.json of `pytools frontier`")
+    s.add_argument("frontier", nargs="+", help="frontier.json of `pytools frontier` (several: "
+                   "their points together)")
     s.add_argument("--out", help="model file to write (e.g. assets/frontier/model.json)")
     s.add_argument("--source", help="text for the model's fitted_from")
     s.add_argument("--only", help="fit only these error classes (comma-separated: mirror, "
-                   "diffuse, pbr); the others are kept from assets/frontier/model.json")
+                   "diffuse, pbr; the others are kept from assets/frontier/model.json), or "
+                   "`edges`: the edge model alone, everything else kept")
     s.add_argument("--base", help="with --only: the model whose other parts (and safety factor, "
                    "as a floor) are kept (default: assets/frontier/model.json)")
     s.add_argument("--rebench", type=int, default=0, metavar="ROUNDS", help="time the held-out "

@@ -439,13 +439,16 @@ budgets = [0.05]
     assert d["settings"]["settings"]["reflection_taps"] == 4
     assert t1["settings"]["settings"]["reflection_taps"] == 1
     rule = d["settings"]["captures"][0]["resolution"]
-    assert c4["applied"] == {"objects[0].capture_resolution": max(16, rule // 4)}
+    # the grid is of settings fixed by hand (the renderer's default is auto)
+    assert c4["applied"] == {"render.quality": "manual", "objects[0].capture_resolution": max(16, rule // 4)}
+    assert d["quality"]["mode"] == "manual" and t1["quality"]["mode"] == "manual"
     assert c4["settings"]["captures"][0]["resolution"] == max(16, rule // 4)
     assert any(p["pareto"] for p in j["points"])
     if "auto@5%" in names:
         assert "quality" in by["auto@5%"] and j["auto"][0]["budget"] == 0.05
-    png = (out / "frontier.png").read_bytes()
-    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    for chart in ("frontier.png", "frontier_edges.png", "frontier_seen.png"):
+        png = (out / chart).read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000, chart
     assert res["points"][0]["errors"] == d["errors"]
 
     # a second run into the same folder renders no reference

@@ -251,3 +251,7 @@ def test_heldout_check_reads_budget_ratio_and_time():
     r = Q.heldout_check({"points": pts})["s"]
     assert r["1%"]["within_1.25x"] and not r["5%"]["within_1.25x"]
     assert r["time_ratio_loose_over_tight"] == pytest.approx(0.8)
+    # the edge term counts: a median within the budget with edges beyond it is not
+    pts[0]["errors"]["edges"] = {"median_rel": 0.02}
+    r = Q.heldout_check({"points": pts})["s"]
+    assert r["1%"]["measured"] == 0.02 and not r["1%"]["within_1.25x"]

@@ -468,11 +468,11 @@ fn quality(ui: &mut Ui, view: &mut SceneView) {
         ui,
         "quality",
         &mut r.quality,
-        &[(Quality::Manual, "manual (the keys as set)"), (Quality::Auto, "auto (meet a budget)")],
+        &[(Quality::Auto, "auto (meet a budget)"), (Quality::Manual, "manual (the keys as set)")],
     );
     let mut percent = r.error_budget * 100.0;
     let changed = ui
-        .add(egui::Slider::new(&mut percent, 0.1..=20.0).logarithmic(true).suffix(" %").text("error budget"))
+        .add(egui::Slider::new(&mut percent, 0.1..=50.0).logarithmic(true).suffix(" %").text("error budget"))
         .changed();
     if changed {
         r.error_budget = (percent / 100.0).clamp(1e-4, 1.0);
@@ -481,9 +481,11 @@ fn quality(ui: &mut Ui, view: &mut SceneView) {
     let c = &q.chosen;
     let meets = if q.met { "within" } else { "over" };
     ui.label(format!(
-        "predicted error {:.2} % ({meets} the {:.2} % budget), {:.1} ms",
+        "predicted error {:.2} % ({meets} the {:.2} % budget; objects {:.2} %, silhouettes {:.2} %), {:.1} ms",
         100.0 * q.predicted_error,
         100.0 * q.error_budget,
+        100.0 * q.predicted_median,
+        100.0 * q.predicted_edges,
         q.predicted_frame_ms
     ));
     ui.label(format!(

@@ -383,7 +383,7 @@ const RENDER: Table = Table {
         key("dominant_light", Kind::Bool, boolean(true)),
         key("resolution_scale", Kind::Float(Range::closed(0.25, 1.0)), float(1.0)),
         key("quality", Kind::Choice(Quality::FILE_NAMES), name("auto")),
-        key("error_budget", Kind::Float(Range::open_closed(0.0, 1.0)), float(0.15)),
+        key("error_budget", Kind::Float(Range::open_closed(0.0, 1.0)), float(0.2)),
         key("occlusion", Kind::Choice(OcclusionMode::FILE_NAMES), name("auto")),
         key("occlusion_samples", Kind::Int { min: 16, max: 16384 }, int(256)),
         key("occlusion_grid", Kind::Int { min: 1, max: 512 }, int(96)),

@@ -1,6 +1,7 @@
 """The charts (frontier.png: time against the objects' median error per scene, the Pareto
-front, the defaults and the auto points against their budgets; frontier_edges.png: the same
-against the edge term, the median over silhouette pixels) and the markdown table the command
+front, the defaults and the auto points; frontier_edges.png: the same against the edge term,
+the median over silhouette pixels; frontier_seen.png: against the larger of the two, the
+measure the budgets are stated in, with the budgets) and the markdown table the command
 prints."""
 from __future__ import annotations
 
@@ -17,7 +18,17 @@ MEASURES = {
     "edges": (lambda p: (p["errors"].get("edges") or {}).get("median_rel"),
               lambda p: p["reference"].get("noise_edges_median_rel"),
               "silhouette pixels' median relative error"),
+    # the measure the budget is stated in (src/quality.rs `Model::error`)
+    "seen": (lambda p: _seen(p["errors"]["objects"]["median_rel"], (p["errors"].get("edges") or {}).get("median_rel")),
+             lambda p: _seen(p["reference"].get("noise_median_rel"), p["reference"].get("noise_edges_median_rel")),
+             "max(objects' median, silhouettes' median)"),
 }
+TITLES = {"objects": "", "edges": "Edges: ", "seen": "The budget's measure: "}
+
+
+def _seen(objects, edges):
+    """The larger of the two medians (None where either is unmeasured)."""
+    return None if objects is None or edges is None else max(objects, edges)
 
 
 def _log_ticks(ax, fmt_x, fmt_y) -> None:
@@ -34,8 +45,8 @@ def _log_ticks(ax, fmt_x, fmt_y) -> None:
 def plot(res: dict, path: Path, measure: str = "objects") -> None:
     """Time (x, ms, log) against the `measure`'s error (y, log; MEASURES), one panel per
     scene: every point, the Pareto front as a step line with its points named, the defaults
-    as a star, the auto points as diamonds named by budget, each budget (stated in the
-    objects' median) a dotted line on that measure's chart."""
+    as a star, the auto points as diamonds named by budget, each budget a dotted line on the
+    chart of the measure it is stated in ("seen": the larger of the two medians)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -51,7 +62,7 @@ def plot(res: dict, path: Path, measure: str = "objects") -> None:
     fig, axes = plt.subplots(nrow, ncol, figsize=(5.6 * ncol, 4.4 * nrow + 0.9), squeeze=False)
     for ax in axes.flat[len(scenes):]:
         ax.axis("off")
-    budgets = res.get("budgets", []) if measure == "objects" else []
+    budgets = res.get("budgets", []) if measure == "seen" else []
     for ax, sc in zip(axes.flat, scenes):
         pts = [p for p in res["points"] if p["scene"] == sc and _err(p) and p["frame_ms"]]
         ax.set_title(f"{sc} ({pts[0]['role']})" if pts else sc, fontsize=10)
@@ -119,7 +130,7 @@ def plot(res: dict, path: Path, measure: str = "objects") -> None:
                Line2D([], [], ls=":", c="tab:red", label="error budget"),
                Line2D([], [], lw=6, c="0.85", label="below the reference's own noise")]
     ad = (res.get("adapter") or {}).get("name", "?")
-    fig.suptitle(("" if measure == "objects" else "Edges: ") + f"Speed against accuracy: suite {res.get('suite_name', '')!r} on {ad}; "
+    fig.suptitle(TITLES[measure] + f"Speed against accuracy: suite {res.get('suite_name', '')!r} on {ad}; "
                  f"Mitsuba 3 reference {res.get('spp')} spp; ibl bench {res.get('frames')} "
                  "frames", fontsize=10, y=0.995)
     fig.legend(handles=handles, loc="upper center", ncol=6, fontsize=7.5, frameon=False,

@@ -289,6 +289,7 @@ def _finish(res: dict, out: Path, t0: float, plot_it: bool) -> None:
     if plot_it:
         plot(res, out / "frontier.png")
         plot(res, out / "frontier_edges.png", measure="edges")
+        plot(res, out / "frontier_seen.png", measure="seen")
 
 
 # ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
