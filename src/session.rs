@@ -531,9 +531,19 @@ impl Session {
         t: f32,
         into: (&crate::post::FinalInto, &wgpu::TextureView),
     ) -> Result<PassTimes> {
+        self.submit_timed(gpu, |s, encoder| s.encode_frame_into(&gpu.queue, t, encoder, Some(into)))
+    }
+
+    /// Record with `record`, submit, wait, and read the pass times (the frame's wall clock from
+    /// before the recording).
+    fn submit_timed(
+        &mut self,
+        gpu: &Gpu,
+        record: impl FnOnce(&mut Self, &mut wgpu::CommandEncoder),
+    ) -> Result<PassTimes> {
         let start = Instant::now();
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        self.encode_frame_into(&gpu.queue, t, &mut encoder, Some(into));
+        record(self, &mut encoder);
         gpu.queue.submit([encoder.finish()]);
         gpu.wait()?;
         self.timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)
@@ -542,16 +552,13 @@ impl Session {
     /// Render the next frame at scene time `t` (the desktop app keeps its own clock: pause,
     /// step), read back only with `readback`.
     pub fn render_at(&mut self, gpu: &Gpu, t: f32, readback: bool) -> Result<(Option<Frame>, PassTimes)> {
-        let start = Instant::now();
-        let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        self.encode_frame(&gpu.queue, t, &mut encoder);
-        if readback {
-            self.renderer.encode_readback(&mut encoder);
-            self.post.encode_readback(&mut encoder);
-        }
-        gpu.queue.submit([encoder.finish()]);
-        gpu.wait()?;
-        let times = self.timer.read(gpu, start.elapsed().as_secs_f64() * 1e3)?;
+        let times = self.submit_timed(gpu, |s, encoder| {
+            s.encode_frame(&gpu.queue, t, encoder);
+            if readback {
+                s.renderer.encode_readback(encoder);
+                s.post.encode_readback(encoder);
+            }
+        })?;
         if !readback {
             return Ok((None, times));
         }
