@@ -579,6 +579,9 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
     let covered = msaa == 1 && fixed.exact_spheres;
     let exact: Vec<bool> =
         if explicit.exact || !any_sphere || covered { vec![fixed.exact_spheres] } else { vec![true, false] };
+    // from the rule's size down: a tie in cost and error (a diffuse scene: no model term sees
+    // the cube) keeps the larger cube, whose background the silhouettes blend in (the edge
+    // model has no cube term; docs/frontier.md, "The budget in what people see")
     let cube: Vec<i32> = if explicit.cube_size { vec![fixed.cube_step] } else { vec![0, -1, -2] };
     // (the mirrors' captures: the error model has no term for the size of a diffuse object's
     // local-light capture, so that keeps the rule's)

@@ -363,3 +363,23 @@ fn the_budget_sees_the_edges() {
     let ray = m.object_edge_error(&g, &g.objects[0], &one);
     assert_eq!((covered, ray), (m.edges.diffuse.coverage, m.edges.diffuse.one_ray));
 }
+
+/// Where no model term sees the probe cube (a diffuse sphere alone), every cube size predicts
+/// the same error and cost, and the tie keeps the rule's cube: the silhouettes blend in the
+/// background drawn from it (docs/frontier.md, "The budget in what people see").
+#[test]
+fn a_tie_keeps_the_rules_cube() {
+    let s = scene("quality = \"auto\"\nerror_budget = 0.5", "");
+    let (i, j) = (s.find("[[objects]]\nname = \"mirror\"").unwrap(), s.find("[[objects]]\nname = \"chalk\"").unwrap());
+    let p = prepare("q-tie", &format!("{}{}", &s[..i], &s[j..]));
+    let q = &p.quality;
+    assert_eq!(q.features.objects.len(), 1);
+    let m = quality::model();
+    let at = |step: i32| Settings { cube_step: step, ..q.chosen };
+    for step in [-1, -2] {
+        assert_eq!(m.error(&q.features, &at(step)), m.error(&q.features, &at(0)), "premise: a tie");
+        assert_eq!(m.frame_ms(&q.features, &at(step)), m.frame_ms(&q.features, &at(0)), "premise: a tie");
+    }
+    assert_eq!(q.chosen.cube_step, 0, "{q:?}");
+    assert_eq!(p.info.cube_size, quality::cube_size(q.features.cube_rule, 0));
+}
