@@ -615,10 +615,8 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
 /// Every [`candidates`] setting, predicted; the cheapest within `budget`, else the most
 /// accurate.
 pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit, budget: f64) -> (Settings, Report) {
-    let all: Vec<(Settings, f64, f64)> = candidates(f, fixed, explicit)
-        .into_iter()
-        .map(|s| (s, model.error(f, &s), model.frame_ms(f, &s)))
-        .collect();
+    let all: Vec<(Settings, f64, f64)> =
+        candidates(f, fixed, explicit).into_iter().map(|s| (s, model.error(f, &s), model.frame_ms(f, &s))).collect();
     // cheapest within the budget; ties (to a microsecond) go to the more accurate
     let key = |a: &(Settings, f64, f64)| ((a.2 * 1e3).round() as i64, a.1);
     let within = all.iter().filter(|c| c.1 <= budget).min_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());

@@ -236,8 +236,7 @@ fn an_unreachable_budget_says_so_and_takes_the_knee() {
     assert!(!q.met);
     assert!(q.reason.contains("no candidate") && q.reason.contains("within 10 %"), "{}", q.reason);
     let m = quality::model();
-    let all: Vec<(f64, f64)> =
-        grid(q).iter().map(|s| (m.error(&q.features, s), m.frame_ms(&q.features, s))).collect();
+    let all: Vec<(f64, f64)> = grid(q).iter().map(|s| (m.error(&q.features, s), m.frame_ms(&q.features, s))).collect();
     let best = all.iter().map(|c| c.0).fold(f64::INFINITY, f64::min);
     assert_eq!(q.best_error, Some(best));
     // within the margin of the best, and no candidate within it is cheaper
@@ -335,7 +334,8 @@ fn the_budget_sees_the_edges() {
     // a lone mirror ball, large on screen: its objects' median is small, its rim is not
     let lone = |render: &str| {
         let s = scene(render, "");
-        s[..s.find("[[objects]]\nname = \"chalk\"").unwrap()].replace("position = [0.0, 0.6, 4.0]", "position = [0.0, 0.3, 2.2]")
+        s[..s.find("[[objects]]\nname = \"chalk\"").unwrap()]
+            .replace("position = [0.0, 0.6, 4.0]", "position = [0.0, 0.3, 2.2]")
     };
     let probe = prepare("q-seen-probe", &lone("quality = \"auto\"\nerror_budget = 0.5"));
     let f = &probe.quality.features;
