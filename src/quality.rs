@@ -391,17 +391,7 @@ impl Model {
     /// mean of its objects' predicted medians — a weighted median would let the largest object
     /// hide a small mirror's error, which the measured median does see — times `safety`.
     pub fn scene_error(&self, f: &Features, s: &Settings) -> f64 {
-        let (mut sum, mut weight) = (0.0, 0.0);
-        for o in &f.objects {
-            let w = o.pixels.max(1e-9);
-            sum += w * self.object_error(f, o, s);
-            weight += w;
-        }
-        if weight > 0.0 {
-            self.safety * sum / weight
-        } else {
-            0.0
-        }
+        self.safety * pixel_weighted_mean(f, |o| self.object_error(f, o, s))
     }
 
     /// Predicted edge term of object `o` under settings `s`, without `safety`.
@@ -449,17 +439,7 @@ impl Model {
     /// The scene's predicted edge term: the pixel-weighted mean of its objects', times the edge
     /// model's `safety`.
     pub fn edge_error(&self, f: &Features, s: &Settings) -> f64 {
-        let (mut sum, mut weight) = (0.0, 0.0);
-        for o in &f.objects {
-            let w = o.pixels.max(1e-9);
-            sum += w * self.object_edge_error(f, o, s);
-            weight += w;
-        }
-        if weight > 0.0 {
-            self.edges.safety * sum / weight
-        } else {
-            0.0
-        }
+        self.edges.safety * pixel_weighted_mean(f, |o| self.object_edge_error(f, o, s))
     }
 
     /// The measure the budget is stated in: the larger of the objects' median
@@ -514,6 +494,22 @@ impl Model {
             + if scale < 1.0 { frame_mpx * c.ms_per_mpx_upsample } else { 0.0 }
             + pbr_mpx * c.ms_per_pbr_mpx
             + parallax_mpx * (c.ms_per_parallax_mpx + msaa4 * c.ms_per_parallax_mpx_msaa4)
+    }
+}
+
+/// The mean of `per_object` over the scene's objects, each weighted by its pixels on screen
+/// (0 for a scene without objects).
+fn pixel_weighted_mean(f: &Features, per_object: impl Fn(&ObjectFeatures) -> f64) -> f64 {
+    let (mut sum, mut weight) = (0.0, 0.0);
+    for o in &f.objects {
+        let w = o.pixels.max(1e-9);
+        sum += w * per_object(o);
+        weight += w;
+    }
+    if weight > 0.0 {
+        sum / weight
+    } else {
+        0.0
     }
 }
 

@@ -98,11 +98,16 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
 def predict_error(model: dict, f: dict, s: dict, safety: bool = True) -> float:
     """Model::scene_error: the pixel-weighted mean of the objects' errors, times the safety
     factor (without it: `safety=False`, what the fit compares with)."""
+    e = _pixel_weighted_mean(f, lambda o: object_error(model, f, o, s))
+    return e * (model.get("safety", 1.0) if safety else 1.0)
+
+
+def _pixel_weighted_mean(f: dict, per_object) -> float:
+    """pixel_weighted_mean: `per_object` over the objects, weighted by their pixels."""
     w = [max(o["pixels"], 1e-9) for o in f["objects"]]
     if not w:
         return 0.0
-    e = sum(wi * object_error(model, f, o, s) for wi, o in zip(w, f["objects"])) / sum(w)
-    return e * (model.get("safety", 1.0) if safety else 1.0)
+    return sum(wi * per_object(o) for wi, o in zip(w, f["objects"])) / sum(w)
 
 
 def object_edge_error(model: dict, f: dict, o: dict, s: dict) -> float:
@@ -134,10 +139,7 @@ def object_edge_error(model: dict, f: dict, o: dict, s: dict) -> float:
 def predict_edges(model: dict, f: dict, s: dict, safety: bool = True) -> float:
     """Model::edge_error: the pixel-weighted mean of the objects' edge terms, times the edge
     model's safety factor."""
-    w = [max(o["pixels"], 1e-9) for o in f["objects"]]
-    if not w:
-        return 0.0
-    e = sum(wi * object_edge_error(model, f, o, s) for wi, o in zip(w, f["objects"])) / sum(w)
+    e = _pixel_weighted_mean(f, lambda o: object_edge_error(model, f, o, s))
     return e * (model["edges"].get("safety", 1.0) if safety else 1.0)
 
 
