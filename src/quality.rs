@@ -20,7 +20,7 @@
 //! most accurate, and frame.json says so.
 
 use crate::probe::{Layout, LoadedProbe};
-use crate::scene::{ExplicitKeys as Explicit, Mesh, Scene, ShadingMode, Shape};
+use crate::scene::{DiffuseMethod, ExplicitKeys as Explicit, Mesh, Scene, ShadingMode, Shape};
 use serde::{Deserialize, Serialize};
 
 /// The fitted model, as `pytools frontier-fit` writes it (docs/frontier.md has the format).
@@ -97,6 +97,14 @@ pub struct DiffuseModel {
     pub mesh: f64,
     /// Rendering at half resolution (`resolution_scale = 0.5`), upsampled.
     pub half_resolution: f64,
+    /// Factor on the probe's part of the floor (`floor` + `floor_per_sun_share`) with
+    /// `diffuse = "irradiance-map"`: the brute-force E(n) made at load instead of order-2 SH.
+    #[serde(default = "one")]
+    pub irradiance_map: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// Median relative luminance error of a `pbr` object (glTF metallic-roughness, docs/pbr.md):
@@ -227,6 +235,11 @@ pub struct Features {
     /// The occlusion and the light the objects send each other are baked (`occlusion` baked,
     /// or `auto` choosing it: predicted before the bake, which comes after this choice).
     pub baked: bool,
+    /// `[render] local_light` will be on (set, or chosen with `occlusion = "auto"`) and taken
+    /// from live captures (nothing baked, or something moves): a diffuse object's irradiance is
+    /// then its capture's SH, with the neighbours' light (docs/occlusion.md).
+    #[serde(default)]
+    pub live_local_light: bool,
 }
 
 /// One object as the models see it.
@@ -267,6 +280,8 @@ pub struct Settings {
     pub cube_step: i32,
     /// log2 of (capture size / the rule's): -1, 0, 1.
     pub capture_step: i32,
+    /// `[render] diffuse = "irradiance-map"` (else the file's: SH, or none).
+    pub irradiance_map: bool,
 }
 
 /// What frame.json records under `quality`.
@@ -372,7 +387,8 @@ impl Model {
                 (true, false) => d.floor_local,
                 (true, true) => d.floor_local_baked,
             };
-            let floor = d.floor + d.floor_per_sun_share * f.sun_share + local_floor;
+            let map = if s.irradiance_map { d.irradiance_map } else { 1.0 };
+            let floor = (d.floor + d.floor_per_sun_share * f.sun_share) * map + local_floor;
             let mut e2 = floor * floor;
             if aliased {
                 e2 += (d.msaa1 * silhouette * ss).powi(2);
@@ -551,6 +567,7 @@ pub fn manual_settings(scene: &Scene, f: &Features, cube_size: u32) -> Settings 
         exact_spheres: scene.objects.iter().all(|o| !matches!(o.shape, Shape::Sphere { exact: false, .. })),
         cube_step: step(cube_size, f.cube_rule),
         capture_step,
+        irradiance_map: r.diffuse == DiffuseMethod::IrradianceMap,
     }
 }
 
@@ -584,6 +601,15 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
     let any_capture = f.objects.iter().any(|o| o.mirror && o.capture_rule.is_some());
     let capture: Vec<i32> =
         if explicit.capture_resolution || !any_capture { vec![fixed.capture_step] } else { vec![-1, 0, 1] };
+    // the irradiance map where a diffuse object reads it and the file did not choose; not where
+    // local light comes from live captures, whose SH hold the neighbours' light (the map would
+    // replace them; the bake corrects the map as it does SH)
+    let any_diffuse = f.objects.iter().any(|o| !o.mirror && !o.pbr);
+    let map: Vec<bool> = if explicit.diffuse || !any_diffuse || f.live_local_light {
+        vec![fixed.irradiance_map]
+    } else {
+        vec![false, true]
+    };
     let mut all = Vec::new();
     // (supersampling with a reduced resolution: the parser refuses both)
     for &supersample in ss.iter().filter(|&&k| k == 1 || resolution_scale >= 1.0) {
@@ -591,15 +617,18 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
             for &exact_spheres in &exact {
                 for &cube_step in &cube {
                     for &capture_step in &capture {
-                        all.push(Settings {
-                            msaa,
-                            supersample,
-                            reflection_taps,
-                            resolution_scale,
-                            exact_spheres,
-                            cube_step,
-                            capture_step,
-                        });
+                        for &irradiance_map in &map {
+                            all.push(Settings {
+                                msaa,
+                                supersample,
+                                reflection_taps,
+                                resolution_scale,
+                                exact_spheres,
+                                cube_step,
+                                capture_step,
+                                irradiance_map,
+                            });
+                        }
                     }
                 }
             }
@@ -613,8 +642,10 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
 pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit, budget: f64) -> (Settings, Report) {
     let all: Vec<(Settings, f64, f64)> =
         candidates(f, fixed, explicit).into_iter().map(|s| (s, model.error(f, &s), model.frame_ms(f, &s))).collect();
-    // cheapest within the budget; ties (to a microsecond) go to the more accurate
-    let key = |a: &(Settings, f64, f64)| ((a.2 * 1e3).round() as i64, a.1);
+    // cheapest within the budget; ties (to a microsecond) go to the one with less work at load
+    // (the irradiance map is a convolution when the probe loads, the SH are made anyway), then
+    // to the more accurate
+    let key = |a: &(Settings, f64, f64)| ((a.2 * 1e3).round() as i64, a.0.irradiance_map, a.1);
     let within = all.iter().filter(|c| c.1 <= budget).min_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
     let (best, met, reason, best_error) = match within {
         Some(c) => {
@@ -655,6 +686,7 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
         (explicit.exact, "objects.exact"),
         (explicit.cube_size, "probe.cube_size"),
         (explicit.capture_resolution, "objects.capture_resolution"),
+        (explicit.diffuse, "render.diffuse"),
     ] {
         if set {
             keys.push(name);
@@ -840,6 +872,13 @@ pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: 
             }
         })
         .collect();
+    let (occlusion, local_light) = match scene.render.occlusion {
+        crate::scene::OcclusionMode::Auto => {
+            let (mode, light, _) = crate::bake::choose_occlusion(scene, meshes);
+            (mode, if scene.render.explicit.local_light { scene.render.local_light } else { light })
+        }
+        mode => (mode, scene.render.local_light),
+    };
     Features {
         width: cam.width,
         height: cam.height,
@@ -850,12 +889,7 @@ pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: 
         cube_rule,
         parallax_steps: scene.render.parallax_steps,
         sphere_coverage: scene.render.sphere_coverage,
-        baked: match scene.render.occlusion {
-            crate::scene::OcclusionMode::Baked => true,
-            crate::scene::OcclusionMode::Auto => {
-                crate::bake::choose_occlusion(scene, meshes).0 == crate::scene::OcclusionMode::Baked
-            }
-            _ => false,
-        },
+        baked: occlusion == crate::scene::OcclusionMode::Baked,
+        live_local_light: local_light && (occlusion != crate::scene::OcclusionMode::Baked || !scene.is_static()),
     }
 }

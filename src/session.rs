@@ -346,6 +346,9 @@ fn choose_quality(
     scene.render.supersample = s.supersample;
     scene.render.reflection_taps = s.reflection_taps;
     scene.render.resolution_scale = s.resolution_scale;
+    if s.irradiance_map != manual.irradiance_map {
+        scene.render.diffuse = scene::DiffuseMethod::IrradianceMap;
+    }
     for i in 0..scene.objects.len() {
         if !explicit.exact {
             if let scene::Shape::Sphere { exact, .. } = &mut scene.objects[i].shape {

@@ -153,8 +153,8 @@ fn the_cheapest_within_the_budget_is_chosen() {
         let f = &q.features;
         let all = grid(q);
         // every knob open but those the edges keep (msaa, scale, exact): 2 supersample × 2
-        // taps × 3 cube × 3 capture
-        assert_eq!(all.len(), 36, "every knob should be open in this scene");
+        // taps × 3 cube × 3 capture × 2 diffuse methods
+        assert_eq!(all.len(), 72, "every knob should be open in this scene");
         for s in all {
             let (e, t) = (m.error(f, &s), m.frame_ms(f, &s));
             if q.met {
@@ -286,7 +286,8 @@ fn the_writer_leaves_the_choice_out_of_the_file() {
     let text = ibl::scene::to_toml(&p.source);
     assert!(text.contains("quality = \"auto\"") && text.contains("error_budget = 0.05"), "{text}");
     assert!(text.contains("supersample = 1"), "an explicit key is kept");
-    for key in ["msaa =", "reflection_taps =", "resolution_scale =", "capture_resolution =", "exact ="] {
+    for key in ["msaa =", "reflection_taps =", "resolution_scale =", "capture_resolution =", "exact =", "diffuse = \""]
+    {
         assert!(!text.contains(key), "{key} was chosen by auto, not written by the user:\n{text}");
     }
     // and reading it back makes the same choice
@@ -382,4 +383,52 @@ fn a_tie_keeps_the_rules_cube() {
     }
     assert_eq!(q.chosen.cube_step, 0, "{q:?}");
     assert_eq!(p.info.cube_size, quality::cube_size(q.features.cube_rule, 0));
+}
+
+/// `diffuse = "irradiance-map"` is one of the knobs: taken where only it meets the budget, not
+/// where SH already does (the map is a convolution when the probe loads; the frame costs the
+/// same), and never against the file's own `diffuse` (docs/frontier.md, "The irradiance map
+/// as a knob").
+#[test]
+fn the_irradiance_map_is_taken_where_the_budget_needs_it() {
+    let m = quality::model();
+    assert!(m.diffuse.irradiance_map < 1.0, "the fitted map lowers the diffuse floor: {:?}", m.diffuse);
+    // a chalk sphere alone under Rooitou Park's sun, where order-2 SH is least exact
+    let chalk = |render: &str| {
+        let s = scene(render, "");
+        let start = s.find("[[objects]]\nname = \"mirror\"").unwrap();
+        let end = s.find("[[objects]]\nname = \"chalk\"").unwrap();
+        let s = format!("{}{}", &s[..start], &s[end..]);
+        s.replace(
+            &asset("probes/pisa.hdr").display().to_string(),
+            &asset("probes/rooitou_park_1k.hdr").display().to_string(),
+        )
+        .replace("animation = {", "# animation = {")
+    };
+    let loose = prepare("q-map-loose", &chalk("quality = \"auto\"\nerror_budget = 0.5"));
+    let f = &loose.quality.features;
+    assert_eq!(f.objects.len(), 1);
+    let sh = loose.quality.chosen;
+    assert!(!sh.irradiance_map, "a budget SH meets keeps SH: {:?}", loose.quality);
+    assert_eq!(loose.scene.render.diffuse, ibl::scene::DiffuseMethod::Sh);
+    let map = Settings { irradiance_map: true, ..sh };
+    let (e_sh, e_map) = (m.error(f, &sh), m.error(f, &map));
+    assert!(e_map < e_sh, "premise: the map is predicted more accurate here ({e_map} against {e_sh})");
+    assert_eq!(m.frame_ms(f, &sh), m.frame_ms(f, &map), "and no dearer a frame");
+    let budget = (e_sh + e_map) / 2.0;
+    let tight = prepare("q-map-tight", &chalk(&format!("quality = \"auto\"\nerror_budget = {budget}")));
+    let q = &tight.quality;
+    assert!(q.met && q.chosen.irradiance_map, "{q:?}");
+    assert_eq!(tight.scene.render.diffuse, ibl::scene::DiffuseMethod::IrradianceMap, "and applied");
+    // the file's own choice is kept, and said to be
+    let kept = prepare("q-map-kept", &chalk(&format!("quality = \"auto\"\nerror_budget = {budget}\ndiffuse = \"sh\"")));
+    assert!(!kept.quality.chosen.irradiance_map, "{:?}", kept.quality);
+    assert!(kept.quality.explicit.contains(&"render.diffuse"), "{:?}", kept.quality.explicit);
+    assert_eq!(kept.scene.render.diffuse, ibl::scene::DiffuseMethod::Sh);
+    // nor where local light comes from live captures (the orbiting chalk sphere's SH hold its
+    // neighbour's light, which the map would drop)
+    let live = prepare("q-map-live", &scene("quality = \"auto\"\nerror_budget = 0.01\nlocal_light = true", ""));
+    assert!(live.quality.features.live_local_light, "{:?}", live.quality.features);
+    assert!(grid(&live.quality).iter().all(|s| !s.irradiance_map));
+    assert_eq!(live.scene.render.diffuse, ibl::scene::DiffuseMethod::Sh);
 }

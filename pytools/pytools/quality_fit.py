@@ -84,7 +84,8 @@ def object_error(model: dict, f: dict, o: dict, s: dict) -> float:
         return math.sqrt(aliasing + loc * loc)
     d = model["diffuse"]
     local_floor = 0.0 if not local else d["floor_local_baked"] if f.get("baked") else d["floor_local"]
-    floor = d["floor"] + d["floor_per_sun_share"] * f["sun_share"] + local_floor
+    mp = d.get("irradiance_map", 1.0) if s.get("irradiance_map") else 1.0
+    floor = (d["floor"] + d["floor_per_sun_share"] * f["sun_share"]) * mp + local_floor
     e2 = floor * floor
     if aliased:
         e2 += (d["msaa1"] * silhouette * ss) ** 2
@@ -191,6 +192,31 @@ def _object_errors(p: dict) -> list:
     """Measured median per object, in the scene's object order (None where unmeasured)."""
     per = list(p["errors"]["per_object"].values())
     return [v.get("median_rel") for v in per]
+
+
+def _map_factor(by_scene: dict, defaults: dict, floor_local: float, floor_local_baked: float) -> float:
+    """The irradiance map's factor on the probe's part of the diffuse floor: per diffuse object
+    at a point that differs from its scene's defaults only by `diffuse = "irradiance-map"`,
+    (e_map − L) / (e_sh − L) with L the object's local floor; the median, in 0.05..1 (the
+    map is the exact E, never worse than SH by the model), 1 without such points."""
+    ratios = []
+    for s, ps in by_scene.items():
+        d = defaults[s]
+        f = d["quality"]["features"]
+        local = len(f["objects"]) > 1
+        loc = 0.0 if not local else floor_local_baked if f.get("baked") else floor_local
+        s0 = _settings(d)
+        for p in ps:
+            s1 = _settings(p)
+            if p["kind"] != "axis" or not s1.get("irradiance_map") or s0.get("irradiance_map") \
+                    or {k: v for k, v in s1.items() if k != "irradiance_map"} != \
+                    {k: v for k, v in s0.items() if k != "irradiance_map"}:
+                continue
+            for o, e1, e0 in zip(f["objects"], _object_errors(p), _object_errors(d)):
+                if o["mirror"] or o.get("pbr") or e1 is None or e0 is None or e0 - loc <= 1e-6:
+                    continue
+                ratios.append(max(e1 - loc, 0.0) / (e0 - loc))
+    return min(max(_median(ratios, 1.0), 0.05), 1.0)
 
 
 def _nnls(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -337,6 +363,21 @@ def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict 
     """The model from the fit scenes' points. `only`: the error classes to fit ("mirror",
     "diffuse", "pbr"); the others are copied from `base` (the embedded model by default). The
     cost model and the safety factor are always fitted anew."""
+    if only is not None and list(only) == ["irradiance_map"]:
+        # the irradiance map's factor alone, on the base's diffuse floors; the rest as the base has it
+        model = copy.deepcopy(base or _embedded_model())
+        pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("kind") != "auto"
+               and p.get("quality") and p["errors"]["objects"]["median_rel"] is not None]
+        by_scene: dict = {}
+        for p in pts:
+            by_scene.setdefault(p["scene"], []).append(p)
+        defaults = {s: next((p for p in ps if p["kind"] == "defaults"), None) for s, ps in by_scene.items()}
+        by_scene = {s: ps for s, ps in by_scene.items() if defaults[s] is not None}
+        d = model["diffuse"]
+        d["irradiance_map"] = _map_factor(by_scene, defaults, d["floor_local"],
+                                          d.get("floor_local_baked", d["floor_local"]))
+        model["fitted_from"] = source or model.get("fitted_from", "")
+        return model
     if only is not None and list(only) == ["edges"]:
         # the edge model alone: everything else, cost and safety included, as the base has it
         model = copy.deepcopy(base or _embedded_model())
@@ -457,6 +498,7 @@ def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict 
             "msaa1": _median(excess(diff("msaa", 1), "diffuse", sil)),
             "mesh": _median(excess(diff("exact_spheres", False), "diffuse")),
             "half_resolution": _median(excess(diff("resolution_scale", 0.5), "diffuse")),
+            "irradiance_map": _map_factor(by_scene, defaults, float(c), float(cb)),
         },
     }
     pa, pc = _nnls(np.array(pbr_rows), np.array(pbr_e)) if pbr_rows else (0.03, 0.0)
@@ -491,7 +533,13 @@ def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict 
     # are settings like any other); a frontier from before the edge term keeps the base's
     edge_pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("quality")
                 and _edges(p) is not None]
-    if edge_pts:
+    if only is not None:
+        # --only the error classes: the edge model as the base has it (`--only edges` refits it)
+        kept = base or _embedded_model()
+        model["edges"] = dict(kept["edges"])
+        if "edges_fit_quality" in kept:
+            model["edges_fit_quality"] = dict(kept["edges_fit_quality"])
+    elif edge_pts:
         model.update(fit_edges(edge_pts))
     else:
         kept = base or _embedded_model()
@@ -610,7 +658,8 @@ def rebench(frontier: dict, ibl: Path, roles=("heldout",), frames: int = 40, rou
 # ---- the command line: python -m pytools (docs/pytools.md, "Commands") ----
 
 def read_frontiers(paths) -> dict:
-    """One frontier from the points of several runs (the first run's other fields)."""
+    """One frontier from the points of several runs (the first run's other fields). A later
+    run's point replaces an earlier one of the same scene and name: a point measured again."""
     fr = None
     for path in paths:
         try:
@@ -624,6 +673,8 @@ def read_frontiers(paths) -> dict:
         if fr is None:
             fr = dict(one, points=list(one["points"]))
         else:
+            again = {(p.get("scene"), p.get("point")) for p in one["points"]}
+            fr["points"] = [p for p in fr["points"] if (p.get("scene"), p.get("point")) not in again]
             fr["points"] += one["points"]
     return fr
 
@@ -636,9 +687,10 @@ def cmd_frontier_fit(a):
           "the Python twins'" if n else "no point was rendered with the current model file: "
           "twins not compared")
     only = a.only.split(",") if a.only else None
-    if only and only != ["edges"] and any(x not in ("mirror", "diffuse", "pbr") for x in only):
+    if only and only not in (["edges"], ["irradiance_map"]) \
+            and any(x not in ("mirror", "diffuse", "pbr") for x in only):
         raise ToolError(f"--only: expected a comma-separated subset of mirror,diffuse,pbr, or edges, "
-                        f"got {a.only!r}")
+                        f"or irradiance_map, got {a.only!r}")
     base = None
     if a.base:
         try:
@@ -688,7 +740,8 @@ def add_arguments(sub):
     s.add_argument("--source", help="text for the model's fitted_from")
     s.add_argument("--only", help="fit only these error classes (comma-separated: mirror, "
                    "diffuse, pbr; the others are kept from assets/frontier/model.json), or "
-                   "`edges`: the edge model alone, everything else kept")
+                   "`edges`: the edge model alone, or `irradiance_map`: the diffuse "
+                   "irradiance map's factor alone, everything else kept")
     s.add_argument("--base", help="with --only: the model whose other parts (and safety factor, "
                    "as a floor) are kept (default: assets/frontier/model.json)")
     s.add_argument("--rebench", type=int, default=0, metavar="ROUNDS", help="time the held-out "

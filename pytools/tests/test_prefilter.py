@@ -160,6 +160,21 @@ def test_the_gpu_prefilter_is_its_numpy_twin(tmp_path):
             (name, np.median(rel), a.mean() / b.mean())
 
 
+def test_a_small_base_cube_keeps_the_suns_power_in_the_irradiance(tmp_path):
+    """E(n) does not depend on the base cube's size (src/ibl/ladder.rs sums a cube made at the
+    probe's own resolution): Rooitou Park's sun is two texels of the 1k probe, and a 16² base
+    resampled straight from it put E 26 % high in the sun's direction (measured; now within
+    0.5 % of the automatic base's everywhere)."""
+    p = load_probe(asset("rooitou_park_1k.hdr"))
+    kw = dict(irradiance_size=8, spec_size=8, spec_levels=1, samples=16, lobes=("ggx",),
+              device="gpu", log=lambda *a: None)
+    pf.run_prefilter(p, tmp_path / "small", base_size=16, **kw)
+    pf.run_prefilter(p, tmp_path / "auto", **kw)
+    a, b = (_lum(pio.read_exr(tmp_path / d / "irradiance.exr")) for d in ("small", "auto"))
+    rel = np.abs(a / np.maximum(b, 1e-9) - 1)
+    assert rel.max() < 0.01, rel.max()
+
+
 def test_the_gpu_prefilter_refuses_what_it_cannot_do(tmp_path):
     p = Probe(np.ones((16, 32, 3), np.float32), "latlong")
     with pytest.raises(pf.ToolError, match="--lod-bias"):

@@ -150,12 +150,13 @@ def synthetic_frontier(model, edges=False):
     for f in scenes.values():
         f["sphere_coverage"] = edges   # (without it the msaa1 error terms apply to every sphere)
     base = {"msaa": 4, "supersample": 1, "reflection_taps": 4, "resolution_scale": 1.0,
-            "exact_spheres": True, "cube_step": 0, "capture_step": 0}
+            "exact_spheres": True, "cube_step": 0, "capture_step": 0, "irradiance_map": False}
     variations = [("defaults", {}), ("msaa=1", {"msaa": 1}), ("ss=2", {"supersample": 2}),
                   ("msaa=1+coverage=false", {"msaa": 1, "coverage": False}),
                   ("taps=1", {"reflection_taps": 1}), ("scale=0.5", {"resolution_scale": 0.5}), ("exact=false", {"exact_spheres": False}),
                   ("cube=rule/2", {"cube_step": -1}), ("cube=rule/4", {"cube_step": -2}),
-                  ("capture=rule/2", {"capture_step": -1}), ("capture=rule*2", {"capture_step": 1})]
+                  ("capture=rule/2", {"capture_step": -1}), ("capture=rule*2", {"capture_step": 1}),
+                  ("diffuse=irradiance-map", {"irradiance_map": True})]
     pts = []
     for name, f in scenes.items():
         for vname, v in variations:

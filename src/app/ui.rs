@@ -489,7 +489,7 @@ fn quality(ui: &mut Ui, view: &mut SceneView) {
         q.predicted_frame_ms
     ));
     ui.label(format!(
-        "{}: msaa {}, supersample {}, {} reflection tap{}, {} spheres, cube {}², captures {}",
+        "{}: msaa {}, supersample {}, {} reflection tap{}, {} spheres, cube {}², captures {}, diffuse {}",
         q.mode,
         c.msaa,
         c.supersample,
@@ -501,7 +501,8 @@ fn quality(ui: &mut Ui, view: &mut SceneView) {
             -1 => "rule / 2",
             1 => "rule × 2",
             _ => "by the rule",
-        }
+        },
+        if c.irradiance_map { "irradiance map" } else { "as set" }
     ));
     ui.label(egui::RichText::new(&q.reason).small());
     if !q.explicit.is_empty() {

@@ -9,7 +9,7 @@
 //! light when it loads it, docs/stability.md).
 
 use super::masked::prefilter_pipeline;
-use super::{CubeMips, EnvCube, IrradianceMap, ProbeToCube, SourceImage};
+use super::{CubeMips, EnvCube, IrradianceMap, ProbeToCube, SourceImage, IRRADIANCE_SOURCE_FACE};
 use crate::gpu::{Gpu, PassTimer};
 use wgpu::util::DeviceExt;
 
@@ -155,8 +155,22 @@ pub fn prefilter_ladder(
         pass.set_bind_group(0, &bind, &[]);
         pass.dispatch_workgroups(level.size.div_ceil(8), level.size.div_ceil(8), 6);
     }
+    // E(n) sums a 32² level of a cube made at the probe's own resolution, never of a coarser
+    // base: resampled straight into a small face, a sun of a few texels falls between the
+    // lookups and its power is aliased (measured: a 16² base put E 26 % high under Rooitou Park's
+    // two-texel sun; docs/stability.md, "The irradiance map made at load")
     let irradiance = irradiance_face.map(|face| {
-        let map = IrradianceMap::with_face(gpu, &base, NO_LIGHT, face);
+        let (natural, _) = crate::probe::setup::auto_cube_size(src.layout, src.image.width, src.image.height);
+        let fine;
+        let from = if base_size < natural.max(IRRADIANCE_SOURCE_FACE) {
+            fine = EnvCube::new(device, natural.max(IRRADIANCE_SOURCE_FACE), format);
+            convert.encode(gpu, &mut encoder, src, &fine, &mut timer);
+            CubeMips::new(gpu, &fine).encode(&mut encoder, &fine, &mut timer);
+            &fine
+        } else {
+            &base
+        };
+        let map = IrradianceMap::with_face(gpu, from, NO_LIGHT, face);
         map.encode(&mut encoder, &mut timer);
         map.into_cube()
     });

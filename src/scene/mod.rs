@@ -688,6 +688,8 @@ pub struct ExplicitKeys {
     pub capture_resolution: bool,
     /// `[render] local_light` is set.
     pub local_light: bool,
+    /// `[render] diffuse` is set.
+    pub diffuse: bool,
 }
 
 impl Default for RenderSettings {

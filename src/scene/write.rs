@@ -291,12 +291,15 @@ pub fn to_toml(scene: &Scene) -> String {
             // again. The user's scene is written, never a resolved one (session.rs `source`).
             let d = RenderSettings::default();
             let keep = |set: bool, default: bool| set || !default;
-            let mut t = vec![
-                ("diffuse", diffuse(r.diffuse)),
+            let mut t = Vec::new();
+            if keep(r.explicit.diffuse, r.diffuse == d.diffuse) {
+                t.push(("diffuse", diffuse(r.diffuse)));
+            }
+            t.extend([
                 ("background", Value::Boolean(r.background)),
                 ("quality", kebab(&r.quality)),
                 ("error_budget", Value::Float(r.error_budget)),
-            ];
+            ]);
             if keep(r.explicit.msaa, r.msaa == d.msaa) {
                 t.push(("msaa", int(r.msaa)));
             }

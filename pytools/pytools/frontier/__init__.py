@@ -21,7 +21,7 @@ from .chart import plot, table
 from .measure import edge_mask, flip_map, pareto, point_errors, reference_noise
 from .runner import (DEFAULT_FRAMES, DEFAULT_SPP, FLIP_NOTE, MASKS, METRIC, QUICK_FRAMES,
                      QUICK_SPP, TIME_NOTE, add_arguments, auto_summary, cmd_frontier,
-                     make_prefiltered, run)
+                     run)
 from .scenes import (absolute_paths, apply_sets, object_kinds, reference_data, scene_files,
                      toml_text)
 from .suite import (DEFAULT_BUDGETS, RELATIVE, ROLES, TARGET_HELP, TARGETS, Point, Suite,
@@ -31,7 +31,7 @@ __all__ = [
     "DEFAULT_BUDGETS", "DEFAULT_FRAMES", "DEFAULT_SPP", "FLIP_NOTE", "MASKS", "METRIC",
     "QUICK_FRAMES", "QUICK_SPP", "RELATIVE", "ROLES", "TARGETS", "TARGET_HELP", "TIME_NOTE",
     "Point", "Suite", "SuiteScene", "absolute_paths", "add_arguments", "apply_sets",
-    "auto_summary", "check_set_key", "cmd_frontier", "edge_mask", "flip_map", "load_suite", "make_prefiltered",
+    "auto_summary", "check_set_key", "cmd_frontier", "edge_mask", "flip_map", "load_suite",
     "object_kinds", "pareto", "plot", "point_errors", "reference_data", "reference_noise", "run",
     "scene_files", "select", "table", "toml_text",
 ]

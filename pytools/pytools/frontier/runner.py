@@ -48,24 +48,6 @@ def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_") or "point"
 
 
-def make_prefiltered(probe: Path, layout, out: Path, log=print) -> Path:
-    """The irradiance folder of `pytools prefilter` for a probe, cached in out/<name>-<sha>:
-    SH order 2 and the 32² brute-force irradiance cube (what diffuse = "irradiance-map"
-    reads); the specular mips are made as small as the command allows (8², 16 samples)."""
-    from ..experiments import _sha256_file
-    from ..prefilter import run_prefilter
-    from ..probe import load_probe
-    d = out / f"{probe.stem}-{_sha256_file(probe)[:12]}"
-    if (d / "manifest.json").is_file() and (d / "irradiance.exr").is_file():
-        return d
-    t0 = time.perf_counter()
-    run_prefilter(load_probe(probe, layout), d, irradiance_size=32, spec_size=8, spec_levels=1,
-                  samples=16, base_size=16, log=lambda *a: None)
-    if log:
-        log(f"  prefiltered {probe.name} -> {d} ({time.perf_counter() - t0:.1f} s)")
-    return d
-
-
 def _ibl_info(ibl: Path) -> dict:
     st = ibl.stat()
     return {"path": str(ibl), "modified": time.strftime("%Y-%m-%dT%H:%M:%S",
@@ -172,10 +154,6 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
                                 "reason": "the renderer rejects render.quality"})
                 continue
             d, applied, unused = apply_sets(base, p.sets, kinds, defaults_frame)
-            why = _add_prefiltered(d, applied, probe, out / "prefiltered", log)
-            if why:
-                skipped.append({"scene": sc.name, "point": p.name, "reason": why})
-                continue
             slug = _slug(p.name)
             spath = sdir / f"{slug}.toml"
             spath.write_text(toml_text(d))
@@ -227,19 +205,6 @@ def run(suite_path, out, ibl: Path, quick: bool = False, spp: int | None = None,
         _finish(res, out, t_all, plot_it=False)
     _finish(res, out, t_all, plot_it=True)
     return res
-
-
-def _add_prefiltered(d: dict, applied: dict, probe: Path | None, folder: Path, log) -> str | None:
-    """render.diffuse = "irradiance-map" needs probe.prefiltered: add the probe's cached
-    prefiltered folder to the scene dict. -> None, or why the point cannot run."""
-    pr = d.get("probe") or {}
-    if d.get("render", {}).get("diffuse") != "irradiance-map" or "prefiltered" in pr:
-        return None
-    if probe is None or float(pr.get("rotation_y_deg", 0.0)) != 0.0:
-        return "irradiance-map needs a probe file with rotation_y_deg 0"
-    pf = make_prefiltered(probe, pr.get("layout"), folder, log)
-    pr["prefiltered"] = applied["probe.prefiltered"] = str(pf)
-    return None
 
 
 def _measured(frame: dict, bench: dict) -> dict:

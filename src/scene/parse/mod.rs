@@ -414,6 +414,7 @@ impl Checker<'_> {
                 reflection_taps: r.reflection_taps.is_some(),
                 resolution_scale: r.resolution_scale.is_some(),
                 local_light: r.local_light.is_some(),
+                diffuse: r.diffuse.is_some(),
                 ..Default::default()
             },
             occlusion: self.choice(&at, "occlusion", r.occlusion, OcclusionMode::from_file_name)?,
