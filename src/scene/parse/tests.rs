@@ -111,7 +111,11 @@ fn defaults_and_optional_sections() {
     assert_eq!(l.kind, LightKind::Directional { direction: -Vec3::Y });
     assert_eq!(l.color, Vec3::new(2.0, 1.0, 0.0));
     assert_eq!(s.ambient, Vec3::new(0.1, 0.2, 0.3));
-    assert_eq!(s.render, RenderSettings { diffuse: DiffuseMethod::None, background: false, ..Default::default() });
+    let explicit = crate::scene::ExplicitKeys { diffuse: true, ..Default::default() };
+    assert_eq!(
+        s.render,
+        RenderSettings { diffuse: DiffuseMethod::None, background: false, explicit, ..Default::default() }
+    );
     assert_eq!(s.post.ev, -1.5);
 }
 
