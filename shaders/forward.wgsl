@@ -536,6 +536,12 @@ fn ggx_prefiltered(r: vec3<f32>, rough: f32, r_dx: vec3<f32>, r_dy: vec3<f32>) -
 // Specular samples per pixel of `pbr` materials: 0 for the split sum (prefiltered rungs × DFG),
 // else the BRDF integral itself estimated with this many GGX samples and filtered lookups.
 override PBR_SAMPLES: u32 = 0u;
+// Under the split sum, the rim (n·v below RIM_NV_HI) integrates its specular with this many
+// samples instead, blended in from RIM_NV_HI down to RIM_NV_LO: at grazing angles the lobe the
+// view sees is stretched furthest from the split sum's n = v = R lobe (docs/pbr.md, "The rim").
+override PBR_RIM_SAMPLES: u32 = 0u;
+const RIM_NV_LO: f32 = 0.1;
+const RIM_NV_HI: f32 = 0.3;
 // The surface is alphaMode MASK: only its pipelines hold the `discard` (which turns early depth
 // testing off for the draw).
 override ALPHA_MASK: bool = false;
@@ -546,7 +552,7 @@ override ALPHA_MASK: bool = false;
 // not. It reads the radiance without the dominant light (`ggx_source`; `pbr_light` adds it).
 // With l from the VNDF, D V (n·l) / pdf(l) = 2 V (n·l) (n·v + √(α² + (1 − α²)(n·v)²)),
 // pdf(l) = D(h) G1(v) / (4 n·v).
-fn pbr_sampled(s: PbrSurface) -> vec3<f32> {
+fn pbr_sampled(s: PbrSurface, count: u32) -> vec3<f32> {
     let frame_n = tangent_frame(s.n);
     let v_local = transpose(frame_n) * s.v;
     let size = f32(textureDimensions(ggx_source).x);
@@ -558,8 +564,8 @@ fn pbr_sampled(s: PbrSurface) -> vec3<f32> {
     let wv = normalize(vec3<f32>(a * v_local.x, a * v_local.y, v_local.z));
     var s1 = vec3<f32>(0.0);
     var s2 = vec3<f32>(0.0);
-    for (var i = 0u; i < PBR_SAMPLES; i++) {
-        let u = hammersley(i, PBR_SAMPLES);
+    for (var i = 0u; i < count; i++) {
+        let u = hammersley(i, count);
         let phi = TWO_PI * u.x;
         let z = (1.0 - u.y) * (1.0 + wv.z) - wv.z;
         let sin_t = sqrt(clamp(1.0 - z * z, 0.0, 1.0));
@@ -571,14 +577,14 @@ fn pbr_sampled(s: PbrSurface) -> vec3<f32> {
         let nl = dot(s.n, l);
         if (nl <= 0.0 || vh <= 0.0) { continue; }
         let pdf = ggx_d(max(h_local.z, 1e-6), a) * g1 / (4.0 * s.n_dot_v);
-        let omega_s = 1.0 / (f32(PBR_SAMPLES) * max(pdf, 1e-30));
+        let omega_s = 1.0 / (f32(count) * max(pdf, 1e-30));
         let lod = clamp(0.5 * log2(omega_s / texel_omega) + GLOSSY_LOD_BIAS, 0.0, max_lod);
         let radiance = textureSampleLevel(ggx_source, env_sampler, l, lod).rgb;
         let w = 2.0 * smith_visibility(nl, s.n_dot_v, a) * nl * (s.n_dot_v + root);
         s1 += radiance * w;
         s2 += radiance * (w * schlick_weight(vh));
     }
-    return (s.f0 * s1 + (1.0 - s.f0) * s2) / f32(PBR_SAMPLES) * s.compensation;
+    return (s.f0 * s1 + (1.0 - s.f0) * s2) / f32(max(count, 1u)) * s.compensation;
 }
 
 // What the surface point needs of its material, once.
@@ -675,13 +681,18 @@ fn shade_pbr(p: vec3<f32>, pt: SurfacePoint, r_dx: vec3<f32>, r_dy: vec3<f32>, o
     let r = normalize(normalize(mix(s.n, r_mirror, lean)) + shift);
     let footprint = max(dot(r_dx, r_dx), dot(r_dy, r_dy)) / 12.0;
     let pre = ggx_prefiltered(r, s.rough, r_dx, r_dy);
+    var light_share = 1.0;
     if (PBR_SAMPLES == 0u) {
-        c += spec_occlusion * pre.radiance * (s.f0 * dfg.x + dfg.y) * s.compensation;
+        let split = pre.radiance * (s.f0 * dfg.x + dfg.y) * s.compensation;
+        let rim = select(0.0, 1.0 - smoothstep(RIM_NV_LO, RIM_NV_HI, s.n_dot_v), PBR_RIM_SAMPLES > 0u);
+        // a per-pixel trip count: a block of pixels none of which is at the rim runs no sample
+        let sampled = pbr_sampled(s, select(0u, PBR_RIM_SAMPLES, rim > 0.0));
+        c += spec_occlusion * mix(split, sampled, rim);
+        light_share = mix(pre.light_share, 1.0, rim);
     } else {
-        c += spec_occlusion * pbr_sampled(s);
+        c += spec_occlusion * pbr_sampled(s, PBR_SAMPLES);
     }
     let sun = pbr_light(s, footprint);
-    let light_share = select(1.0, pre.light_share, PBR_SAMPLES == 0u);
     c += ao * sun.diffuse + spec_occlusion * light_share * sun.specular;
     // the irradiance without the dominant light (which `pbr_light` brought, with its own Fresnel)
     var e = vec3<f32>(0.0);

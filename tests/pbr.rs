@@ -267,3 +267,44 @@ fn a_pbr_metal_reflects_its_neighbours() {
     assert!(a.x > 1.5 * a.y, "the capture's metal edge is {a}: no red");
     assert!((b.x - b.y).abs() < 0.02 * b.x, "without the capture the metal is white: {b}");
 }
+
+/// The rim (docs/pbr.md, "The rim"): with `rim_samples = N`, a metal sphere's pixels below n·v
+/// 0.1 are what `specular_samples = N` renders there, those above 0.3 the split sum's, and the
+/// band between blends the two — where the two estimators differ by more than 2 %.
+#[test]
+fn the_rim_takes_the_sampled_estimator() {
+    let gpu = gpu();
+    let probe = format!("path = \"{}\"", asset("probes/pisa.hdr").display());
+    let mat = "base_color = [0.9, 0.8, 0.5]\nmetallic = 1.0\nroughness = 0.4";
+    let render = |name: &str, extra: &str| {
+        // (large enough for a ring of pixel centres below n·v 0.1)
+        let toml = one_sphere(&probe, mat)
+            .replace("width = 64\nheight = 64", "width = 768\nheight = 768")
+            .replace("occlusion = \"none\"\n", &format!("occlusion = \"none\"\n{extra}\n"));
+        let (session, frame) = render_toml(&gpu, name, &toml);
+        sphere_pixels(&frame, &session.scene)
+    };
+    let split = render("pbr-rim-split", "");
+    let sampled = render("pbr-rim-sampled", "specular_samples = 32");
+    let rim = render("pbr-rim", "rim_samples = 32");
+    assert_eq!((split.len(), sampled.len()), (rim.len(), rim.len()));
+    let rel = |a: Vec3, b: Vec3| ((a - b).abs() / b.max(Vec3::splat(1e-6))).max_element();
+    let (mut at_rim, mut differ, mut inside, mut band) = (0, 0, 0, 0);
+    for ((&(r, nv), &(s, _)), &(q, _)) in rim.iter().zip(&sampled).zip(&split) {
+        if nv < 0.1 {
+            at_rim += 1;
+            assert!(rel(r, s) < 2e-3, "n·v {nv:.3}: {r} against the sampled {s}");
+            differ += (rel(q, s) > 0.02) as u32;
+        } else if nv > 0.3 {
+            inside += 1;
+            assert!(rel(r, q) < 1e-4, "n·v {nv:.3}: {r} against the split sum's {q}");
+        } else {
+            band += 1;
+            let lo = q.min(s) - Vec3::splat(1e-4);
+            let hi = q.max(s) + Vec3::splat(1e-4);
+            assert!(r.cmpge(lo).all() && r.cmple(hi).all(), "n·v {nv:.3}: {r} outside {q} … {s}");
+        }
+    }
+    assert!(at_rim > 30 && inside > 500 && band > 30, "{at_rim} rim, {band} band, {inside} inside pixels");
+    assert!(differ * 4 > at_rim, "premise: the estimators differ at the rim ({differ} of {at_rim} pixels by > 2 %)");
+}

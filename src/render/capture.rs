@@ -301,6 +301,7 @@ impl CaptureSet {
                 samples: capture_samples,
                 reflection_taps: rs.reflection_taps,
                 specular_samples: rs.specular_samples,
+                rim_samples: rs.rim_samples,
                 parallax_steps: rs.parallax_steps,
                 sphere_coverage: rs.sphere_coverage,
                 live_occlusion,

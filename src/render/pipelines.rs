@@ -255,6 +255,8 @@ pub struct Specialisation {
     pub reflection_taps: u32,
     /// `[render] specular_samples` (shaders/forward.wgsl `PBR_SAMPLES`).
     pub specular_samples: u32,
+    /// `[render] rim_samples` (shaders/forward.wgsl `PBR_RIM_SAMPLES`; 0 in capture faces).
+    pub rim_samples: u32,
     /// The scene has live occluders (shaders/forward.wgsl `LIVE_OCCLUSION`).
     pub live_occlusion: bool,
     /// Exact spheres write their hit's depth ([`crate::gpu::Gpu::sphere_depth`]).
@@ -295,6 +297,8 @@ impl PassPipelines {
                 ("LIVE_OCCLUSION", spec.live_occlusion as u32 as f64),
                 ("SPHERE_DEPTH", spec.sphere_depth as u32 as f64),
                 ("PBR_SAMPLES", spec.specular_samples as f64),
+                // (a capture face shows a pbr object a few texels wide: its rim is a texel)
+                ("PBR_RIM_SAMPLES", if mirrored { 0.0 } else { spec.rim_samples as f64 }),
                 ("ALPHA_MASK", key.mask as u32 as f64),
                 ("TEXTURES", key.textures as f64),
                 ("WRITE_DISTANCE", mirrored as u32 as f64),

@@ -607,6 +607,9 @@ pub struct RenderSettings {
     /// GGX rungs × DFG), N = the BRDF integral itself from N view-dependent GGX samples with
     /// filtered lookups (docs/pbr.md, "Two estimators").
     pub specular_samples: u32,
+    /// Under the split sum, the specular of a `pbr` surface's rim (n·v < 0.3) integrated with
+    /// this many view-dependent GGX samples instead (0: off; docs/pbr.md, "The rim").
+    pub rim_samples: u32,
     /// Steps of the distance-impostor lookup of live captures (0 = looked up from the capture's
     /// centre, as if what it shows were infinitely far; docs/reflections.md).
     pub parallax_steps: u32,
@@ -706,6 +709,7 @@ impl Default for RenderSettings {
             anisotropy: d.uint("anisotropy"),
             reflection_taps: d.uint("reflection_taps"),
             specular_samples: d.uint("specular_samples"),
+            rim_samples: d.uint("rim_samples"),
             parallax_steps: d.uint("parallax_steps"),
             sphere_coverage: d.boolean("sphere_coverage"),
             dominant_light: d.boolean("dominant_light"),

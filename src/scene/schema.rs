@@ -378,6 +378,7 @@ const RENDER: Table = Table {
         key("anisotropy", Kind::Int { min: 1, max: 16 }, int(1)),
         key("reflection_taps", Kind::IntOf(&[1, 4]), int(4)),
         key("specular_samples", Kind::IntOf(&[0, 16, 32, 64, 128, 256]), int(0)),
+        key("rim_samples", Kind::IntOf(&[0, 16, 32, 64]), int(0)),
         key("parallax_steps", Kind::Int { min: 0, max: 32 }, int(4)),
         key("sphere_coverage", Kind::Bool, boolean(true)),
         key("dominant_light", Kind::Bool, boolean(true)),

@@ -316,6 +316,7 @@ pub fn to_toml(scene: &Scene) -> String {
             t.push(("anisotropy", int(r.anisotropy)));
             t.push(("dominant_light", Value::Boolean(r.dominant_light)));
             t.push(("specular_samples", int(r.specular_samples)));
+            t.push(("rim_samples", int(r.rim_samples)));
             t.push(("parallax_steps", int(r.parallax_steps)));
             t.push(("sphere_coverage", Value::Boolean(r.sphere_coverage)));
             if keep(r.explicit.reflection_taps, r.reflection_taps == d.reflection_taps) {

@@ -402,6 +402,7 @@ impl Checker<'_> {
             anisotropy: self.uint(&at, "anisotropy", r.anisotropy)?,
             reflection_taps: self.uint(&at, "reflection_taps", r.reflection_taps)?,
             specular_samples: self.uint(&at, "specular_samples", r.specular_samples)?,
+            rim_samples: self.uint(&at, "rim_samples", r.rim_samples)?,
             parallax_steps: self.uint(&at, "parallax_steps", r.parallax_steps)?,
             sphere_coverage: self.boolean(&at, "sphere_coverage", r.sphere_coverage)?,
             dominant_light: self.boolean(&at, "dominant_light", r.dominant_light)?,

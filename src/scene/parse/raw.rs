@@ -225,6 +225,7 @@ pub(super) struct RawRender {
     pub(super) anisotropy: Option<u32>,
     pub(super) reflection_taps: Option<u32>,
     pub(super) specular_samples: Option<u32>,
+    pub(super) rim_samples: Option<u32>,
     pub(super) parallax_steps: Option<u32>,
     pub(super) sphere_coverage: Option<bool>,
     pub(super) dominant_light: Option<bool>,
