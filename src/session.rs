@@ -341,12 +341,14 @@ fn choose_quality(
     }
     let mut explicit = scene.render.explicit;
     explicit.cube_size |= cube_fixed;
+    // only SH is `auto`'s to replace: a method chosen otherwise (the app's diffuse menu) stays
+    explicit.diffuse |= scene.render.diffuse != scene::DiffuseMethod::Sh;
     let (s, report) = quality::choose(&model, &features, &manual, explicit, budget);
     scene.render.msaa = s.msaa;
     scene.render.supersample = s.supersample;
     scene.render.reflection_taps = s.reflection_taps;
     scene.render.resolution_scale = s.resolution_scale;
-    if s.irradiance_map != manual.irradiance_map {
+    if s.irradiance_map {
         scene.render.diffuse = scene::DiffuseMethod::IrradianceMap;
     }
     for i in 0..scene.objects.len() {

@@ -425,6 +425,13 @@ fn the_irradiance_map_is_taken_where_the_budget_needs_it() {
     assert!(!kept.quality.chosen.irradiance_map, "{:?}", kept.quality);
     assert!(kept.quality.explicit.contains(&"render.diffuse"), "{:?}", kept.quality.explicit);
     assert_eq!(kept.scene.render.diffuse, ibl::scene::DiffuseMethod::Sh);
+    // nor where the app's diffuse menu changed SH to something else (no explicit key)
+    let mut edited = tight.source.clone();
+    edited.render.diffuse = ibl::scene::DiffuseMethod::None;
+    assert!(!edited.render.explicit.diffuse);
+    let none = Prepared::from_scene(&edited, None).unwrap();
+    assert!(!none.quality.chosen.irradiance_map, "{:?}", none.quality);
+    assert_eq!(none.scene.render.diffuse, ibl::scene::DiffuseMethod::None);
     // nor where local light comes from live captures (the orbiting chalk sphere's SH hold its
     // neighbour's light, which the map would drop)
     let live = prepare("q-map-live", &scene("quality = \"auto\"\nerror_budget = 0.01\nlocal_light = true", ""));
