@@ -683,12 +683,16 @@ fn shade_pbr(p: vec3<f32>, pt: SurfacePoint, r_dx: vec3<f32>, r_dy: vec3<f32>, o
     let pre = ggx_prefiltered(r, s.rough, r_dx, r_dy);
     var light_share = 1.0;
     if (PBR_SAMPLES == 0u) {
-        let split = pre.radiance * (s.f0 * dfg.x + dfg.y) * s.compensation;
-        let rim = select(0.0, 1.0 - smoothstep(RIM_NV_LO, RIM_NV_HI, s.n_dot_v), PBR_RIM_SAMPLES > 0u);
-        // a per-pixel trip count: a block of pixels none of which is at the rim runs no sample
-        let sampled = pbr_sampled(s, select(0u, PBR_RIM_SAMPLES, rim > 0.0));
-        c += spec_occlusion * mix(split, sampled, rim);
-        light_share = mix(pre.light_share, 1.0, rim);
+        var spec = pre.radiance * (s.f0 * dfg.x + dfg.y) * s.compensation;
+        light_share = pre.light_share;
+        // (a pipeline constant: without a rim the pipeline holds no sample loop)
+        if (PBR_RIM_SAMPLES > 0u) {
+            let rim = 1.0 - smoothstep(RIM_NV_LO, RIM_NV_HI, s.n_dot_v);
+            // a per-pixel trip count: lanes off the rim take no sample
+            spec = mix(spec, pbr_sampled(s, select(0u, PBR_RIM_SAMPLES, rim > 0.0)), rim);
+            light_share = mix(light_share, 1.0, rim);
+        }
+        c += spec_occlusion * spec;
     } else {
         c += spec_occlusion * pbr_sampled(s, PBR_SAMPLES);
     }

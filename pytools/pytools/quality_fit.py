@@ -194,6 +194,18 @@ def _object_errors(p: dict) -> list:
     return [v.get("median_rel") for v in per]
 
 
+def _fit_points(frontier: dict, roles) -> tuple:
+    """The measured non-auto points of the `roles` scenes, by scene, and each scene's defaults
+    point (None where it has none)."""
+    pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("kind") != "auto"
+           and p.get("quality") and p["errors"]["objects"]["median_rel"] is not None]
+    by_scene: dict = {}
+    for p in pts:
+        by_scene.setdefault(p["scene"], []).append(p)
+    defaults = {s: next((p for p in ps if p["kind"] == "defaults"), None) for s, ps in by_scene.items()}
+    return pts, by_scene, defaults
+
+
 def _map_factor(by_scene: dict, defaults: dict, floor_local: float, floor_local_baked: float) -> float:
     """The irradiance map's factor on the probe's part of the diffuse floor: per diffuse object
     at a point that differs from its scene's defaults only by `diffuse = "irradiance-map"`,
@@ -366,12 +378,7 @@ def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict 
     if only is not None and list(only) == ["irradiance_map"]:
         # the irradiance map's factor alone, on the base's diffuse floors; the rest as the base has it
         model = copy.deepcopy(base or _embedded_model())
-        pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("kind") != "auto"
-               and p.get("quality") and p["errors"]["objects"]["median_rel"] is not None]
-        by_scene: dict = {}
-        for p in pts:
-            by_scene.setdefault(p["scene"], []).append(p)
-        defaults = {s: next((p for p in ps if p["kind"] == "defaults"), None) for s, ps in by_scene.items()}
+        _, by_scene, defaults = _fit_points(frontier, roles)
         by_scene = {s: ps for s, ps in by_scene.items() if defaults[s] is not None}
         d = model["diffuse"]
         d["irradiance_map"] = _map_factor(by_scene, defaults, d["floor_local"],
@@ -386,15 +393,10 @@ def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict 
         model.update(fit_edges(edge_pts))
         model["fitted_from"] = source or model.get("fitted_from", "")
         return model
-    pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("kind") != "auto"
-           and p.get("quality") and p["errors"]["objects"]["median_rel"] is not None]
+    pts, by_scene, defaults = _fit_points(frontier, roles)
     if not pts:
         raise ToolError("frontier: no measured points of the fit scenes with a frame.json quality record "
                         "(run `pytools frontier` with a renderer that has [render] quality)")
-    by_scene: dict = {}
-    for p in pts:
-        by_scene.setdefault(p["scene"], []).append(p)
-    defaults = {s: next((p for p in ps if p["kind"] == "defaults"), None) for s, ps in by_scene.items()}
     missing = [s for s, d in defaults.items() if d is None]
     if missing:
         raise ToolError(f"frontier: scenes without a defaults point: {', '.join(missing)}")
