@@ -3,7 +3,8 @@ against the exact integral of glTF's BRDF, for three choices of the lookup (docs
 "What one lookup cannot do").
 
 The split sum writes the specular as P(d, r) · ∫ f (n·l) dl, with P the environment under the
-n = v = R kernel D(h) (n·l) about d. Its error is then only how far P(d, r) is from the true
+n = v = R kernel D(h) w(l) about d (w = `prefilter.ggx_kernel`: n·l for sharp lobes, Smith's
+G₁ for rough ones). Its error is then only how far P(d, r) is from the true
 lobe's normalised mean, Σ L D V (n·l) Ω / Σ D V (n·l) Ω (white metal: F = 1). This compares, at
 the same pixels as `pytools pbr-accuracy` (every third of a 128² sphere's interior, their
 centres), the median relative luminance error of:
@@ -12,6 +13,10 @@ centres), the median relative luminance error of:
   * d = the centroid, and the roughness whose kernel has the true lobe's mean cosine about it.
 
     .venv/bin/python scripts/split_sum_lookup.py --roughness 0.5 [--probe assets/probes/st_fagans_interior_1k.hdr]
+
+`--kernel nl` or `--kernel g1` prefilters with Karis's n·l or Smith's G₁ weight at every roughness
+instead of the renderer's blend, and `--renderer-only` measures the renderer's lookup alone
+(docs/pbr.md, "The kernel").
 """
 import argparse
 import math
@@ -25,15 +30,25 @@ sys.path.insert(0, str(ROOT / "pytools"))
 
 from pytools import brdf, pbr  # noqa: E402
 from pytools.glossy import LUMA, reduce_latlong  # noqa: E402
-from pytools.prefilter import ggx_bruteforce  # noqa: E402
+from pytools.prefilter import ggx_bruteforce, ggx_kernel  # noqa: E402
 from pytools.scene import load_scene  # noqa: E402
 
 
+def smith_g1(nl, r):
+    """Smith's masking G₁(l) = G(l, v = n) of glTF's height-correlated V at roughness r."""
+    nl = np.maximum(nl, 0.0)
+    a2 = max(r * r, 1e-4) ** 2
+    return 2.0 * nl / np.maximum(nl + np.sqrt(nl * nl * (1.0 - a2) + a2), 1e-30)
+
+
+KERNELS = {"renderer": ggx_kernel, "nl": lambda nl, _r: np.maximum(nl, 0.0), "g1": smith_g1}
+
+
 def kernel_mean_cosine(r):
-    """The mean cosine about d of the n = v = R kernel D(h) (n·l) at roughness r (quadrature)."""
+    """The mean cosine about d of the n = v = R kernel D(h) w(l) at roughness r (quadrature)."""
     th = np.linspace(0.0, math.pi / 2, 4000)
     nl = np.cos(th)
-    w = brdf.ggx_d(np.sqrt((1 + nl) / 2), max(r * r, 1e-4)) * nl * np.sin(th)
+    w = brdf.ggx_d(np.sqrt((1 + nl) / 2), max(r * r, 1e-4)) * ggx_kernel(nl, r) * np.sin(th)
     return float((w * nl).sum() / w.sum())
 
 
@@ -42,6 +57,8 @@ def main():
     p.add_argument("--probe", default="assets/probes/st_fagans_interior_1k.hdr")
     p.add_argument("--roughness", type=float, default=0.5)
     p.add_argument("--work", default="out/split-sum-lookup")
+    p.add_argument("--kernel", choices=("renderer", "nl", "g1"), default="renderer")
+    p.add_argument("--renderer-only", action="store_true")
     a = p.parse_args()
     work = Path(a.work)
     work.mkdir(parents=True, exist_ok=True)
@@ -69,7 +86,7 @@ def main():
         print(f"  lobes: {min(i + 256, len(n))}/{len(n)} pixels", file=sys.stderr)
 
     def lookup(dirs, rough):
-        return ggx_bruteforce((d, om, rad), rough, dirs) @ LUMA
+        return ggx_bruteforce((d, om, rad), rough, dirs, kernel=KERNELS[a.kernel]) @ LUMA
 
     def error(x):
         e = x / true_mean - 1
@@ -83,13 +100,14 @@ def main():
     cosines = np.array([kernel_mean_cosine(x) for x in grid])
     matched = np.round(np.interp(-mean_cos, -cosines, grid), 2)
     by_matched = np.zeros(len(n))
-    for q in np.unique(matched):
+    for q in np.unique(matched) if not a.renderer_only else ():
         m = matched == q
         by_matched[m] = lookup(centroid[m], max(q, 0.02))
-    rows = [("R leaned towards n (the renderer's)", lookup(leaned, r)),
-            ("the true lobe's centroid", lookup(centroid, r)),
-            ("the centroid, roughness matched", by_matched)]
-    print(f"{src.name}, white metal, r = {r:g}, {len(n)} pixels; median |error| and signed median"
+    rows = [("R leaned towards n (the renderer's)", lookup(leaned, r))]
+    if not a.renderer_only:
+        rows += [("the true lobe's centroid", lookup(centroid, r)),
+                 ("the centroid, roughness matched", by_matched)]
+    print(f"{src.name}, white metal, r = {r:g}, kernel {a.kernel}, {len(n)} pixels; median |error| and signed median"
           f" of one lookup against the true lobe's mean (matched roughness: median {np.median(matched):.2f}):")
     for name, x in rows:
         med, signed = error(x)

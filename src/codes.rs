@@ -99,6 +99,14 @@ pub const GLOSSY_LOD_BIAS: f32 = 0.0;
 /// of face GGX_ROUGH_FACE (a mip chain would shrink them below what bilinear filtering of a
 /// wide lobe needs). forward.wgsl `ggx_prefiltered` reads by this rule, `ibl::ggx` builds by it.
 pub const GGX_ROUGHNESS_STEP: f32 = 0.1;
+/// The prefilter's kernel (docs/pbr.md, "The kernel"): D(h) times a weight of the light
+/// direction, n·l (Karis) up to r = GGX_SMITH_FROM, the Smith masking G₁(l) at
+/// r = GGX_SMITH_FULL, blended linearly between. G₁ makes the kernel the BRDF's own lobe at
+/// n = v, which rough metals follow (r = 1: 4.1 % → 1.2 % off the integral); below r ≈ 0.25
+/// n·l measured closer. shaders/ggx_prefilter.wgsl and pytools' `ggx_kernel` both use it.
+pub const GGX_SMITH_FROM: f32 = 0.25;
+/// See [`GGX_SMITH_FROM`].
+pub const GGX_SMITH_FULL: f32 = 1.0;
 /// Face of the sharp cube's mip 0 (rung 1).
 pub const GGX_SHARP_FACE: u32 = 256;
 /// Mips of the sharp cube: rungs 1 … GGX_SHARP_LEVELS.
@@ -194,6 +202,8 @@ pub fn shader_constants() -> Vec<(String, ShaderValue)> {
     all.push(("GLOSSY_FACE_PER_ROOT_N".into(), ShaderValue::F32(GLOSSY_FACE_PER_ROOT_N)));
     all.push(("GLOSSY_LOD_BIAS".into(), ShaderValue::F32(GLOSSY_LOD_BIAS)));
     all.push(("GGX_ROUGHNESS_STEP".into(), ShaderValue::F32(GGX_ROUGHNESS_STEP)));
+    all.push(("GGX_SMITH_FROM".into(), ShaderValue::F32(GGX_SMITH_FROM)));
+    all.push(("GGX_SMITH_FULL".into(), ShaderValue::F32(GGX_SMITH_FULL)));
     all.push(("GGX_SHARP_FACE".into(), ShaderValue::U32(GGX_SHARP_FACE)));
     all.push(("GGX_SHARP_LEVELS".into(), ShaderValue::U32(GGX_SHARP_LEVELS)));
     all.push(("GGX_ROUGH_FACE".into(), ShaderValue::U32(GGX_ROUGH_FACE)));

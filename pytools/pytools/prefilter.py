@@ -209,10 +209,27 @@ def _convolve_samples(mips, normals, local, weight, lod, chunk=1 << 19):
     return out
 
 
+SMITH_FROM = float(_schema.shader_constant("GGX_SMITH_FROM"))
+SMITH_FULL = float(_schema.shader_constant("GGX_SMITH_FULL"))
+
+
+def ggx_kernel(nl, roughness):
+    """The prefilter's weight of a light direction l (n·l > 0) besides D(h), at perceptual
+    `roughness` (src/codes.rs GGX_SMITH_FROM; docs/pbr.md, "The kernel"): n·l (Karis) for sharp
+    lobes, the Smith masking G₁(l) = G(l, v = n) of glTF's height-correlated V for rough ones,
+    so that D(h)·G₁ is the BRDF's own lobe at the split sum's n = v; blended between."""
+    nl = np.maximum(nl, 0.0)
+    a2 = max(roughness * roughness, 1e-4) ** 2
+    g1 = 2.0 * nl / np.maximum(nl + np.sqrt(nl * nl * (1.0 - a2) + a2), 1e-30)
+    t = min(max((roughness - SMITH_FROM) / (SMITH_FULL - SMITH_FROM), 0.0), 1.0)
+    return (1.0 - t) * nl + t * g1
+
+
 def prefilter_ggx(mips: CubeMips, roughness: float, size: int, samples: int = 128,
                   lod_bias: float | None = None):
-    """Split-sum GGX prefilter (N = V = R), weighted by N·L, α = roughness²; importance
-    sampled (Hammersley) with mip-filtered samples. -> (6N, N, 3) strip."""
+    """Split-sum GGX prefilter (N = V = R), weighted by `ggx_kernel` (n·l to Smith's G₁),
+    α = roughness²; importance sampled (Hammersley) with mip-filtered samples.
+    -> (6N, N, 3) strip. The GPU twin is shaders/ggx_prefilter.wgsl."""
     d, _ = GpuCube(size).texel_dirs()
     d = d.reshape(-1, 3)
     alpha = max(roughness * roughness, 1e-4)
@@ -229,7 +246,7 @@ def prefilter_ggx(mips: CubeMips, roughness: float, size: int, samples: int = 12
     D = a2 / (math.pi * ((a2 - 1) * cos_h ** 2 + 1) ** 2)
     pdf = D / 4.0  # D(h) (n·h) / (4 (v·h)) with v = n
     lod = _lod(pdf, samples, mips, lod_bias)
-    out = _convolve_samples(mips, d, local[keep], ndotl[keep], lod[keep])
+    out = _convolve_samples(mips, d, local[keep], ggx_kernel(ndotl[keep], roughness), lod[keep])
     return out.reshape(6 * size, size, 3).astype(np.float32)
 
 
@@ -279,9 +296,10 @@ def phong_lobe_bruteforce(probe_or_texels, shininess, dirs, chunk_out: int = 256
     return out
 
 
-def ggx_bruteforce(probe_or_texels, roughness, dirs, chunk=2048):
-    """Exact (to the texels) N=V=R GGX prefilter: Σ L D(h) (n·l) Ω / Σ D(h)(n·l) Ω, for tests;
-    the weights are the importance-sampling estimator's expectation (D(h)/(4 v·h) · n·l)."""
+def ggx_bruteforce(probe_or_texels, roughness, dirs, chunk=2048, kernel=None):
+    """Exact (to the texels) N=V=R GGX prefilter: Σ L D(h) w(l) Ω / Σ D(h) w(l) Ω, w =
+    `ggx_kernel`, for tests; the weights are the importance-sampling estimator's expectation
+    (D(h)/(4 v·h) · w(l)). `kernel(nl, roughness)` replaces w (experiments: scripts/split_sum_lookup.py)."""
     if isinstance(probe_or_texels, Probe):
         d, om, rad = probe_or_texels.texels()
     else:
@@ -294,7 +312,8 @@ def ggx_bruteforce(probe_or_texels, roughness, dirs, chunk=2048):
         nh2 = np.clip((1 + nl) / 2, 0, 1)                # (n·h)² with h = (n + l)/|n + l|
         D = a2 / (math.pi * ((a2 - 1) * nh2 + 1) ** 2)
         vh = np.sqrt(nh2)
-        w = np.where(ok, D * nh2 ** 0.5 / (4 * np.maximum(vh, 1e-9)) * nl, 0) * om[None, :]
+        g = (kernel or ggx_kernel)(nl, roughness)
+        w = np.where(ok, D * nh2 ** 0.5 / (4 * np.maximum(vh, 1e-9)) * g, 0) * om[None, :]
         out[i:i + chunk] = (w @ rad) / np.maximum(w.sum(axis=1), 1e-300)[:, None]
     return out
 
@@ -477,7 +496,8 @@ def run_prefilter(probe: Probe, out_dir, sh_order: int = 2, window: str = "none"
                                      f"samples (Colbert & Křivánek 2007, lod bias {bias:g}), {on}",
                            "mips": phong_mips},
         "specular_ggx": {"layout": "cube", "lobe": "GGX/Trowbridge-Reitz, split-sum with "
-                         "N = V = R, weighted by N·L, α = roughness²",
+                         f"N = V = R, weighted by N·L up to roughness {SMITH_FROM:g}, blended "
+                         f"to Smith's G1(L) at {SMITH_FULL:g}, α = roughness²",
                          "method": f"importance sampling, mip-filtered samples "
                                    f"(Colbert & Křivánek 2007, lod bias {bias:g}), {on}; "
                                    "roughness 0 is the resampled radiance", "mips": ggx_mips},

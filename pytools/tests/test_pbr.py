@@ -19,7 +19,8 @@ def interior(tmp_path_factory):
 
 @pytest.mark.parametrize("kind,roughness,samples,bound", [
     ("metal", 0.25, 0, 0.03),        # the split sum: docs/pbr.md's table, 2.5 % here
-    ("metal", 0.5, 128, 0.02),       # the sampled estimator: 1.4 % here (the split sum: 4.4 %)
+    ("metal", 0.5, 128, 0.02),       # the sampled estimator: 1.4 % here (the split sum: 4.2 %)
+    ("metal", 1.0, 0, 0.02),         # the split sum, Smith's G₁ kernel: 1.2 % (n·l's: 4.1 %)
     ("dielectric", 0.5, 0, 0.02),    # diffuse through the SH: 1.1 %
 ])
 def test_spheres_match_the_exact_integral(tmp_path, interior, kind, roughness, samples, bound):
@@ -29,9 +30,11 @@ def test_spheres_match_the_exact_integral(tmp_path, interior, kind, roughness, s
     assert r["median"] <= bound, r
 
 
-def test_the_sampled_estimator_beats_the_split_sum_on_rough_metal(tmp_path, interior):
-    split = pbr.compare(ibl_bin(), interior, "metal", 1.0, tmp_path / "a", size=96)
-    sampled = pbr.compare(ibl_bin(), interior, "metal", 1.0, tmp_path / "b", size=96,
+def test_the_sampled_estimator_beats_the_split_sum_on_mid_rough_metal(tmp_path, interior):
+    """At r = 0.5 the view's stretched lobe is what one prefiltered lookup cannot follow
+    (docs/pbr.md, "What one lookup cannot do"); at r = 1 the split sum is the closer one."""
+    split = pbr.compare(ibl_bin(), interior, "metal", 0.5, tmp_path / "a", size=96)
+    sampled = pbr.compare(ibl_bin(), interior, "metal", 0.5, tmp_path / "b", size=96,
                           render_keys="specular_samples = 128")
     assert sampled["median"] < 0.75 * split["median"], (split, sampled)
 

@@ -196,3 +196,25 @@ def test_the_module_prefilter_rejects_bad_levels_with_one_line():
         assert "\n" not in str(e.value) and "prefilter" in str(e.value), str(e.value)
     with pytest.raises(ibl.Error, match="layout"):
         ibl.prefilter(np.ones((16, 16, 3), np.float32), "latlong", [], 16)
+
+
+def test_the_rough_kernel_is_the_brdfs_lobe_facing_the_view():
+    """docs/pbr.md, "The kernel": at GGX_SMITH_FULL (r = 1) the prefilter weighs D(h) by Smith's
+    G₁(l), so that facing the view (v = n) the prefiltered radiance is the BRDF's own normalised
+    lobe, Σ L D V (n·l) Ω / Σ D V (n·l) Ω, over every texel (pisa). Karis's n·l weight misses it by
+    percents here."""
+    from pytools import brdf
+    p = load_probe(asset("pisa.hdr"))
+    d, om, rad = p.texels()
+    n = L.normalize(np.random.default_rng(3).normal(size=(24, 3)))
+    roughness = pf.SMITH_FULL
+    a = roughness ** 2
+    w, _, _ = brdf.weights(n @ d.T, np.ones((len(n), 1)), n @ d.T, a)
+    w = w * om[None, :]
+    lobe = (w @ rad) / w.sum(1)[:, None]
+    got = pf.ggx_bruteforce(p, roughness, n)
+    assert np.abs(got / lobe - 1).max() < 1e-6
+    nl = np.maximum(n @ d.T, 0)
+    karis = nl * brdf.ggx_d(np.sqrt(np.clip((1 + n @ d.T) / 2, 0, 1)), a) * om[None, :]
+    karis = (karis @ rad) / karis.sum(1)[:, None]
+    assert np.median(np.abs(karis / lobe - 1)) > 0.01
