@@ -15,8 +15,8 @@ centres), the median relative luminance error of:
     .venv/bin/python scripts/split_sum_lookup.py --roughness 0.5 [--probe assets/probes/st_fagans_interior_1k.hdr]
 
 `--kernel nl` or `--kernel g1` prefilters with Karis's n·l or Smith's G₁ weight at every roughness
-instead of the renderer's blend, and `--renderer-only` measures the renderer's lookup alone
-(docs/pbr.md, "The kernel").
+instead of the renderer's blend, `--lean L` leans R' = n + L (R − n) instead of the renderer's
+lean, and `--renderer-only` measures that one lookup alone (docs/pbr.md, "The kernel").
 """
 import argparse
 import math
@@ -59,6 +59,8 @@ def main():
     p.add_argument("--work", default="out/split-sum-lookup")
     p.add_argument("--kernel", choices=("renderer", "nl", "g1"), default="renderer")
     p.add_argument("--renderer-only", action="store_true")
+    p.add_argument("--lean", type=float, default=None,
+                   help="R' = n + LEAN (R - n) instead of the renderer's lean")
     a = p.parse_args()
     work = Path(a.work)
     work.mkdir(parents=True, exist_ok=True)
@@ -93,7 +95,7 @@ def main():
         return 100 * np.median(np.abs(e)), 100 * np.median(e)
 
     reflected = 2 * nv[:, None] * n - v
-    lean = (1 - al) * (math.sqrt(1 - al) + al)
+    lean = (1 - al) * (math.sqrt(1 - al) + al) if a.lean is None else a.lean
     leaned = n + lean * (reflected - n)
     leaned /= np.linalg.norm(leaned, axis=1)[:, None]
     grid = np.linspace(0.02, 1.0, 50)
