@@ -8,14 +8,15 @@ G₁ for rough ones). Its error is then only how far P(d, r) is from the true
 lobe's normalised mean, Σ L D V (n·l) Ω / Σ D V (n·l) Ω (white metal: F = 1). This compares, at
 the same pixels as `pytools pbr-accuracy` (every third of a 128² sphere's interior, their
 centres), the median relative luminance error of:
-  * the renderer's lookup: d = R leaned towards n (Lagarde & de Rousiers 2014), roughness r;
+  * d = R leaned towards n (Lagarde & de Rousiers 2014), roughness r: the renderer's lookup from
+    r = 0.5 (below, it blends to the centroid: docs/pbr.md, "The lookup direction");
   * d = the true lobe's centroid, roughness r;
   * d = the centroid, and the roughness whose kernel has the true lobe's mean cosine about it.
 
     .venv/bin/python scripts/split_sum_lookup.py --roughness 0.5 [--probe assets/probes/st_fagans_interior_1k.hdr]
 
 `--kernel nl` or `--kernel g1` prefilters with Karis's n·l or Smith's G₁ weight at every roughness
-instead of the renderer's blend, `--lean L` leans R' = n + L (R − n) instead of the renderer's
+instead of the renderer's blend, `--lean L` leans R' = n + L (R − n) instead of Lagarde's
 lean, and `--renderer-only` measures that one lookup alone (docs/pbr.md, "The kernel").
 """
 import argparse
@@ -60,7 +61,7 @@ def main():
     p.add_argument("--kernel", choices=("renderer", "nl", "g1"), default="renderer")
     p.add_argument("--renderer-only", action="store_true")
     p.add_argument("--lean", type=float, default=None,
-                   help="R' = n + LEAN (R - n) instead of the renderer's lean")
+                   help="R' = n + LEAN (R - n) instead of Lagarde's lean")
     a = p.parse_args()
     work = Path(a.work)
     work.mkdir(parents=True, exist_ok=True)
@@ -105,7 +106,7 @@ def main():
     for q in np.unique(matched) if not a.renderer_only else ():
         m = matched == q
         by_matched[m] = lookup(centroid[m], max(q, 0.02))
-    rows = [("R leaned towards n (the renderer's)", lookup(leaned, r))]
+    rows = [("R leaned towards n (Lagarde's lean)", lookup(leaned, r))]
     if not a.renderer_only:
         rows += [("the true lobe's centroid", lookup(centroid, r)),
                  ("the centroid, roughness matched", by_matched)]
@@ -116,7 +117,7 @@ def main():
         print(f"  {name:40s} {med:5.2f} %  {signed:+5.2f} %")
     e = np.abs(rows[0][1] / true_mean - 1)
     bins = [(0.0, 0.5), (0.5, 0.75), (0.75, 0.9), (0.9, 1.01)]
-    print("  the renderer's lookup by n·v: " + ", ".join(
+    print("  Lagarde's lean by n·v: " + ", ".join(
         f"{lo:g}–{min(hi, 1):g}: {100 * np.median(e[(nv >= lo) & (nv < hi)]):.2f} %" for lo, hi in bins))
 
 

@@ -597,7 +597,7 @@ struct PbrSurface {
     a: f32,                 // α = r²
     rough: f32,
     compensation: vec3<f32>, // 1 + F0 (1/E_ss − 1): the energy multiple scattering would add
-    dfg: vec3<f32>,          // the DFG table at (n·v, r): A, B, C
+    dfg: vec4<f32>,          // the DFG table at (n·v, r): A, B, C and the centroid's lean
 }
 
 fn pbr_surface(p: vec3<f32>, pt: SurfacePoint) -> PbrSurface {
@@ -609,7 +609,7 @@ fn pbr_surface(p: vec3<f32>, pt: SurfacePoint) -> PbrSurface {
     let rough = pt.rough;
     let nv = clamp(dot(n, v), 1e-4, 1.0);
     let f0 = mix(vec3<f32>(m.pbr.z), base, metallic);
-    let dfg = textureSampleLevel(dfg_table, env_sampler, dfg_uv(nv, rough), 0.0).xyz;
+    let dfg = textureSampleLevel(dfg_table, env_sampler, dfg_uv(nv, rough), 0.0);
     let e_ss = max(dfg.x + dfg.y, 1e-3);
     return PbrSurface(n, v, nv, base * (1.0 - metallic), f0, rough * rough, rough, 1.0 + f0 * (1.0 / e_ss - 1.0), dfg);
 }
@@ -675,9 +675,12 @@ fn shade_pbr(p: vec3<f32>, pt: SurfacePoint, r_dx: vec3<f32>, r_dy: vec3<f32>, o
     let ao = occlusion.a;
     let spec_occlusion = clamp(pow(s.n_dot_v + ao, exp2(-16.0 * s.rough - 1.0)) - 1.0 + ao, 0.0, 1.0);
     // the lobe's dominant direction: the rougher, the nearer the normal (the split sum's n = v = R
-    // lobe is centred on R; the true one leans towards n; Lagarde & de Rousiers 2014, eq. 56)
+    // lobe is centred on R; the true one leans towards n): the true lobe's centroid (the DFG
+    // table's w) for sharp lobes, Lagarde & de Rousiers 2014's eq. 56 for rough ones
+    // (docs/pbr.md, "The lookup direction")
     let r_mirror = reflect(-s.v, s.n);
-    let lean = (1.0 - s.a) * (sqrt(1.0 - s.a) + s.a);   // (their "roughness" is α)
+    let lagarde = (1.0 - s.a) * (sqrt(1.0 - s.a) + s.a);   // (their "roughness" is α)
+    let lean = mix(dfg.w, lagarde, clamp((s.rough - GGX_CENTROID_UNTIL) / (GGX_LAGARDE_FROM - GGX_CENTROID_UNTIL), 0.0, 1.0));
     let r = normalize(normalize(mix(s.n, r_mirror, lean)) + shift);
     let footprint = max(dot(r_dx, r_dx), dot(r_dy, r_dy)) / 12.0;
     let pre = ggx_prefiltered(r, s.rough, r_dx, r_dy);

@@ -107,6 +107,13 @@ pub const GGX_ROUGHNESS_STEP: f32 = 0.1;
 pub const GGX_SMITH_FROM: f32 = 0.25;
 /// See [`GGX_SMITH_FROM`].
 pub const GGX_SMITH_FULL: f32 = 1.0;
+/// The split sum's lookup direction R' = normalize(n + λ (R − n)) (docs/pbr.md, "The lookup
+/// direction"): up to r = GGX_CENTROID_UNTIL, λ puts R' on the true lobe's centroid (the DFG
+/// table's fourth channel); from r = GGX_LAGARDE_FROM, λ is Lagarde & de Rousiers' lean; blended
+/// linearly between. forward.wgsl `shade_pbr` reads by it.
+pub const GGX_CENTROID_UNTIL: f32 = 0.35;
+/// See [`GGX_CENTROID_UNTIL`].
+pub const GGX_LAGARDE_FROM: f32 = 0.5;
 /// Face of the sharp cube's mip 0 (rung 1).
 pub const GGX_SHARP_FACE: u32 = 256;
 /// Mips of the sharp cube: rungs 1 … GGX_SHARP_LEVELS.
@@ -204,6 +211,8 @@ pub fn shader_constants() -> Vec<(String, ShaderValue)> {
     all.push(("GGX_ROUGHNESS_STEP".into(), ShaderValue::F32(GGX_ROUGHNESS_STEP)));
     all.push(("GGX_SMITH_FROM".into(), ShaderValue::F32(GGX_SMITH_FROM)));
     all.push(("GGX_SMITH_FULL".into(), ShaderValue::F32(GGX_SMITH_FULL)));
+    all.push(("GGX_CENTROID_UNTIL".into(), ShaderValue::F32(GGX_CENTROID_UNTIL)));
+    all.push(("GGX_LAGARDE_FROM".into(), ShaderValue::F32(GGX_LAGARDE_FROM)));
     all.push(("GGX_SHARP_FACE".into(), ShaderValue::U32(GGX_SHARP_FACE)));
     all.push(("GGX_SHARP_LEVELS".into(), ShaderValue::U32(GGX_SHARP_LEVELS)));
     all.push(("GGX_ROUGH_FACE".into(), ShaderValue::U32(GGX_ROUGH_FACE)));

@@ -115,7 +115,7 @@ fn the_gpu_dfg_table_is_its_twins() {
         for i in (0..n).step_by(5).chain([n - 1]) {
             let want = dfg((i as f32 / (n - 1) as f32).max(1e-3), j as f32 / (n - 1) as f32, DFG_SAMPLES);
             let got = texels[(j * n + i) as usize];
-            for c in 0..3 {
+            for c in 0..4 {
                 worst = worst.max((got[c] - want[c]).abs());
             }
         }
@@ -229,7 +229,7 @@ fn metal_rough_spheres_under_a_uniform_sky() {
 #[test]
 fn single_scattering_loses_energy_on_rough_metal() {
     let e = |nv: f32, r: f32| {
-        let [a, b, _] = dfg(nv, r, DFG_SAMPLES);
+        let [a, b, _, _] = dfg(nv, r, DFG_SAMPLES);
         a + b
     };
     assert!(e(1.0 - 1e-3, 0.05) > 0.99);

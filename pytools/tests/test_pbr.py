@@ -18,7 +18,7 @@ def interior(tmp_path_factory):
 
 
 @pytest.mark.parametrize("kind,roughness,samples,bound", [
-    ("metal", 0.25, 0, 0.03),        # the split sum: docs/pbr.md's table, 2.5 % here
+    ("metal", 0.25, 0, 0.02),        # the split sum: 1.9 % here (2.5 % with Lagarde's lean)
     ("metal", 0.5, 128, 0.02),       # the sampled estimator: 1.4 % here (the split sum: 4.2 %)
     ("metal", 1.0, 0, 0.02),         # the split sum, Smith's G₁ kernel: 1.2 % (n·l's: 4.1 %)
     ("dielectric", 0.5, 0, 0.02),    # diffuse through the SH: 1.1 %

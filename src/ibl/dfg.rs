@@ -100,10 +100,11 @@ fn schlick_weight(v_dot_h: f32) -> f32 {
 }
 
 /// (A, B, C) at n·v and perceptual roughness r, as shaders/dfg.wgsl estimates them.
-pub fn dfg(n_dot_v: f32, roughness: f32, samples: u32) -> [f32; 3] {
+pub fn dfg(n_dot_v: f32, roughness: f32, samples: u32) -> [f32; 4] {
     let a = roughness * roughness;
     let v = Vec3::new((1.0 - n_dot_v * n_dot_v).sqrt(), 0.0, n_dot_v);
     let mut acc = [0.0f64; 3];
+    let mut centroid = [0.0f32; 2];
     for i in 0..samples {
         let (x, y) = hammersley(i, samples);
         let cos_t = ((1.0 - y) / (1.0 + (a * a - 1.0) * y)).sqrt();
@@ -117,12 +118,27 @@ pub fn dfg(n_dot_v: f32, roughness: f32, samples: u32) -> [f32; 3] {
             let fc = schlick_weight(vh);
             acc[0] += ((1.0 - fc) * g) as f64;
             acc[1] += (fc * g) as f64;
+            centroid[0] += g * l.x;
+            centroid[1] += g * l.z;
         }
         let s = y.sqrt();
         let lc = Vec3::new(s * phi.cos(), s * phi.sin(), (1.0 - y).sqrt());
         acc[2] += schlick_weight(v.dot((lc + v).normalize())) as f64;
     }
-    acc.map(|x| (x / samples as f64) as f32)
+    let [a, b, c] = acc.map(|x| (x / samples as f64) as f32);
+    [a, b, c, centroid_lean(centroid, v)]
+}
+
+/// λ with n + λ (R − n) along the centroid `c` (its x, z; n = +Z, R = reflect(−v, n)); 1 where
+/// R = n (shaders/dfg.wgsl `centroid_lean`).
+pub fn centroid_lean(c: [f32; 2], v: Vec3) -> f32 {
+    let (rx, rz) = (-v.x, v.z);
+    let den = rx * c[1] - c[0] * (rz - 1.0);
+    if den.abs() > 1e-8 && rx.abs() > 1e-4 {
+        (c[0] / den).clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
 }
 
 /// (A, B, C) straight from their definitions by a midpoint rule over the hemisphere of l in
@@ -155,6 +171,37 @@ pub fn dfg_by_quadrature(n_dot_v: f64, roughness: f64) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fourth channel leans R to the white metal lobe's centroid: n + λ (R − n) points where
+    /// the lobe's mean direction does, by a midpoint quadrature of f₁ (n·l) over l.
+    #[test]
+    fn the_lean_points_at_the_lobes_centroid() {
+        use std::f64::consts::PI;
+        for &(nv, r) in &[(0.3f32, 0.25f32), (0.6, 0.25), (0.6, 0.35), (0.9, 0.15)] {
+            let a = r * r;
+            let v = Vec3::new((1.0 - nv * nv).sqrt(), 0.0, nv);
+            let (nt, np) = (900, 900);
+            let mut c = glam::DVec3::ZERO;
+            for i in 0..nt {
+                let t = (i as f64 + 0.5) / nt as f64 * PI / 2.0;
+                for j in 0..np {
+                    let p = (j as f64 + 0.5) / np as f64 * 2.0 * PI;
+                    let l = Vec3::new((t.sin() * p.cos()) as f32, (t.sin() * p.sin()) as f32, t.cos() as f32);
+                    let h = (l + v).normalize();
+                    let w = (ggx_d(h.z, a) * smith_visibility(l.z, nv, a) * l.z) as f64 * t.sin();
+                    c += l.as_dvec3() * w;
+                }
+            }
+            let want = c.as_vec3().normalize();
+            let lean = dfg(nv, r, DFG_SAMPLES)[3];
+            let rr = Vec3::new(-v.x, 0.0, v.z);
+            let got = (Vec3::Z + lean * (rr - Vec3::Z)).normalize();
+            let off = got.dot(want).clamp(-1.0, 1.0).acos().to_degrees();
+            let lagarde = (1.0 - a) * ((1.0 - a).sqrt() + a);
+            let off_lagarde = (Vec3::Z + lagarde * (rr - Vec3::Z)).normalize().dot(want).clamp(-1.0, 1.0).acos().to_degrees();
+            assert!(off < 0.25, "n·v {nv} r {r}: λ {lean} is {off}° off the centroid (Lagarde's {off_lagarde}°)");
+        }
+    }
 
     /// The sampled table agrees with the quadrature where the quadrature resolves the lobe
     /// (r ≥ 0.25; narrower lobes are finer than its grid).

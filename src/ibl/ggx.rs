@@ -21,15 +21,31 @@ pub fn ggx_rung_roughness(k: u32) -> f32 {
 /// Samples per texel of rung `k` (≥ 1): the wider the lobe, the more (the sharp cube's texels
 /// fall by 4 a mip, so each rung costs about the same). The rough rungs are 16² faces, a few
 /// thousand texels: 1024 samples there cost little, and at 256 their sampling noise showed as
-/// blotches across a rough metal sphere (bilinear magnifies each texel's error).
+/// blotches across a rough metal sphere (bilinear magnifies each texel's error). Rungs 2 to 4
+/// (r = 0.2 to 0.4) had 64 and 128: their filtered samples' blur was 0.3 points of a white metal
+/// at r = 0.25 against the exact integral (docs/pbr.md, "Accuracy"), for a quarter of the load.
 pub fn ggx_rung_samples(k: u32) -> u32 {
     match k {
         0 => 1,
         1 => 32,
-        2 | 3 => 64,
-        4 => 128,
+        2 => 128,
+        3 | 4 => 256,
         5 => 512,
         _ => 1024,
+    }
+}
+
+/// Samples per texel of rung `k` of a live capture, prefiltered every refresh: about a quarter
+/// of the static probe's (at the full counts five metal captures cost ~0.7 s a frame on
+/// llvmpipe, docs/pbr.md "Captures").
+pub fn ggx_capture_samples(k: u32) -> u32 {
+    match k {
+        0 => 1,
+        1 => 8,
+        2 | 3 => 16,
+        4 => 32,
+        5 => 128,
+        _ => 256,
     }
 }
 
@@ -115,7 +131,7 @@ impl Ggx {
                 let k = i as u32 + 1;
                 let params = Params {
                     roughness: ggx_rung_roughness(k),
-                    samples: if capture { (ggx_rung_samples(k) / 4).max(8) } else { ggx_rung_samples(k) },
+                    samples: if capture { ggx_capture_samples(k) } else { ggx_rung_samples(k) },
                     texel_omega,
                     max_lod: (read.mip_count - 1) as f32,
                 };
@@ -178,5 +194,7 @@ mod tests {
         // each sharp mip is no smaller than the rough face: a rung is never coarser than the next
         assert!(GGX_SHARP_FACE >> (GGX_SHARP_LEVELS - 1) >= GGX_ROUGH_FACE);
         assert!((1..=last).all(|k| ggx_rung_samples(k) >= ggx_rung_samples(k - 1)));
+        assert!((1..=last).all(|k| ggx_capture_samples(k) >= ggx_capture_samples(k - 1)));
+        assert!((1..=last).all(|k| ggx_capture_samples(k) <= ggx_rung_samples(k)));
     }
 }

@@ -139,7 +139,7 @@ pub fn pbr_brdf(m: &Material, n: Vec3, v: Vec3, l: Vec3) -> Vec3 {
     let c_diff = m.base_color * (1.0 - m.metallic);
     let fc = (1.0 - v.dot(h).max(0.0)).powi(5);
     let f = f0 + (Vec3::ONE - f0) * fc;
-    let [ta, tb, _] = dfg(nv, m.roughness, 1024);
+    let [ta, tb, _, _] = dfg(nv, m.roughness, 1024);
     let compensation = Vec3::ONE + f0 * (1.0 / (ta + tb).max(1e-3) - 1.0);
     let spec = f * ggx_d(n.dot(h).max(0.0), a.max(0.002)) * smith_visibility(n.dot(l), nv, a) * compensation;
     (Vec3::ONE - f) * c_diff / std::f32::consts::PI + spec
