@@ -15,12 +15,13 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "pytools"))
-from pytools import brdf, glossy, pbr  # noqa: E402
+from pytools import brdf, glossy, ibl_cli, pbr  # noqa: E402
 from pytools.reference import render_mitsuba  # noqa: E402
 from pytools.scene import load_scene  # noqa: E402
 
 L = np.array([0.2126, 0.7152, 0.0722])
-IBL = Path(os.environ.get("IBL_BIN", REPO / "target" / "debug" / "ibl"))
+# the binary named, run as a process (not the in-process module, which may be older)
+IBL = ibl_cli.find(Path(os.environ.get("IBL_BIN", REPO / "target" / "debug" / "ibl")))
 work = Path(tempfile.mkdtemp(prefix="ibl-mitsuba-"))
 probe = glossy.reduce_latlong(REPO / glossy.HELD_OUT[0], work / "probe.exr")
 out = []
