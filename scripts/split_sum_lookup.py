@@ -38,8 +38,7 @@ from pytools.scene import load_scene  # noqa: E402
 def smith_g1(nl, r):
     """Smith's masking G₁(l) = G(l, v = n) of glTF's height-correlated V at roughness r."""
     nl = np.maximum(nl, 0.0)
-    a2 = max(r * r, 1e-4) ** 2
-    return 2.0 * nl / np.maximum(nl + np.sqrt(nl * nl * (1.0 - a2) + a2), 1e-30)
+    return 4.0 * nl * brdf.smith_visibility(nl, 1.0, max(r * r, 1e-4))
 
 
 KERNELS = {"renderer": ggx_kernel, "nl": lambda nl, _r: np.maximum(nl, 0.0), "g1": smith_g1}

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import brdf as _brdf
 from . import cli
 from . import io as pio
 from . import schema as _schema
@@ -219,8 +220,7 @@ def ggx_kernel(nl, roughness):
     lobes, the Smith masking G₁(l) = G(l, v = n) of glTF's height-correlated V for rough ones,
     so that D(h)·G₁ is the BRDF's own lobe at the split sum's n = v; blended between."""
     nl = np.maximum(nl, 0.0)
-    a2 = max(roughness * roughness, 1e-4) ** 2
-    g1 = 2.0 * nl / np.maximum(nl + np.sqrt(nl * nl * (1.0 - a2) + a2), 1e-30)
+    g1 = 4.0 * nl * _brdf.smith_visibility(nl, 1.0, max(roughness * roughness, 1e-4))  # G(l, n)
     t = min(max((roughness - SMITH_FROM) / (SMITH_FULL - SMITH_FROM), 0.0), 1.0)
     return (1.0 - t) * nl + t * g1
 

@@ -99,7 +99,8 @@ fn schlick_weight(v_dot_h: f32) -> f32 {
     (1.0 - v_dot_h).clamp(0.0, 1.0).powi(5)
 }
 
-/// (A, B, C) at n·v and perceptual roughness r, as shaders/dfg.wgsl estimates them.
+/// (A, B, C, λ) at n·v and perceptual roughness r, as shaders/dfg.wgsl estimates them (λ: the
+/// lean that points R' at the lobe's centroid, [`centroid_lean`]).
 pub fn dfg(n_dot_v: f32, roughness: f32, samples: u32) -> [f32; 4] {
     let a = roughness * roughness;
     let v = Vec3::new((1.0 - n_dot_v * n_dot_v).sqrt(), 0.0, n_dot_v);
@@ -198,7 +199,8 @@ mod tests {
             let got = (Vec3::Z + lean * (rr - Vec3::Z)).normalize();
             let off = got.dot(want).clamp(-1.0, 1.0).acos().to_degrees();
             let lagarde = (1.0 - a) * ((1.0 - a).sqrt() + a);
-            let off_lagarde = (Vec3::Z + lagarde * (rr - Vec3::Z)).normalize().dot(want).clamp(-1.0, 1.0).acos().to_degrees();
+            let off_lagarde =
+                (Vec3::Z + lagarde * (rr - Vec3::Z)).normalize().dot(want).clamp(-1.0, 1.0).acos().to_degrees();
             assert!(off < 0.25, "n·v {nv} r {r}: λ {lean} is {off}° off the centroid (Lagarde's {off_lagarde}°)");
         }
     }

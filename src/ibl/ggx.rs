@@ -22,8 +22,9 @@ pub fn ggx_rung_roughness(k: u32) -> f32 {
 /// fall by 4 a mip, so each rung costs about the same). The rough rungs are 16² faces, a few
 /// thousand texels: 1024 samples there cost little, and at 256 their sampling noise showed as
 /// blotches across a rough metal sphere (bilinear magnifies each texel's error). Rungs 2 to 4
-/// (r = 0.2 to 0.4) had 64 and 128: their filtered samples' blur was 0.3 points of a white metal
-/// at r = 0.25 against the exact integral (docs/pbr.md, "Accuracy"), for a quarter of the load.
+/// (r = 0.2 to 0.4) had 64 and 128: their filtered samples' blur cost a white metal at r = 0.25
+/// 0.3 points against the exact integral (docs/pbr.md, "Accuracy"); the counts now add about
+/// 30 % to the prefilter's load.
 pub fn ggx_rung_samples(k: u32) -> u32 {
     match k {
         0 => 1,
