@@ -114,6 +114,16 @@ pub const GGX_SMITH_FULL: f32 = 1.0;
 pub const GGX_CENTROID_UNTIL: f32 = 0.35;
 /// See [`GGX_CENTROID_UNTIL`].
 pub const GGX_LAGARDE_FROM: f32 = 0.5;
+/// Edge filtering after the fact (`[render] edge_aa`, shaders/edge_aa.wgsl; docs/antialiasing.md,
+/// "Edge filtering after the fact"): a pixel is filtered where its 4-neighbourhood spans at
+/// least EDGE_AA_STOPS of luminance (log2).
+pub const EDGE_AA_STOPS: f32 = 1.0;
+/// Added to the luminance before its log2: darker than this counts as black.
+pub const EDGE_AA_FLOOR: f32 = 1e-4;
+/// The largest mix of a lone pixel with its neighbour (FXAA's sub-pixel amount).
+pub const EDGE_AA_SUBPIX: f32 = 0.5;
+/// Search steps each way along an edge (`edge_aa_step`: 5 of 1 pixel, 3 of 2, 2 of 4, then 8).
+pub const EDGE_AA_STEPS: u32 = 12;
 /// Face of the sharp cube's mip 0 (rung 1).
 pub const GGX_SHARP_FACE: u32 = 256;
 /// Mips of the sharp cube: rungs 1 … GGX_SHARP_LEVELS.
@@ -213,6 +223,10 @@ pub fn shader_constants() -> Vec<(String, ShaderValue)> {
     all.push(("GGX_SMITH_FULL".into(), ShaderValue::F32(GGX_SMITH_FULL)));
     all.push(("GGX_CENTROID_UNTIL".into(), ShaderValue::F32(GGX_CENTROID_UNTIL)));
     all.push(("GGX_LAGARDE_FROM".into(), ShaderValue::F32(GGX_LAGARDE_FROM)));
+    all.push(("EDGE_AA_STOPS".into(), ShaderValue::F32(EDGE_AA_STOPS)));
+    all.push(("EDGE_AA_FLOOR".into(), ShaderValue::F32(EDGE_AA_FLOOR)));
+    all.push(("EDGE_AA_SUBPIX".into(), ShaderValue::F32(EDGE_AA_SUBPIX)));
+    all.push(("EDGE_AA_STEPS".into(), ShaderValue::U32(EDGE_AA_STEPS)));
     all.push(("GGX_SHARP_FACE".into(), ShaderValue::U32(GGX_SHARP_FACE)));
     all.push(("GGX_SHARP_LEVELS".into(), ShaderValue::U32(GGX_SHARP_LEVELS)));
     all.push(("GGX_ROUGH_FACE".into(), ShaderValue::U32(GGX_ROUGH_FACE)));

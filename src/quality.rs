@@ -103,10 +103,6 @@ pub struct DiffuseModel {
     pub irradiance_map: f64,
 }
 
-fn one() -> f64 {
-    1.0
-}
-
 /// Median relative luminance error of a `pbr` object (glTF metallic-roughness, docs/pbr.md):
 /// its floor is what the split-sum IBL, the occlusion texture and the textures' filtering leave
 /// against the path tracer (self-shadowing and interreflection the real-time path lacks); the
@@ -167,6 +163,9 @@ pub struct EdgeModel {
     pub supersample2: f64,
     /// Factor at half resolution, upsampled.
     pub half_resolution: f64,
+    /// Factor on an edge drawn one ray a pixel when the frame is edge-filtered (`edge_aa`).
+    #[serde(default = "one")]
+    pub edge_aa: f64,
     /// The 90th percentile of measured / predicted over the fit points (≥ 1).
     pub safety: f64,
 }
@@ -199,6 +198,13 @@ pub struct CostModel {
     pub ms_per_parallax_mpx: f64,
     /// Extra per million distance-corrected mirror pixels with 4× MSAA.
     pub ms_per_parallax_mpx_msaa4: f64,
+    /// Per million frame pixels, for the edge filter (`edge_aa`).
+    #[serde(default)]
+    pub ms_per_mpx_edge_aa: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 const MODEL_JSON: &str = include_str!("../assets/frontier/model.json");
@@ -282,6 +288,9 @@ pub struct Settings {
     pub capture_step: i32,
     /// `[render] diffuse = "irradiance-map"` (else the file's: SH, or none).
     pub irradiance_map: bool,
+    /// `[render] edge_aa`: the one-sample frame's edges filtered after the fact.
+    #[serde(default)]
+    pub edge_aa: bool,
 }
 
 /// What frame.json records under `quality`.
@@ -430,6 +439,8 @@ impl Model {
             class.msaa4
         } else if analytic && f.sphere_coverage {
             class.coverage
+        } else if s.edge_aa {
+            class.one_ray * e.edge_aa
         } else {
             class.one_ray
         };
@@ -510,6 +521,7 @@ impl Model {
             + if scale < 1.0 { frame_mpx * c.ms_per_mpx_upsample } else { 0.0 }
             + pbr_mpx * c.ms_per_pbr_mpx
             + parallax_mpx * (c.ms_per_parallax_mpx + msaa4 * c.ms_per_parallax_mpx_msaa4)
+            + if s.edge_aa { frame_mpx * c.ms_per_mpx_edge_aa } else { 0.0 }
     }
 }
 
@@ -568,15 +580,17 @@ pub fn manual_settings(scene: &Scene, f: &Features, cube_size: u32) -> Settings 
         cube_step: step(cube_size, f.cube_rule),
         capture_step,
         irradiance_map: r.diffuse == DiffuseMethod::IrradianceMap,
+        edge_aa: r.edge_aa,
     }
 }
 
 /// Every setting `auto` may choose for the scene: each knob's choices (its own value where the
 /// file sets it, or where no object is affected), all combinations.
 ///
-/// What people see at the silhouettes is not traded for time (docs/frontier.md, "Edges"):
-/// `auto` keeps the file's (or the msaa rule's) samples a pixel, full resolution, and exact
-/// spheres where their analytic coverage draws the edges. Measured on the suite, the median
+/// What people see at the silhouettes is not traded for time unseen (docs/frontier.md, "Edges"):
+/// `auto` keeps full resolution, exact spheres where their analytic coverage draws the edges,
+/// and the file's (or the msaa rule's) samples a pixel — except that 4× MSAA may become one
+/// sample with the edge filter (`edge_aa`), which the edge model weighs. Measured on the suite, the median
 /// error over the silhouette pixels rose by 0.8–15.0 points with one ray a pixel instead of 4×
 /// MSAA on the mesh scenes, 0.1–7.8 with 4× MSAA instead of the coverage, 0.9–10.8 with mesh
 /// spheres instead of covered exact ones, 0.5–20.3 at half resolution; the objects' median,
@@ -610,6 +624,19 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
     } else {
         vec![false, true]
     };
+    // samples a pixel and the edge filter: where the file (or the msaa rule) asks for 4× MSAA
+    // and sets neither, one sample with the edge filter is the alternative — the edge model
+    // weighs the two (docs/antialiasing.md, "Edge filtering after the fact"); at one sample the
+    // filter is a choice of its own
+    let aa: Vec<(u32, bool)> = if explicit.edge_aa {
+        vec![(msaa, fixed.edge_aa)]
+    } else if msaa >= 4 && !explicit.msaa {
+        vec![(msaa, false), (1, true)]
+    } else if msaa == 1 {
+        vec![(1, false), (1, true)]
+    } else {
+        vec![(msaa, fixed.edge_aa)]
+    };
     let mut all = Vec::new();
     // (supersampling with a reduced resolution: the parser refuses both)
     for &supersample in ss.iter().filter(|&&k| k == 1 || resolution_scale >= 1.0) {
@@ -617,9 +644,12 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
             for &exact_spheres in &exact {
                 for &cube_step in &cube {
                     for &capture_step in &capture {
-                        for &irradiance_map in &map {
+                        for (&irradiance_map, &(msaa, edge_aa)) in
+                            map.iter().flat_map(|m| std::iter::repeat(m).zip(aa.iter()))
+                        {
                             all.push(Settings {
                                 msaa,
+                                edge_aa,
                                 supersample,
                                 reflection_taps,
                                 resolution_scale,
@@ -687,6 +717,7 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
         (explicit.cube_size, "probe.cube_size"),
         (explicit.capture_resolution, "objects.capture_resolution"),
         (explicit.diffuse, "render.diffuse"),
+        (explicit.edge_aa, "render.edge_aa"),
     ] {
         if set {
             keys.push(name);

@@ -176,6 +176,27 @@ fn msaa_antialiases_the_silhouette() {
     assert!(four.edge_mean < 0.5 * one.edge_mean, "msaa 4 {four:?} vs 1 {one:?}");
 }
 
+/// Edge filtering after the fact (`edge_aa`; docs/antialiasing.md, "Edge filtering after the
+/// fact") on one ray a pixel: the black sphere's silhouette comes closer to the box-filtered
+/// reference, the background stays, and the pass is its CPU twin (`ibl::render::edge_aa`) applied
+/// to the unfiltered frame.
+#[test]
+fn edge_filtering_antialiases_one_ray_a_pixel() {
+    let gpu = gpu();
+    let (ray, unfiltered) = measure(&gpu, "aa-edge-off", &black_scene("msaa = 1\nsphere_coverage = false"));
+    let (aa, filtered) = measure(&gpu, "aa-edge-on", &black_scene("msaa = 1\nsphere_coverage = false\nedge_aa = true"));
+    assert!(aa.edge_mean < 0.7 * ray.edge_mean, "filtered {aa:?} vs one ray {ray:?}");
+    assert!(aa.background_median < ray.background_median * 1.2 + 1e-4, "filtered {aa:?} vs one ray {ray:?}");
+    let twin = ibl::render::edge_aa::edge_aa(&unfiltered.rgba, unfiltered.width, unfiltered.height);
+    let off = filtered
+        .rgba
+        .iter()
+        .zip(&twin)
+        .filter(|(g, c)| (0..3).any(|k| (g[k] - c[k]).abs() > 1e-3 * c[k].abs().max(1e-2)))
+        .count();
+    assert!(off * 1000 <= twin.len(), "{off} of {} pixels differ from the CPU twin", twin.len());
+}
+
 /// One sample a pixel with the sphere's analytic coverage (the default at `msaa = 1`) against
 /// one ray a pixel and against 4× MSAA, on the black sphere's silhouette and on the mirror
 /// sphere: the coverage does what MSAA does on the edge, and the rest of the sphere is unchanged
@@ -332,11 +353,13 @@ fn msaa_is_left_out_where_every_edge_is_an_exact_spheres() {
     };
     assert_eq!(msaa("rule-sphere", &scene("", "", "")), 1, "a mirror sphere alone");
     assert_eq!(msaa("rule-set", &scene("msaa = 4", "", "")), 4, "the file's msaa");
-    assert_eq!(msaa("rule-off", &scene("sphere_coverage = false", "", "")), 4, "coverage off");
-    assert_eq!(msaa("rule-mesh", &scene("", "", "exact = false")), 4, "a tessellated sphere");
+    // (`manual`: under `auto` the rule's 4× MSAA may become one sample with the edge filter)
+    let manual = "quality = \"manual\"";
+    assert_eq!(msaa("rule-off", &scene(&format!("sphere_coverage = false\n{manual}"), "", "")), 4, "coverage off");
+    assert_eq!(msaa("rule-mesh", &scene(manual, "", "exact = false")), 4, "a tessellated sphere");
     // a floor: its far edge in view, or cut by the far plane, is an edge; seen from above, none
     let floor = |camera: &str, size: f32| {
-        scene("", "", "")
+        scene(manual, "", "")
             .replace("position = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]", camera)
             .replace("[[objects]]", &format!(
                 "[[objects]]\nshape = \"plane\"\ncenter = [0.0, -1.0, 0.0]\nnormal = [0.0, 1.0, 0.0]\nsize = {size:?}\nmaterial = \"mirror\"\n\n[[objects]]"

@@ -28,7 +28,7 @@ from .io import ToolError
 COST_TERMS = ("fixed_ms", "ms_per_mpx", "ms_per_mpx_msaa4", "ms_per_mirror_mpx_taps4",
               "ms_per_sphere_mpx_exact", "ms_per_capture_mtexel",
               "ms_per_mpx_upsample", "ms_per_pbr_mpx", "ms_per_parallax_mpx",
-              "ms_per_parallax_mpx_msaa4")
+              "ms_per_parallax_mpx_msaa4", "ms_per_mpx_edge_aa")
 
 
 # --------------------------------------------------------------------------------------------
@@ -123,7 +123,7 @@ def object_edge_error(model: dict, f: dict, o: dict, s: dict) -> float:
     elif analytic and f.get("sphere_coverage", False):
         x = cls["coverage"]
     else:
-        x = cls["one_ray"]
+        x = cls["one_ray"] * (e.get("edge_aa", 1.0) if s.get("edge_aa") else 1.0)
     if rim:
         x *= f["probe_detail"]
         if s["reflection_taps"] == 1:
@@ -167,12 +167,13 @@ def cost_features(f: dict, s: dict) -> list:
                for o in f["objects"] if o["capture_rule"] is not None) if f["moving"] else 0.0)
     return [1.0, mpx, mpx * msaa4, mirror if s["reflection_taps"] == 4 else 0.0,
             sphere if s["exact_spheres"] else 0.0, cap,  # (captures: one sample, whatever msaa)
-            frame_mpx if scale < 1.0 else 0.0, pbr, par, par * msaa4]
+            frame_mpx if scale < 1.0 else 0.0, pbr, par, par * msaa4,
+            frame_mpx if s.get("edge_aa") else 0.0]
 
 
 def predict_ms(model: dict, f: dict, s: dict) -> float:
     """Model::frame_ms."""
-    return float(sum(model["cost"][k] * x for k, x in zip(COST_TERMS, cost_features(f, s))))
+    return float(sum(model["cost"].get(k, 0.0) * x for k, x in zip(COST_TERMS, cost_features(f, s))))
 
 
 # --------------------------------------------------------------------------------------------
@@ -185,6 +186,8 @@ def _settings(p: dict) -> dict:
     aa = (p.get("settings") or {}).get("antialiasing") or {}
     if "msaa" in aa:
         s["msaa"] = aa["msaa"]
+    s["edge_aa"] = bool(aa.get("edge_aa", s.get("edge_aa", False)))
+    s.setdefault("irradiance_map", False)   # (points from before the knob)
     return s
 
 
@@ -310,7 +313,7 @@ def fit_edges(points: list) -> dict:
         return r
 
     plain = lambda s: (s["supersample"] == 1 and s["resolution_scale"] >= 1.0   # noqa: E731
-                       and s["reflection_taps"] == 4 and s["exact_spheres"])
+                       and s["reflection_taps"] == 4 and s["exact_spheres"] and not s["edge_aa"])
     base = [p for p in pts if plain(_settings(p))]
     A = np.array([row(p) for p in base])
     b = np.array([_edges(p) for p in base])
@@ -355,11 +358,15 @@ def fit_edges(points: list) -> dict:
     lone_mirror = lambda f: (len(f["objects"]) == 1 and f["objects"][0]["mirror"]   # noqa: E731
                              and f["objects"][0]["sphere"])
     spheres = lambda f: any(o["sphere"] for o in f["objects"])   # noqa: E731
+    # every silhouette one ray a pixel: no sphere's (or plane's) coverage draws it
+    one_ray = lambda f: (not f.get("sphere_coverage")   # noqa: E731
+                         or not any(o["sphere"] or o.get("plane") for o in f["objects"]))
     model = {"edges": {**terms,
                        "mesh": max(_median(ratio(spheres, "exact_spheres", False), 1.0), 1.0),
                        "taps1": max(_median(ratio(lone_mirror, "reflection_taps", 1), 1.0), 1.0),
                        "supersample2": min(_median(ratio(anything, "supersample", 2), 1.0), 1.0),
                        "half_resolution": max(_median(ratio(anything, "resolution_scale", 0.5), 1.0), 1.0),
+                       "edge_aa": min(_median(ratio(one_ray, "edge_aa", True), 1.0), 1.0),
                        "safety": 1.0}}
     del unit
     r = [_edges(p) / max(predict_edges(model, _with_planes(p), _settings(p), safety=False), 1e-9) for p in pts]
@@ -369,6 +376,15 @@ def fit_edges(points: list) -> dict:
         "median_abs_log2": _median([abs(math.log2(v)) for v in r]),
     }
     return model
+
+
+def edge_aa_cost(points: list):
+    """The edge filter's cost per million frame pixels: the median over the points that ran it
+    of its own timestamped pass (`passes.edge_aa`) over the frame's megapixels; None without
+    such points."""
+    v = [p["passes"]["edge_aa"] / (p["quality"]["features"]["width"] * p["quality"]["features"]["height"] * 1e-6)
+         for p in points if (p.get("passes") or {}).get("edge_aa") is not None and p.get("quality")]
+    return _median(v) if v else None
 
 
 def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict | None = None) -> dict:
@@ -391,6 +407,9 @@ def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict 
         edge_pts = [p for p in frontier["points"] if p.get("role") in roles and p.get("quality")
                     and _edges(p) is not None]
         model.update(fit_edges(edge_pts))
+        cost = edge_aa_cost(edge_pts)
+        if cost is not None:
+            model["cost"]["ms_per_mpx_edge_aa"] = cost
         model["fitted_from"] = source or model.get("fitted_from", "")
         return model
     pts, by_scene, defaults = _fit_points(frontier, roles)

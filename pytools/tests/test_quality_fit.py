@@ -150,20 +150,23 @@ def synthetic_frontier(model, edges=False):
     for f in scenes.values():
         f["sphere_coverage"] = edges   # (without it the msaa1 error terms apply to every sphere)
     base = {"msaa": 4, "supersample": 1, "reflection_taps": 4, "resolution_scale": 1.0,
-            "exact_spheres": True, "cube_step": 0, "capture_step": 0, "irradiance_map": False}
+            "exact_spheres": True, "cube_step": 0, "capture_step": 0, "irradiance_map": False,
+            "edge_aa": False}
     variations = [("defaults", {}), ("msaa=1", {"msaa": 1}), ("ss=2", {"supersample": 2}),
                   ("msaa=1+coverage=false", {"msaa": 1, "coverage": False}),
                   ("taps=1", {"reflection_taps": 1}), ("scale=0.5", {"resolution_scale": 0.5}), ("exact=false", {"exact_spheres": False}),
                   ("cube=rule/2", {"cube_step": -1}), ("cube=rule/4", {"cube_step": -2}),
                   ("capture=rule/2", {"capture_step": -1}), ("capture=rule*2", {"capture_step": 1}),
-                  ("diffuse=irradiance-map", {"irradiance_map": True})]
+                  ("diffuse=irradiance-map", {"irradiance_map": True}),
+                  ("msaa1+edge_aa", {"msaa": 1, "edge_aa": True}),
+                  ("msaa1+edge_aa+coverage=false", {"msaa": 1, "edge_aa": True, "coverage": False})]
     pts = []
     for name, f in scenes.items():
         for vname, v in variations:
             v = dict(v)
             fv = dict(f, sphere_coverage=v.pop("coverage", f["sphere_coverage"]))
             s = {**base, **v}
-            if vname == "msaa=1+coverage=false" and not edges:
+            if vname in ("msaa=1+coverage=false", "msaa1+edge_aa+coverage=false") and not edges:
                 continue
             per = {f"o{k}": {"median_rel": Q.object_error(model, fv, o, s)} for k, o in enumerate(f["objects"])}
             errors = {"objects": {"median_rel": Q.predict_error(model, fv, s)}, "per_object": per}
@@ -188,6 +191,7 @@ def test_the_fit_recovers_the_model_that_made_the_points():
     truth["cost"]["ms_per_pbr_mpx"] = 40.0
     truth["cost"]["ms_per_parallax_mpx"] = 30.0
     truth["cost"]["ms_per_parallax_mpx_msaa4"] = 20.0
+    truth["cost"]["ms_per_mpx_edge_aa"] = 40.0
     got = Q.fit(synthetic_frontier(truth), source="synthetic")
     for part in ("mirror", "diffuse", "pbr", "cost"):
         for k, v in truth[part].items():
@@ -204,7 +208,8 @@ def test_the_fit_recovers_the_model_that_made_the_points():
 EDGE_TRUTH = {"mirror": {"coverage": 0.7, "msaa4": 0.8, "one_ray": 0.5},
               "diffuse": {"coverage": 0.02, "msaa4": 0.06, "one_ray": 0.1},
               "pbr": {"coverage": 0.12, "msaa4": 0.1, "one_ray": 0.2},
-              "mesh": 1.4, "taps1": 1.5, "supersample2": 0.6, "half_resolution": 2.0, "safety": 1.0}
+              "mesh": 1.4, "taps1": 1.5, "supersample2": 0.6, "half_resolution": 2.0, "edge_aa": 0.55,
+              "safety": 1.0}
 
 
 def test_the_edge_fit_recovers_the_edge_model_that_made_the_points():

@@ -5,6 +5,7 @@
 mod atlas;
 pub mod budget;
 mod capture;
+pub mod edge_aa;
 mod mesh;
 pub mod occluders;
 mod pbr;
@@ -67,6 +68,9 @@ pub struct AntialiasingReport {
     /// The exact spheres' edges are their analytic coverage (one sample a pixel and
     /// `sphere_coverage`; docs/antialiasing.md, "Analytic coverage").
     pub sphere_coverage: bool,
+    /// The frame was edge-filtered after its resolve (`[render] edge_aa`; docs/antialiasing.md,
+    /// "Edge filtering after the fact").
+    pub edge_aa: bool,
 }
 
 impl AntialiasingReport {
@@ -80,6 +84,7 @@ impl AntialiasingReport {
             anisotropy: rs.anisotropy,
             exact_spheres,
             sphere_coverage: samples == 1 && rs.sphere_coverage && exact_spheres > 0,
+            edge_aa: rs.edge_aa,
         }
     }
 }
@@ -690,14 +695,14 @@ impl Renderer {
         {
             let t = &self.targets;
             let resolve_target = match &t.resolve {
-                CameraResolve::Hardware => Some(&t.hdr_view),
+                CameraResolve::Hardware => Some(t.frame_in()),
                 CameraResolve::Upscale { low: Some((low, None)), .. } => Some(low),
                 _ => None,
             };
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("forward"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: t.color_view.as_ref().unwrap_or(&t.hdr_view),
+                    view: t.color_view.as_ref().unwrap_or(t.frame_in()),
                     depth_slice: None,
                     resolve_target,
                     ops: wgpu::Operations { load: COVERED, store: wgpu::StoreOp::Store },
@@ -714,14 +719,17 @@ impl Renderer {
             self.draw_scene(&mut pass, &self.main, 0, None, Some(&self.capture_latest), None);
         }
         match &self.targets.resolve {
-            CameraResolve::Shader(resolve) => resolve.encode(encoder, &self.targets.hdr_view, timer, "resolve"),
+            CameraResolve::Shader(resolve) => resolve.encode(encoder, self.targets.frame_in(), timer, "resolve"),
             CameraResolve::Upscale { up, low } => {
                 if let Some((low, Some(resolve))) = low {
                     resolve.encode(encoder, low, timer, "resolve");
                 }
-                up.encode(encoder, &self.targets.hdr_view, timer, "upsample");
+                up.encode(encoder, self.targets.frame_in(), timer, "upsample");
             }
             _ => {}
+        }
+        if let Some(aa) = &self.targets.edge_aa {
+            aa.encode(encoder, &self.targets.hdr_view, timer);
         }
         self.frame_index += 1;
     }

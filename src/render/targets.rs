@@ -3,6 +3,7 @@
 //! supersampling, fewer with `resolution_scale`), with how those samples become the frame's
 //! pixels.
 
+use super::edge_aa::EdgeAa;
 use super::pipelines::DEPTH_FORMAT;
 use super::resolve::Resolve;
 use super::HDR_FORMAT;
@@ -53,6 +54,16 @@ pub struct CameraTargets {
     pub color_view: Option<wgpu::TextureView>,
     pub resolve: CameraResolve,
     pub depth_view: wgpu::TextureView,
+    /// `[render] edge_aa`: the resolved frame is written into its input and filtered into
+    /// `hdr`.
+    pub edge_aa: Option<EdgeAa>,
+}
+
+impl CameraTargets {
+    /// Where the camera's resolved frame goes: the edge filter's input, else the frame itself.
+    pub fn frame_in(&self) -> &wgpu::TextureView {
+        self.edge_aa.as_ref().map_or(&self.hdr_view, |a| &a.input)
+    }
 }
 
 /// The camera target's size: the frame's, scaled by `resolution_scale`, times `supersample`.
@@ -139,6 +150,7 @@ impl CameraTargets {
         let depth_view =
             render_target(device, "depth", tw, th, DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, samples)
                 .create_view(&Default::default());
-        (CameraTargets { hdr, hdr_view, color_view, resolve, depth_view }, resolve_name)
+        let edge_aa = rs.edge_aa.then(|| EdgeAa::new(gpu, (width, height), HDR_FORMAT));
+        (CameraTargets { hdr, hdr_view, color_view, resolve, depth_view, edge_aa }, resolve_name)
     }
 }

@@ -616,6 +616,9 @@ pub struct RenderSettings {
     /// Exact spheres in a single-sample camera pass are anti-aliased by their analytic pixel
     /// coverage (docs/antialiasing.md, "Analytic coverage"); false: one ray a pixel.
     pub sphere_coverage: bool,
+    /// A one-sample camera's frame is edge-filtered after the fact (FXAA's search in linear
+    /// HDR; docs/antialiasing.md, "Edge filtering after the fact").
+    pub edge_aa: bool,
     /// Take a probe's dominant light (a small bright sun) out of the SH and shade it as a
     /// directional light (src/ibl/dominant.rs, docs/stability.md).
     pub dominant_light: bool,
@@ -693,6 +696,8 @@ pub struct ExplicitKeys {
     pub local_light: bool,
     /// `[render] diffuse` is set.
     pub diffuse: bool,
+    /// `[render] edge_aa` is set.
+    pub edge_aa: bool,
 }
 
 impl Default for RenderSettings {
@@ -712,6 +717,7 @@ impl Default for RenderSettings {
             rim_samples: d.uint("rim_samples"),
             parallax_steps: d.uint("parallax_steps"),
             sphere_coverage: d.boolean("sphere_coverage"),
+            edge_aa: d.boolean("edge_aa"),
             dominant_light: d.boolean("dominant_light"),
             resolution_scale: d.float("resolution_scale") as f32,
             quality: d.choice("quality", Quality::from_file_name),

@@ -319,6 +319,9 @@ pub fn to_toml(scene: &Scene) -> String {
             t.push(("rim_samples", int(r.rim_samples)));
             t.push(("parallax_steps", int(r.parallax_steps)));
             t.push(("sphere_coverage", Value::Boolean(r.sphere_coverage)));
+            if keep(r.explicit.edge_aa, r.edge_aa == d.edge_aa) {
+                t.push(("edge_aa", Value::Boolean(r.edge_aa)));
+            }
             if keep(r.explicit.reflection_taps, r.reflection_taps == d.reflection_taps) {
                 t.push(("reflection_taps", int(r.reflection_taps)));
             }
@@ -486,6 +489,7 @@ prefiltered = "pre"
 [render]
 resolution_scale = 0.5
 local_light = false
+edge_aa = true
 [[capture_points]]
 position = [0, 1, 0]
 resolution = 64

@@ -405,6 +405,7 @@ impl Checker<'_> {
             rim_samples: self.uint(&at, "rim_samples", r.rim_samples)?,
             parallax_steps: self.uint(&at, "parallax_steps", r.parallax_steps)?,
             sphere_coverage: self.boolean(&at, "sphere_coverage", r.sphere_coverage)?,
+            edge_aa: self.boolean(&at, "edge_aa", r.edge_aa)?,
             dominant_light: self.boolean(&at, "dominant_light", r.dominant_light)?,
             resolution_scale: self.float(&at, "resolution_scale", r.resolution_scale)?,
             quality: self.choice(&at, "quality", r.quality, Quality::from_file_name)?,
@@ -416,6 +417,7 @@ impl Checker<'_> {
                 resolution_scale: r.resolution_scale.is_some(),
                 local_light: r.local_light.is_some(),
                 diffuse: r.diffuse.is_some(),
+                edge_aa: r.edge_aa.is_some(),
                 ..Default::default()
             },
             occlusion: self.choice(&at, "occlusion", r.occlusion, OcclusionMode::from_file_name)?,
