@@ -123,6 +123,11 @@ fn fs_edge_aa(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let centre_below = l_c < l_edge;
     let crosses = (e_end < 0.0) != centre_below;
     let edge_blend = select(0.0, 0.5 - nearer / length, crosses);
-    let w = max(edge_blend, sub_blend);
-    return vec4<f32>(mix(c, aa_texel(p + across), w), 1.0);
+    let far = aa_texel(p + across);
+    // a non-finite pixel is neither mixed in nor mixed, nor does its luma (NaN) mix its
+    // neighbours: the post chain's firewall, which counts them, sees the frame's own
+    let blend = max(edge_blend, sub_blend);
+    let w = select(0.0, blend, is_finite3(c) && is_finite3(far) && abs(blend) <= 1.0);
+    // (mix(c, far, 0) is NaN for an infinite `far`)
+    return vec4<f32>(select(mix(c, far, w), c, w == 0.0), 1.0);
 }

@@ -222,10 +222,17 @@ fn auto_does_not_trade_the_edges_for_time() {
         );
         // (the candidates from the msaa rule's 4, as the scene was before the choice)
         let rule = Settings { msaa: 4, edge_aa: false, ..mesh.quality.chosen };
-        assert!(quality::candidates(&mesh.quality.features, &rule, Default::default())
-            .iter()
-            .all(|s| ((s.msaa, s.edge_aa) == (4, false) || (s.msaa, s.edge_aa) == (1, true))
-                && s.resolution_scale == 1.0));
+        assert!(quality::candidates(&mesh.quality.features, &rule, Default::default()).iter().all(|s| ((
+            s.msaa, s.edge_aa
+        ) == (
+            4, false
+        ) || (
+            s.msaa, s.edge_aa
+        ) == (
+            1, true
+        )) && s
+            .resolution_scale
+            == 1.0));
         let r = &mesh.scene.render;
         assert_eq!((mesh.quality.chosen.msaa, mesh.quality.chosen.edge_aa), (r.msaa, r.edge_aa), "budget {budget}");
         assert!((r.msaa, r.edge_aa) == (4, false) || (r.msaa, r.edge_aa) == (1, true), "budget {budget}");

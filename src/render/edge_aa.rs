@@ -158,8 +158,14 @@ pub fn edge_aa(rgba: &[[f32; 4]], width: u32, height: u32) -> Vec<[f32; 4]> {
             let e_end = if nearer_n { en } else { ep };
             let crosses = (e_end < 0.0) != (lc < ledge);
             let edge_blend = if crosses { 0.5 - nearer / length } else { 0.0 };
-            let wgt = edge_blend.max(sub_blend);
             let f = texel(x + across.0, y + across.1);
+            let finite = |p: [f32; 4]| p[..3].iter().all(|v| v.is_finite());
+            let blend = edge_blend.max(sub_blend);
+            let wgt = if finite(c) && finite(f) && blend.abs() <= 1.0 { blend } else { 0.0 };
+            if wgt == 0.0 {
+                out.push(keep);
+                continue;
+            }
             out.push([c[0] + (f[0] - c[0]) * wgt, c[1] + (f[1] - c[1]) * wgt, c[2] + (f[2] - c[2]) * wgt, 1.0]);
         }
     }
@@ -219,5 +225,14 @@ mod tests {
         // and a flat image, or one with no step of EDGE_AA_STOPS, comes back as it was
         let flat: Vec<[f32; 4]> = (0..n * n).map(|i| [1.0 + 0.2 * ((i % 7) as f32 / 7.0), 1.0, 1.0, 1.0]).collect();
         assert_eq!(edge_aa(&flat, n, n), flat);
+        // a non-finite pixel spreads to no neighbour
+        let mut bad = one.clone();
+        bad[(n * n / 2 + n / 2) as usize] = [f32::NAN, 0.0, f32::INFINITY, 1.0];
+        let out = edge_aa(&bad, n, n);
+        let non_finite = out.iter().filter(|p| p[..3].iter().any(|v| !v.is_finite())).count();
+        assert_eq!(non_finite, 1);
+        // and a frame of one pixel, or one row, is filtered without reading outside it
+        assert_eq!(edge_aa(&[[2.0, 2.0, 2.0, 1.0]], 1, 1), vec![[2.0, 2.0, 2.0, 1.0]]);
+        assert_eq!(edge_aa(&one[..n as usize], n, 1).len(), n as usize);
     }
 }
