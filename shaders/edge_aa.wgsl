@@ -26,8 +26,7 @@ fn edge_aa_step(i: u32) -> i32 {
     return select(select(select(8, 4, i < 10u), 2, i < 8u), 1, i < 5u);
 }
 
-// the frame's last texel, set when the pipeline is built (textureDimensions a texel costs
-// llvmpipe a call each time)
+// the frame's last texel, set when the pipeline is built (no size query a texel)
 override LAST_X: i32 = 0;
 override LAST_Y: i32 = 0;
 
@@ -36,8 +35,8 @@ fn aa_texel(p: vec2<i32>) -> vec3<f32> {
 }
 
 // log2 of the luminance, piecewise linear between powers of two (the float's exponent and
-// mantissa read as one number; at most 0.086 off log2): a true log2 a texel cost llvmpipe a
-// quarter of the pass
+// mantissa read as one number; at most 0.086 off log2): the same bits on the GPU and in the CPU
+// twin, where two log2 implementations may differ in the last place and flip a threshold
 fn aa_luma(c: vec3<f32>) -> f32 {
     let l = max(luminance(c), 0.0) + EDGE_AA_FLOOR;
     return f32(bitcast<u32>(l)) / 8388608.0 - 127.0;
