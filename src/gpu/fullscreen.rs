@@ -64,3 +64,48 @@ pub fn draw_fullscreen(
     pass.set_bind_group(0, bind, &[]);
     pass.draw(0..3, 0..1);
 }
+
+/// A full-screen pass reading one texture by `textureLoad` at `binding` of group 0 (`source`,
+/// non-filterable float, multisampled or not): `entry` of shader `shader`, with `constants`,
+/// into a `format` target. Returns the pipeline and its bind group.
+pub fn texture_pass(
+    gpu: &crate::gpu::Gpu,
+    shader: &str,
+    entry: &str,
+    (binding, source, multisampled): (u32, &wgpu::TextureView, bool),
+    constants: &[(&str, f64)],
+    format: wgpu::TextureFormat,
+) -> (wgpu::RenderPipeline, wgpu::BindGroup) {
+    let layout = crate::gpu::cache::bind_group_layout(
+        gpu,
+        &wgpu::BindGroupLayoutDescriptor {
+            label: Some(shader),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    // textureLoad only: rgba32float need not be filterable
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled,
+                },
+                count: None,
+            }],
+        },
+    );
+    let bind = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(shader),
+        layout: &layout,
+        entries: &[wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(source) }],
+    });
+    let module = crate::gpu::shader_module(gpu, shader, format);
+    let pipeline_layout = crate::gpu::cache::pipeline_layout(
+        gpu,
+        &wgpu::PipelineLayoutDescriptor {
+            label: Some(shader),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        },
+    );
+    (fullscreen_pipeline(gpu, shader, &module, Some(&pipeline_layout), entry, constants, format), bind)
+}

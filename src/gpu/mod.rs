@@ -9,7 +9,7 @@ mod readback;
 mod shader;
 mod timer;
 
-pub use fullscreen::{draw_fullscreen, fullscreen_pipeline};
+pub use fullscreen::{draw_fullscreen, fullscreen_pipeline, texture_pass};
 pub use readback::{read_texture, rgba_f32, TextureReadback};
 pub use shader::{shader_module, shader_module_unchecked, ShaderSource, SHADERS};
 pub use timer::{PassTimer, PassTimes};

@@ -4,7 +4,7 @@
 //! edge by the coverage FXAA's search estimates. [`edge_aa`] is its CPU twin.
 
 use crate::codes::{EDGE_AA_FLOOR, EDGE_AA_STEPS, EDGE_AA_STOPS, EDGE_AA_SUBPIX};
-use crate::gpu::{draw_fullscreen, fullscreen_pipeline, shader_module, PassTimer};
+use crate::gpu::{draw_fullscreen, texture_pass, PassTimer};
 
 /// The edge filter of the camera frame: its input and its full-screen pass.
 pub struct EdgeAa {
@@ -29,46 +29,8 @@ impl EdgeAa {
             1,
         )
         .create_view(&Default::default());
-        let layout = crate::gpu::cache::bind_group_layout(
-            gpu,
-            &wgpu::BindGroupLayoutDescriptor {
-                label: Some("edge_aa"),
-                entries: &[wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        // textureLoad only: rgba32float need not be filterable
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                }],
-            },
-        );
-        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("edge_aa"),
-            layout: &layout,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&input) }],
-        });
-        let module = shader_module(gpu, "edge_aa", format);
-        let pipeline_layout = crate::gpu::cache::pipeline_layout(
-            gpu,
-            &wgpu::PipelineLayoutDescriptor {
-                label: Some("edge_aa"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            },
-        );
-        let pipeline = fullscreen_pipeline(
-            gpu,
-            "edge_aa",
-            &module,
-            Some(&pipeline_layout),
-            "fs_edge_aa",
-            &[("LAST_X", (width - 1) as f64), ("LAST_Y", (height - 1) as f64)],
-            format,
-        );
+        let constants = [("LAST_X", (width - 1) as f64), ("LAST_Y", (height - 1) as f64)];
+        let (pipeline, bind) = texture_pass(gpu, "edge_aa", "fs_edge_aa", (0, &input, false), &constants, format);
         EdgeAa { input, pipeline, bind }
     }
 

@@ -3,7 +3,7 @@
 //! supersampled or weighted, and for capture atlases; a plain MSAA box resolve of the camera
 //! uses the hardware resolve instead (a render pass's `resolve_target`).
 
-use crate::gpu::{draw_fullscreen, fullscreen_pipeline, shader_module, PassTimer};
+use crate::gpu::{draw_fullscreen, texture_pass, PassTimer};
 use crate::scene::ResolveFilter;
 
 pub struct Resolve {
@@ -40,40 +40,8 @@ impl Resolve {
         constants: &[(&str, f64)],
         format: wgpu::TextureFormat,
     ) -> Resolve {
-        let device = &gpu.device;
         let binding = if multisampled { 1 } else { 0 };
-        let layout = crate::gpu::cache::bind_group_layout(
-            gpu,
-            &wgpu::BindGroupLayoutDescriptor {
-                label: Some("resolve"),
-                entries: &[wgpu::BindGroupLayoutEntry {
-                    binding,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        // textureLoad only: rgba32float need not be filterable
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled,
-                    },
-                    count: None,
-                }],
-            },
-        );
-        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("resolve"),
-            layout: &layout,
-            entries: &[wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(source) }],
-        });
-        let module = shader_module(gpu, "resolve", format);
-        let pipeline_layout = crate::gpu::cache::pipeline_layout(
-            gpu,
-            &wgpu::PipelineLayoutDescriptor {
-                label: Some("resolve"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            },
-        );
-        let pipeline = fullscreen_pipeline(gpu, "resolve", &module, Some(&pipeline_layout), entry, constants, format);
+        let (pipeline, bind) = texture_pass(gpu, "resolve", entry, (binding, source, multisampled), constants, format);
         Resolve { pipeline, bind }
     }
 
