@@ -166,6 +166,10 @@ pub struct EdgeModel {
     /// Factor on an edge drawn one ray a pixel when the frame is edge-filtered (`edge_aa`).
     #[serde(default = "one")]
     pub edge_aa: f64,
+    /// Factor on a mesh's edge drawn one ray a pixel when its silhouette is drawn by its
+    /// coverage (`mesh_coverage`).
+    #[serde(default = "one")]
+    pub mesh_coverage: f64,
     /// The 90th percentile of measured / predicted over the fit points (≥ 1).
     pub safety: f64,
 }
@@ -201,6 +205,14 @@ pub struct CostModel {
     /// Per million frame pixels, for the edge filter (`edge_aa`).
     #[serde(default)]
     pub ms_per_mpx_edge_aa: f64,
+    /// Per million frame pixels, for the silhouette pass's copy of the frame
+    /// (`mesh_coverage`).
+    #[serde(default)]
+    pub ms_per_mpx_mesh_coverage: f64,
+    /// Per thousand triangles of the meshes whose silhouettes it draws (`mesh_coverage`): the
+    /// edges found and drawn.
+    #[serde(default)]
+    pub ms_per_ktri_mesh_coverage: f64,
 }
 
 fn one() -> f64 {
@@ -251,6 +263,9 @@ pub struct Features {
 /// One object as the models see it.
 #[derive(Debug, Clone, Serialize)]
 pub struct ObjectFeatures {
+    /// Triangles of its meshes (what the silhouette pass of `mesh_coverage` works through).
+    #[serde(default)]
+    pub triangles: f64,
     /// Reflectivity ≥ 0.5 and not `pbr` (the mirror model applies; else the diffuse one).
     pub mirror: bool,
     /// One of its materials is `lighting = "pbr"` (the pbr model applies).
@@ -291,6 +306,10 @@ pub struct Settings {
     /// `[render] edge_aa`: the one-sample frame's edges filtered after the fact.
     #[serde(default)]
     pub edge_aa: bool,
+    /// `[render] mesh_coverage`: at one sample a pixel, the meshes' silhouettes drawn by their
+    /// coverage.
+    #[serde(default)]
+    pub mesh_coverage: bool,
 }
 
 /// What frame.json records under `quality`.
@@ -439,6 +458,8 @@ impl Model {
             class.msaa4
         } else if analytic && f.sphere_coverage {
             class.coverage
+        } else if s.mesh_coverage {
+            class.one_ray * e.mesh_coverage
         } else if s.edge_aa {
             class.one_ray * e.edge_aa
         } else {
@@ -522,7 +543,18 @@ impl Model {
             + pbr_mpx * c.ms_per_pbr_mpx
             + parallax_mpx * (c.ms_per_parallax_mpx + msaa4 * c.ms_per_parallax_mpx_msaa4)
             + if s.edge_aa { frame_mpx * c.ms_per_mpx_edge_aa } else { 0.0 }
+            + if s.mesh_coverage && s.msaa == 1 {
+                frame_mpx * c.ms_per_mpx_mesh_coverage + mesh_ktris(f, s) * c.ms_per_ktri_mesh_coverage
+            } else {
+                0.0
+            }
     }
+}
+
+/// Thousands of triangles of the meshes whose silhouettes `mesh_coverage` draws: not exact
+/// spheres' nor planes' (src/render/silhouette.rs `mesh_edges`).
+fn mesh_ktris(f: &Features, s: &Settings) -> f64 {
+    f.objects.iter().filter(|o| !o.plane && !(o.sphere && s.exact_spheres)).map(|o| o.triangles * 1e-3).sum()
 }
 
 /// The mean of `per_object` over the scene's objects, each weighted by its pixels on screen
@@ -581,6 +613,7 @@ pub fn manual_settings(scene: &Scene, f: &Features, cube_size: u32) -> Settings 
         capture_step,
         irradiance_map: r.diffuse == DiffuseMethod::IrradianceMap,
         edge_aa: r.edge_aa,
+        mesh_coverage: r.mesh_coverage,
     }
 }
 
@@ -590,7 +623,8 @@ pub fn manual_settings(scene: &Scene, f: &Features, cube_size: u32) -> Settings 
 /// What people see at the silhouettes is not traded for time unseen (docs/frontier.md, "Edges"):
 /// `auto` keeps full resolution, exact spheres where their analytic coverage draws the edges,
 /// and the file's (or the msaa rule's) samples a pixel — except that 4× MSAA may become one
-/// sample with the edge filter (`edge_aa`), which the edge model weighs. Measured on the suite, the median
+/// sample with the edge filter (`edge_aa`) or the meshes' silhouette coverage
+/// (`mesh_coverage`), which the edge model weighs. Measured on the suite, the median
 /// error over the silhouette pixels rose by 0.8–15.0 points with one ray a pixel instead of 4×
 /// MSAA on the mesh scenes, 0.1–7.8 with 4× MSAA instead of the coverage, 0.9–10.8 with mesh
 /// spheres instead of covered exact ones, 0.5–20.3 at half resolution; the objects' median,
@@ -624,19 +658,32 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
     } else {
         vec![false, true]
     };
-    // samples a pixel and the edge filter: where the file (or the msaa rule) asks for 4× MSAA
-    // and sets neither, one sample with the edge filter is the alternative — the edge model
-    // weighs the two (docs/antialiasing.md, "Edge filtering after the fact"); at one sample the
-    // filter is a choice of its own
-    let aa: Vec<(u32, bool)> = if explicit.edge_aa {
-        vec![(msaa, fixed.edge_aa)]
-    } else if msaa >= 4 && !explicit.msaa {
-        vec![(msaa, false), (1, true)]
-    } else if msaa == 1 {
-        vec![(1, false), (1, true)]
-    } else {
-        vec![(msaa, fixed.edge_aa)]
-    };
+    // samples a pixel and how the one-sample frame's edges are drawn: where the file (or the
+    // msaa rule) asks for 4× MSAA without setting it, one sample with the edge filter or with the
+    // meshes' silhouette coverage is the alternative (never a bare ray a pixel) — the edge model
+    // weighs them (docs/antialiasing.md, "Edge filtering after the fact", "Silhouettes of
+    // meshes"); at one sample each is a choice of its own. A key the file sets stays.
+    let mut aa: Vec<(u32, bool, bool)> = Vec::new();
+    let by_rule = msaa >= 4 && !explicit.msaa;
+    if msaa >= 4 {
+        aa.push((msaa, fixed.edge_aa, fixed.mesh_coverage));
+    }
+    if msaa == 1 || by_rule {
+        let edge = if explicit.edge_aa { vec![fixed.edge_aa] } else { vec![false, true] };
+        let mesh = if explicit.mesh_coverage { vec![fixed.mesh_coverage] } else { vec![false, true] };
+        for &e in &edge {
+            for &m in &mesh {
+                let both = e && m && !(explicit.edge_aa && explicit.mesh_coverage);
+                let bare = !e && !m && by_rule;
+                if !both && !bare {
+                    aa.push((1, e, m));
+                }
+            }
+        }
+    }
+    if aa.is_empty() {
+        aa.push((msaa, fixed.edge_aa, fixed.mesh_coverage));
+    }
     let mut all = Vec::new();
     // (supersampling with a reduced resolution: the parser refuses both)
     for &supersample in ss.iter().filter(|&&k| k == 1 || resolution_scale >= 1.0) {
@@ -644,12 +691,13 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
             for &exact_spheres in &exact {
                 for &cube_step in &cube {
                     for &capture_step in &capture {
-                        for (&irradiance_map, &(msaa, edge_aa)) in
+                        for (&irradiance_map, &(msaa, edge_aa, mesh_coverage)) in
                             map.iter().flat_map(|m| std::iter::repeat(m).zip(aa.iter()))
                         {
                             all.push(Settings {
                                 msaa,
                                 edge_aa,
+                                mesh_coverage,
                                 supersample,
                                 reflection_taps,
                                 resolution_scale,
@@ -718,6 +766,7 @@ pub fn choose(model: &Model, f: &Features, fixed: &Settings, explicit: Explicit,
         (explicit.capture_resolution, "objects.capture_resolution"),
         (explicit.diffuse, "render.diffuse"),
         (explicit.edge_aa, "render.edge_aa"),
+        (explicit.mesh_coverage, "render.mesh_coverage"),
     ] {
         if set {
             keys.push(name);
@@ -893,6 +942,7 @@ pub fn features(scene: &Scene, meshes: &[Mesh], probe: &LoadedProbe, cube_rule: 
             // the scene, say), glossy lobes' sizing included (src/render/capture.rs `plan`)
             let capture_rule = rules[i];
             ObjectFeatures {
+                triangles: mine.iter().map(|m| m.indices.len() as f64 / 3.0).sum(),
                 mirror: reflectivity >= 0.5 && !pbr,
                 pbr,
                 pixels: pixels[i],

@@ -346,6 +346,7 @@ fn choose_quality(
     let (s, report) = quality::choose(&model, &features, &manual, explicit, budget);
     scene.render.msaa = s.msaa;
     scene.render.edge_aa = s.edge_aa;
+    scene.render.mesh_coverage = s.mesh_coverage;
     scene.render.supersample = s.supersample;
     scene.render.reflection_taps = s.reflection_taps;
     scene.render.resolution_scale = s.resolution_scale;

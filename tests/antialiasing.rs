@@ -197,6 +197,28 @@ fn edge_filtering_antialiases_one_ray_a_pixel() {
     assert!(off * 1000 <= twin.len(), "{off} of {} pixels differ from the CPU twin", twin.len());
 }
 
+/// The silhouettes of meshes by their analytic coverage (`mesh_coverage`; docs/antialiasing.md,
+/// "Silhouettes of meshes") on one sample a pixel: the black sphere drawn as a mesh (128 × 64,
+/// its outline within 0.03 px of the circle) comes as close to the box-filtered reference as
+/// 4× MSAA, and the background stays.
+#[test]
+fn mesh_silhouettes_are_drawn_by_their_coverage() {
+    let gpu = gpu();
+    let mesh = "exact = false\nsegments = 128\nrings = 64";
+    let (ray, _) = measure(&gpu, "aa-sil-off", &scene_with("msaa = 1", "", mesh, ""));
+    let (session, _) = render_toml(&gpu, "aa-sil-report", &scene_with("msaa = 1\nmesh_coverage = true", "", mesh, ""));
+    assert!(session.renderer.antialiasing.mesh_coverage, "frame.json says the silhouettes are drawn by coverage");
+    let (cov, _) = measure(&gpu, "aa-sil-on", &scene_with("msaa = 1\nmesh_coverage = true", "", mesh, ""));
+    let (four, _) = measure(&gpu, "aa-sil-msaa4", &scene_with("msaa = 4", "", mesh, ""));
+    assert!(cov.edge_mean < 0.5 * ray.edge_mean, "coverage {cov:?} vs one ray {ray:?}");
+    assert!(cov.edge_mean < four.edge_mean, "coverage {cov:?} vs msaa 4 {four:?}");
+    assert!(cov.background_median <= ray.background_median * 1.01 + 1e-4, "coverage {cov:?} vs one ray {ray:?}");
+    // with 4× MSAA the key changes nothing
+    let (_, a) = render_toml(&gpu, "aa-sil-msaa4-on", &scene_with("msaa = 4\nmesh_coverage = true", "", mesh, ""));
+    let (_, b) = render_toml(&gpu, "aa-sil-msaa4-off", &scene_with("msaa = 4", "", mesh, ""));
+    assert_eq!(a.rgba, b.rgba);
+}
+
 /// One sample a pixel with the sphere's analytic coverage (the default at `msaa = 1`) against
 /// one ray a pixel and against 4× MSAA, on the black sphere's silhouette and on the mirror
 /// sphere: the coverage does what MSAA does on the edge, and the rest of the sphere is unchanged

@@ -153,9 +153,9 @@ fn the_cheapest_within_the_budget_is_chosen() {
         let f = &q.features;
         let all = grid(q);
         // every knob open but those the edges keep (msaa, scale, exact): 2 supersample × 2
-        // taps × 3 cube × 3 capture × 2 diffuse methods × the edge filter on or off (one
-        // sample a pixel)
-        assert_eq!(all.len(), 144, "every knob should be open in this scene");
+        // taps × 3 cube × 3 capture × 2 diffuse methods × 3 ways of drawing the one-sample
+        // frame's edges (as they are, the edge filter, the meshes' silhouette coverage)
+        assert_eq!(all.len(), 216, "every knob should be open in this scene");
         for s in all {
             let (e, t) = (m.error(f, &s), m.frame_ms(f, &s));
             if q.met {
@@ -214,31 +214,30 @@ fn auto_does_not_trade_the_edges_for_time() {
             assert_eq!((s.msaa, s.resolution_scale, s.exact_spheres), (1, 1.0, true), "{s:?}");
         }
         assert_eq!((p.scene.render.msaa, p.scene.render.resolution_scale), (1, 1.0));
-        // the same spheres as meshes: 4× MSAA, or one sample with the edge filter (never one
-        // ray a pixel unfiltered), whatever the budget; mesh or exact may be chosen
+        // the same spheres as meshes: 4× MSAA, or one sample with the edge filter or with the
+        // silhouettes' coverage (never one ray a pixel as it is), whatever the budget; mesh or
+        // exact may be chosen
         let mesh = prepare(
             "q-edges-mesh",
             &scene(&auto, "exact = false").replace("material = \"chalk\"\n", "material = \"chalk\"\nexact = false\n"),
         );
         // (the candidates from the msaa rule's 4, as the scene was before the choice)
-        let rule = Settings { msaa: 4, edge_aa: false, ..mesh.quality.chosen };
-        assert!(quality::candidates(&mesh.quality.features, &rule, Default::default()).iter().all(|s| ((
-            s.msaa, s.edge_aa
-        ) == (
-            4, false
-        ) || (
-            s.msaa, s.edge_aa
-        ) == (
-            1, true
-        )) && s
-            .resolution_scale
-            == 1.0));
+        let rule = Settings { msaa: 4, edge_aa: false, mesh_coverage: false, ..mesh.quality.chosen };
+        let allowed = [(4, false, false), (1, true, false), (1, false, true)];
+        let offered = quality::candidates(&mesh.quality.features, &rule, Default::default());
+        assert!(offered
+            .iter()
+            .all(|s| allowed.contains(&(s.msaa, s.edge_aa, s.mesh_coverage)) && s.resolution_scale == 1.0));
+        for way in allowed {
+            assert!(offered.iter().any(|s| (s.msaa, s.edge_aa, s.mesh_coverage) == way), "{way:?} is offered");
+        }
         let r = &mesh.scene.render;
-        assert_eq!((mesh.quality.chosen.msaa, mesh.quality.chosen.edge_aa), (r.msaa, r.edge_aa), "budget {budget}");
-        assert!((r.msaa, r.edge_aa) == (4, false) || (r.msaa, r.edge_aa) == (1, true), "budget {budget}");
+        let c = &mesh.quality.chosen;
+        assert_eq!((c.msaa, c.edge_aa, c.mesh_coverage), (r.msaa, r.edge_aa, r.mesh_coverage), "budget {budget}");
+        assert!(allowed.contains(&(r.msaa, r.edge_aa, r.mesh_coverage)), "budget {budget}");
         if budget == 0.5 {
-            // a loose budget takes the filter: one sample a pixel is the cheaper frame
-            assert_eq!((r.msaa, r.edge_aa), (1, true), "{:?}", mesh.quality.chosen);
+            // a loose budget takes one sample a pixel, the cheaper frame
+            assert_eq!(r.msaa, 1, "{c:?}");
             assert!(mesh.quality.predicted_edges <= budget);
         }
         // the file's own half resolution is kept (and supersampling, which the parser refuses

@@ -28,7 +28,8 @@ from .io import ToolError
 COST_TERMS = ("fixed_ms", "ms_per_mpx", "ms_per_mpx_msaa4", "ms_per_mirror_mpx_taps4",
               "ms_per_sphere_mpx_exact", "ms_per_capture_mtexel",
               "ms_per_mpx_upsample", "ms_per_pbr_mpx", "ms_per_parallax_mpx",
-              "ms_per_parallax_mpx_msaa4", "ms_per_mpx_edge_aa")
+              "ms_per_parallax_mpx_msaa4", "ms_per_mpx_edge_aa",
+              "ms_per_mpx_mesh_coverage", "ms_per_ktri_mesh_coverage")
 
 
 # --------------------------------------------------------------------------------------------
@@ -122,6 +123,8 @@ def object_edge_error(model: dict, f: dict, o: dict, s: dict) -> float:
         x = cls["msaa4"]
     elif analytic and f.get("sphere_coverage", False):
         x = cls["coverage"]
+    elif s.get("mesh_coverage"):
+        x = cls["one_ray"] * e.get("mesh_coverage", 1.0)
     else:
         x = cls["one_ray"] * (e.get("edge_aa", 1.0) if s.get("edge_aa") else 1.0)
     if rim:
@@ -165,10 +168,19 @@ def cost_features(f: dict, s: dict) -> list:
            * 1e-6 * ss2 if f.get("parallax_steps", 0) > 0 else 0.0)
     cap = (sum(6.0 * capture_size(o["capture_rule"], s["capture_step"] if o["mirror"] else 0) ** 2 * 1e-6
                for o in f["objects"] if o["capture_rule"] is not None) if f["moving"] else 0.0)
+    covered = bool(s.get("mesh_coverage")) and s["msaa"] == 1
     return [1.0, mpx, mpx * msaa4, mirror if s["reflection_taps"] == 4 else 0.0,
             sphere if s["exact_spheres"] else 0.0, cap,  # (captures: one sample, whatever msaa)
             frame_mpx if scale < 1.0 else 0.0, pbr, par, par * msaa4,
-            frame_mpx if s.get("edge_aa") else 0.0]
+            frame_mpx if s.get("edge_aa") else 0.0,
+            frame_mpx if covered else 0.0, mesh_ktris(f, s) if covered else 0.0]
+
+
+def mesh_ktris(f: dict, s: dict) -> float:
+    """mesh_ktris: thousands of triangles of the meshes whose silhouettes `mesh_coverage` draws
+    (not exact spheres', nor planes')."""
+    return sum(o.get("triangles", 0.0) * 1e-3 for o in f["objects"]
+               if not o.get("plane", False) and not (o["sphere"] and s["exact_spheres"]))
 
 
 def predict_ms(model: dict, f: dict, s: dict) -> float:
@@ -187,6 +199,7 @@ def _settings(p: dict) -> dict:
     if "msaa" in aa:
         s["msaa"] = aa["msaa"]
     s["edge_aa"] = bool(aa.get("edge_aa", s.get("edge_aa", False)))
+    s["mesh_coverage"] = bool(aa.get("mesh_coverage", s.get("mesh_coverage", False)))
     s.setdefault("irradiance_map", False)   # (points from before the knob)
     return s
 
@@ -313,7 +326,8 @@ def fit_edges(points: list) -> dict:
         return r
 
     plain = lambda s: (s["supersample"] == 1 and s["resolution_scale"] >= 1.0   # noqa: E731
-                       and s["reflection_taps"] == 4 and s["exact_spheres"] and not s["edge_aa"])
+                       and s["reflection_taps"] == 4 and s["exact_spheres"] and not s["edge_aa"]
+                       and not s["mesh_coverage"])
     base = [p for p in pts if plain(_settings(p))]
     A = np.array([row(p) for p in base])
     b = np.array([_edges(p) for p in base])
@@ -361,12 +375,15 @@ def fit_edges(points: list) -> dict:
     # every silhouette one ray a pixel: no sphere's (or plane's) coverage draws it
     one_ray = lambda f: (not f.get("sphere_coverage")   # noqa: E731
                          or not any(o["sphere"] or o.get("plane") for o in f["objects"]))
+    # a mesh among the objects: what the silhouette pass draws
+    meshes = lambda f: any(not o["sphere"] and not o.get("plane") for o in f["objects"])   # noqa: E731
     model = {"edges": {**terms,
                        "mesh": max(_median(ratio(spheres, "exact_spheres", False), 1.0), 1.0),
                        "taps1": max(_median(ratio(lone_mirror, "reflection_taps", 1), 1.0), 1.0),
                        "supersample2": min(_median(ratio(anything, "supersample", 2), 1.0), 1.0),
                        "half_resolution": max(_median(ratio(anything, "resolution_scale", 0.5), 1.0), 1.0),
                        "edge_aa": min(_median(ratio(one_ray, "edge_aa", True), 1.0), 1.0),
+                       "mesh_coverage": min(_median(ratio(meshes, "mesh_coverage", True), 1.0), 1.0),
                        "safety": 1.0}}
     del unit
     r = [_edges(p) / max(predict_edges(model, _with_planes(p), _settings(p), safety=False), 1e-9) for p in pts]
@@ -385,6 +402,24 @@ def edge_aa_cost(points: list):
     v = [p["passes"]["edge_aa"] / (p["quality"]["features"]["width"] * p["quality"]["features"]["height"] * 1e-6)
          for p in points if (p.get("passes") or {}).get("edge_aa") is not None and p.get("quality")]
     return _median(v) if v else None
+
+
+def mesh_coverage_cost(points: list):
+    """The silhouette pass's cost: least squares of its own timestamped pass
+    (`passes.silhouette`) over the frame's megapixels (its copy of the frame) and the meshes'
+    thousands of triangles (their edges), over the points that ran it; None without two."""
+    rows, ms = [], []
+    for p in points:
+        t = (p.get("passes") or {}).get("silhouette")
+        if t is None or not p.get("quality"):
+            continue
+        f = p["quality"]["features"]
+        rows.append([f["width"] * f["height"] * 1e-6, mesh_ktris(f, _settings(p))])
+        ms.append(t)
+    if len(rows) < 2:
+        return None
+    x = _nnls(np.array(rows), np.array(ms))
+    return {"ms_per_mpx_mesh_coverage": float(x[0]), "ms_per_ktri_mesh_coverage": float(x[1])}
 
 
 def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict | None = None) -> dict:
@@ -410,6 +445,7 @@ def fit(frontier: dict, roles=("fit",), source: str = "", only=None, base: dict 
         cost = edge_aa_cost(edge_pts)
         if cost is not None:
             model["cost"]["ms_per_mpx_edge_aa"] = cost
+        model["cost"].update(mesh_coverage_cost(edge_pts) or {})
         model["fitted_from"] = source or model.get("fitted_from", "")
         return model
     pts, by_scene, defaults = _fit_points(frontier, roles)

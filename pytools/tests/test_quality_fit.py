@@ -124,9 +124,9 @@ def synthetic_frontier(model, edges=False):
     """Points of seven scenes (a lone mirror, mirror + diffuse pairs, diffuse and pbr objects)
     whose measured errors and times are exactly what `model` predicts; with `edges`, their
     edge terms too, and a point of one ray a pixel."""
-    def obj(mirror, px, r, cap, pbr=False):
-        return {"mirror": mirror, "pbr": pbr, "pixels": px, "radius_px": r, "sphere": True,
-                "capture_rule": cap}
+    def obj(mirror, px, r, cap, pbr=False, triangles=None):
+        return {"mirror": mirror, "pbr": pbr, "pixels": px, "radius_px": r, "sphere": triangles is None,
+                "capture_rule": cap, "triangles": triangles or 0.0}
     scenes = {
         "alone": {"width": 256, "height": 256, "objects": [obj(True, 34000, 104, 128)],
                   "sun_share": 0.03, "probe_detail": 0.012, "moving": False, "cube_rule": 128},
@@ -143,6 +143,8 @@ def synthetic_frontier(model, edges=False):
                  "sun_share": 0.03, "probe_detail": 0.012, "moving": False, "cube_rule": 128},
         "helmet": {"width": 320, "height": 240, "objects": [obj(False, 19000, 90, None, pbr=True)],
                    "sun_share": 0.1, "probe_detail": 0.01, "moving": False, "cube_rule": 256},
+        "model": {"width": 320, "height": 240, "objects": [obj(False, 15000, 80, None, triangles=12000.0)],
+                  "sun_share": 0.05, "probe_detail": 0.015, "moving": False, "cube_rule": 256},
         "pbr_pair": {"width": 320, "height": 240,
                      "objects": [obj(False, 9000, 60, None, pbr=True), obj(False, 5000, 40, None)],
                      "sun_share": 0.2, "probe_detail": 0.02, "moving": False, "cube_rule": 256},
@@ -151,7 +153,7 @@ def synthetic_frontier(model, edges=False):
         f["sphere_coverage"] = edges   # (without it the msaa1 error terms apply to every sphere)
     base = {"msaa": 4, "supersample": 1, "reflection_taps": 4, "resolution_scale": 1.0,
             "exact_spheres": True, "cube_step": 0, "capture_step": 0, "irradiance_map": False,
-            "edge_aa": False}
+            "edge_aa": False, "mesh_coverage": False}
     variations = [("defaults", {}), ("msaa=1", {"msaa": 1}), ("ss=2", {"supersample": 2}),
                   ("msaa=1+coverage=false", {"msaa": 1, "coverage": False}),
                   ("taps=1", {"reflection_taps": 1}), ("scale=0.5", {"resolution_scale": 0.5}), ("exact=false", {"exact_spheres": False}),
@@ -159,7 +161,8 @@ def synthetic_frontier(model, edges=False):
                   ("capture=rule/2", {"capture_step": -1}), ("capture=rule*2", {"capture_step": 1}),
                   ("diffuse=irradiance-map", {"irradiance_map": True}),
                   ("msaa1+edge_aa", {"msaa": 1, "edge_aa": True}),
-                  ("msaa1+edge_aa+coverage=false", {"msaa": 1, "edge_aa": True, "coverage": False})]
+                  ("msaa1+edge_aa+coverage=false", {"msaa": 1, "edge_aa": True, "coverage": False}),
+                  ("msaa1+mesh_coverage", {"msaa": 1, "mesh_coverage": True})]
     pts = []
     for name, f in scenes.items():
         for vname, v in variations:
@@ -192,6 +195,8 @@ def test_the_fit_recovers_the_model_that_made_the_points():
     truth["cost"]["ms_per_parallax_mpx"] = 30.0
     truth["cost"]["ms_per_parallax_mpx_msaa4"] = 20.0
     truth["cost"]["ms_per_mpx_edge_aa"] = 40.0
+    truth["cost"]["ms_per_mpx_mesh_coverage"] = 5.0
+    truth["cost"]["ms_per_ktri_mesh_coverage"] = 0.3
     got = Q.fit(synthetic_frontier(truth), source="synthetic")
     for part in ("mirror", "diffuse", "pbr", "cost"):
         for k, v in truth[part].items():
@@ -209,7 +214,7 @@ EDGE_TRUTH = {"mirror": {"coverage": 0.7, "msaa4": 0.8, "one_ray": 0.5},
               "diffuse": {"coverage": 0.02, "msaa4": 0.06, "one_ray": 0.1},
               "pbr": {"coverage": 0.12, "msaa4": 0.1, "one_ray": 0.2},
               "mesh": 1.4, "taps1": 1.5, "supersample2": 0.6, "half_resolution": 2.0, "edge_aa": 0.55,
-              "safety": 1.0}
+              "mesh_coverage": 0.45, "safety": 1.0}
 
 
 def test_the_edge_fit_recovers_the_edge_model_that_made_the_points():
@@ -261,3 +266,24 @@ def test_heldout_check_reads_budget_ratio_and_time():
     pts[0]["errors"]["edges"] = {"median_rel": 0.02}
     r = Q.heldout_check({"points": pts})["s"]
     assert r["1%"]["measured"] == 0.02 and not r["1%"]["within_1.25x"]
+
+
+def test_the_silhouette_cost_is_fitted_from_its_own_pass():
+    """frontier-fit --only edges: the silhouette pass's time (`passes.silhouette`) as a cost per
+    frame megapixel (its copy of the frame) and per thousand mesh triangles (its edges)."""
+    def point(w, h, tris, exact=True):
+        f = {"width": w, "height": h, "objects": [
+            {"mirror": False, "pbr": False, "pixels": 1000, "radius_px": 20, "sphere": False,
+             "capture_rule": None, "triangles": tris},
+            {"mirror": False, "pbr": False, "pixels": 1000, "radius_px": 20, "sphere": True,
+             "capture_rule": None, "triangles": 5000.0}]}
+        s = {"msaa": 1, "supersample": 1, "reflection_taps": 4, "resolution_scale": 1.0,
+             "exact_spheres": exact, "cube_step": 0, "capture_step": 0, "mesh_coverage": True}
+        ktris = tris * 1e-3 + (0.0 if exact else 5.0)
+        return {"quality": {"features": f, "chosen": s},
+                "passes": {"silhouette": 6.0 * w * h * 1e-6 + 0.25 * ktris}}
+    pts = [point(320, 240, 12000.0), point(1280, 720, 15000.0), point(256, 256, 12.0, exact=False)]
+    got = Q.mesh_coverage_cost(pts + [{"quality": pts[0]["quality"], "passes": {}}])
+    assert got["ms_per_mpx_mesh_coverage"] == pytest.approx(6.0, rel=1e-6)
+    assert got["ms_per_ktri_mesh_coverage"] == pytest.approx(0.25, rel=1e-6)
+    assert Q.mesh_coverage_cost(pts[:1]) is None

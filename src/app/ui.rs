@@ -489,10 +489,11 @@ fn quality(ui: &mut Ui, view: &mut SceneView) {
         q.predicted_frame_ms
     ));
     ui.label(format!(
-        "{}: msaa {}{}, supersample {}, {} reflection tap{}, {} spheres, cube {}², captures {}, diffuse {}",
+        "{}: msaa {}{}{}, supersample {}, {} reflection tap{}, {} spheres, cube {}², captures {}, diffuse {}",
         q.mode,
         c.msaa,
         if c.edge_aa { " + edge filter" } else { "" },
+        if c.mesh_coverage { " + silhouette coverage" } else { "" },
         c.supersample,
         c.reflection_taps,
         if c.reflection_taps == 1 { "" } else { "s" },

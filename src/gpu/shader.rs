@@ -38,6 +38,7 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource { name: "forward", prelude: &[COMMON, FRAME], body: include_str!("../../shaders/forward.wgsl") },
     ShaderSource { name: "resolve", prelude: &[COMMON], body: include_str!("../../shaders/resolve.wgsl") },
     ShaderSource { name: "edge_aa", prelude: &[COMMON], body: include_str!("../../shaders/edge_aa.wgsl") },
+    ShaderSource { name: "silhouette", prelude: &[COMMON], body: include_str!("../../shaders/silhouette.wgsl") },
     ShaderSource { name: "post_reduce", prelude: &[COMMON], body: include_str!("../../shaders/post_reduce.wgsl") },
     ShaderSource { name: "post_blur", prelude: &[COMMON], body: include_str!("../../shaders/post_blur.wgsl") },
     ShaderSource { name: "post_exposure", prelude: &[COMMON], body: include_str!("../../shaders/post_exposure.wgsl") },

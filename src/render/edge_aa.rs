@@ -10,6 +10,8 @@ use crate::gpu::{draw_fullscreen, texture_pass, PassTimer};
 pub struct EdgeAa {
     /// What the camera (or its resolve) renders into; the pass reads it.
     pub input: wgpu::TextureView,
+    /// `input`'s texture (the silhouette pass copies into it).
+    pub input_texture: wgpu::Texture,
     pipeline: wgpu::RenderPipeline,
     bind: wgpu::BindGroup,
 }
@@ -19,19 +21,22 @@ impl EdgeAa {
     /// same format and size.
     pub fn new(gpu: &crate::gpu::Gpu, (width, height): (u32, u32), format: wgpu::TextureFormat) -> EdgeAa {
         let device = &gpu.device;
-        let input = super::targets::render_target(
+        let input_texture = super::targets::render_target(
             device,
             "edge_aa input",
             width,
             height,
             format,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            // COPY_DST: the silhouette pass copies its input here first
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_DST,
             1,
-        )
-        .create_view(&Default::default());
+        );
+        let input = input_texture.create_view(&Default::default());
         let constants = [("LAST_X", (width - 1) as f64), ("LAST_Y", (height - 1) as f64)];
         let (pipeline, bind) = texture_pass(gpu, "edge_aa", "fs_edge_aa", (0, &input, false), &constants, format);
-        EdgeAa { input, pipeline, bind }
+        EdgeAa { input, input_texture, pipeline, bind }
     }
 
     /// Filter `input` into `target`.

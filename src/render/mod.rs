@@ -11,6 +11,7 @@ pub mod occluders;
 mod pbr;
 mod pipelines;
 mod resolve;
+pub mod silhouette;
 mod surfaces;
 mod targets;
 mod uniforms;
@@ -71,6 +72,9 @@ pub struct AntialiasingReport {
     /// The frame was edge-filtered after its resolve (`[render] edge_aa`; docs/antialiasing.md,
     /// "Edge filtering after the fact").
     pub edge_aa: bool,
+    /// The meshes' silhouettes were drawn by their coverage (`[render] mesh_coverage` at one
+    /// sample a pixel; docs/antialiasing.md, "Silhouettes of meshes").
+    pub mesh_coverage: bool,
 }
 
 impl AntialiasingReport {
@@ -85,6 +89,7 @@ impl AntialiasingReport {
             exact_spheres,
             sphere_coverage: samples == 1 && rs.sphere_coverage && exact_spheres > 0,
             edge_aa: rs.edge_aa,
+            mesh_coverage: false,
         }
     }
 }
@@ -102,6 +107,8 @@ pub struct CaptureReport {
 /// Every persistent GPU resource of the frame (pipelines, meshes, uniforms, live captures,
 /// targets), built once by [`Renderer::new`]; usually driven through the session, which adds the post chain.
 pub struct Renderer {
+    /// The meshes' silhouettes by their coverage (`[render] mesh_coverage`).
+    silhouette: Option<silhouette::SilhouettePass>,
     /// Frame width in pixels (`camera.width`).
     pub width: u32,
     /// Frame height in pixels (`camera.height`).
@@ -265,7 +272,11 @@ impl Renderer {
         );
         // --- targets: the frame, and the camera's own target when it has more samples
         let (targets, resolve) = CameraTargets::new(gpu, scene, samples, target_size);
-        let antialiasing = AntialiasingReport::new(rs, samples, resolve, geometry.exact_spheres());
+        let mut antialiasing = AntialiasingReport::new(rs, samples, resolve, geometry.exact_spheres());
+        let silhouette = targets.silhouette_in.as_ref().map(|(input, _)| {
+            silhouette::SilhouettePass::new(gpu, silhouette::mesh_edges(meshes), input, &targets.depth_view, HDR_FORMAT)
+        });
+        antialiasing.mesh_coverage = silhouette.as_ref().is_some_and(|s| !s.meshes.is_empty());
         let readback = TextureReadback::new(device, "hdr readback", width, height, 1, 16);
 
         let n_captures = captures.captures.len();
@@ -293,6 +304,7 @@ impl Renderer {
             captures_not_made: captures.skipped,
             geometry,
             targets,
+            silhouette,
             antialiasing,
             target_size,
             readback,
@@ -381,6 +393,9 @@ impl Renderer {
     fn update_uniforms(&mut self, queue: &wgpu::Queue, scene: &Scene, t: f32) {
         self.models.clear();
         self.models.extend((0..scene.objects.len()).map(|i| scene.object_transform(i, t)));
+        if let Some(sil) = &mut self.silhouette {
+            sil.update(queue, &scene.camera, &self.models);
+        }
         self.object_positions.clear();
         self.object_positions
             .extend(scene.objects.iter().zip(&self.models).map(|(o, m)| m.transform_point3(o.pivot())));
@@ -709,7 +724,11 @@ impl Renderer {
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &t.depth_view,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        // the silhouette pass depth-tests against it
+                        store: if self.silhouette.is_some() { wgpu::StoreOp::Store } else { wgpu::StoreOp::Discard },
+                    }),
                     stencil_ops: None,
                 }),
                 timestamp_writes: timer.render_pass("forward+background"),
@@ -727,6 +746,10 @@ impl Renderer {
                 up.encode(encoder, self.targets.frame_in(), timer, "upsample");
             }
             _ => {}
+        }
+        if let Some(sil) = &self.silhouette {
+            let (frame, view) = self.targets.silhouette_out();
+            sil.encode(encoder, frame, view, timer);
         }
         if let Some(aa) = &self.targets.edge_aa {
             aa.encode(encoder, &self.targets.hdr_view, timer);

@@ -57,13 +57,31 @@ pub struct CameraTargets {
     /// `[render] edge_aa`: the resolved frame is written into its input and filtered into
     /// `hdr`.
     pub edge_aa: Option<EdgeAa>,
+    /// `[render] mesh_coverage` at one sample a pixel: the camera renders into this, and the
+    /// silhouette pass (src/render/silhouette.rs) writes the frame (or the edge filter's input).
+    pub silhouette_in: Option<(wgpu::Texture, wgpu::TextureView)>,
 }
 
 impl CameraTargets {
     /// Where the camera's resolved frame goes: the edge filter's input, else the frame itself.
     pub fn frame_in(&self) -> &wgpu::TextureView {
-        self.edge_aa.as_ref().map_or(&self.hdr_view, |a| &a.input)
+        match &self.silhouette_in {
+            Some((_, view)) => view,
+            None => self.silhouette_out().1,
+        }
     }
+
+    /// Where the silhouette pass writes: the edge filter's input, else the frame.
+    pub fn silhouette_out(&self) -> (&wgpu::Texture, &wgpu::TextureView) {
+        self.edge_aa.as_ref().map_or((&self.hdr, &self.hdr_view), |a| (&a.input_texture, &a.input))
+    }
+}
+
+/// Whether the meshes' silhouettes are drawn by their coverage (`[render] mesh_coverage`): only
+/// where the camera renders the frame itself, one sample a pixel at the frame's size.
+pub fn silhouettes_apply(scene: &Scene, samples: u32) -> bool {
+    let rs = &scene.render;
+    rs.mesh_coverage && samples == 1 && rs.supersample == 1 && rs.resolution_scale >= 1.0
 }
 
 /// The camera target's size: the frame's, scaled by `resolution_scale`, times `supersample`.
@@ -100,6 +118,7 @@ impl CameraTargets {
             HDR_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::COPY_DST
                 | wgpu::TextureUsages::TEXTURE_BINDING,
             1,
         );
@@ -147,10 +166,25 @@ impl CameraTargets {
                 (Some(view), CameraResolve::Shader(r), name)
             }
         };
+        // the silhouette pass reads it
+        let depth_usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | if silhouettes_apply(scene, samples) {
+                wgpu::TextureUsages::TEXTURE_BINDING
+            } else {
+                wgpu::TextureUsages::empty()
+            };
         let depth_view =
-            render_target(device, "depth", tw, th, DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT, samples)
-                .create_view(&Default::default());
+            render_target(device, "depth", tw, th, DEPTH_FORMAT, depth_usage, samples).create_view(&Default::default());
         let edge_aa = rs.edge_aa.then(|| EdgeAa::new(gpu, (width, height), HDR_FORMAT));
-        (CameraTargets { hdr, hdr_view, color_view, resolve, depth_view, edge_aa }, resolve_name)
+        // the silhouettes need the camera's own one-sample frame and its depth
+        let silhouette_in = silhouettes_apply(scene, samples).then(|| {
+            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC;
+            let texture = render_target(device, "silhouette input", width, height, HDR_FORMAT, usage, 1);
+            let view = texture.create_view(&Default::default());
+            (texture, view)
+        });
+        (CameraTargets { hdr, hdr_view, color_view, resolve, depth_view, edge_aa, silhouette_in }, resolve_name)
     }
 }

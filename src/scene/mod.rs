@@ -619,6 +619,10 @@ pub struct RenderSettings {
     /// A one-sample camera's frame is edge-filtered after the fact (FXAA's search in linear
     /// HDR; docs/antialiasing.md, "Edge filtering after the fact").
     pub edge_aa: bool,
+    /// In a one-sample camera pass the silhouettes of opaque meshes are drawn by their analytic
+    /// pixel coverage, mixing each edge pixel with its neighbour across the edge
+    /// (docs/antialiasing.md, "Silhouettes of meshes").
+    pub mesh_coverage: bool,
     /// Take a probe's dominant light (a small bright sun) out of the SH and shade it as a
     /// directional light (src/ibl/dominant.rs, docs/stability.md).
     pub dominant_light: bool,
@@ -698,6 +702,8 @@ pub struct ExplicitKeys {
     pub diffuse: bool,
     /// `[render] edge_aa` is set.
     pub edge_aa: bool,
+    /// `[render] mesh_coverage` is set.
+    pub mesh_coverage: bool,
 }
 
 impl Default for RenderSettings {
@@ -718,6 +724,7 @@ impl Default for RenderSettings {
             parallax_steps: d.uint("parallax_steps"),
             sphere_coverage: d.boolean("sphere_coverage"),
             edge_aa: d.boolean("edge_aa"),
+            mesh_coverage: d.boolean("mesh_coverage"),
             dominant_light: d.boolean("dominant_light"),
             resolution_scale: d.float("resolution_scale") as f32,
             quality: d.choice("quality", Quality::from_file_name),

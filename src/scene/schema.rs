@@ -382,6 +382,7 @@ const RENDER: Table = Table {
         key("parallax_steps", Kind::Int { min: 0, max: 32 }, int(4)),
         key("sphere_coverage", Kind::Bool, boolean(true)),
         key("edge_aa", Kind::Bool, boolean(false)),
+        key("mesh_coverage", Kind::Bool, boolean(false)),
         key("dominant_light", Kind::Bool, boolean(true)),
         key("resolution_scale", Kind::Float(Range::closed(0.25, 1.0)), float(1.0)),
         key("quality", Kind::Choice(Quality::FILE_NAMES), name("auto")),

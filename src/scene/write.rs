@@ -319,6 +319,9 @@ pub fn to_toml(scene: &Scene) -> String {
             t.push(("rim_samples", int(r.rim_samples)));
             t.push(("parallax_steps", int(r.parallax_steps)));
             t.push(("sphere_coverage", Value::Boolean(r.sphere_coverage)));
+            if keep(r.explicit.mesh_coverage, r.mesh_coverage == d.mesh_coverage) {
+                t.push(("mesh_coverage", Value::Boolean(r.mesh_coverage)));
+            }
             if keep(r.explicit.edge_aa, r.edge_aa == d.edge_aa) {
                 t.push(("edge_aa", Value::Boolean(r.edge_aa)));
             }
@@ -490,6 +493,7 @@ prefiltered = "pre"
 resolution_scale = 0.5
 local_light = false
 edge_aa = true
+mesh_coverage = true
 [[capture_points]]
 position = [0, 1, 0]
 resolution = 64

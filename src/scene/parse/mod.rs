@@ -406,6 +406,7 @@ impl Checker<'_> {
             parallax_steps: self.uint(&at, "parallax_steps", r.parallax_steps)?,
             sphere_coverage: self.boolean(&at, "sphere_coverage", r.sphere_coverage)?,
             edge_aa: self.boolean(&at, "edge_aa", r.edge_aa)?,
+            mesh_coverage: self.boolean(&at, "mesh_coverage", r.mesh_coverage)?,
             dominant_light: self.boolean(&at, "dominant_light", r.dominant_light)?,
             resolution_scale: self.float(&at, "resolution_scale", r.resolution_scale)?,
             quality: self.choice(&at, "quality", r.quality, Quality::from_file_name)?,
@@ -418,6 +419,7 @@ impl Checker<'_> {
                 local_light: r.local_light.is_some(),
                 diffuse: r.diffuse.is_some(),
                 edge_aa: r.edge_aa.is_some(),
+                mesh_coverage: r.mesh_coverage.is_some(),
                 ..Default::default()
             },
             occlusion: self.choice(&at, "occlusion", r.occlusion, OcclusionMode::from_file_name)?,

@@ -229,6 +229,7 @@ pub(super) struct RawRender {
     pub(super) parallax_steps: Option<u32>,
     pub(super) sphere_coverage: Option<bool>,
     pub(super) edge_aa: Option<bool>,
+    pub(super) mesh_coverage: Option<bool>,
     pub(super) dominant_light: Option<bool>,
     pub(super) resolution_scale: Option<f32>,
     pub(super) quality: Option<Quality>,
