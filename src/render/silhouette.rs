@@ -187,6 +187,11 @@ pub struct SilhouettePass {
     bind: wgpu::BindGroup,
 }
 
+/// The most silhouette edges a frame draws (48 MiB of instances); past it the rest are drawn as
+/// one sample draws them. A silhouette is a small part of a mesh's edges (DamagedHelmet's: 4 042
+/// of 24 076), so only a mesh of millions of triangles reaches it.
+const MAX_EDGES: usize = 1 << 20;
+
 /// How much nearer than the edge, as a fraction of its distance, the pixel outside it may be and
 /// the edge still count as seen: the depth buffer's own rounding.
 const DEPTH_TOLERANCE: f32 = 1e-3;
@@ -202,7 +207,7 @@ impl SilhouettePass {
     ) -> SilhouettePass {
         let device = &gpu.device;
         let input_view = input.create_view(&Default::default());
-        let capacity = meshes.iter().map(MeshEdges::len).sum::<usize>().max(1);
+        let capacity = meshes.iter().map(MeshEdges::len).sum::<usize>().clamp(1, MAX_EDGES);
         let instances = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("silhouette edges"),
             size: (capacity * std::mem::size_of::<EdgeInstance>()) as u64,
