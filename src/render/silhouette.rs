@@ -33,6 +33,9 @@ pub struct MeshEdges {
     edges: Vec<Edge>,
     /// Both sides of every face are drawn: only the boundary is a silhouette.
     double_sided: bool,
+    /// Every edge has two faces: a closed surface, whose silhouette edges that fold towards the
+    /// eye are hidden (see `silhouette`).
+    closed: bool,
 }
 
 /// A silhouette edge as the pass draws it, world space: the edge a–b and the third vertex c of
@@ -90,7 +93,8 @@ impl MeshEdges {
             .collect();
         // the hash map's order is not the same every run: the draw order of overlapping quads is
         edges.sort_by_key(|(k, _)| **k);
-        MeshEdges { object, edges: edges.into_iter().map(|(_, e)| e).collect(), double_sided }
+        let closed = !edges.is_empty() && edges.iter().all(|(_, e)| !e.boundary);
+        MeshEdges { object, edges: edges.into_iter().map(|(_, e)| e).collect(), double_sided, closed }
     }
 
     /// How many edges the mesh has (an upper bound on its silhouette's).
@@ -106,15 +110,15 @@ impl MeshEdges {
     /// Append the silhouette seen from `eye` (a point; for an orthographic camera, the
     /// direction towards the viewer with `ortho`) of the mesh moved by `model`.
     pub fn silhouette(&self, model: Mat4, eye: Vec3, ortho: bool, out: &mut Vec<EdgeInstance>) {
+        // in the rest pose, where the winding gives the outward normals (a mirroring transform
+        // turns the world's winding over, not which side of a face the eye is on)
         let inverse = model.inverse();
-        // a mirroring transform turns the winding over
-        let sign = if model.determinant() < 0.0 { -1.0 } else { 1.0 };
         let (eye_rest, towards) = if ortho {
             (Vec3::ZERO, inverse.transform_vector3(eye))
         } else {
             (inverse.transform_point3(eye), Vec3::ZERO)
         };
-        let facing = |n: Vec3, p: Vec3| sign * n.dot(if ortho { towards } else { eye_rest - p }) > 0.0;
+        let facing = |n: Vec3, p: Vec3| n.dot(if ortho { towards } else { eye_rest - p }) > 0.0;
         let world = |p: Vec3| {
             let w = model.transform_point3(p);
             [w.x, w.y, w.z, 1.0]
@@ -128,11 +132,17 @@ impl MeshEdges {
                 None
             } else {
                 let f1 = facing(e.faces[1].0, e.a);
-                match (f0, f1) {
-                    (true, false) => Some(e.faces[0].1),
-                    (false, true) => Some(e.faces[1].1),
+                // (front face, back face)
+                let pair = match (f0, f1) {
+                    (true, false) => Some((e.faces[0], e.faces[1])),
+                    (false, true) => Some((e.faces[1], e.faces[0])),
                     _ => None,
-                }
+                };
+                // On a closed surface a fold whose back face rises in front of the front face's
+                // plane is hidden by the surface itself (the back face is culled, and what the
+                // ray crossed to reach it faces the eye): only the convex folds can be seen.
+                // (The pass would find them hidden too; culling them here saves their quads.)
+                pair.filter(|((n, _), (_, far))| !self.closed || n.dot(*far - e.a) <= 0.0).map(|(f, _)| f.1)
             };
             if let Some(c) = front {
                 out.push(EdgeInstance { a: world(e.a), b: world(e.b), c: world(c) });
@@ -383,12 +393,13 @@ mod tests {
             edges.silhouette(model, eye, false, &mut out);
             out
         };
+        assert!(edges.closed);
         let front = count(Vec3::new(0.0, 0.0, 10.0), Mat4::IDENTITY);
         // from afar along z the faces ±x, ±y are edge-on: the eye at finite distance sees them as
         // turned away, so the outline is the front square's
         assert_eq!(front.len(), 4, "{front:?}");
         assert_eq!(count(Vec3::splat(10.0), Mat4::IDENTITY).len(), 6);
-        // moved and mirrored, the same (the winding is read through the determinant)
+        // moved and mirrored, the same (the test is made in the rest pose)
         let moved = Mat4::from_translation(Vec3::new(5.0, 0.0, 0.0)) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0));
         assert_eq!(count(Vec3::new(5.0, 0.0, 10.0) + Vec3::splat(10.0), moved).len(), 6);
         // the third vertex is on the mesh's side of the edge
@@ -403,6 +414,34 @@ mod tests {
             open.silhouette(Mat4::IDENTITY, Vec3::new(0.3, 0.4, z), false, &mut out);
             assert_eq!(out.len(), 4, "from z = {z}");
         }
+    }
+
+    /// A closed surface's folds towards the eye are hidden and left out: a cube whose front face
+    /// is dented to its centre, seen from the side, has its rim on the silhouette and the dent's
+    /// inner folds not.
+    #[test]
+    fn a_closed_surfaces_folds_towards_the_eye_are_left_out() {
+        let (mut p, mut i) = cube();
+        // the +z face (the sixth quad) becomes four triangles to a centre pushed in
+        let front: Vec<u32> = i.drain(30..36).collect();
+        let corners = [front[0], front[1], front[2], front[5]];
+        let centre = p.len() as u32;
+        p.push(Vec3::new(0.0, 0.0, 0.5));
+        for k in 0..4 {
+            i.extend([corners[k], corners[(k + 1) % 4], centre]);
+        }
+        let mut edges = MeshEdges::new(0, &p, &i, false);
+        assert!(edges.closed);
+        let eye = Vec3::new(10.0, 0.0, 1.5);
+        let mut culled = Vec::new();
+        edges.silhouette(Mat4::IDENTITY, eye, false, &mut culled);
+        edges.closed = false;
+        let mut all = Vec::new();
+        edges.silhouette(Mat4::IDENTITY, eye, false, &mut all);
+        assert_eq!(all.len(), culled.len() + 2, "{all:?} vs {culled:?}");
+        // what is left out are the dent's own folds (both ends inside the front square)
+        let inner = |e: &EdgeInstance| e.a[2] < 0.99 || e.b[2] < 0.99;
+        assert_eq!(all.iter().filter(|e| inner(e)).count() - culled.iter().filter(|e| inner(e)).count(), 2);
     }
 
     /// The coverage is the box's area on the inner side, against a 256² grid of sub-pixels.
