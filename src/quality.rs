@@ -312,6 +312,14 @@ pub struct Settings {
     pub mesh_coverage: bool,
 }
 
+impl Settings {
+    /// `mesh_coverage` draws the silhouettes: only where the camera renders the frame itself,
+    /// one sample a pixel (src/render/targets.rs `silhouettes_apply`).
+    pub fn silhouettes_drawn(&self) -> bool {
+        self.mesh_coverage && self.msaa == 1 && self.supersample == 1 && self.resolution_scale >= 1.0
+    }
+}
+
 /// What frame.json records under `quality`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
@@ -458,7 +466,7 @@ impl Model {
             class.msaa4
         } else if analytic && f.sphere_coverage {
             class.coverage
-        } else if s.mesh_coverage {
+        } else if s.silhouettes_drawn() {
             class.one_ray * e.mesh_coverage
         } else if s.edge_aa {
             class.one_ray * e.edge_aa
@@ -543,7 +551,7 @@ impl Model {
             + pbr_mpx * c.ms_per_pbr_mpx
             + parallax_mpx * (c.ms_per_parallax_mpx + msaa4 * c.ms_per_parallax_mpx_msaa4)
             + if s.edge_aa { frame_mpx * c.ms_per_mpx_edge_aa } else { 0.0 }
-            + if s.mesh_coverage && s.msaa == 1 {
+            + if s.silhouettes_drawn() {
                 frame_mpx * c.ms_per_mpx_mesh_coverage + mesh_ktris(f, s) * c.ms_per_ktri_mesh_coverage
             } else {
                 0.0
@@ -694,6 +702,11 @@ pub fn candidates(f: &Features, fixed: &Settings, explicit: Explicit) -> Vec<Set
                         for (&irradiance_map, &(msaa, edge_aa, mesh_coverage)) in
                             map.iter().flat_map(|m| std::iter::repeat(m).zip(aa.iter()))
                         {
+                            // the silhouettes are drawn on the camera's own pixels only: with
+                            // supersampling the key would do nothing
+                            if mesh_coverage && supersample > 1 && !explicit.mesh_coverage {
+                                continue;
+                            }
                             all.push(Settings {
                                 msaa,
                                 edge_aa,

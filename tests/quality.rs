@@ -152,10 +152,12 @@ fn the_cheapest_within_the_budget_is_chosen() {
         let q = &p.quality;
         let f = &q.features;
         let all = grid(q);
-        // every knob open but those the edges keep (msaa, scale, exact): 2 supersample × 2
-        // taps × 3 cube × 3 capture × 2 diffuse methods × 3 ways of drawing the one-sample
-        // frame's edges (as they are, the edge filter, the meshes' silhouette coverage)
-        assert_eq!(all.len(), 216, "every knob should be open in this scene");
+        // every knob open but those the edges keep (msaa, scale, exact): 2 taps × 3 cube × 3
+        // capture × 2 diffuse methods × the ways of drawing the one-sample frame's edges — as
+        // they are, the edge filter, the meshes' silhouette coverage (not with 2 × 2
+        // supersampling, where it does nothing): 3 without supersampling and 2 with it
+        assert_eq!(all.len(), 36 * (3 + 2), "every knob should be open in this scene");
+        assert!(all.iter().all(|s| !s.mesh_coverage || s.supersample == 1));
         for s in all {
             let (e, t) = (m.error(f, &s), m.frame_ms(f, &s));
             if q.met {

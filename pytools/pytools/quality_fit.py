@@ -123,7 +123,7 @@ def object_edge_error(model: dict, f: dict, o: dict, s: dict) -> float:
         x = cls["msaa4"]
     elif analytic and f.get("sphere_coverage", False):
         x = cls["coverage"]
-    elif s.get("mesh_coverage"):
+    elif silhouettes_drawn(s):
         x = cls["one_ray"] * e.get("mesh_coverage", 1.0)
     else:
         x = cls["one_ray"] * (e.get("edge_aa", 1.0) if s.get("edge_aa") else 1.0)
@@ -168,12 +168,19 @@ def cost_features(f: dict, s: dict) -> list:
            * 1e-6 * ss2 if f.get("parallax_steps", 0) > 0 else 0.0)
     cap = (sum(6.0 * capture_size(o["capture_rule"], s["capture_step"] if o["mirror"] else 0) ** 2 * 1e-6
                for o in f["objects"] if o["capture_rule"] is not None) if f["moving"] else 0.0)
-    covered = bool(s.get("mesh_coverage")) and s["msaa"] == 1
+    covered = silhouettes_drawn(s)
     return [1.0, mpx, mpx * msaa4, mirror if s["reflection_taps"] == 4 else 0.0,
             sphere if s["exact_spheres"] else 0.0, cap,  # (captures: one sample, whatever msaa)
             frame_mpx if scale < 1.0 else 0.0, pbr, par, par * msaa4,
             frame_mpx if s.get("edge_aa") else 0.0,
             frame_mpx if covered else 0.0, mesh_ktris(f, s) if covered else 0.0]
+
+
+def silhouettes_drawn(s: dict) -> bool:
+    """Settings::silhouettes_drawn: `mesh_coverage` at one sample a pixel, on the camera's own
+    pixels (no supersampling, full resolution)."""
+    return (bool(s.get("mesh_coverage")) and s["msaa"] == 1 and s["supersample"] == 1
+            and s["resolution_scale"] >= 1.0)
 
 
 def mesh_ktris(f: dict, s: dict) -> float:
