@@ -219,6 +219,69 @@ fn mesh_silhouettes_are_drawn_by_their_coverage() {
     assert_eq!(a.rgba, b.rgba);
 }
 
+/// A box's creases (edges between two faces that both face the eye, meeting at more than
+/// `CREASE_DEG`) are drawn by their coverage too: seen corner-on under one directional light
+/// its three faces shade apart, and on the pixels inside its outline that one sample a pixel
+/// gets more than 1 % off a 4 × 4-supersampled render, the coverage comes closer than half the
+/// one-sample error.
+#[test]
+fn mesh_creases_are_drawn_by_their_coverage() {
+    let gpu = gpu();
+    let box_scene = |render: &str| {
+        format!(
+            r#"
+[camera]
+position = [2.2, 1.7, 2.9]
+look_at = [0.0, 0.0, 0.0]
+fov_y_deg = 30.0
+width = 96
+height = 96
+[probe]
+color = [0.0, 0.0, 0.0]
+[render]
+quality = "manual"
+{render}
+[[lights]]
+kind = "directional"
+direction = [-0.3, -0.55, -0.78]
+color = [3.0, 3.0, 3.0]
+[[objects]]
+shape = "gltf"
+path = "{}"
+"#,
+            asset("models/Box.glb").display()
+        )
+    };
+    let (_, one) = render_toml(&gpu, "aa-crease-off", &box_scene("msaa = 1"));
+    let (_, cov) = render_toml(&gpu, "aa-crease-on", &box_scene("msaa = 1\nmesh_coverage = true"));
+    let (_, reference) = render_toml(&gpu, "aa-crease-ref", &box_scene("msaa = 1\nsupersample = 4"));
+    let w = one.width as usize;
+    let lum = |f: &ibl::session::Frame, i: usize| luminance(rgb(f.rgba[i]));
+    // inside the outline: the pixel and its 8 neighbours are the box's in every render
+    let inside = |i: usize| {
+        let (x, y) = (i % w, i / w);
+        x > 0 && y > 0 && x + 1 < w && y + 1 < one.height as usize && {
+            (0..9).all(|k| {
+                let j = (y + k / 3 - 1) * w + (x + k % 3 - 1);
+                [&one, &cov, &reference].iter().all(|f| lum(f, j) > 1e-3)
+            })
+        }
+    };
+    let (mut before, mut after, mut n) = (0.0, 0.0, 0);
+    for i in (0..one.rgba.len()).filter(|&i| inside(i)) {
+        let want = lum(&reference, i);
+        let e1 = (lum(&one, i) - want).abs() / want;
+        if e1 > 0.01 {
+            before += e1;
+            after += (lum(&cov, i) - want).abs() / want;
+            n += 1;
+        }
+    }
+    eprintln!("crease pixels {n}: one sample {:.4}, coverage {:.4}", before / n as f32, after / n as f32);
+    assert!(n >= 20, "the creases cross {n} pixels");
+    assert!(after < 0.5 * before, "coverage {after} against one sample {before} over {n} pixels");
+}
+
 /// One sample a pixel with the sphere's analytic coverage (the default at `msaa = 1`) against
 /// one ray a pixel and against 4× MSAA, on the black sphere's silhouette and on the mirror
 /// sphere: the coverage does what MSAA does on the edge, and the rest of the sphere is unchanged

@@ -24,7 +24,14 @@ struct Edge {
     faces: [(Vec3, Vec3); 2],
     /// A boundary edge has one face.
     boundary: bool,
+    /// Its two faces meet at more than [`CREASE_DEG`]: where both face the eye, the edge is a
+    /// crease whose two sides shade apart.
+    crease: bool,
 }
+
+/// The angle between two faces' normals from which their edge is a crease that the pass draws
+/// where both face the eye.
+pub const CREASE_DEG: f32 = 40.0;
 
 /// The edges of one draw.
 pub struct MeshEdges {
@@ -89,7 +96,11 @@ impl MeshEdges {
         let mut edges: Vec<(&(u32, u32), Edge)> = by_edge
             .iter()
             .filter(|(_, e)| e.3 <= 2)
-            .map(|(k, &(a, b, faces, count))| (k, Edge { a, b, faces, boundary: count == 1 }))
+            .map(|(k, &(a, b, faces, count))| {
+                let crease =
+                    count == 2 && faces[0].0.normalize().dot(faces[1].0.normalize()) < CREASE_DEG.to_radians().cos();
+                (k, Edge { a, b, faces, boundary: count == 1, crease })
+            })
             .collect();
         // the hash map's order is not the same every run: the draw order of overlapping quads is
         edges.sort_by_key(|(k, _)| **k);
@@ -136,6 +147,9 @@ impl MeshEdges {
                 let pair = match (f0, f1) {
                     (true, false) => Some((e.faces[0], e.faces[1])),
                     (false, true) => Some((e.faces[1], e.faces[0])),
+                    // a crease seen from the front: face 0's side is the "inside", and its
+                    // own third vertex stands for the far one (in its plane: never culled)
+                    (true, true) if e.crease => Some((e.faces[0], e.faces[0])),
                     _ => None,
                 };
                 // On a closed surface a fold whose back face rises in front of the front face's
@@ -381,7 +395,8 @@ mod tests {
 
     /// A closed cube has 18 edges (12 and the 6 diagonals) and no boundary; seen along an axis
     /// its silhouette is the 4 edges of the square facing the eye, along a diagonal the 6 of a
-    /// hexagon; an open square's silhouette is its border from either side.
+    /// hexagon and the 3 creases between the faces it sees (the faces' diagonals are flat:
+    /// no crease); an open square's silhouette is its border from either side.
     #[test]
     fn the_silhouette_is_where_a_front_face_meets_a_back_face() {
         let (p, i) = cube();
@@ -398,10 +413,11 @@ mod tests {
         // from afar along z the faces ±x, ±y are edge-on: the eye at finite distance sees them as
         // turned away, so the outline is the front square's
         assert_eq!(front.len(), 4, "{front:?}");
-        assert_eq!(count(Vec3::splat(10.0), Mat4::IDENTITY).len(), 6);
+        assert_eq!(count(Vec3::splat(10.0), Mat4::IDENTITY).len(), 6 + 3);
+        assert_eq!(edges.edges.iter().filter(|e| e.crease).count(), 12);
         // moved and mirrored, the same (the test is made in the rest pose)
         let moved = Mat4::from_translation(Vec3::new(5.0, 0.0, 0.0)) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0));
-        assert_eq!(count(Vec3::new(5.0, 0.0, 10.0) + Vec3::splat(10.0), moved).len(), 6);
+        assert_eq!(count(Vec3::new(5.0, 0.0, 10.0) + Vec3::splat(10.0), moved).len(), 6 + 3);
         // the third vertex is on the mesh's side of the edge
         for e in count(Vec3::splat(10.0), Mat4::IDENTITY) {
             let c = Vec3::from_slice(&e.c[..3]);
