@@ -206,6 +206,9 @@ pub struct SilhouettePass {
     capacity: usize,
     count: u32,
     scratch: Vec<EdgeInstance>,
+    /// What the last silhouette was found for (the uniform's bytes and the meshes' transforms):
+    /// a still frame finds and uploads it once.
+    seen: (SilhouetteUniform, Vec<Mat4>),
     uniform: wgpu::Buffer,
     pipeline: wgpu::RenderPipeline,
     bind: wgpu::BindGroup,
@@ -290,6 +293,7 @@ impl SilhouettePass {
             capacity,
             count: 0,
             scratch: Vec::new(),
+            seen: (bytemuck::Zeroable::zeroed(), Vec::new()),
             uniform,
             pipeline,
             bind,
@@ -300,7 +304,16 @@ impl SilhouettePass {
     pub fn update(&mut self, queue: &wgpu::Queue, camera: &crate::scene::Camera, models: &[Mat4]) {
         let ortho = camera.ortho_half_height.is_some();
         let eye = if ortho { -camera.forward() } else { camera.position };
-        // (the uniform's depth reading follows the camera's projection)
+        let u = SilhouetteUniform {
+            view_proj: (camera.proj() * camera.view()).to_cols_array_2d(),
+            size: [camera.width as f32, camera.height as f32, DEPTH_TOLERANCE, 0.0],
+            depth: [camera.near, camera.far, ortho as u32 as f32, 0.0],
+        };
+        let moved = self.meshes.iter().any(|m| self.seen.1.get(m.object) != Some(&models[m.object]));
+        if !moved && bytemuck::bytes_of(&self.seen.0) == bytemuck::bytes_of(&u) {
+            return;
+        }
+        self.seen = (u, models.to_vec());
         self.scratch.clear();
         for m in &self.meshes {
             m.silhouette(models[m.object], eye, ortho, &mut self.scratch);
@@ -310,17 +323,7 @@ impl SilhouettePass {
         if !self.scratch.is_empty() {
             queue.write_buffer(&self.instances, 0, bytemuck::cast_slice(&self.scratch));
         }
-        let u = SilhouetteUniform {
-            view_proj: (camera.proj() * camera.view()).to_cols_array_2d(),
-            size: [camera.width as f32, camera.height as f32, DEPTH_TOLERANCE, 0.0],
-            depth: [camera.near, camera.far, ortho as u32 as f32, 0.0],
-        };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
-    }
-
-    /// How many silhouette edges this frame draws.
-    pub fn edges(&self) -> u32 {
-        self.count
     }
 
     /// The frame is `input`, then the silhouette's quads mix its edge pixels.
