@@ -715,7 +715,8 @@ fn shade_pbr(p: vec3<f32>, pt: SurfacePoint, r_dx: vec3<f32>, r_dy: vec3<f32>, o
 
 // ---- per-pixel (Phong shading) ----
 struct VsOut {
-    @builtin(position) clip: vec4<f32>,
+    // invariant: the depth prepass and the shading pass must compute the same depth
+    @builtin(position) @invariant clip: vec4<f32>,
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) occlusion: f32,
@@ -992,4 +993,10 @@ fn fs_gouraud(in: VsLitOut) -> @location(0) vec4<f32> {
 @fragment
 fn fs_flat(in: VsFlatOut) -> @location(0) vec4<f32> {
     return vec4<f32>(in.color, target_alpha(1.0, false, in.clip));
+}
+
+// The depth prepass (src/render/pipelines.rs `prepassed`): depth only, no colour written.
+@fragment
+fn fs_depth() -> @location(0) vec4<f32> {
+    return vec4<f32>(0.0);
 }

@@ -537,21 +537,27 @@ impl Renderer {
         pass.set_bind_group(0, &self.slots.frame_bind, &[frame_slot * SLOT as u32]);
         pass.set_vertex_buffer(0, self.geometry.vertices.slice(..));
         pass.set_index_buffer(self.geometry.indices.slice(..), wgpu::IndexFormat::Uint32);
-        let draw = |pass: &mut wgpu::RenderPass<'a>, i: usize| {
+        let draw = |pass: &mut wgpu::RenderPass<'a>, i: usize, pipeline: &'a wgpu::RenderPipeline| {
             let d = &self.geometry.draws[i];
             if Some(d.object) == skip_object || visible.is_some_and(|v| !v[d.object]) {
                 return; // an object does not see itself in its own capture, nor a face what is outside it
             }
-            pass.set_pipeline(pipes.forward(d.pipeline));
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(1, &self.slots.object_bind, &[i as u32 * SLOT as u32]);
             pass.set_bind_group(2, self.env_for(d, env_buffers, frame_slot > 0), &[]);
             pass.set_bind_group(3, self.surfaces.bind(d.surface), &[]);
             let batch = if frame_slot > 0 { &d.capture_batch } else { &d.batch };
             pass.draw_indexed(batch.first_index..batch.first_index + batch.index_count, batch.base_vertex, 0..1);
         };
+        // the opaque draws' depth first where it pays (pipelines::prepassed), then their shading
+        for (i, d) in self.geometry.draws.iter().enumerate() {
+            if let Some(prepass) = pipes.prepass(d.pipeline) {
+                draw(pass, i, prepass);
+            }
+        }
         for (i, d) in self.geometry.draws.iter().enumerate() {
             if !pipes.late(d.pipeline) {
-                draw(pass, i);
+                draw(pass, i, pipes.forward(d.pipeline));
             }
         }
         // the distant scene behind everything opaque (depth test at the far plane)
@@ -562,7 +568,7 @@ impl Renderer {
         pass.draw(0..3, 0..1);
         // then what is blended over it, back to front
         for &i in self.blend_order.iter().filter(|&&i| pipes.late(self.geometry.draws[i].pipeline)) {
-            draw(pass, i);
+            draw(pass, i, pipes.forward(self.geometry.draws[i].pipeline));
         }
     }
 

@@ -229,6 +229,7 @@ pub struct PipelineKey {
 /// one target.
 pub struct PassPipelines {
     forward: Vec<(PipelineKey, wgpu::RenderPipeline)>,
+    prepass: Vec<(PipelineKey, wgpu::RenderPipeline)>,
     pub background: wgpu::RenderPipeline,
     /// Exact spheres and planes blend their analytic coverage: they are drawn after the background, with
     /// the blended draws, back to front ([`PassPipelines::late`]).
@@ -241,11 +242,28 @@ impl PassPipelines {
         &self.forward.iter().find(|(k, _)| *k == key).expect("a pipeline is built for every draw's key").1
     }
 
+    /// The depth-only pipeline drawn for `key` before the shading pass, if it has one
+    /// ([`prepassed`]).
+    pub fn prepass(&self, key: PipelineKey) -> Option<&wgpu::RenderPipeline> {
+        self.prepass.iter().find(|(k, _)| *k == key).map(|p| &p.1)
+    }
+
     /// A draw of `key` comes after the background, back to front: it blends over what is behind
     /// it (glTF BLEND, or an exact sphere's coverage).
     pub fn late(&self, key: PipelineKey) -> bool {
         key.blend || (self.coverage && (key.variant.is_sphere() || key.plane))
     }
+}
+
+/// Does a draw of `key` get a depth prepass: its depth drawn first by a depth-only pipeline, so
+/// that the shading pass shades each pixel once, not every surface the rasteriser meets on the
+/// way (the helmet's forward pass about 10 % faster, docs/benchmarks.md, "The depth prepass"). Only
+/// opaque `pbr` meshes shaded per pixel in the camera's pass: theirs is the costly fragment
+/// shader; a cheap one costs less than drawing its depth twice; exact spheres and planes write
+/// their own depth or coverage, masked and blended surfaces are not opaque where they draw, and
+/// a capture face's few texels are not worth a second draw.
+pub fn prepassed(key: PipelineKey, mirrored: bool) -> bool {
+    !mirrored && key.variant.is_phong() && key.lighting == LightingModel::Pbr && !key.plane && !key.blend && !key.mask
 }
 
 /// What every forward pipeline of a pass is specialised by (WGSL `override` constants).
@@ -355,7 +373,12 @@ impl PassPipelines {
                         buffers: &[Some(GpuVertex::layout())],
                     },
                     primitive: wgpu::PrimitiveState { cull_mode, front_face, ..Default::default() },
-                    depth_stencil: Some(depth(!key.blend, wgpu::CompareFunction::Less)),
+                    // after the prepass the depth is there: shade only the fragment that wrote it
+                    depth_stencil: Some(if prepassed(key, mirrored) {
+                        depth(false, wgpu::CompareFunction::LessEqual)
+                    } else {
+                        depth(!key.blend, wgpu::CompareFunction::Less)
+                    }),
                     multisample,
                     fragment: Some(wgpu::FragmentState {
                         module: &forward_module,
@@ -418,6 +441,7 @@ impl PassPipelines {
             },
         );
         let mut forward_pipes: Vec<(PipelineKey, wgpu::RenderPipeline)> = Vec::new();
+        let mut prepass_pipes: Vec<(PipelineKey, wgpu::RenderPipeline)> = Vec::new();
         for &key in keys {
             if forward_pipes.iter().any(|(k, _)| *k == key) {
                 continue;
@@ -438,7 +462,72 @@ impl PassPipelines {
                 ForwardVariant::SphereGlossy => ("vs_main", sphere, (true, true)),
             };
             forward_pipes.push((key, forward(vs, fs, &constants(mirror, key), key)));
+            if prepassed(key, mirrored) {
+                let cull_mode = if key.double_sided { None } else { Some(wgpu::Face::Back) };
+                let c = constants(mirror, key);
+                let pipe = crate::gpu::cache::render_pipeline(
+                    gpu,
+                    &wgpu::RenderPipelineDescriptor {
+                        label: Some("depth prepass"),
+                        layout: Some(&forward_layout),
+                        vertex: wgpu::VertexState {
+                            module: &forward_module,
+                            entry_point: Some(vs),
+                            compilation_options: wgpu::PipelineCompilationOptions {
+                                constants: &c,
+                                ..Default::default()
+                            },
+                            buffers: &[Some(GpuVertex::layout())],
+                        },
+                        primitive: wgpu::PrimitiveState { cull_mode, front_face, ..Default::default() },
+                        depth_stencil: Some(depth(true, wgpu::CompareFunction::Less)),
+                        multisample,
+                        fragment: Some(wgpu::FragmentState {
+                            module: &forward_module,
+                            entry_point: Some("fs_depth"),
+                            compilation_options: wgpu::PipelineCompilationOptions {
+                                constants: &c,
+                                ..Default::default()
+                            },
+                            targets: &[Some(wgpu::ColorTargetState {
+                                format: target,
+                                blend: None,
+                                write_mask: wgpu::ColorWrites::empty(),
+                            })],
+                        }),
+                        multiview_mask: None,
+                        cache: None,
+                    },
+                );
+                prepass_pipes.push((key, pipe));
+            }
         }
-        PassPipelines { forward: forward_pipes, background, coverage }
+        PassPipelines { forward: forward_pipes, prepass: prepass_pipes, background, coverage }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn key(variant: ForwardVariant, lighting: LightingModel) -> PipelineKey {
+        PipelineKey { variant, lighting, plane: false, double_sided: false, blend: false, mask: false, textures: 0 }
+    }
+
+    /// The prepass is drawn only where its depth is the shading pass's and the shading is costly.
+    #[test]
+    fn only_opaque_pbr_meshes_of_the_camera_get_a_depth_prepass() {
+        let pbr = key(ForwardVariant::Phong, LightingModel::Pbr);
+        assert!(prepassed(pbr, false));
+        assert!(!prepassed(pbr, true), "capture faces");
+        assert!(!prepassed(PipelineKey { blend: true, ..pbr }, false), "blended");
+        assert!(!prepassed(PipelineKey { mask: true, ..pbr }, false), "masked: the cutoff discards");
+        assert!(!prepassed(PipelineKey { plane: true, ..pbr }, false), "a plane's coverage");
+        assert!(
+            !prepassed(key(ForwardVariant::Sphere, LightingModel::Pbr), false),
+            "exact spheres write their own depth"
+        );
+        assert!(!prepassed(key(ForwardVariant::Gouraud, LightingModel::Pbr), false), "per-vertex shading");
+        assert!(!prepassed(key(ForwardVariant::Phong, LightingModel::Lambert), false), "a cheap shader");
     }
 }
