@@ -14,8 +14,11 @@
 # Ours is measured twice: as the scene file asks (its [render] and [post] and their defaults:
 # on assets/dynamic.toml one sample a pixel with the spheres' and the floor's analytic coverage,
 # docs/antialiasing.md) and with the peer's anti-aliasing, none
-# (`--set render.msaa=1 --set render.sphere_coverage=false`). Prints the ratios ours / theirs. Sets up pygfx in .venv-peer and
-# filly in .venv-filly (pinned versions) and builds ibl when missing.
+# (`--set render.msaa=1 --set render.sphere_coverage=false`); and a third time at the pygfx peer's
+# work: no anti-aliasing, no post chain but the tone map (no bloom, no vignette) and a static
+# environment (every object's `capture = false`: no live capture, no distance correction).
+# Prints the ratios ours / theirs. Sets up pygfx in .venv-peer and filly in .venv-filly (pinned
+# versions) and builds ibl when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scene=assets/dynamic.toml
@@ -46,11 +49,23 @@ if ! .venv-filly/bin/python -c 'import filly' >/dev/null 2>&1; then
 fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+noaa=(--set render.msaa=1 --set render.sphere_coverage=false)
+# the pygfx peer's work: also no bloom or vignette, and every object without its live capture
+mapfile -t peer_work < <(python3 - "$scene" <<'PY'
+import sys, tomllib
+for a in ("render.msaa=1", "render.sphere_coverage=false", "post.bloom=false", "post.vignette=0"):
+    print("--set"); print(a)
+for i, _ in enumerate(tomllib.load(open(sys.argv[1], "rb")).get("objects", [])):
+    print("--set"); print(f"objects[{i}].capture=false")
+PY
+)
 for r in $(seq 1 "$rounds"); do
   echo "peer-bench: round $r/$rounds" >&2
   "$ibl" bench "$scene" --frames "$frames" --width "$width" --height "$height" --json "$tmp/ours_$r.json" >/dev/null
-  "$ibl" bench "$scene" --frames "$frames" --width "$width" --height "$height" --set render.msaa=1 \
-    --set render.sphere_coverage=false --json "$tmp/ours_noaa_$r.json" >/dev/null
+  "$ibl" bench "$scene" --frames "$frames" --width "$width" --height "$height" "${noaa[@]}" \
+    --json "$tmp/ours_noaa_$r.json" >/dev/null
+  "$ibl" bench "$scene" --frames "$frames" --width "$width" --height "$height" "${peer_work[@]}" \
+    --json "$tmp/ours_peer_work_$r.json" >/dev/null
   .venv-peer/bin/python scripts/peer_pygfx.py "$scene" --frames "$frames" --width "$width" --height "$height" \
     > "$tmp/theirs_$r.json" 2>/dev/null
   .venv-filly/bin/python scripts/peer_filly_scene.py "$scene" --frames "$frames" --width "$width" --height "$height" \
@@ -68,30 +83,34 @@ def med(kind, key="frame_ms_median"):
     return statistics.median(value(r) for r in runs), runs[0]
 ours, o = med("ours")
 noaa, _ = med("ours_noaa")
+peer_work, _ = med("ours_peer_work")
 theirs, t = med("theirs")
 fil, f = med("filament")
 fil_noaa, _ = med("filament_noaa")
-cpu = {k: med(k, "cpu")[0] for k in ("ours", "ours_noaa", "theirs", "filament", "filament_noaa")}
+cpu = {k: med(k, "cpu")[0] for k in ("ours", "ours_noaa", "ours_peer_work", "theirs", "filament", "filament_noaa")}
 rep = {
     "scene": o["scene"], "width": o["width"], "height": o["height"], "frames": o["frames"], "rounds": rounds,
     "adapter": o["adapter"]["name"], "peer": t["peer"], "peer2": f["peer"],
-    "ours_ms": ours, "ours_no_aa_ms": noaa, "theirs_ms": theirs,
-    "ratio": ours / theirs, "ratio_no_aa": noaa / theirs,
+    "ours_ms": ours, "ours_no_aa_ms": noaa, "ours_peer_work_ms": peer_work, "theirs_ms": theirs,
+    "ratio": ours / theirs, "ratio_no_aa": noaa / theirs, "ratio_peer_work": peer_work / theirs,
     "filament_ms": fil, "filament_no_aa_ms": fil_noaa,
     "ratio_filament": ours / fil, "ratio_filament_no_aa": noaa / fil_noaa,
     "cpu_ms": cpu,
     "cpu_ratio_filament": cpu["ours"] / cpu["filament"], "cpu_ratio_filament_no_aa": cpu["ours_noaa"] / cpu["filament_noaa"],
     "cpu_ratio_pygfx_no_aa": cpu["ours_noaa"] / cpu["theirs"],
+    "cpu_ratio_pygfx_peer_work": cpu["ours_peer_work"] / cpu["theirs"],
 }
 print(f"{rep['scene']} at {rep['width']}x{rep['height']} on {rep['adapter']}, median of {rounds} rounds x {rep['frames']} frames")
 print(f"{'':32} {'wall':>9} {'cpu':>9}")
 print(f"  ours, as the scene asks      {ours:7.1f} ms {cpu['ours']:7.1f} ms")
 print(f"  ours, no anti-aliasing       {noaa:7.1f} ms {cpu['ours_noaa']:7.1f} ms")
+print(f"  ours at pygfx's work         {peer_work:7.1f} ms {cpu['ours_peer_work']:7.1f} ms")
 print(f"  pygfx (static env, no post, no AA) {theirs:7.1f} ms {cpu['theirs']:7.1f} ms")
 print(f"  Filament, 4x MSAA            {fil:7.1f} ms {cpu['filament']:7.1f} ms")
 print(f"  Filament, no AA              {fil_noaa:7.1f} ms {cpu['filament_noaa']:7.1f} ms")
-print(f"  ours / pygfx: {rep['ratio']:.2f} as asked, {rep['ratio_no_aa']:.2f} without AA (wall); "
-      f"{rep['cpu_ratio_pygfx_no_aa']:.2f} without AA (cpu)")
+print(f"  ours / pygfx: {rep['ratio']:.2f} as asked, {rep['ratio_no_aa']:.2f} without AA, "
+      f"{rep['ratio_peer_work']:.2f} at its work (wall); {rep['cpu_ratio_pygfx_no_aa']:.2f} without AA, "
+      f"{rep['cpu_ratio_pygfx_peer_work']:.2f} at its work (cpu)")
 print(f"  ours / Filament: {rep['ratio_filament']:.2f} as asked against its 4x MSAA, {rep['ratio_filament_no_aa']:.2f} without AA (wall); "
       f"{rep['cpu_ratio_filament']:.2f} and {rep['cpu_ratio_filament_no_aa']:.2f} (cpu)")
 if out:

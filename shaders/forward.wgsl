@@ -400,8 +400,11 @@ fn glossy_radiance(r: vec3<f32>, n: f32, r_dx: vec3<f32>, r_dy: vec3<f32>) -> ve
 //    behind something meets what the capture does not hold: w = 1 says so, and a mirror reads
 //    the static probe along r there (the lobes of glossy and pbr lookups keep r).
 // What c cannot see (the far side of a neighbour) the ray cannot hit (docs/reflections.md,
-// "Where it fails"). One lookup in one loop, branch-free, no exit: lavapipe of Mesa 22.3
-// crashed on searches with a second lookup site, an inner loop, a `break` or a `return`.
+// "Where it fails"). One lookup in one loop, branch-free: lavapipe of Mesa 22.3 crashed on
+// searches with a second lookup site, an inner loop, a `break` or a `return`. The loop's own
+// condition ends it once the lane is done (a hit, or every step taken without a bracket to
+// narrow): llvmpipe leaves a loop when no lane of the group is left in it, which saved 12 % of
+// the dynamic scene's forward pass (docs/benchmarks.md, "The distance correction's search").
 const PARALLAX_BISECTIONS: u32 = 4u;
 
 fn parallax_dir(x: vec3<f32>, r: vec3<f32>) -> vec4<f32> {
@@ -421,10 +424,10 @@ fn parallax_dir(x: vec3<f32>, r: vec3<f32>) -> vec4<f32> {
     var met = 0.0;          // 1: a sign change was met
     var done = 0.0;         // 1: a hit, at t_hit
     var t_hit = 0.0;
-    for (var i = 0u; i < PARALLAX_STEPS + 1u + 2u * PARALLAX_BISECTIONS; i++) {
+    let last_a = 1.0 - da / 256.0;
+    for (var i = 0u; i < PARALLAX_STEPS + 1u + 2u * PARALLAX_BISECTIONS && done == 0.0 && (halving > 0.0 || a < last_a); i++) {
         let narrowing = halving > 0.0;
         // N steps, then one far out (a → 1, t ~ 2300 s): whether c sees past the ray's end
-        let last_a = 1.0 - da / 256.0;
         let a_next = select(a + da, last_a, a + da > 1.0 - 0.5 * da);
         let steps_left = a < last_a;
         let live = done == 0.0 && (narrowing || steps_left);
