@@ -5,6 +5,10 @@
 // The first step reads each frame pixel once (4 loads per texel of R_1): on llvmpipe a texel
 // load costs ~3 ns, and the 13-tap filter on the full frame (36 loads per texel) cost 25 ms.
 
+// R_1 is read only by automatic exposure and stage dumps; a bloom alone needs B_1 (fixed when the
+// pipeline is built: the store is 2 ms a frame at 1280x720 on llvmpipe).
+override STORE_REDUCED: bool = true;
+
 struct Level {
     threshold: f32,
     knee: f32,
@@ -61,7 +65,7 @@ fn first(@builtin(global_invocation_id) id: vec3<u32>) {
     let f11 = firewall(t11);
     let w = vec4<f32>(karis_weight(f00), karis_weight(f10), karis_weight(f01), karis_weight(f11));
     let r1 = (w.x * f00 + w.y * f10 + w.z * f01 + w.w * f11) / (w.x + w.y + w.z + w.w);
-    textureStore(dst, id.xy, vec4<f32>(r1, 1.0));
+    if (STORE_REDUCED) { textureStore(dst, id.xy, vec4<f32>(r1, 1.0)); }
     // soft-knee bright pass in luminance
     let y = luminance(r1);
     let knee = level.knee * level.threshold + 1e-5;

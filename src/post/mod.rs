@@ -166,6 +166,17 @@ pub struct PostChain {
 }
 
 fn pipeline(gpu: &crate::gpu::Gpu, format: wgpu::TextureFormat, name: &str, entry: &str) -> wgpu::ComputePipeline {
+    pipeline_with(gpu, format, name, entry, &[])
+}
+
+/// [`pipeline`] with its WGSL `override` constants set.
+fn pipeline_with(
+    gpu: &crate::gpu::Gpu,
+    format: wgpu::TextureFormat,
+    name: &str,
+    entry: &str,
+    constants: &[(&str, f64)],
+) -> wgpu::ComputePipeline {
     let module = shader_module_unchecked(gpu, name, format);
     crate::gpu::cache::compute_pipeline(
         gpu,
@@ -174,7 +185,7 @@ fn pipeline(gpu: &crate::gpu::Gpu, format: wgpu::TextureFormat, name: &str, entr
             layout: None,
             module: &module,
             entry_point: Some(entry),
-            compilation_options: Default::default(),
+            compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
             cache: None,
         },
     )

@@ -2,7 +2,7 @@
 //! reduce R_1 with its bright pass B_1 and the non-finite count in one dispatch, then the levels
 //! of both chains, each from the one before.
 
-use super::{entries, pipeline, storage, uniform, Build, Chain, Dispatch};
+use super::{entries, pipeline, pipeline_with, storage, uniform, Build, Chain, Dispatch};
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -30,7 +30,10 @@ impl ReducePass {
     /// `hdr`: the frame, read with textureLoad.
     pub(super) fn new(b: &Build, hdr: &wgpu::TextureView) -> ReducePass {
         let device = &b.gpu.device;
-        let first = pipeline(b.gpu, b.format, "post_reduce", "first");
+        // R_1 itself only for automatic exposure and dumps (bloom reads B_1)
+        let store_reduced = super::exposure::runs_exposure(b.settings, b.dump);
+        let first =
+            pipeline_with(b.gpu, b.format, "post_reduce", "first", &[("STORE_REDUCED", store_reduced as u32 as f64)]);
         let down = pipeline(b.gpu, b.format, "post_reduce", "down");
         let reduce = b.chain("post reduce");
         let bright = b.chain("post bright");
