@@ -238,7 +238,11 @@ pub fn install_signal_cleanup() {
                 if libc::sigwait(&set.0, &mut sig) == 0 {
                     abandon_temps();
                     eprintln!("error: interrupted by signal {sig}: temporary files removed, no frame written");
-                    std::process::exit(128 + sig);
+                    // _exit, not exit: exit's atexit handlers tear down the driver (llvmpipe's
+                    // threads, LLVM) while the render thread may still be using it, which can
+                    // crash the exit itself; there is nothing left to flush (stderr is
+                    // unbuffered, the temporary files are gone).
+                    libc::_exit(128 + sig);
                 }
             })
             .ok();
