@@ -27,6 +27,9 @@ struct Edge {
     /// Its two faces meet at more than [`CREASE_DEG`]: where both face the eye, the edge is a
     /// crease whose two sides shade apart.
     crease: bool,
+    /// Every edge of its connected part of the mesh has two faces: a closed surface, whose
+    /// silhouette edges that fold towards the eye are hidden (see `silhouette`).
+    closed: bool,
 }
 
 /// The angle between two faces' normals from which their edge is a crease that the pass draws
@@ -40,9 +43,6 @@ pub struct MeshEdges {
     edges: Vec<Edge>,
     /// Both sides of every face are drawn: only the boundary is a silhouette.
     double_sided: bool,
-    /// Every edge has two faces: a closed surface, whose silhouette edges that fold towards the
-    /// eye are hidden (see `silhouette`).
-    closed: bool,
 }
 
 /// A silhouette edge as the pass draws it, world space: the edge a–b and the third vertex c of
@@ -93,19 +93,40 @@ impl MeshEdges {
                 e.3 += 1;
             }
         }
+        // the mesh's connected parts (union-find over the welded vertices); a part is open if
+        // any of its edges has one face or more than two
+        let mut parent: Vec<u32> = (0..weld.len() as u32).collect();
+        fn root(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                parent[i as usize] = parent[parent[i as usize] as usize];
+                i = parent[i as usize];
+            }
+            i
+        }
+        for &(i, j) in by_edge.keys() {
+            let (ri, rj) = (root(&mut parent, i), root(&mut parent, j));
+            parent[ri.max(rj) as usize] = ri.min(rj);
+        }
+        let mut open = vec![false; weld.len()];
+        for (&(i, _), e) in &by_edge {
+            if e.3 != 2 {
+                let r = root(&mut parent, i);
+                open[r as usize] = true;
+            }
+        }
         let mut edges: Vec<(&(u32, u32), Edge)> = by_edge
             .iter()
             .filter(|(_, e)| e.3 <= 2)
             .map(|(k, &(a, b, faces, count))| {
                 let crease =
                     count == 2 && faces[0].0.normalize().dot(faces[1].0.normalize()) < CREASE_DEG.to_radians().cos();
-                (k, Edge { a, b, faces, boundary: count == 1, crease })
+                let closed = !open[root(&mut parent, k.0) as usize];
+                (k, Edge { a, b, faces, boundary: count == 1, crease, closed })
             })
             .collect();
         // the hash map's order is not the same every run: the draw order of overlapping quads is
         edges.sort_by_key(|(k, _)| **k);
-        let closed = !edges.is_empty() && edges.iter().all(|(_, e)| !e.boundary);
-        MeshEdges { object, edges: edges.into_iter().map(|(_, e)| e).collect(), double_sided, closed }
+        MeshEdges { object, edges: edges.into_iter().map(|(_, e)| e).collect(), double_sided }
     }
 
     /// How many edges the mesh has (an upper bound on its silhouette's).
@@ -155,8 +176,9 @@ impl MeshEdges {
                 // On a closed surface a fold whose back face rises in front of the front face's
                 // plane is hidden by the surface itself (the back face is culled, and what the
                 // ray crossed to reach it faces the eye): only the convex folds can be seen.
-                // (The pass would find them hidden too; culling them here saves their quads.)
-                pair.filter(|((n, _), (_, far))| !self.closed || n.dot(*far - e.a) <= 0.0).map(|(f, _)| f.1)
+                // That holds for each closed part of a mesh whatever its other parts are. (The
+                // pass would find them hidden too; culling them here saves their quads.)
+                pair.filter(|((n, _), (_, far))| !e.closed || n.dot(*far - e.a) <= 0.0).map(|(f, _)| f.1)
             };
             if let Some(c) = front {
                 out.push(EdgeInstance { a: world(e.a), b: world(e.b), c: world(c) });
@@ -411,7 +433,7 @@ mod tests {
             edges.silhouette(model, eye, false, &mut out);
             out
         };
-        assert!(edges.closed);
+        assert!(edges.edges.iter().all(|e| e.closed));
         let front = count(Vec3::new(0.0, 0.0, 10.0), Mat4::IDENTITY);
         // from afar along z the faces ±x, ±y are edge-on: the eye at finite distance sees them as
         // turned away, so the outline is the front square's
@@ -438,8 +460,7 @@ mod tests {
     /// A closed surface's folds towards the eye are hidden and left out: a cube whose front face
     /// is dented to its centre, seen from the side, has its rim on the silhouette and the dent's
     /// inner folds not.
-    #[test]
-    fn a_closed_surfaces_folds_towards_the_eye_are_left_out() {
+    fn dented_cube() -> (Vec<Vec3>, Vec<u32>) {
         let (mut p, mut i) = cube();
         // the +z face (the sixth quad) becomes four triangles to a centre pushed in
         let front: Vec<u32> = i.drain(30..36).collect();
@@ -449,18 +470,46 @@ mod tests {
         for k in 0..4 {
             i.extend([corners[k], corners[(k + 1) % 4], centre]);
         }
+        (p, i)
+    }
+
+    #[test]
+    fn a_closed_surfaces_folds_towards_the_eye_are_left_out() {
+        let (p, i) = dented_cube();
         let mut edges = MeshEdges::new(0, &p, &i, false);
-        assert!(edges.closed);
+        assert!(edges.edges.iter().all(|e| e.closed));
         let eye = Vec3::new(10.0, 0.0, 1.5);
         let mut culled = Vec::new();
         edges.silhouette(Mat4::IDENTITY, eye, false, &mut culled);
-        edges.closed = false;
+        edges.edges.iter_mut().for_each(|e| e.closed = false);
         let mut all = Vec::new();
         edges.silhouette(Mat4::IDENTITY, eye, false, &mut all);
         assert_eq!(all.len(), culled.len() + 2, "{all:?} vs {culled:?}");
         // what is left out are the dent's own folds (both ends inside the front square)
         let inner = |e: &EdgeInstance| e.a[2] < 0.99 || e.b[2] < 0.99;
         assert_eq!(all.iter().filter(|e| inner(e)).count() - culled.iter().filter(|e| inner(e)).count(), 2);
+    }
+
+    /// Closedness is each connected part's: an open sheet in the same mesh (a glTF node's
+    /// parts are one draw) leaves the closed part's folds culled, and its own edges not.
+    #[test]
+    fn each_closed_part_of_a_mesh_culls_its_own_folds() {
+        let (mut p, mut i) = dented_cube();
+        let alone = {
+            let mut out = Vec::new();
+            MeshEdges::new(0, &p, &i, false).silhouette(Mat4::IDENTITY, Vec3::new(10.0, 0.0, 1.5), false, &mut out);
+            out.len()
+        };
+        // an open triangle beside the cube, facing the eye
+        let base = p.len() as u32;
+        p.extend([Vec3::new(0.0, 3.0, 0.0), Vec3::new(0.0, 4.0, 0.0), Vec3::new(0.0, 3.5, 1.0)]);
+        i.extend([base, base + 1, base + 2]);
+        let edges = MeshEdges::new(0, &p, &i, false);
+        assert_eq!(edges.edges.iter().filter(|e| !e.closed).count(), 3, "the triangle's edges are open");
+        assert_eq!(edges.edges.iter().filter(|e| e.closed).count(), edges.len() - 3);
+        let mut out = Vec::new();
+        edges.silhouette(Mat4::IDENTITY, Vec3::new(10.0, 0.0, 1.5), false, &mut out);
+        assert_eq!(out.len(), alone + 3, "the cube's culled folds stay culled; the triangle's border is drawn");
     }
 
     /// The coverage is the box's area on the inner side, against a 256² grid of sub-pixels.
