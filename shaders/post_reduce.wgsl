@@ -8,6 +8,11 @@
 // R_1 is read only by automatic exposure and stage dumps; a bloom alone needs B_1 (fixed when the
 // pipeline is built: the store is 2 ms a frame at 1280x720 on llvmpipe).
 override STORE_REDUCED: bool = true;
+// The frame has an odd width (height): its last column (row) is outside every 2x2 block and the
+// edge texels count its non-finite pixels. Fixed with the frame's size, because llvmpipe runs
+// a branch's lookups in every lane whether taken or not.
+override ODD_COLUMN: bool = true;
+override ODD_ROW: bool = true;
 
 struct Level {
     threshold: f32,
@@ -49,14 +54,14 @@ fn first(@builtin(global_invocation_id) id: vec3<u32>) {
     // an odd frame's last column / row is outside every block: the edge texels count it
     let odd = (frame > vec2<i32>(size * 2u)) & wide;
     let last = id.xy == size - 1u;
-    if (odd.x && last.x) {
+    if (ODD_COLUMN && odd.x && last.x) {
         bad += non_finite(textureLoad(src, vec2<i32>(p0.x + 2, p0.y), 0).rgb)
              + non_finite(textureLoad(src, vec2<i32>(p0.x + 2, p1.y), 0).rgb);
     }
-    if (odd.y && last.y) {
+    if (ODD_ROW && odd.y && last.y) {
         bad += non_finite(textureLoad(src, vec2<i32>(p0.x, p0.y + 2), 0).rgb)
              + non_finite(textureLoad(src, vec2<i32>(p1.x, p0.y + 2), 0).rgb);
-        if (odd.x && last.x) { bad += non_finite(textureLoad(src, p0 + 2, 0).rgb); }
+        if (ODD_COLUMN && odd.x && last.x) { bad += non_finite(textureLoad(src, p0 + 2, 0).rgb); }
     }
     if (bad > 0u) { atomicAdd(&counters.non_finite, bad); }
     let f00 = firewall(t00);

@@ -102,3 +102,25 @@ fn skipped_identity_passes_change_nothing() {
         assert_eq!(lean.post.exposure_scale, full.post.exposure_scale);
     }
 }
+
+/// An odd frame's last column and row lie outside every 2×2 block of the reduce pass; their
+/// non-finite pixels are still counted, once each (shaders/post_reduce.wgsl `ODD_COLUMN`,
+/// `ODD_ROW`): an Inf sphere over the bottom-right corner of a 97 × 65 frame.
+#[test]
+fn an_odd_frames_last_column_and_row_are_counted() {
+    let gpu = gpu();
+    let toml = format!(
+        "[camera]\nposition = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\nfov_y_deg = 35.0\nwidth = 97\nheight = 65\n\
+         [render]\nmsaa = 1\nsphere_coverage = false\n[probe]\npath = \"{}\"\n[ambient]\ncolor = [2.0, 2.0, 2.0]\n\
+         [[materials]]\nname = \"hot\"\ndiffuse = [0.0, 0.0, 0.0]\nambient = [3e38, 3e38, 3e38]\n\
+         [[objects]]\nshape = \"sphere\"\ncenter = [1.85, -1.25, 0.0]\nradius = 0.3\nmaterial = \"hot\"\n",
+        asset("probes/pisa.hdr").display()
+    );
+    let (_, frame) = render_toml(&gpu, "post-odd", &toml);
+    let bad = |p: &[f32; 4]| !p[..3].iter().all(|c| c.is_finite());
+    let (w, h) = (97usize, 65usize);
+    assert!((0..h).any(|y| bad(&frame.rgba[y * w + w - 1])), "the last column should hold Inf pixels");
+    assert!((0..w).any(|x| bad(&frame.rgba[(h - 1) * w + x])), "the last row should hold Inf pixels");
+    let count = frame.rgba.iter().filter(|p| bad(p)).count() as u32;
+    assert_eq!(frame.post.non_finite_pixels, Some(count));
+}

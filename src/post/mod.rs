@@ -109,6 +109,8 @@ struct Build<'a> {
     linear_clamp: wgpu::Sampler,
     /// Level 1's size (half the frame's).
     w1: u32,
+    /// The frame's width and height are odd: a last column / row outside R_1's 2×2 blocks.
+    odd: (bool, bool),
     h1: u32,
     /// The chains' levels: 1 … start + used − 1, capped at the levels R_1 can be halved into.
     levels: u32,
@@ -130,7 +132,8 @@ impl<'a> Build<'a> {
         let start = settings.bloom_start_level.clamp(1, max_levels);
         let used = settings.bloom_levels.min(max_levels - start + 1);
         let levels = start + used - 1;
-        Build { gpu, settings, dump, format: gpu.cube_format, linear_clamp, w1, h1, levels, start, used }
+        let odd = (width > 2 * w1, height > 2 * h1);
+        Build { gpu, settings, dump, format: gpu.cube_format, linear_clamp, w1, odd, h1, levels, start, used }
     }
 
     /// The size of level m + 1 (mip m).

@@ -32,8 +32,17 @@ impl ReducePass {
         let device = &b.gpu.device;
         // R_1 itself only for automatic exposure and dumps (bloom reads B_1)
         let store_reduced = super::exposure::runs_exposure(b.settings, b.dump);
-        let first =
-            pipeline_with(b.gpu, b.format, "post_reduce", "first", &[("STORE_REDUCED", store_reduced as u32 as f64)]);
+        let first = pipeline_with(
+            b.gpu,
+            b.format,
+            "post_reduce",
+            "first",
+            &[
+                ("STORE_REDUCED", store_reduced as u32 as f64),
+                ("ODD_COLUMN", b.odd.0 as u32 as f64),
+                ("ODD_ROW", b.odd.1 as u32 as f64),
+            ],
+        );
         let down = pipeline(b.gpu, b.format, "post_reduce", "down");
         let reduce = b.chain("post reduce");
         let bright = b.chain("post bright");
