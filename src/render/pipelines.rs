@@ -348,7 +348,10 @@ impl PassPipelines {
             stencil: Default::default(),
             bias: Default::default(),
         };
-        let forward = |vs: &str, fs: &str, constants: &[(&str, f64)], key: PipelineKey| {
+        // `depth_only`: the key's depth prepass (`prepassed`): the same vertex stage, its depth
+        // written and no colour
+        let forward = |vs: &str, fs: &str, constants: &[(&str, f64)], key: PipelineKey, depth_only: bool| {
+            let fs = if depth_only { "fs_depth" } else { fs };
             let cull_mode = if key.double_sided { None } else { Some(wgpu::Face::Back) };
             // a capture face keeps the distance of the surface behind a blended one in alpha
             let keep_alpha = wgpu::BlendComponent {
@@ -356,7 +359,7 @@ impl PassPipelines {
                 dst_factor: wgpu::BlendFactor::One,
                 operation: wgpu::BlendOperation::Add,
             };
-            let blend = (key.blend || covered(key)).then_some(if mirrored {
+            let blend = (!depth_only && (key.blend || covered(key))).then_some(if mirrored {
                 wgpu::BlendState { color: wgpu::BlendState::ALPHA_BLENDING.color, alpha: keep_alpha }
             } else {
                 wgpu::BlendState::ALPHA_BLENDING
@@ -364,7 +367,7 @@ impl PassPipelines {
             crate::gpu::cache::render_pipeline(
                 gpu,
                 &wgpu::RenderPipelineDescriptor {
-                    label: Some(fs),
+                    label: Some(if depth_only { "depth prepass" } else { fs }),
                     layout: Some(&forward_layout),
                     vertex: wgpu::VertexState {
                         module: &forward_module,
@@ -374,7 +377,9 @@ impl PassPipelines {
                     },
                     primitive: wgpu::PrimitiveState { cull_mode, front_face, ..Default::default() },
                     // after the prepass the depth is there: shade only the fragment that wrote it
-                    depth_stencil: Some(if prepassed(key, mirrored) {
+                    depth_stencil: Some(if depth_only {
+                        depth(true, wgpu::CompareFunction::Less)
+                    } else if prepassed(key, mirrored) {
                         depth(false, wgpu::CompareFunction::LessEqual)
                     } else {
                         depth(!key.blend, wgpu::CompareFunction::Less)
@@ -387,7 +392,7 @@ impl PassPipelines {
                         targets: &[Some(wgpu::ColorTargetState {
                             format: target,
                             blend,
-                            write_mask: wgpu::ColorWrites::ALL,
+                            write_mask: if depth_only { wgpu::ColorWrites::empty() } else { wgpu::ColorWrites::ALL },
                         })],
                     }),
                     multiview_mask: None,
@@ -461,45 +466,10 @@ impl PassPipelines {
                 ForwardVariant::SphereMirror => ("vs_main", sphere, (true, false)),
                 ForwardVariant::SphereGlossy => ("vs_main", sphere, (true, true)),
             };
-            forward_pipes.push((key, forward(vs, fs, &constants(mirror, key), key)));
+            let c = constants(mirror, key);
+            forward_pipes.push((key, forward(vs, fs, &c, key, false)));
             if prepassed(key, mirrored) {
-                let cull_mode = if key.double_sided { None } else { Some(wgpu::Face::Back) };
-                let c = constants(mirror, key);
-                let pipe = crate::gpu::cache::render_pipeline(
-                    gpu,
-                    &wgpu::RenderPipelineDescriptor {
-                        label: Some("depth prepass"),
-                        layout: Some(&forward_layout),
-                        vertex: wgpu::VertexState {
-                            module: &forward_module,
-                            entry_point: Some(vs),
-                            compilation_options: wgpu::PipelineCompilationOptions {
-                                constants: &c,
-                                ..Default::default()
-                            },
-                            buffers: &[Some(GpuVertex::layout())],
-                        },
-                        primitive: wgpu::PrimitiveState { cull_mode, front_face, ..Default::default() },
-                        depth_stencil: Some(depth(true, wgpu::CompareFunction::Less)),
-                        multisample,
-                        fragment: Some(wgpu::FragmentState {
-                            module: &forward_module,
-                            entry_point: Some("fs_depth"),
-                            compilation_options: wgpu::PipelineCompilationOptions {
-                                constants: &c,
-                                ..Default::default()
-                            },
-                            targets: &[Some(wgpu::ColorTargetState {
-                                format: target,
-                                blend: None,
-                                write_mask: wgpu::ColorWrites::empty(),
-                            })],
-                        }),
-                        multiview_mask: None,
-                        cache: None,
-                    },
-                );
-                prepass_pipes.push((key, pipe));
+                prepass_pipes.push((key, forward(vs, fs, &c, key, true)));
             }
         }
         PassPipelines { forward: forward_pipes, prepass: prepass_pipes, background, coverage }
