@@ -569,12 +569,13 @@ impl Session {
         if !readback {
             return Ok((None, times));
         }
+        let rgba = self.renderer.read_hdr(gpu)?;
         let frame = Frame {
             width: self.renderer.width,
             height: self.renderer.height,
-            rgba: self.renderer.read_hdr(gpu)?,
             display: self.post.read_display(gpu)?,
-            post: self.post.report(gpu)?,
+            post: self.post.report(gpu, &rgba)?,
+            rgba,
         };
         Ok((Some(frame), times))
     }

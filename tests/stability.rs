@@ -712,16 +712,7 @@ fn a_small_cube_keeps_a_small_suns_power() {
 /// Inf.)
 #[test]
 fn a_half_float_cube_clamps_instead_of_overflowing() {
-    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
-    desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::VULKAN);
-    let instance = wgpu::Instance::new(desc);
-    let adapter = pollster::block_on(instance.request_adapter(&Default::default())).expect("an adapter");
-    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-        required_features: ibl::gpu::wanted_features(&adapter) - wgpu::Features::FLOAT32_FILTERABLE,
-        ..Default::default()
-    }))
-    .unwrap();
-    let gpu = ibl::gpu::Gpu::from_device(&adapter, device, queue);
+    let gpu = gpu_without_float32_filtering();
     assert_eq!(gpu.cube_format, wgpu::TextureFormat::Rgba16Float);
     let toml = format!(
         "{}[probe]\ncolor = [1e5, 1e5, 1e5]\n[render]\nmsaa = 1\nsphere_coverage = false\nbackground = false\n\

@@ -1,5 +1,5 @@
 """The post chain of docs/post.md in numpy: firewall, reduce (Karis 2x2 average, then 13 taps), soft-knee
-bright pass, Gaussian bloom levels, bloom combine (summed coarse to fine), exposure (manual / auto with adaptation),
+bright pass (its level 2 from the frame's 2x2 block means, then 13 taps), Gaussian bloom levels, bloom combine (summed coarse to fine), exposure (manual / auto with adaptation),
 vignette, the seven tone mappers and the sRGB output.
 
 One function per stage, named after the doc. Images are (H, W, 3) arrays, row 0 on top; pixel
@@ -118,24 +118,31 @@ def reduce_size(w: int, h: int):
     return max(1, w // 2), max(1, h // 2)
 
 
-def karis_reduce(F) -> np.ndarray:
-    """R_1: the Karis average of each 2x2 block, pixel weights 1 / (1 + Y) (half size; an odd
-    last column / row is left out, a 1-pixel-wide image uses its one column twice)."""
+def _blocks(F):
+    """The four texels of each 2x2 block of F (half size; an odd last column / row is left
+    out, a 1-pixel-wide image uses its one column twice)."""
     F = _img(F)
     h, w = F.shape[:2]
     wo, ho = reduce_size(w, h)
     x0 = 2 * np.arange(wo)
     y0 = 2 * np.arange(ho)
     x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
-    num = np.zeros((ho, wo, 3))
-    den = np.zeros((ho, wo, 1))
-    for ys in (y0, y1):
-        for xs in (x0, x1):
-            t = F[ys][:, xs]
-            beta = 1.0 / (1.0 + luminance(t))[..., None]
-            num += beta * t
-            den += beta
+    return [F[ys][:, xs] for ys in (y0, y1) for xs in (x0, x1)]
+
+
+def karis_reduce(F) -> np.ndarray:
+    """R_1: the Karis average of each 2x2 block, pixel weights 1 / (1 + Y)."""
+    num, den = 0.0, 0.0
+    for t in _blocks(F):
+        beta = 1.0 / (1.0 + luminance(t))[..., None]
+        num = num + beta * t
+        den = den + beta
     return num / den
+
+
+def box_reduce(F) -> np.ndarray:
+    """The mean of each 2x2 block (B_2 from B_1)."""
+    return sum(_blocks(F)) / 4.0
 
 
 def reduce(F) -> np.ndarray:
@@ -179,11 +186,42 @@ def bright(R1, threshold: float, knee: float) -> np.ndarray:
     return R1 * (np.maximum(soft, y - T) / np.maximum(y, 1e-5))[..., None]
 
 
-def bright_chain(B1, L: int) -> list:
-    """[B_1, …, B_L]: B_k = the 13-tap reduce applied to B_{k-1}."""
-    out = [_img(B1)]
-    for _ in range(1, L):
-        out.append(reduce(out[-1]))
+def block_means(F) -> np.ndarray:
+    """The mean of each 2x2 block of the raw frame F, each then firewalled: texel (i, j) is the
+    bilinear sample at (2i + 1, 2j + 1), clamp to edge (2 * w_2 x 2 * h_2 of them, w_2 x h_2
+    the size of level 2). A block with a NaN or Inf pixel is black."""
+    F = _img(F)
+    h, w = F.shape[:2]
+    w2, h2 = reduce_size(*reduce_size(w, h))
+    x = 2 * np.arange(2 * w2)
+    y = 2 * np.arange(2 * h2)
+    xs = (np.minimum(x, w - 1), np.minimum(x + 1, w - 1))
+    ys = (np.minimum(y, h - 1), np.minimum(y + 1, h - 1))
+    with np.errstate(invalid="ignore", over="ignore"):
+        m = sum(F[yy][:, xx] for yy in ys for xx in xs) / 4.0
+    return firewall(m)[0]
+
+
+def quarter_bright(F, threshold: float, knee: float) -> np.ndarray:
+    """B_2 straight from the raw frame F: the bright pass of the Karis average of the four
+    block means each texel covers (weights 1 / (1 + Y) of a block's mean)."""
+    M = block_means(F)
+    num, den = 0.0, 0.0
+    for dy in (0, 1):
+        for dx in (0, 1):
+            t = M[dy::2, dx::2]
+            beta = 1.0 / (1.0 + luminance(t))[..., None]
+            num = num + beta * t
+            den = den + beta
+    return bright(num / den, threshold, knee)
+
+
+def bright_chain(F, L: int, threshold: float = 1.0, knee: float = 0.5) -> list:
+    """[B_1, …, B_L] of the raw frame F: B_1 = bright(R_1), B_2 = quarter_bright(F) (not made
+    from B_1), B_k = the 13-tap reduce applied to B_{k-1} for k > 2."""
+    out = [bright(karis_reduce(firewall(F)[0]), threshold, knee)]
+    for k in range(2, L + 1):
+        out.append(quarter_bright(F, threshold, knee) if k == 2 else reduce(out[-1]))
     return out
 
 
@@ -219,10 +257,12 @@ def gaussian_blur(F, sigma: float) -> np.ndarray:
     return out
 
 
-def bloom_levels(B1, L: int, sigma: float, start: int = 1) -> list:
-    """[G_k0, …, G_{k0+L-1}] (k0 = start): G_k = gaussian_blur(B_k, sigma) with B_k from
-    bright_chain(B1, k0 + L - 1). The levels below k0 are reduced, not blurred."""
-    return [gaussian_blur(B, sigma) for B in bright_chain(B1, start + L - 1)[start - 1:]]
+def bloom_levels(F, L: int, sigma: float, start: int = 1, threshold: float = 1.0,
+                 knee: float = 0.5) -> list:
+    """[G_k0, …, G_{k0+L-1}] (k0 = start) of the raw frame F: G_k = gaussian_blur(B_k, sigma)
+    with B_k from bright_chain(F, k0 + L - 1). The levels below k0 are reduced, not blurred."""
+    B = bright_chain(F, start + L - 1, threshold, knee)
+    return [gaussian_blur(b, sigma) for b in B[start - 1:]]
 
 
 def bloom_span(w: int, h: int, s: dict):
@@ -534,7 +574,7 @@ def run_chain(F, settings: dict | None = None, prev_adapted: float | None = None
     R = reduce_chain(Ff, chain)
     if s["bloom"]:
         B1 = bright(R[0], s["bloom_threshold"], s["bloom_knee"])
-        G = bloom_levels(B1, L, s["bloom_radius"], k0)
+        G = bloom_levels(F, L, s["bloom_radius"], k0, s["bloom_threshold"], s["bloom_knee"])
         C, Bl = bloom_combine(Ff, G, s["bloom_weights"], s["bloom_strength"], s["bloom_mode"])
     else:
         B1, G, Bl, C = None, [], None, Ff.copy()

@@ -289,12 +289,43 @@ def test_gaussian_blur_clamps_to_edge():
     assert np.isclose(G[0, 1, 0], g[:3].sum())
 
 
+def test_the_bloom_level_2_from_the_frame():
+    """B_2 (docs/post.md §3): the bright pass of the Karis average of the four 2x2 block means
+    a texel covers, each block firewalled on its own."""
+    F = RNG.random((16, 24, 3)) * 3.0
+    B2 = P.quarter_bright(F, 1.0, 0.5)
+    assert B2.shape[:2] == (4, 6)
+    # texel (1, 2) by hand: pixels x 8..11, y 4..7
+    blocks = [F[4 + 2 * by:6 + 2 * by, 8 + 2 * bx:10 + 2 * bx].reshape(-1, 3).mean(axis=0)
+              for by in (0, 1) for bx in (0, 1)]
+    w = [1.0 / (1.0 + P.luminance(b)) for b in blocks]
+    r = sum(wi * b for wi, b in zip(w, blocks)) / sum(w)
+    assert np.allclose(B2[1, 2], P.bright(r[None, None], 1.0, 0.5)[0, 0])
+    # a NaN blacks its own block only: the texel is the bright pass of its other three blocks
+    G = F.copy()
+    G[4, 8] = np.nan
+    M = P.block_means(G)
+    assert np.all(M[2, 4] == 0) and np.allclose(M[2, 5], blocks[1]) and np.all(np.isfinite(M))
+    w3 = w[1:]
+    r3 = sum(wi * b for wi, b in zip(w3, blocks[1:])) / (sum(w3) + 1.0)
+    assert np.allclose(P.quarter_bright(G, 1.0, 0.5)[1, 2], P.bright(r3[None, None], 1.0, 0.5)[0, 0])
+    # one firefly among black pixels: its block's mean is weighted down, the texel stays < 1/3
+    H = np.zeros((16, 16, 3))
+    H[5, 6] = 1e6
+    assert np.all(P.quarter_bright(H, 0.34, 1e-3) == 0)
+    assert P.luminance(P.quarter_bright(H, 0.32, 1e-3)).max() > 0
+
+
 def test_bloom_levels_and_combine():
-    B1 = RNG.random((32, 48, 3))
-    G = P.bloom_levels(B1, 3, 2.0)
+    F = RNG.random((64, 96, 3)) * 4.0
+    G = P.bloom_levels(F, 3, 2.0)
     assert [x.shape[:2] for x in G] == [(32, 48), (16, 24), (8, 12)]
-    assert np.allclose(G[1], P.gaussian_blur(P.reduce(B1), 2.0))
-    F = RNG.random((64, 96, 3))
+    # B_1 from R_1, B_2 from the frame's 2x2 block means, B_3 the 13-tap reduce of B_2
+    B1 = P.bright(P.karis_reduce(F), 1.0, 0.5)
+    B2 = P.quarter_bright(F, 1.0, 0.5)
+    assert np.allclose(G[0], P.gaussian_blur(B1, 2.0))
+    assert np.allclose(G[1], P.gaussian_blur(B2, 2.0))
+    assert np.allclose(G[2], P.gaussian_blur(P.reduce(B2), 2.0))
     consts = [np.full((32, 48, 3), 1.0), np.full((16, 24, 3), 2.0), np.full((8, 12, 3), 4.0)]
     C, Bl = P.bloom_combine(F, consts, [1, 1, 2], 0.1, "add")
     assert np.allclose(Bl, (1 + 2 + 8) / 4) and np.allclose(C, F + 0.1 * 11 / 4)
@@ -393,8 +424,7 @@ def test_run_chain_is_the_composition_of_the_stages():
     Ff, n = P.firewall(F)
     assert n == 1 and np.array_equal(r["firewall"], Ff)
     R = P.reduce_chain(Ff, 3)
-    B1 = P.bright(R[0], 1.0, 0.5)
-    G = P.bloom_levels(B1, 3, 2.0)
+    G = P.bloom_levels(F, 3, 2.0)
     C, Bl = P.bloom_combine(Ff, G, [1, 2, 3], 0.2, "energy-conserving")
     La = 0.3 + (P.log_average_luminance(R[0]) - 0.3) * (1 - math.exp(-2.0 / 24.0))
     k = 0.18 / La * 2 ** 0.5
@@ -410,9 +440,9 @@ def test_run_chain_is_the_composition_of_the_stages():
     # the default bloom starts at level 2: levels 2..4 are blurred, R and B reduced to level 4
     r = P.run_chain(F, {"bloom_levels": 3, "bloom_weights": [1, 2, 3]})
     R = P.reduce_chain(Ff, 4)
-    G = P.bloom_levels(P.bright(R[0], 1.0, 0.5), 3, 2.0, start=2)
+    G = P.bloom_levels(F, 3, 2.0, start=2)
     assert len(G) == 3 and G[0].shape == R[1].shape and G[2].shape == R[3].shape
-    for g, g_all in zip(G, P.bloom_levels(P.bright(R[0], 1.0, 0.5), 4, 2.0)[1:]):
+    for g, g_all in zip(G, P.bloom_levels(F, 4, 2.0)[1:]):
         assert np.array_equal(g, g_all)
     assert np.allclose(r["bloom"], P.bloom_combine(Ff, G, [1, 2, 3], 0.05, "add")[1])
     assert sorted(k for k in P.stage_files(r) if k.startswith(("stage_bloom_", "stage_reduce_"))) == [
@@ -617,7 +647,8 @@ def check_stages(out: Path, settings: dict | None, fps: float = 30.0):
         B1 = read(out, "stage_bright.exr")
         assert_close(B1, P.bright(R[0], s["bloom_threshold"], s["bloom_knee"]), 1e-3,
                      "stage_bright")
-        G_want = P.bloom_levels(B1, L, s["bloom_radius"], k0)
+        G_want = P.bloom_levels(frame, L, s["bloom_radius"], k0, s["bloom_threshold"],
+                                s["bloom_knee"])
         G = [read(out, f"stage_bloom_{k}.exr") for k in range(k0, k0 + L)]
         for k, (g, gw) in enumerate(zip(G, G_want), k0):
             assert_close(g, gw, 1e-2, f"stage_bloom_{k}")

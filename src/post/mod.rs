@@ -32,9 +32,10 @@ pub type StageImage = (String, u32, u32, Vec<[f32; 4]>);
 /// What frame.json records about the post chain of a frame.
 #[derive(Debug, Clone, Serialize)]
 pub struct PostReport {
-    /// Counted by the reduce pass; `None` when the chain skipped it (frame.json's
-    /// `frame.non_finite_pixels` always counts them on the CPU).
-    pub non_finite_pixels: Option<u32>,
+    /// The frame's pixels with a NaN or Inf colour component, which the firewall makes black:
+    /// counted on the CPU in the read-back frame (frame.json's `frame.non_finite_pixels` also
+    /// counts a non-finite alpha).
+    pub non_finite_pixels: u32,
     /// `L_avg = exp(mean ln(1e-4 + Y))` over the half-size reduced frame; `None` without automatic
     /// exposure (the pass is skipped).
     pub log_average_luminance: Option<f32>,
@@ -109,8 +110,6 @@ struct Build<'a> {
     linear_clamp: wgpu::Sampler,
     /// Level 1's size (half the frame's).
     w1: u32,
-    /// The frame's width and height are odd: a last column / row outside R_1's 2×2 blocks.
-    odd: (bool, bool),
     h1: u32,
     /// The chains' levels: 1 … start + used − 1, capped at the levels R_1 can be halved into.
     levels: u32,
@@ -132,8 +131,7 @@ impl<'a> Build<'a> {
         let start = settings.bloom_start_level.clamp(1, max_levels);
         let used = settings.bloom_levels.min(max_levels - start + 1);
         let levels = start + used - 1;
-        let odd = (width > 2 * w1, height > 2 * h1);
-        Build { gpu, settings, dump, format: gpu.cube_format, linear_clamp, w1, odd, h1, levels, start, used }
+        Build { gpu, settings, dump, format: gpu.cube_format, linear_clamp, w1, h1, levels, start, used }
     }
 
     /// The size of level m + 1 (mip m).
@@ -164,7 +162,7 @@ pub struct PostChain {
     pub display: wgpu::Texture,
     display_view: wgpu::TextureView,
     readback_display: TextureReadback,
-    /// counters (16 bytes) then exposure (16 bytes)
+    /// The exposure buffer (16 bytes).
     readback_small: wgpu::Buffer,
 }
 
@@ -261,7 +259,7 @@ impl PostChain {
             display_view: display.create_view(&Default::default()),
             display,
             readback_display,
-            readback_small: gpu.staging_buffer("post readback", 32),
+            readback_small: gpu.staging_buffer("post readback", 16),
         })
     }
 
@@ -287,7 +285,6 @@ impl PostChain {
         into: Option<(&FinalInto, &wgpu::TextureView)>,
     ) {
         self.exposure.write_params(queue, &self.settings, fps);
-        encoder.clear_buffer(&self.reduce.counters, 0, None);
         if self.runs_reduce() {
             self.reduce.encode(encoder, timer, self.dump, self.settings.bloom);
         }
@@ -301,7 +298,7 @@ impl PostChain {
         self.tonemap.encode(encoder, timer, &self.display_view, into);
     }
 
-    /// The reduce pass (R_1, and the non-finite count) feeds bloom and automatic exposure;
+    /// The reduce pass (R_1, B_1, the bloom's B_2 and their levels) feeds bloom and automatic exposure;
     /// with neither (and no stage dump) the final pass reads the frame directly.
     fn runs_reduce(&self) -> bool {
         self.dump || self.settings.bloom || self.runs_exposure()
@@ -328,17 +325,17 @@ impl PostChain {
         v
     }
 
-    /// Counters and the exposure of the last frame (a small readback).
-    pub fn report(&self, gpu: &Gpu) -> Result<PostReport> {
-        let bytes = gpu.read_buffer(&self.readback_small)?;
-        let (c, e) = bytes.split_at(16);
+    /// The exposure of the last frame (a small readback) and the non-finite pixels of its HDR
+    /// frame `hdr`, as read back.
+    pub fn report(&self, gpu: &Gpu, hdr: &[[f32; 4]]) -> Result<PostReport> {
+        let e = gpu.read_buffer(&self.readback_small)?;
         let f = |b: &[u8], i: usize| f32::from_le_bytes(b[4 * i..4 * i + 4].try_into().unwrap());
-        let reduced = self.runs_reduce();
+        let non_finite = hdr.iter().filter(|p| !p[..3].iter().all(|c| c.is_finite())).count();
         Ok(PostReport {
-            non_finite_pixels: reduced.then(|| u32::from_le_bytes(c[0..4].try_into().unwrap())),
-            log_average_luminance: self.runs_exposure().then(|| f(e, 0)),
-            adapted_luminance: self.runs_exposure().then(|| f(e, 1)),
-            exposure_scale: f(e, 2),
+            non_finite_pixels: non_finite as u32,
+            log_average_luminance: self.runs_exposure().then(|| f(&e, 0)),
+            adapted_luminance: self.runs_exposure().then(|| f(&e, 1)),
+            exposure_scale: f(&e, 2),
             skipped: self.skipped(),
         })
     }
@@ -347,8 +344,7 @@ impl PostChain {
     /// submit and one wait per frame; the staging buffers are made once).
     pub fn encode_readback(&self, encoder: &mut wgpu::CommandEncoder) {
         self.readback_display.encode(encoder, &self.display, 0);
-        encoder.copy_buffer_to_buffer(&self.reduce.counters, 0, &self.readback_small, 0, 16);
-        encoder.copy_buffer_to_buffer(&self.exposure.buffer, 0, &self.readback_small, 16, 16);
+        encoder.copy_buffer_to_buffer(&self.exposure.buffer, 0, &self.readback_small, 0, 16);
     }
 
     /// The display-linear result D, row 0 on top (after `encode_readback` was submitted).

@@ -1,8 +1,8 @@
-//! The reduce pass (shaders/post_reduce.wgsl, docs/post.md §1-3): the firewall and the first
-//! reduce R_1 with its bright pass B_1 and the non-finite count in one dispatch, then the levels
-//! of both chains, each from the one before.
+//! The reduce pass (shaders/post_reduce.wgsl, docs/post.md §2-3): the firewalled first reduce
+//! R_1 with its bright pass B_1 in one dispatch where they are read, the bloom's B_2 straight
+//! from the frame in another, then the levels of both chains, each from the one before.
 
-use super::{entries, pipeline, pipeline_with, storage, uniform, Build, Chain, Dispatch};
+use super::{entries, pipeline, pipeline_with, uniform, Build, Chain, Dispatch};
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -13,65 +13,73 @@ pub(super) struct LevelParams {
 }
 
 pub(super) struct ReducePass {
-    first: wgpu::ComputePipeline,
+    /// R_1 and B_1, per pixel (`first`); run only where R_1 or B_1 is read.
+    first: Option<(wgpu::ComputePipeline, Dispatch)>,
+    /// B_2 straight from the frame (`quarter`); run with bloom where the chain has a level 2.
+    quarter: Option<(wgpu::ComputePipeline, Dispatch)>,
     down: wgpu::ComputePipeline,
-    first_bind: Dispatch,
     reduce_binds: Vec<Dispatch>,
+    /// B_3 … from B_2: the 13-tap `down` of the levels above the quarter's.
     bright_binds: Vec<Dispatch>,
     /// R_k (mip k-1): R_1 feeds exposure, the rest only stage dumps.
     pub(super) reduce: Chain,
     /// B_k (mip k-1): what bloom blurs.
     pub(super) bright: Chain,
-    /// The non-finite pixel count (16 bytes).
-    pub(super) counters: wgpu::Buffer,
 }
 
 impl ReducePass {
-    /// `hdr`: the frame, read with textureLoad.
+    /// `hdr`: the frame, read with textureLoad (`first`) and bilinear samples (`quarter`).
     pub(super) fn new(b: &Build, hdr: &wgpu::TextureView) -> ReducePass {
         let device = &b.gpu.device;
-        // R_1 itself only for automatic exposure and dumps (bloom reads B_1)
+        let bloom = b.settings.bloom;
+        // R_1 itself only for automatic exposure and dumps, B_1 for a bloom from level 1 and dumps
         let store_reduced = super::exposure::runs_exposure(b.settings, b.dump);
-        let first = pipeline_with(
-            b.gpu,
-            b.format,
-            "post_reduce",
-            "first",
-            &[
-                ("STORE_REDUCED", store_reduced as u32 as f64),
-                ("ODD_COLUMN", b.odd.0 as u32 as f64),
-                ("ODD_ROW", b.odd.1 as u32 as f64),
-            ],
-        );
-        let down = pipeline(b.gpu, b.format, "post_reduce", "down");
+        let store_bright = b.dump || (bloom && b.start == 1);
         let reduce = b.chain("post reduce");
         let bright = b.chain("post bright");
-        let counters = storage(device, "post counters", 16, wgpu::BufferUsages::empty());
-        let first_params = uniform(
+        let params = uniform(
             device,
             &LevelParams { threshold: b.settings.bloom_threshold, knee: b.settings.bloom_knee, _pad: [0.0; 2] },
         );
-        let first_bind = Dispatch {
-            bind: device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("post first"),
-                layout: &first.get_bind_group_layout(0),
-                entries: &entries(&[
-                    (0, first_params.as_entire_binding()),
-                    (1, wgpu::BindingResource::TextureView(hdr)),
-                    (2, wgpu::BindingResource::TextureView(&reduce.mips[0])),
-                    (3, wgpu::BindingResource::TextureView(&bright.mips[0])),
-                    (4, counters.as_entire_binding()),
-                ]),
-            }),
-            size: b.level_size(0),
+        let step = |entry: &str, constants: &[(&str, f64)], level: u32, bound: &[(u32, wgpu::BindingResource)]| {
+            let pipeline = pipeline_with(b.gpu, b.format, "post_reduce", entry, constants);
+            let mut list = vec![(0, params.as_entire_binding()), (1, wgpu::BindingResource::TextureView(hdr))];
+            list.extend(bound.iter().cloned());
+            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(entry),
+                layout: &pipeline.get_bind_group_layout(0),
+                entries: &entries(&list),
+            });
+            (pipeline, Dispatch { bind, size: b.level_size(level) })
         };
-        let reduce_binds = down_binds(b, &down, &reduce);
-        let bright_binds = down_binds(b, &down, &bright);
-        ReducePass { first, down, first_bind, reduce_binds, bright_binds, reduce, bright, counters }
+        let first = (store_reduced || store_bright).then(|| {
+            let constants =
+                [("STORE_REDUCED", store_reduced as u32 as f64), ("STORE_BRIGHT", store_bright as u32 as f64)];
+            // both targets are in the layout whichever the constants store
+            let bound = [
+                (2, wgpu::BindingResource::TextureView(&reduce.mips[0])),
+                (3, wgpu::BindingResource::TextureView(&bright.mips[0])),
+            ];
+            step("first", &constants, 0, &bound)
+        });
+        let quarter = (bloom && b.levels >= 2).then(|| {
+            let target = (3, wgpu::BindingResource::TextureView(&bright.mips[1]));
+            // the frame is Rgba32Float: bilinear samples where the device filters it, else loads
+            if b.gpu.device.features().contains(wgpu::Features::FLOAT32_FILTERABLE) {
+                step("quarter", &[], 1, &[target, (5, wgpu::BindingResource::Sampler(&b.linear_clamp))])
+            } else {
+                step("quarter_loads", &[], 1, &[target])
+            }
+        });
+        let down = pipeline(b.gpu, b.format, "post_reduce", "down");
+        let reduce_binds = down_binds(b, &down, &reduce, 1);
+        let bright_binds = down_binds(b, &down, &bright, 2);
+        ReducePass { first, quarter, down, reduce_binds, bright_binds, reduce, bright }
     }
 
-    /// The first dispatch, then the levels of the chains that are looked at: the reduce chain
-    /// only in stage dumps, the bright chain only by bloom.
+    /// The first dispatch (where R_1 or B_1 is read), the quarter (bloom), then the levels of
+    /// the chains that are looked at: the reduce chain only in stage dumps, the bright chain only
+    /// by bloom.
     pub(super) fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -83,8 +91,10 @@ impl ReducePass {
             label: Some("post_reduce"),
             timestamp_writes: timer.compute_pass("post_reduce_bright"),
         });
-        pass.set_pipeline(&self.first);
-        self.first_bind.dispatch(&mut pass);
+        for (pipeline, d) in self.first.iter().chain(&self.quarter) {
+            pass.set_pipeline(pipeline);
+            d.dispatch(&mut pass);
+        }
         let chains: &[&Vec<Dispatch>] = match (dump, bloom) {
             (true, _) => &[&self.reduce_binds, &self.bright_binds],
             (false, true) => &[&self.bright_binds],
@@ -97,10 +107,10 @@ impl ReducePass {
     }
 }
 
-/// `down` for a chain: level m from level m-1 of the same texture.
-fn down_binds(b: &Build, down: &wgpu::ComputePipeline, chain: &Chain) -> Vec<Dispatch> {
+/// `down` for a chain: level m + 1 (mip m) from level m, for the mips `from` … up.
+fn down_binds(b: &Build, down: &wgpu::ComputePipeline, chain: &Chain, from: u32) -> Vec<Dispatch> {
     let layout = down.get_bind_group_layout(0);
-    (1..b.levels)
+    (from..b.levels)
         .map(|m| {
             // read mip m-1 through its own view: a view of all mips would overlap the
             // mip being written in the same dispatch

@@ -30,6 +30,21 @@ pub fn gpu() -> Gpu {
     Gpu::new().expect("a Vulkan adapter (lavapipe: apt-get install mesa-vulkan-drivers)")
 }
 
+/// A device that cannot filter Rgba32Float textures (as some GPUs cannot): the renderer falls
+/// back to Rgba16Float cubes and chains, and reads the frame without bilinear samples.
+pub fn gpu_without_float32_filtering() -> Gpu {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+    desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::VULKAN);
+    let instance = wgpu::Instance::new(desc);
+    let adapter = pollster::block_on(instance.request_adapter(&Default::default())).expect("an adapter");
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        required_features: ibl::gpu::wanted_features(&adapter) - wgpu::Features::FLOAT32_FILTERABLE,
+        ..Default::default()
+    }))
+    .unwrap();
+    Gpu::from_device(&adapter, device, queue)
+}
+
 /// Write `toml` as scene.toml in a fresh folder and return its path.
 pub fn write_scene(name: &str, toml: &str) -> PathBuf {
     let path = temp_dir(name).join("scene.toml");
