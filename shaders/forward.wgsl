@@ -92,6 +92,10 @@ override PARALLAX_STEPS: u32 = 4u;
 // half on screen so that every pixel the disc touches is shaded. A plane's square (fs_phong)
 // the same at its border (`plane_coverage`; planes are drawn first of these).
 override COVERAGE: bool = false;
+// A covered plane's interior, drawn opaque before the background (src/render/pipelines.rs
+// `interior`): only the pixels it covers whole, so that the background skips them; its late,
+// blended draw then shades only the border (its interior fails the Less depth test).
+override PLANE_INTERIOR: bool = false;
 
 struct World {
     position: vec3<f32>,
@@ -811,7 +815,7 @@ fn fs_phong(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<
     let r_dy = dpdy(r_geometric);
     // a plane's border: the fraction of the pixel its square covers (1 elsewhere)
     let cover = select(1.0, plane_coverage(in.plane_st), is_plane());
-    if (cover <= 0.0) {
+    if (cover <= 0.0 || (PLANE_INTERIOR && cover < 1.0)) {
         discard;
     }
     var env = vec3<f32>(0.0);

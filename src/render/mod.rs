@@ -558,6 +558,8 @@ impl Renderer {
         for (i, d) in self.geometry.draws.iter().enumerate() {
             if !pipes.late(d.pipeline) {
                 draw(pass, i, pipes.forward(d.pipeline));
+            } else if let Some(inside) = pipes.interior(d.pipeline) {
+                draw(pass, i, inside); // a covered plane's interior (pipelines::interior)
             }
         }
         // the distant scene behind everything opaque (depth test at the far plane)

@@ -230,6 +230,7 @@ pub struct PipelineKey {
 pub struct PassPipelines {
     forward: Vec<(PipelineKey, wgpu::RenderPipeline)>,
     prepass: Vec<(PipelineKey, wgpu::RenderPipeline)>,
+    interior: Vec<(PipelineKey, wgpu::RenderPipeline)>,
     pub background: wgpu::RenderPipeline,
     /// Exact spheres and planes blend their analytic coverage: they are drawn after the background, with
     /// the blended draws, back to front ([`PassPipelines::late`]).
@@ -248,6 +249,12 @@ impl PassPipelines {
         self.prepass.iter().find(|(k, _)| *k == key).map(|p| &p.1)
     }
 
+    /// The opaque draw of a covered plane's interior before the background, if `key` has one
+    /// ([`interior`]).
+    pub fn interior(&self, key: PipelineKey) -> Option<&wgpu::RenderPipeline> {
+        self.interior.iter().find(|(k, _)| *k == key).map(|p| &p.1)
+    }
+
     /// A draw of `key` comes after the background, back to front: it blends over what is behind
     /// it (glTF BLEND, or an exact sphere's coverage).
     pub fn late(&self, key: PipelineKey) -> bool {
@@ -264,6 +271,16 @@ impl PassPipelines {
 /// a capture face's few texels are not worth a second draw.
 pub fn prepassed(key: PipelineKey, mirrored: bool) -> bool {
     !mirrored && key.variant.is_phong() && key.lighting == LightingModel::Pbr && !key.plane && !key.blend && !key.mask
+}
+
+/// Does a draw of `key` (in a pass drawing coverage) get an interior draw: a plane's border is
+/// blended by its coverage after the background, but the pixels it covers whole need nothing
+/// behind them. Drawn opaque before the background (shaders/forward.wgsl `PLANE_INTERIOR`: the
+/// rest discarded), they keep the background from shading under them, and the late draw, with
+/// the same vertices and so the same depth, fails its Less test there. The floor of
+/// `assets/dynamic.toml` is half the frame (docs/benchmarks.md, "A covered plane's interior").
+pub fn interior(key: PipelineKey, coverage: bool) -> bool {
+    coverage && key.plane && !key.blend && !key.mask
 }
 
 /// What every forward pipeline of a pass is specialised by (WGSL `override` constants).
@@ -349,8 +366,13 @@ impl PassPipelines {
             bias: Default::default(),
         };
         // `depth_only`: the key's depth prepass (`prepassed`): the same vertex stage, its depth
-        // written and no colour
-        let forward = |vs: &str, fs: &str, constants: &[(&str, f64)], key: PipelineKey, depth_only: bool| {
+        // written and no colour; `inside`: a covered plane's interior (`interior`), opaque
+        let forward = |vs: &str,
+                       fs: &str,
+                       constants: &[(&str, f64)],
+                       key: PipelineKey,
+                       depth_only: bool,
+                       inside: bool| {
             let fs = if depth_only { "fs_depth" } else { fs };
             let cull_mode = if key.double_sided { None } else { Some(wgpu::Face::Back) };
             // a capture face keeps the distance of the surface behind a blended one in alpha
@@ -359,7 +381,7 @@ impl PassPipelines {
                 dst_factor: wgpu::BlendFactor::One,
                 operation: wgpu::BlendOperation::Add,
             };
-            let blend = (!depth_only && (key.blend || covered(key))).then_some(if mirrored {
+            let blend = (!depth_only && !inside && (key.blend || covered(key))).then_some(if mirrored {
                 wgpu::BlendState { color: wgpu::BlendState::ALPHA_BLENDING.color, alpha: keep_alpha }
             } else {
                 wgpu::BlendState::ALPHA_BLENDING
@@ -447,6 +469,7 @@ impl PassPipelines {
         );
         let mut forward_pipes: Vec<(PipelineKey, wgpu::RenderPipeline)> = Vec::new();
         let mut prepass_pipes: Vec<(PipelineKey, wgpu::RenderPipeline)> = Vec::new();
+        let mut interior_pipes: Vec<(PipelineKey, wgpu::RenderPipeline)> = Vec::new();
         for &key in keys {
             if forward_pipes.iter().any(|(k, _)| *k == key) {
                 continue;
@@ -467,12 +490,17 @@ impl PassPipelines {
                 ForwardVariant::SphereGlossy => ("vs_main", sphere, (true, true)),
             };
             let c = constants(mirror, key);
-            forward_pipes.push((key, forward(vs, fs, &c, key, false)));
+            forward_pipes.push((key, forward(vs, fs, &c, key, false, false)));
             if prepassed(key, mirrored) {
-                prepass_pipes.push((key, forward(vs, fs, &c, key, true)));
+                prepass_pipes.push((key, forward(vs, fs, &c, key, true, false)));
+            }
+            if interior(key, coverage) {
+                let mut c = c.to_vec();
+                c.push(("PLANE_INTERIOR", 1.0));
+                interior_pipes.push((key, forward(vs, fs, &c, key, false, true)));
             }
         }
-        PassPipelines { forward: forward_pipes, prepass: prepass_pipes, background, coverage }
+        PassPipelines { forward: forward_pipes, prepass: prepass_pipes, interior: interior_pipes, background, coverage }
     }
 }
 
@@ -482,6 +510,20 @@ mod tests {
 
     fn key(variant: ForwardVariant, lighting: LightingModel) -> PipelineKey {
         PipelineKey { variant, lighting, plane: false, double_sided: false, blend: false, mask: false, textures: 0 }
+    }
+
+    /// Only an opaque covered plane has an interior draw: a sphere's coverage is its whole disc's
+    /// ray cast, a blended or masked surface is not opaque where it draws, and without coverage
+    /// (MSAA, capture faces) the plane is drawn opaque before the background anyway.
+    #[test]
+    fn only_opaque_covered_planes_get_an_interior_draw() {
+        let plane = PipelineKey { plane: true, ..key(ForwardVariant::Phong, LightingModel::Lambert) };
+        assert!(interior(plane, true));
+        assert!(!interior(plane, false), "no coverage");
+        assert!(!interior(PipelineKey { blend: true, ..plane }, true), "blended");
+        assert!(!interior(PipelineKey { mask: true, ..plane }, true), "masked");
+        assert!(!interior(key(ForwardVariant::Sphere, LightingModel::Lambert), true), "a sphere");
+        assert!(!interior(key(ForwardVariant::Phong, LightingModel::Pbr), true), "a mesh");
     }
 
     /// The prepass is drawn only where its depth is the shading pass's and the shading is costly.
