@@ -97,6 +97,7 @@ rep = {
     "ratio_filament": ours / fil, "ratio_filament_no_aa": noaa / fil_noaa,
     "cpu_ms": cpu,
     "cpu_ratio_filament": cpu["ours"] / cpu["filament"], "cpu_ratio_filament_no_aa": cpu["ours_noaa"] / cpu["filament_noaa"],
+    "cpu_ratio_pygfx": cpu["ours"] / cpu["theirs"],
     "cpu_ratio_pygfx_no_aa": cpu["ours_noaa"] / cpu["theirs"],
     "cpu_ratio_pygfx_peer_work": cpu["ours_peer_work"] / cpu["theirs"],
 }
@@ -109,7 +110,7 @@ print(f"  pygfx (static env, no post, no AA) {theirs:7.1f} ms {cpu['theirs']:7.1
 print(f"  Filament, 4x MSAA            {fil:7.1f} ms {cpu['filament']:7.1f} ms")
 print(f"  Filament, no AA              {fil_noaa:7.1f} ms {cpu['filament_noaa']:7.1f} ms")
 print(f"  ours / pygfx: {rep['ratio']:.2f} as asked, {rep['ratio_no_aa']:.2f} without AA, "
-      f"{rep['ratio_peer_work']:.2f} at its work (wall); {rep['cpu_ratio_pygfx_no_aa']:.2f} without AA, "
+      f"{rep['ratio_peer_work']:.2f} at its work (wall); {rep['cpu_ratio_pygfx']:.2f} as asked, {rep['cpu_ratio_pygfx_no_aa']:.2f} without AA, "
       f"{rep['cpu_ratio_pygfx_peer_work']:.2f} at its work (cpu)")
 print(f"  ours / Filament: {rep['ratio_filament']:.2f} as asked against its 4x MSAA, {rep['ratio_filament_no_aa']:.2f} without AA (wall); "
       f"{rep['cpu_ratio_filament']:.2f} and {rep['cpu_ratio_filament_no_aa']:.2f} (cpu)")
