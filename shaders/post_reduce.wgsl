@@ -30,18 +30,24 @@ struct Level {
 // texel of R_1 (and flicker as it moves).
 fn karis_weight(c: vec3<f32>) -> f32 { return 1.0 / (1.0 + luminance(c)); }
 
+// The Karis average of four values, each firewalled first.
+fn karis_average(c00: vec3<f32>, c10: vec3<f32>, c01: vec3<f32>, c11: vec3<f32>) -> vec3<f32> {
+    let f00 = firewall(c00);
+    let f10 = firewall(c10);
+    let f01 = firewall(c01);
+    let f11 = firewall(c11);
+    let w = vec4<f32>(karis_weight(f00), karis_weight(f10), karis_weight(f01), karis_weight(f11));
+    return (w.x * f00 + w.y * f10 + w.z * f01 + w.w * f11) / (w.x + w.y + w.z + w.w);
+}
+
 // Texel q of R_1: the Karis average of the frame's pixels 2q .. 2q + 1, clamped to the frame (a
 // 1-pixel-wide frame has a 1-wide block; an odd last column / row is in no block).
 fn karis_block(q: vec2<i32>) -> vec3<f32> {
     let frame = vec2<i32>(textureDimensions(src));
     let p0 = q * 2;
     let p1 = min(p0 + 1, frame - 1);
-    let f00 = firewall(textureLoad(src, p0, 0).rgb);
-    let f10 = firewall(textureLoad(src, vec2<i32>(p1.x, p0.y), 0).rgb);
-    let f01 = firewall(textureLoad(src, vec2<i32>(p0.x, p1.y), 0).rgb);
-    let f11 = firewall(textureLoad(src, p1, 0).rgb);
-    let w = vec4<f32>(karis_weight(f00), karis_weight(f10), karis_weight(f01), karis_weight(f11));
-    return (w.x * f00 + w.y * f10 + w.z * f01 + w.w * f11) / (w.x + w.y + w.z + w.w);
+    return karis_average(textureLoad(src, p0, 0).rgb, textureLoad(src, vec2<i32>(p1.x, p0.y), 0).rgb,
+                         textureLoad(src, vec2<i32>(p0.x, p1.y), 0).rgb, textureLoad(src, p1, 0).rgb);
 }
 
 // The soft-knee bright pass in luminance (B_1 from R_1).
@@ -69,10 +75,7 @@ fn first(@builtin(global_invocation_id) id: vec3<u32>) {
 // 2x2 blocks, each firewalled (a block with a NaN or Inf pixel adds nothing), their Karis average
 // and the bright pass.
 fn quarter_texel(m00: vec3<f32>, m10: vec3<f32>, m01: vec3<f32>, m11: vec3<f32>) -> vec4<f32> {
-    let f = array<vec3<f32>, 4>(firewall(m00), firewall(m10), firewall(m01), firewall(m11));
-    let w = vec4<f32>(karis_weight(f[0]), karis_weight(f[1]), karis_weight(f[2]), karis_weight(f[3]));
-    let r = (w.x * f[0] + w.y * f[1] + w.z * f[2] + w.w * f[3]) / (w.x + w.y + w.z + w.w);
-    return vec4<f32>(bright_pass(r), 1.0);
+    return vec4<f32>(bright_pass(karis_average(m00, m10, m01, m11)), 1.0);
 }
 
 // A block's mean is one bilinear sample at its centre (2a + 1, 2b + 1), clamp to edge.

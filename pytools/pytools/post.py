@@ -130,19 +130,19 @@ def _blocks(F):
     return [F[ys][:, xs] for ys in (y0, y1) for xs in (x0, x1)]
 
 
-def karis_reduce(F) -> np.ndarray:
-    """R_1: the Karis average of each 2x2 block, pixel weights 1 / (1 + Y)."""
+def _karis(texels) -> np.ndarray:
+    """The Karis average of equal-shaped images, weights 1 / (1 + Y) each."""
     num, den = 0.0, 0.0
-    for t in _blocks(F):
+    for t in texels:
         beta = 1.0 / (1.0 + luminance(t))[..., None]
         num = num + beta * t
         den = den + beta
     return num / den
 
 
-def box_reduce(F) -> np.ndarray:
-    """The mean of each 2x2 block (B_2 from B_1)."""
-    return sum(_blocks(F)) / 4.0
+def karis_reduce(F) -> np.ndarray:
+    """R_1: the Karis average of each 2x2 block, pixel weights 1 / (1 + Y)."""
+    return _karis(_blocks(F))
 
 
 def reduce(F) -> np.ndarray:
@@ -206,14 +206,7 @@ def quarter_bright(F, threshold: float, knee: float) -> np.ndarray:
     """B_2 straight from the raw frame F: the bright pass of the Karis average of the four
     block means each texel covers (weights 1 / (1 + Y) of a block's mean)."""
     M = block_means(F)
-    num, den = 0.0, 0.0
-    for dy in (0, 1):
-        for dx in (0, 1):
-            t = M[dy::2, dx::2]
-            beta = 1.0 / (1.0 + luminance(t))[..., None]
-            num = num + beta * t
-            den = den + beta
-    return bright(num / den, threshold, knee)
+    return bright(_karis(M[dy::2, dx::2] for dy in (0, 1) for dx in (0, 1)), threshold, knee)
 
 
 def bright_chain(F, L: int, threshold: float = 1.0, knee: float = 0.5) -> list:
