@@ -365,14 +365,17 @@ impl PassPipelines {
             stencil: Default::default(),
             bias: Default::default(),
         };
-        // `depth_only`: the key's depth prepass (`prepassed`): the same vertex stage, its depth
-        // written and no colour; `inside`: a covered plane's interior (`interior`), opaque
-        let forward = |vs: &str,
-                       fs: &str,
-                       constants: &[(&str, f64)],
-                       key: PipelineKey,
-                       depth_only: bool,
-                       inside: bool| {
+        // what a pipeline of `key` draws: its shading; its depth prepass (`prepassed`: the same
+        // vertex stage, its depth written and no colour); or a covered plane's interior
+        // (`interior`), opaque
+        #[derive(PartialEq)]
+        enum Draw {
+            Shade,
+            DepthPrepass,
+            Interior,
+        }
+        let forward = |vs: &str, fs: &str, constants: &[(&str, f64)], key: PipelineKey, draw: Draw| {
+            let depth_only = draw == Draw::DepthPrepass;
             let fs = if depth_only { "fs_depth" } else { fs };
             let cull_mode = if key.double_sided { None } else { Some(wgpu::Face::Back) };
             // a capture face keeps the distance of the surface behind a blended one in alpha
@@ -381,7 +384,7 @@ impl PassPipelines {
                 dst_factor: wgpu::BlendFactor::One,
                 operation: wgpu::BlendOperation::Add,
             };
-            let blend = (!depth_only && !inside && (key.blend || covered(key))).then_some(if mirrored {
+            let blend = (draw == Draw::Shade && (key.blend || covered(key))).then_some(if mirrored {
                 wgpu::BlendState { color: wgpu::BlendState::ALPHA_BLENDING.color, alpha: keep_alpha }
             } else {
                 wgpu::BlendState::ALPHA_BLENDING
@@ -490,14 +493,14 @@ impl PassPipelines {
                 ForwardVariant::SphereGlossy => ("vs_main", sphere, (true, true)),
             };
             let c = constants(mirror, key);
-            forward_pipes.push((key, forward(vs, fs, &c, key, false, false)));
+            forward_pipes.push((key, forward(vs, fs, &c, key, Draw::Shade)));
             if prepassed(key, mirrored) {
-                prepass_pipes.push((key, forward(vs, fs, &c, key, true, false)));
+                prepass_pipes.push((key, forward(vs, fs, &c, key, Draw::DepthPrepass)));
             }
             if interior(key, coverage) {
                 let mut c = c.to_vec();
                 c.push(("PLANE_INTERIOR", 1.0));
-                interior_pipes.push((key, forward(vs, fs, &c, key, false, true)));
+                interior_pipes.push((key, forward(vs, fs, &c, key, Draw::Interior)));
             }
         }
         PassPipelines { forward: forward_pipes, prepass: prepass_pipes, interior: interior_pipes, background, coverage }
